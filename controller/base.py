@@ -1,0 +1,42 @@
+"""The one interface every controller implements, so the master can run any of them.
+
+Call sequence (at a fixed communication step ``h`` given at construction)::
+
+    ctrl.reset(e0, t0)           # initial tracking error e(t0) = z(t0) - z_r(t0)
+    for k in range(n):           # t_k = t0 + k*h
+        u_k = ctrl.step(t_k, e_k, r_k)   # force (N), held by the master over [t_k, t_k + h)
+        values = ctrl.signals()          # internal signals behind u_k, ordered as signal_names
+
+``step`` is called exactly once per communication step with the error read at t_k;
+it returns u_k and advances the controller's internal states (filters, estimator,
+integrals) to t_(k+1). ``signals()`` returns the internal signals *as used for u_k*
+(s_k, w_hat_k, ...), so that a recorded row is self-consistent.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A discrete-time tracking controller; see the module docstring for timing."""
+
+    #: Short method name, e.g. ``"proposed"``, ``"lqr"``.
+    name: str
+    #: Names of the internal signals ``signals()`` returns, e.g. ``("s", "xi_hat", ...)``.
+    signal_names: tuple[str, ...]
+
+    def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
+        """Reset every internal state for a run starting at ``t0`` (s) with error ``e0``."""
+
+    def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
+        """Return the control force u (N) for error ``e`` at time ``t`` (s), reference ``r``."""
+
+    def signals(self) -> Sequence[float]:
+        """Return the internal signals behind the last ``step``, ordered as ``signal_names``."""
+
+    def report(self) -> dict:
+        """Return JSON-serialisable gains and design facts (H, E, poles, T_max, ...)."""

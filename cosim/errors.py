@@ -1,0 +1,33 @@
+"""Errors the toolkit raises on bad input; the CLI maps each to a message and exit code.
+
+Every message names the offending thing (file, variable, key, value) and what was
+expected, so a user can fix the input without reading the code.
+"""
+
+
+class CosimError(Exception):
+    """Base of all errors caused by the user's input or the plant, not by a bug."""
+
+    exit_code = 2
+
+
+class FmuError(CosimError):
+    """The FMU file cannot be used: not a zip, bad modelDescription.xml, no binary, ..."""
+
+
+class FmuBuildError(CosimError):
+    """Building our own FMU from its sources failed."""
+
+
+class MappingError(CosimError):
+    """A variable mapping names an FMU variable that does not exist or does not fit."""
+
+
+class ScenarioError(CosimError):
+    """A scenario file or override has a missing, unknown or invalid key."""
+
+
+class SimulationError(CosimError):
+    """The run failed midway (FMU error status, non-finite signal); what was recorded is kept."""
+
+    exit_code = 3
