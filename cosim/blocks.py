@@ -1,0 +1,368 @@
+"""Signal blocks between controller and plant: reference model, disturbance, actuator fault.
+
+All three are evaluated once per communication step by :mod:`cosim.master`. They hold
+their constants as plain Python floats so the per-step path costs a few arithmetic
+operations and no array allocation.
+
+References
+----------
+Chen, Zhao, Jin, Wang, *Actuators* 2025, 14, 245: eq. (10)-(11) (actuator bias),
+eq. (12) (reference model), eq. (14) (disturbance delta_D), Section 4 (scenarios).
+See also ``shared/spec/scenarios.md`` and ``shared/spec/controller.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+
+_FUNCTIONS = ("sin", "cos")
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """One term ``amplitude * f(angular_frequency * t + phase)`` with ``f`` sin or cos.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude, in the unit of the signal it is part of (N for a force).
+    angular_frequency : float
+        Angular frequency (rad/s), >= 0; 0 gives the constant ``amplitude * f(phase)``.
+    phase : float
+        Phase (rad).
+    function : {"sin", "cos"}
+        The periodic function.
+    """
+
+    amplitude: float
+    angular_frequency: float
+    phase: float = 0.0
+    function: str = "sin"
+
+    def __post_init__(self) -> None:
+        for name in ("amplitude", "angular_frequency", "phase"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"Sinusoid.{name} = {value!r}: expected a finite number")
+        if self.angular_frequency < 0:
+            raise ValueError(
+                f"Sinusoid.angular_frequency = {self.angular_frequency!r}: expected a number >= 0"
+            )
+        if self.function not in _FUNCTIONS:
+            raise ValueError(f"Sinusoid.function = {self.function!r}: expected 'sin' or 'cos'")
+
+    def sin_cos_coefficients(self) -> tuple[float, float]:
+        """Return ``(a, b)`` with this term = ``a sin(w t) + b cos(w t)``."""
+        if self.function == "sin":
+            # A sin(wt + p) = A cos p sin(wt) + A sin p cos(wt)
+            return self.amplitude * math.cos(self.phase), self.amplitude * math.sin(self.phase)
+        # A cos(wt + p) = -A sin p sin(wt) + A cos p cos(wt)
+        return -self.amplitude * math.sin(self.phase), self.amplitude * math.cos(self.phase)
+
+
+@dataclass(frozen=True)
+class SinusoidSum:
+    """A signal ``offset + sum of sinusoids`` of time, e.g. the paper's reference r(t).
+
+    Parameters
+    ----------
+    terms : sequence of Sinusoid
+        The periodic terms.
+    offset : float
+        Constant added to the sum.
+    """
+
+    terms: tuple[Sinusoid, ...] = ()
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "terms", tuple(self.terms))
+        if not math.isfinite(self.offset):
+            raise ValueError(f"SinusoidSum.offset = {self.offset!r}: expected a finite number")
+
+    @classmethod
+    def paper_reference(cls) -> "SinusoidSum":
+        """The paper's ``r(t) = 0.5 sin(2t) + 0.12 cos(1.5t)`` (Section 4.1)."""
+        return cls(terms=(Sinusoid(0.5, 2.0, 0.0, "sin"), Sinusoid(0.12, 1.5, 0.0, "cos")))
+
+    def __call__(self, t: float) -> float:
+        value = self.offset
+        for term in self.terms:
+            arg = term.angular_frequency * t + term.phase
+            value += term.amplitude * (math.sin(arg) if term.function == "sin" else math.cos(arg))
+        return value
+
+    def values(self, times: np.ndarray) -> np.ndarray:
+        """Vectorised evaluation at the times ``times`` (s)."""
+        times = np.asarray(times, dtype=float)
+        value = np.full(times.shape, float(self.offset))
+        for term in self.terms:
+            arg = term.angular_frequency * times + term.phase
+            value += term.amplitude * (np.sin(arg) if term.function == "sin" else np.cos(arg))
+        return value
+
+
+class ReferenceModel:
+    """The reference model ``z_r' = A z_r + B r(t)`` (eq. 12) integrated exactly.
+
+    ``r`` is a sum of sinusoids, which is the output of the linear exosystem
+    ``w' = S w`` with ``w = [sin(w_i t), cos(w_i t)]_i``. The augmented system
+    ``[z_r; w]`` is linear and time-invariant, so one matrix exponential over the step
+    h gives ``z_r(t_(k+1)) = Phi z_r(t_k) + Gamma w(t_k)`` exactly (to rounding). The
+    exosystem state ``w(t_k)`` is re-evaluated from ``t_k = t0 + k h`` at every step
+    instead of being propagated, so no phase error builds up. This integrates the ODE
+    driven by the *continuous* r(t), not a zero-order hold of r.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Reference-model state matrix (1/s), normally the controller's design model.
+    B : array_like, shape (n,) or (n, 1)
+        Input vector (state unit per unit of r per second).
+    signal : SinusoidSum
+        The reference input r(t).
+    z0 : array_like, shape (n,), optional
+        Initial state ``z_r(t0)``; zero (the paper's choice) when omitted.
+    """
+
+    def __init__(self, A, B, signal: SinusoidSum, *, z0=None) -> None:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float).reshape(-1)
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or B.shape != (A.shape[0],):
+            raise ValueError(
+                f"ReferenceModel: A must be n x n and B of length n, got A {A.shape}, B {B.shape}"
+            )
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise ValueError("ReferenceModel: A and B must be finite")
+        self.A = A
+        self.B = B
+        self.signal = signal
+        self.n = A.shape[0]
+        self.z0 = np.zeros(self.n) if z0 is None else np.asarray(z0, dtype=float).reshape(self.n)
+
+    def _augmented_step(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``Phi`` (n x n) and ``Gamma`` (n x 2m) of the exact step over h."""
+        n = self.n
+        terms = self.signal.terms
+        m = len(terms)
+        size = n + 2 * m + 1  # the last exosystem state is the constant 1 for the offset
+        M = np.zeros((size, size))
+        M[:n, :n] = self.A
+        for i, term in enumerate(terms):
+            a, b = term.sin_cos_coefficients()
+            w = term.angular_frequency
+            js, jc = n + 2 * i, n + 2 * i + 1
+            M[:n, js] = self.B * a
+            M[:n, jc] = self.B * b
+            M[js, jc] = w  # d/dt sin(wt) = w cos(wt)
+            M[jc, js] = -w  # d/dt cos(wt) = -w sin(wt)
+        M[:n, size - 1] = self.B * self.signal.offset
+        Md = scipy.linalg.expm(M * h)
+        return Md[:n, :n], Md[:n, n:]
+
+    def _exo_states(self, times: np.ndarray) -> np.ndarray:
+        columns = []
+        for term in self.signal.terms:
+            columns.append(np.sin(term.angular_frequency * times))
+            columns.append(np.cos(term.angular_frequency * times))
+        columns.append(np.ones_like(times))
+        return np.column_stack(columns)
+
+    def trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
+        """Return ``z_r`` at the communication points ``t_k = t0 + k h``, k = 0..n_steps.
+
+        Parameters
+        ----------
+        t0 : float
+            Start time (s); ``z_r(t0) = z0``.
+        h : float
+            Communication step (s), > 0.
+        n_steps : int
+            Number of steps; the result has ``n_steps + 1`` rows.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_steps + 1, n)
+        """
+        if not h > 0:
+            raise ValueError(f"ReferenceModel.trajectory: h = {h!r}: expected a number > 0")
+        Phi, Gamma = self._augmented_step(h)
+        times = t0 + np.arange(n_steps + 1) * h
+        forcing = self._exo_states(times[:-1]) @ Gamma.T  # Gamma w(t_k), all k at once
+        out = np.empty((n_steps + 1, self.n))
+        z = self.z0.copy()
+        out[0] = z
+        PhiT = Phi.T
+        for k in range(n_steps):
+            z = z @ PhiT + forcing[k]
+            out[k + 1] = z
+        return out
+
+
+# --------------------------------------------------------------------------- disturbance
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """The paper's disturbance delta_D(t, z) (eq. 14, Section 4) as generalised forces.
+
+    ``delta_D = g_k [a_1 sin(c_1 d t), a_2 cos(c_2 theta t)]`` in generalised
+    accelerations (m/s^2, rad/s^2), with d and theta the plant's state at t (the text's
+    "0.6 d t" read literally) and ``g_k = 1`` (``kind="paper"``, scenario 1) or
+    ``g_k = random_gain * rand_k``, ``rand_k ~ U[-1, 1]`` drawn afresh at every
+    communication step from ``numpy.random.default_rng(seed)`` (``kind="paper-random"``,
+    scenario 2; one scalar per step multiplies both components). The plant receives
+    ``[F_dist, tau_dist] = -M0 delta_D`` (N, N.m), ``M0`` the nominal mass matrix.
+    ``kind="none"`` gives zero.
+
+    Parameters
+    ----------
+    kind : {"none", "paper", "paper-random"}
+    mass_matrix : 2x2 sequence of float
+        Nominal mass matrix M0 (kg, kg.m, kg.m^2).
+    amplitudes : (float, float)
+        ``a_1`` (m/s^2), ``a_2`` (rad/s^2); the paper's 0.45, 0.15.
+    coefficients : (float, float)
+        ``c_1`` (1/(m s)), ``c_2`` (1/(rad s)); the paper's 0.6, 0.8.
+    random_gain : float
+        Gain on rand for ``paper-random``; the paper's 0.8.
+    seed : int
+        Seed of the random generator for ``paper-random``.
+    """
+
+    kind: str = "none"
+    mass_matrix: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+    amplitudes: tuple[float, float] = (0.45, 0.15)
+    coefficients: tuple[float, float] = (0.6, 0.8)
+    random_gain: float = 0.8
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("none", "paper", "paper-random"):
+            raise ValueError(
+                f"Disturbance.kind = {self.kind!r}: expected 'none', 'paper' or 'paper-random'"
+            )
+        M = np.asarray(self.mass_matrix, dtype=float)
+        if M.shape != (2, 2) or not np.all(np.isfinite(M)):
+            raise ValueError(f"Disturbance.mass_matrix = {self.mass_matrix!r}: expected a finite 2x2")
+        object.__setattr__(self, "mass_matrix", tuple(tuple(float(v) for v in row) for row in M))
+        object.__setattr__(self, "amplitudes", tuple(float(v) for v in self.amplitudes))
+        object.__setattr__(self, "coefficients", tuple(float(v) for v in self.coefficients))
+
+    def generator(self) -> "DisturbanceGenerator":
+        """Return a fresh per-run evaluator (its own random stream)."""
+        return DisturbanceGenerator(self)
+
+
+class DisturbanceGenerator:
+    """Per-run state of a :class:`Disturbance`: call once per communication step, in order."""
+
+    _CHUNK = 4096
+
+    def __init__(self, spec: Disturbance) -> None:
+        self.spec = spec
+        self.active = spec.kind != "none"
+        self.random = spec.kind == "paper-random"
+        (self._m11, self._m12), (self._m21, self._m22) = spec.mass_matrix
+        self._a1, self._a2 = spec.amplitudes
+        self._c1, self._c2 = spec.coefficients
+        self._gain = spec.random_gain
+        self._rng = np.random.default_rng(spec.seed)
+        # Drawn in chunks for speed; Generator.uniform consumes the stream identically
+        # whether drawn one by one or in blocks, so the values equal per-step draws.
+        self._buffer: list[float] = []
+        self._index = 0
+
+    def _next_rand(self) -> float:
+        if self._index >= len(self._buffer):
+            self._buffer = self._rng.uniform(-1.0, 1.0, self._CHUNK).tolist()
+            self._index = 0
+        value = self._buffer[self._index]
+        self._index += 1
+        return value
+
+    def __call__(self, t: float, d: float, theta: float) -> tuple[float, float]:
+        """Return ``(F_dist, tau_dist)`` (N, N.m) at time t (s) for the state d (m), theta (rad)."""
+        if not self.active:
+            return 0.0, 0.0
+        scale = self._gain * self._next_rand() if self.random else 1.0
+        dd1 = scale * self._a1 * math.sin(self._c1 * d * t)
+        dd2 = scale * self._a2 * math.cos(self._c2 * theta * t)
+        return (
+            -(self._m11 * dd1 + self._m12 * dd2),
+            -(self._m21 * dd1 + self._m22 * dd2),
+        )
+
+
+# --------------------------------------------------------------------------- actuator fault
+
+
+@dataclass(frozen=True)
+class ActuatorFault:
+    """Actuator bias / fault (eq. 10-11): ``u_tilde = u + xi_a`` with
+
+    ``u_tilde = effectiveness * u + bias + error_gains . e + sum of sinusoids(t)``, so
+    ``xi_a = (effectiveness - 1) u + bias + error_gains . e + sinusoids(t)``.
+
+    The paper's ``xi_a = 0.2 e + 0.4`` is read as ``0.2 e_d + 0.4`` (error_gains =
+    (0.2, 0, 0, 0), e_d = d - d_r in m): the text says only "0.2e" and the force needs
+    a scalar. Scenario 2 adds the sinusoid ``0.9 sin(0.3 t)``.
+
+    Parameters
+    ----------
+    effectiveness : float
+        Multiplicative actuator effectiveness (1 = healthy; 0.7 = 30 % loss).
+    bias : float
+        Constant bias force (N).
+    error_gains : (float, float, float, float)
+        Gains on ``e = [e_d, e_theta, e_d_dot, e_theta_dot]`` (N/m, N/rad, N.s/m, N.s/rad).
+    sinusoids : sequence of Sinusoid
+        Time-varying bias terms (N).
+    """
+
+    effectiveness: float = 1.0
+    bias: float = 0.0
+    error_gains: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    sinusoids: tuple[Sinusoid, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        gains = tuple(float(v) for v in self.error_gains)
+        if len(gains) != 4 or not all(math.isfinite(v) for v in gains):
+            raise ValueError(f"ActuatorFault.error_gains = {self.error_gains!r}: expected 4 finite numbers")
+        object.__setattr__(self, "error_gains", gains)
+        object.__setattr__(self, "sinusoids", tuple(self.sinusoids))
+        for name in ("effectiveness", "bias"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"ActuatorFault.{name} = {getattr(self, name)!r}: expected a finite number")
+
+    @classmethod
+    def paper(cls, scenario: int = 1) -> "ActuatorFault":
+        """The paper's fault: scenario 1 ``0.2 e_d + 0.4``, scenario 2 adds ``0.9 sin(0.3 t)``."""
+        extra = (Sinusoid(0.9, 0.3, 0.0, "sin"),) if scenario == 2 else ()
+        return cls(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
+
+    def evaluator(self) -> "ActuatorFaultEvaluator":
+        return ActuatorFaultEvaluator(self)
+
+
+class ActuatorFaultEvaluator:
+    """Fast per-step form of :class:`ActuatorFault`."""
+
+    def __init__(self, spec: ActuatorFault) -> None:
+        self._extra = spec.effectiveness - 1.0
+        self._bias = spec.bias
+        self._g = spec.error_gains
+        self._signal = SinusoidSum(terms=spec.sinusoids) if spec.sinusoids else None
+
+    def __call__(self, t: float, e: Sequence[float], u: float) -> float:
+        """Return ``xi_a`` (N) at time t (s) for the error e and the controller force u (N)."""
+        g = self._g
+        xi = self._extra * u + self._bias + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]
+        if self._signal is not None:
+            xi += self._signal(t)
+        return xi

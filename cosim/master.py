@@ -1,0 +1,297 @@
+"""The fixed-step co-simulation master: plant, reference model, controller, fault, disturbance.
+
+One communication step h, an integer step counter k and ``t_k = t0 + k*h`` computed
+from k at every step (never accumulated, so the grid is exact to one rounding after
+any number of steps). At each k = 0 .. n_steps - 1 (shared/spec/scenarios.md)::
+
+    z_k      = plant.outputs()                     # outputs at t_k
+    e_k      = z_k - z_r(t_k)
+    u_k      = controller.step(t_k, e_k, r(t_k))
+    xi_a     = fault(t_k, e_k, u_k);  u_tilde = u_k + xi_a
+    F, tau   = disturbance(t_k, d_k, theta_k)      # = -M0 delta_D(t_k, z_k)
+    plant.set_inputs(u_tilde, F, tau)              # held over [t_k, t_k + h)
+    observers.on_step(k, row)                      # outputs at t_k, inputs applied from t_k
+    plant.do_step(t_k, h)
+
+**The final row** (k = n_steps, t_end = t0 + n_steps*h) holds the outputs, reference
+and error at t_end, and the controller, fault and disturbance evaluated once more at
+t_end: the values the loop *would* apply from t_end. They are never given to the
+plant (the run ends), so the result has exactly one complete, finite row per
+communication point, t0 .. t_end. Metrics that concern the applied input (effort,
+chattering, u_max) use rows 0 .. n_steps - 1 only; see :mod:`cosim.metrics`.
+
+The master speaks only the :class:`cosim.plant.Plant` and
+:class:`controller.base.Controller` protocols: no FMI, no version branches, no file
+writing. It calls ``plant.initialize(t0)`` but does not close the plant: whoever made
+it closes it (a ``with`` block in :mod:`cosim.run`).
+
+A non-finite controller output, fault or disturbance value raises
+:class:`cosim.errors.SimulationError` naming the signal and the time. On any error the
+observers get ``on_finish`` with status ``"failed"`` (the time and the reason), then
+the error propagates; rows recorded so far stay recorded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel
+from cosim.errors import MappingError, SimulationError
+from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+
+#: Columns every result has, in this order (controller columns follow).
+BASE_COLUMNS: tuple[str, ...] = (
+    "time",
+    "d", "theta", "d_dot", "theta_dot",
+    "d_ref", "theta_ref", "d_dot_ref", "theta_dot_ref",
+    "e_d", "e_theta", "e_d_dot", "e_theta_dot",
+    "r", "u", "xi_a", "u_tilde", "F_dist", "tau_dist",
+)  # fmt: skip
+
+#: Controller signals every result has (NaN when the controller has no such signal).
+STANDARD_CONTROLLER_COLUMNS: tuple[str, ...] = (
+    "s", "xi_hat", "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4",
+)  # fmt: skip
+
+
+def step_times(t0: float, h: float, n_steps: int) -> np.ndarray:
+    """The communication points ``t_k = t0 + k*h``, k = 0..n_steps, as the master computes them.
+
+    Each ``t_k`` is one multiplication and one addition from the integer k, exactly
+    as in the loop (``t0 + k * h`` in float64), so it carries one rounding, however
+    large k is.
+    """
+    return t0 + np.arange(n_steps + 1, dtype=np.int64).astype(float) * h
+
+
+def result_columns(signal_names: Sequence[str]) -> tuple[str, ...]:
+    """Columns of a run with a controller having ``signal_names``: base, standard, extras."""
+    extras = tuple(n for n in signal_names if n not in STANDARD_CONTROLLER_COLUMNS)
+    clash = [n for n in extras if n in BASE_COLUMNS]
+    if clash:
+        raise ValueError(f"controller signal names {clash} clash with the master's columns")
+    return BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + extras
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What observers learn at the start of a run."""
+
+    columns: tuple[str, ...]
+    t0: float
+    h: float
+    n_steps: int
+
+    @property
+    def n_rows(self) -> int:
+        return self.n_steps + 1
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """How a run ended: ``status`` "completed" or "failed", with the time and reason of a failure."""
+
+    status: str
+    n_rows: int
+    failure_time: float | None = None
+    reason: str | None = None
+    error_type: str | None = None
+
+
+class Observer(Protocol):
+    """Notified by the master; ``on_step`` is on the hot path and must be cheap."""
+
+    def on_start(self, info: RunInfo) -> None: ...
+
+    def on_step(self, k: int, row: list[float]) -> None: ...
+
+    def on_finish(self, outcome: RunOutcome) -> None: ...
+
+
+class Master:
+    """Fixed-step master closing the loop around a plant; see the module docstring.
+
+    Parameters
+    ----------
+    plant : cosim.plant.Plant
+        The plant, not yet initialised. Its ``input_names`` must contain ``"u"``;
+        ``"F_dist"``/``"tau_dist"`` are needed only when the disturbance is active.
+    controller : controller.base.Controller
+        Built for the step ``h``.
+    reference : ReferenceModel
+        The reference model and its input r(t).
+    t0 : float
+        Start time (s).
+    h : float
+        Communication step (s), > 0.
+    n_steps : int
+        Number of plant steps; the run ends at ``t0 + n_steps*h``.
+    disturbance : Disturbance, optional
+        delta_D as forces; none when omitted.
+    fault : ActuatorFault, optional
+        Actuator fault; healthy when omitted.
+    """
+
+    def __init__(
+        self,
+        plant,
+        controller,
+        reference: ReferenceModel,
+        *,
+        t0: float,
+        h: float,
+        n_steps: int,
+        disturbance: Disturbance | None = None,
+        fault: ActuatorFault | None = None,
+    ) -> None:
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise ValueError(f"Master: h = {h!r}: expected a finite number > 0")
+        if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
+            raise ValueError(f"Master: t0 = {t0!r}: expected a finite number")
+        if not (isinstance(n_steps, int) and n_steps >= 1):
+            raise ValueError(f"Master: n_steps = {n_steps!r}: expected an integer >= 1")
+        self.plant = plant
+        self.controller = controller
+        self.reference = reference
+        self.t0 = float(t0)
+        self.h = float(h)
+        self.n_steps = n_steps
+        self.disturbance = disturbance or Disturbance()
+        self.fault = fault or ActuatorFault()
+        self.columns = result_columns(tuple(controller.signal_names))
+
+        inputs = tuple(plant.input_names)
+        unknown = [n for n in inputs if n not in MASTER_INPUTS]
+        if unknown or "u" not in inputs:
+            raise MappingError(
+                f"plant inputs {list(inputs)}: expected 'u' and optionally 'F_dist', 'tau_dist' "
+                f"(the master's inputs {list(MASTER_INPUTS)})"
+            )
+        if self.disturbance.kind != "none":
+            missing = [n for n in ("F_dist", "tau_dist") if n not in inputs]
+            if missing:
+                raise MappingError(
+                    f"the disturbance {self.disturbance.kind!r} is enabled but the plant has no "
+                    f"input(s) {missing}: map them or set the disturbance type to 'none'"
+                )
+        self._input_order = tuple(MASTER_INPUTS.index(n) for n in inputs)
+        outputs = tuple(plant.output_names)
+        missing = [n for n in MASTER_OUTPUTS if n not in outputs]
+        if missing:
+            raise MappingError(f"plant outputs {list(outputs)} lack {missing}")
+        self._output_index = [outputs.index(n) for n in MASTER_OUTPUTS]
+        self._identity_outputs = outputs[:4] == MASTER_OUTPUTS
+
+    def times(self) -> np.ndarray:
+        """The communication points of this run (see :func:`step_times`)."""
+        return step_times(self.t0, self.h, self.n_steps)
+
+    def _read(self) -> np.ndarray:
+        y = self.plant.outputs()
+        if self._identity_outputs:
+            return np.asarray(y[:4], dtype=float)
+        return np.asarray(y, dtype=float)[self._output_index]
+
+    def run(self, observers: Sequence[Observer] = ()) -> RunOutcome:
+        """Run the loop to the end, notifying ``observers``; return the outcome.
+
+        Raises
+        ------
+        cosim.errors.SimulationError
+            Plant failure or a non-finite signal; observers have been told (failed).
+        """
+        t0, h, n_steps = self.t0, self.h, self.n_steps
+        controller, plant = self.controller, self.plant
+        info = RunInfo(columns=self.columns, t0=t0, h=h, n_steps=n_steps)
+        for obs in observers:
+            obs.on_start(info)
+
+        z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
+        r_values = self.reference.signal.values(step_times(t0, h, n_steps)).tolist()
+        disturbance = self.disturbance.generator()
+        fault = self.fault.evaluator()
+        n_ctrl = len(self.columns) - len(BASE_COLUMNS)
+        positions = [self.columns.index(n) - len(BASE_COLUMNS) for n in controller.signal_names]
+        nan_template = [math.nan] * n_ctrl
+        standard_order = tuple(controller.signal_names) == STANDARD_CONTROLLER_COLUMNS
+        input_order = self._input_order
+        on_steps = [obs.on_step for obs in observers]
+        set_inputs, do_step, read = plant.set_inputs, plant.do_step, self._read
+        isfinite = math.isfinite
+
+        k = 0
+        t = t0
+        rows_done = 0
+        try:
+            plant.initialize(t0)
+            y = read()
+            if not np.all(np.isfinite(y)):
+                raise SimulationError(f"plant outputs at t = {t0!r} s are not finite: {y.tolist()}")
+            controller.reset(y - z_ref[0], t0)
+            for k in range(n_steps + 1):
+                t = t0 + k * h
+                zr = z_ref[k]
+                e = y - zr
+                r = r_values[k]
+                u = float(controller.step(t, e, r))
+                el = e.tolist()
+                yl = y.tolist()
+                xi = float(fault(t, el, u))
+                f_dist, tau_dist = disturbance(t, yl[0], yl[1])
+                u_tilde = u + xi
+                if not isfinite(u_tilde + f_dist + tau_dist):
+                    _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
+                signals = controller.signals()
+                if standard_order:
+                    ctrl_part = list(signals)
+                else:
+                    ctrl_part = nan_template.copy()
+                    for pos, value in zip(positions, signals):
+                        ctrl_part[pos] = value
+                row = [t, *yl, *zr.tolist(), *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
+                if k < n_steps:
+                    applied = (u_tilde, f_dist, tau_dist)
+                    set_inputs([applied[i] for i in input_order])
+                for on_step in on_steps:
+                    on_step(k, row)
+                rows_done = k + 1
+                if k == n_steps:
+                    break
+                do_step(t, h)
+                y = read()
+        except BaseException as exc:
+            outcome = RunOutcome(
+                status="failed",
+                n_rows=rows_done,
+                failure_time=t,
+                reason=str(exc) or type(exc).__name__,
+                error_type=type(exc).__name__,
+            )
+            for obs in observers:
+                obs.on_finish(outcome)
+            raise
+        outcome = RunOutcome(status="completed", n_rows=rows_done)
+        for obs in observers:
+            obs.on_finish(outcome)
+        return outcome
+
+
+def _raise_non_finite(t: float, **values: float) -> None:
+    bad = [name for name, value in values.items() if not math.isfinite(value)]
+    # Name the first signal in the chain that went non-finite: the others follow from it.
+    first = bad[0] if bad else "u_tilde + F_dist + tau_dist"
+    source = {
+        "u": "the controller output u",
+        "xi_a": "the actuator fault xi_a",
+        "u_tilde": "the actuator force u_tilde",
+        "F_dist": "the disturbance force F_dist",
+        "tau_dist": "the disturbance torque tau_dist",
+    }.get(first, first)
+    raise SimulationError(
+        f"{source} is not finite at t = {t!r} s ({first} = {values.get(first)!r}); "
+        f"values: " + ", ".join(f"{n} = {v!r}" for n, v in values.items())
+    )

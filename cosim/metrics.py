@@ -1,0 +1,213 @@
+"""The metrics of shared/spec/scenarios.md, defined once and used everywhere.
+
+All metrics take the recorded result (a structured array or any mapping of column
+name to 1-D array, one entry per communication point ``t_k = t0 + k h``, the last row
+at ``t_end``; see :mod:`cosim.master`).
+
+Definitions
+-----------
+``rmse_e_d``, ``rmse_e_theta``
+    ``sqrt(mean(e_k^2))`` over every recorded row (m, rad). On the uniform grid this
+    is the time-RMS by the rectangle rule.
+``rmse_ss_e_d``, ``rmse_ss_e_theta``
+    The same over the rows with ``t_k >= steady_start`` (default 20 s, on the run's
+    clock). ``None`` when no row is in the window.
+``max_overshoot_e_theta``
+    ``max_k |e_theta,k|`` (rad); the paper's 0.34 rad is the initial error.
+``t_c``
+    Convergence time (s, measured from the first row's time t0): ``t_j - t0`` for the
+    earliest recorded ``t_j`` such that ``|e_d,k| <= tol_e_d`` and
+    ``|e_theta,k| <= tol_e_theta`` at every row k >= j, up to and including the last
+    row. Sample-based: no interpolation between points. ``None`` ("not converged")
+    when the last row itself violates a tolerance. Tolerances default to 0.02 m and
+    0.02 rad.
+``T_max``
+    The controller's theoretical fixed-time bound (s) from its ``report()``; ``None``
+    when the controller has none or it is infinite/undefined.
+``ratio_T_max_t_c``
+    ``T_max / t_c``; ``None`` when either is ``None`` or ``t_c == 0``.
+``u_max``
+    ``max |u_k|`` (N) over the applied steps k = 0 .. N-1 (the final row's u is never
+    applied to the plant).
+``u_effort``
+    ``integral u^2 dt`` (N^2 s) of the applied zero-order-hold signal, exactly:
+    ``sum_{k=0}^{N-1} u_k^2 h_k`` with ``h_k = t_(k+1) - t_k`` (left rectangle rule,
+    which is exact for a piecewise-constant input).
+``chattering``
+    ``mean_{k=1}^{N-1} |u_k - u_(k-1)| / (t_k - t_(k-1))`` (N/s) over the applied steps.
+
+Here N is the number of applied steps = rows - 1 of a completed run. For a failed run
+the metrics are computed over the rows recorded, and the last row is treated like any
+other (inputs of every row of a failed run up to the failure were applied).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+#: Every metric name in summary.json, in order.
+METRIC_NAMES: tuple[str, ...] = (
+    "rmse_e_d",
+    "rmse_e_theta",
+    "rmse_ss_e_d",
+    "rmse_ss_e_theta",
+    "max_overshoot_e_theta",
+    "t_c",
+    "T_max",
+    "ratio_T_max_t_c",
+    "u_max",
+    "u_effort",
+    "chattering",
+)
+
+METRIC_UNITS: dict[str, str] = {
+    "rmse_e_d": "m",
+    "rmse_e_theta": "rad",
+    "rmse_ss_e_d": "m",
+    "rmse_ss_e_theta": "rad",
+    "max_overshoot_e_theta": "rad",
+    "t_c": "s",
+    "T_max": "s",
+    "ratio_T_max_t_c": "1",
+    "u_max": "N",
+    "u_effort": "N2.s",
+    "chattering": "N/s",
+}
+
+
+@dataclass(frozen=True)
+class MetricOptions:
+    """Options of the metrics.
+
+    Parameters
+    ----------
+    tolerance_e_d : float
+        Convergence tolerance on |e_d| (m), > 0.
+    tolerance_e_theta : float
+        Convergence tolerance on |e_theta| (rad), > 0.
+    steady_start : float
+        Start of the steady window (s, run clock).
+    """
+
+    tolerance_e_d: float = 0.02
+    tolerance_e_theta: float = 0.02
+    steady_start: float = 20.0
+
+    def __post_init__(self) -> None:
+        for name in ("tolerance_e_d", "tolerance_e_theta"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"MetricOptions.{name} = {value!r}: expected a number > 0")
+        if not (isinstance(self.steady_start, (int, float)) and math.isfinite(self.steady_start)):
+            raise ValueError(f"MetricOptions.steady_start = {self.steady_start!r}: expected a finite number")
+
+
+def _column(result, name: str) -> np.ndarray:
+    return np.asarray(result[name], dtype=float)
+
+
+def rmse(values: np.ndarray) -> float | None:
+    """Root mean square of ``values``; ``None`` for an empty array."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return None
+    return float(np.sqrt(np.mean(values * values)))
+
+
+def convergence_time(
+    time: np.ndarray, e_d: np.ndarray, e_theta: np.ndarray, *, tolerance_e_d: float, tolerance_e_theta: float
+) -> float | None:
+    """``t_c`` as defined in the module docstring; ``None`` when not converged."""
+    time = np.asarray(time, dtype=float)
+    if time.size == 0:
+        return None
+    inside = (np.abs(e_d) <= tolerance_e_d) & (np.abs(e_theta) <= tolerance_e_theta)
+    if not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    first = 0 if outside.size == 0 else int(outside[-1]) + 1
+    return float(time[first] - time[0])
+
+
+def _applied_slice(n_rows: int, completed: bool) -> slice:
+    return slice(0, n_rows - 1) if completed and n_rows > 1 else slice(0, n_rows)
+
+
+def extract_T_max(report: Mapping[str, Any] | None) -> float | None:
+    """The controller's ``T_max`` (s) from its report: a number, or a mapping with ``"value"``."""
+    if not report:
+        return None
+    value = report.get("T_max")
+    if isinstance(value, Mapping):
+        value = value.get("value", value.get("T_max"))
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
+        return float(value)
+    return None
+
+
+def compute_metrics(
+    result,
+    *,
+    options: MetricOptions | None = None,
+    T_max: float | None = None,
+    completed: bool = True,
+) -> dict[str, float | None]:
+    """Compute every metric of :data:`METRIC_NAMES` from a recorded result.
+
+    Parameters
+    ----------
+    result : structured array or mapping of column name to 1-D array
+        Needs ``time``, ``e_d``, ``e_theta`` and ``u``.
+    options : MetricOptions, optional
+        Tolerances and steady window; defaults 0.02 m, 0.02 rad, 20 s.
+    T_max : float, optional
+        Theoretical bound (s), e.g. from :func:`extract_T_max`.
+    completed : bool
+        Whether the run completed (its final row's input was then never applied).
+
+    Returns
+    -------
+    dict
+        Metric name to float, or ``None`` where undefined.
+    """
+    options = options or MetricOptions()
+    time = _column(result, "time")
+    e_d = _column(result, "e_d")
+    e_theta = _column(result, "e_theta")
+    u = _column(result, "u")
+    n = time.size
+    steady = time >= options.steady_start
+    t_c = convergence_time(
+        time, e_d, e_theta, tolerance_e_d=options.tolerance_e_d, tolerance_e_theta=options.tolerance_e_theta
+    )
+    applied = _applied_slice(n, completed)
+    u_applied = u[applied]
+    n_applied = u_applied.size
+    if n >= 2:
+        dt = np.diff(time)
+        # Each applied u_k lasts h_k = t_(k+1) - t_k; a failed run's last applied step
+        # reuses the previous step width (the grid is uniform).
+        widths = dt[:n_applied] if n_applied <= dt.size else np.append(dt, dt[-1])
+        u_effort = float(np.sum(u_applied * u_applied * widths))
+        chattering = float(np.mean(np.abs(np.diff(u_applied)) / widths[:-1])) if n_applied >= 2 else None
+    else:
+        u_effort = None
+        chattering = None
+    ratio = T_max / t_c if (T_max is not None and t_c is not None and t_c > 0) else None
+    return {
+        "rmse_e_d": rmse(e_d),
+        "rmse_e_theta": rmse(e_theta),
+        "rmse_ss_e_d": rmse(e_d[steady]),
+        "rmse_ss_e_theta": rmse(e_theta[steady]),
+        "max_overshoot_e_theta": float(np.max(np.abs(e_theta))) if n else None,
+        "t_c": t_c,
+        "T_max": T_max,
+        "ratio_T_max_t_c": ratio,
+        "u_max": float(np.max(np.abs(u_applied))) if n_applied else None,
+        "u_effort": u_effort,
+        "chattering": chattering,
+    }

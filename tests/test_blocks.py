@@ -1,0 +1,180 @@
+"""Signal blocks vs independent references: solve_ivp, hand formulas, per-step draws."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from cosim.blocks import (
+    ActuatorFault,
+    Disturbance,
+    ReferenceModel,
+    Sinusoid,
+    SinusoidSum,
+)
+
+# plant.md's A, B with g = 9.8 written out (not computed by the code under test)
+A_PAPER = np.array(
+    [
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [0.0, 1.0726921, -2.2510459, 0.00020220144],
+        [0.0, -29.195192, 6.0444750, -0.0055032658],
+    ]
+)
+B_PAPER = np.array([0.0, 0.0, 0.050201744, -0.13480096])
+
+
+def _ivp_reference(A, B, r, t_eval, z0=None):
+    z0 = np.zeros(A.shape[0]) if z0 is None else z0
+    sol = solve_ivp(
+        lambda t, x: A @ x + B * r(t),
+        (t_eval[0], t_eval[-1]),
+        z0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=t_eval,
+    )
+    assert sol.success
+    return sol.y.T
+
+
+def test_paper_reference_signal_matches_formula():
+    r = SinusoidSum.paper_reference()
+    for t in (0.0, 0.37, 12.5, 59.999):
+        assert r(t) == pytest.approx(0.5 * math.sin(2 * t) + 0.12 * math.cos(1.5 * t), abs=1e-15)
+    times = np.linspace(0, 60, 1001)
+    np.testing.assert_allclose(r.values(times), 0.5 * np.sin(2 * times) + 0.12 * np.cos(1.5 * times), atol=1e-15)
+
+
+def test_reference_model_matches_continuous_ode_paper():
+    h, n = 1e-3, 20000  # 20 s at 1 kHz
+    model = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference())
+    z = model.trajectory(t0=0.0, h=h, n_steps=n)
+    t_eval = np.arange(n + 1) * h
+    ref = _ivp_reference(A_PAPER, B_PAPER, SinusoidSum.paper_reference(), t_eval)
+    assert z.shape == (n + 1, 4)
+    assert np.max(np.abs(z - ref)) <= 1e-6
+    # exact integration: far inside the tolerance (the ZOH test below shows 1e-6 can fail)
+    assert np.max(np.abs(z[:, 2] - ref[:, 2])) < 1e-9
+
+
+def test_reference_model_phase_offset_constant_and_nonzero_start():
+    A = np.array([[0.0, 1.0], [-4.0, -0.4]])
+    B = np.array([0.0, 1.0])
+    signal = SinusoidSum(
+        terms=(Sinusoid(0.7, 3.1, 0.4, "sin"), Sinusoid(-0.2, 0.9, -1.1, "cos")), offset=0.25
+    )
+    z0 = np.array([0.1, -0.3])
+    t0, h, n = 1.3, 0.01, 800
+    z = ReferenceModel(A, B, signal, z0=z0).trajectory(t0=t0, h=h, n_steps=n)
+    t_eval = t0 + np.arange(n + 1) * h
+    r = lambda t: 0.25 + 0.7 * math.sin(3.1 * t + 0.4) - 0.2 * math.cos(0.9 * t - 1.1)
+    ref = _ivp_reference(A, B, r, t_eval, z0)
+    assert np.max(np.abs(z - ref)) <= 1e-9
+
+
+def test_zoh_of_r_would_fail_the_tolerance():
+    """The 1e-6 test above can fail: a ZOH of r at 1 ms misses it by far."""
+    import scipy.linalg
+
+    h, n = 1e-3, 5000
+    M = np.zeros((5, 5))
+    M[:4, :4] = A_PAPER
+    M[:4, 4] = B_PAPER
+    Md = scipy.linalg.expm(M * h)
+    r = SinusoidSum.paper_reference()
+    z = np.zeros(4)
+    zs = [z]
+    for k in range(n):
+        z = Md[:4, :4] @ z + Md[:4, 4] * r(k * h)
+        zs.append(z)
+    ref = _ivp_reference(A_PAPER, B_PAPER, r, np.arange(n + 1) * h)
+    assert np.max(np.abs(np.array(zs) - ref)) > 1e-6
+
+
+def test_sinusoid_validation():
+    with pytest.raises(ValueError, match="angular_frequency"):
+        Sinusoid(1.0, -1.0)
+    with pytest.raises(ValueError, match="function"):
+        Sinusoid(1.0, 1.0, 0.0, "tan")
+    with pytest.raises(ValueError, match="amplitude"):
+        Sinusoid(float("nan"), 1.0)
+
+
+M0 = ((22.1, 0.812), (0.812, 0.3024))
+
+
+def test_disturbance_paper_hand_formula():
+    gen = Disturbance(kind="paper", mass_matrix=M0).generator()
+    for t, d, theta in ((0.0, 0.12, 0.34), (1.234, -0.4, 0.05), (33.3, 0.9, -0.2)):
+        dd1 = 0.45 * math.sin(0.6 * d * t)
+        dd2 = 0.15 * math.cos(0.8 * theta * t)
+        F, tau = gen(t, d, theta)
+        assert F == pytest.approx(-(22.1 * dd1 + 0.812 * dd2), rel=1e-14, abs=1e-15)
+        assert tau == pytest.approx(-(0.812 * dd1 + 0.3024 * dd2), rel=1e-14, abs=1e-15)
+
+
+def test_disturbance_none_is_zero():
+    gen = Disturbance().generator()
+    assert gen(3.0, 1.0, 1.0) == (0.0, 0.0)
+
+
+def test_disturbance_random_matches_per_step_draws_across_chunks():
+    seed = 1234
+    gen = Disturbance(kind="paper-random", mass_matrix=M0, seed=seed).generator()
+    rng = np.random.default_rng(seed)
+    h = 1e-3
+    for k in range(10000):  # crosses the 4096-draw chunk boundaries
+        t = k * h
+        d, theta = 0.3 * math.sin(t), 0.2 * math.cos(t)
+        rand = rng.uniform(-1.0, 1.0)
+        dd1 = 0.8 * rand * 0.45 * math.sin(0.6 * d * t)
+        dd2 = 0.8 * rand * 0.15 * math.cos(0.8 * theta * t)
+        F, tau = gen(t, d, theta)
+        assert F == pytest.approx(-(22.1 * dd1 + 0.812 * dd2), rel=1e-12, abs=1e-15)
+        assert tau == pytest.approx(-(0.812 * dd1 + 0.3024 * dd2), rel=1e-12, abs=1e-15)
+
+
+def test_disturbance_random_seed_reproducible_and_distinct():
+    a = Disturbance(kind="paper-random", mass_matrix=M0, seed=7).generator()
+    b = Disturbance(kind="paper-random", mass_matrix=M0, seed=7).generator()
+    c = Disturbance(kind="paper-random", mass_matrix=M0, seed=8).generator()
+    va = [a(0.5, 0.1, 0.1) for _ in range(50)]
+    assert va == [b(0.5, 0.1, 0.1) for _ in range(50)]
+    assert va != [c(0.5, 0.1, 0.1) for _ in range(50)]
+
+
+def test_disturbance_rejects_bad_kind_and_matrix():
+    with pytest.raises(ValueError, match="kind"):
+        Disturbance(kind="storm")
+    with pytest.raises(ValueError, match="mass_matrix"):
+        Disturbance(kind="paper", mass_matrix=((1.0, 2.0),))
+
+
+def test_fault_paper_scenarios_hand_formula():
+    e = [0.12, 0.34, 0.23, 0.19]
+    s1 = ActuatorFault.paper(1).evaluator()
+    s2 = ActuatorFault.paper(2).evaluator()
+    for t, u in ((0.0, 3.0), (2.5, -7.0), (41.0, 0.2)):
+        assert s1(t, e, u) == pytest.approx(0.2 * 0.12 + 0.4, abs=1e-15)
+        assert s2(t, e, u) == pytest.approx(0.2 * 0.12 + 0.4 + 0.9 * math.sin(0.3 * t), abs=1e-15)
+
+
+def test_fault_general_form():
+    fault = ActuatorFault(
+        effectiveness=0.7,
+        bias=-0.5,
+        error_gains=(1.0, 2.0, 3.0, 4.0),
+        sinusoids=(Sinusoid(0.3, 2.0, 0.5, "cos"),),
+    ).evaluator()
+    e = [0.1, -0.2, 0.3, -0.4]
+    t, u = 1.7, 10.0
+    u_tilde = 0.7 * u - 0.5 + (0.1 - 0.4 + 0.9 - 1.6) + 0.3 * math.cos(2.0 * t + 0.5)
+    assert u + fault(t, e, u) == pytest.approx(u_tilde, abs=1e-14)
+
+
+def test_healthy_fault_is_zero():
+    assert ActuatorFault().evaluator()(5.0, [1.0, 2.0, 3.0, 4.0], 9.0) == 0.0
