@@ -1,0 +1,309 @@
+"""The master on mock plants: exact grid, zero-order hold, row contents, failures."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
+from cosim.errors import MappingError, SimulationError
+from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS, Master, step_times
+from cosim.observers import Recorder
+
+A_PAPER = np.array(
+    [
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [0.0, 1.0726921, -2.2510459, 0.00020220144],
+        [0.0, -29.195192, 6.0444750, -0.0055032658],
+    ]
+)
+B_PAPER = np.array([0.0, 0.0, 0.050201744, -0.13480096])
+H_PAPER = np.array([-1.357, 16.395, -4.598, 0.009])
+M_INV = np.linalg.inv(np.array([[22.1, 0.812], [0.812, 0.3024]]))
+
+
+class LinearMockPlant:
+    """z' = A z + B u + G [F, tau], stepped exactly (matrix exponential, inputs held).
+
+    Records the time and the inputs of every do_step and the state before it.
+    """
+
+    input_names = ("u", "F_dist", "tau_dist")
+    output_names = ("d", "theta", "d_dot", "theta_dot")
+
+    def __init__(self, z0, *, h, fail_at_step=None, A=A_PAPER, B=B_PAPER):
+        G = np.zeros((4, 2))
+        G[2:, :] = M_INV  # generalised forces -> accelerations
+        M = np.zeros((7, 7))
+        M[:4, :4] = A
+        M[:4, 4] = B
+        M[:4, 5:] = G
+        Md = scipy.linalg.expm(M * h)
+        self.Ad, self.Gd = Md[:4, :4], Md[:4, 4:]
+        self.h = h
+        self.z = np.array(z0, dtype=float)
+        self.fail_at_step = fail_at_step
+        self.step_times, self.step_inputs, self.states_before = [], [], []
+        self.pending = None
+        self.initialized_at = None
+        self.closed = False
+
+    def initialize(self, t0):
+        self.initialized_at = t0
+
+    def set_inputs(self, values):
+        self.pending = list(values)
+
+    def do_step(self, t, h):
+        if self.fail_at_step is not None and len(self.step_times) == self.fail_at_step:
+            raise SimulationError(f"mock plant: doStep failed at t = {t}")
+        assert h == self.h
+        self.step_times.append(t)
+        self.step_inputs.append(list(self.pending))
+        self.states_before.append(self.z.copy())
+        self.z = self.Ad @ self.z + self.Gd @ np.asarray(self.pending)
+
+    def outputs(self):
+        return self.z.copy()
+
+    def close(self):
+        self.closed = True
+
+
+class FeedbackController:
+    """u = H e; records its calls; optional signals and a NaN at a given call."""
+
+    name = "mock-feedback"
+
+    def __init__(self, H=H_PAPER, *, signal_names=("s", "gain_norm"), nan_at=None):
+        self.H = np.asarray(H, dtype=float)
+        self.signal_names = tuple(signal_names)
+        self.nan_at = nan_at
+        self.calls = []
+        self.reset_args = None
+
+    def reset(self, e0, t0=0.0):
+        self.reset_args = (np.array(e0), t0)
+        self.calls = []
+
+    def step(self, t, e, r=0.0):
+        self.calls.append((t, np.array(e), r))
+        if self.nan_at is not None and len(self.calls) - 1 == self.nan_at:
+            return math.nan
+        self._last = float(self.H @ e)
+        return self._last
+
+    def signals(self):
+        k = len(self.calls)
+        return [float(k), 2.0 * k][: len(self.signal_names)]
+
+    def report(self):
+        return {"H": self.H.tolist(), "T_max": 50.0}
+
+
+Z0 = [0.12, 0.34, 0.23, 0.19]
+
+
+def _master(plant, controller, *, t0=0.0, h=1e-3, n_steps=2000, disturbance=None, fault=None):
+    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference())
+    return Master(
+        plant, controller, reference, t0=t0, h=h, n_steps=n_steps, disturbance=disturbance, fault=fault
+    )
+
+
+def test_step_times_exact_after_a_million_steps():
+    t0, h, n = 0.1, 1e-3, 10**6
+    times = step_times(t0, h, n)
+    expected = np.array([t0 + k * h for k in range(n + 1)])  # Python float, from integer k
+    assert np.array_equal(times, expected)
+    assert times[-1] == t0 + n * h
+    # The test can fail: accumulating h drifts off the grid.
+    accumulated = np.cumsum(np.concatenate(([t0], np.full(n, h))))
+    assert not np.array_equal(accumulated, expected)
+
+
+def test_master_grid_and_zero_order_hold():
+    t0, h, n = 0.1, 1e-3, 3000
+    plant = LinearMockPlant(Z0, h=h)
+    ctrl = FeedbackController()
+    rec = Recorder()
+    master = _master(
+        plant,
+        ctrl,
+        t0=t0,
+        h=h,
+        n_steps=n,
+        disturbance=Disturbance(kind="paper", mass_matrix=((22.1, 0.812), (0.812, 0.3024))),
+        fault=ActuatorFault.paper(2),
+    )
+    outcome = master.run([rec])
+    assert outcome.status == "completed" and outcome.n_rows == n + 1
+    assert plant.initialized_at == t0 and not plant.closed  # the caller closes
+    # grid: do_step(t_k, h) with t_k == t0 + k*h exactly
+    assert plant.step_times == [t0 + k * h for k in range(n)]
+    res = rec.result()
+    assert res.dtype.names[0] == "time"
+    assert np.array_equal(res["time"], np.array([t0 + k * h for k in range(n + 1)]))
+    # ZOH: the inputs the plant held over [t_k, t_k + h) are the row's u_tilde, F, tau
+    given = np.array(plant.step_inputs)
+    assert np.array_equal(given[:, 0], res["u_tilde"][:n])
+    assert np.array_equal(given[:, 1], res["F_dist"][:n])
+    assert np.array_equal(given[:, 2], res["tau_dist"][:n])
+    # the row's outputs are those at t_k, before the step that t_k's inputs drive
+    states = np.array(plant.states_before)
+    for i, name in enumerate(("d", "theta", "d_dot", "theta_dot")):
+        assert np.array_equal(res[name][:n], states[:, i])
+    # the controller saw t_k and e_k = z_k - z_r(t_k), and r(t_k)
+    calls_t = [c[0] for c in ctrl.calls]
+    assert calls_t == [t0 + k * h for k in range(n + 1)]
+    e_seen = np.array([c[1] for c in ctrl.calls])
+    np.testing.assert_array_equal(e_seen[:, 0], res["e_d"])
+    np.testing.assert_array_equal(res["e_d"], res["d"] - res["d_ref"])
+    r = np.array([c[2] for c in ctrl.calls])
+    np.testing.assert_allclose(r, 0.5 * np.sin(2 * res["time"]) + 0.12 * np.cos(1.5 * res["time"]), atol=1e-14)
+    # fault and disturbance columns by hand
+    t = res["time"]
+    xi = 0.2 * res["e_d"] + 0.4 + 0.9 * np.sin(0.3 * t)
+    np.testing.assert_allclose(res["xi_a"], xi, atol=1e-13)
+    np.testing.assert_array_equal(res["u_tilde"], res["u"] + res["xi_a"])
+    dd1 = 0.45 * np.sin(0.6 * res["d"] * t)
+    dd2 = 0.15 * np.cos(0.8 * res["theta"] * t)
+    np.testing.assert_allclose(res["F_dist"], -(22.1 * dd1 + 0.812 * dd2), atol=1e-13)
+    np.testing.assert_allclose(res["tau_dist"], -(0.812 * dd1 + 0.3024 * dd2), atol=1e-13)
+    # reset got e(t0) = z0 - z_r(t0) = z0
+    np.testing.assert_array_equal(ctrl.reset_args[0], Z0)
+    assert ctrl.reset_args[1] == t0
+
+
+def test_master_closed_loop_matches_independent_recurrence():
+    """Linear plant + u = H e + fault: the exact discrete closed loop, computed here."""
+    h, n = 1e-3, 4000
+    plant = LinearMockPlant(Z0, h=h)
+    rec = Recorder()
+    _master(plant, FeedbackController(), h=h, n_steps=n, fault=ActuatorFault.paper(1)).run([rec])
+    res = rec.result()
+    # independent: z_r from solve_ivp of the continuous ODE, plant by expm
+    from scipy.integrate import solve_ivp
+
+    t_eval = np.arange(n + 1) * h
+    sol = solve_ivp(
+        lambda t, x: A_PAPER @ x + B_PAPER * (0.5 * np.sin(2 * t) + 0.12 * np.cos(1.5 * t)),
+        (0, t_eval[-1]), np.zeros(4), method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_eval,
+    )  # fmt: skip
+    zr = sol.y.T
+    M = np.zeros((5, 5))
+    M[:4, :4], M[:4, 4] = A_PAPER, B_PAPER
+    Md = scipy.linalg.expm(M * h)
+    z = np.array(Z0)
+    zs = [z]
+    for k in range(n):
+        e = z - zr[k]
+        u = H_PAPER @ e + 0.2 * e[0] + 0.4
+        z = Md[:4, :4] @ z + Md[:4, 4] * u
+        zs.append(z)
+    zs = np.array(zs)
+    got = np.column_stack([res[c] for c in ("d", "theta", "d_dot", "theta_dot")])
+    assert np.max(np.abs(got - zs)) < 1e-8
+
+
+def test_row_columns_nan_for_missing_signals_and_extras_appended():
+    plant = LinearMockPlant(Z0, h=1e-3)
+    rec = Recorder()
+    _master(plant, FeedbackController(signal_names=("gain_norm", "s")), n_steps=10).run([rec])
+    res = rec.result()
+    assert res.dtype.names == BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + ("gain_norm",)
+    # signals() returns [k, 2k] for names (gain_norm, s) after k calls
+    np.testing.assert_array_equal(res["gain_norm"], np.arange(1, 12, dtype=float))
+    np.testing.assert_array_equal(res["s"], 2.0 * np.arange(1, 12))
+    for name in ("xi_hat", "w_hat_1", "w_hat_4"):
+        assert np.all(np.isnan(res[name]))
+
+
+def test_final_row_holds_outputs_at_t_end_and_is_not_applied():
+    h, n = 1e-3, 50
+    plant = LinearMockPlant(Z0, h=h)
+    rec = Recorder()
+    _master(plant, FeedbackController(), h=h, n_steps=n).run([rec])
+    res = rec.result()
+    assert len(res) == n + 1 and len(plant.step_times) == n
+    np.testing.assert_array_equal(
+        [res[c][-1] for c in ("d", "theta", "d_dot", "theta_dot")], plant.z
+    )
+    assert np.all(np.isfinite(res[-1].tolist()[:19]))
+
+
+class _Events:
+    def __init__(self):
+        self.events = []
+
+    def on_start(self, info):
+        self.events.append(("start", info.n_rows, info.columns[0]))
+
+    def on_step(self, k, row):
+        self.events.append(("step", k))
+
+    def on_finish(self, outcome):
+        self.events.append(("finish", outcome.status, outcome.failure_time, outcome.n_rows))
+
+
+def test_non_finite_controller_output_raises_naming_signal_and_time():
+    h = 1e-3
+    plant = LinearMockPlant(Z0, h=h)
+    rec, ev = Recorder(), _Events()
+    master = _master(plant, FeedbackController(nan_at=7), h=h, n_steps=100)
+    with pytest.raises(SimulationError, match=r"controller output u is not finite at t = 0\.007 s"):
+        master.run([rec, ev])
+    assert rec.n_rows == 7  # rows 0..6 kept
+    assert len(rec.result()) == 7
+    assert ev.events[0] == ("start", 101, "time")
+    assert ev.events[-1][:3] == ("finish", "failed", 7 * h)
+    assert len(plant.step_times) == 7
+
+
+def test_non_finite_fault_names_the_fault():
+    plant = LinearMockPlant(Z0, h=1e-3)
+    fault = ActuatorFault(bias=1e308, sinusoids=(Sinusoid(1e308, 0.0, math.pi / 2),))  # inf at t = 0
+    with pytest.raises(SimulationError, match="actuator fault xi_a is not finite at t = 0.0 s"):
+        _master(plant, FeedbackController(), n_steps=5, fault=fault).run([Recorder()])
+
+
+def test_plant_failure_midway_keeps_rows_and_reports_failed():
+    h = 1e-3
+    plant = LinearMockPlant(Z0, h=h, fail_at_step=25)
+    rec, ev = Recorder(), _Events()
+    with pytest.raises(SimulationError, match="doStep failed"):
+        _master(plant, FeedbackController(), h=h, n_steps=100).run([rec, ev])
+    # the row of t_25 (outputs and the inputs that made doStep fail) is recorded
+    assert rec.n_rows == 26
+    assert rec.outcome.status == "failed" and rec.outcome.failure_time == 25 * h
+    assert "doStep failed" in rec.outcome.reason
+    assert ev.events[-1] == ("finish", "failed", 25 * h, 26)
+
+
+def test_plant_without_disturbance_inputs():
+    class ForceOnlyPlant(LinearMockPlant):
+        input_names = ("u",)
+
+        def set_inputs(self, values):
+            assert len(values) == 1
+            super().set_inputs([values[0], 0.0, 0.0])
+
+    rec = Recorder()
+    _master(ForceOnlyPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([rec])
+    assert len(rec.result()) == 21
+    with pytest.raises(MappingError, match="F_dist"):
+        _master(
+            ForceOnlyPlant(Z0, h=1e-3),
+            FeedbackController(),
+            n_steps=20,
+            disturbance=Disturbance(kind="paper", mass_matrix=((1, 0), (0, 1))),
+        )
+
+
+def test_master_rejects_bad_step():
+    with pytest.raises(ValueError, match="h = -0.001"):
+        _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)
+    with pytest.raises(ValueError, match="n_steps"):
+        _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=0)
