@@ -1,0 +1,162 @@
+"""``cosim inspect PATH.fmu``: list the variables of any FMI 2.0 / 3.0 FMU.
+
+For each variable: name, causality, variability, unit, start value and description,
+read with :func:`fmpy.read_model_description`. A unit given through a declared type
+(``declaredType``, the usual way in FMI 3.0 and allowed in FMI 2.0) is resolved to the
+type's unit. Array variables (FMI 3.0) show their dimensions after the name.
+"""
+
+from __future__ import annotations
+
+import argparse
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from cosim.errors import FmuError
+
+__all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table", "register"]
+
+_COLUMNS = ("name", "causality", "variability", "unit", "start", "description")
+
+
+@dataclass(frozen=True)
+class FmuVariable:
+    """One model variable as listed by ``cosim inspect`` (all fields as display strings)."""
+
+    name: str
+    causality: str
+    variability: str
+    unit: str
+    start: str
+    description: str
+
+
+@dataclass(frozen=True)
+class FmuSummary:
+    """The FMU's identity and its variables in model-description order."""
+
+    path: Path
+    model_name: str
+    fmi_version: str
+    interfaces: tuple[str, ...]
+    variables: tuple[FmuVariable, ...]
+
+
+def _display_unit(variable) -> str:
+    unit = getattr(variable, "unit", None)
+    declared = getattr(variable, "declaredType", None)
+    if not unit and declared is not None:
+        unit = getattr(declared, "unit", None)
+    return unit or ""
+
+
+def _display_start(variable) -> str:
+    start = getattr(variable, "start", None)
+    if start is None:
+        return ""
+    if isinstance(start, (list, tuple)):
+        return " ".join(str(item) for item in start)
+    return str(start)
+
+
+def _display_name(variable) -> str:
+    dimensions = getattr(variable, "dimensions", None) or []
+    if not dimensions:
+        return variable.name
+    sizes = []
+    for dimension in dimensions:
+        start = getattr(dimension, "start", None)
+        sizes.append(str(start) if start is not None else "?")
+    return f"{variable.name}[{','.join(sizes)}]"
+
+
+def read_fmu_variables(path: Path | str) -> FmuSummary:
+    """Read the variables of the FMU at ``path``.
+
+    Parameters
+    ----------
+    path : path
+        An ``.fmu`` file (FMI 2.0 or 3.0; FMI 1.0 is read too where fmpy can).
+
+    Returns
+    -------
+    FmuSummary
+
+    Raises
+    ------
+    FmuError
+        The file does not exist, is not a ZIP archive, has no ``modelDescription.xml``
+        or the model description cannot be read; the message names the file.
+    """
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.exists():
+        raise FmuError(f"{path}: no such file")
+    if not path.is_file():
+        raise FmuError(f"{path}: not a file (expected an .fmu archive)")
+    if not zipfile.is_zipfile(path):
+        raise FmuError(f"{path}: not an FMU (an FMU is a ZIP archive; this file is not one)")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if "modelDescription.xml" not in archive.namelist():
+                raise FmuError(f"{path}: not an FMU (the archive has no modelDescription.xml)")
+    except zipfile.BadZipFile as exc:
+        raise FmuError(f"{path}: not an FMU (corrupt ZIP archive: {exc})") from exc
+    try:
+        description = read_model_description(str(path), validate=False)
+    except Exception as exc:  # fmpy raises many kinds: XML syntax, schema, attribute errors
+        raise FmuError(f"{path}: cannot read modelDescription.xml: {exc}") from exc
+
+    interfaces = tuple(
+        label for label, attribute in (("Co-Simulation", "coSimulation"), ("Model Exchange", "modelExchange"),
+                                       ("Scheduled Execution", "scheduledExecution"))
+        if getattr(description, attribute, None) is not None
+    )
+    variables = tuple(
+        FmuVariable(
+            name=_display_name(v),
+            causality=v.causality or "",
+            variability=v.variability or "",
+            unit=_display_unit(v),
+            start=_display_start(v),
+            description=v.description or "",
+        )
+        for v in description.modelVariables
+    )
+    return FmuSummary(path=path.resolve(), model_name=description.modelName or "",
+                      fmi_version=description.fmiVersion or "", interfaces=interfaces,
+                      variables=variables)
+
+
+def format_variable_table(summary: FmuSummary) -> str:
+    """A readable, column-aligned listing: a header line, then one row per variable."""
+    header = (
+        f"{summary.path}: model {summary.model_name!r}, FMI {summary.fmi_version}, "
+        f"{' + '.join(summary.interfaces) or 'no interface'}, {len(summary.variables)} variables"
+    )
+    rows = [tuple(column.upper() for column in _COLUMNS)]
+    rows += [tuple(getattr(v, column) for column in _COLUMNS) for v in summary.variables]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(_COLUMNS) - 1)]
+    lines = [header, ""]
+    for row in rows:
+        cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths)]
+        lines.append("  ".join(cells + [row[-1]]).rstrip())
+    return "\n".join(lines)
+
+
+def _run_inspect(args: argparse.Namespace) -> int:
+    print(format_variable_table(read_fmu_variables(args.fmu)))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``cosim inspect PATH.fmu``."""
+    parser = subparsers.add_parser(
+        "inspect",
+        help="list an FMU's variables (name, causality, variability, unit, start, description)",
+        description="List the variables of any FMI 2.0 / 3.0 FMU.",
+    )
+    parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
+    parser.set_defaults(handler=_run_inspect)
