@@ -1,0 +1,30 @@
+"""Pytest fixtures for the vendor-style test FMU; import them into a test module::
+
+    from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
+
+(``tests/`` is on ``sys.path`` under pytest's default ``prepend`` import mode because
+``tests/`` has no ``__init__.py``.)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from vendor_plant.build import HERE, MAPPING_FILE, build_vendor_fmu
+
+#: Builds go under the repository's git-ignored build folder.
+VENDOR_BUILD_DIR = HERE.parents[1] / "build" / "vendor_plant"
+
+
+@pytest.fixture(scope="session")
+def vendor_fmu_path() -> Path:
+    """Path of ``VendorCart.fmu`` (FMI 2.0 ME only), built on first use and cached."""
+    return build_vendor_fmu(VENDOR_BUILD_DIR)
+
+
+@pytest.fixture(scope="session")
+def vendor_mapping_path() -> Path:
+    """Path of ``tests/vendor_plant/mapping.toml``, the mapping for VendorCart.fmu."""
+    return MAPPING_FILE
