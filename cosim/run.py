@@ -17,9 +17,7 @@ import datetime as _dt
 import importlib.metadata
 import os
 import platform
-import sys
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -163,14 +161,7 @@ def plant_mapping(scenario: Mapping[str, Any]):
     if mapping is None:
         base = PlantMapping.default()
     elif isinstance(mapping, str):
-        try:
-            with open(mapping, "rb") as handle:
-                data = tomllib.load(handle)
-        except FileNotFoundError:
-            raise ScenarioError(f"{_source(scenario)}: [plant].mapping = {mapping!r}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{mapping}: not valid TOML: {exc}") from None
-        base = PlantMapping.from_dict(data, source=mapping)
+        base = PlantMapping.from_toml(mapping)
     else:
         base = PlantMapping.from_dict(mapping, source=f"{_source(scenario)}: [plant].mapping")
     extra = fmu_parameters(scenario)

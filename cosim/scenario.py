@@ -321,16 +321,12 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     plant_params = {}
     for name, value in params.items():
         p = ("plant", "parameters", name)
-        if isinstance(value, bool):
-            plant_params[name] = value
-        elif isinstance(value, int):
+        if isinstance(value, (bool, int)):
             plant_params[name] = value
         elif isinstance(value, float):
             plant_params[name] = ck.number(p, value)
-        elif isinstance(value, str):
-            plant_params[name] = value
         else:
-            ck.fail(p, f"expected a number, boolean or string, got {_type_name(value)}", value=value)
+            ck.fail(p, f"expected a number or a boolean, got {_type_name(value)}", value=value)
     plant["parameters"] = plant_params
     init = ck.table(("plant", "initial_state"), pl.get("initial_state", {}), STATE_NAMES)
     plant["initial_state"] = {n: ck.number(("plant", "initial_state", n), init[n]) for n in STATE_NAMES if n in init}
