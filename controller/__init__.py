@@ -1,1 +1,59 @@
-"""The paper's controller, knowing nothing of FMI: design functions and stateful controllers."""
+"""The paper's controller, knowing nothing of FMI: design functions and stateful controllers.
+
+Entry points:
+
+* :func:`make_controller` (method name + a scenario's flat options -> a
+  :class:`Controller`), :data:`METHODS`, :func:`method_options`;
+* :mod:`controller.design`: linear model, LMI / LQR gains, sliding surfaces, T_max;
+* :class:`ProposedController` (eq. 17-37, 46-48) and the baselines in
+  :mod:`controller.baselines`;
+* :class:`ControllerConfigError` (bad options) and :class:`DesignError` (no usable gain).
+"""
+
+from controller.base import Controller
+from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
+from controller.design import (
+    E_PAPER,
+    H_PAPER,
+    PAPER_PARAMETERS,
+    default_E,
+    fixed_time_bound,
+    linear_model,
+    lmi_design,
+    lmi_gain,
+    lqr_gain,
+    nominal_mass_matrix,
+)
+from controller.errors import ControllerConfigError, DesignError
+from controller.factory import METHODS, OPTIONS, make_controller, method_options, resolve_options
+from controller.params import EstimatorParams, ProposedParams, RBFNetwork, SignFunction
+from controller.proposed import ProposedController
+
+__all__ = [
+    "Controller",
+    "ControllerConfigError",
+    "DesignError",
+    "E_PAPER",
+    "EstimatorParams",
+    "H_PAPER",
+    "METHODS",
+    "OPTIONS",
+    "PAPER_PARAMETERS",
+    "ProposedController",
+    "ProposedParams",
+    "RBFNetwork",
+    "SignFunction",
+    "SlidingModeController",
+    "SlidingModeParams",
+    "StateFeedbackController",
+    "default_E",
+    "fixed_time_bound",
+    "linear_model",
+    "lmi_design",
+    "lmi_gain",
+    "lqr_gain",
+    "make_controller",
+    "method_options",
+    "nominal_mass_matrix",
+    "resolve_options",
+]

@@ -1,0 +1,192 @@
+"""Baseline controllers on the same interface: state feedback, LQR, conventional SMC.
+
+None of them has an estimator. They exist so the comparison study can run every method
+on the same plant and scenarios (scenarios.md, "The paper's Table 2").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from controller.design import as_system, closed_loop_poles, sliding_poles
+from controller.errors import ControllerConfigError, DesignError
+from controller.params import SignFunction, _frozen_array, _positive, validate_hurwitz
+from controller.proposed import _as_error_vector, _poles_to_json
+
+
+class StateFeedbackController:
+    """``u = H e`` (paper eq. 32 without ``u_c``); also the LQR baseline with ``H = -K``.
+
+    Parameters
+    ----------
+    A, B : array_like
+        Design model (used to validate ``H`` and report the poles).
+    H : array_like, shape (4,)
+        Gain; ``A + B H`` must be Hurwitz.
+    h : float
+        Communication step (s); the law is static, ``h`` is only reported.
+    name : str
+        ``"state-feedback"`` or ``"lqr"``.
+    design : dict, optional
+        JSON-serialisable facts about how ``H`` was obtained, copied into ``report()``.
+    """
+
+    signal_names: tuple[str, ...] = ("u_n",)
+
+    def __init__(self, *, A: Any, B: Any, H: Any, h: float, name: str = "state-feedback", design: dict | None = None) -> None:
+        try:
+            A_arr, B_arr = as_system(A, B)
+        except DesignError as exc:
+            raise ControllerConfigError(f"{name}: {exc}") from exc
+        self.H = _frozen_array(name, "H", H, (A_arr.shape[0],))
+        self._poles = validate_hurwitz(name, A_arr, B_arr, self.H)
+        self.h = _positive(name, "h", h)
+        self.name = name
+        self._design = dict(design or {})
+        self._gains = tuple(float(x) for x in self.H)
+        self._u = 0.0
+
+    def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
+        """Nothing to reset but the last output; ``e0`` is checked for shape."""
+        _as_error_vector("e0", e0)
+        self._u = 0.0
+
+    def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
+        """Return ``u = H e`` (N)."""
+        h0, h1, h2, h3 = self._gains
+        self._u = h0 * e[0] + h1 * e[1] + h2 * e[2] + h3 * e[3]
+        return self._u
+
+    def signals(self) -> np.ndarray:
+        """``[u_n]`` of the last step."""
+        return np.array([self._u])
+
+    def report(self) -> dict:
+        """Gains and closed-loop poles."""
+        return {"method": self.name, "h": self.h, "H": self.H.tolist(), "poles_A_plus_BH": _poles_to_json(self._poles), **self._design}
+
+
+@dataclass(frozen=True)
+class SlidingModeParams:
+    """Parameters of the conventional sliding-mode controller (reaching phase included).
+
+    Attributes
+    ----------
+    A : numpy.ndarray, shape (4, 4)
+    B : numpy.ndarray, shape (4,)
+    E : numpy.ndarray, shape (4,)
+        Linear surface ``sigma = E e``; ``E B`` must be non-zero and the sliding
+        dynamics (:func:`controller.design.sliding_poles`) Hurwitz.
+    h : float
+        Communication step (s, > 0).
+    reaching_rate : float
+        ``k_r`` (1/s, >= 0) of the reaching law ``sigma' = -k_r sigma - k_s sg(sigma)``.
+    switching_gain : float
+        ``k_s`` (> 0), in the units of ``E B u``; must exceed the matched disturbance
+        ``|E B| |d|`` for sliding to be reached and kept.
+    sign : SignFunction
+    """
+
+    A: Any
+    B: Any
+    E: Any
+    h: float
+    reaching_rate: float = 2.0
+    switching_gain: float = 2.0
+    sign: SignFunction = field(default_factory=SignFunction)
+
+    def __post_init__(self) -> None:
+        owner = "SlidingModeParams"
+        try:
+            A, B = as_system(self.A, self.B)
+        except DesignError as exc:
+            raise ControllerConfigError(f"{owner}: {exc}") from exc
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", B)
+        E = _frozen_array(owner, "E", self.E, (A.shape[0],))
+        if abs(float(E @ B)) < 1e-12:
+            raise ControllerConfigError(f"{owner}.E = {E.tolist()} gives E B = {float(E @ B):.3g}; it must be non-zero")
+        poles = sliding_poles(A, B, E)
+        if not np.max(poles.real) < 0.0:
+            raise ControllerConfigError(
+                f"{owner}.E = {E.tolist()} gives unstable sliding dynamics: poles {np.round(poles, 6).tolist()} "
+                "(every real part must be < 0; choose E = 'ackermann' with stable sliding_poles)"
+            )
+        object.__setattr__(self, "E", E)
+        object.__setattr__(self, "h", _positive(owner, "h", self.h))
+        object.__setattr__(self, "reaching_rate", _positive(owner, "reaching_rate", self.reaching_rate, allow_zero=True))
+        object.__setattr__(self, "switching_gain", _positive(owner, "switching_gain", self.switching_gain))
+        if not isinstance(self.sign, SignFunction):
+            raise ControllerConfigError(f"{owner}.sign must be a SignFunction, got {self.sign!r}")
+
+
+class SlidingModeController:
+    """Conventional SMC: linear surface ``sigma = E e``, equivalent control plus switching.
+
+    ::
+
+        u = u_eq + u_sw,   u_eq = -(E B)^-1 E A e,
+        u_sw = -(E B)^-1 (k_r sigma + k_s sg(sigma))
+
+    so on the design model ``sigma' = -k_r sigma - k_s sg(sigma) + E B d`` for a matched
+    disturbance ``d``. ``sigma(0) = E e(0)`` is generally non-zero: the error first
+    travels to the surface (the reaching phase the integral surface of eq. 33 avoids),
+    then slides with the poles of :func:`controller.design.sliding_poles`. No estimator.
+    """
+
+    signal_names: tuple[str, ...] = ("sigma", "u_eq", "u_sw")
+
+    def __init__(self, params: SlidingModeParams) -> None:
+        if not isinstance(params, SlidingModeParams):
+            raise ControllerConfigError(f"SlidingModeController needs a SlidingModeParams, got {type(params).__name__}")
+        self.params = params
+        self.name = "smc"
+        Phi = float(params.E @ params.B)
+        self._E = tuple(float(x) for x in params.E)
+        self._EA_over_Phi = tuple(float(x) for x in (params.E @ params.A) / Phi)
+        self._inv_Phi = 1.0 / Phi
+        sg = params.sign
+        self._sg = sg
+        self._sig = np.zeros(3)
+
+    def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
+        """Nothing to reset but the record; ``e0`` is checked for shape."""
+        _as_error_vector("e0", e0)
+        self._sig[:] = 0.0
+
+    def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
+        """Return ``u = u_eq + u_sw`` (N)."""
+        E0, E1, E2, E3 = self._E
+        c0, c1, c2, c3 = self._EA_over_Phi
+        sigma = E0 * e[0] + E1 * e[1] + E2 * e[2] + E3 * e[3]
+        u_eq = -(c0 * e[0] + c1 * e[1] + c2 * e[2] + c3 * e[3])
+        p = self.params
+        u_sw = -self._inv_Phi * (p.reaching_rate * sigma + p.switching_gain * self._sg.scalar(sigma))
+        self._sig[0] = sigma
+        self._sig[1] = u_eq
+        self._sig[2] = u_sw
+        return u_eq + u_sw
+
+    def signals(self) -> np.ndarray:
+        """``[sigma, u_eq, u_sw]`` of the last step."""
+        return self._sig.copy()
+
+    def report(self) -> dict:
+        """Surface, reaching-law gains and sliding poles."""
+        p = self.params
+        return {
+            "method": self.name,
+            "h": p.h,
+            "E": p.E.tolist(),
+            "Phi": float(p.E @ p.B),
+            "sliding_poles": _poles_to_json(sliding_poles(p.A, p.B, p.E)),
+            "reaching_rate": p.reaching_rate,
+            "switching_gain": p.switching_gain,
+            "sign": {"kind": p.sign.kind, "b": p.sign.b, "eps": p.sign.eps},
+        }
+
+
+__all__ = ["StateFeedbackController", "SlidingModeParams", "SlidingModeController", "closed_loop_poles"]

@@ -1,0 +1,407 @@
+"""Build a controller from a method name and the flat options of a scenario's [controller] table.
+
+::
+
+    ctrl = make_controller("proposed", A=A, B=B, h=1e-3, options={"H": "lmi", "alpha_d": 1.0})
+
+``options`` is the scenario's ``[controller]`` table minus ``method``. Every key is
+checked: an unknown key, a value of the wrong type or out of range raises
+:class:`ControllerConfigError` naming the key, the value, what was expected, and the
+valid keys of the method. :func:`method_options` lists each method's keys with their
+defaults and meaning (for documentation and messages).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
+from controller.base import Controller
+from controller.design import E_PAPER, H_PAPER, ackermann_surface, as_system, default_E, lmi_design, lqr_gain
+from controller.errors import ControllerConfigError, DesignError
+from controller.params import (
+    PAPER_CENTRES,
+    SIGN_KINDS,
+    EstimatorParams,
+    ProposedParams,
+    RBFNetwork,
+    SignFunction,
+)
+from controller.proposed import ProposedController
+
+#: Method name -> one-line description.
+METHODS: dict[str, str] = {
+    "proposed": "the paper's RBF estimator + fixed-time integral sliding-mode control (eq. 17-37, Theorem 1)",
+    "proposed-adaptive-bound": "the adaptive-bound variant: eps_r estimated on line (eq. 46-48, Corollary 1)",
+    "state-feedback": "u = H e alone (H from the paper, the LMI, or given)",
+    "lqr": "u = H e with H = -K from the continuous Riccati equation (scipy)",
+    "smc": "conventional sliding-mode control: sigma = E e, equivalent control + switching, reaching phase",
+}
+
+
+class _Invalid(Exception):
+    """Raised by an option parser with the 'expected ...' part of the message."""
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """One option key: its default, meaning and parser (value -> validated value)."""
+
+    default: Any
+    description: str
+    parse: Callable[[Any], Any]
+
+
+def _number(*, minimum: float | None = None, strict: bool = False, maximum: float | None = None) -> Callable[[Any], float]:
+    parts = ["a finite number"]
+    if minimum is not None:
+        parts.append(f"{'>' if strict else '>='} {minimum}")
+    if maximum is not None:
+        parts.append(f"< {maximum}")
+    expected = " ".join(parts)
+
+    def parse(value: Any) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise _Invalid(expected)
+        if minimum is not None and (value <= minimum if strict else value < minimum):
+            raise _Invalid(expected)
+        if maximum is not None and value >= maximum:
+            raise _Invalid(expected)
+        return float(value)
+
+    return parse
+
+
+def _flag(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise _Invalid("true or false")
+    return value
+
+
+def _vector(n: int, *, positive: bool = False, allow_scalar: bool = False) -> Callable[[Any], np.ndarray]:
+    expected = f"a list of {n} finite numbers" + (" > 0" if positive else "") + (" (or one number)" if allow_scalar else "")
+
+    def parse(value: Any) -> np.ndarray:
+        if allow_scalar and isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = [value] * n
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise _Invalid(expected)
+        if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in value):
+            raise _Invalid(expected)
+        array = np.array(value, dtype=float)
+        if positive and np.any(array <= 0):
+            raise _Invalid(expected)
+        return array
+
+    return parse
+
+
+def _choice_or_vector(choices: tuple[str, ...], n: int) -> Callable[[Any], Any]:
+    vector = _vector(n)
+    expected = " | ".join(repr(c) for c in choices) + f" | a list of {n} finite numbers"
+
+    def parse(value: Any) -> Any:
+        if isinstance(value, str):
+            if value not in choices:
+                raise _Invalid(expected)
+            return value
+        try:
+            return vector(value)
+        except _Invalid:
+            raise _Invalid(expected) from None
+
+    return parse
+
+
+def _choice(choices: tuple[str, ...]) -> Callable[[Any], str]:
+    def parse(value: Any) -> str:
+        if not isinstance(value, str) or value not in choices:
+            raise _Invalid("one of " + ", ".join(repr(c) for c in choices))
+        return value
+
+    return parse
+
+
+def _centres(value: Any) -> Any:
+    expected = "'paper' or a list of 4 lists of 4 finite numbers"
+    if isinstance(value, str):
+        if value != "paper":
+            raise _Invalid(expected)
+        return PAPER_CENTRES.copy()
+    if not isinstance(value, (list, tuple)) or len(value) != 4:
+        raise _Invalid(expected)
+    try:
+        return np.array([_vector(4)(row) for row in value])
+    except _Invalid:
+        raise _Invalid(expected) from None
+
+
+def _matrix_or_diagonal(value: Any) -> np.ndarray:
+    expected = "a list of 4 numbers >= 0 (the diagonal) or a 4x4 list of lists"
+    if isinstance(value, (list, tuple)) and len(value) == 4 and all(isinstance(row, (list, tuple)) for row in value):
+        try:
+            return np.array([_vector(4)(row) for row in value])
+        except _Invalid:
+            raise _Invalid(expected) from None
+    try:
+        diagonal = _vector(4)(value)
+    except _Invalid:
+        raise _Invalid(expected) from None
+    if np.any(diagonal < 0):
+        raise _Invalid(expected)
+    return np.diag(diagonal)
+
+
+_LMI_OPTIONS: dict[str, OptionSpec] = {
+    "alpha_d": OptionSpec(1.0, "LMI decay rate (1/s): every pole of A + B H has Re < -alpha_d (used when H = 'lmi')", _number(minimum=0.0)),
+    "lmi_q_min": OptionSpec(1.0, "LMI normalisation Q >= lmi_q_min I", _number(minimum=0.0, strict=True)),
+    "lmi_margin": OptionSpec(1e-6, "strictness of the LMI (... <= -lmi_margin I)", _number(minimum=0.0)),
+    "lmi_h_max": OptionSpec(None, "bound on ||K|| (so ||H|| <= lmi_h_max / lmi_q_min); omit for none", _number(minimum=0.0, strict=True)),
+    "lmi_weight_q": OptionSpec(1e-3, "weight of ||Q||_F^2 in the LMI objective ||K||^2 + w ||Q||_F^2", _number(minimum=0.0, strict=True)),
+}
+
+_H_OPTION = OptionSpec("paper", "nominal gain of u_n = H e: 'paper' (H_PAPER), 'lmi' (eq. 44-45) or 4 numbers", _choice_or_vector(("paper", "lmi"), 4))
+
+_SIGN_OPTIONS: dict[str, OptionSpec] = {
+    "sign": OptionSpec("smooth", "sign approximation (Remark 5): 'smooth' tanh(b y/2), 'sign', 'sat' sat(y/sign_eps), 'tanh' tanh(y/sign_eps)", _choice(SIGN_KINDS)),
+    "b": OptionSpec(10.0, "slope of the 'smooth' sign", _number(minimum=0.0, strict=True)),
+    "sign_eps": OptionSpec(0.2, "width of the 'sat' and 'tanh' signs", _number(minimum=0.0, strict=True)),
+}
+
+_COMMON_PROPOSED: dict[str, OptionSpec] = {
+    "H": _H_OPTION,
+    **_LMI_OPTIONS,
+    "E": OptionSpec("paper", "sliding-surface row: 'paper' (E_PAPER), 'default' (B^T/(B^T B)) or 4 numbers; E B must be > 0", _choice_or_vector(("paper", "default"), 4)),
+    "a1": OptionSpec(0.25, "linear robust gain of eq. (37)", _number(minimum=0.0)),
+    "a3": OptionSpec(6.0, "gain of the Phi s |s| term (V^(3/2) term)", _number(minimum=0.0)),
+    "a4": OptionSpec(5.0, "gain of the sign term (V^(1/2) term)", _number(minimum=0.0)),
+    "eps": OptionSpec(1e-4, "regularisation of the unit-vector term's denominator", _number(minimum=0.0, strict=True)),
+    "tau": OptionSpec(0.002, "filter time constant (s)", _number(minimum=0.0, strict=True)),
+    "rho": OptionSpec(1.2, "memory forgetting rate (1/s)", _number(minimum=0.0, strict=True)),
+    "Lambda": OptionSpec(0.6, "adaptation gain (diagonal): one number or 4", _vector(4, positive=True, allow_scalar=True)),
+    "sigma": OptionSpec(0.15, "RBF widths sigma_i: one number or 4", _vector(4, positive=True, allow_scalar=True)),
+    "centres": OptionSpec("paper", "RBF centres: 'paper' or 4 lists of 4 numbers", _centres),
+    **_SIGN_OPTIONS,
+    "estimator": OptionSpec(True, "false: no estimator (u_d = 0, the ablation 'without u_d')", _flag),
+    "fixed_time_terms": OptionSpec(True, "false: drop a3, a4 and the ||Gamma|| Gamma, sg(Gamma) terms (ablation)", _flag),
+    "theta_L": OptionSpec(0.5, "Lemma 2's theta_L in (0, 1) for the reported T_max", _number(minimum=0.0, strict=True, maximum=1.0)),
+}
+
+#: Method name -> option key -> spec. Keys absent from a scenario take the default.
+OPTIONS: dict[str, dict[str, OptionSpec]] = {
+    "proposed": {
+        **_COMMON_PROPOSED,
+        "a2": OptionSpec(1.7, "gain of the unit-vector term; must exceed the lumped bound eps_r", _number(minimum=0.0)),
+        "mu": OptionSpec(6.0, "gain of the Gamma and ||Gamma|| Gamma terms of eq. (31)", _number(minimum=0.0)),
+        "mu0": OptionSpec(0.2, "gain of the sg(Gamma) term of eq. (31)", _number(minimum=0.0)),
+    },
+    "proposed-adaptive-bound": {
+        **_COMMON_PROPOSED,
+        "zeta": OptionSpec(1.5, "zeta > 1 of eq. (46)-(48)", _number(minimum=1.0, strict=True)),
+        "eta": OptionSpec(1.0, "adaptation rate of eps_r_hat (eq. 47)", _number(minimum=0.0, strict=True)),
+        "eps_r_hat0": OptionSpec(0.0, "initial eps_r_hat", _number(minimum=0.0)),
+    },
+    "state-feedback": {"H": _H_OPTION, **_LMI_OPTIONS},
+    "lqr": {
+        "Q": OptionSpec([1.0, 1.0, 1.0, 1.0], "state weight: its diagonal (4 numbers) or a 4x4 matrix", _matrix_or_diagonal),
+        "R": OptionSpec(1e-3, "input weight (1/N^2)", _number(minimum=0.0, strict=True)),
+    },
+    "smc": {
+        "E": OptionSpec("ackermann", "surface row: 'ackermann' (from sliding_poles), 'paper', 'default' or 4 numbers", _choice_or_vector(("ackermann", "paper", "default"), 4)),
+        "sliding_poles": OptionSpec([-1.0, -2.0, -3.0], "poles of the sliding motion for E = 'ackermann' (3 real numbers < 0)", _vector(3)),
+        "reaching_rate": OptionSpec(2.0, "k_r of the reaching law sigma' = -k_r sigma - k_s sg(sigma) (1/s)", _number(minimum=0.0)),
+        "switching_gain": OptionSpec(2.0, "k_s of the reaching law; must exceed the matched disturbance", _number(minimum=0.0, strict=True)),
+        **_SIGN_OPTIONS,
+    },
+}
+
+
+def method_options(method: str) -> dict[str, dict[str, Any]]:
+    """Return ``{key: {"default": ..., "description": ...}}`` for ``method``'s options."""
+    specs = _specs(method)
+    return {key: {"default": spec.default, "description": spec.description} for key, spec in specs.items()}
+
+
+def _specs(method: str) -> dict[str, OptionSpec]:
+    if method not in OPTIONS:
+        raise ControllerConfigError(f"unknown controller method {method!r}; expected one of: {', '.join(METHODS)}")
+    return OPTIONS[method]
+
+
+def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """Return every option of ``method`` validated, defaults filled in.
+
+    Raises
+    ------
+    ControllerConfigError
+        Unknown method or key, or a value that is not what the key expects.
+    """
+    specs = _specs(method)
+    if not isinstance(options, Mapping):
+        raise ControllerConfigError(f"controller options must be a table (mapping), got {type(options).__name__}")
+    valid = ", ".join(specs)
+    for key in options:
+        if key not in specs:
+            raise ControllerConfigError(
+                f"unknown controller option {key!r} (= {options[key]!r}) for method {method!r}; valid keys: {valid}"
+            )
+    resolved: dict[str, Any] = {}
+    for key, spec in specs.items():
+        if key not in options:
+            resolved[key] = spec.parse(spec.default) if spec.default is not None else None
+            continue
+        value = options[key]
+        try:
+            resolved[key] = spec.parse(value)
+        except _Invalid as exc:
+            raise ControllerConfigError(
+                f"controller option {key} = {value!r} for method {method!r}: expected {exc}; valid keys: {valid}"
+            ) from None
+    return resolved
+
+
+def _fail(method: str, key: str, value: Any, exc: Exception) -> ControllerConfigError:
+    return ControllerConfigError(
+        f"controller option {key} = {value!r} for method {method!r} is unusable: {exc}; valid keys: {', '.join(OPTIONS[method])}"
+    )
+
+
+def _resolve_H(method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, raw: Mapping[str, Any]) -> tuple[np.ndarray, dict]:
+    choice = opts["H"]
+    if isinstance(choice, str) and choice == "paper":
+        return H_PAPER.copy(), {"H_source": "paper"}
+    if isinstance(choice, str) and choice == "lmi":
+        try:
+            design = lmi_design(
+                A,
+                B,
+                alpha_d=opts["alpha_d"],
+                q_min=opts["lmi_q_min"],
+                margin=opts["lmi_margin"],
+                h_max=opts["lmi_h_max"],
+                weight_q=opts["lmi_weight_q"],
+            )
+        except DesignError as exc:
+            raise _fail(method, "H", raw.get("H", "lmi"), exc) from exc
+        return design.H, {"H_source": "lmi", "lmi": design.to_dict()}
+    return np.asarray(choice, dtype=float), {"H_source": "given"}
+
+
+def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[str, Any]) -> Controller:
+    """Return a ready-to-reset controller of ``method`` for the design model ``(A, B)``.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    A : array_like, shape (4, 4)
+        Design model's state matrix (1/s), e.g. :func:`controller.design.linear_model`
+        or a linearised vendor FMU.
+    B : array_like, shape (4,) or (4, 1)
+        Design model's input column.
+    h : float
+        Communication step (s, > 0).
+    options : Mapping[str, Any]
+        The scenario's ``[controller]`` table minus ``method``; see :func:`method_options`.
+
+    Raises
+    ------
+    ControllerConfigError
+        Unknown method or key, a bad value (naming key, value, expectation and the
+        valid keys), or a combination that cannot work (e.g. a non-Hurwitz H, E B <= 0,
+        an infeasible LMI).
+    """
+    opts = resolve_options(method, options)
+    try:
+        A_arr, B_arr = as_system(A, B)
+    except DesignError as exc:
+        raise ControllerConfigError(f"make_controller({method!r}): design model: {exc}") from exc
+    if A_arr.shape != (4, 4):
+        raise ControllerConfigError(f"make_controller({method!r}): A must be 4x4, got shape {A_arr.shape}")
+    if isinstance(h, bool) or not isinstance(h, (int, float)) or not (math.isfinite(h) and h > 0):
+        raise ControllerConfigError(f"make_controller({method!r}): h must be a finite number > 0 (s), got {h!r}")
+
+    if method in ("proposed", "proposed-adaptive-bound"):
+        H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
+        E_choice = opts["E"]
+        E = E_PAPER.copy() if isinstance(E_choice, str) and E_choice == "paper" else (
+            default_E(B_arr) if isinstance(E_choice, str) else E_choice
+        )
+        variant = method == "proposed-adaptive-bound"
+        try:
+            params = ProposedParams(
+                A=A_arr,
+                B=B_arr,
+                H=H,
+                E=E,
+                h=float(h),
+                a1=opts["a1"],
+                a2=1.7 if variant else opts["a2"],
+                a3=opts["a3"],
+                a4=opts["a4"],
+                eps=opts["eps"],
+                sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
+                rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
+                estimator=EstimatorParams(
+                    tau=opts["tau"],
+                    rho=opts["rho"],
+                    Lambda=opts["Lambda"],
+                    mu=0.0 if variant else opts["mu"],
+                    mu0=0.0 if variant else opts["mu0"],
+                    enabled=opts["estimator"],
+                ),
+                fixed_time_terms=opts["fixed_time_terms"],
+                adaptive_bound=variant,
+                zeta=opts["zeta"] if variant else 1.5,
+                eta=opts["eta"] if variant else 1.0,
+                eps_r_hat0=opts["eps_r_hat0"] if variant else 0.0,
+                theta_L=opts["theta_L"],
+            )
+        except ControllerConfigError as exc:
+            key = "H" if ".H " in str(exc) else ("E" if ".E " in str(exc) else "options")
+            raise _fail(method, key, options.get(key, opts.get(key)), exc) from exc
+        return ProposedController(params, design_facts=H_facts)
+
+    if method == "state-feedback":
+        H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
+        try:
+            return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="state-feedback", design=H_facts)
+        except ControllerConfigError as exc:
+            raise _fail(method, "H", options.get("H", "paper"), exc) from exc
+
+    if method == "lqr":
+        try:
+            H = lqr_gain(A_arr, B_arr, Q=opts["Q"], R=opts["R"])
+        except DesignError as exc:
+            raise _fail(method, "Q", options.get("Q", OPTIONS["lqr"]["Q"].default), exc) from exc
+        facts = {"lqr_Q": opts["Q"].tolist(), "lqr_R": opts["R"]}
+        return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="lqr", design=facts)
+
+    # method == "smc"
+    E_choice = opts["E"]
+    try:
+        if isinstance(E_choice, str) and E_choice == "ackermann":
+            E = ackermann_surface(A_arr, B_arr, poles=opts["sliding_poles"])
+        elif isinstance(E_choice, str) and E_choice == "paper":
+            E = E_PAPER.copy()
+        elif isinstance(E_choice, str):
+            E = default_E(B_arr)
+        else:
+            E = E_choice
+        params = SlidingModeParams(
+            A=A_arr,
+            B=B_arr,
+            E=E,
+            h=float(h),
+            reaching_rate=opts["reaching_rate"],
+            switching_gain=opts["switching_gain"],
+            sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
+        )
+    except (ControllerConfigError, DesignError) as exc:
+        key = "sliding_poles" if isinstance(E_choice, str) and E_choice == "ackermann" else "E"
+        raise _fail(method, key, options.get(key, OPTIONS["smc"][key].default), exc) from exc
+    return SlidingModeController(params)

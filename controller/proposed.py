@@ -1,0 +1,241 @@
+"""The paper's controller: RBF estimator + fixed-time integral sliding-mode control.
+
+Continuous-time law (controller.md, paper eq. 17-37 and 46-48)::
+
+    phi_i(e) = exp(-||e - c_i||^2 / (2 sigma_i^2))                     (17, 52)
+    tau e_f' + e_f = e,  tau u_f' + u_f = u,  tau phi_f' + phi_f = phi(e) (19-21)
+    y_f = (e - e_f)/tau - A e_f - B u_f                                (22-24, factor tau kept)
+    P' = -rho P + ||B||^2 phi_f phi_f^T,   Q' = -rho Q + phi_f (B^T y_f)  (25-26)
+    Gamma = P w_hat - Q                                                (30)
+    w_hat' = Lambda (Phi phi s - mu Gamma - mu ||Gamma|| Gamma - mu0 sg(Gamma))   (31)
+    s = E e - E e(0) - integral_0^t E (A + B H) e dt                   (33)
+    u = H e + u_d + u_s,  u_d = -phi^T w_hat                           (32, 36)
+    u_s = -a1 Phi s - a2 Phi s |Phi s| / ((Phi s)^2 + eps) - a3 Phi s |s| - a4 Phi sg(Phi s)   (37)
+
+with ``Phi = E B``. The adaptive-bound variant (Corollary 1) replaces ``a2`` by
+``eps_r_hat zeta``, its last term by ``-a4 Phi sg(s)``, and the adaptive law by
+``w_hat' = Lambda Phi phi s`` and ``eps_r_hat' = eta |Phi s|``, both only while
+``|Phi s| > eps / (zeta - 1)`` (46-48).
+
+Discretisation at the communication step h (``step`` at t_k = t0 + k h)
+------------------------------------------------------------------------
+u_k and the recorded signals use only e_k and the states at t_k. Then:
+
+* filters, exactly for inputs held over the step: ``x_(k+1) = k_f x_k + (1 - k_f) v_k``
+  with ``k_f = exp(-h / tau)`` and ``v_k`` = e_k, u_k, phi(e_k);
+* memory, the ``-rho`` decay exact and the integrand held at its t_k value:
+  ``P_(k+1) = exp(-rho h) P_k + (1 - exp(-rho h))/rho ||B||^2 phi_f,k phi_f,k^T`` (Q alike,
+  with ``y_f,k`` formed from e_k, e_f,k, u_f,k);
+* adaptive laws (31), (47), (48): one forward-Euler step, ``w_(k+1) = w_k + h w_dot(t_k)``;
+* the integral of (33): left-rectangle rule, ``I_(k+1) = I_k + h E (A + B H) e_k``, so
+  ``s_0 = 0`` exactly.
+
+The reference ``r`` and time ``t`` are not used: the controller is time-invariant and
+has no feed-forward (controller.md, "Signals").
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from controller import kernels as K
+from controller.design import closed_loop_poles, fixed_time_bound
+from controller.errors import ControllerConfigError
+from controller.params import ProposedParams
+
+
+def _as_error_vector(name: str, value: Any) -> np.ndarray:
+    try:
+        e = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ControllerConfigError(f"{name} must be 4 numbers [e_d, e_theta, e_d_dot, e_theta_dot], got {value!r}") from exc
+    if e.shape != (4,):
+        raise ControllerConfigError(f"{name} must have shape (4,), got shape {e.shape}: {value!r}")
+    if not np.all(np.isfinite(e)):
+        raise ControllerConfigError(f"{name} must be finite, got {e.tolist()}")
+    return e
+
+
+def _poles_to_json(poles: np.ndarray) -> list[list[float]]:
+    return [[float(p.real), float(p.imag)] for p in poles]
+
+
+class ProposedController:
+    """The paper's adaptive fixed-time integral SMC (or its adaptive-bound variant).
+
+    Parameters
+    ----------
+    params : ProposedParams
+        Validated parameters; ``params.adaptive_bound`` selects eq. (46)-(48).
+    design_facts : dict, optional
+        JSON-serialisable facts about how H was obtained, copied into ``report()``.
+
+    Notes
+    -----
+    One call of the compiled kernel :func:`controller.kernels.proposed_step` per step;
+    the states live in one preallocated float64 vector. ``step`` accepts any 4-vector
+    but is fastest for a contiguous float64 numpy array.
+    """
+
+    def __init__(self, params: ProposedParams, *, design_facts: dict | None = None) -> None:
+        if not isinstance(params, ProposedParams):
+            raise ControllerConfigError(f"ProposedController needs a ProposedParams, got {type(params).__name__}")
+        self.params = params
+        self.name = "proposed-adaptive-bound" if params.adaptive_bound else "proposed"
+        names = ["s", "xi_hat", "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4", "u_n", "u_d", "u_s", "gamma_norm", "lambda_min_P"]
+        if params.adaptive_bound:
+            names.append("eps_r_hat")
+        self.signal_names: tuple[str, ...] = tuple(names)
+        self._par = self._pack(params)
+        self._state = np.zeros(K.STATE_SIZE)
+        self._sig = np.zeros(len(names))
+        self._poles = closed_loop_poles(params.A, params.B, params.H)
+        self._design_facts = dict(design_facts or {})
+
+    @staticmethod
+    def _pack(p: ProposedParams) -> np.ndarray:
+        par = np.zeros(K.PAR_SIZE)
+        par[K.P_A : K.P_A + 16] = p.A.reshape(16)
+        par[K.P_B : K.P_B + 4] = p.B
+        par[K.P_H : K.P_H + 4] = p.H
+        par[K.P_E : K.P_E + 4] = p.E
+        par[K.P_CENTRES : K.P_CENTRES + 16] = p.rbf.centres.reshape(16)
+        par[K.P_INV2S2 : K.P_INV2S2 + 4] = 1.0 / (2.0 * p.rbf.widths**2)
+        par[K.P_LAMBDA : K.P_LAMBDA + 4] = p.estimator.Lambda
+        par[K.P_EAH : K.P_EAH + 4] = p.E @ (p.A + np.outer(p.B, p.H))
+        par[K.P_PHI] = p.Phi
+        fixed = 1.0 if p.fixed_time_terms else 0.0
+        par[K.P_A1] = p.a1
+        par[K.P_A2] = p.a2
+        par[K.P_A3] = p.a3 * fixed
+        par[K.P_A4] = p.a4 * fixed
+        par[K.P_EPS] = p.eps
+        par[K.P_TAU] = p.estimator.tau
+        par[K.P_KF] = math.exp(-p.h / p.estimator.tau)
+        par[K.P_KR], par[K.P_GR] = math.exp(-p.estimator.rho * p.h), -math.expm1(-p.estimator.rho * p.h) / p.estimator.rho
+        par[K.P_NB2] = float(p.B @ p.B)
+        par[K.P_MU] = p.estimator.mu
+        par[K.P_MU_CUBIC] = p.estimator.mu * fixed
+        par[K.P_MU0] = p.estimator.mu0 * fixed
+        par[K.P_SIGN_KIND] = p.sign.code
+        par[K.P_SIGN_B] = p.sign.b
+        par[K.P_SIGN_EPS] = p.sign.eps
+        par[K.P_ESTIMATOR] = 1.0 if p.estimator.enabled else 0.0
+        par[K.P_VARIANT] = 1.0 if p.adaptive_bound else 0.0
+        par[K.P_ZETA] = p.zeta
+        par[K.P_ETA] = p.eta
+        par[K.P_H_STEP] = p.h
+        par[K.P_DEADZONE] = p.eps / (p.zeta - 1.0)
+        par.flags.writeable = False
+        return par
+
+    def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
+        """Zero every filter, memory and estimate; start the integral surface at ``e0``."""
+        e0 = _as_error_vector("e0", e0)
+        self._state[:] = 0.0
+        self._state[K.S_EE0] = float(self.params.E @ e0)
+        self._state[K.S_EPS_R] = self.params.eps_r_hat0
+        self._sig[:] = 0.0
+
+    def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
+        """Return u_k (N) for the error ``e`` (4,) at t_k and advance the states to t_(k+1)."""
+        if not (type(e) is np.ndarray and e.dtype == np.float64 and e.shape == (4,) and e.flags.c_contiguous):
+            e = _as_error_vector("e", e)
+        return K.proposed_step(self._par, self._state, e, self._sig)
+
+    def signals(self) -> np.ndarray:
+        """Return the signals behind the last ``step`` (a new array ordered as ``signal_names``)."""
+        return self._sig.copy()
+
+    # -- read-only views for tests and reports ---------------------------------------
+    def estimator_state(self) -> dict[str, Any]:
+        """Return copies of the estimator's states at the current time (after the last step)."""
+        st = self._state
+        return {
+            "e_f": st[K.S_EF : K.S_EF + 4].copy(),
+            "u_f": float(st[K.S_UF]),
+            "phi_f": st[K.S_PHIF : K.S_PHIF + 4].copy(),
+            "P": st[K.S_P : K.S_P + 16].reshape(4, 4).copy(),
+            "Q": st[K.S_Q : K.S_Q + 4].copy(),
+            "w_hat": st[K.S_W : K.S_W + 4].copy(),
+            "eps_r_hat": float(st[K.S_EPS_R]),
+            "integral": float(st[K.S_INTEGRAL]),
+        }
+
+    @property
+    def lambda_min_P_max(self) -> float:
+        """Largest lambda_min(P) seen since the last reset."""
+        return float(self._state[K.S_LMIN_MAX])
+
+    def report(self) -> dict:
+        """Return JSON-serialisable gains, design facts and the fixed-time bound of this run."""
+        p = self.params
+        est = p.estimator
+        report: dict[str, Any] = {
+            "method": self.name,
+            "h": p.h,
+            "H": p.H.tolist(),
+            "E": p.E.tolist(),
+            "Phi": p.Phi,
+            "poles_A_plus_BH": _poles_to_json(self._poles),
+            "a1": p.a1,
+            "a2": None if p.adaptive_bound else p.a2,
+            "a3": p.a3,
+            "a4": p.a4,
+            "eps": p.eps,
+            "sign": {"kind": p.sign.kind, "b": p.sign.b, "eps": p.sign.eps},
+            "rbf": {"centres": p.rbf.centres.tolist(), "widths": p.rbf.widths.tolist()},
+            "estimator": {
+                "enabled": est.enabled,
+                "tau": est.tau,
+                "rho": est.rho,
+                "Lambda": est.Lambda.tolist(),
+                "mu": None if p.adaptive_bound else est.mu,
+                "mu0": None if p.adaptive_bound else est.mu0,
+            },
+            "fixed_time_terms": p.fixed_time_terms,
+            "lambda_min_P_max": self.lambda_min_P_max,
+            **self._design_facts,
+        }
+        if p.adaptive_bound:
+            report.update(
+                zeta=p.zeta,
+                eta=p.eta,
+                eps_r_hat0=p.eps_r_hat0,
+                eps_r_hat_final=float(self._state[K.S_EPS_R]),
+                fixed_time_bound={
+                    "applicable": False,
+                    "reason": "Corollary 1 proves bounded convergence only; Theorem 1's T_max does not apply",
+                },
+            )
+        else:
+            bound = self.fixed_time_bound()
+            report["fixed_time_bound"] = {"applicable": True, **bound.to_dict()}
+        return report
+
+    def fixed_time_bound(self, *, theta_L: float | None = None, lambda_min_P: float | None = None):
+        """Return Theorem 1's :class:`~controller.design.FixedTimeBound` for this controller.
+
+        Parameters
+        ----------
+        theta_L : float, optional
+            Default ``params.theta_L``.
+        lambda_min_P : float, optional
+            Default: the largest lambda_min(P) seen since the last reset.
+        """
+        p = self.params
+        fixed = 1.0 if p.fixed_time_terms else 0.0
+        enabled = 1.0 if p.estimator.enabled else 0.0
+        return fixed_time_bound(
+            a3=p.a3 * fixed,
+            a4=p.a4 * fixed,
+            Phi=p.Phi,
+            mu=p.estimator.mu * enabled,
+            mu0=p.estimator.mu0 * fixed * enabled,
+            Lambda=p.estimator.Lambda,
+            lambda_min_P=self.lambda_min_P_max if lambda_min_P is None else lambda_min_P,
+            theta_L=p.theta_L if theta_L is None else theta_L,
+        )
