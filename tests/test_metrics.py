@@ -1,0 +1,106 @@
+"""Metrics vs hand and closed-form computations on synthetic signals."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.metrics import METRIC_NAMES, MetricOptions, compute_metrics, convergence_time, extract_T_max
+
+
+def _signals(t, e_d, e_theta, u):
+    return {"time": t, "e_d": e_d, "e_theta": e_theta, "u": u}
+
+
+def test_rmse_and_overshoot_closed_form():
+    h = 1e-3
+    t = np.arange(0, 40000 + 1) * h  # 0..40 s, whole periods of sin(2 pi t / 4)
+    e_d = 0.3 * np.sin(2 * np.pi * t / 4)
+    e_theta = np.where(t < 20, 0.5, 0.1)
+    m = compute_metrics(_signals(t, e_d, e_theta, np.zeros_like(t)))
+    # RMS of A sin over whole periods is A / sqrt 2 (the grid adds one sample: ~1e-5)
+    assert m["rmse_e_d"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-4)
+    n_before, n_after = 20000, 20001
+    assert m["rmse_e_theta"] == pytest.approx(math.sqrt((n_before * 0.25 + n_after * 0.01) / (n_before + n_after)), rel=1e-12)
+    assert m["rmse_ss_e_theta"] == pytest.approx(0.1, rel=1e-12)
+    assert m["rmse_ss_e_d"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-4)
+    assert m["max_overshoot_e_theta"] == 0.5
+
+
+def test_convergence_time_exponential_decay_closed_form():
+    h = 1e-3
+    t = np.arange(0, 30001) * h
+    e_d = 0.12 * np.exp(-t / 2.0)  # crosses 0.02 at t = 2 ln 6
+    e_theta = -0.34 * np.exp(-t / 3.0)  # crosses 0.02 at t = 3 ln 17
+    m = compute_metrics(_signals(t, e_d, e_theta, np.zeros_like(t)), T_max=100.0)
+    t_expected = 3 * math.log(17.0)
+    assert m["t_c"] == pytest.approx(t_expected, abs=h)
+    assert m["t_c"] >= t_expected  # the first sample inside, never before the crossing
+    assert m["ratio_T_max_t_c"] == pytest.approx(100.0 / m["t_c"])
+    # configurable tolerances
+    m2 = compute_metrics(
+        _signals(t, e_d, e_theta, np.zeros_like(t)),
+        options=MetricOptions(tolerance_e_d=0.05, tolerance_e_theta=0.1),
+    )
+    assert m2["t_c"] == pytest.approx(3 * math.log(3.4), abs=h)
+
+
+def test_convergence_time_requires_staying_inside_to_the_end():
+    t = np.arange(11) * 1.0
+    e_d = np.zeros(11)
+    e_theta = np.array([0.5, 0.0, 0.0, 0.03, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert convergence_time(t, e_d, e_theta, tolerance_e_d=0.02, tolerance_e_theta=0.02) == 4.0
+    e_theta[-1] = 0.021
+    assert convergence_time(t, e_d, e_theta, tolerance_e_d=0.02, tolerance_e_theta=0.02) is None
+    m = compute_metrics(_signals(t, e_d, e_theta, np.zeros(11)), T_max=10.0)
+    assert m["t_c"] is None and m["ratio_T_max_t_c"] is None
+    # inside from the start: t_c = 0, ratio undefined; measured from t0
+    t2 = 5.0 + t
+    assert convergence_time(t2, e_d, 0 * e_theta, tolerance_e_d=0.02, tolerance_e_theta=0.02) == 0.0
+    assert compute_metrics(_signals(t2, e_d, 0 * e_theta, np.zeros(11)), T_max=3.0)["ratio_T_max_t_c"] is None
+
+
+def test_input_metrics_hand_computed():
+    h = 0.5
+    t = np.arange(5) * h  # 4 applied steps and the final row
+    u = np.array([1.0, -2.0, 3.0, 3.0, 100.0])  # the final row's 100 is never applied
+    m = compute_metrics(_signals(t, np.zeros(5), np.zeros(5), u))
+    assert m["u_max"] == 3.0
+    assert m["u_effort"] == pytest.approx((1 + 4 + 9 + 9) * h)
+    assert m["chattering"] == pytest.approx(((3 + 5 + 0) / h) / 3)
+    # a failed run: every recorded row's input was applied
+    mf = compute_metrics(_signals(t, np.zeros(5), np.zeros(5), u), completed=False)
+    assert mf["u_max"] == 100.0
+    assert mf["u_effort"] == pytest.approx((1 + 4 + 9 + 9 + 10000) * h)
+
+
+def test_zoh_effort_of_sine_matches_integral():
+    h = 1e-3
+    t = np.arange(0, 10001) * h
+    u = 2.0 * np.sin(t)
+    m = compute_metrics(_signals(t, np.zeros_like(t), np.zeros_like(t), u))
+    exact = 4.0 * (10.0 / 2 - math.sin(20.0) / 4)  # integral_0^10 4 sin^2
+    assert m["u_effort"] == pytest.approx(exact, rel=1e-3)
+    assert m["chattering"] == pytest.approx(2.0 * np.mean(np.abs(np.cos(t[:-2] + h / 2))), rel=1e-4)
+
+
+def test_all_metric_names_present_and_empty_window():
+    t = np.arange(11) * 0.1
+    m = compute_metrics(_signals(t, t, t, t))
+    assert tuple(m) == METRIC_NAMES
+    assert m["rmse_ss_e_d"] is None and m["T_max"] is None
+
+
+def test_extract_T_max():
+    assert extract_T_max({"T_max": 106.1}) == 106.1
+    assert extract_T_max({"T_max": {"value": 12.0}}) == 12.0
+    assert extract_T_max({"T_max": "inf"}) is None
+    assert extract_T_max({"T_max": float("inf")}) is None
+    assert extract_T_max({}) is None and extract_T_max(None) is None
+
+
+def test_metric_options_validation():
+    with pytest.raises(ValueError, match="tolerance_e_d"):
+        MetricOptions(tolerance_e_d=0.0)
+    with pytest.raises(ValueError, match="steady_start"):
+        MetricOptions(steady_start=float("nan"))
