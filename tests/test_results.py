@@ -1,0 +1,96 @@
+"""Result writers: exact CSV round trip through fmpy and pandas, atomic files, figures."""
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+from fmpy.util import read_csv
+
+from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
+from cosim.results import FIGURE_FILES, atomic_open, column_metadata, write_figures, write_json, write_timeseries_csv
+
+COLUMNS = BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + ("lambda_min_P",)
+
+
+def _result(n=500, seed=3):
+    rng = np.random.default_rng(seed)
+    dtype = np.dtype([(c, np.float64) for c in COLUMNS])
+    res = np.zeros(n, dtype=dtype)
+    res["time"] = 0.1 + np.arange(n) * 1e-3
+    for c in COLUMNS[1:]:
+        # awkward doubles: tiny, huge, negative, many digits
+        res[c] = rng.standard_normal(n) * 10.0 ** rng.integers(-300, 300, n)
+    res["w_hat_3"] = np.nan
+    res["u"][:3] = [1 / 3, -0.0, 5e-324]
+    return res
+
+
+def test_csv_exact_round_trip_fmpy_and_pandas(tmp_path):
+    res = _result()
+    path = write_timeseries_csv(res, tmp_path / "timeseries.csv")
+    lines = path.read_text().splitlines()
+    assert lines[0] == ",".join(COLUMNS) and len(lines) == len(res) + 1
+    fm = read_csv(path)
+    df = pd.read_csv(path)
+    assert list(fm.dtype.names) == list(COLUMNS) == list(df.columns)
+    for c in COLUMNS:
+        expected = res[c]
+        for got in (fm[c], df[c].to_numpy()):
+            assert np.array_equal(got, expected, equal_nan=True), c
+            # bitwise, so -0.0 and subnormals survive too
+            assert np.array_equal(np.asarray(got).view(np.int64)[~np.isnan(expected)], expected.view(np.int64)[~np.isnan(expected)])
+
+
+def test_csv_requires_time_first(tmp_path):
+    res = np.zeros(2, dtype=[("d", "f8"), ("time", "f8")])
+    with pytest.raises(ValueError, match="time"):
+        write_timeseries_csv(res, tmp_path / "x.csv")
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path):
+    target = tmp_path / "summary.json"
+    write_json(target, {"a": 1})
+    with pytest.raises(RuntimeError):
+        with atomic_open(target) as handle:
+            handle.write('{"half": ')
+            raise RuntimeError("disk full")
+    assert json.loads(target.read_text()) == {"a": 1}
+    assert sorted(os.listdir(tmp_path)) == ["summary.json"]  # no temporary file left
+
+
+def test_atomic_write_replaces_via_os_replace(tmp_path, monkeypatch):
+    calls = []
+    real_replace = os.replace
+
+    def spy(src, dst):
+        calls.append((os.path.dirname(src), os.path.basename(dst)))
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", spy)
+    write_timeseries_csv(_result(5), tmp_path / "timeseries.csv")
+    write_json(tmp_path / "metadata.json", {"x": float("nan"), "y": np.float64(2.5), "z": [np.inf]})
+    assert calls == [(str(tmp_path), "timeseries.csv"), (str(tmp_path), "metadata.json")]
+    assert json.loads((tmp_path / "metadata.json").read_text()) == {"x": None, "y": 2.5, "z": [None]}
+
+
+def test_column_metadata_covers_every_column():
+    meta = column_metadata(COLUMNS)
+    assert meta["u_tilde"]["unit"] == "N" and meta["tau_dist"]["unit"] == "N.m"
+    assert meta["theta_dot"]["unit"] == "rad/s"
+    assert all(meta[c]["description"] for c in COLUMNS)
+    assert "lambda_min_P" in meta["lambda_min_P"]["description"]
+
+
+def test_figures_written_as_png(tmp_path):
+    res = _result(200)
+    for c in COLUMNS[1:]:
+        res[c] = np.sin(res["time"] * (1 + COLUMNS.index(c)))
+    res["s"] = np.nan  # a controller without s: the figure says so instead of failing
+    paths = write_figures(res, tmp_path, label="test")
+    assert [p.name for p in paths] == list(FIGURE_FILES)
+    for p in paths:
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000
+    assert not [n for n in os.listdir(tmp_path) if n.endswith(".tmp")]
