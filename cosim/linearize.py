@@ -1,0 +1,169 @@
+"""The controller's design model from the plant FMU itself: linearise its ME derivatives.
+
+:func:`linearize_fmu` evaluates the FMU's Model Exchange right-hand side at an
+operating point and takes central finite differences, in the master's SI state
+order ``z = [d, theta, d_dot, theta_dot]`` and input ``u``, so a vendor FMU with
+other names and units gives the same ``(A, B)`` as our own once its mapping is
+applied.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from cosim.errors import FmuError, MappingError
+from cosim.fmu_file import inspect_fmu
+from cosim.fmu_plant import FmuPlant, PlantMapping
+from cosim.plant import MASTER_OUTPUTS
+
+__all__ = ["linearize_fmu"]
+
+
+def _state_index(model_description, variable_name: str) -> int | None:
+    """Index of ``variable_name`` in the FMU's continuous-state vector, or None.
+
+    The state vector is ordered as ``ModelStructure/Derivatives``; a derivative's
+    ``derivative`` attribute names its state. A mapped variable also matches a state
+    it aliases (same type and value reference, FMI 2 aliasing).
+    """
+    variables = {v.name: v for v in model_description.modelVariables}
+    target = variables[variable_name]
+    for index, derivative in enumerate(model_description.derivatives):
+        state = derivative.variable.derivative
+        if state is None:
+            continue
+        if state is target or (state.type == target.type and state.valueReference == target.valueReference):
+            return index
+    return None
+
+
+def linearize_fmu(
+    fmu_path: str | Path,
+    mapping: PlantMapping | None = None,
+    *,
+    operating_point: Sequence[float] | None = None,
+    input_point: float = 0.0,
+    rel_step: float = 1e-6,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Linearise a plant FMU about an operating point by central finite differences.
+
+    ``A[i, j] = (f_i(z + e_j dz_j, u) - f_i(z - e_j dz_j, u)) / (2 dz_j)`` and likewise
+    ``B`` with ``du``, where ``f`` is the FMU's Model Exchange derivative function
+    expressed in SI through the mapping: with the output map ``z = S x + o`` of the
+    four mapped states (``S`` diagonal of the scales) and the input map
+    ``u_fmu = (u - o_u) / s_u``, ``f(z, u) = S dx/dt(S^-1 (z - o), u_fmu)``. The
+    disturbance inputs are held at 0 (SI). Steps are ``dz_j = rel_step * max(|z_j|, 1)``
+    and ``du = rel_step * max(|u|, 1)`` in SI units; the truncation error of the
+    central difference is O(rel_step^2) and the rounding error O(eps / rel_step), so
+    the default 1e-6 gives about 1e-9 absolute error for O(1) entries. Time is the
+    FMU's start time (the plant of plant.md is autonomous); the mapping's parameters are
+    set before initialisation.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+        The plant FMU; it must have a Model Exchange interface with a binary for
+        this platform.
+    mapping : PlantMapping, optional
+        Signal mapping (default: our CartPendulum FMU's identity mapping). Its four
+        outputs must be the FMU's continuous states (or aliases of them), and the FMU
+        must have exactly these four states.
+    operating_point : sequence of 4 float, optional, keyword-only
+        ``[d (m), theta (rad), d_dot (m/s), theta_dot (rad/s)]``; default the origin.
+    input_point : float, keyword-only
+        Actuator force ``u`` (N) at the operating point; default 0.
+    rel_step : float, keyword-only
+        Relative finite-difference step, in (0, 1e-2).
+
+    Returns
+    -------
+    A : numpy.ndarray, shape (4, 4)
+        State matrix in SI (1/s, 1/s^2 blocks).
+    B : numpy.ndarray, shape (4,)
+        Input column in SI (per N).
+
+    Raises
+    ------
+    cosim.errors.FmuError
+        If the FMU has no Model Exchange interface (or no ME binary), or bad file.
+    cosim.errors.MappingError
+        If the mapping does not fit the FMU, or its outputs cannot be matched to the
+        FMU's continuous states one to one.
+    ValueError
+        On a bad operating point, input point or step.
+
+    References
+    ----------
+    Paper eq. (1) (the nonlinear model) and eq. (2) (its linearisation); at the
+    hanging position of plant.md's FMU the result equals the analytic
+    ``A = [[0, I], [-J/D, -V/D]]``, ``B = [0; G/D]``.
+    """
+    mapping = PlantMapping.default() if mapping is None else mapping
+    z0 = np.zeros(4) if operating_point is None else np.asarray(operating_point, dtype=float)
+    if z0.shape != (4,) or not np.all(np.isfinite(z0)):
+        raise ValueError(
+            f"operating_point must be 4 finite numbers [d, theta, d_dot, theta_dot], got {operating_point!r}")
+    if not (isinstance(input_point, (int, float)) and math.isfinite(input_point)):
+        raise ValueError(f"input_point must be a finite number (N), got {input_point!r}")
+    if not (isinstance(rel_step, (int, float)) and 0.0 < rel_step < 1e-2):
+        raise ValueError(f"rel_step must be in (0, 0.01), got {rel_step!r}")
+
+    info = inspect_fmu(fmu_path)
+    if not info.has_me or not info.me_binary:
+        what = "no Model Exchange interface" if not info.has_me else "no Model Exchange binary for this platform"
+        raise FmuError(
+            f"cannot linearise {info.path.name}: it has {what}; give the design model as "
+            "physical parameters or as matrices A, B instead")
+
+    with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize") as plant:
+        md = plant._extracted.model_description
+        n_states = len(md.derivatives)
+        indices: list[int] = []
+        problems: list[str] = []
+        state_names = [u.variable.derivative.name for u in md.derivatives if u.variable.derivative is not None]
+        for key, signal in mapping.outputs.items():
+            index = _state_index(md, signal.variable)
+            if index is None:
+                problems.append(f"outputs.{key} -> {signal.variable!r} is not a continuous state")
+            else:
+                indices.append(index)
+        if not problems and (len(set(indices)) != 4 or n_states != 4):
+            problems.append(
+                f"the FMU has {n_states} continuous states and the four mapped outputs must be "
+                "exactly these, one each")
+        if problems:
+            raise MappingError(
+                f"cannot linearise {info.path.name}: the mapped outputs cannot be matched to its "
+                f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems))
+
+        plant.initialize(0.0)
+        stepper = plant._stepper
+        t0 = plant.time
+        scale = np.array([mapping.outputs[k].scale for k in MASTER_OUTPUTS])
+        offset = np.array([mapping.outputs[k].offset for k in MASTER_OUTPUTS])
+        order = np.array(indices)
+        n_inputs = len(plant.input_names)
+
+        def f(z: np.ndarray, u: float) -> np.ndarray:
+            inputs = np.zeros(n_inputs)
+            inputs[0] = u  # "u" is always the first mapped input
+            plant.set_inputs(inputs)
+            x = np.empty(n_states)
+            x[order] = (z - offset) / scale
+            dx = stepper.derivatives_at(t0, x)
+            return scale * dx[order]
+
+        u0 = float(input_point)
+        A = np.empty((4, 4))
+        for j in range(4):
+            dz = rel_step * max(abs(z0[j]), 1.0)
+            step = np.zeros(4)
+            step[j] = dz
+            A[:, j] = (f(z0 + step, u0) - f(z0 - step, u0)) / (2.0 * dz)
+        du = rel_step * max(abs(u0), 1.0)
+        B = (f(z0, u0 + du) - f(z0, u0 - du)) / (2.0 * du)
+    return A, B
