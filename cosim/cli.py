@@ -16,6 +16,7 @@ from cosim.errors import CosimError
 _SUBCOMMAND_MODULES = (
     "cosim.fmu_build",
     "cosim.inspect",
+    "cosim.run",
 )
 
 
