@@ -22,6 +22,7 @@ from ``sources/`` uses its own copy of the (standard) headers.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import os
 import platform
@@ -464,6 +465,22 @@ def _write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
+@contextlib.contextmanager
+def _exclusive_lock(lock_path: Path):
+    """Hold an exclusive advisory lock on ``lock_path`` (no-op where fcntl is missing)."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: builds are not serialised
+        yield
+        return
+    with lock_path.open("a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def _package(fmi_version: int, table: VariableTable, library: Path, config_h: str) -> bytes:
     import io
 
@@ -515,12 +532,15 @@ def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None) -> Path
     stamp_path = build_dir / f"{MODEL_IDENTIFIER}.fmu.sha256"
     wanted_hash = _build_hash(fmi_version)
 
-    up_to_date = (
-        fmu_path.is_file() and stamp_path.is_file()
-        and stamp_path.read_text(encoding="utf-8").strip() == wanted_hash
-    )
-    if not up_to_date:
-        _build(fmi_version, build_dir, fmu_path, stamp_path, wanted_hash)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    # Several processes (parallel test runs, make fmu) may build at once: one at a time.
+    with _exclusive_lock(build_dir / ".lock"):
+        up_to_date = (
+            fmu_path.is_file() and stamp_path.is_file()
+            and stamp_path.read_text(encoding="utf-8").strip() == wanted_hash
+        )
+        if not up_to_date:
+            _build(fmi_version, build_dir, fmu_path, stamp_path, wanted_hash)
 
     if output is None:
         return fmu_path
