@@ -138,10 +138,17 @@ def _applied_slice(n_rows: int, completed: bool) -> slice:
 
 
 def extract_T_max(report: Mapping[str, Any] | None) -> float | None:
-    """The controller's ``T_max`` (s) from its report: a number, or a mapping with ``"value"``."""
+    """The controller's ``T_max`` (s) from its report, or ``None`` when it has no finite one.
+
+    Looks at ``report["T_max"]`` (a number, or a mapping with ``"value"``), else at
+    ``report["fixed_time_bound"]["T_max"]`` unless that bound says ``applicable: false``.
+    """
     if not report:
         return None
     value = report.get("T_max")
+    bound = report.get("fixed_time_bound")
+    if value is None and isinstance(bound, Mapping) and bound.get("applicable", True):
+        value = bound.get("T_max")
     if isinstance(value, Mapping):
         value = value.get("value", value.get("T_max"))
     if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0:

@@ -97,6 +97,9 @@ def test_extract_T_max():
     assert extract_T_max({"T_max": "inf"}) is None
     assert extract_T_max({"T_max": float("inf")}) is None
     assert extract_T_max({}) is None and extract_T_max(None) is None
+    assert extract_T_max({"fixed_time_bound": {"applicable": True, "T_max": 46.5}}) == 46.5
+    assert extract_T_max({"fixed_time_bound": {"applicable": False, "T_max": 46.5}}) is None
+    assert extract_T_max({"fixed_time_bound": {"T_max": "inf"}}) is None
 
 
 def test_metric_options_validation():

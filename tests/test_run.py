@@ -1,0 +1,98 @@
+"""run_scenario and `cosim run` with mock plants: files, failure handling, exit codes."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from fmpy.util import read_csv
+from test_master import FeedbackController, LinearMockPlant
+
+from cosim.cli import main
+from cosim.errors import ScenarioError, SimulationError
+from cosim.results import FIGURE_FILES
+from cosim.run import run_scenario
+from cosim.scenario import validate_scenario
+
+RAW = {
+    "scenario": {"name": "mock"},
+    "simulation": {"start": 0.0, "stop": 0.3, "step": 0.001},
+    "plant": {"initial_state": {"d": 0.12, "theta": 0.34, "d_dot": 0.23, "theta_dot": 0.19}},
+    "design": {"parameters": {"g": 9.8}},
+    "disturbance": {"type": "paper-random", "seed": 42},
+    "actuator_fault": {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
+    "controller": {"method": "mock"},
+    "output": {"figures": False},
+}
+
+
+def _factories(fail_at_step=None, plants=None):
+    def plant_factory(scenario, context):
+        plant = LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario["simulation"]["step"], fail_at_step=fail_at_step)
+        if plants is not None:
+            plants.append(plant)
+        return plant
+
+    return {"plant_factory": plant_factory, "controller_factory": lambda scenario, A, B: FeedbackController()}
+
+
+def test_completed_run_files_and_metrics_recomputed_from_csv(tmp_path):
+    scenario = validate_scenario({**RAW, "output": {"figures": True}})
+    plants = []
+    result = run_scenario(scenario, tmp_path, progress=False, **_factories(plants=plants))
+    assert plants[0].closed
+    names = {p.name for p in result.files}
+    assert {"timeseries.csv", "metadata.json", "summary.json", *FIGURE_FILES} <= names
+    df = pd.read_csv(tmp_path / "timeseries.csv")
+    assert len(df) == 301 and df.columns[0] == "time"
+    assert np.array_equal(df["time"].to_numpy(), np.array([k * 0.001 for k in range(301)]))
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    # independent: straight from the CSV with numpy
+    e_d, u = df["e_d"].to_numpy(), df["u"].to_numpy()
+    assert summary["rmse_e_d"] == pytest.approx(np.sqrt(np.mean(e_d**2)), rel=1e-12)
+    assert summary["u_effort"] == pytest.approx(np.sum(u[:-1] ** 2) * 0.001, rel=1e-9)
+    assert summary["u_max"] == pytest.approx(np.max(np.abs(u[:-1])), rel=1e-15)
+    assert summary["T_max"] == 50.0 and summary["status"] == "completed"
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert meta["status"] == "completed" and meta["failure"] is None
+    assert meta["seeds"] == {"disturbance": 42}
+    assert meta["scenario"] == scenario
+    assert set(meta["columns"]) == set(df.columns)
+    assert meta["packages"]["numpy"] == np.__version__
+    assert meta["wall_time_s"] > 0
+
+
+def test_failing_run_keeps_rows_and_metadata_says_failed(tmp_path):
+    scenario = validate_scenario(RAW)
+    plants = []
+    with pytest.raises(SimulationError, match="doStep failed"):
+        run_scenario(scenario, tmp_path, progress=False, **_factories(fail_at_step=120, plants=plants))
+    assert plants[0].closed
+    traj = read_csv(tmp_path / "timeseries.csv")
+    assert len(traj) == 121 and traj["time"][-1] == 0.12
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert meta["status"] == "failed" and meta["rows"] == 121
+    assert meta["failure"]["time"] == 0.12 and "doStep failed" in meta["failure"]["reason"]
+    assert meta["failure"]["error_type"] == "SimulationError"
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "failed"
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_runs_share_nothing(tmp_path):
+    scenario = validate_scenario(RAW)
+    a = run_scenario(scenario, tmp_path / "a", progress=False, **_factories())
+    b = run_scenario(scenario, tmp_path / "b", progress=False, **_factories())
+    assert (tmp_path / "a" / "timeseries.csv").read_bytes() == (tmp_path / "b" / "timeseries.csv").read_bytes()
+    assert np.array_equal(a.result["F_dist"], b.result["F_dist"]) and np.any(a.result["F_dist"] != 0)
+
+
+def test_cli_bad_scenario_exit_code(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text("[simulation]\nstop = 1.0\nstep = -0.001\n[controller]\nmethod = 'lqr'\n")
+    assert main(["run", str(path), "-o", str(tmp_path / "out")]) == ScenarioError.exit_code
+    err = capsys.readouterr().err
+    assert f"{path}: [simulation].step = -0.001: expected a number > 0" in err
+    good = tmp_path / "good.toml"
+    good.write_text("[simulation]\nstop = 1.0\nstep = 0.001\n[controller]\nmethod = 'lqr'\n")
+    assert main(["run", str(good), "--set", "simulation.stop=nan", "-o", str(tmp_path / "o")]) == 2
+    assert "[simulation].stop = nan (from --set): expected a finite number" in capsys.readouterr().err
