@@ -75,6 +75,10 @@ _REAL_TYPES = ("Real", "Float64")
 _PARAMETER_TYPES = ("Real", "Float64", "Boolean", "Integer", "Int32", "Int64")
 _LOG_LINES_KEPT = 64
 _LOG_LINES_QUOTED = 8
+_DEFAULT_LOGGER = "cosim.fmu_plant"
+# A library does not print: FMU messages reach the user through the errors' text,
+# or through logging once the application configures a handler.
+logging.getLogger(_DEFAULT_LOGGER).addHandler(logging.NullHandler())
 
 
 def _status_label(status: int) -> str:
@@ -952,7 +956,7 @@ class FmuPlant:
             raise ValueError(f"interface must be 'auto', 'cs' or 'me', got {interface!r}")
         if not (isinstance(me_rtol, float) and 0.0 < me_rtol < 1e-2):
             raise ValueError(f"me_rtol must be a float in (0, 0.01), got {me_rtol!r}")
-        self._log = _LogBuffer(logger or logging.getLogger("cosim.fmu_plant"))
+        self._log = _LogBuffer(logger or logging.getLogger(_DEFAULT_LOGGER))
         mapping = PlantMapping.default() if mapping is None else mapping
         self._extracted = extract_fmu(fmu_path)
         try:
