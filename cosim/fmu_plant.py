@@ -58,7 +58,6 @@ from collections import deque
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Callable, Literal, Mapping, Sequence
 
 import numpy as np
@@ -195,12 +194,22 @@ class PlantMapping:
         if not isinstance(self.parameters, Mapping):
             raise MappingError(f"{source}: parameters must be a mapping")
         parameters = {str(k): _check_parameter_value(k, v, source) for k, v in self.parameters.items()}
-        # Order the signals as the master does, then freeze.
-        object.__setattr__(self, "inputs", MappingProxyType(
-            {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs}))
-        object.__setattr__(self, "outputs", MappingProxyType(
-            {k: self.outputs[k] for k in MASTER_OUTPUTS}))
-        object.__setattr__(self, "parameters", MappingProxyType(parameters))
+        # Own copies, ordered as the master orders the signals. Plain dicts (not
+        # read-only proxies) so that a mapping pickles for runs in other processes.
+        object.__setattr__(self, "inputs", {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs})
+        object.__setattr__(self, "outputs", {k: self.outputs[k] for k in MASTER_OUTPUTS})
+        object.__setattr__(self, "parameters", parameters)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The mapping in :meth:`from_dict`'s format (for metadata; round-trips)."""
+        def signal(s: SignalMap) -> dict[str, Any]:
+            return {"variable": s.variable, "scale": s.scale, "offset": s.offset}
+
+        return {
+            "inputs": {k: signal(v) for k, v in self.inputs.items()},
+            "outputs": {k: signal(v) for k, v in self.outputs.items()},
+            "parameters": dict(self.parameters),
+        }
 
     @classmethod
     def default(cls) -> "PlantMapping":
@@ -318,10 +327,6 @@ class ResolvedMapping:
     output_scale: np.ndarray
     output_offset: np.ndarray
     parameters: tuple[tuple[Any, Any], ...]  # (ModelVariable, value)
-
-
-def _variable_type(variable: Any) -> str:
-    return variable.type
 
 
 def _settable_before_init(variable: Any) -> bool:

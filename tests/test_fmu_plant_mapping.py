@@ -69,8 +69,14 @@ def test_from_dict_reads_the_vendor_mapping_file(vendor_mapping_path):
     assert mapping.outputs["d"] == SignalMap("x_mm", scale=0.001)
     assert mapping.parameters["m_cart"] == 18.04
     assert PlantMapping.from_toml(vendor_mapping_path) == mapping
-    with pytest.raises(TypeError):
-        mapping.parameters["m_cart"] = 1.0  # frozen
+    import dataclasses
+    import pickle
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        mapping.inputs = {}
+    assert pickle.loads(pickle.dumps(mapping)) == mapping  # runs in other processes
+    assert PlantMapping.from_dict(mapping.to_dict(), source="round trip") == mapping
+    assert dataclasses.asdict(mapping)["outputs"]["d"] == {"variable": "x_mm", "scale": 0.001, "offset": 0.0}
 
 
 def test_from_dict_orders_inputs_as_the_master():
