@@ -1,0 +1,220 @@
+"""The estimator's pieces and the control law, each against an analytic or independent reference.
+
+The compiled building blocks are called directly (they are what the step kernel runs),
+and the full step is compared with a numpy transcription of controller.md written here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controller import kernels as K
+from controller.design import E_PAPER, H_PAPER, PAPER_PARAMETERS, linear_model
+from controller.params import EstimatorParams, ProposedParams, SignFunction
+from controller.proposed import ProposedController
+
+H_STEP = 1e-3
+TAU = 0.002
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return linear_model(**PAPER_PARAMETERS)
+
+
+def _controller(plant, **overrides):
+    A, B = plant
+    return ProposedController(ProposedParams(A=A, B=B, H=H_PAPER, h=H_STEP, **overrides))
+
+
+def test_lowpass_step_response_is_exact():
+    k = math.exp(-H_STEP / TAU)
+    x, values = 0.0, []
+    for _ in range(50):
+        values.append(x)
+        x = K.lowpass_update(x, 1.0, k)
+    t = np.arange(50) * H_STEP
+    assert np.allclose(values, 1.0 - np.exp(-t / TAU), rtol=0, atol=1e-14)
+
+
+def test_lowpass_sine_response_matches_analytic():
+    omega, n = 10.0, 3000
+    k = math.exp(-H_STEP / TAU)
+    t = np.arange(n) * H_STEP
+    u = np.sin(omega * t)
+    x, filtered = 0.0, np.empty(n)
+    for i in range(n):
+        filtered[i] = x
+        x = K.lowpass_update(x, u[i], k)
+    # (a) the held sine is a staircase: superpose the analytic step responses of its jumps
+    jumps = np.diff(np.concatenate([[0.0], u]))
+    staircase = np.array([np.sum(jumps[:i] * (1 - np.exp(-(t[i] - t[:i]) / TAU))) for i in range(n)])
+    assert np.allclose(filtered, staircase, atol=1e-12)
+
+    # (b) the continuous sine, delayed by the hold's half step: tau x' + x = sin(omega (t - h/2))
+    def continuous(tt):
+        wt = omega * TAU
+        phase = omega * (tt - H_STEP / 2)
+        return (np.sin(phase) - wt * np.cos(phase) + np.exp(-tt / TAU) * (wt * np.cos(-omega * H_STEP / 2) - np.sin(-omega * H_STEP / 2))) / (1 + wt**2)
+
+    # The staircase minus the delayed sine is a zero-mean sawtooth of amplitude omega h / 2;
+    # the filter passes about h / (2 pi tau) ~ 0.08 of it. A tenth of the sawtooth is the
+    # tolerance (forward Euler, k = 1 - h/tau, would be off by ~omega h / 2 in phase).
+    assert np.max(np.abs(filtered[10:] - continuous(t[10:]))) < 0.1 * omega * H_STEP / 2
+
+
+def test_controller_filters_match_analytic_step_and_sine(plant):
+    # e_f and phi_f inside the controller: constant e (a step at t = 0)
+    ctrl = _controller(plant, a1=0.0, a2=0.0, a3=0.0, a4=0.0)
+    e_c = np.array([0.03, -0.02, 0.01, 0.05])
+    ctrl.reset(e_c)
+    phi_c = np.exp(-np.sum((e_c - ctrl.params.rbf.centres) ** 2, axis=1) / (2 * 0.15**2))
+    us = []
+    for k in range(1, 30):
+        us.append(ctrl.step((k - 1) * H_STEP, e_c))
+        state = ctrl.estimator_state()
+        gain = 1 - math.exp(-k * H_STEP / TAU)
+        assert np.allclose(state["e_f"], e_c * gain, atol=1e-14)
+        assert np.allclose(state["phi_f"], phi_c * gain, atol=1e-14)
+    # u_f: u_k is held, so u_f is the superposition of the step responses to u's jumps
+    u = np.array(us)
+    t = np.arange(len(u)) * H_STEP
+    t_end = len(u) * H_STEP
+    jumps = np.diff(np.concatenate([[0.0], u]))
+    assert ctrl.estimator_state()["u_f"] == pytest.approx(np.sum(jumps * (1 - np.exp(-(t_end - t) / TAU))), abs=1e-12)
+
+    # e_f for a sine error of the pendulum angle
+    ctrl.reset(np.zeros(4))
+    omega = 10.0
+    for k in range(2000):
+        ctrl.step(k * H_STEP, np.array([0.0, 0.1 * math.sin(omega * k * H_STEP), 0.0, 0.0]))
+    tt = 2000 * H_STEP - H_STEP / 2  # held input: half-step delay
+    wt = omega * TAU
+    expected = 0.1 * (math.sin(omega * tt) - wt * math.cos(omega * tt)) / (1 + wt**2)
+    assert ctrl.estimator_state()["e_f"][1] == pytest.approx(expected, abs=0.1 * 0.1 * omega * H_STEP / 2)
+
+
+def test_memory_decay_and_P_against_integral(plant):
+    k, g = K.memory_decay_gain(1.2, H_STEP)
+    assert k == pytest.approx(math.exp(-1.2e-3), rel=1e-15)
+    assert g == pytest.approx((1 - math.exp(-1.2e-3)) / 1.2, rel=1e-12)
+    A, B = plant
+    ctrl = _controller(plant, a1=0.0, a2=0.0, a3=0.0, a4=0.0)
+    e_c = np.array([0.05, 0.02, -0.01, 0.0])
+    ctrl.reset(e_c)
+    n = 1000
+    for i in range(n):
+        ctrl.step(i * H_STEP, e_c)
+    phi_c = np.exp(-np.sum((e_c - ctrl.params.rbf.centres) ** 2, axis=1) / (2 * 0.15**2))
+    # P(t) = ||B||^2 phi phi^T int_0^t exp(-rho (t - s)) (1 - exp(-s/tau))^2 ds, in closed form
+    t, rho = n * H_STEP, 1.2
+    a = 1 / TAU
+    integral = (
+        (1 - math.exp(-rho * t)) / rho
+        - 2 * (math.exp(-a * t) - math.exp(-rho * t)) / (rho - a)
+        + (math.exp(-2 * a * t) - math.exp(-rho * t)) / (rho - 2 * a)
+    )
+    expected = float(B @ B) * np.outer(phi_c, phi_c) * integral
+    P = ctrl.estimator_state()["P"]
+    assert np.allclose(P, expected, rtol=2e-3)
+    assert np.allclose(P, P.T, atol=0)
+
+
+def test_rbf_and_sign_functions_match_formulas():
+    par = np.zeros(K.PAR_SIZE)
+    centres = ProposedParams.__dataclass_fields__["rbf"].default_factory().centres
+    par[K.P_CENTRES : K.P_CENTRES + 16] = centres.reshape(16)
+    par[K.P_INV2S2 : K.P_INV2S2 + 4] = 1 / (2 * 0.15**2)
+    out = np.empty(4)
+    K.rbf_eval(par, np.zeros(4), out)
+    # ||c_i||^2 = 0.1^2 + 0.1^2 + 0.05^2 + 0.05^2 = 0.025 for every centre
+    assert np.allclose(out, math.exp(-0.025 / (2 * 0.0225)), rtol=1e-14)
+    e = np.array([0.1, 0.1, 0.05, 0.05])  # the (+,+) centre
+    K.rbf_eval(par, e, out)
+    assert out[3] == 1.0
+    assert out[0] == pytest.approx(math.exp(-(0.2**2 * 2 + 0.1**2 * 2) / 0.045), rel=1e-14)
+    assert centres[0].tolist() == [-0.1, -0.1, -0.05, -0.05] and centres[1].tolist() == [-0.1, 0.1, -0.05, 0.05]
+
+    for y in (-0.7, -0.01, 0.0, 0.003, 0.4):
+        b, eps = 10.0, 0.05
+        assert K.smooth_sign(y, K.SIGN_SMOOTH, b, eps) == pytest.approx((1 - math.exp(-b * y)) / (1 + math.exp(-b * y)), abs=1e-15)
+        assert K.smooth_sign(y, K.SIGN_SIGN, b, eps) == (y > 0) - (y < 0)
+        assert K.smooth_sign(y, K.SIGN_SAT, b, eps) == max(-1.0, min(1.0, y / eps))
+        assert K.smooth_sign(y, K.SIGN_TANH, b, eps) == pytest.approx((1 - math.exp(-2 * y / eps)) / (1 + math.exp(-2 * y / eps)), abs=1e-15)
+        for kind in ("smooth", "sign", "sat", "tanh"):
+            sg = SignFunction(kind=kind, b=b, eps=eps)
+            assert sg.scalar(y) == pytest.approx(K.smooth_sign(y, sg.code, b, eps), abs=1e-15)
+            assert float(sg(y)) == pytest.approx(sg.scalar(y), abs=1e-15)
+
+
+def test_min_eigenvalue_matches_lapack():
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        M = rng.normal(size=(4, 4))
+        if trial % 3 == 0:
+            v = rng.normal(size=4)
+            M = np.outer(v, v) * 1e-3  # rank one, like P early in a run
+        elif trial % 3 == 1:
+            M = M @ M.T
+        else:
+            M = M + M.T
+        got = K.sym4_min_eigenvalue(M.reshape(16).copy(), 0)
+        assert got == pytest.approx(np.linalg.eigvalsh(M)[0], abs=1e-12 * max(1.0, np.max(np.abs(M))))
+
+
+def _reference_step(p: ProposedParams, st: dict, e: np.ndarray):
+    """controller.md's discrete-time law, transcribed independently with numpy."""
+    A, B, H, E = p.A, p.B, p.H, p.E
+    Phi = float(E @ B)
+    phi = np.exp(-np.sum((e - p.rbf.centres) ** 2, axis=1) / (2 * p.rbf.widths**2))
+    s = float(E @ e) - st["Ee0"] - st["I"]
+    sg = p.sign
+    unit = Phi * s * abs(Phi * s) / ((Phi * s) ** 2 + p.eps)
+    u_s = -p.a1 * Phi * s - p.a2 * unit - p.a3 * Phi * s * abs(s) - p.a4 * Phi * float(sg(Phi * s))
+    u_d = -float(phi @ st["w"])
+    u = float(H @ e) + u_d + u_s
+    est = p.estimator
+    gamma = st["P"] @ st["w"] - st["Q"]
+    y_f = (e - st["e_f"]) / est.tau - A @ st["e_f"] - B * st["u_f"]
+    w_dot = est.Lambda * (Phi * phi * s - est.mu * gamma - est.mu * np.linalg.norm(gamma) * gamma - est.mu0 * sg(gamma))
+    kr = math.exp(-est.rho * p.h)
+    new = {
+        "w": st["w"] + p.h * w_dot,
+        "P": kr * st["P"] + (1 - kr) / est.rho * np.outer(B @ B * st["phi_f"], st["phi_f"]),
+        "Q": kr * st["Q"] + (1 - kr) / est.rho * st["phi_f"] * float(B @ y_f),
+        "e_f": st["e_f"] + (1 - math.exp(-p.h / est.tau)) * (e - st["e_f"]),
+        "u_f": st["u_f"] + (1 - math.exp(-p.h / est.tau)) * (u - st["u_f"]),
+        "phi_f": st["phi_f"] + (1 - math.exp(-p.h / est.tau)) * (phi - st["phi_f"]),
+        "I": st["I"] + p.h * float(E @ (A + np.outer(B, H)) @ e),
+        "Ee0": st["Ee0"],
+    }
+    return u, {"s": s, "u_s": u_s, "u_d": u_d, "gamma_norm": float(np.linalg.norm(gamma)), "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0])}, new
+
+
+@pytest.mark.parametrize("sign", ["smooth", "sat", "sign"])
+def test_kernel_matches_reference_transcription(plant, sign):
+    A, B = plant
+    p = ProposedParams(A=A, B=B, H=H_PAPER, E=E_PAPER, h=H_STEP, sign=SignFunction(kind=sign, eps=0.05),
+                       estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]))
+    ctrl = ProposedController(p)
+    e = np.array([0.12, 0.34, 0.23, 0.19])
+    ctrl.reset(e)
+    st = {"w": np.zeros(4), "P": np.zeros((4, 4)), "Q": np.zeros(4), "e_f": np.zeros(4), "u_f": 0.0,
+          "phi_f": np.zeros(4), "I": 0.0, "Ee0": float(E_PAPER @ e)}
+    Ad = np.eye(4) + H_STEP * A  # any plant will do here: both see the same e_k
+    for k in range(400):
+        u_ref, sig_ref, st = _reference_step(p, st, e)
+        u = ctrl.step(k * H_STEP, e)
+        sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+        assert u == pytest.approx(u_ref, rel=1e-11, abs=1e-12)
+        for name, value in sig_ref.items():
+            assert sig[name] == pytest.approx(value, rel=1e-9, abs=1e-12), (k, name)
+        e = Ad @ e + H_STEP * B * (u + 0.4)
+    state = ctrl.estimator_state()
+    for name in ("w_hat", "P", "Q", "e_f", "phi_f"):
+        ref = st["w" if name == "w_hat" else name]
+        assert np.allclose(state[name], ref, rtol=1e-9, atol=1e-13), name
+    assert state["u_f"] == pytest.approx(st["u_f"], rel=1e-10)
