@@ -192,15 +192,35 @@ class ReferenceModel:
         if not h > 0:
             raise ValueError(f"ReferenceModel.trajectory: h = {h!r}: expected a number > 0")
         Phi, Gamma = self._augmented_step(h)
-        times = t0 + np.arange(n_steps + 1) * h
+        n = self.n
+        times = t0 + np.arange(n_steps + 1, dtype=np.int64).astype(float) * h
         forcing = self._exo_states(times[:-1]) @ Gamma.T  # Gamma w(t_k), all k at once
-        out = np.empty((n_steps + 1, self.n))
-        z = self.z0.copy()
-        out[0] = z
-        PhiT = Phi.T
-        for k in range(n_steps):
-            z = z @ PhiT + forcing[k]
-            out[k + 1] = z
+        # The recurrence z_(k+1) = Phi z_k + f_k, evaluated in blocks of m steps so
+        # that the per-step work is one large matrix product instead of a Python loop:
+        # inside a block, z_(s+j) = Phi^j z_s + sum_(i<j) Phi^(j-1-i) f_(s+i).
+        m = min(64, n_steps)
+        n_blocks = -(-n_steps // m)
+        powers = np.empty((m + 1, n, n))
+        powers[0] = np.eye(n)
+        for j in range(1, m + 1):
+            powers[j] = Phi @ powers[j - 1]
+        toeplitz = np.zeros((m, n, m, n))  # [j-1, a, i, b] = Phi^(j-1-i)[a, b] for i <= j-1
+        for j in range(1, m + 1):
+            for i in range(j):
+                toeplitz[j - 1, :, i, :] = powers[j - 1 - i]
+        padded = np.zeros((n_blocks * m, n))
+        padded[:n_steps] = forcing
+        forced = (padded.reshape(n_blocks, m * n) @ toeplitz.reshape(m * n, m * n).T).reshape(n_blocks, m, n)
+        starts = np.empty((n_blocks, n))
+        z = self.z0.astype(float).copy()
+        for b in range(n_blocks):
+            starts[b] = z
+            z = powers[m] @ z + forced[b, m - 1]
+        from_starts = powers[1:].transpose(2, 0, 1).reshape(n, m * n)  # [b, (j, a)] = Phi^j[a, b]
+        inside = (starts @ from_starts).reshape(n_blocks, m, n) + forced  # z_(s+j), j = 1..m
+        out = np.empty((n_steps + 1, n))
+        out[0] = self.z0
+        out[1:] = inside.reshape(n_blocks * m, n)[:n_steps]
         return out
 
 
@@ -346,18 +366,37 @@ class ActuatorFault:
         extra = (Sinusoid(0.9, 0.3, 0.0, "sin"),) if scenario == 2 else ()
         return cls(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
 
-    def evaluator(self) -> "ActuatorFaultEvaluator":
-        return ActuatorFaultEvaluator(self)
+    def evaluator(self, times: np.ndarray | None = None) -> "ActuatorFaultEvaluator":
+        """Return the fast per-step form; ``times`` (s) precomputes the time terms for :meth:`~ActuatorFaultEvaluator.at`."""
+        return ActuatorFaultEvaluator(self, times)
 
 
 class ActuatorFaultEvaluator:
-    """Fast per-step form of :class:`ActuatorFault`."""
+    """Fast per-step form of :class:`ActuatorFault`.
 
-    def __init__(self, spec: ActuatorFault) -> None:
+    ``__call__(t, e, u)`` evaluates at any time; ``at(k, e, u)`` uses the bias and
+    sinusoids precomputed at the communication points ``times[k]`` given at
+    construction (the master's path: the time terms do not depend on the state).
+    """
+
+    def __init__(self, spec: ActuatorFault, times: np.ndarray | None = None) -> None:
         self._extra = spec.effectiveness - 1.0
         self._bias = spec.bias
         self._g = spec.error_gains
         self._signal = SinusoidSum(terms=spec.sinusoids) if spec.sinusoids else None
+        self._time_terms: list[float] | None = None
+        if times is not None:
+            terms = np.full(np.shape(times), float(spec.bias))
+            if self._signal is not None:
+                terms += self._signal.values(times)
+            self._time_terms = terms.tolist()
+
+    def at(self, k: int, e: Sequence[float], u: float) -> float:
+        """``xi_a`` (N) at the k-th precomputed time for the error e and the force u (N)."""
+        g = self._g
+        return (
+            self._extra * u + self._time_terms[k] + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]
+        )
 
     def __call__(self, t: float, e: Sequence[float], u: float) -> float:
         """Return ``xi_a`` (N) at time t (s) for the error e and the controller force u (N)."""

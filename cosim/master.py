@@ -184,17 +184,17 @@ class Master:
         if missing:
             raise MappingError(f"plant outputs {list(outputs)} lack {missing}")
         self._output_index = [outputs.index(n) for n in MASTER_OUTPUTS]
-        self._identity_outputs = outputs[:4] == MASTER_OUTPUTS
+        self._identity_outputs = outputs == MASTER_OUTPUTS
 
     def times(self) -> np.ndarray:
         """The communication points of this run (see :func:`step_times`)."""
         return step_times(self.t0, self.h, self.n_steps)
 
-    def _read(self) -> np.ndarray:
-        y = self.plant.outputs()
-        if self._identity_outputs:
-            return np.asarray(y[:4], dtype=float)
-        return np.asarray(y, dtype=float)[self._output_index]
+    def _read_reordered(self) -> np.ndarray:
+        return np.asarray(self.plant.outputs(), dtype=float)[self._output_index]
+
+    def _read_as_array(self) -> np.ndarray:
+        return np.asarray(self.plant.outputs(), dtype=float)
 
     def run(self, observers: Sequence[Observer] = ()) -> RunOutcome:
         """Run the loop to the end, notifying ``observers``; return the outcome.
@@ -211,16 +211,21 @@ class Master:
             obs.on_start(info)
 
         z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
-        r_values = self.reference.signal.values(step_times(t0, h, n_steps)).tolist()
+        times = step_times(t0, h, n_steps)
+        r_values = self.reference.signal.values(times).tolist()
         disturbance = self.disturbance.generator()
-        fault = self.fault.evaluator()
+        fault = self.fault.evaluator(times).at
         n_ctrl = len(self.columns) - len(BASE_COLUMNS)
         positions = [self.columns.index(n) - len(BASE_COLUMNS) for n in controller.signal_names]
         nan_template = [math.nan] * n_ctrl
         standard_order = tuple(controller.signal_names) == STANDARD_CONTROLLER_COLUMNS
         input_order = self._input_order
         on_steps = [obs.on_step for obs in observers]
-        set_inputs, do_step, read = plant.set_inputs, plant.do_step, self._read
+        set_inputs, do_step = plant.set_inputs, plant.do_step
+        read = self._read_reordered if not self._identity_outputs else self._read_as_array
+        # The common input layouts pass a tuple straight through (no per-step reordering).
+        all_inputs = input_order == (0, 1, 2)
+        force_only = input_order == (0,)
         isfinite = math.isfinite
 
         k = 0
@@ -229,6 +234,8 @@ class Master:
         try:
             plant.initialize(t0)
             y = read()
+            if self._identity_outputs and isinstance(plant.outputs(), np.ndarray):
+                read = plant.outputs  # already the protocol's float array: no conversion per step
             if not np.all(np.isfinite(y)):
                 raise SimulationError(f"plant outputs at t = {t0!r} s are not finite: {y.tolist()}")
             controller.reset(y - z_ref[0], t0)
@@ -240,22 +247,27 @@ class Master:
                 u = float(controller.step(t, e, r))
                 el = e.tolist()
                 yl = y.tolist()
-                xi = float(fault(t, el, u))
+                xi = float(fault(k, el, u))
                 f_dist, tau_dist = disturbance(t, yl[0], yl[1])
                 u_tilde = u + xi
                 if not isfinite(u_tilde + f_dist + tau_dist):
                     _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
                 signals = controller.signals()
                 if standard_order:
-                    ctrl_part = list(signals)
+                    ctrl_part = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
                 else:
                     ctrl_part = nan_template.copy()
                     for pos, value in zip(positions, signals):
                         ctrl_part[pos] = value
                 row = [t, *yl, *zr.tolist(), *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                 if k < n_steps:
-                    applied = (u_tilde, f_dist, tau_dist)
-                    set_inputs([applied[i] for i in input_order])
+                    if all_inputs:
+                        set_inputs((u_tilde, f_dist, tau_dist))
+                    elif force_only:
+                        set_inputs((u_tilde,))
+                    else:
+                        applied = (u_tilde, f_dist, tau_dist)
+                        set_inputs([applied[i] for i in input_order])
                 for on_step in on_steps:
                     on_step(k, row)
                 rows_done = k + 1

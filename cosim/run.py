@@ -17,6 +17,7 @@ import datetime as _dt
 import importlib.metadata
 import os
 import platform
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
-from cosim.errors import CosimError, ScenarioError
+from cosim.errors import CosimError, ScenarioError, SimulationError
 from cosim.master import Master
 from cosim.metrics import METRIC_NAMES, METRIC_UNITS, MetricOptions, compute_metrics, extract_T_max
 from cosim.observers import ProgressBar, Recorder
@@ -406,7 +407,12 @@ def _handle(args) -> int:
     scenario = load_scenario(args.scenario, args.overrides or ())
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
-    result = run_scenario(scenario, out_dir, progress=progress)
+    try:
+        result = run_scenario(scenario, out_dir, progress=progress)
+    except SimulationError:
+        print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
+              "(metadata.json says when and why)", file=sys.stderr)
+        raise
     print(format_summary(result.summary))
     print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
     return 0

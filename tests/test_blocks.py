@@ -176,5 +176,16 @@ def test_fault_general_form():
     assert u + fault(t, e, u) == pytest.approx(u_tilde, abs=1e-14)
 
 
+def test_fault_precomputed_grid_equals_direct_evaluation():
+    spec = ActuatorFault(effectiveness=1.1, bias=0.4, error_gains=(0.2, 0, 0.1, 0), sinusoids=(Sinusoid(0.9, 0.3),))
+    times = 0.5 + np.arange(1000) * 0.01
+    grid, direct = spec.evaluator(times), spec.evaluator()
+    e = [0.3, -0.1, 0.2, 0.05]
+    for k in (0, 1, 517, 999):
+        assert grid.at(k, e, 2.0) == pytest.approx(direct(times[k], e, 2.0), abs=1e-15)
+        hand = 0.1 * 2.0 + 0.4 + 0.2 * 0.3 + 0.1 * 0.2 + 0.9 * math.sin(0.3 * times[k])
+        assert grid.at(k, e, 2.0) == pytest.approx(hand, abs=1e-14)
+
+
 def test_healthy_fault_is_zero():
     assert ActuatorFault().evaluator()(5.0, [1.0, 2.0, 3.0, 4.0], 9.0) == 0.0

@@ -107,3 +107,22 @@ def test_paper_s1_paper_gains_settles_between_30_and_60_s(tmp_path, fmu2_path):
     _check_against_csv(out)
     t_c = _independent_metrics(out / "timeseries.csv", tol_d=0.01, tol_theta=0.01)["t_c"]
     assert t_c is not None and 30.0 <= t_c <= 60.0
+
+
+def test_cosim_run_failing_midway_keeps_rows_exit_code_3(tmp_path, fmu2_path, capsys):
+    """A destabilising actuator fault (u_tilde = u + 1e5 e_d) makes the FMU's doStep fail."""
+    out = tmp_path / "fail"
+    code = main(
+        ["run", str(ROOT / "scenarios/paper-s1.toml"), "-o", str(out), "-q",
+         "--set", "simulation.stop=6", "--set", "actuator_fault.error_gains=[1e5, 0, 0, 0]"]
+    )  # fmt: skip
+    assert code == 3
+    err = capsys.readouterr().err
+    assert "doStep" in err and "what was recorded is in" in err
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "failed" and meta["failure"]["error_type"] == "SimulationError"
+    t_fail = meta["failure"]["time"]
+    assert 0.0 < t_fail < 6.0 and f"t = {t_fail}" in meta["failure"]["reason"]
+    df = pd.read_csv(out / "timeseries.csv")
+    assert len(df) == meta["rows"] and df["time"].iloc[-1] == t_fail
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
