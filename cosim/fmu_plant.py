@@ -835,7 +835,7 @@ class _ModelExchangeStepper:
             self._set_time(t_end)
             self._time = t_end
             return
-        K, A, x, xs = self._K, _DP_A, self.x, self._x_stage
+        K, A, x, xs, n_states = self._K, _DP_A, self.x, self._x_stage, self.n
         rtol, atol = self._rtol, self._atol
         step = self._h if self._h is not None else h
         # The inputs changed at t: the derivative there must be evaluated afresh.
@@ -853,9 +853,10 @@ class _ModelExchangeStepper:
                 xs *= hs
                 xs += x
                 self._rhs(i, stop if (last and i >= 5) else t + _DP_C[i] * hs)
-            err = np.dot(_DP_E, K) * hs
-            scale = atol + rtol * np.maximum(np.abs(x), np.abs(xs))
-            norm = math.sqrt(float(np.mean((err / scale) ** 2)))
+            ratio = np.dot(_DP_E, K)
+            ratio *= hs
+            ratio /= atol + rtol * np.maximum(np.abs(x), np.abs(xs))
+            norm = math.sqrt(ratio.dot(ratio) / n_states)
             if not math.isfinite(norm):
                 plant._fail(f"the state became non-finite integrating from t = {t:.12g} s "
                             f"with step {hs:.3g} s", status=None)
@@ -1130,11 +1131,12 @@ class FmuPlant:
         else:
             y = np.multiply(self._out_fmu, self._out_scale, out=self._out_si)
             y += self._out_offset
-        if not math.isfinite(y.sum()):
+        # y.y is non-finite exactly when some y_i is (or it overflows): a 0.5 us test
+        if not math.isfinite(y.dot(y)):
             bad = [(name, var, float(raw)) for name, var, raw, value in
                    zip(MASTER_OUTPUTS, self._resolved.output_variables, self._out_fmu, y)
                    if not math.isfinite(value)]
-            if not bad:  # the sum overflowed; every output is finite
+            if not bad:  # y.y overflowed; every output is finite
                 return
             listed = ", ".join(f"{name} (FMU variable {var!r}) = {raw!r}" for name, var, raw in bad)
             self._fail(f"non-finite output at t = {t:.12g} s: {listed}", status=None)
