@@ -66,7 +66,8 @@ def test_open_loop_in_si_matches_solve_ivp(vendor_fmu_path, vendor_mapping_path)
     reference = simulate_piecewise(Z0_SI, H, inputs)
     assert np.abs(y[0] - Z0_SI).max() < 1e-15
     error = np.abs(y - reference).max(axis=0)
-    assert np.all(error < 1e-6), error
+    # required: 1e-6; the adapter's DOPRI5 at rtol 1e-10 does far better, and must keep doing so
+    assert np.all(error < 1e-9), error
     # the torque input (N.mm in the FMU) matters: without it the trajectory is visibly different
     no_torque = inputs.copy()
     no_torque[:, 2] = 0.0
@@ -113,8 +114,11 @@ def test_bad_vendor_parameter(vendor_fmu_path, vendor_mapping_path):
     message = str(caught.value)
     assert "VendorCart" in message and "initialisation at t = 0 s failed" in message
     assert "m_cart = -1 must be > 0" in message
+    folder = plant._extracted.directory
+    assert folder.is_dir()
     plant.close()
     plant.close()
+    assert not folder.exists()  # the extraction folder is removed, also after an error
 
 
 def test_cs_requested_on_me_only_fmu(vendor_fmu_path):
