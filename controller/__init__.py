@@ -25,7 +25,7 @@ from controller.design import (
     nominal_mass_matrix,
 )
 from controller.errors import ControllerConfigError, DesignError
-from controller.factory import METHODS, OPTIONS, make_controller, method_options, resolve_options
+from controller.factory import METHODS, OPTIONS, describe_options, make_controller, method_options, resolve_options
 from controller.params import EstimatorParams, ProposedParams, RBFNetwork, SignFunction
 from controller.proposed import ProposedController
 
@@ -47,6 +47,7 @@ __all__ = [
     "SlidingModeParams",
     "StateFeedbackController",
     "default_E",
+    "describe_options",
     "fixed_time_bound",
     "linear_model",
     "lmi_design",

@@ -187,7 +187,7 @@ _COMMON_PROPOSED: dict[str, OptionSpec] = {
     "centres": OptionSpec("paper", "RBF centres: 'paper' or 4 lists of 4 numbers", _centres),
     **_SIGN_OPTIONS,
     "estimator": OptionSpec(True, "false: no estimator (u_d = 0, the ablation 'without u_d')", _flag),
-    "fixed_time_terms": OptionSpec(True, "false: drop a3, a4 and the ||Gamma|| Gamma, sg(Gamma) terms (ablation)", _flag),
+    "fixed_time_terms": OptionSpec(True, "false: drop the a3 and a4 terms of u_s (ablation 'without the fixed-time terms')", _flag),
     "theta_L": OptionSpec(0.5, "Lemma 2's theta_L in (0, 1) for the reported T_max", _number(minimum=0.0, strict=True, maximum=1.0)),
 }
 
@@ -198,6 +198,7 @@ OPTIONS: dict[str, dict[str, OptionSpec]] = {
         "a2": OptionSpec(1.7, "gain of the unit-vector term; must exceed the lumped bound eps_r", _number(minimum=0.0)),
         "mu": OptionSpec(6.0, "gain of the Gamma and ||Gamma|| Gamma terms of eq. (31)", _number(minimum=0.0)),
         "mu0": OptionSpec(0.2, "gain of the sg(Gamma) term of eq. (31)", _number(minimum=0.0)),
+        "estimator_fixed_time_terms": OptionSpec(True, "false: drop mu ||Gamma|| Gamma and mu0 sg(Gamma) from eq. (31)", _flag),
     },
     "proposed-adaptive-bound": {
         **_COMMON_PROPOSED,
@@ -224,6 +225,19 @@ def method_options(method: str) -> dict[str, dict[str, Any]]:
     """Return ``{key: {"default": ..., "description": ...}}`` for ``method``'s options."""
     specs = _specs(method)
     return {key: {"default": spec.default, "description": spec.description} for key, spec in specs.items()}
+
+
+def describe_options(method: str | None = None) -> str:
+    """Return a Markdown table of the option keys (one method, or all), with defaults and meaning."""
+    methods = list(METHODS) if method is None else [method]
+    lines: list[str] = []
+    for name in methods:
+        lines += [f"### `{name}`: {METHODS[name] if name in METHODS else ''}", "", "| key | default | meaning |", "|---|---|---|"]
+        for key, spec in _specs(name).items():
+            default = "(none)" if spec.default is None else repr(spec.default)
+            lines.append(f"| `{key}` | `{default}` | {spec.description.replace('|', '/')} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _specs(method: str) -> dict[str, OptionSpec]:
@@ -355,6 +369,7 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
                     enabled=opts["estimator"],
                 ),
                 fixed_time_terms=opts["fixed_time_terms"],
+                estimator_fixed_time_terms=True if variant else opts["estimator_fixed_time_terms"],
                 adaptive_bound=variant,
                 zeta=opts["zeta"] if variant else 1.5,
                 eta=opts["eta"] if variant else 1.0,

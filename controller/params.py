@@ -209,9 +209,13 @@ class ProposedParams:
     rbf : RBFNetwork
     estimator : EstimatorParams
     fixed_time_terms : bool
-        False drops every term that makes the bound fixed-time: ``a3``, ``a4`` in
-        ``u_s`` and ``mu ||Gamma|| Gamma``, ``mu0 sg(Gamma)`` in eq. (31) (the ablation
-        "without the fixed-time terms"; the linear and a2 terms remain).
+        False drops the controller's fixed-time terms, ``a3`` and ``a4`` of eq. (37) /
+        (46) (the ablation "without the a3/a4 fixed-time terms"; the a1 and a2 terms
+        and the whole adaptive law remain).
+    estimator_fixed_time_terms : bool
+        False drops the adaptive law's fixed-time terms, ``mu ||Gamma|| Gamma`` and
+        ``mu0 sg(Gamma)`` of eq. (31) (the ``mu Gamma`` term remains). Unused by the
+        variant, whose law (48) has no Gamma terms.
     adaptive_bound : bool
         True selects the variant of eq. (46)-(48) (Corollary 1).
     zeta, eta, eps_r_hat0 : float
@@ -235,6 +239,7 @@ class ProposedParams:
     rbf: RBFNetwork = field(default_factory=RBFNetwork)
     estimator: EstimatorParams = field(default_factory=EstimatorParams)
     fixed_time_terms: bool = True
+    estimator_fixed_time_terms: bool = True
     adaptive_bound: bool = False
     zeta: float = 1.5
     eta: float = 1.0
@@ -271,6 +276,9 @@ class ProposedParams:
             if not isinstance(getattr(self, name), kind):
                 raise ControllerConfigError(f"{owner}.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         object.__setattr__(self, "fixed_time_terms", _flag(owner, "fixed_time_terms", self.fixed_time_terms))
+        object.__setattr__(
+            self, "estimator_fixed_time_terms", _flag(owner, "estimator_fixed_time_terms", self.estimator_fixed_time_terms)
+        )
         object.__setattr__(self, "adaptive_bound", _flag(owner, "adaptive_bound", self.adaptive_bound))
         zeta = _positive(owner, "zeta", self.zeta)
         if not zeta > 1.0:

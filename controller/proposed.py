@@ -30,6 +30,14 @@ u_k and the recorded signals use only e_k and the states at t_k. Then:
 * the integral of (33): left-rectangle rule, ``I_(k+1) = I_k + h E (A + B H) e_k``, so
   ``s_0 = 0`` exactly.
 
+With ``e_f(0) = 0`` (as specified) and ``e(0) != 0`` the regression target starts at
+``y_f ~ e(0)/tau`` and decays with ``tau``: a transient of the paper's filter, kept as
+specified; it gives Q a small kick that the forgetting rate rho removes.
+
+Options for the comparison study: ``estimator.enabled = False`` (no ``u_d``),
+``fixed_time_terms = False`` (no a3, a4 terms), ``estimator_fixed_time_terms = False``
+(no ``mu ||Gamma|| Gamma``, ``mu0 sg(Gamma)``), and the sign function of Remark 5.
+
 The reference ``r`` and time ``t`` are not used: the controller is time-invariant and
 has no feed-forward (controller.md, "Signals").
 """
@@ -118,8 +126,9 @@ class ProposedController:
         par[K.P_KR], par[K.P_GR] = math.exp(-p.estimator.rho * p.h), -math.expm1(-p.estimator.rho * p.h) / p.estimator.rho
         par[K.P_NB2] = float(p.B @ p.B)
         par[K.P_MU] = p.estimator.mu
-        par[K.P_MU_CUBIC] = p.estimator.mu * fixed
-        par[K.P_MU0] = p.estimator.mu0 * fixed
+        estimator_fixed = 1.0 if p.estimator_fixed_time_terms else 0.0
+        par[K.P_MU_CUBIC] = p.estimator.mu * estimator_fixed
+        par[K.P_MU0] = p.estimator.mu0 * estimator_fixed
         par[K.P_SIGN_KIND] = p.sign.code
         par[K.P_SIGN_B] = p.sign.b
         par[K.P_SIGN_EPS] = p.sign.eps
@@ -197,6 +206,8 @@ class ProposedController:
                 "mu0": None if p.adaptive_bound else est.mu0,
             },
             "fixed_time_terms": p.fixed_time_terms,
+            "estimator_fixed_time_terms": None if p.adaptive_bound else p.estimator_fixed_time_terms,
+            "adaptive_bound": p.adaptive_bound,
             "lambda_min_P_max": self.lambda_min_P_max,
             **self._design_facts,
         }
@@ -228,13 +239,14 @@ class ProposedController:
         """
         p = self.params
         fixed = 1.0 if p.fixed_time_terms else 0.0
-        enabled = 1.0 if p.estimator.enabled else 0.0
+        # the V^(3/2) and V^(1/2) terms of the estimator come from mu ||Gamma|| Gamma and mu0 sg(Gamma)
+        estimator_fixed = 1.0 if (p.estimator_fixed_time_terms and p.estimator.enabled) else 0.0
         return fixed_time_bound(
             a3=p.a3 * fixed,
             a4=p.a4 * fixed,
             Phi=p.Phi,
-            mu=p.estimator.mu * enabled,
-            mu0=p.estimator.mu0 * fixed * enabled,
+            mu=p.estimator.mu * estimator_fixed,
+            mu0=p.estimator.mu0 * estimator_fixed,
             Lambda=p.estimator.Lambda,
             lambda_min_P=self.lambda_min_P_max if lambda_min_P is None else lambda_min_P,
             theta_L=p.theta_L if theta_L is None else theta_L,

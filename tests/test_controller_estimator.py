@@ -173,13 +173,15 @@ def _reference_step(p: ProposedParams, st: dict, e: np.ndarray):
     s = float(E @ e) - st["Ee0"] - st["I"]
     sg = p.sign
     unit = Phi * s * abs(Phi * s) / ((Phi * s) ** 2 + p.eps)
-    u_s = -p.a1 * Phi * s - p.a2 * unit - p.a3 * Phi * s * abs(s) - p.a4 * Phi * float(sg(Phi * s))
+    a3, a4 = (p.a3, p.a4) if p.fixed_time_terms else (0.0, 0.0)
+    u_s = -p.a1 * Phi * s - p.a2 * unit - a3 * Phi * s * abs(s) - a4 * Phi * float(sg(Phi * s))
     u_d = -float(phi @ st["w"])
     u = float(H @ e) + u_d + u_s
     est = p.estimator
     gamma = st["P"] @ st["w"] - st["Q"]
     y_f = (e - st["e_f"]) / est.tau - A @ st["e_f"] - B * st["u_f"]
-    w_dot = est.Lambda * (Phi * phi * s - est.mu * gamma - est.mu * np.linalg.norm(gamma) * gamma - est.mu0 * sg(gamma))
+    mu_cubic, mu0 = (est.mu, est.mu0) if p.estimator_fixed_time_terms else (0.0, 0.0)
+    w_dot = est.Lambda * (Phi * phi * s - est.mu * gamma - mu_cubic * np.linalg.norm(gamma) * gamma - mu0 * sg(gamma))
     kr = math.exp(-est.rho * p.h)
     new = {
         "w": st["w"] + p.h * w_dot,
@@ -194,11 +196,15 @@ def _reference_step(p: ProposedParams, st: dict, e: np.ndarray):
     return u, {"s": s, "u_s": u_s, "u_d": u_d, "gamma_norm": float(np.linalg.norm(gamma)), "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0])}, new
 
 
-@pytest.mark.parametrize("sign", ["smooth", "sat", "sign"])
-def test_kernel_matches_reference_transcription(plant, sign):
+@pytest.mark.parametrize(
+    "sign, fixed_time_terms, estimator_fixed_time_terms",
+    [("smooth", True, True), ("sat", True, True), ("sign", True, True), ("tanh", False, True), ("smooth", True, False)],
+)
+def test_kernel_matches_reference_transcription(plant, sign, fixed_time_terms, estimator_fixed_time_terms):
     A, B = plant
     p = ProposedParams(A=A, B=B, H=H_PAPER, E=E_PAPER, h=H_STEP, sign=SignFunction(kind=sign, eps=0.05),
-                       estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]))
+                       estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]), fixed_time_terms=fixed_time_terms,
+                       estimator_fixed_time_terms=estimator_fixed_time_terms)
     ctrl = ProposedController(p)
     e = np.array([0.12, 0.34, 0.23, 0.19])
     ctrl.reset(e)

@@ -52,6 +52,15 @@ def test_every_method_builds_with_defaults_and_honours_the_protocol(plant, metho
     assert options and all({"default", "description"} <= set(spec) for spec in options.values())
 
 
+def test_describe_options_lists_every_key_with_its_default():
+    text = controller.describe_options()
+    for method in METHODS:
+        assert f"`{method}`" in text
+        for key, spec in method_options(method).items():
+            assert f"| `{key}` |" in text
+    assert "| `tau` | `0.002` |" in text and "| `lmi_h_max` | `(none)` |" in text
+
+
 def test_proposed_signal_names_and_report(plant):
     A, B = plant
     ctrl = make_controller("proposed", A=A, B=B, h=H_STEP, options={})
