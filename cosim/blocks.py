@@ -388,7 +388,8 @@ class ActuatorFaultEvaluator:
         if times is not None:
             terms = np.full(np.shape(times), float(spec.bias))
             if self._signal is not None:
-                terms += self._signal.values(times)
+                with np.errstate(over="ignore", invalid="ignore"):  # the master names a non-finite xi_a
+                    terms += self._signal.values(times)
             self._time_terms = terms.tolist()
 
     def at(self, k: int, e: Sequence[float], u: float) -> float:

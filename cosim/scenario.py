@@ -44,7 +44,8 @@ Sections and keys (defaults in brackets)
 ``[disturbance]``
     ``type`` ("none" | "paper" | "paper-random") ["none"], ``amplitudes`` [0.45, 0.15],
     ``coefficients`` [0.6, 0.8], ``random_gain`` [0.8], ``seed`` (int >= 0) [0],
-    ``mass_matrix`` (2x2) [from [design.parameters]; required for other design sources].
+    ``mass_matrix`` (2x2) [M0 from [design.parameters]; required when the design
+    source is not "parameters" and no [design.parameters] table is given].
 ``[actuator_fault]``
     ``effectiveness`` [1.0], ``bias`` (N) [0.0], ``error_gains`` (4) [zeros],
     ``sinusoids``: array of tables like the reference terms [none].
@@ -356,7 +357,8 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     design: dict[str, Any] = {
         "source": ck.string(("design", "source"), de.get("source", "parameters"), choices=("parameters", "matrices", "linearize"))
     }
-    dp = ck.table(("design", "parameters"), de.get("parameters", {}), tuple(DEFAULT_PHYSICAL_PARAMETERS))
+    explicit_parameters = de.get("parameters") is not None
+    dp = ck.table(("design", "parameters"), de.get("parameters") or {}, tuple(DEFAULT_PHYSICAL_PARAMETERS))
     phys = {}
     for name, default in DEFAULT_PHYSICAL_PARAMETERS.items():
         p = ("design", "parameters", name)
@@ -365,7 +367,8 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
             if name in _NONNEGATIVE_PARAMETERS
             else ck.number(p, dp.get(name, default), gt=0)
         )
-    design["parameters"] = phys
+    # Resolved: the physical parameters when they are used (the model, or M0), else None.
+    design["parameters"] = phys if (design["source"] == "parameters" or explicit_parameters) else None
     if design["source"] == "matrices":
         for key in ("A", "B"):
             if key not in de:
@@ -409,13 +412,13 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     }
     if di.get("mass_matrix") is not None:
         dist["mass_matrix"] = ck.matrix(("disturbance", "mass_matrix"), di["mass_matrix"], 2, 2)
-    elif design["source"] == "parameters":
+    elif design["parameters"] is not None:
         dist["mass_matrix"] = nominal_mass_matrix(phys)
     elif dist["type"] != "none":
         ck.fail(
             ("disturbance", "mass_matrix"),
-            f'missing; required (a 2x2 array) when [design].source = {_fmt(design["source"])}, '
-            "since M0 cannot be derived from physical parameters",
+            f'missing; required (a 2x2 array) when [design].source = {_fmt(design["source"])} '
+            "and no [design.parameters] are given to derive M0 from",
         )
     else:
         dist["mass_matrix"] = None

@@ -145,7 +145,15 @@ def test_disturbance_needs_mass_matrix_without_parameters(tmp_path):
     msg = _error(tmp_path, text)
     assert "[disturbance].mass_matrix: missing" in msg
     s = load_scenario(_write(tmp_path, text + "mass_matrix = [[22.1, 0.8], [0.8, 0.3]]\n", "ok.toml"))
-    assert s["design"]["B"] == [0.0, 0.0, 0.05, -0.13]
+    assert s["design"]["B"] == [0.0, 0.0, 0.05, -0.13] and s["design"]["parameters"] is None
+    assert validate_scenario(s, source=s["scenario"]["file"]) == s
+    # physical parameters given explicitly: M0 from them, whatever the model's source
+    s = load_scenario(_write(tmp_path, text + "[design.parameters]\nMc = 10.0\nMp = 2.0\nlg = 0.5\nIr = 0.1\n", "p.toml"))
+    assert s["disturbance"]["mass_matrix"] == [[12.0, 1.0], [1.0, 0.1 + 2.0 * 0.25]]
+    assert validate_scenario(s, source=s["scenario"]["file"]) == s
+    none = load_scenario(_write(tmp_path, text.replace('type = "paper"', 'type = "none"'), "n.toml"))
+    assert none["disturbance"]["mass_matrix"] is None
+    assert validate_scenario(none, source=none["scenario"]["file"]) == none
 
 
 def test_paths_relative_to_scenario_file(tmp_path):
