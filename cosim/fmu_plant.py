@@ -40,12 +40,22 @@ factor ``0.9 * err**(-1/5)`` bounded to [0.2, 5]. Internal steps never cross a
 communication point (the input is discontinuous there) nor a time event; the step
 size is carried over between communication points. Written in Python over
 preallocated ctypes/numpy buffers, about 6 derivative evaluations per internal step.
-Why not CVODE (fmpy.sundials) re-initialised at each communication point: the restart
-drops it to order 1 with a tiny first step, which at 1 kHz costs more evaluations
-than one Dormand-Prince step for the same accuracy. Why not scipy's solve_ivp: its
-per-call overhead (~0.2 ms) dominates at 1 kHz. State events (event indicators) are
-not located by this integrator, so an ME-only FMU that declares event indicators is
-refused with a clear error; time events are honoured exactly.
+Why not CVODE (fmpy.sundials) re-initialised at each communication point: every
+restart begins again at order 1 with a small first step, so a short interval costs
+several evaluations for what one Dormand-Prince step does at this tolerance; why not
+scipy's solve_ivp: its fixed per-call overhead (a few hundred microseconds) would
+dominate at 1 kHz. State events (event indicators) are not located by this
+integrator, so an ME-only FMU that declares event indicators is refused with a clear
+error; time events (``nextEventTime``) end an internal step exactly and are handled
+by the FMI event iteration.
+
+Speed (2-core machine, our FMU, h = 1 ms)
+-----------------------------------------
+Measured as one ``set_inputs`` + ``do_step`` + ``outputs`` round trip: Co-Simulation
+about 4.5 us with the FMU's own ``doStep`` at about 1-2 us (so about 3 us added by
+the adapter: three ctypes calls over preallocated buffers, the unit conversion, and
+the finiteness check of the outputs); Model Exchange about 50-65 us (7 derivative
+evaluations per step in Python).
 """
 
 from __future__ import annotations
@@ -747,7 +757,7 @@ class _CoSimulationStepper:
         self._fmi = fmi
         self._plant = plant
 
-    def start(self, t0: float, h_hint: float | None) -> None:
+    def start(self, t0: float) -> None:
         pass
 
     def advance(self, t: float, h: float) -> None:
@@ -800,7 +810,7 @@ class _ModelExchangeStepper:
         self._fmi.get_states(self._x_c, self.n)
         self.x[:] = self._x_stage
 
-    def start(self, t0: float, h_hint: float | None) -> None:
+    def start(self, t0: float) -> None:
         fmi = self._fmi
         self._event_iteration(t0)
         if self.n:
@@ -1081,7 +1091,7 @@ class FmuPlant:
             self._call(f"setting parameter {variable.name} = {value!r}", fmi.set_parameter, variable, value)
         self._call(f"initialisation at t = {t0:.12g} s", fmi.initialize, float(t0))
         self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
-                   self._stepper.start, float(t0), None)
+                   self._stepper.start, float(t0))
         self._initialized = True
         self._time = float(t0)
         self._read_outputs(float(t0))
