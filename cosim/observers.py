@@ -52,6 +52,8 @@ class Recorder:
     def result(self) -> np.ndarray:
         """The recorded rows as a structured array (a copy), fields named as the columns."""
         dtype = np.dtype([(name, np.float64) for name in self.columns])
+        if self._n == 0:
+            return np.zeros(0, dtype=dtype)
         block = np.ascontiguousarray(self._data[: self._n])
         return block.view(dtype).reshape(self._n).copy()
 

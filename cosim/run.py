@@ -31,6 +31,7 @@ from cosim.master import Master
 from cosim.metrics import METRIC_NAMES, METRIC_UNITS, MetricOptions, compute_metrics, extract_T_max
 from cosim.observers import ProgressBar, Recorder
 from cosim.results import (
+    FIGURE_FILES,
     FINAL_ROW_NOTE,
     column_metadata,
     write_figures,
@@ -331,6 +332,16 @@ def run_scenario(
     if scenario["output"]["figures"] and len(result) >= 2:
         figures = _attempt(write_figures, result, out, label=scenario["scenario"]["name"])
         files.extend(figures or [])
+
+    # A result file of an earlier run in the same folder that this run did not write
+    # would be read as this run's: remove it (metadata.json is always rewritten below).
+    written = {p.name for p in files}
+    for stale in ("timeseries.csv", "summary.json", *FIGURE_FILES):
+        if stale not in written:
+            try:
+                (out / stale).unlink()
+            except FileNotFoundError:
+                pass
 
     failure_info = None
     if failure is not None:

@@ -96,3 +96,23 @@ def test_cli_bad_scenario_exit_code(tmp_path, capsys):
     good.write_text("[simulation]\nstop = 1.0\nstep = 0.001\n[controller]\nmethod = 'lqr'\n")
     assert main(["run", str(good), "--set", "simulation.stop=nan", "-o", str(tmp_path / "o")]) == 2
     assert "[simulation].stop = nan (from --set): expected a finite number" in capsys.readouterr().err
+
+
+def test_setup_failure_writes_failed_metadata_and_removes_stale_files(tmp_path):
+    scenario = validate_scenario({**RAW, "output": {"figures": True}})
+    run_scenario(scenario, tmp_path, progress=False, **_factories())
+    assert (tmp_path / "timeseries.csv").exists() and (tmp_path / FIGURE_FILES[0]).exists()
+
+    def broken_plant(scenario, context):
+        raise SimulationError("mock: the FMU cannot be instantiated")
+
+    with pytest.raises(SimulationError, match="cannot be instantiated"):
+        run_scenario(scenario, tmp_path, progress=False, plant_factory=broken_plant,
+                     controller_factory=lambda s, A, B: FeedbackController())  # fmt: skip
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert meta["status"] == "failed" and meta["rows"] == 0
+    assert meta["failure"]["stage"] == "setup" and meta["failure"]["time"] is None
+    # nothing of the earlier run is left to be mistaken for this one's
+    assert not (tmp_path / "timeseries.csv").exists()
+    assert not any((tmp_path / f).exists() for f in FIGURE_FILES)
+    assert json.loads((tmp_path / "summary.json").read_text())["rmse_e_d"] is None
