@@ -119,10 +119,10 @@ class ProgressBar:
         filled = int(round(self.width * fraction))
         elapsed = time.perf_counter() - self._start
         t = self._info.t0 + (done - 1) * self._info.h if done else self._info.t0
-        eta = elapsed / fraction - elapsed if fraction > 0 else float("nan")
+        eta = f"{elapsed / fraction - elapsed:.1f} s" if fraction > 0 else "--"
         self.stream.write(
             f"\r[{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f} % "
-            f"t = {t:.3f} s  elapsed {elapsed:.1f} s  eta {eta:.1f} s "
+            f"t = {t:.3f} s  elapsed {elapsed:.1f} s  eta {eta} "
         )
         self.stream.flush()
 
