@@ -24,6 +24,7 @@ import hashlib
 import re
 import shutil
 import tempfile
+import weakref
 import xml.etree.ElementTree as ET
 import zipfile
 import zlib
@@ -309,10 +310,12 @@ class ExtractedFmu:
         self.info = info
         self.model_description = model_description
         self.directory = directory
+        # Removed also when the object is garbage-collected or the interpreter exits.
+        self._finalizer = weakref.finalize(self, shutil.rmtree, str(directory), ignore_errors=True)
 
     def cleanup(self) -> None:
         """Delete the extraction folder; safe to call more than once."""
-        shutil.rmtree(self.directory, ignore_errors=True)
+        self._finalizer()
 
     def __enter__(self) -> "ExtractedFmu":
         return self

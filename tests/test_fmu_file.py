@@ -55,6 +55,17 @@ def test_extract_and_cleanup(vendor_fmu_path):
     extracted.cleanup()  # idempotent
 
 
+def test_forgotten_extraction_is_removed_when_collected(vendor_fmu_path):
+    import gc
+
+    extracted = extract_fmu(vendor_fmu_path)
+    folder = extracted.directory
+    assert folder.is_dir()
+    del extracted
+    gc.collect()
+    assert not folder.exists()
+
+
 def test_missing_path(tmp_path):
     missing = tmp_path / "nothing.fmu"
     with pytest.raises(FmuError, match=r"nothing\.fmu does not exist"):
