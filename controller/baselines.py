@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.design import as_system, closed_loop_poles, sliding_poles
+from controller.design import as_system, sliding_poles
 from controller.errors import ControllerConfigError, DesignError
 from controller.params import SignFunction, _frozen_array, _positive, validate_hurwitz
 from controller.proposed import _as_error_vector, _poles_to_json
@@ -148,8 +148,7 @@ class SlidingModeController:
         self._E = tuple(float(x) for x in params.E)
         self._EA_over_Phi = tuple(float(x) for x in (params.E @ params.A) / Phi)
         self._inv_Phi = 1.0 / Phi
-        sg = params.sign
-        self._sg = sg
+        self._sg = params.sign
         self._sig = np.zeros(3)
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
@@ -189,4 +188,4 @@ class SlidingModeController:
         }
 
 
-__all__ = ["StateFeedbackController", "SlidingModeParams", "SlidingModeController", "closed_loop_poles"]
+__all__ = ["StateFeedbackController", "SlidingModeParams", "SlidingModeController"]

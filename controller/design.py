@@ -745,9 +745,12 @@ def fixed_time_bound(
     T_alpha = math.inf if alpha <= 0 else 2.0 / (alpha * theta_L)
     T_beta = math.inf if beta <= 0 else 2.0 / (beta * theta_L)
     note = (
-        "lambda_min(P) = 0: the regressor was not persistently exciting, so the bound is infinite"
+        "lambda_min(P) = 0: the regressor was not persistently exciting (Remark 4), so the bound is infinite; "
         if lambda_min_P == 0.0
-        else "T_max uses the largest lambda_min(P) seen; the paper's 106.1 s cannot be derived from its printed constants"
+        else ""
+    ) + (
+        "the paper's T_max ~ 106.1 s cannot be derived from its printed constants "
+        "(it depends on lambda_min(P) and theta_L, which the paper does not give)"
     )
     return FixedTimeBound(
         T_max=T_alpha + T_beta,

@@ -82,7 +82,6 @@ G_US = 8
 G_GAMMA_NORM = 9
 G_LMIN = 10
 G_EPS_R = 11  # variant only
-SIGNALS_BASE = 11
 
 
 @njit(cache=True)

@@ -121,6 +121,11 @@ class RBFNetwork:
         :data:`PAPER_CENTRES`.
     widths : numpy.ndarray, shape (4,)
         ``sigma_i`` (> 0), default 0.15 each (paper Section 4.1).
+
+    Notes
+    -----
+    The compiled step kernel is specialised to the paper's sizes: 4 error states and
+    4 neurons.
     """
 
     centres: Any = field(default_factory=lambda: PAPER_CENTRES.copy())

@@ -13,7 +13,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from controller import H_PAPER, PAPER_PARAMETERS, ControllerConfigError, linear_model, lmi_gain, make_controller
+from controller import PAPER_PARAMETERS, ControllerConfigError, linear_model, lmi_gain, make_controller
 from controller.design import ackermann_surface
 
 H_STEP = 1e-3
@@ -181,4 +181,3 @@ def test_ablation_options_change_the_law_as_documented(plant):
 
     with pytest.raises(ControllerConfigError, match="fixed_time_terms"):
         make_controller("proposed", A=A, B=B, h=H_STEP, options={"fixed_time_terms": "no"})
-    assert H_PAPER.shape == (4,)
