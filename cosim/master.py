@@ -58,6 +58,9 @@ STANDARD_CONTROLLER_COLUMNS: tuple[str, ...] = (
 )  # fmt: skip
 
 
+_REF_CHUNK = 4096
+
+
 def step_times(t0: float, h: float, n_steps: int) -> np.ndarray:
     """The communication points ``t_k = t0 + k*h``, k = 0..n_steps, as the master computes them.
 
@@ -239,15 +242,18 @@ class Master:
             if not np.all(np.isfinite(y)):
                 raise SimulationError(f"plant outputs at t = {t0!r} s are not finite: {y.tolist()}")
             controller.reset(y - z_ref[0], t0)
+            chunk_end = 0
             for k in range(n_steps + 1):
                 t = t0 + k * h
-                zr = z_ref[k]
-                e = y - zr
-                r = r_values[k]
-                u = float(controller.step(t, e, r))
-                el = e.tolist()
+                if k >= chunk_end:  # the reference as plain floats, a block at a time
+                    chunk_start, chunk_end = k, min(k + _REF_CHUNK, n_steps + 1)
+                    ref_rows = z_ref[chunk_start:chunk_end].tolist()
+                zl = ref_rows[k - chunk_start]
                 yl = y.tolist()
-                xi = float(fault(k, el, u))
+                el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
+                r = r_values[k]
+                u = float(controller.step(t, np.array(el), r))
+                xi = fault(k, el, u)
                 f_dist, tau_dist = disturbance(t, yl[0], yl[1])
                 u_tilde = u + xi
                 if not isfinite(u_tilde + f_dist + tau_dist):
@@ -259,7 +265,7 @@ class Master:
                     ctrl_part = nan_template.copy()
                     for pos, value in zip(positions, signals):
                         ctrl_part[pos] = value
-                row = [t, *yl, *zr.tolist(), *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
+                row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                 if k < n_steps:
                     if all_inputs:
                         set_inputs((u_tilde, f_dist, tau_dist))
