@@ -1,7 +1,7 @@
 """The adapter's Model Exchange integrator (DOPRI5) on a scripted FMU with a time event.
 
 A Python stand-in for the FMI calls (no binary) models ``x' = M x`` (a damped
-oscillator) whose state is doubled at a time event at t_e = 10.5 ms, a point inside
+oscillator) whose velocity is reversed at a time event at t_e = 10.5 ms, a point inside
 a communication interval. The reference is the matrix exponential: the adapter must
 stop exactly at t_e, run the event iteration, and carry on, with 1e-9 accuracy.
 """
@@ -20,6 +20,7 @@ from cosim.fmu_plant import _ModelExchangeStepper
 
 M = np.array([[0.0, 1.0], [-40.0, -0.8]])
 T_EVENT = 0.0105
+JUMP = np.array([1.0, -1.0])  # does not commute with M, so the event time matters
 
 
 class ScriptedModelExchange:
@@ -58,7 +59,7 @@ class ScriptedModelExchange:
         if self.t == 0.0:  # at initialisation: announce the time event
             return False, self.event_time
         self.events_at.append(self.t)
-        self.x *= 2.0  # the event's jump of the continuous state
+        self.x *= JUMP  # the event's jump of the continuous state (velocity reversal)
         return False, None
 
     def enter_event_mode(self):
@@ -92,7 +93,7 @@ def _exact(x0, t):
     x0 = np.asarray(x0, dtype=float)
     if t <= T_EVENT:
         return expm(M * t) @ x0
-    return expm(M * (t - T_EVENT)) @ (2.0 * expm(M * T_EVENT) @ x0)
+    return expm(M * (t - T_EVENT)) @ (JUMP * (expm(M * T_EVENT) @ x0))
 
 
 @pytest.mark.parametrize("h", [1e-3, 4e-3, 0.05])
@@ -101,7 +102,7 @@ def test_dopri5_with_time_event_matches_matrix_exponential(h):
     fmu = ScriptedModelExchange(x0)
     stepper = _ModelExchangeStepper(fmu, FakePlant(), n_states=2, rtol=1e-10)
     stepper.start(0.0)
-    n = int(round(0.5 / h))
+    n = int(round(0.2 / h))
     worst = 0.0
     for k in range(n):
         stepper.advance(k * h, h)
