@@ -171,8 +171,25 @@ def _new_figure(nrows: int, title: str, height: float):
     return fig, axes
 
 
-def write_figures(result: np.ndarray, out_dir: str | os.PathLike, *, label: str = "") -> list[Path]:
+def write_figures(
+    result: np.ndarray,
+    out_dir: str | os.PathLike,
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+) -> list[Path]:
     """Draw the paper's Figures 1-5 from a result into ``out_dir``; return the paths.
+
+    Parameters
+    ----------
+    result : structured array
+        The recorded rows.
+    out_dir : path-like
+        Folder of the PNG files (:data:`FIGURE_FILES`).
+    label : str
+        Appended to the titles (the scenario name).
+    tolerances : (float, float), optional
+        Convergence tolerances on e_d (m) and e_theta (rad), drawn as dashed bands.
 
     Uses matplotlib's object API with the Agg canvas (no pyplot, no global state).
     """
@@ -190,6 +207,10 @@ def write_figures(result: np.ndarray, out_dir: str | os.PathLike, *, label: str 
     ):
         ax.plot(t, result[name], label=sym, lw=1.0)
         ax.axhline(0.0, color="0.6", lw=0.6)
+        if tolerances is not None and name in ("e_d", "e_theta"):
+            tol = tolerances[0] if name == "e_d" else tolerances[1]
+            ax.axhline(tol, color="tab:red", ls="--", lw=0.7, label=f"±{tol:g} {unit} (t_c tolerance)")
+            ax.axhline(-tol, color="tab:red", ls="--", lw=0.7)
         ax.set_ylabel(f"{sym} ({unit})")
         ax.legend(loc="upper right")
         ax.grid(True, alpha=0.3)

@@ -330,7 +330,13 @@ def run_scenario(
     if path:
         files.append(path)
     if scenario["output"]["figures"] and len(result) >= 2:
-        figures = _attempt(write_figures, result, out, label=scenario["scenario"]["name"])
+        figures = _attempt(
+            write_figures,
+            result,
+            out,
+            label=scenario["scenario"]["name"],
+            tolerances=(metric_options.tolerance_e_d, metric_options.tolerance_e_theta),
+        )
         files.extend(figures or [])
 
     # A result file of an earlier run in the same folder that this run did not write
