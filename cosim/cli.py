@@ -17,6 +17,7 @@ _SUBCOMMAND_MODULES = (
     "cosim.fmu_build",
     "cosim.inspect",
     "cosim.run",
+    "cosim.compare",
 )
 
 

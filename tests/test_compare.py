@@ -1,0 +1,289 @@
+"""The comparison study (`cosim compare`): files, table cells traced to the run folders, acceptance runs.
+
+References: every number of comparison.csv is checked against the run folder's own
+summary.json / metadata.json (read back with :mod:`json`) and against metrics
+recomputed here from timeseries.csv with numpy; the acceptance runs check the
+paper's qualitative result (and t_c recomputed from the CSV).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from controller import OPTIONS, resolve_options
+from cosim.cli import main
+from cosim.compare import (
+    COMPARISON_METHODS,
+    CSV_COLUMNS,
+    METHOD_IDS,
+    ComparisonMethod,
+    README_END,
+    metric_cell,
+    replace_readme_block,
+    run_comparison,
+    select_methods,
+)
+from cosim.errors import CosimError, ScenarioError
+from cosim.metrics import METRIC_NAMES
+from cosim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+S1 = str(ROOT / "scenarios" / "paper-s1.toml")
+BIAS = str(ROOT / "scenarios" / "bias-only.toml")
+RUN_FILES = ("timeseries.csv", "metadata.json", "summary.json")
+RUN_FIGURES = ("fig1_tracking_errors.png", "fig5_control_input.png")
+OVERLAYS = ("overlay_errors.png", "overlay_control.png", "metrics_bar.png")
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+# --------------------------------------------------------------------------- fast, no FMU
+
+
+def test_method_table_is_complete_and_every_option_is_valid_for_its_controller():
+    ids = set(METHOD_IDS)
+    for required in (
+        "proposed-paper-H", "proposed-lmi-H", "proposed-adaptive-bound", "state-feedback-lmi-H", "lqr", "smc",
+        "ablation-no-estimator", "ablation-no-fixed-time-terms", "ablation-sign",
+    ):  # fmt: skip
+        assert required in ids
+    assert len(ids) == len(COMPARISON_METHODS)
+    for method in COMPARISON_METHODS:
+        assert method.controller_method in OPTIONS
+        resolved = resolve_options(method.controller_method, dict(method.options))  # raises on a bad key/value
+        assert method.description
+        for key, value in method.options.items():
+            assert resolved[key] == value or isinstance(value, str)
+    by_id = {m.id: m for m in COMPARISON_METHODS}
+    assert dict(by_id["proposed-paper-H"].options) == {"H": "paper"}
+    assert dict(by_id["proposed-lmi-H"].options) == {"H": "lmi"}
+    assert by_id["ablation-no-estimator"].options["estimator"] is False
+    assert by_id["ablation-no-fixed-time-terms"].options["fixed_time_terms"] is False
+    assert by_id["ablation-sign"].options["sign"] == "sign"
+
+
+def test_select_methods_rejects_unknown_and_repeated_ids():
+    assert [m.id for m in select_methods(["lqr", "smc"])] == ["lqr", "smc"]
+    with pytest.raises(ScenarioError, match=r"'pid'.*expected some of: proposed-paper-H"):
+        select_methods(["pid"])
+    with pytest.raises(ScenarioError, match="given twice"):
+        select_methods(["lqr", "lqr"])
+
+
+def test_missing_metrics_are_words_and_floats_round_trip():
+    assert metric_cell("t_c", None) == "not converged"
+    assert metric_cell("T_max", None) == "n/a"
+    assert metric_cell("rmse_ss_e_theta", float("nan")) == "n/a"
+    value = 0.1 + 0.2
+    assert float(metric_cell("u_max", value)) == value
+
+
+def test_readme_block_replaced_strictly_between_the_markers():
+    text = "# title\n\nbefore\n<!-- results:begin (generated) -->\nold line\n<!-- results:end -->\nafter\n"
+    new = replace_readme_block(text, "new block")
+    assert new == "# title\n\nbefore\n<!-- results:begin (generated) -->\nnew block\n<!-- results:end -->\nafter\n"
+    assert replace_readme_block(new, "new block") == new
+    with pytest.raises(CosimError, match="found 0 and 1"):
+        replace_readme_block("no begin\n" + README_END + "\n", "x", source="R.md")
+    with pytest.raises(CosimError, match="R.md"):
+        replace_readme_block("<!-- results:end -->\n<!-- results:begin -->\n", "x", source="R.md")
+
+
+def test_cli_refuses_controller_overrides_and_bad_jobs(capsys):
+    assert main(["compare", S1, "-o", "unused", "--set", "controller.a2=3"]) == ScenarioError.exit_code
+    assert "sets [controller] per method" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", S1, "--jobs", "0"])
+    assert exc.value.code == 2
+    assert "--jobs" in capsys.readouterr().err
+    assert main(["compare", S1, "--methods", "pid"]) == ScenarioError.exit_code
+    assert "unknown method" in capsys.readouterr().err
+
+
+def test_two_scenarios_with_one_name_are_refused(tmp_path):
+    s1 = load_scenario(S1)
+    with pytest.raises(ScenarioError, match="two scenarios are named 'paper-s1'"):
+        run_comparison([s1, s1], tmp_path)
+
+
+# --------------------------------------------------------------------------- end to end, shortened
+
+
+@pytest.fixture(scope="module")
+def short_study(tmp_path_factory):
+    """Every method on paper-s1 and bias-only, 0.3 s each, 2 worker processes, README block regenerated.
+
+    The run folders' own figures are off here (they cost more than the 0.3 s runs);
+    :func:`test_jobs_do_not_change_the_numbers` checks them.
+    """
+    out = tmp_path_factory.mktemp("study")
+    readme = out / "README.md"
+    readme.write_text("# x\n\n<!-- results:begin (generated) -->\nstale\n<!-- results:end -->\ntail\n", encoding="utf-8")
+    code = main(
+        ["compare", S1, BIAS, "-o", str(out / "cmp"), "--set", "simulation.stop=0.3", "--set", "output.figures=false", "--jobs", "2",
+         "--readme", str(readme)]
+    )  # fmt: skip
+    assert code == 0
+    return out
+
+
+@pytest.mark.slow
+def test_short_study_writes_every_file_one_row_per_method_and_scenario_no_empty_cell(short_study):
+    cmp = short_study / "cmp"
+    rows = _read_csv(cmp / "comparison.csv")
+    assert tuple(rows[0].keys()) == CSV_COLUMNS
+    pairs = [(r["scenario"], r["method"]) for r in rows]
+    assert sorted(pairs) == sorted((s, m) for s in ("paper-s1", "bias-only") for m in METHOD_IDS)
+    for row in rows:
+        for column, cell in row.items():
+            assert cell.strip(), f"empty cell {column} in {row['scenario']}/{row['method']}"
+        assert row["status"] == "completed", row["failure"]
+        # 0.3 s: nothing has converged and the steady window (t >= 20 s) is empty: words, not blanks
+        assert row["t_c"] == "not converged"
+        assert row["rmse_ss_e_theta"] == "n/a"
+        run = cmp / row["run_dir"]
+        assert run == cmp / row["scenario"] / row["method"]
+        for name in RUN_FILES:
+            assert (run / name).is_file(), run / name
+    assert {r["T_max"] for r in rows if r["method"] in ("lqr", "smc", "state-feedback-lmi-H")} == {"n/a"}
+    for scenario in ("paper-s1", "bias-only"):
+        for name in OVERLAYS:
+            path = cmp / scenario / name
+            assert path.read_bytes()[:8] == PNG_MAGIC, path
+    markdown = (cmp / "comparison.md").read_text(encoding="utf-8")
+    assert markdown.count("| paper, proposed (Table 2, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |") == 2
+    for method in METHOD_IDS:
+        assert markdown.count(f"| `{method}` | completed |") == 2
+        assert f"| `{method}` | {dict((m.id, m.controller_method) for m in COMPARISON_METHODS)[method]} |" in markdown
+    assert "||" not in markdown.replace("\\|", "")  # no empty Markdown cell
+    assert not list(cmp.rglob("*.tmp")), "a temporary file was left behind"
+
+
+@pytest.mark.slow
+def test_table_numbers_equal_each_runs_summary_and_metadata(short_study):
+    cmp = short_study / "cmp"
+    rows = _read_csv(cmp / "comparison.csv")
+    markdown = (cmp / "comparison.md").read_text(encoding="utf-8")
+    for row in rows:
+        run = cmp / row["run_dir"]
+        summary = json.loads((run / "summary.json").read_text(encoding="utf-8"))
+        metadata = json.loads((run / "metadata.json").read_text(encoding="utf-8"))
+        for name in METRIC_NAMES:
+            expected = summary[name]
+            if expected is None:
+                assert row[name] in ("n/a", "not converged"), name
+            else:
+                assert float(row[name]) == expected, (row["method"], name)
+        report = metadata["controller"]["report"]
+        assert metadata["controller"]["method"] == row["controller_method"]
+        assert (json.loads(row["H"]) if row["H"] != "n/a" else None) == report.get("H")
+        assert (json.loads(row["E"]) if row["E"] != "n/a" else None) == report.get("E")
+        # the Markdown row of this run shows the same numbers, rounded to 4 digits
+        line = next(
+            ln for ln in markdown.split("#### Scenario `" + row["scenario"] + "`")[1].splitlines()
+            if ln.startswith(f"| `{row['method']}` |")
+        )  # fmt: skip
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[5] == f"{summary['rmse_e_theta']:.4g}"
+        assert cells[7] == f"{summary['max_overshoot_e_theta']:.4g}"
+
+
+@pytest.mark.slow
+def test_table_metrics_agree_with_metrics_recomputed_from_the_timeseries(short_study):
+    cmp = short_study / "cmp"
+    for row in _read_csv(cmp / "comparison.csv"):
+        frame = pd.read_csv(cmp / row["run_dir"] / "timeseries.csv")
+        e_theta = frame["e_theta"].to_numpy()
+        u = frame["u"].to_numpy()[:-1]  # the final row's input is never applied
+        h = 1e-3
+        assert float(row["rmse_e_theta"]) == pytest.approx(math.sqrt(np.mean(e_theta**2)), rel=1e-12)
+        assert float(row["max_overshoot_e_theta"]) == pytest.approx(np.max(np.abs(e_theta)), rel=1e-15)
+        assert float(row["u_max"]) == pytest.approx(np.max(np.abs(u)), rel=1e-15)
+        assert float(row["u_effort"]) == pytest.approx(np.sum(u**2) * h, rel=1e-9)
+        assert float(row["chattering"]) == pytest.approx(np.mean(np.abs(np.diff(u))) / h, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_readme_block_regenerated_with_committed_figure(short_study):
+    text = (short_study / "README.md").read_text(encoding="utf-8")
+    assert text.startswith("# x\n\n<!-- results:begin (generated) -->\n")
+    assert text.endswith("<!-- results:end -->\ntail\n")
+    assert "stale" not in text
+    assert "![tracking errors of every method](docs/comparison-paper-s1.png)" in text
+    assert "| `ablation-sign` | completed |" in text
+    figure = short_study / "docs" / "comparison-paper-s1.png"
+    assert figure.read_bytes() == (short_study / "cmp" / "paper-s1" / "overlay_errors.png").read_bytes()
+
+
+@pytest.mark.slow
+def test_failed_method_is_a_row_with_its_reason_and_the_study_goes_on(tmp_path):
+    scenario = load_scenario(S1, ["simulation.stop=0.2", "output.figures=false"])
+    bad = ComparisonMethod("unstable-H", "state-feedback", {"H": [1.0, 1.0, 1.0, 1.0]}, "an H with A + B H unstable")
+    result = run_comparison([scenario], tmp_path, methods=[bad, select_methods(["lqr"])[0]], jobs=1, figures=True)
+    rows = {r["method"]: r for r in _read_csv(tmp_path / "comparison.csv")}
+    assert rows["lqr"]["status"] == "completed"
+    assert rows["unstable-H"]["status"] == "failed"
+    reason = rows["unstable-H"]["failure"]
+    assert "ControllerConfigError" in reason or "ScenarioError" in reason, reason
+    assert "H" in reason and "unusable" in reason, reason
+    assert all(cell.strip() for cell in rows["unstable-H"].values())
+    assert "| `unstable-H` | failed: " in result.markdown
+    assert (tmp_path / "paper-s1" / "overlay_errors.png").is_file()
+
+
+@pytest.mark.slow
+def test_jobs_do_not_change_the_numbers(tmp_path):
+    args = ["compare", BIAS, "--methods", "proposed-lmi-H", "smc", "--set", "simulation.stop=0.3"]
+    assert main(args + ["-o", str(tmp_path / "one"), "--jobs", "1"]) == 0
+    assert main(args + ["-o", str(tmp_path / "two"), "--jobs", "2"]) == 0
+    one, two = (_read_csv(tmp_path / d / "comparison.csv") for d in ("one", "two"))
+    assert [(r["method"], r["status"]) for r in one] == [("proposed-lmi-H", "completed"), ("smc", "completed")]
+    for row in one + two:
+        for name in RUN_FIGURES:
+            path = tmp_path / ("one" if row in one else "two") / row["run_dir"] / name
+            assert path.read_bytes()[:8] == PNG_MAGIC, path
+    for a, b in zip(one, two):
+        assert {k: v for k, v in a.items() if k != "wall_time_s"} == {k: v for k, v in b.items() if k != "wall_time_s"}
+
+
+# --------------------------------------------------------------------------- acceptance: full scenario 1
+
+
+def _settling_time(frame: pd.DataFrame, *, tol_d: float, tol_theta: float) -> float | None:
+    """Independent t_c: time after the last sample outside the tolerance band."""
+    t = frame["time"].to_numpy()
+    bad = (np.abs(frame["e_d"].to_numpy()) > tol_d) | (np.abs(frame["e_theta"].to_numpy()) > tol_theta)
+    if bad[-1]:
+        return None
+    last_bad = np.flatnonzero(bad)
+    return float(t[last_bad[-1] + 1] - t[0]) if last_bad.size else 0.0
+
+
+@pytest.mark.slow
+def test_full_scenario_1_paper_H_reproduces_the_paper_and_lmi_H_settles_under_10_s(tmp_path):
+    # "settling within tolerance 0.01": |e_theta| <= 0.01 rad (e_d keeps its 0.02 m band)
+    assert main(
+        ["compare", S1, "-o", str(tmp_path), "--methods", "proposed-paper-H", "proposed-lmi-H",
+         "--set", "metrics.tolerance_e_theta=0.01", "--set", "output.figures=false", "--jobs", "2", "--no-figures"]
+    ) == 0  # fmt: skip
+    rows = {r["method"]: r for r in _read_csv(tmp_path / "comparison.csv")}
+    paper, lmi = rows["proposed-paper-H"], rows["proposed-lmi-H"]
+    assert paper["status"] == lmi["status"] == "completed"
+    # the paper's 0.34 rad is the initial error: the angle error never grows beyond it
+    assert 0.34 <= float(paper["max_overshoot_e_theta"]) <= 0.345
+    assert 30.0 <= float(paper["t_c"]) <= 60.0, paper["t_c"]
+    assert float(lmi["t_c"]) < 10.0, lmi["t_c"]
+    for row in (paper, lmi):
+        frame = pd.read_csv(tmp_path / row["run_dir"] / "timeseries.csv", usecols=["time", "e_d", "e_theta"])
+        assert float(row["t_c"]) == pytest.approx(_settling_time(frame, tol_d=0.02, tol_theta=0.01), abs=1e-9)
