@@ -1098,13 +1098,17 @@ class FmuPlant:
 
     def set_inputs(self, values: Sequence[float]) -> None:
         """Set the inputs (SI, ordered as ``input_names``), held over the next step."""
-        if self._in_identity:
-            self._in_fmu[:] = values
-        else:
-            si = self._in_si
-            si[:] = values
-            np.subtract(si, self._in_offset, out=self._in_fmu)
-            self._in_fmu *= self._in_inv_scale
+        try:
+            if self._in_identity:
+                self._in_fmu[:] = values
+            else:
+                si = self._in_si
+                si[:] = values
+                np.subtract(si, self._in_offset, out=self._in_fmu)
+                self._in_fmu *= self._in_inv_scale
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"set_inputs expects {len(self.input_names)} numbers ordered as "
+                             f"{', '.join(self.input_names)}; got {values!r}") from exc
         status = self._set_inputs_call()
         if status > 1:
             self._fail(f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "

@@ -121,6 +121,13 @@ def test_bad_vendor_parameter(vendor_fmu_path, vendor_mapping_path):
     assert not folder.exists()  # the extraction folder is removed, also after an error
 
 
+def test_wrong_number_of_inputs(vendor_fmu_path, vendor_mapping_path):
+    with FmuPlant(vendor_fmu_path, _mapping(vendor_mapping_path)) as plant:
+        plant.initialize(0.0)
+        with pytest.raises(ValueError, match=r"set_inputs expects 3 numbers ordered as u, F_dist, tau_dist"):
+            plant.set_inputs([1.0])
+
+
 def test_cs_requested_on_me_only_fmu(vendor_fmu_path):
     with pytest.raises(FmuError, match=r"has no Co-Simulation interface \(it has Model Exchange\); use interface='me'"):
         FmuPlant(vendor_fmu_path, interface="cs")
