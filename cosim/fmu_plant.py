@@ -1024,6 +1024,7 @@ class FmuPlant:
                            f"{model_identifier} failed: {exc}; {self._log.quote()}") from exc
         r = self._resolved
         n_in, n_out = len(r.input_vrs), len(r.output_vrs)
+        self._n_inputs = n_in
         self._in_vr = _vr_array(r.input_vrs)
         self._in_c = (ctypes.c_double * max(n_in, 1))()
         self._in_fmu = np.ctypeslib.as_array(self._in_c)[:n_in]
@@ -1099,6 +1100,8 @@ class FmuPlant:
     def set_inputs(self, values: Sequence[float]) -> None:
         """Set the inputs (SI, ordered as ``input_names``), held over the next step."""
         try:
+            if len(values) != self._n_inputs:  # numpy would broadcast a single value
+                raise ValueError("wrong length")
             if self._in_identity:
                 self._in_fmu[:] = values
             else:
