@@ -215,6 +215,7 @@ def _default_plant(scenario: Mapping[str, Any], context: dict) -> Any:
             k: (str(v) if isinstance(v, Path) else v)
             for k, v in (dataclasses.asdict(info) if dataclasses.is_dataclass(info) else dict(vars(info))).items()
         }
+        context["fmu_info"]["interface_used"] = getattr(plant, "interface_used", None)
     return plant
 
 

@@ -116,3 +116,23 @@ def test_setup_failure_writes_failed_metadata_and_removes_stale_files(tmp_path):
     assert not (tmp_path / "timeseries.csv").exists()
     assert not any((tmp_path / f).exists() for f in FIGURE_FILES)
     assert json.loads((tmp_path / "summary.json").read_text())["rmse_e_d"] is None
+
+
+def _run_in_child(args):
+    scenario, out_dir = args
+    result = run_scenario(scenario, out_dir, progress=False, **_factories())
+    return result.summary["rmse_e_d"], result.result["F_dist"].tolist()
+
+
+def test_runs_in_separate_processes_match_in_process(tmp_path):
+    """The resolved scenario is plain data: sweeps can run it in worker processes."""
+    import multiprocessing
+
+    scenarios = [validate_scenario({**RAW, "disturbance": {"type": "paper-random", "seed": s}}) for s in (1, 2)]
+    jobs = [(sc, tmp_path / f"p{i}") for i, sc in enumerate(scenarios)]
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        child = pool.map(_run_in_child, jobs)
+    for (sc, _), (rmse, forces) in zip(jobs, child):
+        here = run_scenario(sc, tmp_path / "here", progress=False, **_factories())
+        assert here.summary["rmse_e_d"] == rmse and here.result["F_dist"].tolist() == forces
+    assert child[0][1] != child[1][1]  # different seeds, different disturbances
