@@ -213,28 +213,28 @@ class Master:
         for obs in observers:
             obs.on_start(info)
 
-        z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
-        times = step_times(t0, h, n_steps)
-        r_values = self.reference.signal.values(times).tolist()
-        disturbance = self.disturbance.generator()
-        fault = self.fault.evaluator(times).at
-        n_ctrl = len(self.columns) - len(BASE_COLUMNS)
-        positions = [self.columns.index(n) - len(BASE_COLUMNS) for n in controller.signal_names]
-        nan_template = [math.nan] * n_ctrl
-        standard_order = tuple(controller.signal_names) == STANDARD_CONTROLLER_COLUMNS
-        input_order = self._input_order
-        on_steps = [obs.on_step for obs in observers]
-        set_inputs, do_step = plant.set_inputs, plant.do_step
-        read = self._read_reordered if not self._identity_outputs else self._read_as_array
-        # The common input layouts pass a tuple straight through (no per-step reordering).
-        all_inputs = input_order == (0, 1, 2)
-        force_only = input_order == (0,)
-        isfinite = math.isfinite
-
         k = 0
         t = t0
         rows_done = 0
         try:
+            z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
+            times = step_times(t0, h, n_steps)
+            r_values = self.reference.signal.values(times).tolist()
+            disturbance = self.disturbance.generator()
+            fault = self.fault.evaluator(times).at
+            n_ctrl = len(self.columns) - len(BASE_COLUMNS)
+            positions = [self.columns.index(n) - len(BASE_COLUMNS) for n in controller.signal_names]
+            nan_template = [math.nan] * n_ctrl
+            standard_order = tuple(controller.signal_names) == STANDARD_CONTROLLER_COLUMNS
+            input_order = self._input_order
+            on_steps = [obs.on_step for obs in observers]
+            set_inputs, do_step = plant.set_inputs, plant.do_step
+            read = self._read_reordered if not self._identity_outputs else self._read_as_array
+            # The common input layouts pass a tuple straight through (no per-step reordering).
+            all_inputs = input_order == (0, 1, 2)
+            force_only = input_order == (0,)
+            isfinite = math.isfinite
+
             plant.initialize(t0)
             y = read()
             if self._identity_outputs and isinstance(plant.outputs(), np.ndarray):
