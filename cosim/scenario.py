@@ -59,7 +59,10 @@ Sections and keys (defaults in brackets)
 
 Overrides: ``--set key.path=value`` with a dotted key path and a TOML value (a bare
 word that is not valid TOML is taken as a string: ``--set controller.method=lqr``),
-applied before validation and validated the same way.
+applied before validation and validated the same way. Array elements cannot be
+addressed one by one: set the whole array, e.g.
+``--set 'reference.terms=[{amplitude = 0.3, angular_frequency = 1.0}]'``. Relative
+paths set this way are taken relative to the scenario file, like those in it.
 """
 
 from __future__ import annotations
