@@ -205,6 +205,21 @@ def build_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray):
         raise ScenarioError(f"{_source(scenario)}: [controller]: {exc}") from exc
 
 
+def build_master(scenario: Mapping[str, Any], plant, controller, A: np.ndarray, B: np.ndarray) -> Master:
+    """The scenario's master loop around a plant and a controller (reference, disturbance, fault)."""
+    sim = scenario["simulation"]
+    return Master(
+        plant,
+        controller,
+        ReferenceModel(A, B, reference_signal(scenario)),
+        t0=sim["start"],
+        h=sim["step"],
+        n_steps=n_steps(scenario),
+        disturbance=disturbance_block(scenario),
+        fault=fault_block(scenario),
+    )
+
+
 def _default_plant(scenario: Mapping[str, Any], context: dict) -> Any:
     from cosim.fmu_plant import FmuPlant
 
@@ -261,7 +276,6 @@ def run_scenario(
     scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    sim = scenario["simulation"]
     context: dict[str, Any] = {"fmu_path": None, "mapping": None, "fmu_info": None}
     recorder = Recorder()
     controller = None
@@ -277,16 +291,7 @@ def run_scenario(
         controller = (controller_factory or build_controller)(scenario, A, B)
         plant = (plant_factory or _default_plant)(scenario, context)
         try:
-            master = Master(
-                plant,
-                controller,
-                ReferenceModel(A, B, reference_signal(scenario)),
-                t0=sim["start"],
-                h=sim["step"],
-                n_steps=n_steps(scenario),
-                disturbance=disturbance_block(scenario),
-                fault=fault_block(scenario),
-            )
+            master = build_master(scenario, plant, controller, A, B)
             outcome = master.run([recorder, ProgressBar(enabled=progress)])
         finally:
             plant.close()

@@ -1,0 +1,75 @@
+"""Closed-loop cost against fmpy's own open-loop simulation of the same FMU.
+
+Runs paper scenario 1 (60 s at h = 1 ms: 60 000 communication steps) through the
+master with the proposed controller and the recorder, and, in the same process,
+``fmpy.simulate_fmu`` open loop (Co-Simulation, same FMU, same parameters, same
+step, same output interval). Neither writes files. Each is repeated and the fastest
+time kept, since the machine is shared. The last line is the ratio closed/open
+(target: <= 3).
+
+    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import fmpy
+
+from cosim import run as cosim_run
+from cosim.fmu_plant import FmuPlant
+from cosim.observers import Recorder
+from cosim.scenario import load_scenario, n_steps
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def time_closed_loop(scenario) -> float:
+    fmu = cosim_run.fmu_path(scenario)
+    mapping = cosim_run.plant_mapping(scenario)
+    A, B = cosim_run.design_model(scenario, fmu=fmu, mapping=mapping)
+    controller = cosim_run.build_controller(scenario, A, B)
+    with FmuPlant(fmu, mapping, interface="cs") as plant:
+        master = cosim_run.build_master(scenario, plant, controller, A, B)
+        start = time.perf_counter()
+        master.run([Recorder()])
+        return time.perf_counter() - start
+
+
+def time_open_loop(scenario) -> float:
+    fmu = cosim_run.fmu_path(scenario)
+    sim = scenario["simulation"]
+    start = time.perf_counter()
+    fmpy.simulate_fmu(
+        str(fmu),
+        start_time=sim["start"],
+        stop_time=sim["stop"],
+        step_size=sim["step"],
+        output_interval=sim["step"],
+        fmi_type="CoSimulation",
+        start_values=cosim_run.fmu_parameters(scenario),
+        output=["d", "theta", "d_dot", "theta_dot"],
+    )
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default=str(ROOT / "scenarios" / "paper-s1.toml"))
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario)
+    time_closed_loop(scenario)  # warm-up: numba kernels, FMU extraction, LMI solve
+    closed = min(time_closed_loop(scenario) for _ in range(args.repeat))
+    opened = min(time_open_loop(scenario) for _ in range(args.repeat))
+    steps = n_steps(scenario)
+    print(f"steps: {steps}")
+    print(f"closed loop (master + controller + recorder): {closed:.3f} s ({1e6 * closed / steps:.2f} us/step)")
+    print(f"open loop (fmpy.simulate_fmu): {opened:.3f} s ({1e6 * opened / steps:.2f} us/step)")
+    print(f"closed/open ratio: {closed / opened:.2f}")
+
+
+if __name__ == "__main__":
+    main()
