@@ -18,7 +18,7 @@ fmu: $(INSTALLED)
 	$(BIN)/cosim build-fmu --fmi 3
 
 run: $(INSTALLED)
-	$(BIN)/cosim inspect "$$($(BIN)/cosim build-fmu --fmi 2 | tail -n 1)"
+	$(BIN)/cosim run scenarios/paper-s1.toml -o results
 
 test: $(INSTALLED)
 	$(BIN)/python -m pytest
