@@ -24,7 +24,8 @@ Choices where the spec is silent
   method), so ``--set controller.*`` is refused: change :data:`COMPARISON_METHODS`.
 * The ablations and the adaptive-bound variant use the LMI-designed H (the project's
   recommended setting), so each differs from ``proposed-lmi-H`` in exactly one
-  respect. State feedback is run with both H's, so that what the sliding-mode and
+  respect; the estimator and fixed-time-term ablations are repeated with H_paper,
+  whose weak nominal loop leaves more work to those terms. State feedback is run with both H's, so that what the sliding-mode and
   estimator terms add to the same nominal gain can be read off directly.
 * A metric that does not exist is written as a word, never left blank:
   ``t_c`` -> ``"not converged"``; any other missing metric (no ``T_max`` for a
@@ -140,6 +141,14 @@ COMPARISON_METHODS: tuple[ComparisonMethod, ...] = (
     ComparisonMethod(
         "ablation-sign", "proposed", {"H": "lmi", "sign": "sign"},
         "proposed (LMI H) with the discontinuous sign instead of the smooth sign", "ablation",
+    ),
+    ComparisonMethod(
+        "ablation-no-estimator-paper-H", "proposed", {"H": "paper", "estimator": False},
+        "proposed (H_paper) without u_d: no RBF estimator", "ablation",
+    ),
+    ComparisonMethod(
+        "ablation-no-fixed-time-terms-paper-H", "proposed", {"H": "paper", "fixed_time_terms": False},
+        "proposed (H_paper) without the a3/a4 fixed-time terms", "ablation",
     ),
 )
 
@@ -408,7 +417,7 @@ def markdown_tables(
         lines.append("")
         lines.append("| " + " | ".join(header) + " |")
         lines.append("|" + "---|" * len(header))
-        paper = ["paper, proposed (Table 2, as printed)", "reported"] + [
+        paper = ["paper, proposed (Table 2: scenario 1, as printed)", "reported"] + [
             PAPER_TABLE2_ROW.get(name, "not reported") for name, _ in MARKDOWN_METRICS
         ]
         lines.append("| " + " | ".join(paper) + " |")
@@ -472,8 +481,10 @@ def _save(fig, path: Path) -> Path:
 def _method_colors(methods: Sequence[str]) -> dict[str, Any]:
     from matplotlib import colormaps
 
-    cmap = colormaps["tab10" if len(methods) <= 10 else "tab20"]
-    return {m: cmap(i % cmap.N) for i, m in enumerate(methods)}
+    cmap = colormaps["tab20"]
+    # tab20's even entries are ten distinct hues; the odd ones (their light shades) come after
+    order = [cmap(i) for i in range(0, 20, 2)] + [cmap(i) for i in range(1, 20, 2)]
+    return {m: order[i % len(order)] for i, m in enumerate(methods)}
 
 
 def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: Path) -> list[Path]:
@@ -482,13 +493,16 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
 
     records = [r for r in records if r.scenario_name == scenario_name]
     colors = _method_colors([r.method_id for r in records])
+    groups = {m.id: m.group for m in COMPARISON_METHODS}
+    # ablations dashed: they mostly lie on top of the method they ablate
+    styles = {r.method_id: ("--" if groups.get(r.method_id) == "ablation" else "-") for r in records}
     data = {r.method_id: _read_columns(r.run_dir, ("time", "e_d", "e_theta", "u")) for r in records}
     paths = []
 
     def label(record: RunRecord) -> str:
         return record.method_id + ("" if record.status == "completed" else " (failed)")
 
-    fig = Figure(figsize=(9.0, 7.0), layout="constrained")
+    fig = Figure(figsize=(9.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     fig.suptitle(f"Tracking errors of every method ({scenario_name})")
     for record in records:
@@ -496,32 +510,44 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         if frame is None:
             continue
         for ax, column in zip(axes, ("e_d", "e_theta")):
-            ax.plot(frame["time"], frame[column], lw=0.9, color=colors[record.method_id], label=label(record))
+            ax.plot(
+                frame["time"], frame[column], lw=0.9, ls=styles[record.method_id],
+                color=colors[record.method_id], label=label(record),
+            )  # fmt: skip
     for ax, ylabel in zip(axes, ("e_d (m)", "e_θ (rad)")):
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize="small", ncols=2)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
     axes[-1].set_xlabel("time (s)")
     paths.append(_save(fig, out_dir / "overlay_errors.png"))
 
-    fig = Figure(figsize=(9.0, 7.0), layout="constrained")
+    fig = Figure(figsize=(9.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 1)
     fig.suptitle(f"Control input u of every method ({scenario_name})")
+    # the most chattering inputs are drawn first, so they do not hide the others
+    def _chattering(record: RunRecord) -> float:
+        value = record.summary.get("chattering")
+        return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else 0.0
+
+    ranked = sorted(records, key=_chattering, reverse=True)
+    layer = {r.method_id: 2.0 + 0.01 * i for i, r in enumerate(ranked)}
     for record in records:
         frame = data[record.method_id]
         if frame is None:
             continue
-        axes[0].plot(frame["time"], frame["u"], lw=0.8, color=colors[record.method_id], label=label(record))
+        color, style = colors[record.method_id], styles[record.method_id]
+        z = layer[record.method_id]
+        axes[0].plot(frame["time"], frame["u"], lw=0.8, ls=style, color=color, label=label(record), zorder=z)
         early = frame["time"] <= frame["time"].iloc[0] + 5.0
-        axes[1].plot(frame["time"][early], frame["u"][early], lw=0.8, color=colors[record.method_id])
+        axes[1].plot(frame["time"][early], frame["u"][early], lw=0.8, ls=style, color=color, zorder=z)
     axes[0].set_title("whole run", fontsize="medium")
     axes[1].set_title("first 5 s", fontsize="medium")
     for ax in axes:
         ax.set_ylabel("u (N)")
         ax.set_xlabel("time (s)")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize="small", ncols=2)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
     paths.append(_save(fig, out_dir / "overlay_control.png"))
 
     bar_metrics = (
@@ -638,6 +664,12 @@ def run_comparison(
         Write the overlay figures (the run folders follow each scenario's ``[output].figures``).
     log : text stream, optional
         One line per finished run; ``sys.stderr`` by default.
+
+    Notes
+    -----
+    With ``jobs > 1`` the workers are started with ``spawn``, which re-imports the
+    caller's main module: a script calling this must do so under
+    ``if __name__ == "__main__":`` (and cannot be fed through stdin).
 
     Returns
     -------
@@ -809,7 +841,8 @@ def _handle(args) -> int:
     result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures)
     print(result.markdown)
     if args.readme:
-        command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output} --readme {args.readme}"
+        command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
+        command += (f" --jobs {args.jobs}" if args.jobs > 1 else "") + f" --readme {args.readme}"
         path = update_readme(args.readme, result, command=command, figure_path=args.readme_figure)
         print(f"README block regenerated in {path}")
     failed = sum(1 for r in result.records if r.status != "completed")

@@ -162,7 +162,7 @@ def test_short_study_writes_every_file_one_row_per_method_and_scenario_no_empty_
             path = cmp / scenario / name
             assert path.read_bytes()[:8] == PNG_MAGIC, path
     markdown = (cmp / "comparison.md").read_text(encoding="utf-8")
-    assert markdown.count("| paper, proposed (Table 2, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |") == 2
+    assert markdown.count("| paper, proposed (Table 2: scenario 1, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |") == 2
     for method in METHOD_IDS:
         assert markdown.count(f"| `{method}` | completed |") == 2
         assert f"| `{method}` | {dict((m.id, m.controller_method) for m in COMPARISON_METHODS)[method]} |" in markdown
