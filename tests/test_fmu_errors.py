@@ -153,7 +153,31 @@ def test_non_finite_input_during_stepping_is_an_error_naming_it(name, value, fmu
 
 
 def test_state_overflowing_during_a_step_is_an_error_naming_it(fmu_path, version, tmp_path):
-    """A finite but enormous force drives the cart position past the largest double."""
+    """An undamped cart under a finite but enormous force: d passes the largest double.
+
+    With Mc = 1 kg, eta_c = 0 and a negligible pendulum, d = u t^2 / 2 overflows at
+    t = sqrt(2 * 1.797e308 / 1e300) = 1.9e4 s, inside the one long doStep.
+    """
+    fmu = Captured(fmu_path, version, tmp_path)
+    try:
+        for name, value in (("Mc", 1.0), ("Mp", 1e-300), ("eta_c", 0.0)):
+            fmu.set_real(name, value)
+        fmu.initialise()
+        fmu.set_real("u", 1e300)
+        with pytest.raises(FMICallException) as raised:
+            fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e5)
+        assert raised.value.status == FMI_ERROR
+        assert len(fmu.errors()) == 1, fmu.messages
+        message = fmu.errors()[0]
+        assert "the state becomes non-finite" in message and ": d = inf" in message, message
+        overflow_time = float(re.search(r"after t = ([0-9.e+]+)", message).group(1))
+        assert overflow_time == pytest.approx(math.sqrt(2 * (1.7976931348623157e308 / 1e300)), rel=1e-3)
+    finally:
+        fmu.close()
+
+
+def test_runaway_fast_dynamics_stop_with_an_error_not_a_hang(fmu_path, version, tmp_path):
+    """u = 1.7e308 N spins the pendulum at ~1e154 rad/s: the step budget ends the doStep."""
     fmu = Captured(fmu_path, version, tmp_path)
     try:
         fmu.initialise()
@@ -161,9 +185,8 @@ def test_state_overflowing_during_a_step_is_an_error_naming_it(fmu_path, version
         with pytest.raises(FMICallException) as raised:
             fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=100.0)
         assert raised.value.status == FMI_ERROR
-        assert len(fmu.errors()) == 1, fmu.messages
         message = fmu.errors()[0]
-        assert "the state d becomes non-finite" in message, message
+        assert "steps without reaching t = 100" in message and "u = 1.7e+308" in message, message
     finally:
         fmu.close()
 

@@ -33,14 +33,26 @@ static int first_nonfinite(const double *v, int n) {
     return -1;
 }
 
-/* Root-mean-square norm of v / (tolerance * (1 + |w|)). */
+/*
+ * Root-mean-square norm of v / (tolerance * (1 + |w|)), scaled by the largest entry
+ * first so that squaring cannot overflow for states near the limits of double.
+ */
 static double weighted_rms(const double *v, const double *w, int n, double tolerance) {
+    double scaled[DOPRI5_MAX_DIM];
+    double largest = 0.0;
+    for (int i = 0; i < n; i++) {
+        scaled[i] = fabs(v[i]) / (tolerance * (1.0 + fabs(w[i])));
+        if (!(scaled[i] <= largest)) largest = scaled[i];  /* also propagates NaN */
+    }
+    if (largest == 0.0 || !isfinite(largest)) {
+        return largest;
+    }
     double sum = 0.0;
     for (int i = 0; i < n; i++) {
-        const double scaled = v[i] / (tolerance * (1.0 + fabs(w[i])));
-        sum += scaled * scaled;
+        const double ratio = scaled[i] / largest;
+        sum += ratio * ratio;
     }
-    return sqrt(sum / n);
+    return largest * sqrt(sum / n);
 }
 
 /* Initial step from Hairer et al., Sec. II.4, "Starting step size", simplified. */
@@ -52,7 +64,7 @@ static double initial_step(const double *x, const double *f0, int n, double tole
 }
 
 Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
-                              double t_start, double t_end, double tolerance,
+                              double t_start, double t_end, double tolerance, long max_steps,
                               double *step_size, Dopri5Report *report) {
     double k1[DOPRI5_MAX_DIM], k2[DOPRI5_MAX_DIM], k3[DOPRI5_MAX_DIM], k4[DOPRI5_MAX_DIM];
     double k5[DOPRI5_MAX_DIM], k6[DOPRI5_MAX_DIM], k7[DOPRI5_MAX_DIM];
@@ -62,7 +74,8 @@ Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
     report->bad_index = -1;
     report->steps = 0;
     report->rejected = 0;
-    if (n < 1 || n > DOPRI5_MAX_DIM || !(t_end > t_start) || !(tolerance > 0.0)) {
+    for (int i = 0; i < DOPRI5_MAX_DIM; i++) report->trial_state[i] = 0.0;
+    if (n < 1 || n > DOPRI5_MAX_DIM || !(t_end > t_start) || !(tolerance > 0.0) || max_steps < 1) {
         return DOPRI5_BAD_ARGUMENT;
     }
 
@@ -79,6 +92,9 @@ Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
     }
 
     for (;;) {
+        if (report->steps + report->rejected >= max_steps) {
+            return DOPRI5_TOO_MANY_STEPS;
+        }
         const double remaining = t_end - t;
         /* Stretch a step that would leave a sliver shorter than 1e-10 of itself. */
         const int last = h >= remaining * (1.0 - 1e-10);
@@ -87,23 +103,29 @@ Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
             return DOPRI5_STEP_SIZE_UNDERFLOW;
         }
 
-        for (int i = 0; i < n; i++) stage[i] = x[i] + h_step * A21 * k1[i];
+        /* Each coefficient is scaled by h before it meets a slope, so that slopes near the
+           limit of double do not overflow in the sums for short steps. */
+        for (int i = 0; i < n; i++) stage[i] = x[i] + (h_step * A21) * k1[i];
         rhs(context, stage, k2);
-        for (int i = 0; i < n; i++) stage[i] = x[i] + h_step * (A31 * k1[i] + A32 * k2[i]);
+        for (int i = 0; i < n; i++) stage[i] = x[i] + (h_step * A31) * k1[i] + (h_step * A32) * k2[i];
         rhs(context, stage, k3);
-        for (int i = 0; i < n; i++) stage[i] = x[i] + h_step * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+        for (int i = 0; i < n; i++)
+            stage[i] = x[i] + (h_step * A41) * k1[i] + (h_step * A42) * k2[i] + (h_step * A43) * k3[i];
         rhs(context, stage, k4);
         for (int i = 0; i < n; i++)
-            stage[i] = x[i] + h_step * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+            stage[i] = x[i] + (h_step * A51) * k1[i] + (h_step * A52) * k2[i] + (h_step * A53) * k3[i] + (h_step * A54) * k4[i];
         rhs(context, stage, k5);
         for (int i = 0; i < n; i++)
-            stage[i] = x[i] + h_step * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            stage[i] = x[i] + (h_step * A61) * k1[i] + (h_step * A62) * k2[i] + (h_step * A63) * k3[i] + (h_step * A64) * k4[i] +
+                       (h_step * A65) * k5[i];
         rhs(context, stage, k6);
         for (int i = 0; i < n; i++)
-            x_new[i] = x[i] + h_step * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]);
+            x_new[i] = x[i] + (h_step * B1) * k1[i] + (h_step * B3) * k3[i] + (h_step * B4) * k4[i] + (h_step * B5) * k5[i] +
+                       (h_step * B6) * k6[i];
         rhs(context, x_new, k7);
         for (int i = 0; i < n; i++) {
-            err[i] = h_step * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            err[i] = (h_step * E1) * k1[i] + (h_step * E3) * k3[i] + (h_step * E4) * k4[i] + (h_step * E5) * k5[i] +
+                     (h_step * E6) * k6[i] + (h_step * E7) * k7[i];
             scale[i] = fmax(fabs(x[i]), fabs(x_new[i]));
         }
         const double error_norm = weighted_rms(err, scale, n, tolerance);
@@ -113,8 +135,11 @@ Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
             report->rejected++;
             if (h_step <= 16.0 * DBL_EPSILON * fmax(fabs(t), 1e-300) || h_step < 1e-300) {
                 report->bad_index = first_nonfinite(x_new, n);
+                for (int i = 0; i < n; i++) report->trial_state[i] = x_new[i];
                 return DOPRI5_STEP_SIZE_UNDERFLOW;
             }
+            report->bad_index = first_nonfinite(x_new, n);
+            for (int i = 0; i < n; i++) report->trial_state[i] = x_new[i];
             h = MIN_FACTOR * h_step;
             continue;
         }
@@ -122,6 +147,7 @@ Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
         const double factor = error_norm == 0.0
             ? MAX_FACTOR
             : fmin(MAX_FACTOR, fmax(MIN_FACTOR, SAFETY * pow(error_norm, -0.2)));
+        report->bad_index = -1;  /* a finite trial: any earlier non-finite one is no longer the cause */
         if (error_norm <= 1.0) {
             for (int i = 0; i < n; i++) {
                 x[i] = x_new[i];

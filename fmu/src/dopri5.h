@@ -16,7 +16,9 @@ typedef void (*Dopri5Rhs)(void *context, const double *x, double *dx);
 typedef enum {
     DOPRI5_OK = 0,
     DOPRI5_NONFINITE_DERIVATIVE,   /* f is not finite at an accepted state: bad_index names it */
-    DOPRI5_STEP_SIZE_UNDERFLOW,    /* the error test failed down to a negligible step */
+    DOPRI5_STEP_SIZE_UNDERFLOW,    /* the error test failed down to a negligible step; bad_index
+                                      >= 0 if the trial states were non-finite (see trial_state) */
+    DOPRI5_TOO_MANY_STEPS,         /* max_steps steps (accepted + rejected) did not reach t_end */
     DOPRI5_BAD_ARGUMENT
 } Dopri5Status;
 
@@ -25,6 +27,8 @@ typedef struct {
     int bad_index;    /* component that failed, or -1 */
     long steps;       /* accepted steps */
     long rejected;    /* rejected steps */
+    /* on DOPRI5_STEP_SIZE_UNDERFLOW after non-finite trials: the last non-finite trial state */
+    double trial_state[DOPRI5_MAX_DIM];
 } Dopri5Report;
 
 /*
@@ -33,10 +37,11 @@ typedef struct {
  * relative and absolute tolerance both equal to tolerance. *step_size carries the
  * step-size proposal between calls (pass <= 0 to let the integrator choose); the
  * last step is shortened to hit t_end exactly. On failure x holds the last accepted
- * state.
+ * state. At most max_steps steps (accepted and rejected) are tried, so that
+ * extremely fast dynamics cannot hang the caller.
  */
 Dopri5Status dopri5_integrate(Dopri5Rhs rhs, void *context, int n, double *x,
-                              double t_start, double t_end, double tolerance,
+                              double t_start, double t_end, double tolerance, long max_steps,
                               double *step_size, Dopri5Report *report);
 
 #endif /* CARTPENDULUM_DOPRI5_H */

@@ -6,6 +6,10 @@
 
 #include "dopri5.h"
 
+/* Bound on integrator steps in one doStep: ordinary use needs a few per millisecond of
+   model time; this bound (about a second of CPU) catches pathological inputs. */
+#define MAX_STEPS_PER_CALL 1000000L
+
 static void rhs(void *context, const double *x, double *dx) {
     model_derivatives((const ModelData *)context, x, dx);
 }
@@ -41,7 +45,8 @@ bool stepper_advance(ModelData *model, double t, double h, double *step_size,
     Dopri5Report report;
     char state[200];
     const Dopri5Status status = dopri5_integrate(rhs, model, N_STATES, model->x, t, t + h,
-                                                 model->rk_tolerance, step_size, &report);
+                                                 model->rk_tolerance, MAX_STEPS_PER_CALL, step_size,
+                                                 &report);
     switch (status) {
     case DOPRI5_OK:
         return true;
@@ -58,14 +63,32 @@ bool stepper_advance(ModelData *model, double t, double h, double *step_size,
     case DOPRI5_STEP_SIZE_UNDERFLOW:
         describe_state(model->x, state, sizeof state);
         if (report.bad_index >= 0) {
+            char names[120] = "";
+            size_t used = 0;
+            for (int i = 0; i < N_STATES; i++) {
+                if (!isfinite(report.trial_state[i]) && used < sizeof names) {
+                    used += (size_t)snprintf(names + used, sizeof names - used, "%s%s = %g",
+                                             used ? ", " : "", model_state_name(i), report.trial_state[i]);
+                }
+            }
             snprintf(message, message_size,
-                     "the state %s becomes non-finite after t = %.17g (%s): step size underflow",
-                     model_state_name(report.bad_index), report.time, state);
+                     "the state becomes non-finite after t = %.17g (%s), even with the shortest "
+                     "step: %s (inputs u = %g, F_dist = %g, tau_dist = %g)",
+                     report.time, state, names, model->u, model->F_dist, model->tau_dist);
         } else {
             snprintf(message, message_size,
                      "integrator step size underflow at t = %.17g (%s, rk_tolerance = %g)",
                      report.time, state, model->rk_tolerance);
         }
+        return false;
+    case DOPRI5_TOO_MANY_STEPS:
+        describe_state(model->x, state, sizeof state);
+        snprintf(message, message_size,
+                 "the integrator took %ld steps without reaching t = %.17g; stopped at t = %.17g "
+                 "(%s, inputs u = %g, F_dist = %g, tau_dist = %g): the dynamics are too fast "
+                 "for rk_tolerance = %g; shorten the communication step or check the inputs",
+                 MAX_STEPS_PER_CALL, t + h, report.time, state, model->u, model->F_dist,
+                 model->tau_dist, model->rk_tolerance);
         return false;
     case DOPRI5_BAD_ARGUMENT:
     default:
