@@ -243,6 +243,32 @@ def test_failed_method_is_a_row_with_its_reason_and_the_study_goes_on(tmp_path):
 
 
 @pytest.mark.slow
+def test_runs_failing_midway_keep_their_metrics_and_reason(tmp_path):
+    """A destabilising actuator fault (u_tilde = u + 1e5 e_d) makes the FMU's doStep fail midway."""
+    code = main(
+        ["compare", S1, "-o", str(tmp_path), "--methods", "lqr", "state-feedback-paper-H",
+         "--set", "simulation.stop=3", "--set", "actuator_fault.error_gains=[1e5, 0, 0, 0]",
+         "--set", "output.figures=false"]
+    )  # fmt: skip
+    assert code == 0  # the study itself completed: its rows say which runs failed
+    rows = _read_csv(tmp_path / "comparison.csv")
+    assert [r["method"] for r in rows] == ["lqr", "state-feedback-paper-H"]
+    for row in rows:
+        assert row["status"] == "failed"
+        metadata = json.loads((tmp_path / row["run_dir"] / "metadata.json").read_text(encoding="utf-8"))
+        t_fail = metadata["failure"]["time"]
+        assert 0.0 < t_fail < 3.0
+        assert row["failure"].startswith(f"SimulationError at t = {t_fail:g} s: ")
+        assert "doStep" in row["failure"]
+        frame = pd.read_csv(tmp_path / row["run_dir"] / "timeseries.csv")
+        assert frame["time"].iloc[-1] == t_fail
+        # metrics of the rows recorded up to the failure, not blanks
+        assert float(row["max_overshoot_e_theta"]) == pytest.approx(np.max(np.abs(frame["e_theta"])), rel=1e-15)
+        assert all(cell.strip() for cell in row.values())
+    assert (tmp_path / "paper-s1" / "overlay_errors.png").read_bytes()[:8] == PNG_MAGIC
+
+
+@pytest.mark.slow
 def test_jobs_do_not_change_the_numbers(tmp_path):
     args = ["compare", BIAS, "--methods", "proposed-lmi-H", "smc", "--set", "simulation.stop=0.3"]
     assert main(args + ["-o", str(tmp_path / "one"), "--jobs", "1"]) == 0
@@ -284,6 +310,12 @@ def test_full_scenario_1_paper_H_reproduces_the_paper_and_lmi_H_settles_under_10
     assert 0.34 <= float(paper["max_overshoot_e_theta"]) <= 0.345
     assert 30.0 <= float(paper["t_c"]) <= 60.0, paper["t_c"]
     assert float(lmi["t_c"]) < 10.0, lmi["t_c"]
+    frames = {}
     for row in (paper, lmi):
-        frame = pd.read_csv(tmp_path / row["run_dir"] / "timeseries.csv", usecols=["time", "e_d", "e_theta"])
+        frame = frames[row["method"]] = pd.read_csv(
+            tmp_path / row["run_dir"] / "timeseries.csv", usecols=["time", "e_d", "e_theta"]
+        )
         assert float(row["t_c"]) == pytest.approx(_settling_time(frame, tol_d=0.02, tol_theta=0.01), abs=1e-9)
+    # the stricter reading (both errors within 0.01) still puts H_paper's settling between 30 and 60 s
+    strict = _settling_time(frames["proposed-paper-H"], tol_d=0.01, tol_theta=0.01)
+    assert strict is not None and 30.0 <= strict <= 60.0, strict
