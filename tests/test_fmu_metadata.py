@@ -1,0 +1,134 @@
+"""fmu/CartPendulum.mo, the variable table and the FMUs' model descriptions agree.
+
+The .mo is parsed here with a small declaration parser (and, independently, by
+rumoca's model info); the table is read as raw TOML, not through cosim.fmu_build.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+import rumoca
+from fmpy import read_model_description
+
+from cosim.fmu_build import FMU_SOURCE_DIR
+
+MO_PATH = FMU_SOURCE_DIR / "CartPendulum.mo"
+TABLE_PATH = FMU_SOURCE_DIR / "variables.toml"
+FMU_ONLY = {"time", "rk_tolerance", "der(d)", "der(theta)", "der(d_dot)", "der(theta_dot)"}
+
+_DECLARATION = re.compile(
+    r"^(?P<prefix>parameter|input|output)\s+(?P<type>Real|Boolean)\s+(?P<name>\w+)"
+    r"\s*(?:\((?P<modifiers>[^)]*)\))?\s*(?:=\s*(?P<binding>[^\"]+?))?\s*(?:\"(?P<description>[^\"]*)\")?$",
+    re.S,
+)
+
+
+def parse_mo_declarations(path: Path) -> dict[str, dict]:
+    """Public declarations of the model: {name: {causality, type, unit, start, description}}."""
+    text = re.sub(r"//[^\n]*", "", path.read_text())
+    body = text.split("protected", 1)[0]
+    # drop 'within;' and the model header with its description string
+    body = re.sub(r"^\s*within\s*;\s*model\s+CartPendulum\s*(\"[^\"]*\")?", "", body)
+    declarations = {}
+    for statement in body.split(";"):
+        statement = " ".join(statement.split())
+        match = _DECLARATION.match(statement)
+        if not match:
+            continue
+        modifiers = dict(
+            (key, value.strip().strip('"'))
+            for key, value in re.findall(r"(\w+)\s*=\s*(\"[^\"]*\"|[^,]+)", match["modifiers"] or "")
+        )
+        binding = match["binding"].strip() if match["binding"] else None
+        if match["type"] == "Boolean":
+            start = {"true": True, "false": False}[binding]
+        elif binding is not None:
+            start = float(binding)
+        else:
+            start = modifiers.get("start")  # a parameter name for the states, None for inputs
+        declarations[match["name"]] = dict(
+            causality=match["prefix"], type=match["type"], unit=modifiers.get("unit"), start=start,
+            fixed=modifiers.get("fixed"), description=match["description"],
+        )
+    return declarations
+
+
+@pytest.fixture(scope="module")
+def mo():
+    declarations = parse_mo_declarations(MO_PATH)
+    assert len(declarations) == 19, sorted(declarations)  # 12 parameters, 3 inputs, 4 outputs
+    return declarations
+
+
+@pytest.fixture(scope="module")
+def table():
+    return {row["name"]: row for row in tomllib.loads(TABLE_PATH.read_text())["variable"]}
+
+
+def test_table_and_mo_declare_the_same_variables(mo, table):
+    in_mo = {name for name, row in table.items() if row.get("in_mo", True)}
+    assert in_mo == set(mo)
+    assert set(table) - in_mo == FMU_ONLY
+
+
+def test_table_agrees_with_mo(mo, table):
+    for name, declared in mo.items():
+        row = table[name]
+        assert row["causality"] == declared["causality"], name
+        assert row["type"] == {"Real": "Float64", "Boolean": "Boolean"}[declared["type"]], name
+        assert row.get("unit") == declared["unit"], name
+        assert row["description"] == declared["description"], name
+        if declared["causality"] == "output":
+            # a state: starts from its initial-state parameter, fixed at the start
+            assert row["start_from"] == declared["start"] and declared["fixed"] == "true", name
+            assert row.get("state") is True
+        elif declared["causality"] == "input":
+            assert declared["start"] is None and row["start"] == 0.0, name  # Modelica's default start
+        else:
+            assert row["start"] == declared["start"], name
+
+
+def test_rumoca_reads_the_same_parameters_units_and_states(table):
+    model = rumoca.Session().load(str(MO_PATH), model="CartPendulum")
+    for parameter in model.parameters:
+        row = table[parameter.name]
+        assert row["causality"] == "parameter"
+        assert parameter.value == pytest.approx(float(row["start"]), rel=0, abs=0), parameter.name
+        assert parameter.unit == row.get("unit"), parameter.name
+        assert parameter.description == row["description"]
+    assert set(model.parameters.names) == {n for n, r in table.items() if r["causality"] == "parameter"} - FMU_ONLY
+    assert set(model.inputs.names) == {"u", "F_dist", "tau_dist"}
+    for variable in model.inputs:
+        assert variable.unit == table[variable.name]["unit"]
+    assert set(model.states.names) == {n for n, r in table.items() if r.get("state")}
+    for variable in model.states:
+        assert variable.unit == table[variable.name]["unit"] and variable.fixed
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_variables_agree_with_mo(version, mo, fmu2_path, fmu3_path):
+    description = read_model_description(str(fmu2_path if version == 2 else fmu3_path))
+    variables = {v.name: v for v in description.modelVariables}
+    assert set(variables) == set(mo) | FMU_ONLY
+    for name, declared in mo.items():
+        v = variables[name]
+        assert v.causality == declared["causality"], name
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+        assert unit == declared["unit"], name
+        assert v.description == declared["description"], name
+        if declared["causality"] == "parameter":
+            if declared["type"] == "Boolean":
+                assert str(v.start).lower() == str(declared["start"]).lower(), name
+            else:
+                assert float(v.start) == declared["start"], name
+        elif declared["causality"] == "input":
+            assert float(v.start) == 0.0
+        else:
+            assert v.start is None and v.initial == "calculated", name  # from the parameters
+    states = {v.derivative.name: v.name for v in description.modelVariables if v.derivative is not None}
+    assert states == {"d": "der(d)", "theta": "der(theta)", "d_dot": "der(d_dot)", "theta_dot": "der(theta_dot)"}
+    assert [u.variable.name for u in description.outputs] == ["d", "theta", "d_dot", "theta_dot"]
