@@ -1,0 +1,143 @@
+"""``cosim build-fmu`` and ``cosim inspect`` through cosim.cli.main(argv)."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+from cosim.cli import main
+
+# A second, different FMU for `inspect`: a heat-transfer model (FMI 2.0) whose units come
+# only through declared types, with Integer, Boolean, String and Enumeration variables.
+THERMAL_FMI2 = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="ThermalMass" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
+  numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="ThermalMass"/>
+  <UnitDefinitions>
+    <Unit name="K"><BaseUnit K="1"/></Unit>
+    <Unit name="W"><BaseUnit kg="1" m="2" s="-3"/></Unit>
+    <Unit name="J/K"><BaseUnit kg="1" m="2" s="-2" K="-1"/></Unit>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="Temperature"><Real quantity="ThermodynamicTemperature" unit="K"/></SimpleType>
+    <SimpleType name="HeatFlow"><Real quantity="Power" unit="W"/></SimpleType>
+    <SimpleType name="HeatCapacity"><Real unit="J/K"/></SimpleType>
+    <SimpleType name="Mode"><Enumeration><Item name="off" value="1"/><Item name="on" value="2"/></Enumeration></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="C" valueReference="1" causality="parameter" variability="fixed" description="Heat capacity"><Real declaredType="HeatCapacity" start="450"/></ScalarVariable>
+    <ScalarVariable name="T" valueReference="2" causality="output" variability="continuous" initial="exact" description="Temperature"><Real declaredType="Temperature" start="293.15"/></ScalarVariable>
+    <ScalarVariable name="Q_flow" valueReference="3" causality="input" variability="continuous" description="Heat flow into the mass"><Real declaredType="HeatFlow" start="0"/></ScalarVariable>
+    <ScalarVariable name="n_cycles" valueReference="4" causality="parameter" variability="fixed"><Integer start="3"/></ScalarVariable>
+    <ScalarVariable name="insulated" valueReference="5" causality="parameter" variability="fixed"><Boolean start="true"/></ScalarVariable>
+    <ScalarVariable name="label" valueReference="6" causality="parameter" variability="fixed"><String start="vessel"/></ScalarVariable>
+    <ScalarVariable name="mode" valueReference="7" causality="parameter" variability="fixed"><Enumeration declaredType="Mode" start="2"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="2"/></Outputs></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+@pytest.fixture
+def thermal_fmu(tmp_path) -> Path:
+    path = tmp_path / "ThermalMass.fmu"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("modelDescription.xml", THERMAL_FMI2)
+    return path
+
+
+def _rows(output: str) -> dict[str, list[str]]:
+    """Split the aligned table into {name: [causality, variability, unit, start, description]}."""
+    lines = output.splitlines()
+    header_index = next(i for i, line in enumerate(lines) if line.startswith("NAME"))
+    header = lines[header_index]
+    starts = [header.index(column) for column in ("NAME", "CAUSALITY", "VARIABILITY", "UNIT", "START",
+                                                  "DESCRIPTION")]
+    rows = {}
+    for line in lines[header_index + 1:]:
+        cells = [line[a:b].strip() for a, b in zip(starts, starts[1:] + [None])]
+        rows[cells[0]] = cells[1:]
+    return rows
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_build_fmu_prints_the_path_last(version, capsys, fmu2_path, fmu3_path):
+    assert main(["build-fmu", "--fmi", str(version)]) == 0
+    last_line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert Path(last_line) == (fmu2_path if version == 2 else fmu3_path)
+    assert read_model_description(last_line).fmiVersion == f"{version}.0"
+
+
+def test_build_fmu_to_an_output_path(tmp_path, capsys, fmu3_path):
+    target = tmp_path / "out" / "Plant.fmu"
+    assert main(["build-fmu", "--fmi", "3", "-o", str(target)]) == 0
+    assert Path(capsys.readouterr().out.strip().splitlines()[-1]) == target
+    assert target.read_bytes() == fmu3_path.read_bytes()
+
+
+def test_build_fmu_rejects_an_unknown_version(capsys):
+    with pytest.raises(SystemExit) as raised:
+        main(["build-fmu", "--fmi", "4"])
+    assert raised.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_inspect_lists_our_fmu(version, capsys, fmu2_path, fmu3_path):
+    path = fmu2_path if version == 2 else fmu3_path
+    assert main(["inspect", str(path)]) == 0
+    output = capsys.readouterr().out
+    assert f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, 25 variables" in output
+    rows = _rows(output)
+    assert len(rows) == 25
+    assert rows["Mc"] == ["parameter", "fixed", "kg", "18.04", "Cart mass"]
+    assert rows["eta_p"][:4] == ["parameter", "fixed", "N.m.s/rad", "0.0015"]
+    assert rows["linearized"][:4] == ["parameter", "fixed", "", "false"]
+    assert rows["tau_dist"][:4] == ["input", "continuous", "N.m", "0.0"]
+    assert rows["theta_dot"] == ["output", "continuous", "rad/s", "", "Pendulum angular velocity"]
+    assert rows["der(d_dot)"][:3] == ["local", "continuous", "m/s2"]
+
+
+def test_inspect_lists_a_different_fmu_with_declared_type_units(thermal_fmu, capsys):
+    assert main(["inspect", str(thermal_fmu)]) == 0
+    output = capsys.readouterr().out
+    assert "model 'ThermalMass', FMI 2.0, Co-Simulation, 7 variables" in output
+    rows = _rows(output)
+    assert rows["C"] == ["parameter", "fixed", "J/K", "450", "Heat capacity"]
+    assert rows["T"] == ["output", "continuous", "K", "293.15", "Temperature"]
+    assert rows["Q_flow"][:4] == ["input", "continuous", "W", "0"]
+    assert rows["n_cycles"][:4] == ["parameter", "fixed", "", "3"]
+    assert rows["label"][:4] == ["parameter", "fixed", "", "vessel"]
+
+
+def test_inspect_of_a_non_fmu_file_fails_clearly(tmp_path, capsys):
+    not_an_fmu = tmp_path / "notes.fmu"
+    not_an_fmu.write_text("just text")
+    assert main(["inspect", str(not_an_fmu)]) != 0
+    error = capsys.readouterr().err
+    assert str(not_an_fmu) in error and "not an FMU" in error and "ZIP" in error
+
+
+def test_inspect_of_a_zip_without_model_description_fails_clearly(tmp_path, capsys):
+    archive_path = tmp_path / "empty.fmu"
+    with zipfile.ZipFile(archive_path, "w") as archive:
+        archive.writestr("readme.txt", "hello")
+    assert main(["inspect", str(archive_path)]) != 0
+    assert "has no modelDescription.xml" in capsys.readouterr().err
+
+
+def test_inspect_of_a_broken_model_description_fails_clearly(tmp_path, capsys):
+    archive_path = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(archive_path, "w") as archive:
+        archive.writestr("modelDescription.xml", "<fmiModelDescription fmiVersion='2.0'")
+    assert main(["inspect", str(archive_path)]) != 0
+    assert "cannot read modelDescription.xml" in capsys.readouterr().err
+
+
+def test_inspect_of_a_missing_file_fails_clearly(tmp_path, capsys):
+    missing = tmp_path / "nowhere.fmu"
+    assert main(["inspect", str(missing)]) != 0
+    assert f"{missing}: no such file" in capsys.readouterr().err
