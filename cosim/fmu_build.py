@@ -13,7 +13,8 @@ machine's C compiler; this module then packages the ``.fmu``::
 
 Builds go to ``build/fmu/fmi<version>/`` under the repository root. A build is
 reused when the SHA-256 of every input (sources, table, CMakeLists, this module,
-FMI version, platform) matches the stamp stored beside the ``.fmu``.
+FMI version, platform) matches the stamp stored beside the ``.fmu``; a change of
+compiler alone does not trigger a rebuild (``make clean`` does).
 
 The FMI headers come from fmpy's ``c-code`` folder; an importer rebuilding the FMU
 from ``sources/`` uses its own copy of the (standard) headers.
@@ -423,7 +424,7 @@ def _input_files() -> list[Path]:
 
 def _build_hash(fmi_version: int) -> str:
     digest = hashlib.sha256()
-    digest.update(f"fmi{fmi_version}|{_platform_folder(fmi_version)}|{platform.python_version()}".encode())
+    digest.update(f"fmi{fmi_version}|{_platform_folder(fmi_version)}".encode())
     for path in _input_files():
         digest.update(path.name.encode())
         digest.update(path.read_bytes())

@@ -269,3 +269,13 @@ def test_wide_range_of_step_sizes_is_accepted(fmu_path, version, tmp_path):
         assert fmu.errors() == []
     finally:
         fmu.close()
+
+
+def test_call_out_of_sequence_is_an_error_naming_the_state(fmu_path, version, tmp_path):
+    fmu = Captured(fmu_path, version, tmp_path)
+    try:
+        with pytest.raises(FMICallException):
+            fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
+        assert fmu.errors() == [f"fmi{version}DoStep: not allowed in state Instantiated"], fmu.messages
+    finally:
+        fmu.close()

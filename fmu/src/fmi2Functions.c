@@ -83,14 +83,26 @@ static fmi2Status fail(Instance *instance, const char *function, const char *for
     return fmi2Error;
 }
 
+static const char *state_name(ModelState state) {
+    switch (state) {
+    case S_INSTANTIATED: return "Instantiated";
+    case S_INITIALIZATION: return "InitializationMode";
+    case S_STEP_COMPLETE: return "StepComplete";
+    case S_EVENT: return "EventMode";
+    case S_CONTINUOUS_TIME: return "ContinuousTimeMode";
+    case S_TERMINATED: return "Terminated";
+    case S_ERROR: return "Error";
+    default: return "unknown";
+    }
+}
+
 /* Reject a call that the state machine does not allow in the current state. */
 static bool allowed(Instance *instance, const char *function, int states) {
     if (instance == NULL) {
         return false;
     }
     if (!(instance->state & states)) {
-        fail(instance, function, "not allowed in the current state (state code %d)",
-             (int)instance->state);
+        fail(instance, function, "not allowed in state %s", state_name(instance->state));
         return false;
     }
     return true;

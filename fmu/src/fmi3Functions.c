@@ -83,10 +83,23 @@ static fmi3Status fail(Instance *instance, const char *function, const char *for
     return fmi3Error;
 }
 
+static const char *state_name(ModelState state) {
+    switch (state) {
+    case S_INSTANTIATED: return "Instantiated";
+    case S_INITIALIZATION: return "InitializationMode";
+    case S_EVENT: return "EventMode";
+    case S_CONTINUOUS_TIME: return "ContinuousTimeMode";
+    case S_STEP: return "StepMode";
+    case S_TERMINATED: return "Terminated";
+    case S_ERROR: return "Error";
+    default: return "unknown";
+    }
+}
+
 static bool allowed(Instance *instance, const char *function, int states) {
     if (instance == NULL) return false;
     if (!(instance->state & states)) {
-        fail(instance, function, "not allowed in the current state (state code %d)", (int)instance->state);
+        fail(instance, function, "not allowed in state %s", state_name(instance->state));
         return false;
     }
     return true;
