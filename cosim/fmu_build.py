@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import hashlib
+import io
 import os
 import platform
 import shutil
@@ -483,8 +484,6 @@ def _exclusive_lock(lock_path: Path):
 
 
 def _package(fmi_version: int, table: VariableTable, library: Path, config_h: str) -> bytes:
-    import io
-
     buffer = io.BytesIO()
     source_dir = FMU_SOURCE_DIR / "src"
     if fmi_version == 2:

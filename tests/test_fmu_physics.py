@@ -295,3 +295,36 @@ def test_linearized_derivatives_reproduce_printed_a_b(version, fmu2_path, fmu3_p
     a_matrix = np.array(columns).T
     np.testing.assert_allclose(a_matrix, printed_a, atol=6e-4, rtol=5e-4)
     np.testing.assert_allclose(b_column, printed_b, atol=6e-5)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu2_path, fmu3_path, tmp_path):
+    """Save at t = 1 s, run on to 3 s, restore, run to 2 s: the state is eq. (1)'s at 2 s."""
+    fmu_path = fmu2_path if version == 2 else fmu3_path
+    case = Case("state restore", dict(DEFAULTS), (0.0, 0.6, 0.0, 0.0), ((0.0, (1.0, 0.0, 0.0)),), step=0.05)
+    fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
+    get = (lambda names: fmu.getReal([vrs[n] for n in names])) if version == 2 else (
+        lambda names: fmu.getFloat64([vrs[n] for n in names]))
+    try:
+        _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, case.x0)))
+        _set_real(fmu, version, vrs, {"u": 1.0})
+        for k in range(20):
+            fmu.doStep(currentCommunicationPoint=k * 0.05, communicationStepSize=0.05)
+        saved = fmu.getFMUstate() if version == 2 else fmu.getFMUState()
+        for k in range(20, 60):
+            fmu.doStep(currentCommunicationPoint=k * 0.05, communicationStepSize=0.05)
+        assert get(["time"])[0] == pytest.approx(3.0, abs=1e-12)
+        if version == 2:
+            fmu.setFMUstate(saved)
+            fmu.freeFMUstate(saved)
+        else:
+            fmu.setFMUState(saved)
+            fmu.freeFMUState(saved)
+        assert get(["time"])[0] == pytest.approx(1.0, abs=1e-12)
+        for k in range(20, 40):
+            fmu.doStep(currentCommunicationPoint=k * 0.05, communicationStepSize=0.05)
+        state_at_2 = np.array(get(STATE_NAMES))
+    finally:
+        fmu.freeInstance()
+    reference = reference_trajectory(case, np.array([0.0, 2.0]))[1]
+    assert np.max(np.abs(state_at_2 - reference)) <= 1e-6
