@@ -399,12 +399,16 @@ def markdown_tables(
     methods: Sequence[ComparisonMethod],
     *,
     scenario_descriptions: Mapping[str, str] | None = None,
-    steady_start: Mapping[str, float] | None = None,
+    metric_options: Mapping[str, Mapping[str, float]] | None = None,
 ) -> str:
-    """The results as Markdown: one table per scenario (the paper's Table 2 row on top), then the gains."""
+    """The results as Markdown: one table per scenario (the paper's Table 2 row on top), then the gains.
+
+    ``metric_options`` maps a scenario name to its resolved ``[metrics]`` table
+    (tolerances, steady window), stated under its table.
+    """
     by_id = {m.id: m for m in methods}
     scenario_descriptions = scenario_descriptions or {}
-    steady_start = steady_start or {}
+    metric_options = metric_options or {}
     header = ["method", "status"] + [title for _, title in MARKDOWN_METRICS]
     lines: list[str] = []
     scenarios = list(dict.fromkeys(r.scenario_name for r in records))
@@ -429,10 +433,14 @@ def markdown_tables(
                 _short(name, record.summary.get(name)) for name, _ in MARKDOWN_METRICS
             ]
             lines.append("| " + " | ".join(cells) + " |")
-        window = steady_start.get(scenario)
+        options = metric_options.get(scenario)
         lines.append("")
-        if window is not None:
-            lines.append(f"Steady = over t >= {window:g} s.")
+        if options is not None:
+            lines.append(
+                f"t_c: earliest time after which abs(e_d) <= {options['tolerance_e_d']:g} m and "
+                f"abs(e_θ) <= {options['tolerance_e_theta']:g} rad to the end; steady: t >= {options['steady_start']:g} s. "
+                "Each method's controller table replaces the scenario file's."
+            )
         lines.append("")
     lines.append("#### Methods and gains")
     lines.append("")
@@ -743,7 +751,7 @@ def run_comparison(
         records,
         methods,
         scenario_descriptions={s["scenario"]["name"]: s["scenario"].get("description", "") for s in scenarios},
-        steady_start={s["scenario"]["name"]: s["metrics"]["steady_start"] for s in scenarios},
+        metric_options={s["scenario"]["name"]: s["metrics"] for s in scenarios},
     )
     files.append(_write_text(out / "comparison.md", markdown))
     if figures:
