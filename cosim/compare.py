@@ -197,7 +197,10 @@ def select_methods(ids: Iterable[str] | None) -> tuple[ComparisonMethod, ...]:
     chosen: list[ComparisonMethod] = []
     for name in ids:
         if name not in by_id:
-            raise ScenarioError(f"--methods {name!r}: unknown method; expected some of: {', '.join(METHOD_IDS)}")
+            hint = " (a scenario file? put --methods after the scenario files)" if name.endswith(".toml") else ""
+            raise ScenarioError(
+                f"--methods {name!r}: unknown method{hint}; expected some of: {', '.join(METHOD_IDS)}"
+            )
         if by_id[name] in chosen:
             raise ScenarioError(f"--methods {name!r}: given twice")
         chosen.append(by_id[name])

@@ -77,6 +77,8 @@ def test_select_methods_rejects_unknown_and_repeated_ids():
     assert [m.id for m in select_methods(["lqr", "smc"])] == ["lqr", "smc"]
     with pytest.raises(ScenarioError, match=r"'pid'.*expected some of: proposed-paper-H"):
         select_methods(["pid"])
+    with pytest.raises(ScenarioError, match="put --methods after the scenario files"):
+        select_methods(["lqr", "scenarios/paper-s1.toml"])
     with pytest.raises(ScenarioError, match="given twice"):
         select_methods(["lqr", "lqr"])
 
