@@ -25,16 +25,20 @@ import scipy.linalg
 
 from controller.errors import DesignError
 
-#: The paper's physical parameters (Section 4) with the g of its printed matrices.
-PAPER_PARAMETERS: dict[str, float] = {
+#: plant.md's physical parameters and their defaults (SI; g = 9.81 m/s^2). The FMU's
+#: variable table (fmu/variables.toml) carries the same start values: a test checks it.
+PLANT_PARAMETERS: dict[str, float] = {
     "Mc": 18.04,
     "Mp": 4.06,
     "lg": 0.2,
     "Ir": 0.14,
     "eta_c": 44.84,
     "eta_p": 0.0015,
-    "g": 9.8,
+    "g": 9.81,
 }
+
+#: The paper's physical parameters (Section 4) with the g of its printed matrices.
+PAPER_PARAMETERS: dict[str, float] = {**PLANT_PARAMETERS, "g": 9.8}
 
 #: The paper's LMI result ``H = [1.357, 16.395, 4.598, 0.009]`` with the signs the text
 #: lost restored as the reading for which ``A + B H`` is Hurwitz on the paper's plant
@@ -193,13 +197,13 @@ def linearisation_terms(
 
 def linear_model(
     *,
-    Mc: float = 18.04,
-    Mp: float = 4.06,
-    lg: float = 0.2,
-    Ir: float = 0.14,
-    eta_c: float = 44.84,
-    eta_p: float = 0.0015,
-    g: float = 9.81,
+    Mc: float = PLANT_PARAMETERS["Mc"],
+    Mp: float = PLANT_PARAMETERS["Mp"],
+    lg: float = PLANT_PARAMETERS["lg"],
+    Ir: float = PLANT_PARAMETERS["Ir"],
+    eta_c: float = PLANT_PARAMETERS["eta_c"],
+    eta_p: float = PLANT_PARAMETERS["eta_p"],
+    g: float = PLANT_PARAMETERS["g"],
 ) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(A, B)`` of ``z' = A z + B u`` linearised about the hanging position.
 

@@ -74,18 +74,11 @@ import tomllib
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from controller.design import PLANT_PARAMETERS
 from cosim.errors import ScenarioError
 
 #: Physical parameters of plant.md with their defaults.
-DEFAULT_PHYSICAL_PARAMETERS: dict[str, float] = {
-    "Mc": 18.04,
-    "Mp": 4.06,
-    "lg": 0.2,
-    "Ir": 0.14,
-    "eta_c": 44.84,
-    "eta_p": 0.0015,
-    "g": 9.81,
-}
+DEFAULT_PHYSICAL_PARAMETERS: dict[str, float] = PLANT_PARAMETERS
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
 STATE_NAMES: tuple[str, ...] = ("d", "theta", "d_dot", "theta_dot")
 DEFAULT_INITIAL_STATE_PARAMETERS = {"d": "d0", "theta": "theta0", "d_dot": "d_dot0", "theta_dot": "theta_dot0"}
