@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test fmu clean
+.PHONY: run test results fmu clean
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,11 @@ fmu: $(INSTALLED)
 
 run: $(INSTALLED)
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results
+
+# The comparison study (issue 5): every method on every scenario, README results block.
+results: $(INSTALLED)
+	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
+		-o results/comparison --jobs 2 --readme README.md
 
 test: $(INSTALLED)
 	$(BIN)/python -m pytest
