@@ -14,7 +14,8 @@ the problem, so a user can fix the input without reading the code:
   lists the platforms that are there, and says whether C sources are included).
 
 :func:`inspect_fmu` checks and describes a file (:class:`FmuInfo`, including the
-file's SHA-256); :func:`extract_fmu` additionally unpacks it into a private temporary
+file's SHA-256), :func:`describe_fmu` also returns fmpy's parsed model description;
+:func:`extract_fmu` additionally unpacks it into a private temporary
 folder that :meth:`ExtractedFmu.cleanup` (or leaving the ``with`` block) removes.
 """
 
@@ -37,8 +38,8 @@ from fmpy.model_description import ModelDescription, ValidationError, read_model
 
 from cosim.errors import FmuError
 
-__all__ = ["FmuInfo", "ExtractedFmu", "inspect_fmu", "extract_fmu", "sha256_of_file",
-           "binary_platform_dir"]
+__all__ = ["FmuInfo", "ExtractedFmu", "inspect_fmu", "describe_fmu", "extract_fmu",
+           "sha256_of_file", "binary_platform_dir"]
 
 _SHARED_LIBRARY_EXTENSION = fmpy.sharedLibraryExtension
 _ZIP_LOCAL_HEADER_MAGIC = b"PK\x03\x04"
@@ -287,10 +288,34 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> FmuInfo
     cosim.errors.FmuError
         For each problem listed in the module docstring.
     """
+    return describe_fmu(fmu_path, require_binary=require_binary)[0]
+
+
+def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True
+                 ) -> tuple[FmuInfo, ModelDescription]:
+    """Check an FMU file like :func:`inspect_fmu`; also return its parsed model description.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+        The ``.fmu`` file.
+    require_binary : bool, keyword-only
+        Raise if no declared interface has a binary for this platform (default).
+
+    Returns
+    -------
+    info : FmuInfo
+    model_description : fmpy.model_description.ModelDescription
+        As read (and validated) by fmpy, for callers that list the variables.
+
+    Raises
+    ------
+    cosim.errors.FmuError
+        For each problem listed in the module docstring.
+    """
     path = Path(fmu_path).expanduser().resolve()
     with _open_zip(path) as archive:
-        info, _ = _describe(path, archive, require_binary=require_binary)
-    return info
+        return _describe(path, archive, require_binary=require_binary)
 
 
 class ExtractedFmu:

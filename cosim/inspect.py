@@ -9,11 +9,10 @@ type's unit. Array variables (FMI 3.0) show their dimensions after the name.
 from __future__ import annotations
 
 import argparse
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.errors import FmuError
+from cosim.fmu_file import describe_fmu
 
 __all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table", "register"]
 
@@ -77,7 +76,7 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
     Parameters
     ----------
     path : path
-        An ``.fmu`` file (FMI 2.0 or 3.0; FMI 1.0 is read too where fmpy can).
+        An ``.fmu`` file (FMI 2.0 or 3.0), checked by :mod:`cosim.fmu_file` first.
 
     Returns
     -------
@@ -85,30 +84,12 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
 
     Raises
     ------
-    FmuError
-        The file does not exist, is not a ZIP archive, has no ``modelDescription.xml``
-        or the model description cannot be read; the message names the file.
+    cosim.errors.FmuError
+        Whatever :func:`cosim.fmu_file.inspect_fmu` refuses (missing file, not a ZIP or a
+        corrupted one, unsafe entries, missing or invalid ``modelDescription.xml``, FMI
+        1.0); a binary for this platform is not required. The message names the file.
     """
-    from fmpy import read_model_description
-
-    path = Path(path)
-    if not path.exists():
-        raise FmuError(f"{path}: no such file")
-    if not path.is_file():
-        raise FmuError(f"{path}: not a file (expected an .fmu archive)")
-    if not zipfile.is_zipfile(path):
-        raise FmuError(f"{path}: not an FMU (an FMU is a ZIP archive; this file is not one)")
-    try:
-        with zipfile.ZipFile(path) as archive:
-            if "modelDescription.xml" not in archive.namelist():
-                raise FmuError(f"{path}: not an FMU (the archive has no modelDescription.xml)")
-    except zipfile.BadZipFile as exc:
-        raise FmuError(f"{path}: not an FMU (corrupt ZIP archive: {exc})") from exc
-    try:
-        description = read_model_description(str(path), validate=False)
-    except Exception as exc:  # fmpy raises many kinds: XML syntax, schema, attribute errors
-        raise FmuError(f"{path}: cannot read modelDescription.xml: {exc}") from exc
-
+    info, description = describe_fmu(path, require_binary=False)
     interfaces = tuple(
         label for label, attribute in (("Co-Simulation", "coSimulation"), ("Model Exchange", "modelExchange"),
                                        ("Scheduled Execution", "scheduledExecution"))
@@ -125,7 +106,7 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
         )
         for v in description.modelVariables
     )
-    return FmuSummary(path=path.resolve(), model_name=description.modelName or "",
+    return FmuSummary(path=info.path, model_name=description.modelName or "",
                       fmi_version=description.fmiVersion or "", interfaces=interfaces,
                       variables=variables)
 

@@ -118,7 +118,7 @@ def test_inspect_of_a_non_fmu_file_fails_clearly(tmp_path, capsys):
     not_an_fmu.write_text("just text")
     assert main(["inspect", str(not_an_fmu)]) != 0
     error = capsys.readouterr().err
-    assert str(not_an_fmu) in error and "not an FMU" in error and "ZIP" in error
+    assert str(not_an_fmu) in error and "is not a zip archive" in error
 
 
 def test_inspect_of_a_zip_without_model_description_fails_clearly(tmp_path, capsys):
@@ -126,7 +126,8 @@ def test_inspect_of_a_zip_without_model_description_fails_clearly(tmp_path, caps
     with zipfile.ZipFile(archive_path, "w") as archive:
         archive.writestr("readme.txt", "hello")
     assert main(["inspect", str(archive_path)]) != 0
-    assert "has no modelDescription.xml" in capsys.readouterr().err
+    error = capsys.readouterr().err
+    assert str(archive_path) in error and "has no modelDescription.xml" in error
 
 
 def test_inspect_of_a_broken_model_description_fails_clearly(tmp_path, capsys):
@@ -134,10 +135,26 @@ def test_inspect_of_a_broken_model_description_fails_clearly(tmp_path, capsys):
     with zipfile.ZipFile(archive_path, "w") as archive:
         archive.writestr("modelDescription.xml", "<fmiModelDescription fmiVersion='2.0'")
     assert main(["inspect", str(archive_path)]) != 0
-    assert "cannot read modelDescription.xml" in capsys.readouterr().err
+    error = capsys.readouterr().err
+    assert str(archive_path) in error and "modelDescription.xml is not well-formed XML" in error
 
 
 def test_inspect_of_a_missing_file_fails_clearly(tmp_path, capsys):
     missing = tmp_path / "nowhere.fmu"
     assert main(["inspect", str(missing)]) != 0
-    assert f"{missing}: no such file" in capsys.readouterr().err
+    assert f"FMU file {missing} does not exist" in capsys.readouterr().err
+
+
+def test_inspect_refuses_fmi1_and_unsafe_archives_like_the_runner(tmp_path, capsys):
+    fmi1 = tmp_path / "old.fmu"
+    with zipfile.ZipFile(fmi1, "w") as archive:
+        archive.writestr("modelDescription.xml", THERMAL_FMI2.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'))
+    assert main(["inspect", str(fmi1)]) != 0
+    assert f"FMU file {fmi1}: FMI version 1.0 (FMI 1.0) is not supported" in capsys.readouterr().err
+
+    escaping = tmp_path / "escaping.fmu"
+    with zipfile.ZipFile(escaping, "w") as archive:
+        archive.writestr("modelDescription.xml", THERMAL_FMI2)
+        archive.writestr("../outside.txt", "x")
+    assert main(["inspect", str(escaping)]) != 0
+    assert "zip entry '../outside.txt' contains a '..' component" in capsys.readouterr().err
