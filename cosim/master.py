@@ -34,6 +34,7 @@ the error propagates; rows recorded so far stay recorded.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
@@ -222,10 +223,16 @@ class Master:
             r_values = self.reference.signal.values(times).tolist()
             disturbance = self.disturbance.generator()
             fault = self.fault.evaluator(times).at
-            n_ctrl = len(self.columns) - len(BASE_COLUMNS)
-            positions = [self.columns.index(n) - len(BASE_COLUMNS) for n in controller.signal_names]
-            nan_template = [math.nan] * n_ctrl
-            standard_order = tuple(controller.signal_names) == STANDARD_CONTROLLER_COLUMNS
+            # Each controller column takes the signal of that name, or NaN (slot n_signals
+            # of signals + [nan]); when the signals already are the controller columns in
+            # order (the proposed controller) they are used as they come.
+            signal_names = tuple(controller.signal_names)
+            n_signals = len(signal_names)
+            gather = [signal_names.index(n) if n in signal_names else n_signals
+                      for n in self.columns[len(BASE_COLUMNS):]]
+            signals_in_place = gather == list(range(n_signals))
+            take = operator.itemgetter(*gather)
+            nan_slot = [math.nan]
             input_order = self._input_order
             on_steps = [obs.on_step for obs in observers]
             set_inputs, do_step = plant.set_inputs, plant.do_step
@@ -259,12 +266,8 @@ class Master:
                 if not isfinite(u_tilde + f_dist + tau_dist):
                     _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
                 signals = controller.signals()
-                if standard_order:
-                    ctrl_part = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
-                else:
-                    ctrl_part = nan_template.copy()
-                    for pos, value in zip(positions, signals):
-                        ctrl_part[pos] = value
+                signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+                ctrl_part = signals if signals_in_place else take(signals + nan_slot)
                 row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                 if k < n_steps:
                     if all_inputs:

@@ -221,6 +221,30 @@ def test_row_columns_nan_for_missing_signals_and_extras_appended():
         assert np.all(np.isnan(res[name]))
 
 
+class NumberedSignalsController(FeedbackController):
+    """signals() is a numpy array: signal i after k calls is 10 i + k."""
+
+    def signals(self):
+        return 10.0 * np.arange(len(self.signal_names)) + len(self.calls)
+
+
+@pytest.mark.parametrize("signal_names", [
+    STANDARD_CONTROLLER_COLUMNS + ("u_n", "u_s"),  # already in column order (the proposed one)
+    ("u_n", "w_hat_2", "s"),  # partly standard, out of order
+])
+def test_each_controller_column_holds_the_signal_of_its_name(signal_names):
+    rec = Recorder()
+    _master(LinearMockPlant(Z0, h=1e-3), NumberedSignalsController(signal_names=signal_names),
+            n_steps=5).run([rec])
+    res = rec.result()
+    calls = np.arange(1, 7, dtype=float)
+    for i, name in enumerate(signal_names):
+        np.testing.assert_array_equal(res[name], 10.0 * i + calls, err_msg=name)
+    for name in STANDARD_CONTROLLER_COLUMNS:
+        if name not in signal_names:
+            assert np.all(np.isnan(res[name])), name
+
+
 def test_final_row_holds_outputs_at_t_end_and_is_not_applied():
     h, n = 1e-3, 50
     plant = LinearMockPlant(Z0, h=h)
