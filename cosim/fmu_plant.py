@@ -1035,10 +1035,11 @@ class FmuPlant:
         self._out_vr = _vr_array(r.output_vrs)
         self._out_c = (ctypes.c_double * max(n_out, 1))()
         self._out_fmu = np.ctypeslib.as_array(self._out_c)[:n_out]
-        self._out_si = np.zeros(n_out)
         self._out_scale = r.output_scale
         self._out_offset = r.output_offset
         self._out_identity = bool(np.all(r.output_scale == 1.0) and np.all(r.output_offset == 0.0))
+        # Without a unit conversion the SI outputs are the FMU's buffer itself (outputs() copies).
+        self._out_si = self._out_fmu if self._out_identity else np.zeros(n_out)
         self._set_inputs_call = self._fmi.real_setter(self._in_vr, n_in, self._in_c)
         self._get_outputs_call = self._fmi.real_getter(self._out_vr, n_out, self._out_c)
         if kind == "cs":
@@ -1100,11 +1101,12 @@ class FmuPlant:
     def set_inputs(self, values: Sequence[float]) -> None:
         """Set the inputs (SI, ordered as ``input_names``), held over the next step."""
         try:
-            if len(values) != self._n_inputs:  # numpy would broadcast a single value
-                raise ValueError("wrong length")
             if self._in_identity:
-                self._in_fmu[:] = values
+                # ctypes slice assignment refuses a sequence of another length
+                self._in_c[:self._n_inputs] = values
             else:
+                if len(values) != self._n_inputs:  # numpy would broadcast a single value
+                    raise ValueError("wrong length")
                 si = self._in_si
                 si[:] = values
                 np.subtract(si, self._in_offset, out=self._in_fmu)
@@ -1142,11 +1144,9 @@ class FmuPlant:
         if status > 1:
             self._fail(f"reading the outputs at t = {t:.12g} s returned {_status_label(status)}",
                        status=status)
-        if self._out_identity:
-            y = self._out_si
-            y[:] = self._out_fmu
-        else:
-            y = np.multiply(self._out_fmu, self._out_scale, out=self._out_si)
+        y = self._out_si
+        if not self._out_identity:
+            np.multiply(self._out_fmu, self._out_scale, out=y)
             y += self._out_offset
         # y.y is non-finite exactly when some y_i is (or it overflows): a 0.5 us test
         if not math.isfinite(y.dot(y)):
