@@ -19,7 +19,7 @@ import io
 import json
 import math
 import os
-import tempfile
+import secrets
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
@@ -81,15 +81,28 @@ def column_metadata(columns: Sequence[str]) -> dict[str, dict[str, str]]:
 # --------------------------------------------------------------------------- atomic files
 
 
+def _create_temporary_next_to(path: Path) -> tuple[int, str]:
+    """Create a new, uniquely named file in ``path``'s folder; the kernel applies the umask."""
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), str(tmp)
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name next to {path} after 100 tries")
+
+
 @contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]:
     """Open a temporary file next to ``path``; on success it replaces ``path`` atomically.
 
-    On an exception the temporary file is removed and ``path`` is left as it was.
+    On an exception the temporary file is removed and ``path`` is left as it was. The
+    file gets the mode an ordinary ``open(path, "w")`` would give (0666 minus the
+    umask, typically 0644), not :func:`tempfile.mkstemp`'s private 0600.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = _create_temporary_next_to(path)
     try:
         kwargs = {"encoding": "utf-8", "newline": "\n"} if "b" not in mode else {}
         with os.fdopen(fd, mode, **kwargs) as handle:

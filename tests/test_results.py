@@ -94,3 +94,22 @@ def test_figures_written_as_png(tmp_path):
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000
     assert not [n for n in os.listdir(tmp_path) if n.endswith(".tmp")]
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027])
+def test_atomic_write_gives_the_mode_a_plain_open_would(tmp_path, umask):
+    previous = os.umask(umask)
+    try:
+        plain = tmp_path / "plain.txt"
+        with open(plain, "w") as handle:
+            handle.write("x")
+        write_json(tmp_path / "summary.json", {"a": 1})
+        with atomic_open(tmp_path / "fig.png", "wb") as handle:
+            handle.write(b"x")
+    finally:
+        os.umask(previous)
+    expected = 0o666 & ~umask
+    assert plain.stat().st_mode & 0o777 == expected
+    for name in ("summary.json", "fig.png"):
+        assert (tmp_path / name).stat().st_mode & 0o777 == expected, name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "plain.txt", "summary.json"]
