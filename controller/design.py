@@ -53,15 +53,26 @@ for _array in (H_PAPER, E_PAPER):
     _array.flags.writeable = False
 
 
-def _as_matrix(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+def finite_array(label: str, value: Any, shape: tuple[int, ...], *, error: type[ValueError] = DesignError,
+                 frozen: bool = False, expected: str | None = None) -> np.ndarray:
+    """Return ``value`` as a float64 array of ``shape``, all finite, or raise ``error``.
+
+    The one array check of the package: design functions raise :class:`DesignError`,
+    parameter classes :class:`ControllerConfigError` (``error``). ``frozen`` returns a
+    read-only copy (for frozen dataclasses); ``expected`` describes the value in the
+    type error (default: "a numeric array of shape ...").
+    """
     try:
-        array = np.asarray(value, dtype=float)
+        array = np.array(value, dtype=float) if frozen else np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise DesignError(f"{name} must be a numeric array of shape {shape}, got {value!r}") from exc
+        wanted = expected or f"a numeric array of shape {shape}"
+        raise error(f"{label} must be {wanted}, got {value!r}") from exc
     if array.shape != shape:
-        raise DesignError(f"{name} must have shape {shape}, got shape {array.shape}")
+        raise error(f"{label} must have shape {shape}, got shape {array.shape}: {value!r}")
     if not np.all(np.isfinite(array)):
-        raise DesignError(f"{name} must be finite, got {array.tolist()}")
+        raise error(f"{label} must be finite, got {array.tolist()}")
+    if frozen:
+        array.flags.writeable = False
     return array
 
 
@@ -84,11 +95,11 @@ def as_system(A: Any, B: Any) -> tuple[np.ndarray, np.ndarray]:
     if A_arr.ndim != 2 or A_arr.shape[0] != A_arr.shape[1]:
         raise DesignError(f"A must be a square matrix, got shape {A_arr.shape}")
     n = A_arr.shape[0]
-    A_arr = _as_matrix("A", A_arr, (n, n))
+    A_arr = finite_array("A", A_arr, (n, n))
     B_arr = np.asarray(B, dtype=float)
     if B_arr.shape == (n, 1):
         B_arr = B_arr[:, 0]
-    B_arr = _as_matrix("B", B_arr, (n,))
+    B_arr = finite_array("B", B_arr, (n,))
     if not np.any(B_arr != 0.0):
         raise DesignError("B must not be all zeros: the input would not act on the state")
     return A_arr, B_arr
@@ -285,7 +296,7 @@ def closed_loop_poles(A: Any, B: Any, H: Any) -> np.ndarray:
     Paper eq. (43)-(44).
     """
     A_arr, B_arr = as_system(A, B)
-    H_arr = _as_matrix("H", H, (A_arr.shape[0],))
+    H_arr = finite_array("H", H, (A_arr.shape[0],))
     poles = np.linalg.eigvals(A_arr + np.outer(B_arr, H_arr))
     return poles[np.lexsort((poles.imag, poles.real))]
 
@@ -542,7 +553,7 @@ def lqr_gain(A: Any, B: Any, *, Q: Any, R: float) -> np.ndarray:
     Q_arr = np.asarray(Q, dtype=float)
     if Q_arr.shape == (n,):
         Q_arr = np.diag(Q_arr)
-    Q_arr = _as_matrix("lqr Q", Q_arr, (n, n))
+    Q_arr = finite_array("lqr Q", Q_arr, (n, n))
     if not np.allclose(Q_arr, Q_arr.T) or np.min(np.linalg.eigvalsh(0.5 * (Q_arr + Q_arr.T))) < -1e-12:
         raise DesignError(f"lqr Q must be symmetric positive semi-definite, got {Q_arr.tolist()}")
     if not (isinstance(R, (int, float)) and math.isfinite(R) and R > 0):
@@ -618,7 +629,7 @@ def sliding_poles(A: Any, B: Any, E: Any) -> np.ndarray:
     """
     A_arr, B_arr = as_system(A, B)
     n = A_arr.shape[0]
-    E_arr = _as_matrix("E", E, (n,))
+    E_arr = finite_array("E", E, (n,))
     Phi = float(E_arr @ B_arr)
     if abs(Phi) < 1e-12:
         raise DesignError(f"E B = {Phi} must be non-zero for an equivalent control to exist")

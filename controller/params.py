@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.design import E_PAPER, as_system, closed_loop_poles
+from controller.design import E_PAPER, as_system, closed_loop_poles, finite_array
 from controller.errors import ControllerConfigError, DesignError
 
 #: Sign approximations of Remark 5, by name.
@@ -29,16 +29,7 @@ PAPER_CENTRES.flags.writeable = False
 
 
 def _frozen_array(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ControllerConfigError(f"{owner}.{name} must be numeric with shape {shape}, got {value!r}") from exc
-    if array.shape != shape:
-        raise ControllerConfigError(f"{owner}.{name} must have shape {shape}, got shape {array.shape}: {value!r}")
-    if not np.all(np.isfinite(array)):
-        raise ControllerConfigError(f"{owner}.{name} must be finite, got {array.tolist()}")
-    array.flags.writeable = False
-    return array
+    return finite_array(f"{owner}.{name}", value, shape, error=ControllerConfigError, frozen=True)
 
 
 def _positive(owner: str, name: str, value: Any, *, allow_zero: bool = False) -> float:

@@ -50,21 +50,14 @@ from typing import Any
 import numpy as np
 
 from controller import kernels as K
-from controller.design import closed_loop_poles, fixed_time_bound
+from controller.design import closed_loop_poles, finite_array, fixed_time_bound
 from controller.errors import ControllerConfigError
 from controller.params import ProposedParams
 
 
 def _as_error_vector(name: str, value: Any) -> np.ndarray:
-    try:
-        e = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ControllerConfigError(f"{name} must be 4 numbers [e_d, e_theta, e_d_dot, e_theta_dot], got {value!r}") from exc
-    if e.shape != (4,):
-        raise ControllerConfigError(f"{name} must have shape (4,), got shape {e.shape}: {value!r}")
-    if not np.all(np.isfinite(e)):
-        raise ControllerConfigError(f"{name} must be finite, got {e.tolist()}")
-    return e
+    return np.ascontiguousarray(finite_array(name, value, (4,), error=ControllerConfigError,
+                                             expected="4 numbers [e_d, e_theta, e_d_dot, e_theta_dot]"))
 
 
 def _poles_to_json(poles: np.ndarray) -> list[list[float]]:
