@@ -526,6 +526,25 @@ class _Fmi:
     def real_getter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
         raise NotImplementedError
 
+    # The same fmpy wrapper names in FMI 2 and 3:
+    def enter_event_mode(self) -> None:
+        self.fmu.enterEventMode()
+
+    def enter_continuous_time_mode(self) -> None:
+        self.fmu.enterContinuousTimeMode()
+
+    def get_states(self, buffer: Any, n: int) -> None:
+        self.fmu.getContinuousStates(buffer, n)
+
+    def get_nominals(self, buffer: Any, n: int) -> None:
+        self.fmu.getNominalsOfContinuousStates(buffer, n)
+
+    def terminate(self) -> None:
+        self.fmu.terminate()
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+
 
 def _vr_array(vrs: Sequence[int]) -> Any:
     return (ctypes.c_uint32 * max(len(vrs), 1))(*vrs)
@@ -612,28 +631,10 @@ class _Fmi2(_Fmi):
             if not info[0]:  # newDiscreteStatesNeeded
                 return False, (info[5] if info[4] else None)
 
-    def enter_event_mode(self) -> None:
-        self.fmu.enterEventMode()
-
-    def enter_continuous_time_mode(self) -> None:
-        self.fmu.enterContinuousTimeMode()
-
-    def get_states(self, buffer: Any, n: int) -> None:
-        self.fmu.getContinuousStates(buffer, n)
-
-    def get_nominals(self, buffer: Any, n: int) -> None:
-        self.fmu.getNominalsOfContinuousStates(buffer, n)
-
     def completed_integrator_step(self) -> tuple[int, bool, bool]:
         status = self._raw_completed_step(self.component, 1, ctypes.byref(self._enter_event),
                                           ctypes.byref(self._terminate))
         return status, bool(self._enter_event.value), bool(self._terminate.value)
-
-    def terminate(self) -> None:
-        self.fmu.terminate()
-
-    def free(self) -> None:
-        self.fmu.freeInstance()
 
 
 class _Fmi3(_Fmi):
@@ -707,28 +708,10 @@ class _Fmi3(_Fmi):
             if not need_update:
                 return False, (next_time if next_defined else None)
 
-    def enter_event_mode(self) -> None:
-        self.fmu.enterEventMode()
-
-    def enter_continuous_time_mode(self) -> None:
-        self.fmu.enterContinuousTimeMode()
-
-    def get_states(self, buffer: Any, n: int) -> None:
-        self.fmu.getContinuousStates(buffer, n)
-
-    def get_nominals(self, buffer: Any, n: int) -> None:
-        self.fmu.getNominalsOfContinuousStates(buffer, n)
-
     def completed_integrator_step(self) -> tuple[int, bool, bool]:
         status = self._raw_completed_step(self.component, True, ctypes.byref(self._flag_a),
                                           ctypes.byref(self._flag_b))
         return status, bool(self._flag_a.value), bool(self._flag_b.value)
-
-    def terminate(self) -> None:
-        self.fmu.terminate()
-
-    def free(self) -> None:
-        self.fmu.freeInstance()
 
 
 # ---------------------------------------------------------------- interface strategy
