@@ -184,6 +184,24 @@ def _new_figure(nrows: int, title: str, height: float):
     return fig, axes
 
 
+def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: str,
+                     missing: str | None = None) -> Path:
+    """One panel of ``curves`` ``(values, label, plot options)`` against t; a note instead
+    when ``missing`` is given and every curve is all NaN (the controller has no such signal)."""
+    fig, axes = _new_figure(1, title, 4.0)
+    ax = axes[0]
+    if missing is not None and all(np.all(np.isnan(values)) for values, _, _ in curves):
+        ax.text(0.5, 0.5, missing, ha="center", transform=ax.transAxes)
+    else:
+        for values, label, options in curves:
+            ax.plot(t, values, label=label, **{"lw": 1.0, **options})
+        ax.legend(loc="upper right")
+    ax.set_ylabel(ylabel)
+    ax.set_xlabel("time (s)")
+    ax.grid(True, alpha=0.3)
+    return _save_figure(fig, path)
+
+
 def write_figures(
     result: np.ndarray,
     out_dir: str | os.PathLike,
@@ -242,39 +260,20 @@ def write_figures(
     axes[-1].set_xlabel("time (s)")
     paths.append(_save_figure(fig, out_dir / FIGURE_FILES[1]))
 
-    fig, axes = _new_figure(1, f"Integral sliding variable{suffix}", 4.0)
-    ax = axes[0]
-    if np.all(np.isnan(result["s"])):
-        ax.text(0.5, 0.5, "this controller has no sliding variable", ha="center", transform=ax.transAxes)
-    else:
-        ax.plot(t, result["s"], label="s (eq. 33)", lw=1.0)
-        ax.legend(loc="upper right")
-    ax.set_ylabel("s (-)")
-    ax.set_xlabel("time (s)")
-    ax.grid(True, alpha=0.3)
-    paths.append(_save_figure(fig, out_dir / FIGURE_FILES[2]))
-
-    fig, axes = _new_figure(1, f"RBF weight estimates{suffix}", 4.0)
-    ax = axes[0]
-    names = [f"w_hat_{i}" for i in range(1, 5)]
-    if all(np.all(np.isnan(result[n])) for n in names):
-        ax.text(0.5, 0.5, "this controller has no weight estimates", ha="center", transform=ax.transAxes)
-    else:
-        for i, n in enumerate(names, start=1):
-            ax.plot(t, result[n], label=f"ŵ_{i}", lw=1.0)
-        ax.legend(loc="upper right")
-    ax.set_ylabel("ŵ (-)")
-    ax.set_xlabel("time (s)")
-    ax.grid(True, alpha=0.3)
-    paths.append(_save_figure(fig, out_dir / FIGURE_FILES[3]))
-
-    fig, axes = _new_figure(1, f"Control input{suffix}", 4.0)
-    ax = axes[0]
-    ax.plot(t, result["u"], label="u (controller)", lw=1.0)
-    ax.plot(t, result["u_tilde"], label="ũ = u + ξ_a (to the plant)", lw=0.8, alpha=0.8)
-    ax.set_ylabel("force (N)")
-    ax.set_xlabel("time (s)")
-    ax.legend(loc="upper right")
-    ax.grid(True, alpha=0.3)
-    paths.append(_save_figure(fig, out_dir / FIGURE_FILES[4]))
+    paths.append(_one_axis_figure(
+        out_dir / FIGURE_FILES[2], f"Integral sliding variable{suffix}", t,
+        [(result["s"], "s (eq. 33)", {})], ylabel="s (-)",
+        missing="this controller has no sliding variable",
+    ))
+    paths.append(_one_axis_figure(
+        out_dir / FIGURE_FILES[3], f"RBF weight estimates{suffix}", t,
+        [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)], ylabel="ŵ (-)",
+        missing="this controller has no weight estimates",
+    ))
+    paths.append(_one_axis_figure(
+        out_dir / FIGURE_FILES[4], f"Control input{suffix}", t,
+        [(result["u"], "u (controller)", {}),
+         (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8})],
+        ylabel="force (N)",
+    ))
     return paths
