@@ -19,3 +19,15 @@ def fmu2_path() -> Path:
 def fmu3_path() -> Path:
     """The FMI 3.0 CartPendulum FMU (Co-Simulation + Model Exchange)."""
     return build_fmu(3)
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def version(request) -> int:
+    """The FMI major version, 2 and 3 (a test may parametrize ``version`` itself)."""
+    return request.param
+
+
+@pytest.fixture
+def fmu_path(version, fmu2_path, fmu3_path) -> Path:
+    """Our CartPendulum FMU of the FMI version ``version``."""
+    return fmu2_path if version == 2 else fmu3_path

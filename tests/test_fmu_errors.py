@@ -85,16 +85,6 @@ class Captured:
         self.fmu.freeInstance()
 
 
-@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
-def version(request):
-    return request.param
-
-
-@pytest.fixture
-def fmu_path(version, fmu2_path, fmu3_path):
-    return fmu2_path if version == 2 else fmu3_path
-
-
 BAD_PARAMETERS = [
     ("Mc", 0.0, "must be positive"),
     ("Mp", -4.06, "must be positive"),

@@ -15,16 +15,6 @@ from fmpy.validation import validate_fmu
 from cosim import fmu_build
 
 
-@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
-def version(request):
-    return request.param
-
-
-@pytest.fixture
-def fmu_path(version, fmu2_path, fmu3_path):
-    return fmu2_path if version == 2 else fmu3_path
-
-
 def test_fmpy_validation_reports_no_problems(fmu_path):
     assert validate_fmu(str(fmu_path)) == []
 
