@@ -56,7 +56,7 @@ from typing import Any, Iterable, Mapping, Sequence, TextIO
 
 from cosim.errors import CosimError, ScenarioError
 from cosim.metrics import METRIC_NAMES, METRIC_UNITS
-from cosim.results import atomic_open, write_json
+from cosim.results import atomic_open, save_figure, write_json
 from cosim.scenario import load_scenario, parse_override
 
 
@@ -480,15 +480,6 @@ def _read_columns(run_dir: str, columns: Sequence[str]):
         return None
 
 
-def _save(fig, path: Path) -> Path:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    with atomic_open(path, "wb") as handle:
-        fig.savefig(handle, format="png", dpi=110)
-    return path
-
-
 def _method_colors(methods: Sequence[str]) -> dict[str, Any]:
     from matplotlib import colormaps
 
@@ -531,7 +522,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         ax.grid(True, alpha=0.3)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
     axes[-1].set_xlabel("time (s)")
-    paths.append(_save(fig, out_dir / "overlay_errors.png"))
+    paths.append(save_figure(fig, out_dir / "overlay_errors.png"))
 
     fig = Figure(figsize=(9.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 1)
@@ -559,7 +550,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         ax.set_xlabel("time (s)")
         ax.grid(True, alpha=0.3)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
-    paths.append(_save(fig, out_dir / "overlay_control.png"))
+    paths.append(save_figure(fig, out_dir / "overlay_control.png"))
 
     bar_metrics = (
         "rmse_e_d", "rmse_e_theta", "rmse_ss_e_theta", "max_overshoot_e_theta",
@@ -586,7 +577,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     axes[0].set_yticks(positions, [label(r) for r in records])
     axes[4].set_yticks(positions, [label(r) for r in records])
     axes[0].invert_yaxis()
-    paths.append(_save(fig, out_dir / "metrics_bar.png"))
+    paths.append(save_figure(fig, out_dir / "metrics_bar.png"))
     return paths
 
 

@@ -166,7 +166,8 @@ def write_timeseries_csv(result: np.ndarray, path: str | os.PathLike) -> Path:
 # --------------------------------------------------------------------------- figures
 
 
-def _save_figure(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Render a matplotlib ``Figure`` (no pyplot) with the Agg canvas to a PNG, atomically."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
@@ -199,7 +200,7 @@ def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: s
     ax.set_ylabel(ylabel)
     ax.set_xlabel("time (s)")
     ax.grid(True, alpha=0.3)
-    return _save_figure(fig, path)
+    return save_figure(fig, path)
 
 
 def write_figures(
@@ -246,7 +247,7 @@ def write_figures(
         ax.legend(loc="upper right")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
-    paths.append(_save_figure(fig, out_dir / FIGURE_FILES[0]))
+    paths.append(save_figure(fig, out_dir / FIGURE_FILES[0]))
 
     fig, axes = _new_figure(4, f"Trajectory versus reference{suffix}", 8.0)
     for ax, (name, sym, unit) in zip(
@@ -258,7 +259,7 @@ def write_figures(
         ax.legend(loc="upper right")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
-    paths.append(_save_figure(fig, out_dir / FIGURE_FILES[1]))
+    paths.append(save_figure(fig, out_dir / FIGURE_FILES[1]))
 
     paths.append(_one_axis_figure(
         out_dir / FIGURE_FILES[2], f"Integral sliding variable{suffix}", t,
