@@ -138,7 +138,7 @@ class ReferenceModel:
                 f"ReferenceModel: A must be n x n and B of length n, got A {A.shape}, B {B.shape}"
             )
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
-            raise ValueError("ReferenceModel: A and B must be finite")
+            raise ValueError(f"ReferenceModel: A and B must be finite, got A = {A.tolist()}, B = {B.tolist()}")
         self.A = A
         self.B = B
         self.signal = signal
@@ -271,8 +271,19 @@ class Disturbance:
         if M.shape != (2, 2) or not np.all(np.isfinite(M)):
             raise ValueError(f"Disturbance.mass_matrix = {self.mass_matrix!r}: expected a finite 2x2")
         object.__setattr__(self, "mass_matrix", tuple(tuple(float(v) for v in row) for row in M))
-        object.__setattr__(self, "amplitudes", tuple(float(v) for v in self.amplitudes))
-        object.__setattr__(self, "coefficients", tuple(float(v) for v in self.coefficients))
+        for name in ("amplitudes", "coefficients"):
+            value = getattr(self, name)
+            try:
+                pair = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                pair = ()
+            if len(pair) != 2 or not all(math.isfinite(v) for v in pair):
+                raise ValueError(f"Disturbance.{name} = {value!r}: expected 2 finite numbers")
+            object.__setattr__(self, name, pair)
+        if not (isinstance(self.random_gain, (int, float)) and math.isfinite(self.random_gain)):
+            raise ValueError(f"Disturbance.random_gain = {self.random_gain!r}: expected a finite number")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"Disturbance.seed = {self.seed!r}: expected an integer >= 0")
 
     def generator(self) -> "DisturbanceGenerator":
         """Return a fresh per-run evaluator (its own random stream)."""

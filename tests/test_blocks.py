@@ -152,6 +152,14 @@ def test_disturbance_rejects_bad_kind_and_matrix():
         Disturbance(kind="storm")
     with pytest.raises(ValueError, match="mass_matrix"):
         Disturbance(kind="paper", mass_matrix=((1.0, 2.0),))
+    with pytest.raises(ValueError, match=r"Disturbance.amplitudes = \(0.45,\): expected 2 finite numbers"):
+        Disturbance(kind="paper", amplitudes=(0.45,))
+    with pytest.raises(ValueError, match=r"Disturbance.coefficients = \(0.6, nan\): expected 2 finite"):
+        Disturbance(kind="paper", coefficients=(0.6, math.nan))
+    with pytest.raises(ValueError, match=r"Disturbance.random_gain = inf: expected a finite number"):
+        Disturbance(kind="paper-random", random_gain=math.inf)
+    with pytest.raises(ValueError, match=r"Disturbance.seed = -1: expected an integer >= 0"):
+        Disturbance(kind="paper-random", seed=-1)
 
 
 def test_fault_paper_scenarios_hand_formula():
