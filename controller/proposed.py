@@ -55,6 +55,9 @@ from controller.errors import ControllerConfigError
 from controller.params import ProposedParams
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _as_error_vector(name: str, value: Any) -> np.ndarray:
     return np.ascontiguousarray(finite_array(name, value, (4,), error=ControllerConfigError,
                                              expected="4 numbers [e_d, e_theta, e_d_dot, e_theta_dot]"))
@@ -144,7 +147,8 @@ class ProposedController:
 
     def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
         """Return u_k (N) for the error ``e`` (4,) at t_k and advance the states to t_(k+1)."""
-        if not (type(e) is np.ndarray and e.dtype == np.float64 and e.shape == (4,) and e.flags.c_contiguous):
+        # `is` on the (singleton) float64 dtype: half the cost of dtype == np.float64 per step
+        if not (type(e) is np.ndarray and e.dtype is _FLOAT64 and e.shape == (4,) and e.flags.c_contiguous):
             e = _as_error_vector("e", e)
         return K.proposed_step(self._par, self._state, e, self._sig)
 
