@@ -739,12 +739,13 @@ class _CoSimulationStepper:
     def __init__(self, fmi: _Fmi, plant: "FmuPlant"):
         self._fmi = fmi
         self._plant = plant
+        self._do_step = fmi.do_step
 
     def start(self, t0: float) -> None:
         pass
 
     def advance(self, t: float, h: float) -> None:
-        status = self._fmi.do_step(t, h)
+        status = self._do_step(t, h)
         if status > 1:
             plant = self._plant
             reached = self._fmi.last_successful_time() if status == 2 else None
@@ -1029,6 +1030,7 @@ class FmuPlant:
             self._stepper: Any = _CoSimulationStepper(self._fmi, self)
         else:
             self._stepper = _ModelExchangeStepper(self._fmi, self, len(md.derivatives), me_rtol)
+        self._advance = self._stepper.advance
 
     # errors --------------------------------------------------------------------------
 
@@ -1117,7 +1119,7 @@ class FmuPlant:
             raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
         if not h > 0.0 or not math.isfinite(h):
             raise SimulationError(f"do_step: step size h must be positive and finite, got {h!r}")
-        self._stepper.advance(t, h)
+        self._advance(t, h)
         t_next = t + h
         self._time = t_next
         self._read_outputs(t_next)
