@@ -243,8 +243,11 @@ class Master:
             isfinite = math.isfinite
 
             plant.initialize(t0)
-            y = read()
-            if self._identity_outputs and isinstance(plant.outputs(), np.ndarray):
+            first = plant.outputs()
+            y = np.asarray(first, dtype=float)
+            if not self._identity_outputs:
+                y = y[self._output_index]
+            elif isinstance(first, np.ndarray):
                 read = plant.outputs  # already the protocol's float array: no conversion per step
             if not np.all(np.isfinite(y)):
                 raise SimulationError(f"plant outputs at t = {t0!r} s are not finite: {y.tolist()}")

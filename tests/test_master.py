@@ -331,3 +331,24 @@ def test_master_rejects_bad_step():
         _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)
     with pytest.raises(ValueError, match="n_steps"):
         _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=0)
+
+
+class ShuffledOutputsPlant(LinearMockPlant):
+    """The same plant reporting its outputs as a list, in another order, with an extra one."""
+
+    output_names = ("theta_dot", "energy", "d", "d_dot", "theta")
+
+    def outputs(self):
+        d, theta, d_dot, theta_dot = self.z.tolist()
+        return [theta_dot, 123.0, d, d_dot, theta]
+
+
+def test_outputs_in_another_order_or_as_a_list_are_read_by_name():
+    n = 200
+    plain, shuffled = Recorder(), Recorder()
+    _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=n).run([plain])
+    _master(ShuffledOutputsPlant(Z0, h=1e-3), FeedbackController(), n_steps=n).run([shuffled])
+    a, b = plain.result(), shuffled.result()
+    for name in BASE_COLUMNS:
+        np.testing.assert_array_equal(b[name], a[name], err_msg=name)
+    assert b["d"][0] == Z0[0] and b["theta_dot"][0] == Z0[3]
