@@ -164,11 +164,15 @@ def test_disturbance_rejects_bad_kind_and_matrix():
 
 def test_fault_paper_scenarios_hand_formula():
     e = [0.12, 0.34, 0.23, 0.19]
-    s1 = ActuatorFault.paper(1).evaluator()
-    s2 = ActuatorFault.paper(2).evaluator()
-    for t, u in ((0.0, 3.0), (2.5, -7.0), (41.0, 0.2)):
-        assert s1(t, e, u) == pytest.approx(0.2 * 0.12 + 0.4, abs=1e-15)
-        assert s2(t, e, u) == pytest.approx(0.2 * 0.12 + 0.4 + 0.9 * math.sin(0.3 * t), abs=1e-15)
+    cases = ((0.0, 3.0), (2.5, -7.0), (41.0, 0.2))
+    times = np.array([t for t, _ in cases])
+    for scenario in (1, 2):
+        spec = ActuatorFault.paper(scenario)
+        direct, on_grid = spec.evaluator(), spec.evaluator(times)  # the master uses on_grid.at
+        for k, (t, u) in enumerate(cases):
+            hand = 0.2 * 0.12 + 0.4 + (0.9 * math.sin(0.3 * t) if scenario == 2 else 0.0)
+            assert direct(t, e, u) == pytest.approx(hand, abs=1e-15)
+            assert on_grid.at(k, e, u) == pytest.approx(hand, abs=1e-15)
 
 
 def test_fault_general_form():
@@ -177,11 +181,12 @@ def test_fault_general_form():
         bias=-0.5,
         error_gains=(1.0, 2.0, 3.0, 4.0),
         sinusoids=(Sinusoid(0.3, 2.0, 0.5, "cos"),),
-    ).evaluator()
+    )
     e = [0.1, -0.2, 0.3, -0.4]
     t, u = 1.7, 10.0
     u_tilde = 0.7 * u - 0.5 + (0.1 - 0.4 + 0.9 - 1.6) + 0.3 * math.cos(2.0 * t + 0.5)
-    assert u + fault(t, e, u) == pytest.approx(u_tilde, abs=1e-14)
+    assert u + fault.evaluator()(t, e, u) == pytest.approx(u_tilde, abs=1e-14)
+    assert u + fault.evaluator(np.array([0.0, t])).at(1, e, u) == pytest.approx(u_tilde, abs=1e-14)
 
 
 def test_fault_precomputed_grid_equals_direct_evaluation():
