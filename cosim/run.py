@@ -224,13 +224,10 @@ def _default_plant(scenario: Mapping[str, Any], context: dict) -> Any:
     from cosim.fmu_plant import FmuPlant
 
     plant = FmuPlant(context["fmu_path"], context["mapping"], interface=scenario["plant"]["interface"])
-    info = getattr(plant, "info", None)
-    if info is not None:
-        context["fmu_info"] = {
-            k: (str(v) if isinstance(v, Path) else v)
-            for k, v in (dataclasses.asdict(info) if dataclasses.is_dataclass(info) else dict(vars(info))).items()
-        }
-        context["fmu_info"]["interface_used"] = getattr(plant, "interface_used", None)
+    context["fmu_info"] = {
+        **{k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(plant.info).items()},
+        "interface_used": plant.interface_used,
+    }
     return plant
 
 
