@@ -312,11 +312,16 @@ def run_one(task: RunTask) -> RunRecord:
 # --------------------------------------------------------------------------- table cells
 
 
-def metric_cell(name: str, value: Any) -> str:
-    """A metric for comparison.csv: the exact float (shortest repr), or a word when missing."""
+def _missing_word(name: str, value: Any) -> str | None:
+    """The word standing for a metric that does not exist (t_c of a run that never converges), else None."""
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return NOT_CONVERGED if name == "t_c" else NOT_AVAILABLE
-    return repr(float(value))
+    return None
+
+
+def metric_cell(name: str, value: Any) -> str:
+    """A metric for comparison.csv: the exact float (shortest repr), or a word when missing."""
+    return _missing_word(name, value) or repr(float(value))
 
 
 def _json_cell(value: Any) -> str:
@@ -372,9 +377,7 @@ def _csv_text(rows: Sequence[Mapping[str, str]]) -> str:
 
 def _short(name: str, value: Any) -> str:
     """A metric for the Markdown table: 4 significant digits, or a word."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return NOT_CONVERGED if name == "t_c" else NOT_AVAILABLE
-    return f"{float(value):.4g}"
+    return _missing_word(name, value) or f"{float(value):.4g}"
 
 
 #: Columns of the Markdown results table: metric name -> header.
