@@ -74,13 +74,15 @@ import tomllib
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from controller.design import PLANT_PARAMETERS
+from controller.design import PLANT_PARAMETERS, nominal_mass_matrix
 from cosim.errors import ScenarioError
+from cosim.plant import MASTER_OUTPUTS
 
 #: Physical parameters of plant.md with their defaults.
 DEFAULT_PHYSICAL_PARAMETERS: dict[str, float] = PLANT_PARAMETERS
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
-STATE_NAMES: tuple[str, ...] = ("d", "theta", "d_dot", "theta_dot")
+#: The plant's state outputs, which ``[plant.initial_state]`` sets.
+STATE_NAMES: tuple[str, ...] = MASTER_OUTPUTS
 DEFAULT_INITIAL_STATE_PARAMETERS = {"d": "d0", "theta": "theta0", "d_dot": "d_dot0", "theta_dot": "theta_dot0"}
 
 
@@ -409,7 +411,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     if di.get("mass_matrix") is not None:
         dist["mass_matrix"] = ck.matrix(("disturbance", "mass_matrix"), di["mass_matrix"], 2, 2)
     elif design["parameters"] is not None:
-        dist["mass_matrix"] = nominal_mass_matrix(phys)
+        dist["mass_matrix"] = nominal_mass_matrix(**{k: phys[k] for k in ("Mc", "Mp", "lg", "Ir")}).tolist()
     elif dist["type"] != "none":
         ck.fail(
             ("disturbance", "mass_matrix"),
@@ -450,12 +452,6 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     ou = ck.table(("output",), top.get("output", {}), ("figures",))
     out["output"] = {"figures": ck.boolean(("output", "figures"), ou.get("figures", True))}
     return out
-
-
-def nominal_mass_matrix(parameters: Mapping[str, float]) -> list[list[float]]:
-    """``M0 = [[Mc+Mp, Mp lg], [Mp lg, Ir + Mp lg^2]]`` (kg, kg.m, kg.m^2), scenarios.md."""
-    Mc, Mp, lg, Ir = (float(parameters[k]) for k in ("Mc", "Mp", "lg", "Ir"))
-    return [[Mc + Mp, Mp * lg], [Mp * lg, Ir + Mp * lg * lg]]
 
 
 def n_steps(scenario: Mapping[str, Any]) -> int:
