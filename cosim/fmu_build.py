@@ -8,8 +8,8 @@ machine's C compiler; this module then packages the ``.fmu``::
 
     modelDescription.xml
     binaries/<platform>/CartPendulum.<so|dylib|dll>
-    sources/  model.c model.h dopri5.c dopri5.h stepper.c stepper.h config.h
-              fmi<2|3>Functions.c   (+ buildDescription.xml for FMI 3.0)
+    sources/  model.c model.h dopri5.c dopri5.h stepper.c stepper.h instance.c instance.h
+              config.h fmi<2|3>Functions.c   (+ buildDescription.xml for FMI 3.0)
 
 Builds go to ``build/fmu/fmi<version>/`` under the repository root. A build is
 reused when the SHA-256 of every input (sources, table, CMakeLists, this module,
@@ -50,9 +50,10 @@ FMU_SOURCE_DIR = REPO_ROOT / "fmu"
 BUILD_ROOT = REPO_ROOT / "build" / "fmu"
 
 MODEL_IDENTIFIER = "CartPendulum"
-#: Compilation units shared by both FMI versions; the glue ``fmi<v>Functions.c`` is added.
-_COMMON_C_SOURCES = ("model.c", "dopri5.c", "stepper.c")
-_HEADERS = ("model.h", "dopri5.h", "stepper.h")
+#: Compilation units shared by both FMI versions (``instance.c`` is the version-independent glue);
+#: the version's API entry points ``fmi<v>Functions.c`` are added.
+_COMMON_C_SOURCES = ("model.c", "dopri5.c", "stepper.c", "instance.c")
+_HEADERS = ("model.h", "dopri5.h", "stepper.h", "instance.h")
 #: Lines of the build log quoted in a FmuBuildError.
 _LOG_TAIL_LINES = 40
 _SUPPORTED_VERSIONS = (2, 3)

@@ -35,6 +35,7 @@ set(MODEL_SOURCES
   src/model.c
   src/dopri5.c
   src/stepper.c
+  src/instance.c
   src/fmi${FMI_VERSION}Functions.c
 )
 

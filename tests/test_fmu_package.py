@@ -35,8 +35,8 @@ def test_archive_layout(fmu_path, version):
     platform_dir = fmpy.platform if version == 2 else fmpy.platform_tuple
     assert "modelDescription.xml" in names
     assert f"binaries/{platform_dir}/CartPendulum{fmpy.sharedLibraryExtension}" in names
-    expected_sources = {"model.c", "model.h", "dopri5.c", "dopri5.h", "stepper.c", "stepper.h", "config.h",
-                        f"fmi{version}Functions.c"}
+    expected_sources = {"model.c", "model.h", "dopri5.c", "dopri5.h", "stepper.c", "stepper.h", "instance.c",
+                        "instance.h", "config.h", f"fmi{version}Functions.c"}
     assert {f"sources/{name}" for name in expected_sources} <= names
     assert f"sources/fmi{5 - version}Functions.c" not in names  # only this version's glue
     assert ("sources/buildDescription.xml" in names) == (version == 3)
@@ -48,7 +48,7 @@ def test_both_interfaces_and_declared_source_files(fmu_path, version):
     assert description.coSimulation is not None and description.modelExchange is not None
     assert description.coSimulation.canHandleVariableCommunicationStepSize
     files = set(description.buildConfigurations[0].sourceFileSets[0].sourceFiles)
-    assert files == {"model.c", "dopri5.c", "stepper.c", f"fmi{version}Functions.c"}
+    assert files == {"model.c", "dopri5.c", "stepper.c", "instance.c", f"fmi{version}Functions.c"}
 
 
 def test_value_reference_header_matches_model_description(fmu_path):
