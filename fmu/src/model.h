@@ -1,8 +1,9 @@
 /*
  * CartPendulum physics: eq. (1) (nonlinear) and eq. (2) (linear about theta = 0)
  * of Chen et al., Actuators 2025, 14, 245, in the sign-consistent reading of
- * shared/spec/plant.md. No FMI types here: the FMI glue (fmi2Functions.c,
- * fmi3Functions.c) maps value references and status codes onto these functions.
+ * shared/spec/plant.md. No FMI types here: the FMI glue (instance.c, called by
+ * fmi2Functions.c / fmi3Functions.c) maps value references and status codes onto
+ * these functions.
  *
  * The value-reference macros VR_<name> and the start values START_<name> come from
  * config.h, which cosim/fmu_build.py generates from fmu/variables.toml.
