@@ -65,7 +65,7 @@ import difflib
 import logging
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any, Callable, Literal, Mapping, Sequence
@@ -182,11 +182,10 @@ class PlantMapping:
     inputs: Mapping[str, SignalMap]
     outputs: Mapping[str, SignalMap]
     parameters: Mapping[str, float | int | bool] = field(default_factory=dict)
+    #: Where the mapping came from (a file name), quoted in its error messages; not stored.
+    source: InitVar[str] = "PlantMapping"
 
-    def __post_init__(self) -> None:
-        self._validate(source="PlantMapping")
-
-    def _validate(self, *, source: str) -> None:
+    def __post_init__(self, source: str) -> None:
         for group, allowed, required in (("inputs", MASTER_INPUTS, ("u",)),
                                          ("outputs", MASTER_OUTPUTS, MASTER_OUTPUTS)):
             table = getattr(self, group)
@@ -195,15 +194,16 @@ class PlantMapping:
             for key, value in table.items():
                 if key not in allowed:
                     raise MappingError(
-                        f"{source}: unknown key {group}.{key!r}; expected one of {', '.join(allowed)}")
+                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}")
                 if not isinstance(value, SignalMap):
                     raise MappingError(f"{source}: {group}.{key} must be a SignalMap, got {value!r}")
             missing = [k for k in required if k not in table]
             if missing:
                 raise MappingError(f"{source}: {group} is missing required key(s) {', '.join(missing)}")
         if not isinstance(self.parameters, Mapping):
-            raise MappingError(f"{source}: parameters must be a mapping")
-        parameters = {str(k): _check_parameter_value(k, v, source) for k, v in self.parameters.items()}
+            raise MappingError(f"{source}: parameters must be a table, got {self.parameters!r}")
+        parameters = {str(k): _check_parameter_value(k, v, f"{source}: parameters.{k}")
+                      for k, v in self.parameters.items()}
         # Own copies, ordered as the master orders the signals. Plain dicts (not
         # read-only proxies) so that a mapping pickles for runs in other processes.
         object.__setattr__(self, "inputs", {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs})
@@ -265,22 +265,12 @@ class PlantMapping:
                 raise MappingError(f"{source}: {group} must be a table, got {table!r}")
             groups[group] = {}
             for key, value in table.items():
-                where = f"{group}.{key}"
-                if key not in allowed:
+                if key not in allowed:  # before reading the value: the key is the problem
                     raise MappingError(
-                        f"{source}: unknown key {where!r}; expected one of {', '.join(allowed)}")
-                groups[group][key] = _signal_from_value(value, where=where, source=source)
-        parameters = data.get("parameters", {})
-        if not isinstance(parameters, Mapping):
-            raise MappingError(f"{source}: parameters must be a table, got {parameters!r}")
-        for name, value in parameters.items():
-            _check_parameter_value(name, value, f"{source}: parameters.{name}")
-        mapping = cls.__new__(cls)
-        object.__setattr__(mapping, "inputs", groups["inputs"])
-        object.__setattr__(mapping, "outputs", groups["outputs"])
-        object.__setattr__(mapping, "parameters", dict(parameters))
-        mapping._validate(source=source)
-        return mapping
+                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}")
+                groups[group][key] = _signal_from_value(value, where=f"{group}.{key}", source=source)
+        return cls(inputs=groups["inputs"], outputs=groups["outputs"],
+                   parameters=data.get("parameters", {}), source=source)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "PlantMapping":
