@@ -23,6 +23,16 @@ import scipy.linalg
 _FUNCTIONS = ("sin", "cos")
 
 
+def step_times(t0: float, h: float, n_steps: int) -> np.ndarray:
+    """The communication points ``t_k = t0 + k*h``, k = 0..n_steps, as the master computes them.
+
+    Each ``t_k`` is one multiplication and one addition from the integer k, exactly
+    as in the master's loop (``t0 + k * h`` in float64), so it carries one rounding,
+    however large k is. The reference model is evaluated on the same grid.
+    """
+    return t0 + np.arange(n_steps + 1, dtype=np.int64).astype(float) * h
+
+
 @dataclass(frozen=True)
 class Sinusoid:
     """One term ``amplitude * f(angular_frequency * t + phase)`` with ``f`` sin or cos.
@@ -193,7 +203,7 @@ class ReferenceModel:
             raise ValueError(f"ReferenceModel.trajectory: h = {h!r}: expected a number > 0")
         Phi, Gamma = self._augmented_step(h)
         n = self.n
-        times = t0 + np.arange(n_steps + 1, dtype=np.int64).astype(float) * h
+        times = step_times(t0, h, n_steps)
         forcing = self._exo_states(times[:-1]) @ Gamma.T  # Gamma w(t_k), all k at once
         # The recurrence z_(k+1) = Phi z_k + f_k, evaluated in blocks of m steps so
         # that the per-step work is one large matrix product instead of a Python loop:

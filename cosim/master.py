@@ -40,7 +40,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel
+from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
 from cosim.errors import MappingError, SimulationError
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
@@ -61,15 +61,8 @@ STANDARD_CONTROLLER_COLUMNS: tuple[str, ...] = (
 
 _REF_CHUNK = 4096
 
-
-def step_times(t0: float, h: float, n_steps: int) -> np.ndarray:
-    """The communication points ``t_k = t0 + k*h``, k = 0..n_steps, as the master computes them.
-
-    Each ``t_k`` is one multiplication and one addition from the integer k, exactly
-    as in the loop (``t0 + k * h`` in float64), so it carries one rounding, however
-    large k is.
-    """
-    return t0 + np.arange(n_steps + 1, dtype=np.int64).astype(float) * h
+__all__ = ["BASE_COLUMNS", "STANDARD_CONTROLLER_COLUMNS", "Master", "Observer", "RunInfo", "RunOutcome",
+           "result_columns", "step_times"]
 
 
 def result_columns(signal_names: Sequence[str]) -> tuple[str, ...]:
