@@ -352,3 +352,22 @@ def test_outputs_in_another_order_or_as_a_list_are_read_by_name():
     for name in BASE_COLUMNS:
         np.testing.assert_array_equal(b[name], a[name], err_msg=name)
     assert b["d"][0] == Z0[0] and b["theta_dot"][0] == Z0[3]
+
+
+def test_a_plant_with_a_subset_of_the_inputs_gets_those_values_in_its_order():
+    class ForceAndTorquePlant(LinearMockPlant):
+        input_names = ("u", "tau_dist")
+
+        def set_inputs(self, values):
+            self.received = getattr(self, "received", []) + [list(values)]
+            super().set_inputs([values[0], 0.0, values[1]])
+
+    plant = ForceAndTorquePlant(Z0, h=1e-3)
+    rec = Recorder()
+    disturbance = Disturbance(kind="paper", mass_matrix=((22.1, 0.812), (0.812, 0.3024)))
+    with pytest.raises(MappingError, match=r"no input\(s\) \['F_dist'\]"):
+        _master(plant, FeedbackController(), n_steps=30, disturbance=disturbance)
+    _master(plant, FeedbackController(), n_steps=30, fault=ActuatorFault.paper(2)).run([rec])
+    res = rec.result()
+    np.testing.assert_array_equal(np.array(plant.received), np.column_stack([res["u_tilde"], res["tau_dist"]])[:-1])
+    assert np.all(res["u_tilde"] != res["u"])  # the fault acts
