@@ -687,9 +687,9 @@ def run_comparison(
     """
     methods = tuple(methods) if methods is not None else COMPARISON_METHODS
     if not scenarios:
-        raise ScenarioError("cosim compare: no scenario given; expected one or more scenario TOML files")
+        raise ScenarioError("no scenario given; expected one or more scenario TOML files")
     if not methods:
-        raise ScenarioError("cosim compare: no method selected")
+        raise ScenarioError("no method selected; expected some of: " + ", ".join(METHOD_IDS))
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ScenarioError(f"--jobs {jobs!r}: expected an integer >= 1")
     names = [s["scenario"]["name"] for s in scenarios]
@@ -697,7 +697,7 @@ def run_comparison(
         if names.count(name) > 1:
             files = [s["scenario"].get("file") or "?" for s in scenarios if s["scenario"]["name"] == name]
             raise ScenarioError(
-                f"cosim compare: two scenarios are named {name!r} ({', '.join(files)}); their run folders would collide"
+                f"two scenarios are named {name!r} ({', '.join(files)}); their run folders would collide"
             )
         if any(c in name for c in "/\\") or name in (".", ".."):
             raise ScenarioError(f"[scenario].name = {name!r}: cannot be used as a folder name")
@@ -837,8 +837,6 @@ def _handle(args) -> int:
         for method in COMPARISON_METHODS:
             print(f"{method.id:<30} {json.dumps(method.controller_table())}  {method.description}")
         return 0
-    if not args.scenarios:
-        raise ScenarioError("cosim compare: no scenario given; expected one or more scenario TOML files")
     overrides = _check_overrides(args.overrides or ())
     scenarios = [load_scenario(path, overrides) for path in args.scenarios]
     methods = select_methods(args.methods)
