@@ -119,7 +119,7 @@ class ProposedController:
         par[K.P_EPS] = p.eps
         par[K.P_TAU] = p.estimator.tau
         par[K.P_KF] = math.exp(-p.h / p.estimator.tau)
-        par[K.P_KR], par[K.P_GR] = math.exp(-p.estimator.rho * p.h), -math.expm1(-p.estimator.rho * p.h) / p.estimator.rho
+        par[K.P_KR], par[K.P_GR] = K.memory_decay_gain(p.estimator.rho, p.h)
         par[K.P_NB2] = float(p.B @ p.B)
         par[K.P_MU] = p.estimator.mu
         estimator_fixed = 1.0 if p.estimator_fixed_time_terms else 0.0
