@@ -79,16 +79,6 @@ class SignFunction:
         """The integer the compiled kernel uses for ``kind``."""
         return SIGN_KINDS.index(self.kind)
 
-    def scalar(self, y: float) -> float:
-        """Evaluate ``sg(y)`` for one float with :mod:`math` (fast path of the baselines)."""
-        if self.kind == "smooth":
-            return math.tanh(0.5 * self.b * y)
-        if self.kind == "sign":
-            return 1.0 if y > 0.0 else (-1.0 if y < 0.0 else 0.0)
-        if self.kind == "sat":
-            return max(-1.0, min(1.0, y / self.eps))
-        return math.tanh(y / self.eps)
-
     def __call__(self, y: Any) -> np.ndarray:
         """Evaluate ``sg(y)`` elementwise with numpy (a reference for the compiled kernel)."""
         y = np.asarray(y, dtype=float)

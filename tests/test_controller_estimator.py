@@ -146,8 +146,7 @@ def test_rbf_and_sign_functions_match_formulas():
         assert K.smooth_sign(y, K.SIGN_TANH, b, eps) == pytest.approx((1 - math.exp(-2 * y / eps)) / (1 + math.exp(-2 * y / eps)), abs=1e-15)
         for kind in ("smooth", "sign", "sat", "tanh"):
             sg = SignFunction(kind=kind, b=b, eps=eps)
-            assert sg.scalar(y) == pytest.approx(K.smooth_sign(y, sg.code, b, eps), abs=1e-15)
-            assert float(sg(y)) == pytest.approx(sg.scalar(y), abs=1e-15)
+            assert float(sg(y)) == pytest.approx(K.smooth_sign(y, sg.code, b, eps), abs=1e-15)
 
 
 def test_min_eigenvalue_matches_lapack():
