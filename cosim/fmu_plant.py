@@ -1143,6 +1143,26 @@ class FmuPlant:
         return self._time
 
     @property
+    def model_description(self) -> Any:
+        """fmpy's parsed ``modelDescription.xml`` of the FMU."""
+        return self._extracted.model_description
+
+    def state_derivatives(self, x_fmu: np.ndarray) -> np.ndarray:
+        """The FMU's state derivatives at continuous state ``x_fmu`` (FMU units, FMU state
+        order), at the current time and inputs (for linearisation). The integrator's own
+        state is not changed: the next :meth:`do_step` starts from it again.
+
+        Raises
+        ------
+        cosim.errors.SimulationError
+            If the plant does not use Model Exchange, is not initialised, or the FMU fails.
+        """
+        if self.interface_used != "me" or not self._initialized or self._closed:
+            raise SimulationError(f"plant FMU {self.info.path.name}: state derivatives need an initialised, "
+                                  f"open Model Exchange plant (interface {self.interface_used!r})")
+        return self._stepper.derivatives_at(self._time, np.asarray(x_fmu, dtype=float))
+
+    @property
     def log_lines(self) -> tuple[str, ...]:
         """The FMU's last log lines (at most 64)."""
         return tuple(self._log.lines)

@@ -120,7 +120,7 @@ def linearize_fmu(
             "physical parameters or as matrices A, B instead")
 
     with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize") as plant:
-        md = plant._extracted.model_description
+        md = plant.model_description
         n_states = len(md.derivatives)
         indices: list[int] = []
         problems: list[str] = []
@@ -141,8 +141,6 @@ def linearize_fmu(
                 f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems))
 
         plant.initialize(0.0)
-        stepper = plant._stepper
-        t0 = plant.time
         scale = np.array([mapping.outputs[k].scale for k in MASTER_OUTPUTS])
         offset = np.array([mapping.outputs[k].offset for k in MASTER_OUTPUTS])
         order = np.array(indices)
@@ -154,7 +152,7 @@ def linearize_fmu(
             plant.set_inputs(inputs)
             x = np.empty(n_states)
             x[order] = (z - offset) / scale
-            dx = stepper.derivatives_at(t0, x)
+            dx = plant.state_derivatives(x)
             return scale * dx[order]
 
         u0 = float(input_point)

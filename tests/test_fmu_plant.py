@@ -15,7 +15,7 @@ import pytest
 from cosim.errors import FmuError, SimulationError
 from cosim.fmu_plant import FmuPlant, PlantMapping
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
-from vendor_plant.reference import simulate_piecewise
+from vendor_plant.reference import eq1_rhs, simulate_piecewise
 
 pytest.importorskip("cosim.fmu_build", reason="our CartPendulum FMU builder (cosim.fmu_build) is not there yet")
 
@@ -217,3 +217,22 @@ def test_fmu_log_reaches_the_given_logger(fmus, caplog):
         plant.initialize(0.0)
     plant.close()
     assert any("Mp" in record.getMessage() and record.levelno == logging.ERROR for record in caplog.records)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_state_derivatives_are_eq1_and_leave_the_integration_alone(fmus, version):
+    x = np.array([0.3, -1.1, 0.7, 2.5])
+    inputs = np.array([12.0, -3.0, 0.4])
+    with FmuPlant(fmus[version], _mapping(), interface="me") as plant, \
+            FmuPlant(fmus[version], _mapping(), interface="me") as untouched:
+        for p in (plant, untouched):
+            p.initialize(0.0)
+            p.set_inputs(inputs)
+        np.testing.assert_allclose(plant.state_derivatives(x), eq1_rhs(x, *inputs), rtol=1e-12, atol=1e-12)
+        for p in (plant, untouched):
+            p.do_step(0.0, 0.01)
+        np.testing.assert_array_equal(plant.outputs(), untouched.outputs())
+    with FmuPlant(fmus[version], _mapping(), interface="cs") as plant:
+        plant.initialize(0.0)
+        with pytest.raises(SimulationError, match="need an initialised, open Model Exchange plant"):
+            plant.state_derivatives(x)
