@@ -84,6 +84,12 @@ class Captured:
     def close(self) -> None:
         self.fmu.freeInstance()
 
+    def __enter__(self) -> "Captured":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
 
 BAD_PARAMETERS = [
     ("Mc", 0.0, "must be positive"),
@@ -112,16 +118,13 @@ def _value_text(value: float) -> str:
 @pytest.mark.parametrize("name, value, reason", BAD_PARAMETERS,
                          ids=[f"{n}={v}" for n, v, _ in BAD_PARAMETERS])
 def test_bad_parameter_is_an_error_naming_it(name, value, reason, fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         with pytest.raises(FMICallException) as raised:
             fmu.set_real(name, value)
         assert raised.value.status == FMI_ERROR
         errors = fmu.errors()
         assert len(errors) == 1, fmu.messages
         assert f"{name} = {_value_text(value)} {reason}" in errors[0]
-    finally:
-        fmu.close()
 
 
 BAD_INPUTS = [("u", math.nan), ("F_dist", math.inf), ("tau_dist", -math.inf)]
@@ -129,8 +132,7 @@ BAD_INPUTS = [("u", math.nan), ("F_dist", math.inf), ("tau_dist", -math.inf)]
 
 @pytest.mark.parametrize("name, value", BAD_INPUTS, ids=[n for n, _ in BAD_INPUTS])
 def test_non_finite_input_during_stepping_is_an_error_naming_it(name, value, fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.initialise()
         fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
         with pytest.raises(FMICallException) as raised:
@@ -138,8 +140,6 @@ def test_non_finite_input_during_stepping_is_an_error_naming_it(name, value, fmu
         assert raised.value.status == FMI_ERROR
         assert len(fmu.errors()) == 1, fmu.messages
         assert f"{name} = {_value_text(value)} is not finite" in fmu.errors()[0]
-    finally:
-        fmu.close()
 
 
 def test_state_overflowing_during_a_step_is_an_error_naming_it(fmu_path, version, tmp_path):
@@ -148,8 +148,7 @@ def test_state_overflowing_during_a_step_is_an_error_naming_it(fmu_path, version
     With Mc = 1 kg, eta_c = 0 and a negligible pendulum, d = u t^2 / 2 overflows at
     t = sqrt(2 * 1.797e308 / 1e300) = 1.9e4 s, inside the one long doStep.
     """
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         for name, value in (("Mc", 1.0), ("Mp", 1e-300), ("eta_c", 0.0)):
             fmu.set_real(name, value)
         fmu.initialise()
@@ -162,14 +161,11 @@ def test_state_overflowing_during_a_step_is_an_error_naming_it(fmu_path, version
         assert "the state becomes non-finite" in message and ": d = inf" in message, message
         overflow_time = float(re.search(r"after t = ([0-9.e+]+)", message).group(1))
         assert overflow_time == pytest.approx(math.sqrt(2 * (1.7976931348623157e308 / 1e300)), rel=1e-3)
-    finally:
-        fmu.close()
 
 
 def test_runaway_fast_dynamics_stop_with_an_error_not_a_hang(fmu_path, version, tmp_path):
     """u = 1.7e308 N spins the pendulum at ~1e154 rad/s: the step budget ends the doStep."""
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.initialise()
         fmu.set_real("u", 1.7e308)
         with pytest.raises(FMICallException) as raised:
@@ -177,14 +173,11 @@ def test_runaway_fast_dynamics_stop_with_an_error_not_a_hang(fmu_path, version, 
         assert raised.value.status == FMI_ERROR
         message = fmu.errors()[0]
         assert "steps without reaching t = 100" in message and "u = 1.7e+308" in message, message
-    finally:
-        fmu.close()
 
 
 def test_state_with_non_finite_derivative_is_an_error_naming_it(fmu_path, version, tmp_path):
     """theta_dot0 = 1e160 is finite, but theta_dot^2 overflows: der(d_dot) is not finite."""
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.set_real("theta_dot0", 1e160)
         with pytest.raises(FMICallException) as raised:
             fmu.initialise()
@@ -195,13 +188,10 @@ def test_state_with_non_finite_derivative_is_an_error_naming_it(fmu_path, versio
         assert re.search(r"der\(d_dot\) = -?nan is not finite", message), message
         assert "theta_dot = 1e+160" in message
         assert "the state d_dot becomes non-finite" in message
-    finally:
-        fmu.close()
 
 
 def test_model_exchange_rejects_a_non_finite_state(fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path, model_exchange=True)
-    try:
+    with Captured(fmu_path, version, tmp_path, model_exchange=True) as fmu:
         fmu.initialise()
         fmu.fmu.enterContinuousTimeMode()
         states = (ctypes.c_double * 4)(0.0, 0.1, math.nan, 0.0)
@@ -209,47 +199,35 @@ def test_model_exchange_rejects_a_non_finite_state(fmu_path, version, tmp_path):
             fmu.fmu.setContinuousStates(states, 4)
         assert raised.value.status == FMI_ERROR
         assert "state d_dot = nan is not finite" in fmu.errors()[0], fmu.messages
-    finally:
-        fmu.close()
 
 
 def test_fixed_parameter_after_initialisation_is_an_error_naming_it(fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.initialise()
         with pytest.raises(FMICallException):
             fmu.set_real("Mc", 10.0)
         assert "parameter Mc" in fmu.errors()[0] and "fixed" in fmu.errors()[0], fmu.messages
-    finally:
-        fmu.close()
 
 
 def test_step_from_the_wrong_time_is_an_error(fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.initialise()
         with pytest.raises(FMICallException):
             fmu.fmu.doStep(currentCommunicationPoint=1.0, communicationStepSize=0.1)
         assert "currentCommunicationPoint = 1" in fmu.errors()[0], fmu.messages
-    finally:
-        fmu.close()
 
 
 @pytest.mark.parametrize("step", [0.0, -0.1, math.nan])
 def test_non_positive_step_is_an_error(step, fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.initialise()
         with pytest.raises(FMICallException):
             fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=step)
         assert "communicationStepSize" in fmu.errors()[0], fmu.messages
-    finally:
-        fmu.close()
 
 
 def test_wide_range_of_step_sizes_is_accepted(fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.set_real("theta0", 0.5)
         fmu.initialise()
         t = 0.0
@@ -257,15 +235,10 @@ def test_wide_range_of_step_sizes_is_accepted(fmu_path, version, tmp_path):
             fmu.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
             t += step
         assert fmu.errors() == []
-    finally:
-        fmu.close()
 
 
 def test_call_out_of_sequence_is_an_error_naming_the_state(fmu_path, version, tmp_path):
-    fmu = Captured(fmu_path, version, tmp_path)
-    try:
+    with Captured(fmu_path, version, tmp_path) as fmu:
         with pytest.raises(FMICallException):
             fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
         assert fmu.errors() == [f"fmi{version}DoStep: not allowed in state Instantiated"], fmu.messages
-    finally:
-        fmu.close()
