@@ -1,4 +1,5 @@
-"""Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date)."""
+"""Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date),
+and the vendor-style test FMU of tests/vendor_plant."""
 
 from __future__ import annotations
 
@@ -7,6 +8,10 @@ from pathlib import Path
 import pytest
 
 from cosim.fmu_build import build_fmu
+
+# The vendor-style test FMU's fixtures, for every test module (tests/ is on sys.path:
+# it has no __init__.py).
+from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 
 
 @pytest.fixture(scope="session")

@@ -13,7 +13,6 @@ import pytest
 
 from cosim.errors import FmuError
 from cosim.fmu_file import extract_fmu, inspect_fmu
-from vendor_plant.fixtures import vendor_fmu_path  # noqa: F401  (pytest fixture)
 
 
 def _rewrite(source: Path, target: Path, *, drop=lambda name: False, replace=None, extra=()) -> Path:

@@ -14,7 +14,6 @@ import pytest
 from cosim.errors import MappingError
 from cosim.fmu_plant import FmuPlant, PlantMapping, SignalMap
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
-from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 
 DEG = math.pi / 180.0
 

@@ -15,7 +15,6 @@ from fmpy.validation import validate_fmu
 
 from cosim.errors import FmuError, SimulationError
 from cosim.fmu_plant import FmuPlant, PlantMapping, SignalMap
-from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 from vendor_plant.reference import simulate_piecewise
 
 H = 1e-3

@@ -27,7 +27,6 @@ from cosim.master import Master
 from cosim.observers import Recorder
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
-from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 from vendor_plant.reference import Physics, analytic_linearisation, simulate_piecewise
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,7 +11,6 @@ import pytest
 from cosim.errors import FmuError, MappingError
 from cosim.fmu_plant import PlantMapping
 from cosim.linearize import linearize_fmu
-from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 from vendor_plant.reference import Physics, analytic_linearisation, complex_step_jacobian
 
 pytest.importorskip("cosim.fmu_build", reason="our CartPendulum FMU builder (cosim.fmu_build) is not there yet")

@@ -1,6 +1,5 @@
-"""Pytest fixtures for the vendor-style test FMU; import them into a test module::
-
-    from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
+"""Pytest fixtures for the vendor-style test FMU; tests/conftest.py imports them, so
+every test module can ask for ``vendor_fmu_path`` and ``vendor_mapping_path``.
 
 (``tests/`` is on ``sys.path`` under pytest's default ``prepend`` import mode because
 ``tests/`` has no ``__init__.py``.)
