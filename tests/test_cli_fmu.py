@@ -85,10 +85,8 @@ def test_build_fmu_rejects_an_unknown_version(capsys):
     assert "invalid choice" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_inspect_lists_our_fmu(version, capsys, fmu2_path, fmu3_path):
-    path = fmu2_path if version == 2 else fmu3_path
-    assert main(["inspect", str(path)]) == 0
+def test_inspect_lists_our_fmu(version, capsys, fmu_path):
+    assert main(["inspect", str(fmu_path)]) == 0
     output = capsys.readouterr().out
     assert f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, 25 variables" in output
     rows = _rows(output)

@@ -109,9 +109,8 @@ def test_rumoca_reads_the_same_parameters_units_and_states(table):
         assert variable.unit == table[variable.name]["unit"] and variable.fixed
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_fmu_variables_agree_with_mo(version, mo, fmu2_path, fmu3_path):
-    description = read_model_description(str(fmu2_path if version == 2 else fmu3_path))
+def test_fmu_variables_agree_with_mo(version, mo, fmu_path):
+    description = read_model_description(str(fmu_path))
     variables = {v.name: v for v in description.modelVariables}
     assert set(variables) == set(mo) | FMU_ONLY
     for name, declared in mo.items():

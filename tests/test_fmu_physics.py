@@ -190,10 +190,8 @@ def reference_trajectory(case: Case, times: np.ndarray) -> np.ndarray:
     return result
 
 
-@pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("case", CASES, ids=[c.label for c in CASES])
-def test_cosimulation_matches_solve_ivp(case, version, fmu2_path, fmu3_path, tmp_path):
-    fmu_path = fmu2_path if version == 2 else fmu3_path
+def test_cosimulation_matches_solve_ivp(case, version, fmu_path, tmp_path):
     sample_every = max(1, int(round(0.01 / case.step)))
     times, states = run_cosimulation(fmu_path, version, tmp_path, params=case.params, x0=case.x0,
                                      inputs_at=case.inputs_at, step=case.step, t_end=case.t_end,
@@ -224,9 +222,7 @@ def _derivatives(fmu, version: int) -> np.ndarray:
     return np.array(buffer[:])
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_model_exchange_derivatives_match_eq1(version, fmu2_path, fmu3_path, tmp_path):
-    fmu_path = fmu2_path if version == 2 else fmu3_path
+def test_model_exchange_derivatives_match_eq1(version, fmu_path, tmp_path):
     rng = np.random.default_rng(20250245 + version)
     for trial in range(5):
         params = dict(Mc=rng.uniform(0.5, 30), Mp=rng.uniform(0.1, 10), lg=rng.uniform(0.05, 2),
@@ -250,9 +246,7 @@ def test_model_exchange_derivatives_match_eq1(version, fmu2_path, fmu3_path, tmp
             fmu.freeInstance()
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_linearized_matches_matrix_exponential(version, fmu2_path, fmu3_path, tmp_path):
-    fmu_path = fmu2_path if version == 2 else fmu3_path
+def test_linearized_matches_matrix_exponential(version, fmu_path, tmp_path):
     params = dict(DEFAULTS, g=9.8)
     x0 = (0.1, 0.4, -0.2, 0.5)
     w = np.array([3.0, -1.0, 0.05])
@@ -273,10 +267,8 @@ def test_linearized_matches_matrix_exponential(version, fmu2_path, fmu3_path, tm
     assert error <= 1e-8, f"max abs error {error:.3g} against expm"
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_linearized_derivatives_reproduce_printed_a_b(version, fmu2_path, fmu3_path, tmp_path):
+def test_linearized_derivatives_reproduce_printed_a_b(version, fmu_path, tmp_path):
     """Columns of A and B from ME derivatives at unit states/inputs vs the numbers in plant.md."""
-    fmu_path = fmu2_path if version == 2 else fmu3_path
     printed_a = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [0, 1.0727, -2.2510, 0.0002], [0, -29.195, 6.0445, -0.0055]])
     printed_b = np.array([0, 0, 0.0502, -0.1348])
     fmu, vrs = _open(fmu_path, version, _model_class(version), tmp_path)
@@ -297,10 +289,8 @@ def test_linearized_derivatives_reproduce_printed_a_b(version, fmu2_path, fmu3_p
     np.testing.assert_allclose(b_column, printed_b, atol=6e-5)
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu2_path, fmu3_path, tmp_path):
+def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu_path, tmp_path):
     """Save at t = 1 s, run on to 3 s, restore, run to 2 s: the state is eq. (1)'s at 2 s."""
-    fmu_path = fmu2_path if version == 2 else fmu3_path
     case = Case("state restore", dict(DEFAULTS), (0.0, 0.6, 0.0, 0.0), ((0.0, (1.0, 0.0, 0.0)),), step=0.05)
     fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
     get = (lambda names: fmu.getReal([vrs[n] for n in names])) if version == 2 else (
