@@ -1062,7 +1062,8 @@ class FmuPlant:
         if self._initialized:
             raise SimulationError(f"plant FMU {self.info.path.name} is already initialised")
         if not math.isfinite(t0):
-            raise SimulationError(f"initialize: start time must be finite, got {t0!r}")
+            raise SimulationError(f"plant FMU {self.info.path.name}: initialize(t0 = {t0!r}): "
+                                  "the start time must be a finite number (s)")
         fmi = self._fmi
         for variable, value in self._resolved.parameters:
             self._call(f"setting parameter {variable.name} = {value!r}", fmi.set_parameter, variable, value)
@@ -1108,7 +1109,8 @@ class FmuPlant:
             self._require_open()
             raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
         if not h > 0.0 or not math.isfinite(h):
-            raise SimulationError(f"do_step: step size h must be positive and finite, got {h!r}")
+            raise SimulationError(f"plant FMU {self.info.path.name}: do_step(t = {t!r}, h = {h!r}): "
+                                  "the step size h must be a finite number > 0 (s)")
         self._advance(t, h)
         t_next = t + h
         self._time = t_next

@@ -181,8 +181,11 @@ def test_misuse_is_reported(fmus):
     plant = FmuPlant(fmus[2])
     with pytest.raises(SimulationError, match="do_step before initialize"):
         plant.do_step(0.0, H)
+    name = fmus[2].name
+    with pytest.raises(SimulationError, match=rf"{name}: initialize\(t0 = nan\): the start time must be a finite"):
+        plant.initialize(float("nan"))
     plant.initialize(0.0)
-    with pytest.raises(SimulationError, match="step size h must be positive"):
+    with pytest.raises(SimulationError, match=rf"{name}: do_step\(t = 0.0, h = 0.0\): the step size h must be a finite number > 0"):
         plant.do_step(0.0, 0.0)
     outputs = plant.outputs()
     outputs[:] = 99.0  # a new array each call
