@@ -70,7 +70,8 @@ def result_columns(signal_names: Sequence[str]) -> tuple[str, ...]:
     extras = tuple(n for n in signal_names if n not in STANDARD_CONTROLLER_COLUMNS)
     clash = [n for n in extras if n in BASE_COLUMNS]
     if clash:
-        raise ValueError(f"controller signal names {clash} clash with the master's columns")
+        raise ValueError(f"controller signal names {clash} clash with the master's own columns "
+                         f"{list(BASE_COLUMNS)}; the controller must name its signals otherwise")
     return BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + extras
 
 
@@ -179,7 +180,8 @@ class Master:
         outputs = tuple(plant.output_names)
         missing = [n for n in MASTER_OUTPUTS if n not in outputs]
         if missing:
-            raise MappingError(f"plant outputs {list(outputs)} lack {missing}")
+            raise MappingError(f"plant outputs {list(outputs)} lack {missing}: expected all of "
+                               f"the master's outputs {list(MASTER_OUTPUTS)}")
         self._output_index = [outputs.index(n) for n in MASTER_OUTPUTS]
         self._identity_outputs = outputs == MASTER_OUTPUTS
 
