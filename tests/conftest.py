@@ -3,6 +3,8 @@ and the vendor-style test FMU of tests/vendor_plant."""
 
 from __future__ import annotations
 
+import re
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -36,3 +38,16 @@ def version(request) -> int:
 def fmu_path(version, fmu2_path, fmu3_path) -> Path:
     """Our CartPendulum FMU of the FMI version ``version``."""
     return fmu2_path if version == 2 else fmu3_path
+
+
+@pytest.fixture
+def cs_only_fmu(fmu2_path, tmp_path) -> Path:
+    """Our FMI 2.0 FMU with its ModelExchange element removed: a Co-Simulation-only FMU."""
+    cs_only = tmp_path / "cs_only.fmu"
+    with zipfile.ZipFile(fmu2_path) as zin, zipfile.ZipFile(cs_only, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb"<ModelExchange[^>]*>.*?</ModelExchange>", b"", data, flags=re.S)
+            zout.writestr(item, data)
+    return cs_only

@@ -13,17 +13,8 @@ from cosim.blocks import (
     Sinusoid,
     SinusoidSum,
 )
+from vendor_plant.reference import A_PAPER, B_PAPER
 
-# plant.md's A, B with g = 9.8 written out (not computed by the code under test)
-A_PAPER = np.array(
-    [
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [0.0, 1.0726921, -2.2510459, 0.00020220144],
-        [0.0, -29.195192, 6.0444750, -0.0055032658],
-    ]
-)
-B_PAPER = np.array([0.0, 0.0, 0.050201744, -0.13480096])
 
 
 def _ivp_reference(A, B, r, t_eval, z0=None):

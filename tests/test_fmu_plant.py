@@ -195,18 +195,8 @@ def test_misuse_is_reported(fmus):
         plant.do_step(0.0, H)
 
 
-def test_interface_not_available(fmus, tmp_path):
-    import re
-    import zipfile
-
-    # our FMU with its ModelExchange element removed: a CS-only FMU
-    cs_only = tmp_path / "cs_only.fmu"
-    with zipfile.ZipFile(fmus[2]) as zin, zipfile.ZipFile(cs_only, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = re.sub(rb"<ModelExchange[^>]*>.*?</ModelExchange>", b"", data, flags=re.S)
-            zout.writestr(item, data)
+def test_interface_not_available(cs_only_fmu):
+    cs_only = cs_only_fmu
     with pytest.raises(FmuError, match=r"cs_only\.fmu has no Model Exchange interface .*use interface='cs'"):
         FmuPlant(cs_only, interface="me")
     with FmuPlant(cs_only) as plant:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import re
-import zipfile
 
 import numpy as np
 import pytest
@@ -74,16 +72,9 @@ def test_vendor_fmu_gives_the_same_si_model(vendor_fmu_path, vendor_mapping_path
     np.testing.assert_allclose(B, B_ref, rtol=RTOL, atol=ATOL)
 
 
-def test_cs_only_fmu_is_refused(fmu2_path, tmp_path):
-    cs_only = tmp_path / "cs_only.fmu"
-    with zipfile.ZipFile(fmu2_path) as zin, zipfile.ZipFile(cs_only, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = re.sub(rb"<ModelExchange[^>]*>.*?</ModelExchange>", b"", data, flags=re.S)
-            zout.writestr(item, data)
+def test_cs_only_fmu_is_refused(cs_only_fmu):
     with pytest.raises(FmuError, match=r"cannot linearise cs_only\.fmu: it has no Model Exchange interface"):
-        linearize_fmu(cs_only)
+        linearize_fmu(cs_only_fmu)
 
 
 def test_outputs_that_are_not_states_are_refused(vendor_fmu_path, vendor_mapping_path):

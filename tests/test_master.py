@@ -10,16 +10,8 @@ from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, S
 from cosim.errors import MappingError, SimulationError
 from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS, Master, step_times
 from cosim.observers import Recorder
+from vendor_plant.reference import A_PAPER, B_PAPER
 
-A_PAPER = np.array(
-    [
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [0.0, 1.0726921, -2.2510459, 0.00020220144],
-        [0.0, -29.195192, 6.0444750, -0.0055032658],
-    ]
-)
-B_PAPER = np.array([0.0, 0.0, 0.050201744, -0.13480096])
 H_PAPER = np.array([-1.357, 16.395, -4.598, 0.009])
 M_INV = np.linalg.inv(np.array([[22.1, 0.812], [0.812, 0.3024]]))
 

@@ -13,6 +13,19 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 
+#: plant.md's A and B at g = 9.8 (the paper's), written out: the design model of the
+#: master and signal-block tests, never computed by the code under test.
+A_PAPER = np.array(
+    [
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [0.0, 1.0726921, -2.2510459, 0.00020220144],
+        [0.0, -29.195192, 6.0444750, -0.0055032658],
+    ]
+)
+B_PAPER = np.array([0.0, 0.0, 0.050201744, -0.13480096])
+
+
 @dataclass(frozen=True)
 class Physics:
     """plant.md's parameters (SI)."""
