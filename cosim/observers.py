@@ -24,16 +24,19 @@ class Recorder:
     """
 
     def __init__(self) -> None:
-        self.columns: tuple[str, ...] = ()
         self.info: RunInfo | None = None
         self.outcome: RunOutcome | None = None
         self._data = np.empty((0, 0))
         self._n = 0
 
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The run's columns (empty before ``on_start``)."""
+        return tuple(self.info.columns) if self.info is not None else ()
+
     def on_start(self, info: RunInfo) -> None:
         self.info = info
-        self.columns = tuple(info.columns)
-        self._data = np.full((info.n_rows, len(self.columns)), np.nan)
+        self._data = np.full((info.n_rows, len(info.columns)), np.nan)
         self._n = 0
         self.outcome = None
 
