@@ -55,7 +55,7 @@ from types import MappingProxyType
 from typing import Any, Iterable, Mapping, Sequence, TextIO
 
 from cosim.errors import CosimError, ScenarioError
-from cosim.metrics import METRIC_NAMES, METRIC_UNITS
+from cosim.metrics import METRIC_NAMES, METRIC_UNITS, NOT_AVAILABLE, NOT_CONVERGED, missing_metric_word
 from cosim.results import atomic_open, save_figure, write_json
 from cosim.scenario import load_scenario, parse_override
 
@@ -179,8 +179,6 @@ CSV_COLUMNS: tuple[str, ...] = (
     + ("wall_time_s", "run_dir", "H", "E", "gains", "description")
 )
 
-NOT_CONVERGED = "not converged"
-NOT_AVAILABLE = "n/a"
 
 
 def select_methods(ids: Iterable[str] | None) -> tuple[ComparisonMethod, ...]:
@@ -312,16 +310,9 @@ def run_one(task: RunTask) -> RunRecord:
 # --------------------------------------------------------------------------- table cells
 
 
-def _missing_word(name: str, value: Any) -> str | None:
-    """The word standing for a metric that does not exist (t_c of a run that never converges), else None."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return NOT_CONVERGED if name == "t_c" else NOT_AVAILABLE
-    return None
-
-
 def metric_cell(name: str, value: Any) -> str:
     """A metric for comparison.csv: the exact float (shortest repr), or a word when missing."""
-    return _missing_word(name, value) or repr(float(value))
+    return missing_metric_word(name, value) or repr(float(value))
 
 
 def _json_cell(value: Any) -> str:
@@ -377,7 +368,7 @@ def _csv_text(rows: Sequence[Mapping[str, str]]) -> str:
 
 def _short(name: str, value: Any) -> str:
     """A metric for the Markdown table: 4 significant digits, or a word."""
-    return _missing_word(name, value) or f"{float(value):.4g}"
+    return missing_metric_word(name, value) or f"{float(value):.4g}"
 
 
 #: Columns of the Markdown results table: metric name -> header.

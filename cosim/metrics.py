@@ -106,6 +106,20 @@ class MetricOptions:
             raise ValueError(f"MetricOptions.steady_start = {self.steady_start!r}: expected a finite number")
 
 
+#: How a metric that does not exist is shown: t_c of a run that never settles, others.
+NOT_CONVERGED = "not converged"
+NOT_AVAILABLE = "n/a"
+
+
+def missing_metric_word(name: str, value: Any) -> str | None:
+    """The word standing for ``value`` of metric ``name`` when it does not exist
+    (None or non-finite), else None: :data:`NOT_CONVERGED` for ``t_c``, :data:`NOT_AVAILABLE`
+    for the others."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return NOT_CONVERGED if name == "t_c" else NOT_AVAILABLE
+    return None
+
+
 def _column(result, name: str) -> np.ndarray:
     return np.asarray(result[name], dtype=float)
 

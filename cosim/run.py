@@ -28,7 +28,14 @@ import numpy as np
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
 from cosim.errors import CosimError, ScenarioError, SimulationError
 from cosim.master import Master
-from cosim.metrics import METRIC_NAMES, METRIC_UNITS, MetricOptions, compute_metrics, extract_T_max
+from cosim.metrics import (
+    METRIC_NAMES,
+    METRIC_UNITS,
+    MetricOptions,
+    compute_metrics,
+    extract_T_max,
+    missing_metric_word,
+)
 from cosim.observers import ProgressBar, Recorder
 from cosim.results import (
     FIGURE_FILES,
@@ -415,10 +422,7 @@ def format_summary(summary: Mapping[str, Any]) -> str:
     units = summary.get("units", {})
     for name in METRIC_NAMES:
         value = summary.get(name)
-        if value is None:
-            text = "not converged" if name == "t_c" else "n/a"
-        else:
-            text = f"{value:.6g} {units.get(name, '')}".rstrip()
+        text = missing_metric_word(name, value) or f"{value:.6g} {units.get(name, '')}".rstrip()
         lines.append(f"  {name:<22} {text}")
     return "\n".join(lines)
 

@@ -107,3 +107,14 @@ def test_metric_options_validation():
         MetricOptions(tolerance_e_d=0.0)
     with pytest.raises(ValueError, match="steady_start"):
         MetricOptions(steady_start=float("nan"))
+
+
+def test_missing_metrics_have_one_word_each_in_the_cli_summary():
+    from cosim.run import format_summary
+
+    summary = {"scenario": "x", "status": "completed", "rows": 3, "units": {"rmse_e_d": "m"},
+               "t_c": None, "rmse_e_d": 0.25, "rmse_e_theta": math.nan, "u_max": math.inf}
+    lines = {line.split()[0]: line.split(None, 1)[1] for line in format_summary(summary).splitlines()[1:]}
+    assert lines["t_c"] == "not converged"
+    assert lines["rmse_e_d"] == "0.25 m"
+    assert lines["rmse_e_theta"] == lines["u_max"] == lines["chattering"] == "n/a"
