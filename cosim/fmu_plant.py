@@ -752,7 +752,8 @@ class _ModelExchangeStepper:
 
     interface = "me"
 
-    def __init__(self, fmi: _Fmi, plant: "FmuPlant", n_states: int, rtol: float):
+    def __init__(self, fmi: _Fmi, plant: "FmuPlant", n_states: int, rtol: float, *,
+                 completed_step_needed: bool = True):
         self._fmi = fmi
         self._plant = plant
         self.n = n = n_states
@@ -770,8 +771,7 @@ class _ModelExchangeStepper:
         self._set_states = partial(f._raw_set_states, f.component, self._x_c, n)
         self._get_derivatives = [partial(f._raw_get_derivatives, f.component, self._k_ptr[i], n)
                                  for i in range(7)]
-        md = plant._extracted.model_description
-        self._completed_needed = not bool(getattr(md.modelExchange, "completedIntegratorStepNotNeeded", False))
+        self._completed_needed = completed_step_needed
         self._time = 0.0
 
     def _event_iteration(self, t: float) -> None:
@@ -1019,7 +1019,9 @@ class FmuPlant:
         if kind == "cs":
             self._stepper: Any = _CoSimulationStepper(self._fmi, self)
         else:
-            self._stepper = _ModelExchangeStepper(self._fmi, self, len(md.derivatives), me_rtol)
+            self._stepper = _ModelExchangeStepper(
+                self._fmi, self, len(md.derivatives), me_rtol,
+                completed_step_needed=not getattr(md.modelExchange, "completedIntegratorStepNotNeeded", False))
         self._advance = self._stepper.advance
 
     # errors --------------------------------------------------------------------------

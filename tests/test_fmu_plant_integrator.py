@@ -9,8 +9,6 @@ stop exactly at t_e, run the event iteration, and carry on, with 1e-9 accuracy.
 from __future__ import annotations
 
 import ctypes
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -81,10 +79,6 @@ class ScriptedModelExchange:
 
 
 class FakePlant:
-    def __init__(self):
-        me = SimpleNamespace(completedIntegratorStepNotNeeded=False)
-        self._extracted = SimpleNamespace(model_description=SimpleNamespace(modelExchange=me))
-
     def _fail(self, what, *, status):
         raise SimulationError(what)
 
