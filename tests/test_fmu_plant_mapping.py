@@ -172,9 +172,12 @@ def test_wrong_causality_output(vendor_fmu_path, vendor_mapping_path):
 
 def test_readable_local_is_accepted_as_output(vendor_fmu_path, vendor_mapping_path):
     # a state derivative is a local: readable, so acceptable as an output signal
-    mapping = _vendor_with(vendor_mapping_path, outputs__d_dot={"variable": "der(x_mm)", "scale": 0.001})
+    mapping = _vendor_with(vendor_mapping_path, outputs__d_dot={"variable": "der(x_mm)", "scale": 0.001},
+                           parameters__v_start_mm_s=100.0)
     with FmuPlant(vendor_fmu_path, mapping) as plant:
         plant.initialize(0.0)
+        # d_dot read through der(x_mm) (mm/s) is the initial velocity 100 mm/s = 0.1 m/s
+        assert plant.outputs()[2] == pytest.approx(0.1, rel=1e-12)
 
 
 def test_wrong_causality_parameter(vendor_fmu_path, vendor_mapping_path):
