@@ -306,9 +306,12 @@ def test_plant_without_disturbance_inputs():
             assert len(values) == 1
             super().set_inputs([values[0], 0.0, 0.0])
 
-    rec = Recorder()
+    rec, full = Recorder(), Recorder()
     _master(ForceOnlyPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([rec])
+    _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([full])
     assert len(rec.result()) == 21
+    # without a disturbance the unmapped inputs would have been zero: the same run
+    np.testing.assert_array_equal(rec.result()["d"], full.result()["d"])
     with pytest.raises(MappingError, match="F_dist"):
         _master(
             ForceOnlyPlant(Z0, h=1e-3),
