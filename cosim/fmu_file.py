@@ -199,7 +199,8 @@ def _check_fmi_version(path: Path, xml_bytes: bytes) -> str:
     )
 
 
-def _read_description(path: Path, archive: zipfile.ZipFile, names: list[str]) -> ModelDescription:
+def _read_description(path: Path, archive: zipfile.ZipFile, names: list[str], *,
+                      validate: bool = True) -> ModelDescription:
     if "modelDescription.xml" not in names:
         raise FmuError(
             f"FMU file {path} has no modelDescription.xml at the top level of the archive"
@@ -207,7 +208,7 @@ def _read_description(path: Path, archive: zipfile.ZipFile, names: list[str]) ->
     xml_bytes = archive.read("modelDescription.xml")
     _check_fmi_version(path, xml_bytes)
     try:
-        return read_model_description(str(path), validate=True)
+        return read_model_description(str(path), validate=validate)
     except ValidationError as exc:
         problems = "; ".join(str(p) for p in exc.problems[:8])
         raise FmuError(f"FMU file {path}: modelDescription.xml is invalid: {problems}") from exc
@@ -220,9 +221,10 @@ def _binary_entry(description: ModelDescription, model_identifier: str) -> str:
     return f"binaries/{folder}/{model_identifier}{_SHARED_LIBRARY_EXTENSION}"
 
 
-def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool) -> tuple[FmuInfo, ModelDescription]:
+def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
+              validate: bool = True) -> tuple[FmuInfo, ModelDescription]:
     names = _check_entries(path, archive)
-    description = _read_description(path, archive, names)
+    description = _read_description(path, archive, names, validate=validate)
     name_set = set(names)
     platforms = sorted({
         PurePosixPath(n).parts[1]
@@ -291,7 +293,7 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> FmuInfo
     return describe_fmu(fmu_path, require_binary=require_binary)[0]
 
 
-def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True
+def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate: bool = True
                  ) -> tuple[FmuInfo, ModelDescription]:
     """Check an FMU file like :func:`inspect_fmu`; also return its parsed model description.
 
@@ -301,6 +303,10 @@ def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True
         The ``.fmu`` file.
     require_binary : bool, keyword-only
         Raise if no declared interface has a binary for this platform (default).
+    validate : bool, keyword-only
+        Check ``modelDescription.xml`` against the FMI schema with fmpy (default). With
+        False it must still be well-formed XML of a supported FMI version that fmpy can
+        read: for listing a vendor FMU whose description strays from the schema.
 
     Returns
     -------
@@ -315,7 +321,7 @@ def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True
     """
     path = Path(fmu_path).expanduser().resolve()
     with _open_zip(path) as archive:
-        return _describe(path, archive, require_binary=require_binary)
+        return _describe(path, archive, require_binary=require_binary, validate=validate)
 
 
 class ExtractedFmu:

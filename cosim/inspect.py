@@ -86,10 +86,13 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
     ------
     cosim.errors.FmuError
         Whatever :func:`cosim.fmu_file.inspect_fmu` refuses (missing file, not a ZIP or a
-        corrupted one, unsafe entries, missing or invalid ``modelDescription.xml``, FMI
-        1.0); a binary for this platform is not required. The message names the file.
+        corrupted one, unsafe entries, missing or malformed ``modelDescription.xml``, FMI
+        1.0); neither a binary for this platform nor schema validity is required. The
+        message names the file.
     """
-    info, description = describe_fmu(path, require_binary=False)
+    # Listing is lenient where running is not: no binary needed, no schema validation
+    # (vendor FMUs often carry extra attributes); the file checks still apply.
+    info, description = describe_fmu(path, require_binary=False, validate=False)
     interfaces = tuple(
         label for label, attribute in (("Co-Simulation", "coSimulation"), ("Model Exchange", "modelExchange"),
                                        ("Scheduled Execution", "scheduledExecution"))

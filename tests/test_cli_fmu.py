@@ -156,3 +156,21 @@ def test_inspect_refuses_fmi1_and_unsafe_archives_like_the_runner(tmp_path, caps
         archive.writestr("../outside.txt", "x")
     assert main(["inspect", str(escaping)]) != 0
     assert "zip entry '../outside.txt' contains a '..' component" in capsys.readouterr().err
+
+
+def test_inspect_lists_an_fmu_that_strays_from_the_schema(tmp_path, capsys):
+    """A vendor attribute and an undefined unit fail fmpy's validation: a run refuses such an
+    FMU (cosim.fmu_file), inspect still lists it."""
+    from cosim.errors import FmuError
+    from cosim.fmu_file import inspect_fmu
+
+    xml = THERMAL_FMI2.replace('numberOfEventIndicators="0"', 'numberOfEventIndicators="0" vendorFlag="x"')
+    xml = xml.replace('<Unit name="W"><BaseUnit kg="1" m="2" s="-3"/></Unit>', "")
+    path = tmp_path / "Loose.fmu"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("modelDescription.xml", xml)
+    with pytest.raises(FmuError, match="modelDescription.xml is invalid"):
+        inspect_fmu(path, require_binary=False)
+    assert main(["inspect", str(path)]) == 0
+    rows = _rows(capsys.readouterr().out)
+    assert rows["Q_flow"][:4] == ["input", "continuous", "W", "0"]
