@@ -233,7 +233,7 @@ def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
     })
     cs = description.coSimulation
     me = description.modelExchange
-    if cs is None and me is None:
+    if require_binary and cs is None and me is None:  # nothing this toolkit could run
         raise FmuError(
             f"FMU file {path}: modelDescription.xml declares neither CoSimulation "
             "nor ModelExchange"
@@ -279,7 +279,8 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> FmuInfo
     fmu_path : str or Path
         The ``.fmu`` file.
     require_binary : bool, keyword-only
-        Raise if no declared interface has a binary for this platform (default).
+        Raise if the FMU cannot run here (default): it declares neither Co-Simulation
+        nor Model Exchange, or no declared interface has a binary for this platform.
 
     Returns
     -------
@@ -302,7 +303,7 @@ def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate:
     fmu_path : str or Path
         The ``.fmu`` file.
     require_binary : bool, keyword-only
-        Raise if no declared interface has a binary for this platform (default).
+        As for :func:`inspect_fmu`.
     validate : bool, keyword-only
         Check ``modelDescription.xml`` against the FMI schema with fmpy (default). With
         False it must still be well-formed XML of a supported FMI version that fmpy can

@@ -174,3 +174,22 @@ def test_inspect_lists_an_fmu_that_strays_from_the_schema(tmp_path, capsys):
     assert main(["inspect", str(path)]) == 0
     rows = _rows(capsys.readouterr().out)
     assert rows["Q_flow"][:4] == ["input", "continuous", "W", "0"]
+
+
+def test_inspect_lists_a_scheduled_execution_only_fmi3_fmu(tmp_path, capsys):
+    xml = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Clocked" instantiationToken="{1b2c3d4e-0000-4000-8000-000000000001}">
+  <ScheduledExecution modelIdentifier="Clocked"/>
+  <ModelVariables>
+    <Float64 name="y" valueReference="1" causality="output" variability="discrete" description="Output"/>
+  </ModelVariables>
+  <ModelStructure><Output valueReference="1"/></ModelStructure>
+</fmiModelDescription>
+"""
+    path = tmp_path / "Clocked.fmu"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("modelDescription.xml", xml)
+    assert main(["inspect", str(path)]) == 0
+    output = capsys.readouterr().out
+    assert "model 'Clocked', FMI 3.0, Scheduled Execution, 1 variables" in output
+    assert _rows(output)["y"] == ["output", "discrete", "", "", "Output"]
