@@ -55,7 +55,7 @@ from types import MappingProxyType
 from typing import Any, Iterable, Mapping, Sequence, TextIO
 
 from cosim.errors import CosimError, ScenarioError
-from cosim.metrics import METRIC_NAMES, METRIC_UNITS, NOT_AVAILABLE, NOT_CONVERGED, missing_metric_word
+from cosim.metrics import METRIC_NAMES, METRIC_UNITS, NOT_AVAILABLE, missing_metric_word
 from cosim.results import atomic_open, save_figure, write_json
 from cosim.scenario import load_scenario, parse_override
 
@@ -556,15 +556,14 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     positions = list(range(len(records)))
     for ax, name in zip(axes, bar_metrics):
         values = [record.summary.get(name) for record in records]
-        finite = [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
-        heights = [float(v) if isinstance(v, (int, float)) and math.isfinite(v) else 0.0 for v in values]
+        words = [missing_metric_word(name, value) for value in values]  # a bar of 0 and the word
+        heights = [0.0 if word else float(value) for value, word in zip(values, words)]
         ax.barh(positions, heights, color=[colors[r.method_id] for r in records])
-        positive = [v for v in finite if v > 0]
+        positive = [height for height, word in zip(heights, words) if not word and height > 0]
         if positive and max(positive) / min(positive) > 100:
             ax.set_xscale("log")
-        for pos, value in zip(positions, values):
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                word = NOT_CONVERGED if name == "t_c" else NOT_AVAILABLE
+        for pos, word in zip(positions, words):
+            if word:
                 ax.text(0.02, pos, word, va="center", transform=ax.get_yaxis_transform(), fontsize="small")
         ax.set_title(f"{name} ({METRIC_UNITS[name]})", fontsize="medium")
         ax.grid(True, axis="x", alpha=0.3)
