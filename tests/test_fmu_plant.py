@@ -229,3 +229,29 @@ def test_state_derivatives_are_eq1_and_leave_the_integration_alone(fmus, version
         plant.initialize(0.0)
         with pytest.raises(SimulationError, match="need an initialised, open Model Exchange plant"):
             plant.state_derivatives(x)
+
+
+def _run_with_step(fmu, interface, inputs, h, **plant_options) -> np.ndarray:
+    """Like :func:`_run` at the communication step ``h`` (s); ``plant_options`` go to FmuPlant."""
+    with FmuPlant(fmu, _mapping(), interface=interface, **plant_options) as plant:
+        plant.initialize(0.0)
+        out = np.empty((len(inputs) + 1, 4))
+        out[0] = plant.outputs()
+        for k, row in enumerate(inputs):
+            plant.set_inputs(row)
+            plant.do_step(k * h, h)
+            out[k + 1] = plant.outputs()
+    return out
+
+
+@pytest.mark.parametrize("h", [0.1, 0.05])
+def test_me_integrator_is_accurate_over_large_communication_steps(fmus, version, h):
+    """Over a 0.1 s (0.05 s) step the ME integrator's tolerance matters (at 1 ms a step
+    is nearly exact whatever it is): 4 s of piecewise-constant inputs switching every
+    0.5 s must still match DOP853 at rtol 1e-12 to 1e-6."""
+    steps_per_segment = round(0.5 / h)
+    inputs = _recorded_input(round(4.0 / h), segment=steps_per_segment, seed=11)
+    reference = simulate_piecewise(Z0, h, inputs)
+    assert np.ptp(reference[:, 1]) > 0.5  # the pendulum really swings: a nonlinear test
+    error = np.abs(_run_with_step(fmus[version], "me", inputs, h) - reference).max(axis=0)
+    assert np.all(error < 1e-6), error
