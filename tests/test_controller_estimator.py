@@ -97,6 +97,44 @@ def test_controller_filters_match_analytic_step_and_sine(plant):
     assert ctrl.estimator_state()["e_f"][1] == pytest.approx(expected, abs=0.1 * 0.1 * omega * H_STEP / 2)
 
 
+
+def test_controller_phi_f_matches_analytic_sine_response(plant):
+    """phi_f driven by a sine: the error is steered so that phi_1(e_k) = 0.5 + 0.2 sin(omega t_k)
+    exactly (the Gaussian of eq. 17 inverted along a fixed direction from the centre c_1)."""
+    ctrl = _controller(plant, a1=0.0, a2=0.0, a3=0.0, a4=0.0)
+    centres, width = ctrl.params.rbf.centres, 0.15
+    assert np.allclose(ctrl.params.rbf.widths, width)
+    omega, offset, amplitude, n = 10.0, 0.5, 0.2, 2000
+    t = np.arange(n) * H_STEP
+    phi_1 = offset + amplitude * np.sin(omega * t)
+    direction = np.array([0.6, -0.8, 0.0, 0.0])  # unit length
+    radius = np.sqrt(-2.0 * width**2 * np.log(phi_1))
+    errors = centres[0] + radius[:, None] * direction
+    ctrl.reset(errors[0])
+    phi_f = np.empty((n + 1, 4))
+    phi_f[0] = ctrl.estimator_state()["phi_f"]
+    for k in range(n):
+        ctrl.step(t[k], errors[k])
+        phi_f[k + 1] = ctrl.estimator_state()["phi_f"]
+    t_after = np.arange(1, n + 1) * H_STEP
+    # (a) every component: the held input is a staircase, the exact filter sums its step responses
+    phi_all = np.exp(-np.sum((errors[:, None, :] - centres[None, :, :]) ** 2, axis=2) / (2 * width**2))
+    assert np.allclose(phi_all[:, 0], phi_1, rtol=0, atol=1e-13)
+    jumps = np.diff(np.vstack([np.zeros(4), phi_all]), axis=0)
+    for k in (1, 2, 10, 500, n):
+        staircase = np.sum(jumps[:k] * (1 - np.exp(-(k * H_STEP - t[:k]) / TAU))[:, None], axis=0)
+        assert np.allclose(phi_f[k], staircase, rtol=0, atol=1e-12), k
+    # (b) phi_f,1 against tau x' + x = offset + amplitude sin(omega (t - h/2)), x(0) = 0 (the
+    # hold delays by half a step; the residual sawtooth is filtered as in the lowpass test)
+    wt = omega * TAU
+    phase = omega * (t_after - H_STEP / 2)
+    phase0 = -omega * H_STEP / 2
+    continuous = offset * (1 - np.exp(-t_after / TAU)) + amplitude * (
+        np.sin(phase) - wt * np.cos(phase) + np.exp(-t_after / TAU) * (wt * np.cos(phase0) - np.sin(phase0))
+    ) / (1 + wt**2)
+    assert np.max(np.abs(phi_f[11:, 0] - continuous[10:])) < 0.1 * amplitude * omega * H_STEP / 2
+
+
 def test_memory_decay_and_P_against_integral(plant):
     k, g = K.memory_decay_gain(1.2, H_STEP)
     assert k == pytest.approx(math.exp(-1.2e-3), rel=1e-15)
