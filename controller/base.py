@@ -11,6 +11,13 @@ Call sequence (at a fixed communication step ``h`` given at construction)::
 it returns u_k and advances the controller's internal states (filters, estimator,
 integrals) to t_(k+1). ``signals()`` returns the internal signals *as used for u_k*
 (s_k, w_hat_k, ...), so that a recorded row is self-consistent.
+
+Optional attribute (not part of the checked protocol, so older controllers still
+qualify): ``signal_info``, a mapping from each name of ``signal_names`` to
+``(unit, description)``, e.g. ``{"u_d": ("N", "estimator term -phi^T w_hat (eq. 36)")}``.
+The unit is written as in the result files (``"N"``, ``"N.s"``, ``"rad/s"``; ``"1"``
+for a dimensionless signal); the master copies both into metadata.json. A controller
+without it gets an empty unit and a generic description for its extra signals.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ class Controller(Protocol):
     #: Short method name, e.g. ``"proposed"``, ``"lqr"``.
     name: str
     #: Names of the internal signals ``signals()`` returns, e.g. ``("s", "xi_hat", ...)``.
+    #: (Optionally also ``signal_info``: name -> (unit, description); see the module docstring.)
     signal_names: tuple[str, ...]
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:

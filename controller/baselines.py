@@ -36,6 +36,8 @@ class StateFeedbackController:
     """
 
     signal_names: tuple[str, ...] = ("u_n",)
+    #: Unit and description of each signal (see :mod:`controller.base`).
+    signal_info: dict[str, tuple[str, str]] = {"u_n": ("N", "the whole control force u_k = H e_k")}
 
     def __init__(self, *, A: Any, B: Any, H: Any, h: float, name: str = "state-feedback", design: dict | None = None) -> None:
         try:
@@ -139,6 +141,13 @@ class SlidingModeController:
     """
 
     signal_names: tuple[str, ...] = ("sigma", "u_eq", "u_sw")
+    #: Unit and description of each signal (see :mod:`controller.base`). sigma' = E A e + E B u
+    #: with E B taken dimensionless makes sigma a force times time, like s of the proposed law.
+    signal_info: dict[str, tuple[str, str]] = {
+        "sigma": ("N.s", "linear sliding variable sigma_k = E e_k (no integral term: sigma_0 = E e_0, the reaching phase)"),
+        "u_eq": ("N", "equivalent control -(E B)^-1 E A e_k"),
+        "u_sw": ("N", "reaching/switching term -(E B)^-1 (k_r sigma_k + k_s sg(sigma_k))"),
+    }
 
     def __init__(self, params: SlidingModeParams) -> None:
         if not isinstance(params, SlidingModeParams):

@@ -67,6 +67,29 @@ def _poles_to_json(poles: np.ndarray) -> list[list[float]]:
     return [[float(p.real), float(p.imag)] for p in poles]
 
 
+#: Unit and description of every signal the proposed controllers record (``signal_info``).
+#: Units follow from the laws: u = H e + u_d + u_s is a force (N); phi is dimensionless,
+#: so w_hat and xi_hat = phi^T w_hat are in N; s' = Phi (u_c + lumped uncertainty) with
+#: Phi = E B taken dimensionless makes s a force times time (N.s). P and Gamma carry the
+#: squared norm of the design model's B, whose entries are accelerations per newton in
+#: mixed units (1/kg for the cart row, rad/(kg.m) for the angle row): "|B|^2" stands for
+#: that factor, not for one SI unit.
+PROPOSED_SIGNAL_INFO: dict[str, tuple[str, str]] = {
+    "s": ("N.s", "integral sliding variable s_k = E e_k - E e_0 - h sum_(j<k) E (A + B H) e_j (eq. 33); s_0 = 0"),
+    "xi_hat": ("N", "RBF estimate phi(e_k)^T w_hat_k of the lumped matched uncertainty (eq. 36); u_d = -xi_hat when the estimator is on"),
+    "w_hat_1": ("N", "RBF weight estimate w_hat_1 of the centre c_1 (eq. 31 or 47), in N since phi is dimensionless"),
+    "w_hat_2": ("N", "RBF weight estimate w_hat_2 of the centre c_2 (eq. 31 or 47)"),
+    "w_hat_3": ("N", "RBF weight estimate w_hat_3 of the centre c_3 (eq. 31 or 47)"),
+    "w_hat_4": ("N", "RBF weight estimate w_hat_4 of the centre c_4 (eq. 31 or 47)"),
+    "u_n": ("N", "nominal term H e_k of u_k (eq. 32)"),
+    "u_d": ("N", "estimator term -phi(e_k)^T w_hat_k of u_k (eq. 36); 0 with the estimator off"),
+    "u_s": ("N", "robust fixed-time sliding-mode term of u_k (eq. 37, or eq. 46 for the adaptive-bound variant)"),
+    "gamma_norm": ("|B|^2.N.s", "Euclidean norm of Gamma = P w_hat - Q (eq. 30) at t_k; 0 with the estimator off"),
+    "lambda_min_P": ("|B|^2.s", "smallest eigenvalue of the memory matrix P (eq. 25) at t_k, the excitation that T_max uses; 0 with the estimator off"),
+    "eps_r_hat": ("N", "on-line estimate of the lumped-uncertainty bound eps_r (eq. 48, Corollary 1), used in place of a2 in eq. 46"),
+}
+
+
 class ProposedController:
     """The paper's adaptive fixed-time integral SMC (or its adaptive-bound variant).
 
@@ -93,6 +116,7 @@ class ProposedController:
         if params.adaptive_bound:
             names.append("eps_r_hat")
         self.signal_names: tuple[str, ...] = tuple(names)
+        self.signal_info: dict[str, tuple[str, str]] = {n: PROPOSED_SIGNAL_INFO[n] for n in names}
         self._par = self._pack(params)
         self._state = np.zeros(K.STATE_SIZE)
         self._sig = np.zeros(len(names))

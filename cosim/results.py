@@ -47,13 +47,17 @@ COLUMN_INFO: dict[str, tuple[str, str]] = {
     "u_tilde": ("N", "force given to the plant over [t_k, t_k + h): u + xi_a"),
     "F_dist": ("N", "disturbance force given to the plant over [t_k, t_k + h): first row of -M0 delta_D"),
     "tau_dist": ("N.m", "disturbance torque given to the plant over [t_k, t_k + h): second row of -M0 delta_D"),
-    "s": ("1", "integral sliding variable s_k behind u_k (eq. 33); NaN if the controller has none"),
+    "s": ("N.s", "integral sliding variable s_k behind u_k (eq. 33); NaN if the controller has none"),
     "xi_hat": ("N", "RBF estimate phi(e)^T w_hat of the lumped uncertainty; NaN if none"),
-    "w_hat_1": ("1", "RBF weight estimate 1 (eq. 31); NaN if none"),
-    "w_hat_2": ("1", "RBF weight estimate 2; NaN if none"),
-    "w_hat_3": ("1", "RBF weight estimate 3; NaN if none"),
-    "w_hat_4": ("1", "RBF weight estimate 4; NaN if none"),
+    "w_hat_1": ("N", "RBF weight estimate 1 (eq. 31; N, as phi is dimensionless); NaN if none"),
+    "w_hat_2": ("N", "RBF weight estimate 2 (eq. 31); NaN if none"),
+    "w_hat_3": ("N", "RBF weight estimate 3 (eq. 31); NaN if none"),
+    "w_hat_4": ("N", "RBF weight estimate 4 (eq. 31); NaN if none"),
 }
+
+#: Columns the master itself records (plant, reference, errors, blocks): a controller's
+#: ``signal_info`` cannot redefine them.
+MASTER_COLUMN_NAMES: frozenset[str] = frozenset(COLUMN_INFO) - {"s", "xi_hat", "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4"}
 
 FINAL_ROW_NOTE = (
     "The last row (t = stop) holds the outputs at stop and the controller, fault and "
@@ -69,11 +73,45 @@ FIGURE_FILES: tuple[str, ...] = (
 )
 
 
-def column_metadata(columns: Sequence[str]) -> dict[str, dict[str, str]]:
-    """Unit and description of each column (extra controller signals: unit unknown)."""
+def column_metadata(
+    columns: Sequence[str], *, signal_info: Mapping[str, Sequence[str]] | None = None
+) -> dict[str, dict[str, str]]:
+    """Unit and description of each column.
+
+    Parameters
+    ----------
+    columns : sequence of str
+        The recorded columns.
+    signal_info : mapping, optional
+        The controller's ``signal_info`` (signal name -> ``(unit, description)``, see
+        :mod:`controller.base`). It wins for the signals it names, standard ones
+        included (the controller knows what its ``s`` is); the master's own columns
+        always keep :data:`COLUMN_INFO`. Without it, a standard controller column keeps
+        :data:`COLUMN_INFO` and an extra one gets an empty unit and a generic description.
+
+    Raises
+    ------
+    TypeError
+        ``signal_info`` is not a mapping, or an entry is not a pair of strings (the
+        message names the signal).
+    """
+    declared: dict[str, tuple[str, str]] = {}
+    if signal_info is not None:
+        if not isinstance(signal_info, Mapping):
+            raise TypeError(f"signal_info must map signal names to (unit, description), got {type(signal_info).__name__}")
+        for name, entry in signal_info.items():
+            if (not isinstance(entry, (tuple, list)) or len(entry) != 2
+                    or not all(isinstance(x, str) for x in entry)):
+                raise TypeError(f"signal_info[{name!r}] = {entry!r}: expected a pair of strings (unit, description)")
+            declared[str(name)] = (entry[0], entry[1])
     out = {}
     for name in columns:
-        unit, description = COLUMN_INFO.get(name, ("", f"controller signal {name!r} (see the controller's report)"))
+        if name in declared and name not in MASTER_COLUMN_NAMES:
+            unit, description = declared[name]
+        else:
+            unit, description = COLUMN_INFO.get(
+                name, ("", f"controller signal {name!r} (its controller declares no unit or description)")
+            )
         out[name] = {"unit": unit, "description": description}
     return out
 
@@ -196,7 +234,8 @@ def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: s
     else:
         for values, label, options in curves:
             ax.plot(t, values, label=label, **{"lw": 1.0, **options})
-        ax.legend(loc="upper right")
+        # outside the axes: inside, four weight estimates or u and u_tilde always hide a curve
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
     ax.set_ylabel(ylabel)
     ax.set_xlabel("time (s)")
     ax.grid(True, alpha=0.3)
@@ -263,12 +302,12 @@ def write_figures(
 
     paths.append(_one_axis_figure(
         out_dir / FIGURE_FILES[2], f"Integral sliding variable{suffix}", t,
-        [(result["s"], "s (eq. 33)", {})], ylabel="s (-)",
+        [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)",
         missing="this controller has no sliding variable",
     ))
     paths.append(_one_axis_figure(
         out_dir / FIGURE_FILES[3], f"RBF weight estimates{suffix}", t,
-        [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)], ylabel="ŵ (-)",
+        [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)], ylabel="ŵ (N)",
         missing="this controller has no weight estimates",
     ))
     paths.append(_one_axis_figure(

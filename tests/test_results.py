@@ -113,3 +113,50 @@ def test_atomic_write_gives_the_mode_a_plain_open_would(tmp_path, umask):
     for name in ("summary.json", "fig.png"):
         assert (tmp_path / name).stat().st_mode & 0o777 == expected, name
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "plain.txt", "summary.json"]
+
+
+# The unit of every controller signal, derived here from the laws (not read from the code):
+# u = H e + u_d + u_s is a force; phi is dimensionless, so w_hat and phi^T w_hat are forces;
+# s' = sigma' = E B (force) with E B dimensionless, so s and sigma are N.s; eps_r_hat
+# replaces the force gain a2 (eq. 46); P and Gamma carry B's squared norm (eq. 25, 30).
+EXPECTED_SIGNAL_UNITS = {
+    "s": "N.s", "sigma": "N.s", "xi_hat": "N", "w_hat_1": "N", "w_hat_2": "N", "w_hat_3": "N", "w_hat_4": "N",
+    "u_n": "N", "u_d": "N", "u_s": "N", "u_eq": "N", "u_sw": "N", "eps_r_hat": "N",
+    "gamma_norm": "|B|^2.N.s", "lambda_min_P": "|B|^2.s",
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("method", ["proposed", "proposed-adaptive-bound", "state-feedback", "lqr", "smc"])
+def test_every_column_of_every_controller_has_a_unit_and_a_specific_description(method):
+    from controller import METHODS, PAPER_PARAMETERS, linear_model, make_controller
+    from cosim.master import result_columns
+
+    assert method in METHODS
+    A, B = linear_model(**PAPER_PARAMETERS)
+    options = {"H": "paper"} if method in ("proposed", "proposed-adaptive-bound", "state-feedback") else {}
+    ctrl = make_controller(method, A=A, B=B, h=1e-3, options=options)
+    columns = result_columns(ctrl.signal_names)  # what a run records with this controller
+    assert set(ctrl.signal_info) == set(ctrl.signal_names)
+    meta = column_metadata(columns, signal_info=ctrl.signal_info)
+    assert list(meta) == list(columns)
+    generic = "declares no unit"
+    for name in columns:
+        unit, description = meta[name]["unit"], meta[name]["description"]
+        assert unit and unit != "1", (name, unit)  # nothing recorded is dimensionless
+        assert generic not in description and len(description) > 15, (name, description)
+        if name in ctrl.signal_names:
+            assert unit == EXPECTED_SIGNAL_UNITS[name], (method, name, unit)
+        elif name in EXPECTED_SIGNAL_UNITS:  # a standard column this controller leaves NaN
+            assert unit == EXPECTED_SIGNAL_UNITS[name] and "NaN" in description, (method, name)
+    # the master's own columns cannot be redefined by a controller
+    assert column_metadata(["u"], signal_info={"u": ("kN", "x")})["u"]["unit"] == "N"
+
+
+def test_column_metadata_without_signal_info_and_bad_signal_info():
+    meta = column_metadata(["time", "w_hat_1", "sigma"])
+    assert meta["w_hat_1"]["unit"] == "N"
+    assert meta["sigma"] == {"unit": "", "description": "controller signal 'sigma' (its controller declares no unit or description)"}
+    with pytest.raises(TypeError, match=r"signal_info\['sigma'\] = 'N': expected a pair of strings"):
+        column_metadata(["sigma"], signal_info={"sigma": "N"})
+    with pytest.raises(TypeError, match="signal_info must map"):
+        column_metadata(["sigma"], signal_info=[("sigma", "N", "x")])
