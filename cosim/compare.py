@@ -674,6 +674,8 @@ def run_comparison(
     ------
     cosim.errors.ScenarioError
         No scenario, two scenarios with the same name, no method, jobs < 1.
+    cosim.errors.OutputError
+        ``out_dir`` is a file, or cannot be created or written (checked before any run).
     """
     methods = tuple(methods) if methods is not None else COMPARISON_METHODS
     if not scenarios:
@@ -692,8 +694,9 @@ def run_comparison(
         if any(c in name for c in "/\\") or name in (".", ".."):
             raise ScenarioError(f"[scenario].name = {name!r}: cannot be used as a folder name")
     log = sys.stderr if log is None else log
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from cosim.run import prepare_output_dir  # imported here, like run_scenario in run_one
+
+    out = prepare_output_dir(out_dir)  # before any run: a study whose files cannot be kept is not started
     tasks = [
         RunTask(scenario["scenario"]["name"], method.id, method_scenario(scenario, method),
                 str(out / scenario["scenario"]["name"] / method.id))

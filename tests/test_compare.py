@@ -119,6 +119,76 @@ def test_two_scenarios_with_one_name_are_refused(tmp_path):
         run_comparison([s1, s1], tmp_path)
 
 
+
+#: Header of each metric column of comparison.md -> its summary.json key, written here from
+#: the headers' meaning (not taken from cosim.compare), so a swapped column is caught.
+MARKDOWN_HEADER_KEYS = {
+    "T_max (s)": "T_max",
+    "t_c (s)": "t_c",
+    "T_max / t_c": "ratio_T_max_t_c",
+    "RMSE e_θ (rad)": "rmse_e_theta",
+    "RMSE e_θ, steady (rad)": "rmse_ss_e_theta",
+    "max abs(e_θ) (rad)": "max_overshoot_e_theta",
+    "RMSE e_d (m)": "rmse_e_d",
+    "RMSE e_d, steady (m)": "rmse_ss_e_d",
+    "max abs(u) (N)": "u_max",
+    "∫u² dt (N²s)": "u_effort",
+    "chattering (N/s)": "chattering",
+}
+
+
+def _split_row(line: str) -> list[str]:
+    cells = line.strip().removeprefix("|").removesuffix("|").replace("\\|", "\0").split("|")
+    return [c.strip().replace("\0", "|") for c in cells]
+
+
+def _markdown_rows(markdown: str, scenario: str) -> dict[str, dict[str, str]]:
+    """The results table of ``scenario``: method id -> {header: cell}."""
+    section = markdown.split(f"#### Scenario `{scenario}`\n")[1].split("#### ")[0]
+    lines = [ln for ln in section.splitlines() if ln.startswith("|")]
+    header = _split_row(lines[0])
+    assert set(lines[1]) <= set("|-"), lines[1]
+    rows = {}
+    for line in lines[2:]:
+        cells = _split_row(line)
+        assert len(cells) == len(header), line
+        rows[cells[0].strip("`")] = dict(zip(header, cells))
+    return rows
+
+
+def _expected_markdown_cell(key: str, value) -> str:
+    if value is None or not math.isfinite(value):
+        return "not converged" if key == "t_c" else "n/a"
+    return f"{value:.4g}"
+
+
+def _assert_markdown_matches_summaries(markdown: str, scenario: str, summaries: dict[str, dict]) -> None:
+    rows = _markdown_rows(markdown, scenario)
+    for method, summary in summaries.items():
+        row = rows[method]
+        assert set(row) == {"method", "status", *MARKDOWN_HEADER_KEYS}, sorted(row)
+        for header, key in MARKDOWN_HEADER_KEYS.items():
+            assert row[header] == _expected_markdown_cell(key, summary[key]), (scenario, method, header)
+
+
+def test_every_markdown_metric_column_holds_its_own_metric():
+    """Distinct values for every metric (and a missing t_c): any two swapped columns differ."""
+    from cosim.compare import RunRecord, markdown_tables
+
+    methods = select_methods(["lqr", "smc"])
+    records, summaries = [], {}
+    for j, method in enumerate(methods):
+        summary = {name: (1.0 + i + 0.1 * j) * 10.0 ** (i - 5) for i, name in enumerate(METRIC_NAMES)}
+        if j == 1:
+            summary["t_c"] = None
+            summary["ratio_T_max_t_c"] = float("nan")
+        summaries[method.id] = summary
+        records.append(RunRecord("s1", method.id, "completed", None, summary, {"H": [1.0, 2.0, 3.0, 4.0]}, "x", 0.1))
+    markdown = markdown_tables(records, methods)
+    _assert_markdown_matches_summaries(markdown, "s1", summaries)
+    assert _markdown_rows(markdown, "s1")["smc"]["t_c (s)"] == "not converged"
+
+
 # --------------------------------------------------------------------------- end to end, shortened
 
 
@@ -191,14 +261,8 @@ def test_table_numbers_equal_each_runs_summary_and_metadata(short_study):
         assert metadata["controller"]["method"] == row["controller_method"]
         assert (json.loads(row["H"]) if row["H"] != "n/a" else None) == report.get("H")
         assert (json.loads(row["E"]) if row["E"] != "n/a" else None) == report.get("E")
-        # the Markdown row of this run shows the same numbers, rounded to 4 digits
-        line = next(
-            ln for ln in markdown.split("#### Scenario `" + row["scenario"] + "`")[1].splitlines()
-            if ln.startswith(f"| `{row['method']}` |")
-        )  # fmt: skip
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        assert cells[5] == f"{summary['rmse_e_theta']:.4g}"
-        assert cells[7] == f"{summary['max_overshoot_e_theta']:.4g}"
+        # the Markdown row of this run shows the same numbers in every metric column, to 4 digits
+        _assert_markdown_matches_summaries(markdown, row["scenario"], {row["method"]: summary})
 
 
 @pytest.mark.slow
@@ -321,3 +385,19 @@ def test_full_scenario_1_paper_H_reproduces_the_paper_and_lmi_H_settles_under_10
     # the stricter reading (both errors within 0.01) still puts H_paper's settling between 30 and 60 s
     strict = _settling_time(frames["proposed-paper-H"], tol_d=0.01, tol_theta=0.01)
     assert strict is not None and 30.0 <= strict <= 60.0, strict
+
+
+def test_output_that_is_a_file_or_cannot_be_created_is_a_clear_error_before_any_run(tmp_path, capsys):
+    existing = tmp_path / "comparison.md"
+    existing.write_text("not a folder\n", encoding="utf-8")
+    assert main(["compare", S1, "-o", str(existing), "--methods", "lqr"]) == 2
+    err = capsys.readouterr().err
+    assert f"result folder {existing}: exists and is not a folder" in err and "Traceback" not in err
+    below_a_file = existing / "study"
+    assert main(["compare", S1, "-o", str(below_a_file), "--methods", "lqr"]) == 2
+    err = capsys.readouterr().err
+    assert f"result folder {below_a_file}: cannot be created: {existing} is a file" in err and "Traceback" not in err
+    assert existing.read_text(encoding="utf-8") == "not a folder\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["comparison.md"]  # nothing was run
+    with pytest.raises(CosimError, match="exists and is not a folder"):
+        run_comparison([load_scenario(S1)], existing, methods=select_methods(["lqr"]))
