@@ -27,7 +27,24 @@ class ScenarioError(CosimError):
     """A scenario file or override has a missing, unknown or invalid key."""
 
 
+class OutputError(CosimError):
+    """The result folder cannot be created or written (checked before anything runs)."""
+
+
 class SimulationError(CosimError):
     """The run failed midway (FMU error status, non-finite signal); what was recorded is kept."""
 
     exit_code = 3
+
+
+class PlantSetupError(SimulationError):
+    """The plant refused its set-up: a parameter or start value, or its initialisation.
+
+    Raised before the first step, so it is bad input (exit code 2, nothing was run),
+    not a failure midway. It derives from :class:`SimulationError` because it is
+    the same kind of fault (the FMU returned an error status, or its initial outputs
+    are not finite) and code that handles any plant failure catches that; code that
+    must tell "nothing ran" from "failed midway" catches this class first.
+    """
+
+    exit_code = 2

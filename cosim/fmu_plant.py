@@ -14,7 +14,8 @@ Call sequence (the FMI side of :mod:`cosim.plant`'s protocol)
 ``initialize(t0)``
     set the mapping's parameters / start values, set up the experiment at ``t0``,
     enter and exit initialisation mode; Model Exchange then runs the event iteration
-    and enters continuous-time mode. The outputs at ``t0`` are read.
+    and enters continuous-time mode. The outputs at ``t0`` are read. Any failure
+    here raises :class:`cosim.errors.PlantSetupError` (bad input: nothing stepped).
 ``set_inputs(u)`` / ``do_step(t, h)`` / ``outputs()``
     inputs (SI) are converted to FMU units and set before the step, held constant
     over [t, t + h); ``do_step`` advances to ``t + h`` and reads the outputs there,
@@ -73,7 +74,7 @@ from typing import Any, Callable, Literal, Mapping, Sequence
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from cosim.errors import FmuError, MappingError, SimulationError
+from cosim.errors import FmuError, MappingError, PlantSetupError, SimulationError
 from cosim.fmu_file import ExtractedFmu, FmuInfo, extract_fmu
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
@@ -1056,9 +1057,13 @@ class FmuPlant:
 
         Raises
         ------
+        cosim.errors.PlantSetupError
+            If the FMU rejects a parameter or start value, fails to initialise, or an
+            output at ``t0`` is non-finite (naming the FMU file, the parameter and
+            value or the function, the status and the FMU's log). A
+            :class:`~cosim.errors.SimulationError` subclass: nothing was stepped.
         cosim.errors.SimulationError
-            If the FMU rejects a parameter or fails to initialise (naming the
-            function, the status and the FMU's log), or an output is non-finite.
+            If the plant is closed, already initialised, or ``t0`` is not finite.
         """
         self._require_open()
         if self._initialized:
@@ -1067,14 +1072,19 @@ class FmuPlant:
             raise SimulationError(f"plant FMU {self.info.path.name}: initialize(t0 = {t0!r}): "
                                   "the start time must be a finite number (s)")
         fmi = self._fmi
-        for variable, value in self._resolved.parameters:
-            self._call(f"setting parameter {variable.name} = {value!r}", fmi.set_parameter, variable, value)
-        self._call(f"initialisation at t = {t0:.12g} s", fmi.initialize, float(t0))
-        self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
-                   self._stepper.start, float(t0))
-        self._initialized = True
-        self._time = float(t0)
-        self._read_outputs(float(t0))
+        try:
+            for variable, value in self._resolved.parameters:
+                self._call(f"setting parameter {variable.name} = {value!r}", fmi.set_parameter, variable, value)
+            self._call(f"initialisation at t = {t0:.12g} s", fmi.initialize, float(t0))
+            self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
+                       self._stepper.start, float(t0))
+            self._initialized = True
+            self._time = float(t0)
+            self._read_outputs(float(t0))
+        except SimulationError as exc:
+            # Nothing has been stepped: the FMU refused the values it was given (bad
+            # input), which the caller must be able to tell from a failure midway.
+            raise PlantSetupError(str(exc)) from exc
 
     def set_inputs(self, values: Sequence[float]) -> None:
         """Set the inputs (SI, ordered as ``input_names``), held over the next step."""

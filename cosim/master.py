@@ -26,9 +26,12 @@ writing. It calls ``plant.initialize(t0)`` but does not close the plant: whoever
 it closes it (a ``with`` block in :mod:`cosim.run`).
 
 A non-finite controller output, fault or disturbance value raises
-:class:`cosim.errors.SimulationError` naming the signal and the time. On any error the
-observers get ``on_finish`` with status ``"failed"`` (the time and the reason), then
-the error propagates; rows recorded so far stay recorded.
+:class:`cosim.errors.SimulationError` naming the signal and the time. A plant that
+fails to initialise, or whose outputs at t0 are not finite, raises
+:class:`cosim.errors.PlantSetupError` (bad input: nothing was stepped). On any error
+the observers get ``on_finish`` with status ``"failed"`` (the time, the reason and the
+stage: ``"initialisation"`` before the first ``do_step``, ``"simulation"`` from it
+on), then the error propagates; rows recorded so far stay recorded.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
-from cosim.errors import MappingError, SimulationError
+from cosim.errors import MappingError, PlantSetupError, SimulationError
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 #: Columns every result has, in this order (controller columns follow).
@@ -98,6 +101,10 @@ class RunOutcome:
     failure_time: float | None = None
     reason: str | None = None
     error_type: str | None = None
+    #: Where a failed run stopped: ``"initialisation"`` (before the first plant step:
+    #: plant initialisation, initial outputs, controller reset, the first row) or
+    #: ``"simulation"`` (at or after the first ``do_step``); None when completed.
+    stage: str | None = None
 
 
 class Observer(Protocol):
@@ -200,6 +207,11 @@ class Master:
 
         Raises
         ------
+        cosim.errors.PlantSetupError
+            The plant failed to initialise at ``t0`` or its outputs there are not
+            finite (a plant's own SimulationError from ``initialize`` is raised as
+            this class): nothing was stepped. Observers have been told (failed, stage
+            ``"initialisation"``).
         cosim.errors.SimulationError
             Plant failure or a non-finite signal; observers have been told (failed).
         """
@@ -212,6 +224,7 @@ class Master:
         k = 0
         t = t0
         rows_done = 0
+        stage = "initialisation"
         try:
             z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
             times = step_times(t0, h, n_steps)
@@ -237,7 +250,12 @@ class Master:
             force_only = input_order == (0,)
             isfinite = math.isfinite
 
-            plant.initialize(t0)
+            try:
+                plant.initialize(t0)
+            except PlantSetupError:
+                raise
+            except SimulationError as exc:
+                raise PlantSetupError(f"plant initialisation at t = {t0!r} s failed: {exc}") from exc
             first = plant.outputs()
             y = np.asarray(first, dtype=float)
             if not self._identity_outputs:
@@ -245,7 +263,8 @@ class Master:
             elif isinstance(first, np.ndarray):
                 read = plant.outputs  # already the protocol's float array: no conversion per step
             if not np.all(np.isfinite(y)):
-                raise SimulationError(f"plant outputs at t = {t0!r} s are not finite: {y.tolist()}")
+                raise PlantSetupError(f"plant outputs at t = {t0!r} s, before any step, are not finite: "
+                                      f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}")
             controller.reset(y - z_ref[0], t0)
             chunk_end = 0
             for k in range(n_steps + 1):
@@ -280,6 +299,7 @@ class Master:
                 rows_done = k + 1
                 if k == n_steps:
                     break
+                stage = "simulation"
                 do_step(t, h)
                 y = read()
         except BaseException as exc:
@@ -289,6 +309,7 @@ class Master:
                 failure_time=t,
                 reason=str(exc) or type(exc).__name__,
                 error_type=type(exc).__name__,
+                stage=stage,
             )
             for obs in observers:
                 obs.on_finish(outcome)

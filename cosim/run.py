@@ -7,7 +7,12 @@ can run many scenarios at once in separate processes.
 
 On a failure midway, what was recorded is written (timeseries.csv, summary.json,
 figures) and metadata.json says ``"status": "failed"`` with the time and the
-reason; then the error propagates (``cosim run`` exits non-zero).
+reason; then the error propagates (``cosim run`` exits non-zero). metadata.json's
+``failure.stage`` says where it happened: ``"setup"`` (scenario, FMU, mapping,
+design model, controller: before the master started), ``"initialisation"`` (the
+plant refused a parameter or start value or failed to initialise:
+:class:`~cosim.errors.PlantSetupError`, bad input, exit code 2) or ``"simulation"``
+(midway: :class:`~cosim.errors.SimulationError`, exit code 3).
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import importlib.metadata
 import os
 import platform
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +32,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
-from cosim.errors import CosimError, ScenarioError, SimulationError
+from cosim.errors import CosimError, OutputError, PlantSetupError, ScenarioError, SimulationError
 from cosim.master import Master
 from cosim.metrics import (
     METRIC_NAMES,
@@ -91,6 +97,52 @@ def package_versions() -> dict[str, str | None]:
         except importlib.metadata.PackageNotFoundError:
             versions[name] = None
     return versions
+
+
+def prepare_output_dir(path: str | os.PathLike) -> Path:
+    """Create the result folder ``path`` (with its parents) and check that files can be written in it.
+
+    Meant to be called before anything runs, so that a run never computes results it
+    cannot keep. An existing folder is used as it is (its files are replaced later,
+    atomically, one at a time).
+
+    Parameters
+    ----------
+    path : path-like
+        The result folder.
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`pathlib.Path`.
+
+    Raises
+    ------
+    cosim.errors.OutputError
+        If ``path`` (or a parent) exists and is not a folder, cannot be created, or
+        no file can be created in it; the message names the folder and the reason.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"result folder {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        blocking = next((p for p in out.parents if p.exists() and not p.is_dir()), None)
+        if blocking is not None:
+            raise OutputError(f"result folder {out}: cannot be created: {blocking} is a file, "
+                              "not a folder") from exc
+        # e.g. a read-only or virtual file system (/proc), no permission
+        raise OutputError(f"result folder {out}: cannot be created: {exc.strerror or exc}") from exc
+    # The results are written atomically through a temporary file next to each result:
+    # make sure such a file can be created here at all, before the run.
+    try:
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".cosim-write-check-", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"result folder {out}: no file can be written in it: {exc.strerror or exc}") from exc
+    os.close(fd)
+    os.unlink(probe)
+    return out
 
 
 def _source(scenario: Mapping[str, Any]) -> str:
@@ -256,7 +308,8 @@ def run_scenario(
     scenario : mapping
         A resolved scenario (:func:`cosim.scenario.load_scenario`); validated again here.
     out_dir : path-like
-        The result folder; created if missing; files in it are replaced atomically.
+        The result folder; created if missing (:func:`prepare_output_dir`, before
+        anything runs); files in it are replaced atomically.
     progress : bool, optional
         Progress bar on stderr; by default exactly when stderr is a terminal.
     plant_factory : callable, optional
@@ -271,6 +324,8 @@ def run_scenario(
 
     Raises
     ------
+    cosim.errors.OutputError
+        The result folder cannot be created or written (before anything runs).
     cosim.errors.CosimError
         Bad scenario, FMU or mapping (before the run), or SimulationError midway;
         in the latter case the files hold what was recorded and metadata says failed.
@@ -278,8 +333,7 @@ def run_scenario(
     wall_start = time.perf_counter()
     started = _utc_now()
     scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(out_dir)
     context: dict[str, Any] = {"fmu_path": None, "mapping": None, "fmu_info": None}
     recorder = Recorder()
     controller = None
@@ -332,7 +386,7 @@ def run_scenario(
             return None
         return value
 
-    if recorder.columns:
+    if len(result):  # a run that failed before its first row has no time series, not an empty one
         path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
         if path:
             files.append(path)
@@ -366,7 +420,9 @@ def run_scenario(
             "time": rec_outcome.failure_time if rec_outcome is not None else None,
             "reason": str(failure) or type(failure).__name__,
             "error_type": type(failure).__name__,
-            "stage": "simulation" if rec_outcome is not None else "setup",
+            # "setup": before the master started (scenario, FMU, mapping, design model,
+            # controller); else the master's stage, "initialisation" or "simulation".
+            "stage": (rec_outcome.stage or "simulation") if rec_outcome is not None else "setup",
         }
     seeds = {"disturbance": scenario["disturbance"]["seed"]} if scenario["disturbance"]["type"] == "paper-random" else {}
     metadata = {
@@ -433,6 +489,8 @@ def _handle(args) -> int:
     progress = False if args.quiet else None
     try:
         result = run_scenario(scenario, out_dir, progress=progress)
+    except PlantSetupError:
+        raise  # bad input: nothing was stepped, the error names the value the plant refused
     except SimulationError:
         print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
               "(metadata.json says when and why)", file=sys.stderr)
