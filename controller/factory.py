@@ -227,6 +227,12 @@ def method_options(method: str) -> dict[str, dict[str, Any]]:
     return {key: {"default": spec.default, "description": spec.description} for key, spec in specs.items()}
 
 
+def _markdown_cell(text: str) -> str:
+    """``text`` for a Markdown table cell: ``||x||`` becomes the norm ``‖x‖``, a lone ``|``
+    (an absolute value) is escaped as ``\\|`` so it does not end the cell."""
+    return text.replace("||", "‖").replace("|", "\\|")
+
+
 def describe_options(method: str | None = None) -> str:
     """Return a Markdown table of the option keys (one method, or all), with defaults and meaning."""
     methods = list(METHODS) if method is None else [method]
@@ -235,7 +241,7 @@ def describe_options(method: str | None = None) -> str:
         lines += [f"### `{name}`: {METHODS[name] if name in METHODS else ''}", "", "| key | default | meaning |", "|---|---|---|"]
         for key, spec in _specs(name).items():
             default = "(none)" if spec.default is None else repr(spec.default)
-            lines.append(f"| `{key}` | `{default}` | {spec.description.replace('|', '/')} |")
+            lines.append(f"| `{key}` | `{default}` | {_markdown_cell(spec.description)} |")
         lines.append("")
     return "\n".join(lines)
 

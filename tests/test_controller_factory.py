@@ -59,6 +59,13 @@ def test_describe_options_lists_every_key_with_its_default():
         for key, spec in method_options(method).items():
             assert f"| `{key}` |" in text
     assert "| `tau` | `0.002` |" in text and "| `lmi_h_max` | `(none)` |" in text
+    # norms print as norms, absolute values are escaped, and every row has its 3 cells
+    assert "| bound on ‖K‖ (so ‖H‖ <= lmi_h_max / lmi_q_min); omit for none |" in text
+    assert "gain of the Phi s \\|s\\| term" in text
+    assert "//" not in text and "||" not in text
+    for line in text.splitlines():
+        if line.startswith("| `"):
+            assert len(line.replace("\\|", "").split("|")) == 5, line
 
 
 def test_proposed_signal_names_and_report(plant):
