@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
-from cosim.errors import MappingError, SimulationError
+from cosim.errors import MappingError, PlantSetupError, SimulationError
 from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS, Master, step_times
 from cosim.observers import Recorder
 from vendor_plant.reference import A_PAPER, B_PAPER
@@ -366,3 +366,120 @@ def test_a_plant_with_a_subset_of_the_inputs_gets_those_values_in_its_order():
     res = rec.result()
     np.testing.assert_array_equal(np.array(plant.received), np.column_stack([res["u_tilde"], res["tau_dist"]])[:-1])
     assert np.all(res["u_tilde"] != res["u"])  # the fault acts
+
+
+class StepTimeRecordingPlant:
+    """A plant that only records the (t, h) of every do_step; constant outputs, force input only."""
+
+    input_names = ("u",)
+    output_names = ("d", "theta", "d_dot", "theta_dot")
+
+    def __init__(self, n_steps):
+        self.t = np.empty(n_steps)
+        self.h = np.empty(n_steps)
+        self.n = 0
+        self.inputs_seen = 0
+        self._y = np.zeros(4)
+
+    def initialize(self, t0):
+        pass
+
+    def set_inputs(self, values):
+        self.inputs_seen += 1
+
+    def do_step(self, t, h):
+        self.t[self.n] = t
+        self.h[self.n] = h
+        self.n += 1
+
+    def outputs(self):
+        return self._y
+
+    def close(self):
+        pass
+
+
+class ZeroController:
+    name = "zero"
+    signal_names = ()
+
+    def reset(self, e0, t0=0.0):
+        pass
+
+    def step(self, t, e, r=0.0):
+        return 0.0
+
+    def signals(self):
+        return ()
+
+
+class _RowTimes:
+    """Observer keeping each row's time and the last row (a full Recorder of 10^6 rows is ~200 MB)."""
+
+    def on_start(self, info):
+        self.times = np.full(info.n_rows, np.nan)
+        self.last_row = None
+
+    def on_step(self, k, row):
+        self.times[k] = row[0]
+        self.last_row = row
+
+    def on_finish(self, outcome):
+        self.outcome = outcome
+
+
+@pytest.mark.slow  # about 5 s each: 10^6 passes through the master's loop
+@pytest.mark.parametrize("t0, h", [(12.5, 1e-3), (-0.7, 0.1 / 3)])
+def test_master_step_grid_exact_after_a_million_steps(t0, h):
+    """The master itself (not only step_times): every do_step t is t0 + k*h, exactly."""
+    n = 10**6
+    plant = StepTimeRecordingPlant(n)
+    rows = _RowTimes()
+    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum())
+    outcome = Master(plant, ZeroController(), reference, t0=t0, h=h, n_steps=n).run([rows])
+    assert outcome.status == "completed" and outcome.n_rows == n + 1
+    assert plant.n == n and plant.inputs_seen == n
+    expected = np.array([t0 + k * h for k in range(n)])  # Python floats from the integer k
+    assert np.array_equal(plant.t, expected)
+    assert np.all(plant.h == h)
+    assert rows.times[-1] == t0 + n * h and rows.last_row[0] == t0 + n * h
+    assert np.array_equal(rows.times[:-1], expected)
+    # The check has teeth: a loop accumulating t += h leaves this grid.
+    accumulated = t0 + np.cumsum(np.concatenate(([0.0], np.full(n - 1, h))))
+    assert not np.array_equal(accumulated, expected)
+
+
+class _FailingInitPlant(LinearMockPlant):
+    def initialize(self, t0):
+        raise SimulationError("mock plant: the parameter k = -1 is refused")
+
+
+class _NonFiniteStartPlant(LinearMockPlant):
+    def outputs(self):
+        z = self.z.copy()
+        if not self.step_times:
+            z[1] = math.nan
+        return z
+
+
+@pytest.mark.parametrize("plant_class, message", [
+    (_FailingInitPlant, r"plant initialisation at t = 0\.5 s failed: mock plant: the parameter k = -1 is refused"),
+    (_NonFiniteStartPlant, r"plant outputs at t = 0\.5 s, before any step, are not finite: .*'theta': nan"),
+])
+def test_failure_before_the_first_step_is_a_setup_error(plant_class, message):
+    plant = plant_class(Z0, h=1e-3)
+    rec = Recorder()
+    with pytest.raises(PlantSetupError, match=message) as caught:
+        _master(plant, FeedbackController(), t0=0.5, n_steps=10).run([rec])
+    assert caught.value.exit_code == 2
+    assert plant.step_times == [] and rec.n_rows == 0
+    assert rec.outcome.status == "failed" and rec.outcome.stage == "initialisation"
+    assert rec.outcome.error_type == "PlantSetupError" and rec.outcome.failure_time == 0.5
+
+
+def test_failure_at_the_first_do_step_is_a_simulation_failure():
+    rec = Recorder()
+    with pytest.raises(SimulationError) as caught:
+        _master(LinearMockPlant(Z0, h=1e-3, fail_at_step=0), FeedbackController(), n_steps=10).run([rec])
+    assert not isinstance(caught.value, PlantSetupError)
+    assert rec.outcome.stage == "simulation" and rec.n_rows == 1
