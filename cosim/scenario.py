@@ -170,21 +170,25 @@ class _Checker:
         integer: bool = False,
         choices: tuple | None = None,
     ) -> float | int:
-        kind = "an integer" if integer else "a number"
+        noun = "integer" if integer else "number"
         if choices is not None:
-            expected = f"{kind} in {{{', '.join(str(c) for c in choices)}}}"
+            bound = f" in {{{', '.join(str(c) for c in choices)}}}"
         elif gt is not None:
-            expected = f"{kind} > {gt:g}"
+            bound = f" > {gt:g}"
         elif ge is not None:
-            expected = f"{kind} >= {ge:g}"
+            bound = f" >= {ge:g}"
         else:
-            expected = f"a finite {kind[2:] if kind.startswith('a ') else kind[3:]}"
+            bound = ""
+        # "a number > 0" for a wrong value, "a finite number > 0" for nan or inf;
+        # without a bound, finiteness is the whole requirement: "a finite number".
+        finite = f"a finite {noun}{bound}"
+        expected = f"{'an' if integer else 'a'} {noun}{bound}" if bound else finite
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(path, f"expected {expected}, got {_type_name(value)}", value=value)
         if integer and not isinstance(value, int):
             self.fail(path, f"expected {expected}", value=value)
         if not math.isfinite(value):
-            self.fail(path, f"expected {expected} (finite)", value=value)
+            self.fail(path, f"expected {finite}", value=value)
         if (gt is not None and not value > gt) or (ge is not None and not value >= ge):
             self.fail(path, f"expected {expected}", value=value)
         if choices is not None and value not in choices:

@@ -88,9 +88,14 @@ def test_stop_not_after_start(tmp_path):
 
 def test_nan_and_inf_rejected(tmp_path):
     msg = _error(tmp_path, MINIMAL.replace("stop = 1.0", "stop = nan"))
-    assert "[simulation].stop = nan: expected a finite number" in msg
+    assert msg.endswith("[simulation].stop = nan: expected a finite number")
     msg = _error(tmp_path, MINIMAL + "[actuator_fault]\nbias = inf\n")
-    assert "[actuator_fault].bias = inf: expected a finite number" in msg
+    assert msg.endswith("[actuator_fault].bias = inf: expected a finite number")
+    # a bounded key says the bound once, and that it must be finite, once
+    msg = _error(tmp_path, MINIMAL, ["simulation.step=nan"])
+    assert msg.endswith("[simulation].step = nan (from --set): expected a finite number > 0")
+    msg = _error(tmp_path, MINIMAL, ["simulation.step=-inf"])
+    assert msg.endswith("[simulation].step = -inf (from --set): expected a finite number > 0")
 
 
 def test_unknown_keys(tmp_path):
