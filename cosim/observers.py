@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import TextIO
+from typing import Callable, TextIO
 
 import numpy as np
 
@@ -74,6 +74,18 @@ class ProgressBar:
         Minimum wall time (s) between redraws.
     width : int
         Width of the bar in characters.
+    eta_after_fraction, eta_after_seconds : float
+        The ETA is shown (else ``--``) once this fraction of the rows is done or this
+        much wall time (s) has passed since the first row, whichever comes first.
+    clock : callable, optional
+        Wall clock in seconds (default :func:`time.perf_counter`); for tests.
+
+    Notes
+    -----
+    The ETA extrapolates the rate measured from the first row on: the master's own
+    set-up after ``on_start`` (reference trajectory, plant initialisation, a JIT
+    compiling the controller's first step) is not progress and would otherwise make
+    the first estimates absurd (thousands of seconds for a run of a few).
     """
 
     def __init__(
@@ -83,7 +95,14 @@ class ProgressBar:
         enabled: bool | None = None,
         min_interval: float = 0.2,
         width: int = 30,
+        eta_after_fraction: float = 0.03,
+        eta_after_seconds: float = 0.5,
+        clock: Callable[[], float] = time.perf_counter,
     ) -> None:
+        if not 0.0 <= eta_after_fraction <= 1.0:
+            raise ValueError(f"eta_after_fraction = {eta_after_fraction!r}: expected a number in [0, 1]")
+        if not eta_after_seconds >= 0.0:
+            raise ValueError(f"eta_after_seconds = {eta_after_seconds!r}: expected a number >= 0 (s)")
         self.stream = stream if stream is not None else sys.stderr
         if enabled is None:
             isatty = getattr(self.stream, "isatty", None)
@@ -91,6 +110,10 @@ class ProgressBar:
         self.enabled = enabled
         self.min_interval = min_interval
         self.width = width
+        self.eta_after_fraction = eta_after_fraction
+        self.eta_after_seconds = eta_after_seconds
+        self._clock = clock
+        self._first_row_time: float | None = None
         self._n_rows = 1
         self._next_check = 0
         self._stride = 1
@@ -104,35 +127,49 @@ class ProgressBar:
         # Look at the clock only every ~0.1 % of the run: on_step stays an int compare.
         self._stride = max(1, info.n_rows // 1000)
         self._next_check = 0
-        self._start = self._last_draw = time.perf_counter()
+        self._first_row_time = None
+        self._start = self._last_draw = self._clock()
         if self.enabled:
-            self._draw(0)
+            self._draw(0, self._start)
 
     def on_step(self, k: int, row) -> None:
         if not self.enabled or k < self._next_check:
             return
         self._next_check = k + self._stride
-        now = time.perf_counter()
+        now = self._clock()
+        if self._first_row_time is None:
+            self._first_row_time = now  # k == 0: the clock is read at the first row
         if now - self._last_draw >= self.min_interval:
             self._last_draw = now
-            self._draw(k + 1)
+            self._draw(k + 1, now)
 
-    def _draw(self, done: int) -> None:
+    def _eta(self, done: int, now: float) -> str:
+        """Remaining wall time at the rate since the first row, or ``--`` while too early to tell."""
+        if self._first_row_time is None or done <= 1:
+            return "--"
+        since_first = now - self._first_row_time
+        if done / self._n_rows < self.eta_after_fraction and since_first < self.eta_after_seconds:
+            return "--"
+        per_row = since_first / (done - 1)
+        return f"{per_row * (self._n_rows - done):.1f} s"
+
+    def _draw(self, done: int, now: float, *, final: bool = False) -> None:
         fraction = done / self._n_rows
         filled = int(round(self.width * fraction))
-        elapsed = time.perf_counter() - self._start
+        elapsed = now - self._start
         t = self._info.t0 + (done - 1) * self._info.h if done else self._info.t0
-        eta = f"{elapsed / fraction - elapsed:.1f} s" if fraction > 0 else "--"
+        eta = "--" if final else self._eta(done, now)
         self.stream.write(
             f"\r[{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f} % "
-            f"t = {t:.3f} s  elapsed {elapsed:.1f} s  eta {eta} "
+            # a fixed-width ETA: a shorter text would leave characters of the last one
+            f"t = {t:.3f} s  elapsed {elapsed:.1f} s  eta {eta:>9} "
         )
         self.stream.flush()
 
     def on_finish(self, outcome: RunOutcome) -> None:
         if not self.enabled:
             return
-        self._draw(outcome.n_rows)
+        self._draw(outcome.n_rows, self._clock(), final=True)
         if outcome.status == "completed":
             self.stream.write("\n")
         else:
