@@ -546,15 +546,34 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
     paths.append(save_figure(fig, out_dir / "overlay_control.png"))
 
-    bar_metrics = (
-        "rmse_e_d", "rmse_e_theta", "rmse_ss_e_theta", "max_overshoot_e_theta",
-        "t_c", "u_max", "u_effort", "chattering",
-    )  # fmt: skip
+    paths.append(save_figure(metrics_bar_figure(scenario_name, records), out_dir / "metrics_bar.png"))
+    return paths
+
+
+#: Metrics of the bar chart (metrics_bar.png), one panel each.
+BAR_METRICS: tuple[str, ...] = (
+    "rmse_e_d", "rmse_e_theta", "rmse_ss_e_theta", "max_overshoot_e_theta",
+    "t_c", "u_max", "u_effort", "chattering",
+)  # fmt: skip
+
+
+def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
+    """The bar chart of :data:`BAR_METRICS` of every method of one scenario (a matplotlib
+    ``Figure``, not yet drawn); a missing metric is a bar of 0 with its word."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    records = [r for r in records if r.scenario_name == scenario_name]
+    colors = _method_colors([r.method_id for r in records])
+
+    def label(record: RunRecord) -> str:
+        return record.method_id + ("" if record.status == "completed" else " (failed)")
+
     fig = Figure(figsize=(12.0, 0.5 * len(records) * 2 + 3.0), layout="constrained")
     axes = fig.subplots(2, 4, sharey=True).ravel()
     fig.suptitle(f"Metrics of every method ({scenario_name})")
     positions = list(range(len(records)))
-    for ax, name in zip(axes, bar_metrics):
+    for ax, name in zip(axes, BAR_METRICS):
         values = [record.summary.get(name) for record in records]
         words = [missing_metric_word(name, value) for value in values]  # a bar of 0 and the word
         heights = [0.0 if word else float(value) for value, word in zip(values, words)]
@@ -562,6 +581,11 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         positive = [height for height, word in zip(heights, words) if not word and height > 0]
         if positive and max(positive) / min(positive) > 100:
             ax.set_xscale("log")
+        else:
+            # at most 4 ticks, and small or large values as a x10^n offset: the labels of a
+            # 0.001-spaced axis (rmse_ss_e_theta) run into each other otherwise
+            ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 4), useMathText=True)
         for pos, word in zip(positions, words):
             if word:
                 ax.text(0.02, pos, word, va="center", transform=ax.get_yaxis_transform(), fontsize="small")
@@ -570,8 +594,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     axes[0].set_yticks(positions, [label(r) for r in records])
     axes[4].set_yticks(positions, [label(r) for r in records])
     axes[0].invert_yaxis()
-    paths.append(save_figure(fig, out_dir / "metrics_bar.png"))
-    return paths
+    return fig
 
 
 # --------------------------------------------------------------------------- README block

@@ -401,3 +401,32 @@ def test_output_that_is_a_file_or_cannot_be_created_is_a_clear_error_before_any_
     assert sorted(p.name for p in tmp_path.iterdir()) == ["comparison.md"]  # nothing was run
     with pytest.raises(CosimError, match="exists and is not a folder"):
         run_comparison([load_scenario(S1)], existing, methods=select_methods(["lqr"]))
+
+
+def test_metrics_bar_chart_tick_labels_do_not_overlap():
+    """Twelve methods with paper-s2-like magnitudes (rmse_ss_e_theta 4e-4 .. 4.7e-3 rad): in
+    every panel the x tick labels inside the axis are at least half a label height apart."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from cosim.compare import BAR_METRICS, RunRecord, metrics_bar_figure
+
+    scale = {"rmse_e_d": 0.33, "rmse_e_theta": 0.048, "rmse_ss_e_theta": 4.7e-3, "max_overshoot_e_theta": 0.34,
+             "t_c": 53.0, "u_max": 58.0, "u_effort": 2800.0, "chattering": 60.0}  # fmt: skip
+    records = []
+    for i, method in enumerate(METHOD_IDS):
+        summary = {name: scale.get(name, 1.0) * (0.08 + 0.92 * ((7 * i) % 12) / 11) for name in METRIC_NAMES}
+        records.append(RunRecord("paper-s2", method, "completed", None, summary, {}, "x", 0.1))
+    for dpi in (100, 110, 150):  # the tick count depends on it; save_figure writes at 110
+        fig = metrics_bar_figure("paper-s2", records)
+        fig.set_dpi(dpi)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        for ax, name in zip(fig.axes, BAR_METRICS):
+            lo, hi = sorted(ax.get_xlim())
+            shown = [t for t, x in zip(ax.get_xticklabels(), ax.get_xticks()) if lo <= x <= hi and t.get_text()]
+            assert len(shown) >= 2, (dpi, name)
+            boxes = sorted((t.get_window_extent(renderer) for t in shown), key=lambda b: b.x0)
+            for left, right in zip(boxes, boxes[1:]):
+                # apart by at least about a character's width, not just not touching
+                assert right.x0 - left.x1 > 0.5 * left.height, (dpi, name, [t.get_text() for t in shown])
