@@ -225,8 +225,14 @@ def _new_figure(nrows: int, title: str, height: float):
 
 def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: str,
                      missing: str | None = None) -> Path:
-    """One panel of ``curves`` ``(values, label, plot options)`` against t; a note instead
-    when ``missing`` is given and every curve is all NaN (the controller has no such signal)."""
+    """Write :func:`one_axis_figure` to ``path``."""
+    return save_figure(one_axis_figure(title, t, curves, ylabel=ylabel, missing=missing), path)
+
+
+def one_axis_figure(title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None):
+    """One panel (a matplotlib ``Figure``) of ``curves`` ``(values, label, plot options)``
+    against t (s), the legend outside the axes; a note instead when ``missing`` is given
+    and every curve is all NaN (the controller has no such signal)."""
     fig, axes = _new_figure(1, title, 4.0)
     ax = axes[0]
     if missing is not None and all(np.all(np.isnan(values)) for values, _, _ in curves):
@@ -239,7 +245,7 @@ def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: s
     ax.set_ylabel(ylabel)
     ax.set_xlabel("time (s)")
     ax.grid(True, alpha=0.3)
-    return save_figure(fig, path)
+    return fig
 
 
 def write_figures(

@@ -160,3 +160,20 @@ def test_column_metadata_without_signal_info_and_bad_signal_info():
         column_metadata(["sigma"], signal_info={"sigma": "N"})
     with pytest.raises(TypeError, match="signal_info must map"):
         column_metadata(["sigma"], signal_info=[("sigma", "N", "x")])
+
+
+def test_weight_estimate_legend_is_outside_the_curves():
+    """Fig. 4 style: four weight estimates filling the axes; the legend box lies outside the axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from cosim.results import one_axis_figure
+
+    t = np.linspace(0.0, 8.0, 801)
+    curves = [(0.26 * (i + 1) / 4 * np.tanh(t / 3) + 0.01 * np.sin(5 * t), f"ŵ_{i + 1}", {}) for i in range(4)]
+    fig = one_axis_figure("RBF weight estimates", t, curves, ylabel="ŵ (N)")
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    ax = fig.axes[0]
+    legend = ax.get_legend().get_window_extent(canvas.get_renderer())
+    assert legend.x0 >= ax.bbox.x1 or legend.y0 >= ax.bbox.y1, (legend, ax.bbox)
+    assert legend.x1 <= fig.bbox.x1 + 0.5 and legend.y1 <= fig.bbox.y1 + 0.5  # and still on the figure
