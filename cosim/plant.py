@@ -25,6 +25,9 @@ whole interval [t_k, t_k + h). After ``do_step`` returns, ``outputs()`` gives th
 plant's outputs at exactly t_k + h. The plant has no direct feed-through from its
 inputs to its outputs, so outputs read at t_k do not depend on inputs set at t_k.
 
+``initialize`` raises :class:`cosim.errors.PlantSetupError` when the plant refuses a
+parameter or start value or fails to initialise (the master also treats a plain
+``SimulationError`` from ``initialize`` as one: nothing has run, so it is bad input).
 ``do_step`` raises :class:`cosim.errors.SimulationError` when the plant reports an
 error or its outputs become non-finite; the plant is then still safe to ``close()``.
 """
