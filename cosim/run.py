@@ -430,7 +430,7 @@ def run_scenario(
         "failure": failure_info,
         "rows": int(len(result)),
         "column_order": list(recorder.columns),
-        "columns": column_metadata(recorder.columns),
+        "columns": column_metadata(recorder.columns, signal_info=getattr(controller, "signal_info", None)),
         "notes": {
             "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
             "final_row": FINAL_ROW_NOTE,

@@ -78,6 +78,12 @@ def test_cosim_run_short_paper_s1_files(tmp_path, fmu2_path, capsys):
     assert meta["fmu"]["sha256"] == hashlib.sha256(fmu.read_bytes()).hexdigest()
     assert meta["fmu"]["fmi_version"] == "2.0" and meta["fmu"]["model_name"] == "CartPendulum"
     assert meta["status"] == "completed" and meta["scenario"]["simulation"]["stop"] == 8.0
+    # every column of the CSV has a unit and a description in the metadata
+    assert list(meta["columns"]) == list(traj.dtype.names)
+    for name, info in meta["columns"].items():
+        assert info["unit"], name
+        assert info["description"] and name not in ("", info["description"]), name
+    assert meta["columns"]["u_d"]["unit"] == "N" and meta["columns"]["w_hat_1"]["unit"] == "N"
     _check_against_csv(out, steady_start=4.0)
 
 
