@@ -270,6 +270,17 @@ def _initial_unknowns(table: VariableTable) -> list[Variable]:
     ]
 
 
+def _variable_attributes(v: Variable) -> str:
+    """The attributes a variable element has alike in FMI 2.0 and FMI 3.0."""
+    attributes = (
+        f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}"'
+        f' variability="{v.variability}"'
+    )
+    if v.initial:
+        attributes += f' initial="{v.initial}"'
+    return attributes + f" description={quoteattr(v.description)}"
+
+
 def generate_model_description_fmi2(table: VariableTable) -> str:
     """``modelDescription.xml`` for FMI 2.0 (Co-Simulation + Model Exchange, with SourceFiles)."""
     files = "".join(f'<File name="{name}"/>' for name in _source_files(2))
@@ -294,13 +305,7 @@ def generate_model_description_fmi2(table: VariableTable) -> str:
         "  <ModelVariables>",
     ]
     for i, v in enumerate(table.variables):
-        attributes = (
-            f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}"'
-            f' variability="{v.variability}"'
-        )
-        if v.initial:
-            attributes += f' initial="{v.initial}"'
-        attributes += f" description={quoteattr(v.description)}"
+        attributes = _variable_attributes(v)
         if v.type == "Boolean":
             element = f"<Boolean{_start_attribute(v)}/>"
         else:
@@ -346,13 +351,7 @@ def generate_model_description_fmi3(table: VariableTable) -> str:
         "  <ModelVariables>",
     ]
     for v in table.variables:
-        attributes = (
-            f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}"'
-            f' variability="{v.variability}"'
-        )
-        if v.initial:
-            attributes += f' initial="{v.initial}"'
-        attributes += f" description={quoteattr(v.description)}"
+        attributes = _variable_attributes(v)
         if v.type == "Float64":
             if v.unit:
                 attributes += f' declaredType="{type_of_unit[v.unit]}"'
