@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import tomllib
 
+import numpy as np
 import pytest
 
 from cosim.errors import MappingError
@@ -224,3 +225,54 @@ def test_boolean_parameter_is_set(our_fmu):
         plant.initialize(0.0)
         assert plant.interface_used == "cs"
         assert plant.outputs().tolist() == [0.125, 0.0, 0.0, -0.25]
+
+
+# --------------------------------------- input unit conversion, what the FMU receives
+
+H_INPUT = 1e-3
+Z0_INPUT = (0.05, 0.2, -0.1, 0.3)
+#: SI = scale * fmu_value + offset on the inputs: the FMU must get (SI - offset) / scale
+INPUT_MAPS = {"u": SignalMap("u", scale=2.0, offset=3.0),
+              "F_dist": SignalMap("F_dist", scale=-4.0, offset=-1.5),
+              "tau_dist": SignalMap("tau_dist", scale=0.5, offset=0.25)}
+
+
+@pytest.mark.parametrize("interface", ["cs", "me"])
+def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interface):
+    """Inputs with non-trivial scale and offset: the FMU's own input variables, read back
+    with getReal / getFloat64, hold (SI - offset) / scale, and the trajectory is
+    solve_ivp of eq. (1) driven by those FMU-unit values."""
+    from vendor_plant.reference import simulate_piecewise
+
+    default = PlantMapping.default()
+    start = dict(zip(("d0", "theta0", "d_dot0", "theta_dot0"), Z0_INPUT))
+    mapping = PlantMapping(INPUT_MAPS, default.outputs, parameters=start)
+    n = 600
+    si_inputs = np.zeros((n, 3))
+    si_inputs[:200] = (10.0, 2.0, 0.4)
+    si_inputs[200:400] = (-6.0, -1.0, -0.1)
+    si_inputs[400:] = (3.0, 0.5, 0.25)  # u is then exactly its offset: the FMU gets u = 0
+    # hand-computed (SI - offset) / scale, rows of (u, F_dist, tau_dist)
+    expected_fmu = {(10.0, 2.0, 0.4): (3.5, -0.875, 0.3),
+                    (-6.0, -1.0, -0.1): (-4.5, -0.125, -0.7),
+                    (3.0, 0.5, 0.25): (0.0, -0.5, 0.0)}
+    fmu_inputs = np.array([expected_fmu[tuple(row)] for row in si_inputs])
+    with FmuPlant(our_fmu, mapping, interface=interface) as plant:
+        description = plant.model_description
+        vrs = [next(v.valueReference for v in description.modelVariables if v.name == name)
+               for name in ("u", "F_dist", "tau_dist")]
+        fmu = plant._fmi.fmu
+        get_real = fmu.getReal if description.fmiVersion.startswith("2") else fmu.getFloat64
+        plant.initialize(0.0)
+        y = [plant.outputs()]
+        for k, row in enumerate(si_inputs):
+            plant.set_inputs(row)
+            if k in (0, 200, 400):
+                assert get_real(vrs) == pytest.approx(expected_fmu[tuple(row)], abs=1e-15), k
+            plant.do_step(k * H_INPUT, H_INPUT)
+            y.append(plant.outputs())
+    reference = simulate_piecewise(Z0_INPUT, H_INPUT, fmu_inputs)
+    assert np.abs(np.array(y) - reference).max() < 1e-6
+    # the test can fail: the offset added instead of subtracted moves the cart visibly
+    wrong_sign = (si_inputs + [3.0, -1.5, 0.25]) / [2.0, -4.0, 0.5]
+    assert np.abs(simulate_piecewise(Z0_INPUT, H_INPUT, wrong_sign) - reference).max() > 1e-3
