@@ -261,3 +261,88 @@ def test_kernel_matches_reference_transcription(plant, sign, fixed_time_terms, e
         ref = st["w" if name == "w_hat" else name]
         assert np.allclose(state[name], ref, rtol=1e-9, atol=1e-13), name
     assert state["u_f"] == pytest.approx(st["u_f"], rel=1e-10)
+
+
+def _reference_variant_step(p: ProposedParams, st: dict, e: np.ndarray):
+    """The adaptive-bound variant (controller.md eq. 46-48), transcribed independently with numpy.
+
+    One forward-Euler step of eps_r_hat' and w_hat' with their t_k values (the
+    estimator's filters and memory run as for the proposed law; eq. 48 has no Gamma terms).
+    """
+    A, B, H, E = p.A, p.B, p.H, p.E
+    Phi = float(E @ B)
+    phi = np.exp(-np.sum((e - p.rbf.centres) ** 2, axis=1) / (2 * p.rbf.widths**2))
+    s = float(E @ e) - st["Ee0"] - st["I"]
+    a3, a4 = (p.a3, p.a4) if p.fixed_time_terms else (0.0, 0.0)
+    # eq. (46)
+    u_s = (-p.a1 * Phi * s
+           - st["eps_r"] * p.zeta * Phi * s * abs(s * Phi) / (abs(Phi * s) ** 2 + p.eps)
+           - a3 * Phi * s * abs(s)
+           - a4 * Phi * float(p.sign(s)))
+    u_d = -float(phi @ st["w"])
+    u = float(H @ e) + u_d + u_s
+    est = p.estimator
+    gamma = st["P"] @ st["w"] - st["Q"]
+    y_f = (e - st["e_f"]) / est.tau - A @ st["e_f"] - B * st["u_f"]
+    adapting = abs(s * Phi) > p.eps / (p.zeta - 1)  # outside the dead zone of eq. (47)-(48)
+    eps_r_dot = p.eta * abs(s * Phi) if adapting else 0.0  # eq. (47)
+    w_dot = est.Lambda * Phi * phi * s if adapting else np.zeros(4)  # eq. (48)
+    kr = math.exp(-est.rho * p.h)
+    kf = math.exp(-p.h / est.tau)
+    new = {
+        "w": st["w"] + p.h * w_dot,
+        "eps_r": st["eps_r"] + p.h * eps_r_dot,
+        "P": kr * st["P"] + (1 - kr) / est.rho * np.outer(B @ B * st["phi_f"], st["phi_f"]),
+        "Q": kr * st["Q"] + (1 - kr) / est.rho * st["phi_f"] * float(B @ y_f),
+        "e_f": kf * st["e_f"] + (1 - kf) * e,
+        "u_f": kf * st["u_f"] + (1 - kf) * u,
+        "phi_f": kf * st["phi_f"] + (1 - kf) * phi,
+        "I": st["I"] + p.h * float(E @ (A + np.outer(B, H)) @ e),
+        "Ee0": st["Ee0"],
+    }
+    sig = {"s": s, "u_s": u_s, "u_d": u_d, "xi_hat": -u_d, "eps_r_hat": st["eps_r"],
+           "gamma_norm": float(np.linalg.norm(gamma)), "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0])}
+    return u, sig, adapting, new
+
+
+@pytest.mark.parametrize("sign, eps_r_hat0", [("smooth", 0.0), ("sat", 0.3)])
+def test_adaptive_bound_variant_matches_reference_transcription(plant, sign, eps_r_hat0):
+    """Kernel against eq. (46)-(48) over 600 closed-loop steps that enter and leave the dead zone.
+
+    eps = 0.02 and zeta = 1.5 make the dead zone |Phi s| <= 0.04 wide enough that a
+    disturbance 0.4 + 6 sin(12 t) carries s through it both ways and changes its sign.
+    """
+    A, B = plant
+    p = ProposedParams(A=A, B=B, H=H_PAPER, E=E_PAPER, h=H_STEP, eps=0.02, sign=SignFunction(kind=sign, eps=0.05),
+                       estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]), adaptive_bound=True,
+                       zeta=1.5, eta=2.0, eps_r_hat0=eps_r_hat0)
+    ctrl = ProposedController(p)
+    e = np.array([0.12, 0.34, 0.23, 0.19])
+    ctrl.reset(e)
+    st = {"w": np.zeros(4), "eps_r": eps_r_hat0, "P": np.zeros((4, 4)), "Q": np.zeros(4), "e_f": np.zeros(4),
+          "u_f": 0.0, "phi_f": np.zeros(4), "I": 0.0, "Ee0": float(E_PAPER @ e)}
+    Ad = np.eye(4) + H_STEP * A
+    adapting, s_values = [], []
+    for k in range(600):
+        u_ref, sig_ref, adapt, st = _reference_variant_step(p, st, e)
+        adapting.append(adapt)
+        s_values.append(sig_ref["s"])
+        u = ctrl.step(k * H_STEP, e)
+        sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+        assert u == pytest.approx(u_ref, rel=1e-11, abs=1e-12), k
+        for name, value in sig_ref.items():
+            assert sig[name] == pytest.approx(value, rel=1e-9, abs=1e-12), (k, name)
+        state = ctrl.estimator_state()
+        assert state["eps_r_hat"] == pytest.approx(st["eps_r"], rel=1e-11, abs=1e-14), k
+        assert np.allclose(state["w_hat"], st["w"], rtol=1e-9, atol=1e-13), k
+        e = Ad @ e + H_STEP * B * (u + 0.4 + 6.0 * math.sin(12.0 * k * H_STEP))
+    # the run exercised what it claims: dead zone entered and left, s of both signs outside it
+    adapting, s_values = np.array(adapting), np.array(s_values)
+    switches = np.count_nonzero(np.diff(adapting.astype(int)))
+    assert switches >= 3 and 0.1 < adapting.mean() < 0.9, (switches, adapting.mean())
+    assert np.any(adapting & (s_values > 0)) and np.any(adapting & (s_values < 0))
+    assert st["eps_r"] > eps_r_hat0 + 1e-3  # eps_r_hat did adapt
+    state = ctrl.estimator_state()
+    for name in ("P", "Q", "e_f", "phi_f"):
+        assert np.allclose(state[name], st[name], rtol=1e-9, atol=1e-13), name
+    assert state["u_f"] == pytest.approx(st["u_f"], rel=1e-10)
