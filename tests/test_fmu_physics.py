@@ -318,3 +318,29 @@ def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu_p
         fmu.freeInstance()
     reference = reference_trajectory(case, np.array([0.0, 2.0]))[1]
     assert np.max(np.abs(state_at_2 - reference)) <= 1e-6
+
+
+def test_do_step_reports_the_step_end_as_last_successful_time(version, fmu_path, tmp_path):
+    """After a successful step from t over h the FMU reports lastSuccessfulTime = t + h
+    (FMI 3: fmi3DoStep's output, with eventHandlingNeeded, terminateSimulation and
+    earlyReturn false; FMI 2: fmi2GetRealStatus(fmi2LastSuccessfulTime))."""
+    from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+    fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
+    try:
+        _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, (0.1, 0.4, 0.0, -0.2))))
+        _set_real(fmu, version, vrs, {"u": 2.0})
+        t = 0.0
+        for step in (0.1, 1e-3, 0.0173, 2.5, 1e-6):
+            if version == 3:
+                event, terminate, early, last_time = fmu.doStep(currentCommunicationPoint=t,
+                                                                communicationStepSize=step)
+                assert (event, terminate, early) == (False, False, False), (t, step)
+            else:
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                last_time = fmu.getRealStatus(fmi2LastSuccessfulTime)
+            assert last_time == t + step, (t, step, last_time)
+            assert _get_real(fmu, version, vrs, ["time"])[0] == t + step
+            t += step
+    finally:
+        fmu.freeInstance()
