@@ -204,6 +204,30 @@ def test_fixed_time_bound_hand_computation():
     assert big.T_max == pytest.approx(2 / (2**1.5 * 0.4 * 0.25) + 2 / (math.sqrt(2) * 0.2 / math.sqrt(1 / 0.6) * 0.25))
 
 
+def test_fixed_time_bound_limited_by_the_controller_terms():
+    # Phi = 2, so lambda_min(Phi Phi^T) = 4; Lambda = 0.5, so lambda_max(Lambda^-1) = 2
+    # beta  = min(sqrt2 * 0.05 * 4, sqrt2 * 2 / sqrt2)     = min(0.2 sqrt2, 2)  = 0.2 sqrt2 = 0.28284
+    # alpha = min(2^1.5 * 0.25 * 4, sqrt2 * 6 * 1^2 / 2^1.5) = min(2^1.5, 3)     = 2^1.5     = 2.82843
+    # T_alpha = 2 / (2^1.5 * 0.5) = sqrt2, T_beta = 2 / (0.2 sqrt2 * 0.5) = 10 sqrt2, T_max = 11 sqrt2
+    bound = fixed_time_bound(a3=0.25, a4=0.05, Phi=2.0, mu=6.0, mu0=2.0, Lambda=0.5, lambda_min_P=1.0, theta_L=0.5)
+    assert bound.beta_controller == pytest.approx(0.2 * math.sqrt(2), rel=1e-12)
+    assert bound.beta_estimator == pytest.approx(2.0, rel=1e-12)
+    assert bound.alpha_controller == pytest.approx(2**1.5, rel=1e-12)
+    assert bound.alpha_estimator == pytest.approx(3.0, rel=1e-12)
+    assert bound.beta == pytest.approx(0.2 * math.sqrt(2), rel=1e-12)
+    assert bound.alpha == pytest.approx(2**1.5, rel=1e-12)
+    assert bound.T_alpha == pytest.approx(math.sqrt(2), rel=1e-12)
+    assert bound.T_beta == pytest.approx(10 * math.sqrt(2), rel=1e-12)
+    assert bound.T_max == pytest.approx(11 * math.sqrt(2), rel=1e-12)
+    assert (bound.alpha_limited_by, bound.beta_limited_by, bound.dominant_term) == ("controller", "controller", "beta")
+    # a3 = 0.01: alpha = 2^1.5 * 0.04 = 0.08 sqrt2 (still the controller's), T_alpha = 2 / (0.04 sqrt2) = 25 sqrt2
+    # now exceeds T_beta = 10 sqrt2, so alpha dominates
+    slow = fixed_time_bound(a3=0.01, a4=0.05, Phi=2.0, mu=6.0, mu0=2.0, Lambda=0.5, lambda_min_P=1.0, theta_L=0.5)
+    assert slow.alpha == pytest.approx(0.08 * math.sqrt(2), rel=1e-12)
+    assert slow.T_max == pytest.approx(35 * math.sqrt(2), rel=1e-12)
+    assert (slow.alpha_limited_by, slow.beta_limited_by, slow.dominant_term) == ("controller", "controller", "alpha")
+
+
 def test_fixed_time_bound_infinite_without_excitation():
     bound = fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.0)
     assert math.isinf(bound.T_max) and bound.dominant_term == "alpha"
