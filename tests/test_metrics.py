@@ -118,3 +118,40 @@ def test_missing_metrics_have_one_word_each_in_the_cli_summary():
     assert lines["t_c"] == "not converged"
     assert lines["rmse_e_d"] == "0.25 m"
     assert lines["rmse_e_theta"] == lines["u_max"] == lines["chattering"] == "n/a"
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_convergence_band_includes_its_edge(sign):
+    """scenarios.md: |e_d| <= 0.02 m and |e_theta| <= 0.02 rad: an error exactly on the
+    tolerance is inside, up to and including the last row."""
+    t = np.arange(8) * 0.5
+    e_d = sign * np.array([0.3, 0.02, 0.02, 0.0, 0.02, 0.02, 0.02, 0.02])
+    e_theta = sign * np.array([0.1, 0.5, 0.02, 0.02, 0.0, 0.02, 0.01, 0.02])
+    # both inside (edges included) from row 2 on: t_c = 1.0 s
+    assert convergence_time(t, e_d, e_theta, tolerance_e_d=0.02, tolerance_e_theta=0.02) == 1.0
+    assert compute_metrics(_signals(t, e_d, e_theta, np.zeros(8)))["t_c"] == 1.0
+    # each error alone exactly on its (different) tolerance at every row: t_c = 0
+    on_edge = np.full(8, sign * 0.05)
+    assert convergence_time(t, on_edge, np.zeros(8), tolerance_e_d=0.05, tolerance_e_theta=0.02) == 0.0
+    assert convergence_time(t, np.zeros(8), on_edge, tolerance_e_d=0.02, tolerance_e_theta=0.05) == 0.0
+    # just outside at the last row: not converged
+    e_theta[-1] = sign * np.nextafter(0.02, 1.0)
+    assert convergence_time(t, e_d, e_theta, tolerance_e_d=0.02, tolerance_e_theta=0.02) is None
+
+
+def test_steady_window_includes_its_start():
+    """scenarios.md: the steady window is t >= 20 s; a sample exactly at 20 s is in it."""
+    t = np.arange(0, 45) * 0.5  # 0 .. 22 s; t = 20.0 exactly at row 40
+    assert t[40] == 20.0
+    e_d = np.where(t < 20.0, 1.0, 0.0)
+    e_d[40] = 0.4  # the sample at the window's start
+    e_theta = np.zeros_like(t)
+    e_theta[40] = -0.3
+    m = compute_metrics(_signals(t, e_d, e_theta, np.zeros_like(t)))
+    # window rows 40..44: values (0.4, 0, 0, 0, 0) and (-0.3, 0, 0, 0, 0)
+    assert m["rmse_ss_e_d"] == pytest.approx(math.sqrt(0.16 / 5), rel=1e-15)
+    assert m["rmse_ss_e_theta"] == pytest.approx(math.sqrt(0.09 / 5), rel=1e-15)
+    # a window starting on a sample and one starting just after it differ by that sample
+    later = compute_metrics(_signals(t, e_d, e_theta, np.zeros_like(t)),
+                            options=MetricOptions(steady_start=np.nextafter(20.0, 21.0)))
+    assert later["rmse_ss_e_d"] == 0.0 and later["rmse_ss_e_theta"] == 0.0
