@@ -483,3 +483,30 @@ def test_failure_at_the_first_do_step_is_a_simulation_failure():
         _master(LinearMockPlant(Z0, h=1e-3, fail_at_step=0), FeedbackController(), n_steps=10).run([rec])
     assert not isinstance(caught.value, PlantSetupError)
     assert rec.outcome.stage == "simulation" and rec.n_rows == 1
+
+
+def test_controller_is_reset_with_the_error_to_a_non_zero_reference_start():
+    """With z_r(t0) = z0 != 0 the controller is reset with e0 = y(t0) - z0, its first
+    step sees the same error, and the recorded reference is the ODE's solution from z0."""
+    from scipy.integrate import solve_ivp
+
+    t0, h, n = 0.25, 1e-3, 500
+    z_ref0 = np.array([-0.07, 0.11, 0.05, -0.4])
+    plant = LinearMockPlant(Z0, h=h)
+    ctrl = FeedbackController()
+    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference(), z0=z_ref0)
+    rec = Recorder()
+    Master(plant, ctrl, reference, t0=t0, h=h, n_steps=n).run([rec])
+    expected_e0 = np.array([0.12 + 0.07, 0.34 - 0.11, 0.23 - 0.05, 0.19 + 0.4])
+    np.testing.assert_allclose(ctrl.reset_args[0], expected_e0, rtol=0, atol=1e-15)
+    assert ctrl.reset_args[1] == t0
+    np.testing.assert_allclose(ctrl.calls[0][1], expected_e0, rtol=0, atol=1e-15)
+    res = rec.result()
+    z_rec = np.column_stack([res[c] for c in ("d_ref", "theta_ref", "d_dot_ref", "theta_dot_ref")])
+    np.testing.assert_array_equal(z_rec[0], z_ref0)
+    t_eval = t0 + np.arange(n + 1) * h
+    sol = solve_ivp(
+        lambda t, x: A_PAPER @ x + B_PAPER * (0.5 * np.sin(2 * t) + 0.12 * np.cos(1.5 * t)),
+        (t0, t_eval[-1]), z_ref0, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_eval,
+    )  # fmt: skip
+    assert np.max(np.abs(z_rec - sol.y.T)) < 1e-10
