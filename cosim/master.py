@@ -245,9 +245,8 @@ class Master:
             on_steps = [obs.on_step for obs in observers]
             set_inputs, do_step = plant.set_inputs, plant.do_step
             read = self._read_reordered if not self._identity_outputs else self._read_as_array
-            # The common input layouts pass a tuple straight through (no per-step reordering).
+            # A plant taking all three inputs in the master's order gets the tuple as it is.
             all_inputs = input_order == (0, 1, 2)
-            force_only = input_order == (0,)
             isfinite = math.isfinite
 
             try:
@@ -287,13 +286,8 @@ class Master:
                 ctrl_part = signals if signals_in_place else take(signals + nan_slot)
                 row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                 if k < n_steps:
-                    if all_inputs:
-                        set_inputs((u_tilde, f_dist, tau_dist))
-                    elif force_only:
-                        set_inputs((u_tilde,))
-                    else:
-                        applied = (u_tilde, f_dist, tau_dist)
-                        set_inputs([applied[i] for i in input_order])
+                    applied = (u_tilde, f_dist, tau_dist)
+                    set_inputs(applied if all_inputs else [applied[i] for i in input_order])
                 for on_step in on_steps:
                     on_step(k, row)
                 rows_done = k + 1
