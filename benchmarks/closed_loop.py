@@ -19,7 +19,7 @@ from pathlib import Path
 import fmpy
 
 from cosim import run as cosim_run
-from cosim.fmu_plant import FmuPlant
+from cosim.fmi import FmuPlant
 from cosim.observers import Recorder
 from cosim.scenario import load_scenario, n_steps
 

@@ -15,7 +15,7 @@ from cosim.errors import CosimError
 # module path -> defines register(subparsers) that adds one or more subcommands
 _SUBCOMMAND_MODULES = (
     "cosim.fmu_build",
-    "cosim.inspect",
+    "cosim.fmi.variables",
     "cosim.run",
     "cosim.compare",
 )

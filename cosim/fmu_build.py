@@ -57,7 +57,6 @@ _HEADERS = ("model.h", "dopri5.h", "stepper.h", "instance.h")
 #: Lines of the build log quoted in a FmuBuildError.
 _LOG_TAIL_LINES = 40
 _SUPPORTED_VERSIONS = (2, 3)
-_FLOAT_TYPES = {"Float64"}
 _VARIABLE_TYPES = {"Float64", "Boolean"}
 _CAUSALITIES = {"parameter", "input", "output", "local", "independent"}
 _VARIABILITIES = {"constant", "fixed", "tunable", "discrete", "continuous"}

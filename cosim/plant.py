@@ -1,6 +1,6 @@
 """The plant protocol: what the master needs from a plant, FMU or otherwise.
 
-The master speaks only to this protocol; :mod:`cosim.fmu_plant` implements it over
+The master speaks only to this protocol; :mod:`cosim.fmi` implements it over
 fmpy for any FMI 2.0 / 3.0 FMU (Co-Simulation or Model Exchange), and the tests
 implement it with mock plants. Signals are in SI units and in the master's own
 names; a plant adapter converts to and from the FMU's names and units.

@@ -215,8 +215,8 @@ def fmu_parameters(scenario: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def plant_mapping(scenario: Mapping[str, Any]):
-    """The :class:`cosim.fmu_plant.PlantMapping` of a resolved scenario, parameters included."""
-    from cosim.fmu_plant import PlantMapping
+    """The :class:`cosim.fmi.PlantMapping` of a resolved scenario, parameters included."""
+    from cosim.fmi import PlantMapping
 
     mapping = scenario["plant"]["mapping"]
     if mapping is None:
@@ -241,7 +241,7 @@ def design_model(scenario: Mapping[str, Any], *, fmu: Path | None = None, mappin
     elif design["source"] == "matrices":
         A, B = design["A"], design["B"]
     else:
-        from cosim.linearize import linearize_fmu
+        from cosim.fmi import linearize_fmu
 
         if fmu is None:
             raise ScenarioError(f'{_source(scenario)}: [design].source = "linearize" needs a plant FMU')
@@ -280,13 +280,10 @@ def build_master(scenario: Mapping[str, Any], plant, controller, A: np.ndarray, 
 
 
 def _default_plant(scenario: Mapping[str, Any], context: dict) -> Any:
-    from cosim.fmu_plant import FmuPlant
+    from cosim.fmi import FmuPlant
 
     plant = FmuPlant(context["fmu_path"], context["mapping"], interface=scenario["plant"]["interface"])
-    context["fmu_info"] = {
-        **{k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(plant.info).items()},
-        "interface_used": plant.interface_used,
-    }
+    context["fmu_info"] = plant.provenance
     return plant
 
 

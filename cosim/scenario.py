@@ -24,7 +24,7 @@ Sections and keys (defaults in brackets)
     ``fmi`` (2 | 3) [2]: the FMI version of our FMU when ``fmu`` is absent.
     ``interface`` ("auto" | "cs" | "me") ["auto"].
     ``mapping``: an inline table ``{inputs, outputs, parameters}`` or the path of a
-    mapping TOML (relative to the scenario file) for :class:`cosim.fmu_plant.PlantMapping`;
+    mapping TOML (relative to the scenario file) for :class:`cosim.fmi.PlantMapping`;
     absent = the default mapping of our FMU.
     ``[plant.parameters]``: FMU variable name -> value (FMU units), set before
     initialisation.

@@ -160,9 +160,9 @@ def test_inspect_refuses_fmi1_and_unsafe_archives_like_the_runner(tmp_path, caps
 
 def test_inspect_lists_an_fmu_that_strays_from_the_schema(tmp_path, capsys):
     """A vendor attribute and an undefined unit fail fmpy's validation: a run refuses such an
-    FMU (cosim.fmu_file), inspect still lists it."""
+    FMU (cosim.fmi.archive), inspect still lists it."""
     from cosim.errors import FmuError
-    from cosim.fmu_file import inspect_fmu
+    from cosim.fmi import inspect_fmu
 
     xml = THERMAL_FMI2.replace('numberOfEventIndicators="0"', 'numberOfEventIndicators="0" vendorFlag="x"')
     xml = xml.replace('<Unit name="W"><BaseUnit kg="1" m="2" s="-3"/></Unit>', "")

@@ -1,4 +1,4 @@
-"""cosim.fmu_file: every bad-FMU case gives an FmuError naming the file and the problem."""
+"""cosim.fmi.archive: every bad-FMU case gives an FmuError naming the file and the problem."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import fmpy
 import pytest
 
 from cosim.errors import FmuError
-from cosim.fmu_file import extract_fmu, inspect_fmu
+from cosim.fmi import extract_fmu, inspect_fmu
 
 
 def _rewrite(source: Path, target: Path, *, drop=lambda name: False, replace=None, extra=()) -> Path:

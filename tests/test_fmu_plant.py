@@ -13,11 +13,10 @@ import numpy as np
 import pytest
 
 from cosim.errors import FmuError, SimulationError
-from cosim.fmu_plant import FmuPlant, PlantMapping
+from cosim.fmi import FmuPlant, PlantMapping
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
 from vendor_plant.reference import eq1_rhs, simulate_piecewise
 
-pytest.importorskip("cosim.fmu_build", reason="our CartPendulum FMU builder (cosim.fmu_build) is not there yet")
 
 H = 1e-3
 N_STEPS = 5000  # 5 s

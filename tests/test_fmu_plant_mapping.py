@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import MappingError
-from cosim.fmu_plant import FmuPlant, PlantMapping, SignalMap
+from cosim.fmi import FmuPlant, PlantMapping, SignalMap
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 DEG = math.pi / 180.0
@@ -201,7 +201,6 @@ def test_boolean_value_for_real_parameter(vendor_fmu_path, vendor_mapping_path):
 
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
 def our_fmu(request):
-    pytest.importorskip("cosim.fmu_build", reason="our CartPendulum FMU builder (cosim.fmu_build) is not there yet")
     return request.getfixturevalue(f"fmu{request.param}_path")
 
 
@@ -258,17 +257,13 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
                     (3.0, 0.5, 0.25): (0.0, -0.5, 0.0)}
     fmu_inputs = np.array([expected_fmu[tuple(row)] for row in si_inputs])
     with FmuPlant(our_fmu, mapping, interface=interface) as plant:
-        description = plant.model_description
-        vrs = [next(v.valueReference for v in description.modelVariables if v.name == name)
-               for name in ("u", "F_dist", "tau_dist")]
-        fmu = plant._fmi.fmu
-        get_real = fmu.getReal if description.fmiVersion.startswith("2") else fmu.getFloat64
         plant.initialize(0.0)
         y = [plant.outputs()]
         for k, row in enumerate(si_inputs):
             plant.set_inputs(row)
             if k in (0, 200, 400):
-                assert get_real(vrs) == pytest.approx(expected_fmu[tuple(row)], abs=1e-15), k
+                read = plant.read_variables(["u", "F_dist", "tau_dist"])
+                assert list(read.values()) == pytest.approx(expected_fmu[tuple(row)], abs=1e-15), k
             plant.do_step(k * H_INPUT, H_INPUT)
             y.append(plant.outputs())
     reference = simulate_piecewise(Z0_INPUT, H_INPUT, fmu_inputs)

@@ -14,7 +14,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from cosim.errors import FmuError, SimulationError
-from cosim.fmu_plant import FmuPlant, PlantMapping, SignalMap
+from cosim.fmi import FmuPlant, PlantMapping, SignalMap
 from vendor_plant.reference import simulate_piecewise
 
 H = 1e-3
@@ -113,7 +113,7 @@ def test_bad_vendor_parameter(vendor_fmu_path, vendor_mapping_path):
     message = str(caught.value)
     assert "VendorCart" in message and "initialisation at t = 0 s failed" in message
     assert "m_cart = -1 must be > 0" in message
-    folder = plant._extracted.directory
+    folder = plant.extraction_dir
     assert folder.is_dir()
     plant.close()
     plant.close()

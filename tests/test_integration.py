@@ -22,7 +22,7 @@ import pytest
 
 from cosim.blocks import ReferenceModel, SinusoidSum
 from cosim.cli import main
-from cosim.fmu_plant import FmuPlant, PlantMapping
+from cosim.fmi import FmuPlant, PlantMapping
 from cosim.master import Master
 from cosim.observers import Recorder
 from cosim.run import run_scenario

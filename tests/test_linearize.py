@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 
 from cosim.errors import FmuError, MappingError
-from cosim.fmu_plant import PlantMapping
-from cosim.linearize import linearize_fmu
+from cosim.fmi import PlantMapping
+from cosim.fmi import linearize_fmu
 from vendor_plant.reference import Physics, analytic_linearisation, complex_step_jacobian
 
-pytest.importorskip("cosim.fmu_build", reason="our CartPendulum FMU builder (cosim.fmu_build) is not there yet")
 
 RTOL, ATOL = 1e-6, 1e-9
 

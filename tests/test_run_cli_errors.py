@@ -13,7 +13,7 @@ from test_master import FeedbackController, LinearMockPlant
 
 from cosim.cli import main
 from cosim.errors import OutputError, PlantSetupError, SimulationError
-from cosim.fmu_plant import FmuPlant, PlantMapping
+from cosim.fmi import FmuPlant, PlantMapping
 from cosim.run import prepare_output_dir, run_scenario
 from cosim.scenario import validate_scenario
 

@@ -16,8 +16,9 @@ from typing import Sequence
 import numpy as np
 
 from cosim.errors import FmuError, MappingError
-from cosim.fmu_file import inspect_fmu
-from cosim.fmu_plant import FmuPlant, PlantMapping
+from cosim.fmi.archive import inspect_fmu
+from cosim.fmi.mapping import PlantMapping
+from cosim.fmi.plant import FmuPlant
 from cosim.plant import MASTER_OUTPUTS
 
 __all__ = ["linearize_fmu"]

@@ -7,6 +7,12 @@ the problem, so a user can fix the input without reading the code:
 * the file is not a zip archive, or is a truncated / corrupted one (bad CRC);
 * a zip entry would land outside the extraction folder (absolute path, drive letter,
   ``..`` component): such archives are refused, not "sanitised";
+* a zip entry is a symbolic link, has a backslash in its name, appears twice, or
+  differs from another only in letter case (it would overwrite it on a
+  case-insensitive file system): refused, naming the entry;
+* the archive exceeds the caps of :class:`ArchiveLimits` (total uncompressed size,
+  number of entries, compression ratio): refused before anything is extracted, with
+  the sizes and the cap in the message;
 * ``modelDescription.xml`` is missing, not well-formed XML, or invalid against the
   FMI schema (fmpy's validation, whose problems are quoted);
 * the FMI version is not supported (only 2.0 and 3.x are; FMI 1.0 is refused);
@@ -23,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import stat
 import shutil
 import tempfile
 import weakref
@@ -38,12 +45,60 @@ from fmpy.model_description import ModelDescription, ValidationError, read_model
 
 from cosim.errors import FmuError
 
-__all__ = ["FmuInfo", "ExtractedFmu", "inspect_fmu", "describe_fmu", "extract_fmu",
+__all__ = ["ArchiveLimits", "FmuInfo", "ExtractedFmu", "inspect_fmu", "describe_fmu", "extract_fmu",
            "sha256_of_file", "binary_platform_dir"]
 
 _SHARED_LIBRARY_EXTENSION = fmpy.sharedLibraryExtension
 _ZIP_LOCAL_HEADER_MAGIC = b"PK\x03\x04"
 _DRIVE_LETTER = re.compile(r"^[A-Za-z]:")
+_MIB = 1 << 20
+#: Entries smaller than this are not held to the ratio cap: a few KiB of zeros or of
+#: a repetitive table legitimately compress more than 200:1, and cannot fill a disk.
+_RATIO_MIN_BYTES = _MIB
+
+
+@dataclass(frozen=True)
+class ArchiveLimits:
+    """Caps an FMU archive must respect before it is extracted (zip-bomb guard).
+
+    The defaults are generous for real FMUs and far below what hurts a machine: the
+    largest FMUs seen in practice (Modelica models with lookup tables, FMUs with
+    embedded solvers or neural-network weights) are a few hundred MiB unpacked and hold
+    a few thousand files; a deflate stream of ordinary binaries, XML and C sources
+    compresses by 2-20:1, rarely over 100:1, while zip bombs rely on ratios of 1000:1
+    and more.
+
+    Parameters
+    ----------
+    max_uncompressed_bytes : int
+        Cap on the sum of the entries' uncompressed sizes (default 2 GiB).
+    max_entries : int
+        Cap on the number of entries (default 10 000).
+    max_compression_ratio : float
+        Cap on uncompressed / compressed size, for each entry of at least 1 MiB
+        uncompressed and for the archive as a whole once it exceeds 1 MiB
+        (default 200).
+
+    Notes
+    -----
+    The sizes checked are those the zip's central directory declares; Python's
+    :mod:`zipfile` never extracts more than an entry declares (it stops and checks
+    the CRC), so a lying header cannot extract more than the cap.
+    """
+
+    max_uncompressed_bytes: int = 2 << 30
+    max_entries: int = 10_000
+    max_compression_ratio: float = 200.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_uncompressed_bytes", "max_entries", "max_compression_ratio"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ValueError(f"ArchiveLimits.{name} must be a positive number, got {value!r}")
+
+
+def _size(n: int) -> str:
+    return f"{n} bytes ({n / _MIB:.1f} MiB)" if n >= _MIB else f"{n} bytes"
 
 
 @dataclass(frozen=True)
@@ -150,15 +205,80 @@ def _open_zip(path: Path) -> zipfile.ZipFile:
         raise FmuError(f"FMU file {path} cannot be read: {exc}") from exc
 
 
-def _check_entries(path: Path, archive: zipfile.ZipFile) -> list[str]:
-    names = archive.namelist()
-    for name in names:
+def _check_entry_names(path: Path, archive: zipfile.ZipFile) -> None:
+    seen: dict[str, str] = {}
+    folded: dict[str, str] = {}
+    for member in archive.infolist():
+        name = member.filename
         reason = _unsafe_entry_reason(name)
         if reason is not None:
             raise FmuError(
                 f"FMU file {path} is refused: zip entry {name!r} {reason} and would be "
                 "extracted outside the extraction folder"
             )
+        if "\\" in name:
+            raise FmuError(
+                f"FMU file {path} is refused: zip entry {name!r} has a backslash in its name; "
+                "zip entry names use '/' as the separator (a backslash is a file-name "
+                "character on Linux and a separator on Windows)"
+            )
+        if stat.S_ISLNK(member.external_attr >> 16):
+            raise FmuError(
+                f"FMU file {path} is refused: zip entry {name!r} is a symbolic link; "
+                "an FMU must hold regular files only"
+            )
+        if name in seen:
+            raise FmuError(
+                f"FMU file {path} is refused: zip entry {name!r} appears more than once; "
+                "which copy a tool reads is undefined"
+            )
+        seen[name] = name
+        key = name.rstrip("/").casefold()
+        if key in folded and folded[key] != name.rstrip("/"):
+            raise FmuError(
+                f"FMU file {path} is refused: zip entries {folded[key]!r} and {name!r} differ "
+                "only in letter case; one would overwrite the other on a case-insensitive "
+                "file system"
+            )
+        folded.setdefault(key, name.rstrip("/"))
+
+
+def _check_limits(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits) -> None:
+    members = archive.infolist()
+    if len(members) > limits.max_entries:
+        raise FmuError(
+            f"FMU file {path} is refused: it has {len(members)} zip entries, more than the "
+            f"cap of {limits.max_entries} (ArchiveLimits.max_entries)"
+        )
+    total = sum(m.file_size for m in members)
+    if total > limits.max_uncompressed_bytes:
+        raise FmuError(
+            f"FMU file {path} is refused: it would extract to {_size(total)}, more than the "
+            f"cap of {_size(int(limits.max_uncompressed_bytes))} (ArchiveLimits.max_uncompressed_bytes)"
+        )
+    cap = limits.max_compression_ratio
+    for member in members:
+        if member.file_size >= _RATIO_MIN_BYTES:
+            ratio = member.file_size / max(member.compress_size, 1)
+            if ratio > cap:
+                raise FmuError(
+                    f"FMU file {path} is refused: zip entry {member.filename!r} expands "
+                    f"{ratio:.0f}:1 ({_size(member.compress_size)} to {_size(member.file_size)}), "
+                    f"more than the cap of {cap:g}:1 (ArchiveLimits.max_compression_ratio)"
+                )
+    packed = sum(m.compress_size for m in members)
+    if total >= _RATIO_MIN_BYTES and total / max(packed, 1) > cap:
+        raise FmuError(
+            f"FMU file {path} is refused: its entries expand {total / max(packed, 1):.0f}:1 in all "
+            f"({_size(packed)} to {_size(total)}), more than the cap of {cap:g}:1 "
+            "(ArchiveLimits.max_compression_ratio)"
+        )
+
+
+def _check_entries(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits) -> list[str]:
+    _check_entry_names(path, archive)
+    _check_limits(path, archive, limits)
+    names = archive.namelist()
     try:
         bad_entry = archive.testzip()
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError) as exc:
@@ -222,8 +342,8 @@ def _binary_entry(description: ModelDescription, model_identifier: str) -> str:
 
 
 def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
-              validate: bool = True) -> tuple[FmuInfo, ModelDescription]:
-    names = _check_entries(path, archive)
+              validate: bool = True, limits: ArchiveLimits | None = None) -> tuple[FmuInfo, ModelDescription]:
+    names = _check_entries(path, archive, limits or ArchiveLimits())
     description = _read_description(path, archive, names, validate=validate)
     name_set = set(names)
     platforms = sorted({
@@ -271,7 +391,8 @@ def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
     return info, description
 
 
-def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> FmuInfo:
+def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True,
+                limits: ArchiveLimits | None = None) -> FmuInfo:
     """Check an FMU file and describe it, without extracting it.
 
     Parameters
@@ -281,6 +402,8 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> FmuInfo
     require_binary : bool, keyword-only
         Raise if the FMU cannot run here (default): it declares neither Co-Simulation
         nor Model Exchange, or no declared interface has a binary for this platform.
+    limits : ArchiveLimits, optional, keyword-only
+        Size, entry-count and ratio caps (default ``ArchiveLimits()``).
 
     Returns
     -------
@@ -291,11 +414,11 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> FmuInfo
     cosim.errors.FmuError
         For each problem listed in the module docstring.
     """
-    return describe_fmu(fmu_path, require_binary=require_binary)[0]
+    return describe_fmu(fmu_path, require_binary=require_binary, limits=limits)[0]
 
 
-def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate: bool = True
-                 ) -> tuple[FmuInfo, ModelDescription]:
+def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate: bool = True,
+                 limits: ArchiveLimits | None = None) -> tuple[FmuInfo, ModelDescription]:
     """Check an FMU file like :func:`inspect_fmu`; also return its parsed model description.
 
     Parameters
@@ -308,6 +431,8 @@ def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate:
         Check ``modelDescription.xml`` against the FMI schema with fmpy (default). With
         False it must still be well-formed XML of a supported FMI version that fmpy can
         read: for listing a vendor FMU whose description strays from the schema.
+    limits : ArchiveLimits, optional, keyword-only
+        Size, entry-count and ratio caps (default ``ArchiveLimits()``).
 
     Returns
     -------
@@ -322,7 +447,7 @@ def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate:
     """
     path = Path(fmu_path).expanduser().resolve()
     with _open_zip(path) as archive:
-        return _describe(path, archive, require_binary=require_binary, validate=validate)
+        return _describe(path, archive, require_binary=require_binary, validate=validate, limits=limits)
 
 
 class ExtractedFmu:
@@ -356,7 +481,8 @@ class ExtractedFmu:
         self.cleanup()
 
 
-def extract_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> ExtractedFmu:
+def extract_fmu(fmu_path: str | Path, *, require_binary: bool = True,
+                limits: ArchiveLimits | None = None) -> ExtractedFmu:
     """Check an FMU file (see :func:`inspect_fmu`) and extract it into a temporary folder.
 
     Parameters
@@ -365,6 +491,8 @@ def extract_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> Extract
         The ``.fmu`` file.
     require_binary : bool, keyword-only
         Raise if no declared interface has a binary for this platform (default).
+    limits : ArchiveLimits, optional, keyword-only
+        Size, entry-count and ratio caps (default ``ArchiveLimits()``).
 
     Returns
     -------
@@ -378,7 +506,7 @@ def extract_fmu(fmu_path: str | Path, *, require_binary: bool = True) -> Extract
     """
     path = Path(fmu_path).expanduser().resolve()
     with _open_zip(path) as archive:
-        info, description = _describe(path, archive, require_binary=require_binary)
+        info, description = _describe(path, archive, require_binary=require_binary, limits=limits)
         directory = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{info.model_name}-"))
         try:
             root = directory.resolve()

@@ -12,7 +12,7 @@ import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.fmu_file import describe_fmu
+from cosim.fmi.archive import describe_fmu
 
 __all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table", "register"]
 
@@ -76,7 +76,7 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
     Parameters
     ----------
     path : path
-        An ``.fmu`` file (FMI 2.0 or 3.0), checked by :mod:`cosim.fmu_file` first.
+        An ``.fmu`` file (FMI 2.0 or 3.0), checked by :mod:`cosim.fmi.archive` first.
 
     Returns
     -------
@@ -85,7 +85,7 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
     Raises
     ------
     cosim.errors.FmuError
-        Whatever :func:`cosim.fmu_file.inspect_fmu` refuses (missing file, not a ZIP or a
+        Whatever :func:`cosim.fmi.inspect_fmu` refuses (missing file, not a ZIP or a
         corrupted one, unsafe entries, missing or malformed ``modelDescription.xml``, FMI
         1.0); neither a binary for this platform nor schema validity is required. The
         message names the file.

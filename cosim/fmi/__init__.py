@@ -1,0 +1,100 @@
+"""``cosim.fmi``: the one package that speaks FMI.
+
+Modules, by role
+----------------
+:mod:`~cosim.fmi.archive`
+    Check an ``.fmu`` file before anything runs (zip integrity, safe entry names,
+    size / entry-count / compression-ratio caps, ``modelDescription.xml``, FMI
+    version, a binary for this platform), describe it (:class:`FmuInfo`, SHA-256),
+    extract it into a private temporary folder.
+:mod:`~cosim.fmi.mapping`
+    :class:`SignalMap` (one master signal on one FMU variable, ``SI = scale *
+    fmu_value + offset``; :meth:`SignalMap.parse` reads ``"name"`` or
+    ``{variable, scale, offset}``), :class:`PlantMapping`, :func:`resolve_mapping`
+    (names, causalities, types and declared min/max checked against the model
+    description, value references looked up once).
+:mod:`~cosim.fmi.calls`
+    The FMI 2 / FMI 3 calls behind one protocol, :class:`FmiCalls`
+    (:class:`Fmi2Calls`, :class:`Fmi3Calls`).
+:mod:`~cosim.fmi.me_integrator`
+    :class:`DormandPrinceIntegrator`, the Model Exchange integrator between
+    communication points.
+:mod:`~cosim.fmi.plant`
+    :class:`FmuPlant`, any FMI 2.0 / 3.0 FMU (CS or ME) as a :class:`cosim.plant.Plant`.
+:mod:`~cosim.fmi.linearize`
+    :func:`linearize_fmu`, the controller's design model from the FMU's derivatives.
+:mod:`~cosim.fmi.variables`
+    The variable listing behind ``cosim inspect``.
+
+Call sequence of :class:`FmuPlant`
+----------------------------------
+1. ``FmuPlant(path, mapping)``: check and extract the file, resolve every mapped
+   name against the model description (and check parameter / start values against
+   the declared min/max), load the binary and **instantiate** it. The process's
+   working directory is the same afterwards, whether loading worked or not.
+2. ``initialize(t0)``: **set the parameters and start values** of the mapping (FMU
+   units), set up the experiment at ``t0``, enter and exit **initialisation** mode
+   (Model Exchange: event iteration, continuous-time mode), read the outputs at
+   ``t0``. Any failure raises :class:`cosim.errors.PlantSetupError`: nothing stepped.
+3. Repeated for ``t_k = t0 + k h``: ``set_inputs(u_k)`` (SI, converted to FMU units),
+   ``do_step(t_k, h)``, ``outputs()`` (SI).
+4. ``close()``: **terminate** (unless the FMU reported Error or Fatal) and **free**
+   the instance (not after Fatal), unload, remove the extraction folder. Idempotent,
+   safe after any error; also through ``with FmuPlant(...) as plant``.
+
+What ``do_step(t, h)`` guarantees
+---------------------------------
+When it returns, the FMU has advanced from ``t`` to exactly ``t + h`` with the inputs
+set before the call held constant over ``[t, t + h)`` (Co-Simulation: one
+``doStep(t, h)``; Model Exchange: error-controlled integration that never steps
+across ``t + h`` or a time event), the outputs at ``t + h`` have been read and are
+finite, and :attr:`FmuPlant.time` is ``t + h``. Otherwise it raises
+:class:`cosim.errors.SimulationError` naming the FMU, the call, the time, the status
+and the FMU's last log lines, and the plant stays safe to ``close()``.
+"""
+
+from cosim.fmi.archive import (
+    ArchiveLimits,
+    ExtractedFmu,
+    FmuInfo,
+    binary_platform_dir,
+    describe_fmu,
+    extract_fmu,
+    inspect_fmu,
+    sha256_of_file,
+)
+from cosim.fmi.calls import Fmi2Calls, Fmi3Calls, FmiCalls, FmuLog, ModelExchangeCalls, status_label
+from cosim.fmi.linearize import linearize_fmu
+from cosim.fmi.mapping import PlantMapping, ResolvedMapping, SignalMap, resolve_mapping
+from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
+from cosim.fmi.plant import FmuPlant
+from cosim.fmi.variables import FmuSummary, FmuVariable, format_variable_table, read_fmu_variables
+
+__all__ = [
+    "ArchiveLimits",
+    "DormandPrinceIntegrator",
+    "ExtractedFmu",
+    "Fmi2Calls",
+    "Fmi3Calls",
+    "FmiCalls",
+    "FmuInfo",
+    "FmuLog",
+    "FmuPlant",
+    "FmuSummary",
+    "FmuVariable",
+    "IntegratorError",
+    "ModelExchangeCalls",
+    "PlantMapping",
+    "ResolvedMapping",
+    "SignalMap",
+    "binary_platform_dir",
+    "describe_fmu",
+    "extract_fmu",
+    "format_variable_table",
+    "inspect_fmu",
+    "linearize_fmu",
+    "read_fmu_variables",
+    "resolve_mapping",
+    "sha256_of_file",
+    "status_label",
+]

@@ -1,0 +1,394 @@
+"""The FMI 2 / FMI 3 calls behind one written protocol.
+
+:class:`FmiCalls` is what :class:`cosim.fmi.FmuPlant` needs from one loaded,
+instantiated FMU; :class:`Fmi2Calls` and :class:`Fmi3Calls` implement it over fmpy, so
+nothing above this module branches on the FMI version. :class:`ModelExchangeCalls`
+is the part the Model Exchange integrator (:mod:`cosim.fmi.me_integrator`) uses.
+
+Status convention: every call that returns a status returns the FMI status as an
+``int`` (0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal, 5 Pending); calls made through
+fmpy's wrappers raise ``fmpy.fmi1.FMICallException`` on a status above Warning,
+which the adapter turns into the project's errors.
+
+Hot-path calls (set the inputs, get the outputs, ``doStep``, the ME derivative
+evaluation) are handed out as zero-argument callables over preallocated ctypes
+buffers (partials of the raw ctypes functions): no Python-side conversion per call.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import os
+from collections import deque
+from functools import partial
+from typing import Any, Callable, Protocol, Sequence
+
+from cosim.fmi.archive import ExtractedFmu
+
+__all__ = ["FmuLog", "ModelExchangeCalls", "FmiCalls", "Fmi2Calls", "Fmi3Calls", "open_calls",
+           "status_label", "value_reference_array"]
+
+_STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+_LOG_LINES_KEPT = 64
+_LOG_LINES_QUOTED = 8
+
+
+def status_label(status: int) -> str:
+    """The FMI name of a status code: ``"OK"``, ``"Warning"``, ... ``"Pending"``."""
+    return _STATUS_LABELS[status] if 0 <= status < len(_STATUS_LABELS) else f"status {status}"
+
+
+def value_reference_array(vrs: Sequence[int]) -> Any:
+    """A ctypes ``uint32`` array of value references (length at least 1)."""
+    return (ctypes.c_uint32 * max(len(vrs), 1))(*vrs)
+
+
+class FmuLog:
+    """Receives the FMU's log messages: keeps the last lines, forwards them to a logger.
+
+    Parameters
+    ----------
+    logger : logging.Logger
+        Receives every line (DEBUG for OK, WARNING for Warning, ERROR above).
+
+    Attributes
+    ----------
+    lines : collections.deque of str
+        The last 64 lines, formatted ``"[Status] category: message"``.
+    count : int
+        Number of lines received in all.
+    """
+
+    def __init__(self, logger: logging.Logger):
+        self.lines: deque[str] = deque(maxlen=_LOG_LINES_KEPT)
+        self.logger = logger
+        self.count = 0
+
+    def add(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        """Record one message as the FMU's logger callback received it."""
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        label = status_label(status)
+        line = f"[{label}] {cat}: {text}" if cat else f"[{label}] {text}"
+        self.lines.append(line)
+        self.count += 1
+        level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
+        self.logger.log(level, "%s", line)
+
+    def tail(self, since: int = 0) -> list[str]:
+        """The kept lines received after the first ``since`` (for quoting with an event)."""
+        new = self.count - since
+        return list(self.lines)[-new:] if new > 0 else []
+
+    def quote(self) -> str:
+        """The last 8 lines as one string for an error message."""
+        if not self.lines:
+            return "the FMU logged nothing"
+        return "FMU log: " + " | ".join(list(self.lines)[-_LOG_LINES_QUOTED:])
+
+
+class ModelExchangeCalls(Protocol):
+    """The FMI calls a Model Exchange integrator needs, with FMI-version-free signatures."""
+
+    def time_setter(self) -> Callable[[float], int]:
+        """A callable ``set_time(t) -> status``."""
+
+    def states_setter(self, buffer: Any, n: int) -> Callable[[], int]:
+        """A callable that sets the ``n`` continuous states from ``buffer`` (ctypes doubles)."""
+
+    def derivatives_getter(self, pointer: Any, n: int) -> Callable[[], int]:
+        """A callable that writes the ``n`` state derivatives to ``pointer`` (``POINTER(c_double)``)."""
+
+    def event_iteration(self) -> tuple[bool, float | None]:
+        """Iterate the discrete states to convergence: ``(terminate requested, next event time or None)``."""
+
+    def enter_event_mode(self) -> None: ...
+
+    def enter_continuous_time_mode(self) -> None: ...
+
+    def get_states(self, buffer: Any, n: int) -> None:
+        """Write the ``n`` continuous states to ``buffer``."""
+
+    def get_nominals(self, buffer: Any, n: int) -> None:
+        """Write the ``n`` nominal values of the continuous states to ``buffer``."""
+
+    def completed_integrator_step(self) -> tuple[int, bool, bool]:
+        """``(status, enter event mode, terminate requested)``."""
+
+
+class FmiCalls(ModelExchangeCalls, Protocol):
+    """Everything :class:`cosim.fmi.FmuPlant` calls on one instantiated FMU.
+
+    Set-up: :meth:`set_parameter` for each parameter / start value, then
+    :meth:`initialize`. Stepping: the setter/getter callables and, for
+    Co-Simulation, :meth:`do_step` with :meth:`terminate_requested` and
+    :meth:`last_successful_time` after a Discard; for Model Exchange the
+    :class:`ModelExchangeCalls`. End: :meth:`terminate`, :meth:`free`.
+    """
+
+    version: int
+
+    def real_setter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        """A callable setting ``n`` Real/Float64 variables ``vrs`` from the ctypes buffer ``values``."""
+
+    def real_getter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        """A callable reading ``n`` Real/Float64 variables ``vrs`` into the ctypes buffer ``values``."""
+
+    def get_reals(self, vrs: Sequence[int]) -> list[float]:
+        """Read Real/Float64 variables by value reference (not for the hot path)."""
+
+    def set_parameter(self, variable: Any, value: Any) -> None:
+        """Set one parameter or start value (fmpy ``ModelVariable``) before initialisation."""
+
+    def initialize(self, t0: float) -> None:
+        """Set up the experiment at ``t0``, enter and exit initialisation mode."""
+
+    def do_step(self, t: float, h: float) -> int:
+        """Co-Simulation: one ``doStep`` from ``t`` over ``h``; returns the status."""
+
+    def terminate_requested(self) -> bool:
+        """After a ``doStep``: did the FMU ask to end the simulation?"""
+
+    def last_successful_time(self) -> float | None:
+        """After a discarded ``doStep``: the time the FMU reached, if it tells."""
+
+    def terminate(self) -> None: ...
+
+    def free(self) -> None: ...
+
+
+class _FmpyCalls:
+    """What FMI 2 and FMI 3 share through fmpy's wrappers of the same name."""
+
+    fmu: Any
+    component: Any
+    _raw_set_time: Any
+    _raw_set_states: Any
+    _raw_get_derivatives: Any
+
+    def time_setter(self) -> Callable[[float], int]:
+        return partial(self._raw_set_time, self.component)
+
+    def states_setter(self, buffer: Any, n: int) -> Callable[[], int]:
+        return partial(self._raw_set_states, self.component, buffer, n)
+
+    def derivatives_getter(self, pointer: Any, n: int) -> Callable[[], int]:
+        return partial(self._raw_get_derivatives, self.component, pointer, n)
+
+    def enter_event_mode(self) -> None:
+        self.fmu.enterEventMode()
+
+    def enter_continuous_time_mode(self) -> None:
+        self.fmu.enterContinuousTimeMode()
+
+    def get_states(self, buffer: Any, n: int) -> None:
+        self.fmu.getContinuousStates(buffer, n)
+
+    def get_nominals(self, buffer: Any, n: int) -> None:
+        self.fmu.getNominalsOfContinuousStates(buffer, n)
+
+    def terminate(self) -> None:
+        self.fmu.terminate()
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+
+
+class Fmi2Calls(_FmpyCalls):
+    """:class:`FmiCalls` for an FMI 2.0 FMU (``kind`` ``"cs"`` or ``"me"``), instantiated."""
+
+    def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str,
+                 instance_name: str, log: FmuLog):
+        from fmpy import fmi2
+        from fmpy.logging import addLoggerProxy
+
+        self.version = 2
+        self._fmi2 = fmi2
+        cls = fmi2.FMU2Slave if kind == "cs" else fmi2.FMU2Model
+        self.fmu = cls(guid=extracted.model_description.guid, unzipDirectory=str(extracted.directory),
+                       modelIdentifier=model_identifier, instanceName=instance_name)
+
+        def on_log(_env: Any, _instance: Any, status: int, category: bytes, message: bytes) -> None:
+            log.add(status, category, message)
+
+        callbacks = fmi2.fmi2CallbackFunctions()
+        callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(on_log)
+        callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        # The FMI 2 logger is variadic; fmpy's native proxy formats the message first.
+        addLoggerProxy(ctypes.byref(callbacks))
+        self._callbacks = callbacks  # kept alive for the FMU's lifetime
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
+        self.component = self.fmu.component
+        f = self.fmu._functions
+        self._raw_set_real = f["fmi2SetReal"]
+        self._raw_get_real = f["fmi2GetReal"]
+        if kind == "cs":
+            self._raw_do_step = f["fmi2DoStep"]
+        else:
+            self._raw_set_time = f["fmi2SetTime"]
+            self._raw_set_states = f["fmi2SetContinuousStates"]
+            self._raw_get_derivatives = f["fmi2GetDerivatives"]
+            self._raw_completed_step = f["fmi2CompletedIntegratorStep"]
+            self._enter_event = ctypes.c_int(0)
+            self._terminate = ctypes.c_int(0)
+
+    def real_setter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        return partial(self._raw_set_real, self.component, vrs, n, values)
+
+    def real_getter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        return partial(self._raw_get_real, self.component, vrs, n, values)
+
+    def get_reals(self, vrs: Sequence[int]) -> list[float]:
+        return list(self.fmu.getReal(list(vrs)))
+
+    def set_parameter(self, variable: Any, value: Any) -> None:
+        vr = [variable.valueReference]
+        if variable.type == "Boolean":
+            self.fmu.setBoolean(vr, [bool(value)])
+        elif variable.type == "Integer":
+            self.fmu.setInteger(vr, [int(value)])
+        else:
+            self.fmu.setReal(vr, [float(value)])
+
+    def initialize(self, t0: float) -> None:
+        self.fmu.setupExperiment(startTime=t0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def do_step(self, t: float, h: float) -> int:
+        return self._raw_do_step(self.component, t, h, 1)
+
+    def terminate_requested(self) -> bool:
+        # fmi2Terminated is asked for after a Discard only (FMI 2.0.4, 4.2.3): before,
+        # a CS FMU has no way to request the end.
+        try:
+            return bool(self.fmu.getBooleanStatus(self._fmi2.fmi2Terminated))
+        except Exception:  # noqa: BLE001 - an FMU may not implement the status query
+            return False
+
+    def last_successful_time(self) -> float | None:
+        try:
+            return float(self.fmu.getRealStatus(self._fmi2.fmi2LastSuccessfulTime))
+        except Exception:  # noqa: BLE001 - an FMU may not implement the status query
+            return None
+
+    def event_iteration(self) -> tuple[bool, float | None]:
+        while True:
+            info = self.fmu.newDiscreteStates()
+            if info[1]:  # terminateSimulation
+                return True, None
+            if not info[0]:  # newDiscreteStatesNeeded
+                return False, (info[5] if info[4] else None)
+
+    def completed_integrator_step(self) -> tuple[int, bool, bool]:
+        status = self._raw_completed_step(self.component, 1, ctypes.byref(self._enter_event),
+                                          ctypes.byref(self._terminate))
+        return status, bool(self._enter_event.value), bool(self._terminate.value)
+
+
+class Fmi3Calls(_FmpyCalls):
+    """:class:`FmiCalls` for an FMI 3.0 FMU (``kind`` ``"cs"`` or ``"me"``), instantiated."""
+
+    def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str,
+                 instance_name: str, log: FmuLog):
+        from fmpy import fmi3
+
+        self.version = 3
+        cls = fmi3.FMU3Slave if kind == "cs" else fmi3.FMU3Model
+        self.fmu = cls(guid=extracted.model_description.guid, unzipDirectory=str(extracted.directory),
+                       modelIdentifier=model_identifier, instanceName=instance_name)
+
+        def on_log(_env: Any, status: int, category: bytes, message: bytes) -> None:
+            log.add(status, category, message)
+
+        self.fmu.instantiate(loggingOn=False, logMessage=on_log)
+        self.component = self.fmu.component
+        f = self.fmu._functions
+        self._raw_set_real = f["fmi3SetFloat64"]
+        self._raw_get_real = f["fmi3GetFloat64"]
+        self._flag_a = ctypes.c_bool(False)
+        self._flag_b = ctypes.c_bool(False)
+        self._flag_c = ctypes.c_bool(False)
+        self._last_time = ctypes.c_double(0.0)
+        if kind == "cs":
+            self._raw_do_step = f["fmi3DoStep"]
+            self._step_out = (ctypes.byref(self._flag_a), ctypes.byref(self._flag_b),
+                              ctypes.byref(self._flag_c), ctypes.byref(self._last_time))
+        else:
+            self._raw_set_time = f["fmi3SetTime"]
+            self._raw_set_states = f["fmi3SetContinuousStates"]
+            self._raw_get_derivatives = f["fmi3GetContinuousStateDerivatives"]
+            self._raw_completed_step = f["fmi3CompletedIntegratorStep"]
+
+    def real_setter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        return partial(self._raw_set_real, self.component, vrs, n, values, n)
+
+    def real_getter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        return partial(self._raw_get_real, self.component, vrs, n, values, n)
+
+    def get_reals(self, vrs: Sequence[int]) -> list[float]:
+        return list(self.fmu.getFloat64(list(vrs)))
+
+    def set_parameter(self, variable: Any, value: Any) -> None:
+        vr = [variable.valueReference]
+        kind = variable.type
+        if kind == "Boolean":
+            self.fmu.setBoolean(vr, [bool(value)])
+        elif kind == "Int32":
+            self.fmu.setInt32(vr, [int(value)])
+        elif kind == "Int64":
+            self.fmu.setInt64(vr, [int(value)])
+        else:
+            self.fmu.setFloat64(vr, [float(value)])
+
+    def initialize(self, t0: float) -> None:
+        self.fmu.enterInitializationMode(startTime=t0)
+        self.fmu.exitInitializationMode()
+
+    def do_step(self, t: float, h: float) -> int:
+        return self._raw_do_step(self.component, t, h, True, *self._step_out)
+
+    def terminate_requested(self) -> bool:
+        return bool(self._flag_b.value)
+
+    def last_successful_time(self) -> float | None:
+        return float(self._last_time.value)
+
+    def event_iteration(self) -> tuple[bool, float | None]:
+        while True:
+            need_update, terminate, _, _, next_defined, next_time = self.fmu.updateDiscreteStates()
+            if terminate:
+                return True, None
+            if not need_update:
+                return False, (next_time if next_defined else None)
+
+    def completed_integrator_step(self) -> tuple[int, bool, bool]:
+        status = self._raw_completed_step(self.component, True, ctypes.byref(self._flag_a),
+                                          ctypes.byref(self._flag_b))
+        return status, bool(self._flag_a.value), bool(self._flag_b.value)
+
+
+def open_calls(extracted: ExtractedFmu, model_identifier: str, kind: str, *,
+               instance_name: str, log: FmuLog) -> FmiCalls:
+    """Load the FMU's binary and instantiate it: the :class:`FmiCalls` of its FMI version.
+
+    The process's working directory is restored afterwards, whether loading worked
+    or not: fmpy changes into the binary's folder to load it and does not change back
+    when the load fails, and that folder is deleted with the extraction folder.
+
+    Raises
+    ------
+    Exception
+        Whatever fmpy raises (a library that does not load, a missing function, an
+        instantiation that returns NULL); the adapter wraps it in
+        :class:`cosim.errors.FmuError` with the loader's message.
+    """
+    api = Fmi2Calls if extracted.info.fmi_version == "2.0" else Fmi3Calls
+    saved = os.getcwd()
+    try:
+        return api(extracted, model_identifier, kind, instance_name, log)
+    finally:
+        if os.getcwd() != saved:
+            os.chdir(saved)

@@ -1,0 +1,425 @@
+"""The mapping data model: master signals onto FMU variables, and its resolution.
+
+:class:`SignalMap` binds one master signal to one FMU variable with an affine unit
+conversion, ``SI = scale * fmu_value + offset``; :meth:`SignalMap.parse` is the one
+parser of a signal value written by a user (``"name"`` or
+``{variable, scale, offset}``), used by mapping files and scenarios alike.
+:class:`PlantMapping` holds the inputs, outputs and parameters;
+:func:`resolve_mapping` checks it against one model description and looks the value
+references up once.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import InitVar, dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from cosim.errors import MappingError
+from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+
+__all__ = ["SignalMap", "PlantMapping", "ResolvedMapping", "resolve_mapping"]
+
+_REAL_TYPES = ("Real", "Float64")
+_PARAMETER_TYPES = ("Real", "Float64", "Boolean", "Integer", "Int32", "Int64")
+
+def _finite_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class SignalMap:
+    """One master signal bound to one FMU variable with an affine unit conversion.
+
+    Parameters
+    ----------
+    variable : str
+        Name of the FMU variable.
+    scale : float
+        ``SI = scale * fmu_value + offset``: e.g. 0.001 for an FMU position in mm,
+        ``pi/180`` for degrees; negative for a sign flip. Zero or non-finite is rejected.
+    offset : float
+        Offset (SI units) of the same relation; finite.
+
+    Raises
+    ------
+    cosim.errors.MappingError
+        On an empty name, a zero or non-finite scale, a non-finite offset.
+    """
+
+    variable: str
+    scale: float = 1.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.variable, str) or not self.variable.strip():
+            raise MappingError(f"SignalMap: variable must be a non-empty string, got {self.variable!r}")
+        if not _finite_number(self.scale) or self.scale == 0:
+            raise MappingError(
+                f"SignalMap for {self.variable!r}: scale must be a finite non-zero number, "
+                f"got {self.scale!r}")
+        if not _finite_number(self.offset):
+            raise MappingError(
+                f"SignalMap for {self.variable!r}: offset must be a finite number, got {self.offset!r}")
+        object.__setattr__(self, "scale", float(self.scale))
+        object.__setattr__(self, "offset", float(self.offset))
+
+    def to_si(self, fmu_value: float) -> float:
+        """FMU units -> SI: ``scale * fmu_value + offset``."""
+        return self.scale * fmu_value + self.offset
+
+    def from_si(self, si_value: float) -> float:
+        """SI -> FMU units: ``(si_value - offset) / scale``."""
+        return (si_value - self.offset) / self.scale
+
+    @classmethod
+    def parse(cls, value: Any, *, where: str, source: str) -> "SignalMap":
+        """Build a signal from what a user wrote: ``"name"`` or ``{variable, scale, offset}``.
+
+        Parameters
+        ----------
+        value : str or Mapping
+            A plain FMU variable name (scale 1, offset 0), or a table with the
+            required ``variable`` (str) and the optional ``scale`` (finite, non-zero;
+            default 1) and ``offset`` (finite, SI; default 0).
+        where : str, keyword-only
+            The key path of the value (e.g. ``"outputs.theta"``), quoted in messages.
+        source : str, keyword-only
+            Where the value came from (a file name), quoted in messages.
+
+        Raises
+        ------
+        cosim.errors.MappingError
+            Naming the source, the key path and the value: a value that is neither a
+            string nor a table, an unknown key, a missing or non-string ``variable``,
+            a non-finite ``scale``/``offset`` or a zero ``scale``.
+        """
+        if isinstance(value, str):
+            return cls(value)
+        if not isinstance(value, Mapping):
+            raise MappingError(
+                f"{source}: {where} must be a variable name or a table with variable, scale, "
+                f"offset; got {value!r}")
+        unknown = [k for k in value if k not in ("variable", "scale", "offset")]
+        if unknown:
+            raise MappingError(
+                f"{source}: unknown key(s) {', '.join(f'{where}.{k}' for k in unknown)}; "
+                "expected variable, scale, offset")
+        if "variable" not in value or not isinstance(value["variable"], str):
+            raise MappingError(f"{source}: {where}.variable must be given as a string")
+        for key in ("scale", "offset"):
+            if key in value and not _finite_number(value[key]):
+                raise MappingError(
+                    f"{source}: {where}.{key} must be a finite number, got {value[key]!r}")
+        if value.get("scale", 1.0) == 0:
+            raise MappingError(f"{source}: {where}.scale must be non-zero")
+        return cls(value["variable"], float(value.get("scale", 1.0)), float(value.get("offset", 0.0)))
+
+
+def _check_parameter_value(name: str, value: Any, where: str) -> float | int | bool:
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int):
+        return value
+    if isinstance(value, float) and math.isfinite(value):
+        return value
+    raise MappingError(
+        f"{where}: parameter {name!r} must be a finite number or a boolean, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PlantMapping:
+    """How the master's signals map onto an FMU's variables.
+
+    Parameters
+    ----------
+    inputs : Mapping[str, SignalMap]
+        Keys from :data:`cosim.plant.MASTER_INPUTS`; ``"u"`` (actuator force, N) is
+        required, the disturbances ``"F_dist"`` (N) and ``"tau_dist"`` (N.m) optional.
+    outputs : Mapping[str, SignalMap]
+        All four of :data:`cosim.plant.MASTER_OUTPUTS` (m, rad, m/s, rad/s).
+    parameters : Mapping[str, float | int | bool]
+        FMU parameters and start values set before initialisation, in the FMU's own
+        units and names.
+
+    Raises
+    ------
+    cosim.errors.MappingError
+        On an unknown or missing signal key or a bad parameter value.
+    """
+
+    inputs: Mapping[str, SignalMap]
+    outputs: Mapping[str, SignalMap]
+    parameters: Mapping[str, float | int | bool] = field(default_factory=dict)
+    #: Where the mapping came from (a file name), quoted in its error messages; not stored.
+    source: InitVar[str] = "PlantMapping"
+
+    def __post_init__(self, source: str) -> None:
+        for group, allowed, required in (("inputs", MASTER_INPUTS, ("u",)),
+                                         ("outputs", MASTER_OUTPUTS, MASTER_OUTPUTS)):
+            table = getattr(self, group)
+            if not isinstance(table, Mapping):
+                raise MappingError(f"{source}: {group} must be a mapping, got {type(table).__name__}")
+            for key, value in table.items():
+                if key not in allowed:
+                    raise MappingError(
+                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}")
+                if not isinstance(value, SignalMap):
+                    raise MappingError(f"{source}: {group}.{key} must be a SignalMap, got {value!r}")
+            missing = [k for k in required if k not in table]
+            if missing:
+                raise MappingError(f"{source}: {group} is missing required key(s) {', '.join(missing)}")
+        if not isinstance(self.parameters, Mapping):
+            raise MappingError(f"{source}: parameters must be a table, got {self.parameters!r}")
+        parameters = {str(k): _check_parameter_value(k, v, f"{source}: parameters.{k}")
+                      for k, v in self.parameters.items()}
+        # Own copies, ordered as the master orders the signals. Plain dicts (not
+        # read-only proxies) so that a mapping pickles for runs in other processes.
+        object.__setattr__(self, "inputs", {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs})
+        object.__setattr__(self, "outputs", {k: self.outputs[k] for k in MASTER_OUTPUTS})
+        object.__setattr__(self, "parameters", parameters)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The mapping in :meth:`from_dict`'s format (for metadata; round-trips)."""
+        def signal(s: SignalMap) -> dict[str, Any]:
+            return {"variable": s.variable, "scale": s.scale, "offset": s.offset}
+
+        return {
+            "inputs": {k: signal(v) for k, v in self.inputs.items()},
+            "outputs": {k: signal(v) for k, v in self.outputs.items()},
+            "parameters": dict(self.parameters),
+        }
+
+    @classmethod
+    def default(cls) -> "PlantMapping":
+        """The identity mapping for our CartPendulum FMU (names of plant.md)."""
+        return cls(
+            inputs={name: SignalMap(name) for name in MASTER_INPUTS},
+            outputs={name: SignalMap(name) for name in MASTER_OUTPUTS},
+            parameters={},
+        )
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str) -> "PlantMapping":
+        """Build a mapping from a TOML-like dict.
+
+        Parameters
+        ----------
+        data : Mapping
+            ``{"inputs": {"u": {"variable": "F_act", "scale": 1.0, "offset": 0.0}, ...},
+            "outputs": {...}, "parameters": {"m_cart": 18.04, ...}}``; a plain string
+            value stands for ``SignalMap(variable=string)``. ``parameters`` is optional.
+        source : str, keyword-only
+            Where the data came from (a file name), quoted in error messages.
+
+        Raises
+        ------
+        cosim.errors.MappingError
+            Naming the key and the source on an unknown key, a missing required key, a
+            value of the wrong type, a zero or non-finite scale.
+        """
+        if not isinstance(data, Mapping):
+            raise MappingError(f"{source}: a mapping must be a table, got {type(data).__name__}")
+        unknown = [k for k in data if k not in ("inputs", "outputs", "parameters")]
+        if unknown:
+            raise MappingError(
+                f"{source}: unknown key(s) {', '.join(map(repr, unknown))}; "
+                "expected inputs, outputs, parameters")
+        groups: dict[str, dict[str, SignalMap]] = {}
+        for group, allowed in (("inputs", MASTER_INPUTS), ("outputs", MASTER_OUTPUTS)):
+            if group not in data:
+                raise MappingError(f"{source}: missing required table {group!r}")
+            table = data[group]
+            if not isinstance(table, Mapping):
+                raise MappingError(f"{source}: {group} must be a table, got {table!r}")
+            groups[group] = {}
+            for key, value in table.items():
+                if key not in allowed:  # before reading the value: the key is the problem
+                    raise MappingError(
+                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}")
+                groups[group][key] = SignalMap.parse(value, where=f"{group}.{key}", source=source)
+        return cls(inputs=groups["inputs"], outputs=groups["outputs"],
+                   parameters=data.get("parameters", {}), source=source)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "PlantMapping":
+        """Read a mapping file (TOML, :meth:`from_dict` format)."""
+        import tomllib
+
+        path = Path(path)
+        try:
+            with open(path, "rb") as stream:
+                data = tomllib.load(stream)
+        except OSError as exc:
+            raise MappingError(f"mapping file {path} cannot be read: {exc}") from exc
+        except tomllib.TOMLDecodeError as exc:
+            raise MappingError(f"mapping file {path} is not valid TOML: {exc}") from exc
+        return cls.from_dict(data, source=str(path))
+
+
+# ------------------------------------------------------------------ name resolution
+
+
+@dataclass(frozen=True)
+class ResolvedMapping:
+    """A mapping checked against one model description; value references resolved."""
+
+    input_names: tuple[str, ...]
+    input_vrs: tuple[int, ...]
+    input_scale: np.ndarray
+    input_offset: np.ndarray
+    output_variables: tuple[str, ...]
+    output_vrs: tuple[int, ...]
+    output_scale: np.ndarray
+    output_offset: np.ndarray
+    parameters: tuple[tuple[Any, Any], ...]  # (ModelVariable, value)
+
+
+def _settable_before_init(variable: Any) -> bool:
+    if variable.variability == "constant":
+        return False
+    if variable.causality in ("parameter", "input"):
+        return True
+    return variable.initial in ("exact", "approx")
+
+
+def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: str) -> ResolvedMapping:
+    """Check every mapped name against a model description and resolve value references.
+
+    Parameters
+    ----------
+    model_description : fmpy.model_description.ModelDescription
+    mapping : PlantMapping
+    fmu_name : str, keyword-only
+        The FMU's file name, quoted in messages.
+
+    Returns
+    -------
+    ResolvedMapping
+
+    Raises
+    ------
+    cosim.errors.MappingError
+        Listing every problem: a name that does not exist (with the FMU's candidate
+        variables and the closest matches), the wrong causality (inputs must be
+        ``input``; outputs ``output`` or a readable ``local`` such as a state;
+        parameters must be parameters or variables with a settable start value), the
+        wrong type (signals Real/Float64; parameters Real/Float64/Integer/Boolean), or
+        one FMU variable mapped to two signals.
+    """
+    variables = {v.name: v for v in model_description.modelVariables}
+    all_names = list(variables)
+    problems: list[str] = []
+
+    def candidates(role: str) -> list[str]:
+        if role == "input":
+            return [n for n, v in variables.items() if v.causality == "input" and v.type in _REAL_TYPES]
+        if role == "output":
+            return [n for n, v in variables.items()
+                    if v.causality in ("output", "local") and v.type in _REAL_TYPES]
+        return [n for n, v in variables.items()
+                if _settable_before_init(v) and v.causality != "input" and v.type in _PARAMETER_TYPES]
+
+    def missing(where: str, name: str, role: str) -> None:
+        close = difflib.get_close_matches(name, all_names, n=5, cutoff=0.5)
+        listed = candidates(role)
+        problems.append(
+            f"{where}: FMU variable {name!r} does not exist in {fmu_name}"
+            f"; closest matches: {', '.join(close) if close else 'none'}"
+            f"; the FMU's {role} variables: {', '.join(listed) if listed else 'none'}")
+
+    def lookup(where: str, signal: SignalMap, role: str) -> Any | None:
+        variable = variables.get(signal.variable)
+        if variable is None:
+            missing(where, signal.variable, role)
+            return None
+        if variable.type not in _REAL_TYPES:
+            problems.append(
+                f"{where}: FMU variable {signal.variable!r} has type {variable.type}; "
+                f"expected a Real (FMI 2) / Float64 (FMI 3) signal; "
+                f"candidates: {', '.join(candidates(role)) or 'none'}")
+            return None
+        return variable
+
+    input_vrs: list[int] = []
+    for key, signal in mapping.inputs.items():
+        where = f"inputs.{key}"
+        variable = lookup(where, signal, "input")
+        if variable is None:
+            continue
+        if variable.causality != "input":
+            problems.append(
+                f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
+                f"expected 'input'; the FMU's input variables: {', '.join(candidates('input')) or 'none'}")
+            continue
+        input_vrs.append(variable.valueReference)
+
+    output_vrs: list[int] = []
+    for key, signal in mapping.outputs.items():
+        where = f"outputs.{key}"
+        variable = lookup(where, signal, "output")
+        if variable is None:
+            continue
+        if variable.causality not in ("output", "local"):
+            problems.append(
+                f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
+                "expected 'output' (or a readable 'local' such as a state); "
+                f"candidates: {', '.join(candidates('output')) or 'none'}")
+            continue
+        output_vrs.append(variable.valueReference)
+
+    parameters: list[tuple[Any, Any]] = []
+    for name, value in mapping.parameters.items():
+        where = f"parameters.{name}"
+        variable = variables.get(name)
+        if variable is None:
+            missing(where, name, "parameter")
+            continue
+        if not _settable_before_init(variable) or variable.causality == "input":
+            problems.append(
+                f"{where}: FMU variable {name!r} (causality {variable.causality!r}, variability "
+                f"{variable.variability!r}, initial {variable.initial!r}) cannot be set before "
+                f"initialisation; candidates: {', '.join(candidates('parameter')) or 'none'}")
+            continue
+        kind = variable.type
+        if kind not in _PARAMETER_TYPES:
+            problems.append(f"{where}: FMU variable {name!r} has unsupported type {kind}")
+            continue
+        if kind == "Boolean" and not isinstance(value, bool):
+            problems.append(f"{where}: FMU variable {name!r} is Boolean; got {value!r}")
+            continue
+        if kind in ("Integer", "Int32", "Int64") and (isinstance(value, bool) or not isinstance(value, int)):
+            problems.append(f"{where}: FMU variable {name!r} is {kind}; expected an integer, got {value!r}")
+            continue
+        if kind in _REAL_TYPES and isinstance(value, bool):
+            problems.append(f"{where}: FMU variable {name!r} is {kind}; expected a number, got {value!r}")
+            continue
+        parameters.append((variable, value))
+
+    for group, table in (("inputs", mapping.inputs), ("outputs", mapping.outputs)):
+        seen: dict[str, str] = {}
+        for key, signal in table.items():
+            if signal.variable in seen:
+                problems.append(
+                    f"{group}.{key} and {group}.{seen[signal.variable]} both map FMU variable "
+                    f"{signal.variable!r}")
+            seen[signal.variable] = key
+
+    if problems:
+        raise MappingError(f"variable mapping does not fit {fmu_name}:\n- " + "\n- ".join(problems))
+
+    return ResolvedMapping(
+        input_names=tuple(mapping.inputs),
+        input_vrs=tuple(input_vrs),
+        input_scale=np.array([s.scale for s in mapping.inputs.values()], dtype=float),
+        input_offset=np.array([s.offset for s in mapping.inputs.values()], dtype=float),
+        output_variables=tuple(s.variable for s in mapping.outputs.values()),
+        output_vrs=tuple(output_vrs),
+        output_scale=np.array([s.scale for s in mapping.outputs.values()], dtype=float),
+        output_offset=np.array([s.offset for s in mapping.outputs.values()], dtype=float),
+        parameters=tuple(parameters),
+    )

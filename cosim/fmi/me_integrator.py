@@ -1,0 +1,248 @@
+"""The Model Exchange integrator: Dormand-Prince 5(4) between communication points.
+
+:class:`DormandPrinceIntegrator` advances a Model Exchange FMU (any object that
+implements :class:`cosim.fmi.calls.ModelExchangeCalls`) over one communication
+interval at a time, the inputs held.
+
+Method
+------
+Chosen for accuracy first: an embedded explicit Runge-Kutta method, Dormand-Prince
+5(4) with local extrapolation and FSAL (Dormand & Prince 1980; Hairer, Norsett,
+Wanner I, II.5), error-controlled per component with ``rtol`` (default 1e-10) and
+``atol_i = rtol * nominal_i`` (the state's ``nominal`` attribute, default 1),
+root-mean-square error norm, step-size control factor ``0.9 * err**(-1/5)`` bounded
+to [0.2, 5]. Internal steps never cross a communication point (the input is
+discontinuous there) nor a time event; the step size is carried over between
+communication points. Written in Python over preallocated ctypes/numpy buffers,
+about 6 derivative evaluations per internal step.
+
+Why not CVODE (fmpy.sundials) re-initialised at each communication point: every
+restart begins again at order 1 with a small first step, so a short interval costs
+several evaluations for what one Dormand-Prince step does at this tolerance; why not
+scipy's solve_ivp: its fixed per-call overhead (a few hundred microseconds) would
+dominate at 1 kHz. State events (event indicators) are not located by this
+integrator (the adapter refuses an ME-only FMU that declares them); time events
+(``nextEventTime``) end an internal step exactly and are handled by the FMI event
+iteration.
+
+Errors
+------
+Every failure raises :class:`IntegratorError` carrying the FMU status (or None when
+the integrator itself gave up) and, when the FMU asked to terminate, the time it
+reached; the caller (the plant adapter) turns it into its own error.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+
+from cosim.fmi.calls import ModelExchangeCalls, status_label
+
+__all__ = ["DormandPrinceIntegrator", "IntegratorError"]
+
+# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett, Wanner I, II.5).
+_DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_DP_A = [
+    np.array([]),
+    np.array([1 / 5]),
+    np.array([3 / 40, 9 / 40]),
+    np.array([44 / 45, -56 / 15, 32 / 9]),
+    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
+    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
+    np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]),
+]
+# b (5th order, = last row of A, FSAL) minus b_hat (4th order embedded).
+_DP_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+
+
+class IntegratorError(Exception):
+    """The integration over a communication interval failed.
+
+    Attributes
+    ----------
+    status : int or None
+        The FMU status of the failing call (2 Discard, 3 Error, 4 Fatal), or None
+        when the integrator gave up by itself (non-finite state, step size collapse,
+        non-contiguous steps) or the FMU asked to terminate.
+    terminated_at : float or None
+        Set when the FMU asked to terminate the simulation: the time (s) it reached,
+        up to which the results are valid.
+    """
+
+    def __init__(self, message: str, *, status: int | None = None, terminated_at: float | None = None):
+        super().__init__(message)
+        self.status = status
+        self.terminated_at = terminated_at
+
+
+class DormandPrinceIntegrator:
+    """Integrates a Model Exchange FMU's derivatives between communication points.
+
+    Parameters
+    ----------
+    calls : ModelExchangeCalls
+        The FMU's Model Exchange calls (time, states, derivatives, event handling),
+        instantiated and initialised (in event mode after initialisation).
+    n_states : int
+        Number of continuous states.
+    rtol : float
+        Relative tolerance; the absolute tolerance of state i is ``rtol * nominal_i``.
+    completed_step_needed : bool, keyword-only
+        Call ``completedIntegratorStep`` after each accepted step (default), unless
+        the FMU declares ``completedIntegratorStepNotNeeded``.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        The continuous state at :attr:`time` (FMU units).
+    time : float
+        The time (s) the integrator has reached.
+    """
+
+    def __init__(self, calls: ModelExchangeCalls, n_states: int, rtol: float, *,
+                 completed_step_needed: bool = True):
+        self._calls = calls
+        self.n = n = n_states
+        self._rtol = rtol
+        self._K = np.zeros((7, n))
+        k_pointers = [self._K[i].ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for i in range(7)]
+        self._x_c = (ctypes.c_double * max(n, 1))()
+        self._x_stage = np.ctypeslib.as_array(self._x_c)[:n]
+        self.x = np.zeros(n)
+        self._atol = np.full(n, rtol)
+        self._h: float | None = None
+        self._next_event: float | None = None
+        self._set_time = calls.time_setter()
+        self._set_states = calls.states_setter(self._x_c, n)
+        self._get_derivatives = [calls.derivatives_getter(k_pointers[i], n) for i in range(7)]
+        self._completed_needed = completed_step_needed
+        self.time = 0.0
+
+    def _event_iteration(self, t: float) -> None:
+        terminate, next_time = self._calls.event_iteration()
+        if terminate:
+            raise IntegratorError(f"the FMU requested to terminate the simulation at t = {t:.12g} s",
+                                  terminated_at=t)
+        self._next_event = next_time
+        self._calls.enter_continuous_time_mode()
+        self._calls.get_states(self._x_c, self.n)
+        self.x[:] = self._x_stage
+
+    def start(self, t0: float) -> None:
+        """After initialisation at ``t0`` (s): event iteration, continuous-time mode, read states."""
+        calls = self._calls
+        self._event_iteration(t0)
+        if self.n:
+            nominal = (ctypes.c_double * self.n)()
+            calls.get_nominals(nominal, self.n)
+            nominals = np.abs(np.ctypeslib.as_array(nominal)[: self.n])
+            nominals[~np.isfinite(nominals) | (nominals == 0)] = 1.0
+            self._atol = self._rtol * nominals
+        self.time = t0
+
+    def _rhs(self, stage: int, t: float) -> None:
+        status = self._set_time(t)
+        if status <= 1:
+            status = self._set_states()
+            if status <= 1:
+                status = self._get_derivatives[stage]()
+        if status > 1:
+            raise IntegratorError(f"evaluating the derivatives at t = {t:.12g} s returned "
+                                  f"{status_label(status)}", status=status)
+
+    def _handle_event(self, t: float) -> None:
+        self._calls.enter_event_mode()
+        self._event_iteration(t)
+
+    def advance(self, t: float, h: float) -> None:
+        """Integrate from ``t`` to ``t + h`` (s); the FMU then holds the state at ``t + h``.
+
+        Raises
+        ------
+        IntegratorError
+            On an FMU error status, a terminate request, a non-finite state, a step
+            size collapse, or a ``t`` that is not where the integrator stands.
+        """
+        if abs(t - self.time) > 1e-9 * max(1.0, abs(t)):
+            raise IntegratorError(f"do_step(t = {t:.12g} s) called while the plant is at t = {self.time:.12g} s; "
+                                  "communication steps must be contiguous")
+        t_end = t + h
+        if self.n == 0:
+            self._set_time(t_end)
+            self.time = t_end
+            return
+        K, A, x, xs, n_states = self._K, _DP_A, self.x, self._x_stage, self.n
+        rtol, atol = self._rtol, self._atol
+        step = self._h if self._h is not None else h
+        # The inputs changed at t: the derivative there must be evaluated afresh.
+        xs[:] = x
+        self._rhs(0, t)
+        while True:
+            stop = t_end
+            if self._next_event is not None and t < self._next_event < t_end:
+                stop = self._next_event
+            remaining = stop - t
+            last = step >= remaining * (1.0 - 1e-12)
+            hs = remaining if last else step
+            for i in range(1, 7):
+                np.dot(A[i], K[:i], out=xs)
+                xs *= hs
+                xs += x
+                self._rhs(i, stop if (last and i >= 5) else t + _DP_C[i] * hs)
+            ratio = np.dot(_DP_E, K)
+            ratio *= hs
+            ratio /= atol + rtol * np.maximum(np.abs(x), np.abs(xs))
+            norm = math.sqrt(ratio.dot(ratio) / n_states)
+            if not math.isfinite(norm):
+                raise IntegratorError(f"the state became non-finite integrating from t = {t:.12g} s "
+                                      f"with step {hs:.3g} s")
+            factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm ** -0.2))
+            if norm <= 1.0:
+                t = stop if last else t + hs
+                x[:] = xs
+                K[0] = K[6]
+                if last and hs < step:
+                    # A clipped step says little about the step size the dynamics allow.
+                    step = max(step, hs * factor)
+                else:
+                    step = hs * factor
+                if self._completed_needed:
+                    status, enter_event, terminate = self._calls.completed_integrator_step()
+                    if status > 1:
+                        raise IntegratorError(f"completedIntegratorStep at t = {t:.12g} s returned "
+                                              f"{status_label(status)}", status=status)
+                    if terminate:
+                        raise IntegratorError(
+                            f"the FMU requested to terminate the simulation at t = {t:.12g} s",
+                            terminated_at=t)
+                    if enter_event:
+                        self._handle_event(t)
+                        xs[:] = x
+                        self._rhs(0, t)
+                if last and self._next_event is not None and stop == self._next_event:
+                    self._handle_event(t)
+                    xs[:] = x
+                    self._rhs(0, t)
+                if last and stop == t_end:
+                    break
+            else:
+                step = hs * factor
+                if step < 1e-14 * max(1.0, abs(t)):
+                    raise IntegratorError(f"the integrator step size fell below {step:.3g} s "
+                                          f"at t = {t:.12g} s")
+        self._h = step
+        self.time = t_end
+        # The FMU already holds (t_end, x) from the last accepted stage evaluation.
+
+    def derivatives_at(self, t: float, x_fmu: np.ndarray) -> np.ndarray:
+        """Derivatives (FMU units) at state ``x_fmu`` and time ``t`` with the current inputs.
+
+        For linearisation; the integrator's own state :attr:`x` is not changed, so the
+        next :meth:`advance` starts from it again.
+        """
+        self._x_stage[:] = x_fmu
+        self._rhs(0, t)
+        return self._K[0].copy()

@@ -1,0 +1,468 @@
+"""The plant adapter: any FMI 2.0 / 3.0 FMU, Co-Simulation or Model Exchange, as a Plant.
+
+:class:`FmuPlant` implements :class:`cosim.plant.Plant`; the master never branches on
+the FMI version or the interface: the version is hidden behind
+:class:`cosim.fmi.calls.FmiCalls`, the interface behind one ``advance(t, h)``
+(the FMU's own ``doStep``, or :class:`cosim.fmi.me_integrator.DormandPrinceIntegrator`).
+The call sequence and what ``do_step`` guarantees are in :mod:`cosim.fmi`.
+
+Units
+-----
+For outputs ``SI = scale * fmu_value + offset``; for inputs
+``fmu_value = (SI - offset) / scale`` (see :class:`cosim.fmi.SignalMap`). Parameters
+are set in the FMU's own units, unconverted.
+
+Speed (2-core machine, our FMU, h = 1 ms)
+-----------------------------------------
+Measured as one ``set_inputs`` + ``do_step`` + ``outputs`` round trip: Co-Simulation
+about 4.5 us with the FMU's own ``doStep`` at about 1-2 us (so about 3 us added by
+the adapter: three ctypes calls over preallocated buffers, the unit conversion, and
+the finiteness check of the outputs); Model Exchange about 50-65 us (7 derivative
+evaluations per step in Python).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import ctypes
+import logging
+import math
+from pathlib import Path
+from typing import Any, Callable, Literal, Sequence
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+
+from cosim.errors import FmuError, PlantSetupError, SimulationError
+from cosim.fmi.archive import ArchiveLimits, ExtractedFmu, FmuInfo, extract_fmu
+from cosim.fmi.calls import FmiCalls, FmuLog, open_calls, status_label, value_reference_array
+from cosim.fmi.mapping import PlantMapping, resolve_mapping
+from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
+from cosim.plant import MASTER_OUTPUTS
+
+__all__ = ["FmuPlant"]
+
+_DEFAULT_LOGGER = "cosim.fmi"
+# A library does not print: FMU messages reach the user through the errors' text,
+# or through logging once the application configures a handler.
+logging.getLogger(_DEFAULT_LOGGER).addHandler(logging.NullHandler())
+
+
+class _StepFailed(Exception):
+    """A Co-Simulation step failed; carries what IntegratorError carries, for one handler."""
+
+    def __init__(self, message: str, *, status: int | None = None, terminated_at: float | None = None):
+        super().__init__(message)
+        self.status = status
+        self.terminated_at = terminated_at
+
+
+class _CoSimulationStep:
+    """``advance(t, h)`` with the FMU's own doStep."""
+
+    def __init__(self, calls: FmiCalls):
+        self._calls = calls
+        self._do_step = calls.do_step
+
+    def start(self, t0: float) -> None:
+        pass
+
+    def advance(self, t: float, h: float) -> None:
+        status = self._do_step(t, h)
+        if status > 1:
+            calls = self._calls
+            reached = calls.last_successful_time() if status == 2 else None
+            extra = f"; last successful time {reached:.12g} s" if reached is not None else ""
+            what = f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned {status_label(status)}{extra}"
+            if status == 2 and calls.terminate_requested():
+                raise _StepFailed(f"the FMU requested to terminate the simulation: {what}",
+                                  terminated_at=t if reached is None else reached)
+            raise _StepFailed(what, status=status)
+        if self._calls.terminate_requested():
+            raise _StepFailed(f"the FMU requested to terminate the simulation in doStep from "
+                              f"t = {t:.12g} s (h = {h:.6g} s)", terminated_at=t + h)
+
+
+class FmuPlant:
+    """An FMU (FMI 2.0 or 3.0, CS or ME) as a :class:`cosim.plant.Plant`.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+        The ``.fmu`` file; checked with :func:`cosim.fmi.extract_fmu`.
+    mapping : PlantMapping, optional
+        Master signals -> FMU variables; default :meth:`PlantMapping.default` (our
+        CartPendulum FMU).
+    interface : {"auto", "cs", "me"}, keyword-only
+        ``"auto"`` uses Co-Simulation when the FMU has it (with a binary), else Model
+        Exchange integrated by this adapter.
+    instance_name : str, keyword-only
+        FMU instance name (appears in the FMU's log).
+    logger : logging.Logger, optional, keyword-only
+        Receives the FMU's log messages (default ``logging.getLogger("cosim.fmi")``);
+        the last lines are also quoted in errors.
+    me_rtol : float, keyword-only
+        Relative tolerance of the Model Exchange integrator (default 1e-10); the
+        absolute tolerance of each state is ``me_rtol * nominal``.
+    archive_limits : ArchiveLimits, optional, keyword-only
+        Caps on the archive's uncompressed size, entry count and compression ratio
+        (default ``ArchiveLimits()``: 2 GiB, 10 000 entries, 200:1).
+
+    Attributes
+    ----------
+    input_names : tuple of str
+        The mapped master inputs, in :data:`cosim.plant.MASTER_INPUTS` order.
+    output_names : tuple of str
+        :data:`cosim.plant.MASTER_OUTPUTS`.
+    info : cosim.fmi.FmuInfo
+    interface_used : {"cs", "me"}
+    mapping : PlantMapping
+
+    Raises
+    ------
+    cosim.errors.FmuError
+        Bad file, no binary, no such interface, an ME-only FMU with state events, a
+        binary that does not load (with the loader's message).
+    cosim.errors.MappingError
+        A mapped name that does not fit the FMU, or a parameter / start value outside
+        the variable's declared min/max (before anything is loaded).
+    """
+
+    output_names: tuple[str, ...] = MASTER_OUTPUTS
+
+    def __init__(self, fmu_path: str | Path, mapping: PlantMapping | None = None, *,
+                 interface: Literal["auto", "cs", "me"] = "auto", instance_name: str = "plant",
+                 logger: logging.Logger | None = None, me_rtol: float = 1e-10,
+                 archive_limits: ArchiveLimits | None = None):
+        self._closed = False
+        self._fmi: FmiCalls | None = None
+        self._extracted: ExtractedFmu | None = None
+        self._healthy = True
+        self._fatal = False
+        self._initialized = False
+        self._time = math.nan
+        if interface not in ("auto", "cs", "me"):
+            raise ValueError(f"interface must be 'auto', 'cs' or 'me', got {interface!r}")
+        if not (isinstance(me_rtol, float) and 0.0 < me_rtol < 1e-2):
+            raise ValueError(f"me_rtol must be a float in (0, 0.01), got {me_rtol!r}")
+        self._log = FmuLog(logger or logging.getLogger(_DEFAULT_LOGGER))
+        mapping = PlantMapping.default() if mapping is None else mapping
+        self._extracted = extract_fmu(fmu_path, limits=archive_limits)
+        try:
+            self._setup(mapping, interface, instance_name, me_rtol)
+        except BaseException:
+            self.close()
+            raise
+
+    # set-up ------------------------------------------------------------------------
+
+    def _choose_interface(self, interface: str) -> tuple[str, str]:
+        info = self.info
+        md = self.model_description
+        name = info.path.name
+        if interface == "auto":
+            interface = "cs" if info.cs_binary else "me"
+        if interface == "cs":
+            if not info.has_cs:
+                raise FmuError(f"FMU file {name} has no Co-Simulation interface "
+                               f"(it has {'Model Exchange' if info.has_me else 'none'}); use interface='me'")
+            if not info.cs_binary:
+                raise FmuError(f"FMU file {name} has no Co-Simulation binary for this platform")
+            return "cs", md.coSimulation.modelIdentifier
+        if not info.has_me:
+            raise FmuError(f"FMU file {name} has no Model Exchange interface "
+                           f"(it has {'Co-Simulation' if info.has_cs else 'none'}); use interface='cs'")
+        if not info.me_binary:
+            raise FmuError(f"FMU file {name} has no Model Exchange binary for this platform")
+        if info.number_of_event_indicators > 0:
+            raise FmuError(
+                f"FMU file {name} declares {info.number_of_event_indicators} event indicators (state "
+                "events); the adapter's Model Exchange integrator does not locate state events, so it "
+                "refuses rather than give wrong answers; use its Co-Simulation interface")
+        return "me", md.modelExchange.modelIdentifier
+
+    def _setup(self, mapping: PlantMapping, interface: str, instance_name: str, me_rtol: float) -> None:
+        assert self._extracted is not None
+        self.info: FmuInfo = self._extracted.info
+        md = self._extracted.model_description
+        kind, model_identifier = self._choose_interface(interface)
+        self.interface_used: str = kind
+        self._resolved = resolve_mapping(md, mapping, fmu_name=self.info.path.name)
+        self.mapping = mapping
+        self.input_names = self._resolved.input_names
+        try:
+            self._fmi = open_calls(self._extracted, model_identifier, kind,
+                                   instance_name=instance_name, log=self._log)
+        except Exception as exc:
+            raise FmuError(f"FMU file {self.info.path.name}: loading or instantiating "
+                           f"{model_identifier} failed: {exc}; {self._log.quote()}") from exc
+        r = self._resolved
+        n_in, n_out = len(r.input_vrs), len(r.output_vrs)
+        self._n_inputs = n_in
+        self._in_vr = value_reference_array(r.input_vrs)
+        self._in_c = (ctypes.c_double * max(n_in, 1))()
+        self._in_fmu = np.ctypeslib.as_array(self._in_c)[:n_in]
+        self._in_si = np.zeros(n_in)
+        self._in_inv_scale = 1.0 / r.input_scale
+        self._in_offset = r.input_offset
+        self._in_identity = bool(np.all(r.input_scale == 1.0) and np.all(r.input_offset == 0.0))
+        self._out_vr = value_reference_array(r.output_vrs)
+        self._out_c = (ctypes.c_double * max(n_out, 1))()
+        self._out_fmu = np.ctypeslib.as_array(self._out_c)[:n_out]
+        self._out_scale = r.output_scale
+        self._out_offset = r.output_offset
+        self._out_identity = bool(np.all(r.output_scale == 1.0) and np.all(r.output_offset == 0.0))
+        # Without a unit conversion the SI outputs are the FMU's buffer itself (outputs() copies).
+        self._out_si = self._out_fmu if self._out_identity else np.zeros(n_out)
+        self._set_inputs_call = self._fmi.real_setter(self._in_vr, n_in, self._in_c)
+        self._get_outputs_call = self._fmi.real_getter(self._out_vr, n_out, self._out_c)
+        self._integrator: DormandPrinceIntegrator | None = None
+        if kind == "cs":
+            self._stepper: Any = _CoSimulationStep(self._fmi)
+        else:
+            self._integrator = DormandPrinceIntegrator(
+                self._fmi, len(md.derivatives), me_rtol,
+                completed_step_needed=not getattr(md.modelExchange, "completedIntegratorStepNotNeeded", False))
+            self._stepper = self._integrator
+        self._advance = self._stepper.advance
+
+    # errors --------------------------------------------------------------------------
+
+    def _fail(self, what: str, *, status: int | None) -> None:
+        """Raise SimulationError naming the FMU, what failed and its last log lines."""
+        if status is not None and status >= 3:
+            self._healthy = False
+            self._fatal = self._fatal or status == 4
+        raise SimulationError(f"plant FMU {self.info.model_name} ({self.info.path.name}, "
+                              f"{self.interface_used.upper()}): {what}; {self._log.quote()}")
+
+    def _call(self, what: str, function: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return function(*args)
+        except FMICallException as exc:
+            self._fail(f"{what} failed: {exc.function} returned {status_label(exc.status)}",
+                       status=exc.status)
+        except (IntegratorError, _StepFailed) as exc:
+            self._fail(f"{what} failed: {exc}", status=exc.status)
+        except SimulationError:
+            raise
+        except Exception as exc:
+            self._fail(f"{what} failed: {exc}", status=3)
+
+    def _require_open(self) -> None:
+        if self._closed:
+            raise SimulationError(f"plant FMU {self.info.path.name} is closed")
+
+    # Plant protocol --------------------------------------------------------------
+
+    def initialize(self, t0: float) -> None:
+        """Set parameters and start values, initialise at ``t0`` (s), read the outputs.
+
+        Raises
+        ------
+        cosim.errors.PlantSetupError
+            If the FMU rejects a parameter or start value, fails to initialise, or an
+            output at ``t0`` is non-finite (naming the FMU file, the parameter and
+            value or the function, the status and the FMU's log). A
+            :class:`~cosim.errors.SimulationError` subclass: nothing was stepped.
+        cosim.errors.SimulationError
+            If the plant is closed, already initialised, or ``t0`` is not finite.
+        """
+        self._require_open()
+        if self._initialized:
+            raise SimulationError(f"plant FMU {self.info.path.name} is already initialised")
+        if not math.isfinite(t0):
+            raise SimulationError(f"plant FMU {self.info.path.name}: initialize(t0 = {t0!r}): "
+                                  "the start time must be a finite number (s)")
+        fmi = self._fmi
+        assert fmi is not None
+        try:
+            for variable, value in self._resolved.parameters:
+                self._call(f"setting parameter {variable.name} = {value!r}", fmi.set_parameter, variable, value)
+            self._call(f"initialisation at t = {t0:.12g} s", fmi.initialize, float(t0))
+            self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
+                       self._stepper.start, float(t0))
+            self._initialized = True
+            self._time = float(t0)
+            self._read_outputs(float(t0))
+        except SimulationError as exc:
+            # Nothing has been stepped: the FMU refused the values it was given (bad
+            # input), which the caller must be able to tell from a failure midway.
+            raise PlantSetupError(str(exc)) from exc
+
+    def set_inputs(self, values: Sequence[float]) -> None:
+        """Set the inputs (SI, ordered as ``input_names``), held over the next step."""
+        try:
+            if self._in_identity:
+                # ctypes slice assignment refuses a sequence of another length
+                self._in_c[:self._n_inputs] = values
+            else:
+                if len(values) != self._n_inputs:  # numpy would broadcast a single value
+                    raise ValueError("wrong length")
+                si = self._in_si
+                si[:] = values
+                np.subtract(si, self._in_offset, out=self._in_fmu)
+                self._in_fmu *= self._in_inv_scale
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"set_inputs expects {len(self.input_names)} numbers ordered as "
+                             f"{', '.join(self.input_names)}; got {values!r}") from exc
+        status = self._set_inputs_call()
+        if status > 1:
+            self._fail(f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
+                       f"at t = {self._time:.12g} s returned {status_label(status)}", status=status)
+
+    def do_step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h`` (s), inputs held; then read the outputs at ``t + h``.
+
+        Raises
+        ------
+        cosim.errors.SimulationError
+            On an FMU error / discard status (naming time, status and the FMU's log),
+            a non-finite output (naming the variable and time), a step size that is
+            not positive, or a call on a closed or uninitialised plant.
+        """
+        if not self._initialized or self._closed:
+            self._require_open()
+            raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
+        if not h > 0.0 or not math.isfinite(h):
+            raise SimulationError(f"plant FMU {self.info.path.name}: do_step(t = {t!r}, h = {h!r}): "
+                                  "the step size h must be a finite number > 0 (s)")
+        try:
+            self._advance(t, h)
+        except (IntegratorError, _StepFailed) as exc:
+            self._fail(str(exc), status=exc.status)
+        t_next = t + h
+        self._time = t_next
+        self._read_outputs(t_next)
+
+    def _read_outputs(self, t: float) -> None:
+        status = self._get_outputs_call()
+        if status > 1:
+            self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}",
+                       status=status)
+        y = self._out_si
+        if not self._out_identity:
+            np.multiply(self._out_fmu, self._out_scale, out=y)
+            y += self._out_offset
+        # y.y is non-finite exactly when some y_i is (or it overflows): a 0.5 us test
+        if not math.isfinite(y.dot(y)):
+            bad = [(name, var, float(raw)) for name, var, raw, value in
+                   zip(MASTER_OUTPUTS, self._resolved.output_variables, self._out_fmu, y)
+                   if not math.isfinite(value)]
+            if not bad:  # y.y overflowed; every output is finite
+                return
+            listed = ", ".join(f"{name} (FMU variable {var!r}) = {raw!r}" for name, var, raw in bad)
+            self._fail(f"non-finite output at t = {t:.12g} s: {listed}", status=None)
+
+    def outputs(self) -> np.ndarray:
+        """The outputs at the current time (SI, ordered as ``output_names``), a new array."""
+        return self._out_si.copy()
+
+    # inspection ------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """The plant's current time (s); NaN before :meth:`initialize`."""
+        return self._time
+
+    @property
+    def model_description(self) -> Any:
+        """fmpy's parsed ``modelDescription.xml`` of the FMU."""
+        assert self._extracted is not None
+        return self._extracted.model_description
+
+    @property
+    def extraction_dir(self) -> Path:
+        """The temporary folder the FMU is unpacked into (removed by :meth:`close`)."""
+        assert self._extracted is not None
+        return self._extracted.directory
+
+    @property
+    def provenance(self) -> dict[str, Any]:
+        """Where the plant comes from, for run metadata: a new dict of plain values.
+
+        Keys: every field of :class:`cosim.fmi.FmuInfo` (``path`` as a string,
+        ``sha256``, ``model_name``, ``fmi_version``, ``guid``, the interfaces and
+        platforms, ...), plus ``file_name`` (the ``.fmu`` file's name) and
+        ``interface_used`` (``"cs"`` or ``"me"``).
+        """
+        fields = {k: (str(v) if isinstance(v, Path) else list(v) if isinstance(v, tuple) else v)
+                  for k, v in dataclasses.asdict(self.info).items()}
+        return {"file_name": self.info.path.name, **fields, "interface_used": self.interface_used}
+
+    def read_variables(self, names: Sequence[str]) -> dict[str, float]:
+        """Read Real/Float64 FMU variables by name, in FMU units (not for the hot path).
+
+        Raises
+        ------
+        KeyError
+            Naming a variable that does not exist or is not Real/Float64.
+        cosim.errors.SimulationError
+            If the plant is closed or the FMU fails the call.
+        """
+        self._require_open()
+        variables = {v.name: v for v in self.model_description.modelVariables}
+        bad = [n for n in names if n not in variables or variables[n].type not in ("Real", "Float64")]
+        if bad:
+            raise KeyError(f"{self.info.path.name} has no Real/Float64 variable(s) {', '.join(map(repr, bad))}")
+        fmi = self._fmi
+        assert fmi is not None
+        values = self._call("reading variables " + ", ".join(names), fmi.get_reals,
+                            [variables[n].valueReference for n in names])
+        return dict(zip(names, (float(v) for v in values)))
+
+    def state_derivatives(self, x_fmu: np.ndarray) -> np.ndarray:
+        """The FMU's state derivatives at continuous state ``x_fmu`` (FMU units, FMU state
+        order), at the current time and inputs (for linearisation). The integrator's own
+        state is not changed: the next :meth:`do_step` starts from it again.
+
+        Raises
+        ------
+        cosim.errors.SimulationError
+            If the plant does not use Model Exchange, is not initialised, or the FMU fails.
+        """
+        if self._integrator is None or not self._initialized or self._closed:
+            raise SimulationError(f"plant FMU {self.info.path.name}: state derivatives need an initialised, "
+                                  f"open Model Exchange plant (interface {self.interface_used!r})")
+        integrator = self._integrator
+        return self._call(f"evaluating the derivatives at t = {self._time:.12g} s",
+                          integrator.derivatives_at, self._time, np.asarray(x_fmu, dtype=float))
+
+    @property
+    def log_lines(self) -> tuple[str, ...]:
+        """The FMU's last log lines (at most 64)."""
+        return tuple(self._log.lines)
+
+    def close(self) -> None:
+        """Terminate and free the FMU, remove the extraction folder; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        fmi, self._fmi = self._fmi, None
+        try:
+            if fmi is not None and not self._fatal:
+                if self._initialized and self._healthy:
+                    try:
+                        fmi.terminate()
+                    except Exception as exc:  # noqa: BLE001 - closing must not raise
+                        self._log.logger.warning("terminating %s failed: %s", self.info.path.name, exc)
+                try:
+                    fmi.free()
+                except Exception as exc:  # noqa: BLE001
+                    self._log.logger.warning("freeing %s failed: %s", self.info.path.name, exc)
+        finally:
+            if self._extracted is not None:
+                self._extracted.cleanup()
+
+    def __enter__(self) -> "FmuPlant":
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else f"t={self._time:.6g}"
+        info = getattr(self, "info", None)
+        name = info.path.name if info is not None else "?"
+        version = info.fmi_version if info is not None else "?"
+        return f"FmuPlant({name!r}, FMI {version}, {getattr(self, 'interface_used', '?')}, {state})"
