@@ -287,6 +287,33 @@ def _settable_before_init(variable: Any) -> bool:
     return variable.initial in ("exact", "approx")
 
 
+def _bound(text: Any) -> float | None:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _declared_bounds(variable: Any) -> tuple[float | None, float | None]:
+    """The ``min``/``max`` a numeric variable declares, itself or through its declared type."""
+    if variable.type == "Boolean":
+        return None, None
+    declared = getattr(variable, "declaredType", None)
+    low = _bound(getattr(variable, "min", None))
+    high = _bound(getattr(variable, "max", None))
+    if low is None and declared is not None:
+        low = _bound(getattr(declared, "min", None))
+    if high is None and declared is not None:
+        high = _bound(getattr(declared, "max", None))
+    return low, high
+
+
+def _unit(variable: Any) -> str:
+    declared = getattr(variable, "declaredType", None)
+    return getattr(variable, "unit", None) or (getattr(declared, "unit", None) if declared else None) or ""
+
+
 def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: str) -> ResolvedMapping:
     """Check every mapped name against a model description and resolve value references.
 
@@ -308,8 +335,11 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
         variables and the closest matches), the wrong causality (inputs must be
         ``input``; outputs ``output`` or a readable ``local`` such as a state;
         parameters must be parameters or variables with a settable start value), the
-        wrong type (signals Real/Float64; parameters Real/Float64/Integer/Boolean), or
-        one FMU variable mapped to two signals.
+        wrong type (signals Real/Float64; parameters Real/Float64/Integer/Boolean),
+        one FMU variable mapped to two signals, or a parameter / start value outside
+        the ``min``/``max`` its variable declares (itself or through its declared
+        type; FMI bounds are inclusive), with the bounds and the unit. This runs
+        before the FMU is loaded, so a value out of range never reaches it.
     """
     variables = {v.name: v for v in model_description.modelVariables}
     all_names = list(variables)
@@ -397,6 +427,15 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
             continue
         if kind in _REAL_TYPES and isinstance(value, bool):
             problems.append(f"{where}: FMU variable {name!r} is {kind}; expected a number, got {value!r}")
+            continue
+        bounds = _declared_bounds(variable)
+        low, high = bounds
+        if (low is not None and value < low) or (high is not None and value > high):
+            unit = _unit(variable)
+            problems.append(
+                f"{where}: {value!r}{f' {unit}' if unit else ''} is outside the range FMU variable "
+                f"{name!r} declares: min = {'-inf' if low is None else f'{low:g}'}, "
+                f"max = {'+inf' if high is None else f'{high:g}'}")
             continue
         parameters.append((variable, value))
 
