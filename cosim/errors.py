@@ -48,3 +48,28 @@ class PlantSetupError(SimulationError):
     """
 
     exit_code = 2
+
+
+class PlantTerminated(SimulationError):
+    """The FMU asked to end the simulation (FMI 2 ``fmi2Terminated``, FMI 3 ``terminateSimulation``).
+
+    Not a failure of the FMU: it reached a state past which its model does not go
+    (a load hitting its end stop, a tank running empty). The results up to
+    :attr:`last_output_time` are valid; what the run should report is "terminated
+    by the FMU at t = ...", with the rows kept. It derives from
+    :class:`SimulationError` (exit code 3: the run did not reach its stop time), so
+    code that does not know it still ends the run as incomplete, never as completed.
+
+    Attributes
+    ----------
+    time : float
+        The time (s) the FMU reached when it asked to terminate (FMI 2
+        ``fmi2LastSuccessfulTime`` / the end of the last accepted internal step).
+    last_output_time : float
+        The last communication point (s) whose outputs were read: the last row.
+    """
+
+    def __init__(self, message: str, *, time: float, last_output_time: float):
+        super().__init__(message)
+        self.time = time
+        self.last_output_time = last_output_time

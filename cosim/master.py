@@ -44,7 +44,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
-from cosim.errors import MappingError, PlantSetupError, SimulationError
+from cosim.errors import MappingError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 #: Columns every result has, in this order (controller columns follow).
@@ -94,7 +94,9 @@ class RunInfo:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """How a run ended: ``status`` "completed" or "failed", with the time and reason of a failure."""
+    """How a run ended: ``status`` "completed", "failed", or "terminated" (the plant raised
+    :class:`cosim.errors.PlantTerminated`: the FMU asked to end the simulation), with the
+    time and reason when it did not complete."""
 
     status: str
     n_rows: int
@@ -297,8 +299,10 @@ class Master:
                 do_step(t, h)
                 y = read()
         except BaseException as exc:
+            # A plant that asked to end the simulation did not fail: the run is
+            # "terminated" (by the FMU), still not "completed"; the caller decides.
             outcome = RunOutcome(
-                status="failed",
+                status="terminated" if isinstance(exc, PlantTerminated) else "failed",
                 n_rows=rows_done,
                 failure_time=t,
                 reason=str(exc) or type(exc).__name__,

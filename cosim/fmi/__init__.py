@@ -63,7 +63,7 @@ from cosim.fmi.archive import (
     inspect_fmu,
     sha256_of_file,
 )
-from cosim.fmi.calls import Fmi2Calls, Fmi3Calls, FmiCalls, FmuLog, ModelExchangeCalls, status_label
+from cosim.fmi.calls import Fmi2Calls, Fmi3Calls, FmiCalls, FmuLog, FmuWarning, ModelExchangeCalls, status_label
 from cosim.fmi.linearize import linearize_fmu
 from cosim.fmi.mapping import PlantMapping, ResolvedMapping, SignalMap, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
@@ -80,6 +80,7 @@ __all__ = [
     "FmuInfo",
     "FmuLog",
     "FmuPlant",
+    "FmuWarning",
     "FmuSummary",
     "FmuVariable",
     "IntegratorError",

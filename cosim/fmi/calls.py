@@ -21,17 +21,19 @@ import ctypes
 import logging
 import os
 from collections import deque
+from dataclasses import dataclass
 from functools import partial
 from typing import Any, Callable, Protocol, Sequence
 
 from cosim.fmi.archive import ExtractedFmu
 
-__all__ = ["FmuLog", "ModelExchangeCalls", "FmiCalls", "Fmi2Calls", "Fmi3Calls", "open_calls",
+__all__ = ["FmuLog", "FmuWarning", "ModelExchangeCalls", "FmiCalls", "Fmi2Calls", "Fmi3Calls", "open_calls",
            "status_label", "value_reference_array"]
 
 _STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _LOG_LINES_KEPT = 64
 _LOG_LINES_QUOTED = 8
+_WARNINGS_KEPT = 1000
 
 
 def status_label(status: int) -> str:
@@ -44,8 +46,32 @@ def value_reference_array(vrs: Sequence[int]) -> Any:
     return (ctypes.c_uint32 * max(len(vrs), 1))(*vrs)
 
 
+@dataclass(frozen=True)
+class FmuWarning:
+    """One warning of the FMU.
+
+    Attributes
+    ----------
+    time : float
+        The plant time (s) when it came: the start of the step it came in, or the
+        start time during set-up (NaN before initialisation).
+    source : str
+        ``"log"`` for a log message of status Warning, else the call that returned
+        the status Warning (e.g. ``"doStep"``, ``"setting inputs"``).
+    message : str
+        The log line, or what the call was.
+    """
+
+    time: float
+    source: str
+    message: str
+
+    def to_dict(self) -> dict[str, object]:
+        return {"time": self.time, "source": self.source, "message": self.message}
+
+
 class FmuLog:
-    """Receives the FMU's log messages: keeps the last lines, forwards them to a logger.
+    """Receives the FMU's log messages and warnings: keeps the last lines, forwards them.
 
     Parameters
     ----------
@@ -58,12 +84,22 @@ class FmuLog:
         The last 64 lines, formatted ``"[Status] category: message"``.
     count : int
         Number of lines received in all.
+    time : float
+        The plant time the adapter last set (s), stamped on warnings.
+    warnings : list of FmuWarning
+        The first 1000 warnings (log lines of status Warning and calls that returned
+        Warning), in order.
+    warning_count : int
+        All warnings, also those past the first 1000.
     """
 
     def __init__(self, logger: logging.Logger):
         self.lines: deque[str] = deque(maxlen=_LOG_LINES_KEPT)
         self.logger = logger
         self.count = 0
+        self.time = float("nan")
+        self.warnings: list[FmuWarning] = []
+        self.warning_count = 0
 
     def add(self, status: int, category: bytes | None, message: bytes | None) -> None:
         """Record one message as the FMU's logger callback received it."""
@@ -75,11 +111,14 @@ class FmuLog:
         self.count += 1
         level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
         self.logger.log(level, "%s", line)
+        if status == 1:
+            self.warn("log", line)
 
-    def tail(self, since: int = 0) -> list[str]:
-        """The kept lines received after the first ``since`` (for quoting with an event)."""
-        new = self.count - since
-        return list(self.lines)[-new:] if new > 0 else []
+    def warn(self, source: str, message: str, *, time: float | None = None) -> None:
+        """Count one warning and keep it (the first 1000)."""
+        self.warning_count += 1
+        if len(self.warnings) < _WARNINGS_KEPT:
+            self.warnings.append(FmuWarning(self.time if time is None else time, source, message))
 
     def quote(self) -> str:
         """The last 8 lines as one string for an error message."""

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -93,6 +94,9 @@ class DormandPrinceIntegrator:
     completed_step_needed : bool, keyword-only
         Call ``completedIntegratorStep`` after each accepted step (default), unless
         the FMU declares ``completedIntegratorStepNotNeeded``.
+    on_warning : callable, optional, keyword-only
+        ``on_warning(what, t)`` for each call that returned the status Warning
+        (integration goes on); default: ignored.
 
     Attributes
     ----------
@@ -103,8 +107,10 @@ class DormandPrinceIntegrator:
     """
 
     def __init__(self, calls: ModelExchangeCalls, n_states: int, rtol: float, *,
-                 completed_step_needed: bool = True):
+                 completed_step_needed: bool = True,
+                 on_warning: Callable[[str, float], None] | None = None):
         self._calls = calls
+        self._on_warning = on_warning or (lambda what, t: None)
         self.n = n = n_states
         self._rtol = rtol
         self._K = np.zeros((7, n))
@@ -146,12 +152,18 @@ class DormandPrinceIntegrator:
     def _rhs(self, stage: int, t: float) -> None:
         status = self._set_time(t)
         if status <= 1:
+            worst = status
             status = self._set_states()
             if status <= 1:
+                worst = max(worst, status)
                 status = self._get_derivatives[stage]()
+                if status == 0 and worst == 0:
+                    return
+                status = max(worst, status)
         if status > 1:
             raise IntegratorError(f"evaluating the derivatives at t = {t:.12g} s returned "
                                   f"{status_label(status)}", status=status)
+        self._on_warning(f"evaluating the derivatives at t = {t:.12g} s", t)
 
     def _handle_event(self, t: float) -> None:
         self._calls.enter_event_mode()
@@ -214,6 +226,8 @@ class DormandPrinceIntegrator:
                     if status > 1:
                         raise IntegratorError(f"completedIntegratorStep at t = {t:.12g} s returned "
                                               f"{status_label(status)}", status=status)
+                    if status == 1:
+                        self._on_warning(f"completedIntegratorStep at t = {t:.12g} s", t)
                     if terminate:
                         raise IntegratorError(
                             f"the FMU requested to terminate the simulation at t = {t:.12g} s",

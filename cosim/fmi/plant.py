@@ -33,9 +33,9 @@ from typing import Any, Callable, Literal, Sequence
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from cosim.errors import FmuError, PlantSetupError, SimulationError
+from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.fmi.archive import ArchiveLimits, ExtractedFmu, FmuInfo, extract_fmu
-from cosim.fmi.calls import FmiCalls, FmuLog, open_calls, status_label, value_reference_array
+from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label, value_reference_array
 from cosim.fmi.mapping import PlantMapping, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 from cosim.plant import MASTER_OUTPUTS
@@ -60,8 +60,9 @@ class _StepFailed(Exception):
 class _CoSimulationStep:
     """``advance(t, h)`` with the FMU's own doStep."""
 
-    def __init__(self, calls: FmiCalls):
+    def __init__(self, calls: FmiCalls, log: FmuLog):
         self._calls = calls
+        self._log = log
         self._do_step = calls.do_step
 
     def start(self, t0: float) -> None:
@@ -69,7 +70,9 @@ class _CoSimulationStep:
 
     def advance(self, t: float, h: float) -> None:
         status = self._do_step(t, h)
-        if status > 1:
+        if status == 1:
+            self._log.warn("doStep", f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned Warning", time=t)
+        elif status > 1:
             calls = self._calls
             reached = calls.last_successful_time() if status == 2 else None
             extra = f"; last successful time {reached:.12g} s" if reached is not None else ""
@@ -139,6 +142,7 @@ class FmuPlant:
         self._extracted: ExtractedFmu | None = None
         self._healthy = True
         self._fatal = False
+        self._terminated = False
         self._initialized = False
         self._time = math.nan
         if interface not in ("auto", "cs", "me"):
@@ -218,23 +222,39 @@ class FmuPlant:
         self._get_outputs_call = self._fmi.real_getter(self._out_vr, n_out, self._out_c)
         self._integrator: DormandPrinceIntegrator | None = None
         if kind == "cs":
-            self._stepper: Any = _CoSimulationStep(self._fmi)
+            self._stepper: Any = _CoSimulationStep(self._fmi, self._log)
         else:
+            log = self._log
             self._integrator = DormandPrinceIntegrator(
                 self._fmi, len(md.derivatives), me_rtol,
-                completed_step_needed=not getattr(md.modelExchange, "completedIntegratorStepNotNeeded", False))
+                completed_step_needed=not getattr(md.modelExchange, "completedIntegratorStepNotNeeded", False),
+                on_warning=lambda what, t: log.warn("integrator", what, time=t))
             self._stepper = self._integrator
         self._advance = self._stepper.advance
 
     # errors --------------------------------------------------------------------------
 
     def _fail(self, what: str, *, status: int | None) -> None:
-        """Raise SimulationError naming the FMU, what failed and its last log lines."""
+        """Raise SimulationError naming the FMU, what failed and its last log lines.
+
+        After Error the FMU is not stepped again; after Fatal no FMI function is
+        called again, not even terminate or free (FMI 2.0.4 2.1.3, FMI 3.0 2.2.4).
+        """
         if status is not None and status >= 3:
             self._healthy = False
             self._fatal = self._fatal or status == 4
         raise SimulationError(f"plant FMU {self.info.model_name} ({self.info.path.name}, "
                               f"{self.interface_used.upper()}): {what}; {self._log.quote()}")
+
+    def _step_failed(self, exc: IntegratorError | _StepFailed, t: float) -> None:
+        if exc.terminated_at is not None:
+            self._terminated = True
+            raise PlantTerminated(
+                f"plant FMU {self.info.model_name} ({self.info.path.name}, {self.interface_used.upper()}) "
+                f"terminated the simulation at t = {exc.terminated_at:.12g} s: {exc}; {self._log.quote()}",
+                time=exc.terminated_at, last_output_time=t)
+        self._fail(str(exc), status=exc.status)
+
 
     def _call(self, what: str, function: Callable[..., Any], *args: Any) -> Any:
         try:
@@ -243,6 +263,8 @@ class FmuPlant:
             self._fail(f"{what} failed: {exc.function} returned {status_label(exc.status)}",
                        status=exc.status)
         except (IntegratorError, _StepFailed) as exc:
+            if exc.terminated_at is not None:
+                self._terminated = True
             self._fail(f"{what} failed: {exc}", status=exc.status)
         except SimulationError:
             raise
@@ -283,7 +305,7 @@ class FmuPlant:
             self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
                        self._stepper.start, float(t0))
             self._initialized = True
-            self._time = float(t0)
+            self._time = self._log.time = float(t0)
             self._read_outputs(float(t0))
         except SimulationError as exc:
             # Nothing has been stepped: the FMU refused the values it was given (bad
@@ -307,7 +329,9 @@ class FmuPlant:
             raise ValueError(f"set_inputs expects {len(self.input_names)} numbers ordered as "
                              f"{', '.join(self.input_names)}; got {values!r}") from exc
         status = self._set_inputs_call()
-        if status > 1:
+        if status == 1:
+            self._log.warn("setting inputs", f"setting inputs at t = {self._time:.12g} s returned Warning")
+        elif status > 1:
             self._fail(f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
                        f"at t = {self._time:.12g} s returned {status_label(status)}", status=status)
 
@@ -319,25 +343,39 @@ class FmuPlant:
         cosim.errors.SimulationError
             On an FMU error / discard status (naming time, status and the FMU's log),
             a non-finite output (naming the variable and time), a step size that is
-            not positive, or a call on a closed or uninitialised plant.
+            not positive, or a call on a closed or uninitialised plant, or after the
+            FMU reported Error or Fatal.
+        cosim.errors.PlantTerminated
+            When the FMU asks to end the simulation (FMI 2 Discard with
+            ``fmi2Terminated``, FMI 3 ``terminateSimulation``, or a terminate request
+            in the Model Exchange event handling), with the time it reached; the
+            outputs are not read. A Warning status does not raise: it is counted in
+            :attr:`warning_count` and kept in :attr:`warnings`.
         """
-        if not self._initialized or self._closed:
+        if not self._initialized or self._closed or not self._healthy or self._terminated:
             self._require_open()
-            raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
+            if not self._initialized:
+                raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
+            raise SimulationError(f"plant FMU {self.info.path.name}: do_step after the FMU "
+                                  f"{'terminated the simulation' if self._terminated else 'reported an error'}"
+                                  "; it is not stepped again")
         if not h > 0.0 or not math.isfinite(h):
             raise SimulationError(f"plant FMU {self.info.path.name}: do_step(t = {t!r}, h = {h!r}): "
                                   "the step size h must be a finite number > 0 (s)")
+        self._log.time = t
         try:
             self._advance(t, h)
         except (IntegratorError, _StepFailed) as exc:
-            self._fail(str(exc), status=exc.status)
+            self._step_failed(exc, t)
         t_next = t + h
         self._time = t_next
         self._read_outputs(t_next)
 
     def _read_outputs(self, t: float) -> None:
         status = self._get_outputs_call()
-        if status > 1:
+        if status == 1:
+            self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning", time=t)
+        elif status > 1:
             self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}",
                        status=status)
         y = self._out_si
@@ -427,6 +465,17 @@ class FmuPlant:
         integrator = self._integrator
         return self._call(f"evaluating the derivatives at t = {self._time:.12g} s",
                           integrator.derivatives_at, self._time, np.asarray(x_fmu, dtype=float))
+
+    @property
+    def warnings(self) -> tuple[FmuWarning, ...]:
+        """The FMU's warnings so far (the first 1000): log lines of status Warning and
+        calls that returned Warning, each with the plant time (see :class:`cosim.fmi.FmuWarning`)."""
+        return tuple(self._log.warnings)
+
+    @property
+    def warning_count(self) -> int:
+        """How many warnings the FMU gave in all (also past the 1000 kept)."""
+        return self._log.warning_count
 
     @property
     def log_lines(self) -> tuple[str, ...]:
