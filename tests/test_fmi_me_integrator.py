@@ -9,6 +9,7 @@ stop exactly at t_e, run the event iteration, and carry on, with 1e-9 accuracy.
 from __future__ import annotations
 
 import ctypes
+
 import numpy as np
 import pytest
 from scipy.linalg import expm

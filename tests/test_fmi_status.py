@@ -115,11 +115,11 @@ def test_normal_run_ends_with_terminate_and_free(status_fmu, tmp_path, monkeypat
 
 def test_master_ends_a_terminated_run_as_terminated_with_the_rows_kept(status_fmu):
     from test_master import FeedbackController
+    from vendor_plant.reference import A_PAPER, B_PAPER
 
     from cosim.blocks import ReferenceModel, SinusoidSum
     from cosim.master import Master
     from cosim.observers import Recorder
-    from vendor_plant.reference import A_PAPER, B_PAPER
 
     recorder = Recorder()
     with _plant(status_fmu, 2) as plant:

@@ -254,3 +254,22 @@ def test_me_integrator_is_accurate_over_large_communication_steps(fmus, version,
     assert np.ptp(reference[:, 1]) > 0.5  # the pendulum really swings: a nonlinear test
     error = np.abs(_run_with_step(fmus[version], "me", inputs, h) - reference).max(axis=0)
     assert np.all(error < 1e-6), error
+
+
+@pytest.mark.parametrize("interface", ["cs", "me"])
+def test_provenance_names_the_file_version_and_hash(fmu_path, version, interface):
+    import hashlib
+    import json
+
+    with FmuPlant(fmu_path, interface=interface) as plant:
+        provenance = plant.provenance
+        provenance["sha256"] = "changed"  # a new dict each time: the plant's own is untouched
+        assert plant.provenance["sha256"] != "changed"
+        provenance = plant.provenance
+    assert provenance["file_name"] == fmu_path.name == "CartPendulum.fmu"
+    assert provenance["path"] == str(fmu_path.resolve())
+    assert provenance["sha256"] == hashlib.sha256(fmu_path.read_bytes()).hexdigest()
+    assert provenance["fmi_version"] == f"{version}.0"
+    assert provenance["model_name"] == "CartPendulum"
+    assert provenance["interface_used"] == interface
+    json.dumps(provenance)  # plain values, ready for metadata.json

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import hashlib
 import re
-import stat
 import shutil
+import stat
 import tempfile
 import weakref
 import xml.etree.ElementTree as ET

@@ -23,8 +23,8 @@ evaluations per step in Python).
 
 from __future__ import annotations
 
-import dataclasses
 import ctypes
+import dataclasses
 import logging
 import math
 from pathlib import Path
