@@ -77,6 +77,9 @@ class FmuLog:
     ----------
     logger : logging.Logger
         Receives every line (DEBUG for OK, WARNING for Warning, ERROR above).
+    clock : callable, optional, keyword-only
+        Returns the plant time (s) stamped on a warning; asked only when one comes,
+        so that the hot path pays nothing for it. Default: NaN.
 
     Attributes
     ----------
@@ -84,8 +87,6 @@ class FmuLog:
         The last 64 lines, formatted ``"[Status] category: message"``.
     count : int
         Number of lines received in all.
-    time : float
-        The plant time the adapter last set (s), stamped on warnings.
     warnings : list of FmuWarning
         The first 1000 warnings (log lines of status Warning and calls that returned
         Warning), in order.
@@ -93,11 +94,11 @@ class FmuLog:
         All warnings, also those past the first 1000.
     """
 
-    def __init__(self, logger: logging.Logger):
+    def __init__(self, logger: logging.Logger, *, clock: Callable[[], float] | None = None):
         self.lines: deque[str] = deque(maxlen=_LOG_LINES_KEPT)
         self.logger = logger
         self.count = 0
-        self.time = float("nan")
+        self._clock = clock or (lambda: float("nan"))
         self.warnings: list[FmuWarning] = []
         self.warning_count = 0
 
@@ -118,7 +119,7 @@ class FmuLog:
         """Count one warning and keep it (the first 1000)."""
         self.warning_count += 1
         if len(self.warnings) < _WARNINGS_KEPT:
-            self.warnings.append(FmuWarning(self.time if time is None else time, source, message))
+            self.warnings.append(FmuWarning(self._clock() if time is None else time, source, message))
 
     def quote(self) -> str:
         """The last 8 lines as one string for an error message."""
@@ -161,9 +162,9 @@ class FmiCalls(ModelExchangeCalls, Protocol):
 
     Set-up: :meth:`set_parameter` for each parameter / start value, then
     :meth:`initialize`. Stepping: the setter/getter callables and, for
-    Co-Simulation, :meth:`do_step` with :meth:`terminate_requested` and
-    :meth:`last_successful_time` after a Discard; for Model Exchange the
-    :class:`ModelExchangeCalls`. End: :meth:`terminate`, :meth:`free`.
+    Co-Simulation, :meth:`do_step` with :meth:`terminate_requested`, and
+    :meth:`discard_is_terminate` and :meth:`last_successful_time` after a Discard;
+    for Model Exchange the :class:`ModelExchangeCalls`. End: :meth:`terminate`, :meth:`free`.
     """
 
     version: int
@@ -187,7 +188,12 @@ class FmiCalls(ModelExchangeCalls, Protocol):
         """Co-Simulation: one ``doStep`` from ``t`` over ``h``; returns the status."""
 
     def terminate_requested(self) -> bool:
-        """After a ``doStep``: did the FMU ask to end the simulation?"""
+        """After a ``doStep`` that returned OK or Warning: did the FMU ask to end the
+        simulation? (FMI 3 ``terminateSimulation``; always False in FMI 2.) Cheap."""
+
+    def discard_is_terminate(self) -> bool:
+        """After a ``doStep`` that returned Discard: does the FMU ask to end the simulation?
+        (FMI 2 ``fmi2GetBooleanStatus(fmi2Terminated)``, FMI 3 ``terminateSimulation``.)"""
 
     def last_successful_time(self) -> float | None:
         """After a discarded ``doStep``: the time the FMU reached, if it tells."""
@@ -300,8 +306,11 @@ class Fmi2Calls(_FmpyCalls):
         return self._raw_do_step(self.component, t, h, 1)
 
     def terminate_requested(self) -> bool:
-        # fmi2Terminated is asked for after a Discard only (FMI 2.0.4, 4.2.3): before,
-        # a CS FMU has no way to request the end.
+        # An FMI 2 CS FMU asks for the end only through a Discard (then fmi2Terminated).
+        return False
+
+    def discard_is_terminate(self) -> bool:
+        # fmi2Terminated is asked for after a Discard only (FMI 2.0.4, 4.2.3).
         try:
             return bool(self.fmu.getBooleanStatus(self._fmi2.fmi2Terminated))
         except Exception:  # noqa: BLE001 - an FMU may not implement the status query
@@ -390,6 +399,9 @@ class Fmi3Calls(_FmpyCalls):
         return self._raw_do_step(self.component, t, h, True, *self._step_out)
 
     def terminate_requested(self) -> bool:
+        return bool(self._flag_b.value)
+
+    def discard_is_terminate(self) -> bool:
         return bool(self._flag_b.value)
 
     def last_successful_time(self) -> float | None:

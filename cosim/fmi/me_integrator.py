@@ -150,16 +150,18 @@ class DormandPrinceIntegrator:
         self.time = t0
 
     def _rhs(self, stage: int, t: float) -> None:
+        # One truth test per call on the OK path; the rare statuses in _status.
         status = self._set_time(t)
-        if status <= 1:
-            worst = status
-            status = self._set_states()
-            if status <= 1:
-                worst = max(worst, status)
-                status = self._get_derivatives[stage]()
-                if status == 0 and worst == 0:
-                    return
-                status = max(worst, status)
+        if status:
+            self._status(status, t)
+        status = self._set_states()
+        if status:
+            self._status(status, t)
+        status = self._get_derivatives[stage]()
+        if status:
+            self._status(status, t)
+
+    def _status(self, status: int, t: float) -> None:
         if status > 1:
             raise IntegratorError(f"evaluating the derivatives at t = {t:.12g} s returned "
                                   f"{status_label(status)}", status=status)

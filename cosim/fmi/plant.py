@@ -64,24 +64,30 @@ class _CoSimulationStep:
         self._calls = calls
         self._log = log
         self._do_step = calls.do_step
+        self._terminate_requested = calls.terminate_requested
 
     def start(self, t0: float) -> None:
         pass
 
     def advance(self, t: float, h: float) -> None:
         status = self._do_step(t, h)
+        if not status:
+            if self._terminate_requested():
+                raise _StepFailed(f"the FMU requested to terminate the simulation in doStep from "
+                                  f"t = {t:.12g} s (h = {h:.6g} s)", terminated_at=t + h)
+            return
         if status == 1:
             self._log.warn("doStep", f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned Warning", time=t)
-        elif status > 1:
+        else:
             calls = self._calls
             reached = calls.last_successful_time() if status == 2 else None
             extra = f"; last successful time {reached:.12g} s" if reached is not None else ""
             what = f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned {status_label(status)}{extra}"
-            if status == 2 and calls.terminate_requested():
+            if status == 2 and calls.discard_is_terminate():
                 raise _StepFailed(f"the FMU requested to terminate the simulation: {what}",
                                   terminated_at=t if reached is None else reached)
             raise _StepFailed(what, status=status)
-        if self._calls.terminate_requested():
+        if self._terminate_requested():
             raise _StepFailed(f"the FMU requested to terminate the simulation in doStep from "
                               f"t = {t:.12g} s (h = {h:.6g} s)", terminated_at=t + h)
 
@@ -143,13 +149,15 @@ class FmuPlant:
         self._healthy = True
         self._fatal = False
         self._terminated = False
+        self._steppable = False  # initialised, open, no Error/Fatal, not terminated
         self._initialized = False
         self._time = math.nan
         if interface not in ("auto", "cs", "me"):
             raise ValueError(f"interface must be 'auto', 'cs' or 'me', got {interface!r}")
         if not (isinstance(me_rtol, float) and 0.0 < me_rtol < 1e-2):
             raise ValueError(f"me_rtol must be a float in (0, 0.01), got {me_rtol!r}")
-        self._log = FmuLog(logger or logging.getLogger(_DEFAULT_LOGGER))
+        # During a step the plant time is still the step's start: the time a warning gets.
+        self._log = FmuLog(logger or logging.getLogger(_DEFAULT_LOGGER), clock=lambda: self._time)
         mapping = PlantMapping.default() if mapping is None else mapping
         self._extracted = extract_fmu(fmu_path, limits=archive_limits)
         try:
@@ -241,7 +249,7 @@ class FmuPlant:
         called again, not even terminate or free (FMI 2.0.4 2.1.3, FMI 3.0 2.2.4).
         """
         if status is not None and status >= 3:
-            self._healthy = False
+            self._healthy = self._steppable = False
             self._fatal = self._fatal or status == 4
         raise SimulationError(f"plant FMU {self.info.model_name} ({self.info.path.name}, "
                               f"{self.interface_used.upper()}): {what}; {self._log.quote()}")
@@ -249,6 +257,7 @@ class FmuPlant:
     def _step_failed(self, exc: IntegratorError | _StepFailed, t: float) -> None:
         if exc.terminated_at is not None:
             self._terminated = True
+            self._steppable = False
             raise PlantTerminated(
                 f"plant FMU {self.info.model_name} ({self.info.path.name}, {self.interface_used.upper()}) "
                 f"terminated the simulation at t = {exc.terminated_at:.12g} s: {exc}; {self._log.quote()}",
@@ -305,7 +314,8 @@ class FmuPlant:
             self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
                        self._stepper.start, float(t0))
             self._initialized = True
-            self._time = self._log.time = float(t0)
+            self._time = float(t0)
+            self._steppable = True
             self._read_outputs(float(t0))
         except SimulationError as exc:
             # Nothing has been stepped: the FMU refused the values it was given (bad
@@ -329,9 +339,13 @@ class FmuPlant:
             raise ValueError(f"set_inputs expects {len(self.input_names)} numbers ordered as "
                              f"{', '.join(self.input_names)}; got {values!r}") from exc
         status = self._set_inputs_call()
+        if status:  # one test on the OK path
+            self._status_of_set_inputs(status, values)
+
+    def _status_of_set_inputs(self, status: int, values: Sequence[float]) -> None:
         if status == 1:
             self._log.warn("setting inputs", f"setting inputs at t = {self._time:.12g} s returned Warning")
-        elif status > 1:
+        else:
             self._fail(f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
                        f"at t = {self._time:.12g} s returned {status_label(status)}", status=status)
 
@@ -352,7 +366,7 @@ class FmuPlant:
             outputs are not read. A Warning status does not raise: it is counted in
             :attr:`warning_count` and kept in :attr:`warnings`.
         """
-        if not self._initialized or self._closed or not self._healthy or self._terminated:
+        if not self._steppable:
             self._require_open()
             if not self._initialized:
                 raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
@@ -362,7 +376,6 @@ class FmuPlant:
         if not h > 0.0 or not math.isfinite(h):
             raise SimulationError(f"plant FMU {self.info.path.name}: do_step(t = {t!r}, h = {h!r}): "
                                   "the step size h must be a finite number > 0 (s)")
-        self._log.time = t
         try:
             self._advance(t, h)
         except (IntegratorError, _StepFailed) as exc:
@@ -373,11 +386,13 @@ class FmuPlant:
 
     def _read_outputs(self, t: float) -> None:
         status = self._get_outputs_call()
-        if status == 1:
-            self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning", time=t)
-        elif status > 1:
-            self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}",
-                       status=status)
+        if status:  # one test on the OK path
+            if status == 1:
+                self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning",
+                               time=t)
+            else:
+                self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}",
+                           status=status)
         y = self._out_si
         if not self._out_identity:
             np.multiply(self._out_fmu, self._out_scale, out=y)
@@ -487,6 +502,7 @@ class FmuPlant:
         if self._closed:
             return
         self._closed = True
+        self._steppable = False
         fmi, self._fmi = self._fmi, None
         try:
             if fmi is not None and not self._fatal:
