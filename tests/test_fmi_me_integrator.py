@@ -143,3 +143,29 @@ def test_scripted_fmu_implements_the_protocol_and_gets_double_pointers():
     assert len(fmu.pointers) == 7  # one buffer per Dormand-Prince stage
     assert all(isinstance(p, ctypes.POINTER(ctypes.c_double)) for p in fmu.pointers)
     assert len({ctypes.addressof(p.contents) for p in fmu.pointers}) == 7
+
+
+def test_warning_status_is_reported_and_integration_goes_on():
+    """A Warning from set_time is passed to on_warning with the time; the result is unchanged."""
+    x0 = [1.0, -0.5]
+    fmu = ScriptedModelExchange(x0)
+    set_time = fmu.time_setter()
+    warned_at = 0.0045
+
+    def warning_time_setter():
+        def set_time_warning(t):
+            set_time(t)
+            return 1 if t == pytest.approx(warned_at, abs=1e-15) else 0
+        return set_time_warning
+
+    fmu.time_setter = warning_time_setter
+    warnings = []
+    stepper = DormandPrinceIntegrator(fmu, n_states=2, rtol=1e-10,
+                                      on_warning=lambda what, t: warnings.append((what, t)))
+    stepper.start(0.0)
+    h = 5e-4
+    for k in range(20):
+        stepper.advance(k * h, h)
+    assert warnings and all(t == pytest.approx(warned_at) for _, t in warnings)
+    assert "evaluating the derivatives at t = 0.0045 s" in warnings[0][0]
+    np.testing.assert_allclose(stepper.x, _exact(x0, 20 * h), atol=1e-9)
