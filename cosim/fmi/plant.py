@@ -322,12 +322,13 @@ class FmuPlant:
             # input), which the caller must be able to tell from a failure midway.
             raise PlantSetupError(str(exc)) from exc
 
-    def set_inputs(self, values: Sequence[float]) -> None:
+    def set_inputs(self, values: Sequence[float] | np.ndarray) -> None:
         """Set the inputs (SI, ordered as ``input_names``), held over the next step."""
         try:
             if self._in_identity:
-                # ctypes slice assignment refuses a sequence of another length
-                self._in_c[:self._n_inputs] = values
+                # ctypes slice assignment refuses a sequence of another length; it takes
+                # any sequence of floats, though typeshed declares list only
+                self._in_c[:self._n_inputs] = values  # type: ignore[call-overload]
             else:
                 if len(values) != self._n_inputs:  # numpy would broadcast a single value
                     raise ValueError("wrong length")
@@ -342,7 +343,7 @@ class FmuPlant:
         if status:  # one test on the OK path
             self._status_of_set_inputs(status, values)
 
-    def _status_of_set_inputs(self, status: int, values: Sequence[float]) -> None:
+    def _status_of_set_inputs(self, status: int, values: Sequence[float] | np.ndarray) -> None:
         if status == 1:
             self._log.warn("setting inputs", f"setting inputs at t = {self._time:.12g} s returned Warning")
         else:
