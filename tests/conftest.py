@@ -1,5 +1,6 @@
 """Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date),
-and the vendor-style test FMU of tests/vendor_plant."""
+the vendor-style test FMU of tests/vendor_plant, and the faulty test FMU and hostile
+archives of tests/faults."""
 
 from __future__ import annotations
 
@@ -14,6 +15,9 @@ from cosim.fmu_build import build_fmu
 # The vendor-style test FMU's fixtures, for every test module (tests/ is on sys.path:
 # it has no __init__.py).
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
+# The fault-case fixture of tests/faults (issues 9 and 14).
+from faults.fixtures import (  # noqa: F401
+    fault_archive, faulty_fmu, faulty_fmu_path, faulty_mapping_path, faulty_scenario)
 
 
 @pytest.fixture(scope="session")

@@ -15,6 +15,7 @@ processes never see a torn file.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import subprocess
 import zipfile
@@ -87,7 +88,7 @@ def build_library(fmi_version: int, out_dir: Path) -> Path:
         "-fPIC", "-shared", "-fvisibility=hidden", f"-I{FMI_HEADERS}", f"-I{HERE}",
         str(FRONT_ENDS[fmi_version]), "-o", str(partial), "-lm",
     ]
-    completed = subprocess.run(command, capture_output=True, text=True)
+    completed = subprocess.run(command, capture_output=True, text=True, check=False)
     if completed.returncode != 0:
         partial.unlink(missing_ok=True)
         raise FaultyBuildError(
@@ -130,8 +131,7 @@ def build_faulty_fmu(mode: str = "none", *, fault_time: float = 1.0, slow_ms: fl
     if mode not in FAULT_MODES:
         raise FaultyBuildError(f"mode = {mode!r}: expected one of {', '.join(FAULT_MODES)}")
     for name, value in (("fault_time", fault_time), ("slow_ms", slow_ms)):
-        if not (isinstance(value, (int, float)) and value == value and abs(value) != float("inf")
-                and value >= 0):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise FaultyBuildError(f"{name} = {value!r}: expected a finite number >= 0")
     out_dir = Path(out_dir)
     library = build_library(fmi_version, out_dir)

@@ -24,8 +24,8 @@ temporary folder), ``faulty_scenario`` (a factory ``faulty_scenario(fmu_path, **
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -94,7 +94,7 @@ def write_faulty_scenario(fmu_path: Path, path: Path, *, stop: float = 3.0, step
         r"^step = \S+": f"step = {float(step)!r}",
     }
     for pattern, replacement in replacements.items():
-        text, count = re.subn(pattern, lambda _m, r=replacement: r, text, count=1, flags=re.M)
+        text, count = re.subn(pattern, lambda _m, r=replacement: r, text, count=1, flags=re.MULTILINE)
         if count != 1:
             raise RuntimeError(f"{SCENARIO_TEMPLATE}: no line matches {pattern!r}")
     path = Path(path)

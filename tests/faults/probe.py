@@ -1,8 +1,9 @@
 """Drive one FMI 2.0 or 3.0 Co-Simulation FMU with fmpy's low-level classes, reporting
-every event as a JSON line on stdout (flushed), for the fixture's own tests: run it in a
+every event as a JSON line on stdout (flushed, each with its monotonic "wall" time), for the fixture's own tests: run it in a
 subprocess, so a crash or a hang ends only the probe.
 
     python probe.py FMU --stop 2.0 --step 0.01 [--start NAME=VALUE ...] [--integer NAME=VALUE ...]
+    python probe.py --cases CASES.json      (several runs in turn, each event tagged "case")
 
 Lines: {"event": "instantiate"}, {"event": "instantiated"}, {"event": "initialised"},
 {"event": "step", "t": t} (before each doStep), {"event": "row", "t": t_end, "y": [...]},
@@ -11,7 +12,7 @@ Lines: {"event": "instantiate"}, {"event": "instantiated"}, {"event": "initialis
 {"event": "done"}. Outputs are read in the order d, theta, d_dot, theta_dot. After a
 Discard the probe asks fmi2GetBooleanStatus(fmi2Terminated) and
 fmi2GetRealStatus(fmi2LastSuccessfulTime) (FMI 3: the doStep's terminateSimulation and
-lastSuccessfulTime); after Error it terminates and frees; after Fatal it calls nothing.
+lastSuccessfulTime); after Error it terminates and frees; after Fatal it calls nothing (unless --call-after-fatal).
 """
 
 from __future__ import annotations
@@ -19,11 +20,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 
 OUTPUTS = ("d", "theta", "d_dot", "theta_dot")
 
 
+_CASE: dict = {}
+
+
 def emit(**record) -> None:
+    record.update(_CASE)
+    record["wall"] = time.monotonic()
     sys.stdout.write(json.dumps(record) + "\n")
     sys.stdout.flush()
 
@@ -38,24 +45,44 @@ def _pairs(items, cast):
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("fmu")
+    parser.add_argument("fmu", nargs="?")
     parser.add_argument("--stop", type=float, default=2.0)
     parser.add_argument("--step", type=float, default=0.01)
-    parser.add_argument("--start", action="append", default=[], help="Real NAME=VALUE")
+    parser.add_argument("--start", action="append", default=[], help="Real NAME=VALUE (parameters and inputs)")
     parser.add_argument("--integer", action="append", default=[], help="Integer NAME=VALUE")
+    parser.add_argument("--call-after-fatal", action="store_true",
+                        help="terminate and free even after Fatal (what an importer must not do)")
+    parser.add_argument("--cases", help="a JSON file: a list of {case, fmu, stop, step, reals, integers, "
+                        "call_after_fatal}, run one after the other in this process")
     args = parser.parse_args()
+    if args.cases:
+        with open(args.cases, encoding="utf-8") as f:
+            cases = json.load(f)
+    else:
+        cases = [{"fmu": args.fmu, "stop": args.stop, "step": args.step, "reals": _pairs(args.start, float),
+                  "integers": _pairs(args.integer, int), "call_after_fatal": args.call_after_fatal}]
+    for case in cases:
+        _CASE.clear()
+        if "case" in case:
+            _CASE["case"] = case["case"]
+        run_case(case["fmu"], stop=case.get("stop", 2.0), step=case.get("step", 0.01),
+                 reals=case.get("reals") or {}, integers=case.get("integers") or {},
+                 call_after_fatal=case.get("call_after_fatal", False))
+    return 0
 
+
+def run_case(fmu_path, *, stop, step, reals, integers, call_after_fatal) -> None:
     from fmpy import extract, read_model_description
 
-    description = read_model_description(args.fmu)
-    directory = extract(args.fmu)
+    description = read_model_description(fmu_path)
+    directory = extract(fmu_path)
     variables = {v.name: v for v in description.modelVariables}
-    reals = _pairs(args.start, float)
-    integers = _pairs(args.integer, int)
     output_refs = [variables[name].valueReference for name in OUTPUTS]
+    args = argparse.Namespace(stop=stop, step=step, call_after_fatal=call_after_fatal)
     if description.fmiVersion.startswith("2"):
-        return _run2(description, directory, variables, reals, integers, output_refs, args)
-    return _run3(description, directory, variables, reals, integers, output_refs, args)
+        _run2(description, directory, variables, reals, integers, output_refs, args)
+    else:
+        _run3(description, directory, variables, reals, integers, output_refs, args)
 
 
 def _run2(description, directory, variables, reals, integers, output_refs, args) -> int:
@@ -88,7 +115,7 @@ def _run2(description, directory, variables, reals, integers, output_refs, args)
         fmu.setInteger([variables[n].valueReference for n in integers], list(integers.values()))
     fmu.exitInitializationMode()
     emit(event="initialised", y=fmu.getReal(output_refs))
-    n_steps = int(round(args.stop / args.step))
+    n_steps = round(args.stop / args.step)
     status = 0
     for k in range(n_steps):
         t = k * args.step
@@ -104,7 +131,7 @@ def _run2(description, directory, variables, reals, integers, output_refs, args)
             record["last_successful_time"] = fmu.getRealStatus(fmi2.fmi2LastSuccessfulTime)
         emit(**record)
         break
-    if status != fmi2.fmi2Fatal:
+    if status != fmi2.fmi2Fatal or args.call_after_fatal:
         try:
             fmu.terminate()
         except FMICallException as error:
@@ -137,7 +164,7 @@ def _run3(description, directory, variables, reals, integers, output_refs, args)
         fmu.setInt32([variables[n].valueReference for n in integers], list(integers.values()))
     fmu.exitInitializationMode()
     emit(event="initialised", y=fmu.getFloat64(output_refs))
-    n_steps = int(round(args.stop / args.step))
+    n_steps = round(args.stop / args.step)
     status = 0
     for k in range(n_steps):
         t = k * args.step
@@ -156,7 +183,7 @@ def _run3(description, directory, variables, reals, integers, output_refs, args)
             record["last_successful_time"] = last_time
         emit(**record)
         break
-    if status != 4:
+    if status != 4 or args.call_after_fatal:
         try:
             fmu.terminate()
         except FMICallException as error:
