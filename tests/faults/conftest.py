@@ -108,10 +108,7 @@ def run_probes(tmp_path_factory):
     return run
 
 
-@pytest.fixture
-def start_probe():
-    """``start_probe(fmu, **options) -> subprocess.Popen`` (stdout a text pipe); the
-    process is killed at teardown if it is still running."""
+def _starter():
     started: list[subprocess.Popen] = []
 
     def start(fmu: Path, *, stop: float = 2.0, step: float = 0.01, reals: dict | None = None,
@@ -121,10 +118,29 @@ def start_probe():
         started.append(process)
         return process
 
+    def stop_all() -> None:
+        for process in started:
+            if process.poll() is None:
+                process.kill()
+            process.wait()
+            if process.stdout:
+                process.stdout.close()
+
+    return start, stop_all
+
+
+@pytest.fixture
+def start_probe():
+    """``start_probe(fmu, **options) -> subprocess.Popen`` (stdout a text pipe); the
+    process is killed at teardown if it is still running."""
+    start, stop_all = _starter()
     yield start
-    for process in started:
-        if process.poll() is None:
-            process.kill()
-        process.wait()
-        if process.stdout:
-            process.stdout.close()
+    stop_all()
+
+
+@pytest.fixture(scope="module")
+def start_probe_module():
+    """:func:`start_probe` for module-scoped fixtures."""
+    start, stop_all = _starter()
+    yield start
+    stop_all()

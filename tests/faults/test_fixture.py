@@ -34,7 +34,7 @@ from faults.fixtures import (
     write_faulty_scenario,
 )
 
-FMI_VERSIONS = (2,)
+FMI_VERSIONS = (2, 3)
 STOP, STEP, FAULT_TIME = 0.5, 0.01, 0.25
 X0 = {"d0": 0.1, "theta0": 0.2, "d_dot0": -0.3, "theta_dot0": 0.4}
 INPUTS = {"u": 0.5, "F_dist": 0.25, "tau_dist": -0.125}
@@ -134,7 +134,7 @@ def test_healthy_fmu_validates_and_exports_only_the_fmi_api(version):
     listing = subprocess.run(["nm", "-D", "--defined-only", str(library)],
                              capture_output=True, text=True, check=True).stdout
     names = [line.split()[-1] for line in listing.splitlines() if line.strip()]
-    assert f"fmi{version}DoStep" in names and f"fmi{version}Instantiate" in names
+    assert f"fmi{version}DoStep" in names and f"fmi{version}FreeInstance" in names
     assert all(n.startswith(f"fmi{version}") for n in names), names
 
 
@@ -247,32 +247,49 @@ def test_crash_in_free_only_at_free(runs, version):
     assert f"fmi{version}FreeInstance" in run.events[-1]["message"]
 
 
+@pytest.fixture(scope="module")
+def hangs(start_probe_module):
+    """Both hang modes for both versions, started at once and watched together for 1 s:
+    ``hangs[(mode, version)] = {"events", "alive", "busy", "returncode"}``. The do-step
+    hangs are sent SIGINT first (Python's handler cannot run while the C loop spins)."""
+    watched = {}
+    for version in FMI_VERSIONS:
+        for mode in ("hang", "hang_in_instantiate"):
+            fmu = build_faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=version)
+            watched[(mode, version)] = {"process": start_probe_module(fmu, stop=STOP, step=STEP, reals=X0)}
+    for entry in watched.values():
+        entry["events"] = read_events_until(entry["process"], lambda e: e["event"] == "log" and "hanging" in e["message"])
+        entry["ticks"] = cpu_ticks(entry["process"].pid)
+    for (mode, _version), entry in watched.items():
+        if mode == "hang":
+            entry["process"].send_signal(signal.SIGINT)
+    time.sleep(1.0)
+    for entry in watched.values():
+        process = entry.pop("process")
+        entry["alive"] = process.poll() is None
+        entry["busy"] = entry["alive"] and cpu_ticks(process.pid) > entry.pop("ticks")
+        process.kill()
+        entry["returncode"] = process.wait(timeout=10)
+    return watched
+
+
 @pytest.mark.parametrize("version", FMI_VERSIONS)
-def test_hang_busy_loops_in_do_step_and_ignores_sigint(start_probe, version):
-    fmu = build_faulty_fmu("hang", fault_time=FAULT_TIME, fmi_version=version)
-    process = start_probe(fmu, stop=STOP, step=STEP, reals=X0)
-    events = read_events_until(process, lambda e: e["event"] == "log" and "hanging" in e["message"])
+def test_hang_busy_loops_in_do_step_and_ignores_sigint(hangs, version):
+    entry = hangs[("hang", version)]
+    events = entry["events"]
     assert events[-2]["event"] == "step" and events[-2]["t"] == pytest.approx(FAULT_TIME - STEP)
-    ticks = cpu_ticks(process.pid)
-    process.send_signal(signal.SIGINT)  # Python's handler cannot run while the C loop spins
-    time.sleep(1.0)
-    assert process.poll() is None
-    assert cpu_ticks(process.pid) > ticks  # busy, not sleeping
-    process.kill()
-    assert process.wait(timeout=10) == -signal.SIGKILL
+    assert f"hanging in fmi{version}DoStep" in events[-1]["message"]
+    assert entry["alive"] and entry["busy"]  # still running, on the CPU, not asleep
+    assert entry["returncode"] == -signal.SIGKILL
 
 
 @pytest.mark.parametrize("version", FMI_VERSIONS)
-def test_hang_in_instantiate(start_probe, version):
-    fmu = build_faulty_fmu("hang_in_instantiate", fmi_version=version)
-    process = start_probe(fmu, stop=STOP, step=STEP)
-    events = read_events_until(process, lambda e: e["event"] == "log" and "hanging in fmi" in e["message"])
-    assert [e["event"] for e in events] == ["instantiate", "log"]
-    assert f"fmi{version}Instantiate" in events[-1]["message"]
-    time.sleep(1.0)
-    assert process.poll() is None
-    process.kill()
-    assert process.wait(timeout=10) == -signal.SIGKILL
+def test_hang_in_instantiate(hangs, version):
+    entry = hangs[("hang_in_instantiate", version)]
+    assert [e["event"] for e in entry["events"]] == ["instantiate", "log"]
+    assert f"hanging in fmi{version}Instantiate" in entry["events"][-1]["message"]
+    assert entry["alive"] and entry["busy"]
+    assert entry["returncode"] == -signal.SIGKILL
 
 
 @pytest.mark.parametrize("version", FMI_VERSIONS)
