@@ -12,12 +12,16 @@ import pytest
 
 from cosim.fmu_build import build_fmu
 
-# The vendor-style test FMU's fixtures, for every test module (tests/ is on sys.path:
-# it has no __init__.py).
-from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
-# The fault-case fixture of tests/faults (issues 9 and 14).
+# The fault-case fixture of tests/faults (issues 9 and 14) and the vendor-style test
+# FMU's fixtures, for every test module (tests/ is on sys.path: it has no __init__.py).
 from faults.fixtures import (  # noqa: F401
-    fault_archive, faulty_fmu, faulty_fmu_path, faulty_mapping_path, faulty_scenario)
+    fault_archive,
+    faulty_fmu,
+    faulty_fmu_path,
+    faulty_mapping_path,
+    faulty_scenario,
+)
+from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 
 
 @pytest.fixture(scope="session")
