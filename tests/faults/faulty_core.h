@@ -165,8 +165,8 @@ static int read_fault_file(Plant *p, const char *location, int error_status) {
     FILE *f;
     int line_number = 0;
     if (location == NULL) {
-        plant_log(p, error_status, "logStatusError", "no resource location given; mode none");
-        return 0;
+        plant_log(p, error_status, "logStatusError", "no resource location given: cannot read fault.txt");
+        return -1;
     }
     resource_path(location, "fault.txt", path, sizeof path);
     f = fopen(path, "r");
