@@ -25,7 +25,7 @@ from controller.design import (
     lqr_gain,
     nominal_mass_matrix,
 )
-from controller.errors import ControllerConfigError, DesignError
+from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
 from controller.factory import METHODS, OPTIONS, describe_options, make_controller, method_options, resolve_options
 from controller.params import EstimatorParams, ProposedParams, RBFNetwork, SignFunction
 from controller.proposed import ProposedController
@@ -33,6 +33,7 @@ from controller.proposed import ProposedController
 __all__ = [
     "Controller",
     "ControllerConfigError",
+    "ControllerOptionError",
     "DesignError",
     "E_PAPER",
     "EstimatorParams",

@@ -12,3 +12,29 @@ class ControllerConfigError(ValueError):
 
 class DesignError(ValueError):
     """A gain design problem (LMI, Riccati, sliding surface) has no usable answer."""
+
+
+class ControllerOptionError(ControllerConfigError):
+    """One option of a method is unknown or has an invalid value.
+
+    Attributes
+    ----------
+    method : str
+    key : str
+        The option key.
+    value : object
+        The value given.
+    expected : str or None
+        What the key expects (e.g. ``"a finite number > 0"``); None for an unknown key.
+    valid_keys : tuple of str
+        The method's option keys.
+    """
+
+    def __init__(self, message: str, *, method: str, key: str, value: object, expected: str | None,
+                 valid_keys: tuple[str, ...]) -> None:
+        super().__init__(message)
+        self.method = method
+        self.key = key
+        self.value = value
+        self.expected = expected
+        self.valid_keys = valid_keys

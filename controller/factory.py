@@ -22,7 +22,7 @@ import numpy as np
 from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
 from controller.base import Controller
 from controller.design import E_PAPER, H_PAPER, ackermann_surface, as_system, default_E, lmi_design, lqr_gain
-from controller.errors import ControllerConfigError, DesignError
+from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
 from controller.params import (
     PAPER_CENTRES,
     SIGN_KINDS,
@@ -266,9 +266,10 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
     valid = ", ".join(specs)
     for key in options:
         if key not in specs:
-            raise ControllerConfigError(
-                f"unknown controller option {key!r} (= {options[key]!r}) for method {method!r}; valid keys: {valid}"
-            )
+            raise ControllerOptionError(
+                f"unknown controller option {key!r} (= {options[key]!r}) for method {method!r}; valid keys: {valid}",
+                method=method, key=key, value=options[key], expected=None, valid_keys=tuple(specs),
+            )  # fmt: skip
     resolved: dict[str, Any] = {}
     for key, spec in specs.items():
         if key not in options:
@@ -278,9 +279,10 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
         try:
             resolved[key] = spec.parse(value)
         except _Invalid as exc:
-            raise ControllerConfigError(
-                f"controller option {key} = {value!r} for method {method!r}: expected {exc}; valid keys: {valid}"
-            ) from None
+            raise ControllerOptionError(
+                f"controller option {key} = {value!r} for method {method!r}: expected {exc}; valid keys: {valid}",
+                method=method, key=key, value=value, expected=str(exc), valid_keys=tuple(specs),
+            ) from None  # fmt: skip
     return resolved
 
 

@@ -75,6 +75,14 @@ class Sinusoid:
         return -self.amplitude * math.sin(self.phase), self.amplitude * math.cos(self.phase)
 
 
+#: The paper's reference r(t) = 0.5 sin(2t) + 0.12 cos(1.5t) (Section 4.1); the scenario's default.
+PAPER_REFERENCE_TERMS: tuple[Sinusoid, ...] = (Sinusoid(0.5, 2.0, 0.0, "sin"), Sinusoid(0.12, 1.5, 0.0, "cos"))
+#: The paper's disturbance constants (eq. 14, Section 4): a_1, a_2; c_1, c_2; the gain on rand.
+PAPER_DISTURBANCE_AMPLITUDES: tuple[float, float] = (0.45, 0.15)
+PAPER_DISTURBANCE_COEFFICIENTS: tuple[float, float] = (0.6, 0.8)
+PAPER_RANDOM_GAIN: float = 0.8
+
+
 @dataclass(frozen=True)
 class SinusoidSum:
     """A signal ``offset + sum of sinusoids`` of time, e.g. the paper's reference r(t).
@@ -98,7 +106,7 @@ class SinusoidSum:
     @classmethod
     def paper_reference(cls) -> "SinusoidSum":
         """The paper's ``r(t) = 0.5 sin(2t) + 0.12 cos(1.5t)`` (Section 4.1)."""
-        return cls(terms=(Sinusoid(0.5, 2.0, 0.0, "sin"), Sinusoid(0.12, 1.5, 0.0, "cos")))
+        return cls(terms=PAPER_REFERENCE_TERMS)
 
     def __call__(self, t: float) -> float:
         value = self.offset
@@ -263,37 +271,18 @@ class Disturbance:
         Gain on rand for ``paper-random``; the paper's 0.8.
     seed : int
         Seed of the random generator for ``paper-random``.
+
+    The values are taken as given (a scenario's are validated by
+    :mod:`cosim.scenario.loader`; build it from a :class:`~cosim.scenario.Scenario`
+    with :func:`cosim.run.disturbance_block`).
     """
 
     kind: str = "none"
     mass_matrix: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
-    amplitudes: tuple[float, float] = (0.45, 0.15)
-    coefficients: tuple[float, float] = (0.6, 0.8)
-    random_gain: float = 0.8
+    amplitudes: tuple[float, float] = PAPER_DISTURBANCE_AMPLITUDES
+    coefficients: tuple[float, float] = PAPER_DISTURBANCE_COEFFICIENTS
+    random_gain: float = PAPER_RANDOM_GAIN
     seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("none", "paper", "paper-random"):
-            raise ValueError(
-                f"Disturbance.kind = {self.kind!r}: expected 'none', 'paper' or 'paper-random'"
-            )
-        M = np.asarray(self.mass_matrix, dtype=float)
-        if M.shape != (2, 2) or not np.all(np.isfinite(M)):
-            raise ValueError(f"Disturbance.mass_matrix = {self.mass_matrix!r}: expected a finite 2x2")
-        object.__setattr__(self, "mass_matrix", tuple(tuple(float(v) for v in row) for row in M))
-        for name in ("amplitudes", "coefficients"):
-            value = getattr(self, name)
-            try:
-                pair = tuple(float(v) for v in value)
-            except (TypeError, ValueError):
-                pair = ()
-            if len(pair) != 2 or not all(math.isfinite(v) for v in pair):
-                raise ValueError(f"Disturbance.{name} = {value!r}: expected 2 finite numbers")
-            object.__setattr__(self, name, pair)
-        if not (isinstance(self.random_gain, (int, float)) and math.isfinite(self.random_gain)):
-            raise ValueError(f"Disturbance.random_gain = {self.random_gain!r}: expected a finite number")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"Disturbance.seed = {self.seed!r}: expected an integer >= 0")
 
     def generator(self) -> "DisturbanceGenerator":
         """Return a fresh per-run evaluator (its own random stream)."""
@@ -362,24 +351,17 @@ class ActuatorFault:
         Constant bias force (N).
     error_gains : (float, float, float, float)
         Gains on ``e = [e_d, e_theta, e_d_dot, e_theta_dot]`` (N/m, N/rad, N.s/m, N.s/rad).
-    sinusoids : sequence of Sinusoid
+    sinusoids : tuple of Sinusoid
         Time-varying bias terms (N).
+
+    The values are taken as given (a scenario's are validated by
+    :mod:`cosim.scenario.loader`).
     """
 
     effectiveness: float = 1.0
     bias: float = 0.0
     error_gains: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     sinusoids: tuple[Sinusoid, ...] = field(default_factory=tuple)
-
-    def __post_init__(self) -> None:
-        gains = tuple(float(v) for v in self.error_gains)
-        if len(gains) != 4 or not all(math.isfinite(v) for v in gains):
-            raise ValueError(f"ActuatorFault.error_gains = {self.error_gains!r}: expected 4 finite numbers")
-        object.__setattr__(self, "error_gains", gains)
-        object.__setattr__(self, "sinusoids", tuple(self.sinusoids))
-        for name in ("effectiveness", "bias"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"ActuatorFault.{name} = {getattr(self, name)!r}: expected a finite number")
 
     @classmethod
     def paper(cls, scenario: int = 1) -> "ActuatorFault":

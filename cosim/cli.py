@@ -1,24 +1,157 @@
 """The `cosim` command line: thin; parses arguments, calls the library, maps errors to exit codes.
 
-Each subcommand lives in its own module and registers itself through a
-``register(subparsers)`` function listed in ``_SUBCOMMAND_MODULES``.
+The argument parsing of ``cosim run`` and ``cosim compare`` is here; the FMU
+commands (``build-fmu``, ``inspect``) still register themselves through a
+``register(subparsers)`` function of their modules (``_SUBCOMMAND_MODULES``).
+
+Exit codes: 0 success; 2 bad input (:class:`~cosim.errors.CosimError` and
+argparse's usage errors); 3 a run that failed midway
+(:class:`~cosim.errors.SimulationError`); 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import sys
+from pathlib import Path
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, PlantSetupError, ScenarioError, SimulationError
 
 # module path -> defines register(subparsers) that adds one or more subcommands
 _SUBCOMMAND_MODULES = (
     "cosim.fmu_build",
     "cosim.inspect",
-    "cosim.run",
-    "cosim.compare",
 )
+
+_SET_HELP = (
+    "override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; "
+    "a TOML inline table replaces a whole table, e.g. --set 'controller={method = \"lqr\"}'; repeatable"
+)
+_UNSET_HELP = "remove a scenario key or table (applied before every --set), e.g. --unset controller.H; repeatable"
+
+
+def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a scenario key") -> None:
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help=_SET_HELP.replace("a scenario key", what))  # fmt: skip
+    parser.add_argument("--unset", dest="unset", action="append", default=[], metavar="KEY", help=_UNSET_HELP)
+
+
+# --------------------------------------------------------------------------- cosim run
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    from cosim.run import format_summary, run_scenario
+    from cosim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides, unset=args.unset)
+    out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
+    progress = False if args.quiet else None
+    try:
+        result = run_scenario(scenario, out_dir, progress=progress)
+    except PlantSetupError:
+        raise  # bad input: nothing was stepped, the error names the value the plant refused
+    except SimulationError:
+        print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
+              "(metadata.json says when and why)", file=sys.stderr)
+        raise
+    print(format_summary(result.summary))
+    print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
+    return 0
+
+
+def _register_run(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="run a scenario (TOML) and write timeseries.csv, metadata.json, summary.json, scenario.toml and figures",
+        description="Run a co-simulation scenario and write its result folder. The folder's scenario.toml "
+        "is the resolved scenario: `cosim run RESULT/scenario.toml -o OTHER` reproduces the run.",
+    )
+    parser.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper-s1.toml")
+    parser.add_argument("-o", "--output", metavar="DIR", help="result folder (default: results/<scenario name>)")
+    _add_override_arguments(parser)
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=_run_command)
+
+
+# --------------------------------------------------------------------------- cosim compare
+
+
+def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
+    from cosim.scenario import parse_override
+
+    paths = [(f"--set {text!r}", parse_override(text)[0]) for text in overrides]
+    paths += [(f"--unset {text!r}", tuple(text.strip().split("."))) for text in unset]
+    for option, path in paths:
+        if path[0] == "controller":
+            raise ScenarioError(
+                f"{option}: cosim compare sets [controller] per method (cosim/compare.py, COMPARISON_METHODS); "
+                "use cosim run to try other controller options"
+            )
+
+
+def _compare_command(args: argparse.Namespace) -> int:
+    from cosim.compare import COMPARISON_METHODS, run_comparison, select_methods, update_readme
+    from cosim.scenario import load_scenario
+
+    if args.list_methods:
+        for method in COMPARISON_METHODS:
+            print(f"{method.id:<30} {json.dumps(method.controller_table())}  {method.description}")
+        return 0
+    _check_compare_overrides(args.overrides, args.unset)
+    scenarios = [load_scenario(path, args.overrides, unset=args.unset) for path in args.scenarios]
+    methods = select_methods(args.methods)
+    out_dir = Path(args.output)
+    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures)
+    print(result.markdown)
+    if args.readme:
+        command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
+        command += (f" --jobs {args.jobs}" if args.jobs > 1 else "") + f" --readme {args.readme}"
+        path = update_readme(args.readme, result, command=command, figure_path=args.readme_figure)
+        print(f"README block regenerated in {path}")
+    failed = sum(1 for r in result.records if r.status != "completed")
+    print(
+        f"comparison written to {out_dir}/ ({len(result.records)} runs, {failed} failed): "
+        + ", ".join(p.name for p in result.files if p.parent == out_dir)
+    )
+    return 0
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return value
+
+
+def _register_compare(subparsers) -> None:
+    from cosim.compare import METHOD_IDS
+
+    parser = subparsers.add_parser(
+        "compare",
+        help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
+        description="The comparison study: each method of cosim/compare.py on each scenario, same plant FMU and metrics.",
+    )
+    parser.add_argument("scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml")
+    parser.add_argument("-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)")
+    parser.add_argument("--methods", nargs="+", metavar="ID", help=f"method ids to run (default: all): {', '.join(METHOD_IDS)}")
+    _add_override_arguments(parser, what="a key of every scenario")
+    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="worker processes (default 1)")
+    parser.add_argument("--readme", metavar="README.md", help="regenerate the results block of this README")
+    parser.add_argument(
+        "--readme-figure", metavar="PNG",
+        help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the README)",
+    )  # fmt: skip
+    parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
+    parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
+    parser.set_defaults(handler=_compare_command)
+
+
+# --------------------------------------------------------------------------- main
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module_name in _SUBCOMMAND_MODULES:
         importlib.import_module(module_name).register(subparsers)
+    _register_run(subparsers)
+    _register_compare(subparsers)
     return parser
 
 

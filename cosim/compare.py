@@ -41,6 +41,7 @@ from __future__ import annotations
 import concurrent.futures
 import copy
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -54,10 +55,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping, Sequence, TextIO
 
-from cosim.errors import CosimError, ScenarioError
+from cosim.errors import CosimError, ScenarioError, UsageError
 from cosim.metrics import METRIC_NAMES, METRIC_UNITS, NOT_AVAILABLE, missing_metric_word
 from cosim.results import atomic_open, save_figure, write_json
-from cosim.scenario import load_scenario, parse_override
+from cosim.scenario import ControllerSettings, FrozenMap, Scenario
 
 
 # --------------------------------------------------------------------------- the methods
@@ -207,11 +208,10 @@ def select_methods(ids: Iterable[str] | None) -> tuple[ComparisonMethod, ...]:
     return tuple(chosen)
 
 
-def method_scenario(scenario: Mapping[str, Any], method: ComparisonMethod) -> dict:
-    """A copy of a resolved scenario whose ``[controller]`` table is ``method``'s."""
-    out = copy.deepcopy(dict(scenario))
-    out["controller"] = method.controller_table()
-    return out
+def method_scenario(scenario: Scenario, method: ComparisonMethod) -> Scenario:
+    """The scenario with ``method``'s ``[controller]`` table."""
+    controller = ControllerSettings(method=method.controller_method, options=FrozenMap(copy.deepcopy(dict(method.options))))
+    return dataclasses.replace(scenario, controller=controller)
 
 
 # --------------------------------------------------------------------------- one run
@@ -223,7 +223,7 @@ class RunTask:
 
     scenario_name: str
     method_id: str
-    scenario: Mapping[str, Any]
+    scenario: Scenario
     run_dir: str
 
 
@@ -658,7 +658,7 @@ def _write_text(path: Path, text: str) -> Path:
 
 
 def run_comparison(
-    scenarios: Sequence[Mapping[str, Any]],
+    scenarios: Sequence[Scenario],
     out_dir: str | os.PathLike,
     *,
     methods: Sequence[ComparisonMethod] | None = None,
@@ -670,7 +670,7 @@ def run_comparison(
 
     Parameters
     ----------
-    scenarios : sequence of resolved scenarios
+    scenarios : sequence of Scenario
         From :func:`cosim.scenario.load_scenario`; their names must differ.
     out_dir : path-like
         Folder of the study; run folders go to ``out_dir/<scenario>/<method>/``.
@@ -696,7 +696,9 @@ def run_comparison(
     Raises
     ------
     cosim.errors.ScenarioError
-        No scenario, two scenarios with the same name, no method, jobs < 1.
+        No scenario, two scenarios with the same name, no method.
+    cosim.errors.UsageError
+        ``jobs`` is not an integer >= 1.
     cosim.errors.OutputError
         ``out_dir`` is a file, or cannot be created or written (checked before any run).
     """
@@ -706,11 +708,11 @@ def run_comparison(
     if not methods:
         raise ScenarioError("no method selected; expected some of: " + ", ".join(METHOD_IDS))
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ScenarioError(f"--jobs {jobs!r}: expected an integer >= 1")
-    names = [s["scenario"]["name"] for s in scenarios]
+        raise UsageError(f"--jobs {jobs!r}: expected an integer >= 1")
+    names = [s.name for s in scenarios]
     for name in names:
         if names.count(name) > 1:
-            files = [s["scenario"].get("file") or "?" for s in scenarios if s["scenario"]["name"] == name]
+            files = [s.info.file or "?" for s in scenarios if s.name == name]
             raise ScenarioError(
                 f"two scenarios are named {name!r} ({', '.join(files)}); their run folders would collide"
             )
@@ -721,8 +723,7 @@ def run_comparison(
 
     out = prepare_output_dir(out_dir)  # before any run: a study whose files cannot be kept is not started
     tasks = [
-        RunTask(scenario["scenario"]["name"], method.id, method_scenario(scenario, method),
-                str(out / scenario["scenario"]["name"] / method.id))
+        RunTask(scenario.name, method.id, method_scenario(scenario, method), str(out / scenario.name / method.id))
         for scenario in scenarios
         for method in methods
     ]  # fmt: skip
@@ -763,8 +764,8 @@ def run_comparison(
     markdown = markdown_tables(
         records,
         methods,
-        scenario_descriptions={s["scenario"]["name"]: s["scenario"].get("description", "") for s in scenarios},
-        metric_options={s["scenario"]["name"]: s["metrics"] for s in scenarios},
+        scenario_descriptions={s.name: s.info.description for s in scenarios},
+        metric_options={s.name: dataclasses.asdict(s.metrics) for s in scenarios},
     )
     files.append(_write_text(out / "comparison.md", markdown))
     if figures:
@@ -774,7 +775,7 @@ def run_comparison(
         write_json(
             out / "comparison.json",
             {
-                "scenarios": {s["scenario"]["name"]: s["scenario"].get("file") for s in scenarios},
+                "scenarios": {s.name: s.info.file for s in scenarios},
                 "methods": [
                     {"id": m.id, "controller": m.controller_table(), "description": m.description, "group": m.group}
                     for m in methods
@@ -831,79 +832,3 @@ def update_readme(
         text, readme_block(result.markdown, figure=Path(link).as_posix(), command=command), source=str(readme)
     )
     return _write_text(readme, new_text)
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def _check_overrides(overrides: Iterable[str]) -> list[str]:
-    overrides = list(overrides)
-    for text in overrides:
-        path, _ = parse_override(text)
-        if path[0] == "controller":
-            raise ScenarioError(
-                f"--set {text!r}: cosim compare sets [controller] per method (cosim/compare.py, COMPARISON_METHODS); "
-                "use cosim run to try other controller options"
-            )
-    return overrides
-
-
-def _handle(args) -> int:
-    if args.list_methods:
-        for method in COMPARISON_METHODS:
-            print(f"{method.id:<30} {json.dumps(method.controller_table())}  {method.description}")
-        return 0
-    overrides = _check_overrides(args.overrides or ())
-    scenarios = [load_scenario(path, overrides) for path in args.scenarios]
-    methods = select_methods(args.methods)
-    out_dir = Path(args.output)
-    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures)
-    print(result.markdown)
-    if args.readme:
-        command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
-        command += (f" --jobs {args.jobs}" if args.jobs > 1 else "") + f" --readme {args.readme}"
-        path = update_readme(args.readme, result, command=command, figure_path=args.readme_figure)
-        print(f"README block regenerated in {path}")
-    failed = sum(1 for r in result.records if r.status != "completed")
-    print(
-        f"comparison written to {out_dir}/ ({len(result.records)} runs, {failed} failed): "
-        + ", ".join(p.name for p in result.files if p.parent == out_dir)
-    )
-    return 0
-
-
-def _jobs(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
-    return value
-
-
-def register(subparsers) -> None:
-    """Add ``cosim compare`` to the CLI."""
-    parser = subparsers.add_parser(
-        "compare",
-        help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
-        description="The comparison study: each method of cosim/compare.py on each scenario, same plant FMU and metrics.",
-    )
-    parser.add_argument("scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml")
-    parser.add_argument("-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)")
-    parser.add_argument("--methods", nargs="+", metavar="ID", help=f"method ids to run (default: all): {', '.join(METHOD_IDS)}")
-    parser.add_argument(
-        "--set", dest="overrides", action="append", metavar="KEY=VALUE",
-        help="override a key of every scenario (dotted path, TOML value), e.g. --set simulation.stop=10; repeatable",
-    )  # fmt: skip
-    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="worker processes (default 1)")
-    parser.add_argument("--readme", metavar="README.md", help="regenerate the results block of this README")
-    parser.add_argument(
-        "--readme-figure", metavar="PNG",
-        help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the README)",
-    )  # fmt: skip
-    parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
-    parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
-    parser.set_defaults(handler=_handle)

@@ -48,3 +48,7 @@ class PlantSetupError(SimulationError):
     """
 
     exit_code = 2
+
+
+class UsageError(CosimError):
+    """A command-line or call argument is out of range (e.g. ``--jobs 0``); exit code 2."""

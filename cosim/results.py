@@ -181,6 +181,13 @@ def write_json(path: str | os.PathLike, data: Mapping[str, Any]) -> Path:
     return Path(path)
 
 
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) atomically."""
+    with atomic_open(path, "w") as handle:
+        handle.write(text)
+    return Path(path)
+
+
 def write_timeseries_csv(result: np.ndarray, path: str | os.PathLike) -> Path:
     """Write a structured result as CSV: header row, then rows of repr floats.
 

@@ -1,9 +1,12 @@
-"""One run: a resolved scenario in, a result folder out; and the ``cosim run`` command.
+"""One run: a :class:`~cosim.scenario.Scenario` in, a result folder out.
 
-:func:`run_scenario` builds everything a run needs from the scenario alone (plant,
-design model, controller, signal blocks, observers), runs the master and writes the
-result folder. It keeps no global state and shares nothing between calls, so sweeps
-can run many scenarios at once in separate processes.
+:func:`run_scenario` takes three plain steps: :func:`assemble` builds the parts from
+the scenario alone (plant, design model, controller, signal blocks, master),
+``Master.run`` runs them with the observers, :func:`write_result_folder` writes
+timeseries.csv, summary.json, the figures, ``scenario.toml`` (the resolved scenario:
+``cosim run RESULT/scenario.toml`` reproduces the run) and metadata.json. It keeps
+no global state and shares nothing between calls, so sweeps can run many scenarios
+at once in separate processes. The ``cosim run`` command is in :mod:`cosim.cli`.
 
 On a failure midway, what was recorded is written (timeseries.csv, summary.json,
 figures) and metadata.json says ``"status": "failed"`` with the time and the
@@ -27,12 +30,12 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
-from cosim.errors import CosimError, OutputError, PlantSetupError, ScenarioError, SimulationError
+from cosim.errors import CosimError, OutputError, ScenarioError
 from cosim.master import Master
 from cosim.metrics import (
     METRIC_NAMES,
@@ -49,9 +52,10 @@ from cosim.results import (
     column_metadata,
     write_figures,
     write_json,
+    write_text,
     write_timeseries_csv,
 )
-from cosim.scenario import STATE_NAMES, load_scenario, n_steps, validate_scenario
+from cosim.scenario import Scenario, validate_scenario
 
 _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
 
@@ -82,6 +86,12 @@ class RunResult:
     metadata: dict
     files: tuple[Path, ...]
     result: np.ndarray
+
+    def dataframe(self):
+        """The recorded rows as a :class:`pandas.DataFrame` (columns as in timeseries.csv)."""
+        import pandas as pd
+
+        return pd.DataFrame.from_records(self.result)
 
 
 def _utc_now() -> str:
@@ -145,236 +155,232 @@ def prepare_output_dir(path: str | os.PathLike) -> Path:
     return out
 
 
-def _source(scenario: Mapping[str, Any]) -> str:
-    return scenario["scenario"].get("file") or "scenario"
+def _source(scenario: Scenario) -> str:
+    return scenario.info.file or "scenario"
 
 
-# --------------------------------------------------------------------------- building blocks
+# --------------------------------------------------------------------------- the parts
 
 
-def reference_signal(scenario: Mapping[str, Any]) -> SinusoidSum:
-    """The reference input r(t) of a resolved scenario."""
-    ref = scenario["reference"]
-    return SinusoidSum(terms=tuple(Sinusoid(**t) for t in ref["terms"]), offset=ref["offset"])
+def reference_signal(scenario: Scenario) -> SinusoidSum:
+    """The reference input r(t) of a scenario."""
+    return SinusoidSum(terms=scenario.reference.terms, offset=scenario.reference.offset)
 
 
-def disturbance_block(scenario: Mapping[str, Any]) -> Disturbance:
-    """The disturbance block of a resolved scenario."""
-    d = scenario["disturbance"]
-    if d["type"] == "none":
+def disturbance_block(scenario: Scenario) -> Disturbance:
+    """The disturbance block of a scenario."""
+    d = scenario.disturbance
+    if d.type == "none":
         return Disturbance()
+    assert d.mass_matrix is not None  # the loader requires it for an active disturbance
     return Disturbance(
-        kind=d["type"],
-        mass_matrix=d["mass_matrix"],
-        amplitudes=tuple(d["amplitudes"]),
-        coefficients=tuple(d["coefficients"]),
-        random_gain=d["random_gain"],
-        seed=d["seed"],
+        kind=d.type,
+        mass_matrix=d.mass_matrix,
+        amplitudes=d.amplitudes,
+        coefficients=d.coefficients,
+        random_gain=d.random_gain,
+        seed=d.seed,
     )
 
 
-def fault_block(scenario: Mapping[str, Any]) -> ActuatorFault:
-    """The actuator-fault block of a resolved scenario."""
-    f = scenario["actuator_fault"]
-    return ActuatorFault(
-        effectiveness=f["effectiveness"],
-        bias=f["bias"],
-        error_gains=tuple(f["error_gains"]),
-        sinusoids=tuple(Sinusoid(**s) for s in f["sinusoids"]),
-    )
+def fault_block(scenario: Scenario) -> ActuatorFault:
+    """The actuator-fault block of a scenario."""
+    f = scenario.actuator_fault
+    return ActuatorFault(effectiveness=f.effectiveness, bias=f.bias, error_gains=f.error_gains, sinusoids=f.sinusoids)
 
 
-def fmu_path(scenario: Mapping[str, Any]) -> Path:
+def fmu_path(scenario: Scenario) -> Path:
     """The plant FMU: the scenario's, or our own built on demand."""
-    if scenario["plant"]["fmu"]:
-        path = Path(scenario["plant"]["fmu"])
+    if scenario.plant.fmu:
+        path = Path(scenario.plant.fmu)
         if not path.is_file():
             raise ScenarioError(f"{_source(scenario)}: [plant].fmu = {str(path)!r}: no such file")
         return path
     from cosim.fmu_build import default_fmu_path
 
-    return Path(default_fmu_path(scenario["plant"]["fmi"]))
+    return Path(default_fmu_path(scenario.plant.fmi))
 
 
-def fmu_parameters(scenario: Mapping[str, Any]) -> dict[str, Any]:
-    """FMU parameters to set: ``[plant.parameters]`` plus the initial state in FMU units."""
-    plant = scenario["plant"]
-    params = dict(plant["parameters"])
-    for name in STATE_NAMES:
-        if name not in plant["initial_state"]:
-            continue
-        entry = plant["initial_state_parameters"][name]
-        variable = entry["variable"]
-        if variable in params:
-            raise ScenarioError(
-                f"{_source(scenario)}: [plant.initial_state].{name} sets the FMU parameter "
-                f"{variable!r}, which [plant.parameters] sets too: give it in one place only"
-            )
-        params[variable] = (plant["initial_state"][name] - entry["offset"]) / entry["scale"]
-    return params
-
-
-def plant_mapping(scenario: Mapping[str, Any]):
-    """The :class:`cosim.fmu_plant.PlantMapping` of a resolved scenario, parameters included."""
+def plant_mapping(scenario: Scenario):
+    """The :class:`cosim.fmu_plant.PlantMapping` of a scenario, its parameters and initial state included."""
     from cosim.fmu_plant import PlantMapping
 
-    mapping = scenario["plant"]["mapping"]
-    if mapping is None:
-        base = PlantMapping.default()
-    elif isinstance(mapping, str):
-        base = PlantMapping.from_toml(mapping)
-    else:
-        base = PlantMapping.from_dict(mapping, source=f"{_source(scenario)}: [plant].mapping")
-    extra = fmu_parameters(scenario)
+    base = scenario.plant.mapping if scenario.plant.mapping is not None else PlantMapping.default()
+    extra = scenario.plant.start_values()
     if not extra:
         return base
     return dataclasses.replace(base, parameters={**dict(base.parameters), **extra})
 
 
-def design_model(scenario: Mapping[str, Any], *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
+def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
     """The controller's design model (A, B) from parameters, matrices or the FMU itself."""
-    design = scenario["design"]
-    if design["source"] == "parameters":
+    design = scenario.design
+    if design.source == "parameters":
         from controller.design import linear_model
 
-        A, B = linear_model(**design["parameters"])
-    elif design["source"] == "matrices":
-        A, B = design["A"], design["B"]
+        assert design.parameters is not None  # the loader fills them in for this source
+        A, B = linear_model(**design.parameters)
+    elif design.source == "matrices":
+        A, B = design.A, design.B
     else:
         from cosim.linearize import linearize_fmu
 
         if fmu is None:
             raise ScenarioError(f'{_source(scenario)}: [design].source = "linearize" needs a plant FMU')
         A, B = linearize_fmu(
-            fmu, mapping, operating_point=design["operating_point"], input_point=design["input_point"]
+            fmu, mapping, operating_point=list(design.operating_point), input_point=design.input_point
         )
     return np.asarray(A, dtype=float).reshape(4, 4), np.asarray(B, dtype=float).reshape(4)
 
 
-def build_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray):
-    """The scenario's controller, its ``[controller]`` options validated by the controller package."""
+def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray):
+    """The scenario's controller from its ``[controller]`` table (checked on load)."""
     from controller import make_controller
 
-    options = {k: v for k, v in scenario["controller"].items() if k != "method"}
     try:
         return make_controller(
-            scenario["controller"]["method"], A=A, B=B.reshape(4, 1), h=scenario["simulation"]["step"], options=options
-        )
+            scenario.controller.method, A=A, B=B.reshape(4, 1), h=scenario.simulation.step,
+            options=dict(scenario.controller.options),
+        )  # fmt: skip
     except ValueError as exc:  # ControllerConfigError, DesignError: the user's [controller] table
         raise ScenarioError(f"{_source(scenario)}: [controller]: {exc}") from exc
 
 
-def build_master(scenario: Mapping[str, Any], plant, controller, A: np.ndarray, B: np.ndarray) -> Master:
+def build_master(scenario: Scenario, plant, controller, A: np.ndarray, B: np.ndarray) -> Master:
     """The scenario's master loop around a plant and a controller (reference, disturbance, fault)."""
-    sim = scenario["simulation"]
+    sim = scenario.simulation
     return Master(
         plant,
         controller,
         ReferenceModel(A, B, reference_signal(scenario)),
-        t0=sim["start"],
-        h=sim["step"],
-        n_steps=n_steps(scenario),
+        t0=sim.start,
+        h=sim.step,
+        n_steps=sim.n_steps,
         disturbance=disturbance_block(scenario),
         fault=fault_block(scenario),
     )
 
 
-def _default_plant(scenario: Mapping[str, Any], context: dict) -> Any:
+def default_plant(scenario: Scenario):
+    """The scenario's plant: its FMU (or ours) with its mapping, as a :class:`cosim.fmu_plant.FmuPlant`."""
     from cosim.fmu_plant import FmuPlant
 
-    plant = FmuPlant(context["fmu_path"], context["mapping"], interface=scenario["plant"]["interface"])
-    context["fmu_info"] = {
-        **{k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(plant.info).items()},
-        "interface_used": plant.interface_used,
-    }
-    return plant
+    return FmuPlant(fmu_path(scenario), plant_mapping(scenario), interface=scenario.plant.interface)
 
 
-# --------------------------------------------------------------------------- the run
+def plant_provenance(plant) -> dict | None:
+    """What a plant says of itself (FMU name, FMI version, SHA-256, interface used); None if nothing.
 
-
-def run_scenario(
-    scenario: Mapping[str, Any],
-    out_dir: str | os.PathLike,
-    *,
-    progress: bool | None = None,
-    plant_factory: Callable[[Mapping[str, Any], dict], Any] | None = None,
-    controller_factory: Callable[[Mapping[str, Any], np.ndarray, np.ndarray], Any] | None = None,
-) -> RunResult:
-    """Run one resolved scenario and write its result folder.
-
-    Parameters
-    ----------
-    scenario : mapping
-        A resolved scenario (:func:`cosim.scenario.load_scenario`); validated again here.
-    out_dir : path-like
-        The result folder; created if missing (:func:`prepare_output_dir`, before
-        anything runs); files in it are replaced atomically.
-    progress : bool, optional
-        Progress bar on stderr; by default exactly when stderr is a terminal.
-    plant_factory : callable, optional
-        ``f(scenario, context) -> Plant`` replacing the FMU plant (tests, other
-        plants); ``context`` holds ``fmu_path`` and ``mapping`` (None here).
-    controller_factory : callable, optional
-        ``f(scenario, A, B) -> Controller`` replacing :func:`controller.make_controller`.
-
-    Returns
-    -------
-    RunResult
-
-    Raises
-    ------
-    cosim.errors.OutputError
-        The result folder cannot be created or written (before anything runs).
-    cosim.errors.CosimError
-        Bad scenario, FMU or mapping (before the run), or SimulationError midway;
-        in the latter case the files hold what was recorded and metadata says failed.
+    Read from the plant's ``provenance`` property; a mock plant without one gives None.
     """
-    wall_start = time.perf_counter()
-    started = _utc_now()
-    scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
-    out = prepare_output_dir(out_dir)
-    context: dict[str, Any] = {"fmu_path": None, "mapping": None, "fmu_info": None}
-    recorder = Recorder()
-    controller = None
-    A = B = None
-    failure: BaseException | None = None
-    outcome = None
-    try:
-        if plant_factory is None:
-            context["fmu_path"] = fmu_path(scenario)
-            context["mapping"] = plant_mapping(scenario)
-            context["fmu_info"] = {"path": str(context["fmu_path"])}
-        A, B = design_model(scenario, fmu=context["fmu_path"], mapping=context["mapping"])
-        controller = (controller_factory or build_controller)(scenario, A, B)
-        plant = (plant_factory or _default_plant)(scenario, context)
-        try:
-            master = build_master(scenario, plant, controller, A, B)
-            outcome = master.run([recorder, ProgressBar(enabled=progress)])
-        finally:
-            plant.close()
-    except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
-        failure = exc
+    provenance = getattr(plant, "provenance", None)
+    if provenance is not None:
+        return dict(provenance)
+    info = getattr(plant, "info", None)
+    if info is None or not dataclasses.is_dataclass(info):
+        return None
+    # FmuPlant before it had a provenance property
+    return {
+        **{k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(info).items()},
+        "interface_used": getattr(plant, "interface_used", None),
+    }
 
-    result = recorder.result()
-    status = "failed" if failure is not None else "completed"
-    report: dict | None = None
+
+@dataclass
+class RunParts:
+    """What :func:`assemble` built, filled in as it goes (a failed assembly keeps the parts it made)."""
+
+    fmu_path: Path | None = None
+    mapping: Any = None
+    A: np.ndarray | None = None
+    B: np.ndarray | None = None
+    controller: Any = None
+    plant: Any = None
+    master: Master | None = None
+    fmu_info: dict | None = None
+
+
+def assemble(
+    scenario: Scenario,
+    parts: RunParts,
+    *,
+    plant_factory: Callable[[Scenario], Any] | None = None,
+    controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
+    controller: Any = None,
+) -> RunParts:
+    """Step 1 of a run: build the parts from the scenario into ``parts`` (see :func:`run_scenario`)."""
+    if plant_factory is None:
+        parts.fmu_path = fmu_path(scenario)
+        parts.mapping = plant_mapping(scenario)
+        parts.fmu_info = {"path": str(parts.fmu_path)}
+    parts.A, parts.B = design_model(scenario, fmu=parts.fmu_path, mapping=parts.mapping)
     if controller is not None:
-        try:
-            report = controller.report()
-        except Exception as exc:  # a report failure must not hide the run's outcome
-            report = {"error": f"report() failed: {exc}"}
-    metric_options = MetricOptions(**scenario["metrics"])
-    summary: dict[str, Any] = {"scenario": scenario["scenario"]["name"], "status": status, "rows": int(len(result))}
+        parts.controller = controller
+    else:
+        parts.controller = (controller_factory or build_controller)(scenario, parts.A, parts.B)
+    if plant_factory is None:
+        from cosim.fmu_plant import FmuPlant
+
+        parts.plant = FmuPlant(parts.fmu_path, parts.mapping, interface=scenario.plant.interface)
+    else:
+        parts.plant = plant_factory(scenario)
+    parts.fmu_info = plant_provenance(parts.plant) or parts.fmu_info
+    parts.master = build_master(scenario, parts.plant, parts.controller, parts.A, parts.B)
+    return parts
+
+
+# --------------------------------------------------------------------------- the result folder
+
+
+def _controller_report(controller) -> dict | None:
+    if controller is None:
+        return None
+    try:
+        return controller.report()
+    except Exception as exc:  # a report failure must not hide the run's outcome
+        return {"error": f"report() failed: {exc}"}
+
+
+def _summary(scenario: Scenario, result: np.ndarray, report: dict | None, failed: bool) -> dict[str, Any]:
+    metric_options = scenario.metrics
+    summary: dict[str, Any] = {"scenario": scenario.name, "status": "failed" if failed else "completed", "rows": int(len(result))}
     if len(result):
-        summary.update(
-            compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=failure is None)
-        )
+        summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=not failed))
     else:
         summary.update({name: None for name in METRIC_NAMES})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
+    return summary
 
+
+def _scenario_toml_header(scenario: Scenario) -> str:
+    lines = ["The resolved scenario of this run: cosim run scenario.toml -o OTHER reproduces it."]
+    if scenario.info.file:
+        lines.append(f"Loaded from {scenario.info.file}")
+    lines += [f"  --unset {text}" for text in scenario.info.unset]
+    lines += [f"  --set {text}" for text in scenario.info.overrides]
+    return "\n".join(lines)
+
+
+def write_result_folder(
+    out: Path,
+    scenario: Scenario,
+    parts: RunParts,
+    recorder: Recorder,
+    failure: BaseException | None,
+    *,
+    started: str,
+    wall_start: float,
+) -> tuple[dict, dict, list[Path], list[str]]:
+    """Step 3 of a run: write what was recorded; return (summary, metadata, files, write errors).
+
+    Writes timeseries.csv (if any row), summary.json, the figures, scenario.toml and
+    metadata.json (always, last); removes result files of an earlier run that this
+    one did not write.
+    """
+    result = recorder.result()
+    report = _controller_report(parts.controller)
+    summary = _summary(scenario, result, report, failure is not None)
     files: list[Path] = []
     write_errors: list[str] = []
 
@@ -393,20 +399,23 @@ def run_scenario(
     path = _attempt(write_json, out / "summary.json", summary)
     if path:
         files.append(path)
-    if scenario["output"]["figures"] and len(result) >= 2:
+    if scenario.output.figures and len(result) >= 2:
         figures = _attempt(
             write_figures,
             result,
             out,
-            label=scenario["scenario"]["name"],
-            tolerances=(metric_options.tolerance_e_d, metric_options.tolerance_e_theta),
+            label=scenario.name,
+            tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
         )
         files.extend(figures or [])
+    path = _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
+    if path:
+        files.append(path)
 
     # A result file of an earlier run in the same folder that this run did not write
     # would be read as this run's: remove it (metadata.json is always rewritten below).
     written = {p.name for p in files}
-    for stale in ("timeseries.csv", "summary.json", *FIGURE_FILES):
+    for stale in ("timeseries.csv", "summary.json", "scenario.toml", *FIGURE_FILES):
         if stale not in written:
             try:
                 (out / stale).unlink()
@@ -424,9 +433,10 @@ def run_scenario(
             # controller); else the master's stage, "initialisation" or "simulation".
             "stage": (rec_outcome.stage or "simulation") if rec_outcome is not None else "setup",
         }
-    seeds = {"disturbance": scenario["disturbance"]["seed"]} if scenario["disturbance"]["type"] == "paper-random" else {}
+    disturbance = scenario.disturbance
+    controller = parts.controller
     metadata = {
-        "status": status,
+        "status": summary["status"],
         "failure": failure_info,
         "rows": int(len(result)),
         "column_order": list(recorder.columns),
@@ -435,16 +445,17 @@ def run_scenario(
             "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
             "final_row": FINAL_ROW_NOTE,
         },
-        "scenario": scenario,
-        "fmu": context["fmu_info"],
-        "design_model": {"A": A, "B": B},
+        "scenario": scenario.to_dict(),
+        "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
+        "fmu": parts.fmu_info,
+        "design_model": {"A": parts.A, "B": parts.B},
         "controller": {
-            "method": scenario["controller"]["method"],
+            "method": scenario.controller.method,
             "name": getattr(controller, "name", None),
             "signal_names": list(getattr(controller, "signal_names", ())),
             "report": report,
         },
-        "seeds": seeds,
+        "seeds": {"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {},
         "packages": package_versions(),
         "platform": platform.platform(),
         "started_utc": started,
@@ -455,21 +466,89 @@ def run_scenario(
     }
     write_json(out / "metadata.json", metadata)
     files.append(out / "metadata.json")
+    return summary, metadata, files, write_errors
+
+
+# --------------------------------------------------------------------------- the run
+
+
+def run_scenario(
+    scenario: Scenario | Mapping[str, Any],
+    out_dir: str | os.PathLike,
+    *,
+    progress: bool | None = None,
+    plant_factory: Callable[[Scenario], Any] | None = None,
+    controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
+    controller: Any = None,
+) -> RunResult:
+    """Run one scenario and write its result folder.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`cosim.scenario.load_scenario` (a mapping of tables is validated first).
+    out_dir : path-like
+        The result folder; created if missing (:func:`prepare_output_dir`, before
+        anything runs); files in it are replaced atomically.
+    progress : bool, optional
+        Progress bar on stderr; by default exactly when stderr is a terminal.
+    plant_factory : callable, optional
+        ``f(scenario) -> Plant`` replacing the FMU plant (tests, other plants). The
+        plant's ``provenance`` (if it has one) goes to metadata.json's ``fmu``.
+    controller_factory : callable, optional
+        ``f(scenario, A, B) -> Controller`` replacing :func:`controller.make_controller`.
+    controller : object, optional
+        A controller object to use as it is (``reset``, ``step``, ``signals``, see
+        :class:`controller.base.Controller`); ``[controller]`` is then only recorded.
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    cosim.errors.OutputError
+        The result folder cannot be created or written (before anything runs).
+    cosim.errors.CosimError
+        Bad scenario, FMU or mapping (before the run), or SimulationError midway;
+        in the latter case the files hold what was recorded and metadata says failed.
+    """
+    wall_start = time.perf_counter()
+    started = _utc_now()
+    if not isinstance(scenario, Scenario):
+        scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
+    out = prepare_output_dir(out_dir)
+    parts = RunParts()
+    recorder = Recorder()
+    failure: BaseException | None = None
+    outcome = None
+    try:
+        assemble(scenario, parts, plant_factory=plant_factory, controller_factory=controller_factory, controller=controller)
+        try:
+            assert parts.master is not None
+            outcome = parts.master.run([recorder, ProgressBar(enabled=progress)])
+        finally:
+            parts.plant.close()
+    except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
+        if parts.plant is not None and parts.master is None:
+            parts.plant.close()  # made, but the master around it could not be
+        failure = exc
+
+    summary, metadata, files, write_errors = write_result_folder(
+        out, scenario, parts, recorder, failure, started=started, wall_start=wall_start
+    )
     if failure is not None:
         raise failure
     if write_errors:
         raise CosimError(f"{out}: the run completed but writing failed: " + "; ".join(write_errors))
     return RunResult(
         out_dir=out,
-        status=outcome.status if outcome else status,
+        status=outcome.status if outcome else summary["status"],
         summary=summary,
         metadata=metadata,
         files=tuple(files),
-        result=result,
+        result=recorder.result(),
     )
-
-
-# --------------------------------------------------------------------------- CLI
 
 
 def format_summary(summary: Mapping[str, Any]) -> str:
@@ -481,40 +560,3 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         text = missing_metric_word(name, value) or f"{value:.6g} {units.get(name, '')}".rstrip()
         lines.append(f"  {name:<22} {text}")
     return "\n".join(lines)
-
-
-def _handle(args) -> int:
-    scenario = load_scenario(args.scenario, args.overrides or ())
-    out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
-    progress = False if args.quiet else None
-    try:
-        result = run_scenario(scenario, out_dir, progress=progress)
-    except PlantSetupError:
-        raise  # bad input: nothing was stepped, the error names the value the plant refused
-    except SimulationError:
-        print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
-              "(metadata.json says when and why)", file=sys.stderr)
-        raise
-    print(format_summary(result.summary))
-    print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
-    return 0
-
-
-def register(subparsers) -> None:
-    """Add ``cosim run`` to the CLI."""
-    parser = subparsers.add_parser(
-        "run",
-        help="run a scenario (TOML) and write timeseries.csv, metadata.json, summary.json and figures",
-        description="Run a co-simulation scenario and write its result folder.",
-    )
-    parser.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper-s1.toml")
-    parser.add_argument("-o", "--output", metavar="DIR", help="result folder (default: results/<scenario name>)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; repeatable",
-    )
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(handler=_handle)

@@ -138,21 +138,6 @@ def test_disturbance_random_seed_reproducible_and_distinct():
     assert va != [c(0.5, 0.1, 0.1) for _ in range(50)]
 
 
-def test_disturbance_rejects_bad_kind_and_matrix():
-    with pytest.raises(ValueError, match="kind"):
-        Disturbance(kind="storm")
-    with pytest.raises(ValueError, match="mass_matrix"):
-        Disturbance(kind="paper", mass_matrix=((1.0, 2.0),))
-    with pytest.raises(ValueError, match=r"Disturbance.amplitudes = \(0.45,\): expected 2 finite numbers"):
-        Disturbance(kind="paper", amplitudes=(0.45,))
-    with pytest.raises(ValueError, match=r"Disturbance.coefficients = \(0.6, nan\): expected 2 finite"):
-        Disturbance(kind="paper", coefficients=(0.6, math.nan))
-    with pytest.raises(ValueError, match=r"Disturbance.random_gain = inf: expected a finite number"):
-        Disturbance(kind="paper-random", random_gain=math.inf)
-    with pytest.raises(ValueError, match=r"Disturbance.seed = -1: expected an integer >= 0"):
-        Disturbance(kind="paper-random", seed=-1)
-
-
 def test_fault_paper_scenarios_hand_formula():
     e = [0.12, 0.34, 0.23, 0.19]
     cases = ((0.0, 3.0), (2.5, -7.0), (41.0, 0.2))

@@ -1,0 +1,597 @@
+"""Scenario files (TOML): read, overridden and validated once into a typed :class:`~cosim.scenario.Scenario`.
+
+A scenario is validated key by key: unknown keys are rejected and every value is
+checked for type and range, with messages naming the file, the key path and what
+was expected, e.g.::
+
+    scenarios/x.toml: [simulation].step = -0.001: expected a number > 0
+
+A misspelt key is named with the closest valid ones. The result of
+:func:`load_scenario` / :func:`validate_scenario` is the *resolved* scenario, a
+frozen :class:`~cosim.scenario.Scenario` (:mod:`cosim.scenario.model`) with every
+default filled in and every path made absolute. It is what
+:func:`cosim.run.run_scenario` takes; its :meth:`~cosim.scenario.Scenario.to_dict`
+is what metadata.json records and validating that dict gives the scenario back.
+
+Sections and keys (defaults in brackets)
+----------------------------------------
+``[scenario]``
+    ``name`` [file stem], ``description`` [""]; ``file`` (and the ``overrides`` and
+    ``unset`` applied) are filled in on load.
+``[simulation]``
+    ``start`` (s) [0.0], ``stop`` (s, > start, required), ``step`` (s, > 0, required);
+    ``stop - start`` must be a whole number of steps (to 1e-9 relative).
+``[plant]``
+    ``fmu``: path of the plant FMU, relative to the scenario file; absent = our own
+    CartPendulum FMU, built on demand (:func:`cosim.fmu_build.default_fmu_path`).
+    ``fmi`` (2 | 3) [2]: the FMI version of our FMU when ``fmu`` is absent.
+    ``interface`` ("auto" | "cs" | "me") ["auto"].
+    ``mapping``: an inline table ``{inputs, outputs, parameters}`` or the path of a
+    mapping TOML (relative to the scenario file), read on load by
+    :class:`cosim.fmu_plant.PlantMapping`; absent = the default mapping of our FMU.
+    ``mapping_file``: where the inline ``mapping`` was read from (provenance, written
+    by :meth:`~cosim.scenario.Scenario.to_toml`; not read).
+    ``[plant.parameters]``: FMU variable name -> value (FMU units), set before
+    initialisation.
+    ``[plant.initial_state]``: ``d``, ``theta``, ``d_dot``, ``theta_dot`` (SI), each
+    optional; each is set on the FMU parameter named in
+    ``[plant.initial_state_parameters]`` [``d0``, ``theta0``, ``d_dot0``,
+    ``theta_dot0``: our FMU's], whose value is a variable name or a table
+    ``{variable, scale, offset}`` with SI = scale * fmu + offset.
+``[design]``
+    ``source`` ("parameters" | "matrices" | "linearize") ["parameters"].
+    ``[design.parameters]`` Mc, Mp, lg, Ir, eta_c, eta_p, g [plant.md's defaults].
+    ``A`` (4x4), ``B`` (4 or 4x1): required for "matrices".
+    ``operating_point`` (4) [zeros], ``input_point`` (N) [0.0]: for "linearize".
+``[reference]``
+    ``offset`` [0.0] and ``terms``: array of tables ``{amplitude, angular_frequency,
+    phase = 0, function = "sin" | "cos"}`` [the paper's 0.5 sin(2t) + 0.12 cos(1.5t)].
+``[disturbance]``
+    ``type`` ("none" | "paper" | "paper-random") ["none"], ``amplitudes`` [0.45, 0.15],
+    ``coefficients`` [0.6, 0.8], ``random_gain`` [0.8], ``seed`` (int >= 0) [0],
+    ``mass_matrix`` (2x2) [M0 from [design.parameters]; required when the design
+    source is not "parameters" and no [design.parameters] table is given].
+``[actuator_fault]``
+    ``effectiveness`` [1.0], ``bias`` (N) [0.0], ``error_gains`` (4) [zeros],
+    ``sinusoids``: array of tables like the reference terms [none].
+``[controller]``
+    ``method`` (one of :data:`controller.METHODS`, required) and the method's options,
+    checked on load against the option specs of :mod:`controller.factory`
+    (:func:`controller.resolve_options`) and passed as written to
+    :func:`controller.make_controller`.
+``[metrics]``
+    ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
+``[output]``
+    ``figures`` (bool) [true].
+
+Overrides: ``--set key.path=value`` (a TOML inline table as the value replaces a
+whole table: ``--set 'controller={method = "lqr"}'``) and ``--unset key.path``;
+see :mod:`cosim.scenario.overrides`. They are applied to the file's tables before
+validation and validated the same way.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import tomllib
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from cosim.blocks import Sinusoid
+from cosim.errors import CosimError, ScenarioError
+from cosim.metrics import MetricOptions
+from cosim.scenario.model import (
+    DEFAULT_INITIAL_STATE_PARAMETERS,
+    DEFAULT_PHYSICAL_PARAMETERS,
+    STATE_NAMES,
+    ControllerSettings,
+    DesignSettings,
+    DisturbanceSettings,
+    FaultSettings,
+    FrozenMap,
+    OutputSettings,
+    PlantSettings,
+    ReferenceSettings,
+    Scenario,
+    ScenarioInfo,
+    SimulationSettings,
+)
+from cosim.scenario.overrides import apply_overrides
+from cosim.scenario.overrides import format_value as _fmt
+
+_NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
+_SECTIONS = (
+    "scenario", "simulation", "plant", "design", "reference",
+    "disturbance", "actuator_fault", "controller", "metrics", "output",
+)  # fmt: skip
+
+
+def closest(word: str, candidates: Iterable[str]) -> str:
+    """``"; closest match: x"`` for a misspelt ``word``, or ``""`` when nothing is close."""
+    close = difflib.get_close_matches(word, list(candidates), n=3, cutoff=0.6)
+    if not close:
+        return ""
+    return ("; closest match: " if len(close) == 1 else "; closest matches: ") + ", ".join(close)
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, list):
+        return "an array"
+    return type(value).__name__
+
+
+class _Checker:
+    """Builds error messages that name the file, the key path and the expectation."""
+
+    def __init__(self, source: str | None, overridden: Iterable[tuple[str, ...]]) -> None:
+        self.source = source
+        self.overridden = {tuple(p) for p in overridden}
+
+    def path_text(self, path: tuple) -> str:
+        if not path:
+            return "(top level)"
+        section = [str(p) for p in path[:1]]
+        rest = path[1:]
+        # Consecutive table names form the [section.sub] header; the rest is .key / [i].
+        while rest and isinstance(rest[0], str) and len(rest) > 1 and not isinstance(rest[1], int):
+            section.append(rest[0])
+            rest = rest[1:]
+        text = "[" + ".".join(section) + "]"
+        for part in rest:
+            text += f"[{part}]" if isinstance(part, int) else f".{part}"
+        return text
+
+    def is_overridden(self, path: tuple) -> bool:
+        """Whether ``path`` (or a table holding it) was set by ``--set``."""
+        str_path = tuple(p for p in path if isinstance(p, str))
+        return any(str_path[: len(o)] == o for o in self.overridden if o)
+
+    def fail(self, path: tuple, message: str, *, value: Any = ...) -> None:
+        prefix = f"{self.source}: " if self.source else ""
+        where = self.path_text(path)
+        if value is not ...:
+            where += f" = {_fmt(value)}"
+        if self.is_overridden(path):
+            where += " (from --set)"
+        raise ScenarioError(f"{prefix}{where}: {message}")
+
+    # -- primitives
+    def table(self, path: tuple, value: Any, allowed: Iterable[str] | None = None) -> dict:
+        if not isinstance(value, Mapping):
+            self.fail(path, f"expected a table, got {_type_name(value)}", value=value)
+        if allowed is not None:
+            allowed = tuple(allowed)
+            for key in value:
+                if key not in allowed:
+                    self.fail(path + (key,), "unknown key; expected one of: " + ", ".join(allowed) + closest(key, allowed))
+        return dict(value)
+
+    def number(
+        self,
+        path: tuple,
+        value: Any,
+        *,
+        gt: float | None = None,
+        ge: float | None = None,
+        integer: bool = False,
+        choices: tuple | None = None,
+    ) -> float | int:
+        noun = "integer" if integer else "number"
+        if choices is not None:
+            bound = f" in {{{', '.join(str(c) for c in choices)}}}"
+        elif gt is not None:
+            bound = f" > {gt:g}"
+        elif ge is not None:
+            bound = f" >= {ge:g}"
+        else:
+            bound = ""
+        # "a number > 0" for a wrong value, "a finite number > 0" for nan or inf;
+        # without a bound, finiteness is the whole requirement: "a finite number".
+        finite = f"a finite {noun}{bound}"
+        expected = f"{'an' if integer else 'a'} {noun}{bound}" if bound else finite
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(path, f"expected {expected}, got {_type_name(value)}", value=value)
+        if integer and not isinstance(value, int):
+            self.fail(path, f"expected {expected}", value=value)
+        if not math.isfinite(value):
+            self.fail(path, f"expected {finite}", value=value)
+        if (gt is not None and not value > gt) or (ge is not None and not value >= ge):
+            self.fail(path, f"expected {expected}", value=value)
+        if choices is not None and value not in choices:
+            self.fail(path, f"expected {expected}", value=value)
+        return int(value) if integer else float(value)
+
+    def string(self, path: tuple, value: Any, *, choices: tuple[str, ...] | None = None) -> str:
+        if not isinstance(value, str):
+            expected = "one of " + ", ".join(_fmt(c) for c in choices) if choices else "a string"
+            self.fail(path, f"expected {expected}, got {_type_name(value)}", value=value)
+        if choices is not None and value not in choices:
+            self.fail(path, "expected one of " + ", ".join(_fmt(c) for c in choices), value=value)
+        if choices is None and not value:
+            self.fail(path, "expected a non-empty string", value=value)
+        return value
+
+    def boolean(self, path: tuple, value: Any) -> bool:
+        if not isinstance(value, bool):
+            self.fail(path, f"expected a boolean (true or false), got {_type_name(value)}", value=value)
+        return value
+
+    def vector(self, path: tuple, value: Any, length: int) -> list[float]:
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            self.fail(path, f"expected an array of {length} numbers", value=value)
+        return [self.number(path + (i,), v) for i, v in enumerate(value)]
+
+    def matrix(self, path: tuple, value: Any, rows: int, cols: int) -> list[list[float]]:
+        if not isinstance(value, (list, tuple)) or len(value) != rows:
+            self.fail(path, f"expected a {rows}x{cols} array of arrays of numbers", value=value)
+        out = []
+        for i, row in enumerate(value):
+            if not isinstance(row, (list, tuple)) or len(row) != cols:
+                self.fail(path + (i,), f"expected an array of {cols} numbers (row {i} of a {rows}x{cols} matrix)", value=row)
+            out.append([self.number(path + (i, j), v) for j, v in enumerate(row)])
+        return out
+
+
+def _resolve_path(text: str, base_dir: Path) -> str:
+    path = Path(os.path.expanduser(text))
+    if not path.is_absolute():
+        path = base_dir / path
+    return str(path.resolve())
+
+
+def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
+    if not isinstance(value, (list, tuple)):
+        ck.fail(path, f"expected an array of tables {{amplitude, angular_frequency, phase, function}}, got {_type_name(value)}", value=value)
+    out = []
+    for i, item in enumerate(value):
+        p = path + (i,)
+        if isinstance(item, Sinusoid):  # from a Scenario's to_dict, already checked
+            item = {"amplitude": item.amplitude, "angular_frequency": item.angular_frequency,
+                    "phase": item.phase, "function": item.function}  # fmt: skip
+        item = ck.table(p, item, ("amplitude", "angular_frequency", "phase", "function"))
+        for key in ("amplitude", "angular_frequency"):
+            if key not in item:
+                ck.fail(p + (key,), "missing; expected a number")
+        out.append(
+            Sinusoid(
+                amplitude=ck.number(p + ("amplitude",), item["amplitude"]),
+                angular_frequency=ck.number(p + ("angular_frequency",), item["angular_frequency"], ge=0),
+                phase=ck.number(p + ("phase",), item.get("phase", 0.0)),
+                function=ck.string(p + ("function",), item.get("function", "sin"), choices=("sin", "cos")),
+            )
+        )
+    return tuple(out)
+
+
+def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
+    sim = ck.table(("simulation",), top.get("simulation", {}), ("start", "stop", "step"))
+    for key in ("stop", "step"):
+        if key not in sim:
+            ck.fail(("simulation", key), "missing; expected a number" + (" > 0" if key == "step" else " > start"))
+    start = ck.number(("simulation", "start"), sim.get("start", SimulationSettings.start))
+    stop = ck.number(("simulation", "stop"), sim["stop"])
+    step = ck.number(("simulation", "step"), sim["step"], gt=0)
+    if not stop > start:
+        ck.fail(("simulation", "stop"), f"expected a number > [simulation].start = {_fmt(start)}", value=stop)
+    steps_float = (stop - start) / step
+    n_steps = round(steps_float)
+    if n_steps < 1:
+        ck.fail(("simulation", "step"), f"expected a number <= stop - start = {_fmt(stop - start)}", value=step)
+    if abs(steps_float - n_steps) > 1e-9 * max(1.0, steps_float):
+        ck.fail(
+            ("simulation", "step"),
+            f"(stop - start) / step = {steps_float!r} is not a whole number of steps; "
+            "choose stop, start and step so that it is",
+            value=step,
+        )
+    return SimulationSettings(start=start, stop=stop, step=step)
+
+
+def _mapping(ck: _Checker, value: Any, base_dir: Path) -> tuple[Any, str | None]:
+    """The ``[plant].mapping`` as a PlantMapping (read now, by the FMI layer), and its file."""
+    from cosim.fmu_plant import PlantMapping
+
+    path = ("plant", "mapping")
+    where = ck.path_text(path)
+    try:
+        if isinstance(value, str):
+            file = _resolve_path(ck.string(path, value), base_dir)
+            return PlantMapping.from_toml(file), file
+        if isinstance(value, Mapping):
+            source = f"{ck.source}: {where}" if ck.source else where
+            return PlantMapping.from_dict(value, source=source), None
+    except CosimError as exc:  # MappingError: it names the key and the value
+        raise ScenarioError(str(exc) + (" (from --set)" if ck.is_overridden(path) else "")) from exc
+    ck.fail(path, f"expected a path (string) or an inline table, got {_type_name(value)}", value=value)
+    raise AssertionError  # unreachable: fail raises
+
+
+def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSettings:
+    from cosim.fmu_plant import _signal_from_value  # the FMI layer's {variable, scale, offset} parser
+
+    pl = ck.table(
+        ("plant",),
+        top.get("plant", {}),
+        ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state", "initial_state_parameters"),
+    )
+    fmu = _resolve_path(ck.string(("plant", "fmu"), pl["fmu"]), base_dir) if pl.get("fmu") is not None else None
+    mapping, mapping_file = (None, None) if pl.get("mapping") is None else _mapping(ck, pl["mapping"], base_dir)
+    if mapping_file is None and isinstance(pl.get("mapping_file"), str):  # a written scenario's provenance
+        mapping_file = pl["mapping_file"]
+    params = ck.table(("plant", "parameters"), pl.get("parameters", {}))
+    plant_params = {}
+    for name, value in params.items():
+        p = ("plant", "parameters", name)
+        if isinstance(value, (bool, int)):
+            plant_params[name] = value
+        elif isinstance(value, float):
+            plant_params[name] = ck.number(p, value)
+        else:
+            ck.fail(p, f"expected a number or a boolean, got {_type_name(value)}", value=value)
+    init = ck.table(("plant", "initial_state"), pl.get("initial_state", {}), STATE_NAMES)
+    initial_state = {n: ck.number(("plant", "initial_state", n), init[n]) for n in STATE_NAMES if n in init}
+    isp = ck.table(("plant", "initial_state_parameters"), pl.get("initial_state_parameters", {}), STATE_NAMES)
+    signals = {}
+    for n in STATE_NAMES:
+        p = ("plant", "initial_state_parameters", n)
+        try:
+            signals[n] = _signal_from_value(
+                isp.get(n, DEFAULT_INITIAL_STATE_PARAMETERS[n]), where=ck.path_text(p), source=ck.source or "scenario"
+            )
+        except CosimError as exc:  # MappingError naming the file, the key and the value
+            raise ScenarioError(str(exc) + (" (from --set)" if ck.is_overridden(p) else "")) from exc
+    for name in initial_state:
+        variable = signals[name].variable
+        if variable in plant_params:
+            ck.fail(
+                ("plant", "initial_state", name),
+                f"sets the FMU parameter {variable!r}, which [plant.parameters] sets too: give it in one place only",
+            )
+    return PlantSettings(
+        fmu=fmu,
+        fmi=ck.number(("plant", "fmi"), pl.get("fmi", PlantSettings.fmi), integer=True, choices=(2, 3)),
+        interface=ck.string(("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")),
+        mapping=mapping,
+        mapping_file=mapping_file,
+        parameters=FrozenMap(plant_params),
+        initial_state=FrozenMap(initial_state),
+        initial_state_parameters=FrozenMap(signals),
+    )
+
+
+def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[str, float]]:
+    de = ck.table(("design",), top.get("design", {}), ("source", "parameters", "A", "B", "operating_point", "input_point"))
+    source = ck.string(("design", "source"), de.get("source", DesignSettings.source), choices=("parameters", "matrices", "linearize"))
+    explicit_parameters = de.get("parameters") is not None
+    dp = ck.table(("design", "parameters"), de.get("parameters") or {}, tuple(DEFAULT_PHYSICAL_PARAMETERS))
+    phys = {}
+    for name, default in DEFAULT_PHYSICAL_PARAMETERS.items():
+        p = ("design", "parameters", name)
+        bound = {"ge": 0} if name in _NONNEGATIVE_PARAMETERS else {"gt": 0}
+        phys[name] = ck.number(p, dp.get(name, default), **bound)
+    A = B = None
+    if source == "matrices":
+        for key in ("A", "B"):
+            if key not in de:
+                ck.fail(("design", key), 'missing; required when [design].source = "matrices"')
+        A = tuple(tuple(row) for row in ck.matrix(("design", "A"), de["A"], 4, 4))
+        b = de["B"]
+        if isinstance(b, (list, tuple)) and b and all(isinstance(row, (list, tuple)) for row in b):
+            b = [row[0] if len(row) == 1 else row for row in b]
+        B = tuple(ck.vector(("design", "B"), b, 4))
+    else:
+        for key in ("A", "B"):
+            if de.get(key) is not None:
+                ck.fail(("design", key), f'only used with [design].source = "matrices" (source is {_fmt(source)})')
+    design = DesignSettings(
+        source=source,
+        # The physical parameters when they are used (the model, or M0), else None.
+        parameters=FrozenMap(phys) if (source == "parameters" or explicit_parameters) else None,
+        A=A,
+        B=B,
+        operating_point=tuple(ck.vector(("design", "operating_point"), de.get("operating_point", DesignSettings.operating_point), 4)),
+        input_point=ck.number(("design", "input_point"), de.get("input_point", DesignSettings.input_point)),
+    )
+    return design, phys
+
+
+def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -> DisturbanceSettings:
+    from controller.design import nominal_mass_matrix
+
+    defaults = DisturbanceSettings()
+    di = ck.table(
+        ("disturbance",),
+        top.get("disturbance", {}),
+        ("type", "amplitudes", "coefficients", "random_gain", "seed", "mass_matrix"),
+    )
+    kind = ck.string(("disturbance", "type"), di.get("type", defaults.type), choices=("none", "paper", "paper-random"))
+    if di.get("mass_matrix") is not None:
+        mass_matrix = ck.matrix(("disturbance", "mass_matrix"), di["mass_matrix"], 2, 2)
+    elif design.parameters is not None:
+        phys = design.parameters
+        mass_matrix = nominal_mass_matrix(**{k: phys[k] for k in ("Mc", "Mp", "lg", "Ir")}).tolist()
+    elif kind != "none":
+        ck.fail(
+            ("disturbance", "mass_matrix"),
+            f"missing; required (a 2x2 array) when [design].source = {_fmt(design.source)} "
+            "and no [design.parameters] are given to derive M0 from",
+        )
+    else:
+        mass_matrix = None
+    return DisturbanceSettings(
+        type=kind,
+        amplitudes=tuple(ck.vector(("disturbance", "amplitudes"), di.get("amplitudes", defaults.amplitudes), 2)),
+        coefficients=tuple(ck.vector(("disturbance", "coefficients"), di.get("coefficients", defaults.coefficients), 2)),
+        random_gain=ck.number(("disturbance", "random_gain"), di.get("random_gain", defaults.random_gain)),
+        seed=ck.number(("disturbance", "seed"), di.get("seed", defaults.seed), integer=True, ge=0),
+        mass_matrix=tuple(tuple(row) for row in mass_matrix) if mass_matrix is not None else None,
+    )
+
+
+def _controller(ck: _Checker, top: Mapping[str, Any]) -> ControllerSettings:
+    from controller import METHODS, ControllerOptionError, resolve_options
+
+    if "controller" not in top:
+        ck.fail(("controller",), 'missing; expected a table with at least method = "..."')
+    co = ck.table(("controller",), top["controller"])
+    if "method" not in co:
+        ck.fail(("controller", "method"), 'missing; expected a string such as "proposed" or "lqr"')
+    method = ck.string(("controller", "method"), co["method"])
+    if method not in METHODS:
+        ck.fail(("controller", "method"), "expected one of " + ", ".join(_fmt(m) for m in METHODS) + closest(method, METHODS), value=method)
+    options = {k: v for k, v in co.items() if k != "method"}
+    try:
+        resolve_options(method, options)  # the option specs of controller.factory: the one check
+    except ControllerOptionError as exc:
+        path = ("controller", exc.key)
+        if exc.expected is None:
+            ck.fail(path, f"unknown option of method {_fmt(method)}; expected one of: "
+                    + ", ".join(exc.valid_keys) + closest(exc.key, exc.valid_keys), value=exc.value)  # fmt: skip
+        ck.fail(path, f"expected {exc.expected} (option of method {_fmt(method)})", value=exc.value)
+    return ControllerSettings(method=method, options=FrozenMap(options))
+
+
+def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_name: str) -> Scenario:
+    top = ck.table((), data, _SECTIONS)
+
+    sc = ck.table(("scenario",), top.get("scenario", {}), ("name", "description", "file", "overrides", "unset"))
+    description = sc.get("description", "")
+    if not isinstance(description, str):
+        ck.fail(("scenario", "description"), f"expected a string, got {_type_name(description)}", value=description)
+    info = ScenarioInfo(
+        name=ck.string(("scenario", "name"), sc.get("name", default_name)),
+        description=description,
+        file=sc.get("file") if isinstance(sc.get("file"), str) else None,
+        # provenance of a Scenario.to_dict(), not read from files
+        overrides=tuple(str(t) for t in sc.get("overrides", ())),
+        unset=tuple(str(t) for t in sc.get("unset", ())),
+    )
+    simulation = _simulation(ck, top)
+    plant = _plant(ck, top, base_dir)
+    design, _ = _design(ck, top)
+
+    ref = ck.table(("reference",), top.get("reference", {}), ("offset", "terms"))
+    reference = ReferenceSettings(
+        offset=ck.number(("reference", "offset"), ref.get("offset", ReferenceSettings.offset)),
+        terms=_sinusoids(ck, ("reference", "terms"), ref["terms"]) if "terms" in ref else ReferenceSettings.terms,
+    )
+    disturbance = _disturbance(ck, top, design)
+
+    fault_defaults = FaultSettings()
+    af = ck.table(("actuator_fault",), top.get("actuator_fault", {}), ("effectiveness", "bias", "error_gains", "sinusoids"))
+    fault = FaultSettings(
+        effectiveness=ck.number(("actuator_fault", "effectiveness"), af.get("effectiveness", fault_defaults.effectiveness)),
+        bias=ck.number(("actuator_fault", "bias"), af.get("bias", fault_defaults.bias)),
+        error_gains=tuple(ck.vector(("actuator_fault", "error_gains"), af.get("error_gains", fault_defaults.error_gains), 4)),
+        sinusoids=_sinusoids(ck, ("actuator_fault", "sinusoids"), af.get("sinusoids", fault_defaults.sinusoids)),
+    )
+    controller = _controller(ck, top)
+
+    metric_defaults = MetricOptions()
+    me = ck.table(("metrics",), top.get("metrics", {}), ("tolerance_e_d", "tolerance_e_theta", "steady_start"))
+    metrics = MetricOptions(
+        tolerance_e_d=ck.number(("metrics", "tolerance_e_d"), me.get("tolerance_e_d", metric_defaults.tolerance_e_d), gt=0),
+        tolerance_e_theta=ck.number(("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0),
+        steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
+    )
+    ou = ck.table(("output",), top.get("output", {}), ("figures",))
+    output = OutputSettings(figures=ck.boolean(("output", "figures"), ou.get("figures", OutputSettings.figures)))
+    return Scenario(
+        info=info, simulation=simulation, plant=plant, design=design, reference=reference,
+        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, output=output,
+    )  # fmt: skip
+
+
+def n_steps(scenario: Scenario) -> int:
+    """Number of communication steps of a resolved scenario."""
+    return scenario.simulation.n_steps
+
+
+def validate_scenario(
+    data: Mapping[str, Any] | Scenario,
+    *,
+    source: str | os.PathLike | None = None,
+    base_dir: str | os.PathLike | None = None,
+    overridden: Iterable[tuple[str, ...]] = (),
+) -> Scenario:
+    """Validate a scenario's tables (raw TOML data, or a :meth:`Scenario.to_dict`) into a :class:`Scenario`.
+
+    A :class:`Scenario` is returned as it is (it was validated when it was built).
+
+    Parameters
+    ----------
+    data : mapping or Scenario
+        The scenario's tables.
+    source : path-like, optional
+        The file it came from, used in messages and recorded as ``[scenario].file``.
+    base_dir : path-like, optional
+        Folder relative paths are taken from; the source's folder, else the current one.
+    overridden : iterable of key paths
+        Paths set by ``--set``, marked as such in messages.
+
+    Raises
+    ------
+    cosim.errors.ScenarioError
+        Naming the file, the key path, the value and what was expected.
+    """
+    if isinstance(data, Scenario):
+        return data
+    source_text = os.fspath(source) if source is not None else None
+    if base_dir is None:
+        base_dir = Path(source_text).resolve().parent if source_text else Path.cwd()
+    ck = _Checker(source_text, overridden)
+    default_name = Path(source_text).stem if source_text else "scenario"
+    scenario = _validate(data, ck, Path(base_dir), default_name)
+    if source_text:
+        from dataclasses import replace
+
+        scenario = replace(scenario, info=replace(scenario.info, file=str(Path(source_text).resolve())))
+    return scenario
+
+
+def read_scenario_tables(path: str | os.PathLike) -> dict[str, Any]:
+    """The raw tables of a scenario TOML file, with file errors as :class:`ScenarioError`."""
+    text_path = os.fspath(path)
+    try:
+        with open(text_path, "rb") as handle:
+            return tomllib.load(handle)
+    except FileNotFoundError:
+        raise ScenarioError(f"{text_path}: no such scenario file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{text_path}: is a folder, expected a scenario TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
+
+
+def load_scenario(path: str | os.PathLike, overrides: Iterable[str] = (), *, unset: Iterable[str] = ()) -> Scenario:
+    """Read a scenario TOML file, apply ``--unset`` then ``--set`` overrides, validate; return the :class:`Scenario`.
+
+    Parameters
+    ----------
+    path : path-like
+        The scenario file.
+    overrides : iterable of str
+        ``key.path=value`` texts (``--set``).
+    unset : iterable of str
+        ``key.path`` texts (``--unset``), applied first.
+    """
+    text_path = os.fspath(path)
+    raw = read_scenario_tables(text_path)
+    overrides, unset = tuple(overrides), tuple(unset)
+    data, paths = apply_overrides(raw, overrides, unset=unset, source=text_path)
+    scenario = validate_scenario(data, source=text_path, overridden=paths)
+    if not (overrides or unset):
+        return scenario
+    from dataclasses import replace
+
+    return replace(scenario, info=replace(scenario.info, overrides=overrides, unset=unset))

@@ -1,0 +1,298 @@
+"""The typed scenario: one frozen dataclass per TOML table, the defaults in one place.
+
+A :class:`Scenario` is what :func:`cosim.scenario.load_scenario` builds (once, from
+a TOML file plus the ``--set``/``--unset`` overrides, validated once) and what
+:func:`cosim.run.run_scenario` takes. It is immutable: derive variants with
+:func:`dataclasses.replace`, e.g. ``replace(s, controller=ControllerSettings("lqr"))``.
+It pickles (runs in other processes) and converts back to TOML
+(:meth:`Scenario.to_toml`, every path absolute) and to a JSON-able dict
+(:meth:`Scenario.to_dict`, recorded in metadata.json).
+
+The dataclasses hold values that are already valid: they do not check them again
+(:mod:`cosim.scenario.loader` does, with messages naming the file and key).
+Their field defaults are the defaults of a scenario file; the paper's numbers among
+them come from :mod:`cosim.blocks` (reference, disturbance) and
+:data:`controller.design.PLANT_PARAMETERS` (plant.md), where they are defined.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Iterator, Mapping
+
+from controller.design import PLANT_PARAMETERS
+from cosim.blocks import (
+    PAPER_DISTURBANCE_AMPLITUDES,
+    PAPER_DISTURBANCE_COEFFICIENTS,
+    PAPER_RANDOM_GAIN,
+    PAPER_REFERENCE_TERMS,
+    Sinusoid,
+)
+from cosim.metrics import MetricOptions
+from cosim.plant import MASTER_OUTPUTS
+
+if TYPE_CHECKING:  # the FMI layer is imported only where a mapping is built
+    from cosim.fmu_plant import PlantMapping, SignalMap
+
+#: The plant's state outputs, which ``[plant.initial_state]`` sets.
+STATE_NAMES: tuple[str, ...] = MASTER_OUTPUTS
+#: Our FMU's start-value parameters of the states (``[plant.initial_state_parameters]``).
+DEFAULT_INITIAL_STATE_PARAMETERS: dict[str, str] = {
+    "d": "d0", "theta": "theta0", "d_dot": "d_dot0", "theta_dot": "theta_dot0",
+}  # fmt: skip
+#: Physical parameters of plant.md with their defaults (``[design.parameters]``).
+DEFAULT_PHYSICAL_PARAMETERS: dict[str, float] = dict(PLANT_PARAMETERS)
+
+
+class FrozenMap(Mapping[str, Any]):
+    """A read-only, picklable mapping (a table of a frozen scenario); keeps its order."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
+        object.__setattr__(self, "_data", dict(data or {}))
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("FrozenMap is read-only")
+
+    def __getstate__(self) -> dict[str, Any]:
+        return self._data
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        object.__setattr__(self, "_data", dict(state))
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._data.items()))
+
+    def __repr__(self) -> str:
+        return f"FrozenMap({self._data!r})"
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with tuples as lists and mappings as dicts (JSON and TOML friendly)."""
+    if isinstance(value, Sinusoid):
+        return dataclasses.asdict(value)
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+@dataclass(frozen=True)
+class ScenarioInfo:
+    """``[scenario]``: the name (default: the file's stem), a description; and provenance.
+
+    ``file`` is the file the scenario was loaded from, ``overrides`` and ``unset`` the
+    ``--set key=value`` and ``--unset key`` texts applied to it (recorded in
+    metadata.json; :meth:`Scenario.to_toml` writes them as a comment only, the written
+    tables already include them).
+    """
+
+    name: str = "scenario"
+    description: str = ""
+    file: str | None = None
+    overrides: tuple[str, ...] = ()
+    unset: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """``[simulation]``: start, stop and communication step (s); stop - start is a whole number of steps."""
+
+    stop: float
+    step: float
+    start: float = 0.0
+
+    @property
+    def n_steps(self) -> int:
+        """Number of communication steps."""
+        return round((self.stop - self.start) / self.step)
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """``[plant]``: which FMU, how it is driven and what is set on it before initialisation.
+
+    Attributes
+    ----------
+    fmu : str or None
+        Absolute path of the plant FMU; None = our CartPendulum FMU, built on demand.
+    fmi : int
+        FMI version (2 or 3) of our FMU when ``fmu`` is None.
+    interface : str
+        ``"auto"``, ``"cs"`` or ``"me"``.
+    mapping : PlantMapping or None
+        The signal mapping (:class:`cosim.fmu_plant.PlantMapping`); None = our FMU's.
+    mapping_file : str or None
+        The mapping file it was read from, if any (absolute; provenance only).
+    parameters : FrozenMap
+        FMU variable name -> value (FMU units), set before initialisation.
+    initial_state : FrozenMap
+        State name (:data:`STATE_NAMES`) -> value (SI).
+    initial_state_parameters : FrozenMap
+        State name -> :class:`cosim.fmu_plant.SignalMap` of the FMU parameter it sets.
+    """
+
+    fmu: str | None = None
+    fmi: int = 2
+    interface: str = "auto"
+    mapping: "PlantMapping | None" = None
+    mapping_file: str | None = None
+    parameters: FrozenMap = field(default_factory=FrozenMap)
+    initial_state: FrozenMap = field(default_factory=FrozenMap)
+    initial_state_parameters: FrozenMap = field(default_factory=FrozenMap)
+
+    def start_values(self) -> dict[str, Any]:
+        """FMU parameters to set: ``parameters`` plus the initial state converted to FMU units."""
+        values = dict(self.parameters)
+        for name, si_value in self.initial_state.items():
+            signal: SignalMap = self.initial_state_parameters[name]
+            values[signal.variable] = signal.from_si(si_value)
+        return values
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """``[design]``: where the controller's design model (A, B) comes from.
+
+    ``parameters`` is the physical parameters when they are used (``source =
+    "parameters"``, or given explicitly for M0), else None; ``A`` (4x4) and ``B`` (4)
+    are set for ``source = "matrices"`` only.
+    """
+
+    source: str = "parameters"
+    parameters: FrozenMap | None = field(default_factory=lambda: FrozenMap(DEFAULT_PHYSICAL_PARAMETERS))
+    A: tuple[tuple[float, ...], ...] | None = None
+    B: tuple[float, ...] | None = None
+    operating_point: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    input_point: float = 0.0
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """``[reference]``: r(t) = offset + sum of terms; default the paper's 0.5 sin(2t) + 0.12 cos(1.5t)."""
+
+    offset: float = 0.0
+    terms: tuple[Sinusoid, ...] = PAPER_REFERENCE_TERMS
+
+
+@dataclass(frozen=True)
+class DisturbanceSettings:
+    """``[disturbance]``: the paper's delta_D (eq. 14), see :class:`cosim.blocks.Disturbance`.
+
+    ``mass_matrix`` (M0, 2x2) is None only when it is not needed (type "none" and no
+    physical parameters to derive it from).
+    """
+
+    type: str = "none"
+    amplitudes: tuple[float, float] = PAPER_DISTURBANCE_AMPLITUDES
+    coefficients: tuple[float, float] = PAPER_DISTURBANCE_COEFFICIENTS
+    random_gain: float = PAPER_RANDOM_GAIN
+    seed: int = 0
+    mass_matrix: tuple[tuple[float, float], tuple[float, float]] | None = None
+
+
+@dataclass(frozen=True)
+class FaultSettings:
+    """``[actuator_fault]``: see :class:`cosim.blocks.ActuatorFault` (healthy by default)."""
+
+    effectiveness: float = 1.0
+    bias: float = 0.0
+    error_gains: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    sinusoids: tuple[Sinusoid, ...] = ()
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """``[controller]``: the method and its options as written (see :func:`controller.method_options`)."""
+
+    method: str
+    options: FrozenMap = field(default_factory=FrozenMap)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[controller]`` table: ``method`` plus the options."""
+        return {"method": self.method, **_plain(self.options)}
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """``[output]``: whether the figures are written."""
+
+    figures: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved scenario: every table typed, every default filled in, every path absolute."""
+
+    simulation: SimulationSettings
+    controller: ControllerSettings
+    info: ScenarioInfo = field(default_factory=ScenarioInfo)
+    plant: PlantSettings = field(default_factory=PlantSettings)
+    design: DesignSettings = field(default_factory=DesignSettings)
+    reference: ReferenceSettings = field(default_factory=ReferenceSettings)
+    disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
+    actuator_fault: FaultSettings = field(default_factory=FaultSettings)
+    metrics: MetricOptions = field(default_factory=MetricOptions)
+    output: OutputSettings = field(default_factory=OutputSettings)
+
+    @property
+    def name(self) -> str:
+        return self.info.name
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain tables (JSON-able): what metadata.json records.
+
+        ``None`` marks a value that is absent (no FMU path: our own FMU; no mapping:
+        our FMU's); :func:`cosim.scenario.validate_scenario` of this dict gives the
+        scenario back.
+        """
+        plant = self.plant
+        return {
+            "scenario": _plain(dataclasses.asdict(self.info)),
+            "simulation": {"start": self.simulation.start, "stop": self.simulation.stop, "step": self.simulation.step},
+            "plant": {
+                "fmu": plant.fmu,
+                "fmi": plant.fmi,
+                "interface": plant.interface,
+                "mapping": plant.mapping.to_dict() if plant.mapping is not None else None,
+                "mapping_file": plant.mapping_file,
+                "parameters": dict(plant.parameters),
+                "initial_state": dict(plant.initial_state),
+                "initial_state_parameters": {
+                    k: {"variable": s.variable, "scale": s.scale, "offset": s.offset}
+                    for k, s in plant.initial_state_parameters.items()
+                },
+            },
+            "design": _plain(dataclasses.asdict(self.design)),
+            "reference": {"offset": self.reference.offset, "terms": _plain(self.reference.terms)},
+            "disturbance": _plain(dataclasses.asdict(self.disturbance)),
+            "actuator_fault": _plain(dataclasses.asdict(self.actuator_fault)),
+            "controller": self.controller.to_dict(),
+            "metrics": dataclasses.asdict(self.metrics),
+            "output": dataclasses.asdict(self.output),
+        }
+
+    def to_toml(self, *, header: str = "") -> str:
+        """The scenario as a TOML file that loads back to the same scenario (paths absolute).
+
+        ``header`` is written first as ``#`` comment lines. ``[scenario].file`` is left
+        out: loading the text records the file it is loaded from.
+        """
+        from cosim.scenario.writer import scenario_toml
+
+        tables = self.to_dict()
+        for key in ("file", "overrides", "unset"):
+            tables["scenario"].pop(key)
+        return scenario_toml(tables, header=header)
