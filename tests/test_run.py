@@ -21,14 +21,14 @@ RAW = {
     "design": {"parameters": {"g": 9.8}},
     "disturbance": {"type": "paper-random", "seed": 42},
     "actuator_fault": {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
-    "controller": {"method": "mock"},
+    "controller": {"method": "lqr"},  # the tests pass a mock controller factory
     "output": {"figures": False},
 }
 
 
 def _factories(fail_at_step=None, plants=None):
-    def plant_factory(scenario, context):
-        plant = LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario["simulation"]["step"], fail_at_step=fail_at_step)
+    def plant_factory(scenario):
+        plant = LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario.simulation.step, fail_at_step=fail_at_step)
         if plants is not None:
             plants.append(plant)
         return plant
@@ -56,7 +56,7 @@ def test_completed_run_files_and_metrics_recomputed_from_csv(tmp_path):
     meta = json.loads((tmp_path / "metadata.json").read_text())
     assert meta["status"] == "completed" and meta["failure"] is None
     assert meta["seeds"] == {"disturbance": 42}
-    assert meta["scenario"] == scenario
+    assert validate_scenario(meta["scenario"]) == scenario  # metadata.json holds the resolved scenario
     assert set(meta["columns"]) == set(df.columns)
     assert meta["packages"]["numpy"] == np.__version__
     assert meta["wall_time_s"] > 0
@@ -103,7 +103,7 @@ def test_setup_failure_writes_failed_metadata_and_removes_stale_files(tmp_path):
     run_scenario(scenario, tmp_path, progress=False, **_factories())
     assert (tmp_path / "timeseries.csv").exists() and (tmp_path / FIGURE_FILES[0]).exists()
 
-    def broken_plant(scenario, context):
+    def broken_plant(scenario):
         raise SimulationError("mock: the FMU cannot be instantiated")
 
     with pytest.raises(SimulationError, match="cannot be instantiated"):

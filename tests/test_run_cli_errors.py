@@ -25,7 +25,7 @@ MOCK = {
     "scenario": {"name": "mock"},
     "simulation": {"start": 0.0, "stop": 0.1, "step": 0.001},
     "design": {"parameters": {"g": 9.8}},
-    "controller": {"method": "mock"},
+    "controller": {"method": "lqr"},  # the tests pass a mock controller factory
     "output": {"figures": False},
 }
 
@@ -37,9 +37,9 @@ class _CountingFactories:
         self.plants = 0
         self.controllers = 0
 
-    def plant(self, scenario, context):
+    def plant(self, scenario):
         self.plants += 1
-        return LinearMockPlant([0.1, 0.0, 0.0, 0.0], h=scenario["simulation"]["step"])
+        return LinearMockPlant([0.1, 0.0, 0.0, 0.0], h=scenario.simulation.step)
 
     def controller(self, scenario, A, B):
         self.controllers += 1
@@ -149,9 +149,9 @@ def test_a_doStep_failure_midway_is_still_exit_3(tmp_path, capsys):
     """The other side of the line: a mock plant failing at its 10th step."""
     counts = _CountingFactories()
 
-    def failing_plant(scenario, context):
+    def failing_plant(scenario):
         counts.plants += 1
-        return LinearMockPlant([0.1, 0.0, 0.0, 0.0], h=scenario["simulation"]["step"], fail_at_step=10)
+        return LinearMockPlant([0.1, 0.0, 0.0, 0.0], h=scenario.simulation.step, fail_at_step=10)
 
     with pytest.raises(SimulationError) as caught:
         run_scenario(validate_scenario(MOCK), tmp_path, progress=False,
