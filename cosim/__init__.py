@@ -1,3 +1,59 @@
-"""Co-simulation master: steps a plant FMU with fmpy and closes the loop with a controller."""
+"""Co-simulation master: steps a plant FMU with fmpy and closes the loop with a controller.
+
+The public API (imported lazily, so ``import cosim`` stays fast)::
+
+    import cosim
+
+    scenario = cosim.load_scenario("scenarios/paper-s1.toml", ["simulation.stop=5"])
+    result = cosim.run_scenario(scenario, "results/mine", controller=my_controller)
+    df = result.dataframe()
+
+:func:`load_scenario`, :class:`Scenario` (:mod:`cosim.scenario`); :func:`run_scenario`,
+:class:`RunResult` (:mod:`cosim.run`); :class:`FmuPlant`, :class:`PlantMapping`,
+:class:`SignalMap` (the FMI layer); :class:`Master` (the loop), :class:`Recorder`
+(an observer); the errors of :mod:`cosim.errors`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
+
+_LAZY = {
+    "load_scenario": "cosim.scenario",
+    "validate_scenario": "cosim.scenario",
+    "Scenario": "cosim.scenario",
+    "run_scenario": "cosim.run",
+    "RunResult": "cosim.run",
+    "FmuPlant": "cosim.fmu_plant",
+    "PlantMapping": "cosim.fmu_plant",
+    "SignalMap": "cosim.fmu_plant",
+    "Master": "cosim.master",
+    "Recorder": "cosim.observers",
+    "CosimError": "cosim.errors",
+    "FmuError": "cosim.errors",
+    "FmuBuildError": "cosim.errors",
+    "MappingError": "cosim.errors",
+    "ScenarioError": "cosim.errors",
+    "OutputError": "cosim.errors",
+    "SimulationError": "cosim.errors",
+    "PlantSetupError": "cosim.errors",
+    "UsageError": "cosim.errors",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'cosim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
