@@ -30,6 +30,8 @@ from controller.params import (
     ProposedParams,
     RBFNetwork,
     SignFunction,
+    validate_hurwitz,
+    validate_surface,
 )
 from controller.proposed import ProposedController
 
@@ -353,40 +355,44 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         E = E_PAPER.copy() if isinstance(E_choice, str) and E_choice == "paper" else (
             default_E(B_arr) if isinstance(E_choice, str) else E_choice
         )
-        variant = method == "proposed-adaptive-bound"
+        # The two options checked against the design model, each named by its own check.
         try:
-            params = ProposedParams(
-                A=A_arr,
-                B=B_arr,
-                H=H,
-                E=E,
-                h=float(h),
-                a1=opts["a1"],
-                a2=1.7 if variant else opts["a2"],
-                a3=opts["a3"],
-                a4=opts["a4"],
-                eps=opts["eps"],
-                sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
-                rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
-                estimator=EstimatorParams(
-                    tau=opts["tau"],
-                    rho=opts["rho"],
-                    Lambda=opts["Lambda"],
-                    mu=0.0 if variant else opts["mu"],
-                    mu0=0.0 if variant else opts["mu0"],
-                    enabled=opts["estimator"],
-                ),
-                fixed_time_terms=opts["fixed_time_terms"],
-                estimator_fixed_time_terms=True if variant else opts["estimator_fixed_time_terms"],
-                adaptive_bound=variant,
-                zeta=opts["zeta"] if variant else 1.5,
-                eta=opts["eta"] if variant else 1.0,
-                eps_r_hat0=opts["eps_r_hat0"] if variant else 0.0,
-                theta_L=opts["theta_L"],
-            )
+            validate_hurwitz("ProposedParams", A_arr, B_arr, np.asarray(H, dtype=float).reshape(4))
         except ControllerConfigError as exc:
-            key = "H" if ".H " in str(exc) else ("E" if ".E " in str(exc) else "options")
-            raise _fail(method, key, options.get(key, opts.get(key)), exc) from exc
+            raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
+        try:
+            validate_surface("ProposedParams", np.asarray(E, dtype=float).reshape(4), B_arr)
+        except ControllerConfigError as exc:
+            raise _fail(method, "E", options.get("E", opts["E"]), exc) from exc
+        variant = method == "proposed-adaptive-bound"
+        # Each method passes the options it has; ProposedParams' own defaults stand for the rest.
+        own = {name: opts[name] for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0") if name in opts}
+        params = ProposedParams(
+            A=A_arr,
+            B=B_arr,
+            H=H,
+            E=E,
+            h=float(h),
+            a1=opts["a1"],
+            a3=opts["a3"],
+            a4=opts["a4"],
+            eps=opts["eps"],
+            sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
+            rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
+            estimator=EstimatorParams(
+                tau=opts["tau"],
+                rho=opts["rho"],
+                Lambda=opts["Lambda"],
+                # eq. (46)-(48): the adaptive-bound variant has no mu, mu0 terms in the estimator
+                mu=0.0 if variant else opts["mu"],
+                mu0=0.0 if variant else opts["mu0"],
+                enabled=opts["estimator"],
+            ),
+            fixed_time_terms=opts["fixed_time_terms"],
+            adaptive_bound=variant,
+            theta_L=opts["theta_L"],
+            **own,
+        )
         return ProposedController(params, design_facts=H_facts)
 
     if method == "state-feedback":
@@ -394,13 +400,13 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         try:
             return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="state-feedback", design=H_facts)
         except ControllerConfigError as exc:
-            raise _fail(method, "H", options.get("H", "paper"), exc) from exc
+            raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
 
     if method == "lqr":
         try:
             H = lqr_gain(A_arr, B_arr, Q=opts["Q"], R=opts["R"])
         except DesignError as exc:
-            raise _fail(method, "Q", options.get("Q", OPTIONS["lqr"]["Q"].default), exc) from exc
+            raise _fail(method, "Q", options.get("Q", opts["Q"].tolist()), exc) from exc
         facts = {"lqr_Q": opts["Q"].tolist(), "lqr_R": opts["R"]}
         return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="lqr", design=facts)
 
@@ -426,5 +432,5 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         )
     except (ControllerConfigError, DesignError) as exc:
         key = "sliding_poles" if isinstance(E_choice, str) and E_choice == "ackermann" else "E"
-        raise _fail(method, key, options.get(key, OPTIONS["smc"][key].default), exc) from exc
+        raise _fail(method, key, options.get(key, opts[key]), exc) from exc
     return SlidingModeController(params)

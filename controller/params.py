@@ -248,11 +248,7 @@ class ProposedParams:
         object.__setattr__(self, "H", H)
         validate_hurwitz(owner, A, B, H)
         E = _frozen_array(owner, "E", self.E, (4,))
-        Phi = float(E @ B)
-        if not Phi > 1e-12:
-            raise ControllerConfigError(
-                f"{owner}.E = {E.tolist()} gives E B = {Phi:.6g}; E B must be > 0 (use -E if it is negative)"
-            )
+        validate_surface(owner, E, B)
         object.__setattr__(self, "E", E)
         object.__setattr__(self, "h", _positive(owner, "h", self.h))
         for name in ("a1", "a2", "a3", "a4"):
@@ -281,6 +277,16 @@ class ProposedParams:
     def Phi(self) -> float:
         """``E B`` (scalar)."""
         return float(self.E @ self.B)
+
+
+def validate_surface(owner: str, E: np.ndarray, B: np.ndarray) -> float:
+    """Return ``Phi = E B``; raise :class:`ControllerConfigError` unless it is > 0 (the sliding terms oppose s)."""
+    Phi = float(np.asarray(E, dtype=float).reshape(4) @ np.asarray(B, dtype=float).reshape(4))
+    if not Phi > 1e-12:
+        raise ControllerConfigError(
+            f"{owner}.E = {np.asarray(E).tolist()} gives E B = {Phi:.6g}; E B must be > 0 (use -E if it is negative)"
+        )
+    return Phi
 
 
 def validate_hurwitz(owner: str, A: np.ndarray, B: np.ndarray, H: np.ndarray) -> np.ndarray:
