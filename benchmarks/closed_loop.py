@@ -40,16 +40,16 @@ def time_closed_loop(scenario) -> float:
 
 def time_open_loop(scenario) -> float:
     fmu = cosim_run.fmu_path(scenario)
-    sim = scenario["simulation"]
+    sim = scenario.simulation
     start = time.perf_counter()
     fmpy.simulate_fmu(
         str(fmu),
-        start_time=sim["start"],
-        stop_time=sim["stop"],
-        step_size=sim["step"],
-        output_interval=sim["step"],
+        start_time=sim.start,
+        stop_time=sim.stop,
+        step_size=sim.step,
+        output_interval=sim.step,
         fmi_type="CoSimulation",
-        start_values=cosim_run.fmu_parameters(scenario),
+        start_values=scenario.plant.start_values(),
         output=["d", "theta", "d_dot", "theta_dot"],
     )
     return time.perf_counter() - start

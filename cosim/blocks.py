@@ -363,12 +363,6 @@ class ActuatorFault:
     error_gains: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     sinusoids: tuple[Sinusoid, ...] = field(default_factory=tuple)
 
-    @classmethod
-    def paper(cls, scenario: int = 1) -> "ActuatorFault":
-        """The paper's fault: scenario 1 ``0.2 e_d + 0.4``, scenario 2 adds ``0.9 sin(0.3 t)``."""
-        extra = (Sinusoid(0.9, 0.3, 0.0, "sin"),) if scenario == 2 else ()
-        return cls(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
-
     def evaluator(self, times: np.ndarray | None = None) -> "ActuatorFaultEvaluator":
         """Return the fast per-step form; ``times`` (s) precomputes the time terms for :meth:`~ActuatorFaultEvaluator.at`."""
         return ActuatorFaultEvaluator(self, times)

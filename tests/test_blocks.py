@@ -16,6 +16,11 @@ from cosim.blocks import (
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 
+def paper_fault(scenario: int) -> ActuatorFault:
+    """The paper's fault (eq. 10-11): scenario 1 ``0.2 e_d + 0.4``, scenario 2 adds ``0.9 sin(0.3 t)``."""
+    extra = (Sinusoid(0.9, 0.3, 0.0, "sin"),) if scenario == 2 else ()
+    return ActuatorFault(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
+
 
 def _ivp_reference(A, B, r, t_eval, z0=None):
     z0 = np.zeros(A.shape[0]) if z0 is None else z0
@@ -143,7 +148,7 @@ def test_fault_paper_scenarios_hand_formula():
     cases = ((0.0, 3.0), (2.5, -7.0), (41.0, 0.2))
     times = np.array([t for t, _ in cases])
     for scenario in (1, 2):
-        spec = ActuatorFault.paper(scenario)
+        spec = paper_fault(scenario)
         direct, on_grid = spec.evaluator(), spec.evaluator(times)  # the master uses on_grid.at
         for k, (t, u) in enumerate(cases):
             hand = 0.2 * 0.12 + 0.4 + (0.9 * math.sin(0.3 * t) if scenario == 2 else 0.0)

@@ -16,6 +16,12 @@ H_PAPER = np.array([-1.357, 16.395, -4.598, 0.009])
 M_INV = np.linalg.inv(np.array([[22.1, 0.812], [0.812, 0.3024]]))
 
 
+def paper_fault(scenario: int) -> ActuatorFault:
+    """The paper's fault (eq. 10-11): scenario 1 ``0.2 e_d + 0.4``, scenario 2 adds ``0.9 sin(0.3 t)``."""
+    extra = (Sinusoid(0.9, 0.3, 0.0, "sin"),) if scenario == 2 else ()
+    return ActuatorFault(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
+
+
 class LinearMockPlant:
     """z' = A z + B u + G [F, tau], stepped exactly (matrix exponential, inputs held).
 
@@ -128,7 +134,7 @@ def test_master_grid_and_zero_order_hold():
         h=h,
         n_steps=n,
         disturbance=Disturbance(kind="paper", mass_matrix=((22.1, 0.812), (0.812, 0.3024))),
-        fault=ActuatorFault.paper(2),
+        fault=paper_fault(2),
     )
     outcome = master.run([rec])
     assert outcome.status == "completed" and outcome.n_rows == n + 1
@@ -174,7 +180,7 @@ def test_master_closed_loop_matches_independent_recurrence():
     h, n = 1e-3, 4000
     plant = LinearMockPlant(Z0, h=h)
     rec = Recorder()
-    _master(plant, FeedbackController(), h=h, n_steps=n, fault=ActuatorFault.paper(1)).run([rec])
+    _master(plant, FeedbackController(), h=h, n_steps=n, fault=paper_fault(1)).run([rec])
     res = rec.result()
     # independent: z_r from solve_ivp of the continuous ODE, plant by expm
     from scipy.integrate import solve_ivp
@@ -362,7 +368,7 @@ def test_a_plant_with_a_subset_of_the_inputs_gets_those_values_in_its_order():
     disturbance = Disturbance(kind="paper", mass_matrix=((22.1, 0.812), (0.812, 0.3024)))
     with pytest.raises(MappingError, match=r"no input\(s\) \['F_dist'\]"):
         _master(plant, FeedbackController(), n_steps=30, disturbance=disturbance)
-    _master(plant, FeedbackController(), n_steps=30, fault=ActuatorFault.paper(2)).run([rec])
+    _master(plant, FeedbackController(), n_steps=30, fault=paper_fault(2)).run([rec])
     res = rec.result()
     np.testing.assert_array_equal(np.array(plant.received), np.column_stack([res["u_tilde"], res["tau_dist"]])[:-1])
     assert np.all(res["u_tilde"] != res["u"])  # the fault acts
