@@ -25,22 +25,20 @@ import datetime as _dt
 import importlib.metadata
 import os
 import platform
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
+from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, SinusoidSum
 from cosim.errors import CosimError, OutputError, ScenarioError
 from cosim.master import Master
 from cosim.metrics import (
     METRIC_NAMES,
     METRIC_UNITS,
-    MetricOptions,
     compute_metrics,
     extract_T_max,
     missing_metric_word,

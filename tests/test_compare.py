@@ -26,6 +26,7 @@ from cosim.compare import (
     ComparisonMethod,
     README_END,
     metric_cell,
+    method_scenario,
     replace_readme_block,
     run_comparison,
     select_methods,
@@ -111,6 +112,25 @@ def test_cli_refuses_controller_overrides_and_bad_jobs(capsys):
     assert "--jobs" in capsys.readouterr().err
     assert main(["compare", S1, "--methods", "pid"]) == ScenarioError.exit_code
     assert "unknown method" in capsys.readouterr().err
+    assert main(["compare", S1, "-o", "unused", "--unset", "controller.H"]) == 2
+    assert "--unset 'controller.H': cosim compare sets [controller] per method" in capsys.readouterr().err
+
+
+def test_bad_jobs_is_a_usage_error_not_a_scenario_error(tmp_path):
+    from cosim.errors import UsageError
+
+    with pytest.raises(UsageError, match=r"--jobs 0: expected an integer >= 1") as info:
+        run_comparison([load_scenario(S1)], tmp_path, jobs=0)
+    assert not isinstance(info.value, ScenarioError) and info.value.exit_code == 2
+
+
+def test_method_scenario_replaces_only_the_controller():
+    import dataclasses
+
+    s1 = load_scenario(S1)
+    lqr = method_scenario(s1, select_methods(["lqr"])[0])
+    assert lqr.controller.method == "lqr" and s1.controller.method == "proposed"
+    assert dataclasses.replace(lqr, controller=s1.controller) == s1
 
 
 def test_two_scenarios_with_one_name_are_refused(tmp_path):

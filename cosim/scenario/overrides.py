@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import math
 import tomllib
 from typing import Any, Iterable, Mapping
 
@@ -30,8 +31,6 @@ from cosim.errors import ScenarioError
 
 def format_value(value: Any) -> str:
     """A value as it would appear in TOML."""
-    import math
-
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
