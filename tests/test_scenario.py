@@ -235,7 +235,10 @@ def test_controller_options_checked_on_load_by_the_option_specs(tmp_path):
 def test_set_cannot_switch_a_method_whose_options_differ_but_unset_and_tables_can():
     with pytest.raises(ScenarioError) as info:
         load_scenario(PAPER_S1, ["controller.method=lqr"])
-    assert str(info.value).endswith('[controller].H = "lmi": unknown option of method "lqr"; expected one of: Q, R')
+    message = str(info.value)
+    assert message.startswith(f'{PAPER_S1}: [controller].H = "lmi": unknown option of method "lqr"; expected one of: Q, R')
+    assert message.endswith("(to switch the method, drop the old one's options: --unset controller.H, "
+                            "or replace the table: --set 'controller={method = \"lqr\"}')")  # fmt: skip
     by_table = load_scenario(PAPER_S1, ['controller={method = "lqr", R = 0.01}'])
     assert by_table.controller.method == "lqr" and dict(by_table.controller.options) == {"R": 0.01}
     by_unset = load_scenario(PAPER_S1, ["controller.method=lqr"], unset=["controller.H"])

@@ -455,8 +455,12 @@ def _controller(ck: _Checker, top: Mapping[str, Any]) -> ControllerSettings:
     except ControllerOptionError as exc:
         path = ("controller", exc.key)
         if exc.expected is None:
+            hint = ""
+            if ck.is_overridden(("controller", "method")) and not ck.is_overridden(path):
+                hint = (f" (to switch the method, drop the old one's options: --unset controller.{exc.key}, "
+                        f"or replace the table: --set 'controller={{method = {_fmt(method)}}}')")  # fmt: skip
             ck.fail(path, f"unknown option of method {_fmt(method)}; expected one of: "
-                    + ", ".join(exc.valid_keys) + closest(exc.key, exc.valid_keys), value=exc.value)  # fmt: skip
+                    + ", ".join(exc.valid_keys) + closest(exc.key, exc.valid_keys) + hint, value=exc.value)  # fmt: skip
         ck.fail(path, f"expected {exc.expected} (option of method {_fmt(method)})", value=exc.value)
     return ControllerSettings(method=method, options=FrozenMap(options))
 
