@@ -278,9 +278,9 @@ class Disturbance:
     """
 
     kind: str = "none"
-    mass_matrix: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
-    amplitudes: tuple[float, float] = PAPER_DISTURBANCE_AMPLITUDES
-    coefficients: tuple[float, float] = PAPER_DISTURBANCE_COEFFICIENTS
+    mass_matrix: tuple[tuple[float, ...], ...] = ((0.0, 0.0), (0.0, 0.0))
+    amplitudes: tuple[float, ...] = PAPER_DISTURBANCE_AMPLITUDES
+    coefficients: tuple[float, ...] = PAPER_DISTURBANCE_COEFFICIENTS
     random_gain: float = PAPER_RANDOM_GAIN
     seed: int = 0
 
@@ -360,7 +360,7 @@ class ActuatorFault:
 
     effectiveness: float = 1.0
     bias: float = 0.0
-    error_gains: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    error_gains: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     sinusoids: tuple[Sinusoid, ...] = field(default_factory=tuple)
 
     def evaluator(self, times: np.ndarray | None = None) -> "ActuatorFaultEvaluator":

@@ -213,6 +213,8 @@ def plant_mapping(scenario: Scenario):
 def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
     """The controller's design model (A, B) from parameters, matrices or the FMU itself."""
     design = scenario.design
+    A: Any
+    B: Any
     if design.source == "parameters":
         from controller.design import linear_model
 
@@ -275,7 +277,7 @@ def plant_provenance(plant) -> dict | None:
     if provenance is not None:
         return dict(provenance)
     info = getattr(plant, "info", None)
-    if info is None or not dataclasses.is_dataclass(info):
+    if not dataclasses.is_dataclass(info) or isinstance(info, type):
         return None
     # FmuPlant before it had a provenance property
     return {
@@ -319,6 +321,7 @@ def assemble(
     if plant_factory is None:
         from cosim.fmu_plant import FmuPlant
 
+        assert parts.fmu_path is not None
         parts.plant = FmuPlant(parts.fmu_path, parts.mapping, interface=scenario.plant.interface)
     else:
         parts.plant = plant_factory(scenario)

@@ -329,7 +329,7 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
     if mapping_file is None and isinstance(pl.get("mapping_file"), str):  # a written scenario's provenance
         mapping_file = pl["mapping_file"]
     params = ck.table(("plant", "parameters"), pl.get("parameters", {}))
-    plant_params = {}
+    plant_params: dict[str, Any] = {}
     for name, value in params.items():
         p = ("plant", "parameters", name)
         if isinstance(value, (bool, int)):
@@ -359,8 +359,8 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
             )
     return PlantSettings(
         fmu=fmu,
-        fmi=ck.number(("plant", "fmi"), pl.get("fmi", PlantSettings.fmi), integer=True, choices=(2, 3)),
-        interface=ck.string(("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")),
+        fmi=int(ck.number(("plant", "fmi"), pl.get("fmi", PlantSettings.fmi), integer=True, choices=(2, 3))),
+        interface=ck.string(("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")),  # type: ignore[arg-type]
         mapping=mapping,
         mapping_file=mapping_file,
         parameters=FrozenMap(plant_params),
@@ -377,8 +377,10 @@ def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[
     phys = {}
     for name, default in DEFAULT_PHYSICAL_PARAMETERS.items():
         p = ("design", "parameters", name)
-        bound = {"ge": 0} if name in _NONNEGATIVE_PARAMETERS else {"gt": 0}
-        phys[name] = ck.number(p, dp.get(name, default), **bound)
+        if name in _NONNEGATIVE_PARAMETERS:
+            phys[name] = ck.number(p, dp.get(name, default), ge=0)
+        else:
+            phys[name] = ck.number(p, dp.get(name, default), gt=0)
     A = B = None
     if source == "matrices":
         for key in ("A", "B"):
@@ -433,7 +435,7 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
         amplitudes=tuple(ck.vector(("disturbance", "amplitudes"), di.get("amplitudes", defaults.amplitudes), 2)),
         coefficients=tuple(ck.vector(("disturbance", "coefficients"), di.get("coefficients", defaults.coefficients), 2)),
         random_gain=ck.number(("disturbance", "random_gain"), di.get("random_gain", defaults.random_gain)),
-        seed=ck.number(("disturbance", "seed"), di.get("seed", defaults.seed), integer=True, ge=0),
+        seed=int(ck.number(("disturbance", "seed"), di.get("seed", defaults.seed), integer=True, ge=0)),
         mass_matrix=tuple(tuple(row) for row in mass_matrix) if mass_matrix is not None else None,
     )
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Iterator, Mapping
+from typing import TYPE_CHECKING, Any, Iterator, Literal, Mapping
 
 from controller.design import PLANT_PARAMETERS
 from cosim.blocks import (
@@ -49,6 +49,7 @@ class FrozenMap(Mapping[str, Any]):
     """A read-only, picklable mapping (a table of a frozen scenario); keeps its order."""
 
     __slots__ = ("_data",)
+    _data: dict[str, Any]
 
     def __init__(self, data: Mapping[str, Any] | None = None) -> None:
         object.__setattr__(self, "_data", dict(data or {}))
@@ -146,7 +147,7 @@ class PlantSettings:
 
     fmu: str | None = None
     fmi: int = 2
-    interface: str = "auto"
+    interface: Literal["auto", "cs", "me"] = "auto"
     mapping: "PlantMapping | None" = None
     mapping_file: str | None = None
     parameters: FrozenMap = field(default_factory=FrozenMap)
@@ -196,11 +197,11 @@ class DisturbanceSettings:
     """
 
     type: str = "none"
-    amplitudes: tuple[float, float] = PAPER_DISTURBANCE_AMPLITUDES
-    coefficients: tuple[float, float] = PAPER_DISTURBANCE_COEFFICIENTS
+    amplitudes: tuple[float, ...] = PAPER_DISTURBANCE_AMPLITUDES
+    coefficients: tuple[float, ...] = PAPER_DISTURBANCE_COEFFICIENTS
     random_gain: float = PAPER_RANDOM_GAIN
     seed: int = 0
-    mass_matrix: tuple[tuple[float, float], tuple[float, float]] | None = None
+    mass_matrix: tuple[tuple[float, ...], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -209,7 +210,7 @@ class FaultSettings:
 
     effectiveness: float = 1.0
     bias: float = 0.0
-    error_gains: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    error_gains: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     sinusoids: tuple[Sinusoid, ...] = ()
 
 

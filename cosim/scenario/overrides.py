@@ -96,10 +96,10 @@ def apply_overrides(
         ``--unset`` of a key that is not there (with the closest matches).
     """
     prefix = f"{source}: " if source else ""
-    data = copy.deepcopy(dict(data))
+    tables: dict[str, Any] = copy.deepcopy(dict(data))
     for text in unset:
         path = _key_path(text, "--unset")
-        node: Any = data
+        node: Any = tables
         for i, part in enumerate(path):
             if not isinstance(node, dict) or part not in node:
                 where = ".".join(path[:i]) or "the top level"
@@ -116,7 +116,7 @@ def apply_overrides(
     paths = []
     for text in overrides:
         path, value = parse_override(text)
-        node = data
+        node = tables
         for i, part in enumerate(path[:-1]):
             child = node.get(part)
             if child is None:
@@ -128,4 +128,4 @@ def apply_overrides(
             node = child
         node[path[-1]] = value
         paths.append(path)
-    return data, paths
+    return tables, paths
