@@ -8,6 +8,10 @@ timeseries.csv, summary.json, the figures, ``scenario.toml`` (the resolved scena
 no global state and shares nothing between calls, so sweeps can run many scenarios
 at once in separate processes. The ``cosim run`` command is in :mod:`cosim.cli`.
 
+metadata.json's ``fmu`` block is what the plant says of itself: its ``provenance``
+property (FMU name, FMI version, SHA-256, interface used), read with ``getattr`` so a
+plant without one (a mock) gives ``null``; no side channel between factory and run.
+
 On a failure midway, what was recorded is written (timeseries.csv, summary.json,
 figures) and metadata.json says ``"status": "failed"`` with the time and the
 reason; then the error propagates (``cosim run`` exits non-zero). metadata.json's
@@ -259,13 +263,6 @@ def build_master(scenario: Scenario, plant, controller, A: np.ndarray, B: np.nda
         disturbance=disturbance_block(scenario),
         fault=fault_block(scenario),
     )
-
-
-def default_plant(scenario: Scenario):
-    """The scenario's plant: its FMU (or ours) with its mapping, as a :class:`cosim.fmu_plant.FmuPlant`."""
-    from cosim.fmu_plant import FmuPlant
-
-    return FmuPlant(fmu_path(scenario), plant_mapping(scenario), interface=scenario.plant.interface)
 
 
 def plant_provenance(plant) -> dict | None:
