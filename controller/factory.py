@@ -22,7 +22,7 @@ import numpy as np
 from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
 from controller.base import Controller
 from controller.design import E_PAPER, H_PAPER, ackermann_surface, as_system, default_E, lmi_design, lqr_gain
-from controller.errors import ControllerConfigError, DesignError
+from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
 from controller.params import (
     PAPER_CENTRES,
     SIGN_KINDS,
@@ -30,6 +30,8 @@ from controller.params import (
     ProposedParams,
     RBFNetwork,
     SignFunction,
+    validate_hurwitz,
+    validate_surface,
 )
 from controller.proposed import ProposedController
 
@@ -266,9 +268,10 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
     valid = ", ".join(specs)
     for key in options:
         if key not in specs:
-            raise ControllerConfigError(
-                f"unknown controller option {key!r} (= {options[key]!r}) for method {method!r}; valid keys: {valid}"
-            )
+            raise ControllerOptionError(
+                f"unknown controller option {key!r} (= {options[key]!r}) for method {method!r}; valid keys: {valid}",
+                method=method, key=key, value=options[key], expected=None, valid_keys=tuple(specs),
+            )  # fmt: skip
     resolved: dict[str, Any] = {}
     for key, spec in specs.items():
         if key not in options:
@@ -278,9 +281,10 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
         try:
             resolved[key] = spec.parse(value)
         except _Invalid as exc:
-            raise ControllerConfigError(
-                f"controller option {key} = {value!r} for method {method!r}: expected {exc}; valid keys: {valid}"
-            ) from None
+            raise ControllerOptionError(
+                f"controller option {key} = {value!r} for method {method!r}: expected {exc}; valid keys: {valid}",
+                method=method, key=key, value=value, expected=str(exc), valid_keys=tuple(specs),
+            ) from None  # fmt: skip
     return resolved
 
 
@@ -351,40 +355,44 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         E = E_PAPER.copy() if isinstance(E_choice, str) and E_choice == "paper" else (
             default_E(B_arr) if isinstance(E_choice, str) else E_choice
         )
-        variant = method == "proposed-adaptive-bound"
+        # The two options checked against the design model, each named by its own check.
         try:
-            params = ProposedParams(
-                A=A_arr,
-                B=B_arr,
-                H=H,
-                E=E,
-                h=float(h),
-                a1=opts["a1"],
-                a2=1.7 if variant else opts["a2"],
-                a3=opts["a3"],
-                a4=opts["a4"],
-                eps=opts["eps"],
-                sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
-                rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
-                estimator=EstimatorParams(
-                    tau=opts["tau"],
-                    rho=opts["rho"],
-                    Lambda=opts["Lambda"],
-                    mu=0.0 if variant else opts["mu"],
-                    mu0=0.0 if variant else opts["mu0"],
-                    enabled=opts["estimator"],
-                ),
-                fixed_time_terms=opts["fixed_time_terms"],
-                estimator_fixed_time_terms=True if variant else opts["estimator_fixed_time_terms"],
-                adaptive_bound=variant,
-                zeta=opts["zeta"] if variant else 1.5,
-                eta=opts["eta"] if variant else 1.0,
-                eps_r_hat0=opts["eps_r_hat0"] if variant else 0.0,
-                theta_L=opts["theta_L"],
-            )
+            validate_hurwitz("ProposedParams", A_arr, B_arr, np.asarray(H, dtype=float).reshape(4))
         except ControllerConfigError as exc:
-            key = "H" if ".H " in str(exc) else ("E" if ".E " in str(exc) else "options")
-            raise _fail(method, key, options.get(key, opts.get(key)), exc) from exc
+            raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
+        try:
+            validate_surface("ProposedParams", np.asarray(E, dtype=float).reshape(4), B_arr)
+        except ControllerConfigError as exc:
+            raise _fail(method, "E", options.get("E", opts["E"]), exc) from exc
+        variant = method == "proposed-adaptive-bound"
+        # Each method passes the options it has; ProposedParams' own defaults stand for the rest.
+        own = {name: opts[name] for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0") if name in opts}
+        params = ProposedParams(
+            A=A_arr,
+            B=B_arr,
+            H=H,
+            E=E,
+            h=float(h),
+            a1=opts["a1"],
+            a3=opts["a3"],
+            a4=opts["a4"],
+            eps=opts["eps"],
+            sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
+            rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
+            estimator=EstimatorParams(
+                tau=opts["tau"],
+                rho=opts["rho"],
+                Lambda=opts["Lambda"],
+                # eq. (46)-(48): the adaptive-bound variant has no mu, mu0 terms in the estimator
+                mu=0.0 if variant else opts["mu"],
+                mu0=0.0 if variant else opts["mu0"],
+                enabled=opts["estimator"],
+            ),
+            fixed_time_terms=opts["fixed_time_terms"],
+            adaptive_bound=variant,
+            theta_L=opts["theta_L"],
+            **own,
+        )
         return ProposedController(params, design_facts=H_facts)
 
     if method == "state-feedback":
@@ -392,13 +400,13 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         try:
             return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="state-feedback", design=H_facts)
         except ControllerConfigError as exc:
-            raise _fail(method, "H", options.get("H", "paper"), exc) from exc
+            raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
 
     if method == "lqr":
         try:
             H = lqr_gain(A_arr, B_arr, Q=opts["Q"], R=opts["R"])
         except DesignError as exc:
-            raise _fail(method, "Q", options.get("Q", OPTIONS["lqr"]["Q"].default), exc) from exc
+            raise _fail(method, "Q", options.get("Q", opts["Q"].tolist()), exc) from exc
         facts = {"lqr_Q": opts["Q"].tolist(), "lqr_R": opts["R"]}
         return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="lqr", design=facts)
 
@@ -424,5 +432,5 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         )
     except (ControllerConfigError, DesignError) as exc:
         key = "sliding_poles" if isinstance(E_choice, str) and E_choice == "ackermann" else "E"
-        raise _fail(method, key, options.get(key, OPTIONS["smc"][key].default), exc) from exc
+        raise _fail(method, key, options.get(key, opts[key]), exc) from exc
     return SlidingModeController(params)

@@ -73,3 +73,7 @@ class PlantTerminated(SimulationError):
         super().__init__(message)
         self.time = time
         self.last_output_time = last_output_time
+
+
+class UsageError(CosimError):
+    """A command-line or call argument is out of range (e.g. ``--jobs 0``); exit code 2."""

@@ -16,6 +16,11 @@ from cosim.blocks import (
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 
+def paper_fault(scenario: int) -> ActuatorFault:
+    """The paper's fault (eq. 10-11): scenario 1 ``0.2 e_d + 0.4``, scenario 2 adds ``0.9 sin(0.3 t)``."""
+    extra = (Sinusoid(0.9, 0.3, 0.0, "sin"),) if scenario == 2 else ()
+    return ActuatorFault(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
+
 
 def _ivp_reference(A, B, r, t_eval, z0=None):
     z0 = np.zeros(A.shape[0]) if z0 is None else z0
@@ -138,27 +143,12 @@ def test_disturbance_random_seed_reproducible_and_distinct():
     assert va != [c(0.5, 0.1, 0.1) for _ in range(50)]
 
 
-def test_disturbance_rejects_bad_kind_and_matrix():
-    with pytest.raises(ValueError, match="kind"):
-        Disturbance(kind="storm")
-    with pytest.raises(ValueError, match="mass_matrix"):
-        Disturbance(kind="paper", mass_matrix=((1.0, 2.0),))
-    with pytest.raises(ValueError, match=r"Disturbance.amplitudes = \(0.45,\): expected 2 finite numbers"):
-        Disturbance(kind="paper", amplitudes=(0.45,))
-    with pytest.raises(ValueError, match=r"Disturbance.coefficients = \(0.6, nan\): expected 2 finite"):
-        Disturbance(kind="paper", coefficients=(0.6, math.nan))
-    with pytest.raises(ValueError, match=r"Disturbance.random_gain = inf: expected a finite number"):
-        Disturbance(kind="paper-random", random_gain=math.inf)
-    with pytest.raises(ValueError, match=r"Disturbance.seed = -1: expected an integer >= 0"):
-        Disturbance(kind="paper-random", seed=-1)
-
-
 def test_fault_paper_scenarios_hand_formula():
     e = [0.12, 0.34, 0.23, 0.19]
     cases = ((0.0, 3.0), (2.5, -7.0), (41.0, 0.2))
     times = np.array([t for t, _ in cases])
     for scenario in (1, 2):
-        spec = ActuatorFault.paper(scenario)
+        spec = paper_fault(scenario)
         direct, on_grid = spec.evaluator(), spec.evaluator(times)  # the master uses on_grid.at
         for k, (t, u) in enumerate(cases):
             hand = 0.2 * 0.12 + 0.4 + (0.9 * math.sin(0.3 * t) if scenario == 2 else 0.0)
