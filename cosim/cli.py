@@ -18,6 +18,9 @@ _SUBCOMMAND_MODULES = (
     "cosim.inspect",
     "cosim.run",
     "cosim.compare",
+    # issue 11 (handoff): export-controller, export-ssp
+    "cosim.export.controller_fmu",
+    "cosim.export.ssp",
 )
 
 

@@ -1,0 +1,81 @@
+"""The only calls this package makes into the scenario and run code (cosim.run, cosim.scenario).
+
+Kept in one place so that when the scenario becomes a typed object only these few
+functions change. Each takes a resolved scenario as :func:`cosim.scenario.load_scenario`
+returns it today (a dict).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+
+def design_model(scenario: Mapping[str, Any], *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the controller's design model (cosim.run.design_model)."""
+    from cosim.run import design_model as _design_model
+
+    return _design_model(scenario, fmu=fmu, mapping=mapping)
+
+
+def build_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray):
+    """The scenario's controller object (cosim.run.build_controller)."""
+    from cosim.run import build_controller as _build_controller
+
+    return _build_controller(scenario, A, B)
+
+
+def reference_terms(scenario: Mapping[str, Any]) -> dict[str, Any]:
+    """The reference input r(t) as plain data: ``{"terms": [...Sinusoid fields...], "offset": float}``."""
+    import dataclasses
+
+    from cosim.run import reference_signal
+
+    signal = reference_signal(scenario)
+    return {"terms": [dataclasses.asdict(t) for t in signal.terms], "offset": float(signal.offset)}
+
+
+def timing(scenario: Mapping[str, Any]) -> tuple[float, float, float, int]:
+    """``(t0, t_stop, h, n_steps)`` of the scenario's ``[simulation]``."""
+    from cosim.scenario import n_steps
+
+    sim = scenario["simulation"]
+    return float(sim["start"]), float(sim["stop"]), float(sim["step"]), int(n_steps(scenario))
+
+
+def controller_table(scenario: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
+    """``(method, options)`` of the scenario's ``[controller]`` table."""
+    table = dict(scenario["controller"])
+    method = table.pop("method")
+    return method, table
+
+
+def scenario_name(scenario: Mapping[str, Any]) -> str:
+    return str(scenario["scenario"]["name"])
+
+
+def source(scenario: Mapping[str, Any]) -> str:
+    """The scenario's file (or "scenario") for error messages."""
+    return str(scenario.get("scenario", {}).get("file") or "scenario")
+
+
+def plant_fmu_and_mapping(scenario: Mapping[str, Any]):
+    """``(fmu_path, PlantMapping)`` of the scenario's plant, parameters and initial state included."""
+    from cosim.run import fmu_path, plant_mapping
+
+    return fmu_path(scenario), plant_mapping(scenario)
+
+
+def master_side_blocks(scenario: Mapping[str, Any]) -> dict[str, Any]:
+    """The master-side blocks an SSP cannot carry: disturbance type and actuator-fault values."""
+    fault = scenario["actuator_fault"]
+    return {"disturbance": scenario["disturbance"]["type"], "fault": dict(fault)}
+
+
+def load(path, overrides=()) -> dict:
+    """Load and resolve a scenario file (cosim.scenario.load_scenario)."""
+    from cosim.scenario import load_scenario
+
+    return load_scenario(path, overrides or ())

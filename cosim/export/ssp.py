@@ -1,0 +1,267 @@
+"""``cosim export-ssp``: the closed loop as an SSP 1.0 package another master can run.
+
+The package (a zip, ``.ssp``) holds::
+
+    SystemStructure.ssd          the system: two components, their connections, the default experiment
+    resources/<plant>.fmu        the plant FMU of the scenario (ours, or the vendor's)
+    resources/Controller.fmu     the scenario's controller and reference model (cosim export-controller)
+    resources/plant.ssv          the plant's parameter values (the mapping's [parameters] and the
+                                 scenario's initial state, in the FMU's own names and units)
+    resources/controller.ssv     the controller's parameter h (fixed; it refuses any other value)
+
+Connections: each plant output the mapping names for d, theta, d_dot, theta_dot goes
+to the controller input of that name, and the controller's u to the plant input the
+mapping names for u. A mapping's affine conversion ``SI = scale * fmu + offset``
+becomes the connection's ``ssc:LinearTransformation`` (factor, offset), so the
+controller always sees SI. The disturbance and the actuator fault are master-side
+blocks of cosim and are not in the package: the plant's disturbance inputs stay at
+their start values and u reaches the plant unchanged. Exporting a scenario with
+either active prints a warning and writes the note into the system's description.
+
+The default experiment carries the OSP annotation ``osp:FixedStepAlgorithm`` with
+the scenario's step (libcosim reads it) and the start and stop times.
+
+Timing in libcosim (its fixed-step algorithm, checked by the tests): libcosim steps
+every FMU over [t_k, t_k + h) and only then transfers the outputs, so u_k, computed
+by the controller from y_k, reaches the plant for [t_(k+1), t_(k+2)): one
+communication step later than in the cosim master, where u_k is applied over
+[t_k, t_k + h). During initialisation libcosim propagates values through the
+controller's direct feedthrough, so the plant starts with u_0 over [t_0, t_1) as well.
+:func:`cosim.export.coupling.libcosim_ordering` reproduces exactly this schedule in
+the cosim master (the tests compare the two to 1e-9).
+
+Every connector and parameter name is checked against both model descriptions
+(existence, causality, type Real) before anything is written.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any, Mapping
+from xml.sax.saxutils import quoteattr
+
+from cosim.export import scenario_bridge as bridge
+from cosim.export.controller_fmu import CONTROLLER_INPUTS, ExportError, export_controller_fmu
+
+PLANT = "plant"
+CONTROLLER = "controller"
+_PLANT_CAUSALITY = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "input")}
+
+
+def _variables(fmu: Path) -> dict[str, Any]:
+    from fmpy import read_model_description
+
+    try:
+        md = read_model_description(str(fmu))
+    except Exception as exc:  # fmpy raises several kinds on a bad file
+        raise ExportError(f"{fmu}: cannot read modelDescription.xml: {exc}") from exc
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise ExportError(f"{fmu}: FMI {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'}: "
+                          "an SSP 1.0 package here needs FMI 2.0 Co-Simulation FMUs (libcosim runs those); "
+                          "set [plant] fmi = 2")
+    return {v.name: v for v in md.modelVariables}
+
+
+def _check(fmu: Path, variables: Mapping[str, Any], name: str, causalities: tuple[str, ...], role: str) -> None:
+    var = variables.get(name)
+    if var is None:
+        close = difflib.get_close_matches(name, list(variables), n=3)
+        hint = f"; closest: {', '.join(close)}" if close else ""
+        raise ExportError(f"{fmu}: {role} {name!r} is not a variable of this FMU{hint}")
+    if var.causality not in causalities:
+        raise ExportError(f"{fmu}: {role} {name!r} has causality {var.causality!r}; expected "
+                          + " or ".join(repr(c) for c in causalities))
+    if var.type != "Real" and causalities != _PLANT_CAUSALITY["parameter"]:
+        raise ExportError(f"{fmu}: {role} {name!r} is of type {var.type}; expected Real")
+
+
+def _neutral_fault(fault: Mapping[str, Any]) -> bool:
+    return (fault.get("effectiveness", 1.0) == 1.0 and fault.get("bias", 0.0) == 0.0
+            and not any(fault.get("error_gains", ())) and not fault.get("sinusoids"))
+
+
+def _ssv(name: str, parameters: Mapping[str, Any], types: Mapping[str, str]) -> str:
+    rows = []
+    for pname, value in parameters.items():
+        kind = types.get(pname, "Real")
+        if kind == "Boolean":
+            text = "true" if value else "false"
+        elif kind == "Integer" or kind == "Enumeration":
+            kind, text = "Integer", str(int(value))
+        else:
+            kind, text = "Real", repr(float(value))
+        rows.append(f'    <ssv:Parameter name={quoteattr(pname)}><ssv:{kind} value="{text}"/></ssv:Parameter>')
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+            f'version="1.0" name={quoteattr(name)}>\n  <ssv:Parameters>\n' + "\n".join(rows)
+            + "\n  </ssv:Parameters>\n</ssv:ParameterSet>\n")
+
+
+def _connector(name: str, kind: str) -> str:
+    return f'        <ssd:Connector name={quoteattr(name)} kind="{kind}"><ssc:Real/></ssd:Connector>'
+
+
+def _connection(start: tuple[str, str], end: tuple[str, str], factor: float = 1.0, offset: float = 0.0) -> str:
+    attrs = (f'startElement={quoteattr(start[0])} startConnector={quoteattr(start[1])} '
+             f'endElement={quoteattr(end[0])} endConnector={quoteattr(end[1])}')
+    if factor == 1.0 and offset == 0.0:
+        return f"      <ssd:Connection {attrs}/>"
+    return (f"      <ssd:Connection {attrs}>\n"
+            f'        <ssc:LinearTransformation factor="{factor!r}" offset="{offset!r}"/>\n'
+            "      </ssd:Connection>")
+
+
+def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fmu: str | Path | None = None) -> Path:
+    """Write the scenario's closed loop as an SSP 1.0 package to ``output`` (atomically).
+
+    Parameters
+    ----------
+    scenario : mapping
+        A resolved scenario; its plant must be an FMI 2.0 Co-Simulation FMU.
+    output : path-like
+        The ``.ssp`` file to write.
+    controller_fmu : path-like, optional
+        A controller FMU exported before (:func:`export_controller_fmu`); exported
+        now from ``scenario`` when omitted.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ExportError
+        A name in the package that is not in a model description, or has the wrong
+        causality or type (with the closest matches); a plant that is not FMI 2.0 CS;
+        a controller with no exportable form. Nothing is written then.
+    """
+    output = Path(output)
+    if output.suffix != ".ssp":
+        raise ExportError(f"-o {str(output)!r}: expected a file name ending in .ssp")
+    plant_fmu, mapping = bridge.plant_fmu_and_mapping(scenario)
+    plant_fmu = Path(plant_fmu)
+    t0, t_stop, h, _ = bridge.timing(scenario)
+    name = bridge.scenario_name(scenario)
+    blocks = bridge.master_side_blocks(scenario)
+    notes = []
+    if blocks["disturbance"] != "none":
+        notes.append(f"the disturbance {blocks['disturbance']!r} is a cosim master-side block and is not in this package")
+    if not _neutral_fault(blocks["fault"]):
+        notes.append("the actuator fault is a cosim master-side block and is not in this package (u reaches the plant unchanged)")
+    for note in notes:
+        print(f"cosim export-ssp: warning: {bridge.source(scenario)}: {note}", file=sys.stderr)
+
+    with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
+        tmp_path = Path(tmp)
+        ctrl_fmu = Path(controller_fmu) if controller_fmu else export_controller_fmu(scenario, tmp_path / "Controller.fmu")
+        plant_vars = _variables(plant_fmu)
+        ctrl_vars = _variables(ctrl_fmu)
+
+        # Every name checked against both model descriptions before anything is written.
+        connections, plant_connectors, ctrl_connectors = [], [], []
+        for signal in CONTROLLER_INPUTS:
+            sm = mapping.outputs[signal]
+            _check(plant_fmu, plant_vars, sm.variable, ("output",), f"the output mapped to {signal}")
+            _check(ctrl_fmu, ctrl_vars, signal, ("input",), "controller input")
+            plant_connectors.append(_connector(sm.variable, "output"))
+            ctrl_connectors.append(_connector(signal, "input"))
+            connections.append(_connection((PLANT, sm.variable), (CONTROLLER, signal), sm.scale, sm.offset))
+        u_map = mapping.inputs["u"]
+        _check(plant_fmu, plant_vars, u_map.variable, ("input",), "the input mapped to u")
+        _check(ctrl_fmu, ctrl_vars, "u", ("output",), "controller output")
+        plant_connectors.append(_connector(u_map.variable, "input"))
+        ctrl_connectors.append(_connector("u", "output"))
+        connections.append(_connection((CONTROLLER, "u"), (PLANT, u_map.variable),
+                                       1.0 / u_map.scale, -u_map.offset / u_map.scale))
+        for pname in mapping.parameters:
+            _check(plant_fmu, plant_vars, pname, _PLANT_CAUSALITY["parameter"], "parameter")
+        _check(ctrl_fmu, ctrl_vars, "h", ("parameter",), "controller parameter")
+        for vname, var in ctrl_vars.items():
+            if var.causality == "output" and vname != "u":
+                ctrl_connectors.append(_connector(vname, "output"))
+
+        plant_res = f"resources/{plant_fmu.name}"
+        ctrl_res = "resources/Controller.fmu"
+        if plant_res == ctrl_res:
+            plant_res = "resources/Plant.fmu"
+        description = f"cosim scenario {name!r}: plant FMU and controller FMU, fixed step {h!r} s"
+        if notes:
+            description += "; " + "; ".join(notes)
+        ssd = f'''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name={quoteattr(name)} generationTool="cartpendulum-cosim">
+  <ssd:System name={quoteattr(name)} description={quoteattr(description)}>
+    <ssd:Elements>
+      <ssd:Component name="{PLANT}" source="{plant_res}" type="application/x-fmu-sharedlibrary">
+        <ssd:Connectors>
+{chr(10).join(plant_connectors)}
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="resources/plant.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="{CONTROLLER}" source="{ctrl_res}" type="application/x-fmu-sharedlibrary">
+        <ssd:Connectors>
+{chr(10).join(ctrl_connectors)}
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="resources/controller.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+{chr(10).join(connections)}
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="{t0!r}" stopTime="{t_stop!r}">
+    <ssd:Annotations>
+      <ssc:Annotation type="com.opensimulationplatform">
+        <osp:Algorithm>
+          <osp:FixedStepAlgorithm baseStepSize="{h!r}"/>
+        </osp:Algorithm>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+'''
+        plant_types = {n: v.type for n, v in plant_vars.items()}
+        partial = output.with_name(output.name + ".partial")
+        output.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd)
+            zf.write(plant_fmu, plant_res)
+            zf.write(ctrl_fmu, ctrl_res)
+            zf.writestr("resources/plant.ssv", _ssv("plant", mapping.parameters, plant_types))
+            zf.writestr("resources/controller.ssv", _ssv("controller", {"h": h}, {"h": "Real"}))
+        partial.replace(output)
+    return output
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def _handle(args) -> int:
+    scenario = bridge.load(args.scenario, args.overrides)
+    print(export_ssp(scenario, args.output, controller_fmu=args.controller_fmu))
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``cosim export-ssp SCENARIO -o System.ssp``."""
+    parser = subparsers.add_parser(
+        "export-ssp",
+        help="write the scenario's plant FMU, controller FMU, connections and parameters as an SSP 1.0 package",
+        description="Export the closed loop as an SSP 1.0 package (libcosim and other SSP masters run it). "
+                    "The disturbance and the actuator fault are master-side blocks and are not exported.",
+    )
+    parser.add_argument("scenario", help="scenario TOML file")
+    parser.add_argument("-o", "--output", required=True, metavar="SSP", help="the .ssp file to write")
+    parser.add_argument("--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now")
+    parser.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
+                        help="override a scenario key (as in cosim run); repeatable")
+    parser.set_defaults(handler=_handle)
