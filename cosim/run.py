@@ -43,6 +43,7 @@ from cosim.metrics import (
     missing_metric_word,
 )
 from cosim.observers import ProgressBar, Recorder
+from cosim.pacing import add_realtime_arguments, pacers_from_args
 from cosim.results import (
     FIGURE_FILES,
     FINAL_ROW_NOTE,
@@ -300,6 +301,7 @@ def run_scenario(
     progress: bool | None = None,
     plant_factory: Callable[[Mapping[str, Any], dict], Any] | None = None,
     controller_factory: Callable[[Mapping[str, Any], np.ndarray, np.ndarray], Any] | None = None,
+    observers: tuple = (),
 ) -> RunResult:
     """Run one resolved scenario and write its result folder.
 
@@ -317,6 +319,9 @@ def run_scenario(
         plants); ``context`` holds ``fmu_path`` and ``mapping`` (None here).
     controller_factory : callable, optional
         ``f(scenario, A, B) -> Controller`` replacing :func:`controller.make_controller`.
+    observers : tuple, optional
+        Extra master observers (e.g. :class:`cosim.pacing.RealtimePacer`); one with a
+        ``summary()`` method adds its entries to summary.json.
 
     Returns
     -------
@@ -350,7 +355,7 @@ def run_scenario(
         plant = (plant_factory or _default_plant)(scenario, context)
         try:
             master = build_master(scenario, plant, controller, A, B)
-            outcome = master.run([recorder, ProgressBar(enabled=progress)])
+            outcome = master.run([recorder, ProgressBar(enabled=progress), *observers])
         finally:
             plant.close()
     except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
@@ -372,6 +377,8 @@ def run_scenario(
         )
     else:
         summary.update({name: None for name in METRIC_NAMES})
+    for obs in observers:
+        summary.update(obs.summary() if hasattr(obs, "summary") else {})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
 
@@ -488,7 +495,7 @@ def _handle(args) -> int:
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
     try:
-        result = run_scenario(scenario, out_dir, progress=progress)
+        result = run_scenario(scenario, out_dir, progress=progress, observers=pacers_from_args(args))
     except PlantSetupError:
         raise  # bad input: nothing was stepped, the error names the value the plant refused
     except SimulationError:
@@ -517,4 +524,5 @@ def register(subparsers) -> None:
         help="override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; repeatable",
     )
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_realtime_arguments(parser)
     parser.set_defaults(handler=_handle)
