@@ -256,6 +256,10 @@ def build_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray):
     """The scenario's controller, its ``[controller]`` options validated by the controller package."""
     from controller import make_controller
 
+    if scenario["controller"]["method"] == "fmu":  # issue 11: a controller FMU in the loop
+        from cosim.export.fmu_controller import build_fmu_controller
+
+        return build_fmu_controller(scenario, A, B)
     options = {k: v for k, v in scenario["controller"].items() if k != "method"}
     try:
         return make_controller(
