@@ -19,7 +19,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from cosim.cli import main
-from cosim.export import export_controller_fmu, target_requirements
+from cosim.export import target_requirements
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 
@@ -31,7 +31,7 @@ SHORT = ["simulation.stop=1.0", "output.figures=false"]
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     out = tmp_path_factory.mktemp("export") / "Controller.fmu"
-    assert main(["export-controller", str(S1), "-o", str(out), *sum((["--set", o] for o in SHORT), [])]) == 0
+    assert main(["export-controller", str(S1), "-o", str(out), *[arg for o in SHORT for arg in ("--set", o)]]) == 0
     return out
 
 

@@ -34,7 +34,7 @@ libcosimpy = pytest.importorskip("libcosimpy")
 @pytest.fixture(scope="module")
 def ssp(tmp_path_factory):
     out = tmp_path_factory.mktemp("ssp") / "System.ssp"
-    assert main(["export-ssp", str(S1), "-o", str(out), *sum((["--set", o] for o in NEUTRAL), [])]) == 0
+    assert main(["export-ssp", str(S1), "-o", str(out), *[arg for o in NEUTRAL for arg in ("--set", o)]]) == 0
     return out
 
 
@@ -88,8 +88,8 @@ def test_libcosim_runs_the_ssp_and_agrees_with_cosim_run(ssp, tmp_path):
 
 
 def test_names_are_checked_against_the_model_descriptions_before_writing(tmp_path):
-    overrides = NEUTRAL + ['plant.mapping = {inputs = {u = "u"}, outputs = {d = "dd", theta = "theta", '
-                           'd_dot = "d_dot", theta_dot = "theta_dot"}}']
+    overrides = [*NEUTRAL, ('plant.mapping = {inputs = {u = "u"}, outputs = {d = "dd", theta = "theta", '
+                            'd_dot = "d_dot", theta_dot = "theta_dot"}}')]
     scenario = load_scenario(S1, overrides)
     out = tmp_path / "System.ssp"
     with pytest.raises(ExportError, match=r"'dd' is not a variable of this FMU; closest: d\b"):
@@ -98,7 +98,7 @@ def test_names_are_checked_against_the_model_descriptions_before_writing(tmp_pat
 
 
 def test_wrong_causality_is_refused(tmp_path):
-    overrides = NEUTRAL + ['plant.mapping = {inputs = {u = "d"}, outputs = {d = "d", theta = "theta", '
-                           'd_dot = "d_dot", theta_dot = "theta_dot"}}']
+    overrides = [*NEUTRAL, ('plant.mapping = {inputs = {u = "d"}, outputs = {d = "d", theta = "theta", '
+                            'd_dot = "d_dot", theta_dot = "theta_dot"}}')]
     with pytest.raises(ExportError, match=r"'d' has causality 'output'; expected 'input'"):
         export_ssp(load_scenario(S1, overrides), tmp_path / "System.ssp")

@@ -24,7 +24,7 @@ SHORT = ["simulation.stop=1.0", "output.figures=false"]
 @pytest.fixture(scope="module")
 def controller_fmu(tmp_path_factory):
     out = tmp_path_factory.mktemp("ctrl") / "Controller.fmu"
-    assert main(["export-controller", str(S1), "-o", str(out), *sum((["--set", o] for o in SHORT), [])]) == 0
+    assert main(["export-controller", str(S1), "-o", str(out), *[arg for o in SHORT for arg in ("--set", o)]]) == 0
     return out
 
 
@@ -72,7 +72,7 @@ def test_wrong_causality_is_refused(controller_fmu, tmp_path):
 
 
 def test_cli_exit_2_on_a_missing_controller_fmu(tmp_path, capsys):
-    code = main(["run", str(S1), "-o", str(tmp_path / "x"), *sum((["--set", o] for o in SHORT), []),
+    code = main(["run", str(S1), "-o", str(tmp_path / "x"), *[arg for o in SHORT for arg in ("--set", o)],
                  "--set", f'controller = {{ method = "fmu", fmu = "{tmp_path / "nope.fmu"}" }}'])
     assert code == 2
     assert "nope.fmu" in capsys.readouterr().err

@@ -85,28 +85,57 @@ def test_wall_time_follows_the_factor_and_results_are_unchanged(factor, unpaced,
         np.testing.assert_array_equal(result.result[name], unpaced[name], err_msg=name)
 
 
-@pytest.mark.slow
-def test_an_injected_slow_step_is_an_overrun(tmp_path):
-    pacer = RealtimePacer(factor=1.0)
+class VirtualClock:
+    """A clock for the pacer: sleeping advances it, every read advances it by 1 us (so the
+    spin ends), and a controller step costs ``work`` s, or ``work + delay`` at ``k_slow``."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def clock(self):
+        self.now += 1e-6
+        return self.now
+
+    def sleep(self, seconds):
+        self.now += seconds
+
+
+class SlowOnClock(SlowAt):
+    def __init__(self, inner, clock, *, k_slow, delay, work=0.001):
+        super().__init__(inner, k_slow=k_slow, delay=delay)
+        self.clock, self.work = clock, work
+
+    def step(self, t, e, r=0.0):
+        self.clock.now += self.work + (self.delay if self.k == self.k_slow else 0.0)
+        self.k += 1
+        return self.inner.step(t, e, r)
+
+
+def test_an_injected_slow_step_is_counted_as_overruns_until_caught_up(tmp_path):
+    clock = VirtualClock()
+    pacer = RealtimePacer(factor=1.0, clock=clock.clock, sleep=clock.sleep)
 
     def slow(s, A, B):
-        return SlowAt(build_controller(s, A, B), k_slow=40, delay=0.05)
+        return SlowOnClock(build_controller(s, A, B), clock, k_slow=40, delay=0.035)
 
     run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,), controller_factory=slow)
     summary = pacer.summary()
-    # The master calls the controller before the observers, so row 40 itself arrives
-    # ~40 ms late (50 ms delay - one 10 ms period), then ~30, 20, 10 ms: absolute deadlines catch up.
-    assert 1 <= summary["realtime_overruns"] <= 10
-    assert summary["realtime_lateness_max_s"] >= 0.03
-    assert summary["realtime_lateness_p99_s"] <= summary["realtime_lateness_max_s"]
+    # The master calls the controller before the observers, so row 40 arrives 1 + 35 ms after
+    # row 39's deadline: 26 ms late; rows 41, 42 arrive 17 and 8 ms late; row 43 is on time
+    # again (absolute deadlines: the loop catches up instead of drifting).
+    assert summary["realtime_overruns"] == 3
+    assert summary["realtime_lateness_max_s"] == pytest.approx(0.026, abs=1e-4)
+    assert summary["realtime_factor_achieved"] == pytest.approx(1.0, rel=1e-4)
+    # 101 rows, 3 late: the 99th percentile lies between the 2nd- and 3rd-largest lateness
+    assert 0.008 < summary["realtime_lateness_p99_s"] < 0.026
 
 
-@pytest.mark.slow
-def test_overrun_fail_stops_the_run_with_exit_3(tmp_path):
-    pacer = RealtimePacer(factor=1.0, overrun="fail")
+def test_overrun_fail_stops_the_run(tmp_path):
+    clock = VirtualClock()
+    pacer = RealtimePacer(factor=1.0, overrun="fail", clock=clock.clock, sleep=clock.sleep)
 
     def slow(s, A, B):
-        return SlowAt(build_controller(s, A, B), k_slow=5, delay=0.03)
+        return SlowOnClock(build_controller(s, A, B), clock, k_slow=5, delay=0.03)
 
     with pytest.raises(SimulationError, match="real-time overrun at step 5 "):
         run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,), controller_factory=slow)
@@ -115,10 +144,24 @@ def test_overrun_fail_stops_the_run_with_exit_3(tmp_path):
     assert metadata["status"] == "failed" and metadata["rows"] == 6
 
 
+@pytest.mark.slow
+def test_a_real_slow_step_is_an_overrun(tmp_path):
+    pacer = RealtimePacer(factor=1.0)
+
+    def slow(s, A, B):
+        return SlowAt(build_controller(s, A, B), k_slow=40, delay=0.05)
+
+    run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,), controller_factory=slow)
+    summary = pacer.summary()
+    # ~40 ms late at row 40 (50 ms delay - one 10 ms period); the machine may add a few of its own
+    assert summary["realtime_overruns"] >= 1
+    assert summary["realtime_lateness_max_s"] >= 0.03
+
+
 def test_cli_realtime_writes_the_summary_entries(tmp_path, capsys):
     out = tmp_path / "rt"
     code = main(["run", str(S1), "-o", str(out), "-q", "--realtime", "4",
-                 *sum((["--set", o] for o in FAST), [])])
+                 *[arg for o in FAST for arg in ("--set", o)]])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["realtime_factor_target"] == 4.0
@@ -126,6 +169,6 @@ def test_cli_realtime_writes_the_summary_entries(tmp_path, capsys):
 
 
 def test_bad_factor_is_bad_input(tmp_path, capsys):
-    code = main(["run", str(S1), "-o", str(tmp_path / "x"), "--realtime", "0", *sum((["--set", o] for o in FAST), [])])
+    code = main(["run", str(S1), "-o", str(tmp_path / "x"), "--realtime", "0", *[arg for o in FAST for arg in ("--set", o)]])
     assert code == 2
     assert "--realtime 0.0: expected a real-time factor" in capsys.readouterr().err

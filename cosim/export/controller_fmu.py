@@ -100,7 +100,11 @@ def controller_export_form(scenario: Mapping[str, Any]) -> dict[str, Any]:
         how to carry, e.g. ``method = "fmu"`` or a custom controller object), naming
         the method and the scenario file.
     """
-    from controller import ProposedController, SlidingModeController, StateFeedbackController
+    from controller import (
+        ProposedController,
+        SlidingModeController,
+        StateFeedbackController,
+    )
 
     method, options = bridge.controller_table(scenario)
     src = bridge.source(scenario)

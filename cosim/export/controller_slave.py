@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
 from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 FORM_FILE = "controller_form.json"
 INPUT_NAMES = ("d", "theta", "d_dot", "theta_dot")
@@ -170,13 +170,13 @@ class CartPendulumController(Fmi2Slave):
         return self._outputs[name]
 
     # ------------------------------------------------------------------ FMI
-    def to_xml(self, model_options=dict()):
+    def to_xml(self, model_options=None):
         """pythonfmu's model description plus ModelStructure/InitialUnknowns (required
         for outputs computed at initialisation). No ``dependencies`` attribute: every
         output depends on every input (direct feedthrough)."""
         from xml.etree.ElementTree import SubElement
 
-        root = super().to_xml(model_options)
+        root = super().to_xml(model_options or {})
         structure = root.find("ModelStructure")
         initial = SubElement(structure, "InitialUnknowns")
         for i, var in enumerate(self.vars.values()):

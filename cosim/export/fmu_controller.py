@@ -206,7 +206,7 @@ def build_fmu_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarr
     from cosim.blocks import ReferenceModel
     from cosim.run import reference_signal
 
-    method, options = bridge.controller_table(scenario)
+    _, options = bridge.controller_table(scenario)
     src = bridge.source(scenario)
     unknown = sorted(set(options) - set(_KEYS))
     if unknown:

@@ -37,8 +37,6 @@ Every connector and parameter name is checked against both model descriptions
 from __future__ import annotations
 
 import difflib
-import math
-import shutil
 import sys
 import tempfile
 import zipfile
@@ -47,7 +45,11 @@ from typing import Any, Mapping
 from xml.sax.saxutils import quoteattr
 
 from cosim.export import scenario_bridge as bridge
-from cosim.export.controller_fmu import CONTROLLER_INPUTS, ExportError, export_controller_fmu
+from cosim.export.controller_fmu import (
+    CONTROLLER_INPUTS,
+    ExportError,
+    export_controller_fmu,
+)
 
 PLANT = "plant"
 CONTROLLER = "controller"
