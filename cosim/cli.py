@@ -23,6 +23,9 @@ from cosim.errors import CosimError, PlantSetupError, ScenarioError, SimulationE
 _SUBCOMMAND_MODULES = (
     "cosim.fmu_build",
     "cosim.fmi.variables",
+    # issue 11 (handoff): export-controller, export-ssp
+    "cosim.export.controller_fmu",
+    "cosim.export.ssp",
 )
 
 _SET_HELP = (
@@ -42,6 +45,7 @@ def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a s
 
 
 def _run_command(args: argparse.Namespace) -> int:
+    from cosim.pacing import pacers_from_args
     from cosim.run import format_summary, run_scenario
     from cosim.scenario import load_scenario
 
@@ -49,7 +53,7 @@ def _run_command(args: argparse.Namespace) -> int:
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
     try:
-        result = run_scenario(scenario, out_dir, progress=progress)
+        result = run_scenario(scenario, out_dir, progress=progress, observers=pacers_from_args(args))
     except PlantSetupError:
         raise  # bad input: nothing was stepped, the error names the value the plant refused
     except SimulationError:
@@ -62,6 +66,8 @@ def _run_command(args: argparse.Namespace) -> int:
 
 
 def _register_run(subparsers) -> None:
+    from cosim.pacing import add_realtime_arguments
+
     parser = subparsers.add_parser(
         "run",
         help="run a scenario (TOML) and write timeseries.csv, metadata.json, summary.json, scenario.toml and figures",
@@ -72,6 +78,7 @@ def _register_run(subparsers) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", help="result folder (default: results/<scenario name>)")
     _add_override_arguments(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_realtime_arguments(parser)
     parser.set_defaults(handler=_run_command)
 
 

@@ -241,6 +241,10 @@ def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray):
     """The scenario's controller from its ``[controller]`` table (checked on load)."""
     from controller import make_controller
 
+    if scenario.controller.method == "fmu":  # a controller FMU in the loop (cosim.export.fmu_controller)
+        from cosim.export.fmu_controller import build_fmu_controller
+
+        return build_fmu_controller(scenario, A, B)
     try:
         return make_controller(
             scenario.controller.method, A=A, B=B.reshape(4, 1), h=scenario.simulation.step,
@@ -330,13 +334,17 @@ def _controller_report(controller) -> dict | None:
         return {"error": f"report() failed: {exc}"}
 
 
-def _summary(scenario: Scenario, result: np.ndarray, report: dict | None, failed: bool) -> dict[str, Any]:
+def _summary(
+    scenario: Scenario, result: np.ndarray, report: dict | None, failed: bool, observers: Sequence[Any] = ()
+) -> dict[str, Any]:
     metric_options = scenario.metrics
     summary: dict[str, Any] = {"scenario": scenario.name, "status": "failed" if failed else "completed", "rows": int(len(result))}
     if len(result):
         summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=not failed))
     else:
         summary.update({name: None for name in METRIC_NAMES})
+    for obs in observers:
+        summary.update(obs.summary() if hasattr(obs, "summary") else {})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
     return summary
@@ -360,6 +368,7 @@ def write_result_folder(
     *,
     started: str,
     wall_start: float,
+    observers: Sequence[Any] = (),
 ) -> tuple[dict, dict, list[Path], list[str]]:
     """Step 3 of a run: write what was recorded; return (summary, metadata, files, write errors).
 
@@ -369,7 +378,7 @@ def write_result_folder(
     """
     result = recorder.result()
     report = _controller_report(parts.controller)
-    summary = _summary(scenario, result, report, failure is not None)
+    summary = _summary(scenario, result, report, failure is not None, observers)
     files: list[Path] = []
     write_errors: list[str] = []
 
@@ -469,6 +478,7 @@ def run_scenario(
     plant_factory: Callable[[Scenario], Any] | None = None,
     controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
     controller: Any = None,
+    observers: Sequence[Any] = (),
 ) -> RunResult:
     """Run one scenario and write its result folder.
 
@@ -489,6 +499,9 @@ def run_scenario(
     controller : object, optional
         A controller object to use as it is (``reset``, ``step``, ``signals``, see
         :class:`controller.base.Controller`); ``[controller]`` is then only recorded.
+    observers : sequence, optional
+        Extra master observers (e.g. :class:`cosim.pacing.RealtimePacer`); one with a
+        ``summary()`` method adds its entries to summary.json.
 
     Returns
     -------
@@ -515,7 +528,7 @@ def run_scenario(
         assemble(scenario, parts, plant_factory=plant_factory, controller_factory=controller_factory, controller=controller)
         try:
             assert parts.master is not None
-            outcome = parts.master.run([recorder, ProgressBar(enabled=progress)])
+            outcome = parts.master.run([recorder, ProgressBar(enabled=progress), *observers])
         finally:
             parts.plant.close()
     except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
@@ -524,7 +537,7 @@ def run_scenario(
         failure = exc
 
     summary, metadata, files, write_errors = write_result_folder(
-        out, scenario, parts, recorder, failure, started=started, wall_start=wall_start
+        out, scenario, parts, recorder, failure, started=started, wall_start=wall_start, observers=observers
     )
     if failure is not None:
         raise failure

@@ -440,7 +440,27 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
     )
 
 
-def _controller(ck: _Checker, top: Mapping[str, Any]) -> ControllerSettings:
+#: Controller methods the master provides itself (not the controller package's):
+#: ``"fmu"`` steps a controller FMU (:mod:`cosim.export.fmu_controller`).
+MASTER_CONTROLLER_METHODS = ("fmu",)
+
+
+def _fmu_controller(ck: _Checker, co: Mapping[str, Any], base_dir: Path) -> ControllerSettings:
+    """``method = "fmu"``: ``fmu`` (path, required) and ``mapping`` (path or inline table), paths made absolute."""
+    ck.table(("controller",), co, ("method", "fmu", "mapping"))
+    if "fmu" not in co:
+        ck.fail(("controller", "fmu"), 'missing; expected the path of a controller FMU (method = "fmu")')
+    options: dict[str, Any] = {"fmu": _resolve_path(ck.string(("controller", "fmu"), co["fmu"]), base_dir)}
+    if "mapping" in co:
+        mapping = co["mapping"]
+        if isinstance(mapping, str):
+            options["mapping"] = _resolve_path(mapping, base_dir)
+        else:
+            options["mapping"] = ck.table(("controller", "mapping"), mapping, ("inputs", "outputs", "parameters"))
+    return ControllerSettings(method="fmu", options=FrozenMap(options))
+
+
+def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> ControllerSettings:
     from controller import METHODS, ControllerOptionError, resolve_options
 
     if "controller" not in top:
@@ -449,8 +469,11 @@ def _controller(ck: _Checker, top: Mapping[str, Any]) -> ControllerSettings:
     if "method" not in co:
         ck.fail(("controller", "method"), 'missing; expected a string such as "proposed" or "lqr"')
     method = ck.string(("controller", "method"), co["method"])
+    if method in MASTER_CONTROLLER_METHODS:
+        return _fmu_controller(ck, co, base_dir)
     if method not in METHODS:
-        ck.fail(("controller", "method"), "expected one of " + ", ".join(_fmt(m) for m in METHODS) + closest(method, METHODS), value=method)
+        known = (*METHODS, *MASTER_CONTROLLER_METHODS)
+        ck.fail(("controller", "method"), "expected one of " + ", ".join(_fmt(m) for m in known) + closest(method, known), value=method)
     options = {k: v for k, v in co.items() if k != "method"}
     try:
         resolve_options(method, options)  # the option specs of controller.factory: the one check
@@ -501,7 +524,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         error_gains=tuple(ck.vector(("actuator_fault", "error_gains"), af.get("error_gains", fault_defaults.error_gains), 4)),
         sinusoids=_sinusoids(ck, ("actuator_fault", "sinusoids"), af.get("sinusoids", fault_defaults.sinusoids)),
     )
-    controller = _controller(ck, top)
+    controller = _controller(ck, top, base_dir)
 
     metric_defaults = MetricOptions()
     me = ck.table(("metrics",), top.get("metrics", {}), ("tolerance_e_d", "tolerance_e_theta", "steady_start"))
