@@ -119,7 +119,7 @@ def test_other_step_gets_a_non_ok_status_and_a_log_line(exported):
 
 def test_controller_without_exportable_form_exits_2(tmp_path, capsys):
     scenario = tmp_path / "custom.toml"
-    text = S1.read_text().replace('method = "proposed"', 'method = "fmu"')
+    text = S1.read_text().replace('method = "proposed"\nH = "lmi"', 'method = "fmu"\nfmu = "Other.fmu"')
     scenario.write_text(text)
     code = main(["export-controller", str(scenario), "-o", str(tmp_path / "C.fmu")])
     err = capsys.readouterr().err
