@@ -1,0 +1,175 @@
+"""The runner's child process: ``python -m cosim.runner.child REQUEST_FD REPLY_FD CELL_FD``.
+
+It reads job requests (JSON lines) on ``REQUEST_FD`` and answers on ``REPLY_FD``;
+stdin is ``/dev/null`` and stdout/stderr go to the parent's log capture, never to
+the message channel. A reader thread owns ``REQUEST_FD``: when it reads end of file
+(the parent closed the pipe or died, even by ``kill -9``) the child exits at once,
+whatever the job is doing, so a child never outlives its parent.
+
+A handler is ``handler(payload, context) -> JSON-able value``, named as
+``"package.module:function"``; see :class:`JobContext` for what it may report.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import queue
+import sys
+import threading
+import time
+import traceback
+from typing import Any, Callable
+
+from cosim.runner._wire import STAGES, LineReader, ProgressCell, write_message
+
+#: Default wall time (s) between two progress messages of one job.
+HEARTBEAT_INTERVAL = 0.2
+
+
+def resolve_handler(name: str) -> Callable[[Any, "JobContext"], Any]:
+    """The function ``"module:function"`` names (ValueError if the name has no ``:``)."""
+    module_name, sep, attribute = name.partition(":")
+    if not sep or not module_name or not attribute:
+        raise ValueError(f"job handler {name!r}: expected 'package.module:function'")
+    target: Any = importlib.import_module(module_name)
+    for part in attribute.split("."):
+        target = getattr(target, part)
+    return target
+
+
+class JobContext:
+    """What a handler running in the child can tell the parent.
+
+    - :meth:`stage` names the phase the job is in (``"setup"``, ``"simulation"``, ...);
+      each call is also a heartbeat, so long set-up phases that call it stay alive.
+    - :meth:`progress` reports step ``k`` at simulated time ``t``: written to the
+      shared progress cell every call, sent as a message at most every
+      ``heartbeat_interval`` seconds of wall time.
+    - :meth:`note` sends facts the parent keeps for the job's record (any JSON values).
+    - :meth:`observer` is a :class:`cosim.master.Observer` doing :meth:`progress`
+      for a master run.
+    """
+
+    def __init__(self, reply_fd: int, cell: ProgressCell | None, *, heartbeat_interval: float) -> None:
+        self._fd = reply_fd
+        self._cell = cell
+        self._interval = heartbeat_interval
+        self._next_message = 0.0
+        self._beat = 0
+        self._k = -1
+        self._t = float("nan")
+        self.current_stage = "job"
+        self._stage_code = STAGES.index("job")
+
+    def _send(self, message: dict[str, Any]) -> None:
+        write_message(self._fd, message)
+
+    def stage(self, name: str) -> None:
+        self.current_stage = name
+        self._stage_code = STAGES.index(name) if name in STAGES else len(STAGES)
+        self._beat += 1
+        if self._cell is not None:
+            self._cell.write(self._beat, self._k, self._t, self._stage_code)
+        self._send({"type": "progress", "stage": name, "k": self._k, "t": self._t})
+
+    def progress(self, k: int, t: float) -> None:
+        self._beat += 1
+        self._k, self._t = k, t
+        if self._cell is not None:
+            self._cell.write(self._beat, k, t, self._stage_code)
+        now = time.monotonic()
+        if now >= self._next_message:
+            self._next_message = now + self._interval
+            self._send({"type": "progress", "stage": self.current_stage, "k": k, "t": t})
+
+    def note(self, **facts: Any) -> None:
+        self._send({"type": "note", "facts": facts})
+
+    def observer(self) -> "ProgressObserver":
+        return ProgressObserver(self)
+
+
+class ProgressObserver:
+    """A master observer reporting each row to a :class:`JobContext`.
+
+    Stage ``"initialisation"`` from ``on_start`` until row 1 exists (the plant's first
+    ``do_step`` returned), then ``"simulation"``: a crash at stage "simulation" with
+    last row k at t happened in ``do_step(t, h)`` or in the controller at t + h.
+    """
+
+    def __init__(self, context: JobContext) -> None:
+        self._context = context
+
+    def on_start(self, info) -> None:
+        self._context.stage("initialisation")
+
+    def on_step(self, k: int, row) -> None:
+        if k == 0:
+            self._context.progress(k, row[0])
+            self._context.stage("simulation")
+            return
+        self._context.progress(k, row[0])
+
+    def on_finish(self, outcome) -> None:
+        self._context.stage("writing")
+
+
+def _reader(fd: int, requests: "queue.Queue[dict]") -> None:
+    lines = LineReader()
+    while True:
+        try:
+            data = os.read(fd, 65536)
+        except OSError:
+            data = b""
+        if not data:
+            # The parent is gone or closed the channel: stop now, even mid-job.
+            os._exit(0)
+        for message in lines.feed(data):
+            requests.put(message)
+
+
+def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
+    """The child's loop: one job at a time, forever (until the request pipe closes)."""
+    cell = ProgressCell(cell_fd) if cell_fd is not None else None
+    requests: queue.Queue[dict] = queue.Queue()
+    threading.Thread(target=_reader, args=(request_fd, requests), daemon=True, name="runner-lifeline").start()
+    write_message(reply_fd, {"type": "ready", "pid": os.getpid()})
+    while True:
+        request = requests.get()
+        if request.get("type") != "job":
+            continue
+        context = JobContext(reply_fd, cell, heartbeat_interval=float(request.get("heartbeat_interval", HEARTBEAT_INTERVAL)))
+        context.stage("job")
+        try:
+            handler = resolve_handler(request["handler"])
+            value = handler(request.get("payload"), context)
+        except BaseException as exc:  # noqa: BLE001 - every failure is reported, the child lives on
+            if isinstance(exc, SystemExit) and request.get("exit_on_system_exit", False):
+                raise
+            write_message(reply_fd, {
+                "type": "error",
+                "error_type": type(exc).__name__,
+                "error_module": type(exc).__module__,
+                "message": str(exc),
+                "exit_code": getattr(exc, "exit_code", None),
+                "stage": context.current_stage,
+                "traceback": traceback.format_exc(limit=20),
+            })  # fmt: skip
+        else:
+            write_message(reply_fd, {"type": "done", "value": value})
+        sys.stdout.flush()
+        sys.stderr.flush()
+        if cell is not None:
+            cell.write(0, -1, float("nan"), 0)
+
+
+def main(argv: list[str]) -> None:
+    if len(argv) != 3:
+        raise SystemExit("usage: python -m cosim.runner.child REQUEST_FD REPLY_FD CELL_FD (-1 for none)")
+    cell_fd = int(argv[2])
+    serve(int(argv[0]), int(argv[1]), None if cell_fd < 0 else cell_fd)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,508 @@
+"""The parent side of the runner: :class:`Runner` (one child, reused) and :func:`run_jobs` (a pool).
+
+See the package docstring (:mod:`cosim.runner`) for the contract.
+"""
+
+from __future__ import annotations
+
+import atexit
+import collections
+import os
+import queue
+import select
+import signal
+import subprocess
+import sys
+import threading
+import time
+import weakref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator
+
+from cosim.runner._wire import LineReader, ProgressCell, write_message
+
+#: Default stall timeout (s): no progress (a step, a stage change, a note) for this long
+#: is a hang. It must exceed the longest silent phase of a healthy job: importing the
+#: scientific stack in a fresh child, extracting and instantiating the FMU, the first
+#: LMI solve of the controller design (cvxpy) and numba compiling the controller's
+#: step on a cold cache; together up to ~20 s on a loaded 2-core machine, so 60 s
+#: leaves a margin of three while still cutting a real hang within a minute.
+STALL_TIMEOUT = 60.0
+#: Lines of the child's stdout/stderr (FMU log, warnings, tracebacks) kept for a record.
+LOG_TAIL_LINES = 40
+_POLL = 0.2  # s between two looks at the progress cell and the clocks
+
+_LIVE: "weakref.WeakSet[Runner]" = weakref.WeakSet()
+
+
+@dataclass(frozen=True)
+class JobFailure:
+    """Why a job did not return a value; every field JSON-able.
+
+    Attributes
+    ----------
+    kind : str
+        ``"crash"`` (the child died: a signal such as SIGSEGV or SIGABRT, or an exit),
+        ``"hang"`` (no progress for ``stall_timeout`` s: killed),
+        ``"timeout"`` (the job ran past ``timeout`` s: killed) or
+        ``"error"`` (the handler raised; the child lives on).
+    message : str
+        One line for a user, e.g. "the child crashed (SIGSEGV) during simulation at t = 1.0 s".
+    stage : str
+        The job's stage at the end (``"setup"``, ``"initialisation"``, ``"simulation"``, ...).
+    last_step, last_time : int or None, float or None
+        Step counter and simulated time (s) of the last progress report (exact: read
+        from the shared progress cell, not from a rate-limited message).
+    signal, signal_number, returncode : str, int, int or None
+        For a crash, a hang and a timeout: the signal that ended the child (the
+        watchdog's SIGKILL for the latter two) and its return code.
+    error_type, error_module, exit_code, traceback : str, str, int, str or None
+        For an error: the exception's class, its module, its ``exit_code`` attribute
+        (CosimError's 2 or 3) and the child's traceback.
+    log_tail : tuple of str
+        The last lines the child printed during the job (stdout and stderr merged: the
+        FMU's log, Python warnings, a C library's abort message).
+    notes : dict
+        Facts the job sent with ``context.note(...)`` before it failed.
+    wall_time_s : float
+    pid : int or None
+        The child that ran the job.
+    """
+
+    kind: str
+    message: str
+    stage: str | None = None
+    last_step: int | None = None
+    last_time: float | None = None
+    signal: str | None = None
+    signal_number: int | None = None
+    returncode: int | None = None
+    error_type: str | None = None
+    error_module: str | None = None
+    exit_code: int | None = None
+    traceback: str | None = None
+    log_tail: tuple[str, ...] = ()
+    notes: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    pid: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {name: (list(v) if isinstance(v, tuple) else v) for name, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """The outcome of one job: ``ok`` with its ``value``, or a ``failure`` record."""
+
+    ok: bool
+    value: Any = None
+    failure: JobFailure | None = None
+    notes: dict = field(default_factory=dict)
+    log_tail: tuple[str, ...] = ()
+    wall_time_s: float = 0.0
+    pid: int | None = None
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+def _child_env() -> dict[str, str]:
+    """The parent's environment, with this package's folder first on PYTHONPATH."""
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parents[2])
+    env["PYTHONPATH"] = os.pathsep.join([root, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]])
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+class Runner:
+    """One isolated child process that runs jobs one at a time; reused until it dies.
+
+    Parameters
+    ----------
+    stall_timeout : float
+        Default stall timeout (s) of :meth:`run`; :data:`STALL_TIMEOUT` by default.
+    timeout : float or None
+        Default total timeout (s) of a job; None for none.
+    echo_log : text stream or None
+        Where to copy what the child prints (e.g. ``sys.stderr``), besides the tail
+        kept for the records; None keeps it only.
+    python : str
+        The interpreter for the child (``sys.executable``).
+
+    A runner is used from one thread at a time. ``with Runner() as runner:`` ends the
+    child on exit; so does :meth:`close`, garbage collection, interpreter exit and
+    :func:`shutdown_all`.
+    """
+
+    def __init__(self, *, stall_timeout: float = STALL_TIMEOUT, timeout: float | None = None,
+                 echo_log=None, python: str = sys.executable) -> None:
+        self.stall_timeout = stall_timeout
+        self.timeout = timeout
+        self.echo_log = echo_log
+        self.python = python
+        self._proc: subprocess.Popen | None = None
+        self._request_fd: int | None = None
+        self._reply_fd: int | None = None
+        self._cell: ProgressCell | None = None
+        self._lines = LineReader()
+        self._log: collections.deque[str] = collections.deque(maxlen=LOG_TAIL_LINES)
+        self._log_thread: threading.Thread | None = None
+        self._log_lock = threading.Lock()
+        self.jobs_run = 0
+        _LIVE.add(self)
+
+    # ------------------------------------------------------------------ child lifetime
+
+    @property
+    def pid(self) -> int | None:
+        """The current child's pid (None before the first job or after it died)."""
+        return self._proc.pid if self._proc is not None and self._proc.poll() is None else None
+
+    def _start(self) -> None:
+        request_r, request_w = os.pipe()
+        reply_r, reply_w = os.pipe()
+        cell = ProgressCell.create()
+        try:
+            self._proc = subprocess.Popen(
+                [self.python, "-m", "cosim.runner.child", str(request_r), str(reply_w), str(cell.fd)],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                pass_fds=(request_r, reply_w, cell.fd),
+                start_new_session=True,  # its own process group: killed as a whole, spared the terminal's SIGINT
+                env=_child_env(),
+                close_fds=True,
+            )
+        except BaseException:
+            for fd in (request_r, request_w, reply_r, reply_w):
+                os.close(fd)
+            cell.close()
+            raise
+        os.close(request_r)
+        os.close(reply_w)
+        self._request_fd, self._reply_fd, self._cell = request_w, reply_r, cell
+        self._lines = LineReader()
+        self._log_thread = threading.Thread(target=self._pump_log, args=(self._proc.stdout,), daemon=True,
+                                            name=f"runner-log-{self._proc.pid}")
+        self._log_thread.start()
+
+    def _pump_log(self, stream) -> None:
+        for raw in iter(stream.readline, b""):
+            line = raw.decode("utf-8", "replace").rstrip("\n")
+            with self._log_lock:
+                self._log.append(line)
+            if self.echo_log is not None:
+                try:
+                    print(line, file=self.echo_log, flush=True)
+                except Exception:  # noqa: BLE001 - a closed echo stream must not stop the capture
+                    pass
+        stream.close()
+
+    def _kill(self) -> int | None:
+        """Kill the child's process group; wait for it; release the channels. Its return code."""
+        proc, self._proc = self._proc, None
+        returncode = None
+        if proc is not None:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            try:
+                returncode = proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be refused
+                returncode = None
+        self._release()
+        if self._log_thread is not None:
+            self._log_thread.join(timeout=2)
+        return returncode
+
+    def _release(self) -> None:
+        for name in ("_request_fd", "_reply_fd"):
+            fd = getattr(self, name)
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+                setattr(self, name, None)
+        if self._cell is not None:
+            self._cell.close()
+            self._cell = None
+
+    def close(self) -> None:
+        """End the child (closing its request pipe makes it exit; then its group is killed)."""
+        if self._proc is None:
+            self._release()
+            return
+        if self._request_fd is not None:
+            try:
+                os.close(self._request_fd)
+            except OSError:
+                pass
+            self._request_fd = None
+        try:
+            self._proc.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            pass
+        self._kill()
+
+    def __enter__(self) -> "Runner":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            if self._proc is not None:
+                self._kill()
+        except Exception:  # noqa: BLE001
+            pass
+
+    # ------------------------------------------------------------------ one job
+
+    def run(self, handler: str, payload: Any = None, *, timeout: float | None = None,
+            stall_timeout: float | None = None, on_progress: Callable[[dict], None] | None = None) -> JobResult:
+        """Run ``handler(payload, context)`` in the child; never raises for what the job does.
+
+        Parameters
+        ----------
+        handler : str
+            ``"package.module:function"``, imported in the child.
+        payload : JSON-able
+            The job's input.
+        timeout, stall_timeout : float, optional
+            Total wall time (s) and wall time without progress (s) after which the
+            child is killed; the runner's defaults when omitted.
+        on_progress : callable, optional
+            Called in this thread with each progress message ``{"stage", "k", "t"}``.
+
+        Returns
+        -------
+        JobResult
+            ``ok`` with the handler's return value, or a :class:`JobFailure`.
+        """
+        timeout = self.timeout if timeout is None else timeout
+        stall = self.stall_timeout if stall_timeout is None else stall_timeout
+        start = time.monotonic()
+        if self._proc is None or self._proc.poll() is not None:
+            if self._proc is not None:
+                self._kill()
+            self._start()
+        assert self._proc is not None and self._reply_fd is not None and self._request_fd is not None
+        pid = self._proc.pid
+        with self._log_lock:
+            self._log.clear()
+        notes: dict[str, Any] = {}
+        stage, last_beat_seen = "job", None
+        last_activity = time.monotonic()
+        try:
+            write_message(self._request_fd, {"type": "job", "handler": handler, "payload": payload})
+        except OSError:
+            pass  # the child died already: its end of file is read below
+        while True:
+            now = time.monotonic()
+            waits = [_POLL]
+            if timeout is not None:
+                waits.append(start + timeout - now)
+            waits.append(last_activity + stall - now)
+            try:
+                ready, _, _ = select.select([self._reply_fd], [], [], max(0.0, min(waits)))
+            except InterruptedError:  # pragma: no cover - PEP 475 retries, kept for safety
+                ready = []
+            messages: list[dict] = []
+            eof = False
+            if ready:
+                data = os.read(self._reply_fd, 65536)
+                if data:
+                    messages = self._lines.feed(data)
+                else:
+                    eof = True
+            for message in messages:
+                kind = message.get("type")
+                last_activity = time.monotonic()
+                if kind == "progress":
+                    stage = message.get("stage", stage)
+                    if on_progress is not None:
+                        on_progress(message)
+                elif kind == "note":
+                    notes.update(message.get("facts") or {})
+                elif kind == "done":
+                    self.jobs_run += 1
+                    return JobResult(ok=True, value=message.get("value"), notes=notes, log_tail=self._tail(),
+                                     wall_time_s=time.monotonic() - start, pid=pid)
+                elif kind == "error":
+                    self.jobs_run += 1
+                    failure = JobFailure(
+                        kind="error",
+                        message=f"{message.get('error_type')}: {message.get('message')}",
+                        stage=message.get("stage"),
+                        error_type=message.get("error_type"),
+                        error_module=message.get("error_module"),
+                        exit_code=message.get("exit_code"),
+                        traceback=message.get("traceback"),
+                        **self._last_progress(),
+                        log_tail=self._tail(),
+                        notes=notes,
+                        wall_time_s=time.monotonic() - start,
+                        pid=pid,
+                    )  # fmt: skip
+                    return JobResult(ok=False, failure=failure, notes=notes, log_tail=failure.log_tail,
+                                     wall_time_s=failure.wall_time_s, pid=pid)
+            if self._cell is not None:
+                beat = self._cell.read()[0]
+                if beat != last_beat_seen:
+                    if last_beat_seen is not None:
+                        last_activity = time.monotonic()
+                    last_beat_seen = beat
+            if eof:
+                return self._died(start, pid, notes)
+            now = time.monotonic()
+            if timeout is not None and now - start >= timeout:
+                return self._killed("timeout", f"ran past the timeout of {timeout:g} s", start, pid, notes)
+            if now - last_activity >= stall:
+                return self._killed("hang", f"made no progress for {stall:g} s (stall timeout)", start, pid, notes)
+
+    def _last_progress(self) -> dict[str, Any]:
+        if self._cell is None:
+            return {}
+        beat, k, t, stage = self._cell.read()
+        if k < 0:
+            return {"last_step": None, "last_time": None}
+        return {"last_step": k, "last_time": t}
+
+    def _stage_now(self) -> str | None:
+        return self._cell.read()[3] if self._cell is not None else None
+
+    def _tail(self) -> tuple[str, ...]:
+        if self._log_thread is not None and self._proc is None:
+            self._log_thread.join(timeout=2)
+        with self._log_lock:
+            return tuple(self._log)
+
+    def _died(self, start: float, pid: int, notes: dict) -> JobResult:
+        progress, stage = self._last_progress(), self._stage_now()
+        try:  # it closed its channel because it is dying: let it finish, so its own signal is seen
+            self._proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            pass
+        returncode = self._kill()
+        self.jobs_run += 1
+        number = -returncode if returncode is not None and returncode < 0 else None
+        where = _where(stage, progress.get("last_time"))
+        if number is not None:
+            what = f"the child process crashed ({_signal_name(number)}){where}"
+        else:
+            what = f"the child process exited with code {returncode}{where}"
+        failure = JobFailure(kind="crash", message=what, stage=stage, **progress,
+                             signal=_signal_name(number) if number is not None else None, signal_number=number,
+                             returncode=returncode, log_tail=self._tail(), notes=notes,
+                             wall_time_s=time.monotonic() - start, pid=pid)  # fmt: skip
+        return JobResult(ok=False, failure=failure, notes=notes, log_tail=failure.log_tail,
+                         wall_time_s=failure.wall_time_s, pid=pid)
+
+    def _killed(self, kind: str, why: str, start: float, pid: int, notes: dict) -> JobResult:
+        progress, stage = self._last_progress(), self._stage_now()
+        returncode = self._kill()
+        self.jobs_run += 1
+        failure = JobFailure(kind=kind, message=f"the job {why}{_where(stage, progress.get('last_time'))}; killed",
+                             stage=stage, **progress, signal="SIGKILL", signal_number=int(signal.SIGKILL),
+                             returncode=returncode, log_tail=self._tail(), notes=notes,
+                             wall_time_s=time.monotonic() - start, pid=pid)  # fmt: skip
+        return JobResult(ok=False, failure=failure, notes=notes, log_tail=failure.log_tail,
+                         wall_time_s=failure.wall_time_s, pid=pid)
+
+
+def _where(stage: str | None, t: float | None) -> str:
+    text = f" during {stage}" if stage and stage not in ("idle", "job") else ""
+    if t is not None:
+        text += f" at t = {t!r} s"
+    return text
+
+
+def shutdown_all() -> None:
+    """Kill the child of every live :class:`Runner` (atexit and signal handlers call it)."""
+    for runner in list(_LIVE):
+        try:
+            runner._kill()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+atexit.register(shutdown_all)
+
+
+class _Terminated(SystemExit):
+    pass
+
+
+def install_signal_handlers() -> None:
+    """Make SIGTERM (and SIGHUP) raise SystemExit(128 + signum) in the main thread.
+
+    SIGINT already raises KeyboardInterrupt. Either unwinds the caller's ``with
+    Runner()`` / ``finally`` blocks, so children are killed and staging folders
+    removed; :func:`shutdown_all` runs at exit for whatever is left.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def handler(signum, frame):
+        raise _Terminated(128 + signum)
+
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, handler)
+
+
+def run_jobs(jobs: Iterable[tuple[str, Any]], *, workers: int, timeout: float | None = None,
+             stall_timeout: float = STALL_TIMEOUT, echo_log=None) -> Iterator[tuple[int, JobResult]]:
+    """Run ``(handler, payload)`` jobs on ``workers`` runners; yield ``(index, JobResult)`` as each ends.
+
+    Each worker thread owns one :class:`Runner`, so a crash costs only that job (its
+    child is replaced for the next one) and never a neighbour's. Leaving the
+    iteration early (an exception, a signal) kills every child.
+    """
+    todo: queue.Queue = queue.Queue()
+    jobs = list(jobs)
+    for index, job in enumerate(jobs):
+        todo.put((index, job))
+    done: queue.Queue = queue.Queue()
+    runners = [Runner(stall_timeout=stall_timeout, timeout=timeout, echo_log=echo_log)
+               for _ in range(max(1, min(workers, len(jobs))))]
+    stop = threading.Event()
+
+    def work(runner: Runner) -> None:
+        while not stop.is_set():
+            try:
+                index, (handler, payload) = todo.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                result = runner.run(handler, payload)
+            except BaseException as exc:  # noqa: BLE001 - a runner bug still yields a row
+                result = JobResult(ok=False, failure=JobFailure(kind="error", message=f"runner: {exc!r}"))
+            done.put((index, result))
+
+    threads = [threading.Thread(target=work, args=(r,), daemon=True) for r in runners]
+    for thread in threads:
+        thread.start()
+    try:
+        for _ in range(len(jobs)):
+            while True:
+                try:
+                    yield done.get(timeout=0.5)
+                    break
+                except queue.Empty:
+                    if not any(t.is_alive() for t in threads) and done.empty():
+                        return
+    finally:
+        stop.set()
+        for runner in runners:
+            runner._kill()
+        for thread in threads:
+            thread.join(timeout=5)

@@ -1,0 +1,71 @@
+"""Small fake jobs for the runner's tests, run in its child as ``tests.runner_jobs:NAME``."""
+
+import ctypes
+import os
+import sys
+import time
+
+
+def echo(payload, context):
+    context.note(seen=payload)
+    return {"pid": os.getpid(), "payload": payload}
+
+
+def steps(payload, context):
+    """Report ``n`` steps of ``h`` s of simulated time, then return; prints a line per step to stdout."""
+    for k in range(payload["n"]):
+        context.progress(k, k * payload["h"])
+        print(f"step {k}", flush=True)
+    return {"pid": os.getpid()}
+
+
+def segfault(payload, context):
+    context.stage("simulation")
+    for k in range(payload.get("steps", 5)):
+        context.progress(k, 0.5 * k)
+    print("about to read address 0", file=sys.stderr, flush=True)
+    ctypes.string_at(0)
+
+
+def abort(payload, context):
+    context.stage("setup")
+    print("fatal: the FMU called abort()", file=sys.stderr, flush=True)
+    os.abort()
+
+
+def exit_code(payload, context):
+    os._exit(payload)
+
+
+def busy_hang(payload, context):
+    context.stage("simulation")
+    context.progress(7, 0.7)
+    while True:  # a doStep that never returns, holding the CPU
+        pass
+
+
+def slow_progress(payload, context):
+    """Progress every 0.1 s for ``seconds`` s: alive, but slow."""
+    end = time.monotonic() + payload["seconds"]
+    k = 0
+    while time.monotonic() < end:
+        context.progress(k, 0.01 * k)
+        k += 1
+        time.sleep(0.1)
+    return k
+
+
+def raises(payload, context):
+    context.stage("setup")
+    raise ZeroDivisionError("the controller divided by zero")
+
+
+def spawn_grandchild_and_hang(payload, context):
+    """Starts a sleeping grandchild (same process group), writes its pid to a file, hangs."""
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    with open(payload, "w") as handle:
+        handle.write(str(proc.pid))
+    while True:
+        time.sleep(1)
