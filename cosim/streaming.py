@@ -1,0 +1,105 @@
+"""Rows streamed to disk while a run goes: :class:`CsvStreamWriter`, a master observer.
+
+The file has exactly the bytes :func:`cosim.results.write_timeseries_csv` would write
+for the same rows (the header ``time,...``, then each row as the shortest ``repr``
+of every float, ``nan`` for NaN, ``\\n`` line ends), so a streamed file and one
+written at the end are interchangeable. Rows are kept in memory one block at a time
+(about ``block_seconds`` of simulated time, at most ``max_block_rows`` rows) and
+each block is appended and flushed to the operating system when it is full: a crash
+or ``kill -9`` of the process loses at most the last block (the kernel keeps what
+was written; ``fsync`` only matters for a power cut and is done once, at the end).
+What is left is a valid CSV (at most its last line torn by a kill in the middle of a
+write; :func:`repair_torn_csv` removes it), readable by pandas.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from cosim.master import RunInfo, RunOutcome
+
+
+class CsvStreamWriter:
+    """Appends a run's rows to ``path`` in blocks; see the module docstring.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file; created (truncated) at ``on_start``.
+    block_seconds : float
+        Simulated time (s) per block.
+    max_block_rows : int
+        Cap on the rows of one block (bounds memory when the step is tiny).
+
+    Attributes
+    ----------
+    rows_written : int
+        Rows on disk (flushed) so far.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, block_seconds: float = 1.0, max_block_rows: int = 10_000) -> None:
+        if not block_seconds > 0:
+            raise ValueError(f"block_seconds = {block_seconds!r}: expected a number > 0 (s)")
+        self.path = Path(path)
+        self.block_seconds = block_seconds
+        self.max_block_rows = max_block_rows
+        self.rows_written = 0
+        self._handle = None
+        self._block: list = []
+        self._block_rows = 1
+
+    def on_start(self, info: RunInfo) -> None:
+        if list(info.columns[:1]) != ["time"]:
+            raise ValueError(f"result columns must start with 'time', got {info.columns}")
+        self._block_rows = max(1, min(self.max_block_rows, int(round(self.block_seconds / info.h))))
+        self._handle = open(self.path, "w", encoding="utf-8", newline="\n")
+        self._handle.write(",".join(info.columns) + "\n")
+        self._handle.flush()
+        self._block = []
+        self.rows_written = 0
+
+    def on_step(self, k: int, row) -> None:
+        block = self._block
+        block.append(row)
+        if len(block) >= self._block_rows:
+            self._flush_block()
+
+    def _flush_block(self) -> None:
+        if not self._block:
+            return
+        # float(): a numpy scalar's repr is "np.float64(...)"; a Python float's is the shortest text
+        self._handle.write("".join(",".join([repr(float(v)) for v in row]) + "\n" for row in self._block))
+        self._handle.flush()
+        self.rows_written += len(self._block)
+        self._block = []
+
+    def on_finish(self, outcome: RunOutcome) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Write the last block, fsync and close (idempotent)."""
+        if self._handle is None:
+            return
+        try:
+            self._flush_block()
+            os.fsync(self._handle.fileno())
+        finally:
+            self._handle.close()
+            self._handle = None
+
+
+def repair_torn_csv(path: str | os.PathLike) -> int:
+    """Cut a last line left incomplete by a kill mid-write; return the number of data rows left.
+
+    A file with no complete header line is left as it is and counts 0 rows.
+    """
+    path = Path(path)
+    with open(path, "rb+") as handle:
+        data = handle.read()
+        end = data.rfind(b"\n") + 1
+        if end == 0:
+            return 0
+        if end < len(data):
+            handle.truncate(end)
+        return data.count(b"\n", 0, end) - 1
