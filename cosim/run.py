@@ -27,7 +27,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -43,14 +43,15 @@ from cosim.metrics import (
     missing_metric_word,
 )
 from cosim.observers import ProgressBar, Recorder
+from cosim.result_folder import ResultFolder
 from cosim.results import (
-    FIGURE_FILES,
     FINAL_ROW_NOTE,
     column_metadata,
     write_figures,
     write_json,
     write_timeseries_csv,
 )
+from cosim.streaming import CsvStreamWriter
 from cosim.scenario import STATE_NAMES, load_scenario, n_steps, validate_scenario
 
 _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
@@ -300,6 +301,8 @@ def run_scenario(
     progress: bool | None = None,
     plant_factory: Callable[[Mapping[str, Any], dict], Any] | None = None,
     controller_factory: Callable[[Mapping[str, Any], np.ndarray, np.ndarray], Any] | None = None,
+    observers: Sequence[Any] = (),
+    stream_block_seconds: float = 1.0,
 ) -> RunResult:
     """Run one resolved scenario and write its result folder.
 
@@ -317,6 +320,20 @@ def run_scenario(
         plants); ``context`` holds ``fmu_path`` and ``mapping`` (None here).
     controller_factory : callable, optional
         ``f(scenario, A, B) -> Controller`` replacing :func:`controller.make_controller`.
+    observers : sequence of Observer, optional
+        More master observers (e.g. the isolated runner's progress reporter).
+    stream_block_seconds : float
+        Simulated time (s) per block of rows appended to timeseries.csv while the run goes.
+
+    Notes
+    -----
+    The folder follows :mod:`cosim.result_folder`: the run writes into a staging folder
+    inside ``out_dir`` (metadata.json first, ``"status": "running"``; rows streamed by
+    :class:`cosim.streaming.CsvStreamWriter`), which replaces the folder's result
+    files only when the run ends. A failure before the first plant step (stage
+    ``"setup"`` or ``"initialisation"``) leaves ``out_dir`` exactly as it was; a run
+    that ends otherwise without completing keeps a complete earlier result in
+    ``out_dir/previous/``.
 
     Returns
     -------
@@ -333,7 +350,17 @@ def run_scenario(
     wall_start = time.perf_counter()
     started = _utc_now()
     scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
+    existed = Path(out_dir).exists()
     out = prepare_output_dir(out_dir)
+    folder = ResultFolder.begin(out)
+    folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
+    stage_dir = folder.staging
+    write_json(stage_dir / "metadata.json", {
+        "status": "running", "pid": os.getpid(), "started_utc": started, "scenario": scenario,
+        "notes": {"running": "the run has not ended (or was killed): timeseries.csv holds the rows up to "
+                             "the last block written"},
+    })  # fmt: skip
+    stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds)
     context: dict[str, Any] = {"fmu_path": None, "mapping": None, "fmu_info": None}
     recorder = Recorder()
     controller = None
@@ -350,14 +377,19 @@ def run_scenario(
         plant = (plant_factory or _default_plant)(scenario, context)
         try:
             master = build_master(scenario, plant, controller, A, B)
-            outcome = master.run([recorder, ProgressBar(enabled=progress)])
+            outcome = master.run([recorder, stream, *observers, ProgressBar(enabled=progress)])
         finally:
             plant.close()
     except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
         failure = exc
 
+    stream.close()
     result = recorder.result()
-    status = "failed" if failure is not None else "completed"
+    status = "completed"
+    if isinstance(failure, (KeyboardInterrupt, SystemExit)):
+        status = "interrupted"
+    elif failure is not None:
+        status = "failed"
     report: dict | None = None
     if controller is not None:
         try:
@@ -386,32 +418,24 @@ def run_scenario(
             return None
         return value
 
-    if len(result):  # a run that failed before its first row has no time series, not an empty one
-        path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
+    if len(result) and stream.rows_written == len(result):  # streamed already, the same bytes
+        files.append(stage_dir / "timeseries.csv")
+    elif len(result):  # a run that failed before its first row has no time series, not an empty one
+        path = _attempt(write_timeseries_csv, result, stage_dir / "timeseries.csv")
         if path:
             files.append(path)
-    path = _attempt(write_json, out / "summary.json", summary)
+    path = _attempt(write_json, stage_dir / "summary.json", summary)
     if path:
         files.append(path)
     if scenario["output"]["figures"] and len(result) >= 2:
         figures = _attempt(
             write_figures,
             result,
-            out,
+            stage_dir,
             label=scenario["scenario"]["name"],
             tolerances=(metric_options.tolerance_e_d, metric_options.tolerance_e_theta),
         )
         files.extend(figures or [])
-
-    # A result file of an earlier run in the same folder that this run did not write
-    # would be read as this run's: remove it (metadata.json is always rewritten below).
-    written = {p.name for p in files}
-    for stale in ("timeseries.csv", "summary.json", *FIGURE_FILES):
-        if stale not in written:
-            try:
-                (out / stale).unlink()
-            except FileNotFoundError:
-                pass
 
     failure_info = None
     if failure is not None:
@@ -453,8 +477,18 @@ def run_scenario(
         "files": sorted(p.name for p in files) + ["metadata.json"],
         "write_errors": write_errors,
     }
-    write_json(out / "metadata.json", metadata)
-    files.append(out / "metadata.json")
+    before_stepping = failure_info is not None and failure_info["stage"] in ("setup", "initialisation")
+    if before_stepping:
+        folder.discard()  # nothing was stepped: the folder stays exactly as it was
+    else:
+        try:
+            write_json(stage_dir / "metadata.json", metadata)
+            files.append(stage_dir / "metadata.json")
+            folder.publish(complete=failure is None and not write_errors)
+        except OSError as exc:  # e.g. out of disk: the staging folder keeps "running", never "completed"
+            raise OutputError(f"{out}: the run's results could not be written ({exc}); what was "
+                              f"written is in {stage_dir}") from (failure or exc)
+        files = [out / p.name for p in files]
     if failure is not None:
         raise failure
     if write_errors:

@@ -98,10 +98,15 @@ def test_cli_bad_scenario_exit_code(tmp_path, capsys):
     assert "[simulation].stop = nan (from --set): expected a finite number" in capsys.readouterr().err
 
 
-def test_setup_failure_writes_failed_metadata_and_removes_stale_files(tmp_path):
+def _snapshot(folder):
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_setup_failure_leaves_the_folder_exactly_as_it_was(tmp_path):
     scenario = validate_scenario({**RAW, "output": {"figures": True}})
     run_scenario(scenario, tmp_path, progress=False, **_factories())
     assert (tmp_path / "timeseries.csv").exists() and (tmp_path / FIGURE_FILES[0]).exists()
+    before = _snapshot(tmp_path)
 
     def broken_plant(scenario, context):
         raise SimulationError("mock: the FMU cannot be instantiated")
@@ -109,13 +114,22 @@ def test_setup_failure_writes_failed_metadata_and_removes_stale_files(tmp_path):
     with pytest.raises(SimulationError, match="cannot be instantiated"):
         run_scenario(scenario, tmp_path, progress=False, plant_factory=broken_plant,
                      controller_factory=lambda s, A, B: FeedbackController())  # fmt: skip
+    assert _snapshot(tmp_path) == before and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
+
+
+def test_a_failure_midway_keeps_the_earlier_complete_result_in_previous(tmp_path):
+    scenario = validate_scenario(RAW)
+    run_scenario(scenario, tmp_path, progress=False, **_factories())
+    complete = _snapshot(tmp_path)
+    with pytest.raises(SimulationError, match="doStep failed"):
+        run_scenario(scenario, tmp_path, progress=False, **_factories(fail_at_step=120))
     meta = json.loads((tmp_path / "metadata.json").read_text())
-    assert meta["status"] == "failed" and meta["rows"] == 0
-    assert meta["failure"]["stage"] == "setup" and meta["failure"]["time"] is None
-    # nothing of the earlier run is left to be mistaken for this one's
-    assert not (tmp_path / "timeseries.csv").exists()
-    assert not any((tmp_path / f).exists() for f in FIGURE_FILES)
-    assert json.loads((tmp_path / "summary.json").read_text())["rmse_e_d"] is None
+    assert meta["status"] == "failed" and meta["rows"] == 121
+    assert len(pd.read_csv(tmp_path / "timeseries.csv")) == 121
+    assert _snapshot(tmp_path / "previous") == complete
+    assert not any(p.name.startswith(".partial-") for p in tmp_path.iterdir())
+    run_scenario(scenario, tmp_path, progress=False, **_factories())
+    assert not (tmp_path / "previous").exists() and json.loads((tmp_path / "metadata.json").read_text())["status"] == "completed"
 
 
 def _run_in_child(args):

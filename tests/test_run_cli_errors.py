@@ -115,11 +115,7 @@ def test_cli_bad_plant_parameter_is_bad_input_exit_2(tmp_path, capsys, fmu2_path
     assert "CartPendulum.fmu" in err and "setting parameter Mc = -1" in err
     assert f"FMU log: [Error] logStatusError: {setter}: Mc = -1 must be positive" in err  # the FMU's own line
     assert "failed midway" not in err
-    meta = json.loads((out / "metadata.json").read_text())
-    assert meta["status"] == "failed" and meta["rows"] == 0
-    assert meta["failure"]["stage"] == "initialisation" and meta["failure"]["error_type"] == "PlantSetupError"
-    assert "Mc = -1 must be positive" in meta["failure"]["reason"]
-    assert not (out / "timeseries.csv").exists()
+    assert not out.exists()  # nothing was stepped: the folder the run created is gone again (issue 14)
 
 
 def test_a_vendor_fmu_refusing_its_parameter_is_bad_input_too(tmp_path, capsys, vendor_fmu_path, vendor_mapping_path):
@@ -131,8 +127,7 @@ def test_a_vendor_fmu_refusing_its_parameter_is_bad_input_too(tmp_path, capsys, 
     err = capsys.readouterr().err
     assert code == 2, err
     assert vendor_fmu_path.name in err and "m_cart" in err and "failed midway" not in err
-    meta = json.loads((out / "metadata.json").read_text())
-    assert meta["failure"]["stage"] == "initialisation" and meta["failure"]["error_type"] == "PlantSetupError"
+    assert not out.exists()
 
 
 def test_fmu_plant_initialize_raises_plant_setup_error(fmu2_path):
@@ -174,6 +169,4 @@ def test_cli_mapping_with_wrong_causality_exit_2(tmp_path, capsys, fmu2_path):
     assert "inputs.u: FMU variable 'd' has causality 'output'; expected 'input'" in err
     assert "outputs.d: FMU variable 'Mc' has causality 'parameter'; expected 'output'" in err
     assert "CartPendulum.fmu" in err
-    meta = json.loads((out / "metadata.json").read_text())
-    assert meta["failure"]["stage"] == "setup" and meta["failure"]["error_type"] == "MappingError"
-    assert not (out / "timeseries.csv").exists()
+    assert not out.exists()
