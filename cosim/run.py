@@ -17,6 +17,7 @@ plant refused a parameter or start value or failed to initialise:
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import datetime as _dt
 import importlib.metadata
@@ -521,6 +522,11 @@ def _handle(args) -> int:
     scenario = load_scenario(args.scenario, args.overrides or ())
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
+    from cosim.runner import install_signal_handlers
+
+    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: children ended, the folder finished
+    if not args.no_isolation:  # --- isolation hook (cosim.isolated_run); the in-process path follows
+        return _handle_isolated(args, scenario, out_dir, progress)
     try:
         result = run_scenario(scenario, out_dir, progress=progress)
     except PlantSetupError:
@@ -532,6 +538,59 @@ def _handle(args) -> int:
     print(format_summary(result.summary))
     print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
     return 0
+
+
+def _handle_isolated(args, scenario, out_dir: Path, progress: bool | None) -> int:
+    """``cosim run`` in a child process (:func:`cosim.isolated_run.run_isolated`); a progress bar drawn here."""
+    from cosim.isolated_run import IsolatedRunError, run_isolated
+    from cosim.master import RunInfo, RunOutcome
+
+    prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
+    bar = ProgressBar(enabled=progress)
+    sim = scenario["simulation"]
+    bar.on_start(RunInfo(columns=(), t0=sim["start"], h=sim["step"], n_steps=n_steps(scenario)))
+
+    def on_progress(message: dict) -> None:
+        if message.get("k", -1) >= 0:
+            bar.on_step(int(message["k"]), None)
+
+    try:
+        value = run_isolated(scenario, out_dir, timeout=args.timeout, stall_timeout=args.stall_timeout,
+                             on_progress=on_progress)
+    except IsolatedRunError as exc:
+        bar.enabled = False
+        if exc.exit_code == 3 and exc.failure.kind == "error":
+            print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
+                  "(metadata.json says when and why)", file=sys.stderr)
+        raise
+    bar.on_finish(RunOutcome(status="completed", n_rows=n_steps(scenario) + 1))
+    print(format_summary(value["summary"]))
+    print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
+    return 0
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds > 0")
+    return value
+
+
+def add_isolation_arguments(parser) -> None:
+    """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
+    from cosim.runner import STALL_TIMEOUT
+
+    parser.add_argument("--no-isolation", action="store_true",
+                        help="run the FMU in this process (default: in a child process, so a crash or hang "
+                             "of the FMU is recorded instead of taking the tool down)")
+    parser.add_argument("--timeout", type=_seconds, metavar="SECONDS", default=None,
+                        help="kill a run that takes longer than this (wall time); default none")
+    parser.add_argument("--stall-timeout", type=_seconds, metavar="SECONDS", default=STALL_TIMEOUT,
+                        help=f"kill a run that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
+                             "more than the FMU set-up and the controller design take)")
 
 
 def register(subparsers) -> None:
@@ -551,4 +610,5 @@ def register(subparsers) -> None:
         help="override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; repeatable",
     )
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_isolation_arguments(parser)
     parser.set_defaults(handler=_handle)

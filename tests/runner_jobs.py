@@ -69,3 +69,38 @@ def spawn_grandchild_and_hang(payload, context):
         handle.write(str(proc.pid))
     while True:
         time.sleep(1)
+
+
+class _CrashingPlant:
+    """Our FMU plant whose do_step reads address 0 (SIGSEGV) at t >= crash_at."""
+
+    def __init__(self, plant, crash_at):
+        self._plant, self._crash_at = plant, crash_at
+
+    def __getattr__(self, name):
+        return getattr(self._plant, name)
+
+    def do_step(self, t, h):
+        if t >= self._crash_at:
+            print(f"plant: crashing in do_step at t = {t}", file=sys.stderr, flush=True)
+            ctypes.string_at(0)
+        return self._plant.do_step(t, h)
+
+
+def run_with_crashing_plant(payload, context):
+    """The isolated run handler, with the real FMU wrapped to crash at t = payload['crash_at']."""
+    from cosim.fmu_plant import FmuPlant
+    from cosim.run import fmu_path, plant_mapping, run_scenario
+
+    context.stage("setup")
+    crash_at = float(payload["scenario"]["simulation"].get("crash_at", os.environ.get("COSIM_TEST_CRASH_AT", 1.0)))
+
+    def plant_factory(scenario, factory_context):
+        plant = FmuPlant(fmu_path(scenario), plant_mapping(scenario), interface=scenario["plant"]["interface"])
+        return _CrashingPlant(plant, crash_at)
+
+    scenario = {**payload["scenario"], "simulation": {k: v for k, v in payload["scenario"]["simulation"].items()
+                                                      if k != "crash_at"}}
+    run_scenario(scenario, payload["out_dir"], progress=False, plant_factory=plant_factory,
+                 observers=[context.observer()])
+    return {}

@@ -21,7 +21,7 @@ from typing import Any
 
 #: Stage names the progress cell can hold (its stage code is the index); a job may report
 #: other stages by message.
-STAGES: tuple[str, ...] = ("idle", "setup", "initialisation", "simulation", "writing", "job")
+STAGES: tuple[str, ...] = ("idle", "setup", "initialisation", "simulation", "closing", "writing", "job")
 
 # beat counter (uint64), step k (int64), simulated time t (float64), stage code (int64)
 _CELL = struct.Struct("<Qqdq")

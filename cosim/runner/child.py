@@ -112,7 +112,7 @@ class ProgressObserver:
         self._context.progress(k, row[0])
 
     def on_finish(self, outcome) -> None:
-        self._context.stage("writing")
+        self._context.stage("closing")  # the master is done: the plant is closed, then files written
 
 
 def _reader(fd: int, requests: "queue.Queue[dict]") -> None:

@@ -45,8 +45,11 @@ class JobFailure:
     kind : str
         ``"crash"`` (the child died: a signal such as SIGSEGV or SIGABRT, or an exit),
         ``"hang"`` (no progress for ``stall_timeout`` s: killed),
-        ``"timeout"`` (the job ran past ``timeout`` s: killed) or
-        ``"error"`` (the handler raised; the child lives on).
+        ``"timeout"`` (the job ran past ``timeout`` s: killed),
+        ``"error"`` (the handler raised; the child lives on) or
+        ``"interrupted"`` (this process got KeyboardInterrupt or SystemExit while
+        waiting: the child was killed and the exception re-raised, carrying this
+        record as its ``job_failure`` attribute).
     message : str
         One line for a user, e.g. "the child crashed (SIGSEGV) during simulation at t = 1.0 s".
     stage : str
@@ -300,12 +303,26 @@ class Runner:
         with self._log_lock:
             self._log.clear()
         notes: dict[str, Any] = {}
-        stage, last_beat_seen = "job", None
-        last_activity = time.monotonic()
         try:
             write_message(self._request_fd, {"type": "job", "handler": handler, "payload": payload})
         except OSError:
             pass  # the child died already: its end of file is read below
+        try:
+            return self._wait(start, pid, notes, timeout, stall, on_progress)
+        except BaseException as exc:  # KeyboardInterrupt, SystemExit from a signal: end the child, say where it was
+            progress, stage = self._last_progress(), self._stage_now()
+            returncode = self._kill()
+            exc.job_failure = JobFailure(  # type: ignore[attr-defined]
+                kind="interrupted", message=f"interrupted ({type(exc).__name__}){_where(stage, progress.get('last_time'))}",
+                stage=stage, **progress, signal="SIGKILL", signal_number=int(signal.SIGKILL), returncode=returncode,
+                log_tail=self._tail(), notes=notes, wall_time_s=time.monotonic() - start, pid=pid)  # fmt: skip
+            raise
+
+    def _wait(self, start: float, pid: int, notes: dict, timeout: float | None, stall: float,
+              on_progress: Callable[[dict], None] | None) -> JobResult:
+        assert self._reply_fd is not None and self._request_fd is not None
+        stage, last_beat_seen = "job", None
+        last_activity = time.monotonic()
         while True:
             now = time.monotonic()
             waits = [_POLL]

@@ -1,0 +1,224 @@
+"""A scenario run in an isolated child process: the job handler, and the parent's side of it.
+
+:func:`run_isolated` sends a resolved scenario to a :class:`cosim.runner.Runner`,
+whose child calls :func:`cosim.run.run_scenario` (handler
+:data:`RUN_SCENARIO_HANDLER`) with a progress observer. What the child writes
+follows :mod:`cosim.result_folder`. When the child dies (a crash in the FMU: SIGSEGV,
+SIGABRT) or is killed by the watchdog (a hang, the timeout), the parent finishes
+the run's staging folder in its place (:func:`finish_abandoned_run`): the streamed
+rows up to the crash are kept (a torn last line cut), metadata.json says
+``"status": "crashed"`` (or ``"hung"``, ``"timed out"``) with the failure record
+and the child's log tail, summary.json holds the metrics of the rows there are,
+and the folder is published as a run that did not complete (an earlier complete
+result goes to ``previous/``). A child that died before the first plant step
+leaves the folder as it was, like any failure before stepping.
+
+The outcome is an :class:`IsolatedRunError` (exit code 3; 2 when the failure was bad
+input in the child: a :class:`cosim.errors.CosimError` subclass with that code) or
+the run's summary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import json
+import os
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import cosim.errors as _errors
+from cosim.errors import SimulationError
+from cosim.result_folder import ResultFolder, find_staging
+from cosim.runner import JobFailure, JobResult, Runner
+from cosim.streaming import repair_torn_csv
+
+RUN_SCENARIO_HANDLER = "cosim.isolated_run:run_scenario_job"
+
+_STATUS_OF_KIND = {"crash": "crashed", "hang": "hung", "timeout": "timed out", "interrupted": "interrupted"}
+_BEFORE_STEPPING = ("idle", "job", "setup", "initialisation")
+
+
+class IsolatedRunError(SimulationError):
+    """An isolated run that crashed, hung, timed out or raised; ``failure`` is the runner's record."""
+
+    def __init__(self, message: str, *, failure: JobFailure, exit_code: int = 3) -> None:
+        super().__init__(message)
+        self.failure = failure
+        self.exit_code = exit_code
+
+
+def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
+    """The child's handler: ``payload = {"scenario": resolved scenario, "out_dir": path}``."""
+    context.stage("setup")
+    from cosim.run import run_scenario
+
+    result = run_scenario(payload["scenario"], payload["out_dir"], progress=False, observers=[context.observer()])
+    return {"status": result.status, "summary": result.summary, "files": [p.name for p in result.files],
+            "out_dir": str(result.out_dir)}
+
+
+def describe_failure(failure: JobFailure) -> str:
+    """One line for a user: "the FMU crashed (SIGSEGV) during doStep at t = 3.0 s", "... hung ...", ..."""
+    t = failure.last_time
+    where = {
+        "setup": " during set-up (loading, instantiating or designing)",
+        "initialisation": " during initialisation",
+        "simulation": f" during doStep at t = {t!r} s" if t is not None else " during the simulation",
+        "closing": f" after the last step (t = {t!r} s), while closing the FMU",
+        "writing": " while writing the results",
+    }.get(failure.stage or "", "")
+    if failure.kind == "crash":
+        how = f"crashed ({failure.signal})" if failure.signal else f"ended its process (exit code {failure.returncode})"
+        return f"the FMU {how}{where}"
+    if failure.kind == "hang":
+        return f"the run hung{where}: no progress for the stall timeout; killed"
+    if failure.kind == "timeout":
+        return f"the run passed its timeout{where}; killed"
+    if failure.kind == "interrupted":
+        return f"the run was interrupted{where}"
+    return failure.message
+
+
+def _metrics_of_rows(csv_path: Path, scenario: Mapping[str, Any]) -> dict[str, Any]:
+    import numpy as np
+    import pandas as pd
+
+    from cosim.metrics import METRIC_NAMES, METRIC_UNITS, MetricOptions, compute_metrics
+
+    options = MetricOptions(**scenario["metrics"])
+    summary: dict[str, Any] = {name: None for name in METRIC_NAMES}
+    try:
+        frame = pd.read_csv(csv_path)
+        if len(frame):
+            rows = np.zeros(len(frame), dtype=[(c, np.float64) for c in frame.columns])
+            for column in frame.columns:
+                rows[column] = frame[column].to_numpy(dtype=float)
+            summary.update(compute_metrics(rows, options=options, T_max=None, completed=False))
+    except Exception as exc:  # noqa: BLE001 - the record of the crash matters more than its metrics
+        summary["metrics_error"] = f"{type(exc).__name__}: {exc}"
+    summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
+    summary["metric_options"] = dataclasses.asdict(options)
+    return summary
+
+
+def finish_abandoned_run(out_dir: str | os.PathLike, failure: JobFailure) -> Path | None:
+    """Finish the staging folder a dead child left in ``out_dir`` (see the module docstring).
+
+    Returns the published folder, or None when there was nothing to publish (no
+    staging folder, or the child died before the first step: then it is removed).
+    """
+    from cosim.results import write_json
+
+    if failure.pid is None:
+        return None
+    staging = find_staging(out_dir, failure.pid)
+    if staging is None:
+        return None
+    folder = ResultFolder.adopt(staging)
+    if failure.stage in _BEFORE_STEPPING or failure.last_step is None:
+        folder.discard()
+        return None
+    try:
+        with open(staging / "metadata.json", encoding="utf-8") as handle:
+            metadata = json.load(handle)
+    except (OSError, ValueError):
+        metadata = {}
+    csv_path = staging / "timeseries.csv"
+    rows = repair_torn_csv(csv_path) if csv_path.exists() else 0
+    columns: list[str] = []
+    if csv_path.exists():
+        with open(csv_path, encoding="utf-8") as handle:
+            columns = handle.readline().strip().split(",")
+    status = _STATUS_OF_KIND.get(failure.kind, "failed")
+    scenario = metadata.get("scenario") or {}
+    summary = {"scenario": (scenario.get("scenario") or {}).get("name"), "status": status, "rows": rows}
+    if scenario.get("metrics") is not None and rows:
+        summary.update(_metrics_of_rows(csv_path, scenario))
+    files = ["metadata.json", "summary.json"] + (["timeseries.csv"] if rows or csv_path.exists() else [])
+    write_json(staging / "summary.json", summary)
+    metadata.update({
+        "status": status,
+        "failure": {
+            "time": failure.last_time,
+            "reason": describe_failure(failure),
+            "error_type": failure.kind,
+            "stage": failure.stage,
+            "signal": failure.signal,
+            "signal_number": failure.signal_number,
+            "returncode": failure.returncode,
+            "last_step": failure.last_step,
+            "log_tail": list(failure.log_tail),
+        },
+        "rows": rows,
+        "column_order": columns,
+        "finished_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "files": sorted(files),
+    })  # fmt: skip
+    metadata.get("notes", {}).pop("running", None)
+    write_json(staging / "metadata.json", metadata)
+    folder.publish(complete=False)
+    return folder.target
+
+
+def error_of(result: JobResult, out_dir: str | os.PathLike) -> IsolatedRunError:
+    """The error a failed isolated run raises, after finishing its folder if the child died."""
+    failure = result.failure
+    assert failure is not None
+    if failure.kind == "error":
+        exit_code = failure.exit_code if isinstance(failure.exit_code, int) else 3
+        # a CosimError raised in the child is raised again as its own class (exit code, message)
+        cls = getattr(_errors, failure.error_type or "", None) if failure.error_module == "cosim.errors" else None
+        message = failure.message.split(": ", 1)[1] if cls is not None else failure.message
+        if cls is not None:
+            error = IsolatedRunError(message, failure=failure, exit_code=exit_code)
+            error.original_class = cls
+            return error
+        tb = (failure.traceback or "").strip().splitlines()
+        detail = ("\n" + "\n".join(tb[-6:])) if tb else ""
+        return IsolatedRunError(f"the run raised {failure.message}{detail}", failure=failure, exit_code=exit_code)
+    published = finish_abandoned_run(out_dir, failure)
+    message = describe_failure(failure)
+    if published is not None:
+        message += f"; the rows up to then are in {published}/ (metadata.json says {_STATUS_OF_KIND[failure.kind]})"
+    if failure.log_tail:
+        message += "\nlast lines of the FMU's log and the run's output:\n  " + "\n  ".join(failure.log_tail[-15:])
+    return IsolatedRunError(message, failure=failure, exit_code=3)  # a broken FMU, not the user's input
+
+
+def run_isolated(scenario: Mapping[str, Any], out_dir: str | os.PathLike, *, runner: Runner | None = None,
+                 timeout: float | None = None, stall_timeout: float | None = None,
+                 on_progress: Callable[[dict], None] | None = None,
+                 handler: str = RUN_SCENARIO_HANDLER) -> dict[str, Any]:
+    """Run a resolved scenario in a child process; return its summary (``{"status", "summary", "files", "out_dir"}``).
+
+    ``handler`` replaces :func:`run_scenario_job` (same payload; tests use it to run
+    a scenario with a plant that crashes on purpose).
+
+    Raises
+    ------
+    IsolatedRunError
+        The run failed in the child (its error, exit code 2 or 3), crashed, hung or
+        timed out (exit code 3; 2 before the first step). The message says what,
+        where and when, with the log tail; the folder follows the module docstring.
+    """
+    out_dir = Path(out_dir).absolute()
+    own = runner is None
+    runner = runner or Runner()
+    try:
+        result = runner.run(handler, {"scenario": scenario, "out_dir": str(out_dir)},
+                            timeout=timeout, stall_timeout=stall_timeout, on_progress=on_progress)
+    except BaseException as exc:  # interrupted: the child is dead; its staging folder must not stay behind
+        failure = getattr(exc, "job_failure", None)
+        if failure is not None:
+            try:
+                finish_abandoned_run(out_dir, failure)
+            except Exception:  # noqa: BLE001 - the interruption is what the caller must see
+                pass
+        raise
+    finally:
+        if own:
+            runner.close()
+    if result.ok:
+        return result.value
+    raise error_of(result, out_dir)

@@ -1,0 +1,70 @@
+"""Isolated runs of our FMU: identical results to the in-process run, a crash midway keeps its rows."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.cli import main
+from cosim.isolated_run import IsolatedRunError, run_isolated
+from cosim.scenario import load_scenario
+
+PAPER_S1 = "scenarios/paper-s1.toml"
+SHORT = ["--set", "simulation.stop=2", "--set", "output.figures=false"]
+
+
+@pytest.mark.slow
+def test_isolated_cli_run_gives_the_bytes_of_the_in_process_run(tmp_path, capsys, fmu2_path):
+    assert main(["run", PAPER_S1, "-o", str(tmp_path / "iso"), *SHORT, "-q"]) == 0
+    assert main(["run", PAPER_S1, "-o", str(tmp_path / "inp"), *SHORT, "-q", "--no-isolation"]) == 0
+    iso, inp = (tmp_path / "iso" / "timeseries.csv").read_bytes(), (tmp_path / "inp" / "timeseries.csv").read_bytes()
+    assert iso == inp and len(pd.read_csv(tmp_path / "iso" / "timeseries.csv")) == 2001
+    meta = json.loads((tmp_path / "iso" / "metadata.json").read_text())
+    assert meta["status"] == "completed" and meta["rows"] == 2001
+    assert sorted(p.name for p in (tmp_path / "iso").iterdir()) == ["metadata.json", "summary.json", "timeseries.csv"]
+
+
+@pytest.mark.slow
+def test_a_crash_in_doStep_keeps_the_rows_up_to_the_last_block_and_the_complete_result(tmp_path, fmu2_path):
+    out = tmp_path / "out"
+    scenario = load_scenario(PAPER_S1, ["simulation.stop=2", "output.figures=false"])
+    run_isolated(scenario, out)
+    complete = (out / "timeseries.csv").read_bytes()
+    crashing = {**scenario, "simulation": {**scenario["simulation"], "crash_at": 1.0}}
+    with pytest.raises(IsolatedRunError) as caught:
+        run_isolated(crashing, out, handler="tests.runner_jobs:run_with_crashing_plant")
+    error = caught.value
+    assert error.exit_code == 3 and error.failure.kind == "crash" and error.failure.signal == "SIGSEGV"
+    assert str(error).startswith("the FMU crashed (SIGSEGV) during doStep at t = 1.0 s; the rows up to then are in")
+    assert "plant: crashing in do_step at t = 1.0" in str(error)  # the log tail
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "crashed" and meta["failure"]["signal"] == "SIGSEGV"
+    assert meta["failure"]["stage"] == "simulation" and meta["failure"]["time"] == 1.0
+    rows = pd.read_csv(out / "timeseries.csv")
+    # blocks of 1 s (1000 rows): rows 0 .. 999 on disk; row 1000 (t = 1.0) was in the block being filled
+    assert meta["rows"] == len(rows) == 1000 and rows["time"].iloc[-1] == 0.999
+    # the rows kept are the complete run's, to the byte
+    assert complete.startswith((out / "timeseries.csv").read_bytes())
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "crashed" and summary["rows"] == 1000
+    e_d = rows["e_d"].to_numpy()
+    assert summary["rmse_e_d"] == pytest.approx(np.sqrt(np.mean(e_d**2)), rel=1e-12)
+    assert (out / "previous" / "timeseries.csv").read_bytes() == complete
+    assert json.loads((out / "previous" / "metadata.json").read_text())["status"] == "completed"
+    assert not any(p.name.startswith(".") for p in out.iterdir())
+
+
+@pytest.mark.slow
+def test_cli_crash_is_exit_3_with_the_message(tmp_path, fmu2_path):
+    """Through `cosim run` in a subprocess whose FMU plant crashes: exit 3 and a one-line reason."""
+    script = ("import sys, cosim.isolated_run as iso; from cosim.cli import main;"
+              "iso.run_isolated.__kwdefaults__['handler'] = 'tests.runner_jobs:run_with_crashing_plant';"
+              "sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.run([sys.executable, "-c", script, "run", PAPER_S1, "-o", str(tmp_path / "o"), *SHORT],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "COSIM_TEST_CRASH_AT": "0.5"})
+    assert proc.returncode == 3, proc.stderr
+    assert "cosim run: error: the FMU crashed (SIGSEGV) during doStep at t = 0.5 s" in proc.stderr
