@@ -665,6 +665,9 @@ def run_comparison(
     jobs: int = 1,
     figures: bool = True,
     log: TextIO | None = None,
+    isolation: bool = True,
+    timeout: float | None = None,
+    stall_timeout: float | None = None,
 ) -> ComparisonResult:
     """Run every method on every scenario and write the comparison files.
 
@@ -682,6 +685,13 @@ def run_comparison(
         Write the overlay figures (the run folders follow each scenario's ``[output].figures``).
     log : text stream, optional
         One line per finished run; ``sys.stderr`` by default.
+    isolation : bool
+        Run each cell in a child process of a pool of ``jobs`` isolated runners
+        (:mod:`cosim.compare_isolated`; default): a crash or hang is a failed row.
+        False: the in-process path (``jobs`` = 1) or a ``ProcessPoolExecutor``.
+    timeout, stall_timeout : float, optional
+        Per cell, with isolation: total wall time and time without progress (s)
+        after which the cell's child is killed (see :mod:`cosim.runner`).
 
     Notes
     -----
@@ -738,7 +748,14 @@ def run_comparison(
             flush=True,
         )
 
-    if jobs == 1:
+    if isolation:  # --- isolation hook: a pool of runners replaces the executor below
+        from cosim.compare_isolated import run_tasks_isolated
+        from cosim.runner import STALL_TIMEOUT
+
+        for record in run_tasks_isolated(tasks, jobs=jobs, timeout=timeout,
+                                         stall_timeout=STALL_TIMEOUT if stall_timeout is None else stall_timeout):
+            done(record)
+    elif jobs == 1:
         for task in tasks:
             done(run_one(task))
     else:
@@ -857,7 +874,11 @@ def _handle(args) -> int:
     scenarios = [load_scenario(path, overrides) for path in args.scenarios]
     methods = select_methods(args.methods)
     out_dir = Path(args.output)
-    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures)
+    from cosim.runner import install_signal_handlers
+
+    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: every child is ended
+    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures,
+                            isolation=not args.no_isolation, timeout=args.timeout, stall_timeout=args.stall_timeout)
     print(result.markdown)
     if args.readme:
         command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
@@ -906,4 +927,7 @@ def register(subparsers) -> None:
     )  # fmt: skip
     parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
     parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
+    from cosim.run import add_isolation_arguments
+
+    add_isolation_arguments(parser)
     parser.set_defaults(handler=_handle)

@@ -104,3 +104,12 @@ def run_with_crashing_plant(payload, context):
     run_scenario(scenario, payload["out_dir"], progress=False, plant_factory=plant_factory,
                  observers=[context.observer()])
     return {}
+
+
+def run_crashing_one_method(payload, context):
+    """The isolated run handler; the controller method named by $COSIM_TEST_CRASH_METHOD crashes at t = 1 s."""
+    if payload["scenario"]["controller"]["method"] == os.environ.get("COSIM_TEST_CRASH_METHOD"):
+        return run_with_crashing_plant(payload, context)
+    from cosim.isolated_run import run_scenario_job
+
+    return run_scenario_job(payload, context)

@@ -430,3 +430,24 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
             for left, right in zip(boxes, boxes[1:]):
                 # apart by at least about a character's width, not just not touching
                 assert right.x0 - left.x1 > 0.5 * left.height, (dpi, name, [t.get_text() for t in shown])
+
+
+@pytest.mark.slow
+def test_a_crashing_cell_is_a_failed_row_and_the_other_cells_complete(tmp_path, monkeypatch, fmu2_path):
+    import cosim.compare_isolated
+
+    monkeypatch.setattr(cosim.compare_isolated, "RUN_SCENARIO_HANDLER", "tests.runner_jobs:run_crashing_one_method")
+    monkeypatch.setenv("COSIM_TEST_CRASH_METHOD", "smc")
+    for jobs in ("1", "2"):
+        out = tmp_path / jobs
+        code = main(["compare", S1, "-o", str(out), "--methods", "lqr", "smc", "--jobs", jobs,
+                     "--set", "simulation.stop=1.5", "--set", "output.figures=false", "--no-figures"])
+        assert code == 0
+        rows = {r["method"]: r for r in _read_csv(out / "comparison.csv")}
+        assert rows["lqr"]["status"] == "completed"
+        assert rows["smc"]["status"] == "failed"
+        assert rows["smc"]["failure"] == "the FMU crashed (SIGSEGV) during doStep at t = 1.0 s"
+        meta = json.loads((out / rows["smc"]["run_dir"] / "metadata.json").read_text())
+        assert meta["status"] == "crashed" and meta["rows"] == 1000
+        assert float(rows["smc"]["max_overshoot_e_theta"]) == pytest.approx(
+            np.max(np.abs(pd.read_csv(out / rows["smc"]["run_dir"] / "timeseries.csv")["e_theta"])), rel=1e-15)

@@ -1,0 +1,62 @@
+"""The comparison study's cells run through a pool of isolated runners (:func:`cosim.runner.run_jobs`).
+
+One runner (one child process, reused) per ``--jobs`` worker: a cell whose FMU
+crashes or hangs becomes a failed row (its folder finished by the parent, see
+:mod:`cosim.isolated_run`) and costs no other cell.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from cosim.isolated_run import RUN_SCENARIO_HANDLER, describe_failure, finish_abandoned_run
+from cosim.metrics import METRIC_NAMES
+from cosim.runner import STALL_TIMEOUT, JobResult, run_jobs
+
+
+def _record(task, result: JobResult):
+    from cosim.compare import RunRecord, _read_json
+
+    run_dir = Path(task.run_dir)
+    failure_text = None
+    if not result.ok:
+        failure = result.failure
+        if failure.kind != "error":  # the child died: finish its folder in its place
+            finish_abandoned_run(run_dir, failure)
+        meta = _read_json(run_dir / "metadata.json") or {}
+        info = meta.get("failure") or {}
+        if failure.kind == "error":
+            when = info.get("time")
+            reason = failure.message.split(": ", 1)[-1]
+            failure_text = (f"{failure.error_type} at t = {when:g} s: {reason}"
+                            if isinstance(when, (int, float)) and meta.get("status") == "failed"
+                            else f"{failure.error_type}: {reason}")
+        else:
+            failure_text = describe_failure(failure)
+    summary = _read_json(run_dir / "summary.json") or {}
+    metadata = _read_json(run_dir / "metadata.json") or {}
+    ok_meta = result.ok or (metadata.get("status") not in (None, "completed"))
+    report = ((metadata.get("controller") or {}).get("report") or {}) if ok_meta else {}
+    if not result.ok and metadata.get("status") == "completed":
+        summary = {}  # an earlier run's folder: not this cell's numbers
+    return RunRecord(
+        scenario_name=task.scenario_name,
+        method_id=task.method_id,
+        status="completed" if result.ok else "failed",
+        failure=failure_text,
+        summary={name: summary.get(name) for name in METRIC_NAMES},
+        report=report,
+        run_dir=str(run_dir),
+        wall_time_s=result.wall_time_s,
+    )
+
+
+def run_tasks_isolated(tasks: Iterable, *, jobs: int, timeout: float | None = None,
+                       stall_timeout: float = STALL_TIMEOUT) -> Iterator:
+    """Yield a :class:`cosim.compare.RunRecord` for each task as it ends (in completion order)."""
+    tasks = list(tasks)
+    payloads = [(RUN_SCENARIO_HANDLER, {"scenario": t.scenario, "out_dir": str(Path(t.run_dir).absolute())})
+                for t in tasks]
+    for index, result in run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout):
+        yield _record(tasks[index], result)
