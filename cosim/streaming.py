@@ -53,9 +53,8 @@ class CsvStreamWriter:
         if list(info.columns[:1]) != ["time"]:
             raise ValueError(f"result columns must start with 'time', got {info.columns}")
         self._block_rows = max(1, min(self.max_block_rows, int(round(self.block_seconds / info.h))))
-        self._handle = open(self.path, "w", encoding="utf-8", newline="\n")
-        self._handle.write(",".join(info.columns) + "\n")
-        self._handle.flush()
+        self._handle = open(self.path, "wb", buffering=0)
+        self._write((",".join(info.columns) + "\n").encode("ascii"))
         self._block = []
         self.rows_written = 0
 
@@ -69,10 +68,16 @@ class CsvStreamWriter:
         if not self._block:
             return
         # float(): a numpy scalar's repr is "np.float64(...)"; a Python float's is the shortest text
-        self._handle.write("".join(",".join([repr(float(v)) for v in row]) + "\n" for row in self._block))
-        self._handle.flush()
+        self._write("".join(",".join([repr(float(v)) for v in row]) + "\n" for row in self._block).encode("ascii"))
         self.rows_written += len(self._block)
         self._block = []
+
+    def _write(self, data: bytes) -> None:
+        # Unbuffered: a block is one write() call (rarely more), so a process killed
+        # between two blocks leaves whole lines only.
+        view = memoryview(data)
+        while view:
+            view = view[self._handle.write(view):]
 
     def on_finish(self, outcome: RunOutcome) -> None:
         self.close()

@@ -2,8 +2,10 @@
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pandas as pd
@@ -68,3 +70,73 @@ def test_cli_crash_is_exit_3_with_the_message(tmp_path, fmu2_path):
                           capture_output=True, text=True, timeout=300, env={**os.environ, "COSIM_TEST_CRASH_AT": "0.5"})
     assert proc.returncode == 3, proc.stderr
     assert "cosim run: error: the FMU crashed (SIGSEGV) during doStep at t = 0.5 s" in proc.stderr
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as handle:
+                    fields = handle.read().rsplit(")", 1)[1].split()
+            except (FileNotFoundError, ProcessLookupError, IndexError):
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                found.append(int(entry))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _start_long_run(out):
+    """`cosim run` of a 30 s scenario, returned once its child streams rows into the staging folder."""
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", PAPER_S1, "-o", str(out), "-q",
+                             "--set", "simulation.stop=30", "--set", "output.figures=false"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:
+        staging = list(out.glob(".partial-*/timeseries.csv")) if out.exists() else []
+        if staging and staging[0].stat().st_size > 20_000:  # more than one block of rows on disk
+            return proc, staging[0].parent, _children(proc.pid)
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+    proc.kill()
+    raise AssertionError("the run did not start streaming rows in time")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_or_sigint_ends_the_child_and_leaves_an_interrupted_result_and_no_staging(tmp_path, fmu2_path, how):
+    out = tmp_path / "out"
+    proc, staging, children = _start_long_run(out)
+    assert children and all(_alive(c) for c in children)
+    proc.send_signal(how)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (128 + how if how == signal.SIGTERM else 130), err
+    time.sleep(0.5)
+    assert not any(_alive(c) for c in children)
+    assert not staging.exists() and not any(p.name.startswith(".") for p in out.iterdir())
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "interrupted" and meta["rows"] == len(pd.read_csv(out / "timeseries.csv")) > 0
+
+
+@pytest.mark.slow
+def test_kill_9_of_the_cli_ends_the_child_and_leaves_readable_rows_marked_running(tmp_path, fmu2_path):
+    out = tmp_path / "out"
+    proc, staging, children = _start_long_run(out)
+    proc.kill()
+    proc.communicate(timeout=30)
+    deadline = time.monotonic() + 10
+    while any(_alive(c) for c in children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(c) for c in children)  # the child saw its request pipe close
+    assert json.loads((staging / "metadata.json").read_text())["status"] == "running"
+    rows = pd.read_csv(staging / "timeseries.csv")
+    assert len(rows) >= 1000 and len(rows) % 1000 == 0  # whole blocks of 1 s
+    assert not (out / "metadata.json").exists()  # nothing claims the folder holds a result
