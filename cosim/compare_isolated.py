@@ -7,10 +7,14 @@ crashes or hangs becomes a failed row (its folder finished by the parent, see
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Iterable, Iterator
 
-from cosim.isolated_run import RUN_SCENARIO_HANDLER, describe_failure, finish_abandoned_run
+from cosim.isolated_run import (
+    RUN_SCENARIO_HANDLER,
+    describe_failure,
+    finish_abandoned_run,
+)
 from cosim.metrics import METRIC_NAMES
 from cosim.runner import STALL_TIMEOUT, JobResult, run_jobs
 

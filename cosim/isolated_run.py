@@ -24,8 +24,9 @@ import dataclasses
 import datetime as _dt
 import json
 import os
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import cosim.errors as _errors
 from cosim.errors import SimulationError
@@ -152,7 +153,7 @@ def finish_abandoned_run(out_dir: str | os.PathLike, failure: JobFailure) -> Pat
         },
         "rows": rows,
         "column_order": columns,
-        "finished_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "files": sorted(files),
     })  # fmt: skip
     metadata.get("notes", {}).pop("running", None)

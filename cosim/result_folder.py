@@ -70,7 +70,7 @@ class ResultFolder:
         self.created_target = created_target
 
     @classmethod
-    def begin(cls, target: str | os.PathLike) -> "ResultFolder":
+    def begin(cls, target: str | os.PathLike) -> ResultFolder:
         """Create ``target`` if needed and a fresh staging folder inside it."""
         target = Path(target)
         created = not target.exists()
@@ -80,7 +80,7 @@ class ResultFolder:
         return cls(target, staging, created_target=created)
 
     @classmethod
-    def adopt(cls, staging: str | os.PathLike) -> "ResultFolder":
+    def adopt(cls, staging: str | os.PathLike) -> ResultFolder:
         """The folder of an existing staging folder (e.g. one a crashed child left)."""
         staging = Path(staging)
         return cls(staging.parent, staging, created_target=False)

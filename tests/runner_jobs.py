@@ -93,7 +93,7 @@ def run_with_crashing_plant(payload, context):
     from cosim.run import fmu_path, plant_mapping, run_scenario
 
     context.stage("setup")
-    crash_at = float(payload["scenario"]["simulation"].get("crash_at", os.environ.get("COSIM_TEST_CRASH_AT", 1.0)))
+    crash_at = float(payload["scenario"]["simulation"].get("crash_at", os.environ.get("COSIM_TEST_CRASH_AT", "1.0")))
 
     def plant_factory(scenario, factory_context):
         plant = FmuPlant(fmu_path(scenario), plant_mapping(scenario), interface=scenario["plant"]["interface"])

@@ -67,7 +67,7 @@ def test_cli_crash_is_exit_3_with_the_message(tmp_path, fmu2_path):
               "iso.run_isolated.__kwdefaults__['handler'] = 'tests.runner_jobs:run_with_crashing_plant';"
               "sys.exit(main(sys.argv[1:]))")
     proc = subprocess.run([sys.executable, "-c", script, "run", PAPER_S1, "-o", str(tmp_path / "o"), *SHORT],
-                          capture_output=True, text=True, timeout=300, env={**os.environ, "COSIM_TEST_CRASH_AT": "0.5"})
+                          capture_output=True, text=True, timeout=300, check=False, env={**os.environ, "COSIM_TEST_CRASH_AT": "0.5"})
     assert proc.returncode == 3, proc.stderr
     assert "cosim run: error: the FMU crashed (SIGSEGV) during doStep at t = 0.5 s" in proc.stderr
 

@@ -57,7 +57,7 @@ class ProgressCell:
         self._map = mmap.mmap(fd, CELL_SIZE)
 
     @classmethod
-    def create(cls) -> "ProgressCell":
+    def create(cls) -> ProgressCell:
         """A new anonymous cell (nothing on disk: the memory goes when both sides close it)."""
         fd = os.memfd_create("cosim-runner-progress", 0)
         os.ftruncate(fd, CELL_SIZE)

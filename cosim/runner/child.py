@@ -19,7 +19,8 @@ import sys
 import threading
 import time
 import traceback
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from cosim.runner._wire import STAGES, LineReader, ProgressCell, write_message
 
@@ -27,7 +28,7 @@ from cosim.runner._wire import STAGES, LineReader, ProgressCell, write_message
 HEARTBEAT_INTERVAL = 0.2
 
 
-def resolve_handler(name: str) -> Callable[[Any, "JobContext"], Any]:
+def resolve_handler(name: str) -> Callable[[Any, JobContext], Any]:
     """The function ``"module:function"`` names (ValueError if the name has no ``:``)."""
     module_name, sep, attribute = name.partition(":")
     if not sep or not module_name or not attribute:
@@ -86,7 +87,7 @@ class JobContext:
     def note(self, **facts: Any) -> None:
         self._send({"type": "note", "facts": facts})
 
-    def observer(self) -> "ProgressObserver":
+    def observer(self) -> ProgressObserver:
         return ProgressObserver(self)
 
 
@@ -115,7 +116,7 @@ class ProgressObserver:
         self._context.stage("closing")  # the master is done: the plant is closed, then files written
 
 
-def _reader(fd: int, requests: "queue.Queue[dict]") -> None:
+def _reader(fd: int, requests: queue.Queue[dict]) -> None:
     lines = LineReader()
     while True:
         try:
@@ -144,7 +145,7 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
         try:
             handler = resolve_handler(request["handler"])
             value = handler(request.get("payload"), context)
-        except BaseException as exc:  # noqa: BLE001 - every failure is reported, the child lives on
+        except BaseException as exc:
             if isinstance(exc, SystemExit) and request.get("exit_on_system_exit", False):
                 raise
             write_message(reply_fd, {

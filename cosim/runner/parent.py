@@ -16,9 +16,10 @@ import sys
 import threading
 import time
 import weakref
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any
 
 from cosim.runner._wire import LineReader, ProgressCell, write_message
 
@@ -33,7 +34,7 @@ STALL_TIMEOUT = 60.0
 LOG_TAIL_LINES = 40
 _POLL = 0.2  # s between two looks at the progress cell and the clocks
 
-_LIVE: "weakref.WeakSet[Runner]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[Runner] = weakref.WeakSet()
 
 
 @dataclass(frozen=True)
@@ -255,7 +256,7 @@ class Runner:
             pass
         self._kill()
 
-    def __enter__(self) -> "Runner":
+    def __enter__(self) -> Runner:
         return self
 
     def __exit__(self, *exc) -> None:
