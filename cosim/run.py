@@ -545,6 +545,7 @@ def _handle_isolated(args, scenario, out_dir: Path, progress: bool | None) -> in
     from cosim.isolated_run import IsolatedRunError, run_isolated
     from cosim.master import RunInfo, RunOutcome
 
+    existed = out_dir.exists()
     prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
     bar = ProgressBar(enabled=progress)
     sim = scenario["simulation"]
@@ -557,8 +558,17 @@ def _handle_isolated(args, scenario, out_dir: Path, progress: bool | None) -> in
     try:
         value = run_isolated(scenario, out_dir, timeout=args.timeout, stall_timeout=args.stall_timeout,
                              on_progress=on_progress)
-    except IsolatedRunError as exc:
+    except BaseException as exc:
+        if bar.enabled:
+            sys.stderr.write("\n")  # end the bar's line before the message
         bar.enabled = False
+        if not existed:
+            try:
+                out_dir.rmdir()  # created above for a run that left nothing in it
+            except OSError:
+                pass
+        if not isinstance(exc, IsolatedRunError):
+            raise
         if exc.exit_code == 3 and exc.failure.kind == "error":
             print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
                   "(metadata.json says when and why)", file=sys.stderr)
