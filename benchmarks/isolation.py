@@ -10,7 +10,10 @@ Runs paper scenario 1 (``--stop`` s, default 10; no figures) into a result folde
   interpreter importing the stack, compiling the controller).
 
 Each is repeated ``--repeat`` times and the fastest kept (the machine is shared).
-The last line is the key ratio, isolated (warm child) / in process (target: <= 1.05).
+The differences between whole runs are within the machine's noise; the line
+"isolation overhead per run" isolates the runner's own cost (parent's wall time
+minus the child's ``wall_time_s``: request, JSON, process hand-over). The last line
+is the key ratio, isolated (warm child) / in process (target: <= 1.05).
 
     .venv/bin/python benchmarks/isolation.py [--stop S] [--repeat N]
 """
@@ -18,6 +21,7 @@ The last line is the key ratio, isolated (warm child) / in process (target: <= 1
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -53,6 +57,12 @@ def main() -> None:
         with Runner() as runner:
             run_isolated(scenario, out, runner=runner)  # warm the child
             warm = _best(lambda: run_isolated(scenario, out, runner=runner), args.repeat)
+            overheads = []  # the channel's own cost: parent's wall time minus the child's run
+            for _ in range(args.repeat):
+                start = time.perf_counter()
+                run_isolated(scenario, out, runner=runner)
+                wall = time.perf_counter() - start
+                overheads.append(wall - json.loads((out / "metadata.json").read_text())["wall_time_s"])
 
         def cold() -> None:
             with Runner() as fresh:
@@ -63,6 +73,7 @@ def main() -> None:
     print(f"in process:               {in_process:8.3f} s")
     print(f"isolated, warm child:     {warm:8.3f} s   (+{warm - in_process:.3f} s)")
     print(f"isolated, cold child:     {cold_time:8.3f} s   (+{cold_time - in_process:.3f} s: interpreter, imports, JIT)")
+    print(f"isolation overhead per run (parent wall - child's run_scenario): {min(overheads) * 1e3:.0f} ms")
     print(f"cold / in process: {cold_time / in_process:.2f}")
     print(f"warm / in process: {warm / in_process:.3f}")
 
