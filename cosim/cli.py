@@ -49,11 +49,17 @@ def _run_command(args: argparse.Namespace) -> int:
     from cosim.run import format_summary, run_scenario
     from cosim.scenario import load_scenario
 
+    from cosim.runner import install_signal_handlers
+
     scenario = load_scenario(args.scenario, args.overrides, unset=args.unset)
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
+    pacers = pacers_from_args(args)  # checks --realtime before anything runs
+    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: children ended, the folder finished
+    if not args.no_isolation:
+        return _run_isolated(args, scenario, out_dir, progress)
     try:
-        result = run_scenario(scenario, out_dir, progress=progress, observers=pacers_from_args(args))
+        result = run_scenario(scenario, out_dir, progress=progress, observers=pacers)
     except PlantSetupError:
         raise  # bad input: nothing was stepped, the error names the value the plant refused
     except SimulationError:
@@ -63,6 +69,70 @@ def _run_command(args: argparse.Namespace) -> int:
     print(format_summary(result.summary))
     print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
     return 0
+
+
+def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: bool | None) -> int:
+    """``cosim run`` in a child process (:func:`cosim.isolated_run.run_isolated`); the progress bar drawn here."""
+    from cosim.isolated_run import IsolatedRunError, run_isolated
+    from cosim.master import RunInfo, RunOutcome
+    from cosim.observers import ProgressBar
+    from cosim.run import format_summary, prepare_output_dir
+
+    existed = out_dir.exists()
+    prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
+    bar = ProgressBar(enabled=progress)
+    sim = scenario.simulation
+    bar.on_start(RunInfo(columns=(), t0=sim.start, h=sim.step, n_steps=sim.n_steps))
+
+    def on_progress(message: dict) -> None:
+        if message.get("k", -1) >= 0:
+            bar.on_step(int(message["k"]), None)
+
+    realtime = None if args.realtime is None else {"factor": args.realtime, "overrun": args.overrun}
+    try:
+        value = run_isolated(scenario, out_dir, timeout=args.timeout, stall_timeout=args.stall_timeout,
+                             on_progress=on_progress, realtime=realtime)  # fmt: skip
+    except BaseException as exc:
+        if bar.enabled:
+            sys.stderr.write("\n")  # end the bar's line before the message
+        bar.enabled = False
+        if not existed:
+            try:
+                out_dir.rmdir()  # created above for a run that left nothing in it
+            except OSError:
+                pass
+        if isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error":
+            print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
+                  "(metadata.json says when and why)", file=sys.stderr)  # fmt: skip
+        raise
+    bar.on_finish(RunOutcome(status="completed", n_rows=sim.n_steps + 1))
+    print(format_summary(value["summary"]))
+    print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
+    return 0
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds > 0")
+    return value
+
+
+def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
+    from cosim.runner import STALL_TIMEOUT
+
+    parser.add_argument("--no-isolation", action="store_true",
+                        help="run the FMU in this process (default: in a child process, so a crash or hang "
+                             "of the FMU is recorded instead of taking the tool down)")  # fmt: skip
+    parser.add_argument("--timeout", type=_seconds, metavar="SECONDS", default=None,
+                        help="kill a run that takes longer than this (wall time); default none")
+    parser.add_argument("--stall-timeout", type=_seconds, metavar="SECONDS", default=STALL_TIMEOUT,
+                        help=f"kill a run that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
+                             "more than the FMU set-up and the controller design take)")  # fmt: skip
 
 
 def _register_run(subparsers) -> None:
@@ -79,6 +149,7 @@ def _register_run(subparsers) -> None:
     _add_override_arguments(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     add_realtime_arguments(parser)
+    _add_isolation_arguments(parser)
     parser.set_defaults(handler=_run_command)
 
 
@@ -110,7 +181,12 @@ def _compare_command(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(path, args.overrides, unset=args.unset) for path in args.scenarios]
     methods = select_methods(args.methods)
     out_dir = Path(args.output)
-    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures)
+    from cosim.runner import install_signal_handlers
+
+    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: every child is ended
+    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures,
+                            isolation=not args.no_isolation, timeout=args.timeout,
+                            stall_timeout=args.stall_timeout)  # fmt: skip
     print(result.markdown)
     if args.readme:
         command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
@@ -155,6 +231,7 @@ def _register_compare(subparsers) -> None:
     )  # fmt: skip
     parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
     parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
+    _add_isolation_arguments(parser)
     parser.set_defaults(handler=_compare_command)
 
 

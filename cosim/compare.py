@@ -665,6 +665,9 @@ def run_comparison(
     jobs: int = 1,
     figures: bool = True,
     log: TextIO | None = None,
+    isolation: bool = True,
+    timeout: float | None = None,
+    stall_timeout: float | None = None,
 ) -> ComparisonResult:
     """Run every method on every scenario and write the comparison files.
 
@@ -682,6 +685,13 @@ def run_comparison(
         Write the overlay figures (the run folders follow each scenario's ``[output].figures``).
     log : text stream, optional
         One line per finished run; ``sys.stderr`` by default.
+    isolation : bool
+        Run each cell in a child process of a pool of ``jobs`` isolated runners
+        (:mod:`cosim.compare_isolated`; default): a crash or hang is a failed row.
+        False: the in-process path (``jobs`` = 1) or a ``ProcessPoolExecutor``.
+    timeout, stall_timeout : float, optional
+        Per cell, with isolation: total wall time and time without progress (s)
+        after which the cell's child is killed (see :mod:`cosim.runner`).
 
     Notes
     -----
@@ -739,7 +749,14 @@ def run_comparison(
             flush=True,
         )
 
-    if jobs == 1:
+    if isolation:  # a pool of isolated runners: one crashing cell is one failed row
+        from cosim.compare_isolated import run_tasks_isolated
+        from cosim.runner import STALL_TIMEOUT
+
+        for record in run_tasks_isolated(tasks, jobs=jobs, timeout=timeout,
+                                         stall_timeout=STALL_TIMEOUT if stall_timeout is None else stall_timeout):
+            done(record)
+    elif jobs == 1:
         for task in tasks:
             done(run_one(task))
     else:

@@ -38,7 +38,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, SinusoidSum
-from cosim.errors import CosimError, OutputError, ScenarioError
+from cosim.errors import CosimError, OutputError, PlantTerminated, ScenarioError
 from cosim.master import Master
 from cosim.metrics import (
     METRIC_NAMES,
@@ -48,8 +48,8 @@ from cosim.metrics import (
     missing_metric_word,
 )
 from cosim.observers import ProgressBar, Recorder
+from cosim.result_folder import ResultFolder
 from cosim.results import (
-    FIGURE_FILES,
     FINAL_ROW_NOTE,
     column_metadata,
     write_figures,
@@ -57,6 +57,7 @@ from cosim.results import (
     write_text,
     write_timeseries_csv,
 )
+from cosim.streaming import CsvStreamWriter
 from cosim.scenario import Scenario, validate_scenario
 
 _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
@@ -334,13 +335,25 @@ def _controller_report(controller) -> dict | None:
         return {"error": f"report() failed: {exc}"}
 
 
+def run_status(failure: BaseException | None) -> str:
+    """What a run's folder says it is: completed, terminated (by the FMU), interrupted or failed."""
+    if failure is None:
+        return "completed"
+    if isinstance(failure, (KeyboardInterrupt, SystemExit)):
+        return "interrupted"
+    if isinstance(failure, PlantTerminated):
+        return "terminated"
+    return "failed"
+
+
 def _summary(
-    scenario: Scenario, result: np.ndarray, report: dict | None, failed: bool, observers: Sequence[Any] = ()
+    scenario: Scenario, result: np.ndarray, report: dict | None, status: str, observers: Sequence[Any] = ()
 ) -> dict[str, Any]:
     metric_options = scenario.metrics
-    summary: dict[str, Any] = {"scenario": scenario.name, "status": "failed" if failed else "completed", "rows": int(len(result))}
+    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
     if len(result):
-        summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=not failed))
+        completed = status == "completed"
+        summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed))
     else:
         summary.update({name: None for name in METRIC_NAMES})
     for obs in observers:
@@ -359,6 +372,13 @@ def _scenario_toml_header(scenario: Scenario) -> str:
     return "\n".join(lines)
 
 
+def _fmu_warnings(plant: Any) -> dict[str, Any] | None:
+    """The FMU's warnings (count, and the first ones kept with time and log lines), if the plant counts them."""
+    if plant is None or not hasattr(plant, "warning_count"):
+        return None
+    return {"count": int(plant.warning_count), "kept": [w.to_dict() for w in plant.warnings]}
+
+
 def write_result_folder(
     out: Path,
     scenario: Scenario,
@@ -369,16 +389,18 @@ def write_result_folder(
     started: str,
     wall_start: float,
     observers: Sequence[Any] = (),
+    streamed_rows: int = 0,
 ) -> tuple[dict, dict, list[Path], list[str]]:
-    """Step 3 of a run: write what was recorded; return (summary, metadata, files, write errors).
+    """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
 
-    Writes timeseries.csv (if any row), summary.json, the figures, scenario.toml and
-    metadata.json (always, last); removes result files of an earlier run that this
-    one did not write.
+    Writes timeseries.csv (if any row, unless ``streamed_rows`` says every row is
+    already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes),
+    summary.json, the figures, scenario.toml and metadata.json (always, last).
+    :func:`run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`).
     """
     result = recorder.result()
     report = _controller_report(parts.controller)
-    summary = _summary(scenario, result, report, failure is not None, observers)
+    summary = _summary(scenario, result, report, run_status(failure), observers)
     files: list[Path] = []
     write_errors: list[str] = []
 
@@ -390,7 +412,9 @@ def write_result_folder(
             return None
         return value
 
-    if len(result):  # a run that failed before its first row has no time series, not an empty one
+    if len(result) and streamed_rows == len(result):
+        files.append(out / "timeseries.csv")
+    elif len(result):  # a run that failed before its first row has no time series, not an empty one
         path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
         if path:
             files.append(path)
@@ -410,16 +434,6 @@ def write_result_folder(
     if path:
         files.append(path)
 
-    # A result file of an earlier run in the same folder that this run did not write
-    # would be read as this run's: remove it (metadata.json is always rewritten below).
-    written = {p.name for p in files}
-    for stale in ("timeseries.csv", "summary.json", "scenario.toml", *FIGURE_FILES):
-        if stale not in written:
-            try:
-                (out / stale).unlink()
-            except FileNotFoundError:
-                pass
-
     failure_info = None
     if failure is not None:
         rec_outcome = recorder.outcome
@@ -431,6 +445,8 @@ def write_result_folder(
             # controller); else the master's stage, "initialisation" or "simulation".
             "stage": (rec_outcome.stage or "simulation") if rec_outcome is not None else "setup",
         }
+        if isinstance(failure, PlantTerminated):  # not a failure: the FMU's model ends there
+            failure_info.update(time=failure.time, reason=f"terminated by the FMU at t = {failure.time!r} s: {failure}")
     disturbance = scenario.disturbance
     controller = parts.controller
     metadata = {
@@ -446,6 +462,7 @@ def write_result_folder(
         "scenario": scenario.to_dict(),
         "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
         "fmu": parts.fmu_info,
+        "fmu_warnings": _fmu_warnings(parts.plant),
         "design_model": {"A": parts.A, "B": parts.B},
         "controller": {
             "method": scenario.controller.method,
@@ -479,6 +496,7 @@ def run_scenario(
     controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
     controller: Any = None,
     observers: Sequence[Any] = (),
+    stream_block_seconds: float = 1.0,
 ) -> RunResult:
     """Run one scenario and write its result folder.
 
@@ -502,6 +520,19 @@ def run_scenario(
     observers : sequence, optional
         Extra master observers (e.g. :class:`cosim.pacing.RealtimePacer`); one with a
         ``summary()`` method adds its entries to summary.json.
+    stream_block_seconds : float
+        Simulated time (s) per block of rows appended to timeseries.csv while the run goes.
+
+    Notes
+    -----
+    The folder follows :mod:`cosim.result_folder`: the run writes into a staging folder
+    inside ``out_dir`` (metadata.json first, ``"status": "running"``; rows streamed by
+    :class:`cosim.streaming.CsvStreamWriter`), which replaces the folder's result
+    files only when the run ends. A failure before the first plant step (stage
+    ``"setup"`` or ``"initialisation"``) leaves ``out_dir`` exactly as it was; a run
+    that ends otherwise without completing keeps a complete earlier result in
+    ``out_dir/previous/``. A run the FMU terminated (discard with terminate) is
+    ``"terminated"``: rows kept, :class:`cosim.errors.PlantTerminated` raised.
 
     Returns
     -------
@@ -519,7 +550,17 @@ def run_scenario(
     started = _utc_now()
     if not isinstance(scenario, Scenario):
         scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
+    existed = Path(out_dir).exists()
     out = prepare_output_dir(out_dir)
+    folder = ResultFolder.begin(out)
+    folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
+    stage_dir = folder.staging
+    write_json(stage_dir / "metadata.json", {
+        "status": "running", "pid": os.getpid(), "started_utc": started, "scenario": scenario.to_dict(),
+        "notes": {"running": "the run has not ended (or was killed): timeseries.csv holds the rows up to "
+                             "the last block written"},
+    })  # fmt: skip
+    stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds)
     parts = RunParts()
     recorder = Recorder()
     failure: BaseException | None = None
@@ -528,17 +569,30 @@ def run_scenario(
         assemble(scenario, parts, plant_factory=plant_factory, controller_factory=controller_factory, controller=controller)
         try:
             assert parts.master is not None
-            outcome = parts.master.run([recorder, ProgressBar(enabled=progress), *observers])
+            outcome = parts.master.run([recorder, stream, *observers, ProgressBar(enabled=progress)])
         finally:
             parts.plant.close()
     except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
         if parts.plant is not None and parts.master is None:
             parts.plant.close()  # made, but the master around it could not be
         failure = exc
+    stream.close()
 
     summary, metadata, files, write_errors = write_result_folder(
-        out, scenario, parts, recorder, failure, started=started, wall_start=wall_start, observers=observers
-    )
+        stage_dir, scenario, parts, recorder, failure, started=started, wall_start=wall_start,
+        observers=observers, streamed_rows=stream.rows_written,
+    )  # fmt: skip
+    before_stepping = metadata["failure"] is not None and metadata["failure"]["stage"] in ("setup", "initialisation")
+    if before_stepping:
+        folder.discard()  # nothing was stepped: the folder stays exactly as it was
+    else:
+        try:
+            folder.publish(complete=failure is None and not write_errors)
+        except OSError as exc:  # e.g. out of disk: the staging folder keeps "running", never "completed"
+            raise OutputError(
+                f"{out}: the run's results could not be written ({exc}); what was written is in {stage_dir}"
+            ) from (failure or exc)
+        files = [out / p.name for p in files]
     if failure is not None:
         raise failure
     if write_errors:

@@ -1,0 +1,113 @@
+"""Small fake jobs for the runner's tests, run in its child as ``tests.runner_jobs:NAME``."""
+
+import ctypes
+import os
+import sys
+import time
+
+
+def echo(payload, context):
+    context.note(seen=payload)
+    return {"pid": os.getpid(), "payload": payload}
+
+
+def steps(payload, context):
+    """Report ``n`` steps of ``h`` s of simulated time, then return; prints a line per step to stdout."""
+    for k in range(payload["n"]):
+        context.progress(k, k * payload["h"])
+        print(f"step {k}", flush=True)
+    return {"pid": os.getpid()}
+
+
+def segfault(payload, context):
+    context.stage("simulation")
+    for k in range(payload.get("steps", 5)):
+        context.progress(k, 0.5 * k)
+    print("about to read address 0", file=sys.stderr, flush=True)
+    ctypes.string_at(0)
+
+
+def abort(payload, context):
+    context.stage("setup")
+    print("fatal: the FMU called abort()", file=sys.stderr, flush=True)
+    os.abort()
+
+
+def exit_code(payload, context):
+    os._exit(payload)
+
+
+def busy_hang(payload, context):
+    context.stage("simulation")
+    context.progress(7, 0.7)
+    while True:  # a doStep that never returns, holding the CPU
+        pass
+
+
+def slow_progress(payload, context):
+    """Progress every 0.1 s for ``seconds`` s: alive, but slow."""
+    end = time.monotonic() + payload["seconds"]
+    k = 0
+    while time.monotonic() < end:
+        context.progress(k, 0.01 * k)
+        k += 1
+        time.sleep(0.1)
+    return k
+
+
+def raises(payload, context):
+    context.stage("setup")
+    raise ZeroDivisionError("the controller divided by zero")
+
+
+def spawn_grandchild_and_hang(payload, context):
+    """Starts a sleeping grandchild (same process group), writes its pid to a file, hangs."""
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    with open(payload, "w") as handle:
+        handle.write(str(proc.pid))
+    while True:
+        time.sleep(1)
+
+
+class _CrashingPlant:
+    """Our FMU plant whose do_step reads address 0 (SIGSEGV) at t >= crash_at."""
+
+    def __init__(self, plant, crash_at):
+        self._plant, self._crash_at = plant, crash_at
+
+    def __getattr__(self, name):
+        return getattr(self._plant, name)
+
+    def do_step(self, t, h):
+        if t >= self._crash_at:
+            print(f"plant: crashing in do_step at t = {t}", file=sys.stderr, flush=True)
+            ctypes.string_at(0)
+        return self._plant.do_step(t, h)
+
+
+def run_with_crashing_plant(payload, context):
+    """The isolated run handler, with the real FMU wrapped to crash at t = $COSIM_TEST_CRASH_AT (default 1 s)."""
+    from cosim.fmi import FmuPlant
+    from cosim.run import fmu_path, plant_mapping, run_scenario
+
+    context.stage("setup")
+    crash_at = float(os.environ.get("COSIM_TEST_CRASH_AT", "1.0"))
+
+    def plant_factory(scenario):
+        plant = FmuPlant(fmu_path(scenario), plant_mapping(scenario), interface=scenario.plant.interface)
+        return _CrashingPlant(plant, crash_at)
+
+    run_scenario(payload["scenario"], payload["out_dir"], progress=False, plant_factory=plant_factory,
+                 observers=[context.observer()])
+    return {}
+
+
+def run_crashing_one_method(payload, context):
+    """The isolated run handler; the controller method named by $COSIM_TEST_CRASH_METHOD crashes at t = 1 s."""
+    if payload["scenario"]["controller"]["method"] == os.environ.get("COSIM_TEST_CRASH_METHOD"):
+        return run_with_crashing_plant(payload, context)
+    from cosim.isolated_run import run_scenario_job
+
+    return run_scenario_job(payload, context)
