@@ -27,7 +27,7 @@ def test_isolated_cli_run_gives_the_bytes_of_the_in_process_run(tmp_path, capsys
     assert iso == inp and len(pd.read_csv(tmp_path / "iso" / "timeseries.csv")) == 2001
     meta = json.loads((tmp_path / "iso" / "metadata.json").read_text())
     assert meta["status"] == "completed" and meta["rows"] == 2001
-    assert sorted(p.name for p in (tmp_path / "iso").iterdir()) == ["metadata.json", "summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in (tmp_path / "iso").iterdir()) == ["metadata.json", "scenario.toml", "summary.json", "timeseries.csv"]
 
 
 @pytest.mark.slow
