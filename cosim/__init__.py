@@ -1,3 +1,3 @@
 """Co-simulation master: steps a plant FMU with fmpy and closes the loop with a controller."""
 
-__version__ = "0.1.0"
+from cosim.version import __version__ as __version__

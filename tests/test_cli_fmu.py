@@ -88,9 +88,10 @@ def test_build_fmu_rejects_an_unknown_version(capsys):
 def test_inspect_lists_our_fmu(version, capsys, fmu_path):
     assert main(["inspect", str(fmu_path)]) == 0
     output = capsys.readouterr().out
-    assert f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, 25 variables" in output
+    count = 25 if version == 3 else 24  # FMI 2.0 declares no independent variable `time`
+    assert f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, {count} variables" in output
     rows = _rows(output)
-    assert len(rows) == 25
+    assert len(rows) == count
     assert rows["Mc"] == ["parameter", "fixed", "kg", "18.04", "Cart mass"]
     assert rows["eta_p"][:4] == ["parameter", "fixed", "N.m.s/rad", "0.0015"]
     assert rows["linearized"][:4] == ["parameter", "fixed", "", "false"]

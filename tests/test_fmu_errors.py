@@ -102,7 +102,7 @@ BAD_PARAMETERS = [
     ("Mc", math.inf, "is not finite"),
     ("d0", math.inf, "is not finite"),
     ("theta0", math.nan, "is not finite"),
-    ("rk_tolerance", 0.0, "must lie in (0, 1)"),
+    ("rk_tolerance", 0.0, "is out of range"),
 ]
 
 

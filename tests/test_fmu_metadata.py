@@ -14,7 +14,9 @@ import pytest
 import rumoca
 from fmpy import read_model_description
 
-from cosim.fmu_build import FMU_SOURCE_DIR
+from cosim.package_data import fmu_source_dir
+
+FMU_SOURCE_DIR = fmu_source_dir()
 
 MO_PATH = FMU_SOURCE_DIR / "CartPendulum.mo"
 TABLE_PATH = FMU_SOURCE_DIR / "variables.toml"
@@ -112,7 +114,8 @@ def test_rumoca_reads_the_same_parameters_units_and_states(table):
 def test_fmu_variables_agree_with_mo(version, mo, fmu_path):
     description = read_model_description(str(fmu_path))
     variables = {v.name: v for v in description.modelVariables}
-    assert set(variables) == set(mo) | FMU_ONLY
+    # FMI 2.0 declares no independent variable (libcosim's FMI Library wants a start value on it)
+    assert set(variables) == set(mo) | (FMU_ONLY if version == 3 else FMU_ONLY - {"time"})
     for name, declared in mo.items():
         v = variables[name]
         assert v.causality == declared["causality"], name

@@ -13,6 +13,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from cosim import fmu_build
+from cosim.package_data import fmu_source_dir
 
 
 def test_fmpy_validation_reports_no_problems(fmu_path):
@@ -85,7 +86,7 @@ def test_bad_version_is_a_build_error():
 
 def test_missing_cmake_is_a_build_error(monkeypatch, tmp_path):
     """Without CMake the build stops with a message saying so (forced rebuild in a scratch root)."""
-    monkeypatch.setattr(fmu_build, "BUILD_ROOT", tmp_path / "build")
+    monkeypatch.setenv("COSIM_FMU_BUILD_DIR", str(tmp_path / "build"))
     monkeypatch.setattr(fmu_build.shutil, "which", lambda name: None)
     with pytest.raises(fmu_build.FmuBuildError, match="CMake"):
         fmu_build.build_fmu(2)
@@ -94,13 +95,12 @@ def test_missing_cmake_is_a_build_error(monkeypatch, tmp_path):
 def test_compiler_failure_quotes_the_build_log(monkeypatch, tmp_path):
     """A source that does not compile: the error carries the compiler's message."""
     source = tmp_path / "fmu"
-    shutil.copytree(fmu_build.FMU_SOURCE_DIR, source)
+    shutil.copytree(fmu_source_dir(), source)
     broken = source / "src" / "model.c"
     broken.write_text(broken.read_text() + "\nthis is not C;\n")
-    monkeypatch.setattr(fmu_build, "FMU_SOURCE_DIR", source)
-    monkeypatch.setattr(fmu_build, "BUILD_ROOT", tmp_path / "build")
+    monkeypatch.setenv("COSIM_FMU_BUILD_DIR", str(tmp_path / "build"))
     with pytest.raises(fmu_build.FmuBuildError) as raised:
-        fmu_build.build_fmu(2)
+        fmu_build.build_fmu(2, source_dir=source)
     message = str(raised.value)
     assert "compiling the FMU" in message and "model.c" in message and "error" in message
 

@@ -303,14 +303,16 @@ def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu_p
         saved = fmu.getFMUstate() if version == 2 else fmu.getFMUState()
         for k in range(20, 60):
             fmu.doStep(currentCommunicationPoint=k * 0.05, communicationStepSize=0.05)
-        assert get(["time"])[0] == pytest.approx(3.0, abs=1e-12)
+        if version == 3:  # FMI 2.0 declares no time variable
+            assert get(["time"])[0] == pytest.approx(3.0, abs=1e-12)
         if version == 2:
             fmu.setFMUstate(saved)
             fmu.freeFMUstate(saved)
         else:
             fmu.setFMUState(saved)
             fmu.freeFMUState(saved)
-        assert get(["time"])[0] == pytest.approx(1.0, abs=1e-12)
+        if version == 3:
+            assert get(["time"])[0] == pytest.approx(1.0, abs=1e-12)
         for k in range(20, 40):
             fmu.doStep(currentCommunicationPoint=k * 0.05, communicationStepSize=0.05)
         state_at_2 = np.array(get(STATE_NAMES))
@@ -340,7 +342,8 @@ def test_do_step_reports_the_step_end_as_last_successful_time(version, fmu_path,
                 fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
                 last_time = fmu.getRealStatus(fmi2LastSuccessfulTime)
             assert last_time == t + step, (t, step, last_time)
-            assert _get_real(fmu, version, vrs, ["time"])[0] == t + step
+            if version == 3:  # FMI 2.0 declares no time variable
+                assert _get_real(fmu, version, vrs, ["time"])[0] == t + step
             t += step
     finally:
         fmu.freeInstance()

@@ -15,7 +15,9 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from cosim.fmu_build import FMU_SOURCE_DIR
+from cosim.package_data import fmu_source_dir
+
+FMU_SOURCE_DIR = fmu_source_dir()
 
 STATES = ("d", "theta", "d_dot", "theta_dot")
 

@@ -234,9 +234,13 @@ InstanceStatus instance_get_float64(Instance *instance, const char *function,
     }
     for (size_t i = 0; i < n_value_references; i++) {
         const unsigned int vr = value_references[i];
+#ifdef VR_time /* FMI 3.0 declares the independent variable; FMI 2.0 does not */
         if (vr == VR_time) {
             values[i] = instance->time;
-        } else if (model_get_float64(&instance->model, vr, &values[i]) != MODEL_OK) {
+            continue;
+        }
+#endif
+        if (model_get_float64(&instance->model, vr, &values[i]) != MODEL_OK) {
             return instance_fail(instance, function, "no %s variable has value reference %u",
                                  instance->host->names.float_type, vr);
         }

@@ -96,8 +96,10 @@ void model_derivatives(const ModelData *model, const double x[N_STATES], double 
 
 VariableKind model_variable_kind(unsigned int vr) {
     switch (vr) {
+#ifdef VR_time /* declared in FMI 3.0 only (fmu/variables.toml: fmi_versions) */
     case VR_time:
         return KIND_INDEPENDENT;
+#endif
     case VR_Mc: case VR_Mp: case VR_lg: case VR_Ir: case VR_eta_c: case VR_eta_p: case VR_g:
     case VR_d0: case VR_theta0: case VR_d_dot0: case VR_theta_dot0:
     case VR_linearized: case VR_rk_tolerance:
@@ -115,7 +117,9 @@ VariableKind model_variable_kind(unsigned int vr) {
 
 const char *model_variable_name(unsigned int vr) {
     switch (vr) {
+#ifdef VR_time
     case VR_time: return "time";
+#endif
     case VR_Mc: return "Mc";
     case VR_Mp: return "Mp";
     case VR_lg: return "lg";
@@ -154,6 +158,16 @@ const char *model_derivative_name(int i) {
     return (i >= 0 && i < N_STATES) ? names[i] : "?";
 }
 
+/* The bounds are the model description's min/max (MIN_x, MAX_x of config.h, from variables.toml). */
+static ModelStatus require_within(const char *name, double value, double min, double max, const char *meaning,
+                                  char *message, size_t message_size) {
+    if (value < min || value > max) {
+        snprintf(message, message_size, "%s = %g %s (allowed: [%g, %g])", name, value, meaning, min, max);
+        return MODEL_BAD_VALUE;
+    }
+    return MODEL_OK;
+}
+
 ModelStatus model_check_float64(unsigned int vr, double value, char *message, size_t message_size) {
     const char *name = model_variable_name(vr);
     if (!isfinite(value)) {
@@ -161,28 +175,21 @@ ModelStatus model_check_float64(unsigned int vr, double value, char *message, si
         return MODEL_BAD_VALUE;
     }
     switch (vr) {
-    case VR_Mc: case VR_Mp: case VR_lg: case VR_Ir:
-        if (value <= 0.0) {
-            snprintf(message, message_size, "%s = %g must be positive", name, value);
-            return MODEL_BAD_VALUE;
-        }
-        break;
-    case VR_eta_c: case VR_eta_p:
-        if (value < 0.0) {
-            snprintf(message, message_size, "%s = %g must not be negative", name, value);
-            return MODEL_BAD_VALUE;
-        }
-        break;
+    case VR_Mc: return require_within(name, value, MIN_Mc, INFINITY, "must be positive", message, message_size);
+    case VR_Mp: return require_within(name, value, MIN_Mp, INFINITY, "must be positive", message, message_size);
+    case VR_lg: return require_within(name, value, MIN_lg, INFINITY, "must be positive", message, message_size);
+    case VR_Ir: return require_within(name, value, MIN_Ir, INFINITY, "must be positive", message, message_size);
+    case VR_eta_c:
+        return require_within(name, value, MIN_eta_c, INFINITY, "must not be negative", message, message_size);
+    case VR_eta_p:
+        return require_within(name, value, MIN_eta_p, INFINITY, "must not be negative", message, message_size);
+    case VR_g: return require_within(name, value, MIN_g, INFINITY, "must not be negative", message, message_size);
     case VR_rk_tolerance:
-        if (value <= 0.0 || value >= 1.0) {
-            snprintf(message, message_size, "%s = %g must lie in (0, 1)", name, value);
-            return MODEL_BAD_VALUE;
-        }
-        break;
+        return require_within(name, value, MIN_rk_tolerance, MAX_rk_tolerance, "is out of range", message,
+                              message_size);
     default:
-        break;
+        return MODEL_OK;
     }
-    return MODEL_OK;
 }
 
 ModelStatus model_set_float64(ModelData *model, unsigned int vr, double value,

@@ -80,10 +80,11 @@ const char *model_state_name(int i);
 const char *model_derivative_name(int i);
 
 /*
- * Check a Float64 value for the variable vr against plant.md's rules: masses,
- * inertia and length > 0, damping >= 0, gravity, inputs and initial state finite,
- * tolerance in (0, 1). On failure write a message naming the variable and the
- * value into message and return MODEL_BAD_VALUE.
+ * Check a Float64 value for the variable vr: finite, and within the min/max the model
+ * description declares (MIN_x / MAX_x of config.h: masses, inertia and length > 0 as a
+ * min = DBL_MIN, damping and gravity >= 0, the tolerance in [1e-14, 0.1]). On
+ * failure write a message naming the variable and the value into message and return
+ * MODEL_BAD_VALUE.
  */
 ModelStatus model_check_float64(unsigned int vr, double value, char *message, size_t message_size);
 
