@@ -11,6 +11,7 @@ import importlib
 import sys
 
 from cosim.errors import CosimError
+from cosim.version import __version__
 
 # module path -> defines register(subparsers) that adds one or more subcommands
 _SUBCOMMAND_MODULES = (
@@ -18,6 +19,7 @@ _SUBCOMMAND_MODULES = (
     "cosim.inspect",
     "cosim.run",
     "cosim.compare",
+    "cosim.package_data",
 )
 
 
@@ -26,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="cosim",
         description="Co-simulate a plant FMU with the adaptive fixed-time sliding-mode controller.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module_name in _SUBCOMMAND_MODULES:
         importlib.import_module(module_name).register(subparsers)

@@ -52,6 +52,7 @@ from cosim.results import (
     write_timeseries_csv,
 )
 from cosim.scenario import STATE_NAMES, load_scenario, n_steps, validate_scenario
+from cosim.package_data import resolve_scenario_argument
 
 _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
 
@@ -484,7 +485,7 @@ def format_summary(summary: Mapping[str, Any]) -> str:
 
 
 def _handle(args) -> int:
-    scenario = load_scenario(args.scenario, args.overrides or ())
+    scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides or ())
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
     try:

@@ -1,0 +1,24 @@
+"""Packaging glue that pyproject.toml cannot express: the data-only packages.
+
+The FMU sources (``fmu/``) and the shipped scenarios (``scenarios/``) stay at the top of
+the repository, one copy each; ``package_dir`` installs them as the packages
+``cosim.fmu_sources`` and ``cosim.scenarios`` (see ``cosim/package_data.py``). The code
+packages are found as usual, so a new subpackage of ``cosim`` needs no change here.
+Everything else is in ``pyproject.toml``.
+"""
+
+from setuptools import find_packages, setup
+
+DATA_PACKAGES = {"cosim.fmu_sources": "fmu", "cosim.scenarios": "scenarios"}
+
+setup(
+    packages=find_packages(include=["cosim", "cosim.*", "controller", "controller.*"]) + list(DATA_PACKAGES),
+    package_dir=DATA_PACKAGES,
+    package_data={
+        "": ["*.toml", "*.json"],
+        "cosim": ["py.typed"],
+        "cosim.fmu_sources": ["CMakeLists.txt", "variables.toml", "CartPendulum.mo", "README.md", "src/*.c", "src/*.h"],
+        "cosim.scenarios": ["*.toml"],
+    },
+    include_package_data=False,
+)
