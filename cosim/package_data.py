@@ -66,16 +66,17 @@ def _data_folder(package: str, checkout_folder: str, marker: str) -> Path:
     if root is not None and (root / checkout_folder / marker).is_file():
         return root / checkout_folder
     try:
-        folder = importlib.resources.files(package)
+        # A data-only package has no __init__.py: files() gives a namespace's MultiplexedPath,
+        # whose joinpath() is the real file. Wheels install unzipped, so CMake can read it.
+        marker_path = importlib.resources.files(package).joinpath(marker)
     except ModuleNotFoundError:
-        folder = None
-    # Wheels install unzipped, so the resource folder is a real directory CMake can read.
-    if not isinstance(folder, Path) or not (folder / marker).is_file():
+        marker_path = None
+    if not isinstance(marker_path, Path) or not marker_path.is_file():
         raise DataNotFoundError(
             f"the package data {package!r} (the checkout's {checkout_folder}/) is missing: "
             f"expected {marker} in it; reinstall {DISTRIBUTION}"
         )
-    return folder
+    return marker_path.parent
 
 
 def fmu_source_dir() -> Path:
