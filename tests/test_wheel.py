@@ -19,6 +19,7 @@ import subprocess
 import sys
 import sysconfig
 import venv
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -73,18 +74,33 @@ def installed(tmp_path_factory):
          cwd=base, env=env)
     elsewhere = base / "elsewhere"
     elsewhere.mkdir()
-    return venv_dir / "bin", env, elsewhere
+    return venv_dir / "bin", env, elsewhere, wheel
+
+
+def test_the_wheel_carries_the_data_packages_and_py_typed(installed):
+    *_, wheel = installed
+    with zipfile.ZipFile(wheel) as archive:
+        names = set(archive.namelist())
+    expected = {"cosim/py.typed", "cosim/version.py", "cosim/fmu_sources/CMakeLists.txt",
+                "cosim/fmu_sources/variables.toml", "cosim/fmu_sources/CartPendulum.mo"}
+    expected |= {f"cosim/fmu_sources/src/{path.name}" for path in (ROOT / "fmu" / "src").iterdir()}
+    expected |= {f"cosim/scenarios/{path.name}" for path in (ROOT / "scenarios").glob("*.toml")}
+    assert expected <= names, sorted(expected - names)
+    assert wheel.name.startswith(f"cartpendulum_cosim-{__version__}-")
 
 
 def test_the_project_comes_from_the_wheel(installed):
-    bin_dir, env, cwd = installed
+    bin_dir, env, cwd, _ = installed
     located = _run([str(bin_dir / "python"), "-c", "import cosim; print(cosim.__file__)"], cwd=cwd, env=env)
     assert Path(located.stdout.strip()).is_relative_to(bin_dir.parent)
     assert not Path(located.stdout.strip()).is_relative_to(ROOT)
+    metadata = _run([str(bin_dir / "python"), "-c",
+                     "import importlib.metadata as m; print(m.version('cartpendulum-cosim'))"], cwd=cwd, env=env)
+    assert metadata.stdout.strip() == __version__
 
 
 def test_version_from_the_script_and_from_python_m(installed):
-    bin_dir, env, cwd = installed
+    bin_dir, env, cwd, _ = installed
     assert _run([str(bin_dir / "cosim"), "--version"], cwd=cwd, env=env).stdout.strip() == f"cosim {__version__}"
     assert _run([str(bin_dir / "python"), "-m", "cosim", "--version"], cwd=cwd, env=env).stdout.strip() == (
         f"cosim {__version__}"
@@ -92,7 +108,7 @@ def test_version_from_the_script_and_from_python_m(installed):
 
 
 def test_build_fmu_and_a_shipped_scenario_run_outside_the_checkout(installed):
-    bin_dir, env, cwd = installed
+    bin_dir, env, cwd, _ = installed
     built = _run([str(bin_dir / "cosim"), "build-fmu", "--fmi", "2"], cwd=cwd, env=env)
     fmu = Path(built.stdout.strip().splitlines()[-1])
     assert fmu.is_file() and fmu.is_relative_to(Path(env["XDG_CACHE_HOME"]) / "cartpendulum-cosim" / "fmu")
