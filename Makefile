@@ -30,6 +30,7 @@ test: $(INSTALLED)
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)
+	rm -rf build/lib  # setuptools would package modules that no longer exist
 	$(BIN)/python -m pip wheel --no-deps --no-build-isolation -w dist .
 
 clean:

@@ -1,6 +1,6 @@
 """The wheel, installed outside the checkout, builds the FMU and runs a shipped scenario.
 
-The wheel is built from this checkout (``pip wheel --no-deps``; offline with
+The wheel is built from a copy of this checkout (``pip wheel --no-deps``; offline with
 ``--no-build-isolation`` when the running environment's setuptools can build wheels,
 as after ``pip install -e '.[test]'``), installed with ``--no-deps`` into a fresh
 virtual environment in ``tmp_path``. The dependencies (fmpy, numpy, ...) are not
@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import importlib.util
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -55,8 +56,12 @@ def installed(tmp_path_factory):
     env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "PYTHONHOME")}
     env["XDG_CACHE_HOME"] = str(base / "cache")  # the FMU build cache of an installed package
     env.pop("COSIM_FMU_BUILD_DIR", None)
+    # A copy of the tree, so the build neither writes into the checkout nor packages a stale build/lib.
+    source = base / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "results", "*.egg-info", "__pycache__", "*.fmu"))
     wheel_dir = base / "dist"
-    build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheel_dir), str(ROOT)]
+    build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheel_dir), str(source)]
     if _setuptools_builds_wheels_offline():
         build.insert(4, "--no-build-isolation")
     _run(build, cwd=base, env=env)
