@@ -55,6 +55,7 @@ def parse_mo_declarations(path: Path) -> dict[str, dict]:
         declarations[match["name"]] = dict(
             causality=match["prefix"], type=match["type"], unit=modifiers.get("unit"), start=start,
             fixed=modifiers.get("fixed"), description=match["description"],
+            min=float(modifiers["min"]) if "min" in modifiers else None, display_unit=modifiers.get("displayUnit"),
         )
     return declarations
 
@@ -84,6 +85,7 @@ def test_table_agrees_with_mo(mo, table):
         assert row["type"] == {"Real": "Float64", "Boolean": "Boolean"}[declared["type"]], name
         assert row.get("unit") == declared["unit"], name
         assert row["description"] == declared["description"], name
+        assert row.get("min") == declared["min"] and row.get("display_unit") == declared["display_unit"], name
         if declared["causality"] == "output":
             # a state: starts from its initial-state parameter, fixed at the start
             assert row["start_from"] == declared["start"] and declared["fixed"] == "true", name
