@@ -18,7 +18,14 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi2 import (
+    FMU2Model,
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
@@ -27,6 +34,28 @@ STATES = ("d", "theta", "d_dot", "theta_dot")
 INPUTS = ("u", "F_dist", "tau_dist")
 PLANT_MD = {"Mc": 18.04, "Mp": 4.06, "lg": 0.2, "Ir": 0.14, "eta_c": 44.84, "eta_p": 0.0015, "g": 9.81}
 ACCELERATION_KNOWNS = {"theta", "d_dot", "theta_dot", "u", "F_dist", "tau_dist"}
+
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+def _instantiate(fmu) -> list[str]:
+    """Instantiate with C's calloc/free (not fmpy's Python memory callbacks, which crashed
+    this process once in a full-suite run) and a logger; returns the list of log messages."""
+    messages: list[str] = []
+    if isinstance(fmu, (FMU2Slave, FMU2Model)):
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
+                                                  messages.append(message.decode()))
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        fmu.test_callbacks = callbacks  # alive as long as the instance
+        fmu.instantiate(callbacks=callbacks)
+    else:
+        fmu.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    return messages
 
 
 @pytest.fixture
@@ -81,7 +110,7 @@ def test_fmi2_value_reference_of_time_is_unknown_to_the_fmu(fmu2_path, tmp_path)
     unzipdir = extract(str(fmu2_path), str(tmp_path / "x"))
     fmu = FMU2Slave(guid=description.guid, unzipDirectory=unzipdir,
                     modelIdentifier=description.coSimulation.modelIdentifier, instanceName="t")
-    fmu.instantiate()
+    messages = _instantiate(fmu)
     try:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
@@ -89,6 +118,7 @@ def test_fmi2_value_reference_of_time_is_unknown_to_the_fmu(fmu2_path, tmp_path)
         assert 0 not in {v.valueReference for v in description.modelVariables}
         with pytest.raises(FMICallException):
             fmu.getReal([0])
+        assert any("no Real variable has value reference 0" in message for message in messages), messages
     finally:
         fmu.freeInstance()
 
@@ -105,14 +135,14 @@ class _ModelExchange:
                       instanceName="me")
         if version == 2:
             self.fmu = FMU2Model(guid=self.description.guid, **common)
-            self.fmu.instantiate()
+            _instantiate(self.fmu)
             self.fmu.setupExperiment(startTime=0.0)
             self.fmu.enterInitializationMode()
             self.fmu.exitInitializationMode()
             self.fmu.newDiscreteStates()
         else:
             self.fmu = FMU3Model(guid=self.description.guid, **common)
-            self.fmu.instantiate()
+            _instantiate(self.fmu)
             self.fmu.enterInitializationMode(startTime=0.0)
             self.fmu.exitInitializationMode()
             self.fmu.updateDiscreteStates()
@@ -167,7 +197,7 @@ def test_the_setters_enforce_exactly_the_declared_bounds(name, fmu_path, version
     for value, accepted in cases:
         fmu = slave_class(guid=description.guid, unzipDirectory=unzipdir,
                           modelIdentifier=description.coSimulation.modelIdentifier, instanceName="b")
-        fmu.instantiate(loggingOn=False)  # a refused value leaves the instance in its error state
+        _instantiate(fmu)  # a fresh instance each time: a refused value leaves it in its error state
         setter = fmu.setReal if version == 2 else fmu.setFloat64
         try:
             if accepted:
