@@ -19,7 +19,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.1.0"
+from cosim.version import __version__ as __version__
 
 _LAZY = {
     "load_scenario": "cosim.scenario",

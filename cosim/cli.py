@@ -18,11 +18,13 @@ import sys
 from pathlib import Path
 
 from cosim.errors import CosimError, PlantSetupError, ScenarioError, SimulationError
+from cosim.version import __version__
 
 # module path -> defines register(subparsers) that adds one or more subcommands
 _SUBCOMMAND_MODULES = (
     "cosim.fmu_build",
     "cosim.fmi.variables",
+    "cosim.package_data",
     # issue 11 (handoff): export-controller, export-ssp
     "cosim.export.controller_fmu",
     "cosim.export.ssp",
@@ -45,13 +47,14 @@ def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a s
 
 
 def _run_command(args: argparse.Namespace) -> int:
+    from cosim.package_data import resolve_scenario_argument
     from cosim.pacing import pacers_from_args
     from cosim.run import format_summary, run_scenario
     from cosim.scenario import load_scenario
 
     from cosim.runner import install_signal_handlers
 
-    scenario = load_scenario(args.scenario, args.overrides, unset=args.unset)
+    scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides, unset=args.unset)
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
     progress = False if args.quiet else None
     pacers = pacers_from_args(args)  # checks --realtime before anything runs
@@ -243,6 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="cosim",
         description="Co-simulate a plant FMU with the adaptive fixed-time sliding-mode controller.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module_name in _SUBCOMMAND_MODULES:
         importlib.import_module(module_name).register(subparsers)
