@@ -18,6 +18,7 @@ _SUBCOMMAND_MODULES = (
     "cosim.inspect",
     "cosim.run",
     "cosim.compare",
+    "cosim.report.commands",  # plot, diff, report (issue 12)
 )
 
 

@@ -783,6 +783,9 @@ def run_comparison(
             },
         )
     )
+    from cosim.report import write_report  # issue 12: the study's report.html
+
+    files.append(write_report(out, figures=figures))
     return ComparisonResult(out_dir=out, records=records, rows=rows, files=tuple(files), markdown=markdown)
 
 

@@ -36,6 +36,9 @@ Definitions
 ``chattering``
     ``mean_{k=1}^{N-1} |u_k - u_(k-1)| / (t_k - t_(k-1))`` (N/s) over the applied steps.
 
+A metric that is ``None`` gets a sentence saying why in summary.json's
+``metric_notes`` (:func:`metric_notes`), shown in the report.
+
 Here N is the number of applied steps = rows - 1 of a completed run. For a failed run
 the metrics are computed over the rows recorded, and the last row is treated like any
 other (inputs of every row of a failed run up to the failure were applied).
@@ -74,7 +77,7 @@ METRIC_UNITS: dict[str, str] = {
     "T_max": "s",
     "ratio_T_max_t_c": "1",
     "u_max": "N",
-    "u_effort": "N2.s",
+    "u_effort": "N2.s",  # typeset "N²·s" by cosim.report.labels.typeset_unit
     "chattering": "N/s",
 }
 
@@ -232,3 +235,77 @@ def compute_metrics(
         "u_effort": u_effort,
         "chattering": chattering,
     }
+
+
+def metric_notes(
+    result,
+    metrics: Mapping[str, Any],
+    *,
+    options: MetricOptions | None = None,
+    report: Mapping[str, Any] | None = None,
+    completed: bool = True,
+) -> dict[str, str]:
+    """Why each metric of ``metrics`` that is ``None`` could not be computed.
+
+    Parameters
+    ----------
+    result : structured array or mapping of column name to 1-D array
+        The recorded rows (may be empty).
+    metrics : mapping
+        :func:`compute_metrics`' output for ``result``.
+    options : MetricOptions, optional
+    report : mapping, optional
+        The controller's report (for ``T_max``).
+    completed : bool
+        Whether the run completed.
+
+    Returns
+    -------
+    dict
+        Metric name -> one sentence, only for the metrics that are ``None``, e.g.
+        ``"steady window starts at 20 s, after the end of the run (last row at 10 s)"``.
+    """
+    options = options or MetricOptions()
+    time = _column(result, "time") if len(result["time"]) else np.empty(0)
+    n = time.size
+    notes: dict[str, str] = {}
+    if n == 0:
+        return {name: "the run recorded no row (it failed before its first step)" for name in METRIC_NAMES
+                if metrics.get(name) is None}
+    t_end = float(time[-1])
+    for name in METRIC_NAMES:
+        if metrics.get(name) is not None:
+            continue
+        if name in ("rmse_ss_e_d", "rmse_ss_e_theta"):
+            notes[name] = (f"steady window starts at {options.steady_start:g} s, after the end of the run "
+                           f"(last row at {t_end:g} s)")
+        elif name == "t_c":
+            e_d, e_theta = abs(float(_column(result, "e_d")[-1])), abs(float(_column(result, "e_theta")[-1]))
+            worst = []
+            if not e_d <= options.tolerance_e_d:
+                worst.append(f"|e_d| = {e_d:.3g} m > {options.tolerance_e_d:g} m")
+            if not e_theta <= options.tolerance_e_theta:
+                worst.append(f"|e_θ| = {e_theta:.3g} rad > {options.tolerance_e_theta:g} rad")
+            notes[name] = f"not converged: at the last row (t = {t_end:g} s) " + " and ".join(worst or ["an error is NaN"])
+        elif name == "T_max":
+            bound = (report or {}).get("fixed_time_bound")
+            if not report:
+                notes[name] = "the controller gave no report"
+            elif isinstance(bound, Mapping) and not bound.get("applicable", True):
+                reason = bound.get("reason") or bound.get("note")
+                notes[name] = "the fixed-time bound does not apply to this controller" + (f": {reason}" if reason else "")
+            elif bound is None and "T_max" not in report:
+                notes[name] = "this controller has no fixed-time bound (Lemma 2 applies to the proposed controller only)"
+            else:
+                notes[name] = "the controller's fixed-time bound is infinite or undefined (lambda_min(P) <= 0)"
+        elif name == "ratio_T_max_t_c":
+            t_c = metrics.get("t_c")
+            why = ("T_max is missing" if metrics.get("T_max") is None else
+                   "t_c is missing (not converged)" if t_c is None else "t_c = 0 (converged from the start)")
+            notes[name] = f"needs T_max and t_c > 0: {why}"
+        elif name in ("u_effort", "chattering", "u_max"):
+            applied = max(n - 1, 0) if completed else n
+            notes[name] = f"needs at least {1 if name == 'u_max' else 2} applied steps; the run has {applied}"
+        else:
+            notes[name] = "no row to compute it from"
+    return notes

@@ -203,24 +203,23 @@ def write_timeseries_csv(result: np.ndarray, path: str | os.PathLike) -> Path:
 
 # --------------------------------------------------------------------------- figures
 
-
-def save_figure(fig, path: Path) -> Path:
-    """Render a matplotlib ``Figure`` (no pyplot) with the Agg canvas to a PNG, atomically."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    with atomic_open(path, "wb") as handle:
-        fig.savefig(handle, format="png", dpi=110)
-    return path
+#: File stems of the paper's Figures 1-5 (the suffix is the format).
+FIGURE_STEMS: tuple[str, ...] = tuple(name.rsplit(".", 1)[0] for name in FIGURE_FILES)
 
 
-def _new_figure(nrows: int, title: str, height: float):
-    from matplotlib.figure import Figure
+def save_figure(fig, path: Path, *, dpi: float = 110) -> Path:
+    """Render a matplotlib ``Figure`` (no pyplot) to ``path`` atomically, in the format of
+    its suffix (png, pdf, svg; deterministic for pdf and svg, see :mod:`cosim.report.plot`)."""
+    from cosim.report.plot import save_figure_as
 
-    fig = Figure(figsize=(8.0, height), layout="constrained")
-    axes = fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0]
-    fig.suptitle(title)
-    return fig, axes
+    return save_figure_as(fig, path, dpi=dpi)
+
+
+def _new_figure(nrows: int, title: str, height: float, *, width: float = 8.0):
+    from cosim.report.plot import new_figure
+
+    fig, axes = new_figure(nrows, title=title, width=width, height=height)
+    return fig, axes[:, 0]
 
 
 def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: str,
@@ -229,23 +228,110 @@ def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: s
     return save_figure(one_axis_figure(title, t, curves, ylabel=ylabel, missing=missing), path)
 
 
-def one_axis_figure(title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None):
+def _has_signal(values) -> bool:
+    return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
+
+
+def one_axis_figure(title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None,
+                    width: float = 8.0, dpi: float = 110):
     """One panel (a matplotlib ``Figure``) of ``curves`` ``(values, label, plot options)``
-    against t (s), the legend outside the axes; a note instead when ``missing`` is given
-    and every curve is all NaN (the controller has no such signal)."""
-    fig, axes = _new_figure(1, title, 4.0)
+    against t (s), thinned to the pixels, the legend outside the axes; a note instead when
+    ``missing`` is given and every curve is all NaN (:func:`run_figures` leaves such a
+    figure out instead)."""
+    from cosim.report.plot import pixel_columns, plot_line, style_axis
+
+    fig, axes = _new_figure(1, title, 4.0, width=width)
     ax = axes[0]
-    if missing is not None and all(np.all(np.isnan(values)) for values, _, _ in curves):
+    if missing is not None and not any(_has_signal(values) for values, _, _ in curves):
         ax.text(0.5, 0.5, missing, ha="center", transform=ax.transAxes)
     else:
+        n_bins = pixel_columns(fig, dpi=dpi)
         for values, label, options in curves:
-            ax.plot(t, values, label=label, **{"lw": 1.0, **options})
+            plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
         # outside the axes: inside, four weight estimates or u and u_tilde always hide a curve
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
-    ax.set_ylabel(ylabel)
-    ax.set_xlabel("time (s)")
-    ax.grid(True, alpha=0.3)
+    style_axis(ax, ylabel=ylabel, xlabel="time (s)")
     return fig
+
+
+def _stacked_figure(title: str, t, panels, *, width: float, dpi: float, height: float):
+    """Panels ``(ylabel, curves, bands)`` stacked on one time axis, curves ``(values, label, options)``."""
+    from cosim.report.plot import pixel_columns, plot_line, style_axis
+
+    fig, axes = _new_figure(len(panels), title, height, width=width)
+    n_bins = pixel_columns(fig, dpi=dpi)
+    for ax, (ylabel, curves, bands) in zip(axes, panels):
+        for values, label, options in curves:
+            plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
+        for tol, label in bands:
+            ax.axhline(tol, color="tab:red", ls="--", lw=0.7, label=label)
+            ax.axhline(-tol, color="tab:red", ls="--", lw=0.7)
+        style_axis(ax, ylabel=ylabel, zero_line=True)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
+    axes[-1].set_xlabel("time (s)")
+    return fig
+
+
+def run_figures(
+    result,
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+) -> list[tuple[str, str, Any]]:
+    """The paper's Figures 1-5 of a result as ``(stem, title, figure or reason)`` triples.
+
+    A figure whose signals the controller does not have (no sliding variable ``s``, no
+    weight estimates ``w_hat_*``: all NaN) is not drawn; its third entry is the reason
+    (a string), so that callers can say it was left out. Fig. 5 has two panels: u and
+    ũ (the force the plant got), and the actuator bias ξ_a as recorded (= ũ - u
+    without effectiveness loss), which at ±50 N of u would otherwise be invisible.
+    """
+    suffix = f" ({label})" if label else ""
+    t = np.asarray(result["time"], dtype=float)
+    out: list[tuple[str, str, Any]] = []
+    common = {"width": width, "dpi": dpi}
+
+    title = f"Tracking errors{suffix}"
+    panels = []
+    for name, sym, unit in (("e_d", "e_d", "m"), ("e_theta", "e_θ", "rad"), ("e_d_dot", "ė_d", "m/s"),
+                            ("e_theta_dot", "ė_θ", "rad/s")):  # fmt: skip
+        bands = []
+        if tolerances is not None and name in ("e_d", "e_theta"):
+            tol = tolerances[0] if name == "e_d" else tolerances[1]
+            bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
+        panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
+    out.append((FIGURE_STEMS[0], title, _stacked_figure(title, t, panels, height=8.0, **common)))
+
+    title = f"Trajectory versus reference{suffix}"
+    panels = [
+        (f"{sym} ({unit})", [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{sym}_r (reference)", {"ls": "--"})], [])
+        for name, sym, unit in (("d", "d", "m"), ("theta", "θ", "rad"), ("d_dot", "ḋ", "m/s"), ("theta_dot", "θ̇", "rad/s"))
+    ]  # fmt: skip
+    out.append((FIGURE_STEMS[1], title, _stacked_figure(title, t, panels, height=8.0, **common)))
+
+    title = f"Integral sliding variable{suffix}"
+    if _has_signal(result["s"]):
+        out.append((FIGURE_STEMS[2], title, one_axis_figure(title, t, [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)", **common)))
+    else:
+        out.append((FIGURE_STEMS[2], title, "left out: this controller has no sliding variable s (its column is NaN)"))
+
+    title = f"RBF weight estimates{suffix}"
+    weights = [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)]
+    if any(_has_signal(values) for values, _, _ in weights):
+        out.append((FIGURE_STEMS[3], title, one_axis_figure(title, t, weights, ylabel="ŵ (N)", **common)))
+    else:
+        out.append((FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)"))
+
+    title = f"Control input{suffix}"
+    panels = [
+        ("force (N)", [(result["u"], "u (controller)", {}),
+                       (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8})], []),
+        ("ξ_a (N)", [(result["xi_a"], "ξ_a (actuator bias, eq. 10-11)", {"color": "tab:red"})], []),
+    ]
+    out.append((FIGURE_STEMS[4], title, _stacked_figure(title, t, panels, height=5.5, **common)))
+    return out
 
 
 def write_figures(
@@ -254,72 +340,39 @@ def write_figures(
     *,
     label: str = "",
     tolerances: tuple[float, float] | None = None,
+    formats: Sequence[str] = ("png",),
+    dpi: float = 110,
+    width: float = 8.0,
 ) -> list[Path]:
     """Draw the paper's Figures 1-5 from a result into ``out_dir``; return the paths.
 
     Parameters
     ----------
-    result : structured array
+    result : structured array or mapping of column -> array
         The recorded rows.
     out_dir : path-like
-        Folder of the PNG files (:data:`FIGURE_FILES`).
+        Folder of the files ``<stem>.<format>`` (:data:`FIGURE_STEMS`).
     label : str
         Appended to the titles (the scenario name).
     tolerances : (float, float), optional
         Convergence tolerances on e_d (m) and e_theta (rad), drawn as dashed bands.
+    formats : sequence of str
+        Any of ``"png"``, ``"pdf"``, ``"svg"``.
+    dpi : float
+        Raster resolution (png) and the pixel grid lines are thinned to.
+    width : float
+        Figure width (inches); heights follow the panels.
 
-    Uses matplotlib's object API with the Agg canvas (no pyplot, no global state).
+    A figure the controller has no signal for is left out (see :func:`run_figures`).
+    Uses matplotlib's object API (no pyplot, no global state).
     """
     out_dir = Path(out_dir)
-    suffix = f" ({label})" if label else ""
-    if len(result) == 0:
+    if len(result["time"]) == 0:
         return []
-    t = result["time"]
     paths = []
-
-    fig, axes = _new_figure(4, f"Tracking errors{suffix}", 8.0)
-    for ax, (name, sym, unit) in zip(
-        axes,
-        (("e_d", "e_d", "m"), ("e_theta", "e_θ", "rad"), ("e_d_dot", "ė_d", "m/s"), ("e_theta_dot", "ė_θ", "rad/s")),
-    ):
-        ax.plot(t, result[name], label=sym, lw=1.0)
-        ax.axhline(0.0, color="0.6", lw=0.6)
-        if tolerances is not None and name in ("e_d", "e_theta"):
-            tol = tolerances[0] if name == "e_d" else tolerances[1]
-            ax.axhline(tol, color="tab:red", ls="--", lw=0.7, label=f"±{tol:g} {unit} (t_c tolerance)")
-            ax.axhline(-tol, color="tab:red", ls="--", lw=0.7)
-        ax.set_ylabel(f"{sym} ({unit})")
-        ax.legend(loc="upper right")
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("time (s)")
-    paths.append(save_figure(fig, out_dir / FIGURE_FILES[0]))
-
-    fig, axes = _new_figure(4, f"Trajectory versus reference{suffix}", 8.0)
-    for ax, (name, sym, unit) in zip(
-        axes, (("d", "d", "m"), ("theta", "θ", "rad"), ("d_dot", "ḋ", "m/s"), ("theta_dot", "θ̇", "rad/s"))
-    ):
-        ax.plot(t, result[name], label=f"{sym} (plant)", lw=1.0)
-        ax.plot(t, result[name + "_ref"], "--", label=f"{sym}_r (reference)", lw=1.0)
-        ax.set_ylabel(f"{sym} ({unit})")
-        ax.legend(loc="upper right")
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("time (s)")
-    paths.append(save_figure(fig, out_dir / FIGURE_FILES[1]))
-
-    paths.append(_one_axis_figure(
-        out_dir / FIGURE_FILES[2], f"Integral sliding variable{suffix}", t,
-        [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)",
-        missing="this controller has no sliding variable",
-    ))
-    paths.append(_one_axis_figure(
-        out_dir / FIGURE_FILES[3], f"RBF weight estimates{suffix}", t,
-        [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)], ylabel="ŵ (N)",
-        missing="this controller has no weight estimates",
-    ))
-    paths.append(_one_axis_figure(
-        out_dir / FIGURE_FILES[4], f"Control input{suffix}", t,
-        [(result["u"], "u (controller)", {}),
-         (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8})],
-        ylabel="force (N)",
-    ))
+    for stem, _, figure in run_figures(result, label=label, tolerances=tolerances, width=width, dpi=dpi):
+        if isinstance(figure, str):
+            continue
+        for fmt in formats:
+            paths.append(save_figure(figure, out_dir / f"{stem}.{fmt}", dpi=dpi))
     return paths

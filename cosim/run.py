@@ -40,11 +40,12 @@ from cosim.metrics import (
     MetricOptions,
     compute_metrics,
     extract_T_max,
+    metric_notes,
     missing_metric_word,
 )
 from cosim.observers import ProgressBar, Recorder
 from cosim.results import (
-    FIGURE_FILES,
+    FIGURE_STEMS,
     FINAL_ROW_NOTE,
     column_metadata,
     write_figures,
@@ -372,6 +373,8 @@ def run_scenario(
         )
     else:
         summary.update({name: None for name in METRIC_NAMES})
+    summary["metric_notes"] = metric_notes(result, summary, options=metric_options, report=report,
+                                           completed=failure is None)
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
 
@@ -400,13 +403,17 @@ def run_scenario(
             out,
             label=scenario["scenario"]["name"],
             tolerances=(metric_options.tolerance_e_d, metric_options.tolerance_e_theta),
+            formats=scenario["output"].get("formats", ("png",)),
+            dpi=scenario["output"].get("dpi", 110),
+            width=scenario["output"].get("width", 8.0),
         )
         files.extend(figures or [])
 
     # A result file of an earlier run in the same folder that this run did not write
     # would be read as this run's: remove it (metadata.json is always rewritten below).
     written = {p.name for p in files}
-    for stale in ("timeseries.csv", "summary.json", *FIGURE_FILES):
+    for stale in ("timeseries.csv", "summary.json", "report.html",
+                  *(f"{stem}.{fmt}" for stem in FIGURE_STEMS for fmt in ("png", "pdf", "svg"))):
         if stale not in written:
             try:
                 (out / stale).unlink()
@@ -455,6 +462,12 @@ def run_scenario(
     }
     write_json(out / "metadata.json", metadata)
     files.append(out / "metadata.json")
+    if scenario["output"].get("report", True):  # issue 12: report.html, failures included
+        from cosim.report import write_report
+
+        path = _attempt(write_report, out)
+        if path:
+            files.append(path)
     if failure is not None:
         raise failure
     if write_errors:

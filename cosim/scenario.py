@@ -55,7 +55,9 @@ Sections and keys (defaults in brackets)
 ``[metrics]``
     ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
 ``[output]``
-    ``figures`` (bool) [true].
+    ``figures`` (bool) [true]; ``formats`` (array of "png" | "pdf" | "svg") [["png"]];
+    ``dpi`` (> 0) [110]; ``width`` (figure width, inches, > 0) [8.0]; ``report``
+    (bool: write report.html) [true].
 
 Overrides: ``--set key.path=value`` with a dotted key path and a TOML value (a bare
 word that is not valid TOML is taken as a string: ``--set controller.method=lqr``),
@@ -453,8 +455,17 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     }
 
     # [output]
-    ou = ck.table(("output",), top.get("output", {}), ("figures",))
-    out["output"] = {"figures": ck.boolean(("output", "figures"), ou.get("figures", True))}
+    ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
+    formats = ou.get("formats", ["png"])
+    if not isinstance(formats, list) or not formats or len(set(formats)) != len(formats):
+        ck.fail(("output", "formats"), 'expected a non-empty array of distinct formats, e.g. ["png", "svg"]', value=formats)
+    out["output"] = {
+        "figures": ck.boolean(("output", "figures"), ou.get("figures", True)),
+        "formats": [ck.string(("output", "formats", i), f, choices=("png", "pdf", "svg")) for i, f in enumerate(formats)],
+        "dpi": ck.number(("output", "dpi"), ou.get("dpi", 110), gt=0),
+        "width": ck.number(("output", "width"), ou.get("width", 8.0), gt=0),
+        "report": ck.boolean(("output", "report"), ou.get("report", True)),
+    }
     return out
 
 

@@ -87,9 +87,9 @@ def test_figures_written_as_png(tmp_path):
     res = _result(200)
     for c in COLUMNS[1:]:
         res[c] = np.sin(res["time"] * (1 + COLUMNS.index(c)))
-    res["s"] = np.nan  # a controller without s: the figure says so instead of failing
+    res["s"] = np.nan  # a controller without s: its figure is left out, not drawn empty
     paths = write_figures(res, tmp_path, label="test")
-    assert [p.name for p in paths] == list(FIGURE_FILES)
+    assert [p.name for p in paths] == [f for f in FIGURE_FILES if not f.startswith("fig3")]
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000

@@ -1,0 +1,30 @@
+"""Looking at results: re-plot and overlay result folders, one-file HTML reports.
+
+* :func:`find_run_folders`, :func:`load_run_folder` (:mod:`cosim.report.folders`):
+  any folder holding ``timeseries.csv`` and ``metadata.json`` is a run folder; a
+  folder of run folders (``cosim compare``, sweeps) is searched recursively.
+* :func:`plot_columns`, :func:`decimate_minmax`, :func:`save_figure_as`
+  (:mod:`cosim.report.plot`): the common look of every figure, lines thinned to what
+  the pixels can show, deterministic SVG.
+* :func:`diff_runs` (:mod:`cosim.report.diff`): the largest difference per column.
+* :func:`write_report` (:mod:`cosim.report.html`): ``report.html``.
+"""
+
+from cosim.report.diff import ColumnDifference, diff_runs
+from cosim.report.folders import RunFolder, find_run_folders, load_run_folder, resolve_columns
+from cosim.report.html import write_report
+from cosim.report.plot import FIGURE_FORMATS, decimate_minmax, plot_columns, save_figure_as
+
+__all__ = [
+    "FIGURE_FORMATS",
+    "ColumnDifference",
+    "RunFolder",
+    "decimate_minmax",
+    "diff_runs",
+    "find_run_folders",
+    "load_run_folder",
+    "plot_columns",
+    "resolve_columns",
+    "save_figure_as",
+    "write_report",
+]

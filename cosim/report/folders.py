@@ -1,0 +1,158 @@
+"""Result folders as written by ``cosim run`` and ``cosim compare`` (and sweeps): found and read.
+
+A *run folder* is any folder holding ``timeseries.csv`` and ``metadata.json``
+(``summary.json`` is read when present). A folder that is not one is searched
+recursively for run folders (``cosim compare`` writes ``DIR/<scenario>/<method>/``),
+so no command needs to know who wrote a folder.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from cosim.errors import CosimError
+
+RUN_FILES = ("timeseries.csv", "metadata.json")
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """One run folder, read.
+
+    Attributes
+    ----------
+    path : Path
+    data : dict of str -> numpy array
+        The columns of timeseries.csv (``time`` first), empty when it has no rows.
+    columns : tuple of str
+        The column names, in file order.
+    metadata : dict
+        metadata.json.
+    summary : dict
+        summary.json, ``{}`` when absent.
+    """
+
+    path: Path
+    data: Mapping[str, np.ndarray]
+    columns: tuple[str, ...]
+    metadata: Mapping[str, Any]
+    summary: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Column -> unit, from metadata.json's ``columns``."""
+        info = self.metadata.get("columns") or {}
+        return {name: (info.get(name) or {}).get("unit", "") for name in self.columns}
+
+    @property
+    def descriptions(self) -> dict[str, str]:
+        """Column -> description, from metadata.json's ``columns``."""
+        info = self.metadata.get("columns") or {}
+        return {name: (info.get(name) or {}).get("description", "") for name in self.columns}
+
+    @property
+    def name(self) -> str:
+        """The scenario name (metadata), else the folder name."""
+        scenario = self.metadata.get("scenario") or {}
+        return ((scenario.get("scenario") or {}).get("name")) or self.path.name
+
+
+def is_run_folder(path: str | os.PathLike) -> bool:
+    """Whether ``path`` holds ``timeseries.csv`` and ``metadata.json``."""
+    return all((Path(path) / name).is_file() for name in RUN_FILES)
+
+
+def find_run_folders(path: str | os.PathLike) -> list[Path]:
+    """``path`` itself if it is a run folder, else every run folder below it, sorted.
+
+    Raises
+    ------
+    cosim.errors.CosimError
+        ``path`` does not exist, is not a folder, or holds no run folder.
+    """
+    root = Path(path)
+    if not root.exists():
+        raise CosimError(f"result folder {str(root)!r}: no such folder")
+    if not root.is_dir():
+        raise CosimError(f"result folder {str(root)!r}: not a folder")
+    if is_run_folder(root):
+        return [root]
+    found = sorted({p.parent for p in root.rglob("metadata.json") if is_run_folder(p.parent)})
+    if not found:
+        raise CosimError(
+            f"result folder {str(root)!r}: holds no run (a folder with timeseries.csv and metadata.json), "
+            "neither itself nor below it"
+        )
+    return found
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            return json.load(handle)
+    except FileNotFoundError:
+        return {}
+    except (OSError, ValueError) as exc:
+        raise CosimError(f"{path}: cannot be read as JSON: {exc}") from None
+
+
+def load_run_folder(path: str | os.PathLike) -> RunFolder:
+    """Read a run folder.
+
+    Raises
+    ------
+    cosim.errors.CosimError
+        Not a run folder, or a file that cannot be read (the message names it).
+    """
+    folder = Path(path)
+    if not is_run_folder(folder):
+        missing = [name for name in RUN_FILES if not (folder / name).is_file()]
+        raise CosimError(f"result folder {str(folder)!r}: not a run folder (missing {', '.join(missing)})")
+    csv_path = folder / "timeseries.csv"
+    import pandas as pd
+
+    try:
+        frame = pd.read_csv(csv_path, float_precision="round_trip")
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        raise CosimError(f"{csv_path}: cannot be read as a time series: {exc}") from None
+    header = [str(c) for c in frame.columns]
+    if not header or header[0] != "time":
+        raise CosimError(f"{csv_path}: expected a header row starting with 'time', got {header[:3]}")
+    try:
+        data = {name: frame[name].to_numpy(dtype=float) for name in header}
+    except (TypeError, ValueError) as exc:
+        raise CosimError(f"{csv_path}: a column is not numeric: {exc}") from None
+    return RunFolder(
+        path=folder,
+        data=data,
+        columns=tuple(header),
+        metadata=_read_json(folder / "metadata.json"),
+        summary=_read_json(folder / "summary.json"),
+    )
+
+
+def resolve_columns(requested: Sequence[str], available: Sequence[str], *, source: str) -> list[str]:
+    """Check column names against those of a run; CosimError with the closest matches otherwise."""
+    for name in requested:
+        if name not in available:
+            close = difflib.get_close_matches(name, available, n=4, cutoff=0.5)
+            hint = f"; closest: {', '.join(close)}" if close else ""
+            raise CosimError(
+                f"{source}: no column {name!r}{hint}; columns: {', '.join(available)}"
+            )
+    return list(requested)
+
+
+def default_columns(columns: Sequence[str], data: Mapping[str, np.ndarray]) -> list[str]:
+    """The columns drawn when none are named: the tracking errors and the inputs that exist."""
+    preferred = [c for c in ("e_d", "e_theta", "u", "u_tilde") if c in columns]
+    if preferred:
+        return preferred
+    return [c for c in columns if c != "time" and np.any(np.isfinite(data[c]))][:4]
