@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test results fmu clean
+.PHONY: run test results fmu clean chromium
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,7 +25,11 @@ results: $(INSTALLED)
 	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
 		-o results/comparison --jobs 2 --readme README.md
 
-test: $(INSTALLED)
+# The report tests drive a real headless Chromium (Debian's chromium package).
+chromium:
+	sh tools/install_chromium.sh
+
+test: $(INSTALLED) chromium
 	$(BIN)/python -m pytest
 
 clean:

@@ -254,6 +254,7 @@ class RunRecord:
     report: Mapping[str, Any]
     run_dir: str
     wall_time_s: float
+    notes: Mapping[str, str] = field(default_factory=dict)  # why a metric is missing (summary.json)
 
 
 def _read_json(path: Path) -> dict | None:
@@ -304,6 +305,7 @@ def run_one(task: RunTask) -> RunRecord:
         report=report,
         run_dir=str(run_dir),
         wall_time_s=wall,
+        notes=summary.get("metric_notes") or {},
     )
 
 
@@ -484,8 +486,11 @@ def _method_colors(methods: Sequence[str]) -> dict[str, Any]:
 
 
 def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: Path) -> list[Path]:
-    """Write overlay_errors.png, overlay_control.png and metrics_bar.png of one scenario."""
+    """Write overlay_errors.png, overlay_control.png and metrics_bar.png of one scenario
+    (lines thinned to the pixels: :func:`cosim.report.plot.decimate_minmax`)."""
     from matplotlib.figure import Figure
+
+    from cosim.report.plot import pixel_columns, plot_line
 
     records = [r for r in records if r.scenario_name == scenario_name]
     colors = _method_colors([r.method_id for r in records])
@@ -499,6 +504,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         return record.method_id + ("" if record.status == "completed" else " (failed)")
 
     fig = Figure(figsize=(9.0, 8.0), layout="constrained")
+    n_bins = pixel_columns(fig, dpi=110)
     axes = fig.subplots(2, 1, sharex=True)
     fig.suptitle(f"Tracking errors of every method ({scenario_name})")
     for record in records:
@@ -506,8 +512,8 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         if frame is None:
             continue
         for ax, column in zip(axes, ("e_d", "e_theta")):
-            ax.plot(
-                frame["time"], frame[column], lw=0.9, ls=styles[record.method_id],
+            plot_line(
+                ax, frame["time"], frame[column], n_bins=n_bins, lw=0.9, ls=styles[record.method_id],
                 color=colors[record.method_id], label=label(record),
             )  # fmt: skip
     for ax, ylabel in zip(axes, ("e_d (m)", "e_θ (rad)")):
@@ -534,9 +540,10 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
             continue
         color, style = colors[record.method_id], styles[record.method_id]
         z = layer[record.method_id]
-        axes[0].plot(frame["time"], frame["u"], lw=0.8, ls=style, color=color, label=label(record), zorder=z)
+        plot_line(axes[0], frame["time"], frame["u"], n_bins=n_bins, lw=0.8, ls=style, color=color,
+                  label=label(record), zorder=z)  # fmt: skip
         early = frame["time"] <= frame["time"].iloc[0] + 5.0
-        axes[1].plot(frame["time"][early], frame["u"][early], lw=0.8, ls=style, color=color, zorder=z)
+        plot_line(axes[1], frame["time"][early], frame["u"][early], n_bins=n_bins, lw=0.8, ls=style, color=color, zorder=z)
     axes[0].set_title("whole run", fontsize="medium")
     axes[1].set_title("first 5 s", fontsize="medium")
     for ax in axes:
@@ -557,11 +564,32 @@ BAR_METRICS: tuple[str, ...] = (
 )  # fmt: skip
 
 
+def _missing_reasons(name: str, records: Sequence[RunRecord]) -> dict[str, list[str]]:
+    """Reason -> methods, for the records whose metric ``name`` is missing."""
+    reasons: dict[str, list[str]] = {}
+    for record in records:
+        word = missing_metric_word(name, record.summary.get(name))
+        if word:
+            note = (record.notes or {}).get(name) or (
+                f"the run failed ({record.failure})" if record.status != "completed" and record.failure else word
+            )
+            reasons.setdefault(note, []).append(record.method_id)
+    return reasons
+
+
 def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
     """The bar chart of :data:`BAR_METRICS` of every method of one scenario (a matplotlib
-    ``Figure``, not yet drawn); a missing metric is a bar of 0 with its word."""
+    ``Figure``, not yet drawn).
+
+    Panel titles are the readable metric names with typeset units (N²·s). A metric
+    missing for some methods shows its word ("n/a", "not converged") in place of the
+    bar; a metric missing for every method gets no panel. Either way the reasons
+    (summary.json's ``metric_notes``) are written under the chart.
+    """
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
+
+    from cosim.report.labels import metric_title, with_unit
 
     records = [r for r in records if r.scenario_name == scenario_name]
     colors = _method_colors([r.method_id for r in records])
@@ -569,31 +597,51 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
     def label(record: RunRecord) -> str:
         return record.method_id + ("" if record.status == "completed" else " (failed)")
 
-    fig = Figure(figsize=(12.0, 0.5 * len(records) * 2 + 3.0), layout="constrained")
-    axes = fig.subplots(2, 4, sharey=True).ravel()
+    shown = [name for name in BAR_METRICS if any(not missing_metric_word(name, r.summary.get(name)) for r in records)]
+    footnotes = []
+    for name in BAR_METRICS:
+        for reason, methods in _missing_reasons(name, records).items():
+            who = "every method" if len(methods) == len(records) else ", ".join(methods)
+            footnotes.append(f"{metric_title(name)}{'' if name in shown else ' (no panel)'}: {who}: {reason}")
+    ncols = max(1, min(4, math.ceil(len(shown) / 2))) if shown else 1
+    nrows = max(1, math.ceil(len(shown) / ncols))
+    height = 0.5 * len(records) * nrows + 3.0 + 0.18 * len(footnotes)
+    fig = Figure(figsize=(12.0, height), layout="constrained")
     fig.suptitle(f"Metrics of every method ({scenario_name})")
-    positions = list(range(len(records)))
-    for ax, name in zip(axes, BAR_METRICS):
-        values = [record.summary.get(name) for record in records]
-        words = [missing_metric_word(name, value) for value in values]  # a bar of 0 and the word
-        heights = [0.0 if word else float(value) for value, word in zip(values, words)]
-        ax.barh(positions, heights, color=[colors[r.method_id] for r in records])
-        positive = [height for height, word in zip(heights, words) if not word and height > 0]
-        if positive and max(positive) / min(positive) > 100:
-            ax.set_xscale("log")
-        else:
-            # at most 4 ticks, and small or large values as a x10^n offset: the labels of a
-            # 0.001-spaced axis (rmse_ss_e_theta) run into each other otherwise
-            ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
-            ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 4), useMathText=True)
-        for pos, word in zip(positions, words):
-            if word:
-                ax.text(0.02, pos, word, va="center", transform=ax.get_yaxis_transform(), fontsize="small")
-        ax.set_title(f"{name} ({METRIC_UNITS[name]})", fontsize="medium")
-        ax.grid(True, axis="x", alpha=0.3)
-    axes[0].set_yticks(positions, [label(r) for r in records])
-    axes[4].set_yticks(positions, [label(r) for r in records])
-    axes[0].invert_yaxis()
+    if not shown:
+        fig.text(0.5, 0.6, "no metric could be computed for any method", ha="center")
+    else:
+        axes = fig.subplots(nrows, ncols, sharey=True, squeeze=False).ravel()
+        for ax in axes[len(shown):]:
+            ax.remove()  # no empty panels
+        positions = list(range(len(records)))
+        for ax, name in zip(axes, shown):
+            values = [record.summary.get(name) for record in records]
+            words = [missing_metric_word(name, value) for value in values]
+            heights = [0.0 if word else float(value) for value, word in zip(values, words)]
+            ax.barh(positions, heights, color=[colors[r.method_id] for r in records])
+            positive = [height for height, word in zip(heights, words) if not word and height > 0]
+            if positive and max(positive) / min(positive) > 100:
+                ax.set_xscale("log")
+            else:
+                # at most 4 ticks, and small or large values as a x10^n offset: the labels of a
+                # 0.001-spaced axis (rmse_ss_e_theta) run into each other otherwise
+                ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
+                ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 4), useMathText=True)
+            for pos, word in zip(positions, words):
+                if word:
+                    ax.text(0.02, pos, f"{word} (see below)", va="center", transform=ax.get_yaxis_transform(),
+                            fontsize="small", color="0.35")  # fmt: skip
+            ax.set_title(with_unit(metric_title(name), METRIC_UNITS[name]), fontsize="medium")
+            ax.grid(True, axis="x", alpha=0.3)
+        for row in range(nrows):
+            axes[row * ncols].set_yticks(positions, [label(r) for r in records])
+        axes[0].invert_yaxis()
+    if footnotes:
+        fig.text(0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom",
+                 ha="left", wrap=True)  # fmt: skip
+        bottom = min(0.5, 0.02 + 0.17 * (len(footnotes) + 1) / height)  # room for the notes (inches -> fraction)
+        fig.get_layout_engine().set(rect=(0.0, bottom, 1.0, 1.0 - bottom))
     return fig
 
 

@@ -119,7 +119,7 @@ def load_run_folder(path: str | os.PathLike) -> RunFolder:
     import pandas as pd
 
     try:
-        frame = pd.read_csv(csv_path, float_precision="round_trip")
+        frame = pd.read_csv(csv_path)  # pandas' default parser round-trips repr floats
     except (OSError, ValueError, pd.errors.ParserError) as exc:
         raise CosimError(f"{csv_path}: cannot be read as a time series: {exc}") from None
     header = [str(c) for c in frame.columns]

@@ -5,7 +5,8 @@ puts 75 samples in each pixel column; all a raster (or a viewer of a vector file
 that size) can show of them is the vertical extent they cover. Each pixel column
 (bin of equal time width) keeps its first and last sample and its minimum and
 maximum, in time order, so a one-sample spike survives and the drawn line looks the
-same as with every sample, while the files shrink by an order of magnitude.
+same as with every sample, while the files shrink by an order of magnitude
+(:func:`plot_line` uses two bins per pixel column, for the antialiased edges).
 
 Files (:func:`save_figure_as`): PNG, PDF or SVG at any dpi. SVG and PDF are written
 without a date and SVG with a fixed ``svg.hashsalt``, so the same data give the same
@@ -108,8 +109,10 @@ def style_axis(ax, *, ylabel: str | None = None, xlabel: str | None = None, zero
 
 
 def plot_line(ax, t, y, *, n_bins: int, **options: Any):
-    """``ax.plot`` of a thinned line (:func:`decimate_minmax`) with the common line width."""
-    t_thin, y_thin = decimate_minmax(np.asarray(t, dtype=float), np.asarray(y, dtype=float), n_bins)
+    """``ax.plot`` of a line thinned to ``n_bins`` pixel columns (:func:`pixel_columns`) with the
+    common line width. Each pixel column gets two bins: antialiasing draws at sub-pixel
+    positions, and with one bin 5 % of the line's pixels change, with two 0.5 %."""
+    t_thin, y_thin = decimate_minmax(np.asarray(t, dtype=float), np.asarray(y, dtype=float), 2 * n_bins)
     return ax.plot(t_thin, y_thin, **{"lw": LINE_WIDTH, **options})
 
 

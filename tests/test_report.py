@@ -1,0 +1,262 @@
+"""cosim plot / diff / report: result folders found and re-plotted, differences, report.html,
+thinned lines that look the same, typeset units, metric notes (issue 12)."""
+
+import io
+import json
+import re
+
+import numpy as np
+import pytest
+from test_master import FeedbackController, LinearMockPlant
+
+from cosim.cli import main
+from cosim.errors import SimulationError
+from cosim.metrics import MetricOptions, compute_metrics, metric_notes
+from cosim.report import decimate_minmax, find_run_folders, load_run_folder, write_report
+from cosim.report.labels import typeset_unit
+from cosim.run import run_scenario
+from cosim.scenario import validate_scenario
+
+RAW = {
+    "scenario": {"name": "mock"},
+    "simulation": {"start": 0.0, "stop": 0.3, "step": 0.001},
+    "plant": {"initial_state": {"d": 0.12, "theta": 0.34, "d_dot": 0.23, "theta_dot": 0.19}},
+    "design": {"parameters": {"g": 9.8}},
+    "actuator_fault": {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
+    "controller": {"method": "mock"},
+    "output": {"figures": False},
+}
+
+
+def _run(out, *, fail_at_step=None, signal_names=("s", "gain_norm"), H=None, **raw):
+    scenario = validate_scenario({**RAW, **raw})
+
+    def plant_factory(scenario, context):
+        return LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario["simulation"]["step"], fail_at_step=fail_at_step)
+
+    def controller_factory(scenario, A, B):
+        return FeedbackController(signal_names=signal_names) if H is None else FeedbackController(H, signal_names=signal_names)
+
+    return run_scenario(scenario, out, progress=False, plant_factory=plant_factory, controller_factory=controller_factory)
+
+
+# --------------------------------------------------------------------------- thinning
+
+
+def test_decimation_keeps_spikes_ends_and_extent_per_pixel_column():
+    t = np.linspace(0.0, 60.0, 60_001)
+    y = np.sin(2.0 * t)
+    y[31_234] = 5.0  # a one-sample spike
+    y[40_000] = -3.0
+    t_thin, y_thin = decimate_minmax(t, y, 800)
+    assert t_thin.size <= 4 * 800 and t_thin.size < t.size / 15
+    assert np.all(np.diff(t_thin) > 0)
+    assert t_thin[0] == t[0] and t_thin[-1] == t[-1]
+    assert 5.0 in y_thin and -3.0 in y_thin and t[31_234] in t_thin
+    # within every pixel column the thinned line spans exactly what the samples span
+    edges = np.linspace(t[0], t[-1], 801)
+    for k in (0, 123, 416, 799):
+        last = k == 799  # the last column holds the last sample too
+        inside = (t >= edges[k]) & ((t < edges[k + 1]) | last)
+        kept = (t_thin >= edges[k]) & ((t_thin < edges[k + 1]) | last)
+        assert y_thin[kept].max() == y[inside].max() and y_thin[kept].min() == y[inside].min()
+    # NaN gaps survive; short lines are left alone
+    y[10_000:12_000] = np.nan
+    assert np.isnan(decimate_minmax(t, y, 800)[1]).any()
+    assert decimate_minmax(t[:100], y[:100], 800)[0].size == 100
+
+
+def test_thinned_line_looks_the_same_as_the_full_one():
+    """Rendered at the figure's pixel grid, the thinned and the full line differ in almost no pixel."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from cosim.report.plot import pixel_columns, plot_line
+
+    t = np.linspace(0.0, 60.0, 60_001)
+    y = np.sin(2.0 * t) * np.exp(-t / 20) + 0.05 * np.sign(np.sin(37.0 * t))  # chattering on a decay
+
+    def render(thin):
+        fig = Figure(figsize=(8.0, 3.0), dpi=110)
+        ax = fig.add_subplot()
+        if thin:
+            line = plot_line(ax, t, y, n_bins=pixel_columns(fig), lw=1.0, color="k")[0]
+            assert line.get_xdata().size < t.size / 5
+        else:
+            ax.plot(t, y, lw=1.0, color="k")
+        ax.set_xlim(0, 60)
+        ax.set_ylim(-1.2, 1.2)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].mean(axis=2)
+
+    full, thin = render(False), render(True)
+    differing = np.abs(full - thin) > 64  # of 255: a visible change, not antialiasing noise
+    ink = (full < 128) | (thin < 128)
+    assert differing.sum() < 0.01 * ink.sum(), (differing.sum(), ink.sum())
+
+
+def test_units_are_typeset():
+    assert typeset_unit("N2.s") == "N²·s"
+    assert typeset_unit("N.m") == "N·m"
+    assert typeset_unit("m/s2") == "m/s²"
+    assert typeset_unit("1") == "" and typeset_unit("rad/s") == "rad/s"
+
+
+# --------------------------------------------------------------------------- metric notes
+
+
+def test_metric_notes_say_why_a_metric_is_missing():
+    t = np.arange(0.0, 10.0 + 1e-9, 0.01)
+    result = {"time": t, "e_d": 0.1 * np.ones_like(t), "e_theta": np.zeros_like(t), "u": np.ones_like(t)}
+    options = MetricOptions(steady_start=20.0)
+    metrics = compute_metrics(result, options=options)
+    notes = metric_notes(result, metrics, options=options, report={"H": [1, 2, 3, 4]})
+    assert metrics["rmse_ss_e_d"] is None and metrics["t_c"] is None
+    assert notes["rmse_ss_e_d"] == "steady window starts at 20 s, after the end of the run (last row at 10 s)"
+    assert "|e_d| = 0.1 m > 0.02 m" in notes["t_c"] and "t = 10 s" in notes["t_c"]
+    assert "no fixed-time bound" in notes["T_max"]
+    assert "T_max is missing" in notes["ratio_T_max_t_c"]
+    assert set(notes) == {k for k, v in metrics.items() if v is None}
+    not_applicable = metric_notes(result, metrics, options=options,
+                                  report={"fixed_time_bound": {"applicable": False, "reason": "Corollary 1 only"}})
+    assert not_applicable["T_max"].endswith(": Corollary 1 only")
+
+
+# --------------------------------------------------------------------------- plot and diff
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    _run(root / "study" / "case" / "a")
+    _run(root / "study" / "case" / "b", H=[-1.0, 16.0, -4.0, 0.0])
+    return root
+
+
+@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".pdf", b"%PDF"), (".svg", b"<?xml")])
+def test_plot_writes_every_format(two_runs, tmp_path, suffix, magic, capsys):
+    out = tmp_path / f"p{suffix}"
+    assert main(["plot", str(two_runs / "study" / "case" / "a"), "e_d", "u", "-o", str(out), "--title", "T"]) == 0
+    assert out.read_bytes().startswith(magic)
+    assert "e_d, u of 1 run(s)" in capsys.readouterr().out
+
+
+def test_plot_dpi_and_width_set_the_pixels(two_runs, tmp_path):
+    import matplotlib.image
+
+    out = tmp_path / "p.png"
+    assert main(["plot", str(two_runs / "study"), "theta", "-o", str(out), "--dpi", "50", "--width", "6"]) == 0
+    assert matplotlib.image.imread(out).shape[1] == 300  # 6 in x 50 dpi; the folder of two runs: two lines
+
+
+def test_plot_and_diff_bad_input_exit_2(two_runs, tmp_path, capsys):
+    run = str(two_runs / "study" / "case" / "a")
+    assert main(["plot", str(tmp_path / "nope")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "holds no run" in capsys.readouterr().err
+    assert main(["plot", run, "e_thta"]) == 2
+    err = capsys.readouterr().err
+    assert "no column 'e_thta'" in err and "closest: e_theta" in err and "timeseries.csv" in err
+    assert main(["plot", run, "-o", str(tmp_path / "x.jpg")]) == 2
+    assert "unknown format 'jpg'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse
+        main(["plot", run, "--dpi", "0"])
+    assert exc.value.code == 2 and "expected a number > 0" in capsys.readouterr().err
+    assert main(["diff", run, "e_d"]) == 2
+    assert "expected two or more" in capsys.readouterr().err
+    assert main(["diff", run, str(tmp_path / "missing/dir")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+
+
+def test_diff_prints_the_largest_difference_on_the_same_grid(two_runs, capsys):
+    a, b = two_runs / "study" / "case" / "a", two_runs / "study" / "case" / "b"
+    assert main(["diff", str(a), str(b), "u", "d"]) == 0
+    out = capsys.readouterr().out
+    ra, rb = load_run_folder(a), load_run_folder(b)
+    for column in ("u", "d"):
+        delta = np.abs(rb.data[column] - ra.data[column])
+        k = int(np.argmax(delta))
+        line = next(line for line in out.splitlines() if line.strip().startswith(column + " "))
+        value = float(re.search(r"max \|Δ\| = (\S+)", line).group(1))
+        assert value == pytest.approx(delta[k], rel=1e-5) and f"t = {ra.data['time'][k]:g} s" in line
+    assert "same grid (301 rows)" in out
+    # a folder of runs stands for every run in it
+    assert main(["diff", str(two_runs / "study"), "u"]) == 0
+    assert "b - a: same grid" in capsys.readouterr().out
+
+
+def test_diff_on_different_grids_interpolates_onto_the_first(tmp_path, capsys):
+    _run(tmp_path / "fine", simulation={"start": 0.0, "stop": 0.3, "step": 0.001})
+    _run(tmp_path / "coarse", simulation={"start": 0.0, "stop": 0.2, "step": 0.002})
+    fine, coarse = load_run_folder(tmp_path / "fine"), load_run_folder(tmp_path / "coarse")
+    assert main(["diff", str(tmp_path / "fine"), str(tmp_path / "coarse"), "d_ref", "-o", str(tmp_path / "o.svg")]) == 0
+    out = capsys.readouterr().out
+    assert "different grids" in out and "201 points in [0, 0.2] s" in out
+    rows = fine.data["time"] <= 0.2
+    expected = np.max(np.abs(np.interp(fine.data["time"][rows], coarse.data["time"], coarse.data["d_ref"])
+                             - fine.data["d_ref"][rows]))
+    value = float(re.search(r"d_ref\s+max \|Δ\| = (\S+)", out).group(1))
+    assert value == pytest.approx(expected, rel=1e-5, abs=1e-15)
+    assert (tmp_path / "o.svg").read_bytes().startswith(b"<?xml")
+
+
+def test_find_run_folders_is_generic(two_runs):
+    assert [p.name for p in find_run_folders(two_runs)] == ["a", "b"]
+    assert find_run_folders(two_runs / "study" / "case" / "a") == [two_runs / "study" / "case" / "a"]
+
+
+# --------------------------------------------------------------------------- report.html
+
+
+def _no_external_urls(text):
+    return not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", text, flags=re.I)
+
+
+def test_run_writes_a_deterministic_offline_report(tmp_path):
+    result = _run(tmp_path / "r1", output={"figures": True}, signal_names=("gain_norm",))
+    _run(tmp_path / "r2", output={"figures": True}, signal_names=("gain_norm",))
+    first = (tmp_path / "r1" / "report.html").read_bytes()
+    assert first == (tmp_path / "r2" / "report.html").read_bytes()  # same run, same bytes
+    write_report(tmp_path / "r1")
+    assert (tmp_path / "r1" / "report.html").read_bytes() == first
+    text = first.decode("utf-8")
+    assert _no_external_urls(text)
+    assert text.count('<img class="figure"') == 3  # figs 1, 2, 5: this controller has no s and no w_hat
+    assert "no sliding variable s" in text and "no RBF weight estimates" in text
+    assert "steady window starts at 20 s, after the end of the run (last row at 0.3 s)" in text
+    assert "completed" in text and "numpy" in text and result.metadata["packages"]["numpy"] in text
+    assert "T_max" in text and "N²·s" in text
+    assert not re.search(r"20\d\d-\d\d-\d\dT", text)  # no dates
+
+
+def test_failed_run_report_says_when_and_why(tmp_path):
+    with pytest.raises(SimulationError):
+        _run(tmp_path, fail_at_step=50)
+    text = (tmp_path / "report.html").read_text(encoding="utf-8")
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert 'class="status failed"' in text and "simulation" in text
+    assert meta["failure"]["reason"][:40].replace("'", "&#x27;") in text.replace("&quot;", '"')
+    assert "Figures not drawn" in text  # [output].figures = false
+
+
+def test_report_of_a_folder_of_runs(two_runs, capsys):
+    assert main(["report", str(two_runs / "study")]) == 0
+    text = (two_runs / "study" / "report.html").read_text(encoding="utf-8")
+    assert _no_external_urls(text)
+    assert 'href="case/a/report.html"' in text and 'href="case/b/report.html"' in text
+    assert 'id="overlay-0"' in text and 'id="metrics-0"' in text
+    assert "steady window starts at 20 s" in text
+
+
+def test_output_formats_dpi_and_width_from_the_scenario(tmp_path):
+    import matplotlib.image
+
+    _run(tmp_path, output={"figures": True, "formats": ["png", "svg", "pdf"], "dpi": 40, "width": 5, "report": False})
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"fig1_tracking_errors.svg", "fig1_tracking_errors.pdf", "fig5_control_input.png"} <= names
+    assert "report.html" not in names
+    assert matplotlib.image.imread(tmp_path / "fig1_tracking_errors.png").shape[1] == 200
+    with pytest.raises(Exception, match=r'\[output\]\.formats\[0\] = "jpg": expected one of "png", "pdf", "svg"'):
+        validate_scenario({**RAW, "output": {"formats": ["jpg"]}})

@@ -1,0 +1,83 @@
+"""report.html in a real headless Chromium: no JavaScript error, every figure decoded and
+laid out with a non-zero size, a screenshot that is not blank (issue 12).
+
+Chromium is Debian's ``chromium`` package (``make test`` installs it where it is missing,
+tools/install_chromium.sh). The page's own inline script writes what it saw into
+``<body data-check>``; ``--dump-dom`` returns the DOM after the load event.
+"""
+
+import html
+import json
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from test_report import _run
+
+from cosim.report import write_report
+
+CHROMIUM = shutil.which("chromium")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", "--enable-logging=stderr", "--v=0",
+         "--virtual-time-budget=10000"]  # fmt: skip
+
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium: run tools/install_chromium.sh (make test does)")
+
+
+def _chromium(tmp_path, *args):
+    profile = tmp_path / "profile"
+    profile.mkdir(exist_ok=True)
+    return subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args], capture_output=True,
+                          text=True, timeout=120, check=False)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("run")
+    _run(folder / "run", output={"figures": True}, signal_names=("s", "gain_norm"))
+    # an inline error in the page would be a console error: the check must see it (see below)
+    return write_report(folder / "run")
+
+
+def test_report_loads_without_errors_and_every_figure_renders(report, tmp_path):
+    done = _chromium(tmp_path, "--dump-dom", report.as_uri())
+    assert done.returncode == 0, done.stderr[-2000:]
+    match = re.search(r'data-check="([^"]*)"', done.stdout)
+    assert match, "the page's check did not run (no data-check on <body>)"
+    check = json.loads(html.unescape(match.group(1)))
+    assert check["errors"] == []
+    console_errors = [line for line in done.stderr.splitlines() if "CONSOLE" in line and "rror" in line]
+    assert console_errors == []
+    figures = check["figures"]
+    assert [f["id"] for f in figures] == ["fig1_tracking_errors", "fig2_trajectory", "fig3_sliding_variable",
+                                          "fig5_control_input"]  # fmt: skip
+    for figure in figures:
+        assert figure["complete"] and figure["naturalWidth"] > 0, figure
+        assert figure["width"] > 100 and figure["height"] > 100, figure
+
+
+def test_the_check_catches_a_broken_page(report, tmp_path):
+    """The same check on a page with a script error and an undecodable figure fails."""
+    broken = tmp_path / "broken.html"
+    text = report.read_text(encoding="utf-8").replace("</body>", "<script>undefinedFunction();</script></body>")
+    text = re.sub(r'src="data:image/svg\+xml;base64,[^"]{100}', 'src="data:image/svg+xml;base64,AAAA', text, count=1)
+    broken.write_text(text, encoding="utf-8")
+    done = _chromium(tmp_path, "--dump-dom", broken.as_uri())
+    check = json.loads(html.unescape(re.search(r'data-check="([^"]*)"', done.stdout).group(1)))
+    assert any("undefinedFunction" in e for e in check["errors"])
+    assert check["figures"][0]["naturalWidth"] == 0
+
+
+def test_screenshot_is_not_blank(report, tmp_path):
+    import matplotlib.image
+
+    shot = tmp_path / "shot.png"
+    done = _chromium(tmp_path, f"--screenshot={shot}", "--window-size=1200,2400", "--hide-scrollbars", report.as_uri())
+    assert shot.is_file(), done.stderr[-2000:]
+    image = matplotlib.image.imread(shot)[..., :3]
+    assert image.shape[:2] == (2400, 1200)
+    not_white = np.any(image < 0.95, axis=2).mean()
+    colours = np.unique((image * 255).astype(np.uint8).reshape(-1, 3), axis=0).shape[0]
+    assert not_white > 0.03 and colours > 50, (not_white, colours)
