@@ -40,6 +40,7 @@ METHODS: dict[str, str] = {
     "state-feedback": "u = H e alone (H from the paper, the LMI, or given)",
     "lqr": "u = H e with H = -K from the continuous Riccati equation (scipy)",
     "smc": "conventional sliding-mode control: sigma = E e, equivalent control + switching, reaching phase",
+    "open-loop": "u(t) from a signal (constant, step, sum of sinusoids, CSV table), ignoring the error",
 }
 
 
@@ -218,6 +219,18 @@ OPTIONS: dict[str, dict[str, OptionSpec]] = {
         "switching_gain": OptionSpec(2.0, "k_s of the reaching law; must exceed the matched disturbance", _number(minimum=0.0, strict=True)),
         **_SIGN_OPTIONS,
     },
+}
+
+
+def _open_loop_input(value: Any) -> Any:
+    from controller.open_loop import parse_input
+
+    return parse_input(value)  # its ControllerConfigError names the key, the value and what was expected
+
+
+OPTIONS["open-loop"] = {
+    "u": OptionSpec(0.0, "input u(t) (N): a number, {step_time, before, after}, {terms = [...], offset} or "
+                    "{csv = 'u.csv', interpolation = 'zoh' | 'linear'} (controller/open_loop.py)", _open_loop_input),
 }
 
 
@@ -401,6 +414,11 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             raise _fail(method, "Q", options.get("Q", OPTIONS["lqr"]["Q"].default), exc) from exc
         facts = {"lqr_Q": opts["Q"].tolist(), "lqr_R": opts["R"]}
         return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="lqr", design=facts)
+
+    if method == "open-loop":
+        from controller.open_loop import OpenLoopController
+
+        return OpenLoopController(opts["u"], h=float(h))
 
     # method == "smc"
     E_choice = opts["E"]

@@ -257,6 +257,9 @@ def build_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray):
     from controller import make_controller
 
     options = {k: v for k, v in scenario["controller"].items() if k != "method"}
+    table = options.get("u")  # open-loop input table: its csv path is relative to the scenario file
+    if isinstance(table, Mapping) and isinstance(table.get("csv"), str) and scenario["scenario"].get("file"):
+        options["u"] = {**table, "csv": str(Path(scenario["scenario"]["file"]).parent / table["csv"])}
     try:
         return make_controller(
             scenario["controller"]["method"], A=A, B=B.reshape(4, 1), h=scenario["simulation"]["step"], options=options
