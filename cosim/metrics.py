@@ -266,7 +266,8 @@ def metric_notes(
         ``"steady window starts at 20 s, after the end of the run (last row at 10 s)"``.
     """
     options = options or MetricOptions()
-    time = _column(result, "time") if len(result["time"]) else np.empty(0)
+    n = len(result)  # a failed set-up leaves a result without columns
+    time = _column(result, "time") if n else np.empty(0)
     n = time.size
     notes: dict[str, str] = {}
     if n == 0:

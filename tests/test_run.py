@@ -42,7 +42,10 @@ def test_completed_run_files_and_metrics_recomputed_from_csv(tmp_path):
     result = run_scenario(scenario, tmp_path, progress=False, **_factories(plants=plants))
     assert plants[0].closed
     names = {p.name for p in result.files}
-    assert {"timeseries.csv", "metadata.json", "summary.json", *FIGURE_FILES} <= names
+    # the mock controller has s but no weight estimates: fig. 4 is left out, not drawn empty
+    drawn = {f for f in FIGURE_FILES if not f.startswith("fig4")}
+    assert {"timeseries.csv", "metadata.json", "summary.json", "report.html", *drawn} <= names
+    assert not (tmp_path / "fig4_weight_estimates.png").exists()
     df = pd.read_csv(tmp_path / "timeseries.csv")
     assert len(df) == 301 and df.columns[0] == "time"
     assert np.array_equal(df["time"].to_numpy(), np.array([k * 0.001 for k in range(301)]))
