@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controller import PAPER_PARAMETERS, ControllerConfigError, linear_model, make_controller
+from controller import (
+    PAPER_PARAMETERS,
+    ControllerConfigError,
+    linear_model,
+    make_controller,
+)
 from cosim.report import load_run_folder
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
@@ -84,7 +89,7 @@ def _reference(times, pieces, p):
     bounds = [start for start, _ in pieces] + [times[-1]]
     for (start, u), stop in zip(pieces, bounds[1:]):
         inside = (times > start + 1e-12) & (times <= stop + 1e-12)
-        sol = solve_ivp(lambda t, y: _eq1(y, u, p), (start, stop), x, method="DOP853", rtol=1e-11, atol=1e-13,
+        sol = solve_ivp(lambda t, y, u=u: _eq1(y, u, p), (start, stop), x, method="DOP853", rtol=1e-11, atol=1e-13,
                         t_eval=np.clip(times[inside], start, stop), dense_output=True)  # fmt: skip
         out[inside] = sol.y.T
         x = sol.sol(stop)

@@ -1,7 +1,6 @@
 """cosim plot / diff / report: result folders found and re-plotted, differences, report.html,
 thinned lines that look the same, typeset units, metric notes (issue 12)."""
 
-import io
 import json
 import re
 
@@ -12,7 +11,12 @@ from test_master import FeedbackController, LinearMockPlant
 from cosim.cli import main
 from cosim.errors import SimulationError
 from cosim.metrics import MetricOptions, compute_metrics, metric_notes
-from cosim.report import decimate_minmax, find_run_folders, load_run_folder, write_report
+from cosim.report import (
+    decimate_minmax,
+    find_run_folders,
+    load_run_folder,
+    write_report,
+)
 from cosim.report.labels import typeset_unit
 from cosim.run import run_scenario
 from cosim.scenario import validate_scenario
@@ -211,7 +215,7 @@ def test_find_run_folders_is_generic(two_runs):
 
 
 def _no_external_urls(text):
-    return not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", text, flags=re.I)
+    return not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", text, flags=re.IGNORECASE)
 
 
 def test_run_writes_a_deterministic_offline_report(tmp_path):

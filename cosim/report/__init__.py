@@ -11,9 +11,19 @@
 """
 
 from cosim.report.diff import ColumnDifference, diff_runs
-from cosim.report.folders import RunFolder, find_run_folders, load_run_folder, resolve_columns
+from cosim.report.folders import (
+    RunFolder,
+    find_run_folders,
+    load_run_folder,
+    resolve_columns,
+)
 from cosim.report.html import write_report
-from cosim.report.plot import FIGURE_FORMATS, decimate_minmax, plot_columns, save_figure_as
+from cosim.report.plot import (
+    FIGURE_FORMATS,
+    decimate_minmax,
+    plot_columns,
+    save_figure_as,
+)
 
 __all__ = [
     "FIGURE_FORMATS",

@@ -59,7 +59,12 @@ def _load_all(paths: list[Path]):
 
 
 def _handle_plot(args) -> int:
-    from cosim.report.folders import default_columns, find_run_folders, load_run_folder, resolve_columns
+    from cosim.report.folders import (
+        default_columns,
+        find_run_folders,
+        load_run_folder,
+        resolve_columns,
+    )
     from cosim.report.plot import check_format, labels_of, plot_columns, save_figure_as
 
     root = Path(args.folder)

@@ -11,8 +11,8 @@ so (:attr:`GridComparison.note`). Linear interpolation of a zero-order-hold inpu
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

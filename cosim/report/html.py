@@ -31,10 +31,16 @@ import html
 import json
 import math
 import os
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
-from cosim.report.folders import RunFolder, find_run_folders, is_run_folder, load_run_folder
+from cosim.report.folders import (
+    RunFolder,
+    find_run_folders,
+    is_run_folder,
+    load_run_folder,
+)
 from cosim.report.labels import metric_title, typeset_unit
 from cosim.report.plot import figure_bytes, labels_of
 
