@@ -55,7 +55,7 @@ vertical-align:top}th{background:#f4f4f4}td.num{text-align:right;font-variant-nu
 .status{display:inline-block;padding:.15em .6em;border-radius:.3em;font-weight:bold}
 .completed{background:#d9f2dc;color:#14501c}.failed{background:#f9d6d5;color:#7a1410}
 figure{margin:1em 0}figure img{max-width:100%;height:auto;display:block}figcaption{color:#555;font-size:.9em}
-.note{color:#555}pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:.85em}
+.note{color:#555}.wide{overflow-x:auto}pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:.85em}
 """
 
 # Runs in the browser: records errors and each figure's rendered size in <body data-check>.
@@ -248,7 +248,7 @@ def collection_report_html(root: Path, folders: Sequence[Path], *, figures: bool
         return f"<th>{_e(metric_title(n))}" + (f" ({_e(unit)})" if unit else "") + "</th>"
 
     header = "".join(_head(n) for n in METRIC_NAMES)
-    rows = [f"<table><tr><th>run</th><th>status</th>{header}</tr>"]
+    rows = [f"<div class=\"wide\"><table><tr><th>run</th><th>status</th>{header}</tr>"]
     for run, path, name in zip(runs, folders, rel):
         link = f'<a href="{_e(name)}/{REPORT_NAME}">{_e(name)}</a>' if (path / REPORT_NAME).is_file() else _e(name)
         failure = run.metadata.get("failure") or {}
@@ -258,9 +258,13 @@ def collection_report_html(root: Path, folders: Sequence[Path], *, figures: bool
             f"<td class=\"num\" title=\"{_e(notes.get(n, ''))}\">{_e(missing_metric_word(n, run.summary.get(n)) or _format_value(run.summary.get(n)))}</td>"
             for n in METRIC_NAMES)  # fmt: skip
         rows.append(f"<tr><td>{link}</td><td>{status}</td>{cells}</tr>")
-    rows.append("</table>")
+    rows.append("</table></div>")
     body += rows
-    notes = sorted({f"{metric_title(n)}: {v}" for r in runs for n, v in (r.summary.get("metric_notes") or {}).items()})
+    by_note: dict[str, list[str]] = {}
+    for run, name in zip(runs, rel):
+        for metric, note in (run.summary.get("metric_notes") or {}).items():
+            by_note.setdefault(f"{metric_title(metric)}: {note}", []).append(name)
+    notes = [f"{note} ({'every run' if len(names) == len(runs) else ', '.join(names)})" for note, names in sorted(by_note.items())]
     if notes:
         body.append("<p>Why some metrics are missing:</p><ul>" + "".join(f"<li>{_e(n)}</li>" for n in notes) + "</ul>")
     if figures:
