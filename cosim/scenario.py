@@ -457,7 +457,8 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     # [output]
     ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
     formats = ou.get("formats", ["png"])
-    if not isinstance(formats, list) or not formats or len(set(formats)) != len(formats):
+    if (not isinstance(formats, list) or not formats or not all(isinstance(f, str) for f in formats)
+            or len(set(formats)) != len(formats)):
         ck.fail(("output", "formats"), 'expected a non-empty array of distinct formats, e.g. ["png", "svg"]', value=formats)
     out["output"] = {
         "figures": ck.boolean(("output", "figures"), ou.get("figures", True)),
