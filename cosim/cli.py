@@ -28,6 +28,7 @@ _SUBCOMMAND_MODULES = (
     # issue 11 (handoff): export-controller, export-ssp
     "cosim.export.controller_fmu",
     "cosim.export.ssp",
+    "cosim.report.commands",  # plot, diff, report
 )
 
 _SET_HELP = (

@@ -51,6 +51,7 @@ def _record(task, result: JobResult):
         status="completed" if result.ok else "failed",
         failure=failure_text,
         summary={name: summary.get(name) for name in METRIC_NAMES},
+        notes=summary.get("metric_notes") or {},
         report=report,
         run_dir=str(run_dir),
         wall_time_s=result.wall_time_s,

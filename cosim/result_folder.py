@@ -34,10 +34,17 @@ import shutil
 import time
 from pathlib import Path
 
-from cosim.results import FIGURE_FILES
+from cosim.results import FIGURE_STEMS
 
 #: The files a run may write into its folder; metadata.json is published last.
-RESULT_FILES: tuple[str, ...] = ("timeseries.csv", "summary.json", "scenario.toml", *FIGURE_FILES, "metadata.json")
+RESULT_FILES: tuple[str, ...] = (
+    "timeseries.csv",
+    "summary.json",
+    "scenario.toml",
+    "report.html",
+    *(f"{stem}.{fmt}" for stem in FIGURE_STEMS for fmt in ("png", "pdf", "svg")),
+    "metadata.json",
+)
 PREVIOUS = "previous"
 STAGING_PREFIX = ".partial-"
 

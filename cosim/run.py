@@ -45,6 +45,7 @@ from cosim.metrics import (
     METRIC_UNITS,
     compute_metrics,
     extract_T_max,
+    metric_notes,
     missing_metric_word,
 )
 from cosim.observers import ProgressBar, Recorder
@@ -356,6 +357,9 @@ def _summary(
         summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed))
     else:
         summary.update({name: None for name in METRIC_NAMES})
+    summary["metric_notes"] = metric_notes(
+        result, summary, options=metric_options, report=report, completed=status == "completed"
+    )
     for obs in observers:
         summary.update(obs.summary() if hasattr(obs, "summary") else {})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
@@ -428,6 +432,9 @@ def write_result_folder(
             out,
             label=scenario.name,
             tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
+            formats=scenario.output.formats,
+            dpi=scenario.output.dpi,
+            width=scenario.output.width,
         )
         files.extend(figures or [])
     path = _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
@@ -481,6 +488,12 @@ def write_result_folder(
     }
     write_json(out / "metadata.json", metadata)
     files.append(out / "metadata.json")
+    if scenario.output.report:  # report.html reads the folder: after metadata.json, failures included
+        from cosim.report import write_report
+
+        path = _attempt(write_report, out)
+        if path:
+            files.append(path)
     return summary, metadata, files, write_errors
 
 

@@ -62,7 +62,9 @@ Sections and keys (defaults in brackets)
 ``[metrics]``
     ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
 ``[output]``
-    ``figures`` (bool) [true].
+    ``figures`` (bool) [true]; ``formats`` (array of "png" | "pdf" | "svg") [["png"]];
+    ``dpi`` (> 0) [110]; ``width`` (figure width, inches, > 0) [8.0]; ``report``
+    (bool: write report.html) [true].
 
 Overrides: ``--set key.path=value`` (a TOML inline table as the value replaces a
 whole table: ``--set 'controller={method = "lqr"}'``) and ``--unset key.path``;
@@ -475,6 +477,9 @@ def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> Control
         known = (*METHODS, *MASTER_CONTROLLER_METHODS)
         ck.fail(("controller", "method"), "expected one of " + ", ".join(_fmt(m) for m in known) + closest(method, known), value=method)
     options = {k: v for k, v in co.items() if k != "method"}
+    table = options.get("u")  # the open-loop input's CSV table is relative to the scenario file
+    if method == "open-loop" and isinstance(table, Mapping) and isinstance(table.get("csv"), str):
+        options["u"] = {**table, "csv": _resolve_path(table["csv"], base_dir)}
     try:
         resolve_options(method, options)  # the option specs of controller.factory: the one check
     except ControllerOptionError as exc:
@@ -533,8 +538,18 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         tolerance_e_theta=ck.number(("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0),
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
     )
-    ou = ck.table(("output",), top.get("output", {}), ("figures",))
-    output = OutputSettings(figures=ck.boolean(("output", "figures"), ou.get("figures", OutputSettings.figures)))
+    ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
+    formats = ou.get("formats", list(OutputSettings.formats))
+    if (not isinstance(formats, list) or not formats or not all(isinstance(f, str) for f in formats)
+            or len(set(formats)) != len(formats)):  # fmt: skip
+        ck.fail(("output", "formats"), 'expected a non-empty array of distinct formats, e.g. ["png", "svg"]', value=formats)
+    output = OutputSettings(
+        figures=ck.boolean(("output", "figures"), ou.get("figures", OutputSettings.figures)),
+        formats=tuple(ck.string(("output", "formats", i), f, choices=("png", "pdf", "svg")) for i, f in enumerate(formats)),
+        dpi=ck.number(("output", "dpi"), ou.get("dpi", OutputSettings.dpi), gt=0),
+        width=ck.number(("output", "width"), ou.get("width", OutputSettings.width), gt=0),
+        report=ck.boolean(("output", "report"), ou.get("report", OutputSettings.report)),
+    )
     return Scenario(
         info=info, simulation=simulation, plant=plant, design=design, reference=reference,
         disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, output=output,

@@ -228,9 +228,13 @@ class ControllerSettings:
 
 @dataclass(frozen=True)
 class OutputSettings:
-    """``[output]``: whether the figures are written."""
+    """``[output]``: the figures (whether, which formats, resolution, width) and the HTML report."""
 
     figures: bool = True
+    formats: tuple[str, ...] = ("png",)
+    dpi: float = 110.0
+    width: float = 8.0
+    report: bool = True
 
 
 @dataclass(frozen=True)
@@ -282,7 +286,7 @@ class Scenario:
             "actuator_fault": _plain(dataclasses.asdict(self.actuator_fault)),
             "controller": self.controller.to_dict(),
             "metrics": dataclasses.asdict(self.metrics),
-            "output": dataclasses.asdict(self.output),
+            "output": {**dataclasses.asdict(self.output), "formats": list(self.output.formats)},
         }
 
     def to_toml(self, *, header: str = "") -> str:
