@@ -72,8 +72,10 @@ def test_bounds_are_inclusive(bounded_vendor, vendor_mapping_path):
 def test_min_through_a_declared_type_fmi3(fmu3_path, tmp_path):
     bounded = _with_description(
         fmu3_path, tmp_path / "bounded3.fmu",
-        lambda xml: xml.replace(b'<Float64Type name="Mass" quantity="Mass" unit="kg"/>',
-                                b'<Float64Type name="Mass" quantity="Mass" unit="kg" min="0.001"/>'))
+        # the variables' own min (> 0) would win over the type's: drop it, so the type's applies
+        lambda xml: re.sub(rb' min="[^"]*"', b"", xml).replace(
+            b'<Float64Type name="Mass" quantity="Mass" unit="kg"/>',
+            b'<Float64Type name="Mass" quantity="Mass" unit="kg" min="0.001"/>'))
     mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs, {"Mp": 0.0})
     with pytest.raises(MappingError, match=r"parameters\.Mp: 0\.0 kg is outside .* min = 0\.001, max = \+inf"):
         FmuPlant(bounded, mapping)
@@ -84,7 +86,7 @@ def test_min_through_a_declared_type_fmi3(fmu3_path, tmp_path):
 def test_cosim_run_with_a_parameter_out_of_range_is_exit_2(fmu2_path, tmp_path, capsys):
     bounded = _with_description(
         fmu2_path, tmp_path / "bounded2.fmu",
-        lambda xml: re.sub(rb'(name="Mc".*?<Real )', rb'\1min="1" max="100" ', xml, count=1, flags=re.S))
+        lambda xml: re.sub(rb'(name="Mc".*?<Real unit="kg") min="[^"]*"', rb'\1 min="1" max="100"', xml, count=1, flags=re.S))
     out = tmp_path / "out"
     code = main(["run", PAPER_S1, "--set", f"plant.fmu={bounded}", "--set", "plant.parameters.Mc=1000",
                  "-o", str(out), *SHORT])

@@ -383,9 +383,9 @@ def test_scenario_helper_points_at_the_fmu_and_loads(tmp_path):
     raw = tomllib.loads(path.read_text())
     assert raw["plant"]["fmu"] == str(fmu.resolve()) and Path(raw["plant"]["mapping"]).is_absolute()
     scenario = load_scenario(path)
-    assert scenario["simulation"]["stop"] == 2.0 and scenario["simulation"]["step"] == 0.02
-    assert Path(scenario["plant"]["fmu"]) == fmu.resolve()
-    assert scenario["design"]["source"] == "matrices"
+    assert scenario.simulation.stop == 2.0 and scenario.simulation.step == 0.02
+    assert Path(scenario.plant.fmu) == fmu.resolve()
+    assert scenario.design.source == "matrices"
 
 
 @pytest.mark.slow
