@@ -112,7 +112,8 @@ def read_input_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if "time" not in header or "u" not in header:
         raise ControllerConfigError(f"{path}: header {header}: expected columns 'time' and 'u'")
     i_t, i_u = header.index("time"), header.index("u")
-    times, values = [], []
+    times: list[float] = []
+    values: list[float] = []
     for line, row in enumerate(rows[1:], start=2):
         if not row or all(not cell.strip() for cell in row):
             continue

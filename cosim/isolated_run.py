@@ -47,6 +47,8 @@ class IsolatedRunError(SimulationError):
         super().__init__(message)
         self.failure = failure
         self.exit_code = exit_code
+        #: The cosim.errors class the child raised (None for a crash, hang or other error).
+        self.original_class: type[BaseException] | None = None
 
 
 def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:

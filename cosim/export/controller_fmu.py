@@ -153,7 +153,7 @@ def controller_export_form(scenario: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _design_plant(scenario: Mapping[str, Any]) -> dict[str, Any]:
+def _design_plant(scenario: Any) -> dict[str, Any]:
     """The plant FMU and mapping, needed only when the design model linearises the FMU."""
     if scenario.design.source != "linearize":
         return {}

@@ -31,12 +31,15 @@ from __future__ import annotations
 import weakref
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from cosim.errors import MappingError, ScenarioError, SimulationError
 from cosim.export import scenario_bridge as bridge
+
+if TYPE_CHECKING:
+    from cosim.scenario import Scenario
 
 CONTROLLER_INPUT_SIGNALS = ("d", "theta", "d_dot", "theta_dot")
 _KEYS = ("method", "fmu", "mapping")
@@ -125,7 +128,7 @@ class FmuController:
         self._u_index = list(self.mapping.outputs).index("u")
         self._z_ref = z_ref.tolist()
         self.t0, self.h = float(t0), float(h)
-        self._slave = None
+        self._slave: Any = None
         self._signals: list[float] = [0.0] * len(self.signal_names)
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
@@ -201,7 +204,7 @@ def _cleanup(unzip: str, state: dict) -> None:
     shutil.rmtree(unzip, ignore_errors=True)
 
 
-def build_fmu_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray) -> FmuController:
+def build_fmu_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> FmuController:
     """The ``method = "fmu"`` controller of a resolved scenario (module docstring)."""
     from cosim.blocks import ReferenceModel
     from cosim.run import reference_signal

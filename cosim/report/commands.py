@@ -37,7 +37,8 @@ def _positive(text: str) -> float:
 
 
 def _split_paths_and_columns(items: list[str]) -> tuple[list[Path], list[str]]:
-    paths, columns = [], []
+    paths: list[Path] = []
+    columns: list[str] = []
     for item in items:
         path = Path(item)
         if path.is_dir():

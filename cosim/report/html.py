@@ -242,7 +242,7 @@ def collection_report_html(root: Path, folders: Sequence[Path], *, figures: bool
     n_failed = sum(1 for r in runs if r.metadata.get("status") != "completed")
     body = [f"<h1>Results in {_e(root.name)}</h1>",
             f"<p>{len(runs)} runs, {n_failed} not completed.</p>", "<h2>Every run</h2>"]
-    units = next((r.summary.get("units") for r in runs if r.summary.get("units")), {}) or {}
+    units: dict[str, str] = next((dict(r.summary["units"]) for r in runs if r.summary.get("units")), {})
     def _head(n: str) -> str:
         unit = typeset_unit(units.get(n, ""))
         return f"<th>{_e(metric_title(n))}" + (f" ({_e(unit)})" if unit else "") + "</th>"

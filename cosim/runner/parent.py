@@ -406,6 +406,7 @@ class Runner:
 
     def _died(self, start: float, pid: int, notes: dict) -> JobResult:
         progress, stage = self._last_progress(), self._stage_now()
+        assert self._proc is not None
         try:  # it closed its channel because it is dying: let it finish, so its own signal is seen
             self._proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
