@@ -27,7 +27,7 @@ RAW = {
     "plant": {"initial_state": {"d": 0.12, "theta": 0.34, "d_dot": 0.23, "theta_dot": 0.19}},
     "design": {"parameters": {"g": 9.8}},
     "actuator_fault": {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
-    "controller": {"method": "mock"},
+    "controller": {"method": "lqr"},  # the tests pass a mock controller factory
     "output": {"figures": False},
 }
 
@@ -35,8 +35,8 @@ RAW = {
 def _run(out, *, fail_at_step=None, signal_names=("s", "gain_norm"), H=None, **raw):
     scenario = validate_scenario({**RAW, **raw})
 
-    def plant_factory(scenario, context):
-        return LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario["simulation"]["step"], fail_at_step=fail_at_step)
+    def plant_factory(scenario):
+        return LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario.simulation.step, fail_at_step=fail_at_step)
 
     def controller_factory(scenario, A, B):
         return FeedbackController(signal_names=signal_names) if H is None else FeedbackController(H, signal_names=signal_names)
