@@ -166,7 +166,33 @@ _LMI_OPTIONS: dict[str, OptionSpec] = {
     "lmi_weight_q": OptionSpec(1e-3, "weight of ||Q||_F^2 in the LMI objective ||K||^2 + w ||Q||_F^2", _number(minimum=0.0, strict=True)),
 }
 
-_H_OPTION = OptionSpec("paper", "nominal gain of u_n = H e: 'paper' (H_PAPER), 'lmi' (eq. 44-45) or 4 numbers", _choice_or_vector(("paper", "lmi"), 4))
+def _initial_errors(value: Any) -> list[list[float]]:
+    expected = "a list of one or more lists of 4 finite numbers [e_d, e_theta, e_d_dot, e_theta_dot]"
+    if not isinstance(value, (list, tuple)) or not value:
+        raise _Invalid(expected)
+    try:
+        return [_vector(4)(row).tolist() for row in value]
+    except _Invalid:
+        raise _Invalid(expected) from None
+
+
+_H_OPTION = OptionSpec(
+    "paper",
+    "nominal gain of u_n = H e: 'paper' (H_PAPER), 'lmi' (eq. 44-45), 'lmi-saturation' (|H e| <= u_max on an "
+    "invariant ellipsoid holding initial_errors; Boyd et al. 1994, 7.2.3), 'lqr' (Riccati, lqr_Q, lqr_R) or 4 numbers",
+    _choice_or_vector(("paper", "lmi", "lmi-saturation", "lqr"), 4),
+)
+
+#: Options of the nominal designs 'lmi-saturation' and 'lqr' (alpha_d is the LMI's decay rate for both LMIs).
+_NOMINAL_OPTIONS: dict[str, OptionSpec] = {
+    "u_max": OptionSpec(None, "actuator limit (N): the bound of H = 'lmi-saturation'; for the proposed methods also "
+                        "the output saturation, with the sliding surface's integral protected against windup; omit for none",
+                        _number(minimum=0.0, strict=True)),
+    "initial_errors": OptionSpec(None, "initial errors the 'lmi-saturation' ellipsoid must hold: a list of 4-vectors "
+                                 "(required for H = 'lmi-saturation')", _initial_errors),
+    "lqr_Q": OptionSpec([1.0, 1.0, 1.0, 1.0], "state weight of H = 'lqr': diagonal (4 numbers) or 4x4", _matrix_or_diagonal),
+    "lqr_R": OptionSpec(1e-3, "input weight of H = 'lqr' (1/N^2)", _number(minimum=0.0, strict=True)),
+}
 
 _SIGN_OPTIONS: dict[str, OptionSpec] = {
     "sign": OptionSpec("smooth", "sign approximation (Remark 5): 'smooth' tanh(b y/2), 'sign', 'sat' sat(y/sign_eps), 'tanh' tanh(y/sign_eps)", _choice(SIGN_KINDS)),
@@ -177,6 +203,7 @@ _SIGN_OPTIONS: dict[str, OptionSpec] = {
 _COMMON_PROPOSED: dict[str, OptionSpec] = {
     "H": _H_OPTION,
     **_LMI_OPTIONS,
+    **_NOMINAL_OPTIONS,
     "E": OptionSpec("paper", "sliding-surface row: 'paper' (E_PAPER), 'default' (B^T/(B^T B)) or 4 numbers; E B must be > 0", _choice_or_vector(("paper", "default"), 4)),
     "a1": OptionSpec(0.25, "linear robust gain of eq. (37)", _number(minimum=0.0)),
     "a3": OptionSpec(6.0, "gain of the Phi s |s| term (V^(3/2) term)", _number(minimum=0.0)),
@@ -208,7 +235,7 @@ OPTIONS: dict[str, dict[str, OptionSpec]] = {
         "eta": OptionSpec(1.0, "adaptation rate of eps_r_hat (eq. 47)", _number(minimum=0.0, strict=True)),
         "eps_r_hat0": OptionSpec(0.0, "initial eps_r_hat", _number(minimum=0.0)),
     },
-    "state-feedback": {"H": _H_OPTION, **_LMI_OPTIONS},
+    "state-feedback": {"H": _H_OPTION, **_LMI_OPTIONS, **_NOMINAL_OPTIONS},
     "lqr": {
         "Q": OptionSpec([1.0, 1.0, 1.0, 1.0], "state weight: its diagonal (4 numbers) or a 4x4 matrix", _matrix_or_diagonal),
         "R": OptionSpec(1e-3, "input weight (1/N^2)", _number(minimum=0.0, strict=True)),
@@ -312,6 +339,29 @@ def _resolve_H(method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, 
         except DesignError as exc:
             raise _fail(method, "H", raw.get("H", "lmi"), exc) from exc
         return design.H, {"H_source": "lmi", "lmi": design.to_dict()}
+    if isinstance(choice, str) and choice == "lmi-saturation":
+        from controller.saturation_design import lmi_saturation_design
+
+        if opts["u_max"] is None or opts["initial_errors"] is None:
+            missing = "u_max" if opts["u_max"] is None else "initial_errors"
+            raise ControllerConfigError(
+                f"controller option H = 'lmi-saturation' for method {method!r} needs the option {missing} "
+                f"(u_max in N, initial_errors a list of 4-vectors); valid keys: {', '.join(OPTIONS[method])}"
+            )
+        try:
+            saturation = lmi_saturation_design(
+                A, B, u_max=opts["u_max"], initial_errors=opts["initial_errors"],
+                alpha_d=opts["alpha_d"], margin=opts["lmi_margin"],
+            )  # fmt: skip
+        except DesignError as exc:
+            raise _fail(method, "H", raw.get("H", "lmi-saturation"), exc) from exc
+        return saturation.H, {"H_source": "lmi-saturation", "lmi_saturation": saturation.to_dict()}
+    if isinstance(choice, str) and choice == "lqr":
+        try:
+            H = lqr_gain(A, B, Q=opts["lqr_Q"], R=opts["lqr_R"])
+        except DesignError as exc:
+            raise _fail(method, "lqr_Q", raw.get("lqr_Q", opts["lqr_Q"].tolist()), exc) from exc
+        return H, {"H_source": "lqr", "lqr_Q": opts["lqr_Q"].tolist(), "lqr_R": opts["lqr_R"]}
     return np.asarray(choice, dtype=float), {"H_source": "given"}
 
 
@@ -391,6 +441,7 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             fixed_time_terms=opts["fixed_time_terms"],
             adaptive_bound=variant,
             theta_L=opts["theta_L"],
+            u_max=opts["u_max"],
             **own,
         )
         return ProposedController(params, design_facts=H_facts)

@@ -57,7 +57,8 @@ P_ZETA = 75
 P_ETA = 76
 P_H_STEP = 77  # communication step h (s)
 P_DEADZONE = 78  # eps / (zeta - 1) of eq. (47)-(48)
-PAR_SIZE = 79
+P_UMAX = 79  # output saturation u_max (N); inf = none (anti-windup of the integral surface)
+PAR_SIZE = 80
 
 # --- layout of ``state`` -------------------------------------------------------------
 S_EF = 0  # e_f, 4
@@ -229,7 +230,9 @@ def proposed_step(par, state, e, sig):
             - par[P_A3] * ps * abs(s)
             - par[P_A4] * Phi * smooth_sign(ps, kind, sgb, sgeps)
         )
-    u = un + ud + us
+    u_command = un + ud + us
+    umax = par[P_UMAX]
+    u = min(max(u_command, -umax), umax)
 
     # the record of step k: values as used for u_k, before any state advances
     sig[G_S] = s
@@ -304,8 +307,9 @@ def proposed_step(par, state, e, sig):
     if variant and abs(ps) > par[P_DEADZONE]:
         state[S_EPS_R] += h * par[P_ETA] * abs(ps)
 
-    # the integral of eq. (33): left-rectangle rule with e_k
-    acc = 0.0
+    # the integral of eq. (33): left-rectangle rule with e_k; under saturation plus
+    # Phi (u - u_command), so that s' = Phi (u_d + u_s) + E d as without it (anti-windup)
+    acc = Phi * (u - u_command)
     for j in range(4):
         acc += par[P_EAH + j] * e[j]
 

@@ -209,6 +209,11 @@ class ProposedParams:
         ``eps_r_hat(0) >= 0`` (default 0).
     theta_L : float
         Lemma 2's ``0 < theta_L < 1`` for the reported T_max, default 0.5.
+    u_max : float or None
+        Actuator limit (N, > 0): the output is ``sat(u) = clip(u, -u_max, u_max)`` and
+        the integral of the sliding surface (33) is protected against windup by
+        integrating the applied, saturated force (see
+        :class:`controller.proposed.ProposedController`). None (default): no limit.
     """
 
     A: Any
@@ -231,6 +236,7 @@ class ProposedParams:
     eta: float = 1.0
     eps_r_hat0: float = 0.0
     theta_L: float = 0.5
+    u_max: float | None = None
 
     def __post_init__(self) -> None:
         owner = "ProposedParams"
@@ -272,6 +278,8 @@ class ProposedParams:
         if isinstance(theta_L, bool) or not isinstance(theta_L, (int, float)) or not 0.0 < theta_L < 1.0:
             raise ControllerConfigError(f"{owner}.theta_L must lie in (0, 1), got {theta_L!r}")
         object.__setattr__(self, "theta_L", float(theta_L))
+        if self.u_max is not None:
+            object.__setattr__(self, "u_max", _positive(owner, "u_max", self.u_max))
 
     @property
     def Phi(self) -> float:

@@ -34,6 +34,20 @@ With ``e_f(0) = 0`` (as specified) and ``e(0) != 0`` the regression target start
 ``y_f ~ e(0)/tau`` and decays with ``tau``: a transient of the paper's filter, kept as
 specified; it gives Q a small kick that the forgetting rate rho removes.
 
+Actuator limit and anti-windup (option ``u_max``)
+-------------------------------------------------
+With ``u_max`` set, the controller outputs ``u_k = sat(u_c,k)``, ``u_c = H e + u_d + u_s``
+the command of (32). Eq. (33) integrates ``E (A + B H) e``, i.e. it assumes the
+whole of ``u_c`` reaches the plant; when it does not, ``s' = Phi (sat(u_c) - H e) + ...``
+drifts by ``Phi (sat(u_c) - u_c)``, ``u_s`` grows with it and the surface winds up.
+The integral therefore integrates the applied, saturated force (back-calculation):
+``I_(k+1) = I_k + h [E (A + B H) e_k + Phi (sat(u_c,k) - u_c,k)]``, which gives
+``s' = Phi (u_d + u_s) + E B d`` whether the actuator saturates or not: the
+nominal part alone absorbs the deficit, s sees none of it. Without saturation the
+extra term is exactly 0 (eq. 33 unchanged). The filter ``u_f`` (21) takes the
+applied ``u_k`` too (the regression of eq. 22-24 must see what reached the plant).
+``u_n``, ``u_d``, ``u_s`` are recorded as commanded.
+
 Options for the comparison study: ``estimator.enabled = False`` (no ``u_d``),
 ``fixed_time_terms = False`` (no a3, a4 terms), ``estimator_fixed_time_terms = False``
 (no ``mu ||Gamma|| Gamma``, ``mu0 sg(Gamma)``), and the sign function of Remark 5.
@@ -158,6 +172,7 @@ class ProposedController:
         par[K.P_ETA] = p.eta
         par[K.P_H_STEP] = p.h
         par[K.P_DEADZONE] = p.eps / (p.zeta - 1.0)
+        par[K.P_UMAX] = math.inf if p.u_max is None else p.u_max
         par.flags.writeable = False
         return par
 
@@ -230,6 +245,7 @@ class ProposedController:
             "estimator_fixed_time_terms": None if p.adaptive_bound else p.estimator_fixed_time_terms,
             "adaptive_bound": p.adaptive_bound,
             "lambda_min_P_max": self.lambda_min_P_max,
+            "u_max": p.u_max,
             **self._design_facts,
         }
         if p.adaptive_bound:

@@ -13,6 +13,11 @@ any number of steps). At each k = 0 .. n_steps - 1 (shared/spec/scenarios.md)::
     observers.on_step(k, row)                      # outputs at t_k, inputs applied from t_k
     plant.do_step(t_k, h)
 
+With a :class:`cosim.hardware.Hardware` that is not the identity, the controller
+gets the *measured* error (sensor noise, quantisation, delay) and the plant the
+actuator's force (computation delay, fault, saturation, rate limit) in place of
+``u_k + xi_a``; see :mod:`cosim.hardware`. Its columns come after the controller's.
+
 **The final row** (k = n_steps, t_end = t0 + n_steps*h) holds the outputs, reference
 and error at t_end, and the controller, fault and disturbance evaluated once more at
 t_end: the values the loop *would* apply from t_end. They are never given to the
@@ -45,6 +50,7 @@ import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
 from cosim.errors import MappingError, PlantSetupError, PlantTerminated, SimulationError
+from cosim.hardware import Hardware
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 #: Columns every result has, in this order (controller columns follow).
@@ -141,6 +147,10 @@ class Master:
         delta_D as forces; none when omitted.
     fault : ActuatorFault, optional
         Actuator fault; healthy when omitted.
+    hardware : cosim.hardware.Hardware, optional
+        Actuator limits and delays, sensor noise, quantisation and delay (see
+        :mod:`cosim.hardware`); ideal when omitted. :attr:`hardware_is_identity` says
+        whether it changes anything (a compiled loop must decline when it does not hold).
     """
 
     def __init__(
@@ -154,6 +164,7 @@ class Master:
         n_steps: int,
         disturbance: Disturbance | None = None,
         fault: ActuatorFault | None = None,
+        hardware: Hardware | None = None,
     ) -> None:
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise ValueError(f"Master: h = {h!r}: expected a finite number > 0")
@@ -169,7 +180,12 @@ class Master:
         self.n_steps = n_steps
         self.disturbance = disturbance or Disturbance()
         self.fault = fault or ActuatorFault()
-        self.columns = result_columns(tuple(controller.signal_names))
+        self.hardware = hardware or Hardware()
+        #: True when the hardware chain changes nothing (the loop then skips it).
+        self.hardware_is_identity = self.hardware.is_identity
+        # the hardware's columns come last, after the controller's
+        self._controller_columns = result_columns(tuple(controller.signal_names))[len(BASE_COLUMNS):]
+        self.columns = result_columns(tuple(controller.signal_names)) + self.hardware.columns()
 
         inputs = tuple(plant.input_names)
         unknown = [n for n in inputs if n not in MASTER_INPUTS]
@@ -239,7 +255,7 @@ class Master:
             signal_names = tuple(controller.signal_names)
             n_signals = len(signal_names)
             gather = [signal_names.index(n) if n in signal_names else n_signals
-                      for n in self.columns[len(BASE_COLUMNS):]]
+                      for n in self._controller_columns]
             signals_in_place = gather == list(range(n_signals))
             take = operator.itemgetter(*gather)
             nan_slot = [math.nan]
@@ -266,7 +282,11 @@ class Master:
             if not np.all(np.isfinite(y)):
                 raise PlantSetupError(f"plant outputs at t = {t0!r} s, before any step, are not finite: "
                                       f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}")
-            controller.reset(y - z_ref[0], t0)
+            chain = None if self.hardware_is_identity else self.hardware.chain(h)
+            sensors_on = chain is not None and chain.sensors_on
+            actuator_on = chain is not None and chain.actuator_on
+            y_meas = chain.measure(y) if sensors_on else y  # the controller sees only measurements
+            controller.reset(y_meas - z_ref[0], t0)
             chunk_end = 0
             for k in range(n_steps + 1):
                 t = t0 + k * h
@@ -277,16 +297,24 @@ class Master:
                 yl = y.tolist()
                 el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
                 r = r_values[k]
-                u = float(controller.step(t, np.array(el), r))
-                xi = fault(k, el, u)
+                if chain is None:
+                    u = float(controller.step(t, np.array(el), r))
+                    xi = fault(k, el, u)
+                    u_tilde = u + xi
+                else:
+                    u, xi, u_tilde, hw_part = _through_hardware(
+                        chain, controller, k, t, r, y_meas if k == 0 or not sensors_on else chain.measure(y),
+                        zl, el, fault, sensors_on, actuator_on,
+                    )
                 f_dist, tau_dist = disturbance(t, yl[0], yl[1])
-                u_tilde = u + xi
                 if not isfinite(u_tilde + f_dist + tau_dist):
                     _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
                 signals = controller.signals()
                 signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
                 ctrl_part = signals if signals_in_place else take(signals + nan_slot)
                 row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
+                if chain is not None:
+                    row.extend(hw_part)
                 if k < n_steps:
                     applied = (u_tilde, f_dist, tau_dist)
                     set_inputs(applied if all_inputs else [applied[i] for i in input_order])
@@ -316,6 +344,32 @@ class Master:
         for obs in observers:
             obs.on_finish(outcome)
         return outcome
+
+
+def _through_hardware(chain, controller, k, t, r, y_meas, zl, el, fault, sensors_on, actuator_on):
+    """One step through the hardware chain: (u, xi_a, u_tilde, the hardware columns' values).
+
+    The controller gets the measured error; the fault sees the true error ``el`` and
+    the command reaching the actuator; the actuator's limits act last.
+    """
+    hw_part: list[float] = []
+    if sensors_on:
+        ml = y_meas.tolist()
+        hw_part.extend(ml)
+        e_meas = np.array([ml[0] - zl[0], ml[1] - zl[1], ml[2] - zl[2], ml[3] - zl[3]])
+    else:
+        e_meas = np.array(el)
+    u = float(controller.step(t, e_meas, r))
+    if not actuator_on:
+        xi = fault(k, el, u)
+        return u, xi, u + xi, hw_part
+    u_delayed = chain.delayed_command(u)
+    xi = fault(k, el, u_delayed)
+    demand = u_delayed + xi
+    hw_part.extend((u_delayed, demand))
+    if not math.isfinite(demand):  # the master names it; the limits would hide a NaN
+        return u, xi, demand, hw_part
+    return u, xi, chain.limit(demand), hw_part
 
 
 def _raise_non_finite(t: float, **values: float) -> None:

@@ -26,6 +26,8 @@ from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from cosim.hardware import HARDWARE_COLUMN_INFO
+
 #: Unit and description of every standard column.
 COLUMN_INFO: dict[str, tuple[str, str]] = {
     "time": ("s", "communication point t_k = t0 + k h"),
@@ -54,6 +56,8 @@ COLUMN_INFO: dict[str, tuple[str, str]] = {
     "w_hat_3": ("N", "RBF weight estimate 3 (eq. 31); NaN if none"),
     "w_hat_4": ("N", "RBF weight estimate 4 (eq. 31); NaN if none"),
 }
+
+COLUMN_INFO.update(HARDWARE_COLUMN_INFO)
 
 #: Columns the master itself records (plant, reference, errors, blocks): a controller's
 #: ``signal_info`` cannot redefine them.

@@ -266,6 +266,7 @@ def build_master(scenario: Scenario, plant, controller, A: np.ndarray, B: np.nda
         n_steps=sim.n_steps,
         disturbance=disturbance_block(scenario),
         fault=fault_block(scenario),
+        hardware=scenario.hardware,
     )
 
 
@@ -453,7 +454,8 @@ def write_result_folder(
             "signal_names": list(getattr(controller, "signal_names", ())),
             "report": report,
         },
-        "seeds": {"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {},
+        "seeds": {**({"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {}),
+                  **({"sensor_noise": scenario.hardware.sensors.seed} if scenario.hardware.sensors.noise_sd else {})},
         "packages": package_versions(),
         "platform": platform.platform(),
         "started_utc": started,

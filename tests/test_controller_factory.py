@@ -107,7 +107,7 @@ def test_lmi_option_and_its_errors(plant):
         ("proposed", {"sign": "signum"}, ["sign = 'signum'", "'smooth', 'sign', 'sat', 'tanh'"]),
         ("proposed", {"estimator": 1}, ["estimator = 1", "true or false"]),
         ("proposed", {"H": [1.0, 2.0, 3.0, 4.0]}, ["H = [1.0, 2.0, 3.0, 4.0]", "does not stabilise", "poles"]),
-        ("proposed", {"H": [1.0, 2.0]}, ["H = [1.0, 2.0]", "'paper' | 'lmi' | a list of 4"]),
+        ("proposed", {"H": [1.0, 2.0]}, ["H = [1.0, 2.0]", "'paper' | 'lmi' | 'lmi-saturation' | 'lqr' | a list of 4"]),
         ("proposed", {"E": [-1.2, -0.7, -22.7, -1.0]}, ["E = [-1.2", "E B must be > 0"]),
         ("proposed", {"theta_L": 1.5}, ["theta_L = 1.5", "< 1.0"]),
         ("proposed", {"zeta": 1.5}, ["unknown controller option 'zeta'"]),

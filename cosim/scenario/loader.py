@@ -61,6 +61,13 @@ Sections and keys (defaults in brackets)
     :func:`controller.make_controller`.
 ``[metrics]``
     ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
+``[hardware]``
+    ``[hardware.actuator]`` ``u_max`` (N, > 0) [no limit], ``rate_max`` (N/s, > 0)
+    [no limit], ``computation_delay`` (steps, int >= 0) [0];
+    ``[hardware.sensors]`` ``noise_sd`` and ``resolution`` (tables output name ->
+    SI value; sd >= 0, resolution > 0) [exact], ``delay_steps`` (int >= 0) [0],
+    ``seed`` (int >= 0) [0]. See :mod:`cosim.scenario.hardware_tables` and
+    :mod:`cosim.hardware`.
 ``[output]``
     ``figures`` (bool) [true].
 
@@ -98,13 +105,14 @@ from cosim.scenario.model import (
     ScenarioInfo,
     SimulationSettings,
 )
+from cosim.scenario.hardware_tables import validate_hardware
 from cosim.scenario.overrides import apply_overrides
 from cosim.scenario.overrides import format_value as _fmt
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
 _SECTIONS = (
     "scenario", "simulation", "plant", "design", "reference",
-    "disturbance", "actuator_fault", "controller", "metrics", "output",
+    "disturbance", "actuator_fault", "controller", "metrics", "hardware", "output",
 )  # fmt: skip
 
 
@@ -533,11 +541,13 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         tolerance_e_theta=ck.number(("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0),
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
     )
+    hardware = validate_hardware(ck, top)
     ou = ck.table(("output",), top.get("output", {}), ("figures",))
     output = OutputSettings(figures=ck.boolean(("output", "figures"), ou.get("figures", OutputSettings.figures)))
     return Scenario(
         info=info, simulation=simulation, plant=plant, design=design, reference=reference,
-        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, output=output,
+        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, hardware=hardware,
+        output=output,
     )  # fmt: skip
 
 

@@ -29,6 +29,7 @@ from cosim.blocks import (
     PAPER_REFERENCE_TERMS,
     Sinusoid,
 )
+from cosim.hardware import Hardware
 from cosim.metrics import MetricOptions
 from cosim.plant import MASTER_OUTPUTS
 
@@ -246,6 +247,9 @@ class Scenario:
     disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
     actuator_fault: FaultSettings = field(default_factory=FaultSettings)
     metrics: MetricOptions = field(default_factory=MetricOptions)
+    #: ``[hardware]``: :class:`cosim.hardware.Hardware` (validated by
+    #: :mod:`cosim.scenario.hardware_tables`); ideal by default.
+    hardware: Hardware = field(default_factory=Hardware)
     output: OutputSettings = field(default_factory=OutputSettings)
 
     @property
@@ -259,6 +263,8 @@ class Scenario:
         our FMU's); :func:`cosim.scenario.validate_scenario` of this dict gives the
         scenario back.
         """
+        from cosim.scenario.hardware_tables import hardware_to_dict
+
         plant = self.plant
         return {
             "scenario": _plain(dataclasses.asdict(self.info)),
@@ -282,6 +288,7 @@ class Scenario:
             "actuator_fault": _plain(dataclasses.asdict(self.actuator_fault)),
             "controller": self.controller.to_dict(),
             "metrics": dataclasses.asdict(self.metrics),
+            "hardware": hardware_to_dict(self.hardware),
             "output": dataclasses.asdict(self.output),
         }
 
