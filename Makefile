@@ -20,9 +20,11 @@ fmu: $(INSTALLED)
 run: $(INSTALLED)
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results
 
-# The comparison study (issue 5): every method on every scenario, README results block.
+# The comparison study (issue 5): every method on every scenario, README results block;
+# the hardware scenarios (issue 13) put every method on the same 30 N actuator and sensors.
 results: $(INSTALLED)
 	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
+		scenarios/hardware-s1.toml scenarios/hardware-s2.toml \
 		-o results/comparison --jobs 2 --readme README.md
 
 test: $(INSTALLED)

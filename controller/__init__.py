@@ -5,6 +5,7 @@ Entry points:
 * :func:`make_controller` (method name + a scenario's flat options -> a
   :class:`Controller`), :data:`METHODS`, :func:`method_options`;
 * :mod:`controller.design`: linear model, LMI / LQR gains, sliding surfaces, T_max;
+* :mod:`controller.saturation_design`: the input-constrained LMI (abs(H e) <= u_max);
 * :class:`ProposedController` (eq. 17-37, 46-48) and the baselines in
   :mod:`controller.baselines`;
 * :class:`ControllerConfigError` (bad options) and :class:`DesignError` (no usable gain).
@@ -29,6 +30,7 @@ from controller.errors import ControllerConfigError, ControllerOptionError, Desi
 from controller.factory import METHODS, OPTIONS, describe_options, make_controller, method_options, resolve_options
 from controller.params import EstimatorParams, ProposedParams, RBFNetwork, SignFunction
 from controller.proposed import ProposedController
+from controller.saturation_design import SaturationLmiDesign, lmi_saturation_design, max_decay_rate_under_saturation
 
 __all__ = [
     "Controller",
@@ -45,6 +47,7 @@ __all__ = [
     "ProposedController",
     "ProposedParams",
     "RBFNetwork",
+    "SaturationLmiDesign",
     "SignFunction",
     "SlidingModeController",
     "SlidingModeParams",
@@ -55,8 +58,10 @@ __all__ = [
     "linear_model",
     "lmi_design",
     "lmi_gain",
+    "lmi_saturation_design",
     "lqr_gain",
     "make_controller",
+    "max_decay_rate_under_saturation",
     "method_options",
     "nominal_mass_matrix",
     "resolve_options",

@@ -115,6 +115,11 @@ COMPARISON_METHODS: tuple[ComparisonMethod, ...] = (
         "Corollary 1: eps_r estimated on line (eq. 46-48), LMI H", "proposed",
     ),
     ComparisonMethod(
+        "proposed-lqr-H-30N", "proposed", {"H": "lqr", "lqr_Q": [10.0, 1.0, 1.0, 1.0], "u_max": 30.0},
+        "proposed with the LQR H (Q = diag(10, 1, 1, 1), R = 1e-3), output saturated at 30 N with "
+        "anti-windup (issue 13's hardware setting)", "proposed",
+    ),
+    ComparisonMethod(
         "state-feedback-paper-H", "state-feedback", {"H": "paper"},
         "u = H e alone with H_paper", "baseline",
     ),

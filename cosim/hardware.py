@@ -48,8 +48,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 
@@ -121,7 +121,7 @@ class Hardware:
             () if self.actuator.is_identity else ACTUATOR_COLUMNS
         )
 
-    def chain(self, h: float) -> "HardwareChain":
+    def chain(self, h: float) -> HardwareChain:
         """A fresh per-run chain for the communication step ``h`` (s)."""
         return HardwareChain(self, h)
 

@@ -175,10 +175,10 @@ def test_proposed_with_all_blocks_keeps_the_bound(tmp_path, _fmu):
 
 def test_master_flags_the_hardware():
     from test_master import FeedbackController, LinearMockPlant
+    from vendor_plant.reference import A_PAPER, B_PAPER
 
     from cosim.blocks import ReferenceModel, SinusoidSum
     from cosim.hardware import ActuatorHardware, Hardware
-    from vendor_plant.reference import A_PAPER, B_PAPER
 
     ref = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum())
     plant = LinearMockPlant(Z0, h=H_STEP)
@@ -239,3 +239,31 @@ def test_shipped_hardware_scenarios_load(name):
     assert hw.actuator.u_max == 30.0 and hw.actuator.computation_delay == 1
     assert hw.sensors.resolution["theta"] == pytest.approx(2 * math.pi / 4096)
     assert scenario.controller.options["u_max"] == 30.0
+
+
+# --------------------------------------------------------------------------- the shipped hardware scenarios
+
+
+def _summary(tmp_path, name: str, overrides: tuple[str, ...] = ()) -> tuple[dict, pd.DataFrame]:
+    from pathlib import Path
+
+    path = Path(__file__).parent.parent / "scenarios" / f"{name}.toml"
+    tag = "-".join(o.split("=")[0] for o in overrides) or "as-shipped"
+    result = run_scenario(load_scenario(path, ("output.figures=false", *overrides)), tmp_path / tag, progress=False)
+    return result.summary, result.dataframe()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["hardware-s1", "hardware-s2"])
+def test_hardware_scenarios_meet_issue_13(tmp_path, fmu2_path, name):
+    """t_c <= 2.5 s with |u_tilde| <= 30 N; the steady RMSE lost is the sensors' alone."""
+    summary, df = _summary(tmp_path, name)
+    assert summary["t_c"] is not None and summary["t_c"] <= 2.5
+    assert np.max(np.abs(df["u_tilde"])) <= 30.0
+    # The same run with ideal sensors (actuator limits and delay kept) and with no hardware at all.
+    actuator_only, _ = _summary(tmp_path, name, ("hardware.sensors={}",))
+    ideal, _ = _summary(tmp_path, name, ("hardware={}", "controller.u_max=1e9"))
+    for key in ("rmse_ss_e_d", "rmse_ss_e_theta"):
+        assert actuator_only[key] <= 1.05 * ideal[key]  # the actuator costs no steady accuracy
+        # what is left is the noise's share, small against the tolerances of t_c
+        assert summary[key] <= ideal[key] + 2e-3

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -10,7 +12,10 @@ from vendor_plant.reference import A_PAPER, B_PAPER
 from controller import make_controller
 from controller.design import lqr_gain
 from controller.errors import ControllerConfigError, DesignError
-from controller.saturation_design import lmi_saturation_design, max_decay_rate_under_saturation
+from controller.saturation_design import (
+    lmi_saturation_design,
+    max_decay_rate_under_saturation,
+)
 
 E0_PAPER = [0.12, 0.34, 0.23, 0.19]
 
@@ -105,7 +110,7 @@ def test_anti_windup_integrates_the_applied_force(u_max):
         rows.append((x.copy(), u, sig["s"], sig["u_n"] + sig["u_d"] + sig["u_s"]))
         x = x + h * (A_PAPER @ x + B_PAPER * u)
     saturated = 0
-    for (e0, u0, s0, uc0), (e1, _, s1, _) in zip(rows, rows[1:]):
+    for (e0, u0, s0, uc0), (e1, _, s1, _) in itertools.pairwise(rows):
         if u_max is not None:
             assert abs(u0) <= u_max and u0 == pytest.approx(np.clip(uc0, -u_max, u_max), abs=1e-12)
             saturated += abs(uc0) > u_max

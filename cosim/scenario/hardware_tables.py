@@ -19,7 +19,8 @@ and in which order, is in :mod:`cosim.hardware`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from cosim.hardware import ActuatorHardware, Hardware, SensorHardware
 from cosim.plant import MASTER_OUTPUTS
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
     from cosim.scenario.loader import _Checker
 
 
-def validate_hardware(ck: "_Checker", top: Mapping[str, Any]) -> Hardware:
+def validate_hardware(ck: _Checker, top: Mapping[str, Any]) -> Hardware:
     """The ``[hardware]`` table as a :class:`cosim.hardware.Hardware` (messages name file, key, value)."""
     from cosim.scenario.model import FrozenMap
 

@@ -62,12 +62,8 @@ Sections and keys (defaults in brackets)
 ``[metrics]``
     ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
 ``[hardware]``
-    ``[hardware.actuator]`` ``u_max`` (N, > 0) [no limit], ``rate_max`` (N/s, > 0)
-    [no limit], ``computation_delay`` (steps, int >= 0) [0];
-    ``[hardware.sensors]`` ``noise_sd`` and ``resolution`` (tables output name ->
-    SI value; sd >= 0, resolution > 0) [exact], ``delay_steps`` (int >= 0) [0],
-    ``seed`` (int >= 0) [0]. See :mod:`cosim.scenario.hardware_tables` and
-    :mod:`cosim.hardware`.
+    ``[hardware.actuator]`` u_max, rate_max, computation_delay; ``[hardware.sensors]``
+    noise_sd, resolution, delay_steps, seed: see :mod:`cosim.scenario.hardware_tables`.
 ``[output]``
     ``figures`` (bool) [true].
 
@@ -546,8 +542,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     output = OutputSettings(figures=ck.boolean(("output", "figures"), ou.get("figures", OutputSettings.figures)))
     return Scenario(
         info=info, simulation=simulation, plant=plant, design=design, reference=reference,
-        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, hardware=hardware,
-        output=output,
+        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, hardware=hardware, output=output,
     )  # fmt: skip
 
 
