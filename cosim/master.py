@@ -285,7 +285,7 @@ class Master:
             chain = None if self.hardware_is_identity else self.hardware.chain(h)
             sensors_on = chain is not None and chain.sensors_on
             actuator_on = chain is not None and chain.actuator_on
-            y_meas = chain.measure(y) if sensors_on else y  # the controller sees only measurements
+            y_meas = chain.measure(y) if chain is not None and sensors_on else y  # the controller sees only measurements
             controller.reset(y_meas - z_ref[0], t0)
             chunk_end = 0
             for k in range(n_steps + 1):

@@ -46,10 +46,10 @@ def validate_hardware(ck: _Checker, top: Mapping[str, Any]) -> Hardware:
     )
     se = ck.table(("hardware", "sensors"), hw.get("sensors", {}), ("noise_sd", "resolution", "delay_steps", "seed"))
 
-    def per_output(key: str, **bound: float) -> FrozenMap:
+    def per_output(key: str, *, ge: float | None = None, gt: float | None = None) -> FrozenMap:
         path = ("hardware", "sensors", key)
         table = ck.table(path, se.get(key, {}), MASTER_OUTPUTS)
-        return FrozenMap({n: float(ck.number(path + (n,), table[n], **bound)) for n in MASTER_OUTPUTS if n in table})
+        return FrozenMap({n: float(ck.number(path + (n,), table[n], ge=ge, gt=gt)) for n in MASTER_OUTPUTS if n in table})
 
     sensors = SensorHardware(
         noise_sd=per_output("noise_sd", ge=0),
