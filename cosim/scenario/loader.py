@@ -61,6 +61,9 @@ Sections and keys (defaults in brackets)
     :func:`controller.make_controller`.
 ``[metrics]``
     ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
+``[hardware]``
+    ``[hardware.actuator]`` u_max, rate_max, computation_delay; ``[hardware.sensors]``
+    noise_sd, resolution, delay_steps, seed: see :mod:`cosim.scenario.hardware_tables`.
 ``[output]``
     ``figures`` (bool) [true]; ``formats`` (array of "png" | "pdf" | "svg") [["png"]];
     ``dpi`` (> 0) [110]; ``width`` (figure width, inches, > 0) [8.0]; ``report``
@@ -100,13 +103,14 @@ from cosim.scenario.model import (
     ScenarioInfo,
     SimulationSettings,
 )
+from cosim.scenario.hardware_tables import validate_hardware
 from cosim.scenario.overrides import apply_overrides
 from cosim.scenario.overrides import format_value as _fmt
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
 _SECTIONS = (
     "scenario", "simulation", "plant", "design", "reference",
-    "disturbance", "actuator_fault", "controller", "metrics", "output",
+    "disturbance", "actuator_fault", "controller", "metrics", "hardware", "output",
 )  # fmt: skip
 
 
@@ -538,6 +542,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         tolerance_e_theta=ck.number(("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0),
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
     )
+    hardware = validate_hardware(ck, top)
     ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
     formats = ou.get("formats", list(OutputSettings.formats))
     if (not isinstance(formats, list) or not formats or not all(isinstance(f, str) for f in formats)
@@ -552,7 +557,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     )
     return Scenario(
         info=info, simulation=simulation, plant=plant, design=design, reference=reference,
-        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, output=output,
+        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, hardware=hardware, output=output,
     )  # fmt: skip
 
 
