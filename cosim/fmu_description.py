@@ -10,6 +10,10 @@ What the model descriptions declare, for importers other than ours:
 - ``ModelStructure``: every output and state derivative lists its ``dependencies``
   (the table's ``depends_on``). The outputs are states and depend on no input, so a
   master sees there is no direct feed-through and no algebraic loop.
+- the states are outputs with ``initial="exact"`` and a ``start`` value, which is
+  the initial state: an importer sets it before initialisation, as
+  ``fmpy.simulate_fmu(fmu, start_values={"theta": 0.3})`` does (the Reference FMUs'
+  VanDerPol ``x0`` works the same way). There are no separate initial-state parameters.
 - ``min``/``max`` of the physical parameters; the C setters enforce the same bounds
   (the macros ``MIN_<name>``/``MAX_<name>`` of ``config.h``).
 - display units (``deg`` for ``theta``, ``deg/s`` for its derivative, ...), declared
@@ -116,7 +120,8 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
     FmuBuildError
         The file is missing or not TOML, or a row has a missing or invalid key, a
         duplicate name or value reference, an unknown unit or display unit, a
-        dangling ``derivative_of`` or ``depends_on``, a start outside ``[min, max]``;
+        dangling ``derivative_of`` or ``depends_on``, a start outside ``[min, max]``, a
+        state that is not an output with ``initial = "exact"`` and a start value;
         the message names the file, the row and the key.
     """
     path = Path(path) if path is not None else fmu_source_dir() / "variables.toml"
@@ -129,7 +134,7 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
     rows = data.get("variable", [])
     if not rows:
         raise FmuBuildError(f"{path}: no [[variable]] rows")
-    known_keys = set(Variable.__dataclass_fields__) | {"start_from"}
+    known_keys = set(Variable.__dataclass_fields__)
     variables: list[Variable] = []
     for index, row in enumerate(rows):
         where = f"{path}: variable #{index + 1} ({row.get('name', '?')!r})"
@@ -151,7 +156,12 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
             raise FmuBuildError(f"{where}: vr {row['vr']!r} must be a non-negative integer")
         if row.get("unit") is not None and row["unit"] not in units:
             raise FmuBuildError(f"{where}: unit {row['unit']!r} is not declared under [units]")
-        fields = {key: value for key, value in row.items() if key != "start_from"}
+        if row.get("state") and not (row["causality"] == "output" and row.get("initial") == "exact"
+                                     and isinstance(row.get("start"), float)):
+            raise FmuBuildError(
+                f"{where}: a state must be an output with initial = \"exact\" and a Float64 start value "
+                "(the one way its initial value is set)")
+        fields = dict(row)
         for key in ("depends_on", "fmi_versions"):
             if key in fields:
                 if not isinstance(fields[key], list):

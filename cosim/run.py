@@ -206,14 +206,22 @@ def fmu_path(scenario: Scenario) -> Path:
 
 
 def plant_mapping(scenario: Scenario):
-    """The :class:`cosim.fmi.PlantMapping` of a scenario, its parameters and initial state included."""
+    """The :class:`cosim.fmi.PlantMapping` of a scenario, its parameters and initial state included.
+
+    ``[plant.parameters]`` and ``[plant.initial_state]`` (as start values of the mapped
+    state outputs, in FMU units) join the mapping's ``[parameters]``; one variable set
+    in two places is refused (:meth:`cosim.scenario.PlantSettings.start_values`). Each
+    keeps where it was written, which the resolution errors quote.
+    """
     from cosim.fmi import PlantMapping
 
     base = scenario.plant.mapping if scenario.plant.mapping is not None else PlantMapping.default()
     extra = scenario.plant.start_values()
     if not extra:
         return base
-    return dataclasses.replace(base, parameters={**dict(base.parameters), **extra})
+    sources = {name: f"{_source(scenario)}: {where}" for name, where in scenario.plant.start_value_sources().items()}
+    return dataclasses.replace(base, parameters={**dict(base.parameters), **extra},
+                               parameter_sources={**dict(base.parameter_sources), **sources})
 
 
 def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,9 @@ model CartPendulum
   // A Modelica tool chooses its own integrator and tolerance.
   // min (masses and lengths > 0 as the smallest normal double) and displayUnit agree
   // with fmu/variables.toml (tests/test_fmu_metadata.py).
+  // The initial state is the states' start values (fixed = true), the one way to set
+  // it: modify them, e.g. CartPendulum plant(theta(start = 0.3)); the FMU declares the
+  // states as outputs with initial = "exact" and the same start values.
 
   parameter Real Mc(unit = "kg", min = 2.2250738585072014e-308) = 18.04 "Cart mass";
   parameter Real Mp(unit = "kg", min = 2.2250738585072014e-308) = 4.06 "Pendulum mass";
@@ -20,10 +23,6 @@ model CartPendulum
   parameter Real eta_c(unit = "N.s/m", min = 0) = 44.84 "Viscous damping of the cart";
   parameter Real eta_p(unit = "N.m.s/rad", min = 0) = 0.0015 "Viscous damping of the pendulum pivot";
   parameter Real g(unit = "m/s2", min = 0) = 9.81 "Gravitational acceleration";
-  parameter Real d0(unit = "m") = 0 "Initial cart position";
-  parameter Real theta0(unit = "rad", displayUnit = "deg") = 0 "Initial pendulum angle (0 = hanging down)";
-  parameter Real d_dot0(unit = "m/s") = 0 "Initial cart velocity";
-  parameter Real theta_dot0(unit = "rad/s", displayUnit = "deg/s") = 0 "Initial pendulum angular velocity";
   parameter Boolean linearized = false
     "Use the linear model (2) about theta = 0 instead of the nonlinear model (1)";
 
@@ -31,10 +30,10 @@ model CartPendulum
   input Real F_dist(unit = "N") "Disturbance force on the cart";
   input Real tau_dist(unit = "N.m") "Disturbance torque on the pendulum";
 
-  output Real d(unit = "m", start = d0, fixed = true) "Cart position";
-  output Real theta(unit = "rad", displayUnit = "deg", start = theta0, fixed = true) "Pendulum angle (0 = hanging down)";
-  output Real d_dot(unit = "m/s", start = d_dot0, fixed = true) "Cart velocity";
-  output Real theta_dot(unit = "rad/s", displayUnit = "deg/s", start = theta_dot0, fixed = true) "Pendulum angular velocity";
+  output Real d(unit = "m", start = 0, fixed = true) "Cart position";
+  output Real theta(unit = "rad", displayUnit = "deg", start = 0, fixed = true) "Pendulum angle (0 = hanging down)";
+  output Real d_dot(unit = "m/s", start = 0, fixed = true) "Cart velocity";
+  output Real theta_dot(unit = "rad/s", displayUnit = "deg/s", start = 0, fixed = true) "Pendulum angular velocity";
 
 protected
   Real cos_theta "cos(theta), or 1 in the linear model";

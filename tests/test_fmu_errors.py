@@ -100,8 +100,8 @@ BAD_PARAMETERS = [
     ("eta_p", -0.0015, "must not be negative"),
     ("g", math.nan, "is not finite"),
     ("Mc", math.inf, "is not finite"),
-    ("d0", math.inf, "is not finite"),
-    ("theta0", math.nan, "is not finite"),
+    ("d", math.inf, "is not finite"),  # a state's start value
+    ("theta", math.nan, "is not finite"),
     ("rk_tolerance", 0.0, "is out of range"),
 ]
 
@@ -176,9 +176,9 @@ def test_runaway_fast_dynamics_stop_with_an_error_not_a_hang(fmu_path, version, 
 
 
 def test_state_with_non_finite_derivative_is_an_error_naming_it(fmu_path, version, tmp_path):
-    """theta_dot0 = 1e160 is finite, but theta_dot^2 overflows: der(d_dot) is not finite."""
+    """A start value theta_dot = 1e160 is finite, but theta_dot^2 overflows: der(d_dot) is not finite."""
     with Captured(fmu_path, version, tmp_path) as fmu:
-        fmu.set_real("theta_dot0", 1e160)
+        fmu.set_real("theta_dot", 1e160)
         with pytest.raises(FMICallException) as raised:
             fmu.initialise()
         assert raised.value.status == FMI_ERROR
@@ -209,6 +209,19 @@ def test_fixed_parameter_after_initialisation_is_an_error_naming_it(fmu_path, ve
         assert "parameter Mc" in fmu.errors()[0] and "fixed" in fmu.errors()[0], fmu.messages
 
 
+def test_state_start_value_after_initialisation_is_an_error_naming_it(fmu_path, version, tmp_path):
+    """A state takes its start value before initialisation ends, and is then the model's."""
+    with Captured(fmu_path, version, tmp_path) as fmu:
+        fmu.set_real("theta", 0.25)
+        fmu.initialise()
+        getter = fmu.fmu.getReal if version == 2 else fmu.fmu.getFloat64
+        assert getter([fmu.vrs["theta"]]) == [0.25]
+        with pytest.raises(FMICallException):
+            fmu.set_real("theta", 0.5)
+        message = fmu.errors()[0]
+        assert "state theta" in message and "start value only before initialisation ends" in message, fmu.messages
+
+
 def test_step_from_the_wrong_time_is_an_error(fmu_path, version, tmp_path):
     with Captured(fmu_path, version, tmp_path) as fmu:
         fmu.initialise()
@@ -228,7 +241,7 @@ def test_non_positive_step_is_an_error(step, fmu_path, version, tmp_path):
 
 def test_wide_range_of_step_sizes_is_accepted(fmu_path, version, tmp_path):
     with Captured(fmu_path, version, tmp_path) as fmu:
-        fmu.set_real("theta0", 0.5)
+        fmu.set_real("theta", 0.5)
         fmu.initialise()
         t = 0.0
         for step in (1e-9, 1e-6, 1e-3, 0.7, 30.0):

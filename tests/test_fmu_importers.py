@@ -1,5 +1,6 @@
 """Our FMU as other importers read it: ModelStructure dependencies, min/max, display units,
-no FMI 2 ``time`` variable, and a run in libcosim (FMI Library) with nothing logged amiss.
+no FMI 2 ``time`` variable, states that take start values as fmpy's ``start_values`` sets
+them, and a run in libcosim (FMI Library) with nothing logged amiss.
 
 The dependencies are checked against the FMU's behaviour (Model Exchange: perturb each
 known, see which outputs and derivatives move), the bounds against the C setters, and
@@ -16,7 +17,7 @@ import sys
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Model,
@@ -94,7 +95,7 @@ def test_theta_and_its_rates_display_in_degrees(description):
         assert units[unit][display].factor == pytest.approx(math.degrees(1.0), rel=1e-15)
         assert units[unit][display].offset == 0.0
     variables = {v.name: v for v in description.modelVariables}
-    assert variables["theta"].displayUnit == "deg" and variables["theta0"].displayUnit == "deg"
+    assert variables["theta"].displayUnit == "deg"
     assert variables["theta_dot"].displayUnit == "deg/s" and variables["der(theta)"].displayUnit == "deg/s"
     assert variables["der(theta_dot)"].displayUnit == "deg/s2"
 
@@ -246,7 +247,7 @@ def test_libcosim_runs_the_fmi2_fmu_with_no_error_logged_on_eq_1s_trajectory(fmu
     """libcosim (FMI Library) imports FMI 2.0 only; its libcosimpy build crashes on any FMI 3.0 FMU."""
     description = read_model_description(str(fmu2_path))
     vr = {v.name: v.valueReference for v in description.modelVariables}
-    x0 = {"d0": 0.1, "theta0": 0.3, "d_dot0": 0.0, "theta_dot0": -0.2}
+    x0 = {"d": 0.1, "theta": 0.3, "d_dot": 0.0, "theta_dot": -0.2}  # the states' start values
     force, stop = 1.5, 3.0
     initial = [[vr[name], value] for name, value in x0.items()] + [[vr["u"], force]]
     completed = subprocess.run(
@@ -264,3 +265,35 @@ def test_libcosim_runs_the_fmi2_fmu_with_no_error_logged_on_eq_1s_trajectory(fmu
     reference = solve_ivp(_eq_1, (0.0, stop), list(x0.values()), args=(PLANT_MD, force), method="DOP853",
                           rtol=1e-12, atol=1e-12).y[:, -1]
     assert np.max(np.abs(np.array(result) - reference)) <= 1e-7
+
+
+# --------------------------------------------------------------------------- start values
+
+START = {"d": 0.1, "theta": 0.3, "d_dot": -0.2, "theta_dot": 0.5}
+
+
+def test_states_are_outputs_with_an_exact_start_value(description):
+    """As the Reference FMUs' VanDerPol x0: output, continuous, initial exact, a start value;
+    no separate initial-state parameters."""
+    variables = {v.name: v for v in description.modelVariables}
+    for name in STATES:
+        v = variables[name]
+        assert (v.causality, v.variability, v.initial, float(v.start)) == ("output", "continuous", "exact", 0.0), name
+    assert not {"d0", "theta0", "d_dot0", "theta_dot0"} & set(variables)
+    assert not {u.variable.name for u in description.initialUnknowns} & set(STATES)
+
+
+@pytest.mark.parametrize("interface", ["CoSimulation", "ModelExchange"])
+@pytest.mark.parametrize("moved", [*STATES, "all"])
+def test_fmpy_start_values_set_the_initial_state(moved, interface, fmu_path, version):
+    """``simulate_fmu(fmu, start_values={'theta': 0.3})`` starts eq. (1) from that state."""
+    start = dict(START) if moved == "all" else {moved: START[moved]}
+    x0 = [start.get(name, 0.0) for name in STATES]
+    force, stop = 1.5, 2.0
+    result = simulate_fmu(str(fmu_path), fmi_type=interface, stop_time=stop, output_interval=0.05,
+                          relative_tolerance=1e-10, start_values={**start, "u": force}, output=list(STATES))
+    simulated = np.column_stack([result[name] for name in STATES])
+    np.testing.assert_array_equal(simulated[0], x0)
+    reference = solve_ivp(_eq_1, (0.0, stop), x0, args=(PLANT_MD, force), method="DOP853",
+                          t_eval=result["time"], rtol=1e-12, atol=1e-12).y.T
+    assert np.max(np.abs(simulated - reference)) <= (1e-8 if interface == "CoSimulation" else 1e-6)

@@ -51,7 +51,7 @@ def parse_mo_declarations(path: Path) -> dict[str, dict]:
         elif binding is not None:
             start = float(binding)
         else:
-            start = modifiers.get("start")  # a parameter name for the states, None for inputs
+            start = float(modifiers["start"]) if "start" in modifiers else None  # the states'; None for inputs
         declarations[match["name"]] = dict(
             causality=match["prefix"], type=match["type"], unit=modifiers.get("unit"), start=start,
             fixed=modifiers.get("fixed"), description=match["description"],
@@ -63,7 +63,7 @@ def parse_mo_declarations(path: Path) -> dict[str, dict]:
 @pytest.fixture(scope="module")
 def mo():
     declarations = parse_mo_declarations(MO_PATH)
-    assert len(declarations) == 19, sorted(declarations)  # 12 parameters, 3 inputs, 4 outputs
+    assert len(declarations) == 15, sorted(declarations)  # 8 parameters, 3 inputs, 4 outputs
     return declarations
 
 
@@ -87,9 +87,9 @@ def test_table_agrees_with_mo(mo, table):
         assert row["description"] == declared["description"], name
         assert row.get("min") == declared["min"] and row.get("display_unit") == declared["display_unit"], name
         if declared["causality"] == "output":
-            # a state: starts from its initial-state parameter, fixed at the start
-            assert row["start_from"] == declared["start"] and declared["fixed"] == "true", name
-            assert row.get("state") is True
+            # a state: its start value is the initial state (fixed = true; initial = "exact" in the FMU)
+            assert row["start"] == declared["start"] and declared["fixed"] == "true", name
+            assert row.get("state") is True and row["initial"] == "exact", name
         elif declared["causality"] == "input":
             assert declared["start"] is None and row["start"] == 0.0, name  # Modelica's default start
         else:
@@ -132,7 +132,8 @@ def test_fmu_variables_agree_with_mo(version, mo, fmu_path):
         elif declared["causality"] == "input":
             assert float(v.start) == 0.0
         else:
-            assert v.start is None and v.initial == "calculated", name  # from the parameters
+            # a state: its start value, settable by an importer, is the initial state
+            assert float(v.start) == declared["start"] and v.initial == "exact", name
     states = {v.derivative.name: v.name for v in description.modelVariables if v.derivative is not None}
     assert states == {"d": "der(d)", "theta": "der(theta)", "d_dot": "der(d_dot)", "theta_dot": "der(theta_dot)"}
     assert [u.variable.name for u in description.outputs] == ["d", "theta", "d_dot", "theta_dot"]

@@ -114,7 +114,7 @@ def test_rebuilt_from_its_sources_by_fmpy_the_fmu_gives_the_same_trajectory(fmu_
     shutil.rmtree(unzipdir / "binaries")
     (tmp_path / "build").mkdir()
     build_platform_binary(unzipdir, build_dir=tmp_path / "build")
-    start = {"theta0": 0.7, "u": 3.0}
+    start = {"theta": 0.7, "u": 3.0}
     original = simulate_fmu(str(fmu_path), stop_time=5.0, output_interval=0.05, start_values=start)
     rebuilt = simulate_fmu(str(unzipdir), stop_time=5.0, output_interval=0.05, start_values=start)
     for name in ("d", "theta", "d_dot", "theta_dot"):

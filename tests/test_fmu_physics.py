@@ -26,7 +26,7 @@ from scipy.integrate import solve_ivp
 
 DEFAULTS = dict(Mc=18.04, Mp=4.06, lg=0.2, Ir=0.14, eta_c=44.84, eta_p=0.0015, g=9.81)
 STATE_NAMES = ("d", "theta", "d_dot", "theta_dot")
-INITIAL_NAMES = ("d0", "theta0", "d_dot0", "theta_dot0")
+INITIAL_NAMES = ("d", "theta", "d_dot", "theta_dot")  # the states take start values
 INPUT_NAMES = ("u", "F_dist", "tau_dist")
 
 

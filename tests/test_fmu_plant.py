@@ -12,7 +12,7 @@ import logging
 import numpy as np
 import pytest
 
-from cosim.errors import FmuError, SimulationError
+from cosim.errors import FmuError, MappingError, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
 from vendor_plant.reference import eq1_rhs, simulate_piecewise
@@ -21,7 +21,7 @@ from vendor_plant.reference import eq1_rhs, simulate_piecewise
 H = 1e-3
 N_STEPS = 5000  # 5 s
 Z0 = np.array([0.05, 0.2, -0.1, 0.3])  # d, theta, d_dot, theta_dot (SI)
-START_PARAMETERS = {"d0": Z0[0], "theta0": Z0[1], "d_dot0": Z0[2], "theta_dot0": Z0[3]}
+START_PARAMETERS = {"d": Z0[0], "theta": Z0[1], "d_dot": Z0[2], "theta_dot": Z0[3]}  # start values
 COMBINATIONS = [(2, "cs"), (2, "me"), (3, "cs"), (3, "me")]
 
 
@@ -122,14 +122,18 @@ def test_nonzero_start_time(fmus):
 
 @pytest.mark.parametrize("version, interface", COMBINATIONS)
 def test_bad_parameter_is_reported(fmus, version, interface):
-    plant = FmuPlant(fmus[version], _mapping(Mc=-1.0), interface=interface)
+    # below the declared min: refused before the FMU is loaded
+    with pytest.raises(MappingError, match=r"parameters\.Mc: -1\.0 kg is outside the range FMU variable 'Mc' declares"):
+        FmuPlant(fmus[version], _mapping(Mc=-1.0), interface=interface)
+    # within every declared bound, but the FMU's own check refuses it: theta_dot^2 overflows
+    plant = FmuPlant(fmus[version], _mapping(theta_dot=1e160), interface=interface)
     with pytest.raises(SimulationError) as caught:
         plant.initialize(0.0)
         plant.set_inputs([0.0, 0.0, 0.0])
         plant.do_step(0.0, H)
     message = str(caught.value)
-    assert "Mc" in message and "Error" in message and "FMU log" in message
-    assert any("Mc" in line for line in plant.log_lines)
+    assert "theta_dot = 1e+160" in message and "Error" in message and "FMU log" in message
+    assert any("der(d_dot)" in line for line in plant.log_lines)
     plant.close()
     plant.close()  # idempotent, also after an error
 
@@ -161,7 +165,7 @@ def test_non_finite_output_names_variable_and_time(fmus):
     default = PlantMapping.default()
     outputs = dict(default.outputs)
     outputs["d"] = type(outputs["d"])("d", scale=1e308)
-    mapping = PlantMapping(default.inputs, outputs, parameters={**START_PARAMETERS, "d0": 5.0})
+    mapping = PlantMapping(default.inputs, outputs, parameters={**START_PARAMETERS, "d": 5.0})
     with FmuPlant(fmus[2], mapping) as plant:
         with pytest.raises(SimulationError, match=r"non-finite output at t = 0 s: d \(FMU variable 'd'\) = 5\.0"):
             plant.initialize(0.0)
@@ -204,11 +208,11 @@ def test_interface_not_available(cs_only_fmu):
 
 def test_fmu_log_reaches_the_given_logger(fmus, caplog):
     logger = logging.getLogger("test.fmu.plant")
-    plant = FmuPlant(fmus[2], _mapping(Mp=0.0), logger=logger)
+    plant = FmuPlant(fmus[2], _mapping(theta_dot=1e160), logger=logger)  # the FMU refuses it at initialisation
     with caplog.at_level(logging.DEBUG, logger="test.fmu.plant"), pytest.raises(SimulationError):
         plant.initialize(0.0)
     plant.close()
-    assert any("Mp" in record.getMessage() and record.levelno == logging.ERROR for record in caplog.records)
+    assert any("der(d_dot)" in record.getMessage() and record.levelno == logging.ERROR for record in caplog.records)
 
 
 @pytest.mark.parametrize("version", [2, 3])

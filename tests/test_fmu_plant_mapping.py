@@ -174,7 +174,7 @@ def test_wrong_causality_output(vendor_fmu_path, vendor_mapping_path):
 def test_readable_local_is_accepted_as_output(vendor_fmu_path, vendor_mapping_path):
     # a state derivative is a local: readable, so acceptable as an output signal
     mapping = _vendor_with(vendor_mapping_path, outputs__d_dot={"variable": "der(x_mm)", "scale": 0.001},
-                           parameters__v_start_mm_s=100.0)
+                           parameters__v_mm_s=100.0)
     with FmuPlant(vendor_fmu_path, mapping) as plant:
         plant.initialize(0.0)
         # d_dot read through der(x_mm) (mm/s) is the initial velocity 100 mm/s = 0.1 m/s
@@ -182,8 +182,8 @@ def test_readable_local_is_accepted_as_output(vendor_fmu_path, vendor_mapping_pa
 
 
 def test_wrong_causality_parameter(vendor_fmu_path, vendor_mapping_path):
-    mapping = _vendor_with(vendor_mapping_path, parameters__x_mm=5.0)
-    with pytest.raises(MappingError, match=r"parameters\.x_mm: FMU variable 'x_mm' \(causality 'output'.*cannot be set before initialisation"):
+    mapping = _vendor_with(vendor_mapping_path, **{"parameters__der(x_mm)": 5.0})
+    with pytest.raises(MappingError, match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'.*cannot be set before initialisation"):
         FmuPlant(vendor_fmu_path, mapping)
 
 
@@ -219,7 +219,7 @@ def test_wrong_type_parameter_value(our_fmu):
 
 def test_boolean_parameter_is_set(our_fmu):
     mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs,
-                           parameters={"linearized": True, "theta_dot0": -0.25, "d0": 0.125})
+                           parameters={"linearized": True, "theta_dot": -0.25, "d": 0.125})
     with FmuPlant(our_fmu, mapping) as plant:
         plant.initialize(0.0)
         assert plant.interface_used == "cs"
@@ -244,7 +244,7 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
     from vendor_plant.reference import simulate_piecewise
 
     default = PlantMapping.default()
-    start = dict(zip(("d0", "theta0", "d_dot0", "theta_dot0"), Z0_INPUT))
+    start = dict(zip(MASTER_OUTPUTS, Z0_INPUT))  # the states' start values
     mapping = PlantMapping(INPUT_MAPS, default.outputs, parameters=start)
     n = 600
     si_inputs = np.zeros((n, 3))

@@ -20,8 +20,8 @@ from vendor_plant.reference import simulate_piecewise
 H = 1e-3
 DEG = math.pi / 180.0
 Z0_SI = np.array([-0.05, 8.0 * DEG, 0.1, -20.0 * DEG])
-START_VENDOR_UNITS = {"x_start_mm": -50.0, "phi_start_deg": 8.0, "v_start_mm_s": 100.0,
-                      "omega_start_deg_s": -20.0}
+#: Z0_SI as start values of the vendor's state outputs, in its units (mm, deg)
+START_VENDOR_UNITS = {"x_mm": -50.0, "phi_deg": 8.0, "v_mm_s": 100.0, "omega_deg_s": -20.0}
 
 
 def _mapping(vendor_mapping_path, **parameters) -> PlantMapping:

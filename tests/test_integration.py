@@ -58,7 +58,7 @@ class ReplayController:
 
 def _open_loop(fmu: Path, interface: str, u: np.ndarray, *, h: float, z0) -> np.ndarray:
     A, B = analytic_linearisation()
-    parameters = dict(zip(["d0", "theta0", "d_dot0", "theta_dot0"], z0))
+    parameters = dict(zip(STATES, z0))  # the states' start values
     mapping = dataclasses.replace(PlantMapping.default(), parameters=parameters)
     recorder = Recorder()
     with FmuPlant(fmu, mapping, interface=interface) as plant:
@@ -122,18 +122,15 @@ def test_recorded_plant_inputs_are_what_the_fmu_integrated(tmp_path, fmu2_path):
     assert np.max(np.abs(df[STATES].to_numpy() - reference)) <= 1e-6
 
 
-def _vendor_scenario_overrides(vendor_fmu: Path, mapping: Path) -> list[str]:
-    deg = 0.017453292519943295
-    return [
-        f"plant.fmu='{vendor_fmu}'",
-        f"plant.mapping='{mapping}'",
-        "plant.parameters={g_acc = 9.8}",
-        "plant.initial_state_parameters={"
-        "d = {variable = 'x_start_mm', scale = 0.001}, "
-        f"theta = {{variable = 'phi_start_deg', scale = {deg!r}}}, "
-        "d_dot = {variable = 'v_start_mm_s', scale = 0.001}, "
-        f"theta_dot = {{variable = 'omega_start_deg_s', scale = {deg!r}}}}}",
-    ]
+def _vendor_scenario_overrides(vendor_fmu: Path, mapping: Path, tmp_path: Path) -> list[str]:
+    # [plant.initial_state] (SI) reaches the vendor's state outputs through the mapping's
+    # [outputs] (mm, deg). g = 9.8 as in paper-s1: the scenario sets g_acc, so the mapping
+    # must not (one variable set in two places is refused)
+    text = mapping.read_text()
+    assert "g_acc = 9.81\n" in text
+    own = tmp_path / "mapping-without-g.toml"
+    own.write_text(text.replace("g_acc = 9.81\n", ""))
+    return [f"plant.fmu='{vendor_fmu}'", f"plant.mapping='{own}'", "plant.parameters={g_acc = 9.8}"]
 
 
 @pytest.mark.slow
@@ -145,7 +142,7 @@ def test_vendor_fmu_through_mapping_tracks_as_well_as_ours(tmp_path, fmu2_path, 
     vendor = run_scenario(
         load_scenario(
             ROOT / "scenarios" / "paper-s1.toml",
-            common + _vendor_scenario_overrides(vendor_fmu_path, vendor_mapping_path),
+            common + _vendor_scenario_overrides(vendor_fmu_path, vendor_mapping_path, tmp_path),
         ),
         tmp_path / "vendor",
         progress=False,

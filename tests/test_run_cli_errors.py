@@ -105,15 +105,17 @@ def test_existing_folder_where_nothing_can_be_written_is_refused():
 
 @pytest.mark.parametrize("fmi, interface", [(2, "cs"), (3, "me")])
 def test_cli_bad_plant_parameter_is_bad_input_exit_2(tmp_path, capsys, fmu2_path, fmu3_path, fmi, interface):
-    """Mc = -1 is refused by the FMU when it is set, before any step: bad input, not 'midway'."""
+    """A start value within every declared bound that the FMU refuses at initialisation
+    (theta_dot^2 overflows), before any step: bad input, not 'midway'. (Mc = -1 no longer
+    reaches the FMU: its declared min refuses it first, tests/test_fmi_declared_limits.py.)"""
     out = tmp_path / "out"
-    code = main(["run", PAPER_S1, "-o", str(out), *SHORT, "--set", "plant.parameters.Mc=-1",
+    code = main(["run", PAPER_S1, "-o", str(out), *SHORT, "--set", "plant.initial_state.theta_dot=1e160",
                  "--set", f"plant.fmi={fmi}", "--set", f"plant.interface='{interface}'"])
     err = capsys.readouterr().err
     assert code == 2, err
-    setter = "fmi2SetReal" if fmi == 2 else "fmi3SetFloat64"
-    assert "CartPendulum.fmu" in err and "setting parameter Mc = -1" in err
-    assert f"FMU log: [Error] logStatusError: {setter}: Mc = -1 must be positive" in err  # the FMU's own line
+    exit_init = "fmi2ExitInitializationMode" if fmi == 2 else "fmi3ExitInitializationMode"
+    assert "CartPendulum.fmu" in err and "initialisation" in err
+    assert f"FMU log: [Error] logStatusError: {exit_init}: " in err and "theta_dot = 1e+160" in err  # the FMU's own line
     assert "failed midway" not in err
     assert not out.exists()  # nothing was stepped: the folder the run created is gone again (issue 14)
 
@@ -121,9 +123,11 @@ def test_cli_bad_plant_parameter_is_bad_input_exit_2(tmp_path, capsys, fmu2_path
 def test_a_vendor_fmu_refusing_its_parameter_is_bad_input_too(tmp_path, capsys, vendor_fmu_path, vendor_mapping_path):
     """Not a rule about Mc: any FMU refusing a parameter at set-up is bad input."""
     out = tmp_path / "out"
+    mapping = tmp_path / "mapping.toml"  # the vendor's, without m_cart: the scenario sets it
+    mapping.write_text(vendor_mapping_path.read_text().replace("m_cart = 18.04\n", ""))
     code = main(["run", PAPER_S1, "-o", str(out), *SHORT,
-                 "--set", f"plant.fmu='{vendor_fmu_path}'", "--set", f"plant.mapping='{vendor_mapping_path}'",
-                 "--set", "plant.parameters={m_cart = -1.0}", "--set", "plant.initial_state={}"])
+                 "--set", f"plant.fmu='{vendor_fmu_path}'", "--set", f"plant.mapping='{mapping}'",
+                 "--set", "plant.parameters={m_cart = -1.0}"])
     err = capsys.readouterr().err
     assert code == 2, err
     assert vendor_fmu_path.name in err and "m_cart" in err and "failed midway" not in err
@@ -132,9 +136,9 @@ def test_a_vendor_fmu_refusing_its_parameter_is_bad_input_too(tmp_path, capsys, 
 
 def test_fmu_plant_initialize_raises_plant_setup_error(fmu2_path):
     mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs,
-                           parameters={"Ir": -0.14})
+                           parameters={"theta_dot": 1e160})  # finite, but the FMU refuses the state it gives
     with FmuPlant(fmu2_path, mapping) as plant:
-        with pytest.raises(PlantSetupError, match=r"CartPendulum\.fmu.*setting parameter Ir = -0\.14 failed") as caught:
+        with pytest.raises(PlantSetupError, match=r"CartPendulum\.fmu.*initialisation") as caught:
             plant.initialize(0.0)
     assert isinstance(caught.value, SimulationError)  # still a plant failure for who catches those
     assert PlantSetupError.exit_code == 2 and SimulationError.exit_code == 3
@@ -161,12 +165,12 @@ def test_a_doStep_failure_midway_is_still_exit_3(tmp_path, capsys):
 
 def test_cli_mapping_with_wrong_causality_exit_2(tmp_path, capsys, fmu2_path):
     out = tmp_path / "out"
-    mapping = ("plant.mapping={inputs = {u = 'd'}, outputs = {d = 'Mc', theta = 'theta', "
+    mapping = ("plant.mapping={inputs = {u = 'd'}, outputs = {d = 'rk_tolerance', theta = 'theta', "
                "d_dot = 'd_dot', theta_dot = 'theta_dot'}}")
     code = main(["run", PAPER_S1, "-o", str(out), *SHORT, "--set", mapping])
     err = capsys.readouterr().err
     assert code == 2, err
     assert "inputs.u: FMU variable 'd' has causality 'output'; expected 'input'" in err
-    assert "outputs.d: FMU variable 'Mc' has causality 'parameter'; expected 'output'" in err
+    assert "outputs.d: FMU variable 'rk_tolerance' has causality 'parameter'; expected 'output'" in err
     assert "CartPendulum.fmu" in err
     assert not out.exists()

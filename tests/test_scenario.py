@@ -273,16 +273,44 @@ def test_disturbance_values_checked_by_the_loader_not_by_the_block(tmp_path):
     assert "[disturbance].seed = -1: expected an integer >= 0" in _error(tmp_path, base + "seed = -1\n")
 
 
-def test_initial_state_parameters_parsed_by_the_mapping_parser(tmp_path):
-    msg = _error(tmp_path, MINIMAL + "[plant.initial_state_parameters]\nd = {variable = 'x0', scale = 0}\n")
-    assert "[plant.initial_state_parameters].d.scale must be non-zero" in msg
-    msg = _error(tmp_path, MINIMAL + "[plant.initial_state_parameters]\nd = {variabel = 'x0'}\n")
-    assert "unknown key(s) [plant.initial_state_parameters].d.variabel" in msg
-    s = load_scenario(_write(tmp_path, MINIMAL + "[plant.initial_state]\nd = 0.1\n"
-                             "[plant.initial_state_parameters]\nd = {variable = 'x0_mm', scale = 0.001}\n", "ok.toml"))
-    assert s.plant.start_values() == {"x0_mm": pytest.approx(100.0, rel=1e-15)}
-    msg = _error(tmp_path, MINIMAL + "[plant.initial_state]\nd = 0.1\n[plant.parameters]\nd0 = 0.2\n")
-    assert "[plant.initial_state].d: sets the FMU parameter 'd0', which [plant.parameters] sets too" in msg
+def test_initial_state_parameters_table_is_refused_pointing_to_the_output_mapping(tmp_path):
+    msg = _error(tmp_path, MINIMAL + "[plant.initial_state_parameters]\nd = {variable = 'x0', scale = 0.001}\n")
+    assert "[plant.initial_state_parameters]: is no longer used: the initial state now goes through the output mapping" in msg
+    assert "[plant.initial_state] value (SI) sets the start value of the FMU variable" in msg
+
+
+VENDOR_OUTPUTS = """mapping = { inputs = { u = "F" }, outputs = { d = { variable = "x_mm", scale = 0.001 }, \
+theta = { variable = "phi_deg", scale = 0.017453292519943295, offset = 0.5 }, d_dot = "v", theta_dot = "w" }, \
+parameters = { m_cart = 18.04 } }
+"""
+
+
+def test_initial_state_sets_the_start_values_of_the_mapped_outputs(tmp_path):
+    """SI = scale * fmu + offset, so fmu = (SI - offset) / scale for each state."""
+    s = load_scenario(_write(tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS
+                             + "[plant.initial_state]\nd = 0.1\ntheta = 0.3\n", "ok.toml"))
+    values = s.plant.start_values()
+    assert values == {"x_mm": pytest.approx(100.0, rel=1e-15),
+                      "phi_deg": pytest.approx((0.3 - 0.5) * 180 / math.pi, rel=1e-15)}
+    # our FMU (no mapping): the state outputs themselves, in SI
+    s = load_scenario(_write(tmp_path, MINIMAL + "[plant.initial_state]\ntheta = 0.3\nd_dot = -0.1\n", "own.toml"))
+    assert s.plant.start_values() == {"theta": 0.3, "d_dot": -0.1}
+
+
+def test_one_fmu_variable_set_in_two_places_is_refused_naming_both(tmp_path):
+    msg = _error(tmp_path, MINIMAL + "[plant.initial_state]\nd = 0.1\n[plant.parameters]\nd = 0.2\n")
+    assert ("FMU variable 'd' is set in two places: [plant.parameters].d (= 0.2) and "
+            "[plant.initial_state].d = 0.1") in msg
+    msg = _error(tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS + "[plant.parameters]\nm_cart = 20.0\n")
+    assert ("FMU variable 'm_cart' is set in two places: the mapping's [parameters].m_cart "
+            "(the inline [plant].mapping) (= 18.04) and [plant.parameters].m_cart (= 20.0)") in msg
+    msg = _error(tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS.replace("m_cart", "x_mm")
+                 + "[plant.initial_state]\nd = 0.1\n")
+    assert "FMU variable 'x_mm' is set in two places: the mapping's [parameters].x_mm" in msg
+    assert "[plant.initial_state].d = 0.1 (SI; the start value of 'x_mm', which outputs.d maps" in msg
+    msg = _error(tmp_path, MINIMAL + "[plant.parameters]\nMc = 5.0\n", ["plant.initial_state.d=0.1",
+                                                                           "plant.parameters.d=0.3"])
+    assert msg.endswith("set it in one place only (from --set)")
 
 
 @pytest.mark.parametrize("name", ["paper-s1", "paper-s2", "paper-s1-paper-gains", "bias-only"])

@@ -144,7 +144,12 @@ class PlantMapping:
         All four of :data:`cosim.plant.MASTER_OUTPUTS` (m, rad, m/s, rad/s).
     parameters : Mapping[str, float | int | bool]
         FMU parameters and start values set before initialisation, in the FMU's own
-        units and names.
+        units and names. The initial state is the start values of the state outputs
+        (``initial="exact"``): a scenario's ``[plant.initial_state]`` lands here.
+    parameter_sources : Mapping[str, str]
+        Optional: parameter name -> where the user set it (e.g.
+        ``"[plant.initial_state].theta = 0.3 (...)"``), quoted in resolution errors
+        instead of ``parameters.<name>``; provenance only, not in :meth:`to_dict`.
 
     Raises
     ------
@@ -155,6 +160,7 @@ class PlantMapping:
     inputs: Mapping[str, SignalMap]
     outputs: Mapping[str, SignalMap]
     parameters: Mapping[str, float | int | bool] = field(default_factory=dict)
+    parameter_sources: Mapping[str, str] = field(default_factory=dict, compare=False)
     #: Where the mapping came from (a file name), quoted in its error messages; not stored.
     source: InitVar[str] = "PlantMapping"
 
@@ -182,6 +188,7 @@ class PlantMapping:
         object.__setattr__(self, "inputs", {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs})
         object.__setattr__(self, "outputs", {k: self.outputs[k] for k in MASTER_OUTPUTS})
         object.__setattr__(self, "parameters", parameters)
+        object.__setattr__(self, "parameter_sources", {str(k): str(v) for k, v in self.parameter_sources.items()})
 
     def to_dict(self) -> dict[str, Any]:
         """The mapping in :meth:`from_dict`'s format (for metadata; round-trips)."""
@@ -404,7 +411,7 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
 
     parameters: list[tuple[Any, Any]] = []
     for name, value in mapping.parameters.items():
-        where = f"parameters.{name}"
+        where = mapping.parameter_sources.get(name, f"parameters.{name}")
         variable = variables.get(name)
         if variable is None:
             missing(where, name, "parameter")
@@ -413,7 +420,9 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
             problems.append(
                 f"{where}: FMU variable {name!r} (causality {variable.causality!r}, variability "
                 f"{variable.variability!r}, initial {variable.initial!r}) cannot be set before "
-                f"initialisation; candidates: {', '.join(candidates('parameter')) or 'none'}")
+                "initialisation" + ("; an output takes a start value only with initial=\"exact\" (a state "
+                                    "whose start value is the initial state)" if variable.causality == "output" else "")
+                + f"; candidates: {', '.join(candidates('parameter')) or 'none'}")
             continue
         kind = variable.type
         if kind not in _PARAMETER_TYPES:

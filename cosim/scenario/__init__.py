@@ -8,7 +8,6 @@
 
 from cosim.scenario.loader import load_scenario, n_steps, read_scenario_tables, validate_scenario
 from cosim.scenario.model import (
-    DEFAULT_INITIAL_STATE_PARAMETERS,
     DEFAULT_PHYSICAL_PARAMETERS,
     STATE_NAMES,
     ControllerSettings,
@@ -26,7 +25,6 @@ from cosim.scenario.model import (
 from cosim.scenario.overrides import apply_overrides, format_value, parse_override
 
 __all__ = [
-    "DEFAULT_INITIAL_STATE_PARAMETERS",
     "DEFAULT_PHYSICAL_PARAMETERS",
     "STATE_NAMES",
     "ControllerSettings",

@@ -32,12 +32,15 @@ Sections and keys (defaults in brackets)
     ``mapping_file``: where the inline ``mapping`` was read from (provenance, written
     by :meth:`~cosim.scenario.Scenario.to_toml`; not read).
     ``[plant.parameters]``: FMU variable name -> value (FMU units), set before
-    initialisation.
+    initialisation. A variable the mapping's ``[parameters]`` sets too is refused,
+    naming both.
     ``[plant.initial_state]``: ``d``, ``theta``, ``d_dot``, ``theta_dot`` (SI), each
-    optional; each is set on the FMU parameter named in
-    ``[plant.initial_state_parameters]`` [``d0``, ``theta0``, ``d_dot0``,
-    ``theta_dot0``: our FMU's], whose value is a variable name or a table
-    ``{variable, scale, offset}`` with SI = scale * fmu + offset.
+    optional; each sets the start value of the FMU variable the mapping's output of
+    that state names (``outputs.theta`` = ``{variable, scale, offset}``), converted
+    with it: fmu = (SI - offset) / scale. The FMU's state outputs must take start
+    values (``initial="exact"``, as our FMU's and the Reference FMUs' do). There is no
+    other way: a file with the former ``[plant.initial_state_parameters]`` is
+    refused with a message saying so.
 ``[design]``
     ``source`` ("parameters" | "matrices" | "linearize") ["parameters"].
     ``[design.parameters]`` Mc, Mp, lg, Ir, eta_c, eta_p, g [plant.md's defaults].
@@ -85,7 +88,6 @@ from cosim.blocks import Sinusoid
 from cosim.errors import CosimError, ScenarioError
 from cosim.metrics import MetricOptions
 from cosim.scenario.model import (
-    DEFAULT_INITIAL_STATE_PARAMETERS,
     DEFAULT_PHYSICAL_PARAMETERS,
     STATE_NAMES,
     ControllerSettings,
@@ -319,12 +321,16 @@ def _mapping(ck: _Checker, value: Any, base_dir: Path) -> tuple[Any, str | None]
 
 
 def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSettings:
-    from cosim.fmi import SignalMap  # the FMI layer's {variable, scale, offset} parser
-
+    raw = top.get("plant", {})
+    if isinstance(raw, Mapping) and "initial_state_parameters" in raw:
+        raise ScenarioError(
+            f"{ck.source or 'scenario'}: [plant.initial_state_parameters]: is no longer used: the initial state "
+            "now goes through the output mapping. Each [plant.initial_state] value (SI) sets the start value of "
+            "the FMU variable that the mapping's [outputs] names for that state (fmu = (SI - offset) / scale); "
+            "remove this table" + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
+        )
     pl = ck.table(
-        ("plant",),
-        top.get("plant", {}),
-        ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state", "initial_state_parameters"),
+        ("plant",), raw, ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state")
     )
     fmu = _resolve_path(ck.string(("plant", "fmu"), pl["fmu"]), base_dir) if pl.get("fmu") is not None else None
     mapping, mapping_file = (None, None) if pl.get("mapping") is None else _mapping(ck, pl["mapping"], base_dir)
@@ -342,24 +348,7 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
             ck.fail(p, f"expected a number or a boolean, got {_type_name(value)}", value=value)
     init = ck.table(("plant", "initial_state"), pl.get("initial_state", {}), STATE_NAMES)
     initial_state = {n: ck.number(("plant", "initial_state", n), init[n]) for n in STATE_NAMES if n in init}
-    isp = ck.table(("plant", "initial_state_parameters"), pl.get("initial_state_parameters", {}), STATE_NAMES)
-    signals = {}
-    for n in STATE_NAMES:
-        p = ("plant", "initial_state_parameters", n)
-        try:
-            signals[n] = SignalMap.parse(
-                isp.get(n, DEFAULT_INITIAL_STATE_PARAMETERS[n]), where=ck.path_text(p), source=ck.source or "scenario"
-            )
-        except CosimError as exc:  # MappingError naming the file, the key and the value
-            raise ScenarioError(str(exc) + (" (from --set)" if ck.is_overridden(p) else "")) from exc
-    for name in initial_state:
-        variable = signals[name].variable
-        if variable in plant_params:
-            ck.fail(
-                ("plant", "initial_state", name),
-                f"sets the FMU parameter {variable!r}, which [plant.parameters] sets too: give it in one place only",
-            )
-    return PlantSettings(
+    plant = PlantSettings(
         fmu=fmu,
         fmi=int(ck.number(("plant", "fmi"), pl.get("fmi", PlantSettings.fmi), integer=True, choices=(2, 3))),
         interface=ck.string(("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")),  # type: ignore[arg-type]
@@ -367,8 +356,14 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
         mapping_file=mapping_file,
         parameters=FrozenMap(plant_params),
         initial_state=FrozenMap(initial_state),
-        initial_state_parameters=FrozenMap(signals),
     )
+    try:
+        plant.start_values()  # one FMU variable set in two places is refused, naming both
+    except ScenarioError as exc:
+        overridden = any(o[:2] in {("plant", k) for k in ("parameters", "initial_state", "mapping")} or o == ("plant",)
+                         for o in ck.overridden)
+        raise ScenarioError(f"{ck.source or 'scenario'}: {exc}" + (" (from --set)" if overridden else "")) from None
+    return plant
 
 
 def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[str, float]]:

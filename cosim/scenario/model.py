@@ -37,10 +37,6 @@ if TYPE_CHECKING:  # the FMI layer is imported only where a mapping is built
 
 #: The plant's state outputs, which ``[plant.initial_state]`` sets.
 STATE_NAMES: tuple[str, ...] = MASTER_OUTPUTS
-#: Our FMU's start-value parameters of the states (``[plant.initial_state_parameters]``).
-DEFAULT_INITIAL_STATE_PARAMETERS: dict[str, str] = {
-    "d": "d0", "theta": "theta0", "d_dot": "d_dot0", "theta_dot": "theta_dot0",
-}  # fmt: skip
 #: Physical parameters of plant.md with their defaults (``[design.parameters]``).
 DEFAULT_PHYSICAL_PARAMETERS: dict[str, float] = dict(PLANT_PARAMETERS)
 
@@ -134,15 +130,18 @@ class PlantSettings:
     interface : str
         ``"auto"``, ``"cs"`` or ``"me"``.
     mapping : PlantMapping or None
-        The signal mapping (:class:`cosim.fmi.PlantMapping`); None = our FMU's.
+        The signal mapping (:class:`cosim.fmi.PlantMapping`); None = our FMU's
+        (:meth:`cosim.fmi.PlantMapping.default`).
     mapping_file : str or None
         The mapping file it was read from, if any (absolute; provenance only).
     parameters : FrozenMap
         FMU variable name -> value (FMU units), set before initialisation.
     initial_state : FrozenMap
-        State name (:data:`STATE_NAMES`) -> value (SI).
-    initial_state_parameters : FrozenMap
-        State name -> :class:`cosim.fmi.SignalMap` of the FMU parameter it sets.
+        State name (:data:`STATE_NAMES`) -> value (SI). Each sets the start value of the
+        FMU variable the mapping's output of that state names, converted with that
+        output's :class:`~cosim.fmi.SignalMap` (``fmu = (SI - offset) / scale``): the
+        way importers set the initial state of an FMU whose states are outputs with
+        ``initial="exact"`` (our FMU's, the Reference FMUs'), one way only.
     """
 
     fmu: str | None = None
@@ -152,14 +151,55 @@ class PlantSettings:
     mapping_file: str | None = None
     parameters: FrozenMap = field(default_factory=FrozenMap)
     initial_state: FrozenMap = field(default_factory=FrozenMap)
-    initial_state_parameters: FrozenMap = field(default_factory=FrozenMap)
+
+    def output_mapping(self) -> "Mapping[str, SignalMap]":
+        """State name -> the :class:`cosim.fmi.SignalMap` of its output (the mapping's, or our FMU's)."""
+        from cosim.fmi import PlantMapping
+
+        return (self.mapping if self.mapping is not None else PlantMapping.default()).outputs
 
     def start_values(self) -> dict[str, Any]:
-        """FMU parameters to set: ``parameters`` plus the initial state converted to FMU units."""
-        values = dict(self.parameters)
-        for name, si_value in self.initial_state.items():
-            signal: SignalMap = self.initial_state_parameters[name]
-            values[signal.variable] = signal.from_si(si_value)
+        """FMU variables to set before initialisation: ``parameters``, plus the initial
+        state as start values of the mapped state outputs, in FMU units.
+
+        Raises
+        ------
+        cosim.errors.ScenarioError
+            When one FMU variable would be set twice: in ``[plant.parameters]`` and by
+            ``[plant.initial_state]``, or by the mapping's ``[parameters]`` and either
+            of them; the message names both places (see :meth:`start_value_sources`).
+        """
+        return {name: value for name, (value, _) in self._start_values().items()}
+
+    def start_value_sources(self) -> dict[str, str]:
+        """FMU variable -> where the user set it (for messages), for :meth:`start_values`."""
+        return {name: where for name, (_, where) in self._start_values().items()}
+
+    def _start_values(self) -> dict[str, tuple[Any, str]]:
+        from cosim.errors import ScenarioError
+
+        mapping_parameters = dict(self.mapping.parameters) if self.mapping is not None else {}
+        mapping_name = self.mapping_file or "the inline [plant].mapping"
+        values: dict[str, tuple[Any, str]] = {}
+
+        def add(variable: str, value: Any, where: str) -> None:
+            earlier = values.get(variable)
+            if earlier is None and variable in mapping_parameters:
+                earlier = (mapping_parameters[variable], f"the mapping's [parameters].{variable} ({mapping_name})")
+            if earlier is not None:
+                raise ScenarioError(
+                    f"FMU variable {variable!r} is set in two places: {earlier[1]} (= {earlier[0]!r}) and "
+                    f"{where} (= {value!r}); set it in one place only")
+            values[variable] = (value, where)
+
+        for name, value in self.parameters.items():
+            add(name, value, f"[plant.parameters].{name}")
+        outputs = self.output_mapping()
+        for state, si_value in self.initial_state.items():
+            signal = outputs[state]
+            add(signal.variable, signal.from_si(si_value),
+                f"[plant.initial_state].{state} = {si_value!r} (SI; the start value of {signal.variable!r}, "
+                f"which outputs.{state} maps, in its units)")
         return values
 
 
@@ -275,10 +315,6 @@ class Scenario:
                 "mapping_file": plant.mapping_file,
                 "parameters": dict(plant.parameters),
                 "initial_state": dict(plant.initial_state),
-                "initial_state_parameters": {
-                    k: {"variable": s.variable, "scale": s.scale, "offset": s.offset}
-                    for k, s in plant.initial_state_parameters.items()
-                },
             },
             "design": _plain(dataclasses.asdict(self.design)),
             "reference": {"offset": self.reference.offset, "terms": _plain(self.reference.terms)},

@@ -34,7 +34,7 @@ def _table(lines: list[str], header: str, table: Mapping[str, Any]) -> None:
 def _is_section(key: str) -> bool:
     # Sub-tables written as [section.sub] headers, as in the shipped scenario files;
     # the others (mapping, controller options) stay inline tables.
-    return key in ("parameters", "initial_state", "initial_state_parameters")
+    return key in ("parameters", "initial_state")
 
 
 def scenario_toml(tables: Mapping[str, Any], *, header: str = "") -> str:

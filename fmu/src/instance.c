@@ -181,7 +181,6 @@ InstanceStatus instance_enter_state(Instance *instance, const char *function, in
 InstanceStatus instance_exit_initialization(Instance *instance, const char *function) {
     char message[600];
     if (!instance_allowed(instance, function, S_INITIALIZATION)) return STATUS_ERROR;
-    model_apply_initial_state(&instance->model);
     if (!stepper_check_state(&instance->model, instance->time, message, sizeof message)) {
         return instance_fail(instance, function, "%s", message);
     }
@@ -228,10 +227,6 @@ InstanceStatus instance_get_float64(Instance *instance, const char *function,
                                      n_value_references, values, n_values)) {
         return STATUS_ERROR;
     }
-    if (instance->state == S_INITIALIZATION) {
-        /* The outputs follow the initial-state parameters until initialisation ends. */
-        model_apply_initial_state(&instance->model);
-    }
     for (size_t i = 0; i < n_value_references; i++) {
         const unsigned int vr = value_references[i];
 #ifdef VR_time /* FMI 3.0 declares the independent variable; FMI 2.0 does not */
@@ -248,15 +243,26 @@ InstanceStatus instance_get_float64(Instance *instance, const char *function,
     return STATUS_OK;
 }
 
-/* A fixed parameter may change only before initialisation ends; an input at any time. */
+/*
+ * A fixed parameter and the start value of a state (initial = "exact") may change only
+ * before initialisation ends (FMI 2.0 Sec. 3.2.3, FMI 3.0 Sec. 2.4.7.4); an input at any
+ * time. After that, Model Exchange sets the states through SetContinuousStates.
+ */
 static bool settable_now(Instance *instance, const char *function, unsigned int vr) {
-    if (model_variable_kind(vr) == KIND_PARAMETER &&
-        !(instance->state & (S_INSTANTIATED | S_INITIALIZATION))) {
+    if (instance->state & (S_INSTANTIATED | S_INITIALIZATION)) return true;
+    switch (model_variable_kind(vr)) {
+    case KIND_PARAMETER:
         instance_fail(instance, function, "parameter %s (value reference %u) is fixed and cannot be "
                       "set after initialisation", model_variable_name(vr), vr);
         return false;
+    case KIND_STATE:
+        instance_fail(instance, function, "state %s (value reference %u) takes a start value only "
+                      "before initialisation ends; afterwards it is computed by the model",
+                      model_variable_name(vr), vr);
+        return false;
+    default:
+        return true;
     }
-    return true;
 }
 
 InstanceStatus instance_set_float64(Instance *instance, const char *function,
@@ -402,7 +408,6 @@ InstanceStatus instance_get_continuous_states(Instance *instance, const char *fu
         !require_state_array(instance, function, states, n_states, instance->host->names.states)) {
         return STATUS_ERROR;
     }
-    if (instance->state == S_INITIALIZATION) model_apply_initial_state(&instance->model);
     for (int i = 0; i < N_STATES; i++) states[i] = instance->model.x[i];
     return STATUS_OK;
 }
@@ -414,7 +419,6 @@ InstanceStatus instance_get_derivatives(Instance *instance, const char *function
         !require_state_array(instance, function, derivatives, n_states, "derivatives")) {
         return STATUS_ERROR;
     }
-    if (instance->state == S_INITIALIZATION) model_apply_initial_state(&instance->model);
     if (!stepper_check_state(&instance->model, instance->time, message, sizeof message)) {
         return instance_fail(instance, function, "%s", message);
     }

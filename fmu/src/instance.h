@@ -152,7 +152,7 @@ InstanceStatus instance_enter_state(Instance *instance, const char *function, in
                                     int types, InstanceState to_state);
 
 /*
- * End initialisation: the state takes the initial-state parameters and must be finite
+ * End initialisation: the state (its start values, as set before) must be finite
  * with finite derivatives. Then Co-Simulation goes to S_STEP (S_EVENT if Event Mode
  * is used), Model Exchange to S_EVENT.
  */

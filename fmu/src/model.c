@@ -19,22 +19,15 @@ void model_set_defaults(ModelData *model) {
     model->eta_c = START_eta_c;
     model->eta_p = START_eta_p;
     model->g = START_g;
-    model->x0[STATE_D] = START_d0;
-    model->x0[STATE_THETA] = START_theta0;
-    model->x0[STATE_D_DOT] = START_d_dot0;
-    model->x0[STATE_THETA_DOT] = START_theta_dot0;
     model->linearized = START_linearized;
     model->rk_tolerance = START_rk_tolerance;
     model->u = START_u;
     model->F_dist = START_F_dist;
     model->tau_dist = START_tau_dist;
-    model_apply_initial_state(model);
-}
-
-void model_apply_initial_state(ModelData *model) {
-    for (int i = 0; i < N_STATES; i++) {
-        model->x[i] = model->x0[i];
-    }
+    model->x[STATE_D] = START_d;
+    model->x[STATE_THETA] = START_theta;
+    model->x[STATE_D_DOT] = START_d_dot;
+    model->x[STATE_THETA_DOT] = START_theta_dot;
 }
 
 /*
@@ -101,13 +94,12 @@ VariableKind model_variable_kind(unsigned int vr) {
         return KIND_INDEPENDENT;
 #endif
     case VR_Mc: case VR_Mp: case VR_lg: case VR_Ir: case VR_eta_c: case VR_eta_p: case VR_g:
-    case VR_d0: case VR_theta0: case VR_d_dot0: case VR_theta_dot0:
     case VR_linearized: case VR_rk_tolerance:
         return KIND_PARAMETER;
     case VR_u: case VR_F_dist: case VR_tau_dist:
         return KIND_INPUT;
     case VR_d: case VR_theta: case VR_d_dot: case VR_theta_dot:
-        return KIND_OUTPUT;
+        return KIND_STATE;
     case VR_der_d: case VR_der_theta: case VR_der_d_dot: case VR_der_theta_dot:
         return KIND_DERIVATIVE;
     default:
@@ -127,10 +119,6 @@ const char *model_variable_name(unsigned int vr) {
     case VR_eta_c: return "eta_c";
     case VR_eta_p: return "eta_p";
     case VR_g: return "g";
-    case VR_d0: return "d0";
-    case VR_theta0: return "theta0";
-    case VR_d_dot0: return "d_dot0";
-    case VR_theta_dot0: return "theta_dot0";
     case VR_linearized: return "linearized";
     case VR_rk_tolerance: return "rk_tolerance";
     case VR_u: return "u";
@@ -198,7 +186,7 @@ ModelStatus model_set_float64(ModelData *model, unsigned int vr, double value,
     if (kind == KIND_UNKNOWN || vr == VR_linearized) {
         return MODEL_UNKNOWN_VR;
     }
-    if (kind == KIND_INDEPENDENT || kind == KIND_OUTPUT || kind == KIND_DERIVATIVE) {
+    if (kind == KIND_INDEPENDENT || kind == KIND_DERIVATIVE) {
         return MODEL_NOT_SETTABLE;
     }
     const ModelStatus status = model_check_float64(vr, value, message, message_size);
@@ -213,10 +201,10 @@ ModelStatus model_set_float64(ModelData *model, unsigned int vr, double value,
     case VR_eta_c: model->eta_c = value; break;
     case VR_eta_p: model->eta_p = value; break;
     case VR_g: model->g = value; break;
-    case VR_d0: model->x0[STATE_D] = value; break;
-    case VR_theta0: model->x0[STATE_THETA] = value; break;
-    case VR_d_dot0: model->x0[STATE_D_DOT] = value; break;
-    case VR_theta_dot0: model->x0[STATE_THETA_DOT] = value; break;
+    case VR_d: model->x[STATE_D] = value; break;
+    case VR_theta: model->x[STATE_THETA] = value; break;
+    case VR_d_dot: model->x[STATE_D_DOT] = value; break;
+    case VR_theta_dot: model->x[STATE_THETA_DOT] = value; break;
     case VR_rk_tolerance: model->rk_tolerance = value; break;
     case VR_u: model->u = value; break;
     case VR_F_dist: model->F_dist = value; break;
@@ -236,10 +224,6 @@ ModelStatus model_get_float64(const ModelData *model, unsigned int vr, double *v
     case VR_eta_c: *value = model->eta_c; break;
     case VR_eta_p: *value = model->eta_p; break;
     case VR_g: *value = model->g; break;
-    case VR_d0: *value = model->x0[STATE_D]; break;
-    case VR_theta0: *value = model->x0[STATE_THETA]; break;
-    case VR_d_dot0: *value = model->x0[STATE_D_DOT]; break;
-    case VR_theta_dot0: *value = model->x0[STATE_THETA_DOT]; break;
     case VR_rk_tolerance: *value = model->rk_tolerance; break;
     case VR_u: *value = model->u; break;
     case VR_F_dist: *value = model->F_dist; break;

@@ -24,7 +24,7 @@ typedef enum {
     MODEL_OK = 0,
     MODEL_BAD_VALUE,        /* value out of its physical range or not finite */
     MODEL_UNKNOWN_VR,       /* no variable of this type has this value reference */
-    MODEL_NOT_SETTABLE      /* the variable is computed by the model (output, derivative) */
+    MODEL_NOT_SETTABLE      /* the variable is computed by the model (derivative, time) */
 } ModelStatus;
 
 /* What kind of variable a value reference denotes, for the glue's call-sequence checks. */
@@ -33,7 +33,7 @@ typedef enum {
     KIND_INDEPENDENT,       /* time: kept by the glue, not by the model */
     KIND_PARAMETER,         /* fixed: settable only before initialisation ends */
     KIND_INPUT,             /* settable at any time after instantiation */
-    KIND_OUTPUT,
+    KIND_STATE,             /* an output state: its start value is settable only before initialisation ends */
     KIND_DERIVATIVE
 } VariableKind;
 
@@ -46,23 +46,19 @@ typedef struct {
     double eta_c;       /* cart damping, N.s/m */
     double eta_p;       /* pendulum damping, N.m.s/rad */
     double g;           /* gravity, m/s2 */
-    /* initial state: d (m), theta (rad), d_dot (m/s), theta_dot (rad/s) */
-    double x0[N_STATES];
     bool linearized;    /* use eq. (2) instead of eq. (1) */
     double rk_tolerance;/* Co-Simulation integrator tolerance (relative and absolute) */
     /* inputs */
     double u;           /* actuator force, N */
     double F_dist;      /* disturbance force on the cart, N */
     double tau_dist;    /* disturbance torque on the pendulum, N.m */
-    /* continuous state: d, theta, d_dot, theta_dot */
+    /* continuous state: d (m), theta (rad), d_dot (m/s), theta_dot (rad/s); before
+       initialisation ends it holds the start values (initial = "exact"), the initial state */
     double x[N_STATES];
 } ModelData;
 
-/* Parameters and inputs to their start values (config.h), state to the initial state. */
+/* Parameters, inputs and states to their start values (config.h). */
 void model_set_defaults(ModelData *model);
-
-/* Copy the initial-state parameters into the state. */
-void model_apply_initial_state(ModelData *model);
 
 /*
  * dx = f(x, inputs): eq. (1), or eq. (2) when model->linearized. Evaluated at the
@@ -88,7 +84,11 @@ const char *model_derivative_name(int i);
  */
 ModelStatus model_check_float64(unsigned int vr, double value, char *message, size_t message_size);
 
-/* Validate, then store. Time, outputs and derivatives are not settable. */
+/*
+ * Validate, then store. A state (d, theta, d_dot, theta_dot) takes its start value this
+ * way; the glue allows that only before initialisation ends. Time and derivatives are
+ * not settable.
+ */
 ModelStatus model_set_float64(ModelData *model, unsigned int vr, double value,
                               char *message, size_t message_size);
 /* Time (VR_time) is not the model's: the glue answers it. */

@@ -54,7 +54,6 @@ static const char *const MODE_NAMES[N_MODES] = {
 enum {
     VR_D = 0, VR_THETA = 1, VR_D_DOT = 2, VR_THETA_DOT = 3,
     VR_U = 4, VR_F_DIST = 5, VR_TAU_DIST = 6,
-    VR_D0 = 10, VR_THETA0 = 11, VR_D_DOT0 = 12, VR_THETA_DOT0 = 13,
     VR_FAULT_TIME = 20, VR_SLOW_MS = 21, VR_FAULT_MODE = 22,
     N_VR = 23
 };
@@ -231,29 +230,24 @@ static int plant_init(Plant *p, const char *resource_location, LogSink sink, voi
 
 static int is_input(unsigned vr) { return vr >= VR_U && vr <= VR_TAU_DIST; }
 static int is_real_parameter(unsigned vr) {
-    return (vr >= VR_D0 && vr <= VR_THETA_DOT0) || vr == VR_FAULT_TIME || vr == VR_SLOW_MS;
+    return vr == VR_FAULT_TIME || vr == VR_SLOW_MS;
 }
 static int is_output(unsigned vr) { return vr <= VR_THETA_DOT; }
+/* The outputs are the states, with initial="exact": their start values, settable like the
+ * fixed parameters before initialisation ends, are the initial state. */
+static int is_settable_before_start(unsigned vr) { return is_real_parameter(vr) || is_output(vr); }
 
-/* At the end of initialisation: apply the parameter overrides and the initial state. */
+/* At the end of initialisation: apply the parameter overrides (the states hold their start values). */
 static void plant_start(Plant *p) {
     if (p->mode_parameter >= 0) p->mode = p->mode_parameter;
     if (p->values[VR_FAULT_TIME] >= 0.0) p->fault_time = p->values[VR_FAULT_TIME];
     if (p->values[VR_SLOW_MS] >= 0.0) p->slow_ms = p->values[VR_SLOW_MS];
-    p->values[VR_D] = p->values[VR_D0];
-    p->values[VR_THETA] = p->values[VR_THETA0];
-    p->values[VR_D_DOT] = p->values[VR_D_DOT0];
-    p->values[VR_THETA_DOT] = p->values[VR_THETA_DOT0];
     p->last_successful_time = p->time;
     p->phase = PH_STEP;
 }
 
 /* The effective value of a Real variable (the fault parameters as in effect). */
 static double plant_get_real(const Plant *p, unsigned vr) {
-    if (p->phase == PH_INSTANTIATED || p->phase == PH_INIT) {
-        /* initial unknowns: the states follow their start parameters */
-        if (vr <= VR_THETA_DOT) return p->values[VR_D0 + vr];
-    }
     if (vr == VR_FAULT_TIME) return p->values[vr] >= 0.0 ? p->values[vr] : p->fault_time;
     if (vr == VR_SLOW_MS) return p->values[vr] >= 0.0 ? p->values[vr] : p->slow_ms;
     return p->values[vr];

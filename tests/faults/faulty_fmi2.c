@@ -162,9 +162,9 @@ fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], s
     CHECK_INSTANCE(c, "fmi2SetReal");
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     for (i = 0; i < nvr; i++) {
-        if (is_real_parameter(vr[i])) {
+        if (is_settable_before_start(vr[i])) {
             if (c->plant.phase != PH_INSTANTIATED && c->plant.phase != PH_INIT)
-                return error2(c, "%s: parameter with value reference %g is fixed after initialisation", "fmi2SetReal", (double)vr[i]);
+                return error2(c, "%s: parameter or state start value with value reference %g is fixed after initialisation", "fmi2SetReal", (double)vr[i]);
         } else if (!is_input(vr[i])) {
             return error2(c, "%s: value reference %g cannot be set", "fmi2SetReal", (double)vr[i]);
         }

@@ -186,9 +186,9 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     if (nValues < nValueReferences || (nValueReferences > 0 && (valueReferences == NULL || values == NULL))) return fmi3Error;
     for (i = 0; i < nValueReferences; i++) {
         fmi3ValueReference vr = valueReferences[i];
-        if (is_real_parameter(vr)) {
+        if (is_settable_before_start(vr)) {
             if (c->plant.phase != PH_INSTANTIATED && c->plant.phase != PH_INIT)
-                return error3(c, "%s: parameter with value reference %g is fixed after initialisation", "fmi3SetFloat64", (double)vr);
+                return error3(c, "%s: parameter or state start value with value reference %g is fixed after initialisation", "fmi3SetFloat64", (double)vr);
         } else if (!is_input(vr)) {
             return error3(c, "%s: value reference %g cannot be set", "fmi3SetFloat64", (double)vr);
         }

@@ -34,20 +34,16 @@
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="2.0" stepSize="0.01"/>
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="d" valueReference="0" causality="output" variability="continuous" initial="calculated" description="cart position"><Real unit="m"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="theta" valueReference="1" causality="output" variability="continuous" initial="calculated" description="angle"><Real unit="rad"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="d_dot" valueReference="2" causality="output" variability="continuous" initial="calculated" description="cart velocity"><Real unit="m/s"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="calculated" description="angular velocity"><Real unit="rad/s"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="d" valueReference="0" causality="output" variability="continuous" initial="exact" description="cart position"><Real unit="m" start="0.0"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="theta" valueReference="1" causality="output" variability="continuous" initial="exact" description="angle"><Real unit="rad" start="0.0"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="d_dot" valueReference="2" causality="output" variability="continuous" initial="exact" description="cart velocity"><Real unit="m/s" start="0.0"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="angular velocity"><Real unit="rad/s" start="0.0"/></ScalarVariable>
     <!-- 5 --><ScalarVariable name="u" valueReference="4" causality="input" variability="continuous" description="actuator force"><Real unit="N" start="0.0"/></ScalarVariable>
     <!-- 6 --><ScalarVariable name="F_dist" valueReference="5" causality="input" variability="continuous" description="disturbance force on the cart"><Real unit="N" start="0.0"/></ScalarVariable>
     <!-- 7 --><ScalarVariable name="tau_dist" valueReference="6" causality="input" variability="continuous" description="disturbance torque on the angle"><Real unit="N.m" start="0.0"/></ScalarVariable>
-    <!-- 8 --><ScalarVariable name="d0" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="initial cart position"><Real unit="m" start="0.0"/></ScalarVariable>
-    <!-- 9 --><ScalarVariable name="theta0" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="initial angle"><Real unit="rad" start="0.0"/></ScalarVariable>
-    <!-- 10 --><ScalarVariable name="d_dot0" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="initial cart velocity"><Real unit="m/s" start="0.0"/></ScalarVariable>
-    <!-- 11 --><ScalarVariable name="theta_dot0" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="initial angular velocity"><Real unit="rad/s" start="0.0"/></ScalarVariable>
-    <!-- 12 --><ScalarVariable name="fault_time" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="simulated time of the fault; negative = as resources/fault.txt says"><Real unit="s" start="-1.0"/></ScalarVariable>
-    <!-- 13 --><ScalarVariable name="slow_ms" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="mode slow: wall-clock sleep per doStep from fault_time on; negative = as resources/fault.txt says"><Real unit="ms" start="-1.0"/></ScalarVariable>
-    <!-- 14 --><ScalarVariable name="fault_mode" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="-1 as resources/fault.txt says, 0 none, 1 crash, 2 abort, 3 hang, 4 nan, 5 warning, 6 discard, 7 error, 8 fatal, 9 crash_in_free, 10 hang_in_instantiate (no effect once instantiated), 11 slow"><Integer start="-1" min="-1" max="11"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="fault_time" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="simulated time of the fault; negative = as resources/fault.txt says"><Real unit="s" start="-1.0"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="slow_ms" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="mode slow: wall-clock sleep per doStep from fault_time on; negative = as resources/fault.txt says"><Real unit="ms" start="-1.0"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="fault_mode" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="-1 as resources/fault.txt says, 0 none, 1 crash, 2 abort, 3 hang, 4 nan, 5 warning, 6 discard, 7 error, 8 fatal, 9 crash_in_free, 10 hang_in_instantiate (no effect once instantiated), 11 slow"><Integer start="-1" min="-1" max="11"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -56,11 +52,5 @@
       <Unknown index="3"/>
       <Unknown index="4"/>
     </Outputs>
-    <InitialUnknowns>
-      <Unknown index="1"/>
-      <Unknown index="2"/>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-    </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -33,17 +33,13 @@
   <DefaultExperiment startTime="0.0" stopTime="2.0" stepSize="0.01"/>
   <ModelVariables>
     <Float64 name="time" valueReference="100" causality="independent" variability="continuous" unit="s" description="simulation time"/>
-    <Float64 name="d" valueReference="0" causality="output" variability="continuous" initial="calculated" unit="m" description="cart position"/>
-    <Float64 name="theta" valueReference="1" causality="output" variability="continuous" initial="calculated" unit="rad" description="angle"/>
-    <Float64 name="d_dot" valueReference="2" causality="output" variability="continuous" initial="calculated" unit="m/s" description="cart velocity"/>
-    <Float64 name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="calculated" unit="rad/s" description="angular velocity"/>
+    <Float64 name="d" valueReference="0" causality="output" variability="continuous" initial="exact" start="0.0" unit="m" description="cart position"/>
+    <Float64 name="theta" valueReference="1" causality="output" variability="continuous" initial="exact" start="0.0" unit="rad" description="angle"/>
+    <Float64 name="d_dot" valueReference="2" causality="output" variability="continuous" initial="exact" start="0.0" unit="m/s" description="cart velocity"/>
+    <Float64 name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" start="0.0" unit="rad/s" description="angular velocity"/>
     <Float64 name="u" valueReference="4" causality="input" variability="continuous" start="0.0" unit="N" description="actuator force"/>
     <Float64 name="F_dist" valueReference="5" causality="input" variability="continuous" start="0.0" unit="N" description="disturbance force on the cart"/>
     <Float64 name="tau_dist" valueReference="6" causality="input" variability="continuous" start="0.0" unit="N.m" description="disturbance torque on the angle"/>
-    <Float64 name="d0" valueReference="10" causality="parameter" variability="fixed" start="0.0" unit="m" description="initial cart position"/>
-    <Float64 name="theta0" valueReference="11" causality="parameter" variability="fixed" start="0.0" unit="rad" description="initial angle"/>
-    <Float64 name="d_dot0" valueReference="12" causality="parameter" variability="fixed" start="0.0" unit="m/s" description="initial cart velocity"/>
-    <Float64 name="theta_dot0" valueReference="13" causality="parameter" variability="fixed" start="0.0" unit="rad/s" description="initial angular velocity"/>
     <Float64 name="fault_time" valueReference="20" causality="parameter" variability="fixed" start="-1.0" unit="s" description="simulated time of the fault; negative = as resources/fault.txt says"/>
     <Float64 name="slow_ms" valueReference="21" causality="parameter" variability="fixed" start="-1.0" unit="ms" description="mode slow: wall-clock sleep per doStep from fault_time on; negative = as resources/fault.txt says"/>
     <Int32 name="fault_mode" valueReference="22" causality="parameter" variability="fixed" start="-1" min="-1" max="11" description="-1 as resources/fault.txt says, 0 none, 1 crash, 2 abort, 3 hang, 4 nan, 5 warning, 6 discard, 7 error, 8 fatal, 9 crash_in_free, 10 hang_in_instantiate (no effect once instantiated), 11 slow"/>
@@ -53,9 +49,5 @@
     <Output valueReference="1"/>
     <Output valueReference="2"/>
     <Output valueReference="3"/>
-    <InitialUnknown valueReference="0"/>
-    <InitialUnknown valueReference="1"/>
-    <InitialUnknown valueReference="2"/>
-    <InitialUnknown valueReference="3"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -36,7 +36,7 @@ from faults.fixtures import (
 
 FMI_VERSIONS = (2, 3)
 STOP, STEP, FAULT_TIME = 0.5, 0.01, 0.25
-X0 = {"d0": 0.1, "theta0": 0.2, "d_dot0": -0.3, "theta_dot0": 0.4}
+X0 = {"d": 0.1, "theta": 0.2, "d_dot": -0.3, "theta_dot": 0.4}  # the states' start values
 INPUTS = {"u": 0.5, "F_dist": 0.25, "tau_dist": -0.125}
 STATUS = {"ok": 0, "warning": 1, "discard": 2, "error": 3, "fatal": 4}
 
@@ -383,9 +383,11 @@ def test_scenario_helper_points_at_the_fmu_and_loads(tmp_path):
     raw = tomllib.loads(path.read_text())
     assert raw["plant"]["fmu"] == str(fmu.resolve()) and Path(raw["plant"]["mapping"]).is_absolute()
     scenario = load_scenario(path)
-    assert scenario["simulation"]["stop"] == 2.0 and scenario["simulation"]["step"] == 0.02
-    assert Path(scenario["plant"]["fmu"]) == fmu.resolve()
-    assert scenario["design"]["source"] == "matrices"
+    assert scenario.simulation.stop == 2.0 and scenario.simulation.step == 0.02
+    assert Path(scenario.plant.fmu) == fmu.resolve()
+    assert scenario.design.source == "matrices"
+    # the initial state goes to the start values of the state outputs (the identity mapping)
+    assert scenario.plant.start_values() == {"d": 0.1, "theta": 0.05, "d_dot": 0.0, "theta_dot": 0.0}
 
 
 @pytest.mark.slow

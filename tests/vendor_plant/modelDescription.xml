@@ -40,14 +40,14 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.001"/>
 
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="x_mm" valueReference="0" causality="output" variability="continuous" initial="calculated" description="Carriage position">
-      <Real unit="mm"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="phi_deg" valueReference="1" causality="output" variability="continuous" initial="calculated" description="Load swing angle, 0 = hanging down">
-      <Real unit="deg"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="v_mm_s" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Carriage velocity">
-      <Real unit="mm/s"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="omega_deg_s" valueReference="3" causality="output" variability="continuous" initial="calculated" description="Load swing rate">
-      <Real unit="deg/s"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="x_mm" valueReference="0" causality="output" variability="continuous" initial="exact" description="Carriage position">
+      <Real unit="mm" start="0"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="phi_deg" valueReference="1" causality="output" variability="continuous" initial="exact" description="Load swing angle, 0 = hanging down">
+      <Real unit="deg" start="0"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="v_mm_s" valueReference="2" causality="output" variability="continuous" initial="exact" description="Carriage velocity">
+      <Real unit="mm/s" start="0"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="omega_deg_s" valueReference="3" causality="output" variability="continuous" initial="exact" description="Load swing rate">
+      <Real unit="deg/s" start="0"/></ScalarVariable>
     <!-- 5 --><ScalarVariable name="der(x_mm)" valueReference="4" causality="local" variability="continuous" initial="calculated">
       <Real unit="mm/s" derivative="1"/></ScalarVariable>
     <!-- 6 --><ScalarVariable name="der(phi_deg)" valueReference="5" causality="local" variability="continuous" initial="calculated">
@@ -76,14 +76,6 @@
       <Real unit="N.m.s/rad" start="0.0015"/></ScalarVariable>
     <!-- 18 --><ScalarVariable name="g_acc" valueReference="26" causality="parameter" variability="fixed" description="Gravitational acceleration">
       <Real unit="m/s2" start="9.81"/></ScalarVariable>
-    <!-- 19 --><ScalarVariable name="x_start_mm" valueReference="27" causality="parameter" variability="fixed" description="Initial carriage position">
-      <Real unit="mm" start="0"/></ScalarVariable>
-    <!-- 20 --><ScalarVariable name="phi_start_deg" valueReference="28" causality="parameter" variability="fixed" description="Initial swing angle">
-      <Real unit="deg" start="0"/></ScalarVariable>
-    <!-- 21 --><ScalarVariable name="v_start_mm_s" valueReference="29" causality="parameter" variability="fixed" description="Initial carriage velocity">
-      <Real unit="mm/s" start="0"/></ScalarVariable>
-    <!-- 22 --><ScalarVariable name="omega_start_deg_s" valueReference="30" causality="parameter" variability="fixed" description="Initial swing rate">
-      <Real unit="deg/s" start="0"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -100,10 +92,6 @@
       <Unknown index="8"/>
     </Derivatives>
     <InitialUnknowns>
-      <Unknown index="1"/>
-      <Unknown index="2"/>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
       <Unknown index="5"/>
       <Unknown index="6"/>
       <Unknown index="7"/>

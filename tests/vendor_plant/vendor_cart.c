@@ -9,7 +9,10 @@
  * as ours once the variable mapping converts the units.
  *
  * States (FMU units): x_mm [mm], phi_deg [deg], v_mm_s [mm/s], omega_deg_s [deg/s].
- * The equations are evaluated in SI and the derivatives converted back.
+ * They are outputs with initial="exact": their start values, set before initialisation
+ * ends (fmi2SetReal in Instantiated or Initialization Mode), are the initial state, as
+ * for the Reference FMUs' VanDerPol. The equations are evaluated in SI and the
+ * derivatives converted back.
  *
  * Standalone C99, no dependency beyond the FMI 2.0 headers.
  */
@@ -35,8 +38,7 @@ enum {
     VR_F_MOTOR = 8, VR_F_LOAD = 9, VR_M_LOAD = 10,
     VR_M_CART = 20, VR_M_POLE = 21, VR_L_COM = 22, VR_J_POLE = 23,
     VR_B_CART = 24, VR_B_POLE = 25, VR_G_ACC = 26,
-    VR_X_START = 27, VR_PHI_START = 28, VR_V_START = 29, VR_OMEGA_START = 30,
-    N_VR = 31
+    N_VR = 27
 };
 
 #define N_STATES 4
@@ -77,7 +79,7 @@ static void set_defaults(Model *m) {
     int i;
     for (i = 0; i < N_VR; i++) { m->values[i] = 0.0; m->valid[i] = fmi2False; }
     for (i = VR_X_MM; i <= VR_M_LOAD; i++) m->valid[i] = fmi2True;
-    for (i = VR_M_CART; i <= VR_OMEGA_START; i++) m->valid[i] = fmi2True;
+    for (i = VR_M_CART; i <= VR_G_ACC; i++) m->valid[i] = fmi2True;
     m->values[VR_M_CART] = 18.04;
     m->values[VR_M_POLE] = 4.06;
     m->values[VR_L_COM] = 0.2;
@@ -87,7 +89,8 @@ static void set_defaults(Model *m) {
     m->values[VR_G_ACC] = 9.81;
 }
 
-static int is_parameter(fmi2ValueReference vr) { return vr >= VR_M_CART && vr <= VR_OMEGA_START; }
+static int is_parameter(fmi2ValueReference vr) { return vr >= VR_M_CART && vr <= VR_G_ACC; }
+static int is_state(fmi2ValueReference vr) { return vr <= VR_OMEGA_DEG_S; }
 static int is_input(fmi2ValueReference vr) { return vr >= VR_F_MOTOR && vr <= VR_M_LOAD; }
 
 /* Check the parameters; on a bad one log it and return fmi2Error. */
@@ -106,8 +109,6 @@ static fmi2Status check_parameters(Model *m, const char *function) {
         if (!checks[i].positive && v < 0.0)
             return fail(m, function, "parameter %s = %g must be >= 0", checks[i].name, v);
     }
-    for (i = VR_X_START; i <= VR_OMEGA_START; i++)
-        if (!isfinite(m->values[i])) return fail(m, function, "start value %s = %g is not finite", "of a state", m->values[i]);
     return fmi2OK;
 }
 
@@ -215,10 +216,6 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     if (m->phase != ST_INIT) return fail(m, "fmi2ExitInitializationMode", "%s (time %g)", "called in the wrong state", m->time);
     status = check_parameters(m, "fmi2ExitInitializationMode");
     if (status != fmi2OK) { m->phase = ST_ERROR; return status; }
-    m->values[VR_X_MM] = m->values[VR_X_START];
-    m->values[VR_PHI_DEG] = m->values[VR_PHI_START];
-    m->values[VR_V_MM_S] = m->values[VR_V_START];
-    m->values[VR_OMEGA_DEG_S] = m->values[VR_OMEGA_START];
     status = compute_derivatives(m, "fmi2ExitInitializationMode");
     if (status != fmi2OK) { m->phase = ST_ERROR; return status; }
     m->phase = ST_EVENT;
@@ -252,13 +249,6 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (m == NULL) return fmi2Error;
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    if (m->phase == ST_INIT) {
-        /* initial unknowns: the states follow their start parameters */
-        m->values[VR_X_MM] = m->values[VR_X_START];
-        m->values[VR_PHI_DEG] = m->values[VR_PHI_START];
-        m->values[VR_V_MM_S] = m->values[VR_V_START];
-        m->values[VR_OMEGA_DEG_S] = m->values[VR_OMEGA_START];
-    }
     if (m->phase == ST_INIT || m->phase == ST_CONTINUOUS || m->phase == ST_EVENT) {
         if (compute_derivatives(m, "fmi2GetReal") != fmi2OK) return fmi2Error;
     }
@@ -279,6 +269,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (is_parameter(vr[i])) {
             if (m->phase != ST_INSTANTIATED && m->phase != ST_INIT)
                 return fail(m, "fmi2SetReal", "%s (value reference %g) is a fixed parameter, settable only before initialisation ends", "parameter", (double)vr[i]);
+        } else if (is_state(vr[i])) {
+            if (m->phase != ST_INSTANTIATED && m->phase != ST_INIT)
+                return fail(m, "fmi2SetReal", "%s (value reference %g) takes a start value only before initialisation ends", "state", (double)vr[i]);
         } else if (!is_input(vr[i])) {
             return fail(m, "fmi2SetReal", "%s (value reference %g) cannot be set", "variable", (double)vr[i]);
         }
