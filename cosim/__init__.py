@@ -39,6 +39,7 @@ _LAZY = {
     "ScenarioError": "cosim.errors",
     "OutputError": "cosim.errors",
     "SimulationError": "cosim.errors",
+    "ControllerError": "cosim.errors",
     "PlantSetupError": "cosim.errors",
     "UsageError": "cosim.errors",
 }

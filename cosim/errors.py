@@ -50,6 +50,63 @@ class PlantSetupError(SimulationError):
     exit_code = 2
 
 
+class ControllerError(SimulationError):
+    """The controller raised, or returned what the loop cannot use, during a run.
+
+    The message names the controller (its class, and its ``name`` if it has one), the
+    call (``reset``, ``step``, ``signals``), the step k and the time, then what went
+    wrong: the exception's type and text, or the returned value and what was expected.
+    A failure midway (exit code 3): the rows recorded before it are kept. The original
+    exception is the ``__cause__``. Build it with :meth:`raised` / :meth:`returned`,
+    the one place its messages are made (the compiled loop uses them too).
+
+    Attributes
+    ----------
+    controller : str
+        The controller's description, e.g. ``"MyController (name 'pd')"``.
+    call : str
+        The method that failed: ``"reset"``, ``"step"`` or ``"signals"``.
+    k : int
+        The step counter (0 .. n_steps; ``reset`` is at k = 0).
+    time : float
+        t_k (s).
+    """
+
+    def __init__(self, message: str, *, controller: str, call: str, k: int, time: float):
+        super().__init__(message)
+        self.controller, self.call, self.k, self.time = controller, call, k, time
+
+    @staticmethod
+    def describe(controller: object) -> str:
+        """``"ClassName"``, with ``(name '...')`` when the controller has a string ``name``."""
+        kind = type(controller)
+        text = kind.__qualname__ if kind.__module__ in ("builtins", "__main__") else f"{kind.__module__}.{kind.__qualname__}"
+        name = getattr(controller, "name", None)
+        return f"{text} (name {name!r})" if isinstance(name, str) and name else text
+
+    @classmethod
+    def _make(cls, controller: object, call: str, k: int, time: float, what: str) -> "ControllerError":
+        described = cls.describe(controller)
+        return cls(f"controller {described}: {call}() at step k = {k}, t = {time!r} s {what}",
+                   controller=described, call=call, k=k, time=time)
+
+    @classmethod
+    def raised(cls, controller: object, call: str, k: int, time: float, cause: BaseException) -> "ControllerError":
+        """The controller's ``call`` raised ``cause`` (raise the result ``from cause``)."""
+        return cls._make(controller, call, k, time, f"raised {type(cause).__name__}: {cause}")
+
+    @classmethod
+    def returned(cls, controller: object, call: str, k: int, time: float, value: object,
+                 expected: str) -> "ControllerError":
+        """The controller's ``call`` returned ``value``, which is not ``expected``."""
+        shape = getattr(value, "shape", None)
+        shown = repr(value)
+        shown = shown if len(shown) <= 200 else shown[:200] + "..."
+        return cls._make(controller, call, k, time,
+                         f"returned {shown}" + (f" (shape {shape})" if shape is not None else "")
+                         + f" of type {type(value).__name__}; expected {expected}")
+
+
 class PlantTerminated(SimulationError):
     """The FMU asked to end the simulation (FMI 2 ``fmi2Terminated``, FMI 3 ``terminateSimulation``).
 

@@ -26,7 +26,10 @@ writing. It calls ``plant.initialize(t0)`` but does not close the plant: whoever
 it closes it (a ``with`` block in :mod:`cosim.run`).
 
 A non-finite controller output, fault or disturbance value raises
-:class:`cosim.errors.SimulationError` naming the signal and the time. A plant that
+:class:`cosim.errors.SimulationError` naming the signal and the time. A controller
+that raises in ``reset``/``step``/``signals``, or returns what the loop cannot use (a
+``u`` that is not one number, signals of the wrong count), raises
+:class:`cosim.errors.ControllerError` naming the controller, the call, k and t_k. A plant that
 fails to initialise, or whose outputs at t0 are not finite, raises
 :class:`cosim.errors.PlantSetupError` (bad input: nothing was stepped). On any error
 the observers get ``on_finish`` with status ``"failed"`` (the time, the reason and the
@@ -44,7 +47,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
-from cosim.errors import MappingError, PlantSetupError, PlantTerminated, SimulationError
+from cosim.errors import ControllerError, MappingError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 #: Columns every result has, in this order (controller columns follow).
@@ -266,7 +269,10 @@ class Master:
             if not np.all(np.isfinite(y)):
                 raise PlantSetupError(f"plant outputs at t = {t0!r} s, before any step, are not finite: "
                                       f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}")
-            controller.reset(y - z_ref[0], t0)
+            try:
+                controller.reset(y - z_ref[0], t0)
+            except Exception as exc:
+                raise ControllerError.raised(controller, "reset", 0, t0, exc) from exc
             chunk_end = 0
             for k in range(n_steps + 1):
                 t = t0 + k * h
@@ -277,14 +283,32 @@ class Master:
                 yl = y.tolist()
                 el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
                 r = r_values[k]
-                u = float(controller.step(t, np.array(el), r))
+                try:
+                    u_out = controller.step(t, np.array(el), r)
+                except Exception as exc:
+                    raise ControllerError.raised(controller, "step", k, t, exc) from exc
+                try:
+                    u = float(u_out)
+                except (TypeError, ValueError) as exc:
+                    raise ControllerError.returned(controller, "step", k, t, u_out,
+                                                   "one number u (N): a float or a size-1 array") from exc
                 xi = fault(k, el, u)
                 f_dist, tau_dist = disturbance(t, yl[0], yl[1])
                 u_tilde = u + xi
                 if not isfinite(u_tilde + f_dist + tau_dist):
                     _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
-                signals = controller.signals()
-                signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+                try:
+                    signals = controller.signals()
+                except Exception as exc:
+                    raise ControllerError.raised(controller, "signals", k, t, exc) from exc
+                try:
+                    signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+                except TypeError as exc:
+                    raise ControllerError.returned(controller, "signals", k, t, signals,
+                                                   f"a sequence of {n_signals} numbers {list(signal_names)}") from exc
+                if len(signals) != n_signals:
+                    raise ControllerError.returned(controller, "signals", k, t, signals,
+                                                   f"{n_signals} values, one per signal_names {list(signal_names)}")
                 ctrl_part = signals if signals_in_place else take(signals + nan_slot)
                 row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                 if k < n_steps:
