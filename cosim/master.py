@@ -49,6 +49,7 @@ import numpy as np
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
 from cosim.errors import ControllerError, MappingError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.sizing import check_run_fits
 
 #: Columns every result has, in this order (controller columns follow).
 BASE_COLUMNS: tuple[str, ...] = (
@@ -173,6 +174,8 @@ class Master:
         self.disturbance = disturbance or Disturbance()
         self.fault = fault or ActuatorFault()
         self.columns = result_columns(tuple(controller.signal_names))
+        # the recorder preallocates n_steps + 1 rows of these columns: refuse what cannot fit
+        check_run_fits(n_steps + 1, len(self.columns), what=f"Master: n_steps = {n_steps:,}")
 
         inputs = tuple(plant.input_names)
         unknown = [n for n in inputs if n not in MASTER_INPUTS]
