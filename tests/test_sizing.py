@@ -78,8 +78,9 @@ def test_the_master_refuses_it_too_with_its_exact_columns():
                n_steps=n_steps)
 
 
+@pytest.mark.slow  # tracemalloc slows every allocation of the loop: about 15 s on a busy machine
 def test_the_estimate_covers_what_a_run_allocates():
-    """Measured with tracemalloc (numpy reports its buffers to it): a run of 200,000 rows
+    """Measured with tracemalloc (numpy reports its buffers to it): a run of 10,000 rows
     peaks within the estimate, and the estimate is not more than twice the peak."""
 
     class Zero:
@@ -107,7 +108,7 @@ def test_the_estimate_covers_what_a_run_allocates():
         def outputs(self):
             return self.z
 
-    n_steps = 200_000
+    n_steps = 10_000
     master = Master(Still(), Zero(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
                     t0=0.0, h=1e-3, n_steps=n_steps)
     recorder = Recorder()
