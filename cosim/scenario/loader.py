@@ -20,7 +20,8 @@ Sections and keys (defaults in brackets)
     ``unset`` applied) are filled in on load.
 ``[simulation]``
     ``start`` (s) [0.0], ``stop`` (s, > start, required), ``step`` (s, > 0, required);
-    ``stop - start`` must be a whole number of steps (to 1e-9 relative).
+    ``stop - start`` must be a whole number of steps (to 1e-9 relative), and its rows
+    must fit in memory (:mod:`cosim.sizing`: refused with the row count otherwise).
 ``[plant]``
     ``fmu``: path of the plant FMU, relative to the scenario file; absent = our own
     CartPendulum FMU, built on demand (:func:`cosim.fmu_build.default_fmu_path`).
