@@ -88,7 +88,7 @@ def test_build_fmu_rejects_an_unknown_version(capsys):
 def test_inspect_lists_our_fmu(version, capsys, fmu_path):
     assert main(["inspect", str(fmu_path)]) == 0
     output = capsys.readouterr().out
-    count = 25 if version == 3 else 24  # FMI 2.0 declares no independent variable `time`
+    count = 21 if version == 3 else 20  # FMI 2.0 declares no independent variable `time`
     assert f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, {count} variables" in output
     rows = _rows(output)
     assert len(rows) == count
@@ -96,7 +96,7 @@ def test_inspect_lists_our_fmu(version, capsys, fmu_path):
     assert rows["eta_p"][:4] == ["parameter", "fixed", "N.m.s/rad", "0.0015"]
     assert rows["linearized"][:4] == ["parameter", "fixed", "", "false"]
     assert rows["tau_dist"][:4] == ["input", "continuous", "N.m", "0.0"]
-    assert rows["theta_dot"] == ["output", "continuous", "rad/s", "", "Pendulum angular velocity"]
+    assert rows["theta_dot"] == ["output", "continuous", "rad/s", "0.0", "Pendulum angular velocity"]  # a start value
     assert rows["der(d_dot)"][:3] == ["local", "continuous", "m/s2"]
 
 
