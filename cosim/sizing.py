@@ -27,8 +27,8 @@ import os
 
 from cosim.errors import UsageError
 
-__all__ = ["MEMORY_FRACTION", "PER_ROW_OVERHEAD_BYTES", "check_run_fits", "estimate_run_bytes",
-           "format_bytes", "memory_limit_bytes"]
+__all__ = ["MEMORY_FRACTION", "PER_ROW_OVERHEAD_BYTES", "check_run_fits", "check_steps_fit",
+           "estimate_run_bytes", "format_bytes", "memory_limit_bytes"]
 
 #: Fraction of physical memory one run may need.
 MEMORY_FRACTION = 0.5
@@ -88,3 +88,14 @@ def check_run_fits(n_rows: int, n_columns: int, *, what: str, error: type[Except
             f"({MEMORY_FRACTION:.0%} of this machine's physical memory): choose a larger step or a "
             f"shorter span (at most about {limit // (needed // n_rows):,} rows)"
         )
+
+
+def check_steps_fit(n_steps: int, *, what: str, error: type[Exception] = UsageError) -> None:
+    """:func:`check_run_fits` for ``n_steps`` steps before the controller is known (the loader).
+
+    The columns are the master's and the standard controller columns, the least any
+    run records; :class:`cosim.master.Master` checks again with the exact count.
+    """
+    from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
+
+    check_run_fits(n_steps + 1, len(BASE_COLUMNS) + len(STANDARD_CONTROLLER_COLUMNS), what=what, error=error)

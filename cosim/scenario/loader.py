@@ -299,24 +299,12 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
             "choose stop, start and step so that it is",
             value=step,
         )
-    _check_size(ck, n_steps)
-    return SimulationSettings(start=start, stop=stop, step=step)
-
-
-def _check_size(ck: _Checker, n_steps: int) -> None:
-    """Refuse a step and span whose rows would not fit in memory (:mod:`cosim.sizing`).
-
-    The columns are the master's and the standard controller columns, the least any
-    run records; :class:`cosim.master.Master` checks again with the exact count.
-    """
-    from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
-    from cosim.sizing import check_run_fits
+    from cosim.sizing import check_steps_fit  # rows that would not fit in memory are refused now
 
     overridden = any(ck.is_overridden(("simulation", key)) for key in ("start", "stop", "step"))
-    where = f"{ck.source}: " if ck.source else ""
-    check_run_fits(n_steps + 1, len(BASE_COLUMNS) + len(STANDARD_CONTROLLER_COLUMNS), error=ScenarioError,
-                   what=f"{where}[simulation] (stop - start) / step = {n_steps:,} steps"
-                   + (" (from --set)" if overridden else ""))
+    check_steps_fit(n_steps, error=ScenarioError, what=(f"{ck.source}: " if ck.source else "")
+                    + f"[simulation] (stop - start) / step = {n_steps:,} steps" + (" (from --set)" if overridden else ""))
+    return SimulationSettings(start=start, stop=stop, step=step)
 
 
 def _mapping(ck: _Checker, value: Any, base_dir: Path) -> tuple[Any, str | None]:
