@@ -31,7 +31,10 @@ writing. It calls ``plant.initialize(t0)`` but does not close the plant: whoever
 it closes it (a ``with`` block in :mod:`cosim.run`).
 
 A non-finite controller output, fault or disturbance value raises
-:class:`cosim.errors.SimulationError` naming the signal and the time. A plant that
+:class:`cosim.errors.SimulationError` naming the signal and the time. A controller
+that raises in ``reset``/``step``/``signals``, or returns what the loop cannot use (a
+``u`` that is not one number, signals of the wrong count), raises
+:class:`cosim.errors.ControllerError` naming the controller, the call, k and t_k. A plant that
 fails to initialise, or whose outputs at t0 are not finite, raises
 :class:`cosim.errors.PlantSetupError` (bad input: nothing was stepped). On any error
 the observers get ``on_finish`` with status ``"failed"`` (the time, the reason and the
@@ -49,9 +52,10 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
-from cosim.errors import MappingError, PlantSetupError, PlantTerminated, SimulationError
+from cosim.errors import ControllerError, MappingError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.hardware import Hardware
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.sizing import check_run_fits
 
 #: Columns every result has, in this order (controller columns follow).
 BASE_COLUMNS: tuple[str, ...] = (
@@ -186,6 +190,8 @@ class Master:
         # the hardware's columns come last, after the controller's
         self._controller_columns = result_columns(tuple(controller.signal_names))[len(BASE_COLUMNS):]
         self.columns = result_columns(tuple(controller.signal_names)) + self.hardware.columns()
+        # the recorder preallocates n_steps + 1 rows of these columns: refuse what cannot fit
+        check_run_fits(n_steps + 1, len(self.columns), what=f"Master: n_steps = {n_steps:,}")
 
         inputs = tuple(plant.input_names)
         unknown = [n for n in inputs if n not in MASTER_INPUTS]
@@ -286,7 +292,10 @@ class Master:
             sensors_on = chain is not None and chain.sensors_on
             actuator_on = chain is not None and chain.actuator_on
             y_meas = chain.measure(y) if chain is not None and sensors_on else y  # the controller sees only measurements
-            controller.reset(y_meas - z_ref[0], t0)
+            try:
+                controller.reset(y_meas - z_ref[0], t0)
+            except Exception as exc:
+                raise ControllerError.raised(controller, "reset", 0, t0, exc) from exc
             chunk_end = 0
             for k in range(n_steps + 1):
                 t = t0 + k * h
@@ -298,7 +307,15 @@ class Master:
                 el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
                 r = r_values[k]
                 if chain is None:
-                    u = float(controller.step(t, np.array(el), r))
+                    try:
+                        u_out = controller.step(t, np.array(el), r)
+                    except Exception as exc:
+                        raise ControllerError.raised(controller, "step", k, t, exc) from exc
+                    try:
+                        u = float(u_out)
+                    except (TypeError, ValueError) as exc:
+                        raise ControllerError.returned(controller, "step", k, t, u_out,
+                                                       "one number u (N): a float or a size-1 array") from exc
                     xi = fault(k, el, u)
                     u_tilde = u + xi
                 else:
@@ -309,8 +326,18 @@ class Master:
                 f_dist, tau_dist = disturbance(t, yl[0], yl[1])
                 if not isfinite(u_tilde + f_dist + tau_dist):
                     _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
-                signals = controller.signals()
-                signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+                try:
+                    signals = controller.signals()
+                except Exception as exc:
+                    raise ControllerError.raised(controller, "signals", k, t, exc) from exc
+                try:
+                    signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+                except TypeError as exc:
+                    raise ControllerError.returned(controller, "signals", k, t, signals,
+                                                   f"a sequence of {n_signals} numbers {list(signal_names)}") from exc
+                if len(signals) != n_signals:
+                    raise ControllerError.returned(controller, "signals", k, t, signals,
+                                                   f"{n_signals} values, one per signal_names {list(signal_names)}")
                 ctrl_part = signals if signals_in_place else take(signals + nan_slot)
                 row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                 if chain is not None:
