@@ -182,6 +182,8 @@ def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fm
         connections.append(_connection((CONTROLLER, "u"), (PLANT, u_map.variable),
                                        1.0 / u_map.scale, -u_map.offset / u_map.scale))
         for pname in mapping.parameters:
+            if getattr(plant_vars.get(pname), "initial", None) == "exact":  # a state's start value (an output)
+                continue
             _check(plant_fmu, plant_vars, pname, _PLANT_CAUSALITY["parameter"], "parameter")
         _check(ctrl_fmu, ctrl_vars, "h", ("parameter",), "controller parameter")
         for vname, var in ctrl_vars.items():
