@@ -1,6 +1,6 @@
 """Speed of the comparison study: wall time per 60 s run, and what ``--jobs 2`` gains.
 
-Runs a few methods of :data:`cosim.compare.COMPARISON_METHODS` on paper scenario 1
+Runs a few methods of :data:`cosim.study.COMPARISON_METHODS` on paper scenario 1
 (60 s at 1 kHz, figures of the run folders included) once with one process and once
 with two worker processes, into build/bench-compare/, and prints the seconds per run
 and, as its last line, the speed-up jobs=1 / jobs=2.
@@ -19,7 +19,7 @@ import io
 import time
 from pathlib import Path
 
-from cosim.compare import run_comparison, select_methods
+from cosim.study import run_comparison, select_methods
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

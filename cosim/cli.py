@@ -168,13 +168,13 @@ def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
     for option, path in paths:
         if path[0] == "controller":
             raise ScenarioError(
-                f"{option}: cosim compare sets [controller] per method (cosim/compare.py, COMPARISON_METHODS); "
+                f"{option}: cosim compare sets [controller] per method (cosim/study/methods.py, COMPARISON_METHODS); "
                 "use cosim run to try other controller options"
             )
 
 
 def _compare_command(args: argparse.Namespace) -> int:
-    from cosim.compare import COMPARISON_METHODS, run_comparison, select_methods, update_readme
+    from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme
     from cosim.scenario import load_scenario
 
     if args.list_methods:
@@ -216,12 +216,12 @@ def _jobs(text: str) -> int:
 
 
 def _register_compare(subparsers) -> None:
-    from cosim.compare import METHOD_IDS
+    from cosim.study.methods import METHOD_IDS
 
     parser = subparsers.add_parser(
         "compare",
         help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
-        description="The comparison study: each method of cosim/compare.py on each scenario, same plant FMU and metrics.",
+        description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant FMU and metrics.",
     )
     parser.add_argument("scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml")
     parser.add_argument("-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)")

@@ -19,7 +19,7 @@ import pytest
 
 from controller import OPTIONS, resolve_options
 from cosim.cli import main
-from cosim.compare import (
+from cosim.study import (
     COMPARISON_METHODS,
     CSV_COLUMNS,
     METHOD_IDS,
@@ -141,7 +141,7 @@ def test_two_scenarios_with_one_name_are_refused(tmp_path):
 
 
 #: Header of each metric column of comparison.md -> its summary.json key, written here from
-#: the headers' meaning (not taken from cosim.compare), so a swapped column is caught.
+#: the headers' meaning (not taken from cosim.study), so a swapped column is caught.
 MARKDOWN_HEADER_KEYS = {
     "T_max (s)": "T_max",
     "t_c (s)": "t_c",
@@ -193,7 +193,7 @@ def _assert_markdown_matches_summaries(markdown: str, scenario: str, summaries: 
 
 def test_every_markdown_metric_column_holds_its_own_metric():
     """Distinct values for every metric (and a missing t_c): any two swapped columns differ."""
-    from cosim.compare import RunRecord, markdown_tables
+    from cosim.study import RunRecord, markdown_tables
 
     methods = select_methods(["lqr", "smc"])
     records, summaries = [], {}
@@ -428,7 +428,7 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
     every panel the x tick labels inside the axis are at least half a label height apart."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from cosim.compare import BAR_METRICS, RunRecord, metrics_bar_figure
+    from cosim.study import BAR_METRICS, RunRecord, metrics_bar_figure
 
     scale = {"rmse_e_d": 0.33, "rmse_e_theta": 0.048, "rmse_ss_e_theta": 4.7e-3, "max_overshoot_e_theta": 0.34,
              "t_c": 53.0, "u_max": 58.0, "u_effort": 2800.0, "chattering": 60.0}  # fmt: skip
@@ -454,9 +454,9 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
 
 @pytest.mark.slow
 def test_a_crashing_cell_is_a_failed_row_and_the_other_cells_complete(tmp_path, monkeypatch, fmu2_path):
-    import cosim.compare_isolated
+    import cosim.study.runner
 
-    monkeypatch.setattr(cosim.compare_isolated, "RUN_SCENARIO_HANDLER", "tests.runner_jobs:run_crashing_one_method")
+    monkeypatch.setattr(cosim.study.runner, "RUN_SCENARIO_HANDLER", "tests.runner_jobs:run_crashing_one_method")
     monkeypatch.setenv("COSIM_TEST_CRASH_METHOD", "smc")
     for jobs in ("1", "2"):
         out = tmp_path / jobs

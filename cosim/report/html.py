@@ -213,7 +213,7 @@ def run_report_html(run: RunFolder, *, figures: bool = True) -> str:
 
 
 def _group_figures(group: str, runs: Sequence[RunFolder], labels: Sequence[str], ident: str) -> list[str]:
-    from cosim.compare import RunRecord, metrics_bar_figure
+    from cosim.study import RunRecord, metrics_bar_figure
     from cosim.report.plot import plot_columns
 
     out = []

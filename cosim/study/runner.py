@@ -1,0 +1,349 @@
+"""The comparison study's runs: one cell per (scenario, method), through a pool, then the files.
+
+:func:`run_comparison` turns each (scenario, method) pair into a :class:`RunTask`,
+runs the tasks (:func:`run_tasks_isolated` by default, :func:`run_tasks_unisolated`
+for ``--no-isolation``), reads each outcome back from its run folder as a
+:class:`RunRecord`, and writes the study's files with :mod:`cosim.study.tables`,
+:mod:`cosim.study.figures` and :func:`cosim.report.write_report`.
+
+A failed run is a row with ``status = failed`` and its reason; its metrics are those of
+the rows it recorded (see :mod:`cosim.metrics`). With ``--jobs N`` the runs are
+distributed over N worker processes; the files do not depend on N.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import json
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence, TextIO
+
+from cosim.errors import ScenarioError, UsageError
+from cosim.isolated_run import RUN_SCENARIO_HANDLER, _as_dict, describe_failure, finish_abandoned_run
+from cosim.metrics import METRIC_NAMES
+from cosim.report import write_report
+from cosim.results import write_json, write_text
+from cosim.run import prepare_output_dir, run_scenario
+from cosim.runner import STALL_TIMEOUT, JobResult, run_jobs
+from cosim.scenario import Scenario
+from cosim.study.figures import overlay_figures
+from cosim.study.methods import COMPARISON_METHODS, METHOD_IDS, ComparisonMethod, method_scenario
+from cosim.study.tables import csv_row, csv_text, markdown_tables
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One (scenario, method) run: what a worker process needs, all picklable."""
+
+    scenario_name: str
+    method_id: str
+    scenario: Scenario
+    run_dir: str
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """The outcome of one run, as read back from its run folder.
+
+    Attributes
+    ----------
+    scenario_name, method_id : str
+    status : str
+        ``"completed"`` or ``"failed"``.
+    failure : str or None
+        The reason of a failure, with the time it happened when known.
+    summary : dict
+        The metrics (summary.json; every metric ``None`` when the run failed before writing it).
+    report : dict
+        The controller's report (metadata.json), ``{}`` when it has none.
+    run_dir : str
+    wall_time_s : float
+    """
+
+    scenario_name: str
+    method_id: str
+    status: str
+    failure: str | None
+    summary: Mapping[str, Any]
+    report: Mapping[str, Any]
+    run_dir: str
+    wall_time_s: float
+    notes: Mapping[str, str] = field(default_factory=dict)  # why a metric is missing (summary.json)
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """What :func:`run_comparison` produced."""
+
+    out_dir: Path
+    records: tuple[RunRecord, ...]
+    rows: tuple[dict, ...]
+    files: tuple[Path, ...]
+    markdown: str
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            return json.load(handle)
+    except (OSError, ValueError):
+        return None
+
+
+def run_one(task: RunTask) -> RunRecord:
+    """Run one method on one scenario; never raises for a failed run (it is recorded).
+
+    The record is read back from the run folder's summary.json and metadata.json,
+    so the table shows exactly what the folder holds.
+    """
+    start = time.perf_counter()
+    run_dir = Path(task.run_dir)
+    error: BaseException | None = None
+    try:
+        run_scenario(task.scenario, run_dir, progress=False)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a failed method is a row, the study goes on
+        error = exc
+    wall = time.perf_counter() - start
+    summary = _read_json(run_dir / "summary.json") or {}
+    metadata = _read_json(run_dir / "metadata.json") or {}
+    controller = metadata.get("controller") or {}
+    report = controller.get("report") or {}
+    status = "failed" if error is not None else "completed"
+    failure = None
+    if error is not None:
+        info = metadata.get("failure") or {}
+        reason = info.get("reason") or str(error) or type(error).__name__
+        when = info.get("time")
+        failure = f"{type(error).__name__} at t = {when:g} s: {reason}" if isinstance(when, (int, float)) else (
+            f"{type(error).__name__}: {reason}"
+        )
+    return RunRecord(
+        scenario_name=task.scenario_name,
+        method_id=task.method_id,
+        status=status,
+        failure=failure,
+        summary={name: summary.get(name) for name in METRIC_NAMES},
+        report=report,
+        run_dir=str(run_dir),
+        wall_time_s=wall,
+        notes=summary.get("metric_notes") or {},
+    )
+
+
+def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
+    """The record of a cell run by an isolated runner; a dead child's folder is finished here first."""
+    run_dir = Path(task.run_dir)
+    failure_text = None
+    if not result.ok:
+        failure = result.failure
+        if failure.kind != "error":  # the child died: finish its folder in its place
+            finish_abandoned_run(run_dir, failure)
+        meta = _read_json(run_dir / "metadata.json") or {}
+        info = meta.get("failure") or {}
+        if failure.kind == "error":
+            when = info.get("time")
+            reason = failure.message.split(": ", 1)[-1]
+            failure_text = (f"{failure.error_type} at t = {when:g} s: {reason}"
+                            if isinstance(when, (int, float)) and meta.get("status") == "failed"
+                            else f"{failure.error_type}: {reason}")
+        else:
+            failure_text = describe_failure(failure)
+    summary = _read_json(run_dir / "summary.json") or {}
+    metadata = _read_json(run_dir / "metadata.json") or {}
+    ok_meta = result.ok or (metadata.get("status") not in (None, "completed"))
+    report = ((metadata.get("controller") or {}).get("report") or {}) if ok_meta else {}
+    if not result.ok and metadata.get("status") == "completed":
+        summary = {}  # an earlier run's folder: not this cell's numbers
+    return RunRecord(
+        scenario_name=task.scenario_name,
+        method_id=task.method_id,
+        status="completed" if result.ok else "failed",
+        failure=failure_text,
+        summary={name: summary.get(name) for name in METRIC_NAMES},
+        notes=summary.get("metric_notes") or {},
+        report=report,
+        run_dir=str(run_dir),
+        wall_time_s=result.wall_time_s,
+    )
+
+
+def run_tasks_isolated(tasks: Iterable[RunTask], *, jobs: int, timeout: float | None = None,
+                       stall_timeout: float = STALL_TIMEOUT) -> Iterator[RunRecord]:
+    """Yield a :class:`RunRecord` for each task as it ends (in completion order), each task run
+    in a pool of ``jobs`` isolated runners (:func:`cosim.runner.run_jobs`).
+
+    One runner (one child process, reused) per worker: a cell whose FMU crashes or hangs
+    becomes a failed row (its folder finished by the parent, see :mod:`cosim.isolated_run`)
+    and costs no other cell.
+    """
+    tasks = list(tasks)
+    payloads = [(RUN_SCENARIO_HANDLER, {"scenario": _as_dict(t.scenario), "out_dir": str(Path(t.run_dir).absolute())})
+                for t in tasks]
+    for index, result in run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout):
+        yield _isolated_record(tasks[index], result)
+
+
+def run_tasks_unisolated(tasks: Iterable[RunTask], *, jobs: int) -> Iterator[RunRecord]:
+    """Yield a :class:`RunRecord` for each task as it ends, without isolated runners (``--no-isolation``).
+
+    ``jobs`` = 1 runs the tasks one after the other in this process (in order); more
+    distributes them over a ``ProcessPoolExecutor`` of worker processes started with
+    ``spawn`` (completion order), where a worker that dies is still a failed row.
+    """
+    tasks = list(tasks)
+    if jobs == 1:
+        for task in tasks:
+            yield run_one(task)
+        return
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
+        futures = {pool.submit(run_one, task): task for task in tasks}
+        for future in concurrent.futures.as_completed(futures):
+            task = futures[future]
+            try:
+                record = future.result()
+            except Exception as exc:  # the worker itself died: still a row
+                record = RunRecord(
+                    task.scenario_name, task.method_id, "failed", f"worker process failed: {type(exc).__name__}: {exc}",
+                    {name: None for name in METRIC_NAMES}, {}, task.run_dir, 0.0,
+                )  # fmt: skip
+            yield record
+
+
+def run_comparison(
+    scenarios: Sequence[Scenario],
+    out_dir: str | os.PathLike,
+    *,
+    methods: Sequence[ComparisonMethod] | None = None,
+    jobs: int = 1,
+    figures: bool = True,
+    log: TextIO | None = None,
+    isolation: bool = True,
+    timeout: float | None = None,
+    stall_timeout: float | None = None,
+) -> ComparisonResult:
+    """Run every method on every scenario and write the comparison files.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        From :func:`cosim.scenario.load_scenario`; their names must differ.
+    out_dir : path-like
+        Folder of the study; run folders go to ``out_dir/<scenario>/<method>/``.
+    methods : sequence of ComparisonMethod, optional
+        Default :data:`COMPARISON_METHODS`.
+    jobs : int
+        Number of worker processes (>= 1); 1 runs in this process.
+    figures : bool
+        Write the overlay figures (the run folders follow each scenario's ``[output].figures``).
+    log : text stream, optional
+        One line per finished run; ``sys.stderr`` by default.
+    isolation : bool
+        Run each cell in a child process of a pool of ``jobs`` isolated runners
+        (:func:`run_tasks_isolated`; default): a crash or hang is a failed row.
+        False: :func:`run_tasks_unisolated`, in this process (``jobs`` = 1) or a
+        ``ProcessPoolExecutor``.
+    timeout, stall_timeout : float, optional
+        Per cell, with isolation: total wall time and time without progress (s)
+        after which the cell's child is killed (see :mod:`cosim.runner`).
+
+    Notes
+    -----
+    With ``jobs > 1`` the workers are started with ``spawn``, which re-imports the
+    caller's main module: a script calling this must do so under
+    ``if __name__ == "__main__":`` (and cannot be fed through stdin).
+
+    Returns
+    -------
+    ComparisonResult
+
+    Raises
+    ------
+    cosim.errors.ScenarioError
+        No scenario, two scenarios with the same name, no method.
+    cosim.errors.UsageError
+        ``jobs`` is not an integer >= 1.
+    cosim.errors.OutputError
+        ``out_dir`` is a file, or cannot be created or written (checked before any run).
+    """
+    methods = tuple(methods) if methods is not None else COMPARISON_METHODS
+    if not scenarios:
+        raise ScenarioError("no scenario given; expected one or more scenario TOML files")
+    if not methods:
+        raise ScenarioError("no method selected; expected some of: " + ", ".join(METHOD_IDS))
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise UsageError(f"--jobs {jobs!r}: expected an integer >= 1")
+    names = [s.name for s in scenarios]
+    for name in names:
+        if names.count(name) > 1:
+            files = [s.info.file or "?" for s in scenarios if s.name == name]
+            raise ScenarioError(
+                f"two scenarios are named {name!r} ({', '.join(files)}); their run folders would collide"
+            )
+        if any(c in name for c in "/\\") or name in (".", ".."):
+            raise ScenarioError(f"[scenario].name = {name!r}: cannot be used as a folder name")
+    log = sys.stderr if log is None else log
+    out = prepare_output_dir(out_dir)  # before any run: a study whose files cannot be kept is not started
+    tasks = [
+        RunTask(scenario.name, method.id, method_scenario(scenario, method), str(out / scenario.name / method.id))
+        for scenario in scenarios
+        for method in methods
+    ]  # fmt: skip
+    by_key: dict[tuple[str, str], RunRecord] = {}
+
+    def done(record: RunRecord) -> None:
+        by_key[(record.scenario_name, record.method_id)] = record
+        extra = "" if record.failure is None else f": {record.failure}"
+        print(
+            f"[{len(by_key)}/{len(tasks)}] {record.scenario_name} / {record.method_id}: "
+            f"{record.status} in {record.wall_time_s:.1f} s{extra}",
+            file=log,
+            flush=True,
+        )
+
+    if isolation:  # a pool of isolated runners: one crashing cell is one failed row
+        stall = STALL_TIMEOUT if stall_timeout is None else stall_timeout
+        finished = run_tasks_isolated(tasks, jobs=jobs, timeout=timeout, stall_timeout=stall)
+    else:
+        finished = run_tasks_unisolated(tasks, jobs=jobs)
+    for record in finished:
+        done(record)
+    records = tuple(by_key[(t.scenario_name, t.method_id)] for t in tasks)
+    method_by_id = {m.id: m for m in methods}
+    rows = tuple(csv_row(r, method_by_id[r.method_id], base_dir=out) for r in records)
+
+    files = [write_text(out / "comparison.csv", csv_text(rows))]
+    markdown = markdown_tables(
+        records,
+        methods,
+        scenario_descriptions={s.name: s.info.description for s in scenarios},
+        metric_options={s.name: dataclasses.asdict(s.metrics) for s in scenarios},
+    )
+    files.append(write_text(out / "comparison.md", markdown))
+    if figures:
+        for name in names:
+            files.extend(overlay_figures(name, records, out / name))
+    files.append(
+        write_json(
+            out / "comparison.json",
+            {
+                "scenarios": {s.name: s.info.file for s in scenarios},
+                "methods": [
+                    {"id": m.id, "controller": m.controller_table(), "description": m.description, "group": m.group}
+                    for m in methods
+                ],
+                "jobs": jobs,
+            },
+        )
+    )
+    files.append(write_report(out, figures=figures))  # issue 12: the study's report.html
+    return ComparisonResult(out_dir=out, records=records, rows=rows, files=tuple(files), markdown=markdown)
