@@ -18,7 +18,7 @@ from pathlib import Path
 
 import fmpy
 
-from cosim import run as cosim_run
+from cosim import assemble
 from cosim.fmi import FmuPlant
 from cosim.observers import Recorder
 from cosim.scenario import load_scenario, n_steps
@@ -27,19 +27,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def time_closed_loop(scenario) -> float:
-    fmu = cosim_run.fmu_path(scenario)
-    mapping = cosim_run.plant_mapping(scenario)
-    A, B = cosim_run.design_model(scenario, fmu=fmu, mapping=mapping)
-    controller = cosim_run.build_controller(scenario, A, B)
+    fmu = assemble.fmu_path(scenario)
+    mapping = assemble.plant_mapping(scenario)
+    A, B = assemble.design_model(scenario, fmu=fmu, mapping=mapping)
+    controller = assemble.build_controller(scenario, A, B)
     with FmuPlant(fmu, mapping, interface="cs") as plant:
-        master = cosim_run.build_master(scenario, plant, controller, A, B)
+        master = assemble.build_master(scenario, plant, controller, A, B)
         start = time.perf_counter()
         master.run([Recorder()])
         return time.perf_counter() - start
 
 
 def time_open_loop(scenario) -> float:
-    fmu = cosim_run.fmu_path(scenario)
+    fmu = assemble.fmu_path(scenario)
     sim = scenario.simulation
     start = time.perf_counter()
     fmpy.simulate_fmu(

@@ -274,7 +274,7 @@ class Disturbance:
 
     The values are taken as given (a scenario's are validated by
     :mod:`cosim.scenario.loader`; build it from a :class:`~cosim.scenario.Scenario`
-    with :func:`cosim.run.disturbance_block`).
+    with :func:`cosim.assemble.disturbance_block`).
     """
 
     kind: str = "none"

@@ -1,8 +1,8 @@
 """One run: a :class:`~cosim.scenario.Scenario` in, a result folder out.
 
-:func:`run_scenario` takes three plain steps: :func:`assemble` builds the parts from
+:func:`run_scenario` takes three plain steps: :func:`cosim.assemble.assemble` builds the parts from
 the scenario alone (plant, design model, controller, signal blocks, master),
-``Master.run`` runs them with the observers, :func:`write_result_folder` writes
+``Master.run`` runs them with the observers, :func:`cosim.run_files.write_result_folder` writes
 timeseries.csv, summary.json, the figures, ``scenario.toml`` (the resolved scenario:
 ``cosim run RESULT/scenario.toml`` reproduces the run) and metadata.json. It keeps
 no global state and shares nothing between calls, so sweeps can run many scenarios
@@ -24,44 +24,24 @@ plant refused a parameter or start value or failed to initialise:
 
 from __future__ import annotations
 
-import dataclasses
-import datetime as _dt
-import importlib.metadata
 import os
-import platform
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, SinusoidSum
-from cosim.errors import CosimError, OutputError, PlantTerminated, ScenarioError
-from cosim.master import Master
-from cosim.metrics import (
-    METRIC_NAMES,
-    METRIC_UNITS,
-    compute_metrics,
-    extract_T_max,
-    metric_notes,
-    missing_metric_word,
-)
+from cosim.assemble import RunParts, assemble
+from cosim.errors import CosimError, OutputError
+from cosim.metrics import METRIC_NAMES, missing_metric_word
 from cosim.observers import ProgressBar, Recorder
 from cosim.result_folder import ResultFolder
-from cosim.results import (
-    FINAL_ROW_NOTE,
-    column_metadata,
-    write_figures,
-    write_json,
-    write_text,
-    write_timeseries_csv,
-)
-from cosim.streaming import CsvStreamWriter
+from cosim.results import write_json
+from cosim.run_files import utc_now, write_result_folder
 from cosim.scenario import Scenario, validate_scenario
-
-_PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
+from cosim.streaming import CsvStreamWriter
 
 
 @dataclass(frozen=True)
@@ -96,21 +76,6 @@ class RunResult:
         import pandas as pd
 
         return pd.DataFrame.from_records(self.result)
-
-
-def _utc_now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-
-
-def package_versions() -> dict[str, str | None]:
-    """Versions of Python and of the packages a result depends on."""
-    versions: dict[str, str | None] = {"python": platform.python_version()}
-    for name in _PACKAGES:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = None
-    return versions
 
 
 def prepare_output_dir(path: str | os.PathLike) -> Path:
@@ -158,343 +123,6 @@ def prepare_output_dir(path: str | os.PathLike) -> Path:
     os.unlink(probe)
     return out
 
-
-def _source(scenario: Scenario) -> str:
-    return scenario.info.file or "scenario"
-
-
-# --------------------------------------------------------------------------- the parts
-
-
-def reference_signal(scenario: Scenario) -> SinusoidSum:
-    """The reference input r(t) of a scenario."""
-    return SinusoidSum(terms=scenario.reference.terms, offset=scenario.reference.offset)
-
-
-def disturbance_block(scenario: Scenario) -> Disturbance:
-    """The disturbance block of a scenario."""
-    d = scenario.disturbance
-    if d.type == "none":
-        return Disturbance()
-    assert d.mass_matrix is not None  # the loader requires it for an active disturbance
-    return Disturbance(
-        kind=d.type,
-        mass_matrix=d.mass_matrix,
-        amplitudes=d.amplitudes,
-        coefficients=d.coefficients,
-        random_gain=d.random_gain,
-        seed=d.seed,
-    )
-
-
-def fault_block(scenario: Scenario) -> ActuatorFault:
-    """The actuator-fault block of a scenario."""
-    f = scenario.actuator_fault
-    return ActuatorFault(effectiveness=f.effectiveness, bias=f.bias, error_gains=f.error_gains, sinusoids=f.sinusoids)
-
-
-def fmu_path(scenario: Scenario) -> Path:
-    """The plant FMU: the scenario's, or our own built on demand."""
-    if scenario.plant.fmu:
-        path = Path(scenario.plant.fmu)
-        if not path.is_file():
-            raise ScenarioError(f"{_source(scenario)}: [plant].fmu = {str(path)!r}: no such file")
-        return path
-    from cosim.fmu_build import default_fmu_path
-
-    return Path(default_fmu_path(scenario.plant.fmi))
-
-
-def plant_mapping(scenario: Scenario):
-    """The :class:`cosim.fmi.PlantMapping` of a scenario, its parameters and initial state included."""
-    from cosim.fmi import PlantMapping
-
-    base = scenario.plant.mapping if scenario.plant.mapping is not None else PlantMapping.default()
-    extra = scenario.plant.start_values()
-    if not extra:
-        return base
-    return dataclasses.replace(base, parameters={**dict(base.parameters), **extra})
-
-
-def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
-    """The controller's design model (A, B) from parameters, matrices or the FMU itself."""
-    design = scenario.design
-    A: Any
-    B: Any
-    if design.source == "parameters":
-        from controller.design import linear_model
-
-        assert design.parameters is not None  # the loader fills them in for this source
-        A, B = linear_model(**design.parameters)
-    elif design.source == "matrices":
-        A, B = design.A, design.B
-    else:
-        from cosim.fmi import linearize_fmu
-
-        if fmu is None:
-            raise ScenarioError(f'{_source(scenario)}: [design].source = "linearize" needs a plant FMU')
-        A, B = linearize_fmu(
-            fmu, mapping, operating_point=list(design.operating_point), input_point=design.input_point
-        )
-    return np.asarray(A, dtype=float).reshape(4, 4), np.asarray(B, dtype=float).reshape(4)
-
-
-def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray):
-    """The scenario's controller from its ``[controller]`` table (checked on load)."""
-    from controller import make_controller
-
-    if scenario.controller.method == "fmu":  # a controller FMU in the loop (cosim.export.fmu_controller)
-        from cosim.export.fmu_controller import build_fmu_controller
-
-        return build_fmu_controller(scenario, A, B)
-    try:
-        return make_controller(
-            scenario.controller.method, A=A, B=B.reshape(4, 1), h=scenario.simulation.step,
-            options=dict(scenario.controller.options),
-        )  # fmt: skip
-    except ValueError as exc:  # ControllerConfigError, DesignError: the user's [controller] table
-        raise ScenarioError(f"{_source(scenario)}: [controller]: {exc}") from exc
-
-
-def build_master(scenario: Scenario, plant, controller, A: np.ndarray, B: np.ndarray) -> Master:
-    """The scenario's master loop around a plant and a controller (reference, disturbance, fault)."""
-    sim = scenario.simulation
-    return Master(
-        plant,
-        controller,
-        ReferenceModel(A, B, reference_signal(scenario)),
-        t0=sim.start,
-        h=sim.step,
-        n_steps=sim.n_steps,
-        disturbance=disturbance_block(scenario),
-        fault=fault_block(scenario),
-    )
-
-
-def plant_provenance(plant) -> dict | None:
-    """What a plant says of itself (FMU name, FMI version, SHA-256, interface used); None if nothing.
-
-    Read from the plant's ``provenance`` property; a mock plant without one gives None.
-    """
-    provenance = getattr(plant, "provenance", None)
-    return dict(provenance) if provenance is not None else None
-
-
-@dataclass
-class RunParts:
-    """What :func:`assemble` built, filled in as it goes (a failed assembly keeps the parts it made)."""
-
-    fmu_path: Path | None = None
-    mapping: Any = None
-    A: np.ndarray | None = None
-    B: np.ndarray | None = None
-    controller: Any = None
-    plant: Any = None
-    master: Master | None = None
-    fmu_info: dict | None = None
-
-
-def assemble(
-    scenario: Scenario,
-    parts: RunParts,
-    *,
-    plant_factory: Callable[[Scenario], Any] | None = None,
-    controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
-    controller: Any = None,
-) -> RunParts:
-    """Step 1 of a run: build the parts from the scenario into ``parts`` (see :func:`run_scenario`)."""
-    if plant_factory is None:
-        parts.fmu_path = fmu_path(scenario)
-        parts.mapping = plant_mapping(scenario)
-        parts.fmu_info = {"path": str(parts.fmu_path)}
-    parts.A, parts.B = design_model(scenario, fmu=parts.fmu_path, mapping=parts.mapping)
-    if controller is not None:
-        parts.controller = controller
-    else:
-        parts.controller = (controller_factory or build_controller)(scenario, parts.A, parts.B)
-    if plant_factory is None:
-        from cosim.fmi import FmuPlant
-
-        assert parts.fmu_path is not None
-        parts.plant = FmuPlant(parts.fmu_path, parts.mapping, interface=scenario.plant.interface)
-    else:
-        parts.plant = plant_factory(scenario)
-    parts.fmu_info = plant_provenance(parts.plant) or parts.fmu_info
-    parts.master = build_master(scenario, parts.plant, parts.controller, parts.A, parts.B)
-    return parts
-
-
-# --------------------------------------------------------------------------- the result folder
-
-
-def _controller_report(controller) -> dict | None:
-    if controller is None:
-        return None
-    try:
-        return controller.report()
-    except Exception as exc:  # a report failure must not hide the run's outcome
-        return {"error": f"report() failed: {exc}"}
-
-
-def run_status(failure: BaseException | None) -> str:
-    """What a run's folder says it is: completed, terminated (by the FMU), interrupted or failed."""
-    if failure is None:
-        return "completed"
-    if isinstance(failure, (KeyboardInterrupt, SystemExit)):
-        return "interrupted"
-    if isinstance(failure, PlantTerminated):
-        return "terminated"
-    return "failed"
-
-
-def _summary(
-    scenario: Scenario, result: np.ndarray, report: dict | None, status: str, observers: Sequence[Any] = ()
-) -> dict[str, Any]:
-    metric_options = scenario.metrics
-    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
-    if len(result):
-        completed = status == "completed"
-        summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed))
-    else:
-        summary.update({name: None for name in METRIC_NAMES})
-    summary["metric_notes"] = metric_notes(
-        result, summary, options=metric_options, report=report, completed=status == "completed"
-    )
-    for obs in observers:
-        summary.update(obs.summary() if hasattr(obs, "summary") else {})
-    summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
-    summary["metric_options"] = dataclasses.asdict(metric_options)
-    return summary
-
-
-def _scenario_toml_header(scenario: Scenario) -> str:
-    lines = ["The resolved scenario of this run: cosim run scenario.toml -o OTHER reproduces it."]
-    if scenario.info.file:
-        lines.append(f"Loaded from {scenario.info.file}")
-    lines += [f"  --unset {text}" for text in scenario.info.unset]
-    lines += [f"  --set {text}" for text in scenario.info.overrides]
-    return "\n".join(lines)
-
-
-def _fmu_warnings(plant: Any) -> dict[str, Any] | None:
-    """The FMU's warnings (count, and the first ones kept with time and log lines), if the plant counts them."""
-    if plant is None or not hasattr(plant, "warning_count"):
-        return None
-    return {"count": int(plant.warning_count), "kept": [w.to_dict() for w in plant.warnings]}
-
-
-def write_result_folder(
-    out: Path,
-    scenario: Scenario,
-    parts: RunParts,
-    recorder: Recorder,
-    failure: BaseException | None,
-    *,
-    started: str,
-    wall_start: float,
-    observers: Sequence[Any] = (),
-    streamed_rows: int = 0,
-) -> tuple[dict, dict, list[Path], list[str]]:
-    """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
-
-    Writes timeseries.csv (if any row, unless ``streamed_rows`` says every row is
-    already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes),
-    summary.json, the figures, scenario.toml and metadata.json (always, last).
-    :func:`run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`).
-    """
-    result = recorder.result()
-    report = _controller_report(parts.controller)
-    summary = _summary(scenario, result, report, run_status(failure), observers)
-    files: list[Path] = []
-    write_errors: list[str] = []
-
-    def _attempt(fn, *args, **kwargs):
-        try:
-            value = fn(*args, **kwargs)
-        except Exception as exc:  # keep going: the other files and the metadata still matter
-            write_errors.append(f"{getattr(fn, '__name__', fn)}: {exc}")
-            return None
-        return value
-
-    if len(result) and streamed_rows == len(result):
-        files.append(out / "timeseries.csv")
-    elif len(result):  # a run that failed before its first row has no time series, not an empty one
-        path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
-        if path:
-            files.append(path)
-    path = _attempt(write_json, out / "summary.json", summary)
-    if path:
-        files.append(path)
-    if scenario.output.figures and len(result) >= 2:
-        figures = _attempt(
-            write_figures,
-            result,
-            out,
-            label=scenario.name,
-            tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
-            formats=scenario.output.formats,
-            dpi=scenario.output.dpi,
-            width=scenario.output.width,
-        )
-        files.extend(figures or [])
-    path = _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
-    if path:
-        files.append(path)
-
-    failure_info = None
-    if failure is not None:
-        rec_outcome = recorder.outcome
-        failure_info = {
-            "time": rec_outcome.failure_time if rec_outcome is not None else None,
-            "reason": str(failure) or type(failure).__name__,
-            "error_type": type(failure).__name__,
-            # "setup": before the master started (scenario, FMU, mapping, design model,
-            # controller); else the master's stage, "initialisation" or "simulation".
-            "stage": (rec_outcome.stage or "simulation") if rec_outcome is not None else "setup",
-        }
-        if isinstance(failure, PlantTerminated):  # not a failure: the FMU's model ends there
-            failure_info.update(time=failure.time, reason=f"terminated by the FMU at t = {failure.time!r} s: {failure}")
-    disturbance = scenario.disturbance
-    controller = parts.controller
-    metadata = {
-        "status": summary["status"],
-        "failure": failure_info,
-        "rows": int(len(result)),
-        "column_order": list(recorder.columns),
-        "columns": column_metadata(recorder.columns, signal_info=getattr(controller, "signal_info", None)),
-        "notes": {
-            "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
-            "final_row": FINAL_ROW_NOTE,
-        },
-        "scenario": scenario.to_dict(),
-        "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
-        "fmu": parts.fmu_info,
-        "fmu_warnings": _fmu_warnings(parts.plant),
-        "design_model": {"A": parts.A, "B": parts.B},
-        "controller": {
-            "method": scenario.controller.method,
-            "name": getattr(controller, "name", None),
-            "signal_names": list(getattr(controller, "signal_names", ())),
-            "report": report,
-        },
-        "seeds": {"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {},
-        "packages": package_versions(),
-        "platform": platform.platform(),
-        "started_utc": started,
-        "finished_utc": _utc_now(),
-        "wall_time_s": time.perf_counter() - wall_start,
-        "files": sorted(p.name for p in files) + ["metadata.json"],
-        "write_errors": write_errors,
-    }
-    write_json(out / "metadata.json", metadata)
-    files.append(out / "metadata.json")
-    if scenario.output.report:  # report.html reads the folder: after metadata.json, failures included
-        from cosim.report import write_report
-
-        path = _attempt(write_report, out)
-        if path:
-            files.append(path)
-    return summary, metadata, files, write_errors
 
 
 # --------------------------------------------------------------------------- the run
@@ -560,7 +188,7 @@ def run_scenario(
         in the latter case the files hold what was recorded and metadata says failed.
     """
     wall_start = time.perf_counter()
-    started = _utc_now()
+    started = utc_now()
     if not isinstance(scenario, Scenario):
         scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
     existed = Path(out_dir).exists()

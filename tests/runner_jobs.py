@@ -90,7 +90,8 @@ class _CrashingPlant:
 def run_with_crashing_plant(payload, context):
     """The isolated run handler, with the real FMU wrapped to crash at t = $COSIM_TEST_CRASH_AT (default 1 s)."""
     from cosim.fmi import FmuPlant
-    from cosim.run import fmu_path, plant_mapping, run_scenario
+    from cosim.assemble import fmu_path, plant_mapping
+    from cosim.run import run_scenario
 
     context.stage("setup")
     crash_at = float(os.environ.get("COSIM_TEST_CRASH_AT", "1.0"))

@@ -18,7 +18,8 @@ import pytest
 from cosim.cli import main
 from cosim.export import ExportError, export_ssp
 from cosim.export.coupling import libcosim_ordering
-from cosim.run import build_controller, run_scenario
+from cosim.assemble import build_controller
+from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

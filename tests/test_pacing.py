@@ -16,7 +16,8 @@ import pytest
 from cosim.cli import main
 from cosim.errors import SimulationError
 from cosim.pacing import RealtimePacer
-from cosim.run import build_controller, run_scenario
+from cosim.assemble import build_controller
+from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -204,7 +204,7 @@ def _cleanup(unzip: str, state: dict) -> None:
 def build_fmu_controller(scenario: Mapping[str, Any], A: np.ndarray, B: np.ndarray) -> FmuController:
     """The ``method = "fmu"`` controller of a resolved scenario (module docstring)."""
     from cosim.blocks import ReferenceModel
-    from cosim.run import reference_signal
+    from cosim.assemble import reference_signal
 
     _, options = bridge.controller_table(scenario)
     src = bridge.source(scenario)

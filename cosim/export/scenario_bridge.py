@@ -14,15 +14,15 @@ import numpy as np
 
 
 def design_model(scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of the controller's design model (cosim.run.design_model)."""
-    from cosim.run import design_model as _design_model
+    """(A, B) of the controller's design model (cosim.assemble.design_model)."""
+    from cosim.assemble import design_model as _design_model
 
     return _design_model(scenario, fmu=fmu, mapping=mapping)
 
 
 def build_controller(scenario, A: np.ndarray, B: np.ndarray):
-    """The scenario's controller object (cosim.run.build_controller)."""
-    from cosim.run import build_controller as _build_controller
+    """The scenario's controller object (cosim.assemble.build_controller)."""
+    from cosim.assemble import build_controller as _build_controller
 
     return _build_controller(scenario, A, B)
 
@@ -31,7 +31,7 @@ def reference_terms(scenario) -> dict[str, Any]:
     """The reference input r(t) as plain data: ``{"terms": [...Sinusoid fields...], "offset": float}``."""
     import dataclasses
 
-    from cosim.run import reference_signal
+    from cosim.assemble import reference_signal
 
     signal = reference_signal(scenario)
     return {"terms": [dataclasses.asdict(t) for t in signal.terms], "offset": float(signal.offset)}
@@ -59,7 +59,7 @@ def source(scenario) -> str:
 
 def plant_fmu_and_mapping(scenario):
     """``(fmu_path, PlantMapping)`` of the scenario's plant, parameters and initial state included."""
-    from cosim.run import fmu_path, plant_mapping
+    from cosim.assemble import fmu_path, plant_mapping
 
     return fmu_path(scenario), plant_mapping(scenario)
 

@@ -1,0 +1,224 @@
+"""Step 3 of a run: what it writes into its result folder.
+
+timeseries.csv (unless the rows were already streamed), summary.json (the metrics
+and why any is missing), the figures, ``scenario.toml`` (the resolved scenario, so
+``cosim run RESULT/scenario.toml`` reproduces the run) and metadata.json, always
+last: status and failure (time, reason, stage), columns, scenario and overrides, the
+plant's provenance, design model, controller report, seeds, package versions. The
+staging and publishing of the folder is :mod:`cosim.result_folder`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import importlib.metadata
+import platform
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from cosim.assemble import RunParts
+from cosim.errors import PlantTerminated
+from cosim.metrics import METRIC_NAMES, METRIC_UNITS, compute_metrics, extract_T_max, metric_notes
+from cosim.observers import Recorder
+from cosim.results import (
+    FINAL_ROW_NOTE,
+    column_metadata,
+    write_figures,
+    write_json,
+    write_text,
+    write_timeseries_csv,
+)
+from cosim.scenario import Scenario
+
+_PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 to the second (metadata.json's ``started_utc``, ``finished_utc``)."""
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def package_versions() -> dict[str, str | None]:
+    """Versions of Python and of the packages a result depends on."""
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+
+def _controller_report(controller) -> dict | None:
+    if controller is None:
+        return None
+    try:
+        return controller.report()
+    except Exception as exc:  # a report failure must not hide the run's outcome
+        return {"error": f"report() failed: {exc}"}
+
+
+def run_status(failure: BaseException | None) -> str:
+    """What a run's folder says it is: completed, terminated (by the FMU), interrupted or failed."""
+    if failure is None:
+        return "completed"
+    if isinstance(failure, (KeyboardInterrupt, SystemExit)):
+        return "interrupted"
+    if isinstance(failure, PlantTerminated):
+        return "terminated"
+    return "failed"
+
+
+def _summary(
+    scenario: Scenario, result: np.ndarray, report: dict | None, status: str, observers: Sequence[Any] = ()
+) -> dict[str, Any]:
+    metric_options = scenario.metrics
+    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
+    if len(result):
+        completed = status == "completed"
+        summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed))
+    else:
+        summary.update({name: None for name in METRIC_NAMES})
+    summary["metric_notes"] = metric_notes(
+        result, summary, options=metric_options, report=report, completed=status == "completed"
+    )
+    for obs in observers:
+        summary.update(obs.summary() if hasattr(obs, "summary") else {})
+    summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
+    summary["metric_options"] = dataclasses.asdict(metric_options)
+    return summary
+
+
+def _scenario_toml_header(scenario: Scenario) -> str:
+    lines = ["The resolved scenario of this run: cosim run scenario.toml -o OTHER reproduces it."]
+    if scenario.info.file:
+        lines.append(f"Loaded from {scenario.info.file}")
+    lines += [f"  --unset {text}" for text in scenario.info.unset]
+    lines += [f"  --set {text}" for text in scenario.info.overrides]
+    return "\n".join(lines)
+
+
+def _fmu_warnings(plant: Any) -> dict[str, Any] | None:
+    """The FMU's warnings (count, and the first ones kept with time and log lines), if the plant counts them."""
+    if plant is None or not hasattr(plant, "warning_count"):
+        return None
+    return {"count": int(plant.warning_count), "kept": [w.to_dict() for w in plant.warnings]}
+
+
+def write_result_folder(
+    out: Path,
+    scenario: Scenario,
+    parts: RunParts,
+    recorder: Recorder,
+    failure: BaseException | None,
+    *,
+    started: str,
+    wall_start: float,
+    observers: Sequence[Any] = (),
+    streamed_rows: int = 0,
+) -> tuple[dict, dict, list[Path], list[str]]:
+    """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
+
+    Writes timeseries.csv (if any row, unless ``streamed_rows`` says every row is
+    already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes),
+    summary.json, the figures, scenario.toml and metadata.json (always, last).
+    :func:`cosim.run.run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`).
+    """
+    result = recorder.result()
+    report = _controller_report(parts.controller)
+    summary = _summary(scenario, result, report, run_status(failure), observers)
+    files: list[Path] = []
+    write_errors: list[str] = []
+
+    def _attempt(fn, *args, **kwargs):
+        try:
+            value = fn(*args, **kwargs)
+        except Exception as exc:  # keep going: the other files and the metadata still matter
+            write_errors.append(f"{getattr(fn, '__name__', fn)}: {exc}")
+            return None
+        return value
+
+    if len(result) and streamed_rows == len(result):
+        files.append(out / "timeseries.csv")
+    elif len(result):  # a run that failed before its first row has no time series, not an empty one
+        path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
+        if path:
+            files.append(path)
+    path = _attempt(write_json, out / "summary.json", summary)
+    if path:
+        files.append(path)
+    if scenario.output.figures and len(result) >= 2:
+        figures = _attempt(
+            write_figures,
+            result,
+            out,
+            label=scenario.name,
+            tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
+            formats=scenario.output.formats,
+            dpi=scenario.output.dpi,
+            width=scenario.output.width,
+        )
+        files.extend(figures or [])
+    path = _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
+    if path:
+        files.append(path)
+
+    failure_info = None
+    if failure is not None:
+        rec_outcome = recorder.outcome
+        failure_info = {
+            "time": rec_outcome.failure_time if rec_outcome is not None else None,
+            "reason": str(failure) or type(failure).__name__,
+            "error_type": type(failure).__name__,
+            # "setup": before the master started (scenario, FMU, mapping, design model,
+            # controller); else the master's stage, "initialisation" or "simulation".
+            "stage": (rec_outcome.stage or "simulation") if rec_outcome is not None else "setup",
+        }
+        if isinstance(failure, PlantTerminated):  # not a failure: the FMU's model ends there
+            failure_info.update(time=failure.time, reason=f"terminated by the FMU at t = {failure.time!r} s: {failure}")
+    disturbance = scenario.disturbance
+    controller = parts.controller
+    metadata = {
+        "status": summary["status"],
+        "failure": failure_info,
+        "rows": int(len(result)),
+        "column_order": list(recorder.columns),
+        "columns": column_metadata(recorder.columns, signal_info=getattr(controller, "signal_info", None)),
+        "notes": {
+            "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
+            "final_row": FINAL_ROW_NOTE,
+        },
+        "scenario": scenario.to_dict(),
+        "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
+        "fmu": parts.fmu_info,
+        "fmu_warnings": _fmu_warnings(parts.plant),
+        "design_model": {"A": parts.A, "B": parts.B},
+        "controller": {
+            "method": scenario.controller.method,
+            "name": getattr(controller, "name", None),
+            "signal_names": list(getattr(controller, "signal_names", ())),
+            "report": report,
+        },
+        "seeds": {"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {},
+        "packages": package_versions(),
+        "platform": platform.platform(),
+        "started_utc": started,
+        "finished_utc": utc_now(),
+        "wall_time_s": time.perf_counter() - wall_start,
+        "files": sorted(p.name for p in files) + ["metadata.json"],
+        "write_errors": write_errors,
+    }
+    write_json(out / "metadata.json", metadata)
+    files.append(out / "metadata.json")
+    if scenario.output.report:  # report.html reads the folder: after metadata.json, failures included
+        from cosim.report import write_report
+
+        path = _attempt(write_report, out)
+        if path:
+            files.append(path)
+    return summary, metadata, files, write_errors
