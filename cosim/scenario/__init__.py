@@ -2,6 +2,7 @@
 
 * :mod:`cosim.scenario.model`: the dataclasses (one per TOML table) and their defaults;
 * :mod:`cosim.scenario.loader`: TOML file -> overrides -> validation -> :class:`Scenario`;
+* :mod:`cosim.scenario.checks`: the value checks and their messages (file, key path, value, expectation);
 * :mod:`cosim.scenario.overrides`: ``--set key.path=value`` and ``--unset key.path``;
 * :mod:`cosim.scenario.writer`: a scenario back to TOML (:meth:`Scenario.to_toml`).
 """
