@@ -180,7 +180,7 @@ class ProposedController:
         """Return the signals behind the last ``step`` (a new array ordered as ``signal_names``)."""
         return self._sig.copy()
 
-    # -- read-only views for tests and reports ---------------------------------------
+    # -- read-only views of the internal state (inspection; the report holds the design) --
     def estimator_state(self) -> dict[str, Any]:
         """Return copies of the estimator's states at the current time (after the last step)."""
         st = self._state

@@ -103,11 +103,6 @@ class SinusoidSum:
         if not math.isfinite(self.offset):
             raise ValueError(f"SinusoidSum.offset = {self.offset!r}: expected a finite number")
 
-    @classmethod
-    def paper_reference(cls) -> "SinusoidSum":
-        """The paper's ``r(t) = 0.5 sin(2t) + 0.12 cos(1.5t)`` (Section 4.1)."""
-        return cls(terms=PAPER_REFERENCE_TERMS)
-
     def __call__(self, t: float) -> float:
         value = self.offset
         for term in self.terms:

@@ -229,12 +229,6 @@ def _new_figure(nrows: int, title: str, height: float, *, width: float = 8.0):
     return fig, axes[:, 0]
 
 
-def _one_axis_figure(path: Path, title: str, t: np.ndarray, curves, *, ylabel: str,
-                     missing: str | None = None) -> Path:
-    """Write :func:`one_axis_figure` to ``path``."""
-    return save_figure(one_axis_figure(title, t, curves, ylabel=ylabel, missing=missing), path)
-
-
 def _has_signal(values) -> bool:
     return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
 

@@ -7,6 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.blocks import (
+    PAPER_REFERENCE_TERMS,
     ActuatorFault,
     Disturbance,
     ReferenceModel,
@@ -38,7 +39,7 @@ def _ivp_reference(A, B, r, t_eval, z0=None):
 
 
 def test_paper_reference_signal_matches_formula():
-    r = SinusoidSum.paper_reference()
+    r = SinusoidSum(terms=PAPER_REFERENCE_TERMS)
     for t in (0.0, 0.37, 12.5, 59.999):
         assert r(t) == pytest.approx(0.5 * math.sin(2 * t) + 0.12 * math.cos(1.5 * t), abs=1e-15)
     times = np.linspace(0, 60, 1001)
@@ -47,10 +48,10 @@ def test_paper_reference_signal_matches_formula():
 
 def test_reference_model_matches_continuous_ode_paper():
     h, n = 1e-3, 20000  # 20 s at 1 kHz
-    model = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference())
+    model = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS))
     z = model.trajectory(t0=0.0, h=h, n_steps=n)
     t_eval = np.arange(n + 1) * h
-    ref = _ivp_reference(A_PAPER, B_PAPER, SinusoidSum.paper_reference(), t_eval)
+    ref = _ivp_reference(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS), t_eval)
     assert z.shape == (n + 1, 4)
     assert np.max(np.abs(z - ref)) <= 1e-6
     # exact integration: far inside the tolerance (the ZOH test below shows 1e-6 can fail)
@@ -81,7 +82,7 @@ def test_zoh_of_r_would_fail_the_tolerance():
     M[:4, :4] = A_PAPER
     M[:4, 4] = B_PAPER
     Md = scipy.linalg.expm(M * h)
-    r = SinusoidSum.paper_reference()
+    r = SinusoidSum(terms=PAPER_REFERENCE_TERMS)
     z = np.zeros(4)
     zs = [z]
     for k in range(n):

@@ -117,13 +117,13 @@ def test_master_ends_a_terminated_run_as_terminated_with_the_rows_kept(status_fm
     from test_master import FeedbackController
     from vendor_plant.reference import A_PAPER, B_PAPER
 
-    from cosim.blocks import ReferenceModel, SinusoidSum
+    from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
     from cosim.master import Master
     from cosim.observers import Recorder
 
     recorder = Recorder()
     with _plant(status_fmu, 2) as plant:
-        master = Master(plant, FeedbackController(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
+        master = Master(plant, FeedbackController(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
                         t0=0.0, h=H, n_steps=10)
         with pytest.raises(PlantTerminated):
             master.run([recorder])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from cosim.blocks import ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
+from cosim.blocks import PAPER_REFERENCE_TERMS, ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
 from cosim.errors import MappingError, PlantSetupError, SimulationError
 from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS, Master, step_times
 from cosim.observers import Recorder
@@ -105,7 +105,7 @@ Z0 = [0.12, 0.34, 0.23, 0.19]
 
 
 def _master(plant, controller, *, t0=0.0, h=1e-3, n_steps=2000, disturbance=None, fault=None):
-    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference())
+    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS))
     return Master(
         plant, controller, reference, t0=t0, h=h, n_steps=n_steps, disturbance=disturbance, fault=fault
     )
@@ -500,7 +500,7 @@ def test_controller_is_reset_with_the_error_to_a_non_zero_reference_start():
     z_ref0 = np.array([-0.07, 0.11, 0.05, -0.4])
     plant = LinearMockPlant(Z0, h=h)
     ctrl = FeedbackController()
-    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference(), z0=z_ref0)
+    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS), z0=z_ref0)
     rec = Recorder()
     Master(plant, ctrl, reference, t0=t0, h=h, n_steps=n).run([rec])
     expected_e0 = np.array([0.12 + 0.07, 0.34 - 0.11, 0.23 - 0.05, 0.19 + 0.4])
