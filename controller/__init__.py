@@ -4,7 +4,9 @@ Entry points:
 
 * :func:`make_controller` (method name + a scenario's flat options -> a
   :class:`Controller`), :data:`METHODS`, :func:`method_options`;
-* :mod:`controller.design`: linear model, LMI / LQR gains, sliding surfaces, T_max;
+* :mod:`controller.design`: linear model and the paper's gains; :mod:`controller.design_lmi`
+  (LMI H), :mod:`controller.design_classical` (LQR, Ackermann surface, sliding poles),
+  :mod:`controller.design_fixed_time` (T_max);
 * :class:`ProposedController` (eq. 17-37, 46-48) and the baselines in
   :mod:`controller.baselines`;
 * :class:`ControllerConfigError` (bad options) and :class:`DesignError` (no usable gain).
@@ -18,13 +20,12 @@ from controller.design import (
     PAPER_PARAMETERS,
     PLANT_PARAMETERS,
     default_E,
-    fixed_time_bound,
     linear_model,
-    lmi_design,
-    lmi_gain,
-    lqr_gain,
     nominal_mass_matrix,
 )
+from controller.design_classical import lqr_gain
+from controller.design_fixed_time import fixed_time_bound
+from controller.design_lmi import lmi_design, lmi_gain
 from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
 from controller.factory import METHODS, OPTIONS, describe_options, make_controller, method_options, resolve_options
 from controller.params import EstimatorParams, ProposedParams, RBFNetwork, SignFunction

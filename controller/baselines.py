@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from controller.design import as_system, sliding_poles
+from controller.design import as_system
+from controller.design_classical import sliding_poles
 from controller.errors import ControllerConfigError, DesignError
 from controller.kernels import smooth_sign
 from controller.params import SignFunction, _frozen_array, _positive, validate_hurwitz
@@ -82,7 +83,7 @@ class SlidingModeParams:
     B : numpy.ndarray, shape (4,)
     E : numpy.ndarray, shape (4,)
         Linear surface ``sigma = E e``; ``E B`` must be non-zero and the sliding
-        dynamics (:func:`controller.design.sliding_poles`) Hurwitz.
+        dynamics (:func:`controller.design_classical.sliding_poles`) Hurwitz.
     h : float
         Communication step (s, > 0).
     reaching_rate : float
@@ -137,7 +138,7 @@ class SlidingModeController:
     so on the design model ``sigma' = -k_r sigma - k_s sg(sigma) + E B d`` for a matched
     disturbance ``d``. ``sigma(0) = E e(0)`` is generally non-zero: the error first
     travels to the surface (the reaching phase the integral surface of eq. 33 avoids),
-    then slides with the poles of :func:`controller.design.sliding_poles`. No estimator.
+    then slides with the poles of :func:`controller.design_classical.sliding_poles`. No estimator.
     """
 
     signal_names: tuple[str, ...] = ("sigma", "u_eq", "u_sw")

@@ -21,7 +21,9 @@ import numpy as np
 
 from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
 from controller.base import Controller
-from controller.design import E_PAPER, H_PAPER, ackermann_surface, as_system, default_E, lmi_design, lqr_gain
+from controller.design import E_PAPER, H_PAPER, as_system, default_E
+from controller.design_classical import ackermann_surface, lqr_gain
+from controller.design_lmi import lmi_design
 from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
 from controller.params import (
     PAPER_CENTRES,

@@ -50,7 +50,8 @@ from typing import Any
 import numpy as np
 
 from controller import kernels as K
-from controller.design import closed_loop_poles, finite_array, fixed_time_bound
+from controller.design import closed_loop_poles, finite_array
+from controller.design_fixed_time import fixed_time_bound
 from controller.errors import ControllerConfigError
 from controller.params import ProposedParams
 
@@ -249,7 +250,7 @@ class ProposedController:
         return report
 
     def fixed_time_bound(self, *, theta_L: float | None = None, lambda_min_P: float | None = None):
-        """Return Theorem 1's :class:`~controller.design.FixedTimeBound` for this controller.
+        """Return Theorem 1's :class:`~controller.design_fixed_time.FixedTimeBound` for this controller.
 
         Parameters
         ----------

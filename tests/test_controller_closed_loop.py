@@ -14,7 +14,7 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from controller import PAPER_PARAMETERS, ControllerConfigError, linear_model, lmi_gain, make_controller
-from controller.design import ackermann_surface
+from controller.design_classical import ackermann_surface
 
 H_STEP = 1e-3
 E0 = np.array([0.12, 0.34, 0.23, 0.19])  # the paper's e(0)

@@ -12,17 +12,15 @@ from controller.design import (
     E_PAPER,
     H_PAPER,
     PAPER_PARAMETERS,
-    ackermann_surface,
     closed_loop_poles,
     default_E,
-    fixed_time_bound,
     linear_model,
     linearisation_terms,
-    lmi_design,
-    lqr_gain,
     nominal_mass_matrix,
-    sliding_poles,
 )
+from controller.design_classical import ackermann_surface, lqr_gain, sliding_poles
+from controller.design_fixed_time import fixed_time_bound
+from controller.design_lmi import lmi_design
 from controller.errors import DesignError
 
 
