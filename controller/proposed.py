@@ -64,7 +64,8 @@ from typing import Any
 import numpy as np
 
 from controller import kernels as K
-from controller.design import closed_loop_poles, finite_array, fixed_time_bound
+from controller.design import closed_loop_poles, finite_array
+from controller.design_fixed_time import fixed_time_bound
 from controller.errors import ControllerConfigError
 from controller.params import ProposedParams
 
@@ -195,7 +196,7 @@ class ProposedController:
         """Return the signals behind the last ``step`` (a new array ordered as ``signal_names``)."""
         return self._sig.copy()
 
-    # -- read-only views for tests and reports ---------------------------------------
+    # -- read-only views of the internal state (inspection; the report holds the design) --
     def estimator_state(self) -> dict[str, Any]:
         """Return copies of the estimator's states at the current time (after the last step)."""
         st = self._state
@@ -265,7 +266,7 @@ class ProposedController:
         return report
 
     def fixed_time_bound(self, *, theta_L: float | None = None, lambda_min_P: float | None = None):
-        """Return Theorem 1's :class:`~controller.design.FixedTimeBound` for this controller.
+        """Return Theorem 1's :class:`~controller.design_fixed_time.FixedTimeBound` for this controller.
 
         Parameters
         ----------

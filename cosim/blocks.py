@@ -103,11 +103,6 @@ class SinusoidSum:
         if not math.isfinite(self.offset):
             raise ValueError(f"SinusoidSum.offset = {self.offset!r}: expected a finite number")
 
-    @classmethod
-    def paper_reference(cls) -> "SinusoidSum":
-        """The paper's ``r(t) = 0.5 sin(2t) + 0.12 cos(1.5t)`` (Section 4.1)."""
-        return cls(terms=PAPER_REFERENCE_TERMS)
-
     def __call__(self, t: float) -> float:
         value = self.offset
         for term in self.terms:
@@ -274,7 +269,7 @@ class Disturbance:
 
     The values are taken as given (a scenario's are validated by
     :mod:`cosim.scenario.loader`; build it from a :class:`~cosim.scenario.Scenario`
-    with :func:`cosim.run.disturbance_block`).
+    with :func:`cosim.assemble.disturbance_block`).
     """
 
     kind: str = "none"

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 from controller import make_controller
-from controller.design import lqr_gain
+from controller.design_classical import lqr_gain
 from controller.errors import ControllerConfigError, DesignError
 from controller.saturation_design import (
     lmi_saturation_design,
