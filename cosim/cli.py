@@ -6,7 +6,9 @@ commands (``build-fmu``, ``inspect``) still register themselves through a
 
 Exit codes: 0 success; 2 bad input (:class:`~cosim.errors.CosimError` and
 argparse's usage errors); 3 a run that failed midway
-(:class:`~cosim.errors.SimulationError`); 130 interrupted.
+(:class:`~cosim.errors.SimulationError`); 130 interrupted. A run the FMU terminated
+(discard with terminate, :class:`~cosim.errors.PlantTerminated`) exits 0 with a note on
+stderr; its folder says "terminated".
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from cosim.errors import CosimError, PlantSetupError, ScenarioError, SimulationError
+from cosim.errors import CosimError, PlantSetupError, PlantTerminated, ScenarioError, SimulationError
 from cosim.version import __version__
 
 # module path -> defines register(subparsers) that adds one or more subcommands
@@ -66,6 +68,8 @@ def _run_command(args: argparse.Namespace) -> int:
         result = run_scenario(scenario, out_dir, progress=progress, observers=pacers)
     except PlantSetupError:
         raise  # bad input: nothing was stepped, the error names the value the plant refused
+    except PlantTerminated as exc:
+        return _report_terminated(str(exc), out_dir)
     except SimulationError:
         print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
               "(metadata.json says when and why)", file=sys.stderr)
@@ -105,14 +109,26 @@ def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: b
                 out_dir.rmdir()  # created above for a run that left nothing in it
             except OSError:
                 pass
+        if isinstance(exc, IsolatedRunError) and getattr(exc, "original_class", None) is PlantTerminated:
+            return _report_terminated(str(exc), out_dir)
         if isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error":
             print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
                   "(metadata.json says when and why)", file=sys.stderr)  # fmt: skip
         raise
     bar.on_finish(RunOutcome(status="completed", n_rows=sim.n_steps + 1))
     print(format_summary(value["summary"]))
+    if value.get("closing_failure"):
+        print(f"cosim run: warning: {value['closing_failure']['reason']}; the results are complete "
+              f"(metadata.json: closing_failure)", file=sys.stderr)
     print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
     return 0
+
+
+def _report_terminated(message: str, out_dir: Path) -> int:
+    """Discard with terminate: not a failure (exit code 0), but never taken for a completed run."""
+    print(f"cosim run: {message}\ncosim run: the run was terminated by the FMU before its stop time; "
+          f"the rows up to then are in {out_dir}/ (metadata.json says terminated)", file=sys.stderr)
+    return PlantTerminated.exit_code
 
 
 def _seconds(text: str) -> float:

@@ -501,7 +501,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     paths = []
 
     def label(record: RunRecord) -> str:
-        return record.method_id + ("" if record.status == "completed" else " (failed)")
+        return record.method_id + ("" if record.status == "completed" else f" ({record.status})")
 
     fig = Figure(figsize=(9.0, 8.0), layout="constrained")
     n_bins = pixel_columns(fig, dpi=110)
@@ -595,7 +595,7 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
     colors = _method_colors([r.method_id for r in records])
 
     def label(record: RunRecord) -> str:
-        return record.method_id + ("" if record.status == "completed" else " (failed)")
+        return record.method_id + ("" if record.status == "completed" else f" ({record.status})")
 
     shown = [name for name in BAR_METRICS if any(not missing_metric_word(name, r.summary.get(name)) for r in records)]
     footnotes = []

@@ -7,6 +7,7 @@ crashes or hangs becomes a failed row (its folder finished by the parent, see
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from cosim.isolated_run import (
     _as_dict,
     describe_failure,
     finish_abandoned_run,
+    record_crash_while_freeing,
 )
 from cosim.metrics import METRIC_NAMES
 from cosim.runner import STALL_TIMEOUT, JobResult, run_jobs
@@ -25,6 +27,10 @@ def _record(task, result: JobResult):
 
     run_dir = Path(task.run_dir)
     failure_text = None
+    if not result.ok and record_crash_while_freeing(run_dir, result.failure) is not None:
+        if (_read_json(run_dir / "metadata.json") or {}).get("status") == "completed":
+            result = dataclasses.replace(result, ok=True)  # complete and published; the crash is in metadata.json
+    terminated = not result.ok and result.failure.error_type == "PlantTerminated"
     if not result.ok:
         failure = result.failure
         if failure.kind != "error":  # the child died: finish its folder in its place
@@ -48,7 +54,7 @@ def _record(task, result: JobResult):
     return RunRecord(
         scenario_name=task.scenario_name,
         method_id=task.method_id,
-        status="completed" if result.ok else "failed",
+        status="completed" if result.ok else "terminated" if terminated else "failed",
         failure=failure_text,
         summary={name: summary.get(name) for name in METRIC_NAMES},
         notes=summary.get("metric_notes") or {},

@@ -57,8 +57,12 @@ class PlantTerminated(SimulationError):
     (a load hitting its end stop, a tank running empty). The results up to
     :attr:`last_output_time` are valid; what the run should report is "terminated
     by the FMU at t = ...", with the rows kept. It derives from
-    :class:`SimulationError` (exit code 3: the run did not reach its stop time), so
-    code that does not know it still ends the run as incomplete, never as completed.
+    :class:`SimulationError`, so code that does not know it still ends the run as
+    incomplete, never as completed; but its exit code is 0: the run ended the way
+    the model asked, as FMPy's ``simulate_fmu`` and Simulink end a run whose model
+    stops it. The result folder's ``"status": "terminated"`` (and ``failure.time``)
+    tells it from a completed run; ``cosim run`` says so on stderr, and in
+    ``cosim compare`` the row's status is ``terminated``.
 
     Attributes
     ----------
@@ -68,6 +72,8 @@ class PlantTerminated(SimulationError):
     last_output_time : float
         The last communication point (s) whose outputs were read: the last row.
     """
+
+    exit_code = 0
 
     def __init__(self, message: str, *, time: float, last_output_time: float):
         super().__init__(message)

@@ -24,6 +24,7 @@ import dataclasses
 import datetime as _dt
 import json
 import os
+import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,7 @@ class IsolatedRunError(SimulationError):
 def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     """The child's handler: ``payload = {"scenario": Scenario.to_dict(), "out_dir": path, "realtime": None | {...}}``."""
     context.stage("setup")
+    _log_fmu_to_stderr()
     from cosim.run import run_scenario
 
     observers: list[Any] = [context.observer()]
@@ -59,9 +61,30 @@ def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
         from cosim.pacing import RealtimePacer
 
         observers.append(RealtimePacer(**payload["realtime"]))
-    result = run_scenario(payload["scenario"], payload["out_dir"], progress=False, observers=observers)
+    result = run_scenario(payload["scenario"], payload["out_dir"], progress=False, observers=observers,
+                          before_free=lambda: context.stage("freeing"))
     return {"status": result.status, "summary": result.summary, "files": [p.name for p in result.files],
             "out_dir": str(result.out_dir)}
+
+
+def _log_fmu_to_stderr() -> None:
+    """In the child: every FMU log line (logger ``cosim.fmi``, all levels) goes to stderr.
+
+    The parent keeps the child's last output lines as the log tail of a crash, so the
+    FMU's own last words ("faulty FMU: SIGSEGV in fmi2DoStep ...") are in the record
+    even when the process dies before any Python error could quote them. stderr is
+    line-buffered, so a line written before the crash is not lost with the process.
+    """
+    import logging
+
+    logger = logging.getLogger("cosim.fmi")
+    if any(getattr(h, "_cosim_child", False) for h in logger.handlers):
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("FMU log: %(message)s"))
+    handler._cosim_child = True  # type: ignore[attr-defined]
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG)
 
 
 def _as_dict(scenario: Any) -> Mapping[str, Any]:
@@ -77,6 +100,7 @@ def describe_failure(failure: JobFailure) -> str:
         "initialisation": " during initialisation",
         "simulation": f" during doStep at t = {t!r} s" if t is not None else " during the simulation",
         "closing": f" after the last step (t = {t!r} s), while closing the FMU",
+        "freeing": " while its instance was freed (fmi2FreeInstance / fmi3FreeInstance), after the results were written",
         "writing": " while writing the results",
     }.get(failure.stage or "", "")
     if failure.kind == "crash":
@@ -172,6 +196,38 @@ def finish_abandoned_run(out_dir: str | os.PathLike, failure: JobFailure) -> Pat
     return folder.target
 
 
+def record_crash_while_freeing(out_dir: str | os.PathLike, failure: JobFailure) -> dict[str, Any] | None:
+    """A child that died at stage ``"freeing"``: its folder was published; add the crash to it.
+
+    The run wrote and published its whole folder before freeing the FMU instance
+    (:func:`cosim.run.run_scenario`), so its results stand as they are, "completed"
+    included: every row is there and was checked. The crash is recorded, not hidden:
+    ``metadata.json`` gets ``"closing_failure"`` (the reason, signal and log tail) and
+    the caller prints a warning. Returns the job's value as a healthy run gives it
+    (plus ``"closing_failure"``), or None when the stage was another one or the
+    folder holds no result of this run.
+    """
+    from cosim.results import write_json
+
+    if failure.stage != "freeing" or failure.kind not in ("crash", "hang", "timeout"):
+        return None
+    out = Path(out_dir)
+    try:
+        with open(out / "metadata.json", encoding="utf-8") as handle:
+            metadata = json.load(handle)
+        with open(out / "summary.json", encoding="utf-8") as handle:
+            summary = json.load(handle)
+    except (OSError, ValueError):
+        return None
+    reason = describe_failure(failure)
+    record = {"reason": reason, "error_type": failure.kind, "stage": "freeing", "signal": failure.signal,
+              "returncode": failure.returncode, "log_tail": list(failure.log_tail)}
+    metadata["closing_failure"] = record
+    write_json(out / "metadata.json", metadata)
+    return {"status": metadata.get("status"), "summary": summary, "files": list(metadata.get("files") or []),
+            "out_dir": str(out), "closing_failure": record}
+
+
 def error_of(result: JobResult, out_dir: str | os.PathLike) -> IsolatedRunError:
     """The error a failed isolated run raises, after finishing its folder if the child died."""
     failure = result.failure
@@ -235,4 +291,12 @@ def run_isolated(scenario: Any, out_dir: str | os.PathLike, *, runner: Runner | 
             runner.close()
     if result.ok:
         return result.value
+    assert result.failure is not None
+    after_free = record_crash_while_freeing(out_dir, result.failure)
+    if after_free is not None:
+        if after_free["status"] == "completed":
+            return after_free
+        raise IsolatedRunError(
+            f"the run ended {after_free['status']} (metadata.json in {out_dir}/ says why), "
+            f"and then {after_free['closing_failure']['reason']}", failure=result.failure, exit_code=3)
     raise error_of(result, out_dir)

@@ -510,6 +510,7 @@ def run_scenario(
     controller: Any = None,
     observers: Sequence[Any] = (),
     stream_block_seconds: float = 1.0,
+    before_free: Callable[[], None] | None = None,
 ) -> RunResult:
     """Run one scenario and write its result folder.
 
@@ -535,6 +536,11 @@ def run_scenario(
         ``summary()`` method adds its entries to summary.json.
     stream_block_seconds : float
         Simulated time (s) per block of rows appended to timeseries.csv while the run goes.
+    before_free : callable, optional
+        Called after the result folder is published, just before the FMU instance is
+        freed (the FMU is terminated when the loop ends, freed last): the isolated
+        runner marks the stage ``"freeing"`` with it, so a crash in
+        ``fmi2FreeInstance`` is known to have happened after a complete result.
 
     Notes
     -----
@@ -584,12 +590,27 @@ def run_scenario(
             assert parts.master is not None
             outcome = parts.master.run([recorder, stream, *observers, ProgressBar(enabled=progress)])
         finally:
-            parts.plant.close()
+            # terminated now, freed after the folder is published (a crash in FreeInstance loses nothing)
+            getattr(parts.plant, "terminate", parts.plant.close)()
     except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
         if parts.plant is not None and parts.master is None:
             parts.plant.close()  # made, but the master around it could not be
         failure = exc
     stream.close()
+    try:
+        return _write_and_publish(out, folder, scenario, parts, recorder, stream, failure, outcome,
+                                  started=started, wall_start=wall_start, observers=observers)
+    finally:
+        if parts.plant is not None:
+            if before_free is not None:
+                before_free()
+            parts.plant.close()
+
+
+def _write_and_publish(out, folder, scenario, parts, recorder, stream, failure, outcome, *,
+                       started, wall_start, observers) -> RunResult:
+    """Step 3 of :func:`run_scenario`: write the staging folder, publish it (or discard it), raise the failure."""
+    stage_dir = folder.staging
 
     summary, metadata, files, write_errors = write_result_folder(
         stage_dir, scenario, parts, recorder, failure, started=started, wall_start=wall_start,

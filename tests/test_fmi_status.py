@@ -63,15 +63,13 @@ def test_warnings_are_counted_and_kept_with_time_and_log_line(status_fmu):
     with _plant(status_fmu, 1) as plant:
         rows = _run(plant, 5)  # steps from t = 0.02, 0.03, 0.04 warn
         warnings = plant.warnings
-        assert plant.warning_count == len(warnings) == 6  # a log line and a status each
+        # one warning per step: the call's Warning status, explained by the line it logged
+        assert plant.warning_count == len(warnings) == 3
     assert len(rows) == 6 and np.isfinite(rows).all()  # a warning does not stop the run
-    logged = [w for w in warnings if w.source == "log"]
-    returned = [w for w in warnings if w.source == "doStep"]
-    assert [w.time for w in logged] == pytest.approx([0.02, 0.03, 0.04])
-    assert [w.time for w in returned] == pytest.approx([0.02, 0.03, 0.04])
-    assert "step from t = 0.02 is inaccurate" in logged[0].message
-    assert logged[0].message.startswith("[Warning]")
-    assert "returned Warning" in returned[0].message
+    assert [w.source for w in warnings] == ["doStep"] * 3
+    assert [w.time for w in warnings] == pytest.approx([0.02, 0.03, 0.04])
+    assert "returned Warning" in warnings[0].message
+    assert "[Warning] logStatusWarning: step from t = 0.02 is inaccurate" in warnings[0].message
     assert warnings[0].to_dict()["time"] == pytest.approx(0.02)
 
 

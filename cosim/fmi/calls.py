@@ -116,10 +116,26 @@ class FmuLog:
             self.warn("log", line)
 
     def warn(self, source: str, message: str, *, time: float | None = None) -> None:
-        """Count one warning and keep it (the first 1000)."""
+        """Count one warning and keep it (the first 1000).
+
+        A call that returns Warning right after the FMU logged a Warning-status line
+        at the same time is one warning, not two: the call's entry takes the log line
+        as its explanation (``"doStep ... returned Warning: [Warning] ..."``).
+        """
+        when = self._clock() if time is None else time
+        pending, self._pending_log_warning = getattr(self, "_pending_log_warning", None), None
+        if source != "log" and pending is not None and pending[0] == when:
+            index, line = pending[1], pending[2]
+            if index is not None:
+                self.warnings[index] = FmuWarning(when, source, f"{message}: {line}")
+            return
         self.warning_count += 1
+        index = None
         if len(self.warnings) < _WARNINGS_KEPT:
-            self.warnings.append(FmuWarning(self._clock() if time is None else time, source, message))
+            index = len(self.warnings)
+            self.warnings.append(FmuWarning(when, source, message))
+        if source == "log":
+            self._pending_log_warning = (when, index, message)
 
     def quote(self) -> str:
         """The last 8 lines as one string for an error message."""

@@ -498,8 +498,27 @@ class FmuPlant:
         """The FMU's last log lines (at most 64)."""
         return tuple(self._log.lines)
 
+    def terminate(self) -> None:
+        """End the simulation (``fmi2Terminate`` / ``fmi3Terminate``) but keep the instance.
+
+        :meth:`close` frees it later. A run terminates the FMU as soon as its loop
+        ends and frees it only after its result folder is written, so an FMU that
+        crashes in ``fmi2FreeInstance`` cannot take a complete result with it.
+        Idempotent; nothing is called after a Fatal status or on an unhealthy instance.
+        """
+        if self._closed or getattr(self, "_terminated", False):
+            return
+        self._terminated = True
+        self._steppable = False
+        fmi = self._fmi
+        if fmi is not None and not self._fatal and self._initialized and self._healthy:
+            try:
+                fmi.terminate()
+            except Exception as exc:  # noqa: BLE001 - ending must not raise
+                self._log.logger.warning("terminating %s failed: %s", self.info.path.name, exc)
+
     def close(self) -> None:
-        """Terminate and free the FMU, remove the extraction folder; idempotent."""
+        """Terminate (unless :meth:`terminate` did) and free the FMU, remove the extraction folder; idempotent."""
         if self._closed:
             return
         self._closed = True
@@ -507,7 +526,7 @@ class FmuPlant:
         fmi, self._fmi = self._fmi, None
         try:
             if fmi is not None and not self._fatal:
-                if self._initialized and self._healthy:
+                if self._initialized and self._healthy and not getattr(self, "_terminated", False):
                     try:
                         fmi.terminate()
                     except Exception as exc:  # noqa: BLE001 - closing must not raise

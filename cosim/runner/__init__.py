@@ -4,7 +4,7 @@ The contract
 ============
 
 A :class:`Runner` owns at most one child process, started with :mod:`subprocess`
-(``python -m cosim.runner.child``; not :mod:`multiprocessing`, whose children a
+(``python -c "...cosim.runner.child.main(...)"``; not :mod:`multiprocessing`, whose children a
 daemonic Dask worker may not have). :meth:`Runner.run` sends it one job, a handler
 named ``"package.module:function"`` and a JSON payload, and returns a
 :class:`JobResult`. It never raises for anything the job does.
@@ -54,8 +54,10 @@ A runner reuses its child across jobs (same pid) until it dies, then starts a ne
 one. :meth:`Runner.close`, the ``with`` block, garbage collection, interpreter exit
 (:func:`shutdown_all` is registered with :mod:`atexit`) and
 :func:`install_signal_handlers` (SIGTERM/SIGHUP raise SystemExit in the main
-thread) all end the child: no process outlives the parent, and the runner itself
-creates no file or folder (pipes and an anonymous ``memfd`` only).
+thread) all end the child: no process outlives the parent. The only folder a runner
+creates is each child's own TMPDIR (``cosim-child-*`` in the parent's temporary
+folder), removed when that child ends, however it ends: an FMU extracted by a child
+that crashed or was killed goes with it.
 
 :func:`run_jobs` runs many jobs on a pool of runners, one per worker thread: a crash
 costs only its own job.

@@ -21,7 +21,8 @@ from typing import Any
 
 #: Stage names the progress cell can hold (its stage code is the index); a job may report
 #: other stages by message.
-STAGES: tuple[str, ...] = ("idle", "setup", "initialisation", "simulation", "closing", "writing", "job")
+#: "freeing": the run's folder is published, the FMU instance is being freed (a crash there loses nothing).
+STAGES: tuple[str, ...] = ("idle", "setup", "initialisation", "simulation", "closing", "writing", "job", "freeing")
 
 # beat counter (uint64), step k (int64), simulated time t (float64), stage code (int64)
 _CELL = struct.Struct("<Qqdq")

@@ -10,9 +10,11 @@ import collections
 import os
 import queue
 import select
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import weakref
@@ -35,6 +37,10 @@ LOG_TAIL_LINES = 40
 _POLL = 0.2  # s between two looks at the progress cell and the clocks
 
 _LIVE: weakref.WeakSet[Runner] = weakref.WeakSet()
+#: The child's entry point. Not ``-m cosim.runner.child``: the package ``cosim.runner``
+#: imports ``child`` itself, so runpy would run the module a second time and print a
+#: RuntimeWarning into every log tail.
+_CHILD_MAIN = "import sys; from cosim.runner.child import main; main(sys.argv[1:])"
 
 
 @dataclass(frozen=True)
@@ -172,18 +178,24 @@ class Runner:
         request_r, request_w = os.pipe()
         reply_r, reply_w = os.pipe()
         cell = ProgressCell.create()
+        # The child's own temporary folder (TMPDIR): an FMU extracted by a child that
+        # crashes or is killed is removed with it, by the parent, in _kill.
+        self._tmpdir = tempfile.mkdtemp(prefix="cosim-child-")
+        env = _child_env()
+        env["TMPDIR"] = self._tmpdir
         try:
             self._proc = subprocess.Popen(
-                [self.python, "-m", "cosim.runner.child", str(request_r), str(reply_w), str(cell.fd)],
+                [self.python, "-c", _CHILD_MAIN, str(request_r), str(reply_w), str(cell.fd)],
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT,
                 pass_fds=(request_r, reply_w, cell.fd),
                 start_new_session=True,  # its own process group: killed as a whole, spared the terminal's SIGINT
-                env=_child_env(),
+                env=env,
                 close_fds=True,
             )
         except BaseException:
+            shutil.rmtree(self._tmpdir, ignore_errors=True)
             for fd in (request_r, request_w, reply_r, reply_w):
                 os.close(fd)
             cell.close()
@@ -224,6 +236,9 @@ class Runner:
         self._release()
         if self._log_thread is not None:
             self._log_thread.join(timeout=2)
+        tmpdir, self._tmpdir = getattr(self, "_tmpdir", None), None
+        if tmpdir is not None:
+            shutil.rmtree(tmpdir, ignore_errors=True)
         return returncode
 
     def _release(self) -> None:

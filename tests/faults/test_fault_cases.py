@@ -1,0 +1,342 @@
+"""The fault-case suite (issue 14, item 11): the real CLI on the faulty FMU and the hostile archives.
+
+Each case runs ``python -m cosim run`` (isolated: the default) in a subprocess on a
+2 s scenario at h = 0.01 s with the fault at t = 1 s, and checks what a user gets:
+the exit code, the message, ``metadata.json`` (status, failure stage, time, signal),
+the rows kept up to the fault (against FaultyPlant's closed form: the rows before
+the fault are the healthy plant's), the FMU's log tail, that an earlier complete
+result in the same folder survives in ``previous/``, and that no process and no
+temporary folder is left behind (the subprocess gets its own TMPDIR and an
+environment tag its children inherit; both are checked afterwards).
+
+The README's fault-case table is this file's cases, one row each.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from faults.fixtures import analytic_states, make_archive, write_faulty_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+STOP, STEP, FAULT_TIME = 2.0, 0.01, 1.0
+T_BEFORE_FAULT = round(FAULT_TIME - STEP, 10)  # the faulty doStep starts here: the last good row's time
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _tagged_processes(tag: str) -> list[int]:
+    """Live processes whose environment holds ``tag`` (the CLI's children inherit it)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/environ", "rb") as handle:
+                if tag.encode() in handle.read():
+                    with open(f"/proc/{entry}/stat", encoding="ascii") as stat:
+                        if stat.read().split(") ", 1)[1][0] != "Z":
+                            found.append(int(entry))
+        except OSError:
+            continue
+    return found
+
+
+def cosim(tmp_path: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run ``python -m cosim ARGS`` with its own TMPDIR; assert nothing of it is left afterwards."""
+    tag = f"COSIM_FAULT_CASE={uuid.uuid4().hex}"
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir(exist_ok=True)
+    env = dict(os.environ, TMPDIR=str(tmpdir), PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    env[tag.split("=")[0]] = tag.split("=")[1]
+    proc = subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=tmp_path)  # fmt: skip
+    deadline = time.monotonic() + 5
+    while _tagged_processes(tag.split("=")[1]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _tagged_processes(tag.split("=")[1]) == [], "a process of the run outlived the CLI"
+    assert list(tmpdir.iterdir()) == [], f"temporary files left: {list(tmpdir.iterdir())}"
+    return proc
+
+
+def _metadata(folder: Path) -> dict:
+    return json.loads((folder / "metadata.json").read_text())
+
+
+def _no_staging(folder: Path) -> None:
+    assert [p.name for p in folder.iterdir() if p.name.startswith(".partial-")] == []
+
+
+def _check_healthy_rows(frame: pd.DataFrame) -> None:
+    """The rows are FaultyPlant's closed form, step by step, from each row's state and input."""
+    states = frame[["d", "theta", "d_dot", "theta_dot"]].to_numpy()
+    for k in range(len(frame) - 1):
+        expected = analytic_states([STEP], x0=states[k], u=frame["u"].iloc[k])[0]
+        np.testing.assert_allclose(states[k + 1], expected, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def completed_result(tmp_path_factory, faulty_fmu) -> Path:
+    """A complete result of the healthy FMU: the earlier run every fault case runs over."""
+    folder = tmp_path_factory.mktemp("healthy")
+    scenario = write_faulty_scenario(faulty_fmu("none"), folder / "s.toml", stop=STOP, step=STEP)
+    proc = cosim(folder, "run", str(scenario), "-o", str(folder / "out"), "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert _metadata(folder / "out")["status"] == "completed"
+    return folder / "out"
+
+
+def _over_completed(completed_result: Path, tmp_path: Path) -> Path:
+    """A copy of the complete earlier result to run a fault case over."""
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(completed_result, out)
+    (out / "my-notes.txt").write_text("mine")  # a user's file: never touched
+    return out
+
+
+def _run_fault(faulty_fmu, tmp_path, mode: str, *, fmi_version: int = 2, extra: tuple[str, ...] = (),
+               out: Path | None = None):
+    fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version)
+    scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+    out = out or tmp_path / "out"
+    proc = cosim(tmp_path, "run", str(scenario), "-o", str(out), "-q", "--stall-timeout", "4", "--timeout", "60", *extra)
+    return proc, out
+
+
+# --------------------------------------------------------------------------- the FMU's fault modes
+
+
+CRASHES = [("crash", "SIGSEGV", -11, "SIGSEGV in fmi"), ("abort", "SIGABRT", -6, "abort() in fmi")]
+
+
+@pytest.mark.parametrize("fmi_version", [2, pytest.param(3, marks=pytest.mark.slow)], ids=["fmi2", "fmi3"])
+@pytest.mark.parametrize(("mode", "signal", "returncode", "log_words"), CRASHES, ids=[c[0] for c in CRASHES])
+def test_crash_in_do_step(faulty_fmu, tmp_path, completed_result, mode, signal, returncode, log_words, fmi_version):
+    out = _over_completed(completed_result, tmp_path)
+    proc, out = _run_fault(faulty_fmu, tmp_path, mode, fmi_version=fmi_version, out=out)
+    assert proc.returncode == 3, proc.stderr
+    assert f"the FMU crashed ({signal}) during doStep at t = {T_BEFORE_FAULT} s" in proc.stderr
+    assert log_words in proc.stderr  # the FMU's own last log line, in the message's log tail
+    metadata = _metadata(out)
+    assert metadata["status"] == "crashed"
+    failure = metadata["failure"]
+    assert (failure["stage"], failure["time"], failure["signal"], failure["returncode"]) == (
+        "simulation", T_BEFORE_FAULT, signal, returncode)
+    assert any(log_words in line for line in failure["log_tail"])
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)  # nothing lost: at most a block
+    assert len(frame) == round(T_BEFORE_FAULT / STEP) + 1
+    _check_healthy_rows(frame)
+    assert _metadata(out / "previous")["status"] == "completed"  # the earlier result survives
+    assert len(pd.read_csv(out / "previous" / "timeseries.csv")) == round(STOP / STEP) + 1
+    assert (out / "my-notes.txt").read_text() == "mine"
+    _no_staging(out)
+
+
+@pytest.mark.slow
+def test_hang_in_do_step_is_cut_by_the_stall_timeout(faulty_fmu, tmp_path, completed_result):
+    out = _over_completed(completed_result, tmp_path)
+    start = time.monotonic()
+    proc, out = _run_fault(faulty_fmu, tmp_path, "hang", out=out)
+    assert proc.returncode == 3, proc.stderr
+    assert time.monotonic() - start < 60  # cut by the 4 s stall timeout, not the 60 s timeout
+    assert f"the run hung during doStep at t = {T_BEFORE_FAULT} s" in proc.stderr
+    assert "faulty FMU: " in proc.stderr  # the FMU announced the hang in its log
+    metadata = _metadata(out)
+    assert metadata["status"] == "hung"
+    assert (metadata["failure"]["stage"], metadata["failure"]["time"], metadata["failure"]["signal"]) == (
+        "simulation", T_BEFORE_FAULT, "SIGKILL")
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)
+    _check_healthy_rows(frame)
+    assert _metadata(out / "previous")["status"] == "completed"
+    _no_staging(out)
+
+
+@pytest.mark.slow
+def test_hang_in_do_step_is_cut_by_the_timeout(faulty_fmu, tmp_path):
+    fmu = faulty_fmu("hang", fault_time=FAULT_TIME)
+    scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--stall-timeout", "600", "--timeout", "20")
+    assert proc.returncode == 3, proc.stderr
+    assert "the run passed its timeout during doStep at t = 0.99 s; killed" in proc.stderr
+    assert _metadata(tmp_path / "out")["status"] == "timed out"
+
+
+@pytest.mark.slow
+def test_hang_in_instantiate_leaves_the_folder_as_it_was(faulty_fmu, tmp_path, completed_result):
+    out = _over_completed(completed_result, tmp_path)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    proc, out = _run_fault(faulty_fmu, tmp_path, "hang_in_instantiate", out=out)
+    assert proc.returncode == 3, proc.stderr
+    assert "the run hung during set-up" in proc.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before  # exactly as it was
+    assert not (out / "previous").exists()
+    _no_staging(out)
+
+
+def test_nan_outputs_name_the_signal_and_the_time(faulty_fmu, tmp_path):
+    proc, out = _run_fault(faulty_fmu, tmp_path, "nan")
+    assert proc.returncode == 3, proc.stderr
+    assert "non-finite output at t = 1 s: d (FMU variable 'd') = nan" in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "failed" and metadata["failure"]["stage"] == "simulation"
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)
+    assert np.isfinite(frame.to_numpy()).all()
+    _check_healthy_rows(frame)
+
+
+def test_warning_is_counted_and_recorded(faulty_fmu, tmp_path):
+    proc, out = _run_fault(faulty_fmu, tmp_path, "warning")
+    assert proc.returncode == 0, proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "completed" and metadata["failure"] is None
+    warnings = metadata["fmu_warnings"]
+    assert warnings["count"] == 1
+    (warning,) = warnings["kept"]
+    assert warning["time"] == pytest.approx(T_BEFORE_FAULT)
+    assert "returned Warning" in warning["message"] and "faulty FMU: warning in fmi2DoStep" in warning["message"]
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert len(frame) == round(STOP / STEP) + 1
+    _check_healthy_rows(frame)  # the values stay correct through the warning
+
+
+@pytest.mark.parametrize("fmi_version", [2, pytest.param(3, marks=pytest.mark.slow)], ids=["fmi2", "fmi3"])
+def test_discard_with_terminate_is_terminated_not_failed(faulty_fmu, tmp_path, completed_result, fmi_version):
+    out = _over_completed(completed_result, tmp_path)
+    proc, out = _run_fault(faulty_fmu, tmp_path, "discard", fmi_version=fmi_version, out=out)
+    assert proc.returncode == 0, proc.stderr  # the model ended the run: not a failure
+    assert "terminated by the FMU before its stop time" in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "terminated"
+    assert metadata["failure"]["time"] == pytest.approx(T_BEFORE_FAULT)
+    assert metadata["failure"]["reason"].startswith(f"terminated by the FMU at t = {T_BEFORE_FAULT} s")
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)
+    _check_healthy_rows(frame)
+    assert _metadata(out / "previous")["status"] == "completed"  # not complete: the earlier result is kept
+
+
+@pytest.mark.parametrize("mode", ["error", "fatal"])
+def test_error_and_fatal_status(faulty_fmu, tmp_path, mode):
+    proc, out = _run_fault(faulty_fmu, tmp_path, mode)
+    assert proc.returncode == 3, proc.stderr
+    assert f"doStep from t = {T_BEFORE_FAULT} s (h = 0.01 s) returned {mode.capitalize()}" in proc.stderr
+    assert "faulty FMU: " in proc.stderr  # the FMU's log line is quoted
+    metadata = _metadata(out)
+    assert metadata["status"] == "failed"
+    assert (metadata["failure"]["stage"], metadata["failure"]["time"]) == ("simulation", T_BEFORE_FAULT)
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)
+    _check_healthy_rows(frame)
+    # after Fatal no FMI call is made (the FMU would log "called after a Fatal status")
+    assert "called after a Fatal status" not in proc.stderr + json.dumps(metadata)
+
+
+@pytest.mark.parametrize("fmi_version", [2, pytest.param(3, marks=pytest.mark.slow)], ids=["fmi2", "fmi3"])
+def test_crash_in_free_instance_keeps_the_complete_result(faulty_fmu, tmp_path, fmi_version):
+    proc, out = _run_fault(faulty_fmu, tmp_path, "crash_in_free", fmi_version=fmi_version)
+    assert proc.returncode == 0, proc.stderr
+    assert "warning: the FMU crashed (SIGSEGV) while its instance was freed" in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "completed"  # every row was written and published before the free
+    closing = metadata["closing_failure"]
+    assert closing["signal"] == "SIGSEGV" and closing["stage"] == "freeing"
+    assert any("SIGSEGV in fmi" in line and "FreeInstance" in line for line in closing["log_tail"])
+    frame = pd.read_csv(out / "timeseries.csv")
+    assert len(frame) == round(STOP / STEP) + 1
+    _check_healthy_rows(frame)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["rmse_e_d"] > 0
+    assert (out / "scenario.toml").exists() and (out / "report.html").exists()
+
+
+# --------------------------------------------------------------------------- hostile archives
+
+
+ARCHIVE_CASES = {
+    # kind: (sizes, words of the message)
+    "zip_bomb": ({}, ["compression ratio", "cap of 200:1"]),
+    "high_ratio": ({}, ["compression ratio", "cap of 200:1"]),
+    "many_entries": ({"entries": 10_001}, ["10001 entries", "cap of 10000"]),
+    "symlink": ({}, ["resources/link"]),
+    "duplicate_names": ({}, ["modelDescription.xml"]),
+    "case_collision": ({}, ["resources/Note.txt", "resources/note.txt"]),
+    "backslash_name": ({}, ["resources\\note.txt"]),
+    "path_traversal": ({}, ["../outside.txt"]),
+    "not_a_zip": ({}, ["not a zip"]),
+    "garbage_binary": ({}, ["invalid ELF header"]),
+}
+
+
+def _scenario_with_fmu(fmu: Path, tmp_path: Path) -> Path:
+    return write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+
+
+@pytest.mark.parametrize("kind", list(ARCHIVE_CASES))
+def test_hostile_archive_is_refused_before_anything_runs(kind, tmp_path, completed_result):
+    sizes, words = ARCHIVE_CASES[kind]
+    archive = make_archive(kind, tmp_path / "archives", **sizes)
+    out = _over_completed(completed_result, tmp_path)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    scenario = _scenario_with_fmu(archive, tmp_path)
+    # a relative -o, the README's own form: the loader's message, not a lost working directory
+    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q")
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for word in words:
+        assert word in proc.stderr, proc.stderr
+    assert archive.name in proc.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before  # exactly as it was
+    assert not (out / "previous").exists()
+    _no_staging(out)
+    assert not (tmp_path / "outside.txt").exists() and not (tmp_path.parent / "outside.txt").exists()
+
+
+def test_large_total_is_refused_by_the_size_cap(tmp_path):
+    """The production cap (2 GiB) is not reachable in a test through the CLI; the API takes a lower one."""
+    from cosim.errors import FmuError
+    from cosim.fmi import ArchiveLimits, inspect_fmu
+
+    archive = make_archive("large_total", tmp_path, entry_size=3 << 20)
+    with pytest.raises(FmuError) as caught:
+        inspect_fmu(archive, limits=ArchiveLimits(max_uncompressed_bytes=2 << 20))
+    message = str(caught.value)
+    assert archive.name in message and "ArchiveLimits.max_uncompressed_bytes" in message
+    assert "2.0 MiB" in message or "2 MiB" in message
+
+
+# --------------------------------------------------------------------------- a comparison with one crashing cell
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
+    healthy = write_faulty_scenario(faulty_fmu("none"), tmp_path / "healthy.toml", stop=STOP, step=STEP)
+    crashing = write_faulty_scenario(faulty_fmu("crash", fault_time=FAULT_TIME), tmp_path / "crashing.toml",
+                                     stop=STOP, step=STEP)
+    text = crashing.read_text().replace('name = "faulty-plant"', 'name = "crashing"')
+    crashing.write_text(text)
+    proc = cosim(tmp_path, "compare", str(healthy), str(crashing), "-o", "study", "--jobs", jobs,
+                 "--methods", "lqr", "--stall-timeout", "20", timeout=300)
+    table = pd.read_csv(tmp_path / "study" / "comparison.csv")
+    statuses = dict(zip(table["scenario"], table["status"]))
+    assert statuses == {"faulty-plant": "completed", "crashing": "failed"}, (proc.stderr, table.to_string())
+    failure = table.loc[table["scenario"] == "crashing", "failure"].iloc[0]
+    assert "the FMU crashed (SIGSEGV) during doStep at t = 0.99 s" in failure
+    assert proc.returncode == 0, proc.stderr  # the study completed; its failed row says what failed
+    assert "1 failed" in proc.stdout
