@@ -30,6 +30,10 @@ from faults.fixtures import analytic_states, make_archive, write_faulty_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 STOP, STEP, FAULT_TIME = 2.0, 0.01, 1.0
+# Stall timeouts: short enough to keep the suite fast, long enough for the silent
+# phases of a healthy child (start, set-up, writing the folder) on a loaded 2-core machine.
+STALL = "30"
+STALL_HANG = "15"
 T_BEFORE_FAULT = round(FAULT_TIME - STEP, 10)  # the faulty doStep starts here: the last good row's time
 
 
@@ -112,7 +116,7 @@ def _run_fault(faulty_fmu, tmp_path, mode: str, *, fmi_version: int = 2, extra: 
     fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version)
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
     out = out or tmp_path / "out"
-    proc = cosim(tmp_path, "run", str(scenario), "-o", str(out), "-q", "--stall-timeout", "4", "--timeout", "60", *extra)
+    proc = cosim(tmp_path, "run", str(scenario), "-o", str(out), "-q", "--stall-timeout", STALL, "--timeout", "120", *extra)
     return proc, out
 
 
@@ -150,9 +154,9 @@ def test_crash_in_do_step(faulty_fmu, tmp_path, completed_result, mode, signal, 
 def test_hang_in_do_step_is_cut_by_the_stall_timeout(faulty_fmu, tmp_path, completed_result):
     out = _over_completed(completed_result, tmp_path)
     start = time.monotonic()
-    proc, out = _run_fault(faulty_fmu, tmp_path, "hang", out=out)
+    proc, out = _run_fault(faulty_fmu, tmp_path, "hang", out=out, extra=("--stall-timeout", STALL_HANG))
     assert proc.returncode == 3, proc.stderr
-    assert time.monotonic() - start < 60  # cut by the 4 s stall timeout, not the 60 s timeout
+    assert time.monotonic() - start < 100  # cut by the stall timeout, not the 120 s timeout
     assert f"the run hung during doStep at t = {T_BEFORE_FAULT} s" in proc.stderr
     assert "faulty FMU: " in proc.stderr  # the FMU announced the hang in its log
     metadata = _metadata(out)
@@ -170,7 +174,7 @@ def test_hang_in_do_step_is_cut_by_the_stall_timeout(faulty_fmu, tmp_path, compl
 def test_hang_in_do_step_is_cut_by_the_timeout(faulty_fmu, tmp_path):
     fmu = faulty_fmu("hang", fault_time=FAULT_TIME)
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
-    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--stall-timeout", "600", "--timeout", "20")
+    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--stall-timeout", "600", "--timeout", "25")
     assert proc.returncode == 3, proc.stderr
     assert "the run passed its timeout during doStep at t = 0.99 s; killed" in proc.stderr
     assert _metadata(tmp_path / "out")["status"] == "timed out"
@@ -180,7 +184,8 @@ def test_hang_in_do_step_is_cut_by_the_timeout(faulty_fmu, tmp_path):
 def test_hang_in_instantiate_leaves_the_folder_as_it_was(faulty_fmu, tmp_path, completed_result):
     out = _over_completed(completed_result, tmp_path)
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    proc, out = _run_fault(faulty_fmu, tmp_path, "hang_in_instantiate", out=out)
+    proc, out = _run_fault(faulty_fmu, tmp_path, "hang_in_instantiate", out=out,
+                           extra=("--stall-timeout", STALL_HANG))
     assert proc.returncode == 3, proc.stderr
     assert "the run hung during set-up" in proc.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before  # exactly as it was
@@ -270,13 +275,13 @@ def test_crash_in_free_instance_keeps_the_complete_result(faulty_fmu, tmp_path, 
 
 ARCHIVE_CASES = {
     # kind: (sizes, words of the message)
-    "zip_bomb": ({}, ["compression ratio", "cap of 200:1"]),
-    "high_ratio": ({}, ["compression ratio", "cap of 200:1"]),
-    "many_entries": ({"entries": 10_001}, ["10001 entries", "cap of 10000"]),
+    "zip_bomb": ({}, ["'resources/zeros_0.bin' expands", "(1.0 MiB)), more than the cap of 200:1"]),
+    "high_ratio": ({}, ["'resources/zeros.bin' expands", "(1.0 MiB)), more than the cap of 200:1"]),
+    "many_entries": ({"entries": 10_001}, ["10006 zip entries, more than the cap of 10000"]),
     "symlink": ({}, ["resources/link"]),
     "duplicate_names": ({}, ["modelDescription.xml"]),
     "case_collision": ({}, ["resources/Note.txt", "resources/note.txt"]),
-    "backslash_name": ({}, ["resources\\note.txt"]),
+    "backslash_name": ({}, ["'resources\\\\note.txt' has a backslash"]),  # quoted with repr()
     "path_traversal": ({}, ["../outside.txt"]),
     "not_a_zip": ({}, ["not a zip"]),
     "garbage_binary": ({}, ["invalid ELF header"]),
