@@ -292,6 +292,7 @@ class RunParts:
     plant: Any = None
     master: Master | None = None
     fmu_info: dict | None = None
+    plausibility: dict | None = None
 
 
 def assemble(
@@ -308,6 +309,14 @@ def assemble(
         parts.mapping = plant_mapping(scenario)
         parts.fmu_info = {"path": str(parts.fmu_path)}
     parts.A, parts.B = design_model(scenario, fmu=parts.fmu_path, mapping=parts.mapping)
+    if plant_factory is None:
+        from cosim.plausibility import check_plausibility, initial_operating_point
+
+        assert parts.fmu_path is not None
+        parts.plausibility = check_plausibility(
+            parts.fmu_path, parts.mapping, parts.A, parts.B, mode=scenario.plant.plausibility,
+            operating_point=initial_operating_point(scenario.plant.initial_state), source=_source(scenario),
+            design_is_fmu=scenario.design.source == "linearize")  # fmt: skip
     if controller is not None:
         parts.controller = controller
     else:
@@ -470,6 +479,7 @@ def write_result_folder(
         "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
         "fmu": parts.fmu_info,
         "fmu_warnings": _fmu_warnings(parts.plant),
+        "plausibility": parts.plausibility,
         "design_model": {"A": parts.A, "B": parts.B},
         "controller": {
             "method": scenario.controller.method,

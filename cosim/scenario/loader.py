@@ -26,6 +26,9 @@ Sections and keys (defaults in brackets)
     CartPendulum FMU, built on demand (:func:`cosim.fmu_build.default_fmu_path`).
     ``fmi`` (2 | 3) [2]: the FMI version of our FMU when ``fmu`` is absent.
     ``interface`` ("auto" | "cs" | "me") ["auto"].
+    ``plausibility`` ("refuse" | "warn" | "off") ["refuse"]: what a mapping whose signs
+    or scales disagree with the design model or the FMU's declared units does
+    (:mod:`cosim.plausibility`).
     ``mapping``: an inline table ``{inputs, outputs, parameters}`` or the path of a
     mapping TOML (relative to the scenario file), read on load by
     :class:`cosim.fmi.PlantMapping`; absent = the default mapping of our FMU.
@@ -324,7 +327,8 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
     pl = ck.table(
         ("plant",),
         top.get("plant", {}),
-        ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state", "initial_state_parameters"),
+        ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state", "initial_state_parameters",
+         "plausibility"),
     )
     fmu = _resolve_path(ck.string(("plant", "fmu"), pl["fmu"]), base_dir) if pl.get("fmu") is not None else None
     mapping, mapping_file = (None, None) if pl.get("mapping") is None else _mapping(ck, pl["mapping"], base_dir)
@@ -363,6 +367,8 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
         fmu=fmu,
         fmi=int(ck.number(("plant", "fmi"), pl.get("fmi", PlantSettings.fmi), integer=True, choices=(2, 3))),
         interface=ck.string(("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")),  # type: ignore[arg-type]
+        plausibility=ck.string(("plant", "plausibility"), pl.get("plausibility", PlantSettings.plausibility),  # type: ignore[arg-type]
+                               choices=("refuse", "warn", "off")),
         mapping=mapping,
         mapping_file=mapping_file,
         parameters=FrozenMap(plant_params),

@@ -143,6 +143,9 @@ class PlantSettings:
         State name (:data:`STATE_NAMES`) -> value (SI).
     initial_state_parameters : FrozenMap
         State name -> :class:`cosim.fmi.SignalMap` of the FMU parameter it sets.
+    plausibility : str
+        ``"refuse"``, ``"warn"`` or ``"off"``: what a mapping that disagrees with the
+        design model or with the FMU's units does (:mod:`cosim.plausibility`).
     """
 
     fmu: str | None = None
@@ -153,6 +156,7 @@ class PlantSettings:
     parameters: FrozenMap = field(default_factory=FrozenMap)
     initial_state: FrozenMap = field(default_factory=FrozenMap)
     initial_state_parameters: FrozenMap = field(default_factory=FrozenMap)
+    plausibility: Literal["refuse", "warn", "off"] = "refuse"
 
     def start_values(self) -> dict[str, Any]:
         """FMU parameters to set: ``parameters`` plus the initial state converted to FMU units."""
@@ -271,6 +275,7 @@ class Scenario:
                 "fmu": plant.fmu,
                 "fmi": plant.fmi,
                 "interface": plant.interface,
+                "plausibility": plant.plausibility,
                 "mapping": plant.mapping.to_dict() if plant.mapping is not None else None,
                 "mapping_file": plant.mapping_file,
                 "parameters": dict(plant.parameters),
