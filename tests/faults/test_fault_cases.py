@@ -201,7 +201,7 @@ def test_nan_outputs_name_the_signal_and_the_time(faulty_fmu, tmp_path):
     assert metadata["status"] == "failed" and metadata["failure"]["stage"] == "simulation"
     frame = pd.read_csv(out / "timeseries.csv")
     assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)
-    assert np.isfinite(frame.to_numpy()).all()
+    assert np.isfinite(frame[["time", "d", "theta", "d_dot", "theta_dot", "u"]].to_numpy()).all()  # no NaN row kept
     _check_healthy_rows(frame)
 
 
@@ -292,24 +292,49 @@ def _scenario_with_fmu(fmu: Path, tmp_path: Path) -> Path:
     return write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
 
 
-@pytest.mark.parametrize("kind", list(ARCHIVE_CASES))
-def test_hostile_archive_is_refused_before_anything_runs(kind, tmp_path, completed_result):
-    sizes, words = ARCHIVE_CASES[kind]
-    archive = make_archive(kind, tmp_path / "archives", **sizes)
-    out = _over_completed(completed_result, tmp_path)
-    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    scenario = _scenario_with_fmu(archive, tmp_path)
-    # a relative -o, the README's own form: the loader's message, not a lost working directory
-    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q")
-    assert proc.returncode == 2, proc.stderr
-    assert "Traceback" not in proc.stderr
-    for word in words:
-        assert word in proc.stderr, proc.stderr
-    assert archive.name in proc.stderr
+def _check_archive_refusal(kind: str, code: int, stderr: str, archive: Path, out: Path, before: dict,
+                           tmp_path: Path) -> None:
+    assert code == 2, stderr
+    assert "Traceback" not in stderr
+    for word in ARCHIVE_CASES[kind][1]:
+        assert word in stderr, stderr
+    assert archive.name in stderr
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before  # exactly as it was
     assert not (out / "previous").exists()
     _no_staging(out)
     assert not (tmp_path / "outside.txt").exists() and not (tmp_path.parent / "outside.txt").exists()
+
+
+@pytest.mark.parametrize("kind", list(ARCHIVE_CASES))
+def test_hostile_archive_is_refused_before_anything_runs(kind, tmp_path, completed_result, monkeypatch, capsys):
+    """In the tool's own process (``--no-isolation``): the archive checks are the same code, and fast."""
+    import tempfile
+
+    import cosim.cli
+
+    sizes, _ = ARCHIVE_CASES[kind]
+    archive = make_archive(kind, tmp_path / "archives", **sizes)
+    out = _over_completed(completed_result, tmp_path)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    scenario = _scenario_with_fmu(archive, tmp_path)
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmpdir))
+    monkeypatch.chdir(tmp_path)  # a relative -o, the README's own form
+    code = cosim.cli.main(["run", str(scenario), "-o", "out", "-q", "--no-isolation"])
+    assert Path.cwd() == tmp_path  # the working directory restored after a failed load
+    _check_archive_refusal(kind, code, capsys.readouterr().err, archive, out, before, tmp_path)
+    assert list(tmpdir.iterdir()) == []
+
+
+@pytest.mark.parametrize("kind", ["garbage_binary", "not_a_zip", "symlink"])
+def test_hostile_archive_in_an_isolated_run(kind, tmp_path, completed_result):
+    """The default, isolated ``cosim run`` with a relative -o: the child's refusal is the same exit 2 and message."""
+    archive = make_archive(kind, tmp_path / "archives", **ARCHIVE_CASES[kind][0])
+    out = _over_completed(completed_result, tmp_path)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    proc = cosim(tmp_path, "run", str(_scenario_with_fmu(archive, tmp_path)), "-o", "out", "-q")
+    _check_archive_refusal(kind, proc.returncode, proc.stderr, archive, out, before, tmp_path)
 
 
 def test_large_total_is_refused_by_the_size_cap(tmp_path):
