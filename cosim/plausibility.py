@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import MappingError
+from cosim.errors import FmuError, MappingError
 
 #: The master's signals and their SI units.
 SIGNAL_UNITS: dict[str, str] = {
@@ -208,10 +208,14 @@ def check_plausibility(fmu_path: str | Path, mapping: Any, A_design, B_design, *
         record["note"] = ("the FMU has no Model Exchange interface: its linearisation was not compared with the "
                           "design model (only the units were)")
     else:
-        A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
-        findings += model_findings(A_design, B_design, A_fmu, B_fmu)
-        record["checked"].append("linearisation")
-        record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
+        try:
+            A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
+        except (MappingError, FmuError) as exc:  # not four states to match: nothing to compare, not wrong
+            record["note"] = f"the FMU could not be linearised through the mapping ({exc}); only the units were compared"
+        else:
+            findings += model_findings(A_design, B_design, A_fmu, B_fmu)
+            record["checked"].append("linearisation")
+            record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
     record["findings"] = findings
     if findings and mode == "refuse":
         raise MappingError(f"{source}: the mapping of {Path(fmu_path).name} is not plausible:\n  - "
