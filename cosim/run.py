@@ -309,14 +309,6 @@ def assemble(
         parts.mapping = plant_mapping(scenario)
         parts.fmu_info = {"path": str(parts.fmu_path)}
     parts.A, parts.B = design_model(scenario, fmu=parts.fmu_path, mapping=parts.mapping)
-    if plant_factory is None:
-        from cosim.plausibility import check_plausibility, initial_operating_point
-
-        assert parts.fmu_path is not None
-        parts.plausibility = check_plausibility(
-            parts.fmu_path, parts.mapping, parts.A, parts.B, mode=scenario.plant.plausibility,
-            operating_point=initial_operating_point(scenario.plant.initial_state), source=_source(scenario),
-            design_is_fmu=scenario.design.source == "linearize")  # fmt: skip
     if controller is not None:
         parts.controller = controller
     else:
@@ -329,6 +321,14 @@ def assemble(
     else:
         parts.plant = plant_factory(scenario)
     parts.fmu_info = plant_provenance(parts.plant) or parts.fmu_info
+    if plant_factory is None:  # after FmuPlant checked the mapping's names, causalities and types
+        from cosim.plausibility import check_plausibility, initial_operating_point
+
+        assert parts.fmu_path is not None
+        parts.plausibility = check_plausibility(
+            parts.fmu_path, parts.mapping, parts.A, parts.B, mode=scenario.plant.plausibility,
+            operating_point=initial_operating_point(scenario.plant.initial_state), source=_source(scenario),
+            design_is_fmu=scenario.design.source == "linearize")  # fmt: skip
     parts.master = build_master(scenario, parts.plant, parts.controller, parts.A, parts.B)
     return parts
 
