@@ -11,7 +11,11 @@ rows up to the crash are kept (a torn last line cut), metadata.json says
 and the child's log tail, summary.json holds the metrics of the rows there are,
 and the folder is published as a run that did not complete (an earlier complete
 result goes to ``previous/``). A child that died before the first plant step
-leaves the folder as it was, like any failure before stepping.
+leaves the folder as it was, like any failure before stepping. A child that died
+at stage ``"freeing"`` (a crash in ``fmi2FreeInstance``: the run frees the FMU only
+after publishing its folder) leaves a complete result: it stays as the run wrote it,
+``metadata.json`` gains ``"closing_failure"``, and a completed run is returned as
+completed (:func:`record_crash_while_freeing`).
 
 The outcome is an :class:`IsolatedRunError` (exit code 3; 2 when the failure was bad
 input in the child: a :class:`cosim.errors.CosimError` subclass with that code) or
