@@ -27,9 +27,9 @@ def _record(task, result: JobResult):
 
     run_dir = Path(task.run_dir)
     failure_text = None
-    if not result.ok and record_crash_while_freeing(run_dir, result.failure) is not None:
-        if (_read_json(run_dir / "metadata.json") or {}).get("status") == "completed":
-            result = dataclasses.replace(result, ok=True)  # complete and published; the crash is in metadata.json
+    after_free = None if result.ok else record_crash_while_freeing(run_dir, result.failure)
+    if after_free is not None and after_free["status"] == "completed":
+        result = dataclasses.replace(result, ok=True)  # complete and published; the crash is in metadata.json
     terminated = not result.ok and result.failure.error_type == "PlantTerminated"
     if not result.ok:
         failure = result.failure
