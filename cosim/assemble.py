@@ -164,6 +164,7 @@ class RunParts:
     plant: Any = None
     master: Master | None = None
     fmu_info: dict | None = None
+    plausibility: dict | None = None
 
 
 def assemble(
@@ -192,5 +193,13 @@ def assemble(
     else:
         parts.plant = plant_factory(scenario)
     parts.fmu_info = plant_provenance(parts.plant) or parts.fmu_info
+    if plant_factory is None:  # after FmuPlant checked the mapping's names, causalities and types
+        from cosim.plausibility import check_plausibility, initial_operating_point
+
+        assert parts.fmu_path is not None
+        parts.plausibility = check_plausibility(
+            parts.fmu_path, parts.mapping, parts.A, parts.B, mode=scenario.plant.plausibility,
+            operating_point=initial_operating_point(scenario.plant.initial_state), source=_source(scenario),
+            design_is_fmu=scenario.design.source == "linearize")  # fmt: skip
     parts.master = build_master(scenario, parts.plant, parts.controller, parts.A, parts.B)
     return parts

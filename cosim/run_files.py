@@ -197,6 +197,7 @@ def write_result_folder(
         "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
         "fmu": parts.fmu_info,
         "fmu_warnings": _fmu_warnings(parts.plant),
+        "plausibility": parts.plausibility,
         "design_model": {"A": parts.A, "B": parts.B},
         "controller": {
             "method": scenario.controller.method,

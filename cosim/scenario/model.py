@@ -143,6 +143,9 @@ class PlantSettings:
         output's :class:`~cosim.fmi.SignalMap` (``fmu = (SI - offset) / scale``): the
         way importers set the initial state of an FMU whose states are outputs with
         ``initial="exact"`` (our FMU's, the Reference FMUs'), one way only.
+    plausibility : str
+        ``"refuse"``, ``"warn"`` or ``"off"``: what a mapping that disagrees with the
+        design model or with the FMU's units does (:mod:`cosim.plausibility`).
     """
 
     fmu: str | None = None
@@ -152,6 +155,7 @@ class PlantSettings:
     mapping_file: str | None = None
     parameters: FrozenMap = field(default_factory=FrozenMap)
     initial_state: FrozenMap = field(default_factory=FrozenMap)
+    plausibility: Literal["refuse", "warn", "off"] = "refuse"
 
     def output_mapping(self) -> "Mapping[str, SignalMap]":
         """State name -> the :class:`cosim.fmi.SignalMap` of its output (the mapping's, or our FMU's)."""
@@ -317,6 +321,7 @@ class Scenario:
                 "fmu": plant.fmu,
                 "fmi": plant.fmi,
                 "interface": plant.interface,
+                "plausibility": plant.plausibility,
                 "mapping": plant.mapping.to_dict() if plant.mapping is not None else None,
                 "mapping_file": plant.mapping_file,
                 "parameters": dict(plant.parameters),

@@ -26,7 +26,13 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence, TextIO
 
 from cosim.errors import ScenarioError, UsageError
-from cosim.isolated_run import RUN_SCENARIO_HANDLER, _as_dict, describe_failure, finish_abandoned_run
+from cosim.isolated_run import (
+    RUN_SCENARIO_HANDLER,
+    _as_dict,
+    describe_failure,
+    finish_abandoned_run,
+    record_crash_while_freeing,
+)
 from cosim.metrics import METRIC_NAMES
 from cosim.report import write_report
 from cosim.results import write_json, write_text
@@ -143,6 +149,10 @@ def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
     """The record of a cell run by an isolated runner; a dead child's folder is finished here first."""
     run_dir = Path(task.run_dir)
     failure_text = None
+    after_free = None if result.ok else record_crash_while_freeing(run_dir, result.failure)
+    if after_free is not None and after_free["status"] == "completed":
+        result = dataclasses.replace(result, ok=True)  # complete and published; the crash is in metadata.json
+    terminated = not result.ok and result.failure is not None and result.failure.error_type == "PlantTerminated"
     if not result.ok:
         failure = result.failure
         if failure.kind != "error":  # the child died: finish its folder in its place
@@ -166,7 +176,7 @@ def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
     return RunRecord(
         scenario_name=task.scenario_name,
         method_id=task.method_id,
-        status="completed" if result.ok else "failed",
+        status="completed" if result.ok else "terminated" if terminated else "failed",
         failure=failure_text,
         summary={name: summary.get(name) for name in METRIC_NAMES},
         notes=summary.get("metric_notes") or {},
