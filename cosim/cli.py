@@ -239,6 +239,86 @@ def _register_compare(subparsers) -> None:
     parser.set_defaults(handler=_compare_command)
 
 
+# --------------------------------------------------------------------------- cosim sweep
+
+
+def _sweep_command(args: argparse.Namespace) -> int:
+    """``cosim sweep``: check every sample (exit 2 before anything runs), run the missing ones, report."""
+    from cosim.package_data import resolve_scenario_argument
+    from cosim.runner import install_signal_handlers
+    from cosim.sweep import prepare_sweep, run_sweep
+    from cosim.sweep.report import write_sweep_report
+
+    prepared = prepare_sweep(resolve_scenario_argument(args.scenario), params=args.params, overrides=args.overrides,
+                             unset=args.unset, samples=args.samples, design=args.design, seed=args.seed)  # fmt: skip
+    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: workers and their children are ended
+    stall = args.stall_timeout
+    if args.timeout is not None:
+        stall = min(stall, args.timeout)
+    total = len(prepared.samples)
+
+    def on_record(line: dict) -> None:
+        if not args.quiet:
+            failure = line.get("failure") or {}
+            print(f"sample {line['index']:>5} {line['key']} {line['status']}"
+                  + (f": {failure.get('message')}" if failure else ""), flush=True)  # fmt: skip
+
+    outcome = run_sweep(prepared, Path(args.output), jobs=args.jobs, scheduler=args.scheduler, timeout=args.timeout,
+                        stall_timeout=stall, timeseries=args.timeseries, retry_failed=args.retry_failed,
+                        on_record=on_record)  # fmt: skip
+    files = write_sweep_report(Path(args.output), prepared.spec, outcome.frame)
+    print(f"sweep written to {args.output}/: {total} samples, {outcome.ran} run now, {outcome.completed} completed, "
+          f"{outcome.failed} failed" + (f", {outcome.missing} missing" if outcome.missing else ""))  # fmt: skip
+    print("files: " + ", ".join(p.name for p in files))
+    return outcome.exit_code
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
+    return value
+
+
+def _register_sweep(subparsers) -> None:
+    from cosim.runner import STALL_TIMEOUT
+    from cosim.sweep.engine import TIMESERIES_CHOICES
+    from cosim.sweep.spec import DESIGNS
+
+    parser = subparsers.add_parser(
+        "sweep",
+        help="a robustness campaign: many samples of a scenario on Dask, each run isolated; resumable",
+        description="Run samples of a scenario with swept keys (--param KEY=DIST or the file's [sweep] table) "
+        "on a Dask cluster, each in an isolated child process. The same command into the same DIR runs only "
+        "the missing samples. Exit 0: all completed; 3: some failed (their rows are kept); 2: bad input.",
+    )
+    parser.add_argument("scenario", help="scenario TOML file, e.g. scenarios/robustness-s1.toml")
+    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="the sweep folder")
+    parser.add_argument("--param", dest="params", action="append", default=[], metavar="KEY=DIST",
+                        help="a swept key: uniform(a,b), normal(mean,sd), choice(v1,...), [v1,...] or seed(); "
+                             "repeatable; adds to / replaces the file's [sweep.parameters]")  # fmt: skip
+    _add_override_arguments(parser, what="a key of every sample")
+    parser.add_argument("--samples", type=_jobs, metavar="N", help="number of samples (sobol: base points, "
+                        "N (D + 2) runs; grid: ignored); default [sweep].samples or 64")  # fmt: skip
+    parser.add_argument("--design", choices=DESIGNS, help="sampling design (default [sweep].design or random)")
+    parser.add_argument("--seed", type=_nonnegative_int, metavar="S", help="campaign seed (default [sweep].seed or 0)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="local Dask worker processes (default 1)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="join a running Dask scheduler, e.g. tcp://host:8786")
+    parser.add_argument("--timeout", type=_seconds, metavar="SECONDS", default=None,
+                        help="kill a sample that takes longer than this (wall time); default none")
+    parser.add_argument("--stall-timeout", type=_seconds, metavar="SECONDS", default=STALL_TIMEOUT,
+                        help=f"kill a sample that makes no step progress for this long (default {STALL_TIMEOUT:g} s)")
+    parser.add_argument("--timeseries", choices=TIMESERIES_CHOICES, default="none",
+                        help="which samples keep timeseries.csv (default none)")
+    parser.add_argument("--retry-failed", action="store_true", help="run the failed samples again too")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no line per finished sample")
+    parser.set_defaults(handler=_sweep_command)
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -253,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
         importlib.import_module(module_name).register(subparsers)
     _register_run(subparsers)
     _register_compare(subparsers)
+    _register_sweep(subparsers)
     return parser
 
 

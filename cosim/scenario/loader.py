@@ -107,6 +107,7 @@ _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
 _SECTIONS = (
     "scenario", "simulation", "plant", "design", "reference",
     "disturbance", "actuator_fault", "controller", "metrics", "output",
+    "sweep",  # a campaign's [sweep] table: read by cosim sweep (cosim.sweep.spec), ignored by a run
 )  # fmt: skip
 
 

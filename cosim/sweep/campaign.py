@@ -1,0 +1,213 @@
+"""A campaign from start to end: check every sample, run the missing ones, keep the record.
+
+:func:`prepare_sweep` does everything that can refuse bad input, before anything
+runs: it reads the scenario and its ``[sweep]`` table, applies ``--unset``/``--set``,
+checks each ``--param`` key, draws the samples, validates every sample's scenario
+(:func:`cosim.scenario.validate_scenario`) and checks every FMU parameter against the
+FMU's declared min/max (:func:`cosim.fmi.resolve_mapping`). :func:`run_sweep` then
+opens the folder (:class:`~cosim.sweep.store.SweepStore`), runs the samples that are
+missing (and the failed ones with ``retry_failed``) on Dask, and rebuilds the summary.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import difflib
+import hashlib
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import CosimError, ScenarioError
+from cosim.sweep.sampling import Sample, make_samples
+from cosim.sweep.spec import SweepSpec, build_spec
+from cosim.sweep.store import SweepStore, key_scenario, sample_key
+
+#: Defaults a sweep sample gets unless ``--set`` says otherwise: lean samples.
+LEAN_OUTPUT = {"figures": False, "report": False}
+
+
+@dataclass
+class PreparedSweep:
+    """Everything a sweep needs to run, checked: the samples' resolved scenarios and their keys."""
+
+    source: str
+    spec: SweepSpec
+    base: dict[str, Any]  # the resolved base scenario (to_dict)
+    samples: list[Sample]
+    scenarios: list[dict[str, Any]]
+    keys: list[str]
+    fmu_path: Path
+    fmu_sha256: str
+    fmu_bytes: bytes = field(repr=False, default=b"")
+
+    def sample_rows(self) -> list[dict[str, Any]]:
+        return [{"index": s.index, "key": k, **s.values} for s, k in zip(self.samples, self.keys)]
+
+
+def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
+    keys = []
+    for name, value in data.items():
+        path = f"{prefix}{name}"
+        keys.append(path)
+        if isinstance(value, Mapping):
+            keys.extend(_flat_keys(value, path + "."))
+    return keys
+
+
+def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
+    """A swept key must be a scenario key (defaults included), or a plant parameter (checked against the FMU)."""
+    if key.startswith("plant.parameters.") and key.count(".") == 2:
+        return
+    known = _flat_keys(base)
+    if key in known:
+        return
+    close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
+    hint = f"; closest matches: {', '.join(close)}" if close else ""
+    raise ScenarioError(f"{source}: --param {key}: no such scenario key{hint}")
+
+
+def _set_path(data: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = data
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ScenarioError(f"--param {key}: {part} is not a table")
+    node[parts[-1]] = value
+
+
+def prepare_sweep(path: str | os.PathLike, *, params: list[str], overrides: list[str] = (), unset: list[str] = (),
+                  samples: int | None = None, design: str | None = None, seed: int | None = None) -> PreparedSweep:
+    """Read, sample and check a campaign (see the module docstring); nothing runs.
+
+    Raises
+    ------
+    cosim.errors.CosimError
+        Exit code 2: an unknown key (closest matches), a distribution that does not
+        parse, a sample that the scenario or the FMU would refuse (its index, values
+        and the reason).
+    """
+    from cosim.fmi import resolve_mapping
+    from cosim.run import fmu_path as scenario_fmu_path
+    from cosim.run import plant_mapping
+    from cosim.scenario import apply_overrides, read_scenario_tables, validate_scenario
+
+    source = os.fspath(path)
+    raw = read_scenario_tables(source)
+    sweep_table = raw.pop("sweep", None)
+    output = raw.setdefault("output", {})
+    for name, value in LEAN_OUTPUT.items():
+        output.setdefault(name, value)
+    data, overridden = apply_overrides(raw, list(overrides), unset=list(unset), source=source)
+    base_scenario = validate_scenario(data, source=source, overridden=overridden)
+    base = base_scenario.to_dict()
+    spec = build_spec(sweep_table, params=list(params), samples=samples, design=design, seed=seed, source=source)
+    for key in spec.keys:
+        _check_key(key, base, source)
+
+    fmu = scenario_fmu_path(base_scenario)
+    fmu_bytes = fmu.read_bytes()
+    fmu_sha = hashlib.sha256(fmu_bytes).hexdigest()
+    from fmpy import read_model_description
+
+    model_description = read_model_description(str(fmu))
+    drawn = make_samples(spec)
+    scenarios, keys = [], []
+    for sample in drawn:
+        tables = copy.deepcopy(data)
+        for key, value in sample.values.items():
+            _set_path(tables, key, value)
+        what = f"sample {sample.index} (" + ", ".join(f"{k} = {v!r}" for k, v in sample.values.items()) + ")"
+        try:
+            scenario = validate_scenario(tables, source=source, overridden=overridden)
+            if scenario.plant.fmu != base_scenario.plant.fmu or scenario.plant.fmi != base_scenario.plant.fmi:
+                raise ScenarioError("a sweep runs one FMU: plant.fmu and plant.fmi cannot be swept")
+            resolve_mapping(model_description, plant_mapping(scenario), fmu_name=fmu.name)
+        except CosimError as exc:
+            raise ScenarioError(f"--param: {what} would be refused, nothing was run: {exc}") from None
+        resolved = scenario.to_dict()
+        scenarios.append(resolved)
+        keys.append(sample_key(resolved, fmu_sha))
+    return PreparedSweep(source=source, spec=spec, base=base, samples=drawn, scenarios=scenarios, keys=keys,
+                         fmu_path=fmu, fmu_sha256=fmu_sha, fmu_bytes=fmu_bytes)  # fmt: skip
+
+
+def sweep_document(prepared: PreparedSweep, *, package_versions: Mapping[str, Any]) -> dict[str, Any]:
+    """The content of sweep.json."""
+    spec = prepared.spec
+    return {
+        "format": 1,
+        "identity": {**spec.identity(), "scenario": key_scenario(prepared.base), "fmu_sha256": prepared.fmu_sha256},
+        "spec": {"parameters": {k: d.text for k, d in spec.parameters}, "design": spec.design,
+                 "seed": spec.seed, "samples": spec.samples, "runs": len(prepared.samples)},
+        "sampler": {"design": spec.design, "seed_sequence": "numpy.random.SeedSequence(seed, spawn_key=(i,))",
+                    "see": "cosim.sweep.sampling"},
+        "scenario_file": prepared.source,
+        "fmu": {"path": str(prepared.fmu_path), "sha256": prepared.fmu_sha256, "bytes": len(prepared.fmu_bytes)},
+        "packages": dict(package_versions),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }  # fmt: skip
+
+
+@dataclass
+class SweepOutcome:
+    ran: int
+    completed: int
+    failed: int
+    missing: int
+    frame: Any
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.failed == 0 and self.missing == 0 else 3
+
+
+def run_sweep(prepared: PreparedSweep, out_dir: str | os.PathLike, *, jobs: int = 1, scheduler: str | None = None,
+              timeout: float | None = None, stall_timeout: float | None = None, timeseries: str = "none",
+              retry_failed: bool = False, on_record: Callable[[dict[str, Any]], None] | None = None,
+              on_client: Callable[[Any], None] | None = None) -> SweepOutcome:
+    """Run the missing samples of ``prepared`` into ``out_dir``; rebuild the summary; return the counts.
+
+    ``on_client(client)`` is called once the Dask client is up, ``on_record(line)``
+    after each sample's journal line is written (both in this thread).
+    """
+    from cosim.run import package_versions
+    from cosim.sweep.engine import close_client, open_client, run_tasks
+
+    store = SweepStore(out_dir)
+    store.open(sweep_document(prepared, package_versions=package_versions()))
+    store.write_samples(prepared.sample_rows())
+    done = store.journal()
+    tasks = []
+    for sample, key, scenario in zip(prepared.samples, prepared.keys, prepared.scenarios):
+        record = done.get(key)
+        if record is not None and (record["status"] == "completed" or not retry_failed):
+            continue
+        tasks.append({"index": sample.index, "key": key, "scenario": scenario, "fmu_sha256": prepared.fmu_sha256,
+                      "timeout": timeout, "stall_timeout": stall_timeout, "timeseries": timeseries})  # fmt: skip
+    ran = 0
+    if tasks:
+        client = open_client(jobs=jobs, scheduler=scheduler)
+        try:
+            if on_client is not None:
+                on_client(client)
+
+            def keep(record: dict[str, Any]) -> None:
+                nonlocal ran
+                line = store.record(record)
+                ran += 1
+                if on_record is not None:
+                    on_record(line)
+
+            run_tasks(client, tasks, prepared.fmu_bytes, keep)
+        finally:
+            store.rebuild_summary(prepared.sample_rows())
+            close_client(client)
+    frame = store.rebuild_summary(prepared.sample_rows())
+    counts = frame["status"].value_counts()
+    return SweepOutcome(ran=ran, completed=int(counts.get("completed", 0)), failed=int(counts.get("failed", 0)),
+                        missing=int(counts.get("missing", 0)), frame=frame)  # fmt: skip

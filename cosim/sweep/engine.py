@@ -1,0 +1,224 @@
+"""Dask runs the samples; each sample runs in an isolated child of its worker.
+
+Where things run
+----------------
+The client (``cosim sweep``) starts a :class:`distributed.LocalCluster` (worker
+processes, one thread each, no dashboard) sized by ``--jobs``, or joins a running
+scheduler (``--scheduler tcp://HOST:PORT``, 10 s to answer). The FMU's bytes are
+scattered to the workers once (:meth:`distributed.Client.scatter`), and each task
+carries its sample's resolved scenario (``Scenario.to_dict()``): no shared disk.
+
+On a worker, :func:`run_sample_task` writes the FMU to a local temporary file named
+by its SHA-256 (once per worker machine), points the scenario at it, and runs it
+through that worker thread's :class:`cosim.runner.Runner` (kept in a per-process
+cache: one child process, reused across samples until it dies). The child runs
+:func:`sample_job` (:func:`cosim.run.run_scenario` into a local temporary folder).
+A crash, a hang (no progress for the stall timeout), the ``--timeout``, an FMU
+error status, a non-finite signal or an exception of the controller ends only that
+sample: the task still returns, with the failure record, and the worker lives on.
+The run folder comes back as bytes (``metadata.json``, ``summary.json`` and
+``timeseries.csv`` as ``--timeseries`` says) for the client to write.
+
+A worker process that dies (killed, out of memory) is replaced by its nanny, and
+the scheduler reruns its task elsewhere; a task that kills
+``distributed.scheduler.allowed-failures`` workers becomes a failed row
+(``kind = "worker-lost"``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import CosimError
+
+SAMPLE_HANDLER = "cosim.sweep.engine:sample_job"
+CONNECT_TIMEOUT_S = 10.0
+TIMESERIES_CHOICES = ("none", "failed", "all")
+
+_RUNNERS: dict[int, Any] = {}  # thread id -> Runner, in each worker process
+_RUNNERS_LOCK = threading.Lock()
+
+
+class SchedulerError(CosimError):
+    """The scheduler given with ``--scheduler`` did not answer (bad input: exit 2, nothing run)."""
+
+
+# --------------------------------------------------------------------------- in the child
+
+
+class _SteppingClock:
+    """A master observer that times the stepping loop (first to last step), wall seconds."""
+
+    def __init__(self) -> None:
+        self.start: float | None = None
+        self.end: float | None = None
+
+    def on_start(self, info) -> None:
+        self.start = time.perf_counter()
+
+    def on_step(self, k: int, row) -> None:
+        pass
+
+    def on_finish(self, outcome) -> None:
+        self.end = time.perf_counter()
+
+    @property
+    def seconds(self) -> float | None:
+        return None if self.start is None or self.end is None else self.end - self.start
+
+
+def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
+    """The child's handler: run ``payload["scenario"]`` into ``payload["out_dir"]``; time it."""
+    begin = time.perf_counter()
+    context.stage("setup")
+    from cosim.run import run_scenario
+
+    clock = _SteppingClock()
+    result = run_scenario(payload["scenario"], payload["out_dir"], progress=False,
+                          observers=[context.observer(), clock])  # fmt: skip
+    return {"status": result.status, "summary": result.summary,
+            "timing": {"stepping_s": clock.seconds, "child_s": time.perf_counter() - begin}}  # fmt: skip
+
+
+# --------------------------------------------------------------------------- on a worker
+
+
+def _runner():
+    from cosim.runner import Runner
+
+    ident = threading.get_ident()
+    with _RUNNERS_LOCK:
+        runner = _RUNNERS.get(ident)
+        if runner is None:
+            runner = _RUNNERS[ident] = Runner()
+        return runner
+
+
+def local_fmu(fmu_bytes: bytes, sha256: str) -> Path:
+    """The FMU as a local file named by its SHA-256 (written once, atomically, checked)."""
+    folder = Path(tempfile.gettempdir()) / f"cosim-sweep-fmus-{os.getuid()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{sha256}.fmu"
+    if path.is_file() and path.stat().st_size == len(fmu_bytes):
+        return path
+    if hashlib.sha256(fmu_bytes).hexdigest() != sha256:
+        raise CosimError(f"the FMU that reached this worker does not match its SHA-256 {sha256}")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{sha256}.")
+    with os.fdopen(fd, "wb") as handle:
+        handle.write(fmu_bytes)
+    os.replace(tmp, path)
+    return path
+
+
+def _failure_record(failure) -> dict[str, Any]:
+    from cosim.isolated_run import describe_failure
+
+    return {
+        "kind": failure.kind, "stage": failure.stage, "message": describe_failure(failure),
+        "signal": failure.signal, "signal_number": failure.signal_number, "returncode": failure.returncode,
+        "last_time": failure.last_time, "last_step": failure.last_step,
+        "error_type": failure.error_type, "log_tail": list(failure.log_tail[-20:]),
+    }  # fmt: skip
+
+
+def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]:
+    """Run one sample on this worker; never raises for what the sample does (see the module docstring)."""
+    from cosim.isolated_run import finish_abandoned_run
+
+    scenario = dict(task["scenario"])
+    scenario["plant"] = {**scenario["plant"], "fmu": str(local_fmu(fmu_bytes, task["fmu_sha256"]))}
+    work = Path(tempfile.mkdtemp(prefix="cosim-sweep-sample-"))
+    out_dir = work / "run"
+    begin = time.perf_counter()
+    try:
+        runner = _runner()
+        result = runner.run(SAMPLE_HANDLER, {"scenario": scenario, "out_dir": str(out_dir)},
+                            timeout=task.get("timeout"), stall_timeout=task.get("stall_timeout"))  # fmt: skip
+        record: dict[str, Any] = {"index": task["index"], "key": task["key"]}
+        if result.ok:
+            record["status"] = "completed" if result.value["status"] == "completed" else "failed"
+            record["failure"] = None
+            record["timing"] = dict(result.value["timing"])
+        else:
+            failure = result.failure
+            if failure.kind != "error":
+                finish_abandoned_run(out_dir, failure)  # the rows up to the crash, metrics of them
+            record["status"] = "failed"
+            record["failure"] = _failure_record(failure)
+            record["timing"] = {}
+        record["timing"]["task_s"] = time.perf_counter() - begin
+        wanted = ["metadata.json", "summary.json"]
+        if task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed"):
+            wanted.append("timeseries.csv")
+        record["files"] = {name: (out_dir / name).read_bytes() for name in wanted if (out_dir / name).is_file()}
+        return record
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+# --------------------------------------------------------------------------- on the client
+
+
+def open_client(*, jobs: int, scheduler: str | None):
+    """A :class:`distributed.Client`: on a new LocalCluster of ``jobs`` workers, or on ``scheduler``.
+
+    Raises
+    ------
+    SchedulerError
+        ``scheduler`` did not answer within :data:`CONNECT_TIMEOUT_S`.
+    """
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SchedulerError(f"--scheduler {scheduler}: no Dask scheduler answered within "
+                                 f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); start one with "
+                                 "`dask scheduler` and workers with `dask worker ADDRESS`") from None  # fmt: skip
+    dask.config.set({"distributed.worker.daemon": True, "distributed.scheduler.allowed-failures": 3})
+    cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR, memory_limit=0, death_timeout=30)  # fmt: skip
+    return Client(cluster)
+
+
+def close_client(client) -> None:
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def run_tasks(client, tasks: Iterable[Mapping[str, Any]], fmu_bytes: bytes,
+              on_record: Callable[[dict[str, Any]], None]) -> None:
+    """Submit every task, call ``on_record`` in this thread as each finishes (any order)."""
+    from distributed import as_completed
+
+    fmu_future = client.scatter(fmu_bytes, broadcast=True, hash=True)
+    futures = {}
+    for task in tasks:
+        future = client.submit(run_sample_task, dict(task), fmu_future, key=f"sample-{task['index']}-{task['key']}",
+                               pure=False)  # fmt: skip
+        futures[future] = task
+    for future in as_completed(futures):
+        task = futures[future]
+        try:
+            record = future.result()
+        except Exception as exc:  # noqa: BLE001 - KilledWorker (the sample killed its workers), a lost task
+            record = {"index": task["index"], "key": task["key"], "status": "failed", "timing": {}, "files": {},
+                      "failure": {"kind": "worker-lost", "stage": None, "message": f"{type(exc).__name__}: {exc}",
+                                  "signal": None, "signal_number": None, "returncode": None, "last_time": None,
+                                  "last_step": None, "error_type": type(exc).__name__, "log_tail": []}}  # fmt: skip
+        on_record(record)
+        future.release()

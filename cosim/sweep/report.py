@@ -1,0 +1,224 @@
+"""What a sweep shows: the robustness table, the figures, and (``--design sobol``) Sobol indices.
+
+Robustness table (``robustness.md``, ``robustness.json``)
+    The share of samples that converged (completed with a finite ``t_c``: both
+    errors inside their tolerance band from ``t_c`` on), ``t_c`` at the 50th, 90th and
+    99th percentiles over the converged samples (numpy's linear interpolation), and
+    the worst case: the sample with the largest ``t_c`` (a sample that never
+    converged is worse than any that did), with its parameters.
+Figures (``figures/``)
+    ``ecdf.png``: the ECDFs of ``t_c`` and the steady RMSEs; ``metric_vs_<key>.png``:
+    each metric against each swept parameter; ``failures.png``: the samples in the
+    plane of the first two parameters, failed ones marked by kind.
+Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
+    First-order S1 and total ST of each metric for each design dimension,
+    :func:`SALib.analyze.sobol.analyze` with ``calc_second_order=False`` on the runs
+    in Saltelli's order (:mod:`cosim.sweep.sampling`), in the unit-cube coordinates
+    the design drew. A group of D + 2 runs with a failed or non-finite run is left
+    out (all of it: the estimators need the whole group).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.sweep.spec import SweepSpec
+
+ECDF_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta")
+PLOTTED_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta", "max_overshoot_e_theta", "u_max")
+SOBOL_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta", "u_max")
+
+
+def _finite(values) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    return array[np.isfinite(array)]
+
+
+def robustness_table(frame, spec: SweepSpec) -> dict[str, Any]:
+    """The numbers of the robustness table (see the module docstring)."""
+    n = len(frame)
+    completed = frame["status"] == "completed"
+    t_c = frame["t_c"].astype(float) if "t_c" in frame else np.full(n, np.nan)
+    converged = completed & np.isfinite(t_c)
+    values = t_c[converged].to_numpy()
+    percentiles = {f"t_c_p{p}": (float(np.percentile(values, p)) if len(values) else None) for p in (50, 90, 99)}
+    worst_index = None
+    never = frame.index[completed & ~np.isfinite(t_c)]
+    if len(never):
+        worst_index = never[0]
+    elif len(values):
+        worst_index = t_c[converged].idxmax()
+    worst = None
+    if worst_index is not None:
+        row = frame.loc[worst_index]
+        worst = {"index": int(row["index"]), "key": row["key"],
+                 "t_c": None if not math.isfinite(float(row["t_c"])) else float(row["t_c"]),
+                 "parameters": {k: _plain(row[k]) for k in spec.keys}}  # fmt: skip
+    return {"samples": n, "completed": int(completed.sum()), "failed": int((frame["status"] == "failed").sum()),
+            "converged": int(converged.sum()), "share_converged": float(converged.sum()) / n if n else None,
+            **percentiles, "worst": worst}  # fmt: skip
+
+
+def _plain(value: Any) -> Any:
+    return value.item() if hasattr(value, "item") else value
+
+
+def format_robustness(table: dict[str, Any]) -> str:
+    """The robustness table as Markdown."""
+    def seconds(v):
+        return "n/a" if v is None else f"{v:.3g} s"
+
+    lines = ["| samples | completed | failed | converged | t_c p50 | t_c p90 | t_c p99 |",
+             "|---:|---:|---:|---:|---:|---:|---:|",
+             f"| {table['samples']} | {table['completed']} | {table['failed']} | "
+             f"{table['converged']} ({100 * (table['share_converged'] or 0):.1f} %) | {seconds(table['t_c_p50'])} | "
+             f"{seconds(table['t_c_p90'])} | {seconds(table['t_c_p99'])} |"]  # fmt: skip
+    worst = table["worst"]
+    if worst is not None:
+        params = ", ".join(f"{k.split('.')[-1]} = {v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
+                           for k, v in worst["parameters"].items())  # fmt: skip
+        lines += ["", f"Worst case: sample {worst['index']} ({worst['key']}), t_c = "
+                  + ("never (not converged)" if worst["t_c"] is None else f"{worst['t_c']:.3g} s") + f"; {params}"]
+    return "\n".join(lines) + "\n"
+
+
+def sobol_indices(frame, spec: SweepSpec, metrics=SOBOL_METRICS):
+    """First-order and total Sobol indices per metric and dimension (a DataFrame), SALib's estimators."""
+    import pandas as pd
+    from SALib.analyze import sobol
+
+    dims = spec.dimensions
+    d = len(dims)
+    group = d + 2
+    n_groups = len(frame) // group
+    problem = {"num_vars": d, "names": list(dims), "bounds": [[0.0, 1.0]] * d}
+    rows = []
+    for metric in metrics:
+        if metric not in frame:
+            continue
+        y = frame[metric].astype(float).to_numpy()[: n_groups * group].reshape(n_groups, group)
+        ok = np.isfinite(y).all(axis=1) & (frame["status"].to_numpy()[: n_groups * group].reshape(n_groups, group)
+                                           == "completed").all(axis=1)  # fmt: skip
+        y = y[ok]
+        if len(y) < 2 or np.var(y) == 0:
+            continue
+        result = sobol.analyze(problem, y.reshape(-1), calc_second_order=False, print_to_console=False,
+                               seed=spec.seed)  # fmt: skip
+        for k, name in enumerate(dims):
+            rows.append({"metric": metric, "parameter": name, "S1": float(result["S1"][k]),
+                         "S1_conf": float(result["S1_conf"][k]), "ST": float(result["ST"][k]),
+                         "ST_conf": float(result["ST_conf"][k]), "groups": int(len(y))})  # fmt: skip
+    return pd.DataFrame(rows, columns=["metric", "parameter", "S1", "S1_conf", "ST", "ST_conf", "groups"])
+
+
+def format_sobol(indices) -> str:
+    """The Sobol indices as a Markdown table (estimate +- SALib's 95 % bootstrap half-width)."""
+    lines = ["| metric | parameter | S1 | ST | groups |", "|---|---|---:|---:|---:|"]
+    for row in indices.itertuples():
+        lines.append(f"| {row.metric} | {row.parameter} | {row.S1:.3f} ± {row.S1_conf:.3f} | "
+                     f"{row.ST:.3f} ± {row.ST_conf:.3f} | {row.groups} |")
+    return "\n".join(lines) + "\n"
+
+
+def _figures(out: Path, frame, spec: SweepSpec) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(exist_ok=True)
+    files = []
+    completed = frame[frame["status"] == "completed"]
+    fig, axes = plt.subplots(1, len(ECDF_METRICS), figsize=(4 * len(ECDF_METRICS), 3.2))
+    for ax, metric in zip(np.atleast_1d(axes), ECDF_METRICS):
+        values = np.sort(_finite(completed[metric])) if metric in completed else np.array([])
+        if len(values):
+            ax.step(values, np.arange(1, len(values) + 1) / len(frame), where="post")
+        ax.set_xlabel(metric)
+        ax.set_ylabel("share of all samples")
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"ECDF over {len(frame)} samples (not converged / failed: missing mass)")
+    fig.tight_layout()
+    files.append(out / "ecdf.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    numeric_keys = [k for k in spec.dimensions if np.issubdtype(np.asarray(frame[k]).dtype, np.number)]
+    for key in numeric_keys:
+        metrics = [m for m in PLOTTED_METRICS if m in frame]
+        fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.0))
+        for ax, metric in zip(np.atleast_1d(axes), metrics):
+            ax.plot(completed[key], completed[metric].astype(float), ".", ms=4)
+            ax.set_xlabel(key.split(".")[-1])
+            ax.set_ylabel(metric)
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        files.append(out / f"metric_vs_{key.replace('.', '_')}.png")
+        fig.savefig(files[-1], dpi=100)
+        plt.close(fig)
+    if len(numeric_keys) >= 1:
+        x = numeric_keys[0]
+        y = numeric_keys[1] if len(numeric_keys) > 1 else None
+        fig, ax = plt.subplots(figsize=(5, 4))
+        kinds = frame["failure_kind"].fillna("").astype(str) if "failure_kind" in frame else None
+        groups = [("completed", frame["status"] == "completed")]
+        if kinds is not None:
+            groups += [(f"failed: {k}", (frame["status"] == "failed") & (kinds == k)) for k in sorted(set(kinds) - {""})]
+        for label, mask in groups:
+            ys = frame.loc[mask, y] if y else np.zeros(int(mask.sum()))
+            ax.plot(frame.loc[mask, x], ys, "o" if label == "completed" else "x", ms=4, label=label)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y or "")
+        ax.set_title("where the failures lie")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        files.append(out / "failures.png")
+        fig.savefig(files[-1], dpi=100)
+        plt.close(fig)
+    return files
+
+
+def _sobol_figure(path: Path, indices) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = list(dict.fromkeys(indices["metric"]))
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.2), squeeze=False)
+    for ax, metric in zip(axes[0], metrics):
+        part = indices[indices["metric"] == metric]
+        x = np.arange(len(part))
+        ax.bar(x - 0.2, part["S1"], 0.4, yerr=part["S1_conf"], label="first order S1")
+        ax.bar(x + 0.2, part["ST"], 0.4, yerr=part["ST_conf"], label="total ST")
+        ax.set_xticks(x, [p.split(".")[-1] for p in part["parameter"]], rotation=45)
+        ax.set_title(metric)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write_sweep_report(out_dir: str | os.PathLike, spec: SweepSpec, frame) -> list[Path]:
+    """Write the robustness table, the figures and (sobol) the indices into ``out_dir``; return the files."""
+    from cosim.results import write_json, write_text
+
+    out = Path(out_dir)
+    table = robustness_table(frame, spec)
+    files = [write_json(out / "robustness.json", table), write_text(out / "robustness.md", format_robustness(table))]
+    files += _figures(out / "figures", frame, spec)
+    if spec.design == "sobol":
+        indices = sobol_indices(frame, spec)
+        files.append(write_text(out / "sobol.csv", indices.to_csv(index=False)))
+        files.append(write_text(out / "sobol.md", format_sobol(indices)))
+        if len(indices):
+            files.append(_sobol_figure(out / "figures" / "sobol.png", indices))
+    return files
