@@ -178,20 +178,28 @@ def run_sweep(prepared: PreparedSweep, out_dir: str | os.PathLike, *, jobs: int 
     from cosim.run import package_versions
     from cosim.sweep.engine import close_client, open_client, run_tasks
 
+    # a scheduler that does not answer is bad input: refused before DIR is touched
+    client = open_client(jobs=jobs, scheduler=scheduler) if scheduler else None
     store = SweepStore(out_dir)
-    store.open(sweep_document(prepared, package_versions=package_versions()))
+    try:
+        store.open(sweep_document(prepared, package_versions=package_versions()))
+    except BaseException:
+        if client is not None:
+            close_client(client)
+        raise
     store.write_samples(prepared.sample_rows())
     done = store.journal()
-    tasks = []
+    tasks, queued = [], set()
     for sample, key, scenario in zip(prepared.samples, prepared.keys, prepared.scenarios):
         record = done.get(key)
-        if record is not None and (record["status"] == "completed" or not retry_failed):
-            continue
+        if key in queued or (record is not None and (record["status"] == "completed" or not retry_failed)):
+            continue  # done, or the same resolved scenario as an earlier sample (the same run: one folder)
+        queued.add(key)
         tasks.append({"index": sample.index, "key": key, "scenario": scenario, "fmu_sha256": prepared.fmu_sha256,
                       "timeout": timeout, "stall_timeout": stall_timeout, "timeseries": timeseries})  # fmt: skip
     ran = 0
     if tasks:
-        client = open_client(jobs=jobs, scheduler=scheduler)
+        client = client or open_client(jobs=jobs, scheduler=None)
         try:
             if on_client is not None:
                 on_client(client)
@@ -207,6 +215,8 @@ def run_sweep(prepared: PreparedSweep, out_dir: str | os.PathLike, *, jobs: int 
         finally:
             store.rebuild_summary(prepared.sample_rows())
             close_client(client)
+    elif client is not None:
+        close_client(client)
     frame = store.rebuild_summary(prepared.sample_rows())
     counts = frame["status"].value_counts()
     return SweepOutcome(ran=ran, completed=int(counts.get("completed", 0)), failed=int(counts.get("failed", 0)),

@@ -1,0 +1,174 @@
+"""cosim sweep without running samples: distributions, designs from (seed, i), Sobol wiring, bad input.
+
+The Sobol indices are checked against closed forms: a linear model (S1 = ST =
+a_k^2 / sum a^2) and the Ishigami function (Saltelli et al. 2008, a = 7, b = 0.1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.cli import main
+from cosim.errors import ScenarioError
+from cosim.sweep import build_spec, make_samples, parse_distribution
+from cosim.sweep.report import robustness_table, sobol_indices
+from cosim.sweep.sampling import design_points
+
+
+def spec_of(params, *, design="random", samples=8, seed=11):
+    return build_spec(None, params=params, samples=samples, design=design, seed=seed, source="test")
+
+
+PARAMS = ["plant.parameters.Mc=uniform(14.432, 21.648)", "controller.mu=normal(1.0, 0.1)",
+          "plant.parameters.n=choice(1, 2, 3)", "disturbance.seed=seed()"]
+
+
+@pytest.mark.parametrize("design", ["random", "sobol"])
+def test_samples_depend_on_seed_and_index_and_2n_keeps_the_first_n(design):
+    short = make_samples(spec_of(PARAMS, design=design, samples=8))
+    long = make_samples(spec_of(PARAMS, design=design, samples=16))
+    assert len(long) == 2 * len(short)
+    assert [s.values for s in long[: len(short)]] == [s.values for s in short]
+    again = make_samples(spec_of(PARAMS, design=design, samples=8))
+    assert [s.values for s in again] == [s.values for s in short]
+    other = make_samples(spec_of(PARAMS, design=design, samples=8, seed=12))
+    assert [s.values for s in other] != [s.values for s in short]
+
+
+def test_random_sample_i_is_numpy_seedsequence_spawn_key_i():
+    spec = spec_of(["a.x=uniform(2, 4)", "a.y=uniform(0, 1)"], samples=5, seed=2025)
+    for sample in make_samples(spec):
+        u = np.random.default_rng(np.random.SeedSequence(2025, spawn_key=(sample.index,))).random(2)
+        assert sample.values == {"a.x": 2 + 2 * u[0], "a.y": u[1]}
+
+
+def test_distributions_map_the_unit_interval_as_documented():
+    assert parse_distribution("uniform(1, 3)", key="k").value(0.25) == 1.5
+    normal = parse_distribution("normal(2, 0.5)", key="k")
+    assert normal.value(0.5) == 2.0
+    assert math.isclose(normal.value(0.8413447460685429), 2.5, rel_tol=1e-12)
+    choice = parse_distribution("[4, 5, 6]", key="k")
+    assert [choice.value(u) for u in (0.0, 0.33, 0.34, 0.99)] == [4, 4, 5, 6]
+    assert isinstance(choice.value(0.5), int)
+
+
+def test_random_values_follow_their_distribution():
+    spec = spec_of(["a.u=uniform(-1, 1)", "a.n=normal(3, 2)", "a.c=choice(0, 1)"], samples=4000, seed=5)
+    frame = pd.DataFrame([s.values for s in make_samples(spec)])
+    assert abs(frame["a.u"].mean()) < 0.05 and frame["a.u"].between(-1, 1).all()
+    assert abs(frame["a.n"].mean() - 3) < 0.15 and abs(frame["a.n"].std() - 2) < 0.1
+    assert abs(frame["a.c"].mean() - 0.5) < 0.05
+
+
+def test_lhs_has_one_point_per_stratum_and_grid_is_the_product():
+    points = design_points(spec_of(["a.x=uniform(0,1)", "a.y=uniform(0,1)"], design="lhs", samples=10))
+    for column in points.T:
+        assert sorted(np.floor(column * 10).astype(int)) == list(range(10))
+    grid = make_samples(spec_of(["a.x=[1, 2]", "a.y=['p', 'q', 'r']", "a.s=seed()"], design="grid"))
+    assert [(s.values["a.x"], s.values["a.y"]) for s in grid] == [(x, y) for x in (1, 2) for y in "pqr"]
+
+
+@pytest.mark.parametrize("text", ["uniform(1)", "uniform(3, 1)", "normal(0, -1)", "gauss(0, 1)", "uniform(a, b",
+                                  "choice()", "[1, 2", "seed(3)"])
+def test_a_dist_that_does_not_parse_is_refused(text):
+    with pytest.raises(ScenarioError, match="k"):
+        parse_distribution(text, key="k")
+
+
+def _sobol_frame(spec, model):
+    points = design_points(spec)
+    frame = pd.DataFrame({"index": range(len(points)), "key": "k", "status": "completed"})
+    frame["y"] = model(points)
+    return frame
+
+
+def test_sobol_indices_of_a_linear_model_match_the_closed_form():
+    a = np.array([1.0, 2.0, 3.0])
+    spec = spec_of(["p.x1=uniform(0,1)", "p.x2=uniform(0,1)", "p.x3=uniform(0,1)"], design="sobol", samples=2048)
+    indices = sobol_indices(_sobol_frame(spec, lambda u: u @ a), spec, metrics=("y",))
+    expected = a**2 / np.sum(a**2)  # Var(a_k x_k) = a_k^2 / 12, no interactions
+    np.testing.assert_allclose(indices["S1"], expected, atol=0.02)
+    np.testing.assert_allclose(indices["ST"], expected, atol=0.02)
+
+
+def test_sobol_indices_of_the_ishigami_function_match_the_closed_form():
+    a, b = 7.0, 0.1
+    spec = spec_of(["p.x1=uniform(0,1)", "p.x2=uniform(0,1)", "p.x3=uniform(0,1)"], design="sobol", samples=4096)
+
+    def ishigami(u):
+        x = np.pi * (2 * u - 1)
+        return np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])
+
+    v1 = 0.5 * (1 + b * np.pi**4 / 5) ** 2
+    v2 = a**2 / 8
+    v13 = b**2 * np.pi**8 * (1 / 18 - 1 / 50)
+    var = v1 + v2 + v13
+    indices = sobol_indices(_sobol_frame(spec, ishigami), spec, metrics=("y",))
+    np.testing.assert_allclose(indices["S1"], [v1 / var, v2 / var, 0.0], atol=0.03)
+    np.testing.assert_allclose(indices["ST"], [(v1 + v13) / var, v2 / var, v13 / var], atol=0.03)
+
+
+def test_robustness_table_counts_and_percentiles():
+    spec = spec_of(["p.x=uniform(0, 1)"], samples=5)
+    frame = pd.DataFrame({"index": range(5), "key": list("abcde"), "p.x": [0.1, 0.2, 0.3, 0.4, 0.5],
+                          "status": ["completed", "completed", "completed", "failed", "completed"],
+                          "t_c": [1.0, 3.0, 2.0, np.nan, np.nan]})
+    table = robustness_table(frame, spec)
+    assert (table["converged"], table["failed"], table["share_converged"]) == (3, 1, 0.6)
+    assert table["t_c_p50"] == 2.0 and math.isclose(table["t_c_p90"], 2.8)
+    assert table["worst"]["index"] == 4 and table["worst"]["t_c"] is None  # completed, never converged
+
+
+# ------------------------------------------------------------------ bad input: exit 2, nothing run
+
+
+@pytest.fixture
+def sweep_scenario(faulty_fmu_path, faulty_scenario):
+    return faulty_scenario(faulty_fmu_path, stop=0.2, step=0.01)
+
+
+@pytest.mark.parametrize("param, message", [
+    ("controller.R2=uniform(0.5, 2)", "closest matches: controller.R"),
+    ("plant.parameters.fault_tim=uniform(0.5, 2)", "closest matches: fault_time"),
+    ("controller.R=unifrom(0.5, 2)", "does not parse"),
+    ("plant.parameters.fault_mode=choice(0, 99)", "max = 11"),
+    ("simulation.step=uniform(-0.02, -0.01)", "simulation.step"),
+    ("plant.parameters.fault_mode=uniform(0, 1)", "Integer"),
+])  # fmt: skip
+def test_bad_input_exits_2_and_runs_nothing(sweep_scenario, tmp_path, capsys, param, message):
+    out = tmp_path / "sweep"
+    code = main(["sweep", str(sweep_scenario), "-o", str(out), "--param", param, "--samples", "4", "-q"])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_scheduler_that_does_not_answer_exits_2_within_the_connect_timeout(sweep_scenario, tmp_path, capsys):
+    import time
+
+    out = tmp_path / "sweep"
+    start = time.monotonic()
+    code = main(["sweep", str(sweep_scenario), "-o", str(out), "--param", "controller.R=uniform(0.5, 2)",
+                 "--samples", "2", "--scheduler", "tcp://127.0.0.1:9", "-q"])  # fmt: skip
+    assert code == 2 and time.monotonic() - start < 30
+    assert "no Dask scheduler answered" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_dir_of_another_campaign_is_refused_with_what_differs(sweep_scenario, tmp_path, capsys):
+    from cosim.sweep import prepare_sweep
+    from cosim.sweep.campaign import sweep_document
+    from cosim.sweep.store import SweepDirError, SweepStore
+
+    first = prepare_sweep(sweep_scenario, params=["controller.R=uniform(0.5, 2)"], samples=2, seed=1)
+    SweepStore(tmp_path / "d").open(sweep_document(first, package_versions={}))
+    second = prepare_sweep(sweep_scenario, params=["controller.R=uniform(0.5, 3)"], samples=2, seed=1)
+    with pytest.raises(SweepDirError, match=r"parameters.*uniform\(0.5, 2.0\).*uniform\(0.5, 3.0\)"):
+        SweepStore(tmp_path / "d").open(sweep_document(second, package_versions={}))
+    longer = prepare_sweep(sweep_scenario, params=["controller.R=uniform(0.5, 2)"], samples=4, seed=1)
+    SweepStore(tmp_path / "d").open(sweep_document(longer, package_versions={}))  # 2N extends N: accepted
+    assert longer.keys[:2] == first.keys
