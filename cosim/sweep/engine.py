@@ -11,7 +11,8 @@ carries its sample's resolved scenario (``Scenario.to_dict()``): no shared disk.
 On a worker, :func:`run_sample_task` writes the FMU to a local temporary file named
 by its SHA-256 (once per worker machine), points the scenario at it, and runs it
 through that worker thread's :class:`cosim.runner.Runner` (kept in a per-process
-cache: one child process, reused across samples until it dies). The child runs
+cache: one child process, reused across samples until it dies; a new child first
+imports what a run needs, untimed, so ``--timeout`` bounds the sample alone). The child runs
 :func:`sample_job` (:func:`cosim.run.run_scenario` into a local temporary folder).
 A crash, a hang (no progress for the stall timeout), the ``--timeout``, an FMU
 error status, a non-finite signal or an exception of the controller ends only that
@@ -40,6 +41,7 @@ from typing import Any
 from cosim.errors import CosimError
 
 SAMPLE_HANDLER = "cosim.sweep.engine:sample_job"
+WARM_UP_HANDLER = "cosim.sweep.engine:warm_up_job"
 CONNECT_TIMEOUT_S = 10.0
 TIMESERIES_CHOICES = ("none", "failed", "all")
 
@@ -79,6 +81,7 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     """The child's handler: run ``payload["scenario"]`` into ``payload["out_dir"]``; time it."""
     begin = time.perf_counter()
     context.stage("setup")
+    _echo_fmu_log()
     from cosim.run import run_scenario
 
     clock = _SteppingClock()
@@ -86,6 +89,29 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
                           observers=[context.observer(), clock])  # fmt: skip
     return {"status": result.status, "summary": result.summary,
             "timing": {"stepping_s": clock.seconds, "child_s": time.perf_counter() - begin}}  # fmt: skip
+
+
+def warm_up_job(payload: Any, context) -> None:
+    """The child's first job: the imports every sample needs, so ``--timeout`` times the sample, not them."""
+    import cosim.isolated_run  # noqa: F401
+    import cosim.run  # noqa: F401
+    import controller  # noqa: F401
+
+    _echo_fmu_log()
+
+
+def _echo_fmu_log() -> None:
+    """Send the FMU's log ("cosim.fmi") to stderr, which the runner keeps: a crash's row gets its last lines."""
+    import logging
+    import sys
+
+    logger = logging.getLogger("cosim.fmi")
+    if not any(getattr(h, "_cosim_sweep", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("FMU %(levelname)s: %(message)s"))
+        handler._cosim_sweep = True  # type: ignore[attr-defined]
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
 
 
 # --------------------------------------------------------------------------- on a worker
@@ -140,6 +166,9 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
     begin = time.perf_counter()
     try:
         runner = _runner()
+        warm_up_s = 0.0
+        if runner.pid is None:  # a new child (the first sample, or the last one killed it)
+            warm_up_s = runner.run(WARM_UP_HANDLER, None).wall_time_s
         result = runner.run(SAMPLE_HANDLER, {"scenario": scenario, "out_dir": str(out_dir)},
                             timeout=task.get("timeout"), stall_timeout=task.get("stall_timeout"))  # fmt: skip
         record: dict[str, Any] = {"index": task["index"], "key": task["key"]}
@@ -154,7 +183,7 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             record["status"] = "failed"
             record["failure"] = _failure_record(failure)
             record["timing"] = {}
-        record["timing"]["task_s"] = time.perf_counter() - begin
+        record["timing"].update(warm_up_s=warm_up_s, run_s=result.wall_time_s, task_s=time.perf_counter() - begin)
         wanted = ["metadata.json", "summary.json"]
         if task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed"):
             wanted.append("timeseries.csv")

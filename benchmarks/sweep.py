@@ -1,0 +1,68 @@
+"""The cost of a sweep sample outside the stepping, and the parallel efficiency of 1 vs 2 workers.
+
+Runs the shipped campaign ``scenarios/robustness-s1.toml`` (``--samples`` samples,
+default 64, of ``--stop`` s, default 60; lean samples: no figures, no report, no
+timeseries kept) twice, into fresh folders: on a LocalCluster of 1 worker (T1) and
+of 2 workers (T2), each wall time measured around :func:`cosim.sweep.run_sweep`
+(cluster start, every sample, the summary; not the sampling and validation before it).
+
+Per sample, from the journal: ``stepping`` is the master's loop from the first to the
+last step (controller, FMU, recorder and the streamed CSV inside it), ``outside`` is the
+rest of the worker's task (the child's set-up and controller design, writing and
+reading the run folder, the JSON round trip; the untimed first-job imports of a new
+child excluded). Printed: their medians and ``outside / stepping`` (target < 0.10),
+then T1, T2, and on the last line the efficiency ``T1 / (2 T2)`` (target >= 0.85 on
+2 cores).
+
+    .venv/bin/python benchmarks/sweep.py [--samples N] [--stop S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from cosim.sweep import prepare_sweep, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _campaign(prepared, out: Path, jobs: int) -> tuple[float, list[dict]]:
+    start = time.perf_counter()
+    outcome = run_sweep(prepared, out, jobs=jobs)
+    wall = time.perf_counter() - start
+    if outcome.exit_code != 0:
+        raise SystemExit(f"{out}: {outcome.failed} samples failed, {outcome.missing} missing")
+    lines = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    return wall, lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=64)
+    parser.add_argument("--stop", type=float, default=60.0, help="simulated seconds per sample")
+    args = parser.parse_args()
+    prepared = prepare_sweep(ROOT / "scenarios" / "robustness-s1.toml", params=[], samples=args.samples,
+                             overrides=[f"simulation.stop={args.stop!r}"])  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
+        t1, lines = _campaign(prepared, Path(tmp) / "one", 1)
+        t2, lines2 = _campaign(prepared, Path(tmp) / "two", 2)
+    stepping = [line["timing"]["stepping_s"] for line in lines + lines2]
+    outside = [line["timing"]["task_s"] - line["timing"]["warm_up_s"] - line["timing"]["stepping_s"]
+               for line in lines + lines2]
+    ratio = [o / s for o, s in zip(outside, stepping)]
+    print(f"campaign: {args.samples} samples of {args.stop:g} s (robustness-s1), lean samples")
+    print(f"per sample: stepping {statistics.median(stepping):.3f} s, outside the stepping "
+          f"{statistics.median(outside):.3f} s (median over {len(stepping)} runs)")
+    print(f"per sample: outside / stepping = {statistics.median(ratio):.3f} (median; target < 0.10)")
+    print(f"T1 (1 worker) = {t1:.1f} s, T2 (2 workers) = {t2:.1f} s")
+    print(f"the 256-sample campaign on 2 workers: about 256 x T2 / {args.samples} = {256 * t2 / args.samples / 60:.1f} min")
+    print(f"parallel efficiency T1/(2 T2) = {t1 / (2 * t2):.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,172 @@
+"""cosim sweep end to end on the faulty test FMU (tests/faults): isolation, resume, determinism.
+
+Each sweep is a few samples of a 0.3-1 s scenario at h = 0.01 s on a 2-worker Dask
+LocalCluster; the faults come from the FMU's own ``fault_mode`` parameter, swept or set.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parents[1]
+SLOW = ["--set", "plant.parameters.fault_mode=11", "--set", "plant.parameters.fault_time=0.0",
+        "--set", "plant.parameters.slow_ms=15.0"]  # fmt: skip  # ~1.5 s of wall time per 1 s sample
+
+
+def cosim(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, env=env,
+                          timeout=timeout)  # fmt: skip
+
+
+def frame(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "summary.csv")
+
+
+def folder_bytes(out: Path) -> dict[str, str]:
+    return {str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted((out / "runs").rglob("*")) if p.is_file()}  # fmt: skip
+
+
+@pytest.fixture
+def scenario(faulty_fmu_path, faulty_scenario):
+    return faulty_scenario(faulty_fmu_path, stop=1.0, step=0.01)
+
+
+def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
+    out = tmp_path / "sweep"
+    timeout = 6.0
+    args = ["sweep", str(scenario), "-o", str(out), "--design", "grid", "--param", "plant.parameters.fault_mode=[0, 1, 3]",
+            "--param", "reference.offset=[0.0, 0.01]", "--set", "plant.parameters.fault_time=0.5",
+            "--jobs", "2", "--timeout", str(timeout)]  # fmt: skip
+    result = cosim(*args)
+    assert result.returncode == 3, result.stderr
+    table = frame(out)
+    assert len(table) == 6
+    by_mode = {mode: table[table["plant.parameters.fault_mode"] == mode] for mode in (0, 1, 3)}
+    assert (by_mode[0]["status"] == "completed").all()
+    assert by_mode[0]["rmse_e_d"].notna().all()
+    crash = by_mode[1]
+    assert (crash["status"] == "failed").all() and (crash["failure_kind"] == "crash").all()
+    assert (crash["failure_signal"] == "SIGSEGV").all() and (crash["failure_signal_number"] == 11).all()
+    assert (crash["failure_stage"] == "simulation").all() and (crash["failure_last_time"] == 0.49).all()
+    assert crash["failure_log_tail"].str.contains("SIGSEGV in fmi2DoStep").all()
+    hang = by_mode[3]
+    assert (hang["status"] == "failed").all() and hang["failure_kind"].isin(["timeout", "hang"]).all()
+    journal = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    for line in journal:
+        if line["failure"] and line["failure"]["kind"] in ("timeout", "hang"):
+            assert line["timing"]["run_s"] < timeout + 5.0  # the sample's own wall time, killed
+    for key in crash["key"]:  # the run folder the parent finished for the dead child
+        metadata = json.loads((out / "runs" / key / "metadata.json").read_text())
+        assert metadata["status"] == "crashed" and metadata["failure"]["signal"] == "SIGSEGV"
+
+    before = folder_bytes(out)
+    again = cosim(*args, "--retry-failed")
+    assert again.returncode == 3, again.stderr
+    assert "4 run now" in again.stdout
+    after = folder_bytes(out)
+    for key in by_mode[0]["key"]:  # completed samples are not run again: their folders are untouched
+        assert {k: v for k, v in after.items() if k.startswith(f"runs/{key}")} == \
+            {k: v for k, v in before.items() if k.startswith(f"runs/{key}")}
+    assert frame(out).drop(columns="failure_log_tail").equals(table.drop(columns="failure_log_tail"))
+
+
+def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, tmp_path):
+    common = ["--param", "reference.offset=uniform(-0.05, 0.05)", "--param", "controller.R=uniform(0.5, 2.0)",
+              "--samples", "4", "--seed", "7", "--timeseries", "all", "-q"]  # fmt: skip
+    outs = [tmp_path / "one", tmp_path / "two", tmp_path / "again"]
+    for out, jobs in zip(outs, ("1", "2", "2")):
+        result = cosim("sweep", str(scenario), "-o", str(out), "--jobs", jobs, *common)
+        assert result.returncode == 0, result.stderr
+    tables = [(out / "summary.csv").read_bytes() for out in outs]
+    assert tables[0] == tables[1] == tables[2]
+    table = frame(outs[0])
+    assert (table["status"] == "completed").all() and len(table) == 4
+    assert table["rmse_e_d"].nunique() == 4  # the samples differ
+    for key in table["key"]:  # a sample run again gives a bit-identical timeseries
+        series = [(out / "runs" / key / "timeseries.csv").read_bytes() for out in outs]
+        assert series[0] == series[1] == series[2]
+
+
+def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scenario, tmp_path):
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "sweep"
+    args = ["sweep", str(scenario), "-o", str(out), "--param", "reference.offset=uniform(-0.05, 0.05)",
+            "--samples", "8", "--jobs", "2", *SLOW]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", *args], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)  # fmt: skip
+    journal = out / "journal.jsonl"
+    descendants: dict[int, object] = {}
+    deadline = time.monotonic() + 300
+    try:
+        while time.monotonic() < deadline:
+            for child in psutil.Process(proc.pid).children(recursive=True):
+                descendants[child.pid] = child
+            if journal.exists() and len(journal.read_text().splitlines()) >= 2:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("the sweep did not finish two samples in time")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for child in descendants.values():  # the workers (and their children) this test started
+            try:
+                child.kill()
+            except psutil.Error:
+                pass
+    done = {json.loads(line)["key"] for line in journal.read_text().splitlines() if line.strip().endswith("}")}
+    assert 2 <= len(done) < 8
+    before = folder_bytes(out)
+    result = cosim(*args)
+    assert result.returncode == 0, result.stderr
+    assert f"{8 - len(done)} run now" in result.stdout
+    table = frame(out)
+    assert len(table) == 8 and (table["status"] == "completed").all()
+    after = folder_bytes(out)
+    kept = {k: v for k, v in before.items() if k.split("/")[1] in done}
+    assert kept and all(after[k] == v for k, v in kept.items())
+
+
+def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
+    from cosim.sweep import prepare_sweep, run_sweep
+
+    prepared = prepare_sweep(scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2],
+                             samples=6, seed=3)  # fmt: skip
+    state: dict = {}
+
+    def on_client(client) -> None:
+        state["client"] = client
+
+    def on_record(line) -> None:
+        if "killed" in state:
+            return
+        client = state["client"]
+        busy = client.processing()
+        pids = client.run(os.getpid)
+        victim = next(address for address, keys in busy.items() if keys)
+        state["killed"] = pids[victim]
+        os.kill(pids[victim], signal.SIGKILL)
+
+    outcome = run_sweep(prepared, tmp_path / "sweep", jobs=2, on_client=on_client, on_record=on_record)
+    assert "killed" in state
+    assert outcome.completed == 6 and outcome.failed == 0 and outcome.missing == 0 and outcome.exit_code == 0
+    lines = (tmp_path / "sweep" / "journal.jsonl").read_text().splitlines()
+    assert len(lines) == 6
