@@ -27,7 +27,7 @@ SLOW = ["--set", "plant.parameters.fault_mode=11", "--set", "plant.parameters.fa
 
 def cosim(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, env=env,
+    return subprocess.run([sys.executable, "-m", "cosim", *args], check=False, capture_output=True, text=True, env=env,
                           timeout=timeout)  # fmt: skip
 
 

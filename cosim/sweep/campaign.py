@@ -16,7 +16,7 @@ import datetime as _dt
 import difflib
 import hashlib
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,8 +80,8 @@ def _set_path(data: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def prepare_sweep(path: str | os.PathLike, *, params: list[str], overrides: list[str] = (), unset: list[str] = (),
-                  samples: int | None = None, design: str | None = None, seed: int | None = None) -> PreparedSweep:
+def prepare_sweep(path: str | os.PathLike, *, params: Sequence[str], overrides: Sequence[str] = (),
+                  unset: Sequence[str] = (), samples: int | None = None, design: str | None = None, seed: int | None = None) -> PreparedSweep:
     """Read, sample and check a campaign (see the module docstring); nothing runs.
 
     Raises

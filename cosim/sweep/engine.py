@@ -93,9 +93,9 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
 
 def warm_up_job(payload: Any, context) -> None:
     """The child's first job: the imports every sample needs, so ``--timeout`` times the sample, not them."""
-    import cosim.isolated_run  # noqa: F401
-    import cosim.run  # noqa: F401
     import controller  # noqa: F401
+    import cosim.isolated_run
+    import cosim.run  # noqa: F401
 
     _echo_fmu_log()
 

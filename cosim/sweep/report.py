@@ -20,7 +20,6 @@ Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from pathlib import Path
@@ -74,11 +73,11 @@ def format_robustness(table: dict[str, Any]) -> str:
     def seconds(v):
         return "n/a" if v is None else f"{v:.3g} s"
 
+    row = (f"| {table['samples']} | {table['completed']} | {table['failed']} | "
+           f"{table['converged']} ({100 * (table['share_converged'] or 0):.1f} %) | {seconds(table['t_c_p50'])} | "
+           f"{seconds(table['t_c_p90'])} | {seconds(table['t_c_p99'])} |")  # fmt: skip
     lines = ["| samples | completed | failed | converged | t_c p50 | t_c p90 | t_c p99 |",
-             "|---:|---:|---:|---:|---:|---:|---:|",
-             f"| {table['samples']} | {table['completed']} | {table['failed']} | "
-             f"{table['converged']} ({100 * (table['share_converged'] or 0):.1f} %) | {seconds(table['t_c_p50'])} | "
-             f"{seconds(table['t_c_p90'])} | {seconds(table['t_c_p99'])} |"]  # fmt: skip
+             "|---:|---:|---:|---:|---:|---:|---:|", row]
     worst = table["worst"]
     if worst is not None:
         params = ", ".join(f"{k.split('.')[-1]} = {v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
@@ -113,7 +112,7 @@ def sobol_indices(frame, spec: SweepSpec, metrics=SOBOL_METRICS):
         for k, name in enumerate(dims):
             rows.append({"metric": metric, "parameter": name, "S1": float(result["S1"][k]),
                          "S1_conf": float(result["S1_conf"][k]), "ST": float(result["ST"][k]),
-                         "ST_conf": float(result["ST_conf"][k]), "groups": int(len(y))})  # fmt: skip
+                         "ST_conf": float(result["ST_conf"][k]), "groups": len(y)})  # fmt: skip
     return pd.DataFrame(rows, columns=["metric", "parameter", "S1", "S1_conf", "ST", "ST_conf", "groups"])
 
 

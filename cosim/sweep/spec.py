@@ -37,8 +37,9 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 from cosim.errors import ScenarioError
 
@@ -74,7 +75,7 @@ class Distribution:
             mean, sd = self.args
             return float(mean + sd * norm.ppf(min(max(u, 1e-300), 1.0 - 1e-16)))
         if self.kind == "choice":
-            return self.args[min(int(math.floor(u * len(self.args))), len(self.args) - 1)]
+            return self.args[min(math.floor(u * len(self.args)), len(self.args) - 1)]
         raise AssertionError(self.kind)
 
 
@@ -88,6 +89,7 @@ def parse_distribution(text: Any, *, key: str) -> Distribution:
     """
     expected = "expected uniform(a,b), normal(mean,sd), choice(v1,v2,...), [v1,v2,...] or seed()"
     where = f"--param {key}={text}"
+    kind: str | None
     if isinstance(text, list):
         values = text
         kind = "choice"
@@ -95,6 +97,7 @@ def parse_distribution(text: Any, *, key: str) -> Distribution:
         if not isinstance(text, str):
             raise ScenarioError(f"{where}: {expected}")
         stripped = text.strip()
+        inner: str | None
         if stripped.startswith("["):
             kind, inner = "choice", stripped[1:-1] if stripped.endswith("]") else None
         else:
