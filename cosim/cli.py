@@ -48,11 +48,12 @@ def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a s
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    from cosim.pacing import pacers_from_args
     from cosim.package_data import resolve_scenario_argument
+    from cosim.pacing import pacers_from_args
     from cosim.run import format_summary, run_scenario
-    from cosim.runner import install_signal_handlers
     from cosim.scenario import load_scenario
+
+    from cosim.runner import install_signal_handlers
 
     scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides, unset=args.unset)
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
@@ -173,12 +174,7 @@ def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
 
 
 def _compare_command(args: argparse.Namespace) -> int:
-    from cosim.compare import (
-        COMPARISON_METHODS,
-        run_comparison,
-        select_methods,
-        update_readme,
-    )
+    from cosim.compare import COMPARISON_METHODS, run_comparison, select_methods, update_readme
     from cosim.scenario import load_scenario
 
     if args.list_methods:
