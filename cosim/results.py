@@ -186,7 +186,11 @@ def write_timeseries_csv(result: np.ndarray, path: str | os.PathLike) -> Path:
 
     ``repr`` of a Python float is the shortest string that parses back to the same
     double, so ``float(text) == value`` exactly for every cell (NaN is written ``nan``).
+    The cells are formatted column by column by :func:`cosim.csv_format.csv_rows`,
+    byte-identical to ``repr`` and several times faster than calling it per cell.
     """
+    from cosim.csv_format import csv_rows
+
     names = result.dtype.names
     if not names or names[0] != "time":
         raise ValueError(f"result columns must start with 'time', got {names}")
@@ -194,10 +198,9 @@ def write_timeseries_csv(result: np.ndarray, path: str | os.PathLike) -> Path:
     with atomic_open(path, "w") as handle:
         handle.write(",".join(names) + "\n")
         if block is not None:
-            rows = block.tolist()
-            chunk = 4096
-            for start in range(0, len(rows), chunk):
-                handle.write("".join(",".join(map(repr, row)) + "\n" for row in rows[start : start + chunk]))
+            chunk = 65536  # rows per formatted block: bounded memory for long runs
+            for start in range(0, len(block), chunk):
+                handle.write(csv_rows(block[start : start + chunk]))
     return Path(path)
 
 
