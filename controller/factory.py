@@ -21,8 +21,9 @@ import numpy as np
 
 from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
 from controller.base import Controller
-from controller.design import E_PAPER, H_PAPER, ackermann_surface, as_system, default_E, lmi_design, lqr_gain
+from controller.design import E_PAPER, H_PAPER, ackermann_surface, as_system, default_E, lqr_gain
 from controller.errors import ControllerConfigError, DesignError
+from controller.lmi_cache import cached_lmi_design
 from controller.params import (
     PAPER_CENTRES,
     SIGN_KINDS,
@@ -296,7 +297,8 @@ def _resolve_H(method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, 
         return H_PAPER.copy(), {"H_source": "paper"}
     if isinstance(choice, str) and choice == "lmi":
         try:
-            design = lmi_design(
+            # cached by a hash of (A, B, options): see controller.lmi_cache
+            design = cached_lmi_design(
                 A,
                 B,
                 alpha_d=opts["alpha_d"],
