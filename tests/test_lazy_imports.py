@@ -1,0 +1,47 @@
+"""cvxpy and matplotlib are imported only by runs that need them (each case in a fresh process)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("cvxpy", "matplotlib")
+
+
+def _loaded_after(code: str, tmp_path) -> dict[str, bool]:
+    probe = code + f"\nimport sys, json\nprint(json.dumps({{m: m in sys.modules for m in {HEAVY!r}}}))\n"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COSIM_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _run_code(scenario: str, out: Path, *overrides: str) -> str:
+    args = ["run", str(ROOT / "scenarios" / scenario), "-o", str(out), "--set", "simulation.stop=0.2"]
+    for item in overrides:
+        args += ["--set", item]
+    return f"import cosim.cli\nrc = cosim.cli.main({args!r})\nassert rc == 0, rc"
+
+
+def test_importing_the_cli_and_the_runner_loads_neither(tmp_path):
+    loaded = _loaded_after("import cosim.cli, cosim.run, cosim.compare, controller\ncosim.cli.build_parser()", tmp_path)
+    assert loaded == {"cvxpy": False, "matplotlib": False}
+
+
+def test_a_run_without_figures_and_with_a_given_gain_loads_neither(tmp_path):
+    loaded = _loaded_after(_run_code("paper-s1-paper-gains.toml", tmp_path / "out", "output.figures=false"), tmp_path)
+    assert loaded == {"cvxpy": False, "matplotlib": False}
+
+
+@pytest.mark.slow
+def test_an_lmi_run_loads_cvxpy_only_until_cached_and_figures_load_matplotlib(tmp_path):
+    first = _loaded_after(_run_code("paper-s1.toml", tmp_path / "a", "output.figures=false"), tmp_path)
+    assert first == {"cvxpy": True, "matplotlib": False}
+    again = _loaded_after(_run_code("paper-s1.toml", tmp_path / "b", "output.figures=false"), tmp_path)
+    assert again == {"cvxpy": False, "matplotlib": False}  # the LMI answer came from the cache
+    with_figures = _loaded_after(_run_code("paper-s1-paper-gains.toml", tmp_path / "c"), tmp_path)
+    assert with_figures == {"cvxpy": False, "matplotlib": True}
