@@ -4,15 +4,19 @@ Runs paper scenario 1 (60 s at h = 1 ms: 60 000 communication steps) through the
 master with the proposed controller and the recorder, and, in the same process,
 ``fmpy.simulate_fmu`` open loop (Co-Simulation, same FMU, same parameters, same
 step, same output interval). Neither writes files. Each is repeated and the fastest
-time kept, since the machine is shared. The last line is the ratio closed/open
-(target: <= 3).
+time kept, since the machine is shared. It also reports the process's peak resident
+memory (``ru_maxrss``) and, with ``--stop 600``, shows that a 10-minute run (600 000
+steps) stays bounded: the recorder's preallocated float64 rows (8 bytes per cell)
+plus the reference arrays, no per-step Python objects. The last line is the ratio
+closed/open (target: <= 0.25).
 
-    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N]
+    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N] [--stop S]
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import time
 from pathlib import Path
 
@@ -59,8 +63,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default=str(ROOT / "scenarios" / "paper-s1.toml"))
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--stop", type=float, default=None, help="override simulation.stop (s)")
     args = parser.parse_args()
-    scenario = load_scenario(args.scenario)
+    overrides = [f"simulation.stop={args.stop!r}"] if args.stop is not None else []
+    scenario = load_scenario(args.scenario, overrides)
     time_closed_loop(scenario)  # warm-up: numba kernels, FMU extraction, LMI solve
     closed = min(time_closed_loop(scenario) for _ in range(args.repeat))
     opened = min(time_open_loop(scenario) for _ in range(args.repeat))
@@ -68,6 +74,9 @@ def main() -> None:
     print(f"steps: {steps}")
     print(f"closed loop (master + controller + recorder): {closed:.3f} s ({1e6 * closed / steps:.2f} us/step)")
     print(f"open loop (fmpy.simulate_fmu): {opened:.3f} s ({1e6 * opened / steps:.2f} us/step)")
+    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    recorder_mib = (steps + 1) * 25 * 8 / 2**20
+    print(f"peak resident memory: {peak_mib:.0f} MiB (the recorder's rows: {recorder_mib:.0f} MiB)")
     print(f"closed/open ratio: {closed / opened:.2f}")
 
 

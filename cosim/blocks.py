@@ -405,19 +405,41 @@ class ActuatorFaultEvaluator:
         self._bias = spec.bias
         self._g = spec.error_gains
         self._signal = SinusoidSum(terms=spec.sinusoids) if spec.sinusoids else None
-        self._time_terms: list[float] | None = None
+        self._time_terms: np.ndarray | None = None
+        self._chunk: list[float] = []
+        self._chunk_start = self._chunk_end = 0
         if times is not None:
             terms = np.full(np.shape(times), float(spec.bias))
             if self._signal is not None:
                 with np.errstate(over="ignore", invalid="ignore"):  # the master names a non-finite xi_a
                     terms += self._signal.values(times)
-            self._time_terms = terms.tolist()
+            self._time_terms = terms  # an array, read as floats a block at a time (bounded memory)
+
+    @property
+    def time_terms(self) -> np.ndarray | None:
+        """The bias plus sinusoids (N) at the precomputed times, or None."""
+        return self._time_terms
+
+    @property
+    def extra_gain(self) -> float:
+        """``effectiveness - 1``: the coefficient of u in xi_a."""
+        return self._extra
+
+    @property
+    def error_gains(self) -> tuple[float, float, float, float]:
+        """The gains on e (N per state unit)."""
+        return self._g
 
     def at(self, k: int, e: Sequence[float], u: float) -> float:
         """``xi_a`` (N) at the k-th precomputed time for the error e and the force u (N)."""
+        if not self._chunk_start <= k < self._chunk_end:
+            self._chunk_start = k
+            self._chunk_end = min(k + 4096, len(self._time_terms))
+            self._chunk = self._time_terms[k : self._chunk_end].tolist()
         g = self._g
         return (
-            self._extra * u + self._time_terms[k] + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]
+            self._extra * u + self._chunk[k - self._chunk_start]
+            + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]
         )
 
     def __call__(self, t: float, e: Sequence[float], u: float) -> float:

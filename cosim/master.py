@@ -228,7 +228,7 @@ class Master:
         try:
             z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
             times = step_times(t0, h, n_steps)
-            r_values = self.reference.signal.values(times).tolist()
+            r_values = self.reference.signal.values(times)  # an array: bounded memory per step
             disturbance = self.disturbance.generator()
             fault = self.fault.evaluator(times).at
             # Each controller column takes the signal of that name, or NaN (slot n_signals
@@ -271,10 +271,11 @@ class Master:
                 if k >= chunk_end:  # the reference as plain floats, a block at a time
                     chunk_start, chunk_end = k, min(k + _REF_CHUNK, n_steps + 1)
                     ref_rows = z_ref[chunk_start:chunk_end].tolist()
+                    r_rows = r_values[chunk_start:chunk_end].tolist()
                 zl = ref_rows[k - chunk_start]
                 yl = y.tolist()
                 el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
-                r = r_values[k]
+                r = r_rows[k - chunk_start]
                 u = float(controller.step(t, np.array(el), r))
                 xi = fault(k, el, u)
                 f_dist, tau_dist = disturbance(t, yl[0], yl[1])
