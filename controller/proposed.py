@@ -180,6 +180,15 @@ class ProposedController:
         """Return the signals behind the last ``step`` (a new array ordered as ``signal_names``)."""
         return self._sig.copy()
 
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(par, state, sig)``, the arrays :func:`controller.kernels.proposed_step` works on.
+
+        For compiled loops that call the kernel themselves: ``u = proposed_step(par,
+        state, e, sig)`` is exactly :meth:`step`, and the state and signals are these
+        very arrays (not copies), so the controller stays consistent after such a loop.
+        """
+        return self._par, self._state, self._sig
+
     # -- read-only views for tests and reports ---------------------------------------
     def estimator_state(self) -> dict[str, Any]:
         """Return copies of the estimator's states at the current time (after the last step)."""

@@ -327,6 +327,26 @@ class DisturbanceGenerator:
         self._index += 1
         return value
 
+    def draws(self, n: int) -> np.ndarray:
+        """The next ``n`` values of rand_k (what the next n calls would use), consumed.
+
+        Zeros (nothing consumed) unless the kind is ``paper-random``; for compiled loops.
+        """
+        if not self.random:
+            return np.zeros(n)
+        out = np.empty(n)
+        for i in range(n):
+            out[i] = self._next_rand()
+        return out
+
+    def coefficients(self) -> np.ndarray:
+        """``[active, random, m11, m12, m21, m22, a1, a2, c1, c2, gain]`` for compiled loops:
+        ``F = -(m11 dd1 + m12 dd2)``, ``tau = -(m21 dd1 + m22 dd2)`` with
+        ``dd1 = (s a1) sin(c1 d t)``, ``dd2 = (s a2) cos(c2 theta t)``, ``s = gain rand_k``
+        (paper-random) or 1, all zero when inactive (see :meth:`__call__`)."""
+        return np.array([float(self.active), float(self.random), self._m11, self._m12, self._m21, self._m22,
+                         self._a1, self._a2, self._c1, self._c2, self._gain])
+
     def __call__(self, t: float, d: float, theta: float) -> tuple[float, float]:
         """Return ``(F_dist, tau_dist)`` (N, N.m) at time t (s) for the state d (m), theta (rad)."""
         if not self.active:

@@ -1212,3 +1212,75 @@ class FmuPlant:
         state = "closed" if self._closed else f"t={self._time:.6g}"
         return (f"FmuPlant({self.info.path.name!r}, FMI {self.info.fmi_version}, "
                 f"{getattr(self, 'interface_used', '?')}, {state})")
+
+    # ---- native step interface (issue 10: the compiled closed loop) -------------------
+    # One appended block: the master's compiled path (cosim.compiled_loop) calls the
+    # FMU's C functions itself; everything it needs is handed over here.
+
+    def native_step_interface(self) -> "NativeStepInterface | None":
+        """What a compiled loop needs to step this plant without Python, or None.
+
+        Available for an initialised, open Co-Simulation plant (FMI 2 or 3); None for
+        Model Exchange (its integrator is Python code here) or a closed plant. The
+        returned object holds the C function addresses of set/get-real and doStep,
+        the instance pointer, value-reference buffers and the SI<->FMU affine maps;
+        its methods report a failure exactly as :meth:`set_inputs` and
+        :meth:`do_step` would, and :meth:`NativeStepInterface.finish` brings the
+        adapter's own time and output buffer up to date after the loop.
+        """
+        if self._closed or not self._initialized or self.interface_used != "cs":
+            return None
+        return NativeStepInterface(self)
+
+
+class NativeStepInterface:
+    """C-level handles of an initialised Co-Simulation :class:`FmuPlant` (see its
+    :meth:`~FmuPlant.native_step_interface`). Addresses are plain ints, valid while
+    the plant is open."""
+
+    def __init__(self, plant: FmuPlant) -> None:
+        fmi = plant._fmi
+        self._plant = plant
+        self.fmi_version: int = fmi.version
+        self.n_inputs: int = plant._n_inputs
+        self.n_outputs: int = len(plant._out_fmu)
+        address = lambda obj: ctypes.cast(obj, ctypes.c_void_p).value or 0  # noqa: E731
+        self.instance: int = address(plant._fmi.component)
+        self.set_real: int = address(fmi._raw_set_real)
+        self.get_real: int = address(fmi._raw_get_real)
+        self.do_step: int = address(fmi._raw_do_step)
+        self.input_vrs: int = ctypes.addressof(plant._in_vr)
+        self.output_vrs: int = ctypes.addressof(plant._out_vr)
+        # SI -> FMU: (si - offset) * inv_scale; FMU -> SI: fmu * scale + offset (as the adapter)
+        self.input_offset = np.array(plant._in_offset, dtype=float).reshape(self.n_inputs)
+        self.input_inv_scale = np.array(plant._in_inv_scale, dtype=float).reshape(self.n_inputs)
+        self.input_identity: bool = plant._in_identity
+        self.output_scale = np.array(plant._out_scale, dtype=float).reshape(self.n_outputs)
+        self.output_offset = np.array(plant._out_offset, dtype=float).reshape(self.n_outputs)
+        self.output_identity: bool = plant._out_identity
+
+    def fail_set_inputs(self, t: float, values: Sequence[float], status: int) -> None:
+        """Raise the SimulationError :meth:`FmuPlant.set_inputs` raises for ``status``."""
+        plant = self._plant
+        plant._time = t
+        plant._fail(f"setting inputs {dict(zip(plant.input_names, np.asarray(values).tolist()))} "
+                    f"at t = {t:.12g} s returned {_status_label(status)}", status=status)
+
+    def fail_do_step(self, t: float, h: float, status: int, *, terminate: bool = False) -> None:
+        """Raise the SimulationError :meth:`FmuPlant.do_step` raises for ``status``
+        (or for the FMU's request to terminate)."""
+        plant = self._plant
+        plant._time = t
+        if terminate:
+            plant._fail(f"the FMU requested to terminate the simulation in doStep from "
+                        f"t = {t:.12g} s (h = {h:.6g} s)", status=None)
+        reached = plant._fmi.last_successful_time() if status == 2 else None
+        extra = f"; last successful time {reached:.12g} s" if reached is not None else ""
+        plant._fail(f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned "
+                    f"{_status_label(status)}{extra}", status=status)
+
+    def finish(self, t: float) -> None:
+        """After the compiled loop stopped at ``t`` (s): the adapter's time and outputs
+        (raises as :meth:`FmuPlant.do_step` for a failed read or non-finite outputs)."""
+        self._plant._time = t
+        self._plant._read_outputs(t)

@@ -139,6 +139,18 @@ class Master:
         delta_D as forces; none when omitted.
     fault : ActuatorFault, optional
         Actuator fault; healthy when omitted.
+    loop : {"auto", "python", "compiled"}, keyword-only
+        Which loop runs. The Python loop below is the reference implementation and
+        runs any plant, controller and observer. The compiled loop
+        (:mod:`cosim.compiled_loop`: numba, calling the FMU's C functions directly)
+        computes the same rows about 20 times faster; ``"auto"`` (default) takes it
+        exactly when every part has a compiled form: a plant whose
+        ``native_step_interface()`` returns an interface (an FMU plant in
+        Co-Simulation), a controller with ``kernel_arrays()`` (the proposed
+        controller), observers with ``on_rows`` (the recorder, the progress bar).
+        ``"python"`` forces the Python loop; ``"compiled"`` demands the compiled one
+        (ValueError at run start if some part has no compiled form).
+        ``loop_used`` tells which one the last run took.
     """
 
     def __init__(
@@ -152,7 +164,15 @@ class Master:
         n_steps: int,
         disturbance: Disturbance | None = None,
         fault: ActuatorFault | None = None,
+        loop: str = "auto",
     ) -> None:
+        if loop not in ("auto", "python", "compiled"):
+            raise ValueError(f"Master: loop = {loop!r}: expected 'auto', 'python' or 'compiled'")
+        #: "auto": the compiled loop when every part has a compiled form, else the Python
+        #: loop; "python": always the Python loop; "compiled": the compiled loop or ValueError.
+        self.loop = loop
+        #: which loop the last run took ("python" or "compiled"); None before a run
+        self.loop_used: str | None = None
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise ValueError(f"Master: h = {h!r}: expected a finite number > 0")
         if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
@@ -225,12 +245,14 @@ class Master:
         t = t0
         rows_done = 0
         stage = "initialisation"
+        compiled = None
         try:
             z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
             times = step_times(t0, h, n_steps)
             r_values = self.reference.signal.values(times)  # an array: bounded memory per step
             disturbance = self.disturbance.generator()
-            fault = self.fault.evaluator(times).at
+            fault_evaluator = self.fault.evaluator(times)
+            fault = fault_evaluator.at
             # Each controller column takes the signal of that name, or NaN (slot n_signals
             # of signals + [nan]); when the signals already are the controller columns in
             # order (the proposed controller) they are used as they come.
@@ -265,39 +287,54 @@ class Master:
                 raise PlantSetupError(f"plant outputs at t = {t0!r} s, before any step, are not finite: "
                                       f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}")
             controller.reset(y - z_ref[0], t0)
-            chunk_end = 0
-            for k in range(n_steps + 1):
-                t = t0 + k * h
-                if k >= chunk_end:  # the reference as plain floats, a block at a time
-                    chunk_start, chunk_end = k, min(k + _REF_CHUNK, n_steps + 1)
-                    ref_rows = z_ref[chunk_start:chunk_end].tolist()
-                    r_rows = r_values[chunk_start:chunk_end].tolist()
-                zl = ref_rows[k - chunk_start]
-                yl = y.tolist()
-                el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
-                r = r_rows[k - chunk_start]
-                u = float(controller.step(t, np.array(el), r))
-                xi = fault(k, el, u)
-                f_dist, tau_dist = disturbance(t, yl[0], yl[1])
-                u_tilde = u + xi
-                if not isfinite(u_tilde + f_dist + tau_dist):
-                    _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
-                signals = controller.signals()
-                signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
-                ctrl_part = signals if signals_in_place else take(signals + nan_slot)
-                row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
-                if k < n_steps:
-                    applied = (u_tilde, f_dist, tau_dist)
-                    set_inputs(applied if all_inputs else [applied[i] for i in input_order])
-                for on_step in on_steps:
-                    on_step(k, row)
-                rows_done = k + 1
-                if k == n_steps:
-                    break
-                stage = "simulation"
-                do_step(t, h)
-                y = read()
+            if self.loop != "python":
+                from cosim.compiled_loop import compiled_form
+
+                compiled = compiled_form(self, observers)
+                if compiled is None and self.loop == "compiled":
+                    raise ValueError("Master(loop='compiled'): this plant, controller or an observer "
+                                     "has no compiled form (see cosim.compiled_loop)")
+            self.loop_used = "python" if compiled is None else "compiled"
+            if compiled is not None:
+                compiled.run(y=y, z_ref=z_ref, r_values=r_values, fault=fault_evaluator,
+                             disturbance=disturbance, observers=observers)
+                rows_done = compiled.rows_done
+            else:
+                chunk_end = 0
+                for k in range(n_steps + 1):
+                    t = t0 + k * h
+                    if k >= chunk_end:  # the reference as plain floats, a block at a time
+                        chunk_start, chunk_end = k, min(k + _REF_CHUNK, n_steps + 1)
+                        ref_rows = z_ref[chunk_start:chunk_end].tolist()
+                        r_rows = r_values[chunk_start:chunk_end].tolist()
+                    zl = ref_rows[k - chunk_start]
+                    yl = y.tolist()
+                    el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
+                    r = r_rows[k - chunk_start]
+                    u = float(controller.step(t, np.array(el), r))
+                    xi = fault(k, el, u)
+                    f_dist, tau_dist = disturbance(t, yl[0], yl[1])
+                    u_tilde = u + xi
+                    if not isfinite(u_tilde + f_dist + tau_dist):
+                        _raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
+                    signals = controller.signals()
+                    signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+                    ctrl_part = signals if signals_in_place else take(signals + nan_slot)
+                    row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
+                    if k < n_steps:
+                        applied = (u_tilde, f_dist, tau_dist)
+                        set_inputs(applied if all_inputs else [applied[i] for i in input_order])
+                    for on_step in on_steps:
+                        on_step(k, row)
+                    rows_done = k + 1
+                    if k == n_steps:
+                        break
+                    stage = "simulation"
+                    do_step(t, h)
+                    y = read()
         except BaseException as exc:
+            if compiled is not None:  # where the compiled loop stopped
+                rows_done, t, stage = compiled.rows_done, compiled.t, compiled.stage
             outcome = RunOutcome(
                 status="failed",
                 n_rows=rows_done,

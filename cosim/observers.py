@@ -44,6 +44,11 @@ class Recorder:
         self._data[k] = row
         self._n = k + 1
 
+    def on_rows(self, k0: int, block: np.ndarray) -> None:
+        """Rows k0 .. k0 + len(block) - 1 at once (the compiled loop's form of on_step)."""
+        self._data[k0 : k0 + len(block)] = block
+        self._n = k0 + len(block)
+
     def on_finish(self, outcome: RunOutcome) -> None:
         self.outcome = outcome
 
@@ -142,6 +147,11 @@ class ProgressBar:
         if now - self._last_draw >= self.min_interval:
             self._last_draw = now
             self._draw(k + 1, now)
+
+    def on_rows(self, k0: int, block) -> None:
+        """A block of rows (the compiled loop): the first and the last count as steps."""
+        self.on_step(k0, None)
+        self.on_step(k0 + len(block) - 1, None)
 
     def _eta(self, done: int, now: float) -> str:
         """Remaining wall time at the rate since the first row, or ``--`` while too early to tell."""
