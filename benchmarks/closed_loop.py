@@ -30,13 +30,14 @@ from cosim.scenario import load_scenario, n_steps
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def time_closed_loop(scenario) -> float:
+def time_closed_loop(scenario, *, loop: str = "auto") -> float:
     fmu = cosim_run.fmu_path(scenario)
     mapping = cosim_run.plant_mapping(scenario)
     A, B = cosim_run.design_model(scenario, fmu=fmu, mapping=mapping)
     controller = cosim_run.build_controller(scenario, A, B)
     with FmuPlant(fmu, mapping, interface="cs") as plant:
         master = cosim_run.build_master(scenario, plant, controller, A, B)
+        master.loop = loop
         start = time.perf_counter()
         master.run([Recorder()])
         return time.perf_counter() - start
