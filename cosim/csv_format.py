@@ -70,11 +70,16 @@ def csv_rows(block: np.ndarray) -> str:
 
     Each cell is ``repr(float(cell))`` (see :func:`format_shortest`).
     """
+    import pyarrow as pa
     import pyarrow.compute as pc
 
     n_rows, n_cols = block.shape
     if n_rows == 0:
         return ""
     columns = [format_shortest(block[:, j]) for j in range(n_cols)]
+    # "a,b,...,z" and "" joined by "\n": every row ends with a newline; the rows' bytes
+    # are then one contiguous Arrow buffer, decoded once (no Python string per row)
     rows = pc.binary_join_element_wise(*columns, ",") if n_cols > 1 else columns[0]
-    return "\n".join(rows.to_pylist()) + "\n"
+    lines = pc.binary_join_element_wise(rows, pa.scalar(""), "\n")
+    offsets = np.frombuffer(lines.buffers()[1], dtype=np.int32, count=len(lines) + 1, offset=4 * lines.offset)
+    return lines.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]].decode("ascii")
