@@ -70,14 +70,16 @@ def main() -> None:
     scenario = load_scenario(args.scenario, overrides)
     time_closed_loop(scenario)  # warm-up: numba kernels, FMU extraction, LMI solve
     closed = min(time_closed_loop(scenario) for _ in range(args.repeat))
+    # read before fmpy runs: its result (lists of Python rows) would dominate the peak
+    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
     opened = min(time_open_loop(scenario) for _ in range(args.repeat))
     steps = n_steps(scenario)
     print(f"steps: {steps}")
     print(f"closed loop (master + controller + recorder): {closed:.3f} s ({1e6 * closed / steps:.2f} us/step)")
     print(f"open loop (fmpy.simulate_fmu): {opened:.3f} s ({1e6 * opened / steps:.2f} us/step)")
-    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
-    recorder_mib = (steps + 1) * 25 * 8 / 2**20
-    print(f"peak resident memory: {peak_mib:.0f} MiB (the recorder's rows: {recorder_mib:.0f} MiB)")
+    recorder_mib = (steps + 1) * 30 * 8 / 2**20
+    print(f"peak resident memory of the closed loops: {peak_mib:.0f} MiB "
+          f"(the recorder's rows, 30 float64 columns: {recorder_mib:.0f} MiB)")
     print(f"closed/open ratio: {closed / opened:.2f}")
 
 
