@@ -11,9 +11,10 @@ in a layout that differs from Python's only for: integral values below 1e9 (no
 ``.0``), X in [-9, -5] (fixed notation for -6 and -5, a one-digit exponent for -9 to
 -7) and X in [10, 15] (scientific notation).
 
-:func:`format_shortest` keeps Arrow's text where the layouts agree and formats the
-elements of those bands (chosen from the values, with a margin around each band
-edge) with ``repr`` itself, so every cell is byte-identical to ``repr`` (tested on
+:func:`format_shortest` keeps Arrow's text where the layouts agree and rewrites the
+first two bands with regular expressions applied to those elements only, and
+formats the third (|x| in [1e9, 1e17): rare in a result) with ``repr`` itself (the
+bands are chosen from the values, with a margin around each edge), so every cell is byte-identical to ``repr`` (tested on
 random bit patterns over every exponent, signed zeros, integers, subnormals and
 non-finite values).
 """
@@ -22,19 +23,35 @@ from __future__ import annotations
 
 import numpy as np
 
-#: |x| bands where Arrow's layout differs from Python's, widened by a margin so that
-#: a value whose shortest digits round across a band edge is still formatted by repr.
-_REPR_BANDS: tuple[tuple[float, float], ...] = ((0.9e-10, 1.1e-4), (0.9e9, 1.1e17))
-#: integral values below this are written by Arrow without '.0'
+#: |x| band where Arrow writes scientific and Python fixed notation, widened by a
+#: margin so that a value whose shortest digits round across an edge is inside it:
+#: formatted by repr itself.
+_REPR_BAND = (0.9e9, 1.1e17)
+#: |x| band of X in [-9, -5] (margin included): Arrow's text rewritten by _REWRITES
+_SMALL_BAND = (0.9e-10, 1.1e-4)
+#: integral values below this are written by Arrow without '.0' (also by _REWRITES)
 _INTEGRAL_BELOW = 1.1e9
 
+# Arrow -> Python layout for the small band and integral values, in order (RE2).
+_REWRITES: tuple[tuple[str, str], ...] = (
+    # X = -6 and X = -5: Arrow writes fixed notation, Python scientific
+    (r"^(-?)0\.00000([1-9])$", r"\1\2e-06"),
+    (r"^(-?)0\.00000([1-9])(\d+)$", r"\1\2.\3e-06"),
+    (r"^(-?)0\.0000([1-9])$", r"\1\2e-05"),
+    (r"^(-?)0\.0000([1-9])(\d+)$", r"\1\2.\3e-05"),
+    # Python pads the exponent to two digits (RE2: "\10" is group 1, then "0")
+    (r"e([+-])(\d)$", r"e\10\2"),
+    # integral values in fixed notation (0 and -0 included) get '.0'
+    (r"^(-?\d+)$", r"\1.0"),
+)
 
-def _needs_repr(values: np.ndarray) -> np.ndarray:
+
+def _masks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     magnitude = np.abs(values)
-    mask = (magnitude < _INTEGRAL_BELOW) & (values == np.floor(values))
-    for low, high in _REPR_BANDS:
-        mask |= (magnitude >= low) & (magnitude < high)
-    return mask
+    by_rewrite = (magnitude < _INTEGRAL_BELOW) & (values == np.floor(values))
+    by_rewrite |= (magnitude >= _SMALL_BAND[0]) & (magnitude < _SMALL_BAND[1])
+    by_repr = (magnitude >= _REPR_BAND[0]) & (magnitude < _REPR_BAND[1])
+    return by_rewrite & ~by_repr, by_repr
 
 
 def format_shortest(values: np.ndarray):
@@ -57,8 +74,13 @@ def format_shortest(values: np.ndarray):
         # a constant column (zeros, NaN for a signal the controller lacks): one repr
         return pa.array(np.full(values.size, repr(float(values[0])), dtype=object), type=pa.string())
     with np.errstate(invalid="ignore"):
-        by_repr = _needs_repr(values)
+        by_rewrite, by_repr = _masks(values)
     text = pa.array(values).cast(pa.string())
+    if by_rewrite.any():
+        subset = pc.filter(text, pa.array(by_rewrite))
+        for pattern, replacement in _REWRITES:
+            subset = pc.replace_substring_regex(subset, pattern=pattern, replacement=replacement)
+        text = pc.replace_with_mask(text, pa.array(by_rewrite), subset)
     if by_repr.any():
         replacements = pa.array([repr(v) for v in values[by_repr].tolist()], type=pa.string())
         text = pc.replace_with_mask(text, pa.array(by_repr), replacements)
