@@ -17,6 +17,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 from cosim.master import RunInfo, RunOutcome
 
 
@@ -48,6 +50,8 @@ class CsvStreamWriter:
         self._handle = None
         self._block: list = []
         self._block_rows = 1
+        self._arrays: list[np.ndarray] = []  # blocks given to on_rows, not yet written
+        self._pending_rows = 0
 
     def on_start(self, info: RunInfo) -> None:
         if list(info.columns[:1]) != ["time"]:
@@ -56,6 +60,8 @@ class CsvStreamWriter:
         self._handle = open(self.path, "wb", buffering=0)
         self._write((",".join(info.columns) + "\n").encode("ascii"))
         self._block = []
+        self._arrays = []
+        self._pending_rows = 0
         self.rows_written = 0
 
     def on_step(self, k: int, row) -> None:
@@ -64,7 +70,28 @@ class CsvStreamWriter:
         if len(block) >= self._block_rows:
             self._flush_block()
 
+    def on_rows(self, k0: int, block) -> None:
+        """Rows k0 .. k0 + len(block) - 1 at once (the compiled loop's form of on_step):
+        copied, written in the same blocks (and bytes) as row by row."""
+        start = 0
+        n = len(block)
+        while start < n:
+            take = min(n - start, self._block_rows - self._pending_rows)
+            self._arrays.append(np.array(block[start : start + take], dtype=float))
+            self._pending_rows += take
+            start += take
+            if self._pending_rows >= self._block_rows:
+                self._flush_block()
+
     def _flush_block(self) -> None:
+        if self._arrays:
+            from cosim.csv_format import csv_rows
+
+            rows = np.concatenate(self._arrays) if len(self._arrays) > 1 else self._arrays[0]
+            self._write(csv_rows(rows).encode("ascii"))
+            self.rows_written += len(rows)
+            self._arrays = []
+            self._pending_rows = 0
         if not self._block:
             return
         # float(): a numpy scalar's repr is "np.float64(...)"; a Python float's is the shortest text

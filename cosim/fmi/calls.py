@@ -240,6 +240,10 @@ class _FmpyCalls:
         self.fmu.freeInstance()
 
 
+def _address(obj: Any) -> int:
+    return ctypes.cast(obj, ctypes.c_void_p).value or 0
+
+
 class Fmi2Calls(_FmpyCalls):
     """:class:`FmiCalls` for an FMI 2.0 FMU (``kind`` ``"cs"`` or ``"me"``), instantiated."""
 
@@ -287,6 +291,13 @@ class Fmi2Calls(_FmpyCalls):
 
     def get_reals(self, vrs: Sequence[int]) -> list[float]:
         return list(self.fmu.getReal(list(vrs)))
+
+    def native_handles(self) -> dict[str, int]:
+        """C addresses for a compiled Co-Simulation loop (see :mod:`cosim.fmi.native`):
+        ``instance``, ``set_real``, ``get_real``, ``do_step`` (fmi2SetReal, fmi2GetReal,
+        fmi2DoStep); valid while the FMU is instantiated."""
+        return {"instance": _address(self.component), "set_real": _address(self._raw_set_real),
+                "get_real": _address(self._raw_get_real), "do_step": _address(self._raw_do_step)}
 
     def set_parameter(self, variable: Any, value: Any) -> None:
         vr = [variable.valueReference]
@@ -378,6 +389,18 @@ class Fmi3Calls(_FmpyCalls):
 
     def get_reals(self, vrs: Sequence[int]) -> list[float]:
         return list(self.fmu.getFloat64(list(vrs)))
+
+    def native_handles(self) -> dict[str, int]:
+        """As :meth:`Fmi2Calls.native_handles` (fmi3SetFloat64, fmi3GetFloat64,
+        fmi3DoStep), plus the addresses of the four doStep output arguments this object
+        reads afterwards (``event_needed``, ``terminate``, ``early_return``: C bool;
+        ``last_time``: double), so that :meth:`terminate_requested`,
+        :meth:`discard_is_terminate` and :meth:`last_successful_time` see a compiled
+        loop's doStep as their own."""
+        return {"instance": _address(self.component), "set_real": _address(self._raw_set_real),
+                "get_real": _address(self._raw_get_real), "do_step": _address(self._raw_do_step),
+                "event_needed": ctypes.addressof(self._flag_a), "terminate": ctypes.addressof(self._flag_b),
+                "early_return": ctypes.addressof(self._flag_c), "last_time": ctypes.addressof(self._last_time)}
 
     def set_parameter(self, variable: Any, value: Any) -> None:
         vr = [variable.valueReference]

@@ -71,6 +71,11 @@ class _CoSimulationStep:
 
     def advance(self, t: float, h: float) -> None:
         status = self._do_step(t, h)
+        self.after_step(t, h, status)
+
+    def after_step(self, t: float, h: float, status: int) -> None:
+        """What the doStep from ``t`` over ``h`` returning ``status`` means: a warning
+        counted, or :class:`_StepFailed` (also for a terminate request)."""
         if not status:
             if self._terminate_requested():
                 raise _StepFailed(f"the FMU requested to terminate the simulation in doStep from "
@@ -152,12 +157,15 @@ class FmuPlant:
         self._steppable = False  # initialised, open, no Error/Fatal, not terminated
         self._initialized = False
         self._time = math.nan
+        # While a compiled loop steps the FMU, the plant time lives in this cell (see
+        # cosim.fmi.native): the FMU's log messages are stamped from it.
+        self._native_time: np.ndarray | None = None
         if interface not in ("auto", "cs", "me"):
             raise ValueError(f"interface must be 'auto', 'cs' or 'me', got {interface!r}")
         if not (isinstance(me_rtol, float) and 0.0 < me_rtol < 1e-2):
             raise ValueError(f"me_rtol must be a float in (0, 0.01), got {me_rtol!r}")
         # During a step the plant time is still the step's start: the time a warning gets.
-        self._log = FmuLog(logger or logging.getLogger(_DEFAULT_LOGGER), clock=lambda: self._time)
+        self._log = FmuLog(logger or logging.getLogger(_DEFAULT_LOGGER), clock=self._clock)
         mapping = PlantMapping.default() if mapping is None else mapping
         self._extracted = extract_fmu(fmu_path, limits=archive_limits)
         try:
@@ -165,6 +173,10 @@ class FmuPlant:
         except BaseException:
             self.close()
             raise
+
+    def _clock(self) -> float:
+        cell = self._native_time
+        return self._time if cell is None else float(cell[0])
 
     # set-up ------------------------------------------------------------------------
 
@@ -386,7 +398,10 @@ class FmuPlant:
         self._read_outputs(t_next)
 
     def _read_outputs(self, t: float) -> None:
-        status = self._get_outputs_call()
+        self._check_outputs(t, self._get_outputs_call())
+
+    def _check_outputs(self, t: float, status: int) -> None:
+        """The outputs' status and values just read into the FMU buffer, at ``t`` (s)."""
         if status:  # one test on the OK path
             if status == 1:
                 self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning",
@@ -481,6 +496,19 @@ class FmuPlant:
         integrator = self._integrator
         return self._call(f"evaluating the derivatives at t = {self._time:.12g} s",
                           integrator.derivatives_at, self._time, np.asarray(x_fmu, dtype=float))
+
+    def native_step_interface(self) -> Any:
+        """What a compiled loop needs to step this plant without Python, or None.
+
+        A :class:`cosim.fmi.native.NativeStepInterface` for an initialised, open,
+        steppable Co-Simulation plant (FMI 2 or 3); None for Model Exchange (its
+        integrator is Python code) or a plant that cannot be stepped.
+        """
+        if not self._steppable or self.interface_used != "cs":
+            return None
+        from cosim.fmi.native import NativeStepInterface
+
+        return NativeStepInterface(self)
 
     @property
     def warnings(self) -> tuple[FmuWarning, ...]:
