@@ -54,13 +54,13 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
-    sim = scenario["simulation"]
+    sim = scenario.simulation
     fmu = cosim_run.fmu_path(scenario)  # builds our FMU if needed, outside the timing
     fmpy_code = (
         "import fmpy\n"
-        f"fmpy.simulate_fmu({str(fmu)!r}, start_time={sim['start']!r}, stop_time={sim['stop']!r}, "
-        f"step_size={sim['step']!r}, output_interval={sim['step']!r}, fmi_type='CoSimulation', "
-        f"start_values={cosim_run.fmu_parameters(scenario)!r}, output=['d', 'theta', 'd_dot', 'theta_dot'])\n"
+        f"fmpy.simulate_fmu({str(fmu)!r}, start_time={sim.start!r}, stop_time={sim.stop!r}, "
+        f"step_size={sim.step!r}, output_interval={sim.step!r}, fmi_type='CoSimulation', "
+        f"start_values={scenario.plant.start_values()!r}, output=['d', 'theta', 'd_dot', 'theta_dot'])\n"
     )
     cosim = [sys.executable, "-m", "cosim.cli", "run", args.scenario]
     with tempfile.TemporaryDirectory() as tmp:

@@ -107,15 +107,15 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     fmu = cosim_run.fmu_path(scenario)
-    start_values = cosim_run.fmu_parameters(scenario)
-    sim = scenario["simulation"]
-    steps, h = n_steps(scenario), sim["step"]
+    start_values = scenario.plant.start_values()
+    sim = scenario.simulation
+    steps, h = n_steps(scenario), sim.step
     time_closed_loop(scenario)  # warm-up: numba kernels, LMI (cached), FMU extraction
     best = lambda f: min(f() for _ in range(args.repeat))  # noqa: E731
     times = {
         "the FMU's own fmi2DoStep from Python (open loop)": best(lambda: time_raw_do_step(fmu, start_values, steps, h)),
         "fmpy simulate_fmu (open loop)": best(lambda: time_open_loop(scenario)),
-        "libcosim simulate_until (open loop)": best(lambda: time_libcosim(fmu, start_values, sim["stop"] - sim["start"], h)),
+        "libcosim simulate_until (open loop)": best(lambda: time_libcosim(fmu, start_values, sim.stop - sim.start, h)),
         "hand-written fmpy closed loop (u = H y)": best(lambda: time_fmpy_closed_loop(fmu, start_values, steps, h)),
         "this project, Python loop (closed loop)": best(lambda: time_closed_loop(scenario, loop="python")),
         "this project, compiled loop (closed loop)": best(lambda: time_closed_loop(scenario, loop="compiled")),
