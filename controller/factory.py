@@ -23,8 +23,8 @@ from controller.baselines import SlidingModeController, SlidingModeParams, State
 from controller.base import Controller
 from controller.design import E_PAPER, H_PAPER, as_system, default_E
 from controller.design_classical import ackermann_surface, lqr_gain
-from controller.design_lmi import lmi_design
 from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
+from controller.lmi_cache import cached_lmi_design
 from controller.params import (
     PAPER_CENTRES,
     SIGN_KINDS,
@@ -342,7 +342,8 @@ def _resolve_H(method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, 
         return H_PAPER.copy(), {"H_source": "paper"}
     if isinstance(choice, str) and choice == "lmi":
         try:
-            design = lmi_design(
+            # cached by a hash of (A, B, options): see controller.lmi_cache
+            design = cached_lmi_design(
                 A,
                 B,
                 alpha_d=opts["alpha_d"],

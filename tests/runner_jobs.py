@@ -80,6 +80,10 @@ class _CrashingPlant:
     def __getattr__(self, name):
         return getattr(self._plant, name)
 
+    def native_step_interface(self):
+        # do_step is wrapped here: a compiled loop calling the FMU directly would skip it
+        return None
+
     def do_step(self, t, h):
         if t >= self._crash_at:
             print(f"plant: crashing in do_step at t = {t}", file=sys.stderr, flush=True)

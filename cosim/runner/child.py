@@ -112,6 +112,12 @@ class ProgressObserver:
             return
         self._context.progress(k, row[0])
 
+    def on_rows(self, k0: int, block) -> None:
+        """A block of rows (the compiled loop): its first and last rows count as steps."""
+        self.on_step(k0, (float(block[0][0]),))
+        if len(block) > 1:
+            self.on_step(k0 + len(block) - 1, (float(block[-1][0]),))
+
     def on_finish(self, outcome) -> None:
         self._context.stage("closing")  # the master is done: the plant is closed, then files written
 
