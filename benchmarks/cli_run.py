@@ -77,10 +77,14 @@ def main() -> None:
                 times[name].append(_timed(command))
     medians = {name: statistics.median(values) for name, values in times.items()}
     for name, median in medians.items():
-        print(f"{name}: median {median:.2f} s over {args.repeat} processes "
-              f"(min {min(times[name]):.2f}, max {max(times[name]):.2f})")
-    print(f"cosim run (figures = false) / fmpy process ratio: "
-          f"{medians['cosim run, figures = false'] / medians['fmpy simulate_fmu']:.2f}")
+        print(
+            f"{name}: median {median:.2f} s over {args.repeat} processes "
+            f"(min {min(times[name]):.2f}, max {max(times[name]):.2f})"
+        )
+    print(
+        f"cosim run (figures = false) / fmpy process ratio: "
+        f"{medians['cosim run, figures = false'] / medians['fmpy simulate_fmu']:.2f}"
+    )
     print(f"cosim run / fmpy process ratio: {medians['cosim run'] / medians['fmpy simulate_fmu']:.2f}")
 
 

@@ -78,8 +78,10 @@ def main() -> None:
     print(f"closed loop (master + controller + recorder): {closed:.3f} s ({1e6 * closed / steps:.2f} us/step)")
     print(f"open loop (fmpy.simulate_fmu): {opened:.3f} s ({1e6 * opened / steps:.2f} us/step)")
     recorder_mib = (steps + 1) * 30 * 8 / 2**20
-    print(f"peak resident memory of the closed loops: {peak_mib:.0f} MiB "
-          f"(the recorder's rows, 30 float64 columns: {recorder_mib:.0f} MiB)")
+    print(
+        f"peak resident memory of the closed loops: {peak_mib:.0f} MiB "
+        f"(the recorder's rows, 30 float64 columns: {recorder_mib:.0f} MiB)"
+    )
     print(f"closed/open ratio: {closed / opened:.2f}")
 
 

@@ -19,8 +19,8 @@ import io
 import time
 from pathlib import Path
 
-from cosim.study import run_comparison, select_methods
 from cosim.scenario import load_scenario
+from cosim.study import run_comparison, select_methods
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,9 +40,12 @@ def main() -> None:
         times[jobs] = time.perf_counter() - start
         failed = [r.method_id for r in result.records if r.status != "completed"]
         per_run = [f"{r.method_id} {r.wall_time_s:.2f} s" for r in result.records]
-        print(f"jobs={jobs}: {len(methods)} runs of {args.stop:g} s in {times[jobs]:.2f} s "
-              f"({times[jobs] / len(methods):.2f} s per run); " + ", ".join(per_run)
-              + (f"; FAILED: {failed}" if failed else ""))  # fmt: skip
+        print(
+            f"jobs={jobs}: {len(methods)} runs of {args.stop:g} s in {times[jobs]:.2f} s "
+            f"({times[jobs] / len(methods):.2f} s per run); "
+            + ", ".join(per_run)
+            + (f"; FAILED: {failed}" if failed else "")
+        )
     print(f"speed-up jobs=1 / jobs=2: {times[1] / times[2]:.2f}")
 
 

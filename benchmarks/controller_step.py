@@ -20,7 +20,9 @@ from controller import H_PAPER, PAPER_PARAMETERS, linear_model, make_controller
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="steps per timed block")
-    parser.add_argument("--repeats", type=int, default=15, help="timed blocks; the median of their per-step means is reported")
+    parser.add_argument(
+        "--repeats", type=int, default=15, help="timed blocks; the median of their per-step means is reported"
+    )
     parser.add_argument("--method", default="proposed", help="controller method (default: proposed)")
     args = parser.parse_args()
 

@@ -48,8 +48,9 @@ def main() -> None:
     parser.add_argument("--stop", type=float, default=10.0)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    scenario = load_scenario(ROOT / "scenarios" / "paper-s1.toml",
-                             [f"simulation.stop={args.stop}", "output.figures=false"])
+    scenario = load_scenario(
+        ROOT / "scenarios" / "paper-s1.toml", [f"simulation.stop={args.stop}", "output.figures=false"]
+    )
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out"
         run_scenario(scenario, out, progress=False)  # warm-up
@@ -72,7 +73,9 @@ def main() -> None:
     print(f"paper scenario 1, {args.stop:g} s, no figures (fastest of {args.repeat})")
     print(f"in process:               {in_process:8.3f} s")
     print(f"isolated, warm child:     {warm:8.3f} s   (+{warm - in_process:.3f} s)")
-    print(f"isolated, cold child:     {cold_time:8.3f} s   (+{cold_time - in_process:.3f} s: interpreter, imports, JIT)")
+    print(
+        f"isolated, cold child:     {cold_time:8.3f} s   (+{cold_time - in_process:.3f} s: interpreter, imports, JIT)"
+    )
     print(f"isolation overhead per run (parent wall - child's run_scenario): {min(overheads) * 1e3:.0f} ms")
     print(f"cold / in process: {cold_time / in_process:.2f}")
     print(f"warm / in process: {warm / in_process:.3f}")

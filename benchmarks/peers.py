@@ -31,9 +31,9 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import fmpy  # noqa: E402
+from closed_loop import time_closed_loop, time_open_loop  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
-from closed_loop import time_closed_loop, time_open_loop  # noqa: E402
 from controller.design import H_PAPER  # noqa: E402
 from cosim import run as cosim_run  # noqa: E402
 from cosim.scenario import load_scenario, n_steps  # noqa: E402
@@ -45,8 +45,9 @@ def _slave(fmu: Path, start_values: dict):
     md = fmpy.read_model_description(str(fmu))
     unzipped = fmpy.extract(str(fmu))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName="peer")
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="peer"
+    )
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     slave.setReal([vrs[k] for k in start_values], [float(v) for v in start_values.values()])

@@ -46,21 +46,30 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=64)
     parser.add_argument("--stop", type=float, default=60.0, help="simulated seconds per sample")
     args = parser.parse_args()
-    prepared = prepare_sweep(ROOT / "scenarios" / "robustness-s1.toml", params=[], samples=args.samples,
-                             overrides=[f"simulation.stop={args.stop!r}"])  # fmt: skip
+    prepared = prepare_sweep(
+        ROOT / "scenarios" / "robustness-s1.toml",
+        params=[],
+        samples=args.samples,
+        overrides=[f"simulation.stop={args.stop!r}"],
+    )
     with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
         t1, lines = _campaign(prepared, Path(tmp) / "one", 1)
         t2, lines2 = _campaign(prepared, Path(tmp) / "two", 2)
     stepping = [line["timing"]["stepping_s"] for line in lines + lines2]
-    outside = [line["timing"]["task_s"] - line["timing"]["warm_up_s"] - line["timing"]["stepping_s"]
-               for line in lines + lines2]
+    outside = [
+        line["timing"]["task_s"] - line["timing"]["warm_up_s"] - line["timing"]["stepping_s"] for line in lines + lines2
+    ]
     ratio = [o / s for o, s in zip(outside, stepping)]
     print(f"campaign: {args.samples} samples of {args.stop:g} s (robustness-s1), lean samples")
-    print(f"per sample: stepping {statistics.median(stepping):.3f} s, outside the stepping "
-          f"{statistics.median(outside):.3f} s (median over {len(stepping)} runs)")
+    print(
+        f"per sample: stepping {statistics.median(stepping):.3f} s, outside the stepping "
+        f"{statistics.median(outside):.3f} s (median over {len(stepping)} runs)"
+    )
     print(f"per sample: outside / stepping = {statistics.median(ratio):.3f} (median; target < 0.10)")
     print(f"T1 (1 worker) = {t1:.1f} s, T2 (2 workers) = {t2:.1f} s")
-    print(f"the 256-sample campaign on 2 workers: about 256 x T2 / {args.samples} = {256 * t2 / args.samples / 60:.1f} min")
+    print(
+        f"the 256-sample campaign on 2 workers: about 256 x T2 / {args.samples} = {256 * t2 / args.samples / 60:.1f} min"
+    )
     print(f"parallel efficiency T1/(2 T2) = {t1 / (2 * t2):.3f}")
 
 

@@ -22,7 +22,8 @@ without it gets an empty unit and a generic description for its extra signals.
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence, runtime_checkable
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 

@@ -40,7 +40,9 @@ class StateFeedbackController:
     #: Unit and description of each signal (see :mod:`controller.base`).
     signal_info: dict[str, tuple[str, str]] = {"u_n": ("N", "the whole control force u_k = H e_k")}
 
-    def __init__(self, *, A: Any, B: Any, H: Any, h: float, name: str = "state-feedback", design: dict | None = None) -> None:
+    def __init__(
+        self, *, A: Any, B: Any, H: Any, h: float, name: str = "state-feedback", design: dict | None = None
+    ) -> None:
         try:
             A_arr, B_arr = as_system(A, B)
         except DesignError as exc:
@@ -70,7 +72,13 @@ class StateFeedbackController:
 
     def report(self) -> dict:
         """Gains and closed-loop poles."""
-        return {"method": self.name, "h": self.h, "H": self.H.tolist(), "poles_A_plus_BH": _poles_to_json(self._poles), **self._design}
+        return {
+            "method": self.name,
+            "h": self.h,
+            "H": self.H.tolist(),
+            "poles_A_plus_BH": _poles_to_json(self._poles),
+            **self._design,
+        }
 
 
 @dataclass(frozen=True)
@@ -121,7 +129,9 @@ class SlidingModeParams:
             )
         object.__setattr__(self, "E", E)
         object.__setattr__(self, "h", _positive(owner, "h", self.h))
-        object.__setattr__(self, "reaching_rate", _positive(owner, "reaching_rate", self.reaching_rate, allow_zero=True))
+        object.__setattr__(
+            self, "reaching_rate", _positive(owner, "reaching_rate", self.reaching_rate, allow_zero=True)
+        )
         object.__setattr__(self, "switching_gain", _positive(owner, "switching_gain", self.switching_gain))
         if not isinstance(self.sign, SignFunction):
             raise ControllerConfigError(f"{owner}.sign must be a SignFunction, got {self.sign!r}")
@@ -145,7 +155,10 @@ class SlidingModeController:
     #: Unit and description of each signal (see :mod:`controller.base`). sigma' = E A e + E B u
     #: with E B taken dimensionless makes sigma a force times time, like s of the proposed law.
     signal_info: dict[str, tuple[str, str]] = {
-        "sigma": ("N.s", "linear sliding variable sigma_k = E e_k (no integral term: sigma_0 = E e_0, the reaching phase)"),
+        "sigma": (
+            "N.s",
+            "linear sliding variable sigma_k = E e_k (no integral term: sigma_0 = E e_0, the reaching phase)",
+        ),
         "u_eq": ("N", "equivalent control -(E B)^-1 E A e_k"),
         "u_sw": ("N", "reaching/switching term -(E B)^-1 (k_r sigma_k + k_s sg(sigma_k))"),
     }

@@ -56,8 +56,15 @@ for _array in (H_PAPER, E_PAPER):
     _array.flags.writeable = False
 
 
-def finite_array(label: str, value: Any, shape: tuple[int, ...], *, error: type[ValueError] = DesignError,
-                 frozen: bool = False, expected: str | None = None) -> np.ndarray:
+def finite_array(
+    label: str,
+    value: Any,
+    shape: tuple[int, ...],
+    *,
+    error: type[ValueError] = DesignError,
+    frozen: bool = False,
+    expected: str | None = None,
+) -> np.ndarray:
     """Return ``value`` as a float64 array of ``shape``, all finite, or raise ``error``.
 
     The one array check of the package: design functions raise :class:`DesignError`,

@@ -30,8 +30,9 @@ class ControllerOptionError(ControllerConfigError):
         The method's option keys.
     """
 
-    def __init__(self, message: str, *, method: str, key: str, value: object, expected: str | None,
-                 valid_keys: tuple[str, ...]) -> None:
+    def __init__(
+        self, message: str, *, method: str, key: str, value: object, expected: str | None, valid_keys: tuple[str, ...]
+    ) -> None:
         super().__init__(message)
         self.method = method
         self.key = key

@@ -14,13 +14,14 @@ defaults and meaning (for documentation and messages).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
-from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
 from controller.base import Controller
+from controller.baselines import SlidingModeController, SlidingModeParams, StateFeedbackController
 from controller.design import E_PAPER, H_PAPER, as_system, default_E
 from controller.design_classical import ackermann_surface, lqr_gain
 from controller.errors import ControllerConfigError, ControllerOptionError, DesignError
@@ -61,7 +62,9 @@ class OptionSpec:
     parse: Callable[[Any], Any]
 
 
-def _number(*, minimum: float | None = None, strict: bool = False, maximum: float | None = None) -> Callable[[Any], float]:
+def _number(
+    *, minimum: float | None = None, strict: bool = False, maximum: float | None = None
+) -> Callable[[Any], float]:
     parts = ["a finite number"]
     if minimum is not None:
         parts.append(f"{'>' if strict else '>='} {minimum}")
@@ -88,7 +91,9 @@ def _flag(value: Any) -> bool:
 
 
 def _vector(n: int, *, positive: bool = False, allow_scalar: bool = False) -> Callable[[Any], np.ndarray]:
-    expected = f"a list of {n} finite numbers" + (" > 0" if positive else "") + (" (or one number)" if allow_scalar else "")
+    expected = (
+        f"a list of {n} finite numbers" + (" > 0" if positive else "") + (" (or one number)" if allow_scalar else "")
+    )
 
     def parse(value: Any) -> np.ndarray:
         if allow_scalar and isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -162,12 +167,19 @@ def _matrix_or_diagonal(value: Any) -> np.ndarray:
 
 
 _LMI_OPTIONS: dict[str, OptionSpec] = {
-    "alpha_d": OptionSpec(1.0, "LMI decay rate (1/s): every pole of A + B H has Re < -alpha_d (used when H = 'lmi')", _number(minimum=0.0)),
+    "alpha_d": OptionSpec(
+        1.0, "LMI decay rate (1/s): every pole of A + B H has Re < -alpha_d (used when H = 'lmi')", _number(minimum=0.0)
+    ),
     "lmi_q_min": OptionSpec(1.0, "LMI normalisation Q >= lmi_q_min I", _number(minimum=0.0, strict=True)),
     "lmi_margin": OptionSpec(1e-6, "strictness of the LMI (... <= -lmi_margin I)", _number(minimum=0.0)),
-    "lmi_h_max": OptionSpec(None, "bound on ||K|| (so ||H|| <= lmi_h_max / lmi_q_min); omit for none", _number(minimum=0.0, strict=True)),
-    "lmi_weight_q": OptionSpec(1e-3, "weight of ||Q||_F^2 in the LMI objective ||K||^2 + w ||Q||_F^2", _number(minimum=0.0, strict=True)),
+    "lmi_h_max": OptionSpec(
+        None, "bound on ||K|| (so ||H|| <= lmi_h_max / lmi_q_min); omit for none", _number(minimum=0.0, strict=True)
+    ),
+    "lmi_weight_q": OptionSpec(
+        1e-3, "weight of ||Q||_F^2 in the LMI objective ||K||^2 + w ||Q||_F^2", _number(minimum=0.0, strict=True)
+    ),
 }
+
 
 def _initial_errors(value: Any) -> list[list[float]]:
     expected = "a list of one or more lists of 4 finite numbers [e_d, e_theta, e_d_dot, e_theta_dot]"
@@ -188,17 +200,30 @@ _H_OPTION = OptionSpec(
 
 #: Options of the nominal designs 'lmi-saturation' and 'lqr' (alpha_d is the LMI's decay rate for both LMIs).
 _NOMINAL_OPTIONS: dict[str, OptionSpec] = {
-    "u_max": OptionSpec(None, "actuator limit (N): the bound of H = 'lmi-saturation'; for the proposed methods also "
-                        "the output saturation, with the sliding surface's integral protected against windup; omit for none",
-                        _number(minimum=0.0, strict=True)),
-    "initial_errors": OptionSpec(None, "initial errors the 'lmi-saturation' ellipsoid must hold: a list of 4-vectors "
-                                 "(required for H = 'lmi-saturation')", _initial_errors),
-    "lqr_Q": OptionSpec([1.0, 1.0, 1.0, 1.0], "state weight of H = 'lqr': diagonal (4 numbers) or 4x4", _matrix_or_diagonal),
+    "u_max": OptionSpec(
+        None,
+        "actuator limit (N): the bound of H = 'lmi-saturation'; for the proposed methods also "
+        "the output saturation, with the sliding surface's integral protected against windup; omit for none",
+        _number(minimum=0.0, strict=True),
+    ),
+    "initial_errors": OptionSpec(
+        None,
+        "initial errors the 'lmi-saturation' ellipsoid must hold: a list of 4-vectors "
+        "(required for H = 'lmi-saturation')",
+        _initial_errors,
+    ),
+    "lqr_Q": OptionSpec(
+        [1.0, 1.0, 1.0, 1.0], "state weight of H = 'lqr': diagonal (4 numbers) or 4x4", _matrix_or_diagonal
+    ),
     "lqr_R": OptionSpec(1e-3, "input weight of H = 'lqr' (1/N^2)", _number(minimum=0.0, strict=True)),
 }
 
 _SIGN_OPTIONS: dict[str, OptionSpec] = {
-    "sign": OptionSpec("smooth", "sign approximation (Remark 5): 'smooth' tanh(b y/2), 'sign', 'sat' sat(y/sign_eps), 'tanh' tanh(y/sign_eps)", _choice(SIGN_KINDS)),
+    "sign": OptionSpec(
+        "smooth",
+        "sign approximation (Remark 5): 'smooth' tanh(b y/2), 'sign', 'sat' sat(y/sign_eps), 'tanh' tanh(y/sign_eps)",
+        _choice(SIGN_KINDS),
+    ),
     "b": OptionSpec(10.0, "slope of the 'smooth' sign", _number(minimum=0.0, strict=True)),
     "sign_eps": OptionSpec(0.2, "width of the 'sat' and 'tanh' signs", _number(minimum=0.0, strict=True)),
 }
@@ -207,20 +232,30 @@ _COMMON_PROPOSED: dict[str, OptionSpec] = {
     "H": _H_OPTION,
     **_LMI_OPTIONS,
     **_NOMINAL_OPTIONS,
-    "E": OptionSpec("paper", "sliding-surface row: 'paper' (E_PAPER), 'default' (B^T/(B^T B)) or 4 numbers; E B must be > 0", _choice_or_vector(("paper", "default"), 4)),
+    "E": OptionSpec(
+        "paper",
+        "sliding-surface row: 'paper' (E_PAPER), 'default' (B^T/(B^T B)) or 4 numbers; E B must be > 0",
+        _choice_or_vector(("paper", "default"), 4),
+    ),
     "a1": OptionSpec(0.25, "linear robust gain of eq. (37)", _number(minimum=0.0)),
     "a3": OptionSpec(6.0, "gain of the Phi s |s| term (V^(3/2) term)", _number(minimum=0.0)),
     "a4": OptionSpec(5.0, "gain of the sign term (V^(1/2) term)", _number(minimum=0.0)),
     "eps": OptionSpec(1e-4, "regularisation of the unit-vector term's denominator", _number(minimum=0.0, strict=True)),
     "tau": OptionSpec(0.002, "filter time constant (s)", _number(minimum=0.0, strict=True)),
     "rho": OptionSpec(1.2, "memory forgetting rate (1/s)", _number(minimum=0.0, strict=True)),
-    "Lambda": OptionSpec(0.6, "adaptation gain (diagonal): one number or 4", _vector(4, positive=True, allow_scalar=True)),
+    "Lambda": OptionSpec(
+        0.6, "adaptation gain (diagonal): one number or 4", _vector(4, positive=True, allow_scalar=True)
+    ),
     "sigma": OptionSpec(0.15, "RBF widths sigma_i: one number or 4", _vector(4, positive=True, allow_scalar=True)),
     "centres": OptionSpec("paper", "RBF centres: 'paper' or 4 lists of 4 numbers", _centres),
     **_SIGN_OPTIONS,
     "estimator": OptionSpec(True, "false: no estimator (u_d = 0, the ablation 'without u_d')", _flag),
-    "fixed_time_terms": OptionSpec(True, "false: drop the a3 and a4 terms of u_s (ablation 'without the fixed-time terms')", _flag),
-    "theta_L": OptionSpec(0.5, "Lemma 2's theta_L in (0, 1) for the reported T_max", _number(minimum=0.0, strict=True, maximum=1.0)),
+    "fixed_time_terms": OptionSpec(
+        True, "false: drop the a3 and a4 terms of u_s (ablation 'without the fixed-time terms')", _flag
+    ),
+    "theta_L": OptionSpec(
+        0.5, "Lemma 2's theta_L in (0, 1) for the reported T_max", _number(minimum=0.0, strict=True, maximum=1.0)
+    ),
 }
 
 #: Method name -> option key -> spec. Keys absent from a scenario take the default.
@@ -230,7 +265,9 @@ OPTIONS: dict[str, dict[str, OptionSpec]] = {
         "a2": OptionSpec(1.7, "gain of the unit-vector term; must exceed the lumped bound eps_r", _number(minimum=0.0)),
         "mu": OptionSpec(6.0, "gain of the Gamma and ||Gamma|| Gamma terms of eq. (31)", _number(minimum=0.0)),
         "mu0": OptionSpec(0.2, "gain of the sg(Gamma) term of eq. (31)", _number(minimum=0.0)),
-        "estimator_fixed_time_terms": OptionSpec(True, "false: drop mu ||Gamma|| Gamma and mu0 sg(Gamma) from eq. (31)", _flag),
+        "estimator_fixed_time_terms": OptionSpec(
+            True, "false: drop mu ||Gamma|| Gamma and mu0 sg(Gamma) from eq. (31)", _flag
+        ),
     },
     "proposed-adaptive-bound": {
         **_COMMON_PROPOSED,
@@ -240,14 +277,26 @@ OPTIONS: dict[str, dict[str, OptionSpec]] = {
     },
     "state-feedback": {"H": _H_OPTION, **_LMI_OPTIONS, **_NOMINAL_OPTIONS},
     "lqr": {
-        "Q": OptionSpec([1.0, 1.0, 1.0, 1.0], "state weight: its diagonal (4 numbers) or a 4x4 matrix", _matrix_or_diagonal),
+        "Q": OptionSpec(
+            [1.0, 1.0, 1.0, 1.0], "state weight: its diagonal (4 numbers) or a 4x4 matrix", _matrix_or_diagonal
+        ),
         "R": OptionSpec(1e-3, "input weight (1/N^2)", _number(minimum=0.0, strict=True)),
     },
     "smc": {
-        "E": OptionSpec("ackermann", "surface row: 'ackermann' (from sliding_poles), 'paper', 'default' or 4 numbers", _choice_or_vector(("ackermann", "paper", "default"), 4)),
-        "sliding_poles": OptionSpec([-1.0, -2.0, -3.0], "poles of the sliding motion for E = 'ackermann' (3 real numbers < 0)", _vector(3)),
-        "reaching_rate": OptionSpec(2.0, "k_r of the reaching law sigma' = -k_r sigma - k_s sg(sigma) (1/s)", _number(minimum=0.0)),
-        "switching_gain": OptionSpec(2.0, "k_s of the reaching law; must exceed the matched disturbance", _number(minimum=0.0, strict=True)),
+        "E": OptionSpec(
+            "ackermann",
+            "surface row: 'ackermann' (from sliding_poles), 'paper', 'default' or 4 numbers",
+            _choice_or_vector(("ackermann", "paper", "default"), 4),
+        ),
+        "sliding_poles": OptionSpec(
+            [-1.0, -2.0, -3.0], "poles of the sliding motion for E = 'ackermann' (3 real numbers < 0)", _vector(3)
+        ),
+        "reaching_rate": OptionSpec(
+            2.0, "k_r of the reaching law sigma' = -k_r sigma - k_s sg(sigma) (1/s)", _number(minimum=0.0)
+        ),
+        "switching_gain": OptionSpec(
+            2.0, "k_s of the reaching law; must exceed the matched disturbance", _number(minimum=0.0, strict=True)
+        ),
         **_SIGN_OPTIONS,
     },
 }
@@ -260,8 +309,12 @@ def _open_loop_input(value: Any) -> Any:
 
 
 OPTIONS["open-loop"] = {
-    "u": OptionSpec(0.0, "input u(t) (N): a number, {step_time, before, after}, {terms = [...], offset} or "
-                    "{csv = 'u.csv', interpolation = 'zoh' | 'linear'} (controller/open_loop.py)", _open_loop_input),
+    "u": OptionSpec(
+        0.0,
+        "input u(t) (N): a number, {step_time, before, after}, {terms = [...], offset} or "
+        "{csv = 'u.csv', interpolation = 'zoh' | 'linear'} (controller/open_loop.py)",
+        _open_loop_input,
+    ),
 }
 
 
@@ -282,7 +335,12 @@ def describe_options(method: str | None = None) -> str:
     methods = list(METHODS) if method is None else [method]
     lines: list[str] = []
     for name in methods:
-        lines += [f"### `{name}`: {METHODS[name] if name in METHODS else ''}", "", "| key | default | meaning |", "|---|---|---|"]
+        lines += [
+            f"### `{name}`: {METHODS[name] if name in METHODS else ''}",
+            "",
+            "| key | default | meaning |",
+            "|---|---|---|",
+        ]
         for key, spec in _specs(name).items():
             default = "(none)" if spec.default is None else repr(spec.default)
             lines.append(f"| `{key}` | `{default}` | {_markdown_cell(spec.description)} |")
@@ -312,8 +370,12 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
         if key not in specs:
             raise ControllerOptionError(
                 f"unknown controller option {key!r} (= {options[key]!r}) for method {method!r}; valid keys: {valid}",
-                method=method, key=key, value=options[key], expected=None, valid_keys=tuple(specs),
-            )  # fmt: skip
+                method=method,
+                key=key,
+                value=options[key],
+                expected=None,
+                valid_keys=tuple(specs),
+            )
     resolved: dict[str, Any] = {}
     for key, spec in specs.items():
         if key not in options:
@@ -325,8 +387,12 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
         except _Invalid as exc:
             raise ControllerOptionError(
                 f"controller option {key} = {value!r} for method {method!r}: expected {exc}; valid keys: {valid}",
-                method=method, key=key, value=value, expected=str(exc), valid_keys=tuple(specs),
-            ) from None  # fmt: skip
+                method=method,
+                key=key,
+                value=value,
+                expected=str(exc),
+                valid_keys=tuple(specs),
+            ) from None
     return resolved
 
 
@@ -336,7 +402,9 @@ def _fail(method: str, key: str, value: Any, exc: Exception) -> ControllerConfig
     )
 
 
-def _resolve_H(method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, raw: Mapping[str, Any]) -> tuple[np.ndarray, dict]:
+def _resolve_H(
+    method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, raw: Mapping[str, Any]
+) -> tuple[np.ndarray, dict]:
     choice = opts["H"]
     if isinstance(choice, str) and choice == "paper":
         return H_PAPER.copy(), {"H_source": "paper"}
@@ -366,9 +434,13 @@ def _resolve_H(method: str, opts: dict[str, Any], A: np.ndarray, B: np.ndarray, 
             )
         try:
             saturation = lmi_saturation_design(
-                A, B, u_max=opts["u_max"], initial_errors=opts["initial_errors"],
-                alpha_d=opts["alpha_d"], margin=opts["lmi_margin"],
-            )  # fmt: skip
+                A,
+                B,
+                u_max=opts["u_max"],
+                initial_errors=opts["initial_errors"],
+                alpha_d=opts["alpha_d"],
+                margin=opts["lmi_margin"],
+            )
         except DesignError as exc:
             raise _fail(method, "H", raw.get("H", "lmi-saturation"), exc) from exc
         return saturation.H, {"H_source": "lmi-saturation", "lmi_saturation": saturation.to_dict()}
@@ -418,8 +490,10 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
     if method in ("proposed", "proposed-adaptive-bound"):
         H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
         E_choice = opts["E"]
-        E = E_PAPER.copy() if isinstance(E_choice, str) and E_choice == "paper" else (
-            default_E(B_arr) if isinstance(E_choice, str) else E_choice
+        E = (
+            E_PAPER.copy()
+            if isinstance(E_choice, str) and E_choice == "paper"
+            else (default_E(B_arr) if isinstance(E_choice, str) else E_choice)
         )
         # The two options checked against the design model, each named by its own check.
         try:
@@ -432,7 +506,11 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             raise _fail(method, "E", options.get("E", opts["E"]), exc) from exc
         variant = method == "proposed-adaptive-bound"
         # Each method passes the options it has; ProposedParams' own defaults stand for the rest.
-        own = {name: opts[name] for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0") if name in opts}
+        own = {
+            name: opts[name]
+            for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0")
+            if name in opts
+        }
         params = ProposedParams(
             A=A_arr,
             B=B_arr,

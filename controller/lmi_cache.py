@@ -81,17 +81,22 @@ def cache_key(A: Any, B: Any, **options: Any) -> str:
     """SHA-256 (hex) of the problem: A, B, every option of ``lmi_design``, software versions."""
     A_arr, B_arr = as_system(A, B)
     resolved = _options_with_defaults(options)
-    described = {name: (repr(float(v)) if isinstance(v, (int, float)) and not isinstance(v, bool) else repr(v))
-                 for name, v in sorted(resolved.items())}
+    described = {
+        name: (repr(float(v)) if isinstance(v, (int, float)) and not isinstance(v, bool) else repr(v))
+        for name, v in sorted(resolved.items())
+    }
     solver = str(resolved["solver"]).lower()
-    header = json.dumps({
-        "format": CACHE_FORMAT,
-        "shape": [list(A_arr.shape), list(B_arr.shape)],
-        "options": described,
-        "cvxpy": _version("cvxpy"),
-        solver: _version(solver),
-        "numpy": np.__version__,
-    }, sort_keys=True).encode()
+    header = json.dumps(
+        {
+            "format": CACHE_FORMAT,
+            "shape": [list(A_arr.shape), list(B_arr.shape)],
+            "options": described,
+            "cvxpy": _version("cvxpy"),
+            solver: _version(solver),
+            "numpy": np.__version__,
+        },
+        sort_keys=True,
+    ).encode()
     digest = hashlib.sha256(header)
     digest.update(np.ascontiguousarray(A_arr, dtype="<f8").tobytes())
     digest.update(np.ascontiguousarray(B_arr, dtype="<f8").tobytes())
@@ -107,8 +112,11 @@ def _load(path: Path, A: np.ndarray, B: np.ndarray) -> LmiDesign | None:
         return None
     n = A.shape[0]
     H, Q, K = arrays["H"], arrays["Q"], arrays["K"]
-    if H.shape != (n,) or Q.shape != (n, n) or K.shape != (n,) or not all(
-        np.all(np.isfinite(arrays[name])) for name in ("H", "Q", "K", "P")
+    if (
+        H.shape != (n,)
+        or Q.shape != (n, n)
+        or K.shape != (n,)
+        or not all(np.all(np.isfinite(arrays[name])) for name in ("H", "Q", "K", "P"))
     ):
         return None
     # the entry must still be an answer to this problem: H = K Q^-1, poles left of -alpha_d
@@ -127,8 +135,7 @@ def _store(path: Path, design: LmiDesign) -> None:
     tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
     try:
         with open(tmp, "xb") as handle:
-            np.savez(handle, scalars=np.array(json.dumps(scalars)),
-                     **{name: getattr(design, name) for name in _ARRAYS})
+            np.savez(handle, scalars=np.array(json.dumps(scalars)), **{name: getattr(design, name) for name in _ARRAYS})
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -73,16 +73,25 @@ def _sinusoids(spec: Mapping[str, Any]) -> InputSignal:
     parsed = []
     for i, term in enumerate(terms):
         where = f"controller option u.terms[{i}]"
-        if not isinstance(term, Mapping) or not {"amplitude", "angular_frequency"} <= set(term) or set(term) - set(_SINUSOID_KEYS):
+        if (
+            not isinstance(term, Mapping)
+            or not {"amplitude", "angular_frequency"} <= set(term)
+            or set(term) - set(_SINUSOID_KEYS)
+        ):
             raise ControllerConfigError(
-                f"{where} = {term!r}: expected a table {{amplitude, angular_frequency, phase = 0, function = \"sin\" | \"cos\"}}"
+                f'{where} = {term!r}: expected a table {{amplitude, angular_frequency, phase = 0, function = "sin" | "cos"}}'
             )
         function = term.get("function", "sin")
         if function not in ("sin", "cos"):
             raise ControllerConfigError(f"{where}.function = {function!r}: expected 'sin' or 'cos'")
-        parsed.append((_finite(term["amplitude"], f"{where}.amplitude"),
-                       _finite(term["angular_frequency"], f"{where}.angular_frequency"),
-                       _finite(term.get("phase", 0.0), f"{where}.phase"), function))  # fmt: skip
+        parsed.append(
+            (
+                _finite(term["amplitude"], f"{where}.amplitude"),
+                _finite(term["angular_frequency"], f"{where}.angular_frequency"),
+                _finite(term.get("phase", 0.0), f"{where}.phase"),
+                function,
+            )
+        )
     funcs = {"sin": math.sin, "cos": math.cos}
 
     def evaluate(t: float) -> float:
@@ -105,7 +114,9 @@ def read_input_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         with open(path, newline="", encoding="utf-8") as handle:
             rows = list(csv.reader(handle))
     except OSError as exc:
-        raise ControllerConfigError(f"controller option u.csv = {str(path)!r}: cannot be read: {exc.strerror or exc}") from None
+        raise ControllerConfigError(
+            f"controller option u.csv = {str(path)!r}: cannot be read: {exc.strerror or exc}"
+        ) from None
     if not rows:
         raise ControllerConfigError(f"{path}: empty; expected a header with columns time and u")
     header = [name.strip() for name in rows[0]]
@@ -124,7 +135,9 @@ def read_input_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         if not (math.isfinite(t) and math.isfinite(u)):
             raise ControllerConfigError(f"{path}, line {line}: time = {t!r}, u = {u!r}: expected finite numbers")
         if times and t <= times[-1]:
-            raise ControllerConfigError(f"{path}, line {line}: time = {t!r}: expected times strictly increasing (previous {times[-1]!r})")
+            raise ControllerConfigError(
+                f"{path}, line {line}: time = {t!r}: expected times strictly increasing (previous {times[-1]!r})"
+            )
         times.append(t)
         values.append(u)
     if not times:
@@ -135,18 +148,24 @@ def read_input_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 def _table(spec: Mapping[str, Any]) -> InputSignal:
     unknown = set(spec) - {"csv", "interpolation"}
     if unknown:
-        raise ControllerConfigError(f"controller option u.{sorted(unknown)[0]}: unknown key; expected csv, interpolation")
+        raise ControllerConfigError(
+            f"controller option u.{sorted(unknown)[0]}: unknown key; expected csv, interpolation"
+        )
     if not isinstance(spec["csv"], str) or not spec["csv"]:
         raise ControllerConfigError(f"controller option u.csv = {spec['csv']!r}: expected the path of a CSV file")
     interpolation = spec.get("interpolation", "zoh")
     if interpolation not in INTERPOLATIONS:
-        raise ControllerConfigError(f"controller option u.interpolation = {interpolation!r}: expected 'zoh' or 'linear'")
+        raise ControllerConfigError(
+            f"controller option u.interpolation = {interpolation!r}: expected 'zoh' or 'linear'"
+        )
     times, values = read_input_table(spec["csv"])
 
     if interpolation == "linear":
+
         def evaluate(t: float) -> float:
             return float(np.interp(t, times, values))
     else:
+
         def evaluate(t: float) -> float:
             # the last row with time <= t; a small tolerance so that t_k = t0 + k h computed
             # in floating point does not miss a row written at exactly that time
@@ -173,12 +192,17 @@ def parse_input(value: Any) -> InputSignal:
     if {"step_time", "before", "after"} <= set(value):
         unknown = set(value) - {"step_time", "before", "after"}
         if unknown:
-            raise ControllerConfigError(f"controller option u.{sorted(unknown)[0]}: unknown key; expected step_time, before, after")
+            raise ControllerConfigError(
+                f"controller option u.{sorted(unknown)[0]}: unknown key; expected step_time, before, after"
+            )
         t_step = _finite(value["step_time"], "controller option u.step_time")
         before = _finite(value["before"], "controller option u.before")
         after = _finite(value["after"], "controller option u.after")
-        return InputSignal("step", {"step_time": t_step, "before": before, "after": after},
-                           lambda t: after if t >= t_step - 1e-9 * max(1.0, abs(t_step)) else before)  # fmt: skip
+        return InputSignal(
+            "step",
+            {"step_time": t_step, "before": before, "after": after},
+            lambda t: after if t >= t_step - 1e-9 * max(1.0, abs(t_step)) else before,
+        )
     raise ControllerConfigError(
         f"controller option u = {dict(value)!r}: expected {{step_time, before, after}}, {{terms = [...]}} or {{csv, interpolation}}"
     )

@@ -114,7 +114,9 @@ class RBFNetwork:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "centres", _frozen_array("RBFNetwork", "centres", self.centres, (4, 4)))
-        widths = np.broadcast_to(np.asarray(self.widths, dtype=float), (4,)) if np.ndim(self.widths) == 0 else self.widths
+        widths = (
+            np.broadcast_to(np.asarray(self.widths, dtype=float), (4,)) if np.ndim(self.widths) == 0 else self.widths
+        )
         widths = _frozen_array("RBFNetwork", "widths", widths, (4,))
         if np.any(widths <= 0):
             raise ControllerConfigError(f"RBFNetwork.widths must all be > 0, got {widths.tolist()}")
@@ -158,10 +160,16 @@ class EstimatorParams:
         owner = "EstimatorParams"
         object.__setattr__(self, "tau", _positive(owner, "tau", self.tau))
         object.__setattr__(self, "rho", _positive(owner, "rho", self.rho))
-        lam = np.full(4, float(self.Lambda)) if np.ndim(self.Lambda) == 0 and not isinstance(self.Lambda, str) else self.Lambda
+        lam = (
+            np.full(4, float(self.Lambda))
+            if np.ndim(self.Lambda) == 0 and not isinstance(self.Lambda, str)
+            else self.Lambda
+        )
         lam = _frozen_array(owner, "Lambda", lam, (4,))
         if np.any(lam <= 0):
-            raise ControllerConfigError(f"{owner}.Lambda must be > 0 (a positive definite diagonal), got {lam.tolist()}")
+            raise ControllerConfigError(
+                f"{owner}.Lambda must be > 0 (a positive definite diagonal), got {lam.tolist()}"
+            )
         object.__setattr__(self, "Lambda", lam)
         object.__setattr__(self, "mu", _positive(owner, "mu", self.mu, allow_zero=True))
         object.__setattr__(self, "mu0", _positive(owner, "mu0", self.mu0, allow_zero=True))
@@ -265,7 +273,9 @@ class ProposedParams:
                 raise ControllerConfigError(f"{owner}.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         object.__setattr__(self, "fixed_time_terms", _flag(owner, "fixed_time_terms", self.fixed_time_terms))
         object.__setattr__(
-            self, "estimator_fixed_time_terms", _flag(owner, "estimator_fixed_time_terms", self.estimator_fixed_time_terms)
+            self,
+            "estimator_fixed_time_terms",
+            _flag(owner, "estimator_fixed_time_terms", self.estimator_fixed_time_terms),
         )
         object.__setattr__(self, "adaptive_bound", _flag(owner, "adaptive_bound", self.adaptive_bound))
         zeta = _positive(owner, "zeta", self.zeta)

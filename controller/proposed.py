@@ -69,13 +69,15 @@ from controller.design_fixed_time import fixed_time_bound
 from controller.errors import ControllerConfigError
 from controller.params import ProposedParams
 
-
 _FLOAT64 = np.dtype(np.float64)
 
 
 def _as_error_vector(name: str, value: Any) -> np.ndarray:
-    return np.ascontiguousarray(finite_array(name, value, (4,), error=ControllerConfigError,
-                                             expected="4 numbers [e_d, e_theta, e_d_dot, e_theta_dot]"))
+    return np.ascontiguousarray(
+        finite_array(
+            name, value, (4,), error=ControllerConfigError, expected="4 numbers [e_d, e_theta, e_d_dot, e_theta_dot]"
+        )
+    )
 
 
 def _poles_to_json(poles: np.ndarray) -> list[list[float]]:
@@ -91,7 +93,10 @@ def _poles_to_json(poles: np.ndarray) -> list[list[float]]:
 #: that factor, not for one SI unit.
 PROPOSED_SIGNAL_INFO: dict[str, tuple[str, str]] = {
     "s": ("N.s", "integral sliding variable s_k = E e_k - E e_0 - h sum_(j<k) E (A + B H) e_j (eq. 33); s_0 = 0"),
-    "xi_hat": ("N", "RBF estimate phi(e_k)^T w_hat_k of the lumped matched uncertainty (eq. 36); u_d = -xi_hat when the estimator is on"),
+    "xi_hat": (
+        "N",
+        "RBF estimate phi(e_k)^T w_hat_k of the lumped matched uncertainty (eq. 36); u_d = -xi_hat when the estimator is on",
+    ),
     "w_hat_1": ("N", "RBF weight estimate w_hat_1 of the centre c_1 (eq. 31 or 47), in N since phi is dimensionless"),
     "w_hat_2": ("N", "RBF weight estimate w_hat_2 of the centre c_2 (eq. 31 or 47)"),
     "w_hat_3": ("N", "RBF weight estimate w_hat_3 of the centre c_3 (eq. 31 or 47)"),
@@ -100,8 +105,14 @@ PROPOSED_SIGNAL_INFO: dict[str, tuple[str, str]] = {
     "u_d": ("N", "estimator term -phi(e_k)^T w_hat_k of u_k (eq. 36); 0 with the estimator off"),
     "u_s": ("N", "robust fixed-time sliding-mode term of u_k (eq. 37, or eq. 46 for the adaptive-bound variant)"),
     "gamma_norm": ("|B|^2.N.s", "Euclidean norm of Gamma = P w_hat - Q (eq. 30) at t_k; 0 with the estimator off"),
-    "lambda_min_P": ("|B|^2.s", "smallest eigenvalue of the memory matrix P (eq. 25) at t_k, the excitation that T_max uses; 0 with the estimator off"),
-    "eps_r_hat": ("N", "on-line estimate of the lumped-uncertainty bound eps_r (eq. 48, Corollary 1), used in place of a2 in eq. 46"),
+    "lambda_min_P": (
+        "|B|^2.s",
+        "smallest eigenvalue of the memory matrix P (eq. 25) at t_k, the excitation that T_max uses; 0 with the estimator off",
+    ),
+    "eps_r_hat": (
+        "N",
+        "on-line estimate of the lumped-uncertainty bound eps_r (eq. 48, Corollary 1), used in place of a2 in eq. 46",
+    ),
 }
 
 
@@ -127,7 +138,19 @@ class ProposedController:
             raise ControllerConfigError(f"ProposedController needs a ProposedParams, got {type(params).__name__}")
         self.params = params
         self.name = "proposed-adaptive-bound" if params.adaptive_bound else "proposed"
-        names = ["s", "xi_hat", "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4", "u_n", "u_d", "u_s", "gamma_norm", "lambda_min_P"]
+        names = [
+            "s",
+            "xi_hat",
+            "w_hat_1",
+            "w_hat_2",
+            "w_hat_3",
+            "w_hat_4",
+            "u_n",
+            "u_d",
+            "u_s",
+            "gamma_norm",
+            "lambda_min_P",
+        ]
         if params.adaptive_bound:
             names.append("eps_r_hat")
         self.signal_names: tuple[str, ...] = tuple(names)

@@ -96,10 +96,14 @@ class SaturationLmiDesign:
 
 
 def _check(name: str, value: Any, *, lower: float, strict: bool) -> float:
-    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)) or (
-        value <= lower if strict else value < lower
+    if (
+        isinstance(value, bool)
+        or not (isinstance(value, (int, float)) and math.isfinite(value))
+        or (value <= lower if strict else value < lower)
     ):
-        raise DesignError(f"lmi_saturation_design: {name} must be a finite number {'>' if strict else '>='} {lower}, got {value!r}")
+        raise DesignError(
+            f"lmi_saturation_design: {name} must be a finite number {'>' if strict else '>='} {lower}, got {value!r}"
+        )
     return float(value)
 
 

@@ -10,9 +10,10 @@ made when a later part fails. :func:`cosim.run.run_scenario` runs them
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -83,8 +84,11 @@ def plant_mapping(scenario: Scenario):
     if not extra:
         return base
     sources = {name: f"{_source(scenario)}: {where}" for name, where in scenario.plant.start_value_sources().items()}
-    return dataclasses.replace(base, parameters={**dict(base.parameters), **extra},
-                               parameter_sources={**dict(base.parameter_sources), **sources})
+    return dataclasses.replace(
+        base,
+        parameters={**dict(base.parameters), **extra},
+        parameter_sources={**dict(base.parameter_sources), **sources},
+    )
 
 
 def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
@@ -104,9 +108,7 @@ def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -
 
         if fmu is None:
             raise ScenarioError(f'{_source(scenario)}: [design].source = "linearize" needs a plant FMU')
-        A, B = linearize_fmu(
-            fmu, mapping, operating_point=list(design.operating_point), input_point=design.input_point
-        )
+        A, B = linearize_fmu(fmu, mapping, operating_point=list(design.operating_point), input_point=design.input_point)
     return np.asarray(A, dtype=float).reshape(4, 4), np.asarray(B, dtype=float).reshape(4)
 
 
@@ -120,9 +122,12 @@ def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray):
         return build_fmu_controller(scenario, A, B)
     try:
         return make_controller(
-            scenario.controller.method, A=A, B=B.reshape(4, 1), h=scenario.simulation.step,
+            scenario.controller.method,
+            A=A,
+            B=B.reshape(4, 1),
+            h=scenario.simulation.step,
             options=dict(scenario.controller.options),
-        )  # fmt: skip
+        )
     except ValueError as exc:  # ControllerConfigError, DesignError: the user's [controller] table
         raise ScenarioError(f"{_source(scenario)}: [controller]: {exc}") from exc
 
@@ -198,8 +203,14 @@ def assemble(
 
         assert parts.fmu_path is not None
         parts.plausibility = check_plausibility(
-            parts.fmu_path, parts.mapping, parts.A, parts.B, mode=scenario.plant.plausibility,
-            operating_point=initial_operating_point(scenario.plant.initial_state), source=_source(scenario),
-            design_is_fmu=scenario.design.source == "linearize")  # fmt: skip
+            parts.fmu_path,
+            parts.mapping,
+            parts.A,
+            parts.B,
+            mode=scenario.plant.plausibility,
+            operating_point=initial_operating_point(scenario.plant.initial_state),
+            source=_source(scenario),
+            design_is_fmu=scenario.design.source == "linearize",
+        )
     parts.master = build_master(scenario, parts.plant, parts.controller, parts.A, parts.B)
     return parts

@@ -14,8 +14,8 @@ See also ``shared/spec/scenarios.md`` and ``shared/spec/controller.md``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 import scipy.linalg
@@ -60,9 +60,7 @@ class Sinusoid:
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"Sinusoid.{name} = {value!r}: expected a finite number")
         if self.angular_frequency < 0:
-            raise ValueError(
-                f"Sinusoid.angular_frequency = {self.angular_frequency!r}: expected a number >= 0"
-            )
+            raise ValueError(f"Sinusoid.angular_frequency = {self.angular_frequency!r}: expected a number >= 0")
         if self.function not in _FUNCTIONS:
             raise ValueError(f"Sinusoid.function = {self.function!r}: expected 'sin' or 'cos'")
 
@@ -147,9 +145,7 @@ class ReferenceModel:
         A = np.asarray(A, dtype=float)
         B = np.asarray(B, dtype=float).reshape(-1)
         if A.ndim != 2 or A.shape[0] != A.shape[1] or B.shape != (A.shape[0],):
-            raise ValueError(
-                f"ReferenceModel: A must be n x n and B of length n, got A {A.shape}, B {B.shape}"
-            )
+            raise ValueError(f"ReferenceModel: A must be n x n and B of length n, got A {A.shape}, B {B.shape}")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise ValueError(f"ReferenceModel: A and B must be finite, got A = {A.tolist()}, B = {B.tolist()}")
         self.A = A
@@ -279,7 +275,7 @@ class Disturbance:
     random_gain: float = PAPER_RANDOM_GAIN
     seed: int = 0
 
-    def generator(self) -> "DisturbanceGenerator":
+    def generator(self) -> DisturbanceGenerator:
         """Return a fresh per-run evaluator (its own random stream)."""
         return DisturbanceGenerator(self)
 
@@ -328,8 +324,21 @@ class DisturbanceGenerator:
         ``F = -(m11 dd1 + m12 dd2)``, ``tau = -(m21 dd1 + m22 dd2)`` with
         ``dd1 = (s a1) sin(c1 d t)``, ``dd2 = (s a2) cos(c2 theta t)``, ``s = gain rand_k``
         (paper-random) or 1, all zero when inactive (see :meth:`__call__`)."""
-        return np.array([float(self.active), float(self.random), self._m11, self._m12, self._m21, self._m22,
-                         self._a1, self._a2, self._c1, self._c2, self._gain])
+        return np.array(
+            [
+                float(self.active),
+                float(self.random),
+                self._m11,
+                self._m12,
+                self._m21,
+                self._m22,
+                self._a1,
+                self._a2,
+                self._c1,
+                self._c2,
+                self._gain,
+            ]
+        )
 
     def __call__(self, t: float, d: float, theta: float) -> tuple[float, float]:
         """Return ``(F_dist, tau_dist)`` (N, N.m) at time t (s) for the state d (m), theta (rad)."""
@@ -378,7 +387,7 @@ class ActuatorFault:
     error_gains: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     sinusoids: tuple[Sinusoid, ...] = field(default_factory=tuple)
 
-    def evaluator(self, times: np.ndarray | None = None) -> "ActuatorFaultEvaluator":
+    def evaluator(self, times: np.ndarray | None = None) -> ActuatorFaultEvaluator:
         """Return the fast per-step form; ``times`` (s) precomputes the time terms for :meth:`~ActuatorFaultEvaluator.at`."""
         return ActuatorFaultEvaluator(self, times)
 
@@ -429,8 +438,7 @@ class ActuatorFaultEvaluator:
             self._chunk = self._time_terms[k : self._chunk_end].tolist()
         g = self._g
         return (
-            self._extra * u + self._chunk[k - self._chunk_start]
-            + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]
+            self._extra * u + self._chunk[k - self._chunk_start] + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]
         )
 
     def __call__(self, t: float, e: Sequence[float], u: float) -> float:

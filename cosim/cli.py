@@ -41,8 +41,14 @@ _UNSET_HELP = "remove a scenario key or table (applied before every --set), e.g.
 
 
 def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a scenario key") -> None:
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help=_SET_HELP.replace("a scenario key", what))  # fmt: skip
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=_SET_HELP.replace("a scenario key", what),
+    )
     parser.add_argument("--unset", dest="unset", action="append", default=[], metavar="KEY", help=_UNSET_HELP)
 
 
@@ -50,12 +56,11 @@ def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a s
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    from cosim.package_data import resolve_scenario_argument
     from cosim.pacing import pacers_from_args
+    from cosim.package_data import resolve_scenario_argument
     from cosim.run import format_summary, run_scenario
-    from cosim.scenario import load_scenario
-
     from cosim.runner import install_signal_handlers
+    from cosim.scenario import load_scenario
 
     scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides, unset=args.unset)
     out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
@@ -71,8 +76,10 @@ def _run_command(args: argparse.Namespace) -> int:
     except PlantTerminated as exc:
         return _report_terminated(str(exc), out_dir)
     except SimulationError:
-        print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
-              "(metadata.json says when and why)", file=sys.stderr)
+        print(
+            f"cosim run: the run failed midway; what was recorded is in {out_dir}/ (metadata.json says when and why)",
+            file=sys.stderr,
+        )
         raise
     print(format_summary(result.summary))
     print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
@@ -98,8 +105,14 @@ def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: b
 
     realtime = None if args.realtime is None else {"factor": args.realtime, "overrun": args.overrun}
     try:
-        value = run_isolated(scenario, out_dir, timeout=args.timeout, stall_timeout=args.stall_timeout,
-                             on_progress=on_progress, realtime=realtime)  # fmt: skip
+        value = run_isolated(
+            scenario,
+            out_dir,
+            timeout=args.timeout,
+            stall_timeout=args.stall_timeout,
+            on_progress=on_progress,
+            realtime=realtime,
+        )
     except BaseException as exc:
         if bar.enabled:
             sys.stderr.write("\n")  # end the bar's line before the message
@@ -112,22 +125,31 @@ def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: b
         if isinstance(exc, IsolatedRunError) and getattr(exc, "original_class", None) is PlantTerminated:
             return _report_terminated(str(exc), out_dir)
         if isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error":
-            print(f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
-                  "(metadata.json says when and why)", file=sys.stderr)  # fmt: skip
+            print(
+                f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
+                "(metadata.json says when and why)",
+                file=sys.stderr,
+            )
         raise
     bar.on_finish(RunOutcome(status="completed", n_rows=sim.n_steps + 1))
     print(format_summary(value["summary"]))
     if value.get("closing_failure"):
-        print(f"cosim run: warning: {value['closing_failure']['reason']}; the results are complete "
-              f"(metadata.json: closing_failure)", file=sys.stderr)
+        print(
+            f"cosim run: warning: {value['closing_failure']['reason']}; the results are complete "
+            f"(metadata.json: closing_failure)",
+            file=sys.stderr,
+        )
     print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
     return 0
 
 
 def _report_terminated(message: str, out_dir: Path) -> int:
     """Discard with terminate: not a failure (exit code 0), but never taken for a completed run."""
-    print(f"cosim run: {message}\ncosim run: the run was terminated by the FMU before its stop time; "
-          f"the rows up to then are in {out_dir}/ (metadata.json says terminated)", file=sys.stderr)
+    print(
+        f"cosim run: {message}\ncosim run: the run was terminated by the FMU before its stop time; "
+        f"the rows up to then are in {out_dir}/ (metadata.json says terminated)",
+        file=sys.stderr,
+    )
     return PlantTerminated.exit_code
 
 
@@ -145,14 +167,27 @@ def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
     """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
     from cosim.runner import STALL_TIMEOUT
 
-    parser.add_argument("--no-isolation", action="store_true",
-                        help="run the FMU in this process (default: in a child process, so a crash or hang "
-                             "of the FMU is recorded instead of taking the tool down)")  # fmt: skip
-    parser.add_argument("--timeout", type=_seconds, metavar="SECONDS", default=None,
-                        help="kill a run that takes longer than this (wall time); default none")
-    parser.add_argument("--stall-timeout", type=_seconds, metavar="SECONDS", default=STALL_TIMEOUT,
-                        help=f"kill a run that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
-                             "more than the FMU set-up and the controller design take)")  # fmt: skip
+    parser.add_argument(
+        "--no-isolation",
+        action="store_true",
+        help="run the FMU in this process (default: in a child process, so a crash or hang "
+        "of the FMU is recorded instead of taking the tool down)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        default=None,
+        help="kill a run that takes longer than this (wall time); default none",
+    )
+    parser.add_argument(
+        "--stall-timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        default=STALL_TIMEOUT,
+        help=f"kill a run that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
+        "more than the FMU set-up and the controller design take)",
+    )
 
 
 def _register_run(subparsers) -> None:
@@ -190,8 +225,8 @@ def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
 
 
 def _compare_command(args: argparse.Namespace) -> int:
-    from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme
     from cosim.scenario import load_scenario
+    from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme
 
     if args.list_methods:
         for method in COMPARISON_METHODS:
@@ -204,9 +239,16 @@ def _compare_command(args: argparse.Namespace) -> int:
     from cosim.runner import install_signal_handlers
 
     install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: every child is ended
-    result = run_comparison(scenarios, out_dir, methods=methods, jobs=args.jobs, figures=not args.no_figures,
-                            isolation=not args.no_isolation, timeout=args.timeout,
-                            stall_timeout=args.stall_timeout)  # fmt: skip
+    result = run_comparison(
+        scenarios,
+        out_dir,
+        methods=methods,
+        jobs=args.jobs,
+        figures=not args.no_figures,
+        isolation=not args.no_isolation,
+        timeout=args.timeout,
+        stall_timeout=args.stall_timeout,
+    )
     print(result.markdown)
     if args.readme:
         command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
@@ -239,16 +281,23 @@ def _register_compare(subparsers) -> None:
         help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
         description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant FMU and metrics.",
     )
-    parser.add_argument("scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml")
-    parser.add_argument("-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)")
-    parser.add_argument("--methods", nargs="+", metavar="ID", help=f"method ids to run (default: all): {', '.join(METHOD_IDS)}")
+    parser.add_argument(
+        "scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml"
+    )
+    parser.add_argument(
+        "-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)"
+    )
+    parser.add_argument(
+        "--methods", nargs="+", metavar="ID", help=f"method ids to run (default: all): {', '.join(METHOD_IDS)}"
+    )
     _add_override_arguments(parser, what="a key of every scenario")
     parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="worker processes (default 1)")
     parser.add_argument("--readme", metavar="README.md", help="regenerate the results block of this README")
     parser.add_argument(
-        "--readme-figure", metavar="PNG",
+        "--readme-figure",
+        metavar="PNG",
         help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the README)",
-    )  # fmt: skip
+    )
     parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
     parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
     _add_isolation_arguments(parser)
@@ -265,8 +314,15 @@ def _sweep_command(args: argparse.Namespace) -> int:
     from cosim.sweep import prepare_sweep, run_sweep
     from cosim.sweep.report import write_sweep_report
 
-    prepared = prepare_sweep(resolve_scenario_argument(args.scenario), params=args.params, overrides=args.overrides,
-                             unset=args.unset, samples=args.samples, design=args.design, seed=args.seed)  # fmt: skip
+    prepared = prepare_sweep(
+        resolve_scenario_argument(args.scenario),
+        params=args.params,
+        overrides=args.overrides,
+        unset=args.unset,
+        samples=args.samples,
+        design=args.design,
+        seed=args.seed,
+    )
     install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: workers and their children are ended
     stall = args.stall_timeout
     if args.timeout is not None:
@@ -276,15 +332,28 @@ def _sweep_command(args: argparse.Namespace) -> int:
     def on_record(line: dict) -> None:
         if not args.quiet:
             failure = line.get("failure") or {}
-            print(f"sample {line['index']:>5} {line['key']} {line['status']}"
-                  + (f": {failure.get('message')}" if failure else ""), flush=True)  # fmt: skip
+            print(
+                f"sample {line['index']:>5} {line['key']} {line['status']}"
+                + (f": {failure.get('message')}" if failure else ""),
+                flush=True,
+            )
 
-    outcome = run_sweep(prepared, Path(args.output), jobs=args.jobs, scheduler=args.scheduler, timeout=args.timeout,
-                        stall_timeout=stall, timeseries=args.timeseries, retry_failed=args.retry_failed,
-                        on_record=on_record)  # fmt: skip
+    outcome = run_sweep(
+        prepared,
+        Path(args.output),
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        timeout=args.timeout,
+        stall_timeout=stall,
+        timeseries=args.timeseries,
+        retry_failed=args.retry_failed,
+        on_record=on_record,
+    )
     files = write_sweep_report(Path(args.output), prepared.spec, outcome.frame)
-    print(f"sweep written to {args.output}/: {total} samples, {outcome.ran} run now, {outcome.completed} completed, "
-          f"{outcome.failed} failed" + (f", {outcome.missing} missing" if outcome.missing else ""))  # fmt: skip
+    print(
+        f"sweep written to {args.output}/: {total} samples, {outcome.ran} run now, {outcome.completed} completed, "
+        f"{outcome.failed} failed" + (f", {outcome.missing} missing" if outcome.missing else "")
+    )
     print("files: " + ", ".join(p.name for p in files))
     return outcome.exit_code
 
@@ -313,23 +382,47 @@ def _register_sweep(subparsers) -> None:
     )
     parser.add_argument("scenario", help="scenario TOML file, e.g. scenarios/robustness-s1.toml")
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="the sweep folder")
-    parser.add_argument("--param", dest="params", action="append", default=[], metavar="KEY=DIST",
-                        help="a swept key: uniform(a,b), normal(mean,sd), choice(v1,...), [v1,...] or seed(); "
-                             "repeatable; adds to / replaces the file's [sweep.parameters]")  # fmt: skip
+    parser.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        default=[],
+        metavar="KEY=DIST",
+        help="a swept key: uniform(a,b), normal(mean,sd), choice(v1,...), [v1,...] or seed(); "
+        "repeatable; adds to / replaces the file's [sweep.parameters]",
+    )
     _add_override_arguments(parser, what="a key of every sample")
-    parser.add_argument("--samples", type=_jobs, metavar="N", help="number of samples (sobol: base points, "
-                        "N (D + 2) runs; grid: ignored); default [sweep].samples or 64")  # fmt: skip
+    parser.add_argument(
+        "--samples",
+        type=_jobs,
+        metavar="N",
+        help="number of samples (sobol: base points, N (D + 2) runs; grid: ignored); default [sweep].samples or 64",
+    )
     parser.add_argument("--design", choices=DESIGNS, help="sampling design (default [sweep].design or random)")
     parser.add_argument("--seed", type=_nonnegative_int, metavar="S", help="campaign seed (default [sweep].seed or 0)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="local Dask worker processes (default 1)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="join a running Dask scheduler, e.g. tcp://host:8786")
-    parser.add_argument("--timeout", type=_seconds, metavar="SECONDS", default=None,
-                        help="kill a sample that takes longer than this (wall time); default none")
-    parser.add_argument("--stall-timeout", type=_seconds, metavar="SECONDS", default=STALL_TIMEOUT,
-                        help=f"kill a sample that makes no step progress for this long (default {STALL_TIMEOUT:g} s)")
-    parser.add_argument("--timeseries", choices=TIMESERIES_CHOICES, default="none",
-                        help="which samples keep timeseries.csv (default none)")
+    parser.add_argument(
+        "--timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        default=None,
+        help="kill a sample that takes longer than this (wall time); default none",
+    )
+    parser.add_argument(
+        "--stall-timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        default=STALL_TIMEOUT,
+        help=f"kill a sample that makes no step progress for this long (default {STALL_TIMEOUT:g} s)",
+    )
+    parser.add_argument(
+        "--timeseries",
+        choices=TIMESERIES_CHOICES,
+        default="none",
+        help="which samples keep timeseries.csv (default none)",
+    )
     parser.add_argument("--retry-failed", action="store_true", help="run the failed samples again too")
     parser.add_argument("-q", "--quiet", action="store_true", help="no line per finished sample")
     parser.set_defaults(handler=_sweep_command)

@@ -65,6 +65,7 @@ STOP_GET_OUTPUTS = 5  # get-real status > 1 or non-finite outputs after doStep; 
 # Pointers travel as int64: on x86-64 and AArch64 a pointer argument is passed exactly
 # as a 64-bit integer, so the C functions are declared with i64 for every pointer.
 
+
 def _i64(n):
     return [ir.IntType(64)] * n
 
@@ -111,8 +112,9 @@ def _call_do_step2(typingctx, address, instance, t, h):
 @intrinsic
 def _call_do_step3(typingctx, address, instance, t, h, event_needed, terminate, early_return, last_time):
     """fmi3Status fmi3DoStep(inst, t, h, true, bool*, bool*, bool*, double*)."""
-    sig = types.int32(types.int64, types.int64, types.float64, types.float64,
-                      types.int64, types.int64, types.int64, types.int64)
+    sig = types.int32(
+        types.int64, types.int64, types.float64, types.float64, types.int64, types.int64, types.int64, types.int64
+    )
 
     def codegen(context, builder, signature, args):
         i64 = ir.IntType(64)
@@ -163,16 +165,47 @@ def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell):
             y[j] = out_fmu[j]
         else:
             y[j] = out_fmu[j] * out_scale[j] + out_offset[j]
-    if not (math.isfinite(y[0]) and math.isfinite(y[1]) and math.isfinite(y[2]) and math.isfinite(y[3])
-            and math.isfinite(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])):
+    if not (
+        math.isfinite(y[0])
+        and math.isfinite(y[1])
+        and math.isfinite(y[2])
+        and math.isfinite(y[3])
+        and math.isfinite(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
+    ):
         return STOP_GET_OUTPUTS, 0  # the plant's own check decides (it also lists the culprits)
     return STOP_NONE, 0
 
 
 @njit(cache=True)
-def _run_block(ip, in_order, in_offset, in_inv_scale, out_scale, out_offset, in_fmu, out_fmu, time_cell,
-               y, t0, h, k_start, n_rows, n_steps, step_first, z_ref, r_values, fault_terms, fault_gains,
-               dist, rand, par, state, sig, block, stop_values):
+def _run_block(
+    ip,
+    in_order,
+    in_offset,
+    in_inv_scale,
+    out_scale,
+    out_offset,
+    in_fmu,
+    out_fmu,
+    time_cell,
+    y,
+    t0,
+    h,
+    k_start,
+    n_rows,
+    n_steps,
+    step_first,
+    z_ref,
+    r_values,
+    fault_terms,
+    fault_gains,
+    dist,
+    rand,
+    par,
+    state,
+    sig,
+    block,
+    stop_values,
+):
     """Fill ``block[:m]`` with the rows k_start .. k_start + m - 1; return (code, m, status).
 
     ``step_first``: first do the plant step from row k_start - 1 (its inputs are set).
@@ -299,14 +332,28 @@ class CompiledLoop:
         self._in_order = np.array([MASTER_INPUTS.index(n) for n in master.plant.input_names], dtype=np.int64)
         handles = native.handles
         three = native.fmi_version == 3
-        self._ip = np.array([
-            native.fmi_version, handles["instance"], handles["set_real"], handles["get_real"], handles["do_step"],
-            native.input_vrs, native.output_vrs, native.n_inputs, native.n_outputs,
-            int(native.input_identity), int(native.output_identity),
-            native.inputs_fmu.ctypes.data, native.outputs_fmu.ctypes.data,
-            handles["event_needed"] if three else 0, handles["terminate"] if three else 0,
-            handles["early_return"] if three else 0, handles["last_time"] if three else 0,
-        ], dtype=np.int64)
+        self._ip = np.array(
+            [
+                native.fmi_version,
+                handles["instance"],
+                handles["set_real"],
+                handles["get_real"],
+                handles["do_step"],
+                native.input_vrs,
+                native.output_vrs,
+                native.n_inputs,
+                native.n_outputs,
+                int(native.input_identity),
+                int(native.output_identity),
+                native.inputs_fmu.ctypes.data,
+                native.outputs_fmu.ctypes.data,
+                handles["event_needed"] if three else 0,
+                handles["terminate"] if three else 0,
+                handles["early_return"] if three else 0,
+                handles["last_time"] if three else 0,
+            ],
+            dtype=np.int64,
+        )
 
     def run(self, *, y, z_ref, r_values, fault, disturbance, observers) -> None:
         """Run rows 0 .. n_steps from the outputs ``y`` at t0 (controller already reset)."""
@@ -338,10 +385,34 @@ class CompiledLoop:
                 rand_k0, rand = k, disturbance.draws(min(BLOCK_ROWS, n_steps + 1 - k))
             n_rows = min(BLOCK_ROWS, n_steps + 1 - k, rand_k0 + len(rand) - k)
             code, m, status = _run_block(
-                self._ip, self._in_order, native.input_offset, native.input_inv_scale, native.output_scale,
-                native.output_offset, native.inputs_fmu, native.outputs_fmu, native.time_cell, y, t0, h,
-                k, n_rows, n_steps, step_first, z_ref, r_values, terms, fault_gains, dist,
-                rand[k - rand_k0:], self.par, self.state, self.sig, block, stop_values)
+                self._ip,
+                self._in_order,
+                native.input_offset,
+                native.input_inv_scale,
+                native.output_scale,
+                native.output_offset,
+                native.inputs_fmu,
+                native.outputs_fmu,
+                native.time_cell,
+                y,
+                t0,
+                h,
+                k,
+                n_rows,
+                n_steps,
+                step_first,
+                z_ref,
+                r_values,
+                terms,
+                fault_gains,
+                dist,
+                rand[k - rand_k0 :],
+                self.par,
+                self.state,
+                self.sig,
+                block,
+                stop_values,
+            )
             step_first = False
             # Handed over in slices: every observer has seen row k0 before the next one
             # sees rows far past it (a progress observer behind the streamed CSV by at

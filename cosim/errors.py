@@ -80,15 +80,24 @@ class ControllerError(SimulationError):
     def describe(controller: object) -> str:
         """``"ClassName"``, with ``(name '...')`` when the controller has a string ``name``."""
         kind = type(controller)
-        text = kind.__qualname__ if kind.__module__ in ("builtins", "__main__") else f"{kind.__module__}.{kind.__qualname__}"
+        text = (
+            kind.__qualname__
+            if kind.__module__ in ("builtins", "__main__")
+            else f"{kind.__module__}.{kind.__qualname__}"
+        )
         name = getattr(controller, "name", None)
         return f"{text} (name {name!r})" if isinstance(name, str) and name else text
 
     @classmethod
     def _make(cls, controller: object, call: str, k: int, time: float, what: str) -> "ControllerError":
         described = cls.describe(controller)
-        return cls(f"controller {described}: {call}() at step k = {k}, t = {time!r} s {what}",
-                   controller=described, call=call, k=k, time=time)
+        return cls(
+            f"controller {described}: {call}() at step k = {k}, t = {time!r} s {what}",
+            controller=described,
+            call=call,
+            k=k,
+            time=time,
+        )
 
     @classmethod
     def raised(cls, controller: object, call: str, k: int, time: float, cause: BaseException) -> "ControllerError":
@@ -96,15 +105,22 @@ class ControllerError(SimulationError):
         return cls._make(controller, call, k, time, f"raised {type(cause).__name__}: {cause}")
 
     @classmethod
-    def returned(cls, controller: object, call: str, k: int, time: float, value: object,
-                 expected: str) -> "ControllerError":
+    def returned(
+        cls, controller: object, call: str, k: int, time: float, value: object, expected: str
+    ) -> "ControllerError":
         """The controller's ``call`` returned ``value``, which is not ``expected``."""
         shape = getattr(value, "shape", None)
         shown = repr(value)
         shown = shown if len(shown) <= 200 else shown[:200] + "..."
-        return cls._make(controller, call, k, time,
-                         f"returned {shown}" + (f" (shape {shape})" if shape is not None else "")
-                         + f" of type {type(value).__name__}; expected {expected}")
+        return cls._make(
+            controller,
+            call,
+            k,
+            time,
+            f"returned {shown}"
+            + (f" (shape {shape})" if shape is not None else "")
+            + f" of type {type(value).__name__}; expected {expected}",
+        )
 
 
 class PlantTerminated(SimulationError):

@@ -87,8 +87,12 @@ def _check_version(fmi_version: int) -> int:
 
 
 def _input_files(source_dir: Path) -> list[Path]:
-    files = [source_dir / "CMakeLists.txt", source_dir / "variables.toml", Path(__file__).resolve(),
-             Path(fmu_description.__file__).resolve()]
+    files = [
+        source_dir / "CMakeLists.txt",
+        source_dir / "variables.toml",
+        Path(__file__).resolve(),
+        Path(fmu_description.__file__).resolve(),
+    ]
     files += sorted((source_dir / "src").glob("*.[ch]"))
     return files
 
@@ -172,8 +176,7 @@ def _package(fmi_version: int, table: VariableTable, library: Path, config_h: st
     return buffer.getvalue()
 
 
-def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None,
-              source_dir: Path | str | None = None) -> Path:
+def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None, source_dir: Path | str | None = None) -> Path:
     """Build (or reuse an up-to-date build of) the CartPendulum FMU.
 
     Parameters
@@ -211,7 +214,8 @@ def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None,
     # Several processes (parallel test runs, make fmu) may build at once: one at a time.
     with _exclusive_lock(build_dir / ".lock"):
         up_to_date = (
-            fmu_path.is_file() and stamp_path.is_file()
+            fmu_path.is_file()
+            and stamp_path.is_file()
             and stamp_path.read_text(encoding="utf-8").strip() == wanted_hash
         )
         if not up_to_date:
@@ -226,8 +230,9 @@ def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None,
     return target
 
 
-def _build(fmi_version: int, source_dir: Path, build_dir: Path, fmu_path: Path, stamp_path: Path,
-           wanted_hash: str) -> None:
+def _build(
+    fmi_version: int, source_dir: Path, build_dir: Path, fmu_path: Path, stamp_path: Path, wanted_hash: str
+) -> None:
     cmake = shutil.which("cmake")
     if cmake is None:
         raise FmuBuildError("CMake (cmake >= 3.16) is not on PATH; it is needed to build the FMU")
@@ -243,7 +248,11 @@ def _build(fmi_version: int, source_dir: Path, build_dir: Path, fmu_path: Path, 
     log_path.write_text(f"building the FMI {fmi_version} CartPendulum FMU\n", encoding="utf-8")
     _run_logged(
         [
-            cmake, "-S", str(source_dir), "-B", str(cmake_dir),
+            cmake,
+            "-S",
+            str(source_dir),
+            "-B",
+            str(cmake_dir),
             f"-DFMI_VERSION={fmi_version}",
             f"-DFMI_HEADERS_DIR={_fmi_headers_dir()}",
             f"-DCONFIG_DIR={generated_dir}",
@@ -251,10 +260,12 @@ def _build(fmi_version: int, source_dir: Path, build_dir: Path, fmu_path: Path, 
             f"-DCMAKE_LIBRARY_OUTPUT_DIRECTORY={library_dir}",
             f"-DCMAKE_RUNTIME_OUTPUT_DIRECTORY={library_dir}",
         ],
-        log_path, "configuring the FMU build (cmake)",
+        log_path,
+        "configuring the FMU build (cmake)",
     )
-    _run_logged([cmake, "--build", str(cmake_dir), "--config", "Release"], log_path,
-                "compiling the FMU (cmake --build)")
+    _run_logged(
+        [cmake, "--build", str(cmake_dir), "--config", "Release"], log_path, "compiling the FMU (cmake --build)"
+    )
     library = library_dir / (MODEL_IDENTIFIER + _shared_library_suffix())
     if not library.is_file():
         candidates = list(library_dir.rglob(MODEL_IDENTIFIER + _shared_library_suffix()))
@@ -288,10 +299,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Build the CartPendulum FMU from its shipped sources (fmu/ in a checkout) with CMake "
         "and the C compiler, or reuse an up-to-date build. Prints the .fmu path as the last line.",
     )
-    parser.add_argument("--fmi", type=int, choices=SUPPORTED_VERSIONS, default=2,
-                        help="FMI version (default: 2)")
-    parser.add_argument("-o", "--output", type=Path, default=None,
-                        help="write the .fmu here (default: <build root>/fmi<version>/CartPendulum.fmu; "
-                        "the build root is build/fmu in a checkout, else ~/.cache/cartpendulum-cosim/fmu, "
-                        "or $COSIM_FMU_BUILD_DIR)")
+    parser.add_argument("--fmi", type=int, choices=SUPPORTED_VERSIONS, default=2, help="FMI version (default: 2)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="write the .fmu here (default: <build root>/fmi<version>/CartPendulum.fmu; "
+        "the build root is build/fmu in a checkout, else ~/.cache/cartpendulum-cosim/fmu, "
+        "or $COSIM_FMU_BUILD_DIR)",
+    )
     parser.set_defaults(handler=_run_build_fmu)

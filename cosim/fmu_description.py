@@ -149,18 +149,18 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
         if row["causality"] not in _CAUSALITIES:
             raise FmuBuildError(f"{where}: causality {row['causality']!r} is not one of {sorted(_CAUSALITIES)}")
         if row["variability"] not in _VARIABILITIES:
-            raise FmuBuildError(
-                f"{where}: variability {row['variability']!r} is not one of {sorted(_VARIABILITIES)}"
-            )
+            raise FmuBuildError(f"{where}: variability {row['variability']!r} is not one of {sorted(_VARIABILITIES)}")
         if not isinstance(row["vr"], int) or row["vr"] < 0:
             raise FmuBuildError(f"{where}: vr {row['vr']!r} must be a non-negative integer")
         if row.get("unit") is not None and row["unit"] not in units:
             raise FmuBuildError(f"{where}: unit {row['unit']!r} is not declared under [units]")
-        if row.get("state") and not (row["causality"] == "output" and row.get("initial") == "exact"
-                                     and isinstance(row.get("start"), float)):
+        if row.get("state") and not (
+            row["causality"] == "output" and row.get("initial") == "exact" and isinstance(row.get("start"), float)
+        ):
             raise FmuBuildError(
-                f"{where}: a state must be an output with initial = \"exact\" and a Float64 start value "
-                "(the one way its initial value is set)")
+                f'{where}: a state must be an output with initial = "exact" and a Float64 start value '
+                "(the one way its initial value is set)"
+            )
         fields = dict(row)
         for key in ("depends_on", "fmi_versions"):
             if key in fields:
@@ -168,7 +168,9 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
                     raise FmuBuildError(f"{where}: {key} = {fields[key]!r} must be a list")
                 fields[key] = tuple(fields[key])
         if not set(fields.get("fmi_versions", SUPPORTED_VERSIONS)) <= set(SUPPORTED_VERSIONS):
-            raise FmuBuildError(f"{where}: fmi_versions {row['fmi_versions']!r} must be a subset of {SUPPORTED_VERSIONS}")
+            raise FmuBuildError(
+                f"{where}: fmi_versions {row['fmi_versions']!r} must be a subset of {SUPPORTED_VERSIONS}"
+            )
         if row.get("display_unit") is not None:
             display_units = units.get(row.get("unit"), {}).get("display", {})
             if row["display_unit"] not in display_units:
@@ -191,11 +193,9 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
         if variable.derivative_of is not None:
             if variable.derivative_of not in names:
                 raise FmuBuildError(
-                    f"{path}: {variable.name!r} is derivative_of {variable.derivative_of!r}, "
-                    "which is not a variable"
+                    f"{path}: {variable.name!r} is derivative_of {variable.derivative_of!r}, which is not a variable"
                 )
-    return VariableTable(model=data.get("model", {}), units=units, variables=tuple(variables),
-                         source_text=text)
+    return VariableTable(model=data.get("model", {}), units=units, variables=tuple(variables), source_text=text)
 
 
 def _check_bounds(where: str, row: dict[str, Any]) -> None:
@@ -278,7 +278,7 @@ def _unit_definitions(table: VariableTable, fmi_version: int, indent: str = "  "
         exponents = "".join(f' {key}="{value}"' for key, value in base.items())
         # display value = factor * value + offset (FMI 2.0 Sec. 2.2.2, FMI 3.0 Sec. 2.4.3)
         display = "".join(
-            f"<DisplayUnit name={quoteattr(name)} factor=\"{_xml_number(factor)}\"/>"
+            f'<DisplayUnit name={quoteattr(name)} factor="{_xml_number(factor)}"/>'
             for name, factor in table.units[unit].get("display", {}).items()
         )
         lines.append(f"{indent}  <Unit name={quoteattr(unit)}><BaseUnit{exponents}/>{display}</Unit>")
@@ -309,10 +309,10 @@ def source_files(fmi_version: int) -> tuple[str, ...]:
 def _header_attributes(table: VariableTable) -> str:
     model = table.model
     return (
-        f' modelName={quoteattr(model.get("name", MODEL_IDENTIFIER))}'
-        f' description={quoteattr(model.get("description", ""))}'
-        f' author={quoteattr(model.get("author", ""))}'
-        f' version={quoteattr(model.get("version", __version__))}'
+        f" modelName={quoteattr(model.get('name', MODEL_IDENTIFIER))}"
+        f" description={quoteattr(model.get('description', ''))}"
+        f" author={quoteattr(model.get('author', ''))}"
+        f" version={quoteattr(model.get('version', __version__))}"
         ' generationTool="cartpendulum-cosim (cosim/fmu_build.py)"'
         ' variableNamingConvention="structured"'
     )
@@ -320,17 +320,16 @@ def _header_attributes(table: VariableTable) -> str:
 
 def _initial_unknowns(table: VariableTable, fmi_version: int) -> list[Variable]:
     return [
-        v for v in table.for_version(fmi_version)
-        if (v.causality == "output" and v.initial in (None, "calculated", "approx"))
-        or v.derivative_of is not None
+        v
+        for v in table.for_version(fmi_version)
+        if (v.causality == "output" and v.initial in (None, "calculated", "approx")) or v.derivative_of is not None
     ]
 
 
 def _variable_attributes(v: Variable) -> str:
     """The attributes a variable element has alike in FMI 2.0 and FMI 3.0."""
     attributes = (
-        f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}"'
-        f' variability="{v.variability}"'
+        f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}" variability="{v.variability}"'
     )
     if v.initial:
         attributes += f' initial="{v.initial}"'
@@ -380,12 +379,12 @@ def generate_model_description_fmi2(table: VariableTable) -> str:
     lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
     lines += [
         f'      <Unknown index="{index_of[v.name]}"{_dependencies(v, index_of)}/>'
-        for v in variables if v.causality == "output"
+        for v in variables
+        if v.causality == "output"
     ]
     lines += ["    </Outputs>", "    <Derivatives>"]
     lines += [
-        f'      <Unknown index="{index_of[v.name]}"{_dependencies(v, index_of)}/>'
-        for v in variables if v.derivative_of
+        f'      <Unknown index="{index_of[v.name]}"{_dependencies(v, index_of)}/>' for v in variables if v.derivative_of
     ]
     lines += ["    </Derivatives>", "    <InitialUnknowns>"]
     lines += [
@@ -432,12 +431,12 @@ def generate_model_description_fmi3(table: VariableTable) -> str:
         lines.append(f"    <{v.type} {attributes}{_start_attribute(v)}/>")
     lines += ["  </ModelVariables>", "  <ModelStructure>"]
     lines += [
-        f'    <Output valueReference="{v.vr}"{_dependencies(v, vr_of)}/>'
-        for v in variables if v.causality == "output"
+        f'    <Output valueReference="{v.vr}"{_dependencies(v, vr_of)}/>' for v in variables if v.causality == "output"
     ]
     lines += [
         f'    <ContinuousStateDerivative valueReference="{v.vr}"{_dependencies(v, vr_of)}/>'
-        for v in variables if v.derivative_of
+        for v in variables
+        if v.derivative_of
     ]
     lines += [f'    <InitialUnknown valueReference="{v.vr}"/>' for v in _initial_unknowns(table, 3)]
     lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
@@ -447,20 +446,20 @@ def generate_model_description_fmi3(table: VariableTable) -> str:
 def generate_build_description_fmi3() -> str:
     """``sources/buildDescription.xml`` (FMI 3.0, Sec. 2.5.2)."""
     files = "\n".join(f'      <SourceFile name="{name}"/>' for name in source_files(3))
-    return "\n".join([
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        '<fmiBuildDescription fmiVersion="3.0">',
-        f'  <BuildConfiguration modelIdentifier="{MODEL_IDENTIFIER}"'
-        ' description="Portable C11; link with the math library where it is separate">',
-        '    <SourceFileSet language="C11">',
-        files,
-        '      <PreprocessorDefinition name="FMI_VERSION" value="3"/>',
-        '      <IncludeDirectory name="."/>',
-        "    </SourceFileSet>",
-        '    <Library name="m" description="C math library (libm on POSIX systems)"/>',
-        "  </BuildConfiguration>",
-        "</fmiBuildDescription>",
-        "",
-    ])
-
-
+    return "\n".join(
+        [
+            '<?xml version="1.0" encoding="UTF-8"?>',
+            '<fmiBuildDescription fmiVersion="3.0">',
+            f'  <BuildConfiguration modelIdentifier="{MODEL_IDENTIFIER}"'
+            ' description="Portable C11; link with the math library where it is separate">',
+            '    <SourceFileSet language="C11">',
+            files,
+            '      <PreprocessorDefinition name="FMI_VERSION" value="3"/>',
+            '      <IncludeDirectory name="."/>',
+            "    </SourceFileSet>",
+            '    <Library name="m" description="C math library (libm on POSIX systems)"/>',
+            "  </BuildConfiguration>",
+            "</fmiBuildDescription>",
+            "",
+        ]
+    )

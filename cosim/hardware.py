@@ -57,11 +57,17 @@ from cosim.plant import MASTER_OUTPUTS
 
 #: Unit and description of the columns a hardware chain adds.
 HARDWARE_COLUMN_INFO: dict[str, tuple[str, str]] = {
-    "d_meas": ("m", "cart position as the controller measures it at t_k (noise, quantisation, delay of [hardware.sensors])"),
+    "d_meas": (
+        "m",
+        "cart position as the controller measures it at t_k (noise, quantisation, delay of [hardware.sensors])",
+    ),
     "theta_meas": ("rad", "pendulum angle as the controller measures it at t_k ([hardware.sensors])"),
     "d_dot_meas": ("m/s", "cart velocity as the controller measures it at t_k ([hardware.sensors])"),
     "theta_dot_meas": ("rad/s", "pendulum angular velocity as the controller measures it at t_k ([hardware.sensors])"),
-    "u_delayed": ("N", "command reaching the actuator over [t_k, t_k + h): u_(k - computation_delay), 0 before the first"),
+    "u_delayed": (
+        "N",
+        "command reaching the actuator over [t_k, t_k + h): u_(k - computation_delay), 0 before the first",
+    ),
     "u_demand": ("N", "force the (faulty) actuator is asked for: u_delayed + xi_a, before saturation and rate limit"),
 }
 
@@ -100,8 +106,7 @@ class SensorHardware:
 
     @property
     def is_identity(self) -> bool:
-        return (not any(v > 0 for v in self.noise_sd.values()) and not self.resolution
-                and self.delay_steps == 0)
+        return not any(v > 0 for v in self.noise_sd.values()) and not self.resolution and self.delay_steps == 0
 
 
 @dataclass(frozen=True)
@@ -211,4 +216,3 @@ class HardwareChain:
 def hardware_columns(hardware: Hardware | None) -> tuple[str, ...]:
     """The columns ``hardware`` adds (none for None)."""
     return () if hardware is None else hardware.columns()
-

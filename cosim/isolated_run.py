@@ -67,10 +67,19 @@ def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
         from cosim.pacing import RealtimePacer
 
         observers.append(RealtimePacer(**payload["realtime"]))
-    result = run_scenario(payload["scenario"], payload["out_dir"], progress=False, observers=observers,
-                          before_free=lambda: context.stage("freeing"))
-    return {"status": result.status, "summary": result.summary, "files": [p.name for p in result.files],
-            "out_dir": str(result.out_dir)}
+    result = run_scenario(
+        payload["scenario"],
+        payload["out_dir"],
+        progress=False,
+        observers=observers,
+        before_free=lambda: context.stage("freeing"),
+    )
+    return {
+        "status": result.status,
+        "summary": result.summary,
+        "files": [p.name for p in result.files],
+        "out_dir": str(result.out_dir),
+    }
 
 
 def _log_fmu_to_stderr() -> None:
@@ -136,7 +145,7 @@ def _metrics_of_rows(csv_path: Path, scenario: Mapping[str, Any]) -> dict[str, A
             for column in frame.columns:
                 rows[column] = frame[column].to_numpy(dtype=float)
             summary.update(compute_metrics(rows, options=options, T_max=None, completed=False))
-    except Exception as exc:  # noqa: BLE001 - the record of the crash matters more than its metrics
+    except Exception as exc:  # the record of the crash matters more than its metrics
         summary["metrics_error"] = f"{type(exc).__name__}: {exc}"
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(options)
@@ -178,24 +187,26 @@ def finish_abandoned_run(out_dir: str | os.PathLike, failure: JobFailure) -> Pat
         summary.update(_metrics_of_rows(csv_path, scenario))
     files = ["metadata.json", "summary.json"] + (["timeseries.csv"] if rows or csv_path.exists() else [])
     write_json(staging / "summary.json", summary)
-    metadata.update({
-        "status": status,
-        "failure": {
-            "time": failure.last_time,
-            "reason": describe_failure(failure),
-            "error_type": failure.kind,
-            "stage": failure.stage,
-            "signal": failure.signal,
-            "signal_number": failure.signal_number,
-            "returncode": failure.returncode,
-            "last_step": failure.last_step,
-            "log_tail": list(failure.log_tail),
-        },
-        "rows": rows,
-        "column_order": columns,
-        "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "files": sorted(files),
-    })  # fmt: skip
+    metadata.update(
+        {
+            "status": status,
+            "failure": {
+                "time": failure.last_time,
+                "reason": describe_failure(failure),
+                "error_type": failure.kind,
+                "stage": failure.stage,
+                "signal": failure.signal,
+                "signal_number": failure.signal_number,
+                "returncode": failure.returncode,
+                "last_step": failure.last_step,
+                "log_tail": list(failure.log_tail),
+            },
+            "rows": rows,
+            "column_order": columns,
+            "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "files": sorted(files),
+        }
+    )
     metadata.get("notes", {}).pop("running", None)
     write_json(staging / "metadata.json", metadata)
     folder.publish(complete=False)
@@ -226,12 +237,23 @@ def record_crash_while_freeing(out_dir: str | os.PathLike, failure: JobFailure) 
     except (OSError, ValueError):
         return None
     reason = describe_failure(failure)
-    record = {"reason": reason, "error_type": failure.kind, "stage": "freeing", "signal": failure.signal,
-              "returncode": failure.returncode, "log_tail": list(failure.log_tail)}
+    record = {
+        "reason": reason,
+        "error_type": failure.kind,
+        "stage": "freeing",
+        "signal": failure.signal,
+        "returncode": failure.returncode,
+        "log_tail": list(failure.log_tail),
+    }
     metadata["closing_failure"] = record
     write_json(out / "metadata.json", metadata)
-    return {"status": metadata.get("status"), "summary": summary, "files": list(metadata.get("files") or []),
-            "out_dir": str(out), "closing_failure": record}
+    return {
+        "status": metadata.get("status"),
+        "summary": summary,
+        "files": list(metadata.get("files") or []),
+        "out_dir": str(out),
+        "closing_failure": record,
+    }
 
 
 def error_of(result: JobResult, out_dir: str | os.PathLike) -> IsolatedRunError:
@@ -259,10 +281,17 @@ def error_of(result: JobResult, out_dir: str | os.PathLike) -> IsolatedRunError:
     return IsolatedRunError(message, failure=failure, exit_code=3)  # a broken FMU, not the user's input
 
 
-def run_isolated(scenario: Any, out_dir: str | os.PathLike, *, runner: Runner | None = None,
-                 timeout: float | None = None, stall_timeout: float | None = None,
-                 on_progress: Callable[[dict], None] | None = None,
-                 handler: str = RUN_SCENARIO_HANDLER, realtime: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def run_isolated(
+    scenario: Any,
+    out_dir: str | os.PathLike,
+    *,
+    runner: Runner | None = None,
+    timeout: float | None = None,
+    stall_timeout: float | None = None,
+    on_progress: Callable[[dict], None] | None = None,
+    handler: str = RUN_SCENARIO_HANDLER,
+    realtime: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """Run a resolved scenario in a child process; return its summary (``{"status", "summary", "files", "out_dir"}``).
 
     ``scenario`` is a :class:`cosim.scenario.Scenario` (or its ``to_dict()``): it travels
@@ -282,14 +311,13 @@ def run_isolated(scenario: Any, out_dir: str | os.PathLike, *, runner: Runner | 
     runner = runner or Runner()
     try:
         payload = {"scenario": _as_dict(scenario), "out_dir": str(out_dir), "realtime": dict(realtime or {}) or None}
-        result = runner.run(handler, payload,
-                            timeout=timeout, stall_timeout=stall_timeout, on_progress=on_progress)
+        result = runner.run(handler, payload, timeout=timeout, stall_timeout=stall_timeout, on_progress=on_progress)
     except BaseException as exc:  # interrupted: the child is dead; its staging folder must not stay behind
         failure = getattr(exc, "job_failure", None)
         if failure is not None:
             try:
                 finish_abandoned_run(out_dir, failure)
-            except Exception:  # noqa: BLE001 - the interruption is what the caller must see
+            except Exception:  # the interruption is what the caller must see
                 pass
         raise
     finally:
@@ -304,5 +332,8 @@ def run_isolated(scenario: Any, out_dir: str | os.PathLike, *, runner: Runner | 
             return after_free
         raise IsolatedRunError(
             f"the run ended {after_free['status']} (metadata.json in {out_dir}/ says why), "
-            f"and then {after_free['closing_failure']['reason']}", failure=result.failure, exit_code=3)
+            f"and then {after_free['closing_failure']['reason']}",
+            failure=result.failure,
+            exit_code=3,
+        )
     raise error_of(result, out_dir)

@@ -46,8 +46,9 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -60,22 +61,49 @@ from cosim.sizing import check_run_fits
 #: Columns every result has, in this order (controller columns follow).
 BASE_COLUMNS: tuple[str, ...] = (
     "time",
-    "d", "theta", "d_dot", "theta_dot",
-    "d_ref", "theta_ref", "d_dot_ref", "theta_dot_ref",
-    "e_d", "e_theta", "e_d_dot", "e_theta_dot",
-    "r", "u", "xi_a", "u_tilde", "F_dist", "tau_dist",
-)  # fmt: skip
+    "d",
+    "theta",
+    "d_dot",
+    "theta_dot",
+    "d_ref",
+    "theta_ref",
+    "d_dot_ref",
+    "theta_dot_ref",
+    "e_d",
+    "e_theta",
+    "e_d_dot",
+    "e_theta_dot",
+    "r",
+    "u",
+    "xi_a",
+    "u_tilde",
+    "F_dist",
+    "tau_dist",
+)
 
 #: Controller signals every result has (NaN when the controller has no such signal).
 STANDARD_CONTROLLER_COLUMNS: tuple[str, ...] = (
-    "s", "xi_hat", "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4",
-)  # fmt: skip
+    "s",
+    "xi_hat",
+    "w_hat_1",
+    "w_hat_2",
+    "w_hat_3",
+    "w_hat_4",
+)
 
 
 _REF_CHUNK = 4096
 
-__all__ = ["BASE_COLUMNS", "STANDARD_CONTROLLER_COLUMNS", "Master", "Observer", "RunInfo", "RunOutcome",
-           "result_columns", "step_times"]
+__all__ = [
+    "BASE_COLUMNS",
+    "STANDARD_CONTROLLER_COLUMNS",
+    "Master",
+    "Observer",
+    "RunInfo",
+    "RunOutcome",
+    "result_columns",
+    "step_times",
+]
 
 
 def result_columns(signal_names: Sequence[str]) -> tuple[str, ...]:
@@ -83,8 +111,10 @@ def result_columns(signal_names: Sequence[str]) -> tuple[str, ...]:
     extras = tuple(n for n in signal_names if n not in STANDARD_CONTROLLER_COLUMNS)
     clash = [n for n in extras if n in BASE_COLUMNS]
     if clash:
-        raise ValueError(f"controller signal names {clash} clash with the master's own columns "
-                         f"{list(BASE_COLUMNS)}; the controller must name its signals otherwise")
+        raise ValueError(
+            f"controller signal names {clash} clash with the master's own columns "
+            f"{list(BASE_COLUMNS)}; the controller must name its signals otherwise"
+        )
     return BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + extras
 
 
@@ -208,7 +238,7 @@ class Master:
         #: True when the hardware chain changes nothing (the loop then skips it).
         self.hardware_is_identity = self.hardware.is_identity
         # the hardware's columns come last, after the controller's
-        self._controller_columns = result_columns(tuple(controller.signal_names))[len(BASE_COLUMNS):]
+        self._controller_columns = result_columns(tuple(controller.signal_names))[len(BASE_COLUMNS) :]
         self.columns = result_columns(tuple(controller.signal_names)) + self.hardware.columns()
         # the recorder preallocates n_steps + 1 rows of these columns: refuse what cannot fit
         check_run_fits(n_steps + 1, len(self.columns), what=f"Master: n_steps = {n_steps:,}")
@@ -231,8 +261,10 @@ class Master:
         outputs = tuple(plant.output_names)
         missing = [n for n in MASTER_OUTPUTS if n not in outputs]
         if missing:
-            raise MappingError(f"plant outputs {list(outputs)} lack {missing}: expected all of "
-                               f"the master's outputs {list(MASTER_OUTPUTS)}")
+            raise MappingError(
+                f"plant outputs {list(outputs)} lack {missing}: expected all of "
+                f"the master's outputs {list(MASTER_OUTPUTS)}"
+            )
         self._output_index = [outputs.index(n) for n in MASTER_OUTPUTS]
         self._identity_outputs = outputs == MASTER_OUTPUTS
 
@@ -282,8 +314,7 @@ class Master:
             # order (the proposed controller) they are used as they come.
             signal_names = tuple(controller.signal_names)
             n_signals = len(signal_names)
-            gather = [signal_names.index(n) if n in signal_names else n_signals
-                      for n in self._controller_columns]
+            gather = [signal_names.index(n) if n in signal_names else n_signals for n in self._controller_columns]
             signals_in_place = gather == list(range(n_signals))
             take = operator.itemgetter(*gather)
             nan_slot = [math.nan]
@@ -308,12 +339,16 @@ class Master:
             elif isinstance(first, np.ndarray):
                 read = plant.outputs  # already the protocol's float array: no conversion per step
             if not np.all(np.isfinite(y)):
-                raise PlantSetupError(f"plant outputs at t = {t0!r} s, before any step, are not finite: "
-                                      f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}")
+                raise PlantSetupError(
+                    f"plant outputs at t = {t0!r} s, before any step, are not finite: "
+                    f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}"
+                )
             chain = None if self.hardware_is_identity else self.hardware.chain(h)
             sensors_on = chain is not None and chain.sensors_on
             actuator_on = chain is not None and chain.actuator_on
-            y_meas = chain.measure(y) if chain is not None and sensors_on else y  # the controller sees only measurements
+            y_meas = (
+                chain.measure(y) if chain is not None and sensors_on else y
+            )  # the controller sees only measurements
             try:
                 controller.reset(y_meas - z_ref[0], t0)
             except Exception as exc:
@@ -324,12 +359,20 @@ class Master:
                 # the hardware chain has no compiled form: with it on, the Python loop runs
                 compiled = compiled_form(self, observers) if self.hardware_is_identity else None
                 if compiled is None and self.loop == "compiled":
-                    raise ValueError("Master(loop='compiled'): this plant, controller, hardware chain or an observer "
-                                     "has no compiled form (see cosim.compiled_loop)")
+                    raise ValueError(
+                        "Master(loop='compiled'): this plant, controller, hardware chain or an observer "
+                        "has no compiled form (see cosim.compiled_loop)"
+                    )
             self.loop_used = "python" if compiled is None else "compiled"
             if compiled is not None:
-                compiled.run(y=y, z_ref=z_ref, r_values=r_values, fault=fault_evaluator,
-                             disturbance=disturbance, observers=observers)
+                compiled.run(
+                    y=y,
+                    z_ref=z_ref,
+                    r_values=r_values,
+                    fault=fault_evaluator,
+                    disturbance=disturbance,
+                    observers=observers,
+                )
                 rows_done = compiled.rows_done
             else:
                 chunk_end = 0
@@ -351,14 +394,24 @@ class Master:
                         try:
                             u = float(u_out)
                         except (TypeError, ValueError) as exc:
-                            raise ControllerError.returned(controller, "step", k, t, u_out,
-                                                           "one number u (N): a float or a size-1 array") from exc
+                            raise ControllerError.returned(
+                                controller, "step", k, t, u_out, "one number u (N): a float or a size-1 array"
+                            ) from exc
                         xi = fault(k, el, u)
                         u_tilde = u + xi
                     else:
                         u, xi, u_tilde, hw_part = _through_hardware(
-                            chain, controller, k, t, r, y_meas if k == 0 or not sensors_on else chain.measure(y),
-                            zl, el, fault, sensors_on, actuator_on,
+                            chain,
+                            controller,
+                            k,
+                            t,
+                            r,
+                            y_meas if k == 0 or not sensors_on else chain.measure(y),
+                            zl,
+                            el,
+                            fault,
+                            sensors_on,
+                            actuator_on,
                         )
                     f_dist, tau_dist = disturbance(t, yl[0], yl[1])
                     if not isfinite(u_tilde + f_dist + tau_dist):
@@ -370,11 +423,23 @@ class Master:
                     try:
                         signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
                     except TypeError as exc:
-                        raise ControllerError.returned(controller, "signals", k, t, signals,
-                                                       f"a sequence of {n_signals} numbers {list(signal_names)}") from exc
+                        raise ControllerError.returned(
+                            controller,
+                            "signals",
+                            k,
+                            t,
+                            signals,
+                            f"a sequence of {n_signals} numbers {list(signal_names)}",
+                        ) from exc
                     if len(signals) != n_signals:
-                        raise ControllerError.returned(controller, "signals", k, t, signals,
-                                                       f"{n_signals} values, one per signal_names {list(signal_names)}")
+                        raise ControllerError.returned(
+                            controller,
+                            "signals",
+                            k,
+                            t,
+                            signals,
+                            f"{n_signals} values, one per signal_names {list(signal_names)}",
+                        )
                     ctrl_part = signals if signals_in_place else take(signals + nan_slot)
                     row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
                     if chain is not None:

@@ -47,8 +47,9 @@ other (inputs of every row of a failed run up to the failure were applied).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -271,15 +272,20 @@ def metric_notes(
     n = time.size
     notes: dict[str, str] = {}
     if n == 0:
-        return {name: "the run recorded no row (it failed before its first step)" for name in METRIC_NAMES
-                if metrics.get(name) is None}
+        return {
+            name: "the run recorded no row (it failed before its first step)"
+            for name in METRIC_NAMES
+            if metrics.get(name) is None
+        }
     t_end = float(time[-1])
     for name in METRIC_NAMES:
         if metrics.get(name) is not None:
             continue
         if name in ("rmse_ss_e_d", "rmse_ss_e_theta"):
-            notes[name] = (f"steady window starts at {options.steady_start:g} s, after the end of the run "
-                           f"(last row at {t_end:g} s)")
+            notes[name] = (
+                f"steady window starts at {options.steady_start:g} s, after the end of the run "
+                f"(last row at {t_end:g} s)"
+            )
         elif name == "t_c":
             e_d, e_theta = abs(float(_column(result, "e_d")[-1])), abs(float(_column(result, "e_theta")[-1]))
             worst = []
@@ -287,22 +293,33 @@ def metric_notes(
                 worst.append(f"|e_d| = {e_d:.3g} m > {options.tolerance_e_d:g} m")
             if not e_theta <= options.tolerance_e_theta:
                 worst.append(f"|e_θ| = {e_theta:.3g} rad > {options.tolerance_e_theta:g} rad")
-            notes[name] = f"not converged: at the last row (t = {t_end:g} s) " + " and ".join(worst or ["an error is NaN"])
+            notes[name] = f"not converged: at the last row (t = {t_end:g} s) " + " and ".join(
+                worst or ["an error is NaN"]
+            )
         elif name == "T_max":
             bound = (report or {}).get("fixed_time_bound")
             if not report:
                 notes[name] = "the controller gave no report"
             elif isinstance(bound, Mapping) and not bound.get("applicable", True):
                 reason = bound.get("reason") or bound.get("note")
-                notes[name] = "the fixed-time bound does not apply to this controller" + (f": {reason}" if reason else "")
+                notes[name] = "the fixed-time bound does not apply to this controller" + (
+                    f": {reason}" if reason else ""
+                )
             elif bound is None and "T_max" not in report:
-                notes[name] = "this controller has no fixed-time bound (Lemma 2 applies to the proposed controller only)"
+                notes[name] = (
+                    "this controller has no fixed-time bound (Lemma 2 applies to the proposed controller only)"
+                )
             else:
                 notes[name] = "the controller's fixed-time bound is infinite or undefined (lambda_min(P) <= 0)"
         elif name == "ratio_T_max_t_c":
             t_c = metrics.get("t_c")
-            why = ("T_max is missing" if metrics.get("T_max") is None else
-                   "t_c is missing (not converged)" if t_c is None else "t_c = 0 (converged from the start)")
+            why = (
+                "T_max is missing"
+                if metrics.get("T_max") is None
+                else "t_c is missing (not converged)"
+                if t_c is None
+                else "t_c = 0 (converged from the start)"
+            )
             notes[name] = f"needs T_max and t_c > 0: {why}"
         elif name in ("u_effort", "chattering", "u_max"):
             applied = max(n - 1, 0) if completed else n

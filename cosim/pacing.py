@@ -50,9 +50,20 @@ class RealtimePacer:
         ``time.perf_counter`` and ``time.sleep`` (replaceable in tests).
     """
 
-    def __init__(self, *, factor: float = 1.0, overrun: str = "warn", spin_margin: float = 0.002,
-                 clock=time.perf_counter, sleep=time.sleep) -> None:
-        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not (math.isfinite(factor) and factor > 0):
+    def __init__(
+        self,
+        *,
+        factor: float = 1.0,
+        overrun: str = "warn",
+        spin_margin: float = 0.002,
+        clock=time.perf_counter,
+        sleep=time.sleep,
+    ) -> None:
+        if (
+            isinstance(factor, bool)
+            or not isinstance(factor, (int, float))
+            or not (math.isfinite(factor) and factor > 0)
+        ):
             raise ValueError(f"--realtime {factor!r}: expected a real-time factor, a finite number > 0")
         if overrun not in OVERRUN_POLICIES:
             raise ValueError(f"--overrun {overrun!r}: expected one of {', '.join(OVERRUN_POLICIES)}")
@@ -83,13 +94,17 @@ class RealtimePacer:
             if k > 0:
                 self._overruns += 1
                 if self.overrun == "fail":
-                    raise SimulationError(f"real-time overrun at step {k} (t = {row[0]!r} s): {late * 1e3:.3f} ms "
-                                          f"after its deadline (factor {self.factor!r}, period "
-                                          f"{self._period * 1e3:.3f} ms); --overrun fail stops the run")
+                    raise SimulationError(
+                        f"real-time overrun at step {k} (t = {row[0]!r} s): {late * 1e3:.3f} ms "
+                        f"after its deadline (factor {self.factor!r}, period "
+                        f"{self._period * 1e3:.3f} ms); --overrun fail stops the run"
+                    )
                 if self._overruns == 1:
-                    print(f"cosim run: warning: real-time overrun at step {k} (t = {row[0]!r} s): "
-                          f"{late * 1e3:.3f} ms late; counting further overruns in summary.json",
-                          file=sys.stderr)
+                    print(
+                        f"cosim run: warning: real-time overrun at step {k} (t = {row[0]!r} s): "
+                        f"{late * 1e3:.3f} ms late; counting further overruns in summary.json",
+                        file=sys.stderr,
+                    )
         else:
             self._lateness.append(0.0)
             remaining = deadline - now
@@ -118,10 +133,20 @@ class RealtimePacer:
 
 def add_realtime_arguments(parser) -> None:
     """``--realtime [FACTOR]`` and ``--overrun warn|fail`` for ``cosim run``."""
-    parser.add_argument("--realtime", nargs="?", const=1.0, type=float, metavar="FACTOR",
-                        help="pace the steps to wall-clock time, FACTOR times real time (default 1)")
-    parser.add_argument("--overrun", choices=OVERRUN_POLICIES, default="warn",
-                        help="with --realtime: on a step that misses its deadline, warn (default) or fail")
+    parser.add_argument(
+        "--realtime",
+        nargs="?",
+        const=1.0,
+        type=float,
+        metavar="FACTOR",
+        help="pace the steps to wall-clock time, FACTOR times real time (default 1)",
+    )
+    parser.add_argument(
+        "--overrun",
+        choices=OVERRUN_POLICIES,
+        default="warn",
+        help="with --realtime: on a step that misses its deadline, warn (default) or fail",
+    )
 
 
 def pacers_from_args(args) -> tuple:

@@ -128,8 +128,7 @@ def shipped_scenario(name: str) -> Path:
     stem = name[:-5] if name.endswith(".toml") else name
     if stem not in scenarios:
         raise DataNotFoundError(
-            f"{name}: no such scenario file, and no shipped scenario of that name; "
-            f"shipped: {', '.join(scenarios)}"
+            f"{name}: no such scenario file, and no shipped scenario of that name; shipped: {', '.join(scenarios)}"
         )
     return scenarios[stem]
 

@@ -34,7 +34,8 @@ error or its outputs become non-finite; the plant is then still safe to ``close(
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence, runtime_checkable
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 

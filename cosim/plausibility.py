@@ -46,22 +46,48 @@ from cosim.errors import FmuError, MappingError
 
 #: The master's signals and their SI units.
 SIGNAL_UNITS: dict[str, str] = {
-    "d": "m", "theta": "rad", "d_dot": "m/s", "theta_dot": "rad/s",
-    "u": "N", "F_dist": "N", "tau_dist": "N.m",
-}  # fmt: skip
+    "d": "m",
+    "theta": "rad",
+    "d_dot": "m/s",
+    "theta_dot": "rad/s",
+    "u": "N",
+    "F_dist": "N",
+    "tau_dist": "N.m",
+}
 _DEG = math.pi / 180.0
 #: Declared unit -> (SI unit, factor): SI value = factor * value in that unit.
 KNOWN_UNITS: dict[str, tuple[str, float]] = {
-    "m": ("m", 1.0), "cm": ("m", 0.01), "mm": ("m", 0.001), "um": ("m", 1e-6), "km": ("m", 1000.0),
-    "in": ("m", 0.0254), "ft": ("m", 0.3048),
-    "rad": ("rad", 1.0), "deg": ("rad", _DEG), "mrad": ("rad", 0.001), "rev": ("rad", 2.0 * math.pi),
-    "m/s": ("m/s", 1.0), "cm/s": ("m/s", 0.01), "mm/s": ("m/s", 0.001), "km/h": ("m/s", 1.0 / 3.6),
-    "rad/s": ("rad/s", 1.0), "deg/s": ("rad/s", _DEG), "rpm": ("rad/s", 2.0 * math.pi / 60.0),
+    "m": ("m", 1.0),
+    "cm": ("m", 0.01),
+    "mm": ("m", 0.001),
+    "um": ("m", 1e-6),
+    "km": ("m", 1000.0),
+    "in": ("m", 0.0254),
+    "ft": ("m", 0.3048),
+    "rad": ("rad", 1.0),
+    "deg": ("rad", _DEG),
+    "mrad": ("rad", 0.001),
+    "rev": ("rad", 2.0 * math.pi),
+    "m/s": ("m/s", 1.0),
+    "cm/s": ("m/s", 0.01),
+    "mm/s": ("m/s", 0.001),
+    "km/h": ("m/s", 1.0 / 3.6),
+    "rad/s": ("rad/s", 1.0),
+    "deg/s": ("rad/s", _DEG),
+    "rpm": ("rad/s", 2.0 * math.pi / 60.0),
     "rev/min": ("rad/s", 2.0 * math.pi / 60.0),
-    "N": ("N", 1.0), "kN": ("N", 1000.0), "mN": ("N", 0.001),
-    "N.m": ("N.m", 1.0), "N*m": ("N.m", 1.0), "Nm": ("N.m", 1.0), "N.mm": ("N.m", 0.001),
-    "N*mm": ("N.m", 0.001), "Nmm": ("N.m", 0.001), "kN.m": ("N.m", 1000.0), "mN.m": ("N.m", 0.001),
-}  # fmt: skip
+    "N": ("N", 1.0),
+    "kN": ("N", 1000.0),
+    "mN": ("N", 0.001),
+    "N.m": ("N.m", 1.0),
+    "N*m": ("N.m", 1.0),
+    "Nm": ("N.m", 1.0),
+    "N.mm": ("N.m", 0.001),
+    "N*mm": ("N.m", 0.001),
+    "Nmm": ("N.m", 0.001),
+    "kN.m": ("N.m", 1000.0),
+    "mN.m": ("N.m", 0.001),
+}
 STATE_SIGNALS = ("d", "theta", "d_dot", "theta_dot")
 MODES = ("refuse", "warn", "off")
 #: A signal's factor outside [1/SCALE_TOLERANCE, SCALE_TOLERANCE] is a disagreement.
@@ -87,11 +113,15 @@ def unit_findings(model_description: Any, mapping: Any) -> list[str]:
             si_unit, factor = KNOWN_UNITS[unit]
             wanted = SIGNAL_UNITS[signal]
             if si_unit != wanted:
-                findings.append(f"{kind}.{signal} -> {sm.variable!r}: the FMU declares unit {unit!r} ({si_unit}), "
-                                f"but {signal} is in {wanted}")
+                findings.append(
+                    f"{kind}.{signal} -> {sm.variable!r}: the FMU declares unit {unit!r} ({si_unit}), "
+                    f"but {signal} is in {wanted}"
+                )
             elif not math.isclose(abs(sm.scale), factor, rel_tol=1e-6):
-                findings.append(f"{kind}.{signal} -> {sm.variable!r}: scale {sm.scale!r} contradicts the FMU's unit "
-                                f"{unit!r}: {unit} -> {si_unit} is a scale of {factor!r} (or {-factor!r})")
+                findings.append(
+                    f"{kind}.{signal} -> {sm.variable!r}: scale {sm.scale!r} contradicts the FMU's unit "
+                    f"{unit!r}: {unit} -> {si_unit} is a scale of {factor!r} (or {-factor!r})"
+                )
     return findings
 
 
@@ -170,19 +200,33 @@ def model_findings(A_design, B_design, A_fmu, B_fmu) -> list[str]:
         # the entry of this signal that shows it best: the largest relative disagreement
         mine = [e for e in entries if k in (e[0], e[1])]
         label, design, fmu = max(mine, key=lambda e: abs(e[5] / e[4] - 1.0))[3:] if mine else ("?", math.nan, math.nan)
-        what = " and ".join(w for w, on in (("sign", wrong_sign), (f"scale (factor {factor[k]:.4g})", wrong_scale)) if on)
+        what = " and ".join(
+            w for w, on in (("sign", wrong_sign), (f"scale (factor {factor[k]:.4g})", wrong_scale)) if on
+        )
         side = "inputs" if name == "u" else "outputs"
-        findings.append(f"{side}.{name}: the mapped FMU's linearisation disagrees with the controller's design model "
-                        f"in {what}: {label} is {design:.6g} in the design model and {fmu:.6g} in the mapped FMU")
+        findings.append(
+            f"{side}.{name}: the mapped FMU's linearisation disagrees with the controller's design model "
+            f"in {what}: {label} is {design:.6g} in the design model and {fmu:.6g} in the mapped FMU"
+        )
     for label, design, fmu, _i, _j in structural:
-        findings.append(f"{label} is {design:.6g} in the design model and {fmu:.6g} in the mapped FMU "
-                        "(one of them zero: a different structure, or a mapping onto the wrong variable)")
+        findings.append(
+            f"{label} is {design:.6g} in the design model and {fmu:.6g} in the mapped FMU "
+            "(one of them zero: a different structure, or a mapping onto the wrong variable)"
+        )
     return findings
 
 
-def check_plausibility(fmu_path: str | Path, mapping: Any, A_design, B_design, *, mode: str = "refuse",
-                       operating_point: Sequence[float] | None = None, source: str = "scenario",
-                       design_is_fmu: bool = False) -> dict[str, Any]:
+def check_plausibility(
+    fmu_path: str | Path,
+    mapping: Any,
+    A_design,
+    B_design,
+    *,
+    mode: str = "refuse",
+    operating_point: Sequence[float] | None = None,
+    source: str = "scenario",
+    design_is_fmu: bool = False,
+) -> dict[str, Any]:
     """Run both checks; return the record for ``metadata.json`` (``mode``, ``checked``, ``findings``, ``note``).
 
     ``design_is_fmu``: the design model is this FMU's own linearisation
@@ -205,25 +249,33 @@ def check_plausibility(fmu_path: str | Path, mapping: Any, A_design, B_design, *
     if design_is_fmu:
         record["note"] = "the design model is the FMU's own linearisation: only the units were compared"
     elif not (info.has_me and info.me_binary):
-        record["note"] = ("the FMU has no Model Exchange interface: its linearisation was not compared with the "
-                          "design model (only the units were)")
+        record["note"] = (
+            "the FMU has no Model Exchange interface: its linearisation was not compared with the "
+            "design model (only the units were)"
+        )
     else:
         try:
             A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
         except (MappingError, FmuError) as exc:  # not four states to match: nothing to compare, not wrong
-            record["note"] = f"the FMU could not be linearised through the mapping ({exc}); only the units were compared"
+            record["note"] = (
+                f"the FMU could not be linearised through the mapping ({exc}); only the units were compared"
+            )
         else:
             findings += model_findings(A_design, B_design, A_fmu, B_fmu)
             record["checked"].append("linearisation")
             record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
     record["findings"] = findings
     if findings and mode == "refuse":
-        raise MappingError(f"{source}: the mapping of {Path(fmu_path).name} is not plausible:\n  - "
-                           + "\n  - ".join(findings)
-                           + '\nfix the mapping, or accept it on purpose with [plant] plausibility = "warn" (or "off")')
+        raise MappingError(
+            f"{source}: the mapping of {Path(fmu_path).name} is not plausible:\n  - "
+            + "\n  - ".join(findings)
+            + '\nfix the mapping, or accept it on purpose with [plant] plausibility = "warn" (or "off")'
+        )
     if findings:
-        print("warning: the mapping is not plausible ([plant] plausibility = \"warn\"):\n  - "
-              + "\n  - ".join(findings), file=sys.stderr)
+        print(
+            'warning: the mapping is not plausible ([plant] plausibility = "warn"):\n  - ' + "\n  - ".join(findings),
+            file=sys.stderr,
+        )
     return record
 
 

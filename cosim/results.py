@@ -20,9 +20,10 @@ import json
 import math
 import os
 import secrets
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,10 @@ COLUMN_INFO: dict[str, tuple[str, str]] = {
     "e_theta": ("rad", "tracking error theta - theta_ref"),
     "e_d_dot": ("m/s", "tracking error d_dot - d_dot_ref"),
     "e_theta_dot": ("rad/s", "tracking error theta_dot - theta_dot_ref"),
-    "r": ("N", "reference input r(t_k) of the reference model z_r' = A z_r + B r (enters like a force; continuous sum of sinusoids)"),
+    "r": (
+        "N",
+        "reference input r(t_k) of the reference model z_r' = A z_r + B r (enters like a force; continuous sum of sinusoids)",
+    ),
     "u": ("N", "controller force u_k, held over [t_k, t_k + h)"),
     "xi_a": ("N", "actuator fault/bias xi_a(t_k, e_k) (eq. 10-11)"),
     "u_tilde": ("N", "force given to the plant over [t_k, t_k + h): u + xi_a"),
@@ -61,7 +65,14 @@ COLUMN_INFO.update(HARDWARE_COLUMN_INFO)
 
 #: Columns the master itself records (plant, reference, errors, blocks): a controller's
 #: ``signal_info`` cannot redefine them.
-MASTER_COLUMN_NAMES: frozenset[str] = frozenset(COLUMN_INFO) - {"s", "xi_hat", "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4"}
+MASTER_COLUMN_NAMES: frozenset[str] = frozenset(COLUMN_INFO) - {
+    "s",
+    "xi_hat",
+    "w_hat_1",
+    "w_hat_2",
+    "w_hat_3",
+    "w_hat_4",
+}
 
 FINAL_ROW_NOTE = (
     "The last row (t = stop) holds the outputs at stop and the controller, fault and "
@@ -102,10 +113,11 @@ def column_metadata(
     declared: dict[str, tuple[str, str]] = {}
     if signal_info is not None:
         if not isinstance(signal_info, Mapping):
-            raise TypeError(f"signal_info must map signal names to (unit, description), got {type(signal_info).__name__}")
+            raise TypeError(
+                f"signal_info must map signal names to (unit, description), got {type(signal_info).__name__}"
+            )
         for name, entry in signal_info.items():
-            if (not isinstance(entry, (tuple, list)) or len(entry) != 2
-                    or not all(isinstance(x, str) for x in entry)):
+            if not isinstance(entry, (tuple, list)) or len(entry) != 2 or not all(isinstance(x, str) for x in entry):
                 raise TypeError(f"signal_info[{name!r}] = {entry!r}: expected a pair of strings (unit, description)")
             declared[str(name)] = (entry[0], entry[1])
     out = {}
@@ -240,8 +252,9 @@ def _has_signal(values) -> bool:
     return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
 
 
-def one_axis_figure(title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None,
-                    width: float = 8.0, dpi: float = 110):
+def one_axis_figure(
+    title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None, width: float = 8.0, dpi: float = 110
+):
     """One panel (a matplotlib ``Figure``) of ``curves`` ``(values, label, plot options)``
     against t (s), thinned to the pixels, the legend outside the axes; a note instead when
     ``missing`` is given and every curve is all NaN (:func:`run_figures` leaves such a
@@ -303,8 +316,12 @@ def run_figures(
 
     title = f"Tracking errors{suffix}"
     panels = []
-    for name, sym, unit in (("e_d", "e_d", "m"), ("e_theta", "e_θ", "rad"), ("e_d_dot", "ė_d", "m/s"),
-                            ("e_theta_dot", "ė_θ", "rad/s")):  # fmt: skip
+    for name, sym, unit in (
+        ("e_d", "e_d", "m"),
+        ("e_theta", "e_θ", "rad"),
+        ("e_d_dot", "ė_d", "m/s"),
+        ("e_theta_dot", "ė_θ", "rad/s"),
+    ):
         bands = []
         if tolerances is not None and name in ("e_d", "e_theta"):
             tol = tolerances[0] if name == "e_d" else tolerances[1]
@@ -314,14 +331,29 @@ def run_figures(
 
     title = f"Trajectory versus reference{suffix}"
     panels = [
-        (f"{sym} ({unit})", [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{sym}_r (reference)", {"ls": "--"})], [])
-        for name, sym, unit in (("d", "d", "m"), ("theta", "θ", "rad"), ("d_dot", "ḋ", "m/s"), ("theta_dot", "θ̇", "rad/s"))
-    ]  # fmt: skip
+        (
+            f"{sym} ({unit})",
+            [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{sym}_r (reference)", {"ls": "--"})],
+            [],
+        )
+        for name, sym, unit in (
+            ("d", "d", "m"),
+            ("theta", "θ", "rad"),
+            ("d_dot", "ḋ", "m/s"),
+            ("theta_dot", "θ̇", "rad/s"),
+        )
+    ]
     out.append((FIGURE_STEMS[1], title, _stacked_figure(title, t, panels, height=8.0, **common)))
 
     title = f"Integral sliding variable{suffix}"
     if _has_signal(result["s"]):
-        out.append((FIGURE_STEMS[2], title, one_axis_figure(title, t, [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)", **common)))
+        out.append(
+            (
+                FIGURE_STEMS[2],
+                title,
+                one_axis_figure(title, t, [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)", **common),
+            )
+        )
     else:
         out.append((FIGURE_STEMS[2], title, "left out: this controller has no sliding variable s (its column is NaN)"))
 
@@ -330,12 +362,20 @@ def run_figures(
     if any(_has_signal(values) for values, _, _ in weights):
         out.append((FIGURE_STEMS[3], title, one_axis_figure(title, t, weights, ylabel="ŵ (N)", **common)))
     else:
-        out.append((FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)"))
+        out.append(
+            (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)")
+        )
 
     title = f"Control input{suffix}"
     panels = [
-        ("force (N)", [(result["u"], "u (controller)", {}),
-                       (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8})], []),
+        (
+            "force (N)",
+            [
+                (result["u"], "u (controller)", {}),
+                (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8}),
+            ],
+            [],
+        ),
         ("ξ_a (N)", [(result["xi_a"], "ξ_a (actuator bias, eq. 10-11)", {"color": "tab:red"})], []),
     ]
     out.append((FIGURE_STEMS[4], title, _stacked_figure(title, t, panels, height=5.5, **common)))

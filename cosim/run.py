@@ -27,9 +27,10 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -109,8 +110,7 @@ def prepare_output_dir(path: str | os.PathLike) -> Path:
     except OSError as exc:
         blocking = next((p for p in out.parents if p.exists() and not p.is_dir()), None)
         if blocking is not None:
-            raise OutputError(f"result folder {out}: cannot be created: {blocking} is a file, "
-                              "not a folder") from exc
+            raise OutputError(f"result folder {out}: cannot be created: {blocking} is a file, not a folder") from exc
         # e.g. a read-only or virtual file system (/proc), no permission
         raise OutputError(f"result folder {out}: cannot be created: {exc.strerror or exc}") from exc
     # The results are written atomically through a temporary file next to each result:
@@ -122,7 +122,6 @@ def prepare_output_dir(path: str | os.PathLike) -> Path:
     os.close(fd)
     os.unlink(probe)
     return out
-
 
 
 # --------------------------------------------------------------------------- the run
@@ -202,32 +201,53 @@ def run_scenario(
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
     stage_dir = folder.staging
-    write_json(stage_dir / "metadata.json", {
-        "status": "running", "pid": os.getpid(), "started_utc": started, "scenario": scenario.to_dict(),
-        "notes": {"running": "the run has not ended (or was killed): timeseries.csv holds the rows up to "
-                             "the last block written"},
-    })  # fmt: skip
+    write_json(
+        stage_dir / "metadata.json",
+        {
+            "status": "running",
+            "pid": os.getpid(),
+            "started_utc": started,
+            "scenario": scenario.to_dict(),
+            "notes": {
+                "running": "the run has not ended (or was killed): timeseries.csv holds the rows up to "
+                "the last block written"
+            },
+        },
+    )
     stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds)
     parts = RunParts()
     recorder = Recorder()
     failure: BaseException | None = None
     outcome = None
     try:
-        assemble(scenario, parts, plant_factory=plant_factory, controller_factory=controller_factory, controller=controller)
+        assemble(
+            scenario, parts, plant_factory=plant_factory, controller_factory=controller_factory, controller=controller
+        )
         try:
             assert parts.master is not None
             outcome = parts.master.run([recorder, stream, *observers, ProgressBar(enabled=progress)])
         finally:
             # terminated now, freed after the folder is published (a crash in FreeInstance loses nothing)
             getattr(parts.plant, "terminate", parts.plant.close)()
-    except BaseException as exc:  # noqa: BLE001 - record, then re-raise below
+    except BaseException as exc:  # record, then re-raise below
         if parts.plant is not None and parts.master is None:
             parts.plant.close()  # made, but the master around it could not be
         failure = exc
     stream.close()
     try:
-        return _write_and_publish(out, folder, scenario, parts, recorder, stream, failure, outcome,
-                                  started=started, wall_start=wall_start, observers=observers)
+        return _write_and_publish(
+            out,
+            folder,
+            scenario,
+            parts,
+            recorder,
+            stream,
+            failure,
+            outcome,
+            started=started,
+            wall_start=wall_start,
+            observers=observers,
+        )
     finally:
         if parts.plant is not None:
             if before_free is not None:
@@ -235,15 +255,23 @@ def run_scenario(
             parts.plant.close()
 
 
-def _write_and_publish(out, folder, scenario, parts, recorder, stream, failure, outcome, *,
-                       started, wall_start, observers) -> RunResult:
+def _write_and_publish(
+    out, folder, scenario, parts, recorder, stream, failure, outcome, *, started, wall_start, observers
+) -> RunResult:
     """Step 3 of :func:`run_scenario`: write the staging folder, publish it (or discard it), raise the failure."""
     stage_dir = folder.staging
 
     summary, metadata, files, write_errors = write_result_folder(
-        stage_dir, scenario, parts, recorder, failure, started=started, wall_start=wall_start,
-        observers=observers, streamed_rows=stream.rows_written,
-    )  # fmt: skip
+        stage_dir,
+        scenario,
+        parts,
+        recorder,
+        failure,
+        started=started,
+        wall_start=wall_start,
+        observers=observers,
+        streamed_rows=stream.rows_written,
+    )
     before_stepping = metadata["failure"] is not None and metadata["failure"]["stage"] in ("setup", "initialisation")
     if before_stepping:
         folder.discard()  # nothing was stepped: the folder stays exactly as it was

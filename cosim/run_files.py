@@ -15,8 +15,9 @@ import datetime as _dt
 import importlib.metadata
 import platform
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,7 @@ _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", 
 
 def utc_now() -> str:
     """The current UTC time, ISO 8601 to the second (metadata.json's ``started_utc``, ``finished_utc``)."""
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
 def package_versions() -> dict[str, str | None]:
@@ -51,7 +52,6 @@ def package_versions() -> dict[str, str | None]:
         except importlib.metadata.PackageNotFoundError:
             versions[name] = None
     return versions
-
 
 
 def _controller_report(controller) -> dict | None:
@@ -81,7 +81,9 @@ def _summary(
     summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
     if len(result):
         completed = status == "completed"
-        summary.update(compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed))
+        summary.update(
+            compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed)
+        )
     else:
         summary.update({name: None for name in METRIC_NAMES})
     summary["metric_notes"] = metric_notes(
@@ -205,8 +207,10 @@ def write_result_folder(
             "signal_names": list(getattr(controller, "signal_names", ())),
             "report": report,
         },
-        "seeds": {**({"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {}),
-                  **({"sensor_noise": scenario.hardware.sensors.seed} if scenario.hardware.sensors.noise_sd else {})},
+        "seeds": {
+            **({"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {}),
+            **({"sensor_noise": scenario.hardware.sensors.seed} if scenario.hardware.sensors.noise_sd else {}),
+        },
         "packages": package_versions(),
         "platform": platform.platform(),
         "started_utc": started,

@@ -27,8 +27,15 @@ import os
 
 from cosim.errors import UsageError
 
-__all__ = ["MEMORY_FRACTION", "PER_ROW_OVERHEAD_BYTES", "check_run_fits", "check_steps_fit",
-           "estimate_run_bytes", "format_bytes", "memory_limit_bytes"]
+__all__ = [
+    "MEMORY_FRACTION",
+    "PER_ROW_OVERHEAD_BYTES",
+    "check_run_fits",
+    "check_steps_fit",
+    "estimate_run_bytes",
+    "format_bytes",
+    "memory_limit_bytes",
+]
 
 #: Fraction of physical memory one run may need.
 MEMORY_FRACTION = 0.5

@@ -104,7 +104,7 @@ class CsvStreamWriter:
         # between two blocks leaves whole lines only.
         view = memoryview(data)
         while view:
-            view = view[self._handle.write(view):]
+            view = view[self._handle.write(view) :]
 
     def on_finish(self, outcome: RunOutcome) -> None:
         self.close()

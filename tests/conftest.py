@@ -10,8 +10,6 @@ from pathlib import Path
 
 import pytest
 
-from cosim.fmu_build import build_fmu
-
 # The fault-case fixture of tests/faults (issues 9 and 14) and the vendor-style test
 # FMU's fixtures, for every test module (tests/ is on sys.path: it has no __init__.py).
 from faults.fixtures import (  # noqa: F401
@@ -22,6 +20,8 @@ from faults.fixtures import (  # noqa: F401
     faulty_scenario,
 )
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
+
+from cosim.fmu_build import build_fmu
 
 
 @pytest.fixture(scope="session")

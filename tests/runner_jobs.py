@@ -93,8 +93,8 @@ class _CrashingPlant:
 
 def run_with_crashing_plant(payload, context):
     """The isolated run handler, with the real FMU wrapped to crash at t = $COSIM_TEST_CRASH_AT (default 1 s)."""
-    from cosim.fmi import FmuPlant
     from cosim.assemble import fmu_path, plant_mapping
+    from cosim.fmi import FmuPlant
     from cosim.run import run_scenario
 
     context.stage("setup")
@@ -104,8 +104,13 @@ def run_with_crashing_plant(payload, context):
         plant = FmuPlant(fmu_path(scenario), plant_mapping(scenario), interface=scenario.plant.interface)
         return _CrashingPlant(plant, crash_at)
 
-    run_scenario(payload["scenario"], payload["out_dir"], progress=False, plant_factory=plant_factory,
-                 observers=[context.observer()])
+    run_scenario(
+        payload["scenario"],
+        payload["out_dir"],
+        progress=False,
+        plant_factory=plant_factory,
+        observers=[context.observer()],
+    )
     return {}
 
 

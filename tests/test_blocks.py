@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from vendor_plant.reference import A_PAPER, B_PAPER
 
 from cosim.blocks import (
     PAPER_REFERENCE_TERMS,
@@ -14,7 +15,6 @@ from cosim.blocks import (
     Sinusoid,
     SinusoidSum,
 )
-from vendor_plant.reference import A_PAPER, B_PAPER
 
 
 def paper_fault(scenario: int) -> ActuatorFault:
@@ -61,14 +61,15 @@ def test_reference_model_matches_continuous_ode_paper():
 def test_reference_model_phase_offset_constant_and_nonzero_start():
     A = np.array([[0.0, 1.0], [-4.0, -0.4]])
     B = np.array([0.0, 1.0])
-    signal = SinusoidSum(
-        terms=(Sinusoid(0.7, 3.1, 0.4, "sin"), Sinusoid(-0.2, 0.9, -1.1, "cos")), offset=0.25
-    )
+    signal = SinusoidSum(terms=(Sinusoid(0.7, 3.1, 0.4, "sin"), Sinusoid(-0.2, 0.9, -1.1, "cos")), offset=0.25)
     z0 = np.array([0.1, -0.3])
     t0, h, n = 1.3, 0.01, 800
     z = ReferenceModel(A, B, signal, z0=z0).trajectory(t0=t0, h=h, n_steps=n)
     t_eval = t0 + np.arange(n + 1) * h
-    r = lambda t: 0.25 + 0.7 * math.sin(3.1 * t + 0.4) - 0.2 * math.cos(0.9 * t - 1.1)
+
+    def r(t):
+        return 0.25 + 0.7 * math.sin(3.1 * t + 0.4) - 0.2 * math.cos(0.9 * t - 1.1)
+
     ref = _ivp_reference(A, B, r, t_eval, z0)
     assert np.max(np.abs(z - ref)) <= 1e-9
 

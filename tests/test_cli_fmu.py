@@ -54,10 +54,9 @@ def _rows(output: str) -> dict[str, list[str]]:
     lines = output.splitlines()
     header_index = next(i for i, line in enumerate(lines) if line.startswith("NAME"))
     header = lines[header_index]
-    starts = [header.index(column) for column in ("NAME", "CAUSALITY", "VARIABILITY", "UNIT", "START",
-                                                  "DESCRIPTION")]
+    starts = [header.index(column) for column in ("NAME", "CAUSALITY", "VARIABILITY", "UNIT", "START", "DESCRIPTION")]
     rows = {}
-    for line in lines[header_index + 1:]:
+    for line in lines[header_index + 1 :]:
         cells = [line[a:b].strip() for a, b in zip(starts, starts[1:] + [None])]
         rows[cells[0]] = cells[1:]
     return rows

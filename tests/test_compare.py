@@ -19,21 +19,21 @@ import pytest
 
 from controller import OPTIONS, resolve_options
 from cosim.cli import main
+from cosim.errors import CosimError, ScenarioError
+from cosim.metrics import METRIC_NAMES
+from cosim.scenario import load_scenario
 from cosim.study import (
     COMPARISON_METHODS,
     CSV_COLUMNS,
     METHOD_IDS,
-    ComparisonMethod,
     README_END,
-    metric_cell,
+    ComparisonMethod,
     method_scenario,
+    metric_cell,
     replace_readme_block,
     run_comparison,
     select_methods,
 )
-from cosim.errors import CosimError, ScenarioError
-from cosim.metrics import METRIC_NAMES
-from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 S1 = str(ROOT / "scenarios" / "paper-s1.toml")
@@ -55,9 +55,16 @@ def _read_csv(path: Path) -> list[dict[str, str]]:
 def test_method_table_is_complete_and_every_option_is_valid_for_its_controller():
     ids = set(METHOD_IDS)
     for required in (
-        "proposed-paper-H", "proposed-lmi-H", "proposed-adaptive-bound", "state-feedback-lmi-H", "lqr", "smc",
-        "ablation-no-estimator", "ablation-no-fixed-time-terms", "ablation-sign",
-    ):  # fmt: skip
+        "proposed-paper-H",
+        "proposed-lmi-H",
+        "proposed-adaptive-bound",
+        "state-feedback-lmi-H",
+        "lqr",
+        "smc",
+        "ablation-no-estimator",
+        "ablation-no-fixed-time-terms",
+        "ablation-sign",
+    ):
         assert required in ids
     assert len(ids) == len(COMPARISON_METHODS)
     for method in COMPARISON_METHODS:
@@ -138,7 +145,6 @@ def test_two_scenarios_with_one_name_are_refused(tmp_path):
     s1 = load_scenario(S1)
     with pytest.raises(ScenarioError, match="two scenarios are named 'paper-s1'"):
         run_comparison([s1, s1], tmp_path)
-
 
 
 #: Header of each metric column of comparison.md -> its summary.json key, written here from
@@ -222,11 +228,26 @@ def short_study(tmp_path_factory):
     """
     out = tmp_path_factory.mktemp("study")
     readme = out / "README.md"
-    readme.write_text("# x\n\n<!-- results:begin (generated) -->\nstale\n<!-- results:end -->\ntail\n", encoding="utf-8")
+    readme.write_text(
+        "# x\n\n<!-- results:begin (generated) -->\nstale\n<!-- results:end -->\ntail\n", encoding="utf-8"
+    )
     code = main(
-        ["compare", S1, BIAS, "-o", str(out / "cmp"), "--set", "simulation.stop=0.3", "--set", "output.figures=false", "--jobs", "2",
-         "--readme", str(readme)]
-    )  # fmt: skip
+        [
+            "compare",
+            S1,
+            BIAS,
+            "-o",
+            str(out / "cmp"),
+            "--set",
+            "simulation.stop=0.3",
+            "--set",
+            "output.figures=false",
+            "--jobs",
+            "2",
+            "--readme",
+            str(readme),
+        ]
+    )
     assert code == 0
     return out
 
@@ -255,7 +276,10 @@ def test_short_study_writes_every_file_one_row_per_method_and_scenario_no_empty_
             path = cmp / scenario / name
             assert path.read_bytes()[:8] == PNG_MAGIC, path
     markdown = (cmp / "comparison.md").read_text(encoding="utf-8")
-    assert markdown.count("| paper, proposed (Table 2: scenario 1, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |") == 2
+    assert (
+        markdown.count("| paper, proposed (Table 2: scenario 1, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |")
+        == 2
+    )
     for method in METHOD_IDS:
         assert markdown.count(f"| `{method}` | completed |") == 2
         assert f"| `{method}` | {dict((m.id, m.controller_method) for m in COMPARISON_METHODS)[method]} |" in markdown
@@ -333,10 +357,22 @@ def test_failed_method_is_a_row_with_its_reason_and_the_study_goes_on(tmp_path):
 def test_runs_failing_midway_keep_their_metrics_and_reason(tmp_path):
     """A destabilising actuator fault (u_tilde = u + 1e5 e_d) makes the FMU's doStep fail midway."""
     code = main(
-        ["compare", S1, "-o", str(tmp_path), "--methods", "lqr", "state-feedback-paper-H",
-         "--set", "simulation.stop=3", "--set", "actuator_fault.error_gains=[1e5, 0, 0, 0]",
-         "--set", "output.figures=false"]
-    )  # fmt: skip
+        [
+            "compare",
+            S1,
+            "-o",
+            str(tmp_path),
+            "--methods",
+            "lqr",
+            "state-feedback-paper-H",
+            "--set",
+            "simulation.stop=3",
+            "--set",
+            "actuator_fault.error_gains=[1e5, 0, 0, 0]",
+            "--set",
+            "output.figures=false",
+        ]
+    )
     assert code == 0  # the study itself completed: its rows say which runs failed
     rows = _read_csv(tmp_path / "comparison.csv")
     assert [r["method"] for r in rows] == ["lqr", "state-feedback-paper-H"]
@@ -386,10 +422,27 @@ def _settling_time(frame: pd.DataFrame, *, tol_d: float, tol_theta: float) -> fl
 @pytest.mark.slow
 def test_full_scenario_1_paper_H_reproduces_the_paper_and_lmi_H_settles_under_10_s(tmp_path):
     # "settling within tolerance 0.01": |e_theta| <= 0.01 rad (e_d keeps its 0.02 m band)
-    assert main(
-        ["compare", S1, "-o", str(tmp_path), "--methods", "proposed-paper-H", "proposed-lmi-H",
-         "--set", "metrics.tolerance_e_theta=0.01", "--set", "output.figures=false", "--jobs", "2", "--no-figures"]
-    ) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "compare",
+                S1,
+                "-o",
+                str(tmp_path),
+                "--methods",
+                "proposed-paper-H",
+                "proposed-lmi-H",
+                "--set",
+                "metrics.tolerance_e_theta=0.01",
+                "--set",
+                "output.figures=false",
+                "--jobs",
+                "2",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     rows = {r["method"]: r for r in _read_csv(tmp_path / "comparison.csv")}
     paper, lmi = rows["proposed-paper-H"], rows["proposed-lmi-H"]
     assert paper["status"] == lmi["status"] == "completed"
@@ -431,8 +484,16 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
 
     from cosim.study import BAR_METRICS, RunRecord, metrics_bar_figure
 
-    scale = {"rmse_e_d": 0.33, "rmse_e_theta": 0.048, "rmse_ss_e_theta": 4.7e-3, "max_overshoot_e_theta": 0.34,
-             "t_c": 53.0, "u_max": 58.0, "u_effort": 2800.0, "chattering": 60.0}  # fmt: skip
+    scale = {
+        "rmse_e_d": 0.33,
+        "rmse_e_theta": 0.048,
+        "rmse_ss_e_theta": 4.7e-3,
+        "max_overshoot_e_theta": 0.34,
+        "t_c": 53.0,
+        "u_max": 58.0,
+        "u_effort": 2800.0,
+        "chattering": 60.0,
+    }
     records = []
     for i, method in enumerate(METHOD_IDS):
         summary = {name: scale.get(name, 1.0) * (0.08 + 0.92 * ((7 * i) % 12) / 11) for name in METRIC_NAMES}
@@ -461,8 +522,24 @@ def test_a_crashing_cell_is_a_failed_row_and_the_other_cells_complete(tmp_path, 
     monkeypatch.setenv("COSIM_TEST_CRASH_METHOD", "smc")
     for jobs in ("1", "2"):
         out = tmp_path / jobs
-        code = main(["compare", S1, "-o", str(out), "--methods", "lqr", "smc", "--jobs", jobs,
-                     "--set", "simulation.stop=1.5", "--set", "output.figures=false", "--no-figures"])
+        code = main(
+            [
+                "compare",
+                S1,
+                "-o",
+                str(out),
+                "--methods",
+                "lqr",
+                "smc",
+                "--jobs",
+                jobs,
+                "--set",
+                "simulation.stop=1.5",
+                "--set",
+                "output.figures=false",
+                "--no-figures",
+            ]
+        )
         assert code == 0
         rows = {r["method"]: r for r in _read_csv(out / "comparison.csv")}
         assert rows["lqr"]["status"] == "completed"
@@ -471,4 +548,5 @@ def test_a_crashing_cell_is_a_failed_row_and_the_other_cells_complete(tmp_path, 
         meta = json.loads((out / rows["smc"]["run_dir"] / "metadata.json").read_text())
         assert meta["status"] == "crashed" and meta["rows"] == 1000
         assert float(rows["smc"]["max_overshoot_e_theta"]) == pytest.approx(
-            np.max(np.abs(pd.read_csv(out / rows["smc"]["run_dir"] / "timeseries.csv")["e_theta"])), rel=1e-15)
+            np.max(np.abs(pd.read_csv(out / rows["smc"]["run_dir"] / "timeseries.csv")["e_theta"])), rel=1e-15
+        )

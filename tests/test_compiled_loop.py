@@ -32,24 +32,40 @@ Z0 = {"d0": 0.12, "theta0": 0.34, "d_dot0": 0.23, "theta_dot0": 0.19}
 
 def _parts(*, random=True):
     A, B = linear_model()
-    reference = ReferenceModel(A, B, SinusoidSum(terms=(Sinusoid(0.5, 2.0, 0.0, "sin"), Sinusoid(0.12, 1.5, 0.0, "cos"))))
-    disturbance = Disturbance(kind="paper-random" if random else "paper", mass_matrix=nominal_mass_matrix(Mc=18.04, Mp=4.06, lg=0.2, Ir=0.14),
-                              seed=11)
-    fault = ActuatorFault(effectiveness=0.9, bias=0.4, error_gains=(0.2, 0.01, 0.0, 0.0),
-                          sinusoids=(Sinusoid(0.9, 0.3, 0.0, "sin"),))
+    reference = ReferenceModel(
+        A, B, SinusoidSum(terms=(Sinusoid(0.5, 2.0, 0.0, "sin"), Sinusoid(0.12, 1.5, 0.0, "cos")))
+    )
+    disturbance = Disturbance(
+        kind="paper-random" if random else "paper",
+        mass_matrix=nominal_mass_matrix(Mc=18.04, Mp=4.06, lg=0.2, Ir=0.14),
+        seed=11,
+    )
+    fault = ActuatorFault(
+        effectiveness=0.9, bias=0.4, error_gains=(0.2, 0.01, 0.0, 0.0), sinusoids=(Sinusoid(0.9, 0.3, 0.0, "sin"),)
+    )
     return A, B, reference, disturbance, fault
 
 
-def _run(fmu, mapping, loop, *, interface="cs", n_steps=N_STEPS, fault=None, random=True, options=None,
-         method="proposed"):
+def _run(
+    fmu, mapping, loop, *, interface="cs", n_steps=N_STEPS, fault=None, random=True, options=None, method="proposed"
+):
     A, B, reference, disturbance, default_fault = _parts(random=random)
     controller = make_controller(method, A=A, B=B, h=H, options=options or {"H": "paper"})
     recorder = Recorder()
     with FmuPlant(fmu, mapping, interface=interface) as plant:
         if "F_dist" not in plant.input_names:
             disturbance = Disturbance()
-        master = Master(plant, controller, reference, t0=0.0, h=H, n_steps=n_steps,
-                        disturbance=disturbance, fault=fault or default_fault, loop=loop)
+        master = Master(
+            plant,
+            controller,
+            reference,
+            t0=0.0,
+            h=H,
+            n_steps=n_steps,
+            disturbance=disturbance,
+            fault=fault or default_fault,
+            loop=loop,
+        )
         try:
             master.run([recorder])
             error = None
@@ -67,8 +83,9 @@ def _assert_same_rows(a: Recorder, b: Recorder):
 
 
 def _identity_mapping():
-    return PlantMapping(inputs=PlantMapping.default().inputs, outputs=PlantMapping.default().outputs,
-                        parameters=dict(Z0))
+    return PlantMapping(
+        inputs=PlantMapping.default().inputs, outputs=PlantMapping.default().outputs, parameters=dict(Z0)
+    )
 
 
 def _affine_mapping(*, unstable=False):
@@ -78,9 +95,12 @@ def _affine_mapping(*, unstable=False):
     # until the FMU's own integrator gives up (doStep returns fmi2Error).
     return PlantMapping(
         inputs={"u": SignalMap("u", scale=1.25, offset=0.3)},
-        outputs={"d": SignalMap("d", scale=1.001, offset=0.001), "theta": SignalMap("theta", scale=1.0),
-                 "d_dot": SignalMap("d_dot", scale=-1.0 if unstable else 0.999),
-                 "theta_dot": SignalMap("theta_dot", offset=-0.002)},
+        outputs={
+            "d": SignalMap("d", scale=1.001, offset=0.001),
+            "theta": SignalMap("theta", scale=1.0),
+            "d_dot": SignalMap("d_dot", scale=-1.0 if unstable else 0.999),
+            "theta_dot": SignalMap("theta_dot", offset=-0.002),
+        },
         parameters=dict(Z0),
     )
 
@@ -124,8 +144,7 @@ def test_me_falls_back_to_the_python_loop_and_equals_it(fmu_path):
 
 def test_vendor_fmu_falls_back_and_equals(vendor_fmu_path, vendor_mapping_path):
     mapping = PlantMapping.from_toml(vendor_mapping_path)
-    mapping = PlantMapping(inputs=mapping.inputs, outputs=mapping.outputs,
-                           parameters={**dict(mapping.parameters)})
+    mapping = PlantMapping(inputs=mapping.inputs, outputs=mapping.outputs, parameters={**dict(mapping.parameters)})
     py = _run(vendor_fmu_path, mapping, "python", interface="auto", n_steps=300)
     auto = _run(vendor_fmu_path, mapping, "auto", interface="auto", n_steps=300)
     assert (py[0], auto[0]) == ("python", "python")

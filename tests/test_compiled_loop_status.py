@@ -26,16 +26,30 @@ def _run(fmu, mode: int, loop: str, n_steps: int = 10):
     controller = make_controller("proposed", A=A_PAPER, B=B_PAPER, h=H, options={"H": "paper"})
     recorder = Recorder()
     plant = FmuPlant(fmu, PlantMapping(default.inputs, default.outputs, {"mode": mode}))
-    master = Master(plant, controller, ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
-                    t0=0.0, h=H, n_steps=n_steps, loop=loop)
+    master = Master(
+        plant,
+        controller,
+        ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
+        t0=0.0,
+        h=H,
+        n_steps=n_steps,
+        loop=loop,
+    )
     error = None
     try:
         master.run([recorder])
     except SimulationError as exc:
         error = exc
-    seen = dict(used=master.loop_used, rows=recorder.result(), outcome=recorder.outcome, error=error,
-                time=plant.time, outputs=plant.outputs(), warnings=plant.warnings,
-                warning_count=plant.warning_count)
+    seen = dict(
+        used=master.loop_used,
+        rows=recorder.result(),
+        outcome=recorder.outcome,
+        error=error,
+        time=plant.time,
+        outputs=plant.outputs(),
+        warnings=plant.warnings,
+        warning_count=plant.warning_count,
+    )
     return plant, seen
 
 

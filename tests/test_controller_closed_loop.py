@@ -139,8 +139,9 @@ def test_conventional_smc_has_a_reaching_phase(plant):
     assert sigma[0] == pytest.approx(E @ E0, rel=1e-12)
     assert abs(sigma[0]) > 1.0  # the paper's e(0) is far from this surface
     # on the linear model sigma' = -k_r sigma - k_s tanh(5 sigma) + (E B) bias, E B = 1
-    ref = solve_ivp(lambda _t, x: -k_r * x - k_s * np.tanh(5.0 * x) + bias, (0, 12.0), [sigma[0]],
-                    t_eval=t, rtol=1e-10, atol=1e-12).y[0]
+    ref = solve_ivp(
+        lambda _t, x: -k_r * x - k_s * np.tanh(5.0 * x) + bias, (0, 12.0), [sigma[0]], t_eval=t, rtol=1e-10, atol=1e-12
+    ).y[0]
     assert np.max(np.abs(sigma - ref)) < 0.01 * abs(sigma[0])
     reached = np.argmax(np.abs(sigma) < 0.1)
     assert 0.5 < t[reached] < 3.0  # a reaching phase of about a second
@@ -170,13 +171,17 @@ def test_ablation_options_change_the_law_as_documented(plant):
     assert np.all(sig[:, names.index("u_d")] == 0.0) and np.all(sig[:, names.index("xi_hat")] == 0.0)
     assert math.isinf(off.fixed_time_bound().T_max)
 
-    plain = make_controller("proposed", A=A, B=B, h=H_STEP, options={"H": H.tolist(), "fixed_time_terms": False, "sign": "sat"})
+    plain = make_controller(
+        "proposed", A=A, B=B, h=H_STEP, options={"H": H.tolist(), "fixed_time_terms": False, "sign": "sat"}
+    )
     _, e, u, sig = simulate(plain, A, B, T=0.5, bias=0.4)
     s = sig[:, names.index("s")]
     Phi = plain.params.Phi
     expected = -0.25 * Phi * s - 1.7 * Phi * s * np.abs(Phi * s) / ((Phi * s) ** 2 + 1e-4)
     assert np.allclose(sig[:, names.index("u_s")], expected, rtol=1e-12, atol=1e-15)
-    assert np.allclose(u, sig[:, names.index("u_n")] + sig[:, names.index("u_d")] + sig[:, names.index("u_s")], atol=1e-12)
+    assert np.allclose(
+        u, sig[:, names.index("u_n")] + sig[:, names.index("u_d")] + sig[:, names.index("u_s")], atol=1e-12
+    )
     assert np.allclose(sig[:, names.index("u_n")], e @ H, rtol=1e-12)
 
     with pytest.raises(ControllerConfigError, match="fixed_time_terms"):

@@ -33,8 +33,12 @@ def test_A_B_match_plant_md_printed_numbers(paper_plant):
     A, B = paper_plant
     # plant.md, "Linearisation", g = 9.8; tolerance = half a unit of the last printed digit
     printed = {
-        (2, 1): (1.0727, 4), (2, 2): (-2.2510, 4), (2, 3): (0.0002, 4),
-        (3, 1): (-29.195, 3), (3, 2): (6.0445, 4), (3, 3): (-0.0055, 4),
+        (2, 1): (1.0727, 4),
+        (2, 2): (-2.2510, 4),
+        (2, 3): (0.0002, 4),
+        (3, 1): (-29.195, 3),
+        (3, 2): (6.0445, 4),
+        (3, 3): (-0.0055, 4),
     }
     for (i, j), (value, digits) in printed.items():
         assert abs(A[i, j] - value) <= 0.5 * 10.0**-digits, (i, j, A[i, j])
@@ -57,11 +61,19 @@ def _nonlinear_rhs(z, u, p):
 def test_A_B_are_the_jacobian_of_the_nonlinear_model(paper_plant):
     A, B = paper_plant
     step = 1e-6
-    J = np.column_stack([
-        (_nonlinear_rhs(step * np.eye(4)[k], 0.0, PAPER_PARAMETERS) - _nonlinear_rhs(-step * np.eye(4)[k], 0.0, PAPER_PARAMETERS)) / (2 * step)
-        for k in range(4)
-    ])
-    JB = (_nonlinear_rhs(np.zeros(4), step, PAPER_PARAMETERS) - _nonlinear_rhs(np.zeros(4), -step, PAPER_PARAMETERS)) / (2 * step)
+    J = np.column_stack(
+        [
+            (
+                _nonlinear_rhs(step * np.eye(4)[k], 0.0, PAPER_PARAMETERS)
+                - _nonlinear_rhs(-step * np.eye(4)[k], 0.0, PAPER_PARAMETERS)
+            )
+            / (2 * step)
+            for k in range(4)
+        ]
+    )
+    JB = (
+        _nonlinear_rhs(np.zeros(4), step, PAPER_PARAMETERS) - _nonlinear_rhs(np.zeros(4), -step, PAPER_PARAMETERS)
+    ) / (2 * step)
     assert np.allclose(A, J, rtol=1e-7, atol=1e-8)
     assert np.allclose(B, JB, rtol=1e-7, atol=1e-10)
 

@@ -59,23 +59,26 @@ class Flaky(FeedbackController):
 def _run(tmp_path, controller):
     plant = LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=H)
     with pytest.raises(ControllerError) as caught:
-        cosim.run_scenario(RAW, tmp_path, progress=False, plant_factory=lambda scenario: plant,
-                           controller=controller)
+        cosim.run_scenario(RAW, tmp_path, progress=False, plant_factory=lambda scenario: plant, controller=controller)
     return caught.value
 
 
-@pytest.mark.parametrize("how, expected", [
-    ("raise", "raised ZeroDivisionError: integer division or modulo by zero"),
-    ("vector", "returned array(["),
-    ("none", "returned None of type NoneType; expected one number u (N): a float or a size-1 array"),
-    ("signals", "returned [4.0] of type list; expected 2 values, one per signal_names ['s', 'gain_norm']"),
-])
+@pytest.mark.parametrize(
+    "how, expected",
+    [
+        ("raise", "raised ZeroDivisionError: integer division or modulo by zero"),
+        ("vector", "returned array(["),
+        ("none", "returned None of type NoneType; expected one number u (N): a float or a size-1 array"),
+        ("signals", "returned [4.0] of type list; expected 2 values, one per signal_names ['s', 'gain_norm']"),
+    ],
+)
 def test_misbehaving_controller_is_named_with_step_and_time_and_the_rows_are_kept(tmp_path, how, expected):
     error = _run(tmp_path, Flaky(how, at=3))
     message = str(error)
     call = "signals" if how == "signals" else "step"
-    assert message.startswith(f"controller test_controller_errors.Flaky (name 'flaky-pd'): {call}() at step k = 3, "
-                              "t = 0.003 s "), message
+    assert message.startswith(
+        f"controller test_controller_errors.Flaky (name 'flaky-pd'): {call}() at step k = 3, t = 0.003 s "
+    ), message
     assert expected in message
     if how == "vector":
         assert "(shape (2,))" in message and "expected one number u (N)" in message
@@ -92,6 +95,7 @@ def test_misbehaving_controller_is_named_with_step_and_time_and_the_rows_are_kep
 
 def test_a_controller_failing_in_reset_is_named_too(tmp_path):
     error = _run(tmp_path, Flaky("reset"))
-    assert str(error).startswith("controller test_controller_errors.Flaky (name 'flaky-pd'): reset() at step k = 0, "
-                                 "t = 0.0 s raised RuntimeError: gains not designed")
-
+    assert str(error).startswith(
+        "controller test_controller_errors.Flaky (name 'flaky-pd'): reset() at step k = 0, "
+        "t = 0.0 s raised RuntimeError: gains not designed"
+    )

@@ -58,7 +58,11 @@ def test_lowpass_sine_response_matches_analytic():
     def continuous(tt):
         wt = omega * TAU
         phase = omega * (tt - H_STEP / 2)
-        return (np.sin(phase) - wt * np.cos(phase) + np.exp(-tt / TAU) * (wt * np.cos(-omega * H_STEP / 2) - np.sin(-omega * H_STEP / 2))) / (1 + wt**2)
+        return (
+            np.sin(phase)
+            - wt * np.cos(phase)
+            + np.exp(-tt / TAU) * (wt * np.cos(-omega * H_STEP / 2) - np.sin(-omega * H_STEP / 2))
+        ) / (1 + wt**2)
 
     # The staircase minus the delayed sine is a zero-mean sawtooth of amplitude omega h / 2;
     # the filter passes about h / (2 pi tau) ~ 0.08 of it. A tenth of the sawtooth is the
@@ -95,7 +99,6 @@ def test_controller_filters_match_analytic_step_and_sine(plant):
     wt = omega * TAU
     expected = 0.1 * (math.sin(omega * tt) - wt * math.cos(omega * tt)) / (1 + wt**2)
     assert ctrl.estimator_state()["e_f"][1] == pytest.approx(expected, abs=0.1 * 0.1 * omega * H_STEP / 2)
-
 
 
 def test_controller_phi_f_matches_analytic_sine_response(plant):
@@ -178,10 +181,14 @@ def test_rbf_and_sign_functions_match_formulas():
 
     for y in (-0.7, -0.01, 0.0, 0.003, 0.4):
         b, eps = 10.0, 0.05
-        assert K.smooth_sign(y, K.SIGN_SMOOTH, b, eps) == pytest.approx((1 - math.exp(-b * y)) / (1 + math.exp(-b * y)), abs=1e-15)
+        assert K.smooth_sign(y, K.SIGN_SMOOTH, b, eps) == pytest.approx(
+            (1 - math.exp(-b * y)) / (1 + math.exp(-b * y)), abs=1e-15
+        )
         assert K.smooth_sign(y, K.SIGN_SIGN, b, eps) == (y > 0) - (y < 0)
         assert K.smooth_sign(y, K.SIGN_SAT, b, eps) == max(-1.0, min(1.0, y / eps))
-        assert K.smooth_sign(y, K.SIGN_TANH, b, eps) == pytest.approx((1 - math.exp(-2 * y / eps)) / (1 + math.exp(-2 * y / eps)), abs=1e-15)
+        assert K.smooth_sign(y, K.SIGN_TANH, b, eps) == pytest.approx(
+            (1 - math.exp(-2 * y / eps)) / (1 + math.exp(-2 * y / eps)), abs=1e-15
+        )
         for kind in ("smooth", "sign", "sat", "tanh"):
             sg = SignFunction(kind=kind, b=b, eps=eps)
             assert float(sg(y)) == pytest.approx(K.smooth_sign(y, sg.code, b, eps), abs=1e-15)
@@ -230,7 +237,17 @@ def _reference_step(p: ProposedParams, st: dict, e: np.ndarray):
         "I": st["I"] + p.h * float(E @ (A + np.outer(B, H)) @ e),
         "Ee0": st["Ee0"],
     }
-    return u, {"s": s, "u_s": u_s, "u_d": u_d, "gamma_norm": float(np.linalg.norm(gamma)), "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0])}, new
+    return (
+        u,
+        {
+            "s": s,
+            "u_s": u_s,
+            "u_d": u_d,
+            "gamma_norm": float(np.linalg.norm(gamma)),
+            "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0]),
+        },
+        new,
+    )
 
 
 @pytest.mark.parametrize(
@@ -239,14 +256,30 @@ def _reference_step(p: ProposedParams, st: dict, e: np.ndarray):
 )
 def test_kernel_matches_reference_transcription(plant, sign, fixed_time_terms, estimator_fixed_time_terms):
     A, B = plant
-    p = ProposedParams(A=A, B=B, H=H_PAPER, E=E_PAPER, h=H_STEP, sign=SignFunction(kind=sign, eps=0.05),
-                       estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]), fixed_time_terms=fixed_time_terms,
-                       estimator_fixed_time_terms=estimator_fixed_time_terms)
+    p = ProposedParams(
+        A=A,
+        B=B,
+        H=H_PAPER,
+        E=E_PAPER,
+        h=H_STEP,
+        sign=SignFunction(kind=sign, eps=0.05),
+        estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]),
+        fixed_time_terms=fixed_time_terms,
+        estimator_fixed_time_terms=estimator_fixed_time_terms,
+    )
     ctrl = ProposedController(p)
     e = np.array([0.12, 0.34, 0.23, 0.19])
     ctrl.reset(e)
-    st = {"w": np.zeros(4), "P": np.zeros((4, 4)), "Q": np.zeros(4), "e_f": np.zeros(4), "u_f": 0.0,
-          "phi_f": np.zeros(4), "I": 0.0, "Ee0": float(E_PAPER @ e)}
+    st = {
+        "w": np.zeros(4),
+        "P": np.zeros((4, 4)),
+        "Q": np.zeros(4),
+        "e_f": np.zeros(4),
+        "u_f": 0.0,
+        "phi_f": np.zeros(4),
+        "I": 0.0,
+        "Ee0": float(E_PAPER @ e),
+    }
     Ad = np.eye(4) + H_STEP * A  # any plant will do here: both see the same e_k
     for k in range(400):
         u_ref, sig_ref, st = _reference_step(p, st, e)
@@ -275,10 +308,12 @@ def _reference_variant_step(p: ProposedParams, st: dict, e: np.ndarray):
     s = float(E @ e) - st["Ee0"] - st["I"]
     a3, a4 = (p.a3, p.a4) if p.fixed_time_terms else (0.0, 0.0)
     # eq. (46)
-    u_s = (-p.a1 * Phi * s
-           - st["eps_r"] * p.zeta * Phi * s * abs(s * Phi) / (abs(Phi * s) ** 2 + p.eps)
-           - a3 * Phi * s * abs(s)
-           - a4 * Phi * float(p.sign(s)))
+    u_s = (
+        -p.a1 * Phi * s
+        - st["eps_r"] * p.zeta * Phi * s * abs(s * Phi) / (abs(Phi * s) ** 2 + p.eps)
+        - a3 * Phi * s * abs(s)
+        - a4 * Phi * float(p.sign(s))
+    )
     u_d = -float(phi @ st["w"])
     u = float(H @ e) + u_d + u_s
     est = p.estimator
@@ -300,8 +335,15 @@ def _reference_variant_step(p: ProposedParams, st: dict, e: np.ndarray):
         "I": st["I"] + p.h * float(E @ (A + np.outer(B, H)) @ e),
         "Ee0": st["Ee0"],
     }
-    sig = {"s": s, "u_s": u_s, "u_d": u_d, "xi_hat": -u_d, "eps_r_hat": st["eps_r"],
-           "gamma_norm": float(np.linalg.norm(gamma)), "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0])}
+    sig = {
+        "s": s,
+        "u_s": u_s,
+        "u_d": u_d,
+        "xi_hat": -u_d,
+        "eps_r_hat": st["eps_r"],
+        "gamma_norm": float(np.linalg.norm(gamma)),
+        "lambda_min_P": float(np.linalg.eigvalsh(st["P"])[0]),
+    }
     return u, sig, adapting, new
 
 
@@ -313,14 +355,34 @@ def test_adaptive_bound_variant_matches_reference_transcription(plant, sign, eps
     disturbance 0.4 + 6 sin(12 t) carries s through it both ways and changes its sign.
     """
     A, B = plant
-    p = ProposedParams(A=A, B=B, H=H_PAPER, E=E_PAPER, h=H_STEP, eps=0.02, sign=SignFunction(kind=sign, eps=0.05),
-                       estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]), adaptive_bound=True,
-                       zeta=1.5, eta=2.0, eps_r_hat0=eps_r_hat0)
+    p = ProposedParams(
+        A=A,
+        B=B,
+        H=H_PAPER,
+        E=E_PAPER,
+        h=H_STEP,
+        eps=0.02,
+        sign=SignFunction(kind=sign, eps=0.05),
+        estimator=EstimatorParams(Lambda=[0.6, 0.5, 0.4, 0.3]),
+        adaptive_bound=True,
+        zeta=1.5,
+        eta=2.0,
+        eps_r_hat0=eps_r_hat0,
+    )
     ctrl = ProposedController(p)
     e = np.array([0.12, 0.34, 0.23, 0.19])
     ctrl.reset(e)
-    st = {"w": np.zeros(4), "eps_r": eps_r_hat0, "P": np.zeros((4, 4)), "Q": np.zeros(4), "e_f": np.zeros(4),
-          "u_f": 0.0, "phi_f": np.zeros(4), "I": 0.0, "Ee0": float(E_PAPER @ e)}
+    st = {
+        "w": np.zeros(4),
+        "eps_r": eps_r_hat0,
+        "P": np.zeros((4, 4)),
+        "Q": np.zeros(4),
+        "e_f": np.zeros(4),
+        "u_f": 0.0,
+        "phi_f": np.zeros(4),
+        "I": 0.0,
+        "Ee0": float(E_PAPER @ e),
+    }
     Ad = np.eye(4) + H_STEP * A
     adapting, s_values = [], []
     for k in range(600):

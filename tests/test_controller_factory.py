@@ -56,7 +56,7 @@ def test_describe_options_lists_every_key_with_its_default():
     text = controller.describe_options()
     for method in METHODS:
         assert f"`{method}`" in text
-        for key, spec in method_options(method).items():
+        for key in method_options(method):
             assert f"| `{key}` |" in text
     assert "| `tau` | `0.002` |" in text and "| `lmi_h_max` | `(none)` |" in text
     # norms print as norms, absolute values are escaped, and every row has its 3 cells

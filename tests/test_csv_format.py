@@ -13,12 +13,55 @@ from cosim.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 EDGE_CASES = [
-    0.0, -0.0, 1.0, -1.0, 2.0, 1e16, -1e16, 1e15, 9999999999999998.0, 1e-4, -1e-4, 1e-5, 1e-6,
-    1e-7, 1e-9, 1e-10, 1e-11, 9.999999999999999e-05, 9.999999999999999e-06, 1.0000000000000001e-10,
-    0.0001234, 123456789012345678.0, 5e-324, -5e-324, 2.2250738585072014e-308,
-    1.7976931348623157e308, -1.7976931348623157e308, np.nan, -np.nan, np.inf, -np.inf,
-    2.0**53, 2.0**53 + 2, 2.0**60, 1e22, 1e23, 999999999.9999999, 999999999.0, 1e9, 1e10,
-    1e17, 99999999999999999.0, 0.1, 0.3, 1 / 3, 123456.0, -7.0, 1.5e-7, 12345.678,
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    2.0,
+    1e16,
+    -1e16,
+    1e15,
+    9999999999999998.0,
+    1e-4,
+    -1e-4,
+    1e-5,
+    1e-6,
+    1e-7,
+    1e-9,
+    1e-10,
+    1e-11,
+    9.999999999999999e-05,
+    9.999999999999999e-06,
+    1.0000000000000001e-10,
+    0.0001234,
+    123456789012345678.0,
+    5e-324,
+    -5e-324,
+    2.2250738585072014e-308,
+    1.7976931348623157e308,
+    -1.7976931348623157e308,
+    np.nan,
+    -np.nan,
+    np.inf,
+    -np.inf,
+    2.0**53,
+    2.0**53 + 2,
+    2.0**60,
+    1e22,
+    1e23,
+    999999999.9999999,
+    999999999.0,
+    1e9,
+    1e10,
+    1e17,
+    99999999999999999.0,
+    0.1,
+    0.3,
+    1 / 3,
+    123456.0,
+    -7.0,
+    1.5e-7,
+    12345.678,
 ]
 
 
@@ -29,7 +72,7 @@ def _reference_repr(values):
 def _random_values(rng, n):
     bit_patterns = np.frombuffer(rng.bytes(8 * n), dtype=np.float64)  # every exponent, NaNs
     scaled = rng.standard_normal(n) * 10.0 ** rng.integers(-14, 20, n)  # every decade near 1
-    integers = rng.integers(-10**12, 10**12, n).astype(float)
+    integers = rng.integers(-(10**12), 10**12, n).astype(float)
     small_integers = rng.integers(-1000, 1000, n).astype(float)
     return np.concatenate([bit_patterns, scaled, integers, small_integers, np.array(EDGE_CASES)])
 

@@ -45,8 +45,12 @@ def recorded(tmp_path_factory):
 
 def _open(fmu: Path, log: list | None = None):
     md = read_model_description(str(fmu))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="controller")
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(fmu)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="controller",
+    )
     if log is None:
         slave.instantiate()
     else:
@@ -95,7 +99,7 @@ def test_fmpy_drives_the_fmu_with_recorded_outputs_and_gets_recorded_u(exported,
     h = 0.001
     for k in range(len(recorded) - 1):
         slave.setReal(inputs, y[k].tolist())
-        got.append(slave.getReal(outputs))            # feedthrough: u_k before the step
+        got.append(slave.getReal(outputs))  # feedthrough: u_k before the step
         slave.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
         assert slave.getReal(outputs[:1])[0] == got[-1][0]  # held over [t_k, t_k + h)
     slave.terminate()

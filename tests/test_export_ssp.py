@@ -15,18 +15,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.assemble import build_controller
 from cosim.cli import main
 from cosim.export import ExportError, export_ssp
 from cosim.export.coupling import libcosim_ordering
-from cosim.assemble import build_controller
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 S1 = ROOT / "scenarios" / "paper-s1.toml"
 # Scenario 1 without the master-side blocks (not in the SSP), one second of simulated time.
-NEUTRAL = ["simulation.stop=1.0", "output.figures=false", 'disturbance.type="none"',
-           "actuator_fault.bias=0.0", "actuator_fault.error_gains=[0.0, 0.0, 0.0, 0.0]"]
+NEUTRAL = [
+    "simulation.stop=1.0",
+    "output.figures=false",
+    'disturbance.type="none"',
+    "actuator_fault.bias=0.0",
+    "actuator_fault.error_gains=[0.0, 0.0, 0.0, 0.0]",
+]
 Y = ("d", "theta", "d_dot", "theta_dot")
 
 libcosimpy = pytest.importorskip("libcosimpy")
@@ -62,8 +67,12 @@ def test_package_layout(ssp):
     with zipfile.ZipFile(ssp) as zf:
         names = set(zf.namelist())
         ssd = zf.read("SystemStructure.ssd").decode()
-    assert {"SystemStructure.ssd", "resources/Controller.fmu", "resources/plant.ssv",
-            "resources/controller.ssv"} <= names
+    assert {
+        "SystemStructure.ssd",
+        "resources/Controller.fmu",
+        "resources/plant.ssv",
+        "resources/controller.ssv",
+    } <= names
     assert 'osp:FixedStepAlgorithm baseStepSize="0.001"' in ssd
     assert 'stopTime="1.0"' in ssd
     assert ssd.count("<ssd:Connection ") == 5
@@ -74,11 +83,15 @@ def test_libcosim_runs_the_ssp_and_agrees_with_cosim_run(ssp, tmp_path):
     scenario = load_scenario(S1, NEUTRAL)
     n = 1000
     y_lc, u_lc = _run_libcosim(ssp, n)
-    ours = run_scenario(scenario, tmp_path / "run", progress=False,
-                        controller_factory=lambda s, A, B: libcosim_ordering(build_controller(s, A, B))).result
+    ours = run_scenario(
+        scenario,
+        tmp_path / "run",
+        progress=False,
+        controller_factory=lambda s, A, B: libcosim_ordering(build_controller(s, A, B)),
+    ).result
     # libcosim row j is after j + 1 steps: y(t_(j+1)), and (its observer reads the input the plant
     # last stepped with) the u held over [t_j, t_(j+1)).
-    y_ours = np.column_stack([ours[n_][1:n + 1] for n_ in Y])
+    y_ours = np.column_stack([ours[n_][1 : n + 1] for n_ in Y])
     u_ours = ours["u"][:n]
     assert np.max(np.abs(y_lc - y_ours)) <= 1e-9
     assert np.max(np.abs(u_lc - u_ours)) <= 1e-9
@@ -89,8 +102,13 @@ def test_libcosim_runs_the_ssp_and_agrees_with_cosim_run(ssp, tmp_path):
 
 
 def test_names_are_checked_against_the_model_descriptions_before_writing(tmp_path):
-    overrides = [*NEUTRAL, ('plant.mapping = {inputs = {u = "u"}, outputs = {d = "dd", theta = "theta", '
-                            'd_dot = "d_dot", theta_dot = "theta_dot"}}')]
+    overrides = [
+        *NEUTRAL,
+        (
+            'plant.mapping = {inputs = {u = "u"}, outputs = {d = "dd", theta = "theta", '
+            'd_dot = "d_dot", theta_dot = "theta_dot"}}'
+        ),
+    ]
     scenario = load_scenario(S1, overrides)
     out = tmp_path / "System.ssp"
     with pytest.raises(ExportError, match=r"'dd' is not a variable of this FMU; closest: d\b"):
@@ -99,7 +117,12 @@ def test_names_are_checked_against_the_model_descriptions_before_writing(tmp_pat
 
 
 def test_wrong_causality_is_refused(tmp_path):
-    overrides = [*NEUTRAL, ('plant.mapping = {inputs = {u = "d"}, outputs = {d = "d", theta = "theta", '
-                            'd_dot = "d_dot", theta_dot = "theta_dot"}}')]
+    overrides = [
+        *NEUTRAL,
+        (
+            'plant.mapping = {inputs = {u = "d"}, outputs = {d = "d", theta = "theta", '
+            'd_dot = "d_dot", theta_dot = "theta_dot"}}'
+        ),
+    ]
     with pytest.raises(ExportError, match=r"'d' has causality 'output'; expected 'input'"):
         export_ssp(load_scenario(S1, overrides), tmp_path / "System.ssp")

@@ -65,8 +65,9 @@ def test_highly_compressed_entry_is_refused_with_ratio_sizes_and_cap(fmu2_path, 
     packed = zipfile.ZipFile(bomb).getinfo("resources/zeros.bin").compress_size
     ratio = 8 * MIB / packed
     assert ratio > 200  # deflate packs zeros about 1000:1
-    message = _refused(bomb, "'resources/zeros.bin'", f"{ratio:.0f}:1", f"{8 * MIB} bytes (8.0 MiB)",
-                       f"{packed} bytes", "cap of 200:1")
+    message = _refused(
+        bomb, "'resources/zeros.bin'", f"{ratio:.0f}:1", f"{8 * MIB} bytes (8.0 MiB)", f"{packed} bytes", "cap of 200:1"
+    )
     assert "max_compression_ratio" in message
     # keyword-overridable: a caller who trusts the file raises the cap
     with extract_fmu(bomb, limits=ArchiveLimits(max_compression_ratio=1e6)) as extracted:
@@ -84,8 +85,13 @@ def test_total_uncompressed_size_cap(fmu2_path, tmp_path):
     with zipfile.ZipFile(fmu2_path) as archive:
         total = sum(m.file_size for m in archive.infolist())
     cap = total - 1
-    message = _refused(fmu2_path, f"would extract to {total} bytes", f"cap of {cap} bytes",
-                       "max_uncompressed_bytes", limits=ArchiveLimits(max_uncompressed_bytes=cap))
+    message = _refused(
+        fmu2_path,
+        f"would extract to {total} bytes",
+        f"cap of {cap} bytes",
+        "max_uncompressed_bytes",
+        limits=ArchiveLimits(max_uncompressed_bytes=cap),
+    )
     assert "refused" in message
 
 
@@ -110,14 +116,14 @@ def test_symlink_entry_is_refused(fmu2_path, tmp_path):
 def test_duplicate_model_description_is_refused(fmu2_path, tmp_path):
     with zipfile.ZipFile(fmu2_path) as archive:
         xml = archive.read("modelDescription.xml")
-    bad = _rebuilt(fmu2_path, tmp_path / "dup.fmu",
-                   extra=[("modelDescription.xml", xml.replace(b"CartPendulum", b"Other"))])
+    bad = _rebuilt(
+        fmu2_path, tmp_path / "dup.fmu", extra=[("modelDescription.xml", xml.replace(b"CartPendulum", b"Other"))]
+    )
     _refused(bad, "'modelDescription.xml'", "more than once")
 
 
 def test_case_colliding_names_are_refused(fmu2_path, tmp_path):
-    bad = _rebuilt(fmu2_path, tmp_path / "case.fmu",
-                   extra=[("resources/Note.txt", b"a"), ("resources/note.txt", b"b")])
+    bad = _rebuilt(fmu2_path, tmp_path / "case.fmu", extra=[("resources/Note.txt", b"a"), ("resources/note.txt", b"b")])
     _refused(bad, "'resources/Note.txt'", "'resources/note.txt'", "letter case")
 
 
@@ -145,8 +151,7 @@ def test_limits_are_checked(fmu2_path):
 def _garbage_binary(fmu2_path: Path, tmp_path: Path) -> Path:
     with zipfile.ZipFile(fmu2_path) as archive:
         library = next(n for n in archive.namelist() if n.startswith("binaries/linux64/") and n.endswith(".so"))
-    return _rebuilt(fmu2_path, tmp_path / "garbage.fmu",
-                    replace={library: b"this is not a shared library\n" * 64})
+    return _rebuilt(fmu2_path, tmp_path / "garbage.fmu", replace={library: b"this is not a shared library\n" * 64})
 
 
 def test_failed_load_restores_the_working_directory(fmu2_path, tmp_path, monkeypatch):

@@ -37,9 +37,11 @@ def _with_description(source: Path, target: Path, edit) -> Path:
 @pytest.fixture
 def bounded_vendor(vendor_fmu_path, tmp_path) -> Path:
     """VendorCart with m_cart in [1, 100] kg and the state x_mm (its start value) in [-500, 500] mm."""
+
     def edit(xml: bytes) -> bytes:
         xml = xml.replace(b'<Real unit="kg" start="18.04"/>', b'<Real unit="kg" start="18.04" min="1" max="100"/>')
         return re.sub(rb'(name="x_mm".*?<Real unit="mm")', rb'\1 min="-500" max="500"', xml, flags=re.S)
+
     return _with_description(vendor_fmu_path, tmp_path / "BoundedVendor.fmu", edit)
 
 
@@ -73,8 +75,10 @@ def test_min_through_a_declared_type_fmi3(fmu3_path, tmp_path):
     def edit(xml: bytes) -> bytes:
         # Mp's own min (DBL_MIN) would win over its type's: drop it, so the type's bound applies
         xml = re.sub(rb'(<Float64 name="Mp"[^>]*?) min="[^"]*"', rb"\1", xml)
-        return xml.replace(b'<Float64Type name="Mass" quantity="Mass" unit="kg"/>',
-                           b'<Float64Type name="Mass" quantity="Mass" unit="kg" min="0.001"/>')
+        return xml.replace(
+            b'<Float64Type name="Mass" quantity="Mass" unit="kg"/>',
+            b'<Float64Type name="Mass" quantity="Mass" unit="kg" min="0.001"/>',
+        )
 
     bounded = _with_description(fmu3_path, tmp_path / "bounded3.fmu", edit)
     mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs, {"Mp": 0.0})
@@ -86,12 +90,16 @@ def test_min_through_a_declared_type_fmi3(fmu3_path, tmp_path):
 
 def test_cosim_run_with_a_parameter_out_of_range_is_exit_2(fmu2_path, tmp_path, capsys):
     bounded = _with_description(
-        fmu2_path, tmp_path / "bounded2.fmu",
-        lambda xml: re.sub(rb'(name="Mc".*?<Real [^>]*?)min="[^"]*"', rb'\1min="1" max="100"', xml, count=1,
-                           flags=re.S))
+        fmu2_path,
+        tmp_path / "bounded2.fmu",
+        lambda xml: re.sub(
+            rb'(name="Mc".*?<Real [^>]*?)min="[^"]*"', rb'\1min="1" max="100"', xml, count=1, flags=re.S
+        ),
+    )
     out = tmp_path / "out"
-    code = main(["run", PAPER_S1, "--set", f"plant.fmu={bounded}", "--set", "plant.parameters.Mc=1000",
-                 "-o", str(out), *SHORT])
+    code = main(
+        ["run", PAPER_S1, "--set", f"plant.fmu={bounded}", "--set", "plant.parameters.Mc=1000", "-o", str(out), *SHORT]
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     assert "[plant.parameters].Mc: 1000 kg" in err and "min = 1, max = 100" in err  # the key the user wrote

@@ -20,6 +20,7 @@ M = np.array([[0.0, 1.0], [-40.0, -0.8]])
 T_EVENT = 0.0105
 JUMP = np.array([1.0, -1.0])  # does not commute with M, so the event time matters
 
+
 class ScriptedModelExchange:
     """The ModelExchangeCalls protocol implemented in Python for x' = M x."""
 
@@ -38,12 +39,14 @@ class ScriptedModelExchange:
         def set_time(t):
             self.t = t
             return 0
+
         return set_time
 
     def states_setter(self, buffer, n):
         def set_states():
             self.x[:] = np.ctypeslib.as_array(buffer)[:n]
             return 0
+
         return set_states
 
     def derivatives_getter(self, pointer, n):
@@ -57,6 +60,7 @@ class ScriptedModelExchange:
             for i in range(n):
                 pointer[i] = dx[i]
             return 0
+
         return get_derivatives
 
     # mode changes
@@ -84,11 +88,13 @@ class ScriptedModelExchange:
     def completed_integrator_step(self):
         return 0, False, self.terminate_at is not None and self.t >= self.terminate_at
 
+
 def _exact(x0, t):
     x0 = np.asarray(x0, dtype=float)
     if t <= T_EVENT:
         return expm(M * t) @ x0
     return expm(M * (t - T_EVENT)) @ (JUMP * (expm(M * T_EVENT) @ x0))
+
 
 @pytest.mark.parametrize("h", [1e-3, 4e-3, 0.05])
 def test_dopri5_with_time_event_matches_matrix_exponential(h):
@@ -107,6 +113,7 @@ def test_dopri5_with_time_event_matches_matrix_exponential(h):
     assert fmu.events_at == [T_EVENT]  # hit exactly, once
     assert worst < 1e-9
 
+
 def test_derivative_failure_is_reported():
     fmu = ScriptedModelExchange([1.0, 0.0], fail_after=20)
     stepper = DormandPrinceIntegrator(fmu, n_states=2, rtol=1e-10)
@@ -115,6 +122,7 @@ def test_derivative_failure_is_reported():
         for k in range(100):
             stepper.advance(k * 1e-3, 1e-3)
     assert caught.value.status == 3 and caught.value.terminated_at is None
+
 
 def test_terminate_request_carries_the_time_reached():
     fmu = ScriptedModelExchange([1.0, 0.0], event_time=None)
@@ -129,12 +137,14 @@ def test_terminate_request_carries_the_time_reached():
     assert 0.0035 <= reached <= 0.004  # the first accepted internal step at or after the request
     np.testing.assert_allclose(stepper.x, expm(M * reached) @ [1.0, 0.0], atol=1e-9)
 
+
 def test_non_contiguous_step_is_refused():
     stepper = DormandPrinceIntegrator(ScriptedModelExchange([1.0, 0.0]), n_states=2, rtol=1e-10)
     stepper.start(0.0)
     stepper.advance(0.0, 1e-3)
     with pytest.raises(IntegratorError, match="communication steps must be contiguous"):
         stepper.advance(0.5, 1e-3)
+
 
 def test_scripted_fmu_implements_the_protocol_and_gets_double_pointers():
     """What the integrator hands the FMU is what FMI's C signature expects: double*."""
@@ -156,12 +166,14 @@ def test_warning_status_is_reported_and_integration_goes_on():
         def set_time_warning(t):
             set_time(t)
             return 1 if t == pytest.approx(warned_at, abs=1e-15) else 0
+
         return set_time_warning
 
     fmu.time_setter = warning_time_setter
     warnings = []
-    stepper = DormandPrinceIntegrator(fmu, n_states=2, rtol=1e-10,
-                                      on_warning=lambda what, t: warnings.append((what, t)))
+    stepper = DormandPrinceIntegrator(
+        fmu, n_states=2, rtol=1e-10, on_warning=lambda what, t: warnings.append((what, t))
+    )
     stepper.start(0.0)
     h = 5e-4
     for k in range(20):

@@ -26,8 +26,9 @@ def status_fmu(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("status_plant")
     library = folder / "StatusPlant.so"
     headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(HERE / "status_plant.c"),
-                    "-o", str(library)], check=True)
+    subprocess.run(
+        ["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(HERE / "status_plant.c"), "-o", str(library)], check=True
+    )
     fmu = folder / "StatusPlant.fmu"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.write(HERE / "modelDescription.xml", "modelDescription.xml")
@@ -99,7 +100,7 @@ def test_after_fatal_no_further_fmi_call(status_fmu, tmp_path, monkeypatch):
     plant.close()
     calls = trace.read_text().split()
     assert "fmi2DoStep->Fatal" in calls
-    assert calls[-1] == "fmi2DoStep->Fatal", calls[calls.index("fmi2DoStep->Fatal"):]  # not even terminate/free
+    assert calls[-1] == "fmi2DoStep->Fatal", calls[calls.index("fmi2DoStep->Fatal") :]  # not even terminate/free
 
 
 def test_normal_run_ends_with_terminate_and_free(status_fmu, tmp_path, monkeypatch):
@@ -121,8 +122,14 @@ def test_master_ends_a_terminated_run_as_terminated_with_the_rows_kept(status_fm
 
     recorder = Recorder()
     with _plant(status_fmu, 2) as plant:
-        master = Master(plant, FeedbackController(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
-                        t0=0.0, h=H, n_steps=10)
+        master = Master(
+            plant,
+            FeedbackController(),
+            ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
+            t0=0.0,
+            h=H,
+            n_steps=10,
+        )
         with pytest.raises(PlantTerminated):
             master.run([recorder])
     outcome = recorder.outcome

@@ -48,10 +48,11 @@ def test_round_trip_gives_the_in_process_timeseries(controller_fmu, tmp_path):
 def test_explicit_mapping_with_a_scale(controller_fmu, tmp_path):
     # the plant's d in mm on the FMU side would be scale 0.001; here an identity written out,
     # plus a signal renamed: recorded under the mapping's key
-    mapping = ('{ inputs = { d = "d", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, '
-               'outputs = { u = { variable = "u", scale = 1.0 }, s = "s" } }')
-    result = run_scenario(_fmu_scenario(controller_fmu, mapping),
-                          tmp_path, progress=False).result
+    mapping = (
+        '{ inputs = { d = "d", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, '
+        'outputs = { u = { variable = "u", scale = 1.0 }, s = "s" } }'
+    )
+    result = run_scenario(_fmu_scenario(controller_fmu, mapping), tmp_path, progress=False).result
     ours = run_scenario(load_scenario(S1, SHORT), tmp_path / "ref", progress=False).result
     assert np.max(np.abs(result["u"] - ours["u"])) <= 1e-12
     assert np.max(np.abs(result["s"] - ours["s"])) <= 1e-12
@@ -59,20 +60,36 @@ def test_explicit_mapping_with_a_scale(controller_fmu, tmp_path):
 
 
 def test_bad_name_gets_closest_matches(controller_fmu, tmp_path):
-    mapping = '{ inputs = { d = "dd", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, outputs = { u = "u" } }'
-    with pytest.raises(MappingError, match=r"inputs.d: FMU variable 'dd' does not exist in Controller.fmu; "
-                                           r"closest matches: d\b"):
+    mapping = (
+        '{ inputs = { d = "dd", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, outputs = { u = "u" } }'
+    )
+    with pytest.raises(
+        MappingError,
+        match=r"inputs.d: FMU variable 'dd' does not exist in Controller.fmu; "
+        r"closest matches: d\b",
+    ):
         run_scenario(_fmu_scenario(controller_fmu, mapping), tmp_path, progress=False)
 
 
 def test_wrong_causality_is_refused(controller_fmu, tmp_path):
-    mapping = '{ inputs = { d = "d", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, outputs = { u = "d" } }'
+    mapping = (
+        '{ inputs = { d = "d", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, outputs = { u = "d" } }'
+    )
     with pytest.raises(MappingError, match=r"outputs.u: FMU variable 'd' has causality 'input'; expected 'output'"):
         run_scenario(_fmu_scenario(controller_fmu, mapping), tmp_path, progress=False)
 
 
 def test_cli_exit_2_on_a_missing_controller_fmu(tmp_path, capsys):
-    code = main(["run", str(S1), "-o", str(tmp_path / "x"), *[arg for o in SHORT for arg in ("--set", o)],
-                 "--set", f'controller = {{ method = "fmu", fmu = "{tmp_path / "nope.fmu"}" }}'])
+    code = main(
+        [
+            "run",
+            str(S1),
+            "-o",
+            str(tmp_path / "x"),
+            *[arg for o in SHORT for arg in ("--set", o)],
+            "--set",
+            f'controller = {{ method = "fmu", fmu = "{tmp_path / "nope.fmu"}" }}',
+        ]
+    )
     assert code == 2
     assert "nope.fmu" in capsys.readouterr().err

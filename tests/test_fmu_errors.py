@@ -46,12 +46,18 @@ class Captured:
         self.version = version
         self.vrs = {v.name: v.valueReference for v in description.modelVariables}
         cls = {(2, False): FMU2Slave, (2, True): FMU2Model, (3, False): FMU3Slave, (3, True): FMU3Model}[
-            (version, model_exchange)]
+            (version, model_exchange)
+        ]
         interface = description.modelExchange if model_exchange else description.coSimulation
-        self.fmu = cls(guid=description.guid, unzipDirectory=str(unzipdir),
-                       modelIdentifier=interface.modelIdentifier, instanceName="bad")
+        self.fmu = cls(
+            guid=description.guid,
+            unzipDirectory=str(unzipdir),
+            modelIdentifier=interface.modelIdentifier,
+            instanceName="bad",
+        )
         self.messages: list[tuple[int, str, str]] = []
         if version == 2:
+
             def logger(env, instance_name, status, category, message):
                 self.messages.append((status, category.decode(), message.decode()))
 
@@ -62,6 +68,7 @@ class Captured:
             self.fmu.instantiate(callbacks=self._callbacks)
             self.fmu.setupExperiment(startTime=0.0)
         else:
+
             def log_message(env, status, category, message):
                 self.messages.append((status, category.decode(), message.decode()))
 
@@ -84,7 +91,7 @@ class Captured:
     def close(self) -> None:
         self.fmu.freeInstance()
 
-    def __enter__(self) -> "Captured":
+    def __enter__(self) -> Captured:
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -115,8 +122,7 @@ def _value_text(value: float) -> str:
     return f"{value:g}"
 
 
-@pytest.mark.parametrize("name, value, reason", BAD_PARAMETERS,
-                         ids=[f"{n}={v}" for n, v, _ in BAD_PARAMETERS])
+@pytest.mark.parametrize("name, value, reason", BAD_PARAMETERS, ids=[f"{n}={v}" for n, v, _ in BAD_PARAMETERS])
 def test_bad_parameter_is_an_error_naming_it(name, value, reason, fmu_path, version, tmp_path):
     with Captured(fmu_path, version, tmp_path) as fmu:
         with pytest.raises(FMICallException) as raised:

@@ -95,8 +95,11 @@ def test_corrupted_entry_fails_crc(tmp_path, vendor_fmu_path):
     bad = tmp_path / "crc.fmu"
     with zipfile.ZipFile(vendor_fmu_path) as zin, zipfile.ZipFile(bad, "w", zipfile.ZIP_STORED) as zout:
         for item in zin.infolist():
-            zout.writestr(zipfile.ZipInfo(item.filename, item.date_time), zin.read(item.filename),
-                          compress_type=zipfile.ZIP_STORED)
+            zout.writestr(
+                zipfile.ZipInfo(item.filename, item.date_time),
+                zin.read(item.filename),
+                compress_type=zipfile.ZIP_STORED,
+            )
     raw = bytearray(bad.read_bytes())
     marker = raw.find(b"fmi2GetDerivatives")  # inside the stored C source
     assert marker > 0
@@ -128,10 +131,12 @@ def test_model_description_invalid_against_schema(tmp_path, vendor_fmu_path):
 
 
 def test_fmi_1_is_refused(tmp_path, vendor_fmu_path):
-    fmi1 = ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            '<fmiModelDescription fmiVersion="1.0" modelName="Old" modelIdentifier="Old" '
-            'guid="{00000000-0000-0000-0000-000000000000}" numberOfContinuousStates="0" '
-            'numberOfEventIndicators="0"><ModelVariables/></fmiModelDescription>')
+    fmi1 = (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<fmiModelDescription fmiVersion="1.0" modelName="Old" modelIdentifier="Old" '
+        'guid="{00000000-0000-0000-0000-000000000000}" numberOfContinuousStates="0" '
+        'numberOfEventIndicators="0"><ModelVariables/></fmiModelDescription>'
+    )
     bad = _rewrite(vendor_fmu_path, tmp_path / "fmi1.fmu", replace={"modelDescription.xml": fmi1})
     with pytest.raises(FmuError, match=r"fmi1\.fmu: FMI version 1\.0 \(FMI 1\.0\) is not supported"):
         inspect_fmu(bad)
@@ -145,9 +150,12 @@ def test_unknown_fmi_version_is_refused(tmp_path, vendor_fmu_path):
 
 
 def test_no_binary_for_this_platform_lists_platforms(tmp_path, vendor_fmu_path):
-    bad = _rewrite(vendor_fmu_path, tmp_path / "nobin.fmu",
-                   drop=lambda n: n.startswith(f"binaries/{fmpy.platform}/"),
-                   extra=[("binaries/win64/VendorCart.dll", b"MZ"), ("binaries/darwin64/VendorCart.dylib", b"x")])
+    bad = _rewrite(
+        vendor_fmu_path,
+        tmp_path / "nobin.fmu",
+        drop=lambda n: n.startswith(f"binaries/{fmpy.platform}/"),
+        extra=[("binaries/win64/VendorCart.dll", b"MZ"), ("binaries/darwin64/VendorCart.dylib", b"x")],
+    )
     with pytest.raises(FmuError) as caught:
         inspect_fmu(bad)
     message = str(caught.value)

@@ -48,8 +48,9 @@ def _instantiate(fmu) -> list[str]:
     messages: list[str] = []
     if isinstance(fmu, (FMU2Slave, FMU2Model)):
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
-                                                  messages.append(message.decode()))
+        callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda env, name, status, category, message: messages.append(message.decode())
+        )
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
         fmu.test_callbacks = callbacks  # alive as long as the instance
@@ -73,8 +74,10 @@ def test_outputs_depend_on_their_state_only_and_derivatives_on_eq_1(description)
     assert outputs == {name: {name} for name in STATES}  # no input: no direct feed-through
     derivatives = {u.variable.name: {d.name for d in u.dependencies} for u in description.derivatives}
     assert derivatives == {
-        "der(d)": {"d_dot"}, "der(theta)": {"theta_dot"},
-        "der(d_dot)": ACCELERATION_KNOWNS, "der(theta_dot)": ACCELERATION_KNOWNS,
+        "der(d)": {"d_dot"},
+        "der(theta)": {"theta_dot"},
+        "der(d_dot)": ACCELERATION_KNOWNS,
+        "der(theta_dot)": ACCELERATION_KNOWNS,
     }
 
 
@@ -109,8 +112,12 @@ def test_fmi2_value_reference_of_time_is_unknown_to_the_fmu(fmu2_path, tmp_path)
     """FMI 3.0's time has value reference 0; in FMI 2.0 no variable has it and getReal refuses it."""
     description = read_model_description(str(fmu2_path))
     unzipdir = extract(str(fmu2_path), str(tmp_path / "x"))
-    fmu = FMU2Slave(guid=description.guid, unzipDirectory=unzipdir,
-                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="t")
+    fmu = FMU2Slave(
+        guid=description.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName="t",
+    )
     messages = _instantiate(fmu)
     try:
         fmu.setupExperiment(startTime=0.0)
@@ -132,8 +139,9 @@ class _ModelExchange:
         self.version = version
         self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
         unzipdir = extract(str(fmu_path), str(tmp_path / "me"))
-        common = dict(unzipDirectory=unzipdir, modelIdentifier=self.description.modelExchange.modelIdentifier,
-                      instanceName="me")
+        common = dict(
+            unzipDirectory=unzipdir, modelIdentifier=self.description.modelExchange.modelIdentifier, instanceName="me"
+        )
         if version == 2:
             self.fmu = FMU2Model(guid=self.description.guid, **common)
             _instantiate(self.fmu)
@@ -168,8 +176,10 @@ class _ModelExchange:
 def test_declared_dependencies_are_those_the_fmu_shows(fmu_path, version, tmp_path, description):
     """Perturb each known at a generic point: exactly the declared unknowns move."""
     unknowns = [u.variable.name for u in description.outputs] + [u.variable.name for u in description.derivatives]
-    declared = {u.variable.name: {d.name for d in u.dependencies}
-                for u in list(description.outputs) + list(description.derivatives)}
+    declared = {
+        u.variable.name: {d.name for d in u.dependencies}
+        for u in list(description.outputs) + list(description.derivatives)
+    }
     point = {"d": 0.4, "theta": 0.7, "d_dot": -0.3, "theta_dot": 1.1, "u": 2.0, "F_dist": -0.5, "tau_dist": 0.2}
     model = _ModelExchange(fmu_path, version, tmp_path)
     try:
@@ -196,8 +206,12 @@ def test_the_setters_enforce_exactly_the_declared_bounds(name, fmu_path, version
             cases += [(float(bound), True), (math.nextafter(float(bound), outward), False)]
     assert cases
     for value, accepted in cases:
-        fmu = slave_class(guid=description.guid, unzipDirectory=unzipdir,
-                          modelIdentifier=description.coSimulation.modelIdentifier, instanceName="b")
+        fmu = slave_class(
+            guid=description.guid,
+            unzipDirectory=unzipdir,
+            modelIdentifier=description.coSimulation.modelIdentifier,
+            instanceName="b",
+        )
         _instantiate(fmu)  # a fresh instance each time: a refused value leaves it in its error state
         setter = fmu.setReal if version == 2 else fmu.setFloat64
         try:
@@ -236,10 +250,18 @@ print("RESULT " + json.dumps(observer.last_real_values(index, read)), flush=True
 def _eq_1(t, x, p, u):
     """plant.md eq. (1) with F_dist = tau_dist = 0: [d, theta, d', theta']'."""
     _, theta, d_dot, theta_dot = x
-    mass = np.array([[p["Mc"] + p["Mp"], p["Mp"] * p["lg"] * math.cos(theta)],
-                     [p["Mp"] * p["lg"] * math.cos(theta), p["Ir"] + p["Mp"] * p["lg"] ** 2]])
-    rhs = np.array([u - p["eta_c"] * d_dot + p["Mp"] * p["lg"] * theta_dot**2 * math.sin(theta),
-                    -p["eta_p"] * theta_dot - p["Mp"] * p["g"] * p["lg"] * math.sin(theta)])
+    mass = np.array(
+        [
+            [p["Mc"] + p["Mp"], p["Mp"] * p["lg"] * math.cos(theta)],
+            [p["Mp"] * p["lg"] * math.cos(theta), p["Ir"] + p["Mp"] * p["lg"] ** 2],
+        ]
+    )
+    rhs = np.array(
+        [
+            u - p["eta_c"] * d_dot + p["Mp"] * p["lg"] * theta_dot**2 * math.sin(theta),
+            -p["eta_p"] * theta_dot - p["Mp"] * p["g"] * p["lg"] * math.sin(theta),
+        ]
+    )
     return [d_dot, theta_dot, *np.linalg.solve(mass, rhs)]
 
 
@@ -251,9 +273,20 @@ def test_libcosim_runs_the_fmi2_fmu_with_no_error_logged_on_eq_1s_trajectory(fmu
     force, stop = 1.5, 3.0
     initial = [[vr[name], value] for name, value in x0.items()] + [[vr["u"], force]]
     completed = subprocess.run(
-        [sys.executable, "-c", _LIBCOSIM_RUN, str(fmu2_path), str(stop), "0.01", json.dumps(initial),
-         json.dumps([vr[name] for name in STATES])],
-        capture_output=True, text=True, timeout=120, check=False,
+        [
+            sys.executable,
+            "-c",
+            _LIBCOSIM_RUN,
+            str(fmu2_path),
+            str(stop),
+            "0.01",
+            json.dumps(initial),
+            json.dumps([vr[name] for name in STATES]),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     log = (completed.stdout + completed.stderr).splitlines()
     assert completed.returncode == 0, log[-20:]
@@ -262,8 +295,9 @@ def test_libcosim_runs_the_fmi2_fmu_with_no_error_logged_on_eq_1s_trajectory(fmu
     assert bad == []
     (result,) = [json.loads(line.removeprefix("RESULT ")) for line in log if line.startswith("RESULT ")]
 
-    reference = solve_ivp(_eq_1, (0.0, stop), list(x0.values()), args=(PLANT_MD, force), method="DOP853",
-                          rtol=1e-12, atol=1e-12).y[:, -1]
+    reference = solve_ivp(
+        _eq_1, (0.0, stop), list(x0.values()), args=(PLANT_MD, force), method="DOP853", rtol=1e-12, atol=1e-12
+    ).y[:, -1]
     assert np.max(np.abs(np.array(result) - reference)) <= 1e-7
 
 
@@ -290,10 +324,18 @@ def test_fmpy_start_values_set_the_initial_state(moved, interface, fmu_path, ver
     start = dict(START) if moved == "all" else {moved: START[moved]}
     x0 = [start.get(name, 0.0) for name in STATES]
     force, stop = 1.5, 2.0
-    result = simulate_fmu(str(fmu_path), fmi_type=interface, stop_time=stop, output_interval=0.05,
-                          relative_tolerance=1e-10, start_values={**start, "u": force}, output=list(STATES))
+    result = simulate_fmu(
+        str(fmu_path),
+        fmi_type=interface,
+        stop_time=stop,
+        output_interval=0.05,
+        relative_tolerance=1e-10,
+        start_values={**start, "u": force},
+        output=list(STATES),
+    )
     simulated = np.column_stack([result[name] for name in STATES])
     np.testing.assert_array_equal(simulated[0], x0)
-    reference = solve_ivp(_eq_1, (0.0, stop), x0, args=(PLANT_MD, force), method="DOP853",
-                          t_eval=result["time"], rtol=1e-12, atol=1e-12).y.T
+    reference = solve_ivp(
+        _eq_1, (0.0, stop), x0, args=(PLANT_MD, force), method="DOP853", t_eval=result["time"], rtol=1e-12, atol=1e-12
+    ).y.T
     assert np.max(np.abs(simulated - reference)) <= (1e-8 if interface == "CoSimulation" else 1e-6)

@@ -53,9 +53,14 @@ def parse_mo_declarations(path: Path) -> dict[str, dict]:
         else:
             start = float(modifiers["start"]) if "start" in modifiers else None  # the states'; None for inputs
         declarations[match["name"]] = dict(
-            causality=match["prefix"], type=match["type"], unit=modifiers.get("unit"), start=start,
-            fixed=modifiers.get("fixed"), description=match["description"],
-            min=float(modifiers["min"]) if "min" in modifiers else None, display_unit=modifiers.get("displayUnit"),
+            causality=match["prefix"],
+            type=match["type"],
+            unit=modifiers.get("unit"),
+            start=start,
+            fixed=modifiers.get("fixed"),
+            description=match["description"],
+            min=float(modifiers["min"]) if "min" in modifiers else None,
+            display_unit=modifiers.get("displayUnit"),
         )
     return declarations
 

@@ -26,8 +26,18 @@ def test_archive_layout(fmu_path, version):
     platform_dir = fmpy.platform if version == 2 else fmpy.platform_tuple
     assert "modelDescription.xml" in names
     assert f"binaries/{platform_dir}/CartPendulum{fmpy.sharedLibraryExtension}" in names
-    expected_sources = {"model.c", "model.h", "dopri5.c", "dopri5.h", "stepper.c", "stepper.h", "instance.c",
-                        "instance.h", "config.h", f"fmi{version}Functions.c"}
+    expected_sources = {
+        "model.c",
+        "model.h",
+        "dopri5.c",
+        "dopri5.h",
+        "stepper.c",
+        "stepper.h",
+        "instance.c",
+        "instance.h",
+        "config.h",
+        f"fmi{version}Functions.c",
+    }
     assert {f"sources/{name}" for name in expected_sources} <= names
     assert f"sources/fmi{5 - version}Functions.c" not in names  # only this version's glue
     assert ("sources/buildDescription.xml" in names) == (version == 3)
@@ -63,8 +73,7 @@ def test_exported_symbols_are_only_the_fmi_api(fmu_path, version, tmp_path):
     platform_dir = fmpy.platform if version == 2 else fmpy.platform_tuple
     with zipfile.ZipFile(fmu_path) as archive:
         library = archive.extract(f"binaries/{platform_dir}/CartPendulum.so", tmp_path)
-    output = subprocess.run([nm, "-D", "--defined-only", library], capture_output=True, text=True,
-                            check=True).stdout
+    output = subprocess.run([nm, "-D", "--defined-only", library], capture_output=True, text=True, check=True).stdout
     symbols = [line.split()[-1] for line in output.splitlines() if line.strip()]
     assert symbols, "no exported symbols at all"
     assert all(s.startswith(f"fmi{version}") for s in symbols), [s for s in symbols if not s.startswith("fmi")]

@@ -34,14 +34,18 @@ def reference_rhs(p: dict, x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Eq. (1) of plant.md: M(theta) q'' = forces, solved with numpy."""
     d, theta, d_dot, theta_dot = x
     u, f_dist, tau_dist = w
-    mass = np.array([
-        [p["Mc"] + p["Mp"], p["Mp"] * p["lg"] * math.cos(theta)],
-        [p["Mp"] * p["lg"] * math.cos(theta), p["Ir"] + p["Mp"] * p["lg"] ** 2],
-    ])
-    forces = np.array([
-        u + f_dist - p["eta_c"] * d_dot + p["Mp"] * p["lg"] * theta_dot ** 2 * math.sin(theta),
-        tau_dist - p["eta_p"] * theta_dot - p["Mp"] * p["g"] * p["lg"] * math.sin(theta),
-    ])
+    mass = np.array(
+        [
+            [p["Mc"] + p["Mp"], p["Mp"] * p["lg"] * math.cos(theta)],
+            [p["Mp"] * p["lg"] * math.cos(theta), p["Ir"] + p["Mp"] * p["lg"] ** 2],
+        ]
+    )
+    forces = np.array(
+        [
+            u + f_dist - p["eta_c"] * d_dot + p["Mp"] * p["lg"] * theta_dot**2 * math.sin(theta),
+            tau_dist - p["eta_p"] * theta_dot - p["Mp"] * p["g"] * p["lg"] * math.sin(theta),
+        ]
+    )
     d_ddot, theta_ddot = np.linalg.solve(mass, forces)
     return np.array([d_dot, theta_dot, d_ddot, theta_ddot])
 
@@ -79,20 +83,34 @@ class Case:
 
 
 CASES = [
-    Case("defaults, fine step", dict(DEFAULTS), (0.0, 0.3, 0.0, 0.0),
-         ((0.0, (5.0, 0.5, 0.0)), (1.0, (-3.0, 0.5, 0.0)), (2.5, (0.0, 0.5, 0.1)), (4.0, (2.0, -1.0, 0.1))),
-         step=1e-4),
-    Case("light cart, large swing, coarse step",
-         dict(Mc=5.0, Mp=2.0, lg=0.5, Ir=0.05, eta_c=3.0, eta_p=0.05, g=9.8), (0.2, 2.5, 0.4, -1.0),
-         ((0.0, (10.0, 0.0, 0.0)), (1.0, (-10.0, 2.0, 0.0)), (2.5, (10.0, 0.0, -0.5)), (4.0, (0.0, 0.0, 0.0))),
-         step=0.1),
-    Case("undamped, millisecond step",
-         dict(Mc=1.0, Mp=1.0, lg=1.0, Ir=0.1, eta_c=0.0, eta_p=0.0, g=9.81), (-1.0, -1.2, 0.0, 2.0),
-         ((0.0, (0.0, 0.0, 0.0)), (2.5, (1.5, 0.0, 0.2))),
-         step=1e-3),
-    Case("paper plant, step not dividing 5 s", dict(DEFAULTS, g=9.8), (0.5, -0.8, -0.3, 1.5),
-         ((0.0, (20.0, -5.0, 0.3)),),
-         step=0.0173),
+    Case(
+        "defaults, fine step",
+        dict(DEFAULTS),
+        (0.0, 0.3, 0.0, 0.0),
+        ((0.0, (5.0, 0.5, 0.0)), (1.0, (-3.0, 0.5, 0.0)), (2.5, (0.0, 0.5, 0.1)), (4.0, (2.0, -1.0, 0.1))),
+        step=1e-4,
+    ),
+    Case(
+        "light cart, large swing, coarse step",
+        dict(Mc=5.0, Mp=2.0, lg=0.5, Ir=0.05, eta_c=3.0, eta_p=0.05, g=9.8),
+        (0.2, 2.5, 0.4, -1.0),
+        ((0.0, (10.0, 0.0, 0.0)), (1.0, (-10.0, 2.0, 0.0)), (2.5, (10.0, 0.0, -0.5)), (4.0, (0.0, 0.0, 0.0))),
+        step=0.1,
+    ),
+    Case(
+        "undamped, millisecond step",
+        dict(Mc=1.0, Mp=1.0, lg=1.0, Ir=0.1, eta_c=0.0, eta_p=0.0, g=9.81),
+        (-1.0, -1.2, 0.0, 2.0),
+        ((0.0, (0.0, 0.0, 0.0)), (2.5, (1.5, 0.0, 0.2))),
+        step=1e-3,
+    ),
+    Case(
+        "paper plant, step not dividing 5 s",
+        dict(DEFAULTS, g=9.8),
+        (0.5, -0.8, -0.3, 1.5),
+        ((0.0, (20.0, -5.0, 0.3)),),
+        step=0.0173,
+    ),
 ]
 
 
@@ -106,9 +124,10 @@ def _open(fmu_path: Path, version: int, cls, tmp_path: Path):
     if not unzipdir.exists():
         shutil.unpack_archive(str(fmu_path), unzipdir, format="zip")
     vrs = {v.name: v.valueReference for v in description.modelVariables}
-    identifier = (description.coSimulation if cls in (FMU2Slave, FMU3Slave) else description.modelExchange).modelIdentifier
-    fmu = cls(guid=description.guid, unzipDirectory=str(unzipdir), modelIdentifier=identifier,
-              instanceName="test")
+    identifier = (
+        description.coSimulation if cls in (FMU2Slave, FMU3Slave) else description.modelExchange
+    ).modelIdentifier
+    fmu = cls(guid=description.guid, unzipDirectory=str(unzipdir), modelIdentifier=identifier, instanceName="test")
     return fmu, vrs
 
 
@@ -139,8 +158,7 @@ def _initialise(fmu, version: int, vrs: dict, start: dict, booleans: dict | None
     fmu.exitInitializationMode()
 
 
-def run_cosimulation(fmu_path, version, tmp_path, *, params, x0, inputs_at, step, t_end,
-                     booleans=None, sample_every=1):
+def run_cosimulation(fmu_path, version, tmp_path, *, params, x0, inputs_at, step, t_end, booleans=None, sample_every=1):
     """Step the FMU from 0 with inputs_at(t_k) held over [t_k, t_k + step); return (t, X)."""
     fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
     start = dict(params)
@@ -182,8 +200,15 @@ def reference_trajectory(case: Case, times: np.ndarray) -> np.ndarray:
             continue
         w = np.array(values)
         inside = (times > start + 1e-12) & (times <= stop + 1e-12)
-        solution = solve_ivp(lambda t, y: reference_rhs(case.params, y, w), (start, stop), x,
-                             method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+        solution = solve_ivp(
+            lambda t, y, w=w: reference_rhs(case.params, y, w),
+            (start, stop),
+            x,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+            dense_output=True,
+        )
         assert solution.success, solution.message
         result[inside] = solution.sol(times[inside]).T
         x = solution.y[:, -1]
@@ -193,9 +218,17 @@ def reference_trajectory(case: Case, times: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("case", CASES, ids=[c.label for c in CASES])
 def test_cosimulation_matches_solve_ivp(case, version, fmu_path, tmp_path):
     sample_every = max(1, int(round(0.01 / case.step)))
-    times, states = run_cosimulation(fmu_path, version, tmp_path, params=case.params, x0=case.x0,
-                                     inputs_at=case.inputs_at, step=case.step, t_end=case.t_end,
-                                     sample_every=sample_every)
+    times, states = run_cosimulation(
+        fmu_path,
+        version,
+        tmp_path,
+        params=case.params,
+        x0=case.x0,
+        inputs_at=case.inputs_at,
+        step=case.step,
+        t_end=case.t_end,
+        sample_every=sample_every,
+    )
     reference = reference_trajectory(case, times)
     error = np.max(np.abs(states - reference))
     assert times[-1] == pytest.approx(case.t_end, abs=case.step)
@@ -225,23 +258,27 @@ def _derivatives(fmu, version: int) -> np.ndarray:
 def test_model_exchange_derivatives_match_eq1(version, fmu_path, tmp_path):
     rng = np.random.default_rng(20250245 + version)
     for trial in range(5):
-        params = dict(Mc=rng.uniform(0.5, 30), Mp=rng.uniform(0.1, 10), lg=rng.uniform(0.05, 2),
-                      Ir=rng.uniform(0.01, 1), eta_c=rng.uniform(0, 50), eta_p=rng.uniform(0, 1),
-                      g=rng.uniform(1, 20))
+        params = dict(
+            Mc=rng.uniform(0.5, 30),
+            Mp=rng.uniform(0.1, 10),
+            lg=rng.uniform(0.05, 2),
+            Ir=rng.uniform(0.01, 1),
+            eta_c=rng.uniform(0, 50),
+            eta_p=rng.uniform(0, 1),
+            g=rng.uniform(1, 20),
+        )
         fmu, vrs = _open(fmu_path, version, _model_class(version), tmp_path / f"t{trial}")
         try:
             _initialise(fmu, version, vrs, params)
             fmu.enterContinuousTimeMode()
             for _ in range(20):
-                x = np.concatenate([rng.uniform(-3, 3, 1), rng.uniform(-math.pi, math.pi, 1),
-                                    rng.uniform(-5, 5, 2)])
+                x = np.concatenate([rng.uniform(-3, 3, 1), rng.uniform(-math.pi, math.pi, 1), rng.uniform(-5, 5, 2)])
                 w = rng.uniform(-50, 50, 3)
                 _set_states(fmu, x)
                 _set_real(fmu, version, vrs, dict(zip(INPUT_NAMES, w.tolist())))
                 derivatives = _derivatives(fmu, version)
                 expected = reference_rhs(params, x, w)
-                np.testing.assert_allclose(derivatives, expected, rtol=1e-12,
-                                           atol=1e-12 * np.max(np.abs(expected)))
+                np.testing.assert_allclose(derivatives, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
         finally:
             fmu.freeInstance()
 
@@ -251,9 +288,18 @@ def test_linearized_matches_matrix_exponential(version, fmu_path, tmp_path):
     x0 = (0.1, 0.4, -0.2, 0.5)
     w = np.array([3.0, -1.0, 0.05])
     step = 0.01
-    times, states = run_cosimulation(fmu_path, version, tmp_path, params=params, x0=x0,
-                                     inputs_at=lambda t: tuple(w), step=step, t_end=5.0,
-                                     booleans={"linearized": True}, sample_every=10)
+    times, states = run_cosimulation(
+        fmu_path,
+        version,
+        tmp_path,
+        params=params,
+        x0=x0,
+        inputs_at=lambda t: tuple(w),
+        step=step,
+        t_end=5.0,
+        booleans={"linearized": True},
+        sample_every=10,
+    )
     a, b = linear_system(params)
     # Augmented system [z; w]' = [[A, B], [0, 0]] [z; w]: exact for constant inputs.
     augmented = np.zeros((7, 7))
@@ -293,8 +339,11 @@ def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu_p
     """Save at t = 1 s, run on to 3 s, restore, run to 2 s: the state is eq. (1)'s at 2 s."""
     case = Case("state restore", dict(DEFAULTS), (0.0, 0.6, 0.0, 0.0), ((0.0, (1.0, 0.0, 0.0)),), step=0.05)
     fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
-    get = (lambda names: fmu.getReal([vrs[n] for n in names])) if version == 2 else (
-        lambda names: fmu.getFloat64([vrs[n] for n in names]))
+    get = (
+        (lambda names: fmu.getReal([vrs[n] for n in names]))
+        if version == 2
+        else (lambda names: fmu.getFloat64([vrs[n] for n in names]))
+    )
     try:
         _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, case.x0)))
         _set_real(fmu, version, vrs, {"u": 1.0})
@@ -335,8 +384,7 @@ def test_do_step_reports_the_step_end_as_last_successful_time(version, fmu_path,
         t = 0.0
         for step in (0.1, 1e-3, 0.0173, 2.5, 1e-6):
             if version == 3:
-                event, terminate, early, last_time = fmu.doStep(currentCommunicationPoint=t,
-                                                                communicationStepSize=step)
+                event, terminate, early, last_time = fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
                 assert (event, terminate, early) == (False, False, False), (t, step)
             else:
                 fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)

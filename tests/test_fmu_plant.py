@@ -11,12 +11,11 @@ import logging
 
 import numpy as np
 import pytest
+from vendor_plant.reference import eq1_rhs, simulate_piecewise
 
 from cosim.errors import FmuError, MappingError, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
-from vendor_plant.reference import eq1_rhs, simulate_piecewise
-
 
 H = 1e-3
 N_STEPS = 5000  # 5 s
@@ -188,7 +187,9 @@ def test_misuse_is_reported(fmus):
     with pytest.raises(SimulationError, match=rf"{name}: initialize\(t0 = nan\): the start time must be a finite"):
         plant.initialize(float("nan"))
     plant.initialize(0.0)
-    with pytest.raises(SimulationError, match=rf"{name}: do_step\(t = 0.0, h = 0.0\): the step size h must be a finite number > 0"):
+    with pytest.raises(
+        SimulationError, match=rf"{name}: do_step\(t = 0.0, h = 0.0\): the step size h must be a finite number > 0"
+    ):
         plant.do_step(0.0, 0.0)
     outputs = plant.outputs()
     outputs[:] = 99.0  # a new array each call
@@ -219,8 +220,10 @@ def test_fmu_log_reaches_the_given_logger(fmus, caplog):
 def test_state_derivatives_are_eq1_and_leave_the_integration_alone(fmus, version):
     x = np.array([0.3, -1.1, 0.7, 2.5])
     inputs = np.array([12.0, -3.0, 0.4])
-    with FmuPlant(fmus[version], _mapping(), interface="me") as plant, \
-            FmuPlant(fmus[version], _mapping(), interface="me") as untouched:
+    with (
+        FmuPlant(fmus[version], _mapping(), interface="me") as plant,
+        FmuPlant(fmus[version], _mapping(), interface="me") as untouched,
+    ):
         for p in (plant, untouched):
             p.initialize(0.0)
             p.set_inputs(inputs)

@@ -56,8 +56,11 @@ def test_default_mapping_is_identity_on_plant_md_names():
     mapping = PlantMapping.default()
     assert tuple(mapping.inputs) == MASTER_INPUTS
     assert tuple(mapping.outputs) == MASTER_OUTPUTS
-    assert all(s.variable == k and s.scale == 1.0 and s.offset == 0.0
-               for table in (mapping.inputs, mapping.outputs) for k, s in table.items())
+    assert all(
+        s.variable == k and s.scale == 1.0 and s.offset == 0.0
+        for table in (mapping.inputs, mapping.outputs)
+        for k, s in table.items()
+    )
     assert dict(mapping.parameters) == {}
 
 
@@ -96,8 +99,14 @@ def test_from_dict_orders_inputs_as_the_master():
         (lambda d: d["inputs"].pop("u"), r"s\.toml: inputs is missing required key\(s\) u"),
         (lambda d: d["outputs"].pop("theta_dot"), r"s\.toml: outputs is missing required key\(s\) theta_dot"),
         (lambda d: d.pop("outputs"), r"s\.toml: missing required table 'outputs'"),
-        (lambda d: d["outputs"].update(d={"variable": "x", "scale": 0}), r"s\.toml: outputs\.d\.scale must be non-zero"),
-        (lambda d: d["outputs"].update(d={"variable": "x", "scale": "1e-3"}), r"outputs\.d\.scale must be a finite number"),
+        (
+            lambda d: d["outputs"].update(d={"variable": "x", "scale": 0}),
+            r"s\.toml: outputs\.d\.scale must be non-zero",
+        ),
+        (
+            lambda d: d["outputs"].update(d={"variable": "x", "scale": "1e-3"}),
+            r"outputs\.d\.scale must be a finite number",
+        ),
         (lambda d: d["outputs"].update(d={"scale": 1.0}), r"outputs\.d\.variable must be given"),
         (lambda d: d["inputs"].update(u=3), r"inputs\.u must be a variable name or a table"),
         (lambda d: d.update(parameters={"m": "heavy"}), r"parameters\.m: parameter 'm' must be a finite number"),
@@ -149,8 +158,9 @@ def test_missing_name_lists_closest_matches_and_candidates(vendor_fmu_path, vend
 
 
 def test_all_problems_reported_together(vendor_fmu_path, vendor_mapping_path):
-    mapping = _vendor_with(vendor_mapping_path, outputs__theta={"variable": "phi", "scale": DEG},
-                           parameters__m_kart=18.0)
+    mapping = _vendor_with(
+        vendor_mapping_path, outputs__theta={"variable": "phi", "scale": DEG}, parameters__m_kart=18.0
+    )
     with pytest.raises(MappingError) as caught:
         FmuPlant(vendor_fmu_path, mapping)
     message = str(caught.value)
@@ -173,8 +183,9 @@ def test_wrong_causality_output(vendor_fmu_path, vendor_mapping_path):
 
 def test_readable_local_is_accepted_as_output(vendor_fmu_path, vendor_mapping_path):
     # a state derivative is a local: readable, so acceptable as an output signal
-    mapping = _vendor_with(vendor_mapping_path, outputs__d_dot={"variable": "der(x_mm)", "scale": 0.001},
-                           parameters__v_mm_s=100.0)
+    mapping = _vendor_with(
+        vendor_mapping_path, outputs__d_dot={"variable": "der(x_mm)", "scale": 0.001}, parameters__v_mm_s=100.0
+    )
     with FmuPlant(vendor_fmu_path, mapping) as plant:
         plant.initialize(0.0)
         # d_dot read through der(x_mm) (mm/s) is the initial velocity 100 mm/s = 0.1 m/s
@@ -183,7 +194,10 @@ def test_readable_local_is_accepted_as_output(vendor_fmu_path, vendor_mapping_pa
 
 def test_wrong_causality_parameter(vendor_fmu_path, vendor_mapping_path):
     mapping = _vendor_with(vendor_mapping_path, **{"parameters__der(x_mm)": 5.0})
-    with pytest.raises(MappingError, match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'.*cannot be set before initialisation"):
+    with pytest.raises(
+        MappingError,
+        match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'.*cannot be set before initialisation",
+    ):
         FmuPlant(vendor_fmu_path, mapping)
 
 
@@ -206,20 +220,26 @@ def our_fmu(request):
 
 def test_wrong_type_signal(our_fmu):
     data = {"inputs": {"u": "u"}, "outputs": {**{k: k for k in MASTER_OUTPUTS}, "theta": "linearized"}}
-    with pytest.raises(MappingError, match=r"outputs\.theta: FMU variable 'linearized' has type Boolean; expected a Real"):
+    with pytest.raises(
+        MappingError, match=r"outputs\.theta: FMU variable 'linearized' has type Boolean; expected a Real"
+    ):
         FmuPlant(our_fmu, PlantMapping.from_dict(data, source="t"))
 
 
 def test_wrong_type_parameter_value(our_fmu):
-    mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs,
-                           parameters={"linearized": 1.5})
+    mapping = PlantMapping(
+        PlantMapping.default().inputs, PlantMapping.default().outputs, parameters={"linearized": 1.5}
+    )
     with pytest.raises(MappingError, match=r"parameters\.linearized: FMU variable 'linearized' is Boolean; got 1\.5"):
         FmuPlant(our_fmu, mapping)
 
 
 def test_boolean_parameter_is_set(our_fmu):
-    mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs,
-                           parameters={"linearized": True, "theta_dot": -0.25, "d": 0.125})
+    mapping = PlantMapping(
+        PlantMapping.default().inputs,
+        PlantMapping.default().outputs,
+        parameters={"linearized": True, "theta_dot": -0.25, "d": 0.125},
+    )
     with FmuPlant(our_fmu, mapping) as plant:
         plant.initialize(0.0)
         assert plant.interface_used == "cs"
@@ -231,9 +251,11 @@ def test_boolean_parameter_is_set(our_fmu):
 H_INPUT = 1e-3
 Z0_INPUT = (0.05, 0.2, -0.1, 0.3)
 #: SI = scale * fmu_value + offset on the inputs: the FMU must get (SI - offset) / scale
-INPUT_MAPS = {"u": SignalMap("u", scale=2.0, offset=3.0),
-              "F_dist": SignalMap("F_dist", scale=-4.0, offset=-1.5),
-              "tau_dist": SignalMap("tau_dist", scale=0.5, offset=0.25)}
+INPUT_MAPS = {
+    "u": SignalMap("u", scale=2.0, offset=3.0),
+    "F_dist": SignalMap("F_dist", scale=-4.0, offset=-1.5),
+    "tau_dist": SignalMap("tau_dist", scale=0.5, offset=0.25),
+}
 
 
 @pytest.mark.parametrize("interface", ["cs", "me"])
@@ -252,9 +274,11 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
     si_inputs[200:400] = (-6.0, -1.0, -0.1)
     si_inputs[400:] = (3.0, 0.5, 0.25)  # u is then exactly its offset: the FMU gets u = 0
     # hand-computed (SI - offset) / scale, rows of (u, F_dist, tau_dist)
-    expected_fmu = {(10.0, 2.0, 0.4): (3.5, -0.875, 0.3),
-                    (-6.0, -1.0, -0.1): (-4.5, -0.125, -0.7),
-                    (3.0, 0.5, 0.25): (0.0, -0.5, 0.0)}
+    expected_fmu = {
+        (10.0, 2.0, 0.4): (3.5, -0.875, 0.3),
+        (-6.0, -1.0, -0.1): (-4.5, -0.125, -0.7),
+        (3.0, 0.5, 0.25): (0.0, -0.5, 0.0),
+    }
     fmu_inputs = np.array([expected_fmu[tuple(row)] for row in si_inputs])
     with FmuPlant(our_fmu, mapping, interface=interface) as plant:
         plant.initialize(0.0)

@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
+from vendor_plant.reference import simulate_piecewise
 
 from cosim.errors import FmuError, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping, SignalMap
-from vendor_plant.reference import simulate_piecewise
 
 H = 1e-3
 DEG = math.pi / 180.0
@@ -26,8 +26,7 @@ START_VENDOR_UNITS = {"x_mm": -50.0, "phi_deg": 8.0, "v_mm_s": 100.0, "omega_deg
 
 def _mapping(vendor_mapping_path, **parameters) -> PlantMapping:
     base = PlantMapping.from_toml(vendor_mapping_path)
-    return PlantMapping(base.inputs, base.outputs,
-                        parameters={**base.parameters, **START_VENDOR_UNITS, **parameters})
+    return PlantMapping(base.inputs, base.outputs, parameters={**base.parameters, **START_VENDOR_UNITS, **parameters})
 
 
 def _inputs(n: int) -> np.ndarray:

@@ -26,16 +26,23 @@ SCENARIOS = {
     "nonlinear, large swing": dict(
         params=dict(Mc=5.0, Mp=2.0, lg=0.5, Ir=0.05, eta_c=3.0, eta_p=0.05, g=9.8),
         start=dict(d=0.2, theta=2.0, d_dot=0.4, theta_dot=-1.0),
-        linearized=False, inputs=dict(u=4.0, F_dist=-1.0, tau_dist=0.2)),
+        linearized=False,
+        inputs=dict(u=4.0, F_dist=-1.0, tau_dist=0.2),
+    ),
     "paper plant, linearized": dict(
-        params=dict(g=9.8), start=dict(theta=0.3, d_dot=0.1),
-        linearized=True, inputs=dict(u=2.0, F_dist=-0.5, tau_dist=0.05)),
+        params=dict(g=9.8),
+        start=dict(theta=0.3, d_dot=0.1),
+        linearized=True,
+        inputs=dict(u=2.0, F_dist=-0.5, tau_dist=0.05),
+    ),
 }
 
 
 def wrapper_source(params: dict, start: dict, linearized: bool, inputs: dict) -> str:
-    modifiers = ", ".join([f"{name} = {value!r}" for name, value in params.items()]
-                          + [f"{name}(start = {value!r})" for name, value in start.items()])
+    modifiers = ", ".join(
+        [f"{name} = {value!r}" for name, value in params.items()]
+        + [f"{name}(start = {value!r})" for name, value in start.items()]
+    )
     modifiers += f", linearized = {'true' if linearized else 'false'}"
     bindings = "\n".join(f"  plant.{name} = {value!r};" for name, value in inputs.items())
     return f"model Wrapper\n  CartPendulum plant({modifiers});\nequation\n{bindings}\nend Wrapper;\n"
@@ -47,8 +54,12 @@ def fmu_trajectory(fmu_path, version, tmp_path, params, start, linearized, input
     shutil.unpack_archive(str(fmu_path), unzipdir, format="zip")
     vr = {v.name: v.valueReference for v in description.modelVariables}
     cls = FMU2Slave if version == 2 else FMU3Slave
-    fmu = cls(guid=description.guid, unzipDirectory=str(unzipdir),
-              modelIdentifier=description.coSimulation.modelIdentifier, instanceName="rumoca_check")
+    fmu = cls(
+        guid=description.guid,
+        unzipDirectory=str(unzipdir),
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName="rumoca_check",
+    )
     set_real = fmu.setReal if version == 2 else fmu.setFloat64
     get_real = fmu.getReal if version == 2 else fmu.getFloat64
     fmu.instantiate()
@@ -78,8 +89,11 @@ def fmu_trajectory(fmu_path, version, tmp_path, params, start, linearized, input
 def test_rumoca_simulation_of_the_mo_matches_the_fmu(scenario, version, fmu2_path, fmu3_path, tmp_path):
     spec = SCENARIOS[scenario]
     session = rumoca.Session(roots=[str(FMU_SOURCE_DIR)])
-    model = session.loads(wrapper_source(spec["params"], spec["start"], spec["linearized"], spec["inputs"]),
-                          model="Wrapper", filename=str(tmp_path / "Wrapper.mo"))
+    model = session.loads(
+        wrapper_source(spec["params"], spec["start"], spec["linearized"], spec["inputs"]),
+        model="Wrapper",
+        filename=str(tmp_path / "Wrapper.mo"),
+    )
     result = model.simulate((0.0, 5.0), dt=0.01, config=rumoca.SimConfig(rtol=1e-10, atol=1e-10))
     times = np.asarray(result.time)
     from_rumoca = np.column_stack([np.asarray(result[f"plant.{name}"]) for name in STATES])
@@ -88,8 +102,16 @@ def test_rumoca_simulation_of_the_mo_matches_the_fmu(scenario, version, fmu2_pat
     expected_start = [spec["start"].get(n, 0.0) for n in STATES]
     np.testing.assert_allclose(from_rumoca[0], expected_start, atol=1e-12)
 
-    from_fmu = fmu_trajectory(fmu2_path if version == 2 else fmu3_path, version, tmp_path,
-                              spec["params"], spec["start"], spec["linearized"], spec["inputs"], times)
+    from_fmu = fmu_trajectory(
+        fmu2_path if version == 2 else fmu3_path,
+        version,
+        tmp_path,
+        spec["params"],
+        spec["start"],
+        spec["linearized"],
+        spec["inputs"],
+        times,
+    )
     error = np.max(np.abs(from_fmu - from_rumoca))
     assert np.max(np.abs(from_rumoca - from_rumoca[0])) > 0.1
     print(f"{scenario}, FMI {version}: max abs difference rumoca vs FMU {error:.3g}")

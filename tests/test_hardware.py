@@ -183,8 +183,15 @@ def test_master_flags_the_hardware():
     ref = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum())
     plant = LinearMockPlant(Z0, h=H_STEP)
     ideal = Master(plant, FeedbackController(), ref, t0=0.0, h=H_STEP, n_steps=3)
-    real = Master(plant, FeedbackController(), ref, t0=0.0, h=H_STEP, n_steps=3,
-                  hardware=Hardware(actuator=ActuatorHardware(u_max=5.0)))
+    real = Master(
+        plant,
+        FeedbackController(),
+        ref,
+        t0=0.0,
+        h=H_STEP,
+        n_steps=3,
+        hardware=Hardware(actuator=ActuatorHardware(u_max=5.0)),
+    )
     assert ideal.hardware_is_identity and not real.hardware_is_identity
     assert real.columns[-2:] == ("u_delayed", "u_demand")
 
@@ -218,10 +225,12 @@ def test_bad_hardware_tables_name_file_key_value(tmp_path, hardware, fragments):
 
 
 def test_hardware_tables_round_trip_through_scenario_toml(tmp_path):
-    raw = _raw({
-        "actuator": {"u_max": 30.0, "rate_max": 3000.0, "computation_delay": 1},
-        "sensors": {"noise_sd": {"theta_dot": 0.03}, "resolution": {"d": 1e-5}, "delay_steps": 2, "seed": 5},
-    })
+    raw = _raw(
+        {
+            "actuator": {"u_max": 30.0, "rate_max": 3000.0, "computation_delay": 1},
+            "sensors": {"noise_sd": {"theta_dot": 0.03}, "resolution": {"d": 1e-5}, "delay_steps": 2, "seed": 5},
+        }
+    )
     scenario = validate_scenario(raw)
     path = tmp_path / "scenario.toml"
     path.write_text(scenario.to_toml())

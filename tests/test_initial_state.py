@@ -66,8 +66,9 @@ def test_initial_state_reaches_the_vendor_fmu_through_its_scale(tmp_path, vendor
     _check_against_eq_1(df)
 
 
-def test_a_state_output_without_a_settable_start_names_the_initial_state_key(tmp_path, vendor_fmu_path,
-                                                                            vendor_mapping_path):
+def test_a_state_output_without_a_settable_start_names_the_initial_state_key(
+    tmp_path, vendor_fmu_path, vendor_mapping_path
+):
     """A vendor whose position output is calculated: the error names [plant.initial_state].d."""
     fixed = tmp_path / "CalculatedStart.fmu"
     with zipfile.ZipFile(vendor_fmu_path) as zin, zipfile.ZipFile(fixed, "w") as zout:
@@ -80,6 +81,11 @@ def test_a_state_output_without_a_settable_start_names_the_initial_state_key(tmp
     with pytest.raises(MappingError) as caught:
         _run(tmp_path, [f"plant.fmu='{fixed}'", f"plant.mapping='{vendor_mapping_path}'"])
     message = str(caught.value)
-    assert "initial.toml: [plant.initial_state].d = 0.12 (SI; the start value of 'x_mm', which outputs.d maps" in message
-    assert "FMU variable 'x_mm' (causality 'output', variability 'continuous', initial 'calculated') cannot be set" in message
+    assert (
+        "initial.toml: [plant.initial_state].d = 0.12 (SI; the start value of 'x_mm', which outputs.d maps" in message
+    )
+    assert (
+        "FMU variable 'x_mm' (causality 'output', variability 'continuous', initial 'calculated') cannot be set"
+        in message
+    )
     assert 'an output takes a start value only with initial="exact"' in message

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from vendor_plant.reference import Physics, analytic_linearisation, simulate_piecewise
 
 from cosim.blocks import ReferenceModel, SinusoidSum
 from cosim.cli import main
@@ -27,7 +28,6 @@ from cosim.master import Master
 from cosim.observers import Recorder
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
-from vendor_plant.reference import Physics, analytic_linearisation, simulate_piecewise
 
 ROOT = Path(__file__).resolve().parents[1]
 STATES = ["d", "theta", "d_dot", "theta_dot"]
@@ -99,8 +99,11 @@ def test_master_open_loop_replay_matches_solve_ivp(fmi, interface, fmu2_path, fm
 def test_master_open_loop_paths_agree(fmu2_path, fmu3_path, recorded_input):
     h, u = recorded_input
     z0 = [0.0, 0.34, 0.0, 0.0]
-    runs = {(fmi, itf): _open_loop(p, itf, u, h=h, z0=z0)
-            for fmi, p in ((2, fmu2_path), (3, fmu3_path)) for itf in ("cs", "me")}
+    runs = {
+        (fmi, itf): _open_loop(p, itf, u, h=h, z0=z0)
+        for fmi, p in ((2, fmu2_path), (3, fmu3_path))
+        for itf in ("cs", "me")
+    }
     base = runs[(2, "cs")]
     for key, states in runs.items():
         assert np.max(np.abs(states - base)) <= 1e-6, key
@@ -136,9 +139,7 @@ def _vendor_scenario_overrides(vendor_fmu: Path, mapping: Path, tmp_path: Path) 
 @pytest.mark.slow
 def test_vendor_fmu_through_mapping_tracks_as_well_as_ours(tmp_path, fmu2_path, vendor_fmu_path, vendor_mapping_path):
     common = ["simulation.stop=12.0", "output.figures=false"]
-    ours = run_scenario(
-        load_scenario(ROOT / "scenarios" / "paper-s1.toml", common), tmp_path / "ours", progress=False
-    )
+    ours = run_scenario(load_scenario(ROOT / "scenarios" / "paper-s1.toml", common), tmp_path / "ours", progress=False)
     vendor = run_scenario(
         load_scenario(
             ROOT / "scenarios" / "paper-s1.toml",
@@ -161,17 +162,33 @@ def test_vendor_fmu_through_mapping_tracks_as_well_as_ours(tmp_path, fmu2_path, 
 def test_cli_run_rejects_a_broken_fmu(tmp_path, capsys):
     broken = tmp_path / "Broken.fmu"
     broken.write_bytes(b"this is not a zip archive")
-    code = main(["run", str(ROOT / "scenarios" / "paper-s1.toml"), "-o", str(tmp_path / "out"),
-                 "--set", f"plant.fmu='{broken}'"])
+    code = main(
+        [
+            "run",
+            str(ROOT / "scenarios" / "paper-s1.toml"),
+            "-o",
+            str(tmp_path / "out"),
+            "--set",
+            f"plant.fmu='{broken}'",
+        ]
+    )
     err = capsys.readouterr().err
     assert code != 0
     assert "Broken.fmu" in err and "zip" in err.lower()
 
 
 def test_cli_run_rejects_an_unknown_mapping_name(tmp_path, capsys, fmu2_path):
-    code = main(["run", str(ROOT / "scenarios" / "paper-s1.toml"), "-o", str(tmp_path / "out"),
-                 "--set", "plant.mapping={inputs = {u = 'force'}, outputs = {d = 'd', theta = 'theta', "
-                 "d_dot = 'd_dot', theta_dot = 'theta_dot'}}"])
+    code = main(
+        [
+            "run",
+            str(ROOT / "scenarios" / "paper-s1.toml"),
+            "-o",
+            str(tmp_path / "out"),
+            "--set",
+            "plant.mapping={inputs = {u = 'force'}, outputs = {d = 'd', theta = 'theta', "
+            "d_dot = 'd_dot', theta_dot = 'theta_dot'}}",
+        ]
+    )
     err = capsys.readouterr().err
     assert code != 0
     assert "'force'" in err and "u" in err  # names the missing variable and lists a close match

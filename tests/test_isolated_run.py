@@ -27,7 +27,13 @@ def test_isolated_cli_run_gives_the_bytes_of_the_in_process_run(tmp_path, capsys
     assert iso == inp and len(pd.read_csv(tmp_path / "iso" / "timeseries.csv")) == 2001
     meta = json.loads((tmp_path / "iso" / "metadata.json").read_text())
     assert meta["status"] == "completed" and meta["rows"] == 2001
-    assert sorted(p.name for p in (tmp_path / "iso").iterdir()) == ["metadata.json", "report.html", "scenario.toml", "summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in (tmp_path / "iso").iterdir()) == [
+        "metadata.json",
+        "report.html",
+        "scenario.toml",
+        "summary.json",
+        "timeseries.csv",
+    ]
 
 
 @pytest.mark.slow
@@ -62,11 +68,19 @@ def test_a_crash_in_doStep_keeps_the_rows_up_to_the_last_block_and_the_complete_
 @pytest.mark.slow
 def test_cli_crash_is_exit_3_with_the_message(tmp_path, fmu2_path):
     """Through `cosim run` in a subprocess whose FMU plant crashes: exit 3 and a one-line reason."""
-    script = ("import sys, cosim.isolated_run as iso; from cosim.cli import main;"
-              "iso.run_isolated.__kwdefaults__['handler'] = 'tests.runner_jobs:run_with_crashing_plant';"
-              "sys.exit(main(sys.argv[1:]))")
-    proc = subprocess.run([sys.executable, "-c", script, "run", PAPER_S1, "-o", str(tmp_path / "o"), *SHORT],
-                          capture_output=True, text=True, timeout=300, check=False, env={**os.environ, "COSIM_TEST_CRASH_AT": "0.5"})
+    script = (
+        "import sys, cosim.isolated_run as iso; from cosim.cli import main;"
+        "iso.run_isolated.__kwdefaults__['handler'] = 'tests.runner_jobs:run_with_crashing_plant';"
+        "sys.exit(main(sys.argv[1:]))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script, "run", PAPER_S1, "-o", str(tmp_path / "o"), *SHORT],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        env={**os.environ, "COSIM_TEST_CRASH_AT": "0.5"},
+    )
     assert proc.returncode == 3, proc.stderr
     assert "cosim run: error: the FMU crashed (SIGSEGV) during doStep at t = 0.5 s" in proc.stderr
 
@@ -95,9 +109,25 @@ def _alive(pid: int) -> bool:
 
 def _start_long_run(out):
     """`cosim run` of a 30 s scenario, returned once its child streams rows into the staging folder."""
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", PAPER_S1, "-o", str(out), "-q",
-                             "--set", "simulation.stop=30", "--set", "output.figures=false"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim.cli",
+            "run",
+            PAPER_S1,
+            "-o",
+            str(out),
+            "-q",
+            "--set",
+            "simulation.stop=30",
+            "--set",
+            "output.figures=false",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline:
         staging = list(out.glob(".partial-*/timeseries.csv")) if out.exists() else []

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
-
-from cosim.errors import FmuError, MappingError
-from cosim.fmi import PlantMapping
-from cosim.fmi import linearize_fmu
 from vendor_plant.reference import Physics, analytic_linearisation, complex_step_jacobian
 
+from cosim.errors import FmuError, MappingError
+from cosim.fmi import PlantMapping, linearize_fmu
 
 RTOL, ATOL = 1e-6, 1e-9
 
@@ -23,8 +20,9 @@ def our_fmu(request):
 def test_reference_reproduces_plant_md_numbers():
     """The test's own analytic A, B give plant.md's printed values (g = 9.8)."""
     A, B = analytic_linearisation(Physics(g=9.8))
-    np.testing.assert_allclose(A[2:, :], [[0, 1.0727, -2.2510, 0.0002], [0, -29.195, 6.0445, -0.0055]],
-                               rtol=2e-5, atol=6e-5)  # to the printed digits
+    np.testing.assert_allclose(
+        A[2:, :], [[0, 1.0727, -2.2510, 0.0002], [0, -29.195, 6.0445, -0.0055]], rtol=2e-5, atol=6e-5
+    )  # to the printed digits
     np.testing.assert_allclose(B, [0, 0, 0.0502, -0.1348], rtol=0, atol=6e-5)
 
 
@@ -39,9 +37,11 @@ def test_our_fmu_at_the_origin(our_fmu):
 def test_our_fmu_with_other_parameters(fmu2_path):
     physics = Physics(Mc=10.0, Mp=2.5, lg=0.35, Ir=0.2, eta_c=12.0, eta_p=0.05, g=9.8)
     default = PlantMapping.default()
-    mapping = PlantMapping(default.inputs, default.outputs,
-                           parameters={"Mc": 10.0, "Mp": 2.5, "lg": 0.35, "Ir": 0.2, "eta_c": 12.0,
-                                       "eta_p": 0.05, "g": 9.8})
+    mapping = PlantMapping(
+        default.inputs,
+        default.outputs,
+        parameters={"Mc": 10.0, "Mp": 2.5, "lg": 0.35, "Ir": 0.2, "eta_c": 12.0, "eta_p": 0.05, "g": 9.8},
+    )
     A, B = linearize_fmu(fmu2_path, mapping)
     A_ref, B_ref = analytic_linearisation(physics)
     np.testing.assert_allclose(A, A_ref, rtol=RTOL, atol=ATOL)
@@ -84,12 +84,15 @@ def test_outputs_that_are_not_states_are_refused(vendor_fmu_path, vendor_mapping
         linearize_fmu(vendor_fmu_path, PlantMapping(base.inputs, outputs, base.parameters))
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"operating_point": [0.0, 0.0]}, "operating_point must be 4 finite numbers"),
-    ({"operating_point": [0.0, np.nan, 0.0, 0.0]}, "operating_point must be 4 finite numbers"),
-    ({"input_point": np.inf}, "input_point must be a finite number"),
-    ({"rel_step": 0.0}, r"rel_step must be in \(0, 0.01\)"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"operating_point": [0.0, 0.0]}, "operating_point must be 4 finite numbers"),
+        ({"operating_point": [0.0, np.nan, 0.0, 0.0]}, "operating_point must be 4 finite numbers"),
+        ({"input_point": np.inf}, "input_point must be a finite number"),
+        ({"rel_step": 0.0}, r"rel_step must be in \(0, 0.01\)"),
+    ],
+)
 def test_bad_arguments(fmu2_path, kwargs, message):
     with pytest.raises(ValueError, match=message):
         linearize_fmu(fmu2_path, **kwargs)

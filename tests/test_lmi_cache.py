@@ -49,10 +49,18 @@ def test_a_hit_does_not_solve(cache, monkeypatch):
     assert np.array_equal(cached_lmi_design(A, B, alpha_d=1.0).H, expected.H)
 
 
-@pytest.mark.parametrize("change", [
-    dict(alpha_d=1.5), dict(q_min=2.0), dict(margin=1e-5), dict(weight_q=1e-2), dict(h_max=50.0),
-    dict(solver="SCS"), dict(cond_max=1e7),
-])
+@pytest.mark.parametrize(
+    "change",
+    [
+        dict(alpha_d=1.5),
+        dict(q_min=2.0),
+        dict(margin=1e-5),
+        dict(weight_q=1e-2),
+        dict(h_max=50.0),
+        dict(solver="SCS"),
+        dict(cond_max=1e7),
+    ],
+)
 def test_a_changed_option_misses(cache, change):
     A, B = [[0.0, 1.0], [2.0, 0.0]], [0.0, 1.0]
     base = dict(alpha_d=1.0)
@@ -109,8 +117,9 @@ def test_concurrent_writers_leave_a_valid_entry(cache):
         "print(cached_lmi_design([[0.0, 1.0], [2.0, 0.0]], [0.0, 1.0], alpha_d=0.7).H.tolist())"
     )
     env = {**os.environ, "COSIM_CACHE_DIR": str(cache.parent)}
-    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True)
-             for _ in range(2)]
+    procs = [
+        subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True) for _ in range(2)
+    ]
     outputs = [p.communicate(timeout=120)[0] for p in procs]
     assert all(p.returncode == 0 for p in procs)
     assert outputs[0] == outputs[1]

@@ -26,8 +26,9 @@ def _mapping(vendor_mapping_path, **outputs) -> PlantMapping:
 
 def test_correct_vendor_mapping_passes(vendor_fmu_path, vendor_mapping_path):
     A, B = linear_model()
-    record = check_plausibility(vendor_fmu_path, _mapping(vendor_mapping_path), A, B,
-                                operating_point=[0.0, 0.05, 0.0, 0.0])
+    record = check_plausibility(
+        vendor_fmu_path, _mapping(vendor_mapping_path), A, B, operating_point=[0.0, 0.05, 0.0, 0.0]
+    )
     assert record["findings"] == [] and record["checked"] == ["units", "linearisation"]
 
 
@@ -48,7 +49,9 @@ def test_wrong_theta_sign_is_refused_with_both_values(vendor_fmu_path, vendor_ma
         check_plausibility(vendor_fmu_path, wrong, A, B, source="s.toml")
     message = str(caught.value)
     assert message.startswith("s.toml: the mapping of VendorCart")
-    assert "outputs.theta: the mapped FMU's linearisation disagrees with the controller's design model in sign" in message
+    assert (
+        "outputs.theta: the mapped FMU's linearisation disagrees with the controller's design model in sign" in message
+    )
     # theta' = theta_dot: 1 in the design model, -1 through the wrong mapping (both values named)
     assert "A[1,3] (d theta/dt per theta_dot) is 1 in the design model and -1 in the mapped FMU" in message
     assert "outputs.d:" not in message and "outputs.theta_dot:" not in message
@@ -70,8 +73,9 @@ def test_scale_contradicting_the_declared_unit_is_refused(vendor_fmu_path, vendo
     with pytest.raises(MappingError) as caught:
         check_plausibility(vendor_fmu_path, wrong, A, B)
     message = str(caught.value)
-    assert ("outputs.theta -> 'phi_deg': scale 0.001 contradicts the FMU's unit 'deg': deg -> rad is a scale of "
-            f"{DEG!r}") in message
+    assert (
+        f"outputs.theta -> 'phi_deg': scale 0.001 contradicts the FMU's unit 'deg': deg -> rad is a scale of {DEG!r}"
+    ) in message
     # the same scale error shows in the linearisation too: theta is off by a factor 0.001 / (pi/180)
     assert "in scale (factor" in message
 
@@ -97,7 +101,8 @@ def test_run_refuses_the_wrong_sign_before_anything_runs(vendor_fmu_path, vendor
 
     text = vendor_mapping_path.read_text().replace(
         'theta = { variable = "phi_deg", scale = 0.017453292519943295 }',
-        'theta = { variable = "phi_deg", scale = -0.017453292519943295 }')
+        'theta = { variable = "phi_deg", scale = -0.017453292519943295 }',
+    )
     assert text != vendor_mapping_path.read_text()
     (tmp_path / "mapping.toml").write_text(text)
     scenario = tmp_path / "s.toml"
@@ -123,8 +128,9 @@ report = false
     code = cosim.cli.main(["run", str(scenario), "-o", str(out), "-q", "--no-isolation"])
     assert code == 2
     assert not out.exists()  # nothing ran, nothing was left
-    code = cosim.cli.main(["run", str(scenario), "-o", str(out), "-q", "--no-isolation",
-                           "--set", 'plant.plausibility="warn"'])
+    code = cosim.cli.main(
+        ["run", str(scenario), "-o", str(out), "-q", "--no-isolation", "--set", 'plant.plausibility="warn"']
+    )
     assert code == 0
     import json
 

@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+from vendor_plant.reference import A_PAPER, B_PAPER
 
 from cosim.blocks import PAPER_REFERENCE_TERMS, ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
 from cosim.errors import MappingError, PlantSetupError, SimulationError
 from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS, Master, step_times
 from cosim.observers import Recorder
-from vendor_plant.reference import A_PAPER, B_PAPER
 
 H_PAPER = np.array([-1.357, 16.395, -4.598, 0.009])
 M_INV = np.linalg.inv(np.array([[22.1, 0.812], [0.812, 0.3024]]))
@@ -106,9 +106,7 @@ Z0 = [0.12, 0.34, 0.23, 0.19]
 
 def _master(plant, controller, *, t0=0.0, h=1e-3, n_steps=2000, disturbance=None, fault=None):
     reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS))
-    return Master(
-        plant, controller, reference, t0=t0, h=h, n_steps=n_steps, disturbance=disturbance, fault=fault
-    )
+    return Master(plant, controller, reference, t0=t0, h=h, n_steps=n_steps, disturbance=disturbance, fault=fault)
 
 
 def test_step_times_exact_after_a_million_steps():
@@ -188,8 +186,13 @@ def test_master_closed_loop_matches_independent_recurrence():
     t_eval = np.arange(n + 1) * h
     sol = solve_ivp(
         lambda t, x: A_PAPER @ x + B_PAPER * (0.5 * np.sin(2 * t) + 0.12 * np.cos(1.5 * t)),
-        (0, t_eval[-1]), np.zeros(4), method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_eval,
-    )  # fmt: skip
+        (0, t_eval[-1]),
+        np.zeros(4),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=t_eval,
+    )
     zr = sol.y.T
     M = np.zeros((5, 5))
     M[:4, :4], M[:4, 4] = A_PAPER, B_PAPER
@@ -226,14 +229,16 @@ class NumberedSignalsController(FeedbackController):
         return 10.0 * np.arange(len(self.signal_names)) + len(self.calls)
 
 
-@pytest.mark.parametrize("signal_names", [
-    STANDARD_CONTROLLER_COLUMNS + ("u_n", "u_s"),  # already in column order (the proposed one)
-    ("u_n", "w_hat_2", "s"),  # partly standard, out of order
-])
+@pytest.mark.parametrize(
+    "signal_names",
+    [
+        STANDARD_CONTROLLER_COLUMNS + ("u_n", "u_s"),  # already in column order (the proposed one)
+        ("u_n", "w_hat_2", "s"),  # partly standard, out of order
+    ],
+)
 def test_each_controller_column_holds_the_signal_of_its_name(signal_names):
     rec = Recorder()
-    _master(LinearMockPlant(Z0, h=1e-3), NumberedSignalsController(signal_names=signal_names),
-            n_steps=5).run([rec])
+    _master(LinearMockPlant(Z0, h=1e-3), NumberedSignalsController(signal_names=signal_names), n_steps=5).run([rec])
     res = rec.result()
     calls = np.arange(1, 7, dtype=float)
     for i, name in enumerate(signal_names):
@@ -250,9 +255,7 @@ def test_final_row_holds_outputs_at_t_end_and_is_not_applied():
     _master(plant, FeedbackController(), h=h, n_steps=n).run([rec])
     res = rec.result()
     assert len(res) == n + 1 and len(plant.step_times) == n
-    np.testing.assert_array_equal(
-        [res[c][-1] for c in ("d", "theta", "d_dot", "theta_dot")], plant.z
-    )
+    np.testing.assert_array_equal([res[c][-1] for c in ("d", "theta", "d_dot", "theta_dot")], plant.z)
     assert np.all(np.isfinite(res[-1].tolist()[:19]))
 
 
@@ -468,10 +471,13 @@ class _NonFiniteStartPlant(LinearMockPlant):
         return z
 
 
-@pytest.mark.parametrize("plant_class, message", [
-    (_FailingInitPlant, r"plant initialisation at t = 0\.5 s failed: mock plant: the parameter k = -1 is refused"),
-    (_NonFiniteStartPlant, r"plant outputs at t = 0\.5 s, before any step, are not finite: .*'theta': nan"),
-])
+@pytest.mark.parametrize(
+    "plant_class, message",
+    [
+        (_FailingInitPlant, r"plant initialisation at t = 0\.5 s failed: mock plant: the parameter k = -1 is refused"),
+        (_NonFiniteStartPlant, r"plant outputs at t = 0\.5 s, before any step, are not finite: .*'theta': nan"),
+    ],
+)
 def test_failure_before_the_first_step_is_a_setup_error(plant_class, message):
     plant = plant_class(Z0, h=1e-3)
     rec = Recorder()
@@ -513,6 +519,11 @@ def test_controller_is_reset_with_the_error_to_a_non_zero_reference_start():
     t_eval = t0 + np.arange(n + 1) * h
     sol = solve_ivp(
         lambda t, x: A_PAPER @ x + B_PAPER * (0.5 * np.sin(2 * t) + 0.12 * np.cos(1.5 * t)),
-        (t0, t_eval[-1]), z_ref0, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_eval,
-    )  # fmt: skip
+        (t0, t_eval[-1]),
+        z_ref0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=t_eval,
+    )
     assert np.max(np.abs(z_rec - sol.y.T)) < 1e-10

@@ -21,7 +21,9 @@ def test_rmse_and_overshoot_closed_form():
     # RMS of A sin over whole periods is A / sqrt 2 (the grid adds one sample: ~1e-5)
     assert m["rmse_e_d"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-4)
     n_before, n_after = 20000, 20001
-    assert m["rmse_e_theta"] == pytest.approx(math.sqrt((n_before * 0.25 + n_after * 0.01) / (n_before + n_after)), rel=1e-12)
+    assert m["rmse_e_theta"] == pytest.approx(
+        math.sqrt((n_before * 0.25 + n_after * 0.01) / (n_before + n_after)), rel=1e-12
+    )
     assert m["rmse_ss_e_theta"] == pytest.approx(0.1, rel=1e-12)
     assert m["rmse_ss_e_d"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-4)
     assert m["max_overshoot_e_theta"] == 0.5
@@ -112,8 +114,16 @@ def test_metric_options_validation():
 def test_missing_metrics_have_one_word_each_in_the_cli_summary():
     from cosim.run import format_summary
 
-    summary = {"scenario": "x", "status": "completed", "rows": 3, "units": {"rmse_e_d": "m"},
-               "t_c": None, "rmse_e_d": 0.25, "rmse_e_theta": math.nan, "u_max": math.inf}
+    summary = {
+        "scenario": "x",
+        "status": "completed",
+        "rows": 3,
+        "units": {"rmse_e_d": "m"},
+        "t_c": None,
+        "rmse_e_d": 0.25,
+        "rmse_e_theta": math.nan,
+        "u_max": math.inf,
+    }
     lines = {line.split()[0]: line.split(None, 1)[1] for line in format_summary(summary).splitlines()[1:]}
     assert lines["t_c"] == "not converged"
     assert lines["rmse_e_d"] == "0.25 m"
@@ -152,6 +162,7 @@ def test_steady_window_includes_its_start():
     assert m["rmse_ss_e_d"] == pytest.approx(math.sqrt(0.16 / 5), rel=1e-15)
     assert m["rmse_ss_e_theta"] == pytest.approx(math.sqrt(0.09 / 5), rel=1e-15)
     # a window starting on a sample and one starting just after it differ by that sample
-    later = compute_metrics(_signals(t, e_d, e_theta, np.zeros_like(t)),
-                            options=MetricOptions(steady_start=np.nextafter(20.0, 21.0)))
+    later = compute_metrics(
+        _signals(t, e_d, e_theta, np.zeros_like(t)), options=MetricOptions(steady_start=np.nextafter(20.0, 21.0))
+    )
     assert later["rmse_ss_e_d"] == 0.0 and later["rmse_ss_e_theta"] == 0.0

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.assemble import build_controller
 from cosim.cli import main
 from cosim.errors import SimulationError
 from cosim.pacing import RealtimePacer
-from cosim.assemble import build_controller
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 
@@ -161,8 +161,7 @@ def test_a_real_slow_step_is_an_overrun(tmp_path):
 
 def test_cli_realtime_writes_the_summary_entries(tmp_path, capsys):
     out = tmp_path / "rt"
-    code = main(["run", str(S1), "-o", str(out), "-q", "--realtime", "4",
-                 *[arg for o in FAST for arg in ("--set", o)]])
+    code = main(["run", str(S1), "-o", str(out), "-q", "--realtime", "4", *[arg for o in FAST for arg in ("--set", o)]])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["realtime_factor_target"] == 4.0
@@ -170,6 +169,8 @@ def test_cli_realtime_writes_the_summary_entries(tmp_path, capsys):
 
 
 def test_bad_factor_is_bad_input(tmp_path, capsys):
-    code = main(["run", str(S1), "-o", str(tmp_path / "x"), "--realtime", "0", *[arg for o in FAST for arg in ("--set", o)]])
+    code = main(
+        ["run", str(S1), "-o", str(tmp_path / "x"), "--realtime", "0", *[arg for o in FAST for arg in ("--set", o)]]
+    )
     assert code == 2
     assert "--realtime 0.0: expected a real-time factor" in capsys.readouterr().err

@@ -83,8 +83,9 @@ def test_version_flag_and_python_m_cosim(capsys):
         main(["--version"])
     assert raised.value.code == 0 and capsys.readouterr().out.strip() == f"cosim {__version__}"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    completed = subprocess.run([sys.executable, "-m", "cosim", "--version"], capture_output=True, text=True,
-                               env=env, check=False, timeout=60)
+    completed = subprocess.run(
+        [sys.executable, "-m", "cosim", "--version"], capture_output=True, text=True, env=env, check=False, timeout=60
+    )
     assert completed.returncode == 0 and completed.stdout.strip() == f"cosim {__version__}"
 
 

@@ -40,8 +40,14 @@ def test_import_cosim_is_light():
     import sys
 
     code = "import sys, cosim; print(sorted(m for m in ('numpy', 'fmpy', 'scipy', 'cosim.run') if m in sys.modules))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT,
-                         env={"PYTHONPATH": str(ROOT), "PATH": ""}).stdout  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT), "PATH": ""},
+    ).stdout
     assert out.strip() == "[]"
     import cosim
 

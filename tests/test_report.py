@@ -39,9 +39,15 @@ def _run(out, *, fail_at_step=None, signal_names=("s", "gain_norm"), H=None, **r
         return LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario.simulation.step, fail_at_step=fail_at_step)
 
     def controller_factory(scenario, A, B):
-        return FeedbackController(signal_names=signal_names) if H is None else FeedbackController(H, signal_names=signal_names)
+        return (
+            FeedbackController(signal_names=signal_names)
+            if H is None
+            else FeedbackController(H, signal_names=signal_names)
+        )
 
-    return run_scenario(scenario, out, progress=False, plant_factory=plant_factory, controller_factory=controller_factory)
+    return run_scenario(
+        scenario, out, progress=False, plant_factory=plant_factory, controller_factory=controller_factory
+    )
 
 
 # --------------------------------------------------------------------------- thinning
@@ -122,8 +128,12 @@ def test_metric_notes_say_why_a_metric_is_missing():
     assert "no fixed-time bound" in notes["T_max"]
     assert "T_max is missing" in notes["ratio_T_max_t_c"]
     assert set(notes) == {k for k, v in metrics.items() if v is None}
-    not_applicable = metric_notes(result, metrics, options=options,
-                                  report={"fixed_time_bound": {"applicable": False, "reason": "Corollary 1 only"}})
+    not_applicable = metric_notes(
+        result,
+        metrics,
+        options=options,
+        report={"fixed_time_bound": {"applicable": False, "reason": "Corollary 1 only"}},
+    )
     assert not_applicable["T_max"].endswith(": Corollary 1 only")
 
 
@@ -199,8 +209,9 @@ def test_diff_on_different_grids_interpolates_onto_the_first(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "different grids" in out and "201 points in [0, 0.2] s" in out
     rows = fine.data["time"] <= 0.2
-    expected = np.max(np.abs(np.interp(fine.data["time"][rows], coarse.data["time"], coarse.data["d_ref"])
-                             - fine.data["d_ref"][rows]))
+    expected = np.max(
+        np.abs(np.interp(fine.data["time"][rows], coarse.data["time"], coarse.data["d_ref"]) - fine.data["d_ref"][rows])
+    )
     value = float(re.search(r"d_ref\s+max \|Δ\| = (\S+)", out).group(1))
     assert value == pytest.approx(expected, rel=1e-5, abs=1e-15)
     assert (tmp_path / "o.svg").read_bytes().startswith(b"<?xml")

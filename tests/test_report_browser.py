@@ -19,9 +19,18 @@ from test_report import _run
 from cosim.report import write_report
 
 CHROMIUM = shutil.which("chromium")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", "--enable-logging=stderr", "--v=0",
-         "--virtual-time-budget=10000"]  # fmt: skip
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--enable-logging=stderr",
+    "--v=0",
+    "--virtual-time-budget=10000",
+]
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium: run tools/install_chromium.sh (make test does)")
 
@@ -29,8 +38,13 @@ pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium: run tools
 def _chromium(tmp_path, *args):
     profile = tmp_path / "profile"
     profile.mkdir(exist_ok=True)
-    return subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args], capture_output=True,
-                          text=True, timeout=120, check=False)  # fmt: skip
+    return subprocess.run(
+        [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +65,12 @@ def test_report_loads_without_errors_and_every_figure_renders(report, tmp_path):
     console_errors = [line for line in done.stderr.splitlines() if "CONSOLE" in line and "rror" in line]
     assert console_errors == []
     figures = check["figures"]
-    assert [f["id"] for f in figures] == ["fig1_tracking_errors", "fig2_trajectory", "fig3_sliding_variable",
-                                          "fig5_control_input"]  # fmt: skip
+    assert [f["id"] for f in figures] == [
+        "fig1_tracking_errors",
+        "fig2_trajectory",
+        "fig3_sliding_variable",
+        "fig5_control_input",
+    ]
     for figure in figures:
         assert figure["complete"] and figure["naturalWidth"] > 0, figure
         assert figure["width"] > 100 and figure["height"] > 100, figure

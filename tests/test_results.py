@@ -40,7 +40,9 @@ def test_csv_exact_round_trip_fmpy_and_pandas(tmp_path):
         for got in (fm[c], df[c].to_numpy()):
             assert np.array_equal(got, expected, equal_nan=True), c
             # bitwise, so -0.0 and subnormals survive too
-            assert np.array_equal(np.asarray(got).view(np.int64)[~np.isnan(expected)], expected.view(np.int64)[~np.isnan(expected)])
+            assert np.array_equal(
+                np.asarray(got).view(np.int64)[~np.isnan(expected)], expected.view(np.int64)[~np.isnan(expected)]
+            )
 
 
 def test_csv_requires_time_first(tmp_path):
@@ -120,10 +122,22 @@ def test_atomic_write_gives_the_mode_a_plain_open_would(tmp_path, umask):
 # s' = sigma' = E B (force) with E B dimensionless, so s and sigma are N.s; eps_r_hat
 # replaces the force gain a2 (eq. 46); P and Gamma carry B's squared norm (eq. 25, 30).
 EXPECTED_SIGNAL_UNITS = {
-    "s": "N.s", "sigma": "N.s", "xi_hat": "N", "w_hat_1": "N", "w_hat_2": "N", "w_hat_3": "N", "w_hat_4": "N",
-    "u_n": "N", "u_d": "N", "u_s": "N", "u_eq": "N", "u_sw": "N", "eps_r_hat": "N",
-    "gamma_norm": "|B|^2.N.s", "lambda_min_P": "|B|^2.s",
-}  # fmt: skip
+    "s": "N.s",
+    "sigma": "N.s",
+    "xi_hat": "N",
+    "w_hat_1": "N",
+    "w_hat_2": "N",
+    "w_hat_3": "N",
+    "w_hat_4": "N",
+    "u_n": "N",
+    "u_d": "N",
+    "u_s": "N",
+    "u_eq": "N",
+    "u_sw": "N",
+    "eps_r_hat": "N",
+    "gamma_norm": "|B|^2.N.s",
+    "lambda_min_P": "|B|^2.s",
+}
 
 
 @pytest.mark.parametrize("method", ["proposed", "proposed-adaptive-bound", "state-feedback", "lqr", "smc"])
@@ -155,7 +169,10 @@ def test_every_column_of_every_controller_has_a_unit_and_a_specific_description(
 def test_column_metadata_without_signal_info_and_bad_signal_info():
     meta = column_metadata(["time", "w_hat_1", "sigma"])
     assert meta["w_hat_1"]["unit"] == "N"
-    assert meta["sigma"] == {"unit": "", "description": "controller signal 'sigma' (its controller declares no unit or description)"}
+    assert meta["sigma"] == {
+        "unit": "",
+        "description": "controller signal 'sigma' (its controller declares no unit or description)",
+    }
     with pytest.raises(TypeError, match=r"signal_info\['sigma'\] = 'N': expected a pair of strings"):
         column_metadata(["sigma"], signal_info={"sigma": "N"})
     with pytest.raises(TypeError, match="signal_info must map"):

@@ -115,8 +115,13 @@ def test_setup_failure_leaves_the_folder_exactly_as_it_was(tmp_path):
         raise SimulationError("mock: the FMU cannot be instantiated")
 
     with pytest.raises(SimulationError, match="cannot be instantiated"):
-        run_scenario(scenario, tmp_path, progress=False, plant_factory=broken_plant,
-                     controller_factory=lambda s, A, B: FeedbackController())  # fmt: skip
+        run_scenario(
+            scenario,
+            tmp_path,
+            progress=False,
+            plant_factory=broken_plant,
+            controller_factory=lambda s, A, B: FeedbackController(),
+        )
     assert _snapshot(tmp_path) == before and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
 
 
@@ -132,7 +137,10 @@ def test_a_failure_midway_keeps_the_earlier_complete_result_in_previous(tmp_path
     assert _snapshot(tmp_path / "previous") == complete
     assert not any(p.name.startswith(".partial-") for p in tmp_path.iterdir())
     run_scenario(scenario, tmp_path, progress=False, **_factories())
-    assert not (tmp_path / "previous").exists() and json.loads((tmp_path / "metadata.json").read_text())["status"] == "completed"
+    assert (
+        not (tmp_path / "previous").exists()
+        and json.loads((tmp_path / "metadata.json").read_text())["status"] == "completed"
+    )
 
 
 def _run_in_child(args):

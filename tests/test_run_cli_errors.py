@@ -61,8 +61,13 @@ def test_output_that_is_a_file_is_refused_before_anything_runs(tmp_path):
     blocker.write_text("not a folder")
     counts = _CountingFactories()
     with pytest.raises(OutputError, match=rf"result folder {blocker}: exists and is not a folder"):
-        run_scenario(validate_scenario(MOCK), blocker, progress=False,
-                     plant_factory=counts.plant, controller_factory=counts.controller)
+        run_scenario(
+            validate_scenario(MOCK),
+            blocker,
+            progress=False,
+            plant_factory=counts.plant,
+            controller_factory=counts.controller,
+        )
     assert (counts.plants, counts.controllers) == (0, 0)
     assert blocker.read_text() == "not a folder"
 
@@ -109,13 +114,28 @@ def test_cli_bad_plant_parameter_is_bad_input_exit_2(tmp_path, capsys, fmu2_path
     (theta_dot^2 overflows), before any step: bad input, not 'midway'. (Mc = -1 no longer
     reaches the FMU: its declared min refuses it first, tests/test_fmi_declared_limits.py.)"""
     out = tmp_path / "out"
-    code = main(["run", PAPER_S1, "-o", str(out), *SHORT, "--set", "plant.initial_state.theta_dot=1e160",
-                 "--set", f"plant.fmi={fmi}", "--set", f"plant.interface='{interface}'"])
+    code = main(
+        [
+            "run",
+            PAPER_S1,
+            "-o",
+            str(out),
+            *SHORT,
+            "--set",
+            "plant.initial_state.theta_dot=1e160",
+            "--set",
+            f"plant.fmi={fmi}",
+            "--set",
+            f"plant.interface='{interface}'",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     exit_init = "fmi2ExitInitializationMode" if fmi == 2 else "fmi3ExitInitializationMode"
     assert "CartPendulum.fmu" in err and "initialisation" in err
-    assert f"FMU log: [Error] logStatusError: {exit_init}: " in err and "theta_dot = 1e+160" in err  # the FMU's own line
+    assert (
+        f"FMU log: [Error] logStatusError: {exit_init}: " in err and "theta_dot = 1e+160" in err
+    )  # the FMU's own line
     assert "failed midway" not in err
     assert not out.exists()  # nothing was stepped: the folder the run created is gone again (issue 14)
 
@@ -125,9 +145,21 @@ def test_a_vendor_fmu_refusing_its_parameter_is_bad_input_too(tmp_path, capsys, 
     out = tmp_path / "out"
     mapping = tmp_path / "mapping.toml"  # the vendor's, without m_cart: the scenario sets it
     mapping.write_text(vendor_mapping_path.read_text().replace("m_cart = 18.04\n", ""))
-    code = main(["run", PAPER_S1, "-o", str(out), *SHORT,
-                 "--set", f"plant.fmu='{vendor_fmu_path}'", "--set", f"plant.mapping='{mapping}'",
-                 "--set", "plant.parameters={m_cart = -1.0}"])
+    code = main(
+        [
+            "run",
+            PAPER_S1,
+            "-o",
+            str(out),
+            *SHORT,
+            "--set",
+            f"plant.fmu='{vendor_fmu_path}'",
+            "--set",
+            f"plant.mapping='{mapping}'",
+            "--set",
+            "plant.parameters={m_cart = -1.0}",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     assert vendor_fmu_path.name in err and "m_cart" in err and "failed midway" not in err
@@ -135,8 +167,9 @@ def test_a_vendor_fmu_refusing_its_parameter_is_bad_input_too(tmp_path, capsys, 
 
 
 def test_fmu_plant_initialize_raises_plant_setup_error(fmu2_path):
-    mapping = PlantMapping(PlantMapping.default().inputs, PlantMapping.default().outputs,
-                           parameters={"theta_dot": 1e160})  # finite, but the FMU refuses the state it gives
+    mapping = PlantMapping(
+        PlantMapping.default().inputs, PlantMapping.default().outputs, parameters={"theta_dot": 1e160}
+    )  # finite, but the FMU refuses the state it gives
     with FmuPlant(fmu2_path, mapping) as plant:
         with pytest.raises(PlantSetupError, match=r"CartPendulum\.fmu.*initialisation") as caught:
             plant.initialize(0.0)
@@ -153,8 +186,13 @@ def test_a_doStep_failure_midway_is_still_exit_3(tmp_path, capsys):
         return LinearMockPlant([0.1, 0.0, 0.0, 0.0], h=scenario.simulation.step, fail_at_step=10)
 
     with pytest.raises(SimulationError) as caught:
-        run_scenario(validate_scenario(MOCK), tmp_path, progress=False,
-                     plant_factory=failing_plant, controller_factory=counts.controller)
+        run_scenario(
+            validate_scenario(MOCK),
+            tmp_path,
+            progress=False,
+            plant_factory=failing_plant,
+            controller_factory=counts.controller,
+        )
     assert not isinstance(caught.value, PlantSetupError) and caught.value.exit_code == 3
     meta = json.loads((tmp_path / "metadata.json").read_text())
     assert meta["failure"]["stage"] == "simulation" and meta["rows"] == 11 and meta["failure"]["time"] == 0.01
@@ -165,8 +203,10 @@ def test_a_doStep_failure_midway_is_still_exit_3(tmp_path, capsys):
 
 def test_cli_mapping_with_wrong_causality_exit_2(tmp_path, capsys, fmu2_path):
     out = tmp_path / "out"
-    mapping = ("plant.mapping={inputs = {u = 'd'}, outputs = {d = 'rk_tolerance', theta = 'theta', "
-               "d_dot = 'd_dot', theta_dot = 'theta_dot'}}")
+    mapping = (
+        "plant.mapping={inputs = {u = 'd'}, outputs = {d = 'rk_tolerance', theta = 'theta', "
+        "d_dot = 'd_dot', theta_dot = 'theta_dot'}}"
+    )
     code = main(["run", PAPER_S1, "-o", str(out), *SHORT, "--set", mapping])
     err = capsys.readouterr().err
     assert code == 2, err

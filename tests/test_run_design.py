@@ -9,10 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
+from vendor_plant.reference import Physics, analytic_linearisation
 
 from cosim.cli import main
-from vendor_plant.reference import Physics, analytic_linearisation
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_S1 = str(ROOT / "scenarios" / "paper-s1.toml")
@@ -60,8 +59,12 @@ def test_cosim_run_design_from_given_matrices(tmp_path, fmu2_path):
     A_given, B_given = analytic_linearisation(Physics(Mc=25.0, g=9.8))
     A_plant, _ = analytic_linearisation(Physics(g=9.8))
     assert np.abs(A_given - A_plant).max() > 1e-2
-    meta = _run(tmp_path / "mat", 'design.source="matrices"',
-                f"design.A={_toml_array(A_given)}", f"design.B={_toml_array(B_given)}")
+    meta = _run(
+        tmp_path / "mat",
+        'design.source="matrices"',
+        f"design.A={_toml_array(A_given)}",
+        f"design.B={_toml_array(B_given)}",
+    )
     assert np.array_equal(np.asarray(meta["design_model"]["A"]), A_given)
     assert np.array_equal(np.asarray(meta["design_model"]["B"]), B_given)
     _closed_loop_poles_match(meta, A_given, B_given)

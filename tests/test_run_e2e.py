@@ -60,9 +60,18 @@ def _check_against_csv(out, **kw):
 def test_cosim_run_short_paper_s1_files(tmp_path, fmu2_path, capsys):
     out = tmp_path / "res"
     code = main(
-        ["run", str(ROOT / "scenarios/paper-s1.toml"), "-o", str(out), "-q",
-         "--set", "simulation.stop=8", "--set", "metrics.steady_start=4"]
-    )  # fmt: skip
+        [
+            "run",
+            str(ROOT / "scenarios/paper-s1.toml"),
+            "-o",
+            str(out),
+            "-q",
+            "--set",
+            "simulation.stop=8",
+            "--set",
+            "metrics.steady_start=4",
+        ]
+    )
     assert code == 0
     printed = capsys.readouterr().out
     assert "rmse_ss_e_theta" in printed and "t_c" in printed
@@ -119,9 +128,18 @@ def test_cosim_run_failing_midway_keeps_rows_exit_code_3(tmp_path, fmu2_path, ca
     """A destabilising actuator fault (u_tilde = u + 1e5 e_d) makes the FMU's doStep fail."""
     out = tmp_path / "fail"
     code = main(
-        ["run", str(ROOT / "scenarios/paper-s1.toml"), "-o", str(out), "-q",
-         "--set", "simulation.stop=6", "--set", "actuator_fault.error_gains=[1e5, 0, 0, 0]"]
-    )  # fmt: skip
+        [
+            "run",
+            str(ROOT / "scenarios/paper-s1.toml"),
+            "-o",
+            str(out),
+            "-q",
+            "--set",
+            "simulation.stop=6",
+            "--set",
+            "actuator_fault.error_gains=[1e5, 0, 0, 0]",
+        ]
+    )
     assert code == 3
     err = capsys.readouterr().err
     assert "doStep" in err and "what was recorded is in" in err

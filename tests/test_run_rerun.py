@@ -16,12 +16,30 @@ PAPER_S2 = str(ROOT / "scenarios" / "paper-s2.toml")
 def test_result_scenario_toml_reproduces_the_run_bit_for_bit(tmp_path, fmu2_path, capsys):
     first, second = tmp_path / "first", tmp_path / "second"
     # paper-s2: random disturbance (seed) and a time-varying fault; a method switched by --unset + --set
-    overrides = ["--set", "simulation.stop=3", "--set", "output.figures=false", "--set", "disturbance.seed=7",
-                 "--unset", "controller", "--set", "controller.method=lqr", "--set", "controller.R=0.002"]  # fmt: skip
+    overrides = [
+        "--set",
+        "simulation.stop=3",
+        "--set",
+        "output.figures=false",
+        "--set",
+        "disturbance.seed=7",
+        "--unset",
+        "controller",
+        "--set",
+        "controller.method=lqr",
+        "--set",
+        "controller.R=0.002",
+    ]
     assert main(["run", PAPER_S2, "-o", str(first), "-q", *overrides]) == 0
     meta = json.loads((first / "metadata.json").read_text())
     assert meta["overrides"] == {
-        "set": ["simulation.stop=3", "output.figures=false", "disturbance.seed=7", "controller.method=lqr", "controller.R=0.002"],
+        "set": [
+            "simulation.stop=3",
+            "output.figures=false",
+            "disturbance.seed=7",
+            "controller.method=lqr",
+            "controller.R=0.002",
+        ],
         "unset": ["controller"],
     }
     assert "scenario.toml" in meta["files"]
@@ -43,8 +61,22 @@ def test_switching_a_method_needs_unset_or_a_table(tmp_path, capsys, fmu2_path):
     assert main(["run", paper_s1, "-o", str(tmp_path / "a"), *short, "--set", "controller.method=lqr"]) == 2
     err = capsys.readouterr().err
     assert '[controller].H = "lmi": unknown option of method "lqr"; expected one of: Q, R' in err
-    assert main(["run", paper_s1, "-o", str(tmp_path / "b"), *short, "--set", "controller.method=lqr",
-                 "--unset", "controller.H"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                paper_s1,
+                "-o",
+                str(tmp_path / "b"),
+                *short,
+                "--set",
+                "controller.method=lqr",
+                "--unset",
+                "controller.H",
+            ]
+        )
+        == 0
+    )
     assert main(["run", paper_s1, "-o", str(tmp_path / "c"), *short, "--set", 'controller={method = "lqr"}']) == 0
     capsys.readouterr()
     assert (tmp_path / "b" / "timeseries.csv").read_bytes() == (tmp_path / "c" / "timeseries.csv").read_bytes()
@@ -55,13 +87,23 @@ class _PlantWithProvenance(LinearMockPlant):
 
 
 def test_provenance_comes_from_the_plant_object(tmp_path):
-    scenario = validate_scenario({"simulation": {"stop": 0.01, "step": 0.001}, "controller": {"method": "lqr"},
-                                  "output": {"figures": False}})  # fmt: skip
-    with_it = run_scenario(scenario, tmp_path / "a", progress=False,
-                           plant_factory=lambda s: _PlantWithProvenance([0.1, 0, 0, 0], h=s.simulation.step),
-                           controller_factory=lambda s, A, B: FeedbackController())  # fmt: skip
+    scenario = validate_scenario(
+        {"simulation": {"stop": 0.01, "step": 0.001}, "controller": {"method": "lqr"}, "output": {"figures": False}}
+    )
+    with_it = run_scenario(
+        scenario,
+        tmp_path / "a",
+        progress=False,
+        plant_factory=lambda s: _PlantWithProvenance([0.1, 0, 0, 0], h=s.simulation.step),
+        controller_factory=lambda s, A, B: FeedbackController(),
+    )
     assert with_it.metadata["fmu"] == _PlantWithProvenance.provenance
-    without = run_scenario(scenario, tmp_path / "b", progress=False, controller=FeedbackController(),
-                           plant_factory=lambda s: LinearMockPlant([0.1, 0, 0, 0], h=s.simulation.step))  # fmt: skip
+    without = run_scenario(
+        scenario,
+        tmp_path / "b",
+        progress=False,
+        controller=FeedbackController(),
+        plant_factory=lambda s: LinearMockPlant([0.1, 0, 0, 0], h=s.simulation.step),
+    )
     assert without.metadata["fmu"] is None
     assert len(without.dataframe()) == 11 and list(without.dataframe().columns[:1]) == ["time"]

@@ -136,8 +136,9 @@ _PARENT_SCRIPT = textwrap.dedent("""
 def test_ending_the_parent_leaves_no_child_alive(how):
     root = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": str(root)}
-    parent = subprocess.Popen([sys.executable, "-c", _PARENT_SCRIPT], stdout=subprocess.PIPE, env=env, cwd=root,
-                              text=True)
+    parent = subprocess.Popen(
+        [sys.executable, "-c", _PARENT_SCRIPT], stdout=subprocess.PIPE, env=env, cwd=root, text=True
+    )
     child = int(parent.stdout.readline())
     assert _alive(child)
     time.sleep(0.5)  # the child is in the busy loop now

@@ -25,25 +25,34 @@ E0_PAPER = [0.12, 0.34, 0.23, 0.19]
 # mu^2 >= y^2 / q >= (a + alpha)^2 q / b^2 grows with q, so q* = max e0^2,
 # y* = -(a + alpha) q* / b: H* = -(a + alpha) / b and the peak (a + alpha) max|e0| / b.
 # Feasible iff that peak <= u_max: alpha <= b u_max / max|e0| - a.
-@pytest.mark.parametrize("a, b, alpha, errors, u_max", [
-    (1.0, 2.0, 1.0, [[0.5]], 3.0),
-    (-0.5, 0.8, 2.0, [[0.3], [-0.7]], 5.0),
-])
+@pytest.mark.parametrize(
+    "a, b, alpha, errors, u_max",
+    [
+        (1.0, 2.0, 1.0, [[0.5]], 3.0),
+        (-0.5, 0.8, 2.0, [[0.3], [-0.7]], 5.0),
+    ],
+)
 def test_scalar_closed_form(a, b, alpha, errors, u_max):
-    design = lmi_saturation_design([[a]], [b], u_max=u_max, initial_errors=errors, alpha_d=alpha, margin=0.0, weight_q=1e-6)
+    design = lmi_saturation_design(
+        [[a]], [b], u_max=u_max, initial_errors=errors, alpha_d=alpha, margin=0.0, weight_q=1e-6
+    )
     e_max = max(abs(e[0]) for e in errors)
     assert design.H[0] == pytest.approx(-(a + alpha) / b, rel=1e-5)
     assert design.Q[0, 0] == pytest.approx(e_max**2, rel=1e-5)
     assert design.peak_input == pytest.approx((a + alpha) * e_max / b, rel=1e-5)
     alpha_max = b * u_max / e_max - a
-    assert max_decay_rate_under_saturation([[a]], [b], u_max=u_max, initial_errors=errors, tolerance=1e-4) == pytest.approx(alpha_max, abs=2e-3)
+    assert max_decay_rate_under_saturation(
+        [[a]], [b], u_max=u_max, initial_errors=errors, tolerance=1e-4
+    ) == pytest.approx(alpha_max, abs=2e-3)
     with pytest.raises(DesignError, match="infeasible"):
         lmi_saturation_design([[a]], [b], u_max=u_max, initial_errors=errors, alpha_d=alpha_max * 1.05 + 0.05)
 
 
 @pytest.fixture(scope="module")
 def cart_design():
-    return lmi_saturation_design(A_PAPER, B_PAPER, u_max=30.0, initial_errors=[E0_PAPER, [-0.1, 0.2, 0.0, 0.0]], alpha_d=0.8)
+    return lmi_saturation_design(
+        A_PAPER, B_PAPER, u_max=30.0, initial_errors=[E0_PAPER, [-0.1, 0.2, 0.0, 0.0]], alpha_d=0.8
+    )
 
 
 def test_cart_pendulum_design_holds_the_errors_and_the_decay(cart_design):
@@ -65,8 +74,15 @@ def test_no_saturation_from_the_ellipsoid_boundary(cart_design):
     for v in directions:
         x0 = L @ (v / np.linalg.norm(v))
         assert x0 @ d.P @ x0 == pytest.approx(1.0, rel=1e-9)
-        sol = solve_ivp(lambda _t, x: closed @ x, (0.0, 8.0), x0, method="DOP853", rtol=1e-10, atol=1e-12,
-                        t_eval=np.linspace(0.0, 8.0, 4001))
+        sol = solve_ivp(
+            lambda _t, x: closed @ x,
+            (0.0, 8.0),
+            x0,
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-12,
+            t_eval=np.linspace(0.0, 8.0, 4001),
+        )
         u = d.H @ sol.y
         peaks.append(np.max(np.abs(u)))
         V = np.einsum("it,ij,jt->t", sol.y, d.P, sol.y)
@@ -77,18 +93,30 @@ def test_no_saturation_from_the_ellipsoid_boundary(cart_design):
 
 def test_factory_H_choices():
     e0 = [E0_PAPER]
-    c = make_controller("proposed", A=A_PAPER, B=B_PAPER, h=1e-3,
-                        options={"H": "lqr", "lqr_Q": [10.0, 1.0, 1.0, 1.0], "lqr_R": 2e-3})
+    c = make_controller(
+        "proposed", A=A_PAPER, B=B_PAPER, h=1e-3, options={"H": "lqr", "lqr_Q": [10.0, 1.0, 1.0, 1.0], "lqr_R": 2e-3}
+    )
     assert np.allclose(c.report()["H"], lqr_gain(A_PAPER, B_PAPER, Q=np.diag([10.0, 1, 1, 1]), R=2e-3), rtol=1e-12)
     assert c.report()["H_source"] == "lqr"
-    s = make_controller("proposed", A=A_PAPER, B=B_PAPER, h=1e-3,
-                        options={"H": "lmi-saturation", "u_max": 30.0, "initial_errors": e0, "alpha_d": 0.8})
+    s = make_controller(
+        "proposed",
+        A=A_PAPER,
+        B=B_PAPER,
+        h=1e-3,
+        options={"H": "lmi-saturation", "u_max": 30.0, "initial_errors": e0, "alpha_d": 0.8},
+    )
     reference = lmi_saturation_design(A_PAPER, B_PAPER, u_max=30.0, initial_errors=e0, alpha_d=0.8)
     assert np.allclose(s.report()["H"], reference.H, rtol=1e-6)
     with pytest.raises(ControllerConfigError, match="needs the option initial_errors"):
         make_controller("proposed", A=A_PAPER, B=B_PAPER, h=1e-3, options={"H": "lmi-saturation", "u_max": 30.0})
     with pytest.raises(ControllerConfigError, match="initial_errors"):
-        make_controller("proposed", A=A_PAPER, B=B_PAPER, h=1e-3, options={"H": "lmi-saturation", "u_max": 30.0, "initial_errors": [[1, 2]]})
+        make_controller(
+            "proposed",
+            A=A_PAPER,
+            B=B_PAPER,
+            h=1e-3,
+            options={"H": "lmi-saturation", "u_max": 30.0, "initial_errors": [[1, 2]]},
+        )
 
 
 @pytest.mark.parametrize("u_max", [None, 5.0])

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.errors import ScenarioError
 from cosim.blocks import Sinusoid
+from cosim.errors import ScenarioError
 from cosim.scenario import apply_overrides, load_scenario, n_steps, parse_override, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,8 +73,15 @@ def test_defaults(tmp_path):
     assert s.controller.to_dict() == {"method": "lqr"}
     assert s.name == "x"
     # the paper's reference and disturbance constants are the defaults
-    assert [(t.amplitude, t.angular_frequency, t.function) for t in s.reference.terms] == [(0.5, 2.0, "sin"), (0.12, 1.5, "cos")]
-    assert (s.disturbance.amplitudes, s.disturbance.coefficients, s.disturbance.random_gain) == ((0.45, 0.15), (0.6, 0.8), 0.8)
+    assert [(t.amplitude, t.angular_frequency, t.function) for t in s.reference.terms] == [
+        (0.5, 2.0, "sin"),
+        (0.12, 1.5, "cos"),
+    ]
+    assert (s.disturbance.amplitudes, s.disturbance.coefficients, s.disturbance.random_gain) == (
+        (0.45, 0.15),
+        (0.6, 0.8),
+        0.8,
+    )
 
 
 def test_step_not_positive(tmp_path):
@@ -158,7 +165,9 @@ def test_disturbance_needs_mass_matrix_without_parameters(tmp_path):
     assert s.design.B == (0.0, 0.0, 0.05, -0.13) and s.design.parameters is None
     assert validate_scenario(s.to_dict(), source=s.info.file) == s
     # physical parameters given explicitly: M0 from them, whatever the model's source
-    s = load_scenario(_write(tmp_path, text + "[design.parameters]\nMc = 10.0\nMp = 2.0\nlg = 0.5\nIr = 0.1\n", "p.toml"))
+    s = load_scenario(
+        _write(tmp_path, text + "[design.parameters]\nMc = 10.0\nMp = 2.0\nlg = 0.5\nIr = 0.1\n", "p.toml")
+    )
     assert s.disturbance.mass_matrix == ((12.0, 1.0), (1.0, 0.1 + 2.0 * 0.25))
     assert validate_scenario(s.to_dict(), source=s.info.file) == s
     none = load_scenario(_write(tmp_path, text.replace('type = "paper"', 'type = "none"'), "n.toml"))
@@ -181,8 +190,16 @@ def test_paths_relative_to_scenario_file(tmp_path):
 
 def test_overrides_parsed_and_validated(tmp_path):
     path = _write(tmp_path, MINIMAL)
-    s = load_scenario(path, ["simulation.stop=2.5", "controller.method=smc", "controller.E=[1, 2, 3, 4]",
-                             'plant.parameters.Mc=20', "disturbance.type=paper"])  # fmt: skip
+    s = load_scenario(
+        path,
+        [
+            "simulation.stop=2.5",
+            "controller.method=smc",
+            "controller.E=[1, 2, 3, 4]",
+            "plant.parameters.Mc=20",
+            "disturbance.type=paper",
+        ],
+    )
     assert s.simulation.stop == 2.5
     assert s.controller.to_dict() == {"method": "smc", "E": [1, 2, 3, 4]}
     assert s.plant.parameters["Mc"] == 20
@@ -215,11 +232,15 @@ PAPER_S1 = SCENARIOS / "paper-s1.toml"
 
 def test_misspelt_keys_name_the_closest_ones(tmp_path):
     msg = _error(tmp_path, MINIMAL.replace("step = 0.001", "step = 0.001\nstpo = 3"))
-    assert msg.endswith("[simulation].stpo: unknown key; expected one of: start, stop, step; closest matches: stop, step")
+    assert msg.endswith(
+        "[simulation].stpo: unknown key; expected one of: start, stop, step; closest matches: stop, step"
+    )
     msg = _error(tmp_path, MINIMAL + "[metrics]\ntolerance_ed = 0.1\n")
     assert msg.endswith("; closest matches: tolerance_e_d, tolerance_e_theta")
     msg = _error(tmp_path, MINIMAL.replace('method = "lqr"', 'method = "lqr"\nRR = 0.1'))
-    assert msg.endswith('[controller].RR = 0.1: unknown option of method "lqr"; expected one of: Q, R; closest match: R')
+    assert msg.endswith(
+        '[controller].RR = 0.1: unknown option of method "lqr"; expected one of: Q, R; closest match: R'
+    )
     msg = _error(tmp_path, MINIMAL.replace('method = "lqr"', 'method = "proposd"'))
     assert '[controller].method = "proposd": expected one of "proposed", ' in msg
     assert msg.split("; closest match")[1].lstrip("es: ").startswith("proposed")
@@ -229,16 +250,20 @@ def test_controller_options_checked_on_load_by_the_option_specs(tmp_path):
     msg = _error(tmp_path, MINIMAL.replace('method = "lqr"', 'method = "lqr"\nR = -1.0'))
     assert msg.endswith('[controller].R = -1.0: expected a finite number > 0.0 (option of method "lqr")')
     msg = _error(tmp_path, MINIMAL, ["controller.R=0"])
-    assert '[controller].R = 0 (from --set): expected a finite number > 0.0' in msg
+    assert "[controller].R = 0 (from --set): expected a finite number > 0.0" in msg
 
 
 def test_set_cannot_switch_a_method_whose_options_differ_but_unset_and_tables_can():
     with pytest.raises(ScenarioError) as info:
         load_scenario(PAPER_S1, ["controller.method=lqr"])
     message = str(info.value)
-    assert message.startswith(f'{PAPER_S1}: [controller].H = "lmi": unknown option of method "lqr"; expected one of: Q, R')
-    assert message.endswith("(to switch the method, drop the old one's options: --unset controller.H, "
-                            "or replace the table: --set 'controller={method = \"lqr\"}')")  # fmt: skip
+    assert message.startswith(
+        f'{PAPER_S1}: [controller].H = "lmi": unknown option of method "lqr"; expected one of: Q, R'
+    )
+    assert message.endswith(
+        "(to switch the method, drop the old one's options: --unset controller.H, "
+        "or replace the table: --set 'controller={method = \"lqr\"}')"
+    )
     by_table = load_scenario(PAPER_S1, ['controller={method = "lqr", R = 0.01}'])
     assert by_table.controller.method == "lqr" and dict(by_table.controller.options) == {"R": 0.01}
     by_unset = load_scenario(PAPER_S1, ["controller.method=lqr"], unset=["controller.H"])
@@ -275,7 +300,10 @@ def test_disturbance_values_checked_by_the_loader_not_by_the_block(tmp_path):
 
 def test_initial_state_parameters_table_is_refused_pointing_to_the_output_mapping(tmp_path):
     msg = _error(tmp_path, MINIMAL + "[plant.initial_state_parameters]\nd = {variable = 'x0', scale = 0.001}\n")
-    assert "[plant.initial_state_parameters]: is no longer used: the initial state now goes through the output mapping" in msg
+    assert (
+        "[plant.initial_state_parameters]: is no longer used: the initial state now goes through the output mapping"
+        in msg
+    )
     assert "[plant.initial_state] value (SI) sets the start value of the FMU variable" in msg
 
 
@@ -287,11 +315,18 @@ parameters = { m_cart = 18.04 } }
 
 def test_initial_state_sets_the_start_values_of_the_mapped_outputs(tmp_path):
     """SI = scale * fmu + offset, so fmu = (SI - offset) / scale for each state."""
-    s = load_scenario(_write(tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS
-                             + "[plant.initial_state]\nd = 0.1\ntheta = 0.3\n", "ok.toml"))
+    s = load_scenario(
+        _write(
+            tmp_path,
+            MINIMAL + "[plant]\n" + VENDOR_OUTPUTS + "[plant.initial_state]\nd = 0.1\ntheta = 0.3\n",
+            "ok.toml",
+        )
+    )
     values = s.plant.start_values()
-    assert values == {"x_mm": pytest.approx(100.0, rel=1e-15),
-                      "phi_deg": pytest.approx((0.3 - 0.5) * 180 / math.pi, rel=1e-15)}
+    assert values == {
+        "x_mm": pytest.approx(100.0, rel=1e-15),
+        "phi_deg": pytest.approx((0.3 - 0.5) * 180 / math.pi, rel=1e-15),
+    }
     # our FMU (no mapping): the state outputs themselves, in SI
     s = load_scenario(_write(tmp_path, MINIMAL + "[plant.initial_state]\ntheta = 0.3\nd_dot = -0.1\n", "own.toml"))
     assert s.plant.start_values() == {"theta": 0.3, "d_dot": -0.1}
@@ -299,17 +334,22 @@ def test_initial_state_sets_the_start_values_of_the_mapped_outputs(tmp_path):
 
 def test_one_fmu_variable_set_in_two_places_is_refused_naming_both(tmp_path):
     msg = _error(tmp_path, MINIMAL + "[plant.initial_state]\nd = 0.1\n[plant.parameters]\nd = 0.2\n")
-    assert ("FMU variable 'd' is set in two places: [plant.parameters].d (= 0.2) and "
-            "[plant.initial_state].d = 0.1") in msg
+    assert (
+        "FMU variable 'd' is set in two places: [plant.parameters].d (= 0.2) and [plant.initial_state].d = 0.1"
+    ) in msg
     msg = _error(tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS + "[plant.parameters]\nm_cart = 20.0\n")
-    assert ("FMU variable 'm_cart' is set in two places: the mapping's [parameters].m_cart "
-            "(the inline [plant].mapping) (= 18.04) and [plant.parameters].m_cart (= 20.0)") in msg
-    msg = _error(tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS.replace("m_cart", "x_mm")
-                 + "[plant.initial_state]\nd = 0.1\n")
+    assert (
+        "FMU variable 'm_cart' is set in two places: the mapping's [parameters].m_cart "
+        "(the inline [plant].mapping) (= 18.04) and [plant.parameters].m_cart (= 20.0)"
+    ) in msg
+    msg = _error(
+        tmp_path, MINIMAL + "[plant]\n" + VENDOR_OUTPUTS.replace("m_cart", "x_mm") + "[plant.initial_state]\nd = 0.1\n"
+    )
     assert "FMU variable 'x_mm' is set in two places: the mapping's [parameters].x_mm" in msg
     assert "[plant.initial_state].d = 0.1 (SI; the start value of 'x_mm', which outputs.d maps" in msg
-    msg = _error(tmp_path, MINIMAL + "[plant.parameters]\nMc = 5.0\n", ["plant.initial_state.d=0.1",
-                                                                           "plant.parameters.d=0.3"])
+    msg = _error(
+        tmp_path, MINIMAL + "[plant.parameters]\nMc = 5.0\n", ["plant.initial_state.d=0.1", "plant.parameters.d=0.3"]
+    )
     assert msg.endswith("set it in one place only (from --set)")
 
 

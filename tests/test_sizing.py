@@ -74,8 +74,7 @@ def test_the_master_refuses_it_too_with_its_exact_columns():
     assert limit is not None  # Linux: os.sysconf knows the physical memory
     n_steps = limit // (2 * 8 * 28)  # 28 columns: 19 base, 6 standard, 3 of its own
     with pytest.raises(UsageError, match=rf"Master: n_steps = {n_steps:,}: .* rows x 28 columns"):
-        Master(NeverRun(), Quiet(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum()), t0=0.0, h=1e-3,
-               n_steps=n_steps)
+        Master(NeverRun(), Quiet(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum()), t0=0.0, h=1e-3, n_steps=n_steps)
 
 
 @pytest.mark.slow  # tracemalloc slows every allocation of the loop: about 15 s on a busy machine
@@ -109,8 +108,14 @@ def test_the_estimate_covers_what_a_run_allocates():
             return self.z
 
     n_steps = 10_000
-    master = Master(Still(), Zero(), ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
-                    t0=0.0, h=1e-3, n_steps=n_steps)
+    master = Master(
+        Still(),
+        Zero(),
+        ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
+        t0=0.0,
+        h=1e-3,
+        n_steps=n_steps,
+    )
     recorder = Recorder()
     tracemalloc.start()
     try:

@@ -27,8 +27,11 @@ def test_streamed_file_has_the_bytes_of_write_timeseries_csv(tmp_path):
             assert writer.rows_written == 1000
             assert len(pd.read_csv(tmp_path / "s.csv")) == 1000
     writer.on_finish(RunOutcome(status="completed", n_rows=len(rows)))
-    reference = np.array([[float(v) for v in row] for row in rows]).view(
-        np.dtype([(n, np.float64) for n in ("time", "a", "b", "c")])).reshape(len(rows))
+    reference = (
+        np.array([[float(v) for v in row] for row in rows])
+        .view(np.dtype([(n, np.float64) for n in ("time", "a", "b", "c")]))
+        .reshape(len(rows))
+    )
     write_timeseries_csv(reference, tmp_path / "r.csv")
     assert (tmp_path / "s.csv").read_bytes() == (tmp_path / "r.csv").read_bytes()
 

@@ -23,8 +23,12 @@ def spec_of(params, *, design="random", samples=8, seed=11):
     return build_spec(None, params=params, samples=samples, design=design, seed=seed, source="test")
 
 
-PARAMS = ["plant.parameters.Mc=uniform(14.432, 21.648)", "controller.mu=normal(1.0, 0.1)",
-          "plant.parameters.n=choice(1, 2, 3)", "disturbance.seed=seed()"]
+PARAMS = [
+    "plant.parameters.Mc=uniform(14.432, 21.648)",
+    "controller.mu=normal(1.0, 0.1)",
+    "plant.parameters.n=choice(1, 2, 3)",
+    "disturbance.seed=seed()",
+]
 
 
 @pytest.mark.parametrize("design", ["random", "sobol"])
@@ -72,8 +76,10 @@ def test_lhs_has_one_point_per_stratum_and_grid_is_the_product():
     assert [(s.values["a.x"], s.values["a.y"]) for s in grid] == [(x, y) for x in (1, 2) for y in "pqr"]
 
 
-@pytest.mark.parametrize("text", ["uniform(1)", "uniform(3, 1)", "normal(0, -1)", "gauss(0, 1)", "uniform(a, b",
-                                  "choice()", "[1, 2", "seed(3)"])
+@pytest.mark.parametrize(
+    "text",
+    ["uniform(1)", "uniform(3, 1)", "normal(0, -1)", "gauss(0, 1)", "uniform(a, b", "choice()", "[1, 2", "seed(3)"],
+)
 def test_a_dist_that_does_not_parse_is_refused(text):
     with pytest.raises(ScenarioError, match="k"):
         parse_distribution(text, key="k")
@@ -114,9 +120,15 @@ def test_sobol_indices_of_the_ishigami_function_match_the_closed_form():
 
 def test_robustness_table_counts_and_percentiles():
     spec = spec_of(["p.x=uniform(0, 1)"], samples=5)
-    frame = pd.DataFrame({"index": range(5), "key": list("abcde"), "p.x": [0.1, 0.2, 0.3, 0.4, 0.5],
-                          "status": ["completed", "completed", "completed", "failed", "completed"],
-                          "t_c": [1.0, 3.0, 2.0, np.nan, np.nan]})
+    frame = pd.DataFrame(
+        {
+            "index": range(5),
+            "key": list("abcde"),
+            "p.x": [0.1, 0.2, 0.3, 0.4, 0.5],
+            "status": ["completed", "completed", "completed", "failed", "completed"],
+            "t_c": [1.0, 3.0, 2.0, np.nan, np.nan],
+        }
+    )
     table = robustness_table(frame, spec)
     assert (table["converged"], table["failed"], table["share_converged"]) == (3, 1, 0.6)
     assert table["t_c_p50"] == 2.0 and math.isclose(table["t_c_p90"], 2.8)
@@ -131,14 +143,17 @@ def sweep_scenario(faulty_fmu_path, faulty_scenario):
     return faulty_scenario(faulty_fmu_path, stop=0.2, step=0.01)
 
 
-@pytest.mark.parametrize("param, message", [
-    ("controller.R2=uniform(0.5, 2)", "closest matches: controller.R"),
-    ("plant.parameters.fault_tim=uniform(0.5, 2)", "closest matches: fault_time"),
-    ("controller.R=unifrom(0.5, 2)", "does not parse"),
-    ("plant.parameters.fault_mode=choice(0, 99)", "max = 11"),
-    ("simulation.step=uniform(-0.02, -0.01)", "simulation.step"),
-    ("plant.parameters.fault_mode=uniform(0, 1)", "Integer"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "param, message",
+    [
+        ("controller.R2=uniform(0.5, 2)", "closest matches: controller.R"),
+        ("plant.parameters.fault_tim=uniform(0.5, 2)", "closest matches: fault_time"),
+        ("controller.R=unifrom(0.5, 2)", "does not parse"),
+        ("plant.parameters.fault_mode=choice(0, 99)", "max = 11"),
+        ("simulation.step=uniform(-0.02, -0.01)", "simulation.step"),
+        ("plant.parameters.fault_mode=uniform(0, 1)", "Integer"),
+    ],
+)
 def test_bad_input_exits_2_and_runs_nothing(sweep_scenario, tmp_path, capsys, param, message):
     out = tmp_path / "sweep"
     code = main(["sweep", str(sweep_scenario), "-o", str(out), "--param", param, "--samples", "4", "-q"])
@@ -152,8 +167,21 @@ def test_a_scheduler_that_does_not_answer_exits_2_within_the_connect_timeout(swe
 
     out = tmp_path / "sweep"
     start = time.monotonic()
-    code = main(["sweep", str(sweep_scenario), "-o", str(out), "--param", "controller.R=uniform(0.5, 2)",
-                 "--samples", "2", "--scheduler", "tcp://127.0.0.1:9", "-q"])  # fmt: skip
+    code = main(
+        [
+            "sweep",
+            str(sweep_scenario),
+            "-o",
+            str(out),
+            "--param",
+            "controller.R=uniform(0.5, 2)",
+            "--samples",
+            "2",
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "-q",
+        ]
+    )
     assert code == 2 and time.monotonic() - start < 30
     assert "no Dask scheduler answered" in capsys.readouterr().err
     assert not out.exists()

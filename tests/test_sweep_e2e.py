@@ -21,14 +21,21 @@ import pytest
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
-SLOW = ["--set", "plant.parameters.fault_mode=11", "--set", "plant.parameters.fault_time=0.0",
-        "--set", "plant.parameters.slow_ms=15.0"]  # fmt: skip  # ~1.5 s of wall time per 1 s sample
+SLOW = [
+    "--set",
+    "plant.parameters.fault_mode=11",
+    "--set",
+    "plant.parameters.fault_time=0.0",
+    "--set",
+    "plant.parameters.slow_ms=15.0",
+]  # ~1.5 s of wall time per 1 s sample
 
 
 def cosim(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "cosim", *args], check=False, capture_output=True, text=True, env=env,
-                          timeout=timeout)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "cosim", *args], check=False, capture_output=True, text=True, env=env, timeout=timeout
+    )
 
 
 def frame(out: Path) -> pd.DataFrame:
@@ -36,8 +43,11 @@ def frame(out: Path) -> pd.DataFrame:
 
 
 def folder_bytes(out: Path) -> dict[str, str]:
-    return {str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted((out / "runs").rglob("*")) if p.is_file()}  # fmt: skip
+    return {
+        str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted((out / "runs").rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture
@@ -48,9 +58,24 @@ def scenario(faulty_fmu_path, faulty_scenario):
 def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
     out = tmp_path / "sweep"
     timeout = 6.0
-    args = ["sweep", str(scenario), "-o", str(out), "--design", "grid", "--param", "plant.parameters.fault_mode=[0, 1, 3]",
-            "--param", "reference.offset=[0.0, 0.01]", "--set", "plant.parameters.fault_time=0.5",
-            "--jobs", "2", "--timeout", str(timeout)]  # fmt: skip
+    args = [
+        "sweep",
+        str(scenario),
+        "-o",
+        str(out),
+        "--design",
+        "grid",
+        "--param",
+        "plant.parameters.fault_mode=[0, 1, 3]",
+        "--param",
+        "reference.offset=[0.0, 0.01]",
+        "--set",
+        "plant.parameters.fault_time=0.5",
+        "--jobs",
+        "2",
+        "--timeout",
+        str(timeout),
+    ]
     result = cosim(*args)
     assert result.returncode == 3, result.stderr
     table = frame(out)
@@ -79,14 +104,26 @@ def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
     assert "4 run now" in again.stdout
     after = folder_bytes(out)
     for key in by_mode[0]["key"]:  # completed samples are not run again: their folders are untouched
-        assert {k: v for k, v in after.items() if k.startswith(f"runs/{key}")} == \
-            {k: v for k, v in before.items() if k.startswith(f"runs/{key}")}
+        assert {k: v for k, v in after.items() if k.startswith(f"runs/{key}")} == {
+            k: v for k, v in before.items() if k.startswith(f"runs/{key}")
+        }
     assert frame(out).drop(columns="failure_log_tail").equals(table.drop(columns="failure_log_tail"))
 
 
 def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, tmp_path):
-    common = ["--param", "reference.offset=uniform(-0.05, 0.05)", "--param", "controller.R=uniform(0.5, 2.0)",
-              "--samples", "4", "--seed", "7", "--timeseries", "all", "-q"]  # fmt: skip
+    common = [
+        "--param",
+        "reference.offset=uniform(-0.05, 0.05)",
+        "--param",
+        "controller.R=uniform(0.5, 2.0)",
+        "--samples",
+        "4",
+        "--seed",
+        "7",
+        "--timeseries",
+        "all",
+        "-q",
+    ]
     outs = [tmp_path / "one", tmp_path / "two", tmp_path / "again"]
     for out, jobs in zip(outs, ("1", "2", "2")):
         result = cosim("sweep", str(scenario), "-o", str(out), "--jobs", jobs, *common)
@@ -104,11 +141,23 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
 def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scenario, tmp_path):
     psutil = pytest.importorskip("psutil")
     out = tmp_path / "sweep"
-    args = ["sweep", str(scenario), "-o", str(out), "--param", "reference.offset=uniform(-0.05, 0.05)",
-            "--samples", "8", "--jobs", "2", *SLOW]  # fmt: skip
+    args = [
+        "sweep",
+        str(scenario),
+        "-o",
+        str(out),
+        "--param",
+        "reference.offset=uniform(-0.05, 0.05)",
+        "--samples",
+        "8",
+        "--jobs",
+        "2",
+        *SLOW,
+    ]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "cosim", *args], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim", *args], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     journal = out / "journal.jsonl"
     descendants: dict[int, object] = {}
     deadline = time.monotonic() + 300
@@ -148,8 +197,9 @@ def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scena
 def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
     from cosim.sweep import prepare_sweep, run_sweep
 
-    prepared = prepare_sweep(scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2],
-                             samples=6, seed=3)  # fmt: skip
+    prepared = prepare_sweep(
+        scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2], samples=6, seed=3
+    )
     state: dict = {}
 
     def on_client(client) -> None:

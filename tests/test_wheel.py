@@ -43,8 +43,7 @@ def _setuptools_builds_wheels_offline() -> bool:
 
 
 def _run(command: list[str], *, cwd: Path, env: dict[str, str], timeout: float = 600) -> subprocess.CompletedProcess:
-    completed = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout,
-                               check=False)
+    completed = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False)
     assert completed.returncode == 0, (command, completed.stdout[-3000:], completed.stderr[-3000:])
     return completed
 
@@ -58,8 +57,13 @@ def installed(tmp_path_factory):
     env.pop("COSIM_FMU_BUILD_DIR", None)
     # A copy of the tree, so the build neither writes into the checkout nor packages a stale build/lib.
     source = base / "source"
-    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "dist", "results", "*.egg-info", "__pycache__", "*.fmu"))
+    shutil.copytree(
+        ROOT,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv", "build", "dist", "results", "*.egg-info", "__pycache__", "*.fmu"
+        ),
+    )
     wheel_dir = base / "dist"
     build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheel_dir), str(source)]
     if _setuptools_builds_wheels_offline():
@@ -70,13 +74,19 @@ def installed(tmp_path_factory):
     venv_dir = base / "venv"
     venv.create(venv_dir, with_pip=False)
     python = venv_dir / "bin" / "python"
-    purelib = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                        cwd=base, env=env).stdout.strip())
+    purelib = Path(
+        _run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], cwd=base, env=env
+        ).stdout.strip()
+    )
     (purelib / "test_environment.pth").write_text(
         "\n".join(dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])) + "\n"
     )
-    _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--quiet", str(wheel)],
-         cwd=base, env=env)
+    _run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--quiet", str(wheel)],
+        cwd=base,
+        env=env,
+    )
     elsewhere = base / "elsewhere"
     elsewhere.mkdir()
     return venv_dir / "bin", env, elsewhere, wheel
@@ -86,8 +96,13 @@ def test_the_wheel_carries_the_data_packages_and_py_typed(installed):
     *_, wheel = installed
     with zipfile.ZipFile(wheel) as archive:
         names = set(archive.namelist())
-    expected = {"cosim/py.typed", "cosim/version.py", "cosim/fmu_sources/CMakeLists.txt",
-                "cosim/fmu_sources/variables.toml", "cosim/fmu_sources/CartPendulum.mo"}
+    expected = {
+        "cosim/py.typed",
+        "cosim/version.py",
+        "cosim/fmu_sources/CMakeLists.txt",
+        "cosim/fmu_sources/variables.toml",
+        "cosim/fmu_sources/CartPendulum.mo",
+    }
     expected |= {f"cosim/fmu_sources/src/{path.name}" for path in (ROOT / "fmu" / "src").iterdir()}
     expected |= {f"cosim/scenarios/{path.name}" for path in (ROOT / "scenarios").glob("*.toml")}
     assert expected <= names, sorted(expected - names)
@@ -99,8 +114,11 @@ def test_the_project_comes_from_the_wheel(installed):
     located = _run([str(bin_dir / "python"), "-c", "import cosim; print(cosim.__file__)"], cwd=cwd, env=env)
     assert Path(located.stdout.strip()).is_relative_to(bin_dir.parent)
     assert not Path(located.stdout.strip()).is_relative_to(ROOT)
-    metadata = _run([str(bin_dir / "python"), "-c",
-                     "import importlib.metadata as m; print(m.version('cartpendulum-cosim'))"], cwd=cwd, env=env)
+    metadata = _run(
+        [str(bin_dir / "python"), "-c", "import importlib.metadata as m; print(m.version('cartpendulum-cosim'))"],
+        cwd=cwd,
+        env=env,
+    )
     assert metadata.stdout.strip() == __version__
 
 
@@ -121,8 +139,7 @@ def test_build_fmu_and_a_shipped_scenario_run_outside_the_checkout(installed):
     listed = _run([str(bin_dir / "cosim"), "scenarios"], cwd=cwd, env=env).stdout
     assert {"paper-s1", "paper-s2", "bias-only"} <= {line.split()[0] for line in listed.splitlines()[:-1]}
 
-    _run([str(bin_dir / "cosim"), "run", "paper-s1", "-o", "out", "-q", "--set", "simulation.stop=2"],
-         cwd=cwd, env=env)
+    _run([str(bin_dir / "cosim"), "run", "paper-s1", "-o", "out", "-q", "--set", "simulation.stop=2"], cwd=cwd, env=env)
     with (cwd / "out" / "timeseries.csv").open(newline="") as stream:
         rows = list(csv.DictReader(stream))
     step = 0.001  # scenarios/paper-s1.toml's [simulation].step; the rows are t = 0, h, ..., 2 s

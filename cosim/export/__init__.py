@@ -19,5 +19,11 @@ from cosim.export.controller_fmu import (
 )
 from cosim.export.ssp import export_ssp
 
-__all__ = ["CONTROLLER_INPUTS", "ExportError", "controller_export_form", "export_controller_fmu", "export_ssp",
-           "target_requirements"]
+__all__ = [
+    "CONTROLLER_INPUTS",
+    "ExportError",
+    "controller_export_form",
+    "export_controller_fmu",
+    "export_ssp",
+    "target_requirements",
+]

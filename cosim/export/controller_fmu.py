@@ -30,9 +30,10 @@ import json
 import platform
 import shutil
 import tempfile
+from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -70,10 +71,13 @@ def target_requirements() -> dict[str, Any]:
     return {
         "python": major_minor,
         "packages": packages,
-        "note": (f"CPython {major_minor} loaded in the importing process (pythonfmu's binary uses the "
-                 "process's libpython; Python-based importers such as fmpy and libcosimpy qualify, a C/C++ "
-                 "importer must preload libpython) with " + ", ".join(f"{n}{v}" for n, v in packages.items())
-                 + " installed; pythonfmu, the controller package and cosim/blocks.py are inside the FMU"),
+        "note": (
+            f"CPython {major_minor} loaded in the importing process (pythonfmu's binary uses the "
+            "process's libpython; Python-based importers such as fmpy and libcosimpy qualify, a C/C++ "
+            "importer must preload libpython) with "
+            + ", ".join(f"{n}{v}" for n, v in packages.items())
+            + " installed; pythonfmu, the controller package and cosim/blocks.py are inside the FMU"
+        ),
     }
 
 
@@ -126,8 +130,9 @@ def controller_export_form(scenario: Mapping[str, Any]) -> dict[str, Any]:
         options["E"] = ctrl.params.E.tolist()
         build, gains = "make_controller", {"E": ctrl.params.E.tolist()}
     else:
-        raise ExportError(f"{src}: [controller].method = {method!r} built a {type(ctrl).__name__}, "
-                          "which has no exportable form")
+        raise ExportError(
+            f"{src}: [controller].method = {method!r} built a {type(ctrl).__name__}, which has no exportable form"
+        )
     t0, t_stop, h, n = bridge.timing(scenario)
     requirements = target_requirements()
     name = bridge.scenario_name(scenario)
@@ -148,8 +153,10 @@ def controller_export_form(scenario: Mapping[str, Any]) -> dict[str, Any]:
         "reference": bridge.reference_terms(scenario),
         "signal_names": list(ctrl.signal_names),
         "requirements": requirements,
-        "description": (f"cosim controller {method!r} of scenario {name!r} with its reference model; "
-                        f"fixed step h = {h!r} s; needs on the target: {requirements['note']}"),
+        "description": (
+            f"cosim controller {method!r} of scenario {name!r} with its reference model; "
+            f"fixed step h = {h!r} s; needs on the target: {requirements['note']}"
+        ),
     }
 
 
@@ -182,8 +189,9 @@ def export_controller_fmu(scenario: Mapping[str, Any], output: str | Path) -> Pa
         stage = Path(tmp) / "stage"
         (stage / "cosim").mkdir(parents=True)
         shutil.copy2(_SLAVE, stage / _SLAVE.name)
-        shutil.copytree(_PROJECT_ROOT / "controller", stage / "controller",
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            _PROJECT_ROOT / "controller", stage / "controller", ignore=shutil.ignore_patterns("__pycache__")
+        )
         shutil.copy2(_PROJECT_ROOT / "cosim" / "blocks.py", stage / "cosim" / "blocks.py")
         (stage / "cosim" / "__init__.py").write_text('"""The part of cosim a controller FMU needs."""\n')
         form_file = stage / "controller_form.json"
@@ -229,10 +237,15 @@ def register(subparsers) -> None:
         "export-controller",
         help="write the scenario's controller (designed now) and reference model as an FMI 2.0 CS FMU",
         description="Export the scenario's controller, with its reference model, as an FMI 2.0 "
-                    "Co-Simulation FMU (pythonfmu); the gains are designed now and carried as resources.",
+        "Co-Simulation FMU (pythonfmu); the gains are designed now and carried as resources.",
     )
     parser.add_argument("scenario", help="scenario TOML file")
     parser.add_argument("-o", "--output", required=True, metavar="FMU", help="the FMU to write, e.g. Controller.fmu")
-    parser.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
-                        help="override a scenario key (as in cosim run); repeatable")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario key (as in cosim run); repeatable",
+    )
     parser.set_defaults(handler=_handle)

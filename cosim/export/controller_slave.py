@@ -94,10 +94,12 @@ class CartPendulumController(Fmi2Slave):
         if form["build"] == "state-feedback":
             self._make = lambda: StateFeedbackController(A=A, B=B, H=form["H"], h=self.h, name=form["method"])
         else:
-            self._make = lambda: make_controller(form["method"], A=A, B=[[b] for b in B], h=self.h,
-                                                 options=form["options"])
-        signal = SinusoidSum(terms=tuple(Sinusoid(**t) for t in form["reference"]["terms"]),
-                             offset=form["reference"]["offset"])
+            self._make = lambda: make_controller(
+                form["method"], A=A, B=[[b] for b in B], h=self.h, options=form["options"]
+            )
+        signal = SinusoidSum(
+            terms=tuple(Sinusoid(**t) for t in form["reference"]["terms"]), offset=form["reference"]["offset"]
+        )
         self._reference = ReferenceModel(A, B, signal)
         self._z_ref = None
         self._r = None
@@ -110,21 +112,40 @@ class CartPendulumController(Fmi2Slave):
         self._trial = None  # (k, controller advanced past k) from a read before doStep
         self._outputs = {"u": 0.0, **{n: 0.0 for n in self.signal_names}}
         for i, name in enumerate(INPUT_NAMES):
-            self.register_variable(Real(name, causality=Fmi2Causality.input, start=0.0,
-                                        getter=lambda i=i: self._y[i],
-                                        setter=lambda v, i=i: self._set_input(i, v)),
-                                   nested=False)
+            self.register_variable(
+                Real(
+                    name,
+                    causality=Fmi2Causality.input,
+                    start=0.0,
+                    getter=lambda i=i: self._y[i],
+                    setter=lambda v, i=i: self._set_input(i, v),
+                ),
+                nested=False,
+            )
         for name in ("u", *self.signal_names):
-            self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        getter=lambda name=name: self._output(name)), nested=False)
-        self.register_variable(Real("h", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                    start=self.h, getter=lambda: self.h, setter=self._set_h), nested=False)
+            self.register_variable(
+                Real(name, causality=Fmi2Causality.output, getter=lambda name=name: self._output(name)), nested=False
+            )
+        self.register_variable(
+            Real(
+                "h",
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed,
+                start=self.h,
+                getter=lambda: self.h,
+                setter=self._set_h,
+            ),
+            nested=False,
+        )
 
     # ------------------------------------------------------------------ helpers
     def _set_h(self, value: float) -> None:
         if float(value) != self.h:
-            self.log(f"parameter h = {value!r} s refused: this controller was designed for h = {self.h!r} s; "
-                     "export it again for another step", Fmi2Status.error)
+            self.log(
+                f"parameter h = {value!r} s refused: this controller was designed for h = {self.h!r} s; "
+                "export it again for another step",
+                Fmi2Status.error,
+            )
             raise ValueError(f"h = {value!r}: expected {self.h!r}")
 
     def _set_input(self, i: int, value: float) -> None:
@@ -191,16 +212,22 @@ class CartPendulumController(Fmi2Slave):
         # Masters that keep time in integer nanoseconds (libcosim) hand over h to ~1e-16 s:
         # a step within 1e-9 h of h is h; anything else is refused.
         if not math.isclose(step_size, self.h, rel_tol=1e-9, abs_tol=0.0):
-            self.log(f"doStep refused at t = {current_time!r} s: communication step {step_size!r} s, but this "
-                     f"controller was designed and discretised for the fixed step h = {self.h!r} s "
-                     "(export it again for another step)", Fmi2Status.error)
+            self.log(
+                f"doStep refused at t = {current_time!r} s: communication step {step_size!r} s, but this "
+                f"controller was designed and discretised for the fixed step h = {self.h!r} s "
+                "(export it again for another step)",
+                Fmi2Status.error,
+            )
             return False
         k = self._k
         expected = self.t0 + k * self.h
         if not math.isclose(current_time, expected, rel_tol=0.0, abs_tol=1e-9 * max(1.0, abs(expected))):
-            self.log(f"doStep refused: current time {current_time!r} s, expected t_{k} = {expected!r} s "
-                     f"(t0 = {self.t0!r} s, h = {self.h!r} s): the controller steps once per communication "
-                     "point, in order", Fmi2Status.error)
+            self.log(
+                f"doStep refused: current time {current_time!r} s, expected t_{k} = {expected!r} s "
+                f"(t0 = {self.t0!r} s, h = {self.h!r} s): the controller steps once per communication "
+                "point, in order",
+                Fmi2Status.error,
+            )
             return False
         if not self._dirty and self._trial is not None and self._trial[0] == k:
             self._controller = self._trial[1]  # the read already advanced a copy past t_k

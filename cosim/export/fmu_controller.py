@@ -29,9 +29,10 @@ Per step: set y_k, read u_k and the signals (the FMU's direct feedthrough), then
 from __future__ import annotations
 
 import weakref
+from collections.abc import Mapping
 from pathlib import Path
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -55,9 +56,13 @@ def _mapping(table: Any, *, source: str, outputs_available: list[str]):
             try:
                 return SignalMap(**value)
             except TypeError as exc:
-                raise MappingError(f"{source}: {where} = {dict(value)!r}: expected keys variable, scale, offset") from exc
-        raise MappingError(f"{source}: {where} = {value!r}: expected a variable name or "
-                           "{{ variable = ..., scale = ..., offset = ... }}")
+                raise MappingError(
+                    f"{source}: {where} = {dict(value)!r}: expected keys variable, scale, offset"
+                ) from exc
+        raise MappingError(
+            f"{source}: {where} = {value!r}: expected a variable name or "
+            "{{ variable = ..., scale = ..., offset = ... }}"
+        )
 
     if table is None:
         inputs = {n: SignalMap(n) for n in CONTROLLER_INPUT_SIGNALS}
@@ -79,8 +84,10 @@ def _mapping(table: Any, *, source: str, outputs_available: list[str]):
     bad = sorted(set(raw_in) - set(CONTROLLER_INPUT_SIGNALS))
     missing = [n for n in CONTROLLER_INPUT_SIGNALS if n not in raw_in]
     if bad or missing:
-        raise MappingError(f"{source}: [inputs] must map exactly {list(CONTROLLER_INPUT_SIGNALS)} "
-                           f"(unknown: {bad or 'none'}, missing: {missing or 'none'})")
+        raise MappingError(
+            f"{source}: [inputs] must map exactly {list(CONTROLLER_INPUT_SIGNALS)} "
+            f"(unknown: {bad or 'none'}, missing: {missing or 'none'})"
+        )
     if "u" not in raw_out:
         raise MappingError(f"{source}: [outputs] must map 'u' (the control force, N)")
     inputs = {k: signal(raw_in[k], f"inputs.{k}") for k in CONTROLLER_INPUT_SIGNALS}
@@ -115,8 +122,10 @@ class FmuController:
             raise ScenarioError(f"{source}: [controller].fmu = {str(fmu)!r}: no such file")
         md = read_model_description(str(self.fmu))
         if md.coSimulation is None or md.fmiVersion != "2.0":
-            raise ScenarioError(f"{source}: [controller].fmu = {str(fmu)!r}: expected an FMI 2.0 Co-Simulation FMU, "
-                                f"got FMI {md.fmiVersion}{'' if md.coSimulation else ' without Co-Simulation'}")
+            raise ScenarioError(
+                f"{source}: [controller].fmu = {str(fmu)!r}: expected an FMI 2.0 Co-Simulation FMU, "
+                f"got FMI {md.fmiVersion}{'' if md.coSimulation else ' without Co-Simulation'}"
+            )
         real_outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.mapping = _mapping(mapping, source=f"{source}: [controller].mapping", outputs_available=real_outputs)
         self.resolved = resolve_mapping(md, self.mapping, fmu_name=self.fmu.name)
@@ -135,8 +144,12 @@ class FmuController:
         from fmpy.fmi2 import FMU2Slave
 
         self._free()
-        slave = FMU2Slave(guid=self._md.guid, unzipDirectory=self._unzip,
-                          modelIdentifier=self._md.coSimulation.modelIdentifier, instanceName="controller")
+        slave = FMU2Slave(
+            guid=self._md.guid,
+            unzipDirectory=self._unzip,
+            modelIdentifier=self._md.coSimulation.modelIdentifier,
+            instanceName="controller",
+        )
         slave.instantiate()
         slave.setupExperiment(startTime=float(t0))
         for variable, value in self.resolved.parameters:
@@ -175,9 +188,13 @@ class FmuController:
         return list(self._signals)
 
     def report(self) -> dict:
-        return {"fmu": str(self.fmu), "model_name": self._md.modelName, "guid": self._md.guid,
-                "inputs": {k: vars(s) for k, s in self.mapping.inputs.items()},
-                "outputs": {k: vars(s) for k, s in self.mapping.outputs.items()}}
+        return {
+            "fmu": str(self.fmu),
+            "model_name": self._md.modelName,
+            "guid": self._md.guid,
+            "inputs": {k: vars(s) for k, s in self.mapping.inputs.items()},
+            "outputs": {k: vars(s) for k, s in self.mapping.outputs.items()},
+        }
 
     def _free(self) -> None:
         _free_slave(self.__dict__)
@@ -189,11 +206,11 @@ def _free_slave(state: dict) -> None:
         state["_slave"] = None
         try:
             slave.terminate()
-        except Exception:  # noqa: BLE001 - freeing must go on
+        except Exception:  # freeing must go on
             pass
         try:
             slave.freeInstance()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
 
@@ -206,17 +223,18 @@ def _cleanup(unzip: str, state: dict) -> None:
 
 def build_fmu_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> FmuController:
     """The ``method = "fmu"`` controller of a resolved scenario (module docstring)."""
-    from cosim.blocks import ReferenceModel
     from cosim.assemble import reference_signal
+    from cosim.blocks import ReferenceModel
 
     _, options = bridge.controller_table(scenario)
     src = bridge.source(scenario)
     unknown = sorted(set(options) - set(_KEYS))
     if unknown:
-        raise ScenarioError(f"{src}: [controller] method = \"fmu\": unknown key(s) {unknown}; expected fmu, mapping")
+        raise ScenarioError(f'{src}: [controller] method = "fmu": unknown key(s) {unknown}; expected fmu, mapping')
     if not isinstance(options.get("fmu"), str):
-        raise ScenarioError(f"{src}: [controller].fmu: expected the path of a controller FMU (a string), "
-                            f"got {options.get('fmu')!r}")
+        raise ScenarioError(
+            f"{src}: [controller].fmu: expected the path of a controller FMU (a string), got {options.get('fmu')!r}"
+        )
     fmu = Path(options["fmu"])  # made absolute by the scenario loader
     t0, _, h, n = bridge.timing(scenario)
     z_ref = ReferenceModel(A, B, reference_signal(scenario)).trajectory(t0=t0, h=h, n_steps=n)

@@ -8,7 +8,7 @@ returns it (a typed :class:`cosim.scenario.Scenario`).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

@@ -40,8 +40,9 @@ import difflib
 import sys
 import tempfile
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from cosim.export import scenario_bridge as bridge
@@ -64,9 +65,11 @@ def _variables(fmu: Path) -> dict[str, Any]:
     except Exception as exc:  # fmpy raises several kinds on a bad file
         raise ExportError(f"{fmu}: cannot read modelDescription.xml: {exc}") from exc
     if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise ExportError(f"{fmu}: FMI {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'}: "
-                          "an SSP 1.0 package here needs FMI 2.0 Co-Simulation FMUs (libcosim runs those); "
-                          "set [plant] fmi = 2")
+        raise ExportError(
+            f"{fmu}: FMI {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'}: "
+            "an SSP 1.0 package here needs FMI 2.0 Co-Simulation FMUs (libcosim runs those); "
+            "set [plant] fmi = 2"
+        )
     return {v.name: v for v in md.modelVariables}
 
 
@@ -77,15 +80,21 @@ def _check(fmu: Path, variables: Mapping[str, Any], name: str, causalities: tupl
         hint = f"; closest: {', '.join(close)}" if close else ""
         raise ExportError(f"{fmu}: {role} {name!r} is not a variable of this FMU{hint}")
     if var.causality not in causalities:
-        raise ExportError(f"{fmu}: {role} {name!r} has causality {var.causality!r}; expected "
-                          + " or ".join(repr(c) for c in causalities))
+        raise ExportError(
+            f"{fmu}: {role} {name!r} has causality {var.causality!r}; expected "
+            + " or ".join(repr(c) for c in causalities)
+        )
     if var.type != "Real" and causalities != _PLANT_CAUSALITY["parameter"]:
         raise ExportError(f"{fmu}: {role} {name!r} is of type {var.type}; expected Real")
 
 
 def _neutral_fault(fault: Mapping[str, Any]) -> bool:
-    return (fault.get("effectiveness", 1.0) == 1.0 and fault.get("bias", 0.0) == 0.0
-            and not any(fault.get("error_gains", ())) and not fault.get("sinusoids"))
+    return (
+        fault.get("effectiveness", 1.0) == 1.0
+        and fault.get("bias", 0.0) == 0.0
+        and not any(fault.get("error_gains", ()))
+        and not fault.get("sinusoids")
+    )
 
 
 def _ssv(name: str, parameters: Mapping[str, Any], types: Mapping[str, str]) -> str:
@@ -99,10 +108,13 @@ def _ssv(name: str, parameters: Mapping[str, Any], types: Mapping[str, str]) -> 
         else:
             kind, text = "Real", repr(float(value))
         rows.append(f'    <ssv:Parameter name={quoteattr(pname)}><ssv:{kind} value="{text}"/></ssv:Parameter>')
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
-            f'version="1.0" name={quoteattr(name)}>\n  <ssv:Parameters>\n' + "\n".join(rows)
-            + "\n  </ssv:Parameters>\n</ssv:ParameterSet>\n")
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+        f'version="1.0" name={quoteattr(name)}>\n  <ssv:Parameters>\n'
+        + "\n".join(rows)
+        + "\n  </ssv:Parameters>\n</ssv:ParameterSet>\n"
+    )
 
 
 def _connector(name: str, kind: str) -> str:
@@ -110,13 +122,17 @@ def _connector(name: str, kind: str) -> str:
 
 
 def _connection(start: tuple[str, str], end: tuple[str, str], factor: float = 1.0, offset: float = 0.0) -> str:
-    attrs = (f'startElement={quoteattr(start[0])} startConnector={quoteattr(start[1])} '
-             f'endElement={quoteattr(end[0])} endConnector={quoteattr(end[1])}')
+    attrs = (
+        f"startElement={quoteattr(start[0])} startConnector={quoteattr(start[1])} "
+        f"endElement={quoteattr(end[0])} endConnector={quoteattr(end[1])}"
+    )
     if factor == 1.0 and offset == 0.0:
         return f"      <ssd:Connection {attrs}/>"
-    return (f"      <ssd:Connection {attrs}>\n"
-            f'        <ssc:LinearTransformation factor="{factor!r}" offset="{offset!r}"/>\n'
-            "      </ssd:Connection>")
+    return (
+        f"      <ssd:Connection {attrs}>\n"
+        f'        <ssc:LinearTransformation factor="{factor!r}" offset="{offset!r}"/>\n'
+        "      </ssd:Connection>"
+    )
 
 
 def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fmu: str | Path | None = None) -> Path:
@@ -153,15 +169,21 @@ def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fm
     blocks = bridge.master_side_blocks(scenario)
     notes = []
     if blocks["disturbance"] != "none":
-        notes.append(f"the disturbance {blocks['disturbance']!r} is a cosim master-side block and is not in this package")
+        notes.append(
+            f"the disturbance {blocks['disturbance']!r} is a cosim master-side block and is not in this package"
+        )
     if not _neutral_fault(blocks["fault"]):
-        notes.append("the actuator fault is a cosim master-side block and is not in this package (u reaches the plant unchanged)")
+        notes.append(
+            "the actuator fault is a cosim master-side block and is not in this package (u reaches the plant unchanged)"
+        )
     for note in notes:
         print(f"cosim export-ssp: warning: {bridge.source(scenario)}: {note}", file=sys.stderr)
 
     with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
         tmp_path = Path(tmp)
-        ctrl_fmu = Path(controller_fmu) if controller_fmu else export_controller_fmu(scenario, tmp_path / "Controller.fmu")
+        ctrl_fmu = (
+            Path(controller_fmu) if controller_fmu else export_controller_fmu(scenario, tmp_path / "Controller.fmu")
+        )
         plant_vars = _variables(plant_fmu)
         ctrl_vars = _variables(ctrl_fmu)
 
@@ -179,8 +201,9 @@ def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fm
         _check(ctrl_fmu, ctrl_vars, "u", ("output",), "controller output")
         plant_connectors.append(_connector(u_map.variable, "input"))
         ctrl_connectors.append(_connector("u", "output"))
-        connections.append(_connection((CONTROLLER, "u"), (PLANT, u_map.variable),
-                                       1.0 / u_map.scale, -u_map.offset / u_map.scale))
+        connections.append(
+            _connection((CONTROLLER, "u"), (PLANT, u_map.variable), 1.0 / u_map.scale, -u_map.offset / u_map.scale)
+        )
         for pname in mapping.parameters:
             if getattr(plant_vars.get(pname), "initial", None) == "exact":  # a state's start value (an output)
                 continue
@@ -261,11 +284,18 @@ def register(subparsers) -> None:
         "export-ssp",
         help="write the scenario's plant FMU, controller FMU, connections and parameters as an SSP 1.0 package",
         description="Export the closed loop as an SSP 1.0 package (libcosim and other SSP masters run it). "
-                    "The disturbance and the actuator fault are master-side blocks and are not exported.",
+        "The disturbance and the actuator fault are master-side blocks and are not exported.",
     )
     parser.add_argument("scenario", help="scenario TOML file")
     parser.add_argument("-o", "--output", required=True, metavar="SSP", help="the .ssp file to write")
-    parser.add_argument("--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now")
-    parser.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
-                        help="override a scenario key (as in cosim run); repeatable")
+    parser.add_argument(
+        "--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario key (as in cosim run); repeatable",
+    )
     parser.set_defaults(handler=_handle)

@@ -45,8 +45,16 @@ from fmpy.model_description import ModelDescription, ValidationError, read_model
 
 from cosim.errors import FmuError
 
-__all__ = ["ArchiveLimits", "FmuInfo", "ExtractedFmu", "inspect_fmu", "describe_fmu", "extract_fmu",
-           "sha256_of_file", "binary_platform_dir"]
+__all__ = [
+    "ArchiveLimits",
+    "FmuInfo",
+    "ExtractedFmu",
+    "inspect_fmu",
+    "describe_fmu",
+    "extract_fmu",
+    "sha256_of_file",
+    "binary_platform_dir",
+]
 
 _SHARED_LIBRARY_EXTENSION = fmpy.sharedLibraryExtension
 _ZIP_LOCAL_HEADER_MAGIC = b"PK\x03\x04"
@@ -198,9 +206,7 @@ def _open_zip(path: Path) -> zipfile.ZipFile:
                 f"FMU file {path} is a truncated or corrupted zip archive "
                 f"(it starts like a zip but {exc}); copy or download it again"
             ) from exc
-        raise FmuError(
-            f"FMU file {path} is not a zip archive ({exc}); an .fmu must be a zip file"
-        ) from exc
+        raise FmuError(f"FMU file {path} is not a zip archive ({exc}); an .fmu must be a zip file") from exc
     except OSError as exc:
         raise FmuError(f"FMU file {path} cannot be read: {exc}") from exc
 
@@ -284,9 +290,7 @@ def _check_entries(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits) 
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError) as exc:
         raise FmuError(f"FMU file {path} is a corrupted zip archive: {exc}") from exc
     if bad_entry is not None:
-        raise FmuError(
-            f"FMU file {path} is a corrupted zip archive: entry {bad_entry!r} fails its CRC check"
-        )
+        raise FmuError(f"FMU file {path} is a corrupted zip archive: entry {bad_entry!r} fails its CRC check")
     return names
 
 
@@ -294,37 +298,28 @@ def _check_fmi_version(path: Path, xml_bytes: bytes) -> str:
     try:
         root = ET.fromstring(xml_bytes)
     except ET.ParseError as exc:
-        raise FmuError(
-            f"FMU file {path}: modelDescription.xml is not well-formed XML ({exc})"
-        ) from exc
+        raise FmuError(f"FMU file {path}: modelDescription.xml is not well-formed XML ({exc})") from exc
     if root.tag != "fmiModelDescription":
         raise FmuError(
-            f"FMU file {path}: modelDescription.xml has root element <{root.tag}>, "
-            "expected <fmiModelDescription>"
+            f"FMU file {path}: modelDescription.xml has root element <{root.tag}>, expected <fmiModelDescription>"
         )
     version = root.get("fmiVersion")
     if version is None:
-        raise FmuError(
-            f"FMU file {path}: modelDescription.xml has no fmiVersion attribute"
-        )
+        raise FmuError(f"FMU file {path}: modelDescription.xml has no fmiVersion attribute")
     if version == "2.0" or re.fullmatch(r"3\.\d+(\.\d+)?(-.+)?", version):
         return version
     if version.startswith("1."):
         raise FmuError(
-            f"FMU file {path}: FMI version {version} (FMI 1.0) is not supported; "
-            "export the model as FMI 2.0 or 3.0"
+            f"FMU file {path}: FMI version {version} (FMI 1.0) is not supported; export the model as FMI 2.0 or 3.0"
         )
-    raise FmuError(
-        f"FMU file {path}: FMI version {version!r} is not supported; expected 2.0 or 3.x"
-    )
+    raise FmuError(f"FMU file {path}: FMI version {version!r} is not supported; expected 2.0 or 3.x")
 
 
-def _read_description(path: Path, archive: zipfile.ZipFile, names: list[str], *,
-                      validate: bool = True) -> ModelDescription:
+def _read_description(
+    path: Path, archive: zipfile.ZipFile, names: list[str], *, validate: bool = True
+) -> ModelDescription:
     if "modelDescription.xml" not in names:
-        raise FmuError(
-            f"FMU file {path} has no modelDescription.xml at the top level of the archive"
-        )
+        raise FmuError(f"FMU file {path} has no modelDescription.xml at the top level of the archive")
     xml_bytes = archive.read("modelDescription.xml")
     _check_fmi_version(path, xml_bytes)
     try:
@@ -341,23 +336,24 @@ def _binary_entry(description: ModelDescription, model_identifier: str) -> str:
     return f"binaries/{folder}/{model_identifier}{_SHARED_LIBRARY_EXTENSION}"
 
 
-def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
-              validate: bool = True, limits: ArchiveLimits | None = None) -> tuple[FmuInfo, ModelDescription]:
+def _describe(
+    path: Path,
+    archive: zipfile.ZipFile,
+    *,
+    require_binary: bool,
+    validate: bool = True,
+    limits: ArchiveLimits | None = None,
+) -> tuple[FmuInfo, ModelDescription]:
     names = _check_entries(path, archive, limits or ArchiveLimits())
     description = _read_description(path, archive, names, validate=validate)
     name_set = set(names)
-    platforms = sorted({
-        PurePosixPath(n).parts[1]
-        for n in names
-        if n.startswith("binaries/") and len(PurePosixPath(n).parts) >= 3
-    })
+    platforms = sorted(
+        {PurePosixPath(n).parts[1] for n in names if n.startswith("binaries/") and len(PurePosixPath(n).parts) >= 3}
+    )
     cs = description.coSimulation
     me = description.modelExchange
     if require_binary and cs is None and me is None:  # nothing this toolkit could run
-        raise FmuError(
-            f"FMU file {path}: modelDescription.xml declares neither CoSimulation "
-            "nor ModelExchange"
-        )
+        raise FmuError(f"FMU file {path}: modelDescription.xml declares neither CoSimulation nor ModelExchange")
     cs_binary = cs is not None and _binary_entry(description, cs.modelIdentifier) in name_set
     me_binary = me is not None and _binary_entry(description, me.modelIdentifier) in name_set
     has_sources = any(n.startswith("sources/") and not n.endswith("/") for n in names)
@@ -365,8 +361,7 @@ def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
         wanted = binary_platform_dir(description.fmiVersion)
         identifiers = sorted({i.modelIdentifier for i in (cs, me) if i is not None})
         there = ", ".join(platforms) if platforms else "none"
-        hint = (" It ships C sources, so it can be rebuilt for this platform."
-                if has_sources else "")
+        hint = " It ships C sources, so it can be rebuilt for this platform." if has_sources else ""
         raise FmuError(
             f"FMU file {path} has no binary for this platform: expected "
             f"binaries/{wanted}/{' or '.join(i + _SHARED_LIBRARY_EXTENSION for i in identifiers)};"
@@ -391,8 +386,7 @@ def _describe(path: Path, archive: zipfile.ZipFile, *, require_binary: bool,
     return info, description
 
 
-def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True,
-                limits: ArchiveLimits | None = None) -> FmuInfo:
+def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True, limits: ArchiveLimits | None = None) -> FmuInfo:
     """Check an FMU file and describe it, without extracting it.
 
     Parameters
@@ -417,8 +411,9 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True,
     return describe_fmu(fmu_path, require_binary=require_binary, limits=limits)[0]
 
 
-def describe_fmu(fmu_path: str | Path, *, require_binary: bool = True, validate: bool = True,
-                 limits: ArchiveLimits | None = None) -> tuple[FmuInfo, ModelDescription]:
+def describe_fmu(
+    fmu_path: str | Path, *, require_binary: bool = True, validate: bool = True, limits: ArchiveLimits | None = None
+) -> tuple[FmuInfo, ModelDescription]:
     """Check an FMU file like :func:`inspect_fmu`; also return its parsed model description.
 
     Parameters
@@ -474,15 +469,16 @@ class ExtractedFmu:
         """Delete the extraction folder; safe to call more than once."""
         self._finalizer()
 
-    def __enter__(self) -> "ExtractedFmu":
+    def __enter__(self) -> ExtractedFmu:
         return self
 
     def __exit__(self, *exc_info: Any) -> None:
         self.cleanup()
 
 
-def extract_fmu(fmu_path: str | Path, *, require_binary: bool = True,
-                limits: ArchiveLimits | None = None) -> ExtractedFmu:
+def extract_fmu(
+    fmu_path: str | Path, *, require_binary: bool = True, limits: ArchiveLimits | None = None
+) -> ExtractedFmu:
     """Check an FMU file (see :func:`inspect_fmu`) and extract it into a temporary folder.
 
     Parameters

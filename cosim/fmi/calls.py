@@ -21,14 +21,24 @@ import ctypes
 import logging
 import os
 from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Protocol
 
 from cosim.fmi.archive import ExtractedFmu
 
-__all__ = ["FmuLog", "FmuWarning", "ModelExchangeCalls", "FmiCalls", "Fmi2Calls", "Fmi3Calls", "open_calls",
-           "status_label", "value_reference_array"]
+__all__ = [
+    "FmuLog",
+    "FmuWarning",
+    "ModelExchangeCalls",
+    "FmiCalls",
+    "Fmi2Calls",
+    "Fmi3Calls",
+    "open_calls",
+    "status_label",
+    "value_reference_array",
+]
 
 _STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _LOG_LINES_KEPT = 64
@@ -263,16 +273,19 @@ def _address(obj: Any) -> int:
 class Fmi2Calls(_FmpyCalls):
     """:class:`FmiCalls` for an FMI 2.0 FMU (``kind`` ``"cs"`` or ``"me"``), instantiated."""
 
-    def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str,
-                 instance_name: str, log: FmuLog):
+    def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str, instance_name: str, log: FmuLog):
         from fmpy import fmi2
         from fmpy.logging import addLoggerProxy
 
         self.version = 2
         self._fmi2 = fmi2
         cls = fmi2.FMU2Slave if kind == "cs" else fmi2.FMU2Model
-        self.fmu = cls(guid=extracted.model_description.guid, unzipDirectory=str(extracted.directory),
-                       modelIdentifier=model_identifier, instanceName=instance_name)
+        self.fmu = cls(
+            guid=extracted.model_description.guid,
+            unzipDirectory=str(extracted.directory),
+            modelIdentifier=model_identifier,
+            instanceName=instance_name,
+        )
 
         def on_log(_env: Any, _instance: Any, status: int, category: bytes, message: bytes) -> None:
             log.add(status, category, message)
@@ -312,8 +325,12 @@ class Fmi2Calls(_FmpyCalls):
         """C addresses for a compiled Co-Simulation loop (see :mod:`cosim.fmi.native`):
         ``instance``, ``set_real``, ``get_real``, ``do_step`` (fmi2SetReal, fmi2GetReal,
         fmi2DoStep); valid while the FMU is instantiated."""
-        return {"instance": _address(self.component), "set_real": _address(self._raw_set_real),
-                "get_real": _address(self._raw_get_real), "do_step": _address(self._raw_do_step)}
+        return {
+            "instance": _address(self.component),
+            "set_real": _address(self._raw_set_real),
+            "get_real": _address(self._raw_get_real),
+            "do_step": _address(self._raw_do_step),
+        }
 
     def set_parameter(self, variable: Any, value: Any) -> None:
         vr = [variable.valueReference]
@@ -340,13 +357,13 @@ class Fmi2Calls(_FmpyCalls):
         # fmi2Terminated is asked for after a Discard only (FMI 2.0.4, 4.2.3).
         try:
             return bool(self.fmu.getBooleanStatus(self._fmi2.fmi2Terminated))
-        except Exception:  # noqa: BLE001 - an FMU may not implement the status query
+        except Exception:  # an FMU may not implement the status query
             return False
 
     def last_successful_time(self) -> float | None:
         try:
             return float(self.fmu.getRealStatus(self._fmi2.fmi2LastSuccessfulTime))
-        except Exception:  # noqa: BLE001 - an FMU may not implement the status query
+        except Exception:  # an FMU may not implement the status query
             return None
 
     def event_iteration(self) -> tuple[bool, float | None]:
@@ -358,22 +375,26 @@ class Fmi2Calls(_FmpyCalls):
                 return False, (info[5] if info[4] else None)
 
     def completed_integrator_step(self) -> tuple[int, bool, bool]:
-        status = self._raw_completed_step(self.component, 1, ctypes.byref(self._enter_event),
-                                          ctypes.byref(self._terminate))
+        status = self._raw_completed_step(
+            self.component, 1, ctypes.byref(self._enter_event), ctypes.byref(self._terminate)
+        )
         return status, bool(self._enter_event.value), bool(self._terminate.value)
 
 
 class Fmi3Calls(_FmpyCalls):
     """:class:`FmiCalls` for an FMI 3.0 FMU (``kind`` ``"cs"`` or ``"me"``), instantiated."""
 
-    def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str,
-                 instance_name: str, log: FmuLog):
+    def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str, instance_name: str, log: FmuLog):
         from fmpy import fmi3
 
         self.version = 3
         cls = fmi3.FMU3Slave if kind == "cs" else fmi3.FMU3Model
-        self.fmu = cls(guid=extracted.model_description.guid, unzipDirectory=str(extracted.directory),
-                       modelIdentifier=model_identifier, instanceName=instance_name)
+        self.fmu = cls(
+            guid=extracted.model_description.guid,
+            unzipDirectory=str(extracted.directory),
+            modelIdentifier=model_identifier,
+            instanceName=instance_name,
+        )
 
         def on_log(_env: Any, status: int, category: bytes, message: bytes) -> None:
             log.add(status, category, message)
@@ -389,8 +410,12 @@ class Fmi3Calls(_FmpyCalls):
         self._last_time = ctypes.c_double(0.0)
         if kind == "cs":
             self._raw_do_step = f["fmi3DoStep"]
-            self._step_out = (ctypes.byref(self._flag_a), ctypes.byref(self._flag_b),
-                              ctypes.byref(self._flag_c), ctypes.byref(self._last_time))
+            self._step_out = (
+                ctypes.byref(self._flag_a),
+                ctypes.byref(self._flag_b),
+                ctypes.byref(self._flag_c),
+                ctypes.byref(self._last_time),
+            )
         else:
             self._raw_set_time = f["fmi3SetTime"]
             self._raw_set_states = f["fmi3SetContinuousStates"]
@@ -413,10 +438,16 @@ class Fmi3Calls(_FmpyCalls):
         ``last_time``: double), so that :meth:`terminate_requested`,
         :meth:`discard_is_terminate` and :meth:`last_successful_time` see a compiled
         loop's doStep as their own."""
-        return {"instance": _address(self.component), "set_real": _address(self._raw_set_real),
-                "get_real": _address(self._raw_get_real), "do_step": _address(self._raw_do_step),
-                "event_needed": ctypes.addressof(self._flag_a), "terminate": ctypes.addressof(self._flag_b),
-                "early_return": ctypes.addressof(self._flag_c), "last_time": ctypes.addressof(self._last_time)}
+        return {
+            "instance": _address(self.component),
+            "set_real": _address(self._raw_set_real),
+            "get_real": _address(self._raw_get_real),
+            "do_step": _address(self._raw_do_step),
+            "event_needed": ctypes.addressof(self._flag_a),
+            "terminate": ctypes.addressof(self._flag_b),
+            "early_return": ctypes.addressof(self._flag_c),
+            "last_time": ctypes.addressof(self._last_time),
+        }
 
     def set_parameter(self, variable: Any, value: Any) -> None:
         vr = [variable.valueReference]
@@ -455,13 +486,13 @@ class Fmi3Calls(_FmpyCalls):
                 return False, (next_time if next_defined else None)
 
     def completed_integrator_step(self) -> tuple[int, bool, bool]:
-        status = self._raw_completed_step(self.component, True, ctypes.byref(self._flag_a),
-                                          ctypes.byref(self._flag_b))
+        status = self._raw_completed_step(self.component, True, ctypes.byref(self._flag_a), ctypes.byref(self._flag_b))
         return status, bool(self._flag_a.value), bool(self._flag_b.value)
 
 
-def open_calls(extracted: ExtractedFmu, model_identifier: str, kind: str, *,
-               instance_name: str, log: FmuLog) -> FmiCalls:
+def open_calls(
+    extracted: ExtractedFmu, model_identifier: str, kind: str, *, instance_name: str, log: FmuLog
+) -> FmiCalls:
     """Load the FMU's binary and instantiate it: the :class:`FmiCalls` of its FMI version.
 
     The process's working directory is restored afterwards, whether loading worked

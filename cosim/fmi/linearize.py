@@ -10,8 +10,8 @@ applied.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -107,7 +107,8 @@ def linearize_fmu(
     z0 = np.zeros(4) if operating_point is None else np.asarray(operating_point, dtype=float)
     if z0.shape != (4,) or not np.all(np.isfinite(z0)):
         raise ValueError(
-            f"operating_point must be 4 finite numbers [d, theta, d_dot, theta_dot], got {operating_point!r}")
+            f"operating_point must be 4 finite numbers [d, theta, d_dot, theta_dot], got {operating_point!r}"
+        )
     if not (isinstance(input_point, (int, float)) and math.isfinite(input_point)):
         raise ValueError(f"input_point must be a finite number (N), got {input_point!r}")
     if not (isinstance(rel_step, (int, float)) and 0.0 < rel_step < 1e-2):
@@ -118,7 +119,8 @@ def linearize_fmu(
         what = "no Model Exchange interface" if not info.has_me else "no Model Exchange binary for this platform"
         raise FmuError(
             f"cannot linearise {info.path.name}: it has {what}; give the design model as "
-            "physical parameters or as matrices A, B instead")
+            "physical parameters or as matrices A, B instead"
+        )
 
     with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize") as plant:
         md = plant.model_description
@@ -134,12 +136,13 @@ def linearize_fmu(
                 indices.append(index)
         if not problems and (len(set(indices)) != 4 or n_states != 4):
             problems.append(
-                f"the FMU has {n_states} continuous states and the four mapped outputs must be "
-                "exactly these, one each")
+                f"the FMU has {n_states} continuous states and the four mapped outputs must be exactly these, one each"
+            )
         if problems:
             raise MappingError(
                 f"cannot linearise {info.path.name}: the mapped outputs cannot be matched to its "
-                f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems))
+                f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems)
+            )
 
         plant.initialize(0.0)
         scale = np.array([mapping.outputs[k].scale for k in MASTER_OUTPUTS])

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import InitVar, dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +27,7 @@ __all__ = ["SignalMap", "PlantMapping", "ResolvedMapping", "resolve_mapping"]
 
 _REAL_TYPES = ("Real", "Float64")
 _PARAMETER_TYPES = ("Real", "Float64", "Boolean", "Integer", "Int32", "Int64")
+
 
 def _finite_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
@@ -60,11 +62,10 @@ class SignalMap:
             raise MappingError(f"SignalMap: variable must be a non-empty string, got {self.variable!r}")
         if not _finite_number(self.scale) or self.scale == 0:
             raise MappingError(
-                f"SignalMap for {self.variable!r}: scale must be a finite non-zero number, "
-                f"got {self.scale!r}")
+                f"SignalMap for {self.variable!r}: scale must be a finite non-zero number, got {self.scale!r}"
+            )
         if not _finite_number(self.offset):
-            raise MappingError(
-                f"SignalMap for {self.variable!r}: offset must be a finite number, got {self.offset!r}")
+            raise MappingError(f"SignalMap for {self.variable!r}: offset must be a finite number, got {self.offset!r}")
         object.__setattr__(self, "scale", float(self.scale))
         object.__setattr__(self, "offset", float(self.offset))
 
@@ -77,7 +78,7 @@ class SignalMap:
         return (si_value - self.offset) / self.scale
 
     @classmethod
-    def parse(cls, value: Any, *, where: str, source: str) -> "SignalMap":
+    def parse(cls, value: Any, *, where: str, source: str) -> SignalMap:
         """Build a signal from what a user wrote: ``"name"`` or ``{variable, scale, offset}``.
 
         Parameters
@@ -102,19 +103,19 @@ class SignalMap:
             return cls(value)
         if not isinstance(value, Mapping):
             raise MappingError(
-                f"{source}: {where} must be a variable name or a table with variable, scale, "
-                f"offset; got {value!r}")
+                f"{source}: {where} must be a variable name or a table with variable, scale, offset; got {value!r}"
+            )
         unknown = [k for k in value if k not in ("variable", "scale", "offset")]
         if unknown:
             raise MappingError(
                 f"{source}: unknown key(s) {', '.join(f'{where}.{k}' for k in unknown)}; "
-                "expected variable, scale, offset")
+                "expected variable, scale, offset"
+            )
         if "variable" not in value or not isinstance(value["variable"], str):
             raise MappingError(f"{source}: {where}.variable must be given as a string")
         for key in ("scale", "offset"):
             if key in value and not _finite_number(value[key]):
-                raise MappingError(
-                    f"{source}: {where}.{key} must be a finite number, got {value[key]!r}")
+                raise MappingError(f"{source}: {where}.{key} must be a finite number, got {value[key]!r}")
         if value.get("scale", 1.0) == 0:
             raise MappingError(f"{source}: {where}.scale must be non-zero")
         return cls(value["variable"], float(value.get("scale", 1.0)), float(value.get("offset", 0.0)))
@@ -127,8 +128,7 @@ def _check_parameter_value(name: str, value: Any, where: str) -> float | int | b
         return value
     if isinstance(value, float) and math.isfinite(value):
         return value
-    raise MappingError(
-        f"{where}: parameter {name!r} must be a finite number or a boolean, got {value!r}")
+    raise MappingError(f"{where}: parameter {name!r} must be a finite number or a boolean, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -165,15 +165,18 @@ class PlantMapping:
     source: InitVar[str] = "PlantMapping"
 
     def __post_init__(self, source: str) -> None:
-        for group, allowed, required in (("inputs", MASTER_INPUTS, ("u",)),
-                                         ("outputs", MASTER_OUTPUTS, MASTER_OUTPUTS)):
+        for group, allowed, required in (
+            ("inputs", MASTER_INPUTS, ("u",)),
+            ("outputs", MASTER_OUTPUTS, MASTER_OUTPUTS),
+        ):
             table = getattr(self, group)
             if not isinstance(table, Mapping):
                 raise MappingError(f"{source}: {group} must be a mapping, got {type(table).__name__}")
             for key, value in table.items():
                 if key not in allowed:
                     raise MappingError(
-                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}")
+                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}"
+                    )
                 if not isinstance(value, SignalMap):
                     raise MappingError(f"{source}: {group}.{key} must be a SignalMap, got {value!r}")
             missing = [k for k in required if k not in table]
@@ -181,8 +184,9 @@ class PlantMapping:
                 raise MappingError(f"{source}: {group} is missing required key(s) {', '.join(missing)}")
         if not isinstance(self.parameters, Mapping):
             raise MappingError(f"{source}: parameters must be a table, got {self.parameters!r}")
-        parameters = {str(k): _check_parameter_value(k, v, f"{source}: parameters.{k}")
-                      for k, v in self.parameters.items()}
+        parameters = {
+            str(k): _check_parameter_value(k, v, f"{source}: parameters.{k}") for k, v in self.parameters.items()
+        }
         # Own copies, ordered as the master orders the signals. Plain dicts (not
         # read-only proxies) so that a mapping pickles for runs in other processes.
         object.__setattr__(self, "inputs", {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs})
@@ -192,6 +196,7 @@ class PlantMapping:
 
     def to_dict(self) -> dict[str, Any]:
         """The mapping in :meth:`from_dict`'s format (for metadata; round-trips)."""
+
         def signal(s: SignalMap) -> dict[str, Any]:
             return {"variable": s.variable, "scale": s.scale, "offset": s.offset}
 
@@ -202,7 +207,7 @@ class PlantMapping:
         }
 
     @classmethod
-    def default(cls) -> "PlantMapping":
+    def default(cls) -> PlantMapping:
         """The identity mapping for our CartPendulum FMU (names of plant.md)."""
         return cls(
             inputs={name: SignalMap(name) for name in MASTER_INPUTS},
@@ -211,7 +216,7 @@ class PlantMapping:
         )
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], *, source: str) -> "PlantMapping":
+    def from_dict(cls, data: Mapping[str, Any], *, source: str) -> PlantMapping:
         """Build a mapping from a TOML-like dict.
 
         Parameters
@@ -234,8 +239,8 @@ class PlantMapping:
         unknown = [k for k in data if k not in ("inputs", "outputs", "parameters")]
         if unknown:
             raise MappingError(
-                f"{source}: unknown key(s) {', '.join(map(repr, unknown))}; "
-                "expected inputs, outputs, parameters")
+                f"{source}: unknown key(s) {', '.join(map(repr, unknown))}; expected inputs, outputs, parameters"
+            )
         groups: dict[str, dict[str, SignalMap]] = {}
         for group, allowed in (("inputs", MASTER_INPUTS), ("outputs", MASTER_OUTPUTS)):
             if group not in data:
@@ -247,13 +252,15 @@ class PlantMapping:
             for key, value in table.items():
                 if key not in allowed:  # before reading the value: the key is the problem
                     raise MappingError(
-                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}")
+                        f"{source}: unknown key {f'{group}.{key}'!r}; expected one of {', '.join(allowed)}"
+                    )
                 groups[group][key] = SignalMap.parse(value, where=f"{group}.{key}", source=source)
-        return cls(inputs=groups["inputs"], outputs=groups["outputs"],
-                   parameters=data.get("parameters", {}), source=source)
+        return cls(
+            inputs=groups["inputs"], outputs=groups["outputs"], parameters=data.get("parameters", {}), source=source
+        )
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "PlantMapping":
+    def from_toml(cls, path: str | Path) -> PlantMapping:
         """Read a mapping file (TOML, :meth:`from_dict` format)."""
         import tomllib
 
@@ -356,10 +363,12 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
         if role == "input":
             return [n for n, v in variables.items() if v.causality == "input" and v.type in _REAL_TYPES]
         if role == "output":
-            return [n for n, v in variables.items()
-                    if v.causality in ("output", "local") and v.type in _REAL_TYPES]
-        return [n for n, v in variables.items()
-                if _settable_before_init(v) and v.causality != "input" and v.type in _PARAMETER_TYPES]
+            return [n for n, v in variables.items() if v.causality in ("output", "local") and v.type in _REAL_TYPES]
+        return [
+            n
+            for n, v in variables.items()
+            if _settable_before_init(v) and v.causality != "input" and v.type in _PARAMETER_TYPES
+        ]
 
     def missing(where: str, name: str, role: str) -> None:
         close = difflib.get_close_matches(name, all_names, n=5, cutoff=0.5)
@@ -367,7 +376,8 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
         problems.append(
             f"{where}: FMU variable {name!r} does not exist in {fmu_name}"
             f"; closest matches: {', '.join(close) if close else 'none'}"
-            f"; the FMU's {role} variables: {', '.join(listed) if listed else 'none'}")
+            f"; the FMU's {role} variables: {', '.join(listed) if listed else 'none'}"
+        )
 
     def lookup(where: str, signal: SignalMap, role: str) -> Any | None:
         variable = variables.get(signal.variable)
@@ -378,7 +388,8 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
             problems.append(
                 f"{where}: FMU variable {signal.variable!r} has type {variable.type}; "
                 f"expected a Real (FMI 2) / Float64 (FMI 3) signal; "
-                f"candidates: {', '.join(candidates(role)) or 'none'}")
+                f"candidates: {', '.join(candidates(role)) or 'none'}"
+            )
             return None
         return variable
 
@@ -391,7 +402,8 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
         if variable.causality != "input":
             problems.append(
                 f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
-                f"expected 'input'; the FMU's input variables: {', '.join(candidates('input')) or 'none'}")
+                f"expected 'input'; the FMU's input variables: {', '.join(candidates('input')) or 'none'}"
+            )
             continue
         input_vrs.append(variable.valueReference)
 
@@ -405,7 +417,8 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
             problems.append(
                 f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
                 "expected 'output' (or a readable 'local' such as a state); "
-                f"candidates: {', '.join(candidates('output')) or 'none'}")
+                f"candidates: {', '.join(candidates('output')) or 'none'}"
+            )
             continue
         output_vrs.append(variable.valueReference)
 
@@ -420,9 +433,15 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
             problems.append(
                 f"{where}: FMU variable {name!r} (causality {variable.causality!r}, variability "
                 f"{variable.variability!r}, initial {variable.initial!r}) cannot be set before "
-                "initialisation" + ("; an output takes a start value only with initial=\"exact\" (a state "
-                                    "whose start value is the initial state)" if variable.causality == "output" else "")
-                + f"; candidates: {', '.join(candidates('parameter')) or 'none'}")
+                "initialisation"
+                + (
+                    '; an output takes a start value only with initial="exact" (a state '
+                    "whose start value is the initial state)"
+                    if variable.causality == "output"
+                    else ""
+                )
+                + f"; candidates: {', '.join(candidates('parameter')) or 'none'}"
+            )
             continue
         kind = variable.type
         if kind not in _PARAMETER_TYPES:
@@ -444,7 +463,8 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
             problems.append(
                 f"{where}: {value!r}{f' {unit}' if unit else ''} is outside the range FMU variable "
                 f"{name!r} declares: min = {'-inf' if low is None else f'{low:g}'}, "
-                f"max = {'+inf' if high is None else f'{high:g}'}")
+                f"max = {'+inf' if high is None else f'{high:g}'}"
+            )
             continue
         parameters.append((variable, value))
 
@@ -453,8 +473,8 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
         for key, signal in table.items():
             if signal.variable in seen:
                 problems.append(
-                    f"{group}.{key} and {group}.{seen[signal.variable]} both map FMU variable "
-                    f"{signal.variable!r}")
+                    f"{group}.{key} and {group}.{seen[signal.variable]} both map FMU variable {signal.variable!r}"
+                )
             seen[signal.variable] = key
 
     if problems:

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -106,9 +106,15 @@ class DormandPrinceIntegrator:
         The time (s) the integrator has reached.
     """
 
-    def __init__(self, calls: ModelExchangeCalls, n_states: int, rtol: float, *,
-                 completed_step_needed: bool = True,
-                 on_warning: Callable[[str, float], None] | None = None):
+    def __init__(
+        self,
+        calls: ModelExchangeCalls,
+        n_states: int,
+        rtol: float,
+        *,
+        completed_step_needed: bool = True,
+        on_warning: Callable[[str, float], None] | None = None,
+    ):
         self._calls = calls
         self._on_warning = on_warning or (lambda what, t: None)
         self.n = n = n_states
@@ -130,8 +136,7 @@ class DormandPrinceIntegrator:
     def _event_iteration(self, t: float) -> None:
         terminate, next_time = self._calls.event_iteration()
         if terminate:
-            raise IntegratorError(f"the FMU requested to terminate the simulation at t = {t:.12g} s",
-                                  terminated_at=t)
+            raise IntegratorError(f"the FMU requested to terminate the simulation at t = {t:.12g} s", terminated_at=t)
         self._next_event = next_time
         self._calls.enter_continuous_time_mode()
         self._calls.get_states(self._x_c, self.n)
@@ -163,8 +168,9 @@ class DormandPrinceIntegrator:
 
     def _status(self, status: int, t: float) -> None:
         if status > 1:
-            raise IntegratorError(f"evaluating the derivatives at t = {t:.12g} s returned "
-                                  f"{status_label(status)}", status=status)
+            raise IntegratorError(
+                f"evaluating the derivatives at t = {t:.12g} s returned {status_label(status)}", status=status
+            )
         self._on_warning(f"evaluating the derivatives at t = {t:.12g} s", t)
 
     def _handle_event(self, t: float) -> None:
@@ -181,8 +187,10 @@ class DormandPrinceIntegrator:
             size collapse, or a ``t`` that is not where the integrator stands.
         """
         if abs(t - self.time) > 1e-9 * max(1.0, abs(t)):
-            raise IntegratorError(f"do_step(t = {t:.12g} s) called while the plant is at t = {self.time:.12g} s; "
-                                  "communication steps must be contiguous")
+            raise IntegratorError(
+                f"do_step(t = {t:.12g} s) called while the plant is at t = {self.time:.12g} s; "
+                "communication steps must be contiguous"
+            )
         t_end = t + h
         if self.n == 0:
             self._set_time(t_end)
@@ -211,9 +219,10 @@ class DormandPrinceIntegrator:
             ratio /= atol + rtol * np.maximum(np.abs(x), np.abs(xs))
             norm = math.sqrt(ratio.dot(ratio) / n_states)
             if not math.isfinite(norm):
-                raise IntegratorError(f"the state became non-finite integrating from t = {t:.12g} s "
-                                      f"with step {hs:.3g} s")
-            factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm ** -0.2))
+                raise IntegratorError(
+                    f"the state became non-finite integrating from t = {t:.12g} s with step {hs:.3g} s"
+                )
+            factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm**-0.2))
             if norm <= 1.0:
                 t = stop if last else t + hs
                 x[:] = xs
@@ -226,14 +235,15 @@ class DormandPrinceIntegrator:
                 if self._completed_needed:
                     status, enter_event, terminate = self._calls.completed_integrator_step()
                     if status > 1:
-                        raise IntegratorError(f"completedIntegratorStep at t = {t:.12g} s returned "
-                                              f"{status_label(status)}", status=status)
+                        raise IntegratorError(
+                            f"completedIntegratorStep at t = {t:.12g} s returned {status_label(status)}", status=status
+                        )
                     if status == 1:
                         self._on_warning(f"completedIntegratorStep at t = {t:.12g} s", t)
                     if terminate:
                         raise IntegratorError(
-                            f"the FMU requested to terminate the simulation at t = {t:.12g} s",
-                            terminated_at=t)
+                            f"the FMU requested to terminate the simulation at t = {t:.12g} s", terminated_at=t
+                        )
                     if enter_event:
                         self._handle_event(t)
                         xs[:] = x
@@ -247,8 +257,7 @@ class DormandPrinceIntegrator:
             else:
                 step = hs * factor
                 if step < 1e-14 * max(1.0, abs(t)):
-                    raise IntegratorError(f"the integrator step size fell below {step:.3g} s "
-                                          f"at t = {t:.12g} s")
+                    raise IntegratorError(f"the integrator step size fell below {step:.3g} s at t = {t:.12g} s")
         self._h = step
         self.time = t_end
         # The FMU already holds (t_end, x) from the last accepted stage evaluation.

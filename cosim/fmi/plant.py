@@ -27,8 +27,9 @@ import ctypes
 import dataclasses
 import logging
 import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Literal
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -78,8 +79,10 @@ class _CoSimulationStep:
         counted, or :class:`_StepFailed` (also for a terminate request)."""
         if not status:
             if self._terminate_requested():
-                raise _StepFailed(f"the FMU requested to terminate the simulation in doStep from "
-                                  f"t = {t:.12g} s (h = {h:.6g} s)", terminated_at=t + h)
+                raise _StepFailed(
+                    f"the FMU requested to terminate the simulation in doStep from t = {t:.12g} s (h = {h:.6g} s)",
+                    terminated_at=t + h,
+                )
             return
         if status == 1:
             self._log.warn("doStep", f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned Warning", time=t)
@@ -89,12 +92,16 @@ class _CoSimulationStep:
             extra = f"; last successful time {reached:.12g} s" if reached is not None else ""
             what = f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned {status_label(status)}{extra}"
             if status == 2 and calls.discard_is_terminate():
-                raise _StepFailed(f"the FMU requested to terminate the simulation: {what}",
-                                  terminated_at=t if reached is None else reached)
+                raise _StepFailed(
+                    f"the FMU requested to terminate the simulation: {what}",
+                    terminated_at=t if reached is None else reached,
+                )
             raise _StepFailed(what, status=status)
         if self._terminate_requested():
-            raise _StepFailed(f"the FMU requested to terminate the simulation in doStep from "
-                              f"t = {t:.12g} s (h = {h:.6g} s)", terminated_at=t + h)
+            raise _StepFailed(
+                f"the FMU requested to terminate the simulation in doStep from t = {t:.12g} s (h = {h:.6g} s)",
+                terminated_at=t + h,
+            )
 
 
 class FmuPlant:
@@ -144,10 +151,17 @@ class FmuPlant:
 
     output_names: tuple[str, ...] = MASTER_OUTPUTS
 
-    def __init__(self, fmu_path: str | Path, mapping: PlantMapping | None = None, *,
-                 interface: Literal["auto", "cs", "me"] = "auto", instance_name: str = "plant",
-                 logger: logging.Logger | None = None, me_rtol: float = 1e-10,
-                 archive_limits: ArchiveLimits | None = None):
+    def __init__(
+        self,
+        fmu_path: str | Path,
+        mapping: PlantMapping | None = None,
+        *,
+        interface: Literal["auto", "cs", "me"] = "auto",
+        instance_name: str = "plant",
+        logger: logging.Logger | None = None,
+        me_rtol: float = 1e-10,
+        archive_limits: ArchiveLimits | None = None,
+    ):
         self._closed = False
         self._fmi: FmiCalls | None = None
         self._extracted: ExtractedFmu | None = None
@@ -188,21 +202,26 @@ class FmuPlant:
             interface = "cs" if info.cs_binary else "me"
         if interface == "cs":
             if not info.has_cs:
-                raise FmuError(f"FMU file {name} has no Co-Simulation interface "
-                               f"(it has {'Model Exchange' if info.has_me else 'none'}); use interface='me'")
+                raise FmuError(
+                    f"FMU file {name} has no Co-Simulation interface "
+                    f"(it has {'Model Exchange' if info.has_me else 'none'}); use interface='me'"
+                )
             if not info.cs_binary:
                 raise FmuError(f"FMU file {name} has no Co-Simulation binary for this platform")
             return "cs", md.coSimulation.modelIdentifier
         if not info.has_me:
-            raise FmuError(f"FMU file {name} has no Model Exchange interface "
-                           f"(it has {'Co-Simulation' if info.has_cs else 'none'}); use interface='cs'")
+            raise FmuError(
+                f"FMU file {name} has no Model Exchange interface "
+                f"(it has {'Co-Simulation' if info.has_cs else 'none'}); use interface='cs'"
+            )
         if not info.me_binary:
             raise FmuError(f"FMU file {name} has no Model Exchange binary for this platform")
         if info.number_of_event_indicators > 0:
             raise FmuError(
                 f"FMU file {name} declares {info.number_of_event_indicators} event indicators (state "
                 "events); the adapter's Model Exchange integrator does not locate state events, so it "
-                "refuses rather than give wrong answers; use its Co-Simulation interface")
+                "refuses rather than give wrong answers; use its Co-Simulation interface"
+            )
         return "me", md.modelExchange.modelIdentifier
 
     def _setup(self, mapping: PlantMapping, interface: str, instance_name: str, me_rtol: float) -> None:
@@ -215,11 +234,12 @@ class FmuPlant:
         self.mapping = mapping
         self.input_names = self._resolved.input_names
         try:
-            self._fmi = open_calls(self._extracted, model_identifier, kind,
-                                   instance_name=instance_name, log=self._log)
+            self._fmi = open_calls(self._extracted, model_identifier, kind, instance_name=instance_name, log=self._log)
         except Exception as exc:
-            raise FmuError(f"FMU file {self.info.path.name}: loading or instantiating "
-                           f"{model_identifier} failed: {exc}; {self._log.quote()}") from exc
+            raise FmuError(
+                f"FMU file {self.info.path.name}: loading or instantiating "
+                f"{model_identifier} failed: {exc}; {self._log.quote()}"
+            ) from exc
         r = self._resolved
         n_in, n_out = len(r.input_vrs), len(r.output_vrs)
         self._n_inputs = n_in
@@ -246,9 +266,12 @@ class FmuPlant:
         else:
             log = self._log
             self._integrator = DormandPrinceIntegrator(
-                self._fmi, len(md.derivatives), me_rtol,
+                self._fmi,
+                len(md.derivatives),
+                me_rtol,
                 completed_step_needed=not getattr(md.modelExchange, "completedIntegratorStepNotNeeded", False),
-                on_warning=lambda what, t: log.warn("integrator", what, time=t))
+                on_warning=lambda what, t: log.warn("integrator", what, time=t),
+            )
             self._stepper = self._integrator
         self._advance = self._stepper.advance
 
@@ -263,8 +286,10 @@ class FmuPlant:
         if status is not None and status >= 3:
             self._healthy = self._steppable = False
             self._fatal = self._fatal or status == 4
-        raise SimulationError(f"plant FMU {self.info.model_name} ({self.info.path.name}, "
-                              f"{self.interface_used.upper()}): {what}; {self._log.quote()}")
+        raise SimulationError(
+            f"plant FMU {self.info.model_name} ({self.info.path.name}, "
+            f"{self.interface_used.upper()}): {what}; {self._log.quote()}"
+        )
 
     def _step_failed(self, exc: IntegratorError | _StepFailed, t: float) -> None:
         if exc.terminated_at is not None:
@@ -273,16 +298,16 @@ class FmuPlant:
             raise PlantTerminated(
                 f"plant FMU {self.info.model_name} ({self.info.path.name}, {self.interface_used.upper()}) "
                 f"terminated the simulation at t = {exc.terminated_at:.12g} s: {exc}; {self._log.quote()}",
-                time=exc.terminated_at, last_output_time=t)
+                time=exc.terminated_at,
+                last_output_time=t,
+            )
         self._fail(str(exc), status=exc.status)
-
 
     def _call(self, what: str, function: Callable[..., Any], *args: Any) -> Any:
         try:
             return function(*args)
         except FMICallException as exc:
-            self._fail(f"{what} failed: {exc.function} returned {status_label(exc.status)}",
-                       status=exc.status)
+            self._fail(f"{what} failed: {exc.function} returned {status_label(exc.status)}", status=exc.status)
         except (IntegratorError, _StepFailed) as exc:
             if exc.terminated_at is not None:
                 self._terminated = True
@@ -315,16 +340,20 @@ class FmuPlant:
         if self._initialized:
             raise SimulationError(f"plant FMU {self.info.path.name} is already initialised")
         if not math.isfinite(t0):
-            raise SimulationError(f"plant FMU {self.info.path.name}: initialize(t0 = {t0!r}): "
-                                  "the start time must be a finite number (s)")
+            raise SimulationError(
+                f"plant FMU {self.info.path.name}: initialize(t0 = {t0!r}): the start time must be a finite number (s)"
+            )
         fmi = self._fmi
         assert fmi is not None
         try:
             for variable, value in self._resolved.parameters:
                 self._call(f"setting parameter {variable.name} = {value!r}", fmi.set_parameter, variable, value)
             self._call(f"initialisation at t = {t0:.12g} s", fmi.initialize, float(t0))
-            self._call(f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
-                       self._stepper.start, float(t0))
+            self._call(
+                f"starting the {self.interface_used.upper()} interface at t = {t0:.12g} s",
+                self._stepper.start,
+                float(t0),
+            )
             self._initialized = True
             self._time = float(t0)
             self._steppable = True
@@ -340,7 +369,7 @@ class FmuPlant:
             if self._in_identity:
                 # ctypes slice assignment refuses a sequence of another length; it takes
                 # any sequence of floats, though typeshed declares list only
-                self._in_c[:self._n_inputs] = values  # type: ignore[call-overload]
+                self._in_c[: self._n_inputs] = values  # type: ignore[call-overload]
             else:
                 if len(values) != self._n_inputs:  # numpy would broadcast a single value
                     raise ValueError("wrong length")
@@ -349,8 +378,10 @@ class FmuPlant:
                 np.subtract(si, self._in_offset, out=self._in_fmu)
                 self._in_fmu *= self._in_inv_scale
         except (ValueError, TypeError) as exc:
-            raise ValueError(f"set_inputs expects {len(self.input_names)} numbers ordered as "
-                             f"{', '.join(self.input_names)}; got {values!r}") from exc
+            raise ValueError(
+                f"set_inputs expects {len(self.input_names)} numbers ordered as "
+                f"{', '.join(self.input_names)}; got {values!r}"
+            ) from exc
         status = self._set_inputs_call()
         if status:  # one test on the OK path
             self._status_of_set_inputs(status, values)
@@ -359,8 +390,11 @@ class FmuPlant:
         if status == 1:
             self._log.warn("setting inputs", f"setting inputs at t = {self._time:.12g} s returned Warning")
         else:
-            self._fail(f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
-                       f"at t = {self._time:.12g} s returned {status_label(status)}", status=status)
+            self._fail(
+                f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
+                f"at t = {self._time:.12g} s returned {status_label(status)}",
+                status=status,
+            )
 
     def do_step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h`` (s), inputs held; then read the outputs at ``t + h``.
@@ -383,12 +417,16 @@ class FmuPlant:
             self._require_open()
             if not self._initialized:
                 raise SimulationError(f"plant FMU {self.info.path.name}: do_step before initialize")
-            raise SimulationError(f"plant FMU {self.info.path.name}: do_step after the FMU "
-                                  f"{'terminated the simulation' if self._terminated else 'reported an error'}"
-                                  "; it is not stepped again")
+            raise SimulationError(
+                f"plant FMU {self.info.path.name}: do_step after the FMU "
+                f"{'terminated the simulation' if self._terminated else 'reported an error'}"
+                "; it is not stepped again"
+            )
         if not h > 0.0 or not math.isfinite(h):
-            raise SimulationError(f"plant FMU {self.info.path.name}: do_step(t = {t!r}, h = {h!r}): "
-                                  "the step size h must be a finite number > 0 (s)")
+            raise SimulationError(
+                f"plant FMU {self.info.path.name}: do_step(t = {t!r}, h = {h!r}): "
+                "the step size h must be a finite number > 0 (s)"
+            )
         try:
             self._advance(t, h)
         except (IntegratorError, _StepFailed) as exc:
@@ -404,20 +442,20 @@ class FmuPlant:
         """The outputs' status and values just read into the FMU buffer, at ``t`` (s)."""
         if status:  # one test on the OK path
             if status == 1:
-                self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning",
-                               time=t)
+                self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning", time=t)
             else:
-                self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}",
-                           status=status)
+                self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}", status=status)
         y = self._out_si
         if not self._out_identity:
             np.multiply(self._out_fmu, self._out_scale, out=y)
             y += self._out_offset
         # y.y is non-finite exactly when some y_i is (or it overflows): a 0.5 us test
         if not math.isfinite(y.dot(y)):
-            bad = [(name, var, float(raw)) for name, var, raw, value in
-                   zip(MASTER_OUTPUTS, self._resolved.output_variables, self._out_fmu, y)
-                   if not math.isfinite(value)]
+            bad = [
+                (name, var, float(raw))
+                for name, var, raw, value in zip(MASTER_OUTPUTS, self._resolved.output_variables, self._out_fmu, y)
+                if not math.isfinite(value)
+            ]
             if not bad:  # y.y overflowed; every output is finite
                 return
             listed = ", ".join(f"{name} (FMU variable {var!r}) = {raw!r}" for name, var, raw in bad)
@@ -455,8 +493,10 @@ class FmuPlant:
         platforms, ...), plus ``file_name`` (the ``.fmu`` file's name) and
         ``interface_used`` (``"cs"`` or ``"me"``).
         """
-        fields = {k: (str(v) if isinstance(v, Path) else list(v) if isinstance(v, tuple) else v)
-                  for k, v in dataclasses.asdict(self.info).items()}
+        fields = {
+            k: (str(v) if isinstance(v, Path) else list(v) if isinstance(v, tuple) else v)
+            for k, v in dataclasses.asdict(self.info).items()
+        }
         return {"file_name": self.info.path.name, **fields, "interface_used": self.interface_used}
 
     def read_variables(self, names: Sequence[str]) -> dict[str, float]:
@@ -476,8 +516,9 @@ class FmuPlant:
             raise KeyError(f"{self.info.path.name} has no Real/Float64 variable(s) {', '.join(map(repr, bad))}")
         fmi = self._fmi
         assert fmi is not None
-        values = self._call("reading variables " + ", ".join(names), fmi.get_reals,
-                            [variables[n].valueReference for n in names])
+        values = self._call(
+            "reading variables " + ", ".join(names), fmi.get_reals, [variables[n].valueReference for n in names]
+        )
         return dict(zip(names, (float(v) for v in values)))
 
     def state_derivatives(self, x_fmu: np.ndarray) -> np.ndarray:
@@ -491,11 +532,17 @@ class FmuPlant:
             If the plant does not use Model Exchange, is not initialised, or the FMU fails.
         """
         if self._integrator is None or not self._initialized or self._closed:
-            raise SimulationError(f"plant FMU {self.info.path.name}: state derivatives need an initialised, "
-                                  f"open Model Exchange plant (interface {self.interface_used!r})")
+            raise SimulationError(
+                f"plant FMU {self.info.path.name}: state derivatives need an initialised, "
+                f"open Model Exchange plant (interface {self.interface_used!r})"
+            )
         integrator = self._integrator
-        return self._call(f"evaluating the derivatives at t = {self._time:.12g} s",
-                          integrator.derivatives_at, self._time, np.asarray(x_fmu, dtype=float))
+        return self._call(
+            f"evaluating the derivatives at t = {self._time:.12g} s",
+            integrator.derivatives_at,
+            self._time,
+            np.asarray(x_fmu, dtype=float),
+        )
 
     def native_step_interface(self) -> Any:
         """What a compiled loop needs to step this plant without Python, or None.
@@ -542,7 +589,7 @@ class FmuPlant:
         if fmi is not None and not self._fatal and self._initialized and self._healthy:
             try:
                 fmi.terminate()
-            except Exception as exc:  # noqa: BLE001 - ending must not raise
+            except Exception as exc:  # ending must not raise
                 self._log.logger.warning("terminating %s failed: %s", self.info.path.name, exc)
 
     def close(self) -> None:
@@ -557,17 +604,17 @@ class FmuPlant:
                 if self._initialized and self._healthy and not getattr(self, "_terminated", False):
                     try:
                         fmi.terminate()
-                    except Exception as exc:  # noqa: BLE001 - closing must not raise
+                    except Exception as exc:  # closing must not raise
                         self._log.logger.warning("terminating %s failed: %s", self.info.path.name, exc)
                 try:
                     fmi.free()
-                except Exception as exc:  # noqa: BLE001
+                except Exception as exc:
                     self._log.logger.warning("freeing %s failed: %s", self.info.path.name, exc)
         finally:
             if self._extracted is not None:
                 self._extracted.cleanup()
 
-    def __enter__(self) -> "FmuPlant":
+    def __enter__(self) -> FmuPlant:
         return self
 
     def __exit__(self, *exc_info: Any) -> None:

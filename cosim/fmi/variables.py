@@ -94,8 +94,12 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
     # (vendor FMUs often carry extra attributes); the file checks still apply.
     info, description = describe_fmu(path, require_binary=False, validate=False)
     interfaces = tuple(
-        label for label, attribute in (("Co-Simulation", "coSimulation"), ("Model Exchange", "modelExchange"),
-                                       ("Scheduled Execution", "scheduledExecution"))
+        label
+        for label, attribute in (
+            ("Co-Simulation", "coSimulation"),
+            ("Model Exchange", "modelExchange"),
+            ("Scheduled Execution", "scheduledExecution"),
+        )
         if getattr(description, attribute, None) is not None
     )
     variables = tuple(
@@ -109,9 +113,13 @@ def read_fmu_variables(path: Path | str) -> FmuSummary:
         )
         for v in description.modelVariables
     )
-    return FmuSummary(path=info.path, model_name=description.modelName or "",
-                      fmi_version=description.fmiVersion or "", interfaces=interfaces,
-                      variables=variables)
+    return FmuSummary(
+        path=info.path,
+        model_name=description.modelName or "",
+        fmi_version=description.fmiVersion or "",
+        interfaces=interfaces,
+        variables=variables,
+    )
 
 
 def format_variable_table(summary: FmuSummary) -> str:

@@ -74,14 +74,23 @@ def _handle_plot(args) -> int:
     check_format(output)
     runs = [load_run_folder(f) for f in folders]
     first = runs[0]
-    columns = resolve_columns(args.columns, first.columns, source=str(folders[0] / "timeseries.csv")) if args.columns \
+    columns = (
+        resolve_columns(args.columns, first.columns, source=str(folders[0] / "timeseries.csv"))
+        if args.columns
         else default_columns(first.columns, first.data)
+    )
     for run, folder in zip(runs[1:], folders[1:]):
         resolve_columns(columns, run.columns, source=str(folder / "timeseries.csv"))
     labels = labels_of(folders)
-    fig = plot_columns(list(zip(labels, [r.data for r in runs])), columns, units=first.units,
-                       descriptions=first.descriptions, title=args.title if args.title is not None else first.name,
-                       width=args.width, dpi=args.dpi)  # fmt: skip
+    fig = plot_columns(
+        list(zip(labels, [r.data for r in runs])),
+        columns,
+        units=first.units,
+        descriptions=first.descriptions,
+        title=args.title if args.title is not None else first.name,
+        width=args.width,
+        dpi=args.dpi,
+    )
     save_figure_as(fig, output, dpi=args.dpi)
     print(f"{output}: {', '.join(columns)} of {len(runs)} run(s)")
     return 0
@@ -110,8 +119,14 @@ def _handle_diff(args) -> int:
         print(format_differences(labels[0], label, diff_runs(runs[0], run, columns)))
     if args.output:
         drawn = columns if len(columns) <= 6 else [c for c in ("e_d", "e_theta", "u") if c in columns] or columns[:6]
-        fig = plot_columns(list(zip(labels, [r.data for r in runs])), drawn, units=runs[0].units,
-                           title=args.title, width=args.width, dpi=args.dpi)  # fmt: skip
+        fig = plot_columns(
+            list(zip(labels, [r.data for r in runs])),
+            drawn,
+            units=runs[0].units,
+            title=args.title,
+            width=args.width,
+            dpi=args.dpi,
+        )
         save_figure_as(fig, args.output, dpi=args.dpi)
         print(f"overlay of {', '.join(drawn)} written to {args.output}")
     return 0
@@ -130,29 +145,47 @@ def register(subparsers) -> None:
     from cosim.report.plot import DEFAULT_DPI, DEFAULT_WIDTH_IN
 
     def figure_options(parser, *, default_output: str) -> None:
-        parser.add_argument("-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})")
+        parser.add_argument(
+            "-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})"
+        )
         parser.add_argument("--dpi", type=_positive, default=DEFAULT_DPI, help=f"resolution (default {DEFAULT_DPI})")
-        parser.add_argument("--width", type=_positive, default=DEFAULT_WIDTH_IN, metavar="INCHES",
-                            help=f"figure width (default {DEFAULT_WIDTH_IN:g} in)")
+        parser.add_argument(
+            "--width",
+            type=_positive,
+            default=DEFAULT_WIDTH_IN,
+            metavar="INCHES",
+            help=f"figure width (default {DEFAULT_WIDTH_IN:g} in)",
+        )
         parser.add_argument("--title", metavar="TEXT", help="figure title")
 
-    plot = subparsers.add_parser("plot", help="re-plot the columns of a result folder (units from its metadata)",
-                                 description="Re-plot a result folder written by run, compare or a sweep.")
+    plot = subparsers.add_parser(
+        "plot",
+        help="re-plot the columns of a result folder (units from its metadata)",
+        description="Re-plot a result folder written by run, compare or a sweep.",
+    )
     plot.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
     plot.add_argument("columns", nargs="*", metavar="COLUMN", help="columns to draw (default: e_d e_theta u u_tilde)")
     figure_options(plot, default_output="default DIR/plot.png")
     plot.set_defaults(handler=_handle_plot)
 
-    diff = subparsers.add_parser("diff", help="overlay runs and print the largest difference per column",
-                                 description="Compare runs column by column (the first is the reference).")
+    diff = subparsers.add_parser(
+        "diff",
+        help="overlay runs and print the largest difference per column",
+        description="Compare runs column by column (the first is the reference).",
+    )
     diff.add_argument("items", nargs="+", metavar="DIR_OR_COLUMN", help="DIR_A DIR_B [DIR_C ...] [COLUMN ...]")
     figure_options(diff, default_output="default: no figure")
     diff.set_defaults(handler=_handle_diff)
 
-    report = subparsers.add_parser("report", help="write DIR/report.html (one file: figures, metrics, provenance)",
-                                   description="Write a one-file HTML report of a result folder.")
+    report = subparsers.add_parser(
+        "report",
+        help="write DIR/report.html (one file: figures, metrics, provenance)",
+        description="Write a one-file HTML report of a result folder.",
+    )
     report.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
     group = report.add_mutually_exclusive_group()
     group.add_argument("--no-figures", action="store_true", help="leave the figures out")
-    group.add_argument("--auto-figures", action="store_true", help="draw figures as the scenario's [output].figures says")
+    group.add_argument(
+        "--auto-figures", action="store_true", help="draw figures as the scenario's [output].figures says"
+    )
     report.set_defaults(handler=_handle_report)

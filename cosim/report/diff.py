@@ -77,10 +77,14 @@ def diff_runs(a: RunFolder, b: RunFolder, columns: Sequence[str]) -> GridCompari
         rows = (t_a >= lo) & (t_a <= hi)
         values_b = {c: np.interp(t_a, t_b, b.data[c]) if t_b.size else np.full(t_a.size, np.nan) for c in columns}
         note = (
-            f"different grids ({t_a.size} rows over [{t_a[0]:g}, {t_a[-1]:g}] s vs {t_b.size} rows over "
-            f"[{t_b[0]:g}, {t_b[-1]:g}] s): the second run interpolated linearly onto the first's "
-            f"{int(rows.sum())} points in [{lo:g}, {hi:g}] s"
-        ) if t_a.size and t_b.size else "one run has no rows"
+            (
+                f"different grids ({t_a.size} rows over [{t_a[0]:g}, {t_a[-1]:g}] s vs {t_b.size} rows over "
+                f"[{t_b[0]:g}, {t_b[-1]:g}] s): the second run interpolated linearly onto the first's "
+                f"{int(rows.sum())} points in [{lo:g}, {hi:g}] s"
+            )
+            if t_a.size and t_b.size
+            else "one run has no rows"
+        )
         matched = False
     differences = []
     units = a.units

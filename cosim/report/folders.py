@@ -145,9 +145,7 @@ def resolve_columns(requested: Sequence[str], available: Sequence[str], *, sourc
         if name not in available:
             close = difflib.get_close_matches(name, available, n=4, cutoff=0.5)
             hint = f"; closest: {', '.join(close)}" if close else ""
-            raise CosimError(
-                f"{source}: no column {name!r}{hint}; columns: {', '.join(available)}"
-            )
+            raise CosimError(f"{source}: no column {name!r}{hint}; columns: {', '.join(available)}")
     return list(requested)
 
 

@@ -88,8 +88,8 @@ def _svg_img(fig, *, ident: str, alt: str) -> str:
 
 def _page(title: str, body: str) -> str:
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-        f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{_e(title)}</title>\n"
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">\n<title>{_e(title)}</title>\n'
         f"<style>{_CSS}</style>\n<script>{_SCRIPT}</script>\n</head>\n<body>\n{body}\n</body>\n</html>\n"
     )
 
@@ -107,7 +107,7 @@ def _status_block(metadata: Mapping[str, Any]) -> str:
             "The figures and metrics below are those of the rows recorded before the failure.</p>"
         )
     for error in metadata.get("write_errors") or []:
-        parts.append(f"<p class=\"failed\">Writing failed: {_e(error)}</p>")
+        parts.append(f'<p class="failed">Writing failed: {_e(error)}</p>')
     return "\n".join(parts)
 
 
@@ -115,7 +115,7 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
     from cosim.metrics import METRIC_NAMES, missing_metric_word
 
     if not summary:
-        return "<p class=\"note\">No summary.json: the run wrote no metrics.</p>"
+        return '<p class="note">No summary.json: the run wrote no metrics.</p>'
     units = summary.get("units") or {}
     notes = summary.get("metric_notes") or {}
     rows = ["<table><tr><th>metric</th><th>name</th><th>value</th><th>unit</th><th>note</th></tr>"]
@@ -126,14 +126,14 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
         word = missing_metric_word(name, value)
         rows.append(
             f"<tr><td>{_e(metric_title(name))}</td><td><code>{_e(name)}</code></td>"
-            f"<td class=\"num\">{_e(word or _format_value(value))}</td><td>{_e(typeset_unit(units.get(name, '')))}</td>"
+            f'<td class="num">{_e(word or _format_value(value))}</td><td>{_e(typeset_unit(units.get(name, "")))}</td>'
             f"<td>{_e(notes.get(name, ''))}</td></tr>"
         )
     rows.append("</table>")
     options = summary.get("metric_options")
     if options:
         rows.append(
-            "<p class=\"note\">t_c: earliest time after which |e_d| ≤ "
+            '<p class="note">t_c: earliest time after which |e_d| ≤ '
             f"{_e(_format_value(options.get('tolerance_e_d')))} m and |e_θ| ≤ {_e(_format_value(options.get('tolerance_e_theta')))} rad "
             f"to the end; steady window: t ≥ {_e(_format_value(options.get('steady_start')))} s.</p>"
         )
@@ -142,7 +142,7 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
 
 def _kv_table(pairs: Sequence[tuple[str, Any]]) -> str:
     rows = [f"<tr><th>{_e(k)}</th><td>{_e(_format_value(v))}</td></tr>" for k, v in pairs if v is not None]
-    return "<table>" + "".join(rows) + "</table>" if rows else "<p class=\"note\">none recorded</p>"
+    return "<table>" + "".join(rows) + "</table>" if rows else '<p class="note">none recorded</p>'
 
 
 def _json_details(summary_text: str, value: Any) -> str:
@@ -154,19 +154,30 @@ def _provenance(metadata: Mapping[str, Any]) -> str:
     fmu = metadata.get("fmu") or {}
     controller = metadata.get("controller") or {}
     scenario = metadata.get("scenario") or {}
-    parts = ["<h3>Plant FMU</h3>", _kv_table([
-        ("model name", fmu.get("model_name")),
-        ("file", Path(fmu["path"]).name if fmu.get("path") else None),
-        ("SHA-256", fmu.get("sha256")),
-        ("FMI version", fmu.get("fmi_version")),
-        ("interface used", fmu.get("interface_used")),
-        ("generation tool", fmu.get("generation_tool")),
-    ])]  # fmt: skip
-    parts += ["<h3>Controller</h3>", _kv_table([("method", controller.get("method")), ("name", controller.get("name"))])]
+    parts = [
+        "<h3>Plant FMU</h3>",
+        _kv_table(
+            [
+                ("model name", fmu.get("model_name")),
+                ("file", Path(fmu["path"]).name if fmu.get("path") else None),
+                ("SHA-256", fmu.get("sha256")),
+                ("FMI version", fmu.get("fmi_version")),
+                ("interface used", fmu.get("interface_used")),
+                ("generation tool", fmu.get("generation_tool")),
+            ]
+        ),
+    ]
+    parts += [
+        "<h3>Controller</h3>",
+        _kv_table([("method", controller.get("method")), ("name", controller.get("name"))]),
+    ]
     if controller.get("report"):
         parts.append(_json_details("controller report (gains, design facts)", controller.get("report")))
-    parts += ["<h3>Packages</h3>", _kv_table(sorted((metadata.get("packages") or {}).items())),
-              _kv_table([("platform", metadata.get("platform")), ("seeds", json.dumps(metadata.get("seeds") or {}))])]
+    parts += [
+        "<h3>Packages</h3>",
+        _kv_table(sorted((metadata.get("packages") or {}).items())),
+        _kv_table([("platform", metadata.get("platform")), ("seeds", json.dumps(metadata.get("seeds") or {}))]),
+    ]
     if scenario:
         source = (scenario.get("scenario") or {}).get("file")
         parts.append(_json_details(f"resolved scenario{f' ({Path(source).name})' if source else ''}", scenario))
@@ -188,24 +199,31 @@ def run_report_html(run: RunFolder, *, figures: bool = True) -> str:
     description = ((metadata.get("scenario") or {}).get("scenario") or {}).get("description")
     if description:
         body.append(f"<p>{_e(description)}</p>")
-    body.append(f"<p class=\"note\">{_e(metadata.get('rows', len(run.data.get('time', ()))))} rows recorded.</p>")
+    body.append(f'<p class="note">{_e(metadata.get("rows", len(run.data.get("time", ()))))} rows recorded.</p>')
     body += ["<h2>Metrics</h2>", _metrics_table(summary), "<h2>Figures</h2>"]
     n_rows = len(run.data.get("time", ()))
     if not figures:
-        body.append("<p class=\"note\">Figures not drawn: the scenario sets <code>[output] figures = false</code> "
-                    "(<code>cosim report DIR</code> draws them).</p>")
+        body.append(
+            '<p class="note">Figures not drawn: the scenario sets <code>[output] figures = false</code> '
+            "(<code>cosim report DIR</code> draws them).</p>"
+        )
     elif n_rows < 2:
-        body.append(f"<p class=\"note\">No figures: {n_rows} row(s) recorded.</p>")
+        body.append(f'<p class="note">No figures: {n_rows} row(s) recorded.</p>')
     else:
         options = summary.get("metric_options") or {}
-        tolerances = ((options["tolerance_e_d"], options["tolerance_e_theta"])
-                      if "tolerance_e_d" in options and "tolerance_e_theta" in options else None)
+        tolerances = (
+            (options["tolerance_e_d"], options["tolerance_e_theta"])
+            if "tolerance_e_d" in options and "tolerance_e_theta" in options
+            else None
+        )
         left_out = []
         for stem, title, figure in run_figures(run.data, label=name, tolerances=tolerances):
             if isinstance(figure, str):
                 left_out.append(f"<li>{_e(title)}: {_e(figure)}</li>")
                 continue
-            body.append(f"<figure>{_svg_img(figure, ident=stem, alt=title)}<figcaption>{_e(stem)}: {_e(title)}</figcaption></figure>")
+            body.append(
+                f"<figure>{_svg_img(figure, ident=stem, alt=title)}<figcaption>{_e(stem)}: {_e(title)}</figcaption></figure>"
+            )
         if left_out:
             body.append("<p>Figures left out:</p><ul>" + "".join(left_out) + "</ul>")
     body += ["<h2>Provenance</h2>", _provenance(metadata)]
@@ -213,23 +231,27 @@ def run_report_html(run: RunFolder, *, figures: bool = True) -> str:
 
 
 def _group_figures(group: str, runs: Sequence[RunFolder], labels: Sequence[str], ident: str) -> list[str]:
-    from cosim.study import RunRecord, metrics_bar_figure
     from cosim.report.plot import plot_columns
+    from cosim.study import RunRecord, metrics_bar_figure
 
     out = []
     columns = [c for c in ("e_d", "e_theta", "u") if all(c in r.columns for r in runs)]
     drawable = [(label, r.data) for label, r in zip(labels, runs) if len(r.data.get("time", ())) >= 2]
     if columns and drawable:
         fig = plot_columns(drawable, columns, units=runs[0].units, title=f"Every run of {group}", width=9.0)
-        out.append(f"<figure>{_svg_img(fig, ident=f'overlay-{ident}', alt=f'overlay {group}')}"
-                   f"<figcaption>{_e(', '.join(columns))} of every run of {_e(group)}</figcaption></figure>")
+        out.append(
+            f"<figure>{_svg_img(fig, ident=f'overlay-{ident}', alt=f'overlay {group}')}"
+            f"<figcaption>{_e(', '.join(columns))} of every run of {_e(group)}</figcaption></figure>"
+        )
     records = [
         RunRecord(group, label, str(r.metadata.get("status") or "unknown"), None, r.summary, {}, str(r.path), 0.0)
         for label, r in zip(labels, runs)
     ]
     fig = metrics_bar_figure(group, records)
-    out.append(f"<figure>{_svg_img(fig, ident=f'metrics-{ident}', alt=f'metrics {group}')}"
-               f"<figcaption>metrics of every run of {_e(group)}</figcaption></figure>")
+    out.append(
+        f"<figure>{_svg_img(fig, ident=f'metrics-{ident}', alt=f'metrics {group}')}"
+        f"<figcaption>metrics of every run of {_e(group)}</figcaption></figure>"
+    )
     return out
 
 
@@ -240,23 +262,28 @@ def collection_report_html(root: Path, folders: Sequence[Path], *, figures: bool
     runs = [load_run_folder(p) for p in folders]
     rel = [p.resolve().relative_to(root.resolve()).as_posix() for p in folders]
     n_failed = sum(1 for r in runs if r.metadata.get("status") != "completed")
-    body = [f"<h1>Results in {_e(root.name)}</h1>",
-            f"<p>{len(runs)} runs, {n_failed} not completed.</p>", "<h2>Every run</h2>"]
+    body = [
+        f"<h1>Results in {_e(root.name)}</h1>",
+        f"<p>{len(runs)} runs, {n_failed} not completed.</p>",
+        "<h2>Every run</h2>",
+    ]
     units: dict[str, str] = next((dict(r.summary["units"]) for r in runs if r.summary.get("units")), {})
+
     def _head(n: str) -> str:
         unit = typeset_unit(units.get(n, ""))
         return f"<th>{_e(metric_title(n))}" + (f" ({_e(unit)})" if unit else "") + "</th>"
 
     header = "".join(_head(n) for n in METRIC_NAMES)
-    rows = [f"<div class=\"wide\"><table><tr><th>run</th><th>status</th>{header}</tr>"]
+    rows = [f'<div class="wide"><table><tr><th>run</th><th>status</th>{header}</tr>']
     for run, path, name in zip(runs, folders, rel):
         link = f'<a href="{_e(name)}/{REPORT_NAME}">{_e(name)}</a>' if (path / REPORT_NAME).is_file() else _e(name)
         failure = run.metadata.get("failure") or {}
         status = _e(run.metadata.get("status") or "unknown") + (f": {_e(failure.get('reason'))}" if failure else "")
         notes = run.summary.get("metric_notes") or {}
         cells = "".join(
-            f"<td class=\"num\" title=\"{_e(notes.get(n, ''))}\">{_e(missing_metric_word(n, run.summary.get(n)) or _format_value(run.summary.get(n)))}</td>"
-            for n in METRIC_NAMES)  # fmt: skip
+            f'<td class="num" title="{_e(notes.get(n, ""))}">{_e(missing_metric_word(n, run.summary.get(n)) or _format_value(run.summary.get(n)))}</td>'
+            for n in METRIC_NAMES
+        )
         rows.append(f"<tr><td>{link}</td><td>{status}</td>{cells}</tr>")
     rows.append("</table></div>")
     body += rows
@@ -264,7 +291,10 @@ def collection_report_html(root: Path, folders: Sequence[Path], *, figures: bool
     for run, name in zip(runs, rel):
         for metric, note in (run.summary.get("metric_notes") or {}).items():
             by_note.setdefault(f"{metric_title(metric)}: {note}", []).append(name)
-    notes = [f"{note} ({'every run' if len(names) == len(runs) else ', '.join(names)})" for note, names in sorted(by_note.items())]
+    notes = [
+        f"{note} ({'every run' if len(names) == len(runs) else ', '.join(names)})"
+        for note, names in sorted(by_note.items())
+    ]
     if notes:
         body.append("<p>Why some metrics are missing:</p><ul>" + "".join(f"<li>{_e(n)}</li>" for n in notes) + "</ul>")
     if figures:
@@ -303,8 +333,13 @@ def write_report(path: str | os.PathLike, *, figures: bool | None = None) -> Pat
         text = run_report_html(run, figures=_figures_enabled(run.metadata) if figures is None else figures)
     elif root.is_dir() and (root / "metadata.json").is_file():
         # a run that failed before its first row: metadata only, still worth a report
-        run = RunFolder(path=root, data={}, columns=(), metadata=json.loads((root / "metadata.json").read_text("utf-8")),
-                        summary=json.loads((root / "summary.json").read_text("utf-8")) if (root / "summary.json").is_file() else {})
+        run = RunFolder(
+            path=root,
+            data={},
+            columns=(),
+            metadata=json.loads((root / "metadata.json").read_text("utf-8")),
+            summary=json.loads((root / "summary.json").read_text("utf-8")) if (root / "summary.json").is_file() else {},
+        )
         text = run_report_html(run, figures=False)
     else:
         folders = find_run_folders(root)

@@ -85,8 +85,15 @@ def pixel_columns(fig, *, dpi: float | None = None) -> int:
     return max(int(round(width_in * max(dpi or fig.get_dpi(), 72.0))), 100)
 
 
-def new_figure(nrows: int, ncols: int = 1, *, title: str | None = None, width: float = DEFAULT_WIDTH_IN,
-               height: float | None = None, sharex: bool = True):
+def new_figure(
+    nrows: int,
+    ncols: int = 1,
+    *,
+    title: str | None = None,
+    width: float = DEFAULT_WIDTH_IN,
+    height: float | None = None,
+    sharex: bool = True,
+):
     """A constrained-layout ``Figure`` (no pyplot) with a grid of axes; returns (fig, axes 2-D)."""
     from matplotlib.figure import Figure
 
@@ -136,8 +143,11 @@ def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
     if fmt not in FIGURE_FORMATS:
         raise CosimError(f"unknown figure format {fmt!r}; expected one of {', '.join(FIGURE_FORMATS)}")
     FigureCanvasAgg(fig)
-    metadata = {"png": {"Software": None}, "pdf": {"CreationDate": None, "ModDate": None, "Producer": None},
-                "svg": {"Date": None}}[fmt]  # fmt: skip
+    metadata = {
+        "png": {"Software": None},
+        "pdf": {"CreationDate": None, "ModDate": None, "Producer": None},
+        "svg": {"Date": None},
+    }[fmt]
     buffer = io.BytesIO()
     with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path"}):
         fig.savefig(buffer, format=fmt, dpi=dpi, metadata=metadata)

@@ -75,5 +75,15 @@ from cosim.runner.parent import (
     shutdown_all,
 )
 
-__all__ = ["LOG_TAIL_LINES", "STALL_TIMEOUT", "JobContext", "JobFailure", "JobResult", "ProgressObserver",
-           "Runner", "install_signal_handlers", "run_jobs", "shutdown_all"]
+__all__ = [
+    "LOG_TAIL_LINES",
+    "STALL_TIMEOUT",
+    "JobContext",
+    "JobFailure",
+    "JobResult",
+    "ProgressObserver",
+    "Runner",
+    "install_signal_handlers",
+    "run_jobs",
+    "shutdown_all",
+]

@@ -146,7 +146,9 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
         request = requests.get()
         if request.get("type") != "job":
             continue
-        context = JobContext(reply_fd, cell, heartbeat_interval=float(request.get("heartbeat_interval", HEARTBEAT_INTERVAL)))
+        context = JobContext(
+            reply_fd, cell, heartbeat_interval=float(request.get("heartbeat_interval", HEARTBEAT_INTERVAL))
+        )
         context.stage("job")
         try:
             handler = resolve_handler(request["handler"])
@@ -154,15 +156,18 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
         except BaseException as exc:
             if isinstance(exc, SystemExit) and request.get("exit_on_system_exit", False):
                 raise
-            write_message(reply_fd, {
-                "type": "error",
-                "error_type": type(exc).__name__,
-                "error_module": type(exc).__module__,
-                "message": str(exc),
-                "exit_code": getattr(exc, "exit_code", None),
-                "stage": context.current_stage,
-                "traceback": traceback.format_exc(limit=20),
-            })  # fmt: skip
+            write_message(
+                reply_fd,
+                {
+                    "type": "error",
+                    "error_type": type(exc).__name__,
+                    "error_module": type(exc).__module__,
+                    "message": str(exc),
+                    "exit_code": getattr(exc, "exit_code", None),
+                    "stage": context.current_stage,
+                    "traceback": traceback.format_exc(limit=20),
+                },
+            )
         else:
             write_message(reply_fd, {"type": "done", "value": value})
         sys.stdout.flush()

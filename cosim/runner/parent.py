@@ -150,8 +150,14 @@ class Runner:
     :func:`shutdown_all`.
     """
 
-    def __init__(self, *, stall_timeout: float = STALL_TIMEOUT, timeout: float | None = None,
-                 echo_log=None, python: str = sys.executable) -> None:
+    def __init__(
+        self,
+        *,
+        stall_timeout: float = STALL_TIMEOUT,
+        timeout: float | None = None,
+        echo_log=None,
+        python: str = sys.executable,
+    ) -> None:
         self.stall_timeout = stall_timeout
         self.timeout = timeout
         self.echo_log = echo_log
@@ -204,8 +210,9 @@ class Runner:
         os.close(reply_w)
         self._request_fd, self._reply_fd, self._cell = request_w, reply_r, cell
         self._lines = LineReader()
-        self._log_thread = threading.Thread(target=self._pump_log, args=(self._proc.stdout,), daemon=True,
-                                            name=f"runner-log-{self._proc.pid}")
+        self._log_thread = threading.Thread(
+            target=self._pump_log, args=(self._proc.stdout,), daemon=True, name=f"runner-log-{self._proc.pid}"
+        )
         self._log_thread.start()
 
     def _pump_log(self, stream) -> None:
@@ -216,7 +223,7 @@ class Runner:
             if self.echo_log is not None:
                 try:
                     print(line, file=self.echo_log, flush=True)
-                except Exception:  # noqa: BLE001 - a closed echo stream must not stop the capture
+                except Exception:  # a closed echo stream must not stop the capture
                     pass
         stream.close()
 
@@ -281,13 +288,20 @@ class Runner:
         try:
             if self._proc is not None:
                 self._kill()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
     # ------------------------------------------------------------------ one job
 
-    def run(self, handler: str, payload: Any = None, *, timeout: float | None = None,
-            stall_timeout: float | None = None, on_progress: Callable[[dict], None] | None = None) -> JobResult:
+    def run(
+        self,
+        handler: str,
+        payload: Any = None,
+        *,
+        timeout: float | None = None,
+        stall_timeout: float | None = None,
+        on_progress: Callable[[dict], None] | None = None,
+    ) -> JobResult:
         """Run ``handler(payload, context)`` in the child; never raises for what the job does.
 
         Parameters
@@ -329,13 +343,29 @@ class Runner:
             progress, stage = self._last_progress(), self._stage_now()
             returncode = self._kill()
             exc.job_failure = JobFailure(  # type: ignore[attr-defined]
-                kind="interrupted", message=f"interrupted ({type(exc).__name__}){_where(stage, progress.get('last_time'))}",
-                stage=stage, **progress, signal="SIGKILL", signal_number=int(signal.SIGKILL), returncode=returncode,
-                log_tail=self._tail(), notes=notes, wall_time_s=time.monotonic() - start, pid=pid)  # fmt: skip
+                kind="interrupted",
+                message=f"interrupted ({type(exc).__name__}){_where(stage, progress.get('last_time'))}",
+                stage=stage,
+                **progress,
+                signal="SIGKILL",
+                signal_number=int(signal.SIGKILL),
+                returncode=returncode,
+                log_tail=self._tail(),
+                notes=notes,
+                wall_time_s=time.monotonic() - start,
+                pid=pid,
+            )
             raise
 
-    def _wait(self, start: float, pid: int, notes: dict, timeout: float | None, stall: float,
-              on_progress: Callable[[dict], None] | None) -> JobResult:
+    def _wait(
+        self,
+        start: float,
+        pid: int,
+        notes: dict,
+        timeout: float | None,
+        stall: float,
+        on_progress: Callable[[dict], None] | None,
+    ) -> JobResult:
         assert self._reply_fd is not None and self._request_fd is not None
         stage, last_beat_seen = "job", None
         last_activity = time.monotonic()
@@ -368,8 +398,14 @@ class Runner:
                     notes.update(message.get("facts") or {})
                 elif kind == "done":
                     self.jobs_run += 1
-                    return JobResult(ok=True, value=message.get("value"), notes=notes, log_tail=self._tail(),
-                                     wall_time_s=time.monotonic() - start, pid=pid)
+                    return JobResult(
+                        ok=True,
+                        value=message.get("value"),
+                        notes=notes,
+                        log_tail=self._tail(),
+                        wall_time_s=time.monotonic() - start,
+                        pid=pid,
+                    )
                 elif kind == "error":
                     self.jobs_run += 1
                     failure = JobFailure(
@@ -385,9 +421,15 @@ class Runner:
                         notes=notes,
                         wall_time_s=time.monotonic() - start,
                         pid=pid,
-                    )  # fmt: skip
-                    return JobResult(ok=False, failure=failure, notes=notes, log_tail=failure.log_tail,
-                                     wall_time_s=failure.wall_time_s, pid=pid)
+                    )
+                    return JobResult(
+                        ok=False,
+                        failure=failure,
+                        notes=notes,
+                        log_tail=failure.log_tail,
+                        wall_time_s=failure.wall_time_s,
+                        pid=pid,
+                    )
             if self._cell is not None:
                 beat = self._cell.read()[0]
                 if beat != last_beat_seen:
@@ -434,23 +476,43 @@ class Runner:
             what = f"the child process crashed ({_signal_name(number)}){where}"
         else:
             what = f"the child process exited with code {returncode}{where}"
-        failure = JobFailure(kind="crash", message=what, stage=stage, **progress,
-                             signal=_signal_name(number) if number is not None else None, signal_number=number,
-                             returncode=returncode, log_tail=self._tail(), notes=notes,
-                             wall_time_s=time.monotonic() - start, pid=pid)  # fmt: skip
-        return JobResult(ok=False, failure=failure, notes=notes, log_tail=failure.log_tail,
-                         wall_time_s=failure.wall_time_s, pid=pid)
+        failure = JobFailure(
+            kind="crash",
+            message=what,
+            stage=stage,
+            **progress,
+            signal=_signal_name(number) if number is not None else None,
+            signal_number=number,
+            returncode=returncode,
+            log_tail=self._tail(),
+            notes=notes,
+            wall_time_s=time.monotonic() - start,
+            pid=pid,
+        )
+        return JobResult(
+            ok=False, failure=failure, notes=notes, log_tail=failure.log_tail, wall_time_s=failure.wall_time_s, pid=pid
+        )
 
     def _killed(self, kind: str, why: str, start: float, pid: int, notes: dict) -> JobResult:
         progress, stage = self._last_progress(), self._stage_now()
         returncode = self._kill()
         self.jobs_run += 1
-        failure = JobFailure(kind=kind, message=f"the job {why}{_where(stage, progress.get('last_time'))}; killed",
-                             stage=stage, **progress, signal="SIGKILL", signal_number=int(signal.SIGKILL),
-                             returncode=returncode, log_tail=self._tail(), notes=notes,
-                             wall_time_s=time.monotonic() - start, pid=pid)  # fmt: skip
-        return JobResult(ok=False, failure=failure, notes=notes, log_tail=failure.log_tail,
-                         wall_time_s=failure.wall_time_s, pid=pid)
+        failure = JobFailure(
+            kind=kind,
+            message=f"the job {why}{_where(stage, progress.get('last_time'))}; killed",
+            stage=stage,
+            **progress,
+            signal="SIGKILL",
+            signal_number=int(signal.SIGKILL),
+            returncode=returncode,
+            log_tail=self._tail(),
+            notes=notes,
+            wall_time_s=time.monotonic() - start,
+            pid=pid,
+        )
+        return JobResult(
+            ok=False, failure=failure, notes=notes, log_tail=failure.log_tail, wall_time_s=failure.wall_time_s, pid=pid
+        )
 
 
 def _where(stage: str | None, t: float | None) -> str:
@@ -465,7 +527,7 @@ def shutdown_all() -> None:
     for runner in list(_LIVE):
         try:
             runner._kill()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
 
@@ -493,8 +555,14 @@ def install_signal_handlers() -> None:
         signal.signal(signum, handler)
 
 
-def run_jobs(jobs: Iterable[tuple[str, Any]], *, workers: int, timeout: float | None = None,
-             stall_timeout: float = STALL_TIMEOUT, echo_log=None) -> Iterator[tuple[int, JobResult]]:
+def run_jobs(
+    jobs: Iterable[tuple[str, Any]],
+    *,
+    workers: int,
+    timeout: float | None = None,
+    stall_timeout: float = STALL_TIMEOUT,
+    echo_log=None,
+) -> Iterator[tuple[int, JobResult]]:
     """Run ``(handler, payload)`` jobs on ``workers`` runners; yield ``(index, JobResult)`` as each ends.
 
     Each worker thread owns one :class:`Runner`, so a crash costs only that job (its
@@ -506,8 +574,10 @@ def run_jobs(jobs: Iterable[tuple[str, Any]], *, workers: int, timeout: float | 
     for index, job in enumerate(jobs):
         todo.put((index, job))
     done: queue.Queue = queue.Queue()
-    runners = [Runner(stall_timeout=stall_timeout, timeout=timeout, echo_log=echo_log)
-               for _ in range(max(1, min(workers, len(jobs))))]
+    runners = [
+        Runner(stall_timeout=stall_timeout, timeout=timeout, echo_log=echo_log)
+        for _ in range(max(1, min(workers, len(jobs))))
+    ]
     stop = threading.Event()
 
     def work(runner: Runner) -> None:
@@ -518,7 +588,7 @@ def run_jobs(jobs: Iterable[tuple[str, Any]], *, workers: int, timeout: float | 
                 return
             try:
                 result = runner.run(handler, payload)
-            except BaseException as exc:  # noqa: BLE001 - a runner bug still yields a row
+            except BaseException as exc:  # a runner bug still yields a row
                 result = JobResult(ok=False, failure=JobFailure(kind="error", message=f"runner: {exc!r}"))
             done.put((index, result))
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import difflib
 import math
-from typing import Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 from cosim.errors import ScenarioError
 from cosim.scenario.overrides import format_value as _fmt
@@ -84,7 +85,9 @@ class Checker:
             allowed = tuple(allowed)
             for key in value:
                 if key not in allowed:
-                    self.fail(path + (key,), "unknown key; expected one of: " + ", ".join(allowed) + closest(key, allowed))
+                    self.fail(
+                        path + (key,), "unknown key; expected one of: " + ", ".join(allowed) + closest(key, allowed)
+                    )
         return dict(value)
 
     def number(
@@ -148,6 +151,8 @@ class Checker:
         out = []
         for i, row in enumerate(value):
             if not isinstance(row, (list, tuple)) or len(row) != cols:
-                self.fail(path + (i,), f"expected an array of {cols} numbers (row {i} of a {rows}x{cols} matrix)", value=row)
+                self.fail(
+                    path + (i,), f"expected an array of {cols} numbers (row {i} of a {rows}x{cols} matrix)", value=row
+                )
             out.append([self.number(path + (i, j), v) for j, v in enumerate(row)])
         return out

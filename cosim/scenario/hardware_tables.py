@@ -42,19 +42,25 @@ def validate_hardware(ck: _Checker, top: Mapping[str, Any]) -> Hardware:
     actuator = ActuatorHardware(
         u_max=optional_positive(("hardware", "actuator", "u_max"), ac.get("u_max")),
         rate_max=optional_positive(("hardware", "actuator", "rate_max"), ac.get("rate_max")),
-        computation_delay=int(ck.number(("hardware", "actuator", "computation_delay"), ac.get("computation_delay", 0), integer=True, ge=0)),
+        computation_delay=int(
+            ck.number(("hardware", "actuator", "computation_delay"), ac.get("computation_delay", 0), integer=True, ge=0)
+        ),
     )
     se = ck.table(("hardware", "sensors"), hw.get("sensors", {}), ("noise_sd", "resolution", "delay_steps", "seed"))
 
     def per_output(key: str, *, ge: float | None = None, gt: float | None = None) -> FrozenMap:
         path = ("hardware", "sensors", key)
         table = ck.table(path, se.get(key, {}), MASTER_OUTPUTS)
-        return FrozenMap({n: float(ck.number(path + (n,), table[n], ge=ge, gt=gt)) for n in MASTER_OUTPUTS if n in table})
+        return FrozenMap(
+            {n: float(ck.number(path + (n,), table[n], ge=ge, gt=gt)) for n in MASTER_OUTPUTS if n in table}
+        )
 
     sensors = SensorHardware(
         noise_sd=per_output("noise_sd", ge=0),
         resolution=per_output("resolution", gt=0),
-        delay_steps=int(ck.number(("hardware", "sensors", "delay_steps"), se.get("delay_steps", 0), integer=True, ge=0)),
+        delay_steps=int(
+            ck.number(("hardware", "sensors", "delay_steps"), se.get("delay_steps", 0), integer=True, ge=0)
+        ),
         seed=int(ck.number(("hardware", "sensors", "seed"), se.get("seed", 0), integer=True, ge=0)),
     )
     return Hardware(actuator=actuator, sensors=sensors)
@@ -65,6 +71,10 @@ def hardware_to_dict(hardware: Hardware) -> dict[str, Any]:
     a, s = hardware.actuator, hardware.sensors
     return {
         "actuator": {"u_max": a.u_max, "rate_max": a.rate_max, "computation_delay": a.computation_delay},
-        "sensors": {"noise_sd": dict(s.noise_sd), "resolution": dict(s.resolution),
-                    "delay_steps": s.delay_steps, "seed": s.seed},
+        "sensors": {
+            "noise_sd": dict(s.noise_sd),
+            "resolution": dict(s.resolution),
+            "delay_steps": s.delay_steps,
+            "seed": s.seed,
+        },
     }

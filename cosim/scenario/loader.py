@@ -86,16 +86,19 @@ from __future__ import annotations
 
 import os
 import tomllib
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from cosim.blocks import Sinusoid
 from cosim.errors import CosimError, ScenarioError
 from cosim.metrics import MetricOptions
+
 # the loader's own names for the checks, so its table builders read as before the split
 from cosim.scenario.checks import Checker as _Checker
 from cosim.scenario.checks import closest
 from cosim.scenario.checks import type_name as _type_name
+from cosim.scenario.hardware_tables import validate_hardware
 from cosim.scenario.model import (
     DEFAULT_PHYSICAL_PARAMETERS,
     STATE_NAMES,
@@ -111,16 +114,24 @@ from cosim.scenario.model import (
     ScenarioInfo,
     SimulationSettings,
 )
-from cosim.scenario.hardware_tables import validate_hardware
 from cosim.scenario.overrides import apply_overrides
 from cosim.scenario.overrides import format_value as _fmt
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
 _SECTIONS = (
-    "scenario", "simulation", "plant", "design", "reference",
-    "disturbance", "actuator_fault", "controller", "metrics", "hardware", "output",
+    "scenario",
+    "simulation",
+    "plant",
+    "design",
+    "reference",
+    "disturbance",
+    "actuator_fault",
+    "controller",
+    "metrics",
+    "hardware",
+    "output",
     "sweep",  # a campaign's [sweep] table: read by cosim sweep (cosim.sweep.spec), ignored by a run
-)  # fmt: skip
+)
 
 
 def _resolve_path(text: str, base_dir: Path) -> str:
@@ -132,13 +143,21 @@ def _resolve_path(text: str, base_dir: Path) -> str:
 
 def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
     if not isinstance(value, (list, tuple)):
-        ck.fail(path, f"expected an array of tables {{amplitude, angular_frequency, phase, function}}, got {_type_name(value)}", value=value)
+        ck.fail(
+            path,
+            f"expected an array of tables {{amplitude, angular_frequency, phase, function}}, got {_type_name(value)}",
+            value=value,
+        )
     out = []
     for i, item in enumerate(value):
         p = path + (i,)
         if isinstance(item, Sinusoid):  # from a Scenario's to_dict, already checked
-            item = {"amplitude": item.amplitude, "angular_frequency": item.angular_frequency,
-                    "phase": item.phase, "function": item.function}  # fmt: skip
+            item = {
+                "amplitude": item.amplitude,
+                "angular_frequency": item.angular_frequency,
+                "phase": item.phase,
+                "function": item.function,
+            }
         item = ck.table(p, item, ("amplitude", "angular_frequency", "phase", "function"))
         for key in ("amplitude", "angular_frequency"):
             if key not in item:
@@ -178,8 +197,13 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
     from cosim.sizing import check_steps_fit  # rows that would not fit in memory are refused now
 
     overridden = any(ck.is_overridden(("simulation", key)) for key in ("start", "stop", "step"))
-    check_steps_fit(n_steps, error=ScenarioError, what=(f"{ck.source}: " if ck.source else "")
-                    + f"[simulation] (stop - start) / step = {n_steps:,} steps" + (" (from --set)" if overridden else ""))
+    check_steps_fit(
+        n_steps,
+        error=ScenarioError,
+        what=(f"{ck.source}: " if ck.source else "")
+        + f"[simulation] (stop - start) / step = {n_steps:,} steps"
+        + (" (from --set)" if overridden else ""),
+    )
     return SimulationSettings(start=start, stop=stop, step=step)
 
 
@@ -212,7 +236,8 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
             "remove this table" + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
         )
     pl = ck.table(
-        ("plant",), raw,
+        ("plant",),
+        raw,
         ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state", "plausibility"),
     )
     fmu = _resolve_path(ck.string(("plant", "fmu"), pl["fmu"]), base_dir) if pl.get("fmu") is not None else None
@@ -234,9 +259,14 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
     plant = PlantSettings(
         fmu=fmu,
         fmi=int(ck.number(("plant", "fmi"), pl.get("fmi", PlantSettings.fmi), integer=True, choices=(2, 3))),
-        interface=ck.string(("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")),  # type: ignore[arg-type]
-        plausibility=ck.string(("plant", "plausibility"), pl.get("plausibility", PlantSettings.plausibility),  # type: ignore[arg-type]
-                               choices=("refuse", "warn", "off")),
+        interface=ck.string(
+            ("plant", "interface"), pl.get("interface", PlantSettings.interface), choices=("auto", "cs", "me")
+        ),  # type: ignore[arg-type]
+        plausibility=ck.string(
+            ("plant", "plausibility"),
+            pl.get("plausibility", PlantSettings.plausibility),  # type: ignore[arg-type]
+            choices=("refuse", "warn", "off"),
+        ),
         mapping=mapping,
         mapping_file=mapping_file,
         parameters=FrozenMap(plant_params),
@@ -245,15 +275,21 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
     try:
         plant.start_values()  # one FMU variable set in two places is refused, naming both
     except ScenarioError as exc:
-        overridden = any(o[:2] in {("plant", k) for k in ("parameters", "initial_state", "mapping")} or o == ("plant",)
-                         for o in ck.overridden)
+        overridden = any(
+            o[:2] in {("plant", k) for k in ("parameters", "initial_state", "mapping")} or o == ("plant",)
+            for o in ck.overridden
+        )
         raise ScenarioError(f"{ck.source or 'scenario'}: {exc}" + (" (from --set)" if overridden else "")) from None
     return plant
 
 
 def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[str, float]]:
-    de = ck.table(("design",), top.get("design", {}), ("source", "parameters", "A", "B", "operating_point", "input_point"))
-    source = ck.string(("design", "source"), de.get("source", DesignSettings.source), choices=("parameters", "matrices", "linearize"))
+    de = ck.table(
+        ("design",), top.get("design", {}), ("source", "parameters", "A", "B", "operating_point", "input_point")
+    )
+    source = ck.string(
+        ("design", "source"), de.get("source", DesignSettings.source), choices=("parameters", "matrices", "linearize")
+    )
     explicit_parameters = de.get("parameters") is not None
     dp = ck.table(("design", "parameters"), de.get("parameters") or {}, tuple(DEFAULT_PHYSICAL_PARAMETERS))
     phys = {}
@@ -283,7 +319,9 @@ def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[
         parameters=FrozenMap(phys) if (source == "parameters" or explicit_parameters) else None,
         A=A,
         B=B,
-        operating_point=tuple(ck.vector(("design", "operating_point"), de.get("operating_point", DesignSettings.operating_point), 4)),
+        operating_point=tuple(
+            ck.vector(("design", "operating_point"), de.get("operating_point", DesignSettings.operating_point), 4)
+        ),
         input_point=ck.number(("design", "input_point"), de.get("input_point", DesignSettings.input_point)),
     )
     return design, phys
@@ -315,7 +353,9 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
     return DisturbanceSettings(
         type=kind,
         amplitudes=tuple(ck.vector(("disturbance", "amplitudes"), di.get("amplitudes", defaults.amplitudes), 2)),
-        coefficients=tuple(ck.vector(("disturbance", "coefficients"), di.get("coefficients", defaults.coefficients), 2)),
+        coefficients=tuple(
+            ck.vector(("disturbance", "coefficients"), di.get("coefficients", defaults.coefficients), 2)
+        ),
         random_gain=ck.number(("disturbance", "random_gain"), di.get("random_gain", defaults.random_gain)),
         seed=int(ck.number(("disturbance", "seed"), di.get("seed", defaults.seed), integer=True, ge=0)),
         mass_matrix=tuple(tuple(row) for row in mass_matrix) if mass_matrix is not None else None,
@@ -355,7 +395,11 @@ def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> Control
         return _fmu_controller(ck, co, base_dir)
     if method not in METHODS:
         known = (*METHODS, *MASTER_CONTROLLER_METHODS)
-        ck.fail(("controller", "method"), "expected one of " + ", ".join(_fmt(m) for m in known) + closest(method, known), value=method)
+        ck.fail(
+            ("controller", "method"),
+            "expected one of " + ", ".join(_fmt(m) for m in known) + closest(method, known),
+            value=method,
+        )
     options = {k: v for k, v in co.items() if k != "method"}
     table = options.get("u")  # the open-loop input's CSV table is relative to the scenario file
     if method == "open-loop" and isinstance(table, Mapping) and isinstance(table.get("csv"), str):
@@ -367,10 +411,18 @@ def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> Control
         if exc.expected is None:
             hint = ""
             if ck.is_overridden(("controller", "method")) and not ck.is_overridden(path):
-                hint = (f" (to switch the method, drop the old one's options: --unset controller.{exc.key}, "
-                        f"or replace the table: --set 'controller={{method = {_fmt(method)}}}')")  # fmt: skip
-            ck.fail(path, f"unknown option of method {_fmt(method)}; expected one of: "
-                    + ", ".join(exc.valid_keys) + closest(exc.key, exc.valid_keys) + hint, value=exc.value)  # fmt: skip
+                hint = (
+                    f" (to switch the method, drop the old one's options: --unset controller.{exc.key}, "
+                    f"or replace the table: --set 'controller={{method = {_fmt(method)}}}')"
+                )
+            ck.fail(
+                path,
+                f"unknown option of method {_fmt(method)}; expected one of: "
+                + ", ".join(exc.valid_keys)
+                + closest(exc.key, exc.valid_keys)
+                + hint,
+                value=exc.value,
+            )
         ck.fail(path, f"expected {exc.expected} (option of method {_fmt(method)})", value=exc.value)
     return ControllerSettings(method=method, options=FrozenMap(options))
 
@@ -402,11 +454,17 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     disturbance = _disturbance(ck, top, design)
 
     fault_defaults = FaultSettings()
-    af = ck.table(("actuator_fault",), top.get("actuator_fault", {}), ("effectiveness", "bias", "error_gains", "sinusoids"))
+    af = ck.table(
+        ("actuator_fault",), top.get("actuator_fault", {}), ("effectiveness", "bias", "error_gains", "sinusoids")
+    )
     fault = FaultSettings(
-        effectiveness=ck.number(("actuator_fault", "effectiveness"), af.get("effectiveness", fault_defaults.effectiveness)),
+        effectiveness=ck.number(
+            ("actuator_fault", "effectiveness"), af.get("effectiveness", fault_defaults.effectiveness)
+        ),
         bias=ck.number(("actuator_fault", "bias"), af.get("bias", fault_defaults.bias)),
-        error_gains=tuple(ck.vector(("actuator_fault", "error_gains"), af.get("error_gains", fault_defaults.error_gains), 4)),
+        error_gains=tuple(
+            ck.vector(("actuator_fault", "error_gains"), af.get("error_gains", fault_defaults.error_gains), 4)
+        ),
         sinusoids=_sinusoids(ck, ("actuator_fault", "sinusoids"), af.get("sinusoids", fault_defaults.sinusoids)),
     )
     controller = _controller(ck, top, base_dir)
@@ -414,27 +472,48 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     metric_defaults = MetricOptions()
     me = ck.table(("metrics",), top.get("metrics", {}), ("tolerance_e_d", "tolerance_e_theta", "steady_start"))
     metrics = MetricOptions(
-        tolerance_e_d=ck.number(("metrics", "tolerance_e_d"), me.get("tolerance_e_d", metric_defaults.tolerance_e_d), gt=0),
-        tolerance_e_theta=ck.number(("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0),
+        tolerance_e_d=ck.number(
+            ("metrics", "tolerance_e_d"), me.get("tolerance_e_d", metric_defaults.tolerance_e_d), gt=0
+        ),
+        tolerance_e_theta=ck.number(
+            ("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0
+        ),
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
     )
     hardware = validate_hardware(ck, top)
     ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
     formats = ou.get("formats", list(OutputSettings.formats))
-    if (not isinstance(formats, list) or not formats or not all(isinstance(f, str) for f in formats)
-            or len(set(formats)) != len(formats)):  # fmt: skip
-        ck.fail(("output", "formats"), 'expected a non-empty array of distinct formats, e.g. ["png", "svg"]', value=formats)
+    if (
+        not isinstance(formats, list)
+        or not formats
+        or not all(isinstance(f, str) for f in formats)
+        or len(set(formats)) != len(formats)
+    ):
+        ck.fail(
+            ("output", "formats"), 'expected a non-empty array of distinct formats, e.g. ["png", "svg"]', value=formats
+        )
     output = OutputSettings(
         figures=ck.boolean(("output", "figures"), ou.get("figures", OutputSettings.figures)),
-        formats=tuple(ck.string(("output", "formats", i), f, choices=("png", "pdf", "svg")) for i, f in enumerate(formats)),
+        formats=tuple(
+            ck.string(("output", "formats", i), f, choices=("png", "pdf", "svg")) for i, f in enumerate(formats)
+        ),
         dpi=ck.number(("output", "dpi"), ou.get("dpi", OutputSettings.dpi), gt=0),
         width=ck.number(("output", "width"), ou.get("width", OutputSettings.width), gt=0),
         report=ck.boolean(("output", "report"), ou.get("report", OutputSettings.report)),
     )
     return Scenario(
-        info=info, simulation=simulation, plant=plant, design=design, reference=reference,
-        disturbance=disturbance, actuator_fault=fault, controller=controller, metrics=metrics, hardware=hardware, output=output,
-    )  # fmt: skip
+        info=info,
+        simulation=simulation,
+        plant=plant,
+        design=design,
+        reference=reference,
+        disturbance=disturbance,
+        actuator_fault=fault,
+        controller=controller,
+        metrics=metrics,
+        hardware=hardware,
+        output=output,
+    )
 
 
 def n_steps(scenario: Scenario) -> int:

@@ -18,8 +18,9 @@ them come from :mod:`cosim.blocks` (reference, disturbance) and
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Iterator, Literal, Mapping
+from typing import TYPE_CHECKING, Any, Literal
 
 from controller.design import PLANT_PARAMETERS
 from cosim.blocks import (
@@ -151,13 +152,13 @@ class PlantSettings:
     fmu: str | None = None
     fmi: int = 2
     interface: Literal["auto", "cs", "me"] = "auto"
-    mapping: "PlantMapping | None" = None
+    mapping: PlantMapping | None = None
     mapping_file: str | None = None
     parameters: FrozenMap = field(default_factory=FrozenMap)
     initial_state: FrozenMap = field(default_factory=FrozenMap)
     plausibility: Literal["refuse", "warn", "off"] = "refuse"
 
-    def output_mapping(self) -> "Mapping[str, SignalMap]":
+    def output_mapping(self) -> Mapping[str, SignalMap]:
         """State name -> the :class:`cosim.fmi.SignalMap` of its output (the mapping's, or our FMU's)."""
         from cosim.fmi import PlantMapping
 
@@ -194,7 +195,8 @@ class PlantSettings:
             if earlier is not None:
                 raise ScenarioError(
                     f"FMU variable {variable!r} is set in two places: {earlier[1]} (= {earlier[0]!r}) and "
-                    f"{where} (= {value!r}); set it in one place only")
+                    f"{where} (= {value!r}); set it in one place only"
+                )
             values[variable] = (value, where)
 
         for name, value in self.parameters.items():
@@ -202,9 +204,12 @@ class PlantSettings:
         outputs = self.output_mapping()
         for state, si_value in self.initial_state.items():
             signal = outputs[state]
-            add(signal.variable, signal.from_si(si_value),
+            add(
+                signal.variable,
+                signal.from_si(si_value),
                 f"[plant.initial_state].{state} = {si_value!r} (SI; the start value of {signal.variable!r}, "
-                f"which outputs.{state} maps, in its units)")
+                f"which outputs.{state} maps, in its units)",
+            )
         return values
 
 

@@ -24,7 +24,8 @@ import copy
 import difflib
 import math
 import tomllib
-from typing import Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 from cosim.errors import ScenarioError
 
@@ -105,8 +106,10 @@ def apply_overrides(
                 where = ".".join(path[:i]) or "the top level"
                 keys = list(node) if isinstance(node, dict) else []
                 close = difflib.get_close_matches(part, keys, n=3, cutoff=0.6)
-                hint = f"; closest matches: {', '.join(close)}" if close else (
-                    f"; its keys: {', '.join(keys)}" if keys else ""
+                hint = (
+                    f"; closest matches: {', '.join(close)}"
+                    if close
+                    else (f"; its keys: {', '.join(keys)}" if keys else "")
                 )
                 raise ScenarioError(f"{prefix}--unset {text!r}: {where} has no key {part!r}{hint}")
             if i == len(path) - 1:

@@ -8,7 +8,8 @@ absent values (``None``) are left out (they are the defaults), nested tables bec
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from cosim.scenario.overrides import _key, format_value
 

@@ -14,8 +14,9 @@ matplotlib is imported only when a figure is drawn.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 from cosim.metrics import METRIC_UNITS, missing_metric_word
 from cosim.results import save_figure
@@ -74,9 +75,15 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
             continue
         for ax, column in zip(axes, ("e_d", "e_theta")):
             plot_line(
-                ax, frame["time"], frame[column], n_bins=n_bins, lw=0.9, ls=styles[record.method_id],
-                color=colors[record.method_id], label=label(record),
-            )  # fmt: skip
+                ax,
+                frame["time"],
+                frame[column],
+                n_bins=n_bins,
+                lw=0.9,
+                ls=styles[record.method_id],
+                color=colors[record.method_id],
+                label=label(record),
+            )
     for ax, ylabel in zip(axes, ("e_d (m)", "e_θ (rad)")):
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel(ylabel)
@@ -88,6 +95,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     fig = Figure(figsize=(9.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 1)
     fig.suptitle(f"Control input u of every method ({scenario_name})")
+
     # the most chattering inputs are drawn first, so they do not hide the others
     def _chattering(record: RunRecord) -> float:
         value = record.summary.get("chattering")
@@ -101,10 +109,21 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
             continue
         color, style = colors[record.method_id], styles[record.method_id]
         z = layer[record.method_id]
-        plot_line(axes[0], frame["time"], frame["u"], n_bins=n_bins, lw=0.8, ls=style, color=color,
-                  label=label(record), zorder=z)  # fmt: skip
+        plot_line(
+            axes[0],
+            frame["time"],
+            frame["u"],
+            n_bins=n_bins,
+            lw=0.8,
+            ls=style,
+            color=color,
+            label=label(record),
+            zorder=z,
+        )
         early = frame["time"] <= frame["time"].iloc[0] + 5.0
-        plot_line(axes[1], frame["time"][early], frame["u"][early], n_bins=n_bins, lw=0.8, ls=style, color=color, zorder=z)
+        plot_line(
+            axes[1], frame["time"][early], frame["u"][early], n_bins=n_bins, lw=0.8, ls=style, color=color, zorder=z
+        )
     axes[0].set_title("whole run", fontsize="medium")
     axes[1].set_title("first 5 s", fontsize="medium")
     for ax in axes:
@@ -120,9 +139,15 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
 
 #: Metrics of the bar chart (metrics_bar.png), one panel each.
 BAR_METRICS: tuple[str, ...] = (
-    "rmse_e_d", "rmse_e_theta", "rmse_ss_e_theta", "max_overshoot_e_theta",
-    "t_c", "u_max", "u_effort", "chattering",
-)  # fmt: skip
+    "rmse_e_d",
+    "rmse_e_theta",
+    "rmse_ss_e_theta",
+    "max_overshoot_e_theta",
+    "t_c",
+    "u_max",
+    "u_effort",
+    "chattering",
+)
 
 
 def _missing_reasons(name: str, records: Sequence[RunRecord]) -> dict[str, list[str]]:
@@ -173,7 +198,7 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
         fig.text(0.5, 0.6, "no metric could be computed for any method", ha="center")
     else:
         axes = fig.subplots(nrows, ncols, sharey=True, squeeze=False).ravel()
-        for ax in axes[len(shown):]:
+        for ax in axes[len(shown) :]:
             ax.remove()  # no empty panels
         positions = list(range(len(records)))
         for ax, name in zip(axes, shown):
@@ -191,16 +216,24 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
                 ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 4), useMathText=True)
             for pos, word in zip(positions, words):
                 if word:
-                    ax.text(0.02, pos, f"{word} (see below)", va="center", transform=ax.get_yaxis_transform(),
-                            fontsize="small", color="0.35")  # fmt: skip
+                    ax.text(
+                        0.02,
+                        pos,
+                        f"{word} (see below)",
+                        va="center",
+                        transform=ax.get_yaxis_transform(),
+                        fontsize="small",
+                        color="0.35",
+                    )
             ax.set_title(with_unit(metric_title(name), METRIC_UNITS[name]), fontsize="medium")
             ax.grid(True, axis="x", alpha=0.3)
         for row in range(nrows):
             axes[row * ncols].set_yticks(positions, [label(r) for r in records])
         axes[0].invert_yaxis()
     if footnotes:
-        fig.text(0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom",
-                 ha="left", wrap=True)  # fmt: skip
+        fig.text(
+            0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left", wrap=True
+        )
         bottom = min(0.5, 0.02 + 0.17 * (len(footnotes) + 1) / height)  # room for the notes (inches -> fraction)
         fig.get_layout_engine().set(rect=(0.0, bottom, 1.0, 1.0 - bottom))
     return fig

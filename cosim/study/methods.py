@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from cosim.errors import ScenarioError
 from cosim.scenario import ControllerSettings, FrozenMap, Scenario
@@ -56,7 +57,9 @@ class ComparisonMethod:
 
     def __post_init__(self) -> None:
         if not self.id or any(c in self.id for c in "/\\ "):
-            raise ValueError(f"ComparisonMethod.id = {self.id!r}: expected a non-empty name without '/', '\\' or spaces")
+            raise ValueError(
+                f"ComparisonMethod.id = {self.id!r}: expected a non-empty name without '/', '\\' or spaces"
+            )
         if self.group not in ("proposed", "baseline", "ablation"):
             raise ValueError(f"ComparisonMethod.group = {self.group!r}: expected 'proposed', 'baseline' or 'ablation'")
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
@@ -69,58 +72,96 @@ class ComparisonMethod:
 #: Every method of the study, in table order.
 COMPARISON_METHODS: tuple[ComparisonMethod, ...] = (
     ComparisonMethod(
-        "proposed-paper-H", "proposed", {"H": "paper"},
-        "proposed controller (eq. 17-37) with the paper's H_paper (reproduction)", "proposed",
+        "proposed-paper-H",
+        "proposed",
+        {"H": "paper"},
+        "proposed controller (eq. 17-37) with the paper's H_paper (reproduction)",
+        "proposed",
     ),
     ComparisonMethod(
-        "proposed-lmi-H", "proposed", {"H": "lmi"},
-        "proposed controller with H from the LMI (eq. 44-45), smooth sign", "proposed",
+        "proposed-lmi-H",
+        "proposed",
+        {"H": "lmi"},
+        "proposed controller with H from the LMI (eq. 44-45), smooth sign",
+        "proposed",
     ),
     ComparisonMethod(
-        "proposed-adaptive-bound", "proposed-adaptive-bound", {"H": "lmi"},
-        "Corollary 1: eps_r estimated on line (eq. 46-48), LMI H", "proposed",
+        "proposed-adaptive-bound",
+        "proposed-adaptive-bound",
+        {"H": "lmi"},
+        "Corollary 1: eps_r estimated on line (eq. 46-48), LMI H",
+        "proposed",
     ),
     ComparisonMethod(
-        "proposed-lqr-H-30N", "proposed", {"H": "lqr", "lqr_Q": [10.0, 1.0, 1.0, 1.0], "u_max": 30.0},
+        "proposed-lqr-H-30N",
+        "proposed",
+        {"H": "lqr", "lqr_Q": [10.0, 1.0, 1.0, 1.0], "u_max": 30.0},
         "proposed with the LQR H (Q = diag(10, 1, 1, 1), R = 1e-3), output saturated at 30 N with "
-        "anti-windup (issue 13's hardware setting)", "proposed",
+        "anti-windup (issue 13's hardware setting)",
+        "proposed",
     ),
     ComparisonMethod(
-        "state-feedback-paper-H", "state-feedback", {"H": "paper"},
-        "u = H e alone with H_paper", "baseline",
+        "state-feedback-paper-H",
+        "state-feedback",
+        {"H": "paper"},
+        "u = H e alone with H_paper",
+        "baseline",
     ),
     ComparisonMethod(
-        "state-feedback-lmi-H", "state-feedback", {"H": "lmi"},
-        "u = H e alone with the LMI H", "baseline",
+        "state-feedback-lmi-H",
+        "state-feedback",
+        {"H": "lmi"},
+        "u = H e alone with the LMI H",
+        "baseline",
     ),
     ComparisonMethod(
-        "lqr", "lqr", {},
-        "u = -K e, K from the Riccati equation (Q = I, R = 1e-3)", "baseline",
+        "lqr",
+        "lqr",
+        {},
+        "u = -K e, K from the Riccati equation (Q = I, R = 1e-3)",
+        "baseline",
     ),
     ComparisonMethod(
-        "smc", "smc", {},
+        "smc",
+        "smc",
+        {},
         "conventional SMC: sigma = E e (Ackermann, poles -1, -2, -3), equivalent control + reaching law, no estimator",
         "baseline",
     ),
     ComparisonMethod(
-        "ablation-no-estimator", "proposed", {"H": "lmi", "estimator": False},
-        "proposed (LMI H) without u_d: no RBF estimator", "ablation",
+        "ablation-no-estimator",
+        "proposed",
+        {"H": "lmi", "estimator": False},
+        "proposed (LMI H) without u_d: no RBF estimator",
+        "ablation",
     ),
     ComparisonMethod(
-        "ablation-no-fixed-time-terms", "proposed", {"H": "lmi", "fixed_time_terms": False},
-        "proposed (LMI H) without the a3/a4 fixed-time terms", "ablation",
+        "ablation-no-fixed-time-terms",
+        "proposed",
+        {"H": "lmi", "fixed_time_terms": False},
+        "proposed (LMI H) without the a3/a4 fixed-time terms",
+        "ablation",
     ),
     ComparisonMethod(
-        "ablation-sign", "proposed", {"H": "lmi", "sign": "sign"},
-        "proposed (LMI H) with the discontinuous sign instead of the smooth sign", "ablation",
+        "ablation-sign",
+        "proposed",
+        {"H": "lmi", "sign": "sign"},
+        "proposed (LMI H) with the discontinuous sign instead of the smooth sign",
+        "ablation",
     ),
     ComparisonMethod(
-        "ablation-no-estimator-paper-H", "proposed", {"H": "paper", "estimator": False},
-        "proposed (H_paper) without u_d: no RBF estimator", "ablation",
+        "ablation-no-estimator-paper-H",
+        "proposed",
+        {"H": "paper", "estimator": False},
+        "proposed (H_paper) without u_d: no RBF estimator",
+        "ablation",
     ),
     ComparisonMethod(
-        "ablation-no-fixed-time-terms-paper-H", "proposed", {"H": "paper", "fixed_time_terms": False},
-        "proposed (H_paper) without the a3/a4 fixed-time terms", "ablation",
+        "ablation-no-fixed-time-terms-paper-H",
+        "proposed",
+        {"H": "paper", "fixed_time_terms": False},
+        "proposed (H_paper) without the a3/a4 fixed-time terms",
+        "ablation",
     ),
 )
 
@@ -142,9 +183,7 @@ def select_methods(ids: Iterable[str] | None) -> tuple[ComparisonMethod, ...]:
     for name in ids:
         if name not in by_id:
             hint = " (a scenario file? put --methods after the scenario files)" if name.endswith(".toml") else ""
-            raise ScenarioError(
-                f"--methods {name!r}: unknown method{hint}; expected some of: {', '.join(METHOD_IDS)}"
-            )
+            raise ScenarioError(f"--methods {name!r}: unknown method{hint}; expected some of: {', '.join(METHOD_IDS)}")
         if by_id[name] in chosen:
             raise ScenarioError(f"--methods {name!r}: given twice")
         chosen.append(by_id[name])
@@ -155,5 +194,7 @@ def select_methods(ids: Iterable[str] | None) -> tuple[ComparisonMethod, ...]:
 
 def method_scenario(scenario: Scenario, method: ComparisonMethod) -> Scenario:
     """The scenario with ``method``'s ``[controller]`` table."""
-    controller = ControllerSettings(method=method.controller_method, options=FrozenMap(copy.deepcopy(dict(method.options))))
+    controller = ControllerSettings(
+        method=method.controller_method, options=FrozenMap(copy.deepcopy(dict(method.options)))
+    )
     return dataclasses.replace(scenario, controller=controller)

@@ -20,10 +20,10 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence, TextIO
+from typing import Any, TextIO
 
 from cosim.errors import ScenarioError, UsageError
 from cosim.isolated_run import (
@@ -116,7 +116,7 @@ def run_one(task: RunTask) -> RunRecord:
         run_scenario(task.scenario, run_dir, progress=False)
     except KeyboardInterrupt:
         raise
-    except Exception as exc:  # noqa: BLE001 - a failed method is a row, the study goes on
+    except Exception as exc:  # a failed method is a row, the study goes on
         error = exc
     wall = time.perf_counter() - start
     summary = _read_json(run_dir / "summary.json") or {}
@@ -129,8 +129,10 @@ def run_one(task: RunTask) -> RunRecord:
         info = metadata.get("failure") or {}
         reason = info.get("reason") or str(error) or type(error).__name__
         when = info.get("time")
-        failure = f"{type(error).__name__} at t = {when:g} s: {reason}" if isinstance(when, (int, float)) else (
-            f"{type(error).__name__}: {reason}"
+        failure = (
+            f"{type(error).__name__} at t = {when:g} s: {reason}"
+            if isinstance(when, (int, float))
+            else (f"{type(error).__name__}: {reason}")
         )
     return RunRecord(
         scenario_name=task.scenario_name,
@@ -162,9 +164,11 @@ def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
         if failure.kind == "error":
             when = info.get("time")
             reason = failure.message.split(": ", 1)[-1]
-            failure_text = (f"{failure.error_type} at t = {when:g} s: {reason}"
-                            if isinstance(when, (int, float)) and meta.get("status") == "failed"
-                            else f"{failure.error_type}: {reason}")
+            failure_text = (
+                f"{failure.error_type} at t = {when:g} s: {reason}"
+                if isinstance(when, (int, float)) and meta.get("status") == "failed"
+                else f"{failure.error_type}: {reason}"
+            )
         else:
             failure_text = describe_failure(failure)
     summary = _read_json(run_dir / "summary.json") or {}
@@ -186,8 +190,9 @@ def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
     )
 
 
-def run_tasks_isolated(tasks: Iterable[RunTask], *, jobs: int, timeout: float | None = None,
-                       stall_timeout: float = STALL_TIMEOUT) -> Iterator[RunRecord]:
+def run_tasks_isolated(
+    tasks: Iterable[RunTask], *, jobs: int, timeout: float | None = None, stall_timeout: float = STALL_TIMEOUT
+) -> Iterator[RunRecord]:
     """Yield a :class:`RunRecord` for each task as it ends (in completion order), each task run
     in a pool of ``jobs`` isolated runners (:func:`cosim.runner.run_jobs`).
 
@@ -196,8 +201,10 @@ def run_tasks_isolated(tasks: Iterable[RunTask], *, jobs: int, timeout: float | 
     and costs no other cell.
     """
     tasks = list(tasks)
-    payloads = [(RUN_SCENARIO_HANDLER, {"scenario": _as_dict(t.scenario), "out_dir": str(Path(t.run_dir).absolute())})
-                for t in tasks]
+    payloads = [
+        (RUN_SCENARIO_HANDLER, {"scenario": _as_dict(t.scenario), "out_dir": str(Path(t.run_dir).absolute())})
+        for t in tasks
+    ]
     for index, result in run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout):
         yield _isolated_record(tasks[index], result)
 
@@ -223,9 +230,15 @@ def run_tasks_unisolated(tasks: Iterable[RunTask], *, jobs: int) -> Iterator[Run
                 record = future.result()
             except Exception as exc:  # the worker itself died: still a row
                 record = RunRecord(
-                    task.scenario_name, task.method_id, "failed", f"worker process failed: {type(exc).__name__}: {exc}",
-                    {name: None for name in METRIC_NAMES}, {}, task.run_dir, 0.0,
-                )  # fmt: skip
+                    task.scenario_name,
+                    task.method_id,
+                    "failed",
+                    f"worker process failed: {type(exc).__name__}: {exc}",
+                    {name: None for name in METRIC_NAMES},
+                    {},
+                    task.run_dir,
+                    0.0,
+                )
             yield record
 
 
@@ -307,7 +320,7 @@ def run_comparison(
         RunTask(scenario.name, method.id, method_scenario(scenario, method), str(out / scenario.name / method.id))
         for scenario in scenarios
         for method in methods
-    ]  # fmt: skip
+    ]
     by_key: dict[tuple[str, str], RunRecord] = {}
 
     def done(record: RunRecord) -> None:

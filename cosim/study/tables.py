@@ -19,9 +19,10 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from cosim.metrics import METRIC_NAMES, NOT_AVAILABLE, missing_metric_word
 from cosim.study.methods import ComparisonMethod
@@ -42,10 +43,26 @@ PAPER_TABLE2_ROW: Mapping[str, str] = MappingProxyType(
 
 #: Report keys recorded as the method's gains (besides H and E, which get columns).
 GAIN_KEYS: tuple[str, ...] = (
-    "H_source", "a1", "a2", "a3", "a4", "Phi", "sign", "estimator", "fixed_time_terms", "adaptive_bound",
-    "zeta", "eta", "eps_r_hat0", "lqr_Q", "lqr_R", "sliding_poles", "reaching_rate", "switching_gain",
+    "H_source",
+    "a1",
+    "a2",
+    "a3",
+    "a4",
+    "Phi",
+    "sign",
+    "estimator",
+    "fixed_time_terms",
+    "adaptive_bound",
+    "zeta",
+    "eta",
+    "eps_r_hat0",
+    "lqr_Q",
+    "lqr_R",
+    "sliding_poles",
+    "reaching_rate",
+    "switching_gain",
     "poles_A_plus_BH",
-)  # fmt: skip
+)
 
 #: Columns of comparison.csv, in order.
 CSV_COLUMNS: tuple[str, ...] = (

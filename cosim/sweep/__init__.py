@@ -12,5 +12,15 @@ from cosim.sweep.campaign import PreparedSweep, SweepOutcome, prepare_sweep, run
 from cosim.sweep.sampling import Sample, make_samples
 from cosim.sweep.spec import Distribution, SweepSpec, build_spec, parse_distribution
 
-__all__ = ["Distribution", "PreparedSweep", "Sample", "SweepOutcome", "SweepSpec", "build_spec", "make_samples",
-           "parse_distribution", "prepare_sweep", "run_sweep"]
+__all__ = [
+    "Distribution",
+    "PreparedSweep",
+    "Sample",
+    "SweepOutcome",
+    "SweepSpec",
+    "build_spec",
+    "make_samples",
+    "parse_distribution",
+    "prepare_sweep",
+    "run_sweep",
+]

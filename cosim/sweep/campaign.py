@@ -80,8 +80,16 @@ def _set_path(data: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def prepare_sweep(path: str | os.PathLike, *, params: Sequence[str], overrides: Sequence[str] = (),
-                  unset: Sequence[str] = (), samples: int | None = None, design: str | None = None, seed: int | None = None) -> PreparedSweep:
+def prepare_sweep(
+    path: str | os.PathLike,
+    *,
+    params: Sequence[str],
+    overrides: Sequence[str] = (),
+    unset: Sequence[str] = (),
+    samples: int | None = None,
+    design: str | None = None,
+    seed: int | None = None,
+) -> PreparedSweep:
     """Read, sample and check a campaign (see the module docstring); nothing runs.
 
     Raises
@@ -91,9 +99,9 @@ def prepare_sweep(path: str | os.PathLike, *, params: Sequence[str], overrides: 
         parse, a sample that the scenario or the FMU would refuse (its index, values
         and the reason).
     """
-    from cosim.fmi import resolve_mapping
     from cosim.assemble import fmu_path as scenario_fmu_path
     from cosim.assemble import plant_mapping
+    from cosim.fmi import resolve_mapping
     from cosim.scenario import apply_overrides, read_scenario_tables, validate_scenario
 
     source = os.fspath(path)
@@ -132,8 +140,17 @@ def prepare_sweep(path: str | os.PathLike, *, params: Sequence[str], overrides: 
         resolved = scenario.to_dict()
         scenarios.append(resolved)
         keys.append(sample_key(resolved, fmu_sha))
-    return PreparedSweep(source=source, spec=spec, base=base, samples=drawn, scenarios=scenarios, keys=keys,
-                         fmu_path=fmu, fmu_sha256=fmu_sha, fmu_bytes=fmu_bytes)  # fmt: skip
+    return PreparedSweep(
+        source=source,
+        spec=spec,
+        base=base,
+        samples=drawn,
+        scenarios=scenarios,
+        keys=keys,
+        fmu_path=fmu,
+        fmu_sha256=fmu_sha,
+        fmu_bytes=fmu_bytes,
+    )
 
 
 def sweep_document(prepared: PreparedSweep, *, package_versions: Mapping[str, Any]) -> dict[str, Any]:
@@ -142,15 +159,23 @@ def sweep_document(prepared: PreparedSweep, *, package_versions: Mapping[str, An
     return {
         "format": 1,
         "identity": {**spec.identity(), "scenario": key_scenario(prepared.base), "fmu_sha256": prepared.fmu_sha256},
-        "spec": {"parameters": {k: d.text for k, d in spec.parameters}, "design": spec.design,
-                 "seed": spec.seed, "samples": spec.samples, "runs": len(prepared.samples)},
-        "sampler": {"design": spec.design, "seed_sequence": "numpy.random.SeedSequence(seed, spawn_key=(i,))",
-                    "see": "cosim.sweep.sampling"},
+        "spec": {
+            "parameters": {k: d.text for k, d in spec.parameters},
+            "design": spec.design,
+            "seed": spec.seed,
+            "samples": spec.samples,
+            "runs": len(prepared.samples),
+        },
+        "sampler": {
+            "design": spec.design,
+            "seed_sequence": "numpy.random.SeedSequence(seed, spawn_key=(i,))",
+            "see": "cosim.sweep.sampling",
+        },
         "scenario_file": prepared.source,
         "fmu": {"path": str(prepared.fmu_path), "sha256": prepared.fmu_sha256, "bytes": len(prepared.fmu_bytes)},
         "packages": dict(package_versions),
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-    }  # fmt: skip
+    }
 
 
 @dataclass
@@ -166,10 +191,19 @@ class SweepOutcome:
         return 0 if self.failed == 0 and self.missing == 0 else 3
 
 
-def run_sweep(prepared: PreparedSweep, out_dir: str | os.PathLike, *, jobs: int = 1, scheduler: str | None = None,
-              timeout: float | None = None, stall_timeout: float | None = None, timeseries: str = "none",
-              retry_failed: bool = False, on_record: Callable[[dict[str, Any]], None] | None = None,
-              on_client: Callable[[Any], None] | None = None) -> SweepOutcome:
+def run_sweep(
+    prepared: PreparedSweep,
+    out_dir: str | os.PathLike,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    timeout: float | None = None,
+    stall_timeout: float | None = None,
+    timeseries: str = "none",
+    retry_failed: bool = False,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+    on_client: Callable[[Any], None] | None = None,
+) -> SweepOutcome:
     """Run the missing samples of ``prepared`` into ``out_dir``; rebuild the summary; return the counts.
 
     ``on_client(client)`` is called once the Dask client is up, ``on_record(line)``
@@ -195,8 +229,17 @@ def run_sweep(prepared: PreparedSweep, out_dir: str | os.PathLike, *, jobs: int 
         if key in queued or (record is not None and (record["status"] == "completed" or not retry_failed)):
             continue  # done, or the same resolved scenario as an earlier sample (the same run: one folder)
         queued.add(key)
-        tasks.append({"index": sample.index, "key": key, "scenario": scenario, "fmu_sha256": prepared.fmu_sha256,
-                      "timeout": timeout, "stall_timeout": stall_timeout, "timeseries": timeseries})  # fmt: skip
+        tasks.append(
+            {
+                "index": sample.index,
+                "key": key,
+                "scenario": scenario,
+                "fmu_sha256": prepared.fmu_sha256,
+                "timeout": timeout,
+                "stall_timeout": stall_timeout,
+                "timeseries": timeseries,
+            }
+        )
     ran = 0
     if tasks:
         client = client or open_client(jobs=jobs, scheduler=None)
@@ -219,5 +262,10 @@ def run_sweep(prepared: PreparedSweep, out_dir: str | os.PathLike, *, jobs: int 
         close_client(client)
     frame = store.rebuild_summary(prepared.sample_rows())
     counts = frame["status"].value_counts()
-    return SweepOutcome(ran=ran, completed=int(counts.get("completed", 0)), failed=int(counts.get("failed", 0)),
-                        missing=int(counts.get("missing", 0)), frame=frame)  # fmt: skip
+    return SweepOutcome(
+        ran=ran,
+        completed=int(counts.get("completed", 0)),
+        failed=int(counts.get("failed", 0)),
+        missing=int(counts.get("missing", 0)),
+        frame=frame,
+    )

@@ -85,10 +85,14 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     from cosim.run import run_scenario
 
     clock = _SteppingClock()
-    result = run_scenario(payload["scenario"], payload["out_dir"], progress=False,
-                          observers=[context.observer(), clock])  # fmt: skip
-    return {"status": result.status, "summary": result.summary,
-            "timing": {"stepping_s": clock.seconds, "child_s": time.perf_counter() - begin}}  # fmt: skip
+    result = run_scenario(
+        payload["scenario"], payload["out_dir"], progress=False, observers=[context.observer(), clock]
+    )
+    return {
+        "status": result.status,
+        "summary": result.summary,
+        "timing": {"stepping_s": clock.seconds, "child_s": time.perf_counter() - begin},
+    }
 
 
 def warm_up_job(payload: Any, context) -> None:
@@ -148,11 +152,17 @@ def _failure_record(failure) -> dict[str, Any]:
     from cosim.isolated_run import describe_failure
 
     return {
-        "kind": failure.kind, "stage": failure.stage, "message": describe_failure(failure),
-        "signal": failure.signal, "signal_number": failure.signal_number, "returncode": failure.returncode,
-        "last_time": failure.last_time, "last_step": failure.last_step,
-        "error_type": failure.error_type, "log_tail": list(failure.log_tail[-20:]),
-    }  # fmt: skip
+        "kind": failure.kind,
+        "stage": failure.stage,
+        "message": describe_failure(failure),
+        "signal": failure.signal,
+        "signal_number": failure.signal_number,
+        "returncode": failure.returncode,
+        "last_time": failure.last_time,
+        "last_step": failure.last_step,
+        "error_type": failure.error_type,
+        "log_tail": list(failure.log_tail[-20:]),
+    }
 
 
 def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]:
@@ -169,8 +179,12 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
         warm_up_s = 0.0
         if runner.pid is None:  # a new child (the first sample, or the last one killed it)
             warm_up_s = runner.run(WARM_UP_HANDLER, None).wall_time_s
-        result = runner.run(SAMPLE_HANDLER, {"scenario": scenario, "out_dir": str(out_dir)},
-                            timeout=task.get("timeout"), stall_timeout=task.get("stall_timeout"))  # fmt: skip
+        result = runner.run(
+            SAMPLE_HANDLER,
+            {"scenario": scenario, "out_dir": str(out_dir)},
+            timeout=task.get("timeout"),
+            stall_timeout=task.get("stall_timeout"),
+        )
         record: dict[str, Any] = {"index": task["index"], "key": task["key"]}
         if result.ok:
             record["status"] = "completed" if result.value["status"] == "completed" else "failed"
@@ -213,12 +227,21 @@ def open_client(*, jobs: int, scheduler: str | None):
         try:
             return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise SchedulerError(f"--scheduler {scheduler}: no Dask scheduler answered within "
-                                 f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); start one with "
-                                 "`dask scheduler` and workers with `dask worker ADDRESS`") from None  # fmt: skip
+            raise SchedulerError(
+                f"--scheduler {scheduler}: no Dask scheduler answered within "
+                f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); start one with "
+                "`dask scheduler` and workers with `dask worker ADDRESS`"
+            ) from None
     dask.config.set({"distributed.worker.daemon": True, "distributed.scheduler.allowed-failures": 3})
-    cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR, memory_limit=0, death_timeout=30)  # fmt: skip
+    cluster = LocalCluster(
+        n_workers=jobs,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+        memory_limit=0,
+        death_timeout=30,
+    )
     return Client(cluster)
 
 
@@ -229,25 +252,42 @@ def close_client(client) -> None:
         cluster.close()
 
 
-def run_tasks(client, tasks: Iterable[Mapping[str, Any]], fmu_bytes: bytes,
-              on_record: Callable[[dict[str, Any]], None]) -> None:
+def run_tasks(
+    client, tasks: Iterable[Mapping[str, Any]], fmu_bytes: bytes, on_record: Callable[[dict[str, Any]], None]
+) -> None:
     """Submit every task, call ``on_record`` in this thread as each finishes (any order)."""
     from distributed import as_completed
 
     fmu_future = client.scatter(fmu_bytes, broadcast=True, hash=True)
     futures = {}
     for task in tasks:
-        future = client.submit(run_sample_task, dict(task), fmu_future, key=f"sample-{task['index']}-{task['key']}",
-                               pure=False)  # fmt: skip
+        future = client.submit(
+            run_sample_task, dict(task), fmu_future, key=f"sample-{task['index']}-{task['key']}", pure=False
+        )
         futures[future] = task
     for future in as_completed(futures):
         task = futures[future]
         try:
             record = future.result()
-        except Exception as exc:  # noqa: BLE001 - KilledWorker (the sample killed its workers), a lost task
-            record = {"index": task["index"], "key": task["key"], "status": "failed", "timing": {}, "files": {},
-                      "failure": {"kind": "worker-lost", "stage": None, "message": f"{type(exc).__name__}: {exc}",
-                                  "signal": None, "signal_number": None, "returncode": None, "last_time": None,
-                                  "last_step": None, "error_type": type(exc).__name__, "log_tail": []}}  # fmt: skip
+        except Exception as exc:  # KilledWorker (the sample killed its workers), a lost task
+            record = {
+                "index": task["index"],
+                "key": task["key"],
+                "status": "failed",
+                "timing": {},
+                "files": {},
+                "failure": {
+                    "kind": "worker-lost",
+                    "stage": None,
+                    "message": f"{type(exc).__name__}: {exc}",
+                    "signal": None,
+                    "signal_number": None,
+                    "returncode": None,
+                    "last_time": None,
+                    "last_step": None,
+                    "error_type": type(exc).__name__,
+                    "log_tail": [],
+                },
+            }
         on_record(record)
         future.release()

@@ -56,12 +56,21 @@ def robustness_table(frame, spec: SweepSpec) -> dict[str, Any]:
     worst = None
     if worst_index is not None:
         row = frame.loc[worst_index]
-        worst = {"index": int(row["index"]), "key": row["key"],
-                 "t_c": None if not math.isfinite(float(row["t_c"])) else float(row["t_c"]),
-                 "parameters": {k: _plain(row[k]) for k in spec.keys}}  # fmt: skip
-    return {"samples": n, "completed": int(completed.sum()), "failed": int((frame["status"] == "failed").sum()),
-            "converged": int(converged.sum()), "share_converged": float(converged.sum()) / n if n else None,
-            **percentiles, "worst": worst}  # fmt: skip
+        worst = {
+            "index": int(row["index"]),
+            "key": row["key"],
+            "t_c": None if not math.isfinite(float(row["t_c"])) else float(row["t_c"]),
+            "parameters": {k: _plain(row[k]) for k in spec.keys},
+        }
+    return {
+        "samples": n,
+        "completed": int(completed.sum()),
+        "failed": int((frame["status"] == "failed").sum()),
+        "converged": int(converged.sum()),
+        "share_converged": float(converged.sum()) / n if n else None,
+        **percentiles,
+        "worst": worst,
+    }
 
 
 def _plain(value: Any) -> Any:
@@ -70,20 +79,32 @@ def _plain(value: Any) -> Any:
 
 def format_robustness(table: dict[str, Any]) -> str:
     """The robustness table as Markdown."""
+
     def seconds(v):
         return "n/a" if v is None else f"{v:.3g} s"
 
-    row = (f"| {table['samples']} | {table['completed']} | {table['failed']} | "
-           f"{table['converged']} ({100 * (table['share_converged'] or 0):.1f} %) | {seconds(table['t_c_p50'])} | "
-           f"{seconds(table['t_c_p90'])} | {seconds(table['t_c_p99'])} |")  # fmt: skip
-    lines = ["| samples | completed | failed | converged | t_c p50 | t_c p90 | t_c p99 |",
-             "|---:|---:|---:|---:|---:|---:|---:|", row]
+    row = (
+        f"| {table['samples']} | {table['completed']} | {table['failed']} | "
+        f"{table['converged']} ({100 * (table['share_converged'] or 0):.1f} %) | {seconds(table['t_c_p50'])} | "
+        f"{seconds(table['t_c_p90'])} | {seconds(table['t_c_p99'])} |"
+    )
+    lines = [
+        "| samples | completed | failed | converged | t_c p50 | t_c p90 | t_c p99 |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+        row,
+    ]
     worst = table["worst"]
     if worst is not None:
-        params = ", ".join(f"{k.split('.')[-1]} = {v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
-                           for k, v in worst["parameters"].items())  # fmt: skip
-        lines += ["", f"Worst case: sample {worst['index']} ({worst['key']}), t_c = "
-                  + ("never (not converged)" if worst["t_c"] is None else f"{worst['t_c']:.3g} s") + f"; {params}"]
+        params = ", ".join(
+            f"{k.split('.')[-1]} = {v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
+            for k, v in worst["parameters"].items()
+        )
+        lines += [
+            "",
+            f"Worst case: sample {worst['index']} ({worst['key']}), t_c = "
+            + ("never (not converged)" if worst["t_c"] is None else f"{worst['t_c']:.3g} s")
+            + f"; {params}",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -102,17 +123,25 @@ def sobol_indices(frame, spec: SweepSpec, metrics=SOBOL_METRICS):
         if metric not in frame:
             continue
         y = frame[metric].astype(float).to_numpy()[: n_groups * group].reshape(n_groups, group)
-        ok = np.isfinite(y).all(axis=1) & (frame["status"].to_numpy()[: n_groups * group].reshape(n_groups, group)
-                                           == "completed").all(axis=1)  # fmt: skip
+        ok = np.isfinite(y).all(axis=1) & (
+            frame["status"].to_numpy()[: n_groups * group].reshape(n_groups, group) == "completed"
+        ).all(axis=1)
         y = y[ok]
         if len(y) < 2 or np.var(y) == 0:
             continue
-        result = sobol.analyze(problem, y.reshape(-1), calc_second_order=False, print_to_console=False,
-                               seed=spec.seed)  # fmt: skip
+        result = sobol.analyze(problem, y.reshape(-1), calc_second_order=False, print_to_console=False, seed=spec.seed)
         for k, name in enumerate(dims):
-            rows.append({"metric": metric, "parameter": name, "S1": float(result["S1"][k]),
-                         "S1_conf": float(result["S1_conf"][k]), "ST": float(result["ST"][k]),
-                         "ST_conf": float(result["ST_conf"][k]), "groups": len(y)})  # fmt: skip
+            rows.append(
+                {
+                    "metric": metric,
+                    "parameter": name,
+                    "S1": float(result["S1"][k]),
+                    "S1_conf": float(result["S1_conf"][k]),
+                    "ST": float(result["ST"][k]),
+                    "ST_conf": float(result["ST_conf"][k]),
+                    "groups": len(y),
+                }
+            )
     return pd.DataFrame(rows, columns=["metric", "parameter", "S1", "S1_conf", "ST", "ST_conf", "groups"])
 
 
@@ -120,8 +149,10 @@ def format_sobol(indices) -> str:
     """The Sobol indices as a Markdown table (estimate +- SALib's 95 % bootstrap half-width)."""
     lines = ["| metric | parameter | S1 | ST | groups |", "|---|---|---:|---:|---:|"]
     for row in indices.itertuples():
-        lines.append(f"| {row.metric} | {row.parameter} | {row.S1:.3f} ± {row.S1_conf:.3f} | "
-                     f"{row.ST:.3f} ± {row.ST_conf:.3f} | {row.groups} |")
+        lines.append(
+            f"| {row.metric} | {row.parameter} | {row.S1:.3f} ± {row.S1_conf:.3f} | "
+            f"{row.ST:.3f} ± {row.ST_conf:.3f} | {row.groups} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -168,7 +199,9 @@ def _figures(out: Path, frame, spec: SweepSpec) -> list[Path]:
         kinds = frame["failure_kind"].fillna("").astype(str) if "failure_kind" in frame else None
         groups = [("completed", frame["status"] == "completed")]
         if kinds is not None:
-            groups += [(f"failed: {k}", (frame["status"] == "failed") & (kinds == k)) for k in sorted(set(kinds) - {""})]
+            groups += [
+                (f"failed: {k}", (frame["status"] == "failed") & (kinds == k)) for k in sorted(set(kinds) - {""})
+            ]
         for label, mask in groups:
             ys = frame.loc[mask, y] if y else np.zeros(int(mask.sum()))
             ax.plot(frame.loc[mask, x], ys, "o" if label == "completed" else "x", ms=4, label=label)

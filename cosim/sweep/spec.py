@@ -172,18 +172,26 @@ def split_param(text: str) -> tuple[str, str]:
     return key.strip(), dist.strip()
 
 
-def build_spec(table: Mapping[str, Any] | None, *, params: list[str], samples: int | None, design: str | None,
-               seed: int | None, source: str) -> SweepSpec:
+def build_spec(
+    table: Mapping[str, Any] | None,
+    *,
+    params: list[str],
+    samples: int | None,
+    design: str | None,
+    seed: int | None,
+    source: str,
+) -> SweepSpec:
     """The campaign from the file's ``[sweep]`` table and the command line (which wins, key by key)."""
     table = dict(table or {})
     unknown = set(table) - {"samples", "design", "seed", "parameters"}
     if unknown:
-        raise ScenarioError(f"{source}: [sweep] has unknown keys {sorted(unknown)}; "
-                            "expected samples, design, seed, parameters")  # fmt: skip
+        raise ScenarioError(
+            f"{source}: [sweep] has unknown keys {sorted(unknown)}; expected samples, design, seed, parameters"
+        )
     pairs: dict[str, Any] = {}
     file_params = table.get("parameters", {})
     if not isinstance(file_params, Mapping):
-        raise ScenarioError(f"{source}: [sweep].parameters must be a table of KEY = \"DIST\"")
+        raise ScenarioError(f'{source}: [sweep].parameters must be a table of KEY = "DIST"')
     pairs.update(file_params)
     for text in params:
         key, dist = split_param(text)

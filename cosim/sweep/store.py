@@ -113,9 +113,11 @@ class SweepStore:
                 raise SweepDirError(f"{path}: unreadable ({exc}); not a sweep folder, or a damaged one") from None
             differences = _differences(old.get("identity"), document["identity"])
             if differences:
-                raise SweepDirError(f"{self.root} holds a sweep of a different campaign; differences:\n- "
-                                    + "\n- ".join(differences[:20])
-                                    + "\nuse another -o DIR, or remove this one")  # fmt: skip
+                raise SweepDirError(
+                    f"{self.root} holds a sweep of a different campaign; differences:\n- "
+                    + "\n- ".join(differences[:20])
+                    + "\nuse another -o DIR, or remove this one"
+                )
             document = {**document, "created_utc": old.get("created_utc", document.get("created_utc"))}
         _atomic_bytes(path, (json.dumps(document, indent=2) + "\n").encode("utf-8"))
 
@@ -203,8 +205,14 @@ class SweepStore:
                 row.update(record.get("metrics") or {})
             rows.append(row)
         frame = pd.DataFrame(rows)
-        for name in ("failure_kind", "failure_stage", "failure_signal", "failure_message", "failure_log_tail",
-                     "run_status"):  # fmt: skip
+        for name in (
+            "failure_kind",
+            "failure_stage",
+            "failure_signal",
+            "failure_message",
+            "failure_log_tail",
+            "run_status",
+        ):
             if name in frame:
                 frame[name] = frame[name].astype("string")
         for name in ("failure_signal_number", "failure_last_time", *_metric_names()):

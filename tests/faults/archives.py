@@ -87,8 +87,9 @@ def _shared_library_name(base_fmu: Path) -> str:
     return names[0]
 
 
-def make_archive(kind: str, out_dir: Path, *, base_fmu: Path, entry_size: int = MIB,
-                 entries: int | None = None) -> Path:
+def make_archive(
+    kind: str, out_dir: Path, *, base_fmu: Path, entry_size: int = MIB, entries: int | None = None
+) -> Path:
     """Write the archive ``kind`` to ``out_dir/<kind>.fmu`` and return its path.
 
     Parameters
@@ -142,7 +143,7 @@ def make_archive(kind: str, out_dir: Path, *, base_fmu: Path, entry_size: int = 
         elif kind == "symlink":
             link = zipfile.ZipInfo("resources/link")
             link.create_system = 3  # Unix, so external_attr holds a st_mode
-            link.external_attr = (0o120777 << 16)
+            link.external_attr = 0o120777 << 16
             archive.writestr(link, "/etc/passwd", compress_type=zipfile.ZIP_STORED)
         elif kind == "duplicate_names":
             with zipfile.ZipFile(base_fmu) as base:

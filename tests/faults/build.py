@@ -33,8 +33,18 @@ FMI_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
 
 #: The fault modes, in the order of the ``fault_mode`` parameter's codes (0, 1, ...).
 FAULT_MODES: tuple[str, ...] = (
-    "none", "crash", "abort", "hang", "nan", "warning", "discard", "error", "fatal",
-    "crash_in_free", "hang_in_instantiate", "slow",
+    "none",
+    "crash",
+    "abort",
+    "hang",
+    "nan",
+    "warning",
+    "discard",
+    "error",
+    "fatal",
+    "crash_in_free",
+    "hang_in_instantiate",
+    "slow",
 )
 
 
@@ -57,8 +67,7 @@ def _source_hash(fmi_version: int) -> str:
 
 def _check_platform() -> None:
     if fmpy.platform != "linux64":
-        raise FaultyBuildError(
-            f"the faulty test FMU is built for linux64 only; this platform is {fmpy.platform}")
+        raise FaultyBuildError(f"the faulty test FMU is built for linux64 only; this platform is {fmpy.platform}")
 
 
 def build_library(fmi_version: int, out_dir: Path) -> Path:
@@ -84,16 +93,31 @@ def build_library(fmi_version: int, out_dir: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     partial = folder / f".{library.name}.{os.getpid()}.partial"
     command = [
-        "gcc", "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-O2", "-g", "-Wall", "-Wextra", "-Werror",
-        "-fPIC", "-shared", "-fvisibility=hidden", f"-I{FMI_HEADERS}", f"-I{HERE}",
-        str(FRONT_ENDS[fmi_version]), "-o", str(partial), "-lm",
+        "gcc",
+        "-std=c99",
+        "-D_POSIX_C_SOURCE=200809L",
+        "-O2",
+        "-g",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-fPIC",
+        "-shared",
+        "-fvisibility=hidden",
+        f"-I{FMI_HEADERS}",
+        f"-I{HERE}",
+        str(FRONT_ENDS[fmi_version]),
+        "-o",
+        str(partial),
+        "-lm",
     ]
     completed = subprocess.run(command, capture_output=True, text=True, check=False)
     if completed.returncode != 0:
         partial.unlink(missing_ok=True)
         raise FaultyBuildError(
             f"compiling {FRONT_ENDS[fmi_version].name} failed (exit {completed.returncode}):\n"
-            f"{' '.join(command)}\n{completed.stdout}{completed.stderr}")
+            f"{' '.join(command)}\n{completed.stdout}{completed.stderr}"
+        )
     os.replace(partial, library)
     return library
 
@@ -106,8 +130,9 @@ def fault_file_text(mode: str, *, fault_time: float, slow_ms: float) -> str:
     )
 
 
-def build_faulty_fmu(mode: str = "none", *, fault_time: float = 1.0, slow_ms: float = 0.0,
-                     fmi_version: int = 2, out_dir: Path) -> Path:
+def build_faulty_fmu(
+    mode: str = "none", *, fault_time: float = 1.0, slow_ms: float = 0.0, fmi_version: int = 2, out_dir: Path
+) -> Path:
     """Package ``FaultyPlant`` with the fault mode ``mode``; return the ``.fmu`` path.
 
     Parameters
@@ -162,8 +187,11 @@ def _main() -> None:
     parser.add_argument("--fmi", type=int, default=2, choices=(2, 3))
     parser.add_argument("-o", "--out-dir", type=Path, default=HERE.parents[1] / "build" / "faults")
     args = parser.parse_args()
-    print(build_faulty_fmu(args.mode, fault_time=args.fault_time, slow_ms=args.slow_ms,
-                           fmi_version=args.fmi, out_dir=args.out_dir))
+    print(
+        build_faulty_fmu(
+            args.mode, fault_time=args.fault_time, slow_ms=args.slow_ms, fmi_version=args.fmi, out_dir=args.out_dir
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -34,8 +34,15 @@ class ProbeRun:
         return [e["message"] for e in self.of("log")]
 
 
-def probe_command(fmu: Path, *, stop: float, step: float, reals: dict | None = None,
-                  integers: dict | None = None, call_after_fatal: bool = False) -> list[str]:
+def probe_command(
+    fmu: Path,
+    *,
+    stop: float,
+    step: float,
+    reals: dict | None = None,
+    integers: dict | None = None,
+    call_after_fatal: bool = False,
+) -> list[str]:
     command = [sys.executable, str(PROBE), str(fmu), "--stop", repr(stop), "--step", repr(step)]
     if call_after_fatal:
         command.append("--call-after-fatal")
@@ -55,13 +62,23 @@ def run_probe():
     """``run_probe(fmu, *, stop=2.0, step=0.01, reals=None, integers=None, call_after_fatal=False,
     timeout=60) -> ProbeRun`` for modes that end by themselves (a hang would fail the test
     at ``timeout``)."""
-    def run(fmu: Path, *, stop: float = 2.0, step: float = 0.01, reals: dict | None = None,
-            integers: dict | None = None, call_after_fatal: bool = False, timeout: float = 60.0) -> ProbeRun:
-        command = probe_command(fmu, stop=stop, step=step, reals=reals, integers=integers,
-                                call_after_fatal=call_after_fatal)
-        completed = subprocess.run(command,
-                                   capture_output=True, text=True, timeout=timeout, check=False)
+
+    def run(
+        fmu: Path,
+        *,
+        stop: float = 2.0,
+        step: float = 0.01,
+        reals: dict | None = None,
+        integers: dict | None = None,
+        call_after_fatal: bool = False,
+        timeout: float = 60.0,
+    ) -> ProbeRun:
+        command = probe_command(
+            fmu, stop=stop, step=step, reals=reals, integers=integers, call_after_fatal=call_after_fatal
+        )
+        completed = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
         return ProbeRun(completed.returncode, parse_events(completed.stdout), completed.stderr)
+
     return run
 
 
@@ -71,6 +88,7 @@ def run_probes(tmp_path_factory):
     -> {key: ProbeRun}``: each ``isolated`` case (one that may kill its process) in a
     process of its own, the others one after the other in one shared process, all the
     processes at once (an interpreter start-up with fmpy costs more than a run)."""
+
     def run(cases: dict, *, timeout: float = 120.0) -> dict:
         folder = tmp_path_factory.mktemp("probe-cases")
         groups: list[list] = [[]]
@@ -88,7 +106,9 @@ def run_probes(tmp_path_factory):
             path = folder / f"cases-{index}.json"
             path.write_text(json.dumps(spec))
             command = [sys.executable, str(PROBE), "--cases", str(path)]
-            processes.append((keys, subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
+            processes.append(
+                (keys, subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+            )
         results = {}
         try:
             for keys, process in processes:
@@ -96,8 +116,11 @@ def run_probes(tmp_path_factory):
                 events = parse_events(stdout)
                 for key in keys:
                     # a process's exit code belongs to the case it ended in: its last
-                    results[key] = ProbeRun(process.returncode if key == keys[-1] else 0,
-                                            [e for e in events if e.get("case") == repr(key)], stderr)
+                    results[key] = ProbeRun(
+                        process.returncode if key == keys[-1] else 0,
+                        [e for e in events if e.get("case") == repr(key)],
+                        stderr,
+                    )
                 assert len(keys) == 1 or process.returncode == 0, (keys, process.returncode, stderr)
         finally:
             for _keys, process in processes:
@@ -105,16 +128,22 @@ def run_probes(tmp_path_factory):
                     process.kill()
                     process.communicate()
         return results
+
     return run
 
 
 def _starter():
     started: list[subprocess.Popen] = []
 
-    def start(fmu: Path, *, stop: float = 2.0, step: float = 0.01, reals: dict | None = None,
-              integers: dict | None = None) -> subprocess.Popen:
-        process = subprocess.Popen(probe_command(fmu, stop=stop, step=step, reals=reals, integers=integers),
-                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    def start(
+        fmu: Path, *, stop: float = 2.0, step: float = 0.01, reals: dict | None = None, integers: dict | None = None
+    ) -> subprocess.Popen:
+        process = subprocess.Popen(
+            probe_command(fmu, stop=stop, step=step, reals=reals, integers=integers),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
         started.append(process)
         return process
 

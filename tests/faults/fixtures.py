@@ -46,8 +46,14 @@ A_FAULTY = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0,
 B_FAULTY = np.array([0.0, 0.0, 1.0, -1.0])
 
 
-def build_faulty_fmu(mode: str = "none", *, fault_time: float = 1.0, slow_ms: float = 0.0,
-                     fmi_version: int = 2, out_dir: Path = FAULTS_BUILD_DIR) -> Path:
+def build_faulty_fmu(
+    mode: str = "none",
+    *,
+    fault_time: float = 1.0,
+    slow_ms: float = 0.0,
+    fmi_version: int = 2,
+    out_dir: Path = FAULTS_BUILD_DIR,
+) -> Path:
     """FaultyPlant packed with the fault mode ``mode``; see :func:`faults.build.build_faulty_fmu`.
 
     Parameters
@@ -64,12 +70,19 @@ def build_faulty_fmu(mode: str = "none", *, fault_time: float = 1.0, slow_ms: fl
     out_dir : Path
         Cache folder [``build/faults``].
     """
-    return build.build_faulty_fmu(mode, fault_time=fault_time, slow_ms=slow_ms,
-                                  fmi_version=fmi_version, out_dir=out_dir)
+    return build.build_faulty_fmu(
+        mode, fault_time=fault_time, slow_ms=slow_ms, fmi_version=fmi_version, out_dir=out_dir
+    )
 
 
-def make_archive(kind: str, out_dir: Path, *, base_fmu: Path | None = None,
-                 entry_size: int = archives.MIB, entries: int | None = None) -> Path:
+def make_archive(
+    kind: str,
+    out_dir: Path,
+    *,
+    base_fmu: Path | None = None,
+    entry_size: int = archives.MIB,
+    entries: int | None = None,
+) -> Path:
     """Write the hostile archive ``kind`` to ``out_dir/<kind>.fmu``; see :mod:`faults.archives`.
 
     ``base_fmu`` defaults to the healthy FMI 2.0 FaultyPlant, so the named defect is the
@@ -106,8 +119,9 @@ def _toml_string(path: Path) -> str:
     return '"' + str(path).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def analytic_states(times, *, x0, u: float = 0.0, F_dist: float = 0.0, tau_dist: float = 0.0,
-                    t0: float = 0.0) -> np.ndarray:
+def analytic_states(
+    times, *, x0, u: float = 0.0, F_dist: float = 0.0, tau_dist: float = 0.0, t0: float = 0.0
+) -> np.ndarray:
     """FaultyPlant's states for constant inputs, in closed form.
 
     With a = u + F_dist, b = tau_dist - u and tau = t - t0:
@@ -132,22 +146,26 @@ def analytic_states(times, *, x0, u: float = 0.0, F_dist: float = 0.0, tau_dist:
     tau = np.asarray(times, dtype=float) - t0
     d0, theta0, d_dot0, theta_dot0 = (float(v) for v in x0)
     a, b = u + F_dist, tau_dist - u
-    return np.column_stack([
-        d0 + d_dot0 * tau + 0.5 * a * tau**2,
-        b + (theta0 - b) * np.cos(tau) + theta_dot0 * np.sin(tau),
-        d_dot0 + a * tau,
-        -(theta0 - b) * np.sin(tau) + theta_dot0 * np.cos(tau),
-    ])
+    return np.column_stack(
+        [
+            d0 + d_dot0 * tau + 0.5 * a * tau**2,
+            b + (theta0 - b) * np.cos(tau) + theta_dot0 * np.sin(tau),
+            d_dot0 + a * tau,
+            -(theta0 - b) * np.sin(tau) + theta_dot0 * np.cos(tau),
+        ]
+    )
 
 
 # ------------------------------------------------------------------ pytest fixtures
 
+
 @pytest.fixture(scope="session")
 def faulty_fmu() -> Callable[..., Path]:
     """Factory: ``faulty_fmu(mode, *, fault_time=1.0, slow_ms=0.0, fmi_version=2) -> Path``."""
-    def factory(mode: str = "none", *, fault_time: float = 1.0, slow_ms: float = 0.0,
-                fmi_version: int = 2) -> Path:
+
+    def factory(mode: str = "none", *, fault_time: float = 1.0, slow_ms: float = 0.0, fmi_version: int = 2) -> Path:
         return build_faulty_fmu(mode, fault_time=fault_time, slow_ms=slow_ms, fmi_version=fmi_version)
+
     return factory
 
 
@@ -161,8 +179,10 @@ def faulty_fmu_path() -> Path:
 def fault_archive(tmp_path_factory) -> Callable[..., Path]:
     """Factory: ``fault_archive(kind, *, entry_size=1 MiB, entries=None) -> Path``, each call
     in a fresh temporary folder."""
+
     def factory(kind: str, **sizes) -> Path:
         return make_archive(kind, tmp_path_factory.mktemp(f"archive-{kind}"), **sizes)
+
     return factory
 
 
@@ -170,9 +190,10 @@ def fault_archive(tmp_path_factory) -> Callable[..., Path]:
 def faulty_scenario(tmp_path) -> Callable[..., Path]:
     """Factory: ``faulty_scenario(fmu_path, *, stop=3.0, step=0.01, name="faulty-plant.toml")
     -> Path`` writes the scenario into the test's ``tmp_path``."""
-    def factory(fmu_path: Path, *, stop: float = 3.0, step: float = 0.01,
-                name: str = "faulty-plant.toml") -> Path:
+
+    def factory(fmu_path: Path, *, stop: float = 3.0, step: float = 0.01, name: str = "faulty-plant.toml") -> Path:
         return write_faulty_scenario(fmu_path, tmp_path / name, stop=stop, step=step)
+
     return factory
 
 

@@ -50,24 +50,43 @@ def main() -> int:
     parser.add_argument("--step", type=float, default=0.01)
     parser.add_argument("--start", action="append", default=[], help="Real NAME=VALUE (parameters and inputs)")
     parser.add_argument("--integer", action="append", default=[], help="Integer NAME=VALUE")
-    parser.add_argument("--call-after-fatal", action="store_true",
-                        help="terminate and free even after Fatal (what an importer must not do)")
-    parser.add_argument("--cases", help="a JSON file: a list of {case, fmu, stop, step, reals, integers, "
-                        "call_after_fatal}, run one after the other in this process")
+    parser.add_argument(
+        "--call-after-fatal",
+        action="store_true",
+        help="terminate and free even after Fatal (what an importer must not do)",
+    )
+    parser.add_argument(
+        "--cases",
+        help="a JSON file: a list of {case, fmu, stop, step, reals, integers, "
+        "call_after_fatal}, run one after the other in this process",
+    )
     args = parser.parse_args()
     if args.cases:
         with open(args.cases, encoding="utf-8") as f:
             cases = json.load(f)
     else:
-        cases = [{"fmu": args.fmu, "stop": args.stop, "step": args.step, "reals": _pairs(args.start, float),
-                  "integers": _pairs(args.integer, int), "call_after_fatal": args.call_after_fatal}]
+        cases = [
+            {
+                "fmu": args.fmu,
+                "stop": args.stop,
+                "step": args.step,
+                "reals": _pairs(args.start, float),
+                "integers": _pairs(args.integer, int),
+                "call_after_fatal": args.call_after_fatal,
+            }
+        ]
     for case in cases:
         _CASE.clear()
         if "case" in case:
             _CASE["case"] = case["case"]
-        run_case(case["fmu"], stop=case.get("stop", 2.0), step=case.get("step", 0.01),
-                 reals=case.get("reals") or {}, integers=case.get("integers") or {},
-                 call_after_fatal=case.get("call_after_fatal", False))
+        run_case(
+            case["fmu"],
+            stop=case.get("stop", 2.0),
+            step=case.get("step", 0.01),
+            reals=case.get("reals") or {},
+            integers=case.get("integers") or {},
+            call_after_fatal=case.get("call_after_fatal", False),
+        )
     return 0
 
 
@@ -102,8 +121,12 @@ def _run2(description, directory, variables, reals, integers, output_refs, args)
     callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
     addLoggerProxy(ctypes.byref(callbacks))
 
-    fmu = FMU2Slave(guid=description.guid, unzipDirectory=directory,
-                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="probe")
+    fmu = FMU2Slave(
+        guid=description.guid,
+        unzipDirectory=directory,
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName="probe",
+    )
     emit(event="instantiate")
     fmu.instantiate(callbacks=callbacks, loggingOn=False)
     emit(event="instantiated")
@@ -152,8 +175,12 @@ def _run3(description, directory, variables, reals, integers, output_refs, args)
     def on_log(_env, status, _category, message):
         emit(event="log", status=status, message=message.decode("utf-8", "replace"))
 
-    fmu = FMU3Slave(guid=description.guid, unzipDirectory=directory,
-                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="probe")
+    fmu = FMU3Slave(
+        guid=description.guid,
+        unzipDirectory=directory,
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName="probe",
+    )
     emit(event="instantiate")
     fmu.instantiate(loggingOn=False, logMessage=on_log)
     emit(event="instantiated")
@@ -171,8 +198,9 @@ def _run3(description, directory, variables, reals, integers, output_refs, args)
         emit(event="step", t=t)
         flags = [ctypes.c_bool(False) for _ in range(3)]
         last_time = ctypes.c_double(float("nan"))
-        status = fmu._functions["fmi3DoStep"](fmu.component, t, args.step, True, *(ctypes.byref(f) for f in flags),
-                                              ctypes.byref(last_time))
+        status = fmu._functions["fmi3DoStep"](
+            fmu.component, t, args.step, True, *(ctypes.byref(f) for f in flags), ctypes.byref(last_time)
+        )
         terminate, last_time = flags[1].value, last_time.value
         if status <= 1:
             emit(event="row", t=(k + 1) * args.step, y=fmu.getFloat64(output_refs), status=status)

@@ -62,10 +62,13 @@ def cosim(tmp_path: Path, *args: str, timeout: float = 120) -> subprocess.Comple
     tag = f"COSIM_FAULT_CASE={uuid.uuid4().hex}"
     tmpdir = tmp_path / "tmpdir"
     tmpdir.mkdir(exist_ok=True)
-    env = dict(os.environ, TMPDIR=str(tmpdir), PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    env = dict(
+        os.environ, TMPDIR=str(tmpdir), PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])
+    )
     env[tag.split("=")[0]] = tag.split("=")[1]
-    proc = subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=tmp_path)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "cosim", *args], capture_output=True, text=True, timeout=timeout, env=env, cwd=tmp_path
+    )
     deadline = time.monotonic() + 5
     while _tagged_processes(tag.split("=")[1]) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -111,12 +114,15 @@ def _over_completed(completed_result: Path, tmp_path: Path) -> Path:
     return out
 
 
-def _run_fault(faulty_fmu, tmp_path, mode: str, *, fmi_version: int = 2, extra: tuple[str, ...] = (),
-               out: Path | None = None):
+def _run_fault(
+    faulty_fmu, tmp_path, mode: str, *, fmi_version: int = 2, extra: tuple[str, ...] = (), out: Path | None = None
+):
     fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version)
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
     out = out or tmp_path / "out"
-    proc = cosim(tmp_path, "run", str(scenario), "-o", str(out), "-q", "--stall-timeout", STALL, "--timeout", "120", *extra)
+    proc = cosim(
+        tmp_path, "run", str(scenario), "-o", str(out), "-q", "--stall-timeout", STALL, "--timeout", "120", *extra
+    )
     return proc, out
 
 
@@ -138,7 +144,11 @@ def test_crash_in_do_step(faulty_fmu, tmp_path, completed_result, mode, signal, 
     assert metadata["status"] == "crashed"
     failure = metadata["failure"]
     assert (failure["stage"], failure["time"], failure["signal"], failure["returncode"]) == (
-        "simulation", T_BEFORE_FAULT, signal, returncode)
+        "simulation",
+        T_BEFORE_FAULT,
+        signal,
+        returncode,
+    )
     assert any(log_words in line for line in failure["log_tail"])
     frame = pd.read_csv(out / "timeseries.csv")
     assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)  # nothing lost: at most a block
@@ -162,7 +172,10 @@ def test_hang_in_do_step_is_cut_by_the_stall_timeout(faulty_fmu, tmp_path, compl
     metadata = _metadata(out)
     assert metadata["status"] == "hung"
     assert (metadata["failure"]["stage"], metadata["failure"]["time"], metadata["failure"]["signal"]) == (
-        "simulation", T_BEFORE_FAULT, "SIGKILL")
+        "simulation",
+        T_BEFORE_FAULT,
+        "SIGKILL",
+    )
     frame = pd.read_csv(out / "timeseries.csv")
     assert frame["time"].iloc[-1] == pytest.approx(T_BEFORE_FAULT, abs=1e-12)
     _check_healthy_rows(frame)
@@ -184,8 +197,7 @@ def test_hang_in_do_step_is_cut_by_the_timeout(faulty_fmu, tmp_path):
 def test_hang_in_instantiate_leaves_the_folder_as_it_was(faulty_fmu, tmp_path, completed_result):
     out = _over_completed(completed_result, tmp_path)
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    proc, out = _run_fault(faulty_fmu, tmp_path, "hang_in_instantiate", out=out,
-                           extra=("--stall-timeout", STALL_HANG))
+    proc, out = _run_fault(faulty_fmu, tmp_path, "hang_in_instantiate", out=out, extra=("--stall-timeout", STALL_HANG))
     assert proc.returncode == 3, proc.stderr
     assert "the run hung during set-up" in proc.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before  # exactly as it was
@@ -292,8 +304,9 @@ def _scenario_with_fmu(fmu: Path, tmp_path: Path) -> Path:
     return write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
 
 
-def _check_archive_refusal(kind: str, code: int, stderr: str, archive: Path, out: Path, before: dict,
-                           tmp_path: Path) -> None:
+def _check_archive_refusal(
+    kind: str, code: int, stderr: str, archive: Path, out: Path, before: dict, tmp_path: Path
+) -> None:
     assert code == 2, stderr
     assert "Traceback" not in stderr
     for word in ARCHIVE_CASES[kind][1]:
@@ -357,12 +370,26 @@ def test_large_total_is_refused_by_the_size_cap(tmp_path):
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
     healthy = write_faulty_scenario(faulty_fmu("none"), tmp_path / "healthy.toml", stop=STOP, step=STEP)
-    crashing = write_faulty_scenario(faulty_fmu("crash", fault_time=FAULT_TIME), tmp_path / "crashing.toml",
-                                     stop=STOP, step=STEP)
+    crashing = write_faulty_scenario(
+        faulty_fmu("crash", fault_time=FAULT_TIME), tmp_path / "crashing.toml", stop=STOP, step=STEP
+    )
     text = crashing.read_text().replace('name = "faulty-plant"', 'name = "crashing"')
     crashing.write_text(text)
-    proc = cosim(tmp_path, "compare", str(healthy), str(crashing), "-o", "study", "--jobs", jobs,
-                 "--methods", "lqr", "--stall-timeout", "20", timeout=300)
+    proc = cosim(
+        tmp_path,
+        "compare",
+        str(healthy),
+        str(crashing),
+        "-o",
+        "study",
+        "--jobs",
+        jobs,
+        "--methods",
+        "lqr",
+        "--stall-timeout",
+        "20",
+        timeout=300,
+    )
     table = pd.read_csv(tmp_path / "study" / "comparison.csv")
     statuses = dict(zip(table["scenario"], table["status"]))
     assert statuses == {"faulty-plant": "completed", "crashing": "failed"}, (proc.stderr, table.to_string())

@@ -49,8 +49,9 @@ def reference_solution(times: np.ndarray) -> np.ndarray:
     def rhs(_t, x):
         return [x[2], x[3], u + f, -x[1] - u + tau]
 
-    solution = solve_ivp(rhs, (0.0, float(times[-1])), list(X0.values()), t_eval=times,
-                         method="DOP853", rtol=1e-13, atol=1e-14)
+    solution = solve_ivp(
+        rhs, (0.0, float(times[-1])), list(X0.values()), t_eval=times, method="DOP853", rtol=1e-13, atol=1e-14
+    )
     return solution.y.T
 
 
@@ -78,17 +79,30 @@ def runs(run_probes):
         for mode in FINITE_MODES:
             cases[(mode, version)] = {
                 "fmu": build_faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=version),
-                "stop": STOP, "step": STEP, "reals": {**X0, **INPUTS},
-                "isolated": mode in ("crash", "abort", "crash_in_free")}
+                "stop": STOP,
+                "step": STEP,
+                "reals": {**X0, **INPUTS},
+                "isolated": mode in ("crash", "abort", "crash_in_free"),
+            }
         cases[("after_fatal", version)] = {
             "fmu": build_faulty_fmu("fatal", fault_time=FAULT_TIME, fmi_version=version),
-            "stop": STOP, "step": STEP, "call_after_fatal": True}
+            "stop": STOP,
+            "step": STEP,
+            "call_after_fatal": True,
+        }
         cases[("slow", version)] = {
             "fmu": build_faulty_fmu("slow", fault_time=FAULT_TIME, slow_ms=SLOW_MS, fmi_version=version),
-            "stop": FAULT_TIME + 2 * STEP, "step": STEP, "reals": {**X0, **INPUTS}}
+            "stop": FAULT_TIME + 2 * STEP,
+            "step": STEP,
+            "reals": {**X0, **INPUTS},
+        }
         cases[("override", version)] = {
-            "fmu": build_faulty_fmu("none", fmi_version=version), "stop": STOP, "step": STEP,
-            "reals": {**X0, "fault_time": 0.1}, "integers": {"fault_mode": FAULT_MODES.index("error")}}
+            "fmu": build_faulty_fmu("none", fmi_version=version),
+            "stop": STOP,
+            "step": STEP,
+            "reals": {**X0, "fault_time": 0.1},
+            "integers": {"fault_mode": FAULT_MODES.index("error")},
+        }
     return run_probes(cases)
 
 
@@ -114,9 +128,22 @@ def cpu_ticks(pid: int) -> int:
 
 # --------------------------------------------------------------------- the FMU
 
+
 def test_fault_modes_are_the_documented_codes():
-    assert FAULT_MODES == ("none", "crash", "abort", "hang", "nan", "warning", "discard", "error",
-                           "fatal", "crash_in_free", "hang_in_instantiate", "slow")
+    assert FAULT_MODES == (
+        "none",
+        "crash",
+        "abort",
+        "hang",
+        "nan",
+        "warning",
+        "discard",
+        "error",
+        "fatal",
+        "crash_in_free",
+        "hang_in_instantiate",
+        "slow",
+    )
 
 
 @pytest.mark.parametrize("version", FMI_VERSIONS)
@@ -131,8 +158,9 @@ def test_healthy_fmu_validates_and_exports_only_the_fmi_api(version):
     assert library == ("binaries/linux64/FaultyPlant.so" if version == 2 else "binaries/x86_64-linux/FaultyPlant.so")
     assert "mode = none" in text
     library = build_library(version, FAULTS_BUILD_DIR)
-    listing = subprocess.run(["nm", "-D", "--defined-only", str(library)],
-                             capture_output=True, text=True, check=True).stdout
+    listing = subprocess.run(
+        ["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True, check=True
+    ).stdout
     names = [line.split()[-1] for line in listing.splitlines() if line.strip()]
     assert f"fmi{version}DoStep" in names and f"fmi{version}FreeInstance" in names
     assert all(n.startswith(f"fmi{version}") for n in names), names
@@ -258,7 +286,9 @@ def hangs(start_probe_module):
             fmu = build_faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=version)
             watched[(mode, version)] = {"process": start_probe_module(fmu, stop=STOP, step=STEP, reals=X0)}
     for entry in watched.values():
-        entry["events"] = read_events_until(entry["process"], lambda e: e["event"] == "log" and "hanging" in e["message"])
+        entry["events"] = read_events_until(
+            entry["process"], lambda e: e["event"] == "log" and "hanging" in e["message"]
+        )
         entry["ticks"] = cpu_ticks(entry["process"].pid)
     for (mode, _version), entry in watched.items():
         if mode == "hang":
@@ -313,9 +343,9 @@ def test_parameters_override_the_resource_file(runs, version):
 
 # -------------------------------------------------------------------- archives
 
+
 def test_every_archive_kind_is_what_it_claims(tmp_path):
-    made = {kind: make_archive(kind, tmp_path / kind, entry_size=64 * 1024, entries=40)
-            for kind in ARCHIVE_KINDS}
+    made = {kind: make_archive(kind, tmp_path / kind, entry_size=64 * 1024, entries=40) for kind in ARCHIVE_KINDS}
     assert not zipfile.is_zipfile(made["not_a_zip"])
     for kind, path in made.items():
         if kind == "not_a_zip":
@@ -375,6 +405,7 @@ def test_archive_sizes_default_to_a_mebibyte_bomb(tmp_path):
 
 # ------------------------------------------------------------- scenario helper
 
+
 def test_scenario_helper_points_at_the_fmu_and_loads(tmp_path):
     from cosim.scenario import load_scenario
 
@@ -395,8 +426,14 @@ def test_healthy_faulty_plant_runs_to_completion_in_cosim(tmp_path):
     fmu = build_faulty_fmu("none")
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=1.0, step=0.01)
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
-    completed = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(scenario), "-o", str(tmp_path / "out")],
-                               capture_output=True, text=True, timeout=120, env=env, check=False)
+    completed = subprocess.run(
+        [sys.executable, "-m", "cosim.cli", "run", str(scenario), "-o", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        check=False,
+    )
     assert completed.returncode == 0, completed.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["rows"] == 101

@@ -20,9 +20,9 @@ import tempfile
 from pathlib import Path
 
 import fmpy
-from fmpy.validation import validate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.util import create_zip_archive
+from fmpy.validation import validate_fmu
 
 HERE = Path(__file__).resolve().parent
 SOURCE_FILES = (HERE / "vendor_cart.c",)
@@ -89,8 +89,7 @@ def build_vendor_fmu(out_dir: Path) -> Path:
         problems = validate_fmu(str(partial))
         if problems:
             partial.unlink(missing_ok=True)
-            raise VendorBuildError(
-                f"{MODEL_IDENTIFIER}.fmu fails fmpy.validate_fmu: " + "; ".join(problems))
+            raise VendorBuildError(f"{MODEL_IDENTIFIER}.fmu fails fmpy.validate_fmu: " + "; ".join(problems))
         os.replace(partial, target)
     return target
 
@@ -103,7 +102,8 @@ def _quiet(function, *args) -> None:
         completed = subprocess.run(command, capture_output=True, text=True, **kwargs)
         if completed.returncode != 0:
             raise subprocess.CalledProcessError(
-                completed.returncode, command, output=completed.stdout + completed.stderr)
+                completed.returncode, command, output=completed.stdout + completed.stderr
+            )
         return 0
 
     subprocess.check_call = check_call_captured

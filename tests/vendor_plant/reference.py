@@ -6,12 +6,11 @@ adapter are checked against a second implementation.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
-
 
 #: plant.md's A and B at g = 9.8 (the paper's), written out: the design model of the
 #: master and signal-block tests, never computed by the code under test.
@@ -52,8 +51,15 @@ def eq1_rhs(z, u, F_dist, tau_dist, p: Physics = Physics()):
     return np.array([d_dot, theta_dot, (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det])
 
 
-def simulate_piecewise(z0: Sequence[float], h: float, inputs: np.ndarray, p: Physics = Physics(),
-                       *, rtol: float = 1e-12, atol: float = 1e-13) -> np.ndarray:
+def simulate_piecewise(
+    z0: Sequence[float],
+    h: float,
+    inputs: np.ndarray,
+    p: Physics = Physics(),
+    *,
+    rtol: float = 1e-12,
+    atol: float = 1e-13,
+) -> np.ndarray:
     """Trajectory at t_k = k h, k = 0..n, of eq. (1) with input row k held over [t_k, t_k+1).
 
     ``inputs`` has shape (n, 3): u, F_dist, tau_dist (SI). Consecutive equal rows are
@@ -72,10 +78,17 @@ def simulate_piecewise(z0: Sequence[float], h: float, inputs: np.ndarray, p: Phy
             j += 1
         u, F, tau = inputs[k]
         t_grid = np.arange(k, j + 1) * h
-        sol = solve_ivp(lambda _t, y: eq1_rhs(y, u, F, tau, p), (t_grid[0], t_grid[-1]), z,
-                        method="DOP853", rtol=rtol, atol=atol, dense_output=True)
+        sol = solve_ivp(
+            lambda _t, y, u=u, F=F, tau=tau: eq1_rhs(y, u, F, tau, p),
+            (t_grid[0], t_grid[-1]),
+            z,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+        )
         assert sol.success, sol.message
-        out[k + 1:j + 1] = sol.sol(t_grid[1:]).T
+        out[k + 1 : j + 1] = sol.sol(t_grid[1:]).T
         out[j] = sol.y[:, -1]
         z = sol.y[:, -1]
         k = j
@@ -86,9 +99,10 @@ def analytic_linearisation(p: Physics = Physics()) -> tuple[np.ndarray, np.ndarr
     """A, B of plant.md's linearisation about theta = 0 (eq. 2, 14-16), from its formulas."""
     D = (p.Mc + p.Mp) * p.Ir + p.Mp * p.Mc * p.lg**2
     G = np.array([p.Mp * p.lg**2 + p.Ir, -p.Mp * p.lg])
-    V = np.array([[p.eta_c * (p.Mp * p.lg**2 + p.Ir), -p.eta_p * p.Mp * p.lg],
-                  [-p.eta_c * p.Mp * p.lg, p.eta_p * (p.Mc + p.Mp)]])
-    J = np.array([[0.0, -p.Mp**2 * p.lg**2 * p.g], [0.0, (p.Mp + p.Mc) * p.Mp * p.g * p.lg]])
+    V = np.array(
+        [[p.eta_c * (p.Mp * p.lg**2 + p.Ir), -p.eta_p * p.Mp * p.lg], [-p.eta_c * p.Mp * p.lg, p.eta_p * (p.Mc + p.Mp)]]
+    )
+    J = np.array([[0.0, -(p.Mp**2) * p.lg**2 * p.g], [0.0, (p.Mp + p.Mc) * p.Mp * p.g * p.lg]])
     A = np.zeros((4, 4))
     A[0:2, 2:4] = np.eye(2)
     A[2:4, 0:2] = -J / D
