@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -38,7 +39,17 @@ def ssp(tmp_path_factory):
     return out
 
 
+def _ssv_values(package: Path, member: str) -> dict[str, float]:
+    """The Real values of one SSV parameter set in an SSP package, by variable name."""
+    with zipfile.ZipFile(package) as zf:
+        root = ElementTree.fromstring(zf.read(member))
+    ns = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+    return {p.get("name"): float(p.find("ssv:Real", ns).get("value"))
+            for p in root.iterfind("ssv:Parameters/ssv:Parameter", ns) if p.find("ssv:Real", ns) is not None}
+
+
 def _run_libcosim(path: Path, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    from libcosimpy.CosimEnums import CosimVariableCausality
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -48,7 +59,17 @@ def _run_libcosim(path: Path, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     index = {info.name.decode(): info.index for info in execution.slave_infos()}
-    plant_vr = {v.name.decode(): v.reference for v in execution.slave_variables(index["plant"])}
+    plant_vars = {v.name.decode(): v for v in execution.slave_variables(index["plant"])}
+    plant_vr = {name: v.reference for name, v in plant_vars.items()}
+    # libcosim's SSP loader applies an SSV value only to a parameter or an input; it skips (with a
+    # warning) the start values of the plant's states, outputs with initial = "exact", which SSP
+    # and FMI 2.0 allow. They are applied here, before initialisation, through libcosim's own
+    # initial-value API, from the package's plant.ssv.
+    skipped = {name: value for name, value in _ssv_values(path, "resources/plant.ssv").items()
+               if plant_vars[name].causality == CosimVariableCausality.OUTPUT.value}
+    assert set(skipped) == set(Y)
+    for name, value in skipped.items():
+        assert execution.real_initial_value(index["plant"], plant_vr[name], value)
     y, u = [], []
     for _ in range(n_steps):
         assert execution.step(1)

@@ -297,3 +297,34 @@ def test_fmpy_start_values_set_the_initial_state(moved, interface, fmu_path, ver
     reference = solve_ivp(_eq_1, (0.0, stop), x0, args=(PLANT_MD, force), method="DOP853",
                           t_eval=result["time"], rtol=1e-12, atol=1e-12).y.T
     assert np.max(np.abs(simulated - reference)) <= (1e-8 if interface == "CoSimulation" else 1e-6)
+
+
+def test_a_state_set_in_initialization_mode_is_the_initial_state(fmu_path, version, tmp_path, description):
+    """FMI 2.0 (the fmi2SetReal table) and FMI 3.0 let an importer set a variable with
+    initial = "exact" in Initialization Mode too, as libcosim's initial values are set."""
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    unzipdir = extract(str(fmu_path), str(tmp_path / "cs"))
+    common = dict(guid=description.guid, unzipDirectory=unzipdir,
+                  modelIdentifier=description.coSimulation.modelIdentifier, instanceName="init")
+    fmu = FMU2Slave(**common) if version == 2 else FMU3Slave(**common)
+    _instantiate(fmu)
+    force, h = 1.5, 0.1
+    try:
+        if version == 2:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+        else:
+            fmu.enterInitializationMode(startTime=0.0)
+        setter = fmu.setReal if version == 2 else fmu.setFloat64
+        getter = fmu.getReal if version == 2 else fmu.getFloat64
+        setter([vr[name] for name in (*STATES, "u")], [*(START[name] for name in STATES), force])
+        fmu.exitInitializationMode()
+        assert getter([vr[name] for name in STATES]) == [START[name] for name in STATES]
+        fmu.doStep(0.0, h) if version == 2 else fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+        stepped = np.array(getter([vr[name] for name in STATES]))
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+    reference = solve_ivp(_eq_1, (0.0, h), [START[name] for name in STATES], args=(PLANT_MD, force),
+                          method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+    assert np.max(np.abs(stepped - reference)) <= 1e-7

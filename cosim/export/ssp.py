@@ -30,6 +30,15 @@ controller's direct feedthrough, so the plant starts with u_0 over [t_0, t_1) as
 :func:`cosim.export.coupling.libcosim_ordering` reproduces exactly this schedule in
 the cosim master (the tests compare the two to 1e-9).
 
+The scenario's initial state is the start value of the plant's states d, theta, d_dot,
+theta_dot (outputs with initial = "exact"; the plant has no d0.. parameters), bound in
+plant.ssv next to the parameters, as SSP 1.0 and FMI 2.0 allow. libcosim's SSP loader
+applies an SSV value only to a parameter or an input: it skips these four with the
+warning "Non-input causality for variable plant:d" and the plant would start at rest.
+A libcosim user applies them before the first step with the execution's initial-value
+call (``CosimExecution.real_initial_value``; the FMU accepts the set in Instantiated
+and Initialization Mode); tests/test_export_ssp.py does exactly that from plant.ssv.
+
 Every connector and parameter name is checked against both model descriptions
 (existence, causality, type Real) before anything is written.
 """
