@@ -50,8 +50,11 @@ def _ssv_values(package: Path, member: str) -> dict[str, float]:
     with zipfile.ZipFile(package) as zf:
         root = ElementTree.fromstring(zf.read(member))
     ns = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
-    return {p.get("name"): float(p.find("ssv:Real", ns).get("value"))
-            for p in root.iterfind("ssv:Parameters/ssv:Parameter", ns) if p.find("ssv:Real", ns) is not None}
+    return {
+        p.get("name"): float(p.find("ssv:Real", ns).get("value"))
+        for p in root.iterfind("ssv:Parameters/ssv:Parameter", ns)
+        if p.find("ssv:Real", ns) is not None
+    }
 
 
 def _run_libcosim(path: Path, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -71,8 +74,11 @@ def _run_libcosim(path: Path, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
     # warning) the start values of the plant's states, outputs with initial = "exact", which SSP
     # and FMI 2.0 allow. They are applied here, before initialisation, through libcosim's own
     # initial-value API, from the package's plant.ssv.
-    skipped = {name: value for name, value in _ssv_values(path, "resources/plant.ssv").items()
-               if plant_vars[name].causality == CosimVariableCausality.OUTPUT.value}
+    skipped = {
+        name: value
+        for name, value in _ssv_values(path, "resources/plant.ssv").items()
+        if plant_vars[name].causality == CosimVariableCausality.OUTPUT.value
+    }
     assert set(skipped) == set(Y)
     for name, value in skipped.items():
         assert execution.real_initial_value(index["plant"], plant_vr[name], value)

@@ -346,8 +346,12 @@ def test_a_state_set_in_initialization_mode_is_the_initial_state(fmu_path, versi
     initial = "exact" in Initialization Mode too, as libcosim's initial values are set."""
     vr = {v.name: v.valueReference for v in description.modelVariables}
     unzipdir = extract(str(fmu_path), str(tmp_path / "cs"))
-    common = dict(guid=description.guid, unzipDirectory=unzipdir,
-                  modelIdentifier=description.coSimulation.modelIdentifier, instanceName="init")
+    common = dict(
+        guid=description.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName="init",
+    )
     fmu = FMU2Slave(**common) if version == 2 else FMU3Slave(**common)
     _instantiate(fmu)
     force, h = 1.5, 0.1
@@ -367,6 +371,13 @@ def test_a_state_set_in_initialization_mode_is_the_initial_state(fmu_path, versi
     finally:
         fmu.terminate()
         fmu.freeInstance()
-    reference = solve_ivp(_eq_1, (0.0, h), [START[name] for name in STATES], args=(PLANT_MD, force),
-                          method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+    reference = solve_ivp(
+        _eq_1,
+        (0.0, h),
+        [START[name] for name in STATES],
+        args=(PLANT_MD, force),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+    ).y[:, -1]
     assert np.max(np.abs(stepped - reference)) <= 1e-7
