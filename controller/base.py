@@ -44,8 +44,9 @@ class Controller(Protocol):
     def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
         """Return the control force u (N) for error ``e`` at time ``t`` (s), reference ``r``."""
 
-    def signals(self) -> Sequence[float]:
-        """Return the internal signals behind the last ``step``, ordered as ``signal_names``."""
+    def signals(self) -> Sequence[float] | np.ndarray:
+        """Return the internal signals behind the last ``step``, ordered as ``signal_names``
+        (a sequence of floats or a 1-D float array)."""
 
     def report(self) -> dict:
         """Return JSON-serialisable gains and design facts (H, E, poles, T_max, ...)."""

@@ -511,7 +511,7 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0")
             if name in opts
         }
-        params = ProposedParams(
+        proposed_params = ProposedParams(
             A=A_arr,
             B=B_arr,
             H=H,
@@ -538,7 +538,7 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             u_max=opts["u_max"],
             **own,
         )
-        return ProposedController(params, design_facts=H_facts)
+        return ProposedController(proposed_params, design_facts=H_facts)
 
     if method == "state-feedback":
         H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
@@ -571,7 +571,7 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             E = default_E(B_arr)
         else:
             E = E_choice
-        params = SlidingModeParams(
+        smc_params = SlidingModeParams(
             A=A_arr,
             B=B_arr,
             E=E,
@@ -583,4 +583,4 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
     except (ControllerConfigError, DesignError) as exc:
         key = "sliding_poles" if isinstance(E_choice, str) and E_choice == "ackermann" else "E"
         raise _fail(method, key, options.get(key, opts[key]), exc) from exc
-    return SlidingModeController(params)
+    return SlidingModeController(smc_params)

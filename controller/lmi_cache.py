@@ -126,7 +126,7 @@ def _load(path: Path, A: np.ndarray, B: np.ndarray) -> LmiDesign | None:
         1.0, float(np.max(np.abs(arrays["poles"])))
     ):
         return None
-    return LmiDesign(**arrays, **scalars)
+    return LmiDesign(H=H, Q=Q, K=K, P=arrays["P"], poles=arrays["poles"], **scalars)
 
 
 def _store(path: Path, design: LmiDesign) -> None:

@@ -426,16 +426,19 @@ class ActuatorFaultEvaluator:
         return self._extra
 
     @property
-    def error_gains(self) -> tuple[float, float, float, float]:
+    def error_gains(self) -> tuple[float, ...]:
         """The gains on e (N per state unit)."""
         return self._g
 
     def at(self, k: int, e: Sequence[float], u: float) -> float:
         """``xi_a`` (N) at the k-th precomputed time for the error e and the force u (N)."""
         if not self._chunk_start <= k < self._chunk_end:
+            time_terms = self._time_terms
+            if time_terms is None:
+                raise TypeError("ActuatorFaultEvaluator.at needs the times given at construction; call it as (t, e, u)")
             self._chunk_start = k
-            self._chunk_end = min(k + 4096, len(self._time_terms))
-            self._chunk = self._time_terms[k : self._chunk_end].tolist()
+            self._chunk_end = min(k + 4096, len(time_terms))
+            self._chunk = time_terms[k : self._chunk_end].tolist()
         g = self._g
         return (
             self._extra * u + self._chunk[k - self._chunk_start] + g[0] * e[0] + g[1] * e[1] + g[2] * e[2] + g[3] * e[3]

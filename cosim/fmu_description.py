@@ -29,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import tomllib
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -182,7 +183,8 @@ def load_variable_table(path: Path | None = None) -> VariableTable:
         variables.append(Variable(**fields))
     names = [v.name for v in variables]
     vrs = [v.vr for v in variables]
-    for label, values in (("name", names), ("value reference", vrs)):
+    columns: tuple[tuple[str, Sequence[object]], ...] = (("name", names), ("value reference", vrs))
+    for label, values in columns:
         duplicates = sorted({str(x) for x in values if values.count(x) > 1})
         if duplicates:
             raise FmuBuildError(f"{path}: duplicate {label}(s) {duplicates}")

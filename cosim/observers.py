@@ -168,7 +168,9 @@ class ProgressBar:
         fraction = done / self._n_rows
         filled = int(round(self.width * fraction))
         elapsed = now - self._start
-        t = self._info.t0 + (done - 1) * self._info.h if done else self._info.t0
+        info = self._info
+        assert info is not None, "drawn after on_start only"
+        t = info.t0 + (done - 1) * info.h if done else info.t0
         eta = "--" if final else self._eta(done, now)
         self.stream.write(
             f"\r[{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f} % "

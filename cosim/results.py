@@ -15,7 +15,6 @@ Files (each written atomically: a temporary file in the same folder, then
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -23,7 +22,7 @@ import secrets
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -147,7 +146,7 @@ def _create_temporary_next_to(path: Path) -> tuple[int, str]:
 
 
 @contextmanager
-def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]:
+def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[IO[Any]]:
     """Open a temporary file next to ``path``; on success it replaces ``path`` atomically.
 
     On an exception the temporary file is removed and ``path`` is left as it was. The
@@ -158,8 +157,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = _create_temporary_next_to(path)
     try:
-        kwargs = {"encoding": "utf-8", "newline": "\n"} if "b" not in mode else {}
-        with os.fdopen(fd, mode, **kwargs) as handle:
+        binary = "b" in mode
+        with os.fdopen(fd, mode, encoding=None if binary else "utf-8", newline=None if binary else "\n") as handle:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
@@ -275,6 +274,12 @@ def one_axis_figure(
     return fig
 
 
+#: One curve of a figure: ``(values, label, plot options)``.
+_Curve = tuple[Any, str, dict[str, Any]]
+#: One panel of a stacked figure: ``(ylabel, curves, bands)``, a band ``(tolerance, label)``.
+_Panel = tuple[str, list[_Curve], list[tuple[float, str]]]
+
+
 def _stacked_figure(title: str, t, panels, *, width: float, dpi: float, height: float):
     """Panels ``(ylabel, curves, bands)`` stacked on one time axis, curves ``(values, label, options)``."""
     from cosim.report.plot import pixel_columns, plot_line, style_axis
@@ -312,22 +317,21 @@ def run_figures(
     suffix = f" ({label})" if label else ""
     t = np.asarray(result["time"], dtype=float)
     out: list[tuple[str, str, Any]] = []
-    common = {"width": width, "dpi": dpi}
 
     title = f"Tracking errors{suffix}"
-    panels = []
+    panels: list[_Panel] = []
     for name, sym, unit in (
         ("e_d", "e_d", "m"),
         ("e_theta", "e_θ", "rad"),
         ("e_d_dot", "ė_d", "m/s"),
         ("e_theta_dot", "ė_θ", "rad/s"),
     ):
-        bands = []
+        bands: list[tuple[float, str]] = []
         if tolerances is not None and name in ("e_d", "e_theta"):
             tol = tolerances[0] if name == "e_d" else tolerances[1]
             bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
         panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
-    out.append((FIGURE_STEMS[0], title, _stacked_figure(title, t, panels, height=8.0, **common)))
+    out.append((FIGURE_STEMS[0], title, _stacked_figure(title, t, panels, height=8.0, width=width, dpi=dpi)))
 
     title = f"Trajectory versus reference{suffix}"
     panels = [
@@ -343,7 +347,7 @@ def run_figures(
             ("theta_dot", "θ̇", "rad/s"),
         )
     ]
-    out.append((FIGURE_STEMS[1], title, _stacked_figure(title, t, panels, height=8.0, **common)))
+    out.append((FIGURE_STEMS[1], title, _stacked_figure(title, t, panels, height=8.0, width=width, dpi=dpi)))
 
     title = f"Integral sliding variable{suffix}"
     if _has_signal(result["s"]):
@@ -351,16 +355,16 @@ def run_figures(
             (
                 FIGURE_STEMS[2],
                 title,
-                one_axis_figure(title, t, [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)", **common),
+                one_axis_figure(title, t, [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)", width=width, dpi=dpi),
             )
         )
     else:
         out.append((FIGURE_STEMS[2], title, "left out: this controller has no sliding variable s (its column is NaN)"))
 
     title = f"RBF weight estimates{suffix}"
-    weights = [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)]
+    weights: list[_Curve] = [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)]
     if any(_has_signal(values) for values, _, _ in weights):
-        out.append((FIGURE_STEMS[3], title, one_axis_figure(title, t, weights, ylabel="ŵ (N)", **common)))
+        out.append((FIGURE_STEMS[3], title, one_axis_figure(title, t, weights, ylabel="ŵ (N)", width=width, dpi=dpi)))
     else:
         out.append(
             (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)")
@@ -378,7 +382,7 @@ def run_figures(
         ),
         ("ξ_a (N)", [(result["xi_a"], "ξ_a (actuator bias, eq. 10-11)", {"color": "tab:red"})], []),
     ]
-    out.append((FIGURE_STEMS[4], title, _stacked_figure(title, t, panels, height=5.5, **common)))
+    out.append((FIGURE_STEMS[4], title, _stacked_figure(title, t, panels, height=5.5, width=width, dpi=dpi)))
     return out
 
 

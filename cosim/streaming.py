@@ -14,6 +14,7 @@ write; :func:`repair_torn_csv` removes it), readable by pandas.
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 
@@ -47,7 +48,7 @@ class CsvStreamWriter:
         self.block_seconds = block_seconds
         self.max_block_rows = max_block_rows
         self.rows_written = 0
-        self._handle = None
+        self._handle: io.FileIO | None = None
         self._block: list = []
         self._block_rows = 1
         self._arrays: list[np.ndarray] = []  # blocks given to on_rows, not yet written
@@ -102,9 +103,11 @@ class CsvStreamWriter:
     def _write(self, data: bytes) -> None:
         # Unbuffered: a block is one write() call (rarely more), so a process killed
         # between two blocks leaves whole lines only.
+        handle = self._handle
+        assert handle is not None, "written between on_start and close only"
         view = memoryview(data)
         while view:
-            view = view[self._handle.write(view) :]
+            view = view[handle.write(view) :]
 
     def on_finish(self, outcome: RunOutcome) -> None:
         self.close()

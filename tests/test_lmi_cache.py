@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from controller.design import lmi_design
+from controller.design_lmi import lmi_design
 from controller.lmi_cache import cache_dir, cache_key, cached_lmi_design
 
 

@@ -57,7 +57,7 @@ class NativeStepInterface:
     def __init__(self, plant: FmuPlant) -> None:
         calls = plant._fmi
         handles = getattr(calls, "native_handles", None)
-        if handles is None:
+        if calls is None or handles is None:
             raise TypeError(f"the FMI calls {type(calls).__name__} offer no native handles")
         self._plant = plant
         self.fmi_version: int = calls.version

@@ -169,6 +169,7 @@ class Runner:
         self._lines = LineReader()
         self._log: collections.deque[str] = collections.deque(maxlen=LOG_TAIL_LINES)
         self._log_thread: threading.Thread | None = None
+        self._tmpdir: str | None = None  # the child's TMPDIR while one runs
         self._log_lock = threading.Lock()
         self.jobs_run = 0
         _LIVE.add(self)

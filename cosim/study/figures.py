@@ -173,6 +173,7 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
     (summary.json's ``metric_notes``) are written under the chart.
     """
     from matplotlib.figure import Figure
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
     from matplotlib.ticker import MaxNLocator
 
     from cosim.report.labels import metric_title, with_unit
@@ -204,7 +205,7 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
         for ax, name in zip(axes, shown):
             values = [record.summary.get(name) for record in records]
             words = [missing_metric_word(name, value) for value in values]
-            heights = [0.0 if word else float(value) for value, word in zip(values, words)]
+            heights = [0.0 if word or value is None else float(value) for value, word in zip(values, words)]
             ax.barh(positions, heights, color=[colors[r.method_id] for r in records])
             positive = [height for height, word in zip(heights, words) if not word and height > 0]
             if positive and max(positive) / min(positive) > 100:
@@ -235,5 +236,7 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
             0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left", wrap=True
         )
         bottom = min(0.5, 0.02 + 0.17 * (len(footnotes) + 1) / height)  # room for the notes (inches -> fraction)
-        fig.get_layout_engine().set(rect=(0.0, bottom, 1.0, 1.0 - bottom))
+        engine = fig.get_layout_engine()
+        assert isinstance(engine, ConstrainedLayoutEngine)  # the figure is made with layout="constrained"
+        engine.set(rect=(0.0, bottom, 1.0, 1.0 - bottom))
     return fig

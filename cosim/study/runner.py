@@ -151,12 +151,16 @@ def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
     """The record of a cell run by an isolated runner; a dead child's folder is finished here first."""
     run_dir = Path(task.run_dir)
     failure_text = None
-    after_free = None if result.ok else record_crash_while_freeing(run_dir, result.failure)
+    after_free = None
+    if not result.ok:
+        assert result.failure is not None  # a failed JobResult always carries its JobFailure
+        after_free = record_crash_while_freeing(run_dir, result.failure)
     if after_free is not None and after_free["status"] == "completed":
         result = dataclasses.replace(result, ok=True)  # complete and published; the crash is in metadata.json
     terminated = not result.ok and result.failure is not None and result.failure.error_type == "PlantTerminated"
     if not result.ok:
         failure = result.failure
+        assert failure is not None
         if failure.kind != "error":  # the child died: finish its folder in its place
             finish_abandoned_run(run_dir, failure)
         meta = _read_json(run_dir / "metadata.json") or {}
@@ -308,9 +312,9 @@ def run_comparison(
     names = [s.name for s in scenarios]
     for name in names:
         if names.count(name) > 1:
-            files = [s.info.file or "?" for s in scenarios if s.name == name]
+            scenario_files = [s.info.file or "?" for s in scenarios if s.name == name]
             raise ScenarioError(
-                f"two scenarios are named {name!r} ({', '.join(files)}); their run folders would collide"
+                f"two scenarios are named {name!r} ({', '.join(scenario_files)}); their run folders would collide"
             )
         if any(c in name for c in "/\\") or name in (".", ".."):
             raise ScenarioError(f"[scenario].name = {name!r}: cannot be used as a folder name")
