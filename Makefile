@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test results fmu dist clean chromium
+.PHONY: run test lint results fmu dist clean chromium
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +31,13 @@ results: $(INSTALLED)
 chromium:
 	sh tools/install_chromium.sh
 
-test: $(INSTALLED) chromium
+# The style is held by the tools (configured in pyproject.toml), then the suite runs.
+lint: $(INSTALLED)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
+test: $(INSTALLED) chromium lint
 	$(BIN)/python -m pytest
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl

@@ -14,7 +14,7 @@ from test_fmi_status import H, status_fmu  # noqa: F401 - the session fixture
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 from controller import make_controller
-from cosim.blocks import ReferenceModel, SinusoidSum
+from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
 from cosim.errors import PlantTerminated, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
 from cosim.master import Master
@@ -29,7 +29,7 @@ def _run(fmu, mode: int, loop: str, n_steps: int = 10):
     master = Master(
         plant,
         controller,
-        ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
+        ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
         t0=0.0,
         h=H,
         n_steps=n_steps,

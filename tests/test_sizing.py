@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_master import A_PAPER, B_PAPER
 
-from cosim.blocks import ReferenceModel, SinusoidSum
+from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
 from cosim.cli import main
 from cosim.errors import ScenarioError, UsageError
 from cosim.master import Master
@@ -111,7 +111,7 @@ def test_the_estimate_covers_what_a_run_allocates():
     master = Master(
         Still(),
         Zero(),
-        ReferenceModel(A_PAPER, B_PAPER, SinusoidSum.paper_reference()),
+        ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
         t0=0.0,
         h=1e-3,
         n_steps=n_steps,
