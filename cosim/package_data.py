@@ -154,7 +154,7 @@ def _description(path: Path) -> str:
         table = tomllib.loads(path.read_text(encoding="utf-8")).get("scenario", {})
     except (OSError, tomllib.TOMLDecodeError) as exc:
         return f"(unreadable: {exc})"
-    return str(table.get("description", ""))
+    return str(table.get("description", "")) or "(no description in the file)"
 
 
 def _run_scenarios(args: argparse.Namespace) -> int:

@@ -27,7 +27,8 @@ from cosim.observers import Recorder
 H = 1e-3
 N_STEPS = 5000  # more than one compiled block (4096 rows)
 ADAPTIVE = "proposed-adaptive-bound"
-Z0 = {"d0": 0.12, "theta0": 0.34, "d_dot0": 0.23, "theta_dot0": 0.19}
+# the initial state: start values of the state outputs (the FMU has no d0.. parameters)
+Z0 = {"d": 0.12, "theta": 0.34, "d_dot": 0.23, "theta_dot": 0.19}
 
 
 def _parts(*, random=True):

@@ -72,9 +72,11 @@ def test_warnings_counted_alike(status_fmu):  # noqa: F811
     _assert_alike(py, c)
     assert c["outcome"].status == "completed" and len(c["rows"]) == 11
     # the steps from t = 0.02 .. 0.09 warn: a log line and a status each, stamped with the step's start
-    assert c["warning_count"] == 16
-    assert [w.time for w in c["warnings"] if w.source == "doStep"] == pytest.approx([0.01 * k for k in range(2, 10)])
-    assert [w.time for w in c["warnings"] if w.source == "log"] == pytest.approx([0.01 * k for k in range(2, 10)])
+    # the steps from t = 0.02 .. 0.09 warn: a log line and a Warning status each, counted
+    # once (the status's entry quotes the log line), stamped with the step's start
+    assert c["warning_count"] == 8
+    assert [w.time for w in c["warnings"]] == pytest.approx([0.01 * k for k in range(2, 10)])
+    assert all(w.source == "doStep" and "step from t =" in w.message for w in c["warnings"])
 
 
 def test_discard_with_terminate_is_plant_terminated_alike(status_fmu):  # noqa: F811

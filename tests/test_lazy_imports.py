@@ -29,7 +29,7 @@ def _run_code(scenario: str, out: Path, *overrides: str) -> str:
 
 
 def test_importing_the_cli_and_the_runner_loads_neither(tmp_path):
-    loaded = _loaded_after("import cosim.cli, cosim.run, cosim.compare, controller\ncosim.cli.build_parser()", tmp_path)
+    loaded = _loaded_after("import cosim.cli, cosim.run, cosim.study, controller\ncosim.cli.build_parser()", tmp_path)
     assert loaded == {"cvxpy": False, "matplotlib": False}
 
 

@@ -113,11 +113,6 @@ step = 0.01
 [plant]
 fmu = "{vendor_fmu_path}"
 mapping = "mapping.toml"
-[plant.initial_state_parameters]
-d = {{ variable = "x_start_mm", scale = 0.001 }}
-theta = {{ variable = "phi_start_deg", scale = 0.017453292519943295 }}
-d_dot = {{ variable = "v_start_mm_s", scale = 0.001 }}
-theta_dot = {{ variable = "omega_start_deg_s", scale = 0.017453292519943295 }}
 [controller]
 method = "lqr"
 [output]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import math
 import os
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -130,11 +131,13 @@ class FmuLog:
 
         A call that returns Warning right after the FMU logged a Warning-status line
         at the same time is one warning, not two: the call's entry takes the log line
-        as its explanation (``"doStep ... returned Warning: [Warning] ..."``).
+        as its explanation (``"doStep ... returned Warning: [Warning] ..."``). "The same
+        time" allows for rounding: the log clock may read t_(k-1) + h where the call
+        names t_k = t0 + k h.
         """
         when = self._clock() if time is None else time
         pending, self._pending_log_warning = getattr(self, "_pending_log_warning", None), None
-        if source != "log" and pending is not None and pending[0] == when:
+        if source != "log" and pending is not None and math.isclose(pending[0], when, rel_tol=1e-9, abs_tol=1e-12):
             index, line = pending[1], pending[2]
             if index is not None:
                 self.warnings[index] = FmuWarning(when, source, f"{message}: {line}")
