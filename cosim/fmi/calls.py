@@ -18,6 +18,7 @@ buffers (partials of the raw ctypes functions): no Python-side conversion per ca
 from __future__ import annotations
 
 import ctypes
+import itertools
 import logging
 import math
 import os
@@ -273,8 +274,35 @@ def _address(obj: Any) -> int:
     return ctypes.cast(obj, ctypes.c_void_p).value or 0
 
 
+_FMI2_LOGS: dict[int, FmuLog] = {}
+_FMI2_ENV_IDS = itertools.count(1)
+_FMI2_LOGGER: Any = None
+
+
+def _fmi2_dispatch_log(env: Any, _instance: Any, status: int, category: bytes, message: bytes) -> None:
+    log = _FMI2_LOGS.get(int(env or 0))
+    if log is not None:
+        log.add(status, category, message)
+
+
+def _fmi2_process_logger() -> Any:
+    """The one FMI 2 logger callback of the process (see :class:`Fmi2Calls`), made once, never freed."""
+    global _FMI2_LOGGER
+    if _FMI2_LOGGER is None:
+        from fmpy import fmi2
+
+        _FMI2_LOGGER = fmi2.fmi2CallbackLoggerTYPE(_fmi2_dispatch_log)
+    return _FMI2_LOGGER
+
+
 class Fmi2Calls(_FmpyCalls):
     """:class:`FmiCalls` for an FMI 2.0 FMU (``kind`` ``"cs"`` or ``"me"``), instantiated."""
+
+    def free(self) -> None:
+        try:
+            super().free()
+        finally:
+            _FMI2_LOGS.pop(self._env_id, None)  # after the free: its last messages still count
 
     def __init__(self, extracted: ExtractedFmu, model_identifier: str, kind: str, instance_name: str, log: FmuLog):
         from fmpy import fmi2
@@ -290,14 +318,18 @@ class Fmi2Calls(_FmpyCalls):
             instanceName=instance_name,
         )
 
-        def on_log(_env: Any, _instance: Any, status: int, category: bytes, message: bytes) -> None:
-            log.add(status, category, message)
-
+        # fmpy's native proxy (which formats the variadic FMI 2 message) keeps ONE Python
+        # logger for the whole process: the last one registered. So every instance goes
+        # through one logger that lives as long as the process, and finds its own log by
+        # its componentEnvironment; an instance freed earlier (e.g. the FMU the mapping
+        # plausibility check linearised) can no longer leave the proxy a dead callback.
+        self._env_id = next(_FMI2_ENV_IDS)
+        _FMI2_LOGS[self._env_id] = log
         callbacks = fmi2.fmi2CallbackFunctions()
-        callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(on_log)
+        callbacks.logger = _fmi2_process_logger()
         callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
         callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-        # The FMI 2 logger is variadic; fmpy's native proxy formats the message first.
+        callbacks.componentEnvironment = ctypes.c_void_p(self._env_id)
         addLoggerProxy(ctypes.byref(callbacks))
         self._callbacks = callbacks  # kept alive for the FMU's lifetime
         self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
