@@ -29,10 +29,10 @@ static void host_log(const Instance *instance, InstanceStatus status, const char
                      const char *message) {
     const fmi2CallbackFunctions *callbacks = &((const Fmi2Instance *)instance)->callbacks;
     if (callbacks->logger == NULL) return;
-    /* The logger is printf-style: the message (already formatted, and it may quote a
-       value or a name holding '%') goes as the argument of "%s", never as the format. */
+    /* Pre-formatted, without variadic arguments: importers such as fmpy show the message
+       string as is. Our messages contain no '%', so a printf-style logger shows it unchanged. */
     callbacks->logger(callbacks->componentEnvironment, instance->instance_name, to_fmi2(status),
-                      category, "%s", message);
+                      category, message);
 }
 
 static void *host_allocate(const Instance *instance, size_t count, size_t size) {
@@ -96,7 +96,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (message[0] != '\0') {
         if (functions->logger) {
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "(null)",
-                              fmi2Error, "logStatusError", "%s", message);
+                              fmi2Error, "logStatusError", message);
         }
         return NULL;
     }
