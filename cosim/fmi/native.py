@@ -103,7 +103,7 @@ class NativeStepInterface:
         request): as ``FmuPlant.do_step`` from there (a warning counted, or
         SimulationError / PlantTerminated); if the step stands, the outputs at
         ``t + h`` are read as the plant reads them and returned (SI, a new array)."""
-        from cosim.fmi.plant import _StepFailed
+        from cosim.fmi.cs_step import StepFailed as _StepFailed
 
         plant = self._plant
         plant._time = float(self.time_cell[0])

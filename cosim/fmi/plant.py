@@ -37,6 +37,7 @@ from fmpy.fmi1 import FMICallException
 from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.fmi.archive import ArchiveLimits, ExtractedFmu, FmuInfo, extract_fmu
 from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label, value_reference_array
+from cosim.fmi.cs_step import CoSimulationStep, StepFailed
 from cosim.fmi.mapping import PlantMapping, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 from cosim.plant import MASTER_OUTPUTS
@@ -47,61 +48,6 @@ _DEFAULT_LOGGER = "cosim.fmi"
 # A library does not print: FMU messages reach the user through the errors' text,
 # or through logging once the application configures a handler.
 logging.getLogger(_DEFAULT_LOGGER).addHandler(logging.NullHandler())
-
-
-class _StepFailed(Exception):
-    """A Co-Simulation step failed; carries what IntegratorError carries, for one handler."""
-
-    def __init__(self, message: str, *, status: int | None = None, terminated_at: float | None = None):
-        super().__init__(message)
-        self.status = status
-        self.terminated_at = terminated_at
-
-
-class _CoSimulationStep:
-    """``advance(t, h)`` with the FMU's own doStep."""
-
-    def __init__(self, calls: FmiCalls, log: FmuLog):
-        self._calls = calls
-        self._log = log
-        self._do_step = calls.do_step
-        self._terminate_requested = calls.terminate_requested
-
-    def start(self, t0: float) -> None:
-        pass
-
-    def advance(self, t: float, h: float) -> None:
-        status = self._do_step(t, h)
-        self.after_step(t, h, status)
-
-    def after_step(self, t: float, h: float, status: int) -> None:
-        """What the doStep from ``t`` over ``h`` returning ``status`` means: a warning
-        counted, or :class:`_StepFailed` (also for a terminate request)."""
-        if not status:
-            if self._terminate_requested():
-                raise _StepFailed(
-                    f"the FMU requested to terminate the simulation in doStep from t = {t:.12g} s (h = {h:.6g} s)",
-                    terminated_at=t + h,
-                )
-            return
-        if status == 1:
-            self._log.warn("doStep", f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned Warning", time=t)
-        else:
-            calls = self._calls
-            reached = calls.last_successful_time() if status == 2 else None
-            extra = f"; last successful time {reached:.12g} s" if reached is not None else ""
-            what = f"doStep from t = {t:.12g} s (h = {h:.6g} s) returned {status_label(status)}{extra}"
-            if status == 2 and calls.discard_is_terminate():
-                raise _StepFailed(
-                    f"the FMU requested to terminate the simulation: {what}",
-                    terminated_at=t if reached is None else reached,
-                )
-            raise _StepFailed(what, status=status)
-        if self._terminate_requested():
-            raise _StepFailed(
-                f"the FMU requested to terminate the simulation in doStep from t = {t:.12g} s (h = {h:.6g} s)",
-                terminated_at=t + h,
-            )
 
 
 class FmuPlant:
@@ -262,7 +208,7 @@ class FmuPlant:
         self._get_outputs_call = self._fmi.real_getter(self._out_vr, n_out, self._out_c)
         self._integrator: DormandPrinceIntegrator | None = None
         if kind == "cs":
-            self._stepper: Any = _CoSimulationStep(self._fmi, self._log)
+            self._stepper: Any = CoSimulationStep(self._fmi, self._log)
         else:
             log = self._log
             self._integrator = DormandPrinceIntegrator(
@@ -291,7 +237,7 @@ class FmuPlant:
             f"{self.interface_used.upper()}): {what}; {self._log.quote()}"
         )
 
-    def _step_failed(self, exc: IntegratorError | _StepFailed, t: float) -> None:
+    def _step_failed(self, exc: IntegratorError | StepFailed, t: float) -> None:
         if exc.terminated_at is not None:
             self._terminated = True
             self._steppable = False
@@ -308,7 +254,7 @@ class FmuPlant:
             return function(*args)
         except FMICallException as exc:
             self._fail(f"{what} failed: {exc.function} returned {status_label(exc.status)}", status=exc.status)
-        except (IntegratorError, _StepFailed) as exc:
+        except (IntegratorError, StepFailed) as exc:
             if exc.terminated_at is not None:
                 self._terminated = True
             self._fail(f"{what} failed: {exc}", status=exc.status)
@@ -429,7 +375,7 @@ class FmuPlant:
             )
         try:
             self._advance(t, h)
-        except (IntegratorError, _StepFailed) as exc:
+        except (IntegratorError, StepFailed) as exc:
             self._step_failed(exc, t)
         t_next = t + h
         self._time = t_next

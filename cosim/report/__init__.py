@@ -7,7 +7,7 @@
   (:mod:`cosim.report.plot`): the common look of every figure, lines thinned to what
   the pixels can show, deterministic SVG.
 * :func:`diff_runs` (:mod:`cosim.report.diff`): the largest difference per column.
-* :func:`write_report` (:mod:`cosim.report.html`): ``report.html``.
+* :func:`write_report` (:mod:`cosim.report.page`): ``report.html``.
 """
 
 from cosim.report.diff import ColumnDifference, diff_runs
@@ -17,7 +17,7 @@ from cosim.report.folders import (
     load_run_folder,
     resolve_columns,
 )
-from cosim.report.html import write_report
+from cosim.report.page import write_report
 from cosim.report.plot import (
     FIGURE_FORMATS,
     decimate_minmax,

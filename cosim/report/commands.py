@@ -133,7 +133,7 @@ def _handle_diff(args) -> int:
 
 
 def _handle_report(args) -> int:
-    from cosim.report.html import write_report
+    from cosim.report.page import write_report
 
     path = write_report(args.folder, figures=False if args.no_figures else None if args.auto_figures else True)
     print(f"report written to {path}")

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from cosim.errors import ScenarioError
@@ -156,3 +158,11 @@ class Checker:
                 )
             out.append([self.number(path + (i, j), v) for j, v in enumerate(row)])
         return out
+
+
+def resolve_path(text: str, base_dir: Path) -> str:
+    """A path the scenario names, absolute: ``~`` expanded, relative to ``base_dir`` (the file's folder)."""
+    path = Path(os.path.expanduser(text))
+    if not path.is_absolute():
+        path = base_dir / path
+    return str(path.resolve())

@@ -97,6 +97,7 @@ from cosim.metrics import MetricOptions
 # the loader's own names for the checks, so its table builders read as before the split
 from cosim.scenario.checks import Checker as _Checker
 from cosim.scenario.checks import closest
+from cosim.scenario.checks import resolve_path as _resolve_path
 from cosim.scenario.checks import type_name as _type_name
 from cosim.scenario.hardware_tables import validate_hardware
 from cosim.scenario.model import (
@@ -132,13 +133,6 @@ _SECTIONS = (
     "output",
     "sweep",  # a campaign's [sweep] table: read by cosim sweep (cosim.sweep.spec), ignored by a run
 )
-
-
-def _resolve_path(text: str, base_dir: Path) -> str:
-    path = Path(os.path.expanduser(text))
-    if not path.is_absolute():
-        path = base_dir / path
-    return str(path.resolve())
 
 
 def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
