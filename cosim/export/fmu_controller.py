@@ -29,7 +29,6 @@ Per step: set y_k, read u_k and the signals (the FMU's direct feedthrough), then
 from __future__ import annotations
 
 import weakref
-from collections.abc import Mapping
 from pathlib import Path
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
@@ -49,20 +48,8 @@ _KEYS = ("method", "fmu", "mapping")
 def _mapping(table: Any, *, source: str, outputs_available: list[str]):
     from cosim.fmi import SignalMap
 
-    def signal(value: Any, where: str) -> SignalMap:
-        if isinstance(value, str):
-            return SignalMap(value)
-        if isinstance(value, Mapping):
-            try:
-                return SignalMap(**value)
-            except TypeError as exc:
-                raise MappingError(
-                    f"{source}: {where} = {dict(value)!r}: expected keys variable, scale, offset"
-                ) from exc
-        raise MappingError(
-            f"{source}: {where} = {value!r}: expected a variable name or "
-            "{{ variable = ..., scale = ..., offset = ... }}"
-        )
+    def signal(value: Any, where: str) -> SignalMap:  # the plant mapping's one parser of a signal
+        return SignalMap.parse(value, where=where, source=source)
 
     if table is None:
         inputs = {n: SignalMap(n) for n in CONTROLLER_INPUT_SIGNALS}
