@@ -270,20 +270,9 @@ class Runner:
         try:
             return self._wait(start, pid, notes, timeout, stall, on_progress)
         except BaseException as exc:  # KeyboardInterrupt, SystemExit from a signal: end the child, say where it was
-            progress, stage = self._last_progress(), self._stage_now()
-            returncode = self._kill()
-            exc.job_failure = JobFailure(  # type: ignore[attr-defined]
-                kind="interrupted",
-                message=f"interrupted ({type(exc).__name__}){_where(stage, progress.get('last_time'))}",
-                stage=stage,
-                **progress,
-                signal="SIGKILL",
-                signal_number=int(signal.SIGKILL),
-                returncode=returncode,
-                log_tail=self._tail(),
-                notes=notes,
-                wall_time_s=time.monotonic() - start,
-                pid=pid,
+            cause = type(exc).__name__
+            exc.job_failure = self._kill_and_record(  # type: ignore[attr-defined]
+                "interrupted", lambda where: f"interrupted ({cause}){where}", start, pid, notes
             )
             raise
 
@@ -423,13 +412,15 @@ class Runner:
             ok=False, failure=failure, notes=notes, log_tail=failure.log_tail, wall_time_s=failure.wall_time_s, pid=pid
         )
 
-    def _killed(self, kind: str, why: str, start: float, pid: int, notes: dict) -> JobResult:
+    def _kill_and_record(
+        self, kind: str, message: Callable[[str], str], start: float, pid: int, notes: dict
+    ) -> JobFailure:
+        """Kill the child (SIGKILL) and say where its job was: ``message(where)`` is the line for a user."""
         progress, stage = self._last_progress(), self._stage_now()
         returncode = self._kill()
-        self.jobs_run += 1
-        failure = JobFailure(
+        return JobFailure(
             kind=kind,
-            message=f"the job {why}{_where(stage, progress.get('last_time'))}; killed",
+            message=message(_where(stage, progress.get("last_time"))),
             stage=stage,
             **progress,
             signal="SIGKILL",
@@ -440,6 +431,10 @@ class Runner:
             wall_time_s=time.monotonic() - start,
             pid=pid,
         )
+
+    def _killed(self, kind: str, why: str, start: float, pid: int, notes: dict) -> JobResult:
+        failure = self._kill_and_record(kind, lambda where: f"the job {why}{where}; killed", start, pid, notes)
+        self.jobs_run += 1
         return JobResult(
             ok=False, failure=failure, notes=notes, log_tail=failure.log_tail, wall_time_s=failure.wall_time_s, pid=pid
         )
