@@ -19,6 +19,14 @@ def steps(payload, context):
     return {"pid": os.getpid()}
 
 
+def prints_unflushed(payload, context):
+    """Print ``n`` lines through Python, then one through C's stdio, with no explicit flush."""
+    for k in range(payload["n"]):
+        print(f"line {k}")
+    ctypes.CDLL(None).printf(b"from C, unflushed\n")
+    return None
+
+
 def segfault(payload, context):
     context.stage("simulation")
     for k in range(payload.get("steps", 5)):

@@ -150,3 +150,30 @@ def test_ending_the_parent_leaves_no_child_alive(how):
     assert not _alive(child)
     if how != signal.SIGKILL:
         assert parent.returncode in (128 + how, 1, -how)
+
+
+class _SlowStream:
+    """An echo stream that takes its time: the log reader falls behind the reply channel."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def write(self, text: str) -> None:
+        time.sleep(0.0005)
+        self.lines.append(text)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_log_tail_holds_what_a_job_printed_up_to_its_return_even_when_the_log_reader_lags():
+    # the log and the replies are separate pipes: the "done" reply must not overtake the
+    # job's last lines, nor leave them for the next job's record
+    echo = _SlowStream()
+    with Runner(echo_log=echo) as runner:
+        for _ in range(2):
+            result = runner.run(f"{JOBS}:prints_unflushed", {"n": 300})
+            assert result.ok
+            assert result.log_tail[-2:] == ("line 299", "from C, unflushed")
+            assert "line 0" not in result.log_tail  # the tail keeps the last 40 lines, of this job only
+    assert "line 299" in echo.lines

@@ -25,6 +25,12 @@ from typing import Any
 STAGES: tuple[str, ...] = ("idle", "setup", "initialisation", "simulation", "closing", "writing", "job", "freeing")
 
 # beat counter (uint64), step k (int64), simulated time t (float64), stage code (int64)
+#: The line the child prints on its stdout after each job, once everything the job
+#: printed is flushed: the parent's log reader has read the job's whole output when
+#: it sees it. (The log and the message channel are separate pipes, so a "done"
+#: message can arrive before the job's last log lines.)
+JOB_END_LINE = "\x1ecosim-runner: end of job"
+
 _CELL = struct.Struct("<Qqdq")
 CELL_SIZE = 32
 

@@ -12,6 +12,7 @@ A handler is ``handler(payload, context) -> JSON-able value``, named as
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import os
 import queue
@@ -22,7 +23,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
-from cosim.runner._wire import STAGES, LineReader, ProgressCell, write_message
+from cosim.runner._wire import JOB_END_LINE, STAGES, LineReader, ProgressCell, write_message
 
 #: Default wall time (s) between two progress messages of one job.
 HEARTBEAT_INTERVAL = 0.2
@@ -136,6 +137,20 @@ def _reader(fd: int, requests: queue.Queue[dict]) -> None:
             requests.put(message)
 
 
+def _end_of_job_output() -> None:
+    """Flush what the job printed (Python's streams and C's stdio, an FMU's printf) and mark its end."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed or broken stream: nothing left to flush
+            pass
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no C library to flush
+        pass
+    os.write(1, (JOB_END_LINE + "\n").encode())
+
+
 def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
     """The child's loop: one job at a time, forever (until the request pipe closes)."""
     cell = ProgressCell(cell_fd) if cell_fd is not None else None
@@ -156,6 +171,7 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
         except BaseException as exc:
             if isinstance(exc, SystemExit) and request.get("exit_on_system_exit", False):
                 raise
+            _end_of_job_output()
             write_message(
                 reply_fd,
                 {
@@ -169,9 +185,8 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
                 },
             )
         else:
+            _end_of_job_output()
             write_message(reply_fd, {"type": "done", "value": value})
-        sys.stdout.flush()
-        sys.stderr.flush()
         if cell is not None:
             cell.write(0, -1, float("nan"), 0)
 

@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-from cosim.runner._wire import LineReader, ProgressCell, write_message
+from cosim.runner._wire import JOB_END_LINE, LineReader, ProgressCell, write_message
 from cosim.runner.records import JobFailure, JobResult
 
 #: Default stall timeout (s): no progress (a step, a stage change, a note) for this long
@@ -41,6 +41,10 @@ _LIVE: weakref.WeakSet[Runner] = weakref.WeakSet()
 #: imports ``child`` itself, so runpy would run the module a second time and print a
 #: RuntimeWarning into every log tail.
 _CHILD_MAIN = "import sys; from cosim.runner.child import main; main(sys.argv[1:])"
+
+
+#: Longest wait (s) for the log reader to reach a finished job's end-of-output line.
+_LOG_SETTLE = 5.0
 
 
 def _signal_name(number: int) -> str:
@@ -100,6 +104,7 @@ class Runner:
         self._log_thread: threading.Thread | None = None
         self._tmpdir: str | None = None  # the child's TMPDIR while one runs
         self._log_lock = threading.Lock()
+        self._job_output_ended = threading.Event()
         self.jobs_run = 0
         _LIVE.add(self)
 
@@ -148,6 +153,9 @@ class Runner:
     def _pump_log(self, stream) -> None:
         for raw in iter(stream.readline, b""):
             line = raw.decode("utf-8", "replace").rstrip("\n")
+            if line == JOB_END_LINE:
+                self._job_output_ended.set()
+                continue
             with self._log_lock:
                 self._log.append(line)
             if self.echo_log is not None:
@@ -262,6 +270,7 @@ class Runner:
         pid = self._proc.pid
         with self._log_lock:
             self._log.clear()
+        self._job_output_ended.clear()
         notes: dict[str, Any] = {}
         try:
             write_message(self._request_fd, {"type": "job", "handler": handler, "payload": payload})
@@ -309,6 +318,9 @@ class Runner:
             for message in messages:
                 kind = message.get("type")
                 last_activity = time.monotonic()
+                if kind in ("done", "error"):
+                    # the job's last log lines may still be in the log pipe: read them first
+                    self._job_output_ended.wait(timeout=_LOG_SETTLE)
                 if kind == "progress":
                     stage = message.get("stage", stage)
                     if on_progress is not None:
