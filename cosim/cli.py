@@ -1,8 +1,8 @@
-"""The `cosim` command line: thin; parses arguments, calls the library, maps errors to exit codes.
+"""The `cosim` command line: every subcommand's arguments are parsed here, and only here.
 
-The argument parsing of ``cosim run`` and ``cosim compare`` is here; the FMU
-commands (``build-fmu``, ``inspect``) still register themselves through a
-``register(subparsers)`` function of their modules (``_SUBCOMMAND_MODULES``).
+Each subcommand's parser names its handler as ``"module:function"``
+(:mod:`cosim.commands`, :mod:`cosim.report.commands`), imported only when that
+subcommand runs, so ``cosim --help`` loads none of the numerical stack's heavy parts.
 
 Exit codes: 0 success; 2 bad input (:class:`~cosim.errors.CosimError` and
 argparse's usage errors); 3 a run that failed midway
@@ -15,23 +15,56 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
+import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
-from cosim.errors import CosimError, PlantSetupError, PlantTerminated, ScenarioError, SimulationError
+from cosim.errors import CosimError
 from cosim.version import __version__
 
-# module path -> defines register(subparsers) that adds one or more subcommands
-_SUBCOMMAND_MODULES = (
-    "cosim.fmu_build",
-    "cosim.fmi.variables",
-    "cosim.package_data",
-    # issue 11 (handoff): export-controller, export-ssp
-    "cosim.export.controller_fmu",
-    "cosim.export.ssp",
-    "cosim.report.commands",  # plot, diff, report
-)
+# --------------------------------------------------------------------------- argument types and shared options
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number > 0")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds > 0")
+    return value
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
+    return value
+
 
 _SET_HELP = (
     "override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; "
@@ -50,117 +83,6 @@ def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a s
         help=_SET_HELP.replace("a scenario key", what),
     )
     parser.add_argument("--unset", dest="unset", action="append", default=[], metavar="KEY", help=_UNSET_HELP)
-
-
-# --------------------------------------------------------------------------- cosim run
-
-
-def _run_command(args: argparse.Namespace) -> int:
-    from cosim.pacing import pacers_from_args
-    from cosim.package_data import resolve_scenario_argument
-    from cosim.run import format_summary, run_scenario
-    from cosim.runner import install_signal_handlers
-    from cosim.scenario import load_scenario
-
-    scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides, unset=args.unset)
-    out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
-    progress = False if args.quiet else None
-    pacers = pacers_from_args(args)  # checks --realtime before anything runs
-    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: children ended, the folder finished
-    if not args.no_isolation:
-        return _run_isolated(args, scenario, out_dir, progress)
-    try:
-        result = run_scenario(scenario, out_dir, progress=progress, observers=pacers)
-    except PlantSetupError:
-        raise  # bad input: nothing was stepped, the error names the value the plant refused
-    except PlantTerminated as exc:
-        return _report_terminated(str(exc), out_dir)
-    except SimulationError:
-        print(
-            f"cosim run: the run failed midway; what was recorded is in {out_dir}/ (metadata.json says when and why)",
-            file=sys.stderr,
-        )
-        raise
-    print(format_summary(result.summary))
-    print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
-    return 0
-
-
-def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: bool | None) -> int:
-    """``cosim run`` in a child process (:func:`cosim.isolated_run.run_isolated`); the progress bar drawn here."""
-    from cosim.isolated_run import IsolatedRunError, run_isolated
-    from cosim.master import RunInfo, RunOutcome
-    from cosim.observers import ProgressBar
-    from cosim.run import format_summary, prepare_output_dir
-
-    existed = out_dir.exists()
-    prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
-    bar = ProgressBar(enabled=progress)
-    sim = scenario.simulation
-    bar.on_start(RunInfo(columns=(), t0=sim.start, h=sim.step, n_steps=sim.n_steps))
-
-    def on_progress(message: dict) -> None:
-        if message.get("k", -1) >= 0:
-            bar.on_step(int(message["k"]), None)
-
-    realtime = None if args.realtime is None else {"factor": args.realtime, "overrun": args.overrun}
-    try:
-        value = run_isolated(
-            scenario,
-            out_dir,
-            timeout=args.timeout,
-            stall_timeout=args.stall_timeout,
-            on_progress=on_progress,
-            realtime=realtime,
-        )
-    except BaseException as exc:
-        if bar.enabled:
-            sys.stderr.write("\n")  # end the bar's line before the message
-        bar.enabled = False
-        if not existed:
-            try:
-                out_dir.rmdir()  # created above for a run that left nothing in it
-            except OSError:
-                pass
-        if isinstance(exc, IsolatedRunError) and getattr(exc, "original_class", None) is PlantTerminated:
-            return _report_terminated(str(exc), out_dir)
-        if isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error":
-            print(
-                f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
-                "(metadata.json says when and why)",
-                file=sys.stderr,
-            )
-        raise
-    bar.on_finish(RunOutcome(status="completed", n_rows=sim.n_steps + 1))
-    print(format_summary(value["summary"]))
-    if value.get("closing_failure"):
-        print(
-            f"cosim run: warning: {value['closing_failure']['reason']}; the results are complete "
-            f"(metadata.json: closing_failure)",
-            file=sys.stderr,
-        )
-    print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
-    return 0
-
-
-def _report_terminated(message: str, out_dir: Path) -> int:
-    """Discard with terminate: not a failure (exit code 0), but never taken for a completed run."""
-    print(
-        f"cosim run: {message}\ncosim run: the run was terminated by the FMU before its stop time; "
-        f"the rows up to then are in {out_dir}/ (metadata.json says terminated)",
-        file=sys.stderr,
-    )
-    return PlantTerminated.exit_code
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds > 0")
-    return value
 
 
 def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
@@ -190,9 +112,161 @@ def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _register_run(subparsers) -> None:
-    from cosim.pacing import add_realtime_arguments
+def _add_realtime_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--realtime [FACTOR]`` and ``--overrun warn|fail`` (cosim run)."""
+    from cosim.pacing import OVERRUN_POLICIES
 
+    parser.add_argument(
+        "--realtime",
+        nargs="?",
+        const=1.0,
+        type=float,
+        metavar="FACTOR",
+        help="pace the steps to wall-clock time, FACTOR times real time (default 1)",
+    )
+    parser.add_argument(
+        "--overrun",
+        choices=OVERRUN_POLICIES,
+        default="warn",
+        help="with --realtime: on a step that misses its deadline, warn (default) or fail",
+    )
+
+
+# --------------------------------------------------------------------------- FMU and scenario files
+
+
+def _register_build_fmu(subparsers) -> None:
+    from cosim.fmu_build import SUPPORTED_VERSIONS
+
+    parser = subparsers.add_parser(
+        "build-fmu",
+        help="build (or reuse) the CartPendulum FMU; prints its path as the last line",
+        description="Build the CartPendulum FMU from its shipped sources (fmu/ in a checkout) with CMake "
+        "and the C compiler, or reuse an up-to-date build. Prints the .fmu path as the last line.",
+    )
+    parser.add_argument("--fmi", type=int, choices=SUPPORTED_VERSIONS, default=2, help="FMI version (default: 2)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="write the .fmu here (default: <build root>/fmi<version>/CartPendulum.fmu; "
+        "the build root is build/fmu in a checkout, else ~/.cache/cartpendulum-cosim/fmu, "
+        "or $COSIM_FMU_BUILD_DIR)",
+    )
+    parser.set_defaults(handler="cosim.commands:build_fmu")
+
+
+def _register_inspect(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "inspect",
+        help="list an FMU's variables (name, causality, variability, unit, start, description)",
+        description="List the variables of any FMI 2.0 / 3.0 FMU.",
+    )
+    parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
+    parser.set_defaults(handler="cosim.commands:inspect_fmu")
+
+
+def _register_scenarios(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "scenarios",
+        help="list the shipped scenarios, or print the path of one",
+        description="List the scenarios shipped with the package (name and description). "
+        "With NAME, print the path of that scenario file (to copy and edit it). "
+        "`cosim run NAME` runs a shipped scenario when no file NAME exists.",
+    )
+    parser.add_argument("name", nargs="?", metavar="NAME", help="print the path of this shipped scenario")
+    parser.set_defaults(handler="cosim.commands:scenarios")
+
+
+# --------------------------------------------------------------------------- exports (issue 11)
+
+
+def _register_exports(subparsers) -> None:
+    controller = subparsers.add_parser(
+        "export-controller",
+        help="write the scenario's controller (designed now) and reference model as an FMI 2.0 CS FMU",
+        description="Export the scenario's controller, with its reference model, as an FMI 2.0 "
+        "Co-Simulation FMU (pythonfmu); the gains are designed now and carried as resources.",
+    )
+    controller.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
+    controller.add_argument(
+        "-o", "--output", required=True, metavar="FMU", help="the FMU to write, e.g. Controller.fmu"
+    )
+    _add_override_arguments(controller)
+    controller.set_defaults(handler="cosim.commands:export_controller")
+
+    ssp = subparsers.add_parser(
+        "export-ssp",
+        help="write the scenario's plant FMU, controller FMU, connections and parameters as an SSP 1.0 package",
+        description="Export the closed loop as an SSP 1.0 package (libcosim and other SSP masters run it). "
+        "The disturbance and the actuator fault are master-side blocks and are not exported.",
+    )
+    ssp.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
+    ssp.add_argument("-o", "--output", required=True, metavar="SSP", help="the .ssp file to write")
+    ssp.add_argument(
+        "--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now"
+    )
+    _add_override_arguments(ssp)
+    ssp.set_defaults(handler="cosim.commands:export_ssp")
+
+
+# --------------------------------------------------------------------------- plot, diff, report (issue 12)
+
+
+def _add_figure_options(parser: argparse.ArgumentParser, *, default_output: str) -> None:
+    from cosim.report.plot import DEFAULT_DPI, DEFAULT_WIDTH_IN
+
+    parser.add_argument("-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})")
+    parser.add_argument("--dpi", type=_positive, default=DEFAULT_DPI, help=f"resolution (default {DEFAULT_DPI})")
+    parser.add_argument(
+        "--width",
+        type=_positive,
+        default=DEFAULT_WIDTH_IN,
+        metavar="INCHES",
+        help=f"figure width (default {DEFAULT_WIDTH_IN:g} in)",
+    )
+    parser.add_argument("--title", metavar="TEXT", help="figure title")
+
+
+def _register_report_commands(subparsers) -> None:
+    plot = subparsers.add_parser(
+        "plot",
+        help="re-plot the columns of a result folder (units from its metadata)",
+        description="Re-plot a result folder written by run, compare or a sweep.",
+    )
+    plot.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
+    plot.add_argument("columns", nargs="*", metavar="COLUMN", help="columns to draw (default: e_d e_theta u u_tilde)")
+    _add_figure_options(plot, default_output="default DIR/plot.png")
+    plot.set_defaults(handler="cosim.report.commands:plot")
+
+    diff = subparsers.add_parser(
+        "diff",
+        help="overlay runs and print the largest difference per column",
+        description="Compare runs column by column (the first is the reference).",
+    )
+    diff.add_argument("items", nargs="+", metavar="DIR_OR_COLUMN", help="DIR_A DIR_B [DIR_C ...] [COLUMN ...]")
+    _add_figure_options(diff, default_output="default: no figure")
+    diff.set_defaults(handler="cosim.report.commands:diff")
+
+    report = subparsers.add_parser(
+        "report",
+        help="write DIR/report.html (one file: figures, metrics, provenance)",
+        description="Write a one-file HTML report of a result folder.",
+    )
+    report.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
+    group = report.add_mutually_exclusive_group()
+    group.add_argument("--no-figures", action="store_true", help="leave the figures out")
+    group.add_argument(
+        "--auto-figures", action="store_true", help="draw figures as the scenario's [output].figures says"
+    )
+    report.set_defaults(handler="cosim.report.commands:report")
+
+
+# --------------------------------------------------------------------------- run, compare, sweep
+
+
+def _register_run(subparsers) -> None:
     parser = subparsers.add_parser(
         "run",
         help="run a scenario (TOML) and write timeseries.csv, metadata.json, summary.json, scenario.toml and figures",
@@ -203,74 +277,9 @@ def _register_run(subparsers) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", help="result folder (default: results/<scenario name>)")
     _add_override_arguments(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    add_realtime_arguments(parser)
+    _add_realtime_arguments(parser)
     _add_isolation_arguments(parser)
-    parser.set_defaults(handler=_run_command)
-
-
-# --------------------------------------------------------------------------- cosim compare
-
-
-def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
-    from cosim.scenario import parse_override
-
-    paths = [(f"--set {text!r}", parse_override(text)[0]) for text in overrides]
-    paths += [(f"--unset {text!r}", tuple(text.strip().split("."))) for text in unset]
-    for option, path in paths:
-        if path[0] == "controller":
-            raise ScenarioError(
-                f"{option}: cosim compare sets [controller] per method (cosim/study/methods.py, COMPARISON_METHODS); "
-                "use cosim run to try other controller options"
-            )
-
-
-def _compare_command(args: argparse.Namespace) -> int:
-    from cosim.scenario import load_scenario
-    from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme
-
-    if args.list_methods:
-        for method in COMPARISON_METHODS:
-            print(f"{method.id:<30} {json.dumps(method.controller_table())}  {method.description}")
-        return 0
-    _check_compare_overrides(args.overrides, args.unset)
-    scenarios = [load_scenario(path, args.overrides, unset=args.unset) for path in args.scenarios]
-    methods = select_methods(args.methods)
-    out_dir = Path(args.output)
-    from cosim.runner import install_signal_handlers
-
-    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: every child is ended
-    result = run_comparison(
-        scenarios,
-        out_dir,
-        methods=methods,
-        jobs=args.jobs,
-        figures=not args.no_figures,
-        isolation=not args.no_isolation,
-        timeout=args.timeout,
-        stall_timeout=args.stall_timeout,
-    )
-    print(result.markdown)
-    if args.readme:
-        command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
-        command += (f" --jobs {args.jobs}" if args.jobs > 1 else "") + f" --readme {args.readme}"
-        path = update_readme(args.readme, result, command=command, figure_path=args.readme_figure)
-        print(f"README block regenerated in {path}")
-    failed = sum(1 for r in result.records if r.status != "completed")
-    print(
-        f"comparison written to {out_dir}/ ({len(result.records)} runs, {failed} failed): "
-        + ", ".join(p.name for p in result.files if p.parent == out_dir)
-    )
-    return 0
-
-
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
-    return value
+    parser.set_defaults(handler="cosim.commands:run")
 
 
 def _register_compare(subparsers) -> None:
@@ -301,71 +310,7 @@ def _register_compare(subparsers) -> None:
     parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
     parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
     _add_isolation_arguments(parser)
-    parser.set_defaults(handler=_compare_command)
-
-
-# --------------------------------------------------------------------------- cosim sweep
-
-
-def _sweep_command(args: argparse.Namespace) -> int:
-    """``cosim sweep``: check every sample (exit 2 before anything runs), run the missing ones, report."""
-    from cosim.package_data import resolve_scenario_argument
-    from cosim.runner import install_signal_handlers
-    from cosim.sweep import prepare_sweep, run_sweep
-    from cosim.sweep.report import write_sweep_report
-
-    prepared = prepare_sweep(
-        resolve_scenario_argument(args.scenario),
-        params=args.params,
-        overrides=args.overrides,
-        unset=args.unset,
-        samples=args.samples,
-        design=args.design,
-        seed=args.seed,
-    )
-    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: workers and their children are ended
-    stall = args.stall_timeout
-    if args.timeout is not None:
-        stall = min(stall, args.timeout)
-    total = len(prepared.samples)
-
-    def on_record(line: dict) -> None:
-        if not args.quiet:
-            failure = line.get("failure") or {}
-            print(
-                f"sample {line['index']:>5} {line['key']} {line['status']}"
-                + (f": {failure.get('message')}" if failure else ""),
-                flush=True,
-            )
-
-    outcome = run_sweep(
-        prepared,
-        Path(args.output),
-        jobs=args.jobs,
-        scheduler=args.scheduler,
-        timeout=args.timeout,
-        stall_timeout=stall,
-        timeseries=args.timeseries,
-        retry_failed=args.retry_failed,
-        on_record=on_record,
-    )
-    files = write_sweep_report(Path(args.output), prepared.spec, outcome.frame)
-    print(
-        f"sweep written to {args.output}/: {total} samples, {outcome.ran} run now, {outcome.completed} completed, "
-        f"{outcome.failed} failed" + (f", {outcome.missing} missing" if outcome.missing else "")
-    )
-    print("files: " + ", ".join(p.name for p in files))
-    return outcome.exit_code
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
-    return value
+    parser.set_defaults(handler="cosim.commands:compare")
 
 
 def _register_sweep(subparsers) -> None:
@@ -425,25 +370,35 @@ def _register_sweep(subparsers) -> None:
     )
     parser.add_argument("--retry-failed", action="store_true", help="run the failed samples again too")
     parser.add_argument("-q", "--quiet", action="store_true", help="no line per finished sample")
-    parser.set_defaults(handler=_sweep_command)
+    parser.set_defaults(handler="cosim.commands:sweep")
 
 
 # --------------------------------------------------------------------------- main
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``cosim`` parser, every subcommand included."""
     parser = argparse.ArgumentParser(
         prog="cosim",
         description="Co-simulate a plant FMU with the adaptive fixed-time sliding-mode controller.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module_name in _SUBCOMMAND_MODULES:
-        importlib.import_module(module_name).register(subparsers)
+    _register_build_fmu(subparsers)
+    _register_inspect(subparsers)
+    _register_scenarios(subparsers)
+    _register_exports(subparsers)
+    _register_report_commands(subparsers)
     _register_run(subparsers)
     _register_compare(subparsers)
     _register_sweep(subparsers)
     return parser
+
+
+def resolve_handler(name: str) -> Callable[[argparse.Namespace], int]:
+    """The handler a subcommand's parser names as ``"module:function"``."""
+    module_name, _, function = name.partition(":")
+    return getattr(importlib.import_module(module_name), function)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -453,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.handler(args) or 0)
+        return int(resolve_handler(args.handler)(args) or 0)
     except CosimError as exc:
         print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code

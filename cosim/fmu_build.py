@@ -26,7 +26,6 @@ from ``sources/`` uses its own copy of the (standard) headers.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import hashlib
 import io
@@ -55,7 +54,7 @@ from cosim.fmu_description import (
 )
 from cosim.package_data import fmu_build_root, fmu_source_dir
 
-__all__ = ["MODEL_IDENTIFIER", "build_fmu", "default_fmu_path", "load_variable_table", "register"]
+__all__ = ["MODEL_IDENTIFIER", "build_fmu", "default_fmu_path", "load_variable_table"]
 
 #: Lines of the build log quoted in a FmuBuildError.
 _LOG_TAIL_LINES = 40
@@ -279,34 +278,3 @@ def _build(
 def default_fmu_path(fmi_version: int = 2) -> Path:
     """Path of our CartPendulum FMU for ``fmi_version``, built on demand (see :func:`build_fmu`)."""
     return build_fmu(fmi_version)
-
-
-# ---------------------------------------------------------------------------------------------
-# CLI
-
-
-def _run_build_fmu(args: argparse.Namespace) -> int:
-    path = build_fmu(args.fmi, output=args.output)
-    print(path)
-    return 0
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``cosim build-fmu [--fmi 2|3] [-o PATH]``."""
-    parser = subparsers.add_parser(
-        "build-fmu",
-        help="build (or reuse) the CartPendulum FMU; prints its path as the last line",
-        description="Build the CartPendulum FMU from its shipped sources (fmu/ in a checkout) with CMake "
-        "and the C compiler, or reuse an up-to-date build. Prints the .fmu path as the last line.",
-    )
-    parser.add_argument("--fmi", type=int, choices=SUPPORTED_VERSIONS, default=2, help="FMI version (default: 2)")
-    parser.add_argument(
-        "-o",
-        "--output",
-        type=Path,
-        default=None,
-        help="write the .fmu here (default: <build root>/fmi<version>/CartPendulum.fmu; "
-        "the build root is build/fmu in a checkout, else ~/.cache/cartpendulum-cosim/fmu, "
-        "or $COSIM_FMU_BUILD_DIR)",
-    )
-    parser.set_defaults(handler=_run_build_fmu)

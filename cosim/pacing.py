@@ -131,31 +131,16 @@ class RealtimePacer:
         }
 
 
-def add_realtime_arguments(parser) -> None:
-    """``--realtime [FACTOR]`` and ``--overrun warn|fail`` for ``cosim run``."""
-    parser.add_argument(
-        "--realtime",
-        nargs="?",
-        const=1.0,
-        type=float,
-        metavar="FACTOR",
-        help="pace the steps to wall-clock time, FACTOR times real time (default 1)",
-    )
-    parser.add_argument(
-        "--overrun",
-        choices=OVERRUN_POLICIES,
-        default="warn",
-        help="with --realtime: on a step that misses its deadline, warn (default) or fail",
-    )
+def realtime_pacers(factor: float | None, overrun: str = "warn") -> tuple[RealtimePacer, ...]:
+    """The observers ``cosim run --realtime FACTOR --overrun POLICY`` adds (none for ``factor=None``).
 
-
-def pacers_from_args(args) -> tuple:
-    """The observers ``cosim run`` adds for ``--realtime`` (none without it)."""
-    if getattr(args, "realtime", None) is None:
+    Raises :class:`~cosim.errors.ScenarioError` for a factor or policy the pacer refuses.
+    """
+    if factor is None:
         return ()
     from cosim.errors import ScenarioError
 
     try:
-        return (RealtimePacer(factor=args.realtime, overrun=args.overrun),)
+        return (RealtimePacer(factor=factor, overrun=overrun),)
     except ValueError as exc:
         raise ScenarioError(str(exc)) from exc

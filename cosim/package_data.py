@@ -27,7 +27,6 @@ scenario ``NAME`` when no file of that name exists (:func:`resolve_scenario_argu
 
 from __future__ import annotations
 
-import argparse
 import importlib.resources
 import os
 import platform
@@ -149,34 +148,10 @@ def resolve_scenario_argument(argument: str | os.PathLike[str]) -> Path:
         return path
 
 
-def _description(path: Path) -> str:
+def scenario_description(path: Path) -> str:
+    """The ``[scenario].description`` of a scenario file (or why there is none)."""
     try:
         table = tomllib.loads(path.read_text(encoding="utf-8")).get("scenario", {})
     except (OSError, tomllib.TOMLDecodeError) as exc:
         return f"(unreadable: {exc})"
     return str(table.get("description", "")) or "(no description in the file)"
-
-
-def _run_scenarios(args: argparse.Namespace) -> int:
-    if args.name:
-        print(shipped_scenario(args.name))
-        return 0
-    scenarios = shipped_scenarios()
-    width = max(len(name) for name in scenarios)
-    for name, path in scenarios.items():
-        print(f"{name:<{width}}  {_description(path)}")
-    print(f"(files in {scenario_dir()}; run one with `cosim run NAME -o DIR`)")
-    return 0
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``cosim scenarios [NAME]``."""
-    parser = subparsers.add_parser(
-        "scenarios",
-        help="list the shipped scenarios, or print the path of one",
-        description="List the scenarios shipped with the package (name and description). "
-        "With NAME, print the path of that scenario file (to copy and edit it). "
-        "`cosim run NAME` runs a shipped scenario when no file NAME exists.",
-    )
-    parser.add_argument("name", nargs="?", metavar="NAME", help="print the path of this shipped scenario")
-    parser.set_defaults(handler=_run_scenarios)

@@ -219,33 +219,3 @@ def _validate(path: Path) -> list[str]:
     from fmpy.validation import validate_fmu
 
     return list(validate_fmu(str(path)))
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def _handle(args) -> int:
-    scenario = bridge.load(args.scenario, args.overrides)
-    path = export_controller_fmu(scenario, args.output)
-    print(path)
-    return 0
-
-
-def register(subparsers) -> None:
-    """Add ``cosim export-controller SCENARIO -o Controller.fmu``."""
-    parser = subparsers.add_parser(
-        "export-controller",
-        help="write the scenario's controller (designed now) and reference model as an FMI 2.0 CS FMU",
-        description="Export the scenario's controller, with its reference model, as an FMI 2.0 "
-        "Co-Simulation FMU (pythonfmu); the gains are designed now and carried as resources.",
-    )
-    parser.add_argument("scenario", help="scenario TOML file")
-    parser.add_argument("-o", "--output", required=True, metavar="FMU", help="the FMU to write, e.g. Controller.fmu")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a scenario key (as in cosim run); repeatable",
-    )
-    parser.set_defaults(handler=_handle)

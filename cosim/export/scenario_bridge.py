@@ -69,10 +69,3 @@ def master_side_blocks(scenario) -> dict[str, Any]:
     import dataclasses
 
     return {"disturbance": scenario.disturbance.type, "fault": dataclasses.asdict(scenario.actuator_fault)}
-
-
-def load(path, overrides=()):
-    """Load and resolve a scenario file (cosim.scenario.load_scenario)."""
-    from cosim.scenario import load_scenario
-
-    return load_scenario(path, overrides or ())

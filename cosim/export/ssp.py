@@ -276,35 +276,3 @@ def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fm
             zf.writestr("resources/controller.ssv", _ssv("controller", {"h": h}, {"h": "Real"}))
         partial.replace(output)
     return output
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def _handle(args) -> int:
-    scenario = bridge.load(args.scenario, args.overrides)
-    print(export_ssp(scenario, args.output, controller_fmu=args.controller_fmu))
-    return 0
-
-
-def register(subparsers) -> None:
-    """Add ``cosim export-ssp SCENARIO -o System.ssp``."""
-    parser = subparsers.add_parser(
-        "export-ssp",
-        help="write the scenario's plant FMU, controller FMU, connections and parameters as an SSP 1.0 package",
-        description="Export the closed loop as an SSP 1.0 package (libcosim and other SSP masters run it). "
-        "The disturbance and the actuator fault are master-side blocks and are not exported.",
-    )
-    parser.add_argument("scenario", help="scenario TOML file")
-    parser.add_argument("-o", "--output", required=True, metavar="SSP", help="the .ssp file to write")
-    parser.add_argument(
-        "--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now"
-    )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a scenario key (as in cosim run); repeatable",
-    )
-    parser.set_defaults(handler=_handle)

@@ -8,13 +8,12 @@ type's unit. Array variables (FMI 3.0) show their dimensions after the name.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
 from cosim.fmi.archive import describe_fmu
 
-__all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table", "register"]
+__all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table"]
 
 _COLUMNS = ("name", "causality", "variability", "unit", "start", "description")
 
@@ -136,19 +135,3 @@ def format_variable_table(summary: FmuSummary) -> str:
         cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths)]
         lines.append("  ".join(cells + [row[-1]]).rstrip())
     return "\n".join(lines)
-
-
-def _run_inspect(args: argparse.Namespace) -> int:
-    print(format_variable_table(read_fmu_variables(args.fmu)))
-    return 0
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``cosim inspect PATH.fmu``."""
-    parser = subparsers.add_parser(
-        "inspect",
-        help="list an FMU's variables (name, causality, variability, unit, start, description)",
-        description="List the variables of any FMI 2.0 / 3.0 FMU.",
-    )
-    parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
-    parser.set_defaults(handler=_run_inspect)

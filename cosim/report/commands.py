@@ -19,21 +19,9 @@ unknown figure format, dpi or width not > 0) exits with code 2.
 
 from __future__ import annotations
 
-import argparse
-import math
 from pathlib import Path
 
 from cosim.errors import CosimError
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a number > 0")
-    return value
 
 
 def _split_paths_and_columns(items: list[str]) -> tuple[list[Path], list[str]]:
@@ -59,7 +47,7 @@ def _load_all(paths: list[Path]):
     return folders, [load_run_folder(f) for f in folders]
 
 
-def _handle_plot(args) -> int:
+def plot(args) -> int:
     from cosim.report.folders import (
         default_columns,
         find_run_folders,
@@ -96,7 +84,7 @@ def _handle_plot(args) -> int:
     return 0
 
 
-def _handle_diff(args) -> int:
+def diff(args) -> int:
     from cosim.report.diff import diff_runs, format_differences
     from cosim.report.folders import resolve_columns
     from cosim.report.plot import check_format, labels_of, plot_columns, save_figure_as
@@ -132,60 +120,9 @@ def _handle_diff(args) -> int:
     return 0
 
 
-def _handle_report(args) -> int:
+def report(args) -> int:
     from cosim.report.page import write_report
 
     path = write_report(args.folder, figures=False if args.no_figures else None if args.auto_figures else True)
     print(f"report written to {path}")
     return 0
-
-
-def register(subparsers) -> None:
-    """Add ``cosim plot``, ``cosim diff`` and ``cosim report`` to the CLI."""
-    from cosim.report.plot import DEFAULT_DPI, DEFAULT_WIDTH_IN
-
-    def figure_options(parser, *, default_output: str) -> None:
-        parser.add_argument(
-            "-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})"
-        )
-        parser.add_argument("--dpi", type=_positive, default=DEFAULT_DPI, help=f"resolution (default {DEFAULT_DPI})")
-        parser.add_argument(
-            "--width",
-            type=_positive,
-            default=DEFAULT_WIDTH_IN,
-            metavar="INCHES",
-            help=f"figure width (default {DEFAULT_WIDTH_IN:g} in)",
-        )
-        parser.add_argument("--title", metavar="TEXT", help="figure title")
-
-    plot = subparsers.add_parser(
-        "plot",
-        help="re-plot the columns of a result folder (units from its metadata)",
-        description="Re-plot a result folder written by run, compare or a sweep.",
-    )
-    plot.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
-    plot.add_argument("columns", nargs="*", metavar="COLUMN", help="columns to draw (default: e_d e_theta u u_tilde)")
-    figure_options(plot, default_output="default DIR/plot.png")
-    plot.set_defaults(handler=_handle_plot)
-
-    diff = subparsers.add_parser(
-        "diff",
-        help="overlay runs and print the largest difference per column",
-        description="Compare runs column by column (the first is the reference).",
-    )
-    diff.add_argument("items", nargs="+", metavar="DIR_OR_COLUMN", help="DIR_A DIR_B [DIR_C ...] [COLUMN ...]")
-    figure_options(diff, default_output="default: no figure")
-    diff.set_defaults(handler=_handle_diff)
-
-    report = subparsers.add_parser(
-        "report",
-        help="write DIR/report.html (one file: figures, metrics, provenance)",
-        description="Write a one-file HTML report of a result folder.",
-    )
-    report.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
-    group = report.add_mutually_exclusive_group()
-    group.add_argument("--no-figures", action="store_true", help="leave the figures out")
-    group.add_argument(
-        "--auto-figures", action="store_true", help="draw figures as the scenario's [output].figures says"
-    )
-    report.set_defaults(handler=_handle_report)
