@@ -98,7 +98,11 @@ def csv_rows(block: np.ndarray) -> str:
     n_rows, n_cols = block.shape
     if n_rows == 0:
         return ""
-    columns = [format_shortest(block[:, j]) for j in range(n_cols)]
+    # one formatting pass over the whole block, column after column: Arrow's per-call
+    # overhead is paid once per block instead of once per column (half the cost of a
+    # 1000 x 30 block); the columns are then zero-copy slices of the one result
+    text = format_shortest(np.ascontiguousarray(block.T).reshape(-1))
+    columns = [text.slice(j * n_rows, n_rows) for j in range(n_cols)]
     # "a,b,...,z" and "" joined by "\n": every row ends with a newline; the rows' bytes
     # are then one contiguous Arrow buffer, decoded once (no Python string per row)
     rows = pc.binary_join_element_wise(*columns, ",") if n_cols > 1 else columns[0]
