@@ -224,7 +224,10 @@ def write_result_folder(
     if scenario.output.report:  # report.html reads the folder: after metadata.json, failures included
         from cosim.report import write_report
 
-        path = _attempt(write_report, out)
+        data = {name: result[name] for name in result.dtype.names or ()} if len(result) else None
+        path = _attempt(write_report, out, data=data)  # the rows in memory, not timeseries.csv read back
         if path:
             files.append(path)
+            metadata["files"] = sorted({*metadata["files"], path.name})
+            write_json(out / "metadata.json", metadata)
     return summary, metadata, files, write_errors

@@ -42,7 +42,9 @@ def test_result_scenario_toml_reproduces_the_run_bit_for_bit(tmp_path, fmu2_path
         ],
         "unset": ["controller"],
     }
-    assert "scenario.toml" in meta["files"]
+    # the folder's file list is the folder (report.html included, written after metadata.json)
+    assert meta["files"] == sorted(p.name for p in first.iterdir() if p.is_file())
+    assert "scenario.toml" in meta["files"] and "report.html" in meta["files"]
     text = (first / "scenario.toml").read_text()
     assert "#   --unset controller" in text and "#   --set controller.R=0.002" in text
     assert main(["run", str(first / "scenario.toml"), "-o", str(second), "-q"]) == 0

@@ -104,8 +104,21 @@ def _read_json(path: Path) -> dict:
         raise CosimError(f"{path}: cannot be read as JSON: {exc}") from None
 
 
-def load_run_folder(path: str | os.PathLike) -> RunFolder:
+def load_run_folder(
+    path: str | os.PathLike, *, data: Mapping[str, np.ndarray] | None = None, read_timeseries: bool = True
+) -> RunFolder:
     """Read a run folder.
+
+    Parameters
+    ----------
+    path : path-like
+        The run folder.
+    data : mapping of column name to array, optional
+        The time series as the caller already holds it (the run that has just written
+        the folder): used instead of reading timeseries.csv back.
+    read_timeseries : bool
+        False leaves the time series out (``data`` empty, ``columns`` from
+        metadata.json's ``column_order``): for a report without figures.
 
     Raises
     ------
@@ -116,7 +129,19 @@ def load_run_folder(path: str | os.PathLike) -> RunFolder:
     if not is_run_folder(folder):
         missing = [name for name in RUN_FILES if not (folder / name).is_file()]
         raise CosimError(f"result folder {str(folder)!r}: not a run folder (missing {', '.join(missing)})")
-    csv_path = folder / "timeseries.csv"
+    metadata = _read_json(folder / "metadata.json")
+    summary = _read_json(folder / "summary.json")
+    if data is not None:
+        columns = dict(data)
+    elif read_timeseries:
+        columns = _read_timeseries(folder / "timeseries.csv")
+    else:
+        columns = {}
+    header = tuple(columns) if columns else tuple(metadata.get("column_order") or ())
+    return RunFolder(path=folder, data=columns, columns=header, metadata=metadata, summary=summary)
+
+
+def _read_timeseries(csv_path: Path) -> dict[str, np.ndarray]:
     import pandas as pd
 
     try:
@@ -127,16 +152,9 @@ def load_run_folder(path: str | os.PathLike) -> RunFolder:
     if not header or header[0] != "time":
         raise CosimError(f"{csv_path}: expected a header row starting with 'time', got {header[:3]}")
     try:
-        data = {name: frame[name].to_numpy(dtype=float) for name in header}
+        return {name: frame[name].to_numpy(dtype=float) for name in header}
     except (TypeError, ValueError) as exc:
         raise CosimError(f"{csv_path}: a column is not numeric: {exc}") from None
-    return RunFolder(
-        path=folder,
-        data=data,
-        columns=tuple(header),
-        metadata=_read_json(folder / "metadata.json"),
-        summary=_read_json(folder / "summary.json"),
-    )
 
 
 def resolve_columns(requested: Sequence[str], available: Sequence[str], *, source: str) -> list[str]:

@@ -33,7 +33,10 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 from cosim.report.folders import (
     RunFolder,
@@ -309,7 +312,9 @@ def collection_report_html(root: Path, folders: Sequence[Path], *, figures: bool
     return _page(f"cosim report: {root.name}", "\n".join(body))
 
 
-def write_report(path: str | os.PathLike, *, figures: bool | None = None) -> Path:
+def write_report(
+    path: str | os.PathLike, *, figures: bool | None = None, data: Mapping[str, np.ndarray] | None = None
+) -> Path:
     """Write ``path/report.html`` for a run folder or a folder of runs; return its path.
 
     Parameters
@@ -319,6 +324,10 @@ def write_report(path: str | os.PathLike, *, figures: bool | None = None) -> Pat
     figures : bool, optional
         Draw the figures; by default as the run's scenario says (``[output].figures``)
         for a run folder, and always for a folder of runs.
+    data : mapping of column name to array, optional
+        A run folder's time series as the caller holds it (the run that has just
+        written it), instead of reading timeseries.csv back. Without figures the
+        time series is not read at all.
 
     Raises
     ------
@@ -329,8 +338,11 @@ def write_report(path: str | os.PathLike, *, figures: bool | None = None) -> Pat
 
     root = Path(path)
     if is_run_folder(root):
-        run = load_run_folder(root)
-        text = run_report_html(run, figures=_figures_enabled(run.metadata) if figures is None else figures)
+        run = load_run_folder(root, read_timeseries=False)
+        draw = _figures_enabled(run.metadata) if figures is None else figures
+        if draw:
+            run = load_run_folder(root, data=data)
+        text = run_report_html(run, figures=draw)
     elif root.is_dir() and (root / "metadata.json").is_file():
         # a run that failed before its first row: metadata only, still worth a report
         run = RunFolder(
