@@ -54,6 +54,38 @@ def _masks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return by_rewrite & ~by_repr, by_repr
 
 
+# Arrow arrays are built from their buffers: pa.array and pa.scalar look for pandas
+# objects first and so import pandas (most of a second), which a run does not need.
+
+
+def _float64_array(values: np.ndarray):
+    import pyarrow as pa
+
+    return pa.Array.from_buffers(pa.float64(), values.size, [None, pa.py_buffer(values)])
+
+
+def _bool_array(mask: np.ndarray):
+    import pyarrow as pa
+
+    bits = np.packbits(mask, bitorder="little")
+    return pa.Array.from_buffers(pa.bool_(), mask.size, [None, pa.py_buffer(bits)])
+
+
+def _string_array(texts: list[str], *, repeat: int = 1):
+    """An Arrow string array of the ASCII ``texts`` (each ``repeat`` times, for one text)."""
+    import pyarrow as pa
+
+    if repeat > 1:
+        (text,) = texts
+        data = text.encode("ascii") * repeat
+        offsets = np.arange(repeat + 1, dtype=np.int32) * len(text)
+    else:
+        data = "".join(texts).encode("ascii")
+        offsets = np.zeros(len(texts) + 1, dtype=np.int32)
+        np.cumsum([len(t) for t in texts], out=offsets[1:])
+    return pa.Array.from_buffers(pa.string(), offsets.size - 1, [None, pa.py_buffer(offsets), pa.py_buffer(data)])
+
+
 def format_shortest(values: np.ndarray):
     """The ``repr`` of every element of a 1-D float64 array, as a ``pyarrow`` string array.
 
@@ -72,18 +104,18 @@ def format_shortest(values: np.ndarray):
     values = np.ascontiguousarray(values, dtype=np.float64)
     if values.size and (np.all(values == values[0]) or np.all(np.isnan(values))):
         # a constant column (zeros, NaN for a signal the controller lacks): one repr
-        return pa.array(np.full(values.size, repr(float(values[0])), dtype=object), type=pa.string())
+        return _string_array([repr(float(values[0]))], repeat=values.size)
     with np.errstate(invalid="ignore"):
         by_rewrite, by_repr = _masks(values)
-    text = pa.array(values).cast(pa.string())
+    text = _float64_array(values).cast(pa.string())
     if by_rewrite.any():
-        subset = pc.filter(text, pa.array(by_rewrite))
+        subset = pc.filter(text, _bool_array(by_rewrite))
         for pattern, replacement in _REWRITES:
             subset = pc.replace_substring_regex(subset, pattern=pattern, replacement=replacement)
-        text = pc.replace_with_mask(text, pa.array(by_rewrite), subset)
+        text = pc.replace_with_mask(text, _bool_array(by_rewrite), subset)
     if by_repr.any():
-        replacements = pa.array([repr(v) for v in values[by_repr].tolist()], type=pa.string())
-        text = pc.replace_with_mask(text, pa.array(by_repr), replacements)
+        replacements = _string_array([repr(v) for v in values[by_repr].tolist()])
+        text = pc.replace_with_mask(text, _bool_array(by_repr), replacements)
     return text
 
 
@@ -92,7 +124,6 @@ def csv_rows(block: np.ndarray) -> str:
 
     Each cell is ``repr(float(cell))`` (see :func:`format_shortest`).
     """
-    import pyarrow as pa
     import pyarrow.compute as pc
 
     n_rows, n_cols = block.shape
@@ -105,7 +136,7 @@ def csv_rows(block: np.ndarray) -> str:
     columns = [text.slice(j * n_rows, n_rows) for j in range(n_cols)]
     # "a,b,...,z" and "" joined by "\n": every row ends with a newline; the rows' bytes
     # are then one contiguous Arrow buffer, decoded once (no Python string per row)
-    rows = pc.binary_join_element_wise(*columns, ",") if n_cols > 1 else columns[0]
-    lines = pc.binary_join_element_wise(rows, pa.scalar(""), "\n")
+    rows = pc.binary_join_element_wise(*columns, _string_array([","], repeat=n_rows)) if n_cols > 1 else columns[0]
+    lines = pc.binary_join_element_wise(rows, _string_array([""], repeat=n_rows), _string_array(["\n"], repeat=n_rows))
     offsets = np.frombuffer(lines.buffers()[1], dtype=np.int32, count=len(lines) + 1, offset=4 * lines.offset)
     return lines.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]].decode("ascii")
