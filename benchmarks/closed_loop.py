@@ -7,10 +7,17 @@ step, same output interval). Neither writes files. Each is repeated and the fast
 time kept, since the machine is shared. It also reports the process's peak resident
 memory (``ru_maxrss``) and, with ``--stop 600``, shows that a 10-minute run (600 000
 steps) stays bounded: the recorder's preallocated float64 rows (8 bytes per cell)
-plus the reference arrays, no per-step Python objects. The last line is the ratio
-closed/open (target: <= 0.25).
+plus the reference arrays, no per-step Python objects.
 
-    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N] [--stop S]
+The same closed loop also runs on the FMU's Model Exchange interface (the plant's
+Dormand-Prince integrator, compiled into the loop, rtol 1e-10), and the ratio ME
+closed loop / CS closed loop is printed (target: <= 2); ``--me-python`` also times
+the ME closed loop on the Python loop, the reference.
+
+The last line is the ratio closed/open (target: <= 0.25); the line before it the
+ratio ME/CS.
+
+    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N] [--stop S] [--me-python]
 """
 
 from __future__ import annotations
@@ -30,17 +37,19 @@ from cosim.scenario import load_scenario, n_steps
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def time_closed_loop(scenario, *, loop: str = "auto") -> float:
+def time_closed_loop(scenario, *, interface: str = "cs", loop: str = "compiled") -> float:
     fmu = assemble.fmu_path(scenario)
     mapping = assemble.plant_mapping(scenario)
     A, B = assemble.design_model(scenario, fmu=fmu, mapping=mapping)
     controller = assemble.build_controller(scenario, A, B)
-    with FmuPlant(fmu, mapping, interface="cs") as plant:
+    with FmuPlant(fmu, mapping, interface=interface) as plant:
         master = assemble.build_master(scenario, plant, controller, A, B)
         master.loop = loop
         start = time.perf_counter()
         master.run([Recorder()])
-        return time.perf_counter() - start
+        elapsed = time.perf_counter() - start
+        assert master.loop_used == loop, (interface, master.loop_used)
+        return elapsed
 
 
 def time_open_loop(scenario) -> float:
@@ -65,23 +74,31 @@ def main() -> None:
     parser.add_argument("--scenario", default=str(ROOT / "scenarios" / "paper-s1.toml"))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--stop", type=float, default=None, help="override simulation.stop (s)")
+    parser.add_argument("--me-python", action="store_true", help="also time the ME closed loop on the Python loop")
     args = parser.parse_args()
     overrides = [f"simulation.stop={args.stop!r}"] if args.stop is not None else []
     scenario = load_scenario(args.scenario, overrides)
     time_closed_loop(scenario)  # warm-up: numba kernels, FMU extraction, LMI solve
+    time_closed_loop(scenario, interface="me")
     closed = min(time_closed_loop(scenario) for _ in range(args.repeat))
     # read before fmpy runs: its result (lists of Python rows) would dominate the peak
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    closed_me = min(time_closed_loop(scenario, interface="me") for _ in range(args.repeat))
+    python_me = time_closed_loop(scenario, interface="me", loop="python") if args.me_python else None
     opened = min(time_open_loop(scenario) for _ in range(args.repeat))
     steps = n_steps(scenario)
     print(f"steps: {steps}")
     print(f"closed loop (master + controller + recorder): {closed:.3f} s ({1e6 * closed / steps:.2f} us/step)")
+    print(f"closed loop, Model Exchange (compiled DOPRI5): {closed_me:.3f} s ({1e6 * closed_me / steps:.2f} us/step)")
+    if python_me is not None:
+        print(f"closed loop, Model Exchange, Python loop: {python_me:.3f} s ({1e6 * python_me / steps:.2f} us/step)")
     print(f"open loop (fmpy.simulate_fmu): {opened:.3f} s ({1e6 * opened / steps:.2f} us/step)")
     recorder_mib = (steps + 1) * 30 * 8 / 2**20
     print(
         f"peak resident memory of the closed loops: {peak_mib:.0f} MiB "
         f"(the recorder's rows, 30 float64 columns: {recorder_mib:.0f} MiB)"
     )
+    print(f"ME closed loop / CS closed loop: {closed_me / closed:.2f}")
     print(f"closed/open ratio: {closed / opened:.2f}")
 
 

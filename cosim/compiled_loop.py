@@ -40,11 +40,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from controller.kernels import proposed_step
+from cosim.fmi.c_calls import call_do_step2, call_do_step3, call_i64x4, call_i64x5, load_u8
+from cosim.fmi.me_kernel import me_advance
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 #: Rows per block handed to the observers.
@@ -61,103 +61,32 @@ STOP_TERMINATE = 4  # FMI 3 terminateSimulation after doStep; row recorded
 STOP_GET_OUTPUTS = 5  # get-real status > 1 or non-finite outputs after doStep; row recorded
 
 
-# ----------------------------------------------------------------------- C calls by address
-# Pointers travel as int64: on x86-64 and AArch64 a pointer argument is passed exactly
-# as a 64-bit integer, so the C functions are declared with i64 for every pointer.
-
-
-def _i64(n):
-    return [ir.IntType(64)] * n
-
-
-@intrinsic
-def _call_i64x4(typingctx, address, a, b, c, d):
-    """int32 f(ptr, ptr, size_t, ptr): fmi2SetReal / fmi2GetReal."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), _i64(4))
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_i64x5(typingctx, address, a, b, c, d, e):
-    """int32 f(ptr, ptr, size_t, ptr, size_t): fmi3SetFloat64 / fmi3GetFloat64."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), _i64(5))
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_do_step2(typingctx, address, instance, t, h):
-    """fmi2Status fmi2DoStep(c, t, h, fmi2Boolean noSetFMUStatePriorToCurrentPoint = 1)."""
-    sig = types.int32(types.int64, types.int64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64), ir.DoubleType(), ir.DoubleType(), ir.IntType(32)])
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, [args[1], args[2], args[3], ir.Constant(ir.IntType(32), 1)])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_do_step3(typingctx, address, instance, t, h, event_needed, terminate, early_return, last_time):
-    """fmi3Status fmi3DoStep(inst, t, h, true, bool*, bool*, bool*, double*)."""
-    sig = types.int32(
-        types.int64, types.int64, types.float64, types.float64, types.int64, types.int64, types.int64, types.int64
-    )
-
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        f64 = ir.DoubleType()
-        fnty = ir.FunctionType(ir.IntType(32), [i64, f64, f64, ir.IntType(8), i64, i64, i64, i64])
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, [args[1], args[2], args[3], ir.Constant(ir.IntType(8), 1), *args[4:]])
-
-    return sig, codegen
-
-
-@intrinsic
-def _load_u8(typingctx, address):
-    """The byte at ``address`` (a C ``bool``), as int64."""
-    sig = types.int64(types.int64)
-
-    def codegen(context, builder, signature, args):
-        pointer = builder.inttoptr(args[0], ir.IntType(8).as_pointer())
-        return builder.zext(builder.load(pointer), ir.IntType(64))
-
-    return sig, codegen
-
-
 # ------------------------------------------------------------------------------ the kernel
 # ip (int64 parameters): see CompiledLoop.__init__
 
 
 @njit(cache=True)
-def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell):
-    """doStep from t over h, then read y at t + h; (code, status): STOP_NONE when all is well."""
+def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me):
+    """The plant step from t over h (doStep, or the ME integrator's step), then read y at
+    t + h; (code, status): STOP_NONE when all is well."""
     version, instance, get_real, do_step = ip[0], ip[1], ip[3], ip[4]
     out_vrs, n_out, out_identity, out_ptr = ip[6], ip[8], ip[10], ip[12]
-    if version == 2:
-        status = _call_do_step2(do_step, instance, t, h)
+    if ip[17] != 0:  # Model Exchange: a stop was handed back already, status 0
+        mp, x, xs, K, atol, cells = me
+        if me_advance(mp, t, h, x, xs, K, atol, cells) != 0:
+            return STOP_DO_STEP, 0
     else:
-        status = _call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
-    if status != 0 or (version == 3 and _load_u8(ip[14]) != 0):
-        return STOP_DO_STEP, status
+        if version == 2:
+            status = call_do_step2(do_step, instance, t, h)
+        else:
+            status = call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
+        if status != 0 or (version == 3 and load_u8(ip[14]) != 0):
+            return STOP_DO_STEP, status
     time_cell[0] = t + h  # FmuPlant.do_step: the plant time is t + h while it reads the outputs
     if version == 2:
-        status = _call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
+        status = call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
     else:
-        status = _call_i64x5(get_real, instance, out_vrs, n_out, out_ptr, n_out)
+        status = call_i64x5(get_real, instance, out_vrs, n_out, out_ptr, n_out)
     if status != 0:
         return STOP_GET_OUTPUTS, status
     for j in range(4):
@@ -205,6 +134,7 @@ def _run_block(
     sig,
     block,
     stop_values,
+    me,
 ):
     """Fill ``block[:m]`` with the rows k_start .. k_start + m - 1; return (code, m, status).
 
@@ -221,7 +151,7 @@ def _run_block(
     e = np.empty(4)
     applied = np.empty(3)
     if step_first:
-        code, status = _fmu_step(ip, t0 + (k_start - 1) * h, h, y, out_fmu, out_scale, out_offset, time_cell)
+        code, status = _fmu_step(ip, t0 + (k_start - 1) * h, h, y, out_fmu, out_scale, out_offset, time_cell, me)
         if code != STOP_NONE:
             return code, 0, status
     for i in range(n_rows):
@@ -277,16 +207,16 @@ def _run_block(
             else:
                 in_fmu[j] = (applied[in_order[j]] - in_offset[j]) * in_inv_scale[j]
         if version == 2:
-            status = _call_i64x4(set_real, instance, in_vrs, n_in, in_ptr)
+            status = call_i64x4(set_real, instance, in_vrs, n_in, in_ptr)
         else:
-            status = _call_i64x5(set_real, instance, in_vrs, n_in, in_ptr, n_in)
+            status = call_i64x5(set_real, instance, in_vrs, n_in, in_ptr, n_in)
         if status != 0:
             stop_values[0] = t
             stop_values[1] = u_tilde
             stop_values[2] = f_dist
             stop_values[3] = tau_dist
             return STOP_SET_INPUTS, i, status
-        code, status = _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell)
+        code, status = _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me)
         if code != STOP_NONE:
             return code, i + 1, status
     return STOP_NONE, n_rows, 0
@@ -331,14 +261,15 @@ class CompiledLoop:
         self.stage = "initialisation"
         self._in_order = np.array([MASTER_INPUTS.index(n) for n in master.plant.input_names], dtype=np.int64)
         handles = native.handles
-        three = native.fmi_version == 3
+        model_exchange = native.interface == "me"
+        three = native.fmi_version == 3 and not model_exchange
         self._ip = np.array(
             [
                 native.fmi_version,
                 handles["instance"],
                 handles["set_real"],
                 handles["get_real"],
-                handles["do_step"],
+                0 if model_exchange else handles["do_step"],
                 native.input_vrs,
                 native.output_vrs,
                 native.n_inputs,
@@ -351,8 +282,18 @@ class CompiledLoop:
                 handles["terminate"] if three else 0,
                 handles["early_return"] if three else 0,
                 handles["last_time"] if three else 0,
+                int(model_exchange),
             ],
             dtype=np.int64,
+        )
+        # the ME step's parameters and the integrator's buffers (empty in Co-Simulation)
+        self._me = (
+            native.me_params,
+            native.states,
+            native.stage_states,
+            native.derivatives,
+            native.abs_tolerances,
+            native.me_cells,
         )
 
     def run(self, *, y, z_ref, r_values, fault, disturbance, observers) -> None:
@@ -412,6 +353,7 @@ class CompiledLoop:
                 self.sig,
                 block,
                 stop_values,
+                self._me,
             )
             step_first = False
             # Handed over in slices: every observer has seen row k0 before the next one

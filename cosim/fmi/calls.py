@@ -309,6 +309,7 @@ class Fmi2Calls(_FmpyCalls):
         from fmpy.logging import addLoggerProxy
 
         self.version = 2
+        self._kind = kind
         self._fmi2 = fmi2
         cls = fmi2.FMU2Slave if kind == "cs" else fmi2.FMU2Model
         self.fmu = cls(
@@ -357,14 +358,29 @@ class Fmi2Calls(_FmpyCalls):
         return list(self.fmu.getReal(list(vrs)))
 
     def native_handles(self) -> dict[str, int]:
-        """C addresses for a compiled Co-Simulation loop (see :mod:`cosim.fmi.native`):
-        ``instance``, ``set_real``, ``get_real``, ``do_step`` (fmi2SetReal, fmi2GetReal,
-        fmi2DoStep); valid while the FMU is instantiated."""
-        return {
+        """C addresses for a compiled loop (see :mod:`cosim.fmi.native`), valid while the
+        FMU is instantiated: ``instance``, ``set_real``, ``get_real`` (fmi2SetReal,
+        fmi2GetReal) and, in Co-Simulation, ``do_step`` (fmi2DoStep); in Model Exchange
+        ``set_time``, ``set_states``, ``get_derivatives``, ``completed_step``
+        (fmi2SetTime, fmi2SetContinuousStates, fmi2GetDerivatives,
+        fmi2CompletedIntegratorStep) and ``enter_event``, ``terminate``: the addresses
+        of the two fmi2Boolean outputs of the latter that :meth:`completed_integrator_step`
+        reads."""
+        handles = {
             "instance": _address(self.component),
             "set_real": _address(self._raw_set_real),
             "get_real": _address(self._raw_get_real),
-            "do_step": _address(self._raw_do_step),
+        }
+        if self._kind == "cs":
+            return {**handles, "do_step": _address(self._raw_do_step)}
+        return {
+            **handles,
+            "set_time": _address(self._raw_set_time),
+            "set_states": _address(self._raw_set_states),
+            "get_derivatives": _address(self._raw_get_derivatives),
+            "completed_step": _address(self._raw_completed_step),
+            "enter_event": ctypes.addressof(self._enter_event),
+            "terminate": ctypes.addressof(self._terminate),
         }
 
     def set_parameter(self, variable: Any, value: Any) -> None:
@@ -423,6 +439,7 @@ class Fmi3Calls(_FmpyCalls):
         from fmpy import fmi3
 
         self.version = 3
+        self._kind = kind
         cls = fmi3.FMU3Slave if kind == "cs" else fmi3.FMU3Model
         self.fmu = cls(
             guid=extracted.model_description.guid,
@@ -472,11 +489,26 @@ class Fmi3Calls(_FmpyCalls):
         reads afterwards (``event_needed``, ``terminate``, ``early_return``: C bool;
         ``last_time``: double), so that :meth:`terminate_requested`,
         :meth:`discard_is_terminate` and :meth:`last_successful_time` see a compiled
-        loop's doStep as their own."""
-        return {
+        loop's doStep as their own. In Model Exchange: as :meth:`Fmi2Calls.native_handles`
+        (fmi3SetTime, fmi3SetContinuousStates, fmi3GetContinuousStateDerivatives,
+        fmi3CompletedIntegratorStep, its two bool outputs)."""
+        handles = {
             "instance": _address(self.component),
             "set_real": _address(self._raw_set_real),
             "get_real": _address(self._raw_get_real),
+        }
+        if self._kind != "cs":  # fmi3SetTime, ..., fmi3CompletedIntegratorStep and its bool outputs
+            return {
+                **handles,
+                "set_time": _address(self._raw_set_time),
+                "set_states": _address(self._raw_set_states),
+                "get_derivatives": _address(self._raw_get_derivatives),
+                "completed_step": _address(self._raw_completed_step),
+                "enter_event": ctypes.addressof(self._flag_a),
+                "terminate": ctypes.addressof(self._flag_b),
+            }
+        return {
+            **handles,
             "do_step": _address(self._raw_do_step),
             "event_needed": ctypes.addressof(self._flag_a),
             "terminate": ctypes.addressof(self._flag_b),

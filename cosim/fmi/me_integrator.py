@@ -44,19 +44,14 @@ from cosim.fmi.calls import ModelExchangeCalls, status_label
 
 __all__ = ["DormandPrinceIntegrator", "IntegratorError"]
 
-# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett, Wanner I, II.5).
-_DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-_DP_A = [
-    np.array([]),
-    np.array([1 / 5]),
-    np.array([3 / 40, 9 / 40]),
-    np.array([44 / 45, -56 / 15, 32 / 9]),
-    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
-    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
-    np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]),
-]
-# b (5th order, = last row of A, FSAL) minus b_hat (4th order embedded).
-_DP_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+# What a compiled Model Exchange step hands back to this integrator
+# (:meth:`DormandPrinceIntegrator.handle_compiled_stop`): the cases it does not handle itself.
+HAND_BACK_DERIVATIVES_STATUS = 1  # a set-time / set-states / get-derivatives status other than OK
+HAND_BACK_COMPLETED_STEP = 2  # completedIntegratorStep: not OK, enterEventMode or terminateSimulation
+HAND_BACK_TIME_EVENT = 3  # an accepted step ended at the next time event
+HAND_BACK_NON_FINITE = 4  # the error norm is not finite (aux: the step size)
+HAND_BACK_STEP_COLLAPSE = 5  # the step size fell below its floor (aux: the step size)
+HAND_BACK_NOT_CONTIGUOUS = 6  # the step does not start where the integrator stands
 
 
 class IntegratorError(Exception):
@@ -132,6 +127,15 @@ class DormandPrinceIntegrator:
         self._get_derivatives = [calls.derivatives_getter(k_pointers[i], n) for i in range(7)]
         self._completed_needed = completed_step_needed
         self.time = 0.0
+        # imported here: the numba helpers are compiled (or loaded) only for ME plants
+        from cosim.fmi import dopri5
+
+        self._nodes = dopri5.DP_C.tolist()
+        self._stage_state, self._error_norm, self._step_factor = (
+            dopri5.stage_state,
+            dopri5.error_norm,
+            dopri5.step_factor,
+        )
 
     def _event_iteration(self, t: float) -> None:
         terminate, next_time = self._calls.event_iteration()
@@ -177,6 +181,34 @@ class DormandPrinceIntegrator:
         self._calls.enter_event_mode()
         self._event_iteration(t)
 
+    def _completed_step_outcome(self, status: int, enter_event: bool, terminate: bool, t: float) -> None:
+        """completedIntegratorStep at ``t`` returned something else than OK, or asks for an
+        event or the end: a warning counted, IntegratorError, or the event handled."""
+        if status > 1:
+            raise IntegratorError(
+                f"completedIntegratorStep at t = {t:.12g} s returned {status_label(status)}", status=status
+            )
+        if status == 1:
+            self._on_warning(f"completedIntegratorStep at t = {t:.12g} s", t)
+        if terminate:
+            raise IntegratorError(f"the FMU requested to terminate the simulation at t = {t:.12g} s", terminated_at=t)
+        if enter_event:
+            self._handle_event(t)
+
+    def _not_contiguous(self, t: float) -> IntegratorError:
+        return IntegratorError(
+            f"do_step(t = {t:.12g} s) called while the plant is at t = {self.time:.12g} s; "
+            "communication steps must be contiguous"
+        )
+
+    @staticmethod
+    def _non_finite(t: float, hs: float) -> IntegratorError:
+        return IntegratorError(f"the state became non-finite integrating from t = {t:.12g} s with step {hs:.3g} s")
+
+    @staticmethod
+    def _step_collapse(step: float, t: float) -> IntegratorError:
+        return IntegratorError(f"the integrator step size fell below {step:.3g} s at t = {t:.12g} s")
+
     def advance(self, t: float, h: float) -> None:
         """Integrate from ``t`` to ``t + h`` (s); the FMU then holds the state at ``t + h``.
 
@@ -187,17 +219,15 @@ class DormandPrinceIntegrator:
             size collapse, or a ``t`` that is not where the integrator stands.
         """
         if abs(t - self.time) > 1e-9 * max(1.0, abs(t)):
-            raise IntegratorError(
-                f"do_step(t = {t:.12g} s) called while the plant is at t = {self.time:.12g} s; "
-                "communication steps must be contiguous"
-            )
+            raise self._not_contiguous(t)
         t_end = t + h
         if self.n == 0:
             self._set_time(t_end)
             self.time = t_end
             return
-        K, A, x, xs, n_states = self._K, _DP_A, self.x, self._x_stage, self.n
+        K, x, xs = self._K, self.x, self._x_stage
         rtol, atol = self._rtol, self._atol
+        stage_state, error_norm, step_factor = self._stage_state, self._error_norm, self._step_factor
         step = self._h if self._h is not None else h
         # The inputs changed at t: the derivative there must be evaluated afresh.
         xs[:] = x
@@ -210,19 +240,12 @@ class DormandPrinceIntegrator:
             last = step >= remaining * (1.0 - 1e-12)
             hs = remaining if last else step
             for i in range(1, 7):
-                np.dot(A[i], K[:i], out=xs)
-                xs *= hs
-                xs += x
-                self._rhs(i, stop if (last and i >= 5) else t + _DP_C[i] * hs)
-            ratio = np.dot(_DP_E, K)
-            ratio *= hs
-            ratio /= atol + rtol * np.maximum(np.abs(x), np.abs(xs))
-            norm = math.sqrt(ratio.dot(ratio) / n_states)
+                stage_state(i, K, hs, x, xs)
+                self._rhs(i, stop if (last and i >= 5) else t + self._nodes[i] * hs)
+            norm = error_norm(K, hs, x, xs, atol, rtol)
             if not math.isfinite(norm):
-                raise IntegratorError(
-                    f"the state became non-finite integrating from t = {t:.12g} s with step {hs:.3g} s"
-                )
-            factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm**-0.2))
+                raise self._non_finite(t, hs)
+            factor = step_factor(norm)
             if norm <= 1.0:
                 t = stop if last else t + hs
                 x[:] = xs
@@ -234,20 +257,11 @@ class DormandPrinceIntegrator:
                     step = hs * factor
                 if self._completed_needed:
                     status, enter_event, terminate = self._calls.completed_integrator_step()
-                    if status > 1:
-                        raise IntegratorError(
-                            f"completedIntegratorStep at t = {t:.12g} s returned {status_label(status)}", status=status
-                        )
-                    if status == 1:
-                        self._on_warning(f"completedIntegratorStep at t = {t:.12g} s", t)
-                    if terminate:
-                        raise IntegratorError(
-                            f"the FMU requested to terminate the simulation at t = {t:.12g} s", terminated_at=t
-                        )
-                    if enter_event:
-                        self._handle_event(t)
-                        xs[:] = x
-                        self._rhs(0, t)
+                    if status or enter_event or terminate:
+                        self._completed_step_outcome(status, enter_event, terminate, t)
+                        if enter_event:
+                            xs[:] = x
+                            self._rhs(0, t)
                 if last and self._next_event is not None and stop == self._next_event:
                     self._handle_event(t)
                     xs[:] = x
@@ -257,10 +271,35 @@ class DormandPrinceIntegrator:
             else:
                 step = hs * factor
                 if step < 1e-14 * max(1.0, abs(t)):
-                    raise IntegratorError(f"the integrator step size fell below {step:.3g} s at t = {t:.12g} s")
+                    raise self._step_collapse(step, t)
         self._h = step
         self.time = t_end
         # The FMU already holds (t_end, x) from the last accepted stage evaluation.
+
+    def handle_compiled_stop(self, what: int, status: int, t: float, aux: float) -> None:
+        """What a compiled Model Exchange step (:mod:`cosim.fmi.me_kernel`) hands back:
+        the case ``what`` (``HAND_BACK_*``) met at ``t``, handled by the code that
+        handles it in :meth:`advance` (so the same warnings and the same errors). Returns
+        when the step goes on (a warning, an event handled); raises IntegratorError (or
+        what the event handling raises) when it does not.
+
+        ``status``: the FMU status; for ``HAND_BACK_COMPLETED_STEP``, plus 8 when it asks
+        to enter event mode and 16 when it asks to terminate. ``aux``: the step size.
+        """
+        if what == HAND_BACK_DERIVATIVES_STATUS:
+            self._status(status, t)
+        elif what == HAND_BACK_COMPLETED_STEP:
+            self._completed_step_outcome(status & 7, bool(status & 8), bool(status & 16), t)
+        elif what == HAND_BACK_TIME_EVENT:
+            self._handle_event(t)
+        elif what == HAND_BACK_NON_FINITE:
+            raise self._non_finite(t, aux)
+        elif what == HAND_BACK_STEP_COLLAPSE:
+            raise self._step_collapse(aux, t)
+        elif what == HAND_BACK_NOT_CONTIGUOUS:
+            raise self._not_contiguous(t)
+        else:
+            raise IntegratorError(f"unknown hand-back {what} from the compiled Model Exchange step at t = {t:.12g} s")
 
     def derivatives_at(self, t: float, x_fmu: np.ndarray) -> np.ndarray:
         """Derivatives (FMU units) at state ``x_fmu`` and time ``t`` with the current inputs.

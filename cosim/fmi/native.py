@@ -1,24 +1,40 @@
-"""The C-level handles of an initialised Co-Simulation :class:`cosim.fmi.FmuPlant`.
+"""The C-level handles of an initialised :class:`cosim.fmi.FmuPlant` (CS or ME) for a compiled loop.
 
-A compiled loop (:mod:`cosim.compiled_loop`) calls the FMU's set-real, doStep and
-get-real C functions itself, on the plant's own value-reference and value buffers.
-Whenever one of those calls returns anything but OK (or an FMI 3 FMU asks to end
-the simulation, or an output may be non-finite), the loop stops and hands the
-status to this interface, which runs the plant's own status handling on it: the
-same warnings counted (with the same times), the same
+A compiled loop (:mod:`cosim.compiled_loop`) calls the FMU's set-real and get-real C
+functions itself, on the plant's own value-reference and value buffers, and advances
+the plant either with the FMU's own doStep (Co-Simulation) or, in Model Exchange,
+with :func:`cosim.fmi.me_kernel.me_advance`: the plant's Dormand-Prince integrator
+ported to numba, working on the integrator's own state, stage and derivative buffers
+and calling the FMU's set-time / set-continuous-states / get-derivatives /
+completed-integrator-step functions by address. The loop itself does not know which
+(:attr:`NativeStepInterface.interface` selects the step inside the kernel).
+
+Whenever a set-real, doStep or get-real call returns anything but OK (or an FMI 3
+FMU asks to end the simulation, or an output may be non-finite), the loop stops and
+hands the status to this interface, which runs the plant's own status handling on
+it: the same warnings counted (with the same times), the same
 :class:`~cosim.errors.SimulationError` or :class:`~cosim.errors.PlantTerminated`,
 the same state of the plant afterwards (Error and Fatal remembered, no call after
-Fatal). So the compiled loop reports exactly what the Python loop reports.
+Fatal). Inside a Model Exchange step, whatever the plain step does not cover (a
+status other than OK, an event, a terminate request, see :mod:`cosim.fmi.me_kernel`)
+is handed back at once through a ctypes callback to the integrator's own code
+(:meth:`~cosim.fmi.me_integrator.DormandPrinceIntegrator.handle_compiled_stop`); an
+exception raised there is kept and re-raised by :meth:`NativeStepInterface.step_status`
+as ``FmuPlant.do_step`` raises it. So the compiled loop reports exactly what the
+Python loop reports.
 
 The plant time: while the loop runs, :attr:`NativeStepInterface.time_cell` holds
 what ``FmuPlant.time`` would hold (the loop writes ``t + h`` into it before reading
 the outputs of the step from ``t``, as ``FmuPlant.do_step`` does), and the FMU's log
 messages are stamped from it. :meth:`NativeStepInterface.begin` and
-:meth:`~NativeStepInterface.end` bracket the loop.
+:meth:`~NativeStepInterface.end` bracket the loop (and hand the integrator's time,
+step size and next time event to the kernel and back).
 """
 
 from __future__ import annotations
 
+import ctypes
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -37,10 +53,15 @@ class NativeStepInterface:
     ----------
     fmi_version : int
         2 or 3 (the argument lists of the C functions differ).
+    interface : {"cs", "me"}
+        How the plant advances: the FMU's doStep, or the ME integrator.
     handles : dict of str to int
-        C addresses: ``instance``, ``set_real``, ``get_real``, ``do_step`` and for
-        FMI 3 ``event_needed``, ``terminate``, ``early_return``, ``last_time`` (the
-        doStep output arguments the plant reads afterwards).
+        C addresses: ``instance``, ``set_real``, ``get_real``; in Co-Simulation
+        ``do_step`` and for FMI 3 ``event_needed``, ``terminate``, ``early_return``,
+        ``last_time`` (the doStep output arguments the plant reads afterwards); in
+        Model Exchange ``set_time``, ``set_states``, ``get_derivatives``,
+        ``completed_step`` (0 when the FMU declares it not needed), ``enter_event``,
+        ``terminate`` (see :meth:`cosim.fmi.Fmi2Calls.native_handles`).
     input_vrs, output_vrs : int
         Addresses of the value-reference arrays (uint32).
     inputs_fmu, outputs_fmu : ndarray
@@ -52,6 +73,14 @@ class NativeStepInterface:
         No conversion at all (the plant then copies values unchanged).
     time_cell : ndarray, shape (1,)
         The plant time while a compiled loop runs.
+    me_params : ndarray of int64
+        Model Exchange: the parameters of :func:`cosim.fmi.me_kernel.me_advance`
+        (``MP_*`` slots; empty in Co-Simulation).
+    states, stage_states, derivatives, abs_tolerances, me_cells : ndarray
+        Model Exchange: the integrator's state x, stage state xs (the buffer its
+        set-states call reads), stage derivatives K (7 x n), absolute tolerances,
+        and the cells time / carried step size / next time event / rtol (NaN: none);
+        empty arrays of the same kinds in Co-Simulation.
     """
 
     def __init__(self, plant: FmuPlant) -> None:
@@ -75,11 +104,69 @@ class NativeStepInterface:
         self.output_offset = np.array(plant._out_offset, dtype=float).reshape(self.n_outputs)
         self.output_identity: bool = plant._out_identity
         self.time_cell = np.array([plant._time], dtype=float)
+        self.interface: str = plant.interface_used
+        self._integrator = plant._integrator
+        self._pending: BaseException | None = None
+        self.me_params = np.zeros(0, dtype=np.int64)
+        self.states = self.stage_states = self.abs_tolerances = self.me_cells = np.zeros(0)
+        self.derivatives = np.zeros((7, 0))
+        if self._integrator is not None:
+            self._set_up_model_exchange(plant)
+
+    def _set_up_model_exchange(self, plant: FmuPlant) -> None:
+        from cosim.fmi import me_kernel as mk
+
+        integrator = self._integrator
+        assert integrator is not None
+        handles = self.handles
+        self.states = integrator.x
+        self.stage_states = integrator._x_stage
+        self.derivatives = integrator._K
+        self.abs_tolerances = integrator._atol
+        self.me_cells = np.array([integrator.time, math.nan, math.nan, integrator._rtol])
+        # kept alive as long as this interface: the kernel calls it by address
+        self._hand_back_callback = _HAND_BACK_TYPE(self._hand_back)
+        params = np.zeros(mk.MP_LENGTH, dtype=np.int64)
+        params[mk.MP_VERSION] = self.fmi_version
+        params[mk.MP_INSTANCE] = handles["instance"]
+        params[mk.MP_SET_TIME] = handles["set_time"]
+        params[mk.MP_SET_STATES] = handles["set_states"]
+        params[mk.MP_GET_DERIVATIVES] = handles["get_derivatives"]
+        params[mk.MP_COMPLETED_STEP] = handles["completed_step"] if integrator._completed_needed else 0
+        params[mk.MP_ENTER_EVENT] = handles["enter_event"]
+        params[mk.MP_TERMINATE] = handles["terminate"]
+        params[mk.MP_N_STATES] = integrator.n
+        params[mk.MP_STAGE_STATES] = self.stage_states.ctypes.data
+        params[mk.MP_DERIVATIVES] = self.derivatives.ctypes.data
+        params[mk.MP_HAND_BACK] = ctypes.cast(self._hand_back_callback, ctypes.c_void_p).value or 0
+        self.me_params = params
+
+    def _hand_back(self, what: int, status: int, t: float, aux: float) -> int:
+        """The ME kernel's callback: the integrator's own handling; 1 (and the exception
+        kept for :meth:`step_status`) when it raised. Never lets an exception into C."""
+        integrator = self._integrator
+        assert integrator is not None
+        try:
+            integrator.handle_compiled_stop(what, status, t, aux)
+            return 0
+        except BaseException as exc:  # re-raised by step_status, as do_step would raise it
+            self._pending = exc
+            return 1
+        finally:
+            following = integrator._next_event
+            self.me_cells[2] = math.nan if following is None else following
 
     def begin(self) -> None:
-        """The compiled loop starts: the plant time is :attr:`time_cell` from now."""
+        """The compiled loop starts: the plant time is :attr:`time_cell` from now (and
+        the ME integrator's time, step size and next event are the kernel's cells)."""
         self.time_cell[0] = self._plant._time
         self._plant._native_time = self.time_cell
+        integrator = self._integrator
+        if integrator is not None:
+            cells = self.me_cells
+            cells[0] = integrator.time
+            cells[1] = math.nan if integrator._h is None else integrator._h
+            cells[2] = math.nan if integrator._next_event is None else integrator._next_event
 
     def end(self) -> None:
         """The compiled loop stopped (returned or raised): the plant keeps its time itself
@@ -87,6 +174,12 @@ class NativeStepInterface:
         plant = self._plant
         plant._native_time = None
         plant._time = float(self.time_cell[0])
+        integrator = self._integrator
+        if integrator is not None:
+            time, step, following = self.me_cells[:3].tolist()
+            integrator.time = time
+            integrator._h = None if math.isnan(step) else step
+            integrator._next_event = None if math.isnan(following) else following
         if not plant._out_identity:
             np.multiply(plant._out_fmu, plant._out_scale, out=plant._out_si)
             plant._out_si += plant._out_offset
@@ -99,14 +192,24 @@ class NativeStepInterface:
         plant._status_of_set_inputs(status, values)
 
     def step_status(self, t: float, h: float, status: int) -> np.ndarray:
-        """The doStep from ``t`` over ``h`` returned ``status`` (or OK with a terminate
-        request): as ``FmuPlant.do_step`` from there (a warning counted, or
-        SimulationError / PlantTerminated); if the step stands, the outputs at
-        ``t + h`` are read as the plant reads them and returned (SI, a new array)."""
+        """The step from ``t`` over ``h`` did not end as a plain OK: as ``FmuPlant.do_step``
+        from there. Co-Simulation: the doStep returned ``status`` (or OK with a
+        terminate request): a warning counted, or SimulationError / PlantTerminated.
+        Model Exchange: the kernel's step stopped on what the integrator raised in a
+        hand-back, which is raised as ``do_step`` raises it. If the step stands, the
+        outputs at ``t + h`` are read as the plant reads them and returned (SI, a new array)."""
         from cosim.fmi.cs_step import StepFailed as _StepFailed
+        from cosim.fmi.me_integrator import IntegratorError as _IntegratorError
 
         plant = self._plant
         plant._time = float(self.time_cell[0])
+        if self._integrator is not None:
+            exc, self._pending = self._pending, None
+            if exc is None:
+                exc = _IntegratorError(f"the compiled Model Exchange step from t = {t:.12g} s stopped with no cause")
+            if isinstance(exc, _IntegratorError):
+                plant._step_failed(exc, t)
+            raise exc
         try:
             plant._stepper.after_step(t, h, status)
         except _StepFailed as exc:
@@ -128,7 +231,8 @@ class NativeStepInterface:
         return plant.outputs()
 
 
-def _address_of(c_array) -> int:
-    import ctypes
+_HAND_BACK_TYPE = ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, ctypes.c_double, ctypes.c_double)
 
+
+def _address_of(c_array) -> int:
     return ctypes.addressof(c_array)

@@ -494,10 +494,11 @@ class FmuPlant:
         """What a compiled loop needs to step this plant without Python, or None.
 
         A :class:`cosim.fmi.native.NativeStepInterface` for an initialised, open,
-        steppable Co-Simulation plant (FMI 2 or 3); None for Model Exchange (its
-        integrator is Python code) or a plant that cannot be stepped.
+        steppable plant (FMI 2 or 3; Co-Simulation, or Model Exchange, whose
+        Dormand-Prince steps the loop then runs compiled); None for a plant that
+        cannot be stepped.
         """
-        if not self._steppable or self.interface_used != "cs":
+        if not self._steppable:
             return None
         from cosim.fmi.native import NativeStepInterface
 

@@ -1,0 +1,78 @@
+"""The arithmetic of one Dormand-Prince 5(4) step, compiled once for both ME integrators.
+
+:class:`cosim.fmi.me_integrator.DormandPrinceIntegrator` (the Python reference, whose
+FMU calls go through ctypes) and the compiled closed loop's Model Exchange step
+(:mod:`cosim.fmi.me_kernel`, whose FMU calls are made from numba) compute the stage
+states, the error norm and the step-size factor with these very functions. So the two
+paths round alike by construction: the same operations in the same order, with no
+BLAS kernel in between (numpy's ``dot`` may sum in another order, or with FMA, on
+another machine), and they agree to the last bit when the FMU answers alike.
+
+Tableau: Dormand & Prince 1980; Hairer, Norsett, Wanner I, II.5 (local extrapolation,
+FSAL: stage 6 is evaluated at the 5th-order solution).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["DP_A", "DP_C", "DP_E", "error_norm", "stage_state", "step_factor"]
+
+#: Nodes c_i of the 7 stages.
+DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+#: Coefficients a_ij (row i, j < i; zero elsewhere); row 6 is b (5th order).
+DP_A = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
+        [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
+        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
+        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
+        [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+    ]
+)
+#: b (5th order, = the last row of DP_A) minus b_hat (4th order embedded), per stage.
+DP_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+
+
+@njit(cache=True)
+def stage_state(i, K, hs, x, xs):
+    """``xs = x + hs * sum_{j<i} a_ij K_j``: the state at which stage ``i`` (1..6) is evaluated.
+
+    Summed over j in order, the sum times ``hs`` plus ``x`` (no FMA).
+    """
+    for m in range(x.shape[0]):
+        acc = DP_A[i, 0] * K[0, m]
+        for j in range(1, i):
+            acc += DP_A[i, j] * K[j, m]
+        xs[m] = acc * hs + x[m]
+
+
+@njit(cache=True)
+def error_norm(K, hs, x, xs, atol, rtol):
+    """RMS norm of the embedded error estimate, component ``m`` scaled by
+    ``atol_m + rtol * max(|x_m|, |xs_m|)`` (Hairer, Norsett, Wanner I, (4.11)); NaN
+    when ``xs`` is not finite."""
+    n = x.shape[0]
+    total = 0.0
+    for m in range(n):
+        acc = DP_E[0] * K[0, m]
+        for j in range(1, 7):
+            acc += DP_E[j] * K[j, m]
+        a, b = abs(x[m]), abs(xs[m])
+        bigger = a if a >= b else b  # NaN in xs stays NaN
+        ratio = acc * hs / (atol[m] + rtol * bigger)
+        total += ratio * ratio
+    return math.sqrt(total / n)
+
+
+@njit(cache=True)
+def step_factor(norm):
+    """The step-size factor after a trial step of error ``norm``: ``0.9 norm^(-1/5)`` in [0.2, 5]."""
+    if norm == 0.0:
+        return 5.0
+    return min(5.0, max(0.2, 0.9 * norm**-0.2))

@@ -1,0 +1,174 @@
+"""The Model Exchange step of the compiled closed loop: Dormand-Prince 5(4) in numba.
+
+:func:`me_advance` is :meth:`cosim.fmi.me_integrator.DormandPrinceIntegrator.advance`
+ported line by line: the same trial steps, the same acceptance test, the same
+step-size control and the same FMU calls in the same order (``SetTime``,
+``SetContinuousStates``, ``GetDerivatives`` per stage, ``CompletedIntegratorStep``
+per accepted step), made by C address (:mod:`cosim.fmi.c_calls`) on the integrator's
+own buffers, with the arithmetic of :mod:`cosim.fmi.dopri5` that the Python
+integrator uses too. So a compiled ME run computes the rows of the Python run.
+
+Whatever the Python integrator does besides the plain step, this step hands back to
+it, at the very point, through a ctypes callback (``mp[MP_HAND_BACK]``, made by
+:class:`cosim.fmi.native.NativeStepInterface`) that calls
+:meth:`~cosim.fmi.me_integrator.DormandPrinceIntegrator.handle_compiled_stop`: a
+status other than OK from any of those calls, ``enterEventMode`` or
+``terminateSimulation`` from ``CompletedIntegratorStep``, a time event reached, a
+non-finite error norm, a step-size collapse, a step that does not start where the
+integrator stands. A warning is counted there and the step goes on; an event is
+handled there by the FMI event iteration (new states, next time event) and the step
+goes on from its result; an error is raised there, kept by the callback, and this
+step returns 1 so that the loop stops and re-raises it as the Python loop would.
+State events cannot arise: the plant adapter refuses ME FMUs with event indicators.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from cosim.fmi.c_calls import (
+    call_completed_step2,
+    call_completed_step3,
+    call_hand_back,
+    call_i64x3,
+    call_set_time,
+    load_i32,
+    load_u8,
+)
+from cosim.fmi.dopri5 import DP_C, error_norm, stage_state, step_factor
+from cosim.fmi.me_integrator import (
+    HAND_BACK_COMPLETED_STEP,
+    HAND_BACK_DERIVATIVES_STATUS,
+    HAND_BACK_NON_FINITE,
+    HAND_BACK_NOT_CONTIGUOUS,
+    HAND_BACK_STEP_COLLAPSE,
+    HAND_BACK_TIME_EVENT,
+)
+
+__all__ = ["MP_LENGTH", "me_advance"]
+
+# mp (int64 parameters) slots
+MP_VERSION = 0  # 2 or 3
+MP_INSTANCE = 1
+MP_SET_TIME = 2
+MP_SET_STATES = 3
+MP_GET_DERIVATIVES = 4
+MP_COMPLETED_STEP = 5  # 0: completedIntegratorStep is not called (not needed)
+MP_ENTER_EVENT = 6  # the address of its enterEventMode output (fmi2Boolean or bool)
+MP_TERMINATE = 7  # the address of its terminateSimulation output
+MP_N_STATES = 8
+MP_STAGE_STATES = 9  # the address of the stage-state buffer (xs) given to SetContinuousStates
+MP_DERIVATIVES = 10  # the address of K (7 x n doubles, row i written by stage i)
+MP_HAND_BACK = 11  # the address of the hand-back callback
+MP_LENGTH = 12
+# cells (float64) slots
+CELL_TIME = 0  # the integrator's time
+CELL_STEP = 1  # the step size carried over (NaN: none yet)
+CELL_NEXT_EVENT = 2  # the next time event (NaN: none)
+CELL_RTOL = 3
+
+
+@njit(cache=True)
+def _rhs(mp, stage, t):
+    """Derivatives at (t, xs) into K[stage]; False when the step must stop (handed back, raised)."""
+    instance, n = mp[MP_INSTANCE], mp[MP_N_STATES]
+    status = call_set_time(mp[MP_SET_TIME], instance, t)
+    if status != 0 and call_hand_back(mp[MP_HAND_BACK], HAND_BACK_DERIVATIVES_STATUS, status, t, 0.0) != 0:
+        return False
+    status = call_i64x3(mp[MP_SET_STATES], instance, mp[MP_STAGE_STATES], n)
+    if status != 0 and call_hand_back(mp[MP_HAND_BACK], HAND_BACK_DERIVATIVES_STATUS, status, t, 0.0) != 0:
+        return False
+    status = call_i64x3(mp[MP_GET_DERIVATIVES], instance, mp[MP_DERIVATIVES] + 8 * n * stage, n)
+    if status != 0 and call_hand_back(mp[MP_HAND_BACK], HAND_BACK_DERIVATIVES_STATUS, status, t, 0.0) != 0:
+        return False
+    return True
+
+
+@njit(cache=True)
+def _hand_back(mp, what, status, t, aux):
+    return call_hand_back(mp[MP_HAND_BACK], what, status, t, aux) == 0
+
+
+@njit(cache=True)
+def me_advance(mp, t, h, x, xs, K, atol, cells):
+    """Integrate from ``t`` to ``t + h`` (s) as the Python integrator does; 0 when done,
+    1 when a hand-back raised (the loop then re-raises what it raised).
+
+    ``x``, ``xs``, ``K``, ``atol``: the integrator's state, stage state (the buffer at
+    ``mp[MP_STAGE_STATES]``), stage derivatives (at ``mp[MP_DERIVATIVES]``) and
+    absolute tolerances; ``cells``: see ``CELL_*``.
+    """
+    if abs(t - cells[CELL_TIME]) > 1e-9 * max(1.0, abs(t)):
+        _hand_back(mp, HAND_BACK_NOT_CONTIGUOUS, 0, t, 0.0)
+        return 1
+    t_end = t + h
+    n = mp[MP_N_STATES]
+    if n == 0:
+        call_set_time(mp[MP_SET_TIME], mp[MP_INSTANCE], t_end)
+        cells[CELL_TIME] = t_end
+        return 0
+    rtol = cells[CELL_RTOL]
+    step = h if math.isnan(cells[CELL_STEP]) else cells[CELL_STEP]
+    xs[:] = x
+    if not _rhs(mp, 0, t):
+        return 1
+    while True:
+        stop = t_end
+        next_event = cells[CELL_NEXT_EVENT]
+        if not math.isnan(next_event) and t < next_event < t_end:
+            stop = next_event
+        remaining = stop - t
+        last = step >= remaining * (1.0 - 1e-12)
+        hs = remaining if last else step
+        for i in range(1, 7):
+            stage_state(i, K, hs, x, xs)
+            if not _rhs(mp, i, stop if (last and i >= 5) else t + DP_C[i] * hs):
+                return 1
+        norm = error_norm(K, hs, x, xs, atol, rtol)
+        if not math.isfinite(norm):
+            _hand_back(mp, HAND_BACK_NON_FINITE, 0, t, hs)
+            return 1
+        factor = step_factor(norm)
+        if norm <= 1.0:
+            t = stop if last else t + hs
+            x[:] = xs
+            K[0] = K[6]
+            if last and hs < step:
+                step = max(step, hs * factor)
+            else:
+                step = hs * factor
+            if mp[MP_COMPLETED_STEP] != 0:
+                instance, enter_at, terminate_at = mp[MP_INSTANCE], mp[MP_ENTER_EVENT], mp[MP_TERMINATE]
+                if mp[MP_VERSION] == 2:
+                    status = call_completed_step2(mp[MP_COMPLETED_STEP], instance, enter_at, terminate_at)
+                    enter_event, terminate = load_i32(enter_at) != 0, load_i32(terminate_at) != 0
+                else:
+                    status = call_completed_step3(mp[MP_COMPLETED_STEP], instance, enter_at, terminate_at)
+                    enter_event, terminate = load_u8(enter_at) != 0, load_u8(terminate_at) != 0
+                if status != 0 or enter_event or terminate:
+                    flags = status + (8 if enter_event else 0) + (16 if terminate else 0)
+                    if not _hand_back(mp, HAND_BACK_COMPLETED_STEP, flags, t, 0.0):
+                        return 1
+                    if enter_event:
+                        xs[:] = x  # the event iteration read the new states into x
+                        if not _rhs(mp, 0, t):
+                            return 1
+            next_event = cells[CELL_NEXT_EVENT]  # an event just handled may have moved it
+            if last and not math.isnan(next_event) and stop == next_event:
+                if not _hand_back(mp, HAND_BACK_TIME_EVENT, 0, t, 0.0):
+                    return 1
+                xs[:] = x
+                if not _rhs(mp, 0, t):
+                    return 1
+            if last and stop == t_end:
+                break
+        else:
+            step = hs * factor
+            if step < 1e-14 * max(1.0, abs(t)):
+                _hand_back(mp, HAND_BACK_STEP_COLLAPSE, 0, t, step)
+                return 1
+    cells[CELL_STEP] = step
+    cells[CELL_TIME] = t_end
+    return 0
