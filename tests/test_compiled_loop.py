@@ -1,10 +1,11 @@
 """The compiled closed loop against the Python loop (the reference implementation).
 
 Every column of every row must agree to 1e-12 (in practice they are bit-identical:
-same operations in the same order). Cases: our FMU in Co-Simulation, FMI 2 and 3,
-the identity mapping and an affine mapping with a subset of inputs; Model Exchange
-and the mapped vendor FMU (ME-only), whose integrator has no compiled form: there
-the master must fall back to the Python loop and still give the same rows.
+same operations in the same order). Cases: our FMU in Co-Simulation and in Model
+Exchange (the plant's Dormand-Prince steps compiled into the loop), FMI 2 and 3, the
+identity mapping and an affine mapping with a subset of inputs, and the mapped vendor
+FMU (ME-only, mm and degrees). The hand-back of ME statuses and events to the
+Python integrator is tested in test_compiled_loop_me.py.
 """
 
 import numpy as np
@@ -132,26 +133,41 @@ def test_adaptive_bound_variant_compiled_equals_python(fmu2_path):
     assert "eps_r_hat" in c[1].columns
 
 
-def test_me_falls_back_to_the_python_loop_and_equals_it(fmu_path):
-    used_py, rec_py, *_ = _run(fmu_path, _identity_mapping(), "python", interface="me", n_steps=300)
-    used_auto, rec_auto, *_ = _run(fmu_path, _identity_mapping(), "auto", interface="me", n_steps=300)
-    assert (used_py, used_auto) == ("python", "python")
-    _assert_same_rows(rec_py, rec_auto)
-    # and the Model Exchange rows match Co-Simulation's compiled rows (same FMU physics)
-    _, rec_cs, *_ = _run(fmu_path, _identity_mapping(), "compiled", n_steps=300)
-    for name in ("d", "theta", "u"):
-        np.testing.assert_allclose(rec_auto.result()[name], rec_cs.result()[name], atol=1e-6)
+@pytest.mark.parametrize("mapping_kind", ["identity", "affine"])
+def test_me_compiled_equals_python(fmu_path, mapping_kind):
+    mapping = _identity_mapping() if mapping_kind == "identity" else _affine_mapping()
+    n = 500  # 0.5 s
+    used_py, rec_py, err_py, end_py, ctrl_py = _run(fmu_path, mapping, "python", interface="me", n_steps=n)
+    used_c, rec_c, err_c, end_c, ctrl_c = _run(fmu_path, mapping, "compiled", interface="me", n_steps=n)
+    assert (used_py, used_c) == ("python", "compiled")
+    assert err_py is None and err_c is None
+    assert rec_c.n_rows == rec_py.n_rows == n + 1 and rec_c.outcome == rec_py.outcome
+    _assert_same_rows(rec_py, rec_c)
+    assert end_c[0] == end_py[0] == pytest.approx(n * H)
+    np.testing.assert_array_equal(end_c[1], end_py[1])
+    np.testing.assert_array_equal(ctrl_c.kernel_arrays()[1], ctrl_py.kernel_arrays()[1])
+    assert np.ptp(rec_c.result()["u_tilde"]) > 1.0
+    # and the Model Exchange rows match Co-Simulation's (the FMU's own integrator: same physics)
+    _, rec_cs, *_ = _run(fmu_path, mapping, "compiled", n_steps=n)
+    for name in ("d", "theta", "d_dot", "theta_dot", "u"):
+        np.testing.assert_allclose(rec_c.result()[name], rec_cs.result()[name], atol=1e-6, err_msg=name)
 
 
-def test_vendor_fmu_falls_back_and_equals(vendor_fmu_path, vendor_mapping_path):
+def test_me_auto_takes_the_compiled_loop(fmu2_path):
+    used, rec, err, *_ = _run(fmu2_path, _identity_mapping(), "auto", interface="me", n_steps=20)
+    assert used == "compiled" and err is None and rec.n_rows == 21
+
+
+def test_vendor_fmu_compiled_equals_python(vendor_fmu_path, vendor_mapping_path):
     mapping = PlantMapping.from_toml(vendor_mapping_path)
     mapping = PlantMapping(inputs=mapping.inputs, outputs=mapping.outputs, parameters={**dict(mapping.parameters)})
-    py = _run(vendor_fmu_path, mapping, "python", interface="auto", n_steps=300)
-    auto = _run(vendor_fmu_path, mapping, "auto", interface="auto", n_steps=300)
-    assert (py[0], auto[0]) == ("python", "python")
-    _assert_same_rows(py[1], auto[1])
-    with pytest.raises(ValueError, match="no compiled form"):
-        _run(vendor_fmu_path, mapping, "compiled", interface="auto", n_steps=10)
+    py = _run(vendor_fmu_path, mapping, "python", interface="auto", n_steps=500)
+    c = _run(vendor_fmu_path, mapping, "compiled", interface="auto", n_steps=500)
+    assert (py[0], c[0]) == ("python", "compiled")
+    assert py[2] is None and c[2] is None
+    _assert_same_rows(py[1], c[1])
+    np.testing.assert_array_equal(c[3][1], py[3][1])
+    assert np.ptp(c[1].result()["u_tilde"]) > 0.1  # the loop is doing something (from rest)
 
 
 def test_observer_without_block_form_takes_the_python_loop(fmu2_path):

@@ -1,0 +1,169 @@
+"""The compiled ME loop hands back to the Python integrator exactly where it would act.
+
+On the ME status test FMU (tests/me_status_plant: a double integrator that returns
+chosen statuses from its derivative and completed-step functions, and has time events
+and a step event), the compiled loop and the Python loop (the reference) must make
+the very same FMU calls with the very same arguments (the FMU traces each call with
+its values to 17 digits), record the same rows, count the same warnings with the same
+times, sources and messages, and end with the same error or termination at the same
+time. After Fatal nothing more is called, in both loops.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from vendor_plant.reference import A_PAPER, B_PAPER
+
+from controller import make_controller
+from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
+from cosim.errors import PlantTerminated, SimulationError
+from cosim.fmi import FmuPlant, PlantMapping
+from cosim.master import Master
+from cosim.observers import Recorder
+
+HERE = Path(__file__).resolve().parent / "me_status_plant"
+H = 0.01
+N_STEPS = 10
+MASS = 20.0  # kg, the test FMU's cart
+
+
+@pytest.fixture(scope="session")
+def me_status_fmu(tmp_path_factory) -> Path:
+    if fmpy.platform != "linux64":
+        pytest.skip("the ME status test FMU is built for linux64 only")
+    folder = tmp_path_factory.mktemp("me_status_plant")
+    library = folder / "MeStatusPlant.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = HERE / "me_status_plant.c"
+    subprocess.run(["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(source), "-o", str(library)], check=True)
+    fmu = folder / "MeStatusPlant.fmu"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.write(HERE / "modelDescription.xml", "modelDescription.xml")
+        archive.write(library, "binaries/linux64/MeStatusPlant.so")
+    return fmu
+
+
+def _run(fmu: Path, mode: int, loop: str, trace: Path, monkeypatch) -> dict:
+    monkeypatch.setenv("STATUS_PLANT_TRACE", str(trace))
+    default = PlantMapping.default()
+    controller = make_controller("proposed", A=A_PAPER, B=B_PAPER, h=H, options={"H": "paper"})
+    recorder = Recorder()
+    error = None
+    with FmuPlant(fmu, PlantMapping(default.inputs, default.outputs, {"mode": mode})) as plant:
+        assert plant.interface_used == "me"
+        master = Master(
+            plant,
+            controller,
+            ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
+            t0=0.0,
+            h=H,
+            n_steps=N_STEPS,
+            loop=loop,
+        )
+        try:
+            master.run([recorder])
+        except SimulationError as exc:
+            error = exc
+        seen = dict(
+            used=master.loop_used,
+            rows=recorder.result(),
+            outcome=recorder.outcome,
+            error=error,
+            time=plant.time,
+            outputs=plant.outputs(),
+            warnings=plant.warnings,
+            warning_count=plant.warning_count,
+        )
+    seen["calls"] = trace.read_text().splitlines()
+    return seen
+
+
+def _both(fmu, mode, tmp_path, monkeypatch):
+    py = _run(fmu, mode, "python", tmp_path / f"python-{mode}.txt", monkeypatch)
+    c = _run(fmu, mode, "compiled", tmp_path / f"compiled-{mode}.txt", monkeypatch)
+    assert (py["used"], c["used"]) == ("python", "compiled")
+    assert c["calls"] == py["calls"]  # the same FMU calls, the same arguments, in the same order
+    assert c["outcome"] == py["outcome"]
+    assert type(c["error"]) is type(py["error"]) and str(c["error"]) == str(py["error"])
+    assert c["time"] == py["time"]
+    np.testing.assert_array_equal(c["outputs"], py["outputs"])
+    assert c["warnings"] == py["warnings"] and c["warning_count"] == py["warning_count"]
+    assert c["rows"].dtype == py["rows"].dtype and len(c["rows"]) == len(py["rows"])
+    for name in py["rows"].dtype.names:
+        np.testing.assert_allclose(c["rows"][name], py["rows"][name], rtol=0.0, atol=1e-12, err_msg=name)
+    return c
+
+
+def _count(calls, prefix):
+    return sum(line.startswith(prefix) for line in calls)
+
+
+def test_normal_mode_is_the_double_integrator(me_status_fmu, tmp_path, monkeypatch):
+    c = _both(me_status_fmu, 0, tmp_path, monkeypatch)
+    assert c["outcome"].status == "completed" and len(c["rows"]) == N_STEPS + 1
+    # d'' = u / m with u held over each step: d and d_dot are exact (DOPRI5 integrates
+    # a quadratic exactly), so each row follows from the last one and the u applied
+    rows = c["rows"]
+    d, v, a = rows["d"], rows["d_dot"], rows["u_tilde"] / MASS
+    np.testing.assert_allclose(v[1:], v[:-1] + H * a[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d[1:], d[:-1] + H * v[:-1] + 0.5 * H * H * a[:-1], rtol=0, atol=1e-12)
+    assert np.ptp(rows["u_tilde"]) > 0.1  # the controller acts
+
+
+def _integrator_warnings(seen):
+    # the FMU's log lines of status Warning are counted too (stamped with the plant
+    # time, the step's start), next to the integrator's (stamped with the call's time)
+    assert {w.source for w in seen["warnings"]} == {"integrator", "log"}
+    return [w for w in seen["warnings"] if w.source == "integrator"]
+
+
+def test_derivative_warnings_counted_alike(me_status_fmu, tmp_path, monkeypatch):
+    c = _both(me_status_fmu, 1, tmp_path, monkeypatch)
+    assert c["outcome"].status == "completed"
+    warned = _integrator_warnings(c)
+    assert len(warned) > 2 and all("evaluating the derivatives at t = " in w.message for w in warned)
+    assert all(0.02 - 1e-12 <= w.time <= 0.03 + 1e-12 for w in warned)
+    assert sum(line.startswith("fmi2GetDerivatives") and line.endswith("->1") for line in c["calls"]) == len(warned)
+
+
+def test_completed_step_warnings_counted_alike(me_status_fmu, tmp_path, monkeypatch):
+    c = _both(me_status_fmu, 5, tmp_path, monkeypatch)
+    assert c["outcome"].status == "completed"
+    warned = _integrator_warnings(c)
+    assert [w.time for w in warned] == pytest.approx([0.02, 0.03])
+    assert all("completedIntegratorStep at t = " in w.message for w in warned)
+
+
+def test_terminate_from_completed_step_alike(me_status_fmu, tmp_path, monkeypatch):
+    c = _both(me_status_fmu, 2, tmp_path, monkeypatch)
+    assert isinstance(c["error"], PlantTerminated) and c["error"].time == pytest.approx(0.04)
+    assert c["outcome"].status == "terminated" and len(c["rows"]) == 4
+
+
+@pytest.mark.parametrize(("mode", "label"), [(3, "Error"), (6, "Fatal")])
+def test_derivative_error_fails_alike(me_status_fmu, tmp_path, monkeypatch, mode, label):
+    c = _both(me_status_fmu, mode, tmp_path, monkeypatch)
+    assert f"returned {label}" in str(c["error"]) and c["outcome"].status == "failed"
+    assert c["outcome"].stage == "simulation" and len(c["rows"]) == 4
+    if mode == 6:  # after Fatal no FMI call at all, not even terminate or free
+        assert c["calls"][-1].startswith("fmi2GetDerivatives") and c["calls"][-1].endswith("->4")
+
+
+def test_time_and_step_events_alike(me_status_fmu, tmp_path, monkeypatch):
+    c = _both(me_status_fmu, 4, tmp_path, monkeypatch)
+    assert c["outcome"].status == "completed" and len(c["rows"]) == N_STEPS + 1
+    events = [line.split() for line in c["calls"] if line.startswith("fmi2NewDiscreteStates")]
+    times = [float(e[1]) for e in events]
+    # at initialisation, the two time events (exactly at their times), the step event
+    assert times[0] == 0.0 and 0.0255 in times and 0.0655 in times
+    assert any(0.045 <= t <= 0.05 for t in times) and len(times) == 4
+    assert _count(c["calls"], "fmi2EnterEventMode") == 3
+    # the time event at 0.0255 reversed d_dot: the row at 0.03 is not d_dot(0.02) + h u
+    rows = c["rows"]
+    assert abs(rows["d_dot"][3] - (rows["d_dot"][2] + H * rows["u_tilde"][2] / MASS)) > 1e-6
