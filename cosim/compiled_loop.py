@@ -71,17 +71,19 @@ def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me):
     t + h; (code, status): STOP_NONE when all is well."""
     version, instance, get_real, do_step = ip[0], ip[1], ip[3], ip[4]
     out_vrs, n_out, out_identity, out_ptr = ip[6], ip[8], ip[10], ip[12]
-    if ip[17] != 0:  # Model Exchange: a stop was handed back already, status 0
-        mp, x, xs, K, atol, cells = me
-        if me_advance(mp, t, h, x, xs, K, atol, cells) != 0:
-            return STOP_DO_STEP, 0
-    else:
+    # ``me is None`` is decided at compile time (numba prunes the other branch for an
+    # argument typed None): a CS run compiles no ME step and an ME run no doStep.
+    if me is None:
         if version == 2:
             status = call_do_step2(do_step, instance, t, h)
         else:
             status = call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
         if status != 0 or (version == 3 and load_u8(ip[14]) != 0):
             return STOP_DO_STEP, status
+    else:  # Model Exchange; a stop was handed back to the integrator already (status 0)
+        mp, x, xs, K, atol, cells = me
+        if me_advance(mp, t, h, x, xs, K, atol, cells) != 0:
+            return STOP_DO_STEP, 0
     time_cell[0] = t + h  # FmuPlant.do_step: the plant time is t + h while it reads the outputs
     if version == 2:
         status = call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
@@ -282,18 +284,21 @@ class CompiledLoop:
                 handles["terminate"] if three else 0,
                 handles["early_return"] if three else 0,
                 handles["last_time"] if three else 0,
-                int(model_exchange),
             ],
             dtype=np.int64,
         )
-        # the ME step's parameters and the integrator's buffers (empty in Co-Simulation)
+        # the ME step's parameters and the integrator's buffers; None in Co-Simulation
         self._me = (
-            native.me_params,
-            native.states,
-            native.stage_states,
-            native.derivatives,
-            native.abs_tolerances,
-            native.me_cells,
+            (
+                native.me_params,
+                native.states,
+                native.stage_states,
+                native.derivatives,
+                native.abs_tolerances,
+                native.me_cells,
+            )
+            if model_exchange
+            else None
         )
 
     def run(self, *, y, z_ref, r_values, fault, disturbance, observers) -> None:
