@@ -5,8 +5,8 @@ and as the path for anything without a compiled form. It takes this path only wh
 every part has one (:func:`compiled_form` decides, returning None otherwise):
 
 - the plant offers ``native_step_interface()`` and it returns an interface (our
-  :class:`cosim.fmi.FmuPlant` in Co-Simulation, FMI 2 or 3, any mapping; see
-  :mod:`cosim.fmi.native`);
+  :class:`cosim.fmi.FmuPlant`, FMI 2 or 3, Co-Simulation or Model Exchange, any
+  mapping; see :mod:`cosim.fmi.native`);
 - the controller offers ``kernel_arrays()`` (the proposed controller, both
   variants: :func:`controller.kernels.proposed_step` is called in the loop);
 - every observer offers ``on_rows(k0, block)`` (:class:`cosim.observers.Recorder`,
@@ -23,7 +23,13 @@ same floating-point order, so both paths agree to the last bit in practice and t
 Between blocks the Python side draws the next random disturbance gains from the
 same stream. The kernel calls the FMU's ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal``
 (or ``fmi3SetFloat64``/``fmi3DoStep``/``fmi3GetFloat64``) through their C addresses,
-on the plant's own buffers.
+on the plant's own buffers. For a Model Exchange plant the doStep is replaced by the
+plant integrator's Dormand-Prince step ported to numba
+(:func:`cosim.fmi.me_kernel.me_advance`: the same substeps, the same arithmetic
+(:mod:`cosim.fmi.dopri5`), the same FMU calls in the same order, on the integrator's
+own buffers). Which step runs is fixed when the kernel is compiled (the ``me``
+argument is None in Co-Simulation), so the loop has no CS/ME branch at run time and
+the master none at all: the difference lives in the native interface.
 
 Anything but OK is handed back to the plant: on any status other than OK from
 those calls (Warning included), an FMI 3 terminate request, or an output that may
@@ -32,7 +38,16 @@ runs on it (:class:`cosim.fmi.native.NativeStepInterface`): a warning is counted
 with the time the Python loop gives it and the kernel resumes where it stopped; an
 error, a discard or a terminate request raises what the Python loop raises
 (``SimulationError``, ``PlantTerminated`` at the same time), with the same rows
-recorded. A non-finite signal raises the master's own error.
+recorded. A non-finite signal raises the master's own error. Inside a Model Exchange
+step, whatever the plain step does not cover (a status other than OK from set-time,
+set-states, get-derivatives or completedIntegratorStep, ``enterEventMode`` or
+``terminateSimulation`` from the latter, a time event, a non-finite state, a step
+size collapse) goes at that very point to the Python integrator's own code through a
+callback (see :mod:`cosim.fmi.me_kernel`): a warning is counted there and the step
+goes on, an event is handled there (event iteration, new states, next time event)
+and the step goes on, an error raised there ends the kernel and is re-raised as the
+Python loop raises it. Nothing is declined up front: an ME FMU with event indicators
+(state events) is refused by the plant adapter for both loops alike.
 """
 
 from __future__ import annotations

@@ -191,8 +191,8 @@ class Master:
         (:mod:`cosim.compiled_loop`: numba, calling the FMU's C functions directly)
         computes the same rows about 20 times faster; ``"auto"`` (default) takes it
         exactly when every part has a compiled form: a plant whose
-        ``native_step_interface()`` returns an interface (an FMU plant in
-        Co-Simulation), a controller with ``kernel_arrays()`` (the proposed
+        ``native_step_interface()`` returns an interface (an FMU plant, Co-Simulation
+        or Model Exchange: its Dormand-Prince steps then run compiled too), a controller with ``kernel_arrays()`` (the proposed
         controller), observers with ``on_rows`` (the recorder, the progress bar).
         ``"python"`` forces the Python loop; ``"compiled"`` demands the compiled one
         (ValueError at run start if some part has no compiled form).

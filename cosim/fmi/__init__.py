@@ -18,9 +18,14 @@ Modules, by role
     (:class:`Fmi2Calls`, :class:`Fmi3Calls`).
 :mod:`~cosim.fmi.me_integrator`
     :class:`DormandPrinceIntegrator`, the Model Exchange integrator between
-    communication points.
+    communication points (the reference implementation); the arithmetic of its steps
+    in :mod:`~cosim.fmi.dopri5` (numba), shared with the compiled step.
 :mod:`~cosim.fmi.plant`
     :class:`FmuPlant`, any FMI 2.0 / 3.0 FMU (CS or ME) as a :class:`cosim.plant.Plant`.
+:mod:`~cosim.fmi.native`, :mod:`~cosim.fmi.me_kernel`, :mod:`~cosim.fmi.c_calls`
+    For the compiled closed loop (:mod:`cosim.compiled_loop`): the plant's C handles
+    and buffers and its status hand-back (:class:`~cosim.fmi.native.NativeStepInterface`), the
+    integrator's step ported to numba, the FMI C functions called by address.
 :mod:`~cosim.fmi.linearize`
     :func:`linearize_fmu`, the controller's design model from the FMU's derivatives.
 :mod:`~cosim.fmi.variables`

@@ -14,7 +14,16 @@ root-mean-square error norm, step-size control factor ``0.9 * err**(-1/5)`` boun
 to [0.2, 5]. Internal steps never cross a communication point (the input is
 discontinuous there) nor a time event; the step size is carried over between
 communication points. Written in Python over preallocated ctypes/numpy buffers,
-about 6 derivative evaluations per internal step.
+about 6 derivative evaluations per internal step; the arithmetic of a step (stage
+states, error norm, step-size factor) is :mod:`cosim.fmi.dopri5`, compiled with numba
+and shared with the compiled closed loop's ME step (:mod:`cosim.fmi.me_kernel`), so
+that both round alike.
+
+This class is the reference implementation. The compiled closed loop runs
+:meth:`DormandPrinceIntegrator.advance` ported to numba on this object's own buffers
+and hands back to :meth:`DormandPrinceIntegrator.handle_compiled_stop` whatever the
+plain step does not cover (statuses other than OK, events, terminate requests), so
+that this code decides them in both loops.
 
 Why not CVODE (fmpy.sundials) re-initialised at each communication point: every
 restart begins again at order 1 with a small first step, so a short interval costs

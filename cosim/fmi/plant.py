@@ -17,8 +17,11 @@ Speed (2-core machine, our FMU, h = 1 ms)
 Measured as one ``set_inputs`` + ``do_step`` + ``outputs`` round trip: Co-Simulation
 about 4.5 us with the FMU's own ``doStep`` at about 1-2 us (so about 3 us added by
 the adapter: three ctypes calls over preallocated buffers, the unit conversion, and
-the finiteness check of the outputs); Model Exchange about 50-65 us (7 derivative
-evaluations per step in Python).
+the finiteness check of the outputs); Model Exchange about 100 us on a loaded
+machine (about 7 derivative evaluations per step, each three ctypes calls, with the
+Dormand-Prince arithmetic in numba). The compiled closed loop
+(:mod:`cosim.compiled_loop`) makes none of these Python calls: it steps CS and ME
+plants alike through :meth:`FmuPlant.native_step_interface`.
 """
 
 from __future__ import annotations
