@@ -48,6 +48,12 @@ goes on, an event is handled there (event iteration, new states, next time event
 and the step goes on, an error raised there ends the kernel and is re-raised as the
 Python loop raises it. Nothing is declined up front: an ME FMU with event indicators
 (state events) is refused by the plant adapter for both loops alike.
+
+numba's on-disk cache (``cache=True``) of this module's kernels is invalidated by
+changes to this file only, not to the functions compiled into them from
+:mod:`controller.kernels`, :mod:`cosim.fmi.me_kernel`, :mod:`cosim.fmi.dopri5` or
+:mod:`cosim.fmi.c_calls`: after editing one of those, ``touch cosim/compiled_loop.py``
+(or remove its ``__pycache__/compiled_loop.*.nb*``), or the old kernel is loaded.
 """
 
 from __future__ import annotations
