@@ -1,8 +1,8 @@
 """The compiled ME loop hands back to the Python integrator exactly where it would act.
 
-On the ME status test FMU (tests/me_status_plant: a double integrator that returns
-chosen statuses from its derivative and completed-step functions, and has time events
-and a step event), the compiled loop and the Python loop (the reference) must make
+On the ME status test FMU, FMI 2 and FMI 3 (tests/me_status_plant: a double
+integrator that returns chosen statuses from its derivative and completed-step
+functions, and has time events and a step event), the compiled loop and the Python loop (the reference) must make
 the very same FMU calls with the very same arguments (the FMU traces each call with
 its values to 17 digits), record the same rows, count the same warnings with the same
 times, sources and messages, and end with the same error or termination at the same
@@ -23,7 +23,7 @@ from vendor_plant.reference import A_PAPER, B_PAPER
 from controller import make_controller
 from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
 from cosim.errors import PlantTerminated, SimulationError
-from cosim.fmi import FmuPlant, PlantMapping
+from cosim.fmi import FmuPlant, PlantMapping, binary_platform_dir
 from cosim.master import Master
 from cosim.observers import Recorder
 
@@ -33,20 +33,29 @@ N_STEPS = 10
 MASS = 20.0  # kg, the test FMU's cart
 
 
+def _build(folder: Path, version: int) -> Path:
+    library = folder / f"MeStatusPlant{version}.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = HERE / f"me_status_fmi{version}.c"
+    subprocess.run(["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(source), "-o", str(library)], check=True)
+    fmu = folder / f"MeStatusPlant{version}.fmu"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.write(HERE / f"modelDescription{version}.xml", "modelDescription.xml")
+        archive.write(library, f"binaries/{binary_platform_dir(f'{version}.0')}/MeStatusPlant.so")
+    return fmu
+
+
 @pytest.fixture(scope="session")
-def me_status_fmu(tmp_path_factory) -> Path:
+def me_status_fmus(tmp_path_factory) -> dict[int, Path]:
     if fmpy.platform != "linux64":
         pytest.skip("the ME status test FMU is built for linux64 only")
     folder = tmp_path_factory.mktemp("me_status_plant")
-    library = folder / "MeStatusPlant.so"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    source = HERE / "me_status_plant.c"
-    subprocess.run(["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(source), "-o", str(library)], check=True)
-    fmu = folder / "MeStatusPlant.fmu"
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.write(HERE / "modelDescription.xml", "modelDescription.xml")
-        archive.write(library, "binaries/linux64/MeStatusPlant.so")
-    return fmu
+    return {version: _build(folder, version) for version in (2, 3)}
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def me_status_fmu(request, me_status_fmus) -> Path:
+    return me_status_fmus[request.param]
 
 
 def _run(fmu: Path, mode: int, loop: str, trace: Path, monkeypatch) -> dict:
@@ -129,7 +138,7 @@ def test_derivative_warnings_counted_alike(me_status_fmu, tmp_path, monkeypatch)
     warned = _integrator_warnings(c)
     assert len(warned) > 2 and all("evaluating the derivatives at t = " in w.message for w in warned)
     assert all(0.02 - 1e-12 <= w.time <= 0.03 + 1e-12 for w in warned)
-    assert sum(line.startswith("fmi2GetDerivatives") and line.endswith("->1") for line in c["calls"]) == len(warned)
+    assert sum(line.startswith("GetDerivatives") and line.endswith("->1") for line in c["calls"]) == len(warned)
 
 
 def test_completed_step_warnings_counted_alike(me_status_fmu, tmp_path, monkeypatch):
@@ -152,18 +161,18 @@ def test_derivative_error_fails_alike(me_status_fmu, tmp_path, monkeypatch, mode
     assert f"returned {label}" in str(c["error"]) and c["outcome"].status == "failed"
     assert c["outcome"].stage == "simulation" and len(c["rows"]) == 4
     if mode == 6:  # after Fatal no FMI call at all, not even terminate or free
-        assert c["calls"][-1].startswith("fmi2GetDerivatives") and c["calls"][-1].endswith("->4")
+        assert c["calls"][-1].startswith("GetDerivatives") and c["calls"][-1].endswith("->4")
 
 
 def test_time_and_step_events_alike(me_status_fmu, tmp_path, monkeypatch):
     c = _both(me_status_fmu, 4, tmp_path, monkeypatch)
     assert c["outcome"].status == "completed" and len(c["rows"]) == N_STEPS + 1
-    events = [line.split() for line in c["calls"] if line.startswith("fmi2NewDiscreteStates")]
+    events = [line.split() for line in c["calls"] if line.startswith("UpdateDiscreteStates")]
     times = [float(e[1]) for e in events]
     # at initialisation, the two time events (exactly at their times), the step event
     assert times[0] == 0.0 and 0.0255 in times and 0.0655 in times
     assert any(0.045 <= t <= 0.05 for t in times) and len(times) == 4
-    assert _count(c["calls"], "fmi2EnterEventMode") == 3
+    assert _count(c["calls"], "EnterEventMode") == 3
     # the time event at 0.0255 reversed d_dot: the row at 0.03 is not d_dot(0.02) + h u
     rows = c["rows"]
     assert abs(rows["d_dot"][3] - (rows["d_dot"][2] + H * rows["u_tilde"][2] / MASS)) > 1e-6
