@@ -5,8 +5,8 @@ and as the path for anything without a compiled form. It takes this path only wh
 every part has one (:func:`compiled_form` decides, returning None otherwise):
 
 - the plant offers ``native_step_interface()`` and it returns an interface (our
-  :class:`cosim.fmi.FmuPlant` in Co-Simulation, FMI 2 or 3, any mapping; see
-  :mod:`cosim.fmi.native`);
+  :class:`cosim.fmi.FmuPlant`, FMI 2 or 3, Co-Simulation or Model Exchange, any
+  mapping; see :mod:`cosim.fmi.native`);
 - the controller offers ``kernel_arrays()`` (the proposed controller, both
   variants: :func:`controller.kernels.proposed_step` is called in the loop);
 - every observer offers ``on_rows(k0, block)`` (:class:`cosim.observers.Recorder`,
@@ -23,7 +23,13 @@ same floating-point order, so both paths agree to the last bit in practice and t
 Between blocks the Python side draws the next random disturbance gains from the
 same stream. The kernel calls the FMU's ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal``
 (or ``fmi3SetFloat64``/``fmi3DoStep``/``fmi3GetFloat64``) through their C addresses,
-on the plant's own buffers.
+on the plant's own buffers. For a Model Exchange plant the doStep is replaced by the
+plant integrator's Dormand-Prince step ported to numba
+(:func:`cosim.fmi.me_kernel.me_advance`: the same substeps, the same arithmetic
+(:mod:`cosim.fmi.dopri5`), the same FMU calls in the same order, on the integrator's
+own buffers). Which step runs is fixed when the kernel is compiled (the ``me``
+argument is None in Co-Simulation), so the loop has no CS/ME branch at run time and
+the master none at all: the difference lives in the native interface.
 
 Anything but OK is handed back to the plant: on any status other than OK from
 those calls (Warning included), an FMI 3 terminate request, or an output that may
@@ -32,7 +38,22 @@ runs on it (:class:`cosim.fmi.native.NativeStepInterface`): a warning is counted
 with the time the Python loop gives it and the kernel resumes where it stopped; an
 error, a discard or a terminate request raises what the Python loop raises
 (``SimulationError``, ``PlantTerminated`` at the same time), with the same rows
-recorded. A non-finite signal raises the master's own error.
+recorded. A non-finite signal raises the master's own error. Inside a Model Exchange
+step, whatever the plain step does not cover (a status other than OK from set-time,
+set-states, get-derivatives or completedIntegratorStep, ``enterEventMode`` or
+``terminateSimulation`` from the latter, a time event, a non-finite state, a step
+size collapse) goes at that very point to the Python integrator's own code through a
+callback (see :mod:`cosim.fmi.me_kernel`): a warning is counted there and the step
+goes on, an event is handled there (event iteration, new states, next time event)
+and the step goes on, an error raised there ends the kernel and is re-raised as the
+Python loop raises it. Nothing is declined up front: an ME FMU with event indicators
+(state events) is refused by the plant adapter for both loops alike.
+
+numba's on-disk cache (``cache=True``) of this module's kernels is invalidated by
+changes to this file only, not to the functions compiled into them from
+:mod:`controller.kernels`, :mod:`cosim.fmi.me_kernel`, :mod:`cosim.fmi.dopri5` or
+:mod:`cosim.fmi.c_calls`: after editing one of those, ``touch cosim/compiled_loop.py``
+(or remove its ``__pycache__/compiled_loop.*.nb*``), or the old kernel is loaded.
 """
 
 from __future__ import annotations
@@ -40,11 +61,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from controller.kernels import proposed_step
+from cosim.fmi.c_calls import call_do_step2, call_do_step3, call_i64x4, call_i64x5, load_u8
+from cosim.fmi.me_kernel import me_advance
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 #: Rows per block handed to the observers.
@@ -61,103 +82,34 @@ STOP_TERMINATE = 4  # FMI 3 terminateSimulation after doStep; row recorded
 STOP_GET_OUTPUTS = 5  # get-real status > 1 or non-finite outputs after doStep; row recorded
 
 
-# ----------------------------------------------------------------------- C calls by address
-# Pointers travel as int64: on x86-64 and AArch64 a pointer argument is passed exactly
-# as a 64-bit integer, so the C functions are declared with i64 for every pointer.
-
-
-def _i64(n):
-    return [ir.IntType(64)] * n
-
-
-@intrinsic
-def _call_i64x4(typingctx, address, a, b, c, d):
-    """int32 f(ptr, ptr, size_t, ptr): fmi2SetReal / fmi2GetReal."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), _i64(4))
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_i64x5(typingctx, address, a, b, c, d, e):
-    """int32 f(ptr, ptr, size_t, ptr, size_t): fmi3SetFloat64 / fmi3GetFloat64."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), _i64(5))
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_do_step2(typingctx, address, instance, t, h):
-    """fmi2Status fmi2DoStep(c, t, h, fmi2Boolean noSetFMUStatePriorToCurrentPoint = 1)."""
-    sig = types.int32(types.int64, types.int64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64), ir.DoubleType(), ir.DoubleType(), ir.IntType(32)])
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, [args[1], args[2], args[3], ir.Constant(ir.IntType(32), 1)])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_do_step3(typingctx, address, instance, t, h, event_needed, terminate, early_return, last_time):
-    """fmi3Status fmi3DoStep(inst, t, h, true, bool*, bool*, bool*, double*)."""
-    sig = types.int32(
-        types.int64, types.int64, types.float64, types.float64, types.int64, types.int64, types.int64, types.int64
-    )
-
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        f64 = ir.DoubleType()
-        fnty = ir.FunctionType(ir.IntType(32), [i64, f64, f64, ir.IntType(8), i64, i64, i64, i64])
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        return builder.call(fn, [args[1], args[2], args[3], ir.Constant(ir.IntType(8), 1), *args[4:]])
-
-    return sig, codegen
-
-
-@intrinsic
-def _load_u8(typingctx, address):
-    """The byte at ``address`` (a C ``bool``), as int64."""
-    sig = types.int64(types.int64)
-
-    def codegen(context, builder, signature, args):
-        pointer = builder.inttoptr(args[0], ir.IntType(8).as_pointer())
-        return builder.zext(builder.load(pointer), ir.IntType(64))
-
-    return sig, codegen
-
-
 # ------------------------------------------------------------------------------ the kernel
 # ip (int64 parameters): see CompiledLoop.__init__
 
 
 @njit(cache=True)
-def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell):
-    """doStep from t over h, then read y at t + h; (code, status): STOP_NONE when all is well."""
+def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me):
+    """The plant step from t over h (doStep, or the ME integrator's step), then read y at
+    t + h; (code, status): STOP_NONE when all is well."""
     version, instance, get_real, do_step = ip[0], ip[1], ip[3], ip[4]
     out_vrs, n_out, out_identity, out_ptr = ip[6], ip[8], ip[10], ip[12]
-    if version == 2:
-        status = _call_do_step2(do_step, instance, t, h)
-    else:
-        status = _call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
-    if status != 0 or (version == 3 and _load_u8(ip[14]) != 0):
-        return STOP_DO_STEP, status
+    # ``me is None`` is decided at compile time (numba prunes the other branch for an
+    # argument typed None): a CS run compiles no ME step and an ME run no doStep.
+    if me is None:
+        if version == 2:
+            status = call_do_step2(do_step, instance, t, h)
+        else:
+            status = call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
+        if status != 0 or (version == 3 and load_u8(ip[14]) != 0):
+            return STOP_DO_STEP, status
+    else:  # Model Exchange; a stop was handed back to the integrator already (status 0)
+        mp, x, xs, K, atol, cells = me
+        if me_advance(mp, t, h, x, xs, K, atol, cells) != 0:
+            return STOP_DO_STEP, 0
     time_cell[0] = t + h  # FmuPlant.do_step: the plant time is t + h while it reads the outputs
     if version == 2:
-        status = _call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
+        status = call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
     else:
-        status = _call_i64x5(get_real, instance, out_vrs, n_out, out_ptr, n_out)
+        status = call_i64x5(get_real, instance, out_vrs, n_out, out_ptr, n_out)
     if status != 0:
         return STOP_GET_OUTPUTS, status
     for j in range(4):
@@ -205,6 +157,7 @@ def _run_block(
     sig,
     block,
     stop_values,
+    me,
 ):
     """Fill ``block[:m]`` with the rows k_start .. k_start + m - 1; return (code, m, status).
 
@@ -221,7 +174,7 @@ def _run_block(
     e = np.empty(4)
     applied = np.empty(3)
     if step_first:
-        code, status = _fmu_step(ip, t0 + (k_start - 1) * h, h, y, out_fmu, out_scale, out_offset, time_cell)
+        code, status = _fmu_step(ip, t0 + (k_start - 1) * h, h, y, out_fmu, out_scale, out_offset, time_cell, me)
         if code != STOP_NONE:
             return code, 0, status
     for i in range(n_rows):
@@ -277,16 +230,16 @@ def _run_block(
             else:
                 in_fmu[j] = (applied[in_order[j]] - in_offset[j]) * in_inv_scale[j]
         if version == 2:
-            status = _call_i64x4(set_real, instance, in_vrs, n_in, in_ptr)
+            status = call_i64x4(set_real, instance, in_vrs, n_in, in_ptr)
         else:
-            status = _call_i64x5(set_real, instance, in_vrs, n_in, in_ptr, n_in)
+            status = call_i64x5(set_real, instance, in_vrs, n_in, in_ptr, n_in)
         if status != 0:
             stop_values[0] = t
             stop_values[1] = u_tilde
             stop_values[2] = f_dist
             stop_values[3] = tau_dist
             return STOP_SET_INPUTS, i, status
-        code, status = _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell)
+        code, status = _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me)
         if code != STOP_NONE:
             return code, i + 1, status
     return STOP_NONE, n_rows, 0
@@ -331,14 +284,15 @@ class CompiledLoop:
         self.stage = "initialisation"
         self._in_order = np.array([MASTER_INPUTS.index(n) for n in master.plant.input_names], dtype=np.int64)
         handles = native.handles
-        three = native.fmi_version == 3
+        model_exchange = native.interface == "me"
+        three = native.fmi_version == 3 and not model_exchange
         self._ip = np.array(
             [
                 native.fmi_version,
                 handles["instance"],
                 handles["set_real"],
                 handles["get_real"],
-                handles["do_step"],
+                0 if model_exchange else handles["do_step"],
                 native.input_vrs,
                 native.output_vrs,
                 native.n_inputs,
@@ -353,6 +307,19 @@ class CompiledLoop:
                 handles["last_time"] if three else 0,
             ],
             dtype=np.int64,
+        )
+        # the ME step's parameters and the integrator's buffers; None in Co-Simulation
+        self._me = (
+            (
+                native.me_params,
+                native.states,
+                native.stage_states,
+                native.derivatives,
+                native.abs_tolerances,
+                native.me_cells,
+            )
+            if model_exchange
+            else None
         )
 
     def run(self, *, y, z_ref, r_values, fault, disturbance, observers) -> None:
@@ -412,6 +379,7 @@ class CompiledLoop:
                 self.sig,
                 block,
                 stop_values,
+                self._me,
             )
             step_first = False
             # Handed over in slices: every observer has seen row k0 before the next one

@@ -17,8 +17,11 @@ Speed (2-core machine, our FMU, h = 1 ms)
 Measured as one ``set_inputs`` + ``do_step`` + ``outputs`` round trip: Co-Simulation
 about 4.5 us with the FMU's own ``doStep`` at about 1-2 us (so about 3 us added by
 the adapter: three ctypes calls over preallocated buffers, the unit conversion, and
-the finiteness check of the outputs); Model Exchange about 50-65 us (7 derivative
-evaluations per step in Python).
+the finiteness check of the outputs); Model Exchange about 100 us on a loaded
+machine (about 7 derivative evaluations per step, each three ctypes calls, with the
+Dormand-Prince arithmetic in numba). The compiled closed loop
+(:mod:`cosim.compiled_loop`) makes none of these Python calls: it steps CS and ME
+plants alike through :meth:`FmuPlant.native_step_interface`.
 """
 
 from __future__ import annotations
@@ -494,10 +497,11 @@ class FmuPlant:
         """What a compiled loop needs to step this plant without Python, or None.
 
         A :class:`cosim.fmi.native.NativeStepInterface` for an initialised, open,
-        steppable Co-Simulation plant (FMI 2 or 3); None for Model Exchange (its
-        integrator is Python code) or a plant that cannot be stepped.
+        steppable plant (FMI 2 or 3; Co-Simulation, or Model Exchange, whose
+        Dormand-Prince steps the loop then runs compiled); None for a plant that
+        cannot be stepped.
         """
-        if not self._steppable or self.interface_used != "cs":
+        if not self._steppable:
             return None
         from cosim.fmi.native import NativeStepInterface
 
