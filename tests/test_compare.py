@@ -355,7 +355,7 @@ def test_failed_method_is_a_row_with_its_reason_and_the_study_goes_on(tmp_path):
 
 @pytest.mark.slow
 def test_runs_failing_midway_keep_their_metrics_and_reason(tmp_path):
-    """A destabilising actuator fault (u_tilde = u + 1e5 e_d) makes the FMU's doStep fail midway."""
+    """A destabilising actuator fault (u_tilde = u + 1e9 e_d) makes the FMU's doStep fail within a few steps."""
     code = main(
         [
             "compare",
@@ -368,7 +368,7 @@ def test_runs_failing_midway_keep_their_metrics_and_reason(tmp_path):
             "--set",
             "simulation.stop=3",
             "--set",
-            "actuator_fault.error_gains=[1e5, 0, 0, 0]",
+            "actuator_fault.error_gains=[1e9, 0, 0, 0]",
             "--set",
             "output.figures=false",
         ]
