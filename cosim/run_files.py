@@ -216,6 +216,8 @@ def write_result_folder(
         "started_utc": started,
         "finished_utc": utc_now(),
         "wall_time_s": time.perf_counter() - wall_start,
+        # which loop stepped the run: "compiled" (cosim.compiled_loop) or "python" (the reference)
+        "master_loop": getattr(parts.master, "loop_used", None),
         "files": sorted(p.name for p in files) + ["metadata.json"],
         "write_errors": write_errors,
     }

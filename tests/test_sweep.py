@@ -7,6 +7,7 @@ a_k^2 / sum a^2) and the Ishigami function (Saltelli et al. 2008, a = 7, b = 0.1
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,6 +18,8 @@ from cosim.errors import ScenarioError
 from cosim.sweep import build_spec, make_samples, parse_distribution
 from cosim.sweep.report import robustness_table, sobol_indices
 from cosim.sweep.sampling import design_points
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def spec_of(params, *, design="random", samples=8, seed=11):
@@ -200,3 +203,21 @@ def test_a_dir_of_another_campaign_is_refused_with_what_differs(sweep_scenario, 
     longer = prepare_sweep(sweep_scenario, params=["controller.R=uniform(0.5, 2)"], samples=4, seed=1)
     SweepStore(tmp_path / "d").open(sweep_document(longer, package_versions={}))  # 2N extends N: accepted
     assert longer.keys[:2] == first.keys
+
+
+def test_a_sample_of_the_shipped_campaign_takes_the_compiled_loop_in_its_child(tmp_path, fmu2_path):
+    # the sample's observers (progress heartbeat, stepping clock) all have a compiled form:
+    # one without it would send every sample of a campaign to the Python loop
+    import json
+
+    from cosim.runner import Runner
+    from cosim.scenario import load_scenario
+    from cosim.sweep.engine import SAMPLE_HANDLER
+
+    scenario = load_scenario(ROOT / "scenarios" / "robustness-s1.toml", ["simulation.stop=0.2"])
+    with Runner() as runner:
+        result = runner.run(SAMPLE_HANDLER, {"scenario": scenario.to_dict(), "out_dir": str(tmp_path / "run")})
+    assert result.ok, result.failure
+    assert result.value["status"] == "completed" and result.value["timing"]["stepping_s"] > 0
+    metadata = json.loads((tmp_path / "run" / "metadata.json").read_text())
+    assert metadata["master_loop"] == "compiled"

@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -220,3 +221,31 @@ def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
     assert outcome.completed == 6 and outcome.failed == 0 and outcome.missing == 0 and outcome.exit_code == 0
     lines = (tmp_path / "sweep" / "journal.jsonl").read_text().splitlines()
     assert len(lines) == 6
+
+
+def test_a_sobol_campaign_through_the_cli_writes_the_indices_of_its_own_runs(scenario, tmp_path):
+    out = tmp_path / "sobol"
+    params = ["reference.offset=uniform(-0.05, 0.05)", "controller.R=uniform(0.5, 2.0)"]
+    args = ["sweep", str(scenario), "-o", str(out), "--design", "sobol", "--samples", "2", "--jobs", "2", "-q"]
+    for param in params:
+        args += ["--param", param]
+    result = cosim(*args)
+    assert result.returncode == 0, result.stderr
+    table = frame(out)
+    d = len(params)
+    assert len(table) == 2 * (d + 2) and (table["status"] == "completed").all()  # N (D + 2) runs
+    assert {"sobol.csv", "sobol.md"} <= {p.name for p in out.iterdir()} and (out / "figures" / "sobol.png").is_file()
+    # Saltelli's layout, group by group: A, AB_1 .. AB_D, B; the estimators written out here
+    # (Saltelli 2010 for S1, Jansen 1999 for ST, both over the variance of A and B together,
+    # on the outputs centred on their mean, as SALib centres them)
+    y = table["u_max"].to_numpy().reshape(-1, d + 2)  # a metric of SOBOL_METRICS this 1 s run has
+    y = y - y.mean()
+    f_a, f_b = y[:, 0], y[:, -1]
+    variance = np.var(np.r_[f_a, f_b])
+    indices = pd.read_csv(out / "sobol.csv").set_index(["metric", "parameter"])
+    for i, name in enumerate(p.split("=")[0] for p in params):
+        f_ab = y[:, 1 + i]
+        s1 = np.mean(f_b * (f_ab - f_a)) / variance
+        st = 0.5 * np.mean((f_a - f_ab) ** 2) / variance
+        assert indices.loc[("u_max", name), "S1"] == pytest.approx(s1, rel=1e-9, abs=1e-12)
+        assert indices.loc[("u_max", name), "ST"] == pytest.approx(st, rel=1e-9, abs=1e-12)

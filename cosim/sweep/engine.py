@@ -69,6 +69,9 @@ class _SteppingClock:
     def on_step(self, k: int, row) -> None:
         pass
 
+    def on_rows(self, k0: int, block) -> None:
+        pass  # the compiled loop's form of on_step: without it every sample took the Python loop
+
     def on_finish(self, outcome) -> None:
         self.end = time.perf_counter()
 
