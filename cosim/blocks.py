@@ -315,8 +315,15 @@ class DisturbanceGenerator:
         if not self.random:
             return np.zeros(n)
         out = np.empty(n)
-        for i in range(n):
-            out[i] = self._next_rand()
+        filled = 0
+        while filled < n:
+            if self._index >= len(self._buffer):
+                self._buffer = self._rng.uniform(-1.0, 1.0, self._CHUNK).tolist()
+                self._index = 0
+            take = min(n - filled, len(self._buffer) - self._index)
+            out[filled : filled + take] = self._buffer[self._index : self._index + take]
+            self._index += take
+            filled += take
         return out
 
     def coefficients(self) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import functools
 import importlib.metadata
 import platform
 import time
@@ -45,6 +46,13 @@ def utc_now() -> str:
 
 def package_versions() -> dict[str, str | None]:
     """Versions of Python and of the packages a result depends on."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> dict[str, str | None]:
+    # read once per process: a sweep's child runs many samples, and reading the
+    # installed packages' metadata costs about 50 ms each time
     versions: dict[str, str | None] = {"python": platform.python_version()}
     for name in _PACKAGES:
         try:

@@ -136,6 +136,16 @@ def test_disturbance_random_matches_per_step_draws_across_chunks():
         assert tau == pytest.approx(-(0.812 * dd1 + 0.3024 * dd2), rel=1e-12, abs=1e-15)
 
 
+def test_disturbance_draws_in_blocks_equal_per_step_draws_of_the_same_stream():
+    # the compiled loop takes rand_k in blocks, the Python loop one per step: same values
+    seed = 99
+    gen = Disturbance(kind="paper-random", mass_matrix=M0, seed=seed).generator()
+    reference = np.random.default_rng(seed).uniform(-1.0, 1.0, 20000)
+    taken = [gen.draws(n) for n in (1, 4095, 1, 5000, 4096, 3, 6804)]  # across the 4096-draw chunks
+    assert np.array_equal(np.concatenate(taken), reference)
+    assert Disturbance(kind="paper-random", mass_matrix=M0, seed=seed).generator().draws(0).size == 0
+
+
 def test_disturbance_random_seed_reproducible_and_distinct():
     a = Disturbance(kind="paper-random", mass_matrix=M0, seed=7).generator()
     b = Disturbance(kind="paper-random", mass_matrix=M0, seed=7).generator()
