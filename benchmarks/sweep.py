@@ -14,6 +14,12 @@ child excluded). Printed: their medians and ``outside / stepping`` (target < 0.1
 then T1, T2, and on the last line the efficiency ``T1 / (2 T2)`` (target >= 0.85 on
 2 cores).
 
+The machine's own ceiling is printed beside it: the same sample run ``--ceiling-runs``
+times in one plain process, then in two plain processes at once (no Dask, no child, no
+runner). Two CPU-bound processes on two shared cores (or two hyperthreads of one core)
+each run slower than one alone; their ratio bounds any two-worker efficiency here, and
+``efficiency / ceiling`` is the part the sweep machinery itself loses.
+
     .venv/bin/python benchmarks/sweep.py [--samples N] [--stop S]
 """
 
@@ -21,7 +27,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -41,10 +50,41 @@ def _campaign(prepared, out: Path, jobs: int) -> tuple[float, list[dict]]:
     return wall, lines
 
 
+_PLAIN_RUNS = """
+import sys, time
+from cosim.run import run_scenario
+from cosim.scenario import load_scenario
+scenario = load_scenario(sys.argv[1], [f"simulation.stop={sys.argv[2]}"])
+run_scenario(scenario, sys.argv[3], progress=False)  # warm: imports, numba, the LMI cache
+start = time.perf_counter()
+for _ in range(int(sys.argv[4])):
+    run_scenario(scenario, sys.argv[3], progress=False)
+print((time.perf_counter() - start) / int(sys.argv[4]))
+"""
+
+
+def _plain_processes(count: int, runs: int, stop: float, tmp: Path) -> float:
+    """Mean wall time (s) of one run when ``count`` plain processes run ``runs`` each at once."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    scenario = str(ROOT / "scenarios" / "robustness-s1.toml")
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _PLAIN_RUNS, scenario, repr(stop), str(tmp / f"plain{i}"), str(runs)],
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for i in range(count)
+    ]
+    per_run = [float(proc.communicate()[0].strip().splitlines()[-1]) for proc in procs]
+    return statistics.mean(per_run)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=64)
     parser.add_argument("--stop", type=float, default=60.0, help="simulated seconds per sample")
+    parser.add_argument("--ceiling-runs", type=int, default=8, help="runs per plain process for the ceiling")
     args = parser.parse_args()
     prepared = prepare_sweep(
         ROOT / "scenarios" / "robustness-s1.toml",
@@ -55,6 +95,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
         t1, lines = _campaign(prepared, Path(tmp) / "one", 1)
         t2, lines2 = _campaign(prepared, Path(tmp) / "two", 2)
+        alone = _plain_processes(1, args.ceiling_runs, args.stop, Path(tmp))
+        together = _plain_processes(2, args.ceiling_runs, args.stop, Path(tmp))
     stepping = [line["timing"]["stepping_s"] for line in lines + lines2]
     outside = [
         line["timing"]["task_s"] - line["timing"]["warm_up_s"] - line["timing"]["stepping_s"] for line in lines + lines2
@@ -69,6 +111,11 @@ def main() -> None:
     print(f"T1 (1 worker) = {t1:.1f} s, T2 (2 workers) = {t2:.1f} s")
     print(
         f"the 256-sample campaign on 2 workers: about 256 x T2 / {args.samples} = {256 * t2 / args.samples / 60:.1f} min"
+    )
+    ceiling = alone / together
+    print(
+        f"machine ceiling: one plain process {alone:.3f} s per run alone, {together:.3f} s with two at once: "
+        f"{ceiling:.3f}; the sweep's efficiency / ceiling = {t1 / (2 * t2) / ceiling:.3f}"
     )
     print(f"parallel efficiency T1/(2 T2) = {t1 / (2 * t2):.3f}")
 
