@@ -37,8 +37,13 @@ lint: $(INSTALLED)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
+# Two pytest workers (pytest-xdist): most slow tests wait on child processes, timeouts
+# and the browser, so two workers on two cores nearly halve the suite's wall time.
+# A module's tests stay on one worker (--dist loadfile): its module fixtures are made once.
+TEST_WORKERS ?= 2
+
 test: $(INSTALLED) chromium lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)
