@@ -156,46 +156,66 @@ def format_sobol(indices) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _figures(out: Path, frame, spec: SweepSpec) -> list[Path]:
-    import matplotlib
+def _metric_label(metric: str) -> str:
+    from cosim.metrics import METRIC_UNITS
+    from cosim.report.labels import metric_title, with_unit
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    return with_unit(metric_title(metric), METRIC_UNITS.get(metric, ""))
+
+
+def _readable_ticks(axis) -> None:
+    """At most five ticks, small or large numbers with a common power of ten (no run-together labels)."""
+    from matplotlib.ticker import MaxNLocator
+
+    axis.set_major_locator(MaxNLocator(5))
+    axis.get_major_formatter().set_powerlimits((-2, 3))
+
+
+def _panels(ncols: int, *, width: float, height: float, title: str | None = None):
+    from cosim.report.plot import new_figure
+
+    fig, axes = new_figure(1, ncols, title=title, width=width, height=height, sharex=False)
+    return fig, list(axes[0])
+
+
+def _figures(out: Path, frame, spec: SweepSpec) -> list[Path]:
+    from cosim.report.plot import save_figure_as
 
     out.mkdir(exist_ok=True)
     files = []
     completed = frame[frame["status"] == "completed"]
-    fig, axes = plt.subplots(1, len(ECDF_METRICS), figsize=(4 * len(ECDF_METRICS), 3.2))
-    for ax, metric in zip(np.atleast_1d(axes), ECDF_METRICS):
+    fig, axes = _panels(
+        len(ECDF_METRICS),
+        width=4 * len(ECDF_METRICS),
+        height=3.4,
+        title=f"ECDF over {len(frame)} samples (not converged / failed: missing mass)",
+    )
+    for ax, metric in zip(axes, ECDF_METRICS):
         values = np.sort(_finite(completed[metric])) if metric in completed else np.array([])
         if len(values):
             ax.step(values, np.arange(1, len(values) + 1) / len(frame), where="post")
-        ax.set_xlabel(metric)
+        ax.set_xlabel(_metric_label(metric))
         ax.set_ylabel("share of all samples")
         ax.set_ylim(0, 1)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"ECDF over {len(frame)} samples (not converged / failed: missing mass)")
-    fig.tight_layout()
-    files.append(out / "ecdf.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+        _readable_ticks(ax.xaxis)
+    files.append(save_figure_as(fig, out / "ecdf.png", dpi=110))
     numeric_keys = [k for k in spec.dimensions if np.issubdtype(np.asarray(frame[k]).dtype, np.number)]
     for key in numeric_keys:
         metrics = [m for m in PLOTTED_METRICS if m in frame]
-        fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.0))
-        for ax, metric in zip(np.atleast_1d(axes), metrics):
+        fig, axes = _panels(len(metrics), width=3.2 * len(metrics), height=3.0)
+        for ax, metric in zip(axes, metrics):
             ax.plot(completed[key], completed[metric].astype(float), ".", ms=4)
             ax.set_xlabel(key.split(".")[-1])
-            ax.set_ylabel(metric)
+            ax.set_ylabel(_metric_label(metric))
             ax.grid(alpha=0.3)
-        fig.tight_layout()
-        files.append(out / f"metric_vs_{key.replace('.', '_')}.png")
-        fig.savefig(files[-1], dpi=100)
-        plt.close(fig)
+            _readable_ticks(ax.xaxis)
+            _readable_ticks(ax.yaxis)
+        files.append(save_figure_as(fig, out / f"metric_vs_{key.replace('.', '_')}.png", dpi=100))
     if len(numeric_keys) >= 1:
         x = numeric_keys[0]
         y = numeric_keys[1] if len(numeric_keys) > 1 else None
-        fig, ax = plt.subplots(figsize=(5, 4))
+        fig, (ax,) = _panels(1, width=5, height=4)
         kinds = frame["failure_kind"].fillna("").astype(str) if "failure_kind" in frame else None
         groups = [("completed", frame["status"] == "completed")]
         if kinds is not None:
@@ -209,34 +229,26 @@ def _figures(out: Path, frame, spec: SweepSpec) -> list[Path]:
         ax.set_ylabel(y or "")
         ax.set_title("where the failures lie")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        files.append(out / "failures.png")
-        fig.savefig(files[-1], dpi=100)
-        plt.close(fig)
+        _readable_ticks(ax.xaxis)
+        files.append(save_figure_as(fig, out / "failures.png", dpi=100))
     return files
 
 
 def _sobol_figure(path: Path, indices) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from cosim.report.plot import save_figure_as
 
     metrics = list(dict.fromkeys(indices["metric"]))
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.2), squeeze=False)
-    for ax, metric in zip(axes[0], metrics):
+    fig, axes = _panels(len(metrics), width=4 * len(metrics), height=3.4)
+    for ax, metric in zip(axes, metrics):
         part = indices[indices["metric"] == metric]
         x = np.arange(len(part))
         ax.bar(x - 0.2, part["S1"], 0.4, yerr=part["S1_conf"], label="first order S1")
         ax.bar(x + 0.2, part["ST"], 0.4, yerr=part["ST_conf"], label="total ST")
         ax.set_xticks(x, [p.split(".")[-1] for p in part["parameter"]], rotation=45)
-        ax.set_title(metric)
+        ax.set_title(_metric_label(metric))
         ax.grid(alpha=0.3, axis="y")
-    axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    axes[0].legend(fontsize=7)
+    return save_figure_as(fig, path, dpi=100)
 
 
 def write_sweep_report(out_dir: str | os.PathLike, spec: SweepSpec, frame) -> list[Path]:
