@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cosim import run as cosim_run  # noqa: E402
+from cosim.assemble import fmu_path  # noqa: E402
 from cosim.scenario import load_scenario  # noqa: E402
 
 
@@ -55,7 +55,7 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     sim = scenario.simulation
-    fmu = cosim_run.fmu_path(scenario)  # builds our FMU if needed, outside the timing
+    fmu = fmu_path(scenario)  # builds our FMU if needed, outside the timing
     fmpy_code = (
         "import fmpy\n"
         f"fmpy.simulate_fmu({str(fmu)!r}, start_time={sim.start!r}, stop_time={sim.stop!r}, "

@@ -35,7 +35,7 @@ from closed_loop import time_closed_loop, time_open_loop  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 from controller.design import H_PAPER  # noqa: E402
-from cosim import run as cosim_run  # noqa: E402
+from cosim.assemble import fmu_path  # noqa: E402
 from cosim.scenario import load_scenario, n_steps  # noqa: E402
 
 OUTPUTS = ("d", "theta", "d_dot", "theta_dot")
@@ -107,7 +107,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
-    fmu = cosim_run.fmu_path(scenario)
+    fmu = fmu_path(scenario)
     start_values = scenario.plant.start_values()
     sim = scenario.simulation
     steps, h = n_steps(scenario), sim.step
