@@ -283,8 +283,6 @@ def _register_run(subparsers) -> None:
 
 
 def _register_compare(subparsers) -> None:
-    from cosim.study.methods import METHOD_IDS
-
     parser = subparsers.add_parser(
         "compare",
         help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
@@ -297,7 +295,12 @@ def _register_compare(subparsers) -> None:
         "-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)"
     )
     parser.add_argument(
-        "--methods", nargs="+", metavar="ID", help=f"method ids to run (default: all): {', '.join(METHOD_IDS)}"
+        "--methods",
+        nargs="+",
+        metavar="ID",
+        # the ids are not listed here: the registry imports the controllers (numba), which
+        # every cosim command would then pay for; an unknown id's error lists them
+        help="method ids to run (default: all; --list-methods lists them)",
     )
     _add_override_arguments(parser, what="a key of every scenario")
     parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="worker processes (default 1)")

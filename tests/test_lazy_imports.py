@@ -46,3 +46,13 @@ def test_an_lmi_run_loads_cvxpy_only_until_cached_and_figures_load_matplotlib(tm
     assert again == {"cvxpy": False, "matplotlib": False, "pandas": False}  # the LMI answer came from the cache
     with_figures = _loaded_after(_run_code("paper-s1-paper-gains.toml", tmp_path / "c"), tmp_path)
     assert with_figures == {"cvxpy": False, "matplotlib": True, "pandas": False}
+
+
+def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):
+    # every cosim command builds the whole parser first: `cosim --help` or `cosim inspect`
+    # must not pay for the numerical stack's imports
+    probe = "import sys, json, cosim.cli\ncosim.cli.build_parser()\nprint(json.dumps([m for m in ('numba', 'controller', 'scipy') if m in sys.modules]))\n"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == []
