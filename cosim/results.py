@@ -21,6 +21,7 @@ import os
 import secrets
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import IO, Any
 
@@ -145,6 +146,31 @@ def _create_temporary_next_to(path: Path) -> tuple[int, str]:
     raise FileExistsError(f"no free temporary name next to {path} after 100 tries")
 
 
+#: False inside :func:`scratch_writes`: result files are still replaced atomically, not fsynced.
+_FSYNC: ContextVar[bool] = ContextVar("cosim_results_fsync", default=True)
+
+
+def durable_writes() -> bool:
+    """Whether result files are fsynced before they replace the old ones (see :func:`scratch_writes`)."""
+    return _FSYNC.get()
+
+
+@contextmanager
+def scratch_writes() -> Iterator[None]:
+    """Write result files without fsync inside this block (each still replaces its old file atomically).
+
+    For a folder that is scratch by design: a sweep sample's run folder lives in a
+    temporary folder the worker reads back at once and ships to the client, which
+    writes the sweep's own files durably. An fsync there only costs time (about
+    70 ms a sample, most of a lean sample's writing).
+    """
+    token = _FSYNC.set(False)
+    try:
+        yield
+    finally:
+        _FSYNC.reset(token)
+
+
 @contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[IO[Any]]:
     """Open a temporary file next to ``path``; on success it replaces ``path`` atomically.
@@ -161,7 +187,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[IO[Any]]:
         with os.fdopen(fd, mode, encoding=None if binary else "utf-8", newline=None if binary else "\n") as handle:
             yield handle
             handle.flush()
-            os.fsync(handle.fileno())
+            if _FSYNC.get():
+                os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -113,12 +113,15 @@ class CsvStreamWriter:
         self.close()
 
     def close(self) -> None:
-        """Write the last block, fsync and close (idempotent)."""
+        """Write the last block, fsync (unless inside :func:`cosim.results.scratch_writes`) and close (idempotent)."""
         if self._handle is None:
             return
+        from cosim.results import durable_writes
+
         try:
             self._flush_block()
-            os.fsync(self._handle.fileno())
+            if durable_writes():
+                os.fsync(self._handle.fileno())
         finally:
             self._handle.close()
             self._handle = None

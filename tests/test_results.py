@@ -194,3 +194,21 @@ def test_weight_estimate_legend_is_outside_the_curves():
     legend = ax.get_legend().get_window_extent(canvas.get_renderer())
     assert legend.x0 >= ax.bbox.x1 or legend.y0 >= ax.bbox.y1, (legend, ax.bbox)
     assert legend.x1 <= fig.bbox.x1 + 0.5 and legend.y1 <= fig.bbox.y1 + 0.5  # and still on the figure
+
+
+def test_result_files_are_fsynced_except_inside_scratch_writes(tmp_path, monkeypatch):
+    from cosim.results import atomic_open, durable_writes, scratch_writes
+
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd)))
+    with atomic_open(tmp_path / "a.txt") as handle:
+        handle.write("durable")
+    assert len(synced) == 1 and durable_writes()
+    with scratch_writes():
+        assert not durable_writes()
+        with atomic_open(tmp_path / "b.txt") as handle:
+            handle.write("scratch")
+    assert len(synced) == 1 and durable_writes()  # the block ends: durable again
+    assert (tmp_path / "b.txt").read_text() == "scratch"  # still written and replaced atomically
+    assert not list(tmp_path.glob(".*.tmp"))

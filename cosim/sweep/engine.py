@@ -85,12 +85,14 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     begin = time.perf_counter()
     context.stage("setup")
     _echo_fmu_log()
+    from cosim.results import scratch_writes
     from cosim.run import run_scenario
 
     clock = _SteppingClock()
-    result = run_scenario(
-        payload["scenario"], payload["out_dir"], progress=False, observers=[context.observer(), clock]
-    )
+    with scratch_writes():  # the folder is read back at once; the client writes the sweep's files durably
+        result = run_scenario(
+            payload["scenario"], payload["out_dir"], progress=False, observers=[context.observer(), clock]
+        )
     return {
         "status": result.status,
         "summary": result.summary,
