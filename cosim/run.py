@@ -40,7 +40,7 @@ from cosim.metrics import METRIC_NAMES, missing_metric_word
 from cosim.observers import ProgressBar, Recorder
 from cosim.result_folder import ResultFolder
 from cosim.results import write_json
-from cosim.run_files import utc_now, write_result_folder
+from cosim.run_files import NO_TIMESERIES_NOTE, utc_now, write_result_folder
 from cosim.scenario import Scenario, validate_scenario
 from cosim.streaming import CsvStreamWriter
 
@@ -137,6 +137,7 @@ def run_scenario(
     controller: Any = None,
     observers: Sequence[Any] = (),
     stream_block_seconds: float = 1.0,
+    timeseries: bool = True,
     before_free: Callable[[], None] | None = None,
 ) -> RunResult:
     """Run one scenario and write its result folder.
@@ -163,6 +164,11 @@ def run_scenario(
         ``summary()`` method adds its entries to summary.json.
     stream_block_seconds : float
         Simulated time (s) per block of rows appended to timeseries.csv while the run goes.
+    timeseries : bool
+        False writes no timeseries.csv: the rows are kept in memory for the metrics
+        only, so a crash of the process leaves none of them (metadata.json's
+        ``notes.timeseries`` says so). For lean sweep samples (``--timeseries none``),
+        where formatting the CSV was most of a sample's cost.
     before_free : callable, optional
         Called after the result folder is published, just before the FMU instance is
         freed (the FMU is terminated when the loop ends, freed last): the isolated
@@ -209,12 +215,17 @@ def run_scenario(
             "started_utc": started,
             "scenario": scenario.to_dict(),
             "notes": {
-                "running": "the run has not ended (or was killed): timeseries.csv holds the rows up to "
-                "the last block written"
+                "running": "the run has not ended (or was killed): "
+                + (
+                    "timeseries.csv holds the rows up to the last block written"
+                    if timeseries
+                    else "no timeseries.csv is written (timeseries=False): no row survives a crash"
+                ),
+                **({} if timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
             },
         },
     )
-    stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds)
+    stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds) if timeseries else None
     parts = RunParts()
     recorder = Recorder()
     failure: BaseException | None = None
@@ -225,7 +236,8 @@ def run_scenario(
         )
         try:
             assert parts.master is not None
-            outcome = parts.master.run([recorder, stream, *observers, ProgressBar(enabled=progress)])
+            streams = [stream] if stream is not None else []
+            outcome = parts.master.run([recorder, *streams, *observers, ProgressBar(enabled=progress)])
         finally:
             # terminated now, freed after the folder is published (a crash in FreeInstance loses nothing)
             getattr(parts.plant, "terminate", parts.plant.close)()
@@ -233,7 +245,8 @@ def run_scenario(
         if parts.plant is not None and parts.master is None:
             parts.plant.close()  # made, but the master around it could not be
         failure = exc
-    stream.close()
+    if stream is not None:
+        stream.close()
     try:
         return _write_and_publish(
             out,
@@ -270,7 +283,8 @@ def _write_and_publish(
         started=started,
         wall_start=wall_start,
         observers=observers,
-        streamed_rows=stream.rows_written,
+        streamed_rows=stream.rows_written if stream is not None else 0,
+        timeseries=stream is not None,
     )
     before_stepping = metadata["failure"] is not None and metadata["failure"]["stage"] in ("setup", "initialisation")
     if before_stepping:

@@ -44,6 +44,13 @@ def utc_now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
+#: metadata.json's notes.timeseries of a run written without timeseries.csv.
+NO_TIMESERIES_NOTE = (
+    "no timeseries.csv: written without one on purpose (a lean sweep sample, --timeseries none); "
+    "the metrics come from the rows the run held in memory"
+)
+
+
 def package_versions() -> dict[str, str | None]:
     """Versions of Python and of the packages a result depends on."""
     return dict(_package_versions())
@@ -131,11 +138,13 @@ def write_result_folder(
     wall_start: float,
     observers: Sequence[Any] = (),
     streamed_rows: int = 0,
+    timeseries: bool = True,
 ) -> tuple[dict, dict, list[Path], list[str]]:
     """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
 
     Writes timeseries.csv (if any row, unless ``streamed_rows`` says every row is
-    already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes),
+    already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes; none
+    with ``timeseries=False``, which metadata.json's ``notes.timeseries`` says),
     summary.json, the figures, scenario.toml and metadata.json (always, last).
     :func:`cosim.run.run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`).
     """
@@ -153,7 +162,9 @@ def write_result_folder(
             return None
         return value
 
-    if len(result) and streamed_rows == len(result):
+    if not timeseries:
+        pass  # the caller asked for none (a lean sweep sample): the metrics come from the rows in memory
+    elif len(result) and streamed_rows == len(result):
         files.append(out / "timeseries.csv")
     elif len(result):  # a run that failed before its first row has no time series, not an empty one
         path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
@@ -202,6 +213,7 @@ def write_result_folder(
         "notes": {
             "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
             "final_row": FINAL_ROW_NOTE,
+            **({} if timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
         },
         "scenario": scenario.to_dict(),
         "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},

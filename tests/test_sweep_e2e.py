@@ -137,6 +137,16 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
     for key in table["key"]:  # a sample run again gives a bit-identical timeseries
         series = [(out / "runs" / key / "timeseries.csv").read_bytes() for out in outs]
         assert series[0] == series[1] == series[2]
+    # lean samples (--timeseries none, the default) write no CSV at all, and their metrics,
+    # from the rows in memory, are those of the streamed runs
+    lean = tmp_path / "lean"
+    result = cosim("sweep", str(scenario), "-o", str(lean), "--jobs", "2", *common[:-3], "-q")
+    assert result.returncode == 0, result.stderr
+    assert (lean / "summary.csv").read_bytes() == tables[0]
+    for key in table["key"]:
+        assert not (lean / "runs" / key / "timeseries.csv").exists()
+        notes = json.loads((lean / "runs" / key / "metadata.json").read_text())["notes"]
+        assert "no timeseries.csv" in notes["timeseries"]
 
 
 def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scenario, tmp_path):

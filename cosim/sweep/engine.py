@@ -18,7 +18,11 @@ A crash, a hang (no progress for the stall timeout), the ``--timeout``, an FMU
 error status, a non-finite signal or an exception of the controller ends only that
 sample: the task still returns, with the failure record, and the worker lives on.
 The run folder comes back as bytes (``metadata.json``, ``summary.json`` and
-``timeseries.csv`` as ``--timeseries`` says) for the client to write.
+``timeseries.csv`` as ``--timeseries`` says) for the client to write. With
+``--timeseries none`` (the default) the sample writes no CSV at all: its metrics come
+from the rows in memory, and a sample that crashes the child keeps its failure record
+(stage, signal, last progress, log tail) but no metrics of its last rows. ``failed`` and
+``all`` stream the CSV, as ``cosim run`` does.
 
 A worker process that dies (killed, out of memory) is replaced by its nanny, and
 the scheduler reruns its task elsewhere; a task that kills
@@ -91,7 +95,11 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     clock = _SteppingClock()
     with scratch_writes():  # the folder is read back at once; the client writes the sweep's files durably
         result = run_scenario(
-            payload["scenario"], payload["out_dir"], progress=False, observers=[context.observer(), clock]
+            payload["scenario"],
+            payload["out_dir"],
+            progress=False,
+            observers=[context.observer(), clock],
+            timeseries=payload.get("timeseries", True),
         )
     return {
         "status": result.status,
@@ -186,7 +194,9 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             warm_up_s = runner.run(WARM_UP_HANDLER, None).wall_time_s
         result = runner.run(
             SAMPLE_HANDLER,
-            {"scenario": scenario, "out_dir": str(out_dir)},
+            # --timeseries none: no CSV at all (formatting it was half a lean sample's cost);
+            # "failed" must stream it, since a sample's fate is known only at its end
+            {"scenario": scenario, "out_dir": str(out_dir), "timeseries": task["timeseries"] != "none"},
             timeout=task.get("timeout"),
             stall_timeout=task.get("stall_timeout"),
         )
