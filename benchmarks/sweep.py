@@ -14,7 +14,7 @@ child excluded). Printed: their medians and ``outside / stepping`` (target < 0.1
 then T1, T2, and on the last line the efficiency ``T1 / (2 T2)`` (target >= 0.85 on
 2 cores).
 
-The machine's own ceiling is printed beside it: the same sample run ``--ceiling-runs``
+The machine's own ceiling is printed beside it: the same lean sample run ``--ceiling-runs``
 times in one plain process, then in two plain processes at once (no Dask, no child, no
 runner). Two CPU-bound processes on two shared cores (or two hyperthreads of one core)
 each run slower than one alone; their ratio bounds any two-worker efficiency here, and
@@ -55,10 +55,10 @@ import sys, time
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario
 scenario = load_scenario(sys.argv[1], [f"simulation.stop={sys.argv[2]}"])
-run_scenario(scenario, sys.argv[3], progress=False)  # warm: imports, numba, the LMI cache
+run_scenario(scenario, sys.argv[3], progress=False, timeseries=False)  # warm: imports, numba, LMI cache
 start = time.perf_counter()
 for _ in range(int(sys.argv[4])):
-    run_scenario(scenario, sys.argv[3], progress=False)
+    run_scenario(scenario, sys.argv[3], progress=False, timeseries=False)  # as lean as a sweep sample
 print((time.perf_counter() - start) / int(sys.argv[4]))
 """
 
@@ -84,7 +84,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=64)
     parser.add_argument("--stop", type=float, default=60.0, help="simulated seconds per sample")
-    parser.add_argument("--ceiling-runs", type=int, default=8, help="runs per plain process for the ceiling")
+    parser.add_argument("--ceiling-runs", type=int, default=32, help="runs per plain process for the ceiling")
     args = parser.parse_args()
     prepared = prepare_sweep(
         ROOT / "scenarios" / "robustness-s1.toml",
