@@ -241,6 +241,7 @@ def run_sweep(
             }
         )
     ran = 0
+    frame = None
     if tasks:
         client = client or open_client(jobs=jobs, scheduler=None)
         try:
@@ -255,12 +256,13 @@ def run_sweep(
                     on_record(line)
 
             run_tasks(client, tasks, prepared.fmu_bytes, keep)
-        finally:
-            store.rebuild_summary(prepared.sample_rows())
+        finally:  # an interrupted sweep's summary holds what finished, too
+            frame = store.rebuild_summary(prepared.sample_rows())
             close_client(client)
     elif client is not None:
         close_client(client)
-    frame = store.rebuild_summary(prepared.sample_rows())
+    if frame is None:
+        frame = store.rebuild_summary(prepared.sample_rows())
     counts = frame["status"].value_counts()
     return SweepOutcome(
         ran=ran,
