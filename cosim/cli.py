@@ -6,7 +6,8 @@ subcommand runs, so ``cosim --help`` loads none of the numerical stack's heavy p
 
 Exit codes: 0 success; 2 bad input (:class:`~cosim.errors.CosimError` and
 argparse's usage errors); 3 a run that failed midway
-(:class:`~cosim.errors.SimulationError`); 130 interrupted. A run the FMU terminated
+(:class:`~cosim.errors.SimulationError`); 130 interrupted; 141 stdout's reader closed
+the pipe early (``cosim scenarios | head``), without a traceback. A run the FMU terminated
 (discard with terminate, :class:`~cosim.errors.PlantTerminated`) exits 0 with a note on
 stderr; its folder says "terminated".
 """
@@ -16,12 +17,16 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 from cosim.errors import CosimError
 from cosim.version import __version__
+
+#: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
+BROKEN_PIPE_EXIT = 141
 
 # --------------------------------------------------------------------------- argument types and shared options
 
@@ -173,7 +178,7 @@ def _register_scenarios(subparsers) -> None:
         help="list the shipped scenarios, or print the path of one",
         description="List the scenarios shipped with the package (name and description). "
         "With NAME, print the path of that scenario file (to copy and edit it). "
-        "`cosim run NAME` runs a shipped scenario when no file NAME exists.",
+        "`cosim run NAME` (also compare, sweep and the exports) runs a shipped scenario when no file NAME exists.",
     )
     parser.add_argument("name", nargs="?", metavar="NAME", help="print the path of this shipped scenario")
     parser.set_defaults(handler="cosim.commands:scenarios")
@@ -418,6 +423,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`cosim scenarios | head -3`): stop quietly, as a shell tool
+        # ended by SIGPIPE does; stdout goes to /dev/null so the exit flush cannot fail again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE_EXIT
 
 
 if __name__ == "__main__":

@@ -136,6 +136,7 @@ def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
 
 def compare(args: argparse.Namespace) -> int:
     """``cosim compare``: every selected method on every scenario; tables, figures, README block."""
+    from cosim.package_data import resolve_scenario_argument
     from cosim.scenario import load_scenario
     from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme
 
@@ -144,7 +145,9 @@ def compare(args: argparse.Namespace) -> int:
             print(f"{method.id:<30} {json.dumps(method.controller_table())}  {method.description}")
         return 0
     _check_compare_overrides(args.overrides, args.unset)
-    scenarios = [load_scenario(path, args.overrides, unset=args.unset) for path in args.scenarios]
+    scenarios = [
+        load_scenario(resolve_scenario_argument(path), args.overrides, unset=args.unset) for path in args.scenarios
+    ]
     methods = select_methods(args.methods)
     out_dir = Path(args.output)
     from cosim.runner import install_signal_handlers

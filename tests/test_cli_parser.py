@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import ast
 import inspect
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -57,3 +60,23 @@ def test_the_scenario_commands_share_set_and_unset(command):
     parser = _subparsers(cli.build_parser())[command]
     options = {option for action in parser._actions for option in action.option_strings}
     assert {"--set", "--unset"} <= options
+
+
+def test_a_reader_that_closes_the_pipe_early_ends_the_command_quietly():
+    # `cosim scenarios | head -1`: the reader is gone before cosim writes
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim", "scenarios"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+    )
+    assert proc.stdout is not None
+    proc.stdout.close()
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == cli.BROKEN_PIPE_EXIT, stderr
+    assert b"Traceback" not in stderr and b"BrokenPipeError" not in stderr
+
+
+def test_compare_takes_shipped_scenario_names_like_run(capsys):
+    # the name is resolved (paper-s1 -> the shipped file), so the error is the method's
+    assert cli.main(["compare", "paper-s1", "--methods", "no-such-method"]) == 2
+    err = capsys.readouterr().err
+    assert "no-such-method" in err and "unknown method" in err and "no such scenario file" not in err
