@@ -221,3 +221,17 @@ def test_a_sample_of_the_shipped_campaign_takes_the_compiled_loop_in_its_child(t
     assert result.value["status"] == "completed" and result.value["timing"]["stepping_s"] > 0
     metadata = json.loads((tmp_path / "run" / "metadata.json").read_text())
     assert metadata["master_loop"] == "compiled"
+
+
+def test_a_controller_option_left_at_its_default_can_be_swept(fmu2_path):
+    # the issue's own example, controller.mu: robustness-s1.toml does not set it
+    from cosim.sweep import prepare_sweep
+
+    prepared = prepare_sweep(
+        ROOT / "scenarios" / "robustness-s1.toml", params=["controller.mu=uniform(3, 9)"], samples=3
+    )
+    values = [scenario["controller"]["mu"] for scenario in prepared.scenarios]
+    assert [sample.values["controller.mu"] for sample in prepared.samples] == values
+    assert all(3 <= v <= 9 for v in values) and len(set(values)) == 3
+    with pytest.raises(ScenarioError, match=r"controller\.mu0?"):  # a misspelt option: the closest ones
+        prepare_sweep(ROOT / "scenarios" / "robustness-s1.toml", params=["controller.muu=uniform(3, 9)"], samples=3)

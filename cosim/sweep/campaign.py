@@ -59,10 +59,17 @@ def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
 
 
 def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
-    """A swept key must be a scenario key (defaults included), or a plant parameter (checked against the FMU)."""
+    """A swept key must be a scenario key (defaults included), a plant parameter (checked
+    against the FMU), or an option of the scenario's controller method (``controller.mu``,
+    given in the file or left at its default)."""
     if key.startswith("plant.parameters.") and key.count(".") == 2:
         return
     known = _flat_keys(base)
+    method = (base.get("controller") or {}).get("method")
+    if isinstance(method, str):
+        from controller import method_options
+
+        known = known + [f"controller.{name}" for name in method_options(method) if f"controller.{name}" not in known]
     if key in known:
         return
     close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
