@@ -90,31 +90,36 @@ def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a s
     parser.add_argument("--unset", dest="unset", action="append", default=[], metavar="KEY", help=_UNSET_HELP)
 
 
-def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
+def _add_timeout_arguments(parser: argparse.ArgumentParser, *, what: str) -> None:
+    """``--timeout`` and ``--stall-timeout`` of one isolated ``what`` ("run", "sample")."""
     from cosim.runner import STALL_TIMEOUT
 
-    parser.add_argument(
-        "--no-isolation",
-        action="store_true",
-        help="run the FMU in this process (default: in a child process, so a crash or hang "
-        "of the FMU is recorded instead of taking the tool down)",
-    )
     parser.add_argument(
         "--timeout",
         type=_seconds,
         metavar="SECONDS",
         default=None,
-        help="kill a run that takes longer than this (wall time); default none",
+        help=f"kill a {what} that takes longer than this (wall time); default none",
     )
     parser.add_argument(
         "--stall-timeout",
         type=_seconds,
         metavar="SECONDS",
         default=STALL_TIMEOUT,
-        help=f"kill a run that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
+        help=f"kill a {what} that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
         "more than the FMU set-up and the controller design take)",
     )
+
+
+def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
+    parser.add_argument(
+        "--no-isolation",
+        action="store_true",
+        help="run the FMU in this process (default: in a child process, so a crash or hang "
+        "of the FMU is recorded instead of taking the tool down)",
+    )
+    _add_timeout_arguments(parser, what="run")
 
 
 def _add_realtime_arguments(parser: argparse.ArgumentParser) -> None:
@@ -322,7 +327,6 @@ def _register_compare(subparsers) -> None:
 
 
 def _register_sweep(subparsers) -> None:
-    from cosim.runner import STALL_TIMEOUT
     from cosim.sweep.engine import TIMESERIES_CHOICES
     from cosim.sweep.spec import DESIGNS
 
@@ -356,20 +360,7 @@ def _register_sweep(subparsers) -> None:
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="local Dask worker processes (default 1)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="join a running Dask scheduler, e.g. tcp://host:8786")
-    parser.add_argument(
-        "--timeout",
-        type=_seconds,
-        metavar="SECONDS",
-        default=None,
-        help="kill a sample that takes longer than this (wall time); default none",
-    )
-    parser.add_argument(
-        "--stall-timeout",
-        type=_seconds,
-        metavar="SECONDS",
-        default=STALL_TIMEOUT,
-        help=f"kill a sample that makes no step progress for this long (default {STALL_TIMEOUT:g} s)",
-    )
+    _add_timeout_arguments(parser, what="sample")  # every sample runs isolated: no --no-isolation
     parser.add_argument(
         "--timeseries",
         choices=TIMESERIES_CHOICES,

@@ -28,6 +28,7 @@ from typing import IO, Any
 import numpy as np
 
 from cosim.hardware import HARDWARE_COLUMN_INFO
+from cosim.master import STANDARD_CONTROLLER_COLUMNS
 
 #: Unit and description of every standard column.
 COLUMN_INFO: dict[str, tuple[str, str]] = {
@@ -65,14 +66,7 @@ COLUMN_INFO.update(HARDWARE_COLUMN_INFO)
 
 #: Columns the master itself records (plant, reference, errors, blocks): a controller's
 #: ``signal_info`` cannot redefine them.
-MASTER_COLUMN_NAMES: frozenset[str] = frozenset(COLUMN_INFO) - {
-    "s",
-    "xi_hat",
-    "w_hat_1",
-    "w_hat_2",
-    "w_hat_3",
-    "w_hat_4",
-}
+MASTER_COLUMN_NAMES: frozenset[str] = frozenset(COLUMN_INFO) - set(STANDARD_CONTROLLER_COLUMNS)
 
 FINAL_ROW_NOTE = (
     "The last row (t = stop) holds the outputs at stop and the controller, fault and "

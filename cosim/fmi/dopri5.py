@@ -3,7 +3,8 @@
 :class:`cosim.fmi.me_integrator.DormandPrinceIntegrator` (the Python reference, whose
 FMU calls go through ctypes) and the compiled closed loop's Model Exchange step
 (:mod:`cosim.fmi.me_kernel`, whose FMU calls are made from numba) compute the stage
-states, the error norm and the step-size factor with these very functions. So the two
+states, the error norm, the step-size factor and the step-size control (trial step,
+next step, collapse) with these very functions. So the two
 paths round alike by construction: the same operations in the same order, with no
 BLAS kernel in between (numpy's ``dot`` may sum in another order, or with FMA, on
 another machine), and they agree to the last bit when the FMU answers alike.
@@ -19,7 +20,17 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["DP_A", "DP_C", "DP_E", "error_norm", "stage_state", "step_factor"]
+__all__ = [
+    "DP_A",
+    "DP_C",
+    "DP_E",
+    "error_norm",
+    "next_step",
+    "stage_state",
+    "step_collapsed",
+    "step_factor",
+    "trial_step",
+]
 
 #: Nodes c_i of the 7 stages.
 DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -76,3 +87,25 @@ def step_factor(norm):
     if norm == 0.0:
         return 5.0
     return min(5.0, max(0.2, 0.9 * norm**-0.2))
+
+
+@njit(cache=True)
+def trial_step(t, stop, step):
+    """The step to try from ``t`` toward ``stop``: ``(last, hs)``; the last one lands on ``stop`` exactly."""
+    remaining = stop - t
+    last = step >= remaining * (1.0 - 1e-12)
+    return last, (remaining if last else step)
+
+
+@njit(cache=True)
+def next_step(step, hs, last, factor, accepted):
+    """The step size after a trial step ``hs`` (the carried ``step``) and its ``factor``."""
+    if accepted and last and hs < step:
+        return max(step, hs * factor)  # a clipped step says little about the size the dynamics allow
+    return hs * factor
+
+
+@njit(cache=True)
+def step_collapsed(step, t):
+    """True when a rejected step's new size is below rounding at ``t``: the integrator cannot go on."""
+    return step < 1e-14 * max(1.0, abs(t))

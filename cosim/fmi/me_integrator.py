@@ -140,11 +140,7 @@ class DormandPrinceIntegrator:
         from cosim.fmi import dopri5
 
         self._nodes = dopri5.DP_C.tolist()
-        self._stage_state, self._error_norm, self._step_factor = (
-            dopri5.stage_state,
-            dopri5.error_norm,
-            dopri5.step_factor,
-        )
+        self._dopri5 = dopri5
 
     def _event_iteration(self, t: float) -> None:
         terminate, next_time = self._calls.event_iteration()
@@ -236,7 +232,14 @@ class DormandPrinceIntegrator:
             return
         K, x, xs = self._K, self.x, self._x_stage
         rtol, atol = self._rtol, self._atol
-        stage_state, error_norm, step_factor = self._stage_state, self._error_norm, self._step_factor
+        dp = self._dopri5
+        stage_state, error_norm, step_factor, trial_step, next_step = (
+            dp.stage_state,
+            dp.error_norm,
+            dp.step_factor,
+            dp.trial_step,
+            dp.next_step,
+        )
         step = self._h if self._h is not None else h
         # The inputs changed at t: the derivative there must be evaluated afresh.
         xs[:] = x
@@ -245,9 +248,7 @@ class DormandPrinceIntegrator:
             stop = t_end
             if self._next_event is not None and t < self._next_event < t_end:
                 stop = self._next_event
-            remaining = stop - t
-            last = step >= remaining * (1.0 - 1e-12)
-            hs = remaining if last else step
+            last, hs = trial_step(t, stop, step)
             for i in range(1, 7):
                 stage_state(i, K, hs, x, xs)
                 self._rhs(i, stop if (last and i >= 5) else t + self._nodes[i] * hs)
@@ -259,11 +260,7 @@ class DormandPrinceIntegrator:
                 t = stop if last else t + hs
                 x[:] = xs
                 K[0] = K[6]
-                if last and hs < step:
-                    # A clipped step says little about the step size the dynamics allow.
-                    step = max(step, hs * factor)
-                else:
-                    step = hs * factor
+                step = next_step(step, hs, last, factor, True)
                 if self._completed_needed:
                     status, enter_event, terminate = self._calls.completed_integrator_step()
                     if status or enter_event or terminate:
@@ -278,8 +275,8 @@ class DormandPrinceIntegrator:
                 if last and stop == t_end:
                     break
             else:
-                step = hs * factor
-                if step < 1e-14 * max(1.0, abs(t)):
+                step = next_step(step, hs, last, factor, False)
+                if dp.step_collapsed(step, t):
                     raise self._step_collapse(step, t)
         self._h = step
         self.time = t_end

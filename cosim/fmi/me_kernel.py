@@ -37,7 +37,7 @@ from cosim.fmi.c_calls import (
     load_i32,
     load_u8,
 )
-from cosim.fmi.dopri5 import DP_C, error_norm, stage_state, step_factor
+from cosim.fmi.dopri5 import DP_C, error_norm, next_step, stage_state, step_collapsed, step_factor, trial_step
 from cosim.fmi.me_integrator import (
     HAND_BACK_COMPLETED_STEP,
     HAND_BACK_DERIVATIVES_STATUS,
@@ -119,9 +119,7 @@ def me_advance(mp, t, h, x, xs, K, atol, cells):
         next_event = cells[CELL_NEXT_EVENT]
         if not math.isnan(next_event) and t < next_event < t_end:
             stop = next_event
-        remaining = stop - t
-        last = step >= remaining * (1.0 - 1e-12)
-        hs = remaining if last else step
+        last, hs = trial_step(t, stop, step)
         for i in range(1, 7):
             stage_state(i, K, hs, x, xs)
             if not _rhs(mp, i, stop if (last and i >= 5) else t + DP_C[i] * hs):
@@ -135,10 +133,7 @@ def me_advance(mp, t, h, x, xs, K, atol, cells):
             t = stop if last else t + hs
             x[:] = xs
             K[0] = K[6]
-            if last and hs < step:
-                step = max(step, hs * factor)
-            else:
-                step = hs * factor
+            step = next_step(step, hs, last, factor, True)
             if mp[MP_COMPLETED_STEP] != 0:
                 instance, enter_at, terminate_at = mp[MP_INSTANCE], mp[MP_ENTER_EVENT], mp[MP_TERMINATE]
                 if mp[MP_VERSION] == 2:
@@ -165,8 +160,8 @@ def me_advance(mp, t, h, x, xs, K, atol, cells):
             if last and stop == t_end:
                 break
         else:
-            step = hs * factor
-            if step < 1e-14 * max(1.0, abs(t)):
+            step = next_step(step, hs, last, factor, False)
+            if step_collapsed(step, t):
                 _hand_back(mp, HAND_BACK_STEP_COLLAPSE, 0, t, step)
                 return 1
     cells[CELL_STEP] = step
