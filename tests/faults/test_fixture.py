@@ -10,6 +10,7 @@ import ctypes
 import json
 import math
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -129,21 +130,13 @@ def cpu_ticks(pid: int) -> int:
 # --------------------------------------------------------------------- the FMU
 
 
-def test_fault_modes_are_the_documented_codes():
-    assert FAULT_MODES == (
-        "none",
-        "crash",
-        "abort",
-        "hang",
-        "nan",
-        "warning",
-        "discard",
-        "error",
-        "fatal",
-        "crash_in_free",
-        "hang_in_instantiate",
-        "slow",
-    )
+def test_fault_modes_are_the_codes_of_the_c_source():
+    # the Python table against the C side the FMU runs: the enum's codes and its name table
+    header = (Path(__file__).parent / "faulty_core.h").read_text()
+    codes = {name.lower(): int(code) for name, code in re.findall(r"MODE_(\w+) = (\d+)", header)}
+    names = re.findall(r'"(\w+)"', header[header.index("MODE_NAMES[N_MODES]") :].split("};")[0])
+    assert list(FAULT_MODES) == names
+    assert {mode: FAULT_MODES.index(mode) for mode in FAULT_MODES} == codes
 
 
 @pytest.mark.parametrize("version", FMI_VERSIONS)
