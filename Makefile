@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test lint results fmu dist clean chromium
+.PHONY: run test lint results fmu kernels dist clean chromium
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,12 +17,17 @@ fmu: $(INSTALLED)
 	$(BIN)/cosim build-fmu --fmi 2
 	$(BIN)/cosim build-fmu --fmi 3
 
-run: $(INSTALLED)
+# The numba kernels compiled ahead of time (controller/aot.py): about a minute once, then
+# every run loads them in milliseconds without numba. A no-op when they are up to date.
+kernels: $(INSTALLED)
+	$(BIN)/python -m controller.build_kernels
+
+run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results
 
 # The comparison study (issue 5): every method on every scenario, README results block;
 # the hardware scenarios (issue 13) put every method on the same 30 N actuator and sensors.
-results: $(INSTALLED)
+results: kernels
 	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
 		scenarios/hardware-s1.toml scenarios/hardware-s2.toml \
 		-o results/comparison --jobs 2 --readme README.md
@@ -42,7 +47,7 @@ lint: $(INSTALLED)
 # A module's tests stay on one worker (--dist loadfile): its module fixtures are made once.
 TEST_WORKERS ?= 2
 
-test: $(INSTALLED) chromium lint
+test: kernels chromium lint
 	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl

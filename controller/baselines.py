@@ -172,10 +172,11 @@ class SlidingModeController:
         self._EA_over_Phi = tuple(float(x) for x in (params.E @ params.A) / Phi)
         self._inv_Phi = 1.0 / Phi
         sign = params.sign
-        self._sign_args = (sign.code, sign.b, sign.eps)  # for the compiled sg the proposed law uses
-        from controller.kernels import smooth_sign  # here: validating a scenario needs no numba
+        # the compiled sg the proposed law uses (loaded here: validating a scenario loads no kernels)
+        self._sign_args = (int(sign.code), float(sign.b), float(sign.eps))
+        from controller.kernel_layout import CONTROLLER_KERNELS
 
-        self._smooth_sign = smooth_sign
+        self._smooth_sign = CONTROLLER_KERNELS.load().smooth_sign
         self._sig = np.zeros(3)
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:

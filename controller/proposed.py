@@ -63,6 +63,7 @@ from typing import Any
 
 import numpy as np
 
+from controller import kernel_layout as L
 from controller.design import closed_loop_poles, finite_array
 from controller.design_fixed_time import fixed_time_bound
 from controller.errors import ControllerConfigError
@@ -72,11 +73,10 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def _kernels():
-    """:mod:`controller.kernels`, imported on first use: validating a scenario imports this
-    module (the method table), and should not pay for numba (the isolated run's parent)."""
-    from controller import kernels
-
-    return kernels
+    """The compiled kernel functions (:data:`controller.kernel_layout.CONTROLLER_KERNELS`),
+    loaded on first use: validating a scenario imports this module (the method table)
+    and should not load them (the isolated run's parent)."""
+    return L.CONTROLLER_KERNELS.load()
 
 
 def _as_error_vector(name: str, value: Any) -> np.ndarray:
@@ -165,7 +165,7 @@ class ProposedController:
         self.signal_names: tuple[str, ...] = tuple(names)
         self.signal_info: dict[str, tuple[str, str]] = {n: PROPOSED_SIGNAL_INFO[n] for n in names}
         self._par = self._pack(params)
-        self._state = np.zeros(K.STATE_SIZE)
+        self._state = np.zeros(L.STATE_SIZE)
         self._sig = np.zeros(len(names))
         self._poles = closed_loop_poles(params.A, params.B, params.H)
         self._design_facts = dict(design_facts or {})
@@ -173,50 +173,49 @@ class ProposedController:
     @staticmethod
     def _pack(p: ProposedParams) -> np.ndarray:
         K = _kernels()
-        par = np.zeros(K.PAR_SIZE)
-        par[K.P_A : K.P_A + 16] = p.A.reshape(16)
-        par[K.P_B : K.P_B + 4] = p.B
-        par[K.P_H : K.P_H + 4] = p.H
-        par[K.P_E : K.P_E + 4] = p.E
-        par[K.P_CENTRES : K.P_CENTRES + 16] = p.rbf.centres.reshape(16)
-        par[K.P_INV2S2 : K.P_INV2S2 + 4] = 1.0 / (2.0 * p.rbf.widths**2)
-        par[K.P_LAMBDA : K.P_LAMBDA + 4] = p.estimator.Lambda
-        par[K.P_EAH : K.P_EAH + 4] = p.E @ (p.A + np.outer(p.B, p.H))
-        par[K.P_PHI] = p.Phi
+        par = np.zeros(L.PAR_SIZE)
+        par[L.P_A : L.P_A + 16] = p.A.reshape(16)
+        par[L.P_B : L.P_B + 4] = p.B
+        par[L.P_H : L.P_H + 4] = p.H
+        par[L.P_E : L.P_E + 4] = p.E
+        par[L.P_CENTRES : L.P_CENTRES + 16] = p.rbf.centres.reshape(16)
+        par[L.P_INV2S2 : L.P_INV2S2 + 4] = 1.0 / (2.0 * p.rbf.widths**2)
+        par[L.P_LAMBDA : L.P_LAMBDA + 4] = p.estimator.Lambda
+        par[L.P_EAH : L.P_EAH + 4] = p.E @ (p.A + np.outer(p.B, p.H))
+        par[L.P_PHI] = p.Phi
         fixed = 1.0 if p.fixed_time_terms else 0.0
-        par[K.P_A1] = p.a1
-        par[K.P_A2] = p.a2
-        par[K.P_A3] = p.a3 * fixed
-        par[K.P_A4] = p.a4 * fixed
-        par[K.P_EPS] = p.eps
-        par[K.P_TAU] = p.estimator.tau
-        par[K.P_KF] = math.exp(-p.h / p.estimator.tau)
-        par[K.P_KR], par[K.P_GR] = K.memory_decay_gain(p.estimator.rho, p.h)
-        par[K.P_NB2] = float(p.B @ p.B)
-        par[K.P_MU] = p.estimator.mu
+        par[L.P_A1] = p.a1
+        par[L.P_A2] = p.a2
+        par[L.P_A3] = p.a3 * fixed
+        par[L.P_A4] = p.a4 * fixed
+        par[L.P_EPS] = p.eps
+        par[L.P_TAU] = p.estimator.tau
+        par[L.P_KF] = math.exp(-p.h / p.estimator.tau)
+        par[L.P_KR], par[L.P_GR] = K.memory_decay_gain(p.estimator.rho, p.h)
+        par[L.P_NB2] = float(p.B @ p.B)
+        par[L.P_MU] = p.estimator.mu
         estimator_fixed = 1.0 if p.estimator_fixed_time_terms else 0.0
-        par[K.P_MU_CUBIC] = p.estimator.mu * estimator_fixed
-        par[K.P_MU0] = p.estimator.mu0 * estimator_fixed
-        par[K.P_SIGN_KIND] = p.sign.code
-        par[K.P_SIGN_B] = p.sign.b
-        par[K.P_SIGN_EPS] = p.sign.eps
-        par[K.P_ESTIMATOR] = 1.0 if p.estimator.enabled else 0.0
-        par[K.P_VARIANT] = 1.0 if p.adaptive_bound else 0.0
-        par[K.P_ZETA] = p.zeta
-        par[K.P_ETA] = p.eta
-        par[K.P_H_STEP] = p.h
-        par[K.P_DEADZONE] = p.eps / (p.zeta - 1.0)
-        par[K.P_UMAX] = math.inf if p.u_max is None else p.u_max
+        par[L.P_MU_CUBIC] = p.estimator.mu * estimator_fixed
+        par[L.P_MU0] = p.estimator.mu0 * estimator_fixed
+        par[L.P_SIGN_KIND] = p.sign.code
+        par[L.P_SIGN_B] = p.sign.b
+        par[L.P_SIGN_EPS] = p.sign.eps
+        par[L.P_ESTIMATOR] = 1.0 if p.estimator.enabled else 0.0
+        par[L.P_VARIANT] = 1.0 if p.adaptive_bound else 0.0
+        par[L.P_ZETA] = p.zeta
+        par[L.P_ETA] = p.eta
+        par[L.P_H_STEP] = p.h
+        par[L.P_DEADZONE] = p.eps / (p.zeta - 1.0)
+        par[L.P_UMAX] = math.inf if p.u_max is None else p.u_max
         par.flags.writeable = False
         return par
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
         """Zero every filter, memory and estimate; start the integral surface at ``e0``."""
-        K = _kernels()
         e0 = _as_error_vector("e0", e0)
         self._state[:] = 0.0
-        self._state[K.S_EE0] = float(self.params.E @ e0)
-        self._state[K.S_EPS_R] = self.params.eps_r_hat0
+        self._state[L.S_EE0] = float(self.params.E @ e0)
+        self._state[L.S_EPS_R] = self.params.eps_r_hat0
         self._sig[:] = 0.0
 
     def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
@@ -242,28 +241,25 @@ class ProposedController:
     # -- read-only views of the internal state (inspection; the report holds the design) --
     def estimator_state(self) -> dict[str, Any]:
         """Return copies of the estimator's states at the current time (after the last step)."""
-        K = _kernels()
         st = self._state
         return {
-            "e_f": st[K.S_EF : K.S_EF + 4].copy(),
-            "u_f": float(st[K.S_UF]),
-            "phi_f": st[K.S_PHIF : K.S_PHIF + 4].copy(),
-            "P": st[K.S_P : K.S_P + 16].reshape(4, 4).copy(),
-            "Q": st[K.S_Q : K.S_Q + 4].copy(),
-            "w_hat": st[K.S_W : K.S_W + 4].copy(),
-            "eps_r_hat": float(st[K.S_EPS_R]),
-            "integral": float(st[K.S_INTEGRAL]),
+            "e_f": st[L.S_EF : L.S_EF + 4].copy(),
+            "u_f": float(st[L.S_UF]),
+            "phi_f": st[L.S_PHIF : L.S_PHIF + 4].copy(),
+            "P": st[L.S_P : L.S_P + 16].reshape(4, 4).copy(),
+            "Q": st[L.S_Q : L.S_Q + 4].copy(),
+            "w_hat": st[L.S_W : L.S_W + 4].copy(),
+            "eps_r_hat": float(st[L.S_EPS_R]),
+            "integral": float(st[L.S_INTEGRAL]),
         }
 
     @property
     def lambda_min_P_max(self) -> float:
         """Largest lambda_min(P) seen since the last reset."""
-        K = _kernels()
-        return float(self._state[K.S_LMIN_MAX])
+        return float(self._state[L.S_LMIN_MAX])
 
     def report(self) -> dict:
         """Return JSON-serialisable gains, design facts and the fixed-time bound of this run."""
-        K = _kernels()
         p = self.params
         est = p.estimator
         report: dict[str, Any] = {
@@ -300,7 +296,7 @@ class ProposedController:
                 zeta=p.zeta,
                 eta=p.eta,
                 eps_r_hat0=p.eps_r_hat0,
-                eps_r_hat_final=float(self._state[K.S_EPS_R]),
+                eps_r_hat_final=float(self._state[L.S_EPS_R]),
                 fixed_time_bound={
                     "applicable": False,
                     "reason": "Corollary 1 proves bounded convergence only; Theorem 1's T_max does not apply",

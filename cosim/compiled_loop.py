@@ -56,24 +56,61 @@ and the step goes on, an error raised there ends the kernel and is re-raised as 
 Python loop raises it. Nothing is declined up front: an ME FMU with event indicators
 (state events) is refused by the plant adapter for both loops alike.
 
-numba's on-disk cache (``cache=True``) of this module's kernels is invalidated by
-changes to this file only, not to the functions compiled into them from
-:mod:`controller.kernels`, :mod:`cosim.fmi.me_kernel`, :mod:`cosim.fmi.dopri5` or
-:mod:`cosim.fmi.c_calls`: after editing one of those, ``touch cosim/compiled_loop.py``
-(or remove its ``__pycache__/compiled_loop.*.nb*``), or the old kernel is loaded.
+The kernel (:mod:`cosim.loop_kernel`, numba source) comes compiled ahead of time
+(:data:`LOOP_KERNELS`, see :mod:`controller.aot`): a run loads it in milliseconds and
+imports no numba. With ``COSIM_KERNELS=jit`` numba's JIT runs the same source instead
+(numba's on-disk cache of it is invalidated by changes to :mod:`cosim.loop_kernel`
+only, not to the functions compiled into it from :mod:`controller.kernels`,
+:mod:`cosim.fmi.me_kernel`, :mod:`cosim.fmi.dopri5` or :mod:`cosim.fmi.c_calls`: after
+editing one of those, ``touch cosim/loop_kernel.py``; the ahead-of-time build key covers
+them all).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
-from controller.kernels import proposed_step
-from cosim.fmi.c_calls import call_do_step2, call_do_step3, call_i64x4, call_i64x5, load_u8
-from cosim.fmi.me_kernel import me_advance
+from controller.aot import AotModule
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+
+# The kernel's arguments, in order (see cosim.loop_kernel.run_block_cs and _me); arrays C-contiguous.
+_BLOCK_ARGUMENTS = (
+    *("i8[:]", "i8[:]"),  # ip, in_order
+    *("f8[:]",) * 8,  # in_offset, in_inv_scale, out_scale, out_offset, in_fmu, out_fmu, time_cell, y
+    *("f8", "f8", "i8", "i8", "i8", "bool"),  # t0, h, k_start, n_rows, n_steps, step_first
+    *("f8[:,:]", "f8[:]", "f8[:]", "f8[:]", "f8[:]", "f8[:]"),  # z_ref, r_values, fault terms, gains, dist, rand
+    *("readonly f8[:]", "f8[:]", "f8[:]", "f8[:,:]", "f8[:]"),  # par, state, sig, block, stop_values
+    *("i8[:]", "f8[:]", "i8"),  # progress ints, times, stage code
+)
+_ME_STEP_ARGUMENTS = ("i8[:]", "f8[:]", "f8[:]", "f8[:,:]", "f8[:]", "f8[:]")  # mp, x, xs, K, atol, cells
+
+#: The kernel compiled ahead of time (:mod:`controller.aot`); ``.load()`` gives its functions.
+LOOP_KERNELS = AotModule(
+    "cartpendulum_loop_kernels",
+    table="cosim.loop_kernel",
+    sources=(
+        "cosim.loop_kernel",
+        "cosim.compiled_loop",
+        "controller.kernels",
+        "controller.kernel_layout",
+        "cosim.fmi.me_kernel",
+        "cosim.fmi.kernel_layout",
+        "cosim.fmi.dopri5",
+        "cosim.fmi.c_calls",
+        "cosim.fmi.me_integrator",
+    ),
+    exports={
+        "run_block_cs": ("(i8, i8, i8)", _BLOCK_ARGUMENTS),
+        "run_block_me": ("(i8, i8, i8)", _BLOCK_ARGUMENTS + _ME_STEP_ARGUMENTS),
+        # the Dormand-Prince helpers the Python integrator calls (cosim.fmi.dopri5)
+        "stage_state": ("none", ("i8", "f8[:,:]", "f8", "f8[:]", "f8[:]")),
+        "error_norm": ("f8", ("f8[:,:]", "f8", "f8[:]", "f8[:]", "f8[:]", "f8")),
+        "step_factor": ("f8", ("f8",)),
+        "trial_step": ("(bool, f8)", ("f8", "f8", "f8")),
+        "next_step": ("f8", ("f8", "f8", "bool", "f8", "bool")),
+        "step_collapsed": ("bool", ("f8", "f8")),
+    },
+)
 
 #: Rows per block handed to the observers.
 BLOCK_ROWS = 4096
@@ -87,178 +124,6 @@ STOP_SET_INPUTS = 2  # set-real status > 1; row not recorded
 STOP_DO_STEP = 3  # doStep status > 1; row recorded
 STOP_TERMINATE = 4  # FMI 3 terminateSimulation after doStep; row recorded
 STOP_GET_OUTPUTS = 5  # get-real status > 1 or non-finite outputs after doStep; row recorded
-
-
-# ------------------------------------------------------------------------------ the kernel
-# ip (int64 parameters): see CompiledLoop.__init__
-
-
-@njit(cache=True)
-def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me):
-    """The plant step from t over h (doStep, or the ME integrator's step), then read y at
-    t + h; (code, status): STOP_NONE when all is well."""
-    version, instance, get_real, do_step = ip[0], ip[1], ip[3], ip[4]
-    out_vrs, n_out, out_identity, out_ptr = ip[6], ip[8], ip[10], ip[12]
-    # ``me is None`` is decided at compile time (numba prunes the other branch for an
-    # argument typed None): a CS run compiles no ME step and an ME run no doStep.
-    if me is None:
-        if version == 2:
-            status = call_do_step2(do_step, instance, t, h)
-        else:
-            status = call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
-        if status != 0 or (version == 3 and load_u8(ip[14]) != 0):
-            return STOP_DO_STEP, status
-    else:  # Model Exchange; a stop was handed back to the integrator already (status 0)
-        mp, x, xs, K, atol, cells = me
-        if me_advance(mp, t, h, x, xs, K, atol, cells) != 0:
-            return STOP_DO_STEP, 0
-    time_cell[0] = t + h  # FmuPlant.do_step: the plant time is t + h while it reads the outputs
-    if version == 2:
-        status = call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
-    else:
-        status = call_i64x5(get_real, instance, out_vrs, n_out, out_ptr, n_out)
-    if status != 0:
-        return STOP_GET_OUTPUTS, status
-    for j in range(4):
-        if out_identity != 0:
-            y[j] = out_fmu[j]
-        else:
-            y[j] = out_fmu[j] * out_scale[j] + out_offset[j]
-    if not (
-        math.isfinite(y[0])
-        and math.isfinite(y[1])
-        and math.isfinite(y[2])
-        and math.isfinite(y[3])
-        and math.isfinite(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
-    ):
-        return STOP_GET_OUTPUTS, 0  # the plant's own check decides (it also lists the culprits)
-    return STOP_NONE, 0
-
-
-@njit(cache=True)
-def _run_block(
-    ip,
-    in_order,
-    in_offset,
-    in_inv_scale,
-    out_scale,
-    out_offset,
-    in_fmu,
-    out_fmu,
-    time_cell,
-    y,
-    t0,
-    h,
-    k_start,
-    n_rows,
-    n_steps,
-    step_first,
-    z_ref,
-    r_values,
-    fault_terms,
-    fault_gains,
-    dist,
-    rand,
-    par,
-    state,
-    sig,
-    block,
-    stop_values,
-    me,
-    progress_ints,
-    progress_times,
-    progress_stage,
-):
-    """Fill ``block[:m]`` with the rows k_start .. k_start + m - 1; return (code, m, status).
-
-    ``step_first``: first do the plant step from row k_start - 1 (its inputs are set).
-    A stop at set-inputs leaves its row complete in ``block[m]`` but not counted.
-    Each recorded row k at t is written to the progress cell before the step from it
-    (``progress_ints``: beat += 1, k, stage code ``progress_stage``; ``progress_times``: t).
-    """
-    version, instance, set_real = ip[0], ip[1], ip[2]
-    in_vrs, n_in, in_identity, in_ptr = ip[5], ip[7], ip[9], ip[11]
-    n_sig = sig.shape[0]
-    extra, g0, g1, g2, g3 = fault_gains[0], fault_gains[1], fault_gains[2], fault_gains[3], fault_gains[4]
-    active, random = dist[0], dist[1]
-    m11, m12, m21, m22 = dist[2], dist[3], dist[4], dist[5]
-    a1, a2, c1, c2, gain = dist[6], dist[7], dist[8], dist[9], dist[10]
-    e = np.empty(4)
-    applied = np.empty(3)
-    if step_first:
-        code, status = _fmu_step(ip, t0 + (k_start - 1) * h, h, y, out_fmu, out_scale, out_offset, time_cell, me)
-        if code != STOP_NONE:
-            return code, 0, status
-    for i in range(n_rows):
-        k = k_start + i
-        t = t0 + k * h
-        e[0] = y[0] - z_ref[k, 0]
-        e[1] = y[1] - z_ref[k, 1]
-        e[2] = y[2] - z_ref[k, 2]
-        e[3] = y[3] - z_ref[k, 3]
-        r = r_values[k]
-        u = proposed_step(par, state, e, sig)
-        xi = extra * u + fault_terms[k] + g0 * e[0] + g1 * e[1] + g2 * e[2] + g3 * e[3]
-        if active != 0.0:
-            scale = gain * rand[i] if random != 0.0 else 1.0
-            dd1 = scale * a1 * math.sin(c1 * y[0] * t)
-            dd2 = scale * a2 * math.cos(c2 * y[1] * t)
-            f_dist = -(m11 * dd1 + m12 * dd2)
-            tau_dist = -(m21 * dd1 + m22 * dd2)
-        else:
-            f_dist = 0.0
-            tau_dist = 0.0
-        u_tilde = u + xi
-        if not math.isfinite(u_tilde + f_dist + tau_dist):
-            stop_values[0] = t
-            stop_values[1] = u
-            stop_values[2] = xi
-            stop_values[3] = u_tilde
-            stop_values[4] = f_dist
-            stop_values[5] = tau_dist
-            return STOP_NON_FINITE, i, 0
-        row = block[i]
-        row[0] = t
-        for j in range(4):
-            row[1 + j] = y[j]
-            row[5 + j] = z_ref[k, j]
-            row[9 + j] = e[j]
-        row[13] = r
-        row[14] = u
-        row[15] = xi
-        row[16] = u_tilde
-        row[17] = f_dist
-        row[18] = tau_dist
-        for j in range(n_sig):
-            row[19 + j] = sig[j]
-        progress_ints[0] += 1
-        progress_ints[1] = k
-        progress_times[2] = t
-        progress_ints[3] = progress_stage
-        if k == n_steps:
-            return STOP_NONE, i + 1, 0
-        applied[0] = u_tilde
-        applied[1] = f_dist
-        applied[2] = tau_dist
-        for j in range(n_in):
-            if in_identity != 0:
-                in_fmu[j] = applied[in_order[j]]
-            else:
-                in_fmu[j] = (applied[in_order[j]] - in_offset[j]) * in_inv_scale[j]
-        if version == 2:
-            status = call_i64x4(set_real, instance, in_vrs, n_in, in_ptr)
-        else:
-            status = call_i64x5(set_real, instance, in_vrs, n_in, in_ptr, n_in)
-        if status != 0:
-            stop_values[0] = t
-            stop_values[1] = u_tilde
-            stop_values[2] = f_dist
-            stop_values[3] = tau_dist
-            return STOP_SET_INPUTS, i, status
-        code, status = _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me)
-        if code != STOP_NONE:
-            return code, i + 1, status
-    return STOP_NONE, n_rows, 0
 
 
 # ------------------------------------------------------------------------- the Python side
@@ -344,9 +209,12 @@ class CompiledLoop:
             ],
             dtype=np.int64,
         )
-        # the ME step's parameters and the integrator's buffers; None in Co-Simulation
-        self._me = (
-            (
+        kernels = LOOP_KERNELS.load()
+        # the plant step is chosen here, once: doStep, or the ME step on the
+        # integrator's parameters and buffers (passed after the common arguments)
+        if model_exchange:
+            self._run_block = kernels.run_block_me
+            self._plant_step_arrays: tuple[np.ndarray, ...] = (
                 native.me_params,
                 native.states,
                 native.stage_states,
@@ -354,9 +222,10 @@ class CompiledLoop:
                 native.abs_tolerances,
                 native.me_cells,
             )
-            if model_exchange
-            else None
-        )
+        else:
+            self._run_block = kernels.run_block_cs
+            self._plant_step_arrays = ()
+        self._kernel_name = "run_block_me" if model_exchange else "run_block_cs"
 
     def run(self, *, y, z_ref, r_values, fault, disturbance, observers) -> None:
         """Run rows 0 .. n_steps from the outputs ``y`` at t0 (controller already reset)."""
@@ -390,7 +259,7 @@ class CompiledLoop:
                 rand_k0, rand = k, disturbance.draws(min(BLOCK_ROWS, n_steps + 1 - k))
             # the block ends on the next boundary of block_rows (counted from row 0)
             n_rows = min(block_rows - k % block_rows, n_steps + 1 - k, rand_k0 + len(rand) - k)
-            code, m, status = _run_block(
+            arguments = (
                 self._ip,
                 self._in_order,
                 native.input_offset,
@@ -418,11 +287,14 @@ class CompiledLoop:
                 self.sig,
                 block,
                 stop_values,
-                self._me,
                 progress_ints,
                 progress_times,
                 progress_stage,
+                *self._plant_step_arrays,
             )
+            if k == 0:  # compiled code reads what it is given as the declared types: check once
+                LOOP_KERNELS.check_arguments(self._kernel_name, arguments)
+            code, m, status = self._run_block(*arguments)
             step_first = False
             # Handed over in slices: every observer has seen row k0 before the next one
             # sees rows far past it (a progress observer behind the streamed CSV by at

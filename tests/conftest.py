@@ -4,6 +4,7 @@ archives of tests/faults."""
 
 from __future__ import annotations
 
+import os
 import re
 import zipfile
 from pathlib import Path
@@ -21,7 +22,13 @@ from faults.fixtures import (  # noqa: F401
 )
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
 
+from controller import aot
 from cosim.fmu_build import build_fmu
+
+# Every process a test starts (isolated runs, sweep workers, an exported controller in
+# another master) loads the compiled kernels `make test` built, as a user's processes
+# share their user cache; without this a copied controller package would build its own.
+os.environ.setdefault(aot.BUILD_DIR_VARIABLE, str(aot.build_dir()))
 
 
 @pytest.fixture(scope="session")

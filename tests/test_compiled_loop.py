@@ -218,3 +218,24 @@ def test_python_switch_and_bad_loop_value(fmu2_path):
     controller = make_controller("proposed", A=A, B=B, h=H, options={"H": "paper"})
     with FmuPlant(fmu2_path) as plant, pytest.raises(ValueError, match="loop"):
         Master(plant, controller, reference, t0=0.0, h=H, n_steps=10, loop="numba")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("interface", ["cs", "me"])
+def test_jit_fallback_computes_the_rows_of_the_ahead_of_time_kernels(fmu2_path, monkeypatch, interface):
+    # COSIM_KERNELS=jit (also the fallback when a build fails) runs the same numba source
+    # through numba's JIT: the same rows to the last bit, and the same as the Python loop
+    from cosim.compiled_loop import LOOP_KERNELS
+
+    assert type(LOOP_KERNELS.load()).__name__ == "module" and LOOP_KERNELS.load().__name__ == LOOP_KERNELS.name
+    n = 1500 if interface == "cs" else 300
+    used_aot, rec_aot, *_ = _run(fmu2_path, _identity_mapping(), "compiled", interface=interface, n_steps=n)
+    monkeypatch.setenv("COSIM_KERNELS", "jit")
+    assert LOOP_KERNELS.load().__name__ == "cosim.loop_kernel"
+    used_jit, rec_jit, *_ = _run(fmu2_path, _identity_mapping(), "compiled", interface=interface, n_steps=n)
+    used_py, rec_py, *_ = _run(fmu2_path, _identity_mapping(), "python", interface=interface, n_steps=n)
+    assert (used_aot, used_jit, used_py) == ("compiled", "compiled", "python")
+    ra, rj = rec_aot.result(), rec_jit.result()
+    for name in ra.dtype.names:
+        np.testing.assert_array_equal(rj[name], ra[name], err_msg=name)
+    _assert_same_rows(rec_py, rec_jit)

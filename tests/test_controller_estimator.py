@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from controller import kernel_layout as L
 from controller import kernels as K
 from controller.design import E_PAPER, H_PAPER, PAPER_PARAMETERS, linear_model
 from controller.params import EstimatorParams, ProposedParams, SignFunction
@@ -165,10 +166,10 @@ def test_memory_decay_and_P_against_integral(plant):
 
 
 def test_rbf_and_sign_functions_match_formulas():
-    par = np.zeros(K.PAR_SIZE)
+    par = np.zeros(L.PAR_SIZE)
     centres = ProposedParams.__dataclass_fields__["rbf"].default_factory().centres
-    par[K.P_CENTRES : K.P_CENTRES + 16] = centres.reshape(16)
-    par[K.P_INV2S2 : K.P_INV2S2 + 4] = 1 / (2 * 0.15**2)
+    par[L.P_CENTRES : L.P_CENTRES + 16] = centres.reshape(16)
+    par[L.P_INV2S2 : L.P_INV2S2 + 4] = 1 / (2 * 0.15**2)
     out = np.empty(4)
     K.rbf_eval(par, np.zeros(4), out)
     # ||c_i||^2 = 0.1^2 + 0.1^2 + 0.05^2 + 0.05^2 = 0.025 for every centre
@@ -181,12 +182,12 @@ def test_rbf_and_sign_functions_match_formulas():
 
     for y in (-0.7, -0.01, 0.0, 0.003, 0.4):
         b, eps = 10.0, 0.05
-        assert K.smooth_sign(y, K.SIGN_SMOOTH, b, eps) == pytest.approx(
+        assert K.smooth_sign(y, L.SIGN_SMOOTH, b, eps) == pytest.approx(
             (1 - math.exp(-b * y)) / (1 + math.exp(-b * y)), abs=1e-15
         )
-        assert K.smooth_sign(y, K.SIGN_SIGN, b, eps) == (y > 0) - (y < 0)
-        assert K.smooth_sign(y, K.SIGN_SAT, b, eps) == max(-1.0, min(1.0, y / eps))
-        assert K.smooth_sign(y, K.SIGN_TANH, b, eps) == pytest.approx(
+        assert K.smooth_sign(y, L.SIGN_SIGN, b, eps) == (y > 0) - (y < 0)
+        assert K.smooth_sign(y, L.SIGN_SAT, b, eps) == max(-1.0, min(1.0, y / eps))
+        assert K.smooth_sign(y, L.SIGN_TANH, b, eps) == pytest.approx(
             (1 - math.exp(-2 * y / eps)) / (1 + math.exp(-2 * y / eps)), abs=1e-15
         )
         for kind in ("smooth", "sign", "sat", "tanh"):

@@ -1,4 +1,5 @@
-"""cvxpy, matplotlib and pandas are imported only by runs that need them (each case in a fresh process)."""
+"""cvxpy, matplotlib and pandas are imported only by runs that need them, and numba by none once the
+kernels are built ahead of time (controller.aot): each case in a fresh process."""
 
 import json
 import os
@@ -9,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-HEAVY = ("cvxpy", "matplotlib", "pandas")
+HEAVY = ("cvxpy", "matplotlib", "pandas", "numba")
 
 
 def _loaded_after(code: str, tmp_path) -> dict[str, bool]:
@@ -30,22 +31,27 @@ def _run_code(scenario: str, out: Path, *overrides: str) -> str:
 
 def test_importing_the_cli_and_the_runner_loads_neither(tmp_path):
     loaded = _loaded_after("import cosim.cli, cosim.run, cosim.study, controller\ncosim.cli.build_parser()", tmp_path)
-    assert loaded == {"cvxpy": False, "matplotlib": False, "pandas": False}
+    assert loaded == {"cvxpy": False, "matplotlib": False, "pandas": False, "numba": False}
 
 
 def test_a_run_without_figures_and_with_a_given_gain_loads_neither(tmp_path):
     loaded = _loaded_after(_run_code("paper-s1-paper-gains.toml", tmp_path / "out", "output.figures=false"), tmp_path)
-    assert loaded == {"cvxpy": False, "matplotlib": False, "pandas": False}
+    assert loaded == {"cvxpy": False, "matplotlib": False, "pandas": False, "numba": False}
 
 
 @pytest.mark.slow
 def test_an_lmi_run_loads_cvxpy_only_until_cached_and_figures_load_matplotlib(tmp_path):
     first = _loaded_after(_run_code("paper-s1.toml", tmp_path / "a", "output.figures=false"), tmp_path)
-    assert first == {"cvxpy": True, "matplotlib": False, "pandas": False}
+    assert first == {"cvxpy": True, "matplotlib": False, "pandas": False, "numba": False}
     again = _loaded_after(_run_code("paper-s1.toml", tmp_path / "b", "output.figures=false"), tmp_path)
-    assert again == {"cvxpy": False, "matplotlib": False, "pandas": False}  # the LMI answer came from the cache
+    assert again == {
+        "cvxpy": False,
+        "matplotlib": False,
+        "pandas": False,
+        "numba": False,
+    }  # the LMI answer came from the cache
     with_figures = _loaded_after(_run_code("paper-s1-paper-gains.toml", tmp_path / "c"), tmp_path)
-    assert with_figures == {"cvxpy": False, "matplotlib": True, "pandas": False}
+    assert with_figures == {"cvxpy": False, "matplotlib": True, "pandas": False, "numba": False}
 
 
 def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):

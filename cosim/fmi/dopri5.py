@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
+
+from cosim.fmi.kernel_layout import DP_A, DP_C, DP_E
 
 __all__ = [
     "DP_A",
@@ -31,23 +32,6 @@ __all__ = [
     "step_factor",
     "trial_step",
 ]
-
-#: Nodes c_i of the 7 stages.
-DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-#: Coefficients a_ij (row i, j < i; zero elsewhere); row 6 is b (5th order).
-DP_A = np.array(
-    [
-        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
-        [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
-        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
-        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
-        [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-    ]
-)
-#: b (5th order, = the last row of DP_A) minus b_hat (4th order embedded), per stage.
-DP_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 
 
 @njit(cache=True)

@@ -136,11 +136,12 @@ class DormandPrinceIntegrator:
         self._get_derivatives = [calls.derivatives_getter(k_pointers[i], n) for i in range(7)]
         self._completed_needed = completed_step_needed
         self.time = 0.0
-        # imported here: the numba helpers are compiled (or loaded) only for ME plants
-        from cosim.fmi import dopri5
+        # loaded here: only ME plants need the (compiled) Dormand-Prince helpers of cosim.fmi.dopri5
+        from cosim.compiled_loop import LOOP_KERNELS
+        from cosim.fmi.kernel_layout import DP_C
 
-        self._nodes = dopri5.DP_C.tolist()
-        self._dopri5 = dopri5
+        self._nodes = DP_C.tolist()
+        self._dopri5 = LOOP_KERNELS.load()
 
     def _event_iteration(self, t: float) -> None:
         terminate, next_time = self._calls.event_iteration()

@@ -38,6 +38,24 @@ from cosim.fmi.c_calls import (
     load_u8,
 )
 from cosim.fmi.dopri5 import DP_C, error_norm, next_step, stage_state, step_collapsed, step_factor, trial_step
+from cosim.fmi.kernel_layout import (
+    CELL_NEXT_EVENT,
+    CELL_RTOL,
+    CELL_STEP,
+    CELL_TIME,
+    MP_COMPLETED_STEP,
+    MP_DERIVATIVES,
+    MP_ENTER_EVENT,
+    MP_GET_DERIVATIVES,
+    MP_HAND_BACK,
+    MP_INSTANCE,
+    MP_N_STATES,
+    MP_SET_STATES,
+    MP_SET_TIME,
+    MP_STAGE_STATES,
+    MP_TERMINATE,
+    MP_VERSION,
+)
 from cosim.fmi.me_integrator import (
     HAND_BACK_COMPLETED_STEP,
     HAND_BACK_DERIVATIVES_STATUS,
@@ -47,27 +65,7 @@ from cosim.fmi.me_integrator import (
     HAND_BACK_TIME_EVENT,
 )
 
-__all__ = ["MP_LENGTH", "me_advance"]
-
-# mp (int64 parameters) slots
-MP_VERSION = 0  # 2 or 3
-MP_INSTANCE = 1
-MP_SET_TIME = 2
-MP_SET_STATES = 3
-MP_GET_DERIVATIVES = 4
-MP_COMPLETED_STEP = 5  # 0: completedIntegratorStep is not called (not needed)
-MP_ENTER_EVENT = 6  # the address of its enterEventMode output (fmi2Boolean or bool)
-MP_TERMINATE = 7  # the address of its terminateSimulation output
-MP_N_STATES = 8
-MP_STAGE_STATES = 9  # the address of the stage-state buffer (xs) given to SetContinuousStates
-MP_DERIVATIVES = 10  # the address of K (7 x n doubles, row i written by stage i)
-MP_HAND_BACK = 11  # the address of the hand-back callback
-MP_LENGTH = 12
-# cells (float64) slots
-CELL_TIME = 0  # the integrator's time
-CELL_STEP = 1  # the step size carried over (NaN: none yet)
-CELL_NEXT_EVENT = 2  # the next time event (NaN: none)
-CELL_RTOL = 3
+__all__ = ["me_advance"]
 
 
 @njit(cache=True)

@@ -114,7 +114,7 @@ class NativeStepInterface:
             self._set_up_model_exchange(plant)
 
     def _set_up_model_exchange(self, plant: FmuPlant) -> None:
-        from cosim.fmi import me_kernel as mk
+        from cosim.fmi import kernel_layout as mk
 
         integrator = self._integrator
         assert integrator is not None
