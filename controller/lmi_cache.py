@@ -46,18 +46,20 @@ _ARRAYS = ("H", "Q", "K", "P", "poles")
 _SCALARS = ("alpha_d", "q_min", "margin", "weight_q", "h_max", "condition_Q", "solver", "status")
 
 
-def cache_dir() -> Path | None:
-    """The cache folder, or None when disabled (``COSIM_CACHE_DIR=off`` or empty)."""
+def cache_dir(kind: str = "lmi") -> Path | None:
+    """The cache folder of ``kind`` (``lmi``; ``expm`` for :mod:`controller.expm_cache`),
+    or None when disabled (``COSIM_CACHE_DIR=off`` or empty)."""
     configured = os.environ.get("COSIM_CACHE_DIR")
     if configured is not None:
         if configured.strip() in ("", "off", "0", "none"):
             return None
-        return Path(configured).expanduser() / "lmi"
+        return Path(configured).expanduser() / kind
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "cosim" / "lmi"
+    return Path(base) / "cosim" / kind
 
 
-def _version(package: str) -> str:
+def package_version(package: str) -> str:
+    """The installed version of ``package`` (``"absent"`` if it is not installed)."""
     try:
         return importlib.metadata.version(package)
     except importlib.metadata.PackageNotFoundError:
@@ -91,8 +93,8 @@ def cache_key(A: Any, B: Any, **options: Any) -> str:
             "format": CACHE_FORMAT,
             "shape": [list(A_arr.shape), list(B_arr.shape)],
             "options": described,
-            "cvxpy": _version("cvxpy"),
-            solver: _version(solver),
+            "cvxpy": package_version("cvxpy"),
+            solver: package_version(solver),
             "numpy": np.__version__,
         },
         sort_keys=True,

@@ -170,9 +170,11 @@ class ReferenceModel:
             M[js, jc] = w  # d/dt sin(wt) = w cos(wt)
             M[jc, js] = -w  # d/dt cos(wt) = -w sin(wt)
         M[:n, size - 1] = self.B * self.signal.offset
-        import scipy.linalg  # here: validating a scenario (the isolated run's parent) needs no scipy
+        # cached: a run with a known reference model imports no scipy (and validating a
+        # scenario, the isolated run's parent, never does)
+        from controller.expm_cache import cached_expm
 
-        Md = scipy.linalg.expm(M * h)
+        Md = cached_expm(M * h)
         return Md[:n, :n], Md[:n, n:]
 
     def _exo_states(self, times: np.ndarray) -> np.ndarray:

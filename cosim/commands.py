@@ -21,19 +21,21 @@ from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, Sce
 
 def run(args: argparse.Namespace) -> int:
     """``cosim run``: load the scenario, run it (isolated unless --no-isolation), print the summary."""
-    from cosim.pacing import realtime_pacers
-    from cosim.package_data import resolve_scenario_argument
+    if not args.no_isolation:
+        from cosim.runner import Runner, install_signal_handlers
+
+        install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: children ended, the folder finished
+        # The child starts first and imports what every run needs while this process
+        # loads and checks the scenario; bad input ends it unused.
+        with Runner(preload=RUN_PRELOAD) as runner:
+            runner.start()
+            scenario, out_dir, progress, _ = _scenario_of(args)
+            return _run_isolated(args, scenario, out_dir, progress, runner)
     from cosim.run import format_summary, run_scenario
     from cosim.runner import install_signal_handlers
-    from cosim.scenario import load_scenario
 
-    scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides, unset=args.unset)
-    out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
-    progress = False if args.quiet else None
-    pacers = realtime_pacers(args.realtime, args.overrun)  # checks --realtime before anything runs
-    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: children ended, the folder finished
-    if not args.no_isolation:
-        return _run_isolated(args, scenario, out_dir, progress)
+    scenario, out_dir, progress, pacers = _scenario_of(args)
+    install_signal_handlers()
     try:
         result = run_scenario(scenario, out_dir, progress=progress, observers=pacers)
     except PlantSetupError:
@@ -51,7 +53,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: bool | None) -> int:
+#: What the isolated child of ``cosim run`` imports before its job arrives.
+RUN_PRELOAD = ("cosim.isolated_run", "cosim.run", "cosim.assemble", "fmpy", "pyarrow.compute")
+
+
+def _scenario_of(args: argparse.Namespace):
+    """``(scenario, out_dir, progress, pacers)`` of ``cosim run``'s arguments (bad input raises)."""
+    from cosim.pacing import realtime_pacers
+    from cosim.package_data import resolve_scenario_argument
+    from cosim.scenario import load_scenario
+
+    scenario = load_scenario(resolve_scenario_argument(args.scenario), args.overrides, unset=args.unset)
+    out_dir = Path(args.output) if args.output else Path("results") / Path(args.scenario).stem
+    progress = False if args.quiet else None
+    pacers = realtime_pacers(args.realtime, args.overrun)  # checks --realtime before anything runs
+    return scenario, out_dir, progress, pacers
+
+
+def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: bool | None, runner) -> int:
     """``cosim run`` in a child process (:func:`cosim.isolated_run.run_isolated`); the progress bar drawn here."""
     from cosim.isolated_run import IsolatedRunError, run_isolated
     from cosim.master import RunInfo, RunOutcome
@@ -77,6 +96,7 @@ def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: b
             stall_timeout=args.stall_timeout,
             on_progress=on_progress,
             realtime=realtime,
+            runner=runner,
         )
     except BaseException as exc:
         if bar.enabled:

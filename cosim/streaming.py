@@ -8,8 +8,9 @@ written at the end are interchangeable. Rows are kept in memory one block at a t
 each block is appended and flushed to the operating system when it is full: a crash
 or ``kill -9`` of the process loses at most the last block (the kernel keeps what
 was written; ``fsync`` only matters for a power cut and is done once, at the end).
-What is left is a valid CSV (at most its last line torn by a kill in the middle of a
-write; :func:`repair_torn_csv` removes it), readable by pandas.
+What is left is a valid CSV, readable by pandas: whole blocks when the isolated
+child ends because its parent was killed (:mod:`cosim.whole_writes`), at most its last
+line torn by a crash in the middle of a write (:func:`repair_torn_csv` removes it).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.master import RunInfo, RunOutcome
+from cosim.whole_writes import writing
 
 
 class CsvStreamWriter:
@@ -109,8 +111,9 @@ class CsvStreamWriter:
         handle = self._handle
         assert handle is not None, "written between on_start and close only"
         view = memoryview(data)
-        while view:
-            view = view[handle.write(view) :]
+        with writing():  # an exit on purpose waits for the block to be whole (cosim.whole_writes)
+            while view:
+                view = view[handle.write(view) :]
 
     def on_finish(self, outcome: RunOutcome) -> None:
         self.close()

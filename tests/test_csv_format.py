@@ -99,6 +99,17 @@ def test_csv_rows_layout():
     assert csv_rows(np.array([[1.0], [2.0]])) == "1.0\n2.0\n"
 
 
+@pytest.mark.parametrize("n_rows", [1001, 1000])  # an odd count: halves of unequal length
+def test_a_large_block_formatted_in_two_halves_is_repr_row_by_row(n_rows):
+    from cosim import csv_format
+
+    block = _random_values(np.random.default_rng(n_rows), n_rows * 31 // 4 + 1)[: n_rows * 31].reshape(n_rows, 31)
+    assert block.size >= csv_format.PARALLEL_CELLS  # the two-halves path
+    expected = "".join(",".join(repr(v) for v in row) + "\n" for row in block.tolist())
+    assert csv_rows(block) == expected
+    assert csv_rows(np.asfortranarray(block)) == expected  # a column-major block too
+
+
 def _reference_csv(result) -> str:
     names = result.dtype.names
     rows = np.column_stack([result[n] for n in names]).tolist()

@@ -57,7 +57,7 @@ def test_an_lmi_run_loads_cvxpy_only_until_cached_and_figures_load_matplotlib(tm
 def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):
     # every cosim command builds the whole parser first: `cosim --help` or `cosim inspect`
     # must not pay for the numerical stack's imports
-    probe = "import sys, json, cosim.cli\ncosim.cli.build_parser()\nprint(json.dumps([m for m in ('numba', 'controller', 'scipy') if m in sys.modules]))\n"
+    probe = "import sys, json, cosim.cli\ncosim.cli.build_parser()\nprint(json.dumps([m for m in ('numba', 'controller', 'scipy', 'cosim.report.diff', 'cosim.report.page', 'pyarrow') if m in sys.modules]))\n"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -77,3 +77,16 @@ def test_loading_a_scenario_loads_no_numba_and_no_scipy(tmp_path):
     done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout.strip().splitlines()[-1]) == []
+
+
+def test_a_run_with_warm_caches_loads_no_scipy(tmp_path):
+    # the LMI answer and the reference model's matrix exponential come from the caches
+    # (controller.lmi_cache, controller.expm_cache): scipy's import is most of a second
+    probe = _run_code("paper-s1.toml", tmp_path / "warm-up", "output.figures=false")
+    _loaded_after(probe, tmp_path)
+    code = _run_code("paper-s1.toml", tmp_path / "again", "output.figures=false")
+    probe = code + "\nimport sys, json\nprint(json.dumps({m: m in sys.modules for m in ('scipy', 'numba', 'cvxpy')}))\n"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COSIM_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"scipy": False, "numba": False, "cvxpy": False}

@@ -12,21 +12,44 @@
   runs or a sweep (:mod:`cosim.report.sweep_page`).
 """
 
-from cosim.report.diff import ColumnDifference, diff_runs
-from cosim.report.folders import (
-    RunFolder,
-    find_run_folders,
-    is_sweep_folder,
-    load_run_folder,
-    resolve_columns,
-)
-from cosim.report.page import write_report
-from cosim.report.plot import (
-    FIGURE_FORMATS,
-    decimate_minmax,
-    plot_columns,
-    save_figure_as,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from cosim.report.diff import ColumnDifference, diff_runs
+    from cosim.report.folders import RunFolder, find_run_folders, is_sweep_folder, load_run_folder, resolve_columns
+    from cosim.report.page import write_report
+    from cosim.report.plot import FIGURE_FORMATS, decimate_minmax, plot_columns, save_figure_as
+
+# Each name is imported from its module on first use (PEP 562): every cosim command
+# builds the whole parser, whose figure options read cosim.report.plot's defaults,
+# and should not pay for the report modules' imports (most of a second).
+_HOMES = {
+    "ColumnDifference": "diff",
+    "diff_runs": "diff",
+    "RunFolder": "folders",
+    "find_run_folders": "folders",
+    "is_sweep_folder": "folders",
+    "load_run_folder": "folders",
+    "resolve_columns": "folders",
+    "write_report": "page",
+    "FIGURE_FORMATS": "plot",
+    "decimate_minmax": "plot",
+    "plot_columns": "plot",
+    "save_figure_as": "plot",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'cosim.report' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"cosim.report.{home}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "FIGURE_FORMATS",

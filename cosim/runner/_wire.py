@@ -33,6 +33,8 @@ JOB_END_LINE = "\x1ecosim-runner: end of job"
 
 #: Name prefix of the temporary folder (the child's TMPDIR) the parent makes for each child.
 CHILD_TMPDIR_PREFIX = "cosim-child-"
+#: Modules a child imports before its first job (comma-separated; see Runner's ``preload``).
+PRELOAD_VARIABLE = "COSIM_RUNNER_PRELOAD"
 
 _CELL = struct.Struct("<Qqdq")
 CELL_SIZE = 32

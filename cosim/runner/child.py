@@ -23,7 +23,16 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
-from cosim.runner._wire import CHILD_TMPDIR_PREFIX, JOB_END_LINE, STAGES, LineReader, ProgressCell, write_message
+from cosim.runner._wire import (
+    CHILD_TMPDIR_PREFIX,
+    JOB_END_LINE,
+    PRELOAD_VARIABLE,
+    STAGES,
+    LineReader,
+    ProgressCell,
+    write_message,
+)
+from cosim.whole_writes import wait_for_writes
 
 #: Default wall time (s) between two progress messages of one job.
 HEARTBEAT_INTERVAL = 0.2
@@ -159,9 +168,11 @@ def _reader(fd: int, requests: queue.Queue[dict]) -> None:
         except OSError:
             data = b""
         if not data:
-            # The parent is gone or closed the channel: stop now, even mid-job, and take the
-            # temporary folder the parent made for this child along (a parent killed by
-            # SIGKILL cannot remove it; else it does so itself, and this finds nothing).
+            # The parent is gone or closed the channel: stop now, even mid-job (once a
+            # block being written is whole: cosim.whole_writes), and take the temporary
+            # folder the parent made for this child along (a parent killed by SIGKILL
+            # cannot remove it; else it does so itself, and this finds nothing).
+            wait_for_writes(timeout=10.0)
             _remove_own_tmpdir()
             os._exit(0)
         for message in lines.feed(data):
@@ -182,12 +193,26 @@ def _end_of_job_output() -> None:
     os.write(1, (JOB_END_LINE + "\n").encode())
 
 
+def _preload(modules: str, reply_fd: int) -> None:
+    """Import the modules a runner was started with (:class:`cosim.runner.Runner`'s
+    ``preload``), while the parent still prepares the first job. A module that fails to
+    import is left to the job, which reports it as its own error. Each import is
+    announced first: a message is activity for the parent's stall watchdog."""
+    for name in filter(None, (part.strip() for part in modules.split(","))):
+        write_message(reply_fd, {"type": "preload", "module": name})
+        try:
+            importlib.import_module(name)
+        except Exception:
+            pass
+
+
 def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
     """The child's loop: one job at a time, forever (until the request pipe closes)."""
     cell = ProgressCell(cell_fd) if cell_fd is not None else None
     requests: queue.Queue[dict] = queue.Queue()
     threading.Thread(target=_reader, args=(request_fd, requests), daemon=True, name="runner-lifeline").start()
     write_message(reply_fd, {"type": "ready", "pid": os.getpid()})
+    _preload(os.environ.pop(PRELOAD_VARIABLE, ""), reply_fd)
     while True:
         request = requests.get()
         if request.get("type") != "job":

@@ -18,11 +18,18 @@ import tempfile
 import threading
 import time
 import weakref
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from cosim.runner._wire import CHILD_TMPDIR_PREFIX, JOB_END_LINE, LineReader, ProgressCell, write_message
+from cosim.runner._wire import (
+    CHILD_TMPDIR_PREFIX,
+    JOB_END_LINE,
+    PRELOAD_VARIABLE,
+    LineReader,
+    ProgressCell,
+    write_message,
+)
 from cosim.runner.records import JobFailure, JobResult
 
 #: Default stall timeout (s): no progress (a step, a stage change, a note) for this long
@@ -77,6 +84,10 @@ class Runner:
         kept for the records; None keeps it only.
     python : str
         The interpreter for the child (``sys.executable``).
+    preload : sequence of str
+        Modules the child imports as soon as it starts, before its first job: with
+        :meth:`start` called early, the child's imports overlap what the parent still
+        does (``cosim run`` loads the scenario meanwhile).
 
     A runner is used from one thread at a time. ``with Runner() as runner:`` ends the
     child on exit; so does :meth:`close`, garbage collection, interpreter exit and
@@ -90,7 +101,9 @@ class Runner:
         timeout: float | None = None,
         echo_log=None,
         python: str = sys.executable,
+        preload: Sequence[str] = (),
     ) -> None:
+        self.preload = tuple(preload)
         self.stall_timeout = stall_timeout
         self.timeout = timeout
         self.echo_log = echo_log
@@ -115,6 +128,13 @@ class Runner:
         """The current child's pid (None before the first job or after it died)."""
         return self._proc.pid if self._proc is not None and self._proc.poll() is None else None
 
+    def start(self) -> None:
+        """Start the child now if none is running (:meth:`run` starts one when needed)."""
+        if self._proc is None or self._proc.poll() is not None:
+            if self._proc is not None:
+                self._kill()
+            self._start()
+
     def _start(self) -> None:
         request_r, request_w = os.pipe()
         reply_r, reply_w = os.pipe()
@@ -124,6 +144,7 @@ class Runner:
         self._tmpdir = tempfile.mkdtemp(prefix=CHILD_TMPDIR_PREFIX)
         env = _child_env()
         env["TMPDIR"] = self._tmpdir
+        env[PRELOAD_VARIABLE] = ",".join(self.preload)
         try:
             self._proc = subprocess.Popen(
                 [self.python, "-c", _CHILD_MAIN, str(request_r), str(reply_w), str(cell.fd)],
@@ -262,10 +283,7 @@ class Runner:
         timeout = self.timeout if timeout is None else timeout
         stall = self.stall_timeout if stall_timeout is None else stall_timeout
         start = time.monotonic()
-        if self._proc is None or self._proc.poll() is not None:
-            if self._proc is not None:
-                self._kill()
-            self._start()
+        self.start()
         assert self._proc is not None and self._reply_fd is not None and self._request_fd is not None
         pid = self._proc.pid
         with self._log_lock:
