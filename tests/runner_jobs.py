@@ -173,3 +173,8 @@ def run_crashing_one_method(payload, context):
     from cosim.isolated_run import run_scenario_job
 
     return run_scenario_job(payload, context)
+
+
+def modules_loaded(payload, context):
+    """Which of the modules ``payload`` names the child has imported, and its environment's preload list."""
+    return {"loaded": {name: name in sys.modules for name in payload}, "env": os.environ.get("COSIM_RUNNER_PRELOAD")}

@@ -43,6 +43,19 @@ def test_child_is_reused_across_successful_jobs_and_errors():
     assert "the controller divided by zero" in failure.message and "ZeroDivisionError" in failure.traceback
 
 
+def test_a_started_runner_preloads_its_modules_before_the_first_job():
+    # what `cosim run` uses to overlap the child's imports with loading the scenario;
+    # a module that cannot be imported is the job's business, not the start's
+    with Runner(preload=("wave", "no_such_module_for_the_preload")) as runner:
+        runner.start()
+        pid = runner.pid
+        result = runner.run(f"{JOBS}:modules_loaded", ["wave", "tabnanny"])
+        assert result.ok and result.pid == pid  # the child started early ran the job
+        assert result.value == {"loaded": {"wave": True, "tabnanny": False}, "env": None}  # not passed on
+    with Runner() as plain:
+        assert plain.run(f"{JOBS}:modules_loaded", ["wave"]).value["loaded"] == {"wave": False}
+
+
 def test_stdout_of_the_job_does_not_corrupt_the_channel_and_is_kept_as_log_tail():
     with Runner() as runner:
         result = runner.run(f"{JOBS}:steps", {"n": 100, "h": 0.01})
