@@ -25,6 +25,7 @@ cannot be written only costs the fresh solve.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import inspect
@@ -58,8 +59,12 @@ def cache_dir(kind: str = "lmi") -> Path | None:
     return Path(base) / "cosim" / kind
 
 
+@functools.cache
 def package_version(package: str) -> str:
-    """The installed version of ``package`` (``"absent"`` if it is not installed)."""
+    """The installed version of ``package`` (``"absent"`` if it is not installed).
+
+    Read once per process: reading a package's metadata costs about 20 ms, and a
+    sweep's child asks for it in every sample (two caches' keys)."""
     try:
         return importlib.metadata.version(package)
     except importlib.metadata.PackageNotFoundError:
