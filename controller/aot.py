@@ -158,6 +158,20 @@ class AotModule:
         _LOADED[self.name] = module
         return module
 
+    def ensure_built(self) -> bool:
+        """Build the extension now if it is missing (nothing with ``COSIM_KERNELS=jit``);
+        False if that failed (a later :meth:`load` then warns and runs the JIT).
+
+        For a process that is about to start children which load it: a child building
+        it (a minute on a slow machine) would look hung to a watchdog."""
+        if os.environ.get(BACKEND_VARIABLE, "").strip().lower() == "jit" or self.path().is_file():
+            return True
+        try:
+            self.build()
+        except AotBuildError:
+            return False
+        return True
+
     def build(self, path: Path | None = None) -> Path:
         """Build the extension at ``path`` (default :meth:`path`) unless it is there already."""
         path = self.path() if path is None else path

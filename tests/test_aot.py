@@ -85,6 +85,9 @@ def test_a_failed_build_warns_with_its_log_and_falls_back_to_the_jit(tmp_path, m
     assert "using numba's JIT instead" in message
     # nothing half-built is left where a later load would find it
     assert not broken.path().exists()
+    assert broken.ensure_built() is False  # what a parent does before starting children: no raise
+    monkeypatch.setenv("COSIM_KERNELS", "jit")
+    assert broken.ensure_built() is True  # nothing to build for the JIT
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == [log.name]
 
 

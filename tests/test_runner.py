@@ -43,6 +43,19 @@ def test_child_is_reused_across_successful_jobs_and_errors():
     assert "the controller divided by zero" in failure.message and "ZeroDivisionError" in failure.traceback
 
 
+def test_the_parent_builds_the_compiled_kernels_before_it_starts_a_child(monkeypatch):
+    # a child that built them itself (up to a minute) would be killed as hung by the watchdog
+    from controller.aot import AotModule
+
+    events = []
+    monkeypatch.setattr(AotModule, "ensure_built", lambda module: events.append(module.name) or True)
+    with Runner() as runner:
+        runner.start()
+        events.append(f"child {runner.pid}")
+    assert events[:2] == ["cartpendulum_controller_kernels", "cartpendulum_loop_kernels"]
+    assert events[2].startswith("child ") and len(events) == 3
+
+
 def test_a_started_runner_preloads_its_modules_before_the_first_job():
     # what `cosim run` uses to overlap the child's imports with loading the scenario;
     # a module that cannot be imported is the job's business, not the start's

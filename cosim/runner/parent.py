@@ -54,6 +54,18 @@ _CHILD_MAIN = "import sys; from cosim.runner.child import main; main(sys.argv[1:
 _LOG_SETTLE = 5.0
 
 
+def _ensure_kernels_built() -> None:
+    """Build the project's compiled kernels (:mod:`controller.aot`) here, before a child
+    starts: a child that built them itself, for up to a minute, would be taken for hung
+    by the stall watchdog. A few milliseconds when they are built; a failed build is left
+    to the child, which warns and runs numba's JIT instead."""
+    from controller.kernel_layout import CONTROLLER_KERNELS
+    from cosim.compiled_loop import LOOP_KERNELS
+
+    for module in (CONTROLLER_KERNELS, LOOP_KERNELS):
+        module.ensure_built()
+
+
 def _signal_name(number: int) -> str:
     try:
         return signal.Signals(number).name
@@ -136,6 +148,7 @@ class Runner:
             self._start()
 
     def _start(self) -> None:
+        _ensure_kernels_built()
         request_r, request_w = os.pipe()
         reply_r, reply_w = os.pipe()
         cell = ProgressCell.create()
