@@ -179,12 +179,18 @@ class AotModule:
         with _exclusive_lock(path.parent.parent / f".{self.name}.lock"):
             if path.is_file():  # built by another process while this one waited
                 return path
+            python = _python_interpreter()
+            if python is None:  # e.g. an FMU's Python embedded in another program
+                raise AotBuildError(
+                    f"building the compiled kernels {self.name!r} needs a Python interpreter to run; "
+                    f"sys.executable is {sys.executable!r}"
+                )
             staging = Path(tempfile.mkdtemp(prefix=f".{self.name}-", dir=path.parent.parent))
             try:
                 log = staging / "build.log"
                 with log.open("w") as handle:
                     done = subprocess.run(
-                        [sys.executable, "-m", "controller.build_kernels", "--compile", repr(self), str(staging)],
+                        [python, "-m", "controller.build_kernels", "--compile", repr(self), str(staging)],
                         stdout=handle,
                         stderr=subprocess.STDOUT,
                         env={
@@ -268,6 +274,12 @@ class AotBuildError(RuntimeError):
 
 
 _LOADED: dict[str, ModuleType] = {}
+
+
+def _python_interpreter() -> str | None:
+    """``sys.executable`` if it is a Python interpreter (not a program embedding Python)."""
+    executable = sys.executable
+    return executable if executable and Path(executable).name.lower().startswith("python") else None
 
 
 def _import_root() -> str:

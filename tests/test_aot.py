@@ -105,3 +105,15 @@ def test_unknown_kernel_types_are_refused():
     broken = AotModule("y", table="controller.kernels", sources=(), exports={"f": ("f8", ("f4[:]",))})
     with pytest.raises(ValueError, match="unknown kernel type 'f4\\[:\\]'"):
         broken.check_arguments("f", [np.zeros(1, dtype=np.float32)])
+
+
+def test_inside_a_program_embedding_python_it_runs_the_jit_instead_of_launching_the_program(tmp_path, monkeypatch):
+    # an exported controller FMU's Python inside another tool: sys.executable is that tool
+    monkeypatch.setenv("COSIM_KERNEL_BUILD_DIR", str(tmp_path))
+    monkeypatch.setattr("sys.executable", "/opt/vendor/bin/simulator")
+    fresh = AotModule("cartpendulum_embedded_test", table="controller.kernels", sources=(), exports={})
+    with pytest.warns(
+        RuntimeWarning, match=r"needs a Python interpreter to run; sys.executable is '/opt/vendor/bin/simulator'"
+    ):
+        assert fresh.load() is kernels
+    assert not any(p.name.startswith("cartpendulum_embedded_test-") for p in tmp_path.iterdir())
