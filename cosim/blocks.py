@@ -200,9 +200,31 @@ class ReferenceModel:
         Returns
         -------
         numpy.ndarray, shape (n_steps + 1, n)
+            Read-only: the same array for the same model and grid within a process.
         """
         if not h > 0:
             raise ValueError(f"ReferenceModel.trajectory: h = {h!r}: expected a number > 0")
+        # The last trajectories of this process are kept (read-only): a sweep's child runs
+        # sample after sample with the same nominal reference, 0.1 s each to recompute.
+        key = (
+            self.A.tobytes(),
+            self.B.tobytes(),
+            self.z0.tobytes(),
+            repr(self.signal),
+            float(t0),
+            float(h),
+            int(n_steps),
+        )
+        known = _TRAJECTORIES.get(key)
+        if known is not None:
+            return known
+        out = self._compute_trajectory(t0=t0, h=h, n_steps=n_steps)
+        out.flags.writeable = False
+        _TRAJECTORIES.clear()  # one kept: it is 60 001 x 4 floats for a minute at 1 kHz
+        _TRAJECTORIES[key] = out
+        return out
+
+    def _compute_trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
         Phi, Gamma = self._augmented_step(h)
         n = self.n
         times = step_times(t0, h, n_steps)
@@ -234,6 +256,9 @@ class ReferenceModel:
         out[0] = self.z0
         out[1:] = inside.reshape(n_blocks * m, n)[:n_steps]
         return out
+
+
+_TRAJECTORIES: dict[tuple, np.ndarray] = {}
 
 
 # --------------------------------------------------------------------------- disturbance

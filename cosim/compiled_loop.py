@@ -78,7 +78,14 @@ _BLOCK_ARGUMENTS = (
     *("i8[:]", "i8[:]"),  # ip, in_order
     *("f8[:]",) * 8,  # in_offset, in_inv_scale, out_scale, out_offset, in_fmu, out_fmu, time_cell, y
     *("f8", "f8", "i8", "i8", "i8", "bool"),  # t0, h, k_start, n_rows, n_steps, step_first
-    *("f8[:,:]", "f8[:]", "f8[:]", "f8[:]", "f8[:]", "f8[:]"),  # z_ref, r_values, fault terms, gains, dist, rand
+    *(
+        "readonly f8[:,:]",
+        "f8[:]",
+        "f8[:]",
+        "f8[:]",
+        "f8[:]",
+        "f8[:]",
+    ),  # z_ref, r_values, fault terms, gains, dist, rand
     *("readonly f8[:]", "f8[:]", "f8[:]", "f8[:,:]", "f8[:]"),  # par, state, sig, block, stop_values
     *("i8[:]", "f8[:]", "i8"),  # progress ints, times, stage code
 )

@@ -58,6 +58,20 @@ def test_reference_model_matches_continuous_ode_paper():
     assert np.max(np.abs(z[:, 2] - ref[:, 2])) < 1e-9
 
 
+def test_a_trajectory_is_computed_once_per_model_and_grid_and_is_read_only():
+    # a sweep's child reuses it sample after sample; anything that differs recomputes
+    signal = SinusoidSum(terms=PAPER_REFERENCE_TERMS)
+    first = ReferenceModel(A_PAPER, B_PAPER, signal).trajectory(t0=0.0, h=1e-3, n_steps=500)
+    again = ReferenceModel(A_PAPER.copy(), B_PAPER.copy(), SinusoidSum(terms=PAPER_REFERENCE_TERMS)).trajectory(
+        t0=0.0, h=1e-3, n_steps=500
+    )
+    assert again is first and not first.flags.writeable
+    moved = ReferenceModel(A_PAPER, B_PAPER, signal, z0=[0.0, 1e-12, 0.0, 0.0]).trajectory(t0=0.0, h=1e-3, n_steps=500)
+    longer = ReferenceModel(A_PAPER, B_PAPER, signal).trajectory(t0=0.0, h=1e-3, n_steps=501)
+    assert moved is not first and moved[0, 1] == 1e-12
+    np.testing.assert_array_equal(longer[:501], first)
+
+
 def test_reference_model_phase_offset_constant_and_nonzero_start():
     A = np.array([[0.0, 1.0], [-4.0, -0.4]])
     B = np.array([0.0, 1.0])
