@@ -280,6 +280,7 @@ def _write_and_publish(
             f"{out}: the run's results could not be written ({why}); what was written is in {stage_dir}"
         )
 
+    result = recorder.result()  # one copy of the rows, for the files and the caller
     try:
         summary, metadata, files, write_errors = write_result_folder(
             stage_dir,
@@ -292,6 +293,7 @@ def _write_and_publish(
             observers=observers,
             streamed_rows=stream.rows_written if stream is not None else 0,
             timeseries=stream is not None,
+            result=result,
         )
     except OSError as exc:  # e.g. out of disk: out_dir is left as it was, never claimed by this run
         raise unwritten(exc) from (failure or exc)
@@ -314,7 +316,7 @@ def _write_and_publish(
         summary=summary,
         metadata=metadata,
         files=tuple(files),
-        result=recorder.result(),
+        result=result,
     )
 
 

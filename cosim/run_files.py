@@ -140,6 +140,7 @@ def write_result_folder(
     observers: Sequence[Any] = (),
     streamed_rows: int = 0,
     timeseries: bool = True,
+    result: np.ndarray | None = None,
 ) -> tuple[dict, dict, list[Path], list[str]]:
     """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
 
@@ -147,9 +148,10 @@ def write_result_folder(
     already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes; none
     with ``timeseries=False``, which metadata.json's ``notes.timeseries`` says),
     summary.json, the figures, scenario.toml and metadata.json (always, last).
-    :func:`cosim.run.run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`).
+    :func:`cosim.run.run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`),
+    with ``result``, the recorder's rows it has already taken (``recorder.result()`` if None).
     """
-    result = recorder.result()
+    result = recorder.result() if result is None else result
     report = _controller_report(parts.controller)
     summary = _summary(scenario, result, report, run_status(failure), observers)
     files: list[Path] = []
