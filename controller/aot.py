@@ -153,7 +153,9 @@ class AotModule:
                 self.build(path)
             except AotBuildError as exc:
                 warnings.warn(f"{exc}; using numba's JIT instead", RuntimeWarning, stacklevel=2)
-                return importlib.import_module(self.table)
+                module = importlib.import_module(self.table)
+                _LOADED[self.name] = module  # not tried again by this process (a sweep's child: every sample)
+                return module
         module = _import_extension(self.name, path)
         _LOADED[self.name] = module
         return module

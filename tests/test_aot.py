@@ -5,6 +5,8 @@ default backend is the ahead-of-time one), and that a run imports no numba in
 test_lazy_imports.py.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -79,6 +81,9 @@ def test_a_failed_build_warns_with_its_log_and_falls_back_to_the_jit(tmp_path, m
     ) as caught:
         loaded = broken.load()
     assert loaded is kernels  # numba's JIT of the same source
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the failure is not tried again, nor warned again, by this process
+        assert broken.load() is kernels
     message = str(caught[0].message)
     log = tmp_path / "cartpendulum_broken_test_kernels-failed.log"
     assert str(log) in message and "no_such_kernel" in log.read_text()
