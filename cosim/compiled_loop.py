@@ -73,21 +73,39 @@ import numpy as np
 from controller.aot import AotModule
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
-# The kernel's arguments, in order (see cosim.loop_kernel.run_block_cs and _me); arrays C-contiguous.
+# The kernel's arguments, in order (cosim.loop_kernel.run_block_cs; run_block_me adds
+# the ME step's); arrays C-contiguous. Names: see _run_block there.
 _BLOCK_ARGUMENTS = (
-    *("i8[:]", "i8[:]"),  # ip, in_order
-    *("f8[:]",) * 8,  # in_offset, in_inv_scale, out_scale, out_offset, in_fmu, out_fmu, time_cell, y
-    *("f8", "f8", "i8", "i8", "i8", "bool"),  # t0, h, k_start, n_rows, n_steps, step_first
-    *(
-        "readonly f8[:,:]",
-        "f8[:]",
-        "f8[:]",
-        "f8[:]",
-        "f8[:]",
-        "f8[:]",
-    ),  # z_ref, r_values, fault terms, gains, dist, rand
-    *("readonly f8[:]", "f8[:]", "f8[:]", "f8[:,:]", "f8[:]"),  # par, state, sig, block, stop_values
-    *("i8[:]", "f8[:]", "i8"),  # progress ints, times, stage code
+    "i8[:]",  # ip
+    "i8[:]",  # in_order
+    "f8[:]",  # in_offset
+    "f8[:]",  # in_inv_scale
+    "f8[:]",  # out_scale
+    "f8[:]",  # out_offset
+    "f8[:]",  # in_fmu
+    "f8[:]",  # out_fmu
+    "f8[:]",  # time_cell
+    "f8[:]",  # y
+    "f8",  # t0
+    "f8",  # h
+    "i8",  # k_start
+    "i8",  # n_rows
+    "i8",  # n_steps
+    "bool",  # step_first
+    "readonly f8[:,:]",  # z_ref
+    "f8[:]",  # r_values
+    "f8[:]",  # fault_terms
+    "f8[:]",  # fault_gains
+    "f8[:]",  # dist
+    "f8[:]",  # rand
+    "readonly f8[:]",  # par
+    "f8[:]",  # state
+    "f8[:]",  # sig
+    "f8[:,:]",  # block
+    "f8[:]",  # stop_values
+    "i8[:]",  # progress_ints
+    "f8[:]",  # progress_times
+    "i8",  # progress_stage
 )
 _ME_STEP_ARGUMENTS = ("i8[:]", "f8[:]", "f8[:]", "f8[:,:]", "f8[:]", "f8[:]")  # mp, x, xs, K, atol, cells
 
