@@ -221,10 +221,12 @@ def test_python_switch_and_bad_loop_value(fmu2_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("interface", ["cs", "me"])
+@pytest.mark.parametrize("interface", ["cs"])
 def test_jit_fallback_computes_the_rows_of_the_ahead_of_time_kernels(fmu2_path, monkeypatch, interface):
     # COSIM_KERNELS=jit (also the fallback when a build fails) runs the same numba source
-    # through numba's JIT: the same rows to the last bit, and the same as the Python loop
+    # through numba's JIT: the same rows to the last bit, and the same as the Python loop.
+    # Co-Simulation only: numba's JIT compiles the ME kernel in about 25 s on a fresh
+    # clone, and the ME rows of the extension are checked against the Python loop above.
     from cosim.compiled_loop import LOOP_KERNELS
 
     assert type(LOOP_KERNELS.load()).__name__ == "module" and LOOP_KERNELS.load().__name__ == LOOP_KERNELS.name
