@@ -145,16 +145,19 @@ def _add_realtime_arguments(parser: argparse.ArgumentParser) -> None:
 # --------------------------------------------------------------------------- FMU and scenario files
 
 
-def _register_build_fmu(subparsers) -> None:
-    from cosim.fmu_build import SUPPORTED_VERSIONS
+#: cosim.fmu_description.SUPPORTED_VERSIONS, written out so that building the parser
+#: (every command) does not import the FMU builder (tests/test_cli_parser.py: they agree).
+FMI_VERSIONS = (2, 3)
 
+
+def _register_build_fmu(subparsers) -> None:
     parser = subparsers.add_parser(
         "build-fmu",
         help="build (or reuse) the CartPendulum FMU; prints its path as the last line",
         description="Build the CartPendulum FMU from its shipped sources (fmu/ in a checkout) with CMake "
         "and the C compiler, or reuse an up-to-date build. Prints the .fmu path as the last line.",
     )
-    parser.add_argument("--fmi", type=int, choices=SUPPORTED_VERSIONS, default=2, help="FMI version (default: 2)")
+    parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2, help="FMI version (default: 2)")
     parser.add_argument(
         "-o",
         "--output",
@@ -225,7 +228,7 @@ def _register_exports(subparsers) -> None:
 
 
 def _add_figure_options(parser: argparse.ArgumentParser, *, default_output: str) -> None:
-    from cosim.report.plot import DEFAULT_DPI, DEFAULT_WIDTH_IN
+    from cosim.report.defaults import DEFAULT_DPI, DEFAULT_WIDTH_IN
 
     parser.add_argument("-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})")
     parser.add_argument("--dpi", type=_positive, default=DEFAULT_DPI, help=f"resolution (default {DEFAULT_DPI})")

@@ -27,8 +27,6 @@ import math
 import sys
 import time
 
-import numpy as np
-
 from cosim.errors import SimulationError
 
 OVERRUN_POLICIES = ("warn", "fail")
@@ -120,6 +118,8 @@ class RealtimePacer:
 
     def summary(self) -> dict:
         """The real-time entries of summary.json (module docstring)."""
+        import numpy as np  # here: building the CLI's parser reads this module's policies
+
         lateness = np.asarray(self._lateness, dtype=float)
         wall = (self._t_wall_last - self._t_wall0) if self._t_wall0 is not None else 0.0
         return {

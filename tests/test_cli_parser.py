@@ -80,3 +80,9 @@ def test_compare_takes_shipped_scenario_names_like_run(capsys):
     assert cli.main(["compare", "paper-s1", "--methods", "no-such-method"]) == 2
     err = capsys.readouterr().err
     assert "no-such-method" in err and "unknown method" in err and "no such scenario file" not in err
+
+
+def test_the_parsers_fmi_versions_are_the_builders():
+    from cosim.fmu_description import SUPPORTED_VERSIONS
+
+    assert cli.FMI_VERSIONS == SUPPORTED_VERSIONS

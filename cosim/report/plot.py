@@ -28,13 +28,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import CosimError
-
-#: Formats a figure can be written in.
-FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf", "svg")
-
-#: Default size (inches) of a one-panel-wide figure, and the default raster dpi.
-DEFAULT_WIDTH_IN = 8.0
-DEFAULT_DPI = 110
+from cosim.report.defaults import DEFAULT_DPI, DEFAULT_WIDTH_IN, FIGURE_FORMATS
 
 #: Fixed salt of matplotlib's SVG ids (deterministic SVG).
 SVG_HASHSALT = "cosim-report"

@@ -8,9 +8,40 @@
 * :mod:`cosim.sweep.report`: the robustness table, figures and Sobol indices.
 """
 
-from cosim.sweep.campaign import PreparedSweep, SweepOutcome, prepare_sweep, run_sweep
-from cosim.sweep.sampling import Sample, make_samples
-from cosim.sweep.spec import Distribution, SweepSpec, build_spec, parse_distribution
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from cosim.sweep.campaign import PreparedSweep, SweepOutcome, prepare_sweep, run_sweep
+    from cosim.sweep.sampling import Sample, make_samples
+    from cosim.sweep.spec import Distribution, SweepSpec, build_spec, parse_distribution
+
+# Each name is imported from its module on first use (PEP 562): building the CLI's
+# parser reads cosim.sweep.engine's and cosim.sweep.spec's choices, and every command
+# builds it, so it should not import the campaign's numerical stack.
+_HOMES = {
+    "PreparedSweep": "campaign",
+    "SweepOutcome": "campaign",
+    "prepare_sweep": "campaign",
+    "run_sweep": "campaign",
+    "Sample": "sampling",
+    "make_samples": "sampling",
+    "Distribution": "spec",
+    "SweepSpec": "spec",
+    "build_spec": "spec",
+    "parse_distribution": "spec",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'cosim.sweep' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"cosim.sweep.{home}"), name)
+    globals()[name] = value
+    return value
 
 __all__ = [
     "Distribution",
