@@ -143,22 +143,44 @@ def check_format(path: str | os.PathLike, fmt: str | None = None) -> str:
     return chosen
 
 
-def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
-    """Render ``fig`` to bytes in ``fmt`` (png, pdf, svg), deterministically for pdf and svg."""
+def freeze_layout(fig) -> None:
+    """Lay ``fig`` out once, at its own dpi, and keep that layout (drop its layout engine).
+
+    An active engine would lay the figure out again at every render, from the previous
+    render's positions, so the bytes would depend on which formats were rendered before.
+    Runs the engine as ``Figure.draw`` would (not a whole draw: only the text extents and
+    tick labels it measures) and then removes it: with no engine at all (not the
+    placeholder of ``set_layout_engine("none")``), ``savefig`` does not draw the figure
+    once more, with rendering disabled, before it renders it.
+    """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    engine = fig.get_layout_engine()
+    if engine is None:
+        return
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)  # the engine measures text with the Agg renderer at the figure's dpi
+    if fig.axes:  # as Figure.draw does
+        try:
+            engine.execute(fig)
+        except ValueError:  # as Figure.draw does (a figure too small for its decorations)
+            pass
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+
+
+def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
+    """Render ``fig`` to bytes in ``fmt`` (png, pdf, svg), deterministically for pdf and svg.
+
+    The first call lays the figure out at its own dpi (:func:`freeze_layout`); each call
+    then costs one draw of the figure.
+    """
+    import matplotlib
+
     if fmt not in FIGURE_FORMATS:
         raise CosimError(f"unknown figure format {fmt!r}; expected one of {', '.join(FIGURE_FORMATS)}")
-    FigureCanvasAgg(fig)
-    # Laid out once, at the figure's own dpi, and then kept: an active engine would lay
-    # out again from the previous render's positions, so the bytes would depend on which
-    # formats were rendered before. A PNG at the figure's dpi is itself that layout pass.
-    lay_out = fig.get_layout_engine() is not None
-    if lay_out and not (fmt == "png" and dpi == fig.dpi):
-        fig.draw_without_rendering()
-        fig.set_layout_engine("none")
-        lay_out = False
+    freeze_layout(fig)
     metadata = {
         "png": {"Software": None},
         "pdf": {"CreationDate": None, "ModDate": None, "Producer": None},
@@ -167,8 +189,6 @@ def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
     buffer = io.BytesIO()
     with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path"}):
         fig.savefig(buffer, format=fmt, dpi=dpi, metadata=metadata)
-    if lay_out:
-        fig.set_layout_engine("none")
     return buffer.getvalue()
 
 
