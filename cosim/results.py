@@ -15,6 +15,7 @@ Files (each written atomically: a temporary file in the same folder, then
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -330,7 +331,7 @@ def _stacked_figure(title: str, t, panels, *, width: float, dpi: float, height: 
     return fig
 
 
-def run_figures(
+def run_figure_jobs(
     result,
     *,
     label: str = "",
@@ -338,17 +339,30 @@ def run_figures(
     width: float = 8.0,
     dpi: float = 110,
 ) -> list[tuple[str, str, Any]]:
-    """The paper's Figures 1-5 of a result as ``(stem, title, figure or reason)`` triples.
+    """The paper's Figures 1-5 of a result, not drawn yet, as ``(stem, title, job or reason)``.
 
-    A figure whose signals the controller does not have (no sliding variable ``s``, no
-    weight estimates ``w_hat_*``: all NaN) is not drawn; its third entry is the reason
-    (a string), so that callers can say it was left out. Fig. 5 has two panels: u and
-    ũ (the force the plant got), and the actuator bias ξ_a as recorded (= ũ - u
-    without effectiveness loss), which at ±50 N of u would otherwise be invisible.
+    A job is a :class:`cosim.report.render.FigureJob`: ``job.draw()`` draws the figure,
+    ``job.weight`` (1 + its panels) estimates its cost. A figure whose signals the
+    controller does not have (no sliding variable ``s``, no weight estimates
+    ``w_hat_*``: all NaN) has no job; its third entry is the reason (a string), so that
+    callers can say it was left out. Fig. 5 has two panels: u and ũ (the force the
+    plant got), and the actuator bias ξ_a as recorded (= ũ - u without effectiveness
+    loss), which at ±50 N of u would otherwise be invisible.
     """
+    from cosim.report.render import FigureJob
+
     suffix = f" ({label})" if label else ""
     t = np.asarray(result["time"], dtype=float)
     out: list[tuple[str, str, Any]] = []
+
+    def stacked(title: str, panels: list[_Panel], height: float) -> FigureJob:
+        draw = functools.partial(_stacked_figure, title, t, panels, height=height, width=width, dpi=dpi)
+        return FigureJob(draw, weight=1.0 + len(panels))
+
+    def one_axis(title: str, curves: list[_Curve], ylabel: str) -> FigureJob:
+        return FigureJob(
+            functools.partial(one_axis_figure, title, t, curves, ylabel=ylabel, width=width, dpi=dpi), weight=2.0
+        )
 
     title = f"Tracking errors{suffix}"
     panels: list[_Panel] = []
@@ -363,7 +377,7 @@ def run_figures(
             tol = tolerances[0] if name == "e_d" else tolerances[1]
             bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
         panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
-    out.append((FIGURE_STEMS[0], title, _stacked_figure(title, t, panels, height=8.0, width=width, dpi=dpi)))
+    out.append((FIGURE_STEMS[0], title, stacked(title, panels, 8.0)))
 
     title = f"Trajectory versus reference{suffix}"
     panels = [
@@ -379,24 +393,18 @@ def run_figures(
             ("theta_dot", "θ̇", "rad/s"),
         )
     ]
-    out.append((FIGURE_STEMS[1], title, _stacked_figure(title, t, panels, height=8.0, width=width, dpi=dpi)))
+    out.append((FIGURE_STEMS[1], title, stacked(title, panels, 8.0)))
 
     title = f"Integral sliding variable{suffix}"
     if _has_signal(result["s"]):
-        out.append(
-            (
-                FIGURE_STEMS[2],
-                title,
-                one_axis_figure(title, t, [(result["s"], "s (eq. 33)", {})], ylabel="s (N·s)", width=width, dpi=dpi),
-            )
-        )
+        out.append((FIGURE_STEMS[2], title, one_axis(title, [(result["s"], "s (eq. 33)", {})], "s (N·s)")))
     else:
         out.append((FIGURE_STEMS[2], title, "left out: this controller has no sliding variable s (its column is NaN)"))
 
     title = f"RBF weight estimates{suffix}"
     weights: list[_Curve] = [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)]
     if any(_has_signal(values) for values, _, _ in weights):
-        out.append((FIGURE_STEMS[3], title, one_axis_figure(title, t, weights, ylabel="ŵ (N)", width=width, dpi=dpi)))
+        out.append((FIGURE_STEMS[3], title, one_axis(title, weights, "ŵ (N)")))
     else:
         out.append(
             (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)")
@@ -414,8 +422,48 @@ def run_figures(
         ),
         ("ξ_a (N)", [(result["xi_a"], "ξ_a (actuator bias, eq. 10-11)", {"color": "tab:red"})], []),
     ]
-    out.append((FIGURE_STEMS[4], title, _stacked_figure(title, t, panels, height=5.5, width=width, dpi=dpi)))
+    out.append((FIGURE_STEMS[4], title, stacked(title, panels, 5.5)))
     return out
+
+
+def run_figures(
+    result,
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+) -> list[tuple[str, str, Any]]:
+    """The paper's Figures 1-5 of a result, drawn, as ``(stem, title, figure or reason)``:
+    :func:`run_figure_jobs` with each job's matplotlib ``Figure`` in its place."""
+    jobs = run_figure_jobs(result, label=label, tolerances=tolerances, width=width, dpi=dpi)
+    return [(stem, title, job if isinstance(job, str) else job.draw()) for stem, title, job in jobs]
+
+
+def render_run_figures(
+    result,
+    renders: Sequence[tuple[str, float]],
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+    processes: int | None = None,
+) -> list[tuple[str, str, Any]]:
+    """The paper's Figures 1-5 of a result rendered to bytes, as ``(stem, title, rendered or reason)``.
+
+    ``renders``: the (format, dpi) pairs every figure is rendered to (a run's files and
+    its report.html's SVG); each figure is drawn once, on both cores where that is safe
+    (:func:`cosim.report.render.render_figures`, ``processes``), and a
+    :class:`cosim.report.render.RenderedFigure` holds its bytes (those of
+    :func:`run_figures`' figure rendered with :func:`cosim.report.plot.figure_bytes`).
+    """
+    from cosim.report.render import render_figures
+
+    jobs = run_figure_jobs(result, label=label, tolerances=tolerances, width=width, dpi=dpi)
+    drawable = [job for _, _, job in jobs if not isinstance(job, str)]
+    rendered = iter(render_figures(drawable, renders, processes=processes))
+    return [(stem, title, job if isinstance(job, str) else next(rendered)) for stem, title, job in jobs]
 
 
 def write_figures(
@@ -448,21 +496,33 @@ def write_figures(
     width : float
         Figure width (inches); heights follow the panels.
     figures : sequence of (stem, title, figure or reason), optional
-        :func:`run_figures` of the same result and options, already drawn (a run
-        renders them again as SVG for its report.html); by default drawn here.
+        The figures of the same result and options, already drawn (:func:`run_figures`)
+        or rendered (:func:`render_run_figures`, with each of ``formats`` at ``dpi``
+        among its renderings: a run renders its report.html's SVG along); by default
+        rendered here (:func:`render_run_figures`, on both cores where that is safe).
 
-    A figure the controller has no signal for is left out (see :func:`run_figures`).
+    A figure the controller has no signal for is left out (see :func:`run_figure_jobs`).
     Uses matplotlib's object API (no pyplot, no global state).
     """
+    from cosim.report.plot import check_format
+    from cosim.report.render import RenderedFigure
+
     out_dir = Path(out_dir)
     if len(result["time"]) == 0:
         return []
     paths = []
     if figures is None:
-        figures = run_figures(result, label=label, tolerances=tolerances, width=width, dpi=dpi)
+        renders = [(fmt, dpi) for fmt in formats]
+        figures = render_run_figures(result, renders, label=label, tolerances=tolerances, width=width, dpi=dpi)
     for stem, _, figure in figures:
         if isinstance(figure, str):
             continue
         for fmt in formats:
-            paths.append(save_figure(figure, out_dir / f"{stem}.{fmt}", dpi=dpi))
+            path = out_dir / f"{stem}.{fmt}"
+            if isinstance(figure, RenderedFigure):
+                with atomic_open(path, "wb") as handle:
+                    handle.write(figure.data(check_format(path, fmt), dpi))
+                paths.append(path)
+            else:
+                paths.append(save_figure(figure, path, dpi=dpi))
     return paths

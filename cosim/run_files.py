@@ -29,7 +29,7 @@ from cosim.observers import Recorder
 from cosim.results import (
     FINAL_ROW_NOTE,
     column_metadata,
-    run_figures,
+    render_run_figures,
     write_figures,
     write_json,
     write_text,
@@ -174,20 +174,25 @@ def write_result_folder(
     path = _attempt(write_json, out / "summary.json", summary)
     if path:
         files.append(path)
-    drawn = None  # the figures, drawn once for their files and report.html
+    drawn = None  # the figures, drawn once (on both cores) and rendered for their files and report.html
+    dpi = scenario.output.dpi
     if scenario.output.figures and len(result) >= 2:
+        from cosim.report.page import REPORT_FIGURE_RENDER
+
+        renders = [(fmt, dpi) for fmt in scenario.output.formats]
+        if scenario.output.report:
+            renders.append(REPORT_FIGURE_RENDER)  # report.html's inlined SVG
         drawn = _attempt(
-            run_figures,
+            render_run_figures,
             result,
+            renders,
             label=scenario.name,
             tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
             width=scenario.output.width,
-            dpi=scenario.output.dpi,
+            dpi=dpi,
         )
     if drawn is not None:
-        figures = _attempt(
-            write_figures, result, out, formats=scenario.output.formats, dpi=scenario.output.dpi, figures=drawn
-        )
+        figures = _attempt(write_figures, result, out, formats=scenario.output.formats, dpi=dpi, figures=drawn)
         files.extend(figures or [])
     path = _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
     if path:

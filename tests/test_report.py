@@ -3,7 +3,9 @@ thinned lines that look the same, typeset units, metric notes (issue 12)."""
 
 import dataclasses
 import json
+import os
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -292,13 +294,13 @@ def test_a_run_draws_its_figures_once_and_its_report_is_that_of_a_fresh_drawing(
     import cosim.run_files
 
     calls = []
-    real_run_figures = cosim.run_files.run_figures
+    real_render_run_figures = cosim.run_files.render_run_figures
 
-    def counting_run_figures(*args, **kwargs):
+    def counting_render_run_figures(*args, **kwargs):
         calls.append(kwargs)
-        return real_run_figures(*args, **kwargs)
+        return real_render_run_figures(*args, **kwargs)
 
-    monkeypatch.setattr(cosim.run_files, "run_figures", counting_run_figures)
+    monkeypatch.setattr(cosim.run_files, "render_run_figures", counting_render_run_figures)
     _run(tmp_path / "r", output={"figures": True, "width": 6.5, "dpi": 80}, signal_names=("gain_norm",))
     assert [(c["width"], c["dpi"]) for c in calls] == [(6.5, 80)]
     first = (tmp_path / "r" / "report.html").read_bytes()
@@ -311,6 +313,44 @@ def test_a_run_draws_its_figures_once_and_its_report_is_that_of_a_fresh_drawing(
         2
     ]
     assert figure_bytes(fig, "png", dpi=80) == png  # a fresh figure, the bytes of the shared one
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or sys.platform == "darwin", reason="no figure helper here")
+def test_a_run_writes_the_same_figures_on_two_cores_on_one_and_after_its_helper_failed(tmp_path, monkeypatch):
+    """Figures drawn by a forked helper and this process, all in this process, or here after the
+    helper died: the same PNG files and report.html, and the run's other results all there."""
+    import cosim.report.render as render
+
+    parent, real = os.getpid(), render.render_figure
+    drawn_by = tmp_path / "drawn_by.txt"
+
+    def recording(job, renders):
+        with open(drawn_by, "a") as handle:
+            handle.write(f"{os.getpid()}\n")
+        if os.getpid() != parent and os.environ.get("TEST_HELPER_EXIT"):
+            os._exit(3)
+        return real(job, renders)
+
+    monkeypatch.setattr(render, "render_figure", recording)
+    output = {"figures": True, "width": 5.0, "dpi": 40}
+    folders = {}
+    for case, env in (("one", {"COSIM_FIGURE_PROCESSES": "1"}), ("two", {}), ("failed", {"TEST_HELPER_EXIT": "1"})):
+        for name, value in env.items():
+            monkeypatch.setenv(name, value)
+        drawn_by.write_text("")
+        _run(tmp_path / case / "r", output=output)
+        folders[case] = tmp_path / case / "r"
+        pids = set(drawn_by.read_text().split())
+        assert len(pids) == (1 if case == "one" else 2), case  # "failed": the helper started, then exited
+        for name in env:
+            monkeypatch.delenv(name)
+    names = sorted(p.name for p in folders["one"].iterdir())
+    assert "report.html" in names and "fig1_tracking_errors.png" in names and "summary.json" in names
+    for case in ("two", "failed"):
+        assert sorted(p.name for p in folders[case].iterdir()) == names
+        for name in [n for n in names if n.endswith((".png", ".html"))] + ["summary.json"]:
+            assert (folders[case] / name).read_bytes() == (folders["one"] / name).read_bytes(), (case, name)
+        assert json.loads((folders[case] / "metadata.json").read_text())["write_errors"] == []
 
 
 def test_failed_run_report_says_when_and_why(tmp_path):

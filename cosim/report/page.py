@@ -48,9 +48,12 @@ from cosim.report.folders import (
     load_run_folder,
 )
 from cosim.report.labels import metric_title, typeset_unit
-from cosim.report.plot import figure_bytes, labels_of
+from cosim.report.plot import DEFAULT_DPI, figure_bytes, labels_of
 
 REPORT_NAME = "report.html"
+
+#: The rendering of a figure inlined in report.html: (format, dpi).
+REPORT_FIGURE_RENDER: tuple[str, float] = ("svg", DEFAULT_DPI)
 
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:2em auto;max-width:70em;
@@ -88,7 +91,13 @@ def _format_value(value: Any) -> str:
 
 
 def _svg_img(fig, *, ident: str, alt: str) -> str:
-    data = base64.b64encode(figure_bytes(fig, "svg")).decode("ascii")
+    """``fig``: a matplotlib Figure, or a :class:`cosim.report.render.RenderedFigure` with
+    the rendering :data:`REPORT_FIGURE_RENDER`."""
+    from cosim.report.render import RenderedFigure
+
+    fmt, dpi = REPORT_FIGURE_RENDER
+    svg = fig.data(fmt, dpi) if isinstance(fig, RenderedFigure) else figure_bytes(fig, fmt, dpi=dpi)
+    data = base64.b64encode(svg).decode("ascii")
     return f'<img class="figure" id="{_e(ident)}" alt="{_e(alt)}" src="data:image/svg+xml;base64,{data}">'
 
 
@@ -206,7 +215,7 @@ def run_report_html(
     run: RunFolder, *, figures: bool = True, drawn_figures: Sequence[tuple[str, str, Any]] | None = None
 ) -> str:
     """The HTML of one run folder's report (module docstring); ``drawn_figures``: see :func:`write_report`."""
-    from cosim.results import run_figures
+    from cosim.results import render_run_figures
 
     metadata, summary = run.metadata, run.summary
     name = run.name
@@ -235,8 +244,9 @@ def run_report_html(
         if drawn_figures is None:
             # as the run drew them: its [output] width and dpi (the pixel grid lines are thinned to)
             output = (metadata.get("scenario") or {}).get("output") or {}
-            drawn_figures = run_figures(
+            drawn_figures = render_run_figures(
                 run.data,
+                [REPORT_FIGURE_RENDER],
                 label=name,
                 tolerances=tolerances,
                 **{key: output[key] for key in ("width", "dpi") if isinstance(output.get(key), (int, float))},
@@ -372,9 +382,11 @@ def write_report(
         written it), instead of reading timeseries.csv back. Without figures the
         time series is not read at all.
     drawn_figures : sequence of (stem, title, figure or reason), optional
-        A run folder's :func:`cosim.results.run_figures` as the caller drew them (for
-        the run's own figure files) from the same rows and the scenario's options, so
-        they are not drawn twice; the SVG bytes are those of a fresh drawing.
+        A run folder's figures as the caller drew them (for the run's own figure
+        files) from the same rows and the scenario's options, so they are not drawn
+        twice: :func:`cosim.results.run_figures`' figures, or
+        :func:`cosim.results.render_run_figures`' renderings, among them
+        :data:`REPORT_FIGURE_RENDER`; the SVG bytes are those of a fresh drawing.
     runs : sequence of Path or RunFolder, optional
         The runs of a folder of runs, instead of every run folder found below ``path``
         (``cosim compare``: this study's cells, not those an earlier study left there).
