@@ -81,6 +81,30 @@ def test_decimation_keeps_spikes_ends_and_extent_per_pixel_column():
     assert decimate_minmax(t[:100], y[:100], 800)[0].size == 100
 
 
+@pytest.mark.parametrize("with_nan", [False, True])
+def test_decimation_keeps_per_bin_first_last_and_first_extremes_as_a_plain_loop_does(with_nan):
+    rng = np.random.default_rng(7)
+    t = np.sort(rng.uniform(0.0, 5.0, 3000))
+    y = np.round(rng.standard_normal(3000), 1)  # ties: the first occurrence of a bin's extreme is kept
+    if with_nan:
+        y[200:600] = np.nan
+        y[1000] = np.nan
+    n_bins = 97
+    edges = np.linspace(t[0], t[-1], n_bins + 1)
+    expected = set()
+    for k in range(n_bins):
+        inside = np.flatnonzero((t >= edges[k]) & ((t < edges[k + 1]) | (k == n_bins - 1)))
+        if inside.size == 0:
+            continue
+        expected |= {inside[0], inside[-1]}
+        finite = inside[~np.isnan(y[inside])]
+        if finite.size:
+            expected |= {finite[np.argmin(y[finite])], finite[np.argmax(y[finite])]}
+    keep = np.array(sorted(expected))
+    t_thin, y_thin = decimate_minmax(t, y, n_bins)
+    assert np.array_equal(t_thin, t[keep]) and np.array_equal(y_thin, y[keep], equal_nan=True)
+
+
 def test_thinned_line_looks_the_same_as_the_full_one():
     """Rendered at the figure's pixel grid, the thinned and the full line differ in almost no pixel."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

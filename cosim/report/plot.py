@@ -67,18 +67,25 @@ def decimate_minmax(t: np.ndarray, y: np.ndarray, n_bins: int) -> tuple[np.ndarr
     if n_bins < 1 or n <= 4 * n_bins or not (np.isfinite(t[0]) and np.isfinite(t[-1])) or t[-1] <= t[0]:
         return t, y
     edges = np.linspace(t[0], t[-1], n_bins + 1)
-    starts = np.unique(np.searchsorted(t, edges[:-1], side="left"))
+    starts = np.searchsorted(t, edges[:-1], side="left")
+    if np.all(starts[1:] >= starts[:-1]):  # increasing t: drop repeats in order (np.unique, without its sort)
+        starts = starts[np.concatenate(([True], starts[1:] != starts[:-1]))]
+    else:
+        starts = np.unique(starts)
     starts = starts[starts < n]
     ends = np.append(starts[1:], n) - 1
     counts = ends - starts + 1
-    lows = np.fmin.reduceat(y, starts)
-    highs = np.fmax.reduceat(y, starts)
+    if np.isnan(y).any():  # fmin/fmax skip NaN; on NaN-free data minimum/maximum give the same, much faster
+        lows, highs = np.fmin.reduceat(y, starts), np.fmax.reduceat(y, starts)
+    else:
+        lows, highs = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
     position = np.arange(n)
     # first index in each bin where the bin's min (max) occurs; n where the bin is all NaN
     first_low = np.minimum.reduceat(np.where(y == np.repeat(lows, counts), position, n), starts)
     first_high = np.minimum.reduceat(np.where(y == np.repeat(highs, counts), position, n), starts)
-    keep = np.concatenate([starts, ends, first_low[first_low < n], first_high[first_high < n]])
-    keep = np.unique(keep)
+    keep = np.zeros(n, dtype=bool)  # the sorted union of the indices (np.unique, without its sort)
+    for indices in (starts, ends, first_low[first_low < n], first_high[first_high < n]):
+        keep[indices] = True
     return t[keep], y[keep]
 
 
