@@ -5,6 +5,8 @@ output), paper scenario 1 (60 s at h = 1 ms):
 
 - ``cosim run scenarios/paper-s1.toml -o DIR`` (CSV, JSON, the five figures);
 - the same with ``--set output.figures=false`` (for information);
+- the same with the figures drawn in one process, ``COSIM_FIGURE_PROCESSES=1`` (for
+  information: what the forked figure helper of :mod:`cosim.report.render` saves);
 - ``python -c "fmpy.simulate_fmu(...)"`` open loop on the same FMU (Co-Simulation,
   same parameters, step and output interval; no file written).
 
@@ -39,9 +41,11 @@ def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(ROOT) + (os.pathsep + path if path else "")}
 
 
-def _timed(command: list[str]) -> float:
+def _timed(command: list[str], env: dict[str, str] | None = None) -> float:
     start = time.perf_counter()
-    done = subprocess.run(command, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    done = subprocess.run(
+        command, env={**_env(), **(env or {})}, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     elapsed = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({done.returncode}):\n{done.stderr}")
@@ -64,23 +68,31 @@ def main() -> None:
     )
     cosim = [sys.executable, "-m", "cosim.cli", "run", args.scenario]
     with tempfile.TemporaryDirectory() as tmp:
+        one_process = {"COSIM_FIGURE_PROCESSES": "1"}
         commands = {
-            "cosim run": cosim + ["-o", str(Path(tmp) / "full")],
-            "cosim run, figures = false": cosim + ["-o", str(Path(tmp) / "nofig"), "--set", "output.figures=false"],
-            "fmpy simulate_fmu": [sys.executable, "-c", fmpy_code],
+            "cosim run": (cosim + ["-o", str(Path(tmp) / "full")], None),
+            "cosim run, figures in one process": (cosim + ["-o", str(Path(tmp) / "one")], one_process),
+            "cosim run, figures = false": (
+                cosim + ["-o", str(Path(tmp) / "nofig"), "--set", "output.figures=false"],
+                None,
+            ),
+            "fmpy simulate_fmu": ([sys.executable, "-c", fmpy_code], None),
         }
-        for command in commands.values():
-            _timed(command)  # warm-up
+        for command, env in commands.values():
+            _timed(command, env)  # warm-up
         times: dict[str, list[float]] = {name: [] for name in commands}
         for _ in range(args.repeat):
-            for name, command in commands.items():
-                times[name].append(_timed(command))
+            for name, (command, env) in commands.items():
+                times[name].append(_timed(command, env))
     medians = {name: statistics.median(values) for name, values in times.items()}
     for name, median in medians.items():
         print(
             f"{name}: median {median:.2f} s over {args.repeat} processes "
             f"(min {min(times[name]):.2f}, max {max(times[name]):.2f})"
         )
+    figures = medians["cosim run"] - medians["cosim run, figures = false"]
+    one_process = medians["cosim run, figures in one process"] - medians["cosim run, figures = false"]
+    print(f"the figures' share of cosim run: {figures:.2f} s ({one_process:.2f} s drawn in one process)")
     print(
         f"cosim run (figures = false) / fmpy process ratio: "
         f"{medians['cosim run, figures = false'] / medians['fmpy simulate_fmu']:.2f}"

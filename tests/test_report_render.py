@@ -66,12 +66,12 @@ def _result(n=1500):
     return data
 
 
-def test_split_by_weight_balances_the_two_shares_and_gives_the_helper_the_heavier():
+def test_split_by_weight_balances_the_two_shares_and_gives_the_helper_the_lighter():
     helper, own = split_by_weight([5.0, 5.0, 2.0, 2.0, 3.0])
     assert sorted(helper + own) == [0, 1, 2, 3, 4]
     totals = [sum([5.0, 5.0, 2.0, 2.0, 3.0][i] for i in share) for share in (helper, own)]
-    assert totals == [9.0, 8.0]
-    assert split_by_weight([1.0]) == ([0], [])
+    assert totals == [8.0, 9.0]
+    assert split_by_weight([1.0]) == ([], [0])
 
 
 @forking

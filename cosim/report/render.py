@@ -47,9 +47,13 @@ from cosim.report.plot import FIGURE_FORMATS, figure_bytes
 #: Environment variable: ``1`` draws every figure in this process (no helper).
 PROCESSES_ENV = "COSIM_FIGURE_PROCESSES"
 
-#: The least time (s) a helper gets, after this process drew its own share, before
-#: it is killed and its figures drawn here (it gets 4 times that share's time if more).
-MIN_HELPER_TIMEOUT_S = 60.0
+#: The least time (s) a helper gets, after this process drew its own share, before it
+#: is killed and its figures drawn here (it gets twice that share's time if more). Short
+#: next to the isolated runner's stall timeout (60 s without a heartbeat is a hang, and
+#: the figures send none): a hung helper costs a run seconds, never the run.
+MIN_HELPER_TIMEOUT_S = 10.0
+#: The helper's timeout in multiples of the time this process took for its own share.
+HELPER_TIMEOUT_FACTOR = 2.0
 
 #: One rendering of a figure: (format, dpi).
 Render = tuple[str, float]
@@ -132,15 +136,17 @@ def helper_processes() -> int:
 
 def split_by_weight(weights: Sequence[float]) -> tuple[list[int], list[int]]:
     """Two shares of job indices with about equal total weight (heaviest first, each to the
-    lighter share); returns (helper's share, this process' share), the helper's the heavier."""
+    lighter share); returns (helper's share, this process' share), the helper's the lighter
+    (a forked process starts by copying the pages it writes: measured, about 0.3 s more
+    for the same figures)."""
     shares: tuple[list[int], list[int]] = ([], [])
     totals = [0.0, 0.0]
     for index in sorted(range(len(weights)), key=lambda i: -weights[i]):
         lighter = 0 if totals[0] <= totals[1] else 1
         shares[lighter].append(index)
         totals[lighter] += weights[index]
-    heavier = 0 if totals[0] >= totals[1] else 1
-    return sorted(shares[heavier]), sorted(shares[1 - heavier])
+    lighter = 0 if totals[0] <= totals[1] else 1
+    return sorted(shares[lighter]), sorted(shares[1 - lighter])
 
 
 class _Helper:
@@ -277,7 +283,8 @@ def render_figures(
     helper_timeout : float, optional
         Seconds the helper may still take once this process has drawn its own share;
         then it is killed and its figures drawn here. By default the larger of
-        :data:`MIN_HELPER_TIMEOUT_S` and 4 times this process' own share's time.
+        :data:`MIN_HELPER_TIMEOUT_S` and :data:`HELPER_TIMEOUT_FACTOR` times this
+        process' own share's time.
 
     Returns
     -------
@@ -292,7 +299,7 @@ def render_figures(
     if processes == 2 and len(jobs) >= 2:
         _import_backends(wanted)  # once, here, rather than in both processes
         helper_share, own_share = split_by_weight([job.weight for job in jobs])
-        helper = _start_helper(jobs, helper_share, wanted)
+        helper = _start_helper(jobs, helper_share, wanted) if helper_share else None
     if helper is None:
         own_share = list(range(len(jobs)))
     done: dict[int, RenderedFigure] = {}
@@ -302,7 +309,8 @@ def render_figures(
             done[i] = RenderedFigure(render_figure(jobs[i], wanted))
         if helper is not None:
             own_time = time.perf_counter() - started
-            timeout = max(MIN_HELPER_TIMEOUT_S, 4.0 * own_time) if helper_timeout is None else helper_timeout
+            timeout = max(MIN_HELPER_TIMEOUT_S, HELPER_TIMEOUT_FACTOR * own_time)
+            timeout = timeout if helper_timeout is None else helper_timeout
             answer = helper.collect(timeout, wanted)
             if answer is not None:
                 done.update({i: RenderedFigure(files, helper=True) for i, files in answer.items()})
