@@ -61,18 +61,25 @@ def decimate_minmax(t: np.ndarray, y: np.ndarray, n_bins: int) -> tuple[np.ndarr
     if n_bins < 1 or n <= 4 * n_bins or not (np.isfinite(t[0]) and np.isfinite(t[-1])) or t[-1] <= t[0]:
         return t, y
     edges = np.linspace(t[0], t[-1], n_bins + 1)
-    starts = np.unique(np.searchsorted(t, edges[:-1], side="left"))
+    starts = np.searchsorted(t, edges[:-1], side="left")
+    if np.all(starts[1:] >= starts[:-1]):  # increasing t: drop repeats in order (np.unique, without its sort)
+        starts = starts[np.concatenate(([True], starts[1:] != starts[:-1]))]
+    else:
+        starts = np.unique(starts)
     starts = starts[starts < n]
     ends = np.append(starts[1:], n) - 1
     counts = ends - starts + 1
-    lows = np.fmin.reduceat(y, starts)
-    highs = np.fmax.reduceat(y, starts)
+    if np.isnan(y).any():  # fmin/fmax skip NaN; on NaN-free data minimum/maximum give the same, much faster
+        lows, highs = np.fmin.reduceat(y, starts), np.fmax.reduceat(y, starts)
+    else:
+        lows, highs = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
     position = np.arange(n)
     # first index in each bin where the bin's min (max) occurs; n where the bin is all NaN
     first_low = np.minimum.reduceat(np.where(y == np.repeat(lows, counts), position, n), starts)
     first_high = np.minimum.reduceat(np.where(y == np.repeat(highs, counts), position, n), starts)
-    keep = np.concatenate([starts, ends, first_low[first_low < n], first_high[first_high < n]])
-    keep = np.unique(keep)
+    keep = np.zeros(n, dtype=bool)  # the sorted union of the indices (np.unique, without its sort)
+    for indices in (starts, ends, first_low[first_low < n], first_high[first_high < n]):
+        keep[indices] = True
     return t[keep], y[keep]
 
 
@@ -137,22 +144,44 @@ def check_format(path: str | os.PathLike, fmt: str | None = None) -> str:
     return chosen
 
 
-def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
-    """Render ``fig`` to bytes in ``fmt`` (png, pdf, svg), deterministically for pdf and svg."""
+def freeze_layout(fig) -> None:
+    """Lay ``fig`` out once, at its own dpi, and keep that layout (drop its layout engine).
+
+    An active engine would lay the figure out again at every render, from the previous
+    render's positions, so the bytes would depend on which formats were rendered before.
+    Runs the engine as ``Figure.draw`` would (not a whole draw: only the text extents and
+    tick labels it measures) and then removes it: with no engine at all (not the
+    placeholder of ``set_layout_engine("none")``), ``savefig`` does not draw the figure
+    once more, with rendering disabled, before it renders it.
+    """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    engine = fig.get_layout_engine()
+    if engine is None:
+        return
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)  # the engine measures text with the Agg renderer at the figure's dpi
+    if fig.axes:  # as Figure.draw does
+        try:
+            engine.execute(fig)
+        except ValueError:  # as Figure.draw does (a figure too small for its decorations)
+            pass
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+
+
+def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
+    """Render ``fig`` to bytes in ``fmt`` (png, pdf, svg), deterministically for pdf and svg.
+
+    The first call lays the figure out at its own dpi (:func:`freeze_layout`); each call
+    then costs one draw of the figure.
+    """
+    import matplotlib
+
     if fmt not in FIGURE_FORMATS:
         raise CosimError(f"unknown figure format {fmt!r}; expected one of {', '.join(FIGURE_FORMATS)}")
-    FigureCanvasAgg(fig)
-    # Laid out once, at the figure's own dpi, and then kept: an active engine would lay
-    # out again from the previous render's positions, so the bytes would depend on which
-    # formats were rendered before. A PNG at the figure's dpi is itself that layout pass.
-    lay_out = fig.get_layout_engine() is not None
-    if lay_out and not (fmt == "png" and dpi == fig.dpi):
-        fig.draw_without_rendering()
-        fig.set_layout_engine("none")
-        lay_out = False
+    freeze_layout(fig)
     metadata = {
         "png": {"Software": None},
         "pdf": {"CreationDate": None, "ModDate": None, "Producer": None},
@@ -161,8 +190,6 @@ def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
     buffer = io.BytesIO()
     with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path"}):
         fig.savefig(buffer, format=fmt, dpi=dpi, metadata=metadata)
-    if lay_out:
-        fig.set_layout_engine("none")
     return buffer.getvalue()
 
 
