@@ -1,7 +1,11 @@
 """Closed loops on the linear error model, the plant integrated here with scipy.
 
-Between communication points the plant ``e' = A e + B (u + bias)`` is integrated by
-``solve_ivp`` (DOP853, rtol 1e-10) with u held, exactly as the master holds it.
+Between communication points the plant ``e' = A e + B (u + bias)`` runs with u held,
+exactly as the master holds it: by its exact solution over the step (the zero-order-hold
+discretisation, ``expm`` of the augmented matrix: the analytic solution of a linear plant
+with a constant input), or by ``solve_ivp`` (DOP853, rtol 1e-10) where the test's
+reference is that discretisation itself (the linear baselines). The baselines test thus
+also checks the two plants agree to 1e-8 after 8000 steps.
 """
 
 from __future__ import annotations
@@ -25,12 +29,19 @@ def plant():
     return linear_model(**PAPER_PARAMETERS)
 
 
-def simulate(ctrl, A, B, *, T, bias=0.0, e0=E0, h=H_STEP):
-    """Run ``ctrl`` on the linear error model for ``T`` s; return t, e (n, 4), u (n,), signals (n, m)."""
+def simulate(ctrl, A, B, *, T, bias=0.0, e0=E0, h=H_STEP, plant="exact"):
+    """Run ``ctrl`` on the linear error model for ``T`` s; return t, e (n, 4), u (n,), signals (n, m).
+
+    ``plant="exact"``: each step is the plant's exact solution with u held,
+    e_(k+1) = Ad e_k + Bd (u_k + bias), [Ad Bd] from ``expm([[A, B], [0, 0]] h)``;
+    ``plant="solve_ivp"``: each step is integrated by DOP853 (rtol 1e-10), ~100x slower.
+    """
     n = int(round(T / h))
     e = np.array(e0, dtype=float)
     ctrl.reset(e, 0.0)
     es, us, sig = np.empty((n, 4)), np.empty(n), np.empty((n, len(ctrl.signal_names)))
+    aug = scipy.linalg.expm(np.block([[A, np.reshape(B, (4, 1))], [np.zeros((1, 5))]]) * h)
+    Ad, Bd = aug[:4, :4], aug[:4, 4]
 
     def rhs(_t, x, u_total):
         return A @ x + B * u_total
@@ -39,8 +50,11 @@ def simulate(ctrl, A, B, *, T, bias=0.0, e0=E0, h=H_STEP):
         t_k = k * h
         u = ctrl.step(t_k, e, 0.0)
         es[k], us[k], sig[k] = e, u, ctrl.signals()
-        sol = solve_ivp(rhs, (t_k, t_k + h), e, args=(u + bias,), method="DOP853", rtol=1e-10, atol=1e-12)
-        e = sol.y[:, -1].copy()
+        if plant == "exact":
+            e = Ad @ e + Bd * (u + bias)
+        else:
+            sol = solve_ivp(rhs, (t_k, t_k + h), e, args=(u + bias,), method="DOP853", rtol=1e-10, atol=1e-12)
+            e = sol.y[:, -1].copy()
     return np.arange(n) * h, es, us, sig
 
 
@@ -115,7 +129,7 @@ def test_surface_starts_at_zero_and_reduces_to_A_plus_BH(plant):
 def test_linear_baselines_stabilise_and_follow_expm(plant, method, options):
     A, B = plant
     ctrl = make_controller(method, A=A, B=B, h=H_STEP, options=options)
-    t, e, u, _ = simulate(ctrl, A, B, T=8.0)
+    t, e, u, _ = simulate(ctrl, A, B, T=8.0, plant="solve_ivp")
     H = np.array(ctrl.report()["H"])
     Acl = A + np.outer(B, H)
     assert np.max(np.linalg.eigvals(Acl).real) < 0
