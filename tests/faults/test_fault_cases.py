@@ -31,9 +31,13 @@ from faults.fixtures import analytic_states, make_archive, write_faulty_scenario
 REPO = Path(__file__).resolve().parents[2]
 STOP, STEP, FAULT_TIME = 2.0, 0.01, 1.0
 # Stall timeouts: short enough to keep the suite fast, long enough for the silent
-# phases of a healthy child (start, set-up, writing the folder) on a loaded 2-core machine.
+# phases of a healthy child (start, set-up, writing the folder) on a loaded 2-core machine:
+# the longest is the set-up, 0.5-0.7 s unloaded (a healthy run passes with 0.7 s, not 0.5 s).
 STALL = "30"
-STALL_HANG = "15"
+STALL_HANG = "8"
+# The total timeout of the hang case: a healthy child reaches the faulty doStep ~2 s after
+# the CLI starts, unloaded; the hang then busy-loops until this cuts it.
+TIMEOUT_HANG = "10"
 T_BEFORE_FAULT = round(FAULT_TIME - STEP, 10)  # the faulty doStep starts here: the last good row's time
 
 
@@ -197,7 +201,7 @@ def test_hang_in_do_step_is_cut_by_the_stall_timeout(faulty_fmu, tmp_path, compl
 def test_hang_in_do_step_is_cut_by_the_timeout(faulty_fmu, tmp_path):
     fmu = faulty_fmu("hang", fault_time=FAULT_TIME)
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
-    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--stall-timeout", "600", "--timeout", "25")
+    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--stall-timeout", "600", "--timeout", TIMEOUT_HANG)
     assert proc.returncode == 3, proc.stderr
     assert "the run passed its timeout during doStep at t = 0.99 s; killed" in proc.stderr
     assert _metadata(tmp_path / "out")["status"] == "timed out"
@@ -380,6 +384,10 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
     )
     text = crashing.read_text().replace('name = "faulty-plant"', 'name = "crashing"')
     crashing.write_text(text)
+    # The study's figures (overlays with the crashed cell's rows, report.html) are drawn in
+    # the parent after every cell, the same code for both --jobs; drawn once, with --jobs 1
+    # (they are three quarters of the case's time).
+    figures = () if jobs == "1" else ("--no-figures",)
     proc = cosim(
         tmp_path,
         "compare",
@@ -393,6 +401,7 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
         "lqr",
         "--stall-timeout",
         "20",
+        *figures,
         timeout=300,
     )
     table = pd.read_csv(tmp_path / "study" / "comparison.csv")
@@ -402,6 +411,10 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
     assert "the FMU crashed (SIGSEGV) during doStep at t = 0.99 s" in failure
     assert proc.returncode == 0, proc.stderr  # the study completed; its failed row says what failed
     assert "1 failed" in proc.stdout
+    if jobs == "1":
+        for name in ("faulty-plant", "crashing"):
+            assert (tmp_path / "study" / name / "overlay_errors.png").read_bytes()[:4] == b"\x89PNG"
+        assert (tmp_path / "study" / "report.html").is_file()
 
 
 @pytest.mark.slow
