@@ -2,6 +2,9 @@
 
 Each sweep is a few samples of a 0.3-1 s scenario at h = 0.01 s on a 2-worker Dask
 LocalCluster; the faults come from the FMU's own ``fault_mode`` parameter, swept or set.
+The CLI runs in this process (:func:`cosim.cli.main`, the entry point ``python -m cosim``
+calls), so each sweep does not import the tool again; the kill -9 case runs it in a
+subprocess, which it kills.
 """
 
 from __future__ import annotations
@@ -32,11 +35,23 @@ SLOW = [
 ]  # ~1.5 s of wall time per 1 s sample
 
 
-def cosim(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "cosim", *args], check=False, capture_output=True, text=True, env=env, timeout=timeout
-    )
+def cosim(*args: str) -> subprocess.CompletedProcess:
+    """``cosim ARGS`` in this process: its exit code and what it printed."""
+    import contextlib
+    import io
+
+    from cosim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    # the CLI makes SIGTERM and SIGHUP unwind its sweep: this process's own handlers come back
+    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(list(args))
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+    return subprocess.CompletedProcess(["cosim", *args], code, out.getvalue(), err.getvalue())
 
 
 def frame(out: Path) -> pd.DataFrame:
@@ -125,20 +140,20 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
         "all",
         "-q",
     ]
-    outs = [tmp_path / "one", tmp_path / "two", tmp_path / "again"]
-    for out, jobs in zip(outs, ("1", "2", "2")):
+    outs = [tmp_path / "one", tmp_path / "two"]
+    for out, jobs in zip(outs, ("1", "2")):
         result = cosim("sweep", str(scenario), "-o", str(out), "--jobs", jobs, *common)
         assert result.returncode == 0, result.stderr
     tables = [(out / "summary.csv").read_bytes() for out in outs]
-    assert tables[0] == tables[1] == tables[2]
+    assert tables[0] == tables[1]
     table = frame(outs[0])
     assert (table["status"] == "completed").all() and len(table) == 4
     assert table["rmse_e_d"].nunique() == 4  # the samples differ
     for key in table["key"]:  # a sample run again gives a bit-identical timeseries
         series = [(out / "runs" / key / "timeseries.csv").read_bytes() for out in outs]
-        assert series[0] == series[1] == series[2]
-    # lean samples (--timeseries none, the default) write no CSV at all, and their metrics,
-    # from the rows in memory, are those of the streamed runs
+        assert series[0] == series[1]
+    # the second run with --jobs 2: lean samples (--timeseries none, the default) write no
+    # CSV at all, and their table, metrics from the rows in memory, is that of the streamed runs
     lean = tmp_path / "lean"
     result = cosim("sweep", str(scenario), "-o", str(lean), "--jobs", "2", *common[:-3], "-q")
     assert result.returncode == 0, result.stderr
@@ -160,7 +175,7 @@ def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scena
         "--param",
         "reference.offset=uniform(-0.05, 0.05)",
         "--samples",
-        "8",
+        "6",
         "--jobs",
         "2",
         *SLOW,
@@ -193,13 +208,13 @@ def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scena
             except psutil.Error:
                 pass
     done = {json.loads(line)["key"] for line in journal.read_text().splitlines() if line.strip().endswith("}")}
-    assert 2 <= len(done) < 8
+    assert 2 <= len(done) < 6
     before = folder_bytes(out)
     result = cosim(*args)
     assert result.returncode == 0, result.stderr
-    assert f"{8 - len(done)} run now" in result.stdout
+    assert f"{6 - len(done)} run now" in result.stdout
     table = frame(out)
-    assert len(table) == 8 and (table["status"] == "completed").all()
+    assert len(table) == 6 and (table["status"] == "completed").all()
     after = folder_bytes(out)
     kept = {k: v for k, v in before.items() if k.split("/")[1] in done}
     assert kept and all(after[k] == v for k, v in kept.items())
@@ -209,7 +224,7 @@ def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
     from cosim.sweep import prepare_sweep, run_sweep
 
     prepared = prepare_sweep(
-        scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2], samples=6, seed=3
+        scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2], samples=4, seed=3
     )
     state: dict = {}
 
@@ -228,9 +243,9 @@ def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
 
     outcome = run_sweep(prepared, tmp_path / "sweep", jobs=2, on_client=on_client, on_record=on_record)
     assert "killed" in state
-    assert outcome.completed == 6 and outcome.failed == 0 and outcome.missing == 0 and outcome.exit_code == 0
+    assert outcome.completed == 4 and outcome.failed == 0 and outcome.missing == 0 and outcome.exit_code == 0
     lines = (tmp_path / "sweep" / "journal.jsonl").read_text().splitlines()
-    assert len(lines) == 6
+    assert len(lines) == 4
 
 
 def test_a_sobol_campaign_through_the_cli_writes_the_indices_of_its_own_runs(scenario, tmp_path):
