@@ -223,16 +223,13 @@ def test_every_markdown_metric_column_holds_its_own_metric():
 
 @pytest.fixture(scope="module")
 def short_study(tmp_path_factory):
-    """Every method on paper-s1 and bias-only, 0.3 s each, 2 worker processes, README block regenerated.
+    """Every method on paper-s1 and bias-only, 0.3 s each, 2 worker processes, no figures.
 
-    The run folders' own figures are off here (they cost more than the 0.3 s runs);
-    :func:`test_jobs_do_not_change_the_numbers` checks them.
+    The figures (the run folders' own, and the study's overlays of twelve methods with the
+    page's SVG copies of them) cost several times the 0.3 s runs; :func:`readme_study` draws
+    the study's figures and regenerates a README block.
     """
     out = tmp_path_factory.mktemp("study")
-    readme = out / "README.md"
-    readme.write_text(
-        "# x\n\n<!-- results:begin (generated) -->\nstale\n<!-- results:end -->\ntail\n", encoding="utf-8"
-    )
     code = main(
         [
             "compare",
@@ -246,6 +243,34 @@ def short_study(tmp_path_factory):
             "output.figures=false",
             "--jobs",
             "2",
+            "--no-figures",
+        ]
+    )
+    assert code == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def readme_study(tmp_path_factory):
+    """Two methods on paper-s1, 0.3 s each, with the study's figures, README block regenerated."""
+    out = tmp_path_factory.mktemp("readme-study")
+    readme = out / "README.md"
+    readme.write_text(
+        "# x\n\n<!-- results:begin (generated) -->\nstale\n<!-- results:end -->\ntail\n", encoding="utf-8"
+    )
+    code = main(
+        [
+            "compare",
+            S1,
+            "-o",
+            str(out / "cmp"),
+            "--methods",
+            "lqr",
+            "ablation-sign",
+            "--set",
+            "simulation.stop=0.3",
+            "--set",
+            "output.figures=false",
             "--readme",
             str(readme),
         ]
@@ -273,10 +298,6 @@ def test_short_study_writes_every_file_one_row_per_method_and_scenario_no_empty_
         for name in RUN_FILES:
             assert (run / name).is_file(), run / name
     assert {r["T_max"] for r in rows if r["method"] in ("lqr", "smc", "state-feedback-lmi-H")} == {"n/a"}
-    for scenario in ("paper-s1", "bias-only"):
-        for name in OVERLAYS:
-            path = cmp / scenario / name
-            assert path.read_bytes()[:8] == PNG_MAGIC, path
     markdown = (cmp / "comparison.md").read_text(encoding="utf-8")
     assert (
         markdown.count("| paper, proposed (Table 2: scenario 1, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |")
@@ -328,15 +349,19 @@ def test_table_metrics_agree_with_metrics_recomputed_from_the_timeseries(short_s
 
 
 @pytest.mark.slow
-def test_readme_block_regenerated_with_committed_figure(short_study):
-    text = (short_study / "README.md").read_text(encoding="utf-8")
+def test_readme_block_regenerated_with_committed_figure(readme_study):
+    text = (readme_study / "README.md").read_text(encoding="utf-8")
     assert text.startswith("# x\n\n<!-- results:begin (generated) -->\n")
     assert text.endswith("<!-- results:end -->\ntail\n")
     assert "stale" not in text
     assert "![tracking errors of every method](docs/comparison-paper-s1.png)" in text
-    assert "| `ablation-sign` | completed |" in text
-    figure = short_study / "docs" / "comparison-paper-s1.png"
-    assert figure.read_bytes() == (short_study / "cmp" / "paper-s1" / "overlay_errors.png").read_bytes()
+    assert "| `ablation-sign` | completed |" in text and "| `lqr` | completed |" in text
+    cmp = readme_study / "cmp"
+    for name in OVERLAYS:
+        assert (cmp / "paper-s1" / name).read_bytes()[:8] == PNG_MAGIC, name
+    figure = readme_study / "docs" / "comparison-paper-s1.png"
+    assert figure.read_bytes() == (cmp / "paper-s1" / "overlay_errors.png").read_bytes()
+    assert not list(cmp.rglob("*.tmp")), "a temporary file was left behind"
 
 
 @pytest.mark.slow
@@ -414,9 +439,9 @@ def test_runs_failing_midway_keep_their_metrics_and_reason(tmp_path):
 
 @pytest.mark.slow
 def test_jobs_do_not_change_the_numbers(tmp_path):
-    # no figures: the study's figures are checked by test_short_study_writes_every_file...
+    # no figures (the runs' and the study's): they are checked by test_readme_block_regenerated...
     args = ["compare", BIAS, "--methods", "proposed-lmi-H", "smc", "--set", "simulation.stop=0.3"]
-    args += ["--set", "output.figures=false"]
+    args += ["--set", "output.figures=false", "--no-figures"]
     assert main(args + ["-o", str(tmp_path / "one"), "--jobs", "1"]) == 0
     assert main(args + ["-o", str(tmp_path / "two"), "--jobs", "2"]) == 0
     one, two = (_read_csv(tmp_path / d / "comparison.csv") for d in ("one", "two"))
