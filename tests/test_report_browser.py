@@ -54,6 +54,13 @@ def _chromium(tmp_path, *args):
     )
 
 
+def _dump_and_screenshot(tmp_path, page):
+    """One Chromium start for both: the DOM after the load event and a 1200 x 2400 screenshot."""
+    shot = tmp_path / "shot.png"
+    window = ["--window-size=1200,2400", "--hide-scrollbars"]
+    return _chromium(tmp_path, "--dump-dom", f"--screenshot={shot}", *window, page.as_uri()), shot
+
+
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
@@ -62,8 +69,14 @@ def report(tmp_path_factory):
     return write_report(folder / "run")
 
 
-def test_report_loads_without_errors_and_every_figure_renders(report, tmp_path):
-    done = _chromium(tmp_path, "--dump-dom", report.as_uri())
+@pytest.fixture(scope="module")
+def report_in_chromium(report, tmp_path_factory):
+    """(Chromium's result, the screenshot) of the run's page."""
+    return _dump_and_screenshot(tmp_path_factory.mktemp("chromium"), report)
+
+
+def test_report_loads_without_errors_and_every_figure_renders(report_in_chromium):
+    done, _ = report_in_chromium
     assert done.returncode == 0, done.stderr[-2000:]
     match = re.search(r'data-check="([^"]*)"', done.stdout)
     assert match, "the page's check did not run (no data-check on <body>)"
@@ -100,7 +113,10 @@ def _not_blank(shot):
 
     image = matplotlib.image.imread(shot)[..., :3]
     not_white = np.any(image < 0.95, axis=2).mean()
-    colours = np.unique((image * 255).astype(np.uint8).reshape(-1, 3), axis=0).shape[0]
+    # the distinct colours, each packed into one integer 0xRRGGBB (np.unique(axis=0) on the
+    # 2.9 million rows of a 1200 x 2400 screenshot took 12 s for the same count)
+    rgb = (image * 255).astype(np.uint8).reshape(-1, 3).astype(np.uint32)
+    colours = np.unique((rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]).size
     return image.shape, not_white, colours
 
 
@@ -108,8 +124,7 @@ def test_report_of_a_sweep_renders_every_figure_and_is_not_blank(small_sweep, tm
     """The page cosim sweep writes: the ECDF, each metric against each parameter, the failures."""
     out, sweep = small_sweep
     assert sweep.returncode == 3, sweep.stderr  # the campaign has failed samples
-    page = out / "report.html"
-    done = _chromium(tmp_path, "--dump-dom", page.as_uri())
+    done, shot = _dump_and_screenshot(tmp_path, out / "report.html")
     assert done.returncode == 0, done.stderr[-2000:]
     check = json.loads(html.unescape(re.search(r'data-check="([^"]*)"', done.stdout).group(1)))
     assert check["errors"] == [] and _console_messages(done) == []
@@ -122,8 +137,6 @@ def test_report_of_a_sweep_renders_every_figure_and_is_not_blank(small_sweep, tm
     for figure in check["figures"]:
         assert figure["complete"] and figure["naturalWidth"] > 0, figure
         assert figure["width"] > 100 and figure["height"] > 100, figure
-    shot = tmp_path / "shot.png"
-    done = _chromium(tmp_path, f"--screenshot={shot}", "--window-size=1200,2400", "--hide-scrollbars", page.as_uri())
     assert shot.is_file(), done.stderr[-2000:]
     shape, not_white, colours = _not_blank(shot)
     assert shape[:2] == (2400, 1200) and not_white > 0.03 and colours > 50, (not_white, colours)
@@ -143,9 +156,8 @@ def test_the_check_catches_a_broken_page(report, tmp_path):
     assert check["figures"][0]["naturalWidth"] == 0
 
 
-def test_screenshot_is_not_blank(report, tmp_path):
-    shot = tmp_path / "shot.png"
-    done = _chromium(tmp_path, f"--screenshot={shot}", "--window-size=1200,2400", "--hide-scrollbars", report.as_uri())
+def test_screenshot_is_not_blank(report_in_chromium):
+    done, shot = report_in_chromium
     assert shot.is_file(), done.stderr[-2000:]
     shape, not_white, colours = _not_blank(shot)
     assert shape[:2] == (2400, 1200)

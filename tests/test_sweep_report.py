@@ -68,8 +68,30 @@ def run_small_sweep(folder: Path) -> tuple[Path, subprocess.CompletedProcess]:
 
 @pytest.fixture(scope="session")
 def small_sweep(tmp_path_factory):
-    """(the sweep folder, the CLI's result); shared with tests/test_report_browser.py."""
-    return run_small_sweep(tmp_path_factory.mktemp("sweep-report"))
+    """(the sweep folder, the CLI's result); shared with tests/test_report_browser.py.
+
+    Run once per test session: with pytest-xdist the two modules may sit on different
+    workers, so the first worker to ask runs the campaign into the session's shared base
+    folder under a lock and the other reads it back (the tests copy it before changing it).
+    """
+    import fcntl
+
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent  # one folder for every worker of this session
+    folder = shared / "small-sweep"
+    with open(shared / "small-sweep.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        record = folder / "cli-result.json"
+        if record.is_file():
+            done = json.loads(record.read_text(encoding="utf-8"))
+            return folder / "sweep", subprocess.CompletedProcess(done["args"], **done["result"])
+        shutil.rmtree(folder, ignore_errors=True)  # what a worker whose campaign raised left
+        folder.mkdir()
+        out, result = run_small_sweep(folder)
+        fields = {"returncode": result.returncode, "stdout": result.stdout, "stderr": result.stderr}
+        record.write_text(json.dumps({"args": result.args, "result": fields}), encoding="utf-8")
+        return out, result
 
 
 @pytest.fixture
