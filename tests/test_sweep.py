@@ -165,9 +165,14 @@ def test_bad_input_exits_2_and_runs_nothing(sweep_scenario, tmp_path, capsys, pa
     assert not out.exists()
 
 
-def test_a_scheduler_that_does_not_answer_exits_2_within_the_connect_timeout(sweep_scenario, tmp_path, capsys):
+def test_a_scheduler_that_does_not_answer_exits_2_within_the_connect_timeout(
+    sweep_scenario, tmp_path, capsys, monkeypatch
+):
     import time
 
+    import cosim.sweep.engine
+
+    monkeypatch.setattr(cosim.sweep.engine, "CONNECT_TIMEOUT_S", 2.0)  # 10 s in use; the same wait
     out = tmp_path / "sweep"
     start = time.monotonic()
     code = main(
@@ -186,7 +191,7 @@ def test_a_scheduler_that_does_not_answer_exits_2_within_the_connect_timeout(swe
         ]
     )
     assert code == 2 and time.monotonic() - start < 30
-    assert "no Dask scheduler answered" in capsys.readouterr().err
+    assert "no Dask scheduler answered within 2 s" in capsys.readouterr().err
     assert not out.exists()
 
 

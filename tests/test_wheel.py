@@ -139,7 +139,11 @@ def test_build_fmu_and_a_shipped_scenario_run_outside_the_checkout(installed):
     listed = _run([str(bin_dir / "cosim"), "scenarios"], cwd=cwd, env=env).stdout
     assert {"paper-s1", "paper-s2", "bias-only"} <= {line.split()[0] for line in listed.splitlines()[:-1]}
 
-    _run([str(bin_dir / "cosim"), "run", "paper-s1", "-o", "out", "-q", "--set", "simulation.stop=2"], cwd=cwd, env=env)
+    # no figures: they are code only (no package data), drawn by the same modules in a
+    # checkout; the page (report.html) is still written by the wheel's cosim.report
+    run = [str(bin_dir / "cosim"), "run", "paper-s1", "-o", "out", "-q", "--set", "simulation.stop=2"]
+    _run([*run, "--set", "output.figures=false"], cwd=cwd, env=env)
+    assert (cwd / "out" / "report.html").is_file()
     with (cwd / "out" / "timeseries.csv").open(newline="") as stream:
         rows = list(csv.DictReader(stream))
     step = 0.001  # scenarios/paper-s1.toml's [simulation].step; the rows are t = 0, h, ..., 2 s
