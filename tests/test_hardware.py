@@ -269,14 +269,18 @@ def _summary(tmp_path, name: str, overrides: tuple[str, ...] = ()) -> tuple[dict
 def test_hardware_scenarios_meet_issue_13(tmp_path, fmu2_path, name):
     """t_c <= 2.5 s with |u_tilde| <= 30 N; the steady RMSE lost is the sensors' alone.
 
-    Over 40 s instead of the shipped 60 s (a steady window of 20 s, from 20 s on): two of
-    the three runs take the Python loop (the hardware chain), the suite's slowest tests."""
-    summary, df = _summary(tmp_path, name, ("simulation.stop=40",))
+    Over 25 s instead of the shipped 60 s, with a steady window of 15 s from 10 s on (the
+    shipped one starts at 20 s; t_c is 1.1 and 1.4 s): two of the three runs take the Python
+    loop (the hardware chain). The margins are those of 40 s runs with the shipped window:
+    actuator-only / ideal 1.0000 (s1) and 1.0004 (s2) against 1.05, hardware minus ideal at
+    most 1.1e-4 against 2e-3."""
+    window = ("simulation.stop=25", "metrics.steady_start=10")
+    summary, df = _summary(tmp_path, name, window)
     assert summary["t_c"] is not None and summary["t_c"] <= 2.5
     assert np.max(np.abs(df["u_tilde"])) <= 30.0
     # The same run with ideal sensors (actuator limits and delay kept) and with no hardware at all.
-    actuator_only, _ = _summary(tmp_path, name, ("simulation.stop=40", "hardware.sensors={}"))
-    ideal, _ = _summary(tmp_path, name, ("simulation.stop=40", "hardware={}", "controller.u_max=1e9"))
+    actuator_only, _ = _summary(tmp_path, name, (*window, "hardware.sensors={}"))
+    ideal, _ = _summary(tmp_path, name, (*window, "hardware={}", "controller.u_max=1e9"))
     for key in ("rmse_ss_e_d", "rmse_ss_e_theta"):
         assert actuator_only[key] <= 1.05 * ideal[key]  # the actuator costs no steady accuracy
         # what is left is the noise's share, small against the tolerances of t_c
