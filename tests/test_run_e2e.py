@@ -97,8 +97,11 @@ def test_cosim_run_short_paper_s1_files(tmp_path, fmu2_path, capsys):
 
 
 def _run_full(tmp_path, name):
+    """The shipped scenario as it is, but for its figures (test_cosim_run_short_paper_s1_files
+    checks them; drawing them was a third of each run)."""
     out = tmp_path / name
-    assert main(["run", str(ROOT / f"scenarios/{name}.toml"), "-o", str(out), "-q"]) == 0
+    args = ["run", str(ROOT / f"scenarios/{name}.toml"), "-o", str(out), "-q", "--set", "output.figures=false"]
+    assert main(args) == 0
     return out
 
 
