@@ -4,7 +4,7 @@ Between communication points the plant ``e' = A e + B (u + bias)`` runs with u h
 exactly as the master holds it: by its exact solution over the step (the zero-order-hold
 discretisation, ``expm`` of the augmented matrix: the analytic solution of a linear plant
 with a constant input), or by ``solve_ivp`` (DOP853, rtol 1e-10) where the test's
-reference is that discretisation itself (the linear baselines). The baselines test thus
+reference is that discretisation itself (the state-feedback baseline). That baseline thus
 also checks the two plants agree to 1e-8 after 8000 steps.
 """
 
@@ -125,11 +125,17 @@ def test_surface_starts_at_zero_and_reduces_to_A_plus_BH(plant):
     assert np.max(np.abs(sig_full[:, 0])) < 0.01
 
 
-@pytest.mark.parametrize("method, options", [("state-feedback", {"H": "lmi", "alpha_d": 0.5}), ("lqr", {})])
-def test_linear_baselines_stabilise_and_follow_expm(plant, method, options):
+@pytest.mark.parametrize(
+    "method, options, integrator",
+    [("state-feedback", {"H": "lmi", "alpha_d": 0.5}, "solve_ivp"), ("lqr", {}, "exact")],
+)
+def test_linear_baselines_stabilise_and_follow_expm(plant, method, options, integrator):
+    """The sampled loop is Ad + Bd H. With the solve_ivp plant (state-feedback) that checks
+    the controller and the exact plant of :func:`simulate` at once; with the exact plant
+    (lqr) it checks u_k = H e_k at every step (any other u moves e after 8000 steps)."""
     A, B = plant
     ctrl = make_controller(method, A=A, B=B, h=H_STEP, options=options)
-    t, e, u, _ = simulate(ctrl, A, B, T=8.0, plant="solve_ivp")
+    t, e, u, _ = simulate(ctrl, A, B, T=8.0, plant=integrator)
     H = np.array(ctrl.report()["H"])
     Acl = A + np.outer(B, H)
     assert np.max(np.linalg.eigvals(Acl).real) < 0
