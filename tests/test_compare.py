@@ -390,7 +390,9 @@ def test_the_study_report_shows_this_studys_cells_and_failures_only(tmp_path):
     earlier = select_methods(["lqr", "smc", "state-feedback-paper-H"])
     run_comparison([scenario], tmp_path, methods=earlier, figures=False, isolation=False, log=io.StringIO())
     bad = ComparisonMethod("smc", "state-feedback", {"H": [1.0, 1.0, 1.0, 1.0]}, "A + B H unstable")
-    run_comparison([scenario], tmp_path, methods=[earlier[0], bad], figures=True, isolation=False, log=io.StringIO())
+    # no study figures: the page's figures are base64 SVG, which none of the checks below can
+    # read; the figures of a study with a failed cell are test_failed_method_is_a_row_...'s
+    run_comparison([scenario], tmp_path, methods=[earlier[0], bad], figures=False, isolation=False, log=io.StringIO())
     assert json.loads((tmp_path / "paper-s1" / "smc" / "metadata.json").read_text())["status"] == "completed"
     text = (tmp_path / "report.html").read_text(encoding="utf-8")
     assert "<p>2 runs, 1 not completed.</p>" in text
