@@ -384,10 +384,10 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
     )
     text = crashing.read_text().replace('name = "faulty-plant"', 'name = "crashing"')
     crashing.write_text(text)
-    # The study's figures (overlays with the crashed cell's rows, report.html) are drawn in
-    # the parent after every cell, the same code for both --jobs; drawn once, with --jobs 1
-    # (they are three quarters of the case's time).
-    figures = () if jobs == "1" else ("--no-figures",)
+    # No study figures (they were three quarters of the case's time): they are drawn in the
+    # parent after every cell from the rows each cell kept, and a crashed cell keeps its rows
+    # as a cell failed midway does, whose figures tests/test_compare.py draws
+    # (test_runs_failing_midway_keep_their_metrics_and_reason).
     proc = cosim(
         tmp_path,
         "compare",
@@ -401,7 +401,7 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
         "lqr",
         "--stall-timeout",
         "20",
-        *figures,
+        "--no-figures",
         timeout=300,
     )
     table = pd.read_csv(tmp_path / "study" / "comparison.csv")
@@ -411,10 +411,6 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
     assert "the FMU crashed (SIGSEGV) during doStep at t = 0.99 s" in failure
     assert proc.returncode == 0, proc.stderr  # the study completed; its failed row says what failed
     assert "1 failed" in proc.stdout
-    if jobs == "1":
-        for name in ("faulty-plant", "crashing"):
-            assert (tmp_path / "study" / name / "overlay_errors.png").read_bytes()[:4] == b"\x89PNG"
-        assert (tmp_path / "study" / "report.html").is_file()
 
 
 @pytest.mark.slow
