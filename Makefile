@@ -20,7 +20,7 @@ fmu: $(INSTALLED)
 # The numba kernels compiled ahead of time (controller/aot.py): about a minute once, then
 # every run loads them in milliseconds without numba. A no-op when they are up to date.
 kernels: $(INSTALLED)
-	$(BIN)/python -m controller.build_kernels
+	$(BIN)/python -m controller.build_kernels controller.kernel_layout:CONTROLLER_KERNELS cosim.compiled_loop:LOOP_KERNELS
 
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results

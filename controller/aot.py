@@ -33,7 +33,7 @@ array); a result is a type, ``none`` or a tuple such as ``(i8, i8, i8)``.
 
 Builds go to ``$COSIM_KERNEL_BUILD_DIR``, else ``<checkout>/build/kernels`` in a checkout
 (removed by ``make clean``), else the user cache (``$XDG_CACHE_HOME/cartpendulum-cosim/kernels``).
-``make`` builds them when it installs the project (``python -m controller.build_kernels``).
+``make kernels`` builds them (:mod:`controller.build_kernels`) before ``make run`` and ``make test``.
 """
 
 from __future__ import annotations

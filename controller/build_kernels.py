@@ -1,15 +1,15 @@
 """Build the project's ahead-of-time kernel modules: ``python -m controller.build_kernels``.
 
-Without arguments it builds every module that is missing or out of date
-(:data:`controller.kernel_layout.CONTROLLER_KERNELS` and, with cosim installed,
-:data:`cosim.compiled_loop.LOOP_KERNELS`) and prints where each one is; ``make``
-runs it when it installs the project, so a first run loads them at once. With
+It builds each :class:`~controller.aot.AotModule` named ``package.module:NAME`` on the
+command line that is missing or out of date, and prints where each one is (default:
+:data:`controller.kernel_layout.CONTROLLER_KERNELS`); ``make kernels`` names the
+controller's and the compiled loop's (:data:`cosim.compiled_loop.LOOP_KERNELS`) when
+it installs the project, so a first run loads them at once. With
 ``--compile REPR DIR`` it is the build child of :meth:`controller.aot.AotModule.build`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import sys
 from collections.abc import Sequence
@@ -51,19 +51,16 @@ def main(argv: Sequence[str]) -> int:
     if len(argv) == 3 and argv[0] == "--compile":
         _compile(_module_from_repr(argv[1]), argv[2])
         return 0
-    if argv:
+    if any(":" not in name for name in argv):
         print(
-            "usage: python -m controller.build_kernels   (builds every kernel module of the project)", file=sys.stderr
+            "usage: python -m controller.build_kernels [package.module:NAME ...]   "
+            "(each NAME an AotModule; default: controller.kernel_layout:CONTROLLER_KERNELS)",
+            file=sys.stderr,
         )
         return 2
-    from controller.kernel_layout import CONTROLLER_KERNELS
-
-    modules = [CONTROLLER_KERNELS]
-    with contextlib.suppress(ImportError):  # the master's loop, when cosim is installed alongside
-        from cosim.compiled_loop import LOOP_KERNELS
-
-        modules.append(LOOP_KERNELS)
-    for module in modules:
+    for name in argv or ["controller.kernel_layout:CONTROLLER_KERNELS"]:
+        module_name, _, attribute = name.partition(":")
+        module = getattr(importlib.import_module(module_name), attribute)
         try:
             print(f"{module.name}: {module.build()}")
         except AotBuildError as exc:
