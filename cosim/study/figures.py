@@ -14,6 +14,7 @@ matplotlib is imported only when a figure is drawn.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,6 +23,9 @@ from cosim.metrics import METRIC_UNITS, missing_metric_word
 from cosim.result_folder import read_status
 from cosim.results import save_figure
 from cosim.study.methods import COMPARISON_METHODS
+
+#: Characters per line of the bar chart's notes (12 in of "small" text hold about 200).
+_NOTE_CHARS = 170
 
 if TYPE_CHECKING:
     from cosim.study.runner import RunRecord
@@ -188,11 +192,21 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
         return record.method_id + ("" if record.status == "completed" else f" ({record.status})")
 
     shown = [name for name in BAR_METRICS if any(not missing_metric_word(name, r.summary.get(name)) for r in records)]
-    footnotes = []
+    # One note per (methods, reason), naming every metric it holds for (a failed method's
+    # reason would otherwise repeat for each metric), wrapped here: matplotlib's own
+    # wrap=True re-wraps word by word on every draw, seconds for a long failure reason.
+    grouped: dict[tuple[str, str], list[str]] = {}
     for name in BAR_METRICS:
         for reason, methods in _missing_reasons(name, records).items():
             who = "every method" if len(methods) == len(records) else ", ".join(methods)
-            footnotes.append(f"{metric_title(name)}{'' if name in shown else ' (no panel)'}: {who}: {reason}")
+            grouped.setdefault((who, reason), []).append(
+                f"{metric_title(name)}{'' if name in shown else ' (no panel)'}"
+            )
+    footnotes = [
+        line
+        for (who, reason), names in grouped.items()
+        for line in textwrap.wrap(f"{', '.join(names)}: {who}: {reason}", width=_NOTE_CHARS, subsequent_indent="    ")
+    ]
     ncols = max(1, min(4, math.ceil(len(shown) / 2))) if shown else 1
     nrows = max(1, math.ceil(len(shown) / ncols))
     height = 0.5 * len(records) * nrows + 3.0 + 0.18 * len(footnotes)
@@ -235,9 +249,7 @@ def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
             axes[row * ncols].set_yticks(positions, [label(r) for r in records])
         axes[0].invert_yaxis()
     if footnotes:
-        fig.text(
-            0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left", wrap=True
-        )
+        fig.text(0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left")
         bottom = min(0.5, 0.02 + 0.17 * (len(footnotes) + 1) / height)  # room for the notes (inches -> fraction)
         engine = fig.get_layout_engine()
         assert isinstance(engine, ConstrainedLayoutEngine)  # the figure is made with layout="constrained"
