@@ -226,3 +226,18 @@ def test_a_stall_timeout_shorter_than_the_childs_start_says_so_and_leaves_no_fol
     )
     assert caught.value.exit_code == 3 and caught.value.failure.kind == "hang"
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_an_error_midway_is_recorded_at_the_stage_it_happened_in(tmp_path, fmu2_path):
+    # the run writes and publishes its folder (stage "closing") before re-raising: the
+    # runner's record must say where the run failed, as metadata.json does
+    out = tmp_path / "out"
+    scenario = load_scenario(
+        PAPER_S1, ["simulation.stop=0.5", "output.figures=false", "actuator_fault.error_gains=[1e9, 0, 0, 0]"]
+    )
+    with pytest.raises(IsolatedRunError) as caught:
+        run_isolated(scenario, out)
+    failure = caught.value.failure
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "failed" and meta["failure"]["stage"] == "simulation"
+    assert failure.kind == "error" and failure.stage == "simulation"

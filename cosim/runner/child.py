@@ -72,6 +72,9 @@ class JobContext:
         self._t = float("nan")
         self.current_stage = "job"
         self._stage_code = STAGES.index("job")
+        #: The stage a run failed in (its observer's on_finish); an error the job raises
+        #: after closing and writing is recorded at that stage, not at "closing".
+        self.failure_stage: str | None = None
 
     def _send(self, message: dict[str, Any]) -> None:
         write_message(self._fd, message)
@@ -149,6 +152,8 @@ class ProgressObserver:
             self.on_step(k0 + len(block) - 1, (float(block[-1][0]),))
 
     def on_finish(self, outcome) -> None:
+        if getattr(outcome, "stage", None):  # a failed run: where it failed, for the error record
+            self._context.failure_stage = outcome.stage
         self._context.stage("closing")  # the master is done: the plant is closed, then files written
 
 
@@ -236,7 +241,7 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
                     "error_module": type(exc).__module__,
                     "message": str(exc),
                     "exit_code": getattr(exc, "exit_code", None),
-                    "stage": context.current_stage,
+                    "stage": context.failure_stage or context.current_stage,
                     "traceback": traceback.format_exc(limit=20),
                 },
             )
