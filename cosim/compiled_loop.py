@@ -142,6 +142,14 @@ BLOCK_ROWS = 4096
 #: Rows per call of an observer's ``on_rows``.
 DELIVERY_ROWS = 256
 
+# The progress cell's slots the kernel writes each row into (int64 views but the time,
+# float64): the layout of the runner's shared cell (cosim.runner's ProgressCell.views;
+# tests/test_compiled_loop.py checks that they agree).
+PROGRESS_BEAT = 0  # ints: +1 per row
+PROGRESS_STEP = 1  # ints: the row's k
+PROGRESS_TIME = 2  # floats: the row's t
+PROGRESS_STAGE = 3  # ints: the stage code
+
 # Kernel stop codes (0: the block is done).
 STOP_NONE = 0
 STOP_NON_FINITE = 1  # u_tilde + F + tau not finite at the row's time; row not recorded

@@ -20,6 +20,10 @@ from numba import njit
 
 from controller.kernels import proposed_step
 from cosim.compiled_loop import (
+    PROGRESS_BEAT,
+    PROGRESS_STAGE,
+    PROGRESS_STEP,
+    PROGRESS_TIME,
     STOP_DO_STEP,
     STOP_GET_OUTPUTS,
     STOP_NON_FINITE,
@@ -180,10 +184,10 @@ def _run_block(
         row[18] = tau_dist
         for j in range(n_sig):
             row[19 + j] = sig[j]
-        progress_ints[0] += 1
-        progress_ints[1] = k
-        progress_times[2] = t
-        progress_ints[3] = progress_stage
+        progress_ints[PROGRESS_BEAT] += 1
+        progress_ints[PROGRESS_STEP] = k
+        progress_times[PROGRESS_TIME] = t
+        progress_ints[PROGRESS_STAGE] = progress_stage
         if k == n_steps:
             return STOP_NONE, i + 1, 0
         applied[0] = u_tilde

@@ -241,3 +241,21 @@ def test_jit_fallback_computes_the_rows_of_the_ahead_of_time_kernels(fmu2_path, 
     for name in ra.dtype.names:
         np.testing.assert_array_equal(rj[name], ra[name], err_msg=name)
     _assert_same_rows(rec_py, rec_jit)
+
+
+def test_the_kernels_progress_slots_are_the_runners_cell_layout():
+    # the kernel writes each row into the runner's shared cell through these views
+    from cosim.compiled_loop import PROGRESS_BEAT, PROGRESS_STAGE, PROGRESS_STEP, PROGRESS_TIME
+    from cosim.runner._wire import STAGES, ProgressCell
+
+    cell = ProgressCell.create()
+    try:
+        ints, floats = cell.views()
+        ints[PROGRESS_BEAT] = 7
+        ints[PROGRESS_STEP] = 1234
+        floats[PROGRESS_TIME] = 1.234
+        ints[PROGRESS_STAGE] = STAGES.index("simulation")
+        del ints, floats
+        assert cell.read() == (7, 1234, 1.234, "simulation")
+    finally:
+        cell.close()
