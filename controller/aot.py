@@ -198,6 +198,10 @@ class AotModule:
                         env={
                             **os.environ,
                             "PYTHONPATH": _import_root() + os.pathsep + os.environ.get("PYTHONPATH", ""),
+                            # numba.pycc's compiler check leaves its temporary folders behind
+                            # (temp.c, temp.o): they go into the staging folder, removed below
+                            "TMPDIR": str(staging),
+                            "PYTHONUNBUFFERED": "1",  # a killed build still leaves its log
                         },
                     )
                 built = staging / path.name

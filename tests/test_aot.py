@@ -122,3 +122,27 @@ def test_inside_a_program_embedding_python_it_runs_the_jit_instead_of_launching_
     ):
         assert fresh.load() is kernels
     assert not any(p.name.startswith("cartpendulum_embedded_test-") for p in tmp_path.iterdir())
+
+
+@pytest.mark.slow
+def test_a_build_publishes_a_loadable_module_and_leaves_nothing_in_tmpdir(tmp_path, monkeypatch):
+    # numba.pycc's compiler check leaves temp.c/temp.o folders in TMPDIR: the build gets its own
+    monkeypatch.setenv("COSIM_KERNEL_BUILD_DIR", str(tmp_path / "kernels"))
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmpdir))
+    small = AotModule(
+        "cartpendulum_small_test_kernels",
+        table="controller.kernels",
+        sources=("controller.kernels", "controller.kernel_layout"),
+        exports={"smooth_sign": ("f8", ("f8", "i8", "f8", "f8"))},
+    )
+    assert small.ensure_built() is True
+    assert list(tmpdir.iterdir()) == []
+    assert sorted(p.name for p in (tmp_path / "kernels").iterdir() if not p.name.startswith(".")) == [
+        small.path().parent.name
+    ]
+    compiled = small.load()
+    assert compiled is not kernels and compiled.__name__ == small.name
+    for y in (-2.0, -1e-3, 0.0, 0.4, 3.0):
+        assert compiled.smooth_sign(y, 0, 2.5, 0.1) == kernels.smooth_sign(y, 0, 2.5, 0.1)
