@@ -189,6 +189,8 @@ class AotModule:
                 )
             staging = Path(tempfile.mkdtemp(prefix=f".{self.name}-", dir=path.parent.parent))
             try:
+                scratch = staging / "tmp"
+                scratch.mkdir()
                 log = staging / "build.log"
                 with log.open("w") as handle:
                     done = subprocess.run(
@@ -199,8 +201,8 @@ class AotModule:
                             **os.environ,
                             "PYTHONPATH": _import_root() + os.pathsep + os.environ.get("PYTHONPATH", ""),
                             # numba.pycc's compiler check leaves its temporary folders behind
-                            # (temp.c, temp.o): they go into the staging folder, removed below
-                            "TMPDIR": str(staging),
+                            # (temp.c, temp.o): they go into this folder, removed below
+                            "TMPDIR": str(scratch),
                             "PYTHONUNBUFFERED": "1",  # a killed build still leaves its log
                         },
                     )
@@ -214,6 +216,7 @@ class AotModule:
                         f"log: {kept}\n{tail}"
                     )
                 log.unlink()
+                shutil.rmtree(scratch, ignore_errors=True)
                 with contextlib.suppress(FileNotFoundError):
                     shutil.rmtree(path.parent)  # a torn earlier attempt: never loaded, since it had no file
                 os.replace(staging, path.parent)

@@ -142,6 +142,7 @@ def test_a_build_publishes_a_loadable_module_and_leaves_nothing_in_tmpdir(tmp_pa
     assert sorted(p.name for p in (tmp_path / "kernels").iterdir() if not p.name.startswith(".")) == [
         small.path().parent.name
     ]
+    assert [p.name for p in small.path().parent.iterdir()] == [small.path().name]  # the module alone
     compiled = small.load()
     assert compiled is not kernels and compiled.__name__ == small.name
     for y in (-2.0, -1e-3, 0.0, 0.4, 3.0):
