@@ -57,7 +57,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-__all__ = ["AotBuildError", "AotModule", "build_dir", "parse_kernel_type"]
+__all__ = ["AotBuildError", "AotModule", "build_dir", "exclusive_lock", "parse_kernel_type", "user_cache_dir"]
 
 #: ``$COSIM_KERNELS=jit`` makes every AotModule load numba's JIT functions instead.
 BACKEND_VARIABLE = "COSIM_KERNELS"
@@ -79,13 +79,19 @@ def build_dir() -> Path:
         in_checkout = False
     if in_checkout:
         return root / "build" / "kernels"
+    return user_cache_dir() / "kernels"
+
+
+def user_cache_dir() -> Path:
+    """The distribution's user cache (``$XDG_CACHE_HOME/cartpendulum-cosim``, ``%LOCALAPPDATA%``
+    on Windows, ``~/Library/Caches`` on macOS); also where installed FMU builds go."""
     if platform.system() == "Windows":
         base = os.environ.get("LOCALAPPDATA") or str(Path.home() / "AppData" / "Local")
     elif platform.system() == "Darwin":
         base = str(Path.home() / "Library" / "Caches")
     else:
         base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / _DISTRIBUTION / "kernels"
+    return Path(base) / _DISTRIBUTION
 
 
 def _module_file(name: str) -> Path:
@@ -178,7 +184,7 @@ class AotModule:
         """Build the extension at ``path`` (default :meth:`path`) unless it is there already."""
         path = self.path() if path is None else path
         path.parent.parent.mkdir(parents=True, exist_ok=True)
-        with _exclusive_lock(path.parent.parent / f".{self.name}.lock"):
+        with exclusive_lock(path.parent.parent / f".{self.name}.lock"):
             if path.is_file():  # built by another process while this one waited
                 return path
             python = _python_interpreter()
@@ -307,7 +313,9 @@ def _import_extension(name: str, path: Path) -> ModuleType:
 
 
 @contextlib.contextmanager
-def _exclusive_lock(lock_path: Path) -> Iterator[None]:
+def exclusive_lock(lock_path: Path) -> Iterator[None]:
+    """Hold an exclusive advisory lock on ``lock_path`` (no-op where fcntl is missing);
+    also what serialises FMU builds (:mod:`cosim.fmu_build`)."""
     try:
         import fcntl
     except ImportError:  # Windows: builds are not serialised

@@ -26,7 +26,6 @@ from ``sources/`` uses its own copy of the (standard) headers.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
 import os
@@ -35,9 +34,9 @@ import shutil
 import subprocess
 import tempfile
 import zipfile
-from collections.abc import Iterator
 from pathlib import Path
 
+from controller.aot import exclusive_lock
 from cosim import fmu_description
 from cosim.errors import FmuBuildError
 from cosim.fmu_description import (
@@ -140,22 +139,6 @@ def _write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
-@contextlib.contextmanager
-def _exclusive_lock(lock_path: Path) -> Iterator[None]:
-    """Hold an exclusive advisory lock on ``lock_path`` (no-op where fcntl is missing)."""
-    try:
-        import fcntl
-    except ImportError:  # Windows: builds are not serialised
-        yield
-        return
-    with lock_path.open("a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 def _package(fmi_version: int, table: VariableTable, library: Path, config_h: str, source_dir: Path) -> bytes:
     buffer = io.BytesIO()
     if fmi_version == 2:
@@ -211,7 +194,7 @@ def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None, source_
 
     build_dir.mkdir(parents=True, exist_ok=True)
     # Several processes (parallel test runs, make fmu) may build at once: one at a time.
-    with _exclusive_lock(build_dir / ".lock"):
+    with exclusive_lock(build_dir / ".lock"):
         up_to_date = (
             fmu_path.is_file()
             and stamp_path.is_file()

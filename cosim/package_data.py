@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import importlib.resources
 import os
-import platform
 import tomllib
 from pathlib import Path
 
+from controller.aot import user_cache_dir
 from cosim.errors import CosimError
 
 #: Distribution name, also the folder name of the user cache.
@@ -96,18 +96,7 @@ def fmu_build_root() -> Path:
     root = checkout_root()
     if root is not None:
         return root / "build" / "fmu"
-    return _user_cache_dir() / "fmu"
-
-
-def _user_cache_dir() -> Path:
-    system = platform.system()
-    if system == "Windows":
-        base = os.environ.get("LOCALAPPDATA") or str(Path.home() / "AppData" / "Local")
-    elif system == "Darwin":
-        base = str(Path.home() / "Library" / "Caches")
-    else:
-        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / DISTRIBUTION
+    return user_cache_dir() / "fmu"
 
 
 def shipped_scenarios() -> dict[str, Path]:
