@@ -434,8 +434,9 @@ def run_figures(
     width: float = 8.0,
     dpi: float = 110,
 ) -> list[tuple[str, str, Any]]:
-    """The paper's Figures 1-5 of a result, drawn, as ``(stem, title, figure or reason)``:
-    :func:`run_figure_jobs` with each job's matplotlib ``Figure`` in its place."""
+    """The paper's Figures 1-5 of a result, drawn in this process, as ``(stem, title, figure or
+    reason)``: :func:`run_figure_jobs` with each job's matplotlib ``Figure`` in its place (the
+    plain drawing that :func:`render_run_figures`' bytes are tested against)."""
     jobs = run_figure_jobs(result, label=label, tolerances=tolerances, width=width, dpi=dpi)
     return [(stem, title, job if isinstance(job, str) else job.draw()) for stem, title, job in jobs]
 
@@ -456,7 +457,7 @@ def render_run_figures(
     its report.html's SVG); each figure is drawn once, on both cores where that is safe
     (:func:`cosim.report.render.render_figures`, ``processes``), and a
     :class:`cosim.report.render.RenderedFigure` holds its bytes (those of
-    :func:`run_figures`' figure rendered with :func:`cosim.report.plot.figure_bytes`).
+    :func:`run_figure_jobs`' figure rendered with :func:`cosim.report.plot.figure_bytes`).
     """
     from cosim.report.render import render_figures
 
@@ -495,17 +496,16 @@ def write_figures(
         Raster resolution (png) and the pixel grid lines are thinned to.
     width : float
         Figure width (inches); heights follow the panels.
-    figures : sequence of (stem, title, figure or reason), optional
-        The figures of the same result and options, already drawn (:func:`run_figures`)
-        or rendered (:func:`render_run_figures`, with each of ``formats`` at ``dpi``
-        among its renderings: a run renders its report.html's SVG along); by default
-        rendered here (:func:`render_run_figures`, on both cores where that is safe).
+    figures : sequence of (stem, title, rendered figure or reason), optional
+        The figures of the same result and options, already rendered by
+        :func:`render_run_figures` with each of ``formats`` at ``dpi`` among its
+        renderings (a run renders its report.html's SVG along); by default rendered
+        here (on both cores where that is safe).
 
     A figure the controller has no signal for is left out (see :func:`run_figure_jobs`).
     Uses matplotlib's object API (no pyplot, no global state).
     """
     from cosim.report.plot import check_format
-    from cosim.report.render import RenderedFigure
 
     out_dir = Path(out_dir)
     if len(result["time"]) == 0:
@@ -519,10 +519,7 @@ def write_figures(
             continue
         for fmt in formats:
             path = out_dir / f"{stem}.{fmt}"
-            if isinstance(figure, RenderedFigure):
-                with atomic_open(path, "wb") as handle:
-                    handle.write(figure.data(check_format(path, fmt), dpi))
-                paths.append(path)
-            else:
-                paths.append(save_figure(figure, path, dpi=dpi))
+            with atomic_open(path, "wb") as handle:
+                handle.write(figure.data(check_format(path, fmt), dpi))
+            paths.append(path)
     return paths

@@ -384,8 +384,7 @@ def write_report(
     drawn_figures : sequence of (stem, title, figure or reason), optional
         A run folder's figures as the caller drew them (for the run's own figure
         files) from the same rows and the scenario's options, so they are not drawn
-        twice: :func:`cosim.results.run_figures`' figures, or
-        :func:`cosim.results.render_run_figures`' renderings, among them
+        twice: :func:`cosim.results.render_run_figures`' renderings, among them
         :data:`REPORT_FIGURE_RENDER`; the SVG bytes are those of a fresh drawing.
     runs : sequence of Path or RunFolder, optional
         The runs of a folder of runs, instead of every run folder found below ``path``
