@@ -10,7 +10,7 @@ made when a later part fails. :func:`cosim.run.run_scenario` runs them
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -179,8 +179,10 @@ def assemble(
     plant_factory: Callable[[Scenario], Any] | None = None,
     controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
     controller: Any = None,
+    plausibility: Mapping[str, Any] | None = None,
 ) -> RunParts:
-    """Step 1 of a run: build the parts from the scenario into ``parts`` (see :func:`cosim.run.run_scenario`)."""
+    """Step 1 of a run: build the parts from the scenario into ``parts`` (see :func:`cosim.run.run_scenario`;
+    ``plausibility``: a record made already, used instead of checking the mapping again)."""
     if plant_factory is None:
         parts.fmu_path = fmu_path(scenario)
         parts.mapping = plant_mapping(scenario)
@@ -191,26 +193,33 @@ def assemble(
     else:
         parts.controller = (controller_factory or build_controller)(scenario, parts.A, parts.B)
     if plant_factory is None:
-        from cosim.fmi import FmuPlant
-
-        assert parts.fmu_path is not None
-        parts.plant = FmuPlant(parts.fmu_path, parts.mapping, interface=scenario.plant.interface)
-    else:
-        parts.plant = plant_factory(scenario)
-    parts.fmu_info = plant_provenance(parts.plant) or parts.fmu_info
-    if plant_factory is None:  # after FmuPlant checked the mapping's names, causalities and types
+        from cosim.fmi import FmuPlant, describe_fmu, resolve_mapping
         from cosim.plausibility import check_plausibility, initial_operating_point
 
         assert parts.fmu_path is not None
-        parts.plausibility = check_plausibility(
-            parts.fmu_path,
-            parts.mapping,
-            parts.A,
-            parts.B,
-            mode=scenario.plant.plausibility,
-            operating_point=initial_operating_point(scenario.plant.initial_state),
-            source=_source(scenario),
-            design_is_fmu=scenario.design.source == "linearize",
+        info, description = describe_fmu(parts.fmu_path)
+        # the mapping's names, causalities and types first, as FmuPlant checks them: its errors
+        # are the user's to fix, before the plausibility check would only note them
+        resolve_mapping(description, parts.mapping, fmu_name=info.path.name)
+        # before the plant exists: the linearisation's instance is freed before the plant's is
+        # made from the same (shared) folder, so no two instances of a vendor FMU coexist
+        if plausibility is None:
+            plausibility = check_plausibility(
+                parts.fmu_path,
+                parts.mapping,
+                parts.A,
+                parts.B,
+                mode=scenario.plant.plausibility,
+                operating_point=initial_operating_point(scenario.plant.initial_state),
+                source=_source(scenario),
+                design_is_fmu=scenario.design.source == "linearize",
+            )
+        parts.plausibility = dict(plausibility)
+        parts.plant = FmuPlant(
+            parts.fmu_path, parts.mapping, interface=scenario.plant.interface, shared_extraction=True
         )
+    else:
+        parts.plant = plant_factory(scenario)
+    parts.fmu_info = plant_provenance(parts.plant) or parts.fmu_info
     parts.master = build_master(scenario, parts.plant, parts.controller, parts.A, parts.B)
     return parts

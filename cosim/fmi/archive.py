@@ -23,15 +23,36 @@ the problem, so a user can fix the input without reading the code:
 file's SHA-256), :func:`describe_fmu` also returns fmpy's parsed model description;
 :func:`extract_fmu` additionally unpacks it into a private temporary
 folder that :meth:`ExtractedFmu.cleanup` (or leaving the ``with`` block) removes.
+
+Checked once per process
+------------------------
+A run asks about its FMU several times (the plant, the mapping's plausibility check,
+its linearisation), and a sweep's child runs hundreds of samples of one FMU. So the
+checks and the parsed description are kept per process, keyed by the file's path and
+its ``stat`` signature (device, inode, size, modification and change times, to the
+nanosecond: the signature git's index trusts), and by the options; a file replaced or
+rewritten in place is checked again. Errors are never kept: a bad file is refused
+every time, with its message.
+
+``extract_fmu(..., shared=True)`` hands out one extraction folder per file and
+process instead of a new one per call (:func:`forget_shared_extraction` retires it,
+e.g. after the FMU reported a fatal error). Instances made from it one after another
+are what the FMI standard expects of an FMU (its library is loaded from one path, as
+in any importer that keeps an FMU unpacked); an FMU that declares
+``canBeInstantiatedOnlyOncePerProcess`` gets a private folder even when sharing is
+asked for, so that each instance has its own copy of the library. A shared folder is
+removed at interpreter exit (a runner child's folders go with its private TMPDIR).
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 import shutil
 import stat
 import tempfile
+import threading
 import weakref
 import xml.etree.ElementTree as ET
 import zipfile
@@ -52,6 +73,7 @@ __all__ = [
     "inspect_fmu",
     "describe_fmu",
     "extract_fmu",
+    "forget_shared_extraction",
     "sha256_of_file",
     "binary_platform_dir",
 ]
@@ -440,13 +462,69 @@ def describe_fmu(
     cosim.errors.FmuError
         For each problem listed in the module docstring.
     """
-    path = Path(fmu_path).expanduser().resolve()
+    return _described(Path(fmu_path).expanduser().resolve(), require_binary, validate, limits)
+
+
+def _described(
+    path: Path, require_binary: bool, validate: bool, limits: ArchiveLimits | None
+) -> tuple[FmuInfo, ModelDescription]:
+    """:func:`describe_fmu` of an already resolved ``path``."""
+    key = _cache_key(path, require_binary, validate, limits)
+    with _CACHE_LOCK:
+        known = _DESCRIPTIONS.get(key) if key is not None else None
+    if known is not None:
+        return known
     with _open_zip(path) as archive:
-        return _describe(path, archive, require_binary=require_binary, validate=validate, limits=limits)
+        described = _describe(path, archive, require_binary=require_binary, validate=validate, limits=limits)
+    if key is not None:
+        with _CACHE_LOCK:
+            _remember(_DESCRIPTIONS, key, described)
+    return described
+
+
+#: How many FMU files (per option set) a process keeps checked and extracted.
+_CACHE_SIZE = 8
+_CACHE_LOCK = threading.Lock()
+_DESCRIPTIONS: dict[tuple, tuple[FmuInfo, ModelDescription]] = {}
+_SHARED: dict[tuple, _Extraction] = {}
+
+
+def _file_signature(path: Path) -> tuple[int, ...] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
+def _cache_key(path: Path, *options: Any) -> tuple | None:
+    signature = _file_signature(path)
+    return None if signature is None else (str(path), signature, *options)
+
+
+def _remember(cache: dict, key: tuple, value: Any) -> None:
+    cache.pop(key, None)
+    cache[key] = value
+    while len(cache) > _CACHE_SIZE:
+        del cache[next(iter(cache))]
+
+
+class _Extraction:
+    """An extraction folder, removed when the last :class:`ExtractedFmu` using it (and
+    the shared cache, for a shared one) lets go of it, or at interpreter exit."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = directory
+        self._finalizer = weakref.finalize(self, shutil.rmtree, str(directory), ignore_errors=True)
+
+    def remove(self) -> None:
+        self._finalizer()
 
 
 class ExtractedFmu:
-    """A checked FMU unpacked into a private temporary folder.
+    """A checked FMU unpacked into a temporary folder.
 
     Use as a context manager or call :meth:`cleanup`; cleanup is idempotent.
 
@@ -455,19 +533,31 @@ class ExtractedFmu:
     info : FmuInfo
     model_description : fmpy.model_description.ModelDescription
     directory : Path
-        The extraction folder (deleted by :meth:`cleanup`).
+        The extraction folder: private (deleted by :meth:`cleanup`) or, from
+        ``extract_fmu(..., shared=True)``, the process's folder of this file (kept for
+        the next caller; :attr:`shared` is True).
     """
 
-    def __init__(self, info: FmuInfo, model_description: ModelDescription, directory: Path):
+    def __init__(
+        self,
+        info: FmuInfo,
+        model_description: ModelDescription,
+        directory: Path,
+        *,
+        _folder: _Extraction | None = None,
+    ):
         self.info = info
         self.model_description = model_description
         self.directory = directory
-        # Removed also when the object is garbage-collected or the interpreter exits.
-        self._finalizer = weakref.finalize(self, shutil.rmtree, str(directory), ignore_errors=True)
+        self.shared = _folder is not None
+        # A private folder is removed also when this object is garbage-collected or the interpreter exits.
+        self._folder: _Extraction | None = _folder if _folder is not None else _Extraction(directory)
 
     def cleanup(self) -> None:
-        """Delete the extraction folder; safe to call more than once."""
-        self._finalizer()
+        """Delete a private extraction folder (let go of a shared one); safe to call more than once."""
+        folder, self._folder = self._folder, None
+        if folder is not None and not self.shared:
+            folder.remove()
 
     def __enter__(self) -> ExtractedFmu:
         return self
@@ -476,8 +566,31 @@ class ExtractedFmu:
         self.cleanup()
 
 
+def _only_once_per_process(description: ModelDescription) -> bool:
+    return any(
+        getattr(interface, "canBeInstantiatedOnlyOncePerProcess", False)
+        for interface in (description.coSimulation, description.modelExchange)
+        if interface is not None
+    )
+
+
+def forget_shared_extraction(fmu_path: str | Path) -> None:
+    """Retire the shared extraction folder(s) of ``fmu_path``: the next
+    ``extract_fmu(..., shared=True)`` unpacks the file afresh (the folder itself goes
+    once no :class:`ExtractedFmu` uses it). For an FMU left in a state no new
+    instance should inherit: a fatal error, an instance that could not be freed."""
+    name = str(Path(fmu_path).expanduser().resolve())
+    with _CACHE_LOCK:
+        for key in [k for k in _SHARED if k[0] == name]:
+            del _SHARED[key]
+
+
 def extract_fmu(
-    fmu_path: str | Path, *, require_binary: bool = True, limits: ArchiveLimits | None = None
+    fmu_path: str | Path,
+    *,
+    require_binary: bool = True,
+    limits: ArchiveLimits | None = None,
+    shared: bool = False,
 ) -> ExtractedFmu:
     """Check an FMU file (see :func:`inspect_fmu`) and extract it into a temporary folder.
 
@@ -489,11 +602,15 @@ def extract_fmu(
         Raise if no declared interface has a binary for this platform (default).
     limits : ArchiveLimits, optional, keyword-only
         Size, entry-count and ratio caps (default ``ArchiveLimits()``).
+    shared : bool, keyword-only
+        Use the process's extraction folder of this file, unpacking it only the first
+        time (see "Checked once per process" in the module docstring). Default False:
+        a private folder, removed by :meth:`ExtractedFmu.cleanup`.
 
     Returns
     -------
     ExtractedFmu
-        Remove the folder with :meth:`ExtractedFmu.cleanup` or a ``with`` block.
+        Remove (or let go of) the folder with :meth:`ExtractedFmu.cleanup` or a ``with`` block.
 
     Raises
     ------
@@ -501,8 +618,24 @@ def extract_fmu(
         For each problem listed in the module docstring, and if extraction fails.
     """
     path = Path(fmu_path).expanduser().resolve()
+    info, description = _described(path, require_binary, True, limits)
+    if shared and not _only_once_per_process(description):
+        key = _cache_key(path, require_binary, limits)
+        with _CACHE_LOCK:
+            folder = _SHARED.get(key) if key is not None else None
+            if folder is None or not folder.directory.is_dir():
+                folder = _Extraction(_unpack(path, info, require_binary=require_binary, limits=limits))
+                if key is not None:
+                    _remember(_SHARED, key, folder)
+        return ExtractedFmu(info, description, folder.directory, _folder=folder)
+    return ExtractedFmu(info, description, _unpack(path, info, require_binary=require_binary, limits=limits))
+
+
+def _unpack(path: Path, info: FmuInfo, *, require_binary: bool, limits: ArchiveLimits | None) -> Path:
+    """Unpack the FMU at ``path``, checked as ``info``, into a new temporary folder."""
     with _open_zip(path) as archive:
-        info, description = _describe(path, archive, require_binary=require_binary, limits=limits)
+        if info.sha256 != sha256_of_file(path):  # replaced since it was checked: check what is extracted
+            info = _describe(path, archive, require_binary=require_binary, limits=limits)[0]
         directory = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{info.model_name}-"))
         try:
             root = directory.resolve()
@@ -521,4 +654,4 @@ def extract_fmu(
         except (OSError, zipfile.BadZipFile, zlib.error) as exc:
             shutil.rmtree(directory, ignore_errors=True)
             raise FmuError(f"FMU file {path} could not be extracted: {exc}") from exc
-    return ExtractedFmu(info, description, directory)
+    return directory

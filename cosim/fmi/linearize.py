@@ -122,7 +122,8 @@ def linearize_fmu(
             "physical parameters or as matrices A, B instead"
         )
 
-    with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize") as plant:
+    # shared: the run that checks its mapping this way loads the same FMU next
+    with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize", shared_extraction=True) as plant:
         md = plant.model_description
         n_states = len(md.derivatives)
         indices: list[int] = []

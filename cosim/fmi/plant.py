@@ -38,7 +38,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
-from cosim.fmi.archive import ArchiveLimits, ExtractedFmu, FmuInfo, extract_fmu
+from cosim.fmi.archive import ArchiveLimits, ExtractedFmu, FmuInfo, extract_fmu, forget_shared_extraction
 from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label, value_reference_array
 from cosim.fmi.cs_step import CoSimulationStep, StepFailed
 from cosim.fmi.mapping import PlantMapping, resolve_mapping
@@ -77,6 +77,12 @@ class FmuPlant:
     archive_limits : ArchiveLimits, optional, keyword-only
         Caps on the archive's uncompressed size, entry count and compression ratio
         (default ``ArchiveLimits()``: 2 GiB, 10 000 entries, 200:1).
+    shared_extraction : bool, keyword-only
+        Load the FMU from the process's one extraction folder of this file
+        (``extract_fmu(..., shared=True)``), as a run's linearisation and its plant do,
+        and a sweep's samples one after another: the archive is checked and unpacked
+        once. Default False: a private folder, removed by :meth:`close`. A plant whose
+        FMU reported a fatal error, or could not be freed, retires the shared folder.
 
     Attributes
     ----------
@@ -110,8 +116,10 @@ class FmuPlant:
         logger: logging.Logger | None = None,
         me_rtol: float = 1e-10,
         archive_limits: ArchiveLimits | None = None,
+        shared_extraction: bool = False,
     ):
         self._closed = False
+        self._retire_extraction = False
         self._fmi: FmiCalls | None = None
         self._extracted: ExtractedFmu | None = None
         self._healthy = True
@@ -130,10 +138,11 @@ class FmuPlant:
         # During a step the plant time is still the step's start: the time a warning gets.
         self._log = FmuLog(logger or logging.getLogger(_DEFAULT_LOGGER), clock=self._clock)
         mapping = PlantMapping.default() if mapping is None else mapping
-        self._extracted = extract_fmu(fmu_path, limits=archive_limits)
+        self._extracted = extract_fmu(fmu_path, limits=archive_limits, shared=shared_extraction)
         try:
             self._setup(mapping, interface, instance_name, me_rtol)
         except BaseException:
+            self._retire_extraction = True  # e.g. a binary that does not load: no use keeping it
             self.close()
             raise
 
@@ -429,7 +438,7 @@ class FmuPlant:
 
     @property
     def extraction_dir(self) -> Path:
-        """The temporary folder the FMU is unpacked into (removed by :meth:`close`)."""
+        """The temporary folder the FMU is unpacked into (a private one is removed by :meth:`close`)."""
         assert self._extracted is not None
         return self._extracted.directory
 
@@ -549,6 +558,7 @@ class FmuPlant:
         self._closed = True
         self._steppable = False
         fmi, self._fmi = self._fmi, None
+        freed = fmi is None
         try:
             if fmi is not None and not self._fatal:
                 if self._initialized and self._healthy and not getattr(self, "_terminated", False):
@@ -558,10 +568,14 @@ class FmuPlant:
                         self._log.logger.warning("terminating %s failed: %s", self.info.path.name, exc)
                 try:
                     fmi.free()
+                    freed = True
                 except Exception as exc:
                     self._log.logger.warning("freeing %s failed: %s", self.info.path.name, exc)
         finally:
             if self._extracted is not None:
+                if self._extracted.shared and (not freed or self._retire_extraction):
+                    # its library may stay loaded in an unknown state: no later plant loads it
+                    forget_shared_extraction(self._extracted.info.path)
                 self._extracted.cleanup()
 
     def __enter__(self) -> FmuPlant:

@@ -1,0 +1,144 @@
+"""What a run (and a sweep's child, sample after sample) no longer repeats: the archive
+checks, the extraction, fmpy's prototype inspection; and that it still sees a changed file.
+
+References: the extraction and description a process keeps are compared with a fresh,
+private extraction of the same file; fmpy's own function prototypes are the reference
+for :func:`cosim.fmi.calls.fmpy_class`.
+"""
+
+from __future__ import annotations
+
+import gc
+import re
+import shutil
+import zipfile
+
+import pytest
+from fmpy import fmi2, fmi3
+
+from cosim.errors import FmuError
+from cosim.fmi import FmuPlant, describe_fmu, extract_fmu
+from cosim.fmi.archive import forget_shared_extraction
+from cosim.fmi.calls import fmpy_class
+
+
+def _copy_with_description(source, target, edit):
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = edit(data)
+            zout.writestr(item, data)
+    return target
+
+
+def test_shared_extraction_is_one_folder_kept_after_cleanup(fmu2_path, tmp_path):
+    fmu = shutil.copy(fmu2_path, tmp_path / "plant.fmu")
+    first = extract_fmu(fmu, shared=True)
+    second = extract_fmu(fmu, shared=True)
+    assert first.shared and second.shared
+    assert first.directory == second.directory
+    first.cleanup()
+    second.cleanup()
+    assert (second.directory / "modelDescription.xml").is_file()  # kept for the next caller
+    private = extract_fmu(fmu)
+    assert not private.shared and private.directory != first.directory
+    # the same files as a private extraction of the same archive
+    shared_files = sorted(p.relative_to(first.directory) for p in first.directory.rglob("*") if p.is_file())
+    private_files = sorted(p.relative_to(private.directory) for p in private.directory.rglob("*") if p.is_file())
+    assert shared_files == private_files
+    private.cleanup()
+    assert not private.directory.exists()
+
+
+def test_a_file_rewritten_in_place_is_checked_and_unpacked_again(fmu2_path, vendor_fmu_path, tmp_path):
+    path = tmp_path / "plant.fmu"
+    shutil.copy(fmu2_path, path)
+    info, _ = describe_fmu(path)
+    folder = extract_fmu(path, shared=True).directory
+    shutil.copy(vendor_fmu_path, path)  # another FMU under the same name
+    info_after, description = describe_fmu(path)
+    assert info_after.sha256 != info.sha256 and description.modelName != info.model_name
+    again = extract_fmu(path, shared=True)
+    assert again.directory != folder and again.info.sha256 == info_after.sha256
+    path.write_bytes(b"not a zip archive")  # and a broken one is refused, not served from memory
+    with pytest.raises(FmuError, match="is not a zip archive"):
+        describe_fmu(path)
+    with pytest.raises(FmuError, match="is not a zip archive"):
+        extract_fmu(path, shared=True)
+
+
+def test_an_fmu_instantiable_once_per_process_gets_private_folders(fmu2_path, tmp_path):
+    def only_once(xml: bytes) -> bytes:
+        edited = re.sub(rb"<CoSimulation\b", b'<CoSimulation canBeInstantiatedOnlyOncePerProcess="true"', xml)
+        assert edited != xml
+        return edited
+
+    fmu = _copy_with_description(fmu2_path, tmp_path / "once.fmu", only_once)
+    first = extract_fmu(fmu, shared=True)
+    second = extract_fmu(fmu, shared=True)
+    assert not first.shared and first.directory != second.directory  # each instance its own library copy
+    first.cleanup()
+    assert not first.directory.exists()
+    second.cleanup()
+
+
+def test_a_retired_folder_goes_once_its_last_user_lets_go(fmu2_path, tmp_path):
+    fmu = shutil.copy(fmu2_path, tmp_path / "plant.fmu")
+    held = extract_fmu(fmu, shared=True)
+    forget_shared_extraction(fmu)
+    fresh = extract_fmu(fmu, shared=True)
+    assert fresh.directory != held.directory
+    assert held.directory.is_dir()  # still in use
+    folder = held.directory
+    held.cleanup()
+    del held
+    gc.collect()
+    assert not folder.exists()
+    fresh.cleanup()
+
+
+def test_a_plant_that_could_not_be_freed_retires_the_shared_folder(fmu2_path, tmp_path):
+    fmu = shutil.copy(fmu2_path, tmp_path / "plant.fmu")
+    plant = FmuPlant(fmu, shared_extraction=True)
+    folder = plant.extraction_dir
+    plant.initialize(0.0)
+    fmi = plant._fmi
+    free = fmi.free
+
+    def failing_free():
+        free()  # the instance is freed; the plant is told it was not
+        raise RuntimeError("fmi2FreeInstance failed")
+
+    fmi.free = failing_free
+    plant.close()
+    with FmuPlant(fmu, shared_extraction=True) as next_plant:
+        assert next_plant.extraction_dir != folder  # its library is never loaded again in this process
+    with FmuPlant(fmu, shared_extraction=True) as healthy:
+        shared = healthy.extraction_dir
+    with FmuPlant(fmu, shared_extraction=True) as after_healthy:
+        assert after_healthy.extraction_dir == shared
+
+
+@pytest.mark.parametrize(
+    "version, cls",
+    [(2, fmi2.FMU2Slave), (2, fmi2.FMU2Model), (3, fmi3.FMU3Slave), (3, fmi3.FMU3Model)],
+    ids=["fmi2-cs", "fmi2-me", "fmi3-cs", "fmi3-me"],
+)
+def test_prototypes_worked_out_once_equal_fmpys_own(version, cls, fmu2_path, fmu3_path):
+    path = fmu2_path if version == 2 else fmu3_path
+    with extract_fmu(path) as extracted:
+        description = extracted.model_description
+        interface = description.coSimulation if cls in (fmi2.FMU2Slave, fmi3.FMU3Slave) else description.modelExchange
+        kwargs = dict(
+            guid=description.guid, unzipDirectory=str(extracted.directory), modelIdentifier=interface.modelIdentifier
+        )
+        reference = cls(**kwargs)
+        loads = [fmpy_class(cls)(**kwargs) for _ in range(2)]  # the first asks fmpy, the second reuses
+        assert fmpy_class(cls) is type(loads[0]) and type(loads[0]).__name__ == cls.__name__
+        expected = {n: (f.argnames, f.argtypes, f.restype) for n, f in reference._functions.items()}
+        assert len(expected) > 20
+        for fmu in loads:
+            assert {n: (f.argnames, f.argtypes, f.restype) for n, f in fmu._functions.items()} == expected
+        for fmu in (reference, *loads):
+            fmu.freeLibrary()
