@@ -178,3 +178,8 @@ def run_crashing_one_method(payload, context):
 def modules_loaded(payload, context):
     """Which of the modules ``payload`` names the child has imported, and its environment's preload list."""
     return {"loaded": {name: name in sys.modules for name in payload}, "env": os.environ.get("COSIM_RUNNER_PRELOAD")}
+
+
+def environment(payload, context):
+    """The child's values of the environment variables named in ``payload``."""
+    return {name: os.environ.get(name) for name in payload}

@@ -203,3 +203,23 @@ def test_log_tail_holds_what_a_job_printed_up_to_its_return_even_when_the_log_re
             assert result.log_tail[-2:] == ("line 299", "from C, unflushed")
             assert "line 0" not in result.log_tail  # the tail keeps the last 40 lines, of this job only
     assert "line 299" in echo.lines
+
+
+def test_the_childs_environment_can_be_changed_and_a_variable_removed(monkeypatch):
+    from cosim.sweep.engine import SAMPLE_ENVIRONMENT
+
+    monkeypatch.setenv("COSIM_TEST_REMOVED", "from the parent")
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")  # what a Dask nanny gives its worker
+    names = ["COSIM_TEST_REMOVED", "COSIM_TEST_ADDED", "MALLOC_TRIM_THRESHOLD_", "COSIM_TEST_KEPT"]
+    monkeypatch.setenv("COSIM_TEST_KEPT", "kept")
+    with Runner(environment={"COSIM_TEST_REMOVED": None, "COSIM_TEST_ADDED": "1"}) as runner:
+        seen = runner.run(f"{JOBS}:environment", names).value
+    assert seen == {
+        "COSIM_TEST_REMOVED": None,
+        "COSIM_TEST_ADDED": "1",
+        "MALLOC_TRIM_THRESHOLD_": "65536",
+        "COSIM_TEST_KEPT": "kept",
+    }
+    # a sweep sample's child runs with the allocator cosim run has, not the Dask worker's
+    with Runner(environment=SAMPLE_ENVIRONMENT) as runner:
+        assert runner.run(f"{JOBS}:environment", names).value["MALLOC_TRIM_THRESHOLD_"] is None

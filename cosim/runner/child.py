@@ -13,6 +13,7 @@ A handler is ``handler(payload, context) -> JSON-able value``, named as
 from __future__ import annotations
 
 import ctypes
+import functools
 import importlib
 import os
 import queue
@@ -192,10 +193,16 @@ def _end_of_job_output() -> None:
         except (OSError, ValueError):  # a closed or broken stream: nothing left to flush
             pass
     try:
-        ctypes.CDLL(None).fflush(None)
+        _c_library().fflush(None)
     except (OSError, AttributeError):  # pragma: no cover - no C library to flush
         pass
     os.write(1, (JOB_END_LINE + "\n").encode())
+
+
+@functools.cache
+def _c_library() -> ctypes.CDLL:
+    """The process's C library, loaded once (a ctypes.CDLL costs half a millisecond to make)."""
+    return ctypes.CDLL(None)
 
 
 def _preload(modules: str, reply_fd: int) -> None:

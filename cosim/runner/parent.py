@@ -18,7 +18,7 @@ import tempfile
 import threading
 import time
 import weakref
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -100,6 +100,9 @@ class Runner:
         Modules the child imports as soon as it starts, before its first job: with
         :meth:`start` called early, the child's imports overlap what the parent still
         does (``cosim run`` loads the scenario meanwhile).
+    environment : mapping, optional
+        Changes to the child's environment (the parent's, with this package first on
+        ``PYTHONPATH``): a name mapped to None is removed.
 
     A runner is used from one thread at a time. ``with Runner() as runner:`` ends the
     child on exit; so does :meth:`close`, garbage collection, interpreter exit and
@@ -114,8 +117,10 @@ class Runner:
         echo_log=None,
         python: str = sys.executable,
         preload: Sequence[str] = (),
+        environment: Mapping[str, str | None] | None = None,
     ) -> None:
         self.preload = tuple(preload)
+        self.environment = dict(environment or {})
         self.stall_timeout = stall_timeout
         self.timeout = timeout
         self.echo_log = echo_log
@@ -156,6 +161,11 @@ class Runner:
         # crashes or is killed is removed with it, by the parent, in _kill.
         self._tmpdir = tempfile.mkdtemp(prefix=CHILD_TMPDIR_PREFIX)
         env = _child_env()
+        for name, value in self.environment.items():
+            if value is None:
+                env.pop(name, None)
+            else:
+                env[name] = value
         env["TMPDIR"] = self._tmpdir
         env[PRELOAD_VARIABLE] = ",".join(self.preload)
         try:

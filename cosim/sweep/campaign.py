@@ -4,7 +4,8 @@
 runs: it reads the scenario and its ``[sweep]`` table, applies ``--unset``/``--set``,
 checks each ``--param`` key, draws the samples, validates every sample's scenario
 (:func:`cosim.scenario.validate_scenario`) and checks every FMU parameter against the
-FMU's declared min/max (:func:`cosim.fmi.resolve_mapping`). :func:`run_sweep` then
+FMU's declared min/max (:func:`cosim.fmi.resolve_mapping`), and checks the mapping's
+plausibility once, on the nominal scenario (:func:`campaign_plausibility`). :func:`run_sweep` then
 opens the folder (:class:`~cosim.sweep.store.SweepStore`), runs the samples that are
 missing (and the failed ones with ``retry_failed``) on Dask, and rebuilds the summary.
 """
@@ -43,6 +44,10 @@ class PreparedSweep:
     fmu_path: Path
     fmu_sha256: str
     fmu_bytes: bytes = field(repr=False, default=b"")
+    #: The campaign's plausibility record (None: each sample checks its own), and
+    #: for each sample whether it is covered by it (see :func:`campaign_plausibility`).
+    plausibility: dict[str, Any] | None = None
+    plausibility_covers: list[bool] = field(default_factory=list)
 
     def sample_rows(self) -> list[dict[str, Any]]:
         return [{"index": s.index, "key": k, **s.values} for s, k in zip(self.samples, self.keys)]
@@ -132,6 +137,7 @@ def prepare_sweep(
     model_description = read_model_description(str(fmu))
     drawn = make_samples(spec)
     scenarios, keys = [], []
+    covered: list[bool] = []
     for sample in drawn:
         tables = copy.deepcopy(data)
         for key, value in sample.values.items():
@@ -147,6 +153,8 @@ def prepare_sweep(
         resolved = scenario.to_dict()
         scenarios.append(resolved)
         keys.append(sample_key(resolved, fmu_sha))
+        covered.append(_plausibility_inputs(resolved) == _plausibility_inputs(base))
+    plausibility = campaign_plausibility(base_scenario, fmu) if any(covered) else None
     return PreparedSweep(
         source=source,
         spec=spec,
@@ -157,7 +165,61 @@ def prepare_sweep(
         fmu_path=fmu,
         fmu_sha256=fmu_sha,
         fmu_bytes=fmu_bytes,
+        plausibility=plausibility,
+        plausibility_covers=covered if plausibility is not None else [False] * len(covered),
     )
+
+
+def _plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
+    """What the mapping's plausibility check depends on, but the plant's parameter values."""
+    plant = {k: v for k, v in resolved["plant"].items() if k != "parameters"}
+    return plant, resolved["design"]
+
+
+def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | None:
+    """Check the mapping's plausibility (:mod:`cosim.plausibility`) once for the campaign,
+    on its nominal scenario; None when it is not done here.
+
+    The check asks whether the mapping (signs, scales, units) connects the FMU the
+    way the controller's design model expects. A sweep varies the plant's parameters
+    around the design model on purpose, so checking every sample would compare each
+    deliberate difference again (and could refuse a wide spread as a "mapping error")
+    while the mapping stays the same. So the samples that differ from the nominal
+    scenario only in ``plant.parameters`` (and outside ``[plant]`` and ``[design]``)
+    take this record; any other sample checks itself, as ``cosim run`` would. A
+    refusal is bad input (exit 2) before anything runs, in every sample's stead.
+
+    Not done here (None: every sample checks itself) when ``plausibility = "off"``, or
+    when the FMU has Model Exchange but no binary of it for this machine (a client
+    on another platform than its workers): the check here would be weaker than theirs.
+    """
+    from cosim.assemble import design_model, plant_mapping
+    from cosim.fmi import inspect_fmu
+    from cosim.plausibility import check_plausibility, initial_operating_point
+
+    if base_scenario.plant.plausibility == "off":
+        return None
+    info = inspect_fmu(fmu)
+    if info.has_me and not info.me_binary:
+        return None
+    mapping = plant_mapping(base_scenario)
+    A, B = design_model(base_scenario, fmu=fmu, mapping=mapping)
+    record = check_plausibility(
+        fmu,
+        mapping,
+        A,
+        B,
+        mode=base_scenario.plant.plausibility,
+        operating_point=initial_operating_point(base_scenario.plant.initial_state),
+        source=f"{base_scenario.info.file or base_scenario.name} (the sweep's nominal scenario)",
+        design_is_fmu=base_scenario.design.source == "linearize",
+    )
+    record["checked_for"] = (
+        "the sweep's nominal scenario, once for every sample that differs from it only in "
+        "plant.parameters: the mapping is the same, and the sampled plant differs from the "
+        "design model on purpose (fmu_linearisation is the nominal plant's)"
+    )
+    return record
 
 
 def sweep_document(prepared: PreparedSweep, *, package_versions: Mapping[str, Any]) -> dict[str, Any]:
@@ -231,7 +293,8 @@ def run_sweep(
     store.write_samples(prepared.sample_rows())
     done = store.journal()
     tasks, queued = [], set()
-    for sample, key, scenario in zip(prepared.samples, prepared.keys, prepared.scenarios):
+    covers = prepared.plausibility_covers or [False] * len(prepared.samples)
+    for sample, key, scenario, covered in zip(prepared.samples, prepared.keys, prepared.scenarios, covers):
         record = done.get(key)
         if key in queued or (record is not None and (record["status"] == "completed" or not retry_failed)):
             continue  # done, or the same resolved scenario as an earlier sample (the same run: one folder)
@@ -245,6 +308,7 @@ def run_sweep(
                 "timeout": timeout,
                 "stall_timeout": stall_timeout,
                 "timeseries": timeseries,
+                "plausibility": prepared.plausibility if covered else None,
             }
         )
     ran = 0

@@ -51,6 +51,13 @@ CONNECT_TIMEOUT_S = 10.0
 TIMESERIES_CHOICES = ("none", "failed", "all")
 
 _RUNNERS: dict[int, Any] = {}  # thread id -> Runner, in each worker process
+#: The sample child's environment, changed from the worker's: Dask's nanny sets
+#: MALLOC_TRIM_THRESHOLD_ for its worker's memory accounting (distributed.nanny.
+#: pre-spawn-environ), and in the child, which inherits it, a fixed trim threshold
+#: switches off glibc's dynamic mmap threshold: every array over 128 KiB (each
+#: temporary of a 60 001-row column) was mapped and faulted in afresh, and a sample's
+#: metrics took 16 ms instead of 7. A sample runs with the allocator `cosim run` has.
+SAMPLE_ENVIRONMENT: dict[str, str | None] = {"MALLOC_TRIM_THRESHOLD_": None}
 _RUNNERS_LOCK = threading.Lock()
 
 
@@ -101,6 +108,8 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
             progress=False,
             observers=[context.observer(), clock],
             timeseries=payload.get("timeseries", True),
+            plausibility=payload.get("plausibility"),
+            scenario_file=False,  # not shipped: metadata.json holds the scenario
         )
     return {
         "status": result.status,
@@ -142,7 +151,7 @@ def _runner():
     with _RUNNERS_LOCK:
         runner = _RUNNERS.get(ident)
         if runner is None:
-            runner = _RUNNERS[ident] = Runner()
+            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT)
         return runner
 
 
@@ -208,7 +217,12 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             SAMPLE_HANDLER,
             # --timeseries none: no CSV at all (formatting it was half a lean sample's cost);
             # "failed" must stream it, since a sample's fate is known only at its end
-            {"scenario": scenario, "out_dir": str(out_dir), "timeseries": task["timeseries"] != "none"},
+            {
+                "scenario": scenario,
+                "out_dir": str(out_dir),
+                "timeseries": task["timeseries"] != "none",
+                "plausibility": task.get("plausibility"),  # checked once for the campaign, or None
+            },
             timeout=task.get("timeout"),
             stall_timeout=task.get("stall_timeout"),
         )
@@ -259,7 +273,14 @@ def open_client(*, jobs: int, scheduler: str | None):
                 f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); start one with "
                 "`dask scheduler` and workers with `dask worker ADDRESS`"
             ) from None
-    dask.config.set({"distributed.worker.daemon": True, "distributed.scheduler.allowed-failures": 3})
+    dask.config.set(
+        {
+            "distributed.worker.daemon": True,
+            "distributed.scheduler.allowed-failures": 3,
+            "distributed.worker.profile.enabled": False,
+            "distributed.admin.system-monitor.gil.enabled": False,
+        }
+    )
     cluster = LocalCluster(
         n_workers=jobs,
         threads_per_worker=1,
