@@ -159,15 +159,38 @@ def cached_lmi_design(A: Any, B: Any, **options: Any) -> LmiDesign:
     """
     A_arr, B_arr = as_system(A, B)
     folder = cache_dir()
-    path = folder / f"{cache_key(A_arr, B_arr, **options)}.npz" if folder is not None else None
-    if path is not None and path.exists():
-        hit = _load(path, A_arr, B_arr)
-        if hit is not None:
-            return hit
-    design = lmi_design(A, B, **options)
-    if path is not None and all(math.isfinite(float(x)) for x in design.H):
-        try:
-            _store(path, design)
-        except OSError:
-            pass  # a read-only or full cache folder costs only the next solve
+    if folder is None:
+        return lmi_design(A, B, **options)
+    path = folder / f"{cache_key(A_arr, B_arr, **options)}.npz"
+    signature = _file_signature(path)
+    known = _READ.get(str(path))
+    if known is not None and signature is not None and known[0] == signature:
+        return known[1]
+    design = _load(path, A_arr, B_arr) if signature is not None else None
+    if design is None:
+        design = lmi_design(A, B, **options)
+        if all(math.isfinite(float(x)) for x in design.H):
+            try:
+                _store(path, design)
+            except OSError:
+                pass  # a read-only or full cache folder costs only the next solve
+            signature = _file_signature(path)
+    if signature is not None:
+        for name in _ARRAYS:  # shared by every later call in this process
+            getattr(design, name).flags.writeable = False
+        _READ[str(path)] = (signature, design)
     return design
+
+
+#: Entries this process has read or written, by path, with the file's stat signature:
+#: a sweep's child designs the same nominal controller for every sample, and reading
+#: the .npz back cost 6 ms; an entry replaced or removed since is read again.
+_READ: dict[str, tuple[tuple[int, ...], LmiDesign]] = {}
+
+
+def _file_signature(path: Path) -> tuple[int, ...] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)

@@ -110,6 +110,9 @@ class MetricOptions:
             raise ValueError(f"MetricOptions.steady_start = {self.steady_start!r}: expected a finite number")
 
 
+#: The columns :func:`compute_metrics` and :func:`metric_notes` read.
+METRIC_COLUMNS = ("time", "e_d", "e_theta", "u")
+
 #: How a metric that does not exist is shown: t_c of a run that never settles, others.
 NOT_CONVERGED = "not converged"
 NOT_AVAILABLE = "n/a"
@@ -125,15 +128,18 @@ def missing_metric_word(name: str, value: Any) -> str | None:
 
 
 def _column(result, name: str) -> np.ndarray:
-    return np.asarray(result[name], dtype=float)
+    # a contiguous copy: a recorder's field is a view with a stride of a whole row, and
+    # each of a dozen passes over it then read all of the rows' memory
+    return np.ascontiguousarray(result[name], dtype=float)
 
 
 def rmse(values: np.ndarray) -> float | None:
     """Root mean square of ``values``; ``None`` for an empty array."""
-    values = np.asarray(values, dtype=float)
+    values = np.ascontiguousarray(values, dtype=float)
     if values.size == 0:
         return None
-    return float(np.sqrt(np.mean(values * values)))
+    # a dot product: no temporary array of squares (mean(v * v) took 8 times as long)
+    return float(np.sqrt(np.dot(values, values) / values.size))
 
 
 def convergence_time(

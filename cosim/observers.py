@@ -6,10 +6,11 @@ Both implement :class:`cosim.master.Observer` (``on_start``, ``on_step``,
 
 from __future__ import annotations
 
+import operator
 import sys
 import time
-from collections.abc import Callable
-from typing import TextIO
+from collections.abc import Callable, Sequence
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -22,32 +23,67 @@ class Recorder:
     After (or during) a run, :meth:`result` gives a numpy structured array with one
     float64 field per column (``time`` first) and one record per recorded row. A run
     that fails midway keeps the rows recorded before the failure.
+
+    Parameters
+    ----------
+    columns : sequence of str, optional, keyword-only
+        Keep only these of the run's columns (in this order), e.g. the metrics' own
+        for a run that writes no time series and no figures (a lean sweep sample):
+        4 columns held instead of 30, so the metrics read 2 MB rather than gather
+        from 14 MB. Default: every column. A name the run does not have is an error
+        at ``on_start``.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, columns: Sequence[str] | None = None) -> None:
         self.info: RunInfo | None = None
         self.outcome: RunOutcome | None = None
         self._data = np.empty((0, 0))
         self._n = 0
+        self._wanted = tuple(columns) if columns is not None else None
+        self._index: list[int] | None = None
+        self._pick: Callable[[Any], Any] | None = None
 
     @property
     def columns(self) -> tuple[str, ...]:
-        """The run's columns (empty before ``on_start``)."""
+        """The recorded columns (empty before ``on_start``)."""
+        if self.info is None:
+            return ()
+        return self._wanted if self._wanted is not None else tuple(self.info.columns)
+
+    @property
+    def run_columns(self) -> tuple[str, ...]:
+        """All of the run's columns, recorded or not (empty before ``on_start``)."""
         return tuple(self.info.columns) if self.info is not None else ()
 
     def on_start(self, info: RunInfo) -> None:
         self.info = info
-        self._data = np.full((info.n_rows, len(info.columns)), np.nan)
+        self._index = self._pick = None
+        if self._wanted is not None:
+            missing = [name for name in self._wanted if name not in info.columns]
+            if missing:
+                raise ValueError(f"Recorder(columns=...): the run has no column {', '.join(missing)}")
+            self._index = [list(info.columns).index(name) for name in self._wanted]
+            self._pick = operator.itemgetter(*self._index) if len(self._index) > 1 else None
+        # not filled: only rows already recorded are ever read (result() takes the first n)
+        self._data = np.empty((info.n_rows, len(self.columns)))
         self._n = 0
         self.outcome = None
 
     def on_step(self, k: int, row) -> None:
-        self._data[k] = row
+        if self._index is None:
+            self._data[k] = row
+        elif self._pick is not None:
+            self._data[k] = self._pick(row)
+        else:
+            self._data[k] = row[self._index[0]]
         self._n = k + 1
 
     def on_rows(self, k0: int, block: np.ndarray) -> None:
         """Rows k0 .. k0 + len(block) - 1 at once (the compiled loop's form of on_step)."""
-        self._data[k0 : k0 + len(block)] = block
+        if self._index is None:
+            self._data[k0 : k0 + len(block)] = block
+        else:
+            np.take(block, self._index, axis=1, out=self._data[k0 : k0 + len(block)])
         self._n = k0 + len(block)
 
     def on_finish(self, outcome: RunOutcome) -> None:
@@ -59,12 +95,19 @@ class Recorder:
         return self._n
 
     def result(self) -> np.ndarray:
-        """The recorded rows as a structured array (a copy), fields named as the columns."""
+        """The rows recorded so far as a structured array, fields named as the columns.
+
+        A read-only view of the recorder's own rows, not a copy (a copy of 60 001 rows
+        of 30 columns was a tenth of a sweep sample's cost outside the stepping): rows
+        once recorded never change, and the next :meth:`on_start` records into new
+        memory, so the view stays what it was. ``.copy()`` it to change it.
+        """
         dtype = np.dtype([(name, np.float64) for name in self.columns])
         if self._n == 0:
             return np.zeros(0, dtype=dtype)
-        block = np.ascontiguousarray(self._data[: self._n])
-        return block.view(dtype).reshape(self._n).copy()
+        rows = self._data[: self._n].view(dtype).reshape(self._n)
+        rows.flags.writeable = False
+        return rows
 
 
 class ProgressBar:

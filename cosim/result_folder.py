@@ -126,10 +126,12 @@ class ResultFolder:
             os.replace(keep, previous)
         else:
             _unlink(target / "metadata.json")
+        staged = set(os.listdir(staging))  # two listings, not a stat and an unlink per possible file
+        there = set(os.listdir(target))
         for name in RESULT_FILES[:-1]:
-            if (staging / name).exists():
+            if name in staged:
                 os.replace(staging / name, target / name)
-            else:
+            elif name in there:
                 _unlink(target / name)
         if complete and _set_aside_by_us(previous):  # a folder of the user's own named previous/ stays
             shutil.rmtree(previous, ignore_errors=True)

@@ -221,9 +221,68 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
+_encode_string = json.encoder.encode_basestring_ascii  # what json.dumps does by default
+_compact = json.JSONEncoder(allow_nan=False, separators=(", ", ": ")).encode
+
+
+def _leaf_text(value: Any) -> str:
+    kind = type(value)
+    if kind is str:
+        return _encode_string(value)
+    if kind is float:
+        return float.__repr__(value) if math.isfinite(value) else "null"
+    if value is None:
+        return "null"
+    if value is True:
+        return "true"
+    if value is False:
+        return "false"
+    if kind is int:
+        return int.__repr__(value)
+    return _compact(_json_safe(value))  # numpy scalars, paths, subclasses; a TypeError for what JSON cannot hold
+
+
+_PLAIN_LEAVES = (str, float, int, bool, type(None))
+
+
+def json_text(data: Any) -> str:
+    """``data`` as JSON indented by two spaces, as :func:`write_json` writes it.
+
+    Non-finite floats become null, numpy values plain ones (as :func:`_json_safe`). A
+    list of plain values stays on one line (a matrix is one line per row): easier to
+    read than one number per line, and the text is made without the pure-Python
+    encoder ``json.dumps(indent=...)`` falls back to.
+    """
+    return _indented(data, "") + "\n"
+
+
+def _indented(value: Any, pad: str) -> str:
+    kind = type(value)
+    if kind is not dict and kind is not list and kind is not tuple:
+        if kind in _PLAIN_LEAVES:
+            return _leaf_text(value)
+        if isinstance(value, np.ndarray):
+            return _indented(value.tolist(), pad)
+        if isinstance(value, Mapping):
+            value = dict(value)
+        elif isinstance(value, (list, tuple)):
+            value = list(value)
+        else:
+            return _leaf_text(value)
+    if not value:
+        return "{}" if isinstance(value, dict) else "[]"
+    inner = pad + "  "
+    if isinstance(value, dict):
+        items = ",\n".join(inner + _encode_string(str(k)) + ": " + _indented(v, inner) for k, v in value.items())
+        return "{\n" + items + "\n" + pad + "}"
+    if all(type(v) in _PLAIN_LEAVES for v in value):
+        return "[" + ", ".join(map(_leaf_text, value)) + "]"
+    return "[\n" + ",\n".join(inner + _indented(v, inner) for v in value) + "\n" + pad + "]"
+
+
 def write_json(path: str | os.PathLike, data: Mapping[str, Any]) -> Path:
-    """Write ``data`` as indented JSON atomically (non-finite floats become null)."""
-    text = json.dumps(_json_safe(data), indent=2, allow_nan=False) + "\n"
+    """Write ``data`` as indented JSON atomically (non-finite floats become null; see :func:`json_text`)."""
+    text = json_text(data)
     with atomic_open(path, "w") as handle:
         handle.write(text)
     return Path(path)

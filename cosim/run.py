@@ -36,7 +36,7 @@ import numpy as np
 
 from cosim.assemble import RunParts, assemble
 from cosim.errors import CosimError, OutputError, ResultWriteError
-from cosim.metrics import METRIC_NAMES, missing_metric_word
+from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, missing_metric_word
 from cosim.observers import ProgressBar, Recorder
 from cosim.result_folder import ResultFolder
 from cosim.results import write_json
@@ -139,6 +139,8 @@ def run_scenario(
     stream_block_seconds: float = 1.0,
     timeseries: bool = True,
     before_free: Callable[[], None] | None = None,
+    plausibility: Mapping[str, Any] | None = None,
+    scenario_file: bool = True,
 ) -> RunResult:
     """Run one scenario and write its result folder.
 
@@ -168,12 +170,23 @@ def run_scenario(
         False writes no timeseries.csv: the rows are kept in memory for the metrics
         only, so a crash of the process leaves none of them (metadata.json's
         ``notes.timeseries`` says so). For lean sweep samples (``--timeseries none``),
-        where formatting the CSV was most of a sample's cost.
+        where formatting the CSV was most of a sample's cost. With no figures and no
+        report either, only the metrics' columns (:data:`cosim.metrics.METRIC_COLUMNS`)
+        are kept, and :attr:`RunResult.result` holds those.
     before_free : callable, optional
         Called after the result folder is published, just before the FMU instance is
         freed (the FMU is terminated when the loop ends, freed last): the isolated
         runner marks the stage ``"freeing"`` with it, so a crash in
         ``fmi2FreeInstance`` is known to have happened after a complete result.
+    plausibility : mapping, optional
+        The mapping's plausibility record (:func:`cosim.plausibility.check_plausibility`)
+        already made for this scenario's FMU, mapping and design model: kept in
+        metadata.json as it is instead of checking again. A sweep checks once, on its
+        nominal scenario (:func:`cosim.sweep.campaign.campaign_plausibility`).
+    scenario_file : bool
+        False writes no scenario.toml (metadata.json holds the same scenario): a sweep
+        sample's folder ships metadata.json and summary.json only, and its FMU path
+        is the worker's own copy, which a scenario.toml on the client would name in vain.
 
     Notes
     -----
@@ -227,12 +240,19 @@ def run_scenario(
     )
     stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds) if timeseries else None
     parts = RunParts()
-    recorder = Recorder()
+    # a run that writes neither rows nor figures needs only the metrics' columns in memory
+    lean = not timeseries and not scenario.output.figures and not scenario.output.report
+    recorder = Recorder(columns=METRIC_COLUMNS if lean else None)
     failure: BaseException | None = None
     outcome = None
     try:
         assemble(
-            scenario, parts, plant_factory=plant_factory, controller_factory=controller_factory, controller=controller
+            scenario,
+            parts,
+            plant_factory=plant_factory,
+            controller_factory=controller_factory,
+            controller=controller,
+            plausibility=plausibility,
         )
         try:
             assert parts.master is not None
@@ -260,6 +280,7 @@ def run_scenario(
             started=started,
             wall_start=wall_start,
             observers=observers,
+            scenario_file=scenario_file,
         )
     finally:
         if parts.plant is not None:
@@ -269,7 +290,7 @@ def run_scenario(
 
 
 def _write_and_publish(
-    out, folder, scenario, parts, recorder, stream, failure, outcome, *, started, wall_start, observers
+    out, folder, scenario, parts, recorder, stream, failure, outcome, *, started, wall_start, observers, scenario_file
 ) -> RunResult:
     """Step 3 of :func:`run_scenario`: write the staging folder, publish it (or discard it), raise the failure."""
     stage_dir = folder.staging
@@ -294,6 +315,7 @@ def _write_and_publish(
             streamed_rows=stream.rows_written if stream is not None else 0,
             timeseries=stream is not None,
             result=result,
+            scenario_file=scenario_file,
         )
     except OSError as exc:  # e.g. out of disk: out_dir is left as it was, never claimed by this run
         raise unwritten(exc) from (failure or exc)

@@ -24,7 +24,7 @@ import numpy as np
 
 from cosim.assemble import RunParts
 from cosim.errors import PlantTerminated
-from cosim.metrics import METRIC_NAMES, METRIC_UNITS, compute_metrics, extract_T_max, metric_notes
+from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, METRIC_UNITS, compute_metrics, extract_T_max, metric_notes
 from cosim.observers import Recorder
 from cosim.results import (
     FINAL_ROW_NOTE,
@@ -95,15 +95,17 @@ def _summary(
 ) -> dict[str, Any]:
     metric_options = scenario.metrics
     summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
+    rows: Any = result
     if len(result):
+        # each column gathered out of the rows once, for both functions below (a strided
+        # gather of one column of a 60 001-row run costs about 1 ms)
+        rows = {name: np.ascontiguousarray(result[name], dtype=float) for name in METRIC_COLUMNS}
         completed = status == "completed"
-        summary.update(
-            compute_metrics(result, options=metric_options, T_max=extract_T_max(report), completed=completed)
-        )
+        summary.update(compute_metrics(rows, options=metric_options, T_max=extract_T_max(report), completed=completed))
     else:
         summary.update({name: None for name in METRIC_NAMES})
     summary["metric_notes"] = metric_notes(
-        result, summary, options=metric_options, report=report, completed=status == "completed"
+        rows, summary, options=metric_options, report=report, completed=status == "completed"
     )
     for obs in observers:
         summary.update(obs.summary() if hasattr(obs, "summary") else {})
@@ -141,13 +143,15 @@ def write_result_folder(
     streamed_rows: int = 0,
     timeseries: bool = True,
     result: np.ndarray | None = None,
+    scenario_file: bool = True,
 ) -> tuple[dict, dict, list[Path], list[str]]:
     """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
 
     Writes timeseries.csv (if any row, unless ``streamed_rows`` says every row is
     already there: :class:`cosim.streaming.CsvStreamWriter` writes the same bytes; none
     with ``timeseries=False``, which metadata.json's ``notes.timeseries`` says),
-    summary.json, the figures, scenario.toml and metadata.json (always, last).
+    summary.json, the figures, scenario.toml (unless ``scenario_file=False``) and
+    metadata.json (always, last).
     :func:`cosim.run.run_scenario` calls it on its staging folder (:mod:`cosim.result_folder`),
     with ``result``, the recorder's rows it has already taken (``recorder.result()`` if None).
     """
@@ -196,7 +200,11 @@ def write_result_folder(
     if drawn is not None:
         figures = _attempt(write_figures, result, out, formats=scenario.output.formats, dpi=dpi, figures=drawn)
         files.extend(figures or [])
-    path = _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
+    path = (
+        _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
+        if scenario_file
+        else None
+    )
     if path:
         files.append(path)
 
@@ -219,8 +227,8 @@ def write_result_folder(
         "status": summary["status"],
         "failure": failure_info,
         "rows": int(len(result)),
-        "column_order": list(recorder.columns),
-        "columns": column_metadata(recorder.columns, signal_info=getattr(controller, "signal_info", None)),
+        "column_order": list(recorder.run_columns),
+        "columns": column_metadata(recorder.run_columns, signal_info=getattr(controller, "signal_info", None)),
         "notes": {
             "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
             "final_row": FINAL_ROW_NOTE,

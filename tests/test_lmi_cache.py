@@ -125,3 +125,22 @@ def test_concurrent_writers_leave_a_valid_entry(cache):
     assert outputs[0] == outputs[1]
     assert len(_entries(cache)) == 1 and not list(cache.glob(".*.tmp"))
     assert repr(cached_lmi_design([[0.0, 1.0], [2.0, 0.0]], [0.0, 1.0], alpha_d=0.7).H.tolist()) + "\n" == outputs[0]
+
+
+def test_an_entry_read_once_is_not_read_again_until_it_changes(cache, monkeypatch):
+    import controller.lmi_cache as module
+
+    A, B = [[0.0, 1.0], [3.0, 0.0]], [0.0, 1.0]
+    first = cached_lmi_design(A, B, alpha_d=1.0)
+    reads = []
+    real_load = module._load
+    monkeypatch.setattr(module, "_load", lambda *args: reads.append(args) or real_load(*args))
+    again = cached_lmi_design(A, B, alpha_d=1.0)
+    assert reads == [] and again is first  # a sweep's child designs its nominal controller per sample
+    assert not again.H.flags.writeable  # shared by every later call: nobody may change it
+    (entry,) = _entries(cache)
+    entry.write_bytes(b"not an npz")  # replaced since: read again (refused), solved again
+    fresh = cached_lmi_design(A, B, alpha_d=1.0)
+    assert len(reads) == 1 and fresh is not first and np.array_equal(fresh.H, first.H)
+    entry.unlink()
+    assert cached_lmi_design(A, B, alpha_d=1.0) is not fresh and len(_entries(cache)) == 1

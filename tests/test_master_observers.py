@@ -3,6 +3,7 @@
 import io
 
 import numpy as np
+import pytest
 from test_master import FeedbackController, LinearMockPlant, _master
 
 from cosim.master import RunInfo, RunOutcome
@@ -49,7 +50,10 @@ def test_recorder_structured_result_partial_rows():
     res = rec.result()
     assert res.dtype.names == ("time", "a", "b") and len(res) == 4
     assert np.array_equal(res["b"], [0.0, -1.0, -2.0, -3.0])
-    res["a"][0] = 99.0  # a copy: the recorder is untouched
+    with pytest.raises(ValueError, match="read-only"):  # a view of the recorder's rows, not a copy
+        res["a"][0] = 99.0
+    mine = res.copy()
+    mine["a"][0] = 99.0
     assert rec.result()["a"][0] == 0.0
 
 

@@ -287,6 +287,15 @@ class OutputSettings:
     report: bool = True
 
 
+def _copy_tree(value: Any) -> Any:
+    """A copy of nested dicts and lists (the leaves are immutable values)."""
+    if type(value) is dict:
+        return {k: _copy_tree(v) for k, v in value.items()}
+    if type(value) is list:
+        return [_copy_tree(v) for v in value]
+    return value
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A resolved scenario: every table typed, every default filled in, every path absolute."""
@@ -315,7 +324,17 @@ class Scenario:
         ``None`` marks a value that is absent (no FMU path: our own FMU; no mapping:
         our FMU's); :func:`cosim.scenario.validate_scenario` of this dict gives the
         scenario back.
+
+        Each call returns a new dict (the caller may change it); the tables are made
+        once per (frozen) scenario, and a run asks for them three times.
         """
+        tables = self.__dict__.get("_tables")
+        if tables is None:
+            tables = self._tables_of()
+            object.__setattr__(self, "_tables", tables)
+        return _copy_tree(tables)
+
+    def _tables_of(self) -> dict[str, Any]:
         from cosim.scenario.hardware_tables import hardware_to_dict
 
         plant = self.plant

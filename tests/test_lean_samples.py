@@ -1,0 +1,111 @@
+"""A lean run (a sweep sample): what it keeps, writes and skips, and that its numbers do not change.
+
+References: a lean run's metrics equal those of the same scenario run in full (every
+column recorded, every file written); JSON text parses back to what ``json.dumps``
+gives; the recorder's kept columns equal the full recorder's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.master import RunInfo
+from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES
+from cosim.observers import Recorder
+from cosim.results import _json_safe, json_text
+from cosim.run import run_scenario
+from cosim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _info(columns, n_rows):
+    return RunInfo(columns=tuple(columns), t0=0.0, h=0.1, n_steps=n_rows - 1)
+
+
+def test_recorder_keeps_the_columns_asked_for_from_rows_and_blocks():
+    columns = ("time", "a", "e_d", "b", "e_theta", "u")
+    rows = np.arange(60.0).reshape(10, 6)
+    full, kept = Recorder(), Recorder(columns=("time", "e_theta", "u"))
+    for recorder in (full, kept):
+        recorder.on_start(_info(columns, 10))
+        for k in range(4):
+            recorder.on_step(k, tuple(rows[k]))  # the Python loop's rows
+        recorder.on_rows(4, rows[4:])  # the compiled loop's blocks
+    assert kept.columns == ("time", "e_theta", "u") and kept.run_columns == columns
+    result = kept.result()
+    for name in kept.columns:
+        assert np.array_equal(result[name], full.result()[name])
+    one = Recorder(columns=("u",))
+    one.on_start(_info(columns, 10))
+    one.on_step(0, tuple(rows[0]))
+    one.on_rows(1, rows[1:])
+    assert np.array_equal(one.result()["u"], rows[:, 5])
+    with pytest.raises(ValueError, match="no column nope"):
+        Recorder(columns=("time", "nope")).on_start(_info(columns, 10))
+
+
+def test_recorder_result_is_a_read_only_view_that_a_new_run_leaves_alone():
+    recorder = Recorder()
+    recorder.on_start(_info(("time", "x"), 3))
+    recorder.on_rows(0, np.array([[0.0, 1.0], [0.1, 2.0]]))
+    first = recorder.result()
+    assert len(first) == 2 and first["x"].tolist() == [1.0, 2.0]
+    with pytest.raises(ValueError, match="read-only"):
+        first["x"][0] = 5.0
+    recorder.on_start(_info(("time", "x"), 3))
+    recorder.on_rows(0, np.array([[0.0, 9.0]]))
+    assert first["x"].tolist() == [1.0, 2.0] and recorder.result()["x"].tolist() == [9.0]
+
+
+def test_json_text_is_json_dumps_with_plain_lists_on_one_line():
+    data = {
+        "status": "completed",
+        "nan": math.nan,
+        "inf": -math.inf,
+        "matrix": np.eye(2),
+        "vector": np.array([1.5, 2.0]),
+        "scalars": [np.float64(0.25), np.int64(3), True, None, "é"],
+        "path": Path("/a/b"),
+        "nested": [{"k": 1e-05}, [], {}],
+        "tuple": (1, 2),
+        7: "key made a string",
+    }
+    text = json_text(data)
+    assert json.loads(text) == json.loads(json.dumps(_json_safe(data), indent=2))
+    assert '"vector": [1.5, 2.0]' in text and '"matrix": [\n    [1.0, 0.0],\n    [0.0, 1.0]\n  ]' in text
+    assert "NaN" not in text and "Infinity" not in text and text.endswith("}\n")
+    with pytest.raises(TypeError):
+        json_text({"not JSON": object()})
+
+
+def test_scenario_tables_are_made_once_and_handed_out_as_copies():
+    scenario = load_scenario(ROOT / "scenarios" / "paper-s1.toml")
+    first = scenario.to_dict()
+    first["plant"]["parameters"]["Mc"] = -1.0
+    first["reference"]["terms"].clear()
+    second = scenario.to_dict()
+    assert second == scenario._tables_of() and second["plant"]["parameters"]["Mc"] > 0
+    assert second["reference"]["terms"]
+
+
+def test_a_lean_run_has_the_full_runs_metrics_and_writes_only_what_a_sample_ships(tmp_path):
+    overrides = ["simulation.stop=3.0", "output.figures=false", "output.report=false"]
+    scenario = load_scenario(ROOT / "scenarios" / "robustness-s1.toml", overrides)
+    full = run_scenario(scenario, tmp_path / "full", progress=False)
+    lean = run_scenario(scenario, tmp_path / "lean", progress=False, timeseries=False, scenario_file=False)
+    assert lean.result.dtype.names == METRIC_COLUMNS and len(full.result.dtype.names) > 20
+    for name in METRIC_COLUMNS:
+        assert np.array_equal(lean.result[name], full.result[name])
+    for name in METRIC_NAMES:
+        assert lean.summary[name] == full.summary[name], name
+    assert sorted(os.listdir(tmp_path / "lean")) == ["metadata.json", "summary.json"]
+    assert (tmp_path / "full" / "scenario.toml").is_file()
+    metadata = json.loads((tmp_path / "lean" / "metadata.json").read_text())
+    assert metadata["column_order"] == list(full.result.dtype.names)  # the run's columns, recorded or not
