@@ -13,7 +13,10 @@ by its SHA-256 (once per worker machine), points the scenario at it, and runs it
 through that worker thread's :class:`cosim.runner.Runner` (kept in a per-process
 cache: one child process, reused across samples until it dies; a new child first
 imports what a run needs, untimed, so ``--timeout`` bounds the sample alone). The child runs
-:func:`sample_job` (:func:`cosim.run.run_scenario` into a local temporary folder).
+:func:`sample_job` (:func:`cosim.run.run_scenario` into a local temporary folder, with the
+campaign's plausibility record when the sample is covered by it, and no scenario.toml);
+it checks and unpacks the FMU once and loads its library from that folder in every
+later sample (:func:`cosim.fmi.extract_fmu` ``shared=True``).
 A crash, a hang (no progress for the stall timeout), the ``--timeout``, an FMU
 error status, a non-finite signal or an exception of the controller ends only that
 sample: the task still returns, with the failure record, and the worker lives on.
