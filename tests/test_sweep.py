@@ -240,3 +240,33 @@ def test_a_controller_option_left_at_its_default_can_be_swept(fmu2_path):
     assert all(3 <= v <= 9 for v in values) and len(set(values)) == 3
     with pytest.raises(ScenarioError, match=r"controller\.mu0?"):  # a misspelt option: the closest ones
         prepare_sweep(ROOT / "scenarios" / "robustness-s1.toml", params=["controller.muu=uniform(3, 9)"], samples=3)
+
+
+def test_the_local_cluster_serves_no_http_on_8787_nor_beyond_loopback():
+    # a second sweep on the machine (or anything on 8787) once cost every sweep a warning
+    # and an HTTP port open on all interfaces
+    import socket
+    import warnings
+
+    from cosim.sweep.engine import close_client, open_client
+
+    holder = socket.socket()
+    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        holder.bind(("0.0.0.0", 8787))
+        holder.listen()
+    except OSError:
+        pass  # taken already: the same situation
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            client = open_client(jobs=1, scheduler=None)
+            try:
+                sockets = client.cluster.scheduler.http_server._sockets.values()
+                hosts = {sock.getsockname()[0] for sock in sockets}
+            finally:
+                close_client(client)
+    finally:
+        holder.close()
+    assert hosts == {"127.0.0.1"}
+    assert not [w for w in caught if "8787" in str(w.message)]

@@ -289,6 +289,10 @@ def open_client(*, jobs: int, scheduler: str | None):
         threads_per_worker=1,
         processes=True,
         dashboard_address=None,
+        # no dashboard, but the scheduler still serves its health routes over HTTP, by
+        # default on port 8787 (with a warning, and another port, when that is taken, e.g.
+        # by a second sweep): a free port on this machine's loopback instead
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
         silence_logs=logging.ERROR,
         memory_limit=0,
         death_timeout=30,
