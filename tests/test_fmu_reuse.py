@@ -142,3 +142,22 @@ def test_prototypes_worked_out_once_equal_fmpys_own(version, cls, fmu2_path, fmu
             assert {n: (f.argnames, f.argtypes, f.restype) for n, f in fmu._functions.items()} == expected
         for fmu in (reference, *loads):
             fmu.freeLibrary()
+
+
+def test_a_file_changed_within_a_tick_of_the_file_systems_clock_is_seen_by_its_sha256(
+    fmu2_path, vendor_fmu_path, tmp_path, monkeypatch
+):
+    import cosim.fmi.archive as archive
+
+    path = tmp_path / "plant.fmu"
+    shutil.copy(fmu2_path, path)
+    frozen = archive._file_signature(path)
+    # a coarse clock: the rewrite below leaves the times (and here the size) as they were
+    monkeypatch.setattr(archive, "_file_signature", lambda p: frozen)
+    first, _ = describe_fmu(path)
+    folder = extract_fmu(path, shared=True).directory
+    shutil.copy(vendor_fmu_path, path)
+    after, description = describe_fmu(path)
+    assert after.sha256 != first.sha256 and description.modelName != first.model_name
+    again = extract_fmu(path, shared=True)
+    assert again.directory != folder and again.model_description.modelName == description.modelName

@@ -31,8 +31,10 @@ its linearisation), and a sweep's child runs hundreds of samples of one FMU. So 
 checks and the parsed description are kept per process, keyed by the file's path and
 its ``stat`` signature (device, inode, size, modification and change times, to the
 nanosecond: the signature git's index trusts), and by the options; a file replaced or
-rewritten in place is checked again. Errors are never kept: a bad file is refused
-every time, with its message.
+rewritten in place is checked again. As in git, an answer read within 2 s of the
+file's last change is trusted only while the file's SHA-256 is the same (a rewrite
+within one tick of the file system's coarse clock keeps the times). Errors are never
+kept: a bad file is refused every time, with its message.
 
 ``extract_fmu(..., shared=True)`` hands out one extraction folder per file and
 process instead of a new one per call (:func:`forget_shared_extraction` retires it,
@@ -53,6 +55,7 @@ import shutil
 import stat
 import tempfile
 import threading
+import time
 import weakref
 import xml.etree.ElementTree as ET
 import zipfile
@@ -472,20 +475,29 @@ def _described(
     key = _cache_key(path, require_binary, validate, limits)
     with _CACHE_LOCK:
         known = _DESCRIPTIONS.get(key) if key is not None else None
-    if known is not None:
-        return known
+    if known is not None and key is not None:
+        described, read_ns = known
+        signature = key[1]
+        # a file changed within one tick of the file system's coarse clock keeps its
+        # times: one read soon after a change is trusted only as far as its SHA-256
+        if read_ns - max(signature[3], signature[4]) > _RACY_NS or sha256_of_file(path) == described[0].sha256:
+            return described
+    read_ns = time.time_ns()
     with _open_zip(path) as archive:
         described = _describe(path, archive, require_binary=require_binary, validate=validate, limits=limits)
     if key is not None:
         with _CACHE_LOCK:
-            _remember(_DESCRIPTIONS, key, described)
+            _remember(_DESCRIPTIONS, key, (described, read_ns))
     return described
 
 
 #: How many FMU files (per option set) a process keeps checked and extracted.
 _CACHE_SIZE = 8
+#: A file read less than this long (ns) after its last change is verified by its
+#: SHA-256 at each later use, not by its stat signature alone ("racy git" entries).
+_RACY_NS = 2_000_000_000
 _CACHE_LOCK = threading.Lock()
-_DESCRIPTIONS: dict[tuple, tuple[FmuInfo, ModelDescription]] = {}
+_DESCRIPTIONS: dict[tuple, tuple[tuple[FmuInfo, ModelDescription], int]] = {}
 _SHARED: dict[tuple, _Extraction] = {}
 
 
@@ -515,8 +527,9 @@ class _Extraction:
     """An extraction folder, removed when the last :class:`ExtractedFmu` using it (and
     the shared cache, for a shared one) lets go of it, or at interpreter exit."""
 
-    def __init__(self, directory: Path) -> None:
+    def __init__(self, directory: Path, sha256: str = "") -> None:
         self.directory = directory
+        self.sha256 = sha256  # of the file unpacked into it
         self._finalizer = weakref.finalize(self, shutil.rmtree, str(directory), ignore_errors=True)
 
     def remove(self) -> None:
@@ -623,8 +636,8 @@ def extract_fmu(
         key = _cache_key(path, require_binary, limits)
         with _CACHE_LOCK:
             folder = _SHARED.get(key) if key is not None else None
-            if folder is None or not folder.directory.is_dir():
-                folder = _Extraction(_unpack(path, info, require_binary=require_binary, limits=limits))
+            if folder is None or folder.sha256 != info.sha256 or not folder.directory.is_dir():
+                folder = _Extraction(_unpack(path, info, require_binary=require_binary, limits=limits), info.sha256)
                 if key is not None:
                     _remember(_SHARED, key, folder)
         return ExtractedFmu(info, description, folder.directory, _folder=folder)
@@ -634,8 +647,8 @@ def extract_fmu(
 def _unpack(path: Path, info: FmuInfo, *, require_binary: bool, limits: ArchiveLimits | None) -> Path:
     """Unpack the FMU at ``path``, checked as ``info``, into a new temporary folder."""
     with _open_zip(path) as archive:
-        if info.sha256 != sha256_of_file(path):  # replaced since it was checked: check what is extracted
-            info = _describe(path, archive, require_binary=require_binary, limits=limits)[0]
+        if info.sha256 != sha256_of_file(path):
+            raise FmuError(f"FMU file {path} changed while it was being read; nothing was extracted: try again")
         directory = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{info.model_name}-"))
         try:
             root = directory.resolve()
