@@ -161,3 +161,21 @@ def test_a_file_changed_within_a_tick_of_the_file_systems_clock_is_seen_by_its_s
     assert after.sha256 != first.sha256 and description.modelName != first.model_name
     again = extract_fmu(path, shared=True)
     assert again.directory != folder and again.model_description.modelName == description.modelName
+
+
+def test_a_racy_answer_verified_after_the_window_is_trusted_again(fmu2_path, tmp_path, monkeypatch):
+    import cosim.fmi.archive as archive
+
+    path = tmp_path / "plant.fmu"
+    shutil.copy(fmu2_path, path)
+    describe_fmu(path)  # read just after the copy: racy
+    hashed = []
+    real = archive.sha256_of_file
+    monkeypatch.setattr(archive, "sha256_of_file", lambda p: hashed.append(p) or real(p))
+    now = archive.time.time_ns()
+    monkeypatch.setattr(archive.time, "time_ns", lambda: now + 3 * archive._RACY_NS)  # later
+    describe_fmu(path)
+    assert len(hashed) == 1  # verified once, past the window
+    describe_fmu(path)
+    describe_fmu(path)
+    assert len(hashed) == 1  # then trusted by its stat signature (a sweep: every sample)

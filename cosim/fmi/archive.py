@@ -480,7 +480,12 @@ def _described(
         signature = key[1]
         # a file changed within one tick of the file system's coarse clock keeps its
         # times: one read soon after a change is trusted only as far as its SHA-256
-        if read_ns - max(signature[3], signature[4]) > _RACY_NS or sha256_of_file(path) == described[0].sha256:
+        if read_ns - max(signature[3], signature[4]) > _RACY_NS:
+            return described
+        verified_ns = time.time_ns()
+        if sha256_of_file(path) == described[0].sha256:
+            with _CACHE_LOCK:  # verified now: once now is 2 s past the change, the times suffice
+                _DESCRIPTIONS[key] = (described, verified_ns)
             return described
     read_ns = time.time_ns()
     with _open_zip(path) as archive:
