@@ -64,6 +64,8 @@ BACKEND_VARIABLE = "COSIM_KERNELS"
 #: Overrides where the modules are built.
 BUILD_DIR_VARIABLE = "COSIM_KERNEL_BUILD_DIR"
 _DISTRIBUTION = "cartpendulum-cosim"
+#: Builds of one module kept in the build folder (the newest, by the time they were made).
+KEPT_BUILDS = 3
 _LOG_TAIL_LINES = 30
 
 
@@ -226,9 +228,23 @@ class AotModule:
                 with contextlib.suppress(FileNotFoundError):
                     shutil.rmtree(path.parent)  # a torn earlier attempt: never loaded, since it had no file
                 os.replace(staging, path.parent)
+                self._remove_old_builds(path.parent)
             finally:
                 shutil.rmtree(staging, ignore_errors=True)
         return path
+
+    def _remove_old_builds(self, current: Path) -> None:
+        """Keep the :data:`KEPT_BUILDS` newest builds of this module (``current`` among
+        them): each edit of a kernel's source, or a new numba, is a new build (about
+        1.5 MB), and they had piled up. An older build still loaded by a running process
+        stays usable there (a removed file stays mapped); on Windows it stays put."""
+        builds = sorted(
+            (p for p in current.parent.glob(f"{self.name}-*") if p.is_dir() and p != current),
+            key=lambda p: p.stat().st_mtime,
+            reverse=True,
+        )
+        for old in builds[KEPT_BUILDS - 1 :]:
+            shutil.rmtree(old, ignore_errors=True)
 
     def check_arguments(self, function: str, arguments: Sequence[Any]) -> None:
         """Raise TypeError unless ``arguments`` have the types ``function`` declares.

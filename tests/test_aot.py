@@ -137,11 +137,23 @@ def test_a_build_publishes_a_loadable_module_and_leaves_nothing_in_tmpdir(tmp_pa
         sources=("controller.kernels", "controller.kernel_layout"),
         exports={"smooth_sign": ("f8", ("f8", "i8", "f8", "f8"))},
     )
+    # earlier builds of this module (older sources): the two newest stay beside the new one
+    import os
+
+    kept_dir = tmp_path / "kernels"
+    earlier = [kept_dir / f"{small.name}-{i:016x}" for i in range(4)]
+    for age, folder in enumerate(earlier):
+        folder.mkdir(parents=True)
+        (folder / "module.so").write_bytes(b"old")
+        os.utime(folder, (1e9 + age, 1e9 + age))  # earlier[3] the newest of them
+    other = kept_dir / "cartpendulum_other_kernels-0123456789abcdef"
+    other.mkdir()
     assert small.ensure_built() is True
     assert list(tmpdir.iterdir()) == []
-    assert sorted(p.name for p in (tmp_path / "kernels").iterdir() if not p.name.startswith(".")) == [
-        small.path().parent.name
-    ]
+    assert sorted(p.name for p in kept_dir.iterdir() if not p.name.startswith(".")) == sorted(
+        [small.path().parent.name, earlier[3].name, earlier[2].name, other.name]
+    )
+    other.rmdir()
     assert [p.name for p in small.path().parent.iterdir()] == [small.path().name]  # the module alone
     compiled = small.load()
     assert compiled is not kernels and compiled.__name__ == small.name
