@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import functools
-import importlib.metadata
 import platform
 import time
 from collections.abc import Sequence
@@ -59,14 +58,12 @@ def package_versions() -> dict[str, str | None]:
 
 @functools.lru_cache(maxsize=1)
 def _package_versions() -> dict[str, str | None]:
-    # read once per process: a sweep's child runs many samples, and reading the
-    # installed packages' metadata costs about 50 ms each time
+    from controller.lmi_cache import package_version  # read once per process, as the caches' keys do
+
     versions: dict[str, str | None] = {"python": platform.python_version()}
     for name in _PACKAGES:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = None
+        version = package_version(name)
+        versions[name] = None if version == "absent" else version
     return versions
 
 
