@@ -44,14 +44,18 @@ samples = 3
     return scenario
 
 
-def test_the_campaign_checks_its_nominal_scenario_once_for_the_samples_it_covers(fmu2_path):
+def test_the_campaign_checks_its_nominal_scenario_once_for_the_samples_it_covers(fmu2_path, tmp_path, monkeypatch):
+    import tempfile
+
     from cosim.assemble import design_model, plant_mapping
     from cosim.plausibility import check_plausibility, initial_operating_point
     from cosim.scenario import load_scenario
 
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     prepared = prepare_sweep(
         CAMPAIGN, params=["plant.parameters.Mp=uniform(3.2, 4.9)"], samples=3, overrides=["simulation.stop=0.2"]
     )
+    assert list(tmp_path.iterdir()) == []  # the check's extraction went with it: the client runs no plant
     record = prepared.plausibility
     assert record is not None and prepared.plausibility_covers == [True, True, True]
     assert record["checked"] == ["units", "linearisation"] and record["findings"] == []

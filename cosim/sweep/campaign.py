@@ -195,6 +195,7 @@ def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | Non
     """
     from cosim.assemble import design_model, plant_mapping
     from cosim.fmi import inspect_fmu
+    from cosim.fmi.archive import forget_shared_extraction
     from cosim.plausibility import check_plausibility, initial_operating_point
 
     if base_scenario.plant.plausibility == "off":
@@ -203,17 +204,20 @@ def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | Non
     if info.has_me and not info.me_binary:
         return None
     mapping = plant_mapping(base_scenario)
-    A, B = design_model(base_scenario, fmu=fmu, mapping=mapping)
-    record = check_plausibility(
-        fmu,
-        mapping,
-        A,
-        B,
-        mode=base_scenario.plant.plausibility,
-        operating_point=initial_operating_point(base_scenario.plant.initial_state),
-        source=f"{base_scenario.info.file or base_scenario.name} (the sweep's nominal scenario)",
-        design_is_fmu=base_scenario.design.source == "linearize",
-    )
+    try:
+        A, B = design_model(base_scenario, fmu=fmu, mapping=mapping)
+        record = check_plausibility(
+            fmu,
+            mapping,
+            A,
+            B,
+            mode=base_scenario.plant.plausibility,
+            operating_point=initial_operating_point(base_scenario.plant.initial_state),
+            source=f"{base_scenario.info.file or base_scenario.name} (the sweep's nominal scenario)",
+            design_is_fmu=base_scenario.design.source == "linearize",
+        )
+    finally:
+        forget_shared_extraction(fmu)  # no plant follows in this process: the folder goes now
     record["checked_for"] = (
         "the sweep's nominal scenario, once for every sample that differs from it only in "
         "plant.parameters: the mapping is the same, and the sampled plant differs from the "
