@@ -642,14 +642,14 @@ def extract_fmu(
         with _CACHE_LOCK:
             folder = _SHARED.get(key) if key is not None else None
             if folder is None or folder.sha256 != info.sha256 or not folder.directory.is_dir():
-                folder = _Extraction(_unpack(path, info, require_binary=require_binary, limits=limits), info.sha256)
+                folder = _Extraction(_unpack(path, info), info.sha256)
                 if key is not None:
                     _remember(_SHARED, key, folder)
         return ExtractedFmu(info, description, folder.directory, _folder=folder)
-    return ExtractedFmu(info, description, _unpack(path, info, require_binary=require_binary, limits=limits))
+    return ExtractedFmu(info, description, _unpack(path, info))
 
 
-def _unpack(path: Path, info: FmuInfo, *, require_binary: bool, limits: ArchiveLimits | None) -> Path:
+def _unpack(path: Path, info: FmuInfo) -> Path:
     """Unpack the FMU at ``path``, checked as ``info``, into a new temporary folder."""
     with _open_zip(path) as archive:
         if info.sha256 != sha256_of_file(path):
