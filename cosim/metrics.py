@@ -142,6 +142,11 @@ def rmse(values: np.ndarray) -> float | None:
     return float(np.sqrt(np.dot(values, values) / values.size))
 
 
+def _largest_magnitude(values: np.ndarray) -> float:
+    """``max(|values|)`` without an array of magnitudes (NaN if any value is NaN, as np.max)."""
+    return float(max(values.max(), -values.min())) if not np.isnan(values.min()) else math.nan
+
+
 def convergence_time(
     time: np.ndarray, e_d: np.ndarray, e_theta: np.ndarray, *, tolerance_e_d: float, tolerance_e_theta: float
 ) -> float | None:
@@ -223,8 +228,13 @@ def compute_metrics(
         # Each applied u_k lasts h_k = t_(k+1) - t_k; a failed run's last applied step
         # reuses the previous step width (the grid is uniform).
         widths = dt[:n_applied] if n_applied <= dt.size else np.append(dt, dt[-1])
-        u_effort = float(np.sum(u_applied * u_applied * widths))
-        chattering = float(np.mean(np.abs(np.diff(u_applied)) / widths[:-1])) if n_applied >= 2 else None
+        u_effort = float(np.dot(u_applied * u_applied, widths))
+        chattering = None
+        if n_applied >= 2:
+            jumps = np.diff(u_applied)  # |u_(k+1) - u_k| / h_k, in place: one temporary, not three
+            np.abs(jumps, out=jumps)
+            jumps /= widths[:-1]
+            chattering = float(jumps.mean())
     else:
         u_effort = None
         chattering = None
@@ -234,11 +244,11 @@ def compute_metrics(
         "rmse_e_theta": rmse(e_theta),
         "rmse_ss_e_d": rmse(e_d[steady]),
         "rmse_ss_e_theta": rmse(e_theta[steady]),
-        "max_overshoot_e_theta": float(np.max(np.abs(e_theta))) if n else None,
+        "max_overshoot_e_theta": _largest_magnitude(e_theta) if n else None,
         "t_c": t_c,
         "T_max": T_max,
         "ratio_T_max_t_c": ratio,
-        "u_max": float(np.max(np.abs(u_applied))) if n_applied else None,
+        "u_max": _largest_magnitude(u_applied) if n_applied else None,
         "u_effort": u_effort,
         "chattering": chattering,
     }

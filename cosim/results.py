@@ -243,15 +243,18 @@ def _leaf_text(value: Any) -> str:
 
 
 _PLAIN_LEAVES = (str, float, int, bool, type(None))
+#: A table of plain values this short (with its indentation) is written on one line.
+_ONE_LINE = 100
 
 
 def json_text(data: Any) -> str:
     """``data`` as JSON indented by two spaces, as :func:`write_json` writes it.
 
     Non-finite floats become null, numpy values plain ones (as :func:`_json_safe`). A
-    list of plain values stays on one line (a matrix is one line per row): easier to
-    read than one number per line, and the text is made without the pure-Python
-    encoder ``json.dumps(indent=...)`` falls back to.
+    list of plain values stays on one line (a matrix is one line per row), and so does
+    a table of plain values that fits in 100 characters: easier to read than one number
+    per line, and the text is made without the pure-Python encoder
+    ``json.dumps(indent=...)`` falls back to.
     """
     return _indented(data, "") + "\n"
 
@@ -273,6 +276,10 @@ def _indented(value: Any, pad: str) -> str:
         return "{}" if isinstance(value, dict) else "[]"
     inner = pad + "  "
     if isinstance(value, dict):
+        if all(type(v) in _PLAIN_LEAVES for v in value.values()):  # e.g. a column's unit and meaning
+            line = "{" + ", ".join(_encode_string(str(k)) + ": " + _leaf_text(v) for k, v in value.items()) + "}"
+            if len(pad) + len(line) <= _ONE_LINE:
+                return line
         items = ",\n".join(inner + _encode_string(str(k)) + ": " + _indented(v, inner) for k, v in value.items())
         return "{\n" + items + "\n" + pad + "}"
     if all(type(v) in _PLAIN_LEAVES for v in value):

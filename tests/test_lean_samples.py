@@ -109,3 +109,24 @@ def test_a_lean_run_has_the_full_runs_metrics_and_writes_only_what_a_sample_ship
     assert (tmp_path / "full" / "scenario.toml").is_file()
     metadata = json.loads((tmp_path / "lean" / "metadata.json").read_text())
     assert metadata["column_order"] == list(full.result.dtype.names)  # the run's columns, recorded or not
+
+
+def test_metrics_without_temporaries_equal_the_direct_formulas():
+    from cosim.metrics import compute_metrics
+
+    rng = np.random.default_rng(7)
+    n = 2001
+    rows = {
+        "time": np.arange(n) * 1e-2,
+        "e_d": rng.normal(size=n) * 0.01,
+        "e_theta": rng.normal(size=n) * 0.01,
+        "u": rng.normal(size=n) * 5,
+    }
+    metrics = compute_metrics(rows)
+    u, h = rows["u"][:-1], np.diff(rows["time"])  # the final row's input is never applied
+    assert metrics["u_effort"] == pytest.approx(np.sum(u * u * h), rel=1e-12)
+    assert metrics["chattering"] == pytest.approx(np.mean(np.abs(np.diff(u)) / h[:-1]), rel=1e-12)
+    assert metrics["u_max"] == np.max(np.abs(u)) and metrics["max_overshoot_e_theta"] == np.max(np.abs(rows["e_theta"]))
+    assert metrics["rmse_e_d"] == pytest.approx(np.sqrt(np.mean(rows["e_d"] ** 2)), rel=1e-12)
+    rows["e_theta"][5] = math.nan
+    assert math.isnan(compute_metrics(rows)["max_overshoot_e_theta"])  # as np.max(np.abs(...))
