@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test lint results fmu kernels dist clean chromium
+.PHONY: run test lint results fmu bytecode kernels dist clean chromium
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,9 +17,16 @@ fmu: $(INSTALLED)
 	$(BIN)/cosim build-fmu --fmi 2
 	$(BIN)/cosim build-fmu --fmi 3
 
+# The project's own modules compiled to bytecode, as pip compiles what it installs: where
+# PYTHONDONTWRITEBYTECODE is set (as on this machine) no process writes them, and each
+# one compiled every module it imports from source again (0.3 s per interpreter; a run
+# starts two, a sweep one per worker, the test suite hundreds). A no-op when up to date.
+bytecode: $(INSTALLED)
+	$(BIN)/python -m compileall -q cosim controller tests benchmarks tools
+
 # The numba kernels compiled ahead of time (controller/aot.py): about a minute once, then
 # every run loads them in milliseconds without numba. A no-op when they are up to date.
-kernels: $(INSTALLED)
+kernels: bytecode
 	$(BIN)/python -m controller.build_kernels controller.kernel_layout:CONTROLLER_KERNELS cosim.compiled_loop:LOOP_KERNELS
 
 run: kernels

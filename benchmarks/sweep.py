@@ -5,6 +5,9 @@ default 64, of ``--stop`` s, default 60; lean samples: no figures, no report, no
 timeseries kept) twice, into fresh folders: on a LocalCluster of 1 worker (T1) and
 of 2 workers (T2), each wall time measured around :func:`cosim.sweep.run_sweep`
 (cluster start, every sample, the summary; not the sampling and validation before it).
+A first, untimed 1-worker cluster does what only a process's first cluster does
+(importing distributed, starting the forkserver the workers are forked from), so that
+neither campaign pays it and T1 and T2 start alike.
 
 Per sample, from the journal: ``stepping`` is the master's loop from the first to the
 last step (controller, FMU, recorder and the streamed CSV inside it), ``outside`` is the
@@ -36,6 +39,7 @@ import time
 from pathlib import Path
 
 from cosim.sweep import prepare_sweep, run_sweep
+from cosim.sweep.engine import close_client, open_client
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,6 +96,9 @@ def main() -> None:
         samples=args.samples,
         overrides=[f"simulation.stop={args.stop!r}"],
     )
+    # untimed: what the first cluster of a process does once (import distributed, start the
+    # forkserver its workers are forked from), so that T1 and T2 both find it done
+    close_client(open_client(jobs=1, scheduler=None))
     with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
         t1, lines = _campaign(prepared, Path(tmp) / "one", 1)
         t2, lines2 = _campaign(prepared, Path(tmp) / "two", 2)

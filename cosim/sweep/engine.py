@@ -282,6 +282,9 @@ def open_client(*, jobs: int, scheduler: str | None):
             "distributed.scheduler.allowed-failures": 3,
             "distributed.worker.profile.enabled": False,
             "distributed.admin.system-monitor.gil.enabled": False,
+            # workers forked from one server process that imported distributed once, not
+            # each a new interpreter importing it again (0.8 s of a 2-worker cluster's start)
+            "distributed.worker.multiprocessing-method": "forkserver",
         }
     )
     cluster = LocalCluster(
