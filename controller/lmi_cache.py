@@ -33,6 +33,7 @@ import json
 import math
 import os
 import secrets
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +58,19 @@ def cache_dir(kind: str = "lmi") -> Path | None:
         return Path(configured).expanduser() / kind
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "cosim" / kind
+
+
+def file_signature(path: str | os.PathLike) -> tuple[int, ...] | None:
+    """A regular file's stat signature (device, inode, size, modification and change
+    times in ns: what git's index trusts to tell that a file changed), None if there is
+    none. For the per-process memories of files read once (LMI answers, FMU checks)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
 @functools.cache
@@ -162,7 +176,7 @@ def cached_lmi_design(A: Any, B: Any, **options: Any) -> LmiDesign:
     if folder is None:
         return lmi_design(A, B, **options)
     path = folder / f"{cache_key(A_arr, B_arr, **options)}.npz"
-    signature = _file_signature(path)
+    signature = file_signature(path)
     known = _READ.get(str(path))
     if known is not None and signature is not None and known[0] == signature:
         return known[1]
@@ -174,7 +188,7 @@ def cached_lmi_design(A: Any, B: Any, **options: Any) -> LmiDesign:
                 _store(path, design)
             except OSError:
                 pass  # a read-only or full cache folder costs only the next solve
-            signature = _file_signature(path)
+            signature = file_signature(path)
     if signature is not None:
         for name in _ARRAYS:  # shared by every later call in this process
             getattr(design, name).flags.writeable = False
@@ -186,11 +200,3 @@ def cached_lmi_design(A: Any, B: Any, **options: Any) -> LmiDesign:
 #: a sweep's child designs the same nominal controller for every sample, and reading
 #: the .npz back cost 6 ms; an entry replaced or removed since is read again.
 _READ: dict[str, tuple[tuple[int, ...], LmiDesign]] = {}
-
-
-def _file_signature(path: Path) -> tuple[int, ...] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)

@@ -63,19 +63,14 @@ class Recorder:
             if missing:
                 raise ValueError(f"Recorder(columns=...): the run has no column {', '.join(missing)}")
             self._index = [list(info.columns).index(name) for name in self._wanted]
-            self._pick = operator.itemgetter(*self._index) if len(self._index) > 1 else None
+            self._pick = operator.itemgetter(*self._index)  # one column: a scalar, broadcast into its row
         # not filled: only rows already recorded are ever read (result() takes the first n)
         self._data = np.empty((info.n_rows, len(self.columns)))
         self._n = 0
         self.outcome = None
 
     def on_step(self, k: int, row) -> None:
-        if self._index is None:
-            self._data[k] = row
-        elif self._pick is not None:
-            self._data[k] = self._pick(row)
-        else:
-            self._data[k] = row[self._index[0]]
+        self._data[k] = row if self._pick is None else self._pick(row)
         self._n = k + 1
 
     def on_rows(self, k0: int, block: np.ndarray) -> None:

@@ -20,7 +20,7 @@ from faults.fixtures import (  # noqa: F401
     faulty_mapping_path,
     faulty_scenario,
 )
-from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path  # noqa: F401
+from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path, wrong_sign_mapping  # noqa: F401
 
 from controller import aot
 from cosim.fmu_build import build_fmu

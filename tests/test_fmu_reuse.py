@@ -18,8 +18,8 @@ from fmpy import fmi2, fmi3
 
 from cosim.errors import FmuError
 from cosim.fmi import FmuPlant, describe_fmu, extract_fmu
-from cosim.fmi.archive import forget_shared_extraction
-from cosim.fmi.calls import fmpy_class
+from cosim.fmi.extraction import forget_shared_extraction
+from cosim.fmi.fmpy_loading import fmpy_class
 
 
 def _copy_with_description(source, target, edit):
@@ -151,9 +151,9 @@ def test_a_file_changed_within_a_tick_of_the_file_systems_clock_is_seen_by_its_s
 
     path = tmp_path / "plant.fmu"
     shutil.copy(fmu2_path, path)
-    frozen = archive._file_signature(path)
+    frozen = archive.file_signature(path)
     # a coarse clock: the rewrite below leaves the times (and here the size) as they were
-    monkeypatch.setattr(archive, "_file_signature", lambda p: frozen)
+    monkeypatch.setattr(archive, "file_signature", lambda p: frozen)
     first, _ = describe_fmu(path)
     folder = extract_fmu(path, shared=True).directory
     shutil.copy(vendor_fmu_path, path)

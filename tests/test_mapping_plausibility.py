@@ -96,13 +96,7 @@ def test_model_findings_name_a_scaled_input():
     assert len(findings) == 1 and findings[0].startswith("inputs.u:") and "factor 1000" in findings[0]
 
 
-def _wrong_sign_scenario(vendor_fmu_path, vendor_mapping_path, tmp_path):
-    text = vendor_mapping_path.read_text().replace(
-        'theta = { variable = "phi_deg", scale = 0.017453292519943295 }',
-        'theta = { variable = "phi_deg", scale = -0.017453292519943295 }',
-    )
-    assert text != vendor_mapping_path.read_text()
-    (tmp_path / "mapping.toml").write_text(text)
+def _wrong_sign_scenario(vendor_fmu_path, wrong_sign_mapping, tmp_path):
     scenario = tmp_path / "s.toml"
     scenario.write_text(f'''
 [simulation]
@@ -110,7 +104,7 @@ stop = 0.1
 step = 0.01
 [plant]
 fmu = "{vendor_fmu_path}"
-mapping = "mapping.toml"
+mapping = "{wrong_sign_mapping.name}"
 [controller]
 method = "lqr"
 [output]
@@ -120,10 +114,10 @@ report = false
     return scenario
 
 
-def test_run_refuses_the_wrong_sign_before_anything_runs(vendor_fmu_path, vendor_mapping_path, tmp_path):
+def test_run_refuses_the_wrong_sign_before_anything_runs(vendor_fmu_path, wrong_sign_mapping, tmp_path):
     import cosim.cli
 
-    scenario = _wrong_sign_scenario(vendor_fmu_path, vendor_mapping_path, tmp_path)
+    scenario = _wrong_sign_scenario(vendor_fmu_path, wrong_sign_mapping, tmp_path)
     out = tmp_path / "out"
     code = cosim.cli.main(["run", str(scenario), "-o", str(out), "-q", "--no-isolation"])
     assert code == 2
@@ -139,12 +133,12 @@ def test_run_refuses_the_wrong_sign_before_anything_runs(vendor_fmu_path, vendor
 
 
 def test_an_isolated_run_prints_the_warning_of_a_mapping_accepted_on_purpose(
-    vendor_fmu_path, vendor_mapping_path, tmp_path, capsys
+    vendor_fmu_path, wrong_sign_mapping, tmp_path, capsys
 ):
     """The default, isolated cosim run: the child's warning reaches the user's stderr, as in process."""
     import cosim.cli
 
-    scenario = _wrong_sign_scenario(vendor_fmu_path, vendor_mapping_path, tmp_path)
+    scenario = _wrong_sign_scenario(vendor_fmu_path, wrong_sign_mapping, tmp_path)
     code = cosim.cli.main(
         ["run", str(scenario), "-o", str(tmp_path / "out"), "-q", "--set", 'plant.plausibility="warn"']
     )

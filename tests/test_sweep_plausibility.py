@@ -19,13 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CAMPAIGN = ROOT / "scenarios" / "robustness-s1.toml"
 
 
-def _wrong_sign_sweep(vendor_fmu_path, vendor_mapping_path, tmp_path) -> Path:
-    text = vendor_mapping_path.read_text().replace(
-        'theta = { variable = "phi_deg", scale = 0.017453292519943295 }',
-        'theta = { variable = "phi_deg", scale = -0.017453292519943295 }',
-    )
-    assert text != vendor_mapping_path.read_text()
-    (tmp_path / "mapping.toml").write_text(text)
+def _wrong_sign_sweep(vendor_fmu_path, wrong_sign_mapping, tmp_path) -> Path:
     scenario = tmp_path / "sweep.toml"
     scenario.write_text(f'''
 [simulation]
@@ -33,7 +27,7 @@ stop = 0.1
 step = 0.01
 [plant]
 fmu = "{vendor_fmu_path}"
-mapping = "mapping.toml"
+mapping = "{wrong_sign_mapping.name}"
 [controller]
 method = "lqr"
 [sweep]
@@ -76,10 +70,10 @@ def test_the_campaign_checks_its_nominal_scenario_once_for_the_samples_it_covers
     assert off.plausibility is None and off.plausibility_covers == [False, False]
 
 
-def test_a_wrong_sign_refuses_the_campaign_before_anything_runs(vendor_fmu_path, vendor_mapping_path, tmp_path, capsys):
+def test_a_wrong_sign_refuses_the_campaign_before_anything_runs(vendor_fmu_path, wrong_sign_mapping, tmp_path, capsys):
     from cosim.cli import main
 
-    scenario = _wrong_sign_sweep(vendor_fmu_path, vendor_mapping_path, tmp_path)
+    scenario = _wrong_sign_sweep(vendor_fmu_path, wrong_sign_mapping, tmp_path)
     with pytest.raises(MappingError, match=r"nominal scenario.*\n  - outputs\.theta"):
         prepare_sweep(scenario, params=[])
     out = tmp_path / "out"

@@ -5,8 +5,13 @@ Modules, by role
 :mod:`~cosim.fmi.archive`
     Check an ``.fmu`` file before anything runs (zip integrity, safe entry names,
     size / entry-count / compression-ratio caps, ``modelDescription.xml``, FMI
-    version, a binary for this platform), describe it (:class:`FmuInfo`, SHA-256),
-    extract it into a private temporary folder.
+    version, a binary for this platform) and describe it (:class:`FmuInfo`, SHA-256),
+    once per process and file.
+:mod:`~cosim.fmi.extraction`
+    Unpack it into a private temporary folder, or the one folder a process shares
+    for that file (a run's linearisation and plant, a sweep child's samples).
+:mod:`~cosim.fmi.fmpy_loading`
+    fmpy's FMU classes with their function prototypes worked out once per class.
 :mod:`~cosim.fmi.mapping`
     :class:`SignalMap` (one master signal on one FMU variable, ``SI = scale *
     fmu_value + offset``; :meth:`SignalMap.parse` reads ``"name"`` or
@@ -60,15 +65,14 @@ and the FMU's last log lines, and the plant stays safe to ``close()``.
 
 from cosim.fmi.archive import (
     ArchiveLimits,
-    ExtractedFmu,
     FmuInfo,
     binary_platform_dir,
     describe_fmu,
-    extract_fmu,
     inspect_fmu,
     sha256_of_file,
 )
 from cosim.fmi.calls import Fmi2Calls, Fmi3Calls, FmiCalls, FmuLog, FmuWarning, ModelExchangeCalls, status_label
+from cosim.fmi.extraction import ExtractedFmu, extract_fmu
 from cosim.fmi.linearize import linearize_fmu
 from cosim.fmi.mapping import PlantMapping, ResolvedMapping, SignalMap, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError

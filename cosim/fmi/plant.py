@@ -38,9 +38,10 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
-from cosim.fmi.archive import ArchiveLimits, ExtractedFmu, FmuInfo, extract_fmu, forget_shared_extraction
+from cosim.fmi.archive import ArchiveLimits, FmuInfo
 from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label, value_reference_array
 from cosim.fmi.cs_step import CoSimulationStep, StepFailed
+from cosim.fmi.extraction import ExtractedFmu, extract_fmu, forget_shared_extraction
 from cosim.fmi.mapping import PlantMapping, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 from cosim.plant import MASTER_OUTPUTS

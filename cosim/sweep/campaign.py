@@ -195,7 +195,7 @@ def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | Non
     """
     from cosim.assemble import design_model, plant_mapping
     from cosim.fmi import inspect_fmu
-    from cosim.fmi.archive import forget_shared_extraction
+    from cosim.fmi.extraction import forget_shared_extraction
     from cosim.plausibility import check_plausibility, initial_operating_point
 
     if base_scenario.plant.plausibility == "off":
