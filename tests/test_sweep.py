@@ -270,3 +270,19 @@ def test_the_local_cluster_serves_no_http_on_8787_nor_beyond_loopback():
         holder.close()
     assert hosts == {"127.0.0.1"}
     assert not [w for w in caught if "8787" in str(w.message)]
+
+
+@pytest.mark.parametrize("workers", [1, 2, 3, 8])
+def test_batches_cover_every_sample_shrink_to_single_samples_and_stay_single_for_small_campaigns(workers):
+    from cosim.sweep.engine import LARGEST_BATCH, plan_batches
+
+    assert plan_batches(0, workers) == []
+    assert plan_batches(4 * workers - 1, workers) == [1] * (4 * workers - 1)  # under 4 per worker: as before
+    for n in range(1, 400, 7):
+        sizes = plan_batches(n, workers)
+        assert sum(sizes) == n
+        assert all(1 <= size <= LARGEST_BATCH for size in sizes)
+        assert sizes == sorted(sizes, reverse=True)
+        # the work left behind each task is at least twice the task for every worker: no long wait at the end
+        for i, size in enumerate(sizes):
+            assert size == 1 or sum(sizes[i + 1 :]) >= (2 * workers - 1) * size

@@ -248,6 +248,43 @@ def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
     assert len(lines) == 4
 
 
+def test_a_batch_streams_its_samples_and_a_rerun_after_its_worker_died_journals_each_once(scenario, tmp_path):
+    """8 samples on 2 workers go out as tasks of [2, 1, 1, 1, 1, 1, 1] samples. Sample 0's
+    record must arrive while its batch is still running (streamed, not at the batch's end);
+    its worker is then killed, the batch runs again elsewhere, and sample 0's second
+    record is not journaled again."""
+    from cosim.sweep import prepare_sweep, run_sweep
+    from cosim.sweep.engine import plan_batches
+
+    assert plan_batches(8, 2) == [2, 1, 1, 1, 1, 1, 1]
+    prepared = prepare_sweep(
+        scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2], samples=8, seed=5
+    )
+    state: dict = {}
+
+    def on_client(client) -> None:
+        state["client"] = client
+
+    def on_record(line) -> None:
+        if line["index"] != 0 or "killed" in state:
+            return
+        client = state["client"]
+        holders = [
+            address for address, keys in client.processing().items() if any(k.startswith("samples-0-") for k in keys)
+        ]
+        state["batch_running"] = bool(holders)
+        if holders:
+            state["killed"] = client.run(os.getpid)[holders[0]]
+            os.kill(state["killed"], signal.SIGKILL)
+
+    outcome = run_sweep(prepared, tmp_path / "sweep", jobs=2, on_client=on_client, on_record=on_record)
+    assert state.get("batch_running") is True, "sample 0 was journaled only once its batch had ended"
+    assert "killed" in state
+    assert outcome.completed == 8 and outcome.failed == 0 and outcome.missing == 0
+    keys = [json.loads(line)["key"] for line in (tmp_path / "sweep" / "journal.jsonl").read_text().splitlines()]
+    assert sorted(keys) == sorted(set(prepared.keys)) and len(keys) == 8
+
+
 def test_a_sobol_campaign_through_the_cli_writes_the_indices_of_its_own_runs(scenario, tmp_path):
     out = tmp_path / "sobol"
     params = ["reference.offset=uniform(-0.05, 0.05)", "controller.R=uniform(0.5, 2.0)"]

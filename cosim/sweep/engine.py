@@ -27,10 +27,17 @@ from the rows in memory, and a sample that crashes the child keeps its failure r
 (stage, signal, last progress, log tail) but no metrics of its last rows. ``failed`` and
 ``all`` stream the CSV, as ``cosim run`` does.
 
+Samples travel in small batches (:func:`plan_batches`: up to 4 per Dask task, single
+samples at the end of a campaign and in campaigns of under 4 samples per worker), since
+each Dask task costs the cluster's processes about 20 ms of CPU that, on a machine the
+samples keep busy, is taken from them. A worker still sends each sample's record as it
+ends (a Dask event, :func:`run_sample_batch`), and the client journals it then.
+
 A worker process that dies (killed, out of memory) is replaced by its nanny, and
-the scheduler reruns its task elsewhere; a task that kills
-``distributed.scheduler.allowed-failures`` workers becomes a failed row
-(``kind = "worker-lost"``).
+the scheduler reruns its task elsewhere (the samples of it that had finished run again;
+their second records are dropped). A batch that kills
+``distributed.scheduler.allowed-failures`` workers has its unfinished samples rerun one
+per task, and a single sample that does becomes a failed row (``kind = "worker-lost"``).
 """
 
 from __future__ import annotations
@@ -282,6 +289,16 @@ def open_client(*, jobs: int, scheduler: str | None):
             "distributed.scheduler.allowed-failures": 3,
             "distributed.worker.profile.enabled": False,
             "distributed.admin.system-monitor.gil.enabled": False,
+            # Every process of the cluster wakes up on timers while the samples run; on
+            # 2 busy cores each wake-up is taken from a sample. Measured with 0.5 s tasks
+            # on 2 workers: the client (with the scheduler and the nannies) took 28 ms of
+            # CPU per task and each worker 19 ms; 14 and 10 ms with these three. The event
+            # loop's tick (a stall watchdog, every 20 ms by default) still sees a stall of
+            # its 3 s limit; the system monitor feeds only the dashboard; stealing moves
+            # queued tasks between workers, and these tasks are all alike.
+            "distributed.admin.tick.interval": "1s",
+            "distributed.admin.system-monitor.interval": "2s",
+            "distributed.scheduler.work-stealing": False,
             # workers forked from one server process that imported distributed once, not
             # each a new interpreter importing it again (0.8 s of a 2-worker cluster's start)
             "distributed.worker.multiprocessing-method": "forkserver",
@@ -310,42 +327,165 @@ def close_client(client) -> None:
         cluster.close()
 
 
+#: The largest number of samples one Dask task runs (see :func:`plan_batches`).
+LARGEST_BATCH = 4
+
+
+def plan_batches(n_tasks: int, workers: int, *, largest: int = LARGEST_BATCH) -> list[int]:
+    """The sizes of the Dask tasks that run ``n_tasks`` samples on ``workers`` worker threads.
+
+    Each Dask task costs the cluster about 20 ms of CPU (measured here: the scheduler
+    and the client 11-13 ms, the worker 7-8 ms), taken from the samples on a machine
+    whose cores they keep busy: a fifth of a core's time at four 0.25 s samples a
+    second. A task of four samples pays it once. Sizes shrink as the work left does
+    (guided self-scheduling: a task holds at most a quarter of one worker's share of
+    what is left, so the last tasks are single samples and no worker waits long for
+    the other at the end), and a campaign of fewer than 4 samples per worker runs one
+    sample per task, as before.
+
+    Parameters
+    ----------
+    n_tasks : int
+        Samples to run (>= 0).
+    workers : int
+        Worker threads of the cluster (>= 1).
+    largest : int
+        The largest size.
+
+    Returns
+    -------
+    list of int
+        Non-increasing sizes, each in [1, largest], summing to ``n_tasks``.
+    """
+    sizes = []
+    remaining = n_tasks
+    while remaining > 0:
+        size = max(1, min(largest, remaining // (2 * max(1, workers))))
+        sizes.append(size)
+        remaining -= size
+    return sizes
+
+
+def run_sample_batch(tasks: list[Mapping[str, Any]], fmu_bytes: bytes, topic: str) -> list[dict[str, Any]]:
+    """Run ``tasks`` one after the other on this worker (:func:`run_sample_task`); return their records.
+
+    Each record is also sent to the client as soon as its sample ends, as a Dask event
+    on ``topic`` (through the worker's stream to the scheduler, the way its task
+    results go), so the client journals every sample when it finishes, not when the
+    batch does: a ``kill -9`` of the client loses the samples still running, not the
+    finished ones of a running batch.
+    """
+    from distributed import get_worker
+
+    worker = get_worker()
+    records = []
+    for task in tasks:
+        record = run_sample_task(task, fmu_bytes)
+        try:
+            worker.log_event(topic, record)
+        except TypeError:  # not msgpack-able: the client takes it from the batch's result
+            pass
+        records.append(record)
+    return records
+
+
+def _lost_record(task: Mapping[str, Any], exc: BaseException) -> dict[str, Any]:
+    """The failed row of a sample whose task never returned (its workers died)."""
+    return {
+        "index": task["index"],
+        "key": task["key"],
+        "status": "failed",
+        "timing": {},
+        "files": {},
+        "failure": {
+            "kind": "worker-lost",
+            "stage": None,
+            "message": f"{type(exc).__name__}: {exc}",
+            "signal": None,
+            "signal_number": None,
+            "returncode": None,
+            "last_time": None,
+            "last_step": None,
+            "error_type": type(exc).__name__,
+            "log_tail": [],
+        },
+    }
+
+
 def run_tasks(
     client, tasks: Iterable[Mapping[str, Any]], fmu_bytes: bytes, on_record: Callable[[dict[str, Any]], None]
 ) -> None:
-    """Submit every task, call ``on_record`` in this thread as each finishes (any order)."""
-    from distributed import as_completed
+    """Run every task; call ``on_record`` in this thread once per sample, as each finishes (any order).
 
+    The samples go to the cluster in batches (:func:`plan_batches`,
+    :func:`run_sample_batch`). A sample's record arrives as its worker's event; a
+    batch that ends with samples whose event did not arrive gives them from its
+    result. A batch that is rerun after its worker died runs its finished samples
+    again, and their second records are dropped here (one journal line per sample).
+    A batch whose workers all died (``KilledWorker``) has its unfinished samples run
+    again one per task, so that only a sample that kills workers itself ends as a
+    ``worker-lost`` row.
+    """
+    import queue
+    import uuid
+
+    work = [dict(task) for task in tasks]
+    if not work:
+        return
     fmu_future = client.scatter(fmu_bytes, broadcast=True, hash=True)
-    futures = {}
-    for task in tasks:
+    topic = f"cosim-sweep-{uuid.uuid4().hex}"
+    arrivals: queue.SimpleQueue = queue.SimpleQueue()
+    client.subscribe_topic(topic, lambda event: arrivals.put(("sample", event[1])))
+    pending: dict[Any, list[dict[str, Any]]] = {}
+
+    def submit(batch: list[dict[str, Any]]) -> None:
+        first = batch[0]
         future = client.submit(
-            run_sample_task, dict(task), fmu_future, key=f"sample-{task['index']}-{task['key']}", pure=False
+            run_sample_batch,
+            batch,
+            fmu_future,
+            topic,
+            key=f"samples-{first['index']}-{first['key']}-{len(batch)}",
+            pure=False,
         )
-        futures[future] = task
-    for future in as_completed(futures):
-        task = futures[future]
-        try:
-            record = future.result()
-        except Exception as exc:  # KilledWorker (the sample killed its workers), a lost task
-            record = {
-                "index": task["index"],
-                "key": task["key"],
-                "status": "failed",
-                "timing": {},
-                "files": {},
-                "failure": {
-                    "kind": "worker-lost",
-                    "stage": None,
-                    "message": f"{type(exc).__name__}: {exc}",
-                    "signal": None,
-                    "signal_number": None,
-                    "returncode": None,
-                    "last_time": None,
-                    "last_step": None,
-                    "error_type": type(exc).__name__,
-                    "log_tail": [],
-                },
-            }
-        on_record(record)
-        future.release()
+        pending[future] = batch
+        future.add_done_callback(lambda done: arrivals.put(("batch", done)))
+
+    workers = sum(client.nthreads().values()) or 1
+    start = 0
+    for size in plan_batches(len(work), workers):
+        submit(work[start : start + size])
+        start += size
+    recorded: set[str] = set()
+
+    def keep(record: dict[str, Any]) -> None:
+        if record["key"] not in recorded:
+            recorded.add(record["key"])
+            on_record(record)
+
+    try:
+        while pending:
+            try:
+                kind, item = arrivals.get(timeout=1.0)
+            except queue.Empty:
+                continue
+            if kind == "sample":
+                keep(item)
+                continue
+            batch = pending.pop(item, None)
+            if batch is None:
+                continue
+            unrecorded = [task for task in batch if task["key"] not in recorded]
+            if unrecorded:
+                try:
+                    for record in item.result():
+                        keep(record)
+                except Exception as exc:  # KilledWorker (its workers died), a lost task
+                    if len(batch) > 1:
+                        for task in unrecorded:
+                            submit([task])
+                    else:
+                        keep(_lost_record(batch[0], exc))
+            item.release()
+    finally:
+        client.unsubscribe_topic(topic)
