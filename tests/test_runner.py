@@ -43,17 +43,30 @@ def test_child_is_reused_across_successful_jobs_and_errors():
     assert "the controller divided by zero" in failure.message and "ZeroDivisionError" in failure.traceback
 
 
-def test_the_parent_builds_the_compiled_kernels_before_it_starts_a_child(monkeypatch):
-    # a child that built them itself (up to a minute) would be killed as hung by the watchdog
+def test_the_parent_builds_the_compiled_kernels_before_the_child_gets_a_job(monkeypatch):
+    # a child that built them itself (up to a minute) would be killed as hung by the watchdog;
+    # the child is spawned first, so that its start overlaps the parent's check
     from controller.aot import AotModule
 
     events = []
-    monkeypatch.setattr(AotModule, "ensure_built", lambda module: events.append(module.name) or True)
-    with Runner() as runner:
+    runner = Runner()
+
+    def ensure_built(module):
+        events.append((module.name, runner.pid is not None))
+        return True
+
+    monkeypatch.setattr(AotModule, "ensure_built", ensure_built)
+    with runner:
         runner.start()
-        events.append(f"child {runner.pid}")
-    assert events[:2] == ["cartpendulum_controller_kernels", "cartpendulum_loop_kernels"]
-    assert events[2].startswith("child ") and len(events) == 3
+        events.append(("started", runner.pid is not None))
+        assert runner.run(f"{JOBS}:modules_loaded", []).ok
+        events.append(("job done", True))
+    assert events == [
+        ("cartpendulum_controller_kernels", True),
+        ("cartpendulum_loop_kernels", True),
+        ("started", True),
+        ("job done", True),
+    ]
 
 
 def test_a_started_runner_preloads_its_modules_before_the_first_job():

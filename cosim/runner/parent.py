@@ -56,8 +56,8 @@ _LOG_SETTLE = 5.0
 
 def _ensure_kernels_built() -> None:
     """Build the project's compiled kernels (:mod:`controller.aot`) here, before a child
-    starts: a child that built them itself, for up to a minute, would be taken for hung
-    by the stall watchdog. A few milliseconds when they are built; a failed build is left
+    gets its first job: a child that built them itself, for up to a minute, would be taken
+    for hung by the stall watchdog. A few milliseconds when they are built; a failed build is left
     to the child, which warns and runs numba's JIT instead."""
     from controller.kernel_layout import CONTROLLER_KERNELS
     from cosim.compiled_loop import LOOP_KERNELS
@@ -153,7 +153,6 @@ class Runner:
             self._start()
 
     def _start(self) -> None:
-        _ensure_kernels_built()
         request_r, request_w = os.pipe()
         reply_r, reply_w = os.pipe()
         cell = ProgressCell.create()
@@ -193,6 +192,15 @@ class Runner:
             target=self._pump_log, args=(self._proc.stdout,), daemon=True, name=f"runner-log-{self._proc.pid}"
         )
         self._log_thread.start()
+        # After the spawn, so that the child's interpreter starts and imports while this
+        # process checks the kernels' build key (0.1-0.3 s), but before any job is sent:
+        # a child whose job waited for a build would look hung to the stall watchdog. A
+        # child that loads them meanwhile waits on their build lock, as this process would.
+        try:
+            _ensure_kernels_built()
+        except BaseException:
+            self._kill()
+            raise
 
     def _pump_log(self, stream) -> None:
         for raw in iter(stream.readline, b""):
