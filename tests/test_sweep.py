@@ -286,3 +286,94 @@ def test_batches_cover_every_sample_shrink_to_single_samples_and_stay_single_for
         # the work left behind each task is at least twice the task for every worker: no long wait at the end
         for i, size in enumerate(sizes):
             assert size == 1 or sum(sizes[i + 1 :]) >= (2 * workers - 1) * size
+
+
+class _FakeFuture:
+    """What run_tasks uses of a distributed Future, already done."""
+
+    def __init__(self, value=None, error=None):
+        self.value, self.error = value, error
+
+    def add_done_callback(self, callback):
+        callback(self)
+
+    def result(self):
+        if self.error is not None:
+            raise self.error
+        return self.value
+
+    def release(self):
+        pass
+
+
+class _FakeClient:
+    """What run_tasks uses of a distributed Client: each batch "runs" at once, in order.
+
+    A batch holding an index of ``kills`` fails as a KilledWorker would (its events never
+    sent); ``repeat_events`` sends each event twice (a batch rerun after its worker died)."""
+
+    def __init__(self, *, kills=(), repeat_events=False):
+        self.kills, self.repeat_events = set(kills), repeat_events
+        self.submitted = []
+        self.handler = None
+
+    def scatter(self, data, **options):
+        return "fmu-future"
+
+    def subscribe_topic(self, topic, handler):
+        self.handler = handler
+
+    def unsubscribe_topic(self, topic):
+        self.handler = None
+
+    def nthreads(self):
+        return {"tcp://a": 1, "tcp://b": 1}
+
+    def submit(self, function, batch, fmu, topic, *, key, pure):
+        self.submitted.append(([task["index"] for task in batch], topic))
+        if self.kills & {task["index"] for task in batch}:
+            return _FakeFuture(error=RuntimeError("KilledWorker: the workers died"))
+        records = [{"index": t["index"], "key": t["key"], "status": "completed", "files": {}} for t in batch]
+        if topic is not None:
+            for record in records * (2 if self.repeat_events else 1):
+                self.handler((0.0, record))
+        return _FakeFuture(value=records)
+
+
+def _tasks(n, timeseries="none"):
+    return [{"index": i, "key": f"k{i:02d}", "timeseries": timeseries} for i in range(n)]
+
+
+def test_lean_samples_go_in_batches_streamed_as_events_and_each_is_recorded_once():
+    from cosim.sweep.engine import plan_batches, run_tasks
+
+    client, seen = _FakeClient(repeat_events=True), []
+    run_tasks(client, _tasks(16), b"fmu", seen.append)
+    assert [len(indices) for indices, _ in client.submitted] == plan_batches(16, 2)
+    assert all((topic is None) == (len(indices) == 1) for indices, topic in client.submitted)
+    assert sorted(record["index"] for record in seen) == list(range(16))  # once each, events repeated or not
+
+
+def test_samples_that_ship_a_timeseries_go_one_per_task_without_events():
+    from cosim.sweep.engine import run_tasks
+
+    for timeseries in ("failed", "all"):
+        client, seen = _FakeClient(), []
+        run_tasks(client, _tasks(16, timeseries), b"fmu", seen.append)
+        assert client.submitted == [([i], None) for i in range(16)]
+        assert sorted(record["index"] for record in seen) == list(range(16))
+
+
+def test_a_batch_whose_workers_died_reruns_one_sample_per_task_and_only_the_killer_is_lost():
+    from cosim.sweep.engine import run_tasks
+
+    client, seen = _FakeClient(kills={2}), []
+    run_tasks(client, _tasks(16), b"fmu", seen.append)
+    first = client.submitted[0][0]
+    assert 2 in first and len(first) > 1
+    assert all(([i], None) in client.submitted for i in first)  # each rerun alone
+    by_index = {record["index"]: record for record in seen}
+    assert sorted(by_index) == list(range(16)) and len(seen) == 16
+    assert by_index[2]["status"] == "failed" and by_index[2]["failure"]["kind"] == "worker-lost"
+    assert "KilledWorker" in by_index[2]["failure"]["message"]
+    assert all(record["status"] == "completed" for index, record in by_index.items() if index != 2)

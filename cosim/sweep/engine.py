@@ -27,8 +27,9 @@ from the rows in memory, and a sample that crashes the child keeps its failure r
 (stage, signal, last progress, log tail) but no metrics of its last rows. ``failed`` and
 ``all`` stream the CSV, as ``cosim run`` does.
 
-Samples travel in small batches (:func:`plan_batches`: up to 4 per Dask task, single
-samples at the end of a campaign and in campaigns of under 4 samples per worker), since
+Lean samples (``--timeseries none``, the default) travel in small batches
+(:func:`plan_batches`: up to 4 per Dask task, single samples at the end of a campaign
+and in campaigns of under 4 samples per worker), since
 each Dask task costs the cluster's processes about 20 ms of CPU that, on a machine the
 samples keep busy, is taken from them. A worker still sends each sample's record as it
 ends (a Dask event, :func:`run_sample_batch`), and the client journals it then.
@@ -366,25 +367,25 @@ def plan_batches(n_tasks: int, workers: int, *, largest: int = LARGEST_BATCH) ->
     return sizes
 
 
-def run_sample_batch(tasks: list[Mapping[str, Any]], fmu_bytes: bytes, topic: str) -> list[dict[str, Any]]:
+def run_sample_batch(tasks: list[Mapping[str, Any]], fmu_bytes: bytes, topic: str | None) -> list[dict[str, Any]]:
     """Run ``tasks`` one after the other on this worker (:func:`run_sample_task`); return their records.
 
-    Each record is also sent to the client as soon as its sample ends, as a Dask event
-    on ``topic`` (through the worker's stream to the scheduler, the way its task
-    results go), so the client journals every sample when it finishes, not when the
-    batch does: a ``kill -9`` of the client loses the samples still running, not the
-    finished ones of a running batch.
+    With a ``topic``, each record is also sent to the client as soon as its sample
+    ends, as a Dask event (through the worker's stream to the scheduler, the way its
+    task results go), so the client journals every sample when it finishes, not when
+    the batch does: a ``kill -9`` of the client loses the samples still running, not
+    the finished ones of a running batch.
     """
-    from distributed import get_worker
-
-    worker = get_worker()
     records = []
     for task in tasks:
         record = run_sample_task(task, fmu_bytes)
-        try:
-            worker.log_event(topic, record)
-        except TypeError:  # not msgpack-able: the client takes it from the batch's result
-            pass
+        if topic is not None:
+            from distributed import get_worker
+
+            try:
+                get_worker().log_event(topic, record)
+            except TypeError:  # not msgpack-able: the client takes it from the batch's result
+                pass
         records.append(record)
     return records
 
@@ -417,10 +418,14 @@ def run_tasks(
 ) -> None:
     """Run every task; call ``on_record`` in this thread once per sample, as each finishes (any order).
 
-    The samples go to the cluster in batches (:func:`plan_batches`,
-    :func:`run_sample_batch`). A sample's record arrives as its worker's event; a
-    batch that ends with samples whose event did not arrive gives them from its
-    result. A batch that is rerun after its worker died runs its finished samples
+    Lean samples (``--timeseries none``: records of about 13 kB) go to the cluster in
+    batches (:func:`plan_batches`, :func:`run_sample_batch`), and a batched sample's
+    record arrives as its worker's event; a batch that ends with samples whose event
+    did not arrive gives them from its result. The scheduler keeps the last events of
+    a topic (``distributed.admin.low-level-log-length``, 1000 by default: about 13 MB
+    of a sweep's lean records, on a scheduler that outlives the sweep). Samples that
+    ship a timeseries.csv, which can weigh megabytes and costs a sample far more than
+    its Dask task, go one per task, as results only. A batch that is rerun after its worker died runs its finished samples
     again, and their second records are dropped here (one journal line per sample).
     A batch whose workers all died (``KilledWorker``) has its unfinished samples run
     again one per task, so that only a sample that kills workers itself ends as a
@@ -444,7 +449,7 @@ def run_tasks(
             run_sample_batch,
             batch,
             fmu_future,
-            topic,
+            topic if len(batch) > 1 else None,  # a single sample's record is its task's result
             key=f"samples-{first['index']}-{first['key']}-{len(batch)}",
             pure=False,
         )
@@ -452,8 +457,9 @@ def run_tasks(
         future.add_done_callback(lambda done: arrivals.put(("batch", done)))
 
     workers = sum(client.nthreads().values()) or 1
+    largest = LARGEST_BATCH if all(task.get("timeseries", "none") == "none" for task in work) else 1
     start = 0
-    for size in plan_batches(len(work), workers):
+    for size in plan_batches(len(work), workers, largest=largest):
         submit(work[start : start + size])
         start += size
     recorded: set[str] = set()
