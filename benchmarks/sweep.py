@@ -11,6 +11,7 @@ This machine is shared: its load drifts within tens of seconds (the same T1 took
 the sweep. The pair is measured ``--repeat`` times (default 3), in alternating
 order (T1 then T2, T2 then T1, ...), and each pair gives its own efficiency
 T1 / (2 T2): the last line is their median, the others are printed too.
+
 A first, untimed 1-worker cluster does what only a process's first cluster does
 (importing distributed, starting the forkserver the workers are forked from), so that
 neither campaign pays it and T1 and T2 start alike.
