@@ -8,7 +8,7 @@ start, every sample, the summary; not the sampling and validation before it).
 
 This machine is shared: its load drifts within tens of seconds (the same T1 took
 15 s and 20 s within a minute), so one T1 and one T2 measure the drift as much as
-the sweep. The pair is measured ``--repeat`` times (default 3), in alternating
+the sweep. The pair is measured ``--repeat`` times (default 5), in alternating
 order (T1 then T2, T2 then T1, ...), and each pair gives its own efficiency
 T1 / (2 T2): the last line is their median, the others are printed too.
 
@@ -96,7 +96,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=64)
     parser.add_argument("--stop", type=float, default=60.0, help="simulated seconds per sample")
     parser.add_argument("--ceiling-runs", type=int, default=32, help="runs per plain process for the ceiling")
-    parser.add_argument("--repeat", type=int, default=3, help="pairs of T1 and T2, in alternating order")
+    parser.add_argument("--repeat", type=int, default=5, help="pairs of T1 and T2, in alternating order")
     args = parser.parse_args()
     prepared = prepare_sweep(
         ROOT / "scenarios" / "robustness-s1.toml",

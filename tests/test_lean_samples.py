@@ -130,3 +130,48 @@ def test_metrics_without_temporaries_equal_the_direct_formulas():
     assert metrics["rmse_e_d"] == pytest.approx(np.sqrt(np.mean(rows["e_d"] ** 2)), rel=1e-12)
     rows["e_theta"][5] = math.nan
     assert math.isnan(compute_metrics(rows)["max_overshoot_e_theta"])  # as np.max(np.abs(...))
+
+
+_FIRST_SAMPLE_AFTER_WARM_UP = """
+import json, sys
+from cosim.scenario import load_scenario
+from cosim.sweep.engine import sample_job, warm_up_job
+
+
+class Observer:  # the runner's progress observer, as far as a sample uses it
+    def on_start(self, info): pass
+    def on_step(self, k, row): pass
+    def on_rows(self, k0, block): pass
+    def on_finish(self, outcome): pass
+
+
+class Context:  # the runner's job context, as far as a sample uses it
+    def stage(self, name): pass
+    def observer(self): return Observer()
+
+
+scenario = load_scenario(sys.argv[1], ["simulation.stop=0.5"]).to_dict()
+warm_up_job(None, Context())
+before = set(sys.modules)
+result = sample_job({"scenario": scenario, "out_dir": sys.argv[2], "timeseries": False}, Context())
+print(json.dumps({"status": result["status"], "imported": sorted(set(sys.modules) - before)}))
+"""
+
+
+def test_a_new_childs_warm_up_leaves_its_first_sample_nothing_to_import(tmp_path):
+    """The warm-up job is untimed and the sample is timed by ``--timeout``: a first sample that
+    still imports (the FMU's checks, the compiled loop, lxml: 0.1 s) is timed for them."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    scenario = str(ROOT / "scenarios" / "robustness-s1.toml")
+    done = subprocess.run(
+        [sys.executable, "-c", _FIRST_SAMPLE_AFTER_WARM_UP, scenario, str(tmp_path / "run")],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    answer = json.loads(done.stdout.strip().splitlines()[-1])
+    assert answer == {"status": "completed", "imported": []}

@@ -62,6 +62,28 @@ CONNECT_TIMEOUT_S = 10.0
 TIMESERIES_CHOICES = ("none", "failed", "all")
 
 _RUNNERS: dict[int, Any] = {}  # thread id -> Runner, in each worker process
+#: What a new sample child imports in its warm-up job: everything a sample imports
+#: (measured: a child's first sample took 0.25 s and the next ones 0.12 s, 0.1 s of it
+#: imports of the FMU's checks, the compiled loop and lxml, inside the sample's timeout).
+SAMPLE_IMPORTS = (
+    "controller",
+    "cosim.isolated_run",
+    "cosim.run",
+    "cosim.assemble",
+    "cosim.fmi",
+    "cosim.compiled_loop",
+    "cosim.fmu_build",
+    "cosim.plausibility",
+    "cosim.fmi.kernel_layout",
+    "cosim.fmi.native",
+    "controller.expm_cache",
+    "fmpy",
+    "fmpy.validation",
+    "lxml.etree",
+    "numpy.ctypeslib",
+    "numpy.random",
+    "encodings.cp437",  # zipfile's names
+)
 #: The sample child's environment, changed from the worker's: Dask's nanny sets
 #: MALLOC_TRIM_THRESHOLD_ for its worker's memory accounting (distributed.nanny.
 #: pre-spawn-environ), and in the child, which inherits it, a fixed trim threshold
@@ -130,11 +152,20 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
 
 
 def warm_up_job(payload: Any, context) -> None:
-    """The child's first job: the imports every sample needs, so ``--timeout`` times the sample, not them."""
-    import controller  # noqa: F401
-    import cosim.isolated_run
-    import cosim.run  # noqa: F401
+    """The child's first job: what every sample needs once per process (the imports, the
+    compiled kernels, the package versions of metadata.json), so that ``--timeout`` times
+    the sample, not them."""
+    import importlib
 
+    from controller.kernel_layout import CONTROLLER_KERNELS
+    from cosim.compiled_loop import LOOP_KERNELS
+    from cosim.run_files import package_versions
+
+    for name in SAMPLE_IMPORTS:
+        importlib.import_module(name)
+    for kernels in (CONTROLLER_KERNELS, LOOP_KERNELS):
+        kernels.load()
+    package_versions()
     _echo_fmu_log()
 
 
