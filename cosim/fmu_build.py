@@ -18,7 +18,9 @@ an installed wheel builds the FMU as a checkout does. Builds go to
 checkout's ``build/fmu``, else the user cache, or ``$COSIM_FMU_BUILD_DIR``). A build
 is reused when the SHA-256 of every input (sources, table, CMakeLists, the generating
 modules, FMI version, platform) matches the stamp stored beside the ``.fmu``; a change
-of compiler alone does not trigger a rebuild (``make clean`` does).
+of compiler alone does not trigger a rebuild (``make clean`` does). The ``.fmu`` is
+reproducible: its entries carry a fixed time and mode, so the same inputs compiled
+alike give the same bytes and SHA-256 in any checkout, on any day.
 
 The FMI headers come from fmpy's ``c-code`` folder; an importer rebuilding the FMU
 from ``sources/`` uses its own copy of the (standard) headers.
@@ -146,16 +148,42 @@ def _package(fmi_version: int, table: VariableTable, library: Path, config_h: st
     else:
         model_description = generate_model_description_fmi3(table)
     binary_name = MODEL_IDENTIFIER + _shared_library_suffix()
+    entries: list[tuple[str, bytes | str, int]] = [
+        ("modelDescription.xml", model_description, 0o644),
+        (f"binaries/{_platform_folder(fmi_version)}/{binary_name}", library.read_bytes(), 0o755),
+        *(
+            (f"sources/{name}", (source_dir / "src" / name).read_bytes(), 0o644)
+            for name in source_files(fmi_version) + HEADERS
+        ),
+        ("sources/config.h", config_h, 0o644),
+    ]
+    if fmi_version == 3:
+        entries.append(("sources/buildDescription.xml", generate_build_description_fmi3(), 0o644))
+    entries.append(("documentation/CartPendulum.mo", (source_dir / "CartPendulum.mo").read_bytes(), 0o644))
     with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("modelDescription.xml", model_description)
-        archive.write(library, f"binaries/{_platform_folder(fmi_version)}/{binary_name}")
-        for name in source_files(fmi_version) + HEADERS:
-            archive.write(source_dir / "src" / name, f"sources/{name}")
-        archive.writestr("sources/config.h", config_h)
-        if fmi_version == 3:
-            archive.writestr("sources/buildDescription.xml", generate_build_description_fmi3())
-        archive.write(source_dir / "CartPendulum.mo", "documentation/CartPendulum.mo")
+        for name, data, mode in entries:
+            archive.writestr(_reproducible_entry(name, mode), data)
     return buffer.getvalue()
+
+
+#: The time stamp of every entry of a built FMU: the earliest a ZIP file can hold.
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+def _reproducible_entry(name: str, mode: int) -> zipfile.ZipInfo:
+    """A ZIP entry whose metadata depends on nothing but ``name`` and ``mode``.
+
+    ``ZipFile.write`` stamps an entry with its file's modification time, and ``writestr``
+    of a name with the current time: the same sources built twice (another checkout,
+    another day) gave FMUs of other bytes, hence another SHA-256, and so other sample
+    keys in a sweep (:mod:`cosim.sweep`). With a fixed time and mode, the same inputs
+    (and the same compiler output) give the same ``.fmu``.
+    """
+    entry = zipfile.ZipInfo(name, date_time=_ZIP_EPOCH)
+    entry.compress_type = zipfile.ZIP_DEFLATED
+    entry.create_system = 3  # Unix, so that the mode below is read as one
+    entry.external_attr = (0o100000 | mode) << 16  # a regular file with these permissions
+    return entry
 
 
 def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None, source_dir: Path | str | None = None) -> Path:

@@ -88,6 +88,26 @@ def test_up_to_date_build_is_reused(fmu_path, version, tmp_path):
     assert copy.read_bytes() == fmu_path.read_bytes()
 
 
+def test_the_same_sources_built_elsewhere_and_later_give_the_same_bytes(fmu_path, version, tmp_path, monkeypatch):
+    """A reproducible FMU: another checkout (path, file times), another build folder and
+    another moment of packaging give the project's FMU byte for byte, so its SHA-256 (and
+    a sweep's sample keys, which hash it) do not depend on where or when it was built."""
+    import os
+
+    source = tmp_path / "elsewhere" / "fmu"
+    shutil.copytree(fmu_source_dir(), source)
+    for path in source.rglob("*"):
+        os.utime(path, (1_000_000_000, 1_000_000_000))  # 2001, not the checkout's times
+    monkeypatch.setenv("COSIM_FMU_BUILD_DIR", str(tmp_path / "build"))
+    rebuilt = fmu_build.build_fmu(version, source_dir=source)
+    assert rebuilt != fmu_path and rebuilt.read_bytes() == fmu_path.read_bytes()
+    with zipfile.ZipFile(rebuilt) as archive:
+        for entry in archive.infolist():
+            assert entry.date_time == (1980, 1, 1, 0, 0, 0), entry.filename
+            executable = entry.filename.startswith("binaries/")
+            assert entry.external_attr >> 16 == (0o100755 if executable else 0o100644), entry.filename
+
+
 def test_bad_version_is_a_build_error():
     with pytest.raises(fmu_build.FmuBuildError, match="fmi_version = 4"):
         fmu_build.build_fmu(4)
