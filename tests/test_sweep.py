@@ -312,15 +312,19 @@ class _FakeClient:
     A batch holding an index of ``kills`` fails as a KilledWorker would (its events never
     sent); ``repeat_events`` sends each event twice (a batch rerun after its worker died)."""
 
+    id = "Client-fake"
+
     def __init__(self, *, kills=(), repeat_events=False):
         self.kills, self.repeat_events = set(kills), repeat_events
         self.submitted = []
         self.handler = None
+        self.topics = []
 
     def scatter(self, data, **options):
         return "fmu-future"
 
     def subscribe_topic(self, topic, handler):
+        self.topics.append(topic)
         self.handler = handler
 
     def unsubscribe_topic(self, topic):
@@ -329,14 +333,21 @@ class _FakeClient:
     def nthreads(self):
         return {"tcp://a": 1, "tcp://b": 1}
 
-    def submit(self, function, batch, fmu, topic, *, key, pure):
-        self.submitted.append(([task["index"] for task in batch], topic))
+    def submit(self, function, batch, fmu, channel, *, key, pure):
+        from cosim.sweep.engine import EVENT_RUN
+
+        self.submitted.append(([task["index"] for task in batch], channel))
         if self.kills & {task["index"] for task in batch}:
             return _FakeFuture(error=RuntimeError("KilledWorker: the workers died"))
         records = [{"index": t["index"], "key": t["key"], "status": "completed", "files": {}} for t in batch]
-        if topic is not None:
+        if channel is not None:
+            topic, run = channel
+            assert topic == self.id  # the client's own topic, which the scheduler clears once it has left
+            # what else the scheduler logs under a client's topic, and another sweep's sample
+            self.handler((0.0, {"action": "update-graph", "count": 1}))
+            self.handler((0.0, {EVENT_RUN: "another-run", "record": {**records[0], "key": "other"}}))
             for record in records * (2 if self.repeat_events else 1):
-                self.handler((0.0, record))
+                self.handler((0.0, {EVENT_RUN: run, "record": record}))
         return _FakeFuture(value=records)
 
 
@@ -352,6 +363,7 @@ def test_lean_samples_go_in_batches_streamed_as_events_and_each_is_recorded_once
     assert [len(indices) for indices, _ in client.submitted] == plan_batches(16, 2)
     assert all((topic is None) == (len(indices) == 1) for indices, topic in client.submitted)
     assert sorted(record["index"] for record in seen) == list(range(16))  # once each, events repeated or not
+    assert client.topics == [client.id] and client.handler is None  # unsubscribed at the end
 
 
 def test_samples_that_ship_a_timeseries_go_one_per_task_without_events():

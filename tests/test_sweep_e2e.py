@@ -311,3 +311,111 @@ def test_a_sobol_campaign_through_the_cli_writes_the_indices_of_its_own_runs(sce
         st = 0.5 * np.mean((f_a - f_ab) ** 2) / variance
         assert indices.loc[("u_max", name), "S1"] == pytest.approx(s1, rel=1e-9, abs=1e-12)
         assert indices.loc[("u_max", name), "ST"] == pytest.approx(st, rel=1e-9, abs=1e-12)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _events_holding(client, keys: set[str]) -> int:
+    """How many events the scheduler keeps, in any topic, that carry the record of one of
+    ``keys`` (read on the scheduler: ``Client.get_events()`` of every topic fails on the
+    scheduler's own events that hold a ``WorkerState``)."""
+
+    def count(dask_scheduler, keys=frozenset(keys)) -> int:
+        held = 0
+        for topic in list(dask_scheduler._broker._topics.values()):
+            for _, message in list(topic.events):
+                if isinstance(message, dict):
+                    record = message.get("record", message)
+                    held += isinstance(record, dict) and record.get("key") in keys
+        return held
+
+    return client.run_on_scheduler(count)
+
+
+def test_a_sweep_on_a_running_cluster_needs_no_shared_disk_and_leaves_the_scheduler_none_of_its_records(tmp_path):
+    """The README's commands for other machines: ``dask scheduler``, ``dask worker ADDRESS
+    --nthreads 1`` (two, each in its own folder with its own TMPDIR), then a sweep with
+    ``--scheduler``. The client's folder (scenario, mapping, FMU) is deleted once the
+    campaign is prepared, before any sample runs: the workers get everything through Dask.
+    While the samples run, the scheduler holds their records as events; once the client
+    has gone (and the scheduler's events cleanup delay, 1 s here, has passed), no topic
+    keeps any of them (a long-lived scheduler serving many sweeps)."""
+    import shutil
+
+    from distributed import Client
+
+    from cosim.sweep import prepare_sweep, run_sweep
+    from tests.faults.fixtures import MAPPING_FILE, build_faulty_fmu, write_faulty_scenario
+
+    client_dir = tmp_path / "client"
+    client_dir.mkdir()
+    fmu = shutil.copy(build_faulty_fmu("none"), client_dir / "plant.fmu")
+    mapping = shutil.copy(MAPPING_FILE, client_dir / "mapping.toml")
+    scenario = write_faulty_scenario(Path(fmu), client_dir / "scenario.toml", stop=1.0, step=0.01)
+    scenario.write_text(scenario.read_text().replace(str(MAPPING_FILE), str(mapping)))
+    assert str(MAPPING_FILE) not in scenario.read_text()
+
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(ROOT),
+        "DASK_DISTRIBUTED__SCHEDULER__EVENTS_CLEANUP_DELAY": "1s",
+    }
+    dask = [str(Path(sys.executable).with_name("dask"))]
+    processes = [
+        subprocess.Popen(
+            [*dask, "scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1], "--no-dashboard"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        for i in range(2):
+            folder = tmp_path / f"worker{i}"
+            (folder / "tmp").mkdir(parents=True)
+            processes.append(
+                subprocess.Popen(
+                    [*dask, "worker", address, "--nthreads", "1", "--no-dashboard", "--local-directory", str(folder)],
+                    cwd=folder,
+                    env={**env, "TMPDIR": str(folder / "tmp")},
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+        with Client(address, timeout=30) as observer:
+            observer.wait_for_workers(2, timeout=60)
+            prepared = prepare_sweep(
+                scenario, params=["reference.offset=uniform(-0.05, 0.05)"], overrides=SLOW[1::2], samples=8, seed=3
+            )
+            shutil.rmtree(client_dir)  # nothing of the client's disk is left for a worker to read
+            keys = set(prepared.keys)
+            during: list[int] = []
+            outcome = run_sweep(
+                prepared,
+                tmp_path / "sweep",
+                scheduler=address,
+                on_record=lambda line: during.append(_events_holding(observer, keys)),
+            )
+            assert outcome.completed == 8 and outcome.failed == 0 and outcome.missing == 0
+            assert max(during) > 0  # the batched samples' records went through the scheduler
+            for worker in (tmp_path / "worker0", tmp_path / "worker1"):
+                assert list((worker / "tmp").glob("cosim-sweep-fmus-*/*.fmu")), worker  # each got its own copy
+            deadline = time.monotonic() + 20
+            while _events_holding(observer, keys) and time.monotonic() < deadline:
+                time.sleep(0.25)
+            assert _events_holding(observer, keys) == 0
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in processes:
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()

@@ -398,23 +398,31 @@ def plan_batches(n_tasks: int, workers: int, *, largest: int = LARGEST_BATCH) ->
     return sizes
 
 
-def run_sample_batch(tasks: list[Mapping[str, Any]], fmu_bytes: bytes, topic: str | None) -> list[dict[str, Any]]:
+#: The key of a sample's event that names the :func:`run_tasks` call it belongs to.
+EVENT_RUN = "cosim-sweep-run"
+
+
+def run_sample_batch(
+    tasks: list[Mapping[str, Any]], fmu_bytes: bytes, channel: tuple[str, str] | None
+) -> list[dict[str, Any]]:
     """Run ``tasks`` one after the other on this worker (:func:`run_sample_task`); return their records.
 
-    With a ``topic``, each record is also sent to the client as soon as its sample
-    ends, as a Dask event (through the worker's stream to the scheduler, the way its
-    task results go), so the client journals every sample when it finishes, not when
-    the batch does: a ``kill -9`` of the client loses the samples still running, not
-    the finished ones of a running batch.
+    With a ``channel`` ``(topic, run)``, each record is also sent to the client as soon as
+    its sample ends, as a Dask event ``{EVENT_RUN: run, "record": record}`` under
+    ``topic`` (through the worker's stream to the scheduler, the way its task results
+    go), so the client journals every sample when it finishes, not when the batch does:
+    a ``kill -9`` of the client loses the samples still running, not the finished ones
+    of a running batch.
     """
     records = []
     for task in tasks:
         record = run_sample_task(task, fmu_bytes)
-        if topic is not None:
+        if channel is not None:
             from distributed import get_worker
 
+            topic, run = channel
             try:
-                get_worker().log_event(topic, record)
+                get_worker().log_event(topic, {EVENT_RUN: run, "record": record})
             except TypeError:  # not msgpack-able: the client takes it from the batch's result
                 pass
         records.append(record)
@@ -452,9 +460,13 @@ def run_tasks(
     Lean samples (``--timeseries none``: records of about 13 kB) go to the cluster in
     batches (:func:`plan_batches`, :func:`run_sample_batch`), and a batched sample's
     record arrives as its worker's event; a batch that ends with samples whose event
-    did not arrive gives them from its result. The scheduler keeps the last events of
-    a topic (``distributed.admin.low-level-log-length``, 1000 by default: about 13 MB
-    of a sweep's lean records, on a scheduler that outlives the sweep). Samples that
+    did not arrive gives them from its result. The events go under the client's own
+    topic (``client.id``, where the scheduler also logs what this client does), tagged
+    with this call's run id (other events there are ignored): the scheduler keeps the
+    last 1000 events of a topic (``distributed.admin.low-level-log-length``; about 13 MB
+    of lean records), and clears a client's topic once the client has left (after
+    ``distributed.scheduler.events-cleanup-delay``, an hour by default), so a scheduler
+    that serves many sweeps does not keep them all. Samples that
     ship a timeseries.csv, which can weigh megabytes and costs a sample far more than
     its Dask task, go one per task, as results only. A batch that is rerun after its worker died runs its finished samples
     again, and their second records are dropped here (one journal line per sample).
@@ -469,9 +481,15 @@ def run_tasks(
     if not work:
         return
     fmu_future = client.scatter(fmu_bytes, broadcast=True, hash=True)
-    topic = f"cosim-sweep-{uuid.uuid4().hex}"
+    channel = (str(client.id), uuid.uuid4().hex)
     arrivals: queue.SimpleQueue = queue.SimpleQueue()
-    client.subscribe_topic(topic, lambda event: arrivals.put(("sample", event[1])))
+
+    def on_event(event: tuple[float, Any]) -> None:
+        message = event[1]
+        if isinstance(message, dict) and message.get(EVENT_RUN) == channel[1]:
+            arrivals.put(("sample", message["record"]))
+
+    client.subscribe_topic(channel[0], on_event)
     pending: dict[Any, list[dict[str, Any]]] = {}
 
     def submit(batch: list[dict[str, Any]]) -> None:
@@ -480,7 +498,7 @@ def run_tasks(
             run_sample_batch,
             batch,
             fmu_future,
-            topic if len(batch) > 1 else None,  # a single sample's record is its task's result
+            channel if len(batch) > 1 else None,  # a single sample's record is its task's result
             key=f"samples-{first['index']}-{first['key']}-{len(batch)}",
             pure=False,
         )
@@ -525,4 +543,4 @@ def run_tasks(
                         keep(_lost_record(batch[0], exc))
             item.release()
     finally:
-        client.unsubscribe_topic(topic)
+        client.unsubscribe_topic(channel[0])
