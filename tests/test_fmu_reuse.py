@@ -147,13 +147,13 @@ def test_prototypes_worked_out_once_equal_fmpys_own(version, cls, fmu2_path, fmu
 def test_a_file_changed_within_a_tick_of_the_file_systems_clock_is_seen_by_its_sha256(
     fmu2_path, vendor_fmu_path, tmp_path, monkeypatch
 ):
-    import cosim.fmi.archive as archive
+    import cosim.fmi.file_cache as file_cache
 
     path = tmp_path / "plant.fmu"
     shutil.copy(fmu2_path, path)
-    frozen = archive.file_signature(path)
+    frozen = file_cache.file_signature(path)
     # a coarse clock: the rewrite below leaves the times (and here the size) as they were
-    monkeypatch.setattr(archive, "file_signature", lambda p: frozen)
+    monkeypatch.setattr(file_cache, "file_signature", lambda p: frozen)
     first, _ = describe_fmu(path)
     folder = extract_fmu(path, shared=True).directory
     shutil.copy(vendor_fmu_path, path)
@@ -179,3 +179,24 @@ def test_a_racy_answer_verified_after_the_window_is_trusted_again(fmu2_path, tmp
     describe_fmu(path)
     describe_fmu(path)
     assert len(hashed) == 1  # then trusted by its stat signature (a sweep: every sample)
+
+
+def test_the_file_cache_keeps_its_last_answers_and_misses_a_rewritten_or_missing_file(tmp_path):
+    import os
+
+    from cosim.fmi.file_cache import FileCache
+
+    cache = FileCache(size=2)
+    files = [tmp_path / f"f{i}" for i in range(3)]
+    for i, path in enumerate(files):
+        path.write_bytes(b"x" * (i + 1))
+        cache.store(cache.key(path, "option"), i)
+    assert [cache.get(cache.key(path, "option")) for path in files] == [None, 1, 2]  # the oldest went first
+    assert cache.get(cache.key(files[2], "other option")) is None
+    os.utime(files[2], ns=(1_000_000_000, 1_000_000_000))  # rewritten: another signature
+    assert cache.get(cache.key(files[2], "option")) is None
+    assert cache.key(tmp_path / "missing", "option") is None
+    cache.store(None, 3)  # nothing kept for a file that cannot be stat'ed
+    cache.store(cache.key(files[1], "other option"), 4)
+    cache.forget_path(str(files[1]))
+    assert cache.get(cache.key(files[1], "option")) is None and cache.get(cache.key(files[1], "other option")) is None

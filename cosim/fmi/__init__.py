@@ -10,6 +10,9 @@ Modules, by role
 :mod:`~cosim.fmi.extraction`
     Unpack it into a private temporary folder, or the one folder a process shares
     for that file (a run's linearisation and plant, a sweep child's samples).
+:mod:`~cosim.fmi.file_cache`
+    :class:`~cosim.fmi.file_cache.FileCache`, what the two above keep per process and file (keyed by its path,
+    ``stat`` signature and options).
 :mod:`~cosim.fmi.fmpy_loading`
     fmpy's FMU classes with their function prototypes worked out once per class.
 :mod:`~cosim.fmi.mapping`

@@ -42,20 +42,18 @@ from __future__ import annotations
 import hashlib
 import re
 import stat
-import threading
 import time
 import xml.etree.ElementTree as ET
 import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import Any
 
 import fmpy
 from fmpy.model_description import ModelDescription, ValidationError, read_model_description
 
-from controller.lmi_cache import file_signature
 from cosim.errors import FmuError
+from cosim.fmi.file_cache import FileCache
 
 __all__ = [
     "ArchiveLimits",
@@ -201,7 +199,9 @@ def _unsafe_entry_reason(name: str) -> str | None:
     return None
 
 
-def _open_zip(path: Path) -> zipfile.ZipFile:
+def open_fmu_archive(path: Path) -> zipfile.ZipFile:
+    """``zipfile.ZipFile(path)``, or an FmuError that says why the file is not a readable zip
+    (missing, not a file, not a zip, truncated or corrupted, unreadable)."""
     if not path.exists():
         raise FmuError(f"FMU file {path} does not exist")
     if not path.is_file():
@@ -457,9 +457,8 @@ def _described(
     path: Path, require_binary: bool, validate: bool, limits: ArchiveLimits | None
 ) -> tuple[FmuInfo, ModelDescription]:
     """:func:`describe_fmu` of an already resolved ``path``."""
-    key = _cache_key(path, require_binary, validate, limits)
-    with _CACHE_LOCK:
-        known = _DESCRIPTIONS.get(key) if key is not None else None
+    key = _DESCRIPTIONS.key(path, require_binary, validate, limits)
+    known = _DESCRIPTIONS.get(key)
     if known is not None and key is not None:
         described, read_ns = known
         signature = key[1]
@@ -469,34 +468,18 @@ def _described(
             return described
         verified_ns = time.time_ns()
         if sha256_of_file(path) == described[0].sha256:
-            with _CACHE_LOCK:  # verified now: once now is 2 s past the change, the times suffice
-                _DESCRIPTIONS[key] = (described, verified_ns)
+            # verified now: once now is 2 s past the change, the times suffice
+            _DESCRIPTIONS.store(key, (described, verified_ns))
             return described
     read_ns = time.time_ns()
-    with _open_zip(path) as archive:
+    with open_fmu_archive(path) as archive:
         described = _describe(path, archive, require_binary=require_binary, validate=validate, limits=limits)
-    if key is not None:
-        with _CACHE_LOCK:
-            _remember(_DESCRIPTIONS, key, (described, read_ns))
+    _DESCRIPTIONS.store(key, (described, read_ns))
     return described
 
 
-#: How many FMU files (per option set) a process keeps checked and extracted.
-_CACHE_SIZE = 8
 #: A file read less than this long (ns) after its last change is verified by its
 #: SHA-256 at each later use, not by its stat signature alone ("racy git" entries).
 _RACY_NS = 2_000_000_000
-_CACHE_LOCK = threading.Lock()
-_DESCRIPTIONS: dict[tuple, tuple[tuple[FmuInfo, ModelDescription], int]] = {}
-
-
-def _cache_key(path: Path, *options: Any) -> tuple | None:
-    signature = file_signature(path)
-    return None if signature is None else (str(path), signature, *options)
-
-
-def _remember(cache: dict, key: tuple, value: Any) -> None:
-    cache.pop(key, None)
-    cache[key] = value
-    while len(cache) > _CACHE_SIZE:
-        del cache[next(iter(cache))]
+#: ``(FmuInfo, ModelDescription)`` and the time (ns) they were read or last verified.
+_DESCRIPTIONS = FileCache()

@@ -27,20 +27,13 @@ from typing import Any
 from fmpy.model_description import ModelDescription
 
 from cosim.errors import FmuError
-from cosim.fmi.archive import (
-    _CACHE_LOCK,
-    ArchiveLimits,
-    FmuInfo,
-    _cache_key,
-    _described,
-    _open_zip,
-    _remember,
-    sha256_of_file,
-)
+from cosim.fmi.archive import ArchiveLimits, FmuInfo, describe_fmu, open_fmu_archive, sha256_of_file
+from cosim.fmi.file_cache import FileCache
 
 __all__ = ["ExtractedFmu", "extract_fmu", "forget_shared_extraction"]
 
-_SHARED: dict[tuple, _Extraction] = {}
+#: The shared extraction folders (:class:`_Extraction`), by file and options.
+_SHARED = FileCache()
 
 
 class _Extraction:
@@ -112,10 +105,7 @@ def forget_shared_extraction(fmu_path: str | Path) -> None:
     ``extract_fmu(..., shared=True)`` unpacks the file afresh (the folder itself goes
     once no :class:`ExtractedFmu` uses it). For an FMU left in a state no new
     instance should inherit: a fatal error, an instance that could not be freed."""
-    name = str(Path(fmu_path).expanduser().resolve())
-    with _CACHE_LOCK:
-        for key in [k for k in _SHARED if k[0] == name]:
-            del _SHARED[key]
+    _SHARED.forget_path(str(Path(fmu_path).expanduser().resolve()))
 
 
 def extract_fmu(
@@ -151,22 +141,21 @@ def extract_fmu(
         For each problem listed in the module docstring, and if extraction fails.
     """
     path = Path(fmu_path).expanduser().resolve()
-    info, description = _described(path, require_binary, True, limits)
+    info, description = describe_fmu(path, require_binary=require_binary, limits=limits)
     if shared and not _only_once_per_process(description):
-        key = _cache_key(path, require_binary, limits)
-        with _CACHE_LOCK:
-            folder = _SHARED.get(key) if key is not None else None
+        key = _SHARED.key(path, require_binary, limits)
+        with _SHARED.lock:
+            folder = _SHARED.get(key)
             if folder is None or folder.sha256 != info.sha256 or not folder.directory.is_dir():
                 folder = _Extraction(_unpack(path, info), info.sha256)
-                if key is not None:
-                    _remember(_SHARED, key, folder)
+                _SHARED.store(key, folder)
         return ExtractedFmu(info, description, folder.directory, _folder=folder)
     return ExtractedFmu(info, description, _unpack(path, info))
 
 
 def _unpack(path: Path, info: FmuInfo) -> Path:
     """Unpack the FMU at ``path``, checked as ``info``, into a new temporary folder."""
-    with _open_zip(path) as archive:
+    with open_fmu_archive(path) as archive:
         if info.sha256 != sha256_of_file(path):
             raise FmuError(f"FMU file {path} changed while it was being read; nothing was extracted: try again")
         directory = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{info.model_name}-"))
