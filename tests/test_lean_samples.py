@@ -75,11 +75,14 @@ def test_json_text_is_json_dumps_with_plain_lists_on_one_line():
         "path": Path("/a/b"),
         "nested": [{"k": 1e-05}, [], {}],
         "tuple": (1, 2),
+        "gaps": [1.0, math.nan],
+        "limits": {"low": -math.inf, "high": 2.0},
         7: "key made a string",
     }
     text = json_text(data)
     assert json.loads(text) == json.loads(json.dumps(_json_safe(data), indent=2))
     assert '"vector": [1.5, 2.0]' in text and '"matrix": [\n    [1.0, 0.0],\n    [0.0, 1.0]\n  ]' in text
+    assert '"gaps": [1.0, null]' in text and '"limits": {"low": null, "high": 2.0}' in text
     assert "NaN" not in text and "Infinity" not in text and text.endswith("}\n")
     with pytest.raises(TypeError):
         json_text({"not JSON": object()})
