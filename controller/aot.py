@@ -34,6 +34,9 @@ array); a result is a type, ``none`` or a tuple such as ``(i8, i8, i8)``.
 Builds go to ``$COSIM_KERNEL_BUILD_DIR``, else ``<checkout>/build/kernels`` in a checkout
 (removed by ``make clean``), else the user cache (``$XDG_CACHE_HOME/cartpendulum-cosim/kernels``).
 ``make kernels`` builds them (:mod:`controller.build_kernels`) before ``make run`` and ``make test``.
+Folders given to :func:`add_prebuilt_dir` are searched first for a build of the same key
+(read-only: nothing is built there): an exported controller FMU carries the build of the
+machine it was exported on.
 """
 
 from __future__ import annotations
@@ -57,7 +60,15 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-__all__ = ["AotBuildError", "AotModule", "build_dir", "exclusive_lock", "parse_kernel_type", "user_cache_dir"]
+__all__ = [
+    "AotBuildError",
+    "AotModule",
+    "add_prebuilt_dir",
+    "build_dir",
+    "exclusive_lock",
+    "parse_kernel_type",
+    "user_cache_dir",
+]
 
 #: ``$COSIM_KERNELS=jit`` makes every AotModule load numba's JIT functions instead.
 BACKEND_VARIABLE = "COSIM_KERNELS"
@@ -82,6 +93,25 @@ def build_dir() -> Path:
     if in_checkout:
         return root / "build" / "kernels"
     return user_cache_dir() / "kernels"
+
+
+#: Folders searched for ready builds before :func:`build_dir` (:func:`add_prebuilt_dir`).
+_PREBUILT_DIRS: list[Path] = []
+
+
+def add_prebuilt_dir(folder: str | os.PathLike) -> None:
+    """Search ``folder`` for ready builds (``<name>-<key>/<file>``, as in :func:`build_dir`)
+    before :func:`build_dir`; nothing is ever built or removed there.
+
+    A build is used only where its key matches: the same sources, Python, platform and
+    numba. An exported controller FMU carries the build of the machine it was exported
+    on (:mod:`cosim.export.controller_fmu`), so a target that matches neither builds
+    (a C compiler and up to a minute, inside the importer's first instantiation) nor
+    compiles by JIT; one that does not match builds or falls back as before.
+    """
+    path = Path(folder)
+    if path not in _PREBUILT_DIRS:
+        _PREBUILT_DIRS.append(path)
 
 
 def user_cache_dir() -> Path:
@@ -148,6 +178,15 @@ class AotModule:
         suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
         return build_dir() / f"{self.name}-{self.key()}" / f"{self.name}{suffix}"
 
+    def prebuilt_path(self, path: Path | None = None) -> Path | None:
+        """This build (:meth:`path`, or ``path``) in a folder of :func:`add_prebuilt_dir`, if one holds it."""
+        path = self.path() if path is None else path
+        for folder in _PREBUILT_DIRS:
+            candidate = folder / path.parent.name / path.name
+            if candidate.is_file():
+                return candidate
+        return None
+
     def load(self) -> Any:
         """The built extension (built first if missing), or the JIT table module (see the module docstring)."""
         if os.environ.get(BACKEND_VARIABLE, "").strip().lower() == "jit":
@@ -156,6 +195,7 @@ class AotModule:
         if cached is not None:
             return cached
         path = self.path()
+        path = self.prebuilt_path(path) or path
         if not path.is_file():
             try:
                 self.build(path)

@@ -159,3 +159,24 @@ def test_a_build_publishes_a_loadable_module_and_leaves_nothing_in_tmpdir(tmp_pa
     assert compiled is not kernels and compiled.__name__ == small.name
     for y in (-2.0, -1e-3, 0.0, 0.4, 3.0):
         assert compiled.smooth_sign(y, 0, 2.5, 0.1) == kernels.smooth_sign(y, 0, 2.5, 0.1)
+
+
+def test_a_prebuilt_folder_is_used_only_for_a_build_of_the_same_key(tmp_path, monkeypatch):
+    import shutil
+
+    import controller.aot as aot
+
+    monkeypatch.setattr(aot, "_PREBUILT_DIRS", [])
+    built = CONTROLLER_KERNELS.path()
+    other = tmp_path / "other"  # a build of other sources (another key): never used
+    (other / f"{CONTROLLER_KERNELS.name}-0000000000000000").mkdir(parents=True)
+    shutil.copy2(built, other / f"{CONTROLLER_KERNELS.name}-0000000000000000" / built.name)
+    aot.add_prebuilt_dir(other)
+    assert CONTROLLER_KERNELS.prebuilt_path() is None
+    same = tmp_path / "same"
+    (same / built.parent.name).mkdir(parents=True)
+    shutil.copy2(built, same / built.parent.name / built.name)
+    aot.add_prebuilt_dir(same)
+    aot.add_prebuilt_dir(same)  # once is enough
+    assert aot._PREBUILT_DIRS == [other, same]
+    assert CONTROLLER_KERNELS.prebuilt_path() == same / built.parent.name / built.name

@@ -130,3 +130,59 @@ def test_controller_without_exportable_form_exits_2(tmp_path, capsys):
     assert code == 2
     assert "fmu" in err and "exportable" in err
     assert not (tmp_path / "C.fmu").exists()
+
+
+_FRESH_TARGET = """
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+slave = FMU2Slave(
+    guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c"
+)
+slave.instantiate()
+slave.setupExperiment(startTime=0.0)
+slave.enterInitializationMode()
+slave.exitInitializationMode()
+slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+aot = sys.modules["controller.aot"]
+print(json.dumps({"loaded": {name: m.__file__ for name, m in aot._LOADED.items()}, "numba": "numba" in sys.modules}))
+slave.terminate()
+slave.freeInstance()
+"""
+
+
+def test_the_fmu_carries_this_machines_kernels_and_a_target_like_it_loads_them_without_building(exported, tmp_path):
+    """A target process whose kernel build folders are empty (no checkout, an empty user
+    cache) loads the controller's compiled kernels from the FMU's resources: no build (a
+    C compiler, up to a minute inside the importer's first instantiation), no numba."""
+    import os
+    import subprocess
+    import sys
+
+    from controller.kernel_layout import CONTROLLER_KERNELS
+
+    built = CONTROLLER_KERNELS.path()
+    with zipfile.ZipFile(exported) as archive:
+        shipped = [name for name in archive.namelist() if name.startswith("resources/kernels/")]
+    assert shipped == [f"resources/kernels/{built.parent.name}/{built.name}"]
+    build_dir, cache = tmp_path / "kernel-builds", tmp_path / "cache"
+    env = {**os.environ, "COSIM_KERNEL_BUILD_DIR": str(build_dir), "XDG_CACHE_HOME": str(cache)}
+    env.pop("COSIM_KERNELS", None)
+    done = subprocess.run(
+        [sys.executable, "-c", _FRESH_TARGET, str(exported)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=120,
+        check=True,
+    )
+    answer = json.loads(done.stdout.strip().splitlines()[-1])
+    loaded = answer["loaded"][CONTROLLER_KERNELS.name]
+    assert Path(loaded).parts[-3:] == ("kernels", built.parent.name, built.name), loaded
+    assert Path(loaded).parent.parent.parent.name == "resources"
+    assert not build_dir.exists() and not list(cache.rglob("*kernels*"))  # nothing built (the expm cache is there)
+    assert answer["numba"] is False

@@ -16,7 +16,10 @@ already loaded in the importing process (pythonfmu's binary calls into the proce
 libpython and does not load one itself: importers written in Python, such as fmpy or
 libcosimpy, qualify; a C/C++ importer must preload libpython), with numpy, scipy and
 numba installed. pythonfmu itself, the ``controller`` package and
-``cosim/blocks.py`` are copied into the FMU's resources.
+``cosim/blocks.py`` are copied into the FMU's resources, and so is this machine's build
+of the controller's compiled kernels (``resources/kernels``): a target of the same
+Python, numba and platform loads it as it is, any other builds its own (a C compiler)
+or runs numba's JIT (:mod:`controller.aot`).
 
 Interface: inputs ``d, theta, d_dot, theta_dot`` (m, rad, m/s, rad/s: the plant's
 outputs in SI), outputs ``u`` (N) and the controller's signals under the names it
@@ -27,6 +30,7 @@ controller), and the fixed parameter ``h``. Timing: see the slave's docstring.
 from __future__ import annotations
 
 import json
+import os
 import platform
 import shutil
 import tempfile
@@ -37,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.aot import BACKEND_VARIABLE
 from cosim.errors import CosimError
 from cosim.export import scenario_bridge as bridge
 
@@ -196,12 +201,16 @@ def export_controller_fmu(scenario: Mapping[str, Any], output: str | Path) -> Pa
         (stage / "cosim" / "__init__.py").write_text('"""The part of cosim a controller FMU needs."""\n')
         form_file = stage / "controller_form.json"
         form_file.write_text(json.dumps(form, indent=1) + "\n", encoding="utf-8")
+        project_files = [stage / "controller", stage / "cosim", form_file]
+        kernels = _stage_kernels(stage / "kernels")
+        if kernels is not None:
+            project_files.append(kernels)
         built = Path(tmp) / "Controller.fmu"
         try:
             FmuBuilder.build_FMU(
                 stage / _SLAVE.name,
                 dest=built,
-                project_files=[stage / "controller", stage / "cosim", form_file],
+                project_files=project_files,
                 canHandleVariableCommunicationStepSize=False,
             )
         except Exception as exc:  # pythonfmu raises plain exceptions
@@ -213,6 +222,26 @@ def export_controller_fmu(scenario: Mapping[str, Any], output: str | Path) -> Pa
         shutil.copyfile(built, partial)
         partial.replace(output)
     return output
+
+
+def _stage_kernels(folder: Path) -> Path | None:
+    """Copy this machine's build of the controller's compiled kernels into ``folder``
+    (``<name>-<key>/<file>``, the FMU's ``resources/kernels``); None if there is none.
+
+    The slave hands the folder to :func:`controller.aot.add_prebuilt_dir`: a target with
+    the same Python, numba and platform loads it as it is (no C compiler, no build at
+    the importer's first instantiation); any other builds its own or runs numba's JIT,
+    as an FMU without it would. The build is made here if missing (``make kernels``
+    has made it in a checkout); a machine that cannot build it exports without it.
+    """
+    from controller.kernel_layout import CONTROLLER_KERNELS
+
+    if os.environ.get(BACKEND_VARIABLE, "").strip().lower() == "jit" or not CONTROLLER_KERNELS.ensure_built():
+        return None
+    built = CONTROLLER_KERNELS.path()
+    (folder / built.parent.name).mkdir(parents=True)
+    shutil.copy2(built, folder / built.parent.name / built.name)
+    return folder
 
 
 def _validate(path: Path) -> list[str]:

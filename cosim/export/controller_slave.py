@@ -75,9 +75,12 @@ class CartPendulumController(Fmi2Slave):
         resources = str(Path(self.resources))
         if resources not in sys.path:
             sys.path.insert(0, resources)
-        from controller import make_controller
+        from controller import aot, make_controller
         from controller.baselines import StateFeedbackController
         from cosim.blocks import ReferenceModel, Sinusoid, SinusoidSum
+
+        # the exporting machine's build of the compiled kernels, used where its key fits
+        aot.add_prebuilt_dir(Path(self.resources) / "kernels")
 
         # Instance attributes (not class attributes, which pythonfmu would prefer):
         # the model description's description/author/version come from the form.
