@@ -107,7 +107,8 @@ def add_prebuilt_dir(folder: str | os.PathLike) -> None:
     numba. An exported controller FMU carries the build of the machine it was exported
     on (:mod:`cosim.export.controller_fmu`), so a target that matches neither builds
     (a C compiler and up to a minute, inside the importer's first instantiation) nor
-    compiles by JIT; one that does not match builds or falls back as before.
+    compiles by JIT; one that does not match builds or falls back as before, and so
+    does one where the ready build does not load (a warning says why).
     """
     path = Path(folder)
     if path not in _PREBUILT_DIRS:
@@ -195,7 +196,20 @@ class AotModule:
         if cached is not None:
             return cached
         path = self.path()
-        path = self.prebuilt_path(path) or path
+        prebuilt = self.prebuilt_path(path)
+        if prebuilt is not None:
+            try:
+                module = _import_extension(self.name, prebuilt)
+            except ImportError as exc:  # built elsewhere: e.g. against a newer C library than this one
+                warnings.warn(
+                    f"the ready build of the compiled kernels {self.name!r} at {prebuilt} does not load here "
+                    f"({exc}); using this machine's own build instead",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+            else:
+                _LOADED[self.name] = module
+                return module
         if not path.is_file():
             try:
                 self.build(path)

@@ -180,3 +180,39 @@ def test_a_prebuilt_folder_is_used_only_for_a_build_of_the_same_key(tmp_path, mo
     aot.add_prebuilt_dir(same)  # once is enough
     assert aot._PREBUILT_DIRS == [other, same]
     assert CONTROLLER_KERNELS.prebuilt_path() == same / built.parent.name / built.name
+
+
+_LOAD_BESIDE_A_BROKEN_READY_BUILD = """
+import json, sys, warnings
+import controller.aot as aot
+from controller.kernel_layout import CONTROLLER_KERNELS
+
+aot.add_prebuilt_dir(sys.argv[1])
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    module = CONTROLLER_KERNELS.load()
+print(json.dumps({"file": module.__file__, "warnings": [str(w.message) for w in caught]}))
+"""
+
+
+def test_a_ready_build_that_does_not_load_warns_and_the_machines_own_build_is_used(tmp_path):
+    """A ready build from another machine (an exported FMU's) that this one cannot load, e.g.
+    built against a newer C library: a warning, then this machine's own build, not a crash."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    built = CONTROLLER_KERNELS.path()
+    (tmp_path / built.parent.name).mkdir()
+    (tmp_path / built.parent.name / built.name).write_bytes(b"\x7fELF not a library")
+    done = subprocess.run(
+        [sys.executable, "-c", _LOAD_BESIDE_A_BROKEN_READY_BUILD, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "COSIM_KERNEL_BUILD_DIR": str(built.parent.parent)},
+        check=True,
+    )
+    answer = json.loads(done.stdout.strip().splitlines()[-1])
+    assert answer["file"] == str(built)
+    assert len(answer["warnings"]) == 1 and "does not load here" in answer["warnings"][0]
