@@ -25,15 +25,8 @@ from cosim.assemble import RunParts
 from cosim.errors import PlantTerminated
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, METRIC_UNITS, compute_metrics, extract_T_max, metric_notes
 from cosim.observers import Recorder
-from cosim.results import (
-    FINAL_ROW_NOTE,
-    column_metadata,
-    render_run_figures,
-    write_figures,
-    write_json,
-    write_text,
-    write_timeseries_csv,
-)
+from cosim.report.run_figures import render_run_figures, write_figures
+from cosim.results import FINAL_ROW_NOTE, column_metadata, write_json, write_text, write_timeseries_csv
 from cosim.scenario import Scenario
 
 _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")

@@ -547,7 +547,7 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
     for i, method in enumerate(METHOD_IDS):
         summary = {name: scale.get(name, 1.0) * (0.08 + 0.92 * ((7 * i) % 12) / 11) for name in METRIC_NAMES}
         records.append(RunRecord("paper-s2", method, "completed", None, summary, {}, "x", 0.1))
-    for dpi in (100, 110, 150):  # the tick count depends on it; save_figure writes at 110
+    for dpi in (100, 110, 150):  # the tick count depends on it; save_figure_as writes at 110
         fig = metrics_bar_figure("paper-s2", records)
         fig.set_dpi(dpi)
         canvas = FigureCanvasAgg(fig)

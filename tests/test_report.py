@@ -22,7 +22,7 @@ from cosim.report import (
 )
 from cosim.report.labels import typeset_unit
 from cosim.report.plot import figure_bytes
-from cosim.results import run_figures
+from cosim.report.run_figures import run_figures
 from cosim.run import run_scenario
 from cosim.scenario import validate_scenario
 
@@ -424,7 +424,7 @@ def test_output_formats_dpi_and_width_from_the_scenario(tmp_path):
 def test_fig5_shows_the_bias_in_its_own_panel_and_figures_without_signals_are_left_out():
     """At ±50 N of u, the 0.4 N bias is invisible in the force panel: its own panel's scale
     resolves it. A controller without s and w_hat gets no fig. 3 and 4, a reason instead."""
-    from cosim.results import run_figures
+    from cosim.report.run_figures import run_figures
 
     t = np.linspace(0.0, 10.0, 10_001)
     xi_a = 0.4 + 0.05 * np.sin(t)

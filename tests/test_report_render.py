@@ -15,7 +15,8 @@ import cosim.report.render as render
 from cosim.errors import CosimError
 from cosim.report.plot import figure_bytes, new_figure
 from cosim.report.render import FigureJob, RenderedFigure, helper_processes, render_figures, split_by_weight
-from cosim.results import FIGURE_STEMS, render_run_figures, run_figures
+from cosim.report.run_figures import render_run_figures, run_figures
+from cosim.results import FIGURE_STEMS
 
 forking = pytest.mark.skipif(not hasattr(os, "fork") or sys.platform == "darwin", reason="no fork helper here")
 
@@ -194,7 +195,7 @@ def test_the_environment_variable_and_the_calling_thread_choose_the_processes(mo
 
 def test_a_rendered_figure_is_written_and_inlined_as_its_bytes(tmp_path):
     from cosim.report.page import REPORT_FIGURE_RENDER
-    from cosim.results import write_figures
+    from cosim.report.run_figures import write_figures
 
     result = _result(300)
     result["s"] = np.full_like(result["time"], np.nan)  # no sliding variable: fig. 3 left out, with its reason

@@ -9,7 +9,8 @@ import pytest
 from fmpy.util import read_csv
 
 from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
-from cosim.results import FIGURE_FILES, atomic_open, column_metadata, write_figures, write_json, write_timeseries_csv
+from cosim.report.run_figures import write_figures
+from cosim.results import FIGURE_FILES, atomic_open, column_metadata, write_json, write_timeseries_csv
 
 COLUMNS = BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + ("lambda_min_P",)
 
@@ -183,7 +184,7 @@ def test_weight_estimate_legend_is_outside_the_curves():
     """Fig. 4 style: four weight estimates filling the axes; the legend box lies outside the axes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from cosim.results import one_axis_figure
+    from cosim.report.run_figures import one_axis_figure
 
     t = np.linspace(0.0, 8.0, 801)
     curves = [(0.26 * (i + 1) / 4 * np.tanh(t / 3) + 0.01 * np.sin(5 * t), f"ŵ_{i + 1}", {}) for i in range(4)]

@@ -215,7 +215,7 @@ def run_report_html(
     run: RunFolder, *, figures: bool = True, drawn_figures: Sequence[tuple[str, str, Any]] | None = None
 ) -> str:
     """The HTML of one run folder's report (module docstring); ``drawn_figures``: see :func:`write_report`."""
-    from cosim.results import render_run_figures
+    from cosim.report.run_figures import render_run_figures
 
     metadata, summary = run.metadata, run.summary
     name = run.name
@@ -384,7 +384,7 @@ def write_report(
     drawn_figures : sequence of (stem, title, figure or reason), optional
         A run folder's figures as the caller drew them (for the run's own figure
         files) from the same rows and the scenario's options, so they are not drawn
-        twice: :func:`cosim.results.render_run_figures`' renderings, among them
+        twice: :func:`cosim.report.run_figures.render_run_figures`' renderings, among them
         :data:`REPORT_FIGURE_RENDER`; the SVG bytes are those of a fresh drawing.
     runs : sequence of Path or RunFolder, optional
         The runs of a folder of runs, instead of every run folder found below ``path``

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cosim.metrics import METRIC_UNITS, missing_metric_word
+from cosim.report.plot import save_figure_as
 from cosim.result_folder import read_status
-from cosim.results import save_figure
 from cosim.study.methods import COMPARISON_METHODS
 
 #: Characters per line of the bar chart's notes (12 in of "small" text hold about 200).
@@ -97,7 +97,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         ax.grid(True, alpha=0.3)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
     axes[-1].set_xlabel("time (s)")
-    paths.append(save_figure(fig, out_dir / "overlay_errors.png"))
+    paths.append(save_figure_as(fig, out_dir / "overlay_errors.png"))
 
     fig = Figure(figsize=(9.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 1)
@@ -138,9 +138,9 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         ax.set_xlabel("time (s)")
         ax.grid(True, alpha=0.3)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
-    paths.append(save_figure(fig, out_dir / "overlay_control.png"))
+    paths.append(save_figure_as(fig, out_dir / "overlay_control.png"))
 
-    paths.append(save_figure(metrics_bar_figure(scenario_name, records), out_dir / "metrics_bar.png"))
+    paths.append(save_figure_as(metrics_bar_figure(scenario_name, records), out_dir / "metrics_bar.png"))
     return paths
 
 

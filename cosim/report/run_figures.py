@@ -1,0 +1,272 @@
+"""The paper's Figures 1-5 of a run's result: drawn, rendered to bytes, written.
+
+:func:`run_figure_jobs` says what each figure shows (not drawn yet, so that
+:func:`cosim.report.render.render_figures` can draw them on both cores);
+:func:`render_run_figures` renders them to bytes once for a run's files and its
+report.html; :func:`write_figures` writes ``<stem>.<format>`` files
+(:data:`cosim.results.FIGURE_STEMS`). matplotlib is imported only when a figure is drawn.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.results import FIGURE_STEMS, atomic_open
+
+
+def _new_figure(nrows: int, title: str, height: float, *, width: float = 8.0, dpi: float | None = None):
+    from cosim.report.plot import new_figure
+
+    fig, axes = new_figure(nrows, title=title, width=width, height=height, dpi=dpi)
+    return fig, axes[:, 0]
+
+
+def _has_signal(values) -> bool:
+    return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
+
+
+def one_axis_figure(
+    title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None, width: float = 8.0, dpi: float = 110
+):
+    """One panel (a matplotlib ``Figure``) of ``curves`` ``(values, label, plot options)``
+    against t (s), thinned to the pixels, the legend outside the axes; a note instead when
+    ``missing`` is given and every curve is all NaN (:func:`run_figures` leaves such a
+    figure out instead)."""
+    from cosim.report.plot import pixel_columns, plot_line, style_axis
+
+    fig, axes = _new_figure(1, title, 4.0, width=width, dpi=dpi)
+    ax = axes[0]
+    if missing is not None and not any(_has_signal(values) for values, _, _ in curves):
+        ax.text(0.5, 0.5, missing, ha="center", transform=ax.transAxes)
+    else:
+        n_bins = pixel_columns(fig, dpi=dpi)
+        for values, label, options in curves:
+            plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
+        # outside the axes: inside, four weight estimates or u and u_tilde always hide a curve
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
+    style_axis(ax, ylabel=ylabel, xlabel="time (s)")
+    return fig
+
+
+#: One curve of a figure: ``(values, label, plot options)``.
+_Curve = tuple[Any, str, dict[str, Any]]
+#: One panel of a stacked figure: ``(ylabel, curves, bands)``, a band ``(tolerance, label)``.
+_Panel = tuple[str, list[_Curve], list[tuple[float, str]]]
+
+
+def _stacked_figure(title: str, t, panels, *, width: float, dpi: float, height: float):
+    """Panels ``(ylabel, curves, bands)`` stacked on one time axis, curves ``(values, label, options)``."""
+    from cosim.report.plot import pixel_columns, plot_line, style_axis
+
+    fig, axes = _new_figure(len(panels), title, height, width=width, dpi=dpi)
+    n_bins = pixel_columns(fig, dpi=dpi)
+    for ax, (ylabel, curves, bands) in zip(axes, panels):
+        for values, label, options in curves:
+            plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
+        for tol, label in bands:
+            ax.axhline(tol, color="tab:red", ls="--", lw=0.7, label=label)
+            ax.axhline(-tol, color="tab:red", ls="--", lw=0.7)
+        style_axis(ax, ylabel=ylabel, zero_line=True)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
+    axes[-1].set_xlabel("time (s)")
+    return fig
+
+
+def run_figure_jobs(
+    result,
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+) -> list[tuple[str, str, Any]]:
+    """The paper's Figures 1-5 of a result, not drawn yet, as ``(stem, title, job or reason)``.
+
+    A job is a :class:`cosim.report.render.FigureJob`: ``job.draw()`` draws the figure,
+    ``job.weight`` (1 + its panels) estimates its cost. A figure whose signals the
+    controller does not have (no sliding variable ``s``, no weight estimates
+    ``w_hat_*``: all NaN) has no job; its third entry is the reason (a string), so that
+    callers can say it was left out. Fig. 5 has two panels: u and ũ (the force the
+    plant got), and the actuator bias ξ_a as recorded (= ũ - u without effectiveness
+    loss), which at ±50 N of u would otherwise be invisible.
+    """
+    from cosim.report.render import FigureJob
+
+    suffix = f" ({label})" if label else ""
+    t = np.asarray(result["time"], dtype=float)
+    out: list[tuple[str, str, Any]] = []
+
+    def stacked(title: str, panels: list[_Panel], height: float) -> FigureJob:
+        draw = functools.partial(_stacked_figure, title, t, panels, height=height, width=width, dpi=dpi)
+        return FigureJob(draw, weight=1.0 + len(panels))
+
+    def one_axis(title: str, curves: list[_Curve], ylabel: str) -> FigureJob:
+        return FigureJob(
+            functools.partial(one_axis_figure, title, t, curves, ylabel=ylabel, width=width, dpi=dpi), weight=2.0
+        )
+
+    title = f"Tracking errors{suffix}"
+    panels: list[_Panel] = []
+    for name, sym, unit in (
+        ("e_d", "e_d", "m"),
+        ("e_theta", "e_θ", "rad"),
+        ("e_d_dot", "ė_d", "m/s"),
+        ("e_theta_dot", "ė_θ", "rad/s"),
+    ):
+        bands: list[tuple[float, str]] = []
+        if tolerances is not None and name in ("e_d", "e_theta"):
+            tol = tolerances[0] if name == "e_d" else tolerances[1]
+            bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
+        panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
+    out.append((FIGURE_STEMS[0], title, stacked(title, panels, 8.0)))
+
+    title = f"Trajectory versus reference{suffix}"
+    panels = [
+        (
+            f"{sym} ({unit})",
+            [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{sym}_r (reference)", {"ls": "--"})],
+            [],
+        )
+        for name, sym, unit in (
+            ("d", "d", "m"),
+            ("theta", "θ", "rad"),
+            ("d_dot", "ḋ", "m/s"),
+            ("theta_dot", "θ̇", "rad/s"),
+        )
+    ]
+    out.append((FIGURE_STEMS[1], title, stacked(title, panels, 8.0)))
+
+    title = f"Integral sliding variable{suffix}"
+    if _has_signal(result["s"]):
+        out.append((FIGURE_STEMS[2], title, one_axis(title, [(result["s"], "s (eq. 33)", {})], "s (N·s)")))
+    else:
+        out.append((FIGURE_STEMS[2], title, "left out: this controller has no sliding variable s (its column is NaN)"))
+
+    title = f"RBF weight estimates{suffix}"
+    weights: list[_Curve] = [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)]
+    if any(_has_signal(values) for values, _, _ in weights):
+        out.append((FIGURE_STEMS[3], title, one_axis(title, weights, "ŵ (N)")))
+    else:
+        out.append(
+            (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)")
+        )
+
+    title = f"Control input{suffix}"
+    panels = [
+        (
+            "force (N)",
+            [
+                (result["u"], "u (controller)", {}),
+                (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8}),
+            ],
+            [],
+        ),
+        ("ξ_a (N)", [(result["xi_a"], "ξ_a (actuator bias, eq. 10-11)", {"color": "tab:red"})], []),
+    ]
+    out.append((FIGURE_STEMS[4], title, stacked(title, panels, 5.5)))
+    return out
+
+
+def run_figures(
+    result,
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+) -> list[tuple[str, str, Any]]:
+    """The paper's Figures 1-5 of a result, drawn in this process, as ``(stem, title, figure or
+    reason)``: :func:`run_figure_jobs` with each job's matplotlib ``Figure`` in its place (the
+    plain drawing that :func:`render_run_figures`' bytes are tested against)."""
+    jobs = run_figure_jobs(result, label=label, tolerances=tolerances, width=width, dpi=dpi)
+    return [(stem, title, job if isinstance(job, str) else job.draw()) for stem, title, job in jobs]
+
+
+def render_run_figures(
+    result,
+    renders: Sequence[tuple[str, float]],
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+    processes: int | None = None,
+) -> list[tuple[str, str, Any]]:
+    """The paper's Figures 1-5 of a result rendered to bytes, as ``(stem, title, rendered or reason)``.
+
+    ``renders``: the (format, dpi) pairs every figure is rendered to (a run's files and
+    its report.html's SVG); each figure is drawn once, on both cores where that is safe
+    (:func:`cosim.report.render.render_figures`, ``processes``), and a
+    :class:`cosim.report.render.RenderedFigure` holds its bytes (those of
+    :func:`run_figure_jobs`' figure rendered with :func:`cosim.report.plot.figure_bytes`).
+    """
+    from cosim.report.render import render_figures
+
+    jobs = run_figure_jobs(result, label=label, tolerances=tolerances, width=width, dpi=dpi)
+    drawable = [job for _, _, job in jobs if not isinstance(job, str)]
+    rendered = iter(render_figures(drawable, renders, processes=processes))
+    return [(stem, title, job if isinstance(job, str) else next(rendered)) for stem, title, job in jobs]
+
+
+def write_figures(
+    result: np.ndarray,
+    out_dir: str | os.PathLike,
+    *,
+    label: str = "",
+    tolerances: tuple[float, float] | None = None,
+    formats: Sequence[str] = ("png",),
+    dpi: float = 110,
+    width: float = 8.0,
+    figures: Sequence[tuple[str, str, Any]] | None = None,
+) -> list[Path]:
+    """Draw the paper's Figures 1-5 from a result into ``out_dir``; return the paths.
+
+    Parameters
+    ----------
+    result : structured array or mapping of column -> array
+        The recorded rows.
+    out_dir : path-like
+        Folder of the files ``<stem>.<format>`` (:data:`FIGURE_STEMS`).
+    label : str
+        Appended to the titles (the scenario name).
+    tolerances : (float, float), optional
+        Convergence tolerances on e_d (m) and e_theta (rad), drawn as dashed bands.
+    formats : sequence of str
+        Any of ``"png"``, ``"pdf"``, ``"svg"``.
+    dpi : float
+        Raster resolution (png) and the pixel grid lines are thinned to.
+    width : float
+        Figure width (inches); heights follow the panels.
+    figures : sequence of (stem, title, rendered figure or reason), optional
+        The figures of the same result and options, already rendered by
+        :func:`render_run_figures` with each of ``formats`` at ``dpi`` among its
+        renderings (a run renders its report.html's SVG along); by default rendered
+        here (on both cores where that is safe).
+
+    A figure the controller has no signal for is left out (see :func:`run_figure_jobs`).
+    Uses matplotlib's object API (no pyplot, no global state).
+    """
+    from cosim.report.plot import check_format
+
+    out_dir = Path(out_dir)
+    if len(result["time"]) == 0:
+        return []
+    paths = []
+    if figures is None:
+        renders = [(fmt, dpi) for fmt in formats]
+        figures = render_run_figures(result, renders, label=label, tolerances=tolerances, width=width, dpi=dpi)
+    for stem, _, figure in figures:
+        if isinstance(figure, str):
+            continue
+        for fmt in formats:
+            path = out_dir / f"{stem}.{fmt}"
+            with atomic_open(path, "wb") as handle:
+                handle.write(figure.data(check_format(path, fmt), dpi))
+            paths.append(path)
+    return paths
