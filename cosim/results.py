@@ -279,26 +279,14 @@ def _indented(value: Any, pad: str) -> str:
     inner = pad + "  "
     if isinstance(value, dict):
         if all(type(v) in _PLAIN_LEAVES for v in value.values()):  # e.g. a column's unit and meaning
-            line = _flat_text(value) if all(type(k) is str for k in value) else None
-            if line is None:
-                line = "{" + ", ".join(_encode_string(str(k)) + ": " + _leaf_text(v) for k, v in value.items()) + "}"
+            line = "{" + ", ".join(_encode_string(str(k)) + ": " + _leaf_text(v) for k, v in value.items()) + "}"
             if len(pad) + len(line) <= _ONE_LINE:
                 return line
         items = ",\n".join(inner + _encode_string(str(k)) + ": " + _indented(v, inner) for k, v in value.items())
         return "{\n" + items + "\n" + pad + "}"
     if all(type(v) in _PLAIN_LEAVES for v in value):
-        return _flat_text(value) or "[" + ", ".join(map(_leaf_text, value)) + "]"
+        return "[" + ", ".join(map(_leaf_text, value)) + "]"
     return "[\n" + ",\n".join(inner + _indented(v, inner) for v in value) + "\n" + pad + "]"
-
-
-def _flat_text(value: dict | list) -> str | None:
-    """A list, or a dict with string keys, of plain values on one line, by the json module's C
-    encoder: the text :func:`_leaf_text` would give, faster; None when a value is a
-    non-finite float (null here, which the encoder does not write)."""
-    try:
-        return _compact(value)
-    except ValueError:
-        return None
 
 
 def write_json(path: str | os.PathLike, data: Mapping[str, Any]) -> Path:

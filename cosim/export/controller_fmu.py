@@ -30,7 +30,6 @@ controller), and the fixed parameter ``h``. Timing: see the slave's docstring.
 from __future__ import annotations
 
 import json
-import os
 import platform
 import shutil
 import tempfile
@@ -41,7 +40,6 @@ from typing import Any
 
 import numpy as np
 
-from controller.aot import BACKEND_VARIABLE
 from cosim.errors import CosimError
 from cosim.export import scenario_bridge as bridge
 
@@ -236,9 +234,9 @@ def _stage_kernels(folder: Path) -> Path | None:
     """
     from controller.kernel_layout import CONTROLLER_KERNELS
 
-    if os.environ.get(BACKEND_VARIABLE, "").strip().lower() == "jit" or not CONTROLLER_KERNELS.ensure_built():
-        return None
     built = CONTROLLER_KERNELS.path()
+    if not (CONTROLLER_KERNELS.ensure_built() and built.is_file()):  # a failed build, or COSIM_KERNELS=jit
+        return None
     (folder / built.parent.name).mkdir(parents=True)
     shutil.copy2(built, folder / built.parent.name / built.name)
     return folder

@@ -481,15 +481,15 @@ def run_tasks(
     if not work:
         return
     fmu_future = client.scatter(fmu_bytes, broadcast=True, hash=True)
-    channel = (str(client.id), uuid.uuid4().hex)
+    topic, run = str(client.id), uuid.uuid4().hex
     arrivals: queue.SimpleQueue = queue.SimpleQueue()
 
     def on_event(event: tuple[float, Any]) -> None:
         message = event[1]
-        if isinstance(message, dict) and message.get(EVENT_RUN) == channel[1]:
+        if isinstance(message, dict) and message.get(EVENT_RUN) == run:
             arrivals.put(("sample", message["record"]))
 
-    client.subscribe_topic(channel[0], on_event)
+    client.subscribe_topic(topic, on_event)
     pending: dict[Any, list[dict[str, Any]]] = {}
 
     def submit(batch: list[dict[str, Any]]) -> None:
@@ -498,7 +498,7 @@ def run_tasks(
             run_sample_batch,
             batch,
             fmu_future,
-            channel if len(batch) > 1 else None,  # a single sample's record is its task's result
+            (topic, run) if len(batch) > 1 else None,  # a single sample's record is its task's result
             key=f"samples-{first['index']}-{first['key']}-{len(batch)}",
             pure=False,
         )
@@ -543,4 +543,4 @@ def run_tasks(
                         keep(_lost_record(batch[0], exc))
             item.release()
     finally:
-        client.unsubscribe_topic(channel[0])
+        client.unsubscribe_topic(topic)
