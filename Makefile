@@ -27,7 +27,7 @@ bytecode: $(INSTALLED)
 # The numba kernels compiled ahead of time (controller/aot.py): about a minute once, then
 # every run loads them in milliseconds without numba. A no-op when they are up to date.
 kernels: bytecode
-	$(BIN)/python -m controller.build_kernels controller.kernel_layout:CONTROLLER_KERNELS cosim.compiled_loop:LOOP_KERNELS
+	$(BIN)/python -m controller.build_kernels controller.kernel_layout:CONTROLLER_KERNELS cosim.fmi.kernel_layout:DOPRI5_KERNELS cosim.loop.compiled:LOOP_KERNELS
 
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results
@@ -43,11 +43,12 @@ results: kernels
 chromium:
 	sh tools/install_chromium.sh
 
-# The style is held by the tools (configured in pyproject.toml), then the suite runs.
+# The style and the layers are held by the tools (configured in pyproject.toml), then the suite runs.
 lint: $(INSTALLED)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+	$(BIN)/lint-imports --no-cache
 
 # Two pytest workers (pytest-xdist): most slow tests wait on child processes, timeouts
 # and the browser, so two workers on two cores nearly halve the suite's wall time.

@@ -32,7 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cosim.assemble import fmu_path  # noqa: E402
+from cosim.run.assemble import fmu_path  # noqa: E402
 from cosim.scenario import load_scenario  # noqa: E402
 
 
@@ -66,7 +66,7 @@ def main() -> None:
         f"step_size={sim.step!r}, output_interval={sim.step!r}, fmi_type='CoSimulation', "
         f"start_values={scenario.plant.start_values()!r}, output=['d', 'theta', 'd_dot', 'theta_dot'])\n"
     )
-    cosim = [sys.executable, "-m", "cosim.cli", "run", args.scenario]
+    cosim = [sys.executable, "-m", "cosim.cli.parser", "run", args.scenario]
     with tempfile.TemporaryDirectory() as tmp:
         one_process = {"COSIM_FIGURE_PROCESSES": "1"}
         commands = {

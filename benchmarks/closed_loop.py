@@ -29,9 +29,9 @@ from pathlib import Path
 
 import fmpy
 
-from cosim import assemble
 from cosim.fmi import FmuPlant
-from cosim.observers import Recorder
+from cosim.loop.observers import Recorder
+from cosim.run import assemble
 from cosim.scenario import load_scenario, n_steps
 
 ROOT = Path(__file__).resolve().parents[1]

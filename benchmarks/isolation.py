@@ -2,9 +2,9 @@
 
 Runs paper scenario 1 (``--stop`` s, default 10; no figures) into a result folder:
 
-- in process: :func:`cosim.run.run_scenario` (after one warm-up run, so imports, the
+- in process: :func:`cosim.run.scenario_run.run_scenario` (after one warm-up run, so imports, the
   numba compilation and the FMU extraction cache are paid already);
-- isolated, warm child: :func:`cosim.isolated_run.run_isolated` on a runner whose
+- isolated, warm child: :func:`cosim.run.isolated.run_isolated` on a runner whose
   child already ran one job (what a comparison or a sweep pays per run);
 - isolated, cold child: a fresh runner (what one ``cosim run`` pays: a new
   interpreter importing the stack, compiling the controller).
@@ -26,8 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim.isolated_run import run_isolated
-from cosim.run import run_scenario
+from cosim.run.isolated import run_isolated
+from cosim.run.scenario_run import run_scenario
 from cosim.runner import Runner
 from cosim.scenario import load_scenario
 

@@ -35,7 +35,7 @@ from closed_loop import time_closed_loop, time_open_loop  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 from controller.design import H_PAPER  # noqa: E402
-from cosim.assemble import fmu_path  # noqa: E402
+from cosim.run.assemble import fmu_path  # noqa: E402
 from cosim.scenario import load_scenario, n_steps  # noqa: E402
 
 OUTPUTS = ("d", "theta", "d_dot", "theta_dot")

@@ -63,7 +63,7 @@ def _campaign(prepared, out: Path, jobs: int) -> tuple[float, list[dict]]:
 
 _PLAIN_RUNS = """
 import sys, time
-from cosim.run import run_scenario
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 scenario = load_scenario(sys.argv[1], [f"simulation.stop={sys.argv[2]}"])
 run_scenario(scenario, sys.argv[3], progress=False, timeseries=False)  # warm: imports, numba, LMI cache

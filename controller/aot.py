@@ -385,7 +385,7 @@ def _import_extension(name: str, path: Path) -> ModuleType:
 @contextlib.contextmanager
 def exclusive_lock(lock_path: Path) -> Iterator[None]:
     """Hold an exclusive advisory lock on ``lock_path`` (no-op where fcntl is missing);
-    also what serialises FMU builds (:mod:`cosim.fmu_build`)."""
+    also what serialises FMU builds (:mod:`cosim.plant_fmu.build`)."""
     try:
         import fcntl
     except ImportError:  # Windows: builds are not serialised

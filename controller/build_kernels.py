@@ -3,7 +3,7 @@
 It builds each :class:`~controller.aot.AotModule` named ``package.module:NAME`` on the
 command line that is missing or out of date, and prints where each one is (default:
 :data:`controller.kernel_layout.CONTROLLER_KERNELS`); ``make kernels`` names the
-controller's and the compiled loop's (:data:`cosim.compiled_loop.LOOP_KERNELS`) when
+controller's and the compiled loop's (:data:`cosim.loop.compiled.LOOP_KERNELS`) when
 it installs the project, so a first run loads them at once. With
 ``--compile REPR DIR`` it is the build child of :meth:`controller.aot.AotModule.build`.
 """

@@ -1,6 +1,6 @@
 """A persistent cache of small matrix exponentials (``scipy.linalg.expm``).
 
-The reference model's exact step (:meth:`cosim.blocks.ReferenceModel.trajectory`)
+The reference model's exact step (:meth:`cosim.loop.blocks.ReferenceModel.trajectory`)
 needs ``expm`` of one small matrix per run, and importing ``scipy.linalg`` for it
 costs about 0.6 s of a run that otherwise takes a few seconds. :func:`cached_expm`
 keys each answer by a SHA-256 of the matrix (float64 bytes and shape) and of the

@@ -9,7 +9,7 @@ The public API (imported lazily, so ``import cosim`` stays fast)::
     df = result.dataframe()
 
 :func:`load_scenario`, :class:`Scenario` (:mod:`cosim.scenario`); :func:`run_scenario`,
-:class:`RunResult` (:mod:`cosim.run`); :class:`FmuPlant`, :class:`PlantMapping`,
+:class:`RunResult` (:mod:`cosim.run.scenario_run`); :class:`FmuPlant`, :class:`PlantMapping`,
 :class:`SignalMap` (the FMI layer); :class:`Master` (the loop), :class:`Recorder`
 (an observer); the errors of :mod:`cosim.errors`.
 """
@@ -25,13 +25,13 @@ _LAZY = {
     "load_scenario": "cosim.scenario",
     "validate_scenario": "cosim.scenario",
     "Scenario": "cosim.scenario",
-    "run_scenario": "cosim.run",
-    "RunResult": "cosim.run",
+    "run_scenario": "cosim.run.scenario_run",
+    "RunResult": "cosim.run.scenario_run",
     "FmuPlant": "cosim.fmi",
     "PlantMapping": "cosim.fmi",
     "SignalMap": "cosim.fmi",
-    "Master": "cosim.master",
-    "Recorder": "cosim.observers",
+    "Master": "cosim.loop.master",
+    "Recorder": "cosim.loop.observers",
     "CosimError": "cosim.errors",
     "FmuError": "cosim.errors",
     "FmuBuildError": "cosim.errors",

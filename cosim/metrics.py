@@ -2,7 +2,7 @@
 
 All metrics take the recorded result (a structured array or any mapping of column
 name to 1-D array, one entry per communication point ``t_k = t0 + k h``, the last row
-at ``t_end``; see :mod:`cosim.master`).
+at ``t_end``; see :mod:`cosim.loop.master`).
 
 Definitions
 -----------

@@ -1,6 +1,6 @@
 # Builds the CartPendulum FMU's shared library for one FMI version.
 #
-# cosim/fmu_build.py drives this: it generates config.h (value references, start
+# cosim/plant_fmu/build.py drives this: it generates config.h (value references, start
 # values, GUID) from fmu/variables.toml into CONFIG_DIR, configures with
 #   -DFMI_VERSION=2|3 -DFMI_HEADERS_DIR=<fmpy>/c-code -DCONFIG_DIR=<generated dir>
 # builds the target CartPendulum, and packages the .fmu. The library's only

@@ -23,7 +23,7 @@ from faults.fixtures import (  # noqa: F401
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path, wrong_sign_mapping  # noqa: F401
 
 from controller import aot
-from cosim.fmu_build import build_fmu
+from cosim.plant_fmu.build import build_fmu
 
 # Every process a test starts (isolated runs, sweep workers, an exported controller in
 # another master) loads the compiled kernels `make test` built, as a user's processes

@@ -140,9 +140,9 @@ class _CrashingCompiledPlant(_CrashingPlant):
 
 def run_with_crashing_plant(payload, context, *, plant_class=_CrashingPlant, **plant_options):
     """The isolated run handler, with the real FMU wrapped to crash at t = $COSIM_TEST_CRASH_AT (default 1 s)."""
-    from cosim.assemble import fmu_path, plant_mapping
     from cosim.fmi import FmuPlant
-    from cosim.run import run_scenario
+    from cosim.run.assemble import fmu_path, plant_mapping
+    from cosim.run.scenario_run import run_scenario
 
     context.stage("setup")
     crash_at = float(os.environ.get("COSIM_TEST_CRASH_AT", "1.0"))
@@ -170,7 +170,7 @@ def run_crashing_one_method(payload, context):
     """The isolated run handler; the controller method named by $COSIM_TEST_CRASH_METHOD crashes at t = 1 s."""
     if payload["scenario"]["controller"]["method"] == os.environ.get("COSIM_TEST_CRASH_METHOD"):
         return run_with_crashing_plant(payload, context)
-    from cosim.isolated_run import run_scenario_job
+    from cosim.run.isolated import run_scenario_job
 
     return run_scenario_job(payload, context)
 

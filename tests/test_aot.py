@@ -13,7 +13,7 @@ import pytest
 from controller import kernels
 from controller.aot import AotModule
 from controller.kernel_layout import CONTROLLER_KERNELS, PAR_SIZE, STATE_SIZE
-from cosim.compiled_loop import LOOP_KERNELS
+from cosim.fmi.kernel_layout import DOPRI5_KERNELS
 
 
 def test_the_controller_kernels_are_the_extension_and_agree_with_the_jit_bit_for_bit():
@@ -65,7 +65,7 @@ def test_argument_checks_name_the_argument_and_the_problem():
     with pytest.raises(TypeError, match=r"argument 1 \(i8\) must be a scalar, got ndarray"):
         CONTROLLER_KERNELS.check_arguments("smooth_sign", [0.5, np.zeros(1), 1.0, 1.0])
     with pytest.raises(TypeError, match=r"argument 1 \(f8\[:,:\]\) must be a C-contiguous float64 array of 2"):
-        LOOP_KERNELS.check_arguments("stage_state", [1, np.zeros(7), 0.1, np.zeros(2), np.zeros(2)])
+        DOPRI5_KERNELS.check_arguments("stage_state", [1, np.zeros(7), 0.1, np.zeros(2), np.zeros(2)])
 
 
 def test_a_failed_build_warns_with_its_log_and_falls_back_to_the_jit(tmp_path, monkeypatch):

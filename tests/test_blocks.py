@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from vendor_plant.reference import A_PAPER, B_PAPER
 
-from cosim.blocks import (
+from cosim.loop.blocks import (
     PAPER_REFERENCE_TERMS,
     ActuatorFault,
     Disturbance,

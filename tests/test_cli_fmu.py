@@ -1,4 +1,4 @@
-"""``cosim build-fmu`` and ``cosim inspect`` through cosim.cli.main(argv)."""
+"""``cosim build-fmu`` and ``cosim inspect`` through cosim.cli.parser.main(argv)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from cosim.cli import main
+from cosim.cli.parser import main
 
 # A second, different FMU for `inspect`: a heat-transfer model (FMI 2.0) whose units come
 # only through declared types, with Integer, Boolean, String and Enumeration variables.

@@ -1,4 +1,4 @@
-"""The parser of every subcommand is in cosim/cli.py, and each names a handler that exists."""
+"""The parser of every subcommand is in cosim/cli/parser.py, and each names a handler that exists."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim import cli
+from cosim.cli import parser as cli
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = (
@@ -47,7 +47,7 @@ def test_every_subcommand_names_a_handler_that_takes_the_parsed_arguments():
 def test_no_module_but_cli_builds_an_argument_parser():
     offenders = []
     for path in sorted((ROOT / "cosim").rglob("*.py")) + sorted((ROOT / "controller").rglob("*.py")):
-        if path == ROOT / "cosim" / "cli.py":
+        if path == ROOT / "cosim" / "cli" / "parser.py":
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Attribute) and node.attr in ("add_argument", "add_parser", "ArgumentParser"):
@@ -83,6 +83,6 @@ def test_compare_takes_shipped_scenario_names_like_run(capsys):
 
 
 def test_the_parsers_fmi_versions_are_the_builders():
-    from cosim.fmu_description import SUPPORTED_VERSIONS
+    from cosim.plant_fmu.description import SUPPORTED_VERSIONS
 
     assert cli.FMI_VERSIONS == SUPPORTED_VERSIONS

@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 
 from controller import OPTIONS, resolve_options
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import CosimError, ScenarioError
 from cosim.metrics import METRIC_NAMES
 from cosim.scenario import load_scenario
@@ -531,7 +531,7 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
     every panel the x tick labels inside the axis are at least half a label height apart."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from cosim.study import BAR_METRICS, RunRecord, metrics_bar_figure
+    from cosim.report.bars import BAR_METRICS, BarRow, metrics_bar_figure
 
     scale = {
         "rmse_e_d": 0.33,
@@ -546,7 +546,7 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
     records = []
     for i, method in enumerate(METHOD_IDS):
         summary = {name: scale.get(name, 1.0) * (0.08 + 0.92 * ((7 * i) % 12) / 11) for name in METRIC_NAMES}
-        records.append(RunRecord("paper-s2", method, "completed", None, summary, {}, "x", 0.1))
+        records.append(BarRow(method, "completed", summary))
     for dpi in (100, 110, 150):  # the tick count depends on it; save_figure_as writes at 110
         fig = metrics_bar_figure("paper-s2", records)
         fig.set_dpi(dpi)

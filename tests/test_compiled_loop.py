@@ -13,17 +13,17 @@ import pytest
 
 from controller import make_controller
 from controller.design import linear_model, nominal_mass_matrix
-from cosim.blocks import (
+from cosim.errors import SimulationError
+from cosim.fmi import FmuPlant, PlantMapping, SignalMap
+from cosim.loop.blocks import (
     ActuatorFault,
     Disturbance,
     ReferenceModel,
     Sinusoid,
     SinusoidSum,
 )
-from cosim.errors import SimulationError
-from cosim.fmi import FmuPlant, PlantMapping, SignalMap
-from cosim.master import Master
-from cosim.observers import Recorder
+from cosim.loop.master import Master
+from cosim.loop.observers import Recorder
 
 H = 1e-3
 N_STEPS = 5000  # more than one compiled block (4096 rows)
@@ -227,13 +227,13 @@ def test_jit_fallback_computes_the_rows_of_the_ahead_of_time_kernels(fmu2_path, 
     # through numba's JIT: the same rows to the last bit, and the same as the Python loop.
     # Co-Simulation only: numba's JIT compiles the ME kernel in about 25 s on a fresh
     # clone, and the ME rows of the extension are checked against the Python loop above.
-    from cosim.compiled_loop import LOOP_KERNELS
+    from cosim.loop.compiled import LOOP_KERNELS
 
     assert type(LOOP_KERNELS.load()).__name__ == "module" and LOOP_KERNELS.load().__name__ == LOOP_KERNELS.name
     n = 1500 if interface == "cs" else 300
     used_aot, rec_aot, *_ = _run(fmu2_path, _identity_mapping(), "compiled", interface=interface, n_steps=n)
     monkeypatch.setenv("COSIM_KERNELS", "jit")
-    assert LOOP_KERNELS.load().__name__ == "cosim.loop_kernel"
+    assert LOOP_KERNELS.load().__name__ == "cosim.loop.kernel"
     used_jit, rec_jit, *_ = _run(fmu2_path, _identity_mapping(), "compiled", interface=interface, n_steps=n)
     used_py, rec_py, *_ = _run(fmu2_path, _identity_mapping(), "python", interface=interface, n_steps=n)
     assert (used_aot, used_jit, used_py) == ("compiled", "compiled", "python")
@@ -245,7 +245,7 @@ def test_jit_fallback_computes_the_rows_of_the_ahead_of_time_kernels(fmu2_path, 
 
 def test_the_kernels_progress_slots_are_the_runners_cell_layout():
     # the kernel writes each row into the runner's shared cell through these views
-    from cosim.compiled_loop import PROGRESS_BEAT, PROGRESS_STAGE, PROGRESS_STEP, PROGRESS_TIME
+    from cosim.loop.compiled import PROGRESS_BEAT, PROGRESS_STAGE, PROGRESS_STEP, PROGRESS_TIME
     from cosim.runner._wire import STAGES, ProgressCell
 
     cell = ProgressCell.create()

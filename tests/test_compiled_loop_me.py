@@ -21,11 +21,11 @@ import pytest
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 from controller import make_controller
-from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
 from cosim.errors import PlantTerminated, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping, binary_platform_dir
-from cosim.master import Master
-from cosim.observers import Recorder
+from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
+from cosim.loop.master import Master
+from cosim.loop.observers import Recorder
 
 HERE = Path(__file__).resolve().parent / "me_status_plant"
 H = 0.01

@@ -14,11 +14,11 @@ from test_fmi_status import H, status_fmu  # noqa: F401 - the session fixture
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 from controller import make_controller
-from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
 from cosim.errors import PlantTerminated, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
-from cosim.master import Master
-from cosim.observers import Recorder
+from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
+from cosim.loop.master import Master
+from cosim.loop.observers import Recorder
 
 
 def _run(fmu, mode: int, loop: str, n_steps: int = 10):

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.csv_format import csv_rows, format_shortest
-from cosim.results import write_timeseries_csv
-from cosim.run import run_scenario
+from cosim.results.csv_format import csv_rows, format_shortest
+from cosim.results.writes import write_timeseries_csv
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -101,7 +101,7 @@ def test_csv_rows_layout():
 
 @pytest.mark.parametrize("n_rows", [1001, 1000])  # an odd count: halves of unequal length
 def test_a_large_block_formatted_in_two_halves_is_repr_row_by_row(n_rows):
-    from cosim import csv_format
+    from cosim.results import csv_format
 
     block = _random_values(np.random.default_rng(n_rows), n_rows * 31 // 4 + 1)[: n_rows * 31].reshape(n_rows, 31)
     assert block.size >= csv_format.PARALLEL_CELLS  # the two-halves path

@@ -18,9 +18,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.export import target_requirements
-from cosim.run import run_scenario
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,7 +86,7 @@ def test_validates_and_describes_interface_and_target(exported):
     # designed at export time: the LMI's H is carried as numbers, not as "lmi"
     assert isinstance(form["options"]["H"], list) and len(form["options"]["H"]) == 4
     assert form["requirements"]["packages"].keys() == {"numpy", "scipy", "numba"}
-    assert "resources/controller/proposed.py" in names and "resources/cosim/blocks.py" in names
+    assert "resources/controller/proposed.py" in names and "resources/cosim/loop/blocks.py" in names
 
 
 def test_fmpy_drives_the_fmu_with_recorded_outputs_and_gets_recorded_u(exported, recorded):

@@ -16,11 +16,11 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from cosim.assemble import build_controller
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.export import ExportError, export_ssp
 from cosim.export.coupling import libcosim_ordering
-from cosim.run import run_scenario
+from cosim.run.assemble import build_controller
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

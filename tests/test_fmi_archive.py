@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import FmuError
 from cosim.fmi import ArchiveLimits, FmuPlant, extract_fmu, inspect_fmu
 

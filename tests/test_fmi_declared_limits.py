@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import MappingError
 from cosim.fmi import FmuPlant, PlantMapping
 

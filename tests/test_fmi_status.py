@@ -116,9 +116,9 @@ def test_master_ends_a_terminated_run_as_terminated_with_the_rows_kept(status_fm
     from test_master import FeedbackController
     from vendor_plant.reference import A_PAPER, B_PAPER
 
-    from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
-    from cosim.master import Master
-    from cosim.observers import Recorder
+    from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
+    from cosim.loop.master import Master
+    from cosim.loop.observers import Recorder
 
     recorder = Recorder()
     with _plant(status_fmu, 2) as plant:

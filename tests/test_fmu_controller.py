@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import MappingError
-from cosim.run import run_scenario
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

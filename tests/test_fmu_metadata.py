@@ -1,7 +1,7 @@
 """fmu/CartPendulum.mo, the variable table and the FMUs' model descriptions agree.
 
 The .mo is parsed here with a small declaration parser (and, independently, by
-rumoca's model info); the table is read as raw TOML, not through cosim.fmu_build.
+rumoca's model info); the table is read as raw TOML, not through cosim.plant_fmu.build.
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from cosim import fmu_build
 from cosim.package_data import fmu_source_dir
+from cosim.plant_fmu import build as fmu_build
 
 
 def test_fmpy_validation_reports_no_problems(fmu_path):

@@ -17,8 +17,8 @@ import pytest
 from vendor_plant.reference import simulate_piecewise
 
 from cosim.errors import ScenarioError
-from cosim.master import Master
-from cosim.run import run_scenario
+from cosim.loop.master import Master
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario, validate_scenario
 
 H_STEP = 1e-3
@@ -179,8 +179,8 @@ def test_master_flags_the_hardware():
     from test_master import FeedbackController, LinearMockPlant
     from vendor_plant.reference import A_PAPER, B_PAPER
 
-    from cosim.blocks import ReferenceModel, SinusoidSum
-    from cosim.hardware import ActuatorHardware, Hardware
+    from cosim.loop.blocks import ReferenceModel, SinusoidSum
+    from cosim.loop.hardware import ActuatorHardware, Hardware
 
     ref = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum())
     plant = LinearMockPlant(Z0, h=H_STEP)

@@ -21,12 +21,12 @@ import pandas as pd
 import pytest
 from vendor_plant.reference import Physics, analytic_linearisation, simulate_piecewise
 
-from cosim.blocks import ReferenceModel, SinusoidSum
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.fmi import FmuPlant, PlantMapping
-from cosim.master import Master
-from cosim.observers import Recorder
-from cosim.run import run_scenario
+from cosim.loop.blocks import ReferenceModel, SinusoidSum
+from cosim.loop.master import Master
+from cosim.loop.observers import Recorder
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.cli import main
-from cosim.isolated_run import IsolatedRunError, run_isolated
+from cosim.cli.parser import main
+from cosim.run.isolated import IsolatedRunError, run_isolated
 from cosim.scenario import load_scenario
 
 PAPER_S1 = "scenarios/paper-s1.toml"
@@ -110,7 +110,7 @@ def test_the_compiled_loop_writes_each_step_to_the_progress_cell(tmp_path, fmu2_
 def test_cli_crash_is_exit_3_with_the_message(tmp_path, fmu2_path):
     """Through `cosim run` in a subprocess whose FMU plant crashes: exit 3 and a one-line reason."""
     script = (
-        "import sys, cosim.isolated_run as iso; from cosim.cli import main;"
+        "import sys, cosim.run.isolated as iso; from cosim.cli.parser import main;"
         "iso.run_isolated.__kwdefaults__['handler'] = 'tests.runner_jobs:run_with_crashing_plant';"
         "sys.exit(main(sys.argv[1:]))"
     )
@@ -154,7 +154,7 @@ def _start_long_run(out, env=None):
         [
             sys.executable,
             "-m",
-            "cosim.cli",
+            "cosim.cli.parser",
             "run",
             PAPER_S1,
             "-o",

@@ -26,11 +26,13 @@ def _run_code(scenario: str, out: Path, *overrides: str) -> str:
     args = ["run", str(ROOT / "scenarios" / scenario), "-o", str(out), "--no-isolation", "--set", "simulation.stop=0.2"]
     for item in overrides:
         args += ["--set", item]
-    return f"import cosim.cli\nrc = cosim.cli.main({args!r})\nassert rc == 0, rc"
+    return f"import cosim.cli.parser\nrc = cosim.cli.parser.main({args!r})\nassert rc == 0, rc"
 
 
 def test_importing_the_cli_and_the_runner_loads_neither(tmp_path):
-    loaded = _loaded_after("import cosim.cli, cosim.run, cosim.study, controller\ncosim.cli.build_parser()", tmp_path)
+    loaded = _loaded_after(
+        "import cosim.cli.parser, cosim.run.scenario_run, cosim.study, controller\ncosim.cli.build_parser()", tmp_path
+    )
     assert loaded == {"cvxpy": False, "matplotlib": False, "pandas": False, "numba": False}
 
 
@@ -57,7 +59,7 @@ def test_an_lmi_run_loads_cvxpy_only_until_cached_and_figures_load_matplotlib(tm
 def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):
     # every cosim command builds the whole parser first: `cosim --help` or `cosim inspect`
     # must not pay for the numerical stack's imports
-    probe = "import sys, json, cosim.cli\ncosim.cli.build_parser()\nprint(json.dumps([m for m in ('numba', 'controller', 'scipy', 'cosim.report.diff', 'cosim.report.page', 'pyarrow', 'numpy', 'cosim.fmu_build') if m in sys.modules]))\n"
+    probe = "import sys, json, cosim.cli.parser\ncosim.cli.build_parser()\nprint(json.dumps([m for m in ('numba', 'controller', 'scipy', 'cosim.report.diff', 'cosim.report.pages', 'cosim.report.html', 'pyarrow', 'numpy', 'cosim.plant_fmu.build') if m in sys.modules]))\n"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -67,7 +69,7 @@ def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):
 def test_loading_a_scenario_loads_no_numba_and_no_scipy(tmp_path):
     # what `cosim run`'s parent does before its isolated child starts (the child imports them again)
     probe = (
-        "import sys, json, cosim.commands, cosim.isolated_run\n"
+        "import sys, json, cosim.cli.commands, cosim.run.isolated\n"
         "from cosim.scenario import load_scenario\n"
         "for name in ('paper-s1', 'hardware-s1', 'robustness-s1', 'step-response'):\n"
         "    load_scenario(f'scenarios/{name}.toml')\n"

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.master import RunInfo
+from cosim.loop.events import RunInfo
+from cosim.loop.observers import Recorder
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES
-from cosim.observers import Recorder
-from cosim.results import _json_safe, json_text
-from cosim.run import run_scenario
+from cosim.results.writes import _json_safe, json_text
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,7 +14,7 @@ import pytest
 from controller.design import linear_model
 from cosim.errors import MappingError
 from cosim.fmi import PlantMapping, SignalMap
-from cosim.plausibility import check_plausibility, model_findings
+from cosim.run.plausibility import check_plausibility, model_findings
 
 DEG = math.pi / 180.0
 
@@ -115,14 +115,14 @@ report = false
 
 
 def test_run_refuses_the_wrong_sign_before_anything_runs(vendor_fmu_path, wrong_sign_mapping, tmp_path):
-    import cosim.cli
+    import cosim.cli.parser
 
     scenario = _wrong_sign_scenario(vendor_fmu_path, wrong_sign_mapping, tmp_path)
     out = tmp_path / "out"
-    code = cosim.cli.main(["run", str(scenario), "-o", str(out), "-q", "--no-isolation"])
+    code = cosim.cli.parser.main(["run", str(scenario), "-o", str(out), "-q", "--no-isolation"])
     assert code == 2
     assert not out.exists()  # nothing ran, nothing was left
-    code = cosim.cli.main(
+    code = cosim.cli.parser.main(
         ["run", str(scenario), "-o", str(out), "-q", "--no-isolation", "--set", 'plant.plausibility="warn"']
     )
     assert code == 0
@@ -136,10 +136,10 @@ def test_an_isolated_run_prints_the_warning_of_a_mapping_accepted_on_purpose(
     vendor_fmu_path, wrong_sign_mapping, tmp_path, capsys
 ):
     """The default, isolated cosim run: the child's warning reaches the user's stderr, as in process."""
-    import cosim.cli
+    import cosim.cli.parser
 
     scenario = _wrong_sign_scenario(vendor_fmu_path, wrong_sign_mapping, tmp_path)
-    code = cosim.cli.main(
+    code = cosim.cli.parser.main(
         ["run", str(scenario), "-o", str(tmp_path / "out"), "-q", "--set", 'plant.plausibility="warn"']
     )
     assert code == 0

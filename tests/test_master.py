@@ -7,10 +7,19 @@ import pytest
 import scipy.linalg
 from vendor_plant.reference import A_PAPER, B_PAPER
 
-from cosim.blocks import PAPER_REFERENCE_TERMS, ActuatorFault, Disturbance, ReferenceModel, Sinusoid, SinusoidSum
 from cosim.errors import MappingError, PlantSetupError, SimulationError
-from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS, Master, step_times
-from cosim.observers import Recorder
+from cosim.loop.blocks import (
+    PAPER_REFERENCE_TERMS,
+    ActuatorFault,
+    Disturbance,
+    ReferenceModel,
+    Sinusoid,
+    SinusoidSum,
+    step_times,
+)
+from cosim.loop.columns import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
+from cosim.loop.master import Master
+from cosim.loop.observers import Recorder
 
 H_PAPER = np.array([-1.357, 16.395, -4.598, 0.009])
 M_INV = np.linalg.inv(np.array([[22.1, 0.812], [0.812, 0.3024]]))

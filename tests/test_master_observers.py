@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from test_master import FeedbackController, LinearMockPlant, _master
 
-from cosim.master import RunInfo, RunOutcome
-from cosim.observers import ProgressBar, Recorder
+from cosim.loop.events import RunInfo, RunOutcome
+from cosim.loop.observers import ProgressBar, Recorder
 
 
 class _Tty(io.StringIO):

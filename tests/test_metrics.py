@@ -112,7 +112,7 @@ def test_metric_options_validation():
 
 
 def test_missing_metrics_have_one_word_each_in_the_cli_summary():
-    from cosim.run import format_summary
+    from cosim.run.scenario_run import format_summary
 
     summary = {
         "scenario": "x",

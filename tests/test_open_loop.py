@@ -15,7 +15,7 @@ from controller import (
     make_controller,
 )
 from cosim.report import load_run_folder
-from cosim.run import run_scenario
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 A, B = linear_model(**PAPER_PARAMETERS)
@@ -92,7 +92,7 @@ def test_bad_table_rows_are_named(tmp_path):
 )
 def test_bad_input_in_a_scenario_file_is_exit_2_naming_the_file_and_key(tmp_path, capsys, u, message):
     """Not a traceback: the scenario loader turns the input parser's error into a ScenarioError."""
-    from cosim.cli import main
+    from cosim.cli.parser import main
 
     scenario_file = tmp_path / "s.toml"
     scenario_file.write_text(

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.assemble import build_controller
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import SimulationError
-from cosim.pacing import RealtimePacer
-from cosim.run import run_scenario
+from cosim.loop.pacing import RealtimePacer
+from cosim.run.assemble import build_controller
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

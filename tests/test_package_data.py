@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import cosim
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.package_data import (
     fmu_build_root,
     fmu_source_dir,

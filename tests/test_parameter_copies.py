@@ -5,7 +5,7 @@ plant.md's table (written out here as the reference)."""
 import pytest
 
 from controller.design import PAPER_PARAMETERS, PLANT_PARAMETERS
-from cosim.fmu_build import load_variable_table
+from cosim.plant_fmu.build import load_variable_table
 from cosim.scenario import DEFAULT_PHYSICAL_PARAMETERS
 
 PLANT_MD = {"Mc": 18.04, "Mp": 4.06, "lg": 0.2, "Ir": 0.14, "eta_c": 44.84, "eta_p": 0.0015, "g": 9.81}

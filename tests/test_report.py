@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_master import FeedbackController, LinearMockPlant
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import SimulationError
 from cosim.metrics import MetricOptions, compute_metrics, metric_notes
 from cosim.report import (
@@ -23,7 +23,7 @@ from cosim.report import (
 from cosim.report.labels import typeset_unit
 from cosim.report.plot import figure_bytes
 from cosim.report.run_figures import run_figures
-from cosim.run import run_scenario
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import validate_scenario
 
 RAW = {
@@ -315,16 +315,16 @@ def test_run_writes_a_deterministic_offline_report(tmp_path):
 def test_a_run_draws_its_figures_once_and_its_report_is_that_of_a_fresh_drawing(tmp_path, monkeypatch):
     """The run's PNG files and report.html share one drawing of each figure (at the scenario's
     width and dpi); `cosim report` draws them afresh and writes the same bytes."""
-    import cosim.run_files
+    import cosim.run.files
 
     calls = []
-    real_render_run_figures = cosim.run_files.render_run_figures
+    real_render_run_figures = cosim.run.files.render_run_figures
 
     def counting_render_run_figures(*args, **kwargs):
         calls.append(kwargs)
         return real_render_run_figures(*args, **kwargs)
 
-    monkeypatch.setattr(cosim.run_files, "render_run_figures", counting_render_run_figures)
+    monkeypatch.setattr(cosim.run.files, "render_run_figures", counting_render_run_figures)
     _run(tmp_path / "r", output={"figures": True, "width": 6.5, "dpi": 80}, signal_names=("gain_norm",))
     assert [(c["width"], c["dpi"]) for c in calls] == [(6.5, 80)]
     first = (tmp_path / "r" / "report.html").read_bytes()
@@ -388,7 +388,7 @@ def test_failed_run_report_says_when_and_why(tmp_path):
 
 
 def test_a_crashed_run_is_shown_as_a_failure(two_runs):
-    from cosim.report.page import run_report_html
+    from cosim.report.run_page import run_report_html
 
     run = load_run_folder(two_runs / "study" / "case" / "a")
     failure = {"stage": "simulation", "time": 0.99, "error_type": "FmuCrashed", "reason": "SIGSEGV in doStep"}

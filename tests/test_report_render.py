@@ -16,7 +16,7 @@ from cosim.errors import CosimError
 from cosim.report.plot import figure_bytes, new_figure
 from cosim.report.render import FigureJob, RenderedFigure, helper_processes, render_figures, split_by_weight
 from cosim.report.run_figures import render_run_figures, run_figures
-from cosim.results import FIGURE_STEMS
+from cosim.results.folder import FIGURE_STEMS
 
 forking = pytest.mark.skipif(not hasattr(os, "fork") or sys.platform == "darwin", reason="no fork helper here")
 
@@ -194,7 +194,7 @@ def test_the_environment_variable_and_the_calling_thread_choose_the_processes(mo
 
 
 def test_a_rendered_figure_is_written_and_inlined_as_its_bytes(tmp_path):
-    from cosim.report.page import REPORT_FIGURE_RENDER
+    from cosim.report.html import REPORT_FIGURE_RENDER
     from cosim.report.run_figures import write_figures
 
     result = _result(300)

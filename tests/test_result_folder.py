@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from cosim.result_folder import PREVIOUS, ResultFolder, find_staging
+from cosim.results.folder import PREVIOUS, ResultFolder, find_staging
 
 
 def _stage(folder: ResultFolder, status: str, tag: str, files=("timeseries.csv", "summary.json")) -> None:

@@ -8,9 +8,11 @@ import pandas as pd
 import pytest
 from fmpy.util import read_csv
 
-from cosim.master import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
+from cosim.loop.columns import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
 from cosim.report.run_figures import write_figures
-from cosim.results import FIGURE_FILES, atomic_open, column_metadata, write_json, write_timeseries_csv
+from cosim.results.columns import column_metadata
+from cosim.results.folder import FIGURE_FILES
+from cosim.results.writes import atomic_open, write_json, write_timeseries_csv
 
 COLUMNS = BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + ("lambda_min_P",)
 
@@ -144,7 +146,7 @@ EXPECTED_SIGNAL_UNITS = {
 @pytest.mark.parametrize("method", ["proposed", "proposed-adaptive-bound", "state-feedback", "lqr", "smc"])
 def test_every_column_of_every_controller_has_a_unit_and_a_specific_description(method):
     from controller import METHODS, PAPER_PARAMETERS, linear_model, make_controller
-    from cosim.master import result_columns
+    from cosim.loop.columns import result_columns
 
     assert method in METHODS
     A, B = linear_model(**PAPER_PARAMETERS)
@@ -198,7 +200,7 @@ def test_weight_estimate_legend_is_outside_the_curves():
 
 
 def test_result_files_are_fsynced_except_inside_scratch_writes(tmp_path, monkeypatch):
-    from cosim.results import atomic_open, durable_writes, scratch_writes
+    from cosim.results.writes import atomic_open, durable_writes, scratch_writes
 
     synced = []
     real_fsync = os.fsync

@@ -8,10 +8,10 @@ import pytest
 from fmpy.util import read_csv
 from test_master import FeedbackController, LinearMockPlant
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import ScenarioError, SimulationError
-from cosim.results import FIGURE_FILES
-from cosim.run import run_scenario
+from cosim.results.folder import FIGURE_FILES
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import validate_scenario
 
 RAW = {

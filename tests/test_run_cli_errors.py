@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 from test_master import FeedbackController, LinearMockPlant
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import OutputError, PlantSetupError, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
-from cosim.run import prepare_output_dir, run_scenario
+from cosim.run.scenario_run import prepare_output_dir, run_scenario
 from cosim.scenario import validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

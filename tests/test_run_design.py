@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 from vendor_plant.reference import Physics, analytic_linearisation
 
-from cosim.cli import main
+from cosim.cli.parser import main
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_S1 = str(ROOT / "scenarios" / "paper-s1.toml")

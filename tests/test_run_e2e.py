@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 from fmpy.util import read_csv
 
-from cosim.cli import main
-from cosim.results import FIGURE_FILES
+from cosim.cli.parser import main
+from cosim.results.folder import FIGURE_FILES
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow

@@ -5,8 +5,8 @@ from pathlib import Path
 
 from test_master import FeedbackController, LinearMockPlant
 
-from cosim.cli import main
-from cosim.run import run_scenario
+from cosim.cli.parser import main
+from cosim.run.scenario_run import run_scenario
 from cosim.scenario import load_scenario, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

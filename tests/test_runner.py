@@ -47,9 +47,10 @@ def test_the_parent_builds_the_compiled_kernels_before_the_child_gets_a_job(monk
     # a child that built them itself (up to a minute) would be killed as hung by the watchdog;
     # the child is spawned first, so that its start overlaps the parent's check
     from controller.aot import AotModule
+    from cosim.loop.compiled import ensure_kernels_built
 
     events = []
-    runner = Runner()
+    runner = Runner(prepare=ensure_kernels_built)
 
     def ensure_built(module):
         events.append((module.name, runner.pid is not None))
@@ -63,6 +64,7 @@ def test_the_parent_builds_the_compiled_kernels_before_the_child_gets_a_job(monk
         events.append(("job done", True))
     assert events == [
         ("cartpendulum_controller_kernels", True),
+        ("cartpendulum_dopri5_kernels", True),
         ("cartpendulum_loop_kernels", True),
         ("started", True),
         ("job done", True),

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.blocks import Sinusoid
 from cosim.errors import ScenarioError
+from cosim.loop.blocks import Sinusoid
 from cosim.scenario import apply_overrides, load_scenario, n_steps, parse_override, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

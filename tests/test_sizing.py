@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from test_master import A_PAPER, B_PAPER
 
-from cosim.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import ScenarioError, UsageError
-from cosim.master import Master
-from cosim.observers import Recorder
+from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
+from cosim.loop.master import Master
+from cosim.loop.observers import Recorder
+from cosim.loop.sizing import estimate_run_bytes, memory_limit_bytes
 from cosim.scenario import load_scenario
-from cosim.sizing import estimate_run_bytes, memory_limit_bytes
 
 MINIMAL = """
 [simulation]

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pandas as pd
 
-from cosim.master import RunInfo, RunOutcome
-from cosim.results import write_timeseries_csv
-from cosim.streaming import CsvStreamWriter, repair_torn_csv
+from cosim.loop.events import RunInfo, RunOutcome
+from cosim.results.streaming import CsvStreamWriter, repair_torn_csv
+from cosim.results.writes import write_timeseries_csv
 
 
 def _rows(n, h):

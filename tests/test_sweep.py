@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.errors import ScenarioError
 from cosim.sweep import build_spec, make_samples, parse_distribution
 from cosim.sweep.report import robustness_table, sobol_indices

@@ -2,7 +2,7 @@
 
 Each sweep is a few samples of a 0.3-1 s scenario at h = 0.01 s on a 2-worker Dask
 LocalCluster; the faults come from the FMU's own ``fault_mode`` parameter, swept or set.
-The CLI runs in this process (:func:`cosim.cli.main`, the entry point ``python -m cosim``
+The CLI runs in this process (:func:`cosim.cli.parser.main`, the entry point ``python -m cosim``
 calls), so each sweep does not import the tool again; the kill -9 case runs it in a
 subprocess, which it kills.
 """
@@ -40,7 +40,7 @@ def cosim(*args: str) -> subprocess.CompletedProcess:
     import contextlib
     import io
 
-    from cosim.cli import main
+    from cosim.cli.parser import main
 
     out, err = io.StringIO(), io.StringIO()
     # the CLI makes SIGTERM and SIGHUP unwind its sweep: this process's own handlers come back

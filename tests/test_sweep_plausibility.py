@@ -1,6 +1,6 @@
 """The mapping's plausibility in a sweep: checked once, on the nominal scenario, before anything runs.
 
-The references are :func:`cosim.plausibility.check_plausibility` called directly on the
+The references are :func:`cosim.run.plausibility.check_plausibility` called directly on the
 nominal scenario (the record every covered sample carries), and the vendor-style FMU
 with a wrong theta sign (tests/vendor_plant), which ``cosim run`` refuses.
 """
@@ -41,8 +41,8 @@ samples = 3
 def test_the_campaign_checks_its_nominal_scenario_once_for_the_samples_it_covers(fmu2_path, tmp_path, monkeypatch):
     import tempfile
 
-    from cosim.assemble import design_model, plant_mapping
-    from cosim.plausibility import check_plausibility, initial_operating_point
+    from cosim.run.assemble import design_model, plant_mapping
+    from cosim.run.plausibility import check_plausibility, initial_operating_point
     from cosim.scenario import load_scenario
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
@@ -71,7 +71,7 @@ def test_the_campaign_checks_its_nominal_scenario_once_for_the_samples_it_covers
 
 
 def test_a_wrong_sign_refuses_the_campaign_before_anything_runs(vendor_fmu_path, wrong_sign_mapping, tmp_path, capsys):
-    from cosim.cli import main
+    from cosim.cli.parser import main
 
     scenario = _wrong_sign_sweep(vendor_fmu_path, wrong_sign_mapping, tmp_path)
     with pytest.raises(MappingError, match=r"nominal scenario.*\n  - outputs\.theta"):

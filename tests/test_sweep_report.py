@@ -24,11 +24,11 @@ import pytest
 from faults.fixtures import build_faulty_fmu, write_faulty_scenario
 from test_report import _no_external_urls
 
-from cosim.cli import main
+from cosim.cli.parser import main
 from cosim.report.plot import figure_bytes
-from cosim.report.sweep_page import MAX_FAILED_ROWS, load_sweep_folder, sweep_report_html
 from cosim.sweep import build_spec
-from cosim.sweep.report import sobol_indices, sweep_figures, write_sweep_report
+from cosim.sweep.page import MAX_FAILED_ROWS, load_sweep_folder, sweep_report_html, write_sweep_report
+from cosim.sweep.report import sobol_indices, sweep_figures
 from cosim.sweep.sampling import design_points
 
 ROOT = Path(__file__).resolve().parents[1]

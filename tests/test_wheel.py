@@ -57,13 +57,14 @@ def installed(tmp_path_factory):
     env.pop("COSIM_FMU_BUILD_DIR", None)
     # A copy of the tree, so the build neither writes into the checkout nor packages a stale build/lib.
     source = base / "source"
-    shutil.copytree(
-        ROOT,
-        source,
-        ignore=shutil.ignore_patterns(
-            ".git", ".venv", "build", "dist", "results", "*.egg-info", "__pycache__", "*.fmu"
-        ),
-    )
+    anywhere = shutil.ignore_patterns(".git", "*.egg-info", "__pycache__", "*.fmu")
+
+    def ignore(folder: str, names: list[str]) -> set[str]:
+        # the checkout's own outputs are at its top (cosim/results/ is a package)
+        top = {".venv", "build", "dist", "results"} if Path(folder) == ROOT else set()
+        return set(anywhere(folder, names)) | (top & set(names))
+
+    shutil.copytree(ROOT, source, ignore=ignore)
     wheel_dir = base / "dist"
     build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheel_dir), str(source)]
     if _setuptools_builds_wheels_offline():

@@ -5,7 +5,7 @@ design runs once, on this machine); the FMU carries the designed numbers (H, E, 
 h, every option) in ``resources/controller_form.json`` and rebuilds the controller
 from them with the given gains, so nothing is solved on the target. It carries the
 reference model too: the error it feeds the controller is ``e = y - z_r(t_k)``, with
-``z_r`` integrated exactly as the cosim master does (:class:`cosim.blocks.ReferenceModel`).
+``z_r`` integrated exactly as the cosim master does (:class:`cosim.loop.blocks.ReferenceModel`).
 
 The FMU is made with pythonfmu 0.7: its model is
 :mod:`cosim.export.controller_slave`, which runs on the target inside the
@@ -16,7 +16,7 @@ already loaded in the importing process (pythonfmu's binary calls into the proce
 libpython and does not load one itself: importers written in Python, such as fmpy or
 libcosimpy, qualify; a C/C++ importer must preload libpython), with numpy, scipy and
 numba installed. pythonfmu itself, the ``controller`` package and
-``cosim/blocks.py`` are copied into the FMU's resources, and so is this machine's build
+``cosim/loop/blocks.py`` are copied into the FMU's resources, and so is this machine's build
 of the controller's compiled kernels (``resources/kernels``): a target of the same
 Python, numba and platform loads it as it is, any other builds its own (a C compiler)
 or runs numba's JIT (:mod:`controller.aot`).
@@ -33,7 +33,6 @@ import json
 import platform
 import shutil
 import tempfile
-from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -42,6 +41,7 @@ import numpy as np
 
 from cosim.errors import CosimError
 from cosim.export import scenario_bridge as bridge
+from cosim.scenario import Scenario
 
 #: The controller FMU's inputs: the plant's outputs, SI.
 CONTROLLER_INPUTS: tuple[str, ...] = ("d", "theta", "d_dot", "theta_dot")
@@ -79,12 +79,12 @@ def target_requirements() -> dict[str, Any]:
             "process's libpython; Python-based importers such as fmpy and libcosimpy qualify, a C/C++ "
             "importer must preload libpython) with "
             + ", ".join(f"{n}{v}" for n, v in packages.items())
-            + " installed; pythonfmu, the controller package and cosim/blocks.py are inside the FMU"
+            + " installed; pythonfmu, the controller package and cosim/loop/blocks.py are inside the FMU"
         ),
     }
 
 
-def controller_export_form(scenario: Mapping[str, Any]) -> dict[str, Any]:
+def controller_export_form(scenario: Scenario) -> dict[str, Any]:
     """Design the scenario's controller and return its exportable form (JSON-ready).
 
     The form names the method and every option with the designed gains filled in as
@@ -171,7 +171,7 @@ def _design_plant(scenario: Any) -> dict[str, Any]:
     return {"fmu": fmu, "mapping": mapping}
 
 
-def export_controller_fmu(scenario: Mapping[str, Any], output: str | Path) -> Path:
+def export_controller_fmu(scenario: Scenario, output: str | Path) -> Path:
     """Write the scenario's controller FMU to ``output`` (atomically) and return its path.
 
     The FMU is checked with :func:`fmpy.validate_fmu` before it replaces ``output``.
@@ -195,8 +195,10 @@ def export_controller_fmu(scenario: Mapping[str, Any], output: str | Path) -> Pa
         shutil.copytree(
             _PROJECT_ROOT / "controller", stage / "controller", ignore=shutil.ignore_patterns("__pycache__")
         )
-        shutil.copy2(_PROJECT_ROOT / "cosim" / "blocks.py", stage / "cosim" / "blocks.py")
+        (stage / "cosim" / "loop").mkdir(parents=True)
+        shutil.copy2(_PROJECT_ROOT / "cosim" / "loop" / "blocks.py", stage / "cosim" / "loop" / "blocks.py")
         (stage / "cosim" / "__init__.py").write_text('"""The part of cosim a controller FMU needs."""\n')
+        (stage / "cosim" / "loop" / "__init__.py").write_text('"""The signal blocks a controller FMU needs."""\n')
         form_file = stage / "controller_form.json"
         form_file.write_text(json.dumps(form, indent=1) + "\n", encoding="utf-8")
         project_files = [stage / "controller", stage / "cosim", form_file]

@@ -2,7 +2,7 @@
 
 This file runs on the *target* machine, inside whatever FMI 2.0 importer loads the
 FMU; it imports only the standard library, numpy/scipy/numba (through the staged
-``controller`` package and ``cosim/blocks.py`` in the FMU's resources) and the copy
+``controller`` package and ``cosim/loop/blocks.py`` in the FMU's resources) and the copy
 of pythonfmu that the builder embeds. It never designs anything: the gains come
 designed from ``resources/controller_form.json`` (written by
 :func:`cosim.export.controller_fmu.export_controller_fmu`).
@@ -71,13 +71,13 @@ class CartPendulumController(Fmi2Slave):
         super().__init__(**kwargs)
         form = _load_form(self.resources)
         self.form = form
-        # The staged packages (controller/, cosim/blocks.py) live in the resources.
+        # The staged packages (controller/, cosim/loop/blocks.py) live in the resources.
         resources = str(Path(self.resources))
         if resources not in sys.path:
             sys.path.insert(0, resources)
         from controller import aot, make_controller
         from controller.baselines import StateFeedbackController
-        from cosim.blocks import ReferenceModel, Sinusoid, SinusoidSum
+        from cosim.loop.blocks import ReferenceModel, Sinusoid, SinusoidSum
 
         # the exporting machine's build of the compiled kernels, used where its key fits
         aot.add_prebuilt_dir(Path(self.resources) / "kernels")

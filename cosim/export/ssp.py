@@ -60,6 +60,7 @@ from cosim.export.controller_fmu import (
     ExportError,
     export_controller_fmu,
 )
+from cosim.scenario import Scenario
 
 PLANT = "plant"
 CONTROLLER = "controller"
@@ -144,7 +145,7 @@ def _connection(start: tuple[str, str], end: tuple[str, str], factor: float = 1.
     )
 
 
-def export_ssp(scenario: Mapping[str, Any], output: str | Path, *, controller_fmu: str | Path | None = None) -> Path:
+def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | Path | None = None) -> Path:
     """Write the scenario's closed loop as an SSP 1.0 package to ``output`` (atomically).
 
     Parameters

@@ -31,7 +31,7 @@ Modules, by role
 :mod:`~cosim.fmi.plant`
     :class:`FmuPlant`, any FMI 2.0 / 3.0 FMU (CS or ME) as a :class:`cosim.plant.Plant`.
 :mod:`~cosim.fmi.native`, :mod:`~cosim.fmi.me_kernel`, :mod:`~cosim.fmi.c_calls`
-    For the compiled closed loop (:mod:`cosim.compiled_loop`): the plant's C handles
+    For the compiled closed loop (:mod:`cosim.loop.compiled`): the plant's C handles
     and buffers and its status hand-back (:class:`~cosim.fmi.native.NativeStepInterface`), the
     integrator's step ported to numba, the FMI C functions called by address.
 :mod:`~cosim.fmi.linearize`

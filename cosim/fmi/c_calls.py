@@ -1,6 +1,6 @@
 """FMI C functions called by address from numba code (llvmlite intrinsics).
 
-The compiled closed loop (:mod:`cosim.compiled_loop`) and its Model Exchange step
+The compiled closed loop (:mod:`cosim.loop.compiled`) and its Model Exchange step
 (:mod:`cosim.fmi.me_kernel`) call the FMU's functions through the C addresses that
 :class:`cosim.fmi.native.NativeStepInterface` hands out, with no ctypes in between.
 Pointers travel as int64: on x86-64 and AArch64 a pointer argument is passed exactly

@@ -231,6 +231,9 @@ class FmiCalls(ModelExchangeCalls, Protocol):
     def last_successful_time(self) -> float | None:
         """After a discarded ``doStep``: the time the FMU reached, if it tells."""
 
+    def native_handles(self) -> dict[str, int]:
+        """The C addresses a compiled loop calls (see :mod:`cosim.fmi.native`)."""
+
     def terminate(self) -> None: ...
 
     def free(self) -> None: ...

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from controller.aot import AotModule
+
 # mp (int64 parameters) slots
 MP_VERSION = 0  # 2 or 3
 MP_INSTANCE = 1
@@ -47,3 +49,20 @@ DP_A = np.array(
 )
 #: b (5th order, = the last row of DP_A) minus b_hat (4th order embedded), per stage.
 DP_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+
+#: The Dormand-Prince helpers of :mod:`cosim.fmi.dopri5` compiled ahead of time
+#: (:mod:`controller.aot`), which the Python integrator calls: the same machine code as
+#: the compiled loop's Model Exchange step runs (it compiles the same source).
+DOPRI5_KERNELS = AotModule(
+    "cartpendulum_dopri5_kernels",
+    table="cosim.fmi.dopri5",
+    sources=("cosim.fmi.dopri5", "cosim.fmi.kernel_layout"),
+    exports={
+        "stage_state": ("none", ("i8", "f8[:,:]", "f8", "f8[:]", "f8[:]")),
+        "error_norm": ("f8", ("f8[:,:]", "f8", "f8[:]", "f8[:]", "f8[:]", "f8")),
+        "step_factor": ("f8", ("f8",)),
+        "trial_step": ("(bool, f8)", ("f8", "f8", "f8")),
+        "next_step": ("f8", ("f8", "f8", "bool", "f8", "bool")),
+        "step_collapsed": ("bool", ("f8", "f8")),
+    },
+)

@@ -50,6 +50,7 @@ from collections.abc import Callable
 import numpy as np
 
 from cosim.fmi.calls import ModelExchangeCalls, status_label
+from cosim.fmi.kernel_layout import DOPRI5_KERNELS, DP_C
 
 __all__ = ["DormandPrinceIntegrator", "IntegratorError"]
 
@@ -108,6 +109,26 @@ class DormandPrinceIntegrator:
         The continuous state at :attr:`time` (FMU units).
     time : float
         The time (s) the integrator has reached.
+    n : int
+        Number of continuous states.
+    rtol : float
+        Relative tolerance.
+    abs_tolerances : numpy.ndarray
+        Absolute tolerance of each state (``rtol`` times its nominal value).
+    stage_states : numpy.ndarray
+        The stage state, the buffer the FMU's set-states call reads (FMU units).
+    stage_derivatives : numpy.ndarray, shape (7, n)
+        The stage derivatives K, row i written by stage i's get-derivatives call.
+    step_size : float or None
+        The step size carried over to the next communication interval (None: none yet).
+    next_event : float or None
+        The next time event the FMU announced (None: none).
+    completed_step_needed : bool
+        ``completedIntegratorStep`` is called after each accepted step.
+
+    A compiled Model Exchange step (:class:`cosim.fmi.native.NativeStepInterface`)
+    works on these same buffers and hands ``time``, ``step_size`` and ``next_event``
+    back when it stops.
     """
 
     def __init__(
@@ -122,35 +143,31 @@ class DormandPrinceIntegrator:
         self._calls = calls
         self._on_warning = on_warning or (lambda what, t: None)
         self.n = n = n_states
-        self._rtol = rtol
-        self._K = np.zeros((7, n))
-        k_pointers = [self._K[i].ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for i in range(7)]
+        self.rtol = rtol
+        self.stage_derivatives = np.zeros((7, n))
+        k_pointers = [self.stage_derivatives[i].ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for i in range(7)]
         self._x_c = (ctypes.c_double * max(n, 1))()
-        self._x_stage = np.ctypeslib.as_array(self._x_c)[:n]
+        self.stage_states = np.ctypeslib.as_array(self._x_c)[:n]
         self.x = np.zeros(n)
-        self._atol = np.full(n, rtol)
-        self._h: float | None = None
-        self._next_event: float | None = None
+        self.abs_tolerances = np.full(n, rtol)
+        self.step_size: float | None = None
+        self.next_event: float | None = None
         self._set_time = calls.time_setter()
         self._set_states = calls.states_setter(self._x_c, n)
         self._get_derivatives = [calls.derivatives_getter(k_pointers[i], n) for i in range(7)]
-        self._completed_needed = completed_step_needed
+        self.completed_step_needed = completed_step_needed
         self.time = 0.0
-        # loaded here: only ME plants need the (compiled) Dormand-Prince helpers of cosim.fmi.dopri5
-        from cosim.compiled_loop import LOOP_KERNELS
-        from cosim.fmi.kernel_layout import DP_C
-
         self._nodes = DP_C.tolist()
-        self._dopri5 = LOOP_KERNELS.load()
+        self._dopri5 = DOPRI5_KERNELS.load()
 
     def _event_iteration(self, t: float) -> None:
         terminate, next_time = self._calls.event_iteration()
         if terminate:
             raise IntegratorError(f"the FMU requested to terminate the simulation at t = {t:.12g} s", terminated_at=t)
-        self._next_event = next_time
+        self.next_event = next_time
         self._calls.enter_continuous_time_mode()
         self._calls.get_states(self._x_c, self.n)
-        self.x[:] = self._x_stage
+        self.x[:] = self.stage_states
 
     def start(self, t0: float) -> None:
         """After initialisation at ``t0`` (s): event iteration, continuous-time mode, read states."""
@@ -161,7 +178,7 @@ class DormandPrinceIntegrator:
             calls.get_nominals(nominal, self.n)
             nominals = np.abs(np.ctypeslib.as_array(nominal)[: self.n])
             nominals[~np.isfinite(nominals) | (nominals == 0)] = 1.0
-            self._atol = self._rtol * nominals
+            self.abs_tolerances = self.rtol * nominals
         self.time = t0
 
     def _rhs(self, stage: int, t: float) -> None:
@@ -231,8 +248,8 @@ class DormandPrinceIntegrator:
             self._set_time(t_end)
             self.time = t_end
             return
-        K, x, xs = self._K, self.x, self._x_stage
-        rtol, atol = self._rtol, self._atol
+        K, x, xs = self.stage_derivatives, self.x, self.stage_states
+        rtol, atol = self.rtol, self.abs_tolerances
         dp = self._dopri5
         stage_state, error_norm, step_factor, trial_step, next_step = (
             dp.stage_state,
@@ -241,14 +258,14 @@ class DormandPrinceIntegrator:
             dp.trial_step,
             dp.next_step,
         )
-        step = self._h if self._h is not None else h
+        step = self.step_size if self.step_size is not None else h
         # The inputs changed at t: the derivative there must be evaluated afresh.
         xs[:] = x
         self._rhs(0, t)
         while True:
             stop = t_end
-            if self._next_event is not None and t < self._next_event < t_end:
-                stop = self._next_event
+            if self.next_event is not None and t < self.next_event < t_end:
+                stop = self.next_event
             last, hs = trial_step(t, stop, step)
             for i in range(1, 7):
                 stage_state(i, K, hs, x, xs)
@@ -262,14 +279,14 @@ class DormandPrinceIntegrator:
                 x[:] = xs
                 K[0] = K[6]
                 step = next_step(step, hs, last, factor, True)
-                if self._completed_needed:
+                if self.completed_step_needed:
                     status, enter_event, terminate = self._calls.completed_integrator_step()
                     if status or enter_event or terminate:
                         self._completed_step_outcome(status, enter_event, terminate, t)
                         if enter_event:
                             xs[:] = x
                             self._rhs(0, t)
-                if last and self._next_event is not None and stop == self._next_event:
+                if last and self.next_event is not None and stop == self.next_event:
                     self._handle_event(t)
                     xs[:] = x
                     self._rhs(0, t)
@@ -279,7 +296,7 @@ class DormandPrinceIntegrator:
                 step = next_step(step, hs, last, factor, False)
                 if dp.step_collapsed(step, t):
                     raise self._step_collapse(step, t)
-        self._h = step
+        self.step_size = step
         self.time = t_end
         # The FMU already holds (t_end, x) from the last accepted stage evaluation.
 
@@ -314,6 +331,6 @@ class DormandPrinceIntegrator:
         For linearisation; the integrator's own state :attr:`x` is not changed, so the
         next :meth:`advance` starts from it again.
         """
-        self._x_stage[:] = x_fmu
+        self.stage_states[:] = x_fmu
         self._rhs(0, t)
-        return self._K[0].copy()
+        return self.stage_derivatives[0].copy()

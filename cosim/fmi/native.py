@@ -1,6 +1,6 @@
 """The C-level handles of an initialised :class:`cosim.fmi.FmuPlant` (CS or ME) for a compiled loop.
 
-A compiled loop (:mod:`cosim.compiled_loop`) calls the FMU's set-real and get-real C
+A compiled loop (:mod:`cosim.loop.compiled`) calls the FMU's set-real and get-real C
 functions itself, on the plant's own value-reference and value buffers, and advances
 the plant either with the FMU's own doStep (Co-Simulation) or, in Model Exchange,
 with :func:`cosim.fmi.me_kernel.me_advance`: the plant's Dormand-Prince integrator
@@ -23,12 +23,13 @@ exception raised there is kept and re-raised by :meth:`NativeStepInterface.step_
 as ``FmuPlant.do_step`` raises it. So the compiled loop reports exactly what the
 Python loop reports.
 
-The plant time: while the loop runs, :attr:`NativeStepInterface.time_cell` holds
-what ``FmuPlant.time`` would hold (the loop writes ``t + h`` into it before reading
-the outputs of the step from ``t``, as ``FmuPlant.do_step`` does), and the FMU's log
-messages are stamped from it. :meth:`NativeStepInterface.begin` and
-:meth:`~NativeStepInterface.end` bracket the loop (and hand the integrator's time,
-step size and next time event to the kernel and back).
+The plant time: :attr:`NativeStepInterface.time_cell` is the plant's own time cell
+(``FmuPlant.time_cell``); the loop writes ``t + h`` into it before reading the outputs
+of the step from ``t``, as ``FmuPlant.do_step`` does, and the FMU's log messages are
+stamped from it. :meth:`NativeStepInterface.begin` and :meth:`~NativeStepInterface.end`
+bracket the loop (and hand the integrator's time, step size and next time event to the
+kernel and back). The interface reads the plant only through its public
+:class:`NativePlant` protocol.
 """
 
 from __future__ import annotations
@@ -36,14 +37,41 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import NoReturn, Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from cosim.fmi.plant import FmuPlant
+from cosim.fmi import kernel_layout as mk
+from cosim.fmi.buffers import SignalBuffers
+from cosim.fmi.calls import FmiCalls
+from cosim.fmi.cs_step import StepFailed
+from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 
-__all__ = ["NativeStepInterface"]
+__all__ = ["NativePlant", "NativeStepInterface"]
+
+
+class NativePlant(Protocol):
+    """What the interface needs of the plant (:class:`cosim.fmi.FmuPlant` has it)."""
+
+    buffers: SignalBuffers
+    time_cell: np.ndarray
+    interface_used: str
+
+    @property
+    def fmi_calls(self) -> FmiCalls: ...
+
+    @property
+    def integrator(self) -> DormandPrinceIntegrator | None: ...
+
+    def inputs_status(self, status: int, values: Sequence[float]) -> None: ...
+
+    def raise_step_failure(self, exc: IntegratorError | StepFailed, t: float) -> NoReturn: ...
+
+    def complete_step(self, t: float, h: float, status: int) -> np.ndarray: ...
+
+    def check_outputs(self, t: float, status: int) -> None: ...
+
+    def outputs(self) -> np.ndarray: ...
 
 
 class NativeStepInterface:
@@ -62,6 +90,7 @@ class NativeStepInterface:
         Model Exchange ``set_time``, ``set_states``, ``get_derivatives``,
         ``completed_step`` (0 when the FMU declares it not needed), ``enter_event``,
         ``terminate`` (see :meth:`cosim.fmi.Fmi2Calls.native_handles`).
+    n_inputs, n_outputs : int
     input_vrs, output_vrs : int
         Addresses of the value-reference arrays (uint32).
     inputs_fmu, outputs_fmu : ndarray
@@ -72,7 +101,7 @@ class NativeStepInterface:
     input_identity, output_identity : bool
         No conversion at all (the plant then copies values unchanged).
     time_cell : ndarray, shape (1,)
-        The plant time while a compiled loop runs.
+        The plant's own time cell, which the compiled loop writes as it steps.
     me_params : ndarray of int64
         Model Exchange: the parameters of :func:`cosim.fmi.me_kernel.me_advance`
         (``MP_*`` slots; empty in Co-Simulation).
@@ -83,47 +112,41 @@ class NativeStepInterface:
         empty arrays of the same kinds in Co-Simulation.
     """
 
-    def __init__(self, plant: FmuPlant) -> None:
-        calls = plant._fmi
-        handles = getattr(calls, "native_handles", None)
-        if calls is None or handles is None:
-            raise TypeError(f"the FMI calls {type(calls).__name__} offer no native handles")
+    def __init__(self, plant: NativePlant) -> None:
+        calls = plant.fmi_calls
+        buffers = plant.buffers
         self._plant = plant
         self.fmi_version: int = calls.version
-        self.handles: dict[str, int] = handles()
-        self.n_inputs: int = plant._n_inputs
-        self.n_outputs: int = len(plant._out_fmu)
-        self.input_vrs: int = _address_of(plant._in_vr)
-        self.output_vrs: int = _address_of(plant._out_vr)
-        self.inputs_fmu: np.ndarray = plant._in_fmu
-        self.outputs_fmu: np.ndarray = plant._out_fmu
-        self.input_offset = np.array(plant._in_offset, dtype=float).reshape(self.n_inputs)
-        self.input_inv_scale = np.array(plant._in_inv_scale, dtype=float).reshape(self.n_inputs)
-        self.input_identity: bool = plant._in_identity
-        self.output_scale = np.array(plant._out_scale, dtype=float).reshape(self.n_outputs)
-        self.output_offset = np.array(plant._out_offset, dtype=float).reshape(self.n_outputs)
-        self.output_identity: bool = plant._out_identity
-        self.time_cell = np.array([plant._time], dtype=float)
+        self.handles: dict[str, int] = calls.native_handles()
+        self.n_inputs: int = buffers.n_inputs
+        self.n_outputs: int = buffers.n_outputs
+        self.input_vrs: int = ctypes.addressof(buffers.input_vrs)
+        self.output_vrs: int = ctypes.addressof(buffers.output_vrs)
+        self.inputs_fmu: np.ndarray = buffers.inputs_fmu
+        self.outputs_fmu: np.ndarray = buffers.outputs_fmu
+        self.input_offset = buffers.input_offset
+        self.input_inv_scale = buffers.input_inv_scale
+        self.input_identity: bool = buffers.input_identity
+        self.output_scale = buffers.output_scale
+        self.output_offset = buffers.output_offset
+        self.output_identity: bool = buffers.output_identity
+        self.time_cell = plant.time_cell
         self.interface: str = plant.interface_used
-        self._integrator = plant._integrator
+        self._integrator = plant.integrator
         self._pending: BaseException | None = None
         self.me_params = np.zeros(0, dtype=np.int64)
         self.states = self.stage_states = self.abs_tolerances = self.me_cells = np.zeros(0)
         self.derivatives = np.zeros((7, 0))
         if self._integrator is not None:
-            self._set_up_model_exchange(plant)
+            self._set_up_model_exchange(self._integrator)
 
-    def _set_up_model_exchange(self, plant: FmuPlant) -> None:
-        from cosim.fmi import kernel_layout as mk
-
-        integrator = self._integrator
-        assert integrator is not None
+    def _set_up_model_exchange(self, integrator: DormandPrinceIntegrator) -> None:
         handles = self.handles
         self.states = integrator.x
-        self.stage_states = integrator._x_stage
-        self.derivatives = integrator._K
-        self.abs_tolerances = integrator._atol
-        self.me_cells = np.array([integrator.time, math.nan, math.nan, integrator._rtol])
+        self.stage_states = integrator.stage_states
+        self.derivatives = integrator.stage_derivatives
+        self.abs_tolerances = integrator.abs_tolerances
+        self.me_cells = np.array([integrator.time, math.nan, math.nan, integrator.rtol])
         # kept alive as long as this interface: the kernel calls it by address
         self._hand_back_callback = _HAND_BACK_TYPE(self._hand_back)
         params = np.zeros(mk.MP_LENGTH, dtype=np.int64)
@@ -132,7 +155,7 @@ class NativeStepInterface:
         params[mk.MP_SET_TIME] = handles["set_time"]
         params[mk.MP_SET_STATES] = handles["set_states"]
         params[mk.MP_GET_DERIVATIVES] = handles["get_derivatives"]
-        params[mk.MP_COMPLETED_STEP] = handles["completed_step"] if integrator._completed_needed else 0
+        params[mk.MP_COMPLETED_STEP] = handles["completed_step"] if integrator.completed_step_needed else 0
         params[mk.MP_ENTER_EVENT] = handles["enter_event"]
         params[mk.MP_TERMINATE] = handles["terminate"]
         params[mk.MP_N_STATES] = integrator.n
@@ -153,43 +176,34 @@ class NativeStepInterface:
             self._pending = exc
             return 1
         finally:
-            following = integrator._next_event
+            following = integrator.next_event
             self.me_cells[2] = math.nan if following is None else following
 
     def begin(self) -> None:
-        """The compiled loop starts: the plant time is :attr:`time_cell` from now (and
-        the ME integrator's time, step size and next event are the kernel's cells)."""
-        self.time_cell[0] = self._plant._time
-        self._plant._native_time = self.time_cell
+        """The compiled loop starts: the ME integrator's time, step size and next event
+        are the kernel's cells from now (the plant time is the shared time cell already)."""
         integrator = self._integrator
         if integrator is not None:
             cells = self.me_cells
             cells[0] = integrator.time
-            cells[1] = math.nan if integrator._h is None else integrator._h
-            cells[2] = math.nan if integrator._next_event is None else integrator._next_event
+            cells[1] = math.nan if integrator.step_size is None else integrator.step_size
+            cells[2] = math.nan if integrator.next_event is None else integrator.next_event
 
     def end(self) -> None:
-        """The compiled loop stopped (returned or raised): the plant keeps its time itself
-        again, and its SI outputs are those of the FMU buffer (without a new FMU call)."""
-        plant = self._plant
-        plant._native_time = None
-        plant._time = float(self.time_cell[0])
+        """The compiled loop stopped (returned or raised): the integrator takes its cells
+        back, and the plant's SI outputs are those of the FMU buffer (without a new FMU call)."""
         integrator = self._integrator
         if integrator is not None:
             time, step, following = self.me_cells[:3].tolist()
             integrator.time = time
-            integrator._h = None if math.isnan(step) else step
-            integrator._next_event = None if math.isnan(following) else following
-        if not plant._out_identity:
-            np.multiply(plant._out_fmu, plant._out_scale, out=plant._out_si)
-            plant._out_si += plant._out_offset
+            integrator.step_size = None if math.isnan(step) else step
+            integrator.next_event = None if math.isnan(following) else following
+        self._plant.buffers.outputs_to_si()
 
     def inputs_status(self, status: int, values: Sequence[float]) -> None:
         """Setting the inputs ``values`` (SI, plant order) returned ``status`` (not OK):
         a warning counted, or the plant's SimulationError."""
-        plant = self._plant
-        plant._time = float(self.time_cell[0])
-        plant._status_of_set_inputs(status, values)
+        self._plant.inputs_status(status, values)
 
     def step_status(self, t: float, h: float, status: int) -> np.ndarray:
         """The step from ``t`` over ``h`` did not end as a plain OK: as ``FmuPlant.do_step``
@@ -198,41 +212,23 @@ class NativeStepInterface:
         Model Exchange: the kernel's step stopped on what the integrator raised in a
         hand-back, which is raised as ``do_step`` raises it. If the step stands, the
         outputs at ``t + h`` are read as the plant reads them and returned (SI, a new array)."""
-        from cosim.fmi.cs_step import StepFailed as _StepFailed
-        from cosim.fmi.me_integrator import IntegratorError as _IntegratorError
-
         plant = self._plant
-        plant._time = float(self.time_cell[0])
         if self._integrator is not None:
             exc, self._pending = self._pending, None
             if exc is None:
-                exc = _IntegratorError(f"the compiled Model Exchange step from t = {t:.12g} s stopped with no cause")
-            if isinstance(exc, _IntegratorError):
-                plant._step_failed(exc, t)
+                exc = IntegratorError(f"the compiled Model Exchange step from t = {t:.12g} s stopped with no cause")
+            if isinstance(exc, IntegratorError):
+                plant.raise_step_failure(exc, t)
             raise exc
-        try:
-            plant._stepper.after_step(t, h, status)
-        except _StepFailed as exc:
-            plant._step_failed(exc, t)
-        t_next = t + h
-        plant._time = t_next
-        self.time_cell[0] = t_next
-        plant._read_outputs(t_next)
-        return plant.outputs()
+        return plant.complete_step(t, h, status)
 
     def outputs_status(self, status: int) -> np.ndarray:
         """Reading the outputs returned ``status`` or gave a value that may be
         non-finite: as the plant checks them (a warning counted, or SimulationError);
         returns the SI outputs (a new array) if they stand."""
         plant = self._plant
-        t = float(self.time_cell[0])
-        plant._time = t
-        plant._check_outputs(t, status)
+        plant.check_outputs(float(self.time_cell[0]), status)
         return plant.outputs()
 
 
 _HAND_BACK_TYPE = ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, ctypes.c_double, ctypes.c_double)
-
-
-def _address_of(c_array) -> int:
-    return ctypes.addressof(c_array)

@@ -20,30 +20,31 @@ the adapter: three ctypes calls over preallocated buffers, the unit conversion, 
 the finiteness check of the outputs); Model Exchange about 100 us on a loaded
 machine (about 7 derivative evaluations per step, each three ctypes calls, with the
 Dormand-Prince arithmetic in numba). The compiled closed loop
-(:mod:`cosim.compiled_loop`) makes none of these Python calls: it steps CS and ME
+(:mod:`cosim.loop.compiled`) makes none of these Python calls: it steps CS and ME
 plants alike through :meth:`FmuPlant.native_step_interface`.
 """
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import logging
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
 from cosim.fmi.archive import ArchiveLimits, FmuInfo
-from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label, value_reference_array
+from cosim.fmi.buffers import SignalBuffers
+from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label
 from cosim.fmi.cs_step import CoSimulationStep, StepFailed
 from cosim.fmi.extraction import ExtractedFmu, extract_fmu, forget_shared_extraction
 from cosim.fmi.mapping import PlantMapping, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
+from cosim.fmi.native import NativeStepInterface
 from cosim.plant import MASTER_OUTPUTS
 
 __all__ = ["FmuPlant"]
@@ -128,10 +129,9 @@ class FmuPlant:
         self._terminated = False
         self._steppable = False  # initialised, open, no Error/Fatal, not terminated
         self._initialized = False
-        self._time = math.nan
-        # While a compiled loop steps the FMU, the plant time lives in this cell (see
-        # cosim.fmi.native): the FMU's log messages are stamped from it.
-        self._native_time: np.ndarray | None = None
+        #: The plant time (s), in a cell that a compiled loop writes too while it steps
+        #: the FMU (cosim.fmi.native): the FMU's log messages are stamped from it.
+        self.time_cell = np.array([math.nan])
         if interface not in ("auto", "cs", "me"):
             raise ValueError(f"interface must be 'auto', 'cs' or 'me', got {interface!r}")
         if not (isinstance(me_rtol, float) and 0.0 < me_rtol < 1e-2):
@@ -148,8 +148,7 @@ class FmuPlant:
             raise
 
     def _clock(self) -> float:
-        cell = self._native_time
-        return self._time if cell is None else float(cell[0])
+        return float(self.time_cell[0])
 
     # set-up ------------------------------------------------------------------------
 
@@ -199,26 +198,10 @@ class FmuPlant:
                 f"FMU file {self.info.path.name}: loading or instantiating "
                 f"{model_identifier} failed: {exc}; {self._log.quote()}"
             ) from exc
-        r = self._resolved
-        n_in, n_out = len(r.input_vrs), len(r.output_vrs)
-        self._n_inputs = n_in
-        self._in_vr = value_reference_array(r.input_vrs)
-        self._in_c = (ctypes.c_double * max(n_in, 1))()
-        self._in_fmu = np.ctypeslib.as_array(self._in_c)[:n_in]
-        self._in_si = np.zeros(n_in)
-        self._in_inv_scale = 1.0 / r.input_scale
-        self._in_offset = r.input_offset
-        self._in_identity = bool(np.all(r.input_scale == 1.0) and np.all(r.input_offset == 0.0))
-        self._out_vr = value_reference_array(r.output_vrs)
-        self._out_c = (ctypes.c_double * max(n_out, 1))()
-        self._out_fmu = np.ctypeslib.as_array(self._out_c)[:n_out]
-        self._out_scale = r.output_scale
-        self._out_offset = r.output_offset
-        self._out_identity = bool(np.all(r.output_scale == 1.0) and np.all(r.output_offset == 0.0))
-        # Without a unit conversion the SI outputs are the FMU's buffer itself (outputs() copies).
-        self._out_si = self._out_fmu if self._out_identity else np.zeros(n_out)
-        self._set_inputs_call = self._fmi.real_setter(self._in_vr, n_in, self._in_c)
-        self._get_outputs_call = self._fmi.real_getter(self._out_vr, n_out, self._out_c)
+        #: The value buffers the FMU calls read and write (shared with a compiled loop).
+        self.buffers = b = SignalBuffers.for_mapping(self._resolved)
+        self._set_inputs_call = self._fmi.real_setter(b.input_vrs, b.n_inputs, b.inputs_c)
+        self._get_outputs_call = self._fmi.real_getter(b.output_vrs, b.n_outputs, b.outputs_c)
         self._integrator: DormandPrinceIntegrator | None = None
         if kind == "cs":
             self._stepper: Any = CoSimulationStep(self._fmi, self._log)
@@ -236,7 +219,7 @@ class FmuPlant:
 
     # errors --------------------------------------------------------------------------
 
-    def _fail(self, what: str, *, status: int | None) -> None:
+    def _fail(self, what: str, *, status: int | None) -> NoReturn:
         """Raise SimulationError naming the FMU, what failed and its last log lines.
 
         After Error the FMU is not stepped again; after Fatal no FMI function is
@@ -250,7 +233,10 @@ class FmuPlant:
             f"{self.interface_used.upper()}): {what}; {self._log.quote()}"
         )
 
-    def _step_failed(self, exc: IntegratorError | StepFailed, t: float) -> None:
+    def raise_step_failure(self, exc: IntegratorError | StepFailed, t: float) -> NoReturn:
+        """The step from ``t`` (s) failed with ``exc``: raise what :meth:`do_step` raises for
+        it (:class:`~cosim.errors.PlantTerminated` for a terminate request, else
+        :class:`~cosim.errors.SimulationError`), the plant marked as not steppable."""
         if exc.terminated_at is not None:
             self._terminated = True
             self._steppable = False
@@ -314,7 +300,7 @@ class FmuPlant:
                 float(t0),
             )
             self._initialized = True
-            self._time = float(t0)
+            self.time_cell[0] = float(t0)
             self._steppable = True
             self._read_outputs(float(t0))
         except SimulationError as exc:
@@ -324,18 +310,19 @@ class FmuPlant:
 
     def set_inputs(self, values: Sequence[float] | np.ndarray) -> None:
         """Set the inputs (SI, ordered as ``input_names``), held over the next step."""
+        b = self.buffers
         try:
-            if self._in_identity:
+            if b.input_identity:
                 # ctypes slice assignment refuses a sequence of another length; it takes
                 # any sequence of floats, though typeshed declares list only
-                self._in_c[: self._n_inputs] = values  # type: ignore[call-overload]
+                b.inputs_c[: b.n_inputs] = values
             else:
-                if len(values) != self._n_inputs:  # numpy would broadcast a single value
+                if len(values) != b.n_inputs:  # numpy would broadcast a single value
                     raise ValueError("wrong length")
-                si = self._in_si
+                si, fmu = b.inputs_si, b.inputs_fmu
                 si[:] = values
-                np.subtract(si, self._in_offset, out=self._in_fmu)
-                self._in_fmu *= self._in_inv_scale
+                np.subtract(si, b.input_offset, out=fmu)
+                fmu *= b.input_inv_scale
         except (ValueError, TypeError) as exc:
             raise ValueError(
                 f"set_inputs expects {len(self.input_names)} numbers ordered as "
@@ -343,15 +330,18 @@ class FmuPlant:
             ) from exc
         status = self._set_inputs_call()
         if status:  # one test on the OK path
-            self._status_of_set_inputs(status, values)
+            self.inputs_status(status, values)
 
-    def _status_of_set_inputs(self, status: int, values: Sequence[float] | np.ndarray) -> None:
+    def inputs_status(self, status: int, values: Sequence[float] | np.ndarray) -> None:
+        """Setting the inputs ``values`` (SI) returned ``status`` (not OK): a Warning is
+        counted, anything worse raises :class:`~cosim.errors.SimulationError`."""
+        t = self.time
         if status == 1:
-            self._log.warn("setting inputs", f"setting inputs at t = {self._time:.12g} s returned Warning")
+            self._log.warn("setting inputs", f"setting inputs at t = {t:.12g} s returned Warning")
         else:
             self._fail(
                 f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
-                f"at t = {self._time:.12g} s returned {status_label(status)}",
+                f"at t = {t:.12g} s returned {status_label(status)}",
                 status=status,
             )
 
@@ -389,30 +379,45 @@ class FmuPlant:
         try:
             self._advance(t, h)
         except (IntegratorError, StepFailed) as exc:
-            self._step_failed(exc, t)
+            self.raise_step_failure(exc, t)
         t_next = t + h
-        self._time = t_next
+        self.time_cell[0] = t_next
         self._read_outputs(t_next)
 
-    def _read_outputs(self, t: float) -> None:
-        self._check_outputs(t, self._get_outputs_call())
+    def complete_step(self, t: float, h: float, status: int) -> np.ndarray:
+        """A compiled loop's doStep from ``t`` over ``h`` (s) returned ``status`` (not OK, or OK
+        with a terminate request), Co-Simulation: handled as :meth:`do_step` handles it (a
+        warning counted, or SimulationError / PlantTerminated); if the step stands, the
+        outputs at ``t + h`` are read and returned (SI, a new array)."""
+        try:
+            self._stepper.after_step(t, h, status)
+        except StepFailed as exc:
+            self.raise_step_failure(exc, t)
+        t_next = t + h
+        self.time_cell[0] = t_next
+        self._read_outputs(t_next)
+        return self.outputs()
 
-    def _check_outputs(self, t: float, status: int) -> None:
-        """The outputs' status and values just read into the FMU buffer, at ``t`` (s)."""
+    def _read_outputs(self, t: float) -> None:
+        self.check_outputs(t, self._get_outputs_call())
+
+    def check_outputs(self, t: float, status: int) -> None:
+        """The outputs' status and values just read into the FMU buffer at ``t`` (s): a
+        Warning counted; an error status or a non-finite output raises
+        :class:`~cosim.errors.SimulationError` naming the variables."""
         if status:  # one test on the OK path
             if status == 1:
                 self._log.warn("reading the outputs", f"reading the outputs at t = {t:.12g} s returned Warning", time=t)
             else:
                 self._fail(f"reading the outputs at t = {t:.12g} s returned {status_label(status)}", status=status)
-        y = self._out_si
-        if not self._out_identity:
-            np.multiply(self._out_fmu, self._out_scale, out=y)
-            y += self._out_offset
+        b = self.buffers
+        b.outputs_to_si()
+        y = b.outputs_si
         # y.y is non-finite exactly when some y_i is (or it overflows): a 0.5 us test
         if not math.isfinite(y.dot(y)):
             bad = [
                 (name, var, float(raw))
-                for name, var, raw, value in zip(MASTER_OUTPUTS, self._resolved.output_variables, self._out_fmu, y)
+                for name, var, raw, value in zip(MASTER_OUTPUTS, self._resolved.output_variables, b.outputs_fmu, y)
                 if not math.isfinite(value)
             ]
             if not bad:  # y.y overflowed; every output is finite
@@ -422,14 +427,14 @@ class FmuPlant:
 
     def outputs(self) -> np.ndarray:
         """The outputs at the current time (SI, ordered as ``output_names``), a new array."""
-        return self._out_si.copy()
+        return self.buffers.outputs_si.copy()
 
     # inspection ------------------------------------------------------------------
 
     @property
     def time(self) -> float:
         """The plant's current time (s); NaN before :meth:`initialize`."""
-        return self._time
+        return float(self.time_cell[0])
 
     @property
     def model_description(self) -> Any:
@@ -497,9 +502,9 @@ class FmuPlant:
             )
         integrator = self._integrator
         return self._call(
-            f"evaluating the derivatives at t = {self._time:.12g} s",
+            f"evaluating the derivatives at t = {self.time:.12g} s",
             integrator.derivatives_at,
-            self._time,
+            self.time,
             np.asarray(x_fmu, dtype=float),
         )
 
@@ -511,11 +516,21 @@ class FmuPlant:
         Dormand-Prince steps the loop then runs compiled); None for a plant that
         cannot be stepped.
         """
-        if not self._steppable:
+        if not self._steppable or self._fmi is None:
             return None
-        from cosim.fmi.native import NativeStepInterface
-
         return NativeStepInterface(self)
+
+    @property
+    def fmi_calls(self) -> FmiCalls:
+        """The FMU's calls (:class:`cosim.fmi.calls.FmiCalls`) while the plant is open."""
+        if self._fmi is None:
+            raise SimulationError(f"plant FMU {self.info.path.name} is closed")
+        return self._fmi
+
+    @property
+    def integrator(self) -> DormandPrinceIntegrator | None:
+        """The Model Exchange integrator, or None in Co-Simulation."""
+        return self._integrator
 
     @property
     def warnings(self) -> tuple[FmuWarning, ...]:
@@ -586,7 +601,7 @@ class FmuPlant:
         self.close()
 
     def __repr__(self) -> str:
-        state = "closed" if self._closed else f"t={self._time:.6g}"
+        state = "closed" if self._closed else f"t={self.time:.6g}"
         info = getattr(self, "info", None)
         name = info.path.name if info is not None else "?"
         version = info.fmi_version if info is not None else "?"

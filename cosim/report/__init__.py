@@ -8,8 +8,10 @@
   (:mod:`cosim.report.plot`): the common look of every figure, lines thinned to what
   the pixels can show, deterministic SVG.
 * :func:`diff_runs` (:mod:`cosim.report.diff`): the largest difference per column.
-* :func:`write_report` (:mod:`cosim.report.page`): ``report.html`` of a run, a folder of
-  runs or a sweep (:mod:`cosim.report.sweep_page`).
+* :func:`write_report` (:mod:`cosim.report.pages`): ``report.html`` of a run
+  (:mod:`cosim.report.run_page`) or a folder of runs (:mod:`cosim.report.collection_page`),
+  made of the page kit :mod:`cosim.report.html`; the metrics bar chart is
+  :mod:`cosim.report.bars`. A sweep's page is :mod:`cosim.sweep.page`.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from cosim.lazy_exports import lazy_exports
 if TYPE_CHECKING:
     from cosim.report.diff import ColumnDifference, diff_runs
     from cosim.report.folders import RunFolder, find_run_folders, is_sweep_folder, load_run_folder, resolve_columns
-    from cosim.report.page import write_report
+    from cosim.report.pages import write_report
     from cosim.report.plot import FIGURE_FORMATS, decimate_minmax, plot_columns, save_figure_as
 
 # Each name is imported from its module on first use (PEP 562): every cosim command
@@ -35,7 +37,7 @@ _HOMES = {
     "is_sweep_folder": "folders",
     "load_run_folder": "folders",
     "resolve_columns": "folders",
-    "write_report": "page",
+    "write_report": "pages",
     "FIGURE_FORMATS": "plot",
     "decimate_minmax": "plot",
     "plot_columns": "plot",

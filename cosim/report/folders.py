@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import CosimError
-from cosim.result_folder import PREVIOUS, STAGING_PREFIX
+from cosim.results.folder import PREVIOUS, STAGING_PREFIX
 
 RUN_FILES = ("timeseries.csv", "metadata.json")
 
@@ -127,7 +127,7 @@ def find_run_folders(path: str | os.PathLike) -> list[Path]:
 def _set_aside(folder: Path, root: Path) -> bool:
     """Whether ``folder`` (below ``root``) is not a run of its own: inside a run's staging folder
     (``.partial-*``: a run that has not ended, or was killed) or a result folder's ``previous/``
-    (an earlier complete result kept when a later run failed; :mod:`cosim.result_folder`)."""
+    (an earlier complete result kept when a later run failed; :mod:`cosim.results.folder`)."""
     for inside in [folder, *folder.parents]:
         if inside == root:
             return False

@@ -195,7 +195,7 @@ def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
 
 def save_figure_as(fig, path: str | os.PathLike, *, dpi: float = DEFAULT_DPI, fmt: str | None = None) -> Path:
     """Write ``fig`` to ``path`` atomically in the format of its suffix (or ``fmt``)."""
-    from cosim.results import atomic_open
+    from cosim.results.writes import atomic_open
 
     chosen = check_format(path, fmt)
     data = figure_bytes(fig, chosen, dpi=dpi)

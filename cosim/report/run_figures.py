@@ -4,7 +4,7 @@
 :func:`cosim.report.render.render_figures` can draw them on both cores);
 :func:`render_run_figures` renders them to bytes once for a run's files and its
 report.html; :func:`write_figures` writes ``<stem>.<format>`` files
-(:data:`cosim.results.FIGURE_STEMS`). matplotlib is imported only when a figure is drawn.
+(:data:`cosim.results.folder.FIGURE_STEMS`). matplotlib is imported only when a figure is drawn.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from cosim.results import FIGURE_STEMS, atomic_open
+from cosim.results.folder import FIGURE_STEMS
+from cosim.results.writes import atomic_open
 
 
 def _new_figure(nrows: int, title: str, height: float, *, width: float = 8.0, dpi: float | None = None):

@@ -24,6 +24,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+from cosim.results.whole_writes import wait_for_writes
 from cosim.runner._wire import (
     CHILD_TMPDIR_PREFIX,
     JOB_END_LINE,
@@ -33,7 +34,6 @@ from cosim.runner._wire import (
     ProgressCell,
     write_message,
 )
-from cosim.whole_writes import wait_for_writes
 
 #: Default wall time (s) between two progress messages of one job.
 HEARTBEAT_INTERVAL = 0.2
@@ -59,7 +59,7 @@ class JobContext:
       shared progress cell every call, sent as a message at most every
       ``heartbeat_interval`` seconds of wall time.
     - :meth:`note` sends facts the parent keeps for the job's record (any JSON values).
-    - :meth:`observer` is a :class:`cosim.master.Observer` doing :meth:`progress`
+    - :meth:`observer` is a :class:`cosim.loop.events.Observer` doing :meth:`progress`
       for a master run.
     """
 
@@ -175,7 +175,7 @@ def _reader(fd: int, requests: queue.Queue[dict]) -> None:
             data = b""
         if not data:
             # The parent is gone or closed the channel: stop now, even mid-job (once a
-            # block being written is whole: cosim.whole_writes), and take the temporary
+            # block being written is whole: cosim.results.whole_writes), and take the temporary
             # folder the parent made for this child along (a parent killed by SIGKILL
             # cannot remove it; else it does so itself, and this finds nothing).
             wait_for_writes(timeout=10.0)

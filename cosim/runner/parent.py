@@ -54,18 +54,6 @@ _CHILD_MAIN = "import sys; from cosim.runner.child import main; main(sys.argv[1:
 _LOG_SETTLE = 5.0
 
 
-def _ensure_kernels_built() -> None:
-    """Build the project's compiled kernels (:mod:`controller.aot`) here, before a child
-    gets its first job: a child that built them itself, for up to a minute, would be taken
-    for hung by the stall watchdog. A few milliseconds when they are built; a failed build is left
-    to the child, which warns and runs numba's JIT instead."""
-    from controller.kernel_layout import CONTROLLER_KERNELS
-    from cosim.compiled_loop import LOOP_KERNELS
-
-    for module in (CONTROLLER_KERNELS, LOOP_KERNELS):
-        module.ensure_built()
-
-
 def _signal_name(number: int) -> str:
     try:
         return signal.Signals(number).name
@@ -103,6 +91,12 @@ class Runner:
     environment : mapping, optional
         Changes to the child's environment (the parent's, with this package first on
         ``PYTHONPATH``): a name mapped to None is removed.
+    prepare : callable, optional
+        Called in this process each time a child has been spawned, before its first
+        job is sent: work the jobs need done once that would otherwise make a child
+        look hung to the stall watchdog (the project's runs pass
+        :func:`cosim.loop.compiled.ensure_kernels_built`). It runs while the child's
+        interpreter starts and imports.
 
     A runner is used from one thread at a time. ``with Runner() as runner:`` ends the
     child on exit; so does :meth:`close`, garbage collection, interpreter exit and
@@ -118,8 +112,10 @@ class Runner:
         python: str = sys.executable,
         preload: Sequence[str] = (),
         environment: Mapping[str, str | None] | None = None,
+        prepare: Callable[[], None] | None = None,
     ) -> None:
         self.preload = tuple(preload)
+        self.prepare = prepare
         self.environment = dict(environment or {})
         self.stall_timeout = stall_timeout
         self.timeout = timeout
@@ -193,14 +189,14 @@ class Runner:
         )
         self._log_thread.start()
         # After the spawn, so that the child's interpreter starts and imports while this
-        # process checks the kernels' build key (0.1-0.3 s), but before any job is sent:
-        # a child whose job waited for a build would look hung to the stall watchdog. A
-        # child that loads them meanwhile waits on their build lock, as this process would.
-        try:
-            _ensure_kernels_built()
-        except BaseException:
-            self._kill()
-            raise
+        # process prepares (the kernels' build key: 0.1-0.3 s), but before any job is sent:
+        # a child whose job waited for a build would look hung to the stall watchdog.
+        if self.prepare is not None:
+            try:
+                self.prepare()
+            except BaseException:
+                self._kill()
+                raise
 
     def _pump_log(self, stream) -> None:
         for raw in iter(stream.readline, b""):
@@ -548,12 +544,14 @@ def run_jobs(
     timeout: float | None = None,
     stall_timeout: float = STALL_TIMEOUT,
     echo_log=None,
+    prepare: Callable[[], None] | None = None,
 ) -> Iterator[tuple[int, JobResult]]:
     """Run ``(handler, payload)`` jobs on ``workers`` runners; yield ``(index, JobResult)`` as each ends.
 
     Each worker thread owns one :class:`Runner`, so a crash costs only that job (its
     child is replaced for the next one) and never a neighbour's. Leaving the
-    iteration early (an exception, a signal) kills every child.
+    iteration early (an exception, a signal) kills every child. ``prepare``: as
+    :class:`Runner`'s.
     """
     todo: queue.Queue = queue.Queue()
     jobs = list(jobs)
@@ -561,7 +559,7 @@ def run_jobs(
         todo.put((index, job))
     done: queue.Queue = queue.Queue()
     runners = [
-        Runner(stall_timeout=stall_timeout, timeout=timeout, echo_log=echo_log)
+        Runner(stall_timeout=stall_timeout, timeout=timeout, echo_log=echo_log, prepare=prepare)
         for _ in range(max(1, min(workers, len(jobs))))
     ]
     stop = threading.Event()

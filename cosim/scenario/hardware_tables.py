@@ -14,25 +14,22 @@ Keys (defaults in brackets; every one optional, an absent table is ideal hardwar
     seed = 0                  # integer >= 0: numpy SeedSequence of the noise     [0]
 
 Output names are ``d``, ``theta``, ``d_dot``, ``theta_dot``. What each block does,
-and in which order, is in :mod:`cosim.hardware`.
+and in which order, is in :mod:`cosim.loop.hardware`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from cosim.hardware import ActuatorHardware, Hardware, SensorHardware
+from cosim.loop.hardware import ActuatorHardware, Hardware, SensorHardware
 from cosim.plant import MASTER_OUTPUTS
+from cosim.scenario.checks import Checker
+from cosim.scenario.frozen import FrozenMap
 
-if TYPE_CHECKING:
-    from cosim.scenario.loader import _Checker
 
-
-def validate_hardware(ck: _Checker, top: Mapping[str, Any]) -> Hardware:
-    """The ``[hardware]`` table as a :class:`cosim.hardware.Hardware` (messages name file, key, value)."""
-    from cosim.scenario.model import FrozenMap
-
+def validate_hardware(ck: Checker, top: Mapping[str, Any]) -> Hardware:
+    """The ``[hardware]`` table as a :class:`cosim.loop.hardware.Hardware` (messages name file, key, value)."""
     hw = ck.table(("hardware",), top.get("hardware", {}), ("actuator", "sensors"))
     ac = ck.table(("hardware", "actuator"), hw.get("actuator", {}), ("u_max", "rate_max", "computation_delay"))
 

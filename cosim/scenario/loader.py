@@ -10,7 +10,7 @@ A misspelt key is named with the closest valid ones. The result of
 :func:`load_scenario` / :func:`validate_scenario` is the *resolved* scenario, a
 frozen :class:`~cosim.scenario.Scenario` (:mod:`cosim.scenario.model`) with every
 default filled in and every path made absolute. It is what
-:func:`cosim.run.run_scenario` takes; its :meth:`~cosim.scenario.Scenario.to_dict`
+:func:`cosim.run.scenario_run.run_scenario` takes; its :meth:`~cosim.scenario.Scenario.to_dict`
 is what metadata.json records and validating that dict gives the scenario back.
 
 Sections and keys (defaults in brackets)
@@ -21,15 +21,15 @@ Sections and keys (defaults in brackets)
 ``[simulation]``
     ``start`` (s) [0.0], ``stop`` (s, > start, required), ``step`` (s, > 0, required);
     ``stop - start`` must be a whole number of steps (to 1e-9 relative), and its rows
-    must fit in memory (:mod:`cosim.sizing`: refused with the row count otherwise).
+    must fit in memory (:mod:`cosim.loop.sizing`: refused with the row count otherwise).
 ``[plant]``
     ``fmu``: path of the plant FMU, relative to the scenario file; absent = our own
-    CartPendulum FMU, built on demand (:func:`cosim.fmu_build.default_fmu_path`).
+    CartPendulum FMU, built on demand (:func:`cosim.plant_fmu.build.default_fmu_path`).
     ``fmi`` (2 | 3) [2]: the FMI version of our FMU when ``fmu`` is absent.
     ``interface`` ("auto" | "cs" | "me") ["auto"].
     ``plausibility`` ("refuse" | "warn" | "off") ["refuse"]: what a mapping whose signs
     or scales disagree with the design model or the FMU's declared units does
-    (:mod:`cosim.plausibility`).
+    (:mod:`cosim.run.plausibility`).
     ``mapping``: an inline table ``{inputs, outputs, parameters}`` or the path of a
     mapping TOML (relative to the scenario file), read on load by
     :class:`cosim.fmi.PlantMapping`; absent = the default mapping of our FMU.
@@ -87,11 +87,16 @@ from __future__ import annotations
 import os
 import tomllib
 from collections.abc import Iterable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from cosim.blocks import Sinusoid
+from controller import METHODS, ControllerConfigError, ControllerOptionError, resolve_options
+from controller.design import nominal_mass_matrix
 from cosim.errors import CosimError, ScenarioError
+from cosim.fmi.mapping import PlantMapping
+from cosim.loop.blocks import Sinusoid
+from cosim.loop.sizing import check_steps_fit
 from cosim.metrics import MetricOptions
 
 # the loader's own names for the checks, so its table builders read as before the split
@@ -188,8 +193,6 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
             "choose stop, start and step so that it is",
             value=step,
         )
-    from cosim.sizing import check_steps_fit  # rows that would not fit in memory are refused now
-
     overridden = any(ck.is_overridden(("simulation", key)) for key in ("start", "stop", "step"))
     check_steps_fit(
         n_steps,
@@ -203,8 +206,6 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
 
 def _mapping(ck: _Checker, value: Any, base_dir: Path) -> tuple[Any, str | None]:
     """The ``[plant].mapping`` as a PlantMapping (read now, by the FMI layer), and its file."""
-    from cosim.fmi import PlantMapping
-
     path = ("plant", "mapping")
     where = ck.path_text(path)
     try:
@@ -322,8 +323,6 @@ def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[
 
 
 def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -> DisturbanceSettings:
-    from controller.design import nominal_mass_matrix
-
     defaults = DisturbanceSettings()
     di = ck.table(
         ("disturbance",),
@@ -357,7 +356,7 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
 
 
 #: Controller methods the master provides itself (not the controller package's):
-#: ``"fmu"`` steps a controller FMU (:mod:`cosim.export.fmu_controller`).
+#: ``"fmu"`` steps a controller FMU (:mod:`cosim.fmi.fmu_controller`).
 MASTER_CONTROLLER_METHODS = ("fmu",)
 
 
@@ -377,8 +376,6 @@ def _fmu_controller(ck: _Checker, co: Mapping[str, Any], base_dir: Path) -> Cont
 
 
 def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> ControllerSettings:
-    from controller import METHODS, ControllerConfigError, ControllerOptionError, resolve_options
-
     if "controller" not in top:
         ck.fail(("controller",), 'missing; expected a table with at least method = "..."')
     co = ck.table(("controller",), top["controller"])
@@ -553,8 +550,6 @@ def validate_scenario(
     default_name = Path(source_text).stem if source_text else "scenario"
     scenario = _validate(data, ck, Path(base_dir), default_name)
     if source_text:
-        from dataclasses import replace
-
         scenario = replace(scenario, info=replace(scenario.info, file=str(Path(source_text).resolve())))
     return scenario
 
@@ -592,6 +587,4 @@ def load_scenario(path: str | os.PathLike, overrides: Iterable[str] = (), *, uns
     scenario = validate_scenario(data, source=text_path, overridden=paths)
     if not (overrides or unset):
         return scenario
-    from dataclasses import replace
-
     return replace(scenario, info=replace(scenario.info, overrides=overrides, unset=unset))

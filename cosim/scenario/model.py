@@ -2,7 +2,7 @@
 
 A :class:`Scenario` is what :func:`cosim.scenario.load_scenario` builds (once, from
 a TOML file plus the ``--set``/``--unset`` overrides, validated once) and what
-:func:`cosim.run.run_scenario` takes. It is immutable: derive variants with
+:func:`cosim.run.scenario_run.run_scenario` takes. It is immutable: derive variants with
 :func:`dataclasses.replace`, e.g. ``replace(s, controller=ControllerSettings("lqr"))``.
 It pickles (runs in other processes) and converts back to TOML
 (:meth:`Scenario.to_toml`, every path absolute) and to a JSON-able dict
@@ -11,70 +11,38 @@ It pickles (runs in other processes) and converts back to TOML
 The dataclasses hold values that are already valid: they do not check them again
 (:mod:`cosim.scenario.loader` does, with messages naming the file and key).
 Their field defaults are the defaults of a scenario file; the paper's numbers among
-them come from :mod:`cosim.blocks` (reference, disturbance) and
+them come from :mod:`cosim.loop.blocks` (reference, disturbance) and
 :data:`controller.design.PLANT_PARAMETERS` (plant.md), where they are defined.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from controller.design import PLANT_PARAMETERS
-from cosim.blocks import (
+from cosim.errors import ScenarioError
+from cosim.fmi.mapping import PlantMapping, SignalMap
+from cosim.loop.blocks import (
     PAPER_DISTURBANCE_AMPLITUDES,
     PAPER_DISTURBANCE_COEFFICIENTS,
     PAPER_RANDOM_GAIN,
     PAPER_REFERENCE_TERMS,
     Sinusoid,
 )
-from cosim.hardware import Hardware
+from cosim.loop.hardware import Hardware
 from cosim.metrics import MetricOptions
 from cosim.plant import MASTER_OUTPUTS
-
-if TYPE_CHECKING:  # the FMI layer is imported only where a mapping is built
-    from cosim.fmi import PlantMapping, SignalMap
+from cosim.scenario.frozen import FrozenMap
+from cosim.scenario.hardware_tables import hardware_to_dict
+from cosim.scenario.writer import scenario_toml
 
 #: The plant's state outputs, which ``[plant.initial_state]`` sets.
 STATE_NAMES: tuple[str, ...] = MASTER_OUTPUTS
 #: Physical parameters of plant.md with their defaults (``[design.parameters]``).
 DEFAULT_PHYSICAL_PARAMETERS: dict[str, float] = dict(PLANT_PARAMETERS)
-
-
-class FrozenMap(Mapping[str, Any]):
-    """A read-only, picklable mapping (a table of a frozen scenario); keeps its order."""
-
-    __slots__ = ("_data",)
-    _data: dict[str, Any]
-
-    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
-        object.__setattr__(self, "_data", dict(data or {}))
-
-    def __getitem__(self, key: str) -> Any:
-        return self._data[key]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._data)
-
-    def __len__(self) -> int:
-        return len(self._data)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        raise AttributeError("FrozenMap is read-only")
-
-    def __getstate__(self) -> dict[str, Any]:
-        return self._data
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        object.__setattr__(self, "_data", dict(state))
-
-    def __hash__(self) -> int:
-        return hash(tuple(self._data.items()))
-
-    def __repr__(self) -> str:
-        return f"FrozenMap({self._data!r})"
 
 
 def _plain(value: Any) -> Any:
@@ -146,7 +114,7 @@ class PlantSettings:
         ``initial="exact"`` (our FMU's, the Reference FMUs'), one way only.
     plausibility : str
         ``"refuse"``, ``"warn"`` or ``"off"``: what a mapping that disagrees with the
-        design model or with the FMU's units does (:mod:`cosim.plausibility`).
+        design model or with the FMU's units does (:mod:`cosim.run.plausibility`).
     """
 
     fmu: str | None = None
@@ -160,8 +128,6 @@ class PlantSettings:
 
     def output_mapping(self) -> Mapping[str, SignalMap]:
         """State name -> the :class:`cosim.fmi.SignalMap` of its output (the mapping's, or our FMU's)."""
-        from cosim.fmi import PlantMapping
-
         return (self.mapping if self.mapping is not None else PlantMapping.default()).outputs
 
     def start_values(self) -> dict[str, Any]:
@@ -182,8 +148,6 @@ class PlantSettings:
         return {name: where for name, (_, where) in self._start_values().items()}
 
     def _start_values(self) -> dict[str, tuple[Any, str]]:
-        from cosim.errors import ScenarioError
-
         mapping_parameters = dict(self.mapping.parameters) if self.mapping is not None else {}
         mapping_name = self.mapping_file or "the inline [plant].mapping"
         values: dict[str, tuple[Any, str]] = {}
@@ -240,7 +204,7 @@ class ReferenceSettings:
 
 @dataclass(frozen=True)
 class DisturbanceSettings:
-    """``[disturbance]``: the paper's delta_D (eq. 14), see :class:`cosim.blocks.Disturbance`.
+    """``[disturbance]``: the paper's delta_D (eq. 14), see :class:`cosim.loop.blocks.Disturbance`.
 
     ``mass_matrix`` (M0, 2x2) is None only when it is not needed (type "none" and no
     physical parameters to derive it from).
@@ -256,7 +220,7 @@ class DisturbanceSettings:
 
 @dataclass(frozen=True)
 class FaultSettings:
-    """``[actuator_fault]``: see :class:`cosim.blocks.ActuatorFault` (healthy by default)."""
+    """``[actuator_fault]``: see :class:`cosim.loop.blocks.ActuatorFault` (healthy by default)."""
 
     effectiveness: float = 1.0
     bias: float = 0.0
@@ -309,7 +273,7 @@ class Scenario:
     disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
     actuator_fault: FaultSettings = field(default_factory=FaultSettings)
     metrics: MetricOptions = field(default_factory=MetricOptions)
-    #: ``[hardware]``: :class:`cosim.hardware.Hardware` (validated by
+    #: ``[hardware]``: :class:`cosim.loop.hardware.Hardware` (validated by
     #: :mod:`cosim.scenario.hardware_tables`); ideal by default.
     hardware: Hardware = field(default_factory=Hardware)
     output: OutputSettings = field(default_factory=OutputSettings)
@@ -335,8 +299,6 @@ class Scenario:
         return _copy_tree(tables)
 
     def _tables_of(self) -> dict[str, Any]:
-        from cosim.scenario.hardware_tables import hardware_to_dict
-
         plant = self.plant
         return {
             "scenario": _plain(dataclasses.asdict(self.info)),
@@ -367,8 +329,6 @@ class Scenario:
         ``header`` is written first as ``#`` comment lines. ``[scenario].file`` is left
         out: loading the text records the file it is loaded from.
         """
-        from cosim.scenario.writer import scenario_toml
-
         tables = self.to_dict()
         for key in ("file", "overrides", "unset"):
             tables["scenario"].pop(key)

@@ -14,21 +14,14 @@ matplotlib is imported only when a figure is drawn.
 from __future__ import annotations
 
 import math
-import textwrap
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
-from cosim.metrics import METRIC_UNITS, missing_metric_word
+from cosim.report.bars import BarRow, label_colors, metrics_bar_figure
 from cosim.report.plot import save_figure_as
-from cosim.result_folder import read_status
+from cosim.results.folder import read_status
 from cosim.study.methods import COMPARISON_METHODS
-
-#: Characters per line of the bar chart's notes (12 in of "small" text hold about 200).
-_NOTE_CHARS = 170
-
-if TYPE_CHECKING:
-    from cosim.study.runner import RunRecord
+from cosim.study.records import RunRecord
 
 
 def _read_columns(record: RunRecord, columns: Sequence[str]):
@@ -45,15 +38,6 @@ def _read_columns(record: RunRecord, columns: Sequence[str]):
         return None
 
 
-def _method_colors(methods: Sequence[str]) -> dict[str, Any]:
-    from matplotlib import colormaps
-
-    cmap = colormaps["tab20"]
-    # tab20's even entries are ten distinct hues; the odd ones (their light shades) come after
-    order = [cmap(i) for i in range(0, 20, 2)] + [cmap(i) for i in range(1, 20, 2)]
-    return {m: order[i % len(order)] for i, m in enumerate(methods)}
-
-
 def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: Path) -> list[Path]:
     """Write overlay_errors.png, overlay_control.png and metrics_bar.png of one scenario
     (lines thinned to the pixels: :func:`cosim.report.plot.decimate_minmax`)."""
@@ -62,7 +46,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     from cosim.report.plot import pixel_columns, plot_line
 
     records = [r for r in records if r.scenario_name == scenario_name]
-    colors = _method_colors([r.method_id for r in records])
+    colors = label_colors([r.method_id for r in records])
     groups = {m.id: m.group for m in COMPARISON_METHODS}
     # ablations dashed: they mostly lie on top of the method they ablate
     styles = {r.method_id: ("--" if groups.get(r.method_id) == "ablation" else "-") for r in records}
@@ -140,118 +124,6 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small", ncols=3)
     paths.append(save_figure_as(fig, out_dir / "overlay_control.png"))
 
-    paths.append(save_figure_as(metrics_bar_figure(scenario_name, records), out_dir / "metrics_bar.png"))
+    rows = [BarRow(r.method_id, r.status, r.summary, r.failure, r.notes) for r in records]
+    paths.append(save_figure_as(metrics_bar_figure(scenario_name, rows), out_dir / "metrics_bar.png"))
     return paths
-
-
-#: Metrics of the bar chart (metrics_bar.png), one panel each.
-BAR_METRICS: tuple[str, ...] = (
-    "rmse_e_d",
-    "rmse_e_theta",
-    "rmse_ss_e_theta",
-    "max_overshoot_e_theta",
-    "t_c",
-    "u_max",
-    "u_effort",
-    "chattering",
-)
-
-
-def _missing_reasons(name: str, records: Sequence[RunRecord]) -> dict[str, list[str]]:
-    """Reason -> methods, for the records whose metric ``name`` is missing."""
-    reasons: dict[str, list[str]] = {}
-    for record in records:
-        word = missing_metric_word(name, record.summary.get(name))
-        if word:
-            note = (record.notes or {}).get(name) or (
-                f"the run failed ({record.failure})" if record.status != "completed" and record.failure else word
-            )
-            reasons.setdefault(note, []).append(record.method_id)
-    return reasons
-
-
-def metrics_bar_figure(scenario_name: str, records: Sequence[RunRecord]):
-    """The bar chart of :data:`BAR_METRICS` of every method of one scenario (a matplotlib
-    ``Figure``, not yet drawn).
-
-    Panel titles are the readable metric names with typeset units (N²·s). A metric
-    missing for some methods shows its word ("n/a", "not converged") in place of the
-    bar; a metric missing for every method gets no panel. Either way the reasons
-    (summary.json's ``metric_notes``) are written under the chart.
-    """
-    from matplotlib.figure import Figure
-    from matplotlib.layout_engine import ConstrainedLayoutEngine
-    from matplotlib.ticker import MaxNLocator
-
-    from cosim.report.labels import metric_title, with_unit
-
-    records = [r for r in records if r.scenario_name == scenario_name]
-    colors = _method_colors([r.method_id for r in records])
-
-    def label(record: RunRecord) -> str:
-        return record.method_id + ("" if record.status == "completed" else f" ({record.status})")
-
-    shown = [name for name in BAR_METRICS if any(not missing_metric_word(name, r.summary.get(name)) for r in records)]
-    # One note per (methods, reason), naming every metric it holds for (a failed method's
-    # reason would otherwise repeat for each metric), wrapped here: matplotlib's own
-    # wrap=True re-wraps word by word on every draw, seconds for a long failure reason.
-    grouped: dict[tuple[str, str], list[str]] = {}
-    for name in BAR_METRICS:
-        for reason, methods in _missing_reasons(name, records).items():
-            who = "every method" if len(methods) == len(records) else ", ".join(methods)
-            grouped.setdefault((who, reason), []).append(
-                f"{metric_title(name)}{'' if name in shown else ' (no panel)'}"
-            )
-    footnotes = [
-        line
-        for (who, reason), names in grouped.items()
-        for line in textwrap.wrap(f"{', '.join(names)}: {who}: {reason}", width=_NOTE_CHARS, subsequent_indent="    ")
-    ]
-    ncols = max(1, min(4, math.ceil(len(shown) / 2))) if shown else 1
-    nrows = max(1, math.ceil(len(shown) / ncols))
-    height = 0.5 * len(records) * nrows + 3.0 + 0.18 * len(footnotes)
-    fig = Figure(figsize=(12.0, height), layout="constrained")
-    fig.suptitle(f"Metrics of every method ({scenario_name})")
-    if not shown:
-        fig.text(0.5, 0.6, "no metric could be computed for any method", ha="center")
-    else:
-        axes = fig.subplots(nrows, ncols, sharey=True, squeeze=False).ravel()
-        for ax in axes[len(shown) :]:
-            ax.remove()  # no empty panels
-        positions = list(range(len(records)))
-        for ax, name in zip(axes, shown):
-            values = [record.summary.get(name) for record in records]
-            words = [missing_metric_word(name, value) for value in values]
-            heights = [0.0 if word or value is None else float(value) for value, word in zip(values, words)]
-            ax.barh(positions, heights, color=[colors[r.method_id] for r in records])
-            positive = [height for height, word in zip(heights, words) if not word and height > 0]
-            if positive and max(positive) / min(positive) > 100:
-                ax.set_xscale("log")
-            else:
-                # at most 4 ticks, and small or large values as a x10^n offset: the labels of a
-                # 0.001-spaced axis (rmse_ss_e_theta) run into each other otherwise
-                ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
-                ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 4), useMathText=True)
-            for pos, word in zip(positions, words):
-                if word:
-                    ax.text(
-                        0.02,
-                        pos,
-                        f"{word} (see below)",
-                        va="center",
-                        transform=ax.get_yaxis_transform(),
-                        fontsize="small",
-                        color="0.35",
-                    )
-            ax.set_title(with_unit(metric_title(name), METRIC_UNITS[name]), fontsize="medium")
-            ax.grid(True, axis="x", alpha=0.3)
-        for row in range(nrows):
-            axes[row * ncols].set_yticks(positions, [label(r) for r in records])
-        axes[0].invert_yaxis()
-    if footnotes:
-        fig.text(0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left")
-        bottom = min(0.5, 0.02 + 0.17 * (len(footnotes) + 1) / height)  # room for the notes (inches -> fraction)
-        engine = fig.get_layout_engine()
-        assert isinstance(engine, ConstrainedLayoutEngine)  # the figure is made with layout="constrained"
-        engine.set(rect=(0.0, bottom, 1.0, 1.0 - bottom))
-    return fig

@@ -10,13 +10,10 @@ from __future__ import annotations
 import os
 import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from cosim.errors import CosimError
-from cosim.results import atomic_open, write_text
-
-if TYPE_CHECKING:
-    from cosim.study.runner import ComparisonResult
+from cosim.results.writes import atomic_open, write_text
+from cosim.study.records import ComparisonResult
 
 README_BEGIN = "<!-- results:begin"
 README_END = "<!-- results:end -->"

@@ -4,7 +4,7 @@
 runs the tasks (:func:`run_tasks_isolated` by default, :func:`run_tasks_unisolated`
 for ``--no-isolation``), reads each outcome back from its run folder as a
 :class:`RunRecord`, and writes the study's files with :mod:`cosim.study.tables`,
-:mod:`cosim.study.figures` and :func:`cosim.report.write_report`.
+:mod:`cosim.study.figures` and :func:`cosim.report.collection_page.write_collection_report`.
 
 A failed run is a row with ``status = failed`` and its reason; its metrics are those of
 the rows it recorded (see :mod:`cosim.metrics`). With ``--jobs N`` the runs are
@@ -23,12 +23,16 @@ import sys
 import tempfile
 import time
 from collections.abc import Generator, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO, cast
+from typing import TextIO, cast
 
 from cosim.errors import ScenarioError, UsageError
-from cosim.isolated_run import (
+from cosim.loop.compiled import ensure_kernels_built
+from cosim.metrics import METRIC_NAMES
+from cosim.report.collection_page import write_collection_report
+from cosim.report.folders import RunFolder, is_run_folder
+from cosim.results.writes import write_json, write_text
+from cosim.run.isolated import (
     RUN_SCENARIO_HANDLER,
     _as_dict,
     describe_failure,
@@ -36,67 +40,13 @@ from cosim.isolated_run import (
     finish_interrupted_runs,
     record_crash_while_freeing,
 )
-from cosim.metrics import METRIC_NAMES
-from cosim.report import RunFolder, write_report
-from cosim.report.folders import is_run_folder
-from cosim.results import write_json, write_text
-from cosim.run import prepare_output_dir, run_scenario
+from cosim.run.scenario_run import prepare_output_dir, run_scenario
 from cosim.runner import STALL_TIMEOUT, JobResult, run_jobs
 from cosim.scenario import Scenario
 from cosim.study.figures import overlay_figures
 from cosim.study.methods import COMPARISON_METHODS, METHOD_IDS, ComparisonMethod, method_scenario
+from cosim.study.records import ComparisonResult, RunRecord, RunTask
 from cosim.study.tables import csv_row, csv_text, markdown_tables
-
-
-@dataclass(frozen=True)
-class RunTask:
-    """One (scenario, method) run: what a worker process needs, all picklable."""
-
-    scenario_name: str
-    method_id: str
-    scenario: Scenario
-    run_dir: str
-
-
-@dataclass(frozen=True)
-class RunRecord:
-    """The outcome of one run, as read back from its run folder.
-
-    Attributes
-    ----------
-    scenario_name, method_id : str
-    status : str
-        ``"completed"`` or ``"failed"``.
-    failure : str or None
-        The reason of a failure, with the time it happened when known.
-    summary : dict
-        The metrics (summary.json; every metric ``None`` when the run failed before writing it).
-    report : dict
-        The controller's report (metadata.json), ``{}`` when it has none.
-    run_dir : str
-    wall_time_s : float
-    """
-
-    scenario_name: str
-    method_id: str
-    status: str
-    failure: str | None
-    summary: Mapping[str, Any]
-    report: Mapping[str, Any]
-    run_dir: str
-    wall_time_s: float
-    notes: Mapping[str, str] = field(default_factory=dict)  # why a metric is missing (summary.json)
-
-
-@dataclass(frozen=True)
-class ComparisonResult:
-    """What :func:`run_comparison` produced."""
-
-    out_dir: Path
-    records: tuple[RunRecord, ...]
-    rows: tuple[dict, ...]
-    files: tuple[Path, ...]
-    markdown: str
 
 
 def _read_json(path: Path) -> dict | None:
@@ -217,7 +167,7 @@ def run_tasks_isolated(
     in a pool of ``jobs`` isolated runners (:func:`cosim.runner.run_jobs`).
 
     One runner (one child process, reused) per worker: a cell whose FMU crashes or hangs
-    becomes a failed row (its folder finished by the parent, see :mod:`cosim.isolated_run`)
+    becomes a failed row (its folder finished by the parent, see :mod:`cosim.run.isolated`)
     and costs no other cell.
     """
     tasks = list(tasks)
@@ -227,7 +177,7 @@ def run_tasks_isolated(
     ]
     results = cast(
         Generator[tuple[int, JobResult], None, None],
-        run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout),
+        run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout, prepare=ensure_kernels_built),
     )
     try:
         for index, result in results:
@@ -427,5 +377,5 @@ def run_comparison(
             },
         )
     )
-    files.append(write_report(out, figures=figures, runs=[_report_run(r) for r in records]))  # issue 12
+    files.append(write_collection_report(out, figures=figures, runs=[_report_run(r) for r in records]))
     return ComparisonResult(out_dir=out, records=records, rows=rows, files=tuple(files), markdown=markdown)

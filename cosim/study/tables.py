@@ -22,13 +22,11 @@ import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from cosim.metrics import METRIC_NAMES, NOT_AVAILABLE, missing_metric_word
 from cosim.study.methods import ComparisonMethod
-
-if TYPE_CHECKING:
-    from cosim.study.runner import RunRecord
+from cosim.study.records import RunRecord
 
 #: The paper's own Table 2 row (scenario 1), as printed there.
 PAPER_TABLE2_ROW: Mapping[str, str] = MappingProxyType(

@@ -111,9 +111,9 @@ def prepare_sweep(
         parse, a sample that the scenario or the FMU would refuse (its index, values
         and the reason).
     """
-    from cosim.assemble import fmu_path as scenario_fmu_path
-    from cosim.assemble import plant_mapping
     from cosim.fmi import resolve_mapping
+    from cosim.run.assemble import fmu_path as scenario_fmu_path
+    from cosim.run.assemble import plant_mapping
     from cosim.scenario import apply_overrides, read_scenario_tables, validate_scenario
 
     source = os.fspath(path)
@@ -177,7 +177,7 @@ def _plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
 
 
 def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | None:
-    """Check the mapping's plausibility (:mod:`cosim.plausibility`) once for the campaign,
+    """Check the mapping's plausibility (:mod:`cosim.run.plausibility`) once for the campaign,
     on its nominal scenario; None when it is not done here.
 
     The check asks whether the mapping (signs, scales, units) connects the FMU the
@@ -193,10 +193,10 @@ def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | Non
     when the FMU has Model Exchange but no binary of it for this machine (a client
     on another platform than its workers): the check here would be weaker than theirs.
     """
-    from cosim.assemble import design_model, plant_mapping
     from cosim.fmi import inspect_fmu
     from cosim.fmi.extraction import forget_shared_extraction
-    from cosim.plausibility import check_plausibility, initial_operating_point
+    from cosim.run.assemble import design_model, plant_mapping
+    from cosim.run.plausibility import check_plausibility, initial_operating_point
 
     if base_scenario.plant.plausibility == "off":
         return None
@@ -282,7 +282,7 @@ def run_sweep(
     ``on_client(client)`` is called once the Dask client is up, ``on_record(line)``
     after each sample's journal line is written (both in this thread).
     """
-    from cosim.run_files import package_versions
+    from cosim.run.files import package_versions
     from cosim.sweep.engine import close_client, open_client, run_tasks
 
     # a scheduler that does not answer is bad input: refused before DIR is touched

@@ -13,7 +13,7 @@ by its SHA-256 (once per worker machine), points the scenario at it, and runs it
 through that worker thread's :class:`cosim.runner.Runner` (kept in a per-process
 cache: one child process, reused across samples until it dies; a new child first
 imports what a run needs, untimed, so ``--timeout`` bounds the sample alone). The child runs
-:func:`sample_job` (:func:`cosim.run.run_scenario` into a local temporary folder, with the
+:func:`sample_job` (:func:`cosim.run.scenario_run.run_scenario` into a local temporary folder, with the
 campaign's plausibility record when the sample is covered by it, and no scenario.toml);
 it checks and unpacks the FMU once and loads its library from that folder in every
 later sample (:func:`cosim.fmi.extract_fmu` ``shared=True``).
@@ -67,13 +67,13 @@ _RUNNERS: dict[int, Any] = {}  # thread id -> Runner, in each worker process
 #: imports of the FMU's checks, the compiled loop and lxml, inside the sample's timeout).
 SAMPLE_IMPORTS = (
     "controller",
-    "cosim.isolated_run",
-    "cosim.run",
-    "cosim.assemble",
+    "cosim.run.isolated",
+    "cosim.run.scenario_run",
+    "cosim.run.assemble",
     "cosim.fmi",
-    "cosim.compiled_loop",
-    "cosim.fmu_build",
-    "cosim.plausibility",
+    "cosim.loop.compiled",
+    "cosim.plant_fmu.build",
+    "cosim.run.plausibility",
     "cosim.fmi.kernel_layout",
     "cosim.fmi.native",
     "controller.expm_cache",
@@ -130,8 +130,8 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     begin = time.perf_counter()
     context.stage("setup")
     _echo_fmu_log()
-    from cosim.results import scratch_writes
-    from cosim.run import run_scenario
+    from cosim.results.writes import scratch_writes
+    from cosim.run.scenario_run import run_scenario
 
     clock = _SteppingClock()
     with scratch_writes():  # the folder is read back at once; the client writes the sweep's files durably
@@ -157,13 +157,12 @@ def warm_up_job(payload: Any, context) -> None:
     the sample, not them."""
     import importlib
 
-    from controller.kernel_layout import CONTROLLER_KERNELS
-    from cosim.compiled_loop import LOOP_KERNELS
-    from cosim.run_files import package_versions
+    from cosim.loop.compiled import PROJECT_KERNELS
+    from cosim.run.files import package_versions
 
     for name in SAMPLE_IMPORTS:
         importlib.import_module(name)
-    for kernels in (CONTROLLER_KERNELS, LOOP_KERNELS):
+    for kernels in PROJECT_KERNELS:
         kernels.load()
     package_versions()
     _echo_fmu_log()
@@ -187,13 +186,14 @@ def _echo_fmu_log() -> None:
 
 
 def _runner():
+    from cosim.loop.compiled import ensure_kernels_built
     from cosim.runner import Runner
 
     ident = threading.get_ident()
     with _RUNNERS_LOCK:
         runner = _RUNNERS.get(ident)
         if runner is None:
-            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT)
+            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_kernels_built)
         return runner
 
 
@@ -224,7 +224,7 @@ def _recorded_failure(out_dir: Path) -> dict[str, Any]:
 
 
 def _failure_record(failure, recorded: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    from cosim.isolated_run import describe_failure
+    from cosim.run.isolated import describe_failure
 
     recorded = recorded if failure.kind == "error" and recorded else {}
     return {
@@ -243,7 +243,7 @@ def _failure_record(failure, recorded: Mapping[str, Any] | None = None) -> dict[
 
 def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]:
     """Run one sample on this worker; never raises for what the sample does (see the module docstring)."""
-    from cosim.isolated_run import finish_abandoned_run
+    from cosim.run.isolated import finish_abandoned_run
 
     scenario = dict(task["scenario"])
     scenario["plant"] = {**scenario["plant"], "fmu": str(local_fmu(fmu_bytes, task["fmu_sha256"]))}

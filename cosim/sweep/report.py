@@ -11,7 +11,7 @@ Figures (``figures/``)
     each metric against each numeric swept parameter; ``failures.png``: the samples in
     the plane of the first two parameters, failed ones marked by kind
     (:func:`failure_kinds`). Each is drawn once, for its PNG and for ``report.html``
-    (SVG, :mod:`cosim.report.sweep_page`); above :data:`DENSE_SAMPLES` samples the
+    (SVG, :mod:`cosim.sweep.page`); above :data:`DENSE_SAMPLES` samples the
     points are rasterized inside the SVG, so the page does not grow with the samples.
 Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
     First-order S1 and total ST of each metric for each design dimension,
@@ -26,9 +26,7 @@ Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -338,33 +336,3 @@ def _sobol_figure(indices):
         ax.grid(alpha=0.3, axis="y")
     axes[0].legend(fontsize=7)
     return fig
-
-
-def write_sweep_report(out_dir: str | os.PathLike, spec: SweepSpec, frame, *, html: bool = True) -> list[Path]:
-    """Write the robustness table, the figures, (sobol) the indices and ``report.html``
-    into ``out_dir``; return the files.
-
-    Each figure is drawn once, for its PNG and for report.html
-    (:func:`cosim.report.sweep_page.write_sweep_page`), which is the page
-    ``cosim report DIR`` writes from the folder.
-    """
-    from cosim.report.plot import save_figure_as
-    from cosim.results import write_json, write_text
-
-    out = Path(out_dir)
-    table = robustness_table(frame, spec)
-    files = [write_json(out / "robustness.json", table), write_text(out / "robustness.md", format_robustness(table))]
-    indices = None
-    if spec.design == "sobol":
-        indices = sobol_indices(frame, spec)
-        files.append(write_text(out / "sobol.csv", indices.to_csv(index=False)))
-        files.append(write_text(out / "sobol.md", format_sobol(indices)))
-    drawn = sweep_figures(frame, spec, indices=indices)
-    (out / "figures").mkdir(exist_ok=True)
-    for item in drawn:
-        files.append(save_figure_as(item.figure, out / "figures" / f"{item.stem}.png", dpi=item.dpi))
-    if html:
-        from cosim.report.sweep_page import write_sweep_page
-
-        files.append(write_sweep_page(out, frame=frame, indices=indices, figures=drawn))
-    return files

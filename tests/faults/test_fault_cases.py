@@ -332,7 +332,7 @@ def test_hostile_archive_is_refused_before_anything_runs(kind, tmp_path, complet
     """In the tool's own process (``--no-isolation``): the archive checks are the same code, and fast."""
     import tempfile
 
-    import cosim.cli
+    import cosim.cli.parser
 
     sizes, _ = ARCHIVE_CASES[kind]
     archive = make_archive(kind, tmp_path / "archives", **sizes)
@@ -343,7 +343,7 @@ def test_hostile_archive_is_refused_before_anything_runs(kind, tmp_path, complet
     tmpdir.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(tmpdir))
     monkeypatch.chdir(tmp_path)  # a relative -o, the README's own form
-    code = cosim.cli.main(["run", str(scenario), "-o", "out", "-q", "--no-isolation"])
+    code = cosim.cli.parser.main(["run", str(scenario), "-o", "out", "-q", "--no-isolation"])
     assert Path.cwd() == tmp_path  # the working directory restored after a failed load
     _check_archive_refusal(kind, code, capsys.readouterr().err, archive, out, before, tmp_path)
     assert list(tmpdir.iterdir()) == []

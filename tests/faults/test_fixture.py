@@ -420,7 +420,7 @@ def test_healthy_faulty_plant_runs_to_completion_in_cosim(tmp_path):
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=1.0, step=0.01)
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     completed = subprocess.run(
-        [sys.executable, "-m", "cosim.cli", "run", str(scenario), "-o", str(tmp_path / "out")],
+        [sys.executable, "-m", "cosim.cli.parser", "run", str(scenario), "-o", str(tmp_path / "out")],
         capture_output=True,
         text=True,
         timeout=120,

@@ -1,0 +1,429 @@
+"""The `cosim` command line: every subcommand's arguments are parsed here, and only here.
+
+Each subcommand's parser names its handler as ``"module:function"``
+(:mod:`cosim.cli.commands`, :mod:`cosim.cli.report_commands`), imported only when that
+subcommand runs, so ``cosim --help`` loads none of the numerical stack's heavy parts.
+
+Exit codes: 0 success; 2 bad input (:class:`~cosim.errors.CosimError` and
+argparse's usage errors); 3 a run that failed midway
+(:class:`~cosim.errors.SimulationError`); 130 interrupted; 141 stdout's reader closed
+the pipe early (``cosim scenarios | head``), without a traceback. A run the FMU terminated
+(discard with terminate, :class:`~cosim.errors.PlantTerminated`) exits 0 with a note on
+stderr; its folder says "terminated".
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from cosim.errors import CosimError
+from cosim.version import __version__
+
+#: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
+BROKEN_PIPE_EXIT = 141
+
+# --------------------------------------------------------------------------- argument types and shared options
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number > 0")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds > 0")
+    return value
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
+    return value
+
+
+_SET_HELP = (
+    "override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; "
+    "a TOML inline table replaces a whole table, e.g. --set 'controller={method = \"lqr\"}'; repeatable"
+)
+_UNSET_HELP = "remove a scenario key or table (applied before every --set), e.g. --unset controller.H; repeatable"
+
+
+def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a scenario key") -> None:
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=_SET_HELP.replace("a scenario key", what),
+    )
+    parser.add_argument("--unset", dest="unset", action="append", default=[], metavar="KEY", help=_UNSET_HELP)
+
+
+def _add_timeout_arguments(parser: argparse.ArgumentParser, *, what: str) -> None:
+    """``--timeout`` and ``--stall-timeout`` of one isolated ``what`` ("run", "sample")."""
+    from cosim.runner import STALL_TIMEOUT
+
+    parser.add_argument(
+        "--timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        default=None,
+        help=f"kill a {what} that takes longer than this (wall time); default none",
+    )
+    parser.add_argument(
+        "--stall-timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        default=STALL_TIMEOUT,
+        help=f"kill a {what} that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
+        "more than the FMU set-up and the controller design take)",
+    )
+
+
+def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
+    parser.add_argument(
+        "--no-isolation",
+        action="store_true",
+        help="run the FMU in this process (default: in a child process, so a crash or hang "
+        "of the FMU is recorded instead of taking the tool down)",
+    )
+    _add_timeout_arguments(parser, what="run")
+
+
+def _add_realtime_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--realtime [FACTOR]`` and ``--overrun warn|fail`` (cosim run)."""
+    from cosim.loop.pacing import OVERRUN_POLICIES
+
+    parser.add_argument(
+        "--realtime",
+        nargs="?",
+        const=1.0,
+        type=float,
+        metavar="FACTOR",
+        help="pace the steps to wall-clock time, FACTOR times real time (default 1)",
+    )
+    parser.add_argument(
+        "--overrun",
+        choices=OVERRUN_POLICIES,
+        default="warn",
+        help="with --realtime: on a step that misses its deadline, warn (default) or fail",
+    )
+
+
+# --------------------------------------------------------------------------- FMU and scenario files
+
+
+#: cosim.plant_fmu.description.SUPPORTED_VERSIONS, written out so that building the parser
+#: (every command) does not import the FMU builder (tests/test_cli_parser.py: they agree).
+FMI_VERSIONS = (2, 3)
+
+
+def _register_build_fmu(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "build-fmu",
+        help="build (or reuse) the CartPendulum FMU; prints its path as the last line",
+        description="Build the CartPendulum FMU from its shipped sources (fmu/ in a checkout) with CMake "
+        "and the C compiler, or reuse an up-to-date build. Prints the .fmu path as the last line.",
+    )
+    parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2, help="FMI version (default: 2)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="write the .fmu here (default: <build root>/fmi<version>/CartPendulum.fmu; "
+        "the build root is build/fmu in a checkout, else ~/.cache/cartpendulum-cosim/fmu, "
+        "or $COSIM_FMU_BUILD_DIR)",
+    )
+    parser.set_defaults(handler="cosim.cli.commands:build_fmu")
+
+
+def _register_inspect(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "inspect",
+        help="list an FMU's variables (name, causality, variability, unit, start, description)",
+        description="List the variables of any FMI 2.0 / 3.0 FMU.",
+    )
+    parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
+    parser.set_defaults(handler="cosim.cli.commands:inspect_fmu")
+
+
+def _register_scenarios(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "scenarios",
+        help="list the shipped scenarios, or print the path of one",
+        description="List the scenarios shipped with the package (name and description). "
+        "With NAME, print the path of that scenario file (to copy and edit it). "
+        "`cosim run NAME` (also compare, sweep and the exports) runs a shipped scenario when no file NAME exists.",
+    )
+    parser.add_argument("name", nargs="?", metavar="NAME", help="print the path of this shipped scenario")
+    parser.set_defaults(handler="cosim.cli.commands:scenarios")
+
+
+# --------------------------------------------------------------------------- exports (issue 11)
+
+
+def _register_exports(subparsers) -> None:
+    controller = subparsers.add_parser(
+        "export-controller",
+        help="write the scenario's controller (designed now) and reference model as an FMI 2.0 CS FMU",
+        description="Export the scenario's controller, with its reference model, as an FMI 2.0 "
+        "Co-Simulation FMU (pythonfmu); the gains are designed now and carried as resources.",
+    )
+    controller.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
+    controller.add_argument(
+        "-o", "--output", required=True, metavar="FMU", help="the FMU to write, e.g. Controller.fmu"
+    )
+    _add_override_arguments(controller)
+    controller.set_defaults(handler="cosim.cli.commands:export_controller")
+
+    ssp = subparsers.add_parser(
+        "export-ssp",
+        help="write the scenario's plant FMU, controller FMU, connections and parameters as an SSP 1.0 package",
+        description="Export the closed loop as an SSP 1.0 package (libcosim and other SSP masters run it). "
+        "The disturbance and the actuator fault are master-side blocks and are not exported.",
+    )
+    ssp.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
+    ssp.add_argument("-o", "--output", required=True, metavar="SSP", help="the .ssp file to write")
+    ssp.add_argument(
+        "--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now"
+    )
+    _add_override_arguments(ssp)
+    ssp.set_defaults(handler="cosim.cli.commands:export_ssp")
+
+
+# --------------------------------------------------------------------------- plot, diff, report (issue 12)
+
+
+def _add_figure_options(parser: argparse.ArgumentParser, *, default_output: str) -> None:
+    from cosim.report.defaults import DEFAULT_DPI, DEFAULT_WIDTH_IN
+
+    parser.add_argument("-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})")
+    parser.add_argument("--dpi", type=_positive, default=DEFAULT_DPI, help=f"resolution (default {DEFAULT_DPI})")
+    parser.add_argument(
+        "--width",
+        type=_positive,
+        default=DEFAULT_WIDTH_IN,
+        metavar="INCHES",
+        help=f"figure width (default {DEFAULT_WIDTH_IN:g} in)",
+    )
+    parser.add_argument("--title", metavar="TEXT", help="figure title")
+
+
+def _register_report_commands(subparsers) -> None:
+    plot = subparsers.add_parser(
+        "plot",
+        help="re-plot the columns of a result folder (units from its metadata)",
+        description="Re-plot a result folder written by run, compare or a sweep.",
+    )
+    plot.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
+    plot.add_argument("columns", nargs="*", metavar="COLUMN", help="columns to draw (default: e_d e_theta u u_tilde)")
+    _add_figure_options(plot, default_output="default DIR/plot.png")
+    plot.set_defaults(handler="cosim.cli.report_commands:plot")
+
+    diff = subparsers.add_parser(
+        "diff",
+        help="overlay runs and print the largest difference per column",
+        description="Compare runs column by column (the first is the reference).",
+    )
+    diff.add_argument("items", nargs="+", metavar="DIR_OR_COLUMN", help="DIR_A DIR_B [DIR_C ...] [COLUMN ...]")
+    _add_figure_options(diff, default_output="default: no figure")
+    diff.set_defaults(handler="cosim.cli.report_commands:diff")
+
+    report = subparsers.add_parser(
+        "report",
+        help="write DIR/report.html (one file: figures, metrics, provenance)",
+        description="Write a one-file HTML report of a result folder.",
+    )
+    report.add_argument("folder", metavar="DIR", help="a run folder, a sweep folder (sweep.json) or a folder of runs")
+    group = report.add_mutually_exclusive_group()
+    group.add_argument("--no-figures", action="store_true", help="leave the figures out")
+    group.add_argument(
+        "--auto-figures", action="store_true", help="draw figures as the scenario's [output].figures says"
+    )
+    report.set_defaults(handler="cosim.cli.report_commands:report")
+
+
+# --------------------------------------------------------------------------- run, compare, sweep
+
+
+def _register_run(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="run a scenario (TOML) and write timeseries.csv, metadata.json, summary.json, scenario.toml and figures",
+        description="Run a co-simulation scenario and write its result folder. The folder's scenario.toml "
+        "is the resolved scenario: `cosim run RESULT/scenario.toml -o OTHER` reproduces the run.",
+    )
+    parser.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper-s1.toml")
+    parser.add_argument("-o", "--output", metavar="DIR", help="result folder (default: results/<scenario name>)")
+    _add_override_arguments(parser)
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_realtime_arguments(parser)
+    _add_isolation_arguments(parser)
+    parser.set_defaults(handler="cosim.cli.commands:run")
+
+
+def _register_compare(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "compare",
+        help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
+        description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant FMU and metrics.",
+    )
+    parser.add_argument(
+        "scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml"
+    )
+    parser.add_argument(
+        "-o", "--output", metavar="DIR", default="results/comparison", help="study folder (default: results/comparison)"
+    )
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        metavar="ID",
+        # the ids are not listed here: the registry imports the controllers (numba), which
+        # every cosim command would then pay for; an unknown id's error lists them
+        help="method ids to run (default: all; --list-methods lists them)",
+    )
+    _add_override_arguments(parser, what="a key of every scenario")
+    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="worker processes (default 1)")
+    parser.add_argument("--readme", metavar="README.md", help="regenerate the results block of this README")
+    parser.add_argument(
+        "--readme-figure",
+        metavar="PNG",
+        help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the README)",
+    )
+    parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
+    parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
+    _add_isolation_arguments(parser)
+    parser.set_defaults(handler="cosim.cli.commands:compare")
+
+
+def _register_sweep(subparsers) -> None:
+    from cosim.sweep.engine import TIMESERIES_CHOICES
+    from cosim.sweep.spec import DESIGNS
+
+    parser = subparsers.add_parser(
+        "sweep",
+        help="a robustness campaign: many samples of a scenario on Dask, each run isolated; resumable",
+        description="Run samples of a scenario with swept keys (--param KEY=DIST or the file's [sweep] table) "
+        "on a Dask cluster, each in an isolated child process. The same command into the same DIR runs only "
+        "the missing samples. Exit 0: all completed; 3: some failed (their rows are kept); 2: bad input.",
+    )
+    parser.add_argument("scenario", help="scenario TOML file, e.g. scenarios/robustness-s1.toml")
+    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="the sweep folder")
+    parser.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        default=[],
+        metavar="KEY=DIST",
+        help="a swept key: uniform(a,b), normal(mean,sd), choice(v1,...), [v1,...] or seed(); "
+        "repeatable; adds to / replaces the file's [sweep.parameters]",
+    )
+    _add_override_arguments(parser, what="a key of every sample")
+    parser.add_argument(
+        "--samples",
+        type=_jobs,
+        metavar="N",
+        help="number of samples (sobol: base points, N (D + 2) runs; grid: ignored); default [sweep].samples or 64",
+    )
+    parser.add_argument("--design", choices=DESIGNS, help="sampling design (default [sweep].design or random)")
+    parser.add_argument("--seed", type=_nonnegative_int, metavar="S", help="campaign seed (default [sweep].seed or 0)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="local Dask worker processes (default 1)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="join a running Dask scheduler, e.g. tcp://host:8786")
+    _add_timeout_arguments(parser, what="sample")  # every sample runs isolated: no --no-isolation
+    parser.add_argument(
+        "--timeseries",
+        choices=TIMESERIES_CHOICES,
+        default="none",
+        help="which samples keep timeseries.csv (default none)",
+    )
+    parser.add_argument("--retry-failed", action="store_true", help="run the failed samples again too")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no line per finished sample")
+    parser.set_defaults(handler="cosim.cli.commands:sweep")
+
+
+# --------------------------------------------------------------------------- main
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``cosim`` parser, every subcommand included."""
+    parser = argparse.ArgumentParser(
+        prog="cosim",
+        description="Co-simulate a plant FMU with the adaptive fixed-time sliding-mode controller.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _register_build_fmu(subparsers)
+    _register_inspect(subparsers)
+    _register_scenarios(subparsers)
+    _register_exports(subparsers)
+    _register_report_commands(subparsers)
+    _register_run(subparsers)
+    _register_compare(subparsers)
+    _register_sweep(subparsers)
+    return parser
+
+
+def resolve_handler(name: str) -> Callable[[argparse.Namespace], int]:
+    """The handler a subcommand's parser names as ``"module:function"``."""
+    module_name, _, function = name.partition(":")
+    return getattr(importlib.import_module(module_name), function)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(resolve_handler(args.handler)(args) or 0)
+    except CosimError as exc:
+        print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"cosim {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # the reader went away (`cosim scenarios | head -3`): stop quietly, as a shell tool
+        # ended by SIGPIPE does; stdout goes to /dev/null so the exit flush cannot fail again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE_EXIT
+
+
+if __name__ == "__main__":
+    sys.exit(main())
