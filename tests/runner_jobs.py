@@ -142,7 +142,7 @@ def run_with_crashing_plant(payload, context, *, plant_class=_CrashingPlant, **p
     """The isolated run handler, with the real FMU wrapped to crash at t = $COSIM_TEST_CRASH_AT (default 1 s)."""
     from cosim.fmi import FmuPlant
     from cosim.run.assemble import fmu_path, plant_mapping
-    from cosim.run.scenario_run import run_scenario
+    from cosim.run.scenario_run import RunOptions, run_scenario
 
     context.stage("setup")
     crash_at = float(os.environ.get("COSIM_TEST_CRASH_AT", "1.0"))
@@ -155,8 +155,8 @@ def run_with_crashing_plant(payload, context, *, plant_class=_CrashingPlant, **p
         payload["scenario"],
         payload["out_dir"],
         progress=False,
-        plant_factory=plant_factory,
         observers=[context.observer()],
+        options=RunOptions(plant_factory=plant_factory),
     )
     return {}
 

@@ -12,6 +12,7 @@ from test_master import FeedbackController, LinearMockPlant
 
 import cosim
 from cosim.errors import ControllerError, SimulationError
+from cosim.run.scenario_run import RunOptions
 
 H = 0.001
 RAW = {
@@ -64,7 +65,13 @@ def _run(tmp_path, controller, hardware=None):
     plant = LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=H)
     raw = RAW if hardware is None else {**RAW, "hardware": hardware}
     with pytest.raises(ControllerError) as caught:
-        cosim.run_scenario(raw, tmp_path, progress=False, plant_factory=lambda scenario: plant, controller=controller)
+        cosim.run_scenario(
+            raw,
+            tmp_path,
+            progress=False,
+            controller=controller,
+            options=RunOptions(plant_factory=lambda scenario: plant),
+        )
     return caught.value
 
 

@@ -20,7 +20,7 @@ from cosim.cli.parser import main
 from cosim.export import ExportError, export_ssp
 from cosim.export.coupling import libcosim_ordering
 from cosim.run.assemble import build_controller
-from cosim.run.scenario_run import run_scenario
+from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,7 +114,7 @@ def test_libcosim_runs_the_ssp_and_agrees_with_cosim_run(ssp, tmp_path):
         scenario,
         tmp_path / "run",
         progress=False,
-        controller_factory=lambda s, A, B: libcosim_ordering(build_controller(s, A, B)),
+        options=RunOptions(controller_factory=lambda s, A, B: libcosim_ordering(build_controller(s, A, B))),
     ).result
     # libcosim row j is after j + 1 steps: y(t_(j+1)), and (its observer reads the input the plant
     # last stepped with) the u held over [t_j, t_(j+1)).

@@ -19,7 +19,7 @@ from cosim.loop.events import RunInfo
 from cosim.loop.observers import Recorder
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES
 from cosim.results.writes import _json_safe, json_text
-from cosim.run.scenario_run import run_scenario
+from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,7 +102,9 @@ def test_a_lean_run_has_the_full_runs_metrics_and_writes_only_what_a_sample_ship
     overrides = ["simulation.stop=3.0", "output.figures=false", "output.report=false"]
     scenario = load_scenario(ROOT / "scenarios" / "robustness-s1.toml", overrides)
     full = run_scenario(scenario, tmp_path / "full", progress=False)
-    lean = run_scenario(scenario, tmp_path / "lean", progress=False, timeseries=False, scenario_file=False)
+    lean = run_scenario(
+        scenario, tmp_path / "lean", progress=False, options=RunOptions(timeseries=False, scenario_file=False)
+    )
     assert lean.result.dtype.names == METRIC_COLUMNS and len(full.result.dtype.names) > 20
     for name in METRIC_COLUMNS:
         assert np.array_equal(lean.result[name], full.result[name])

@@ -17,7 +17,7 @@ from cosim.cli.parser import main
 from cosim.errors import SimulationError
 from cosim.loop.pacing import RealtimePacer
 from cosim.run.assemble import build_controller
-from cosim.run.scenario_run import run_scenario
+from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,7 +124,13 @@ def test_an_injected_slow_step_is_counted_as_overruns_until_caught_up(tmp_path):
     def slow(s, A, B):
         return SlowOnClock(build_controller(s, A, B), clock, k_slow=40, delay=0.035)
 
-    run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,), controller_factory=slow)
+    run_scenario(
+        load_scenario(S1, FAST),
+        tmp_path,
+        progress=False,
+        observers=(pacer,),
+        options=RunOptions(controller_factory=slow),
+    )
     summary = pacer.summary()
     # The master calls the controller before the observers, so row 40 arrives 1 + 35 ms after
     # row 39's deadline: 26 ms late; rows 41, 42 arrive 17 and 8 ms late; row 43 is on time
@@ -144,7 +150,13 @@ def test_overrun_fail_stops_the_run(tmp_path):
         return SlowOnClock(build_controller(s, A, B), clock, k_slow=5, delay=0.03)
 
     with pytest.raises(SimulationError, match="real-time overrun at step 5 "):
-        run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,), controller_factory=slow)
+        run_scenario(
+            load_scenario(S1, FAST),
+            tmp_path,
+            progress=False,
+            observers=(pacer,),
+            options=RunOptions(controller_factory=slow),
+        )
     metadata = json.loads((tmp_path / "metadata.json").read_text())
     # rows 0..5 recorded: the recorder sees row 5 before the pacer raises on it
     assert metadata["status"] == "failed" and metadata["rows"] == 6
@@ -157,7 +169,13 @@ def test_a_real_slow_step_is_an_overrun(tmp_path):
     def slow(s, A, B):
         return SlowAt(build_controller(s, A, B), k_slow=40, delay=0.05)
 
-    run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,), controller_factory=slow)
+    run_scenario(
+        load_scenario(S1, FAST),
+        tmp_path,
+        progress=False,
+        observers=(pacer,),
+        options=RunOptions(controller_factory=slow),
+    )
     summary = pacer.summary()
     # ~40 ms late at row 40 (50 ms delay - one 10 ms period); the machine may add a few of its own
     assert summary["realtime_overruns"] >= 1

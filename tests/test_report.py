@@ -23,7 +23,7 @@ from cosim.report import (
 from cosim.report.labels import typeset_unit
 from cosim.report.plot import figure_bytes
 from cosim.report.run_figures import run_figures
-from cosim.run.scenario_run import run_scenario
+from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import validate_scenario
 
 RAW = {
@@ -51,7 +51,10 @@ def _run(out, *, fail_at_step=None, signal_names=("s", "gain_norm"), H=None, **r
         )
 
     return run_scenario(
-        scenario, out, progress=False, plant_factory=plant_factory, controller_factory=controller_factory
+        scenario,
+        out,
+        progress=False,
+        options=RunOptions(plant_factory=plant_factory, controller_factory=controller_factory),
     )
 
 

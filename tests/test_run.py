@@ -11,7 +11,7 @@ from test_master import FeedbackController, LinearMockPlant
 from cosim.cli.parser import main
 from cosim.errors import ScenarioError, SimulationError
 from cosim.results.folder import FIGURE_FILES
-from cosim.run.scenario_run import run_scenario
+from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import validate_scenario
 
 RAW = {
@@ -33,7 +33,11 @@ def _factories(fail_at_step=None, plants=None):
             plants.append(plant)
         return plant
 
-    return {"plant_factory": plant_factory, "controller_factory": lambda scenario, A, B: FeedbackController()}
+    return {
+        "options": RunOptions(
+            plant_factory=plant_factory, controller_factory=lambda scenario, A, B: FeedbackController()
+        )
+    }
 
 
 def test_completed_run_files_and_metrics_recomputed_from_csv(tmp_path):
@@ -119,8 +123,7 @@ def test_setup_failure_leaves_the_folder_exactly_as_it_was(tmp_path):
             scenario,
             tmp_path,
             progress=False,
-            plant_factory=broken_plant,
-            controller_factory=lambda s, A, B: FeedbackController(),
+            options=RunOptions(plant_factory=broken_plant, controller_factory=lambda s, A, B: FeedbackController()),
         )
     assert _snapshot(tmp_path) == before and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
 

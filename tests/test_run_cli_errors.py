@@ -14,7 +14,7 @@ from test_master import FeedbackController, LinearMockPlant
 from cosim.cli.parser import main
 from cosim.errors import OutputError, PlantSetupError, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
-from cosim.run.scenario_run import prepare_output_dir, run_scenario
+from cosim.run.scenario_run import RunOptions, prepare_output_dir, run_scenario
 from cosim.scenario import validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,8 +65,7 @@ def test_output_that_is_a_file_is_refused_before_anything_runs(tmp_path):
             validate_scenario(MOCK),
             blocker,
             progress=False,
-            plant_factory=counts.plant,
-            controller_factory=counts.controller,
+            options=RunOptions(plant_factory=counts.plant, controller_factory=counts.controller),
         )
     assert (counts.plants, counts.controllers) == (0, 0)
     assert blocker.read_text() == "not a folder"
@@ -190,8 +189,7 @@ def test_a_doStep_failure_midway_is_still_exit_3(tmp_path, capsys):
             validate_scenario(MOCK),
             tmp_path,
             progress=False,
-            plant_factory=failing_plant,
-            controller_factory=counts.controller,
+            options=RunOptions(plant_factory=failing_plant, controller_factory=counts.controller),
         )
     assert not isinstance(caught.value, PlantSetupError) and caught.value.exit_code == 3
     meta = json.loads((tmp_path / "metadata.json").read_text())

@@ -6,7 +6,7 @@ from pathlib import Path
 from test_master import FeedbackController, LinearMockPlant
 
 from cosim.cli.parser import main
-from cosim.run.scenario_run import run_scenario
+from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import load_scenario, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,8 +96,10 @@ def test_provenance_comes_from_the_plant_object(tmp_path):
         scenario,
         tmp_path / "a",
         progress=False,
-        plant_factory=lambda s: _PlantWithProvenance([0.1, 0, 0, 0], h=s.simulation.step),
-        controller_factory=lambda s, A, B: FeedbackController(),
+        options=RunOptions(
+            plant_factory=lambda s: _PlantWithProvenance([0.1, 0, 0, 0], h=s.simulation.step),
+            controller_factory=lambda s, A, B: FeedbackController(),
+        ),
     )
     assert with_it.metadata["fmu"] == _PlantWithProvenance.provenance
     without = run_scenario(
@@ -105,7 +107,7 @@ def test_provenance_comes_from_the_plant_object(tmp_path):
         tmp_path / "b",
         progress=False,
         controller=FeedbackController(),
-        plant_factory=lambda s: LinearMockPlant([0.1, 0, 0, 0], h=s.simulation.step),
+        options=RunOptions(plant_factory=lambda s: LinearMockPlant([0.1, 0, 0, 0], h=s.simulation.step)),
     )
     assert without.metadata["fmu"] is None
     assert len(without.dataframe()) == 11 and list(without.dataframe().columns[:1]) == ["time"]

@@ -50,6 +50,7 @@ import sys
 import tempfile
 import zipfile
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -60,6 +61,7 @@ from cosim.export.controller_fmu import (
     ExportError,
     export_controller_fmu,
 )
+from cosim.fmi import PlantMapping
 from cosim.scenario import Scenario
 
 PLANT = "plant"
@@ -175,7 +177,41 @@ def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | 
     plant_fmu, mapping = bridge.plant_fmu_and_mapping(scenario)
     plant_fmu = Path(plant_fmu)
     t0, t_stop, h, _ = bridge.timing(scenario)
-    name = bridge.scenario_name(scenario)
+    notes = _master_side_notes(scenario)
+    for note in notes:
+        print(f"cosim export-ssp: warning: {bridge.source(scenario)}: {note}", file=sys.stderr)
+    with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
+        ctrl_fmu = (
+            Path(controller_fmu) if controller_fmu else export_controller_fmu(scenario, Path(tmp) / "Controller.fmu")
+        )
+        plant_vars = _variables(plant_fmu)
+        system = _checked_system(plant_fmu, plant_vars, ctrl_fmu, mapping)
+        plant_res = f"resources/{plant_fmu.name}"
+        ctrl_res = "resources/Controller.fmu"
+        if plant_res == ctrl_res:
+            plant_res = "resources/Plant.fmu"
+        name = bridge.scenario_name(scenario)
+        description = f"cosim scenario {name!r}: plant FMU and controller FMU, fixed step {h!r} s"
+        if notes:
+            description += "; " + "; ".join(notes)
+        ssd = _ssd_text(
+            system, name=name, description=description, resources=(plant_res, ctrl_res), timing=(t0, t_stop, h)
+        )
+        plant_types = {n: v.type for n, v in plant_vars.items()}
+        partial = output.with_name(output.name + ".partial")
+        output.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd)
+            zf.write(plant_fmu, plant_res)
+            zf.write(ctrl_fmu, ctrl_res)
+            zf.writestr("resources/plant.ssv", _ssv("plant", mapping.parameters, plant_types))
+            zf.writestr("resources/controller.ssv", _ssv("controller", {"h": h}, {"h": "Real"}))
+        partial.replace(output)
+    return output
+
+
+def _master_side_notes(scenario: Scenario) -> list[str]:
+    """What the package leaves out: the master-side blocks an SSP cannot carry."""
     blocks = bridge.master_side_blocks(scenario)
     notes = []
     if blocks["disturbance"] != "none":
@@ -186,57 +222,62 @@ def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | 
         notes.append(
             "the actuator fault is a cosim master-side block and is not in this package (u reaches the plant unchanged)"
         )
-    for note in notes:
-        print(f"cosim export-ssp: warning: {bridge.source(scenario)}: {note}", file=sys.stderr)
+    return notes
 
-    with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
-        tmp_path = Path(tmp)
-        ctrl_fmu = (
-            Path(controller_fmu) if controller_fmu else export_controller_fmu(scenario, tmp_path / "Controller.fmu")
-        )
-        plant_vars = _variables(plant_fmu)
-        ctrl_vars = _variables(ctrl_fmu)
 
-        # Every name checked against both model descriptions before anything is written.
-        connections, plant_connectors, ctrl_connectors = [], [], []
-        for signal in CONTROLLER_INPUTS:
-            sm = mapping.outputs[signal]
-            _check(plant_fmu, plant_vars, sm.variable, ("output",), f"the output mapped to {signal}")
-            _check(ctrl_fmu, ctrl_vars, signal, ("input",), "controller input")
-            plant_connectors.append(_connector(sm.variable, "output"))
-            ctrl_connectors.append(_connector(signal, "input"))
-            connections.append(_connection((PLANT, sm.variable), (CONTROLLER, signal), sm.scale, sm.offset))
-        u_map = mapping.inputs["u"]
-        _check(plant_fmu, plant_vars, u_map.variable, ("input",), "the input mapped to u")
-        _check(ctrl_fmu, ctrl_vars, "u", ("output",), "controller output")
-        plant_connectors.append(_connector(u_map.variable, "input"))
-        ctrl_connectors.append(_connector("u", "output"))
-        connections.append(
-            _connection((CONTROLLER, "u"), (PLANT, u_map.variable), 1.0 / u_map.scale, -u_map.offset / u_map.scale)
-        )
-        for pname in mapping.parameters:
-            if getattr(plant_vars.get(pname), "initial", None) == "exact":  # a state's start value (an output)
-                continue
-            _check(plant_fmu, plant_vars, pname, _PLANT_CAUSALITY["parameter"], "parameter")
-        _check(ctrl_fmu, ctrl_vars, "h", ("parameter",), "controller parameter")
-        for vname, var in ctrl_vars.items():
-            if var.causality == "output" and vname != "u":
-                ctrl_connectors.append(_connector(vname, "output"))
+@dataclass(frozen=True)
+class _System:
+    """The SSD's connectors of each component and the connections between them."""
 
-        plant_res = f"resources/{plant_fmu.name}"
-        ctrl_res = "resources/Controller.fmu"
-        if plant_res == ctrl_res:
-            plant_res = "resources/Plant.fmu"
-        description = f"cosim scenario {name!r}: plant FMU and controller FMU, fixed step {h!r} s"
-        if notes:
-            description += "; " + "; ".join(notes)
-        ssd = f'''<?xml version="1.0" encoding="UTF-8"?>
+    plant_connectors: list[str]
+    controller_connectors: list[str]
+    connections: list[str]
+
+
+def _checked_system(plant_fmu: Path, plant_vars: dict[str, Any], ctrl_fmu: Path, mapping: PlantMapping) -> _System:
+    """The connectors and connections, every name checked against both model descriptions
+    (before anything is written)."""
+    ctrl_vars = _variables(ctrl_fmu)
+    system = _System([], [], [])
+    for signal in CONTROLLER_INPUTS:
+        sm = mapping.outputs[signal]
+        _check(plant_fmu, plant_vars, sm.variable, ("output",), f"the output mapped to {signal}")
+        _check(ctrl_fmu, ctrl_vars, signal, ("input",), "controller input")
+        system.plant_connectors.append(_connector(sm.variable, "output"))
+        system.controller_connectors.append(_connector(signal, "input"))
+        system.connections.append(_connection((PLANT, sm.variable), (CONTROLLER, signal), sm.scale, sm.offset))
+    u_map = mapping.inputs["u"]
+    _check(plant_fmu, plant_vars, u_map.variable, ("input",), "the input mapped to u")
+    _check(ctrl_fmu, ctrl_vars, "u", ("output",), "controller output")
+    system.plant_connectors.append(_connector(u_map.variable, "input"))
+    system.controller_connectors.append(_connector("u", "output"))
+    system.connections.append(
+        _connection((CONTROLLER, "u"), (PLANT, u_map.variable), 1.0 / u_map.scale, -u_map.offset / u_map.scale)
+    )
+    for pname in mapping.parameters:
+        if getattr(plant_vars.get(pname), "initial", None) == "exact":  # a state's start value (an output)
+            continue
+        _check(plant_fmu, plant_vars, pname, _PLANT_CAUSALITY["parameter"], "parameter")
+    _check(ctrl_fmu, ctrl_vars, "h", ("parameter",), "controller parameter")
+    for vname, var in ctrl_vars.items():
+        if var.causality == "output" and vname != "u":
+            system.controller_connectors.append(_connector(vname, "output"))
+    return system
+
+
+def _ssd_text(
+    system: _System, *, name: str, description: str, resources: tuple[str, str], timing: tuple[float, float, float]
+) -> str:
+    """SystemStructure.ssd: the two components, their connections and the fixed-step experiment."""
+    plant_res, ctrl_res = resources
+    t0, t_stop, h = timing
+    return f'''<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name={quoteattr(name)} generationTool="cartpendulum-cosim">
   <ssd:System name={quoteattr(name)} description={quoteattr(description)}>
     <ssd:Elements>
       <ssd:Component name="{PLANT}" source="{plant_res}" type="application/x-fmu-sharedlibrary">
         <ssd:Connectors>
-{chr(10).join(plant_connectors)}
+{chr(10).join(system.plant_connectors)}
         </ssd:Connectors>
         <ssd:ParameterBindings>
           <ssd:ParameterBinding source="resources/plant.ssv"/>
@@ -244,7 +285,7 @@ def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | 
       </ssd:Component>
       <ssd:Component name="{CONTROLLER}" source="{ctrl_res}" type="application/x-fmu-sharedlibrary">
         <ssd:Connectors>
-{chr(10).join(ctrl_connectors)}
+{chr(10).join(system.controller_connectors)}
         </ssd:Connectors>
         <ssd:ParameterBindings>
           <ssd:ParameterBinding source="resources/controller.ssv"/>
@@ -252,7 +293,7 @@ def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | 
       </ssd:Component>
     </ssd:Elements>
     <ssd:Connections>
-{chr(10).join(connections)}
+{chr(10).join(system.connections)}
     </ssd:Connections>
   </ssd:System>
   <ssd:DefaultExperiment startTime="{t0!r}" stopTime="{t_stop!r}">
@@ -266,14 +307,3 @@ def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | 
   </ssd:DefaultExperiment>
 </ssd:SystemStructureDescription>
 '''
-        plant_types = {n: v.type for n, v in plant_vars.items()}
-        partial = output.with_name(output.name + ".partial")
-        output.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("SystemStructure.ssd", ssd)
-            zf.write(plant_fmu, plant_res)
-            zf.write(ctrl_fmu, ctrl_res)
-            zf.writestr("resources/plant.ssv", _ssv("plant", mapping.parameters, plant_types))
-            zf.writestr("resources/controller.ssv", _ssv("controller", {"h": h}, {"h": "Real"}))
-        partial.replace(output)
-    return output

@@ -48,6 +48,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
+from typing import Any
 
 import fmpy
 from fmpy.model_description import ModelDescription, ValidationError, read_model_description
@@ -483,3 +484,42 @@ def _described(
 _RACY_NS = 2_000_000_000
 #: ``(FmuInfo, ModelDescription)`` and the time (ns) they were read or last verified.
 _DESCRIPTIONS = FileCache()
+
+
+def choose_interface(info: FmuInfo, model_description: Any, interface: str) -> tuple[str, str]:
+    """The interface a plant uses, ``("cs" | "me", model identifier)``, for ``interface``
+    "auto" (Co-Simulation when it has a binary here, else Model Exchange), "cs" or "me".
+
+    Raises
+    ------
+    cosim.errors.FmuError
+        The FMU lacks that interface or its binary for this platform, or (Model
+        Exchange) declares event indicators, whose state events are not located.
+    """
+    info_name = info.path.name
+    md = model_description
+    if interface == "auto":
+        interface = "cs" if info.cs_binary else "me"
+    if interface == "cs":
+        if not info.has_cs:
+            raise FmuError(
+                f"FMU file {info_name} has no Co-Simulation interface "
+                f"(it has {'Model Exchange' if info.has_me else 'none'}); use interface='me'"
+            )
+        if not info.cs_binary:
+            raise FmuError(f"FMU file {info_name} has no Co-Simulation binary for this platform")
+        return "cs", md.coSimulation.modelIdentifier
+    if not info.has_me:
+        raise FmuError(
+            f"FMU file {info_name} has no Model Exchange interface "
+            f"(it has {'Co-Simulation' if info.has_cs else 'none'}); use interface='cs'"
+        )
+    if not info.me_binary:
+        raise FmuError(f"FMU file {info_name} has no Model Exchange binary for this platform")
+    if info.number_of_event_indicators > 0:
+        raise FmuError(
+            f"FMU file {info_name} declares {info.number_of_event_indicators} event indicators (state "
+            "events); the adapter's Model Exchange integrator does not locate state events, so it "
+            "refuses rather than give wrong answers; use its Co-Simulation interface"
+        )
+    return "me", md.modelExchange.modelIdentifier

@@ -10,8 +10,9 @@ applied.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from cosim.plant import MASTER_OUTPUTS
 __all__ = ["linearize_fmu"]
 
 
-def _state_index(model_description, variable_name: str) -> int | None:
+def _state_index(model_description: Any, variable_name: str) -> int | None:
     """Index of ``variable_name`` in the FMU's continuous-state vector, or None.
 
     The state vector is ordered as ``ModelStructure/Derivatives``; a derivative's
@@ -104,16 +105,7 @@ def linearize_fmu(
     ``A = [[0, I], [-J/D, -V/D]]``, ``B = [0; G/D]``.
     """
     mapping = PlantMapping.default() if mapping is None else mapping
-    z0 = np.zeros(4) if operating_point is None else np.asarray(operating_point, dtype=float)
-    if z0.shape != (4,) or not np.all(np.isfinite(z0)):
-        raise ValueError(
-            f"operating_point must be 4 finite numbers [d, theta, d_dot, theta_dot], got {operating_point!r}"
-        )
-    if not (isinstance(input_point, (int, float)) and math.isfinite(input_point)):
-        raise ValueError(f"input_point must be a finite number (N), got {input_point!r}")
-    if not (isinstance(rel_step, (int, float)) and 0.0 < rel_step < 1e-2):
-        raise ValueError(f"rel_step must be in (0, 0.01), got {rel_step!r}")
-
+    z0 = _checked_point(operating_point, input_point, rel_step)
     info = inspect_fmu(fmu_path)
     if not info.has_me or not info.me_binary:
         what = "no Model Exchange interface" if not info.has_me else "no Model Exchange binary for this platform"
@@ -121,34 +113,14 @@ def linearize_fmu(
             f"cannot linearise {info.path.name}: it has {what}; give the design model as "
             "physical parameters or as matrices A, B instead"
         )
-
     # shared: the run that checks its mapping this way loads the same FMU next
     with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize", shared_extraction=True) as plant:
         md = plant.model_description
+        order = _mapped_state_indices(md, mapping, fmu_name=info.path.name)
         n_states = len(md.derivatives)
-        indices: list[int] = []
-        problems: list[str] = []
-        state_names = [u.variable.derivative.name for u in md.derivatives if u.variable.derivative is not None]
-        for key, signal in mapping.outputs.items():
-            index = _state_index(md, signal.variable)
-            if index is None:
-                problems.append(f"outputs.{key} -> {signal.variable!r} is not a continuous state")
-            else:
-                indices.append(index)
-        if not problems and (len(set(indices)) != 4 or n_states != 4):
-            problems.append(
-                f"the FMU has {n_states} continuous states and the four mapped outputs must be exactly these, one each"
-            )
-        if problems:
-            raise MappingError(
-                f"cannot linearise {info.path.name}: the mapped outputs cannot be matched to its "
-                f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems)
-            )
-
         plant.initialize(0.0)
         scale = np.array([mapping.outputs[k].scale for k in MASTER_OUTPUTS])
         offset = np.array([mapping.outputs[k].offset for k in MASTER_OUTPUTS])
-        order = np.array(indices)
         n_inputs = len(plant.input_names)
 
         def f(z: np.ndarray, u: float) -> np.ndarray:
@@ -160,13 +132,60 @@ def linearize_fmu(
             dx = plant.state_derivatives(x)
             return scale * dx[order]
 
-        u0 = float(input_point)
-        A = np.empty((4, 4))
-        for j in range(4):
-            dz = rel_step * max(abs(z0[j]), 1.0)
-            step = np.zeros(4)
-            step[j] = dz
-            A[:, j] = (f(z0 + step, u0) - f(z0 - step, u0)) / (2.0 * dz)
-        du = rel_step * max(abs(u0), 1.0)
-        B = (f(z0, u0 + du) - f(z0, u0 - du)) / (2.0 * du)
+        return _central_differences(f, z0, float(input_point), rel_step)
+
+
+def _checked_point(operating_point: Sequence[float] | None, input_point: float, rel_step: float) -> np.ndarray:
+    """The operating point as an array, after checking it, the input point and the step."""
+    z0 = np.zeros(4) if operating_point is None else np.asarray(operating_point, dtype=float)
+    if z0.shape != (4,) or not np.all(np.isfinite(z0)):
+        raise ValueError(
+            f"operating_point must be 4 finite numbers [d, theta, d_dot, theta_dot], got {operating_point!r}"
+        )
+    if not (isinstance(input_point, (int, float)) and math.isfinite(input_point)):
+        raise ValueError(f"input_point must be a finite number (N), got {input_point!r}")
+    if not (isinstance(rel_step, (int, float)) and 0.0 < rel_step < 1e-2):
+        raise ValueError(f"rel_step must be in (0, 0.01), got {rel_step!r}")
+    return z0
+
+
+def _mapped_state_indices(model_description: Any, mapping: PlantMapping, *, fmu_name: str) -> np.ndarray:
+    """The index in the FMU's state vector of each mapped output (master order), which
+    must be its four continuous states, one each; MappingError otherwise."""
+    md = model_description
+    n_states = len(md.derivatives)
+    indices: list[int] = []
+    problems: list[str] = []
+    state_names = [u.variable.derivative.name for u in md.derivatives if u.variable.derivative is not None]
+    for key, signal in mapping.outputs.items():
+        index = _state_index(md, signal.variable)
+        if index is None:
+            problems.append(f"outputs.{key} -> {signal.variable!r} is not a continuous state")
+        else:
+            indices.append(index)
+    if not problems and (len(set(indices)) != 4 or n_states != 4):
+        problems.append(
+            f"the FMU has {n_states} continuous states and the four mapped outputs must be exactly these, one each"
+        )
+    if problems:
+        raise MappingError(
+            f"cannot linearise {fmu_name}: the mapped outputs cannot be matched to its "
+            f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems)
+        )
+    return np.array(indices)
+
+
+def _central_differences(
+    f: Callable[[np.ndarray, float], np.ndarray], z0: np.ndarray, u0: float, rel_step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of ``z' = f(z, u)`` at ``(z0, u0)`` by central differences (steps in SI:
+    ``rel_step * max(|value|, 1)``)."""
+    A = np.empty((4, 4))
+    for j in range(4):
+        dz = rel_step * max(abs(z0[j]), 1.0)
+        step = np.zeros(4)
+        step[j] = dz
+        A[:, j] = (f(z0 + step, u0) - f(z0 - step, u0)) / (2.0 * dz)
+    du = rel_step * max(abs(u0), 1.0)
+    B = (f(z0, u0 + du) - f(z0, u0 - du)) / (2.0 * du)
     return A, B

@@ -328,6 +328,137 @@ def _unit(variable: Any) -> str:
     return getattr(variable, "unit", None) or (getattr(declared, "unit", None) if declared else None) or ""
 
 
+class _MappingCheck:
+    """The checks of :func:`resolve_mapping` against one model description; each adds
+    what does not fit to :attr:`problems` (every one is reported at once)."""
+
+    def __init__(self, model_description: Any, fmu_name: str) -> None:
+        self.variables = {v.name: v for v in model_description.modelVariables}
+        self.fmu_name = fmu_name
+        self.problems: list[str] = []
+
+    def candidates(self, role: str) -> list[str]:
+        """The FMU's variables that could play ``role`` ("input", "output" or "parameter")."""
+        items = self.variables.items()
+        if role == "input":
+            return [n for n, v in items if v.causality == "input" and v.type in _REAL_TYPES]
+        if role == "output":
+            return [n for n, v in items if v.causality in ("output", "local") and v.type in _REAL_TYPES]
+        return [
+            n for n, v in items if _settable_before_init(v) and v.causality != "input" and v.type in _PARAMETER_TYPES
+        ]
+
+    def missing(self, where: str, name: str, role: str) -> None:
+        close = difflib.get_close_matches(name, list(self.variables), n=5, cutoff=0.5)
+        listed = self.candidates(role)
+        self.problems.append(
+            f"{where}: FMU variable {name!r} does not exist in {self.fmu_name}"
+            f"; closest matches: {', '.join(close) if close else 'none'}"
+            f"; the FMU's {role} variables: {', '.join(listed) if listed else 'none'}"
+        )
+
+    def real_signal(self, where: str, signal: SignalMap, role: str) -> Any | None:
+        """The Real/Float64 variable ``signal`` names, or None (a problem recorded)."""
+        variable = self.variables.get(signal.variable)
+        if variable is None:
+            self.missing(where, signal.variable, role)
+            return None
+        if variable.type not in _REAL_TYPES:
+            self.problems.append(
+                f"{where}: FMU variable {signal.variable!r} has type {variable.type}; "
+                f"expected a Real (FMI 2) / Float64 (FMI 3) signal; "
+                f"candidates: {', '.join(self.candidates(role)) or 'none'}"
+            )
+            return None
+        return variable
+
+    def input_vr(self, where: str, signal: SignalMap) -> int | None:
+        """The value reference of an input signal's variable, or None."""
+        variable = self.real_signal(where, signal, "input")
+        if variable is None:
+            return None
+        if variable.causality != "input":
+            self.problems.append(
+                f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
+                f"expected 'input'; the FMU's input variables: {', '.join(self.candidates('input')) or 'none'}"
+            )
+            return None
+        return int(variable.valueReference)
+
+    def output_vr(self, where: str, signal: SignalMap) -> int | None:
+        """The value reference of an output signal's variable (an output or a readable local), or None."""
+        variable = self.real_signal(where, signal, "output")
+        if variable is None:
+            return None
+        if variable.causality not in ("output", "local"):
+            self.problems.append(
+                f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
+                "expected 'output' (or a readable 'local' such as a state); "
+                f"candidates: {', '.join(self.candidates('output')) or 'none'}"
+            )
+            return None
+        return int(variable.valueReference)
+
+    def parameter(self, where: str, name: str, value: Any) -> tuple[Any, Any] | None:
+        """``(variable, value)`` for a parameter or start value set before initialisation, or None."""
+        variable = self.variables.get(name)
+        if variable is None:
+            self.missing(where, name, "parameter")
+            return None
+        if not _settable_before_init(variable) or variable.causality == "input":
+            self.problems.append(
+                f"{where}: FMU variable {name!r} (causality {variable.causality!r}, variability "
+                f"{variable.variability!r}, initial {variable.initial!r}) cannot be set before "
+                "initialisation"
+                + (
+                    '; an output takes a start value only with initial="exact" (a state '
+                    "whose start value is the initial state)"
+                    if variable.causality == "output"
+                    else ""
+                )
+                + f"; candidates: {', '.join(self.candidates('parameter')) or 'none'}"
+            )
+            return None
+        problem = _parameter_value_problem(variable, value)
+        if problem is not None:
+            self.problems.append(f"{where}: {problem}")
+            return None
+        return variable, value
+
+    def no_variable_twice(self, group: str, table: Mapping[str, SignalMap]) -> None:
+        """One FMU variable mapped to two signals of ``group`` is a problem."""
+        seen: dict[str, str] = {}
+        for key, signal in table.items():
+            if signal.variable in seen:
+                self.problems.append(
+                    f"{group}.{key} and {group}.{seen[signal.variable]} both map FMU variable {signal.variable!r}"
+                )
+            seen[signal.variable] = key
+
+
+def _parameter_value_problem(variable: Any, value: Any) -> str | None:
+    """What is wrong with ``value`` for the parameter ``variable`` (its type, its declared
+    range), or None."""
+    name, kind = variable.name, variable.type
+    if kind not in _PARAMETER_TYPES:
+        return f"FMU variable {name!r} has unsupported type {kind}"
+    if kind == "Boolean" and not isinstance(value, bool):
+        return f"FMU variable {name!r} is Boolean; got {value!r}"
+    if kind in ("Integer", "Int32", "Int64") and (isinstance(value, bool) or not isinstance(value, int)):
+        return f"FMU variable {name!r} is {kind}; expected an integer, got {value!r}"
+    if kind in _REAL_TYPES and isinstance(value, bool):
+        return f"FMU variable {name!r} is {kind}; expected a number, got {value!r}"
+    low, high = _declared_bounds(variable)
+    if (low is not None and value < low) or (high is not None and value > high):
+        unit = _unit(variable)
+        return (
+            f"{value!r}{f' {unit}' if unit else ''} is outside the range FMU variable "
+            f"{name!r} declares: min = {'-inf' if low is None else f'{low:g}'}, "
+            f"max = {'+inf' if high is None else f'{high:g}'}"
+        )
+    return None
+
+
 def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: str) -> ResolvedMapping:
     """Check every mapped name against a model description and resolve value references.
 
@@ -355,139 +486,26 @@ def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: 
         type; FMI bounds are inclusive), with the bounds and the unit. This runs
         before the FMU is loaded, so a value out of range never reaches it.
     """
-    variables = {v.name: v for v in model_description.modelVariables}
-    all_names = list(variables)
-    problems: list[str] = []
-
-    def candidates(role: str) -> list[str]:
-        if role == "input":
-            return [n for n, v in variables.items() if v.causality == "input" and v.type in _REAL_TYPES]
-        if role == "output":
-            return [n for n, v in variables.items() if v.causality in ("output", "local") and v.type in _REAL_TYPES]
-        return [
-            n
-            for n, v in variables.items()
-            if _settable_before_init(v) and v.causality != "input" and v.type in _PARAMETER_TYPES
-        ]
-
-    def missing(where: str, name: str, role: str) -> None:
-        close = difflib.get_close_matches(name, all_names, n=5, cutoff=0.5)
-        listed = candidates(role)
-        problems.append(
-            f"{where}: FMU variable {name!r} does not exist in {fmu_name}"
-            f"; closest matches: {', '.join(close) if close else 'none'}"
-            f"; the FMU's {role} variables: {', '.join(listed) if listed else 'none'}"
-        )
-
-    def lookup(where: str, signal: SignalMap, role: str) -> Any | None:
-        variable = variables.get(signal.variable)
-        if variable is None:
-            missing(where, signal.variable, role)
-            return None
-        if variable.type not in _REAL_TYPES:
-            problems.append(
-                f"{where}: FMU variable {signal.variable!r} has type {variable.type}; "
-                f"expected a Real (FMI 2) / Float64 (FMI 3) signal; "
-                f"candidates: {', '.join(candidates(role)) or 'none'}"
-            )
-            return None
-        return variable
-
-    input_vrs: list[int] = []
-    for key, signal in mapping.inputs.items():
-        where = f"inputs.{key}"
-        variable = lookup(where, signal, "input")
-        if variable is None:
-            continue
-        if variable.causality != "input":
-            problems.append(
-                f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
-                f"expected 'input'; the FMU's input variables: {', '.join(candidates('input')) or 'none'}"
-            )
-            continue
-        input_vrs.append(variable.valueReference)
-
-    output_vrs: list[int] = []
-    for key, signal in mapping.outputs.items():
-        where = f"outputs.{key}"
-        variable = lookup(where, signal, "output")
-        if variable is None:
-            continue
-        if variable.causality not in ("output", "local"):
-            problems.append(
-                f"{where}: FMU variable {signal.variable!r} has causality {variable.causality!r}; "
-                "expected 'output' (or a readable 'local' such as a state); "
-                f"candidates: {', '.join(candidates('output')) or 'none'}"
-            )
-            continue
-        output_vrs.append(variable.valueReference)
-
-    parameters: list[tuple[Any, Any]] = []
-    for name, value in mapping.parameters.items():
-        where = mapping.parameter_sources.get(name, f"parameters.{name}")
-        variable = variables.get(name)
-        if variable is None:
-            missing(where, name, "parameter")
-            continue
-        if not _settable_before_init(variable) or variable.causality == "input":
-            problems.append(
-                f"{where}: FMU variable {name!r} (causality {variable.causality!r}, variability "
-                f"{variable.variability!r}, initial {variable.initial!r}) cannot be set before "
-                "initialisation"
-                + (
-                    '; an output takes a start value only with initial="exact" (a state '
-                    "whose start value is the initial state)"
-                    if variable.causality == "output"
-                    else ""
-                )
-                + f"; candidates: {', '.join(candidates('parameter')) or 'none'}"
-            )
-            continue
-        kind = variable.type
-        if kind not in _PARAMETER_TYPES:
-            problems.append(f"{where}: FMU variable {name!r} has unsupported type {kind}")
-            continue
-        if kind == "Boolean" and not isinstance(value, bool):
-            problems.append(f"{where}: FMU variable {name!r} is Boolean; got {value!r}")
-            continue
-        if kind in ("Integer", "Int32", "Int64") and (isinstance(value, bool) or not isinstance(value, int)):
-            problems.append(f"{where}: FMU variable {name!r} is {kind}; expected an integer, got {value!r}")
-            continue
-        if kind in _REAL_TYPES and isinstance(value, bool):
-            problems.append(f"{where}: FMU variable {name!r} is {kind}; expected a number, got {value!r}")
-            continue
-        bounds = _declared_bounds(variable)
-        low, high = bounds
-        if (low is not None and value < low) or (high is not None and value > high):
-            unit = _unit(variable)
-            problems.append(
-                f"{where}: {value!r}{f' {unit}' if unit else ''} is outside the range FMU variable "
-                f"{name!r} declares: min = {'-inf' if low is None else f'{low:g}'}, "
-                f"max = {'+inf' if high is None else f'{high:g}'}"
-            )
-            continue
-        parameters.append((variable, value))
-
-    for group, table in (("inputs", mapping.inputs), ("outputs", mapping.outputs)):
-        seen: dict[str, str] = {}
-        for key, signal in table.items():
-            if signal.variable in seen:
-                problems.append(
-                    f"{group}.{key} and {group}.{seen[signal.variable]} both map FMU variable {signal.variable!r}"
-                )
-            seen[signal.variable] = key
-
-    if problems:
-        raise MappingError(f"variable mapping does not fit {fmu_name}:\n- " + "\n- ".join(problems))
+    check = _MappingCheck(model_description, fmu_name)
+    input_vrs = [check.input_vr(f"inputs.{key}", signal) for key, signal in mapping.inputs.items()]
+    output_vrs = [check.output_vr(f"outputs.{key}", signal) for key, signal in mapping.outputs.items()]
+    parameters = [
+        check.parameter(mapping.parameter_sources.get(name, f"parameters.{name}"), name, value)
+        for name, value in mapping.parameters.items()
+    ]
+    check.no_variable_twice("inputs", mapping.inputs)
+    check.no_variable_twice("outputs", mapping.outputs)
+    if check.problems:
+        raise MappingError(f"variable mapping does not fit {fmu_name}:\n- " + "\n- ".join(check.problems))
 
     return ResolvedMapping(
         input_names=tuple(mapping.inputs),
-        input_vrs=tuple(input_vrs),
+        input_vrs=tuple(vr for vr in input_vrs if vr is not None),
         input_scale=np.array([s.scale for s in mapping.inputs.values()], dtype=float),
         input_offset=np.array([s.offset for s in mapping.inputs.values()], dtype=float),
         output_variables=tuple(s.variable for s in mapping.outputs.values()),
-        output_vrs=tuple(output_vrs),
+        output_vrs=tuple(vr for vr in output_vrs if vr is not None),
         output_scale=np.array([s.scale for s in mapping.outputs.values()], dtype=float),
         output_offset=np.array([s.offset for s in mapping.outputs.values()], dtype=float),
-        parameters=tuple(parameters),
+        parameters=tuple(pair for pair in parameters if pair is not None),
     )

@@ -37,7 +37,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
-from cosim.fmi.archive import ArchiveLimits, FmuInfo
+from cosim.fmi.archive import ArchiveLimits, FmuInfo, choose_interface
 from cosim.fmi.buffers import SignalBuffers
 from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label
 from cosim.fmi.cs_step import CoSimulationStep, StepFailed
@@ -152,41 +152,11 @@ class FmuPlant:
 
     # set-up ------------------------------------------------------------------------
 
-    def _choose_interface(self, interface: str) -> tuple[str, str]:
-        info = self.info
-        md = self.model_description
-        name = info.path.name
-        if interface == "auto":
-            interface = "cs" if info.cs_binary else "me"
-        if interface == "cs":
-            if not info.has_cs:
-                raise FmuError(
-                    f"FMU file {name} has no Co-Simulation interface "
-                    f"(it has {'Model Exchange' if info.has_me else 'none'}); use interface='me'"
-                )
-            if not info.cs_binary:
-                raise FmuError(f"FMU file {name} has no Co-Simulation binary for this platform")
-            return "cs", md.coSimulation.modelIdentifier
-        if not info.has_me:
-            raise FmuError(
-                f"FMU file {name} has no Model Exchange interface "
-                f"(it has {'Co-Simulation' if info.has_cs else 'none'}); use interface='cs'"
-            )
-        if not info.me_binary:
-            raise FmuError(f"FMU file {name} has no Model Exchange binary for this platform")
-        if info.number_of_event_indicators > 0:
-            raise FmuError(
-                f"FMU file {name} declares {info.number_of_event_indicators} event indicators (state "
-                "events); the adapter's Model Exchange integrator does not locate state events, so it "
-                "refuses rather than give wrong answers; use its Co-Simulation interface"
-            )
-        return "me", md.modelExchange.modelIdentifier
-
     def _setup(self, mapping: PlantMapping, interface: str, instance_name: str, me_rtol: float) -> None:
         assert self._extracted is not None
         self.info: FmuInfo = self._extracted.info
         md = self._extracted.model_description
-        kind, model_identifier = self._choose_interface(interface)
+        kind, model_identifier = choose_interface(self.info, md, interface)
         self.interface_used: str = kind
         self._resolved = resolve_mapping(md, mapping, fmu_name=self.info.path.name)
         self.mapping = mapping

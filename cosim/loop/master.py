@@ -46,16 +46,26 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from controller.base import Controller
 from cosim.errors import ControllerError, MappingError, PlantSetupError, PlantTerminated, SimulationError
-from cosim.loop.blocks import ActuatorFault, Disturbance, ReferenceModel, step_times
+from cosim.loop.blocks import (
+    ActuatorFault,
+    ActuatorFaultEvaluator,
+    Disturbance,
+    DisturbanceGenerator,
+    ReferenceModel,
+    step_times,
+)
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.columns import controller_columns, result_columns
+from cosim.loop.compiled import CompiledLoop, compiled_form
 from cosim.loop.events import Observer, RunInfo, RunOutcome
-from cosim.loop.hardware import Hardware
+from cosim.loop.hardware import Hardware, HardwareChain
 from cosim.loop.sizing import check_run_fits
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
@@ -197,184 +207,240 @@ class Master:
         cosim.errors.SimulationError
             Plant failure or a non-finite signal; observers have been told (failed).
         """
-        t0, h, n_steps = self.t0, self.h, self.n_steps
-        controller, plant = self.controller, self.plant
-        info = RunInfo(columns=self.columns, t0=t0, h=h, n_steps=n_steps)
+        info = RunInfo(columns=self.columns, t0=self.t0, h=self.h, n_steps=self.n_steps)
         for obs in observers:
             obs.on_start(info)
-
-        k = 0
-        t = t0
-        rows_done = 0
-        stage = "initialisation"
-        compiled = None
+        position = _LoopPosition(t=self.t0)
+        compiled: CompiledLoop | None = None
         try:
-            z_ref = self.reference.trajectory(t0=t0, h=h, n_steps=n_steps)
-            times = step_times(t0, h, n_steps)
-            r_values = self.reference.signal.values(times)  # an array: bounded memory per step
-            disturbance = self.disturbance.generator()
-            fault_evaluator = self.fault.evaluator(times)
-            fault = fault_evaluator.at
-            # Each controller column takes the signal of that name, or NaN (slot n_signals
-            # of signals + [nan]); when the signals already are the controller columns in
-            # order (the proposed controller) they are used as they come.
-            signal_names = tuple(controller.signal_names)
-            n_signals = len(signal_names)
-            gather = [signal_names.index(n) if n in signal_names else n_signals for n in self.controller_columns]
-            signals_in_place = gather == list(range(n_signals))
-            take = operator.itemgetter(*gather)
-            nan_slot = [math.nan]
-            input_order = self._input_order
-            on_steps = [obs.on_step for obs in observers]
-            set_inputs, do_step = plant.set_inputs, plant.do_step
-            read = self._read_reordered if not self._identity_outputs else self._read_as_array
-            # A plant taking all three inputs in the master's order gets the tuple as it is.
-            all_inputs = input_order == (0, 1, 2)
-            isfinite = math.isfinite
-
-            try:
-                plant.initialize(t0)
-            except PlantSetupError:
-                raise
-            except SimulationError as exc:
-                raise PlantSetupError(f"plant initialisation at t = {t0!r} s failed: {exc}") from exc
-            first = plant.outputs()
-            y = np.asarray(first, dtype=float)
-            if not self._identity_outputs:
-                y = y[self._output_index]
-            elif isinstance(first, np.ndarray):
-                read = plant.outputs  # already the protocol's float array: no conversion per step
-            if not np.all(np.isfinite(y)):
-                raise PlantSetupError(
-                    f"plant outputs at t = {t0!r} s, before any step, are not finite: "
-                    f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}"
-                )
-            chain = None if self.hardware_is_identity else self.hardware.chain(h)
-            sensors_on = chain is not None and chain.sensors_on
-            actuator_on = chain is not None and chain.actuator_on
+            signals = self._signals()
+            y, outputs_are_arrays = self._initialise_plant()
+            chain = None if self.hardware_is_identity else self.hardware.chain(self.h)
             y_meas = (
-                chain.measure(y) if chain is not None and sensors_on else y
-            )  # the controller sees only measurements
+                chain.measure(y) if chain is not None and chain.sensors_on else y
+            )  # the controller sees measurements
             try:
-                controller.reset(y_meas - z_ref[0], t0)
+                self.controller.reset(y_meas - signals.z_ref[0], self.t0)
             except Exception as exc:
-                raise ControllerError.raised(controller, "reset", 0, t0, exc) from exc
-            if self.loop != "python":
-                from cosim.loop.compiled import compiled_form
-
-                # the hardware chain has no compiled form: with it on, the Python loop runs
-                compiled = compiled_form(self, observers) if self.hardware_is_identity else None
-                if compiled is None and self.loop == "compiled":
-                    raise ValueError(
-                        "Master(loop='compiled'): this plant, controller, hardware chain or an observer "
-                        "has no compiled form (see cosim.loop.compiled)"
-                    )
+                raise ControllerError.raised(self.controller, "reset", 0, self.t0, exc) from exc
+            compiled = self._compiled_loop(observers)
             self.loop_used = "python" if compiled is None else "compiled"
             if compiled is not None:
                 compiled.run(
                     y=y,
-                    z_ref=z_ref,
-                    r_values=r_values,
-                    fault=fault_evaluator,
-                    disturbance=disturbance,
+                    z_ref=signals.z_ref,
+                    r_values=signals.r_values,
+                    fault=signals.fault,
+                    disturbance=signals.disturbance,
                     observers=observers,
                 )
-                rows_done = compiled.rows_done
+                position.rows_done = compiled.rows_done
             else:
-                chunk_end = 0
-                for k in range(n_steps + 1):
-                    t = t0 + k * h
-                    if k >= chunk_end:  # the reference as plain floats, a block at a time
-                        chunk_start, chunk_end = k, min(k + _REF_CHUNK, n_steps + 1)
-                        ref_rows = z_ref[chunk_start:chunk_end].tolist()
-                        r_rows = r_values[chunk_start:chunk_end].tolist()
-                    zl = ref_rows[k - chunk_start]
-                    yl = y.tolist()
-                    el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
-                    r = r_rows[k - chunk_start]
-                    if chain is None:
-                        u = _command(controller, k, t, np.array(el), r)
-                        xi = fault(k, el, u)
-                        u_tilde = u + xi
-                    else:
-                        u, xi, u_tilde, hw_part = _through_hardware(
-                            chain,
-                            controller,
-                            k,
-                            t,
-                            r,
-                            y_meas if k == 0 or not sensors_on else chain.measure(y),
-                            zl,
-                            el,
-                            fault,
-                            sensors_on,
-                            actuator_on,
-                        )
-                    f_dist, tau_dist = disturbance(t, yl[0], yl[1])
-                    if not isfinite(u_tilde + f_dist + tau_dist):
-                        raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
-                    try:
-                        signals = controller.signals()
-                    except Exception as exc:
-                        raise ControllerError.raised(controller, "signals", k, t, exc) from exc
-                    try:
-                        signals = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
-                    except TypeError as exc:
-                        raise ControllerError.returned(
-                            controller,
-                            "signals",
-                            k,
-                            t,
-                            signals,
-                            f"a sequence of {n_signals} numbers {list(signal_names)}",
-                        ) from exc
-                    if len(signals) != n_signals:
-                        raise ControllerError.returned(
-                            controller,
-                            "signals",
-                            k,
-                            t,
-                            signals,
-                            f"{n_signals} values, one per signal_names {list(signal_names)}",
-                        )
-                    ctrl_part = signals if signals_in_place else take(signals + nan_slot)
-                    row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *ctrl_part]
-                    if chain is not None:
-                        row.extend(hw_part)
-                    if k < n_steps:
-                        applied = (u_tilde, f_dist, tau_dist)
-                        set_inputs(applied if all_inputs else [applied[i] for i in input_order])
-                    for on_step in on_steps:
-                        on_step(k, row)
-                    rows_done = k + 1
-                    if k == n_steps:
-                        break
-                    stage = "simulation"
-                    do_step(t, h)
-                    y = read()
+                start = _LoopStart(y=y, y_meas=y_meas, chain=chain, outputs_are_arrays=outputs_are_arrays)
+                self._python_loop(signals, start, observers, position)
         except BaseException as exc:
             if compiled is not None:  # where the compiled loop stopped
-                rows_done, t, stage = compiled.rows_done, compiled.t, compiled.stage
+                position = _LoopPosition(t=compiled.t, rows_done=compiled.rows_done, stage=compiled.stage)
             # A plant that asked to end the simulation did not fail: the run is
             # "terminated" (by the FMU), still not "completed"; the caller decides.
-            outcome = RunOutcome(
+            failed = RunOutcome(
                 status="terminated" if isinstance(exc, PlantTerminated) else "failed",
-                n_rows=rows_done,
-                failure_time=t,
+                n_rows=position.rows_done,
+                failure_time=position.t,
                 reason=str(exc) or type(exc).__name__,
                 error_type=type(exc).__name__,
-                stage=stage,
+                stage=position.stage,
             )
             for obs in observers:
-                obs.on_finish(outcome)
+                obs.on_finish(failed)
             raise
-        outcome = RunOutcome(status="completed", n_rows=rows_done)
+        outcome = RunOutcome(status="completed", n_rows=position.rows_done)
         for obs in observers:
             obs.on_finish(outcome)
         return outcome
 
+    def _signals(self) -> _LoopSignals:
+        """The blocks' values on the whole grid, made before the plant starts."""
+        times = step_times(self.t0, self.h, self.n_steps)
+        return _LoopSignals(
+            z_ref=self.reference.trajectory(t0=self.t0, h=self.h, n_steps=self.n_steps),
+            r_values=self.reference.signal.values(times),  # an array: bounded memory per step
+            disturbance=self.disturbance.generator(),
+            fault=self.fault.evaluator(times),
+        )
 
-def _command(controller, k, t, e, r) -> float:
+    def _initialise_plant(self) -> tuple[np.ndarray, bool]:
+        """Initialise the plant at t0; its outputs there in the master's order (finite), and
+        whether the plant gives them as float arrays already."""
+        t0 = self.t0
+        try:
+            self.plant.initialize(t0)
+        except PlantSetupError:
+            raise
+        except SimulationError as exc:
+            raise PlantSetupError(f"plant initialisation at t = {t0!r} s failed: {exc}") from exc
+        first = self.plant.outputs()
+        y = np.asarray(first, dtype=float)
+        if not self._identity_outputs:
+            y = y[self._output_index]
+        if not np.all(np.isfinite(y)):
+            raise PlantSetupError(
+                f"plant outputs at t = {t0!r} s, before any step, are not finite: "
+                f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}"
+            )
+        return y, isinstance(first, np.ndarray)
+
+    def _compiled_loop(self, observers: Sequence[Observer]) -> CompiledLoop | None:
+        """The compiled loop for this run, or None for the Python loop (see ``loop``)."""
+        if self.loop == "python":
+            return None
+        # the hardware chain has no compiled form: with it on, the Python loop runs
+        compiled = compiled_form(self, observers) if self.hardware_is_identity else None
+        if compiled is None and self.loop == "compiled":
+            raise ValueError(
+                "Master(loop='compiled'): this plant, controller, hardware chain or an observer "
+                "has no compiled form (see cosim.loop.compiled)"
+            )
+        return compiled
+
+    def _python_loop(
+        self, signals: _LoopSignals, start: _LoopStart, observers: Sequence[Observer], position: _LoopPosition
+    ) -> None:
+        """The reference loop: rows 0 .. n_steps from the plant's outputs at t0, the
+        controller reset; ``position`` follows it (the master reports it if it stops)."""
+        t0, h, n_steps = self.t0, self.h, self.n_steps
+        controller, plant = self.controller, self.plant
+        z_ref, r_values = signals.z_ref, signals.r_values
+        disturbance, fault = signals.disturbance, signals.fault.at
+        read_signals = _SignalReader(controller, self.controller_columns)
+        input_order = self._input_order
+        all_inputs = input_order == (0, 1, 2)  # a plant taking all three inputs in order gets the tuple as it is
+        on_steps = [obs.on_step for obs in observers]
+        set_inputs, do_step = plant.set_inputs, plant.do_step
+        read = self._read_reordered if not self._identity_outputs else self._read_as_array
+        if self._identity_outputs and start.outputs_are_arrays:
+            read = plant.outputs  # already the protocol's float array: no conversion per step
+        chain, y, y_meas = start.chain, start.y, start.y_meas
+        sensors_on = chain is not None and chain.sensors_on
+        actuator_on = chain is not None and chain.actuator_on
+        isfinite = math.isfinite
+        chunk_start = chunk_end = 0
+        for k in range(n_steps + 1):
+            t = t0 + k * h
+            position.t = t
+            if k >= chunk_end:  # the reference as plain floats, a block at a time
+                chunk_start, chunk_end = k, min(k + _REF_CHUNK, n_steps + 1)
+                ref_rows = z_ref[chunk_start:chunk_end].tolist()
+                r_rows = r_values[chunk_start:chunk_end].tolist()
+            zl = ref_rows[k - chunk_start]
+            yl = y.tolist()
+            el = [yl[0] - zl[0], yl[1] - zl[1], yl[2] - zl[2], yl[3] - zl[3]]
+            r = r_rows[k - chunk_start]
+            if chain is None:
+                u = _command(controller, k, t, np.array(el), r)
+                xi = fault(k, el, u)
+                u_tilde = u + xi
+            else:
+                measured = y_meas if k == 0 or not sensors_on else chain.measure(y)
+                step = _HardwareStep(k=k, t=t, r=r, y_meas=measured, zl=zl, el=el)
+                u, xi, u_tilde, hw_part = _through_hardware(chain, controller, step, fault, sensors_on, actuator_on)
+            f_dist, tau_dist = disturbance(t, yl[0], yl[1])
+            if not isfinite(u_tilde + f_dist + tau_dist):
+                raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
+            row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *read_signals(k, t)]
+            if chain is not None:
+                row.extend(hw_part)
+            if k < n_steps:
+                applied = (u_tilde, f_dist, tau_dist)
+                set_inputs(applied if all_inputs else [applied[i] for i in input_order])
+            for on_step in on_steps:
+                on_step(k, row)
+            position.rows_done = k + 1
+            if k == n_steps:
+                break
+            position.stage = "simulation"
+            do_step(t, h)
+            y = read()
+
+
+@dataclass
+class _LoopPosition:
+    """Where the loop stands: the time, the rows recorded and the stage it reports if it stops."""
+
+    t: float
+    rows_done: int = 0
+    #: ``"initialisation"`` before the first plant step, ``"simulation"`` from it on
+    stage: str = "initialisation"
+
+
+@dataclass(frozen=True)
+class _LoopSignals:
+    """The blocks' values of one run, made before the plant starts."""
+
+    z_ref: np.ndarray  # (n_steps + 1, 4) reference trajectory
+    r_values: np.ndarray  # (n_steps + 1,) reference input
+    disturbance: DisturbanceGenerator
+    fault: ActuatorFaultEvaluator
+
+
+@dataclass(frozen=True)
+class _LoopStart:
+    """The plant's outputs at t0, what the controller measured there and the hardware chain."""
+
+    y: np.ndarray
+    y_meas: np.ndarray
+    chain: HardwareChain | None
+    outputs_are_arrays: bool
+
+
+@dataclass(frozen=True)
+class _HardwareStep:
+    """One step's values for the hardware chain: k, t_k, r, the measured outputs, z_ref and the true error."""
+
+    k: int
+    t: float
+    r: float
+    y_meas: np.ndarray
+    zl: list[float]
+    el: list[float]
+
+
+class _SignalReader:
+    """The controller's signals at each row, as the controller columns' values.
+
+    Each controller column takes the signal of that name, or NaN (slot n_signals of
+    signals + [nan]); when the signals already are the controller columns in order
+    (the proposed controller) they are used as they come.
+    """
+
+    def __init__(self, controller: Controller, columns: Sequence[str]) -> None:
+        self.controller = controller
+        self.names = tuple(controller.signal_names)
+        n_signals = len(self.names)
+        gather = [self.names.index(n) if n in self.names else n_signals for n in columns]
+        self.in_place = gather == list(range(n_signals))
+        self.take = operator.itemgetter(*gather)
+
+    def __call__(self, k: int, t: float) -> list[float]:
+        controller, names = self.controller, self.names
+        try:
+            signals = controller.signals()
+        except Exception as exc:
+            raise ControllerError.raised(controller, "signals", k, t, exc) from exc
+        try:
+            values = signals.tolist() if isinstance(signals, np.ndarray) else list(signals)
+        except TypeError as exc:
+            raise ControllerError.returned(
+                controller, "signals", k, t, signals, f"a sequence of {len(names)} numbers {list(names)}"
+            ) from exc
+        if len(values) != len(names):
+            raise ControllerError.returned(
+                controller, "signals", k, t, values, f"{len(names)} values, one per signal_names {list(names)}"
+            )
+        return values if self.in_place else list(self.take([*values, math.nan]))
+
+
+def _command(controller: Controller, k: int, t: float, e: np.ndarray, r: float) -> float:
     """The controller's u_k as a float; what it raises or returns wrongly as a ControllerError."""
     try:
         u_out = controller.step(t, e, r)
@@ -388,12 +454,20 @@ def _command(controller, k, t, e, r) -> float:
         ) from exc
 
 
-def _through_hardware(chain, controller, k, t, r, y_meas, zl, el, fault, sensors_on, actuator_on):
+def _through_hardware(
+    chain: HardwareChain,
+    controller: Controller,
+    step: _HardwareStep,
+    fault: Callable[[int, list[float], float], float],
+    sensors_on: bool,
+    actuator_on: bool,
+) -> tuple[float, float, float, list[float]]:
     """One step through the hardware chain: (u, xi_a, u_tilde, the hardware columns' values).
 
-    The controller gets the measured error; the fault sees the true error ``el`` and
+    The controller gets the measured error; the fault sees the true error ``step.el`` and
     the command reaching the actuator; the actuator's limits act last.
     """
+    k, t, r, y_meas, zl, el = step.k, step.t, step.r, step.y_meas, step.zl, step.el
     hw_part: list[float] = []
     if sensors_on:
         ml = y_meas.tolist()

@@ -15,9 +15,10 @@ import datetime as _dt
 import functools
 import platform
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -32,6 +33,8 @@ from cosim.results.writes import write_json, write_text, write_timeseries_csv
 from cosim.run.assemble import RunParts
 from cosim.scenario import Scenario
 
+_T = TypeVar("_T")
+
 _PACKAGES = ("cartpendulum-cosim", "numpy", "scipy", "fmpy", "cvxpy", "pandas", "matplotlib", "numba")
 
 
@@ -45,6 +48,71 @@ NO_TIMESERIES_NOTE = (
     "no timeseries.csv: written without one on purpose (a lean sweep sample, --timeseries none); "
     "the metrics come from the rows the run held in memory"
 )
+
+
+@dataclass(frozen=True)
+class FinishedRun:
+    """A run that has ended (completed or not), as its folder's files are written from it.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    parts : RunParts
+        What :func:`cosim.run.assemble.assemble` built (parts missing after a failure).
+    recorder : Recorder
+        The recorder of the run (its outcome says where a failed run stopped).
+    result : numpy.ndarray
+        The recorded rows (``recorder.result()``), a structured array.
+    failure : BaseException or None
+        What ended the run, if it did not complete.
+    started_utc : str
+        When it started (:func:`utc_now`).
+    wall_start : float
+        ``time.perf_counter()`` at its start.
+    observers : tuple
+        The caller's observers; one with ``summary()`` adds its entries to summary.json.
+    streamed_rows : int or None
+        Rows already streamed to timeseries.csv by :class:`cosim.results.streaming.CsvStreamWriter`
+        (which writes the same bytes), or None when the run writes no timeseries.csv.
+    """
+
+    scenario: Scenario
+    parts: RunParts
+    recorder: Recorder
+    result: np.ndarray
+    failure: BaseException | None
+    started_utc: str
+    wall_start: float
+    observers: tuple[Any, ...] = ()
+    streamed_rows: int | None = None
+
+    @property
+    def timeseries(self) -> bool:
+        """Whether the run writes a timeseries.csv."""
+        return self.streamed_rows is not None
+
+
+class WrittenFolder(NamedTuple):
+    """What :func:`write_result_folder` wrote: the summary and metadata, the files, the write errors."""
+
+    summary: dict[str, Any]
+    metadata: dict[str, Any]
+    files: list[Path]
+    write_errors: list[str]
+
+
+class _Attempts:
+    """Writes that must not stop the others: each failure is kept as a write error."""
+
+    def __init__(self) -> None:
+        self.errors: list[str] = []
+
+    def __call__(self, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T | None:
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # keep going: the other files and the metadata still matter
+            self.errors.append(f"{getattr(fn, '__name__', fn)}: {exc}")
+            return None
 
 
 def package_versions() -> dict[str, str | None]:
@@ -83,9 +151,8 @@ def run_status(failure: BaseException | None) -> str:
     return "failed"
 
 
-def _summary(
-    scenario: Scenario, result: np.ndarray, report: dict | None, status: str, observers: Sequence[Any] = ()
-) -> dict[str, Any]:
+def _summary(run: FinishedRun, report: dict | None) -> dict[str, Any]:
+    scenario, result, status = run.scenario, run.result, run_status(run.failure)
     metric_options = scenario.metrics
     summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
     rows: Any = result
@@ -100,7 +167,7 @@ def _summary(
     summary["metric_notes"] = metric_notes(
         rows, summary, options=metric_options, report=report, completed=status == "completed"
     )
-    for obs in observers:
+    for obs in run.observers:
         summary.update(obs.summary() if hasattr(obs, "summary") else {})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
@@ -123,107 +190,115 @@ def _fmu_warnings(plant: Any) -> dict[str, Any] | None:
     return {"count": int(plant.warning_count), "kept": [w.to_dict() for w in plant.warnings]}
 
 
-def write_result_folder(
-    out: Path,
-    scenario: Scenario,
-    parts: RunParts,
-    recorder: Recorder,
-    failure: BaseException | None,
-    *,
-    started: str,
-    wall_start: float,
-    observers: Sequence[Any] = (),
-    streamed_rows: int = 0,
-    timeseries: bool = True,
-    result: np.ndarray | None = None,
-    scenario_file: bool = True,
-) -> tuple[dict, dict, list[Path], list[str]]:
-    """Step 3 of a run: write what was recorded into ``out``; return (summary, metadata, files, write errors).
+def write_result_folder(out: Path, run: FinishedRun, *, scenario_file: bool = True) -> WrittenFolder:
+    """Step 3 of a run: write what was recorded into ``out``.
 
-    Writes timeseries.csv (if any row, unless ``streamed_rows`` says every row is
-    already there: :class:`cosim.results.streaming.CsvStreamWriter` writes the same bytes; none
-    with ``timeseries=False``, which metadata.json's ``notes.timeseries`` says),
-    summary.json, the figures, scenario.toml (unless ``scenario_file=False``) and
-    metadata.json (always, last).
-    :func:`cosim.run.scenario_run.run_scenario` calls it on its staging folder (:mod:`cosim.results.folder`),
-    with ``result``, the recorder's rows it has already taken (``recorder.result()`` if None).
+    Writes timeseries.csv (if any row, unless every row is already streamed there;
+    none when the run writes no time series, which metadata.json's
+    ``notes.timeseries`` says), summary.json, the figures, scenario.toml (unless
+    ``scenario_file=False``) and metadata.json (always, last), then report.html.
+    :func:`cosim.run.scenario_run.run_scenario` calls it on its staging folder
+    (:mod:`cosim.results.folder`). A file that cannot be written is a write error in
+    the result (and in metadata.json), not an exception; only metadata.json's own
+    failure raises (OSError).
     """
-    result = recorder.result() if result is None else result
-    report = _controller_report(parts.controller)
-    summary = _summary(scenario, result, report, run_status(failure), observers)
-    files: list[Path] = []
-    write_errors: list[str] = []
-
-    def _attempt(fn, *args, **kwargs):
-        try:
-            value = fn(*args, **kwargs)
-        except Exception as exc:  # keep going: the other files and the metadata still matter
-            write_errors.append(f"{getattr(fn, '__name__', fn)}: {exc}")
-            return None
-        return value
-
-    if not timeseries:
-        pass  # the caller asked for none (a lean sweep sample): the metrics come from the rows in memory
-    elif len(result) and streamed_rows == len(result):
-        files.append(out / "timeseries.csv")
-    elif len(result):  # a run that failed before its first row has no time series, not an empty one
-        path = _attempt(write_timeseries_csv, result, out / "timeseries.csv")
+    scenario, result = run.scenario, run.result
+    report = _controller_report(run.parts.controller)
+    summary = _summary(run, report)
+    attempt = _Attempts()
+    files = [
+        path for path in (_write_rows(out, run, attempt), attempt(write_json, out / "summary.json", summary)) if path
+    ]
+    drawn = _draw_figures(run, attempt)
+    if drawn is not None:
+        files.extend(
+            attempt(write_figures, result, out, formats=scenario.output.formats, dpi=scenario.output.dpi, figures=drawn)
+            or []
+        )
+    if scenario_file:
+        path = attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
+        files.extend([path] if path else [])
+    metadata = _metadata(run, summary, report, files, attempt.errors)
+    write_json(out / "metadata.json", metadata)
+    files.append(out / "metadata.json")
+    if scenario.output.report:  # report.html reads the folder: after metadata.json, failures included
+        data = {name: result[name] for name in result.dtype.names or ()} if len(result) else None
+        # the rows in memory, not timeseries.csv read back, and the figures drawn above
+        path = attempt(write_run_report, out, data=data, drawn_figures=drawn)
         if path:
             files.append(path)
-    path = _attempt(write_json, out / "summary.json", summary)
-    if path:
-        files.append(path)
-    drawn = None  # the figures, drawn once (on both cores) and rendered for their files and report.html
-    dpi = scenario.output.dpi
-    if scenario.output.figures and len(result) >= 2:
-        renders = [(fmt, dpi) for fmt in scenario.output.formats]
-        if scenario.output.report:
-            renders.append(REPORT_FIGURE_RENDER)  # report.html's inlined SVG
-        drawn = _attempt(
-            render_run_figures,
-            result,
-            renders,
-            label=scenario.name,
-            tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
-            width=scenario.output.width,
-            dpi=dpi,
-        )
-    if drawn is not None:
-        figures = _attempt(write_figures, result, out, formats=scenario.output.formats, dpi=dpi, figures=drawn)
-        files.extend(figures or [])
-    path = (
-        _attempt(write_text, out / "scenario.toml", scenario.to_toml(header=_scenario_toml_header(scenario)))
-        if scenario_file
-        else None
-    )
-    if path:
-        files.append(path)
+            metadata["files"] = sorted({*metadata["files"], path.name})
+            write_json(out / "metadata.json", metadata)
+    return WrittenFolder(summary, metadata, files, attempt.errors)
 
-    failure_info = None
-    if failure is not None:
-        rec_outcome = recorder.outcome
-        failure_info = {
-            "time": rec_outcome.failure_time if rec_outcome is not None else None,
-            "reason": str(failure) or type(failure).__name__,
-            "error_type": type(failure).__name__,
-            # "setup": before the master started (scenario, FMU, mapping, design model,
-            # controller); else the master's stage, "initialisation" or "simulation".
-            "stage": (rec_outcome.stage or "simulation") if rec_outcome is not None else "setup",
-        }
-        if isinstance(failure, PlantTerminated):  # not a failure: the FMU's model ends there
-            failure_info.update(time=failure.time, reason=f"terminated by the FMU at t = {failure.time!r} s: {failure}")
-    disturbance = scenario.disturbance
+
+def _write_rows(out: Path, run: FinishedRun, attempt: _Attempts) -> Path | None:
+    """timeseries.csv, unless the rows are streamed there already or the run writes none."""
+    result = run.result
+    if not run.timeseries or not len(result):
+        # none asked for (a lean sweep sample), or a run that failed before its first row:
+        # no time series, not an empty one
+        return None
+    if run.streamed_rows == len(result):
+        return out / "timeseries.csv"
+    return attempt(write_timeseries_csv, result, out / "timeseries.csv")
+
+
+def _draw_figures(run: FinishedRun, attempt: _Attempts) -> Any:
+    """The figures, drawn once (on both cores) and rendered for their files and report.html; None if none."""
+    scenario, result = run.scenario, run.result
+    if not scenario.output.figures or len(result) < 2:
+        return None
+    renders = [(fmt, scenario.output.dpi) for fmt in scenario.output.formats]
+    if scenario.output.report:
+        renders.append(REPORT_FIGURE_RENDER)  # report.html's inlined SVG
+    return attempt(
+        render_run_figures,
+        result,
+        renders,
+        label=scenario.name,
+        tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
+        width=scenario.output.width,
+        dpi=scenario.output.dpi,
+    )
+
+
+def _failure_info(run: FinishedRun) -> dict[str, Any] | None:
+    """metadata.json's ``failure``: time, reason, error type and stage; None for a completed run."""
+    failure = run.failure
+    if failure is None:
+        return None
+    outcome = run.recorder.outcome
+    info = {
+        "time": outcome.failure_time if outcome is not None else None,
+        "reason": str(failure) or type(failure).__name__,
+        "error_type": type(failure).__name__,
+        # "setup": before the master started (scenario, FMU, mapping, design model,
+        # controller); else the master's stage, "initialisation" or "simulation".
+        "stage": (outcome.stage or "simulation") if outcome is not None else "setup",
+    }
+    if isinstance(failure, PlantTerminated):  # not a failure: the FMU's model ends there
+        info.update(time=failure.time, reason=f"terminated by the FMU at t = {failure.time!r} s: {failure}")
+    return info
+
+
+def _metadata(
+    run: FinishedRun, summary: dict[str, Any], report: dict | None, files: Sequence[Path], write_errors: list[str]
+) -> dict[str, Any]:
+    """metadata.json: status and failure, columns, scenario and overrides, provenance, seeds, packages."""
+    scenario, parts = run.scenario, run.parts
     controller = parts.controller
-    metadata = {
+    recorder = run.recorder
+    return {
         "status": summary["status"],
-        "failure": failure_info,
-        "rows": int(len(result)),
+        "failure": _failure_info(run),
+        "rows": int(len(run.result)),
         "column_order": list(recorder.run_columns),
         "columns": column_metadata(recorder.run_columns, signal_info=getattr(controller, "signal_info", None)),
         "notes": {
             "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
             "final_row": FINAL_ROW_NOTE,
-            **({} if timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
+            **({} if run.timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
         },
         "scenario": scenario.to_dict(),
         "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
@@ -238,27 +313,16 @@ def write_result_folder(
             "report": report,
         },
         "seeds": {
-            **({"disturbance": disturbance.seed} if disturbance.type == "paper-random" else {}),
+            **({"disturbance": scenario.disturbance.seed} if scenario.disturbance.type == "paper-random" else {}),
             **({"sensor_noise": scenario.hardware.sensors.seed} if scenario.hardware.sensors.noise_sd else {}),
         },
         "packages": package_versions(),
         "platform": platform.platform(),
-        "started_utc": started,
+        "started_utc": run.started_utc,
         "finished_utc": utc_now(),
-        "wall_time_s": time.perf_counter() - wall_start,
+        "wall_time_s": time.perf_counter() - run.wall_start,
         # which loop stepped the run: "compiled" (cosim.loop.compiled) or "python" (the reference)
         "master_loop": getattr(parts.master, "loop_used", None),
         "files": sorted(p.name for p in files) + ["metadata.json"],
         "write_errors": write_errors,
     }
-    write_json(out / "metadata.json", metadata)
-    files.append(out / "metadata.json")
-    if scenario.output.report:  # report.html reads the folder: after metadata.json, failures included
-        data = {name: result[name] for name in result.dtype.names or ()} if len(result) else None
-        # the rows in memory, not timeseries.csv read back, and the figures drawn above
-        path = _attempt(write_run_report, out, data=data, drawn_figures=drawn)
-        if path:
-            files.append(path)
-            metadata["files"] = sorted({*metadata["files"], path.name})
-            write_json(out / "metadata.json", metadata)
-    return summary, metadata, files, write_errors

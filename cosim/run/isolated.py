@@ -62,7 +62,8 @@ def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     """The child's handler: ``payload = {"scenario": Scenario.to_dict(), "out_dir": path, "realtime": None | {...}}``."""
     context.stage("setup")
     _log_fmu_to_stderr()
-    from cosim.run.scenario_run import run_scenario
+    # the run's stack (fmpy, scipy, the controller) only in the child: the parent imports this module too
+    from cosim.run.scenario_run import RunOptions, run_scenario
 
     observers: list[Any] = [context.observer()]
     if payload.get("realtime"):
@@ -76,7 +77,7 @@ def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
             payload["out_dir"],
             progress=False,
             observers=observers,
-            before_free=lambda: context.stage("freeing"),
+            options=RunOptions(before_free=lambda: context.stage("freeing")),
         )
     return {
         "status": result.status,

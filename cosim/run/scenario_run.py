@@ -41,7 +41,7 @@ from cosim.results.folder import ResultFolder
 from cosim.results.streaming import CsvStreamWriter
 from cosim.results.writes import write_json
 from cosim.run.assemble import RunParts, assemble
-from cosim.run.files import NO_TIMESERIES_NOTE, utc_now, write_result_folder
+from cosim.run.files import NO_TIMESERIES_NOTE, FinishedRun, utc_now, write_result_folder
 from cosim.scenario import Scenario, validate_scenario
 
 
@@ -127,20 +127,59 @@ def prepare_output_dir(path: str | os.PathLike) -> Path:
 # --------------------------------------------------------------------------- the run
 
 
+@dataclass(frozen=True)
+class RunOptions:
+    """How :func:`run_scenario` runs and writes, beyond the scenario itself.
+
+    Attributes
+    ----------
+    plant_factory : callable, optional
+        ``f(scenario) -> Plant`` replacing the FMU plant (tests, other plants). The
+        plant's ``provenance`` (if it has one) goes to metadata.json's ``fmu``.
+    controller_factory : callable, optional
+        ``f(scenario, A, B) -> Controller`` replacing :func:`controller.make_controller`.
+    plausibility : mapping, optional
+        The mapping's plausibility record (:func:`cosim.run.plausibility.check_plausibility`)
+        already made for this scenario's FMU, mapping and design model: kept in
+        metadata.json as it is instead of checking again. A sweep checks once, on its
+        nominal scenario (:func:`cosim.sweep.campaign.campaign_plausibility`).
+    stream_block_seconds : float
+        Simulated time (s) per block of rows appended to timeseries.csv while the run goes.
+    timeseries : bool
+        False writes no timeseries.csv: the rows are kept in memory for the metrics
+        only, so a crash of the process leaves none of them (metadata.json's
+        ``notes.timeseries`` says so). For lean sweep samples (``--timeseries none``),
+        where formatting the CSV was most of a sample's cost. With no figures and no
+        report either, only the metrics' columns (:data:`cosim.metrics.METRIC_COLUMNS`)
+        are kept, and :attr:`RunResult.result` holds those.
+    scenario_file : bool
+        False writes no scenario.toml (metadata.json holds the same scenario): a sweep
+        sample's folder ships metadata.json and summary.json only, and its FMU path
+        is the worker's own copy, which a scenario.toml on the client would name in vain.
+    before_free : callable, optional
+        Called after the result folder is published, just before the FMU instance is
+        freed (the FMU is terminated when the loop ends, freed last): the isolated
+        runner marks the stage ``"freeing"`` with it, so a crash in
+        ``fmi2FreeInstance`` is known to have happened after a complete result.
+    """
+
+    plant_factory: Callable[[Scenario], Any] | None = None
+    controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None
+    plausibility: Mapping[str, Any] | None = None
+    stream_block_seconds: float = 1.0
+    timeseries: bool = True
+    scenario_file: bool = True
+    before_free: Callable[[], None] | None = None
+
+
 def run_scenario(
     scenario: Scenario | Mapping[str, Any],
     out_dir: str | os.PathLike,
     *,
-    progress: bool | None = None,
-    plant_factory: Callable[[Scenario], Any] | None = None,
-    controller_factory: Callable[[Scenario, np.ndarray, np.ndarray], Any] | None = None,
     controller: Any = None,
     observers: Sequence[Any] = (),
-    stream_block_seconds: float = 1.0,
-    timeseries: bool = True,
-    before_free: Callable[[], None] | None = None,
-    plausibility: Mapping[str, Any] | None = None,
-    scenario_file: bool = True,
+    progress: bool | None = None,
+    options: RunOptions | None = None,
 ) -> RunResult:
     """Run one scenario and write its result folder.
 
@@ -151,42 +190,16 @@ def run_scenario(
     out_dir : path-like
         The result folder; created if missing (:func:`prepare_output_dir`, before
         anything runs); files in it are replaced atomically.
-    progress : bool, optional
-        Progress bar on stderr; by default exactly when stderr is a terminal.
-    plant_factory : callable, optional
-        ``f(scenario) -> Plant`` replacing the FMU plant (tests, other plants). The
-        plant's ``provenance`` (if it has one) goes to metadata.json's ``fmu``.
-    controller_factory : callable, optional
-        ``f(scenario, A, B) -> Controller`` replacing :func:`controller.make_controller`.
-    controller : object, optional
+    controller : object, optional, keyword-only
         A controller object to use as it is (``reset``, ``step``, ``signals``, see
         :class:`controller.base.Controller`); ``[controller]`` is then only recorded.
-    observers : sequence, optional
+    observers : sequence, optional, keyword-only
         Extra master observers (e.g. :class:`cosim.loop.pacing.RealtimePacer`); one with a
         ``summary()`` method adds its entries to summary.json.
-    stream_block_seconds : float
-        Simulated time (s) per block of rows appended to timeseries.csv while the run goes.
-    timeseries : bool
-        False writes no timeseries.csv: the rows are kept in memory for the metrics
-        only, so a crash of the process leaves none of them (metadata.json's
-        ``notes.timeseries`` says so). For lean sweep samples (``--timeseries none``),
-        where formatting the CSV was most of a sample's cost. With no figures and no
-        report either, only the metrics' columns (:data:`cosim.metrics.METRIC_COLUMNS`)
-        are kept, and :attr:`RunResult.result` holds those.
-    before_free : callable, optional
-        Called after the result folder is published, just before the FMU instance is
-        freed (the FMU is terminated when the loop ends, freed last): the isolated
-        runner marks the stage ``"freeing"`` with it, so a crash in
-        ``fmi2FreeInstance`` is known to have happened after a complete result.
-    plausibility : mapping, optional
-        The mapping's plausibility record (:func:`cosim.run.plausibility.check_plausibility`)
-        already made for this scenario's FMU, mapping and design model: kept in
-        metadata.json as it is instead of checking again. A sweep checks once, on its
-        nominal scenario (:func:`cosim.sweep.campaign.campaign_plausibility`).
-    scenario_file : bool
-        False writes no scenario.toml (metadata.json holds the same scenario): a sweep
-        sample's folder ships metadata.json and summary.json only, and its FMU path
-        is the worker's own copy, which a scenario.toml on the client would name in vain.
+    progress : bool, optional, keyword-only
+        Progress bar on stderr; by default exactly when stderr is a terminal.
+    options : RunOptions, optional, keyword-only
+        Replacement parts, what to write and the runner's hook (:class:`RunOptions`).
 
     Notes
     -----
@@ -211,6 +224,7 @@ def run_scenario(
         Bad scenario, FMU or mapping (before the run), or SimulationError midway;
         in the latter case the files hold what was recorded and metadata says failed.
     """
+    options = options or RunOptions()
     wall_start = time.perf_counter()
     started = utc_now()
     if not isinstance(scenario, Scenario):
@@ -219,7 +233,44 @@ def run_scenario(
     out = prepare_output_dir(out_dir)
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
-    stage_dir = folder.staging
+    _write_running_metadata(folder.staging, scenario, started, timeseries=options.timeseries)
+    stream = (
+        CsvStreamWriter(folder.staging / "timeseries.csv", block_seconds=options.stream_block_seconds)
+        if options.timeseries
+        else None
+    )
+    parts = RunParts()
+    # a run that writes neither rows nor figures needs only the metrics' columns in memory
+    lean = not options.timeseries and not scenario.output.figures and not scenario.output.report
+    recorder = Recorder(columns=METRIC_COLUMNS if lean else None)
+    streams = [stream] if stream is not None else []
+    failure = _assemble_and_run(
+        scenario, parts, controller, options, [recorder, *streams, *observers, ProgressBar(enabled=progress)]
+    )
+    if stream is not None:
+        stream.close()
+    finished = FinishedRun(
+        scenario=scenario,
+        parts=parts,
+        recorder=recorder,
+        result=recorder.result(),  # one copy of the rows, for the files and the caller
+        failure=failure,
+        started_utc=started,
+        wall_start=wall_start,
+        observers=tuple(observers),
+        streamed_rows=stream.rows_written if stream is not None else None,
+    )
+    try:
+        return _write_and_publish(out, folder, finished, scenario_file=options.scenario_file)
+    finally:
+        if parts.plant is not None:
+            if options.before_free is not None:
+                options.before_free()
+            parts.plant.close()
+
+
+def _write_running_metadata(stage_dir: Path, scenario: Scenario, started: str, *, timeseries: bool) -> None:
+    """The staging folder's first file: a metadata.json that says the run has not ended."""
     write_json(
         stage_dir / "metadata.json",
         {
@@ -238,62 +289,38 @@ def run_scenario(
             },
         },
     )
-    stream = CsvStreamWriter(stage_dir / "timeseries.csv", block_seconds=stream_block_seconds) if timeseries else None
-    parts = RunParts()
-    # a run that writes neither rows nor figures needs only the metrics' columns in memory
-    lean = not timeseries and not scenario.output.figures and not scenario.output.report
-    recorder = Recorder(columns=METRIC_COLUMNS if lean else None)
-    failure: BaseException | None = None
-    outcome = None
+
+
+def _assemble_and_run(
+    scenario: Scenario, parts: RunParts, controller: Any, options: RunOptions, observers: Sequence[Any]
+) -> BaseException | None:
+    """Steps 1 and 2: build the parts into ``parts`` and run the master; the failure, if any
+    (kept to be recorded, then raised). The plant is terminated when the loop ends."""
     try:
         assemble(
             scenario,
             parts,
-            plant_factory=plant_factory,
-            controller_factory=controller_factory,
+            plant_factory=options.plant_factory,
+            controller_factory=options.controller_factory,
             controller=controller,
-            plausibility=plausibility,
+            plausibility=options.plausibility,
         )
         try:
             assert parts.master is not None
-            streams = [stream] if stream is not None else []
-            outcome = parts.master.run([recorder, *streams, *observers, ProgressBar(enabled=progress)])
+            parts.master.run(observers)
         finally:
             # terminated now, freed after the folder is published (a crash in FreeInstance loses nothing)
             getattr(parts.plant, "terminate", parts.plant.close)()
-    except BaseException as exc:  # record, then re-raise below
+    except BaseException as exc:  # record, then re-raise after writing
         if parts.plant is not None and parts.master is None:
             parts.plant.close()  # made, but the master around it could not be
-        failure = exc
-    if stream is not None:
-        stream.close()
-    try:
-        return _write_and_publish(
-            out,
-            folder,
-            scenario,
-            parts,
-            recorder,
-            stream,
-            failure,
-            outcome,
-            started=started,
-            wall_start=wall_start,
-            observers=observers,
-            scenario_file=scenario_file,
-        )
-    finally:
-        if parts.plant is not None:
-            if before_free is not None:
-                before_free()
-            parts.plant.close()
+        return exc
+    return None
 
 
-def _write_and_publish(
-    out, folder, scenario, parts, recorder, stream, failure, outcome, *, started, wall_start, observers, scenario_file
-) -> RunResult:
+def _write_and_publish(out: Path, folder: ResultFolder, run: FinishedRun, *, scenario_file: bool) -> RunResult:
     """Step 3 of :func:`run_scenario`: write the staging folder, publish it (or discard it), raise the failure."""
-    stage_dir = folder.staging
+    stage_dir, failure = folder.staging, run.failure
 
     def unwritten(exc: OSError) -> ResultWriteError:
         why = f"{exc}" + (f", after the run failed with {type(failure).__name__}: {failure}" if failure else "")
@@ -301,44 +328,31 @@ def _write_and_publish(
             f"{out}: the run's results could not be written ({why}); what was written is in {stage_dir}"
         )
 
-    result = recorder.result()  # one copy of the rows, for the files and the caller
     try:
-        summary, metadata, files, write_errors = write_result_folder(
-            stage_dir,
-            scenario,
-            parts,
-            recorder,
-            failure,
-            started=started,
-            wall_start=wall_start,
-            observers=observers,
-            streamed_rows=stream.rows_written if stream is not None else 0,
-            timeseries=stream is not None,
-            result=result,
-            scenario_file=scenario_file,
-        )
+        written = write_result_folder(stage_dir, run, scenario_file=scenario_file)
     except OSError as exc:  # e.g. out of disk: out_dir is left as it was, never claimed by this run
         raise unwritten(exc) from (failure or exc)
-    before_stepping = metadata["failure"] is not None and metadata["failure"]["stage"] in ("setup", "initialisation")
-    if before_stepping:
+    files = written.files
+    stage = (written.metadata["failure"] or {}).get("stage")
+    if stage in ("setup", "initialisation"):
         folder.discard()  # nothing was stepped: the folder stays exactly as it was
     else:
         try:
-            folder.publish(complete=failure is None and not write_errors)
+            folder.publish(complete=failure is None and not written.write_errors)
         except OSError as exc:  # e.g. out of disk while publishing
             raise unwritten(exc) from (failure or exc)
         files = [out / p.name for p in files]
     if failure is not None:
         raise failure
-    if write_errors:
-        raise CosimError(f"{out}: the run completed but writing failed: " + "; ".join(write_errors))
+    if written.write_errors:
+        raise CosimError(f"{out}: the run completed but writing failed: " + "; ".join(written.write_errors))
     return RunResult(
         out_dir=out,
-        status=outcome.status if outcome else summary["status"],
-        summary=summary,
-        metadata=metadata,
+        status=written.summary["status"],
+        summary=written.summary,
+        metadata=written.metadata,
         files=tuple(files),
-        result=result,
+        result=run.result,
     )
 
 

@@ -241,6 +241,92 @@ def _records_as_completed(futures: Mapping[concurrent.futures.Future, RunTask]) 
         yield record
 
 
+def _check_study(scenarios: Sequence[Scenario], methods: Sequence[ComparisonMethod], jobs: int) -> None:
+    """Refuse a study that cannot run: no scenario or method, two scenarios of one name, bad ``jobs``."""
+    if not scenarios:
+        raise ScenarioError("no scenario given; expected one or more scenario TOML files")
+    if not methods:
+        raise ScenarioError("no method selected; expected some of: " + ", ".join(METHOD_IDS))
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise UsageError(f"--jobs {jobs!r}: expected an integer >= 1")
+    names = [s.name for s in scenarios]
+    for name in names:
+        if names.count(name) > 1:
+            scenario_files = [s.info.file or "?" for s in scenarios if s.name == name]
+            raise ScenarioError(
+                f"two scenarios are named {name!r} ({', '.join(scenario_files)}); their run folders would collide"
+            )
+        if any(c in name for c in "/\\") or name in (".", ".."):
+            raise ScenarioError(f"[scenario].name = {name!r}: cannot be used as a folder name")
+
+
+def _collect(
+    tasks: Sequence[RunTask], finished: Iterator[RunRecord], *, log: TextIO, started_ns: int
+) -> tuple[RunRecord, ...]:
+    """The records of every task, in task order, one log line as each ends. Interrupted
+    (Ctrl-C, SIGTERM): the children end, then what the unfinished cells streamed since
+    ``started_ns`` (``time.time_ns()`` before the first cell) is published."""
+    by_key: dict[tuple[str, str], RunRecord] = {}
+    try:
+        for record in finished:
+            by_key[(record.scenario_name, record.method_id)] = record
+            extra = "" if record.failure is None else f": {record.failure}"
+            print(
+                f"[{len(by_key)}/{len(tasks)}] {record.scenario_name} / {record.method_id}: "
+                f"{record.status} in {record.wall_time_s:.1f} s{extra}",
+                file=log,
+                flush=True,
+            )
+    except BaseException:
+        close = getattr(finished, "close", None)
+        if close is not None:
+            close()
+        for task in tasks:
+            if (task.scenario_name, task.method_id) not in by_key:
+                finish_interrupted_runs(task.run_dir, since_ns=started_ns)
+        raise
+    return tuple(by_key[(t.scenario_name, t.method_id)] for t in tasks)
+
+
+def _write_study_files(
+    out: Path,
+    scenarios: Sequence[Scenario],
+    methods: Sequence[ComparisonMethod],
+    records: Sequence[RunRecord],
+    rows: Sequence[dict[str, str]],
+    *,
+    jobs: int,
+    figures: bool,
+) -> tuple[list[Path], str]:
+    """comparison.csv, .md and .json, the overlay figures and report.html; (files, the Markdown)."""
+    files = [write_text(out / "comparison.csv", csv_text(rows))]
+    markdown = markdown_tables(
+        records,
+        methods,
+        scenario_descriptions={s.name: s.info.description for s in scenarios},
+        metric_options={s.name: dataclasses.asdict(s.metrics) for s in scenarios},
+    )
+    files.append(write_text(out / "comparison.md", markdown))
+    if figures:
+        for scenario in scenarios:
+            files.extend(overlay_figures(scenario.name, records, out / scenario.name))
+    files.append(
+        write_json(
+            out / "comparison.json",
+            {
+                "scenarios": {s.name: s.info.file for s in scenarios},
+                "methods": [
+                    {"id": m.id, "controller": m.controller_table(), "description": m.description, "group": m.group}
+                    for m in methods
+                ],
+                "jobs": jobs,
+            },
+        )
+    )
+    files.append(write_collection_report(out, figures=figures, runs=[_report_run(r) for r in records]))
+    return files, markdown
+
+
 def run_comparison(
     scenarios: Sequence[Scenario],
     out_dir: str | os.PathLike,
@@ -298,84 +384,21 @@ def run_comparison(
         ``out_dir`` is a file, or cannot be created or written (checked before any run).
     """
     methods = tuple(methods) if methods is not None else COMPARISON_METHODS
-    if not scenarios:
-        raise ScenarioError("no scenario given; expected one or more scenario TOML files")
-    if not methods:
-        raise ScenarioError("no method selected; expected some of: " + ", ".join(METHOD_IDS))
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise UsageError(f"--jobs {jobs!r}: expected an integer >= 1")
-    names = [s.name for s in scenarios]
-    for name in names:
-        if names.count(name) > 1:
-            scenario_files = [s.info.file or "?" for s in scenarios if s.name == name]
-            raise ScenarioError(
-                f"two scenarios are named {name!r} ({', '.join(scenario_files)}); their run folders would collide"
-            )
-        if any(c in name for c in "/\\") or name in (".", ".."):
-            raise ScenarioError(f"[scenario].name = {name!r}: cannot be used as a folder name")
-    log = sys.stderr if log is None else log
+    _check_study(scenarios, methods, jobs)
     out = prepare_output_dir(out_dir)  # before any run: a study whose files cannot be kept is not started
-    started_ns = time.time_ns()  # the staging folders of this study's cells are named after this
     tasks = [
         RunTask(scenario.name, method.id, method_scenario(scenario, method), str(out / scenario.name / method.id))
         for scenario in scenarios
         for method in methods
     ]
-    by_key: dict[tuple[str, str], RunRecord] = {}
-
-    def done(record: RunRecord) -> None:
-        by_key[(record.scenario_name, record.method_id)] = record
-        extra = "" if record.failure is None else f": {record.failure}"
-        print(
-            f"[{len(by_key)}/{len(tasks)}] {record.scenario_name} / {record.method_id}: "
-            f"{record.status} in {record.wall_time_s:.1f} s{extra}",
-            file=log,
-            flush=True,
-        )
-
+    started_ns = time.time_ns()  # the staging folders of this study's cells are named after this
     if isolation:  # a pool of isolated runners: one crashing cell is one failed row
         stall = STALL_TIMEOUT if stall_timeout is None else stall_timeout
         finished = run_tasks_isolated(tasks, jobs=jobs, timeout=timeout, stall_timeout=stall)
     else:
         finished = run_tasks_unisolated(tasks, jobs=jobs)
-    try:
-        for record in finished:
-            done(record)
-    except BaseException:  # Ctrl-C, SIGTERM: end the children, then publish what the unfinished cells streamed
-        close = getattr(finished, "close", None)
-        if close is not None:
-            close()
-        for task in tasks:
-            if (task.scenario_name, task.method_id) not in by_key:
-                finish_interrupted_runs(task.run_dir, since_ns=started_ns)
-        raise
-    records = tuple(by_key[(t.scenario_name, t.method_id)] for t in tasks)
+    records = _collect(tasks, finished, log=sys.stderr if log is None else log, started_ns=started_ns)
     method_by_id = {m.id: m for m in methods}
     rows = tuple(csv_row(r, method_by_id[r.method_id], base_dir=out) for r in records)
-
-    files = [write_text(out / "comparison.csv", csv_text(rows))]
-    markdown = markdown_tables(
-        records,
-        methods,
-        scenario_descriptions={s.name: s.info.description for s in scenarios},
-        metric_options={s.name: dataclasses.asdict(s.metrics) for s in scenarios},
-    )
-    files.append(write_text(out / "comparison.md", markdown))
-    if figures:
-        for name in names:
-            files.extend(overlay_figures(name, records, out / name))
-    files.append(
-        write_json(
-            out / "comparison.json",
-            {
-                "scenarios": {s.name: s.info.file for s in scenarios},
-                "methods": [
-                    {"id": m.id, "controller": m.controller_table(), "description": m.description, "group": m.group}
-                    for m in methods
-                ],
-                "jobs": jobs,
-            },
-        )
-    )
-    files.append(write_collection_report(out, figures=figures, runs=[_report_run(r) for r in records]))
+    files, markdown = _write_study_files(out, scenarios, methods, records, rows, jobs=jobs, figures=figures)
     return ComparisonResult(out_dir=out, records=records, rows=rows, files=tuple(files), markdown=markdown)

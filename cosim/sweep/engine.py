@@ -131,7 +131,7 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     context.stage("setup")
     _echo_fmu_log()
     from cosim.results.writes import scratch_writes
-    from cosim.run.scenario_run import run_scenario
+    from cosim.run.scenario_run import RunOptions, run_scenario
 
     clock = _SteppingClock()
     with scratch_writes():  # the folder is read back at once; the client writes the sweep's files durably
@@ -140,9 +140,11 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
             payload["out_dir"],
             progress=False,
             observers=[context.observer(), clock],
-            timeseries=payload.get("timeseries", True),
-            plausibility=payload.get("plausibility"),
-            scenario_file=False,  # not shipped: metadata.json holds the scenario
+            options=RunOptions(
+                timeseries=payload.get("timeseries", True),
+                plausibility=payload.get("plausibility"),
+                scenario_file=False,  # not shipped: metadata.json holds the scenario
+            ),
         )
     return {
         "status": result.status,
