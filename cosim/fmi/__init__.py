@@ -27,13 +27,17 @@ Modules, by role
 :mod:`~cosim.fmi.me_integrator`
     :class:`DormandPrinceIntegrator`, the Model Exchange integrator between
     communication points (the reference implementation); the arithmetic of its steps
-    in :mod:`~cosim.fmi.dopri5` (numba), shared with the compiled step.
+    in C (``csrc/dopri5.c``), shared with the compiled step.
 :mod:`~cosim.fmi.plant`
     :class:`FmuPlant`, any FMI 2.0 / 3.0 FMU (CS or ME) as a :class:`cosim.plant.Plant`.
-:mod:`~cosim.fmi.native`, :mod:`~cosim.fmi.me_kernel`, :mod:`~cosim.fmi.c_calls`
+:mod:`~cosim.fmi.native`, :mod:`~cosim.fmi.compiled_step`, :mod:`~cosim.fmi.buffers`
     For the compiled closed loop (:mod:`cosim.loop.compiled`): the plant's C handles
     and buffers and its status hand-back (:class:`~cosim.fmi.native.NativeStepInterface`), the
-    integrator's step ported to numba, the FMI C functions called by address.
+    integrator's step in C (``csrc/me_step.c``), the value buffers the plant and the loop share.
+:mod:`~cosim.fmi.c_library`
+    The project's C sources built into cached shared libraries, loaded with ctypes.
+:mod:`~cosim.fmi.fmu_controller`
+    :class:`~cosim.fmi.fmu_controller.FmuController`: a controller FMU in the loop.
 :mod:`~cosim.fmi.linearize`
     :func:`linearize_fmu`, the controller's design model from the FMU's derivatives.
 :mod:`~cosim.fmi.variables`

@@ -15,12 +15,12 @@ to [0.2, 5]. Internal steps never cross a communication point (the input is
 discontinuous there) nor a time event; the step size is carried over between
 communication points. Written in Python over preallocated ctypes/numpy buffers,
 about 6 derivative evaluations per internal step; the arithmetic of a step (stage
-states, error norm, step-size factor) is :mod:`cosim.fmi.dopri5`, compiled with numba
-and shared with the compiled closed loop's ME step (:mod:`cosim.fmi.me_kernel`), so
-that both round alike.
+states, error norm, step-size factor) is C (``csrc/dopri5.c``, through
+:class:`cosim.fmi.compiled_step.Dopri5`), shared with the compiled closed loop's ME step
+(``csrc/me_step.c``), so that both round alike.
 
 This class is the reference implementation. The compiled closed loop runs
-:meth:`DormandPrinceIntegrator.advance` ported to numba on this object's own buffers
+:meth:`DormandPrinceIntegrator.advance` in C on this object's own buffers
 and hands back to :meth:`DormandPrinceIntegrator.handle_compiled_stop` whatever the
 plain step does not cover (statuses other than OK, events, terminate requests), so
 that this code decides them in both loops.
@@ -50,7 +50,7 @@ from collections.abc import Callable
 import numpy as np
 
 from cosim.fmi.calls import ModelExchangeCalls, status_label
-from cosim.fmi.kernel_layout import DOPRI5_KERNELS, DP_C
+from cosim.fmi.compiled_step import Dopri5
 
 __all__ = ["DormandPrinceIntegrator", "IntegratorError"]
 
@@ -157,8 +157,8 @@ class DormandPrinceIntegrator:
         self._get_derivatives = [calls.derivatives_getter(k_pointers[i], n) for i in range(7)]
         self.completed_step_needed = completed_step_needed
         self.time = 0.0
-        self._nodes = DP_C.tolist()
-        self._dopri5 = DOPRI5_KERNELS.load()
+        self._dopri5 = Dopri5()
+        self._nodes = self._dopri5.nodes
 
     def _event_iteration(self, t: float) -> None:
         terminate, next_time = self._calls.event_iteration()
@@ -249,7 +249,10 @@ class DormandPrinceIntegrator:
             self.time = t_end
             return
         K, x, xs = self.stage_derivatives, self.x, self.stage_states
-        rtol, atol = self.rtol, self.abs_tolerances
+        n, rtol = self.n, self.rtol
+        # the Dormand-Prince arithmetic of csrc/dopri5.c, which the compiled step runs too,
+        # on the buffers by address (fixed while the step runs)
+        K_at, x_at, xs_at, atol_at = K.ctypes.data, x.ctypes.data, xs.ctypes.data, self.abs_tolerances.ctypes.data
         dp = self._dopri5
         stage_state, error_norm, step_factor, trial_step, next_step = (
             dp.stage_state,
@@ -268,9 +271,9 @@ class DormandPrinceIntegrator:
                 stop = self.next_event
             last, hs = trial_step(t, stop, step)
             for i in range(1, 7):
-                stage_state(i, K, hs, x, xs)
+                stage_state(i, K_at, n, hs, x_at, xs_at)
                 self._rhs(i, stop if (last and i >= 5) else t + self._nodes[i] * hs)
-            norm = error_norm(K, hs, x, xs, atol, rtol)
+            norm = error_norm(K_at, n, hs, x_at, xs_at, atol_at, rtol)
             if not math.isfinite(norm):
                 raise self._non_finite(t, hs)
             factor = step_factor(norm)

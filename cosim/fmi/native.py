@@ -3,8 +3,8 @@
 A compiled loop (:mod:`cosim.loop.compiled`) calls the FMU's set-real and get-real C
 functions itself, on the plant's own value-reference and value buffers, and advances
 the plant either with the FMU's own doStep (Co-Simulation) or, in Model Exchange,
-with :func:`cosim.fmi.me_kernel.me_advance`: the plant's Dormand-Prince integrator
-ported to numba, working on the integrator's own state, stage and derivative buffers
+with ``cosim_me_advance`` (``csrc/me_step.c``): the plant's Dormand-Prince integrator
+in C, working on the integrator's own state, stage and derivative buffers
 and calling the FMU's set-time / set-continuous-states / get-derivatives /
 completed-integrator-step functions by address. The loop itself does not know which
 (:attr:`NativeStepInterface.interface` selects the step inside the kernel).
@@ -16,7 +16,7 @@ it: the same warnings counted (with the same times), the same
 :class:`~cosim.errors.SimulationError` or :class:`~cosim.errors.PlantTerminated`,
 the same state of the plant afterwards (Error and Fatal remembered, no call after
 Fatal). Inside a Model Exchange step, whatever the plain step does not cover (a
-status other than OK, an event, a terminate request, see :mod:`cosim.fmi.me_kernel`)
+status other than OK, an event, a terminate request, see ``csrc/me_step.h``)
 is handed back at once through a ctypes callback to the integrator's own code
 (:meth:`~cosim.fmi.me_integrator.DormandPrinceIntegrator.handle_compiled_stop`); an
 exception raised there is kept and re-raised by :meth:`NativeStepInterface.step_status`
@@ -41,9 +41,9 @@ from typing import NoReturn, Protocol
 
 import numpy as np
 
-from cosim.fmi import kernel_layout as mk
 from cosim.fmi.buffers import SignalBuffers
 from cosim.fmi.calls import FmiCalls
+from cosim.fmi.compiled_step import HAND_BACK_TYPE, MeStepRecord, me_advance_address
 from cosim.fmi.cs_step import StepFailed
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 
@@ -102,9 +102,10 @@ class NativeStepInterface:
         No conversion at all (the plant then copies values unchanged).
     time_cell : ndarray, shape (1,)
         The plant's own time cell, which the compiled loop writes as it steps.
-    me_params : ndarray of int64
-        Model Exchange: the parameters of :func:`cosim.fmi.me_kernel.me_advance`
-        (``MP_*`` slots; empty in Co-Simulation).
+    me_step : MeStepRecord or None
+        Model Exchange: the record of the C step (``cosim_me_advance``, whose address is
+        ``me_advance``) over the FMU's functions and the integrator's buffers; None in
+        Co-Simulation.
     states, stage_states, derivatives, abs_tolerances, me_cells : ndarray
         Model Exchange: the integrator's state x, stage state xs (the buffer its
         set-states call reads), stage derivatives K (7 x n), absolute tolerances,
@@ -134,9 +135,11 @@ class NativeStepInterface:
         self.interface: str = plant.interface_used
         self._integrator = plant.integrator
         self._pending: BaseException | None = None
-        self.me_params = np.zeros(0, dtype=np.int64)
         self.states = self.stage_states = self.abs_tolerances = self.me_cells = np.zeros(0)
         self.derivatives = np.zeros((7, 0))
+        #: Model Exchange: the C step's record and ``cosim_me_advance``'s address (None, 0 in Co-Simulation)
+        self.me_step: MeStepRecord | None = None
+        self.me_advance = 0
         if self._integrator is not None:
             self._set_up_model_exchange(self._integrator)
 
@@ -147,22 +150,26 @@ class NativeStepInterface:
         self.derivatives = integrator.stage_derivatives
         self.abs_tolerances = integrator.abs_tolerances
         self.me_cells = np.array([integrator.time, math.nan, math.nan, integrator.rtol])
-        # kept alive as long as this interface: the kernel calls it by address
-        self._hand_back_callback = _HAND_BACK_TYPE(self._hand_back)
-        params = np.zeros(mk.MP_LENGTH, dtype=np.int64)
-        params[mk.MP_VERSION] = self.fmi_version
-        params[mk.MP_INSTANCE] = handles["instance"]
-        params[mk.MP_SET_TIME] = handles["set_time"]
-        params[mk.MP_SET_STATES] = handles["set_states"]
-        params[mk.MP_GET_DERIVATIVES] = handles["get_derivatives"]
-        params[mk.MP_COMPLETED_STEP] = handles["completed_step"] if integrator.completed_step_needed else 0
-        params[mk.MP_ENTER_EVENT] = handles["enter_event"]
-        params[mk.MP_TERMINATE] = handles["terminate"]
-        params[mk.MP_N_STATES] = integrator.n
-        params[mk.MP_STAGE_STATES] = self.stage_states.ctypes.data
-        params[mk.MP_DERIVATIVES] = self.derivatives.ctypes.data
-        params[mk.MP_HAND_BACK] = ctypes.cast(self._hand_back_callback, ctypes.c_void_p).value or 0
-        self.me_params = params
+        # kept alive as long as this interface: the step calls it by address
+        self._hand_back_callback = HAND_BACK_TYPE(self._hand_back)
+        self.me_step = MeStepRecord(
+            fmi_version=self.fmi_version,
+            n_states=integrator.n,
+            instance=handles["instance"],
+            set_time=handles["set_time"],
+            set_states=handles["set_states"],
+            get_derivatives=handles["get_derivatives"],
+            completed_step=handles["completed_step"] if integrator.completed_step_needed else None,
+            enter_event=handles["enter_event"],
+            terminate=handles["terminate"],
+            hand_back=self._hand_back_callback,
+            x=self.states.ctypes.data,
+            xs=self.stage_states.ctypes.data,
+            K=self.derivatives.ctypes.data,
+            atol=self.abs_tolerances.ctypes.data,
+            cells=self.me_cells.ctypes.data,
+        )
+        self.me_advance = me_advance_address()
 
     def _hand_back(self, what: int, status: int, t: float, aux: float) -> int:
         """The ME kernel's callback: the integrator's own handling; 1 (and the exception
@@ -230,5 +237,3 @@ class NativeStepInterface:
         plant.check_outputs(float(self.time_cell[0]), status)
         return plant.outputs()
 
-
-_HAND_BACK_TYPE = ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, ctypes.c_double, ctypes.c_double)

@@ -19,7 +19,7 @@ about 4.5 us with the FMU's own ``doStep`` at about 1-2 us (so about 3 us added 
 the adapter: three ctypes calls over preallocated buffers, the unit conversion, and
 the finiteness check of the outputs); Model Exchange about 100 us on a loaded
 machine (about 7 derivative evaluations per step, each three ctypes calls, with the
-Dormand-Prince arithmetic in numba). The compiled closed loop
+Dormand-Prince arithmetic in C). The compiled closed loop
 (:mod:`cosim.loop.compiled`) makes none of these Python calls: it steps CS and ME
 plants alike through :meth:`FmuPlant.native_step_interface`.
 """

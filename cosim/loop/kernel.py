@@ -1,347 +1,138 @@
-"""The compiled closed loop's kernel (numba source): one block of rows per call.
+"""The compiled loop's kernel (``csrc/loop_kernel.c``): its library and its four records.
 
-:mod:`cosim.loop.compiled` drives it and documents what it computes; this module holds
-only the numba code, compiled ahead of time into :data:`cosim.loop.compiled.LOOP_KERNELS`
-(whose ``exports`` declare the signatures), or run by numba's JIT with ``COSIM_KERNELS=jit``. The two entry
-points differ in the plant step only: :func:`run_block_cs` calls the FMU's doStep,
-:func:`run_block_me` the Model Exchange step :func:`cosim.fmi.me_kernel.me_advance` on the
-integrator's buffers (its six arrays last).
-
-``ip`` (int64 parameters): see :class:`cosim.loop.compiled.CompiledLoop`.
+:mod:`cosim.loop.compiled` drives it and documents what it computes. The kernel takes
+four records, each built once per run here and in one place: the plant
+(:class:`PlantRecord`: the FMU's functions and buffers, from
+:class:`cosim.fmi.native.NativeStepInterface`), the controller
+(:class:`ControllerRecord`: the address of its C step and its arrays), the blocks'
+values on the grid (:class:`SignalsRecord`) and the block being filled
+(:class:`BlockRecord`). Each mirrors its C ``struct`` field for field;
+:func:`layout_differences` compares them with the offsets the library reports.
 """
 
 from __future__ import annotations
 
-import math
+import ctypes
+from functools import cache
+from pathlib import Path
 
-import numpy as np
-from numba import njit
+from cosim.fmi.c_library import c_library
+from cosim.fmi.compiled_step import SOURCES as FMI_SOURCES
 
-from controller.kernels import proposed_step
-from cosim.fmi.c_calls import call_do_step2, call_do_step3, call_i64x4, call_i64x5, load_u8
-from cosim.fmi.me_kernel import me_advance
-from cosim.loop.compiled import (
-    PROGRESS_BEAT,
-    PROGRESS_STAGE,
-    PROGRESS_STEP,
-    PROGRESS_TIME,
-    STOP_DO_STEP,
-    STOP_GET_OUTPUTS,
-    STOP_NON_FINITE,
-    STOP_NONE,
-    STOP_SET_INPUTS,
-)
+__all__ = [
+    "BlockRecord",
+    "ControllerRecord",
+    "PlantRecord",
+    "SignalsRecord",
+    "kernel_library",
+    "layout_differences",
+]
 
-__all__ = ["run_block_cs", "run_block_me"]
+SOURCES = tuple(sorted(Path(__file__).resolve().with_name("csrc").glob("*.[ch]")))
+
+_i32, _i64, _f64, _ptr = ctypes.c_int32, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
 
 
-@njit(cache=True)
-def _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me):
-    """The plant step from t over h (doStep, or the ME integrator's step), then read y at
-    t + h; (code, status): STOP_NONE when all is well."""
-    version, instance, get_real, do_step = ip[0], ip[1], ip[3], ip[4]
-    out_vrs, n_out, out_identity, out_ptr = ip[6], ip[8], ip[10], ip[12]
-    # ``me is None`` is decided at compile time (numba prunes the other branch for an
-    # argument typed None): a CS run compiles no ME step and an ME run no doStep.
-    if me is None:
-        if version == 2:
-            status = call_do_step2(do_step, instance, t, h)
-        else:
-            status = call_do_step3(do_step, instance, t, h, ip[13], ip[14], ip[15], ip[16])
-        if status != 0 or (version == 3 and load_u8(ip[14]) != 0):
-            return STOP_DO_STEP, status
-    else:  # Model Exchange; a stop was handed back to the integrator already (status 0)
-        mp, x, xs, K, atol, cells = me
-        if me_advance(mp, t, h, x, xs, K, atol, cells) != 0:
-            return STOP_DO_STEP, 0
-    time_cell[0] = t + h  # FmuPlant.do_step: the plant time is t + h while it reads the outputs
-    if version == 2:
-        status = call_i64x4(get_real, instance, out_vrs, n_out, out_ptr)
-    else:
-        status = call_i64x5(get_real, instance, out_vrs, n_out, out_ptr, n_out)
-    if status != 0:
-        return STOP_GET_OUTPUTS, status
-    for j in range(4):
-        if out_identity != 0:
-            y[j] = out_fmu[j]
-        else:
-            y[j] = out_fmu[j] * out_scale[j] + out_offset[j]
-    if not (
-        math.isfinite(y[0])
-        and math.isfinite(y[1])
-        and math.isfinite(y[2])
-        and math.isfinite(y[3])
-        and math.isfinite(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
-    ):
-        return STOP_GET_OUTPUTS, 0  # the plant's own check decides (it also lists the culprits)
-    return STOP_NONE, 0
+class PlantRecord(ctypes.Structure):
+    """``cosim_plant``: the plant's FMU functions (by address) and buffers."""
+
+    _fields_ = [
+        ("fmi_version", _i32),
+        ("n_inputs", _i32),
+        ("n_outputs", _i32),
+        ("input_identity", _i32),
+        ("output_identity", _i32),
+        ("instance", _ptr),
+        ("set_real", _ptr),
+        ("get_real", _ptr),
+        ("do_step", _ptr),
+        ("input_vrs", _ptr),
+        ("output_vrs", _ptr),
+        ("inputs_fmu", _ptr),
+        ("outputs_fmu", _ptr),
+        ("input_order", _ptr),
+        ("input_offset", _ptr),
+        ("input_inv_scale", _ptr),
+        ("output_scale", _ptr),
+        ("output_offset", _ptr),
+        ("time_cell", _ptr),
+        ("event_needed", _ptr),
+        ("terminate", _ptr),
+        ("early_return", _ptr),
+        ("last_time", _ptr),
+        ("me_advance", _ptr),
+        ("me", _ptr),
+    ]
 
 
-@njit(cache=True)
-def _run_block(
-    ip,
-    in_order,
-    in_offset,
-    in_inv_scale,
-    out_scale,
-    out_offset,
-    in_fmu,
-    out_fmu,
-    time_cell,
-    y,
-    t0,
-    h,
-    k_start,
-    n_rows,
-    n_steps,
-    step_first,
-    z_ref,
-    r_values,
-    fault_terms,
-    fault_gains,
-    dist,
-    rand,
-    par,
-    state,
-    sig,
-    block,
-    stop_values,
-    me,
-    progress_ints,
-    progress_times,
-    progress_stage,
-):
-    """Fill ``block[:m]`` with the rows k_start .. k_start + m - 1; return (code, m, status).
+class ControllerRecord(ctypes.Structure):
+    """``cosim_controller``: the controller's C step (by address) and its arrays."""
 
-    ``step_first``: first do the plant step from row k_start - 1 (its inputs are set).
-    A stop at set-inputs leaves its row complete in ``block[m]`` but not counted.
-    Each recorded row k at t is written to the progress cell before the step from it
-    (``progress_ints``: beat += 1, k, stage code ``progress_stage``; ``progress_times``: t).
-    """
-    version, instance, set_real = ip[0], ip[1], ip[2]
-    in_vrs, n_in, in_identity, in_ptr = ip[5], ip[7], ip[9], ip[11]
-    n_sig = sig.shape[0]
-    extra, g0, g1, g2, g3 = fault_gains[0], fault_gains[1], fault_gains[2], fault_gains[3], fault_gains[4]
-    active, random = dist[0], dist[1]
-    m11, m12, m21, m22 = dist[2], dist[3], dist[4], dist[5]
-    a1, a2, c1, c2, gain = dist[6], dist[7], dist[8], dist[9], dist[10]
-    e = np.empty(4)
-    applied = np.empty(3)
-    if step_first:
-        code, status = _fmu_step(ip, t0 + (k_start - 1) * h, h, y, out_fmu, out_scale, out_offset, time_cell, me)
-        if code != STOP_NONE:
-            return code, 0, status
-    for i in range(n_rows):
-        k = k_start + i
-        t = t0 + k * h
-        e[0] = y[0] - z_ref[k, 0]
-        e[1] = y[1] - z_ref[k, 1]
-        e[2] = y[2] - z_ref[k, 2]
-        e[3] = y[3] - z_ref[k, 3]
-        r = r_values[k]
-        u = proposed_step(par, state, e, sig)
-        xi = extra * u + fault_terms[k] + g0 * e[0] + g1 * e[1] + g2 * e[2] + g3 * e[3]
-        if active != 0.0:
-            scale = gain * rand[i] if random != 0.0 else 1.0
-            dd1 = scale * a1 * math.sin(c1 * y[0] * t)
-            dd2 = scale * a2 * math.cos(c2 * y[1] * t)
-            f_dist = -(m11 * dd1 + m12 * dd2)
-            tau_dist = -(m21 * dd1 + m22 * dd2)
-        else:
-            f_dist = 0.0
-            tau_dist = 0.0
-        u_tilde = u + xi
-        if not math.isfinite(u_tilde + f_dist + tau_dist):
-            stop_values[0] = t
-            stop_values[1] = u
-            stop_values[2] = xi
-            stop_values[3] = u_tilde
-            stop_values[4] = f_dist
-            stop_values[5] = tau_dist
-            return STOP_NON_FINITE, i, 0
-        row = block[i]
-        row[0] = t
-        for j in range(4):
-            row[1 + j] = y[j]
-            row[5 + j] = z_ref[k, j]
-            row[9 + j] = e[j]
-        row[13] = r
-        row[14] = u
-        row[15] = xi
-        row[16] = u_tilde
-        row[17] = f_dist
-        row[18] = tau_dist
-        for j in range(n_sig):
-            row[19 + j] = sig[j]
-        progress_ints[PROGRESS_BEAT] += 1
-        progress_ints[PROGRESS_STEP] = k
-        progress_times[PROGRESS_TIME] = t
-        progress_ints[PROGRESS_STAGE] = progress_stage
-        if k == n_steps:
-            return STOP_NONE, i + 1, 0
-        applied[0] = u_tilde
-        applied[1] = f_dist
-        applied[2] = tau_dist
-        for j in range(n_in):
-            if in_identity != 0:
-                in_fmu[j] = applied[in_order[j]]
-            else:
-                in_fmu[j] = (applied[in_order[j]] - in_offset[j]) * in_inv_scale[j]
-        if version == 2:
-            status = call_i64x4(set_real, instance, in_vrs, n_in, in_ptr)
-        else:
-            status = call_i64x5(set_real, instance, in_vrs, n_in, in_ptr, n_in)
-        if status != 0:
-            stop_values[0] = t
-            stop_values[1] = u_tilde
-            stop_values[2] = f_dist
-            stop_values[3] = tau_dist
-            return STOP_SET_INPUTS, i, status
-        code, status = _fmu_step(ip, t, h, y, out_fmu, out_scale, out_offset, time_cell, me)
-        if code != STOP_NONE:
-            return code, i + 1, status
-    return STOP_NONE, n_rows, 0
+    _fields_ = [("step", _ptr), ("par", _ptr), ("state", _ptr), ("sig", _ptr), ("n_signals", _i32)]
 
 
-@njit(cache=True)
-def run_block_cs(
-    ip,
-    in_order,
-    in_offset,
-    in_inv_scale,
-    out_scale,
-    out_offset,
-    in_fmu,
-    out_fmu,
-    time_cell,
-    y,
-    t0,
-    h,
-    k_start,
-    n_rows,
-    n_steps,
-    step_first,
-    z_ref,
-    r_values,
-    fault_terms,
-    fault_gains,
-    dist,
-    rand,
-    par,
-    state,
-    sig,
-    block,
-    stop_values,
-    progress_ints,
-    progress_times,
-    progress_stage,
-):
-    """:func:`_run_block` with the FMU's doStep (Co-Simulation)."""
-    return _run_block(
-        ip,
-        in_order,
-        in_offset,
-        in_inv_scale,
-        out_scale,
-        out_offset,
-        in_fmu,
-        out_fmu,
-        time_cell,
-        y,
-        t0,
-        h,
-        k_start,
-        n_rows,
-        n_steps,
-        step_first,
-        z_ref,
-        r_values,
-        fault_terms,
-        fault_gains,
-        dist,
-        rand,
-        par,
-        state,
-        sig,
-        block,
-        stop_values,
-        None,
-        progress_ints,
-        progress_times,
-        progress_stage,
-    )
+class SignalsRecord(ctypes.Structure):
+    """``cosim_signals``: the grid and the blocks' values on it."""
+
+    _fields_ = [
+        ("t0", _f64),
+        ("h", _f64),
+        ("n_steps", _i64),
+        ("z_ref", _ptr),
+        ("r_values", _ptr),
+        ("fault_terms", _ptr),
+        ("fault_gains", _f64 * 5),
+        ("disturbance", _f64 * 11),
+    ]
 
 
-@njit(cache=True)
-def run_block_me(
-    ip,
-    in_order,
-    in_offset,
-    in_inv_scale,
-    out_scale,
-    out_offset,
-    in_fmu,
-    out_fmu,
-    time_cell,
-    y,
-    t0,
-    h,
-    k_start,
-    n_rows,
-    n_steps,
-    step_first,
-    z_ref,
-    r_values,
-    fault_terms,
-    fault_gains,
-    dist,
-    rand,
-    par,
-    state,
-    sig,
-    block,
-    stop_values,
-    progress_ints,
-    progress_times,
-    progress_stage,
-    mp,
-    x,
-    xs,
-    K,
-    atol,
-    cells,
-):
-    """:func:`_run_block` with the integrator's Dormand-Prince step (Model Exchange)."""
-    return _run_block(
-        ip,
-        in_order,
-        in_offset,
-        in_inv_scale,
-        out_scale,
-        out_offset,
-        in_fmu,
-        out_fmu,
-        time_cell,
-        y,
-        t0,
-        h,
-        k_start,
-        n_rows,
-        n_steps,
-        step_first,
-        z_ref,
-        r_values,
-        fault_terms,
-        fault_gains,
-        dist,
-        rand,
-        par,
-        state,
-        sig,
-        block,
-        stop_values,
-        (mp, x, xs, K, atol, cells),
-        progress_ints,
-        progress_times,
-        progress_stage,
-    )
+class BlockRecord(ctypes.Structure):
+    """``cosim_block``: one call's rows, its progress cell, and what it reports back."""
+
+    _fields_ = [
+        ("k_start", _i64),
+        ("n_rows", _i64),
+        ("step_first", _i32),
+        ("n_columns", _i32),
+        ("rand", _ptr),
+        ("y", _ptr),
+        ("rows", _ptr),
+        ("stop_values", _ptr),
+        ("progress_ints", _ptr),
+        ("progress_times", _ptr),
+        ("progress_stage", _i64),
+        ("rows_done", _i64),
+        ("status", _i32),
+    ]
+
+
+_RECORDS = (PlantRecord, ControllerRecord, SignalsRecord, BlockRecord)
+
+
+@cache
+def kernel_library() -> ctypes.CDLL:
+    """The kernel's library (built on first use), ``cosim_run_block``'s prototype set."""
+    # the Model Exchange step is called by address in its own library: only its headers here
+    library = c_library("cosim_loop_kernel", (*SOURCES, *(s for s in FMI_SOURCES if s.suffix == ".h")))
+    run_block = library.cosim_run_block
+    run_block.restype = _i32
+    run_block.argtypes = [ctypes.POINTER(record) for record in _RECORDS]
+    library.cosim_loop_layout.restype = _i64
+    library.cosim_loop_layout.argtypes = [_i64, _i64]
+    return library
+
+
+def layout_differences() -> list[str]:
+    """Where a ctypes record and its C struct disagree (size or a field's offset); empty when they agree."""
+    layout = kernel_library().cosim_loop_layout
+    problems = []
+    for index, record in enumerate(_RECORDS):
+        if layout(index, -1) != ctypes.sizeof(record):
+            problems.append(f"{record.__name__}: size {ctypes.sizeof(record)}, the C struct's {layout(index, -1)}")
+        for i, (name, *_) in enumerate(record._fields_):
+            offset = getattr(record, name).offset
+            if layout(index, i) != offset:
+                problems.append(f"{record.__name__}.{name}: offset {offset}, the C struct's {layout(index, i)}")
+        if layout(index, len(record._fields_)) != -1:
+            problems.append(f"{record.__name__}: the C struct has more fields than {len(record._fields_)}")
+    return problems

@@ -103,11 +103,11 @@ class Master:
     loop : {"auto", "python", "compiled"}, keyword-only
         Which loop runs. The Python loop below is the reference implementation and
         runs any plant, controller and observer. The compiled loop
-        (:mod:`cosim.loop.compiled`: numba, calling the FMU's C functions directly)
+        (:mod:`cosim.loop.compiled`: C, calling the FMU's and the controller's C functions directly)
         computes the same rows about 20 times faster; ``"auto"`` (default) takes it
         exactly when every part has a compiled form: a plant whose
         ``native_step_interface()`` returns an interface (an FMU plant, Co-Simulation
-        or Model Exchange: its Dormand-Prince steps then run compiled too), a controller with ``kernel_arrays()`` (the proposed
+        or Model Exchange: its Dormand-Prince steps then run compiled too), a controller with ``native_step()`` (the proposed
         controller), observers with ``on_rows`` (the recorder, the progress bar).
         ``"python"`` forces the Python loop; ``"compiled"`` demands the compiled one
         (ValueError at run start if some part has no compiled form).

@@ -35,8 +35,8 @@ from cosim.runner.records import JobFailure, JobResult
 #: Default stall timeout (s): no progress (a step, a stage change, a note) for this long
 #: is a hang. It must exceed the longest silent phase of a healthy job: importing the
 #: scientific stack in a fresh child, extracting and instantiating the FMU, the first
-#: LMI solve of the controller design (cvxpy) and numba compiling the controller's
-#: step on a cold cache; together up to ~20 s on a loaded 2-core machine, so 60 s
+#: LMI solve of the controller design (cvxpy) on a cold cache; together up to ~20 s on
+#: a loaded 2-core machine (the C libraries are built by the parent first), so 60 s
 #: leaves a margin of three while still cutting a real hang within a minute.
 STALL_TIMEOUT = 60.0
 #: Lines of the child's stdout/stderr (FMU log, warnings, tracebacks) kept for a record.

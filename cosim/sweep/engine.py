@@ -74,7 +74,8 @@ SAMPLE_IMPORTS = (
     "cosim.loop.compiled",
     "cosim.plant_fmu.build",
     "cosim.run.plausibility",
-    "cosim.fmi.kernel_layout",
+    "cosim.fmi.compiled_step",
+    "cosim.loop.kernel",
     "cosim.fmi.native",
     "controller.expm_cache",
     "fmpy",
@@ -159,13 +160,12 @@ def warm_up_job(payload: Any, context) -> None:
     the sample, not them."""
     import importlib
 
-    from cosim.loop.compiled import PROJECT_KERNELS
+    from cosim.loop.compiled import ensure_kernels_built
     from cosim.run.files import package_versions
 
     for name in SAMPLE_IMPORTS:
         importlib.import_module(name)
-    for kernels in PROJECT_KERNELS:
-        kernels.load()
+    ensure_kernels_built()
     package_versions()
     _echo_fmu_log()
 
