@@ -16,8 +16,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
 
 _FUNCTIONS = ("sin", "cos")
 
@@ -140,7 +144,9 @@ class ReferenceModel:
         Initial state ``z_r(t0)``; zero (the paper's choice) when omitted.
     """
 
-    def __init__(self, A, B, signal: SinusoidSum, *, z0=None) -> None:
+    def __init__(
+        self, A: npt.ArrayLike, B: npt.ArrayLike, signal: SinusoidSum, *, z0: npt.ArrayLike | None = None
+    ) -> None:
         A = np.asarray(A, dtype=float)
         B = np.asarray(B, dtype=float).reshape(-1)
         if A.ndim != 2 or A.shape[0] != A.shape[1] or B.shape != (A.shape[0],):

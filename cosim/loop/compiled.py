@@ -68,6 +68,9 @@ them all).
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Protocol
+
 import numpy as np
 
 from controller.aot import AotModule
@@ -75,6 +78,18 @@ from controller.kernel_layout import CONTROLLER_KERNELS
 from cosim.fmi.kernel_layout import DOPRI5_KERNELS
 from cosim.loop.checks import raise_non_finite
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+
+if TYPE_CHECKING:
+    from cosim.fmi.native import NativeStepInterface
+    from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
+    from cosim.loop.events import Observer
+    from cosim.loop.master import Master
+
+    class RowsObserver(Observer, Protocol):
+        """An observer the compiled loop can run: it also takes blocks of rows."""
+
+        def on_rows(self, k0: int, block: np.ndarray) -> None: ...
+
 
 # The kernel's arguments, in order (cosim.loop.kernel.run_block_cs; run_block_me adds
 # the ME step's); arrays C-contiguous. Names: see _run_block there.
@@ -175,14 +190,14 @@ STOP_GET_OUTPUTS = 5  # get-real status > 1 or non-finite outputs after doStep; 
 # ------------------------------------------------------------------------- the Python side
 
 
-def kernel_block_rows(observers) -> int:
+def kernel_block_rows(observers: Iterable[object]) -> int:
     """Rows per kernel block: :data:`BLOCK_ROWS`, or fewer if an observer writes rows out
     in smaller blocks (its ``block_rows``, read after ``on_start``)."""
     wanted = [getattr(obs, "block_rows", None) for obs in observers]
     return max(1, min([BLOCK_ROWS, *(int(n) for n in wanted if n is not None)]))
 
 
-def kernel_progress(observers):
+def kernel_progress(observers: Iterable[object]) -> tuple[np.ndarray, np.ndarray, int]:
     """``(ints, floats, stage_code)`` the kernel writes each row's progress into: the
     cell an observer offers through ``kernel_progress()`` (the isolated runner's shared
     progress cell, so a crash inside a block is located to its step and a slow FMU's
@@ -195,7 +210,7 @@ def kernel_progress(observers):
     return np.zeros(4, dtype=np.int64), np.zeros(4), 0
 
 
-def compiled_form(master, observers) -> CompiledLoop | None:
+def compiled_form(master: Master, observers: Sequence[Observer]) -> CompiledLoop | None:
     """A :class:`CompiledLoop` for this run if every part has a compiled form, else None.
 
     Call after ``plant.initialize``: the plant's native interface exists only then.
@@ -222,7 +237,12 @@ class CompiledLoop:
     master what the Python loop's own variables would hold.
     """
 
-    def __init__(self, master, native, kernel_arrays) -> None:
+    def __init__(
+        self,
+        master: Master,
+        native: NativeStepInterface,
+        kernel_arrays: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
         self.master = master
         self.native = native
         self.par, self.state, self.sig = kernel_arrays
@@ -273,7 +293,16 @@ class CompiledLoop:
             self._plant_step_arrays = ()
         self._kernel_name = "run_block_me" if model_exchange else "run_block_cs"
 
-    def run(self, *, y, z_ref, r_values, fault, disturbance, observers) -> None:
+    def run(
+        self,
+        *,
+        y: np.ndarray,
+        z_ref: np.ndarray,
+        r_values: np.ndarray,
+        fault: ActuatorFaultEvaluator,
+        disturbance: DisturbanceGenerator,
+        observers: Sequence[RowsObserver],
+    ) -> None:
         """Run rows 0 .. n_steps from the outputs ``y`` at t0 (controller already reset)."""
         native = self.native
         native.begin()
@@ -282,7 +311,15 @@ class CompiledLoop:
         finally:
             native.end()
 
-    def _run(self, y, z_ref, r_values, fault, disturbance, observers) -> None:
+    def _run(
+        self,
+        y: np.ndarray,
+        z_ref: np.ndarray,
+        r_values: np.ndarray,
+        fault: ActuatorFaultEvaluator,
+        disturbance: DisturbanceGenerator,
+        observers: Sequence[RowsObserver],
+    ) -> None:
         master = self.master
         t0, h, n_steps = master.t0, master.h, master.n_steps
         native = self.native

@@ -48,6 +48,7 @@ import math
 import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -67,7 +68,10 @@ from cosim.loop.compiled import CompiledLoop, compiled_form
 from cosim.loop.events import Observer, RunInfo, RunOutcome
 from cosim.loop.hardware import Hardware, HardwareChain
 from cosim.loop.sizing import check_run_fits
-from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
+
+if TYPE_CHECKING:
+    from cosim.loop.compiled import RowsObserver
 
 _REF_CHUNK = 4096
 
@@ -116,8 +120,8 @@ class Master:
 
     def __init__(
         self,
-        plant,
-        controller,
+        plant: Plant,
+        controller: Controller,
         reference: ReferenceModel,
         *,
         t0: float,
@@ -232,7 +236,8 @@ class Master:
                     r_values=signals.r_values,
                     fault=signals.fault,
                     disturbance=signals.disturbance,
-                    observers=observers,
+                    # compiled_form offers this loop only when every observer has on_rows
+                    observers=cast("Sequence[RowsObserver]", observers),
                 )
                 position.rows_done = compiled.rows_done
             else:

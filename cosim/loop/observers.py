@@ -69,7 +69,7 @@ class Recorder:
         self._n = 0
         self.outcome = None
 
-    def on_step(self, k: int, row) -> None:
+    def on_step(self, k: int, row: Sequence[float]) -> None:
         self._data[k] = row if self._pick is None else self._pick(row)
         self._n = k + 1
 
@@ -176,7 +176,7 @@ class ProgressBar:
         if self.enabled:
             self._draw(0, self._start)
 
-    def on_step(self, k: int, row) -> None:
+    def on_step(self, k: int, row: Sequence[float] | None) -> None:
         if not self.enabled or k < self._next_check:
             return
         self._next_check = k + self._stride
@@ -187,7 +187,7 @@ class ProgressBar:
             self._last_draw = now
             self._draw(k + 1, now)
 
-    def on_rows(self, k0: int, block) -> None:
+    def on_rows(self, k0: int, block: np.ndarray) -> None:
         """A block of rows (the compiled loop): the first and the last count as steps."""
         self.on_step(k0, None)
         self.on_step(k0 + len(block) - 1, None)

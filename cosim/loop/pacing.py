@@ -26,8 +26,13 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from cosim.errors import SimulationError
+
+if TYPE_CHECKING:
+    from cosim.loop.events import RunInfo, RunOutcome
 
 OVERRUN_POLICIES = ("warn", "fail")
 
@@ -54,8 +59,8 @@ class RealtimePacer:
         factor: float = 1.0,
         overrun: str = "warn",
         spin_margin: float = 0.002,
-        clock=time.perf_counter,
-        sleep=time.sleep,
+        clock: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], object] = time.sleep,
     ) -> None:
         if (
             isinstance(factor, bool)
@@ -71,17 +76,18 @@ class RealtimePacer:
         self._clock, self._sleep = clock, sleep
         self._lateness: list[float] = []
         self._overruns = 0
-        self._t_wall0 = self._t_wall_last = None
+        self._t_wall0: float | None = None
+        self._t_wall_last: float | None = None
         self._sim_span = 0.0
 
-    def on_start(self, info) -> None:
+    def on_start(self, info: RunInfo) -> None:
         self._period = info.h / self.factor
         self._h = info.h
         self._lateness = []
         self._overruns = 0
         self._t_wall0 = None
 
-    def on_step(self, k: int, row) -> None:
+    def on_step(self, k: int, row: Sequence[float]) -> None:
         now = self._clock()
         if self._t_wall0 is None:
             self._t_wall0 = now - k * self._period
@@ -113,7 +119,7 @@ class RealtimePacer:
         self._t_wall_last = self._clock()
         self._sim_span = k * self._h
 
-    def on_finish(self, outcome) -> None:
+    def on_finish(self, outcome: RunOutcome) -> None:
         pass
 
     def summary(self) -> dict:
@@ -121,7 +127,10 @@ class RealtimePacer:
         import numpy as np  # here: building the CLI's parser reads this module's policies
 
         lateness = np.asarray(self._lateness, dtype=float)
-        wall = (self._t_wall_last - self._t_wall0) if self._t_wall0 is not None else 0.0
+        # both are set together by the first on_step
+        wall = (
+            (self._t_wall_last - self._t_wall0) if self._t_wall0 is not None and self._t_wall_last is not None else 0.0
+        )
         return {
             "realtime_factor_target": self.factor,
             "realtime_overruns": int(self._overruns),
