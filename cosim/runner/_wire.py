@@ -17,7 +17,10 @@ import json
 import mmap
 import os
 import struct
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: Stage names the progress cell can hold (its stage code is the index); a job may report
 #: other stages by message.
@@ -79,7 +82,7 @@ class ProgressCell:
     def write(self, beat: int, k: int, t: float, stage_code: int) -> None:
         _CELL.pack_into(self._map, 0, beat, k, t, stage_code)
 
-    def views(self):
+    def views(self) -> tuple[np.ndarray, np.ndarray]:
         """``(ints, floats)``: two numpy views of the cell (int64 and float64, 4 items each),
         for a compiled loop to write in place: ``ints[0]`` the beat, ``ints[1]`` k,
         ``floats[2]`` t, ``ints[3]`` the stage code. Drop them before :meth:`close`."""

@@ -21,8 +21,8 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 from cosim.results.whole_writes import wait_for_writes
 from cosim.runner._wire import (
@@ -34,6 +34,11 @@ from cosim.runner._wire import (
     ProgressCell,
     write_message,
 )
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from cosim.loop.events import RunInfo, RunOutcome
 
 #: Default wall time (s) between two progress messages of one job.
 HEARTBEAT_INTERVAL = 0.2
@@ -98,7 +103,7 @@ class JobContext:
             self._next_message = now + self._interval
             self._send({"type": "progress", "stage": self.current_stage, "k": k, "t": t})
 
-    def kernel_progress(self):
+    def kernel_progress(self) -> tuple[np.ndarray, np.ndarray, int] | None:
         """``(ints, floats, stage_code)`` for a compiled loop that writes the progress cell
         itself, row by row (see :meth:`ProgressCell.views`), or None without a cell; the
         loop's beats continue this context's count."""
@@ -130,29 +135,29 @@ class ProgressObserver:
     def __init__(self, context: JobContext) -> None:
         self._context = context
 
-    def on_start(self, info) -> None:
+    def on_start(self, info: RunInfo) -> None:
         self._context.stage("initialisation")
 
-    def on_step(self, k: int, row) -> None:
+    def on_step(self, k: int, row: Sequence[float]) -> None:
         if k == 0:
             self._context.progress(k, row[0])
             self._context.stage("simulation")
             return
         self._context.progress(k, row[0])
 
-    def kernel_progress(self):
+    def kernel_progress(self) -> tuple[np.ndarray, np.ndarray, int] | None:
         """The progress cell for the compiled loop to write each row into (or None); see
         :meth:`JobContext.kernel_progress`."""
         return self._context.kernel_progress()
 
-    def on_rows(self, k0: int, block) -> None:
+    def on_rows(self, k0: int, block: np.ndarray) -> None:
         """A block of rows (the compiled loop): its first and last rows count as steps."""
         self._context.adopt_cell_beat()
         self.on_step(k0, (float(block[0][0]),))
         if len(block) > 1:
             self.on_step(k0 + len(block) - 1, (float(block[-1][0]),))
 
-    def on_finish(self, outcome) -> None:
+    def on_finish(self, outcome: RunOutcome) -> None:
         if getattr(outcome, "stage", None):  # a failed run: where it failed, for the error record
             self._context.failure_stage = outcome.stage
         self._context.stage("closing")  # the master is done: the plant is closed, then files written

@@ -20,7 +20,8 @@ import time
 import weakref
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import IO, Any, NoReturn, TextIO
 
 from cosim.runner._wire import (
     CHILD_TMPDIR_PREFIX,
@@ -108,7 +109,7 @@ class Runner:
         *,
         stall_timeout: float = STALL_TIMEOUT,
         timeout: float | None = None,
-        echo_log=None,
+        echo_log: TextIO | None = None,
         python: str = sys.executable,
         preload: Sequence[str] = (),
         environment: Mapping[str, str | None] | None = None,
@@ -198,7 +199,7 @@ class Runner:
                 self._kill()
                 raise
 
-    def _pump_log(self, stream) -> None:
+    def _pump_log(self, stream: IO[bytes]) -> None:
         for raw in iter(stream.readline, b""):
             line = raw.decode("utf-8", "replace").rstrip("\n")
             if line == JOB_END_LINE:
@@ -267,7 +268,7 @@ class Runner:
     def __enter__(self) -> Runner:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def __del__(self) -> None:
@@ -530,7 +531,7 @@ def install_signal_handlers() -> None:
     if threading.current_thread() is not threading.main_thread():
         return
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: FrameType | None) -> NoReturn:
         raise _Terminated(128 + signum)
 
     for signum in (signal.SIGTERM, signal.SIGHUP):
@@ -543,7 +544,7 @@ def run_jobs(
     workers: int,
     timeout: float | None = None,
     stall_timeout: float = STALL_TIMEOUT,
-    echo_log=None,
+    echo_log: TextIO | None = None,
     prepare: Callable[[], None] | None = None,
 ) -> Iterator[tuple[int, JobResult]]:
     """Run ``(handler, payload)`` jobs on ``workers`` runners; yield ``(index, JobResult)`` as each ends.
