@@ -49,9 +49,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    import numpy.typing as npt
+
+    #: A recorded result: a structured array, or any mapping of column name to 1-D array.
+    RecordedResult: TypeAlias = np.ndarray | Mapping[str, npt.ArrayLike]
 
 #: Every metric name in summary.json, in order.
 METRIC_NAMES: tuple[str, ...] = (
@@ -127,7 +135,7 @@ def missing_metric_word(name: str, value: Any) -> str | None:
     return None
 
 
-def _column(result, name: str) -> np.ndarray:
+def _column(result: RecordedResult, name: str) -> np.ndarray:
     # a contiguous copy: a recorder's field is a view with a stride of a whole row, and
     # each of a dozen passes over it then read all of the rows' memory
     return np.ascontiguousarray(result[name], dtype=float)
@@ -186,7 +194,7 @@ def extract_T_max(report: Mapping[str, Any] | None) -> float | None:
 
 
 def compute_metrics(
-    result,
+    result: RecordedResult,
     *,
     options: MetricOptions | None = None,
     T_max: float | None = None,
@@ -255,7 +263,7 @@ def compute_metrics(
 
 
 def metric_notes(
-    result,
+    result: RecordedResult,
     metrics: Mapping[str, Any],
     *,
     options: MetricOptions | None = None,

@@ -22,8 +22,14 @@ non-finite values).
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
+
+    import pyarrow as pa
 
 #: |x| band where Arrow writes scientific and Python fixed notation, widened by a
 #: margin so that a value whose shortest digits round across an edge is inside it:
@@ -60,20 +66,20 @@ def _masks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # objects first and so import pandas (most of a second), which a run does not need.
 
 
-def _float64_array(values: np.ndarray):
+def _float64_array(values: np.ndarray) -> pa.Array:
     import pyarrow as pa
 
     return pa.Array.from_buffers(pa.float64(), values.size, [None, pa.py_buffer(values)])
 
 
-def _bool_array(mask: np.ndarray):
+def _bool_array(mask: np.ndarray) -> pa.Array:
     import pyarrow as pa
 
     bits = np.packbits(mask, bitorder="little")
     return pa.Array.from_buffers(pa.bool_(), mask.size, [None, pa.py_buffer(bits)])
 
 
-def _string_array(texts: list[str], *, repeat: int = 1):
+def _string_array(texts: list[str], *, repeat: int = 1) -> pa.StringArray:
     """An Arrow string array of the ASCII ``texts`` (each ``repeat`` times, for one text)."""
     import pyarrow as pa
 
@@ -88,7 +94,7 @@ def _string_array(texts: list[str], *, repeat: int = 1):
     return pa.Array.from_buffers(pa.string(), offsets.size - 1, [None, pa.py_buffer(offsets), pa.py_buffer(data)])
 
 
-def format_shortest(values: np.ndarray):
+def format_shortest(values: np.ndarray) -> pa.StringArray:
     """The ``repr`` of every element of a 1-D float64 array, as a ``pyarrow`` string array.
 
     Parameters
@@ -123,10 +129,10 @@ def format_shortest(values: np.ndarray):
 
 #: Blocks of at least this many cells are formatted in two halves at once (see csv_rows).
 PARALLEL_CELLS = 16384
-_HALF_POOL = None
+_HALF_POOL: ThreadPoolExecutor | None = None
 
 
-def _half_pool():
+def _half_pool() -> ThreadPoolExecutor:
     """The one thread that formats a block's second half (created on first use)."""
     global _HALF_POOL
     if _HALF_POOL is None:

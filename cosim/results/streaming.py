@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import io
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -70,13 +71,13 @@ class CsvStreamWriter:
         self._pending_rows = 0
         self.rows_written = 0
 
-    def on_step(self, k: int, row) -> None:
+    def on_step(self, k: int, row: Sequence[float]) -> None:
         block = self._block
         block.append(row)
         if len(block) >= self.block_rows:
             self._flush_block()
 
-    def on_rows(self, k0: int, block) -> None:
+    def on_rows(self, k0: int, block: np.ndarray) -> None:
         """Rows k0 .. k0 + len(block) - 1 at once (the compiled loop's form of on_step):
         copied, written in the same blocks (and bytes) as row by row."""
         start = 0
