@@ -20,7 +20,12 @@ rounding (tests/test_export_ssp.py).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from controller.base import Controller
 
 
 class LibcosimOrdering:
@@ -30,7 +35,7 @@ class LibcosimOrdering:
     ``signals()`` are the inner signals behind the returned u.
     """
 
-    def __init__(self, inner) -> None:
+    def __init__(self, inner: Controller) -> None:
         self.inner = inner
         self.name = f"{inner.name} (libcosim ordering)"
         self.signal_names = tuple(inner.signal_names)
@@ -50,13 +55,13 @@ class LibcosimOrdering:
         self._out = held
         return held[0]
 
-    def signals(self):
+    def signals(self) -> list[float]:
         return list(self._out[1])
 
     def report(self) -> dict:
         return {**self.inner.report(), "ordering": "libcosim fixed-step (u_(k-1) applied over [t_k, t_k + h))"}
 
 
-def libcosim_ordering(controller) -> LibcosimOrdering:
+def libcosim_ordering(controller: Controller) -> LibcosimOrdering:
     """Wrap ``controller`` so that the cosim master applies libcosim's schedule (module docstring)."""
     return LibcosimOrdering(controller)

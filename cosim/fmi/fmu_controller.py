@@ -28,7 +28,9 @@ Per step: set y_k, read u_k and the signals (the FMU's direct feedthrough), then
 
 from __future__ import annotations
 
+import os
 import weakref
+from collections.abc import Mapping
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -41,7 +43,7 @@ from cosim.fmi.mapping import SignalMap, resolve_mapping
 CONTROLLER_INPUT_SIGNALS = ("d", "theta", "d_dot", "theta_dot")
 
 
-def _mapping(table: Any, *, source: str, outputs_available: list[str]):
+def _mapping(table: Any, *, source: str, outputs_available: list[str]) -> SimpleNamespace:
     def signal(value: Any, where: str) -> SignalMap:  # the plant mapping's one parser of a signal
         return SignalMap.parse(value, where=where, source=source)
 
@@ -93,7 +95,16 @@ class FmuController:
         Where the settings came from, for messages.
     """
 
-    def __init__(self, fmu, mapping, z_ref: np.ndarray, *, t0: float, h: float, source: str) -> None:
+    def __init__(
+        self,
+        fmu: str | os.PathLike[str],
+        mapping: str | Path | Mapping[str, Any] | None,
+        z_ref: np.ndarray,
+        *,
+        t0: float,
+        h: float,
+        source: str,
+    ) -> None:
         from fmpy import extract, read_model_description
 
         self.fmu = Path(fmu)

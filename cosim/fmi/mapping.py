@@ -16,7 +16,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import InitVar, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -459,7 +459,24 @@ def _parameter_value_problem(variable: Any, value: Any) -> str | None:
     return None
 
 
-def resolve_mapping(model_description: Any, mapping: PlantMapping, *, fmu_name: str) -> ResolvedMapping:
+class MappingTables(Protocol):
+    """What :func:`resolve_mapping` reads of a mapping: a :class:`PlantMapping`, or the
+    controller FMU's mapping (:mod:`cosim.fmi.fmu_controller`)."""
+
+    @property
+    def inputs(self) -> Mapping[str, SignalMap]: ...
+
+    @property
+    def outputs(self) -> Mapping[str, SignalMap]: ...
+
+    @property
+    def parameters(self) -> Mapping[str, Any]: ...
+
+    @property
+    def parameter_sources(self) -> Mapping[str, str]: ...
+
+
+def resolve_mapping(model_description: Any, mapping: MappingTables, *, fmu_name: str) -> ResolvedMapping:
     """Check every mapped name against a model description and resolve value references.
 
     Parameters

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.fmi.archive import describe_fmu
 
@@ -41,7 +42,7 @@ class FmuSummary:
     variables: tuple[FmuVariable, ...]
 
 
-def _display_unit(variable) -> str:
+def _display_unit(variable: Any) -> str:
     unit = getattr(variable, "unit", None)
     declared = getattr(variable, "declaredType", None)
     if not unit and declared is not None:
@@ -49,7 +50,7 @@ def _display_unit(variable) -> str:
     return unit or ""
 
 
-def _display_start(variable) -> str:
+def _display_start(variable: Any) -> str:
     start = getattr(variable, "start", None)
     if start is None:
         return ""
@@ -58,7 +59,7 @@ def _display_start(variable) -> str:
     return str(start)
 
 
-def _display_name(variable) -> str:
+def _display_name(variable: Any) -> str:
     dimensions = getattr(variable, "dimensions", None) or []
     if not dimensions:
         return variable.name
