@@ -22,9 +22,14 @@ import html
 import json
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cosim.report.plot import DEFAULT_DPI, figure_bytes
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from cosim.report.render import RenderedFigure
 
 __all__ = [
     "REPORT_FIGURE_RENDER",
@@ -83,7 +88,7 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
-def svg_img(fig, *, ident: str, alt: str) -> str:
+def svg_img(fig: Figure | RenderedFigure, *, ident: str, alt: str) -> str:
     """``fig``: a matplotlib Figure, or a :class:`cosim.report.render.RenderedFigure` with
     the rendering :data:`REPORT_FIGURE_RENDER`."""
     from cosim.report.render import RenderedFigure

@@ -23,12 +23,18 @@ import io
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cosim.errors import CosimError
 from cosim.report.defaults import DEFAULT_DPI, DEFAULT_WIDTH_IN, FIGURE_FORMATS
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
 #: Fixed salt of matplotlib's SVG ids (deterministic SVG).
 SVG_HASHSALT = "cosim-report"
@@ -83,7 +89,7 @@ def decimate_minmax(t: np.ndarray, y: np.ndarray, n_bins: int) -> tuple[np.ndarr
     return t[keep], y[keep]
 
 
-def pixel_columns(fig, *, dpi: float | None = None) -> int:
+def pixel_columns(fig: Figure, *, dpi: float | None = None) -> int:
     """The number of pixel columns across the figure (an upper bound of any axis' width)."""
     width_in = fig.get_size_inches()[0]
     return max(int(round(width_in * max(dpi or fig.get_dpi(), 72.0))), 100)
@@ -98,7 +104,7 @@ def new_figure(
     height: float | None = None,
     sharex: bool = True,
     dpi: float | None = None,
-):
+) -> tuple[Figure, np.ndarray]:
     """A constrained-layout ``Figure`` (no pyplot) with a grid of axes; returns (fig, axes 2-D).
 
     ``dpi``: the figure's own resolution, at which its layout is computed (matplotlib's
@@ -114,7 +120,7 @@ def new_figure(
     return fig, axes
 
 
-def style_axis(ax, *, ylabel: str | None = None, xlabel: str | None = None, zero_line: bool = False) -> None:
+def style_axis(ax: Axes, *, ylabel: str | None = None, xlabel: str | None = None, zero_line: bool = False) -> None:
     """The common look: light grid, labels, optional zero line."""
     if zero_line:
         ax.axhline(0.0, color="0.6", lw=0.6)
@@ -125,7 +131,7 @@ def style_axis(ax, *, ylabel: str | None = None, xlabel: str | None = None, zero
     ax.grid(True, alpha=0.3)
 
 
-def plot_line(ax, t, y, *, n_bins: int, **options: Any):
+def plot_line(ax: Axes, t: npt.ArrayLike, y: npt.ArrayLike, *, n_bins: int, **options: Any) -> list[Line2D]:
     """``ax.plot`` of a line thinned to ``n_bins`` pixel columns (:func:`pixel_columns`) with the
     common line width. Each pixel column gets two bins: antialiasing draws at sub-pixel
     positions, and with one bin 5 % of the line's pixels change, with two 0.5 %."""
@@ -144,7 +150,7 @@ def check_format(path: str | os.PathLike, fmt: str | None = None) -> str:
     return chosen
 
 
-def freeze_layout(fig) -> None:
+def freeze_layout(fig: Figure) -> None:
     """Lay ``fig`` out once, at its own dpi, and keep that layout (drop its layout engine).
 
     An active engine would lay the figure out again at every render, from the previous
@@ -171,7 +177,7 @@ def freeze_layout(fig) -> None:
         fig.set_layout_engine(None)
 
 
-def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
+def figure_bytes(fig: Figure, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
     """Render ``fig`` to bytes in ``fmt`` (png, pdf, svg), deterministically for pdf and svg.
 
     The first call lays the figure out at its own dpi (:func:`freeze_layout`); each call
@@ -193,7 +199,7 @@ def figure_bytes(fig, fmt: str, *, dpi: float = DEFAULT_DPI) -> bytes:
     return buffer.getvalue()
 
 
-def save_figure_as(fig, path: str | os.PathLike, *, dpi: float = DEFAULT_DPI, fmt: str | None = None) -> Path:
+def save_figure_as(fig: Figure, path: str | os.PathLike, *, dpi: float = DEFAULT_DPI, fmt: str | None = None) -> Path:
     """Write ``fig`` to ``path`` atomically in the format of its suffix (or ``fmt``)."""
     from cosim.results.writes import atomic_open
 
@@ -213,7 +219,7 @@ def plot_columns(
     title: str | None = None,
     width: float = DEFAULT_WIDTH_IN,
     dpi: float = DEFAULT_DPI,
-):
+) -> Figure:
     """One panel per column, every run a line in it (a matplotlib ``Figure``).
 
     Parameters

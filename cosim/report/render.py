@@ -39,7 +39,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from cosim.errors import CosimError
 from cosim.report.plot import FIGURE_FORMATS, figure_bytes
@@ -221,7 +221,9 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-def _helper_main(jobs: Sequence[FigureJob], share: Sequence[int], renders: Sequence[Render], fd: int, parent: int):
+def _helper_main(
+    jobs: Sequence[FigureJob], share: Sequence[int], renders: Sequence[Render], fd: int, parent: int
+) -> NoReturn:
     code = 1
     try:
         _die_with_parent(parent)

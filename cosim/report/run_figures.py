@@ -13,28 +13,43 @@ import functools
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cosim.results.folder import FIGURE_STEMS
 from cosim.results.writes import atomic_open
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
+    from matplotlib.figure import Figure
 
-def _new_figure(nrows: int, title: str, height: float, *, width: float = 8.0, dpi: float | None = None):
+    from cosim.metrics import RecordedResult
+
+
+def _new_figure(
+    nrows: int, title: str, height: float, *, width: float = 8.0, dpi: float | None = None
+) -> tuple[Figure, np.ndarray]:
     from cosim.report.plot import new_figure
 
     fig, axes = new_figure(nrows, title=title, width=width, height=height, dpi=dpi)
     return fig, axes[:, 0]
 
 
-def _has_signal(values) -> bool:
+def _has_signal(values: npt.ArrayLike) -> bool:
     return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
 
 
 def one_axis_figure(
-    title: str, t: np.ndarray, curves, *, ylabel: str, missing: str | None = None, width: float = 8.0, dpi: float = 110
-):
+    title: str,
+    t: np.ndarray,
+    curves: Sequence[_Curve],
+    *,
+    ylabel: str,
+    missing: str | None = None,
+    width: float = 8.0,
+    dpi: float = 110,
+) -> Figure:
     """One panel (a matplotlib ``Figure``) of ``curves`` ``(values, label, plot options)``
     against t (s), thinned to the pixels, the legend outside the axes; a note instead when
     ``missing`` is given and every curve is all NaN (:func:`run_figures` leaves such a
@@ -61,7 +76,9 @@ _Curve = tuple[Any, str, dict[str, Any]]
 _Panel = tuple[str, list[_Curve], list[tuple[float, str]]]
 
 
-def _stacked_figure(title: str, t, panels, *, width: float, dpi: float, height: float):
+def _stacked_figure(
+    title: str, t: np.ndarray, panels: Sequence[_Panel], *, width: float, dpi: float, height: float
+) -> Figure:
     """Panels ``(ylabel, curves, bands)`` stacked on one time axis, curves ``(values, label, options)``."""
     from cosim.report.plot import pixel_columns, plot_line, style_axis
 
@@ -80,7 +97,7 @@ def _stacked_figure(title: str, t, panels, *, width: float, dpi: float, height: 
 
 
 def run_figure_jobs(
-    result,
+    result: RecordedResult,
     *,
     label: str = "",
     tolerances: tuple[float, float] | None = None,
@@ -175,7 +192,7 @@ def run_figure_jobs(
 
 
 def run_figures(
-    result,
+    result: RecordedResult,
     *,
     label: str = "",
     tolerances: tuple[float, float] | None = None,
@@ -190,7 +207,7 @@ def run_figures(
 
 
 def render_run_figures(
-    result,
+    result: RecordedResult,
     renders: Sequence[tuple[str, float]],
     *,
     label: str = "",
