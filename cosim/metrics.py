@@ -56,10 +56,8 @@ import numpy as np
 if TYPE_CHECKING:
     from typing import TypeAlias
 
-    import numpy.typing as npt
-
     #: A recorded result: a structured array, or any mapping of column name to 1-D array.
-    RecordedResult: TypeAlias = np.ndarray | Mapping[str, npt.ArrayLike]
+    RecordedResult: TypeAlias = np.ndarray | Mapping[str, np.ndarray]
 
 #: Every metric name in summary.json, in order.
 METRIC_NAMES: tuple[str, ...] = (
