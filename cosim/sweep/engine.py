@@ -50,18 +50,27 @@ import shutil
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cosim.errors import CosimError
+
+if TYPE_CHECKING:
+    import numpy as np
+    from distributed import Client
+
+    from cosim.loop.events import RunInfo, RunOutcome
+    from cosim.runner import Runner
+    from cosim.runner.child import JobContext
+    from cosim.runner.records import JobFailure
 
 SAMPLE_HANDLER = "cosim.sweep.engine:sample_job"
 WARM_UP_HANDLER = "cosim.sweep.engine:warm_up_job"
 CONNECT_TIMEOUT_S = 10.0
 TIMESERIES_CHOICES = ("none", "failed", "all")
 
-_RUNNERS: dict[int, Any] = {}  # thread id -> Runner, in each worker process
+_RUNNERS: dict[int, Runner] = {}  # thread id -> Runner, in each worker process
 #: What a new sample child imports in its warm-up job: everything a sample imports
 #: (measured: a child's first sample took 0.25 s and the next ones 0.12 s, 0.1 s of it
 #: imports of the FMU's checks, the compiled loop and lxml, inside the sample's timeout).
@@ -108,16 +117,16 @@ class _SteppingClock:
         self.start: float | None = None
         self.end: float | None = None
 
-    def on_start(self, info) -> None:
+    def on_start(self, info: RunInfo) -> None:
         self.start = time.perf_counter()
 
-    def on_step(self, k: int, row) -> None:
+    def on_step(self, k: int, row: Sequence[float]) -> None:
         pass
 
-    def on_rows(self, k0: int, block) -> None:
+    def on_rows(self, k0: int, block: np.ndarray) -> None:
         pass  # the compiled loop's form of on_step: without it every sample took the Python loop
 
-    def on_finish(self, outcome) -> None:
+    def on_finish(self, outcome: RunOutcome) -> None:
         self.end = time.perf_counter()
 
     @property
@@ -125,7 +134,7 @@ class _SteppingClock:
         return None if self.start is None or self.end is None else self.end - self.start
 
 
-def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
+def sample_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any]:
     """The child's handler: run ``payload["scenario"]`` into ``payload["out_dir"]``; time it."""
     begin = time.perf_counter()
     context.stage("setup")
@@ -153,7 +162,7 @@ def sample_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
     }
 
 
-def warm_up_job(payload: Any, context) -> None:
+def warm_up_job(payload: Any, context: JobContext) -> None:
     """The child's first job: what every sample needs once per process (the imports, the
     compiled kernels, the package versions of metadata.json), so that ``--timeout`` times
     the sample, not them."""
@@ -187,7 +196,7 @@ def _echo_fmu_log() -> None:
 # --------------------------------------------------------------------------- on a worker
 
 
-def _runner():
+def _runner() -> Runner:
     from cosim.loop.compiled import ensure_kernels_built
     from cosim.runner import Runner
 
@@ -225,7 +234,7 @@ def _recorded_failure(out_dir: Path) -> dict[str, Any]:
     return failure if isinstance(failure, dict) else {}
 
 
-def _failure_record(failure, recorded: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def _failure_record(failure: JobFailure, recorded: Mapping[str, Any] | None = None) -> dict[str, Any]:
     from cosim.run.isolated import describe_failure
 
     recorded = recorded if failure.kind == "error" and recorded else {}
@@ -277,6 +286,7 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             record["timing"] = dict(result.value["timing"])
         else:
             failure = result.failure
+            assert failure is not None  # a job that did not return has its failure record
             if failure.kind != "error":
                 finish_abandoned_run(out_dir, failure)  # the rows up to the crash, metrics of them
             record["status"] = "failed"
@@ -295,7 +305,7 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
 # --------------------------------------------------------------------------- on the client
 
 
-def open_client(*, jobs: int, scheduler: str | None):
+def open_client(*, jobs: int, scheduler: str | None) -> Client:
     """A :class:`distributed.Client`: on a new LocalCluster of ``jobs`` workers, or on ``scheduler``.
 
     Raises
@@ -354,7 +364,7 @@ def open_client(*, jobs: int, scheduler: str | None):
     return Client(cluster)
 
 
-def close_client(client) -> None:
+def close_client(client: Client) -> None:
     cluster = getattr(client, "cluster", None)
     client.close()
     if cluster is not None:
@@ -455,7 +465,7 @@ def _lost_record(task: Mapping[str, Any], exc: BaseException) -> dict[str, Any]:
 
 
 def run_tasks(
-    client, tasks: Iterable[Mapping[str, Any]], fmu_bytes: bytes, on_record: Callable[[dict[str, Any]], None]
+    client: Client, tasks: Iterable[Mapping[str, Any]], fmu_bytes: bytes, on_record: Callable[[dict[str, Any]], None]
 ) -> None:
     """Run every task; call ``on_record`` in this thread once per sample, as each finishes (any order).
 

@@ -48,7 +48,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -79,6 +79,9 @@ from cosim.sweep.report import (
 )
 from cosim.sweep.spec import SweepSpec, build_spec
 
+if TYPE_CHECKING:
+    from pandas import DataFrame, Series
+
 #: The failed samples listed in the page, at most (the others are in summary.csv).
 MAX_FAILED_ROWS = 100
 #: A failure message is cut to this many characters in the page (summary.csv has it all).
@@ -93,8 +96,8 @@ class SweepFolder:
 
     path: Path
     document: Mapping[str, Any]
-    spec: Any  # cosim.sweep.spec.SweepSpec
-    frame: Any  # pandas.DataFrame, one row per sample in index order
+    spec: SweepSpec
+    frame: DataFrame  # one row per sample in index order
 
 
 def _read_document(root: Path) -> dict[str, Any]:
@@ -108,7 +111,7 @@ def _read_document(root: Path) -> dict[str, Any]:
     return document
 
 
-def _spec_of(document: Mapping[str, Any], source: str):
+def _spec_of(document: Mapping[str, Any], source: str) -> SweepSpec:
 
     spec = document["spec"]
     parameters = spec.get("parameters") or {}
@@ -224,7 +227,7 @@ def _campaign(sweep: SweepFolder) -> str:
     return "\n".join(parts)
 
 
-def _counts(frame, kinds) -> str:
+def _counts(frame: DataFrame, kinds: Series) -> str:
     n = len(frame)
     rows = ["<table><tr><th>status</th><th>samples</th><th>share</th></tr>"]
     for status in STATUSES:
@@ -305,7 +308,7 @@ def _robustness(sweep: SweepFolder) -> str:
     return "\n".join(parts)
 
 
-def _sobol_table(indices) -> str:
+def _sobol_table(indices: DataFrame | None) -> str:
     if indices is None:
         return ""
     if not len(indices):
@@ -327,7 +330,7 @@ def _sobol_table(indices) -> str:
     return "".join(rows)
 
 
-def _failed_samples(sweep: SweepFolder, kinds) -> str:
+def _failed_samples(sweep: SweepFolder, kinds: Series) -> str:
     frame = sweep.frame
     failed = frame[frame["status"] == "failed"]
     pointer = (
@@ -477,7 +480,9 @@ def write_sweep_page(path: str | os.PathLike, **options: Any) -> Path:
     return target
 
 
-def write_sweep_report(out_dir: str | os.PathLike, spec: SweepSpec, frame, *, html: bool = True) -> list[Path]:
+def write_sweep_report(
+    out_dir: str | os.PathLike, spec: SweepSpec, frame: DataFrame, *, html: bool = True
+) -> list[Path]:
     """Write the robustness table, the figures, (sobol) the indices and ``report.html``
     into ``out_dir``; return the files.
 

@@ -26,24 +26,33 @@ Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from cosim.sweep.spec import SweepSpec
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+    from matplotlib.axes import Axes
+    from matplotlib.axis import Axis
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import ScalarFormatter
+    from pandas import DataFrame, Series
 
 ECDF_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta")
 PLOTTED_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta", "max_overshoot_e_theta", "u_max")
 SOBOL_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta", "u_max")
 
 
-def _finite(values) -> np.ndarray:
+def _finite(values: npt.ArrayLike) -> np.ndarray:
     array = np.asarray(values, dtype=float)
     return array[np.isfinite(array)]
 
 
-def robustness_table(frame, spec: SweepSpec) -> dict[str, Any]:
+def robustness_table(frame: DataFrame, spec: SweepSpec) -> dict[str, Any]:
     """The numbers of the robustness table (see the module docstring)."""
     import pandas as pd
 
@@ -87,7 +96,7 @@ def _plain(value: Any) -> Any:
 def format_robustness(table: dict[str, Any]) -> str:
     """The robustness table as Markdown."""
 
-    def seconds(v):
+    def seconds(v: float | None) -> str:
         return "n/a" if v is None else f"{v:.3g} s"
 
     row = (
@@ -115,7 +124,7 @@ def format_robustness(table: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def sobol_indices(frame, spec: SweepSpec, metrics=SOBOL_METRICS):
+def sobol_indices(frame: DataFrame, spec: SweepSpec, metrics: Sequence[str] = SOBOL_METRICS) -> DataFrame:
     """First-order and total Sobol indices per metric and dimension (a DataFrame), SALib's estimators."""
     import pandas as pd
     from SALib.analyze import sobol
@@ -156,7 +165,7 @@ def sobol_indices(frame, spec: SweepSpec, metrics=SOBOL_METRICS):
     return pd.DataFrame(rows, columns=["metric", "parameter", "S1", "S1_conf", "ST", "ST_conf", "groups"])
 
 
-def format_sobol(indices) -> str:
+def format_sobol(indices: DataFrame) -> str:
     """The Sobol indices as a Markdown table (estimate +- SALib's 95 % bootstrap half-width)."""
     lines = ["| metric | parameter | S1 | ST | groups |", "|---|---|---:|---:|---:|"]
     for row in indices.itertuples():
@@ -174,15 +183,16 @@ def _metric_label(metric: str) -> str:
     return with_unit(metric_title(metric), METRIC_UNITS.get(metric, ""))
 
 
-def _readable_ticks(axis) -> None:
+def _readable_ticks(axis: Axis) -> None:
     """At most five ticks, small or large numbers with a common power of ten (no run-together labels)."""
     from matplotlib.ticker import MaxNLocator
 
     axis.set_major_locator(MaxNLocator(5))
-    axis.get_major_formatter().set_powerlimits((-2, 3))
+    # the default formatter of the linear axes drawn here
+    cast("ScalarFormatter", axis.get_major_formatter()).set_powerlimits((-2, 3))
 
 
-def _panels(ncols: int, *, width: float, height: float, title: str | None = None):
+def _panels(ncols: int, *, width: float, height: float, title: str | None = None) -> tuple[Figure, list[Axes]]:
     from cosim.report.plot import new_figure
 
     fig, axes = new_figure(1, ncols, title=title, width=width, height=height, sharex=False)
@@ -201,11 +211,11 @@ class SweepFigure:
 
     stem: str
     caption: str
-    figure: Any
+    figure: Figure
     dpi: float
 
 
-def failure_kinds(frame) -> Any:
+def failure_kinds(frame: DataFrame) -> Series:
     """Each sample's kind of failure (a Series, ``""`` for a sample that did not fail).
 
     ``failure_kind`` of the isolated runner (``crash``, ``hang``, ``timeout``,
@@ -237,7 +247,7 @@ def failure_kinds(frame) -> Any:
     return pd.Series(out, index=frame.index, dtype=object)
 
 
-def sweep_figures(frame, spec: SweepSpec, *, indices=None) -> list[SweepFigure]:
+def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | None = None) -> list[SweepFigure]:
     """The figures of a sweep (see the module docstring), none written: the ECDFs, each
     metric against each numeric swept parameter, where the failures lie and, given the
     Sobol ``indices`` with rows, their bar chart."""
@@ -318,12 +328,12 @@ def sweep_figures(frame, spec: SweepSpec, *, indices=None) -> list[SweepFigure]:
     return figures
 
 
-def numeric_parameters(frame, spec: SweepSpec) -> list[str]:
+def numeric_parameters(frame: DataFrame, spec: SweepSpec) -> list[str]:
     """The design dimensions whose values are numbers (the ones drawn on an axis)."""
     return [k for k in spec.dimensions if k in frame and np.issubdtype(np.asarray(frame[k]).dtype, np.number)]
 
 
-def _sobol_figure(indices):
+def _sobol_figure(indices: DataFrame) -> Figure:
     metrics = list(dict.fromkeys(indices["metric"]))
     fig, axes = _panels(len(metrics), width=4 * len(metrics), height=3.4)
     for ax, metric in zip(axes, metrics):
