@@ -33,24 +33,31 @@ import copy
 import json
 import math
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+if TYPE_CHECKING:  # nothing of these is copied into the FMU
+    from xml.etree.ElementTree import Element
+
+    from controller.base import Controller
+
 FORM_FILE = "controller_form.json"
 INPUT_NAMES = ("d", "theta", "d_dot", "theta_dot")
 
 
-def _load_form(resources) -> dict:
+def _load_form(resources: str | None) -> dict:
     if resources is None:
         raise RuntimeError("the controller FMU needs its resources folder (controller_form.json)")
     return json.loads((Path(resources) / FORM_FILE).read_text(encoding="utf-8"))
 
 
-def _state_copy(ctrl):
+def _state_copy(ctrl: Controller) -> Controller:
     """A copy of ``ctrl`` that can step without touching ``ctrl``: its mutable arrays and
     containers copied, read-only arrays (the packed gains) shared. Much cheaper per step
     than ``copy.deepcopy``."""
@@ -67,7 +74,7 @@ def _state_copy(ctrl):
 class CartPendulumController(Fmi2Slave):
     """Tracking controller of the cart-pendulum (Chen et al. 2025), exported by cosim."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         form = _load_form(self.resources)
         self.form = form
@@ -94,6 +101,7 @@ class CartPendulumController(Fmi2Slave):
         self.h = float(form["h"])
         self._n_planned = int(form["n_steps"])
         A, B = form["A"], form["B"]
+        self._make: Callable[[], Controller]
         if form["build"] == "state-feedback":
             self._make = lambda: StateFeedbackController(A=A, B=B, H=form["H"], h=self.h, name=form["method"])
         else:
@@ -104,15 +112,15 @@ class CartPendulumController(Fmi2Slave):
             terms=tuple(Sinusoid(**t) for t in form["reference"]["terms"]), offset=form["reference"]["offset"]
         )
         self._reference = ReferenceModel(A, B, signal)
-        self._z_ref = None
-        self._r = None
+        self._z_ref: list[list[float]] | None = None
+        self._r: list[float] | None = None
         self._controller = self._make()
         self.signal_names = tuple(self._controller.signal_names)
 
         self._y = [0.0, 0.0, 0.0, 0.0]
         self._k = 0
         self._dirty = True
-        self._trial = None  # (k, controller advanced past k) from a read before doStep
+        self._trial: tuple[int, Controller] | None = None  # (k, controller advanced past k) from a read before doStep
         self._outputs = {"u": 0.0, **{n: 0.0 for n in self.signal_names}}
         for i, name in enumerate(INPUT_NAMES):
             self.register_variable(
@@ -156,7 +164,7 @@ class CartPendulumController(Fmi2Slave):
         self._y[i] = float(value)
         self._dirty = True
 
-    def _reference_rows(self, k: int):
+    def _reference_rows(self, k: int) -> tuple[list[float], float]:
         if self._z_ref is None or k >= len(self._z_ref):
             # z_r on the grid exactly as the cosim master computes it (one trajectory from t0);
             # past the planned stop, recompute further from t0 (same rows, longer).
@@ -165,9 +173,10 @@ class CartPendulumController(Fmi2Slave):
             self._z_ref = self._reference.trajectory(t0=self.t0, h=self.h, n_steps=n).tolist()
             times = [self.t0 + j * self.h for j in range(n + 1)]
             self._r = self._reference.signal.values(np.asarray(times)).tolist()
+        assert self._r is not None  # set with self._z_ref
         return self._z_ref[k], self._r[k]
 
-    def _advance(self, ctrl, k: int):
+    def _advance(self, ctrl: Controller, k: int) -> tuple[float, list[float]]:
         z, r = self._reference_rows(k)
         y = self._y
         e = np.array([y[0] - z[0], y[1] - z[1], y[2] - z[2], y[3] - z[3]])
@@ -178,7 +187,7 @@ class CartPendulumController(Fmi2Slave):
         signals = [float(v) for v in ctrl.signals()]
         return u, signals
 
-    def _store(self, u, signals) -> None:
+    def _store(self, u: float, signals: Sequence[float]) -> None:
         self._outputs["u"] = u
         for name, value in zip(self.signal_names, signals):
             self._outputs[name] = value
@@ -194,7 +203,7 @@ class CartPendulumController(Fmi2Slave):
         return self._outputs[name]
 
     # ------------------------------------------------------------------ FMI
-    def to_xml(self, model_options=None):
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's model description plus ModelStructure/InitialUnknowns (required
         for outputs computed at initialisation). No ``dependencies`` attribute: every
         output depends on every input (direct feedthrough)."""
@@ -208,7 +217,7 @@ class CartPendulumController(Fmi2Slave):
                 SubElement(initial, "Unknown", attrib={"index": str(i + 1)})
         return root
 
-    def exit_initialization_mode(self):
+    def exit_initialization_mode(self) -> None:
         self._dirty = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
