@@ -13,8 +13,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, ScenarioError, SimulationError
+
+if TYPE_CHECKING:
+    from cosim.loop.pacing import RealtimePacer
+    from cosim.runner import Runner
+    from cosim.scenario import Scenario
 
 # --------------------------------------------------------------------------- cosim run
 
@@ -58,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
 RUN_PRELOAD = ("cosim.run.isolated", "cosim.run.scenario_run", "cosim.run.assemble", "fmpy", "pyarrow.compute")
 
 
-def _scenario_of(args: argparse.Namespace):
+def _scenario_of(args: argparse.Namespace) -> tuple[Scenario, Path, bool | None, tuple[RealtimePacer, ...]]:
     """``(scenario, out_dir, progress, pacers)`` of ``cosim run``'s arguments (bad input raises)."""
     from cosim.loop.pacing import realtime_pacers
     from cosim.package_data import resolve_scenario_argument
@@ -71,7 +77,9 @@ def _scenario_of(args: argparse.Namespace):
     return scenario, out_dir, progress, pacers
 
 
-def _run_isolated(args: argparse.Namespace, scenario, out_dir: Path, progress: bool | None, runner) -> int:
+def _run_isolated(
+    args: argparse.Namespace, scenario: Scenario, out_dir: Path, progress: bool | None, runner: Runner
+) -> int:
     """``cosim run`` in a child process (:func:`cosim.run.isolated.run_isolated`); the progress bar drawn here."""
     from cosim.loop.events import RunInfo, RunOutcome
     from cosim.loop.observers import ProgressBar
@@ -291,7 +299,7 @@ def scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_for_export(args: argparse.Namespace):
+def _load_for_export(args: argparse.Namespace) -> Scenario:
     from cosim.package_data import resolve_scenario_argument
     from cosim.scenario import load_scenario
 

@@ -21,9 +21,16 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cosim.errors import CosimError
 from cosim.version import __version__
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    #: What ``ArgumentParser.add_subparsers`` returns: each command is registered on it.
+    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
 
 #: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
 BROKEN_PIPE_EXIT = 141
@@ -150,7 +157,7 @@ def _add_realtime_arguments(parser: argparse.ArgumentParser) -> None:
 FMI_VERSIONS = (2, 3)
 
 
-def _register_build_fmu(subparsers) -> None:
+def _register_build_fmu(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "build-fmu",
         help="build (or reuse) the CartPendulum FMU; prints its path as the last line",
@@ -170,7 +177,7 @@ def _register_build_fmu(subparsers) -> None:
     parser.set_defaults(handler="cosim.cli.commands:build_fmu")
 
 
-def _register_inspect(subparsers) -> None:
+def _register_inspect(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "inspect",
         help="list an FMU's variables (name, causality, variability, unit, start, description)",
@@ -180,7 +187,7 @@ def _register_inspect(subparsers) -> None:
     parser.set_defaults(handler="cosim.cli.commands:inspect_fmu")
 
 
-def _register_scenarios(subparsers) -> None:
+def _register_scenarios(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "scenarios",
         help="list the shipped scenarios, or print the path of one",
@@ -195,7 +202,7 @@ def _register_scenarios(subparsers) -> None:
 # --------------------------------------------------------------------------- exports (issue 11)
 
 
-def _register_exports(subparsers) -> None:
+def _register_exports(subparsers: _Subparsers) -> None:
     controller = subparsers.add_parser(
         "export-controller",
         help="write the scenario's controller (designed now) and reference model as an FMI 2.0 CS FMU",
@@ -242,7 +249,7 @@ def _add_figure_options(parser: argparse.ArgumentParser, *, default_output: str)
     parser.add_argument("--title", metavar="TEXT", help="figure title")
 
 
-def _register_report_commands(subparsers) -> None:
+def _register_report_commands(subparsers: _Subparsers) -> None:
     plot = subparsers.add_parser(
         "plot",
         help="re-plot the columns of a result folder (units from its metadata)",
@@ -279,7 +286,7 @@ def _register_report_commands(subparsers) -> None:
 # --------------------------------------------------------------------------- run, compare, sweep
 
 
-def _register_run(subparsers) -> None:
+def _register_run(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "run",
         help="run a scenario (TOML) and write timeseries.csv, metadata.json, summary.json, scenario.toml and figures",
@@ -295,7 +302,7 @@ def _register_run(subparsers) -> None:
     parser.set_defaults(handler="cosim.cli.commands:run")
 
 
-def _register_compare(subparsers) -> None:
+def _register_compare(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "compare",
         help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
@@ -329,7 +336,7 @@ def _register_compare(subparsers) -> None:
     parser.set_defaults(handler="cosim.cli.commands:compare")
 
 
-def _register_sweep(subparsers) -> None:
+def _register_sweep(subparsers: _Subparsers) -> None:
     from cosim.sweep.engine import TIMESERIES_CHOICES
     from cosim.sweep.spec import DESIGNS
 

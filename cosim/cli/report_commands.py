@@ -21,9 +21,14 @@ unknown figure format, dpi or width not > 0) exits with code 2.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cosim.errors import CosimError
+
+if TYPE_CHECKING:
+    from cosim.report.folders import RunFolder
 
 
 def _split_paths_and_columns(items: list[str]) -> tuple[list[Path], list[str]]:
@@ -42,14 +47,14 @@ def _split_paths_and_columns(items: list[str]) -> tuple[list[Path], list[str]]:
     return paths, columns
 
 
-def _load_all(paths: list[Path]):
+def _load_all(paths: list[Path]) -> tuple[list[Path], list[RunFolder]]:
     from cosim.report.folders import find_run_folders, load_run_folder
 
     folders = [f for p in paths for f in find_run_folders(p)]
     return folders, [load_run_folder(f) for f in folders]
 
 
-def plot(args) -> int:
+def plot(args: argparse.Namespace) -> int:
     from cosim.report.folders import (
         default_columns,
         find_run_folders,
@@ -86,7 +91,7 @@ def plot(args) -> int:
     return 0
 
 
-def diff(args) -> int:
+def diff(args: argparse.Namespace) -> int:
     from cosim.report.diff import diff_runs, format_differences
     from cosim.report.folders import resolve_columns
     from cosim.report.plot import check_format, labels_of, plot_columns, save_figure_as
@@ -122,7 +127,7 @@ def diff(args) -> int:
     return 0
 
 
-def report(args) -> int:
+def report(args: argparse.Namespace) -> int:
     from cosim.report.folders import is_sweep_folder
 
     figures = False if args.no_figures else None if args.auto_figures else True
