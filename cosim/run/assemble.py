@@ -13,7 +13,7 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,6 +27,10 @@ from cosim.loop.master import Master
 from cosim.plant_fmu.build import default_fmu_path
 from cosim.run.plausibility import check_plausibility, initial_operating_point
 from cosim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from controller.base import Controller
+    from cosim.plant import Plant
 
 
 def _source(scenario: Scenario) -> str:
@@ -73,7 +77,7 @@ def fmu_path(scenario: Scenario) -> Path:
     return Path(default_fmu_path(scenario.plant.fmi))
 
 
-def plant_mapping(scenario: Scenario):
+def plant_mapping(scenario: Scenario) -> PlantMapping:
     """The :class:`cosim.fmi.PlantMapping` of a scenario, its parameters and initial state included.
 
     ``[plant.parameters]`` and ``[plant.initial_state]`` (as start values of the mapped
@@ -93,7 +97,9 @@ def plant_mapping(scenario: Scenario):
     )
 
 
-def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -> tuple[np.ndarray, np.ndarray]:
+def design_model(
+    scenario: Scenario, *, fmu: Path | None = None, mapping: PlantMapping | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The controller's design model (A, B) from parameters, matrices or the FMU itself."""
     design = scenario.design
     A: Any
@@ -110,7 +116,7 @@ def design_model(scenario: Scenario, *, fmu: Path | None = None, mapping=None) -
     return np.asarray(A, dtype=float).reshape(4, 4), np.asarray(B, dtype=float).reshape(4)
 
 
-def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray):
+def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> Controller:
     """The scenario's controller from its ``[controller]`` table (checked on load)."""
     if scenario.controller.method == "fmu":  # a controller FMU in the loop (cosim.fmi.fmu_controller)
         return fmu_controller(scenario, A, B)
@@ -148,7 +154,7 @@ def fmu_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> FmuContr
     return FmuController(fmu, options.get("mapping"), z_ref, t0=sim.start, h=sim.step, source=src)
 
 
-def build_master(scenario: Scenario, plant, controller, A: np.ndarray, B: np.ndarray) -> Master:
+def build_master(scenario: Scenario, plant: Plant, controller: Controller, A: np.ndarray, B: np.ndarray) -> Master:
     """The scenario's master loop around a plant and a controller (reference, disturbance, fault)."""
     sim = scenario.simulation
     return Master(
@@ -164,7 +170,7 @@ def build_master(scenario: Scenario, plant, controller, A: np.ndarray, B: np.nda
     )
 
 
-def plant_provenance(plant) -> dict | None:
+def plant_provenance(plant: Plant) -> dict | None:
     """What a plant says of itself (FMU name, FMI version, SHA-256, interface used); None if nothing.
 
     Read from the plant's ``provenance`` property; a mock plant without one gives None.

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple, TypeVar
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from cosim.results.columns import FINAL_ROW_NOTE, column_metadata
 from cosim.results.writes import write_json, write_text, write_timeseries_csv
 from cosim.run.assemble import RunParts
 from cosim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from controller.base import Controller
 
 _T = TypeVar("_T")
 
@@ -131,7 +134,7 @@ def _package_versions() -> dict[str, str | None]:
     return versions
 
 
-def _controller_report(controller) -> dict | None:
+def _controller_report(controller: Controller | None) -> dict | None:
     if controller is None:
         return None
     try:

@@ -32,7 +32,7 @@ import os
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cosim.errors as _errors
 from cosim.errors import SimulationError
@@ -40,6 +40,9 @@ from cosim.loop.compiled import ensure_kernels_built
 from cosim.results.folder import STAGING_PREFIX, ResultFolder, find_staging
 from cosim.results.streaming import repair_torn_csv
 from cosim.runner import JobFailure, JobResult, Runner
+
+if TYPE_CHECKING:
+    from cosim.runner.child import JobContext
 
 RUN_SCENARIO_HANDLER = "cosim.run.isolated:run_scenario_job"
 
@@ -58,7 +61,7 @@ class IsolatedRunError(SimulationError):
         self.original_class: type[BaseException] | None = None
 
 
-def run_scenario_job(payload: Mapping[str, Any], context) -> dict[str, Any]:
+def run_scenario_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any]:
     """The child's handler: ``payload = {"scenario": Scenario.to_dict(), "out_dir": path, "realtime": None | {...}}``."""
     context.stage("setup")
     _log_fmu_to_stderr()

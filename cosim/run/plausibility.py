@@ -38,11 +38,14 @@ import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cosim.errors import FmuError, MappingError
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
 
 #: The master's signals and their SI units.
 SIGNAL_UNITS: dict[str, str] = {
@@ -125,13 +128,24 @@ def unit_findings(model_description: Any, mapping: Any) -> list[str]:
     return findings
 
 
-def _signal_factors(A_design, B_design, A_fmu, B_fmu):
+#: An entry compared: ``(i, j, same sign, label, design value, FMU value)`` of signals i and j.
+_Entry = tuple[int, int, bool, str, float, float]
+#: An entry zero in one model only: ``(label, design value, FMU value, i, j)``.
+_Structural = tuple[str, float, float, int, int]
+
+
+def _signal_factors(
+    A_design: np.ndarray, B_design: np.ndarray, A_fmu: np.ndarray, B_fmu: np.ndarray
+) -> tuple[list[str], np.ndarray, list[int], list[_Entry], list[_Structural]]:
     """Per-signal factors (4 outputs, then the input) explaining A_fmu, B_fmu from the design model."""
     names = [*STATE_SIGNALS, "u"]
     top = max(np.abs(A_design).max(), np.abs(B_design).max(), 1e-300)
-    rows, rhs, signs, structural = [], [], [], []
+    rows: list[np.ndarray] = []
+    rhs: list[float] = []
+    signs: list[_Entry] = []
+    structural: list[_Structural] = []
 
-    def entry(label, design, fmu, i, j, plus):
+    def entry(label: str, design: float, fmu: float, i: int, j: int, plus: bool) -> None:
         # entries below 1e-3 of the largest are coupling terms of the operating point
         # (cos theta, theta_dot^2 sin theta), not structure: compared only when both are there
         small_design, small_fmu = abs(design) <= 1e-3 * top, abs(fmu) <= 1e-3 * top
@@ -186,7 +200,9 @@ def _signal_factors(A_design, B_design, A_fmu, B_fmu):
     return names, np.exp(logs), sign, signs, structural
 
 
-def model_findings(A_design, B_design, A_fmu, B_fmu) -> list[str]:
+def model_findings(
+    A_design: npt.ArrayLike, B_design: npt.ArrayLike, A_fmu: npt.ArrayLike, B_fmu: npt.ArrayLike
+) -> list[str]:
     """Each signal whose sign or scale in the mapped FMU disagrees with the design model."""
     A_design, A_fmu = np.asarray(A_design, float).reshape(4, 4), np.asarray(A_fmu, float).reshape(4, 4)
     B_design, B_fmu = np.asarray(B_design, float).reshape(4), np.asarray(B_fmu, float).reshape(4)
@@ -219,8 +235,8 @@ def model_findings(A_design, B_design, A_fmu, B_fmu) -> list[str]:
 def check_plausibility(
     fmu_path: str | Path,
     mapping: Any,
-    A_design,
-    B_design,
+    A_design: npt.ArrayLike,
+    B_design: npt.ArrayLike,
     *,
     mode: str = "refuse",
     operating_point: Sequence[float] | None = None,

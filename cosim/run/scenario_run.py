@@ -30,7 +30,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -43,6 +43,9 @@ from cosim.results.writes import write_json
 from cosim.run.assemble import RunParts, assemble
 from cosim.run.files import NO_TIMESERIES_NOTE, FinishedRun, utc_now, write_result_folder
 from cosim.scenario import Scenario, validate_scenario
+
+if TYPE_CHECKING:
+    from pandas import DataFrame
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ class RunResult:
     files: tuple[Path, ...]
     result: np.ndarray
 
-    def dataframe(self):
+    def dataframe(self) -> DataFrame:
         """The recorded rows as a :class:`pandas.DataFrame` (columns as in timeseries.csv)."""
         import pandas as pd
 
