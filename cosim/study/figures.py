@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cosim.report.bars import BarRow, label_colors, metrics_bar_figure
 from cosim.report.plot import save_figure_as
@@ -23,8 +24,11 @@ from cosim.results.folder import read_status
 from cosim.study.methods import COMPARISON_METHODS
 from cosim.study.records import RunRecord
 
+if TYPE_CHECKING:
+    from pandas import DataFrame
 
-def _read_columns(record: RunRecord, columns: Sequence[str]):
+
+def _read_columns(record: RunRecord, columns: Sequence[str]) -> DataFrame | None:
     path = Path(record.run_dir) / "timeseries.csv"
     if not path.is_file():
         return None
