@@ -68,7 +68,14 @@ def library_path(name: str, sources: Sequence[Path]) -> Path:
     """Where the library ``name`` of ``sources`` is (or will be) built: ``<cache>/<name>-<key>/lib<name>.so``."""
     command = _compiler()
     digest = hashlib.sha256()
-    for part in (*CFLAGS, *_LINK, shlex.join(command), _compiler_version(command), platform.system(), platform.machine()):
+    for part in (
+        *CFLAGS,
+        *_LINK,
+        shlex.join(command),
+        _compiler_version(command),
+        platform.system(),
+        platform.machine(),
+    ):
         digest.update(part.encode() + b"\0")
     for source in sorted(sources, key=lambda p: p.name):
         digest.update(source.name.encode() + b"\0" + source.read_bytes() + b"\0")

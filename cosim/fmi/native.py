@@ -236,4 +236,3 @@ class NativeStepInterface:
         plant = self._plant
         plant.check_outputs(float(self.time_cell[0]), status)
         return plant.outputs()
-

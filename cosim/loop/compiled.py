@@ -69,12 +69,11 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
 from controller.native import load as controller_core
+
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
-from cosim.loop.columns import BASE_COLUMNS
-from cosim.loop.events import Observer
+from cosim.loop.events import Observer, RowsObserver
 from cosim.loop.kernel import BlockRecord, ControllerRecord, PlantRecord, SignalsRecord, kernel_library
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
@@ -238,7 +237,7 @@ class CompiledLoop:
         r_values: np.ndarray,
         fault: ActuatorFaultEvaluator,
         disturbance: DisturbanceGenerator,
-        observers: Sequence[Observer],
+        observers: Sequence[RowsObserver],
     ) -> None:
         """Run rows 0 .. n_steps from the outputs ``y`` at t0 (controller already reset)."""
         native = self.native
@@ -269,12 +268,16 @@ class CompiledLoop:
         return record
 
     def _run(
-        self, y: np.ndarray, signals: SignalsRecord, disturbance: DisturbanceGenerator, observers: Sequence[Observer]
+        self,
+        y: np.ndarray,
+        signals: SignalsRecord,
+        disturbance: DisturbanceGenerator,
+        observers: Sequence[RowsObserver],
     ) -> None:
         master = self.master
         t0, h, n_steps = master.t0, master.h, master.n_steps
         native = self.native
-        on_rows = [obs.on_rows for obs in observers]  # type: ignore[attr-defined]
+        on_rows = [obs.on_rows for obs in observers]
         block_rows = kernel_block_rows(observers)
         progress_ints, progress_times, progress_stage = kernel_progress(observers)
         n_cols = len(master.columns)

@@ -10,7 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-__all__ = ["Observer", "RunInfo", "RunOutcome"]
+import numpy as np
+
+__all__ = ["Observer", "RowsObserver", "RunInfo", "RunOutcome"]
 
 
 @dataclass(frozen=True)
@@ -52,3 +54,13 @@ class Observer(Protocol):
     def on_step(self, k: int, row: list[float]) -> None: ...
 
     def on_finish(self, outcome: RunOutcome) -> None: ...
+
+
+class RowsObserver(Observer, Protocol):
+    """An observer the compiled loop can run: it also takes blocks of rows.
+
+    ``on_rows(k0, block)`` gets rows k0 .. k0 + len(block) - 1 at once, a view valid
+    during the call (see :mod:`cosim.loop.compiled`).
+    """
+
+    def on_rows(self, k0: int, block: np.ndarray) -> None: ...

@@ -48,6 +48,7 @@ import math
 import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -64,10 +65,10 @@ from cosim.loop.blocks import (
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.columns import controller_columns, result_columns
 from cosim.loop.compiled import CompiledLoop, compiled_form
-from cosim.loop.events import Observer, RunInfo, RunOutcome
+from cosim.loop.events import Observer, RowsObserver, RunInfo, RunOutcome
 from cosim.loop.hardware import Hardware, HardwareChain
 from cosim.loop.sizing import check_run_fits
-from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
 
 _REF_CHUNK = 4096
 
@@ -116,8 +117,8 @@ class Master:
 
     def __init__(
         self,
-        plant,
-        controller,
+        plant: Plant,
+        controller: Controller,
         reference: ReferenceModel,
         *,
         t0: float,
@@ -232,7 +233,8 @@ class Master:
                     r_values=signals.r_values,
                     fault=signals.fault,
                     disturbance=signals.disturbance,
-                    observers=observers,
+                    # compiled_form offers this loop only when every observer has on_rows
+                    observers=cast("Sequence[RowsObserver]", observers),
                 )
                 position.rows_done = compiled.rows_done
             else:
