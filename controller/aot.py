@@ -54,11 +54,13 @@ import sys
 import sysconfig
 import tempfile
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import Any
+
+from controller.build_cache import DISTRIBUTION, add_prebuilt_dir, exclusive_lock, prebuilt_dirs, user_cache_dir
 
 __all__ = [
     "AotBuildError",
@@ -67,6 +69,7 @@ __all__ = [
     "build_dir",
     "exclusive_lock",
     "parse_kernel_type",
+    "prebuilt_dirs",
     "user_cache_dir",
 ]
 
@@ -74,7 +77,6 @@ __all__ = [
 BACKEND_VARIABLE = "COSIM_KERNELS"
 #: Overrides where the modules are built.
 BUILD_DIR_VARIABLE = "COSIM_KERNEL_BUILD_DIR"
-_DISTRIBUTION = "cartpendulum-cosim"
 #: Builds of one module kept in the build folder (the newest, by the time they were made).
 KEPT_BUILDS = 3
 _LOG_TAIL_LINES = 30
@@ -87,44 +89,12 @@ def build_dir() -> Path:
         return Path(override).expanduser().resolve()
     root = Path(__file__).resolve().parents[1]
     try:
-        in_checkout = f'name = "{_DISTRIBUTION}"' in (root / "pyproject.toml").read_text(encoding="utf-8")
+        in_checkout = f'name = "{DISTRIBUTION}"' in (root / "pyproject.toml").read_text(encoding="utf-8")
     except OSError:
         in_checkout = False
     if in_checkout:
         return root / "build" / "kernels"
     return user_cache_dir() / "kernels"
-
-
-#: Folders searched for ready builds before :func:`build_dir` (:func:`add_prebuilt_dir`).
-_PREBUILT_DIRS: list[Path] = []
-
-
-def add_prebuilt_dir(folder: str | os.PathLike) -> None:
-    """Search ``folder`` for ready builds (``<name>-<key>/<file>``, as in :func:`build_dir`)
-    before :func:`build_dir`; nothing is ever built or removed there.
-
-    A build is used only where its key matches: the same sources, Python, platform and
-    numba. An exported controller FMU carries the build of the machine it was exported
-    on (:mod:`cosim.export.controller_fmu`), so a target that matches neither builds
-    (a C compiler and up to a minute, inside the importer's first instantiation) nor
-    compiles by JIT; one that does not match builds or falls back as before, and so
-    does one where the ready build does not load (a warning says why).
-    """
-    path = Path(folder)
-    if path not in _PREBUILT_DIRS:
-        _PREBUILT_DIRS.append(path)
-
-
-def user_cache_dir() -> Path:
-    """The distribution's user cache (``$XDG_CACHE_HOME/cartpendulum-cosim``, ``%LOCALAPPDATA%``
-    on Windows, ``~/Library/Caches`` on macOS); also where installed FMU builds go."""
-    if platform.system() == "Windows":
-        base = os.environ.get("LOCALAPPDATA") or str(Path.home() / "AppData" / "Local")
-    elif platform.system() == "Darwin":
-        base = str(Path.home() / "Library" / "Caches")
-    else:
-        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / _DISTRIBUTION
 
 
 def _module_file(name: str) -> Path:
@@ -182,7 +152,7 @@ class AotModule:
     def prebuilt_path(self, path: Path | None = None) -> Path | None:
         """This build (:meth:`path`, or ``path``) in a folder of :func:`add_prebuilt_dir`, if one holds it."""
         path = self.path() if path is None else path
-        for folder in _PREBUILT_DIRS:
+        for folder in prebuilt_dirs():
             candidate = folder / path.parent.name / path.name
             if candidate.is_file():
                 return candidate
@@ -380,20 +350,3 @@ def _import_extension(name: str, path: Path) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     loader.exec_module(module)
     return module
-
-
-@contextlib.contextmanager
-def exclusive_lock(lock_path: Path) -> Iterator[None]:
-    """Hold an exclusive advisory lock on ``lock_path`` (no-op where fcntl is missing);
-    also what serialises FMU builds (:mod:`cosim.plant_fmu.build`)."""
-    try:
-        import fcntl
-    except ImportError:  # Windows: builds are not serialised
-        yield
-        return
-    with lock_path.open("a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)

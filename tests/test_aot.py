@@ -165,8 +165,9 @@ def test_a_prebuilt_folder_is_used_only_for_a_build_of_the_same_key(tmp_path, mo
     import shutil
 
     import controller.aot as aot
+    import controller.build_cache as build_cache
 
-    monkeypatch.setattr(aot, "_PREBUILT_DIRS", [])
+    monkeypatch.setattr(build_cache, "_PREBUILT_DIRS", [])
     built = CONTROLLER_KERNELS.path()
     other = tmp_path / "other"  # a build of other sources (another key): never used
     (other / f"{CONTROLLER_KERNELS.name}-0000000000000000").mkdir(parents=True)
@@ -178,7 +179,7 @@ def test_a_prebuilt_folder_is_used_only_for_a_build_of_the_same_key(tmp_path, mo
     shutil.copy2(built, same / built.parent.name / built.name)
     aot.add_prebuilt_dir(same)
     aot.add_prebuilt_dir(same)  # once is enough
-    assert aot._PREBUILT_DIRS == [other, same]
+    assert aot.prebuilt_dirs() == [other, same]
     assert CONTROLLER_KERNELS.prebuilt_path() == same / built.parent.name / built.name
 
 
