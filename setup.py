@@ -1,6 +1,8 @@
 """Packaging glue that pyproject.toml cannot express: the data-only packages.
 
-The FMU sources (``fmu/``) and the shipped scenarios (``scenarios/``) stay at the top of
+The controller's C core (``controller/csrc``) is package data, compiled on first use
+(:mod:`controller.native_build`). The FMU sources (``fmu/``) and the shipped scenarios
+(``scenarios/``) stay at the top of
 the repository, one copy each; ``package_dir`` installs them as the packages
 ``cosim.fmu_sources`` and ``cosim.scenarios`` (see ``cosim/package_data.py``). The code
 packages are found as usual, so a new subpackage of ``cosim`` needs no change here.
@@ -17,6 +19,7 @@ setup(
     package_data={
         "": ["*.toml", "*.json"],
         "cosim": ["py.typed"],
+        "controller": ["csrc/*.c", "csrc/*.h"],
         "cosim.fmu_sources": ["CMakeLists.txt", "variables.toml", "CartPendulum.mo", "README.md", "src/*.c", "src/*.h"],
         "cosim.scenarios": ["*.toml"],
     },

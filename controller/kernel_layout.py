@@ -1,9 +1,14 @@
-"""Where the proposed controller's kernel keeps each quantity: offsets into ``par``,
+"""Where the proposed controller's numba kernel keeps each quantity: offsets into ``par``,
 ``state`` and the signal vector, and the sign-function codes.
 
-Apart from :mod:`controller.kernels` (numba source) so that the Python side that packs
-and reads these arrays (:mod:`controller.proposed`) needs no numba when the kernels
-come ahead-of-time compiled (:mod:`controller.aot`).
+A copy, for numba (which freezes module-level integers into the compiled code), of the
+``CC_PROPOSED_*`` and ``CC_SIGN_*`` entries of ``controller/csrc/ccore_layout.h``, the
+one source of the layout: ``P_A`` here is ``CC_PROPOSED_P_A`` there. The C core and the
+numba kernel work on the same arrays (the compiled loop runs :func:`controller.kernels.proposed_step`
+on the arrays of a :class:`controller.proposed.ProposedController` stepped in C), and
+tests/test_controller_core.py checks that every value here agrees with the header.
+
+Apart from :mod:`controller.kernels` (numba source) so that it imports without numba.
 """
 
 from controller.aot import AotModule
@@ -47,7 +52,8 @@ P_ETA = 76
 P_H_STEP = 77  # communication step h (s)
 P_DEADZONE = 78  # eps / (zeta - 1) of eq. (47)-(48)
 P_UMAX = 79  # output saturation u_max (N); inf = none (anti-windup of the integral surface)
-PAR_SIZE = 80
+P_EPS_R0 = 80  # eps_r_hat(0) of the variant (read by the C core's reset only)
+PAR_SIZE = 81
 
 # --- layout of ``state`` -------------------------------------------------------------
 S_EF = 0  # e_f, 4
@@ -72,6 +78,7 @@ G_US = 8
 G_GAMMA_NORM = 9
 G_LMIN = 10
 G_EPS_R = 11  # variant only
+SIG_SIZE = 12
 
 # --- the compiled module -------------------------------------------------------------
 #: :mod:`controller.kernels` compiled ahead of time; ``.load()``
