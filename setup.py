@@ -2,8 +2,8 @@
 
 The controller's C core (``controller/csrc``) is package data, compiled on first use
 (:mod:`controller.native_build`). The FMU sources (``fmu/``) and the shipped scenarios
-(``scenarios/``) stay at the top of
-the repository, one copy each; ``package_dir`` installs them as the packages
+(``scenarios/``) stay at the top of the repository, one copy each; ``package_dir``
+installs them as the packages
 ``cosim.fmu_sources`` and ``cosim.scenarios`` (see ``cosim/package_data.py``). The code
 packages are found as usual, so a new subpackage of ``cosim`` needs no change here.
 Everything else is in ``pyproject.toml``.
