@@ -2,6 +2,10 @@
 
 None of them has an estimator. They exist so the comparison study can run every method
 on the same plant and scenarios (scenarios.md, "The paper's Table 2").
+
+Each steps through the C core by default (``core="c"``: ``cc_linear_step``,
+``cc_smc_step`` of ``controller/csrc``, via :mod:`controller.native`) or through the
+readable numpy reference (``core="python"``: :mod:`controller.core_python`).
 """
 
 from __future__ import annotations
@@ -10,12 +14,24 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from controller import core_layout as CL
+from controller.core_python import LinearPython, SlidingModePython
 from controller.design import as_system
 from controller.design_classical import sliding_poles
 from controller.errors import ControllerConfigError, DesignError
+from controller.native import NativeController
 from controller.params import SignFunction, _frozen_array, _positive, validate_hurwitz
-from controller.proposed import _as_error_vector, _poles_to_json
+from controller.proposed import _FLOAT64, Core, _as_error_vector, _independent_copy, _poles_to_json, check_core
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def _error_vector(e: Any) -> FloatArray:
+    if type(e) is np.ndarray and e.dtype is _FLOAT64 and e.shape == (4,) and e.flags.c_contiguous:
+        return e
+    return _as_error_vector("e", e)
 
 
 class StateFeedbackController:
@@ -33,6 +49,8 @@ class StateFeedbackController:
         ``"state-feedback"`` or ``"lqr"``.
     design : dict, optional
         JSON-serialisable facts about how ``H`` was obtained, copied into ``report()``.
+    core : {"c", "python"}
+        Step in the C core (default) or in the numpy reference.
     """
 
     signal_names: tuple[str, ...] = ("u_n",)
@@ -40,7 +58,15 @@ class StateFeedbackController:
     signal_info: dict[str, tuple[str, str]] = {"u_n": ("N", "the whole control force u_k = H e_k")}
 
     def __init__(
-        self, *, A: Any, B: Any, H: Any, h: float, name: str = "state-feedback", design: dict | None = None
+        self,
+        *,
+        A: Any,
+        B: Any,
+        H: Any,
+        h: float,
+        name: str = "state-feedback",
+        design: dict[str, Any] | None = None,
+        core: Core = "c",
     ) -> None:
         try:
             A_arr, B_arr = as_system(A, B)
@@ -50,26 +76,35 @@ class StateFeedbackController:
         self._poles = validate_hurwitz(name, A_arr, B_arr, self.H)
         self.h = _positive(name, "h", h)
         self.name = name
+        self.core: Core = check_core(name, core)
         self._design = dict(design or {})
-        self._gains = tuple(float(x) for x in self.H)
-        self._u = 0.0
+        if self.H.shape != (4,):
+            raise ControllerConfigError(f"{name}: the controller is written for 4 error states, H has {self.H.shape}")
+        self._core: NativeController | LinearPython
+        if self.core == "c":  # loads (or builds) the library on first use
+            par = np.zeros(CL.LINEAR_PAR_SIZE)
+            par[CL.LINEAR_P_H : CL.LINEAR_P_H + 4] = self.H
+            self._core = NativeController("linear", par, n_signals=1)
+        else:
+            self._core = LinearPython(self.H)
+
+    def __copy__(self) -> StateFeedbackController:
+        """A controller that steps independently of this one (its own record)."""
+        return _independent_copy(self)
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
-        """Nothing to reset but the last output; ``e0`` is checked for shape."""
-        _as_error_vector("e0", e0)
-        self._u = 0.0
+        """Nothing to reset but the last output; ``e0`` (4,) is checked for shape, ``t0`` in s."""
+        self._core.reset(_as_error_vector("e0", e0), t0)
 
     def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
-        """Return ``u = H e`` (N)."""
-        h0, h1, h2, h3 = self._gains
-        self._u = h0 * e[0] + h1 * e[1] + h2 * e[2] + h3 * e[3]
-        return self._u
+        """Return ``u = H e`` (N) for the error ``e`` (4,) at ``t`` (s)."""
+        return self._core.step(_error_vector(e), r)
 
     def signals(self) -> np.ndarray:
-        """``[u_n]`` of the last step."""
-        return np.array([self._u])
+        """``[u_n]`` (N) of the last step."""
+        return self._core.sig.copy()
 
-    def report(self) -> dict:
+    def report(self) -> dict[str, Any]:
         """Gains and closed-loop poles."""
         return {
             "method": self.name,
@@ -148,6 +183,12 @@ class SlidingModeController:
     disturbance ``d``. ``sigma(0) = E e(0)`` is generally non-zero: the error first
     travels to the surface (the reaching phase the integral surface of eq. 33 avoids),
     then slides with the poles of :func:`controller.design_classical.sliding_poles`. No estimator.
+
+    Parameters
+    ----------
+    params : SlidingModeParams
+    core : {"c", "python"}
+        Step in the C core (default) or in the numpy reference.
     """
 
     signal_names: tuple[str, ...] = ("sigma", "u_eq", "u_sw")
@@ -162,48 +203,54 @@ class SlidingModeController:
         "u_sw": ("N", "reaching/switching term -(E B)^-1 (k_r sigma_k + k_s sg(sigma_k))"),
     }
 
-    def __init__(self, params: SlidingModeParams) -> None:
+    def __init__(self, params: SlidingModeParams, *, core: Core = "c") -> None:
         if not isinstance(params, SlidingModeParams):
             raise ControllerConfigError(f"SlidingModeController needs a SlidingModeParams, got {type(params).__name__}")
         self.params = params
         self.name = "smc"
-        Phi = float(params.E @ params.B)
-        self._E = tuple(float(x) for x in params.E)
-        self._EA_over_Phi = tuple(float(x) for x in (params.E @ params.A) / Phi)
-        self._inv_Phi = 1.0 / Phi
-        sign = params.sign
-        # the compiled sg the proposed law uses (loaded here: validating a scenario loads no kernels)
-        self._sign_args = (int(sign.code), float(sign.b), float(sign.eps))
-        from controller.kernel_layout import CONTROLLER_KERNELS
+        self.core: Core = check_core("SlidingModeController", core)
+        if params.A.shape != (4, 4):
+            raise ControllerConfigError(f"smc: the controller is written for 4 error states, A has {params.A.shape}")
+        self._core: NativeController | SlidingModePython
+        if self.core == "c":  # loads (or builds) the library on first use
+            Phi = float(params.E @ params.B)
+            par = np.zeros(CL.SMC_PAR_SIZE)
+            par[CL.SMC_P_E : CL.SMC_P_E + 4] = params.E
+            par[CL.SMC_P_EA : CL.SMC_P_EA + 4] = (params.E @ params.A) / Phi
+            par[CL.SMC_P_INV_PHI] = 1.0 / Phi
+            par[CL.SMC_P_KR] = params.reaching_rate
+            par[CL.SMC_P_KS] = params.switching_gain
+            par[CL.SMC_P_SIGN_KIND] = params.sign.code
+            par[CL.SMC_P_SIGN_B] = params.sign.b
+            par[CL.SMC_P_SIGN_EPS] = params.sign.eps
+            self._core = NativeController("smc", par, n_signals=3)
+        else:
+            self._core = SlidingModePython(
+                A=params.A,
+                B=params.B,
+                E=params.E,
+                reaching_rate=params.reaching_rate,
+                switching_gain=params.switching_gain,
+                sign=params.sign,
+            )
 
-        self._smooth_sign = CONTROLLER_KERNELS.load().smooth_sign
-        self._sig = np.zeros(3)
+    def __copy__(self) -> SlidingModeController:
+        """A controller that steps independently of this one (its own record)."""
+        return _independent_copy(self)
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
-        """Nothing to reset but the record; ``e0`` is checked for shape."""
-        _as_error_vector("e0", e0)
-        self._sig[:] = 0.0
+        """Nothing to reset but the record; ``e0`` (4,) is checked for shape, ``t0`` in s."""
+        self._core.reset(_as_error_vector("e0", e0), t0)
 
     def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
-        """Return ``u = u_eq + u_sw`` (N)."""
-        E0, E1, E2, E3 = self._E
-        c0, c1, c2, c3 = self._EA_over_Phi
-        sigma = E0 * e[0] + E1 * e[1] + E2 * e[2] + E3 * e[3]
-        u_eq = -(c0 * e[0] + c1 * e[1] + c2 * e[2] + c3 * e[3])
-        p = self.params
-        u_sw = -self._inv_Phi * (
-            p.reaching_rate * sigma + p.switching_gain * self._smooth_sign(sigma, *self._sign_args)
-        )
-        self._sig[0] = sigma
-        self._sig[1] = u_eq
-        self._sig[2] = u_sw
-        return u_eq + u_sw
+        """Return ``u = u_eq + u_sw`` (N) for the error ``e`` (4,) at ``t`` (s)."""
+        return self._core.step(_error_vector(e), r)
 
     def signals(self) -> np.ndarray:
-        """``[sigma, u_eq, u_sw]`` of the last step."""
-        return self._sig.copy()
+        """``[sigma, u_eq, u_sw]`` (N.s, N, N) of the last step."""
+        return self._core.sig.copy()
 
-    def report(self) -> dict:
+    def report(self) -> dict[str, Any]:
         """Surface, reaching-law gains and sliding poles."""
         p = self.params
         return {

@@ -10,7 +10,9 @@ arrays for a library built from another layout.
 :class:`NativeController` is one controller's arrays (``par``, ``state``, ``sig``, laid
 out as ``controller/csrc/ccore_layout.h`` says) with the kind's C reset and step; its
 :meth:`~NativeController.step` calls the C function with argument objects built once,
-so a step costs the ctypes call and one 4-element copy. :class:`NativeReferenceModel`
+so a step costs the ctypes call and one 4-element copy; a copy (``copy.copy``,
+``copy.deepcopy``, pickling) is an independent controller in the same state, with its
+own arrays and argument objects. :class:`NativeReferenceModel`
 is the reference model's exact step (``cc_reference_step``).
 
 The C functions check nothing: the arrays handed to them must be C-contiguous float64
@@ -267,6 +269,24 @@ class NativeController:
         step.restype = _DOUBLE
         self._step = step
 
+    def copy(self) -> NativeController:
+        """An independent controller in the same state: ``state`` and ``sig`` copied,
+        ``par`` and the library shared, its own argument objects."""
+        twin = NativeController(self.kind, self.par, n_signals=len(self.sig), library=self.library)
+        twin.state[...] = self.state
+        twin.sig[...] = self.sig
+        return twin
+
+    def __copy__(self) -> NativeController:
+        return self.copy()
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> NativeController:
+        return self.copy()
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle as its arrays; the other process loads its own library."""
+        return (_rebuild, (self.kind, np.array(self.par), len(self.sig), self.state.copy(), self.sig.copy()))
+
     def reset(self, e0: FloatArray, t0: float = 0.0) -> None:
         """``cc_<kind>_reset`` with the error ``e0`` (4,) at ``t0`` (s)."""
         self._e[...] = e0
@@ -277,6 +297,13 @@ class NativeController:
         self._e[...] = e
         self._r.value = r
         return self._step(self._p_par, self._p_state, self._p_e, self._r, self._p_sig)
+
+
+def _rebuild(kind: Kind, par: FloatArray, n_signals: int, state: FloatArray, sig: FloatArray) -> NativeController:
+    controller = NativeController(kind, par, n_signals=n_signals)
+    controller.state[...] = state
+    controller.sig[...] = sig
+    return controller
 
 
 class NativeReferenceModel:

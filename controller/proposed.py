@@ -54,29 +54,61 @@ Options for the comparison study: ``estimator.enabled = False`` (no ``u_d``),
 
 The reference ``r`` and time ``t`` are not used: the controller is time-invariant and
 has no feed-forward (controller.md, "Signals").
+
+Two implementations of the same arithmetic (keyword ``core``)
+--------------------------------------------------------------
+``core="c"`` (default): the C core, ``cc_proposed_step`` of ``controller/csrc``, called
+through ctypes (:mod:`controller.native`) on the packed arrays ``par``/``state``/``sig``
+(layout: ``controller/csrc/ccore_layout.h``). Its operations are those of the numba kernel
+:func:`controller.kernels.proposed_step` in the same order, so the compiled loop, which
+runs that kernel on :meth:`ProposedController.kernel_arrays`, continues the same bits.
+``core="python"``: :class:`controller.core_python.ProposedPython`, the readable numpy
+transcription of controller.md that the C core is tested against (to 1e-12); it has
+no compiled form (:meth:`ProposedController.kernel_arrays` returns None).
 """
 
 from __future__ import annotations
 
+import copy
 import math
-from typing import Any
+from typing import Any, Literal, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
-from controller import kernel_layout as L
+from controller import core_layout as CL
+from controller.core_python import ProposedPython
 from controller.design import closed_loop_poles, finite_array
-from controller.design_fixed_time import fixed_time_bound
+from controller.design_fixed_time import FixedTimeBound, fixed_time_bound
 from controller.errors import ControllerConfigError
+from controller.native import NativeController  # (the library itself is loaded on first use)
 from controller.params import ProposedParams
 
 _FLOAT64 = np.dtype(np.float64)
+FloatArray = npt.NDArray[np.float64]
+#: The implementations a controller can step with (keyword ``core``).
+Core = Literal["c", "python"]
+CORES: tuple[str, ...] = ("c", "python")
 
 
-def _kernels():
-    """The compiled kernel functions (:data:`controller.kernel_layout.CONTROLLER_KERNELS`),
-    loaded on first use: validating a scenario imports this module (the method table)
-    and should not load them (the isolated run's parent)."""
-    return L.CONTROLLER_KERNELS.load()
+def check_core(owner: str, core: Any) -> Core:
+    """Return ``core`` if it names an implementation (:data:`CORES`), else raise ControllerConfigError."""
+    if core == "c":
+        return "c"
+    if core == "python":
+        return "python"
+    raise ControllerConfigError(f"{owner}: core must be one of {list(CORES)}, got {core!r}")
+
+
+_Owner = TypeVar("_Owner")
+
+
+def _independent_copy(controller: _Owner) -> _Owner:
+    """A shallow copy of ``controller`` whose ``_core`` (arrays, states) is its own."""
+    twin = object.__new__(type(controller))
+    twin.__dict__.update(vars(controller))
+    twin._core = copy.deepcopy(vars(controller)["_core"])  # type: ignore[attr-defined]
+    return twin
 
 
 def _as_error_vector(name: str, value: Any) -> np.ndarray:
@@ -123,6 +155,69 @@ PROPOSED_SIGNAL_INFO: dict[str, tuple[str, str]] = {
 }
 
 
+#: Where each signal lives in the C core's signal vector (``CC_PROPOSED_G_*``): the
+#: order of ``signal_names`` follows it.
+PROPOSED_SIGNAL_OFFSETS: dict[str, int] = {
+    "s": CL.PROPOSED_G_S,
+    "xi_hat": CL.PROPOSED_G_XI,
+    **{f"w_hat_{i + 1}": CL.PROPOSED_G_W + i for i in range(4)},
+    "u_n": CL.PROPOSED_G_UN,
+    "u_d": CL.PROPOSED_G_UD,
+    "u_s": CL.PROPOSED_G_US,
+    "gamma_norm": CL.PROPOSED_G_GAMMA_NORM,
+    "lambda_min_P": CL.PROPOSED_G_LMIN,
+    "eps_r_hat": CL.PROPOSED_G_EPS_R,
+}
+
+
+def pack_proposed(p: ProposedParams) -> FloatArray:
+    """The C core's parameter vector ``par`` (``CC_PROPOSED_P_*``) for ``p``, read-only.
+
+    Derived constants are formed here once: ``1/(2 sigma_i^2)``, ``E (A + B H)``,
+    ``Phi = E B``, ``k_f = exp(-h/tau)``, ``k_r = exp(-rho h)``, ``g_r = (1 - k_r)/rho``,
+    ``||B||^2`` and the dead zone ``eps / (zeta - 1)``; switched-off terms get a zero gain.
+    """
+    par = np.zeros(CL.PROPOSED_PAR_SIZE)
+    par[CL.PROPOSED_P_A : CL.PROPOSED_P_A + 16] = p.A.reshape(16)
+    par[CL.PROPOSED_P_B : CL.PROPOSED_P_B + 4] = p.B
+    par[CL.PROPOSED_P_H : CL.PROPOSED_P_H + 4] = p.H
+    par[CL.PROPOSED_P_E : CL.PROPOSED_P_E + 4] = p.E
+    par[CL.PROPOSED_P_CENTRES : CL.PROPOSED_P_CENTRES + 16] = p.rbf.centres.reshape(16)
+    par[CL.PROPOSED_P_INV2S2 : CL.PROPOSED_P_INV2S2 + 4] = 1.0 / (2.0 * p.rbf.widths**2)
+    par[CL.PROPOSED_P_LAMBDA : CL.PROPOSED_P_LAMBDA + 4] = p.estimator.Lambda
+    par[CL.PROPOSED_P_EAH : CL.PROPOSED_P_EAH + 4] = p.E @ (p.A + np.outer(p.B, p.H))
+    par[CL.PROPOSED_P_PHI] = p.Phi
+    fixed = 1.0 if p.fixed_time_terms else 0.0
+    par[CL.PROPOSED_P_A1] = p.a1
+    par[CL.PROPOSED_P_A2] = p.a2
+    par[CL.PROPOSED_P_A3] = p.a3 * fixed
+    par[CL.PROPOSED_P_A4] = p.a4 * fixed
+    par[CL.PROPOSED_P_EPS] = p.eps
+    par[CL.PROPOSED_P_TAU] = p.estimator.tau
+    par[CL.PROPOSED_P_KF] = math.exp(-p.h / p.estimator.tau)
+    # exact step of M' = -rho M + F with F held: M_(k+1) = k_r M_k + g_r F_k
+    par[CL.PROPOSED_P_KR] = math.exp(-p.estimator.rho * p.h)
+    par[CL.PROPOSED_P_GR] = -math.expm1(-p.estimator.rho * p.h) / p.estimator.rho
+    par[CL.PROPOSED_P_NB2] = float(p.B @ p.B)
+    par[CL.PROPOSED_P_MU] = p.estimator.mu
+    estimator_fixed = 1.0 if p.estimator_fixed_time_terms else 0.0
+    par[CL.PROPOSED_P_MU_CUBIC] = p.estimator.mu * estimator_fixed
+    par[CL.PROPOSED_P_MU0] = p.estimator.mu0 * estimator_fixed
+    par[CL.PROPOSED_P_SIGN_KIND] = p.sign.code
+    par[CL.PROPOSED_P_SIGN_B] = p.sign.b
+    par[CL.PROPOSED_P_SIGN_EPS] = p.sign.eps
+    par[CL.PROPOSED_P_ESTIMATOR] = 1.0 if p.estimator.enabled else 0.0
+    par[CL.PROPOSED_P_VARIANT] = 1.0 if p.adaptive_bound else 0.0
+    par[CL.PROPOSED_P_ZETA] = p.zeta
+    par[CL.PROPOSED_P_ETA] = p.eta
+    par[CL.PROPOSED_P_H_STEP] = p.h
+    par[CL.PROPOSED_P_DEADZONE] = p.eps / (p.zeta - 1.0)
+    par[CL.PROPOSED_P_UMAX] = math.inf if p.u_max is None else p.u_max
+    par[CL.PROPOSED_P_EPS_R0] = p.eps_r_hat0
+    par.flags.writeable = False
+    return par
+
+
 class ProposedController:
     """The paper's adaptive fixed-time integral SMC (or its adaptive-bound variant).
 
@@ -132,133 +227,93 @@ class ProposedController:
         Validated parameters; ``params.adaptive_bound`` selects eq. (46)-(48).
     design_facts : dict, optional
         JSON-serialisable facts about how H was obtained, copied into ``report()``.
+    core : {"c", "python"}
+        ``"c"`` (default): step in the C core (ctypes, a few microseconds a step);
+        ``"python"``: step in the readable numpy reference
+        (:class:`controller.core_python.ProposedPython`), tens of microseconds a step.
 
     Notes
     -----
-    One call of the compiled kernel :func:`controller.kernels.proposed_step` per step;
-    the states live in one preallocated float64 vector. ``step`` accepts any 4-vector
-    but is fastest for a contiguous float64 numpy array.
+    ``step`` accepts any 4-vector but is fastest for a contiguous float64 numpy array.
     """
 
-    def __init__(self, params: ProposedParams, *, design_facts: dict | None = None) -> None:
-        K = _kernels()
-        self._proposed_step = K.proposed_step
+    def __init__(self, params: ProposedParams, *, design_facts: dict | None = None, core: Core = "c") -> None:
         if not isinstance(params, ProposedParams):
             raise ControllerConfigError(f"ProposedController needs a ProposedParams, got {type(params).__name__}")
+        self.core: Core = check_core("ProposedController", core)
         self.params = params
         self.name = "proposed-adaptive-bound" if params.adaptive_bound else "proposed"
-        names = [
-            "s",
-            "xi_hat",
-            "w_hat_1",
-            "w_hat_2",
-            "w_hat_3",
-            "w_hat_4",
-            "u_n",
-            "u_d",
-            "u_s",
-            "gamma_norm",
-            "lambda_min_P",
-        ]
-        if params.adaptive_bound:
-            names.append("eps_r_hat")
+        names = sorted(PROPOSED_SIGNAL_OFFSETS, key=PROPOSED_SIGNAL_OFFSETS.__getitem__)
+        if not params.adaptive_bound:
+            names.remove("eps_r_hat")
         self.signal_names: tuple[str, ...] = tuple(names)
         self.signal_info: dict[str, tuple[str, str]] = {n: PROPOSED_SIGNAL_INFO[n] for n in names}
-        self._par = self._pack(params)
-        self._state = np.zeros(L.STATE_SIZE)
-        self._sig = np.zeros(len(names))
         self._poles = closed_loop_poles(params.A, params.B, params.H)
         self._design_facts = dict(design_facts or {})
+        self._core: NativeController | ProposedPython
+        if self.core == "c":  # loads (or builds) the library on first use
+            self._core = NativeController("proposed", pack_proposed(params), n_signals=len(names))
+        else:
+            self._core = ProposedPython(params, self.signal_names)
 
-    @staticmethod
-    def _pack(p: ProposedParams) -> np.ndarray:
-        K = _kernels()
-        par = np.zeros(L.PAR_SIZE)
-        par[L.P_A : L.P_A + 16] = p.A.reshape(16)
-        par[L.P_B : L.P_B + 4] = p.B
-        par[L.P_H : L.P_H + 4] = p.H
-        par[L.P_E : L.P_E + 4] = p.E
-        par[L.P_CENTRES : L.P_CENTRES + 16] = p.rbf.centres.reshape(16)
-        par[L.P_INV2S2 : L.P_INV2S2 + 4] = 1.0 / (2.0 * p.rbf.widths**2)
-        par[L.P_LAMBDA : L.P_LAMBDA + 4] = p.estimator.Lambda
-        par[L.P_EAH : L.P_EAH + 4] = p.E @ (p.A + np.outer(p.B, p.H))
-        par[L.P_PHI] = p.Phi
-        fixed = 1.0 if p.fixed_time_terms else 0.0
-        par[L.P_A1] = p.a1
-        par[L.P_A2] = p.a2
-        par[L.P_A3] = p.a3 * fixed
-        par[L.P_A4] = p.a4 * fixed
-        par[L.P_EPS] = p.eps
-        par[L.P_TAU] = p.estimator.tau
-        par[L.P_KF] = math.exp(-p.h / p.estimator.tau)
-        par[L.P_KR], par[L.P_GR] = K.memory_decay_gain(p.estimator.rho, p.h)
-        par[L.P_NB2] = float(p.B @ p.B)
-        par[L.P_MU] = p.estimator.mu
-        estimator_fixed = 1.0 if p.estimator_fixed_time_terms else 0.0
-        par[L.P_MU_CUBIC] = p.estimator.mu * estimator_fixed
-        par[L.P_MU0] = p.estimator.mu0 * estimator_fixed
-        par[L.P_SIGN_KIND] = p.sign.code
-        par[L.P_SIGN_B] = p.sign.b
-        par[L.P_SIGN_EPS] = p.sign.eps
-        par[L.P_ESTIMATOR] = 1.0 if p.estimator.enabled else 0.0
-        par[L.P_VARIANT] = 1.0 if p.adaptive_bound else 0.0
-        par[L.P_ZETA] = p.zeta
-        par[L.P_ETA] = p.eta
-        par[L.P_H_STEP] = p.h
-        par[L.P_DEADZONE] = p.eps / (p.zeta - 1.0)
-        par[L.P_UMAX] = math.inf if p.u_max is None else p.u_max
-        par.flags.writeable = False
-        return par
+    def __copy__(self) -> ProposedController:
+        """A controller that steps independently of this one, from its current state (its own
+        state arrays; parameters shared). The exported FMU's read-before-step relies on it."""
+        return _independent_copy(self)
 
     def reset(self, e0: np.ndarray, t0: float = 0.0) -> None:
-        """Zero every filter, memory and estimate; start the integral surface at ``e0``."""
-        e0 = _as_error_vector("e0", e0)
-        self._state[:] = 0.0
-        self._state[L.S_EE0] = float(self.params.E @ e0)
-        self._state[L.S_EPS_R] = self.params.eps_r_hat0
-        self._sig[:] = 0.0
+        """Zero every filter, memory and estimate; start the integral surface at ``e0`` (4,) at ``t0`` (s)."""
+        self._core.reset(_as_error_vector("e0", e0), t0)
 
     def step(self, t: float, e: np.ndarray, r: float = 0.0) -> float:
-        """Return u_k (N) for the error ``e`` (4,) at t_k and advance the states to t_(k+1)."""
+        """Return u_k (N) for the error ``e`` (4,) at t_k (s) and advance the states to t_(k+1)."""
         # `is` on the (singleton) float64 dtype: half the cost of dtype == np.float64 per step
         if not (type(e) is np.ndarray and e.dtype is _FLOAT64 and e.shape == (4,) and e.flags.c_contiguous):
             e = _as_error_vector("e", e)
-        return self._proposed_step(self._par, self._state, e, self._sig)
+        return self._core.step(e, r)
 
     def signals(self) -> np.ndarray:
         """Return the signals behind the last ``step`` (a new array ordered as ``signal_names``)."""
-        return self._sig.copy()
+        return self._core.sig.copy()
 
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(par, state, sig)``, the arrays :func:`controller.kernels.proposed_step` works on.
+    def kernel_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """``(par, state, sig)``, the arrays the C core and :func:`controller.kernels.proposed_step` work on.
 
         For compiled loops that call the kernel themselves: ``u = proposed_step(par,
         state, e, sig)`` is exactly :meth:`step`, and the state and signals are these
         very arrays (not copies), so the controller stays consistent after such a loop.
+        None with ``core="python"``: the reference has no compiled form, so a master
+        runs it in its Python loop.
         """
-        return self._par, self._state, self._sig
+        if not isinstance(self._core, NativeController):
+            return None
+        return self._core.par, self._core.state, self._core.sig
 
     # -- read-only views of the internal state (inspection; the report holds the design) --
     def estimator_state(self) -> dict[str, Any]:
         """Return copies of the estimator's states at the current time (after the last step)."""
-        st = self._state
+        if not isinstance(self._core, NativeController):
+            return self._core.estimator_state()
+        st = self._core.state
         return {
-            "e_f": st[L.S_EF : L.S_EF + 4].copy(),
-            "u_f": float(st[L.S_UF]),
-            "phi_f": st[L.S_PHIF : L.S_PHIF + 4].copy(),
-            "P": st[L.S_P : L.S_P + 16].reshape(4, 4).copy(),
-            "Q": st[L.S_Q : L.S_Q + 4].copy(),
-            "w_hat": st[L.S_W : L.S_W + 4].copy(),
-            "eps_r_hat": float(st[L.S_EPS_R]),
-            "integral": float(st[L.S_INTEGRAL]),
+            "e_f": st[CL.PROPOSED_S_EF : CL.PROPOSED_S_EF + 4].copy(),
+            "u_f": float(st[CL.PROPOSED_S_UF]),
+            "phi_f": st[CL.PROPOSED_S_PHIF : CL.PROPOSED_S_PHIF + 4].copy(),
+            "P": st[CL.PROPOSED_S_P : CL.PROPOSED_S_P + 16].reshape(4, 4).copy(),
+            "Q": st[CL.PROPOSED_S_Q : CL.PROPOSED_S_Q + 4].copy(),
+            "w_hat": st[CL.PROPOSED_S_W : CL.PROPOSED_S_W + 4].copy(),
+            "eps_r_hat": float(st[CL.PROPOSED_S_EPS_R]),
+            "integral": float(st[CL.PROPOSED_S_INTEGRAL]),
         }
 
     @property
     def lambda_min_P_max(self) -> float:
-        """Largest lambda_min(P) seen since the last reset."""
-        return float(self._state[L.S_LMIN_MAX])
+        """Largest lambda_min(P) seen since the last reset (|B|^2.s)."""
+        if not isinstance(self._core, NativeController):
+            return self._core.lambda_min_P_max
+        return float(self._core.state[CL.PROPOSED_S_LMIN_MAX])
 
-    def report(self) -> dict:
+    def report(self) -> dict[str, Any]:
         """Return JSON-serialisable gains, design facts and the fixed-time bound of this run."""
         p = self.params
         est = p.estimator
@@ -296,7 +351,7 @@ class ProposedController:
                 zeta=p.zeta,
                 eta=p.eta,
                 eps_r_hat0=p.eps_r_hat0,
-                eps_r_hat_final=float(self._state[L.S_EPS_R]),
+                eps_r_hat_final=self.estimator_state()["eps_r_hat"],
                 fixed_time_bound={
                     "applicable": False,
                     "reason": "Corollary 1 proves bounded convergence only; Theorem 1's T_max does not apply",
@@ -307,7 +362,7 @@ class ProposedController:
             report["fixed_time_bound"] = {"applicable": True, **bound.to_dict()}
         return report
 
-    def fixed_time_bound(self, *, theta_L: float | None = None, lambda_min_P: float | None = None):
+    def fixed_time_bound(self, *, theta_L: float | None = None, lambda_min_P: float | None = None) -> FixedTimeBound:
         """Return Theorem 1's :class:`~controller.design_fixed_time.FixedTimeBound` for this controller.
 
         Parameters

@@ -7,8 +7,9 @@ every part has one (:func:`compiled_form` decides, returning None otherwise):
 - the plant offers ``native_step_interface()`` and it returns an interface (our
   :class:`cosim.fmi.FmuPlant`, FMI 2 or 3, Co-Simulation or Model Exchange, any
   mapping; see :mod:`cosim.fmi.native`);
-- the controller offers ``kernel_arrays()`` (the proposed controller, both
-  variants: :func:`controller.kernels.proposed_step` is called in the loop);
+- the controller offers ``kernel_arrays()`` and it returns its arrays (the proposed
+  controller, both variants, stepping in C: :func:`controller.kernels.proposed_step`
+  is called in the loop on the arrays the C core works on; None with ``core="python"``);
 - every observer offers ``on_rows(k0, block)`` (:class:`cosim.loop.observers.Recorder`,
   :class:`cosim.loop.observers.ProgressBar`, :class:`cosim.results.streaming.CsvStreamWriter`,
   the isolated runner's progress observer); one without it (e.g.
@@ -209,10 +210,13 @@ def compiled_form(master, observers) -> CompiledLoop | None:
         return None
     if tuple(plant.output_names) != MASTER_OUTPUTS or tuple(controller.signal_names) != master.controller_columns:
         return None
+    arrays = kernel_arrays()
+    if arrays is None:  # e.g. a controller stepping in its Python reference (core="python")
+        return None
     native = native_interface()
     if native is None or native.n_outputs != 4 or native.fmi_version not in (2, 3):
         return None
-    return CompiledLoop(master, native, kernel_arrays())
+    return CompiledLoop(master, native, arrays)
 
 
 class CompiledLoop:
