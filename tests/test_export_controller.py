@@ -148,29 +148,45 @@ slave.enterInitializationMode()
 slave.exitInitializationMode()
 slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
 aot = sys.modules["controller.aot"]
-print(json.dumps({"loaded": {name: m.__file__ for name, m in aot._LOADED.items()}, "numba": "numba" in sys.modules}))
+native = sys.modules["controller.native"]
+print(json.dumps({
+    "loaded": {name: m.__file__ for name, m in aot._LOADED.items()},
+    "native": [str(library.path) for library in native._LOADED],
+    "numba": "numba" in sys.modules,
+}))
 slave.terminate()
 slave.freeInstance()
 """
 
 
 def test_the_fmu_carries_this_machines_kernels_and_a_target_like_it_loads_them_without_building(exported, tmp_path):
-    """A target process whose kernel build folders are empty (no checkout, an empty user
-    cache) loads the controller's compiled kernels from the FMU's resources: no build (a
-    C compiler, up to a minute inside the importer's first instantiation), no numba."""
+    """A target process whose build folders are empty (no checkout, an empty user cache)
+    loads the controller's C core from the FMU's resources: no build (a C compiler inside
+    the importer's first instantiation), no numba. The numba kernels ride along for the
+    same reason (a target of the same Python and numba would load them too) but the
+    controller, stepping in C, no longer loads them."""
     import os
     import subprocess
     import sys
 
+    from controller import native
     from controller.kernel_layout import CONTROLLER_KERNELS
 
     built = CONTROLLER_KERNELS.path()
+    core = native.load().path
     with zipfile.ZipFile(exported) as archive:
-        shipped = [name for name in archive.namelist() if name.startswith("resources/kernels/")]
-    assert shipped == [f"resources/kernels/{built.parent.name}/{built.name}"]
+        shipped = sorted(name for name in archive.namelist() if name.startswith("resources/kernels/"))
+    assert shipped == sorted(
+        [
+            f"resources/kernels/{built.parent.name}/{built.name}",
+            f"resources/kernels/{core.parent.name}/{core.name}",
+            f"resources/kernels/{core.parent.name}/build.json",
+        ]
+    )
     build_dir, cache = tmp_path / "kernel-builds", tmp_path / "cache"
     env = {**os.environ, "COSIM_KERNEL_BUILD_DIR": str(build_dir), "XDG_CACHE_HOME": str(cache)}
-    env.pop("COSIM_KERNELS", None)
+    for variable in ("COSIM_KERNELS", "COSIM_NATIVE_BUILD_DIR"):
+        env.pop(variable, None)
     done = subprocess.run(
         [sys.executable, "-c", _FRESH_TARGET, str(exported)],
         capture_output=True,
@@ -181,8 +197,9 @@ def test_the_fmu_carries_this_machines_kernels_and_a_target_like_it_loads_them_w
         check=True,
     )
     answer = json.loads(done.stdout.strip().splitlines()[-1])
-    loaded = answer["loaded"][CONTROLLER_KERNELS.name]
-    assert Path(loaded).parts[-3:] == ("kernels", built.parent.name, built.name), loaded
+    [loaded] = answer["native"]
+    assert Path(loaded).parts[-3:] == ("kernels", core.parent.name, core.name), loaded
     assert Path(loaded).parent.parent.parent.name == "resources"
-    assert not build_dir.exists() and not list(cache.rglob("*kernels*"))  # nothing built (the expm cache is there)
+    assert answer["loaded"] == {}  # the numba kernels: not needed by a controller stepping in C
+    assert not build_dir.exists() and not list(cache.rglob("*kernels*")) and not list(cache.rglob("*ccore*"))
     assert answer["numba"] is False

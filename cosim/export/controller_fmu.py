@@ -16,10 +16,10 @@ already loaded in the importing process (pythonfmu's binary calls into the proce
 libpython and does not load one itself: importers written in Python, such as fmpy or
 libcosimpy, qualify; a C/C++ importer must preload libpython), with numpy, scipy and
 numba installed. pythonfmu itself, the ``controller`` package and
-``cosim/loop/blocks.py`` are copied into the FMU's resources, and so is this machine's build
-of the controller's compiled kernels (``resources/kernels``): a target of the same
-Python, numba and platform loads it as it is, any other builds its own (a C compiler)
-or runs numba's JIT (:mod:`controller.aot`).
+``cosim/loop/blocks.py`` are copied into the FMU's resources, and so are this machine's builds
+of the controller's C core and compiled kernels (``resources/kernels``): a target of the
+same platform loads the C core as it is (:mod:`controller.native`), any other builds its
+own (a C compiler); likewise the numba kernels (:mod:`controller.aot`).
 
 Interface: inputs ``d, theta, d_dot, theta_dot`` (m, rad, m/s, rad/s: the plant's
 outputs in SI), outputs ``u`` (N) and the controller's signals under the names it
@@ -225,23 +225,34 @@ def export_controller_fmu(scenario: Scenario, output: str | Path) -> Path:
 
 
 def _stage_kernels(folder: Path) -> Path | None:
-    """Copy this machine's build of the controller's compiled kernels into ``folder``
-    (``<name>-<key>/<file>``, the FMU's ``resources/kernels``); None if there is none.
+    """Copy this machine's builds of the controller's compiled code into ``folder`` (the FMU's
+    ``resources/kernels``): the C core the controllers step in (``ccore-<key>/``, with its
+    ``build.json``) and the numba kernels (``<name>-<key>/<file>``); None if there is neither.
 
-    The slave hands the folder to :func:`controller.aot.add_prebuilt_dir`: a target with
-    the same Python, numba and platform loads it as it is (no C compiler, no build at
-    the importer's first instantiation); any other builds its own or runs numba's JIT,
-    as an FMU without it would. The build is made here if missing (``make kernels``
-    has made it in a checkout); a machine that cannot build it exports without it.
+    The slave hands the folder to :func:`controller.aot.add_prebuilt_dir`: a target of the
+    same platform loads the C core as it is (no C compiler, no build at the importer's
+    first instantiation; :func:`controller.native.load`), and one with the same Python,
+    numba and platform the numba kernels; any other builds its own, as an FMU without them
+    would. Each build is made here if missing (``make kernels`` has made the numba one in a
+    checkout); one that cannot be built is left out.
     """
     from controller.kernel_layout import CONTROLLER_KERNELS
+    from controller.native import NativeBuildError, NativeLayoutError, load
 
+    staged = False
+    try:
+        core = load().path.parent
+    except (NativeBuildError, NativeLayoutError, OSError):
+        pass
+    else:
+        shutil.copytree(core, folder / core.name)
+        staged = True
     built = CONTROLLER_KERNELS.path()
-    if not (CONTROLLER_KERNELS.ensure_built() and built.is_file()):  # a failed build, or COSIM_KERNELS=jit
-        return None
-    (folder / built.parent.name).mkdir(parents=True)
-    shutil.copy2(built, folder / built.parent.name / built.name)
-    return folder
+    if CONTROLLER_KERNELS.ensure_built() and built.is_file():  # not after a failed build, or with COSIM_KERNELS=jit
+        (folder / built.parent.name).mkdir(parents=True)
+        shutil.copy2(built, folder / built.parent.name / built.name)
+        staged = True
+    return folder if staged else None
 
 
 def _validate(path: Path) -> list[str]:
