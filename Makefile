@@ -25,9 +25,11 @@ bytecode: $(INSTALLED)
 	$(BIN)/python -m compileall -q cosim controller tests benchmarks tools
 
 # The numba kernels compiled ahead of time (controller/aot.py): about a minute once, then
-# every run loads them in milliseconds without numba. A no-op when they are up to date.
+# every run loads them in milliseconds without numba; and the controller's C core
+# (controller/native_build.py, a second). A no-op when they are up to date.
 kernels: bytecode
 	$(BIN)/python -m controller.build_kernels controller.kernel_layout:CONTROLLER_KERNELS cosim.fmi.kernel_layout:DOPRI5_KERNELS cosim.loop.compiled:LOOP_KERNELS
+	$(BIN)/python -m controller.native_build
 
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results

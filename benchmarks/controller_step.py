@@ -1,6 +1,9 @@
 """Median cost of one step of the proposed controller (estimator on) on the paper's gains.
 
-Run: ``.venv/bin/python benchmarks/controller_step.py [--steps N] [--repeats R]``.
+Run: ``.venv/bin/python benchmarks/controller_step.py [--steps N] [--repeats R] [--core c|python|numba]``.
+``--core c`` (default) times ``ctrl.step`` stepping in the C core through ctypes, ``python``
+in the numpy reference, ``numba`` the numba kernel (``CONTROLLER_KERNELS.load().proposed_step``)
+called directly on the controller's arrays, as the compiled loop's predecessor did.
 The target (issue 3) is <= 5 us per step so the controller does not dominate a 1 kHz
 co-simulation whose FMU step costs about 3 us. The error fed in follows a decaying
 oscillation so every branch of the law is exercised; the compile happens (or the
@@ -24,25 +27,39 @@ def main() -> None:
         "--repeats", type=int, default=15, help="timed blocks; the median of their per-step means is reported"
     )
     parser.add_argument("--method", default="proposed", help="controller method (default: proposed)")
+    parser.add_argument("--core", default="c", choices=("c", "python", "numba"), help="implementation to time")
     args = parser.parse_args()
+    if args.core != "c" and not args.method.startswith("proposed"):
+        parser.error(f"--core {args.core} is for the proposed methods only")
 
     A, B = linear_model(**PAPER_PARAMETERS)
     h = 1e-3
     options = {"H": H_PAPER.tolist(), "E": "paper"} if args.method.startswith("proposed") else {}
     ctrl = make_controller(args.method, A=A, B=B, h=h, options=options)
+    if args.core == "python":
+        ctrl = type(ctrl)(ctrl.params, core="python")  # the same parameters, the numpy reference
     t = np.arange(args.steps) * h
     e0 = np.array([0.12, 0.34, 0.23, 0.19])
     errors = np.ascontiguousarray(e0[None, :] * (np.exp(-0.2 * t) * np.cos(3.0 * t))[:, None])
     rows = [errors[k] for k in range(args.steps)]  # the master hands the controller one fresh array per step
 
     ctrl.reset(e0, 0.0)
+    step = ctrl.step
+    if args.core == "numba":
+        from controller.kernel_layout import CONTROLLER_KERNELS
+
+        kernel = CONTROLLER_KERNELS.load().proposed_step
+        par, state, sig = ctrl.kernel_arrays()
+
+        def step(_t, e, _r):
+            return kernel(par, state, e, sig)
+
     for k in range(100):  # compile / load the cache outside the timing
-        ctrl.step(t[k], rows[k], 0.0)
+        step(t[k], rows[k], 0.0)
 
     per_step = []
     for _ in range(args.repeats):
         ctrl.reset(e0, 0.0)
-        step = ctrl.step
         start = time.perf_counter()
         for k in range(args.steps):
             step(t[k], rows[k], 0.0)
@@ -53,7 +70,7 @@ def main() -> None:
         for _k in range(args.steps):
             ctrl.signals()
         signals_cost.append((time.perf_counter() - start) / args.steps * 1e6)
-    print(f"method: {args.method}, h = {h} s, {args.repeats} blocks of {args.steps} steps")
+    print(f"method: {args.method}, core: {args.core}, h = {h} s, {args.repeats} blocks of {args.steps} steps")
     print(f"min / max of block means: {min(per_step):.3f} / {max(per_step):.3f} us/step")
     print(f"signals() median: {float(np.median(signals_cost)):.3f} us/call")
     print(f"median step cost (us/step): {float(np.median(per_step)):.3f}")
