@@ -106,6 +106,8 @@ def test_the_wheel_carries_the_data_packages_and_py_typed(installed):
     }
     expected |= {f"cosim/fmu_sources/src/{path.name}" for path in (ROOT / "fmu" / "src").iterdir()}
     expected |= {f"cosim/scenarios/{path.name}" for path in (ROOT / "scenarios").glob("*.toml")}
+    # the controller's C core, compiled on first use where the wheel is installed
+    expected |= {f"controller/csrc/{path.name}" for path in (ROOT / "controller" / "csrc").iterdir()}
     assert expected <= names, sorted(expected - names)
     assert wheel.name.startswith(f"cartpendulum_cosim-{__version__}-")
 
