@@ -24,10 +24,11 @@ fmu: $(INSTALLED)
 bytecode: $(INSTALLED)
 	$(BIN)/python -m compileall -q cosim controller tests benchmarks tools
 
-# The numba kernels compiled ahead of time (controller/aot.py): about a minute once, then
-# every run loads them in milliseconds without numba. A no-op when they are up to date.
+# The C libraries built with the system C compiler into the user cache (a few seconds
+# once; a no-op when up to date): the controller's core (controller/csrc), the compiled
+# loop's kernel (cosim/loop/csrc) and the Model Exchange step (cosim/fmi/csrc).
 kernels: bytecode
-	$(BIN)/python -m controller.build_kernels controller.kernel_layout:CONTROLLER_KERNELS cosim.fmi.kernel_layout:DOPRI5_KERNELS cosim.loop.compiled:LOOP_KERNELS
+	$(BIN)/python -m cosim.loop.compiled
 
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results

@@ -32,7 +32,7 @@ import os
 import tomllib
 from pathlib import Path
 
-from controller.aot import user_cache_dir
+from controller.build_cache import user_cache_dir
 from cosim.errors import CosimError
 
 #: Distribution name, also the folder name of the user cache.

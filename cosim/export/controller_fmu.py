@@ -14,12 +14,11 @@ into the model description's ``description`` attribute and into
 ``resources/controller_form.json``: CPython of the exporting major.minor version,
 already loaded in the importing process (pythonfmu's binary calls into the process's
 libpython and does not load one itself: importers written in Python, such as fmpy or
-libcosimpy, qualify; a C/C++ importer must preload libpython), with numpy, scipy and
-numba installed. pythonfmu itself, the ``controller`` package and
-``cosim/loop/blocks.py`` are copied into the FMU's resources, and so is this machine's build
-of the controller's compiled kernels (``resources/kernels``): a target of the same
-Python, numba and platform loads it as it is, any other builds its own (a C compiler)
-or runs numba's JIT (:mod:`controller.aot`).
+libcosimpy, qualify; a C/C++ importer must preload libpython), with numpy and scipy
+installed. pythonfmu itself, the ``controller`` package and ``cosim/loop/blocks.py`` are
+copied into the FMU's resources, and so is this machine's build of the controller's C
+core (``resources/kernels``): a target of the same platform loads it as it is
+(:mod:`controller.native`), any other builds its own (a C compiler).
 
 Interface: inputs ``d, theta, d_dot, theta_dot`` (m, rad, m/s, rad/s: the plant's
 outputs in SI), outputs ``u`` (N) and the controller's signals under the names it
@@ -48,7 +47,7 @@ CONTROLLER_INPUTS: tuple[str, ...] = ("d", "theta", "d_dot", "theta_dot")
 FORM_VERSION = "1"
 _SLAVE = Path(__file__).with_name("controller_slave.py")
 _PROJECT_ROOT = Path(__file__).resolve().parents[2]
-_RUNTIME_PACKAGES = ("numpy", "scipy", "numba")
+_RUNTIME_PACKAGES = ("numpy", "scipy")
 
 
 class ExportError(CosimError):
@@ -225,22 +224,21 @@ def export_controller_fmu(scenario: Scenario, output: str | Path) -> Path:
 
 
 def _stage_kernels(folder: Path) -> Path | None:
-    """Copy this machine's build of the controller's compiled kernels into ``folder``
-    (``<name>-<key>/<file>``, the FMU's ``resources/kernels``); None if there is none.
+    """Copy this machine's build of the controller's C core (``ccore-<key>/``, with its
+    ``build.json``) into ``folder`` (the FMU's ``resources/kernels``); None if it cannot be built.
 
-    The slave hands the folder to :func:`controller.aot.add_prebuilt_dir`: a target with
-    the same Python, numba and platform loads it as it is (no C compiler, no build at
-    the importer's first instantiation); any other builds its own or runs numba's JIT,
-    as an FMU without it would. The build is made here if missing (``make kernels``
-    has made it in a checkout); a machine that cannot build it exports without it.
+    The slave hands the folder to :func:`controller.build_cache.add_prebuilt_dir`: a
+    target of the same platform loads the C core as it is (no C compiler, no build at the
+    importer's first instantiation; :func:`controller.native.load`); any other builds its
+    own, as an FMU without it would.
     """
-    from controller.kernel_layout import CONTROLLER_KERNELS
+    from controller.native import NativeBuildError, NativeLayoutError, load
 
-    built = CONTROLLER_KERNELS.path()
-    if not (CONTROLLER_KERNELS.ensure_built() and built.is_file()):  # a failed build, or COSIM_KERNELS=jit
+    try:
+        core = load().path.parent
+    except (NativeBuildError, NativeLayoutError, OSError):
         return None
-    (folder / built.parent.name).mkdir(parents=True)
-    shutil.copy2(built, folder / built.parent.name / built.name)
+    shutil.copytree(core, folder / core.name)
     return folder
 
 

@@ -53,7 +53,7 @@ class MeStepRecord(ctypes.Structure):
 @cache
 def dopri5_library() -> ctypes.CDLL:
     """The library of ``csrc`` (built on first use), its functions' prototypes set."""
-    library = c_library("cosim_me_step", SOURCES)
+    library = c_library("cosim_me_step", SOURCES, "the Model Exchange step (cosim/fmi/csrc)")
     i64, f64, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
     prototypes: dict[str, tuple[Any, list[Any]]] = {
         "cosim_dp_nodes": (None, [ptr]),

@@ -31,8 +31,8 @@ from __future__ import annotations
 import os
 import weakref
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -43,14 +43,26 @@ from cosim.fmi.mapping import SignalMap, resolve_mapping
 CONTROLLER_INPUT_SIGNALS = ("d", "theta", "d_dot", "theta_dot")
 
 
-def _mapping(table: Any, *, source: str, outputs_available: list[str]) -> SimpleNamespace:
+@dataclass(frozen=True)
+class ControllerMapping:
+    """A controller FMU's mapping: its inputs (the plant's outputs it reads), its outputs
+    (``u`` and the signals it records), and the parameters set before initialisation
+    (with where each was written, for messages)."""
+
+    inputs: Mapping[str, SignalMap]
+    outputs: Mapping[str, SignalMap]
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    parameter_sources: Mapping[str, str] = field(default_factory=dict)
+
+
+def _mapping(table: Any, *, source: str, outputs_available: list[str]) -> ControllerMapping:
     def signal(value: Any, where: str) -> SignalMap:  # the plant mapping's one parser of a signal
         return SignalMap.parse(value, where=where, source=source)
 
     if table is None:
         inputs = {n: SignalMap(n) for n in CONTROLLER_INPUT_SIGNALS}
         outputs = {"u": SignalMap("u"), **{n: SignalMap(n) for n in outputs_available if n != "u"}}
-        return SimpleNamespace(inputs=inputs, outputs=outputs, parameters={})
+        return ControllerMapping(inputs=inputs, outputs=outputs)
     if isinstance(table, (str, Path)):
         import tomllib
 
@@ -75,7 +87,13 @@ def _mapping(table: Any, *, source: str, outputs_available: list[str]) -> Simple
         raise MappingError(f"{source}: [outputs] must map 'u' (the control force, N)")
     inputs = {k: signal(raw_in[k], f"inputs.{k}") for k in CONTROLLER_INPUT_SIGNALS}
     outputs = {k: signal(v, f"outputs.{k}") for k, v in raw_out.items()}
-    return SimpleNamespace(inputs=inputs, outputs=outputs, parameters=dict(table.get("parameters", {})))
+    parameters = dict(table.get("parameters", {}))
+    return ControllerMapping(
+        inputs=inputs,
+        outputs=outputs,
+        parameters=parameters,
+        parameter_sources={name: f"{source}: [parameters].{name}" for name in parameters},
+    )
 
 
 class FmuController:

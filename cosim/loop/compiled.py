@@ -69,8 +69,8 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from controller.native import load as controller_core
 
+from controller.native import load as controller_core
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.events import Observer, RowsObserver
@@ -152,7 +152,7 @@ def compiled_form(master: Master, observers: Sequence[Observer]) -> CompiledLoop
     native_interface = getattr(plant, "native_step_interface", None)
     if not callable(native_step) or not callable(native_interface):
         return None
-    if tuple(plant.output_names) != MASTER_OUTPUTS or tuple(controller.signal_names) != master.controller_columns:
+    if tuple(plant.output_names) != MASTER_OUTPUTS:
         return None
     step = native_step()
     if step is None:
@@ -187,13 +187,17 @@ class CompiledLoop:
         self._in_order = np.array([MASTER_INPUTS.index(n) for n in master.plant.input_names], dtype=np.int64)
         self.plant_record = self._plant_record(native)
         address, par, state, sig = step
-        self._controller_arrays = (par, state, sig)  # kept alive: the kernel reads them by address
+        # each controller column takes the signal of that name, or NaN (as the Python loop's)
+        names = tuple(master.controller.signal_names)
+        columns = np.array([names.index(n) if n in names else -1 for n in master.controller_columns], dtype=np.int32)
+        self._controller_arrays = (par, state, sig, columns)  # kept alive: the kernel reads them by address
         self.controller_record = ControllerRecord(
             step=address,
             par=_address(par, "the controller's par"),
             state=_address(state, "the controller's state"),
             sig=_address(sig, "the controller's sig"),
-            n_signals=len(sig),
+            column_signals=_address(columns, "the controller columns' signals", np.int32),
+            n_columns=len(columns),
         )
         self._run_block = kernel_library().cosim_run_block
 
@@ -356,8 +360,8 @@ def main() -> int:
     """``python -m cosim.loop.compiled`` (``make kernels``): build the C libraries a
     compiled run loads, if missing, and print where they are."""
     ensure_kernels_built()
-    for library in (kernel_library(), dopri5_library()):
-        print(library._name)
+    for path in (controller_core().path, kernel_library()._name, dopri5_library()._name):
+        print(path)
     return 0
 
 

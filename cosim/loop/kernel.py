@@ -68,7 +68,14 @@ class PlantRecord(ctypes.Structure):
 class ControllerRecord(ctypes.Structure):
     """``cosim_controller``: the controller's C step (by address) and its arrays."""
 
-    _fields_ = [("step", _ptr), ("par", _ptr), ("state", _ptr), ("sig", _ptr), ("n_signals", _i32)]
+    _fields_ = [
+        ("step", _ptr),
+        ("par", _ptr),
+        ("state", _ptr),
+        ("sig", _ptr),
+        ("column_signals", _ptr),
+        ("n_columns", _i32),
+    ]
 
 
 class SignalsRecord(ctypes.Structure):
@@ -113,7 +120,11 @@ _RECORDS = (PlantRecord, ControllerRecord, SignalsRecord, BlockRecord)
 def kernel_library() -> ctypes.CDLL:
     """The kernel's library (built on first use), ``cosim_run_block``'s prototype set."""
     # the Model Exchange step is called by address in its own library: only its headers here
-    library = c_library("cosim_loop_kernel", (*SOURCES, *(s for s in FMI_SOURCES if s.suffix == ".h")))
+    library = c_library(
+        "cosim_loop_kernel",
+        (*SOURCES, *(s for s in FMI_SOURCES if s.suffix == ".h")),
+        "the compiled loop's kernel (cosim/loop/csrc)",
+    )
     run_block = library.cosim_run_block
     run_block.restype = _i32
     run_block.argtypes = [ctypes.POINTER(record) for record in _RECORDS]

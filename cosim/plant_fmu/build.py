@@ -38,7 +38,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from controller.aot import exclusive_lock
+from controller.build_cache import exclusive_lock
 from cosim.errors import FmuBuildError
 from cosim.package_data import fmu_build_root, fmu_source_dir
 from cosim.plant_fmu import description as fmu_description

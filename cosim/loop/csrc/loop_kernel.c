@@ -132,8 +132,9 @@ int32_t cosim_run_block(const cosim_plant *plant, const cosim_controller *contro
         row[16] = u_tilde;
         row[17] = f_dist;
         row[18] = tau_dist;
-        for (int32_t j = 0; j < controller->n_signals; j++) {
-            row[COSIM_BASE_COLUMNS + j] = controller->sig[j];
+        for (int32_t j = 0; j < controller->n_columns; j++) {
+            int32_t signal = controller->column_signals[j];
+            row[COSIM_BASE_COLUMNS + j] = signal >= 0 ? controller->sig[signal] : NAN;
         }
         block->progress_ints[COSIM_PROGRESS_BEAT] += 1;
         block->progress_ints[COSIM_PROGRESS_STEP] = k;
@@ -185,7 +186,7 @@ int64_t cosim_loop_layout(int64_t record, int64_t i)
     };
     static const size_t controller[] = {
         FIELD(cosim_controller, step),  FIELD(cosim_controller, par),       FIELD(cosim_controller, state),
-        FIELD(cosim_controller, sig),   FIELD(cosim_controller, n_signals),
+        FIELD(cosim_controller, sig),   FIELD(cosim_controller, column_signals), FIELD(cosim_controller, n_columns),
     };
     static const size_t signals[] = {
         FIELD(cosim_signals, t0),          FIELD(cosim_signals, h),           FIELD(cosim_signals, n_steps),

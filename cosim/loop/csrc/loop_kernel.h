@@ -65,12 +65,15 @@ typedef struct cosim_plant {
 /* A controller step: u_k from e_k and r_k; its signals written to sig (controller/csrc). */
 typedef double (*cosim_controller_step)(const double *par, double *state, const double *e, double r, double *sig);
 
+/* The controller: its step and arrays, and which signal each controller column of a row
+ * holds (cosim.loop.columns: the standard columns, then its extra signals). */
 typedef struct cosim_controller {
     cosim_controller_step step;
     const double *par;
     double *state;
     double *sig;
-    int32_t n_signals;
+    const int32_t *column_signals; /* per controller column: its index in sig, or -1 for NaN */
+    int32_t n_columns;             /* controller columns of a row */
 } cosim_controller;
 
 /* The blocks' values on the run's grid t_k = t0 + k h (made before the loop). */
