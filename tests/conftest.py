@@ -1,6 +1,6 @@
 """Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date),
-the vendor-style test FMU of tests/vendor_plant, and the faulty test FMU and hostile
-archives of tests/faults."""
+the vendor-style test FMU of tests/fixtures/vendor_plant, and the faulty test FMU and hostile
+archives of tests/fixtures/faults."""
 
 from __future__ import annotations
 
@@ -11,8 +11,9 @@ from pathlib import Path
 
 import pytest
 
-# The fault-case fixture of tests/faults (issues 9 and 14) and the vendor-style test
-# FMU's fixtures, for every test module (tests/ is on sys.path: it has no __init__.py).
+# The fault-case fixture of tests/fixtures/faults (issues 9 and 14) and the vendor-style
+# test FMU's fixtures, for every test module (tests/fixtures is on sys.path: pyproject.toml's
+# pytest option pythonpath).
 from faults.fixtures import (  # noqa: F401
     fault_archive,
     faulty_fmu,

@@ -614,7 +614,9 @@ def test_overlays_leave_out_the_earlier_rows_of_a_cell_that_failed_before_steppi
 def test_a_crashing_cell_is_a_failed_row_and_the_other_cells_complete(tmp_path, monkeypatch, fmu2_path):
     import cosim.study.runner
 
-    monkeypatch.setattr(cosim.study.runner, "RUN_SCENARIO_HANDLER", "tests.runner_jobs:run_crashing_one_method")
+    monkeypatch.setattr(
+        cosim.study.runner, "RUN_SCENARIO_HANDLER", "tests.fixtures.runner_jobs:run_crashing_one_method"
+    )
     monkeypatch.setenv("COSIM_TEST_CRASH_METHOD", "smc")
     for jobs in ("1", "2"):
         out = tmp_path / jobs

@@ -27,7 +27,7 @@ from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
 from cosim.loop.master import Master
 from cosim.loop.observers import Recorder
 
-HERE = Path(__file__).resolve().parent / "me_status_plant"
+HERE = Path(__file__).resolve().parent / "fixtures" / "me_status_plant"
 H = 0.01
 N_STEPS = 10
 MASS = 20.0  # kg, the test FMU's cart

@@ -15,7 +15,7 @@ import pytest
 from cosim.errors import PlantTerminated, SimulationError
 from cosim.fmi import FmuPlant, PlantMapping
 
-HERE = Path(__file__).resolve().parent / "status_plant"
+HERE = Path(__file__).resolve().parent / "fixtures" / "status_plant"
 H = 0.01
 
 

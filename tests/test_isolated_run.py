@@ -43,7 +43,7 @@ def test_a_crash_in_doStep_keeps_the_rows_up_to_the_last_block_and_the_complete_
     run_isolated(scenario, out)
     complete = (out / "timeseries.csv").read_bytes()
     with pytest.raises(IsolatedRunError) as caught:
-        run_isolated(scenario, out, handler="tests.runner_jobs:run_with_crashing_plant")  # crashes at t = 1 s
+        run_isolated(scenario, out, handler="tests.fixtures.runner_jobs:run_with_crashing_plant")  # crashes at t = 1 s
     error = caught.value
     assert error.exit_code == 3 and error.failure.kind == "crash" and error.failure.signal == "SIGSEGV"
     assert str(error).startswith("the FMU crashed (SIGSEGV) during doStep at t = 1.0 s; the rows up to then are in")
@@ -74,7 +74,7 @@ def test_a_crash_inside_the_compiled_loop_is_located_to_its_step_and_loses_at_mo
     monkeypatch.setenv("COSIM_TEST_CRASH_AT", "2.5")
     scenario = load_scenario(PAPER_S1, ["simulation.stop=4", "output.figures=false"])
     with pytest.raises(IsolatedRunError) as caught:
-        run_isolated(scenario, out, handler="tests.runner_jobs:run_with_crashing_compiled_plant")
+        run_isolated(scenario, out, handler="tests.fixtures.runner_jobs:run_with_crashing_compiled_plant")
     assert str(caught.value).startswith("the FMU crashed (SIGSEGV) during doStep at t = 2.5 s")
     assert "plant: crashing in the compiled loop's doStep at t = 2.5" in str(caught.value)  # the kernel's call
     meta = json.loads((out / "metadata.json").read_text())
@@ -93,7 +93,7 @@ def test_the_compiled_loop_writes_each_step_to_the_progress_cell(tmp_path, fmu2_
     monkeypatch.setenv("COSIM_TEST_CRASH_AT", "inf")
     monkeypatch.setenv("COSIM_TEST_CELL_LOG", str(cell_log))
     scenario = load_scenario(PAPER_S1, ["simulation.stop=2.5", "output.figures=false"])
-    run_isolated(scenario, tmp_path / "out", handler="tests.runner_jobs:run_with_crashing_compiled_plant")
+    run_isolated(scenario, tmp_path / "out", handler="tests.fixtures.runner_jobs:run_with_crashing_compiled_plant")
     meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
     assert (meta["status"], meta["master_loop"]) == ("completed", "compiled")
     lines = [line.split() for line in cell_log.read_text().splitlines()]
@@ -111,7 +111,7 @@ def test_cli_crash_is_exit_3_with_the_message(tmp_path, fmu2_path):
     """Through `cosim run` in a subprocess whose FMU plant crashes: exit 3 and a one-line reason."""
     script = (
         "import sys, cosim.run.isolated as iso; from cosim.cli.parser import main;"
-        "iso.run_isolated.__kwdefaults__['handler'] = 'tests.runner_jobs:run_with_crashing_plant';"
+        "iso.run_isolated.__kwdefaults__['handler'] = 'tests.fixtures.runner_jobs:run_with_crashing_plant';"
         "sys.exit(main(sys.argv[1:]))"
     )
     proc = subprocess.run(

@@ -12,7 +12,7 @@ import pytest
 
 from cosim.runner import Runner, run_jobs
 
-JOBS = "tests.runner_jobs"
+JOBS = "tests.fixtures.runner_jobs"
 
 
 def _alive(pid: int) -> bool:
@@ -166,8 +166,8 @@ _PARENT_SCRIPT = textwrap.dedent("""
     runner = Runner()
     try:
         # the first job reports the child's pid, the second hangs until the parent is ended
-        print(runner.run("tests.runner_jobs:echo", 0).value["pid"], flush=True)
-        runner.run("tests.runner_jobs:busy_hang")
+        print(runner.run("tests.fixtures.runner_jobs:echo", 0).value["pid"], flush=True)
+        runner.run("tests.fixtures.runner_jobs:busy_hang")
     finally:
         runner.close()
 """)

@@ -349,9 +349,9 @@ def test_a_sweep_on_a_running_cluster_needs_no_shared_disk_and_leaves_the_schedu
     import shutil
 
     from distributed import Client
+    from faults.fixtures import MAPPING_FILE, build_faulty_fmu, write_faulty_scenario
 
     from cosim.sweep import prepare_sweep, run_sweep
-    from tests.faults.fixtures import MAPPING_FILE, build_faulty_fmu, write_faulty_scenario
 
     client_dir = tmp_path / "client"
     client_dir.mkdir()

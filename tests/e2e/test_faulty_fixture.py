@@ -1,5 +1,5 @@
 """Tests of the fault-case fixture itself: each fault mode of FaultyPlant does what it
-claims when the FMU is driven by fmpy in a child process (tests/faults/probe.py), the
+claims when the FMU is driven by fmpy in a child process (tests/fixtures/faults/probe.py), the
 healthy part equals an independent solution of the model (scipy's solve_ivp at tight
 tolerance), and each hostile archive is what it claims when read with zipfile.
 """
@@ -22,8 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
 from faults.build import build_library
 from faults.fixtures import (
     ARCHIVE_KINDS,
@@ -34,6 +32,7 @@ from faults.fixtures import (
     make_archive,
     write_faulty_scenario,
 )
+from scipy.integrate import solve_ivp
 
 FMI_VERSIONS = (2, 3)
 STOP, STEP, FAULT_TIME = 0.5, 0.01, 0.25
@@ -132,7 +131,7 @@ def cpu_ticks(pid: int) -> int:
 
 def test_fault_modes_are_the_codes_of_the_c_source():
     # the Python table against the C side the FMU runs: the enum's codes and its name table
-    header = (Path(__file__).parent / "faulty_core.h").read_text()
+    header = (Path(__file__).resolve().parents[1] / "fixtures" / "faults" / "faulty_core.h").read_text()
     codes = {name.lower(): int(code) for name, code in re.findall(r"MODE_(\w+) = (\d+)", header)}
     names = re.findall(r'"(\w+)"', header[header.index("MODE_NAMES[N_MODES]") :].split("};")[0])
     assert list(FAULT_MODES) == names

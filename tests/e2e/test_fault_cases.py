@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
 from faults.fixtures import analytic_states, make_archive, write_faulty_scenario
 
 REPO = Path(__file__).resolve().parents[2]
