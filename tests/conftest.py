@@ -1,6 +1,6 @@
 """Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date),
-the vendor-style test FMU of tests/fixtures/vendor_plant, and the faulty test FMU and hostile
-archives of tests/fixtures/faults."""
+the vendor-style test FMU of tests/fixtures/vendor_plant, the faulty test FMU and hostile
+archives of tests/fixtures/faults, the status test FMUs and one small sweep campaign."""
 
 from __future__ import annotations
 
@@ -11,9 +11,11 @@ from pathlib import Path
 
 import pytest
 
-# The fault-case fixture of tests/fixtures/faults (issues 9 and 14) and the vendor-style
-# test FMU's fixtures, for every test module (tests/fixtures is on sys.path: pyproject.toml's
-# pytest option pythonpath).
+# The fixtures every test module can use, from the modules of tests/fixtures (on sys.path:
+# pyproject.toml's pytest option pythonpath): the fault-case fixture of tests/fixtures/faults
+# (issues 9 and 14), the status test FMUs (tests/fixtures/status_plant, me_status_plant), the
+# small sweep campaign the sweep report and the browser tests read (the last two made once
+# per session), and the vendor-style test FMU's fixtures.
 from faults.fixtures import (  # noqa: F401
     fault_archive,
     faulty_fmu,
@@ -21,6 +23,8 @@ from faults.fixtures import (  # noqa: F401
     faulty_mapping_path,
     faulty_scenario,
 )
+from status_fmus import me_status_fmus, status_fmu  # noqa: F401
+from sweep_campaign import small_sweep  # noqa: F401
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path, wrong_sign_mapping  # noqa: F401
 
 from controller import aot

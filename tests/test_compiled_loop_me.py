@@ -1,6 +1,6 @@
 """The compiled ME loop hands back to the Python integrator exactly where it would act.
 
-On the ME status test FMU, FMI 2 and FMI 3 (tests/me_status_plant: a double
+On the ME status test FMU, FMI 2 and FMI 3 (tests/fixtures/me_status_plant: a double
 integrator that returns chosen statuses from its derivative and completed-step
 functions, and has time events and a step event), the compiled loop and the Python loop (the reference) must make
 the very same FMU calls with the very same arguments (the FMU traces each call with
@@ -11,46 +11,18 @@ time. After Fatal nothing more is called, in both loops.
 
 from __future__ import annotations
 
-import subprocess
-import zipfile
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
-from vendor_plant.reference import A_PAPER, B_PAPER
+from loop_comparison import assert_alike, run_loop
+from status_fmus import mode_plant
 
-from controller import make_controller
-from cosim.errors import PlantTerminated, SimulationError
-from cosim.fmi import FmuPlant, PlantMapping, binary_platform_dir
-from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
-from cosim.loop.master import Master
-from cosim.loop.observers import Recorder
+from cosim.errors import PlantTerminated
 
-HERE = Path(__file__).resolve().parent / "fixtures" / "me_status_plant"
 H = 0.01
 N_STEPS = 10
 MASS = 20.0  # kg, the test FMU's cart
-
-
-def _build(folder: Path, version: int) -> Path:
-    library = folder / f"MeStatusPlant{version}.so"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    source = HERE / f"me_status_fmi{version}.c"
-    subprocess.run(["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(source), "-o", str(library)], check=True)
-    fmu = folder / f"MeStatusPlant{version}.fmu"
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.write(HERE / f"modelDescription{version}.xml", "modelDescription.xml")
-        archive.write(library, f"binaries/{binary_platform_dir(f'{version}.0')}/MeStatusPlant.so")
-    return fmu
-
-
-@pytest.fixture(scope="session")
-def me_status_fmus(tmp_path_factory) -> dict[int, Path]:
-    if fmpy.platform != "linux64":
-        pytest.skip("the ME status test FMU is built for linux64 only")
-    folder = tmp_path_factory.mktemp("me_status_plant")
-    return {version: _build(folder, version) for version in (2, 3)}
 
 
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
@@ -60,35 +32,9 @@ def me_status_fmu(request, me_status_fmus) -> Path:
 
 def _run(fmu: Path, mode: int, loop: str, trace: Path, monkeypatch) -> dict:
     monkeypatch.setenv("STATUS_PLANT_TRACE", str(trace))
-    default = PlantMapping.default()
-    controller = make_controller("proposed", A=A_PAPER, B=B_PAPER, h=H, options={"H": "paper"})
-    recorder = Recorder()
-    error = None
-    with FmuPlant(fmu, PlantMapping(default.inputs, default.outputs, {"mode": mode})) as plant:
+    with mode_plant(fmu, mode) as plant:
         assert plant.interface_used == "me"
-        master = Master(
-            plant,
-            controller,
-            ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS)),
-            t0=0.0,
-            h=H,
-            n_steps=N_STEPS,
-            loop=loop,
-        )
-        try:
-            master.run([recorder])
-        except SimulationError as exc:
-            error = exc
-        seen = dict(
-            used=master.loop_used,
-            rows=recorder.result(),
-            outcome=recorder.outcome,
-            error=error,
-            time=plant.time,
-            outputs=plant.outputs(),
-            warnings=plant.warnings,
-            warning_count=plant.warning_count,
-        )
+        seen = run_loop(plant, loop, h=H, n_steps=N_STEPS)
     seen["calls"] = trace.read_text().splitlines()
     return seen
 
@@ -96,16 +42,8 @@ def _run(fmu: Path, mode: int, loop: str, trace: Path, monkeypatch) -> dict:
 def _both(fmu, mode, tmp_path, monkeypatch):
     py = _run(fmu, mode, "python", tmp_path / f"python-{mode}.txt", monkeypatch)
     c = _run(fmu, mode, "compiled", tmp_path / f"compiled-{mode}.txt", monkeypatch)
-    assert (py["used"], c["used"]) == ("python", "compiled")
     assert c["calls"] == py["calls"]  # the same FMU calls, the same arguments, in the same order
-    assert c["outcome"] == py["outcome"]
-    assert type(c["error"]) is type(py["error"]) and str(c["error"]) == str(py["error"])
-    assert c["time"] == py["time"]
-    np.testing.assert_array_equal(c["outputs"], py["outputs"])
-    assert c["warnings"] == py["warnings"] and c["warning_count"] == py["warning_count"]
-    assert c["rows"].dtype == py["rows"].dtype and len(c["rows"]) == len(py["rows"])
-    for name in py["rows"].dtype.names:
-        np.testing.assert_allclose(c["rows"][name], py["rows"][name], rtol=0.0, atol=1e-12, err_msg=name)
+    assert_alike(py, c)
     return c
 
 

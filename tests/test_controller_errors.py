@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 from fmpy.util import read_csv
-from test_master import FeedbackController, LinearMockPlant
+from mock_loop import FeedbackController, LinearMockPlant
 
 import cosim
 from cosim.errors import ControllerError, SimulationError

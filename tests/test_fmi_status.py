@@ -1,44 +1,16 @@
 """FmuPlant and FMU statuses: Warning counted and kept, Discard with terminate raised as
-PlantTerminated, and after Fatal no further FMI call (tests/status_plant, built from C).
+PlantTerminated, and after Fatal no further FMI call (tests/fixtures/status_plant, built from C:
+the session fixture ``status_fmu`` of tests/fixtures/status_fmus.py).
 """
 
 from __future__ import annotations
 
-import subprocess
-import zipfile
-from pathlib import Path
-
-import fmpy
 import numpy as np
 import pytest
+from status_fmus import H, mode_plant
 
 from cosim.errors import PlantTerminated, SimulationError
-from cosim.fmi import FmuPlant, PlantMapping
-
-HERE = Path(__file__).resolve().parent / "fixtures" / "status_plant"
-H = 0.01
-
-
-@pytest.fixture(scope="session")
-def status_fmu(tmp_path_factory) -> Path:
-    if fmpy.platform != "linux64":
-        pytest.skip("the status test FMU is built for linux64 only")
-    folder = tmp_path_factory.mktemp("status_plant")
-    library = folder / "StatusPlant.so"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(
-        ["cc", "-shared", "-fPIC", "-O1", f"-I{headers}", str(HERE / "status_plant.c"), "-o", str(library)], check=True
-    )
-    fmu = folder / "StatusPlant.fmu"
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.write(HERE / "modelDescription.xml", "modelDescription.xml")
-        archive.write(library, "binaries/linux64/StatusPlant.so")
-    return fmu
-
-
-def _plant(status_fmu: Path, mode: int) -> FmuPlant:
-    default = PlantMapping.default()
-    return FmuPlant(status_fmu, PlantMapping(default.inputs, default.outputs, {"mode": mode}))
+from cosim.fmi import FmuPlant
 
 
 def _run(plant: FmuPlant, n: int, u: float = 1.0) -> list[np.ndarray]:
@@ -52,7 +24,7 @@ def _run(plant: FmuPlant, n: int, u: float = 1.0) -> list[np.ndarray]:
 
 
 def test_normal_mode_is_the_explicit_euler_double_integrator(status_fmu):
-    with _plant(status_fmu, 0) as plant:
+    with mode_plant(status_fmu, 0) as plant:
         rows = _run(plant, 10)
         assert plant.warning_count == 0 and plant.warnings == ()
     # x_{k+1} = x_k + h v_k, v_{k+1} = v_k + h u: x_10 = h^2 * (0 + 1 + ... + 9)
@@ -61,7 +33,7 @@ def test_normal_mode_is_the_explicit_euler_double_integrator(status_fmu):
 
 
 def test_warnings_are_counted_and_kept_with_time_and_log_line(status_fmu):
-    with _plant(status_fmu, 1) as plant:
+    with mode_plant(status_fmu, 1) as plant:
         rows = _run(plant, 5)  # steps from t = 0.02, 0.03, 0.04 warn
         warnings = plant.warnings
         # one warning per step: the call's Warning status, explained by the line it logged
@@ -75,7 +47,7 @@ def test_warnings_are_counted_and_kept_with_time_and_log_line(status_fmu):
 
 
 def test_discard_with_terminate_is_plant_terminated_at_the_last_successful_time(status_fmu):
-    with _plant(status_fmu, 2) as plant:
+    with mode_plant(status_fmu, 2) as plant:
         with pytest.raises(PlantTerminated) as caught:
             _run(plant, 10)
         assert plant.time == pytest.approx(0.03)  # the last communication point with outputs
@@ -90,7 +62,7 @@ def test_discard_with_terminate_is_plant_terminated_at_the_last_successful_time(
 def test_after_fatal_no_further_fmi_call(status_fmu, tmp_path, monkeypatch):
     trace = tmp_path / "trace.txt"
     monkeypatch.setenv("STATUS_PLANT_TRACE", str(trace))
-    plant = _plant(status_fmu, 3)
+    plant = mode_plant(status_fmu, 3)
     with pytest.raises(SimulationError, match="returned Fatal") as caught:
         _run(plant, 10)
     assert not isinstance(caught.value, PlantTerminated)
@@ -107,13 +79,13 @@ def test_normal_run_ends_with_terminate_and_free(status_fmu, tmp_path, monkeypat
     """The healthy path, for comparison with the Fatal one: terminate, then free."""
     trace = tmp_path / "trace.txt"
     monkeypatch.setenv("STATUS_PLANT_TRACE", str(trace))
-    with _plant(status_fmu, 0) as plant:
+    with mode_plant(status_fmu, 0) as plant:
         _run(plant, 2)
     assert trace.read_text().split()[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
 
 
 def test_master_ends_a_terminated_run_as_terminated_with_the_rows_kept(status_fmu):
-    from test_master import FeedbackController
+    from mock_loop import FeedbackController
     from vendor_plant.reference import A_PAPER, B_PAPER
 
     from cosim.loop.blocks import PAPER_REFERENCE_TERMS, ReferenceModel, SinusoidSum
@@ -121,7 +93,7 @@ def test_master_ends_a_terminated_run_as_terminated_with_the_rows_kept(status_fm
     from cosim.loop.observers import Recorder
 
     recorder = Recorder()
-    with _plant(status_fmu, 2) as plant:
+    with mode_plant(status_fmu, 2) as plant:
         master = Master(
             plant,
             FeedbackController(),

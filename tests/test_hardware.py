@@ -176,7 +176,7 @@ def test_proposed_with_all_blocks_keeps_the_bound(tmp_path, _fmu):
 
 
 def test_master_flags_the_hardware():
-    from test_master import FeedbackController, LinearMockPlant
+    from mock_loop import FeedbackController, LinearMockPlant
     from vendor_plant.reference import A_PAPER, B_PAPER
 
     from cosim.loop.blocks import ReferenceModel, SinusoidSum

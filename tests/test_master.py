@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+from mock_loop import H_PAPER, FeedbackController, LinearMockPlant, make_master
 from vendor_plant.reference import A_PAPER, B_PAPER
 
 from cosim.errors import MappingError, PlantSetupError, SimulationError
@@ -21,9 +22,6 @@ from cosim.loop.columns import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
 from cosim.loop.master import Master
 from cosim.loop.observers import Recorder
 
-H_PAPER = np.array([-1.357, 16.395, -4.598, 0.009])
-M_INV = np.linalg.inv(np.array([[22.1, 0.812], [0.812, 0.3024]]))
-
 
 def paper_fault(scenario: int) -> ActuatorFault:
     """The paper's fault (eq. 10-11): scenario 1 ``0.2 e_d + 0.4``, scenario 2 adds ``0.9 sin(0.3 t)``."""
@@ -31,91 +29,7 @@ def paper_fault(scenario: int) -> ActuatorFault:
     return ActuatorFault(bias=0.4, error_gains=(0.2, 0.0, 0.0, 0.0), sinusoids=extra)
 
 
-class LinearMockPlant:
-    """z' = A z + B u + G [F, tau], stepped exactly (matrix exponential, inputs held).
-
-    Records the time and the inputs of every do_step and the state before it.
-    """
-
-    input_names = ("u", "F_dist", "tau_dist")
-    output_names = ("d", "theta", "d_dot", "theta_dot")
-
-    def __init__(self, z0, *, h, fail_at_step=None, A=A_PAPER, B=B_PAPER):
-        G = np.zeros((4, 2))
-        G[2:, :] = M_INV  # generalised forces -> accelerations
-        M = np.zeros((7, 7))
-        M[:4, :4] = A
-        M[:4, 4] = B
-        M[:4, 5:] = G
-        Md = scipy.linalg.expm(M * h)
-        self.Ad, self.Gd = Md[:4, :4], Md[:4, 4:]
-        self.h = h
-        self.z = np.array(z0, dtype=float)
-        self.fail_at_step = fail_at_step
-        self.step_times, self.step_inputs, self.states_before = [], [], []
-        self.pending = None
-        self.initialized_at = None
-        self.closed = False
-
-    def initialize(self, t0):
-        self.initialized_at = t0
-
-    def set_inputs(self, values):
-        self.pending = list(values)
-
-    def do_step(self, t, h):
-        if self.fail_at_step is not None and len(self.step_times) == self.fail_at_step:
-            raise SimulationError(f"mock plant: doStep failed at t = {t}")
-        assert h == self.h
-        self.step_times.append(t)
-        self.step_inputs.append(list(self.pending))
-        self.states_before.append(self.z.copy())
-        self.z = self.Ad @ self.z + self.Gd @ np.asarray(self.pending)
-
-    def outputs(self):
-        return self.z.copy()
-
-    def close(self):
-        self.closed = True
-
-
-class FeedbackController:
-    """u = H e; records its calls; optional signals and a NaN at a given call."""
-
-    name = "mock-feedback"
-
-    def __init__(self, H=H_PAPER, *, signal_names=("s", "gain_norm"), nan_at=None):
-        self.H = np.asarray(H, dtype=float)
-        self.signal_names = tuple(signal_names)
-        self.nan_at = nan_at
-        self.calls = []
-        self.reset_args = None
-
-    def reset(self, e0, t0=0.0):
-        self.reset_args = (np.array(e0), t0)
-        self.calls = []
-
-    def step(self, t, e, r=0.0):
-        self.calls.append((t, np.array(e), r))
-        if self.nan_at is not None and len(self.calls) - 1 == self.nan_at:
-            return math.nan
-        self._last = float(self.H @ e)
-        return self._last
-
-    def signals(self):
-        k = len(self.calls)
-        return [float(k), 2.0 * k][: len(self.signal_names)]
-
-    def report(self):
-        return {"H": self.H.tolist(), "T_max": 50.0}
-
-
 Z0 = [0.12, 0.34, 0.23, 0.19]
-
-
-def _master(plant, controller, *, t0=0.0, h=1e-3, n_steps=2000, disturbance=None, fault=None):
-    reference = ReferenceModel(A_PAPER, B_PAPER, SinusoidSum(terms=PAPER_REFERENCE_TERMS))
-    return Master(plant, controller, reference, t0=t0, h=h, n_steps=n_steps, disturbance=disturbance, fault=fault)
 
 
 def test_step_times_exact_after_a_million_steps():
@@ -134,7 +48,7 @@ def test_master_grid_and_zero_order_hold():
     plant = LinearMockPlant(Z0, h=h)
     ctrl = FeedbackController()
     rec = Recorder()
-    master = _master(
+    master = make_master(
         plant,
         ctrl,
         t0=t0,
@@ -187,7 +101,7 @@ def test_master_closed_loop_matches_independent_recurrence():
     h, n = 1e-3, 4000
     plant = LinearMockPlant(Z0, h=h)
     rec = Recorder()
-    _master(plant, FeedbackController(), h=h, n_steps=n, fault=paper_fault(1)).run([rec])
+    make_master(plant, FeedbackController(), h=h, n_steps=n, fault=paper_fault(1)).run([rec])
     res = rec.result()
     # independent: z_r from solve_ivp of the continuous ODE, plant by expm
     from scipy.integrate import solve_ivp
@@ -221,7 +135,7 @@ def test_master_closed_loop_matches_independent_recurrence():
 def test_row_columns_nan_for_missing_signals_and_extras_appended():
     plant = LinearMockPlant(Z0, h=1e-3)
     rec = Recorder()
-    _master(plant, FeedbackController(signal_names=("gain_norm", "s")), n_steps=10).run([rec])
+    make_master(plant, FeedbackController(signal_names=("gain_norm", "s")), n_steps=10).run([rec])
     res = rec.result()
     assert res.dtype.names == BASE_COLUMNS + STANDARD_CONTROLLER_COLUMNS + ("gain_norm",)
     # signals() returns [k, 2k] for names (gain_norm, s) after k calls
@@ -247,7 +161,7 @@ class NumberedSignalsController(FeedbackController):
 )
 def test_each_controller_column_holds_the_signal_of_its_name(signal_names):
     rec = Recorder()
-    _master(LinearMockPlant(Z0, h=1e-3), NumberedSignalsController(signal_names=signal_names), n_steps=5).run([rec])
+    make_master(LinearMockPlant(Z0, h=1e-3), NumberedSignalsController(signal_names=signal_names), n_steps=5).run([rec])
     res = rec.result()
     calls = np.arange(1, 7, dtype=float)
     for i, name in enumerate(signal_names):
@@ -261,7 +175,7 @@ def test_final_row_holds_outputs_at_t_end_and_is_not_applied():
     h, n = 1e-3, 50
     plant = LinearMockPlant(Z0, h=h)
     rec = Recorder()
-    _master(plant, FeedbackController(), h=h, n_steps=n).run([rec])
+    make_master(plant, FeedbackController(), h=h, n_steps=n).run([rec])
     res = rec.result()
     assert len(res) == n + 1 and len(plant.step_times) == n
     np.testing.assert_array_equal([res[c][-1] for c in ("d", "theta", "d_dot", "theta_dot")], plant.z)
@@ -286,7 +200,7 @@ def test_non_finite_controller_output_raises_naming_signal_and_time():
     h = 1e-3
     plant = LinearMockPlant(Z0, h=h)
     rec, ev = Recorder(), _Events()
-    master = _master(plant, FeedbackController(nan_at=7), h=h, n_steps=100)
+    master = make_master(plant, FeedbackController(nan_at=7), h=h, n_steps=100)
     with pytest.raises(SimulationError, match=r"controller output u is not finite at t = 0\.007 s"):
         master.run([rec, ev])
     assert rec.n_rows == 7  # rows 0..6 kept
@@ -300,7 +214,7 @@ def test_non_finite_fault_names_the_fault():
     plant = LinearMockPlant(Z0, h=1e-3)
     fault = ActuatorFault(bias=1e308, sinusoids=(Sinusoid(1e308, 0.0, math.pi / 2),))  # inf at t = 0
     with pytest.raises(SimulationError, match="actuator fault xi_a is not finite at t = 0.0 s"):
-        _master(plant, FeedbackController(), n_steps=5, fault=fault).run([Recorder()])
+        make_master(plant, FeedbackController(), n_steps=5, fault=fault).run([Recorder()])
 
 
 def test_plant_failure_midway_keeps_rows_and_reports_failed():
@@ -308,7 +222,7 @@ def test_plant_failure_midway_keeps_rows_and_reports_failed():
     plant = LinearMockPlant(Z0, h=h, fail_at_step=25)
     rec, ev = Recorder(), _Events()
     with pytest.raises(SimulationError, match="doStep failed"):
-        _master(plant, FeedbackController(), h=h, n_steps=100).run([rec, ev])
+        make_master(plant, FeedbackController(), h=h, n_steps=100).run([rec, ev])
     # the row of t_25 (outputs and the inputs that made doStep fail) is recorded
     assert rec.n_rows == 26
     assert rec.outcome.status == "failed" and rec.outcome.failure_time == 25 * h
@@ -325,13 +239,13 @@ def test_plant_without_disturbance_inputs():
             super().set_inputs([values[0], 0.0, 0.0])
 
     rec, full = Recorder(), Recorder()
-    _master(ForceOnlyPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([rec])
-    _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([full])
+    make_master(ForceOnlyPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([rec])
+    make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=20).run([full])
     assert len(rec.result()) == 21
     # without a disturbance the unmapped inputs would have been zero: the same run
     np.testing.assert_array_equal(rec.result()["d"], full.result()["d"])
     with pytest.raises(MappingError, match="F_dist"):
-        _master(
+        make_master(
             ForceOnlyPlant(Z0, h=1e-3),
             FeedbackController(),
             n_steps=20,
@@ -341,9 +255,9 @@ def test_plant_without_disturbance_inputs():
 
 def test_master_rejects_bad_step():
     with pytest.raises(ValueError, match="h = -0.001"):
-        _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)
+        make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)
     with pytest.raises(ValueError, match="n_steps"):
-        _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=0)
+        make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=0)
 
 
 class ShuffledOutputsPlant(LinearMockPlant):
@@ -359,8 +273,8 @@ class ShuffledOutputsPlant(LinearMockPlant):
 def test_outputs_in_another_order_or_as_a_list_are_read_by_name():
     n = 200
     plain, shuffled = Recorder(), Recorder()
-    _master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=n).run([plain])
-    _master(ShuffledOutputsPlant(Z0, h=1e-3), FeedbackController(), n_steps=n).run([shuffled])
+    make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=n).run([plain])
+    make_master(ShuffledOutputsPlant(Z0, h=1e-3), FeedbackController(), n_steps=n).run([shuffled])
     a, b = plain.result(), shuffled.result()
     for name in BASE_COLUMNS:
         np.testing.assert_array_equal(b[name], a[name], err_msg=name)
@@ -379,8 +293,8 @@ def test_a_plant_with_a_subset_of_the_inputs_gets_those_values_in_its_order():
     rec = Recorder()
     disturbance = Disturbance(kind="paper", mass_matrix=((22.1, 0.812), (0.812, 0.3024)))
     with pytest.raises(MappingError, match=r"no input\(s\) \['F_dist'\]"):
-        _master(plant, FeedbackController(), n_steps=30, disturbance=disturbance)
-    _master(plant, FeedbackController(), n_steps=30, fault=paper_fault(2)).run([rec])
+        make_master(plant, FeedbackController(), n_steps=30, disturbance=disturbance)
+    make_master(plant, FeedbackController(), n_steps=30, fault=paper_fault(2)).run([rec])
     res = rec.result()
     np.testing.assert_array_equal(np.array(plant.received), np.column_stack([res["u_tilde"], res["tau_dist"]])[:-1])
     assert np.all(res["u_tilde"] != res["u"])  # the fault acts
@@ -491,7 +405,7 @@ def test_failure_before_the_first_step_is_a_setup_error(plant_class, message):
     plant = plant_class(Z0, h=1e-3)
     rec = Recorder()
     with pytest.raises(PlantSetupError, match=message) as caught:
-        _master(plant, FeedbackController(), t0=0.5, n_steps=10).run([rec])
+        make_master(plant, FeedbackController(), t0=0.5, n_steps=10).run([rec])
     assert caught.value.exit_code == 2
     assert plant.step_times == [] and rec.n_rows == 0
     assert rec.outcome.status == "failed" and rec.outcome.stage == "initialisation"
@@ -501,7 +415,7 @@ def test_failure_before_the_first_step_is_a_setup_error(plant_class, message):
 def test_failure_at_the_first_do_step_is_a_simulation_failure():
     rec = Recorder()
     with pytest.raises(SimulationError) as caught:
-        _master(LinearMockPlant(Z0, h=1e-3, fail_at_step=0), FeedbackController(), n_steps=10).run([rec])
+        make_master(LinearMockPlant(Z0, h=1e-3, fail_at_step=0), FeedbackController(), n_steps=10).run([rec])
     assert not isinstance(caught.value, PlantSetupError)
     assert rec.outcome.stage == "simulation" and rec.n_rows == 1
 

@@ -4,7 +4,7 @@ import io
 
 import numpy as np
 import pytest
-from test_master import FeedbackController, LinearMockPlant, _master
+from mock_loop import FeedbackController, LinearMockPlant, make_master
 
 from cosim.loop.events import RunInfo, RunOutcome
 from cosim.loop.observers import ProgressBar, Recorder
@@ -19,7 +19,7 @@ def test_progress_quiet_when_not_a_tty():
     stream = io.StringIO()
     bar = ProgressBar(stream=stream)
     assert not bar.enabled
-    _master(LinearMockPlant([0.1, 0, 0, 0], h=1e-3), FeedbackController(), n_steps=200).run([bar])
+    make_master(LinearMockPlant([0.1, 0, 0, 0], h=1e-3), FeedbackController(), n_steps=200).run([bar])
     assert stream.getvalue() == ""
 
 
@@ -27,7 +27,7 @@ def test_progress_draws_on_a_tty_and_ends_the_line():
     stream = _Tty()
     bar = ProgressBar(stream=stream, min_interval=0.0)
     assert bar.enabled
-    _master(LinearMockPlant([0.1, 0, 0, 0], h=1e-3), FeedbackController(), n_steps=2000).run([bar])
+    make_master(LinearMockPlant([0.1, 0, 0, 0], h=1e-3), FeedbackController(), n_steps=2000).run([bar])
     text = stream.getvalue()
     assert text.startswith("\r[") and text.endswith("\n")
     assert "100.0 %" in text.splitlines()[-1] and "t = 2.000 s" in text.splitlines()[-1]

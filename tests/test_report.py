@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from test_master import FeedbackController, LinearMockPlant
+from report_checks import MOCK_SCENARIO, mock_run, no_external_urls
 
 from cosim.cli.parser import main
 from cosim.errors import SimulationError
@@ -23,40 +23,7 @@ from cosim.report import (
 from cosim.report.labels import typeset_unit
 from cosim.report.plot import figure_bytes
 from cosim.report.run_figures import run_figures
-from cosim.run.scenario_run import RunOptions, run_scenario
 from cosim.scenario import validate_scenario
-
-RAW = {
-    "scenario": {"name": "mock"},
-    "simulation": {"start": 0.0, "stop": 0.3, "step": 0.001},
-    "plant": {"initial_state": {"d": 0.12, "theta": 0.34, "d_dot": 0.23, "theta_dot": 0.19}},
-    "design": {"parameters": {"g": 9.8}},
-    "actuator_fault": {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
-    "controller": {"method": "lqr"},  # the tests pass a mock controller factory
-    "output": {"figures": False},
-}
-
-
-def _run(out, *, fail_at_step=None, signal_names=("s", "gain_norm"), H=None, **raw):
-    scenario = validate_scenario({**RAW, **raw})
-
-    def plant_factory(scenario):
-        return LinearMockPlant([0.12, 0.34, 0.23, 0.19], h=scenario.simulation.step, fail_at_step=fail_at_step)
-
-    def controller_factory(scenario, A, B):
-        return (
-            FeedbackController(signal_names=signal_names)
-            if H is None
-            else FeedbackController(H, signal_names=signal_names)
-        )
-
-    return run_scenario(
-        scenario,
-        out,
-        progress=False,
-        options=RunOptions(plant_factory=plant_factory, controller_factory=controller_factory),
-    )
-
 
 # --------------------------------------------------------------------------- thinning
 
@@ -175,8 +142,8 @@ def test_metric_notes_say_why_a_metric_is_missing():
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
-    _run(root / "study" / "case" / "a")
-    _run(root / "study" / "case" / "b", H=[-1.0, 16.0, -4.0, 0.0])
+    mock_run(root / "study" / "case" / "a")
+    mock_run(root / "study" / "case" / "b", H=[-1.0, 16.0, -4.0, 0.0])
     return root
 
 
@@ -234,8 +201,8 @@ def test_diff_prints_the_largest_difference_on_the_same_grid(two_runs, capsys):
 
 
 def test_diff_on_different_grids_interpolates_onto_the_first(tmp_path, capsys):
-    _run(tmp_path / "fine", simulation={"start": 0.0, "stop": 0.3, "step": 0.001})
-    _run(tmp_path / "coarse", simulation={"start": 0.0, "stop": 0.2, "step": 0.002})
+    mock_run(tmp_path / "fine", simulation={"start": 0.0, "stop": 0.3, "step": 0.001})
+    mock_run(tmp_path / "coarse", simulation={"start": 0.0, "stop": 0.2, "step": 0.002})
     fine, coarse = load_run_folder(tmp_path / "fine"), load_run_folder(tmp_path / "coarse")
     assert main(["diff", str(tmp_path / "fine"), str(tmp_path / "coarse"), "d_ref", "-o", str(tmp_path / "o.svg")]) == 0
     out = capsys.readouterr().out
@@ -294,19 +261,15 @@ def test_a_kept_earlier_result_and_a_staging_folder_are_not_runs_of_a_folder(two
 # --------------------------------------------------------------------------- report.html
 
 
-def _no_external_urls(text):
-    return not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", text, flags=re.IGNORECASE)
-
-
 def test_run_writes_a_deterministic_offline_report(tmp_path):
-    result = _run(tmp_path / "r1", output={"figures": True}, signal_names=("gain_norm",))
-    _run(tmp_path / "r2", output={"figures": True}, signal_names=("gain_norm",))
+    result = mock_run(tmp_path / "r1", output={"figures": True}, signal_names=("gain_norm",))
+    mock_run(tmp_path / "r2", output={"figures": True}, signal_names=("gain_norm",))
     first = (tmp_path / "r1" / "report.html").read_bytes()
     assert first == (tmp_path / "r2" / "report.html").read_bytes()  # same run, same bytes
     write_report(tmp_path / "r1")
     assert (tmp_path / "r1" / "report.html").read_bytes() == first
     text = first.decode("utf-8")
-    assert _no_external_urls(text)
+    assert no_external_urls(text)
     assert text.count('<img class="figure"') == 3  # figs 1, 2, 5: this controller has no s and no w_hat
     assert "no sliding variable s" in text and "no RBF weight estimates" in text
     assert "steady window starts at 20 s, after the end of the run (last row at 0.3 s)" in text
@@ -328,13 +291,13 @@ def test_a_run_draws_its_figures_once_and_its_report_is_that_of_a_fresh_drawing(
         return real_render_run_figures(*args, **kwargs)
 
     monkeypatch.setattr(cosim.run.files, "render_run_figures", counting_render_run_figures)
-    _run(tmp_path / "r", output={"figures": True, "width": 6.5, "dpi": 80}, signal_names=("gain_norm",))
+    mock_run(tmp_path / "r", output={"figures": True, "width": 6.5, "dpi": 80}, signal_names=("gain_norm",))
     assert [(c["width"], c["dpi"]) for c in calls] == [(6.5, 80)]
     first = (tmp_path / "r" / "report.html").read_bytes()
     png = (tmp_path / "r" / "fig1_tracking_errors.png").read_bytes()
     write_report(tmp_path / "r")  # no drawing to share: drawn here from the folder's rows and options
     assert (tmp_path / "r" / "report.html").read_bytes() == first
-    metrics = validate_scenario(RAW).metrics
+    metrics = validate_scenario(MOCK_SCENARIO).metrics
     tolerances = (metrics.tolerance_e_d, metrics.tolerance_e_theta)
     fig = run_figures(load_run_folder(tmp_path / "r").data, label="mock", tolerances=tolerances, width=6.5, dpi=80)[0][
         2
@@ -365,7 +328,7 @@ def test_a_run_writes_the_same_figures_on_two_cores_on_one_and_after_its_helper_
         for name, value in env.items():
             monkeypatch.setenv(name, value)
         drawn_by.write_text("")
-        _run(tmp_path / case / "r", output=output)
+        mock_run(tmp_path / case / "r", output=output)
         folders[case] = tmp_path / case / "r"
         pids = set(drawn_by.read_text().split())
         assert len(pids) == (1 if case == "one" else 2), case  # "failed": the helper started, then exited
@@ -382,7 +345,7 @@ def test_a_run_writes_the_same_figures_on_two_cores_on_one_and_after_its_helper_
 
 def test_failed_run_report_says_when_and_why(tmp_path):
     with pytest.raises(SimulationError):
-        _run(tmp_path, fail_at_step=50)
+        mock_run(tmp_path, fail_at_step=50)
     text = (tmp_path / "report.html").read_text(encoding="utf-8")
     meta = json.loads((tmp_path / "metadata.json").read_text())
     assert 'class="status failed"' in text and "simulation" in text
@@ -406,7 +369,7 @@ def test_a_crashed_run_is_shown_as_a_failure(two_runs):
 def test_report_of_a_folder_of_runs(two_runs, capsys):
     assert main(["report", str(two_runs / "study")]) == 0
     text = (two_runs / "study" / "report.html").read_text(encoding="utf-8")
-    assert _no_external_urls(text)
+    assert no_external_urls(text)
     assert 'href="case/a/report.html"' in text and 'href="case/b/report.html"' in text
     assert 'id="overlay-0"' in text and 'id="metrics-0"' in text
     assert "steady window starts at 20 s" in text
@@ -415,13 +378,15 @@ def test_report_of_a_folder_of_runs(two_runs, capsys):
 def test_output_formats_dpi_and_width_from_the_scenario(tmp_path):
     import matplotlib.image
 
-    _run(tmp_path, output={"figures": True, "formats": ["png", "svg", "pdf"], "dpi": 40, "width": 5, "report": False})
+    mock_run(
+        tmp_path, output={"figures": True, "formats": ["png", "svg", "pdf"], "dpi": 40, "width": 5, "report": False}
+    )
     names = {p.name for p in tmp_path.iterdir()}
     assert {"fig1_tracking_errors.svg", "fig1_tracking_errors.pdf", "fig5_control_input.png"} <= names
     assert "report.html" not in names
     assert matplotlib.image.imread(tmp_path / "fig1_tracking_errors.png").shape[1] == 200
     with pytest.raises(Exception, match=r'\[output\]\.formats\[0\] = "jpg": expected one of "png", "pdf", "svg"'):
-        validate_scenario({**RAW, "output": {"formats": ["jpg"]}})
+        validate_scenario({**MOCK_SCENARIO, "output": {"formats": ["jpg"]}})
 
 
 def test_fig5_shows_the_bias_in_its_own_panel_and_figures_without_signals_are_left_out():

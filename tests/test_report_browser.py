@@ -15,8 +15,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from test_report import _run
-from test_sweep_report import small_sweep  # noqa: F401  (the session fixture: one small campaign)
+from report_checks import mock_run
 
 from cosim.report import write_report
 
@@ -64,7 +63,7 @@ def _dump_and_screenshot(tmp_path, page):
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
-    _run(folder / "run", output={"figures": True}, signal_names=("s", "gain_norm"))
+    mock_run(folder / "run", output={"figures": True}, signal_names=("s", "gain_norm"))
     # an inline error in the page would be a console error: the check must see it (see below)
     return write_report(folder / "run")
 
@@ -98,8 +97,8 @@ def test_report_loads_without_errors_and_every_figure_renders(report_in_chromium
 def test_report_of_a_folder_of_runs_renders_every_figure(tmp_path_factory, tmp_path):
     """The page cosim compare writes (a folder of runs): the overlay and the bar chart render."""
     study = tmp_path_factory.mktemp("study")
-    _run(study / "paper-s1" / "a")
-    _run(study / "paper-s1" / "b", H=[-1.0, 16.0, -4.0, 0.0])
+    mock_run(study / "paper-s1" / "a")
+    mock_run(study / "paper-s1" / "b", H=[-1.0, 16.0, -4.0, 0.0])
     done = _chromium(tmp_path, "--dump-dom", write_report(study).as_uri())
     check = json.loads(html.unescape(re.search(r'data-check="([^"]*)"', done.stdout).group(1)))
     assert check["errors"] == [] and _console_messages(done) == []
@@ -120,7 +119,7 @@ def _not_blank(shot):
     return image.shape, not_white, colours
 
 
-def test_report_of_a_sweep_renders_every_figure_and_is_not_blank(small_sweep, tmp_path):  # noqa: F811
+def test_report_of_a_sweep_renders_every_figure_and_is_not_blank(small_sweep, tmp_path):
     """The page cosim sweep writes: the ECDF, each metric against each parameter, the failures."""
     out, sweep = small_sweep
     assert sweep.returncode == 3, sweep.stderr  # the campaign has failed samples

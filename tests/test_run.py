@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from fmpy.util import read_csv
-from test_master import FeedbackController, LinearMockPlant
+from mock_loop import FeedbackController, LinearMockPlant
 
 from cosim.cli.parser import main
 from cosim.errors import ScenarioError, SimulationError

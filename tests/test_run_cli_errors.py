@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 
 import pytest
-from test_master import FeedbackController, LinearMockPlant
+from mock_loop import FeedbackController, LinearMockPlant
 
 from cosim.cli.parser import main
 from cosim.errors import OutputError, PlantSetupError, SimulationError

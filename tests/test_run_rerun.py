@@ -3,7 +3,7 @@
 import json
 from pathlib import Path
 
-from test_master import FeedbackController, LinearMockPlant
+from mock_loop import FeedbackController, LinearMockPlant
 
 from cosim.cli.parser import main
 from cosim.run.scenario_run import RunOptions, run_scenario

@@ -8,7 +8,7 @@ import tracemalloc
 
 import numpy as np
 import pytest
-from test_master import A_PAPER, B_PAPER
+from vendor_plant.reference import A_PAPER, B_PAPER
 
 from cosim.cli.parser import main
 from cosim.errors import ScenarioError, UsageError

@@ -1,8 +1,8 @@
 """A sweep's report.html (issue 12): written by ``cosim sweep`` and, byte for byte the same,
 by ``cosim report DIR``; its numbers recomputed here from summary.csv with numpy.
 
-One small campaign on the faulty test FMU (tests/faults), 8 samples of 1 s at h = 0.01 s
-on one Dask worker: ``metrics.tolerance_e_d`` in [0.05, 0.085, 0.09, 0.095] (0.05 never
+One small campaign (the session fixture ``small_sweep`` of tests/fixtures/sweep_campaign.py)
+on the faulty test FMU (tests/fixtures/faults), 8 samples of 1 s at h = 0.01 s on one Dask worker: ``metrics.tolerance_e_d`` in [0.05, 0.085, 0.09, 0.095] (0.05 never
 converges within 1 s, the others at different times) times ``fault_mode`` in [0, 7]
 (7: the FMU returns an error status from t = 0.5 s on, so half the samples fail).
 """
@@ -11,18 +11,14 @@ from __future__ import annotations
 
 import html
 import json
-import os
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from faults.fixtures import build_faulty_fmu, write_faulty_scenario
-from test_report import _no_external_urls
+from report_checks import no_external_urls
 
 from cosim.cli.parser import main
 from cosim.report.plot import figure_bytes
@@ -30,68 +26,6 @@ from cosim.sweep import build_spec
 from cosim.sweep.page import MAX_FAILED_ROWS, load_sweep_folder, sweep_report_html, write_sweep_report
 from cosim.sweep.report import sobol_indices, sweep_figures
 from cosim.sweep.sampling import design_points
-
-ROOT = Path(__file__).resolve().parents[1]
-TOLERANCES = (0.05, 0.085, 0.09, 0.095)
-SWEEP_ARGS = [
-    "--design",
-    "grid",
-    "--param",
-    "plant.parameters.fault_mode=[0, 7]",
-    "--param",
-    "metrics.tolerance_e_d=[" + ", ".join(map(str, TOLERANCES)) + "]",
-    "--set",
-    "metrics.tolerance_e_theta=0.2",
-    "--set",
-    "plant.parameters.fault_time=0.5",
-    "--jobs",
-    "1",
-    "-q",
-]
-
-
-def run_small_sweep(folder: Path) -> tuple[Path, subprocess.CompletedProcess]:
-    """Run the module docstring's campaign into ``folder / "sweep"`` through the CLI."""
-    scenario = write_faulty_scenario(build_faulty_fmu("none"), folder / "faulty.toml", stop=1.0, step=0.01)
-    out = folder / "sweep"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    done = subprocess.run(
-        [sys.executable, "-m", "cosim", "sweep", str(scenario), "-o", str(out), *SWEEP_ARGS],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=400,
-        check=False,
-    )
-    return out, done
-
-
-@pytest.fixture(scope="session")
-def small_sweep(tmp_path_factory):
-    """(the sweep folder, the CLI's result); shared with tests/test_report_browser.py.
-
-    Run once per test session: with pytest-xdist the two modules may sit on different
-    workers, so the first worker to ask runs the campaign into the session's shared base
-    folder under a lock and the other reads it back (the tests copy it before changing it).
-    """
-    import fcntl
-
-    shared = tmp_path_factory.getbasetemp()
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        shared = shared.parent  # one folder for every worker of this session
-    folder = shared / "small-sweep"
-    with open(shared / "small-sweep.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        record = folder / "cli-result.json"
-        if record.is_file():
-            done = json.loads(record.read_text(encoding="utf-8"))
-            return folder / "sweep", subprocess.CompletedProcess(done["args"], **done["result"])
-        shutil.rmtree(folder, ignore_errors=True)  # what a worker whose campaign raised left
-        folder.mkdir()
-        out, result = run_small_sweep(folder)
-        fields = {"returncode": result.returncode, "stdout": result.stdout, "stderr": result.stderr}
-        record.write_text(json.dumps({"args": result.args, "result": fields}), encoding="utf-8")
-        return out, result
 
 
 @pytest.fixture
@@ -183,7 +117,7 @@ def test_cosim_report_on_the_sweep_folder_writes_the_same_bytes_offline(sweep_di
     assert main(["report", str(folder)]) == 0
     assert (folder / "report.html").read_bytes() == written
     text = written.decode("utf-8")
-    assert _no_external_urls(text) and "http" not in text
+    assert no_external_urls(text) and "http" not in text
     assert not re.search(r"20\d\d-\d\d-\d\dT", text)  # sweep.json's created_utc is not shown
     document = json.loads((folder / "sweep.json").read_text())
     assert document["fmu"]["sha256"] in text and Path(document["fmu"]["path"]).name in text
