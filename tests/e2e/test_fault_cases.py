@@ -268,7 +268,7 @@ def test_error_and_fatal_status(faulty_fmu, tmp_path, mode):
     assert f"doStep from t = {T_BEFORE_FAULT} s (h = 0.01 s) returned {mode.capitalize()}" in proc.stderr
     assert "faulty FMU: " in proc.stderr  # the FMU's log line is quoted
     _check_ended_at_the_fault(out, "failed")
-    # "no FMI call after Fatal" is checked where the calls are traced: tests/test_fmi_status.py
+    # "no FMI call after Fatal" is checked where the calls are traced: tests/fmi/test_fmi_status.py
     # (the FMU's "called after a Fatal status" line would come after this message is built)
 
 
@@ -385,7 +385,7 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
     crashing.write_text(text)
     # No study figures (they were three quarters of the case's time): they are drawn in the
     # parent after every cell from the rows each cell kept, and a crashed cell keeps its rows
-    # as a cell failed midway does, whose figures tests/test_compare.py draws
+    # as a cell failed midway does, whose figures tests/study/test_study.py draws
     # (test_runs_failing_midway_keep_their_metrics_and_reason).
     proc = cosim(
         tmp_path,

@@ -1,0 +1,199 @@
+"""``cosim run --realtime``: absolute deadlines, overruns counted, results untouched.
+
+Wall time is measured by a separate observer with its own clock reads, not taken
+from the pacer's summary.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.cli.parser import main
+from cosim.errors import SimulationError
+from cosim.loop.pacing import RealtimePacer
+from cosim.run.assemble import build_controller
+from cosim.run.scenario_run import RunOptions, run_scenario
+from cosim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+S1 = ROOT / "scenarios" / "paper-s1.toml"
+FAST = ["simulation.step=0.01", "simulation.stop=1.0", "output.figures=false"]
+
+
+class WallSpan:
+    """Wall time from the first row to the last, read independently of the pacer."""
+
+    def on_start(self, info):
+        self.first = self.last = None
+
+    def on_step(self, k, row):
+        now = time.perf_counter()
+        if self.first is None:
+            self.first = now
+        self.last = now
+
+    def on_finish(self, outcome):
+        pass
+
+
+class SlowAt:
+    """A controller that takes ``delay`` s longer at step ``k_slow`` (nothing else changes)."""
+
+    def __init__(self, inner, *, k_slow: int, delay: float):
+        self.inner, self.k_slow, self.delay, self.k = inner, k_slow, delay, 0
+        self.name, self.signal_names = inner.name, inner.signal_names
+
+    def reset(self, e0, t0=0.0):
+        self.k = 0
+        self.inner.reset(e0, t0)
+
+    def step(self, t, e, r=0.0):
+        if self.k == self.k_slow:
+            time.sleep(self.delay)
+        self.k += 1
+        return self.inner.step(t, e, r)
+
+    def signals(self):
+        return self.inner.signals()
+
+    def report(self):
+        return self.inner.report()
+
+
+@pytest.fixture(scope="module")
+def unpaced(tmp_path_factory):
+    return run_scenario(load_scenario(S1, FAST), tmp_path_factory.mktemp("unpaced"), progress=False).result
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("factor", [1.0, 2.0])
+def test_wall_time_follows_the_factor_and_results_are_unchanged(factor, unpaced, tmp_path):
+    span = WallSpan()
+    pacer = RealtimePacer(factor=factor)
+    result = run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(span, pacer))
+    wall = span.last - span.first
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    # Absolute deadlines: no drift. The run lasts 1/factor within 5 %, plus at most the
+    # lateness the pacer itself reports (a shared machine can make a step late; that is
+    # an overrun, counted, not drift).
+    late = summary["realtime_lateness_max_s"]
+    assert 0.95 / factor <= wall <= 1.05 / factor + late
+    if summary["realtime_overruns"] == 0:
+        assert summary["realtime_factor_achieved"] == pytest.approx(factor, rel=0.05)
+    assert summary["realtime_factor_target"] == factor
+    assert {"realtime_overruns", "realtime_lateness_max_s", "realtime_lateness_p99_s"} <= summary.keys()
+    for name in result.result.dtype.names:
+        np.testing.assert_array_equal(result.result[name], unpaced[name], err_msg=name)
+
+
+class VirtualClock:
+    """A clock for the pacer: sleeping advances it, every read advances it by 1 us (so the
+    spin ends), and a controller step costs ``work`` s, or ``work + delay`` at ``k_slow``."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def clock(self):
+        self.now += 1e-6
+        return self.now
+
+    def sleep(self, seconds):
+        self.now += seconds
+
+
+class SlowOnClock(SlowAt):
+    def __init__(self, inner, clock, *, k_slow, delay, work=0.001):
+        super().__init__(inner, k_slow=k_slow, delay=delay)
+        self.clock, self.work = clock, work
+
+    def step(self, t, e, r=0.0):
+        self.clock.now += self.work + (self.delay if self.k == self.k_slow else 0.0)
+        self.k += 1
+        return self.inner.step(t, e, r)
+
+
+def test_an_injected_slow_step_is_counted_as_overruns_until_caught_up(tmp_path):
+    clock = VirtualClock()
+    pacer = RealtimePacer(factor=1.0, clock=clock.clock, sleep=clock.sleep)
+
+    def slow(s, A, B):
+        return SlowOnClock(build_controller(s, A, B), clock, k_slow=40, delay=0.035)
+
+    run_scenario(
+        load_scenario(S1, FAST),
+        tmp_path,
+        progress=False,
+        observers=(pacer,),
+        options=RunOptions(controller_factory=slow),
+    )
+    summary = pacer.summary()
+    # The master calls the controller before the observers, so row 40 arrives 1 + 35 ms after
+    # row 39's deadline: 26 ms late; rows 41, 42 arrive 17 and 8 ms late; row 43 is on time
+    # again (absolute deadlines: the loop catches up instead of drifting).
+    assert summary["realtime_overruns"] == 3
+    assert summary["realtime_lateness_max_s"] == pytest.approx(0.026, abs=1e-4)
+    assert summary["realtime_factor_achieved"] == pytest.approx(1.0, rel=1e-4)
+    # 101 rows, 3 late: the 99th percentile lies between the 2nd- and 3rd-largest lateness
+    assert 0.008 < summary["realtime_lateness_p99_s"] < 0.026
+
+
+def test_overrun_fail_stops_the_run(tmp_path):
+    clock = VirtualClock()
+    pacer = RealtimePacer(factor=1.0, overrun="fail", clock=clock.clock, sleep=clock.sleep)
+
+    def slow(s, A, B):
+        return SlowOnClock(build_controller(s, A, B), clock, k_slow=5, delay=0.03)
+
+    with pytest.raises(SimulationError, match="real-time overrun at step 5 "):
+        run_scenario(
+            load_scenario(S1, FAST),
+            tmp_path,
+            progress=False,
+            observers=(pacer,),
+            options=RunOptions(controller_factory=slow),
+        )
+    metadata = json.loads((tmp_path / "metadata.json").read_text())
+    # rows 0..5 recorded: the recorder sees row 5 before the pacer raises on it
+    assert metadata["status"] == "failed" and metadata["rows"] == 6
+
+
+@pytest.mark.slow
+def test_a_real_slow_step_is_an_overrun(tmp_path):
+    pacer = RealtimePacer(factor=1.0)
+
+    def slow(s, A, B):
+        return SlowAt(build_controller(s, A, B), k_slow=40, delay=0.05)
+
+    run_scenario(
+        load_scenario(S1, FAST),
+        tmp_path,
+        progress=False,
+        observers=(pacer,),
+        options=RunOptions(controller_factory=slow),
+    )
+    summary = pacer.summary()
+    # ~40 ms late at row 40 (50 ms delay - one 10 ms period); the machine may add a few of its own
+    assert summary["realtime_overruns"] >= 1
+    assert summary["realtime_lateness_max_s"] >= 0.03
+
+
+def test_cli_realtime_writes_the_summary_entries(tmp_path, capsys):
+    out = tmp_path / "rt"
+    code = main(["run", str(S1), "-o", str(out), "-q", "--realtime", "4", *[arg for o in FAST for arg in ("--set", o)]])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["realtime_factor_target"] == 4.0
+    assert summary["realtime_factor_achieved"] == pytest.approx(4.0, rel=0.2)
+
+
+def test_bad_factor_is_bad_input(tmp_path, capsys):
+    code = main(
+        ["run", str(S1), "-o", str(tmp_path / "x"), "--realtime", "0", *[arg for o in FAST for arg in ("--set", o)]]
+    )
+    assert code == 2
+    assert "--realtime 0.0: expected a real-time factor" in capsys.readouterr().err
