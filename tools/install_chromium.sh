@@ -1,5 +1,5 @@
 #!/bin/sh
-# Headless Chromium for the report tests (tests/test_report_browser.py): Debian's
+# Headless Chromium for the report tests (tests/report/test_report_browser.py): Debian's
 # `chromium` package, installed with apt-get where it is missing (CI runs as root).
 set -e
 if command -v chromium >/dev/null 2>&1; then
