@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 import zipfile
 from pathlib import Path
 
@@ -34,6 +35,17 @@ from cosim.plant_fmu.build import build_fmu
 # another master) loads the compiled kernels `make test` built, as a user's processes
 # share their user cache; without this a copied controller package would build its own.
 os.environ.setdefault(aot.BUILD_DIR_VARIABLE, str(aot.build_dir()))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _sys_path_restored():
+    """sys.path as each module found it, after the module: an exported controller FMU run in
+    this process (fmpy, our master, libcosim) puts the FMU's resources first on sys.path, with
+    their partial copy of cosim, and a process started later from this one (a sweep's Dask
+    worker) would import cosim from there."""
+    saved = list(sys.path)
+    yield
+    sys.path[:] = saved
 
 
 @pytest.fixture(scope="session")
