@@ -1,18 +1,22 @@
 """Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date),
-the vendor-style test FMU of tests/vendor_plant, and the faulty test FMU and hostile
-archives of tests/faults."""
+the vendor-style test FMU of tests/fixtures/vendor_plant, the faulty test FMU and hostile
+archives of tests/fixtures/faults, the status test FMUs and one small sweep campaign."""
 
 from __future__ import annotations
 
 import os
 import re
+import sys
 import zipfile
 from pathlib import Path
 
 import pytest
 
-# The fault-case fixture of tests/faults (issues 9 and 14) and the vendor-style test
-# FMU's fixtures, for every test module (tests/ is on sys.path: it has no __init__.py).
+# The fixtures every test module can use, from the modules of tests/fixtures (on sys.path:
+# pyproject.toml's pytest option pythonpath): the fault-case fixture of tests/fixtures/faults
+# (issues 9 and 14), the status test FMUs (tests/fixtures/status_plant, me_status_plant), the
+# small sweep campaign the sweep report and the browser tests read (the last two made once
+# per session), and the vendor-style test FMU's fixtures.
 from faults.fixtures import (  # noqa: F401
     fault_archive,
     faulty_fmu,
@@ -20,6 +24,8 @@ from faults.fixtures import (  # noqa: F401
     faulty_mapping_path,
     faulty_scenario,
 )
+from status_fmus import me_status_fmus, status_fmu  # noqa: F401
+from sweep_campaign import small_sweep  # noqa: F401
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path, wrong_sign_mapping  # noqa: F401
 
 from controller import aot
@@ -29,6 +35,17 @@ from cosim.plant_fmu.build import build_fmu
 # another master) loads the compiled kernels `make test` built, as a user's processes
 # share their user cache; without this a copied controller package would build its own.
 os.environ.setdefault(aot.BUILD_DIR_VARIABLE, str(aot.build_dir()))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _sys_path_restored():
+    """sys.path as each module found it, after the module: an exported controller FMU run in
+    this process (fmpy, our master, libcosim) puts the FMU's resources first on sys.path, with
+    their partial copy of cosim, and a process started later from this one (a sweep's Dask
+    worker) would import cosim from there."""
+    saved = list(sys.path)
+    yield
+    sys.path[:] = saved
 
 
 @pytest.fixture(scope="session")
