@@ -19,7 +19,10 @@ setup(
     package_data={
         "": ["*.toml", "*.json"],
         "cosim": ["py.typed"],
+        # the C sources, built where the package is installed (controller.native_build)
         "controller": ["csrc/*.c", "csrc/*.h"],
+        "cosim.fmi": ["csrc/*.c", "csrc/*.h"],
+        "cosim.loop": ["csrc/*.c", "csrc/*.h"],
         "cosim.fmu_sources": ["CMakeLists.txt", "variables.toml", "CartPendulum.mo", "README.md", "src/*.c", "src/*.h"],
         "cosim.scenarios": ["*.toml"],
     },

@@ -28,13 +28,13 @@ from status_fmus import me_status_fmus, status_fmu  # noqa: F401
 from sweep_campaign import small_sweep  # noqa: F401
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path, wrong_sign_mapping  # noqa: F401
 
-from controller import aot
+from controller import native_build
 from cosim.plant_fmu.build import build_fmu
 
 # Every process a test starts (isolated runs, sweep workers, an exported controller in
 # another master) loads the compiled kernels `make test` built, as a user's processes
 # share their user cache; without this a copied controller package would build its own.
-os.environ.setdefault(aot.BUILD_DIR_VARIABLE, str(aot.build_dir()))
+os.environ.setdefault(native_build.BUILD_DIR_VARIABLE, str(native_build.build_dir()))
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -1,5 +1,5 @@
-"""cvxpy, matplotlib and pandas are imported only by runs that need them, and numba by none once the
-kernels are built ahead of time (controller.aot): each case in a fresh process."""
+"""cvxpy, matplotlib and pandas are imported only by runs that need them, and numba by none (the
+compiled code is C, loaded with ctypes): each case in a fresh process."""
 
 import json
 import os

@@ -317,7 +317,8 @@ class CompiledLoop:
             block.rand = int(rand.ctypes.data) + 8 * (k - rand_k0)
             code = self._run_block(plant_ref, controller_ref, signals_ref, block_ref)
             m, status = block.rows_done, block.status
-            step_first = False
+            # a block that ended on its last row left the step from it to the next block
+            step_first = code == STOP_NONE
             # Handed over in slices: every observer has seen row k0 before the next one
             # sees rows far past it (a progress observer behind the streamed CSV by at
             # most one slice, as in the Python loop by one row).

@@ -1,7 +1,9 @@
 """The estimator's pieces and the control law, each against an analytic or independent reference.
 
-The compiled building blocks are called directly (they are what the step kernel runs),
-and the full step is compared with a numpy transcription of controller.md written here.
+The filters and the RBF regressor are driven through the controller's C core itself
+(its states read back with ``estimator_state``), the sign functions and the eigenvalue
+solver through the library's exported building blocks, and the full step is compared
+with a numpy transcription of controller.md written here.
 """
 
 from __future__ import annotations
@@ -11,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from controller import kernel_layout as L
-from controller import kernels as K
+from controller import core_layout as L
 from controller.design import E_PAPER, H_PAPER, PAPER_PARAMETERS, linear_model
+from controller.native import load
 from controller.params import EstimatorParams, ProposedParams, SignFunction
 from controller.proposed import ProposedController
 
@@ -31,25 +33,32 @@ def _controller(plant, **overrides):
     return ProposedController(ProposedParams(A=A, B=B, H=H_PAPER, h=H_STEP, **overrides))
 
 
-def test_lowpass_step_response_is_exact():
-    k = math.exp(-H_STEP / TAU)
-    x, values = 0.0, []
-    for _ in range(50):
-        values.append(x)
-        x = K.lowpass_update(x, 1.0, k)
+def _filtered_errors(plant, errors: np.ndarray) -> np.ndarray:
+    """e_f at t_0 .. t_(n-1) of the C core fed ``errors`` (n x 4): the filter of eq. (19)."""
+    ctrl = _controller(plant)
+    ctrl.reset(errors[0])
+    out = np.empty_like(errors)
+    for i, e in enumerate(errors):
+        out[i] = ctrl.estimator_state()["e_f"]  # the filter's state at t_i, before the step from it
+        ctrl.step(i * H_STEP, e)
+    return out
+
+
+def test_lowpass_step_response_is_exact(plant):
     t = np.arange(50) * H_STEP
+    errors = np.zeros((50, 4))
+    errors[:, 0] = 1.0
+    values = _filtered_errors(plant, errors)[:, 0]
     assert np.allclose(values, 1.0 - np.exp(-t / TAU), rtol=0, atol=1e-14)
 
 
-def test_lowpass_sine_response_matches_analytic():
+def test_lowpass_sine_response_matches_analytic(plant):
     omega, n = 10.0, 3000
-    k = math.exp(-H_STEP / TAU)
     t = np.arange(n) * H_STEP
     u = np.sin(omega * t)
-    x, filtered = 0.0, np.empty(n)
-    for i in range(n):
-        filtered[i] = x
-        x = K.lowpass_update(x, u[i], k)
+    errors = np.zeros((n, 4))
+    errors[:, 0] = u
+    filtered = _filtered_errors(plant, errors)[:, 0]
     # (a) the held sine is a staircase: superpose the analytic step responses of its jumps
     jumps = np.diff(np.concatenate([[0.0], u]))
     staircase = np.array([np.sum(jumps[:i] * (1 - np.exp(-(t[i] - t[:i]) / TAU))) for i in range(n)])
@@ -140,9 +149,6 @@ def test_controller_phi_f_matches_analytic_sine_response(plant):
 
 
 def test_memory_decay_and_P_against_integral(plant):
-    k, g = K.memory_decay_gain(1.2, H_STEP)
-    assert k == pytest.approx(math.exp(-1.2e-3), rel=1e-15)
-    assert g == pytest.approx((1 - math.exp(-1.2e-3)) / 1.2, rel=1e-12)
     A, B = plant
     ctrl = _controller(plant, a1=0.0, a2=0.0, a3=0.0, a4=0.0)
     e_c = np.array([0.05, 0.02, -0.01, 0.0])
@@ -165,34 +171,39 @@ def test_memory_decay_and_P_against_integral(plant):
     assert np.allclose(P, P.T, atol=0)
 
 
-def test_rbf_and_sign_functions_match_formulas():
-    par = np.zeros(L.PAR_SIZE)
+def test_rbf_and_sign_functions_match_formulas(plant):
     centres = ProposedParams.__dataclass_fields__["rbf"].default_factory().centres
-    par[L.P_CENTRES : L.P_CENTRES + 16] = centres.reshape(16)
-    par[L.P_INV2S2 : L.P_INV2S2 + 4] = 1 / (2 * 0.15**2)
-    out = np.empty(4)
-    K.rbf_eval(par, np.zeros(4), out)
+
+    def phi(e: np.ndarray) -> np.ndarray:
+        # phi_f of the C core after 100 steps at a constant e (50 filter time constants):
+        # phi(e) to rounding, as the core evaluates eq. (17)
+        ctrl = _controller(plant)
+        ctrl.reset(e)
+        for i in range(100):
+            ctrl.step(i * H_STEP, e)
+        return ctrl.estimator_state()["phi_f"]
+
     # ||c_i||^2 = 0.1^2 + 0.1^2 + 0.05^2 + 0.05^2 = 0.025 for every centre
-    assert np.allclose(out, math.exp(-0.025 / (2 * 0.0225)), rtol=1e-14)
-    e = np.array([0.1, 0.1, 0.05, 0.05])  # the (+,+) centre
-    K.rbf_eval(par, e, out)
-    assert out[3] == 1.0
+    assert np.allclose(phi(np.zeros(4)), math.exp(-0.025 / (2 * 0.0225)), rtol=1e-14)
+    out = phi(np.array([0.1, 0.1, 0.05, 0.05]))  # the (+,+) centre
+    assert out[3] == pytest.approx(1.0, abs=1e-15)
     assert out[0] == pytest.approx(math.exp(-(0.2**2 * 2 + 0.1**2 * 2) / 0.045), rel=1e-14)
     assert centres[0].tolist() == [-0.1, -0.1, -0.05, -0.05] and centres[1].tolist() == [-0.1, 0.1, -0.05, 0.05]
 
+    sign = load().sign
     for y in (-0.7, -0.01, 0.0, 0.003, 0.4):
         b, eps = 10.0, 0.05
-        assert K.smooth_sign(y, L.SIGN_SMOOTH, b, eps) == pytest.approx(
+        assert sign(y, L.SIGN_SMOOTH, b, eps) == pytest.approx(
             (1 - math.exp(-b * y)) / (1 + math.exp(-b * y)), abs=1e-15
         )
-        assert K.smooth_sign(y, L.SIGN_SIGN, b, eps) == (y > 0) - (y < 0)
-        assert K.smooth_sign(y, L.SIGN_SAT, b, eps) == max(-1.0, min(1.0, y / eps))
-        assert K.smooth_sign(y, L.SIGN_TANH, b, eps) == pytest.approx(
+        assert sign(y, L.SIGN_SIGN, b, eps) == (y > 0) - (y < 0)
+        assert sign(y, L.SIGN_SAT, b, eps) == max(-1.0, min(1.0, y / eps))
+        assert sign(y, L.SIGN_TANH, b, eps) == pytest.approx(
             (1 - math.exp(-2 * y / eps)) / (1 + math.exp(-2 * y / eps)), abs=1e-15
         )
         for kind in ("smooth", "sign", "sat", "tanh"):
             sg = SignFunction(kind=kind, b=b, eps=eps)
-            assert float(sg(y)) == pytest.approx(K.smooth_sign(y, sg.code, b, eps), abs=1e-15)
+            assert float(sg(y)) == pytest.approx(sign(y, sg.code, b, eps), abs=1e-15)
 
 
 def test_min_eigenvalue_matches_lapack():
@@ -206,7 +217,7 @@ def test_min_eigenvalue_matches_lapack():
             M = M @ M.T
         else:
             M = M + M.T
-        got = K.sym4_min_eigenvalue(M.reshape(16).copy(), 0)
+        got = load().sym4_min_eigenvalue(M)
         assert got == pytest.approx(np.linalg.eigvalsh(M)[0], abs=1e-12 * max(1.0, np.max(np.abs(M))))
 
 

@@ -78,14 +78,14 @@ def test_validates_and_describes_interface_and_target(exported):
     assert float(md.defaultExperiment.stepSize) == 0.001
     req = target_requirements()
     assert f"CPython {req['python']}" in md.description
-    for package in ("numpy", "scipy", "numba"):
+    for package in ("numpy", "scipy"):
         assert package in md.description
     with zipfile.ZipFile(exported) as zf:
         form = json.loads(zf.read("resources/controller_form.json"))
         names = zf.namelist()
     # designed at export time: the LMI's H is carried as numbers, not as "lmi"
     assert isinstance(form["options"]["H"], list) and len(form["options"]["H"]) == 4
-    assert form["requirements"]["packages"].keys() == {"numpy", "scipy", "numba"}
+    assert form["requirements"]["packages"].keys() == {"numpy", "scipy"}
     assert "resources/controller/proposed.py" in names and "resources/cosim/loop/blocks.py" in names
 
 
@@ -147,10 +147,8 @@ slave.setupExperiment(startTime=0.0)
 slave.enterInitializationMode()
 slave.exitInitializationMode()
 slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
-aot = sys.modules["controller.aot"]
 native = sys.modules["controller.native"]
 print(json.dumps({
-    "loaded": {name: m.__file__ for name, m in aot._LOADED.items()},
     "native": [str(library.path) for library in native._LOADED],
     "numba": "numba" in sys.modules,
 }))
@@ -162,31 +160,21 @@ slave.freeInstance()
 def test_the_fmu_carries_this_machines_kernels_and_a_target_like_it_loads_them_without_building(exported, tmp_path):
     """A target process whose build folders are empty (no checkout, an empty user cache)
     loads the controller's C core from the FMU's resources: no build (a C compiler inside
-    the importer's first instantiation), no numba. The numba kernels ride along for the
-    same reason (a target of the same Python and numba would load them too) but the
-    controller, stepping in C, no longer loads them."""
+    the importer's first instantiation), no numba."""
     import os
     import subprocess
     import sys
 
     from controller import native
-    from controller.kernel_layout import CONTROLLER_KERNELS
 
-    built = CONTROLLER_KERNELS.path()
     core = native.load().path
     with zipfile.ZipFile(exported) as archive:
         shipped = sorted(name for name in archive.namelist() if name.startswith("resources/kernels/"))
     assert shipped == sorted(
-        [
-            f"resources/kernels/{built.parent.name}/{built.name}",
-            f"resources/kernels/{core.parent.name}/{core.name}",
-            f"resources/kernels/{core.parent.name}/build.json",
-        ]
+        [f"resources/kernels/{core.parent.name}/{core.name}", f"resources/kernels/{core.parent.name}/build.json"]
     )
-    build_dir, cache = tmp_path / "kernel-builds", tmp_path / "cache"
-    env = {**os.environ, "COSIM_KERNEL_BUILD_DIR": str(build_dir), "XDG_CACHE_HOME": str(cache)}
-    for variable in ("COSIM_KERNELS", "COSIM_NATIVE_BUILD_DIR"):
-        env.pop(variable, None)
+    build_dir, cache = tmp_path / "native-builds", tmp_path / "cache"
+    env = {**os.environ, "COSIM_NATIVE_BUILD_DIR": str(build_dir), "XDG_CACHE_HOME": str(cache)}
     done = subprocess.run(
         [sys.executable, "-c", _FRESH_TARGET, str(exported)],
         capture_output=True,
@@ -200,6 +188,5 @@ def test_the_fmu_carries_this_machines_kernels_and_a_target_like_it_loads_them_w
     [loaded] = answer["native"]
     assert Path(loaded).parts[-3:] == ("kernels", core.parent.name, core.name), loaded
     assert Path(loaded).parent.parent.parent.name == "resources"
-    assert answer["loaded"] == {}  # the numba kernels: not needed by a controller stepping in C
-    assert not build_dir.exists() and not list(cache.rglob("*kernels*")) and not list(cache.rglob("*ccore*"))
+    assert not build_dir.exists() and not list(cache.rglob("*ccore*"))
     assert answer["numba"] is False

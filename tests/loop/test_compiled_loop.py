@@ -120,7 +120,7 @@ def test_cs_compiled_equals_python(fmu_path, mapping_kind):
     # the plant and the controller are left where the Python loop leaves them
     assert end_c[0] == end_py[0] == pytest.approx(N_STEPS * H)
     np.testing.assert_array_equal(end_c[1], end_py[1])
-    np.testing.assert_array_equal(ctrl_c.kernel_arrays()[1], ctrl_py.kernel_arrays()[1])
+    np.testing.assert_array_equal(ctrl_c.native_step().state, ctrl_py.native_step().state)
     assert np.ptp(rec_c.result()["u_tilde"]) > 1.0  # the loop is doing something
 
 
@@ -145,7 +145,7 @@ def test_me_compiled_equals_python(fmu_path, mapping_kind):
     _assert_same_rows(rec_py, rec_c)
     assert end_c[0] == end_py[0] == pytest.approx(n * H)
     np.testing.assert_array_equal(end_c[1], end_py[1])
-    np.testing.assert_array_equal(ctrl_c.kernel_arrays()[1], ctrl_py.kernel_arrays()[1])
+    np.testing.assert_array_equal(ctrl_c.native_step().state, ctrl_py.native_step().state)
     assert np.ptp(rec_c.result()["u_tilde"]) > 1.0
     # and the Model Exchange rows match Co-Simulation's (the FMU's own integrator: same physics)
     _, rec_cs, *_ = _run(fmu_path, mapping, "compiled", n_steps=n)
@@ -220,29 +220,6 @@ def test_python_switch_and_bad_loop_value(fmu2_path):
         Master(plant, controller, reference, t0=0.0, h=H, n_steps=10, loop="numba")
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("interface", ["cs"])
-def test_jit_fallback_computes_the_rows_of_the_ahead_of_time_kernels(fmu2_path, monkeypatch, interface):
-    # COSIM_KERNELS=jit (also the fallback when a build fails) runs the same numba source
-    # through numba's JIT: the same rows to the last bit, and the same as the Python loop.
-    # Co-Simulation only: numba's JIT compiles the ME kernel in about 25 s on a fresh
-    # clone, and the ME rows of the extension are checked against the Python loop above.
-    from cosim.loop.compiled import LOOP_KERNELS
-
-    assert type(LOOP_KERNELS.load()).__name__ == "module" and LOOP_KERNELS.load().__name__ == LOOP_KERNELS.name
-    n = 1500 if interface == "cs" else 300
-    used_aot, rec_aot, *_ = _run(fmu2_path, _identity_mapping(), "compiled", interface=interface, n_steps=n)
-    monkeypatch.setenv("COSIM_KERNELS", "jit")
-    assert LOOP_KERNELS.load().__name__ == "cosim.loop.kernel"
-    used_jit, rec_jit, *_ = _run(fmu2_path, _identity_mapping(), "compiled", interface=interface, n_steps=n)
-    used_py, rec_py, *_ = _run(fmu2_path, _identity_mapping(), "python", interface=interface, n_steps=n)
-    assert (used_aot, used_jit, used_py) == ("compiled", "compiled", "python")
-    ra, rj = rec_aot.result(), rec_jit.result()
-    for name in ra.dtype.names:
-        np.testing.assert_array_equal(rj[name], ra[name], err_msg=name)
-    _assert_same_rows(rec_py, rec_jit)
-
-
 def test_the_kernels_progress_slots_are_the_runners_cell_layout():
     # the kernel writes each row into the runner's shared cell through these views
     from cosim.loop.compiled import PROGRESS_BEAT, PROGRESS_STAGE, PROGRESS_STEP, PROGRESS_TIME
@@ -259,3 +236,26 @@ def test_the_kernels_progress_slots_are_the_runners_cell_layout():
         assert cell.read() == (7, 1234, 1.234, "simulation")
     finally:
         cell.close()
+
+
+def test_the_kernel_records_mirror_the_c_structs_field_for_field(monkeypatch):
+    import ctypes
+
+    from cosim.fmi.compiled_step import MeStepRecord, dopri5_library
+    from cosim.loop import kernel
+
+    assert kernel.layout_differences() == []
+    layout = dopri5_library().cosim_me_step_layout
+    assert layout(-1) == ctypes.sizeof(MeStepRecord)
+    assert [layout(i) for i in range(len(MeStepRecord._fields_))] == [
+        getattr(MeStepRecord, name).offset for name, *_ in MeStepRecord._fields_
+    ]
+    assert layout(len(MeStepRecord._fields_)) == -1
+
+    # and the comparison can fail: a mirror of the block record without its last field
+    class Short(ctypes.Structure):
+        _fields_ = kernel.BlockRecord._fields_[:-1]
+
+    records = (*kernel._RECORDS[:3], Short)
+    monkeypatch.setattr(kernel, "_RECORDS", records)
+    assert kernel.layout_differences() != []

@@ -43,32 +43,28 @@ def test_child_is_reused_across_successful_jobs_and_errors():
     assert "the controller divided by zero" in failure.message and "ZeroDivisionError" in failure.traceback
 
 
-def test_the_parent_builds_the_compiled_kernels_before_the_child_gets_a_job(monkeypatch):
-    # a child that built them itself (up to a minute) would be killed as hung by the watchdog;
-    # the child is spawned first, so that its start overlaps the parent's check
-    from controller.aot import AotModule
-    from cosim.loop.compiled import ensure_kernels_built
-
+def test_the_parent_prepares_after_the_spawn_and_before_the_child_gets_a_job():
+    # the project's runs prepare by building the C libraries (cosim.loop.compiled.ensure_kernels_built):
+    # a child that built them itself would spend its first job compiling; the child is spawned
+    # first, so that its start overlaps the parent's check
     events = []
-    runner = Runner(prepare=ensure_kernels_built)
-
-    def ensure_built(module):
-        events.append((module.name, runner.pid is not None))
-        return True
-
-    monkeypatch.setattr(AotModule, "ensure_built", ensure_built)
+    runner = Runner(prepare=lambda: events.append(("prepared", runner.pid is not None)))
     with runner:
         runner.start()
         events.append(("started", runner.pid is not None))
         assert runner.run(f"{JOBS}:modules_loaded", []).ok
         events.append(("job done", True))
-    assert events == [
-        ("cartpendulum_controller_kernels", True),
-        ("cartpendulum_dopri5_kernels", True),
-        ("cartpendulum_loop_kernels", True),
-        ("started", True),
-        ("job done", True),
-    ]
+    assert events == [("prepared", True), ("started", True), ("job done", True)]
+
+
+def test_a_failed_preparation_ends_the_child_and_is_raised():
+    def prepare():
+        raise RuntimeError("no compiler")
+
+    runner = Runner(prepare=prepare)
+    with runner, pytest.raises(RuntimeError, match="no compiler"):
+        runner.start()
+    assert runner.pid is None
 
 
 def test_a_started_runner_preloads_its_modules_before_the_first_job():

@@ -137,18 +137,18 @@ def _html(value) -> str:
 
 
 def test_the_figures_are_drawn_once_for_the_pngs_and_the_page(sweep_dir, tmp_path, monkeypatch):
-    import cosim.sweep.report
+    import cosim.sweep.page
 
     folder = tmp_path / "copy"
     shutil.copytree(sweep_dir, folder)
     calls = []
-    real = cosim.sweep.report.sweep_figures
+    real = cosim.sweep.page.sweep_figures  # what write_sweep_report and the page call
 
     def counting(*args, **kwargs):
         calls.append(args)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(cosim.sweep.report, "sweep_figures", counting)
+    monkeypatch.setattr(cosim.sweep.page, "sweep_figures", counting)
     sweep = load_sweep_folder(folder)
     files = write_sweep_report(folder, sweep.spec, sweep.frame)
     assert len(calls) == 1 and folder / "report.html" in files

@@ -158,6 +158,13 @@ int32_t cosim_run_block(const cosim_plant *plant, const cosim_controller *contro
             block->status = status;
             return COSIM_STOP_SET_INPUTS;
         }
+        if (i == block->n_rows - 1) {
+            /* the step from the block's last row begins the next call (step_first), so the
+             * observers have its rows before the FMU is stepped from them: a crash in that
+             * step loses no row that the Python loop would have kept */
+            block->rows_done = i + 1;
+            return COSIM_STOP_NONE;
+        }
         int32_t code = plant_step(plant, t, h, y, &status);
         if (code != COSIM_STOP_NONE) {
             block->rows_done = i + 1;

@@ -106,9 +106,10 @@ typedef struct cosim_block {
 } cosim_block;
 
 /* Fill rows with rows k_start .. k_start + m - 1 and return the stop code; m in
- * block->rows_done. A stop at set-inputs leaves its row complete at rows[m] but not
- * counted. Each recorded row k at t is written to the progress cell before the step from
- * it (beat += 1, k, stage; t). */
+ * block->rows_done. A block that ends before the run does leaves the step from its last
+ * row (its inputs set) to the next call, which makes it first (step_first). A stop at
+ * set-inputs leaves its row complete at rows[m] but not counted. Each recorded row k at
+ * t is written to the progress cell before the step from it (beat += 1, k, stage; t). */
 COSIM_EXPORT int32_t cosim_run_block(const cosim_plant *plant, const cosim_controller *controller,
                                      const cosim_signals *signals, cosim_block *block);
 

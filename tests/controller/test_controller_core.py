@@ -15,8 +15,7 @@ every step of
 Time is ``t_k = T0 + k h`` from an integer k on both sides, with T0 != 0. The reference
 model's C step is held to :class:`cosim.loop.blocks.ReferenceModel`'s trajectory. The
 harness can fail: deliberately wrong C cores (one term changed each) are built and must
-be caught. The C core is also bit-identical to the numba kernel, since the compiled
-loop runs that kernel on the C core's arrays.
+be caught.
 """
 
 from __future__ import annotations
@@ -370,9 +369,9 @@ def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
         ctrl = ProposedController(params, core=core)  # type: ignore[arg-type]
         master = SimpleNamespace(plant=Plant(), controller=ctrl, controller_columns=ctrl.signal_names)
         if core == "python":
-            assert ctrl.kernel_arrays() is None and compiled_form(master, []) is None
+            assert ctrl.native_step() is None and compiled_form(master, []) is None
         else:
-            par, state, sig = ctrl.kernel_arrays()  # type: ignore[misc]
+            _, par, state, sig = ctrl.native_step()  # type: ignore[misc]
             assert par.shape == (CL.PROPOSED_PAR_SIZE,) and state.shape == (CL.PROPOSED_STATE_SIZE,)
             with pytest.raises(RuntimeError, match="reached the plant"):
                 compiled_form(master, [])
@@ -431,22 +430,6 @@ def test_a_copy_steps_independently_from_the_same_state(plant, core):
         again = [fresh.step(T0 + k * H_STEP, errors[k].copy(), 0.0) for k in range(260, 300)]
         assert again == [ctrl.step(T0 + k * H_STEP, errors[k].copy(), 0.0) for k in range(260, 300)]
         assert len(set(u)) > 1
-
-
-def test_the_c_core_is_bit_identical_to_the_numba_kernel(plant, zoh, z_ref):
-    """The compiled loop runs controller.kernels.proposed_step on the arrays a ProposedController
-    stepped in C leaves: both must give the same bits."""
-    from controller import kernels
-
-    for options in ({}, {"adaptive_bound": True, "eps": 0.02, "u_max": 2.0, "sign": SignFunction("sat", eps=0.05)}):
-        ctrl = proposed(plant, **options)("c")
-        numba_ctrl = proposed(plant, **options)("c")
-        par, state, sig = numba_ctrl.kernel_arrays()  # type: ignore[misc]
-        c = closed_loop(ctrl, zoh, z_ref, n=3000)
-        numba_ctrl.reset(X0 - z_ref[0], T0)
-        for k in range(3000):
-            u = kernels.proposed_step(par, state, c.e[k], sig)
-            assert u == c.u[k] and np.array_equal(sig, c.sig[k]), k
 
 
 # -------------------------------------------------------------------- the harness can fail

@@ -1,8 +1,8 @@
 """The controller's C core as a library: its one layout, its build, its binary.
 
 - the layout of ``controller/csrc/ccore_layout.h`` is the one source: the generated
-  ``controller/core_layout.py``, the numba kernels' ``controller/kernel_layout.py`` and the
-  built library's table all agree with it, and a change on either side is caught;
+  ``controller/core_layout.py`` and the built library's table agree with it, and a change
+  on either side is caught;
 - the build is keyed, made once, fails with the compiler's command and output, and the
   library needs only libc and libm and exports only ``cc_*``.
 """
@@ -20,7 +20,7 @@ import pytest
 
 import controller.build_cache as build_cache
 from controller import core_layout as CL
-from controller import kernel_layout, native, native_build
+from controller import native, native_build
 from controller.native_build import LAYOUT_HEADER, SOURCE_DIR, NativeBuildError, Toolchain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,31 +80,6 @@ def test_a_malformed_layout_line_is_refused():
         native_build.layout_entries(text)
     with pytest.raises(ValueError, match="named twice"):
         native_build.layout_entries("#define CC_LAYOUT_X(X) \\\n    X(CC_A, 0) \\\n    X(CC_A, 1)\n")
-
-
-def _kernel_layout_copy(namespace: dict[str, object]) -> dict[str, int]:
-    """The header name of every layout constant of controller/kernel_layout.py, with its value."""
-    copy = {}
-    for name, value in namespace.items():
-        if not isinstance(value, int) or not name.isupper():
-            continue
-        if name.startswith("SIGN_"):
-            copy[name] = value
-        elif re.fullmatch(r"(P|S|G)_\w+|PAR_SIZE|STATE_SIZE|SIG_SIZE", name):
-            copy[f"PROPOSED_{name}"] = value
-    return copy
-
-
-def test_the_numba_kernels_layout_agrees_with_the_header():
-    header = native_build.read_layout()
-    copy = _kernel_layout_copy(vars(kernel_layout))
-    assert len(copy) == 4 + 34 + 11 + 10  # sign codes, par, state, signals (each with its size)
-    assert {name: header.get(name) for name in copy} == copy
-    # every proposed entry of the header has its copy there
-    assert sorted(n for n in header if n.startswith(("PROPOSED_", "SIGN_"))) == sorted(copy)
-    # and the comparison can fail
-    wrong = dict(vars(kernel_layout), S_W=30)
-    assert {name: header.get(name) for name in _kernel_layout_copy(wrong)} != _kernel_layout_copy(wrong)
 
 
 def test_the_built_library_carries_the_header_layout(library):
