@@ -6,7 +6,7 @@
  * these functions.
  *
  * The value-reference macros VR_<name> and the start values START_<name> come from
- * config.h, which cosim/plant_fmu/build.py generates from fmu/variables.toml.
+ * config.h, which cosim/fmu_build.py generates from fmu/variables.toml.
  */
 #ifndef CARTPENDULUM_MODEL_H
 #define CARTPENDULUM_MODEL_H
