@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -80,7 +80,18 @@ from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
     from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
-    from cosim.loop.master import Master
+
+
+class LoopRun(Protocol):
+    """What the compiled loop reads of the master running it (:class:`cosim.loop.master.Master`)."""
+
+    plant: Any
+    controller: Any
+    t0: float
+    h: float
+    n_steps: int
+    columns: tuple[str, ...]
+    controller_columns: tuple[str, ...]
 
 
 def ensure_kernels_built() -> None:
@@ -140,7 +151,7 @@ def kernel_progress(observers: Sequence[Observer]) -> tuple[np.ndarray, np.ndarr
     return np.zeros(4, dtype=np.int64), np.zeros(4), 0
 
 
-def compiled_form(master: Master, observers: Sequence[Observer]) -> CompiledLoop | None:
+def compiled_form(master: LoopRun, observers: Sequence[Observer]) -> CompiledLoop | None:
     """A :class:`CompiledLoop` for this run if every part has a compiled form, else None.
 
     Call after ``plant.initialize``: the plant's native interface exists only then.
@@ -178,7 +189,7 @@ class CompiledLoop:
     Python loop's own variables would hold.
     """
 
-    def __init__(self, master: Master, native: NativeStepInterface, step: Any) -> None:
+    def __init__(self, master: LoopRun, native: NativeStepInterface, step: Any) -> None:
         self.master = master
         self.native = native
         self.rows_done = 0
