@@ -7,9 +7,12 @@ the problem, so a user can fix the input without reading the code:
 * the file is not a zip archive, or is a truncated / corrupted one (bad CRC);
 * a zip entry would land outside the extraction folder (absolute path, drive letter,
   ``..`` component): such archives are refused, not "sanitised";
-* a zip entry is a symbolic link, has a backslash in its name, appears twice, or
-  differs from another only in letter case (it would overwrite it on a
-  case-insensitive file system): refused, naming the entry;
+* a zip entry is a symbolic link, has a backslash in its name, appears twice with
+  different contents, or differs from another only in letter case (it would
+  overwrite it on a case-insensitive file system): refused, naming the entry. An
+  entry repeated with identical bytes (as the Reference FMU ``Roberts.fmu`` repeats
+  its ``extra/`` files) is benign: a warning (:attr:`FmuInfo.warnings`), the
+  archive is accepted and each file extracted once;
 * the archive exceeds the caps of :class:`ArchiveLimits` (total uncompressed size,
   number of entries, compression ratio): refused before anything is extracted, with
   the sizes and the cap in the message;
@@ -22,6 +25,17 @@ the problem, so a user can fix the input without reading the code:
 :func:`inspect_fmu` checks and describes a file (:class:`FmuInfo`, including the
 file's SHA-256), :func:`describe_fmu` also returns fmpy's parsed model description;
 :func:`cosim.fmi.extraction.extract_fmu` additionally unpacks it.
+
+Listing is lenient
+------------------
+``describe_fmu(..., listing=True)`` (``cosim inspect``) reads the model description
+only, so what matters only for extracting or running the FMU is a warning there
+(:attr:`FmuInfo.warnings`), not a refusal: unsafe, linked, case-colliding or
+repeated entries other than ``modelDescription.xml``, the caps on the other
+entries, a CRC error in another entry, a missing binary, an invalid schema, FMI
+1.0. What stops the listing itself still refuses: a file that is not a readable
+zip, no (or an ambiguous, or an oversized) ``modelDescription.xml``, one that is
+not well-formed XML or that fmpy cannot read.
 
 Checked once per process
 ------------------------
@@ -148,6 +162,11 @@ class FmuInfo:
         Number of continuous states (from ``ModelStructure/Derivatives``).
     number_of_event_indicators : int
         Number of event indicators (state events) the FMU declares.
+    warnings : tuple of str
+        What is odd about the archive but does not stop it (entries repeated with
+        identical bytes; while listing, also what would refuse a run), each naming
+        the file: for the user to read (``cosim inspect`` and ``cosim run`` print them
+        on stderr; a run's ``metadata.json`` keeps them with the FMU's provenance).
     """
 
     path: Path
@@ -164,6 +183,7 @@ class FmuInfo:
     generation_tool: str | None
     number_of_states: int
     number_of_event_indicators: int
+    warnings: tuple[str, ...] = ()
 
     @property
     def fmi_major(self) -> int:
@@ -222,90 +242,169 @@ def open_fmu_archive(path: Path) -> zipfile.ZipFile:
         raise FmuError(f"FMU file {path} cannot be read: {exc}") from exc
 
 
-def _check_entry_names(path: Path, archive: zipfile.ZipFile) -> None:
-    seen: dict[str, str] = {}
+_MODEL_DESCRIPTION = "modelDescription.xml"
+
+
+class _Checks:
+    """Where the archive's problems go: raised at once (:class:`cosim.errors.FmuError`),
+    or, when the archive is only listed, kept as warnings unless the listing needs what
+    is wrong (see "Listing is lenient" in the module docstring)."""
+
+    def __init__(self, *, listing: bool) -> None:
+        self.listing = listing
+        self.warnings: list[str] = []
+
+    def refuse(self, message: str, *, also_listing: bool = False) -> None:
+        """A problem: raised, or kept as a warning while listing (unless ``also_listing``)."""
+        if also_listing or not self.listing:
+            raise FmuError(message)
+        self.warnings.append(message.replace(" is refused:", ":", 1) + " (it would be refused for running)")
+
+    def warn(self, message: str) -> None:
+        """A benign defect: a warning in every mode."""
+        self.warnings.append(message)
+
+
+def _check_entry_names(path: Path, archive: zipfile.ZipFile, checks: _Checks) -> list[tuple[zipfile.ZipInfo, ...]]:
+    """Check each entry's name; return the entries whose name repeats (each group in
+    archive order), whose contents :func:`_check_repeats` compares once the caps hold."""
+    seen: dict[str, list[zipfile.ZipInfo]] = {}
     folded: dict[str, str] = {}
     for member in archive.infolist():
         name = member.filename
         reason = _unsafe_entry_reason(name)
         if reason is not None:
-            raise FmuError(
+            checks.refuse(
                 f"FMU file {path} is refused: zip entry {name!r} {reason} and would be "
                 "extracted outside the extraction folder"
             )
         if "\\" in name:
-            raise FmuError(
+            checks.refuse(
                 f"FMU file {path} is refused: zip entry {name!r} has a backslash in its name; "
                 "zip entry names use '/' as the separator (a backslash is a file-name "
                 "character on Linux and a separator on Windows)"
             )
         if stat.S_ISLNK(member.external_attr >> 16):
-            raise FmuError(
+            checks.refuse(
                 f"FMU file {path} is refused: zip entry {name!r} is a symbolic link; "
                 "an FMU must hold regular files only"
             )
-        if name in seen:
-            raise FmuError(
-                f"FMU file {path} is refused: zip entry {name!r} appears more than once; "
-                "which copy a tool reads is undefined"
-            )
-        seen[name] = name
+        seen.setdefault(name, []).append(member)
         key = name.rstrip("/").casefold()
         if key in folded and folded[key] != name.rstrip("/"):
-            raise FmuError(
+            checks.refuse(
                 f"FMU file {path} is refused: zip entries {folded[key]!r} and {name!r} differ "
                 "only in letter case; one would overwrite the other on a case-insensitive "
                 "file system"
             )
         folded.setdefault(key, name.rstrip("/"))
+    return [tuple(group) for group in seen.values() if len(group) > 1]
 
 
-def _check_limits(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits) -> None:
+def _check_repeats(
+    path: Path, archive: zipfile.ZipFile, repeats: list[tuple[zipfile.ZipInfo, ...]], checks: _Checks
+) -> None:
+    """An entry repeated with identical bytes is a warning; with different bytes it is refused
+    (which copy a tool reads is undefined). Called once the caps hold: the copies are read."""
+    identical = []
+    for group in repeats:
+        name = group[0].filename
+        first = _entry_bytes(path, archive, group[0])
+        if any(m.file_size != group[0].file_size or _entry_bytes(path, archive, m) != first for m in group[1:]):
+            checks.refuse(
+                f"FMU file {path} is refused: zip entry {name!r} appears more than once ({len(group)} "
+                "times) with different contents; which copy a tool reads is undefined",
+                also_listing=name == _MODEL_DESCRIPTION,
+            )
+        else:
+            identical.append(f"{name!r} ({len(group)} times)")
+    if identical:
+        shown = ", ".join(identical[:5]) + (f" and {len(identical) - 5} more" if len(identical) > 5 else "")
+        checks.warn(
+            f"FMU file {path}: zip entries repeat with identical contents: {shown}; "
+            "each is used once (a benign defect of the tool that packed the FMU)"
+        )
+
+
+def _entry_bytes(path: Path, archive: zipfile.ZipFile, member: zipfile.ZipInfo) -> bytes:
+    try:
+        return archive.read(member)
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError) as exc:
+        raise FmuError(f"FMU file {path} is a corrupted zip archive: entry {member.filename!r}: {exc}") from exc
+
+
+def _check_limits(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits, checks: _Checks) -> bool:
+    """Check the caps; True if the archive is within all of them."""
     members = archive.infolist()
+    within = True
+
+    def over(message: str, *, also_listing: bool = False) -> None:
+        nonlocal within
+        within = False
+        checks.refuse(message, also_listing=also_listing)
+
     if len(members) > limits.max_entries:
-        raise FmuError(
+        over(
             f"FMU file {path} is refused: it has {len(members)} zip entries, more than the "
             f"cap of {limits.max_entries} (ArchiveLimits.max_entries)"
         )
     total = sum(m.file_size for m in members)
     if total > limits.max_uncompressed_bytes:
-        raise FmuError(
+        over(
             f"FMU file {path} is refused: it would extract to {_size(total)}, more than the "
             f"cap of {_size(int(limits.max_uncompressed_bytes))} (ArchiveLimits.max_uncompressed_bytes)"
         )
     cap = limits.max_compression_ratio
     for member in members:
+        # a listing reads modelDescription.xml into memory: it keeps to the caps also then
+        description = member.filename == _MODEL_DESCRIPTION
+        if description and member.file_size > limits.max_uncompressed_bytes:
+            over(
+                f"FMU file {path} is refused: zip entry {member.filename!r} is {_size(member.file_size)}, "
+                f"more than the cap of {_size(int(limits.max_uncompressed_bytes))} "
+                "(ArchiveLimits.max_uncompressed_bytes)",
+                also_listing=True,
+            )
         if member.file_size >= _RATIO_MIN_BYTES:
             ratio = member.file_size / max(member.compress_size, 1)
             if ratio > cap:
-                raise FmuError(
+                over(
                     f"FMU file {path} is refused: zip entry {member.filename!r} expands "
                     f"{ratio:.0f}:1 ({_size(member.compress_size)} to {_size(member.file_size)}), "
-                    f"more than the cap of {cap:g}:1 (ArchiveLimits.max_compression_ratio)"
+                    f"more than the cap of {cap:g}:1 (ArchiveLimits.max_compression_ratio)",
+                    also_listing=description,
                 )
     packed = sum(m.compress_size for m in members)
     if total >= _RATIO_MIN_BYTES and total / max(packed, 1) > cap:
-        raise FmuError(
+        over(
             f"FMU file {path} is refused: its entries expand {total / max(packed, 1):.0f}:1 in all "
             f"({_size(packed)} to {_size(total)}), more than the cap of {cap:g}:1 "
             "(ArchiveLimits.max_compression_ratio)"
         )
+    return within
 
 
-def _check_entries(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits) -> list[str]:
-    _check_entry_names(path, archive)
-    _check_limits(path, archive, limits)
+def _check_entries(path: Path, archive: zipfile.ZipFile, limits: ArchiveLimits, checks: _Checks) -> list[str]:
+    repeats = _check_entry_names(path, archive, checks)
+    if not _check_limits(path, archive, limits, checks):
+        # listing an archive over the caps: nothing but modelDescription.xml is read
+        checks.warn(f"FMU file {path}: its entries were not read to check their CRCs (the archive is over the caps)")
+        return archive.namelist()
+    _check_repeats(path, archive, repeats, checks)
     names = archive.namelist()
     try:
         bad_entry = archive.testzip()
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError) as exc:
         raise FmuError(f"FMU file {path} is a corrupted zip archive: {exc}") from exc
     if bad_entry is not None:
-        raise FmuError(f"FMU file {path} is a corrupted zip archive: entry {bad_entry!r} fails its CRC check")
+        checks.refuse(
+            f"FMU file {path} is a corrupted zip archive: entry {bad_entry!r} fails its CRC check",
+            also_listing=bad_entry == _MODEL_DESCRIPTION,
+        )
     return names
 
 
-def _check_fmi_version(path: Path, xml_bytes: bytes) -> str:
+def _check_fmi_version(path: Path, xml_bytes: bytes, checks: _Checks) -> str:
     try:
         root = ET.fromstring(xml_bytes)
     except ET.ParseError as exc:
@@ -320,21 +419,23 @@ def _check_fmi_version(path: Path, xml_bytes: bytes) -> str:
     if version == "2.0" or re.fullmatch(r"3\.\d+(\.\d+)?(-.+)?", version):
         return version
     if version.startswith("1."):
-        raise FmuError(
+        # fmpy reads FMI 1.0 descriptions: a listing shows them, a run cannot use them
+        checks.refuse(
             f"FMU file {path}: FMI version {version} (FMI 1.0) is not supported; export the model as FMI 2.0 or 3.0"
         )
+        return version
     raise FmuError(f"FMU file {path}: FMI version {version!r} is not supported; expected 2.0 or 3.x")
 
 
 def _read_description(
-    path: Path, archive: zipfile.ZipFile, names: list[str], *, validate: bool = True
+    path: Path, archive: zipfile.ZipFile, names: list[str], checks: _Checks, *, validate: bool = True
 ) -> ModelDescription:
-    if "modelDescription.xml" not in names:
+    if _MODEL_DESCRIPTION not in names:
         raise FmuError(f"FMU file {path} has no modelDescription.xml at the top level of the archive")
-    xml_bytes = archive.read("modelDescription.xml")
-    _check_fmi_version(path, xml_bytes)
+    xml_bytes = _entry_bytes(path, archive, archive.getinfo(_MODEL_DESCRIPTION))
+    _check_fmi_version(path, xml_bytes, checks)
     try:
-        return read_model_description(str(path), validate=validate)
+        return read_model_description(str(path), validate=validate and not checks.listing)
     except ValidationError as exc:
         problems = "; ".join(str(p) for p in exc.problems[:8])
         raise FmuError(f"FMU file {path}: modelDescription.xml is invalid: {problems}") from exc
@@ -354,9 +455,11 @@ def _describe(
     require_binary: bool,
     validate: bool = True,
     limits: ArchiveLimits | None = None,
+    listing: bool = False,
 ) -> tuple[FmuInfo, ModelDescription]:
-    names = _check_entries(path, archive, limits or ArchiveLimits())
-    description = _read_description(path, archive, names, validate=validate)
+    checks = _Checks(listing=listing)
+    names = _check_entries(path, archive, limits or ArchiveLimits(), checks)
+    description = _read_description(path, archive, names, checks, validate=validate)
     name_set = set(names)
     platforms = sorted(
         {PurePosixPath(n).parts[1] for n in names if n.startswith("binaries/") and len(PurePosixPath(n).parts) >= 3}
@@ -364,16 +467,16 @@ def _describe(
     cs = description.coSimulation
     me = description.modelExchange
     if require_binary and cs is None and me is None:  # nothing this toolkit could run
-        raise FmuError(f"FMU file {path}: modelDescription.xml declares neither CoSimulation nor ModelExchange")
+        checks.refuse(f"FMU file {path}: modelDescription.xml declares neither CoSimulation nor ModelExchange")
     cs_binary = cs is not None and _binary_entry(description, cs.modelIdentifier) in name_set
     me_binary = me is not None and _binary_entry(description, me.modelIdentifier) in name_set
     has_sources = any(n.startswith("sources/") and not n.endswith("/") for n in names)
-    if require_binary and not (cs_binary or me_binary):
+    if require_binary and (cs is not None or me is not None) and not (cs_binary or me_binary):
         wanted = binary_platform_dir(description.fmiVersion)
         identifiers = sorted({i.modelIdentifier for i in (cs, me) if i is not None})
         there = ", ".join(platforms) if platforms else "none"
         hint = " It ships C sources, so it can be rebuilt for this platform." if has_sources else ""
-        raise FmuError(
+        checks.refuse(
             f"FMU file {path} has no binary for this platform: expected "
             f"binaries/{wanted}/{' or '.join(i + _SHARED_LIBRARY_EXTENSION for i in identifiers)};"
             f" platforms in the archive: {there}.{hint}"
@@ -393,6 +496,7 @@ def _describe(
         generation_tool=description.generationTool,
         number_of_states=len(description.derivatives),
         number_of_event_indicators=int(description.numberOfEventIndicators or 0),
+        warnings=tuple(checks.warnings),
     )
     return info, description
 
@@ -423,7 +527,12 @@ def inspect_fmu(fmu_path: str | Path, *, require_binary: bool = True, limits: Ar
 
 
 def describe_fmu(
-    fmu_path: str | Path, *, require_binary: bool = True, validate: bool = True, limits: ArchiveLimits | None = None
+    fmu_path: str | Path,
+    *,
+    require_binary: bool = True,
+    validate: bool = True,
+    limits: ArchiveLimits | None = None,
+    listing: bool = False,
 ) -> tuple[FmuInfo, ModelDescription]:
     """Check an FMU file like :func:`inspect_fmu`; also return its parsed model description.
 
@@ -439,6 +548,11 @@ def describe_fmu(
         read: for listing a vendor FMU whose description strays from the schema.
     limits : ArchiveLimits, optional, keyword-only
         Size, entry-count and ratio caps (default ``ArchiveLimits()``).
+    listing : bool, keyword-only
+        Only the model description is wanted (``cosim inspect``): what would matter
+        only for extracting or running the FMU is a warning in
+        :attr:`FmuInfo.warnings`, not an error (see "Listing is lenient" in the module
+        docstring); the schema is not validated. Never use such an answer to run it.
 
     Returns
     -------
@@ -451,14 +565,14 @@ def describe_fmu(
     cosim.errors.FmuError
         For each problem listed in the module docstring.
     """
-    return _described(Path(fmu_path).expanduser().resolve(), require_binary, validate, limits)
+    return _described(Path(fmu_path).expanduser().resolve(), require_binary, validate, limits, listing)
 
 
 def _described(
-    path: Path, require_binary: bool, validate: bool, limits: ArchiveLimits | None
+    path: Path, require_binary: bool, validate: bool, limits: ArchiveLimits | None, listing: bool = False
 ) -> tuple[FmuInfo, ModelDescription]:
     """:func:`describe_fmu` of an already resolved ``path``."""
-    key = _DESCRIPTIONS.key(path, require_binary, validate, limits)
+    key = _DESCRIPTIONS.key(path, require_binary, validate, limits, listing)
     known = _DESCRIPTIONS.get(key)
     if known is not None and key is not None:
         described, read_ns = known
@@ -474,7 +588,9 @@ def _described(
             return described
     read_ns = time.time_ns()
     with open_fmu_archive(path) as archive:
-        described = _describe(path, archive, require_binary=require_binary, validate=validate, limits=limits)
+        described = _describe(
+            path, archive, require_binary=require_binary, validate=validate, limits=limits, listing=listing
+        )
     _DESCRIPTIONS.store(key, (described, read_ns))
     return described
 

@@ -161,7 +161,11 @@ def _unpack(path: Path, info: FmuInfo) -> Path:
         directory = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{info.model_name}-"))
         try:
             root = directory.resolve()
+            extracted: set[str] = set()
             for member in archive.infolist():
+                if member.filename in extracted:  # a repeat, checked identical to the first copy
+                    continue
+                extracted.add(member.filename)
                 target = (root / member.filename.replace("\\", "/")).resolve()
                 # Second line of defence after _check_entries: never write outside root.
                 if root != target and root not in target.parents:

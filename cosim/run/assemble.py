@@ -10,7 +10,8 @@ made when a later part fails. :func:`cosim.run.scenario_run.run_scenario` runs t
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -179,6 +180,19 @@ def plant_provenance(plant: Plant) -> dict | None:
     return dict(provenance) if provenance is not None else None
 
 
+#: The archive warnings printed so far in this process: a sweep's worker runs many samples of one FMU.
+_WARNED: set[str] = set()
+
+
+def _print_archive_warnings(warnings: Sequence[str]) -> None:
+    """Print each of the FMU archive's warnings (:attr:`cosim.fmi.FmuInfo.warnings`) on stderr,
+    once per process; ``metadata.json`` keeps them with the FMU's provenance."""
+    for warning in warnings:
+        if warning not in _WARNED:
+            _WARNED.add(warning)
+            print(f"warning: {warning}", file=sys.stderr)
+
+
 @dataclass
 class RunParts:
     """What :func:`assemble` built, filled in as it goes (a failed assembly keeps the parts it made)."""
@@ -217,6 +231,7 @@ def assemble(
     if plant_factory is None:
         assert parts.fmu_path is not None
         info, description = describe_fmu(parts.fmu_path)
+        _print_archive_warnings(info.warnings)
         # the mapping's names, causalities and types first, as FmuPlant checks them: its errors
         # are the user's to fix, before the plausibility check would only note them
         resolve_mapping(description, parts.mapping, fmu_name=info.path.name)

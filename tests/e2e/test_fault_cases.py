@@ -300,6 +300,7 @@ ARCHIVE_CASES = {
     "many_entries": ({"entries": 10_001}, ["10006 zip entries, more than the cap of 10000"]),
     "symlink": ({}, ["resources/link"]),
     "duplicate_names": ({}, ["modelDescription.xml"]),
+    "repeated_different": ({}, ["'extra/readme.txt' appears more than once (2 times) with different contents"]),
     "case_collision": ({}, ["resources/Note.txt", "resources/note.txt"]),
     "backslash_name": ({}, ["'resources\\\\note.txt' has a backslash"]),  # quoted with repr()
     "path_traversal": ({}, ["../outside.txt"]),

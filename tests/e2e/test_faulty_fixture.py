@@ -367,6 +367,9 @@ def test_every_archive_kind_is_what_it_claims(tmp_path):
                 assert len(duplicates) == 2
                 guids = [archive.open(i).read().decode().split('guid="')[1].split('"')[0] for i in duplicates]
                 assert guids[0] != guids[1]
+            elif kind in ("repeated_identical", "repeated_different"):
+                copies = [archive.read(i) for i in infos if i.filename == "extra/readme.txt"]
+                assert len(copies) == 2 and (copies[0] == copies[1]) == (kind == "repeated_identical")
             elif kind == "case_collision":
                 lowered = [n.lower() for n in names]
                 assert lowered.count("resources/note.txt") == 2 and len(set(names)) == len(names)

@@ -8,6 +8,7 @@ refused before anything is extracted, with a message naming the file, the entry 
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 import warnings
@@ -120,6 +121,46 @@ def test_duplicate_model_description_is_refused(fmu2_path, tmp_path):
         fmu2_path, tmp_path / "dup.fmu", extra=[("modelDescription.xml", xml.replace(b"CartPendulum", b"Other"))]
     )
     _refused(bad, "'modelDescription.xml'", "more than once")
+
+
+def test_entries_repeated_with_identical_bytes_are_a_warning(fmu3_path, tmp_path, capsys):
+    """As the Reference FMU Roberts.fmu (FMI 3) repeats its extra/ entries: fmpy reads such an
+    archive, so inspect and run do too, with a warning naming the entries; each file is
+    extracted once, with the bytes both copies hold."""
+    from faults.archives import EXTRA_README, EXTRA_TABLE, make_archive
+
+    roberts_like = make_archive("repeated_identical", tmp_path / "archives", base_fmu=fmu3_path)
+    info = inspect_fmu(roberts_like)
+    (warning,) = info.warnings
+    assert "zip entries repeat with identical contents: 'extra/readme.txt' (2 times)" in warning
+    assert "'extra/data/table.csv' (2 times)" in warning and str(roberts_like) in warning
+    with extract_fmu(roberts_like) as extracted:
+        assert (extracted.directory / "extra/readme.txt").read_bytes() == EXTRA_README
+        assert (extracted.directory / "extra/data/table.csv").read_bytes() == EXTRA_TABLE
+
+    assert main(["inspect", str(roberts_like)]) == 0
+    captured = capsys.readouterr()
+    assert "model 'CartPendulum', FMI 3.0" in captured.out
+    assert "warning: " in captured.err and "'extra/readme.txt' (2 times)" in captured.err
+
+    out = tmp_path / "out"
+    code = main(["run", PAPER_S1, "--set", f"plant.fmu={roberts_like}", "-o", str(out), "--no-isolation", *SHORT])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "warning: FMU file" in err and "'extra/readme.txt' (2 times)" in err
+    metadata = json.loads((out / "metadata.json").read_text())
+    assert metadata["status"] == "completed" and metadata["fmu"]["fmi_version"] == "3.0"
+    assert metadata["fmu"]["warnings"] == [warning]
+
+
+def test_entries_repeated_with_different_bytes_are_refused(fmu3_path, tmp_path, capsys):
+    from faults.archives import make_archive
+
+    bad = make_archive("repeated_different", tmp_path / "archives", base_fmu=fmu3_path)
+    _refused(bad, "zip entry 'extra/readme.txt' appears more than once (2 times) with different contents")
+    code = main(["run", PAPER_S1, "--set", f"plant.fmu={bad}", "-o", str(tmp_path / "out"), "--no-isolation", *SHORT])
+    assert code == 2 and "with different contents" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def test_case_colliding_names_are_refused(fmu2_path, tmp_path):
