@@ -277,10 +277,17 @@ def build_fmu(args: argparse.Namespace) -> int:
 
 
 def inspect_fmu(args: argparse.Namespace) -> int:
-    """``cosim inspect PATH.fmu``: the FMU's variable table."""
-    from cosim.fmi.variables import format_variable_table, read_fmu_variables
+    """``cosim inspect PATH.fmu [--json]``: the FMU's variable table (or JSON); what would
+    matter only for running it is a warning on stderr."""
+    from cosim.fmi.variables import format_variable_table, read_fmu_variables, summary_to_dict
 
-    print(format_variable_table(read_fmu_variables(args.fmu)))
+    summary = read_fmu_variables(args.fmu)
+    for warning in summary.warnings:
+        print(f"cosim inspect: warning: {warning}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary_to_dict(summary), indent=2))
+    else:
+        print(format_variable_table(summary))
     return 0
 
 

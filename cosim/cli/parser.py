@@ -180,10 +180,20 @@ def _register_build_fmu(subparsers: _Subparsers) -> None:
 def _register_inspect(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "inspect",
-        help="list an FMU's variables (name, causality, variability, unit, start, description)",
-        description="List the variables of any FMI 2.0 / 3.0 FMU.",
+        help="list an FMU's variables (type, causality, variability, initial, value reference, start, unit, "
+        "derivative, description)",
+        description="List the variables of any FMI 2.0 / 3.0 FMU: name, type, causality, variability, initial, "
+        "value reference, start value, unit, for a continuous state its derivative, and the description. "
+        "Listing reads the model description only: what would matter only for running the FMU (no binary for "
+        "this platform, a description that strays from the schema, unsafe or repeated archive entries) is a "
+        "warning on stderr, not an error.",
     )
     parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="print the listing as JSON (model, interfaces, warnings, and each variable with typed fields) for scripts",
+    )
     parser.set_defaults(handler="cosim.cli.commands:inspect_fmu")
 
 

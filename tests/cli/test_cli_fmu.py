@@ -49,17 +49,29 @@ def thermal_fmu(tmp_path) -> Path:
     return path
 
 
-def _rows(output: str) -> dict[str, list[str]]:
-    """Split the aligned table into {name: [causality, variability, unit, start, description]}."""
+COLUMNS = ("NAME", "TYPE", "CAUSALITY", "VARIABILITY", "INITIAL", "VR", "START", "UNIT", "DERIVATIVE", "DESCRIPTION")
+
+
+def _table(output: str) -> dict[str, dict[str, str]]:
+    """Split the aligned table into {name: {column: cell}} (every column of COLUMNS)."""
     lines = output.splitlines()
     header_index = next(i for i, line in enumerate(lines) if line.startswith("NAME"))
     header = lines[header_index]
-    starts = [header.index(column) for column in ("NAME", "CAUSALITY", "VARIABILITY", "UNIT", "START", "DESCRIPTION")]
+    assert header.split() == list(COLUMNS)
+    starts = [header.index(column) for column in COLUMNS]
     rows = {}
     for line in lines[header_index + 1 :]:
         cells = [line[a:b].strip() for a, b in zip(starts, starts[1:] + [None])]
-        rows[cells[0]] = cells[1:]
+        rows[cells[0]] = dict(zip(COLUMNS, cells))
     return rows
+
+
+def _rows(output: str) -> dict[str, list[str]]:
+    """{name: [causality, variability, unit, start, description]} of the table."""
+    return {
+        name: [row[c] for c in ("CAUSALITY", "VARIABILITY", "UNIT", "START", "DESCRIPTION")]
+        for name, row in _table(output).items()
+    }
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -88,7 +100,10 @@ def test_inspect_lists_our_fmu(version, capsys, fmu_path):
     assert main(["inspect", str(fmu_path)]) == 0
     output = capsys.readouterr().out
     count = 21 if version == 3 else 20  # FMI 2.0 declares no independent variable `time`
-    assert f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, {count} variables" in output
+    assert (
+        f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, {count} variables, "
+        "4 continuous states"
+    ) in output
     rows = _rows(output)
     assert len(rows) == count
     assert rows["Mc"] == ["parameter", "fixed", "kg", "18.04", "Cart mass"]
@@ -97,6 +112,55 @@ def test_inspect_lists_our_fmu(version, capsys, fmu_path):
     assert rows["tau_dist"][:4] == ["input", "continuous", "N.m", "0.0"]
     assert rows["theta_dot"] == ["output", "continuous", "rad/s", "0.0", "Pendulum angular velocity"]  # a start value
     assert rows["der(d_dot)"][:3] == ["local", "continuous", "m/s2"]
+
+
+def test_inspect_shows_type_initial_value_reference_and_derivatives(version, capsys, fmu_path):
+    """The columns of plant.md's interface table, as its modelDescription.xml declares them."""
+    assert main(["inspect", str(fmu_path)]) == 0
+    table = _table(capsys.readouterr().out)
+    real = "Real" if version == 2 else "Float64"
+    assert {k: table["theta"][k] for k in ("TYPE", "CAUSALITY", "INITIAL", "DERIVATIVE")} == {
+        "TYPE": real,
+        "CAUSALITY": "output",
+        "INITIAL": "exact",
+        "DERIVATIVE": "der(theta)",
+    }
+    assert table["der(theta)"]["INITIAL"] == "calculated" and table["der(theta)"]["DERIVATIVE"] == ""
+    assert table["linearized"]["TYPE"] == "Boolean"
+    md = read_model_description(str(fmu_path))
+    for variable in md.modelVariables:
+        assert table[variable.name]["VR"] == str(variable.valueReference)
+
+
+def test_inspect_json_for_scripts(capsys, fmu3_path, vendor_start_fmu_path):
+    import json
+
+    assert main(["inspect", str(fmu3_path), "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    assert listing["model_name"] == "CartPendulum" and listing["fmi_version"] == "3.0"
+    assert listing["interfaces"] == ["Co-Simulation", "Model Exchange"] and listing["number_of_states"] == 4
+    variables = {v["name"]: v for v in listing["variables"]}
+    assert variables["Mc"] == {
+        "name": "Mc",
+        "type": "Float64",
+        "causality": "parameter",
+        "variability": "fixed",
+        "initial": "exact",
+        "value_reference": 1,
+        "start": 18.04,
+        "unit": "kg",
+        "derivative": None,
+        "derivative_of": None,
+        "description": "Cart mass",
+    }
+    assert variables["linearized"]["start"] is False
+    assert variables["d_dot"]["derivative"] == "der(d_dot)" and variables["der(d_dot)"]["derivative_of"] == "d_dot"
+    # a vendor FMU whose states are locals and whose outputs are calculated
+    assert main(["inspect", str(vendor_start_fmu_path), "--json"]) == 0
+    variables = {v["name"]: v for v in json.loads(capsys.readouterr().out)["variables"]}
+    assert variables["body.phi"]["causality"] == "local" and variables["body.phi"]["derivative"] == "der(body.phi)"
+    assert variables["phi"]["initial"] == "calculated" and variables["phi"]["start"] is None
+    assert variables["phi_start"]["causality"] == "parameter" and variables["phi_start"]["start"] == 5.0
 
 
 def test_inspect_lists_a_different_fmu_with_declared_type_units(thermal_fmu, capsys):
@@ -143,19 +207,59 @@ def test_inspect_of_a_missing_file_fails_clearly(tmp_path, capsys):
     assert f"FMU file {missing} does not exist" in capsys.readouterr().err
 
 
-def test_inspect_refuses_fmi1_and_unsafe_archives_like_the_runner(tmp_path, capsys):
+FMI1 = (
+    '<?xml version="1.0" encoding="UTF-8"?>\n'
+    '<fmiModelDescription fmiVersion="1.0" modelName="Old" modelIdentifier="Old" '
+    'guid="{00000000-0000-0000-0000-000000000000}" numberOfContinuousStates="0" numberOfEventIndicators="0">'
+    '<ModelVariables><ScalarVariable name="x" valueReference="3" causality="output" variability="continuous">'
+    '<Real start="1.5"/></ScalarVariable></ModelVariables></fmiModelDescription>'
+)
+
+
+def test_inspect_warns_where_the_runner_refuses(tmp_path, capsys):
+    """What matters only for running (FMI 1.0, an entry that would escape the extraction
+    folder, no binary) is a warning on stderr; the listing goes ahead. A run refuses the
+    same files."""
+    from cosim.errors import FmuError
+    from cosim.fmi import inspect_fmu
+
     fmi1 = tmp_path / "old.fmu"
     with zipfile.ZipFile(fmi1, "w") as archive:
-        archive.writestr("modelDescription.xml", THERMAL_FMI2.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'))
-    assert main(["inspect", str(fmi1)]) != 0
-    assert f"FMU file {fmi1}: FMI version 1.0 (FMI 1.0) is not supported" in capsys.readouterr().err
+        archive.writestr("modelDescription.xml", FMI1)
+    assert main(["inspect", str(fmi1)]) == 0
+    captured = capsys.readouterr()
+    assert _rows(captured.out)["x"][:4] == ["output", "continuous", "", "1.5"]
+    assert f"cosim inspect: warning: FMU file {fmi1}: FMI version 1.0 (FMI 1.0) is not supported" in captured.err
+    assert "(it would be refused for running)" in captured.err
+    with pytest.raises(FmuError, match=r"FMI version 1\.0 \(FMI 1\.0\) is not supported"):
+        inspect_fmu(fmi1)
 
     escaping = tmp_path / "escaping.fmu"
     with zipfile.ZipFile(escaping, "w") as archive:
         archive.writestr("modelDescription.xml", THERMAL_FMI2)
         archive.writestr("../outside.txt", "x")
-    assert main(["inspect", str(escaping)]) != 0
-    assert "zip entry '../outside.txt' contains a '..' component" in capsys.readouterr().err
+    assert main(["inspect", str(escaping)]) == 0
+    captured = capsys.readouterr()
+    assert _rows(captured.out)["T"][:2] == ["output", "continuous"]
+    assert "warning: FMU file" in captured.err and "zip entry '../outside.txt' contains a '..' component" in captured.err
+    assert "has no binary for this platform" in captured.err  # ThermalMass ships no binary
+    assert not (tmp_path.parent / "outside.txt").exists()
+    with pytest.raises(FmuError, match=r"'\.\./outside\.txt' contains a '\.\.' component"):
+        inspect_fmu(escaping, require_binary=False)
+
+
+def test_inspect_still_refuses_what_stops_the_listing(tmp_path, capsys):
+    """Two different modelDescription.xml: which one to list is undefined."""
+    import warnings
+
+    ambiguous = tmp_path / "ambiguous.fmu"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # zipfile: "Duplicate name"
+        with zipfile.ZipFile(ambiguous, "w") as archive:
+            archive.writestr("modelDescription.xml", THERMAL_FMI2)
+            archive.writestr("modelDescription.xml", THERMAL_FMI2.replace("ThermalMass", "Other"))
+    assert main(["inspect", str(ambiguous)]) == 2
+    assert "zip entry 'modelDescription.xml' appears more than once" in capsys.readouterr().err
 
 
 def test_inspect_lists_an_fmu_that_strays_from_the_schema(tmp_path, capsys):
