@@ -1,5 +1,5 @@
 """Shared fixtures: our CartPendulum FMUs, built once per session (or reused when up to date),
-the vendor-style test FMU of tests/fixtures/vendor_plant, the faulty test FMU and hostile
+the vendor-style test FMUs of tests/fixtures/vendor_plant and vendor_start, the faulty test FMU and hostile
 archives of tests/fixtures/faults, the status test FMUs and one small sweep campaign."""
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ import pytest
 # pyproject.toml's pytest option pythonpath): the fault-case fixture of tests/fixtures/faults
 # (issues 9 and 14), the status test FMUs (tests/fixtures/status_plant, me_status_plant), the
 # small sweep campaign the sweep report and the browser tests read (the last two made once
-# per session), and the vendor-style test FMU's fixtures.
+# per session), and the vendor-style test FMUs' fixtures (the noqa: pytest finds a fixture
+# by the name imported into conftest, which no code here uses).
 from faults.fixtures import (  # noqa: F401
     fault_archive,
     faulty_fmu,
@@ -27,6 +28,11 @@ from faults.fixtures import (  # noqa: F401
 from status_fmus import me_status_fmus, status_fmu  # noqa: F401
 from sweep_campaign import small_sweep  # noqa: F401
 from vendor_plant.fixtures import vendor_fmu_path, vendor_mapping_path, wrong_sign_mapping  # noqa: F401
+from vendor_start.fixtures import (  # noqa: F401
+    vendor_start_cs_fmu_path,
+    vendor_start_fmu_path,
+    vendor_start_mapping_path,
+)
 
 from controller import native_build
 from cosim.plant_fmu.build import build_fmu

@@ -4,7 +4,8 @@
 conversion, ``SI = scale * fmu_value + offset``; :meth:`SignalMap.parse` is the one
 parser of a signal value written by a user (``"name"`` or
 ``{variable, scale, offset}``), used by mapping files and scenarios alike.
-:class:`PlantMapping` holds the inputs, outputs and parameters;
+:class:`PlantMapping` holds the inputs, outputs, parameters and, for an FMU that
+takes its initial state from parameters, the initial-state parameters;
 :func:`resolve_mapping` checks it against one model description and looks the value
 references up once.
 """
@@ -26,11 +27,18 @@ from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 __all__ = ["SignalMap", "PlantMapping", "ResolvedMapping", "resolve_mapping"]
 
 _REAL_TYPES = ("Real", "Float64")
+#: The tables of a mapping file.
+_TABLES = ("inputs", "outputs", "parameters", "initial_state")
 _PARAMETER_TYPES = ("Real", "Float64", "Boolean", "Integer", "Int32", "Int64")
 
 
 def _finite_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond any float (TOML integers are unbounded in tomllib)
+        return False
 
 
 @dataclass(frozen=True)
@@ -100,6 +108,8 @@ class SignalMap:
             a non-finite ``scale``/``offset`` or a zero ``scale``.
         """
         if isinstance(value, str):
+            if not value.strip():
+                raise MappingError(f"{source}: {where} must name an FMU variable, got {value!r}")
             return cls(value)
         if not isinstance(value, Mapping):
             raise MappingError(
@@ -111,8 +121,10 @@ class SignalMap:
                 f"{source}: unknown key(s) {', '.join(f'{where}.{k}' for k in unknown)}; "
                 "expected variable, scale, offset"
             )
-        if "variable" not in value or not isinstance(value["variable"], str):
-            raise MappingError(f"{source}: {where}.variable must be given as a string")
+        if "variable" not in value or not isinstance(value["variable"], str) or not value["variable"].strip():
+            raise MappingError(
+                f"{source}: {where}.variable must be given as a non-empty string, got {value.get('variable')!r}"
+            )
         for key in ("scale", "offset"):
             if key in value and not _finite_number(value[key]):
                 raise MappingError(f"{source}: {where}.{key} must be a finite number, got {value[key]!r}")
@@ -144,12 +156,18 @@ class PlantMapping:
         All four of :data:`cosim.plant.MASTER_OUTPUTS` (m, rad, m/s, rad/s).
     parameters : Mapping[str, float | int | bool]
         FMU parameters and start values set before initialisation, in the FMU's own
-        units and names. The initial state is the start values of the state outputs
-        (``initial="exact"``): a scenario's ``[plant.initial_state]`` lands here.
+        units and names. A scenario's ``[plant.initial_state]`` lands here, converted
+        (:meth:`cosim.scenario.PlantSettings.start_values`).
     parameter_sources : Mapping[str, str]
         Optional: parameter name -> where the user set it (e.g.
         ``"[plant.initial_state].theta = 0.3 (...)"``), quoted in resolution errors
         instead of ``parameters.<name>``; provenance only, not in :meth:`to_dict`.
+    initial_state : Mapping[str, SignalMap], keyword-only
+        Optional, keys from :data:`cosim.plant.MASTER_OUTPUTS`: for an FMU that takes
+        its initial state from parameters (``s_start``, ``phi_start``, ...), the
+        parameter (or input) that sets each state, with the conversion
+        ``SI = scale * fmu_value + offset`` as for the outputs. A state not named here
+        is set as the start value of its state output (``initial="exact"``).
 
     Raises
     ------
@@ -161,6 +179,7 @@ class PlantMapping:
     outputs: Mapping[str, SignalMap]
     parameters: Mapping[str, float | int | bool] = field(default_factory=dict)
     parameter_sources: Mapping[str, str] = field(default_factory=dict, compare=False)
+    initial_state: Mapping[str, SignalMap] = field(default_factory=dict, kw_only=True)
     #: Where the mapping came from (a file name), quoted in its error messages; not stored.
     source: InitVar[str] = "PlantMapping"
 
@@ -168,6 +187,7 @@ class PlantMapping:
         for group, allowed, required in (
             ("inputs", MASTER_INPUTS, ("u",)),
             ("outputs", MASTER_OUTPUTS, MASTER_OUTPUTS),
+            ("initial_state", MASTER_OUTPUTS, ()),
         ):
             table = getattr(self, group)
             if not isinstance(table, Mapping):
@@ -191,20 +211,30 @@ class PlantMapping:
         # read-only proxies) so that a mapping pickles for runs in other processes.
         object.__setattr__(self, "inputs", {k: self.inputs[k] for k in MASTER_INPUTS if k in self.inputs})
         object.__setattr__(self, "outputs", {k: self.outputs[k] for k in MASTER_OUTPUTS})
+        object.__setattr__(
+            self, "initial_state", {k: self.initial_state[k] for k in MASTER_OUTPUTS if k in self.initial_state}
+        )
         object.__setattr__(self, "parameters", parameters)
         object.__setattr__(self, "parameter_sources", {str(k): str(v) for k, v in self.parameter_sources.items()})
 
     def to_dict(self) -> dict[str, Any]:
-        """The mapping in :meth:`from_dict`'s format (for metadata; round-trips)."""
+        """The mapping in :meth:`from_dict`'s format (for metadata; round-trips).
+
+        ``initial_state`` is there only when the mapping has one, so that a mapping
+        without it records (and keys a sweep's samples) as before the table existed.
+        """
 
         def signal(s: SignalMap) -> dict[str, Any]:
             return {"variable": s.variable, "scale": s.scale, "offset": s.offset}
 
-        return {
+        tables: dict[str, Any] = {
             "inputs": {k: signal(v) for k, v in self.inputs.items()},
             "outputs": {k: signal(v) for k, v in self.outputs.items()},
             "parameters": dict(self.parameters),
         }
+        if self.initial_state:
+            tables["initial_state"] = {k: signal(v) for k, v in self.initial_state.items()}
+        return tables
 
     @classmethod
     def default(cls) -> PlantMapping:
@@ -223,8 +253,10 @@ class PlantMapping:
         ----------
         data : Mapping
             ``{"inputs": {"u": {"variable": "F_act", "scale": 1.0, "offset": 0.0}, ...},
-            "outputs": {...}, "parameters": {"m_cart": 18.04, ...}}``; a plain string
-            value stands for ``SignalMap(variable=string)``. ``parameters`` is optional.
+            "outputs": {...}, "parameters": {"m_cart": 18.04, ...},
+            "initial_state": {"theta": {"variable": "phi_start", "scale": -0.0174...}}}``;
+            a plain string value stands for ``SignalMap(variable=string)``.
+            ``parameters`` and ``initial_state`` are optional.
         source : str, keyword-only
             Where the data came from (a file name), quoted in error messages.
 
@@ -236,14 +268,24 @@ class PlantMapping:
         """
         if not isinstance(data, Mapping):
             raise MappingError(f"{source}: a mapping must be a table, got {type(data).__name__}")
-        unknown = [k for k in data if k not in ("inputs", "outputs", "parameters")]
+        unknown = [k for k in data if k not in _TABLES]
         if unknown:
+            close = {k: difflib.get_close_matches(str(k), _TABLES, n=1, cutoff=0.6) for k in unknown}
             raise MappingError(
-                f"{source}: unknown key(s) {', '.join(map(repr, unknown))}; expected inputs, outputs, parameters"
+                f"{source}: unknown key(s) "
+                + ", ".join(f"{k!r}" + (f" (did you mean {close[k][0]!r}?)" if close[k] else "") for k in unknown)
+                + f"; expected {', '.join(_TABLES)}"
             )
         groups: dict[str, dict[str, SignalMap]] = {}
-        for group, allowed in (("inputs", MASTER_INPUTS), ("outputs", MASTER_OUTPUTS)):
+        for group, allowed in (
+            ("inputs", MASTER_INPUTS),
+            ("outputs", MASTER_OUTPUTS),
+            ("initial_state", MASTER_OUTPUTS),
+        ):
             if group not in data:
+                if group == "initial_state":
+                    groups[group] = {}
+                    continue
                 raise MappingError(f"{source}: missing required table {group!r}")
             table = data[group]
             if not isinstance(table, Mapping):
@@ -256,7 +298,11 @@ class PlantMapping:
                     )
                 groups[group][key] = SignalMap.parse(value, where=f"{group}.{key}", source=source)
         return cls(
-            inputs=groups["inputs"], outputs=groups["outputs"], parameters=data.get("parameters", {}), source=source
+            inputs=groups["inputs"],
+            outputs=groups["outputs"],
+            parameters=data.get("parameters", {}),
+            initial_state=groups["initial_state"],
+            source=source,
         )
 
     @classmethod
@@ -301,6 +347,11 @@ def _settable_before_init(variable: Any) -> bool:
     return variable.initial in ("exact", "approx")
 
 
+def _initial_state_settable(variable: Any) -> bool:
+    """A parameter or input that can be set before initialisation (an initial-state parameter)."""
+    return variable.causality in ("parameter", "input") and variable.variability != "constant"
+
+
 def _bound(text: Any) -> float | None:
     try:
         value = float(text)
@@ -338,12 +389,14 @@ class _MappingCheck:
         self.problems: list[str] = []
 
     def candidates(self, role: str) -> list[str]:
-        """The FMU's variables that could play ``role`` ("input", "output" or "parameter")."""
+        """The FMU's variables that could play ``role`` ("input", "output", "initial_state" or "parameter")."""
         items = self.variables.items()
         if role == "input":
             return [n for n, v in items if v.causality == "input" and v.type in _REAL_TYPES]
         if role == "output":
             return [n for n, v in items if v.causality in ("output", "local") and v.type in _REAL_TYPES]
+        if role == "initial_state":
+            return [n for n, v in items if _initial_state_settable(v) and v.type in _REAL_TYPES]
         return [
             n for n, v in items if _settable_before_init(v) and v.causality != "input" and v.type in _PARAMETER_TYPES
         ]
@@ -425,6 +478,26 @@ class _MappingCheck:
             return None
         return variable, value
 
+    def initial_state(self, where: str, signal: SignalMap) -> None:
+        """A parameter (or input) that sets one state of the initial state: a Real/Float64
+        variable with causality parameter or input, settable before initialisation."""
+        variable = self.real_signal(where, signal, "initial_state")
+        if variable is None:
+            return
+        if not _initial_state_settable(variable):
+            self.problems.append(
+                f"{where}: FMU variable {signal.variable!r} (causality {variable.causality!r}, variability "
+                f"{variable.variability!r}) cannot set the initial state: expected a parameter or an input "
+                "settable before initialisation"
+                + (
+                    "; a state output that takes a start value (initial=\"exact\") needs no [initial_state] "
+                    "entry: [plant.initial_state] sets it through [outputs]"
+                    if variable.causality == "output"
+                    else ""
+                )
+                + f"; candidates: {', '.join(self.candidates('initial_state')) or 'none'}"
+            )
+
     def no_variable_twice(self, group: str, table: Mapping[str, SignalMap]) -> None:
         """One FMU variable mapped to two signals of ``group`` is a problem."""
         seen: dict[str, str] = {}
@@ -461,7 +534,8 @@ def _parameter_value_problem(variable: Any, value: Any) -> str | None:
 
 class MappingTables(Protocol):
     """What :func:`resolve_mapping` reads of a mapping: a :class:`PlantMapping`, or the
-    controller FMU's mapping (:mod:`cosim.fmi.fmu_controller`)."""
+    controller FMU's mapping (:mod:`cosim.fmi.fmu_controller`). A mapping's
+    ``initial_state`` table is checked too when it has one (a plant's)."""
 
     @property
     def inputs(self) -> Mapping[str, SignalMap]: ...
@@ -498,7 +572,9 @@ def resolve_mapping(model_description: Any, mapping: MappingTables, *, fmu_name:
         ``input``; outputs ``output`` or a readable ``local`` such as a state;
         parameters must be parameters or variables with a settable start value), the
         wrong type (signals Real/Float64; parameters Real/Float64/Integer/Boolean),
-        one FMU variable mapped to two signals, or a parameter / start value outside
+        an ``initial_state`` entry that is not a Real/Float64 parameter or input
+        settable before initialisation, one FMU variable mapped to two signals (or
+        two states), or a parameter / start value outside
         the ``min``/``max`` its variable declares (itself or through its declared
         type; FMI bounds are inclusive), with the bounds and the unit. This runs
         before the FMU is loaded, so a value out of range never reaches it.
@@ -510,8 +586,12 @@ def resolve_mapping(model_description: Any, mapping: MappingTables, *, fmu_name:
         check.parameter(mapping.parameter_sources.get(name, f"parameters.{name}"), name, value)
         for name, value in mapping.parameters.items()
     ]
+    initial_state: Mapping[str, SignalMap] = getattr(mapping, "initial_state", {})
+    for key, signal in initial_state.items():
+        check.initial_state(f"initial_state.{key}", signal)
     check.no_variable_twice("inputs", mapping.inputs)
     check.no_variable_twice("outputs", mapping.outputs)
+    check.no_variable_twice("initial_state", initial_state)
     if check.problems:
         raise MappingError(f"variable mapping does not fit {fmu_name}:\n- " + "\n- ".join(check.problems))
 

@@ -30,7 +30,7 @@ Sections and keys (defaults in brackets)
     ``plausibility`` ("refuse" | "warn" | "off") ["refuse"]: what a mapping whose signs
     or scales disagree with the design model or the FMU's declared units does
     (:mod:`cosim.run.plausibility`).
-    ``mapping``: an inline table ``{inputs, outputs, parameters}`` or the path of a
+    ``mapping``: an inline table ``{inputs, outputs, parameters, initial_state}`` or the path of a
     mapping TOML (relative to the scenario file), read on load by
     :class:`cosim.fmi.PlantMapping`; absent = the default mapping of our FMU.
     ``mapping_file``: where the inline ``mapping`` was read from (provenance, written
@@ -39,12 +39,14 @@ Sections and keys (defaults in brackets)
     initialisation. A variable the mapping's ``[parameters]`` sets too is refused,
     naming both.
     ``[plant.initial_state]``: ``d``, ``theta``, ``d_dot``, ``theta_dot`` (SI), each
-    optional; each sets the start value of the FMU variable the mapping's output of
-    that state names (``outputs.theta`` = ``{variable, scale, offset}``), converted
-    with it: fmu = (SI - offset) / scale. The FMU's state outputs must take start
-    values (``initial="exact"``, as our FMU's and the Reference FMUs' do). There is no
-    other way: a file with the former ``[plant.initial_state_parameters]`` is
-    refused with a message saying so.
+    optional. Where the mapping has an ``[initial_state]`` table naming that state
+    (an FMU that takes its initial state from parameters such as ``phi_start``), each
+    sets that parameter; otherwise the start value of the FMU variable the mapping's
+    output of that state names (``outputs.theta`` = ``{variable, scale, offset}``),
+    which must take one (``initial="exact"``, as our FMU's and the Reference FMUs'
+    do). Either way converted with that entry: fmu = (SI - offset) / scale. A file
+    with the former ``[plant.initial_state_parameters]`` is refused with a message
+    saying where the initial-state parameters go now.
 ``[design]``
     ``source`` ("parameters" | "matrices" | "linearize") ["parameters"].
     ``[design.parameters]`` Mc, Mp, lg, Ir, eta_c, eta_p, g [plant.md's defaults].
@@ -226,9 +228,12 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
     if isinstance(raw, Mapping) and "initial_state_parameters" in raw:
         raise ScenarioError(
             f"{ck.source or 'scenario'}: [plant.initial_state_parameters]: is no longer used: the initial state "
-            "now goes through the output mapping. Each [plant.initial_state] value (SI) sets the start value of "
-            "the FMU variable that the mapping's [outputs] names for that state (fmu = (SI - offset) / scale); "
-            "remove this table" + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
+            "now goes through the mapping. For an FMU that takes its initial state from parameters, name them in "
+            "the mapping file's [initial_state] table, in the form of its [outputs] (e.g. theta = { variable = "
+            '"phi_start", scale = -0.017453292519943295 }); each [plant.initial_state] value (SI) then sets that '
+            "parameter, converted (fmu = (SI - offset) / scale), and otherwise the start value of the FMU "
+            "variable that the mapping's [outputs] names for that state; remove this table"
+            + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
         )
     pl = ck.table(
         ("plant",),

@@ -107,11 +107,14 @@ class PlantSettings:
     parameters : FrozenMap
         FMU variable name -> value (FMU units), set before initialisation.
     initial_state : FrozenMap
-        State name (:data:`STATE_NAMES`) -> value (SI). Each sets the start value of the
-        FMU variable the mapping's output of that state names, converted with that
-        output's :class:`~cosim.fmi.SignalMap` (``fmu = (SI - offset) / scale``): the
-        way importers set the initial state of an FMU whose states are outputs with
-        ``initial="exact"`` (our FMU's, the Reference FMUs'), one way only.
+        State name (:data:`STATE_NAMES`) -> value (SI). Where the mapping has an
+        ``[initial_state]`` entry for that state, it sets that parameter (an FMU that
+        takes its initial state from parameters such as ``phi_start``), converted with
+        its :class:`~cosim.fmi.SignalMap` (``fmu = (SI - offset) / scale``); otherwise
+        it sets the start value of the FMU variable the mapping's output of that state
+        names, converted with that output's SignalMap: the way importers set the
+        initial state of an FMU whose states are outputs with ``initial="exact"`` (our
+        FMU's, the Reference FMUs').
     plausibility : str
         ``"refuse"``, ``"warn"`` or ``"off"``: what a mapping that disagrees with the
         design model or with the FMU's units does (:mod:`cosim.run.plausibility`).
@@ -132,7 +135,8 @@ class PlantSettings:
 
     def start_values(self) -> dict[str, Any]:
         """FMU variables to set before initialisation: ``parameters``, plus the initial
-        state as start values of the mapped state outputs, in FMU units.
+        state, in FMU units: through the mapping's ``[initial_state]`` parameters, or as
+        start values of the mapped state outputs (see :attr:`initial_state`).
 
         Raises
         ------
@@ -166,13 +170,18 @@ class PlantSettings:
         for name, value in self.parameters.items():
             add(name, value, f"[plant.parameters].{name}")
         outputs = self.output_mapping()
+        by_parameter = self.mapping.initial_state if self.mapping is not None else {}
         for state, si_value in self.initial_state.items():
-            signal = outputs[state]
+            if state in by_parameter:
+                signal = by_parameter[state]
+                what = f"FMU variable {signal.variable!r}, which the mapping's initial_state.{state} names"
+            else:
+                signal = outputs[state]
+                what = f"the start value of {signal.variable!r}, which outputs.{state} maps"
             add(
                 signal.variable,
                 signal.from_si(si_value),
-                f"[plant.initial_state].{state} = {si_value!r} (SI; the start value of {signal.variable!r}, "
-                f"which outputs.{state} maps, in its units)",
+                f"[plant.initial_state].{state} = {si_value!r} (SI; {what}, in its units)",
             )
         return values
 

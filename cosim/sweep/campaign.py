@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import CosimError, ScenarioError
+from cosim.plant import MASTER_OUTPUTS
 from cosim.sweep.sampling import Sample, make_samples
 from cosim.sweep.spec import SweepSpec, build_spec
 from cosim.sweep.store import SweepStore, key_scenario, sample_key
@@ -65,9 +66,12 @@ def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
 
 def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
     """A swept key must be a scenario key (defaults included), a plant parameter (checked
-    against the FMU), or an option of the scenario's controller method (``controller.mu``,
-    given in the file or left at its default)."""
+    against the FMU), a state of the initial state (``plant.initial_state.theta``: 0 when
+    the scenario leaves it out), or an option of the scenario's controller method
+    (``controller.mu``, given in the file or left at its default)."""
     if key.startswith("plant.parameters.") and key.count(".") == 2:
+        return
+    if key in {f"plant.initial_state.{state}" for state in MASTER_OUTPUTS}:
         return
     known = _flat_keys(base)
     method = (base.get("controller") or {}).get("method")

@@ -1,8 +1,11 @@
 """A scenario's ``[plant.initial_state]`` (SI) reaches the FMU as start values of the state
-outputs the mapping names, converted with each output's SignalMap.
+outputs the mapping names, or as the parameters its ``[initial_state]`` names, converted
+with each SignalMap.
 
-Checked on our FMU (FMI 2 and 3, identity mapping) and on the vendor-style FMU (mm and
-degrees, scale 0.001 and pi/180) against scipy's solve_ivp of eq. (1) from that state
+Checked on our FMU (FMI 2 and 3, identity mapping), on the vendor-style FMU (mm and
+degrees, scale 0.001 and pi/180) and on the vendor FMUs that take their initial state from
+start parameters through the mapping's [initial_state] (tests/fixtures/vendor_start),
+against scipy's solve_ivp of eq. (1) from that state
 (tests/fixtures/vendor_plant/reference.py), driven by the inputs the run recorded.
 """
 
@@ -63,6 +66,18 @@ def test_initial_state_reaches_our_fmu(tmp_path, fmi, fmu2_path, fmu3_path):
 
 def test_initial_state_reaches_the_vendor_fmu_through_its_scale(tmp_path, vendor_fmu_path, vendor_mapping_path):
     df = _run(tmp_path, [f"plant.fmu='{vendor_fmu_path}'", f"plant.mapping='{vendor_mapping_path}'"])
+    _check_against_eq_1(df)
+
+
+@pytest.mark.parametrize("kind", ["me", "cs"])
+def test_initial_state_reaches_an_fmu_that_takes_it_from_parameters(
+    tmp_path, kind, vendor_start_fmu_path, vendor_start_cs_fmu_path, vendor_start_mapping_path
+):
+    """VendorStartCart(CS): outputs calculated from local states, the initial state from
+    s_start (mm), phi_start (deg, phi = -theta), ...; the mapping's [initial_state] converts
+    the scenario's SI values (its own default phi_start = 5 deg would show at t = 0)."""
+    fmu = vendor_start_fmu_path if kind == "me" else vendor_start_cs_fmu_path
+    df = _run(tmp_path, [f"plant.fmu='{fmu}'", f"plant.mapping='{vendor_start_mapping_path}'"])
     _check_against_eq_1(df)
 
 

@@ -298,13 +298,11 @@ def test_disturbance_values_checked_by_the_loader_not_by_the_block(tmp_path):
     assert "[disturbance].seed = -1: expected an integer >= 0" in _error(tmp_path, base + "seed = -1\n")
 
 
-def test_initial_state_parameters_table_is_refused_pointing_to_the_output_mapping(tmp_path):
+def test_initial_state_parameters_table_is_refused_pointing_to_the_mapping(tmp_path):
     msg = _error(tmp_path, MINIMAL + "[plant.initial_state_parameters]\nd = {variable = 'x0', scale = 0.001}\n")
-    assert (
-        "[plant.initial_state_parameters]: is no longer used: the initial state now goes through the output mapping"
-        in msg
-    )
-    assert "[plant.initial_state] value (SI) sets the start value of the FMU variable" in msg
+    assert "[plant.initial_state_parameters]: is no longer used: the initial state now goes through the mapping" in msg
+    assert "name them in the mapping file's [initial_state] table" in msg
+    assert "otherwise the start value of the FMU variable that the mapping's [outputs] names" in msg
 
 
 VENDOR_OUTPUTS = """mapping = { inputs = { u = "F" }, outputs = { d = { variable = "x_mm", scale = 0.001 }, \
@@ -330,6 +328,36 @@ def test_initial_state_sets_the_start_values_of_the_mapped_outputs(tmp_path):
     # our FMU (no mapping): the state outputs themselves, in SI
     s = load_scenario(_write(tmp_path, MINIMAL + "[plant.initial_state]\ntheta = 0.3\nd_dot = -0.1\n", "own.toml"))
     assert s.plant.start_values() == {"theta": 0.3, "d_dot": -0.1}
+
+
+VENDOR_START_MAPPING = ROOT / "tests" / "fixtures" / "vendor_start" / "mapping.toml"
+
+
+def test_initial_state_sets_the_parameters_the_mapping_names(tmp_path):
+    """The mapping's [initial_state]: phi_start = theta / (-pi/180) deg, s_start = d / 0.001 mm."""
+    text = MINIMAL + f"[plant]\nmapping = '{VENDOR_START_MAPPING}'\n[plant.initial_state]\nd = 0.1\ntheta = 0.3\n"
+    s = load_scenario(_write(tmp_path, text, "start.toml"))
+    assert s.plant.start_values() == {
+        "s_start": pytest.approx(100.0, rel=1e-15),
+        "phi_start": pytest.approx(-0.3 * 180 / math.pi, rel=1e-15),
+    }
+    assert s.plant.start_value_sources()["phi_start"] == (
+        "[plant.initial_state].theta = 0.3 (SI; FMU variable 'phi_start', which the mapping's initial_state.theta "
+        "names, in its units)"
+    )
+    # a state the table leaves out keeps the rule of the outputs: the start value of its output
+    partial = VENDOR_OUTPUTS.replace(
+        "parameters = { m_cart = 18.04 } }", 'parameters = { m_cart = 18.04 }, initial_state = { d_dot = "v0" } }'
+    )
+    s = load_scenario(_write(tmp_path, MINIMAL + "[plant]\n" + partial + "[plant.initial_state]\nd = 0.1\nd_dot = 2.0\n"))
+    assert s.plant.start_values() == {"x_mm": pytest.approx(100.0, rel=1e-15), "v0": 2.0}
+    # the mapping's own [parameters] and [plant.initial_state] on one parameter: refused, naming both
+    both = partial.replace("m_cart = 18.04", "v0 = 1.0")
+    msg = _error(tmp_path, MINIMAL + "[plant]\n" + both + "[plant.initial_state]\nd_dot = 2.0\n")
+    assert (
+        "FMU variable 'v0' is set in two places: the mapping's [parameters].v0 (the inline [plant].mapping) (= 1.0) "
+        "and [plant.initial_state].d_dot = 2.0 (SI; FMU variable 'v0', which the mapping's initial_state.d_dot names"
+    ) in msg
 
 
 def test_one_fmu_variable_set_in_two_places_is_refused_naming_both(tmp_path):
