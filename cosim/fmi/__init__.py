@@ -84,6 +84,7 @@ from cosim.fmi.linearize import linearize_fmu
 from cosim.fmi.mapping import PlantMapping, ResolvedMapping, SignalMap, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 from cosim.fmi.plant import FmuPlant
+from cosim.fmi.probe import probe_fmu
 from cosim.fmi.variables import FmuSummary, FmuVariable, format_variable_table, read_fmu_variables
 
 __all__ = [
@@ -110,6 +111,7 @@ __all__ = [
     "format_variable_table",
     "inspect_fmu",
     "linearize_fmu",
+    "probe_fmu",
     "read_fmu_variables",
     "resolve_mapping",
     "sha256_of_file",

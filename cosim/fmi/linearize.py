@@ -4,7 +4,10 @@
 operating point and takes central finite differences, in the master's SI state
 order ``z = [d, theta, d_dot, theta_dot]`` and input ``u``, so a vendor FMU with
 other names and units gives the same ``(A, B)`` as our own once its mapping is
-applied.
+applied. The mapped outputs may be the FMU's continuous states themselves, or be
+computed from them (outputs ``initial="calculated"`` of local states, in other
+units, signs or order): then the output map is linearised too, ``C = dz/dx``, and
+the model is carried over to the outputs, ``A = C A_x C^-1``, ``B = C B_x``.
 """
 
 from __future__ import annotations
@@ -71,9 +74,11 @@ def linearize_fmu(
         The plant FMU; it must have a Model Exchange interface with a binary for
         this platform.
     mapping : PlantMapping, optional
-        Signal mapping (default: our CartPendulum FMU's identity mapping). Its four
-        outputs must be the FMU's continuous states (or aliases of them), and the FMU
-        must have exactly these four states.
+        Signal mapping (default: our CartPendulum FMU's identity mapping). The FMU must
+        have four continuous states; its four mapped outputs are those states (or
+        aliases of them), or are computed from them one to one (then the output map
+        is linearised too, see the module docstring). The mapping's parameters (the
+        initial state among them) are set before initialisation.
     operating_point : sequence of 4 float, optional, keyword-only
         ``[d (m), theta (rad), d_dot (m/s), theta_dot (rad/s)]``; default the origin.
     input_point : float, keyword-only
@@ -93,8 +98,9 @@ def linearize_fmu(
     cosim.errors.FmuError
         If the FMU has no Model Exchange interface (or no ME binary), or bad file.
     cosim.errors.MappingError
-        If the mapping does not fit the FMU, or its outputs cannot be matched to the
-        FMU's continuous states one to one.
+        If the mapping does not fit the FMU, the FMU has another number of continuous
+        states than four, or the mapped outputs do not determine its states (their
+        Jacobian is singular, or no state gives the operating point).
     ValueError
         On a bad operating point, input point or step.
 
@@ -116,23 +122,103 @@ def linearize_fmu(
     # shared: the run that checks its mapping this way loads the same FMU next
     with FmuPlant(fmu_path, mapping, interface="me", instance_name="linearize", shared_extraction=True) as plant:
         md = plant.model_description
-        order = _mapped_state_indices(md, mapping, fmu_name=info.path.name)
+        order = _mapped_state_indices(md, mapping)
         n_states = len(md.derivatives)
         plant.initialize(0.0)
-        scale = np.array([mapping.outputs[k].scale for k in MASTER_OUTPUTS])
-        offset = np.array([mapping.outputs[k].offset for k in MASTER_OUTPUTS])
         n_inputs = len(plant.input_names)
 
-        def f(z: np.ndarray, u: float) -> np.ndarray:
+        def set_input(u: float) -> None:
             inputs = np.zeros(n_inputs)
             inputs[0] = u  # "u" is always the first mapped input
             plant.set_inputs(inputs)
+
+        if order is None:  # outputs computed from the states: through the output map
+            return _through_output_map(plant, set_input, z0, float(input_point), rel_step, fmu_name=info.path.name)
+        scale = np.array([mapping.outputs[k].scale for k in MASTER_OUTPUTS])
+        offset = np.array([mapping.outputs[k].offset for k in MASTER_OUTPUTS])
+
+        def f(z: np.ndarray, u: float) -> np.ndarray:
+            set_input(u)
             x = np.empty(n_states)
             x[order] = (z - offset) / scale
             dx = plant.state_derivatives(x)
             return scale * dx[order]
 
         return _central_differences(f, z0, float(input_point), rel_step)
+
+
+#: Newton iterations that move the FMU's state onto the operating point (output map path).
+_NEWTON_ITERATIONS = 30
+#: The output map's Jacobian C is taken as singular beyond this condition number.
+_CONDITION_LIMIT = 1e10
+
+
+def _through_output_map(
+    plant: FmuPlant,
+    set_input: Callable[[float], None],
+    z0: np.ndarray,
+    u0: float,
+    rel_step: float,
+    *,
+    fmu_name: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` in the mapped outputs of an FMU whose outputs are computed from its states.
+
+    With the output map ``z = g(x)`` (the FMU's outputs, mapped to SI) and ``x' = f(x, u)``
+    (its derivatives): the state ``x*`` with ``g(x*) = z0`` is found by Newton's method
+    from the FMU's own initial state; then ``C = dg/dx``, ``A_x = df/dx``, ``B_x = df/du``
+    by central differences at ``x*`` (steps ``rel_step * max(|x_j|, nominal_j)``, the
+    nominal values the FMU declares), and ``A = C A_x C^-1``, ``B = C B_x``.
+    """
+    integrator = plant.integrator
+    assert integrator is not None  # a Model Exchange plant
+    n = integrator.n
+    if n != 4:
+        raise MappingError(
+            f"cannot linearise {fmu_name} through its output map: it has {n} continuous states, and its four "
+            "mapped outputs determine the state only when there are exactly four"
+        )
+    nominal = np.maximum(integrator.abs_tolerances / integrator.rtol, 1e-300)
+    set_input(u0)
+
+    def jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+        columns = []
+        for j, dx in enumerate(rel_step * np.maximum(np.abs(x), nominal)):
+            step = np.zeros(n)
+            step[j] = dx
+            columns.append((function(x + step) - function(x - step)) / (2.0 * dx))
+        return np.column_stack(columns)
+
+    def invertible(C: np.ndarray) -> np.ndarray:
+        if not np.all(np.isfinite(C)) or np.linalg.cond(C) > _CONDITION_LIMIT:
+            raise MappingError(
+                f"cannot linearise {fmu_name} through its output map: the four mapped outputs do not determine "
+                f"its four continuous states (dz/dx is singular: {np.array2string(C, precision=4)})"
+            )
+        return C
+
+    x = integrator.x.copy()  # the FMU's own initial state
+    tolerance = 1e-10 * max(1.0, float(np.max(np.abs(z0))))
+    for _ in range(_NEWTON_ITERATIONS):
+        residual = plant.outputs_at(x) - z0
+        if np.max(np.abs(residual)) <= tolerance:
+            break
+        x = x - np.linalg.solve(invertible(jacobian(plant.outputs_at, x)), residual)
+    else:
+        raise MappingError(
+            f"cannot linearise {fmu_name} through its output map: no state gives the mapped outputs "
+            f"{z0.tolist()} (Newton's method did not converge in {_NEWTON_ITERATIONS} iterations)"
+        )
+    C = invertible(jacobian(plant.outputs_at, x))
+    A_x = jacobian(plant.state_derivatives, x)
+    du = rel_step * max(abs(u0), 1.0)
+    set_input(u0 + du)
+    plus = plant.state_derivatives(x)
+    set_input(u0 - du)
+    minus = plant.state_derivatives(x)
+    set_input(u0)
+    B_x = (plus - minus) / (2.0 * du)
+    return C @ A_x @ np.linalg.inv(C), C @ B_x
 
 
 def _checked_point(operating_point: Sequence[float] | None, input_point: float, rel_step: float) -> np.ndarray:
@@ -149,29 +235,14 @@ def _checked_point(operating_point: Sequence[float] | None, input_point: float, 
     return z0
 
 
-def _mapped_state_indices(model_description: Any, mapping: PlantMapping, *, fmu_name: str) -> np.ndarray:
-    """The index in the FMU's state vector of each mapped output (master order), which
-    must be its four continuous states, one each; MappingError otherwise."""
+def _mapped_state_indices(model_description: Any, mapping: PlantMapping) -> np.ndarray | None:
+    """The index in the FMU's state vector of each mapped output (master order) when the
+    four mapped outputs are its four continuous states, one each (or aliases of them);
+    None when they are not (outputs computed from the states: :func:`_through_output_map`)."""
     md = model_description
-    n_states = len(md.derivatives)
-    indices: list[int] = []
-    problems: list[str] = []
-    state_names = [u.variable.derivative.name for u in md.derivatives if u.variable.derivative is not None]
-    for key, signal in mapping.outputs.items():
-        index = _state_index(md, signal.variable)
-        if index is None:
-            problems.append(f"outputs.{key} -> {signal.variable!r} is not a continuous state")
-        else:
-            indices.append(index)
-    if not problems and (len(set(indices)) != 4 or n_states != 4):
-        problems.append(
-            f"the FMU has {n_states} continuous states and the four mapped outputs must be exactly these, one each"
-        )
-    if problems:
-        raise MappingError(
-            f"cannot linearise {fmu_name}: the mapped outputs cannot be matched to its "
-            f"continuous states ({', '.join(state_names) or 'none'}): " + "; ".join(problems)
-        )
+    indices = [_state_index(md, signal.variable) for signal in mapping.outputs.values()]
+    if any(i is None for i in indices) or len(set(indices)) != 4 or len(md.derivatives) != 4:
+        return None
     return np.array(indices)
 
 

@@ -490,7 +490,7 @@ class _MappingCheck:
                 f"{variable.variability!r}) cannot set the initial state: expected a parameter or an input "
                 "settable before initialisation"
                 + (
-                    "; a state output that takes a start value (initial=\"exact\") needs no [initial_state] "
+                    '; a state output that takes a start value (initial="exact") needs no [initial_state] '
                     "entry: [plant.initial_state] sets it through [outputs]"
                     if variable.causality == "output"
                     else ""

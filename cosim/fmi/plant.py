@@ -478,6 +478,24 @@ class FmuPlant:
             np.asarray(x_fmu, dtype=float),
         )
 
+    def outputs_at(self, x_fmu: np.ndarray) -> np.ndarray:
+        """The outputs (SI, ordered as ``output_names``) at continuous state ``x_fmu`` (FMU
+        units, FMU state order), at the current time and inputs: the output map, for
+        linearising an FMU whose outputs are computed from its states. The FMU's states
+        are set to ``x_fmu`` (and its derivatives evaluated there, as an FMU may compute
+        its outputs with them); the integrator's own state is not changed, so the next
+        :meth:`do_step` starts from it again, and :meth:`outputs` holds these values
+        until then.
+
+        Raises
+        ------
+        cosim.errors.SimulationError
+            As :meth:`state_derivatives`, or for a non-finite output.
+        """
+        self.state_derivatives(x_fmu)
+        self._read_outputs(self.time)
+        return self.outputs()
+
     def native_step_interface(self) -> Any:
         """What a compiled loop needs to step this plant without Python, or None.
 

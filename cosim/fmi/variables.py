@@ -158,9 +158,9 @@ def _derivatives(description: Any) -> dict[int, str]:
     """``id(state variable)`` -> the name of its derivative, from ModelStructure/Derivatives."""
     found: dict[int, str] = {}
     for unknown in getattr(description, "derivatives", None) or []:
-        derivative = getattr(unknown, "variable", None)
+        derivative: Any = getattr(unknown, "variable", None)
         state = getattr(derivative, "derivative", None)
-        if state is not None:
+        if derivative is not None and state is not None:
             found[id(state)] = derivative.name
     return found
 

@@ -1,7 +1,9 @@
 """The ``report.html`` of one run folder.
 
 It holds the status (a failure with its stage, time and reason, and any write errors),
-the metrics with typeset units and, for a metric that could not be computed, why
+the plant mapping's check (what was compared with the design model, every finding of a
+mapping accepted with ``plausibility = "warn"``, what could not be checked, the FMU
+archive's warnings), the metrics with typeset units and, for a metric that could not be computed, why
 (summary.json's ``metric_notes``), the paper's Figures 1-5 (a figure the controller has
 no signal for is left out and listed with the reason), and the provenance: FMU name,
 file, SHA-256, FMI version and interface, package versions, platform, the controller's
@@ -53,6 +55,46 @@ def _status_block(metadata: Mapping[str, Any]) -> str:
         )
     for error in metadata.get("write_errors") or []:
         parts.append(f'<p class="failed">Writing failed: {escape(error)}</p>')
+    return "\n".join(parts)
+
+
+def _mapping_check(metadata: Mapping[str, Any]) -> str:
+    """The mapping's plausibility check (metadata.json's ``plausibility``) and the FMU
+    archive's warnings: every finding, and what was not checked, in the user's view."""
+    record = metadata.get("plausibility")
+    archive_warnings = (metadata.get("fmu") or {}).get("warnings") or []
+    if not record and not archive_warnings:
+        return ""
+    parts = ["<h2>Plant mapping check</h2>"]
+    if record:
+        mode = record.get("mode")
+        if mode == "off":
+            parts.append(
+                '<p class="note">Not checked: the scenario sets <code>[plant] plausibility = "off"</code>.</p>'
+            )
+        else:
+            checked = ", ".join(record.get("checked") or []) or "nothing"
+            parts.append(kv_table([("mode", mode), ("compared", checked)]))
+            findings = record.get("findings") or []
+            signs_checked = record.get("signs_checked", True)
+            accepted = f' (<code>[plant] plausibility = "{escape(mode)}"</code>)'
+            if findings:
+                parts.append(
+                    f'<p class="failed">The mapping is not plausible; the run went ahead all the same{accepted}:</p>'
+                    "<ul>" + "".join(f"<li>{escape(f)}</li>" for f in findings) + "</ul>"
+                )
+            if not signs_checked:
+                parts.append(
+                    f'<p class="failed">Not checked{accepted}: {escape(record.get("note") or "signs and scales")}</p>'
+                )
+            elif record.get("note"):
+                parts.append(f'<p class="note">{escape(record["note"])}</p>')
+            if signs_checked and not findings:
+                parts.append("<p>No disagreement with the design model.</p>")
+    if archive_warnings:
+        parts.append(
+            "<p>The FMU archive:</p><ul>" + "".join(f"<li>{escape(w)}</li>" for w in archive_warnings) + "</ul>"
+        )
     return "\n".join(parts)
 
 
@@ -133,6 +175,9 @@ def run_report_html(
     if description:
         body.append(f"<p>{escape(description)}</p>")
     body.append(f'<p class="note">{escape(metadata.get("rows", len(run.data.get("time", ()))))} rows recorded.</p>')
+    check = _mapping_check(metadata)
+    if check:
+        body.append(check)
     body += ["<h2>Metrics</h2>", _metrics_table(summary), "<h2>Figures</h2>"]
     n_rows = len(run.data.get("time", ()))
     if not figures:

@@ -247,6 +247,9 @@ def assemble(
                 operating_point=initial_operating_point(scenario.plant.initial_state),
                 source=_source(scenario),
                 design_is_fmu=scenario.design.source == "linearize",
+                step=scenario.simulation.step,
+                start_time=scenario.simulation.start,
+                interface=scenario.plant.interface,
             )
         parts.plausibility = dict(plausibility)
         parts.plant = FmuPlant(

@@ -1,6 +1,6 @@
 """Mapping plausibility: is the mapped FMU the plant the controller was designed for?
 
-Checked before a run (issue 14, item 8), in two independent ways:
+Checked before a run, in two independent ways:
 
 1. **Declared units.** Each mapped signal's scale must be the conversion from the FMU
    variable's declared ``unit`` to the signal's SI unit, for the units of
@@ -9,27 +9,44 @@ Checked before a run (issue 14, item 8), in two independent ways:
    ``abs(scale)`` is compared, to 1e-6 relative. A unit not in the table, or no unit,
    is not checked. A unit of another quantity (theta mapped onto a ``mm`` variable)
    is refused.
-2. **Linearisation vs design model.** With a Model Exchange interface, the mapped
-   FMU is linearised at the initial operating point (the scenario's initial state,
-   u = 0; :func:`cosim.fmi.linearize_fmu`) and compared with the controller's design
-   model (A, B). A wrong sign or scale of signal i in the mapping (z_i' = s_i z_i)
-   turns the true model into ``A'_ij = s_i A_ij / s_j`` and ``B'_i = s_i B_i c``
-   (c: the input's factor). Every entry both models have (above 1e-3 of the largest)
-   gives one equation for ``log|s_i| - log|s_j|`` (or ``log|s_i| + log|c|``) and
-   one for the signs; least squares and the sign assignment with the most +1 give
-   each signal's factor (a common factor of all outputs against its inverse on the
-   input cannot be seen: the one leaving the fewest signals off is taken). A signal whose sign
-   is -1, or whose factor is outside [1/2, 2] (a design model may differ from the
-   plant, on purpose, by tens of percent: a mapping error is a factor of -1, 1000 or
-   57.3), is named with the entry where the disagreement shows and both values.
-   For a Co-Simulation-only FMU there is no derivative function to linearise
-   without stepping it, so this part is skipped, with a note in
-   ``metadata.json`` (``plausibility.note``); the unit check still runs.
+2. **Signs and scales against the design model**, one of two ways:
+
+   * **Linearisation** (an FMU with Model Exchange): the mapped FMU is linearised at
+     the initial operating point (the scenario's initial state, u = 0;
+     :func:`cosim.fmi.linearize_fmu`, which linearises the output map too when the
+     outputs are computed from the states) and compared with the controller's
+     design model (A, B). A wrong sign or scale of signal i in the mapping
+     (z_i' = s_i z_i) turns the true model into ``A'_ij = s_i A_ij / s_j`` and
+     ``B'_i = s_i B_i c`` (c: the input's factor). Every entry both models have
+     (above 1e-3 of the largest) gives one equation for ``log|s_i| - log|s_j|`` (or
+     ``log|s_i| + log|c|``) and one for the signs; least squares and the sign
+     assignment with the most +1 give each signal's factor.
+   * **Probe** (a Co-Simulation-only FMU, or one that cannot be linearised through
+     its mapping): :func:`cosim.fmi.probe_fmu` runs the FMU from its initial state
+     for a few communication steps with a small force pulse in each direction; half
+     the difference of the two runs (the free motion and the even-order terms
+     cancel) is each output's response, compared with the design model's response
+     to the same pulse over the same steps (zero-order hold): the least-squares gain
+     of each output, ``k_i = s_i c``, gives its sign and size. The probe lasts
+     :func:`probe_plan`'s horizon (half a radian of the design model's fastest mode);
+     its force moves the design model by about 0.05 (m, rad, m/s or rad/s) at most.
+
+   Either way, a common factor of all outputs against its inverse on the input
+   cannot be seen: the one leaving the fewest signals off is taken (a fully
+   mirrored mapping, every signal and the input reversed, is the same physics and
+   passes). A signal whose sign is -1, or whose factor is outside [1/2, 2] (a design
+   model may differ from the plant, on purpose, by tens of percent: a mapping error
+   is a factor of -1, 1000 or 57.3), is named with where the disagreement shows and
+   both values.
 
 ``[plant] plausibility`` decides what a finding does: ``"refuse"`` (default: exit 2
-before anything runs, a :class:`cosim.errors.MappingError` listing every finding),
-``"warn"`` (the run goes ahead; the findings are printed on stderr and kept in
-``metadata.json``) or ``"off"`` (not checked).
+before anything runs, a :class:`cosim.errors.MappingError` listing every finding; a
+check that cannot be made, neither by linearisation nor by the probe, is itself a
+refusal, saying why), ``"warn"`` (the run goes ahead; every finding, and a check
+that could not be made, is printed on stderr, kept in ``metadata.json`` and shown in
+the report) or ``"off"`` (not checked). With ``[design] source = "linearize"`` the
+design model is the FMU's own linearisation through the mapping, so signs and scales
+agree by construction: only the units are compared.
 """
 
 from __future__ import annotations
@@ -38,11 +55,12 @@ import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from cosim.errors import FmuError, MappingError
+from cosim.errors import FmuError, MappingError, SimulationError
+from cosim.fmi import describe_fmu, linearize_fmu, probe_fmu
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -232,6 +250,157 @@ def model_findings(
     return findings
 
 
+#: The probe's horizon, in radians of the design model's fastest mode: short enough that
+#: each output's response keeps its first sign, long enough that positions respond too.
+PROBE_PHASE = 0.5
+#: The largest response (m, rad, m/s or rad/s) the probe's force gives the design model.
+PROBE_RESPONSE = 0.05
+#: At most this many steps: a tiny communication step shortens the probe instead.
+PROBE_MAX_STEPS = 2000
+
+
+def probe_plan(A_design: npt.ArrayLike, B_design: npt.ArrayLike, step: float) -> tuple[int, float, np.ndarray]:
+    """The probe for this design model and step: ``(n_steps, force, response)``.
+
+    ``n_steps`` communication steps of ``step`` s (at least 1, at most
+    :data:`PROBE_MAX_STEPS`) cover :data:`PROBE_PHASE` radians of the design model's
+    fastest mode (0.1 s when it has none); ``response`` (shape ``(n_steps, 4)``) is the
+    design model's response at ``t_1 .. t_n`` to a unit force (1 N) held from t = 0
+    (the exact zero-order-hold discretisation, through the matrix exponential), and
+    ``force`` (N) the pulse that makes its largest entry :data:`PROBE_RESPONSE`.
+
+    Raises
+    ------
+    ValueError
+        When the design model does not respond to the force at all (B = 0).
+    """
+    from scipy.linalg import expm
+
+    A = np.asarray(A_design, float).reshape(4, 4)
+    B = np.asarray(B_design, float).reshape(4)
+    fastest = float(np.max(np.abs(np.linalg.eigvals(A))))
+    horizon = PROBE_PHASE / fastest if fastest > 0 else 0.1
+    n_steps = int(min(max(math.ceil(horizon / step - 1e-9), 1), PROBE_MAX_STEPS))
+    augmented = np.zeros((5, 5))
+    augmented[:4, :4], augmented[:4, 4] = A * step, B * step
+    discrete = expm(augmented)  # [[Phi, Gamma], [0, 1]]
+    phi, gamma = discrete[:4, :4], discrete[:4, 4]
+    response = np.empty((n_steps, 4))
+    z = np.zeros(4)
+    for k in range(n_steps):
+        z = phi @ z + gamma
+        response[k] = z
+    peak = float(np.max(np.abs(response)))
+    if not (peak > 0 and math.isfinite(peak)):
+        raise ValueError("the design model does not respond to the actuator force u (B = 0): nothing to probe with")
+    return n_steps, PROBE_RESPONSE / peak, response
+
+
+def _common_input_factor(gains: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, int]:
+    """Split each output's gain ``k_i = s_i c`` into output factors ``s_i`` and the input's ``c``.
+
+    Returns ``(|s|, |c|, sign(s), sign(c))``: the sign of ``c`` that leaves the most +1
+    among the five (ties: +1), the size of ``c`` that leaves the fewest of the five
+    outside [1/2, 2] (then the smallest total deviation), as the linearisation does.
+    """
+    signs = np.sign(gains)
+    input_sign = 1 if int(np.sum(signs > 0)) + 1 >= int(np.sum(signs < 0)) else -1
+    logs = np.log(np.abs(gains))
+    limit = math.log(SCALE_TOLERANCE)
+
+    def cost(g: float) -> tuple[int, float]:
+        shifted = np.append(logs - g, g)
+        return int(np.sum(np.abs(shifted) > limit + 1e-12)), float(np.sum(np.abs(shifted)))
+
+    g = min([0.0, *logs], key=cost)
+    return np.exp(logs - g), math.exp(g), signs * input_sign, input_sign
+
+
+def probe_findings(
+    A_design: npt.ArrayLike, B_design: npt.ArrayLike, runs: npt.ArrayLike, *, force: float, step: float
+) -> tuple[list[str], dict[str, Any]]:
+    """Each signal whose sign or scale in the probe disagrees with the design model, and the probe's record.
+
+    ``runs`` is :func:`cosim.fmi.probe_fmu`'s answer for ``force`` (N) and ``step`` (s)
+    (shape ``(2, n + 1, 4)``; ``n`` as :func:`probe_plan` gives it for the design model).
+    """
+    runs = np.asarray(runs, dtype=float)
+    n_steps = runs.shape[1] - 1
+    planned, _, unit_response = probe_plan(A_design, B_design, step)
+    if planned != n_steps:
+        raise ValueError(f"the probe has {n_steps} steps; the design model's plan has {planned}")
+    design = unit_response * force
+    fmu = (runs[0, 1:] - runs[1, 1:]) / 2.0  # the response to +force: the free motion cancels
+    norm_design = np.linalg.norm(design, axis=0)
+    norm_fmu = np.linalg.norm(fmu, axis=0)
+    top = float(norm_design.max())  # > 0: probe_plan refuses a design model that does not respond
+    horizon = n_steps * step
+    where = f"after {horizon:.6g} s of u = {force:.4g} N ({n_steps} steps of {step:g} s)"
+    findings: list[str] = []
+    gains = np.full(4, np.nan)
+    compared = []
+    for i in range(4):
+        name = STATE_SIGNALS[i]
+        # each output against its own design response: a factor of 1000 is a gain of 1000, not noise
+        if norm_design[i] > 1e-3 * top:
+            gain = float(fmu[:, i] @ design[:, i] / (design[:, i] @ design[:, i]))
+            if abs(gain) > 1e-9:
+                gains[i] = gain
+                compared.append(i)
+                continue
+            moved = "the design model moves it, the mapped FMU does not"
+        elif norm_fmu[i] > 0.05 * top:
+            moved = "the mapped FMU moves it, the design model does not"
+        else:
+            continue  # neither responds within the probe: nothing to compare
+        findings.append(
+            f"outputs.{name}: {where}, {name} moved by {design[-1, i]:.6g} {SIGNAL_UNITS[name]} in the design model "
+            f"and by {fmu[-1, i]:.6g} {SIGNAL_UNITS[name]} in the mapped FMU ({moved}: a different structure, or a "
+            "mapping onto the wrong variable)"
+        )
+    record = {
+        "force": force,
+        "step": step,
+        "steps": n_steps,
+        "design_response": design[-1].tolist(),
+        "fmu_response": fmu[-1].tolist(),
+        "gains": [None if math.isnan(g) else g for g in gains],
+    }
+    if not compared:
+        return findings, record
+    sizes, input_size, signs, input_sign = _common_input_factor(gains[compared])
+    for position, i in enumerate(compared):
+        wrong_sign = signs[position] < 0
+        wrong_scale = not (1.0 / SCALE_TOLERANCE <= sizes[position] <= SCALE_TOLERANCE)
+        if wrong_sign or wrong_scale:
+            what = " and ".join(
+                w for w, on in (("sign", wrong_sign), (f"scale (factor {sizes[position]:.4g})", wrong_scale)) if on
+            )
+            name = STATE_SIGNALS[i]
+            findings.append(
+                f"outputs.{name}: the mapped FMU's response to a force pulse disagrees with the controller's "
+                f"design model in {what}: {where}, {name} moved by {design[-1, i]:.6g} {SIGNAL_UNITS[name]} in "
+                f"the design model and by {fmu[-1, i]:.6g} {SIGNAL_UNITS[name]} in the mapped FMU"
+            )
+    wrong_sign, wrong_scale = input_sign < 0, not (1.0 / SCALE_TOLERANCE <= input_size <= SCALE_TOLERANCE)
+    if wrong_sign or wrong_scale:
+        i = max(compared, key=lambda k: norm_design[k] / top)
+        name = STATE_SIGNALS[i]
+        what = " and ".join(
+            w for w, on in (("sign", wrong_sign), (f"scale (factor {input_size:.4g})", wrong_scale)) if on
+        )
+        findings.append(
+            f"inputs.u: the mapped FMU's response to a force pulse disagrees with the controller's design model "
+            f"in {what}, for every output alike: {where}, {name} moved by {design[-1, i]:.6g} {SIGNAL_UNITS[name]} "
+            f"in the design model and by {fmu[-1, i]:.6g} {SIGNAL_UNITS[name]} in the mapped FMU"
+        )
+    return findings, record
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def check_plausibility(
     fmu_path: str | Path,
     mapping: Any,
@@ -242,54 +411,111 @@ def check_plausibility(
     operating_point: Sequence[float] | None = None,
     source: str = "scenario",
     design_is_fmu: bool = False,
+    step: float = 0.01,
+    start_time: float = 0.0,
+    interface: Literal["auto", "cs", "me"] = "auto",
 ) -> dict[str, Any]:
-    """Run both checks; return the record for ``metadata.json`` (``mode``, ``checked``, ``findings``, ``note``).
+    """Run both checks; return the record for ``metadata.json``.
 
-    ``design_is_fmu``: the design model is this FMU's own linearisation
-    (``[design] source = "linearize"``), so only the units are compared.
+    The record: ``mode``; ``checked``, what was compared (``"units"``, then
+    ``"linearisation"`` or ``"probe"``); ``findings``; ``note``, why signs and scales
+    were compared the way they were, or not at all (None when the FMU was
+    linearised); ``signs_checked`` (False when neither way could be made); and
+    ``fmu_linearisation`` (A, B of the mapped FMU) or ``probe``
+    (:func:`probe_findings`' record).
+
+    Parameters
+    ----------
+    design_is_fmu : bool, keyword-only
+        The design model is this FMU's own linearisation (``[design] source =
+        "linearize"``), so only the units are compared.
+    step, start_time : float, keyword-only
+        The run's communication step and start time (s), for the probe.
+    interface : {"auto", "cs", "me"}, keyword-only
+        The interface the run uses, for the probe.
 
     Raises
     ------
     MappingError
-        In mode ``"refuse"``, when anything disagrees: every finding, and how to accept it.
+        In mode ``"refuse"``, when anything disagrees (every finding), or when the signs
+        and scales could not be checked at all (why); each time naming how to accept it.
     """
-    from cosim.fmi import linearize_fmu
-    from cosim.fmi.archive import describe_fmu
-
-    record: dict[str, Any] = {"mode": mode, "checked": [], "findings": [], "note": None}
+    record: dict[str, Any] = {"mode": mode, "checked": [], "findings": [], "note": None, "signs_checked": False}
     if mode == "off":
         return record
     info, model_description = describe_fmu(fmu_path)
     findings = unit_findings(model_description, mapping)
     record["checked"].append("units")
+    name = Path(fmu_path).name
     if design_is_fmu:
-        record["note"] = "the design model is the FMU's own linearisation: only the units were compared"
-    elif not (info.has_me and info.me_binary):
         record["note"] = (
-            "the FMU has no Model Exchange interface: its linearisation was not compared with the "
-            "design model (only the units were)"
+            "The design model is the FMU's own linearisation through the mapping: signs and scales agree by "
+            "construction; only the units were compared."
         )
+        record["signs_checked"] = True
     else:
-        try:
-            A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
-        except (MappingError, FmuError) as exc:  # not four states to match: nothing to compare, not wrong
-            record["note"] = (
-                f"the FMU could not be linearised through the mapping ({exc}); only the units were compared"
-            )
+        why: list[str] = []
+        if info.has_me and info.me_binary:
+            try:
+                A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
+            except (MappingError, FmuError, SimulationError) as exc:
+                why.append(f"the FMU could not be linearised through the mapping ({_one_line(exc)})")
+            else:
+                findings += model_findings(A_design, B_design, A_fmu, B_fmu)
+                record["checked"].append("linearisation")
+                record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
+                record["signs_checked"] = True
         else:
-            findings += model_findings(A_design, B_design, A_fmu, B_fmu)
-            record["checked"].append("linearisation")
-            record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
+            why.append("the FMU has no Model Exchange interface" + (" binary for this platform" if info.has_me else ""))
+        if not record["signs_checked"]:
+            try:
+                n_steps, force, _ = probe_plan(A_design, B_design, step)
+                runs = probe_fmu(
+                    fmu_path,
+                    mapping,
+                    force=force,
+                    step=step,
+                    n_steps=n_steps,
+                    start_time=start_time,
+                    interface=interface,
+                )
+                probed, record["probe"] = probe_findings(A_design, B_design, runs, force=force, step=step)
+            except (MappingError, FmuError, SimulationError, ValueError) as exc:
+                why.append(f"the probe (a force pulse from the initial state) failed: {_one_line(exc)}")
+                record["note"] = (
+                    "the signs and scales of the mapping were not checked against the design model: "
+                    + "; ".join(why)
+                    + "; only the units were compared"
+                )
+            else:
+                findings += probed
+                record["checked"].append("probe")
+                record["signs_checked"] = True
+                record["note"] = (
+                    f"Not linearised ({'; '.join(why)}): the mapped FMU's response to a force pulse was compared "
+                    "with the design model's instead."
+                )
     record["findings"] = findings
-    if findings and mode == "refuse":
+    accept = '[plant] plausibility = "warn" (or "off")'
+    if mode == "refuse" and findings:
         raise MappingError(
-            f"{source}: the mapping of {Path(fmu_path).name} is not plausible:\n  - "
+            f"{source}: the mapping of {name} is not plausible:\n  - "
             + "\n  - ".join(findings)
-            + '\nfix the mapping, or accept it on purpose with [plant] plausibility = "warn" (or "off")'
+            + f"\nfix the mapping, or accept it on purpose with {accept}"
+        )
+    if mode == "refuse" and not record["signs_checked"]:
+        raise MappingError(
+            f"{source}: the mapping of {name} could not be checked: {record['note']}; "
+            f"a wrong sign would go unnoticed: run it anyway on purpose with {accept}"
         )
     if findings:
         print(
             'warning: the mapping is not plausible ([plant] plausibility = "warn"):\n  - ' + "\n  - ".join(findings),
+            file=sys.stderr,
+        )
+    if not record["signs_checked"]:
+        print(
+            f'warning: the mapping of {name} was not checked ([plant] plausibility = "warn"): {record["note"]}',
             file=sys.stderr,
         )
     return record

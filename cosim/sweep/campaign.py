@@ -219,6 +219,9 @@ def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | Non
             operating_point=initial_operating_point(base_scenario.plant.initial_state),
             source=f"{base_scenario.info.file or base_scenario.name} (the sweep's nominal scenario)",
             design_is_fmu=base_scenario.design.source == "linearize",
+            step=base_scenario.simulation.step,
+            start_time=base_scenario.simulation.start,
+            interface=base_scenario.plant.interface,
         )
     finally:
         forget_shared_extraction(fmu)  # no plant follows in this process: the folder goes now

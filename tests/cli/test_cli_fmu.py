@@ -101,8 +101,7 @@ def test_inspect_lists_our_fmu(version, capsys, fmu_path):
     output = capsys.readouterr().out
     count = 21 if version == 3 else 20  # FMI 2.0 declares no independent variable `time`
     assert (
-        f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, {count} variables, "
-        "4 continuous states"
+        f"model 'CartPendulum', FMI {version}.0, Co-Simulation + Model Exchange, {count} variables, 4 continuous states"
     ) in output
     rows = _rows(output)
     assert len(rows) == count
@@ -241,7 +240,9 @@ def test_inspect_warns_where_the_runner_refuses(tmp_path, capsys):
     assert main(["inspect", str(escaping)]) == 0
     captured = capsys.readouterr()
     assert _rows(captured.out)["T"][:2] == ["output", "continuous"]
-    assert "warning: FMU file" in captured.err and "zip entry '../outside.txt' contains a '..' component" in captured.err
+    assert (
+        "warning: FMU file" in captured.err and "zip entry '../outside.txt' contains a '..' component" in captured.err
+    )
     assert "has no binary for this platform" in captured.err  # ThermalMass ships no binary
     assert not (tmp_path.parent / "outside.txt").exists()
     with pytest.raises(FmuError, match=r"'\.\./outside\.txt' contains a '\.\.' component"):

@@ -82,9 +82,8 @@ def test_names_causality_and_types_are_checked_before_the_run(vendor_start_fmu_p
         resolve_mapping(md, wrong, fmu_name="VendorStartCart.fmu")
     message = str(caught.value)
     assert message.startswith("variable mapping does not fit VendorStartCart.fmu:")
-    assert "initial_state.d: FMU variable 's_strat' does not exist in VendorStartCart.fmu; closest matches: s_start" in (
-        message
-    )
+    missing = "initial_state.d: FMU variable 's_strat' does not exist in VendorStartCart.fmu; closest matches: s_start"
+    assert missing in message
     assert (
         "the FMU's initial_state variables: F_motor, F_load, M_load, s_start, phi_start, v_start, w_start, m_cart"
         in message

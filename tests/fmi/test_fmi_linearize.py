@@ -7,9 +7,10 @@ import pytest
 from vendor_plant.reference import Physics, analytic_linearisation, complex_step_jacobian
 
 from cosim.errors import FmuError, MappingError
-from cosim.fmi import PlantMapping, linearize_fmu
+from cosim.fmi import PlantMapping, SignalMap, linearize_fmu
 
 RTOL, ATOL = 1e-6, 1e-9
+DEG = np.pi / 180.0
 
 
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
@@ -76,12 +77,37 @@ def test_cs_only_fmu_is_refused(cs_only_fmu):
         linearize_fmu(cs_only_fmu)
 
 
-def test_outputs_that_are_not_states_are_refused(vendor_fmu_path, vendor_mapping_path):
+def test_outputs_computed_from_the_states_go_through_the_output_map(vendor_fmu_path, vendor_mapping_path):
+    """d_dot mapped onto der(x_mm): not a state, but equal to one (v_mm_s): the same model."""
     base = PlantMapping.from_toml(vendor_mapping_path)
     outputs = dict(base.outputs)
-    outputs["d_dot"] = type(outputs["d_dot"])("der(x_mm)", scale=0.001)  # equal values, but not a state
-    with pytest.raises(MappingError, match=r"outputs\.d_dot -> 'der\(x_mm\)' is not a continuous state"):
+    outputs["d_dot"] = SignalMap("der(x_mm)", scale=0.001)
+    A, B = linearize_fmu(vendor_fmu_path, PlantMapping(base.inputs, outputs, base.parameters))
+    A_ref, B_ref = analytic_linearisation()
+    np.testing.assert_allclose(A, A_ref, rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(B, B_ref, rtol=RTOL, atol=ATOL)
+
+
+def test_outputs_that_do_not_determine_the_states_are_refused(vendor_fmu_path, vendor_mapping_path):
+    """d_dot and theta_dot both the cart's velocity (v_mm_s and der(x_mm)): dz/dx is singular."""
+    base = PlantMapping.from_toml(vendor_mapping_path)
+    outputs = {**base.outputs, "theta_dot": SignalMap("der(x_mm)", scale=DEG)}
+    with pytest.raises(MappingError, match=r"the four mapped outputs do not determine its four continuous states"):
         linearize_fmu(vendor_fmu_path, PlantMapping(base.inputs, outputs, base.parameters))
+
+
+@pytest.mark.parametrize("operating_point", [[0.0, 0.0, 0.0, 0.0], [0.1, -0.4, 0.3, -0.7]])
+def test_an_fmu_whose_outputs_are_calculated_from_local_states(
+    vendor_start_fmu_path, vendor_start_mapping_path, operating_point
+):
+    """VendorStartCart: states [v, s, phi, w] locals in SI (phi = -theta), outputs in mm and
+    degrees computed from them, its own initial state phi_start = 5 deg: the mapped model
+    is eq. (1)'s Jacobian at the operating point, whatever the FMU's state order and signs."""
+    mapping = PlantMapping.from_toml(vendor_start_mapping_path)
+    A, B = linearize_fmu(vendor_start_fmu_path, mapping, operating_point=operating_point, input_point=-5.0)
+    A_ref, B_ref = complex_step_jacobian(operating_point, -5.0)
+    np.testing.assert_allclose(A, A_ref, rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(B, B_ref, rtol=RTOL, atol=ATOL)
 
 
 @pytest.mark.parametrize(

@@ -349,7 +349,9 @@ def test_initial_state_sets_the_parameters_the_mapping_names(tmp_path):
     partial = VENDOR_OUTPUTS.replace(
         "parameters = { m_cart = 18.04 } }", 'parameters = { m_cart = 18.04 }, initial_state = { d_dot = "v0" } }'
     )
-    s = load_scenario(_write(tmp_path, MINIMAL + "[plant]\n" + partial + "[plant.initial_state]\nd = 0.1\nd_dot = 2.0\n"))
+    s = load_scenario(
+        _write(tmp_path, MINIMAL + "[plant]\n" + partial + "[plant.initial_state]\nd = 0.1\nd_dot = 2.0\n")
+    )
     assert s.plant.start_values() == {"x_mm": pytest.approx(100.0, rel=1e-15), "v0": 2.0}
     # the mapping's own [parameters] and [plant.initial_state] on one parameter: refused, naming both
     both = partial.replace("m_cart = 18.04", "v0 = 1.0")
