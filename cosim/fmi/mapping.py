@@ -316,7 +316,8 @@ class PlantMapping:
                 data = tomllib.load(stream)
         except OSError as exc:
             raise MappingError(f"mapping file {path} cannot be read: {exc}") from exc
-        except tomllib.TOMLDecodeError as exc:
+        except (tomllib.TOMLDecodeError, ValueError) as exc:
+            # ValueError too: text that is not UTF-8, an integer of more digits than Python converts
             raise MappingError(f"mapping file {path} is not valid TOML: {exc}") from exc
         return cls.from_dict(data, source=str(path))
 
