@@ -248,9 +248,7 @@ def test_inspect_warns_where_the_runner_refuses(tmp_path, capsys):
     with pytest.raises(FmuError, match=r"'\.\./outside\.txt' contains a '\.\.' component"):
         inspect_fmu(escaping, require_binary=False)
 
-
-def test_inspect_still_refuses_what_stops_the_listing(tmp_path, capsys):
-    """Two different modelDescription.xml: which one to list is undefined."""
+    # what stops the listing itself still refuses: two different modelDescription.xml
     import warnings
 
     ambiguous = tmp_path / "ambiguous.fmu"

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cosim.errors import CosimError, MappingError
@@ -56,11 +56,11 @@ SCALARS = (
     | st.dates()
 )
 VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(KEYS, inner, max_size=4))
-SIGNAL = st.sampled_from(
-    ["x_mm", "phi_deg", "F_motor", "F_load", "M_load", "v_mm_s", "s_start"]
-) | st.fixed_dictionaries(
-    {"variable": st.sampled_from(["x_mm", "phi_deg", "v_mm_s", "omega_deg_s", "F_motor", "m_cart", "nope"])},
-    optional={"scale": SCALARS, "offset": SCALARS, "gain": SCALARS},
+NAMES = st.sampled_from(["x_mm", "phi_deg", "v_mm_s", "omega_deg_s", "F_motor", "F_load", "M_load", "m_cart", "", " "])
+NUMBERS = SCALARS | st.integers(min_value=10**308, max_value=10**400) | st.sampled_from([0, 0.0, -0.0, 1e-320])
+SIGNAL = NAMES | st.fixed_dictionaries(
+    {"variable": NAMES | SCALARS},
+    optional={"scale": NUMBERS, "offset": NUMBERS, "gain": SCALARS},
 )
 #: Mapping-shaped tables: the right tables with signals and parameters, some keys wrong.
 MAPPINGS = st.fixed_dictionaries(
@@ -93,8 +93,15 @@ def _check_refusal(exc: CosimError, data, source: str) -> None:
     assert any(key in message for key in named), message
 
 
+OUTPUTS = {"d": "x_mm", "theta": "phi_deg", "d_dot": "v_mm_s", "theta_dot": "omega_deg_s"}
+
+
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.one_of(MAPPINGS, st.dictionaries(KEYS, VALUES, max_size=5)))
+# the cases that once gave a traceback or a message without the file and key
+@example(data={"inputs": {"u": {"variable": "F_motor", "scale": 10**400}}, "outputs": OUTPUTS})
+@example(data={"inputs": {"u": ""}, "outputs": OUTPUTS})
+@example(data={"inputs": {"u": {"variable": " "}}, "outputs": OUTPUTS})
 def test_any_table_loads_or_is_refused_naming_the_key(data, vendor_md):
     start = time.perf_counter()
     try:
@@ -138,6 +145,8 @@ def test_an_integer_too_long_to_read_is_refused_naming_the_file(tmp_path):
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=MAPPINGS)
+@example(data={"inputs": {"u": ""}, "outputs": OUTPUTS})
+@example(data={"inputs": {"u": {"variable": "F_motor", "offset": 10**400}}, "outputs": OUTPUTS})
 def test_a_scenario_with_any_inline_mapping_loads_or_exits_2(data, tmp_path):
     """Through the scenario loader: a bad inline mapping is a ScenarioError (exit 2) naming the file."""
     import json
