@@ -4,12 +4,12 @@ The public API (imported lazily, so ``import cosim`` stays fast)::
 
     import cosim
 
-    scenario = cosim.load_scenario("scenarios/paper-s1.toml", ["simulation.stop=5"])
-    result = cosim.run_scenario(scenario, "results/mine", controller=my_controller)
-    df = result.dataframe()
+    scenario = cosim.load_scenario("paper-s1", overrides={"simulation.stop": 5.0})
+    record = cosim.run(scenario)  # in memory: record.rows (a DataFrame), .summary, .metadata
+    result = cosim.run_scenario(scenario, "results/mine", controller=my_controller)  # a result folder
 
-:func:`load_scenario`, :class:`Scenario` (:mod:`cosim.scenario`); :func:`run_scenario`,
-:class:`RunResult` (:mod:`cosim.run.scenario_run`); :class:`FmuPlant`, :class:`PlantMapping`,
+:func:`load_scenario`, :class:`Scenario` (:mod:`cosim.scenario`); :func:`run`,
+:class:`RunRecord`, :func:`run_scenario`, :class:`RunResult` (:mod:`cosim.run.scenario_run`); :class:`FmuPlant`, :class:`PlantMapping`,
 :class:`SignalMap` (the FMI layer); :class:`Master` (the loop), :class:`Recorder`
 (an observer); the errors of :mod:`cosim.errors`.
 """
@@ -25,6 +25,8 @@ _LAZY = {
     "load_scenario": "cosim.scenario",
     "validate_scenario": "cosim.scenario",
     "Scenario": "cosim.scenario",
+    "run": "cosim.run.scenario_run",
+    "RunRecord": "cosim.run.scenario_run",
     "run_scenario": "cosim.run.scenario_run",
     "RunResult": "cosim.run.scenario_run",
     "FmuPlant": "cosim.fmi",

@@ -27,6 +27,7 @@ scenario ``NAME`` when no file of that name exists (:func:`resolve_scenario_argu
 
 from __future__ import annotations
 
+import difflib
 import importlib.resources
 import os
 import tomllib
@@ -104,19 +105,37 @@ def shipped_scenarios() -> dict[str, Path]:
     return {path.stem: path for path in sorted(scenario_dir().glob("*.toml"))}
 
 
+def did_you_mean(name: str | os.PathLike[str]) -> str:
+    """``"; did you mean paper-s1?"`` for a misspelt shipped scenario name (the closest
+    ones, by :func:`difflib.get_close_matches`), or ``""`` when none is close or the
+    argument is a path with a folder (a path is never a shipped name)."""
+    path = Path(name)
+    if len(path.parts) != 1:
+        return ""
+    stem = path.name[:-5] if path.name.endswith(".toml") else path.name
+    try:
+        names = list(shipped_scenarios())
+    except DataNotFoundError:  # a broken install: the loader's own message says enough
+        return ""
+    close = difflib.get_close_matches(stem, names, n=3, cutoff=0.6)
+    return f"; did you mean {' or '.join(close)}?" if close else ""
+
+
 def shipped_scenario(name: str) -> Path:
     """The path of the shipped scenario ``name`` (with or without ``.toml``).
 
     Raises
     ------
     DataNotFoundError
-        No shipped scenario has that name; the message lists the names there are.
+        No shipped scenario has that name; the message names the closest ones
+        ("did you mean ...?") and lists the names there are.
     """
     scenarios = shipped_scenarios()
     stem = name[:-5] if name.endswith(".toml") else name
     if stem not in scenarios:
         raise DataNotFoundError(
-            f"{name}: no such scenario file, and no shipped scenario of that name; shipped: {', '.join(scenarios)}"
+            f"{name}: no such scenario file, and no shipped scenario of that name{did_you_mean(name)} "
+            f"(shipped: {', '.join(scenarios)})"
         )
     return scenarios[stem]
 

@@ -46,6 +46,9 @@ def utc_now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
+#: The metadata's notes.timeseries of a run held in memory (:func:`cosim.run.scenario_run.run` without a folder).
+IN_MEMORY_NOTE = "run in memory: no result folder was written; the rows are the record's DataFrame"
+
 #: metadata.json's notes.timeseries of a run written without timeseries.csv.
 NO_TIMESERIES_NOTE = (
     "no timeseries.csv: written without one on purpose (a lean sweep sample, --timeseries none); "
@@ -233,6 +236,17 @@ def write_result_folder(out: Path, run: FinishedRun, *, scenario_file: bool = Tr
             metadata["files"] = sorted({*metadata["files"], path.name})
             write_json(out / "metadata.json", metadata)
     return WrittenFolder(summary, metadata, files, attempt.errors)
+
+
+def describe_run(run: FinishedRun) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The summary and the metadata of a run held in memory, as :func:`write_result_folder`
+    would write them, with no file: ``files`` is empty and ``notes.timeseries`` says so."""
+    report = _controller_report(run.parts.controller)
+    summary = _summary(run, report)
+    metadata = _metadata(run, summary, report, [], [])
+    metadata["files"] = []
+    metadata["notes"]["timeseries"] = IN_MEMORY_NOTE
+    return summary, metadata
 
 
 def _write_rows(out: Path, run: FinishedRun, attempt: _Attempts) -> Path | None:

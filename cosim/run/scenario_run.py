@@ -1,4 +1,8 @@
-"""One run: a :class:`~cosim.scenario.Scenario` in, a result folder out.
+"""One run: a :class:`~cosim.scenario.Scenario` in, a result folder (or a record in memory) out.
+
+:func:`run` is the Python API's run: in memory by default (the rows as a pandas
+DataFrame, with the summary and the metadata beside them, in a :class:`RunRecord`),
+into a result folder only when one is given (then through :func:`run_scenario`).
 
 :func:`run_scenario` takes three plain steps: :func:`cosim.run.assemble.assemble` builds the parts from
 the scenario alone (plant, design model, controller, signal blocks, master),
@@ -35,14 +39,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cosim.errors import CosimError, OutputError, ResultWriteError
+from cosim.loop.compiled import ensure_kernels_built
 from cosim.loop.observers import ProgressBar, Recorder
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, missing_metric_word
 from cosim.results.folder import ResultFolder
 from cosim.results.streaming import CsvStreamWriter
 from cosim.results.writes import write_json
 from cosim.run.assemble import RunParts, assemble
-from cosim.run.files import NO_TIMESERIES_NOTE, FinishedRun, utc_now, write_result_folder
-from cosim.scenario import Scenario, validate_scenario
+from cosim.run.files import NO_TIMESERIES_NOTE, FinishedRun, describe_run, utc_now, write_result_folder
+from cosim.scenario import Scenario, load_scenario, validate_scenario
 
 if TYPE_CHECKING:
     from pandas import DataFrame
@@ -80,6 +85,46 @@ class RunResult:
         import pandas as pd
 
         return pd.DataFrame.from_records(self.result)
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What :func:`run` gives back: the rows, the summary and the metadata of one run.
+
+    Attributes
+    ----------
+    rows : pandas.DataFrame
+        One row per communication point, ``time`` (s) first, the columns of
+        timeseries.csv (SI units; ``metadata["columns"]`` gives each one's unit).
+    summary : dict
+        The metrics, as summary.json holds them (``summary["status"]``, ``"rows"``,
+        ``"units"``, and why a metric is missing in ``"metric_notes"``).
+    metadata : dict
+        As metadata.json holds it: the resolved scenario, the overrides, the plant
+        FMU's provenance, the design model, the controller's report, package versions.
+    out_dir : Path or None
+        The result folder, when one was written; None for a run held in memory.
+    files : tuple of Path
+        The files written (empty in memory).
+    """
+
+    rows: DataFrame
+    summary: dict[str, Any]
+    metadata: dict[str, Any]
+    out_dir: Path | None = None
+    files: tuple[Path, ...] = ()
+
+    @property
+    def status(self) -> str:
+        """``"completed"``, or (with ``check=False``) ``"failed"``, ``"terminated"``, ``"interrupted"``."""
+        return str(self.summary["status"])
+
+    def __repr__(self) -> str:
+        where = f"out_dir={str(self.out_dir)!r}" if self.out_dir is not None else "in memory"
+        return (
+            f"RunRecord(scenario={self.summary.get('scenario')!r}, status={self.status!r}, "
+            f"rows={len(self.rows)}, {where})"
+        )
 
 
 def prepare_output_dir(path: str | os.PathLike) -> Path:
@@ -272,6 +317,100 @@ def run_scenario(
             parts.plant.close()
 
 
+def run(
+    scenario: Scenario | Mapping[str, Any] | str | os.PathLike,
+    out_dir: str | os.PathLike | None = None,
+    *,
+    controller: Any = None,
+    observers: Sequence[Any] = (),
+    progress: bool | None = False,
+    check: bool = True,
+    options: RunOptions | None = None,
+) -> RunRecord:
+    """Run one scenario; in memory unless ``out_dir`` is given.
+
+    Parameters
+    ----------
+    scenario : Scenario, mapping, str or path-like
+        From :func:`cosim.load_scenario`; a file or a shipped scenario's name is
+        loaded first (``run("paper-s1")``), a mapping of tables validated first.
+    out_dir : path-like, optional
+        Write the result folder there (as :func:`run_scenario` does: timeseries.csv,
+        summary.json, metadata.json, scenario.toml, the figures, report.html). Without
+        it nothing is written: no folder, no figures (the FMU is unpacked into a
+        temporary folder, removed when the run ends).
+    controller : object, optional, keyword-only
+        A controller object used as it is (see :func:`run_scenario`).
+    observers : sequence, optional, keyword-only
+        Extra master observers (see :func:`run_scenario`).
+    progress : bool or None, keyword-only
+        The progress bar on stderr: off by default; None draws it when stderr is a terminal.
+    check : bool, keyword-only
+        Raise when the run does not complete (default). With False a run that failed
+        midway, or that the FMU terminated, is returned with the rows it recorded,
+        ``status`` saying so and ``metadata["failure"]`` saying when and why. A
+        failure before the first step (bad scenario, FMU, mapping, a value the
+        plant refused) always raises: nothing ran.
+    options : RunOptions, optional, keyword-only
+        Replacement parts (``plant_factory``, ``controller_factory``, ...).
+
+    Returns
+    -------
+    RunRecord
+        ``rows`` (a pandas DataFrame), ``summary``, ``metadata``; ``out_dir`` and
+        ``files`` when a folder was written.
+
+    Raises
+    ------
+    cosim.errors.CosimError
+        Bad input before the run (exit code 2 on the command line), or, with
+        ``check=True``, a :class:`~cosim.errors.SimulationError` midway.
+    """
+    import pandas as pd
+
+    if isinstance(scenario, (str, os.PathLike)):
+        scenario = load_scenario(scenario)
+    if out_dir is not None:
+        written = run_scenario(
+            scenario, out_dir, controller=controller, observers=observers, progress=progress, options=options
+        )
+        return RunRecord(
+            rows=written.dataframe(),
+            summary=written.summary,
+            metadata=written.metadata,
+            out_dir=written.out_dir,
+            files=written.files,
+        )
+    options = options or RunOptions()
+    wall_start, started = time.perf_counter(), utc_now()
+    if not isinstance(scenario, Scenario):
+        scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
+    parts = RunParts()
+    recorder = Recorder()
+    try:
+        failure = _assemble_and_run(
+            scenario, parts, controller, options, [recorder, *observers, ProgressBar(enabled=progress)]
+        )
+        finished = FinishedRun(
+            scenario=scenario,
+            parts=parts,
+            recorder=recorder,
+            result=recorder.result(),
+            failure=failure,
+            started_utc=started,
+            wall_start=wall_start,
+            observers=tuple(observers),
+        )
+        summary, metadata = describe_run(finished)
+    finally:
+        if parts.plant is not None:
+            parts.plant.close()
+    stage = (metadata["failure"] or {}).get("stage")
+    if failure is not None and (check or stage in ("setup", "initialisation")):
+        raise failure
+    return RunRecord(rows=pd.DataFrame.from_records(finished.result), summary=summary, metadata=metadata)
+
+
 def _write_running_metadata(stage_dir: Path, scenario: Scenario, started: str, *, timeseries: bool) -> None:
     """The staging folder's first file: a metadata.json that says the run has not ended."""
     write_json(
@@ -300,6 +439,9 @@ def _assemble_and_run(
     """Steps 1 and 2: build the parts into ``parts`` and run the master; the failure, if any
     (kept to be recorded, then raised). The plant is terminated when the loop ends."""
     try:
+        # the C libraries first, with a status line if one has to be compiled (else
+        # the controller's set-up would spend those seconds without a word)
+        ensure_kernels_built()
         assemble(
             scenario,
             parts,

@@ -23,7 +23,7 @@ from cosim.scenario.model import (
     ScenarioInfo,
     SimulationSettings,
 )
-from cosim.scenario.overrides import apply_overrides, format_value, parse_override
+from cosim.scenario.overrides import apply_overrides, format_value, override_texts, parse_override
 
 __all__ = [
     "DEFAULT_PHYSICAL_PARAMETERS",
@@ -43,6 +43,7 @@ __all__ = [
     "format_value",
     "load_scenario",
     "n_steps",
+    "override_texts",
     "parse_override",
     "read_scenario_tables",
     "validate_scenario",

@@ -91,13 +91,14 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from controller import METHODS, ControllerConfigError, ControllerOptionError, resolve_options
+from controller import METHODS, ControllerConfigError, ControllerOptionError, method_options, resolve_options
 from controller.design import nominal_mass_matrix
 from cosim.errors import CosimError, ScenarioError
 from cosim.fmi.mapping import PlantMapping
 from cosim.loop.blocks import Sinusoid
 from cosim.loop.sizing import check_steps_fit
 from cosim.metrics import MetricOptions
+from cosim.package_data import did_you_mean, resolve_scenario_argument
 
 # the loader's own names for the checks, so its table builders read as before the split
 from cosim.scenario.checks import Checker as _Checker
@@ -120,7 +121,7 @@ from cosim.scenario.model import (
     ScenarioInfo,
     SimulationSettings,
 )
-from cosim.scenario.overrides import apply_overrides
+from cosim.scenario.overrides import apply_overrides, override_texts
 from cosim.scenario.overrides import format_value as _fmt
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
@@ -561,30 +562,77 @@ def read_scenario_tables(path: str | os.PathLike) -> dict[str, Any]:
         with open(text_path, "rb") as handle:
             return tomllib.load(handle)
     except FileNotFoundError:
-        raise ScenarioError(f"{text_path}: no such scenario file") from None
+        raise ScenarioError(f"{text_path}: no such scenario file{did_you_mean(text_path)}") from None
     except IsADirectoryError:
         raise ScenarioError(f"{text_path}: is a folder, expected a scenario TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
 
 
-def load_scenario(path: str | os.PathLike, overrides: Iterable[str] = (), *, unset: Iterable[str] = ()) -> Scenario:
-    """Read a scenario TOML file, apply ``--unset`` then ``--set`` overrides, validate; return the :class:`Scenario`.
+def _options_of_the_old_method(
+    raw: Mapping[str, Any], overrides: Mapping[str, Any], unset: tuple[str, ...]
+) -> tuple[str, ...]:
+    """The ``controller.KEY`` paths to unset when a mapping of overrides switches the
+    method: the file's options that the new method does not take, unless the mapping
+    sets them or they are unset already (an unknown method is left to the checks)."""
+    method = overrides.get("controller.method")
+    table = raw.get("controller")
+    if not isinstance(method, str) or method not in METHODS or not isinstance(table, Mapping):
+        return ()
+    if table.get("method") == method or "controller" in unset:
+        return ()
+    takes = set(method_options(method))
+    return tuple(
+        f"controller.{key}"
+        for key in table
+        if key != "method"
+        and key not in takes
+        and f"controller.{key}" not in overrides
+        and f"controller.{key}" not in unset
+    )
+
+
+def load_scenario(
+    path: str | os.PathLike,
+    overrides: Mapping[str, Any] | Iterable[str] = (),
+    *,
+    unset: Iterable[str] = (),
+) -> Scenario:
+    """Read a scenario, apply ``unset`` then ``overrides``, validate; return the :class:`Scenario`.
 
     Parameters
     ----------
     path : path-like
-        The scenario file.
-    overrides : iterable of str
-        ``key.path=value`` texts (``--set``).
+        A scenario TOML file, or the name of a shipped scenario (``"paper-s1"``, as
+        ``cosim scenarios`` lists them) when no file of that name exists; a misspelt
+        name is refused with the closest names ("did you mean ...?").
+    overrides : mapping or iterable of str
+        Either a mapping of dotted key paths to Python values,
+        ``{"simulation.stop": 10.0, "controller.method": "lqr"}`` (a dict value
+        replaces a whole table, as a TOML inline table does), or ``key.path=value``
+        texts with TOML values, as ``--set`` takes them. Both are recorded as
+        ``--set`` texts in :attr:`ScenarioInfo.overrides` (and metadata.json). A
+        mapping that sets ``controller.method`` to another method drops the file's
+        ``[controller]`` options that method does not take (and the mapping does not
+        set): they are recorded as ``unset``, so the recorded overrides still
+        reproduce the scenario on the command line.
     unset : iterable of str
         ``key.path`` texts (``--unset``), applied first.
+
+    Raises
+    ------
+    cosim.errors.ScenarioError
+        No such file or shipped scenario, a value of a type TOML has no form for,
+        or any key or value the scenario's specification refuses (naming the file,
+        the key path, the value and what was expected).
     """
-    text_path = os.fspath(path)
+    text_path = os.fspath(resolve_scenario_argument(path))
     raw = read_scenario_tables(text_path)
-    overrides, unset = tuple(overrides), tuple(unset)
-    data, paths = apply_overrides(raw, overrides, unset=unset, source=text_path)
+    texts, unset = override_texts(overrides, source=text_path), tuple(unset)
+    if isinstance(overrides, Mapping):
+        unset += _options_of_the_old_method(raw, overrides, unset)
+    data, paths = apply_overrides(raw, texts, unset=unset, source=text_path)
     scenario = validate_scenario(data, source=text_path, overridden=paths)
-    if not (overrides or unset):
+    if not (texts or unset):
         return scenario
-    return replace(scenario, info=replace(scenario.info, overrides=overrides, unset=unset))
+    return replace(scenario, info=replace(scenario.info, overrides=texts, unset=unset))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import numbers
 import tomllib
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -43,6 +44,64 @@ def format_value(value: Any) -> str:
     if isinstance(value, Mapping):
         return "{" + ", ".join(f"{_key(k)} = {format_value(v)}" for k, v in value.items()) + "}"
     return repr(value)
+
+
+def _plain(value: Any, where: str) -> Any:
+    """``value`` as the Python types TOML has (bool, int, float, str, list, dict), numpy's
+    scalars and arrays included; a ScenarioError naming ``where`` for anything else."""
+    if isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    tolist = getattr(value, "tolist", None)  # a numpy array or scalar (np.bool_ included)
+    if callable(tolist) and not isinstance(value, (list, tuple)):
+        return _plain(tolist(), where)
+    if isinstance(value, (list, tuple)):
+        return [_plain(item, where) for item in value]
+    if isinstance(value, Mapping) and all(isinstance(k, str) for k in value):
+        return {k: _plain(v, where) for k, v in value.items()}
+    raise ScenarioError(
+        f"{where} = {value!r}: a value of type {type(value).__name__} has no TOML form; "
+        "expected a bool, int, float, str, or a list or dict of them"
+    )
+
+
+def override_texts(overrides: Mapping[str, Any] | Iterable[str], *, source: str | None = None) -> tuple[str, ...]:
+    """``--set`` texts (``key.path=TOML value``) of overrides given as texts already, or
+    as a mapping of dotted key paths to Python values (``{"simulation.stop": 10.0}``).
+
+    A value is written as TOML (:func:`format_value`) and read back by
+    :func:`parse_override`, so a mapping and the texts it gives set exactly the same
+    values, and the texts are what metadata.json records (a run's provenance stays one
+    form). A plain string value stays a string: ``{"controller.method": "lqr"}``.
+
+    Raises
+    ------
+    cosim.errors.ScenarioError
+        A key that is not a dotted path of non-empty parts, a ``None`` value (use
+        ``unset``), or a value of a type TOML has no form for.
+    """
+    if isinstance(overrides, str):
+        raise ScenarioError(
+            f"overrides = {overrides!r}: expected a mapping {{key.path: value}} or a list of key.path=value texts"
+        )
+    if not isinstance(overrides, Mapping):
+        return tuple(overrides)
+    prefix = f"{source}: " if source else ""
+    texts = []
+    for key, value in overrides.items():
+        if not isinstance(key, str):
+            raise ScenarioError(f"{prefix}overrides key {key!r}: expected a dotted key path, e.g. 'simulation.stop'")
+        path = _key_path(key, f"{prefix}overrides key")
+        if "=" in key:
+            raise ScenarioError(f"{prefix}overrides key {key!r}: a key path has no '='; expected e.g. 'simulation.stop'")
+        where = f"{prefix}overrides[{key!r}]"
+        if value is None:
+            raise ScenarioError(f"{where} = None: TOML has no null; to remove a key, pass unset=[{key!r}]")
+        texts.append(".".join(path) + "=" + format_value(_plain(value, where)))
+    return tuple(texts)
 
 
 def _key(name: str) -> str:
