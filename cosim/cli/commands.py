@@ -15,7 +15,9 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from cosim.cli.output import print_json
 from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, ScenarioError, SimulationError
+from cosim.status import status
 
 if TYPE_CHECKING:
     from cosim.loop.pacing import RealtimePacer
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
             runner.start()
             scenario, out_dir, progress, _ = _scenario_of(args)
             return _run_isolated(args, scenario, out_dir, progress, runner)
-    from cosim.run.scenario_run import format_summary, run_scenario
+    from cosim.run.scenario_run import run_scenario
     from cosim.runner import install_signal_handlers
 
     scenario, out_dir, progress, pacers = _scenario_of(args)
@@ -48,16 +50,30 @@ def run(args: argparse.Namespace) -> int:
     except PlantSetupError:
         raise  # bad input: nothing was stepped, the error names the value the plant refused
     except PlantTerminated as exc:
-        return _report_terminated(str(exc), out_dir)
+        return _report_terminated(str(exc), out_dir, args)
     except SimulationError:
         print(
             f"cosim run: the run failed midway; what was recorded is in {out_dir}/ (metadata.json says when and why)",
             file=sys.stderr,
         )
         raise
-    print(format_summary(result.summary))
-    print(f"results written to {out_dir}/: " + ", ".join(p.name for p in result.files))
+    _print_run_summary(args, result.summary, out_dir, [p.name for p in result.files])
     return 0
+
+
+def _print_run_summary(
+    args: argparse.Namespace, summary: dict, out_dir: Path, files: list[str], *, extra: dict | None = None
+) -> None:
+    """The run's summary on stdout: the aligned metrics and the files, or (``--json``) one document."""
+    from cosim.run.scenario_run import format_summary
+
+    if getattr(args, "json", False):
+        print_json(
+            {"status": summary.get("status"), "summary": summary, "out_dir": out_dir, "files": files, **(extra or {})}
+        )
+        return
+    print(format_summary(summary))
+    print(f"results written to {out_dir}/: " + ", ".join(files))
 
 
 #: What the isolated child of ``cosim run`` imports before its job arrives.
@@ -84,7 +100,7 @@ def _run_isolated(
     from cosim.loop.events import RunInfo, RunOutcome
     from cosim.loop.observers import ProgressBar
     from cosim.run.isolated import IsolatedRunError, run_isolated
-    from cosim.run.scenario_run import format_summary, prepare_output_dir
+    from cosim.run.scenario_run import prepare_output_dir
 
     existed = out_dir.exists()
     prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
@@ -93,7 +109,10 @@ def _run_isolated(
     bar.on_start(RunInfo(columns=(), t0=sim.start, h=sim.step, n_steps=sim.n_steps))
 
     def on_progress(message: dict) -> None:
-        if message.get("k", -1) >= 0:
+        if message.get("type") == "status":  # the child's status line ("drawing the figures ...")
+            bar.end_line()
+            status(str(message.get("text", "")))
+        elif message.get("k", -1) >= 0:
             bar.on_step(int(message["k"]), None)
 
     realtime = None if args.realtime is None else {"factor": args.realtime, "overrun": args.overrun}
@@ -117,7 +136,7 @@ def _run_isolated(
             except OSError:
                 pass
         if isinstance(exc, IsolatedRunError) and getattr(exc, "original_class", None) is PlantTerminated:
-            return _report_terminated(str(exc), out_dir)
+            return _report_terminated(str(exc), out_dir, args)
         midway = isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error"
         if midway and getattr(exc, "original_class", None) is not ResultWriteError:  # it says where its files are
             print(
@@ -129,25 +148,37 @@ def _run_isolated(
     bar.on_finish(RunOutcome(status="completed", n_rows=sim.n_steps + 1))
     for line in value.get("warnings", ()):  # the child's warnings, as an in-process run prints them
         print(line, file=sys.stderr)
-    print(format_summary(value["summary"]))
     if value.get("closing_failure"):
         print(
             f"cosim run: warning: {value['closing_failure']['reason']}; the results are complete "
             f"(metadata.json: closing_failure)",
             file=sys.stderr,
         )
-    print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
+    extra = {"closing_failure": value["closing_failure"]} if value.get("closing_failure") else None
+    _print_run_summary(args, value["summary"], out_dir, list(value["files"]), extra=extra)
     return 0
 
 
-def _report_terminated(message: str, out_dir: Path) -> int:
+def _report_terminated(message: str, out_dir: Path, args: argparse.Namespace | None = None) -> int:
     """Discard with terminate: not a failure (exit code 0), but never taken for a completed run."""
+    if args is not None and getattr(args, "json", False):
+        _print_terminated_json(out_dir)
     print(
         f"cosim run: {message}\ncosim run: the run was terminated by the FMU before its stop time; "
         f"the rows up to then are in {out_dir}/ (metadata.json says terminated)",
         file=sys.stderr,
     )
     return PlantTerminated.exit_code
+
+
+def _print_terminated_json(out_dir: Path) -> None:
+    """``--json`` of a run the FMU terminated: its folder's summary and files, as a completed run's."""
+    try:
+        summary = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
+        files = json.loads((out_dir / "metadata.json").read_text(encoding="utf-8")).get("files", [])
+    except (OSError, ValueError):
+        summary, files = {"status": "terminated"}, []
+    print_json({"status": "terminated", "summary": summary, "out_dir": out_dir, "files": files})
 
 
 # --------------------------------------------------------------------------- cosim compare
@@ -289,13 +320,78 @@ def scenarios(args: argparse.Namespace) -> int:
     from cosim.package_data import scenario_description, scenario_dir, shipped_scenario, shipped_scenarios
 
     if args.name:
-        print(shipped_scenario(args.name))
+        path = shipped_scenario(args.name)
+        if args.json:
+            print_json({"name": path.stem, "path": path, "description": scenario_description(path)})
+        else:
+            print(path)
         return 0
     shipped = shipped_scenarios()
+    if args.json:
+        print_json(
+            {
+                "folder": scenario_dir(),
+                "scenarios": [
+                    {"name": name, "path": path, "description": scenario_description(path)}
+                    for name, path in shipped.items()
+                ],
+            }
+        )
+        return 0
     width = max(len(name) for name in shipped)
     for name, path in shipped.items():
         print(f"{name:<{width}}  {scenario_description(path)}")
     print(f"(files in {scenario_dir()}; run one with `cosim run NAME -o DIR`)")
+    return 0
+
+
+def validate(args: argparse.Namespace) -> int:
+    """``cosim validate PATH.fmu``: the loader's checks, each reported; exit 0, or 2 with an error finding."""
+    from cosim.fmi.archive import validate_fmu
+
+    found = validate_fmu(args.fmu)
+    if args.json:
+        print_json(found.to_dict())
+    else:
+        print(f"{found.path}:")
+        for finding in found.findings:
+            print(f"  {finding.status:<7} {finding.check}: {finding.message}")
+        print("valid: a run's loader takes it" if found.ok else "not valid: a run refuses it (the error above)")
+    return 0 if found.ok else 2
+
+
+def simulate(args: argparse.Namespace) -> int:
+    """``cosim simulate PATH.fmu``: an open-loop run of any FMU, FMPy's options; rows to a CSV or stdout."""
+    from cosim.fmi.open_loop import OpenLoopSettings, read_input_csv
+    from cosim.run.open_loop import simulate_open_loop
+    from cosim.runner import install_signal_handlers
+
+    settings = OpenLoopSettings(
+        start_time=args.start_time,
+        stop_time=args.stop_time,
+        step=args.step,
+        start_values=args.start_values,
+        inputs=read_input_csv(args.input_file) if args.input_file else None,
+        output_variables=args.output_variables,
+        interface=args.interface_type,
+    )
+    install_signal_handlers()
+    stall = args.stall_timeout if args.timeout is None else min(args.stall_timeout, args.timeout)
+    record = simulate_open_loop(
+        args.fmu,
+        settings,
+        args.output_file,
+        isolated=not args.no_isolation,
+        timeout=args.timeout,
+        stall_timeout=stall,
+    )
+    where = record["output"] or "stdout"
+    line = f"cosim simulate: {record['rows']} rows of {', '.join(record['columns'])} written to {where}"
+    if record.get("terminated_at") is not None:
+        line += f"; the FMU terminated the simulation at t = {record['terminated_at']!r} s, before the stop time"
+    if record.get("warning_count"):
+        line += f"; the FMU gave {record['warning_count']} warnings (-v shows its log)"
+    print(line, file=sys.stderr)
     return 0
 
 

@@ -23,7 +23,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cosim.errors import CosimError
+from cosim.cli.output import add_json_argument, add_output_arguments, command_line_logging
+from cosim.errors import CosimError, UsageError
 from cosim.version import __version__
 
 if TYPE_CHECKING:
@@ -196,7 +197,90 @@ def _register_scenarios(subparsers: _Subparsers) -> None:
         "`cosim run NAME` (also compare, sweep and the exports) runs a shipped scenario when no file NAME exists.",
     )
     parser.add_argument("name", nargs="?", metavar="NAME", help="print the path of this shipped scenario")
+    add_json_argument(parser, "the scenarios (name, path, description), or the one NAME names")
     parser.set_defaults(handler="cosim.cli.commands:scenarios")
+
+
+def _register_validate(subparsers: _Subparsers) -> None:
+    parser = subparsers.add_parser(
+        "validate",
+        help="check an FMU as the loader does (archive, model description, platform), without running it",
+        description="Check an FMU file the way a run's loader does, without loading its binary: the zip "
+        "archive (integrity, safe entry names, size caps), modelDescription.xml (well-formed, the FMI schema, "
+        "FMI 2.0 or 3.x) and a binary for this platform for each interface. Exit 0: it can run here; "
+        "2: a finding says why not. (fmpy validate, libcosim's FMU checks.)",
+    )
+    parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
+    add_json_argument(parser, "the findings")
+    parser.set_defaults(handler="cosim.cli.commands:validate")
+
+
+def _start_value_pairs(values: list[str]) -> list[tuple[str, str]]:
+    if len(values) % 2:
+        raise UsageError(f"--start-values takes NAME VALUE pairs; got {len(values)} words: {' '.join(values)}")
+    return list(zip(values[::2], values[1::2]))
+
+
+def _register_simulate(subparsers: _Subparsers) -> None:
+    parser = subparsers.add_parser(
+        "simulate",
+        help="an open-loop run of any FMU (no scenario, no mapping), FMPy's options; rows to a CSV",
+        description="Simulate any FMI 2.0 / 3.0 FMU open loop, stepped by cosim's FMI layer at a fixed "
+        "communication step (Co-Simulation; Model Exchange through cosim's integrator), in an isolated child "
+        "process (a crash or hang is a recorded failure, exit 3). The options are FMPy's (fmpy simulate); "
+        "libcosim's equivalent is `cosim run-single`. The rows (time, then the recorded variables) go to "
+        "--output-file, written atomically, or to stdout.",
+    )
+    parser.add_argument("fmu", type=Path, metavar="PATH.fmu", help="the FMU file")
+    parser.add_argument(
+        "--start-values",
+        nargs="+",
+        default=[],
+        metavar="NAME VALUE",
+        help="start values of parameters, inputs and states: NAME VALUE pairs, e.g. --start-values m 2.5 k 10",
+    )
+    parser.add_argument("--start-time", type=float, metavar="SECONDS", help="default: the FMU's or 0")
+    parser.add_argument("--stop-time", type=float, metavar="SECONDS", help="default: the FMU's or start + 1")
+    parser.add_argument(
+        "--step",
+        "--output-interval",
+        dest="step",
+        type=_positive,
+        metavar="SECONDS",
+        help="the communication step, one row each (default: the FMU's step size, as FMPy chooses it)",
+    )
+    parser.add_argument(
+        "--input-file",
+        type=Path,
+        metavar="CSV",
+        help="inputs: a CSV with time first, then one column per FMU input (by name); linear between rows "
+        "(Real), the last row's value held (others), as FMPy applies it",
+    )
+    parser.add_argument(
+        "--output-variables",
+        nargs="+",
+        metavar="NAME",
+        help="variables to record (default: the outputs, else the continuous states, as FMPy)",
+    )
+    parser.add_argument("--output-file", type=Path, metavar="CSV", help="where the rows go (default: stdout)")
+    parser.add_argument(
+        "--interface-type",
+        type=_interface_type,
+        default="auto",
+        metavar="TYPE",
+        help="CoSimulation (cs) or ModelExchange (me); default Co-Simulation when the FMU has it",
+    )
+    parser.add_argument("--no-isolation", action="store_true", help="step the FMU in this process")
+    _add_timeout_arguments(parser, what="run")
+    parser.set_defaults(handler="cosim.cli.commands:simulate")
+
+
+def _interface_type(text: str) -> str:
+    known = {"cs": "cs", "cosimulation": "cs", "me": "me", "modelexchange": "me", "auto": "auto"}
+    value = known.get(text.strip().lower().replace("-", "").replace("_", ""))
+    if value is None:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected CoSimulation (cs), ModelExchange (me) or auto")
+    return value
 
 
 # --------------------------------------------------------------------------- exports (issue 11)
@@ -297,6 +381,7 @@ def _register_run(subparsers: _Subparsers) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", help="result folder (default: results/<scenario name>)")
     _add_override_arguments(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_json_argument(parser, "the run's summary (metrics, status, folder, files)")
     _add_realtime_arguments(parser)
     _add_isolation_arguments(parser)
     parser.set_defaults(handler="cosim.cli.commands:run")
@@ -378,7 +463,7 @@ def _register_sweep(subparsers: _Subparsers) -> None:
         help="which samples keep timeseries.csv (default none)",
     )
     parser.add_argument("--retry-failed", action="store_true", help="run the failed samples again too")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no line per finished sample")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(handler="cosim.cli.commands:sweep")
 
 
@@ -392,16 +477,25 @@ def build_parser() -> argparse.ArgumentParser:
         description="Co-simulate a plant FMU with the adaptive fixed-time sliding-mode controller.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    add_output_arguments(parser, top=True)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     _register_build_fmu(subparsers)
     _register_inspect(subparsers)
     _register_scenarios(subparsers)
+    _register_validate(subparsers)
+    _register_simulate(subparsers)
     _register_exports(subparsers)
     _register_report_commands(subparsers)
     _register_run(subparsers)
     _register_compare(subparsers)
     _register_sweep(subparsers)
+    for command in _subparser_choices(subparsers).values():
+        add_output_arguments(command, top=False)  # -v and --log-level after the command too
     return parser
+
+
+def _subparser_choices(subparsers: _Subparsers) -> dict[str, argparse.ArgumentParser]:
+    return dict(subparsers.choices)
 
 
 def resolve_handler(name: str) -> Callable[[argparse.Namespace], int]:
@@ -417,7 +511,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(resolve_handler(args.handler)(args) or 0)
+        if args.command == "simulate":  # checked here: argparse's nargs="+" cannot pair them
+            args.start_values = _start_value_pairs(args.start_values)
+        with command_line_logging(args):
+            return int(resolve_handler(args.handler)(args) or 0)
     except CosimError as exc:
         print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code

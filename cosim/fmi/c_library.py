@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from controller.native_build import CLibrary, NativeBuildError
+from cosim.status import phase
 
 __all__ = ["NativeBuildError", "c_library"]
 
@@ -35,7 +36,14 @@ def c_library(name: str, sources: Sequence[Path], description: str) -> ctypes.CD
         output in the message).
     """
     library = CLibrary(name, tuple(sources), description)
-    path = library.find_prebuilt() or library.build()
+    path = library.find_prebuilt()
+    if path is None:
+        path = library.path()
+        if path.is_file():
+            path = library.build()  # a no-op: built already
+        else:
+            with phase(f"compiling {description or name} (once per machine and source version)"):
+                path = library.build()
     loaded = _LOADED.get(path)
     if loaded is None:
         loaded = _LOADED[path] = ctypes.CDLL(str(path))

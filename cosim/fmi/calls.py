@@ -201,6 +201,9 @@ class FmiCalls(ModelExchangeCalls, Protocol):
     """
 
     version: int
+    #: fmpy's FMU object (``FMU2Slave``, ``FMU3Model``, ...): its typed ``setX`` / ``getX``
+    #: for the variable types the hot path does not use (an open-loop run's other inputs).
+    fmu: Any
 
     def real_setter(self, vrs: Any, n: int, values: Any) -> Callable[[], int]:
         """A callable setting ``n`` Real/Float64 variables ``vrs`` from the ctypes buffer ``values``."""
@@ -214,8 +217,9 @@ class FmiCalls(ModelExchangeCalls, Protocol):
     def set_parameter(self, variable: Any, value: Any) -> None:
         """Set one parameter or start value (fmpy ``ModelVariable``) before initialisation."""
 
-    def initialize(self, t0: float) -> None:
-        """Set up the experiment at ``t0``, enter and exit initialisation mode."""
+    def initialize(self, t0: float, *, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        """Set up the experiment at ``t0`` (and its stop time and tolerance when given), enter
+        and exit initialisation mode."""
 
     def do_step(self, t: float, h: float) -> int:
         """Co-Simulation: one ``doStep`` from ``t`` over ``h``; returns the status."""
@@ -398,8 +402,8 @@ class Fmi2Calls(_FmpyCalls):
         else:
             self.fmu.setReal(vr, [float(value)])
 
-    def initialize(self, t0: float) -> None:
-        self.fmu.setupExperiment(startTime=t0)
+    def initialize(self, t0: float, *, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.fmu.setupExperiment(tolerance=tolerance, startTime=t0, stopTime=stop_time)
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
 
@@ -534,8 +538,8 @@ class Fmi3Calls(_FmpyCalls):
         else:
             self.fmu.setFloat64(vr, [float(value)])
 
-    def initialize(self, t0: float) -> None:
-        self.fmu.enterInitializationMode(startTime=t0)
+    def initialize(self, t0: float, *, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.fmu.enterInitializationMode(tolerance=tolerance, startTime=t0, stopTime=stop_time)
         self.fmu.exitInitializationMode()
 
     def do_step(self, t: float, h: float) -> int:

@@ -70,12 +70,14 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from controller import native_build
 from controller.native import load as controller_core
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.events import Observer, RowsObserver
 from cosim.loop.kernel import BlockRecord, ControllerRecord, PlantRecord, SignalsRecord, kernel_library
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.status import phase
 
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
@@ -102,9 +104,20 @@ def ensure_kernels_built() -> None:
     built them itself would spend its first job compiling): a few milliseconds when they
     are built. A failed build raises here, naming the compiler's command and output.
     """
+    global _KERNELS_READY
+    if _KERNELS_READY:  # every run calls this: once they are loaded, it costs nothing
+        return
     kernel_library()
     dopri5_library()
-    controller_core()
+    if native_build.find_prebuilt() is None and not native_build.library_path().is_file():
+        with phase("compiling the controller's C core (once per machine and source version)"):
+            controller_core()
+    else:
+        controller_core()
+    _KERNELS_READY = True
+
+
+_KERNELS_READY = False
 
 
 #: Rows per block handed to the observers.

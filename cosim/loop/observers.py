@@ -164,6 +164,7 @@ class ProgressBar:
         self._start = 0.0
         self._last_draw = 0.0
         self._info: RunInfo | None = None
+        self._line_ended = False
 
     def on_start(self, info: RunInfo) -> None:
         self._info = info
@@ -210,12 +211,21 @@ class ProgressBar:
         assert info is not None, "drawn after on_start only"
         t = info.t0 + (done - 1) * info.h if done else info.t0
         eta = "--" if final else self._eta(done, now)
+        self._line_ended = False
         self.stream.write(
             f"\r[{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f} % "
             # a fixed-width ETA: a shorter text would leave characters of the last one
             f"t = {t:.3f} s  elapsed {elapsed:.1f} s  eta {eta:>9} "
         )
         self.stream.flush()
+
+    def end_line(self) -> None:
+        """End the bar's line (a line of its own is to be written below it); the next
+        draw starts a new one."""
+        if self.enabled and self._info is not None and not self._line_ended:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._line_ended = True
 
     def on_finish(self, outcome: RunOutcome) -> None:
         if not self.enabled:

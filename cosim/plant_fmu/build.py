@@ -54,6 +54,7 @@ from cosim.plant_fmu.description import (
     load_variable_table,
     source_files,
 )
+from cosim.status import phase
 
 __all__ = ["MODEL_IDENTIFIER", "build_fmu", "default_fmu_path", "load_variable_table"]
 
@@ -229,7 +230,9 @@ def build_fmu(fmi_version: int = 2, *, output: Path | str | None = None, source_
             and stamp_path.read_text(encoding="utf-8").strip() == wanted_hash
         )
         if not up_to_date:
-            _build(fmi_version, sources, build_dir, fmu_path, stamp_path, wanted_hash)
+            # CMake and the C compiler: about 20 s the first time (once per source version)
+            with phase(f"building the CartPendulum FMU (FMI {fmi_version}) from its sources with CMake"):
+                _build(fmi_version, sources, build_dir, fmu_path, stamp_path, wanted_hash)
 
     if output is None:
         return fmu_path

@@ -32,6 +32,7 @@ from cosim.results.columns import FINAL_ROW_NOTE, column_metadata
 from cosim.results.writes import write_json, write_text, write_timeseries_csv
 from cosim.run.assemble import RunParts
 from cosim.scenario import Scenario
+from cosim.status import phase
 
 if TYPE_CHECKING:
     from controller.base import Controller
@@ -269,15 +270,17 @@ def _draw_figures(run: FinishedRun, attempt: _Attempts) -> Any:
     renders = [(fmt, scenario.output.dpi) for fmt in scenario.output.formats]
     if scenario.output.report:
         renders.append(REPORT_FIGURE_RENDER)  # report.html's inlined SVG
-    return attempt(
-        render_run_figures,
-        result,
-        renders,
-        label=scenario.name,
-        tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
-        width=scenario.output.width,
-        dpi=scenario.output.dpi,
-    )
+    # a few seconds for every run with figures: said, so that the run does not seem to hang
+    with phase(f"drawing the figures ({', '.join(fmt for fmt, _ in renders)})"):
+        return attempt(
+            render_run_figures,
+            result,
+            renders,
+            label=scenario.name,
+            tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
+            width=scenario.output.width,
+            dpi=scenario.output.dpi,
+        )
 
 
 def _failure_info(run: FinishedRun) -> dict[str, Any] | None:

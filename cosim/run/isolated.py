@@ -28,6 +28,7 @@ import contextlib
 import dataclasses
 import datetime as _dt
 import json
+import logging
 import os
 import sys
 from collections.abc import Callable, Mapping
@@ -40,6 +41,7 @@ from cosim.loop.compiled import ensure_kernels_built
 from cosim.results.folder import STAGING_PREFIX, ResultFolder, find_staging
 from cosim.results.streaming import repair_torn_csv
 from cosim.runner import JobFailure, JobResult, Runner
+from cosim.status import STATUS_LOGGER
 
 if TYPE_CHECKING:
     from cosim.runner.child import JobContext
@@ -64,7 +66,8 @@ class IsolatedRunError(SimulationError):
 def run_scenario_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any]:
     """The child's handler: ``payload = {"scenario": Scenario.to_dict(), "out_dir": path, "realtime": None | {...}}``."""
     context.stage("setup")
-    _log_fmu_to_stderr()
+    log_fmu_to_stderr()
+    status_to_parent(context)
     # the run's stack (fmpy, scipy, the controller) only in the child: the parent imports this module too
     from cosim.run.scenario_run import RunOptions, run_scenario
 
@@ -117,7 +120,31 @@ class _WarningLines:
         return getattr(self.stream, name)
 
 
-def _log_fmu_to_stderr() -> None:
+class _StatusToParent(logging.Handler):
+    """In the child: each status line (:mod:`cosim.status`) goes to the parent, which shows it."""
+
+    def __init__(self, context: Any) -> None:
+        super().__init__(logging.INFO)
+        self.context = context
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            self.context.status(record.getMessage())
+        except Exception:  # a status line must never end a run
+            self.handleError(record)
+
+
+def status_to_parent(context: Any) -> None:
+    """Send this job's status lines to the parent (a handler per job: each has its context)."""
+    logger = logging.getLogger(STATUS_LOGGER)
+    for handler in [h for h in logger.handlers if isinstance(h, _StatusToParent)]:
+        logger.removeHandler(handler)
+    logger.addHandler(_StatusToParent(context))
+    logger.setLevel(logging.INFO)
+    logger.propagate = False  # the child's stderr keeps the FMU's log, not these
+
+
+def log_fmu_to_stderr() -> None:
     """In the child: every FMU log line (logger ``cosim.fmi``, all levels) goes to stderr.
 
     The parent keeps the child's last output lines as the log tail of a crash, so the
@@ -125,8 +152,6 @@ def _log_fmu_to_stderr() -> None:
     even when the process dies before any Python error could quote them. stderr is
     line-buffered, so a line written before the crash is not lost with the process.
     """
-    import logging
-
     logger = logging.getLogger("cosim.fmi")
     if any(getattr(h, "_cosim_child", False) for h in logger.handlers):
         return
@@ -135,6 +160,18 @@ def _log_fmu_to_stderr() -> None:
     handler._cosim_child = True  # type: ignore[attr-defined]
     logger.addHandler(handler)
     logger.setLevel(logging.DEBUG)
+
+
+def _build_our_fmu(scenario: Mapping[str, Any]) -> None:
+    """Build our CartPendulum FMU here, before the child's job, when the scenario uses it
+    and it is not built yet: its status line is this process's, on the user's terminal,
+    and the child finds it built instead of spending the first ~20 s under the stall
+    watchdog. A failed build raises here (bad set-up, nothing started)."""
+    plant = scenario.get("plant") or {}
+    if not plant.get("fmu"):
+        from cosim.plant_fmu.build import default_fmu_path
+
+        default_fmu_path(int(plant.get("fmi", 2)))
 
 
 def _as_dict(scenario: Any) -> Mapping[str, Any]:
@@ -377,10 +414,12 @@ def run_isolated(
         where and when, with the log tail; the folder follows the module docstring.
     """
     out_dir = Path(out_dir).absolute()
+    scenario_tables = _as_dict(scenario)
+    _build_our_fmu(scenario_tables)
     own = runner is None
     runner = runner or Runner(prepare=ensure_kernels_built)
     try:
-        payload = {"scenario": _as_dict(scenario), "out_dir": str(out_dir), "realtime": dict(realtime or {}) or None}
+        payload = {"scenario": scenario_tables, "out_dir": str(out_dir), "realtime": dict(realtime or {}) or None}
         result = runner.run(handler, payload, timeout=timeout, stall_timeout=stall_timeout, on_progress=on_progress)
     except BaseException as exc:  # interrupted: the child is dead; its staging folder must not stay behind
         failure = getattr(exc, "job_failure", None)

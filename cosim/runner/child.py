@@ -64,6 +64,7 @@ class JobContext:
       shared progress cell every call, sent as a message at most every
       ``heartbeat_interval`` seconds of wall time.
     - :meth:`note` sends facts the parent keeps for the job's record (any JSON values).
+    - :meth:`status` sends a status line for the parent to show (:mod:`cosim.status`).
     - :meth:`observer` is a :class:`cosim.loop.events.Observer` doing :meth:`progress`
       for a master run.
     """
@@ -119,6 +120,10 @@ class JobContext:
 
     def note(self, **facts: Any) -> None:
         self._send({"type": "note", "facts": facts})
+
+    def status(self, text: str) -> None:
+        """A status line (``"drawing the figures ..."``) for the parent's ``on_progress``."""
+        self._send({"type": "status", "text": text})
 
     def observer(self) -> ProgressObserver:
         return ProgressObserver(self)

@@ -301,7 +301,9 @@ class Runner:
             Total wall time (s) and wall time without progress (s) after which the
             child is killed; the runner's defaults when omitted.
         on_progress : callable, optional
-            Called in this thread with each progress message ``{"stage", "k", "t"}``.
+            Called in this thread with each progress message ``{"type": "progress",
+            "stage", "k", "t"}`` and each status line ``{"type": "status", "text"}``
+            (:meth:`cosim.runner.child.JobContext.status`).
 
         Returns
         -------
@@ -369,6 +371,9 @@ class Runner:
                     self._job_output_ended.wait(timeout=_LOG_SETTLE)
                 if kind == "progress":
                     stage = message.get("stage", stage)
+                    if on_progress is not None:
+                        on_progress(message)
+                elif kind == "status":
                     if on_progress is not None:
                         on_progress(message)
                 elif kind == "note":

@@ -96,7 +96,9 @@ def override_texts(overrides: Mapping[str, Any] | Iterable[str], *, source: str 
             raise ScenarioError(f"{prefix}overrides key {key!r}: expected a dotted key path, e.g. 'simulation.stop'")
         path = _key_path(key, f"{prefix}overrides key")
         if "=" in key:
-            raise ScenarioError(f"{prefix}overrides key {key!r}: a key path has no '='; expected e.g. 'simulation.stop'")
+            raise ScenarioError(
+                f"{prefix}overrides key {key!r}: a key path has no '='; expected e.g. 'simulation.stop'"
+            )
         where = f"{prefix}overrides[{key!r}]"
         if value is None:
             raise ScenarioError(f"{where} = None: TOML has no null; to remove a key, pass unset=[{key!r}]")

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from faults.fixtures import analytic_states
 
 import cosim
 from cosim.errors import ScenarioError, SimulationError
 from cosim.package_data import shipped_scenario
 from cosim.scenario import load_scenario
-from faults.fixtures import analytic_states
 
 X0 = [0.1, 0.05, 0.0, 0.0]  # faulty-plant.toml's [plant.initial_state]: d, theta, d_dot, theta_dot
 U = 0.25  # N, the constant open-loop input below
@@ -51,7 +51,10 @@ def test_switching_the_method_with_a_mapping_drops_the_old_methods_options_and_r
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"simulation.stop": None}, "overrides['simulation.stop'] = None: TOML has no null; to remove a key, pass unset="),
+        (
+            {"simulation.stop": None},
+            "overrides['simulation.stop'] = None: TOML has no null; to remove a key, pass unset=",
+        ),
         ({"simulation.stop": object()}, "a value of type object has no TOML form"),
         ({"simulation..stop": 1.0}, "the key path has an empty part"),
         ("simulation.stop=1", "expected a mapping {key.path: value} or a list of key.path=value texts"),
@@ -144,9 +147,7 @@ def test_a_failure_midway_raises_or_with_check_false_returns_what_was_recorded(f
     """The faulty FMU in mode "error" returns fmi2Error from the doStep that reaches t = 1 s:
     rows t = 0 .. 0.99 s are recorded, healthy (the closed form)."""
     fmu = faulty_fmu("error", fault_time=1.0)
-    scenario = load_scenario(
-        faulty_scenario(fmu, stop=2.0, step=0.01), {"controller": {"method": "open-loop", "u": U}}
-    )
+    scenario = load_scenario(faulty_scenario(fmu, stop=2.0, step=0.01), {"controller": {"method": "open-loop", "u": U}})
     with pytest.raises(SimulationError, match="doStep"):
         cosim.run(scenario)
     record = cosim.run(scenario, check=False)
