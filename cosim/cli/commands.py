@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 from cosim.cli.output import print_json
 from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, ScenarioError, SimulationError
-from cosim.status import status
+from cosim.status import phase, status
 
 if TYPE_CHECKING:
     from cosim.loop.pacing import RealtimePacer
@@ -251,6 +251,8 @@ def sweep(args: argparse.Namespace) -> int:
     from cosim.runner import install_signal_handlers
     from cosim.sweep import prepare_sweep, run_sweep
     from cosim.sweep.page import write_sweep_report
+    from cosim.sweep.progress import SweepProgress
+    from cosim.sweep.report import format_robustness, robustness_table
 
     prepared = prepare_sweep(
         resolve_scenario_argument(args.scenario),
@@ -266,34 +268,55 @@ def sweep(args: argparse.Namespace) -> int:
     if args.timeout is not None:
         stall = min(stall, args.timeout)
     total = len(prepared.samples)
+    bar: list[SweepProgress] = []  # made when the campaign knows how many samples it runs now
+    failures: list[dict] = []
+
+    def on_plan(n_to_run: int) -> None:
+        if n_to_run < total:
+            status(f"{total} samples: {total - n_to_run} done in {args.output}/ already, {n_to_run} to run")
+        bar.append(SweepProgress(n_to_run, enabled=False if args.quiet else None).__enter__())
 
     def on_record(line: dict) -> None:
-        if not args.quiet:
-            failure = line.get("failure") or {}
-            print(
-                f"sample {line['index']:>5} {line['key']} {line['status']}"
-                + (f": {failure.get('message')}" if failure else ""),
-                flush=True,
-            )
+        if line.get("status") != "completed":
+            failures.append(line)
+        if bar:
+            bar[0].sample_done(line)
 
-    outcome = run_sweep(
-        prepared,
-        Path(args.output),
-        jobs=args.jobs,
-        scheduler=args.scheduler,
-        timeout=args.timeout,
-        stall_timeout=stall,
-        timeseries=args.timeseries,
-        retry_failed=args.retry_failed,
-        on_record=on_record,
-    )
-    files = write_sweep_report(Path(args.output), prepared.spec, outcome.frame)
+    try:
+        outcome = run_sweep(
+            prepared,
+            Path(args.output),
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            timeout=args.timeout,
+            stall_timeout=stall,
+            timeseries=args.timeseries,
+            retry_failed=args.retry_failed,
+            on_record=on_record,
+            on_plan=on_plan,
+        )
+    finally:
+        if bar:
+            bar[0].__exit__(None, None, None)
+    with phase("drawing the sweep's figures and writing its report"):
+        files = write_sweep_report(Path(args.output), prepared.spec, outcome.frame)
     print(
         f"sweep written to {args.output}/: {total} samples, {outcome.ran} run now, {outcome.completed} completed, "
         f"{outcome.failed} failed" + (f", {outcome.missing} missing" if outcome.missing else "")
     )
     print("files: " + ", ".join(p.name for p in files))
+    print()
+    print(format_robustness(robustness_table(outcome.frame, prepared.spec)), end="")
+    for line in failures[:_FAILURES_LISTED]:
+        failure = line.get("failure") or {}
+        print(f"failed: sample {line['index']} ({line['key']}): {failure.get('message', line.get('status'))}")
+    if len(failures) > _FAILURES_LISTED:
+        print(f"... and {len(failures) - _FAILURES_LISTED} more failed samples: see {args.output}/report.html")
     return outcome.exit_code
+
+
+#: Failed samples of this run listed after the robustness table (the page lists them all).
+_FAILURES_LISTED = 10
 
 
 # --------------------------------------------------------------------------- FMU, scenarios, exports

@@ -276,11 +276,13 @@ def run_sweep(
     retry_failed: bool = False,
     on_record: Callable[[dict[str, Any]], None] | None = None,
     on_client: Callable[[Any], None] | None = None,
+    on_plan: Callable[[int], None] | None = None,
 ) -> SweepOutcome:
     """Run the missing samples of ``prepared`` into ``out_dir``; rebuild the summary; return the counts.
 
-    ``on_client(client)`` is called once the Dask client is up, ``on_record(line)``
-    after each sample's journal line is written (both in this thread).
+    ``on_plan(n)`` is called with the number of samples to run now, before any runs;
+    ``on_client(client)`` once the Dask client is up, ``on_record(line)`` after each
+    sample's journal line is written (all in this thread).
     """
     from cosim.run.files import package_versions
     from cosim.sweep.engine import close_client, open_client, run_tasks
@@ -317,6 +319,8 @@ def run_sweep(
         )
     ran = 0
     frame = None
+    if on_plan is not None:
+        on_plan(len(tasks))
     if tasks:
         client = client or open_client(jobs=jobs, scheduler=None)
         try:

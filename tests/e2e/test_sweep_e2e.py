@@ -96,6 +96,11 @@ def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
     assert result.returncode == 3, result.stderr
     table = frame(out)
     assert len(table) == 6
+    # not a terminal: no progress at all on stderr; the end says how it went, on stdout
+    assert "samples" not in result.stderr and not [x for x in result.stdout.splitlines() if x.startswith("sample ")]
+    assert "| samples | completed | failed | converged |" in result.stdout
+    assert "| 6 | 2 | 4 |" in result.stdout and "Worst case: sample " in result.stdout
+    assert result.stdout.count("failed: sample ") == 4 and "SIGSEGV" in result.stdout
     by_mode = {mode: table[table["plant.parameters.fault_mode"] == mode] for mode in (0, 1, 3)}
     assert (by_mode[0]["status"] == "completed").all()
     assert by_mode[0]["rmse_e_d"].notna().all()
@@ -419,3 +424,39 @@ def test_a_sweep_on_a_running_cluster_needs_no_shared_disk_and_leaves_the_schedu
                 process.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 process.kill()
+
+
+def test_on_a_terminal_the_sweep_draws_one_bar_on_stderr(scenario, tmp_path):
+    """``cosim sweep`` with stderr on a pty: the bar (k of N, failed so far) and the failed
+    sample's line; stdout (a pipe) has the summary and the robustness table only."""
+    import pty
+    import select
+
+    out = tmp_path / "sweep"
+    master, slave = pty.openpty()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "120"}
+    command = [sys.executable, "-m", "cosim", "sweep", str(scenario), "-o", str(out), "--design", "grid"]
+    command += ["--param", "plant.parameters.fault_mode=[0, 1]", "--set", "plant.parameters.fault_time=0.2"]
+    command += ["--set", "simulation.stop=0.3"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=slave, env=env, cwd=tmp_path)
+    os.close(slave)
+    seen = b""
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        if select.select([master], [], [], 0.5)[0]:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the child closed its end
+                break
+            if not chunk:
+                break
+            seen += chunk
+        elif proc.poll() is not None:
+            break
+    stdout = proc.communicate(timeout=60)[0].decode()
+    os.close(master)
+    err = seen.decode("utf-8", "replace")
+    assert proc.returncode == 3, (stdout, err)
+    assert "2/2" in err and "1 failed" in err
+    assert "failed: the FMU crashed (SIGSEGV)" in err  # the failed sample's line above the bar
+    assert "| 2 | 1 | 1 |" in stdout and "2/2" not in stdout  # the bar is on stderr only
