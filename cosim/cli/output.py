@@ -33,36 +33,10 @@ from typing import Any, TextIO
 
 from cosim.status import STATUS_LOGGER
 
-#: The ``--log-level`` choices, lowest first.
+#: The ``--log-level`` choices, lowest first (the options are in :mod:`cosim.cli.parser`).
 LOG_LEVELS = ("debug", "info", "warning", "error", "critical")
 #: The package loggers the command line shows.
 LOGGERS = ("cosim", "controller")
-
-
-def add_output_arguments(parser: argparse.ArgumentParser, *, top: bool) -> None:
-    """``-v`` and ``--log-level`` on ``parser``: the main parser (``top``) holds the
-    defaults, each command's parser takes them too without resetting them."""
-    default: Any = None if top else argparse.SUPPRESS
-    parser.add_argument(
-        "-v",
-        "--verbose",
-        action="count",
-        default=0 if top else argparse.SUPPRESS,
-        help="log more on stderr: -v the status lines and INFO, -vv DEBUG (the FMU's log)",
-    )
-    parser.add_argument(
-        "--log-level",
-        type=str.lower,
-        choices=LOG_LEVELS,
-        default=default,
-        metavar="LEVEL",
-        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a terminal)",
-    )
-
-
-def add_json_argument(parser: argparse.ArgumentParser, what: str) -> None:
-    """``--json``: print ``what`` as one JSON document on stdout."""
-    parser.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout (for scripts)")
 
 
 def log_level(args: argparse.Namespace) -> int | None:

@@ -21,9 +21,9 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from cosim.cli.output import add_json_argument, add_output_arguments, command_line_logging
+from cosim.cli.output import LOG_LEVELS, command_line_logging
 from cosim.errors import CosimError, UsageError
 from cosim.version import __version__
 
@@ -77,6 +77,32 @@ def _nonnegative_int(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
     return value
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """``-v`` and ``--log-level`` on ``parser``: the main parser (``top``) holds the
+    defaults, each command's parser takes them too without resetting them."""
+    default: Any = None if top else argparse.SUPPRESS
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0 if top else argparse.SUPPRESS,
+        help="log more on stderr: -v the status lines and INFO, -vv DEBUG (the FMU's log)",
+    )
+    parser.add_argument(
+        "--log-level",
+        type=str.lower,
+        choices=LOG_LEVELS,
+        default=default,
+        metavar="LEVEL",
+        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a terminal)",
+    )
+
+
+def add_json_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--json``: print ``what`` as one JSON document on stdout."""
+    parser.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout (for scripts)")
 
 
 _SET_HELP = (

@@ -83,9 +83,7 @@ class SweepProgress:
         if self._progress is not None:
             self._progress.update(self._task, completed=self.done, failed=self.failed)
 
-    def __exit__(
-        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         if self._progress is not None:
             self._progress.stop()
             self._progress = None

@@ -19,6 +19,8 @@ COMMANDS = (
     "build-fmu",
     "inspect",
     "scenarios",
+    "validate",
+    "simulate",
     "export-controller",
     "export-ssp",
     "plot",
