@@ -1,31 +1,46 @@
-"""examples/quickstart.ipynb runs headless: its code cells executed in order, in one namespace,
-from the repository root, as a Jupyter kernel would (no Jupyter needed)."""
+"""examples/quickstart.ipynb, executed as Jupyter executes it: nbclient, a real IPython kernel
+(ipykernel), every cell in order, from an empty folder that is not the checkout. The wheel's
+own run of it (the notebook against an installed package) is in tests/e2e/test_wheel.py."""
 
-import json
+from __future__ import annotations
+
 import os
 from pathlib import Path
 
+import nbformat
 import pytest
+from nbclient import NotebookClient
 
 NOTEBOOK = Path(__file__).resolve().parents[2] / "examples" / "quickstart.ipynb"
 
 
-@pytest.mark.slow
-def test_quickstart_notebook_runs(tmp_path, monkeypatch):
-    from matplotlib.figure import Figure
+def execute_notebook(cwd: Path, *, kernel_name: str = "python3", timeout: float = 600) -> nbformat.NotebookNode:
+    """Run every cell of the quickstart notebook in a fresh kernel with ``cwd`` as its folder;
+    the executed notebook (outputs filled in). A cell that raises fails with its traceback."""
+    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    client = NotebookClient(
+        notebook, timeout=timeout, kernel_name=kernel_name, resources={"metadata": {"path": str(cwd)}}
+    )
+    client.execute()
+    return notebook
 
-    notebook = json.loads(NOTEBOOK.read_text(encoding="utf-8"))
-    assert notebook["nbformat"] == 4
-    cells = ["".join(c["source"]) for c in notebook["cells"] if c["cell_type"] == "code"]
-    assert len(cells) >= 3
-    # from a copy of the layout the notebook expects: the scenarios, results under tmp_path
-    (tmp_path / "scenarios").symlink_to(NOTEBOOK.parent.parent / "scenarios")
-    monkeypatch.chdir(tmp_path)
-    namespace = {"__name__": "__main__"}
-    for source in cells:
-        exec(compile(source, str(NOTEBOOK), "exec"), namespace)  # noqa: S102 - the notebook is ours
-    assert isinstance(namespace["fig"], Figure) and len(namespace["fig"].axes) == 2
-    assert namespace["run"].status == "completed"
-    assert [r.status for r in namespace["study"].records] == ["completed", "completed"]
-    assert (tmp_path / "results" / "quickstart" / "comparison" / "report.html").is_file()
-    assert os.path.samefile(namespace["REPO"], tmp_path)
+
+def outputs_text(notebook: nbformat.NotebookNode) -> str:
+    parts = []
+    for cell in notebook.cells:
+        for output in cell.get("outputs", []):
+            parts.append(output.get("text", ""))
+            parts.append(output.get("data", {}).get("text/plain", ""))
+    return "\n".join(parts)
+
+
+@pytest.mark.slow
+def test_quickstart_notebook_runs_in_a_jupyter_kernel(tmp_path):
+    notebook = execute_notebook(tmp_path)
+    text = outputs_text(notebook)
+    assert "RunRecord(scenario='paper-s1', status='completed', rows=5001, in memory)" in text
+    assert any("image/png" in o.get("data", {}) for c in notebook.cells for o in c.get("outputs", []))
+    assert "rmse_e_theta" in text and "lqr" in text
+    # the one folder it writes is the one it asks for, in its own folder
+    assert sorted(os.listdir(tmp_path)) == ["results"]
+    assert (tmp_path / "results" / "quickstart-lqr" / "timeseries.csv").is_file()

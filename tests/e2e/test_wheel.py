@@ -152,3 +152,77 @@ def test_build_fmu_and_a_shipped_scenario_run_outside_the_checkout(installed):
     step = 0.001  # scenarios/paper-s1.toml's [simulation].step; the rows are t = 0, h, ..., 2 s
     assert len(rows) == round(2.0 / step) + 1
     assert float(rows[0]["time"]) == 0.0 and float(rows[-1]["time"]) == pytest.approx(2.0, abs=1e-12)
+
+
+def test_the_quickstart_notebook_runs_from_the_wheel_in_a_jupyter_kernel(installed, tmp_path):
+    """examples/quickstart.ipynb through nbclient in an IPython kernel of the wheel's venv
+    (ipykernel comes from the test environment's site-packages, the project from the wheel)."""
+    import json
+
+    from test_notebook import execute_notebook, outputs_text
+
+    bin_dir, env, cwd, _ = installed
+    kernels = tmp_path / "jupyter" / "kernels" / "cosim-wheel"
+    kernels.mkdir(parents=True)
+    kernel_env = {"PYTHONPATH": "", "XDG_CACHE_HOME": env["XDG_CACHE_HOME"]}
+    spec = {
+        "argv": [str(bin_dir / "python"), "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "the wheel's venv",
+        "language": "python",
+        "env": kernel_env,
+    }
+    (kernels / "kernel.json").write_text(json.dumps(spec))
+    work = cwd / "notebook"
+    work.mkdir()
+    saved = os.environ.get("JUPYTER_PATH")
+    os.environ["JUPYTER_PATH"] = str(tmp_path / "jupyter")
+    try:
+        notebook = execute_notebook(work, kernel_name="cosim-wheel")
+    finally:
+        if saved is None:
+            os.environ.pop("JUPYTER_PATH", None)
+        else:
+            os.environ["JUPYTER_PATH"] = saved
+    text = outputs_text(notebook)
+    assert "RunRecord(scenario='paper-s1', status='completed', rows=5001, in memory)" in text
+    assert (work / "results" / "quickstart-lqr" / "timeseries.csv").is_file()
+
+
+PYTHONS = {version: Path(f"/root/.pyenv/versions/{version}/bin/python3") for version in ("3.12.1", "3.13.0")}
+
+
+@pytest.mark.parametrize("version", sorted(PYTHONS))
+def test_the_wheel_installs_and_runs_a_short_scenario_under_another_python(installed, tmp_path, version):
+    """A fresh venv of Python 3.12 / 3.13, the wheel installed with its dependencies from the
+    package index (wheels only: a dependency without a wheel for that Python is a skip that
+    names it), then a shipped scenario run from an unrelated folder: the FMU and the C
+    libraries are built there, as on a user's machine."""
+    python = PYTHONS[version]
+    if not python.is_file():
+        pytest.skip(f"no Python {version} at {python}")
+    *_, wheel = installed
+    env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "PYTHONHOME")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    env.pop("COSIM_FMU_BUILD_DIR", None)
+    env.pop("COSIM_NATIVE_BUILD_DIR", None)
+    venv_dir = tmp_path / "venv"
+    _run([str(python), "-m", "venv", str(venv_dir)], cwd=tmp_path, env=env)
+    pip = [str(venv_dir / "bin" / "python"), "-m", "pip", "install", "--quiet", "--only-binary", ":all:"]
+    completed = subprocess.run(
+        [*pip, str(wheel)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=1800, check=False
+    )
+    if completed.returncode != 0:
+        missing = [line for line in completed.stderr.splitlines() if "No matching distribution" in line]
+        if missing:
+            pytest.skip(f"Python {version}: a dependency has no wheel for it: {missing[0].strip()}")
+        raise AssertionError(completed.stderr[-3000:])
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    run = [str(venv_dir / "bin" / "cosim"), "run", "paper-s1", "-o", "out", "-q", "--json"]
+    run += ["--set", "simulation.stop=0.5", "--set", "output.figures=false"]
+    import json
+
+    document = json.loads(_run(run, cwd=elsewhere, env=env, timeout=900).stdout)
+    assert document["status"] == "completed" and document["summary"]["rows"] == 501
+    metadata = json.loads((elsewhere / "out" / "metadata.json").read_text())
+    assert metadata["packages"]["python"] == version
