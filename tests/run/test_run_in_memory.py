@@ -137,9 +137,14 @@ def test_run_with_a_folder_writes_it_and_gives_the_same_record(faulty_scenario, 
 
 
 def test_cosim_run_is_the_same_call_after_the_package_cosim_run_is_imported(faulty_scenario, faulty_fmu_path):
-    import cosim.run.isolated  # noqa: F401  (binds the name cosim.run to the package)
+    """Importing a module of the package cosim.run binds the name cosim.run to the package
+    (in place of the function, when the package is imported first): it runs a scenario too."""
+    import sys
 
-    record = cosim.run(_open_loop(faulty_scenario, faulty_fmu_path, **{"simulation.stop": 0.1}))
+    import cosim.run.isolated  # noqa: F401  (the package cosim.run, imported)
+
+    package = sys.modules["cosim.run"]
+    record = package(_open_loop(faulty_scenario, faulty_fmu_path, **{"simulation.stop": 0.1}))
     assert record.status == "completed" and len(record.rows) == 11
 
 
