@@ -162,7 +162,7 @@ def log_fmu_to_stderr() -> None:
     logger.setLevel(logging.DEBUG)
 
 
-def _build_our_fmu(scenario: Mapping[str, Any]) -> None:
+def build_our_fmu(scenario: Mapping[str, Any]) -> None:
     """Build our CartPendulum FMU here, before the child's job, when the scenario uses it
     and it is not built yet: its status line is this process's, on the user's terminal,
     and the child finds it built instead of spending the first ~20 s under the stall
@@ -415,7 +415,7 @@ def run_isolated(
     """
     out_dir = Path(out_dir).absolute()
     scenario_tables = _as_dict(scenario)
-    _build_our_fmu(scenario_tables)
+    build_our_fmu(scenario_tables)
     own = runner is None
     runner = runner or Runner(prepare=ensure_kernels_built)
     try:

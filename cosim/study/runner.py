@@ -35,6 +35,7 @@ from cosim.results.writes import write_json, write_text
 from cosim.run.isolated import (
     RUN_SCENARIO_HANDLER,
     _as_dict,
+    build_our_fmu,
     describe_failure,
     finish_abandoned_run,
     finish_interrupted_runs,
@@ -175,6 +176,8 @@ def run_tasks_isolated(
         (RUN_SCENARIO_HANDLER, {"scenario": _as_dict(t.scenario), "out_dir": str(Path(t.run_dir).absolute())})
         for t in tasks
     ]
+    for task in tasks:  # our FMU built here, with its status line, not silently in a child
+        build_our_fmu(_as_dict(task.scenario))
     results = cast(
         Generator[tuple[int, JobResult], None, None],
         run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout, prepare=ensure_kernels_built),
