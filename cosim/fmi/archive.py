@@ -714,19 +714,21 @@ def validate_fmu(fmu_path: str | Path, *, limits: ArchiveLimits | None = None) -
     except FmuError as exc:
         findings.append(Finding("archive", "error", str(exc)))
         return done()
+    checks = _Checks(listing=False)  # the loader's checks: what a run refuses, refused
     with archive:
         try:
-            names = _check_entries(path, archive, limits or ArchiveLimits())
+            names = _check_entries(path, archive, limits or ArchiveLimits(), checks)
         except FmuError as exc:
             findings.append(Finding("archive", "error", str(exc)))
             return done()
         unpacked = sum(m.file_size for m in archive.infolist())
         findings.append(Finding("archive", "ok", f"a zip of {len(names)} entries, {_size(unpacked)} unpacked"))
         try:
-            description = _read_description(path, archive, names, validate=True)
+            description = _read_description(path, archive, names, checks, validate=True)
         except FmuError as exc:
             findings.append(Finding("model description", "error", str(exc)))
             return done()
+    findings.extend(Finding("archive", "warning", message) for message in checks.warnings)
     findings.append(
         Finding(
             "model description",
