@@ -23,6 +23,8 @@ setup(
         "controller": ["csrc/*.c", "csrc/*.h"],
         "cosim.fmi": ["csrc/*.c", "csrc/*.h"],
         "cosim.loop": ["csrc/*.c", "csrc/*.h"],
+        # the controller FMU's FMI glue and CMake project (cosim.export.controller_c)
+        "cosim.export": ["cfmu/CMakeLists.txt", "cfmu/src/*.c", "cfmu/src/*.h"],
         "cosim.fmu_sources": ["CMakeLists.txt", "variables.toml", "CartPendulum.mo", "README.md", "src/*.c", "src/*.h"],
         "cosim.scenarios": ["*.toml"],
     },

@@ -22,8 +22,11 @@
 
 #include "ccore_layout.h"
 
-/* Only the functions marked CC_API are exported; build with -fvisibility=hidden. */
-#if defined(_WIN32)
+/* Only the functions marked CC_API are exported; build with -fvisibility=hidden. A library
+ * that compiles the core in without exporting it (the controller FMU) defines CC_API empty. */
+#if defined(CC_API)
+/* as the includer defined it */
+#elif defined(_WIN32)
 #define CC_API __declspec(dllexport)
 #elif defined(__GNUC__)
 #define CC_API __attribute__((visibility("default")))

@@ -307,10 +307,10 @@ def _load_for_export(args: argparse.Namespace) -> Scenario:
 
 
 def export_controller(args: argparse.Namespace) -> int:
-    """``cosim export-controller``: the scenario's controller, designed now, as an FMI 2.0 CS FMU."""
+    """``cosim export-controller``: the scenario's controller, designed now, as a Co-Simulation FMU."""
     from cosim.export.controller_fmu import export_controller_fmu
 
-    print(export_controller_fmu(_load_for_export(args), args.output))
+    print(export_controller_fmu(_load_for_export(args), args.output, form=args.form, fmi_version=args.fmi))
     return 0
 
 

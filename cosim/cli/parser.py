@@ -205,13 +205,21 @@ def _register_scenarios(subparsers: _Subparsers) -> None:
 def _register_exports(subparsers: _Subparsers) -> None:
     controller = subparsers.add_parser(
         "export-controller",
-        help="write the scenario's controller (designed now) and reference model as an FMI 2.0 CS FMU",
-        description="Export the scenario's controller, with its reference model, as an FMI 2.0 "
-        "Co-Simulation FMU (pythonfmu); the gains are designed now and carried as resources.",
+        help="write the scenario's controller (designed now) and reference model as a Co-Simulation FMU",
+        description="Export the scenario's controller, with its reference model, as a Co-Simulation FMU. "
+        "By default compiled C (FMI 2.0, or 3.0 with --fmi 3) built from the controller core the loop runs: "
+        "the target needs nothing but the FMU. --form python makes the pythonfmu FMU (FMI 2.0; the target "
+        "needs CPython with numpy and scipy) for a controller that exists only in Python.",
     )
     controller.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
     controller.add_argument(
         "-o", "--output", required=True, metavar="FMU", help="the FMU to write, e.g. Controller.fmu"
+    )
+    controller.add_argument(
+        "--form", choices=("c", "python"), default="c", help="c (default): compiled C; python: pythonfmu"
+    )
+    controller.add_argument(
+        "--fmi", type=int, choices=(2, 3), default=2, help="FMI version of the C form (default 2)"
     )
     _add_override_arguments(controller)
     controller.set_defaults(handler="cosim.cli.commands:export_controller")

@@ -1,6 +1,14 @@
-"""``cosim export-controller``: the scenario's controller and reference model as an FMI 2.0 CS FMU.
+"""``cosim export-controller``: the scenario's controller and reference model as a Co-Simulation FMU.
 
-The controller is designed here, at export time (the LMI, Riccati or Ackermann
+Two forms (:func:`export_controller_fmu`'s ``form``):
+
+* ``"c"`` (the default): FMI 2.0 or 3.0, compiled C from the controller's C core, the
+  one cosim's loops run; the target needs nothing but the FMU
+  (:mod:`cosim.export.controller_c`).
+* ``"python"``: FMI 2.0 made with pythonfmu, for a controller that exists only in
+  Python; described below.
+
+For the Python form, the controller is designed here, at export time (the LMI, Riccati or Ackermann
 design runs once, on this machine); the FMU carries the designed numbers (H, E, A, B,
 h, every option) in ``resources/controller_form.json`` and rebuilds the controller
 from them with the given gains, so nothing is solved on the target. It carries the
@@ -170,19 +178,87 @@ def _design_plant(scenario: Any) -> dict[str, Any]:
     return {"fmu": fmu, "mapping": mapping}
 
 
-def export_controller_fmu(scenario: Scenario, output: str | Path) -> Path:
+#: The forms ``cosim export-controller --form`` offers.
+FORMS = ("c", "python")
+
+
+def export_controller_fmu(scenario: Scenario, output: str | Path, *, form: str = "c", fmi_version: int = 2) -> Path:
     """Write the scenario's controller FMU to ``output`` (atomically) and return its path.
 
     The FMU is checked with :func:`fmpy.validate_fmu` before it replaces ``output``.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        A resolved scenario.
+    output : path-like
+        The ``.fmu`` file to write.
+    form : {"c", "python"}
+        ``"c"``: compiled C, FMI 2.0 or 3.0, nothing needed on the target
+        (:mod:`cosim.export.controller_c`); ``"python"``: pythonfmu, FMI 2.0 only.
+    fmi_version : {2, 3}
+        The FMI version of the C form.
+
     Raises
     ------
     ExportError
-        No exportable form, or building/validating the FMU failed (the message says why).
+        No exportable form, an unknown form or version, or building/validating the FMU
+        failed (the message says why).
     """
     output = Path(output)
     if output.suffix != ".fmu":
         raise ExportError(f"-o {str(output)!r}: expected a file name ending in .fmu")
+    if form not in FORMS:
+        raise ExportError(f"--form {form!r}: expected one of {', '.join(FORMS)}")
+    if fmi_version not in (2, 3) or (form == "python" and fmi_version != 2):
+        raise ExportError(
+            f"--fmi {fmi_version!r}: expected 2 or 3 for --form c, 2 for --form python (pythonfmu makes FMI 2.0 only)"
+        )
+    if form == "c":
+        return _export_c(scenario, output, fmi_version)
+    return _export_python(scenario, output)
+
+
+def _export_c(scenario: Scenario, output: Path, fmi_version: int) -> Path:
+    """The C form: designed here, compiled, validated, written atomically."""
+    from cosim.export.controller_c import CFmuError, build_c_fmu, c_form
+
+    method, _ = bridge.controller_table(scenario)
+    src = bridge.source(scenario)
+    if method == "fmu":
+        raise ExportError(
+            f"{src}: [controller].method = 'fmu': has no exportable form; a controller that already is an FMU "
+            "is handed over as that FMU"
+        )
+    A, B = bridge.design_model(scenario, **_design_plant(scenario))
+    ctrl = bridge.build_controller(scenario, A, B)
+    t0, t_stop, h, _ = bridge.timing(scenario)
+    try:
+        form = c_form(
+            ctrl,
+            reference=bridge.reference_model(scenario, A, B),
+            t0=t0,
+            h=h,
+            t_stop=t_stop,
+            method=method,
+            scenario=bridge.scenario_name(scenario),
+        )
+        data = build_c_fmu(form, fmi_version)
+    except CFmuError as exc:
+        raise ExportError(f"{src}: {exc}") from exc
+    output.parent.mkdir(parents=True, exist_ok=True)
+    partial = output.with_name(output.name + ".partial")
+    partial.write_bytes(data)
+    problems = _validate(partial)
+    if problems:
+        partial.unlink(missing_ok=True)
+        raise ExportError(f"the controller FMU built for {output} fails fmpy.validate_fmu: " + "; ".join(problems))
+    partial.replace(output)
+    return output
+
+
+def _export_python(scenario: Scenario, output: Path) -> Path:
+    """The pythonfmu form (FMI 2.0): the module docstring."""
     form = controller_export_form(scenario)
     from pythonfmu.builder import FmuBuilder
 

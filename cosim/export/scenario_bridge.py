@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from cosim.fmi import PlantMapping
+from cosim.loop.blocks import ReferenceModel
 from cosim.run import assemble
 from cosim.scenario import Scenario
 
@@ -28,6 +29,11 @@ def design_model(
 def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> Any:
     """The scenario's controller object (:func:`cosim.run.assemble.build_controller`)."""
     return assemble.build_controller(scenario, A, B)
+
+
+def reference_model(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> ReferenceModel:
+    """The scenario's reference model z_r' = A z_r + B r(t), z_r(t0) = 0, as the master builds it."""
+    return ReferenceModel(A, B, assemble.reference_signal(scenario))
 
 
 def reference_terms(scenario: Scenario) -> dict[str, Any]:

@@ -31,7 +31,8 @@ SHORT = ["simulation.stop=1.0", "output.figures=false"]
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     out = tmp_path_factory.mktemp("export") / "Controller.fmu"
-    assert main(["export-controller", str(S1), "-o", str(out), *[arg for o in SHORT for arg in ("--set", o)]]) == 0
+    args = ["export-controller", str(S1), "-o", str(out), "--form", "python"]
+    assert main([*args, *[arg for o in SHORT for arg in ("--set", o)]]) == 0
     return out
 
 
