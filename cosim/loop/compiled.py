@@ -24,6 +24,10 @@ every part has one (:func:`compiled_form` decides, returning None otherwise):
   heartbeats however long the block;
 - the plant's outputs are :data:`cosim.plant.MASTER_OUTPUTS` in order.
 
+Either coupling of :mod:`cosim.loop.coupling` runs compiled: in ``"jacobi"`` the kernel
+keeps the controller's u and signals of t_(k-1) in an array of its record and goes on
+with them, as :class:`cosim.loop.coupling.HeldOutput` does in the Python loop.
+
 The loop runs in blocks of at most :data:`BLOCK_ROWS` communication points: the kernel
 (``csrc/loop_kernel.c``, :mod:`cosim.loop.kernel`) fills one block of rows (the very
 values the Python loop computes, in the same floating-point order, so both paths agree
@@ -190,7 +194,9 @@ class CompiledLoop:
         # each controller column takes the signal of that name, or NaN (as the Python loop's)
         names = tuple(master.controller.signal_names)
         columns = np.array([names.index(n) if n in names else -1 for n in master.controller_columns], dtype=np.int32)
-        self._controller_arrays = (par, state, sig, columns)  # kept alive: the kernel reads them by address
+        # jacobi coupling (cosim.loop.coupling): the kernel holds u and sig of t_(k-1) here
+        held = np.zeros(2 * (1 + len(sig)))
+        self._controller_arrays = (par, state, sig, columns, held)  # kept alive: the kernel reads them by address
         self.controller_record = ControllerRecord(
             step=address,
             par=_address(par, "the controller's par"),
@@ -198,6 +204,9 @@ class CompiledLoop:
             sig=_address(sig, "the controller's sig"),
             column_signals=_address(columns, "the controller columns' signals", np.int32),
             n_columns=len(columns),
+            hold=int(master.coupling == "jacobi"),
+            n_signals=len(sig),
+            held=_address(held, "the held controller values"),
         )
         self._run_block = kernel_library().cosim_run_block
 

@@ -75,6 +75,9 @@ class ControllerRecord(ctypes.Structure):
         ("sig", _ptr),
         ("column_signals", _ptr),
         ("n_columns", _i32),
+        ("hold", _i32),
+        ("n_signals", _i32),
+        ("held", _ptr),
     ]
 
 

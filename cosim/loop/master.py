@@ -13,6 +13,11 @@ any number of steps). At each k = 0 .. n_steps - 1 (shared/spec/scenarios.md)::
     observers.on_step(k, row)                      # outputs at t_k, inputs applied from t_k
     plant.do_step(t_k, h)
 
+That is the ``"gauss-seidel"`` coupling (the default). With ``coupling="jacobi"``
+(libcosim's fixed-step algorithm, :mod:`cosim.loop.coupling`) the controller still
+computes u_k from e_k, but the loop goes on with the u (and the controller's signals)
+of t_(k-1), u_0 at k = 0: the plant holds u_(k-1) over [t_k, t_k + h).
+
 With a :class:`cosim.loop.hardware.Hardware` that is not the identity, the controller
 gets the *measured* error (sensor noise, quantisation, delay) and the plant the
 actuator's force (computation delay, fault, saturation, rate limit) in place of
@@ -65,6 +70,7 @@ from cosim.loop.blocks import (
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.columns import controller_columns, result_columns
 from cosim.loop.compiled import CompiledLoop, compiled_form
+from cosim.loop.coupling import COUPLINGS, HeldOutput
 from cosim.loop.events import Observer, RowsObserver, RunInfo, RunOutcome
 from cosim.loop.hardware import Hardware, HardwareChain
 from cosim.loop.sizing import check_run_fits
@@ -101,6 +107,8 @@ class Master:
         Actuator limits and delays, sensor noise, quantisation and delay (see
         :mod:`cosim.loop.hardware`); ideal when omitted. :attr:`hardware_is_identity` says
         whether it changes anything (a compiled loop must decline when it does not hold).
+    coupling : {"gauss-seidel", "jacobi"}, keyword-only
+        The exchange order (:mod:`cosim.loop.coupling`); default ``"gauss-seidel"``.
     loop : {"auto", "python", "compiled"}, keyword-only
         Which loop runs. The Python loop below is the reference implementation and
         runs any plant, controller and observer. The compiled loop
@@ -127,10 +135,15 @@ class Master:
         disturbance: Disturbance | None = None,
         fault: ActuatorFault | None = None,
         hardware: Hardware | None = None,
+        coupling: str = "gauss-seidel",
         loop: str = "auto",
     ) -> None:
         if loop not in ("auto", "python", "compiled"):
             raise ValueError(f"Master: loop = {loop!r}: expected 'auto', 'python' or 'compiled'")
+        if coupling not in COUPLINGS:
+            raise ValueError(f"Master: coupling = {coupling!r}: expected one of {', '.join(map(repr, COUPLINGS))}")
+        #: the exchange order (cosim.loop.coupling)
+        self.coupling = coupling
         #: "auto": the compiled loop when every part has a compiled form, else the Python
         #: loop; "python": always the Python loop; "compiled": the compiled loop or ValueError.
         self.loop = loop
@@ -311,7 +324,9 @@ class Master:
         """The reference loop: rows 0 .. n_steps from the plant's outputs at t0, the
         controller reset; ``position`` follows it (the master reports it if it stops)."""
         t0, h, n_steps = self.t0, self.h, self.n_steps
-        controller, plant = self.controller, self.plant
+        plant = self.plant
+        # jacobi: the loop goes on with the controller's u of the exchange before (reset already done)
+        controller = HeldOutput(self.controller) if self.coupling == "jacobi" else self.controller
         z_ref, r_values = signals.z_ref, signals.r_values
         disturbance, fault = signals.disturbance, signals.fault.at
         read_signals = _SignalReader(controller, self.controller_columns)

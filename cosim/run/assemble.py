@@ -167,6 +167,7 @@ def build_master(scenario: Scenario, plant: Plant, controller: Controller, A: np
         disturbance=disturbance_block(scenario),
         fault=fault_block(scenario),
         hardware=scenario.hardware,
+        coupling=sim.coupling,
     )
 
 

@@ -22,6 +22,8 @@ Sections and keys (defaults in brackets)
     ``start`` (s) [0.0], ``stop`` (s, > start, required), ``step`` (s, > 0, required);
     ``stop - start`` must be a whole number of steps (to 1e-9 relative), and its rows
     must fit in memory (:mod:`cosim.loop.sizing`: refused with the row count otherwise).
+    ``coupling`` ("gauss-seidel" | "jacobi") ["gauss-seidel"]: the master's exchange order
+    (:class:`~cosim.scenario.SimulationSettings`, :mod:`cosim.loop.master`).
 ``[plant]``
     ``fmu``: path of the plant FMU, relative to the scenario file; absent = our own
     CartPendulum FMU, built on demand (:func:`cosim.plant_fmu.build.default_fmu_path`).
@@ -96,6 +98,7 @@ from controller.design import nominal_mass_matrix
 from cosim.errors import CosimError, ScenarioError
 from cosim.fmi.mapping import PlantMapping
 from cosim.loop.blocks import Sinusoid
+from cosim.loop.coupling import COUPLINGS
 from cosim.loop.sizing import check_steps_fit
 from cosim.metrics import MetricOptions
 
@@ -173,7 +176,7 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
 
 
 def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
-    sim = ck.table(("simulation",), top.get("simulation", {}), ("start", "stop", "step"))
+    sim = ck.table(("simulation",), top.get("simulation", {}), ("start", "stop", "step", "coupling"))
     for key in ("stop", "step"):
         if key not in sim:
             ck.fail(("simulation", key), "missing; expected a number" + (" > 0" if key == "step" else " > start"))
@@ -201,7 +204,8 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
         + f"[simulation] (stop - start) / step = {n_steps:,} steps"
         + (" (from --set)" if overridden else ""),
     )
-    return SimulationSettings(start=start, stop=stop, step=step)
+    coupling = ck.string(("simulation", "coupling"), sim.get("coupling", SimulationSettings.coupling), choices=COUPLINGS)
+    return SimulationSettings(start=start, stop=stop, step=step, coupling=coupling)
 
 
 def _mapping(ck: _Checker, value: Any, base_dir: Path) -> tuple[Any, str | None]:

@@ -75,11 +75,20 @@ class ScenarioInfo:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """``[simulation]``: start, stop and communication step (s); stop - start is a whole number of steps."""
+    """``[simulation]``: start, stop and communication step (s); stop - start is a whole number of steps.
+
+    ``coupling`` is the order in which the master exchanges values between the
+    controller and the plant (:data:`COUPLINGS`): ``"gauss-seidel"`` (u_k, computed from
+    y_k, drives the plant over [t_k, t_k + h)) or ``"jacobi"`` (libcosim's fixed-step
+    algorithm: every part steps with the inputs it holds, then outputs are exchanged, so
+    the plant holds u_(k-1) over [t_k, t_k + h), u_0 over the first step); see
+    :mod:`cosim.loop.master`.
+    """
 
     stop: float
     step: float
     start: float = 0.0
+    coupling: str = "gauss-seidel"
 
     @property
     def n_steps(self) -> int:
@@ -302,7 +311,12 @@ class Scenario:
         plant = self.plant
         return {
             "scenario": _plain(dataclasses.asdict(self.info)),
-            "simulation": {"start": self.simulation.start, "stop": self.simulation.stop, "step": self.simulation.step},
+            "simulation": {
+                "start": self.simulation.start,
+                "stop": self.simulation.stop,
+                "step": self.simulation.step,
+                "coupling": self.simulation.coupling,
+            },
             "plant": {
                 "fmu": plant.fmu,
                 "fmi": plant.fmi,

@@ -233,7 +233,7 @@ PAPER_S1 = SCENARIOS / "paper-s1.toml"
 def test_misspelt_keys_name_the_closest_ones(tmp_path):
     msg = _error(tmp_path, MINIMAL.replace("step = 0.001", "step = 0.001\nstpo = 3"))
     assert msg.endswith(
-        "[simulation].stpo: unknown key; expected one of: start, stop, step; closest matches: stop, step"
+        "[simulation].stpo: unknown key; expected one of: start, stop, step, coupling; closest matches: stop, step"
     )
     msg = _error(tmp_path, MINIMAL + "[metrics]\ntolerance_ed = 0.1\n")
     assert msg.endswith("; closest matches: tolerance_e_d, tolerance_e_theta")

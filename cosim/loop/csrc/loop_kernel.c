@@ -103,6 +103,28 @@ int32_t cosim_run_block(const cosim_plant *plant, const cosim_controller *contro
         }
         double r = signals->r_values[k];
         double u = controller->step(controller->par, controller->state, e, r, controller->sig);
+        const double *sig_row = controller->sig;
+        if (controller->hold) {
+            /* jacobi (cosim/loop/coupling.py): this row goes on with what the controller gave at
+             * t_(k-1), kept in pending since; at k = 0 with its own values */
+            int32_t n = controller->n_signals;
+            double *pending = controller->held;
+            double *now = controller->held + 1 + n;
+            if (k == 0) {
+                pending[0] = u;
+                for (int32_t j = 0; j < n; j++) {
+                    pending[1 + j] = controller->sig[j];
+                }
+            }
+            now[0] = pending[0];
+            pending[0] = u;
+            for (int32_t j = 0; j < n; j++) {
+                now[1 + j] = pending[1 + j];
+                pending[1 + j] = controller->sig[j];
+            }
+            u = now[0];
+            sig_row = now + 1;
+        }
         double xi = g[0] * u + signals->fault_terms[k] + g[1] * e[0] + g[2] * e[1] + g[3] * e[2] + g[4] * e[3];
         double f_dist;
         double tau_dist;
@@ -134,7 +156,7 @@ int32_t cosim_run_block(const cosim_plant *plant, const cosim_controller *contro
         row[18] = tau_dist;
         for (int32_t j = 0; j < controller->n_columns; j++) {
             int32_t signal = controller->column_signals[j];
-            row[COSIM_BASE_COLUMNS + j] = signal >= 0 ? controller->sig[signal] : NAN;
+            row[COSIM_BASE_COLUMNS + j] = signal >= 0 ? sig_row[signal] : NAN;
         }
         block->progress_ints[COSIM_PROGRESS_BEAT] += 1;
         block->progress_ints[COSIM_PROGRESS_STEP] = k;
@@ -194,6 +216,7 @@ int64_t cosim_loop_layout(int64_t record, int64_t i)
     static const size_t controller[] = {
         FIELD(cosim_controller, step),  FIELD(cosim_controller, par),       FIELD(cosim_controller, state),
         FIELD(cosim_controller, sig),   FIELD(cosim_controller, column_signals), FIELD(cosim_controller, n_columns),
+        FIELD(cosim_controller, hold),  FIELD(cosim_controller, n_signals),      FIELD(cosim_controller, held),
     };
     static const size_t signals[] = {
         FIELD(cosim_signals, t0),          FIELD(cosim_signals, h),           FIELD(cosim_signals, n_steps),

@@ -74,6 +74,9 @@ typedef struct cosim_controller {
     double *sig;
     const int32_t *column_signals; /* per controller column: its index in sig, or -1 for NaN */
     int32_t n_columns;             /* controller columns of a row */
+    int32_t hold;                  /* 1: jacobi coupling, the loop goes on with u and sig of t_(k-1) */
+    int32_t n_signals;             /* entries of sig */
+    double *held;                  /* hold: 2 (1 + n_signals): the last step's u, sig; then the row's */
 } cosim_controller;
 
 /* The blocks' values on the run's grid t_k = t0 + k h (made before the loop). */
