@@ -48,6 +48,11 @@ def timing(scenario: Scenario) -> tuple[float, float, float, int]:
     return float(sim.start), float(sim.stop), float(sim.step), int(sim.n_steps)
 
 
+def coupling(scenario: Scenario) -> str:
+    """The scenario's ``[simulation] coupling``."""
+    return str(scenario.simulation.coupling)
+
+
 def controller_table(scenario: Scenario) -> tuple[str, dict[str, Any]]:
     """``(method, options)`` of the scenario's ``[controller]`` table."""
     return scenario.controller.method, dict(scenario.controller.options)

@@ -3,8 +3,10 @@
 The package (a zip, ``.ssp``) holds::
 
     SystemStructure.ssd          the system: two components, their connections, the default experiment
+    README.md                    what the package holds, the coupling it assumes, how to reproduce it
     resources/<plant>.fmu        the plant FMU of the scenario (ours, or the vendor's)
-    resources/Controller.fmu     the scenario's controller and reference model (cosim export-controller)
+    resources/Controller.fmu     the scenario's controller and reference model (cosim export-controller,
+                                 the C form: the target needs nothing but the FMU)
     resources/plant.ssv          the plant's parameter values (the mapping's [parameters] and the
                                  scenario's initial state, in the FMU's own names and units)
     resources/controller.ssv     the controller's parameter h (fixed; it refuses any other value)
@@ -19,16 +21,18 @@ their start values and u reaches the plant unchanged. Exporting a scenario with
 either active prints a warning and writes the note into the system's description.
 
 The default experiment carries the OSP annotation ``osp:FixedStepAlgorithm`` with
-the scenario's step (libcosim reads it) and the start and stop times.
+the scenario's step (libcosim reads it) and the start and stop times, and the
+annotation :data:`COUPLING_ANNOTATION` naming the coupling the package assumes.
 
-Timing in libcosim (its fixed-step algorithm, checked by the tests): libcosim steps
-every FMU over [t_k, t_k + h) and only then transfers the outputs, so u_k, computed
-by the controller from y_k, reaches the plant for [t_(k+1), t_(k+2)): one
-communication step later than in the cosim master, where u_k is applied over
-[t_k, t_k + h). During initialisation libcosim propagates values through the
-controller's direct feedthrough, so the plant starts with u_0 over [t_0, t_1) as well.
-:func:`cosim.export.coupling.libcosim_ordering` reproduces exactly this schedule in
-the cosim master (the tests compare the two to 1e-9).
+Coupling (:mod:`cosim.loop.coupling`): a fixed-step SSP master such as libcosim steps
+every FMU over [t_k, t_k + h) and only then transfers the outputs (Jacobi), so u_k,
+computed by the controller from y_k, reaches the plant for [t_(k+1), t_(k+2)): one
+communication step later than in cosim's default "gauss-seidel" coupling. During
+initialisation libcosim propagates values through the controller's direct
+feedthrough, so the plant starts with u_0 over [t_0, t_1). The package therefore
+assumes ``coupling = "jacobi"``, and says so in its annotation and README.md:
+``cosim run SCENARIO --set simulation.coupling=jacobi`` reproduces libcosim's run of
+it (the tests compare the two to 1e-9).
 
 The scenario's initial state is the start value of the plant's states d, theta, d_dot,
 theta_dot (outputs with initial = "exact"; the plant has no d0.. parameters), bound in
@@ -66,6 +70,11 @@ from cosim.scenario import Scenario
 
 PLANT = "plant"
 CONTROLLER = "controller"
+#: The coupling an SSP package of cosim assumes: the fixed-step (Jacobi) algorithm of SSP masters.
+PACKAGE_COUPLING = "jacobi"
+#: The SSD annotation type that names it (in the DefaultExperiment's annotations).
+COUPLING_ANNOTATION = "org.cartpendulum-cosim.coupling"
+COUPLING_NAMESPACE = "https://cartpendulum-cosim/SSP/coupling"
 _PLANT_CAUSALITY = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "input")}
 
 
@@ -191,23 +200,63 @@ def export_ssp(scenario: Scenario, output: str | Path, *, controller_fmu: str | 
         if plant_res == ctrl_res:
             plant_res = "resources/Plant.fmu"
         name = bridge.scenario_name(scenario)
-        description = f"cosim scenario {name!r}: plant FMU and controller FMU, fixed step {h!r} s"
+        description = (
+            f"cosim scenario {name!r}: plant FMU and controller FMU, fixed step {h!r} s, "
+            f"coupling {PACKAGE_COUPLING!r} (README.md)"
+        )
         if notes:
             description += "; " + "; ".join(notes)
         ssd = _ssd_text(
             system, name=name, description=description, resources=(plant_res, ctrl_res), timing=(t0, t_stop, h)
         )
         plant_types = {n: v.type for n, v in plant_vars.items()}
+        readme = _readme(scenario, name=name, notes=notes, resources=(plant_res, ctrl_res), step=h)
         partial = output.with_name(output.name + ".partial")
         output.parent.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("SystemStructure.ssd", ssd)
+            zf.writestr("README.md", readme)
             zf.write(plant_fmu, plant_res)
             zf.write(ctrl_fmu, ctrl_res)
             zf.writestr("resources/plant.ssv", _ssv("plant", mapping.parameters, plant_types))
             zf.writestr("resources/controller.ssv", _ssv("controller", {"h": h}, {"h": "Real"}))
         partial.replace(output)
     return output
+
+
+def _readme(scenario: Scenario, *, name: str, notes: list[str], resources: tuple[str, str], step: float) -> str:
+    """README.md of the package: its parts, the coupling it assumes and how to reproduce a run."""
+    source = bridge.source(scenario)
+    own = bridge.coupling(scenario)
+    lines = [
+        f"# cosim scenario {name!r} as an SSP 1.0 package",
+        "",
+        f"Exported by cartpendulum-cosim from `{source}`.",
+        "",
+        f"- `{resources[0]}`: the plant FMU; `resources/plant.ssv` its parameter values and initial state",
+        f"- `{resources[1]}`: the controller with its reference model, compiled C; the target needs "
+        "nothing but this FMU; `resources/controller.ssv` its fixed step h",
+        f"- `SystemStructure.ssd`: the connections and a fixed-step experiment with step {step!r} s",
+        "",
+        "## Coupling",
+        "",
+        f"This package assumes the coupling `{PACKAGE_COUPLING}`: a fixed-step master (libcosim's "
+        "fixed-step algorithm) steps every FMU over [t_k, t_k + h) with the inputs it holds, then "
+        "exchanges outputs, so the plant holds u_(k-1) over [t_k, t_k + h) (u_0 over the first step). "
+        "cosim reproduces such a run with",
+        "",
+        f"    cosim run {source} --set simulation.coupling={PACKAGE_COUPLING}",
+        "",
+        f"The scenario's own coupling is `{own}`"
+        + (" (u_k over [t_k, t_k + h)): its `cosim run` differs from this package's run by one step of u." if own != PACKAGE_COUPLING else "."),
+        "",
+        "The plant's initial state is the start value of its state outputs (in `plant.ssv`); a master "
+        "whose SSP loader applies values to parameters and inputs only (libcosim) must set these four "
+        "as initial values itself.",
+    ]
+    if notes:
+        lines += ["", "## Not in this package", "", *[f"- {note}" for note in notes]]
+    return "\n".join(lines) + "\n"
 
 
 def _master_side_notes(scenario: Scenario) -> list[str]:
@@ -302,6 +351,9 @@ def _ssd_text(
         <osp:Algorithm>
           <osp:FixedStepAlgorithm baseStepSize="{h!r}"/>
         </osp:Algorithm>
+      </ssc:Annotation>
+      <ssc:Annotation type="{COUPLING_ANNOTATION}">
+        <cosim:Coupling xmlns:cosim="{COUPLING_NAMESPACE}" scheme="{PACKAGE_COUPLING}" description="every FMU steps over [t_k, t_k + h) with the inputs it holds, then outputs are exchanged; cosim run reproduces it with --set simulation.coupling={PACKAGE_COUPLING}"/>
       </ssc:Annotation>
     </ssd:Annotations>
   </ssd:DefaultExperiment>
