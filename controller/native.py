@@ -145,6 +145,8 @@ def open_library(path: Path) -> NativeLibrary:
         reset.argtypes = [_VOIDP, _VOIDP, _VOIDP, _DOUBLE, _VOIDP]
     cdll.cc_reference_step.restype = None
     cdll.cc_reference_step.argtypes = [_VOIDP, _VOIDP, _DOUBLE, _VOIDP]
+    cdll.cc_reference_trajectory.restype = None
+    cdll.cc_reference_trajectory.argtypes = [_VOIDP, _VOIDP, _DOUBLE, _DOUBLE, ctypes.c_longlong, _VOIDP]
     library = NativeLibrary(Path(path), cdll)
     if library.abi_version() != ABI_VERSION:
         raise NativeLayoutError(
@@ -364,7 +366,9 @@ class NativeReferenceModel:
         par[CL.REFERENCE_P_OMEGA : CL.REFERENCE_P_OMEGA + m] = [float(w) for w in omegas]
         par.flags.writeable = False
         self.par: FloatArray = par
-        self._function = (load() if library is None else library).cdll.cc_reference_step
+        cdll = (load() if library is None else library).cdll
+        self._function = cdll.cc_reference_step
+        self._trajectory = cdll.cc_reference_trajectory
 
     def step(self, zr: Any, t: float) -> FloatArray:
         """Return ``z_r(t_(k+1))`` (4,) from ``z_r(t_k)`` (4,) and ``t = t_k`` (s)."""
@@ -374,9 +378,9 @@ class NativeReferenceModel:
         return out
 
     def trajectory(self, z0: Any, *, t0: float, h: float, n_steps: int) -> FloatArray:
-        """``z_r`` at ``t_k = t0 + k h`` (k = 0..n_steps, k an integer), stepped in C from ``z0``."""
+        """``z_r`` at ``t_k = t0 + k h`` (k = 0..n_steps, k an integer), stepped in C from ``z0``
+        (``cc_reference_trajectory``: the bits of one :meth:`step` per point)."""
+        start = _as_c_array("z0", z0, 4)
         out = np.empty((n_steps + 1, 4))
-        out[0] = _as_c_array("z0", z0, 4)
-        for k in range(n_steps):
-            out[k + 1] = self.step(out[k], t0 + k * h)
+        self._trajectory(self.par.ctypes.data, start.ctypes.data, float(t0), float(h), int(n_steps), out.ctypes.data)
         return out

@@ -79,6 +79,11 @@ CC_API double cc_smc_step(const double *par, double *state, const double *e, dou
 /* zr_next = Phi zr + Gamma w(t), w(t) = [sin(w_i t), cos(w_i t)]_i, 1; t = t_k (s).
  * zr and zr_next (4 each) may be the same array. */
 CC_API void cc_reference_step(const double *par, const double *zr, double t, double *zr_next);
+/* z_r at t_k = t0 + k h, k = 0..n_steps, into out ((n_steps + 1) x 4, row-major) from z0:
+ * cc_reference_step from t_k, exactly as an instance that steps it once per point does
+ * (the controller FMU), so a loop that takes its z_r from here sees the same bits. */
+CC_API void cc_reference_trajectory(const double *par, const double *z0, double t0, double h, long long n_steps,
+                                    double *out);
 
 #ifdef __cplusplus
 }

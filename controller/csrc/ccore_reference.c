@@ -52,3 +52,14 @@ void cc_reference_step(const double *par, const double *zr, double t, double *zr
         zr_next[i] = next[i];
     }
 }
+
+void cc_reference_trajectory(const double *par, const double *z0, double t0, double h, long long n_steps,
+                             double *out)
+{
+    for (int i = 0; i < 4; ++i) {
+        out[i] = z0[i];
+    }
+    for (long long k = 0; k < n_steps; ++k) {
+        cc_reference_step(par, out + 4 * k, t0 + (double)k * h, out + 4 * (k + 1));
+    }
+}

@@ -20,6 +20,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from controller import core_layout
+from controller.native import NativeBuildError, NativeLayoutError, NativeReferenceModel
+
 if TYPE_CHECKING:
     import numpy.typing as npt
 
@@ -231,6 +234,28 @@ class ReferenceModel:
         return out
 
     def _compute_trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
+        """The trajectory from the controller's C core where it takes this model (4 states,
+        at most its number of sinusoids), else :meth:`_blocked_trajectory`.
+
+        The C core steps ``z_(k+1) = Phi z_k + Gamma w(t_k)`` once per point, exactly as
+        the exported controller FMU does on the target; a loop that takes z_r from here
+        hands the controller the errors the FMU will compute, to the bit (the blocked
+        numpy form rounds otherwise, by about 1e-16, which the controller's estimator and
+        integral amplify to 1e-12 in u within seconds).
+        """
+        if self.n == 4 and len(self.signal.terms) <= core_layout.REFERENCE_MAX_TERMS:
+            Phi, Gamma = self._augmented_step(h)
+            omegas = [term.angular_frequency for term in self.signal.terms]
+            try:
+                native = NativeReferenceModel(Phi, Gamma, omegas)
+            except (NativeBuildError, NativeLayoutError, OSError):
+                pass  # no C core here (no compiler): the numpy form, equal to rounding
+            else:
+                return native.trajectory(self.z0, t0=t0, h=h, n_steps=n_steps)
+        return self._blocked_trajectory(t0=t0, h=h, n_steps=n_steps)
+
+    def _blocked_trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
+        """The trajectory in numpy, a block of 64 steps per matrix product (no C needed)."""
         Phi, Gamma = self._augmented_step(h)
         n = self.n
         times = step_times(t0, h, n_steps)

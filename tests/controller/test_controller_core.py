@@ -283,8 +283,10 @@ def test_linear_closed_loop_agrees_over_20000_steps(plant, zoh, z_ref):
 
 
 def test_reference_model_step_follows_the_python_trajectory(plant):
-    """cc_reference_step over 20 000 steps against ReferenceModel.trajectory (the augmented exact
-    discretisation), with phases, an offset and a zero frequency in r, from z0 != 0 at T0 != 0."""
+    """cc_reference_step over 20 000 steps against the numpy trajectory of ReferenceModel (the
+    augmented exact discretisation, in blocks), with phases, an offset and a zero frequency in r,
+    from z0 != 0 at T0 != 0; and ReferenceModel.trajectory, which the loops use, is the C step
+    taken once per point to the bit (what the exported controller FMU computes on a target)."""
     A, B = plant
     signal = SinusoidSum(
         terms=(
@@ -296,11 +298,15 @@ def test_reference_model_step_follows_the_python_trajectory(plant):
     )
     z0 = np.array([0.01, -0.02, 0.03, 0.04])
     model = ReferenceModel(A, B, signal, z0=z0)
-    expected = model.trajectory(t0=T0, h=H_STEP, n_steps=N_LONG)
+    expected = model._blocked_trajectory(t0=T0, h=H_STEP, n_steps=N_LONG)  # numpy, no C
     Phi, Gamma = model._augmented_step(H_STEP)  # the discretisation the Python model uses
     stepper = native.NativeReferenceModel(Phi, Gamma, [term.angular_frequency for term in signal.terms])
     got = stepper.trajectory(z0, t0=T0, h=H_STEP, n_steps=N_LONG)
     assert_agree(got, expected, "z_r")
+    one_by_one = [z0]
+    for k in range(N_LONG):
+        one_by_one.append(stepper.step(one_by_one[-1], T0 + k * H_STEP))
+    assert np.array_equal(model.trajectory(t0=T0, h=H_STEP, n_steps=N_LONG), np.array(one_by_one))
     assert np.max(np.abs(expected)) > 0.05  # a real trajectory
     # one step by hand: Phi z + Gamma w(t)
     t = T0 + 17 * H_STEP

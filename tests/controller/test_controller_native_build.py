@@ -243,6 +243,7 @@ def test_the_library_exports_only_its_interface(library):
         "cc_sign",
         "cc_sym4_min_eigenvalue",
         "cc_reference_step",
+        "cc_reference_trajectory",
         *(f"cc_{kind}_{what}" for kind in ("proposed", "linear", "smc") for what in ("reset", "step")),
     }
     assert defined == expected
