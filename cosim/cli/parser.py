@@ -218,9 +218,7 @@ def _register_exports(subparsers: _Subparsers) -> None:
     controller.add_argument(
         "--form", choices=("c", "python"), default="c", help="c (default): compiled C; python: pythonfmu"
     )
-    controller.add_argument(
-        "--fmi", type=int, choices=(2, 3), default=2, help="FMI version of the C form (default 2)"
-    )
+    controller.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of the C form (default 2)")
     _add_override_arguments(controller)
     controller.set_defaults(handler="cosim.cli.commands:export_controller")
 

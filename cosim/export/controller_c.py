@@ -189,7 +189,9 @@ def c_form(controller: Any, *, reference: Any, t0: float, h: float, t_stop: floa
     Phi, Gamma = reference._augmented_step(h)
     terms = reference.signal.terms
     if len(terms) > CL.REFERENCE_MAX_TERMS:
-        raise CFmuError(f"[reference]: {len(terms)} terms; the C reference model takes at most {CL.REFERENCE_MAX_TERMS}")
+        raise CFmuError(
+            f"[reference]: {len(terms)} terms; the C reference model takes at most {CL.REFERENCE_MAX_TERMS}"
+        )
     ref = np.zeros(CL.REFERENCE_PAR_SIZE)
     ref[CL.REFERENCE_P_N_TERMS] = len(terms)
     ref[CL.REFERENCE_P_PHI : CL.REFERENCE_P_PHI + 16] = np.asarray(Phi, dtype=float).reshape(16)
@@ -212,7 +214,7 @@ def c_form(controller: Any, *, reference: Any, t0: float, h: float, t_stop: floa
         state_size=int(state_size),
         sig_size=int(sig_size),
         signal_names=names,
-        signal_info={n: tuple(info.get(n, ("", n))) for n in names},  # type: ignore[misc]  # (unit, text) pairs
+        signal_info={n: (str(info.get(n, ("", n))[0]), str(info.get(n, ("", n))[1])) for n in names},
         reference_par=tuple(ref.tolist()),
         r_sin=r_sin,
         r_cos=r_cos,

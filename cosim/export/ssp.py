@@ -248,7 +248,11 @@ def _readme(scenario: Scenario, *, name: str, notes: list[str], resources: tuple
         f"    cosim run {source} --set simulation.coupling={PACKAGE_COUPLING}",
         "",
         f"The scenario's own coupling is `{own}`"
-        + (" (u_k over [t_k, t_k + h)): its `cosim run` differs from this package's run by one step of u." if own != PACKAGE_COUPLING else "."),
+        + (
+            " (u_k over [t_k, t_k + h)): its `cosim run` differs from this package's run by one step of u."
+            if own != PACKAGE_COUPLING
+            else "."
+        ),
         "",
         "The plant's initial state is the start value of its state outputs (in `plant.ssv`); a master "
         "whose SSP loader applies values to parameters and inputs only (libcosim) must set these four "

@@ -204,7 +204,9 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
         + f"[simulation] (stop - start) / step = {n_steps:,} steps"
         + (" (from --set)" if overridden else ""),
     )
-    coupling = ck.string(("simulation", "coupling"), sim.get("coupling", SimulationSettings.coupling), choices=COUPLINGS)
+    coupling = ck.string(
+        ("simulation", "coupling"), sim.get("coupling", SimulationSettings.coupling), choices=COUPLINGS
+    )
     return SimulationSettings(start=start, stop=stop, step=step, coupling=coupling)
 
 

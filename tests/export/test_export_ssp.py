@@ -69,7 +69,9 @@ def _agreement(libcosim: dict, ours: pd.DataFrame) -> tuple[float, float]:
     u the plant stepped with over [t_j, t_(j+1)) (a row of ours holds the u applied from t_j)."""
     y_ours = ours[list(Y)].to_numpy()[1 : N + 1]
     u_ours = ours["u"].to_numpy()[:N]
-    return float(np.max(np.abs(np.array(libcosim["y"]) - y_ours))), float(np.max(np.abs(np.array(libcosim["u"]) - u_ours)))
+    return float(np.max(np.abs(np.array(libcosim["y"]) - y_ours))), float(
+        np.max(np.abs(np.array(libcosim["u"]) - u_ours))
+    )
 
 
 def test_package_layout(ssp):

@@ -45,7 +45,6 @@ def test_an_unknown_coupling_names_the_file_key_value_and_choices(tmp_path):
     assert message == f'{path}: [simulation].coupling = "seidel": expected one of "gauss-seidel", "jacobi"'
 
 
-
 def test_cosim_run_refuses_it_with_exit_code_2_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(["run", str(_file(tmp_path)), "-o", str(out), "--set", 'simulation.coupling="jacobi!"'])
