@@ -108,6 +108,9 @@ def test_the_wheel_carries_the_data_packages_and_py_typed(installed):
     expected |= {f"cosim/scenarios/{path.name}" for path in (ROOT / "scenarios").glob("*.toml")}
     # the controller's C core, compiled on first use where the wheel is installed
     expected |= {f"controller/csrc/{path.name}" for path in (ROOT / "controller" / "csrc").iterdir()}
+    # the controller FMU's FMI layer and CMake project, compiled by cosim export-controller
+    cfmu = ROOT / "cosim" / "export" / "cfmu"
+    expected |= {f"cosim/export/cfmu/{path.relative_to(cfmu)}" for path in cfmu.rglob("*") if path.is_file()}
     assert expected <= names, sorted(expected - names)
     assert wheel.name.startswith(f"cartpendulum_cosim-{__version__}-")
 

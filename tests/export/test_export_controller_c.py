@@ -272,3 +272,30 @@ def test_rebuilt_from_its_own_sources_it_gives_the_same_u_bit_for_bit(exported, 
 def test_the_same_scenario_exported_twice_gives_the_same_bytes(exported, tmp_path):
     again = _export(SCENARIOS / "paper-s1.toml", tmp_path / "Again.fmu")
     assert again.read_bytes() == exported[2].read_bytes()
+
+
+def test_without_cmake_the_export_says_so_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from cosim.export import controller_c
+
+    monkeypatch.setattr(controller_c.shutil, "which", lambda name: None)
+    out = tmp_path / "C.fmu"
+    args = ["export-controller", str(SCENARIOS / "paper-s1.toml"), "-o", str(out)]
+    assert main([*args, *[a for o in SHORT for a in ("--set", o)]]) == 2
+    assert "CMake (cmake >= 3.16) is not on PATH" in capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_a_controller_that_exists_only_in_python_is_pointed_to_the_python_form():
+    from cosim.export.controller_c import CFmuError, c_form
+
+    class OnlyPython:
+        signal_names = ("u_n",)
+
+    with pytest.raises(CFmuError, match="has no C form here.*use --form python"):
+        c_form(OnlyPython(), reference=None, t0=0.0, h=0.001, t_stop=1.0, method="custom", scenario="x")
+
+
+def test_fmi_3_is_c_only(tmp_path, capsys):
+    args = ["export-controller", str(SCENARIOS / "paper-s1.toml"), "-o", str(tmp_path / "C.fmu")]
+    assert main([*args, "--form", "python", "--fmi", "3"]) == 2
+    assert "--fmi 3" in capsys.readouterr().err
