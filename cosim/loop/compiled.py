@@ -98,6 +98,7 @@ class LoopRun(Protocol):
     n_steps: int
     columns: tuple[str, ...]
     controller_columns: tuple[str, ...]
+    coupling: str
 
 
 def ensure_kernels_built() -> None:
