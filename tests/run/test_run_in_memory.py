@@ -121,10 +121,12 @@ def test_run_in_memory_gives_the_rows_summary_and_metadata_and_writes_nothing(
     assert record.metadata["scenario"]["controller"] == {"method": "open-loop", "u": U}
     assert record.metadata["files"] == [] and "in memory" in record.metadata["notes"]["timeseries"]
     assert record.metadata["fmu"]["file_name"] == faulty_fmu_path.name
-    # nothing on disk: no folder, no file; the one temporary folder made is the FMU's extraction
-    # (kept for the process's next instance of that FMU: cosim.fmi.extraction, shared=True)
+    # nothing on disk: no folder, no file; the one temporary folder left is the FMU's extraction
+    # (kept for the process's next instance of that FMU: cosim.fmi.extraction, shared=True); the
+    # mapping check's probe of this Co-Simulation-only FMU makes scratch folders and removes them
     assert list(work.iterdir()) == []
-    assert [p.name for p in private_tmp.iterdir()] == made and [n.startswith("cosim-fmu-") for n in made] == [True]
+    left = [p.name for p in private_tmp.iterdir()]
+    assert len(left) == 1 and left[0].startswith("cosim-fmu-") and left[0] in made
 
 
 def test_run_with_a_folder_writes_it_and_gives_the_same_record(faulty_scenario, faulty_fmu_path, tmp_path):
