@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test lint results fmu bytecode kernels dist clean chromium
+.PHONY: run test test-pythons lint results fmu bytecode kernels dist clean chromium
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -57,7 +57,12 @@ lint: $(INSTALLED)
 TEST_WORKERS ?= 2
 
 test: kernels chromium lint
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m "not other_pythons"
+
+# The wheel under Python 3.12 and 3.13 (pyenv's), each in a fresh venv with every
+# dependency from the registry: minutes per Python, so apart from `make test`.
+test-pythons: $(INSTALLED)
+	$(BIN)/python -m pytest -m other_pythons tests/e2e/test_wheel.py
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)

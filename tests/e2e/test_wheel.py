@@ -194,6 +194,7 @@ def test_the_quickstart_notebook_runs_from_the_wheel_in_a_jupyter_kernel(install
 PYTHONS = {version: Path(f"/root/.pyenv/versions/{version}/bin/python3") for version in ("3.12.1", "3.13.0")}
 
 
+@pytest.mark.other_pythons
 @pytest.mark.parametrize("version", sorted(PYTHONS))
 def test_the_wheel_installs_and_runs_a_short_scenario_under_another_python(installed, tmp_path, version):
     """A fresh venv of Python 3.12 / 3.13, the wheel installed with its dependencies from the
