@@ -21,8 +21,10 @@ Designs, and what a longer campaign keeps
 ``grid``
     The product of the parameters' lists, the first parameter varying slowest.
 
-``seed()`` parameters are drawn from the sample's own ``SeedSequence(seed,
-spawn_key=(i,))`` after its design point (a separate spawned child for each such key).
+``seed()`` parameters come from the sample's own streams, apart from its design point:
+the j-th ``seed()`` key of sample i is the first 32-bit word of
+``SeedSequence(seed, spawn_key=(i, 1, j))``, so every sample (and every such key of it)
+gets its own random-stream seed, determined by (seed, i, j) alone.
 """
 
 from __future__ import annotations

@@ -53,6 +53,27 @@ def test_random_sample_i_is_numpy_seedsequence_spawn_key_i():
         assert sample.values == {"a.x": 2 + 2 * u[0], "a.y": u[1]}
 
 
+@pytest.mark.parametrize("design", ["random", "lhs", "sobol", "grid"])
+def test_every_sample_gets_its_own_seed_from_seed_and_index(design):
+    """A ``seed()`` key is a random-stream seed per sample: the j-th such key of sample i is
+    the first 32-bit word of numpy's ``SeedSequence(seed, spawn_key=(i, 1, j))``. Two keys
+    of one sample, and one key over the samples, all differ (8 to 32 draws from 2^32 values:
+    a repeat has odds below 1e-6)."""
+    params = ["a.x=[0.5, 1.5]", "disturbance.seed=seed()", "a.y=[1, 2, 3, 4]", "hardware.sensors.seed=seed()"]
+    samples = make_samples(spec_of(params, design=design, samples=8, seed=2025))
+    assert len(samples) >= 8
+    for sample in samples:
+        words = [
+            int(np.random.SeedSequence(2025, spawn_key=(sample.index, 1, j)).generate_state(1, np.uint32)[0])
+            for j in (0, 1)
+        ]
+        assert [sample.values["disturbance.seed"], sample.values["hardware.sensors.seed"]] == words
+        assert all(isinstance(w, int) and 0 <= w < 2**32 for w in words)
+    seeds = [s.values["disturbance.seed"] for s in samples]
+    assert len(set(seeds)) == len(samples)
+    assert all(s.values["disturbance.seed"] != s.values["hardware.sensors.seed"] for s in samples)
+
+
 def test_distributions_map_the_unit_interval_as_documented():
     assert parse_distribution("uniform(1, 3)", key="k").value(0.25) == 1.5
     normal = parse_distribution("normal(2, 0.5)", key="k")
