@@ -167,6 +167,41 @@ def test_lmi_errors_name_the_cause(paper_plant):
         lmi_design(A, B[:3])
 
 
+def test_an_optimal_answer_that_misses_the_decay_rate_is_refused(paper_plant, monkeypatch):
+    """The solver's word "optimal" is not taken for the decay rate: the poles of A + B H are checked.
+
+    SCS (first-order, tolerance about 1e-4) on the paper plant at alpha_d = 2 1/s ends
+    "optimal" with a gain whose slowest pole lies right of -2 (max Re = -1.9...): it
+    must be refused, or else (another SCS release) meet the rate. Then a solver made
+    inexact on purpose: CLARABEL's optimum with K halved, still reported "optimal",
+    which for alpha_d = 1 gives H/2: the scalar plant a = 1, b = 2 (closed form of
+    test_lmi_scalar_closed_form with q_min = 1: H = -(1e-3/2 + 1 + 1) / 2 = -1.00025,
+    pole 1 + 2 H = -1.0005) gets H = -0.500125, pole 1 + 2 H = -0.00025 > -1.
+    """
+    A, B = paper_plant
+    try:
+        design = lmi_design(A, B, alpha_d=2.0, solver="SCS")
+    except DesignError as exc:
+        assert "misses the decay rate" in str(exc) and ">= -alpha_d = -2.0" in str(exc)
+    else:
+        assert np.max(design.poles.real) < -2.0
+
+    import cvxpy as cp
+
+    solve = cp.Problem.solve
+
+    def solve_then_halve_K(problem, *args, **kwargs):
+        value = solve(problem, *args, **kwargs)
+        (K,) = (v for v in problem.variables() if v.shape == (1, 1) and not v.attributes["symmetric"])
+        K.value = 0.5 * K.value
+        return value
+
+    assert lmi_design([[1.0]], [2.0], alpha_d=1.0, margin=1e-3).H[0] == pytest.approx(-1.00025, rel=1e-6)
+    monkeypatch.setattr(cp.Problem, "solve", solve_then_halve_K)
+    with pytest.raises(DesignError, match=r"misses the decay rate: max Re\(pole\) = -0.00025\d* >= -alpha_d = -1.0"):
+        lmi_design([[1.0]], [2.0], alpha_d=1.0, margin=1e-3)
+
+
 def test_lqr_scalar_closed_form_and_riccati(paper_plant):
     # scalar ARE 2 a X - b^2 X^2 / r + q = 0  ->  closed-loop pole -sqrt(a^2 + b^2 q / r)
     a, b, q, r = 1.0, 2.0, 3.0, 0.5
