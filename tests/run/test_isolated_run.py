@@ -1,5 +1,6 @@
 """Isolated runs of our FMU: identical results to the in-process run, a crash midway keeps its rows."""
 
+import contextlib
 import json
 import os
 import signal
@@ -60,6 +61,11 @@ def test_a_crash_in_doStep_keeps_the_rows_up_to_the_last_block_and_the_complete_
     assert summary["status"] == "crashed" and summary["rows"] == 1000
     e_d = rows["e_d"].to_numpy()
     assert summary["rmse_e_d"] == pytest.approx(np.sqrt(np.mean(e_d**2)), rel=1e-12)
+    # every kept row's input was applied, the last one's too (held for one more h = 1 ms)
+    u = rows["u"].to_numpy()
+    assert summary["u_max"] == np.max(np.abs(u))
+    assert summary["u_effort"] == pytest.approx(np.sum(u**2) * 0.001, rel=1e-9)
+    assert summary["chattering"] == pytest.approx(np.mean(np.abs(np.diff(u))) / 0.001, rel=1e-9)
     assert (out / "previous" / "timeseries.csv").read_bytes() == complete
     assert json.loads((out / "previous" / "metadata.json").read_text())["status"] == "completed"
     assert not any(p.name.startswith(".") for p in out.iterdir())
@@ -148,28 +154,46 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@contextlib.contextmanager
+def _sigint_default_in_children():
+    """Children started in the block turn SIGINT into KeyboardInterrupt, as from a terminal.
+
+    A pytest started with SIGINT ignored (a background job of a non-interactive shell,
+    ``make test &``) would pass that on: an ignored signal stays ignored across exec, and
+    Python then installs no KeyboardInterrupt handler. A handled one is reset to its
+    default by exec, so the child's Python installs its own.
+    """
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        if previous is not None:  # None: a handler not set from Python, left as it is
+            signal.signal(signal.SIGINT, previous)
+
+
 def _start_long_run(out, env=None):
     """`cosim run` of a 30 s scenario, returned once its child streams rows into the staging folder."""
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "cosim.cli.parser",
-            "run",
-            PAPER_S1,
-            "-o",
-            str(out),
-            "-q",
-            "--set",
-            "simulation.stop=30",
-            "--set",
-            "output.figures=false",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    with _sigint_default_in_children():
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "cosim.cli.parser",
+                "run",
+                PAPER_S1,
+                "-o",
+                str(out),
+                "-q",
+                "--set",
+                "simulation.stop=30",
+                "--set",
+                "output.figures=false",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline:
         staging = list(out.glob(".partial-*/timeseries.csv")) if out.exists() else []
@@ -215,6 +239,69 @@ def test_kill_9_of_the_cli_ends_the_child_and_leaves_readable_rows_marked_runnin
     rows = pd.read_csv(staging / "timeseries.csv")
     assert len(rows) >= 1000 and len(rows) % 1000 == 0  # whole blocks of 1 s
     assert not (out / "metadata.json").exists()  # nothing claims the folder holds a result
+
+
+def _abandoned_staging(out, pid, rows_text):
+    """A staging folder as a child that died midway leaves it: metadata.json "running", streamed rows."""
+    staging = out / f".partial-{pid}-{time.time_ns():x}"
+    staging.mkdir(parents=True)
+    scenario = {
+        "scenario": {"name": "hand"},
+        "metrics": {"tolerance_e_d": 0.02, "tolerance_e_theta": 0.02, "steady_start": 1.0},
+    }
+    (staging / "metadata.json").write_text(json.dumps({"status": "running", "scenario": scenario, "notes": {}}))
+    (staging / "timeseries.csv").write_text(rows_text)
+    return staging
+
+
+@pytest.mark.parametrize("kind, status", [("crash", "crashed"), ("hang", "hung"), ("timeout", "timed out")])
+def test_the_metrics_of_a_dead_childs_rows_count_every_row_as_applied(tmp_path, kind, status):
+    """A run that died midway applied the input of each row it recorded, the last one included
+    (cosim.metrics: "the last row is treated like any other"), unlike a completed run's final row.
+
+    Rows (h = 0.5 s) t = 0, 0.5, 1.0, 1.5 with u = 1, -2, 3, 10 N, e_d = 0.3, 0, 0, 0.4 m,
+    e_theta = 0.1, 0.1, 0.01, 0.01 rad, and a torn fifth line (cut, not counted):
+
+    - u_max = 10 N (3 N if the last row were dropped);
+    - u_effort = (1 + 4 + 9 + 100) * 0.5 = 57 N^2 s, the last step reusing h (7 if dropped);
+    - chattering = (3 + 5 + 7) / 0.5 / 3 = 10 N/s (8 if dropped);
+    - rmse_e_d = sqrt((0.09 + 0.16) / 4) = 0.25 m; rmse_ss_e_d (t >= 1 s) = sqrt(0.16 / 2);
+    - t_c: |e_d| = 0.4 > 0.02 at the last row: not converged.
+    """
+    from cosim.run.isolated import finish_abandoned_run
+    from cosim.runner import JobFailure
+
+    out = tmp_path / "out"
+    rows = "time,e_d,e_theta,u\n0.0,0.3,0.1,1.0\n0.5,0.0,0.1,-2.0\n1.0,0.0,0.01,3.0\n1.5,0.4,0.01,10.0\n2.0,0.1,0"
+    _abandoned_staging(out, 4242, rows)
+    failure = JobFailure(kind=kind, message=kind, stage="simulation", last_step=4, last_time=2.0, pid=4242)
+    assert finish_abandoned_run(out, failure) == out
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["status"], summary["rows"], summary["scenario"]) == (status, 4, "hand")
+    assert summary["u_max"] == 10.0
+    assert summary["u_effort"] == pytest.approx(57.0, rel=1e-15)
+    assert summary["chattering"] == pytest.approx(10.0, rel=1e-15)
+    assert summary["rmse_e_d"] == pytest.approx(0.25, rel=1e-15)
+    assert summary["rmse_ss_e_d"] == pytest.approx(np.sqrt(0.08), rel=1e-15)
+    assert summary["max_overshoot_e_theta"] == 0.1 and summary["t_c"] is None
+    assert summary["units"]["u_effort"] == "N2.s" and summary["metric_options"]["steady_start"] == 1.0
+    meta = json.loads((out / "metadata.json").read_text())
+    assert (meta["status"], meta["rows"], meta["failure"]["error_type"]) == (status, 4, kind)
+    assert meta["column_order"] == ["time", "e_d", "e_theta", "u"] and "running" not in meta["notes"]
+    assert meta["files"] == ["metadata.json", "summary.json", "timeseries.csv"]
+    assert (out / "timeseries.csv").read_text() == rows.rsplit("\n", 1)[0] + "\n"
+    assert not any(p.name.startswith(".") for p in out.iterdir())
+
+
+def test_a_child_that_died_before_its_first_step_leaves_no_folder(tmp_path):
+    from cosim.run.isolated import finish_abandoned_run
+    from cosim.runner import JobFailure
+
+    out = tmp_path / "out"
+    _abandoned_staging(out, 4243, "time,e_d,e_theta,u\n")
+    failure = JobFailure(kind="crash", message="crash", stage="initialisation", pid=4243)
+    assert finish_abandoned_run(out, failure) is None
+    assert list(out.iterdir()) == []
 
 
 def test_a_stall_timeout_shorter_than_the_childs_start_says_so_and_leaves_no_folder(tmp_path, fmu2_path):
