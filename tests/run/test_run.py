@@ -40,6 +40,18 @@ def _factories(fail_at_step=None, plants=None):
     }
 
 
+def test_a_run_whose_span_divides_only_to_rounding_ends_at_stop(tmp_path):
+    """stop = 0.7 s, step = 0.1 s: (stop - start) / step = 6.999999999999999 in float64, so
+    7 steps, rows t_k = k * 0.1 for k = 0 .. 7, the last at 7 * 0.1 = 0.7000000000000001 s."""
+    scenario = validate_scenario({**RAW, "simulation": {"start": 0.0, "stop": 0.7, "step": 0.1}})
+    result = run_scenario(scenario, tmp_path, progress=False, **_factories())
+    times = pd.read_csv(tmp_path / "timeseries.csv")["time"].to_numpy()
+    assert times.tolist() == [k * 0.1 for k in range(8)] and times[-1] == pytest.approx(0.7, abs=1e-15)
+    assert result.result["time"].tolist() == times.tolist()
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert (meta["status"], meta["rows"]) == ("completed", 8)
+
+
 def test_completed_run_files_and_metrics_recomputed_from_csv(tmp_path):
     scenario = validate_scenario({**RAW, "output": {"figures": True}})
     plants = []

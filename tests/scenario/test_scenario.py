@@ -154,6 +154,19 @@ def test_step_must_divide_the_interval(tmp_path):
     assert "[simulation].step = 0.3: (stop - start) / step" in msg and "whole number of steps" in msg
 
 
+@pytest.mark.parametrize(
+    "start, stop, step, steps",
+    # (stop - start) / step in float64: 6.999999999999999, 2.9999999999999996, 1.9999999999999998,
+    # 22.999999999999996, 2.9999999999999996: the nearest integer is the number of steps, not the truncation
+    [(0.0, 0.7, 0.1, 7), (0.0, 0.3, 0.1, 3), (0.1, 0.3, 0.1, 2), (0.0, 2.3, 0.1, 23), (0.0, 0.6, 0.2, 3)],
+)
+def test_a_span_that_divides_only_to_rounding_has_its_whole_number_of_steps(tmp_path, start, stop, step, steps):
+    text = MINIMAL.replace("stop = 1.0\nstep = 0.001", f"start = {start}\nstop = {stop}\nstep = {step}")
+    sim = load_scenario(_write(tmp_path, text)).simulation
+    assert (sim.start, sim.stop, sim.step) == (start, stop, step)
+    assert sim.n_steps == steps and isinstance(sim.n_steps, int)
+
+
 def test_disturbance_needs_mass_matrix_without_parameters(tmp_path):
     text = MINIMAL + (
         '[design]\nsource = "matrices"\nA = [[0,0,1,0],[0,0,0,1],[0,1,-2,0],[0,-29,6,0]]\n'
