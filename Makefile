@@ -56,8 +56,9 @@ lint: $(INSTALLED)
 # A module's tests stay on one worker (--dist loadfile): its module fixtures are made once.
 TEST_WORKERS ?= 2
 
+# COSIM_REQUIRE_BROWSER: the browser tests fail, not skip, without the Chromium installed above.
 test: kernels chromium lint
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
+	COSIM_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)

@@ -114,7 +114,7 @@ def test_inspect_lists_a_different_fmu_with_declared_type_units(thermal_fmu, cap
 def test_inspect_of_a_non_fmu_file_fails_clearly(tmp_path, capsys):
     not_an_fmu = tmp_path / "notes.fmu"
     not_an_fmu.write_text("just text")
-    assert main(["inspect", str(not_an_fmu)]) != 0
+    assert main(["inspect", str(not_an_fmu)]) == 2  # bad input: an FmuError
     error = capsys.readouterr().err
     assert str(not_an_fmu) in error and "is not a zip archive" in error
 
@@ -123,7 +123,7 @@ def test_inspect_of_a_zip_without_model_description_fails_clearly(tmp_path, caps
     archive_path = tmp_path / "empty.fmu"
     with zipfile.ZipFile(archive_path, "w") as archive:
         archive.writestr("readme.txt", "hello")
-    assert main(["inspect", str(archive_path)]) != 0
+    assert main(["inspect", str(archive_path)]) == 2  # bad input: an FmuError
     error = capsys.readouterr().err
     assert str(archive_path) in error and "has no modelDescription.xml" in error
 
@@ -132,14 +132,14 @@ def test_inspect_of_a_broken_model_description_fails_clearly(tmp_path, capsys):
     archive_path = tmp_path / "broken.fmu"
     with zipfile.ZipFile(archive_path, "w") as archive:
         archive.writestr("modelDescription.xml", "<fmiModelDescription fmiVersion='2.0'")
-    assert main(["inspect", str(archive_path)]) != 0
+    assert main(["inspect", str(archive_path)]) == 2  # bad input: an FmuError
     error = capsys.readouterr().err
     assert str(archive_path) in error and "modelDescription.xml is not well-formed XML" in error
 
 
 def test_inspect_of_a_missing_file_fails_clearly(tmp_path, capsys):
     missing = tmp_path / "nowhere.fmu"
-    assert main(["inspect", str(missing)]) != 0
+    assert main(["inspect", str(missing)]) == 2  # bad input: an FmuError
     assert f"FMU file {missing} does not exist" in capsys.readouterr().err
 
 
@@ -147,14 +147,14 @@ def test_inspect_refuses_fmi1_and_unsafe_archives_like_the_runner(tmp_path, caps
     fmi1 = tmp_path / "old.fmu"
     with zipfile.ZipFile(fmi1, "w") as archive:
         archive.writestr("modelDescription.xml", THERMAL_FMI2.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'))
-    assert main(["inspect", str(fmi1)]) != 0
+    assert main(["inspect", str(fmi1)]) == 2  # bad input: an FmuError
     assert f"FMU file {fmi1}: FMI version 1.0 (FMI 1.0) is not supported" in capsys.readouterr().err
 
     escaping = tmp_path / "escaping.fmu"
     with zipfile.ZipFile(escaping, "w") as archive:
         archive.writestr("modelDescription.xml", THERMAL_FMI2)
         archive.writestr("../outside.txt", "x")
-    assert main(["inspect", str(escaping)]) != 0
+    assert main(["inspect", str(escaping)]) == 2  # bad input: an FmuError
     assert "zip entry '../outside.txt' contains a '..' component" in capsys.readouterr().err
 
 

@@ -173,8 +173,9 @@ def test_cli_run_rejects_a_broken_fmu(tmp_path, capsys):
         ]
     )
     err = capsys.readouterr().err
-    assert code != 0
+    assert code == 2  # bad input (an FmuError): nothing ran
     assert "Broken.fmu" in err and "zip" in err.lower()
+    assert not (tmp_path / "out").exists()
 
 
 def test_cli_run_rejects_an_unknown_mapping_name(tmp_path, capsys, fmu2_path):
@@ -190,7 +191,7 @@ def test_cli_run_rejects_an_unknown_mapping_name(tmp_path, capsys, fmu2_path):
         ]
     )
     err = capsys.readouterr().err
-    assert code != 0
+    assert code == 2  # bad input (a MappingError): nothing ran
     assert "'force'" in err and "u" in err  # names the missing variable and lists a close match
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import psutil
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -104,15 +105,23 @@ def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
     assert (crash["failure_signal"] == "SIGSEGV").all() and (crash["failure_signal_number"] == 11).all()
     assert (crash["failure_stage"] == "simulation").all() and (crash["failure_last_time"] == 0.49).all()
     assert crash["failure_log_tail"].str.contains("SIGSEGV in fmi2DoStep").all()
+    # The stall timeout is cut to --timeout (6 s), and it counts from the last progress, the
+    # timeout from the sample's start: the timeout is always reached first. A "hang" here
+    # would be a watchdog that misclassifies (the stall watchdog: tests/runner/test_runner.py).
     hang = by_mode[3]
-    assert (hang["status"] == "failed").all() and hang["failure_kind"].isin(["timeout", "hang"]).all()
+    assert (hang["status"] == "failed").all() and (hang["failure_kind"] == "timeout").all()
+    assert (hang["failure_stage"] == "simulation").all() and (hang["failure_last_time"] == 0.49).all()
     journal = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    assert sorted(line["failure"]["kind"] for line in journal if line["failure"]) == ["crash"] * 2 + ["timeout"] * 2
     for line in journal:
-        if line["failure"] and line["failure"]["kind"] in ("timeout", "hang"):
+        if line["failure"] and line["failure"]["kind"] == "timeout":
             assert line["timing"]["run_s"] < timeout + 5.0  # the sample's own wall time, killed
     for key in crash["key"]:  # the run folder the parent finished for the dead child
         metadata = json.loads((out / "runs" / key / "metadata.json").read_text())
         assert metadata["status"] == "crashed" and metadata["failure"]["signal"] == "SIGSEGV"
+    for key in hang["key"]:
+        metadata = json.loads((out / "runs" / key / "metadata.json").read_text())
+        assert metadata["status"] == "timed out" and metadata["failure"]["signal"] == "SIGKILL"
 
     before = folder_bytes(out)
     again = cosim(*args, "--retry-failed")
@@ -165,7 +174,6 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
 
 
 def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scenario, tmp_path):
-    psutil = pytest.importorskip("psutil")
     out = tmp_path / "sweep"
     args = [
         "sweep",

@@ -9,6 +9,7 @@ tools/install_chromium.sh). The page's own inline script writes what it saw into
 
 import html
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -33,7 +34,30 @@ FLAGS = [
     "--virtual-time-budget=10000",
 ]
 
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium: run tools/install_chromium.sh (make test does)")
+
+def _browser_required_by() -> str | None:
+    """What makes a missing browser a failure rather than a skip: ``make test`` (which installs
+    Chromium first) sets COSIM_REQUIRE_BROWSER=1, and CI runs with CI=true. A skip there would
+    leave every page unchecked while the run looks green."""
+    if os.environ.get("COSIM_REQUIRE_BROWSER", "") not in ("", "0"):
+        return f"COSIM_REQUIRE_BROWSER={os.environ['COSIM_REQUIRE_BROWSER']}"
+    if os.environ.get("CI") == "true":
+        return "CI=true"
+    return None
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _chromium_on_the_path():
+    """Every test here needs Chromium: without it they fail where it is required, else skip."""
+    if CHROMIUM is None:
+        required_by = _browser_required_by()
+        if required_by:
+            pytest.fail(
+                f"no chromium on the PATH ({required_by}): the report pages cannot be checked; "
+                "tools/install_chromium.sh installs it (make test runs it)",
+                pytrace=False,
+            )
+        pytest.skip("no chromium: run tools/install_chromium.sh (make test does)")
 
 
 def _console_messages(done):
