@@ -73,9 +73,9 @@ def unpaced(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.parametrize("factor", [1.0, 2.0])
 def test_wall_time_follows_the_factor_and_results_are_unchanged(factor, unpaced, tmp_path):
-    span = WallSpan()
+    span, released = WallSpan(), WallSpan()  # rows as they arrive at the pacer, and as it lets them go
     pacer = RealtimePacer(factor=factor)
-    result = run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(span, pacer))
+    result = run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(span, pacer, released))
     wall = span.last - span.first
     summary = json.loads((tmp_path / "summary.json").read_text())
     # Absolute deadlines: no drift. The run lasts 1/factor within 5 %, plus at most the
@@ -83,6 +83,13 @@ def test_wall_time_follows_the_factor_and_results_are_unchanged(factor, unpaced,
     # an overrun, counted, not drift).
     late = summary["realtime_lateness_max_s"]
     assert 0.95 / factor <= wall <= 1.05 / factor + late
+    # Overruns or not: the achieved factor is the simulated span (100 steps of 0.01 s = 1 s)
+    # over the pacer's wall span, from the first row's arrival to the last row's release.
+    # That span is at least 1/factor (the last row is never let go before its deadline) and
+    # at most what the clock reads here before and after the pacer enclose; on time, the two
+    # bounds are microseconds apart.
+    pacer_wall = 1.0 / summary["realtime_factor_achieved"]
+    assert 1.0 / factor * (1 - 1e-9) <= pacer_wall <= released.last - span.first
     if summary["realtime_overruns"] == 0:
         assert summary["realtime_factor_achieved"] == pytest.approx(factor, rel=0.05)
     assert summary["realtime_factor_target"] == factor
