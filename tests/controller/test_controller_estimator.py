@@ -3,7 +3,9 @@
 The filters and the RBF regressor are driven through the controller's C core itself
 (its states read back with ``estimator_state``), the sign functions and the eigenvalue
 solver through the library's exported building blocks, and the full step is compared
-with a numpy transcription of controller.md written here.
+with a numpy transcription of controller.md written here. A transcription shares any
+misreading of the spec with the code it checks, so three steps of the law are also
+checked against values worked out by hand (both cores).
 """
 
 from __future__ import annotations
@@ -260,6 +262,86 @@ def _reference_step(p: ProposedParams, st: dict, e: np.ndarray):
         },
         new,
     )
+
+
+@pytest.mark.parametrize("core", ["c", "python"])
+def test_three_steps_of_the_law_against_hand_computed_values(core):
+    """Three steps of controller.md's law, by hand, on a model chosen for easy arithmetic.
+
+    A = -I, B = [0, 0, 2, 0] (||B||^2 = 4), H = [0, 0, -1, 0] (A + B H = diag(-1, -1, -3, -1)),
+    E = [0, 0, 1, 0], so Phi = E B = 2 and E (A + B H) e = -3 e_3; the default gains
+    a1..a4 = 0.25, 1.7, 6, 5, eps = 1e-4, sg(y) = tanh(10 y / 2), Lambda = 0.6, mu = 6,
+    mu0 = 0.2, rho = 1.2, tau = 0.002, h = 1e-3; k_f = exp(-h/tau) = exp(-0.5),
+    k_r = exp(-rho h) = exp(-0.0012). Discretisation as controller.proposed states it.
+    With Phi = 2 and ||B|| = 2 a misplaced Phi, |s| for |Phi s| or a lost ||B||^2 shows.
+
+    u_s(s) = -0.25 (2 s) - 1.7 (2 s) |2 s| / ((2 s)^2 + 1e-4) - 6 (2 s) |s| - 5 * 2 tanh(5 (2 s)).
+
+    Errors e_0 = 0 (also the reset's e(0)), e_1 = e_2 = v = [0, 0, 0.1, 0].
+
+    RBF: ||0 - c_i||^2 = 0.025 for every centre, phi(0) = exp(-0.025/0.045) = exp(-5/9)
+    each; ||v - c_i||^2 = 0.02 + (0.1 - s1 0.05)^2 + 0.0025 is 0.045 for s1 = -, 0.025
+    for s1 = +: phi(v) = [e^-1, e^-1, e^-5/9, e^-5/9] (centres (-,-), (-,+), (+,-), (+,+)).
+
+    Step 0: s = 0, every term 0, u_0 = 0. After it: I = 0, w = 0 (Gamma = 0, s = 0),
+    e_f = u_f = 0, phi_f = (1 - k_f) phi(0), P = Q = 0 (phi_f was 0).
+
+    Step 1: s = 0.1 - 0 - 0 = 0.1, u_n = H v = -0.1, u_d = 0 (w = 0),
+    u_s(0.1) = -0.05 - 1.7 * 0.04/0.0401 - 0.12 - 10 tanh(1) = -9.4817021581...,
+    u_1 = -0.1 + u_s(0.1). After it: I = h (-3 * 0.1) = -3e-4, w = h 0.6 * 2 phi(v) 0.1
+    = 1.2e-4 phi(v) (Gamma = P w - Q = 0), e_f = (1 - k_f) v, u_f = (1 - k_f) u_1,
+    phi_f = k_f (1 - k_f) phi(0) + (1 - k_f) phi(v),
+    P = (1 - k_r)/rho * 4 (1 - k_f)^2 e^-10/9 J (J all ones),
+    Q = (1 - k_r)/rho (1 - k_f) e^-5/9 (B^T y_f) 1 with y_f = v / tau, B^T y_f = 100.
+
+    Step 2: s = 0.1 + 3e-4 = 0.1003, u_d = -phi(v) . w = -1.2e-4 (2 e^-2 + 2 e^-10/9),
+    u_s(0.1003); Gamma = P w - Q = g 1 with
+    g = (1 - k_r)/rho (1 - k_f) e^-5/9 (4 (1 - k_f) e^-5/9 sum(w) - 100), so
+    ||Gamma|| = 2 |g|; lambda_min(P) = 0 (P has rank one).
+    """
+    e_ = math.e
+    ctrl = ProposedController(
+        ProposedParams(A=-np.eye(4), B=[0, 0, 2, 0], H=[0, 0, -1, 0], E=[0, 0, 1, 0], h=H_STEP), core=core
+    )
+    kf, kr = math.exp(-0.5), math.exp(-0.0012)
+    phi0 = np.full(4, math.exp(-5 / 9))
+    phi_v = np.array([1 / e_, 1 / e_, math.exp(-5 / 9), math.exp(-5 / 9)])
+    v = np.array([0.0, 0.0, 0.1, 0.0])
+
+    def u_s(s):
+        y = 2 * s
+        return -0.25 * y - 1.7 * y * abs(y) / (y * y + 1e-4) - 6 * y * abs(s) - 5 * 2 * math.tanh(5 * y)
+
+    assert u_s(0.1) == pytest.approx(-0.05 - 1.7 * 0.04 / 0.0401 - 0.12 - 10 * math.tanh(1.0), rel=1e-15)
+    assert u_s(0.1) == pytest.approx(-9.4817021581, rel=1e-10)
+    ctrl.reset(np.zeros(4))
+    assert ctrl.step(0.0, np.zeros(4)) == 0.0
+    u1 = ctrl.step(H_STEP, v)
+    sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+    assert (sig["s"], sig["u_n"], sig["u_d"]) == pytest.approx((0.1, -0.1, 0.0), abs=1e-15)
+    assert sig["u_s"] == pytest.approx(u_s(0.1), rel=1e-13)
+    assert u1 == pytest.approx(-0.1 + u_s(0.1), rel=1e-13)
+
+    w = 1.2e-4 * phi_v
+    state = ctrl.estimator_state()
+    np.testing.assert_allclose(state["w_hat"], w, rtol=1e-13, atol=0)
+    np.testing.assert_allclose(state["e_f"], (1 - kf) * v, rtol=1e-13, atol=1e-18)
+    assert state["u_f"] == pytest.approx((1 - kf) * u1, rel=1e-13)
+    np.testing.assert_allclose(state["phi_f"], kf * (1 - kf) * phi0 + (1 - kf) * phi_v, rtol=1e-13)
+    np.testing.assert_allclose(state["P"], (1 - kr) / 1.2 * 4 * (1 - kf) ** 2 * math.exp(-10 / 9), rtol=1e-12)
+    np.testing.assert_allclose(state["Q"], (1 - kr) / 1.2 * (1 - kf) * math.exp(-5 / 9) * 100.0, rtol=1e-12)
+
+    u2 = ctrl.step(2 * H_STEP, v)
+    sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+    u_d = -1.2e-4 * (2 * math.exp(-2) + 2 * math.exp(-10 / 9))
+    assert sig["s"] == pytest.approx(0.1003, rel=1e-13)
+    assert sig["u_d"] == pytest.approx(u_d, rel=1e-13) and sig["xi_hat"] == pytest.approx(-u_d, rel=1e-13)
+    assert sig["u_s"] == pytest.approx(u_s(0.1003), rel=1e-13)
+    assert u2 == pytest.approx(-0.1 + u_d + u_s(0.1003), rel=1e-13)
+    g = (1 - kr) / 1.2 * (1 - kf) * math.exp(-5 / 9) * (4 * (1 - kf) * math.exp(-5 / 9) * w.sum() - 100.0)
+    assert sig["gamma_norm"] == pytest.approx(2 * abs(g), rel=1e-12)
+    assert sig["lambda_min_P"] == pytest.approx(0.0, abs=1e-18)
+    assert [sig[f"w_hat_{i}"] for i in (1, 2, 3, 4)] == pytest.approx(w.tolist(), rel=1e-13)
 
 
 @pytest.mark.parametrize(
