@@ -56,22 +56,47 @@ def test_random_sample_i_is_numpy_seedsequence_spawn_key_i():
 @pytest.mark.parametrize("design", ["random", "lhs", "sobol", "grid"])
 def test_every_sample_gets_its_own_seed_from_seed_and_index(design):
     """A ``seed()`` key is a random-stream seed per sample: the j-th such key of sample i is
-    the first 32-bit word of numpy's ``SeedSequence(seed, spawn_key=(i, 1, j))``. Two keys
-    of one sample, and one key over the samples, all differ (8 to 32 draws from 2^32 values:
-    a repeat has odds below 1e-6)."""
-    params = ["a.x=[0.5, 1.5]", "disturbance.seed=seed()", "a.y=[1, 2, 3, 4]", "hardware.sensors.seed=seed()"]
+    the first 32-bit word of numpy's ``SeedSequence(seed, spawn_key=(i, 1, j))``. The keys
+    of one sample, and one key over the samples, all differ (8 to 32 samples, 3 keys each:
+    at most 96 draws from 2^32 values, a repeat has odds near 1e-6)."""
+    keys = ["disturbance.seed", "hardware.sensors.seed", "plant.parameters.seed"]
+    params = ["a.x=[0.5, 1.5]", f"{keys[0]}=seed()", "a.y=[1, 2, 3, 4]", f"{keys[1]}=seed()", f"{keys[2]}=seed()"]
     samples = make_samples(spec_of(params, design=design, samples=8, seed=2025))
     assert len(samples) >= 8
     for sample in samples:
         words = [
             int(np.random.SeedSequence(2025, spawn_key=(sample.index, 1, j)).generate_state(1, np.uint32)[0])
-            for j in (0, 1)
+            for j in range(3)
         ]
-        assert [sample.values["disturbance.seed"], sample.values["hardware.sensors.seed"]] == words
+        assert [sample.values[key] for key in keys] == words
         assert all(isinstance(w, int) and 0 <= w < 2**32 for w in words)
-    seeds = [s.values["disturbance.seed"] for s in samples]
+        assert len(set(words)) == 3
+    seeds = [s.values[keys[0]] for s in samples]
     assert len(set(seeds)) == len(samples)
-    assert all(s.values["disturbance.seed"] != s.values["hardware.sensors.seed"] for s in samples)
+
+
+@pytest.mark.parametrize("design", ["lhs", "sobol"])
+def test_lhs_and_sobol_points_come_from_scipys_engines_seeded_by_the_campaign_seed(design):
+    """As the sampling docstring says: ``lhs`` is scipy's ``LatinHypercube(d)`` and ``sobol``'s
+    base points are scipy's scrambled ``Sobol(2 d)``, each seeded by
+    ``default_rng(SeedSequence(seed))``; base point j = (A_j, B_j) gives the group
+    A_j, AB_j^1 .. AB_j^d (A_j with coordinate k from B_j), B_j. Another seed, other points.
+    A sample's ``u`` is its design point."""
+    from scipy.stats import qmc
+
+    params = ["a.x=uniform(0, 1)", "a.y=uniform(0, 1)"]
+    points = design_points(spec_of(params, design=design, samples=8, seed=7))
+    if design == "lhs":
+        expected = qmc.LatinHypercube(d=2, seed=np.random.default_rng(np.random.SeedSequence(7))).random(8)
+    else:
+        base = qmc.Sobol(d=4, scramble=True, seed=np.random.default_rng(np.random.SeedSequence(7))).random(8)
+        expected = np.array([row for p in base for row in ([p[0], p[1]], [p[2], p[1]], [p[0], p[3]], [p[2], p[3]])])
+    np.testing.assert_array_equal(points, expected)
+    other = design_points(spec_of(params, design=design, samples=8, seed=8))
+    assert not np.any(np.isclose(points, other, rtol=0, atol=1e-12))
+    assert [s.u for s in make_samples(spec_of(params, design=design, samples=8, seed=7))] == [
+        tuple(row) for row in points.tolist()
+    ]
 
 
 def test_distributions_map_the_unit_interval_as_documented():
