@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test lint results fmu bytecode kernels dist clean chromium
+.PHONY: run test lint results fmu bytecode kernels dist clean chromium mutation
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -60,10 +60,22 @@ TEST_WORKERS ?= 2
 test: kernels chromium lint
 	COSIM_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
+# Mutation testing (docs/mutation.md): mutmut over the metrics, the mapping's conversions,
+# the loop's error and zero-order hold, the sweep's sampling, the isolation's failure records
+# and the design checks, with the fast tests that cover them; not part of `make test`.
+# Budget: MUTATION_BUDGET seconds for mutmut (it stops there and the run fails: results so
+# far are written); MUTATION_JOBS mutants at a time. Writes the score and the survivors
+# into docs/mutation.md; fails on a survivor tools/mutation_accepted.toml does not accept.
+MUTATION_BUDGET ?= 2400
+MUTATION_JOBS ?= 2
+
+mutation: kernels
+	$(BIN)/python tools/mutation.py --budget $(MUTATION_BUDGET) --jobs $(MUTATION_JOBS)
+
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)
 	rm -rf build/lib  # setuptools would package modules that no longer exist
 	$(BIN)/python -m pip wheel --no-deps --no-build-isolation -w dist .
 
 clean:
-	rm -rf build results dist
+	rm -rf build results dist mutants
