@@ -206,8 +206,9 @@ def _cell(text: str) -> str:
     return "`" + text.replace("|", "\\|").replace("`", "'") + "`" if text else "(removed)"
 
 
-def results_markdown(mutants: list[Mutant], accepted: list[dict[str, str]], *, seconds: float, budget: float,
-                     jobs: int, finished: bool) -> tuple[str, list[Mutant]]:
+def results_markdown(
+    mutants: list[Mutant], accepted: list[dict[str, str]], *, seconds: float, budget: float, jobs: int, finished: bool
+) -> tuple[str, list[Mutant]]:
     """The doc's result block, and the survivors that no entry accepts."""
     from importlib.metadata import version
 
@@ -238,8 +239,13 @@ def results_markdown(mutants: list[Mutant], accepted: list[dict[str, str]], *, s
         lines.append(
             f"| `{module}` | {len(group)} | {killed} | {len(surviving)} ({len(ok)}) | {unchecked} | {score:.1%} |"
         )
-        for key, value in (("n", len(group)), ("killed", killed), ("survived", len(surviving)),
-                           ("accepted", len(ok)), ("unchecked", unchecked)):
+        for key, value in (
+            ("n", len(group)),
+            ("killed", killed),
+            ("survived", len(surviving)),
+            ("accepted", len(ok)),
+            ("unchecked", unchecked),
+        ):
             total[key] += value
     score = total["killed"] / total["n"] if total["n"] else 1.0
     lines += [
@@ -307,8 +313,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     write_doc(block)
     killed = sum(m.status in DETECTED for m in mutants)
-    print(f"mutation: {killed} of {len(mutants)} mutants killed ({killed / len(mutants):.1%}) in {seconds:.0f} s; "
-          f"{len(open_survivors)} survivor(s) not accepted; results in {DOC.relative_to(ROOT)}")
+    print(
+        f"mutation: {killed} of {len(mutants)} mutants killed ({killed / len(mutants):.1%}) in {seconds:.0f} s; "
+        f"{len(open_survivors)} survivor(s) not accepted; results in {DOC.relative_to(ROOT)}"
+    )
     for m in open_survivors:
         old, new = m.changed
         print(f"  {m.name} ({m.status}): {old}  ->  {new}")
