@@ -83,6 +83,7 @@ SCOPE: dict[str, tuple[str, ...]] = {
 
 #: What mutmut's exit codes of a mutant's test run mean here (mutmut.stats.status_by_exit_code).
 DETECTED = {"killed", "timeout", "segfault", "caught by type check"}
+SURVIVED = {"survived", "no tests", "suspicious"}
 
 
 def mutant_globs() -> list[str]:
@@ -106,8 +107,9 @@ def function_of(mutant: str) -> str:
     return f"{module}.{mangled[2:]}"
 
 
-def run_mutmut(jobs: int, budget: float) -> tuple[int | None, float]:
-    """Run mutmut over :data:`SCOPE`; (its exit code or None when the budget ran out, seconds taken)."""
+def run_mutmut(jobs: int, budget: float, names: list[str]) -> tuple[int | None, float]:
+    """Run mutmut on the mutants ``names`` (names or globs); (its exit code or None when the
+    budget ran out, seconds taken)."""
     mutmut = Path(sys.executable).with_name("mutmut")
     (ROOT / "mutants").mkdir(exist_ok=True)
     # every process the tests start (isolated runs' children, sweep workers) imports the
@@ -116,7 +118,7 @@ def run_mutmut(jobs: int, budget: float) -> tuple[int | None, float]:
     start = time.monotonic()
     with open(LOG, "w", encoding="utf-8") as log:
         proc = subprocess.Popen(
-            [str(mutmut), "run", "--max-children", str(jobs), *mutant_globs()],
+            [str(mutmut), "run", "--max-children", str(jobs), *names],
             cwd=ROOT,
             env=env,
             stdout=log,
@@ -230,7 +232,7 @@ def results_markdown(
     survivors, open_survivors = [], []
     for module, group in by_module.items():
         killed = sum(m.status in DETECTED for m in group)
-        surviving = [m for m in group if m.status in ("survived", "no tests", "suspicious")]
+        surviving = [m for m in group if m.status in SURVIVED]
         unchecked = len(group) - killed - len(surviving)
         ok = [m for m in surviving if acceptance(m, accepted)]
         survivors += surviving
@@ -293,15 +295,27 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--budget", type=float, default=2400.0, help="seconds for mutmut (default 2400)")
     parser.add_argument("--jobs", type=int, default=2, help="mutants tested at once (default 2)")
-    parser.add_argument("--keep", action="store_true", help="reuse mutants/ (default: a fresh copy)")
+    parser.add_argument(
+        "--keep",
+        action="store_true",
+        help="reuse mutants/ and run only the mutants not killed there (default: a fresh copy, every mutant)",
+    )
+    parser.add_argument(
+        "--survivors", action="store_true", help="with --keep: run only the survivors (not the mutants not checked)"
+    )
     parser.add_argument("--report-only", action="store_true", help="write the doc from mutants/ without running")
     args = parser.parse_args(argv)
     accepted = load_accepted()
     seconds, code = 0.0, 0
     if not args.report_only:
-        if not args.keep:
+        names = mutant_globs()
+        if args.keep:
+            # mutmut runs again every mutant named on its command line, and only those
+            wanted = SURVIVED if args.survivors else SURVIVED | {"not checked", "check was interrupted by user"}
+            names = [m.name for m in read_results() if m.status in wanted]
+        else:
             shutil.rmtree(ROOT / "mutants", ignore_errors=True)
-        code, seconds = run_mutmut(args.jobs, args.budget)
+        code, seconds = run_mutmut(args.jobs, args.budget, names) if names else (0, 0.0)
     mutants = read_results()
     if not mutants:
         print(f"mutation: no results in mutants/ (mutmut's output: {LOG})", file=sys.stderr)

@@ -65,6 +65,7 @@ def test_master_grid_and_zero_order_hold():
     res = rec.result()
     assert res.dtype.names[0] == "time"
     assert np.array_equal(res["time"], np.array([t0 + k * h for k in range(n + 1)]))
+    assert np.array_equal(master.times(), res["time"])
     # ZOH: the inputs the plant held over [t_k, t_k + h) are the row's u_tilde, F, tau
     given = np.array(plant.step_inputs)
     assert np.array_equal(given[:, 0], res["u_tilde"][:n])

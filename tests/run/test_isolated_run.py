@@ -1,6 +1,7 @@
 """Isolated runs of our FMU: identical results to the in-process run, a crash midway keeps its rows."""
 
 import contextlib
+import datetime as dt
 import json
 import os
 import signal
@@ -241,6 +242,60 @@ def test_kill_9_of_the_cli_ends_the_child_and_leaves_readable_rows_marked_runnin
     assert not (out / "metadata.json").exists()  # nothing claims the folder holds a result
 
 
+@pytest.mark.parametrize(
+    "failure, reason",
+    [
+        (
+            dict(kind="crash", signal="SIGSEGV", stage="simulation", last_time=3.0),
+            "the FMU crashed (SIGSEGV) during doStep at t = 3.0 s",
+        ),
+        (
+            dict(kind="crash", returncode=7, stage="setup"),
+            "the FMU ended its process (exit code 7) during set-up (loading, instantiating or designing)",
+        ),
+        (
+            dict(kind="crash", signal="SIGABRT", stage="initialisation"),
+            "the FMU crashed (SIGABRT) during initialisation",
+        ),
+        (
+            dict(kind="crash", signal="SIGSEGV", stage="freeing", last_time=2.0),
+            "the FMU crashed (SIGSEGV) while its instance was freed (fmi2FreeInstance / fmi3FreeInstance), "
+            "after the results were written",
+        ),
+        (dict(kind="crash", signal="SIGKILL", stage=None), "the FMU crashed (SIGKILL)"),
+        (
+            dict(kind="hang", stage="simulation", last_time=None),
+            "the run hung during the simulation: no progress for the stall timeout; killed",
+        ),
+        (
+            dict(kind="hang", stage="job"),
+            "the run hung while its child process was starting: no progress for the stall timeout; killed",
+        ),
+        (
+            dict(kind="hang", stage="writing", last_time=1.5),
+            "the run hung while writing the results: no progress for the stall timeout; killed",
+        ),
+        (dict(kind="timeout", stage="idle"), "the run passed its timeout while its child process was starting; killed"),
+        (
+            dict(kind="timeout", stage="closing", last_time=2.5),
+            "the run passed its timeout after the last step (t = 2.5 s), while closing the FMU; killed",
+        ),
+        (
+            dict(kind="interrupted", stage="simulation", last_time=0.25),
+            "the run was interrupted during doStep at t = 0.25 s",
+        ),
+        (dict(kind="error", message="ValueError: bad", stage="simulation", last_time=0.5), "ValueError: bad"),
+    ],
+)
+def test_a_failure_is_described_by_what_where_and_when(failure, reason):
+    """The one line a user reads (metadata.json's failure.reason, the CLI's error): the kind,
+    the signal or exit code, the stage in words, and t where the loop was stepping."""
+    from cosim.run.isolated import describe_failure
+    from cosim.runner import JobFailure
+
+    assert describe_failure(JobFailure(**{"message": failure["kind"], **failure})) == reason
+
+
 def _abandoned_staging(out, pid, rows_text):
     """A staging folder as a child that died midway leaves it: metadata.json "running", streamed rows."""
     staging = out / f".partial-{pid}-{time.time_ns():x}"
@@ -268,13 +323,24 @@ def test_the_metrics_of_a_dead_childs_rows_count_every_row_as_applied(tmp_path, 
     - rmse_e_d = sqrt((0.09 + 0.16) / 4) = 0.25 m; rmse_ss_e_d (t >= 1 s) = sqrt(0.16 / 2);
     - t_c: |e_d| = 0.4 > 0.02 at the last row: not converged.
     """
-    from cosim.run.isolated import finish_abandoned_run
+    from cosim.run.isolated import describe_failure, finish_abandoned_run
     from cosim.runner import JobFailure
 
     out = tmp_path / "out"
     rows = "time,e_d,e_theta,u\n0.0,0.3,0.1,1.0\n0.5,0.0,0.1,-2.0\n1.0,0.0,0.01,3.0\n1.5,0.4,0.01,10.0\n2.0,0.1,0"
     _abandoned_staging(out, 4242, rows)
-    failure = JobFailure(kind=kind, message=kind, stage="simulation", last_step=4, last_time=2.0, pid=4242)
+    failure = JobFailure(
+        kind=kind,
+        message=kind,
+        stage="simulation",
+        last_step=4,
+        last_time=2.0,
+        signal="SIGSEGV" if kind == "crash" else "SIGKILL",
+        signal_number=11 if kind == "crash" else 9,
+        returncode=-11 if kind == "crash" else -9,
+        log_tail=("FMU log: a line", "another"),
+        pid=4242,
+    )
     assert finish_abandoned_run(out, failure) == out
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["status"], summary["rows"], summary["scenario"]) == (status, 4, "hand")
@@ -286,22 +352,73 @@ def test_the_metrics_of_a_dead_childs_rows_count_every_row_as_applied(tmp_path, 
     assert summary["max_overshoot_e_theta"] == 0.1 and summary["t_c"] is None
     assert summary["units"]["u_effort"] == "N2.s" and summary["metric_options"]["steady_start"] == 1.0
     meta = json.loads((out / "metadata.json").read_text())
-    assert (meta["status"], meta["rows"], meta["failure"]["error_type"]) == (status, 4, kind)
+    assert (meta["status"], meta["rows"]) == (status, 4)
+    assert meta["failure"] == {
+        "time": 2.0,
+        "reason": describe_failure(failure),
+        "error_type": kind,
+        "stage": "simulation",
+        "signal": failure.signal,
+        "signal_number": failure.signal_number,
+        "returncode": failure.returncode,
+        "last_step": 4,
+        "log_tail": ["FMU log: a line", "another"],
+    }
+    finished = dt.datetime.fromisoformat(meta["finished_utc"])
+    assert finished.utcoffset() == dt.timedelta(0) and abs(dt.datetime.now(dt.UTC) - finished).total_seconds() < 60
     assert meta["column_order"] == ["time", "e_d", "e_theta", "u"] and "running" not in meta["notes"]
     assert meta["files"] == ["metadata.json", "summary.json", "timeseries.csv"]
     assert (out / "timeseries.csv").read_text() == rows.rsplit("\n", 1)[0] + "\n"
     assert not any(p.name.startswith(".") for p in out.iterdir())
 
 
-def test_a_child_that_died_before_its_first_step_leaves_no_folder(tmp_path):
+@pytest.mark.parametrize("stage, last_step", [("initialisation", None), ("setup", 3), ("simulation", None)])
+def test_a_child_that_died_before_its_first_step_leaves_no_folder(tmp_path, stage, last_step):
+    """Before stepping (a stage before "simulation", or no step reported): nothing was run."""
     from cosim.run.isolated import finish_abandoned_run
     from cosim.runner import JobFailure
 
     out = tmp_path / "out"
     _abandoned_staging(out, 4243, "time,e_d,e_theta,u\n")
-    failure = JobFailure(kind="crash", message="crash", stage="initialisation", pid=4243)
+    failure = JobFailure(kind="crash", message="crash", stage=stage, last_step=last_step, pid=4243)
     assert finish_abandoned_run(out, failure) is None
     assert list(out.iterdir()) == []
+
+
+def test_a_dead_childs_folder_without_rows_or_metadata_still_says_what_happened(tmp_path):
+    """No row streamed yet (the header only), metadata.json unreadable, a kind without a
+    status of its own: published as "failed", 0 rows, no metrics, timeseries.csv listed."""
+    from cosim.run.isolated import finish_abandoned_run
+    from cosim.runner import JobFailure
+
+    out = tmp_path / "out"
+    staging = _abandoned_staging(out, 4244, "time,e_d,e_theta,u\n")
+    (staging / "metadata.json").write_text("{not json")
+    failure = JobFailure(kind="lost", message="lost", stage="simulation", last_step=0, last_time=0.0, pid=4244)
+    assert finish_abandoned_run(out, failure) == out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary == {"scenario": None, "status": "failed", "rows": 0}
+    meta = json.loads((out / "metadata.json").read_text())
+    assert (meta["status"], meta["rows"], meta["files"]) == (
+        "failed",
+        0,
+        ["metadata.json", "summary.json", "timeseries.csv"],
+    )
+    assert meta["column_order"] == ["time", "e_d", "e_theta", "u"]
+
+
+def test_rows_that_do_not_give_metrics_are_recorded_as_such(tmp_path):
+    """A kept CSV whose columns are not a run's: the summary says why it has no metrics."""
+    from cosim.run.isolated import finish_abandoned_run
+    from cosim.runner import JobFailure
+
+    out = tmp_path / "out"
+    _abandoned_staging(out, 4245, "time,x\n0.0,1.0\n")
+    failure = JobFailure(kind="crash", message="crash", stage="simulation", last_step=1, last_time=0.1, pid=4245)
+    finish_abandoned_run(out, failure)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["metrics_error"].startswith("ValueError: ") and "e_d" in summary["metrics_error"]
+    assert summary["rmse_e_d"] is None and summary["units"]["u_max"] == "N"
 
 
 def test_a_stall_timeout_shorter_than_the_childs_start_says_so_and_leaves_no_folder(tmp_path, fmu2_path):
