@@ -281,3 +281,25 @@ def test_fixed_time_bound_infinite_without_excitation():
         fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.1, theta_L=1.0)
     with pytest.raises(DesignError, match="Lambda"):
         fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=[0.6, -1.0], lambda_min_P=0.1)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"a3": -1.0}, "a3 must be a finite number >= 0, got -1.0"),
+        ({"a4": math.inf}, "a4 must be a finite number >= 0, got inf"),
+        ({"mu": -0.5}, "mu must be a finite number >= 0, got -0.5"),
+        ({"mu0": "0.2"}, "mu0 must be a finite number >= 0, got '0.2'"),
+        ({"lambda_min_P": -1e-9}, "lambda_min_P must be a finite number >= 0, got -1e-09"),
+        ({"Phi": math.nan}, "Phi must be a finite number, got nan"),
+        ({"theta_L": 0.0}, "theta_L must lie in (0, 1), got 0.0"),
+        ({"Lambda": [[1.0, 2.0], [2.0, 1.0]]}, "Lambda must be positive definite, got [[1.0, 2.0], [2.0, 1.0]]"),
+        ({"Lambda": []}, "Lambda must be positive definite, got []"),
+    ],
+)
+def test_fixed_time_bound_refuses_each_bad_argument_by_name(bad, message):
+    good = dict(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.5, theta_L=0.5)
+    with pytest.raises(DesignError) as caught:
+        fixed_time_bound(**{**good, **bad})
+    assert str(caught.value) == f"fixed_time_bound: {message}"
+
