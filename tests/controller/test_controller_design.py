@@ -302,4 +302,3 @@ def test_fixed_time_bound_refuses_each_bad_argument_by_name(bad, message):
     with pytest.raises(DesignError) as caught:
         fixed_time_bound(**{**good, **bad})
     assert str(caught.value) == f"fixed_time_bound: {message}"
-
