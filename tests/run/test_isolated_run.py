@@ -385,26 +385,29 @@ def test_a_child_that_died_before_its_first_step_leaves_no_folder(tmp_path, stag
     assert list(out.iterdir()) == []
 
 
-def test_a_dead_childs_folder_without_rows_or_metadata_still_says_what_happened(tmp_path):
-    """No row streamed yet (the header only), metadata.json unreadable, a kind without a
-    status of its own: published as "failed", 0 rows, no metrics, timeseries.csv listed."""
+@pytest.mark.parametrize("csv, metadata", [("header", "broken"), ("header", "kept"), ("none", "kept")])
+def test_a_dead_childs_folder_without_rows_still_says_what_happened(tmp_path, csv, metadata):
+    """No row streamed yet (a header only, or no CSV at all), metadata.json unreadable or not,
+    a kind without a status of its own: published as "failed" with 0 rows and no metrics;
+    timeseries.csv is listed exactly when it is there."""
     from cosim.run.isolated import finish_abandoned_run
     from cosim.runner import JobFailure
 
     out = tmp_path / "out"
     staging = _abandoned_staging(out, 4244, "time,e_d,e_theta,u\n")
-    (staging / "metadata.json").write_text("{not json")
+    if metadata == "broken":
+        (staging / "metadata.json").write_text("{not json")
+    if csv == "none":
+        (staging / "timeseries.csv").unlink()
     failure = JobFailure(kind="lost", message="lost", stage="simulation", last_step=0, last_time=0.0, pid=4244)
     assert finish_abandoned_run(out, failure) == out
     summary = json.loads((out / "summary.json").read_text())
-    assert summary == {"scenario": None, "status": "failed", "rows": 0}
+    assert summary == {"scenario": None if metadata == "broken" else "hand", "status": "failed", "rows": 0}
     meta = json.loads((out / "metadata.json").read_text())
-    assert (meta["status"], meta["rows"], meta["files"]) == (
-        "failed",
-        0,
-        ["metadata.json", "summary.json", "timeseries.csv"],
-    )
-    assert meta["column_order"] == ["time", "e_d", "e_theta", "u"]
+    listed = ["metadata.json", "summary.json"] + (["timeseries.csv"] if csv == "header" else [])
+    assert (meta["status"], meta["rows"], meta["files"]) == ("failed", 0, listed)
+    assert meta["column_order"] == (["time", "e_d", "e_theta", "u"] if csv == "header" else [])
+    assert (out / "timeseries.csv").exists() == (csv == "header")
 
 
 def test_rows_that_do_not_give_metrics_are_recorded_as_such(tmp_path):
