@@ -283,9 +283,36 @@ def test_fixed_time_bound_infinite_without_excitation():
         fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=[0.6, -1.0], lambda_min_P=0.1)
 
 
+def test_fixed_time_bound_with_phi_3_a_lambda_matrix_and_no_sign_terms():
+    """Phi = 3 (lambda_min(Phi Phi^T) = 9), Lambda = [[0.6, 0.2], [0.2, 0.6]] (eigenvalues 0.4
+    and 0.8: lambda_max(Lambda^-1) = 2.5), a3 = 0.01, mu = 6, lambda_min(P) = 1, theta_L = 0.5:
+    alpha = min(2^1.5 * 0.01 * 9, sqrt2 * 6 / 2.5^1.5) = min(0.254558, 2.146625) = 0.254558;
+    a4 = 0, so beta = min(0, ...) = 0 and T_beta = T_max = inf (the V^(1/2) term is gone)."""
+    bound = fixed_time_bound(
+        a3=0.01, a4=0.0, Phi=3.0, mu=6.0, mu0=0.2, Lambda=[[0.6, 0.2], [0.2, 0.6]], lambda_min_P=1.0, theta_L=0.5
+    )
+    assert bound.alpha_controller == pytest.approx(2**1.5 * 0.09, rel=1e-12)
+    assert bound.alpha_estimator == pytest.approx(math.sqrt(2) * 6 / 2.5**1.5, rel=1e-12)
+    assert bound.beta_estimator == pytest.approx(math.sqrt(2) * 0.2 / math.sqrt(2.5), rel=1e-12)
+    assert bound.alpha == pytest.approx(0.254558441, rel=1e-8) and bound.beta == 0.0
+    assert bound.T_alpha == pytest.approx(2 / (0.254558441 * 0.5), rel=1e-8)
+    assert math.isinf(bound.T_beta) and math.isinf(bound.T_max) and bound.dominant_term == "beta"
+    assert (bound.Phi, bound.lambda_min_P, bound.theta_L) == (3.0, 1.0, 0.5)
+    assert bound.note == (
+        "the paper's T_max ~ 106.1 s cannot be derived from its printed constants "
+        "(it depends on lambda_min(P) and theta_L, which the paper does not give)"
+    )
+    unexcited = fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.0)
+    assert unexcited.note.startswith(
+        "lambda_min(P) = 0: the regressor was not persistently exciting (Remark 4), so the bound is infinite; "
+        "the paper's T_max"
+    )
+
+
 @pytest.mark.parametrize(
     "bad, message",
     [
+        ({"Lambda": 0.0}, "Lambda must be positive definite, got [0.0]"),
         ({"a3": -1.0}, "a3 must be a finite number >= 0, got -1.0"),
         ({"a4": math.inf}, "a4 must be a finite number >= 0, got inf"),
         ({"mu": -0.5}, "mu must be a finite number >= 0, got -0.5"),
