@@ -159,3 +159,29 @@ def test_anti_windup_integrates_the_applied_force(u_max):
         assert s1 - s0 == pytest.approx(expected, abs=1e-10)
     if u_max is not None:
         assert saturated > 20  # the protection was exercised
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"u_max": 0.0}, "u_max must be a finite number > 0.0, got 0.0"),
+        ({"u_max": True}, "u_max must be a finite number > 0.0, got True"),
+        ({"u_max": float("inf")}, "u_max must be a finite number > 0.0, got inf"),
+        ({"alpha_d": -0.1}, "alpha_d must be a finite number >= 0.0, got -0.1"),
+        ({"margin": float("nan")}, "margin must be a finite number >= 0.0, got nan"),
+        ({"weight_q": 0.0}, "weight_q must be a finite number > 0.0, got 0.0"),
+        (
+            {"initial_errors": [0.1, 0.2, 0.3]},
+            "initial_errors must be one or more finite 4-vectors, got [0.1, 0.2, 0.3]",
+        ),
+        ({"initial_errors": np.zeros((0, 4))}, "initial_errors must be one or more finite 4-vectors, got []"),
+        ({"initial_errors": [[0.1, 0.2, 0.3, 0.4, 0.5]]}, "initial_errors must be one or more finite 4-vectors"),
+        ({"initial_errors": [[0.1, np.nan, 0.0, 0.0]]}, "initial_errors must be one or more finite 4-vectors"),
+        ({"initial_errors": [[[0.1, 0.2, 0.3, 0.4]]]}, "initial_errors must be one or more finite 4-vectors"),
+    ],
+)
+def test_each_bad_argument_is_refused_by_name_before_solving(bad, message):
+    arguments = {"u_max": 30.0, "initial_errors": [E0_PAPER], "alpha_d": 0.5, "margin": 1e-6, "weight_q": 1e-3}
+    with pytest.raises(DesignError) as caught:
+        lmi_saturation_design(A_PAPER, B_PAPER, **{**arguments, **bad})
+    assert str(caught.value).startswith(f"lmi_saturation_design: {message}")
