@@ -128,9 +128,11 @@ def run_mutmut(jobs: int, budget: float, names: list[str]) -> tuple[int | None, 
         try:
             code: int | None = proc.wait(timeout=budget)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGINT)  # mutmut stops its workers; the results so far are saved
+            # mutmut saves each mutant's result as it comes: stopping it loses only those
+            # being tested (its forked workers do not end on SIGINT, so the whole group goes)
+            os.killpg(proc.pid, signal.SIGTERM)
             try:
-                proc.wait(timeout=120)
+                proc.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
@@ -220,9 +222,13 @@ def results_markdown(
     lines = [
         BEGIN,
         "",
-        f"Last run: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}, mutmut {version('mutmut')}, "
-        f"{jobs} job(s), {seconds / 60:.1f} min of a {budget / 60:.0f} min budget"
-        + ("" if finished else " (**the budget ran out: the mutants not checked count as failures**)")
+        f"Written {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}, mutmut {version('mutmut')}, "
+        + (
+            f"{jobs} job(s), {seconds / 60:.1f} min of a {budget / 60:.0f} min budget"
+            if seconds
+            else "from the results in mutants/ (--report-only)"
+        )
+        + ("" if finished else " (**not every mutant was checked: those not checked count against the score**)")
         + ".",
         "",
         "| module | mutants | killed | survived (accepted) | not checked | score |",
@@ -320,7 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     if not mutants:
         print(f"mutation: no results in mutants/ (mutmut's output: {LOG})", file=sys.stderr)
         return 1
-    add_diffs([m for m in mutants if m.status not in DETECTED])
+    add_diffs([m for m in mutants if m.status in SURVIVED])
     finished = code is not None and not any(m.status == "not checked" for m in mutants)
     block, open_survivors = results_markdown(
         mutants, accepted, seconds=seconds, budget=args.budget, jobs=args.jobs, finished=finished
