@@ -185,3 +185,14 @@ def test_each_bad_argument_is_refused_by_name_before_solving(bad, message):
     with pytest.raises(DesignError) as caught:
         lmi_saturation_design(A_PAPER, B_PAPER, **{**arguments, **bad})
     assert str(caught.value).startswith(f"lmi_saturation_design: {message}")
+
+
+def test_the_defaults_and_one_initial_error_as_a_vector():
+    """Documented defaults: alpha_d = 0.5, margin = 1e-6, weight_q = 1e-3, CLARABEL; one
+    initial error may be given as a vector of shape (n,) instead of (1, n)."""
+    design = lmi_saturation_design([[1.0]], [2.0], u_max=3.0, initial_errors=[0.5])
+    explicit = lmi_saturation_design(
+        [[1.0]], [2.0], u_max=3.0, initial_errors=[[0.5]], alpha_d=0.5, margin=1e-6, weight_q=1e-3, solver="CLARABEL"
+    )
+    assert (design.alpha_d, design.solver, design.initial_errors.tolist()) == (0.5, "CLARABEL", [[0.5]])
+    np.testing.assert_array_equal(design.H, explicit.H)

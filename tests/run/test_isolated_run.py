@@ -304,7 +304,8 @@ def _abandoned_staging(out, pid, rows_text):
         "scenario": {"name": "hand"},
         "metrics": {"tolerance_e_d": 0.02, "tolerance_e_theta": 0.02, "steady_start": 1.0},
     }
-    (staging / "metadata.json").write_text(json.dumps({"status": "running", "scenario": scenario, "notes": {}}))
+    notes = {"running": "the run is writing here", "kept": "a note of the run"}
+    (staging / "metadata.json").write_text(json.dumps({"status": "running", "scenario": scenario, "notes": notes}))
     (staging / "timeseries.csv").write_text(rows_text)
     return staging
 
@@ -327,6 +328,9 @@ def test_the_metrics_of_a_dead_childs_rows_count_every_row_as_applied(tmp_path, 
     from cosim.runner import JobFailure
 
     out = tmp_path / "out"
+    out.mkdir()
+    (out / "metadata.json").write_text(json.dumps({"status": "completed", "rows": 9}))  # an earlier complete result
+    (out / "timeseries.csv").write_text("time\n0.0\n")
     rows = "time,e_d,e_theta,u\n0.0,0.3,0.1,1.0\n0.5,0.0,0.1,-2.0\n1.0,0.0,0.01,3.0\n1.5,0.4,0.01,10.0\n2.0,0.1,0"
     _abandoned_staging(out, 4242, rows)
     failure = JobFailure(
@@ -366,9 +370,12 @@ def test_the_metrics_of_a_dead_childs_rows_count_every_row_as_applied(tmp_path, 
     }
     finished = dt.datetime.fromisoformat(meta["finished_utc"])
     assert finished.utcoffset() == dt.timedelta(0) and abs(dt.datetime.now(dt.UTC) - finished).total_seconds() < 60
-    assert meta["column_order"] == ["time", "e_d", "e_theta", "u"] and "running" not in meta["notes"]
+    assert meta["column_order"] == ["time", "e_d", "e_theta", "u"] and meta["notes"] == {"kept": "a note of the run"}
     assert meta["files"] == ["metadata.json", "summary.json", "timeseries.csv"]
     assert (out / "timeseries.csv").read_text() == rows.rsplit("\n", 1)[0] + "\n"
+    # a run that did not complete never replaces a complete result: it went to previous/
+    assert json.loads((out / "previous" / "metadata.json").read_text()) == {"status": "completed", "rows": 9}
+    assert (out / "previous" / "timeseries.csv").read_text() == "time\n0.0\n"
     assert not any(p.name.startswith(".") for p in out.iterdir())
 
 
