@@ -344,7 +344,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mutation: mutmut ended with exit code {code}; its output: {LOG}", file=sys.stderr)
         return 1
     if not finished:
-        print(f"mutation: the budget of {args.budget:.0f} s ran out before every mutant was checked", file=sys.stderr)
+        unchecked = sum(m.status not in DETECTED | SURVIVED for m in mutants)
+        why = "the budget ran out" if code is None else "an earlier run stopped early (rerun with --keep)"
+        print(f"mutation: {unchecked} mutant(s) not checked: {why}", file=sys.stderr)
         return 1
     return 1 if open_survivors else 0
 
