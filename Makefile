@@ -66,11 +66,13 @@ test: kernels chromium lint
 # Budget: MUTATION_BUDGET seconds for mutmut (it stops there and the run fails: results so
 # far are written); MUTATION_JOBS mutants at a time. Writes the score and the survivors
 # into docs/mutation.md; fails on a survivor tools/mutation_accepted.toml does not accept.
+# MUTATION_ARGS=--keep goes on from the last run's mutants/ (only the mutants not killed run).
 MUTATION_BUDGET ?= 2400
 MUTATION_JOBS ?= 2
+MUTATION_ARGS ?=
 
 mutation: kernels
-	$(BIN)/python tools/mutation.py --budget $(MUTATION_BUDGET) --jobs $(MUTATION_JOBS)
+	$(BIN)/python tools/mutation.py --budget $(MUTATION_BUDGET) --jobs $(MUTATION_JOBS) $(MUTATION_ARGS)
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)
