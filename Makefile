@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: run test test-pythons lint results fmu bytecode kernels dist clean chromium
+.PHONY: run test test-pythons lint results fmu bytecode kernels dist clean chromium mutation
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -56,13 +56,28 @@ lint: $(INSTALLED)
 # A module's tests stay on one worker (--dist loadfile): its module fixtures are made once.
 TEST_WORKERS ?= 2
 
+# COSIM_REQUIRE_BROWSER: the browser tests fail, not skip, without the Chromium installed above.
 test: kernels chromium lint
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m "not other_pythons"
+	COSIM_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m "not other_pythons"
 
 # The wheel under Python 3.12 and 3.13 (pyenv's), each in a fresh venv with every
 # dependency from the registry: minutes per Python, so apart from `make test`.
 test-pythons: $(INSTALLED)
 	$(BIN)/python -m pytest -m other_pythons tests/e2e/test_wheel.py
+
+# Mutation testing (docs/mutation.md): mutmut over the metrics, the mapping's conversions,
+# the loop's error and zero-order hold, the sweep's sampling, the isolation's failure records
+# and the design checks, with the fast tests that cover them; not part of `make test`.
+# Budget: MUTATION_BUDGET seconds for mutmut (it stops there and the run fails: results so
+# far are written); MUTATION_JOBS mutants at a time. Writes the score and the survivors
+# into docs/mutation.md; fails on a survivor tools/mutation_accepted.toml does not accept.
+# MUTATION_ARGS=--keep goes on from the last run's mutants/ (only the mutants not killed run).
+MUTATION_BUDGET ?= 2400
+MUTATION_JOBS ?= 2
+MUTATION_ARGS ?=
+
+mutation: kernels
+	$(BIN)/python tools/mutation.py --budget $(MUTATION_BUDGET) --jobs $(MUTATION_JOBS) $(MUTATION_ARGS)
 
 # The wheel (FMU sources and scenarios inside): dist/cartpendulum_cosim-<version>-py3-none-any.whl
 dist: $(INSTALLED)
@@ -70,4 +85,4 @@ dist: $(INSTALLED)
 	$(BIN)/python -m pip wheel --no-deps --no-build-isolation -w dist .
 
 clean:
-	rm -rf build results dist
+	rm -rf build results dist mutants

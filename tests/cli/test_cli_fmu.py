@@ -177,7 +177,7 @@ def test_inspect_lists_a_different_fmu_with_declared_type_units(thermal_fmu, cap
 def test_inspect_of_a_non_fmu_file_fails_clearly(tmp_path, capsys):
     not_an_fmu = tmp_path / "notes.fmu"
     not_an_fmu.write_text("just text")
-    assert main(["inspect", str(not_an_fmu)]) != 0
+    assert main(["inspect", str(not_an_fmu)]) == 2  # bad input: an FmuError
     error = capsys.readouterr().err
     assert str(not_an_fmu) in error and "is not a zip archive" in error
 
@@ -186,7 +186,7 @@ def test_inspect_of_a_zip_without_model_description_fails_clearly(tmp_path, caps
     archive_path = tmp_path / "empty.fmu"
     with zipfile.ZipFile(archive_path, "w") as archive:
         archive.writestr("readme.txt", "hello")
-    assert main(["inspect", str(archive_path)]) != 0
+    assert main(["inspect", str(archive_path)]) == 2  # bad input: an FmuError
     error = capsys.readouterr().err
     assert str(archive_path) in error and "has no modelDescription.xml" in error
 
@@ -195,14 +195,14 @@ def test_inspect_of_a_broken_model_description_fails_clearly(tmp_path, capsys):
     archive_path = tmp_path / "broken.fmu"
     with zipfile.ZipFile(archive_path, "w") as archive:
         archive.writestr("modelDescription.xml", "<fmiModelDescription fmiVersion='2.0'")
-    assert main(["inspect", str(archive_path)]) != 0
+    assert main(["inspect", str(archive_path)]) == 2  # bad input: an FmuError
     error = capsys.readouterr().err
     assert str(archive_path) in error and "modelDescription.xml is not well-formed XML" in error
 
 
 def test_inspect_of_a_missing_file_fails_clearly(tmp_path, capsys):
     missing = tmp_path / "nowhere.fmu"
-    assert main(["inspect", str(missing)]) != 0
+    assert main(["inspect", str(missing)]) == 2  # bad input: an FmuError
     assert f"FMU file {missing} does not exist" in capsys.readouterr().err
 
 

@@ -167,6 +167,41 @@ def test_lmi_errors_name_the_cause(paper_plant):
         lmi_design(A, B[:3])
 
 
+def test_an_optimal_answer_that_misses_the_decay_rate_is_refused(paper_plant, monkeypatch):
+    """The solver's word "optimal" is not taken for the decay rate: the poles of A + B H are checked.
+
+    SCS (first-order, tolerance about 1e-4) on the paper plant at alpha_d = 2 1/s ends
+    "optimal" with a gain whose slowest pole lies right of -2 (max Re = -1.9...): it
+    must be refused, or else (another SCS release) meet the rate. Then a solver made
+    inexact on purpose: CLARABEL's optimum with K halved, still reported "optimal",
+    which for alpha_d = 1 gives H/2: the scalar plant a = 1, b = 2 (closed form of
+    test_lmi_scalar_closed_form with q_min = 1: H = -(1e-3/2 + 1 + 1) / 2 = -1.00025,
+    pole 1 + 2 H = -1.0005) gets H = -0.500125, pole 1 + 2 H = -0.00025 > -1.
+    """
+    A, B = paper_plant
+    try:
+        design = lmi_design(A, B, alpha_d=2.0, solver="SCS")
+    except DesignError as exc:
+        assert "misses the decay rate" in str(exc) and ">= -alpha_d = -2.0" in str(exc)
+    else:
+        assert np.max(design.poles.real) < -2.0
+
+    import cvxpy as cp
+
+    solve = cp.Problem.solve
+
+    def solve_then_halve_K(problem, *args, **kwargs):
+        value = solve(problem, *args, **kwargs)
+        (K,) = (v for v in problem.variables() if v.shape == (1, 1) and not v.attributes["symmetric"])
+        K.value = 0.5 * K.value
+        return value
+
+    assert lmi_design([[1.0]], [2.0], alpha_d=1.0, margin=1e-3).H[0] == pytest.approx(-1.00025, rel=1e-6)
+    monkeypatch.setattr(cp.Problem, "solve", solve_then_halve_K)
+    with pytest.raises(DesignError, match=r"misses the decay rate: max Re\(pole\) = -0.00025\d* >= -alpha_d = -1.0"):
+        lmi_design([[1.0]], [2.0], alpha_d=1.0, margin=1e-3)
+
+
 def test_lqr_scalar_closed_form_and_riccati(paper_plant):
     # scalar ARE 2 a X - b^2 X^2 / r + q = 0  ->  closed-loop pole -sqrt(a^2 + b^2 q / r)
     a, b, q, r = 1.0, 2.0, 3.0, 0.5
@@ -246,3 +281,51 @@ def test_fixed_time_bound_infinite_without_excitation():
         fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.1, theta_L=1.0)
     with pytest.raises(DesignError, match="Lambda"):
         fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=[0.6, -1.0], lambda_min_P=0.1)
+
+
+def test_fixed_time_bound_with_phi_3_a_lambda_matrix_and_no_sign_terms():
+    """Phi = 3 (lambda_min(Phi Phi^T) = 9), Lambda = [[0.6, 0.2], [0.2, 0.6]] (eigenvalues 0.4
+    and 0.8: lambda_max(Lambda^-1) = 2.5), a3 = 0.01, mu = 6, lambda_min(P) = 1, theta_L = 0.5:
+    alpha = min(2^1.5 * 0.01 * 9, sqrt2 * 6 / 2.5^1.5) = min(0.254558, 2.146625) = 0.254558;
+    a4 = 0, so beta = min(0, ...) = 0 and T_beta = T_max = inf (the V^(1/2) term is gone)."""
+    bound = fixed_time_bound(
+        a3=0.01, a4=0.0, Phi=3.0, mu=6.0, mu0=0.2, Lambda=[[0.6, 0.2], [0.2, 0.6]], lambda_min_P=1.0, theta_L=0.5
+    )
+    assert bound.alpha_controller == pytest.approx(2**1.5 * 0.09, rel=1e-12)
+    assert bound.alpha_estimator == pytest.approx(math.sqrt(2) * 6 / 2.5**1.5, rel=1e-12)
+    assert bound.beta_estimator == pytest.approx(math.sqrt(2) * 0.2 / math.sqrt(2.5), rel=1e-12)
+    assert bound.alpha == pytest.approx(0.254558441, rel=1e-8) and bound.beta == 0.0
+    assert bound.T_alpha == pytest.approx(2 / (0.254558441 * 0.5), rel=1e-8)
+    assert math.isinf(bound.T_beta) and math.isinf(bound.T_max) and bound.dominant_term == "beta"
+    assert (bound.Phi, bound.lambda_min_P, bound.theta_L) == (3.0, 1.0, 0.5)
+    assert bound.note == (
+        "the paper's T_max ~ 106.1 s cannot be derived from its printed constants "
+        "(it depends on lambda_min(P) and theta_L, which the paper does not give)"
+    )
+    unexcited = fixed_time_bound(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.0)
+    assert unexcited.note.startswith(
+        "lambda_min(P) = 0: the regressor was not persistently exciting (Remark 4), so the bound is infinite; "
+        "the paper's T_max"
+    )
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"Lambda": 0.0}, "Lambda must be positive definite, got [0.0]"),
+        ({"a3": -1.0}, "a3 must be a finite number >= 0, got -1.0"),
+        ({"a4": math.inf}, "a4 must be a finite number >= 0, got inf"),
+        ({"mu": -0.5}, "mu must be a finite number >= 0, got -0.5"),
+        ({"mu0": "0.2"}, "mu0 must be a finite number >= 0, got '0.2'"),
+        ({"lambda_min_P": -1e-9}, "lambda_min_P must be a finite number >= 0, got -1e-09"),
+        ({"Phi": math.nan}, "Phi must be a finite number, got nan"),
+        ({"theta_L": 0.0}, "theta_L must lie in (0, 1), got 0.0"),
+        ({"Lambda": [[1.0, 2.0], [2.0, 1.0]]}, "Lambda must be positive definite, got [[1.0, 2.0], [2.0, 1.0]]"),
+        ({"Lambda": []}, "Lambda must be positive definite, got []"),
+    ],
+)
+def test_fixed_time_bound_refuses_each_bad_argument_by_name(bad, message):
+    good = dict(a3=6.0, a4=5.0, Phi=1.0, mu=6.0, mu0=0.2, Lambda=0.6, lambda_min_P=0.5, theta_L=0.5)
+    with pytest.raises(DesignError) as caught:
+        fixed_time_bound(**{**good, **bad})
+    assert str(caught.value) == f"fixed_time_bound: {message}"
