@@ -14,7 +14,7 @@ Dormand-Prince integrator, compiled into the loop, rtol 1e-10), and the ratio ME
 closed loop / CS closed loop is printed (target: <= 2); ``--me-python`` also times
 the ME closed loop on the Python loop, the reference.
 
-The last line is the ratio closed/open (target: <= 0.25); the line before it the
+The last line is the ratio closed/open (target: <= 0.15); the line before it the
 ratio ME/CS.
 
     .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N] [--stop S] [--me-python]

@@ -93,3 +93,17 @@ def test_cli_exit_2_on_a_missing_controller_fmu(tmp_path, capsys):
     )
     assert code == 2
     assert "nope.fmu" in capsys.readouterr().err
+
+
+def test_a_mapped_parameter_the_fmu_lacks_is_named_where_it_was_written(controller_fmu, tmp_path):
+    # the controller mapping's own [parameters] table, not the plant's, is quoted
+    mapping = (
+        '{ inputs = { d = "d", theta = "theta", d_dot = "d_dot", theta_dot = "theta_dot" }, '
+        'outputs = { u = "u" }, parameters = { no_such_gain = 2.0 } }'
+    )
+    with pytest.raises(
+        MappingError,
+        match=r"paper-s1\.toml: \[controller\]\.mapping: \[parameters\]\.no_such_gain: "
+        r"FMU variable 'no_such_gain' does not exist in Controller\.fmu; .*parameter variables: h",
+    ):
+        run_scenario(_fmu_scenario(controller_fmu, mapping), tmp_path, progress=False)
