@@ -26,12 +26,13 @@ from cosim.loop.hardware import ActuatorHardware, Hardware, SensorHardware
 from cosim.plant import MASTER_OUTPUTS
 from cosim.scenario.checks import Checker
 from cosim.scenario.frozen import FrozenMap
+from cosim.scenario.spec import keys_of
 
 
 def validate_hardware(ck: Checker, top: Mapping[str, Any]) -> Hardware:
     """The ``[hardware]`` table as a :class:`cosim.loop.hardware.Hardware` (messages name file, key, value)."""
-    hw = ck.table(("hardware",), top.get("hardware", {}), ("actuator", "sensors"))
-    ac = ck.table(("hardware", "actuator"), hw.get("actuator", {}), ("u_max", "rate_max", "computation_delay"))
+    hw = ck.table(("hardware",), top.get("hardware", {}), keys_of("hardware"))
+    ac = ck.table(("hardware", "actuator"), hw.get("actuator", {}), keys_of("hardware.actuator"))
 
     def optional_positive(path: tuple, value: Any) -> float | None:
         return None if value is None else float(ck.number(path, value, gt=0))
@@ -43,7 +44,7 @@ def validate_hardware(ck: Checker, top: Mapping[str, Any]) -> Hardware:
             ck.number(("hardware", "actuator", "computation_delay"), ac.get("computation_delay", 0), integer=True, ge=0)
         ),
     )
-    se = ck.table(("hardware", "sensors"), hw.get("sensors", {}), ("noise_sd", "resolution", "delay_steps", "seed"))
+    se = ck.table(("hardware", "sensors"), hw.get("sensors", {}), keys_of("hardware.sensors"))
 
     def per_output(key: str, *, ge: float | None = None, gt: float | None = None) -> FrozenMap:
         path = ("hardware", "sensors", key)

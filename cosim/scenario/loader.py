@@ -13,72 +13,22 @@ default filled in and every path made absolute. It is what
 :func:`cosim.run.scenario_run.run_scenario` takes; its :meth:`~cosim.scenario.Scenario.to_dict`
 is what metadata.json records and validating that dict gives the scenario back.
 
-Sections and keys (defaults in brackets)
-----------------------------------------
-``[scenario]``
-    ``name`` [file stem], ``description`` [""]; ``file`` (and the ``overrides`` and
-    ``unset`` applied) are filled in on load.
-``[simulation]``
-    ``start`` (s) [0.0], ``stop`` (s, > start, required), ``step`` (s, > 0, required);
-    ``stop - start`` must be a whole number of steps (to 1e-9 relative), and its rows
-    must fit in memory (:mod:`cosim.loop.sizing`: refused with the row count otherwise).
-    ``coupling`` ("gauss-seidel" | "jacobi") ["gauss-seidel"]: the master's exchange order
-    (:class:`~cosim.scenario.SimulationSettings`, :mod:`cosim.loop.master`).
-``[plant]``
-    ``fmu``: path of the plant FMU, relative to the scenario file; absent = our own
-    CartPendulum FMU, built on demand (:func:`cosim.plant_fmu.build.default_fmu_path`).
-    ``fmi`` (2 | 3) [2]: the FMI version of our FMU when ``fmu`` is absent.
-    ``interface`` ("auto" | "cs" | "me") ["auto"].
-    ``plausibility`` ("refuse" | "warn" | "off") ["refuse"]: what a mapping whose signs
-    or scales disagree with the design model or the FMU's declared units does
-    (:mod:`cosim.run.plausibility`).
-    ``mapping``: an inline table ``{inputs, outputs, parameters, initial_state}`` or the path of a
-    mapping TOML (relative to the scenario file), read on load by
-    :class:`cosim.fmi.PlantMapping`; absent = the default mapping of our FMU.
-    ``mapping_file``: where the inline ``mapping`` was read from (provenance, written
-    by :meth:`~cosim.scenario.Scenario.to_toml`; not read).
-    ``[plant.parameters]``: FMU variable name -> value (FMU units), set before
-    initialisation. A variable the mapping's ``[parameters]`` sets too is refused,
-    naming both.
-    ``[plant.initial_state]``: ``d``, ``theta``, ``d_dot``, ``theta_dot`` (SI), each
-    optional. Where the mapping has an ``[initial_state]`` table naming that state
-    (an FMU that takes its initial state from parameters such as ``phi_start``), each
-    sets that parameter; otherwise the start value of the FMU variable the mapping's
-    output of that state names (``outputs.theta`` = ``{variable, scale, offset}``),
-    which must take one (``initial="exact"``, as our FMU's and the Reference FMUs'
-    do). Either way converted with that entry: fmu = (SI - offset) / scale. A file
-    with the former ``[plant.initial_state_parameters]`` is refused with a message
-    saying where the initial-state parameters go now.
-``[design]``
-    ``source`` ("parameters" | "matrices" | "linearize") ["parameters"].
-    ``[design.parameters]`` Mc, Mp, lg, Ir, eta_c, eta_p, g [plant.md's defaults].
-    ``A`` (4x4), ``B`` (4 or 4x1): required for "matrices".
-    ``operating_point`` (4) [zeros], ``input_point`` (N) [0.0]: for "linearize".
-``[reference]``
-    ``offset`` [0.0] and ``terms``: array of tables ``{amplitude, angular_frequency,
-    phase = 0, function = "sin" | "cos"}`` [the paper's 0.5 sin(2t) + 0.12 cos(1.5t)].
-``[disturbance]``
-    ``type`` ("none" | "paper" | "paper-random") ["none"], ``amplitudes`` [0.45, 0.15],
-    ``coefficients`` [0.6, 0.8], ``random_gain`` [0.8], ``seed`` (int >= 0) [0],
-    ``mass_matrix`` (2x2) [M0 from [design.parameters]; required when the design
-    source is not "parameters" and no [design.parameters] table is given].
-``[actuator_fault]``
-    ``effectiveness`` [1.0], ``bias`` (N) [0.0], ``error_gains`` (4) [zeros],
-    ``sinusoids``: array of tables like the reference terms [none].
-``[controller]``
-    ``method`` (one of :data:`controller.METHODS`, required) and the method's options,
-    checked on load against the option specs of :mod:`controller.factory`
-    (:func:`controller.resolve_options`) and passed as written to
-    :func:`controller.make_controller`.
-``[metrics]``
-    ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
-``[hardware]``
-    ``[hardware.actuator]`` u_max, rate_max, computation_delay; ``[hardware.sensors]``
-    noise_sd, resolution, delay_steps, seed: see :mod:`cosim.scenario.hardware_tables`.
-``[output]``
-    ``figures`` (bool) [true]; ``formats`` (array of "png" | "pdf" | "svg") [["png"]];
-    ``dpi`` (> 0) [110]; ``width`` (figure width, inches, > 0) [8.0]; ``report``
-    (bool: write report.html) [true].
+Sections and keys
+-----------------
+Every table and key, with its type, default, unit and allowed values, is specified once
+in :mod:`cosim.scenario.spec` (:data:`~cosim.scenario.spec.KEYS`): each table below is
+checked against :func:`~cosim.scenario.spec.keys_of`, and the user's reference page
+``docs/scenario-reference.md`` is generated from it. What the loader adds to a key's
+own check: ``stop - start`` must be a whole number of steps (to 1e-9 relative) whose
+rows fit in memory (:mod:`cosim.loop.sizing`); ``[plant].mapping`` is read on load by
+:class:`cosim.fmi.PlantMapping`; a variable that ``[plant.parameters]``, the mapping's
+``[parameters]`` or ``[plant.initial_state]`` set twice is refused, naming both;
+``[design].A``/``B`` only with ``source = "matrices"``; ``[disturbance].mass_matrix`` is
+required when no ``[design.parameters]`` give M0; the ``[controller]`` options are
+checked against the option specs of :mod:`controller.factory`
+(:func:`controller.resolve_options`) and passed as written to
+:func:`controller.make_controller`; a file with the former
+``[plant.initial_state_parameters]`` is refused, saying where they go now.
 
 Overrides: ``--set key.path=value`` (a TOML inline table as the value replaces a
 whole table: ``--set 'controller={method = "lqr"}'``) and ``--unset key.path``;
@@ -128,22 +78,9 @@ from cosim.scenario.model import (
 )
 from cosim.scenario.overrides import apply_overrides, override_texts
 from cosim.scenario.overrides import format_value as _fmt
+from cosim.scenario.spec import keys_of
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
-_SECTIONS = (
-    "scenario",
-    "simulation",
-    "plant",
-    "design",
-    "reference",
-    "disturbance",
-    "actuator_fault",
-    "controller",
-    "metrics",
-    "hardware",
-    "output",
-    "sweep",  # a campaign's [sweep] table: read by cosim sweep (cosim.sweep.spec), ignored by a run
-)
 
 
 def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
@@ -163,7 +100,7 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
                 "phase": item.phase,
                 "function": item.function,
             }
-        item = ck.table(p, item, ("amplitude", "angular_frequency", "phase", "function"))
+        item = ck.table(p, item, keys_of("reference.terms[]"))
         for key in ("amplitude", "angular_frequency"):
             if key not in item:
                 ck.fail(p + (key,), "missing; expected a number")
@@ -179,7 +116,7 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
 
 
 def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
-    sim = ck.table(("simulation",), top.get("simulation", {}), ("start", "stop", "step", "coupling"))
+    sim = ck.table(("simulation",), top.get("simulation", {}), keys_of("simulation"))
     for key in ("stop", "step"):
         if key not in sim:
             ck.fail(("simulation", key), "missing; expected a number" + (" > 0" if key == "step" else " > start"))
@@ -242,11 +179,7 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
             "variable that the mapping's [outputs] names for that state; remove this table"
             + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
         )
-    pl = ck.table(
-        ("plant",),
-        raw,
-        ("fmu", "fmi", "interface", "mapping", "mapping_file", "parameters", "initial_state", "plausibility"),
-    )
+    pl = ck.table(("plant",), raw, keys_of("plant"))
     fmu = _resolve_path(ck.string(("plant", "fmu"), pl["fmu"]), base_dir) if pl.get("fmu") is not None else None
     mapping, mapping_file = (None, None) if pl.get("mapping") is None else _mapping(ck, pl["mapping"], base_dir)
     if mapping_file is None and isinstance(pl.get("mapping_file"), str):  # a written scenario's provenance
@@ -261,7 +194,7 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
             plant_params[name] = ck.number(p, value)
         else:
             ck.fail(p, f"expected a number or a boolean, got {_type_name(value)}", value=value)
-    init = ck.table(("plant", "initial_state"), pl.get("initial_state", {}), STATE_NAMES)
+    init = ck.table(("plant", "initial_state"), pl.get("initial_state", {}), keys_of("plant.initial_state"))
     initial_state = {n: ck.number(("plant", "initial_state", n), init[n]) for n in STATE_NAMES if n in init}
     plant = PlantSettings(
         fmu=fmu,
@@ -291,14 +224,12 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
 
 
 def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[str, float]]:
-    de = ck.table(
-        ("design",), top.get("design", {}), ("source", "parameters", "A", "B", "operating_point", "input_point")
-    )
+    de = ck.table(("design",), top.get("design", {}), keys_of("design"))
     source = ck.string(
         ("design", "source"), de.get("source", DesignSettings.source), choices=("parameters", "matrices", "linearize")
     )
     explicit_parameters = de.get("parameters") is not None
-    dp = ck.table(("design", "parameters"), de.get("parameters") or {}, tuple(DEFAULT_PHYSICAL_PARAMETERS))
+    dp = ck.table(("design", "parameters"), de.get("parameters") or {}, keys_of("design.parameters"))
     phys = {}
     for name, default in DEFAULT_PHYSICAL_PARAMETERS.items():
         p = ("design", "parameters", name)
@@ -336,11 +267,7 @@ def _design(ck: _Checker, top: Mapping[str, Any]) -> tuple[DesignSettings, dict[
 
 def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -> DisturbanceSettings:
     defaults = DisturbanceSettings()
-    di = ck.table(
-        ("disturbance",),
-        top.get("disturbance", {}),
-        ("type", "amplitudes", "coefficients", "random_gain", "seed", "mass_matrix"),
-    )
+    di = ck.table(("disturbance",), top.get("disturbance", {}), keys_of("disturbance"))
     kind = ck.string(("disturbance", "type"), di.get("type", defaults.type), choices=("none", "paper", "paper-random"))
     if di.get("mass_matrix") is not None:
         mass_matrix = ck.matrix(("disturbance", "mass_matrix"), di["mass_matrix"], 2, 2)
@@ -374,7 +301,7 @@ MASTER_CONTROLLER_METHODS = ("fmu",)
 
 def _fmu_controller(ck: _Checker, co: Mapping[str, Any], base_dir: Path) -> ControllerSettings:
     """``method = "fmu"``: ``fmu`` (path, required) and ``mapping`` (path or inline table), paths made absolute."""
-    ck.table(("controller",), co, ("method", "fmu", "mapping"))
+    ck.table(("controller",), co, keys_of("controller"))
     if "fmu" not in co:
         ck.fail(("controller", "fmu"), 'missing; expected the path of a controller FMU (method = "fmu")')
     options: dict[str, Any] = {"fmu": _resolve_path(ck.string(("controller", "fmu"), co["fmu"]), base_dir)}
@@ -383,7 +310,7 @@ def _fmu_controller(ck: _Checker, co: Mapping[str, Any], base_dir: Path) -> Cont
         if isinstance(mapping, str):
             options["mapping"] = _resolve_path(mapping, base_dir)
         else:
-            options["mapping"] = ck.table(("controller", "mapping"), mapping, ("inputs", "outputs", "parameters"))
+            options["mapping"] = ck.table(("controller", "mapping"), mapping, keys_of("controller.mapping"))
     return ControllerSettings(method="fmu", options=FrozenMap(options))
 
 
@@ -433,9 +360,9 @@ def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> Control
 
 
 def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_name: str) -> Scenario:
-    top = ck.table((), data, _SECTIONS)
+    top = ck.table((), data, keys_of(""))
 
-    sc = ck.table(("scenario",), top.get("scenario", {}), ("name", "description", "file", "overrides", "unset"))
+    sc = ck.table(("scenario",), top.get("scenario", {}), keys_of("scenario"))
     description = sc.get("description", "")
     if not isinstance(description, str):
         ck.fail(("scenario", "description"), f"expected a string, got {_type_name(description)}", value=description)
@@ -451,7 +378,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     plant = _plant(ck, top, base_dir)
     design, _ = _design(ck, top)
 
-    ref = ck.table(("reference",), top.get("reference", {}), ("offset", "terms"))
+    ref = ck.table(("reference",), top.get("reference", {}), keys_of("reference"))
     reference = ReferenceSettings(
         offset=ck.number(("reference", "offset"), ref.get("offset", ReferenceSettings.offset)),
         terms=_sinusoids(ck, ("reference", "terms"), ref["terms"]) if "terms" in ref else ReferenceSettings.terms,
@@ -459,9 +386,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     disturbance = _disturbance(ck, top, design)
 
     fault_defaults = FaultSettings()
-    af = ck.table(
-        ("actuator_fault",), top.get("actuator_fault", {}), ("effectiveness", "bias", "error_gains", "sinusoids")
-    )
+    af = ck.table(("actuator_fault",), top.get("actuator_fault", {}), keys_of("actuator_fault"))
     fault = FaultSettings(
         effectiveness=ck.number(
             ("actuator_fault", "effectiveness"), af.get("effectiveness", fault_defaults.effectiveness)
@@ -475,7 +400,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     controller = _controller(ck, top, base_dir)
 
     metric_defaults = MetricOptions()
-    me = ck.table(("metrics",), top.get("metrics", {}), ("tolerance_e_d", "tolerance_e_theta", "steady_start"))
+    me = ck.table(("metrics",), top.get("metrics", {}), keys_of("metrics"))
     metrics = MetricOptions(
         tolerance_e_d=ck.number(
             ("metrics", "tolerance_e_d"), me.get("tolerance_e_d", metric_defaults.tolerance_e_d), gt=0
@@ -486,7 +411,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
     )
     hardware = validate_hardware(ck, top)
-    ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
+    ou = ck.table(("output",), top.get("output", {}), keys_of("output"))
     formats = ou.get("formats", list(OutputSettings.formats))
     if (
         not isinstance(formats, list)

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from cosim.errors import ScenarioError
+from cosim.scenario.spec import keys_of
 
 DESIGNS = ("random", "lhs", "sobol", "grid")
 _CALL = re.compile(r"^\s*([A-Za-z_]+)\s*\((.*)\)\s*$", re.DOTALL)
@@ -183,10 +184,10 @@ def build_spec(
 ) -> SweepSpec:
     """The campaign from the file's ``[sweep]`` table and the command line (which wins, key by key)."""
     table = dict(table or {})
-    unknown = set(table) - {"samples", "design", "seed", "parameters"}
+    unknown = set(table) - set(keys_of("sweep"))
     if unknown:
         raise ScenarioError(
-            f"{source}: [sweep] has unknown keys {sorted(unknown)}; expected samples, design, seed, parameters"
+            f"{source}: [sweep] has unknown keys {sorted(unknown)}; expected " + ", ".join(keys_of("sweep"))
         )
     pairs: dict[str, Any] = {}
     file_params = table.get("parameters", {})
