@@ -33,23 +33,26 @@ kernels: bytecode
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results
 
-# The comparison study (issue 5): every method on every scenario, README results block;
-# the hardware scenarios (issue 13) put every method on the same 30 N actuator and sensors.
+# The comparison study: every method on every scenario, the results block of docs/comparison.md;
+# the hardware scenarios put every method on the same 30 N actuator and sensors.
 results: kernels
 	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
 		scenarios/hardware-s1.toml scenarios/hardware-s2.toml \
-		-o results/comparison --jobs 2 --readme README.md
+		-o results/comparison --jobs 2 --results-page docs/comparison.md
 
 # The report tests drive a real headless Chromium (Debian's chromium package).
 chromium:
 	sh tools/install_chromium.sh
 
-# The style and the layers are held by the tools (configured in pyproject.toml), then the suite runs.
+# The style and the layers are held by the tools (configured in pyproject.toml), and the
+# documentation site builds (mkdocs.yml: a broken link or a page missing from the nav fails
+# it; into site/, git-ignored); then the suite runs.
 lint: $(INSTALLED)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 	$(BIN)/lint-imports --no-cache
+	$(BIN)/mkdocs build --strict --quiet --site-dir site
 
 # Two pytest workers (pytest-xdist): most slow tests wait on child processes, timeouts
 # and the browser, so two workers on two cores nearly halve the suite's wall time.
@@ -85,4 +88,4 @@ dist: $(INSTALLED)
 	$(BIN)/python -m pip wheel --no-deps --no-build-isolation -w dist .
 
 clean:
-	rm -rf build results dist mutants
+	rm -rf build results dist mutants site

@@ -198,10 +198,10 @@ def _check_compare_overrides(overrides: list[str], unset: list[str]) -> None:
 
 
 def compare(args: argparse.Namespace) -> int:
-    """``cosim compare``: every selected method on every scenario; tables, figures, README block."""
+    """``cosim compare``: every selected method on every scenario; tables, figures, the results block."""
     from cosim.package_data import resolve_scenario_argument
     from cosim.scenario import load_scenario
-    from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme
+    from cosim.study import COMPARISON_METHODS, run_comparison, select_methods, update_readme, update_results_page
 
     if args.list_methods:
         for method in COMPARISON_METHODS:
@@ -227,11 +227,13 @@ def compare(args: argparse.Namespace) -> int:
         stall_timeout=args.stall_timeout,
     )
     print(result.markdown)
-    if args.readme:
+    if args.results_page or args.readme:
+        option, page = ("--results-page", args.results_page) if args.results_page else ("--readme", args.readme)
         command = "cosim compare " + " ".join(args.scenarios) + f" -o {args.output}"
-        command += (f" --jobs {args.jobs}" if args.jobs > 1 else "") + f" --readme {args.readme}"
-        path = update_readme(args.readme, result, command=command, figure_path=args.readme_figure)
-        print(f"README block regenerated in {path}")
+        command += (f" --jobs {args.jobs}" if args.jobs > 1 else "") + f" {option} {page}"
+        update = update_results_page if args.results_page else update_readme
+        path = update(page, result, command=command, figure_path=args.readme_figure)
+        print(f"results block regenerated in {path}")
     failed = sum(1 for r in result.records if r.status != "completed")
     print(
         f"comparison written to {out_dir}/ ({len(result.records)} runs, {failed} failed): "

@@ -451,13 +451,26 @@ def _register_compare(subparsers: _Subparsers) -> None:
     )
     _add_override_arguments(parser, what="a key of every scenario")
     parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="worker processes (default 1)")
-    parser.add_argument("--readme", metavar="README.md", help="regenerate the results block of this README")
-    parser.add_argument(
-        "--readme-figure",
-        metavar="PNG",
-        help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the README)",
+    page = parser.add_mutually_exclusive_group()
+    page.add_argument(
+        "--results-page",
+        metavar="PAGE.md",
+        help="regenerate the results block of this Markdown page (docs/comparison.md), the figure next to it",
     )
-    parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
+    page.add_argument(
+        "--readme",
+        metavar="README.md",
+        help="regenerate the results block of this README, the figure in its docs/ folder",
+    )
+    parser.add_argument(
+        "--results-figure",
+        "--readme-figure",
+        dest="readme_figure",
+        metavar="PNG",
+        help="where the overlay figure goes (default: comparison-<first scenario>.png next to the page; "
+        "docs/ next to a --readme)",
+    )
+    parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no results block)")
     parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")
     _add_isolation_arguments(parser)
     parser.set_defaults(handler="cosim.cli.commands:compare")

@@ -24,7 +24,7 @@ One role per module:
 :mod:`cosim.study.figures`
     The overlay figures, and the metrics bar chart (:mod:`cosim.report.bars`).
 :mod:`cosim.study.readme`
-    The README results block (:func:`update_readme`).
+    The results block of docs/comparison.md (:func:`update_results_page`; a README: :func:`update_readme`).
 
 The names below are the package's public interface; the command line is in
 :mod:`cosim.cli.parser` (``cosim compare``).
@@ -35,7 +35,14 @@ from __future__ import annotations
 from cosim.report.bars import BAR_METRICS, metrics_bar_figure
 from cosim.study.figures import overlay_figures
 from cosim.study.methods import COMPARISON_METHODS, METHOD_IDS, ComparisonMethod, method_scenario, select_methods
-from cosim.study.readme import README_BEGIN, README_END, readme_block, replace_readme_block, update_readme
+from cosim.study.readme import (
+    README_BEGIN,
+    README_END,
+    readme_block,
+    replace_readme_block,
+    update_readme,
+    update_results_page,
+)
 from cosim.study.records import ComparisonResult, RunRecord, RunTask
 from cosim.study.runner import (
     run_comparison,
@@ -85,4 +92,5 @@ __all__ = [
     "run_tasks_unisolated",
     "select_methods",
     "update_readme",
+    "update_results_page",
 ]

@@ -113,6 +113,38 @@ def test_readme_block_replaced_strictly_between_the_markers():
         replace_readme_block("<!-- results:end -->\n<!-- results:begin -->\n", "x", source="R.md")
 
 
+def test_results_page_block_and_figure_next_to_the_page(tmp_path):
+    """--results-page docs/comparison.md: the block between the markers, the figure beside the page, linked by name."""
+    from types import SimpleNamespace
+
+    from cosim.study import update_readme, update_results_page
+
+    (tmp_path / "cmp" / "paper-s1").mkdir(parents=True)
+    (tmp_path / "cmp" / "paper-s1" / "overlay_errors.png").write_bytes(PNG_MAGIC + b"figure")
+    result = SimpleNamespace(
+        records=[SimpleNamespace(scenario_name="paper-s1")], out_dir=tmp_path / "cmp", markdown="| table |"
+    )
+    page = tmp_path / "docs" / "comparison.md"
+    page.parent.mkdir()
+    page.write_text("# Comparison\n\n<!-- results:begin (generated) -->\nstale\n<!-- results:end -->\ntail\n")
+    update_results_page(page, result, command="cosim compare x.toml -o cmp --results-page docs/comparison.md")
+    text = page.read_text(encoding="utf-8")
+    assert text.startswith("# Comparison\n\n<!-- results:begin (generated) -->\n")
+    assert text.endswith("| table |\n<!-- results:end -->\ntail\n") and "stale" not in text
+    assert "![tracking errors of every method](comparison-paper-s1.png)" in text
+    assert "--results-page docs/comparison.md\n```" in text and "shared/spec" not in text
+    assert (tmp_path / "docs" / "comparison-paper-s1.png").read_bytes() == PNG_MAGIC + b"figure"
+    # --readme keeps its figure in the README's docs/ folder
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- results:begin -->\n<!-- results:end -->\n")
+    (tmp_path / "docs" / "comparison-paper-s1.png").unlink()
+    update_readme(readme, result, command="cosim compare")
+    assert "![tracking errors of every method](docs/comparison-paper-s1.png)" in readme.read_text(encoding="utf-8")
+    assert (tmp_path / "docs" / "comparison-paper-s1.png").is_file()
+    with pytest.raises(CosimError, match="--results-page '.*missing.md': cannot read it"):
+        update_results_page(tmp_path / "missing.md", result, command="c")
+
+
 def test_cli_refuses_controller_overrides_and_bad_jobs(capsys):
     assert main(["compare", S1, "-o", "unused", "--set", "controller.a2=3"]) == ScenarioError.exit_code
     assert "sets [controller] per method" in capsys.readouterr().err
