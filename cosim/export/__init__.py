@@ -1,8 +1,9 @@
-"""Handing the loop over: the controller as an FMI 2.0 FMU, the system as an SSP 1.0 file.
+"""Handing the loop over: the controller as an FMU, the system as an SSP 1.0 package.
 
 * :func:`export_controller_fmu` (``cosim export-controller``): the scenario's
-  controller, designed here, with its reference model, as a pythonfmu Co-Simulation
-  FMU (:mod:`cosim.export.controller_fmu`).
+  controller, designed here, with its reference model, as a Co-Simulation FMU: compiled
+  C (FMI 2.0 or 3.0) by default, or the Python form made with pythonfmu
+  (:mod:`cosim.export.controller_fmu`).
 * :func:`export_ssp` (``cosim export-ssp``): plant FMU + controller FMU + connections
   + parameter values + default experiment (:mod:`cosim.export.ssp`).
 

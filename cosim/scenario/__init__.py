@@ -1,5 +1,6 @@
 """The scenario of a run: a frozen, typed :class:`Scenario` and the loader that builds it.
 
+* :mod:`cosim.scenario.spec`: every table and key (type, default, unit, allowed values), specified once;
 * :mod:`cosim.scenario.model`: the dataclasses (one per TOML table) and their defaults;
 * :mod:`cosim.scenario.loader`: TOML file -> overrides -> validation -> :class:`Scenario`;
 * :mod:`cosim.scenario.checks`: the value checks and their messages (file, key path, value, expectation);
