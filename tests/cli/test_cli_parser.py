@@ -88,3 +88,49 @@ def test_the_parsers_fmi_versions_are_the_builders():
     from cosim.plant_fmu.description import SUPPORTED_VERSIONS
 
     assert cli.FMI_VERSIONS == SUPPORTED_VERSIONS
+
+
+def _documented_commands() -> list[tuple[str, str]]:
+    """Every ``cosim ...`` command line in a code block of README.md and docs/*.md, as (page, line)."""
+    import shlex
+
+    commands = []
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        in_block, pending = False, ""
+        for line in page.read_text(encoding="utf-8").splitlines():
+            text = line.strip()
+            if text.startswith("```"):
+                in_block, pending = not in_block, ""
+                continue
+            if not in_block:
+                continue
+            if pending:
+                text = pending + " " + text
+            elif not (text.startswith("cosim ") or text.startswith(".venv/bin/cosim ")):
+                continue
+            if text.endswith("\\"):
+                pending = text[:-1]
+                continue
+            pending = ""
+            command = " ".join(shlex.split(text, comments=True))
+            if "[--" not in command:  # a synopsis (`[--samples N]`), not a command
+                commands.append((page.name, text))
+    return commands
+
+
+def test_every_documented_command_parses():
+    """The README's and the docs' command lines name subcommands and options that exist."""
+    import shlex
+
+    commands = _documented_commands()
+    assert len([c for c in commands if c[0] == "README.md"]) >= 10
+    parser = cli.build_parser()
+    refused = []
+    for page, text in commands:
+        argv = shlex.split(text, comments=True)[1:]
+        try:
+            parser.parse_args(argv)
+        except SystemExit as exc:  # --help and --version exit 0
+            if exc.code != 0:
+                refused.append(f"{page}: {text}")
+    assert refused == []

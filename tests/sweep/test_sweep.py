@@ -435,3 +435,26 @@ def test_a_batch_whose_workers_died_reruns_one_sample_per_task_and_only_the_kill
     assert by_index[2]["status"] == "failed" and by_index[2]["failure"]["kind"] == "worker-lost"
     assert "KilledWorker" in by_index[2]["failure"]["message"]
     assert all(record["status"] == "completed" for index, record in by_index.items() if index != 2)
+
+
+def test_sweep_table_keys_are_the_scenario_specs(monkeypatch):
+    """[sweep] takes the keys the scenario specification lists for it, and names them when refusing another."""
+    from cosim.scenario import spec as scenario_spec
+    from cosim.scenario.spec import Key, keys_of
+    from cosim.sweep.spec import build_spec
+
+    table = {"samples": 3, "design": "lhs", "seed": 5, "parameters": {"plant.parameters.Mc": "uniform(14, 22)"}}
+    assert set(table) == set(keys_of("sweep"))
+    spec = build_spec(table, params=[], samples=None, design=None, seed=None, source="c.toml")
+    assert (spec.samples, spec.design, spec.seed) == (3, "lhs", 5)
+    with pytest.raises(ScenarioError) as info:
+        build_spec({**table, "sample": 3}, params=[], samples=None, design=None, seed=None, source="c.toml")
+    assert str(info.value) == (
+        "c.toml: [sweep] has unknown keys ['sample']; expected samples, design, seed, parameters"
+    )
+    # a key added to the specification is taken (and named in the message)
+    extra = Key("sweep", "budget", "number", "none", "s", "> 0", "stop the campaign after this long")
+    monkeypatch.setattr(scenario_spec, "KEYS", scenario_spec.KEYS + (extra,))
+    build_spec({**table, "budget": 60.0}, params=[], samples=None, design=None, seed=None, source="c.toml")
+    with pytest.raises(ScenarioError, match="expected samples, design, seed, parameters, budget$"):
+        build_spec({**table, "sample": 3}, params=[], samples=None, design=None, seed=None, source="c.toml")
