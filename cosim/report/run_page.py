@@ -2,7 +2,8 @@
 
 It holds the status (a failure with its stage, time and reason, and any write errors),
 the metrics with typeset units and, for a metric that could not be computed, why
-(summary.json's ``metric_notes``), the paper's Figures 1-5 (a figure the controller has
+(summary.json's ``metric_notes``), the requirements' verdicts and robustness (when the
+scenario has ``[requirements]``), the paper's Figures 1-5 (a figure the controller has
 no signal for is left out and listed with the reason), and the provenance: FMU name,
 file, SHA-256, FMI version and interface, package versions, platform, the controller's
 method and report, and the resolved scenario.
@@ -83,6 +84,29 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
     return "\n".join(rows)
 
 
+def requirements_table(requirements: Mapping[str, Any]) -> str:
+    """summary.json's ``requirements`` as a table: name, formula, verdict, robustness and its unit, note."""
+    rows = [
+        "<table><tr><th>requirement</th><th>formula (STL)</th><th>verdict</th><th>robustness</th>"
+        "<th>unit</th><th>note</th></tr>"
+    ]
+    for name, entry in requirements.items():
+        verdict = str(entry.get("verdict") or "")
+        badge = status_badge("completed" if verdict == "met" else "failed", verdict)
+        rows.append(
+            f"<tr><td><code>{escape(name)}</code></td><td><code>{escape(entry.get('formula') or '')}</code></td>"
+            f'<td>{badge}</td><td class="num">{escape(format_value(entry.get("robustness")))}</td>'
+            f"<td>{escape(typeset_unit(entry.get('unit') or ''))}</td><td>{escape(entry.get('note') or '')}</td></tr>"
+        )
+    rows.append("</table>")
+    rows.append(
+        '<p class="note">Robustness: the margin by which the run meets the formula (&gt; 0) or violates it '
+        "(&lt; 0), in the unit of its comparisons, judged at the communication step (rtamt's discrete-time "
+        "semantics); the verdict is the formula's truth on the recorded rows.</p>"
+    )
+    return "\n".join(rows)
+
+
 def _provenance(metadata: Mapping[str, Any]) -> str:
     fmu = metadata.get("fmu") or {}
     controller = metadata.get("controller") or {}
@@ -133,7 +157,10 @@ def run_report_html(
     if description:
         body.append(f"<p>{escape(description)}</p>")
     body.append(f'<p class="note">{escape(metadata.get("rows", len(run.data.get("time", ()))))} rows recorded.</p>')
-    body += ["<h2>Metrics</h2>", _metrics_table(summary), "<h2>Figures</h2>"]
+    body += ["<h2>Metrics</h2>", _metrics_table(summary)]
+    if summary.get("requirements"):
+        body += ["<h2>Requirements</h2>", requirements_table(summary["requirements"])]
+    body.append("<h2>Figures</h2>")
     n_rows = len(run.data.get("time", ()))
     if not figures:
         body.append(

@@ -174,7 +174,38 @@ def _summary(run: FinishedRun, report: dict | None) -> dict[str, Any]:
         summary.update(obs.summary() if hasattr(obs, "summary") else {})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
+    if scenario.requirements:
+        summary["requirements"] = judge_requirements(scenario, result, status)
     return summary
+
+
+def judge_requirements(scenario: Scenario, result: np.ndarray, status: str) -> dict[str, dict[str, Any]]:
+    """summary.json's ``requirements``: each requirement's robustness (its unit; > 0 met) and verdict.
+
+    A requirement is judged on a whole run: a run that did not complete (failed, crashed,
+    terminated by the FMU) gets no robustness and the verdict ``"not judged"``, with
+    the reason. See :mod:`cosim.stl` for the semantics.
+    """
+    from cosim.stl import VERDICTS, evaluate
+
+    out: dict[str, dict[str, Any]] = {}
+    for requirement in scenario.requirements:
+        entry: dict[str, Any] = {"formula": requirement.formula, "unit": requirement.unit}
+        if status != "completed":
+            judgement = None
+            note = f"the run did not complete ({status}): a requirement is judged on a whole run"
+        else:
+            columns = {name: result[name] for name in requirement.signals if name in (result.dtype.names or ())}
+            judgement = evaluate(requirement.parsed, columns, scenario.simulation.step)
+            note = judgement.note
+        rho = None if judgement is None else judgement.robustness
+        satisfied = None if judgement is None else judgement.satisfied
+        entry["robustness"] = rho
+        entry["verdict"] = VERDICTS[satisfied]
+        if note:
+            entry["note"] = note
+        out[requirement.name] = entry
+    return out
 
 
 def _scenario_toml_header(scenario: Scenario) -> str:

@@ -154,7 +154,8 @@ class RunOptions:
         ``notes.timeseries`` says so). For lean sweep samples (``--timeseries none``),
         where formatting the CSV was most of a sample's cost. With no figures and no
         report either, only the metrics' columns (:data:`cosim.metrics.METRIC_COLUMNS`)
-        are kept, and :attr:`RunResult.result` holds those.
+        and the signals of the scenario's requirements are kept, and
+        :attr:`RunResult.result` holds those.
     scenario_file : bool
         False writes no scenario.toml (metadata.json holds the same scenario): a sweep
         sample's folder ships metadata.json and summary.json only, and its FMU path
@@ -243,9 +244,10 @@ def run_scenario(
         else None
     )
     parts = RunParts()
-    # a run that writes neither rows nor figures needs only the metrics' columns in memory
+    # a run that writes neither rows nor figures needs only the metrics' and requirements' columns in memory
     lean = not options.timeseries and not scenario.output.figures and not scenario.output.report
-    recorder = Recorder(columns=METRIC_COLUMNS if lean else None)
+    judged = tuple(name for r in scenario.requirements for name in r.signals if name not in METRIC_COLUMNS)
+    recorder = Recorder(columns=METRIC_COLUMNS + tuple(dict.fromkeys(judged)) if lean else None)
     streams = [stream] if stream is not None else []
     failure = _assemble_and_run(
         scenario, parts, controller, options, [recorder, *streams, *observers, ProgressBar(enabled=progress)]
@@ -370,4 +372,9 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         word = missing_metric_word(name, value)
         text = (f"{word} ({notes[name]})" if name in notes else word) if word else f"{value:.6g} {units.get(name, '')}"
         lines.append(f"  {name:<22} {text}".rstrip())
+    for name, entry in (summary.get("requirements") or {}).items():
+        rho = entry.get("robustness")
+        margin = "" if rho is None else f", robustness {rho:.6g} {entry.get('unit') or ''}".rstrip()
+        note = f" ({entry['note']})" if entry.get("note") else ""
+        lines.append(f"  requirement {name}: {entry.get('verdict')}{margin}{note}")
     return "\n".join(lines)

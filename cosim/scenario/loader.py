@@ -122,6 +122,7 @@ from cosim.scenario.model import (
 )
 from cosim.scenario.overrides import apply_overrides
 from cosim.scenario.overrides import format_value as _fmt
+from cosim.scenario.requirements import validate_requirements
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
 _SECTIONS = (
@@ -136,6 +137,7 @@ _SECTIONS = (
     "metrics",
     "hardware",
     "output",
+    "requirements",
     "sweep",  # a campaign's [sweep] table: read by cosim sweep (cosim.sweep.spec), ignored by a run
 )
 
@@ -506,6 +508,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         metrics=metrics,
         hardware=hardware,
         output=output,
+        requirements=validate_requirements(ck, top, simulation, hardware),
     )
 
 

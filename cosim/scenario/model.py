@@ -37,6 +37,7 @@ from cosim.metrics import MetricOptions
 from cosim.plant import MASTER_OUTPUTS
 from cosim.scenario.frozen import FrozenMap
 from cosim.scenario.hardware_tables import hardware_to_dict
+from cosim.scenario.requirements import Requirement
 from cosim.scenario.writer import scenario_toml
 
 #: The plant's state outputs, which ``[plant.initial_state]`` sets.
@@ -277,6 +278,8 @@ class Scenario:
     #: :mod:`cosim.scenario.hardware_tables`); ideal by default.
     hardware: Hardware = field(default_factory=Hardware)
     output: OutputSettings = field(default_factory=OutputSettings)
+    #: ``[requirements]``: named STL formulas (:mod:`cosim.scenario.requirements`); none by default.
+    requirements: tuple[Requirement, ...] = ()
 
     @property
     def name(self) -> str:
@@ -321,6 +324,9 @@ class Scenario:
             "metrics": dataclasses.asdict(self.metrics),
             "hardware": hardware_to_dict(self.hardware),
             "output": {**dataclasses.asdict(self.output), "formats": list(self.output.formats)},
+            # only when there are some: a scenario without requirements keeps the tables (and
+            # the sweep sample keys, a hash of them) it had before requirements existed
+            **({"requirements": {r.name: r.formula for r in self.requirements}} if self.requirements else {}),
         }
 
     def to_toml(self, *, header: str = "") -> str:
