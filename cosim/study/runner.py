@@ -24,7 +24,7 @@ import tempfile
 import time
 from collections.abc import Generator, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import TextIO, cast
+from typing import Any, TextIO, cast
 
 from cosim.errors import ScenarioError, UsageError
 from cosim.loop.compiled import ensure_kernels_built
@@ -48,6 +48,14 @@ from cosim.study.methods import COMPARISON_METHODS, METHOD_IDS, ComparisonMethod
 from cosim.study.records import ComparisonResult, RunRecord, RunTask
 from cosim.study.tables import csv_row, csv_text, markdown_tables
 
+
+
+def _record_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """What a record keeps of summary.json: every metric, and the requirements' judgements if any."""
+    kept = {name: summary.get(name) for name in METRIC_NAMES}
+    if summary.get("requirements"):
+        kept["requirements"] = summary["requirements"]
+    return kept
 
 def _read_json(path: Path) -> dict | None:
     try:
@@ -93,7 +101,7 @@ def run_one(task: RunTask) -> RunRecord:
         method_id=task.method_id,
         status=status,
         failure=failure,
-        summary={name: summary.get(name) for name in METRIC_NAMES},
+        summary=_record_summary(summary),
         report=report,
         run_dir=str(run_dir),
         wall_time_s=wall,
@@ -140,7 +148,7 @@ def _isolated_record(task: RunTask, result: JobResult) -> RunRecord:
         method_id=task.method_id,
         status="completed" if result.ok else "terminated" if terminated else "failed",
         failure=failure_text,
-        summary={name: summary.get(name) for name in METRIC_NAMES},
+        summary=_record_summary(summary),
         notes=summary.get("metric_notes") or {},
         report=report,
         run_dir=str(run_dir),

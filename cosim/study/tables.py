@@ -12,6 +12,12 @@
 A metric that does not exist is written as a word, never left blank: ``t_c`` ->
 ``"not converged"``; any other missing metric (no ``T_max`` for a method, an empty
 steady window on a short run, a run that failed before its first row) -> ``"n/a"``.
+
+A scenario's ``[requirements]`` add one column each, after the metrics:
+``requirement.<name>`` in comparison.csv holds the robustness (its exact float; > 0
+met, in the requirement's unit), ``"not judged"`` for a run that did not complete and
+``"n/a"`` for a scenario without that requirement; comparison.md shows the robustness
+with the verdict, e.g. ``0.0108 (met)``.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -109,6 +115,9 @@ def csv_row(record: RunRecord, method: ComparisonMethod, *, base_dir: Path | Non
     }
     for name in METRIC_NAMES:
         row[name] = metric_cell(name, record.summary.get(name))
+    for name, entry in (record.summary.get("requirements") or {}).items():
+        rho = entry.get("robustness")
+        row[f"{REQUIREMENT_PREFIX}{name}"] = repr(float(rho)) if rho is not None else str(entry.get("verdict"))
     row["wall_time_s"] = f"{record.wall_time_s:.3f}"
     row["run_dir"] = run_dir.as_posix()
     row["H"] = _json_cell(record.report.get("H"))
@@ -118,10 +127,18 @@ def csv_row(record: RunRecord, method: ComparisonMethod, *, base_dir: Path | Non
     return row
 
 
+#: The column of requirement NAME in comparison.csv: ``requirement.NAME``.
+REQUIREMENT_PREFIX = "requirement."
+
+
 def csv_text(rows: Sequence[Mapping[str, str]]) -> str:
-    """comparison.csv as text: the header of :data:`CSV_COLUMNS`, then ``rows``."""
+    """comparison.csv as text: the header of :data:`CSV_COLUMNS` (with a ``requirement.<name>``
+    column after the metrics for each requirement any row has), then ``rows``."""
+    requirements = list(dict.fromkeys(k for row in rows for k in row if k.startswith(REQUIREMENT_PREFIX)))
+    at = CSV_COLUMNS.index(METRIC_NAMES[-1]) + 1
+    fieldnames = [*CSV_COLUMNS[:at], *requirements, *CSV_COLUMNS[at:]]
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=fieldnames, lineterminator="\n", restval=NOT_AVAILABLE)
     writer.writeheader()
     writer.writerows(rows)
     return buffer.getvalue()
@@ -152,6 +169,23 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+def _requirement_columns(records: Iterable[RunRecord]) -> dict[str, str]:
+    """Requirement name -> its Markdown header (``"force: robustness (N)"``), in order of appearance."""
+    out: dict[str, str] = {}
+    for record in records:
+        for name, entry in (record.summary.get("requirements") or {}).items():
+            unit = entry.get("unit")
+            out.setdefault(name, f"{name}: robustness" + (f" ({unit})" if unit else ""))
+    return out
+
+
+def _requirement_cell(entry: Mapping[str, Any] | None) -> str:
+    if entry is None:
+        return NOT_AVAILABLE
+    rho = entry.get("robustness")
+    return str(entry.get("verdict")) if rho is None else f"{float(rho):.4g} ({entry.get('verdict')})"
+
+
 def markdown_tables(
     records: Sequence[RunRecord],
     methods: Sequence[ComparisonMethod],
@@ -167,10 +201,11 @@ def markdown_tables(
     by_id = {m.id: m for m in methods}
     scenario_descriptions = scenario_descriptions or {}
     metric_options = metric_options or {}
-    header = ["method", "status"] + [title for _, title in MARKDOWN_METRICS]
     lines: list[str] = []
     scenarios = list(dict.fromkeys(r.scenario_name for r in records))
     for scenario in scenarios:
+        requirements = _requirement_columns(r for r in records if r.scenario_name == scenario)
+        header = ["method", "status"] + [title for _, title in MARKDOWN_METRICS] + list(requirements.values())
         lines.append(f"#### Scenario `{scenario}`")
         description = scenario_descriptions.get(scenario)
         if description:
@@ -179,17 +214,22 @@ def markdown_tables(
         lines.append("")
         lines.append("| " + " | ".join(header) + " |")
         lines.append("|" + "---|" * len(header))
-        paper = ["paper, proposed (Table 2: scenario 1, as printed)", "reported"] + [
-            PAPER_TABLE2_ROW.get(name, "not reported") for name, _ in MARKDOWN_METRICS
-        ]
+        paper = (
+            ["paper, proposed (Table 2: scenario 1, as printed)", "reported"]
+            + [PAPER_TABLE2_ROW.get(name, "not reported") for name, _ in MARKDOWN_METRICS]
+            + ["not reported"] * len(requirements)
+        )
         lines.append("| " + " | ".join(paper) + " |")
         for record in records:
             if record.scenario_name != scenario:
                 continue
             status = record.status if record.failure is None else f"failed: {_md_escape(record.failure)}"
-            cells = [f"`{record.method_id}`", status] + [
-                _short(name, record.summary.get(name)) for name, _ in MARKDOWN_METRICS
-            ]
+            judged = record.summary.get("requirements") or {}
+            cells = (
+                [f"`{record.method_id}`", status]
+                + [_short(name, record.summary.get(name)) for name, _ in MARKDOWN_METRICS]
+                + [_requirement_cell(judged.get(name)) for name in requirements]
+            )
             lines.append("| " + " | ".join(cells) + " |")
         options = metric_options.get(scenario)
         lines.append("")
