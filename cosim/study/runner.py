@@ -49,13 +49,13 @@ from cosim.study.records import ComparisonResult, RunRecord, RunTask
 from cosim.study.tables import csv_row, csv_text, markdown_tables
 
 
-
 def _record_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     """What a record keeps of summary.json: every metric, and the requirements' judgements if any."""
     kept = {name: summary.get(name) for name in METRIC_NAMES}
     if summary.get("requirements"):
         kept["requirements"] = summary["requirements"]
     return kept
+
 
 def _read_json(path: Path) -> dict | None:
     try:
