@@ -48,6 +48,8 @@ class PreparedSweep:
     #: for each sample whether it is covered by it (see :func:`campaign_plausibility`).
     plausibility: dict[str, Any] | None = None
     plausibility_covers: list[bool] = field(default_factory=list)
+    #: The scenario's requirements: name -> {"formula", "unit"} (sweep.json records them).
+    requirements: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def sample_rows(self) -> list[dict[str, Any]]:
         return [{"index": s.index, "key": k, **s.values} for s, k in zip(self.samples, self.keys)]
@@ -167,7 +169,13 @@ def prepare_sweep(
         fmu_bytes=fmu_bytes,
         plausibility=plausibility,
         plausibility_covers=covered if plausibility is not None else [False] * len(covered),
+        requirements=requirement_table(base_scenario),
     )
+
+
+def requirement_table(scenario: Any) -> dict[str, dict[str, str]]:
+    """A scenario's requirements as sweep.json records them: name -> {"formula", "unit"}."""
+    return {r.name: {"formula": r.formula, "unit": r.unit} for r in scenario.requirements}
 
 
 def _plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
@@ -246,6 +254,7 @@ def sweep_document(prepared: PreparedSweep, *, package_versions: Mapping[str, An
         },
         "scenario_file": prepared.source,
         "fmu": {"path": str(prepared.fmu_path), "sha256": prepared.fmu_sha256, "bytes": len(prepared.fmu_bytes)},
+        **({"requirements": prepared.requirements} if prepared.requirements else {}),
         "packages": dict(package_versions),
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     }

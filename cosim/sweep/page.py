@@ -15,9 +15,10 @@ What it holds
 * The counts by status (completed, failed, missing: an interrupted sweep) and the
   failures by kind (:func:`cosim.sweep.report.failure_kinds`).
 * The robustness table (:func:`cosim.sweep.report.robustness_table`): the share that
-  converged, t_c at p50, p90 and p99 (s), the worst case with its parameters; and,
-  over the completed samples, each metric's least, median and largest value with its
-  unit.
+  converged, t_c at p50, p90 and p99 (s), the worst case with its parameters; for each
+  requirement (sweep.json's), the share met, the smallest robustness and the sample
+  with it; and, over the completed samples, each metric's least, median and largest
+  value with its unit.
 * The sweep's figures (:func:`cosim.sweep.report.sweep_figures`) inlined as
   deterministic SVG, and with ``--design sobol`` the Sobol indices as a table.
 * The failed samples, at most :data:`MAX_FAILED_ROWS` in index order: index, key,
@@ -73,6 +74,7 @@ from cosim.sweep.report import (
     format_robustness,
     format_sobol,
     numeric_parameters,
+    requirements_table,
     robustness_table,
     sobol_indices,
     sweep_figures,
@@ -285,6 +287,9 @@ def _robustness(sweep: SweepFolder) -> str:
             f"<p>Worst case: sample {worst['index']} (<code>runs/{escape(worst['key'])}/</code>), {escape(when)}.</p>"
         )
         parts.append(kv_table([(key, value) for key, value in worst["parameters"].items()]))
+    judged = requirements_table(frame, spec, sweep.document.get("requirements"))
+    if judged:
+        parts.append(_requirements_html(judged))
     completed = frame[frame["status"] == "completed"]
     rows = [
         "<h3>Metrics over the completed samples</h3>",
@@ -306,6 +311,33 @@ def _robustness(sweep: SweepFolder) -> str:
     rows.append("</table>")
     parts.append("".join(rows))
     return "\n".join(parts)
+
+
+def _requirements_html(judged: Sequence[Mapping[str, Any]]) -> str:
+    rows = [
+        "<h3>Requirements</h3><table><tr><th>requirement</th><th>formula (STL)</th><th>met</th>"
+        "<th>share met</th><th>least robustness</th><th>unit</th><th>sample with it</th></tr>"
+    ]
+    for entry in judged:
+        least = entry["least"]
+        where = ""
+        if least is not None:
+            params = ", ".join(f"{k} = {format_value(_cell(v))}" for k, v in least["parameters"].items())
+            where = f"sample {least['index']} (runs/{least['key']}/, {least['verdict']}): {params}"
+        share = entry["share_met"]
+        rows.append(
+            f"<tr><td><code>{escape(entry['name'])}</code></td><td><code>{escape(entry.get('formula') or '')}</code></td>"
+            f'<td class="num">{entry["met"]} of {entry["samples"]}</td>'
+            f'<td class="num">{"n/a" if share is None else f"{100 * share:.1f} %"}</td>'
+            f'<td class="num">{escape("n/a" if least is None else format_value(least["robustness"]))}</td>'
+            f"<td>{escape(typeset_unit(entry.get('unit') or ''))}</td><td>{escape(where)}</td></tr>"
+        )
+    rows.append("</table>")
+    rows.append(
+        '<p class="note">Share met: of all samples (a failed sample is not judged, so it does not meet a '
+        "requirement). Least robustness: over the samples judged; &lt; 0 is a violation by that margin.</p>"
+    )
+    return "".join(rows)
 
 
 def _sobol_table(indices: DataFrame | None) -> str:
@@ -491,7 +523,11 @@ def write_sweep_report(
     ``cosim report DIR`` writes from the folder.
     """
     out = Path(out_dir)
-    table = robustness_table(frame, spec)
+    try:
+        requirements = _read_document(out).get("requirements")
+    except CosimError:  # no sweep.json (a summary written elsewhere): the names from the frame
+        requirements = None
+    table = robustness_table(frame, spec, requirements)
     files = [write_json(out / "robustness.json", table), write_text(out / "robustness.md", format_robustness(table))]
     indices = None
     if spec.design == "sobol":

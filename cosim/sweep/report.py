@@ -6,6 +6,10 @@ Robustness table (``robustness.md``, ``robustness.json``)
     99th percentiles over the converged samples (numpy's linear interpolation), and
     the worst case: the sample with the largest ``t_c`` (a sample that never
     converged is worse than any that did), with its parameters.
+    For each requirement of the scenario (:func:`requirements_table`): the share of
+    all samples that met it (a failed sample was not judged, so it did not), the
+    smallest robustness over the judged samples and the sample that has it, with its
+    parameters.
 Figures (``figures/``)
     ``ecdf.png``: the ECDFs of ``t_c`` and the steady RMSEs; ``metric_vs_<key>.png``:
     each metric against each numeric swept parameter; ``failures.png``: the samples in
@@ -26,7 +30,7 @@ Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
 
@@ -52,8 +56,12 @@ def _finite(values: npt.ArrayLike) -> np.ndarray:
     return array[np.isfinite(array)]
 
 
-def robustness_table(frame: DataFrame, spec: SweepSpec) -> dict[str, Any]:
-    """The numbers of the robustness table (see the module docstring)."""
+def robustness_table(
+    frame: DataFrame, spec: SweepSpec, requirements: Mapping[str, Mapping[str, str]] | None = None
+) -> dict[str, Any]:
+    """The numbers of the robustness table (see the module docstring); ``requirements``:
+    see :func:`requirements_table` (the entry ``"requirements"`` is there when the
+    summary has requirement columns)."""
     import pandas as pd
 
     n = len(frame)
@@ -78,7 +86,7 @@ def robustness_table(frame: DataFrame, spec: SweepSpec) -> dict[str, Any]:
             "t_c": None if not math.isfinite(float(t_c[worst_index])) else float(t_c[worst_index]),
             "parameters": {k: _plain(row[k]) for k in spec.keys},
         }
-    return {
+    table: dict[str, Any] = {
         "samples": n,
         "completed": int(completed.sum()),
         "failed": int((frame["status"] == "failed").sum()),
@@ -87,6 +95,64 @@ def robustness_table(frame: DataFrame, spec: SweepSpec) -> dict[str, Any]:
         **percentiles,
         "worst": worst,
     }
+    judged = requirements_table(frame, spec, requirements)
+    if judged:
+        table["requirements"] = judged
+    return table
+
+
+def requirements_table(
+    frame: DataFrame, spec: SweepSpec, requirements: Mapping[str, Mapping[str, str]] | None = None
+) -> list[dict[str, Any]]:
+    """Per requirement: samples met and judged, share met, the smallest robustness and its sample.
+
+    ``requirements`` (sweep.json's: name -> formula and unit) gives the order, the
+    formulas and the units; without it the names come from the summary's
+    ``requirement.<name>.robustness`` columns.
+    """
+    from cosim.sweep.store import REQUIREMENT_PREFIX
+
+    suffix = ".robustness"
+    names = [
+        c[len(REQUIREMENT_PREFIX) : -len(suffix)]
+        for c in frame
+        if c.startswith(REQUIREMENT_PREFIX) and c.endswith(suffix)
+    ]
+    if requirements:
+        names = [name for name in requirements if name in names] + [n for n in names if n not in requirements]
+    out = []
+    n = len(frame)
+    for name in names:
+        rho = frame[f"{REQUIREMENT_PREFIX}{name}{suffix}"].astype(float)
+        verdict = frame[f"{REQUIREMENT_PREFIX}{name}.verdict"].astype("string").fillna("not judged")
+        met = int((verdict == "met").sum())
+        judged = int(verdict.isin(["met", "violated"]).sum())
+        finite = rho[np.isfinite(rho)]
+        least = None
+        if len(finite):
+            at = finite.idxmin()
+            row = frame.loc[at]
+            least = {
+                "index": int(row["index"]),
+                "key": row["key"],
+                "robustness": float(finite[at]),
+                "verdict": str(verdict[at]),
+                "parameters": {k: _plain(row[k]) for k in spec.keys},
+            }
+        info = (requirements or {}).get(name) or {}
+        out.append(
+            {
+                "name": name,
+                "formula": info.get("formula"),
+                "unit": info.get("unit"),
+                "samples": n,
+                "judged": judged,
+                "met": met,
+                "share_met": met / n if n else None,
+                "least": least,
+            }
+        )
+    return out
 
 
 def _plain(value: Any) -> Any:
@@ -121,7 +187,33 @@ def format_robustness(table: dict[str, Any]) -> str:
             + ("never (not converged)" if worst["t_c"] is None else f"{worst['t_c']:.3g} s")
             + f"; {params}",
         ]
+    if table.get("requirements"):
+        lines += [
+            "",
+            "| requirement | met | share met | least robustness | sample with it |",
+            "|---|---:|---:|---:|---|",
+        ]
+        for entry in table["requirements"]:
+            least = entry["least"]
+            unit = f" {entry['unit']}" if entry.get("unit") else ""
+            where = (
+                "n/a"
+                if least is None
+                else f"sample {least['index']} ({least['key']}): " + _parameter_text(least["parameters"])
+            )
+            lines.append(
+                f"| {entry['name']} | {entry['met']} of {entry['samples']} | {100 * (entry['share_met'] or 0):.1f} % | "
+                + ("n/a" if least is None else f"{least['robustness']:.4g}{unit}")
+                + f" | {where} |"
+            )
     return "\n".join(lines) + "\n"
+
+
+def _parameter_text(parameters: Mapping[str, Any]) -> str:
+    return ", ".join(
+        f"{k.split('.')[-1]} = {v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
+        for k, v in parameters.items()
+    )
 
 
 def sobol_indices(frame: DataFrame, spec: SweepSpec, metrics: Sequence[str] = SOBOL_METRICS) -> DataFrame:

@@ -16,8 +16,10 @@ Layout of ``DIR``
     fsynced after its run folder is published: the record of what is done. A torn
     last line (``kill -9`` while writing) is ignored, so its sample runs again.
 ``summary.csv``, ``summary.parquet``
-    One row per sample in index order: its parameters, status, failure details and
-    every metric; rebuilt from the journal (atomically: written aside, renamed).
+    One row per sample in index order: its parameters, status, failure details,
+    every metric and, for each requirement of the scenario, ``requirement.<name>.robustness``
+    (NaN where not judged) and ``requirement.<name>.verdict`` (met, violated, not
+    judged); rebuilt from the journal (atomically: written aside, renamed).
 
 A sample's key is the SHA-256 (first 16 hex digits) of the canonical JSON of its
 resolved scenario (``Scenario.to_dict()`` without the file paths, which differ between
@@ -40,6 +42,8 @@ from cosim.errors import CosimError, OutputError
 
 JOURNAL = "journal.jsonl"
 FORMAT_VERSION = 1
+#: summary.csv's columns of requirement NAME: ``requirement.NAME.robustness`` and ``.verdict``.
+REQUIREMENT_PREFIX = "requirement."
 
 
 class SweepDirError(CosimError):
@@ -91,11 +95,18 @@ def _atomic_bytes(path: Path, data: bytes) -> None:
 
 
 class SweepStore:
-    """The folder ``DIR`` of one campaign (see the module docstring)."""
+    """The folder ``DIR`` of one campaign (see the module docstring).
 
-    def __init__(self, root: str | os.PathLike) -> None:
+    ``document`` names the file of the campaign's identity and ``kind`` what the folder
+    holds, in messages: ``sweep.json`` and "sweep" for ``cosim sweep``; a falsification
+    (:mod:`cosim.falsify`) keeps the same folder and journal under ``falsify.json``.
+    """
+
+    def __init__(self, root: str | os.PathLike, *, document: str = "sweep.json", kind: str = "sweep") -> None:
         self.root = Path(root)
         self.runs = self.root / "runs"
+        self.document = document
+        self.kind = kind
 
     # ------------------------------------------------------------ identity
 
@@ -104,17 +115,17 @@ class SweepStore:
         try:
             self.runs.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise OutputError(f"{self.root}: cannot create the sweep folder ({exc})") from None
-        path = self.root / "sweep.json"
+            raise OutputError(f"{self.root}: cannot create the {self.kind} folder ({exc})") from None
+        path = self.root / self.document
         if path.exists():
             try:
                 old = json.loads(path.read_text(encoding="utf-8"))
             except (OSError, ValueError) as exc:
-                raise SweepDirError(f"{path}: unreadable ({exc}); not a sweep folder, or a damaged one") from None
+                raise SweepDirError(f"{path}: unreadable ({exc}); not a {self.kind} folder, or a damaged one") from None
             differences = _differences(old.get("identity"), document["identity"])
             if differences:
                 raise SweepDirError(
-                    f"{self.root} holds a sweep of a different campaign; differences:\n- "
+                    f"{self.root} holds a {self.kind} of a different campaign; differences:\n- "
                     + "\n- ".join(differences[:20])
                     + "\nuse another -o DIR, or remove this one"
                 )
@@ -175,6 +186,11 @@ class SweepStore:
         line["files"] = sorted(files)
         line["run_status"] = summary.get("status")
         line["metrics"] = {name: summary.get(name) for name in _metric_names()}
+        if summary.get("requirements"):
+            line["requirements"] = {
+                name: {key: entry.get(key) for key in ("robustness", "verdict", "unit")}
+                for name, entry in summary["requirements"].items()
+            }
         line["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         with open(self.root / JOURNAL, "a", encoding="utf-8") as handle:
             handle.write(json.dumps(line, allow_nan=False, default=str) + "\n")
@@ -203,8 +219,16 @@ class SweepStore:
                     row[f"failure_{name}"] = failure.get(name)
                 row["failure_log_tail"] = "\n".join(failure.get("log_tail") or []) or None
                 row.update(record.get("metrics") or {})
+                for name, entry in (record.get("requirements") or {}).items():
+                    row[f"{REQUIREMENT_PREFIX}{name}.robustness"] = entry.get("robustness")
+                    row[f"{REQUIREMENT_PREFIX}{name}.verdict"] = entry.get("verdict")
             rows.append(row)
         frame = pd.DataFrame(rows)
+        for column in [c for c in frame if c.startswith(REQUIREMENT_PREFIX)]:
+            if column.endswith(".robustness"):
+                frame[column] = pd.to_numeric(frame[column], errors="coerce").astype("float64")
+            else:  # a sample that failed, or has not run, was not judged
+                frame[column] = frame[column].astype("string").fillna("not judged")
         for name in (
             "failure_kind",
             "failure_stage",
