@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, ScenarioError, SimulationError
 
@@ -263,6 +263,85 @@ def sweep(args: argparse.Namespace) -> int:
     )
     print("files: " + ", ".join(p.name for p in files))
     return outcome.exit_code
+
+
+# --------------------------------------------------------------------------- cosim falsify
+
+
+def falsify(args: argparse.Namespace) -> int:
+    """``cosim falsify``: check the search (exit 2 before anything runs), run or resume its trials,
+    write the counterexamples, falsification.json/.md and report.html."""
+    from cosim.falsify.campaign import prepare_falsification, run_falsification
+    from cosim.falsify.page import write_falsification_report
+    from cosim.package_data import resolve_scenario_argument
+    from cosim.runner import install_signal_handlers
+
+    prepared = prepare_falsification(
+        resolve_scenario_argument(args.scenario),
+        params=args.params,
+        requirement=args.requirement,
+        overrides=args.overrides,
+        unset=args.unset,
+        optimiser=args.optimizer,
+        budget=args.budget,
+        seed=args.seed,
+        trials=args.trials,
+        population=args.population,
+        sigma0=args.sigma0,
+    )
+    install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: workers and their children are ended
+    stall = args.stall_timeout if args.timeout is None else min(args.stall_timeout, args.timeout)
+    unit = prepared.requirement.unit
+
+    def on_evaluation(evaluation: Any, ran_now: bool) -> None:
+        if args.quiet:
+            return
+        rho = evaluation.robustness
+        shown = f"robustness {rho:.6g} {unit}".rstrip() if rho is not None else evaluation.status
+        failure = f": {evaluation.failure}" if evaluation.failure and rho is None else ""
+        print(
+            f"trial {evaluation.trial} evaluation {evaluation.evaluation:>4} {evaluation.key} "
+            f"{evaluation.verdict}, {shown}{failure}" + ("" if ran_now else " (from the journal)"),
+            flush=True,
+        )
+
+    outcome = run_falsification(
+        prepared,
+        Path(args.output),
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        timeout=args.timeout,
+        stall_timeout=stall,
+        on_evaluation=on_evaluation,
+    )
+    files = write_falsification_report(prepared, outcome, Path(args.output))
+    arch = outcome.arch_comp()
+    name = prepared.requirement.name
+    for trial in outcome.trials:
+        least = trial.least
+        found = "falsified" if trial.falsified else "not falsified"
+        print(
+            f"trial {trial.trial} (seed {trial.seed}): {name} {found} after {trial.simulations} simulations"
+            + (
+                ""
+                if least is None
+                else f"; least robustness {least.robustness:.6g} {unit}".rstrip()
+                + f" ({', '.join(f'{k} = {v:.6g}' if isinstance(v, float) else f'{k} = {v}' for k, v in least.values.items())})"
+            )
+            + (f"; scenario: {Path(args.output) / trial.scenario_file}" if trial.scenario_file else "")
+        )
+    if arch["trials"] > 1:
+        mean = "n/a" if arch["mean_simulations"] is None else f"{arch['mean_simulations']:.4g}"
+        median = "n/a" if arch["median_simulations"] is None else f"{arch['median_simulations']:.4g}"
+        print(
+            f"ARCH-COMP: {arch['falsified']} of {arch['trials']} trials falsified; simulations needed: "
+            f"mean {mean}, median {median}"
+        )
+    print(
+        f"falsification written to {args.output}/ ({outcome.ran} simulations run now): "
+        + ", ".join(p.name for p in files)
+    )
+    return 0
 
 
 # --------------------------------------------------------------------------- FMU, scenarios, exports

@@ -382,6 +382,66 @@ def _register_sweep(subparsers: _Subparsers) -> None:
     parser.set_defaults(handler="cosim.cli.commands:sweep")
 
 
+#: cosim.falsify.search.OPTIMISERS, written out so that building the parser does not
+#: import numpy (tests/cli/test_cli_falsify.py: they agree).
+FALSIFY_OPTIMIZERS = ("random", "cmaes")
+
+
+def _register_falsify(subparsers: _Subparsers) -> None:
+    parser = subparsers.add_parser(
+        "falsify",
+        help="search a box of scenario keys for a violation of a requirement (random or CMA-ES); resumable",
+        description="Search the box of --param KEY=uniform(a,b) for the smallest robustness of one of the "
+        "scenario's [requirements], each evaluation an isolated sample on Dask as in cosim sweep. A trial stops "
+        "at its first violation or at its budget; the same command into the same DIR resumes. Writes the "
+        "counterexample as a scenario file that cosim run replays. Exit 0: the search ended (falsified or "
+        "not: falsification.json says); 2: bad input.",
+    )
+    parser.add_argument("scenario", help="scenario TOML file with [requirements] (or a shipped one's name)")
+    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="the falsification folder")
+    parser.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        default=[],
+        metavar="KEY=uniform(a,b)",
+        help="a searched key and its range; repeatable (adds to the file's [sweep.parameters])",
+    )
+    parser.add_argument(
+        "--requirement", metavar="NAME", help="the requirement to falsify (default: the scenario's only one)"
+    )
+    _add_override_arguments(parser, what="a key of every evaluation")
+    parser.add_argument(
+        "--optimizer", choices=FALSIFY_OPTIMIZERS, default="cmaes", help="search method (default cmaes)"
+    )
+    parser.add_argument(
+        "--budget", type=_jobs, default=100, metavar="N", help="simulations per trial, at most (default 100)"
+    )
+    parser.add_argument("--seed", type=_nonnegative_int, default=0, metavar="S", help="seed of trial 0 (default 0)")
+    parser.add_argument(
+        "--trials",
+        type=_jobs,
+        default=1,
+        metavar="N",
+        help="repeat the search with seeds S, S+1, ...: ARCH-COMP's falsification rate and simulations needed",
+    )
+    parser.add_argument(
+        "--population",
+        type=_jobs,
+        metavar="N",
+        help="points per generation (default: random 8, cmaes pycma's 4 + 3 ln d)",
+    )
+    parser.add_argument(
+        "--sigma0", type=_positive, default=0.3, metavar="X", help="CMA-ES initial step, share of the box (default 0.3)"
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="local Dask worker processes (default 1)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="join a running Dask scheduler, e.g. tcp://host:8786")
+    _add_timeout_arguments(parser, what="evaluation")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no line per evaluation")
+    parser.set_defaults(handler="cosim.cli.commands:falsify")
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -401,6 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
     _register_run(subparsers)
     _register_compare(subparsers)
     _register_sweep(subparsers)
+    _register_falsify(subparsers)
     return parser
 
 

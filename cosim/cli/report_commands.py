@@ -131,6 +131,13 @@ def report(args: argparse.Namespace) -> int:
     from cosim.report.folders import is_sweep_folder
 
     figures = False if args.no_figures else None if args.auto_figures else True
+    from cosim.falsify.campaign import FALSIFY_FILE
+
+    if (Path(args.folder) / FALSIFY_FILE).is_file():  # its page needs the search, which the folder does not hold
+        raise CosimError(
+            f"{args.folder}: a falsification's folder; its report.html is written by cosim falsify: run the "
+            "same cosim falsify command into it again (it replays the search from the journal, no simulation)"
+        )
     if is_sweep_folder(Path(args.folder)):  # before the run folders: with --timeseries all it holds some
         from cosim.sweep.page import write_sweep_page
 

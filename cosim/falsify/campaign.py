@@ -1,0 +1,534 @@
+"""A falsification from start to end: check the box, search trial by trial, keep every evaluation.
+
+:func:`prepare_falsification` refuses bad input before anything runs (exit 2): the
+scenario and its ``--set``/``--unset``, the requirement (``--requirement NAME``, or the
+scenario's only one), the box (``--param KEY=uniform(a, b)``: each key checked as
+``cosim sweep`` checks it, the box's lowest and highest corners validated and checked
+against the FMU's declared limits), the optimiser and its options.
+
+:func:`run_falsification` then runs each trial (trial t searches with seed ``seed + t``):
+the optimiser asks for a generation of points, each point becomes a scenario (the
+base with the swept keys set), and the evaluations not in the folder's journal yet run
+as isolated samples on the sweep's Dask engine (:func:`cosim.sweep.engine.run_tasks`:
+one child process per worker, a crash, hang or timeout a failed evaluation with its
+cause). The store is the sweep's (:class:`cosim.sweep.store.SweepStore`, under
+``falsify.json``): an evaluation's key is its resolved scenario's hash with the FMU's,
+and its run folder and journal line are written when it ends. A trial stops at its
+first violation (the first evaluation, in the order the optimiser asked for them,
+whose verdict is "violated") or when it has used its budget of simulations.
+
+Since the optimisers are deterministic given their seed and the robustness told to
+them, the same command into the same folder replays the search from the journal and
+runs only what is missing: a falsification killed midway resumes where it was, and one
+that has ended is reported again without a simulation. ``--budget`` and ``--trials``
+are not part of the search's identity: a larger budget continues the trials that ended
+at the budget, more trials add trials.
+
+Layout of ``DIR``
+-----------------
+``falsify.json`` (the identity: requirement, box, optimiser, seed, population, base
+scenario, FMU), ``samples.csv`` (one row per evaluation: trial, evaluation, generation,
+key, the searched values), ``runs/<key>/``, ``journal.jsonl``, ``summary.csv`` and
+``summary.parquet`` as a sweep's (:mod:`cosim.sweep.store`), then
+``falsification.json`` and ``falsification.md`` (each trial's outcome and ARCH-COMP's
+figures), ``scenarios/trial-<t>-counterexample.toml`` for each trial that falsified
+(``trial-<t>-least-robust.toml`` for one that did not: its least robust evaluation),
+``figures/search.png`` and ``report.html``.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import hashlib
+import os
+import statistics
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cosim.errors import CosimError, ScenarioError
+from cosim.falsify.search import DEFAULT_SIGMA0, OPTIMISERS, make_optimiser
+from cosim.sweep.campaign import LEAN_OUTPUT, _check_key, _plausibility_inputs, _set_path, campaign_plausibility
+from cosim.sweep.spec import SweepSpec, build_spec
+from cosim.sweep.store import SweepStore, canonical_json, key_scenario, sample_key
+
+if TYPE_CHECKING:
+    from cosim.scenario import Scenario
+    from cosim.scenario.requirements import Requirement
+
+FALSIFY_FILE = "falsify.json"
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One point of the box as a scenario: its values by key, resolved tables and key."""
+
+    values: dict[str, Any]
+    scenario: dict[str, Any] | None  # None: the scenario refused these values (``refusal`` says why)
+    key: str
+    covered: bool = False  # by the search's plausibility record
+    refusal: str | None = None
+
+
+@dataclass
+class PreparedFalsification:
+    """Everything a falsification needs, checked (module docstring)."""
+
+    source: str
+    spec: SweepSpec
+    requirement: Requirement
+    optimiser: str
+    seed: int
+    budget: int
+    trials: int
+    population: int | None
+    sigma0: float
+    tables: dict[str, Any]
+    overridden: list[tuple[str, ...]]
+    base: dict[str, Any]
+    base_scenario: Scenario
+    output: dict[str, Any]  # the scenario's own [output], for the counterexample files
+    fmu_path: Path
+    fmu_sha256: str
+    fmu_bytes: bytes = field(repr=False, default=b"")
+    model_description: Any = field(repr=False, default=None)
+    plausibility: dict[str, Any] | None = None
+
+    def candidate(self, point: Sequence[float] | np.ndarray) -> Candidate:
+        """The scenario at ``point`` of the unit box; a value the scenario or FMU refuses gives a refusal."""
+        from cosim.fmi import resolve_mapping
+        from cosim.run.assemble import plant_mapping
+        from cosim.scenario import validate_scenario
+
+        values = {key: dist.value(float(u)) for (key, dist), u in zip(self.spec.parameters, point)}
+        tables = copy.deepcopy(self.tables)
+        for key, value in values.items():
+            _set_path(tables, key, value)
+        try:
+            scenario = validate_scenario(tables, source=self.source, overridden=self.overridden)
+            resolve_mapping(self.model_description, plant_mapping(scenario), fmu_name=self.fmu_path.name)
+        except CosimError as exc:
+            text = canonical_json({"refused": {k: repr(v) for k, v in values.items()}, "fmu": self.fmu_sha256})
+            return Candidate(values, None, hashlib.sha256(text.encode()).hexdigest()[:16], refusal=str(exc))
+        resolved = scenario.to_dict()
+        covered = self.plausibility is not None and _plausibility_inputs(resolved) == _plausibility_inputs(self.base)
+        return Candidate(values, resolved, sample_key(resolved, self.fmu_sha256), covered)
+
+
+def _choose_requirement(scenario: Scenario, name: str | None, source: str) -> Requirement:
+    names = [r.name for r in scenario.requirements]
+    if not names:
+        raise ScenarioError(
+            f"{source}: no [requirements] to falsify; add one to the file or with "
+            "--set 'requirements.NAME=\"always (abs(u_tilde) <= 30)\"'"
+        )
+    if name is None:
+        if len(names) > 1:
+            raise ScenarioError(
+                f"{source}: --requirement: the scenario has {len(names)}; name one of {', '.join(names)}"
+            )
+        return scenario.requirements[0]
+    for requirement in scenario.requirements:
+        if requirement.name == name:
+            return requirement
+    from cosim.scenario.checks import closest
+
+    raise ScenarioError(
+        f"{source}: --requirement {name}: no such requirement; the scenario has {', '.join(names)}"
+        + closest(name, names)
+    )
+
+
+def prepare_falsification(
+    path: str | os.PathLike,
+    *,
+    params: Sequence[str],
+    requirement: str | None = None,
+    overrides: Sequence[str] = (),
+    unset: Sequence[str] = (),
+    optimiser: str = "cmaes",
+    budget: int = 100,
+    seed: int = 0,
+    trials: int = 1,
+    population: int | None = None,
+    sigma0: float = DEFAULT_SIGMA0,
+) -> PreparedFalsification:
+    """Read and check a falsification (module docstring); nothing runs.
+
+    Raises
+    ------
+    cosim.errors.CosimError
+        Exit code 2: naming the file, the option or key, the value and what was expected.
+    """
+    from fmpy import read_model_description
+
+    from cosim.run.assemble import fmu_path as scenario_fmu_path
+    from cosim.scenario import apply_overrides, read_scenario_tables, validate_scenario
+
+    source = os.fspath(path)
+    if optimiser not in OPTIMISERS:
+        raise ScenarioError(f"--optimizer {optimiser}: expected one of {', '.join(OPTIMISERS)}")
+    for option, value, least in (("--budget", budget, 1), ("--trials", trials, 1), ("--seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ScenarioError(f"{option} {value!r}: expected an integer >= {least}")
+    if population is not None and (isinstance(population, bool) or not isinstance(population, int) or population < 2):
+        raise ScenarioError(f"--population {population!r}: expected an integer >= 2")
+    if not (isinstance(sigma0, (int, float)) and 0 < sigma0 <= 1):
+        raise ScenarioError(f"--sigma0 {sigma0!r}: expected a number in (0, 1] (a share of the box's side)")
+    raw = read_scenario_tables(source)
+    sweep_table = raw.pop("sweep", None)
+    own, _ = apply_overrides(copy.deepcopy(raw), list(overrides), unset=list(unset), source=source)
+    output = raw.setdefault("output", {})
+    for name, value in LEAN_OUTPUT.items():
+        output.setdefault(name, value)
+    data, overridden = apply_overrides(raw, list(overrides), unset=list(unset), source=source)
+    base_scenario = validate_scenario(data, source=source, overridden=overridden)
+    user_output = validate_scenario(own, source=source, overridden=overridden).to_dict()["output"]
+    chosen = _choose_requirement(base_scenario, requirement, source)
+    table = {"parameters": (sweep_table or {}).get("parameters", {})} if sweep_table else None
+    spec = build_spec(table, params=list(params), samples=None, design=None, seed=seed, source=source)
+    not_box = [f"{key}={dist.text}" for key, dist in spec.parameters if dist.kind != "uniform"]
+    if not_box:
+        raise ScenarioError(
+            f"--param {', '.join(not_box)}: a falsification searches a box; give every key as uniform(a, b)"
+        )
+    base = base_scenario.to_dict()
+    for key in spec.keys:
+        _check_key(key, base, source)
+    fmu = scenario_fmu_path(base_scenario)
+    fmu_bytes = fmu.read_bytes()
+    prepared = PreparedFalsification(
+        source=source,
+        spec=spec,
+        requirement=chosen,
+        optimiser=optimiser,
+        seed=seed,
+        budget=budget,
+        trials=trials,
+        population=population,
+        sigma0=float(sigma0),
+        tables=data,
+        overridden=list(overridden),
+        base=base,
+        base_scenario=base_scenario,
+        output=user_output,
+        fmu_path=fmu,
+        fmu_sha256=hashlib.sha256(fmu_bytes).hexdigest(),
+        fmu_bytes=fmu_bytes,
+        model_description=read_model_description(str(fmu)),
+    )
+    d = len(spec.parameters)
+    for corner, point in (("lowest", np.zeros(d)), ("highest", np.ones(d))):
+        candidate = prepared.candidate(point)
+        if candidate.refusal is not None:
+            where = ", ".join(f"{k} = {v!r}" for k, v in candidate.values.items())
+            raise ScenarioError(f"--param: the box's {corner} corner ({where}) would be refused: {candidate.refusal}")
+    prepared.plausibility = campaign_plausibility(base_scenario, fmu)
+    return prepared
+
+
+def falsify_document(prepared: PreparedFalsification, *, package_versions: Mapping[str, Any]) -> dict[str, Any]:
+    """The content of falsify.json: what must match to resume, and what the search was."""
+    spec = prepared.spec
+    identity: dict[str, Any] = {
+        "requirement": {"name": prepared.requirement.name, "formula": prepared.requirement.formula},
+        "parameters": [[k, d.text] for k, d in spec.parameters],
+        "optimiser": prepared.optimiser,
+        "seed": prepared.seed,
+        "population": _population(prepared),
+        "scenario": key_scenario(prepared.base),
+        "fmu_sha256": prepared.fmu_sha256,
+    }
+    if prepared.optimiser == "cmaes":
+        identity["sigma0"] = prepared.sigma0
+    return {
+        "format": FORMAT,
+        "identity": identity,
+        "search": {"budget": prepared.budget, "trials": prepared.trials, "trial_seeds": "seed + t"},
+        "requirement": {
+            "name": prepared.requirement.name,
+            "formula": prepared.requirement.formula,
+            "unit": prepared.requirement.unit,
+        },
+        "scenario_file": prepared.source,
+        "fmu": {"path": str(prepared.fmu_path), "sha256": prepared.fmu_sha256, "bytes": len(prepared.fmu_bytes)},
+        "packages": dict(package_versions),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def _population(prepared: PreparedFalsification) -> int:
+    """Points per generation: ``--population``, else the optimiser's default (without importing pycma)."""
+    from cosim.falsify.search import default_population
+
+    return prepared.population or default_population(prepared.optimiser, len(prepared.spec.parameters))
+
+
+@dataclass
+class Evaluation:
+    """One simulation of a trial, in the order its optimiser asked for it."""
+
+    trial: int
+    evaluation: int  # 1, 2, ... within the trial
+    generation: int
+    key: str
+    values: dict[str, Any]
+    status: str  # completed, failed
+    robustness: float | None
+    verdict: str  # met, violated, not judged
+    failure: str | None = None
+    scenario: dict[str, Any] | None = field(default=None, repr=False)  # the resolved tables it ran
+
+    def row(self, index: int) -> dict[str, Any]:
+        return {
+            "index": index,
+            "trial": self.trial,
+            "evaluation": self.evaluation,
+            "generation": self.generation,
+            "key": self.key,
+            **self.values,
+        }
+
+
+@dataclass
+class Trial:
+    """One trial's search and what it found."""
+
+    trial: int
+    seed: int
+    evaluations: list[Evaluation] = field(default_factory=list)
+    falsified: bool = False
+    scenario_file: str | None = None
+
+    @property
+    def simulations(self) -> int:
+        """Simulations used: to the first violation included, else the budget's."""
+        return len(self.evaluations)
+
+    @property
+    def least(self) -> Evaluation | None:
+        judged = [e for e in self.evaluations if e.robustness is not None]
+        return min(judged, key=lambda e: e.robustness if e.robustness is not None else np.inf) if judged else None
+
+    def to_dict(self) -> dict[str, Any]:
+        least = self.least
+        return {
+            "trial": self.trial,
+            "seed": self.seed,
+            "falsified": self.falsified,
+            "simulations": self.simulations,
+            "failed_evaluations": sum(1 for e in self.evaluations if e.status != "completed"),
+            "least_robustness": None if least is None else least.robustness,
+            "least": None
+            if least is None
+            else {
+                "evaluation": least.evaluation,
+                "key": least.key,
+                "robustness": least.robustness,
+                "verdict": least.verdict,
+                "parameters": dict(least.values),
+            },
+            "scenario_file": self.scenario_file,
+        }
+
+
+@dataclass
+class FalsificationOutcome:
+    """What :func:`run_falsification` did: the trials, the summary frame, the ran count, the figures."""
+
+    trials: list[Trial]
+    frame: Any
+    ran: int
+    document: dict[str, Any]
+
+    def arch_comp(self) -> dict[str, Any]:
+        """ARCH-COMP's figures: trials falsified, falsification rate, simulations needed (mean, median)
+        over the trials that falsified."""
+        needed = [t.simulations for t in self.trials if t.falsified]
+        return {
+            "trials": len(self.trials),
+            "falsified": len(needed),
+            "falsification_rate": len(needed) / len(self.trials) if self.trials else None,
+            "mean_simulations": statistics.fmean(needed) if needed else None,
+            "median_simulations": float(statistics.median(needed)) if needed else None,
+        }
+
+
+def _judgement(line: Mapping[str, Any] | None, requirement: str) -> tuple[str, float | None, str, str | None]:
+    """(status, robustness, verdict, failure message) of a journal line."""
+    if line is None:
+        return "missing", None, "not judged", None
+    entry = (line.get("requirements") or {}).get(requirement) or {}
+    failure = line.get("failure") or {}
+    message = failure.get("message") if failure else None
+    return str(line.get("status")), entry.get("robustness"), str(entry.get("verdict") or "not judged"), message
+
+
+def run_falsification(
+    prepared: PreparedFalsification,
+    out_dir: str | os.PathLike,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    timeout: float | None = None,
+    stall_timeout: float | None = None,
+    on_evaluation: Callable[[Evaluation, bool], None] | None = None,
+) -> FalsificationOutcome:
+    """Run (or resume) every trial of ``prepared`` into ``out_dir`` (module docstring).
+
+    ``on_evaluation(evaluation, ran_now)`` is called for each evaluation of a trial once
+    its generation is done, in the optimiser's order.
+    """
+    from cosim.run.files import package_versions
+    from cosim.sweep.engine import close_client, open_client, run_tasks
+
+    client = open_client(jobs=jobs, scheduler=scheduler) if scheduler else None
+    store = SweepStore(out_dir, document=FALSIFY_FILE, kind="falsification")
+    document = falsify_document(prepared, package_versions=package_versions())
+    try:
+        store.open(document)
+    except BaseException:
+        if client is not None:
+            close_client(client)
+        raise
+    done = store.journal()
+    name = prepared.requirement.name
+    d = len(prepared.spec.parameters)
+    trials: list[Trial] = []
+    ran = 0
+    rows: list[dict[str, Any]] = []
+
+    def keep(record: dict[str, Any]) -> None:
+        nonlocal ran
+        done[record["key"]] = store.record(record)
+        ran += 1
+
+    try:
+        for t in range(prepared.trials):
+            trial = Trial(trial=t, seed=prepared.seed + t)
+            trials.append(trial)
+            optimiser = make_optimiser(
+                prepared.optimiser, d, trial.seed, population=prepared.population, sigma0=prepared.sigma0
+            )
+            generation = 0
+            while trial.simulations < prepared.budget and not trial.falsified:
+                points = optimiser.ask()
+                asked = len(points)
+                points = points[: prepared.budget - trial.simulations]
+                candidates = [prepared.candidate(point) for point in points]
+                before = set(done)
+                tasks: list[dict[str, Any]] = []
+                queued: set[str] = set()
+                for candidate in candidates:
+                    if candidate.key in done or candidate.key in queued:
+                        continue
+                    queued.add(candidate.key)
+                    if candidate.scenario is None:
+                        keep(_refused_record(candidate))
+                        continue
+                    tasks.append(
+                        {
+                            "index": f"{t}-{trial.simulations + len(tasks) + 1}",
+                            "key": candidate.key,
+                            "scenario": candidate.scenario,
+                            "fmu_sha256": prepared.fmu_sha256,
+                            "timeout": timeout,
+                            "stall_timeout": stall_timeout,
+                            "timeseries": "none",
+                            "plausibility": prepared.plausibility if candidate.covered else None,
+                        }
+                    )
+                if tasks:
+                    client = client or open_client(jobs=jobs, scheduler=None)
+                    run_tasks(client, tasks, prepared.fmu_bytes, keep)
+                values: list[float | None] = []
+                for candidate in candidates:
+                    status, rho, verdict, failure = _judgement(done.get(candidate.key), name)
+                    evaluation = Evaluation(
+                        trial=t,
+                        evaluation=trial.simulations + 1,
+                        generation=generation,
+                        key=candidate.key,
+                        values=candidate.values,
+                        status=status,
+                        robustness=rho,
+                        verdict=verdict,
+                        failure=failure or candidate.refusal,
+                        scenario=candidate.scenario,
+                    )
+                    values.append(rho)
+                    if not trial.falsified:  # evaluations after the first violation ran, but are not counted
+                        trial.evaluations.append(evaluation)
+                        rows.append(evaluation.row(len(rows)))
+                        if on_evaluation is not None:
+                            on_evaluation(evaluation, candidate.key not in before)
+                        trial.falsified = verdict == "violated"
+                if not trial.falsified and len(points) == asked:
+                    optimiser.tell(points, values)
+                generation += 1
+    finally:  # an interrupted falsification's summary holds what finished, too
+        store.write_samples(rows)
+        frame = store.rebuild_summary(rows)
+        if client is not None:
+            close_client(client)
+    return FalsificationOutcome(trials=trials, frame=frame, ran=ran, document=document)
+
+
+def _refused_record(candidate: Candidate) -> dict[str, Any]:
+    """The failed evaluation of values the scenario or the FMU refused (inside the box's checked corners)."""
+    return {
+        "index": None,
+        "key": candidate.key,
+        "status": "failed",
+        "timing": {},
+        "files": {},
+        "failure": {"kind": "refused", "stage": "setup", "message": candidate.refusal, "log_tail": []},
+    }
+
+
+def write_scenario_files(prepared: PreparedFalsification, outcome: FalsificationOutcome, out_dir: Path) -> list[Path]:
+    """Each trial's counterexample (or least robust evaluation) as a scenario file ``cosim run`` replays."""
+    from cosim.results.writes import write_text
+    from cosim.scenario import validate_scenario
+
+    folder = Path(out_dir) / "scenarios"
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    requirement = prepared.requirement
+    for trial in outcome.trials:
+        least = trial.least
+        if least is None:
+            continue
+        if least.scenario is None:
+            continue  # refused values have no robustness: never the least robust
+        tables = copy.deepcopy(least.scenario)
+        tables["output"] = dict(prepared.output)
+        what = "counterexample" if trial.falsified else "least-robust"
+        info = dict(tables["scenario"])
+        info["name"] = f"{info.get('name') or 'scenario'}-{what}-trial-{trial.trial}"
+        info["description"] = (
+            f"{'Counterexample' if trial.falsified else 'Least robust evaluation'} of requirement "
+            f"{requirement.name} found by cosim falsify (trial {trial.trial}, evaluation {least.evaluation}): "
+            f"robustness {least.robustness!r} {requirement.unit}".rstrip()
+        )
+        tables["scenario"] = info
+        scenario = validate_scenario(tables)
+        header = "\n".join(
+            [
+                f"{'A counterexample' if trial.falsified else 'The least robust evaluation'} of requirement "
+                f"{requirement.name}: {requirement.formula}",
+                f"found by cosim falsify ({prepared.optimiser}, trial {trial.trial}, seed {trial.seed}, "
+                f"evaluation {least.evaluation}): robustness {least.robustness!r} {requirement.unit}".rstrip(),
+                *[f"  {key} = {value!r}" for key, value in least.values.items()],
+                "cosim run this file -o DIR replays it to the same robustness.",
+            ]
+        )
+        path = folder / f"trial-{trial.trial}-{what}.toml"
+        files.append(write_text(path, scenario.to_toml(header=header)))
+        trial.scenario_file = str(path.relative_to(out_dir))
+    return files
