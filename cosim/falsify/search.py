@@ -13,7 +13,9 @@ is run again over its journal asks for the same points (the resume).
     CMA-ES (``cma``, Hansen's pycma): the mean starts at the middle of the box, the step
     size at ``sigma0`` (in box units, default 0.3), the population at pycma's default
     ``4 + floor(3 ln d)`` unless ``--population`` says; the box is pycma's ``bounds =
-    [0, 1]`` (its boundary transformation). It minimises the robustness. Its random
+    [0, 1]`` (its boundary transformation). It minimises the robustness. pycma does not
+    support one dimension, so a box of one key is searched in two, the second coordinate
+    read by no key. Its random
     numbers come from numpy's global generator, seeded from ``seed + 1`` (pycma takes 0
     as "no seed"): this module gives it its own state around every call, so nothing else
     in the process changes its points.
@@ -82,9 +84,12 @@ class CmaEs:
         options: dict[str, Any] = {"bounds": [0.0, 1.0], "seed": seed + 1, "verbose": -9, "verb_log": 0}
         if population:
             options["popsize"] = population
+        self.dimensions = dimensions
         saved = np.random.get_state()
         try:
-            self._es = cma.CMAEvolutionStrategy([0.5] * dimensions, sigma0, options)
+            # pycma does not support 1-D (its step-size limits fail after the first generation):
+            # a 1-D box is searched in 2-D, and no key reads the second coordinate
+            self._es = cma.CMAEvolutionStrategy([0.5] * max(dimensions, 2), sigma0, options)
             self._state = np.random.get_state()
         finally:
             np.random.set_state(saved)
@@ -104,7 +109,7 @@ class CmaEs:
     def ask(self) -> list[np.ndarray]:
         self._asked = self._own_state(self._es.ask)  # told back as they are: pycma knows them by identity
         # within the bounds already (pycma's boundary transformation); clipped against rounding only
-        return [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in self._asked]
+        return [np.clip(np.asarray(x, dtype=float)[: self.dimensions], 0.0, 1.0) for x in self._asked]
 
     def tell(self, points: Sequence[np.ndarray], values: Sequence[float | None]) -> None:
         finite = [v for v in values if v is not None and math.isfinite(v)]
@@ -117,8 +122,8 @@ class CmaEs:
 
 def default_population(name: str, dimensions: int) -> int:
     """The points per generation of optimiser ``name`` without ``--population``: 8 for random
-    search, pycma's ``int(4 + 3 ln d)`` for CMA-ES."""
-    return RANDOM_POPULATION if name == "random" else int(4 + 3 * math.log(dimensions))
+    search, pycma's ``int(4 + 3 ln d)`` for CMA-ES (d >= 2: a 1-D box is searched in 2-D)."""
+    return RANDOM_POPULATION if name == "random" else int(4 + 3 * math.log(max(dimensions, 2)))
 
 
 def make_optimiser(name: str, dimensions: int, seed: int, *, population: int | None, sigma0: float) -> Optimiser:
