@@ -222,6 +222,16 @@ def finish_abandoned_run(out_dir: str | os.PathLike, failure: JobFailure) -> Pat
     summary = {"scenario": (scenario.get("scenario") or {}).get("name"), "status": status, "rows": rows}
     if scenario.get("metrics") is not None and rows:
         summary.update(_metrics_of_rows(csv_path, scenario))
+    if scenario.get("requirements"):  # judged on whole runs only: this one ended with its process
+        summary["requirements"] = {
+            name: {
+                "formula": formula,
+                "robustness": None,
+                "verdict": "not judged",
+                "note": f"the run did not complete ({status}): a requirement is judged on a whole run",
+            }
+            for name, formula in scenario["requirements"].items()
+        }
     files = ["metadata.json", "summary.json"] + (["timeseries.csv"] if rows or csv_path.exists() else [])
     write_json(staging / "summary.json", summary)
     metadata.update(

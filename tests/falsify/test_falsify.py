@@ -245,6 +245,9 @@ def test_a_requirement_that_holds_is_not_falsified_and_a_crash_is_a_recorded_eva
     np.testing.assert_allclose(summary["plant.parameters.fault_time"], fault_times, rtol=1e-15)
     assert list(summary["failure_kind"].fillna("")) == ["crash" if c else "" for c in crashes]
     assert list(summary["requirement.loose.verdict"]) == ["not judged" if c else "met" for c in crashes]
+    for key in summary.loc[summary["failure_kind"] == "crash", "key"]:  # the run folder of the dead child says so
+        judged = json.loads((out / "runs" / key / "summary.json").read_text())["requirements"]["loose"]
+        assert judged["verdict"] == "not judged" and "did not complete (crashed)" in judged["note"]
     assert trial["scenario_file"] == "scenarios/trial-0-least-robust.toml"
 
 
