@@ -27,6 +27,7 @@ COMMANDS = (
     "run",
     "compare",
     "sweep",
+    "falsify",
 )
 
 
