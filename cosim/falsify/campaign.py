@@ -388,6 +388,7 @@ def run_falsification(
     from cosim.sweep.engine import close_client, open_client, run_tasks
 
     client = open_client(jobs=jobs, scheduler=scheduler) if scheduler else None
+    held: Any = None  # the FMU's bytes scattered to the workers, kept for the whole search
     store = SweepStore(out_dir, document=FALSIFY_FILE, kind="falsification")
     document = falsify_document(prepared, package_versions=package_versions())
     try:
@@ -444,7 +445,13 @@ def run_falsification(
                         }
                     )
                 if tasks:
-                    client = client or open_client(jobs=jobs, scheduler=None)
+                    if client is None:
+                        client = open_client(jobs=jobs, scheduler=None)
+                    if held is None:
+                        # run_tasks scatters the FMU (by its hash) for its call and lets go of it at
+                        # its end; held here under the same key, the workers keep their copy from
+                        # one generation to the next instead of dropping it and receiving it again
+                        held = client.scatter(prepared.fmu_bytes, broadcast=True, hash=True)
                     run_tasks(client, tasks, prepared.fmu_bytes, keep)
                 values: list[float | None] = []
                 for candidate in candidates:
@@ -475,6 +482,8 @@ def run_falsification(
         store.write_samples(rows)
         frame = store.rebuild_summary(rows)
         if client is not None:
+            if held is not None:
+                held.release()
             close_client(client)
     return FalsificationOutcome(trials=trials, frame=frame, ran=ran, document=document)
 
