@@ -24,6 +24,10 @@ every part has one (:func:`compiled_form` decides, returning None otherwise):
   heartbeats however long the block;
 - the plant's outputs are :data:`cosim.plant.MASTER_OUTPUTS` in order.
 
+Either coupling of :mod:`cosim.loop.coupling` runs compiled: in ``"jacobi"`` the kernel
+keeps the controller's u and signals of t_(k-1) in an array of its record and goes on
+with them, as :class:`cosim.loop.coupling.HeldOutput` does in the Python loop.
+
 The loop runs in blocks of at most :data:`BLOCK_ROWS` communication points: the kernel
 (``csrc/loop_kernel.c``, :mod:`cosim.loop.kernel`) fills one block of rows (the very
 values the Python loop computes, in the same floating-point order, so both paths agree
@@ -66,21 +70,35 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from controller import native_build
 from controller.native import load as controller_core
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.events import Observer, RowsObserver
 from cosim.loop.kernel import BlockRecord, ControllerRecord, PlantRecord, SignalsRecord, kernel_library
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.status import phase
 
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
     from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
-    from cosim.loop.master import Master
+
+
+class LoopRun(Protocol):
+    """What the compiled loop reads of the master running it (:class:`cosim.loop.master.Master`)."""
+
+    plant: Any
+    controller: Any
+    t0: float
+    h: float
+    n_steps: int
+    columns: tuple[str, ...]
+    controller_columns: tuple[str, ...]
+    coupling: str
 
 
 def ensure_kernels_built() -> None:
@@ -91,9 +109,20 @@ def ensure_kernels_built() -> None:
     built them itself would spend its first job compiling): a few milliseconds when they
     are built. A failed build raises here, naming the compiler's command and output.
     """
+    global _KERNELS_READY
+    if _KERNELS_READY:  # every run calls this: once they are loaded, it costs nothing
+        return
     kernel_library()
     dopri5_library()
-    controller_core()
+    if native_build.find_prebuilt() is None and not native_build.library_path().is_file():
+        with phase("compiling the controller's C core (once per machine and source version)"):
+            controller_core()
+    else:
+        controller_core()
+    _KERNELS_READY = True
+
+
+_KERNELS_READY = False
 
 
 #: Rows per block handed to the observers.
@@ -140,7 +169,7 @@ def kernel_progress(observers: Sequence[Observer]) -> tuple[np.ndarray, np.ndarr
     return np.zeros(4, dtype=np.int64), np.zeros(4), 0
 
 
-def compiled_form(master: Master, observers: Sequence[Observer]) -> CompiledLoop | None:
+def compiled_form(master: LoopRun, observers: Sequence[Observer]) -> CompiledLoop | None:
     """A :class:`CompiledLoop` for this run if every part has a compiled form, else None.
 
     Call after ``plant.initialize``: the plant's native interface exists only then.
@@ -178,7 +207,7 @@ class CompiledLoop:
     Python loop's own variables would hold.
     """
 
-    def __init__(self, master: Master, native: NativeStepInterface, step: Any) -> None:
+    def __init__(self, master: LoopRun, native: NativeStepInterface, step: Any) -> None:
         self.master = master
         self.native = native
         self.rows_done = 0
@@ -190,7 +219,9 @@ class CompiledLoop:
         # each controller column takes the signal of that name, or NaN (as the Python loop's)
         names = tuple(master.controller.signal_names)
         columns = np.array([names.index(n) if n in names else -1 for n in master.controller_columns], dtype=np.int32)
-        self._controller_arrays = (par, state, sig, columns)  # kept alive: the kernel reads them by address
+        # jacobi coupling (cosim.loop.coupling): the kernel holds u and sig of t_(k-1) here
+        held = np.zeros(2 * (1 + len(sig)))
+        self._controller_arrays = (par, state, sig, columns, held)  # kept alive: the kernel reads them by address
         self.controller_record = ControllerRecord(
             step=address,
             par=_address(par, "the controller's par"),
@@ -198,6 +229,9 @@ class CompiledLoop:
             sig=_address(sig, "the controller's sig"),
             column_signals=_address(columns, "the controller columns' signals", np.int32),
             n_columns=len(columns),
+            hold=int(master.coupling == "jacobi"),
+            n_signals=len(sig),
+            held=_address(held, "the held controller values"),
         )
         self._run_block = kernel_library().cosim_run_block
 

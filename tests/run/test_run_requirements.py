@@ -66,7 +66,9 @@ def test_a_run_that_fails_midway_judges_no_requirement(open_loop, tmp_path):
     from cosim.errors import SimulationError
 
     path, overrides = open_loop
+    # The mapping's probe steps the same faulty plant and meets its error too: only warned of.
     faulty = [*overrides, "plant.parameters.fault_mode=7", "plant.parameters.fault_time=0.5"]
+    faulty.append('plant.plausibility="warn"')
     with pytest.raises(SimulationError):
         run_scenario(load_scenario(path, faulty), tmp_path / "failed", progress=False)
     judged = json.loads((tmp_path / "failed" / "summary.json").read_text())["requirements"]
