@@ -188,9 +188,9 @@ def judge_requirements(scenario: Scenario, result: np.ndarray, status: str) -> d
 
     A requirement is judged on a whole run: a run that did not complete (failed, crashed,
     terminated by the FMU) gets no robustness and the verdict ``"not judged"``, with
-    the reason. See :mod:`cosim.stl` for the semantics.
+    the reason. See :mod:`cosim.requirements` for the semantics.
     """
-    from cosim.stl import VERDICTS, evaluate
+    from cosim.requirements import VERDICTS, evaluate
 
     out: dict[str, dict[str, Any]] = {}
     for requirement in scenario.requirements:

@@ -7,7 +7,7 @@
     force = "always (abs(u_tilde) <= 30)"
 
 Each key names a requirement (letters, digits and ``_``, not starting with a digit);
-each value is a formula in rtamt's STL syntax (:mod:`cosim.stl`), time bounds in
+each value is a formula in rtamt's STL syntax (:mod:`cosim.requirements`), time bounds in
 seconds. Checked on load, with the file, the key, the formula and what was expected:
 
 * it parses (rtamt's message, with the position), with supported operators only;
@@ -20,7 +20,7 @@ seconds. Checked on load, with the file, the key, the formula and what was expec
 * each time bound is >= 0, a whole number of steps of ``[simulation].step``, and a
   window judged from the first row ends within the run.
 
-Every run judges each requirement (:func:`cosim.stl.evaluate`) into summary.json.
+Every run judges each requirement (:func:`cosim.requirements.evaluate`) into summary.json.
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ from cosim.loop.hardware import HARDWARE_COLUMN_INFO, Hardware
 from cosim.scenario.checks import Checker, closest
 
 if TYPE_CHECKING:
+    from cosim.requirements import Formula
     from cosim.scenario.model import SimulationSettings
-    from cosim.stl import Formula
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -52,8 +52,8 @@ class Requirement:
 
     @property
     def parsed(self) -> Formula:
-        """The parsed formula (:func:`cosim.stl.parse_formula`, cached per process)."""
-        from cosim.stl import parse_formula
+        """The parsed formula (:func:`cosim.requirements.parse_formula`, cached per process)."""
+        from cosim.requirements import parse_formula
 
         return parse_formula(self.formula)
 
@@ -72,7 +72,7 @@ def validate_requirements(
     table = ck.table(("requirements",), top.get("requirements", {}))
     if not table:
         return ()
-    from cosim.stl import FormulaError, check_windows, formula_unit, parse_formula
+    from cosim.requirements import FormulaError, check_windows, formula_unit, parse_formula
 
     signals = recorded_signals(hardware)
     hardware_only = set(HARDWARE_COLUMN_INFO) - set(signals)

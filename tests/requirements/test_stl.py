@@ -1,4 +1,4 @@
-"""cosim.stl: requirements' robustness against values computed by hand, and against rtamt's own
+"""cosim.requirements: requirements' robustness against values computed by hand, and against rtamt's own
 offline interpreter operator by operator.
 
 Closed forms (signals sampled at t_k = k h, every bound a whole number of steps):
@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.stl import FormulaError, check_windows, evaluate, formula_unit, parse_formula, robustness_signal
+from cosim.requirements import FormulaError, check_windows, evaluate, formula_unit, parse_formula, robustness_signal
 
 H = 0.01
 
