@@ -75,3 +75,13 @@ def test_a_run_that_fails_midway_judges_no_requirement(open_loop, tmp_path):
     for entry in judged.values():
         assert entry["robustness"] is None and entry["verdict"] == "not judged"
         assert "did not complete (failed)" in entry["note"]
+
+
+def test_a_run_in_memory_judges_the_requirements_alike(open_loop):
+    from cosim.run import run
+
+    path, overrides = open_loop
+    record = run(load_scenario(path, overrides))
+    for name, (_, rho, verdict) in REQUIREMENTS.items():
+        assert record.summary["requirements"][name]["robustness"] == pytest.approx(rho, abs=1e-12), name
+        assert record.summary["requirements"][name]["verdict"] == verdict
