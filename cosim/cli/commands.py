@@ -325,8 +325,9 @@ _FAILURES_LISTED = 10
 def falsify(args: argparse.Namespace) -> int:
     """``cosim falsify``: check the search (exit 2 before anything runs), run or resume its trials,
     write the counterexamples, falsification.json/.md and report.html."""
-    from cosim.falsify.campaign import prepare_falsification, run_falsification
+    from cosim.falsify.campaign import prepare_falsification
     from cosim.falsify.page import write_falsification_report
+    from cosim.falsify.trials import run_falsification
     from cosim.package_data import resolve_scenario_argument
     from cosim.runner import install_signal_handlers
 

@@ -23,7 +23,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cosim.falsify.campaign import FalsificationOutcome, PreparedFalsification, Trial
+from cosim.falsify.campaign import PreparedFalsification
+from cosim.falsify.trials import FalsificationOutcome, Trial, write_scenario_files
 from cosim.report.html import (
     REPORT_NAME,
     escape,
@@ -246,8 +247,6 @@ def write_falsification_report(
 ) -> list[Path]:
     """Write falsification.json and .md, the counterexample scenario files, figures/search.png
     and report.html into ``out_dir``; return the files."""
-    from cosim.falsify.campaign import write_scenario_files
-
     out = Path(out_dir)
     files = write_scenario_files(prepared, outcome, out)
     table = falsification_table(prepared, outcome)
