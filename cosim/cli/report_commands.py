@@ -128,11 +128,10 @@ def diff(args: argparse.Namespace) -> int:
 
 
 def report(args: argparse.Namespace) -> int:
+    from cosim.falsify.campaign import FALSIFY_FILE
     from cosim.report.folders import is_sweep_folder
 
     figures = False if args.no_figures else None if args.auto_figures else True
-    from cosim.falsify.campaign import FALSIFY_FILE
-
     if (Path(args.folder) / FALSIFY_FILE).is_file():  # its page needs the search, which the folder does not hold
         raise CosimError(
             f"{args.folder}: a falsification's folder; its report.html is written by cosim falsify: run the "

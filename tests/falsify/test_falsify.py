@@ -164,6 +164,9 @@ def test_cmaes_finds_the_violation_and_the_counterexample_replays_to_the_same_ro
     # another search into the same folder is refused
     other = cosim(*args, "--requirement", "stays", "--seed", "5", "-q")
     assert other.returncode == 2 and "holds a falsification of a different campaign" in other.stderr
+    # cosim report cannot redraw the page (the folder does not hold the search): it says what can
+    redraw = cosim("report", str(out))
+    assert redraw.returncode == 2 and "run the same cosim falsify command into it again" in redraw.stderr
 
 
 @pytest.mark.slow
