@@ -306,7 +306,7 @@ def sweep(args: argparse.Namespace) -> int:
     )
     print("files: " + ", ".join(p.name for p in files))
     print()
-    print(format_robustness(robustness_table(outcome.frame, prepared.spec)), end="")
+    print(format_robustness(robustness_table(outcome.frame, prepared.spec, prepared.requirements)), end="")
     for line in failures[:_FAILURES_LISTED]:
         failure = line.get("failure") or {}
         print(f"failed: sample {line['index']} ({line['key']}): {failure.get('message', line.get('status'))}")

@@ -116,3 +116,5 @@ def test_a_sweep_gives_the_share_met_and_the_least_robust_sample(faulty_fmu_path
     assert entry["unit"] == "rad" and entry["formula"] == "always (abs(theta) <= 0.06)"
     page = (out / "report.html").read_text()
     assert "<h3>Requirements</h3>" in page and "2 of 6" in page
+    # the table printed at the end, with the requirement's unit
+    assert "| bounded | 2 of 6 | 33.3 % | -0.02 rad | sample " in stdout
