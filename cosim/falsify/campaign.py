@@ -35,7 +35,7 @@ import numpy as np
 
 from cosim.errors import CosimError, ScenarioError
 from cosim.falsify.search import DEFAULT_SIGMA0, OPTIMISERS
-from cosim.sweep.campaign import LEAN_OUTPUT, _check_key, _plausibility_inputs, _set_path, campaign_plausibility
+from cosim.sweep.campaign import LEAN_OUTPUT, campaign_plausibility, check_key, plausibility_inputs, set_path
 from cosim.sweep.spec import SweepSpec, build_spec
 from cosim.sweep.store import canonical_json, key_scenario, sample_key
 
@@ -91,7 +91,7 @@ class PreparedFalsification:
         values = {key: dist.value(float(u)) for (key, dist), u in zip(self.spec.parameters, point)}
         tables = copy.deepcopy(self.tables)
         for key, value in values.items():
-            _set_path(tables, key, value)
+            set_path(tables, key, value)
         try:
             scenario = validate_scenario(tables, source=self.source, overridden=self.overridden)
             resolve_mapping(self.model_description, plant_mapping(scenario), fmu_name=self.fmu_path.name)
@@ -99,7 +99,7 @@ class PreparedFalsification:
             text = canonical_json({"refused": {k: repr(v) for k, v in values.items()}, "fmu": self.fmu_sha256})
             return Candidate(values, None, hashlib.sha256(text.encode()).hexdigest()[:16], refusal=str(exc))
         resolved = scenario.to_dict()
-        covered = self.plausibility is not None and _plausibility_inputs(resolved) == _plausibility_inputs(self.base)
+        covered = self.plausibility is not None and plausibility_inputs(resolved) == plausibility_inputs(self.base)
         return Candidate(values, resolved, sample_key(resolved, self.fmu_sha256), covered)
 
 
@@ -182,7 +182,7 @@ def prepare_falsification(
         )
     base = base_scenario.to_dict()
     for key in spec.keys:
-        _check_key(key, base, source)
+        check_key(key, base, source)
     fmu = scenario_fmu_path(base_scenario)
     fmu_bytes = fmu.read_bytes()
     prepared = PreparedFalsification(

@@ -66,7 +66,7 @@ def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
     return keys
 
 
-def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
+def check_key(key: str, base: Mapping[str, Any], source: str) -> None:
     """A swept key must be a scenario key (defaults included), a plant parameter (checked
     against the FMU), a state of the initial state (``plant.initial_state.theta``: 0 when
     the scenario leaves it out), or an option of the scenario's controller method
@@ -88,7 +88,8 @@ def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
     raise ScenarioError(f"{source}: --param {key}: no such scenario key{hint}")
 
 
-def _set_path(data: dict[str, Any], key: str, value: Any) -> None:
+def set_path(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set the dotted ``key`` (``plant.parameters.Mc``) in ``data``, making the tables on the way."""
     parts = key.split(".")
     node = data
     for part in parts[:-1]:
@@ -133,7 +134,7 @@ def prepare_sweep(
     base = base_scenario.to_dict()
     spec = build_spec(sweep_table, params=list(params), samples=samples, design=design, seed=seed, source=source)
     for key in spec.keys:
-        _check_key(key, base, source)
+        check_key(key, base, source)
 
     fmu = scenario_fmu_path(base_scenario)
     fmu_bytes = fmu.read_bytes()
@@ -147,7 +148,7 @@ def prepare_sweep(
     for sample in drawn:
         tables = copy.deepcopy(data)
         for key, value in sample.values.items():
-            _set_path(tables, key, value)
+            set_path(tables, key, value)
         what = f"sample {sample.index} (" + ", ".join(f"{k} = {v!r}" for k, v in sample.values.items()) + ")"
         try:
             scenario = validate_scenario(tables, source=source, overridden=overridden)
@@ -159,7 +160,7 @@ def prepare_sweep(
         resolved = scenario.to_dict()
         scenarios.append(resolved)
         keys.append(sample_key(resolved, fmu_sha))
-        covered.append(_plausibility_inputs(resolved) == _plausibility_inputs(base))
+        covered.append(plausibility_inputs(resolved) == plausibility_inputs(base))
     plausibility = campaign_plausibility(base_scenario, fmu) if any(covered) else None
     return PreparedSweep(
         source=source,
@@ -182,7 +183,7 @@ def requirement_table(scenario: Any) -> dict[str, dict[str, str]]:
     return {r.name: {"formula": r.formula, "unit": r.unit} for r in scenario.requirements}
 
 
-def _plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
+def plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
     """What the mapping's plausibility check depends on, but the plant's parameter values."""
     plant = {k: v for k, v in resolved["plant"].items() if k != "parameters"}
     return plant, resolved["design"]
