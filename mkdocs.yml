@@ -47,8 +47,8 @@ nav:
   - Campaigns:
       - cosim sweep: campaigns.md
       # - The sweep folder: sweep-folder.md
-      # - Falsification: falsification.md
-      # - Requirements: requirements.md
+      - Falsification: falsification.md
+      - Requirements: requirements.md
   - Handing over:
       - The C controller FMU: handoff.md
       - SSP and real time: ssp-and-realtime.md

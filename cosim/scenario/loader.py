@@ -78,6 +78,7 @@ from cosim.scenario.model import (
 )
 from cosim.scenario.overrides import apply_overrides, override_texts
 from cosim.scenario.overrides import format_value as _fmt
+from cosim.scenario.requirements import validate_requirements
 from cosim.scenario.spec import keys_of
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
@@ -443,6 +444,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         metrics=metrics,
         hardware=hardware,
         output=output,
+        requirements=validate_requirements(ck, top, simulation, hardware),
     )
 
 

@@ -80,6 +80,7 @@ KEYS: tuple[Key, ...] = (
     Key("", "metrics", "table", "{}", "", "", "tolerances and windows of the metrics"),
     Key("", "hardware", "table", "{}", "", "", "actuator limits and delays, sensor noise and quantisation"),
     Key("", "output", "table", "{}", "", "", "what a run writes besides its data"),
+    Key("", "requirements", "table", "{}", "", "", "named STL requirements every run judges (rtamt's syntax)"),
     Key("", "sweep", "table", "{}", "", "", "a campaign's samples (read by `cosim sweep`; a run ignores it)"),
     # -- [scenario]
     Key("scenario", "name", "string", "the file's stem", "", "non-empty", "the scenario's name in results"),
@@ -191,6 +192,7 @@ FREE_TABLES: dict[str, str] = {
     "hardware.sensors.noise_sd": "d, theta, d_dot, theta_dot",
     "hardware.sensors.resolution": "d, theta, d_dot, theta_dot",
     "sweep.parameters": 'scenario key paths as in --set, each = "DIST"',
+    "requirements": 'a name per requirement, each = "STL formula" over the recorded signals (see the requirements page)',
 }
 
 #: The tables, in the order of :data:`KEYS`.

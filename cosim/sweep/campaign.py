@@ -49,6 +49,8 @@ class PreparedSweep:
     #: for each sample whether it is covered by it (see :func:`campaign_plausibility`).
     plausibility: dict[str, Any] | None = None
     plausibility_covers: list[bool] = field(default_factory=list)
+    #: The scenario's requirements: name -> {"formula", "unit"} (sweep.json records them).
+    requirements: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def sample_rows(self) -> list[dict[str, Any]]:
         return [{"index": s.index, "key": k, **s.values} for s, k in zip(self.samples, self.keys)]
@@ -64,7 +66,7 @@ def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
     return keys
 
 
-def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
+def check_key(key: str, base: Mapping[str, Any], source: str) -> None:
     """A swept key must be a scenario key (defaults included), a plant parameter (checked
     against the FMU), a state of the initial state (``plant.initial_state.theta``: 0 when
     the scenario leaves it out), or an option of the scenario's controller method
@@ -86,7 +88,8 @@ def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
     raise ScenarioError(f"{source}: --param {key}: no such scenario key{hint}")
 
 
-def _set_path(data: dict[str, Any], key: str, value: Any) -> None:
+def set_path(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set the dotted ``key`` (``plant.parameters.Mc``) in ``data``, making the tables on the way."""
     parts = key.split(".")
     node = data
     for part in parts[:-1]:
@@ -131,7 +134,7 @@ def prepare_sweep(
     base = base_scenario.to_dict()
     spec = build_spec(sweep_table, params=list(params), samples=samples, design=design, seed=seed, source=source)
     for key in spec.keys:
-        _check_key(key, base, source)
+        check_key(key, base, source)
 
     fmu = scenario_fmu_path(base_scenario)
     fmu_bytes = fmu.read_bytes()
@@ -145,7 +148,7 @@ def prepare_sweep(
     for sample in drawn:
         tables = copy.deepcopy(data)
         for key, value in sample.values.items():
-            _set_path(tables, key, value)
+            set_path(tables, key, value)
         what = f"sample {sample.index} (" + ", ".join(f"{k} = {v!r}" for k, v in sample.values.items()) + ")"
         try:
             scenario = validate_scenario(tables, source=source, overridden=overridden)
@@ -157,7 +160,7 @@ def prepare_sweep(
         resolved = scenario.to_dict()
         scenarios.append(resolved)
         keys.append(sample_key(resolved, fmu_sha))
-        covered.append(_plausibility_inputs(resolved) == _plausibility_inputs(base))
+        covered.append(plausibility_inputs(resolved) == plausibility_inputs(base))
     plausibility = campaign_plausibility(base_scenario, fmu) if any(covered) else None
     return PreparedSweep(
         source=source,
@@ -171,10 +174,16 @@ def prepare_sweep(
         fmu_bytes=fmu_bytes,
         plausibility=plausibility,
         plausibility_covers=covered if plausibility is not None else [False] * len(covered),
+        requirements=requirement_table(base_scenario),
     )
 
 
-def _plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
+def requirement_table(scenario: Any) -> dict[str, dict[str, str]]:
+    """A scenario's requirements as sweep.json records them: name -> {"formula", "unit"}."""
+    return {r.name: {"formula": r.formula, "unit": r.unit} for r in scenario.requirements}
+
+
+def plausibility_inputs(resolved: Mapping[str, Any]) -> Any:
     """What the mapping's plausibility check depends on, but the plant's parameter values."""
     plant = {k: v for k, v in resolved["plant"].items() if k != "parameters"}
     return plant, resolved["design"]
@@ -253,6 +262,7 @@ def sweep_document(prepared: PreparedSweep, *, package_versions: Mapping[str, An
         },
         "scenario_file": prepared.source,
         "fmu": {"path": str(prepared.fmu_path), "sha256": prepared.fmu_sha256, "bytes": len(prepared.fmu_bytes)},
+        **({"requirements": prepared.requirements} if prepared.requirements else {}),
         "packages": dict(package_versions),
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     }

@@ -29,6 +29,7 @@ COMMANDS = (
     "run",
     "compare",
     "sweep",
+    "falsify",
 )
 
 
