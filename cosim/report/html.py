@@ -12,7 +12,11 @@ Choices
   result path is shown; SVGs are written with a fixed ``svg.hashsalt`` and no date.
 * Offline: no external URL; the only script is inline and records, in the
   ``data-check`` attribute of ``<body>``, the JavaScript errors and the rendered size
-  of every figure (read by the tests through headless Chromium's ``--dump-dom``).
+  of every figure (read by the tests through headless Chromium's ``--dump-dom``), and
+  of every table whether part of it is hidden: its right edge beyond the viewport or
+  beyond the visible width of a box that clips or scrolls it.
+* Wide tables (``<div class="wide">``) span the window's whole width, not the text
+  column's, in a smaller font, and scroll sideways only in a window too narrow for them.
 """
 
 from __future__ import annotations
@@ -59,7 +63,9 @@ vertical-align:top}th{background:#f4f4f4}td.num{text-align:right;font-variant-nu
 .status{display:inline-block;padding:.15em .6em;border-radius:.3em;font-weight:bold}
 .completed{background:#d9f2dc;color:#14501c}.failed{background:#f9d6d5;color:#7a1410}
 figure{margin:1em 0}figure img{max-width:100%;height:auto;display:block}figcaption{color:#555;font-size:.9em}
-.note{color:#555}.wide{overflow-x:auto}pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:.85em}
+.note{color:#555}pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:.85em}
+.wide{overflow-x:auto;width:calc(100vw - 2em);margin-left:calc(50% - 50vw + 1em);font-size:.85em}
+.wide table{margin:.6em auto}
 """
 
 
@@ -70,7 +76,12 @@ window.addEventListener('error',function(e){errors.push(String(e.message||e.type
 window.addEventListener('load',function(){var figs=[];
 document.querySelectorAll('img.figure').forEach(function(img){var r=img.getBoundingClientRect();
 figs.push({id:img.id,complete:img.complete,naturalWidth:img.naturalWidth,width:r.width,height:r.height});});
-document.body.setAttribute('data-check',JSON.stringify({errors:errors,figures:figs}));});})();
+var tables=[],vw=document.documentElement.clientWidth;
+document.querySelectorAll('table').forEach(function(t,i){var r=t.getBoundingClientRect(),edge=vw;
+for(var a=t.parentElement;a&&a!==document.documentElement;a=a.parentElement){
+if(getComputedStyle(a).overflowX!=='visible'){edge=Math.min(edge,a.getBoundingClientRect().left+a.clientWidth);}}
+tables.push({index:i,right:r.right,visibleRight:edge,hidden:r.right>edge+1});});
+document.body.setAttribute('data-check',JSON.stringify({errors:errors,figures:figs,tables:tables}));});})();
 """
 
 

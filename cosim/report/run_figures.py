@@ -76,23 +76,94 @@ _Curve = tuple[Any, str, dict[str, Any]]
 _Panel = tuple[str, list[_Curve], list[tuple[float, str]]]
 
 
+def transient_end(
+    t: npt.ArrayLike,
+    errors: Sequence[npt.ArrayLike],
+    bands: Sequence[float] | None = None,
+) -> float:
+    """The end (s) of a run's transient, for the zoomed panel of Figures 1 and 2.
+
+    The transient lasts until every error of ``errors`` stays within its band to the
+    end: ``bands[i]`` (the t_c tolerances), or 5 % of the error's largest magnitude
+    when no band is given. The window is that time plus 20 % (so the settling shows),
+    or the first :data:`TRANSIENT_SHARE` of the run when the errors never settle,
+    settle from the start, or settle after half of the run (then there is nothing
+    to zoom into). Never beyond the last row.
+    """
+    t = np.asarray(t, dtype=float)
+    t0, t1 = float(t[0]), float(t[-1])
+    fallback = t0 + TRANSIENT_SHARE * (t1 - t0)
+    outside = np.zeros(t.size, dtype=bool)
+    for i, values in enumerate(errors):
+        magnitude = np.abs(np.asarray(values, dtype=float))
+        finite = magnitude[np.isfinite(magnitude)]
+        if not finite.size:
+            continue
+        band = float(bands[i]) if bands is not None else 0.05 * float(finite.max())
+        outside |= ~(magnitude <= band)  # NaN counts as outside
+    if not outside.any() or outside[-1]:
+        return fallback
+    last_outside = int(np.flatnonzero(outside)[-1])
+    settled = float(t[min(last_outside + 1, t.size - 1)])
+    if settled - t0 > 0.5 * (t1 - t0):
+        return fallback
+    return min(t0 + 1.2 * (settled - t0), t1)
+
+
+#: The share of the run shown in the transient panel when the errors do not settle early.
+TRANSIENT_SHARE = 0.1
+
+
 def _stacked_figure(
-    title: str, t: np.ndarray, panels: Sequence[_Panel], *, width: float, dpi: float, height: float
+    title: str,
+    t: np.ndarray,
+    panels: Sequence[_Panel],
+    *,
+    width: float,
+    dpi: float,
+    height: float,
+    transient: float | None = None,
 ) -> Figure:
-    """Panels ``(ylabel, curves, bands)`` stacked on one time axis, curves ``(values, label, options)``."""
+    """Panels ``(ylabel, curves, bands)`` stacked on one time axis, curves ``(values, label, options)``.
+
+    ``transient``: the end (s) of the transient (:func:`transient_end`); each panel
+    then gets a second, narrower panel on its right showing ``t <= transient`` only,
+    where everything of a run that settles early happens.
+    """
     from cosim.report.plot import pixel_columns, plot_line, style_axis
 
-    fig, axes = _new_figure(len(panels), title, height, width=width, dpi=dpi)
+    if transient is None:
+        fig, axes = _new_figure(len(panels), title, height, width=width, dpi=dpi)
+        grid = [[ax] for ax in axes]
+    else:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(width * 1.25, height), layout="constrained", dpi=dpi)
+        grid = fig.subplots(len(panels), 2, sharex="col", squeeze=False, gridspec_kw={"width_ratios": [3, 2]})
+        fig.suptitle(title)
     n_bins = pixel_columns(fig, dpi=dpi)
-    for ax, (ylabel, curves, bands) in zip(axes, panels):
-        for values, label, options in curves:
-            plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
-        for tol, label in bands:
-            ax.axhline(tol, color="tab:red", ls="--", lw=0.7, label=label)
-            ax.axhline(-tol, color="tab:red", ls="--", lw=0.7)
-        style_axis(ax, ylabel=ylabel, zero_line=True)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
-    axes[-1].set_xlabel("time (s)")
+    early = t <= transient if transient is not None else None
+    for row, (ylabel, curves, bands) in zip(grid, panels):
+        for column, ax in enumerate(row):
+            keep = early if column == 1 else None
+            for values, label, options in curves:
+                values = np.asarray(values, dtype=float)
+                if keep is None:
+                    plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
+                else:
+                    plot_line(ax, t[keep], values[keep], n_bins=n_bins, label=label, **options)
+            for tol, label in bands:
+                ax.axhline(tol, color="tab:red", ls="--", lw=0.7, label=label)
+                ax.axhline(-tol, color="tab:red", ls="--", lw=0.7)
+            style_axis(ax, ylabel=ylabel if column == 0 else None, zero_line=True)
+        row[-1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
+    grid[-1][0].set_xlabel("time (s)")
+    if transient is not None:
+        grid[0][1].set_title(f"transient: first {transient - t[0]:.3g} s", fontsize="medium")
+        grid[0][0].set_title("whole run", fontsize="medium")
+        grid[-1][1].set_xlabel("time (s)")
+        for row in grid:
+            row[1].set_xlim(t[0], transient)
     return fig
 
 
@@ -110,9 +181,11 @@ def run_figure_jobs(
     ``job.weight`` (1 + its panels) estimates its cost. A figure whose signals the
     controller does not have (no sliding variable ``s``, no weight estimates
     ``w_hat_*``: all NaN) has no job; its third entry is the reason (a string), so that
-    callers can say it was left out. Fig. 5 has two panels: u and ũ (the force the
-    plant got), and the actuator bias ξ_a as recorded (= ũ - u without effectiveness
-    loss), which at ±50 N of u would otherwise be invisible.
+    callers can say it was left out. Figures 1 and 2 have a second column zoomed into
+    the transient (:func:`transient_end`). Fig. 5 has three panels: u, the difference
+    u_tilde - u between the force the plant got and u (computed from the rows), and
+    the actuator fault xi_a as recorded (equal to that difference without
+    effectiveness loss): next to u's +-50 N, a 0.4 N fault would be invisible.
     """
     from cosim.report.render import FigureJob
 
@@ -120,9 +193,18 @@ def run_figure_jobs(
     t = np.asarray(result["time"], dtype=float)
     out: list[tuple[str, str, Any]] = []
 
-    def stacked(title: str, panels: list[_Panel], height: float) -> FigureJob:
-        draw = functools.partial(_stacked_figure, title, t, panels, height=height, width=width, dpi=dpi)
-        return FigureJob(draw, weight=1.0 + len(panels))
+    def stacked(title: str, panels: list[_Panel], height: float, transient: float | None = None) -> FigureJob:
+        draw = functools.partial(
+            _stacked_figure, title, t, panels, height=height, width=width, dpi=dpi, transient=transient
+        )
+        return FigureJob(draw, weight=1.0 + len(panels) * (1 if transient is None else 2))
+
+    # the zoomed panel of Figures 1 and 2: a 60 s run mostly settles within its first seconds
+    transient = (
+        transient_end(t, [result["e_d"], result["e_theta"]], tolerances)
+        if t.size >= 2 and t[-1] > t[0]
+        else None
+    )
 
     def one_axis(title: str, curves: list[_Curve], ylabel: str) -> FigureJob:
         return FigureJob(
@@ -134,31 +216,32 @@ def run_figure_jobs(
     for name, sym, unit in (
         ("e_d", "e_d", "m"),
         ("e_theta", "e_θ", "rad"),
-        ("e_d_dot", "ė_d", "m/s"),
-        ("e_theta_dot", "ė_θ", "rad/s"),
+        # mathtext: a combining dot over a letter is lost by some fonts (the label then reads e_d)
+        ("e_d_dot", r"$\dot{e}_d$", "m/s"),
+        ("e_theta_dot", r"$\dot{e}_\theta$", "rad/s"),
     ):
         bands: list[tuple[float, str]] = []
         if tolerances is not None and name in ("e_d", "e_theta"):
             tol = tolerances[0] if name == "e_d" else tolerances[1]
             bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
         panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
-    out.append((FIGURE_STEMS[0], title, stacked(title, panels, 8.0)))
+    out.append((FIGURE_STEMS[0], title, stacked(title, panels, 8.0, transient)))
 
     title = f"Trajectory versus reference{suffix}"
     panels = [
         (
             f"{sym} ({unit})",
-            [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{sym}_r (reference)", {"ls": "--"})],
+            [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{ref} (reference)", {"ls": "--"})],
             [],
         )
-        for name, sym, unit in (
-            ("d", "d", "m"),
-            ("theta", "θ", "rad"),
-            ("d_dot", "ḋ", "m/s"),
-            ("theta_dot", "θ̇", "rad/s"),
+        for name, sym, ref, unit in (
+            ("d", "d", "d_r", "m"),
+            ("theta", "θ", "θ_r", "rad"),
+            ("d_dot", r"$\dot{d}$", r"$\dot{d}_r$", "m/s"),
+            ("theta_dot", r"$\dot{\theta}$", r"$\dot{\theta}_r$", "rad/s"),
         )
     ]
-    out.append((FIGURE_STEMS[1], title, stacked(title, panels, 8.0)))
+    out.append((FIGURE_STEMS[1], title, stacked(title, panels, 8.0, transient)))
 
     title = f"Integral sliding variable{suffix}"
     if _has_signal(result["s"]):
@@ -167,27 +250,28 @@ def run_figure_jobs(
         out.append((FIGURE_STEMS[2], title, "left out: this controller has no sliding variable s (its column is NaN)"))
 
     title = f"RBF weight estimates{suffix}"
-    weights: list[_Curve] = [(result[f"w_hat_{i}"], f"ŵ_{i}", {}) for i in range(1, 5)]
+    weights: list[_Curve] = [(result[f"w_hat_{i}"], rf"$\hat{{w}}_{i}$", {}) for i in range(1, 5)]
     if any(_has_signal(values) for values, _, _ in weights):
-        out.append((FIGURE_STEMS[3], title, one_axis(title, weights, "ŵ (N)")))
+        out.append((FIGURE_STEMS[3], title, one_axis(title, weights, r"$\hat{w}$ (N)")))
     else:
         out.append(
-            (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates ŵ (their columns are NaN)")
+            (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates w_hat (their columns are NaN)")
         )
 
     title = f"Control input{suffix}"
+    # u and u_tilde differ by the fault (about 0.4 N on a +-50 N axis): drawn together they
+    # are one line, so the force the plant got is shown as its difference from u
+    difference = np.asarray(result["u_tilde"], dtype=float) - np.asarray(result["u"], dtype=float)
     panels = [
+        ("u (N)", [(result["u"], "u (controller)", {})], []),
         (
-            "force (N)",
-            [
-                (result["u"], "u (controller)", {}),
-                (result["u_tilde"], "ũ = u + ξ_a (to the plant)", {"lw": 0.8, "alpha": 0.8}),
-            ],
+            r"$\tilde{u} - u$ (N)",
+            [(difference, r"$\tilde{u} - u$ (to the plant minus controller)", {"color": "tab:purple"})],
             [],
         ),
-        ("ξ_a (N)", [(result["xi_a"], "ξ_a (actuator bias, eq. 10-11)", {"color": "tab:red"})], []),
+        (r"$\xi_a$ (N)", [(result["xi_a"], r"$\xi_a$ (actuator fault, eq. 10-11)", {"color": "tab:red"})], []),
     ]
-    out.append((FIGURE_STEMS[4], title, stacked(title, panels, 5.5)))
+    out.append((FIGURE_STEMS[4], title, stacked(title, panels, 7.0)))
     return out
 
 
