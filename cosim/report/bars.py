@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from cosim.metrics import METRIC_UNITS, missing_metric_word
-from cosim.report.labels import metric_title, with_unit
+from cosim.report.labels import metric_title, typeset_unit, with_unit
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["BAR_METRICS", "BarRow", "label_colors", "metrics_bar_figure"]
+__all__ = ["BAR_METRICS", "SAME_VALUE_RTOL", "BarRow", "common_value", "label_colors", "metrics_bar_figure"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,25 @@ BAR_METRICS: tuple[str, ...] = (
 )
 
 
+#: Values closer than this (relative to the largest magnitude) are one value to a chart:
+#: bars or points 0.5 % apart look the same, and the panel says nothing.
+SAME_VALUE_RTOL = 5e-3
+
+
+def common_value(values: Sequence[Any]) -> float | None:
+    """The value every finite number of ``values`` shares (within :data:`SAME_VALUE_RTOL`
+    of the largest magnitude), when there are at least two; else None.
+
+    A panel of such values carries no information (e.g. the largest |e_theta| of runs
+    from the same initial state: the initial error, 0.34 rad, for every controller).
+    """
+    finite = [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
+    if len(finite) < 2:
+        return None
+    spread, scale = max(finite) - min(finite), max(abs(v) for v in finite)
+    return finite[0] if spread <= SAME_VALUE_RTOL * scale else None
+
+
 def _missing_reasons(name: str, rows: Sequence[BarRow]) -> dict[str, list[str]]:
     """Reason -> labels, for the rows whose metric ``name`` is missing."""
     reasons: dict[str, list[str]] = {}
@@ -94,8 +113,10 @@ def metrics_bar_figure(name: str, rows: Sequence[BarRow]) -> Figure:
 
     Panel titles are the readable metric names with typeset units (N²·s). A metric
     missing for some methods shows its word ("n/a", "not converged") in place of the
-    bar; a metric missing for every method gets no panel. Either way the reasons
-    (summary.json's ``metric_notes``) are written under the chart.
+    bar; a metric missing for every method gets no panel, nor does a metric with the
+    same value for every method (:func:`common_value`: the largest |e_theta| of runs
+    from one initial state is its initial error). Either way the reasons
+    (summary.json's ``metric_notes``) or the common value are written under the chart.
     """
     from matplotlib.figure import Figure
     from matplotlib.layout_engine import ConstrainedLayoutEngine
@@ -107,7 +128,10 @@ def metrics_bar_figure(name: str, rows: Sequence[BarRow]) -> Figure:
     def label(row: BarRow) -> str:
         return row.label + ("" if row.status == "completed" else f" ({row.status})")
 
-    shown = [m for m in BAR_METRICS if any(not missing_metric_word(m, r.summary.get(m)) for r in records)]
+    present = [m for m in BAR_METRICS if any(not missing_metric_word(m, r.summary.get(m)) for r in records)]
+    # a panel of one value for every method says nothing: left out, its value said under the chart
+    same = {m: common_value([r.summary.get(m) for r in records]) for m in present}
+    shown = [m for m in present if same[m] is None]
     # One note per (methods, reason), naming every metric it holds for (a failed method's
     # reason would otherwise repeat for each metric), wrapped here: matplotlib's own
     # wrap=True re-wraps word by word on every draw, seconds for a long failure reason.
@@ -118,6 +142,14 @@ def metrics_bar_figure(name: str, rows: Sequence[BarRow]) -> Figure:
             grouped.setdefault((who, reason), []).append(
                 f"{metric_title(metric)}{'' if metric in shown else ' (no panel)'}"
             )
+    for metric in present:
+        value = same[metric]
+        if value is not None:
+            unit = typeset_unit(METRIC_UNITS[metric])
+            grouped.setdefault(
+                ("every method", f"the same value, {value:.3g}{f' {unit}' if unit else ''}: a panel would say nothing"),
+                [],
+            ).append(f"{metric_title(metric)} (no panel)")
     footnotes = [
         line
         for (who, reason), names in grouped.items()
@@ -165,7 +197,7 @@ def metrics_bar_figure(name: str, rows: Sequence[BarRow]) -> Figure:
             axes[row * ncols].set_yticks(positions, [label(r) for r in records])
         axes[0].invert_yaxis()
     if footnotes:
-        fig.text(0.01, 0.005, "Missing values:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left")
+        fig.text(0.01, 0.005, "Not drawn:\n" + "\n".join(footnotes), fontsize="small", va="bottom", ha="left")
         bottom = min(0.5, 0.02 + 0.17 * (len(footnotes) + 1) / height)  # room for the notes (inches -> fraction)
         engine = fig.get_layout_engine()
         assert isinstance(engine, ConstrainedLayoutEngine)  # the figure is made with layout="constrained"
