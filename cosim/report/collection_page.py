@@ -15,7 +15,7 @@ from cosim.metrics import METRIC_NAMES, missing_metric_word
 from cosim.report.bars import BarRow, metrics_bar_figure
 from cosim.report.folders import RunFolder, find_run_folders, load_run_folder
 from cosim.report.html import REPORT_NAME, escape, format_value, html_page, svg_img
-from cosim.report.labels import metric_title, typeset_unit
+from cosim.report.labels import METRIC_CAVEATS, metric_title, typeset_unit
 from cosim.report.plot import labels_of, plot_columns
 from cosim.results.writes import atomic_open
 
@@ -99,6 +99,12 @@ def collection_report_html(root: Path, folders: Sequence[Path | RunFolder], *, f
         body.append(
             "<p>Why some metrics are missing:</p><ul>" + "".join(f"<li>{escape(n)}</li>" for n in notes) + "</ul>"
         )
+    caveats = [(n, METRIC_CAVEATS[n]) for n in METRIC_NAMES if n in METRIC_CAVEATS]
+    body.append(
+        "<p>How to read the metrics:</p><ul>"
+        + "".join(f"<li>{escape(metric_title(n))}: {escape(c)}</li>" for n, c in caveats)
+        + "</ul>"
+    )
     if figures:
         groups: dict[str, list[int]] = {}
         for i, name in enumerate(rel):

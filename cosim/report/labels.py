@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
+from typing import Any
 
 #: Metric name -> readable title (figures, report tables).
 METRIC_TITLES: dict[str, str] = {
@@ -41,3 +43,36 @@ def with_unit(text: str, unit: str) -> str:
     """``"text (unit)"`` with the unit typeset, or ``text`` when dimensionless."""
     typeset = typeset_unit(unit)
     return f"{text} ({typeset})" if typeset else text
+
+
+#: What a reader must know to read a metric right, where its value alone misleads
+#: (shown beside it in every report and in the study's tables).
+METRIC_CAVEATS: dict[str, str] = {
+    "rmse_e_d": "over the whole run, the initial transient included (the steady-state RMSE leaves it out)",
+    "rmse_e_theta": "over the whole run, the initial transient included (the steady-state RMSE leaves it out)",
+    "max_overshoot_e_theta": (
+        "the largest |e_θ| over the whole run, t = 0 included: for an error that only decays from its "
+        "start it is the initial error |e_θ(0)|, the same for every controller, not an overshoot"
+    ),
+    "t_c": "sample-based (no interpolation between rows), with the tolerances stated with the metrics",
+    "T_max": (
+        "the fixed-time bound of Theorem 1 (paper eq. 38-43) for these gains: a guaranteed upper bound "
+        "on the settling time from any initial state, not a prediction of it; it can exceed t_c by many "
+        "orders of magnitude"
+    ),
+    "ratio_T_max_t_c": "how conservative the bound T_max is here; a large ratio is not a failure to converge",
+    "u_max": "over the applied steps (the last row's u is never applied)",
+    "chattering": "mean |Δu|/Δt over the applied steps: for a switching law it grows as the step h shrinks",
+}
+
+
+def metric_caveat(name: str, summary: Mapping[str, Any] | None = None) -> str:
+    """The caveat of metric ``name`` (:data:`METRIC_CAVEATS`, ``""`` if none), with the
+    run's own numbers where they make it concrete (``summary``: summary.json)."""
+    caveat = METRIC_CAVEATS.get(name, "")
+    summary = summary or {}
+    t_max, t_c = summary.get("T_max"), summary.get("t_c")
+    numbers = isinstance(t_max, (int, float)) and isinstance(t_c, (int, float)) and t_c > 0
+    if name == "T_max" and numbers:
+        caveat += f" (here {t_max:.3g} s, {t_max / t_c:.3g} times the measured t_c = {t_c:.3g} s)"
+    return caveat

@@ -201,9 +201,7 @@ def run_figure_jobs(
 
     # the zoomed panel of Figures 1 and 2: a 60 s run mostly settles within its first seconds
     transient = (
-        transient_end(t, [result["e_d"], result["e_theta"]], tolerances)
-        if t.size >= 2 and t[-1] > t[0]
-        else None
+        transient_end(t, [result["e_d"], result["e_theta"]], tolerances) if t.size >= 2 and t[-1] > t[0] else None
     )
 
     def one_axis(title: str, curves: list[_Curve], ylabel: str) -> FigureJob:
@@ -255,7 +253,11 @@ def run_figure_jobs(
         out.append((FIGURE_STEMS[3], title, one_axis(title, weights, r"$\hat{w}$ (N)")))
     else:
         out.append(
-            (FIGURE_STEMS[3], title, "left out: this controller has no RBF weight estimates w_hat (their columns are NaN)")
+            (
+                FIGURE_STEMS[3],
+                title,
+                "left out: this controller has no RBF weight estimates w_hat (their columns are NaN)",
+            )
         )
 
     title = f"Control input{suffix}"

@@ -31,7 +31,7 @@ from cosim.report.html import (
     status_badge,
     svg_img,
 )
-from cosim.report.labels import metric_title, typeset_unit
+from cosim.report.labels import metric_caveat, metric_title, typeset_unit
 from cosim.report.run_figures import render_run_figures
 from cosim.results.writes import atomic_open
 
@@ -98,6 +98,12 @@ def _mapping_check(metadata: Mapping[str, Any]) -> str:
     return "\n".join(parts)
 
 
+def _note(name: str, notes: Mapping[str, str], summary: Mapping[str, Any]) -> str:
+    """A metric row's note: why it is missing (summary.json's ``metric_notes``), else its
+    caveat (:func:`cosim.report.labels.metric_caveat`)."""
+    return notes.get(name) or metric_caveat(name, summary)
+
+
 def _metrics_table(summary: Mapping[str, Any]) -> str:
     if not summary:
         return '<p class="note">No summary.json: the run wrote no metrics.</p>'
@@ -112,7 +118,7 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
         rows.append(
             f"<tr><td>{escape(metric_title(name))}</td><td><code>{escape(name)}</code></td>"
             f'<td class="num">{escape(word or format_value(value))}</td><td>{escape(typeset_unit(units.get(name, "")))}</td>'
-            f"<td>{escape(notes.get(name, ''))}</td></tr>"
+            f"<td>{escape(_note(name, notes, summary))}</td></tr>"
         )
     rows.append("</table>")
     options = summary.get("metric_options")

@@ -72,7 +72,6 @@ def small_multiples_figure(
     from cosim.report.plot import pixel_columns, plot_line
     from cosim.report.run_figures import transient_end
 
-    colors = label_colors([r.method_id for r in records])
     ncols = max(1, min(SMALL_MULTIPLE_COLUMNS, len(records)))
     nrows = max(1, math.ceil(len(records) / ncols))
     fig = Figure(figsize=(3.0 * ncols + 0.6, 2.9 * nrows + 0.9), layout="constrained")
@@ -108,7 +107,7 @@ def small_multiples_figure(
                 plot_line(ax, early["time"], early[column], n_bins=n_bins, lw=1.6, color="0.75", gid="reference")
             if frame is not None:
                 early = frame[frame["time"] <= window]
-                plot_line(ax, early["time"], early[column], n_bins=n_bins, lw=0.9, color=colors[record.method_id])
+                plot_line(ax, early["time"], early[column], n_bins=n_bins, lw=0.9, color="tab:blue")
             elif offset == 0:
                 ax.text(0.5, 0.5, f"no rows ({record.status})", ha="center", va="center", transform=ax.transAxes)
             ax.axhline(0.0, color="0.5", lw=0.5)

@@ -25,6 +25,7 @@ from types import MappingProxyType
 from typing import Any
 
 from cosim.metrics import METRIC_NAMES, NOT_AVAILABLE, missing_metric_word
+from cosim.report.labels import METRIC_CAVEATS
 from cosim.study.methods import ComparisonMethod
 from cosim.study.records import RunRecord
 
@@ -148,6 +149,23 @@ MARKDOWN_METRICS: tuple[tuple[str, str], ...] = (
 )
 
 
+def _t_max_range(name: str, records: Sequence[RunRecord]) -> str:
+    """For the T_max note: the range of T_max / t_c over the methods that have both."""
+    if name != "T_max":
+        return ""
+    ratios = [
+        float(r.summary["T_max"]) / float(r.summary["t_c"])
+        for r in records
+        if isinstance(r.summary.get("T_max"), (int, float))
+        and isinstance(r.summary.get("t_c"), (int, float))
+        and r.summary["t_c"] > 0
+    ]
+    if not ratios:
+        return ""
+    span = f"{min(ratios):.3g}" if len(ratios) == 1 else f"{min(ratios):.3g} to {max(ratios):.3g}"
+    return f" (here T_max / t_c = {span})"
+
+
 def _md_escape(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
@@ -192,6 +210,16 @@ def markdown_tables(
             ]
             lines.append("| " + " | ".join(cells) + " |")
         options = metric_options.get(scenario)
+        lines.append("")
+        lines.append("Notes on the metrics:")
+        lines.append("")
+        scenario_records = [r for r in records if r.scenario_name == scenario]
+        for name, title in MARKDOWN_METRICS:
+            caveat = METRIC_CAVEATS.get(name)
+            if caveat:
+                lines.append(
+                    f"- {_md_escape(title)}: {_md_escape(caveat)}{_md_escape(_t_max_range(name, scenario_records))}."
+                )
         lines.append("")
         if options is not None:
             lines.append(

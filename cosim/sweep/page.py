@@ -37,8 +37,9 @@ Choices
   their points above :data:`cosim.sweep.report.DENSE_SAMPLES` samples.
 * Deterministic and offline as every report (:mod:`cosim.report.html`): no date, no
   absolute path (sweep.json's ``created_utc`` and paths are left out), no external URL.
-* Units are those of the metrics (``cosim.metrics.METRIC_UNITS``); a swept key's unit
-  is not recorded in the sweep's files, so parameter values are shown without one.
+* Units are those of the metrics (``cosim.metrics.METRIC_UNITS``) and of the swept
+  keys (:func:`cosim.sweep.report.parameter_units`: a plant parameter's as the FMU
+  declares it, the others' as the scenario file takes them), on every axis.
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ from cosim.sweep.report import (
     format_robustness,
     format_sobol,
     numeric_parameters,
+    parameter_units,
     robustness_table,
     sobol_indices,
     sweep_figures,
@@ -149,6 +151,11 @@ def load_sweep_folder(path: str | os.PathLike, *, frame: Any = None) -> SweepFol
         except (OSError, ValueError) as exc:
             raise CosimError(f"{table}: cannot be read ({exc})") from None
     return SweepFolder(path=root, document=document, spec=spec, frame=frame)
+
+
+def _units(document: Mapping[str, Any], spec: SweepSpec) -> dict[str, str]:
+    """Each swept key's unit (:func:`cosim.sweep.report.parameter_units`, the FMU of sweep.json)."""
+    return parameter_units(spec.keys, fmu_path=(document.get("fmu") or {}).get("path"))
 
 
 def _read_metadata(root: Path, key: str) -> dict[str, Any]:
@@ -454,7 +461,8 @@ def sweep_report_html(
     if not draw:
         body.append('<p class="note">Figures left out (<code>cosim report --no-figures</code>).</p>')
     else:
-        drawn = sweep_figures(frame, spec, indices=indices) if figures is None else figures
+        units = _units(sweep.document, spec)
+        drawn = sweep_figures(frame, spec, indices=indices, units=units) if figures is None else figures
         for item in drawn:
             body.append(
                 f"<figure>{svg_img(item.figure, ident=f'sweep-{item.stem}', alt=item.caption)}"
@@ -466,6 +474,8 @@ def sweep_report_html(
             body.append(
                 '<p class="note">No metric drawn against the parameters: no completed sample has a metric value.</p>'
             )
+        if numeric_parameters(frame, spec) and not n_failed:
+            body.append('<p class="note">No sample failed: no map of where the failures lie.</p>')
     body.append(_sobol_table(indices))
     body += ["<h2>Failed samples</h2>", _failed_samples(sweep, kinds), "<h2>Provenance</h2>", _provenance(sweep)]
     return html_page(f"cosim report: sweep {name}", "\n".join(part for part in body if part))
@@ -498,7 +508,11 @@ def write_sweep_report(
         indices = sobol_indices(frame, spec)
         files.append(write_text(out / "sobol.csv", indices.to_csv(index=False)))
         files.append(write_text(out / "sobol.md", format_sobol(indices)))
-    drawn = sweep_figures(frame, spec, indices=indices)
+    try:
+        units = _units(_read_document(out), spec)
+    except CosimError:  # no sweep.json (yet): the parameter axes say "unit unknown"
+        units = None
+    drawn = sweep_figures(frame, spec, indices=indices, units=units)
     (out / "figures").mkdir(exist_ok=True)
     for item in drawn:
         files.append(save_figure_as(item.figure, out / "figures" / f"{item.stem}.png", dpi=item.dpi))

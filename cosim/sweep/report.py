@@ -26,7 +26,7 @@ Sobol indices (``sobol.csv``, ``sobol.md``, ``figures/sobol.png``)
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
 
@@ -43,6 +43,37 @@ if TYPE_CHECKING:
     from pandas import DataFrame, Series
 
 ECDF_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta")
+
+#: Units of the scenario keys a sweep may vary, as the scenario file takes them (SI;
+#: shared/spec/scenarios.md). ``plant.parameters.*`` are the FMU's own variables: their
+#: units are read from the FMU (:func:`parameter_units`).
+SCENARIO_KEY_UNITS: dict[str, str] = {
+    "simulation.start": "s",
+    "simulation.stop": "s",
+    "simulation.step": "s",
+    "plant.initial_state.d": "m",
+    "plant.initial_state.theta": "rad",
+    "plant.initial_state.d_dot": "m/s",
+    "plant.initial_state.theta_dot": "rad/s",
+    "actuator_fault.bias": "N",
+    "disturbance.random_gain": "1",
+    "metrics.tolerance_e_d": "m",
+    "metrics.tolerance_e_theta": "rad",
+    "metrics.steady_start": "s",
+}
+#: Units of the design model's parameters (``design.parameters.*``, shared/spec/plant.md).
+DESIGN_PARAMETER_UNITS: dict[str, str] = {
+    "Mc": "kg",
+    "Mp": "kg",
+    "lg": "m",
+    "Ir": "kg.m2",
+    "eta_c": "N.s/m",
+    "eta_p": "N.m.s/rad",
+    "g": "m/s2",
+}
+#: What an axis says of a parameter whose unit is not known (no unit declared by the FMU,
+#: the FMU not readable, or a key of no table above).
+UNKNOWN_UNIT = "unit unknown"
 PLOTTED_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta", "max_overshoot_e_theta", "u_max")
 SOBOL_METRICS = ("t_c", "rmse_ss_e_d", "rmse_ss_e_theta", "u_max")
 
@@ -176,6 +207,47 @@ def format_sobol(indices: DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def parameter_units(keys: Sequence[str], *, fmu_path: str | None = None) -> dict[str, str]:
+    """The unit of each swept key (as written in the result files: ``"kg.m2"``; ``"1"``
+    dimensionless), or :data:`UNKNOWN_UNIT`.
+
+    ``plant.parameters.NAME``: the unit the FMU at ``fmu_path`` (sweep.json's ``fmu``)
+    declares for its variable NAME (``"1"`` when it declares none: an integer mode, a
+    switch); ``design.parameters.NAME``: :data:`DESIGN_PARAMETER_UNITS`; any other key:
+    :data:`SCENARIO_KEY_UNITS`.
+    """
+    fmu_units: dict[str, str] | None = None
+    if fmu_path and any(k.startswith("plant.parameters.") for k in keys):
+        from cosim.errors import CosimError
+        from cosim.fmi.variables import read_fmu_variables
+
+        try:
+            fmu_units = {v.name: v.unit for v in read_fmu_variables(fmu_path).variables}
+        except (CosimError, OSError, ValueError):
+            fmu_units = None  # the FMU moved or is unreadable: the units stay unknown
+    units = {}
+    for key in keys:
+        head, _, name = key.rpartition(".")
+        if head == "plant.parameters":
+            known = fmu_units.get(name) if fmu_units is not None else None
+            units[key] = UNKNOWN_UNIT if known is None else (known or "1")
+        elif head == "design.parameters":
+            units[key] = DESIGN_PARAMETER_UNITS.get(name, UNKNOWN_UNIT)
+        else:
+            units[key] = SCENARIO_KEY_UNITS.get(key, UNKNOWN_UNIT)
+    return units
+
+
+def parameter_label(key: str, units: Mapping[str, str] | None) -> str:
+    """An axis label of a swept key: its last part with its unit, ``"Mc (kg)"``,
+    ``"fault_mode (dimensionless)"``, ``"x (unit unknown)"``."""
+    from cosim.report.labels import typeset_unit
+
+    unit = (units or {}).get(key, UNKNOWN_UNIT)
+    shown = typeset_unit(unit) or "dimensionless"
+    return f"{key.split('.')[-1]} ({shown})"
+
+
 def _metric_label(metric: str) -> str:
     from cosim.metrics import METRIC_UNITS
     from cosim.report.labels import metric_title, with_unit
@@ -198,6 +270,12 @@ def _panels(ncols: int, *, width: float, height: float, title: str | None = None
     fig, axes = new_figure(1, ncols, title=title, width=width, height=height, sharex=False)
     return fig, list(axes[0])
 
+
+#: Scatter (and Sobol) panels per row: at most 3 x 3.6 in, shown at the page's width
+#: with no text under 10 px.
+SCATTER_COLUMNS = 3
+#: The width (px) at which report.html shows a figure, at most: its text column (70em of 16 px).
+PAGE_WIDTH_PX = 1120
 
 #: Above this many samples the points and ECDF steps are rasterized inside a vector figure
 #: (the SVG of report.html), so its size follows the figure's pixels, not the sample count.
@@ -247,10 +325,26 @@ def failure_kinds(frame: DataFrame) -> Series:
     return pd.Series(out, index=frame.index, dtype=object)
 
 
-def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | None = None) -> list[SweepFigure]:
+def sweep_figures(
+    frame: DataFrame,
+    spec: SweepSpec,
+    *,
+    indices: DataFrame | None = None,
+    units: Mapping[str, str] | None = None,
+) -> list[SweepFigure]:
     """The figures of a sweep (see the module docstring), none written: the ECDFs, each
-    metric against each numeric swept parameter, where the failures lie and, given the
-    Sobol ``indices`` with rows, their bar chart."""
+    metric against each numeric swept parameter, where the failures lie (only when a
+    sample failed) and, given the Sobol ``indices`` with rows, their bar chart.
+
+    ``units``: each swept key's unit (:func:`parameter_units`), on the parameter axes.
+    A metric with the same value in every completed sample
+    (:func:`cosim.report.bars.common_value`) gets no scatter panel: the caption says so.
+    The scatter panels wrap into rows of :data:`SCATTER_COLUMNS`, so that at the
+    page's width (:data:`PAGE_WIDTH_PX`) no text is smaller than 10 px.
+    """
+    from cosim.report.bars import common_value
+    from cosim.report.plot import new_figure
+
     figures = []
     dense = len(frame) > DENSE_SAMPLES
     completed = frame[frame["status"] == "completed"]
@@ -275,7 +369,7 @@ def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | Non
         if len(values):
             ax.step(values, np.arange(1, len(values) + 1) / len(frame), where="post", rasterized=dense)
         ax.set_xlabel(_metric_label(metric))
-        ax.set_ylabel("share of all samples")
+        ax.set_ylabel("share of all samples (dimensionless)")
         ax.set_ylim(0, 1)
         ax.grid(alpha=0.3)
         _readable_ticks(ax.xaxis)
@@ -288,23 +382,37 @@ def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | Non
         )
     )
     numeric_keys = numeric_parameters(frame, spec)
-    metrics = [m for m in PLOTTED_METRICS if has_values(m)]
+    with_values = [m for m in PLOTTED_METRICS if has_values(m)]
+    same = {m: common_value(list(_finite(completed[m]))) for m in with_values}
+    metrics = [m for m in with_values if same[m] is None]
+    flat = "".join(
+        f"; no panel of {m}: {value:.4g} in every completed sample" for m, value in same.items() if value is not None
+    )
     for key in numeric_keys if metrics else ():
-        fig, axes = _panels(len(metrics), width=3.2 * len(metrics), height=3.0)
-        for ax, metric in zip(axes, metrics):
+        ncols = min(SCATTER_COLUMNS, len(metrics))
+        nrows = math.ceil(len(metrics) / ncols)
+        fig, grid = new_figure(nrows, ncols, width=3.6 * ncols, height=3.0 * nrows, sharex=True)
+        axes = list(grid.ravel())
+        for ax in axes[len(metrics) :]:
+            ax.remove()  # no empty panels
+        for index, (ax, metric) in enumerate(zip(axes, metrics)):
             ax.plot(completed[key], completed[metric].astype(float), ".", ms=4, rasterized=dense)
-            ax.set_xlabel(key.split(".")[-1])
+            if index + ncols >= len(metrics):  # the lowest panel of its column
+                ax.set_xlabel(parameter_label(key, units))
+                ax.tick_params(labelbottom=True)
             ax.set_ylabel(_metric_label(metric))
             ax.grid(alpha=0.3)
             _readable_ticks(ax.xaxis)
             _readable_ticks(ax.yaxis)
         stem = f"metric_vs_{key.replace('.', '_')}"
-        caption = f"{', '.join(metrics)} against {key} (completed samples)" + left_out(PLOTTED_METRICS, metrics)
+        caption = (
+            f"{', '.join(metrics)} against {key} (completed samples)" + left_out(PLOTTED_METRICS, with_values) + flat
+        )
         figures.append(SweepFigure(stem, caption, fig, 100))
-    if len(numeric_keys) >= 1:
+    if len(numeric_keys) >= 1 and (frame["status"] == "failed").any():  # no failure map without failures
         x = numeric_keys[0]
         y = numeric_keys[1] if len(numeric_keys) > 1 else None
-        fig, (ax,) = _panels(1, width=5, height=4)
+        fig, (ax,) = _panels(1, width=5.5, height=4)
         kinds = failure_kinds(frame)
         groups = [("completed", frame["status"] == "completed", "o")]
         groups += [(f"failed: {k}", kinds == k, "x") for k in sorted(set(kinds) - {""})]
@@ -314,16 +422,18 @@ def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | Non
         for label, mask, marker in groups:
             ys = frame.loc[mask, y] if y else np.zeros(int(mask.sum()))
             ax.plot(frame.loc[mask, x], ys, marker, ms=4, label=label, rasterized=dense)
-        ax.set_xlabel(x)
-        ax.set_ylabel(y or "")
+        ax.set_xlabel(parameter_label(x, units))
+        ax.set_ylabel(parameter_label(y, units) if y else "(one parameter swept: no second axis)")
+        if not y:
+            ax.set_yticks([])
         ax.set_title("where the failures lie")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize="small")
         _readable_ticks(ax.xaxis)
         where = f"{x} and {y}" if y else x
         figures.append(SweepFigure("failures", f"every sample over {where}, failed ones by kind", fig, 100))
     if indices is not None and len(indices):
         figures.append(
-            SweepFigure("sobol", "first-order (S1) and total (ST) Sobol indices", _sobol_figure(indices), 100)
+            SweepFigure("sobol", "first-order (S1) and total (ST) Sobol indices", _sobol_figure(indices, units), 100)
         )
     return figures
 
@@ -333,16 +443,24 @@ def numeric_parameters(frame: DataFrame, spec: SweepSpec) -> list[str]:
     return [k for k in spec.dimensions if k in frame and np.issubdtype(np.asarray(frame[k]).dtype, np.number)]
 
 
-def _sobol_figure(indices: DataFrame) -> Figure:
+def _sobol_figure(indices: DataFrame, units: Mapping[str, str] | None = None) -> Figure:
+    from cosim.report.plot import new_figure
+
     metrics = list(dict.fromkeys(indices["metric"]))
-    fig, axes = _panels(len(metrics), width=4 * len(metrics), height=3.4)
+    ncols = min(SCATTER_COLUMNS, len(metrics))
+    nrows = math.ceil(len(metrics) / ncols)
+    fig, grid = new_figure(nrows, ncols, width=4.0 * ncols, height=3.6 * nrows, sharex=False)
+    axes = list(grid.ravel())
+    for ax in axes[len(metrics) :]:
+        ax.remove()
     for ax, metric in zip(axes, metrics):
         part = indices[indices["metric"] == metric]
         x = np.arange(len(part))
         ax.bar(x - 0.2, part["S1"], 0.4, yerr=part["S1_conf"], label="first order S1")
         ax.bar(x + 0.2, part["ST"], 0.4, yerr=part["ST_conf"], label="total ST")
-        ax.set_xticks(x, [p.split(".")[-1] for p in part["parameter"]], rotation=45)
+        ax.set_xticks(x, [parameter_label(p, units) for p in part["parameter"]], rotation=45)
+        ax.set_ylabel("Sobol index (dimensionless)")
         ax.set_title(_metric_label(metric))
         ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize="small")
     return fig

@@ -404,9 +404,9 @@ def test_fig5_shows_the_bias_in_its_own_panel_and_figures_without_signals_are_le
     figures = {stem: figure for stem, _, figure in run_figures(result)}
     assert "no sliding variable" in figures["fig3_sliding_variable"]
     assert "no RBF weight estimates" in figures["fig4_weight_estimates"]
-    force, bias = figures["fig5_control_input"].axes
+    force, difference, bias = figures["fig5_control_input"].axes
     assert force.get_ylim()[1] - force.get_ylim()[0] > 100.0
     low, high = bias.get_ylim()
     assert low <= 0.35 and high >= 0.45 and high - low < 1.0  # 0.4 N and its ±0.05 N swing readable
-    drawn = [line for line in bias.get_lines() if line.get_label().startswith("ξ_a")]
+    drawn = [line for line in bias.get_lines() if line.get_label().startswith(r"$\xi_a$")]
     assert len(drawn) == 1 and set(drawn[0].get_ydata()) <= set(xi_a)

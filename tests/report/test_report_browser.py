@@ -116,6 +116,7 @@ def test_report_loads_without_errors_and_every_figure_renders(report_in_chromium
     for figure in figures:
         assert figure["complete"] and figure["naturalWidth"] > 0, figure
         assert figure["width"] > 100 and figure["height"] > 100, figure
+    assert _hidden_tables(check) == []
 
 
 def test_report_of_a_folder_of_runs_renders_every_figure(tmp_path_factory, tmp_path):
@@ -129,6 +130,50 @@ def test_report_of_a_folder_of_runs_renders_every_figure(tmp_path_factory, tmp_p
     assert [f["id"] for f in check["figures"]] == ["overlay-0", "metrics-0"]
     for figure in check["figures"]:
         assert figure["complete"] and figure["naturalWidth"] > 0 and figure["width"] > 100, figure
+
+
+@pytest.fixture(scope="module")
+def folder_of_runs(tmp_path_factory):
+    """The page of a folder of two runs (its metrics table: 15 columns), without figures."""
+    study = tmp_path_factory.mktemp("runs")
+    mock_run(study / "paper-s1" / "a")
+    mock_run(study / "paper-s1" / "b", H=[-1.0, 16.0, -4.0, 0.0])
+    return write_report(study, figures=False)
+
+
+@pytest.mark.parametrize("width", [1200, 1400])
+def test_the_metrics_table_of_a_folder_of_runs_is_not_clipped(folder_of_runs, tmp_path, width):
+    """At 1200 and 1400 px every column of the table is on the screen, none hidden in a scroll box."""
+    done = _chromium(
+        tmp_path, "--dump-dom", f"--window-size={width},1600", "--hide-scrollbars", folder_of_runs.as_uri()
+    )
+    check = _check(done)
+    assert check["errors"] == [] and _hidden_tables(check) == [], check["tables"]
+
+
+def test_the_table_check_catches_the_table_clipped_at_the_text_column(folder_of_runs, tmp_path):
+    """The same page with the table in the text column as it was (70em, a scroll box): at
+    1400 px its last columns are cut off, and the check says so."""
+    old = "<style>.wide{width:auto;margin-left:0;font-size:inherit}</style></head>"
+    clipped = tmp_path / "clipped.html"
+    clipped.write_text(folder_of_runs.read_text(encoding="utf-8").replace("</head>", old, 1), encoding="utf-8")
+    done = _chromium(tmp_path, "--dump-dom", "--window-size=1400,1600", "--hide-scrollbars", clipped.as_uri())
+    hidden = _hidden_tables(_check(done))
+    assert len(hidden) == 1 and hidden[0]["right"] > hidden[0]["visibleRight"] + 50, hidden
+
+
+def _check(done):
+    """The page's own record (``<body data-check>``) of what Chromium rendered."""
+    match = re.search(r'data-check="([^"]*)"', done.stdout)
+    assert match, "the page's check did not run (no data-check on <body>)"
+    return json.loads(html.unescape(match.group(1)))
+
+
+def _hidden_tables(check):
+    """The tables part of which the reader cannot see: right edge beyond the viewport, or
+    beyond the visible width of a box that clips or scrolls them."""
+    assert check["tables"], "the page has no table: nothing checked"
+    return [t for t in check["tables"] if t["hidden"]]
 
 
 def _not_blank(shot):
@@ -160,6 +205,7 @@ def test_report_of_a_sweep_renders_every_figure_and_is_not_blank(small_sweep, tm
     for figure in check["figures"]:
         assert figure["complete"] and figure["naturalWidth"] > 0, figure
         assert figure["width"] > 100 and figure["height"] > 100, figure
+    assert _hidden_tables(check) == [], check["tables"]
     assert shot.is_file(), done.stderr[-2000:]
     shape, not_white, colours = _not_blank(shot)
     assert shape[:2] == (2400, 1200) and not_white > 0.03 and colours > 50, (not_white, colours)

@@ -153,7 +153,8 @@ def test_the_figures_are_drawn_once_for_the_pngs_and_the_page(sweep_dir, tmp_pat
     files = write_sweep_report(folder, sweep.spec, sweep.frame)
     assert len(calls) == 1 and folder / "report.html" in files
     assert (folder / "report.html").read_bytes() == (sweep_dir / "report.html").read_bytes()
-    fresh = {item.stem: item for item in real(sweep.frame, sweep.spec)}
+    units = cosim.sweep.page._units(sweep.document, sweep.spec)  # the parameters' units, on the axes
+    fresh = {item.stem: item for item in real(sweep.frame, sweep.spec, units=units)}
     for name in ("ecdf", "failures"):  # a fresh drawing's PNG: the bytes of the shared one
         png = figure_bytes(fresh[name].figure, "png", dpi=fresh[name].dpi)
         assert (folder / "figures" / f"{name}.png").read_bytes() == png
