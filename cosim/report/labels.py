@@ -72,7 +72,6 @@ def metric_caveat(name: str, summary: Mapping[str, Any] | None = None) -> str:
     caveat = METRIC_CAVEATS.get(name, "")
     summary = summary or {}
     t_max, t_c = summary.get("T_max"), summary.get("t_c")
-    numbers = isinstance(t_max, (int, float)) and isinstance(t_c, (int, float)) and t_c > 0
-    if name == "T_max" and numbers:
+    if name == "T_max" and isinstance(t_max, (int, float)) and isinstance(t_c, (int, float)) and t_c > 0:
         caveat += f" (here {t_max:.3g} s, {t_max / t_c:.3g} times the measured t_c = {t_c:.3g} s)"
     return caveat

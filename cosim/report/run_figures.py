@@ -134,7 +134,7 @@ def _stacked_figure(
 
     if transient is None:
         fig, axes = _new_figure(len(panels), title, height, width=width, dpi=dpi)
-        grid = [[ax] for ax in axes]
+        grid: Any = [[ax] for ax in axes]
     else:
         from matplotlib.figure import Figure
 

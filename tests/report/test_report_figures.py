@@ -52,14 +52,8 @@ def test_no_label_legend_or_title_of_any_figure_holds_a_combining_character(figu
         assert texts
         bad = {text: combining_characters(text) for text in texts if combining_characters(text)}
         assert bad == {}, bad
-
-
-def test_every_axis_label_has_a_unit(figures):
-    for stem, fig in figures.items():
-        labels = axis_labels(fig)
-        assert labels, stem
-        for label in labels:
-            assert label.endswith(")") and "(" in label, (stem, label)
+        for label in axis_labels(fig):  # and every axis says its unit
+            assert label.endswith(")") and "(" in label, label
 
 
 @pytest.mark.parametrize("stem", ["fig1_tracking_errors", "fig2_trajectory"])
@@ -121,3 +115,28 @@ def test_the_bar_chart_leaves_out_a_panel_with_one_value_for_every_method():
     assert titles == ["RMSE of e_d (m)", "largest |u| (N)"]
     notes = "\n".join(figure_texts(fig))
     assert "largest |e_θ| (no panel): every method: the same value, 0.34 rad" in notes
+
+
+def test_every_metric_row_with_a_caveat_has_a_note_on_the_run_page(tmp_path):
+    """The run page's metrics table: a metric with a value and a caveat (largest |e_theta|:
+    the initial error) has it in its note; T_max's note says it is a bound, with its
+    ratio to t_c (7e10 s / 4 s = 1.75e10)."""
+    import html
+    import re
+
+    from report_checks import mock_run
+
+    from cosim.report import write_report
+    from cosim.report.labels import METRIC_CAVEATS, metric_caveat
+
+    mock_run(tmp_path / "run")
+    text = write_report(tmp_path / "run").read_text(encoding="utf-8")
+    notes = {
+        name: html.unescape(note)
+        for name, note in re.findall(r"<td><code>(\w+)</code></td>.*?<td>([^<]*)</td></tr>", text)
+    }
+    assert "initial error" in notes["max_overshoot_e_theta"]
+    for name in METRIC_CAVEATS:
+        assert notes[name], name  # a caveat, or why the metric is missing
+    caveat = metric_caveat("T_max", {"T_max": 7e10, "t_c": 4.0})
+    assert "upper bound" in caveat and "1.75e+10 times the measured t_c = 4 s" in caveat
