@@ -138,7 +138,7 @@ def _stacked_figure(
     else:
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(width * 1.25, height), layout="constrained", dpi=dpi)
+        fig = Figure(figsize=(width, height), layout="constrained", dpi=dpi)  # [output] width: the whole figure
         grid = fig.subplots(len(panels), 2, sharex="col", squeeze=False, gridspec_kw={"width_ratios": [3, 2]})
         fig.suptitle(title)
     n_bins = pixel_columns(fig, dpi=dpi)
