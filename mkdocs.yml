@@ -36,6 +36,7 @@ nav:
       - Running scenarios: running.md
       - Scenario reference: scenario-reference.md
       - Looking at results: results.md
+      - Figures and pages: figures-and-pages.md
       - Open-loop input and step response: open-loop.md
       - The command line: command-line.md
       - The Python API: python-api.md
