@@ -32,6 +32,7 @@ from typing import Any, Protocol
 
 from cosim.fmi.extraction import ExtractedFmu
 from cosim.fmi.fmpy_loading import fmpy_class
+from cosim.fmi.mapping import type_range_problem
 
 __all__ = [
     "FmuLog",
@@ -239,6 +240,16 @@ class FmiCalls(ModelExchangeCalls, Protocol):
     def free(self) -> None: ...
 
 
+def _checked_parameter(variable: Any, value: Any) -> Any:
+    """``value`` as it may go to ``variable`` through ctypes, which wraps an integer past its
+    C type silently: out of the FMI type's range raises ValueError instead (the mapping
+    refuses it earlier, :func:`cosim.fmi.mapping.resolve_mapping`; this is for any other caller)."""
+    problem = type_range_problem(variable.name, variable.type, value)
+    if problem is not None:
+        raise ValueError(problem)
+    return value
+
+
 class _FmpyCalls:
     """What FMI 2 and FMI 3 share through fmpy's wrappers of the same name."""
 
@@ -391,6 +402,7 @@ class Fmi2Calls(_FmpyCalls):
 
     def set_parameter(self, variable: Any, value: Any) -> None:
         vr = [variable.valueReference]
+        value = _checked_parameter(variable, value)
         if variable.type == "Boolean":
             self.fmu.setBoolean(vr, [bool(value)])
         elif variable.type == "Integer":
@@ -524,6 +536,7 @@ class Fmi3Calls(_FmpyCalls):
 
     def set_parameter(self, variable: Any, value: Any) -> None:
         vr = [variable.valueReference]
+        value = _checked_parameter(variable, value)
         kind = variable.type
         if kind == "Boolean":
             self.fmu.setBoolean(vr, [bool(value)])

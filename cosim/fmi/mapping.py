@@ -27,6 +27,13 @@ __all__ = ["SignalMap", "PlantMapping", "ResolvedMapping", "resolve_mapping"]
 
 _REAL_TYPES = ("Real", "Float64")
 _PARAMETER_TYPES = ("Real", "Float64", "Boolean", "Integer", "Int32", "Int64")
+#: The values each FMI integer type holds (FMI 2 ``Integer`` is a C int, 32 bits): a
+#: value outside would wrap on its way through ctypes (4294967300 arrives as 4).
+INTEGER_TYPE_RANGES: dict[str, tuple[int, int]] = {
+    "Integer": (-(2**31), 2**31 - 1),
+    "Int32": (-(2**31), 2**31 - 1),
+    "Int64": (-(2**63), 2**63 - 1),
+}
 
 
 def _finite_number(value: Any) -> bool:
@@ -448,6 +455,9 @@ def _parameter_value_problem(variable: Any, value: Any) -> str | None:
         return f"FMU variable {name!r} is {kind}; expected an integer, got {value!r}"
     if kind in _REAL_TYPES and isinstance(value, bool):
         return f"FMU variable {name!r} is {kind}; expected a number, got {value!r}"
+    problem = type_range_problem(name, kind, value)
+    if problem is not None:
+        return problem
     low, high = _declared_bounds(variable)
     if (low is not None and value < low) or (high is not None and value > high):
         unit = _unit(variable)
@@ -456,6 +466,26 @@ def _parameter_value_problem(variable: Any, value: Any) -> str | None:
             f"{name!r} declares: min = {'-inf' if low is None else f'{low:g}'}, "
             f"max = {'+inf' if high is None else f'{high:g}'}"
         )
+    return None
+
+
+def type_range_problem(name: str, kind: str, value: Any) -> str | None:
+    """What is wrong with ``value`` for an FMU variable of the FMI type ``kind`` that its
+    type cannot hold (an integer past the type's bits, an integer too large for a
+    float64), or None. Checked before the FMU gets the value: ctypes would wrap it."""
+    if kind in INTEGER_TYPE_RANGES and isinstance(value, int) and not isinstance(value, bool):
+        low, high = INTEGER_TYPE_RANGES[kind]
+        if not low <= value <= high:
+            bits = 64 if kind == "Int64" else 32
+            return (
+                f"{value!r} is outside the range of FMU variable {name!r}'s type {kind} "
+                f"(a {bits}-bit integer: {low} to {high})"
+            )
+    if kind in _REAL_TYPES and isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            return f"{value!r} is outside the range of FMU variable {name!r}'s type {kind} (a 64-bit float)"
     return None
 
 
