@@ -83,7 +83,7 @@ def _run_isolated(
     """``cosim run`` in a child process (:func:`cosim.run.isolated.run_isolated`); the progress bar drawn here."""
     from cosim.loop.events import RunInfo, RunOutcome
     from cosim.loop.observers import ProgressBar
-    from cosim.run.isolated import IsolatedRunError, run_isolated
+    from cosim.run.isolated import BEFORE_STEPPING, IsolatedRunError, run_isolated
     from cosim.run.scenario_run import format_summary, prepare_output_dir
 
     existed = out_dir.exists()
@@ -118,7 +118,13 @@ def _run_isolated(
                 pass
         if isinstance(exc, IsolatedRunError) and getattr(exc, "original_class", None) is PlantTerminated:
             return _report_terminated(str(exc), out_dir)
-        midway = isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error"
+        midway = (
+            isinstance(exc, IsolatedRunError)
+            and exc.exit_code == 3
+            and exc.failure.kind == "error"
+            # an error before the first step publishes nothing: no folder to point to
+            and exc.failure.stage not in BEFORE_STEPPING
+        )
         if midway and getattr(exc, "original_class", None) is not ResultWriteError:  # it says where its files are
             print(
                 f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "

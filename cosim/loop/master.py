@@ -67,7 +67,7 @@ from cosim.loop.columns import controller_columns, result_columns
 from cosim.loop.compiled import CompiledLoop, compiled_form
 from cosim.loop.events import Observer, RowsObserver, RunInfo, RunOutcome
 from cosim.loop.hardware import Hardware, HardwareChain
-from cosim.loop.sizing import check_run_fits
+from cosim.loop.sizing import block_bytes_per_row, check_run_fits
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS, Plant
 
 _REF_CHUNK = 4096
@@ -158,7 +158,13 @@ class Master:
         self.controller_columns = controller_columns(tuple(controller.signal_names))
         self.columns = result_columns(tuple(controller.signal_names)) + self.hardware.columns()
         # the recorder preallocates n_steps + 1 rows of these columns: refuse what cannot fit
-        check_run_fits(n_steps + 1, len(self.columns), what=f"Master: n_steps = {n_steps:,}")
+        # ... and the blocks evaluate the reference model and the sinusoid sums at every row
+        blocks = block_bytes_per_row(
+            reference_terms=len(reference.signal.terms),
+            fault_terms=len(self.fault.sinusoids),
+            n_states=reference.n,
+        )
+        check_run_fits(n_steps + 1, len(self.columns), what=f"Master: n_steps = {n_steps:,}", block_bytes=blocks)
 
         inputs = tuple(plant.input_names)
         unknown = [n for n in inputs if n not in MASTER_INPUTS]

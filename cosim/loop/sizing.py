@@ -31,6 +31,7 @@ from cosim.loop.columns import BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
 __all__ = [
     "MEMORY_FRACTION",
     "PER_ROW_OVERHEAD_BYTES",
+    "block_bytes_per_row",
     "check_run_fits",
     "check_steps_fit",
     "estimate_run_bytes",
@@ -45,9 +46,24 @@ MEMORY_FRACTION = 0.5
 PER_ROW_OVERHEAD_BYTES = 4 * 8 + 8 + 32
 
 
-def estimate_run_bytes(n_rows: int, n_columns: int) -> int:
-    """Peak memory (bytes) of a run of ``n_rows`` rows and ``n_columns`` result columns (see above)."""
-    return int(n_rows) * (2 * int(n_columns) * 8 + PER_ROW_OVERHEAD_BYTES)
+def estimate_run_bytes(n_rows: int, n_columns: int, *, block_bytes_per_row: int = 0) -> int:
+    """Peak memory (bytes) of a run of ``n_rows`` rows and ``n_columns`` result columns (see
+    above), plus ``block_bytes_per_row`` (:func:`block_bytes_per_row`) for its blocks."""
+    return int(n_rows) * (2 * int(n_columns) * 8 + PER_ROW_OVERHEAD_BYTES + int(block_bytes_per_row))
+
+
+def block_bytes_per_row(*, reference_terms: int, fault_terms: int = 0, n_states: int = 4) -> int:
+    """Bytes per row the signal blocks hold while the master prepares a run, besides the table.
+
+    The reference model (:class:`cosim.loop.blocks.ReferenceModel`) evaluates its
+    exosystem at every row: ``2 m + 1`` columns for ``m`` terms, built as columns and
+    stacked (twice that), then the forcing and the blocked recurrence (about five arrays
+    of ``n_states``). A sum of sinusoids evaluated at every row (the reference input, the
+    actuator fault's time terms) holds its value and two temporaries while it is built.
+    """
+    reference = 2 * (2 * int(reference_terms) + 1) * 8 + 5 * int(n_states) * 8
+    sums = 3 * 8 * (1 + (1 if fault_terms else 0))
+    return reference + sums
 
 
 def memory_limit_bytes() -> int | None:
@@ -61,6 +77,8 @@ def memory_limit_bytes() -> int | None:
 
 def format_bytes(n_bytes: float) -> str:
     """``n_bytes`` in the largest binary unit that keeps it >= 1 (``"218.3 TiB"``)."""
+    if n_bytes >= 2**1000:  # past what a float holds: the power of two
+        return f"about 2^{int(n_bytes).bit_length() - 1} B"
     value = float(n_bytes)
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if abs(value) < 1024.0 or unit == "PiB":
@@ -69,7 +87,14 @@ def format_bytes(n_bytes: float) -> str:
     raise AssertionError  # unreachable
 
 
-def check_run_fits(n_rows: int, n_columns: int, *, what: str, error: type[Exception] = UsageError) -> None:
+def check_run_fits(
+    n_rows: int,
+    n_columns: int,
+    *,
+    what: str,
+    error: type[Exception] = UsageError,
+    block_bytes: int = 0,
+) -> None:
     """Refuse a run whose table would not fit in memory, before anything runs.
 
     Parameters
@@ -80,6 +105,8 @@ def check_run_fits(n_rows: int, n_columns: int, *, what: str, error: type[Except
         What sets the size, quoted first in the message (e.g. the scenario keys).
     error : exception class, keyword-only
         Raised with the message (a :class:`cosim.errors.CosimError`: exit code 2).
+    block_bytes : int, keyword-only
+        Bytes per row of the run's blocks (:func:`block_bytes_per_row`); 0 for the table alone.
 
     Raises
     ------
@@ -87,21 +114,28 @@ def check_run_fits(n_rows: int, n_columns: int, *, what: str, error: type[Except
         Naming ``what``, the row count, the estimated memory and the limit.
     """
     limit = memory_limit_bytes()
-    needed = estimate_run_bytes(n_rows, n_columns)
+    needed = estimate_run_bytes(n_rows, n_columns, block_bytes_per_row=block_bytes)
     if limit is not None and needed > limit:
+        blocks = f" and {block_bytes} bytes per row of its signal blocks" if block_bytes else ""
         raise error(
             f"{what}: the run would record {n_rows:,} rows x {n_columns} columns, about "
             f"{format_bytes(needed)} of memory (rows x columns x 8 bytes, held and copied once, plus "
-            f"{PER_ROW_OVERHEAD_BYTES} bytes per row of inputs); the limit is {format_bytes(limit)} "
+            f"{PER_ROW_OVERHEAD_BYTES} bytes per row of inputs{blocks}); the limit is {format_bytes(limit)} "
             f"({MEMORY_FRACTION:.0%} of this machine's physical memory): choose a larger step or a "
             f"shorter span (at most about {limit // (needed // n_rows):,} rows)"
         )
 
 
-def check_steps_fit(n_steps: int, *, what: str, error: type[Exception] = UsageError) -> None:
+def check_steps_fit(n_steps: int, *, what: str, error: type[Exception] = UsageError, block_bytes: int = 0) -> None:
     """:func:`check_run_fits` for ``n_steps`` steps before the controller is known (the loader).
 
     The columns are the master's and the standard controller columns, the least any
     run records; :class:`cosim.loop.master.Master` checks again with the exact count.
     """
-    check_run_fits(n_steps + 1, len(BASE_COLUMNS) + len(STANDARD_CONTROLLER_COLUMNS), what=what, error=error)
+    check_run_fits(
+        n_steps + 1,
+        len(BASE_COLUMNS) + len(STANDARD_CONTROLLER_COLUMNS),
+        what=what,
+        error=error,
+        block_bytes=block_bytes,
+    )

@@ -47,7 +47,8 @@ if TYPE_CHECKING:
 RUN_SCENARIO_HANDLER = "cosim.run.isolated:run_scenario_job"
 
 _STATUS_OF_KIND = {"crash": "crashed", "hang": "hung", "timeout": "timed out", "interrupted": "interrupted"}
-_BEFORE_STEPPING = ("idle", "job", "setup", "initialisation")
+#: The stages of a run before its first plant step: a failure there publishes nothing.
+BEFORE_STEPPING = ("idle", "job", "setup", "initialisation")
 
 
 class IsolatedRunError(SimulationError):
@@ -203,7 +204,7 @@ def finish_abandoned_run(out_dir: str | os.PathLike, failure: JobFailure) -> Pat
     if staging is None:
         return None
     folder = ResultFolder.adopt(staging)
-    if failure.stage in _BEFORE_STEPPING or failure.last_step is None:
+    if failure.stage in BEFORE_STEPPING or failure.last_step is None:
         folder.discard()
         return None
     try:

@@ -119,6 +119,8 @@ class Checker:
             self.fail(path, f"expected {expected}, got {type_name(value)}", value=value)
         if integer and not isinstance(value, int):
             self.fail(path, f"expected {expected}", value=value)
+        if isinstance(value, int) and value.bit_length() > 1000:  # no float holds it (math.isfinite raises)
+            self.fail(path, f"expected {finite}: an integer this large has no floating-point value", value=value)
         if not math.isfinite(value):
             self.fail(path, f"expected {finite}", value=value)
         if (gt is not None and not value > gt) or (ge is not None and not value >= ge):

@@ -84,6 +84,7 @@ validation and validated the same way.
 
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -96,7 +97,7 @@ from controller.design import nominal_mass_matrix
 from cosim.errors import CosimError, ScenarioError
 from cosim.fmi.mapping import PlantMapping
 from cosim.loop.blocks import Sinusoid
-from cosim.loop.sizing import check_steps_fit
+from cosim.loop.sizing import block_bytes_per_row, check_steps_fit
 from cosim.metrics import MetricOptions
 
 # the loader's own names for the checks, so its table builders read as before the split
@@ -105,6 +106,14 @@ from cosim.scenario.checks import closest
 from cosim.scenario.checks import resolve_path as _resolve_path
 from cosim.scenario.checks import type_name as _type_name
 from cosim.scenario.hardware_tables import validate_hardware
+from cosim.scenario.limits import (
+    MAX_NESTING,
+    MAX_SCENARIO_BYTES,
+    MAX_SINUSOID_TERMS,
+    check_structure,
+    deepest_line,
+    largest_line,
+)
 from cosim.scenario.model import (
     DEFAULT_PHYSICAL_PARAMETERS,
     STATE_NAMES,
@@ -147,6 +156,12 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
             f"expected an array of tables {{amplitude, angular_frequency, phase, function}}, got {_type_name(value)}",
             value=value,
         )
+    if len(value) > MAX_SINUSOID_TERMS:
+        ck.fail(
+            path,
+            f"{len(value):,} terms; a sum of sinusoids has at most {MAX_SINUSOID_TERMS} "
+            "(each term is 2 states of the reference model at every step)",
+        )
     out = []
     for i, item in enumerate(value):
         p = path + (i,)
@@ -183,6 +198,8 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
     if not stop > start:
         ck.fail(("simulation", "stop"), f"expected a number > [simulation].start = {_fmt(start)}", value=stop)
     steps_float = (stop - start) / step
+    if not math.isfinite(steps_float):  # a span past the largest float
+        ck.fail(("simulation", "stop"), "(stop - start) / step is not a finite number of steps", value=stop)
     n_steps = round(steps_float)
     if n_steps < 1:
         ck.fail(("simulation", "step"), f"expected a number <= stop - start = {_fmt(stop - start)}", value=step)
@@ -393,6 +410,12 @@ def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> Control
         )
     options = {k: v for k, v in co.items() if k != "method"}
     table = options.get("u")  # the open-loop input's CSV table is relative to the scenario file
+    if isinstance(table, Mapping) and isinstance(table.get("terms"), list) and len(table["terms"]) > MAX_SINUSOID_TERMS:
+        ck.fail(
+            ("controller", "u", "terms"),
+            f"{len(table['terms']):,} terms; a sum of sinusoids has at most {MAX_SINUSOID_TERMS} "
+            "(the open-loop input evaluates every term at every step)",
+        )
     if method == "open-loop" and isinstance(table, Mapping) and isinstance(table.get("csv"), str):
         options["u"] = {**table, "csv": _resolve_path(table["csv"], base_dir)}
     try:
@@ -418,6 +441,24 @@ def _controller(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> Control
     except ControllerConfigError as exc:  # the open-loop input's parser: its message names the sub-key or CSV row
         ck.fail(("controller", "u") if method == "open-loop" else ("controller",), str(exc))
     return ControllerSettings(method=method, options=FrozenMap(options))
+
+
+def _check_blocks_fit(
+    ck: _Checker, simulation: SimulationSettings, reference: ReferenceSettings, fault: FaultSettings
+) -> None:
+    """The run's memory with its signal blocks (the reference model's and the sinusoid sums'
+    arrays at every row, :func:`cosim.loop.sizing.block_bytes_per_row`), not only the rows."""
+    n_terms, n_fault = len(reference.terms), len(fault.sinusoids)
+    keys = ["[reference].terms"] + (["[actuator_fault].sinusoids"] if n_fault else [])
+    overridden = ck.is_overridden(("reference",)) or ck.is_overridden(("actuator_fault",))
+    check_steps_fit(
+        simulation.n_steps,
+        error=ScenarioError,
+        block_bytes=block_bytes_per_row(reference_terms=n_terms, fault_terms=n_fault),
+        what=(f"{ck.source}: " if ck.source else "")
+        + f"[simulation] {simulation.n_steps:,} steps with {' and '.join(keys)} ({n_terms} + {n_fault} terms)"
+        + (" (from --set)" if overridden else ""),
+    )
 
 
 def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_name: str) -> Scenario:
@@ -461,6 +502,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         sinusoids=_sinusoids(ck, ("actuator_fault", "sinusoids"), af.get("sinusoids", fault_defaults.sinusoids)),
     )
     controller = _controller(ck, top, base_dir)
+    _check_blocks_fit(ck, simulation, reference, fault)
 
     metric_defaults = MetricOptions()
     me = ck.table(("metrics",), top.get("metrics", {}), ("tolerance_e_d", "tolerance_e_theta", "steady_start"))
@@ -544,6 +586,7 @@ def validate_scenario(
     if isinstance(data, Scenario):
         return data
     source_text = os.fspath(source) if source is not None else None
+    check_structure(data, source=source_text)
     if base_dir is None:
         base_dir = Path(source_text).resolve().parent if source_text else Path.cwd()
     ck = _Checker(source_text, overridden)
@@ -555,17 +598,49 @@ def validate_scenario(
 
 
 def read_scenario_tables(path: str | os.PathLike) -> dict[str, Any]:
-    """The raw tables of a scenario TOML file, with file errors as :class:`ScenarioError`."""
+    """The raw tables of a scenario TOML file, with file errors as :class:`ScenarioError`.
+
+    A file larger than :data:`cosim.scenario.limits.MAX_SCENARIO_BYTES`, nested deeper
+    than :data:`~cosim.scenario.limits.MAX_NESTING` or with an array longer than
+    :data:`~cosim.scenario.limits.MAX_ARRAY_LENGTH` is refused, naming the line or key.
+    """
     text_path = os.fspath(path)
     try:
         with open(text_path, "rb") as handle:
-            return tomllib.load(handle)
+            raw = handle.read(MAX_SCENARIO_BYTES + 1)
+            if len(raw) > MAX_SCENARIO_BYTES:  # read on a little, to name where the bytes go
+                raw += handle.read(64 * MAX_SCENARIO_BYTES)
     except FileNotFoundError:
         raise ScenarioError(f"{text_path}: no such scenario file") from None
     except IsADirectoryError:
         raise ScenarioError(f"{text_path}: is a folder, expected a scenario TOML file") from None
+    except OSError as exc:
+        raise ScenarioError(f"{text_path}: cannot be read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        line, key, size = largest_line(raw.decode("utf-8", "replace"))
+        at = f"; line {line} ({key}) alone has {size:,} characters" if key else ""
+        raise ScenarioError(
+            f"{text_path}: more than {MAX_SCENARIO_BYTES:,} bytes{at}; a scenario file holds at most "
+            f"{MAX_SCENARIO_BYTES:,} (keep large tables, such as an open-loop input, in a CSV file it names)"
+        )
+    try:
+        text = raw.decode("utf-8")
+        tables = tomllib.loads(text)
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{text_path}: not valid TOML: not UTF-8 text ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        where = deepest_line(text)
+        at = f" (line {where[0]}, key {where[1]!r})" if where is not None and where[1] else ""
+        raise ScenarioError(
+            f"{text_path}: arrays or inline tables nested more than {MAX_NESTING} levels deep{at}; "
+            f"a scenario nests at most {MAX_NESTING}"
+        ) from None
+    except ValueError as exc:  # an integer of more digits than Python converts (sys.get_int_max_str_digits)
+        raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
+    check_structure(tables, source=text_path)
+    return tables
 
 
 def load_scenario(path: str | os.PathLike, overrides: Iterable[str] = (), *, unset: Iterable[str] = ()) -> Scenario:

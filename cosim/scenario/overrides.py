@@ -28,6 +28,14 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from cosim.errors import ScenarioError
+from cosim.scenario.limits import MAX_NESTING
+
+_STRING_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
+
+def _escape_control(c: str) -> str:
+    """A character as a TOML basic string holds it: control characters as ``\\uXXXX`` (TOML forbids them raw)."""
+    return f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c
 
 
 def format_value(value: Any) -> str:
@@ -35,7 +43,7 @@ def format_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_STRING_ESCAPES.get(c) or _escape_control(c) for c in value) + '"'
     if isinstance(value, float):
         return {math.inf: "inf", -math.inf: "-inf"}.get(value, "nan" if math.isnan(value) else repr(value))
     if isinstance(value, (list, tuple)):
@@ -51,6 +59,11 @@ def _key(name: str) -> str:
     return name if bare else format_value(name)
 
 
+def _shown(text: str) -> str:
+    """``text`` quoted for a message; a long one cut, with its length."""
+    return repr(text) if len(text) <= 200 else f"{text[:100]!r}... ({len(text):,} characters)"
+
+
 def _key_path(text: str, option: str) -> tuple[str, ...]:
     path = tuple(part.strip() for part in text.strip().split("."))
     if not path or any(not part for part in path):
@@ -61,19 +74,41 @@ def _key_path(text: str, option: str) -> tuple[str, ...]:
 def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     """Parse ``key.path=value`` (TOML value; a bare word that is not TOML is a string)."""
     if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected key.path=value, e.g. simulation.stop=10")
+        raise ScenarioError(f"--set {_shown(text)}: expected key.path=value, e.g. simulation.stop=10")
     key, _, raw = text.partition("=")
     if not key.strip() or any(not part.strip() for part in key.split(".")):
-        raise ScenarioError(f"--set {text!r}: the key path {key!r} has an empty part; expected e.g. simulation.stop")
+        raise ScenarioError(
+            f"--set {_shown(text)}: the key path {key!r} has an empty part; expected e.g. simulation.stop"
+        )
     path = _key_path(key, "--set")
     raw = raw.strip()
     try:
-        value = tomllib.loads(f"value = {raw}")["value"]
+        parsed = tomllib.loads(f"value = {raw}")
     except tomllib.TOMLDecodeError:
         if not raw:
-            raise ScenarioError(f"--set {text!r}: no value after '='") from None
-        value = raw
-    return path, value
+            raise ScenarioError(f"--set {_shown(text)}: no value after '='") from None
+        if any(c in raw for c in "\n\r") or not raw.isprintable():
+            # a bare word is one line of text: what follows a line break would be part of it unseen
+            raise ScenarioError(
+                f"--set {_shown(text)}: the value is not TOML, and as a bare word it holds a line break or "
+                "a control character; write it as one TOML value, e.g. a quoted string"
+            ) from None
+        return path, raw
+    except RecursionError:
+        raise ScenarioError(
+            f"--set {_shown(text)}: arrays or inline tables nested more than {MAX_NESTING} levels deep; "
+            f"a scenario nests at most {MAX_NESTING}"
+        ) from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise ScenarioError(f"--set {_shown(text)}: the value is not valid TOML: {exc}") from None
+    extra = [k for k in parsed if k != "value"]
+    if extra:
+        # "1\nb = 2" parses as two keys: the second would be dropped without a word
+        raise ScenarioError(
+            f"--set {_shown(text)}: the value holds more than one TOML value (a line break ends a value; "
+            f"the rest sets {', '.join(map(repr, extra))}); give one value per --set"
+        )
+    return path, parsed["value"]
 
 
 def apply_overrides(
