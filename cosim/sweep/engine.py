@@ -47,6 +47,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 import threading
 import time
@@ -208,19 +209,109 @@ def _runner() -> Runner:
         return runner
 
 
-def local_fmu(fmu_bytes: bytes, sha256: str) -> Path:
-    """The FMU as a local file named by its SHA-256 (written once, atomically, checked)."""
+class FmuCacheError(CosimError):
+    """The sweep's FMU cache folder is not this user's private folder (bad input: exit 2)."""
+
+
+def fmu_cache_folder() -> Path:
+    """This user's private folder of the FMUs a sweep's workers run: ``TMPDIR/cosim-sweep-fmus-<uid>/``.
+
+    Created with mode 0700. One that exists must be a real folder (not a symbolic link),
+    belong to this user and be writable by no one else; one that others may only read
+    (mode 0755, as an older version made it) is made private.
+
+    Raises
+    ------
+    FmuCacheError
+        Naming the folder, its owner or mode, and what to do: another user who made the
+        folder first could otherwise put an FMU of their own where the sweep looks.
+    """
     folder = Path(tempfile.gettempdir()) / f"cosim-sweep-fmus-{os.getuid()}"
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(mode=0o700)
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        raise FmuCacheError(f"the sweep's FMU cache {folder} cannot be created: {exc.strerror or exc}") from None
+    info = os.lstat(folder)
+    refuse = f"the sweep's FMU cache {folder} "
+    fix = (
+        ": refusing to run FMUs from it; remove it, or point TMPDIR elsewhere (it must be a folder of yours, mode 0700)"
+    )
+    if not stat.S_ISDIR(info.st_mode):
+        raise FmuCacheError(
+            refuse + f"is not a folder (a {'symbolic link' if stat.S_ISLNK(info.st_mode) else 'file'})" + fix
+        )
+    if info.st_uid != os.getuid():
+        raise FmuCacheError(refuse + f"belongs to user id {info.st_uid}, not to you ({os.getuid()})" + fix)
+    if info.st_mode & 0o022:
+        raise FmuCacheError(refuse + f"is writable by others (mode {stat.S_IMODE(info.st_mode):04o})" + fix)
+    if info.st_mode & 0o077:
+        os.chmod(folder, 0o700)
+    return folder
+
+
+#: Files of the FMU cache checked by this process: path -> (inode, size, mtime, ctime) when its hash matched.
+_VERIFIED: dict[str, tuple[int, int, int, int]] = {}
+#: SHA-256 of the FMU bytes this process received (by the bytes object's id while it lives).
+_BYTES_CHECKED: dict[int, tuple[bytes, str]] = {}
+
+
+def _signature(info: os.stat_result) -> tuple[int, int, int, int]:
+    # ctime cannot be set back by a user: any change of the file changes it
+    return (info.st_ino, info.st_size, info.st_mtime_ns, info.st_ctime_ns)
+
+
+def _file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def local_fmu(fmu_bytes: bytes, sha256: str) -> Path:
+    """The FMU as a local file named by its SHA-256, in :func:`fmu_cache_folder`.
+
+    The file is used only once its content is known to have that SHA-256: hashed before
+    its first use in this process (and again whenever it changed since), rewritten
+    atomically from ``fmu_bytes`` when it does not match, so a file planted in its place
+    never runs.
+
+    Raises
+    ------
+    FmuCacheError
+        The cache folder is not private (:func:`fmu_cache_folder`).
+    cosim.errors.CosimError
+        ``fmu_bytes`` do not have the SHA-256 ``sha256``.
+    """
+    checked = _BYTES_CHECKED.get(id(fmu_bytes))
+    if checked is None or checked[0] is not fmu_bytes or checked[1] != sha256:
+        if hashlib.sha256(fmu_bytes).hexdigest() != sha256:
+            raise CosimError(f"the FMU that reached this worker does not match its SHA-256 {sha256}")
+        _BYTES_CHECKED.clear()  # one campaign's FMU at a time
+        _BYTES_CHECKED[id(fmu_bytes)] = (fmu_bytes, sha256)
+    folder = fmu_cache_folder()
     path = folder / f"{sha256}.fmu"
-    if path.is_file() and path.stat().st_size == len(fmu_bytes):
-        return path
-    if hashlib.sha256(fmu_bytes).hexdigest() != sha256:
-        raise CosimError(f"the FMU that reached this worker does not match its SHA-256 {sha256}")
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        info = None
+    if info is not None and stat.S_ISREG(info.st_mode):
+        if _VERIFIED.get(str(path)) == _signature(info):
+            return path
+        if _file_sha256(path) == sha256:
+            _VERIFIED[str(path)] = _signature(info)
+            return path
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{sha256}.")
-    with os.fdopen(fd, "wb") as handle:
-        handle.write(fmu_bytes)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(fmu_bytes)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _VERIFIED[str(path)] = _signature(os.stat(path))
     return path
 
 
@@ -257,7 +348,11 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
     from cosim.run.isolated import finish_abandoned_run
 
     scenario = dict(task["scenario"])
-    scenario["plant"] = {**scenario["plant"], "fmu": str(local_fmu(fmu_bytes, task["fmu_sha256"]))}
+    try:
+        fmu = local_fmu(fmu_bytes, task["fmu_sha256"])
+    except CosimError as exc:  # the worker's FMU cache is not private: the sample is not run
+        return _unrun_record(task, "error", exc)
+    scenario["plant"] = {**scenario["plant"], "fmu": str(fmu)}
     work = Path(tempfile.mkdtemp(prefix="cosim-sweep-sample-"))
     out_dir = work / "run"
     begin = time.perf_counter()
@@ -443,6 +538,12 @@ def run_sample_batch(
 
 def _lost_record(task: Mapping[str, Any], exc: BaseException) -> dict[str, Any]:
     """The failed row of a sample whose task never returned (its workers died)."""
+    return _unrun_record(task, "worker-lost", exc)
+
+
+def _unrun_record(task: Mapping[str, Any], kind: str, exc: BaseException) -> dict[str, Any]:
+    """The failed row of a sample that did not run: ``kind`` "worker-lost" (its workers died)
+    or "error" (the worker refused to run it, e.g. an FMU cache that is not private)."""
     return {
         "index": task["index"],
         "key": task["key"],
@@ -450,9 +551,9 @@ def _lost_record(task: Mapping[str, Any], exc: BaseException) -> dict[str, Any]:
         "timing": {},
         "files": {},
         "failure": {
-            "kind": "worker-lost",
+            "kind": kind,
             "stage": None,
-            "message": f"{type(exc).__name__}: {exc}",
+            "message": f"{type(exc).__name__}: {exc}" if kind == "worker-lost" else str(exc),
             "signal": None,
             "signal_number": None,
             "returncode": None,
