@@ -142,6 +142,13 @@ def _run_isolated(
             f"(metadata.json: closing_failure)",
             file=sys.stderr,
         )
+    if value.get("stray_processes"):
+        from cosim.run.isolated import describe_strays
+
+        print(
+            f"cosim run: warning: {describe_strays(value['stray_processes'])} (metadata.json: stray_processes)",
+            file=sys.stderr,
+        )
     print(f"results written to {out_dir}/: " + ", ".join(value["files"]))
     return 0
 

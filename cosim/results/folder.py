@@ -90,8 +90,9 @@ class ResultFolder:
 
     @classmethod
     def begin(cls, target: str | os.PathLike) -> ResultFolder:
-        """Create ``target`` if needed and a fresh staging folder inside it."""
-        target = Path(target)
+        """Create ``target`` if needed and a fresh staging folder inside it (both absolute paths:
+        the run's FMU may change the working directory)."""
+        target = Path(target).absolute()
         created = not target.exists()
         target.mkdir(parents=True, exist_ok=True)
         staging = target / f"{STAGING_PREFIX}{os.getpid()}-{time.time_ns():x}"

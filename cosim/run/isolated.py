@@ -30,7 +30,7 @@ import datetime as _dt
 import json
 import os
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -46,7 +46,13 @@ if TYPE_CHECKING:
 
 RUN_SCENARIO_HANDLER = "cosim.run.isolated:run_scenario_job"
 
-_STATUS_OF_KIND = {"crash": "crashed", "hang": "hung", "timeout": "timed out", "interrupted": "interrupted"}
+_STATUS_OF_KIND = {
+    "crash": "crashed",
+    "hang": "hung",
+    "timeout": "timed out",
+    "interrupted": "interrupted",
+    "corrupt": "failed",
+}
 #: The stages of a run before its first plant step: a failure there publishes nothing.
 BEFORE_STEPPING = ("idle", "job", "setup", "initialisation")
 
@@ -165,6 +171,10 @@ def describe_failure(failure: JobFailure) -> str:
         return f"the run passed its timeout{where}; killed"
     if failure.kind == "interrupted":
         return f"the run was interrupted{where}"
+    if failure.kind == "corrupt":
+        # the message says what was read (the runner's record); the line for a user says who
+        what = failure.message.split("found ", 1)[-1].split(" on the runner's channel", 1)[0]
+        return f"the FMU's process corrupted the runner's channel{where} (it wrote {what}); killed"
     return failure.message
 
 
@@ -294,7 +304,7 @@ def record_crash_while_freeing(out_dir: str | os.PathLike, failure: JobFailure) 
     """
     from cosim.results.writes import write_json
 
-    if failure.stage != "freeing" or failure.kind not in ("crash", "hang", "timeout"):
+    if failure.stage != "freeing" or failure.kind not in ("crash", "hang", "timeout", "corrupt"):
         return None
     out = Path(out_dir)
     try:
@@ -324,6 +334,34 @@ def record_crash_while_freeing(out_dir: str | os.PathLike, failure: JobFailure) 
     }
 
 
+def describe_strays(strays: Sequence[Mapping[str, Any]]) -> str:
+    """One line for a user: what the FMU left running, and that it was ended."""
+    named = ", ".join(f"pid {s.get('pid')} ({s.get('name')})" for s in strays[:5])
+    more = f" and {len(strays) - 5} more" if len(strays) > 5 else ""
+    processes = "process" if len(strays) == 1 else "processes"
+    return f"the FMU left {len(strays)} {processes} running after its run: {named}{more}; ended"
+
+
+def record_stray_processes(out_dir: str | os.PathLike, strays: Sequence[Mapping[str, Any]]) -> None:
+    """Add ``"stray_processes"`` to the run's ``metadata.json`` in ``out_dir``: the processes its
+    FMU left running (ended by the runner, :func:`cosim.runner.child.end_descendants`). Call it
+    only for a folder this run published."""
+    from cosim.results.writes import write_json
+
+    path = Path(out_dir) / "metadata.json"
+    try:
+        with open(path, encoding="utf-8") as handle:
+            metadata = json.load(handle)
+    except (OSError, ValueError):
+        return
+    metadata["stray_processes"] = {
+        "count": len(strays),
+        "processes": [dict(s) for s in strays],
+        "note": describe_strays(strays),
+    }
+    write_json(path, metadata)
+
+
 def error_of(result: JobResult, out_dir: str | os.PathLike) -> IsolatedRunError:
     """The error a failed isolated run raises, after finishing its folder if the child died."""
     failure = result.failure
@@ -339,14 +377,21 @@ def error_of(result: JobResult, out_dir: str | os.PathLike) -> IsolatedRunError:
             return error
         tb = (failure.traceback or "").strip().splitlines()
         detail = ("\n" + "\n".join(tb[-6:])) if tb else ""
-        return IsolatedRunError(f"the run raised {failure.message}{detail}", failure=failure, exit_code=exit_code)
+        strays = f"; {describe_strays(failure.stray_processes)}" if failure.stray_processes else ""
+        return IsolatedRunError(
+            f"the run raised {failure.message}{strays}{detail}", failure=failure, exit_code=exit_code
+        )
     message = describe_failure(failure)
     try:
         published = finish_abandoned_run(out_dir, failure)
     except OSError as exc:  # e.g. out of disk: the staging folder keeps the rows
         published, message = None, f"{message}; its rows could not be published: {exc}"
     if published is not None:
+        if failure.stray_processes:
+            record_stray_processes(published, failure.stray_processes)
         message += f"; the rows up to then are in {published}/ (metadata.json says {_STATUS_OF_KIND[failure.kind]})"
+    if failure.stray_processes:
+        message += f"; {describe_strays(failure.stray_processes)}"
     if failure.log_tail:
         message += "\nlast lines of the FMU's log and the run's output:\n  " + "\n  ".join(failure.log_tail[-15:])
     return IsolatedRunError(message, failure=failure, exit_code=3)  # a broken FMU, not the user's input
@@ -395,10 +440,19 @@ def run_isolated(
         if own:
             runner.close()
     if result.ok:
-        return result.value
+        value = dict(result.value)
+        if result.stray_processes:  # the run completed; what its FMU left running is on its record
+            record_stray_processes(out_dir, result.stray_processes)
+            value["stray_processes"] = list(result.stray_processes)
+        return value
     assert result.failure is not None
+    if result.failure.kind == "error" and result.stray_processes and result.failure.stage not in BEFORE_STEPPING:
+        record_stray_processes(out_dir, result.stray_processes)  # published as failed: say it there too
     after_free = record_crash_while_freeing(out_dir, result.failure)
     if after_free is not None:
+        if result.failure.stray_processes:
+            record_stray_processes(out_dir, result.failure.stray_processes)
+            after_free["stray_processes"] = list(result.failure.stray_processes)
         if after_free["status"] == "completed":
             return after_free
         raise IsolatedRunError(

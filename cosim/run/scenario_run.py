@@ -232,7 +232,10 @@ def run_scenario(
     started = utc_now()
     if not isinstance(scenario, Scenario):
         scenario = validate_scenario(scenario, source=scenario.get("scenario", {}).get("file"))
-    existed = Path(out_dir).exists()
+    # absolute before the FMU is loaded: its code may change the working directory (the
+    # scenario's own paths are absolute already, cosim.scenario.checks.resolve_path)
+    out_dir = Path(out_dir).absolute()
+    existed = out_dir.exists()
     out = prepare_output_dir(out_dir)
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped

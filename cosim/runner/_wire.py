@@ -52,24 +52,97 @@ def write_message(fd: int, message: dict[str, Any]) -> None:
         view = view[written:]
 
 
+#: The message types the channels carry (child to parent, and the parent's requests).
+MESSAGE_TYPES = frozenset({"ready", "preload", "progress", "note", "done", "error", "job"})
+#: The longest line a message may be (bytes): a job's value is a run's summary, a few kB;
+#: more without a line end is not a message (the channel is corrupted), and is not buffered.
+MAX_MESSAGE_BYTES = 16 << 20
+#: The environment variable that tags a child and everything it starts: the parent ends
+#: every process carrying its child's tag (one left by a crashed child included).
+TAG_VARIABLE = "COSIM_RUNNER_TAG"
+
+
 class LineReader:
-    """Splits the bytes read from a pipe into JSON messages; ``feed`` returns the complete ones."""
+    """Splits the bytes read from a pipe into JSON messages; ``feed`` returns the complete ones.
+
+    A line that is not a message (not JSON, not an object with a known ``type``, or longer
+    than :data:`MAX_MESSAGE_BYTES`) means something other than the runner wrote into the
+    channel, e.g. an FMU's code into a descriptor it took for its own: :attr:`corrupted`
+    then says what was read, and nothing more is taken from this channel.
+    """
 
     def __init__(self) -> None:
         self._buffer = b""
+        #: None, or what made the channel untrustworthy (the bytes quoted, cut short)
+        self.corrupted: str | None = None
 
     def feed(self, data: bytes) -> list[dict[str, Any]]:
+        """The messages completed by ``data``, up to the first line that is not one."""
+        if self.corrupted is not None:
+            return []
         self._buffer += data
         *lines, self._buffer = self._buffer.split(b"\n")
-        return [json.loads(line) for line in lines if line.strip()]
+        messages: list[dict[str, Any]] = []
+        for line in lines:
+            if not line.strip():
+                continue
+            try:
+                message = json.loads(line)
+            except ValueError:  # JSONDecodeError, or bytes that are not UTF-8
+                message = None
+            if not isinstance(message, dict) or message.get("type") not in MESSAGE_TYPES:
+                self.corrupted = f"a line that is no message: {line[:120]!r}"
+                self._buffer = b""
+                return messages
+            messages.append(message)
+        if len(self._buffer) > MAX_MESSAGE_BYTES:
+            self.corrupted = f"{len(self._buffer):,} bytes without a line end: {self._buffer[:120]!r}"
+            self._buffer = b""
+        return messages
+
+
+class _MappedCell:
+    """:data:`CELL_SIZE` bytes of a ``memfd`` mapped by the C library's ``mmap``: unlike
+    :class:`mmap.mmap` (which keeps a duplicate of the descriptor, Python < 3.13), it needs
+    no descriptor once mapped, so the child closes its one and no code in it (an FMU's)
+    can write into the cell through a descriptor."""
+
+    def __init__(self, fd: int) -> None:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.mmap.restype = ctypes.c_void_p
+        libc.mmap.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_long]
+        libc.munmap.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
+        address = libc.mmap(None, CELL_SIZE, mmap.PROT_READ | mmap.PROT_WRITE, mmap.MAP_SHARED, fd, 0)
+        if address in (None, ctypes.c_void_p(-1).value):
+            raise OSError(ctypes.get_errno(), "mmap of the progress cell failed")
+        self._libc, self._address = libc, address
+        self.buffer = (ctypes.c_char * CELL_SIZE).from_address(address)
+
+    def close(self) -> None:
+        if self._address is not None:
+            self._libc.munmap(self._address, CELL_SIZE)
+            self._address = None
 
 
 class ProgressCell:
-    """The shared progress cell over a file descriptor (a ``memfd``) of :data:`CELL_SIZE` bytes."""
+    """The shared progress cell over a file descriptor (a ``memfd``) of :data:`CELL_SIZE` bytes.
 
-    def __init__(self, fd: int) -> None:
-        self.fd = fd
-        self._map = mmap.mmap(fd, CELL_SIZE)
+    ``detach=True`` (the child): mapped without keeping any descriptor, ``fd`` closed at once.
+    """
+
+    def __init__(self, fd: int, *, detach: bool = False) -> None:
+        self.fd: int | None = fd
+        self._mapped: _MappedCell | None = None
+        self._map: Any
+        if detach:
+            self._mapped = _MappedCell(fd)
+            self._map = self._mapped.buffer
+            os.close(fd)
+            self.fd = None
+        else:
+            self._map = mmap.mmap(fd, CELL_SIZE)
 
     @classmethod
     def create(cls) -> ProgressCell:
@@ -98,9 +171,13 @@ class ProgressCell:
 
     def close(self) -> None:
         try:
-            self._map.close()
+            if self._mapped is not None:
+                self._mapped.close()  # the views of a compiled loop are gone with the job
+            else:
+                self._map.close()
         finally:
-            try:
-                os.close(self.fd)
-            except OSError:
-                pass
+            if self.fd is not None:
+                try:
+                    os.close(self.fd)
+                except OSError:
+                    pass

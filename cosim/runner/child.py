@@ -163,6 +163,123 @@ class ProgressObserver:
         self._context.stage("closing")  # the master is done: the plant is closed, then files written
 
 
+# --------------------------------------------------------------------------- what the job leaves behind
+
+#: prctl(2) option: orphaned descendants are re-parented to this process, not to init.
+_PR_SET_CHILD_SUBREAPER = 36
+
+
+def become_subreaper() -> bool:
+    """Make this process the reaper of its orphaned descendants (Linux ``PR_SET_CHILD_SUBREAPER``):
+    a process an FMU starts and detaches (fork, ``setsid``, fork again) stays this process's
+    descendant, where :func:`end_descendants` finds it. False where the kernel refuses."""
+    try:
+        on, unused = ctypes.c_ulong(1), ctypes.c_ulong(0)
+        return _c_library().prctl(_PR_SET_CHILD_SUBREAPER, on, unused, unused, unused) == 0
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        return False
+
+
+def _children(pid: int) -> list[int]:
+    """The children of ``pid`` (every thread's), from ``/proc/PID/task/*/children``."""
+    found: list[int] = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return found
+    for task in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{task}/children", encoding="ascii") as handle:
+                found.extend(int(word) for word in handle.read().split())
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+def _descendants() -> list[int]:
+    pids, todo = [], _children(os.getpid())
+    while todo:
+        pid = todo.pop()
+        if pid not in pids:
+            pids.append(pid)
+            todo.extend(_children(pid))
+    return pids
+
+
+def _process_name(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/comm", encoding="utf-8", errors="replace") as handle:
+            return handle.read().strip()
+    except OSError:
+        return "?"
+
+
+def end_descendants() -> list[dict[str, Any]]:
+    """End (SIGKILL) every descendant of this process and reap them; say which they were.
+
+    Called after each job: a job leaves no process, so what is there was started by its
+    code (an FMU that forked), whatever session or process group it put itself in (this
+    process is their subreaper, :func:`become_subreaper`). Returns ``[{"pid", "name"}]``.
+    """
+    import signal
+
+    ended: list[dict[str, Any]] = []
+    seen: set[int] = set()
+    for _ in range(20):  # a descendant may fork while it is being ended: look again
+        pids = [pid for pid in _descendants() if pid not in seen or _alive(pid)]
+        if not pids:
+            break
+        for pid in pids:
+            if pid not in seen:
+                seen.add(pid)
+                ended.append({"pid": pid, "name": _process_name(pid)})
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        _reap(timeout=1.0)
+    return ended
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _reap(*, timeout: float) -> None:
+    """Collect the exit status of every child that has ended (zombies), waiting up to ``timeout``
+    for those just killed; an orphan re-parented here is this process's child to reap."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:  # no child left
+            return
+        if pid == 0:  # some remain, none has ended yet
+            if time.monotonic() >= deadline:
+                return
+            time.sleep(0.005)
+
+
+def high_descriptor(fd: int) -> int:
+    """``fd`` moved to a high number (close-on-exec), the low one closed: a library that writes
+    to "its" descriptor 3 or 4 by mistake does not hit the runner's channel."""
+    import fcntl
+    import resource
+
+    soft = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+    floor = max(10, min(soft if soft > 0 else 1024, 1024) - 64)
+    try:
+        moved = fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, floor)
+    except OSError:
+        return fd
+    os.close(fd)
+    return moved
+
+
 def _remove_own_tmpdir() -> None:
     import shutil
 
@@ -184,6 +301,7 @@ def _reader(fd: int, requests: queue.Queue[dict]) -> None:
             # folder the parent made for this child along (a parent killed by SIGKILL
             # cannot remove it; else it does so itself, and this finds nothing).
             wait_for_writes(timeout=10.0)
+            end_descendants()  # what the job started goes with it
             _remove_own_tmpdir()
             os._exit(0)
         for message in lines.feed(data):
@@ -224,8 +342,16 @@ def _preload(modules: str, reply_fd: int) -> None:
 
 
 def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
-    """The child's loop: one job at a time, forever (until the request pipe closes)."""
-    cell = ProgressCell(cell_fd) if cell_fd is not None else None
+    """The child's loop: one job at a time, forever (until the request pipe closes).
+
+    The channels are kept out of an FMU's reach: the pipes at high descriptor numbers
+    (:func:`high_descriptor`), the progress cell mapped with its descriptor closed. The
+    child is the subreaper of what its jobs start, and ends it after each job
+    (:func:`end_descendants`), naming it in the job's last message (``stray_processes``).
+    """
+    request_fd, reply_fd = high_descriptor(request_fd), high_descriptor(reply_fd)
+    cell = ProgressCell(cell_fd, detach=True) if cell_fd is not None else None
+    become_subreaper()
     requests: queue.Queue[dict] = queue.Queue()
     threading.Thread(target=_reader, args=(request_fd, requests), daemon=True, name="runner-lifeline").start()
     write_message(reply_fd, {"type": "ready", "pid": os.getpid()})
@@ -244,6 +370,7 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
         except BaseException as exc:
             if isinstance(exc, SystemExit) and request.get("exit_on_system_exit", False):
                 raise
+            strays = end_descendants()
             _end_of_job_output()
             write_message(
                 reply_fd,
@@ -255,11 +382,13 @@ def serve(request_fd: int, reply_fd: int, cell_fd: int | None) -> None:
                     "exit_code": getattr(exc, "exit_code", None),
                     "stage": context.failure_stage or context.current_stage,
                     "traceback": traceback.format_exc(limit=20),
+                    "stray_processes": strays,
                 },
             )
         else:
+            strays = end_descendants()
             _end_of_job_output()
-            write_message(reply_fd, {"type": "done", "value": value})
+            write_message(reply_fd, {"type": "done", "value": value, "stray_processes": strays})
         if cell is not None:
             cell.write(0, -1, float("nan"), 0)
 

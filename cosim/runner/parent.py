@@ -17,6 +17,7 @@ import sys
 import tempfile
 import threading
 import time
+import uuid
 import weakref
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -27,6 +28,7 @@ from cosim.runner._wire import (
     CHILD_TMPDIR_PREFIX,
     JOB_END_LINE,
     PRELOAD_VARIABLE,
+    TAG_VARIABLE,
     LineReader,
     ProgressCell,
     write_message,
@@ -60,6 +62,33 @@ def _signal_name(number: int) -> str:
         return signal.Signals(number).name
     except ValueError:
         return f"signal {number}"
+
+
+def end_tagged_processes(tag: str) -> list[dict[str, Any]]:
+    """End (SIGKILL) every process whose environment carries ``TAG_VARIABLE=tag``: what a
+    child started and left behind, also after the child itself died (its orphans are then
+    no one's descendants; the tag they inherited is how they are found). ``[{"pid", "name"}]``."""
+    needle = f"{TAG_VARIABLE}={tag}".encode()
+    ended = []
+    own = os.getpid()
+    try:
+        entries = os.listdir("/proc")
+    except OSError:  # pragma: no cover - not Linux
+        return []
+    for entry in entries:
+        if not entry.isdigit() or int(entry) == own:
+            continue
+        try:
+            with open(f"/proc/{entry}/environ", "rb") as handle:
+                if needle not in handle.read().split(b"\0"):
+                    continue
+            with open(f"/proc/{entry}/comm", encoding="utf-8", errors="replace") as handle:
+                name = handle.read().strip()
+            os.kill(int(entry), signal.SIGKILL)
+        except OSError:  # gone, or another user's
+            continue
+        ended.append({"pid": int(entry), "name": name})
+    return ended
 
 
 def _child_env() -> dict[str, str]:
@@ -132,6 +161,9 @@ class Runner:
         self._tmpdir: str | None = None  # the child's TMPDIR while one runs
         self._log_lock = threading.Lock()
         self._job_output_ended = threading.Event()
+        self._tag: str | None = None  # the current child's TAG_VARIABLE value
+        #: processes the last child left behind, ended when it was (see _kill)
+        self._strays: list[dict[str, Any]] = []
         self.jobs_run = 0
         _LIVE.add(self)
 
@@ -153,6 +185,7 @@ class Runner:
         request_r, request_w = os.pipe()
         reply_r, reply_w = os.pipe()
         cell = ProgressCell.create()
+        assert cell.fd is not None  # the parent's cell keeps its descriptor, for the child to map
         # The child's own temporary folder (TMPDIR): an FMU extracted by a child that
         # crashes or is killed is removed with it, by the parent, in _kill.
         self._tmpdir = tempfile.mkdtemp(prefix=CHILD_TMPDIR_PREFIX)
@@ -164,6 +197,7 @@ class Runner:
                 env[name] = value
         env["TMPDIR"] = self._tmpdir
         env[PRELOAD_VARIABLE] = ",".join(self.preload)
+        self._tag = env[TAG_VARIABLE] = f"{os.getpid()}-{uuid.uuid4().hex}"
         try:
             self._proc = subprocess.Popen(
                 [self.python, "-c", _CHILD_MAIN, str(request_r), str(reply_w), str(cell.fd)],
@@ -215,9 +249,11 @@ class Runner:
         stream.close()
 
     def _kill(self) -> int | None:
-        """Kill the child's process group; wait for it; release the channels. Its return code."""
+        """Kill the child's process group and every process it left (:func:`end_tagged_processes`,
+        kept in ``_strays``); wait for it; release the channels. Its return code."""
         proc, self._proc = self._proc, None
         returncode = None
+        self._strays = []
         if proc is not None:
             try:
                 os.killpg(proc.pid, signal.SIGKILL)
@@ -227,6 +263,10 @@ class Runner:
                 returncode = proc.wait(timeout=10)
             except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be refused
                 returncode = None
+        if self._tag is not None:
+            # after the child is gone: its descendants, re-parented away from it, end too
+            self._strays = end_tagged_processes(self._tag)
+            self._tag = None
         self._release()
         if self._log_thread is not None:
             self._log_thread.join(timeout=2)
@@ -382,6 +422,7 @@ class Runner:
                         log_tail=self._tail(),
                         wall_time_s=time.monotonic() - start,
                         pid=pid,
+                        stray_processes=_strays_of(message),
                     )
                 elif kind == "error":
                     self.jobs_run += 1
@@ -398,6 +439,7 @@ class Runner:
                         notes=notes,
                         wall_time_s=time.monotonic() - start,
                         pid=pid,
+                        stray_processes=_strays_of(message),
                     )
                     return JobResult(
                         ok=False,
@@ -406,13 +448,22 @@ class Runner:
                         log_tail=failure.log_tail,
                         wall_time_s=failure.wall_time_s,
                         pid=pid,
+                        stray_processes=failure.stray_processes,
                     )
+            if self._lines.corrupted is not None:
+                # not the child's message: whatever else it sends cannot be trusted; end it
+                why = f"found {self._lines.corrupted} on the runner's channel"
+                return self._killed("corrupt", why, start, pid, notes)
             if self._cell is not None:
                 beat = self._cell.read()[0]
                 if beat != last_beat_seen:
                     if last_beat_seen is not None:
                         last_activity = time.monotonic()
                     last_beat_seen = beat
+            if not eof and not ready and self._proc is not None and self._proc.poll() is not None:
+                # dead, with nothing left to read: a process it forked may hold the pipe open,
+                # so its end of file may never come
+                eof = True
             if eof:
                 return self._died(start, pid, notes)
             now = time.monotonic()
@@ -465,9 +516,16 @@ class Runner:
             notes=notes,
             wall_time_s=time.monotonic() - start,
             pid=pid,
+            stray_processes=tuple(self._strays),
         )
         return JobResult(
-            ok=False, failure=failure, notes=notes, log_tail=failure.log_tail, wall_time_s=failure.wall_time_s, pid=pid
+            ok=False,
+            failure=failure,
+            notes=notes,
+            log_tail=failure.log_tail,
+            wall_time_s=failure.wall_time_s,
+            pid=pid,
+            stray_processes=failure.stray_processes,
         )
 
     def _kill_and_record(
@@ -488,14 +546,27 @@ class Runner:
             notes=notes,
             wall_time_s=time.monotonic() - start,
             pid=pid,
+            stray_processes=tuple(self._strays),
         )
 
     def _killed(self, kind: str, why: str, start: float, pid: int, notes: dict) -> JobResult:
         failure = self._kill_and_record(kind, lambda where: f"the job {why}{where}; killed", start, pid, notes)
         self.jobs_run += 1
         return JobResult(
-            ok=False, failure=failure, notes=notes, log_tail=failure.log_tail, wall_time_s=failure.wall_time_s, pid=pid
+            ok=False,
+            failure=failure,
+            notes=notes,
+            log_tail=failure.log_tail,
+            wall_time_s=failure.wall_time_s,
+            pid=pid,
+            stray_processes=failure.stray_processes,
         )
+
+
+def _strays_of(message: Mapping[str, Any]) -> tuple[dict[str, Any], ...]:
+    """The ``stray_processes`` a job's last message lists (see :func:`cosim.runner.child.end_descendants`)."""
+    strays = message.get("stray_processes")
+    return tuple(s for s in strays if isinstance(s, dict)) if isinstance(strays, list) else ()
 
 
 def _where(stage: str | None, t: float | None) -> str:

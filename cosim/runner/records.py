@@ -16,7 +16,9 @@ class JobFailure:
         ``"crash"`` (the child died: a signal such as SIGSEGV or SIGABRT, or an exit),
         ``"hang"`` (no progress for ``stall_timeout`` s: killed),
         ``"timeout"`` (the job ran past ``timeout`` s: killed),
-        ``"error"`` (the handler raised; the child lives on) or
+        ``"error"`` (the handler raised; the child lives on),
+        ``"corrupt"`` (something in the child, an FMU's code, wrote into the runner's
+        channel what is not a message: killed, as a hang is) or
         ``"interrupted"`` (this process got KeyboardInterrupt or SystemExit while
         waiting: the child was killed and the exception re-raised, carrying this
         record as its ``job_failure`` attribute).
@@ -41,6 +43,10 @@ class JobFailure:
     wall_time_s : float
     pid : int or None
         The child that ran the job.
+    stray_processes : tuple of dict
+        Processes the job left running, ended with it (``{"pid", "name"}``): started by
+        its code (an FMU that forked) and outliving it, whatever session they put
+        themselves in.
     """
 
     kind: str
@@ -59,6 +65,7 @@ class JobFailure:
     notes: dict = field(default_factory=dict)
     wall_time_s: float = 0.0
     pid: int | None = None
+    stray_processes: tuple[dict[str, Any], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {name: (list(v) if isinstance(v, tuple) else v) for name, v in self.__dict__.items()}
@@ -66,7 +73,11 @@ class JobFailure:
 
 @dataclass(frozen=True)
 class JobResult:
-    """The outcome of one job: ``ok`` with its ``value``, or a ``failure`` record."""
+    """The outcome of one job: ``ok`` with its ``value``, or a ``failure`` record.
+
+    ``stray_processes``: the processes the job left running, ended with it (as
+    :attr:`JobFailure.stray_processes`).
+    """
 
     ok: bool
     value: Any = None
@@ -75,3 +86,4 @@ class JobResult:
     log_tail: tuple[str, ...] = ()
     wall_time_s: float = 0.0
     pid: int | None = None
+    stray_processes: tuple[dict[str, Any], ...] = ()

@@ -155,6 +155,8 @@ def sample_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any
                 timeseries=payload.get("timeseries", True),
                 plausibility=payload.get("plausibility"),
                 scenario_file=False,  # not shipped: metadata.json holds the scenario
+                # a crash in FreeInstance after the folder is published is known as such (as in cosim run)
+                before_free=lambda: context.stage("freeing"),
             ),
         )
     return {
@@ -345,7 +347,7 @@ def _failure_record(failure: JobFailure, recorded: Mapping[str, Any] | None = No
 
 def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]:
     """Run one sample on this worker; never raises for what the sample does (see the module docstring)."""
-    from cosim.run.isolated import finish_abandoned_run
+    from cosim.run.isolated import finish_abandoned_run, record_crash_while_freeing, record_stray_processes
 
     scenario = dict(task["scenario"])
     try:
@@ -375,18 +377,24 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             stall_timeout=task.get("stall_timeout"),
         )
         record: dict[str, Any] = {"index": task["index"], "key": task["key"]}
-        if result.ok:
-            record["status"] = "completed" if result.value["status"] == "completed" else "failed"
+        failure = result.failure
+        # a crash while the FMU instance was freed, after the sample's folder was published:
+        # the sample stands as it ran, with the crash on its record (as cosim run has it)
+        after_free = record_crash_while_freeing(out_dir, failure) if failure is not None else None
+        if result.ok or after_free is not None:
+            status = result.value["status"] if result.ok else (after_free or {}).get("status")
+            record["status"] = "completed" if status == "completed" else "failed"
             record["failure"] = None
-            record["timing"] = dict(result.value["timing"])
+            record["timing"] = dict(result.value["timing"]) if result.ok else {}
         else:
-            failure = result.failure
             assert failure is not None  # a job that did not return has its failure record
             if failure.kind != "error":
                 finish_abandoned_run(out_dir, failure)  # the rows up to the crash, metrics of them
             record["status"] = "failed"
             record["failure"] = _failure_record(failure, _recorded_failure(out_dir))
             record["timing"] = {}
+        if result.stray_processes:  # what the sample's FMU left running is on its record
+            record_stray_processes(out_dir, result.stray_processes)
         record["timing"].update(warm_up_s=warm_up_s, run_s=result.wall_time_s, task_s=time.perf_counter() - begin)
         wanted = ["metadata.json", "summary.json"]
         if task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed"):

@@ -128,9 +128,16 @@ def _over_completed(completed_result: Path, tmp_path: Path) -> Path:
 
 
 def _run_fault(
-    faulty_fmu, tmp_path, mode: str, *, fmi_version: int = 2, extra: tuple[str, ...] = (), out: Path | None = None
+    faulty_fmu,
+    tmp_path,
+    mode: str,
+    *,
+    fmi_version: int = 2,
+    extra: tuple[str, ...] = (),
+    out: Path | None = None,
+    slow_ms: float = 0.0,
 ):
-    fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version)
+    fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version, slow_ms=slow_ms)
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
     out = out or tmp_path / "out"
     proc = cosim(
@@ -288,6 +295,73 @@ def test_crash_in_free_instance_keeps_the_complete_result(faulty_fmu, tmp_path, 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["rmse_e_d"] > 0
     assert (out / "scenario.toml").exists() and (out / "report.html").exists()
+
+
+# --------------------------------------------------------------------------- an FMU hostile to the runner
+
+
+@pytest.mark.parametrize("fmi_version", [2, pytest.param(3, marks=pytest.mark.slow)], ids=["fmi2", "fmi3"])
+def test_an_fmu_writing_into_the_runners_descriptors_fails_its_run_with_exit_3(
+    faulty_fmu, tmp_path, completed_result, fmi_version
+):
+    """Mode write_fds writes into every pipe and memfd descriptor of its process at t = 0.99 s,
+    then steps on (20 ms a step). Before: a JSONDecodeError traceback, exit 1, and a last_step of
+    16842495 read from the overwritten progress cell."""
+    out = _over_completed(completed_result, tmp_path)
+    proc, out = _run_fault(faulty_fmu, tmp_path, "write_fds", fmi_version=fmi_version, out=out, slow_ms=20.0)
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert (
+        f"the FMU's process corrupted the runner's channel during doStep at t = {T_BEFORE_FAULT} s" in (proc.stderr)
+        or "the FMU's process corrupted the runner's channel during doStep at t = 1." in proc.stderr
+    )
+    assert "(metadata.json says failed)" in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "failed"
+    failure = metadata["failure"]
+    assert failure["error_type"] == "corrupt" and failure["stage"] == "simulation"
+    assert "corrupted the runner's channel" in failure["reason"]
+    frame = pd.read_csv(out / "timeseries.csv")
+    # the steps as they were: the cell's last step is a row streamed or about to be (never made up)
+    assert round(T_BEFORE_FAULT / STEP) <= failure["last_step"] < round(STOP / STEP)
+    assert len(frame) - 1 <= failure["last_step"] + 1
+    assert frame["time"].iloc[-1] >= T_BEFORE_FAULT - 1e-12
+    _check_healthy_rows(frame)
+    assert _metadata(out / "previous")["status"] == "completed"
+    _no_staging(out)
+
+
+def test_a_process_the_fmu_forked_into_its_own_session_is_ended_and_reported(faulty_fmu, tmp_path):
+    """Mode fork_setsid: at t = 0.99 s the FMU forks, the child calls setsid and forks a grandchild
+    that sleeps 10 minutes. Before: that process outlived the "completed" run (the cosim helper
+    finds every process carrying the test's environment tag)."""
+    proc, out = _run_fault(faulty_fmu, tmp_path, "fork_setsid")
+    assert proc.returncode == 0, proc.stderr
+    assert "cosim run: warning: the FMU left 1 process running after its run: pid " in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "completed"
+    strays = metadata["stray_processes"]
+    assert strays["count"] == 1 and strays["processes"][0]["pid"] > 0
+    assert strays["note"].endswith("; ended")
+    assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
+
+
+def test_a_chdir_of_the_fmu_without_isolation_leaves_the_result_whole_in_its_folder(faulty_fmu, tmp_path):
+    """Mode chdir: at t = 0.99 s the FMU changes the working directory to its resources folder.
+    Before: with a relative -o the staging folder was looked for under the new directory (its
+    files split between two folders, or lost with the extraction folder)."""
+    fmu = faulty_fmu("chdir", fault_time=FAULT_TIME)
+    scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--no-isolation")
+    assert proc.returncode == 0, proc.stderr
+    assert "faulty FMU: changed the working directory to" in proc.stderr or proc.stderr == ""
+    out = tmp_path / "out"
+    metadata = _metadata(out)
+    assert metadata["status"] == "completed"
+    assert sorted(metadata["files"]) == sorted(p.name for p in out.iterdir() if p.is_file())
+    assert {"timeseries.csv", "summary.json", "scenario.toml", "metadata.json"} <= set(metadata["files"])
+    assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
+    _no_staging(out)
 
 
 # --------------------------------------------------------------------------- hostile archives

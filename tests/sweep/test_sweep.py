@@ -152,7 +152,7 @@ def sweep_scenario(faulty_fmu_path, faulty_scenario):
         ("controller.R2=uniform(0.5, 2)", "closest matches: controller.R"),
         ("plant.parameters.fault_tim=uniform(0.5, 2)", "closest matches: fault_time"),
         ("controller.R=unifrom(0.5, 2)", "does not parse"),
-        ("plant.parameters.fault_mode=choice(0, 99)", "max = 11"),
+        ("plant.parameters.fault_mode=choice(0, 99)", "max = 14"),
         ("simulation.step=uniform(-0.02, -0.01)", "simulation.step"),
         ("plant.parameters.fault_mode=uniform(0, 1)", "Integer"),
     ],
