@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, ScenarioError, SimulationError
+from cosim.results.folder import hold_result_folder, report_left_behind
 
 if TYPE_CHECKING:
     from cosim.loop.pacing import RealtimePacer
@@ -81,13 +82,25 @@ def _run_isolated(
     args: argparse.Namespace, scenario: Scenario, out_dir: Path, progress: bool | None, runner: Runner
 ) -> int:
     """``cosim run`` in a child process (:func:`cosim.run.isolated.run_isolated`); the progress bar drawn here."""
-    from cosim.loop.events import RunInfo, RunOutcome
-    from cosim.loop.observers import ProgressBar
-    from cosim.run.isolated import BEFORE_STEPPING, IsolatedRunError, run_isolated
-    from cosim.run.scenario_run import format_summary, prepare_output_dir
+    from cosim.run.scenario_run import prepare_output_dir
 
     existed = out_dir.exists()
     prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
+    # held from here to the end: a second run into the folder meanwhile is refused (exit 2)
+    with hold_result_folder(out_dir) as left_behind:
+        report_left_behind(left_behind)
+        return _run_isolated_held(args, scenario, out_dir, progress, runner, existed)
+
+
+def _run_isolated_held(
+    args: argparse.Namespace, scenario: Scenario, out_dir: Path, progress: bool | None, runner: Runner, existed: bool
+) -> int:
+    """:func:`_run_isolated` once ``out_dir`` is held by this process."""
+    from cosim.loop.events import RunInfo, RunOutcome
+    from cosim.loop.observers import ProgressBar
+    from cosim.run.isolated import BEFORE_STEPPING, IsolatedRunError, run_isolated
+    from cosim.run.scenario_run import format_summary
+
     bar = ProgressBar(enabled=progress)
     sim = scenario.simulation
     bar.on_start(RunInfo(columns=(), t0=sim.start, h=sim.step, n_steps=sim.n_steps))

@@ -30,11 +30,19 @@ Only the result files (:data:`RESULT_FILES`) and ``previous/`` are touched in
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import sys
+import threading
 import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
+
+from cosim.errors import OutputError
 
 #: The paper's Figures 1-5 as a run writes them (PNG by default).
 FIGURE_FILES: tuple[str, ...] = (
@@ -59,6 +67,160 @@ RESULT_FILES: tuple[str, ...] = (
 )
 PREVIOUS = "previous"
 STAGING_PREFIX = ".partial-"
+#: The hidden folder a complete result passes through on its way to ``previous/``.
+PREVIOUS_PREFIX = ".previous-"
+
+
+# --------------------------------------------------------------------------- one run at a time
+
+
+#: Result folders this process holds, by (device, inode, thread): a nested hold is free.
+_HELD: dict[tuple[int, int, int], int] = {}
+_HELD_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class LeftBehind:
+    """A folder a killed run left in a result folder, found when the next run took it.
+
+    ``kind`` is ``"staging"`` (``.partial-*``: its rows; removed) or ``"set-aside"``
+    (``.previous-*``: a complete result on its way to ``previous/``; kept, for the user).
+    """
+
+    path: Path
+    kind: str
+    pid: int | None
+
+    def describe(self) -> str:
+        """One line for a user."""
+        by = f" by process {self.pid}, which is gone" if self.pid is not None else ""
+        if self.kind == "staging":
+            return f"removed {self.path}, the staging folder of a run that was killed{by} (never a complete result)"
+        return (
+            f"{self.path} holds a complete result that a run killed while publishing{by} was setting aside: "
+            f"kept; move it to {self.path.parent / PREVIOUS} or remove it"
+        )
+
+
+def report_left_behind(items: Iterable[LeftBehind], stream: TextIO | None = None) -> None:
+    """One ``warning:`` line per folder a killed run left (on stderr by default)."""
+    for item in items:
+        print(f"warning: {item.describe()}", file=stream or sys.stderr)
+
+
+def _pid_of(name: str, prefix: str) -> int | None:
+    try:
+        return int(name[len(prefix) :].split("-", 1)[0])
+    except ValueError:
+        return None
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def clean_left_behind(target: str | os.PathLike) -> list[LeftBehind]:
+    """Remove the staging folders of runs that were killed (``.partial-<pid>-*`` whose process
+    is gone) from ``target``, and report ``.previous-*`` folders left the same way (kept).
+    Call it holding ``target`` (:func:`hold_result_folder`): no other run writes there then."""
+    found = []
+    try:
+        names = sorted(os.listdir(target))
+    except OSError:
+        return []
+    for name in names:
+        for prefix, kind in ((STAGING_PREFIX, "staging"), (PREVIOUS_PREFIX, "set-aside")):
+            if not name.startswith(prefix):
+                continue
+            pid = _pid_of(name, prefix)
+            if pid is not None and (pid == os.getpid() or _process_alive(pid)):
+                continue  # this process's own, or a live one's (a pid reused since): left alone
+            path = Path(target) / name
+            if kind == "staging":
+                shutil.rmtree(path, ignore_errors=True)
+            found.append(LeftBehind(path=path, kind=kind, pid=pid))
+    return found
+
+
+def _lock_holder(info: os.stat_result) -> str:
+    """Which process holds the lock on the folder ``info`` describes (from ``/proc/locks``)."""
+    device = f"{os.major(info.st_dev):02x}:{os.minor(info.st_dev):02x}:{info.st_ino}"
+    try:
+        with open("/proc/locks", encoding="ascii", errors="replace") as handle:
+            lines = handle.read().splitlines()
+    except OSError:
+        return "another process"
+    for line in lines:
+        fields = line.split()
+        if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5] == device:
+            pid = fields[4]
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as handle:
+                    command = handle.read().replace(b"\0", b" ").decode("utf-8", "replace").strip()
+            except OSError:
+                command = ""
+            return f"process {pid}" + (f" ({command})" if command else "")
+    return "another process"
+
+
+@contextlib.contextmanager
+def hold_result_folder(target: str | os.PathLike) -> Iterator[list[LeftBehind]]:
+    """Hold the result folder ``target`` (it must exist) for one run: no other run may write there meanwhile.
+
+    An exclusive ``flock`` on the folder itself (no lock file: nothing is added to it),
+    released when the block ends or the process dies, ``kill -9`` included. Nested holds
+    in one thread are free (``cosim run`` holds the folder, and so does the run it
+    starts); another thread or process is refused. On taking it, what killed runs left
+    there is cleaned up (:func:`clean_left_behind`); the block gets that list. On a file
+    system without locks the run goes on unlocked.
+
+    Raises
+    ------
+    cosim.errors.OutputError
+        Another run holds the folder: naming its process and command line (exit code 2).
+    """
+    import fcntl
+
+    target = Path(target).absolute()
+    fd = os.open(target, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    info = os.fstat(fd)
+    key = (info.st_dev, info.st_ino, threading.get_ident())
+    with _HELD_LOCK:
+        nested = key in _HELD
+        if nested:
+            _HELD[key] += 1
+    if nested:
+        os.close(fd)
+        try:
+            yield []
+        finally:
+            with _HELD_LOCK:
+                _HELD[key] -= 1
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise OutputError(
+            f"result folder {target}: another run is writing into it ({_lock_holder(info)}); "
+            "wait for it to end, or choose another folder"
+        ) from None
+    except OSError:  # no locks on this file system (some network file systems): unlocked
+        pass
+    with _HELD_LOCK:
+        _HELD[key] = 1
+    try:
+        yield clean_left_behind(target)
+    finally:
+        with _HELD_LOCK:
+            del _HELD[key]
+        os.close(fd)  # releases the lock
 
 
 def read_status(folder: str | os.PathLike) -> str | None:
@@ -121,20 +283,19 @@ class ResultFolder:
             raise FileNotFoundError(f"{staging}: no metadata.json to publish")
         previous = target / PREVIOUS
         keep_previous = not complete and read_status(target) == "completed"
-        if keep_previous and previous.exists() and not _set_aside_by_us(previous):
-            # the user's own folder named previous/: not replaced, so the complete result cannot go there
+        if keep_previous and (previous.exists() or previous.is_symlink()) and not _set_aside_by_us(previous):
+            # the user's own folder (or link) named previous/: not replaced, so the complete result cannot go there
+            what = (
+                "a symbolic link"
+                if previous.is_symlink()
+                else "not a result this tool set aside (no metadata.json in it)"
+            )
             raise FileExistsError(
-                f"{previous} is not a result this tool set aside (no metadata.json in it); the complete "
+                f"{previous} is {what}; the complete "
                 f"result in {target} would have to replace it: rename it ({target} is as it was)"
             )
         if keep_previous:
-            keep = target / f".previous-{os.getpid()}-{time.time_ns():x}"
-            keep.mkdir()
-            for name in RESULT_FILES[::-1]:  # metadata.json first: the claim goes before the files
-                if (target / name).exists():
-                    os.replace(target / name, keep / name)
-            shutil.rmtree(previous, ignore_errors=True)
-            os.replace(keep, previous)
+            _set_aside(target, previous)
         else:
             _unlink(target / "metadata.json")
         staged = set(os.listdir(staging))  # two listings, not a stat and an unlink per possible file
@@ -151,7 +312,36 @@ class ResultFolder:
 
 
 def _set_aside_by_us(previous: Path) -> bool:
-    return previous.is_dir() and (previous / "metadata.json").is_file()
+    # a symbolic link is the user's, wherever it points: never replaced, never emptied
+    return not previous.is_symlink() and previous.is_dir() and (previous / "metadata.json").is_file()
+
+
+def _set_aside(target: Path, previous: Path) -> None:
+    """Move ``target``'s complete result to ``previous`` (through a hidden ``.previous-*`` folder,
+    so ``previous`` changes in one rename). On a failure the files go back where they were
+    and the error says so; if even that fails, it names the folder that holds them."""
+    keep = target / f"{PREVIOUS_PREFIX}{os.getpid()}-{time.time_ns():x}"
+    keep.mkdir()
+    moved: list[str] = []
+    try:
+        for name in RESULT_FILES[::-1]:  # metadata.json first: the claim goes before the files
+            if (target / name).exists():
+                os.replace(target / name, keep / name)
+                moved.append(name)
+        shutil.rmtree(previous, ignore_errors=True)
+        os.replace(keep, previous)
+    except OSError as exc:
+        try:
+            for name in moved[::-1]:  # metadata.json last: the claim comes back after its files
+                os.replace(keep / name, target / name)
+            keep.rmdir()
+        except OSError:
+            raise OSError(
+                f"the complete result in {target} could not be set aside in {previous} ({exc}); it is in {keep}"
+            ) from exc
+        raise OSError(
+            f"the complete result in {target} could not be set aside in {previous} ({exc}); it is as it was"
+        ) from exc
 
 
 def _unlink(path: Path) -> None:

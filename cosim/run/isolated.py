@@ -35,9 +35,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import cosim.errors as _errors
-from cosim.errors import SimulationError
+from cosim.errors import OutputError, SimulationError
 from cosim.loop.compiled import ensure_kernels_built
-from cosim.results.folder import STAGING_PREFIX, ResultFolder, find_staging
+from cosim.results.folder import STAGING_PREFIX, ResultFolder, find_staging, hold_result_folder, report_left_behind
 from cosim.results.streaming import repair_torn_csv
 from cosim.runner import JobFailure, JobResult, Runner
 
@@ -87,7 +87,8 @@ def run_scenario_job(payload: Mapping[str, Any], context: JobContext) -> dict[st
             payload["out_dir"],
             progress=False,
             observers=observers,
-            options=RunOptions(before_free=lambda: context.stage("freeing")),
+            # the parent holds the folder for the run (run_isolated): the child must not try again
+            options=RunOptions(before_free=lambda: context.stage("freeing"), lock_folder=False),
         )
     return {
         "status": result.status,
@@ -423,6 +424,32 @@ def run_isolated(
         where and when, with the log tail; the folder follows the module docstring.
     """
     out_dir = Path(out_dir).absolute()
+    created = not out_dir.exists()
+    try:  # to hold it; removed again below if the run leaves it empty
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"result folder {out_dir}: cannot be created: {exc.strerror or exc}") from exc
+    try:
+        with hold_result_folder(out_dir) as left_behind:
+            report_left_behind(left_behind)
+            return _run_held(scenario, out_dir, runner, timeout, stall_timeout, on_progress, handler, realtime)
+    finally:
+        if created:
+            with contextlib.suppress(OSError):
+                out_dir.rmdir()  # only if the run left nothing in it
+
+
+def _run_held(
+    scenario: Any,
+    out_dir: Path,
+    runner: Runner | None,
+    timeout: float | None,
+    stall_timeout: float | None,
+    on_progress: Callable[[dict], None] | None,
+    handler: str,
+    realtime: Mapping[str, Any] | None,
+) -> dict[str, Any]:
+    """:func:`run_isolated` once ``out_dir`` is held by this process."""
     own = runner is None
     runner = runner or Runner(prepare=ensure_kernels_built)
     try:

@@ -24,6 +24,7 @@ plant refused a parameter or start value or failed to initialise:
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 import time
@@ -37,7 +38,7 @@ import numpy as np
 from cosim.errors import CosimError, OutputError, ResultWriteError
 from cosim.loop.observers import ProgressBar, Recorder
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, missing_metric_word
-from cosim.results.folder import ResultFolder
+from cosim.results.folder import LeftBehind, ResultFolder, hold_result_folder, report_left_behind
 from cosim.results.streaming import CsvStreamWriter
 from cosim.results.writes import write_json
 from cosim.run.assemble import RunParts, assemble
@@ -164,6 +165,10 @@ class RunOptions:
         freed (the FMU is terminated when the loop ends, freed last): the isolated
         runner marks the stage ``"freeing"`` with it, so a crash in
         ``fmi2FreeInstance`` is known to have happened after a complete result.
+    lock_folder : bool
+        Hold the result folder for the run (:func:`cosim.results.folder.hold_result_folder`):
+        a second run into it meanwhile is refused. False where the caller holds it (the
+        isolated run's parent) or the folder is the run's own (a sweep sample's).
     """
 
     plant_factory: Callable[[Scenario], Any] | None = None
@@ -173,6 +178,7 @@ class RunOptions:
     timeseries: bool = True
     scenario_file: bool = True
     before_free: Callable[[], None] | None = None
+    lock_folder: bool = True
 
 
 def run_scenario(
@@ -237,6 +243,26 @@ def run_scenario(
     out_dir = Path(out_dir).absolute()
     existed = out_dir.exists()
     out = prepare_output_dir(out_dir)
+    hold: contextlib.AbstractContextManager[list[LeftBehind]] = (
+        hold_result_folder(out) if options.lock_folder else contextlib.nullcontext([])
+    )
+    with hold as left_behind:
+        report_left_behind(left_behind)
+        return _run_into(scenario, out, existed, options, controller, observers, progress, wall_start, started)
+
+
+def _run_into(
+    scenario: Scenario,
+    out: Path,
+    existed: bool,
+    options: RunOptions,
+    controller: Any,
+    observers: Sequence[Any],
+    progress: bool | None,
+    wall_start: float,
+    started: str,
+) -> RunResult:
+    """:func:`run_scenario` once its folder ``out`` is ready and held."""
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
     _write_running_metadata(folder.staging, scenario, started, timeseries=options.timeseries)

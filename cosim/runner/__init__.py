@@ -16,7 +16,13 @@ What the child guarantees
   ``observer()``).
 - Messages travel on dedicated pipes (JSON lines), never on its stdout/stderr, so
   what the job or an FMU prints cannot corrupt them; stdout and stderr go, merged, to
-  the parent, which keeps their last :data:`LOG_TAIL_LINES` lines for the record.
+  the parent, which keeps their last :data:`LOG_TAIL_LINES` lines for the record. The
+  pipes sit at high descriptor numbers (close-on-exec) and the progress cell is mapped
+  with its descriptor closed, so code that writes to "its" descriptor 3 or 4 by mistake
+  hits neither; what still reaches the channel and is no message ends the job (``corrupt``).
+- It is the subreaper of every process its job starts (``PR_SET_CHILD_SUBREAPER``) and
+  ends them all when the job ends, whatever session or process group they put
+  themselves in; the job's record names them (``stray_processes``).
 - Progress: every ``context.progress(k, t)`` (every master step, through
   ``context.observer()``) is written to a shared memory cell, exact to the step; a
   progress message follows at most every 0.2 s of wall time. Each ``stage`` call is
@@ -44,9 +50,16 @@ What the parent records, by failure kind (:class:`JobFailure`)
     fields as a crash.
 ``timeout``
     The job ran past ``timeout`` seconds: killed the same way.
+``corrupt``
+    A line on the reply channel is not a message (not JSON, no known ``type``, or
+    16 MiB without a line end): something in the child, an FMU's code, wrote into the
+    runner's channel. Killed the same way; ``message`` quotes what was read.
 
 In every case ``notes`` holds what the job sent with ``context.note`` before it
-ended, and ``pid`` the child that ran it.
+ended, ``pid`` the child that ran it, and ``stray_processes`` the processes left
+running that were ended (by the child after its job, or by the parent: every process
+carrying the child's environment tag ``COSIM_RUNNER_TAG`` once the child is gone, a
+crashed child's orphans included).
 
 Lifetime
 --------

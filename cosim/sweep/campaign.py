@@ -283,10 +283,8 @@ def run_sweep(
     after each sample's journal line is written (both in this thread).
     """
     from cosim.run.files import package_versions
-    from cosim.sweep.engine import close_client, fmu_cache_folder, open_client, run_tasks
+    from cosim.sweep.engine import close_client, open_client, run_tasks
 
-    if not scheduler:  # the local workers share this machine's FMU cache: one not private is bad input
-        fmu_cache_folder()
     # a scheduler that does not answer is bad input: refused before DIR is touched
     client = open_client(jobs=jobs, scheduler=scheduler) if scheduler else None
     store = SweepStore(out_dir)

@@ -157,6 +157,7 @@ def sample_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any
                 scenario_file=False,  # not shipped: metadata.json holds the scenario
                 # a crash in FreeInstance after the folder is published is known as such (as in cosim run)
                 before_free=lambda: context.stage("freeing"),
+                lock_folder=False,  # the sample's own temporary folder
             ),
         )
     return {
@@ -207,6 +208,8 @@ def _runner() -> Runner:
     with _RUNNERS_LOCK:
         runner = _RUNNERS.get(ident)
         if runner is None:
+            if not _RUNNERS:  # this worker's first sample: what a killed worker left here goes
+                remove_stale_folders(Path(tempfile.gettempdir()), SAMPLE_DIR_PREFIX)
             runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_kernels_built)
         return runner
 
@@ -355,7 +358,7 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
     except CosimError as exc:  # the worker's FMU cache is not private: the sample is not run
         return _unrun_record(task, "error", exc)
     scenario["plant"] = {**scenario["plant"], "fmu": str(fmu)}
-    work = Path(tempfile.mkdtemp(prefix="cosim-sweep-sample-"))
+    work = Path(tempfile.mkdtemp(prefix=f"{SAMPLE_DIR_PREFIX}{os.getpid()}-"))
     out_dir = work / "run"
     begin = time.perf_counter()
     try:
@@ -451,7 +454,11 @@ def open_client(*, jobs: int, scheduler: str | None) -> Client:
             "distributed.worker.multiprocessing-method": "forkserver",
         }
     )
+    workers_tmpdir = local_workers_tmpdir()
     cluster = LocalCluster(
+        # every temporary file of the workers (their scratch space, multiprocessing's pymp-*,
+        # the samples' folders, the runners' children's, the FMU cache) in one private folder
+        env={"TMPDIR": str(workers_tmpdir)},
         n_workers=jobs,
         threads_per_worker=1,
         processes=True,
@@ -464,7 +471,54 @@ def open_client(*, jobs: int, scheduler: str | None) -> Client:
         memory_limit=0,
         death_timeout=30,
     )
+    _WORKERS_TMPDIRS[id(cluster)] = workers_tmpdir
     return Client(cluster)
+
+
+#: The private temporary folder of each LocalCluster this process started (by the cluster's id).
+_WORKERS_TMPDIRS: dict[int, Path] = {}
+#: Name prefix of a local cluster's temporary folder: ``cosim-sweep-tmp-<client pid>-<random>``.
+WORKERS_TMPDIR_PREFIX = "cosim-sweep-tmp-"
+#: Name prefix of a sample's folder on a worker: ``cosim-sweep-sample-<worker pid>-<random>``.
+SAMPLE_DIR_PREFIX = "cosim-sweep-sample-"
+
+
+def remove_stale_folders(folder: Path, prefix: str) -> list[Path]:
+    """Remove the folders ``<prefix><pid>-*`` in ``folder`` whose process is gone (a killed
+    worker's or client's), this user's only; return them."""
+    removed: list[Path] = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        if not name.startswith(prefix):
+            continue
+        try:
+            pid = int(name[len(prefix) :].split("-", 1)[0])
+        except ValueError:
+            continue
+        path = folder / name
+        try:
+            if os.lstat(path).st_uid != os.getuid() or not stat.S_ISDIR(os.lstat(path).st_mode):
+                continue
+            os.kill(pid, 0)
+            continue  # alive (or a pid reused since): left alone
+        except ProcessLookupError:
+            pass
+        except OSError:  # another user's process, or the folder went meanwhile
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
+
+
+def local_workers_tmpdir() -> Path:
+    """A new private folder (mode 0700) for a local cluster's temporary files, after removing
+    those a killed sweep left (:func:`remove_stale_folders`)."""
+    base = Path(tempfile.gettempdir())
+    remove_stale_folders(base, WORKERS_TMPDIR_PREFIX)
+    return Path(tempfile.mkdtemp(prefix=f"{WORKERS_TMPDIR_PREFIX}{os.getpid()}-", dir=base))
 
 
 def close_client(client: Client) -> None:
@@ -472,6 +526,9 @@ def close_client(client: Client) -> None:
     client.close()
     if cluster is not None:
         cluster.close()
+        folder = _WORKERS_TMPDIRS.pop(id(cluster), None)
+        if folder is not None:  # its workers are gone: what they left goes too
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 #: The largest number of samples one Dask task runs (see :func:`plan_batches`).

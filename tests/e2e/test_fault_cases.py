@@ -364,6 +364,55 @@ def test_a_chdir_of_the_fmu_without_isolation_leaves_the_result_whole_in_its_fol
     _no_staging(out)
 
 
+# --------------------------------------------------------------------------- a shared result folder
+
+
+def test_a_second_run_into_a_folder_being_written_is_refused_naming_the_first(faulty_fmu, tmp_path):
+    """The first run steps 50 ms a doStep (mode slow from t = 0): about 10 s, the second starts
+    once the first has begun. Before: both runs exited 0 with "results written to DIR/", and
+    one result was lost without a word."""
+    fmu = faulty_fmu("slow", fault_time=0.0, slow_ms=50.0)
+    scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    first = subprocess.Popen(
+        [sys.executable, "-m", "cosim", "run", str(scenario), "-o", str(out), "-q"],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not list(out.glob(".partial-*/metadata.json")):
+        assert first.poll() is None and time.monotonic() < deadline, "the first run never began"
+        time.sleep(0.05)
+    second_dir = tmp_path / "second"
+    second_dir.mkdir()
+    second = cosim(second_dir, "run", str(scenario), "-o", str(out), "-q")
+    stdout, stderr = first.communicate(timeout=120)
+    assert second.returncode == 2, second.stderr
+    assert f"result folder {out}: another run is writing into it (process {first.pid} (" in second.stderr
+    assert "cosim run" in second.stderr.split("another run is writing into it", 1)[1]
+    assert first.returncode == 0, stderr
+    assert f"results written to {out}/" in stdout
+    assert _metadata(out)["status"] == "completed"
+    assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
+    _no_staging(out)
+
+
+def test_a_staging_folder_a_killed_run_left_is_removed_by_the_next_run_saying_so(faulty_fmu, tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / "out" / f".partial-{int(dead.stdout)}-18a2b3c"
+    stale.mkdir(parents=True)
+    (stale / "metadata.json").write_text('{"status": "running"}')
+    (stale / "timeseries.csv").write_text("time\n0.0\n")
+    proc, out = _run_fault(faulty_fmu, tmp_path, "none")
+    assert proc.returncode == 0, proc.stderr
+    assert f"warning: removed {stale}, the staging folder of a run that was killed" in proc.stderr
+    assert not stale.exists() and _metadata(out)["status"] == "completed"
+
+
 # --------------------------------------------------------------------------- hostile archives
 
 

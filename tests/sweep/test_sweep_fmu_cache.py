@@ -155,17 +155,39 @@ def test_a_sample_on_a_worker_whose_cache_is_not_private_fails_saying_why(tmpdir
     assert "is writable by others" in record["failure"]["message"]
 
 
-def test_cosim_sweep_refuses_a_cache_writable_by_others_with_exit_2_before_anything_runs(
-    tmpdir_here, faulty_fmu_path, faulty_scenario, tmp_path, capsys
-):
-    from cosim.cli.parser import main
+def _dead_pid() -> int:
+    import subprocess
+    import sys
 
-    folder = _cache(tmpdir_here)
-    folder.mkdir()
-    os.chmod(folder, 0o777)
-    out = tmp_path / "sweep"
-    scenario = faulty_scenario(faulty_fmu_path, stop=0.2, step=0.01)
-    code = main(["sweep", str(scenario), "-o", str(out), "--param", "controller.R=[0.5, 2.0]", "-q"])
-    assert code == 2
-    assert f"the sweep's FMU cache {folder} is writable by others" in capsys.readouterr().err
-    assert not out.exists()
+    done = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    return int(done.stdout)
+
+
+def test_a_local_clusters_workers_keep_their_temporary_files_in_one_private_folder(tmpdir_here):
+    """What a worker writes (pymp-*, the samples' folders, the FMU cache) is inside one 0700
+    folder of the sweep, removed when its cluster closes; one a killed sweep left is removed
+    by the next sweep's cluster."""
+    stale = tmpdir_here / f"{engine.WORKERS_TMPDIR_PREFIX}{_dead_pid()}-abc"
+    (stale / "pymp-xyz").mkdir(parents=True)
+    client = engine.open_client(jobs=1, scheduler=None)
+    try:
+        [worker_tmp] = set(client.run(tempfile.gettempdir).values())
+        folder = Path(worker_tmp)
+        assert folder.parent == tmpdir_here and folder.name.startswith(f"{engine.WORKERS_TMPDIR_PREFIX}{os.getpid()}-")
+        assert stat.S_IMODE(folder.stat().st_mode) == 0o700
+        assert not stale.exists()
+    finally:
+        engine.close_client(client)
+    assert not folder.exists()
+
+
+def test_a_sample_folder_a_killed_worker_left_is_removed_by_the_next_worker(tmpdir_here):
+    dead, alive = _dead_pid(), os.getpid()
+    left = tmpdir_here / f"{engine.SAMPLE_DIR_PREFIX}{dead}-abc"
+    (left / "run" / ".partial-1-2").mkdir(parents=True)
+    mine = tmpdir_here / f"{engine.SAMPLE_DIR_PREFIX}{alive}-def"
+    mine.mkdir()
+    other = tmpdir_here / "cosim-sweep-sample-notapid"
+    other.mkdir()
+    assert engine.remove_stale_folders(tmpdir_here, engine.SAMPLE_DIR_PREFIX) == [left]
+    assert not left.exists() and mine.exists() and other.exists()
