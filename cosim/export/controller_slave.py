@@ -25,6 +25,13 @@ masters that count time in nanoseconds), or a current time off the grid, is refu
 returns a non-OK status. pythonfmu 0.7 maps a ``False`` return of ``do_step`` to
 fmi2Discard and a raised exception to fmi2Fatal (instance unusable); the refusal
 uses ``False`` so that the importer may stop cleanly or retry with the right step.
+
+A non-finite value never passes with fmi2OK: ``fmi2SetReal`` refuses a NaN or infinite
+input, and an output the law makes non-finite (from finite but huge inputs, 1e308) is
+refused by ``fmi2GetReal`` before it is returned and by ``fmi2DoStep``; each logs a line
+of status fmi2Error saying which value and when. pythonfmu 0.7 reports the refusal of a
+get or set call as fmi2Fatal (its only status for an exception there); ``fmi2DoStep``
+returns fmi2Discard.
 """
 
 from __future__ import annotations
@@ -161,8 +168,16 @@ class CartPendulumController(Fmi2Slave):
             raise ValueError(f"h = {value!r}: expected {self.h!r}")
 
     def _set_input(self, i: int, value: float) -> None:
+        value = float(value)
+        if not math.isfinite(value):
+            # refused at fmi2SetReal: the law is never evaluated on it, no output comes of it
+            self.log(
+                f"input {INPUT_NAMES[i]} = {value!r} refused at t_{self._k}: the controller needs finite plant outputs",
+                Fmi2Status.error,
+            )
+            raise ValueError(f"input {INPUT_NAMES[i]} = {value!r}: expected a finite number")
         # Any input set (even to the same value) means a new communication point.
-        self._y[i] = float(value)
+        self._y[i] = value
         self._dirty = True
 
     def _reference_rows(self, k: int) -> tuple[list[float], float]:
@@ -198,10 +213,26 @@ class CartPendulumController(Fmi2Slave):
             # Direct feedthrough: the law at t_k with the inputs just set, on a copy, so
             # that reading does not advance the controller (doStep reuses the copy).
             trial = _state_copy(self._controller)
-            self._store(*self._advance(trial, self._k))
+            u, signals = self._advance(trial, self._k)
+            self._refuse_non_finite(u, signals)  # before it is stored: nothing non-finite is ever read
+            self._store(u, signals)
             self._trial = (self._k, trial)
             self._dirty = False
         return self._outputs[name]
+
+    def _refuse_non_finite(self, u: float, signals: Sequence[float]) -> None:
+        """A non-finite output (finite but huge inputs, 1e308, overflow the law) is never
+        returned with fmi2OK: fmi2GetReal logs why and fails, and so does the next doStep."""
+        bad = [(n, v) for n, v in zip(("u", *self.signal_names), (u, *signals)) if not math.isfinite(v)]
+        if bad:
+            t = self.t0 + self._k * self.h
+            names = ", ".join(f"{n} = {v!r}" for n, v in bad[:4])
+            self.log(
+                f"non-finite output at t = {t!r} s: {names} (inputs d, theta, d_dot, theta_dot = {self._y!r}); "
+                "not returned",
+                Fmi2Status.error,
+            )
+            raise ValueError(f"non-finite controller output at t = {t!r} s: {names}")
 
     # ------------------------------------------------------------------ FMI
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
@@ -246,9 +277,10 @@ class CartPendulumController(Fmi2Slave):
             self._controller = self._trial[1]  # the read already advanced a copy past t_k
         else:
             self._store(*self._advance(self._controller, k))
-        u = self._outputs["u"]
-        if not math.isfinite(u):
-            self.log(f"u = {u!r} is not finite at t = {current_time!r} s", Fmi2Status.error)
+        bad = {n: v for n, v in self._outputs.items() if not math.isfinite(v)}
+        if bad:
+            self.log(f"non-finite output at t = {current_time!r} s: {bad!r}; doStep refused", Fmi2Status.error)
+            self._dirty = True  # a read now evaluates again, and refuses, rather than return these
             return False
         self._trial = None
         self._dirty = False
