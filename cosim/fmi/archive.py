@@ -326,6 +326,51 @@ def _check_fmi_version(path: Path, xml_bytes: bytes) -> str:
     raise FmuError(f"FMU file {path}: FMI version {version!r} is not supported; expected 2.0 or 3.x")
 
 
+def _ordinal(n: int) -> str:
+    return f"{n}{'th' if 10 <= n % 100 <= 20 else {1: 'st', 2: 'nd', 3: 'rd'}.get(n % 10, 'th')}"
+
+
+def _check_model_structure(path: Path, xml_bytes: bytes) -> None:
+    """Every variable ``<ModelStructure>`` names exists: FMI 2 by its 1-based ``index`` among the
+    ScalarVariables, FMI 3 by its ``valueReference``, in the element's attribute and in its
+    ``dependencies``. fmpy indexes its variable list with them, and a bad one surfaced as
+    "list index out of range" with no element named."""
+    root = ET.fromstring(xml_bytes)  # well-formed: checked by _check_fmi_version
+    variables = root.find("ModelVariables")
+    structure = root.find("ModelStructure")
+    if variables is None or structure is None:
+        return
+    fmi2 = root.get("fmiVersion") == "2.0"
+    if fmi2:
+        n = len(variables.findall("ScalarVariable"))
+        attribute, known = "index", {str(i) for i in range(1, n + 1)}
+        expected = f"an index of one of the {n} ScalarVariables (1 to {n})"
+    else:
+        attribute = "valueReference"
+        known = {v.get("valueReference", "") for v in variables}
+        expected = f"the value reference of one of the {len(variables)} ModelVariables"
+    for group in structure if fmi2 else [structure]:
+        for position, element in enumerate(group, start=1):
+            words = [(attribute, element.get(attribute, ""))]
+            words += [("dependencies", word) for word in (element.get("dependencies") or "").split()]
+            for name, value in words:
+                if value not in known:
+                    where = (
+                        f'<{group.tag}><{element.tag} {attribute}="{element.get(attribute)}">'
+                        if fmi2
+                        else (f'<{element.tag} {attribute}="{element.get(attribute)}">')
+                    )
+                    of = (
+                        f"the {_ordinal(position)} element of <{group.tag}>"
+                        if fmi2
+                        else f"its {_ordinal(position)} element"
+                    )
+                    raise FmuError(
+                        f"FMU file {path}: modelDescription.xml: <ModelStructure>{where} ({of}): "
+                        f"{name} {value!r} is not {expected}"
+                    )
+
+
 def _read_description(
     path: Path, archive: zipfile.ZipFile, names: list[str], *, validate: bool = True
 ) -> ModelDescription:
@@ -333,6 +378,7 @@ def _read_description(
         raise FmuError(f"FMU file {path} has no modelDescription.xml at the top level of the archive")
     xml_bytes = archive.read("modelDescription.xml")
     _check_fmi_version(path, xml_bytes)
+    _check_model_structure(path, xml_bytes)
     try:
         return read_model_description(str(path), validate=validate)
     except ValidationError as exc:

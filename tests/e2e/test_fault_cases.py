@@ -428,6 +428,8 @@ ARCHIVE_CASES = {
     "path_traversal": ({}, ["../outside.txt"]),
     "not_a_zip": ({}, ["not a zip"]),
     "garbage_binary": ({}, ["invalid ELF header"]),
+    # before: "list index out of range", no element named
+    "bad_model_structure": ({}, ['<ModelStructure><Outputs><Unknown index="99">', "1 to 10"]),
 }
 
 

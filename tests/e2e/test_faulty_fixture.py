@@ -383,6 +383,10 @@ def test_every_archive_kind_is_what_it_claims(tmp_path):
                 extracted.write_bytes(data)
                 with pytest.raises(OSError, match="invalid ELF header"):
                     ctypes.CDLL(str(extracted))
+            elif kind == "bad_model_structure":
+                description = archive.read("modelDescription.xml").decode()
+                outputs = description.split("<Outputs>", 1)[1].split("</Outputs>", 1)[0]
+                assert '<Unknown index="99"/>' in outputs and description.count("<ScalarVariable ") == 10
             else:
                 pytest.fail(f"kind {kind} not checked")
 
