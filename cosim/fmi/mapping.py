@@ -478,14 +478,14 @@ def type_range_problem(name: str, kind: str, value: Any) -> str | None:
         if not low <= value <= high:
             bits = 64 if kind == "Int64" else 32
             return (
-                f"{value!r} is outside the range of FMU variable {name!r}'s type {kind} "
+                f"{value!r} is outside the range of {kind}, the type of FMU variable {name!r} "
                 f"(a {bits}-bit integer: {low} to {high})"
             )
     if kind in _REAL_TYPES and isinstance(value, int) and not isinstance(value, bool):
         try:
             float(value)
         except OverflowError:
-            return f"{value!r} is outside the range of FMU variable {name!r}'s type {kind} (a 64-bit float)"
+            return f"{value!r} is outside the range of {kind}, the type of FMU variable {name!r} (a 64-bit float)"
     return None
 
 

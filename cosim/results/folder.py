@@ -22,7 +22,11 @@ The rules (README "Result folders"):
   complete result there is not published (``FileExistsError``, ``DIR`` as it was).
 - A run killed with its parent (``kill -9``, power cut) leaves its staging folder
   with ``"status": "running"`` in its metadata.json and the rows up to the last
-  block: readable, and never taken for a completed result.
+  block: readable, and never taken for a completed result. The next run into ``DIR``
+  removes it, saying so (:func:`clean_left_behind`).
+- One run at a time: a run holds ``DIR`` (:func:`hold_result_folder`, a ``flock`` on
+  the folder, released with its process) and a second run is refused, naming the
+  first's process. A ``previous`` that is a symbolic link is the user's.
 
 Only the result files (:data:`RESULT_FILES`) and ``previous/`` are touched in
 ``DIR``; anything else a user keeps there is left alone.

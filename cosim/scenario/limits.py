@@ -23,7 +23,7 @@ the line that goes past the limit.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 from cosim.errors import ScenarioError
@@ -46,7 +46,7 @@ def _key_text(path: list[str | int]) -> str:
     return "".join(parts) or "(top level)"
 
 
-def check_structure(data: Mapping[str, Any], *, source: str | None) -> None:
+def check_structure(data: Mapping[str, Any], *, source: str | None, overridden: Iterable[tuple[str, ...]] = ()) -> None:
     """Refuse tables nested deeper than :data:`MAX_NESTING` or an array longer than :data:`MAX_ARRAY_LENGTH`.
 
     Iterative (an explicit stack), so any depth is walked without a RecursionError.
@@ -57,6 +57,13 @@ def check_structure(data: Mapping[str, Any], *, source: str | None) -> None:
         Naming the source, the key path (its middle elided when long), the size and the limit.
     """
     prefix = f"{source}: " if source else ""
+    set_paths = [tuple(p) for p in overridden if p]
+
+    def key(path: list[str | int]) -> str:
+        keys = tuple(p for p in path if isinstance(p, str))
+        from_set = any(keys[: len(o)] == o for o in set_paths)
+        return _key_text(path) + (" (from --set)" if from_set else "")
+
     stack: list[tuple[Any, list[str | int]]] = [(data, [])]
     while stack:
         node, path = stack.pop()
@@ -65,7 +72,7 @@ def check_structure(data: Mapping[str, Any], *, source: str | None) -> None:
         elif isinstance(node, (list, tuple)):
             if len(node) > MAX_ARRAY_LENGTH:
                 raise ScenarioError(
-                    f"{prefix}{_key_text(path)}: an array of {len(node):,} items; "
+                    f"{prefix}{key(path)}: an array of {len(node):,} items; "
                     f"a scenario's arrays hold at most {MAX_ARRAY_LENGTH:,}"
                 )
             children = list(enumerate(node))
@@ -73,7 +80,7 @@ def check_structure(data: Mapping[str, Any], *, source: str | None) -> None:
             continue
         if len(path) >= MAX_NESTING and children:
             raise ScenarioError(
-                f"{prefix}{_key_text(path)}: tables and arrays nested more than {MAX_NESTING} levels deep; "
+                f"{prefix}{key(path)}: tables and arrays nested more than {MAX_NESTING} levels deep; "
                 f"a scenario nests at most {MAX_NESTING}"
             )
         stack.extend((child, [*path, key]) for key, child in children)

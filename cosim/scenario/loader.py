@@ -586,7 +586,8 @@ def validate_scenario(
     if isinstance(data, Scenario):
         return data
     source_text = os.fspath(source) if source is not None else None
-    check_structure(data, source=source_text)
+    overridden = tuple(overridden)
+    check_structure(data, source=source_text, overridden=overridden)
     if base_dir is None:
         base_dir = Path(source_text).resolve().parent if source_text else Path.cwd()
     ck = _Checker(source_text, overridden)

@@ -9,7 +9,8 @@ result in the same folder survives in ``previous/``, and that no process and no
 temporary folder is left behind (the subprocess gets its own TMPDIR and an
 environment tag its children inherit; both are checked afterwards).
 
-The README's fault-case table is this file's cases, one row each.
+The fault-case table of docs/fault-cases.md is this file's cases, one row each (with the
+hostile FMU's modes fork_setsid, write_fds and chdir, and a second run into a folder in use).
 """
 
 from __future__ import annotations
