@@ -152,25 +152,33 @@ def clean_left_behind(target: str | os.PathLike) -> list[LeftBehind]:
     return found
 
 
-def _lock_holder(info: os.stat_result) -> str:
-    """Which process holds the lock on the folder ``info`` describes (from ``/proc/locks``)."""
+def _lock_holder_pid(info: os.stat_result) -> int | None:
+    """The process that holds the lock on the folder ``info`` describes (from ``/proc/locks``)."""
     device = f"{os.major(info.st_dev):02x}:{os.minor(info.st_dev):02x}:{info.st_ino}"
     try:
         with open("/proc/locks", encoding="ascii", errors="replace") as handle:
             lines = handle.read().splitlines()
     except OSError:
-        return "another process"
+        return None
     for line in lines:
         fields = line.split()
         if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5] == device:
-            pid = fields[4]
             try:
-                with open(f"/proc/{pid}/cmdline", "rb") as handle:
-                    command = handle.read().replace(b"\0", b" ").decode("utf-8", "replace").strip()
-            except OSError:
-                command = ""
-            return f"process {pid}" + (f" ({command})" if command else "")
-    return "another process"
+                return int(fields[4])
+            except ValueError:
+                return None
+    return None
+
+
+def _describe_process(pid: int | None) -> str:
+    if pid is None:
+        return "another process"
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as handle:
+            command = handle.read().replace(b"\0", b" ").decode("utf-8", "replace").strip()
+    except OSError:
+        command = ""
+    return f"process {pid}" + (f" ({command})" if command else "")
 
 
 @contextlib.contextmanager
@@ -180,9 +188,10 @@ def hold_result_folder(target: str | os.PathLike) -> Iterator[list[LeftBehind]]:
     An exclusive ``flock`` on the folder itself (no lock file: nothing is added to it),
     released when the block ends or the process dies, ``kill -9`` included. Nested holds
     in one thread are free (``cosim run`` holds the folder, and so does the run it
-    starts); another thread or process is refused. On taking it, what killed runs left
-    there is cleaned up (:func:`clean_left_behind`); the block gets that list. On a file
-    system without locks the run goes on unlocked.
+    starts), and so is a hold in a process whose parent holds the folder (the child an
+    isolated run's parent started for it); another thread or process is refused. On
+    taking it, what killed runs left there is cleaned up (:func:`clean_left_behind`); the
+    block gets that list. On a file system without locks the run goes on unlocked.
 
     Raises
     ------
@@ -211,8 +220,12 @@ def hold_result_folder(target: str | os.PathLike) -> Iterator[list[LeftBehind]]:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         os.close(fd)
+        holder = _lock_holder_pid(info)
+        if holder is not None and holder == os.getppid():  # the run this process was started for
+            yield []
+            return
         raise OutputError(
-            f"result folder {target}: another run is writing into it ({_lock_holder(info)}); "
+            f"result folder {target}: another run is writing into it ({_describe_process(holder)}); "
             "wait for it to end, or choose another folder"
         ) from None
     except OSError:  # no locks on this file system (some network file systems): unlocked

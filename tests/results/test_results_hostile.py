@@ -44,14 +44,42 @@ def _result(target: Path, status: str, rows: str = "time\n0.0\n") -> None:
     (target / "metadata.json").write_text(json.dumps({"status": status}))
 
 
-def test_a_held_folder_is_refused_to_another_process_naming_this_one(tmp_path):
-    with hold_result_folder(tmp_path):
-        answer = _other_process_holds(tmp_path)
-    assert answer.startswith(
-        f"OutputError result folder {tmp_path}: another run is writing into it (process {os.getpid()} ("
+def _holder(target: Path) -> subprocess.Popen:
+    """A process that holds ``target`` for 10 minutes (until it is killed)."""
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time\nfrom cosim.results.folder import hold_result_folder\n"
+            "with hold_result_folder(sys.argv[1]):\n    print('in', flush=True)\n    time.sleep(600)\n",
+            str(target),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
     )
-    assert "wait for it to end, or choose another folder" in answer
-    assert _other_process_holds(tmp_path) == "held"  # released at the end of the block
+    assert holder.stdout.readline().strip() == "in"
+    return holder
+
+
+def test_a_held_folder_is_refused_to_another_process_naming_the_holder(tmp_path):
+    holder = _holder(tmp_path)
+    try:
+        answer = _other_process_holds(tmp_path)  # a sibling of the holder
+    finally:
+        holder.kill()
+        holder.wait()
+    assert answer.startswith(
+        f"OutputError result folder {tmp_path}: another run is writing into it (process {holder.pid} ("
+    )
+    assert "hold_result_folder" in answer and "wait for it to end, or choose another folder" in answer
+    assert _other_process_holds(tmp_path) == "held"  # the lock went with its process, killed
+
+
+def test_a_child_of_the_holder_runs_in_the_folder_it_holds(tmp_path):
+    """An isolated run's parent holds the folder; the child it started for the run writes there."""
+    with hold_result_folder(tmp_path):
+        assert _other_process_holds(tmp_path) == "held"
 
 
 def test_a_hold_nests_in_one_thread_and_is_refused_to_another(tmp_path):
@@ -69,26 +97,6 @@ def test_a_hold_nests_in_one_thread_and_is_refused_to_another(tmp_path):
         thread.start()
         thread.join()
     assert len(refused) == 1 and "another run is writing into it" in refused[0]
-
-
-def test_the_lock_goes_with_a_process_killed_holding_it(tmp_path):
-    holder = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "import sys, time\nfrom cosim.results.folder import hold_result_folder\n"
-            "with hold_result_folder(sys.argv[1]):\n    print('in', flush=True)\n    time.sleep(600)\n",
-            str(tmp_path),
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-    )
-    assert holder.stdout.readline().strip() == "in"
-    assert "another run is writing into it" in _other_process_holds(tmp_path)
-    holder.kill()
-    holder.wait()
-    assert _other_process_holds(tmp_path) == "held"
 
 
 def test_staging_folders_of_killed_runs_are_removed_and_reported_on_taking_the_folder(tmp_path):
