@@ -53,7 +53,7 @@ def write_message(fd: int, message: dict[str, Any]) -> None:
 
 
 #: The message types the channels carry (child to parent, and the parent's requests).
-MESSAGE_TYPES = frozenset({"ready", "preload", "progress", "note", "done", "error", "job"})
+MESSAGE_TYPES = frozenset({"ready", "preload", "progress", "status", "note", "done", "error", "job"})
 #: The longest line a message may be (bytes): a job's value is a run's summary, a few kB;
 #: more without a line end is not a message (the channel is corrupted), and is not buffered.
 MAX_MESSAGE_BYTES = 16 << 20

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import psutil
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -96,6 +97,11 @@ def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
     assert result.returncode == 3, result.stderr
     table = frame(out)
     assert len(table) == 6
+    # not a terminal: no progress at all on stderr; the end says how it went, on stdout
+    assert "samples" not in result.stderr and not [x for x in result.stdout.splitlines() if x.startswith("sample ")]
+    assert "| samples | completed | failed | converged |" in result.stdout
+    assert "| 6 | 2 | 4 |" in result.stdout and "Worst case: sample " in result.stdout
+    assert result.stdout.count("failed: sample ") == 4 and "SIGSEGV" in result.stdout
     by_mode = {mode: table[table["plant.parameters.fault_mode"] == mode] for mode in (0, 1, 3)}
     assert (by_mode[0]["status"] == "completed").all()
     assert by_mode[0]["rmse_e_d"].notna().all()
@@ -104,15 +110,23 @@ def test_a_crash_and_a_hang_cost_their_own_samples_only(scenario, tmp_path):
     assert (crash["failure_signal"] == "SIGSEGV").all() and (crash["failure_signal_number"] == 11).all()
     assert (crash["failure_stage"] == "simulation").all() and (crash["failure_last_time"] == 0.49).all()
     assert crash["failure_log_tail"].str.contains("SIGSEGV in fmi2DoStep").all()
+    # The stall timeout is cut to --timeout (6 s), and it counts from the last progress, the
+    # timeout from the sample's start: the timeout is always reached first. A "hang" here
+    # would be a watchdog that misclassifies (the stall watchdog: tests/runner/test_runner.py).
     hang = by_mode[3]
-    assert (hang["status"] == "failed").all() and hang["failure_kind"].isin(["timeout", "hang"]).all()
+    assert (hang["status"] == "failed").all() and (hang["failure_kind"] == "timeout").all()
+    assert (hang["failure_stage"] == "simulation").all() and (hang["failure_last_time"] == 0.49).all()
     journal = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    assert sorted(line["failure"]["kind"] for line in journal if line["failure"]) == ["crash"] * 2 + ["timeout"] * 2
     for line in journal:
-        if line["failure"] and line["failure"]["kind"] in ("timeout", "hang"):
+        if line["failure"] and line["failure"]["kind"] == "timeout":
             assert line["timing"]["run_s"] < timeout + 5.0  # the sample's own wall time, killed
     for key in crash["key"]:  # the run folder the parent finished for the dead child
         metadata = json.loads((out / "runs" / key / "metadata.json").read_text())
         assert metadata["status"] == "crashed" and metadata["failure"]["signal"] == "SIGSEGV"
+    for key in hang["key"]:
+        metadata = json.loads((out / "runs" / key / "metadata.json").read_text())
+        assert metadata["status"] == "timed out" and metadata["failure"]["signal"] == "SIGKILL"
 
     before = folder_bytes(out)
     again = cosim(*args, "--retry-failed")
@@ -165,7 +179,6 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
 
 
 def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scenario, tmp_path):
-    psutil = pytest.importorskip("psutil")
     out = tmp_path / "sweep"
     args = [
         "sweep",
@@ -419,3 +432,39 @@ def test_a_sweep_on_a_running_cluster_needs_no_shared_disk_and_leaves_the_schedu
                 process.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 process.kill()
+
+
+def test_on_a_terminal_the_sweep_draws_one_bar_on_stderr(scenario, tmp_path):
+    """``cosim sweep`` with stderr on a pty: the bar (k of N, failed so far) and the failed
+    sample's line; stdout (a pipe) has the summary and the robustness table only."""
+    import pty
+    import select
+
+    out = tmp_path / "sweep"
+    master, slave = pty.openpty()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "120"}
+    command = [sys.executable, "-m", "cosim", "sweep", str(scenario), "-o", str(out), "--design", "grid"]
+    command += ["--param", "plant.parameters.fault_mode=[0, 1]", "--set", "plant.parameters.fault_time=0.2"]
+    command += ["--set", "simulation.stop=0.3"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=slave, env=env, cwd=tmp_path)
+    os.close(slave)
+    seen = b""
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        if select.select([master], [], [], 0.5)[0]:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the child closed its end
+                break
+            if not chunk:
+                break
+            seen += chunk
+        elif proc.poll() is not None:
+            break
+    stdout = proc.communicate(timeout=60)[0].decode()
+    os.close(master)
+    err = seen.decode("utf-8", "replace")
+    assert proc.returncode == 3, (stdout, err)
+    assert "2/2" in err and "1 failed" in err
+    assert "failed: the FMU crashed (SIGSEGV)" in err  # the failed sample's line above the bar
+    assert "| 2 | 1 | 1 |" in stdout and "2/2" not in stdout  # the bar is on stderr only

@@ -1,4 +1,4 @@
-"""The exported controller FMU never returns a non-finite output with fmi2OK.
+"""The exported pythonfmu controller FMU (``--form python``) never returns a non-finite output with fmi2OK.
 
 Before: an input set to NaN, or to 1e308 (finite, but the law overflows on it), mid-run
 made fmi2GetReal return u = NaN with fmi2OK; only the next fmi2DoStep refused. Now the
@@ -27,7 +27,8 @@ H = 0.001
 def exported(tmp_path_factory):
     out = tmp_path_factory.mktemp("export-nonfinite") / "Controller.fmu"
     overrides = ["simulation.stop=1.0", "output.figures=false"]
-    assert main(["export-controller", str(S1), "-o", str(out), *[a for o in overrides for a in ("--set", o)]]) == 0
+    args = ["export-controller", str(S1), "-o", str(out), "--form", "python"]
+    assert main([*args, *[a for o in overrides for a in ("--set", o)]]) == 0
     return out
 
 
