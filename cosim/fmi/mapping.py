@@ -34,8 +34,8 @@ _PARAMETER_TYPES = ("Real", "Float64", "Boolean", "Integer", "Int32", "Int64")
 #: value outside would wrap on its way through ctypes (4294967300 arrives as 4).
 INTEGER_TYPE_RANGES: dict[str, tuple[int, int]] = {
     "Integer": (-(2**31), 2**31 - 1),
-    "Int32": (-(2**31), 2**31 - 1),
-    "Int64": (-(2**63), 2**63 - 1),
+    **{f"Int{bits}": (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) for bits in (8, 16, 32, 64)},
+    **{f"UInt{bits}": (0, 2**bits - 1) for bits in (8, 16, 32, 64)},
 }
 
 
@@ -550,10 +550,11 @@ def type_range_problem(name: str, kind: str, value: Any) -> str | None:
     if kind in INTEGER_TYPE_RANGES and isinstance(value, int) and not isinstance(value, bool):
         low, high = INTEGER_TYPE_RANGES[kind]
         if not low <= value <= high:
-            bits = 64 if kind == "Int64" else 32
+            bits = (high - low).bit_length()
+            signed = "" if low < 0 else "n unsigned"
             return (
                 f"{value!r} is outside the range of {kind}, the type of FMU variable {name!r} "
-                f"(a {bits}-bit integer: {low} to {high})"
+                f"(a{signed} {bits}-bit integer: {low} to {high})"
             )
     if kind in _REAL_TYPES and isinstance(value, int) and not isinstance(value, bool):
         try:

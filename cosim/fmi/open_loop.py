@@ -58,6 +58,7 @@ from cosim.fmi.archive import choose_interface
 from cosim.fmi.calls import FmiCalls, FmuLog, open_calls, status_label, value_reference_array
 from cosim.fmi.cs_step import CoSimulationStep, StepFailed
 from cosim.fmi.extraction import ExtractedFmu, extract_fmu
+from cosim.fmi.mapping import type_range_problem
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 
 __all__ = ["InputTable", "OpenLoopRun", "OpenLoopSettings", "communication_points", "read_input_csv"]
@@ -269,7 +270,27 @@ def _settable(variable: Any) -> bool:
     )
 
 
-def _converted(fmu_name: str, variable: Any, value: Any) -> Any:
+def _exact_integer(value: Any) -> int | None:
+    """``value`` as an integer without rounding (``"9007199254740993"`` stays that, which
+    a float would not), or None when it is not one; ``"3.0"`` and ``"1e3"`` count."""
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, int):
+        return value
+    try:
+        return int(str(value).strip())
+    except ValueError:
+        pass
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(number) and number == int(number)):
+        return None
+    return int(number)
+
+
+def _converted(fmu_name: str, variable: Any, value: Any, *, fmi2: bool) -> Any:
     """A start value as its variable's type, or a UsageError saying what was expected."""
     kind = variable.type
     where = f"--start-values {variable.name} {value!r}"
@@ -290,13 +311,16 @@ def _converted(fmu_name: str, variable: Any, value: Any) -> Any:
         except (TypeError, ValueError):
             raise UsageError(f"{fmu_name}: {where}: {variable.name} is a {kind}; expected a number") from None
     if kind in _NUMERIC_TYPES:  # the integer types and Enumeration
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            number = math.nan
-        if not (math.isfinite(number) and number == int(number)):
+        integer = _exact_integer(value)
+        if integer is None:
             raise UsageError(f"{fmu_name}: {where}: {variable.name} is an {kind}; expected an integer")
-        return int(number)
+        # ctypes would wrap a value past the C type (4294967300 reaches an Int32 as 4)
+        if kind == "Enumeration":  # an FMI 2 Enumeration is an Integer, an FMI 3 one an Int64
+            kind = "Integer" if fmi2 else "Int64"
+        problem = type_range_problem(variable.name, kind, integer)
+        if problem is not None:
+            raise UsageError(f"{fmu_name}: {where}: {problem}")
+        return integer
     raise UsageError(f"{fmu_name}: {where}: {variable.name} is of type {kind}, which cosim simulate does not set")
 
 
@@ -399,7 +423,8 @@ class OpenLoopRun:
                     f"{variable.causality} with initial = {variable.initial!r}, which takes no start value "
                     "(expected an input, a parameter, or a variable with initial exact or approx)"
                 )
-            self._start_values.append((variable, _converted(name, variable, value)))
+            fmi2 = md.fmiVersion.startswith("2")
+            self._start_values.append((variable, _converted(name, variable, value, fmi2=fmi2)))
         self._inputs: list[tuple[Any, bool]] = []
         if settings.inputs is not None:
             for column in settings.inputs.columns:

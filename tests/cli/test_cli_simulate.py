@@ -137,6 +137,32 @@ def test_bad_input_exits_2_naming_the_variable_value_and_what_was_expected(fmu2_
     assert list(tmp_path.iterdir()) == []  # no output, no staging file
 
 
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_an_integer_start_value_past_its_type_is_refused_not_wrapped(faulty_fmu, fmi_version, tmp_path, capsys):
+    """fault_mode is an Integer (FMI 2) / Int32 (FMI 3): 4294967300 = 2**32 + 4 would reach
+    the FMU as 4 (mode nan) through ctypes; it is refused, nothing runs."""
+    fmu = faulty_fmu("none", fmi_version=fmi_version)
+    out = tmp_path / "rows.csv"
+    argv = ["simulate", str(fmu), "--stop-time", "0.1", "--output-file", str(out)]
+    assert main([*argv, "--start-values", "fault_mode", "4294967300"]) == 2
+    kind = "Integer" if fmi_version == 2 else "Int32"
+    assert (
+        f"--start-values fault_mode '4294967300': 4294967300 is outside the range of {kind}, the type of "
+        "FMU variable 'fault_mode' (a 32-bit integer: -2147483648 to 2147483647)"
+    ) in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_integer_start_value_is_taken_exactly_not_through_a_float():
+    """2**53 + 1 = 9007199254740993 has no float64: through float() it became ...992."""
+    from cosim.fmi.open_loop import _exact_integer
+
+    assert _exact_integer("9007199254740993") == 9007199254740993
+    assert _exact_integer(" -7 ") == -7
+    assert _exact_integer("3.0") == 3 and _exact_integer("1e3") == 1000
+    assert _exact_integer("3.5") is None and _exact_integer("nan") is None and _exact_integer("x") is None
+
+
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
