@@ -451,6 +451,10 @@ def simulate(args: argparse.Namespace) -> int:
     if record.get("warning_count"):
         line += f"; the FMU gave {record['warning_count']} warnings (-v shows its log)"
     print(line, file=sys.stderr)
+    if record.get("stray_processes"):
+        from cosim.run.isolated import describe_strays
+
+        print(f"cosim simulate: warning: {describe_strays(record['stray_processes'])}", file=sys.stderr)
     return 0
 
 

@@ -240,7 +240,8 @@ def simulate_open_loop(
     """Run the FMU open loop and write its rows to ``output`` (a CSV, atomically) or to ``stdout``.
 
     Returns the job's record (``rows``, ``columns``, ``interface``, ``terminated_at``,
-    ``warning_count``, ``last_time``) with ``output``.
+    ``warning_count``, ``last_time``) with ``output``, and ``stray_processes`` when the
+    FMU left processes running in an isolated run (each ``{"pid", "name"}``; ended).
 
     Raises
     ------
@@ -313,7 +314,10 @@ def _run_isolated(
         if own:
             runner.close()
     if result.ok:
-        return dict(result.value)
+        value = dict(result.value)
+        if result.stray_processes:  # ended by the runner; the user is told (cosim simulate warns)
+            value["stray_processes"] = list(result.stray_processes)
+        return value
     failure = result.failure
     assert failure is not None
     if failure.kind == "error":

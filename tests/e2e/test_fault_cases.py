@@ -347,6 +347,19 @@ def test_a_process_the_fmu_forked_into_its_own_session_is_ended_and_reported(fau
     assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
 
 
+def test_an_open_loop_simulation_whose_fmu_forked_says_so(faulty_fmu, tmp_path):
+    """cosim simulate with mode fork_setsid: the process the FMU left is ended (the cosim helper
+    finds none carrying the test's tag) and the user is told. Before: ended, but not a word."""
+    fmu = faulty_fmu("fork_setsid", fault_time=FAULT_TIME)
+    proc = cosim(
+        tmp_path, "simulate", str(fmu), "--stop-time", str(STOP), "--step", str(STEP), "--output-file", "rows.csv"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "cosim simulate: warning: the FMU left 1 process running after its run: pid " in proc.stderr
+    assert proc.stderr.rstrip().endswith("; ended")
+    assert len(pd.read_csv(tmp_path / "rows.csv")) == round(STOP / STEP) + 1
+
+
 def test_a_chdir_of_the_fmu_without_isolation_leaves_the_result_whole_in_its_folder(faulty_fmu, tmp_path):
     """Mode chdir: at t = 0.99 s the FMU changes the working directory to its resources folder.
     Before: with a relative -o the staging folder was looked for under the new directory (its
