@@ -29,7 +29,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from cosim.errors import ScenarioError
-from cosim.scenario.limits import MAX_NESTING
+from cosim.scenario.limits import MAX_ARRAY_LENGTH, MAX_NESTING
 
 _STRING_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
 
@@ -54,9 +54,11 @@ def format_value(value: Any) -> str:
     return repr(value)
 
 
-def _plain(value: Any, where: str) -> Any:
+def _plain(value: Any, where: str, depth: int = 0) -> Any:
     """``value`` as the Python types TOML has (bool, int, float, str, list, dict), numpy's
-    scalars and arrays included; a ScenarioError naming ``where`` for anything else."""
+    scalars and arrays included; a ScenarioError naming ``where`` for anything else, for
+    lists and dicts nested deeper than a scenario holds (a list that holds itself
+    included: it would recurse without end) and for lists longer than it holds."""
     if isinstance(value, (bool, str)):
         return value
     if isinstance(value, numbers.Integral):
@@ -65,11 +67,26 @@ def _plain(value: Any, where: str) -> Any:
         return float(value)
     tolist = getattr(value, "tolist", None)  # a numpy array or scalar (np.bool_ included)
     if callable(tolist) and not isinstance(value, (list, tuple)):
-        return _plain(tolist(), where)
+        size = getattr(value, "size", 1)
+        if isinstance(size, int) and size > MAX_ARRAY_LENGTH:  # refused before it is copied into a list
+            raise ScenarioError(
+                f"{where}: an array of {size:,} items; a scenario's arrays hold at most {MAX_ARRAY_LENGTH:,}"
+            )
+        return _plain(tolist(), where, depth)
+    if isinstance(value, (list, tuple, Mapping)):
+        if depth >= MAX_NESTING:
+            raise ScenarioError(
+                f"{where}: lists and dicts nested more than {MAX_NESTING} levels deep; a scenario nests at most "
+                f"{MAX_NESTING}"
+            )
+        if not isinstance(value, Mapping) and len(value) > MAX_ARRAY_LENGTH:  # before it is written out as TOML
+            raise ScenarioError(
+                f"{where}: an array of {len(value):,} items; a scenario's arrays hold at most {MAX_ARRAY_LENGTH:,}"
+            )
     if isinstance(value, (list, tuple)):
-        return [_plain(item, where) for item in value]
+        return [_plain(item, where, depth + 1) for item in value]
     if isinstance(value, Mapping) and all(isinstance(k, str) for k in value):
-        return {k: _plain(v, where) for k, v in value.items()}
+        return {k: _plain(v, where, depth + 1) for k, v in value.items()}
     raise ScenarioError(
         f"{where} = {value!r}: a value of type {type(value).__name__} has no TOML form; "
         "expected a bool, int, float, str, or a list or dict of them"

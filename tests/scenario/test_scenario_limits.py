@@ -111,6 +111,27 @@ def test_a_deep_set_value_is_refused_without_a_traceback():
         load_scenario(REPO / "scenarios" / "paper-s1.toml", ["plant.parameters.x=" + "[" * 3000 + "]" * 3000])
 
 
+def test_deep_or_self_holding_values_of_a_mapping_of_overrides_are_refused_not_recursed():
+    """load_scenario(path, {key: value}) (as cosim.run takes overrides): a list 5000 levels deep,
+    or one that holds itself, gave a RecursionError; a numpy array longer than the limit is
+    refused before it is copied into a list."""
+    deep: list = []
+    for _ in range(5000):
+        deep = [deep]
+    itself: list = []
+    itself.append(itself)
+    s1 = REPO / "scenarios" / "paper-s1.toml"
+    for value in (deep, itself):
+        with pytest.raises(
+            ScenarioError, match=r"overrides\['plant.parameters.x'\]: lists and dicts nested more than 32"
+        ):
+            load_scenario(s1, {"plant.parameters.x": value})
+    with pytest.raises(
+        ScenarioError, match=r"x'\]: an array of 1,000,000 items; a scenario's arrays hold at most 10,000"
+    ):
+        load_scenario(s1, {"plant.parameters.x": np.zeros(1_000_000)})
+
+
 def test_cosim_run_refuses_the_deep_file_with_exit_2_and_one_line(tmp_path):
     path = _write(tmp_path, "[plant.parameters]\ndeep = " + "[" * 5000 + "]" * 5000 + "\n")
     done = subprocess.run(

@@ -206,6 +206,32 @@ def test_any_set_override_loads_or_is_refused_naming_it(key, value):
         _check_refusal(error, PAPER_S1)
 
 
+def _deep(levels: int) -> list:
+    value: list = [1.0]
+    for _ in range(levels):
+        value = [value]
+    return value
+
+
+def _holding_itself() -> list:
+    value: list = []
+    value.append(value)
+    return value
+
+
+@SETTINGS
+@given(
+    key=override_keys,
+    value=st.one_of(values, st.none(), st.just(object()), st.integers(MAX_NESTING, 3 * MAX_NESTING).map(_deep)),
+)
+@example(key="plant.parameters.x", value=_holding_itself())  # a RecursionError before
+def test_any_mapping_of_overrides_loads_or_is_refused_naming_the_key(key, value):
+    """``load_scenario(path, {key: value})``, the Python form of --set that cosim.run takes."""
+    _, error = _attempt(load_scenario, PAPER_S1, {key: value})
+    if error is not None:
+        _check_refusal(error, PAPER_S1)
+
+
 @SETTINGS
 @given(value=values)
 def test_a_set_value_written_as_toml_arrives_as_written(value):
