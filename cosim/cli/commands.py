@@ -451,6 +451,9 @@ def simulate(args: argparse.Namespace) -> int:
     if record.get("warning_count"):
         line += f"; the FMU gave {record['warning_count']} warnings (-v shows its log)"
     print(line, file=sys.stderr)
+    if record.get("closing_failure"):
+        reason = record["closing_failure"]["reason"]
+        print(f"cosim simulate: warning: {reason}; the rows are complete", file=sys.stderr)
     if record.get("stray_processes"):
         from cosim.run.isolated import describe_strays
 

@@ -154,6 +154,9 @@ class _InProcess:
     def status(self, text: str) -> None:
         status(text)
 
+    def note(self, **facts: Any) -> None:
+        pass
+
 
 def simulate_job(payload: Mapping[str, Any], context: JobContext | _InProcess) -> dict[str, Any]:
     """The child's handler: ``payload = {"fmu", "settings", "staging"}``; rows to ``staging``."""
@@ -181,7 +184,7 @@ def simulate_job(payload: Mapping[str, Any], context: JobContext | _InProcess) -
             rows = run.run(on_row, on_stage=context.stage)
         finally:
             writer.close()
-        return {
+        record = {
             "rows": rows,
             "columns": list(run.columns),
             "interface": run.interface_used,
@@ -189,6 +192,11 @@ def simulate_job(payload: Mapping[str, Any], context: JobContext | _InProcess) -
             "warning_count": run.warning_count,
             "last_time": run.times[rows - 1],
         }
+        # every row is in the staging file: a crash while the FMU is freed leaves the run whole,
+        # as cosim run and a sweep take it (completed, with the crash on record)
+        context.note(record=record)
+        context.stage("freeing")
+    return record
 
 
 def _staging_path(output: Path | None) -> tuple[Path, Path | None]:
@@ -241,7 +249,9 @@ def simulate_open_loop(
 
     Returns the job's record (``rows``, ``columns``, ``interface``, ``terminated_at``,
     ``warning_count``, ``last_time``) with ``output``, and ``stray_processes`` when the
-    FMU left processes running in an isolated run (each ``{"pid", "name"}``; ended).
+    FMU left processes running in an isolated run (each ``{"pid", "name"}``; ended), and
+    ``closing_failure`` (``{"reason", "log_tail"}``) when the FMU crashed or hung while it
+    was freed after the last row: the rows are whole, and written as a healthy run's.
 
     Raises
     ------
@@ -320,6 +330,13 @@ def _run_isolated(
         return value
     failure = result.failure
     assert failure is not None
+    record = failure.notes.get("record")
+    if failure.stage == "freeing" and failure.kind in ("crash", "hang", "timeout", "corrupt") and record:
+        value = dict(record)  # the rows were whole before the FMU was freed: the run stands
+        value["closing_failure"] = {"reason": describe_failure(failure), "log_tail": list(failure.log_tail[-15:])}
+        if failure.stray_processes:
+            value["stray_processes"] = list(failure.stray_processes)
+        return value
     if failure.kind == "error":
         cls = getattr(errors, failure.error_type or "", None) if failure.error_module == "cosim.errors" else None
         message = failure.message.split(": ", 1)[1] if cls is not None else failure.message

@@ -360,6 +360,24 @@ def test_an_open_loop_simulation_whose_fmu_forked_says_so(faulty_fmu, tmp_path):
     assert len(pd.read_csv(tmp_path / "rows.csv")) == round(STOP / STEP) + 1
 
 
+def test_an_open_loop_simulation_whose_fmu_crashes_while_freed_is_complete_as_in_cosim_run(faulty_fmu, tmp_path):
+    """Mode crash_in_free with cosim simulate: every row was written before fmi2FreeInstance
+    crashed, so the file is written whole (exit 0) with a warning, as cosim run and a sweep
+    take it. Before: exit 3, "crashed during doStep at t = 2.0 s", the rows in a .partial.csv."""
+    fmu = faulty_fmu("crash_in_free")
+    proc = cosim(
+        tmp_path, "simulate", str(fmu), "--stop-time", str(STOP), "--step", str(STEP), "--output-file", "rows.csv"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (
+        "cosim simulate: warning: the FMU crashed (SIGSEGV) while its instance was freed "
+        "(fmi2FreeInstance / fmi3FreeInstance), after the results were written; the rows are complete"
+    ) in proc.stderr
+    frame = pd.read_csv(tmp_path / "rows.csv")
+    assert len(frame) == round(STOP / STEP) + 1 and frame["time"].iloc[-1] == pytest.approx(STOP, abs=1e-12)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "tmpdir") == ["rows.csv"]  # no .partial.csv, staging
+
+
 def test_a_chdir_of_the_fmu_without_isolation_leaves_the_result_whole_in_its_folder(faulty_fmu, tmp_path):
     """Mode chdir: at t = 0.99 s the FMU changes the working directory to its resources folder.
     Before: with a relative -o the staging folder was looked for under the new directory (its
