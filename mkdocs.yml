@@ -41,7 +41,7 @@ nav:
       - The command line: command-line.md
       - The Python API: python-api.md
       # - Output: output.md
-      # - Fault cases: fault-cases.md
+      - Fault cases: fault-cases.md
       # - Physical limits: physical-limit.md
   - Your own plant:
       - Vendor FMUs: vendor-fmus.md

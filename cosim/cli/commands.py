@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from cosim.cli.output import print_json
 from cosim.errors import PlantSetupError, PlantTerminated, ResultWriteError, ScenarioError, SimulationError
+from cosim.results.folder import hold_result_folder, report_left_behind
 from cosim.status import phase, status
 
 if TYPE_CHECKING:
@@ -97,13 +98,24 @@ def _run_isolated(
     args: argparse.Namespace, scenario: Scenario, out_dir: Path, progress: bool | None, runner: Runner
 ) -> int:
     """``cosim run`` in a child process (:func:`cosim.run.isolated.run_isolated`); the progress bar drawn here."""
-    from cosim.loop.events import RunInfo, RunOutcome
-    from cosim.loop.observers import ProgressBar
-    from cosim.run.isolated import IsolatedRunError, run_isolated
     from cosim.run.scenario_run import prepare_output_dir
 
     existed = out_dir.exists()
     prepare_output_dir(out_dir)  # before the child starts: a folder that cannot be written is bad input
+    # held from here to the end: a second run into the folder meanwhile is refused (exit 2)
+    with hold_result_folder(out_dir) as left_behind:
+        report_left_behind(left_behind)
+        return _run_isolated_held(args, scenario, out_dir, progress, runner, existed)
+
+
+def _run_isolated_held(
+    args: argparse.Namespace, scenario: Scenario, out_dir: Path, progress: bool | None, runner: Runner, existed: bool
+) -> int:
+    """:func:`_run_isolated` once ``out_dir`` is held by this process."""
+    from cosim.loop.events import RunInfo, RunOutcome
+    from cosim.loop.observers import ProgressBar
+    from cosim.run.isolated import BEFORE_STEPPING, IsolatedRunError, run_isolated
+
     bar = ProgressBar(enabled=progress)
     sim = scenario.simulation
     bar.on_start(RunInfo(columns=(), t0=sim.start, h=sim.step, n_steps=sim.n_steps))
@@ -137,7 +149,13 @@ def _run_isolated(
                 pass
         if isinstance(exc, IsolatedRunError) and getattr(exc, "original_class", None) is PlantTerminated:
             return _report_terminated(str(exc), out_dir, args)
-        midway = isinstance(exc, IsolatedRunError) and exc.exit_code == 3 and exc.failure.kind == "error"
+        midway = (
+            isinstance(exc, IsolatedRunError)
+            and exc.exit_code == 3
+            and exc.failure.kind == "error"
+            # an error before the first step publishes nothing: no folder to point to
+            and exc.failure.stage not in BEFORE_STEPPING
+        )
         if midway and getattr(exc, "original_class", None) is not ResultWriteError:  # it says where its files are
             print(
                 f"cosim run: the run failed midway; what was recorded is in {out_dir}/ "
@@ -154,8 +172,19 @@ def _run_isolated(
             f"(metadata.json: closing_failure)",
             file=sys.stderr,
         )
-    extra = {"closing_failure": value["closing_failure"]} if value.get("closing_failure") else None
-    _print_run_summary(args, value["summary"], out_dir, list(value["files"]), extra=extra)
+    if value.get("stray_processes"):
+        from cosim.run.isolated import describe_strays
+
+        print(
+            f"cosim run: warning: {describe_strays(value['stray_processes'])} (metadata.json: stray_processes)",
+            file=sys.stderr,
+        )
+    extra: dict[str, Any] = {}
+    if value.get("closing_failure"):
+        extra["closing_failure"] = value["closing_failure"]
+    if value.get("stray_processes"):
+        extra["stray_processes"] = value["stray_processes"]
+    _print_run_summary(args, value["summary"], out_dir, list(value["files"]), extra=extra or None)
     return 0
 
 
@@ -504,6 +533,13 @@ def simulate(args: argparse.Namespace) -> int:
     if record.get("warning_count"):
         line += f"; the FMU gave {record['warning_count']} warnings (-v shows its log)"
     print(line, file=sys.stderr)
+    if record.get("closing_failure"):
+        reason = record["closing_failure"]["reason"]
+        print(f"cosim simulate: warning: {reason}; the rows are complete", file=sys.stderr)
+    if record.get("stray_processes"):
+        from cosim.run.isolated import describe_strays
+
+        print(f"cosim simulate: warning: {describe_strays(record['stray_processes'])}", file=sys.stderr)
     return 0
 
 

@@ -29,6 +29,14 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from cosim.errors import ScenarioError
+from cosim.scenario.limits import MAX_ARRAY_LENGTH, MAX_NESTING
+
+_STRING_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
+
+def _escape_control(c: str) -> str:
+    """A character as a TOML basic string holds it: control characters as ``\\uXXXX`` (TOML forbids them raw)."""
+    return f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c
 
 
 def format_value(value: Any) -> str:
@@ -36,7 +44,7 @@ def format_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_STRING_ESCAPES.get(c) or _escape_control(c) for c in value) + '"'
     if isinstance(value, float):
         return {math.inf: "inf", -math.inf: "-inf"}.get(value, "nan" if math.isnan(value) else repr(value))
     if isinstance(value, (list, tuple)):
@@ -46,9 +54,11 @@ def format_value(value: Any) -> str:
     return repr(value)
 
 
-def _plain(value: Any, where: str) -> Any:
+def _plain(value: Any, where: str, depth: int = 0) -> Any:
     """``value`` as the Python types TOML has (bool, int, float, str, list, dict), numpy's
-    scalars and arrays included; a ScenarioError naming ``where`` for anything else."""
+    scalars and arrays included; a ScenarioError naming ``where`` for anything else, for
+    lists and dicts nested deeper than a scenario holds (a list that holds itself
+    included: it would recurse without end) and for lists longer than it holds."""
     if isinstance(value, (bool, str)):
         return value
     if isinstance(value, numbers.Integral):
@@ -57,11 +67,26 @@ def _plain(value: Any, where: str) -> Any:
         return float(value)
     tolist = getattr(value, "tolist", None)  # a numpy array or scalar (np.bool_ included)
     if callable(tolist) and not isinstance(value, (list, tuple)):
-        return _plain(tolist(), where)
+        size = getattr(value, "size", 1)
+        if isinstance(size, int) and size > MAX_ARRAY_LENGTH:  # refused before it is copied into a list
+            raise ScenarioError(
+                f"{where}: an array of {size:,} items; a scenario's arrays hold at most {MAX_ARRAY_LENGTH:,}"
+            )
+        return _plain(tolist(), where, depth)
+    if isinstance(value, (list, tuple, Mapping)):
+        if depth >= MAX_NESTING:
+            raise ScenarioError(
+                f"{where}: lists and dicts nested more than {MAX_NESTING} levels deep; a scenario nests at most "
+                f"{MAX_NESTING}"
+            )
+        if not isinstance(value, Mapping) and len(value) > MAX_ARRAY_LENGTH:  # before it is written out as TOML
+            raise ScenarioError(
+                f"{where}: an array of {len(value):,} items; a scenario's arrays hold at most {MAX_ARRAY_LENGTH:,}"
+            )
     if isinstance(value, (list, tuple)):
-        return [_plain(item, where) for item in value]
+        return [_plain(item, where, depth + 1) for item in value]
     if isinstance(value, Mapping) and all(isinstance(k, str) for k in value):
-        return {k: _plain(v, where) for k, v in value.items()}
+        return {k: _plain(v, where, depth + 1) for k, v in value.items()}
     raise ScenarioError(
         f"{where} = {value!r}: a value of type {type(value).__name__} has no TOML form; "
         "expected a bool, int, float, str, or a list or dict of them"
@@ -112,6 +137,11 @@ def _key(name: str) -> str:
     return name if bare else format_value(name)
 
 
+def _shown(text: str) -> str:
+    """``text`` quoted for a message; a long one cut, with its length."""
+    return repr(text) if len(text) <= 200 else f"{text[:100]!r}... ({len(text):,} characters)"
+
+
 def _key_path(text: str, option: str) -> tuple[str, ...]:
     path = tuple(part.strip() for part in text.strip().split("."))
     if not path or any(not part for part in path):
@@ -122,19 +152,41 @@ def _key_path(text: str, option: str) -> tuple[str, ...]:
 def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     """Parse ``key.path=value`` (TOML value; a bare word that is not TOML is a string)."""
     if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected key.path=value, e.g. simulation.stop=10")
+        raise ScenarioError(f"--set {_shown(text)}: expected key.path=value, e.g. simulation.stop=10")
     key, _, raw = text.partition("=")
     if not key.strip() or any(not part.strip() for part in key.split(".")):
-        raise ScenarioError(f"--set {text!r}: the key path {key!r} has an empty part; expected e.g. simulation.stop")
+        raise ScenarioError(
+            f"--set {_shown(text)}: the key path {key!r} has an empty part; expected e.g. simulation.stop"
+        )
     path = _key_path(key, "--set")
     raw = raw.strip()
     try:
-        value = tomllib.loads(f"value = {raw}")["value"]
+        parsed = tomllib.loads(f"value = {raw}")
     except tomllib.TOMLDecodeError:
         if not raw:
-            raise ScenarioError(f"--set {text!r}: no value after '='") from None
-        value = raw
-    return path, value
+            raise ScenarioError(f"--set {_shown(text)}: no value after '='") from None
+        if any(c in raw for c in "\n\r") or not raw.isprintable():
+            # a bare word is one line of text: what follows a line break would be part of it unseen
+            raise ScenarioError(
+                f"--set {_shown(text)}: the value is not TOML, and as a bare word it holds a line break or "
+                "a control character; write it as one TOML value, e.g. a quoted string"
+            ) from None
+        return path, raw
+    except RecursionError:
+        raise ScenarioError(
+            f"--set {_shown(text)}: arrays or inline tables nested more than {MAX_NESTING} levels deep; "
+            f"a scenario nests at most {MAX_NESTING}"
+        ) from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise ScenarioError(f"--set {_shown(text)}: the value is not valid TOML: {exc}") from None
+    extra = [k for k in parsed if k != "value"]
+    if extra:
+        # "1\nb = 2" parses as two keys: the second would be dropped without a word
+        raise ScenarioError(
+            f"--set {_shown(text)}: the value holds more than one TOML value (a line break ends a value; "
+            f"the rest sets {', '.join(map(repr, extra))}); give one value per --set"
+        )
+    return path, parsed["value"]
 
 
 def apply_overrides(

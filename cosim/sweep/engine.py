@@ -47,6 +47,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 import threading
 import time
@@ -154,6 +155,9 @@ def sample_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any
                 timeseries=payload.get("timeseries", True),
                 plausibility=payload.get("plausibility"),
                 scenario_file=False,  # not shipped: metadata.json holds the scenario
+                # a crash in FreeInstance after the folder is published is known as such (as in cosim run)
+                before_free=lambda: context.stage("freeing"),
+                lock_folder=False,  # the sample's own temporary folder
             ),
         )
     return {
@@ -204,23 +208,115 @@ def _runner() -> Runner:
     with _RUNNERS_LOCK:
         runner = _RUNNERS.get(ident)
         if runner is None:
+            if not _RUNNERS:  # this worker's first sample: what a killed worker left here goes
+                remove_stale_folders(Path(tempfile.gettempdir()), SAMPLE_DIR_PREFIX)
             runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_kernels_built)
         return runner
 
 
-def local_fmu(fmu_bytes: bytes, sha256: str) -> Path:
-    """The FMU as a local file named by its SHA-256 (written once, atomically, checked)."""
+class FmuCacheError(CosimError):
+    """The sweep's FMU cache folder is not this user's private folder (bad input: exit 2)."""
+
+
+def fmu_cache_folder() -> Path:
+    """This user's private folder of the FMUs a sweep's workers run: ``TMPDIR/cosim-sweep-fmus-<uid>/``.
+
+    Created with mode 0700. One that exists must be a real folder (not a symbolic link),
+    belong to this user and be writable by no one else; one that others may only read
+    (mode 0755, as an older version made it) is made private.
+
+    Raises
+    ------
+    FmuCacheError
+        Naming the folder, its owner or mode, and what to do: another user who made the
+        folder first could otherwise put an FMU of their own where the sweep looks.
+    """
     folder = Path(tempfile.gettempdir()) / f"cosim-sweep-fmus-{os.getuid()}"
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(mode=0o700)
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        raise FmuCacheError(f"the sweep's FMU cache {folder} cannot be created: {exc.strerror or exc}") from None
+    info = os.lstat(folder)
+    refuse = f"the sweep's FMU cache {folder} "
+    fix = (
+        ": refusing to run FMUs from it; remove it, or point TMPDIR elsewhere (it must be a folder of yours, mode 0700)"
+    )
+    if not stat.S_ISDIR(info.st_mode):
+        raise FmuCacheError(
+            refuse + f"is not a folder (a {'symbolic link' if stat.S_ISLNK(info.st_mode) else 'file'})" + fix
+        )
+    if info.st_uid != os.getuid():
+        raise FmuCacheError(refuse + f"belongs to user id {info.st_uid}, not to you ({os.getuid()})" + fix)
+    if info.st_mode & 0o022:
+        raise FmuCacheError(refuse + f"is writable by others (mode {stat.S_IMODE(info.st_mode):04o})" + fix)
+    if info.st_mode & 0o077:
+        os.chmod(folder, 0o700)
+    return folder
+
+
+#: Files of the FMU cache checked by this process: path -> (inode, size, mtime, ctime) when its hash matched.
+_VERIFIED: dict[str, tuple[int, int, int, int]] = {}
+#: SHA-256 of the FMU bytes this process received (by the bytes object's id while it lives).
+_BYTES_CHECKED: dict[int, tuple[bytes, str]] = {}
+
+
+def _signature(info: os.stat_result) -> tuple[int, int, int, int]:
+    # ctime cannot be set back by a user: any change of the file changes it
+    return (info.st_ino, info.st_size, info.st_mtime_ns, info.st_ctime_ns)
+
+
+def _file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def local_fmu(fmu_bytes: bytes, sha256: str) -> Path:
+    """The FMU as a local file named by its SHA-256, in :func:`fmu_cache_folder`.
+
+    The file is used only once its content is known to have that SHA-256: hashed before
+    its first use in this process (and again whenever it changed since), rewritten
+    atomically from ``fmu_bytes`` when it does not match, so a file planted in its place
+    never runs.
+
+    Raises
+    ------
+    FmuCacheError
+        The cache folder is not private (:func:`fmu_cache_folder`).
+    cosim.errors.CosimError
+        ``fmu_bytes`` do not have the SHA-256 ``sha256``.
+    """
+    checked = _BYTES_CHECKED.get(id(fmu_bytes))
+    if checked is None or checked[0] is not fmu_bytes or checked[1] != sha256:
+        if hashlib.sha256(fmu_bytes).hexdigest() != sha256:
+            raise CosimError(f"the FMU that reached this worker does not match its SHA-256 {sha256}")
+        _BYTES_CHECKED.clear()  # one campaign's FMU at a time
+        _BYTES_CHECKED[id(fmu_bytes)] = (fmu_bytes, sha256)
+    folder = fmu_cache_folder()
     path = folder / f"{sha256}.fmu"
-    if path.is_file() and path.stat().st_size == len(fmu_bytes):
-        return path
-    if hashlib.sha256(fmu_bytes).hexdigest() != sha256:
-        raise CosimError(f"the FMU that reached this worker does not match its SHA-256 {sha256}")
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        info = None
+    if info is not None and stat.S_ISREG(info.st_mode):
+        if _VERIFIED.get(str(path)) == _signature(info):
+            return path
+        if _file_sha256(path) == sha256:
+            _VERIFIED[str(path)] = _signature(info)
+            return path
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{sha256}.")
-    with os.fdopen(fd, "wb") as handle:
-        handle.write(fmu_bytes)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(fmu_bytes)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _VERIFIED[str(path)] = _signature(os.stat(path))
     return path
 
 
@@ -254,11 +350,15 @@ def _failure_record(failure: JobFailure, recorded: Mapping[str, Any] | None = No
 
 def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]:
     """Run one sample on this worker; never raises for what the sample does (see the module docstring)."""
-    from cosim.run.isolated import finish_abandoned_run
+    from cosim.run.isolated import finish_abandoned_run, record_crash_while_freeing, record_stray_processes
 
     scenario = dict(task["scenario"])
-    scenario["plant"] = {**scenario["plant"], "fmu": str(local_fmu(fmu_bytes, task["fmu_sha256"]))}
-    work = Path(tempfile.mkdtemp(prefix="cosim-sweep-sample-"))
+    try:
+        fmu = local_fmu(fmu_bytes, task["fmu_sha256"])
+    except CosimError as exc:  # the worker's FMU cache is not private: the sample is not run
+        return _unrun_record(task, "error", exc)
+    scenario["plant"] = {**scenario["plant"], "fmu": str(fmu)}
+    work = Path(tempfile.mkdtemp(prefix=f"{SAMPLE_DIR_PREFIX}{os.getpid()}-"))
     out_dir = work / "run"
     begin = time.perf_counter()
     try:
@@ -280,18 +380,24 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             stall_timeout=task.get("stall_timeout"),
         )
         record: dict[str, Any] = {"index": task["index"], "key": task["key"]}
-        if result.ok:
-            record["status"] = "completed" if result.value["status"] == "completed" else "failed"
+        failure = result.failure
+        # a crash while the FMU instance was freed, after the sample's folder was published:
+        # the sample stands as it ran, with the crash on its record (as cosim run has it)
+        after_free = record_crash_while_freeing(out_dir, failure) if failure is not None else None
+        if result.ok or after_free is not None:
+            status = result.value["status"] if result.ok else (after_free or {}).get("status")
+            record["status"] = "completed" if status == "completed" else "failed"
             record["failure"] = None
-            record["timing"] = dict(result.value["timing"])
+            record["timing"] = dict(result.value["timing"]) if result.ok else {}
         else:
-            failure = result.failure
             assert failure is not None  # a job that did not return has its failure record
             if failure.kind != "error":
                 finish_abandoned_run(out_dir, failure)  # the rows up to the crash, metrics of them
             record["status"] = "failed"
             record["failure"] = _failure_record(failure, _recorded_failure(out_dir))
             record["timing"] = {}
+        if result.stray_processes:  # what the sample's FMU left running is on its record
+            record_stray_processes(out_dir, result.stray_processes)
         record["timing"].update(warm_up_s=warm_up_s, run_s=result.wall_time_s, task_s=time.perf_counter() - begin)
         wanted = ["metadata.json", "summary.json"]
         if task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed"):
@@ -348,7 +454,11 @@ def open_client(*, jobs: int, scheduler: str | None) -> Client:
             "distributed.worker.multiprocessing-method": "forkserver",
         }
     )
+    workers_tmpdir = local_workers_tmpdir()
     cluster = LocalCluster(
+        # every temporary file of the workers (their scratch space, multiprocessing's pymp-*,
+        # the samples' folders, the runners' children's, the FMU cache) in one private folder
+        env={"TMPDIR": str(workers_tmpdir)},
         n_workers=jobs,
         threads_per_worker=1,
         processes=True,
@@ -361,7 +471,54 @@ def open_client(*, jobs: int, scheduler: str | None) -> Client:
         memory_limit=0,
         death_timeout=30,
     )
+    _WORKERS_TMPDIRS[id(cluster)] = workers_tmpdir
     return Client(cluster)
+
+
+#: The private temporary folder of each LocalCluster this process started (by the cluster's id).
+_WORKERS_TMPDIRS: dict[int, Path] = {}
+#: Name prefix of a local cluster's temporary folder: ``cosim-sweep-tmp-<client pid>-<random>``.
+WORKERS_TMPDIR_PREFIX = "cosim-sweep-tmp-"
+#: Name prefix of a sample's folder on a worker: ``cosim-sweep-sample-<worker pid>-<random>``.
+SAMPLE_DIR_PREFIX = "cosim-sweep-sample-"
+
+
+def remove_stale_folders(folder: Path, prefix: str) -> list[Path]:
+    """Remove the folders ``<prefix><pid>-*`` in ``folder`` whose process is gone (a killed
+    worker's or client's), this user's only; return them."""
+    removed: list[Path] = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        if not name.startswith(prefix):
+            continue
+        try:
+            pid = int(name[len(prefix) :].split("-", 1)[0])
+        except ValueError:
+            continue
+        path = folder / name
+        try:
+            if os.lstat(path).st_uid != os.getuid() or not stat.S_ISDIR(os.lstat(path).st_mode):
+                continue
+            os.kill(pid, 0)
+            continue  # alive (or a pid reused since): left alone
+        except ProcessLookupError:
+            pass
+        except OSError:  # another user's process, or the folder went meanwhile
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
+
+
+def local_workers_tmpdir() -> Path:
+    """A new private folder (mode 0700) for a local cluster's temporary files, after removing
+    those a killed sweep left (:func:`remove_stale_folders`)."""
+    base = Path(tempfile.gettempdir())
+    remove_stale_folders(base, WORKERS_TMPDIR_PREFIX)
+    return Path(tempfile.mkdtemp(prefix=f"{WORKERS_TMPDIR_PREFIX}{os.getpid()}-", dir=base))
 
 
 def close_client(client: Client) -> None:
@@ -369,6 +526,9 @@ def close_client(client: Client) -> None:
     client.close()
     if cluster is not None:
         cluster.close()
+        folder = _WORKERS_TMPDIRS.pop(id(cluster), None)
+        if folder is not None:  # its workers are gone: what they left goes too
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 #: The largest number of samples one Dask task runs (see :func:`plan_batches`).
@@ -443,6 +603,12 @@ def run_sample_batch(
 
 def _lost_record(task: Mapping[str, Any], exc: BaseException) -> dict[str, Any]:
     """The failed row of a sample whose task never returned (its workers died)."""
+    return _unrun_record(task, "worker-lost", exc)
+
+
+def _unrun_record(task: Mapping[str, Any], kind: str, exc: BaseException) -> dict[str, Any]:
+    """The failed row of a sample that did not run: ``kind`` "worker-lost" (its workers died)
+    or "error" (the worker refused to run it, e.g. an FMU cache that is not private)."""
     return {
         "index": task["index"],
         "key": task["key"],
@@ -450,9 +616,9 @@ def _lost_record(task: Mapping[str, Any], exc: BaseException) -> dict[str, Any]:
         "timing": {},
         "files": {},
         "failure": {
-            "kind": "worker-lost",
+            "kind": kind,
             "stage": None,
-            "message": f"{type(exc).__name__}: {exc}",
+            "message": f"{type(exc).__name__}: {exc}" if kind == "worker-lost" else str(exc),
             "signal": None,
             "signal_number": None,
             "returncode": None,

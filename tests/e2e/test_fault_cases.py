@@ -9,7 +9,8 @@ result in the same folder survives in ``previous/``, and that no process and no
 temporary folder is left behind (the subprocess gets its own TMPDIR and an
 environment tag its children inherit; both are checked afterwards).
 
-The README's fault-case table is this file's cases, one row each.
+The fault-case table of docs/fault-cases.md is this file's cases, one row each (with the
+hostile FMU's modes fork_setsid, write_fds and chdir, and a second run into a folder in use).
 """
 
 from __future__ import annotations
@@ -128,9 +129,16 @@ def _over_completed(completed_result: Path, tmp_path: Path) -> Path:
 
 
 def _run_fault(
-    faulty_fmu, tmp_path, mode: str, *, fmi_version: int = 2, extra: tuple[str, ...] = (), out: Path | None = None
+    faulty_fmu,
+    tmp_path,
+    mode: str,
+    *,
+    fmi_version: int = 2,
+    extra: tuple[str, ...] = (),
+    out: Path | None = None,
+    slow_ms: float = 0.0,
 ):
-    fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version)
+    fmu = faulty_fmu(mode, fault_time=FAULT_TIME, fmi_version=fmi_version, slow_ms=slow_ms)
     scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
     out = out or tmp_path / "out"
     proc = cosim(
@@ -290,6 +298,153 @@ def test_crash_in_free_instance_keeps_the_complete_result(faulty_fmu, tmp_path, 
     assert (out / "scenario.toml").exists() and (out / "report.html").exists()
 
 
+# --------------------------------------------------------------------------- an FMU hostile to the runner
+
+
+@pytest.mark.parametrize("fmi_version", [2, pytest.param(3, marks=pytest.mark.slow)], ids=["fmi2", "fmi3"])
+def test_an_fmu_writing_into_the_runners_descriptors_fails_its_run_with_exit_3(
+    faulty_fmu, tmp_path, completed_result, fmi_version
+):
+    """Mode write_fds writes into every pipe and memfd descriptor of its process at t = 0.99 s,
+    then steps on (20 ms a step). Before: a JSONDecodeError traceback, exit 1, and a last_step of
+    16842495 read from the overwritten progress cell."""
+    out = _over_completed(completed_result, tmp_path)
+    proc, out = _run_fault(faulty_fmu, tmp_path, "write_fds", fmi_version=fmi_version, out=out, slow_ms=20.0)
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert (
+        f"the FMU's process corrupted the runner's channel during doStep at t = {T_BEFORE_FAULT} s" in (proc.stderr)
+        or "the FMU's process corrupted the runner's channel during doStep at t = 1." in proc.stderr
+    )
+    assert "(metadata.json says failed)" in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "failed"
+    failure = metadata["failure"]
+    assert failure["error_type"] == "corrupt" and failure["stage"] == "simulation"
+    assert "corrupted the runner's channel" in failure["reason"]
+    frame = pd.read_csv(out / "timeseries.csv")
+    # the steps as they were: the cell's last step is a row streamed or about to be (never made up)
+    assert round(T_BEFORE_FAULT / STEP) <= failure["last_step"] < round(STOP / STEP)
+    assert len(frame) - 1 <= failure["last_step"] + 1
+    assert frame["time"].iloc[-1] >= T_BEFORE_FAULT - 1e-12
+    _check_healthy_rows(frame)
+    assert _metadata(out / "previous")["status"] == "completed"
+    _no_staging(out)
+
+
+def test_a_process_the_fmu_forked_into_its_own_session_is_ended_and_reported(faulty_fmu, tmp_path):
+    """Mode fork_setsid: at t = 0.99 s the FMU forks, the child calls setsid and forks a grandchild
+    that sleeps 10 minutes. Before: that process outlived the "completed" run (the cosim helper
+    finds every process carrying the test's environment tag)."""
+    proc, out = _run_fault(faulty_fmu, tmp_path, "fork_setsid")
+    assert proc.returncode == 0, proc.stderr
+    assert "cosim run: warning: the FMU left 1 process running after its run: pid " in proc.stderr
+    metadata = _metadata(out)
+    assert metadata["status"] == "completed"
+    strays = metadata["stray_processes"]
+    assert strays["count"] == 1 and strays["processes"][0]["pid"] > 0
+    assert strays["note"].endswith("; ended")
+    assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
+
+
+def test_an_open_loop_simulation_whose_fmu_forked_says_so(faulty_fmu, tmp_path):
+    """cosim simulate with mode fork_setsid: the process the FMU left is ended (the cosim helper
+    finds none carrying the test's tag) and the user is told. Before: ended, but not a word."""
+    fmu = faulty_fmu("fork_setsid", fault_time=FAULT_TIME)
+    proc = cosim(
+        tmp_path, "simulate", str(fmu), "--stop-time", str(STOP), "--step", str(STEP), "--output-file", "rows.csv"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "cosim simulate: warning: the FMU left 1 process running after its run: pid " in proc.stderr
+    assert proc.stderr.rstrip().endswith("; ended")
+    assert len(pd.read_csv(tmp_path / "rows.csv")) == round(STOP / STEP) + 1
+
+
+def test_an_open_loop_simulation_whose_fmu_crashes_while_freed_is_complete_as_in_cosim_run(faulty_fmu, tmp_path):
+    """Mode crash_in_free with cosim simulate: every row was written before fmi2FreeInstance
+    crashed, so the file is written whole (exit 0) with a warning, as cosim run and a sweep
+    take it. Before: exit 3, "crashed during doStep at t = 2.0 s", the rows in a .partial.csv."""
+    fmu = faulty_fmu("crash_in_free")
+    proc = cosim(
+        tmp_path, "simulate", str(fmu), "--stop-time", str(STOP), "--step", str(STEP), "--output-file", "rows.csv"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (
+        "cosim simulate: warning: the FMU crashed (SIGSEGV) while its instance was freed "
+        "(fmi2FreeInstance / fmi3FreeInstance), after the results were written; the rows are complete"
+    ) in proc.stderr
+    frame = pd.read_csv(tmp_path / "rows.csv")
+    assert len(frame) == round(STOP / STEP) + 1 and frame["time"].iloc[-1] == pytest.approx(STOP, abs=1e-12)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "tmpdir") == ["rows.csv"]  # no .partial.csv, staging
+
+
+def test_a_chdir_of_the_fmu_without_isolation_leaves_the_result_whole_in_its_folder(faulty_fmu, tmp_path):
+    """Mode chdir: at t = 0.99 s the FMU changes the working directory to its resources folder.
+    Before: with a relative -o the staging folder was looked for under the new directory (its
+    files split between two folders, or lost with the extraction folder)."""
+    fmu = faulty_fmu("chdir", fault_time=FAULT_TIME)
+    scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+    proc = cosim(tmp_path, "run", str(scenario), "-o", "out", "-q", "--no-isolation")
+    assert proc.returncode == 0, proc.stderr
+    assert "faulty FMU: changed the working directory to" in proc.stderr or proc.stderr == ""
+    out = tmp_path / "out"
+    metadata = _metadata(out)
+    assert metadata["status"] == "completed"
+    assert sorted(metadata["files"]) == sorted(p.name for p in out.iterdir() if p.is_file())
+    assert {"timeseries.csv", "summary.json", "scenario.toml", "metadata.json"} <= set(metadata["files"])
+    assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
+    _no_staging(out)
+
+
+# --------------------------------------------------------------------------- a shared result folder
+
+
+def test_a_second_run_into_a_folder_being_written_is_refused_naming_the_first(faulty_fmu, tmp_path):
+    """The first run steps 50 ms a doStep (mode slow from t = 0): about 10 s, the second starts
+    once the first has begun. Before: both runs exited 0 with "results written to DIR/", and
+    one result was lost without a word."""
+    fmu = faulty_fmu("slow", fault_time=0.0, slow_ms=50.0)
+    scenario = write_faulty_scenario(fmu, tmp_path / "s.toml", stop=STOP, step=STEP)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    first = subprocess.Popen(
+        [sys.executable, "-m", "cosim", "run", str(scenario), "-o", str(out), "-q"],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not list(out.glob(".partial-*/metadata.json")):
+        assert first.poll() is None and time.monotonic() < deadline, "the first run never began"
+        time.sleep(0.05)
+    second_dir = tmp_path / "second"
+    second_dir.mkdir()
+    second = cosim(second_dir, "run", str(scenario), "-o", str(out), "-q")
+    stdout, stderr = first.communicate(timeout=120)
+    assert second.returncode == 2, second.stderr
+    assert f"result folder {out}: another run is writing into it (process {first.pid} (" in second.stderr
+    assert "cosim run" in second.stderr.split("another run is writing into it", 1)[1]
+    assert first.returncode == 0, stderr
+    assert f"results written to {out}/" in stdout
+    assert _metadata(out)["status"] == "completed"
+    assert len(pd.read_csv(out / "timeseries.csv")) == round(STOP / STEP) + 1
+    _no_staging(out)
+
+
+def test_a_staging_folder_a_killed_run_left_is_removed_by_the_next_run_saying_so(faulty_fmu, tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / "out" / f".partial-{int(dead.stdout)}-18a2b3c"
+    stale.mkdir(parents=True)
+    (stale / "metadata.json").write_text('{"status": "running"}')
+    (stale / "timeseries.csv").write_text("time\n0.0\n")
+    proc, out = _run_fault(faulty_fmu, tmp_path, "none")
+    assert proc.returncode == 0, proc.stderr
+    assert f"warning: removed {stale}, the staging folder of a run that was killed" in proc.stderr
+    assert not stale.exists() and _metadata(out)["status"] == "completed"
+
+
 # --------------------------------------------------------------------------- hostile archives
 
 
@@ -306,6 +461,8 @@ ARCHIVE_CASES = {
     "path_traversal": ({}, ["../outside.txt"]),
     "not_a_zip": ({}, ["not a zip"]),
     "garbage_binary": ({}, ["invalid ELF header"]),
+    # before: "list index out of range", no element named
+    "bad_model_structure": ({}, ['<ModelStructure><Outputs><Unknown index="99">', "1 to 10"]),
 }
 
 
