@@ -21,6 +21,19 @@ Definitions
     row. Sample-based: no interpolation between points. ``None`` ("not converged")
     when the last row itself violates a tolerance. Tolerances default to 0.02 m and
     0.02 rad.
+``t_floor``
+    The physical limit (s): the minimum time in which *any* input within the
+    actuator's bound brings the run's initial error (its first row's ``e_*``) inside the
+    tolerances of ``t_c`` and keeps it there, on the design model (A, B): a linear
+    programme, :func:`controller.minimum_time.minimum_time` (zero-order hold at
+    ``floor_step``, a multiple of the step h; the box held at least ``floor_hold``).
+    The bound is ``[metrics] floor_u_max`` if given, else ``[hardware.actuator] u_max``
+    (with its ``rate_max``); ``None`` when the scenario names none. It ignores the
+    reference, the disturbances, the actuator fault and the plant's nonlinearity, so
+    it is a lower bound of what any controller achieves on the plant.
+``ratio_t_c_t_floor``
+    ``t_c / t_floor``: how far from the physical limit the run settles (>= 1 on the
+    design model itself); ``None`` when either is ``None`` or ``t_floor == 0``.
 ``T_max``
     The controller's theoretical fixed-time bound (s) from its ``report()``; ``None``
     when the controller has none or it is infinite/undefined.
@@ -53,6 +66,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from controller.errors import DesignError
+from controller.minimum_time import cached_minimum_time
+
 if TYPE_CHECKING:
     from typing import TypeAlias
 
@@ -67,6 +83,8 @@ METRIC_NAMES: tuple[str, ...] = (
     "rmse_ss_e_theta",
     "max_overshoot_e_theta",
     "t_c",
+    "t_floor",
+    "ratio_t_c_t_floor",
     "T_max",
     "ratio_T_max_t_c",
     "u_max",
@@ -81,6 +99,8 @@ METRIC_UNITS: dict[str, str] = {
     "rmse_ss_e_theta": "rad",
     "max_overshoot_e_theta": "rad",
     "t_c": "s",
+    "t_floor": "s",
+    "ratio_t_c_t_floor": "1",
     "T_max": "s",
     "ratio_T_max_t_c": "1",
     "u_max": "N",
@@ -101,23 +121,38 @@ class MetricOptions:
         Convergence tolerance on |e_theta| (rad), > 0.
     steady_start : float
         Start of the steady window (s, run clock).
+    floor_u_max : float or None
+        Actuator bound (N, > 0) of ``t_floor``; None: the hardware's ``u_max`` (none: no ``t_floor``).
+    floor_step : float
+        Sample time (s, > 0) of ``t_floor``'s linear programme, rounded to a whole
+        number (at least 1) of communication steps.
+    floor_hold : float
+        How long (s, > 0) the box must at least hold after ``t_floor``.
     """
 
     tolerance_e_d: float = 0.02
     tolerance_e_theta: float = 0.02
     steady_start: float = 20.0
+    floor_u_max: float | None = None
+    floor_step: float = 0.01
+    floor_hold: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("tolerance_e_d", "tolerance_e_theta"):
+        for name in ("tolerance_e_d", "tolerance_e_theta", "floor_step", "floor_hold"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"MetricOptions.{name} = {value!r}: expected a number > 0")
         if not (isinstance(self.steady_start, (int, float)) and math.isfinite(self.steady_start)):
             raise ValueError(f"MetricOptions.steady_start = {self.steady_start!r}: expected a finite number")
+        value = self.floor_u_max
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"MetricOptions.floor_u_max = {value!r}: expected a number > 0 (N), or None")
 
 
-#: The columns :func:`compute_metrics` and :func:`metric_notes` read.
-METRIC_COLUMNS = ("time", "e_d", "e_theta", "u")
+#: The columns the metrics read: :func:`compute_metrics` and :func:`metric_notes` the
+#: time, the two tracked errors and u; :func:`physical_limit` the first row's four errors
+#: (:data:`INITIAL_ERROR_COLUMNS`). A lean sweep sample records these only.
+METRIC_COLUMNS = ("time", "e_d", "e_theta", "e_d_dot", "e_theta_dot", "u")
 
 #: How a metric that does not exist is shown: t_c of a run that never settles, others.
 NOT_CONVERGED = "not converged"
@@ -197,6 +232,7 @@ def compute_metrics(
     options: MetricOptions | None = None,
     T_max: float | None = None,
     completed: bool = True,
+    t_floor: float | None = None,
 ) -> dict[str, float | None]:
     """Compute every metric of :data:`METRIC_NAMES` from a recorded result.
 
@@ -210,6 +246,8 @@ def compute_metrics(
         Theoretical bound (s), e.g. from :func:`extract_T_max`.
     completed : bool
         Whether the run completed (its final row's input was then never applied).
+    t_floor : float, optional
+        The physical limit (s), e.g. from :func:`physical_limit`.
 
     Returns
     -------
@@ -245,6 +283,7 @@ def compute_metrics(
         u_effort = None
         chattering = None
     ratio = T_max / t_c if (T_max is not None and t_c is not None and t_c > 0) else None
+    floor_ratio = t_c / t_floor if (t_floor is not None and t_c is not None and t_floor > 0) else None
     return {
         "rmse_e_d": rmse(e_d),
         "rmse_e_theta": rmse(e_theta),
@@ -252,12 +291,108 @@ def compute_metrics(
         "rmse_ss_e_theta": rmse(e_theta[steady]),
         "max_overshoot_e_theta": _largest_magnitude(e_theta) if n else None,
         "t_c": t_c,
+        "t_floor": t_floor,
+        "ratio_t_c_t_floor": floor_ratio,
         "T_max": T_max,
         "ratio_T_max_t_c": ratio,
         "u_max": _largest_magnitude(u_applied) if n_applied else None,
         "u_effort": u_effort,
         "chattering": chattering,
     }
+
+
+#: The first row's columns ``t_floor`` starts from: the run's initial error e(t0).
+INITIAL_ERROR_COLUMNS = ("e_d", "e_theta", "e_d_dot", "e_theta_dot")
+
+
+@dataclass(frozen=True)
+class PhysicalLimit:
+    """``t_floor`` of a run (s, or None), how it was obtained, and why it is missing.
+
+    ``facts`` is summary.json's ``physical_limit``: the bound and where it came from,
+    the rate bound, the programme's step and hold, the initial error and tolerances,
+    and (when computed) whether the box can be held for ever from ``t_floor``.
+    """
+
+    t_floor: float | None
+    facts: dict[str, Any]
+    note: str | None = None
+
+
+def physical_limit(
+    A: Any,
+    B: Any,
+    e0: Any,
+    *,
+    h: float,
+    options: MetricOptions | None = None,
+    u_max: float | None = None,
+    rate_max: float | None = None,
+) -> PhysicalLimit:
+    """``t_floor``: the minimum time any input within the bound needs to settle ``e0`` (see the module docstring).
+
+    Parameters
+    ----------
+    A : array_like, shape (4, 4)
+        The design model's state matrix (1/s).
+    B : array_like, shape (4,) or (4, 1)
+        Its input column.
+    e0 : array_like, shape (4,)
+        The initial error ``[e_d, e_theta, e_d_dot, e_theta_dot]`` (SI).
+    h : float
+        The communication step (s); the programme's step is a whole number of them.
+    options : MetricOptions, optional
+        Tolerances, ``floor_u_max``, ``floor_step``, ``floor_hold``.
+    u_max, rate_max : float, optional
+        The hardware actuator's bounds (N, N/s), used unless ``options.floor_u_max`` is set
+        (the rate bound is the hardware's in either case).
+
+    Returns
+    -------
+    PhysicalLimit
+        ``t_floor`` None, with the reason in ``note``, when no bound is named or the
+        programme has no answer.
+    """
+    options = options or MetricOptions()
+    if options.floor_u_max is not None:
+        bound, source = float(options.floor_u_max), "[metrics].floor_u_max"
+    elif u_max is not None:
+        bound, source = float(u_max), "[hardware.actuator].u_max"
+    else:
+        return PhysicalLimit(
+            None,
+            {},
+            note="no actuator bound to compute it with: set [hardware.actuator].u_max or [metrics].floor_u_max (N)",
+        )
+    multiple = max(1, round(options.floor_step / h))
+    step = multiple * h
+    initial = np.asarray(e0, dtype=float).reshape(-1)
+    tolerances = [options.tolerance_e_d, options.tolerance_e_theta, math.inf, math.inf]
+    facts: dict[str, Any] = {
+        "u_max": bound,
+        "u_max_source": source,
+        "rate_max": rate_max,
+        "step": step,
+        "hold": options.floor_hold,
+        "initial_error": initial.tolist(),
+        "tolerances": tolerances[:2],
+        "ignores": "the reference, the disturbances, the actuator fault, the delays and the plant's nonlinearity",
+    }
+    try:
+        answer = cached_minimum_time(
+            A,
+            B,
+            initial,
+            u_max=bound,
+            tolerances=tolerances,
+            step=step,
+            rate_max=rate_max,
+            hold_time=options.floor_hold,
+        )
+    except DesignError as exc:
+        return PhysicalLimit(None, facts, note=f"the linear programme gave no answer: {exc}")
+    facts.update(held=answer.held, horizon=answer.horizon)
+    return PhysicalLimit(answer.t_floor, facts)
 
 
 def metric_notes(
@@ -267,6 +402,7 @@ def metric_notes(
     options: MetricOptions | None = None,
     report: Mapping[str, Any] | None = None,
     completed: bool = True,
+    floor_note: str | None = None,
 ) -> dict[str, str]:
     """Why each metric of ``metrics`` that is ``None`` could not be computed.
 
@@ -281,6 +417,8 @@ def metric_notes(
         The controller's report (for ``T_max``).
     completed : bool
         Whether the run completed.
+    floor_note : str, optional
+        Why ``t_floor`` is missing (:attr:`PhysicalLimit.note`).
 
     Returns
     -------
@@ -343,6 +481,17 @@ def metric_notes(
                 else "t_c = 0 (converged from the start)"
             )
             notes[name] = f"needs T_max and t_c > 0: {why}"
+        elif name == "t_floor":
+            notes[name] = floor_note or "not computed for this run"
+        elif name == "ratio_t_c_t_floor":
+            why = (
+                "t_floor is missing"
+                if metrics.get("t_floor") is None
+                else "t_c is missing (not converged)"
+                if metrics.get("t_c") is None
+                else "t_floor = 0 (the initial error is inside the tolerances already)"
+            )
+            notes[name] = f"needs t_c and t_floor > 0: {why}"
         elif name in ("u_effort", "chattering", "u_max"):
             applied = max(n - 1, 0) if completed else n
             notes[name] = f"needs at least {1 if name == 'u_max' else 2} applied steps; the run has {applied}"

@@ -12,6 +12,8 @@ METRIC_TITLES: dict[str, str] = {
     "rmse_ss_e_theta": "steady-state RMSE of e_θ",
     "max_overshoot_e_theta": "largest |e_θ|",
     "t_c": "convergence time t_c",
+    "t_floor": "physical limit t_floor",
+    "ratio_t_c_t_floor": "t_c / t_floor",
     "T_max": "fixed-time bound T_max",
     "ratio_T_max_t_c": "T_max / t_c",
     "u_max": "largest |u|",

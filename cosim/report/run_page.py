@@ -80,6 +80,20 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
             f"{escape(format_value(options.get('tolerance_e_d')))} m and |e_θ| ≤ {escape(format_value(options.get('tolerance_e_theta')))} rad "
             f"to the end; steady window: t ≥ {escape(format_value(options.get('steady_start')))} s.</p>"
         )
+    floor = summary.get("physical_limit") or {}
+    if floor.get("u_max") is not None:
+        rate = floor.get("rate_max")
+        rows.append(
+            '<p class="note">t_floor: the least time in which any input with |u| ≤ '
+            f"{escape(format_value(floor['u_max']))} N ({escape(floor.get('u_max_source') or '')})"
+            + (f" and |du/dt| ≤ {escape(format_value(rate))} N/s" if rate is not None else "")
+            + " brings the initial error inside the tolerances and keeps it there"
+            + (" for ever" if floor.get("held") else f" for at least {escape(format_value(floor.get('hold')))} s")
+            + f", on the design model (a linear programme at a step of {escape(format_value(floor.get('step')))} s). "
+            "It ignores "
+            + escape(floor.get("ignores") or "the reference, the disturbances and the nonlinearity")
+            + ": no controller does better on the plant.</p>"
+        )
     return "\n".join(rows)
 
 

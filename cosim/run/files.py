@@ -24,7 +24,17 @@ import numpy as np
 
 from cosim.errors import PlantTerminated
 from cosim.loop.observers import Recorder
-from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, METRIC_UNITS, compute_metrics, extract_T_max, metric_notes
+from cosim.metrics import (
+    INITIAL_ERROR_COLUMNS,
+    METRIC_COLUMNS,
+    METRIC_NAMES,
+    METRIC_UNITS,
+    PhysicalLimit,
+    compute_metrics,
+    extract_T_max,
+    metric_notes,
+    physical_limit,
+)
 from cosim.report.html import REPORT_FIGURE_RENDER
 from cosim.report.run_figures import render_run_figures, write_figures
 from cosim.report.run_page import write_run_report
@@ -159,22 +169,45 @@ def _summary(run: FinishedRun, report: dict | None) -> dict[str, Any]:
     metric_options = scenario.metrics
     summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
     rows: Any = result
+    floor = _physical_limit(run)
     if len(result):
         # each column gathered out of the rows once, for both functions below (a strided
         # gather of one column of a 60 001-row run costs about 1 ms)
         rows = {name: np.ascontiguousarray(result[name], dtype=float) for name in METRIC_COLUMNS}
         completed = status == "completed"
-        summary.update(compute_metrics(rows, options=metric_options, T_max=extract_T_max(report), completed=completed))
+        summary.update(
+            compute_metrics(
+                rows, options=metric_options, T_max=extract_T_max(report), completed=completed, t_floor=floor.t_floor
+            )
+        )
     else:
         summary.update({name: None for name in METRIC_NAMES})
     summary["metric_notes"] = metric_notes(
-        rows, summary, options=metric_options, report=report, completed=status == "completed"
+        rows, summary, options=metric_options, report=report, completed=status == "completed", floor_note=floor.note
     )
+    summary["physical_limit"] = floor.facts
     for obs in run.observers:
         summary.update(obs.summary() if hasattr(obs, "summary") else {})
     summary["units"] = {name: METRIC_UNITS[name] for name in METRIC_NAMES}
     summary["metric_options"] = dataclasses.asdict(metric_options)
     return summary
+
+
+def _physical_limit(run: FinishedRun) -> PhysicalLimit:
+    """``t_floor`` of the run: its design model, its first row's error, the scenario's bound."""
+    result, parts = run.result, run.parts
+    if not len(result) or parts.A is None or parts.B is None:
+        return PhysicalLimit(None, {}, note="the run recorded no row (it failed before its first step)")
+    actuator = run.scenario.hardware.actuator
+    return physical_limit(
+        parts.A,
+        parts.B,
+        [float(result[name][0]) for name in INITIAL_ERROR_COLUMNS],
+        h=run.scenario.simulation.step,
+        options=run.scenario.metrics,
+        u_max=actuator.u_max,
+        rate_max=actuator.rate_max,
+    )
 
 
 def _scenario_toml_header(scenario: Scenario) -> str:

@@ -67,7 +67,10 @@ Sections and keys (defaults in brackets)
     (:func:`controller.resolve_options`) and passed as written to
     :func:`controller.make_controller`.
 ``[metrics]``
-    ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0].
+    ``tolerance_e_d`` (m) [0.02], ``tolerance_e_theta`` (rad) [0.02], ``steady_start`` (s) [20.0];
+    the physical limit ``t_floor`` (:mod:`cosim.metrics`): ``floor_u_max`` (N, > 0)
+    [``[hardware.actuator].u_max``; without either, no ``t_floor``], ``floor_step`` (s, > 0,
+    rounded to a whole number of steps) [0.01], ``floor_hold`` (s, > 0) [2.0].
 ``[hardware]``
     ``[hardware.actuator]`` u_max, rate_max, computation_delay; ``[hardware.sensors]``
     noise_sd, resolution, delay_steps, seed: see :mod:`cosim.scenario.hardware_tables`.
@@ -463,7 +466,12 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
     controller = _controller(ck, top, base_dir)
 
     metric_defaults = MetricOptions()
-    me = ck.table(("metrics",), top.get("metrics", {}), ("tolerance_e_d", "tolerance_e_theta", "steady_start"))
+    me = ck.table(
+        ("metrics",),
+        top.get("metrics", {}),
+        ("tolerance_e_d", "tolerance_e_theta", "steady_start", "floor_u_max", "floor_step", "floor_hold"),
+    )
+    floor_u_max = me.get("floor_u_max")  # None (TOML has no null): the hardware's bound
     metrics = MetricOptions(
         tolerance_e_d=ck.number(
             ("metrics", "tolerance_e_d"), me.get("tolerance_e_d", metric_defaults.tolerance_e_d), gt=0
@@ -472,6 +480,9 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
             ("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0
         ),
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
+        floor_u_max=None if floor_u_max is None else ck.number(("metrics", "floor_u_max"), floor_u_max, gt=0),
+        floor_step=ck.number(("metrics", "floor_step"), me.get("floor_step", metric_defaults.floor_step), gt=0),
+        floor_hold=ck.number(("metrics", "floor_hold"), me.get("floor_hold", metric_defaults.floor_hold), gt=0),
     )
     hardware = validate_hardware(ck, top)
     ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))

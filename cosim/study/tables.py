@@ -136,6 +136,8 @@ def _short(name: str, value: Any) -> str:
 MARKDOWN_METRICS: tuple[tuple[str, str], ...] = (
     ("T_max", "T_max (s)"),
     ("t_c", "t_c (s)"),
+    ("t_floor", "t_floor (s)"),
+    ("ratio_t_c_t_floor", "t_c / t_floor"),
     ("ratio_T_max_t_c", "T_max / t_c"),
     ("rmse_e_theta", "RMSE e_θ (rad)"),
     ("rmse_ss_e_theta", "RMSE e_θ, steady (rad)"),

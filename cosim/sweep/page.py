@@ -269,6 +269,15 @@ def _robustness(sweep: SweepFolder) -> str:
         + "".join(f'<td class="num">{escape(_seconds(table[f"t_c_p{p}"]))}</td>' for p in (50, 90, 99))
         + "</tr></table>"
     ]
+    low, high = table.get("t_floor_min"), table.get("t_floor_max")
+    floor = _seconds(low) if low == high else f"{_seconds(low)} - {_seconds(high)}"
+    parts.append(
+        "<table><tr><th>t_floor (s)</th><th>t_c / t_floor p50</th><th>t_c / t_floor p90</th>"
+        "<th>t_c / t_floor p99</th></tr>"
+        f'<tr><td class="num">{escape(floor)}</td>'
+        + "".join(f'<td class="num">{escape(_seconds(table.get(f"t_c_over_t_floor_p{p}")))}</td>' for p in (50, 90, 99))
+        + "</tr></table>"
+    )
     metrics = ((sweep.document.get("identity") or {}).get("scenario") or {}).get("metrics") or {}
     swept = [k for k in spec.keys if k.startswith("metrics.")]
     parts.append(
@@ -276,7 +285,9 @@ def _robustness(sweep: SweepFolder) -> str:
         f"|e_d| ≤ {escape(format_value(metrics.get('tolerance_e_d')))} m and "
         f"|e_θ| ≤ {escape(format_value(metrics.get('tolerance_e_theta')))} rad to the end"
         + (f" (swept here: {escape(', '.join(swept))}, each sample's own)" if swept else "")
-        + ". The percentiles are over the converged samples (numpy's linear interpolation).</p>"
+        + ". The percentiles are over the converged samples (numpy's linear interpolation). t_floor: the "
+        "physical limit, the minimum time any input within the actuator's bound needs on the design model "
+        "(no reference, disturbance or nonlinearity: a lower bound).</p>"
     )
     worst = table["worst"]
     if worst is not None:

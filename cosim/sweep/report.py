@@ -5,7 +5,10 @@ Robustness table (``robustness.md``, ``robustness.json``)
     errors inside their tolerance band from ``t_c`` on), ``t_c`` at the 50th, 90th and
     99th percentiles over the converged samples (numpy's linear interpolation), and
     the worst case: the sample with the largest ``t_c`` (a sample that never
-    converged is worse than any that did), with its parameters.
+    converged is worse than any that did), with its parameters. Beside them the
+    physical limit: ``t_floor`` over the samples that have one (least and largest: one
+    value when the design model and the initial error are not swept) and ``t_c /
+    t_floor`` at the same three percentiles over the converged samples that have it.
 Figures (``figures/``)
     ``ecdf.png``: the ECDFs of ``t_c`` and the steady RMSEs; ``metric_vs_<key>.png``:
     each metric against each numeric swept parameter; ``failures.png``: the samples in
@@ -63,6 +66,12 @@ def robustness_table(frame: DataFrame, spec: SweepSpec) -> dict[str, Any]:
     converged = completed & np.isfinite(t_c)
     values = t_c[converged].to_numpy()
     percentiles = {f"t_c_p{p}": (float(np.percentile(values, p)) if len(values) else None) for p in (50, 90, 99)}
+    floors = _finite(frame["t_floor"]) if "t_floor" in frame else np.empty(0)
+    ratio = frame["ratio_t_c_t_floor"].astype(float) if "ratio_t_c_t_floor" in frame else None
+    ratios = _finite(ratio[converged]) if ratio is not None else np.empty(0)
+    percentiles.update(
+        {f"t_c_over_t_floor_p{p}": (float(np.percentile(ratios, p)) if len(ratios) else None) for p in (50, 90, 99)}
+    )
     worst_index = None
     never = frame.index[completed & ~np.isfinite(t_c)]
     if len(never):
@@ -84,6 +93,8 @@ def robustness_table(frame: DataFrame, spec: SweepSpec) -> dict[str, Any]:
         "failed": int((frame["status"] == "failed").sum()),
         "converged": int(converged.sum()),
         "share_converged": float(converged.sum()) / n if n else None,
+        "t_floor_min": float(floors.min()) if len(floors) else None,
+        "t_floor_max": float(floors.max()) if len(floors) else None,
         **percentiles,
         "worst": worst,
     }
@@ -99,15 +110,24 @@ def format_robustness(table: dict[str, Any]) -> str:
     def seconds(v: float | None) -> str:
         return "n/a" if v is None else f"{v:.3g} s"
 
+    def times(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:.3g}"
+
     row = (
         f"| {table['samples']} | {table['completed']} | {table['failed']} | "
         f"{table['converged']} ({100 * (table['share_converged'] or 0):.1f} %) | {seconds(table['t_c_p50'])} | "
         f"{seconds(table['t_c_p90'])} | {seconds(table['t_c_p99'])} |"
     )
+    low, high = table.get("t_floor_min"), table.get("t_floor_max")
+    floor = seconds(low) if low == high else f"{seconds(low)} - {seconds(high)}"
     lines = [
         "| samples | completed | failed | converged | t_c p50 | t_c p90 | t_c p99 |",
         "|---:|---:|---:|---:|---:|---:|---:|",
         row,
+        "",
+        "| t_floor | t_c / t_floor p50 | t_c / t_floor p90 | t_c / t_floor p99 |",
+        "|---:|---:|---:|---:|",
+        f"| {floor} | " + " | ".join(times(table.get(f"t_c_over_t_floor_p{p}")) for p in (50, 90, 99)) + " |",
     ]
     worst = table["worst"]
     if worst is not None:

@@ -154,6 +154,8 @@ def test_two_scenarios_with_one_name_are_refused(tmp_path):
 MARKDOWN_HEADER_KEYS = {
     "T_max (s)": "T_max",
     "t_c (s)": "t_c",
+    "t_floor (s)": "t_floor",
+    "t_c / t_floor": "ratio_t_c_t_floor",
     "T_max / t_c": "ratio_T_max_t_c",
     "RMSE e_θ (rad)": "rmse_e_theta",
     "RMSE e_θ, steady (rad)": "rmse_ss_e_theta",
@@ -300,7 +302,10 @@ def test_short_study_writes_every_file_one_row_per_method_and_scenario_no_empty_
     assert {r["T_max"] for r in rows if r["method"] in ("lqr", "smc", "state-feedback-lmi-H")} == {"n/a"}
     markdown = (cmp / "comparison.md").read_text(encoding="utf-8")
     assert (
-        markdown.count("| paper, proposed (Table 2: scenario 1, as printed) | reported | ~106.1 | ~40 | ~2.65 | 5e-3 |")
+        markdown.count(
+            "| paper, proposed (Table 2: scenario 1, as printed) | reported | ~106.1 | ~40 | not reported "
+            "| not reported | ~2.65 | 5e-3 |"
+        )
         == 2
     )
     for method in METHOD_IDS:

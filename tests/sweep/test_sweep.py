@@ -16,7 +16,7 @@ import pytest
 from cosim.cli.parser import main
 from cosim.errors import ScenarioError
 from cosim.sweep import build_spec, make_samples, parse_distribution
-from cosim.sweep.report import robustness_table, sobol_indices
+from cosim.sweep.report import format_robustness, robustness_table, sobol_indices
 from cosim.sweep.sampling import design_points
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -136,6 +136,32 @@ def test_robustness_table_counts_and_percentiles():
     assert (table["converged"], table["failed"], table["share_converged"]) == (3, 1, 0.6)
     assert table["t_c_p50"] == 2.0 and math.isclose(table["t_c_p90"], 2.8)
     assert table["worst"]["index"] == 4 and table["worst"]["t_c"] is None  # completed, never converged
+
+
+def test_robustness_table_gives_t_floor_and_t_c_over_t_floor():
+    """Converged samples 0, 1, 2 have t_c / t_floor = 1.25, 3.75, 2.5 (t_floor 0.8 s): p50 = 2.5,
+    p90 = 2.5 + 0.8 (3.75 - 2.5) = 3.5 (linear interpolation); sample 3 failed, 4 never converged."""
+    spec = spec_of(["p.x=uniform(0, 1)"], samples=5)
+    t_c = [1.0, 3.0, 2.0, np.nan, np.nan]
+    frame = pd.DataFrame(
+        {
+            "index": range(5),
+            "key": list("abcde"),
+            "p.x": [0.1, 0.2, 0.3, 0.4, 0.5],
+            "status": ["completed", "completed", "completed", "failed", "completed"],
+            "t_c": t_c,
+            "t_floor": [0.8, 0.8, 0.8, np.nan, 0.8],
+            "ratio_t_c_t_floor": [v / 0.8 for v in t_c],
+        }
+    )
+    table = robustness_table(frame, spec)
+    assert table["t_floor_min"] == table["t_floor_max"] == 0.8
+    assert math.isclose(table["t_c_over_t_floor_p50"], 2.5) and math.isclose(table["t_c_over_t_floor_p90"], 3.5)
+    text = format_robustness(table)
+    assert "| 0.8 s | 2.5 | 3.5 |" in text
+    without = robustness_table(frame.drop(columns=["t_floor", "ratio_t_c_t_floor"]), spec)
+    assert without["t_floor_min"] is None and without["t_c_over_t_floor_p99"] is None
+    assert "| n/a | n/a | n/a | n/a |" in format_robustness(without)
 
 
 # ------------------------------------------------------------------ bad input: exit 2, nothing run
