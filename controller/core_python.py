@@ -87,6 +87,8 @@ class ProposedState:
         Estimate of the lumped-uncertainty bound (eq. 47, variant); N.
     lambda_min_P_max : float
         Largest ``lambda_min(P)`` seen since the reset (for Theorem 1's T_max); |B|^2.s.
+    e_in : numpy.ndarray, shape (4,)
+        The error the law saw at the last step, after the error filters (``e(0)`` at the reset).
     """
 
     e_f: FloatArray
@@ -99,6 +101,7 @@ class ProposedState:
     E_e0: float
     eps_r_hat: float
     lambda_min_P_max: float
+    e_in: FloatArray
 
 
 class ProposedPython:
@@ -124,6 +127,8 @@ class ProposedPython:
         self.k_r = math.exp(-est.rho * p.h)  # exact step of M' = -rho M + F, F held (eq. 25-26) ...
         self.g_r = -math.expm1(-est.rho * p.h) / est.rho  # ... M_(k+1) = k_r M_k + g_r F_k, g_r = (1 - k_r)/rho
         self.dead_zone = p.eps / (p.zeta - 1.0)  # the variant adapts only where |Phi s| > eps / (zeta - 1)
+        # the error filters: exact step of tau_e y' + y = e with e held; 0 passes e as measured
+        self.k_e = np.array([math.exp(-p.h / tau) if tau > 0 else 0.0 for tau in p.error_filter])
         self._signals = _Signals(signal_names)
         self.sig = self._signals.sig
         self.state = self._initial_state(np.zeros(4))
@@ -141,6 +146,7 @@ class ProposedPython:
             E_e0=_scalar(p.E @ e0),  # s(0) = 0: no reaching phase (eq. 33)
             eps_r_hat=p.eps_r_hat0,  # eps_r_hat(0) (Corollary 1)
             lambda_min_P_max=0.0,
+            e_in=e0.copy(),  # the error filters start at e(0): no start transient
         )
 
     def reset(self, e0: FloatArray, t0: float = 0.0) -> None:
@@ -151,10 +157,14 @@ class ProposedPython:
     def step(self, e: FloatArray, r: float = 0.0) -> float:
         """Return u_k (N) for the error ``e`` (4,) at t_k and advance the states to t_(k+1).
 
-        ``r`` is not used: the law has no feed-forward (controller.md, "Signals").
+        ``r`` is not used: the law has no feed-forward (controller.md, "Signals"). With the
+        error filters on, ``e`` is first replaced by the filtered error (the law reads it for e).
         """
         p = self.params
         x = self.state
+        # the error the law sees: y_k = y_(k-1) + (1 - k_e)(e_k - y_(k-1)), or e_k where k_e = 0
+        e = np.where(self.k_e == 0.0, e, x.e_in + (1.0 - self.k_e) * (e - x.e_in))
+        x.e_in = e
         est = p.estimator
         A, B, H, E = p.A, p.B, p.H, p.E  # design model (1/s), input column, gain, surface row
         Phi = self.Phi

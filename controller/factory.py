@@ -110,6 +110,17 @@ def _vector(n: int, *, positive: bool = False, allow_scalar: bool = False) -> Ca
     return parse
 
 
+def _time_constants(value: Any) -> np.ndarray:
+    expected = "one time constant >= 0 (s) or a list of 4, for [e_d, e_theta, e_d_dot, e_theta_dot]"
+    try:
+        array = _vector(4, allow_scalar=True)(value)
+    except _Invalid:
+        raise _Invalid(expected) from None
+    if np.any(array < 0):
+        raise _Invalid(expected)
+    return array
+
+
 def _choice_or_vector(choices: tuple[str, ...], n: int) -> Callable[[Any], Any]:
     vector = _vector(n)
     expected = " | ".join(repr(c) for c in choices) + f" | a list of {n} finite numbers"
@@ -250,6 +261,12 @@ _COMMON_PROPOSED: dict[str, OptionSpec] = {
     "centres": OptionSpec("paper", "RBF centres: 'paper' or 4 lists of 4 numbers", _centres),
     **_SIGN_OPTIONS,
     "estimator": OptionSpec(True, "false: no estimator (u_d = 0, the ablation 'without u_d')", _flag),
+    "error_filter": OptionSpec(
+        0.0,
+        "time constants (s) of first-order low-pass filters on the error the law sees, one number or 4 for "
+        "[e_d, e_theta, e_d_dot, e_theta_dot]; 0: none (e.g. [0, 0, 0.01, 0.01] against velocity noise)",
+        _time_constants,
+    ),
     "fixed_time_terms": OptionSpec(
         True, "false: drop the a3 and a4 terms of u_s (ablation 'without the fixed-time terms')", _flag
     ),
@@ -536,6 +553,7 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
             adaptive_bound=variant,
             theta_L=opts["theta_L"],
             u_max=opts["u_max"],
+            error_filter=opts["error_filter"],
             **own,
         )
         return ProposedController(proposed_params, design_facts=H_facts)

@@ -222,6 +222,12 @@ class ProposedParams:
         the integral of the sliding surface (33) is protected against windup by
         integrating the applied, saturated force (see
         :class:`controller.proposed.ProposedController`). None (default): no limit.
+    error_filter : numpy.ndarray, shape (4,)
+        Time constants (s, >= 0) of first-order low-pass filters on the error the law
+        sees, per component ``[e_d, e_theta, e_d_dot, e_theta_dot]``; 0 (default) passes
+        the component as measured. On hardware with noisy velocity estimates, filtering
+        the velocity errors keeps the sensor noise out of u (the chattering) at the cost
+        of a lag of about tau.
     """
 
     A: Any
@@ -245,6 +251,7 @@ class ProposedParams:
     eps_r_hat0: float = 0.0
     theta_L: float = 0.5
     u_max: float | None = None
+    error_filter: Any = field(default_factory=lambda: np.zeros(4))
 
     def __post_init__(self) -> None:
         owner = "ProposedParams"
@@ -290,6 +297,12 @@ class ProposedParams:
         object.__setattr__(self, "theta_L", float(theta_L))
         if self.u_max is not None:
             object.__setattr__(self, "u_max", _positive(owner, "u_max", self.u_max))
+        error_filter = _frozen_array(owner, "error_filter", self.error_filter, (4,))
+        if np.any(error_filter < 0):
+            raise ControllerConfigError(
+                f"{owner}.error_filter must be 4 time constants >= 0 (s), got {error_filter.tolist()}"
+            )
+        object.__setattr__(self, "error_filter", error_filter)
 
     @property
     def Phi(self) -> float:

@@ -48,6 +48,13 @@ extra term is exactly 0 (eq. 33 unchanged). The filter ``u_f`` (21) takes the
 applied ``u_k`` too (the regression of eq. 22-24 must see what reached the plant).
 ``u_n``, ``u_d``, ``u_s`` are recorded as commanded.
 
+Error filters (option ``error_filter``)
+---------------------------------------
+With time constants ``tau_e`` set, the law sees the filtered error
+``y_k = y_(k-1) + (1 - k_e)(e_k - y_(k-1))``, ``k_e = exp(-h / tau_e)``, ``y_(-1) = e(0)``,
+per component in place of e_k (everything above then reads y for e); a component with
+``tau_e = 0`` is passed as measured (the default for all four).
+
 Options for the comparison study: ``estimator.enabled = False`` (no ``u_d``),
 ``fixed_time_terms = False`` (no a3, a4 terms), ``estimator_fixed_time_terms = False``
 (no ``mu ||Gamma|| Gamma``, ``mu0 sg(Gamma)``), and the sign function of Remark 5.
@@ -174,7 +181,8 @@ def pack_proposed(p: ProposedParams) -> FloatArray:
 
     Derived constants are formed here once: ``1/(2 sigma_i^2)``, ``E (A + B H)``,
     ``Phi = E B``, ``k_f = exp(-h/tau)``, ``k_r = exp(-rho h)``, ``g_r = (1 - k_r)/rho``,
-    ``||B||^2`` and the dead zone ``eps / (zeta - 1)``; switched-off terms get a zero gain.
+    ``||B||^2``, the dead zone ``eps / (zeta - 1)`` and the error filters'
+    ``exp(-h/tau_e)``; switched-off terms get a zero gain.
     """
     par = np.zeros(CL.PROPOSED_PAR_SIZE)
     par[CL.PROPOSED_P_A : CL.PROPOSED_P_A + 16] = p.A.reshape(16)
@@ -213,6 +221,8 @@ def pack_proposed(p: ProposedParams) -> FloatArray:
     par[CL.PROPOSED_P_DEADZONE] = p.eps / (p.zeta - 1.0)
     par[CL.PROPOSED_P_UMAX] = math.inf if p.u_max is None else p.u_max
     par[CL.PROPOSED_P_EPS_R0] = p.eps_r_hat0
+    # the error filters' exp(-h / tau_e); 0 (no filter) where tau_e = 0
+    par[CL.PROPOSED_P_KE : CL.PROPOSED_P_KE + 4] = [math.exp(-p.h / tau) if tau > 0 else 0.0 for tau in p.error_filter]
     par.flags.writeable = False
     return par
 
@@ -337,6 +347,7 @@ class ProposedController:
             "adaptive_bound": p.adaptive_bound,
             "lambda_min_P_max": self.lambda_min_P_max,
             "u_max": p.u_max,
+            "error_filter": p.error_filter.tolist(),
             **self._design_facts,
         }
         if p.adaptive_bound:

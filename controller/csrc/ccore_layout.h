@@ -58,7 +58,8 @@
     X(CC_PROPOSED_P_DEADZONE, 78)  /* eps / (zeta - 1) of eq. (47)-(48) */                 \
     X(CC_PROPOSED_P_UMAX, 79)      /* output saturation u_max (N); inf: none */            \
     X(CC_PROPOSED_P_EPS_R0, 80)    /* eps_r_hat(0) of the variant (reset) */               \
-    X(CC_PROPOSED_PAR_SIZE, 81)                                                            \
+    X(CC_PROPOSED_P_KE, 81)        /* exp(-h / tau_e,i) of the error filters, 4; 0: none */ \
+    X(CC_PROPOSED_PAR_SIZE, 85)                                                            \
     X(CC_PROPOSED_S_EF, 0)         /* e_f, 4 */                                            \
     X(CC_PROPOSED_S_UF, 4)         /* u_f */                                               \
     X(CC_PROPOSED_S_PHIF, 5)       /* phi_f, 4 */                                          \
@@ -69,7 +70,8 @@
     X(CC_PROPOSED_S_EE0, 34)       /* E e(0) */                                            \
     X(CC_PROPOSED_S_EPS_R, 35)     /* eps_r_hat (variant) */                               \
     X(CC_PROPOSED_S_LMIN_MAX, 36)  /* largest lambda_min(P) seen since reset */            \
-    X(CC_PROPOSED_STATE_SIZE, 37)                                                          \
+    X(CC_PROPOSED_S_EIN, 37)       /* the filtered error the law sees, 4 */                \
+    X(CC_PROPOSED_STATE_SIZE, 41)                                                          \
     X(CC_PROPOSED_G_S, 0)          /* s */                                                 \
     X(CC_PROPOSED_G_XI, 1)         /* xi_hat */                                            \
     X(CC_PROPOSED_G_W, 2)          /* w_hat_1..4 at 2..5 */                                \

@@ -19,6 +19,11 @@
  * Variant: a2 -> eps_r_hat zeta, last term -a4 Phi sg(s) (46); while |Phi s| > eps /
  * (zeta - 1): eps_r_hat' = eta |Phi s| (47), w_hat' = Lambda Phi phi s (48); else 0.
  *
+ * Error filters (option error_filter, off by default): the law sees, in place of the
+ * measured error e_k, y_k = y_(k-1) + (1 - k_e)(e_k - y_(k-1)) per component, y_(-1) =
+ * e(0), k_e = exp(-h / tau_e): a first-order low-pass of time constant tau_e (exact for
+ * an input held over the step), e.g. on the noisy velocity errors; k_e = 0 passes e_k.
+ *
  * Discretisation at the step h: u_k and the signals use e_k and the states at t_k;
  * then the filters and the -rho decay of P, Q advance exactly with their inputs held
  * (k_f = exp(-h/tau), k_r = exp(-rho h), g_r = (1 - k_r)/rho), the adaptive laws by one
@@ -32,8 +37,8 @@
 
 #include "ccore_internal.h"
 
-CC_CHECK(proposed_par, CC_PROPOSED_P_EPS_R0 < CC_PROPOSED_PAR_SIZE);
-CC_CHECK(proposed_state, CC_PROPOSED_S_LMIN_MAX < CC_PROPOSED_STATE_SIZE);
+CC_CHECK(proposed_par, CC_PROPOSED_P_KE + 4 <= CC_PROPOSED_PAR_SIZE);
+CC_CHECK(proposed_state, CC_PROPOSED_S_EIN + 4 <= CC_PROPOSED_STATE_SIZE);
 CC_CHECK(proposed_sig, CC_PROPOSED_G_EPS_R < CC_PROPOSED_SIG_SIZE && CC_PROPOSED_G_W + 4 <= CC_PROPOSED_G_UN);
 
 /* phi_i(e) = exp(-||e - c_i||^2 / (2 sigma_i^2)), i = 1..4 (eq. 17, 52) */
@@ -60,6 +65,9 @@ void cc_proposed_reset(const double *par, double *state, const double *e0, doubl
         ee0 += par[CC_PROPOSED_P_E + j] * e0[j];
     }
     state[CC_PROPOSED_S_EE0] = ee0; /* s(0) = 0: no reaching phase (eq. 33) */
+    for (int j = 0; j < 4; ++j) {
+        state[CC_PROPOSED_S_EIN + j] = e0[j]; /* the error filters start at e(0): no start transient */
+    }
     state[CC_PROPOSED_S_EPS_R] = par[CC_PROPOSED_P_EPS_R0];
     const int n_sig = par[CC_PROPOSED_P_VARIANT] != 0.0 ? CC_PROPOSED_G_EPS_R + 1 : CC_PROPOSED_G_EPS_R;
     for (int i = 0; i < n_sig; ++i) {
@@ -67,9 +75,21 @@ void cc_proposed_reset(const double *par, double *state, const double *e0, doubl
     }
 }
 
-double cc_proposed_step(const double *par, double *state, const double *e, double r, double *sig)
+double cc_proposed_step(const double *par, double *state, const double *e_measured, double r, double *sig)
 {
     (void)r;
+    /* the error the law sees: each component through its filter, or as measured (k_e = 0) */
+    double e[4];
+    for (int j = 0; j < 4; ++j) {
+        const double ke = par[CC_PROPOSED_P_KE + j];
+        if (ke == 0.0) {
+            e[j] = e_measured[j];
+        } else {
+            const double previous = state[CC_PROPOSED_S_EIN + j];
+            e[j] = previous + (1.0 - ke) * (e_measured[j] - previous);
+        }
+        state[CC_PROPOSED_S_EIN + j] = e[j];
+    }
     double phi[4];
     rbf_eval(par, e, phi);
 

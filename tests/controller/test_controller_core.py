@@ -188,8 +188,9 @@ SHAPES = _shapes()
         {},
         {"adaptive_bound": True, "sign": SignFunction("sat", eps=0.05), "eps": 0.02, "u_max": 5.0},
         {"sign": SignFunction("sign"), "u_max": 3.0},
+        {"error_filter": [0.0, 0.003, 0.01, 0.02], "u_max": 5.0},
     ],
-    ids=["paper-smooth", "adaptive-sat-saturated", "paper-sign-saturated"],
+    ids=["paper-smooth", "adaptive-sat-saturated", "paper-sign-saturated", "paper-error-filter-saturated"],
 )
 def test_proposed_open_loop_sequences_agree(plant, shape, case):
     both(proposed(plant, **case), lambda ctrl: open_loop(ctrl, SHAPES[shape]))
@@ -215,6 +216,25 @@ def test_linear_open_loop_sequences_agree(plant, shape):
     np.testing.assert_allclose(c.u, SHAPES[shape] @ H_PAPER, rtol=0, atol=1e-15 * scale)
 
 
+def test_the_error_filter_is_a_first_order_lowpass_from_e0(plant):
+    """With the estimator and the robust gains off, u_k = H y_k. For a constant error e
+    after the reset at e0, y_k = y_(k-1) + (1 - k_e)(e - y_(k-1)) with y_(-1) = e0 gives
+    y_k - e = k_e^(k+1) (e0 - e), k_e = exp(-h / tau_e) per component (k_e = 0: y_k = e)."""
+    taus = np.array([0.0, 0.002, 0.005, 0.02])
+    k_e = np.array([0.0, *np.exp(-H_STEP / taus[1:])])
+    e0, e = np.array([0.1, -0.2, 0.3, 0.4]), np.array([0.01, 0.02, -0.03, 0.05])
+    quiet = {"a1": 0.0, "a2": 0.0, "a3": 0.0, "a4": 0.0, "estimator": EstimatorParams(enabled=False)}
+    for core in ("c", "python"):
+        ctrl = proposed(plant, error_filter=taus, **quiet)(core)
+        ctrl.reset(e0, T0)
+        u = [ctrl.step(T0 + k * H_STEP, e.copy(), 0.0) for k in range(60)]
+        expected = [float(H_PAPER @ (e + k_e ** (k + 1) * (e0 - e))) for k in range(60)]
+        np.testing.assert_allclose(u, expected, rtol=1e-12, atol=1e-15)
+    assert ctrl.report()["error_filter"] == taus.tolist()
+    with pytest.raises(ControllerConfigError, match="error_filter must be 4 time constants >= 0"):
+        proposed(plant, error_filter=[0.0, -0.01, 0.0, 0.0])("c")
+
+
 # ------------------------------------------------------------------------- closed loops
 
 CLOSED_LOOP_CASES: dict[str, dict[str, Any]] = {
@@ -229,6 +249,7 @@ CLOSED_LOOP_CASES: dict[str, dict[str, Any]] = {
     "paper-saturated": {"u_max": 2.0},
     "adaptive-saturated": {"adaptive_bound": True, "eps": 0.02, "eta": 2.0, "u_max": 2.0},
     "paper-saturated-no-estimator": {"u_max": 2.0, "estimator": EstimatorParams(enabled=False)},
+    "paper-error-filter": {"error_filter": [0.0, 0.0, 0.01, 0.01]},
     "paper-no-fixed-time-terms": {
         "fixed_time_terms": False,
         "estimator_fixed_time_terms": False,
@@ -447,6 +468,13 @@ MUTANTS = {
         "double acc = Phi * (u - u_command);",
         "double acc = 0.0 * (u - u_command);",
     ),
+    # the error filters start from 0 instead of e(0): a start transient (only with a filter on)
+    "error-filter-starts-at-zero": (
+        "ccore_proposed.c",
+        "state[CC_PROPOSED_S_EIN + j] = e0[j];",
+        "state[CC_PROPOSED_S_EIN + j] = 0.0 * e0[j];",
+        {"error_filter": [0.0, 0.0, 0.0, 0.02]},
+    ),
 }
 
 
@@ -470,12 +498,12 @@ class _Stepper:
 def test_a_wrong_c_core_is_caught(plant, zoh, z_ref, tmp_path, mutant):
     source = tmp_path / "csrc"
     shutil.copytree(native_build.SOURCE_DIR, source)
-    file, old, new = MUTANTS[mutant]
+    file, old, new, *extra = MUTANTS[mutant]
     text = (source / file).read_text()
     assert text.count(old) == 1
     (source / file).write_text(text.replace(old, new))
     library = native.open_library(native_build.build(source_dir=source, build_root=tmp_path / "builds"))
-    make = proposed(plant, u_max=2.0, sign=SignFunction("smooth"))
+    make = proposed(plant, u_max=2.0, sign=SignFunction("smooth"), **(extra[0] if extra else {}))
     reference = make("python")
     params = reference.params
     wrong = _Stepper(

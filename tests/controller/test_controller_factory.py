@@ -106,6 +106,8 @@ def test_lmi_option_and_its_errors(plant):
         ("proposed", {"b": -10}, ["b = -10", "> 0"]),
         ("proposed", {"sign": "signum"}, ["sign = 'signum'", "'smooth', 'sign', 'sat', 'tanh'"]),
         ("proposed", {"estimator": 1}, ["estimator = 1", "true or false"]),
+        ("proposed", {"error_filter": -0.01}, ["error_filter = -0.01", "time constant >= 0 (s) or a list of 4"]),
+        ("proposed", {"error_filter": [0.0, 0.01]}, ["error_filter = [0.0, 0.01]", "[e_d, e_theta, e_d_dot"]),
         ("proposed", {"H": [1.0, 2.0, 3.0, 4.0]}, ["H = [1.0, 2.0, 3.0, 4.0]", "does not stabilise", "poles"]),
         ("proposed", {"H": [1.0, 2.0]}, ["H = [1.0, 2.0]", "'paper' | 'lmi' | 'lmi-saturation' | 'lqr' | a list of 4"]),
         ("proposed", {"E": [-1.2, -0.7, -22.7, -1.0]}, ["E = [-1.2", "E B must be > 0"]),

@@ -50,7 +50,7 @@ def test_the_generated_layout_module_is_up_to_date():
     entries = native_build.layout_entries((SOURCE_DIR / LAYOUT_HEADER).read_text(encoding="utf-8"))
     assert native_build.render_layout_module(entries) == native_build.LAYOUT_MODULE.read_text(encoding="utf-8")
     assert native.python_layout() == {e.name: e.value for e in entries}
-    assert len(entries) > 80 and CL.PROPOSED_P_A == 0 and CL.PROPOSED_PAR_SIZE == 81
+    assert len(entries) > 80 and CL.PROPOSED_P_A == 0 and CL.PROPOSED_PAR_SIZE == 85
 
 
 def test_a_changed_header_is_caught_by_the_generated_module_check(tmp_path):
