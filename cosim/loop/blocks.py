@@ -283,6 +283,13 @@ class Disturbance:
     ``[F_dist, tau_dist] = -M0 delta_D`` (N, N.m), ``M0`` the nominal mass matrix.
     ``kind="none"`` gives zero.
 
+    Beside it, an unmodelled Coulomb friction on the cart (off by default): the cart
+    force ``F_dist`` gets ``-friction tanh(d_dot / friction_velocity)`` more, with d_dot
+    the cart's velocity at t_k, held over the step like every input. The tanh is the
+    usual regularisation of the sign (below ``friction_velocity`` the force is
+    proportional to the speed, so a cart at rest feels none); no stiction is modelled.
+    No design model knows it: the controller meets it as a matched disturbance.
+
     Parameters
     ----------
     kind : {"none", "paper", "paper-random"}
@@ -296,6 +303,10 @@ class Disturbance:
         Gain on rand for ``paper-random``; the paper's 0.8.
     seed : int
         Seed of the random generator for ``paper-random``.
+    friction : float
+        Coulomb friction force on the cart (N, >= 0); 0: none.
+    friction_velocity : float
+        Velocity scale of the friction's tanh (m/s, > 0).
 
     The values are taken as given (a scenario's are validated by
     :mod:`cosim.scenario.loader`; build it from a :class:`~cosim.scenario.Scenario`
@@ -308,6 +319,13 @@ class Disturbance:
     coefficients: tuple[float, ...] = PAPER_DISTURBANCE_COEFFICIENTS
     random_gain: float = PAPER_RANDOM_GAIN
     seed: int = 0
+    friction: float = 0.0
+    friction_velocity: float = 1e-3
+
+    @property
+    def active(self) -> bool:
+        """Whether it gives any force: the paper's delta_D or the friction."""
+        return self.kind != "none" or self.friction != 0.0
 
     def generator(self) -> DisturbanceGenerator:
         """Return a fresh per-run evaluator (its own random stream)."""
@@ -321,8 +339,11 @@ class DisturbanceGenerator:
 
     def __init__(self, spec: Disturbance) -> None:
         self.spec = spec
-        self.active = spec.kind != "none"
+        self.paper = spec.kind != "none"
+        self.active = spec.active
         self.random = spec.kind == "paper-random"
+        self._friction = spec.friction
+        self._friction_velocity = spec.friction_velocity
         (self._m11, self._m12), (self._m21, self._m22) = spec.mass_matrix
         self._a1, self._a2 = spec.amplitudes
         self._c1, self._c2 = spec.coefficients
@@ -364,10 +385,11 @@ class DisturbanceGenerator:
         """``[active, random, m11, m12, m21, m22, a1, a2, c1, c2, gain]`` for compiled loops:
         ``F = -(m11 dd1 + m12 dd2)``, ``tau = -(m21 dd1 + m22 dd2)`` with
         ``dd1 = (s a1) sin(c1 d t)``, ``dd2 = (s a2) cos(c2 theta t)``, ``s = gain rand_k``
-        (paper-random) or 1, all zero when inactive (see :meth:`__call__`)."""
+        (paper-random) or 1, all zero when inactive (see :meth:`__call__`). The friction has
+        no compiled form: :func:`cosim.loop.compiled.compiled_form` declines a run with it."""
         return np.array(
             [
-                float(self.active),
+                float(self.paper),
                 float(self.random),
                 self._m11,
                 self._m12,
@@ -381,17 +403,21 @@ class DisturbanceGenerator:
             ]
         )
 
-    def __call__(self, t: float, d: float, theta: float) -> tuple[float, float]:
-        """Return ``(F_dist, tau_dist)`` (N, N.m) at time t (s) for the state d (m), theta (rad)."""
+    def __call__(self, t: float, d: float, theta: float, d_dot: float = 0.0) -> tuple[float, float]:
+        """Return ``(F_dist, tau_dist)`` (N, N.m) at time t (s) for the state d (m), theta (rad)
+        and the cart's velocity d_dot (m/s, for the friction)."""
         if not self.active:
             return 0.0, 0.0
-        scale = self._gain * self._next_rand() if self.random else 1.0
-        dd1 = scale * self._a1 * math.sin(self._c1 * d * t)
-        dd2 = scale * self._a2 * math.cos(self._c2 * theta * t)
-        return (
-            -(self._m11 * dd1 + self._m12 * dd2),
-            -(self._m21 * dd1 + self._m22 * dd2),
-        )
+        force = torque = 0.0
+        if self.paper:
+            scale = self._gain * self._next_rand() if self.random else 1.0
+            dd1 = scale * self._a1 * math.sin(self._c1 * d * t)
+            dd2 = scale * self._a2 * math.cos(self._c2 * theta * t)
+            force = -(self._m11 * dd1 + self._m12 * dd2)
+            torque = -(self._m21 * dd1 + self._m22 * dd2)
+        if self._friction:
+            force -= self._friction * math.tanh(d_dot / self._friction_velocity)
+        return force, torque
 
 
 # --------------------------------------------------------------------------- actuator fault

@@ -148,6 +148,8 @@ def compiled_form(master: Master, observers: Sequence[Observer]) -> CompiledLoop
     plant, controller = master.plant, master.controller
     if not all(callable(getattr(obs, "on_rows", None)) for obs in observers):
         return None
+    if master.disturbance.friction:  # the kernel computes the paper's delta_D only
+        return None
     native_step = getattr(controller, "native_step", None)
     native_interface = getattr(plant, "native_step_interface", None)
     if not callable(native_step) or not callable(native_interface):

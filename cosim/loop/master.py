@@ -8,7 +8,7 @@ any number of steps). At each k = 0 .. n_steps - 1 (shared/spec/scenarios.md)::
     e_k      = z_k - z_r(t_k)
     u_k      = controller.step(t_k, e_k, r(t_k))
     xi_a     = fault(t_k, e_k, u_k);  u_tilde = u_k + xi_a
-    F, tau   = disturbance(t_k, d_k, theta_k)      # = -M0 delta_D(t_k, z_k)
+    F, tau   = disturbance(t_k, d_k, theta_k, d_dot_k)   # = -M0 delta_D(t_k, z_k), + cart friction
     plant.set_inputs(u_tilde, F, tau)              # held over [t_k, t_k + h)
     observers.on_step(k, row)                      # outputs at t_k, inputs applied from t_k
     plant.do_step(t_k, h)
@@ -174,6 +174,11 @@ class Master:
                     f"the disturbance {self.disturbance.kind!r} is enabled but the plant has no "
                     f"input(s) {missing}: map them or set the disturbance type to 'none'"
                 )
+        if self.disturbance.friction and "F_dist" not in inputs:
+            raise MappingError(
+                "the cart friction is enabled but the plant has no input 'F_dist': map it or set "
+                "the disturbance's friction to 0"
+            )
         self._input_order = tuple(MASTER_INPUTS.index(n) for n in inputs)
         outputs = tuple(plant.output_names)
         missing = [n for n in MASTER_OUTPUTS if n not in outputs]
@@ -346,7 +351,7 @@ class Master:
                 measured = y_meas if k == 0 or not sensors_on else chain.measure(y)
                 step = _HardwareStep(k=k, t=t, r=r, y_meas=measured, zl=zl, el=el)
                 u, xi, u_tilde, hw_part = _through_hardware(chain, controller, step, fault, sensors_on, actuator_on)
-            f_dist, tau_dist = disturbance(t, yl[0], yl[1])
+            f_dist, tau_dist = disturbance(t, yl[0], yl[1], yl[2])
             if not isfinite(u_tilde + f_dist + tau_dist):
                 raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
             row = [t, *yl, *zl, *el, r, u, xi, u_tilde, f_dist, tau_dist, *read_signals(k, t)]

@@ -57,7 +57,10 @@ Sections and keys (defaults in brackets)
     ``type`` ("none" | "paper" | "paper-random") ["none"], ``amplitudes`` [0.45, 0.15],
     ``coefficients`` [0.6, 0.8], ``random_gain`` [0.8], ``seed`` (int >= 0) [0],
     ``mass_matrix`` (2x2) [M0 from [design.parameters]; required when the design
-    source is not "parameters" and no [design.parameters] table is given].
+    source is not "parameters" and no [design.parameters] table is given];
+    ``friction`` (N, >= 0) [0.0] and ``friction_velocity`` (m/s, > 0) [1e-3]: an
+    unmodelled Coulomb friction on the cart, ``-friction tanh(d_dot / friction_velocity)``
+    added to F_dist (:class:`cosim.loop.blocks.Disturbance`).
 ``[actuator_fault]``
     ``effectiveness`` [1.0], ``bias`` (N) [0.0], ``error_gains`` (4) [zeros],
     ``sinusoids``: array of tables like the reference terms [none].
@@ -330,7 +333,7 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
     di = ck.table(
         ("disturbance",),
         top.get("disturbance", {}),
-        ("type", "amplitudes", "coefficients", "random_gain", "seed", "mass_matrix"),
+        ("type", "amplitudes", "coefficients", "random_gain", "seed", "mass_matrix", "friction", "friction_velocity"),
     )
     kind = ck.string(("disturbance", "type"), di.get("type", defaults.type), choices=("none", "paper", "paper-random"))
     if di.get("mass_matrix") is not None:
@@ -355,6 +358,10 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
         random_gain=ck.number(("disturbance", "random_gain"), di.get("random_gain", defaults.random_gain)),
         seed=int(ck.number(("disturbance", "seed"), di.get("seed", defaults.seed), integer=True, ge=0)),
         mass_matrix=tuple(tuple(row) for row in mass_matrix) if mass_matrix is not None else None,
+        friction=ck.number(("disturbance", "friction"), di.get("friction", defaults.friction), ge=0),
+        friction_velocity=ck.number(
+            ("disturbance", "friction_velocity"), di.get("friction_velocity", defaults.friction_velocity), gt=0
+        ),
     )
 
 

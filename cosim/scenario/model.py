@@ -207,7 +207,9 @@ class DisturbanceSettings:
     """``[disturbance]``: the paper's delta_D (eq. 14), see :class:`cosim.loop.blocks.Disturbance`.
 
     ``mass_matrix`` (M0, 2x2) is None only when it is not needed (type "none" and no
-    physical parameters to derive it from).
+    physical parameters to derive it from). ``friction`` (N) and ``friction_velocity``
+    (m/s): the cart's unmodelled Coulomb friction, ``-friction tanh(d_dot /
+    friction_velocity)`` added to F_dist (0: none), whatever the type.
     """
 
     type: str = "none"
@@ -216,6 +218,8 @@ class DisturbanceSettings:
     random_gain: float = PAPER_RANDOM_GAIN
     seed: int = 0
     mass_matrix: tuple[tuple[float, ...], ...] | None = None
+    friction: float = 0.0
+    friction_velocity: float = 1e-3
 
 
 @dataclass(frozen=True)

@@ -129,6 +129,22 @@ def test_disturbance_paper_hand_formula():
         assert tau == pytest.approx(-(0.812 * dd1 + 0.3024 * dd2), rel=1e-14, abs=1e-15)
 
 
+def test_cart_friction_is_coulomb_smoothed_by_tanh_and_adds_to_the_paper_force():
+    """F_dist = -F_c tanh(d_dot / v_s): at d_dot = v_s, -F_c tanh(1) = -0.761594 F_c; far above
+    it, -F_c; at rest, 0. Added to the paper's -M0 delta_D; the torque is the paper's alone."""
+    friction = Disturbance(friction=10.0, friction_velocity=0.002).generator()
+    assert friction(1.0, 0.3, 0.1, 0.002) == (pytest.approx(-7.615941559557649, rel=1e-14), 0.0)
+    assert friction(1.0, 0.3, 0.1, -1.0) == (pytest.approx(10.0, rel=1e-14), 0.0)
+    assert friction(1.0, 0.3, 0.1, 0.0) == (0.0, 0.0)
+    assert Disturbance(friction=10.0).active and not Disturbance().active
+    both = Disturbance(kind="paper", mass_matrix=M0, friction=4.0).generator()
+    paper = Disturbance(kind="paper", mass_matrix=M0).generator()
+    t, d, theta, d_dot = 1.234, -0.4, 0.05, 0.01
+    F, tau = both(t, d, theta, d_dot)
+    F_paper, tau_paper = paper(t, d, theta)
+    assert F == pytest.approx(F_paper - 4.0 * math.tanh(10.0), rel=1e-14) and tau == tau_paper
+
+
 def test_disturbance_none_is_zero():
     gen = Disturbance().generator()
     assert gen(3.0, 1.0, 1.0) == (0.0, 0.0)

@@ -211,6 +211,22 @@ def test_an_fmu_error_midway_fails_alike(fmu_path):
     _assert_same_rows(py[1], c[1])
 
 
+def test_the_cart_friction_takes_the_python_loop(fmu2_path):
+    # the kernel computes the paper's delta_D only: with the friction on, the master runs the
+    # Python loop, whose F_dist has the friction in it
+    A, B, reference, _, fault = _parts()
+    controller = make_controller("proposed", A=A, B=B, h=H, options={"H": "paper"})
+    recorder = Recorder()
+    with FmuPlant(fmu2_path, _identity_mapping()) as plant:
+        master = Master(
+            plant, controller, reference, t0=0.0, h=H, n_steps=50, disturbance=Disturbance(friction=3.0), fault=fault
+        )
+        master.run([recorder])
+    rows = recorder.result()
+    assert master.loop_used == "python"
+    np.testing.assert_allclose(rows["F_dist"], -3.0 * np.tanh(rows["d_dot"] / 1e-3), rtol=1e-14, atol=0)
+
+
 def test_python_switch_and_bad_loop_value(fmu2_path):
     used, *_ = _run(fmu2_path, _identity_mapping(), "python", n_steps=10)
     assert used == "python"

@@ -253,6 +253,22 @@ def test_plant_without_disturbance_inputs():
         )
 
 
+def test_cart_friction_acts_on_the_velocity_of_each_row():
+    """Row k's F_dist is -F_c tanh(d_dot_k / v_s), with d_dot_k the plant's output read at t_k."""
+    rec = Recorder()
+    friction = Disturbance(friction=6.0, friction_velocity=0.5)  # wide: F_dist follows d_dot
+    make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=200, disturbance=friction).run([rec])
+    rows = rec.result()
+    np.testing.assert_allclose(rows["F_dist"], -6.0 * np.tanh(rows["d_dot"] / 0.5), rtol=1e-14, atol=0)
+    assert np.all(rows["tau_dist"] == 0.0) and np.ptp(rows["F_dist"]) > 0.1
+    with pytest.raises(MappingError, match="friction"):
+
+        class ForceOnlyPlant(LinearMockPlant):
+            input_names = ("u",)
+
+        make_master(ForceOnlyPlant(Z0, h=1e-3), FeedbackController(), n_steps=20, disturbance=friction)
+
+
 def test_master_rejects_bad_step():
     with pytest.raises(ValueError, match="h = -0.001"):
         make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)

@@ -296,6 +296,10 @@ def test_disturbance_values_checked_by_the_loader_not_by_the_block(tmp_path):
     msg = _error(tmp_path, base + "random_gain = inf\n")
     assert msg.endswith("[disturbance].random_gain = inf: expected a finite number")
     assert "[disturbance].seed = -1: expected an integer >= 0" in _error(tmp_path, base + "seed = -1\n")
+    assert "[disturbance].friction = -2.0: expected a number >= 0" in _error(tmp_path, base + "friction = -2.0\n")
+    msg = _error(tmp_path, base + "friction_velocity = 0.0\n")
+    assert "[disturbance].friction_velocity = 0.0: expected a number > 0" in msg
+    assert "closest match: friction" in _error(tmp_path, base + "fricton = 2.0\n")
 
 
 def test_initial_state_parameters_table_is_refused_pointing_to_the_output_mapping(tmp_path):
