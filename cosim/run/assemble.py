@@ -48,9 +48,8 @@ def reference_signal(scenario: Scenario) -> SinusoidSum:
 def disturbance_block(scenario: Scenario) -> Disturbance:
     """The disturbance block of a scenario."""
     d = scenario.disturbance
-    friction = {"friction": d.friction, "friction_velocity": d.friction_velocity}
     if d.type == "none":
-        return Disturbance(**friction)
+        return Disturbance(friction=d.friction, friction_velocity=d.friction_velocity)
     assert d.mass_matrix is not None  # the loader requires it for an active disturbance
     return Disturbance(
         kind=d.type,
@@ -59,7 +58,8 @@ def disturbance_block(scenario: Scenario) -> Disturbance:
         coefficients=d.coefficients,
         random_gain=d.random_gain,
         seed=d.seed,
-        **friction,
+        friction=d.friction,
+        friction_velocity=d.friction_velocity,
     )
 
 
