@@ -267,14 +267,18 @@ class _Programme:
             lower[self.equilibrium] = upper[self.equilibrium] = 0.0
         cost = np.zeros(self.width)
         cost[self.slack] = 1.0
-        result = linprog(
-            cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=np.column_stack([lower, upper]), method="highs"
-        )
-        if result.status == 2 and held:  # infeasible: no equilibrium is reachable in the box
-            return math.inf, None
-        if result.status != 0:
-            raise DesignError(f"minimum_time: HiGHS did not solve the linear programme (N = {N}): {result.message}")
-        return float(result.x[self.slack]), result.x
+        bounds = np.column_stack([lower, upper])
+        # HiGHS' choice first; on a numerical failure (a long horizon at a small step can
+        # leave the simplex "unknown") its interior-point and dual simplex solvers
+        messages = []
+        for method in ("highs", "highs-ipm", "highs-ds"):
+            result = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method=method)
+            if result.status == 0:
+                return float(result.x[self.slack]), result.x
+            if result.status == 2 and held:  # infeasible: no equilibrium is reachable in the box
+                return math.inf, None
+            messages.append(f"{method}: {result.message}")
+        raise DesignError(f"minimum_time: HiGHS did not solve the linear programme (N = {N}): " + "; ".join(messages))
 
 
 def minimum_time(
