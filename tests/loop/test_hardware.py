@@ -252,6 +252,25 @@ def test_shipped_hardware_scenarios_load(name):
     assert scenario.controller.options["u_max"] == 30.0
 
 
+def test_the_hardware_campaign_is_hardware_s1_under_the_spread_of_robustness_s1():
+    """scenarios/robustness-hardware-s1.toml: hardware-s1's controller and hardware, robustness-s1's
+    plant spread, disturbance and sweep, and a sensor-noise seed of its own per sample."""
+    import tomllib
+    from dataclasses import replace
+    from pathlib import Path
+
+    folder = Path(__file__).parents[2] / "scenarios"
+    campaign, s1 = load_scenario(folder / "robustness-hardware-s1.toml"), load_scenario(folder / "hardware-s1.toml")
+    spread = load_scenario(folder / "robustness-s1.toml")
+    assert campaign.controller == s1.controller
+    assert campaign.hardware == replace(s1.hardware, sensors=replace(s1.hardware.sensors, seed=0))
+    assert campaign.disturbance == spread.disturbance and campaign.design == spread.design
+    tables = {name: tomllib.loads((folder / f"{name}.toml").read_text()) for name in ("robustness-hardware-s1", "robustness-s1")}
+    swept = tables["robustness-hardware-s1"]["sweep"]
+    assert swept["parameters"] == {**tables["robustness-s1"]["sweep"]["parameters"], "hardware.sensors.seed": "seed()"}
+    assert {k: swept[k] for k in ("samples", "design", "seed")} == {"samples": 256, "design": "random", "seed": 2025}
+
+
 # --------------------------------------------------------------------------- the shipped hardware scenarios
 
 
