@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from cosim.fmi import PlantMapping
+from cosim.loop.blocks import ReferenceModel
 from cosim.run import assemble
 from cosim.scenario import Scenario
 
@@ -30,6 +31,11 @@ def build_controller(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> Any:
     return assemble.build_controller(scenario, A, B)
 
 
+def reference_model(scenario: Scenario, A: np.ndarray, B: np.ndarray) -> ReferenceModel:
+    """The scenario's reference model z_r' = A z_r + B r(t), z_r(t0) = 0, as the master builds it."""
+    return ReferenceModel(A, B, assemble.reference_signal(scenario))
+
+
 def reference_terms(scenario: Scenario) -> dict[str, Any]:
     """The reference input r(t) as plain data: ``{"terms": [...Sinusoid fields...], "offset": float}``."""
     signal = assemble.reference_signal(scenario)
@@ -40,6 +46,11 @@ def timing(scenario: Scenario) -> tuple[float, float, float, int]:
     """``(t0, t_stop, h, n_steps)`` of the scenario's ``[simulation]``."""
     sim = scenario.simulation
     return float(sim.start), float(sim.stop), float(sim.step), int(sim.n_steps)
+
+
+def coupling(scenario: Scenario) -> str:
+    """The scenario's ``[simulation] coupling``."""
+    return str(scenario.simulation.coupling)
 
 
 def controller_table(scenario: Scenario) -> tuple[str, dict[str, Any]]:

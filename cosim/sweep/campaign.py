@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import CosimError, ScenarioError
+from cosim.plant import MASTER_OUTPUTS
 from cosim.sweep.sampling import Sample, make_samples
 from cosim.sweep.spec import SweepSpec, build_spec
 from cosim.sweep.store import SweepStore, key_scenario, sample_key
@@ -65,9 +66,12 @@ def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
 
 def _check_key(key: str, base: Mapping[str, Any], source: str) -> None:
     """A swept key must be a scenario key (defaults included), a plant parameter (checked
-    against the FMU), or an option of the scenario's controller method (``controller.mu``,
-    given in the file or left at its default)."""
+    against the FMU), a state of the initial state (``plant.initial_state.theta``: 0 when
+    the scenario leaves it out), or an option of the scenario's controller method
+    (``controller.mu``, given in the file or left at its default)."""
     if key.startswith("plant.parameters.") and key.count(".") == 2:
+        return
+    if key in {f"plant.initial_state.{state}" for state in MASTER_OUTPUTS}:
         return
     known = _flat_keys(base)
     method = (base.get("controller") or {}).get("method")
@@ -215,6 +219,9 @@ def campaign_plausibility(base_scenario: Any, fmu: Path) -> dict[str, Any] | Non
             operating_point=initial_operating_point(base_scenario.plant.initial_state),
             source=f"{base_scenario.info.file or base_scenario.name} (the sweep's nominal scenario)",
             design_is_fmu=base_scenario.design.source == "linearize",
+            step=base_scenario.simulation.step,
+            start_time=base_scenario.simulation.start,
+            interface=base_scenario.plant.interface,
         )
     finally:
         forget_shared_extraction(fmu)  # no plant follows in this process: the folder goes now
@@ -276,11 +283,13 @@ def run_sweep(
     retry_failed: bool = False,
     on_record: Callable[[dict[str, Any]], None] | None = None,
     on_client: Callable[[Any], None] | None = None,
+    on_plan: Callable[[int], None] | None = None,
 ) -> SweepOutcome:
     """Run the missing samples of ``prepared`` into ``out_dir``; rebuild the summary; return the counts.
 
-    ``on_client(client)`` is called once the Dask client is up, ``on_record(line)``
-    after each sample's journal line is written (both in this thread).
+    ``on_plan(n)`` is called with the number of samples to run now, before any runs;
+    ``on_client(client)`` once the Dask client is up, ``on_record(line)`` after each
+    sample's journal line is written (all in this thread).
     """
     from cosim.run.files import package_versions
     from cosim.sweep.engine import close_client, open_client, run_tasks
@@ -317,6 +326,8 @@ def run_sweep(
         )
     ran = 0
     frame = None
+    if on_plan is not None:
+        on_plan(len(tasks))
     if tasks:
         client = client or open_client(jobs=jobs, scheduler=None)
         try:
