@@ -85,7 +85,7 @@ from cosim.status import phase
 
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
-    from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
+    from cosim.loop.blocks import ActuatorFaultEvaluator, Disturbance, DisturbanceGenerator
 
 
 class LoopRun(Protocol):
@@ -93,6 +93,7 @@ class LoopRun(Protocol):
 
     plant: Any
     controller: Any
+    disturbance: Disturbance
     t0: float
     h: float
     n_steps: int

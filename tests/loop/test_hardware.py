@@ -265,7 +265,10 @@ def test_the_hardware_campaign_is_hardware_s1_under_the_spread_of_robustness_s1(
     assert campaign.controller == s1.controller
     assert campaign.hardware == replace(s1.hardware, sensors=replace(s1.hardware.sensors, seed=0))
     assert campaign.disturbance == spread.disturbance and campaign.design == spread.design
-    tables = {name: tomllib.loads((folder / f"{name}.toml").read_text()) for name in ("robustness-hardware-s1", "robustness-s1")}
+    tables = {
+        name: tomllib.loads((folder / f"{name}.toml").read_text())
+        for name in ("robustness-hardware-s1", "robustness-s1")
+    }
     swept = tables["robustness-hardware-s1"]["sweep"]
     assert swept["parameters"] == {**tables["robustness-s1"]["sweep"]["parameters"], "hardware.sensors.seed": "seed()"}
     assert {k: swept[k] for k in ("samples", "design", "seed")} == {"samples": 256, "design": "random", "seed": 2025}
