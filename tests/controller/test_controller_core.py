@@ -376,6 +376,7 @@ def test_signal_order_follows_the_layout(plant):
 
 
 def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
+    from cosim.loop.blocks import Disturbance
     from cosim.loop.compiled import compiled_form
     from cosim.plant import MASTER_OUTPUTS
 
@@ -394,7 +395,9 @@ def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
 
     for core in ("c", "python"):
         ctrl = ProposedController(params, core=core)  # type: ignore[arg-type]
-        master = SimpleNamespace(plant=Plant(), controller=ctrl, controller_columns=ctrl.signal_names)
+        master = SimpleNamespace(
+            plant=Plant(), controller=ctrl, controller_columns=ctrl.signal_names, disturbance=Disturbance()
+        )
         if core == "python":
             assert ctrl.native_step() is None and compiled_form(master, []) is None
         else:
