@@ -252,6 +252,19 @@ def test_shipped_hardware_scenarios_load(name):
     assert scenario.controller.options["u_max"] == 30.0
 
 
+@pytest.mark.parametrize("name", ["hardware-s1", "hardware-s2"])
+def test_shipped_hardware_controllers_do_not_chatter_on_the_sensor_noise(tmp_path, fmu2_path, name):
+    """Mean |du/dt| <= 300 N/s over the first 3 s (the issue's target; unfiltered velocity
+    errors give 1464 N/s on S1 and 1349 N/s on S2 over the same 3 s, 1745 and 1784 N/s over
+    60 s: u jumps about 1.5 N per 1 ms step on the encoder-difference noise), with the
+    noise as shipped and |u_tilde| <= 30 N."""
+    summary, df = _summary(tmp_path, name, ("simulation.stop=3", "metrics.steady_start=2"))
+    du = np.abs(np.diff(df["u"].to_numpy())) / np.diff(df["time"].to_numpy())
+    assert du.mean() <= 300.0
+    assert summary["chattering"] <= 300.0
+    assert np.max(np.abs(df["u_tilde"])) <= 30.0
+
+
 def test_the_hardware_campaign_is_hardware_s1_under_the_spread_of_robustness_s1():
     """scenarios/robustness-hardware-s1.toml: hardware-s1's controller and hardware, robustness-s1's
     plant spread, disturbance and sweep, and a sensor-noise seed of its own per sample."""
