@@ -66,6 +66,7 @@ import json
 import math
 import os
 import secrets
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -294,6 +295,7 @@ def minimum_time(
     hold_time: float = 2.0,
     horizon_max: float = 120.0,
     feasibility_tolerance: float = 1e-7,
+    on_solve: Callable[[int], None] | None = None,
 ) -> MinimumTime:
     """The minimum time ``t_floor`` (s) to bring ``x0`` inside a box with ``|u| <= u_max`` and keep it there.
 
@@ -324,6 +326,10 @@ def minimum_time(
         Give up beyond this entry time (s).
     feasibility_tolerance : float, default 1e-7
         Largest relative box violation ``sigma*`` counted as inside.
+    on_solve : callable, optional
+        Called with the entry step N before each linear programme is solved: a caller
+        that must show signs of life during a long computation (to a watchdog that kills
+        a silent process) says so there. Not part of the answer (nor of the cache's key).
 
     Returns
     -------
@@ -375,6 +381,8 @@ def minimum_time(
     def slack(lp: _Programme, N: int) -> float:
         nonlocal solves
         solves += 1
+        if on_solve is not None:
+            on_solve(N)
         value, _ = lp.solve(N)
         if N == 0:  # x_0 is not a variable: its own box violation
             boxed = np.isfinite(tol)
@@ -402,8 +410,12 @@ def minimum_time(
             high = mid
         else:
             low, slack_low = mid, value
+    if on_solve is not None:
+        on_solve(high)
     _, solution = lp.solve(high)
     solves += 1
+    if on_solve is not None:
+        on_solve(high)
     held_value, held_solution = lp.solve(high, held=True)
     solves += 1
     held = held_value <= feasibility_tolerance
@@ -513,7 +525,9 @@ def cached_minimum_time(A: Any, B: Any, x0: Any, **options: Any) -> MinimumTime:
     if unknown:
         raise TypeError(f"minimum_time() got unexpected keyword arguments {sorted(unknown)}")
     tolerances = np.asarray(resolved["tolerances"], dtype=float).reshape(-1)
-    key = _cache_key((A_arr, B_arr, x0_arr, tolerances), {k: v for k, v in resolved.items() if k != "tolerances"})
+    key = _cache_key(
+        (A_arr, B_arr, x0_arr, tolerances), {k: v for k, v in resolved.items() if k not in ("tolerances", "on_solve")}
+    )
     known = _MEMORY.get(key)
     if known is not None:
         return known

@@ -60,6 +60,7 @@ other (inputs of every row of a failed run up to the failure were applied).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -68,6 +69,7 @@ import numpy as np
 
 from controller.errors import DesignError
 from controller.minimum_time import cached_minimum_time
+from cosim.status import status
 
 if TYPE_CHECKING:
     from typing import TypeAlias
@@ -319,6 +321,26 @@ class PhysicalLimit:
     note: str | None = None
 
 
+class _SignsOfLife:
+    """``on_solve`` of :func:`controller.minimum_time.minimum_time`: a status line at most
+    every :attr:`every` seconds while the programmes are solved. A small ``floor_step``
+    takes minutes after the last step; an isolated run's parent counts each status line
+    as activity, so its stall watchdog does not kill the run as hung meanwhile."""
+
+    every = 10.0
+
+    def __init__(self, what: str) -> None:
+        self.what, self.start, self.said = what, time.monotonic(), -math.inf
+        self.solves = 0
+
+    def __call__(self, N: int) -> None:
+        self.solves += 1
+        now = time.monotonic()
+        if now - self.said >= self.every:
+            self.said = now
+            status(f"{self.what} ({self.solves} solved, {now - self.start:.0f} s)")
+
+
 def physical_limit(
     A: Any,
     B: Any,
@@ -388,6 +410,7 @@ def physical_limit(
             step=step,
             rate_max=rate_max,
             hold_time=options.floor_hold,
+            on_solve=_SignsOfLife(f"t_floor: solving its linear programmes at a {step * 1e3:g} ms step"),
         )
     except DesignError as exc:
         return PhysicalLimit(None, facts, note=f"the linear programme gave no answer: {exc}")

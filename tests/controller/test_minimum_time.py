@@ -159,3 +159,22 @@ def test_a_box_out_of_reach_is_a_design_error():
     # x' = x + u with |u| <= 0.5 cannot bring x0 = 1 back: the drift outgrows the input
     with pytest.raises(DesignError, match="no input within"):
         minimum_time([[1.0]], [1.0], [1.0], u_max=0.5, tolerances=[0.1], step=0.05, horizon_max=4.0)
+
+
+def test_on_solve_hears_of_every_programme_and_stays_out_of_the_cache_key(tmp_path, monkeypatch):
+    """Rest to rest as above (T = 1.41421 s at a 5 ms step: entry step 283): ``on_solve``
+    is called once per linear programme, with its entry step, the last two (the answer's
+    and the hold-for-ever check) at the answer's step; a cached answer is found whatever
+    the callback."""
+    monkeypatch.setenv("COSIM_CACHE_DIR", str(tmp_path))
+    from controller import minimum_time as module
+
+    monkeypatch.setattr(module, "_MEMORY", {})
+    heard: list[int] = []
+    options = {"u_max": 2.0, "tolerances": [1e-4, 1e-4], "step": 0.005}
+    result = cached_minimum_time(*DOUBLE_INTEGRATOR, [1.0, 0.0], on_solve=heard.append, **options)
+    assert len(heard) == result.solves and heard[-2:] == [result.steps, result.steps]
+    assert result.steps == round(result.t_floor / 0.005) and abs(result.t_floor - 2.0 * math.sqrt(0.5)) <= 0.005
+    again: list[int] = []
+    assert cached_minimum_time(*DOUBLE_INTEGRATOR, [1.0, 0.0], on_solve=again.append, **options) is result
+    assert again == []

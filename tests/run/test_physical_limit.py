@@ -106,3 +106,27 @@ def test_bad_floor_keys_name_the_key(key, value, expected):
 def test_a_misspelt_floor_key_gets_the_closest_match():
     with pytest.raises(ScenarioError, match="floor_u_max"):
         validate_scenario({**RAW, "metrics": {"floor_umax": 30.0}}, source="x.toml")
+
+
+def test_the_programmes_are_signs_of_life_for_a_stall_watchdog(tmp_path, monkeypatch, caplog):
+    """A status line (activity for an isolated run's parent) while the programmes are solved:
+    at most one per ``_SignsOfLife.every`` seconds, here every solve (every = 0), each
+    counting the programmes solved so far; none when the answer comes from the cache."""
+    import logging
+
+    from controller import minimum_time as module
+    from cosim import metrics
+
+    monkeypatch.setenv("COSIM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(module, "_MEMORY", {})
+    monkeypatch.setattr(metrics._SignsOfLife, "every", 0.0)
+    with caplog.at_level(logging.INFO, logger="cosim.status"):
+        _, written = _run(tmp_path / "first", metrics={"floor_u_max": 2.0, "floor_step": 0.005})
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("t_floor: solving")]
+    assert abs(written["t_floor"] - _closed_form(2.0)) <= 0.005
+    assert len(lines) >= 3 and lines[0].startswith("t_floor: solving its linear programmes at a 5 ms step (1 solved")
+    assert lines[-1].startswith(f"t_floor: solving its linear programmes at a 5 ms step ({len(lines)} solved")
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="cosim.status"):
+        _run(tmp_path / "again", metrics={"floor_u_max": 2.0, "floor_step": 0.005})
+    assert not [r for r in caplog.records if r.getMessage().startswith("t_floor: solving")]
