@@ -42,7 +42,7 @@ nav:
       - The Python API: python-api.md
       # - Output: output.md
       - Fault cases: fault-cases.md
-      # - Physical limits: physical-limit.md
+      - Physical limits: physical-limit.md
   - Your own plant:
       - Vendor FMUs: vendor-fmus.md
   - Campaigns:
@@ -55,7 +55,7 @@ nav:
       - SSP and real time: ssp-and-realtime.md
   - The control problem:
       - The paper and how it is read: paper.md
-      # - The estimator: estimator.md
+      - The estimator: estimator.md
       - Metrics: metrics.md
       - Comparison of the methods: comparison.md
   - Inside:

@@ -85,7 +85,7 @@ from cosim.status import phase
 
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
-    from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
+    from cosim.loop.blocks import ActuatorFaultEvaluator, Disturbance, DisturbanceGenerator
 
 
 class LoopRun(Protocol):
@@ -93,6 +93,7 @@ class LoopRun(Protocol):
 
     plant: Any
     controller: Any
+    disturbance: Disturbance
     t0: float
     h: float
     n_steps: int
@@ -176,6 +177,8 @@ def compiled_form(master: LoopRun, observers: Sequence[Observer]) -> CompiledLoo
     """
     plant, controller = master.plant, master.controller
     if not all(callable(getattr(obs, "on_rows", None)) for obs in observers):
+        return None
+    if master.disturbance.friction:  # the kernel computes the paper's delta_D only
         return None
     native_step = getattr(controller, "native_step", None)
     native_interface = getattr(plant, "native_step_interface", None)

@@ -50,7 +50,7 @@ def disturbance_block(scenario: Scenario) -> Disturbance:
     """The disturbance block of a scenario."""
     d = scenario.disturbance
     if d.type == "none":
-        return Disturbance()
+        return Disturbance(friction=d.friction, friction_velocity=d.friction_velocity)
     assert d.mass_matrix is not None  # the loader requires it for an active disturbance
     return Disturbance(
         kind=d.type,
@@ -59,6 +59,8 @@ def disturbance_block(scenario: Scenario) -> Disturbance:
         coefficients=d.coefficients,
         random_gain=d.random_gain,
         seed=d.seed,
+        friction=d.friction,
+        friction_velocity=d.friction_velocity,
     )
 
 

@@ -309,6 +309,10 @@ def _disturbance(ck: _Checker, top: Mapping[str, Any], design: DesignSettings) -
         random_gain=ck.number(("disturbance", "random_gain"), di.get("random_gain", defaults.random_gain)),
         seed=int(ck.number(("disturbance", "seed"), di.get("seed", defaults.seed), integer=True, ge=0)),
         mass_matrix=tuple(tuple(row) for row in mass_matrix) if mass_matrix is not None else None,
+        friction=ck.number(("disturbance", "friction"), di.get("friction", defaults.friction), ge=0),
+        friction_velocity=ck.number(
+            ("disturbance", "friction_velocity"), di.get("friction_velocity", defaults.friction_velocity), gt=0
+        ),
     )
 
 
@@ -444,6 +448,7 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
 
     metric_defaults = MetricOptions()
     me = ck.table(("metrics",), top.get("metrics", {}), keys_of("metrics"))
+    floor_u_max = me.get("floor_u_max")  # None (TOML has no null): the hardware's bound
     metrics = MetricOptions(
         tolerance_e_d=ck.number(
             ("metrics", "tolerance_e_d"), me.get("tolerance_e_d", metric_defaults.tolerance_e_d), gt=0
@@ -452,6 +457,9 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
             ("metrics", "tolerance_e_theta"), me.get("tolerance_e_theta", metric_defaults.tolerance_e_theta), gt=0
         ),
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
+        floor_u_max=None if floor_u_max is None else ck.number(("metrics", "floor_u_max"), floor_u_max, gt=0),
+        floor_step=ck.number(("metrics", "floor_step"), me.get("floor_step", metric_defaults.floor_step), gt=0),
+        floor_hold=ck.number(("metrics", "floor_hold"), me.get("floor_hold", metric_defaults.floor_hold), gt=0),
     )
     hardware = validate_hardware(ck, top)
     ou = ck.table(("output",), top.get("output", {}), keys_of("output"))

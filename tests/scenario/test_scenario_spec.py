@@ -121,9 +121,11 @@ def test_the_spec_agrees_with_the_model_and_the_metrics():
     # plant.md: Mc 18.04 kg, Mp 4.06 kg, lg 0.2 m, Ir 0.14 kg m^2, eta_c 44.84, eta_p 0.0015, g 9.81
     assert shown == {"Mc": 18.04, "Mp": 4.06, "lg": 0.2, "Ir": 0.14, "eta_c": 44.84, "eta_p": 0.0015, "g": 9.81}
     assert shown == DEFAULT_PHYSICAL_PARAMETERS
-    metrics = {k.key: float(k.default) for k in KEYS if k.table == "metrics"}
+    # floor_u_max's default is the hardware actuator's bound (None in MetricOptions), not a number
+    metrics = {k.key: float(k.default) for k in KEYS if k.table == "metrics" and k.key != "floor_u_max"}
     defaults = MetricOptions()
     assert metrics == {name: getattr(defaults, name) for name in metrics}
+    assert defaults.floor_u_max is None
 
 
 def test_the_reference_page_is_generated_from_the_spec():
