@@ -234,6 +234,17 @@ class OpenLoopController:
         """u(t) (N); ``e`` and ``r`` are ignored."""
         return self.input.evaluate(float(t))
 
+    def input_values(self, times: np.ndarray) -> np.ndarray:
+        """u(t) (N) at each of ``times`` (s): what :meth:`step` returns there, the very
+        floats, for a compiled loop that reads the input from this array (the input does
+        not depend on the error, so it is known on the whole grid before the run)."""
+        values = [float(t) for t in np.asarray(times, dtype=float).tolist()]
+        kind, spec = self.input.kind, self.input.description
+        if kind == "constant":
+            return np.full(len(values), float(spec["value"]))
+        evaluate = self.input.evaluate
+        return np.fromiter((evaluate(t) for t in values), dtype=float, count=len(values))
+
     def signals(self) -> Sequence[float]:
         """No internal signals."""
         return []

@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -74,12 +74,21 @@ from controller.native import load as controller_core
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.events import Observer, RowsObserver
-from cosim.loop.kernel import BlockRecord, ControllerRecord, PlantRecord, SignalsRecord, kernel_library
+from cosim.loop.kernel import (
+    BlockRecord,
+    ControllerRecord,
+    HardwareRecord,
+    PacingRecord,
+    PlantRecord,
+    SignalsRecord,
+    kernel_library,
+)
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
     from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
+    from cosim.loop.hardware import HardwareChain
     from cosim.loop.master import Master
 
 
@@ -115,6 +124,7 @@ STOP_NON_FINITE = 1  # u_tilde + F + tau not finite at the row's time; row not r
 STOP_SET_INPUTS = 2  # set-real status > 0; row not recorded
 STOP_DO_STEP = 3  # doStep status > 0 or a terminate request; row recorded
 STOP_GET_OUTPUTS = 5  # get-real status > 0 or non-finite outputs after doStep; row recorded
+STOP_OVERRUN = 6  # a real-time overrun with --overrun fail; row recorded, its step not done
 
 
 # ------------------------------------------------------------------------- the Python side
@@ -140,27 +150,65 @@ def kernel_progress(observers: Sequence[Observer]) -> tuple[np.ndarray, np.ndarr
     return np.zeros(4, dtype=np.int64), np.zeros(4), 0
 
 
-def compiled_form(master: Master, observers: Sequence[Observer]) -> CompiledLoop | None:
-    """A :class:`CompiledLoop` for this run if every part has a compiled form, else None.
+class Fallback(NamedTuple):
+    """Why a run takes the Python loop: the part without a compiled form, and the reason."""
 
-    Call after ``plant.initialize``: the plant's native interface exists only then.
-    """
-    plant, controller = master.plant, master.controller
-    if not all(callable(getattr(obs, "on_rows", None)) for obs in observers):
-        return None
+    part: str
+    reason: str
+
+    def to_dict(self) -> dict[str, str]:
+        return {"part": self.part, "reason": self.reason}
+
+
+def _controller_form(controller: Any, times: np.ndarray) -> tuple[Any, np.ndarray | None] | Fallback:
+    """``(native step or None, open-loop values or None)`` of a controller, or why it has none."""
+    name = getattr(controller, "name", None) or type(controller).__name__
+    values_of = getattr(controller, "input_values", None)
+    if callable(values_of):  # an open-loop input: u(t_k) on the grid, whatever the error
+        return None, np.ascontiguousarray(values_of(times), dtype=float)
     native_step = getattr(controller, "native_step", None)
-    native_interface = getattr(plant, "native_step_interface", None)
-    if not callable(native_step) or not callable(native_interface):
-        return None
-    if tuple(plant.output_names) != MASTER_OUTPUTS:
-        return None
+    if not callable(native_step):
+        reason = getattr(controller, "compiled_form_missing", None) or (
+            "it has no native_step(): no C step the kernel can call by address"
+        )
+        return Fallback(f"controller {name!r} ({type(controller).__name__})", str(reason))
     step = native_step()
     if step is None:
-        return None
+        return Fallback(
+            f"controller {name!r} ({type(controller).__name__})",
+            "it steps in its Python reference (core='python'), not in the C core",
+        )
+    return step, None
+
+
+def compiled_form(master: Master, observers: Sequence[Observer], times: np.ndarray) -> CompiledLoop | Fallback:
+    """A :class:`CompiledLoop` for this run if every part has a compiled form, else the
+    :class:`Fallback` naming the first part that has none and why.
+
+    Call after ``plant.initialize``: the plant's native interface exists only then.
+    ``times`` are the run's communication points (an open-loop input is evaluated there).
+    """
+    plant, controller = master.plant, master.controller
+    for obs in observers:
+        if not callable(getattr(obs, "on_rows", None)):
+            return Fallback(
+                f"observer {type(obs).__name__}",
+                "it takes rows one at a time (on_step) and has no on_rows for blocks of rows",
+            )
+    native_interface = getattr(plant, "native_step_interface", None)
+    plant_name = f"plant {type(plant).__name__}"
+    if not callable(native_interface):
+        return Fallback(plant_name, "it has no native_step_interface(): no FMU functions to call by address")
+    if tuple(plant.output_names) != MASTER_OUTPUTS:
+        return Fallback(plant_name, f"its outputs {list(plant.output_names)} are not {list(MASTER_OUTPUTS)} in order")
+    form = _controller_form(controller, times)
+    if isinstance(form, Fallback):
+        return form
     native = native_interface()
     if native is None or native.n_outputs != 4 or native.fmi_version not in (2, 3):
-        return None
-    return CompiledLoop(master, native, step)
+        return Fallback(plant_name, "its FMU offers no native step interface here (see cosim.fmi.native)")
+    step, u_values = form
+    return CompiledLoop(master, native, step, u_values)
 
 
 def _address(array: np.ndarray, name: str, dtype: type = np.float64) -> int:
@@ -178,7 +226,7 @@ class CompiledLoop:
     Python loop's own variables would hold.
     """
 
-    def __init__(self, master: Master, native: NativeStepInterface, step: Any) -> None:
+    def __init__(self, master: Master, native: NativeStepInterface, step: Any, u_values: np.ndarray | None) -> None:
         self.master = master
         self.native = native
         self.rows_done = 0
@@ -186,11 +234,15 @@ class CompiledLoop:
         self.stage = "initialisation"
         self._in_order = np.array([MASTER_INPUTS.index(n) for n in master.plant.input_names], dtype=np.int64)
         self.plant_record = self._plant_record(native)
-        address, par, state, sig = step
         # each controller column takes the signal of that name, or NaN (as the Python loop's)
         names = tuple(master.controller.signal_names)
         columns = np.array([names.index(n) if n in names else -1 for n in master.controller_columns], dtype=np.int32)
-        self._controller_arrays = (par, state, sig, columns)  # kept alive: the kernel reads them by address
+        if step is None:  # an open-loop input: no step, no arrays (valid pointers all the same)
+            assert u_values is not None
+            address, par, state, sig = None, np.zeros(1), np.zeros(1), np.zeros(max(1, len(names)))
+        else:
+            address, par, state, sig = step
+        self._controller_arrays = (par, state, sig, columns, u_values)  # kept alive: the kernel reads them by address
         self.controller_record = ControllerRecord(
             step=address,
             par=_address(par, "the controller's par"),
@@ -198,6 +250,7 @@ class CompiledLoop:
             sig=_address(sig, "the controller's sig"),
             column_signals=_address(columns, "the controller columns' signals", np.int32),
             n_columns=len(columns),
+            u_values=None if u_values is None else _address(u_values, "the open-loop input"),
         )
         self._run_block = kernel_library().cosim_run_block
 
@@ -241,15 +294,49 @@ class CompiledLoop:
         r_values: np.ndarray,
         fault: ActuatorFaultEvaluator,
         disturbance: DisturbanceGenerator,
+        chain: HardwareChain | None,
+        y_meas: np.ndarray,
         observers: Sequence[RowsObserver],
     ) -> None:
-        """Run rows 0 .. n_steps from the outputs ``y`` at t0 (controller already reset)."""
+        """Run rows 0 .. n_steps from the outputs ``y`` at t0 (controller already reset;
+        the hardware ``chain``, if any, has made the measurement ``y_meas`` at t0 the
+        controller was reset with)."""
         native = self.native
+        signals = self._signals_record(z_ref, r_values, fault, disturbance)
+        hardware = self._hardware_record(chain, y_meas) if chain is not None else None
+        if hardware is not None:
+            signals.hardware = ctypes.addressof(hardware)
+        pacer = next((obs for obs in observers if callable(getattr(obs, "kernel_pacing", None))), None)
+        pacing = PacingRecord(first_overrun=-1, **pacer.kernel_pacing(self.master.h)) if pacer is not None else None
+        if pacing is not None:
+            signals.pacing = ctypes.addressof(pacing)
         native.begin()
         try:
-            self._run(y, self._signals_record(z_ref, r_values, fault, disturbance), disturbance, observers)
+            self._run(y, signals, disturbance, chain, observers, (pacer, pacing))
         finally:
             native.end()
+
+    def _hardware_record(self, chain: HardwareChain, y_meas: np.ndarray) -> HardwareRecord:
+        state = chain.kernel_state()
+        delay_line = np.ascontiguousarray(state.delay_line, dtype=float)
+        command_line = np.ascontiguousarray(state.command_line, dtype=float)
+        self._hardware_arrays = (delay_line, command_line)  # kept alive: the kernel reads them by address
+        record = HardwareRecord(
+            sensors_on=int(state.sensors_on),
+            actuator_on=int(state.actuator_on),
+            noisy=int(state.noisy),
+            quantised=int(state.quantised),
+            delay_steps=len(delay_line),
+            computation_delay=len(command_line),
+            u_max=state.u_max,
+            rate_step=state.rate_step,
+            last_force=state.last_force,
+            delay_line=_address(delay_line, "the sensor delay line") if len(delay_line) else None,
+            command_line=_address(command_line, "the command delay line") if len(command_line) else None,
+        )
+        record.resolution[:] = state.resolution.tolist()
+        record.measured[:] = np.asarray(y_meas, dtype=float).tolist()
+        return record
 
     def _signals_record(
         self, z_ref: np.ndarray, r_values: np.ndarray, fault: ActuatorFaultEvaluator, disturbance: DisturbanceGenerator
@@ -276,16 +363,20 @@ class CompiledLoop:
         y: np.ndarray,
         signals: SignalsRecord,
         disturbance: DisturbanceGenerator,
+        chain: HardwareChain | None,
         observers: Sequence[RowsObserver],
+        paced: tuple[Any, PacingRecord | None],
     ) -> None:
         master = self.master
         t0, h, n_steps = master.t0, master.h, master.n_steps
         native = self.native
+        pacer, pacing = paced
         on_rows = [obs.on_rows for obs in observers]
         block_rows = kernel_block_rows(observers)
         progress_ints, progress_times, progress_stage = kernel_progress(observers)
         n_cols = len(master.columns)
         rows = np.empty((min(block_rows, n_steps + 1), n_cols))
+        lateness = np.zeros(len(rows))
         y = np.array(y, dtype=float)
         stop_values = np.zeros(6)
         block = BlockRecord(
@@ -296,6 +387,7 @@ class CompiledLoop:
             progress_ints=_address(progress_ints, "the progress cell's integers", np.int64),
             progress_times=_address(progress_times, "the progress cell's times"),
             progress_stage=progress_stage,
+            lateness=_address(lateness, "the lateness of the rows"),
         )
         plant_ref, controller_ref, signals_ref = (
             ctypes.byref(self.plant_record),
@@ -304,17 +396,24 @@ class CompiledLoop:
         )
         block_ref = ctypes.byref(block)
         rand = np.empty(0)  # the disturbance draws of rows rand_k0 .. rand_k0 + len(rand) - 1
+        noise = np.zeros((0, 4))  # the sensor noise of the same rows (row 0's: none, measured already)
         rand_k0 = 0
         k = 0  # the next row to compute
         step_first = False  # the step from row k - 1 is still to be done (its inputs are set)
         while k <= n_steps:
-            if k >= rand_k0 + len(rand):  # the same stream as the Python loop, a block at a time
-                rand_k0, rand = k, np.ascontiguousarray(disturbance.draws(min(BLOCK_ROWS, n_steps + 1 - k)))
+            if k >= rand_k0 + len(rand):  # the same streams as the Python loop, a block at a time
+                n_draw = min(BLOCK_ROWS, n_steps + 1 - k)
+                rand_k0, rand = k, np.ascontiguousarray(disturbance.draws(n_draw))
+                if chain is not None and chain.sensors_on:
+                    drawn = chain.noise_rows(n_draw - 1 if k == 0 else n_draw)
+                    noise = np.ascontiguousarray(np.vstack([np.zeros((1, 4)), drawn]) if k == 0 else drawn)
             # the block ends on the next boundary of block_rows (counted from row 0)
             block.k_start = k
             block.n_rows = min(block_rows - k % block_rows, n_steps + 1 - k, rand_k0 + len(rand) - k)
             block.step_first = int(step_first)
             block.rand = int(rand.ctypes.data) + 8 * (k - rand_k0)
+            if chain is not None and chain.sensors_on:
+                block.noise = int(noise.ctypes.data) + 32 * (k - rand_k0)
             code = self._run_block(plant_ref, controller_ref, signals_ref, block_ref)
             m, status = block.rows_done, block.status
             # a block that ended on its last row left the step from it to the next block
@@ -326,6 +425,8 @@ class CompiledLoop:
                 part = rows[s0 : min(m, s0 + DELIVERY_ROWS)]
                 for deliver in on_rows:
                     deliver(k + s0, part)
+            if pacing is not None:
+                pacer.on_kernel_pacing(k, lateness[:m], pacing)
             k += m
             self.rows_done = k
             if k >= 2 or (k == 1 and code in (STOP_DO_STEP, STOP_GET_OUTPUTS)):
@@ -333,6 +434,10 @@ class CompiledLoop:
             if code == STOP_NONE:
                 self.t = t0 + (k - 1) * h
                 continue
+            if code == STOP_OVERRUN:  # the pacer raises as it does in the Python loop, at the row's time
+                self.t = t0 + (k - 1) * h
+                self.rows_done = k - 1  # the Python loop counts the row once the pacer has let it pass
+                pacer.raise_overrun(k - 1, self.t, float(lateness[m - 1]))
             if code in (STOP_NON_FINITE, STOP_SET_INPUTS):
                 self.t = t0 + k * h
                 if code == STOP_NON_FINITE:

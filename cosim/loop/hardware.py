@@ -50,6 +50,7 @@ import math
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -137,6 +138,27 @@ def quantise(values: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     return np.where(resolution > 0, np.round(values / safe) * safe, values)
 
 
+class ChainState(NamedTuple):
+    """A :class:`HardwareChain`'s settings and state at one point of a run (:meth:`HardwareChain.kernel_state`)."""
+
+    sensors_on: bool
+    actuator_on: bool
+    noisy: bool
+    quantised: bool
+    #: per output (SI), 0 for exact
+    resolution: np.ndarray
+    #: the measurements waiting in the sensor delay, oldest first (delay_steps x 4)
+    delay_line: np.ndarray
+    #: the commands waiting in the computation delay, oldest first (N)
+    command_line: np.ndarray
+    #: saturation (N; inf for none)
+    u_max: float
+    #: rate limit per step (N; inf for none)
+    rate_step: float
+    #: the force of the last step (N)
+    last_force: float
+
+
 class HardwareChain:
     """Per-run state of a :class:`Hardware` (delay lines, noise streams, last force).
 
@@ -178,6 +200,41 @@ class HardwareChain:
         row = self._noise[self._noise_index]
         self._noise_index += 1
         return row
+
+    def noise_rows(self, n: int) -> np.ndarray:
+        """The next ``n`` rows of sensor noise (n x 4, SI), consumed: what the next ``n``
+        calls of :meth:`measure` would add (zeros, nothing drawn, without noise). For the
+        compiled loop, which draws them a block at a time."""
+        if not self._noisy:
+            return np.zeros((n, len(MASTER_OUTPUTS)))
+        out = np.empty((n, len(MASTER_OUTPUTS)))
+        filled = 0
+        while filled < n:
+            if self._noise_index >= len(self._noise):
+                self._noise = np.column_stack([rng.standard_normal(self._CHUNK) for rng in self._rngs]) * self._sd
+                self._noise_index = 0
+            take = min(n - filled, len(self._noise) - self._noise_index)
+            out[filled : filled + take] = self._noise[self._noise_index : self._noise_index + take]
+            self._noise_index += take
+            filled += take
+        return out
+
+    def kernel_state(self) -> ChainState:
+        """The chain's settings and its state now, for the compiled loop's hardware record
+        (:class:`cosim.loop.kernel.HardwareRecord`), which carries it on from here."""
+        waiting = [0.0] * self._c if not self._commands else list(self._commands)
+        return ChainState(
+            sensors_on=self.sensors_on,
+            actuator_on=self.actuator_on,
+            noisy=self._noisy,
+            quantised=self._quantised,
+            resolution=self._q.copy(),
+            delay_line=np.array(list(self._measurements), dtype=float).reshape(self._delay, len(MASTER_OUTPUTS)),
+            command_line=np.array(waiting, dtype=float),
+            u_max=self._u_max,
+            rate_step=self._rate_step,
+            last_force=self._last_force,
+        )
 
     def measure(self, y: np.ndarray) -> np.ndarray:
         """The measured outputs at this step for the true outputs ``y`` (master order, SI)."""

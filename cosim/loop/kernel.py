@@ -1,13 +1,15 @@
-"""The compiled loop's kernel (``csrc/loop_kernel.c``): its library and its four records.
+"""The compiled loop's kernel (``csrc/loop_kernel.c``): its library and its records.
 
 :mod:`cosim.loop.compiled` drives it and documents what it computes. The kernel takes
-four records, each built once per run here and in one place: the plant
-(:class:`PlantRecord`: the FMU's functions and buffers, from
+four records, each built once per run in :mod:`cosim.loop.compiled` and in one place:
+the plant (:class:`PlantRecord`: the FMU's functions and buffers, from
 :class:`cosim.fmi.native.NativeStepInterface`), the controller
-(:class:`ControllerRecord`: the address of its C step and its arrays), the blocks'
-values on the grid (:class:`SignalsRecord`) and the block being filled
-(:class:`BlockRecord`). Each mirrors its C ``struct`` field for field;
-:func:`layout_differences` compares them with the offsets the library reports.
+(:class:`ControllerRecord`: the address of its C step and its arrays, or an open-loop
+input on the grid), the blocks' values on the grid (:class:`SignalsRecord`, which points
+to the hardware chain's :class:`HardwareRecord` and the real-time :class:`PacingRecord`
+when they are on) and the block being filled (:class:`BlockRecord`). Each mirrors its C
+``struct`` field for field; :func:`layout_differences` compares them with the offsets
+the library reports.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from cosim.fmi.compiled_step import SOURCES as FMI_SOURCES
 __all__ = [
     "BlockRecord",
     "ControllerRecord",
+    "HardwareRecord",
+    "PacingRecord",
     "PlantRecord",
     "SignalsRecord",
     "kernel_library",
@@ -75,6 +79,44 @@ class ControllerRecord(ctypes.Structure):
         ("sig", _ptr),
         ("column_signals", _ptr),
         ("n_columns", _i32),
+        ("u_values", _ptr),
+    ]
+
+
+class HardwareRecord(ctypes.Structure):
+    """``cosim_hardware``: the hardware chain's settings and per-run state (delay lines, last force)."""
+
+    _fields_ = [
+        ("sensors_on", _i32),
+        ("actuator_on", _i32),
+        ("noisy", _i32),
+        ("quantised", _i32),
+        ("delay_steps", _i32),
+        ("computation_delay", _i32),
+        ("delay_head", _i32),
+        ("command_head", _i32),
+        ("resolution", _f64 * 4),
+        ("measured", _f64 * 4),
+        ("u_max", _f64),
+        ("rate_step", _f64),
+        ("last_force", _f64),
+        ("delay_line", _ptr),
+        ("command_line", _ptr),
+    ]
+
+
+class PacingRecord(ctypes.Structure):
+    """``cosim_pacing``: real-time pacing to absolute deadlines, and what it measured."""
+
+    _fields_ = [
+        ("period", _f64),
+        ("spin", _f64),
+        ("fail_on_overrun", _i32),
+        ("started", _i32),
+        ("t_wall0", _f64),
+        ("t_wall_last", _f64),
+        ("overruns", _i64),
+        ("first_overrun", _i64),
     ]
 
 
@@ -90,6 +132,8 @@ class SignalsRecord(ctypes.Structure):
         ("fault_terms", _ptr),
         ("fault_gains", _f64 * 5),
         ("disturbance", _f64 * 11),
+        ("hardware", _ptr),
+        ("pacing", _ptr),
     ]
 
 
@@ -110,10 +154,12 @@ class BlockRecord(ctypes.Structure):
         ("progress_stage", _i64),
         ("rows_done", _i64),
         ("status", _i32),
+        ("noise", _ptr),
+        ("lateness", _ptr),
     ]
 
 
-_RECORDS = (PlantRecord, ControllerRecord, SignalsRecord, BlockRecord)
+_RECORDS = (PlantRecord, ControllerRecord, SignalsRecord, BlockRecord, HardwareRecord, PacingRecord)
 
 
 @cache
@@ -127,7 +173,7 @@ def kernel_library() -> ctypes.CDLL:
     )
     run_block = library.cosim_run_block
     run_block.restype = _i32
-    run_block.argtypes = [ctypes.POINTER(record) for record in _RECORDS]
+    run_block.argtypes = [ctypes.POINTER(record) for record in _RECORDS[:4]]
     library.cosim_loop_layout.restype = _i64
     library.cosim_loop_layout.argtypes = [_i64, _i64]
     return library

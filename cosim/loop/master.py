@@ -64,7 +64,7 @@ from cosim.loop.blocks import (
 )
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.columns import controller_columns, result_columns
-from cosim.loop.compiled import CompiledLoop, compiled_form
+from cosim.loop.compiled import CompiledLoop, Fallback, compiled_form
 from cosim.loop.events import Observer, RowsObserver, RunInfo, RunOutcome
 from cosim.loop.hardware import Hardware, HardwareChain
 from cosim.loop.sizing import check_run_fits
@@ -100,7 +100,7 @@ class Master:
     hardware : cosim.loop.hardware.Hardware, optional
         Actuator limits and delays, sensor noise, quantisation and delay (see
         :mod:`cosim.loop.hardware`); ideal when omitted. :attr:`hardware_is_identity` says
-        whether it changes anything (a compiled loop must decline when it does not hold).
+        whether it changes anything (the loop then skips it).
     loop : {"auto", "python", "compiled"}, keyword-only
         Which loop runs. The Python loop below is the reference implementation and
         runs any plant, controller and observer. The compiled loop
@@ -108,11 +108,14 @@ class Master:
         computes the same rows about 20 times faster; ``"auto"`` (default) takes it
         exactly when every part has a compiled form: a plant whose
         ``native_step_interface()`` returns an interface (an FMU plant, Co-Simulation
-        or Model Exchange: its Dormand-Prince steps then run compiled too), a controller with ``native_step()`` (the proposed
-        controller), observers with ``on_rows`` (the recorder, the progress bar).
-        ``"python"`` forces the Python loop; ``"compiled"`` demands the compiled one
-        (ValueError at run start if some part has no compiled form).
-        ``loop_used`` tells which one the last run took.
+        or Model Exchange: its Dormand-Prince steps then run compiled too), a
+        controller with ``native_step()`` (every method with a closed form) or
+        ``input_values(times)`` (an open-loop input), observers with ``on_rows`` (the
+        recorder, the progress bar, the streamed CSV, the real-time pacer); the
+        hardware chain always has one. ``"python"`` forces the Python loop;
+        ``"compiled"`` demands the compiled one (ValueError at run start naming the
+        part without a compiled form). ``loop_used`` tells which one the last run
+        took, ``loop_fallback`` why it took the Python loop.
     """
 
     def __init__(
@@ -136,6 +139,9 @@ class Master:
         self.loop = loop
         #: which loop the last run took ("python" or "compiled"); None before a run
         self.loop_used: str | None = None
+        #: why the last run took the Python loop (the part without a compiled form and the
+        #: reason); None when it took the compiled loop or before a run
+        self.loop_fallback: Fallback | None = None
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
             raise ValueError(f"Master: h = {h!r}: expected a finite number > 0")
         if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
@@ -224,7 +230,7 @@ class Master:
                 self.controller.reset(y_meas - signals.z_ref[0], self.t0)
             except Exception as exc:
                 raise ControllerError.raised(self.controller, "reset", 0, self.t0, exc) from exc
-            compiled = self._compiled_loop(observers)
+            compiled = self._compiled_loop(observers, signals.times)
             self.loop_used = "python" if compiled is None else "compiled"
             if compiled is not None:
                 compiled.run(
@@ -233,6 +239,8 @@ class Master:
                     r_values=signals.r_values,
                     fault=signals.fault,
                     disturbance=signals.disturbance,
+                    chain=chain,
+                    y_meas=y_meas,
                     # compiled_form offers this loop only when every observer has on_rows
                     observers=cast("Sequence[RowsObserver]", observers),
                 )
@@ -265,6 +273,7 @@ class Master:
         """The blocks' values on the whole grid, made before the plant starts."""
         times = step_times(self.t0, self.h, self.n_steps)
         return _LoopSignals(
+            times=times,
             z_ref=self.reference.trajectory(t0=self.t0, h=self.h, n_steps=self.n_steps),
             r_values=self.reference.signal.values(times),  # an array: bounded memory per step
             disturbance=self.disturbance.generator(),
@@ -292,18 +301,20 @@ class Master:
             )
         return y, isinstance(first, np.ndarray)
 
-    def _compiled_loop(self, observers: Sequence[Observer]) -> CompiledLoop | None:
-        """The compiled loop for this run, or None for the Python loop (see ``loop``)."""
+    def _compiled_loop(self, observers: Sequence[Observer], times: np.ndarray) -> CompiledLoop | None:
+        """The compiled loop for this run, or None for the Python loop (see ``loop``);
+        :attr:`loop_fallback` says why the Python loop runs."""
         if self.loop == "python":
+            self.loop_fallback = Fallback("Master(loop='python')", "the Python loop was asked for")
             return None
-        # the hardware chain has no compiled form: with it on, the Python loop runs
-        compiled = compiled_form(self, observers) if self.hardware_is_identity else None
-        if compiled is None and self.loop == "compiled":
-            raise ValueError(
-                "Master(loop='compiled'): this plant, controller, hardware chain or an observer "
-                "has no compiled form (see cosim.loop.compiled)"
-            )
-        return compiled
+        form = compiled_form(self, observers, times)
+        if isinstance(form, Fallback):
+            self.loop_fallback = form
+            if self.loop == "compiled":
+                raise ValueError(f"Master(loop='compiled'): {form.part} has no compiled form: {form.reason}")
+            return None
+        self.loop_fallback = None
+        return form
 
     def _python_loop(
         self, signals: _LoopSignals, start: _LoopStart, observers: Sequence[Observer], position: _LoopPosition
@@ -379,6 +390,7 @@ class _LoopPosition:
 class _LoopSignals:
     """The blocks' values of one run, made before the plant starts."""
 
+    times: np.ndarray  # (n_steps + 1,) communication points t_k = t0 + k h
     z_ref: np.ndarray  # (n_steps + 1, 4) reference trajectory
     r_values: np.ndarray  # (n_steps + 1,) reference input
     disturbance: DisturbanceGenerator

@@ -24,7 +24,8 @@ enum {
     COSIM_STOP_SET_INPUTS = 2,  /* set-real status > 0; row not recorded */
     COSIM_STOP_DO_STEP = 3,     /* doStep status > 0, or a terminate request; row recorded */
     COSIM_STOP_TERMINATE = 4,   /* reserved */
-    COSIM_STOP_GET_OUTPUTS = 5  /* get-real status > 0 or outputs that may be non-finite; row recorded */
+    COSIM_STOP_GET_OUTPUTS = 5, /* get-real status > 0 or outputs that may be non-finite; row recorded */
+    COSIM_STOP_OVERRUN = 6      /* a real-time overrun with fail_on_overrun; row recorded, its step not done */
 };
 
 /* The progress cell's slots the kernel writes each row into (the runner's shared cell). */
@@ -66,7 +67,8 @@ typedef struct cosim_plant {
 typedef double (*cosim_controller_step)(const double *par, double *state, const double *e, double r, double *sig);
 
 /* The controller: its step and arrays, and which signal each controller column of a row
- * holds (cosim.loop.columns: the standard columns, then its extra signals). */
+ * holds (cosim.loop.columns: the standard columns, then its extra signals). An open-loop
+ * input has no step: its u(t_k) on the grid is u_values (n_steps + 1), step is NULL. */
 typedef struct cosim_controller {
     cosim_controller_step step;
     const double *par;
@@ -74,7 +76,42 @@ typedef struct cosim_controller {
     double *sig;
     const int32_t *column_signals; /* per controller column: its index in sig, or -1 for NaN */
     int32_t n_columns;             /* controller columns of a row */
+    const double *u_values;        /* the open-loop input u(t_k), or NULL for a closed-loop step */
 } cosim_controller;
+
+/* The hardware chain between controller and plant (cosim.loop.hardware.HardwareChain):
+ * its settings and its per-run state (delay lines, last force), carried across blocks.
+ * The sensor noise is drawn by numpy and handed over with each block (block->noise). */
+typedef struct cosim_hardware {
+    int32_t sensors_on;        /* the controller sees measurements; 4 columns d_meas .. */
+    int32_t actuator_on;       /* delay, saturation, rate limit; 2 columns u_delayed, u_demand */
+    int32_t noisy;             /* noise added (any sd > 0) */
+    int32_t quantised;         /* any resolution > 0 */
+    int32_t delay_steps;       /* sensor delay (steps) */
+    int32_t computation_delay; /* command delay (steps) */
+    int32_t delay_head;        /* the oldest measurement in delay_line */
+    int32_t command_head;      /* the oldest command in command_line */
+    double resolution[4];      /* per output; 0: exact */
+    double measured[4];        /* the measurement the controller got at the last row */
+    double u_max;              /* N; inf: none */
+    double rate_step;          /* N per step (rate_max h); inf: none */
+    double last_force;         /* the force of the last row (N), 0 before t0 */
+    double *delay_line;        /* delay_steps x 4: measurements waiting */
+    double *command_line;      /* computation_delay: commands waiting */
+} cosim_hardware;
+
+/* Real-time pacing (cosim.loop.pacing.RealtimePacer): each row, once its inputs are set,
+ * waits for its absolute deadline t_wall0 + k period on the monotonic clock. */
+typedef struct cosim_pacing {
+    double period;           /* wall seconds per step: h / factor */
+    double spin;             /* seconds before a deadline at which sleeping gives way to spinning */
+    int32_t fail_on_overrun; /* 1: stop at the first overrun (COSIM_STOP_OVERRUN) */
+    int32_t started;         /* t_wall0 set (at row 0) */
+    double t_wall0;          /* the monotonic clock at row 0 (s) */
+    double t_wall_last;      /* the clock after the last row's wait (s) */
+    int64_t overruns;        /* rows k > 0 that arrived after their deadline */
+    int64_t first_overrun;   /* k of the first of them, -1 before */
+} cosim_pacing;
 
 /* The blocks' values on the run's grid t_k = t0 + k h (made before the loop). */
 typedef struct cosim_signals {
@@ -86,6 +123,8 @@ typedef struct cosim_signals {
     const double *fault_terms; /* bias and sinusoids of the actuator fault at t_k */
     double fault_gains[5];     /* on u (effectiveness - 1), then on e_d, e_theta, e_d_dot, e_theta_dot */
     double disturbance[11];    /* active, random, m11, m12, m21, m22, a1, a2, c1, c2, gain */
+    cosim_hardware *hardware;  /* NULL: ideal actuator and sensors */
+    cosim_pacing *pacing;      /* NULL: as fast as it goes */
 } cosim_signals;
 
 /* One call's block: its rows, where to put them and the progress cell. */
@@ -103,6 +142,8 @@ typedef struct cosim_block {
     int64_t progress_stage;
     int64_t rows_done; /* out: rows written */
     int32_t status;    /* out: the FMU status of the call that stopped the block */
+    const double *noise; /* hardware: the sensor noise of rows k_start .. (n_rows x 4; row 0's unused) */
+    double *lateness;    /* pacing: each row's arrival after its deadline (s, 0 on time), n_rows */
 } cosim_block;
 
 /* Fill rows with rows k_start .. k_start + m - 1 and return the stop code; m in
@@ -114,7 +155,7 @@ COSIM_EXPORT int32_t cosim_run_block(const cosim_plant *plant, const cosim_contr
                                      const cosim_signals *signals, cosim_block *block);
 
 /* The layout of the records for the ctypes mirror's test: record r (0 plant, 1
- * controller, 2 signals, 3 block); its size for i < 0, else the offset of its field i
+ * controller, 2 signals, 3 block, 4 hardware, 5 pacing); its size for i < 0, else the offset of its field i
  * in declaration order (-1 past the last). */
 COSIM_EXPORT int64_t cosim_loop_layout(int64_t record, int64_t i);
 
