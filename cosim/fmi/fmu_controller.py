@@ -113,6 +113,11 @@ class FmuController:
         Where the settings came from, for messages.
     """
 
+    #: Why the compiled loop cannot call this controller (metadata.json's master_loop_fallback).
+    compiled_form_missing = (
+        "a controller FMU is stepped through fmpy here; the compiled loop does not call its C functions by address yet"
+    )
+
     def __init__(
         self,
         fmu: str | os.PathLike[str],

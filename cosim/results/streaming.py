@@ -11,14 +11,22 @@ was written; ``fsync`` only matters for a power cut and is done once, at the end
 What is left is a valid CSV, readable by pandas: whole blocks when the isolated
 child ends because its parent was killed (:mod:`cosim.results.whole_writes`), at most its last
 line torn by a crash in the middle of a write (:func:`repair_torn_csv` removes it).
+
+With ``background=True`` (a real-time run, :mod:`cosim.loop.pacing`) the blocks are
+formatted and written by a thread of the writer's own, so the loop's thread only hands
+each full block over (a copy) and never waits on formatting or on the disk; a crash of
+the process may then also lose the blocks handed over and not yet written.
 """
 
 from __future__ import annotations
 
 import io
 import os
+import queue
+import threading
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +45,8 @@ class CsvStreamWriter:
         Simulated time (s) per block.
     max_block_rows : int
         Cap on the rows of one block (bounds memory when the step is tiny).
+    background : bool
+        Format and write the blocks in a thread of its own (see the module docstring).
 
     Attributes
     ----------
@@ -47,7 +57,14 @@ class CsvStreamWriter:
         loop ends its kernel blocks on these boundaries (see :mod:`cosim.loop.compiled`).
     """
 
-    def __init__(self, path: str | os.PathLike, *, block_seconds: float = 1.0, max_block_rows: int = 10_000) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        block_seconds: float = 1.0,
+        max_block_rows: int = 10_000,
+        background: bool = False,
+    ) -> None:
         if not block_seconds > 0:
             raise ValueError(f"block_seconds = {block_seconds!r}: expected a number > 0 (s)")
         self.path = Path(path)
@@ -59,6 +76,10 @@ class CsvStreamWriter:
         self.block_rows = 1
         self._arrays: list[np.ndarray] = []  # blocks given to on_rows, not yet written
         self._pending_rows = 0
+        self.background = background
+        self._queue: queue.SimpleQueue[Any] | None = None
+        self._thread: threading.Thread | None = None
+        self._thread_error: BaseException | None = None
 
     def on_start(self, info: RunInfo) -> None:
         if list(info.columns[:1]) != ["time"]:
@@ -70,6 +91,11 @@ class CsvStreamWriter:
         self._arrays = []
         self._pending_rows = 0
         self.rows_written = 0
+        self._thread_error = None
+        if self.background:
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._write_blocks, name="csv-stream-writer", daemon=True)
+            self._thread.start()
 
     def on_step(self, k: int, row: Sequence[float]) -> None:
         block = self._block
@@ -92,19 +118,43 @@ class CsvStreamWriter:
 
     def _flush_block(self) -> None:
         if self._arrays:
-            from cosim.results.csv_format import csv_rows
-
             rows = np.concatenate(self._arrays) if len(self._arrays) > 1 else self._arrays[0]
-            self._write(csv_rows(rows).encode("ascii"))
-            self.rows_written += len(rows)
             self._arrays = []
             self._pending_rows = 0
-        if not self._block:
-            return
-        # float(): a numpy scalar's repr is "np.float64(...)"; a Python float's is the shortest text
-        self._write("".join(",".join([repr(float(v)) for v in row]) + "\n" for row in self._block).encode("ascii"))
-        self.rows_written += len(self._block)
-        self._block = []
+            self._hand_over(rows)
+        if self._block:
+            block, self._block = self._block, []
+            self._hand_over(block)
+
+    def _hand_over(self, rows: np.ndarray | list) -> None:
+        """Write ``rows`` (an array, or a list of rows from on_step) now, or queue them for the writer thread."""
+        if self._queue is not None:
+            self._queue.put(rows)
+        else:
+            self._write_rows(rows)
+
+    def _write_rows(self, rows: np.ndarray | list) -> None:
+        if isinstance(rows, np.ndarray):
+            from cosim.results.csv_format import csv_rows
+
+            self._write(csv_rows(rows).encode("ascii"))
+        else:
+            # float(): a numpy scalar's repr is "np.float64(...)"; a Python float's is the shortest text
+            self._write("".join(",".join([repr(float(v)) for v in row]) + "\n" for row in rows).encode("ascii"))
+        self.rows_written += len(rows)
+
+    def _write_blocks(self) -> None:
+        """The writer thread: each queued block in order, until None; the first error is kept for close()."""
+        assert self._queue is not None
+        while True:
+            rows = self._queue.get()
+            if rows is None:
+                return
+            if self._thread_error is None:
+                try:
+                    self._write_rows(rows)
+                except BaseException as exc:  # raised again by close(), in the run's thread
+                    self._thread_error = exc
 
     def _write(self, data: bytes) -> None:
         # Unbuffered: a block is one write() call (rarely more), so a process killed
@@ -127,9 +177,19 @@ class CsvStreamWriter:
 
         try:
             self._flush_block()
+            if self._thread is not None and self._queue is not None:
+                self._queue.put(None)
+                self._thread.join()
+                self._thread = self._queue = None
+                if self._thread_error is not None:
+                    raise self._thread_error
             if durable_writes():
                 os.fsync(self._handle.fileno())
         finally:
+            if self._thread is not None and self._queue is not None:  # an error above: the thread still ends
+                self._queue.put(None)
+                self._thread.join()
+                self._thread = self._queue = None
             self._handle.close()
             self._handle = None
 

@@ -285,6 +285,16 @@ def _failure_info(run: FinishedRun) -> dict[str, Any] | None:
     return info
 
 
+def _fallback(parts: RunParts) -> dict[str, str] | None:
+    """metadata.json's ``master_loop_fallback``: the part without a compiled form and the
+    reason, when the Python loop ran; None when the compiled loop did (or nothing ran)."""
+    master = parts.master
+    fallback = getattr(master, "loop_fallback", None)
+    if master is None or master.loop_used != "python" or fallback is None:
+        return None
+    return fallback.to_dict()
+
+
 def _metadata(
     run: FinishedRun, summary: dict[str, Any], report: dict | None, files: Sequence[Path], write_errors: list[str]
 ) -> dict[str, Any]:
@@ -326,6 +336,8 @@ def _metadata(
         "wall_time_s": time.perf_counter() - run.wall_start,
         # which loop stepped the run: "compiled" (cosim.loop.compiled) or "python" (the reference)
         "master_loop": getattr(parts.master, "loop_used", None),
+        # the part that had no compiled form and why, when the Python loop ran
+        "master_loop_fallback": _fallback(parts),
         "files": sorted(p.name for p in files) + ["metadata.json"],
         "write_errors": write_errors,
     }

@@ -25,6 +25,7 @@ plant refused a parameter or start value or failed to initialise:
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -36,6 +37,7 @@ import numpy as np
 
 from cosim.errors import CosimError, OutputError, ResultWriteError
 from cosim.loop.observers import ProgressBar, Recorder
+from cosim.loop.pacing import RealtimePacer
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, missing_metric_word
 from cosim.results.folder import ResultFolder
 from cosim.results.streaming import CsvStreamWriter
@@ -237,8 +239,10 @@ def run_scenario(
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
     _write_running_metadata(folder.staging, scenario, started, timeseries=options.timeseries)
+    # a paced run's loop never waits on the disk: its blocks are written by a thread of their own
+    paced = any(isinstance(obs, RealtimePacer) for obs in observers)
     stream = (
-        CsvStreamWriter(folder.staging / "timeseries.csv", block_seconds=options.stream_block_seconds)
+        CsvStreamWriter(folder.staging / "timeseries.csv", block_seconds=options.stream_block_seconds, background=paced)
         if options.timeseries
         else None
     )
@@ -252,6 +256,7 @@ def run_scenario(
     )
     if stream is not None:
         stream.close()
+    _say_why_python(parts)
     finished = FinishedRun(
         scenario=scenario,
         parts=parts,
@@ -270,6 +275,19 @@ def run_scenario(
             if options.before_free is not None:
                 options.before_free()
             parts.plant.close()
+
+
+def _say_why_python(parts: RunParts) -> None:
+    """On stderr: the part that sent the run to the Python loop, and why (metadata.json has it too)."""
+    master = parts.master
+    fallback = getattr(master, "loop_fallback", None) if master is not None else None
+    if master is None or master.loop_used != "python" or fallback is None or master.loop == "python":
+        return
+    print(
+        f"cosim run: warning: the Python loop ran this scenario, about 20 times slower than the compiled "
+        f"loop: {fallback.part} has no compiled form ({fallback.reason})",
+        file=sys.stderr,
+    )
 
 
 def _write_running_metadata(stage_dir: Path, scenario: Scenario, started: str, *, timeseries: bool) -> None:

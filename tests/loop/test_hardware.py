@@ -285,3 +285,49 @@ def test_hardware_scenarios_meet_issue_13(tmp_path, fmu2_path, name):
         assert actuator_only[key] <= 1.05 * ideal[key]  # the actuator costs no steady accuracy
         # what is left is the noise's share, small against the tolerances of t_c
         assert summary[key] <= ideal[key] + 2e-3
+
+
+def _rows_in_loop(scenario, loop: str):
+    from cosim.loop.observers import Recorder
+    from cosim.run.assemble import RunParts, assemble
+
+    parts = assemble(scenario, RunParts(), plausibility={"checked": "not here"})
+    parts.master.loop = loop
+    recorder = Recorder()
+    try:
+        parts.master.run([recorder])
+    finally:
+        parts.plant.close()
+    return parts.master.loop_used, recorder.result()
+
+
+@pytest.mark.parametrize("controller", [{"method": "lqr"}, {"method": "proposed", "H": "lqr", "u_max": 30.0}])
+def test_every_block_on_in_the_compiled_loop_gives_the_python_rows_across_kernel_blocks(_fmu, controller):
+    """Noise on every output, quantisation, a 3-step sensor delay, a 2-step computation delay,
+    saturation and rate limit, the random disturbance: 5000 steps (two kernel blocks of
+    4096 rows), the noise and the delay lines carried from one block into the next."""
+    raw = _raw(
+        {
+            "actuator": {"u_max": 20.0, "rate_max": 2000.0, "computation_delay": 2},
+            "sensors": {
+                "noise_sd": {"d": 1e-4, "theta": 1e-3, "d_dot": 2e-4, "theta_dot": 3e-2},
+                "resolution": {"d": 1e-5, "theta": 0.0015339807878856412},
+                "delay_steps": 3,
+                "seed": 5,
+            },
+        },
+        controller=controller,
+    )
+    raw["simulation"]["stop"] = 5.0
+    scenario = validate_scenario(raw)
+    used_py, python = _rows_in_loop(scenario, "python")
+    used_c, compiled = _rows_in_loop(scenario, "auto")
+    assert (used_py, used_c) == ("python", "compiled")
+    assert compiled.dtype.names == python.dtype.names and len(compiled) == len(python) == 5001
+    for name in python.dtype.names:
+        np.testing.assert_allclose(compiled[name], python[name], rtol=0, atol=1e-12, err_msg=name)
+    # every block at work: saturated, rate limited, delayed, noisy and quantised
+    assert np.max(np.abs(compiled["u_tilde"])) == 20.0 and np.any(compiled["u_demand"] != compiled["u_tilde"])
+    np.testing.assert_array_equal(compiled["u_delayed"][2:], compiled["u"][:-2])
+    theta_counts = compiled["theta_meas"] / 0.0015339807878856412
+    np.testing.assert_allclose(theta_counts, np.round(theta_counts), atol=1e-9)

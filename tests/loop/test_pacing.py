@@ -197,3 +197,68 @@ def test_bad_factor_is_bad_input(tmp_path, capsys):
     )
     assert code == 2
     assert "--realtime 0.0: expected a real-time factor" in capsys.readouterr().err
+
+
+class PauseAt:
+    """An observer that asks for blocks of 10 rows and holds the loop ``delay`` s after the
+    block ending at row ``k_last``: between two kernel calls, so the next row arrives late."""
+
+    block_rows = 10
+
+    def __init__(self, *, k_last: int, delay: float):
+        self.k_last, self.delay = k_last, delay
+
+    def on_start(self, info):
+        pass
+
+    def on_step(self, k, row):
+        pass
+
+    def on_rows(self, k0, block):
+        if k0 + len(block) - 1 == self.k_last:
+            time.sleep(self.delay)
+
+    def on_finish(self, outcome):
+        pass
+
+
+@pytest.mark.slow
+def test_the_compiled_loop_paces_itself_to_the_deadlines_and_changes_no_number(unpaced, tmp_path):
+    pacer = RealtimePacer(factor=1.0)
+    start = time.perf_counter()
+    result = run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,))
+    wall = time.perf_counter() - start
+    assert result.metadata["master_loop"] == "compiled"
+    summary = pacer.summary()
+    assert summary["realtime_loop"] == "compiled"
+    # 101 rows of 10 ms: the last row's deadline is 1 s after the first row, read here on the outside
+    assert wall >= 1.0
+    assert summary["realtime_factor_achieved"] == pytest.approx(1.0, rel=0.02)
+    assert summary["realtime_lateness_p50_s"] == 0.0
+    for name in unpaced.dtype.names:
+        np.testing.assert_array_equal(result.result[name], unpaced[name], err_msg=name)
+
+
+@pytest.mark.slow
+def test_a_pause_between_kernel_blocks_is_an_overrun_of_the_next_row(tmp_path, capsys):
+    pacer = RealtimePacer(factor=1.0)
+    run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer, PauseAt(k_last=39, delay=0.05)))
+    summary = pacer.summary()
+    assert summary["realtime_loop"] == "compiled"
+    # row 39 waited for its deadline (0.39 s); 50 ms later row 40 arrives, 40 ms after its own
+    assert summary["realtime_overruns"] >= 1
+    assert 0.035 <= summary["realtime_lateness_max_s"] < 0.2
+    assert "real-time overrun at step 40 " in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_overrun_fail_stops_the_compiled_loop_where_the_python_loop_stops(tmp_path):
+    pacer = RealtimePacer(factor=1.0, overrun="fail")
+    with pytest.raises(SimulationError, match=r"real-time overrun at step 40 \(t = 0.4 s\)"):
+        run_scenario(
+            load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer, PauseAt(k_last=39, delay=0.05))
+        )
+    metadata = json.loads((tmp_path / "metadata.json").read_text())
+    assert metadata["master_loop"] == "compiled"
+    # rows 0..40 recorded: the recorder sees row 40 before the pacer raises on it
+    assert metadata["status"] == "failed" and metadata["rows"] == 41

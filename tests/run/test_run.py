@@ -164,3 +164,19 @@ def test_runs_in_separate_processes_match_in_process(tmp_path):
         here = run_scenario(sc, tmp_path / "here", progress=False, **_factories())
         assert here.summary["rmse_e_d"] == rmse and here.result["F_dist"].tolist() == forces
     assert child[0][1] != child[1][1]  # different seeds, different disturbances
+
+
+def test_the_part_without_a_compiled_form_is_named_in_metadata_and_on_stderr(tmp_path, capsys):
+    # the mock plant has no FMU functions to call by address: the Python loop runs, and says why
+    result = run_scenario(validate_scenario(RAW), tmp_path, progress=False, **_factories())
+    fallback = result.metadata["master_loop_fallback"]
+    assert result.metadata["master_loop"] == "python"
+    assert fallback["part"] == "plant LinearMockPlant" and "native_step_interface" in fallback["reason"]
+    err = capsys.readouterr().err
+    assert "cosim run: warning: the Python loop ran this scenario" in err and "plant LinearMockPlant" in err
+
+
+def test_a_compiled_run_names_no_fallback(tmp_path, fmu2_path, capsys):
+    result = run_scenario(validate_scenario(RAW), tmp_path, progress=False)
+    assert (result.metadata["master_loop"], result.metadata["master_loop_fallback"]) == ("compiled", None)
+    assert "Python loop" not in capsys.readouterr().err
