@@ -306,7 +306,8 @@ class CompiledLoop:
         hardware = self._hardware_record(chain, y_meas) if chain is not None else None
         if hardware is not None:
             signals.hardware = ctypes.addressof(hardware)
-        pacer = next((obs for obs in observers if callable(getattr(obs, "kernel_pacing", None))), None)
+        # an observer that paces the run hands its pacing over to the kernel (cosim.loop.pacing)
+        pacer: Any = next((obs for obs in observers if callable(getattr(obs, "kernel_pacing", None))), None)
         pacing = PacingRecord(first_overrun=-1, **pacer.kernel_pacing(self.master.h)) if pacer is not None else None
         if pacing is not None:
             signals.pacing = ctypes.addressof(pacing)
