@@ -60,6 +60,7 @@ def plot(args: argparse.Namespace) -> int:
         find_run_folders,
         load_run_folder,
         resolve_columns,
+        timeseries_path,
     )
     from cosim.report.plot import check_format, labels_of, plot_columns, save_figure_as
 
@@ -70,12 +71,12 @@ def plot(args: argparse.Namespace) -> int:
     runs = [load_run_folder(f) for f in folders]
     first = runs[0]
     columns = (
-        resolve_columns(args.columns, first.columns, source=str(folders[0] / "timeseries.csv"))
+        resolve_columns(args.columns, first.columns, source=str(timeseries_path(folders[0])))
         if args.columns
         else default_columns(first.columns, first.data)
     )
     for run, folder in zip(runs[1:], folders[1:]):
-        resolve_columns(columns, run.columns, source=str(folder / "timeseries.csv"))
+        resolve_columns(columns, run.columns, source=str(timeseries_path(folder)))
     labels = labels_of(folders)
     fig = plot_columns(
         list(zip(labels, [r.data for r in runs])),
@@ -93,7 +94,7 @@ def plot(args: argparse.Namespace) -> int:
 
 def diff(args: argparse.Namespace) -> int:
     from cosim.report.diff import diff_runs, format_differences
-    from cosim.report.folders import resolve_columns
+    from cosim.report.folders import resolve_columns, timeseries_path
     from cosim.report.plot import check_format, labels_of, plot_columns, save_figure_as
 
     paths, columns = _split_paths_and_columns(args.items)
@@ -106,7 +107,7 @@ def diff(args: argparse.Namespace) -> int:
         raise CosimError(f"cosim diff: {len(runs)} run found in {', '.join(map(str, paths))}; expected two or more")
     if columns:
         for run, folder in zip(runs, folders):
-            resolve_columns(columns, run.columns, source=str(folder / "timeseries.csv"))
+            resolve_columns(columns, run.columns, source=str(timeseries_path(folder)))
     else:
         columns = [c for c in runs[0].columns if c != "time" and all(c in r.columns for r in runs[1:])]
     labels = labels_of(folders)

@@ -1,7 +1,8 @@
 """Result folders as written by ``cosim run`` and ``cosim compare`` (and sweeps): found and read.
 
-A *run folder* is any folder holding ``timeseries.csv`` and ``metadata.json``
-(``summary.json`` is read when present). A folder that is not one is searched
+A *run folder* is any folder holding a time series (``timeseries.csv``,
+``timeseries.parquet`` or ``timeseries.mat``: :mod:`cosim.results.formats`) and
+``metadata.json`` (``summary.json`` is read when present). A folder that is not one is searched
 recursively for run folders (``cosim compare`` writes ``DIR/<scenario>/<method>/``),
 so no command needs to know who wrote a folder.
 """
@@ -20,8 +21,9 @@ import numpy as np
 
 from cosim.errors import CosimError
 from cosim.results.folder import PREVIOUS, STAGING_PREFIX
+from cosim.results.formats import TIMESERIES_FILES, find_timeseries, read_timeseries
 
-RUN_FILES = ("timeseries.csv", "metadata.json")
+RUN_FILES = ("timeseries.csv", "metadata.json")  # a time series of any format stands for the first
 
 
 @dataclass(frozen=True)
@@ -32,7 +34,7 @@ class RunFolder:
     ----------
     path : Path
     data : dict of str -> numpy array
-        The columns of timeseries.csv (``time`` first), empty when it has no rows.
+        The columns of its time series (``time`` first), empty when it has no rows.
     columns : tuple of str
         The column names, in file order.
     metadata : dict
@@ -76,8 +78,13 @@ def is_sweep_folder(path: str | os.PathLike) -> bool:
 
 
 def is_run_folder(path: str | os.PathLike) -> bool:
-    """Whether ``path`` holds ``timeseries.csv`` and ``metadata.json``."""
-    return all((Path(path) / name).is_file() for name in RUN_FILES)
+    """Whether ``path`` holds a time series (csv, parquet or mat) and ``metadata.json``."""
+    return (Path(path) / "metadata.json").is_file() and find_timeseries(path) is not None
+
+
+def timeseries_path(folder: str | os.PathLike) -> Path:
+    """The run folder's time series file (``timeseries.csv`` where there is none, for messages)."""
+    return find_timeseries(folder) or Path(folder) / TIMESERIES_FILES["csv"]
 
 
 def find_run_folders(path: str | os.PathLike) -> list[Path]:
@@ -118,7 +125,7 @@ def find_run_folders(path: str | os.PathLike) -> list[Path]:
             else ""
         )
         raise CosimError(
-            f"result folder {str(root)!r}: holds no run (a folder with timeseries.csv and metadata.json), "
+            f"result folder {str(root)!r}: holds no run (a folder with a time series and metadata.json), "
             f"neither itself nor below it{hint}"
         )
     return found
@@ -172,33 +179,28 @@ def load_run_folder(
     folder = Path(path)
     if not is_run_folder(folder):
         missing = [name for name in RUN_FILES if not (folder / name).is_file()]
+        if "timeseries.csv" in missing and find_timeseries(folder) is not None:
+            missing.remove("timeseries.csv")
+        elif "timeseries.csv" in missing:
+            missing[missing.index("timeseries.csv")] = "timeseries.csv (or .parquet, .mat)"
         raise CosimError(f"result folder {str(folder)!r}: not a run folder (missing {', '.join(missing)})")
     metadata = _read_json(folder / "metadata.json")
     summary = _read_json(folder / "summary.json")
     if data is not None:
         columns = dict(data)
     elif read_timeseries:
-        columns = _read_timeseries(folder / "timeseries.csv")
+        columns = _read_timeseries(timeseries_path(folder))
     else:
         columns = {}
     header = tuple(columns) if columns else tuple(metadata.get("column_order") or ())
     return RunFolder(path=folder, data=columns, columns=header, metadata=metadata, summary=summary)
 
 
-def _read_timeseries(csv_path: Path) -> dict[str, np.ndarray]:
-    import pandas as pd
-
+def _read_timeseries(path: Path) -> dict[str, np.ndarray]:
     try:
-        frame = pd.read_csv(csv_path)  # pandas' default parser round-trips repr floats
-    except (OSError, ValueError, pd.errors.ParserError) as exc:
-        raise CosimError(f"{csv_path}: cannot be read as a time series: {exc}") from None
-    header = [str(c) for c in frame.columns]
-    if not header or header[0] != "time":
-        raise CosimError(f"{csv_path}: expected a header row starting with 'time', got {header[:3]}")
-    try:
-        return {name: frame[name].to_numpy(dtype=float) for name in header}
-    except (TypeError, ValueError) as exc:
-        raise CosimError(f"{csv_path}: a column is not numeric: {exc}") from None
+        return read_timeseries(path)
+    except ValueError as exc:
+        raise CosimError(f"{path}: {exc}") from None
 
 
 def resolve_columns(requested: Sequence[str], available: Sequence[str], *, source: str) -> list[str]:

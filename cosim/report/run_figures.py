@@ -20,6 +20,19 @@ import numpy as np
 from cosim.results.folder import FIGURE_STEMS
 from cosim.results.writes import atomic_open
 
+#: The columns the paper's Figures 1-5 read (a time series written with fewer,
+#: ``[output] variables``, is not drawn from).
+FIGURE_COLUMNS: tuple[str, ...] = (
+    "time",
+    *(f"{prefix}{name}" for prefix in ("", "e_") for name in ("d", "theta", "d_dot", "theta_dot")),
+    *(f"{name}_ref" for name in ("d", "theta", "d_dot", "theta_dot")),
+    "s",
+    *(f"w_hat_{i}" for i in range(1, 5)),
+    "u",
+    "u_tilde",
+    "xi_a",
+)
+
 if TYPE_CHECKING:
     import numpy.typing as npt
     from matplotlib.figure import Figure

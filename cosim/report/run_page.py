@@ -30,7 +30,7 @@ from cosim.report.html import (
     svg_img,
 )
 from cosim.report.labels import metric_title, typeset_unit
-from cosim.report.run_figures import render_run_figures
+from cosim.report.run_figures import FIGURE_COLUMNS, render_run_figures
 from cosim.results.writes import atomic_open
 
 if TYPE_CHECKING:
@@ -142,6 +142,12 @@ def run_report_html(
         )
     elif n_rows < 2:
         body.append(f'<p class="note">No figures: {n_rows} row(s) recorded.</p>')
+    elif drawn_figures is None and any(name not in run.data for name in FIGURE_COLUMNS):
+        missing = [name for name in FIGURE_COLUMNS if name not in run.data]
+        body.append(
+            '<p class="note">Figures not drawn: the time series holds only the columns '
+            f"<code>[output] variables</code> chose, without {escape(', '.join(missing))}.</p>"
+        )
     else:
         options = summary.get("metric_options") or {}
         tolerances = (

@@ -51,6 +51,8 @@ FIGURE_STEMS: tuple[str, ...] = tuple(name.rsplit(".", 1)[0] for name in FIGURE_
 #: The files a run may write into its folder; metadata.json is published last.
 RESULT_FILES: tuple[str, ...] = (
     "timeseries.csv",
+    "timeseries.parquet",
+    "timeseries.mat",
     "summary.json",
     "scenario.toml",
     "report.html",

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from cosim.loop.events import RunInfo, RunOutcome
+from cosim.results.formats import written_columns
 from cosim.results.whole_writes import writing
 
 
@@ -47,6 +48,10 @@ class CsvStreamWriter:
         Cap on the rows of one block (bounds memory when the step is tiny).
     background : bool
         Format and write the blocks in a thread of its own (see the module docstring).
+    variables : sequence of str, optional
+        The columns written (``[output] variables``; ``time`` always first), all for None.
+    interval : int
+        Write every n-th row: k = 0, n, 2n, ... (``[output] interval``).
 
     Attributes
     ----------
@@ -64,7 +69,11 @@ class CsvStreamWriter:
         block_seconds: float = 1.0,
         max_block_rows: int = 10_000,
         background: bool = False,
+        variables: Sequence[str] | None = None,
+        interval: int = 1,
     ) -> None:
+        if not (isinstance(interval, int) and interval >= 1):
+            raise ValueError(f"interval = {interval!r}: expected an integer >= 1")
         if not block_seconds > 0:
             raise ValueError(f"block_seconds = {block_seconds!r}: expected a number > 0 (s)")
         self.path = Path(path)
@@ -75,8 +84,11 @@ class CsvStreamWriter:
         self._block: list = []
         self.block_rows = 1
         self._arrays: list[np.ndarray] = []  # blocks given to on_rows, not yet written
-        self._pending_rows = 0
         self.background = background
+        self.variables = None if variables is None else tuple(variables)
+        self.interval = interval
+        self._index: list[int] | None = None  # the written columns' places in a row (None: all)
+        self._pending_run_rows = 0  # rows of the run (written or not) since the last block
         self._queue: queue.SimpleQueue[Any] | None = None
         self._thread: threading.Thread | None = None
         self._thread_error: BaseException | None = None
@@ -85,11 +97,16 @@ class CsvStreamWriter:
         if list(info.columns[:1]) != ["time"]:
             raise ValueError(f"result columns must start with 'time', got {info.columns}")
         self.block_rows = max(1, min(self.max_block_rows, int(round(self.block_seconds / info.h))))
+        names = written_columns(info.columns, self.variables)
+        missing = [n for n in names if n not in info.columns]
+        if missing:
+            raise ValueError(f"CsvStreamWriter(variables=...): the run has no column {', '.join(missing)}")
+        self._index = None if names == tuple(info.columns) else [list(info.columns).index(n) for n in names]
         self._handle = open(self.path, "wb", buffering=0)
-        self._write((",".join(info.columns) + "\n").encode("ascii"))
+        self._write((",".join(names) + "\n").encode("ascii"))
         self._block = []
         self._arrays = []
-        self._pending_rows = 0
+        self._pending_run_rows = 0
         self.rows_written = 0
         self._thread_error = None
         if self.background:
@@ -98,9 +115,10 @@ class CsvStreamWriter:
             self._thread.start()
 
     def on_step(self, k: int, row: Sequence[float]) -> None:
-        block = self._block
-        block.append(row)
-        if len(block) >= self.block_rows:
+        if k % self.interval == 0:
+            self._block.append(row if self._index is None else [row[i] for i in self._index])
+        self._pending_run_rows += 1
+        if self._pending_run_rows >= self.block_rows:
             self._flush_block()
 
     def on_rows(self, k0: int, block: np.ndarray) -> None:
@@ -108,19 +126,25 @@ class CsvStreamWriter:
         copied, written in the same blocks (and bytes) as row by row."""
         start = 0
         n = len(block)
+        interval = self.interval
         while start < n:
-            take = min(n - start, self.block_rows - self._pending_rows)
-            self._arrays.append(np.array(block[start : start + take], dtype=float))
-            self._pending_rows += take
+            take = min(n - start, self.block_rows - self._pending_run_rows)
+            part = block[start : start + take]
+            if interval > 1:  # the rows k = 0, interval, 2 interval, ... of this part
+                part = part[(-(k0 + start)) % interval :: interval]
+            if len(part):
+                picked = part if self._index is None else np.take(part, self._index, axis=1)
+                self._arrays.append(np.array(picked, dtype=float))
+            self._pending_run_rows += take
             start += take
-            if self._pending_rows >= self.block_rows:
+            if self._pending_run_rows >= self.block_rows:
                 self._flush_block()
 
     def _flush_block(self) -> None:
+        self._pending_run_rows = 0
         if self._arrays:
             rows = np.concatenate(self._arrays) if len(self._arrays) > 1 else self._arrays[0]
             self._arrays = []
-            self._pending_rows = 0
             self._hand_over(rows)
         if self._block:
             block, self._block = self._block, []

@@ -29,7 +29,8 @@ from cosim.report.html import REPORT_FIGURE_RENDER
 from cosim.report.run_figures import render_run_figures, write_figures
 from cosim.report.run_page import write_run_report
 from cosim.results.columns import FINAL_ROW_NOTE, column_metadata
-from cosim.results.writes import write_json, write_text, write_timeseries_csv
+from cosim.results.formats import TIMESERIES_FILES, n_written, write_timeseries, written_columns, written_rows
+from cosim.results.writes import write_json, write_text
 from cosim.run.assemble import RunParts
 from cosim.scenario import Scenario
 
@@ -74,9 +75,12 @@ class FinishedRun:
         ``time.perf_counter()`` at its start.
     observers : tuple
         The caller's observers; one with ``summary()`` adds its entries to summary.json.
+    timeseries : bool
+        Whether the run writes its time series file (``[output] format``: timeseries.csv,
+        .parquet or .mat); False for a lean sweep sample.
     streamed_rows : int or None
         Rows already streamed to timeseries.csv by :class:`cosim.results.streaming.CsvStreamWriter`
-        (which writes the same bytes), or None when the run writes no timeseries.csv.
+        (which writes the same bytes), or None when the CSV is not streamed.
     """
 
     scenario: Scenario
@@ -87,12 +91,8 @@ class FinishedRun:
     started_utc: str
     wall_start: float
     observers: tuple[Any, ...] = ()
+    timeseries: bool = True
     streamed_rows: int | None = None
-
-    @property
-    def timeseries(self) -> bool:
-        """Whether the run writes a timeseries.csv."""
-        return self.streamed_rows is not None
 
 
 class WrittenFolder(NamedTuple):
@@ -236,15 +236,25 @@ def write_result_folder(out: Path, run: FinishedRun, *, scenario_file: bool = Tr
 
 
 def _write_rows(out: Path, run: FinishedRun, attempt: _Attempts) -> Path | None:
-    """timeseries.csv, unless the rows are streamed there already or the run writes none."""
-    result = run.result
+    """The time series file in ``[output] format`` (every ``interval``-th row, the ``variables``),
+    unless the rows are streamed to timeseries.csv already or the run writes none."""
+    result, output = run.result, run.scenario.output
     if not run.timeseries or not len(result):
         # none asked for (a lean sweep sample), or a run that failed before its first row:
         # no time series, not an empty one
         return None
-    if run.streamed_rows == len(result):
-        return out / "timeseries.csv"
-    return attempt(write_timeseries_csv, result, out / "timeseries.csv")
+    if output.format == "csv" and run.streamed_rows == n_written(len(result), output.interval):
+        return out / TIMESERIES_FILES["csv"]
+    columns = written_columns(run.recorder.run_columns, output.variables)
+    info = column_metadata(run.recorder.run_columns, signal_info=getattr(run.parts.controller, "signal_info", None))
+    return attempt(
+        write_timeseries,
+        written_rows(result, columns, output.interval),
+        out,
+        output.format,
+        units={name: entry["unit"] for name, entry in info.items()},
+        descriptions={name: entry["description"] for name, entry in info.items()},
+    )
 
 
 def _draw_figures(run: FinishedRun, attempt: _Attempts) -> Any:
@@ -285,6 +295,22 @@ def _failure_info(run: FinishedRun) -> dict[str, Any] | None:
     return info
 
 
+def _timeseries_info(run: FinishedRun) -> dict[str, Any] | None:
+    """metadata.json's ``timeseries``: the file, its format, the interval, its columns and rows
+    (None when the run writes none)."""
+    if not run.timeseries:
+        return None
+    output = run.scenario.output
+    return {
+        "file": TIMESERIES_FILES[output.format],
+        "format": output.format,
+        "interval": output.interval,
+        "columns": list(written_columns(run.recorder.run_columns, output.variables)),
+        "rows": n_written(len(run.result), output.interval),
+        "note": "the metrics come from every row the run held in memory, whatever the file holds",
+    }
+
+
 def _fallback(parts: RunParts) -> dict[str, str] | None:
     """metadata.json's ``master_loop_fallback``: the part without a compiled form and the
     reason, when the Python loop ran; None when the compiled loop did (or nothing ran)."""
@@ -313,6 +339,7 @@ def _metadata(
             "final_row": FINAL_ROW_NOTE,
             **({} if run.timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
         },
+        "timeseries": _timeseries_info(run),
         "scenario": scenario.to_dict(),
         "overrides": {"set": list(scenario.info.overrides), "unset": list(scenario.info.unset)},
         "fmu": parts.fmu_info,

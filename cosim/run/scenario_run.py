@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.errors import CosimError, OutputError, ResultWriteError
+from cosim.errors import CosimError, OutputError, ResultWriteError, ScenarioError
 from cosim.loop.observers import ProgressBar, Recorder
 from cosim.loop.pacing import RealtimePacer
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, missing_metric_word
@@ -239,17 +239,23 @@ def run_scenario(
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
     _write_running_metadata(folder.staging, scenario, started, timeseries=options.timeseries)
+    output = scenario.output
     # a paced run's loop never waits on the disk: its blocks are written by a thread of their own
     paced = any(isinstance(obs, RealtimePacer) for obs in observers)
+    # the CSV is streamed while the run goes; Parquet and MAT are written when it ends
     stream = (
-        CsvStreamWriter(folder.staging / "timeseries.csv", block_seconds=options.stream_block_seconds, background=paced)
-        if options.timeseries
+        CsvStreamWriter(
+            folder.staging / "timeseries.csv",
+            block_seconds=options.stream_block_seconds,
+            background=paced,
+            variables=output.variables,
+            interval=output.interval,
+        )
+        if options.timeseries and output.format == "csv"
         else None
     )
     parts = RunParts()
-    # a run that writes neither rows nor figures needs only the metrics' columns in memory
-    lean = not options.timeseries and not scenario.output.figures and not scenario.output.report
-    recorder = Recorder(columns=METRIC_COLUMNS if lean else None)
+    recorder = Recorder(columns=_recorded_columns(scenario, timeseries=options.timeseries))
     streams = [stream] if stream is not None else []
     failure = _assemble_and_run(
         scenario, parts, controller, options, [recorder, *streams, *observers, ProgressBar(enabled=progress)]
@@ -266,6 +272,7 @@ def run_scenario(
         started_utc=started,
         wall_start=wall_start,
         observers=tuple(observers),
+        timeseries=options.timeseries,
         streamed_rows=stream.rows_written if stream is not None else None,
     )
     try:
@@ -275,6 +282,29 @@ def run_scenario(
             if options.before_free is not None:
                 options.before_free()
             parts.plant.close()
+
+
+def _recorded_columns(scenario: Scenario, *, timeseries: bool) -> tuple[str, ...] | None:
+    """The columns the recorder holds (None: every one): every row of them, for the metrics
+    and for what is written. Figures and report.html read many columns: all are kept for
+    them; otherwise the metrics' columns and the time series' ``[output] variables``."""
+    output = scenario.output
+    if output.figures or output.report or (timeseries and output.variables is None):
+        return None
+    written = output.variables if timeseries and output.variables is not None else ()
+    return (*METRIC_COLUMNS, *(name for name in written if name not in METRIC_COLUMNS))
+
+
+def check_output_variables(scenario: Scenario, columns: Sequence[str]) -> None:
+    """Refuse ``[output].variables`` naming a column the run does not have (bad input, before it runs)."""
+    variables = scenario.output.variables
+    unknown = [name for name in variables or () if name not in columns]
+    if unknown:
+        source = scenario.info.file or "scenario"
+        raise ScenarioError(
+            f"{source}: [output].variables = {list(variables or ())}: this run has no column "
+            f"{', '.join(repr(n) for n in unknown)}; expected some of: {', '.join(columns)}"
+        )
 
 
 def _say_why_python(parts: RunParts) -> None:
@@ -328,6 +358,7 @@ def _assemble_and_run(
         )
         try:
             assert parts.master is not None
+            check_output_variables(scenario, parts.master.columns)
             parts.master.run(observers)
         finally:
             # terminated now, freed after the folder is published (a crash in FreeInstance loses nothing)

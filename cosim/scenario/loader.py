@@ -74,7 +74,10 @@ Sections and keys (defaults in brackets)
 ``[output]``
     ``figures`` (bool) [true]; ``formats`` (array of "png" | "pdf" | "svg") [["png"]];
     ``dpi`` (> 0) [110]; ``width`` (figure width, inches, > 0) [8.0]; ``report``
-    (bool: write report.html) [true].
+    (bool: write report.html) [true]; ``format`` of the time series ("csv" |
+    "parquet" | "mat") ["csv"]; ``interval`` (integer >= 1: every n-th communication
+    point written) [1]; ``variables`` (array of column names written, ``time`` always
+    first) [all].
 
 Overrides: ``--set key.path=value`` (a TOML inline table as the value replaces a
 whole table: ``--set 'controller={method = "lqr"}'``) and ``--unset key.path``;
@@ -124,6 +127,9 @@ from cosim.scenario.overrides import apply_overrides
 from cosim.scenario.overrides import format_value as _fmt
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
+#: ``[output].format``: the time series formats cosim.results.formats writes (its FORMATS;
+#: the scenario and the result files are sibling layers, neither imports the other)
+TIMESERIES_FORMATS = ("csv", "parquet", "mat")
 _SECTIONS = (
     "scenario",
     "simulation",
@@ -474,7 +480,11 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         steady_start=ck.number(("metrics", "steady_start"), me.get("steady_start", metric_defaults.steady_start)),
     )
     hardware = validate_hardware(ck, top)
-    ou = ck.table(("output",), top.get("output", {}), ("figures", "formats", "dpi", "width", "report"))
+    ou = ck.table(
+        ("output",),
+        top.get("output", {}),
+        ("figures", "formats", "dpi", "width", "report", "format", "interval", "variables"),
+    )
     formats = ou.get("formats", list(OutputSettings.formats))
     if (
         not isinstance(formats, list)
@@ -493,6 +503,11 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         dpi=ck.number(("output", "dpi"), ou.get("dpi", OutputSettings.dpi), gt=0),
         width=ck.number(("output", "width"), ou.get("width", OutputSettings.width), gt=0),
         report=ck.boolean(("output", "report"), ou.get("report", OutputSettings.report)),
+        format=ck.string(("output", "format"), ou.get("format", OutputSettings.format), choices=TIMESERIES_FORMATS),
+        interval=int(
+            ck.number(("output", "interval"), ou.get("interval", OutputSettings.interval), integer=True, ge=1)
+        ),
+        variables=_output_variables(ck, ou.get("variables")),
     )
     return Scenario(
         info=info,
@@ -507,6 +522,18 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         hardware=hardware,
         output=output,
     )
+
+
+def _output_variables(ck: _Checker, value: Any) -> tuple[str, ...] | None:
+    """``[output].variables``: distinct column names (checked against the run's columns when it
+    starts: they depend on the controller and the hardware); None (absent) for every column."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        ck.fail(("output", "variables"), 'expected a non-empty array of column names, e.g. ["theta", "u"]', value=value)
+    if len(set(value)) != len(value):
+        ck.fail(("output", "variables"), "expected distinct column names (one is given twice)", value=value)
+    return tuple(value)
 
 
 def n_steps(scenario: Scenario) -> int:

@@ -242,13 +242,19 @@ class ControllerSettings:
 
 @dataclass(frozen=True)
 class OutputSettings:
-    """``[output]``: the figures (whether, which formats, resolution, width) and the HTML report."""
+    """``[output]``: the figures (whether, which formats, resolution, width), the HTML report,
+    and the time series file: its ``format`` ("csv", "parquet", "mat"), the ``interval``
+    (every n-th communication point written) and the ``variables`` (the columns written,
+    ``time`` always first; None for all). The metrics always come from every row in memory."""
 
     figures: bool = True
     formats: tuple[str, ...] = ("png",)
     dpi: float = 110.0
     width: float = 8.0
     report: bool = True
+    format: str = "csv"
+    interval: int = 1
+    variables: tuple[str, ...] | None = None
 
 
 def _copy_tree(value: Any) -> Any:
@@ -320,7 +326,11 @@ class Scenario:
             "controller": self.controller.to_dict(),
             "metrics": dataclasses.asdict(self.metrics),
             "hardware": hardware_to_dict(self.hardware),
-            "output": {**dataclasses.asdict(self.output), "formats": list(self.output.formats)},
+            "output": {
+                **dataclasses.asdict(self.output),
+                "formats": list(self.output.formats),
+                "variables": None if self.output.variables is None else list(self.output.variables),
+            },
         }
 
     def to_toml(self, *, header: str = "") -> str:

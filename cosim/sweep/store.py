@@ -56,6 +56,12 @@ def key_scenario(scenario_dict: Mapping[str, Any]) -> dict[str, Any]:
     data["scenario"]["file"] = None
     data["plant"]["fmu"] = None
     data["plant"]["mapping_file"] = None
+    # the time series settings at their defaults leave the key as it was before they existed,
+    # so that a campaign's earlier folder is the same campaign (its samples are not run again)
+    output = data.get("output") or {}
+    for name, default in (("format", "csv"), ("interval", 1), ("variables", None)):
+        if name in output and output[name] == default:
+            del output[name]
     return data
 
 
