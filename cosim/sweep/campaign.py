@@ -295,6 +295,7 @@ def run_sweep(
             close_client(client)
         raise
     store.write_samples(prepared.sample_rows())
+    store.adopt_journal()  # a killed sweep's records, or a folder of the journal alone, into a part
     done = store.journal()
     tasks, queued = [], set()
     covers = prepared.plausibility_covers or [False] * len(prepared.samples)
@@ -332,6 +333,7 @@ def run_sweep(
 
             run_tasks(client, tasks, prepared.fmu_bytes, keep)
         finally:  # an interrupted sweep's summary holds what finished, too
+            store.close()
             frame = store.rebuild_summary(prepared.sample_rows())
             close_client(client)
     elif client is not None:

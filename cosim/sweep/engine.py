@@ -159,6 +159,7 @@ def sample_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any
     return {
         "status": result.status,
         "summary": result.summary,
+        "fmu": result.metadata.get("fmu"),  # the campaign's provenance.json (written once)
         "timing": {"stepping_s": clock.seconds, "child_s": time.perf_counter() - begin},
     }
 
@@ -194,6 +195,12 @@ def _echo_fmu_log() -> None:
 
 
 # --------------------------------------------------------------------------- on a worker
+
+
+def _metric_names() -> tuple[str, ...]:
+    from cosim.metrics import METRIC_NAMES
+
+    return METRIC_NAMES
 
 
 def _runner() -> Runner:
@@ -284,6 +291,8 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             record["status"] = "completed" if result.value["status"] == "completed" else "failed"
             record["failure"] = None
             record["timing"] = dict(result.value["timing"])
+            record["summary"] = {name: result.value["summary"].get(name) for name in (*_metric_names(), "status")}
+            record["fmu"] = result.value.get("fmu")
         else:
             failure = result.failure
             assert failure is not None  # a job that did not return has its failure record
@@ -293,8 +302,11 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             record["failure"] = _failure_record(failure, _recorded_failure(out_dir))
             record["timing"] = {}
         record["timing"].update(warm_up_s=warm_up_s, run_s=result.wall_time_s, task_s=time.perf_counter() - begin)
-        wanted = ["metadata.json", "summary.json"]
-        if task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed"):
+        # a completed lean sample keeps no files: its record (metrics included) is all of it,
+        # so a campaign's folder grows by rows, not by a folder per sample (cosim.sweep.store)
+        keeps_rows = task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed")
+        wanted = ["metadata.json", "summary.json"] if keeps_rows or record["status"] != "completed" else []
+        if keeps_rows:
             wanted.append("timeseries.csv")
         record["files"] = {name: (out_dir / name).read_bytes() for name in wanted if (out_dir / name).is_file()}
         return record

@@ -23,11 +23,11 @@ What it holds
 * The failed samples, at most :data:`MAX_FAILED_ROWS` in index order: index, key,
   kind, stage and simulated time of the failure (as the run recorded them in its
   metadata.json, else the isolated runner's stage and last progress), the message,
-  and the sample's folder ``runs/<key>/`` written out (no link: a lean sample's
-  folder holds only JSON).
+  and the sample's folder ``runs/<key>/`` written out (no link: it holds JSON and,
+  with ``--timeseries``, the rows up to the failure).
   Every sample is in ``summary.csv``, which the page names.
 * The provenance: the FMU's file name, SHA-256 and size (sweep.json), its model name,
-  FMI version and interface (the first finished sample's metadata.json), and the
+  FMI version and interface (the first finished sample's, ``provenance.json``), and the
   package versions of sweep.json.
 
 Choices
@@ -87,6 +87,8 @@ MAX_FAILED_ROWS = 100
 #: A failure message is cut to this many characters in the page (summary.csv has it all).
 MAX_MESSAGE_CHARS = 400
 SUMMARY_TABLE = "summary.parquet"
+#: What the first finished sample's metadata.json said of its FMU (written by cosim.sweep.store).
+PROVENANCE_FILE = "provenance.json"
 STATUSES = ("completed", "failed", "missing")
 
 
@@ -282,7 +284,7 @@ def _robustness(sweep: SweepFolder) -> str:
     if worst is not None:
         when = "never converged" if worst["t_c"] is None else f"t_c = {format_value(worst['t_c'])} s"
         parts.append(
-            f"<p>Worst case: sample {worst['index']} (<code>runs/{escape(worst['key'])}/</code>), {escape(when)}.</p>"
+            f"<p>Worst case: sample {worst['index']} (key <code>{escape(worst['key'])}</code>), {escape(when)}.</p>"
         )
         parts.append(kv_table([(key, value) for key, value in worst["parameters"].items()]))
     completed = frame[frame["status"] == "completed"]
@@ -335,7 +337,8 @@ def _failed_samples(sweep: SweepFolder, kinds: Series) -> str:
     failed = frame[frame["status"] == "failed"]
     pointer = (
         '<p class="note">Every sample (parameters, status, failure details, metrics): <code>summary.csv</code> '
-        "(and summary.parquet) in this folder; a sample's own files: <code>runs/&lt;key&gt;/</code>.</p>"
+        "(and summary.parquet) in this folder; a failed sample's own files (and, with --timeseries, "
+        "a kept sample's): <code>runs/&lt;key&gt;/</code>.</p>"
     )
     if not len(failed):
         return "<p>No sample failed.</p>" + pointer
@@ -373,10 +376,18 @@ def _provenance(sweep: SweepFolder) -> str:
     document, frame = sweep.document, sweep.frame
     fmu = document.get("fmu") or {}
     sample_fmu: Mapping[str, Any] = {}
-    for key in frame.loc[frame["status"] != "missing", "key"]:
-        sample_fmu = _read_metadata(sweep.path, str(key)).get("fmu") or {}
-        if sample_fmu:
-            break
+    try:  # what the first finished sample said of its FMU (cosim.sweep.store)
+        sample_fmu = json.loads((sweep.path / PROVENANCE_FILE).read_text(encoding="utf-8")).get("fmu") or {}
+    except (OSError, ValueError):
+        pass
+    if not sample_fmu:  # a folder written before provenance.json: the first sample folder that says
+        runs = sweep.path / "runs"
+        kept = {p.name for p in runs.iterdir()} if runs.is_dir() else set()
+        for key in frame.loc[frame["status"] != "missing", "key"]:
+            if str(key) in kept:
+                sample_fmu = _read_metadata(sweep.path, str(key)).get("fmu") or {}
+                if sample_fmu:
+                    break
     return "\n".join(
         [
             "<h3>Plant FMU</h3>",

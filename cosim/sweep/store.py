@@ -1,4 +1,4 @@
-"""A sweep's folder: what is there, what is missing, and the summary rebuilt from the journal.
+"""A sweep's folder: what is there, what is missing, and the summary rebuilt from the records.
 
 Layout of ``DIR``
 -----------------
@@ -8,16 +8,32 @@ Layout of ``DIR``
     must have the same identity, else it is refused with what differs.
 ``samples.csv``
     ``index, key`` and the value of each swept key, one row per sample.
-``runs/<key>/``
-    ``metadata.json``, ``summary.json`` and, as ``--timeseries`` says,
-    ``timeseries.csv`` of each finished sample, published by one rename.
 ``journal.jsonl``
     One JSON line per finished sample (completed or failed), appended, flushed and
-    fsynced after its run folder is published: the record of what is done. A torn
-    last line (``kill -9`` while writing) is ignored, so its sample runs again.
+    fsynced (after its run folder, if any, is published): the record of what is done.
+    A torn last line (``kill -9`` while writing) is ignored, so its sample runs again.
+``records/part-NNNNN.parquet``
+    The same records as columns (:data:`RECORD_COLUMNS`: status, failure details,
+    every metric, timings, the journal offset after the record's line), appended: each
+    ``cosim sweep`` writes one part, a row group per batch of :data:`BATCH_ROWS`
+    records, and publishes it (renamed into place) when it ends. A sweep that was killed
+    leaves its part unpublished; the next command into ``DIR`` adds the journal's lines
+    past the last part's offset as a part of their own. So the folder grows by rows, not
+    by files: resume, the summary and the report read the parts (and the journal's
+    lines after them), never a folder per sample.
+``runs/<key>/``
+    Only for a sample that keeps files: a failed one (``metadata.json``,
+    ``summary.json`` and the rows up to its failure) or one whose ``timeseries.csv``
+    ``--timeseries`` keeps; published by one rename. A completed lean sample has none:
+    its record is all there is of it.
+``provenance.json``
+    What the first finished sample's run said of its FMU (its metadata.json's ``fmu``).
 ``summary.csv``, ``summary.parquet``
     One row per sample in index order: its parameters, status, failure details and
-    every metric; rebuilt from the journal (atomically: written aside, renamed).
+    every metric; rebuilt from the records (atomically: written aside, renamed).
+
+A folder written before the parts existed (a journal and a folder per sample) is read
+the same way: its journal is read whole, and the next command into it adds it as a part.
 
 A sample's key is the SHA-256 (first 16 hex digits) of the canonical JSON of its
 resolved scenario (``Scenario.to_dict()`` without the file paths, which differ between
@@ -39,6 +55,8 @@ from typing import Any
 from cosim.errors import CosimError, OutputError
 
 JOURNAL = "journal.jsonl"
+#: What the first finished sample said of its FMU (model name, FMI version, interface used).
+PROVENANCE = "provenance.json"
 FORMAT_VERSION = 1
 
 
@@ -102,6 +120,9 @@ class SweepStore:
     def __init__(self, root: str | os.PathLike) -> None:
         self.root = Path(root)
         self.runs = self.root / "runs"
+        self._pending: list[dict[str, Any]] = []  # records not yet in this command's part
+        self._writer: Any = None  # pyarrow.parquet.ParquetWriter of this command's part
+        self._part: Path | None = None
 
     # ------------------------------------------------------------ identity
 
@@ -135,58 +156,159 @@ class SweepStore:
         _atomic_bytes(self.root / "samples.csv", pd.DataFrame(rows).to_csv(index=False).encode("utf-8"))
 
     def journal(self) -> dict[str, dict[str, Any]]:
-        """The last journal record of each key whose run folder is there (or had nothing to keep)."""
+        """The last record of each key whose run folder is there (or that had nothing to keep):
+        from the record parts, then the journal's lines past them."""
         records: dict[str, dict[str, Any]] = {}
-        path = self.root / JOURNAL
-        if not path.exists():
-            return records
-        with open(path, encoding="utf-8") as handle:
-            for line in handle:
-                try:
-                    record = json.loads(line)
-                except ValueError:
-                    continue  # a torn last line: that sample runs again
-                if not isinstance(record, dict) or "key" not in record:
-                    continue
-                if record.get("files") and not (self.runs / record["key"]).is_dir():
-                    continue
-                records[record["key"]] = record
+        for record in self._all_records():
+            if record.get("files") and not (self.runs / record["key"]).is_dir():
+                continue
+            records[record["key"]] = record
         return records
 
+    def _all_records(self) -> list[dict[str, Any]]:
+        """Every record in order: the parts' rows, then the journal's lines they do not hold."""
+        frame, covered = self._read_parts()
+        records = [] if frame is None else _records_of_frame(frame)
+        records.extend(record for record, _ in self._journal_lines(covered))
+        return records
+
+    def _journal_lines(self, start: int = 0) -> list[tuple[dict[str, Any], int]]:
+        """The journal's records from byte ``start`` on, each with the offset after its line."""
+        path = self.root / JOURNAL
+        out: list[tuple[dict[str, Any], int]] = []
+        if not path.exists():
+            return out
+        with open(path, "rb") as handle:
+            handle.seek(start)
+            offset = start
+            for raw in handle:
+                offset += len(raw)
+                if not raw.endswith(b"\n"):
+                    break  # a torn last line: that sample runs again
+                try:
+                    record = json.loads(raw)
+                except ValueError:
+                    continue
+                if isinstance(record, dict) and "key" in record:
+                    out.append((record, offset))
+        return out
+
+    def _part_paths(self) -> list[Path]:
+        folder = self.root / RECORDS
+        return sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []
+
+    def _read_parts(self) -> tuple[Any, int]:
+        """The published parts as one pandas frame (None without any) and the journal offset they cover."""
+        paths = self._part_paths()
+        if not paths:
+            return None, 0
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        tables = []
+        for path in paths:
+            try:
+                tables.append(pq.read_table(path))
+            except (OSError, ValueError) as exc:
+                raise CosimError(f"{path}: cannot be read ({exc}); remove it, the journal holds its records") from None
+        table = pa.concat_tables(tables, promote_options="default")
+        frame = table.to_pandas()
+        covered = int(frame["journal_end"].max()) if len(frame) else 0
+        return frame, covered
+
     def record(self, record: Mapping[str, Any]) -> dict[str, Any]:
-        """Publish a finished sample's run folder, then append its journal line; return that line."""
+        """Publish a finished sample's run folder (if it keeps files), append its journal line
+        and queue its row for the records part; return the line."""
         key = record["key"]
         files: Mapping[str, bytes] = record.get("files") or {}
         if files:
-            staging = self.runs / f".staging-{key}-{os.getpid()}"
-            shutil.rmtree(staging, ignore_errors=True)
-            staging.mkdir()
-            for name, data in files.items():
-                with open(staging / name, "wb") as handle:
-                    handle.write(data)
-                    handle.flush()
-                    os.fsync(handle.fileno())
-            target = self.runs / key
-            if target.exists():  # --retry-failed: the failed run's folder is replaced
-                aside = self.runs / f".replaced-{key}-{os.getpid()}"
-                os.replace(target, aside)
-                os.replace(staging, target)
-                shutil.rmtree(aside, ignore_errors=True)
-            else:
-                os.replace(staging, target)
+            self._publish_folder(key, files)
         summary: dict[str, Any] = {}
         if "summary.json" in files:
             summary = json.loads(files["summary.json"])
-        line = {key_: value for key_, value in record.items() if key_ != "files"}
+        fmu = record.get("fmu")
+        if fmu and not (self.root / PROVENANCE).exists():  # once per campaign, not once per sample
+            _atomic_bytes(self.root / PROVENANCE, (json.dumps({"fmu": fmu}, indent=2, default=str) + "\n").encode())
+        line = {key_: value for key_, value in record.items() if key_ not in ("files", "summary", "fmu")}
         line["files"] = sorted(files)
-        line["run_status"] = summary.get("status")
-        line["metrics"] = {name: summary.get(name) for name in _metric_names()}
+        # a lean sample's summary comes with its record, not as a file (a journal line again: its metrics)
+        given = record.get("summary") or {**(record.get("metrics") or {}), "status": record.get("run_status")}
+        line["run_status"] = summary.get("status", given.get("status"))
+        line["metrics"] = {name: summary.get(name, given.get(name)) for name in _metric_names()}
         line["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-        with open(self.root / JOURNAL, "a", encoding="utf-8") as handle:
-            handle.write(json.dumps(line, allow_nan=False, default=str) + "\n")
+        with open(self.root / JOURNAL, "ab") as handle:
+            handle.write((json.dumps(line, allow_nan=False, default=str) + "\n").encode("utf-8"))
             handle.flush()
             os.fsync(handle.fileno())
+            offset = handle.tell()
+        self._pending.append(_record_row(line, offset))
+        if len(self._pending) >= BATCH_ROWS:
+            self.flush()
         return line
+
+    def _publish_folder(self, key: str, files: Mapping[str, bytes]) -> None:
+        staging = self.runs / f".staging-{key}-{os.getpid()}"
+        shutil.rmtree(staging, ignore_errors=True)
+        staging.mkdir(parents=True)
+        for name, data in files.items():
+            with open(staging / name, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+        target = self.runs / key
+        if target.exists():  # --retry-failed: the failed run's folder is replaced
+            aside = self.runs / f".replaced-{key}-{os.getpid()}"
+            os.replace(target, aside)
+            os.replace(staging, target)
+            shutil.rmtree(aside, ignore_errors=True)
+        else:
+            os.replace(staging, target)
+
+    # ------------------------------------------------------------ the records parts
+
+    def adopt_journal(self) -> int:
+        """Add the journal's lines that no part holds (a killed sweep's, or a folder written
+        before the parts existed) as a part of their own; return how many."""
+        folder = self.root / RECORDS
+        for stale in folder.glob(".part-*.parquet.tmp") if folder.is_dir() else ():
+            stale.unlink(missing_ok=True)  # a killed sweep's unpublished part: its lines are adopted below
+        _, covered = self._read_parts()
+        lines = self._journal_lines(covered)
+        if lines:
+            self._pending.extend(_record_row(record, offset) for record, offset in lines)
+            self.close()
+        return len(lines)
+
+    def flush(self) -> None:
+        """Write the queued records as one row group of this command's part (not yet published)."""
+        if not self._pending:
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist(self._pending, schema=_record_schema())
+        if self._writer is None:
+            folder = self.root / RECORDS
+            folder.mkdir(parents=True, exist_ok=True)
+            self._part = folder / f".part-{os.getpid()}-{len(self._part_paths()):05d}.parquet.tmp"
+            self._writer = pq.ParquetWriter(self._part, table.schema)
+        self._writer.write_table(table, row_group_size=max(len(self._pending), 1))
+        self._pending = []
+
+    def close(self) -> None:
+        """Write what is queued and publish this command's part (``records/part-NNNNN.parquet``)."""
+        self.flush()
+        if self._writer is None:
+            return
+        self._writer.close()
+        self._writer = None
+        assert self._part is not None
+        with open(self._part, "rb") as handle:
+            os.fsync(handle.fileno())
+        paths = self._part_paths()
+        number = int(paths[-1].name[5:10]) + 1 if paths else 0
+        os.replace(self._part, self.root / RECORDS / f"part-{number:05d}.parquet")
+        self._part = None
 
     # ------------------------------------------------------------ the summary
 
@@ -195,22 +317,14 @@ class SweepStore:
         import pandas as pd
 
         records = self.journal()
-        rows = []
-        for sample in samples:
-            record = records.get(sample["key"])
-            row = dict(sample)
-            if record is None:
-                row.update(status="missing")
-            else:
-                failure = record.get("failure") or {}
-                row["status"] = record["status"]
-                row["run_status"] = record.get("run_status")
-                for name in ("kind", "stage", "signal", "signal_number", "last_time", "message"):
-                    row[f"failure_{name}"] = failure.get(name)
-                row["failure_log_tail"] = "\n".join(failure.get("log_tail") or []) or None
-                row.update(record.get("metrics") or {})
-            rows.append(row)
-        frame = pd.DataFrame(rows)
+        frame = pd.DataFrame(samples)
+        if records:
+            done = pd.DataFrame([_summary_cells(record) for record in records.values()])
+            frame = frame.merge(done, on="key", how="left", suffixes=("", "_record"))
+            frame = frame.drop(columns=[c for c in frame.columns if c.endswith("_record")])
+            frame["status"] = frame["status"].fillna("missing")
+        else:
+            frame["status"] = "missing"
         for name in (
             "failure_kind",
             "failure_stage",
@@ -229,6 +343,108 @@ class SweepStore:
         frame.to_parquet(tmp, index=False)
         os.replace(tmp, self.root / "summary.parquet")
         return frame
+
+
+#: The folder of the record parts.
+RECORDS = "records"
+#: Records per row group of a part.
+BATCH_ROWS = 512
+_FAILURE_FIELDS = ("kind", "stage", "signal", "signal_number", "last_time", "message")
+
+
+def _summary_cells(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A record's cells of summary.csv: status, failure details and the metrics."""
+    failure = record.get("failure") or {}
+    cells: dict[str, Any] = {"key": record["key"], "status": record["status"], "run_status": record.get("run_status")}
+    for name in _FAILURE_FIELDS:
+        cells[f"failure_{name}"] = failure.get(name)
+    cells["failure_log_tail"] = "\n".join(failure.get("log_tail") or []) or None
+    cells.update(record.get("metrics") or {})
+    return cells
+
+
+def _record_schema() -> Any:
+    import pyarrow as pa
+
+    fields = [
+        pa.field("index", pa.int64()),
+        pa.field("key", pa.string()),
+        pa.field("status", pa.string()),
+        pa.field("run_status", pa.string()),
+        *(pa.field(name, pa.float64()) for name in _metric_names()),
+        pa.field("failure", pa.string()),  # the failure record as JSON (null for none)
+        pa.field("files", pa.string()),  # the files kept in runs/<key>/, as a JSON array
+        pa.field("timing", pa.string()),  # as JSON
+        pa.field("finished_utc", pa.string()),
+        pa.field("journal_end", pa.int64()),  # the journal's offset after the record's line
+    ]
+    return pa.schema(fields)
+
+
+#: The columns of a records part, in order.
+RECORD_COLUMNS = (
+    "index",
+    "key",
+    "status",
+    "run_status",
+    "<metrics>",
+    "failure",
+    "files",
+    "timing",
+    "finished_utc",
+    "journal_end",
+)
+
+
+def _record_row(line: Mapping[str, Any], journal_end: int) -> dict[str, Any]:
+    metrics = line.get("metrics") or {}
+    row: dict[str, Any] = {
+        "index": line.get("index"),
+        "key": line["key"],
+        "status": line.get("status"),
+        "run_status": line.get("run_status"),
+    }
+    for name in _metric_names():
+        value = metrics.get(name)
+        row[name] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+    failure = line.get("failure")
+    row["failure"] = json.dumps(failure, default=str) if failure else None
+    row["files"] = json.dumps(list(line.get("files") or []))
+    row["timing"] = json.dumps(line.get("timing") or {}, default=str)
+    row["finished_utc"] = line.get("finished_utc")
+    row["journal_end"] = int(journal_end)
+    return row
+
+
+def _records_of_frame(frame: Any) -> list[dict[str, Any]]:
+    """A parts frame's rows as journal records (the fields the store and the summary read)."""
+    names = _metric_names()
+    out = []
+    for row in frame.itertuples(index=False):
+        values = row._asdict()
+        metrics = {name: _plain_float(values[name]) for name in names}
+        out.append(
+            {
+                "index": None if values["index"] is None else int(values["index"]),
+                "key": values["key"],
+                "status": values["status"],
+                "run_status": values["run_status"] if isinstance(values["run_status"], str) else None,
+                "metrics": metrics,
+                "failure": json.loads(values["failure"]) if isinstance(values["failure"], str) else None,
+                "files": json.loads(values["files"]) if isinstance(values["files"], str) else [],
+                "timing": json.loads(values["timing"]) if isinstance(values["timing"], str) else {},
+                "finished_utc": values["finished_utc"],
+            }
+        )
+    return out
+
+
+def _plain_float(value: Any) -> float | None:
+    """A metric cell as JSON has it: None for a missing (NaN) value."""
+    if value is None:
+        return None
+    number = float(value)
+    return None if number != number else number
 
 
 def _metric_names() -> tuple[str, ...]:

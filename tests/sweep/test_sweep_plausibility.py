@@ -89,7 +89,8 @@ def test_each_covered_samples_metadata_carries_the_campaigns_record(tmp_path):
     from cosim.sweep import run_sweep
 
     prepared = prepare_sweep(CAMPAIGN, params=["disturbance.seed=seed()"], samples=2, overrides=["simulation.stop=0.2"])
-    outcome = run_sweep(prepared, tmp_path / "sweep", jobs=1)
+    # --timeseries all: each sample keeps its folder (a completed lean sample keeps none)
+    outcome = run_sweep(prepared, tmp_path / "sweep", jobs=1, timeseries="all")
     assert outcome.exit_code == 0
     for key in prepared.keys:
         metadata = json.loads((tmp_path / "sweep" / "runs" / key / "metadata.json").read_text())
@@ -97,4 +98,5 @@ def test_each_covered_samples_metadata_carries_the_campaigns_record(tmp_path):
         assert sorted(p.name for p in (tmp_path / "sweep" / "runs" / key).iterdir()) == [
             "metadata.json",
             "summary.json",
+            "timeseries.csv",
         ]

@@ -64,7 +64,7 @@ def test_cosim_sweep_writes_report_html_with_the_robustness_of_summary_csv(sweep
     never = table[completed & ~np.isfinite(table["t_c"])]
     assert list(never["metrics.tolerance_e_d"]) == [0.05]
     worst = never.iloc[0]
-    assert f"Worst case: sample {worst['index']} (<code>runs/{worst['key']}/</code>), never converged" in robustness
+    assert f"Worst case: sample {worst['index']} (key <code>{worst['key']}</code>), never converged" in robustness
     assert re.search(r"<th>metrics\.tolerance_e_d</th><td>0\.05</td>", robustness)
     # units of the metrics, and the median of a metric over the completed samples
     row = re.search(r"<code>u_max</code></td><td>N</td>(.*?)</tr>", robustness).group(1)
@@ -127,6 +127,9 @@ def test_cosim_report_on_the_sweep_folder_writes_the_same_bytes_offline(sweep_di
     assert "<th>model name</th><td>FaultyPlant</td>" in text and "<th>FMI version</th><td>2.0</td>" in text
     # with the time series of every sample kept, the folder is still shown as a sweep
     key = pd.read_csv(folder / "summary.csv")["key"][0]
+    (folder / "runs" / key).mkdir(parents=True, exist_ok=True)  # a completed lean sample keeps no folder
+    if not (folder / "runs" / key / "metadata.json").exists():
+        (folder / "runs" / key / "metadata.json").write_text("{}")
     (folder / "runs" / key / "timeseries.csv").write_text("time,e_d\n0.0,0.1\n0.01,0.1\n")
     assert main(["report", str(folder)]) == 0
     assert (folder / "report.html").read_bytes() == written
