@@ -56,12 +56,16 @@ double cc_sign(double y, int kind, double b, double eps)
 /*
  * Cyclic Jacobi rotations until the off-diagonal part is below 1e-15 of the matrix's
  * Frobenius norm (quadratic convergence: a handful of sweeps, 30 at most); cheaper than
- * a LAPACK call for a 4x4 inside a per-step function. The same rotations, in the same
- * order, as controller/kernels.py's sym4_min_eigenvalue.
+ * a LAPACK call for a 4x4 inside a per-step function, and accurate in absolute terms
+ * for the nearly singular memory matrix P of the estimator. Each rotation updates only
+ * what it changes (Numerical Recipes' jacobi): the two diagonal entries by t a_pq and the
+ * four off-diagonal entries of the other rows and columns, on the upper triangle (a
+ * fifth less of the proposed controller's per-step cost, which is mostly this function).
  */
 double cc_sym4_min_eigenvalue(const double *m)
 {
-    double a[4][4];
+    double a[4][4]; /* upper triangle used: a[p][q], p < q */
+    double d[4];
     double frob = 0.0;
     for (int i = 0; i < 4; ++i) {
         for (int j = 0; j < 4; ++j) {
@@ -69,6 +73,7 @@ double cc_sym4_min_eigenvalue(const double *m)
             a[i][j] = v;
             frob += v * v;
         }
+        d[i] = a[i][i];
     }
     const double tiny = 1e-30 * frob + 1e-300;
     for (int sweep = 0; sweep < 30; ++sweep) {
@@ -87,32 +92,35 @@ double cc_sym4_min_eigenvalue(const double *m)
                 if (apq == 0.0) {
                     continue;
                 }
-                const double theta = (a[q][q] - a[p][p]) / (2.0 * apq);
-                double t = 1.0 / (fabs(theta) + sqrt(theta * theta + 1.0));
+                const double theta = (d[q] - d[p]) / (2.0 * apq);
+                /* t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)); 1 / (2 theta) where theta^2 would overflow */
+                double t = fabs(theta) > 1e150 ? 0.5 / fabs(theta) : 1.0 / (fabs(theta) + sqrt(theta * theta + 1.0));
                 if (theta < 0.0) {
                     t = -t;
                 }
                 const double c = 1.0 / sqrt(t * t + 1.0);
                 const double s = t * c;
-                for (int k = 0; k < 4; ++k) {
-                    const double akp = a[k][p];
-                    const double akq = a[k][q];
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for (int k = 0; k < 4; ++k) {
-                    const double apk = a[p][k];
-                    const double aqk = a[q][k];
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
+                d[p] -= t * apq;
+                d[q] += t * apq;
+                a[p][q] = 0.0;
+                for (int r = 0; r < 4; ++r) {
+                    if (r == p || r == q) {
+                        continue;
+                    }
+                    double *arp = r < p ? &a[r][p] : &a[p][r];
+                    double *arq = r < q ? &a[r][q] : &a[q][r];
+                    const double x = *arp;
+                    const double y = *arq;
+                    *arp = c * x - s * y;
+                    *arq = s * x + c * y;
                 }
             }
         }
     }
-    double smallest = a[0][0];
+    double smallest = d[0];
     for (int i = 1; i < 4; ++i) {
-        if (a[i][i] < smallest) {
-            smallest = a[i][i];
+        if (d[i] < smallest) {
+            smallest = d[i];
         }
     }
     return smallest;

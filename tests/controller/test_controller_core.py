@@ -349,7 +349,7 @@ def test_signal_order_follows_the_layout(plant):
 
 
 def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
-    from cosim.loop.compiled import compiled_form
+    from cosim.loop.compiled import Fallback, compiled_form
     from cosim.plant import MASTER_OUTPUTS
 
     A, B = plant
@@ -369,12 +369,12 @@ def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
         ctrl = ProposedController(params, core=core)  # type: ignore[arg-type]
         master = SimpleNamespace(plant=Plant(), controller=ctrl, controller_columns=ctrl.signal_names)
         if core == "python":
-            assert ctrl.native_step() is None and compiled_form(master, []) is None
+            assert ctrl.native_step() is None and isinstance(compiled_form(master, [], np.zeros(1)), Fallback)
         else:
             _, par, state, sig = ctrl.native_step()  # type: ignore[misc]
             assert par.shape == (CL.PROPOSED_PAR_SIZE,) and state.shape == (CL.PROPOSED_STATE_SIZE,)
             with pytest.raises(RuntimeError, match="reached the plant"):
-                compiled_form(master, [])
+                compiled_form(master, [], np.zeros(1))
 
 
 def test_python_core_state_and_report_match_the_c_core(plant):

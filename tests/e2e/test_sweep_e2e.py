@@ -158,10 +158,9 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
     result = cosim("sweep", str(scenario), "-o", str(lean), "--jobs", "2", *common[:-3], "-q")
     assert result.returncode == 0, result.stderr
     assert (lean / "summary.csv").read_bytes() == tables[0]
-    for key in table["key"]:
-        assert not (lean / "runs" / key / "timeseries.csv").exists()
-        notes = json.loads((lean / "runs" / key / "metadata.json").read_text())["notes"]
-        assert "no timeseries.csv" in notes["timeseries"]
+    for key in table["key"]:  # a completed lean sample keeps no folder: its record is in the parts
+        assert not (lean / "runs" / key).exists()
+    assert sorted(pd.read_parquet(lean / "records" / "part-00000.parquet")["key"]) == sorted(table["key"])
 
 
 def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scenario, tmp_path):
@@ -209,15 +208,19 @@ def test_kill_9_of_the_cli_then_a_rerun_completes_only_the_missing_samples(scena
                 pass
     done = {json.loads(line)["key"] for line in journal.read_text().splitlines() if line.strip().endswith("}")}
     assert 2 <= len(done) < 6
-    before = folder_bytes(out)
+    before = journal.read_bytes()
     result = cosim(*args)
     assert result.returncode == 0, result.stderr
     assert f"{6 - len(done)} run now" in result.stdout
     table = frame(out)
     assert len(table) == 6 and (table["status"] == "completed").all()
-    after = folder_bytes(out)
-    kept = {k: v for k, v in before.items() if k.split("/")[1] in done}
-    assert kept and all(after[k] == v for k, v in kept.items())
+    # the records of the samples done before the kill are kept as they were: the journal's
+    # complete lines, now also in the records parts (a completed lean sample keeps no folder)
+    kept = before[: before.rfind(b"\n") + 1]
+    assert kept and journal.read_bytes().startswith(kept)
+    parts = pd.concat([pd.read_parquet(p) for p in sorted((out / "records").glob("part-*.parquet"))])
+    assert sorted(parts["key"]) == sorted(table["key"])
+    assert not (out / "runs").is_dir() or not any((out / "runs").iterdir())
 
 
 def test_a_worker_killed_mid_sweep_has_its_sample_rerun(scenario, tmp_path):
