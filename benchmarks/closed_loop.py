@@ -17,13 +17,26 @@ the ME closed loop on the Python loop, the reference.
 The last line is the ratio closed/open (target: <= 0.25); the line before it the
 ratio ME/CS.
 
-    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N] [--stop S] [--me-python]
+``--hour`` measures a long run instead: one hour at 1 kHz (3.6 million steps) of paper
+scenario 1 through :func:`cosim.run.scenario_run.run_scenario` in a child process, as a
+user writes it for a long run (no figures, no report; timeseries.csv of four columns
+every 100th step: ``[output] interval`` and ``variables``), so that the recorder holds
+the metrics' columns and those four only. It prints the wall time, the peak resident
+memory of that process (``ru_maxrss``), the memory check's estimate for the full
+30-column table and its limit (:mod:`cosim.loop.sizing`), and the rows written.
+
+    .venv/bin/python benchmarks/closed_loop.py [--scenario PATH] [--repeat N] [--stop S] [--me-python] [--hour]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -69,13 +82,63 @@ def time_open_loop(scenario) -> float:
     return time.perf_counter() - start
 
 
+_HOUR = """
+import json, resource, sys, time
+from cosim.run.scenario_run import run_scenario
+from cosim.scenario import load_scenario
+overrides = ["simulation.stop=3600.0", "output.figures=false", "output.report=false", "output.interval=100",
+             'output.variables=["theta", "d", "u", "e_theta"]']
+scenario = load_scenario(sys.argv[1], overrides)
+start = time.perf_counter()
+result = run_scenario(scenario, sys.argv[2], progress=False)
+wall = time.perf_counter() - start
+print(json.dumps({"wall_s": wall, "peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+                  "rows": result.metadata["rows"], "written": result.metadata["timeseries"]["rows"],
+                  "columns": len(result.metadata["column_order"]), "status": result.status}))
+"""
+
+
+def hour(scenario_path: str) -> None:
+    """One hour at 1 kHz in a child process (module docstring)."""
+    from cosim.loop.sizing import estimate_run_bytes, format_bytes, memory_limit_bytes
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    with tempfile.TemporaryDirectory() as tmp:
+        done = subprocess.run(
+            [sys.executable, "-c", _HOUR, scenario_path, str(Path(tmp) / "hour")],
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        if done.returncode != 0:
+            raise SystemExit(f"the one-hour run failed ({done.returncode}):\n{done.stderr}")
+        facts = json.loads(done.stdout.strip().splitlines()[-1])
+        size = (Path(tmp) / "hour" / "timeseries.csv").stat().st_size
+    rows = facts["rows"]
+    limit = memory_limit_bytes()
+    print(f"one hour at 1 kHz: {rows:,} rows ({facts['status']}) in {facts['wall_s']:.1f} s")
+    print(
+        f"timeseries.csv: {facts['written']:,} rows of 5 columns (every 100th step), {size / 2**20:.1f} MiB; "
+        "the metrics from every row in memory"
+    )
+    print(
+        f"peak resident memory of the run's process: {facts['peak_kib'] / 1024:.0f} MiB; the memory check's "
+        f"estimate for all {facts['columns']} columns: {format_bytes(estimate_run_bytes(rows, facts['columns']))}, "
+        f"its limit {format_bytes(limit) if limit else 'none'}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default=str(ROOT / "scenarios" / "paper-s1.toml"))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--stop", type=float, default=None, help="override simulation.stop (s)")
     parser.add_argument("--me-python", action="store_true", help="also time the ME closed loop on the Python loop")
+    parser.add_argument("--hour", action="store_true", help="one hour at 1 kHz: time and peak memory")
     args = parser.parse_args()
+    if args.hour:
+        hour(args.scenario)
+        return
     overrides = [f"simulation.stop={args.stop!r}"] if args.stop is not None else []
     scenario = load_scenario(args.scenario, overrides)
     time_closed_loop(scenario)  # warm-up: numba kernels, FMU extraction, LMI solve

@@ -9,9 +9,11 @@ Layout of ``DIR``
 ``samples.csv``
     ``index, key`` and the value of each swept key, one row per sample.
 ``journal.jsonl``
-    One JSON line per finished sample (completed or failed), appended, flushed and
-    fsynced (after its run folder, if any, is published): the record of what is done.
-    A torn last line (``kill -9`` while writing) is ignored, so its sample runs again.
+    One JSON line per finished sample (completed or failed), appended and flushed
+    (after its run folder, if any, is published): the record of what is done. A
+    ``kill -9`` loses none of it; it is fsynced at least every :data:`JOURNAL_SYNC_S`
+    and when the command ends, so a power cut loses at most that much. A torn last line
+    (``kill -9`` while writing) is ignored, so its sample runs again.
 ``records/part-NNNNN.parquet``
     The same records as columns (:data:`RECORD_COLUMNS`: status, failure details,
     every metric, timings, the journal offset after the record's line), appended: each
@@ -48,6 +50,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -123,6 +126,8 @@ class SweepStore:
         self._pending: list[dict[str, Any]] = []  # records not yet in this command's part
         self._writer: Any = None  # pyarrow.parquet.ParquetWriter of this command's part
         self._part: Path | None = None
+        self._journal: Any = None  # the journal, open for appending while records come
+        self._synced = time.monotonic()  # when the journal was last fsynced
 
     # ------------------------------------------------------------ identity
 
@@ -236,11 +241,16 @@ class SweepStore:
         line["run_status"] = summary.get("status", given.get("status"))
         line["metrics"] = {name: summary.get(name, given.get(name)) for name in _metric_names()}
         line["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-        with open(self.root / JOURNAL, "ab") as handle:
-            handle.write((json.dumps(line, allow_nan=False, default=str) + "\n").encode("utf-8"))
-            handle.flush()
+        if self._journal is None:
+            self._journal = open(self.root / JOURNAL, "ab")  # open across the records, closed by close()
+        handle = self._journal
+        handle.write((json.dumps(line, allow_nan=False, default=str) + "\n").encode("utf-8"))
+        handle.flush()  # written: a kill -9 of this process loses nothing of it
+        now = time.monotonic()
+        if now - self._synced >= JOURNAL_SYNC_S:  # on the disk: a power cut loses at most this long
             os.fsync(handle.fileno())
-            offset = handle.tell()
+            self._synced = now
+        offset = handle.tell()
         self._pending.append(_record_row(line, offset))
         if len(self._pending) >= BATCH_ROWS:
             self.flush()
@@ -296,7 +306,12 @@ class SweepStore:
         self._pending = []
 
     def close(self) -> None:
-        """Write what is queued and publish this command's part (``records/part-NNNNN.parquet``)."""
+        """Sync the journal, write what is queued and publish this command's part
+        (``records/part-NNNNN.parquet``)."""
+        if self._journal is not None:
+            os.fsync(self._journal.fileno())
+            self._journal.close()
+            self._journal = None
         self.flush()
         if self._writer is None:
             return
@@ -345,6 +360,9 @@ class SweepStore:
         return frame
 
 
+#: The journal is fsynced at least this often (s) while records come, and when the command
+#: ends: one fsync per sample (milliseconds on a busy disk) would bound a large campaign.
+JOURNAL_SYNC_S = 1.0
 #: The folder of the record parts.
 RECORDS = "records"
 #: Records per row group of a part.
