@@ -26,9 +26,11 @@ bytecode: $(INSTALLED)
 
 # The C libraries built with the system C compiler into the user cache (a few seconds
 # once; a no-op when up to date): the controller's core (controller/csrc), the compiled
-# loop's kernel (cosim/loop/csrc) and the Model Exchange step (cosim/fmi/csrc).
+# loop's kernel (cosim/loop/csrc), the Model Exchange step (cosim/fmi/csrc) and the CSV
+# rows' C pass (cosim/results/csrc).
 kernels: bytecode
 	$(BIN)/python -m cosim.loop.compiled
+	$(BIN)/python -m cosim.results.csv_format
 
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results

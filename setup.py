@@ -23,6 +23,7 @@ setup(
         "controller": ["csrc/*.c", "csrc/*.h"],
         "cosim.fmi": ["csrc/*.c", "csrc/*.h"],
         "cosim.loop": ["csrc/*.c", "csrc/*.h"],
+        "cosim.results": ["csrc/*.c"],
         "cosim.fmu_sources": ["CMakeLists.txt", "variables.toml", "CartPendulum.mo", "README.md", "src/*.c", "src/*.h"],
         "cosim.scenarios": ["*.toml"],
     },

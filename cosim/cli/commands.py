@@ -28,13 +28,13 @@ if TYPE_CHECKING:
 def run(args: argparse.Namespace) -> int:
     """``cosim run``: load the scenario, run it (isolated unless --no-isolation), print the summary."""
     if not args.no_isolation:
-        from cosim.loop.compiled import ensure_kernels_built
+        from cosim.run.isolated import ensure_libraries_built
         from cosim.runner import Runner, install_signal_handlers
 
         install_signal_handlers()  # SIGTERM unwinds like Ctrl-C: children ended, the folder finished
         # The child starts first and imports what every run needs while this process
         # loads and checks the scenario; bad input ends it unused.
-        with Runner(preload=RUN_PRELOAD, prepare=ensure_kernels_built) as runner:
+        with Runner(preload=RUN_PRELOAD, prepare=ensure_libraries_built) as runner:
             runner.start()
             scenario, out_dir, progress, _ = _scenario_of(args)
             return _run_isolated(args, scenario, out_dir, progress, runner)

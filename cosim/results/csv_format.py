@@ -21,7 +21,10 @@ non-finite values).
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import os
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -94,6 +97,25 @@ def _string_array(texts: list[str], *, repeat: int = 1) -> pa.StringArray:
     return pa.Array.from_buffers(pa.string(), offsets.size - 1, [None, pa.py_buffer(offsets), pa.py_buffer(data)])
 
 
+def _arrow_texts(values: np.ndarray) -> pa.StringArray:
+    """Arrow's shortest texts of ``values``, with repr's own where Arrow's notation differs in
+    more than a rewrite of the text (:data:`_REPR_BAND`); the rewrites are left to the caller."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    if values.size and (np.all(values == values[0]) or np.all(np.isnan(values))):
+        return _string_array([repr(float(values[0]))], repeat=values.size)
+    with np.errstate(invalid="ignore"):
+        magnitude = np.abs(values)
+        by_repr = (magnitude >= _REPR_BAND[0]) & (magnitude < _REPR_BAND[1])
+    text = _float64_array(values).cast(pa.string())
+    if by_repr.any():
+        replacements = _string_array([repr(v) for v in values[by_repr].tolist()])
+        text = pc.replace_with_mask(text, _bool_array(by_repr), replacements)
+    return text
+
+
 def format_shortest(values: np.ndarray) -> pa.StringArray:
     """The ``repr`` of every element of a 1-D float64 array, as a ``pyarrow`` string array.
 
@@ -160,19 +182,44 @@ def csv_rows(block: np.ndarray) -> str:
 
 
 def _csv_rows_serial(block: np.ndarray) -> str:
-    import pyarrow.compute as pc
-
     n_rows, n_cols = block.shape
     if n_rows == 0:
         return ""
     # one formatting pass over the whole block, column after column: Arrow's per-call
-    # overhead is paid once per block instead of once per column (half the cost of a
-    # 1000 x 30 block); the columns are then zero-copy slices of the one result
-    text = format_shortest(np.ascontiguousarray(block.T).reshape(-1))
-    columns = [text.slice(j * n_rows, n_rows) for j in range(n_cols)]
-    # "a,b,...,z" and "" joined by "\n": every row ends with a newline; the rows' bytes
-    # are then one contiguous Arrow buffer, decoded once (no Python string per row)
-    rows = pc.binary_join_element_wise(*columns, _string_array([","], repeat=n_rows)) if n_cols > 1 else columns[0]
-    lines = pc.binary_join_element_wise(rows, _string_array([""], repeat=n_rows), _string_array(["\n"], repeat=n_rows))
-    offsets = np.frombuffer(lines.buffers()[1], dtype=np.int32, count=len(lines) + 1, offset=4 * lines.offset)
-    return lines.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]].decode("ascii")
+    # overhead is paid once per block instead of once per column; then one C pass lays the
+    # texts out as repr does and joins them into rows (csrc/csv_rows.c)
+    text = _arrow_texts(np.ascontiguousarray(block.T).reshape(-1))
+    offsets = np.frombuffer(text.buffers()[1], dtype=np.int32, count=len(text) + 1, offset=4 * text.offset)
+    data = text.buffers()[2]
+    if text.offset or not offsets.flags.c_contiguous:
+        offsets = np.ascontiguousarray(offsets)
+    out = ctypes.create_string_buffer(int(offsets[-1] - offsets[0]) + 3 * n_rows * n_cols + 1)
+    n = csv_library().cosim_csv_rows(
+        offsets.ctypes.data, data.address if data is not None else None, n_rows, n_cols, out
+    )
+    return out.raw[:n].decode("ascii")
+
+
+#: The C pass of :func:`csv_rows` (``csrc/csv_rows.c``).
+SOURCES = tuple(sorted(Path(__file__).resolve().with_name("csrc").glob("*.[ch]")))
+
+
+@functools.cache
+def csv_library() -> ctypes.CDLL:
+    """The C pass of :func:`csv_rows`, built on first use (``make kernels`` builds it ahead)."""
+    from cosim.fmi.c_library import c_library
+
+    library = c_library("cosim_csv_rows", SOURCES, "the CSV rows' C pass (cosim/results/csrc)")
+    library.cosim_csv_rows.restype = ctypes.c_int64
+    library.cosim_csv_rows.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        ctypes.c_int64,
+        ctypes.c_int64,
+        ctypes.c_char_p,
+    ]
+    return library
+
+
+if __name__ == "__main__":  # make kernels: build the library if missing, print where it is
+    print(csv_library()._name)

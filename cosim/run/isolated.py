@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any
 import cosim.errors as _errors
 from cosim.errors import SimulationError
 from cosim.loop.compiled import ensure_kernels_built
+from cosim.results.csv_format import csv_library
 from cosim.results.folder import STAGING_PREFIX, ResultFolder, find_staging
 from cosim.results.streaming import repair_torn_csv
 from cosim.runner import JobFailure, JobResult, Runner
@@ -48,6 +49,14 @@ RUN_SCENARIO_HANDLER = "cosim.run.isolated:run_scenario_job"
 
 _STATUS_OF_KIND = {"crash": "crashed", "hang": "hung", "timeout": "timed out", "interrupted": "interrupted"}
 _BEFORE_STEPPING = ("idle", "job", "setup", "initialisation")
+
+
+def ensure_libraries_built() -> None:
+    """Build the C libraries a run loads, where they are missing: the compiled loop's
+    (:func:`cosim.loop.compiled.ensure_kernels_built`) and the CSV rows' C pass; the
+    parent of isolated runs calls it before a child gets its first job."""
+    ensure_kernels_built()
+    csv_library()
 
 
 class IsolatedRunError(SimulationError):
@@ -378,7 +387,7 @@ def run_isolated(
     """
     out_dir = Path(out_dir).absolute()
     own = runner is None
-    runner = runner or Runner(prepare=ensure_kernels_built)
+    runner = runner or Runner(prepare=ensure_libraries_built)
     try:
         payload = {"scenario": _as_dict(scenario), "out_dir": str(out_dir), "realtime": dict(realtime or {}) or None}
         result = runner.run(handler, payload, timeout=timeout, stall_timeout=stall_timeout, on_progress=on_progress)

@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import TextIO, cast
 
 from cosim.errors import ScenarioError, UsageError
-from cosim.loop.compiled import ensure_kernels_built
 from cosim.metrics import METRIC_NAMES
 from cosim.report.collection_page import write_collection_report
 from cosim.report.folders import RunFolder, is_run_folder
@@ -36,6 +35,7 @@ from cosim.run.isolated import (
     RUN_SCENARIO_HANDLER,
     _as_dict,
     describe_failure,
+    ensure_libraries_built,
     finish_abandoned_run,
     finish_interrupted_runs,
     record_crash_while_freeing,
@@ -177,7 +177,7 @@ def run_tasks_isolated(
     ]
     results = cast(
         Generator[tuple[int, JobResult], None, None],
-        run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout, prepare=ensure_kernels_built),
+        run_jobs(payloads, workers=jobs, timeout=timeout, stall_timeout=stall_timeout, prepare=ensure_libraries_built),
     )
     try:
         for index, result in results:

@@ -170,12 +170,12 @@ def warm_up_job(payload: Any, context: JobContext) -> None:
     the sample, not them."""
     import importlib
 
-    from cosim.loop.compiled import ensure_kernels_built
     from cosim.run.files import package_versions
+    from cosim.run.isolated import ensure_libraries_built
 
     for name in SAMPLE_IMPORTS:
         importlib.import_module(name)
-    ensure_kernels_built()
+    ensure_libraries_built()
     package_versions()
     _echo_fmu_log()
 
@@ -204,14 +204,14 @@ def _metric_names() -> tuple[str, ...]:
 
 
 def _runner() -> Runner:
-    from cosim.loop.compiled import ensure_kernels_built
+    from cosim.run.isolated import ensure_libraries_built
     from cosim.runner import Runner
 
     ident = threading.get_ident()
     with _RUNNERS_LOCK:
         runner = _RUNNERS.get(ident)
         if runner is None:
-            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_kernels_built)
+            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_libraries_built)
         return runner
 
 

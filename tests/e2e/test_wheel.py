@@ -108,6 +108,9 @@ def test_the_wheel_carries_the_data_packages_and_py_typed(installed):
     expected |= {f"cosim/scenarios/{path.name}" for path in (ROOT / "scenarios").glob("*.toml")}
     # the controller's C core, compiled on first use where the wheel is installed
     expected |= {f"controller/csrc/{path.name}" for path in (ROOT / "controller" / "csrc").iterdir()}
+    # and cosim's: the loop's kernel, the Model Exchange step, the CSV rows' C pass
+    for folder in ("cosim/loop/csrc", "cosim/fmi/csrc", "cosim/results/csrc"):
+        expected |= {f"{folder}/{path.name}" for path in (ROOT / folder).iterdir()}
     assert expected <= names, sorted(expected - names)
     assert wheel.name.startswith(f"cartpendulum_cosim-{__version__}-")
 
