@@ -64,8 +64,10 @@ loaded with ctypes: a run imports no compiler and no numba.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
-from collections.abc import Sequence
+import os
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -211,6 +213,36 @@ def compiled_form(master: Master, observers: Sequence[Observer], times: np.ndarr
     return CompiledLoop(master, native, step, u_values)
 
 
+#: The real-time priority (SCHED_FIFO) a paced loop's thread asks for: above every
+#: ordinary process, below the kernel's own real-time threads (which use 50 and up).
+PACED_PRIORITY = 10
+
+
+@contextlib.contextmanager
+def _loop_priority(pacer: Any) -> Iterator[None]:
+    """While a paced run's loop runs: its thread at real-time priority (SCHED_FIFO), where
+    the operating system allows it, so that other processes do not hold its steps back;
+    the pacer's ``priority`` says what it got. The thread sleeps to each deadline, so it
+    leaves the CPU to the others between steps. Unpaced runs keep their priority."""
+    if pacer is None or not hasattr(os, "sched_setscheduler"):
+        if pacer is not None:
+            pacer.priority = "normal (this platform has no SCHED_FIFO)"
+        yield
+        return
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PACED_PRIORITY))
+    except OSError as exc:  # no permission (CAP_SYS_NICE, RLIMIT_RTPRIO): paced all the same
+        pacer.priority = f"normal (SCHED_FIFO refused: {exc.strerror or exc})"
+        yield
+        return
+    pacer.priority = f"SCHED_FIFO {PACED_PRIORITY}"
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, policy, param)
+
+
 def _address(array: np.ndarray, name: str, dtype: type = np.float64) -> int:
     """The address of ``array``'s data, which C reads as a C-contiguous array of ``dtype``."""
     if array.dtype != np.dtype(dtype) or not array.flags.c_contiguous:
@@ -313,7 +345,8 @@ class CompiledLoop:
             signals.pacing = ctypes.addressof(pacing)
         native.begin()
         try:
-            self._run(y, signals, disturbance, chain, observers, (pacer, pacing))
+            with _loop_priority(pacer):
+                self._run(y, signals, disturbance, chain, observers, (pacer, pacing))
         finally:
             native.end()
 

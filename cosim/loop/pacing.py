@@ -25,7 +25,9 @@ warning goes to stderr at the first overrun and the run goes on, catching up.
 ``realtime_factor_target``, ``realtime_overruns``, ``realtime_lateness_max_s``,
 ``realtime_lateness_p50_s``, ``realtime_lateness_p99_s`` (over all rows, on-time rows
 counting 0), ``realtime_factor_achieved`` (simulated time / wall time from the first to
-the last row) and ``realtime_loop`` (which loop paced the run).
+the last row), ``realtime_loop`` (which loop paced the run) and ``realtime_priority``
+(the compiled loop's thread runs at real-time priority, SCHED_FIFO, where the operating
+system allows it: other processes then do not hold its steps back).
 """
 
 from __future__ import annotations
@@ -93,6 +95,8 @@ class RealtimePacer:
         self._t_wall_last: float | None = None
         self._sim_span = 0.0
         self._loop = "python"
+        #: the loop thread's scheduling while paced (set by the compiled loop)
+        self.priority = "normal"
 
     def on_start(self, info: RunInfo) -> None:
         import numpy as np  # here: building the CLI's parser reads this module's policies
@@ -191,6 +195,7 @@ class RealtimePacer:
         return {
             "realtime_factor_target": self.factor,
             "realtime_loop": self._loop,
+            "realtime_priority": self.priority,
             "realtime_overruns": int(self._overruns),
             "realtime_lateness_max_s": float(lateness.max()) if lateness.size else 0.0,
             "realtime_lateness_p50_s": float(np.percentile(lateness, 50)) if lateness.size else 0.0,

@@ -328,13 +328,16 @@ class SweepStore:
     # ------------------------------------------------------------ the summary
 
     def rebuild_summary(self, samples: list[dict[str, Any]]) -> Any:
-        """Write summary.csv and summary.parquet (one row per sample, index order); return the frame."""
+        """Write summary.csv and summary.parquet (one row per sample, index order); return the frame.
+
+        Read as columns: the parts' rows and the journal's lines past them, the last record
+        of each key (one whose run folder is missing left out), merged onto the samples.
+        """
         import pandas as pd
 
-        records = self.journal()
         frame = pd.DataFrame(samples)
-        if records:
-            done = pd.DataFrame([_summary_cells(record) for record in records.values()])
+        done = self._summary_frame()
+        if done is not None and len(done):
             frame = frame.merge(done, on="key", how="left", suffixes=("", "_record"))
             frame = frame.drop(columns=[c for c in frame.columns if c.endswith("_record")])
             frame["status"] = frame["status"].fillna("missing")
@@ -359,6 +362,30 @@ class SweepStore:
         os.replace(tmp, self.root / "summary.parquet")
         return frame
 
+    def _summary_frame(self) -> Any:
+        """The cells of summary.csv of every key with a record (None without any), as columns."""
+        import pandas as pd
+
+        parts, covered = self._read_parts()
+        tail = [_record_row(record, offset) for record, offset in self._journal_lines(covered)]
+        frames = [f for f in (parts, pd.DataFrame(tail) if tail else None) if f is not None and len(f)]
+        if not frames:
+            return None
+        records = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
+        records = records.drop_duplicates("key", keep="last")
+        kept = records["files"].fillna("[]") != "[]"
+        if kept.any():  # a record whose run folder is not there does not count (its sample runs again)
+            present = {p.name for p in self.runs.iterdir()} if self.runs.is_dir() else set()
+            records = records[~kept | records["key"].isin(present)]
+        failures = [json.loads(text) if isinstance(text, str) else {} for text in records["failure"]]
+        cells = records[["key", "status", "run_status"]].reset_index(drop=True)
+        for name in _FAILURE_FIELDS:
+            cells[f"failure_{name}"] = [failure.get(name) for failure in failures]
+        cells["failure_log_tail"] = ["\n".join(failure.get("log_tail") or []) or None for failure in failures]
+        for name in _metric_names():
+            cells[name] = records[name].to_numpy()
+        return cells
+
 
 #: The journal is fsynced at least this often (s) while records come, and when the command
 #: ends: one fsync per sample (milliseconds on a busy disk) would bound a large campaign.
@@ -368,17 +395,6 @@ RECORDS = "records"
 #: Records per row group of a part.
 BATCH_ROWS = 512
 _FAILURE_FIELDS = ("kind", "stage", "signal", "signal_number", "last_time", "message")
-
-
-def _summary_cells(record: Mapping[str, Any]) -> dict[str, Any]:
-    """A record's cells of summary.csv: status, failure details and the metrics."""
-    failure = record.get("failure") or {}
-    cells: dict[str, Any] = {"key": record["key"], "status": record["status"], "run_status": record.get("run_status")}
-    for name in _FAILURE_FIELDS:
-        cells[f"failure_{name}"] = failure.get(name)
-    cells["failure_log_tail"] = "\n".join(failure.get("log_tail") or []) or None
-    cells.update(record.get("metrics") or {})
-    return cells
 
 
 def _record_schema() -> Any:
@@ -435,12 +451,14 @@ def _record_row(line: Mapping[str, Any], journal_end: int) -> dict[str, Any]:
 
 
 def _records_of_frame(frame: Any) -> list[dict[str, Any]]:
-    """A parts frame's rows as journal records (the fields the store and the summary read)."""
+    """A parts frame's rows as journal records: the fields resume and the summary read (the
+    timings stay in the part's ``timing`` column and in the journal)."""
     names = _metric_names()
     out = []
     for row in frame.itertuples(index=False):
         values = row._asdict()
         metrics = {name: _plain_float(values[name]) for name in names}
+        files = values["files"]
         out.append(
             {
                 "index": None if values["index"] is None else int(values["index"]),
@@ -449,8 +467,7 @@ def _records_of_frame(frame: Any) -> list[dict[str, Any]]:
                 "run_status": values["run_status"] if isinstance(values["run_status"], str) else None,
                 "metrics": metrics,
                 "failure": json.loads(values["failure"]) if isinstance(values["failure"], str) else None,
-                "files": json.loads(values["files"]) if isinstance(values["files"], str) else [],
-                "timing": json.loads(values["timing"]) if isinstance(values["timing"], str) else {},
+                "files": json.loads(files) if isinstance(files, str) and files != "[]" else [],
                 "finished_utc": values["finished_utc"],
             }
         )

@@ -226,8 +226,12 @@ class PauseAt:
 def test_the_compiled_loop_paces_itself_to_the_deadlines_and_changes_no_number(unpaced, tmp_path):
     pacer = RealtimePacer(factor=1.0)
     start = time.perf_counter()
-    result = run_scenario(load_scenario(S1, FAST), tmp_path, progress=False, observers=(pacer,))
+    result = run_scenario(load_scenario(S1, FAST), tmp_path / "paced", progress=False, observers=(pacer,))
     wall = time.perf_counter() - start
+    # the paced run's CSV, written by a thread of its own, is the unpaced run's to the byte
+    run_scenario(load_scenario(S1, FAST), tmp_path / "unpaced", progress=False)
+    paced_csv = (tmp_path / "paced" / "timeseries.csv").read_bytes()
+    assert paced_csv == (tmp_path / "unpaced" / "timeseries.csv").read_bytes() and paced_csv.count(b"\n") == 102
     assert result.metadata["master_loop"] == "compiled"
     summary = pacer.summary()
     assert summary["realtime_loop"] == "compiled"
