@@ -1,35 +1,51 @@
-"""The master's compiled closed loop: plant, controller, fault, disturbance and recorder in C.
+"""The master's compiled closed loop: plant, controller, hardware, fault, disturbance,
+pacing and recorder in C.
 
 :class:`cosim.loop.master.Master` keeps its Python loop as the reference implementation
 and as the path for anything without a compiled form. It takes this path only when
-every part has one (:func:`compiled_form` decides, returning None otherwise):
+every part has one (:func:`compiled_form` decides, returning a :class:`Fallback`
+naming the first part without one and why otherwise; metadata.json records it):
 
 - the plant offers ``native_step_interface()`` and it returns an interface (our
   :class:`cosim.fmi.FmuPlant`, FMI 2 or 3, Co-Simulation or Model Exchange, any
   mapping; see :mod:`cosim.fmi.native`);
 - the controller offers ``native_step()``: the address of its step in the controller's
   C core (``controller/csrc``) and its parameter, state and signal arrays (the proposed
-  controller, both variants, and the baselines with a closed form);
+  controller, both variants, and the baselines with a closed form), or
+  ``input_values(times)``: an open-loop input, u(t_k) on the whole grid before the run
+  (:class:`controller.open_loop.OpenLoopController`), which the kernel reads in place of
+  a step. A controller FMU (:class:`cosim.fmi.fmu_controller.FmuController`) has neither
+  yet and says why in ``compiled_form_missing``;
 - every observer offers ``on_rows(k0, block)`` (:class:`cosim.loop.observers.Recorder`,
   :class:`cosim.loop.observers.ProgressBar`, :class:`cosim.results.streaming.CsvStreamWriter`,
-  the isolated runner's progress observer); one without it (e.g.
-  :class:`cosim.loop.pacing.RealtimePacer`, which must see every step) sends the run to
-  the Python loop. An observer that writes rows out in blocks of its own says how
-  many rows after ``on_start`` in ``block_rows`` (the streamed CSV's one simulated
-  second); the kernel's blocks then end on those boundaries, so a crash inside the
-  kernel loses no more rows than the Python loop would: the block being filled. An
-  observer with ``kernel_progress()`` (the isolated runner's) hands over its shared
-  progress cell, which the kernel writes for every row, as the Python loop's observer
-  does: a crash inside a block is located to its step, and a slow FMU's steps are
-  heartbeats however long the block;
+  the isolated runner's progress observer, :class:`cosim.loop.pacing.RealtimePacer`);
+  one without it sends the run to the Python loop. An observer that writes rows out in
+  blocks of its own says how many rows after ``on_start`` in ``block_rows`` (the
+  streamed CSV's one simulated second); the kernel's blocks then end on those
+  boundaries, so a crash inside the kernel loses no more rows than the Python loop
+  would: the block being filled. An observer with ``kernel_progress()`` (the isolated
+  runner's) hands over its shared progress cell, which the kernel writes for every row,
+  as the Python loop's observer does: a crash inside a block is located to its step,
+  and a slow FMU's steps are heartbeats however long the block. An observer with
+  ``kernel_pacing(h)`` (the real-time pacer) has the kernel wait for each row's absolute
+  deadline once its inputs are set (``clock_nanosleep`` to just before it, then a spin on
+  the monotonic clock), the loop's thread at real-time priority where the system allows
+  it, and gets each block's lateness (``on_kernel_pacing``);
 - the plant's outputs are :data:`cosim.plant.MASTER_OUTPUTS` in order.
+
+The hardware chain (:mod:`cosim.loop.hardware`: computation delay, fault on the delayed
+command, saturation, rate limit; sensor noise, quantisation, sensor delay) runs in the
+kernel on its own record, carried from block to block; its sensor noise is drawn by
+numpy from the chain's own streams a block at a time (the same values the Python loop
+draws one row at a time), and the measurement at t0, which the controller was reset
+with, is the chain's.
 
 The loop runs in blocks of at most :data:`BLOCK_ROWS` communication points: the kernel
 (``csrc/loop_kernel.c``, :mod:`cosim.loop.kernel`) fills one block of rows (the very
 values the Python loop computes, in the same floating-point order, so both paths agree
 to the last bit in practice and to 1e-12 by test), then the observers get the block (a
 view, valid during the call). Between blocks the Python side draws the next random
-disturbance gains from the same stream. The kernel calls the FMU's
+disturbance gains and sensor noise from the same streams. The kernel calls the FMU's
 ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal`` (or ``fmi3SetFloat64``/``fmi3DoStep``/
 ``fmi3GetFloat64``) through their C addresses, on the plant's own buffers, and the
 controller's C step by its address. For a Model Exchange plant the doStep is replaced
@@ -67,6 +83,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import sys
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -237,9 +254,14 @@ def _loop_priority(pacer: Any) -> Iterator[None]:
         yield
         return
     pacer.priority = f"SCHED_FIFO {PACED_PRIORITY}"
+    # between two kernel calls the loop's thread takes the GIL back from whichever thread
+    # holds it (the CSV's writer): asked for after 0.2 ms instead of Python's 5 ms
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(2e-4)
     try:
         yield
     finally:
+        sys.setswitchinterval(interval)
         os.sched_setscheduler(0, policy, param)
 
 

@@ -170,6 +170,7 @@ class CsvStreamWriter:
     def _write_blocks(self) -> None:
         """The writer thread: each queued block in order, until None; the first error is kept for close()."""
         assert self._queue is not None
+        _above_ordinary_processes()
         while True:
             rows = self._queue.get()
             if rows is None:
@@ -216,6 +217,22 @@ class CsvStreamWriter:
                 self._thread = self._queue = None
             self._handle.close()
             self._handle = None
+
+
+#: The writer thread's real-time priority in a paced run: below the paced loop's
+#: (cosim.loop.compiled.PACED_PRIORITY, 10), above every ordinary process.
+WRITER_PRIORITY = 5
+
+
+def _above_ordinary_processes() -> None:
+    """The calling (writer) thread at SCHED_FIFO :data:`WRITER_PRIORITY` where the system
+    allows it: while it holds the GIL, no ordinary process may preempt it, so the paced loop
+    never waits long to take the GIL back between its kernel calls. Nothing where refused."""
+    if hasattr(os, "sched_setscheduler"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(WRITER_PRIORITY))
+        except OSError:
+            pass  # no permission: the writer runs at normal priority, the loop is paced all the same
 
 
 def repair_torn_csv(path: str | os.PathLike) -> int:
