@@ -40,6 +40,10 @@ numpy from the chain's own streams a block at a time (the same values the Python
 draws one row at a time), and the measurement at t0, which the controller was reset
 with, is the chain's.
 
+Either coupling of :mod:`cosim.loop.coupling` runs compiled: in ``"jacobi"`` the kernel
+keeps the controller's u and signals of t_(k-1) in an array of its record and goes on
+with them, as :class:`cosim.loop.coupling.HeldOutput` does in the Python loop.
+
 The loop runs in blocks of at most :data:`BLOCK_ROWS` communication points: the kernel
 (``csrc/loop_kernel.c``, :mod:`cosim.loop.kernel`) fills one block of rows (the very
 values the Python loop computes, in the same floating-point order, so both paths agree
@@ -85,10 +89,11 @@ import ctypes
 import os
 import sys
 from collections.abc import Iterator, Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
+from controller import native_build
 from controller.native import load as controller_core
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
@@ -103,12 +108,25 @@ from cosim.loop.kernel import (
     kernel_library,
 )
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
+from cosim.status import phase
 
 if TYPE_CHECKING:
     from cosim.fmi.native import NativeStepInterface
     from cosim.loop.blocks import ActuatorFaultEvaluator, DisturbanceGenerator
     from cosim.loop.hardware import HardwareChain
-    from cosim.loop.master import Master
+
+
+class LoopRun(Protocol):
+    """What the compiled loop reads of the master running it (:class:`cosim.loop.master.Master`)."""
+
+    plant: Any
+    controller: Any
+    t0: float
+    h: float
+    n_steps: int
+    columns: tuple[str, ...]
+    controller_columns: tuple[str, ...]
+    coupling: str
 
 
 def ensure_kernels_built() -> None:
@@ -119,9 +137,20 @@ def ensure_kernels_built() -> None:
     built them itself would spend its first job compiling): a few milliseconds when they
     are built. A failed build raises here, naming the compiler's command and output.
     """
+    global _KERNELS_READY
+    if _KERNELS_READY:  # every run calls this: once they are loaded, it costs nothing
+        return
     kernel_library()
     dopri5_library()
-    controller_core()
+    if native_build.find_prebuilt() is None and not native_build.library_path().is_file():
+        with phase("compiling the controller's C core (once per machine and source version)"):
+            controller_core()
+    else:
+        controller_core()
+    _KERNELS_READY = True
+
+
+_KERNELS_READY = False
 
 
 #: Rows per block handed to the observers.
@@ -200,7 +229,7 @@ def _controller_form(controller: Any, times: np.ndarray) -> tuple[Any, np.ndarra
     return step, None
 
 
-def compiled_form(master: Master, observers: Sequence[Observer], times: np.ndarray) -> CompiledLoop | Fallback:
+def compiled_form(master: LoopRun, observers: Sequence[Observer], times: np.ndarray) -> CompiledLoop | Fallback:
     """A :class:`CompiledLoop` for this run if every part has a compiled form, else the
     :class:`Fallback` naming the first part that has none and why.
 
@@ -280,7 +309,7 @@ class CompiledLoop:
     Python loop's own variables would hold.
     """
 
-    def __init__(self, master: Master, native: NativeStepInterface, step: Any, u_values: np.ndarray | None) -> None:
+    def __init__(self, master: LoopRun, native: NativeStepInterface, step: Any, u_values: np.ndarray | None) -> None:
         self.master = master
         self.native = native
         self.rows_done = 0
@@ -296,7 +325,10 @@ class CompiledLoop:
             address, par, state, sig = None, np.zeros(1), np.zeros(1), np.zeros(max(1, len(names)))
         else:
             address, par, state, sig = step
-        self._controller_arrays = (par, state, sig, columns, u_values)  # kept alive: the kernel reads them by address
+        # jacobi coupling (cosim.loop.coupling): the kernel holds u and sig of t_(k-1) here
+        held = np.zeros(2 * (1 + len(sig)))
+        # kept alive: the kernel reads them by address
+        self._controller_arrays = (par, state, sig, columns, u_values, held)
         self.controller_record = ControllerRecord(
             step=address,
             par=_address(par, "the controller's par"),
@@ -305,6 +337,9 @@ class CompiledLoop:
             column_signals=_address(columns, "the controller columns' signals", np.int32),
             n_columns=len(columns),
             u_values=None if u_values is None else _address(u_values, "the open-loop input"),
+            hold=int(master.coupling == "jacobi"),
+            n_signals=len(sig),
+            held=_address(held, "the held controller values"),
         )
         self._run_block = kernel_library().cosim_run_block
 

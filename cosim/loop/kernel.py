@@ -80,6 +80,9 @@ class ControllerRecord(ctypes.Structure):
         ("column_signals", _ptr),
         ("n_columns", _i32),
         ("u_values", _ptr),
+        ("hold", _i32),
+        ("n_signals", _i32),
+        ("held", _ptr),
     ]
 
 

@@ -33,6 +33,7 @@ from cosim.results.formats import TIMESERIES_FILES, n_written, write_timeseries,
 from cosim.results.writes import write_json, write_text
 from cosim.run.assemble import RunParts
 from cosim.scenario import Scenario
+from cosim.status import phase
 
 if TYPE_CHECKING:
     from controller.base import Controller
@@ -46,6 +47,9 @@ def utc_now() -> str:
     """The current UTC time, ISO 8601 to the second (metadata.json's ``started_utc``, ``finished_utc``)."""
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
+
+#: The metadata's notes.timeseries of a run held in memory (:func:`cosim.run.scenario_run.run` without a folder).
+IN_MEMORY_NOTE = "run in memory: no result folder was written; the rows are the record's DataFrame"
 
 #: metadata.json's notes.timeseries of a run written without timeseries.csv.
 NO_TIMESERIES_NOTE = (
@@ -235,6 +239,17 @@ def write_result_folder(out: Path, run: FinishedRun, *, scenario_file: bool = Tr
     return WrittenFolder(summary, metadata, files, attempt.errors)
 
 
+def describe_run(run: FinishedRun) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The summary and the metadata of a run held in memory, as :func:`write_result_folder`
+    would write them, with no file: ``files`` is empty and ``notes.timeseries`` says so."""
+    report = _controller_report(run.parts.controller)
+    summary = _summary(run, report)
+    metadata = _metadata(run, summary, report, [], [])
+    metadata["files"] = []
+    metadata["notes"]["timeseries"] = IN_MEMORY_NOTE
+    return summary, metadata
+
+
 def _write_rows(out: Path, run: FinishedRun, attempt: _Attempts) -> Path | None:
     """The time series file in ``[output] format`` (every ``interval``-th row, the ``variables``),
     unless the rows are streamed to timeseries.csv already or the run writes none."""
@@ -265,15 +280,17 @@ def _draw_figures(run: FinishedRun, attempt: _Attempts) -> Any:
     renders = [(fmt, scenario.output.dpi) for fmt in scenario.output.formats]
     if scenario.output.report:
         renders.append(REPORT_FIGURE_RENDER)  # report.html's inlined SVG
-    return attempt(
-        render_run_figures,
-        result,
-        renders,
-        label=scenario.name,
-        tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
-        width=scenario.output.width,
-        dpi=scenario.output.dpi,
-    )
+    # a few seconds for every run with figures: said, so that the run does not seem to hang
+    with phase(f"drawing the figures ({', '.join(fmt for fmt, _ in renders)})"):
+        return attempt(
+            render_run_figures,
+            result,
+            renders,
+            label=scenario.name,
+            tolerances=(scenario.metrics.tolerance_e_d, scenario.metrics.tolerance_e_theta),
+            width=scenario.output.width,
+            dpi=scenario.output.dpi,
+        )
 
 
 def _failure_info(run: FinishedRun) -> dict[str, Any] | None:

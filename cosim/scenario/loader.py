@@ -22,6 +22,8 @@ Sections and keys (defaults in brackets)
     ``start`` (s) [0.0], ``stop`` (s, > start, required), ``step`` (s, > 0, required);
     ``stop - start`` must be a whole number of steps (to 1e-9 relative), and its rows
     must fit in memory (:mod:`cosim.loop.sizing`: refused with the row count otherwise).
+    ``coupling`` ("gauss-seidel" | "jacobi") ["gauss-seidel"]: the master's exchange order
+    (:class:`~cosim.scenario.SimulationSettings`, :mod:`cosim.loop.master`).
 ``[plant]``
     ``fmu``: path of the plant FMU, relative to the scenario file; absent = our own
     CartPendulum FMU, built on demand (:func:`cosim.plant_fmu.build.default_fmu_path`).
@@ -30,7 +32,7 @@ Sections and keys (defaults in brackets)
     ``plausibility`` ("refuse" | "warn" | "off") ["refuse"]: what a mapping whose signs
     or scales disagree with the design model or the FMU's declared units does
     (:mod:`cosim.run.plausibility`).
-    ``mapping``: an inline table ``{inputs, outputs, parameters}`` or the path of a
+    ``mapping``: an inline table ``{inputs, outputs, parameters, initial_state}`` or the path of a
     mapping TOML (relative to the scenario file), read on load by
     :class:`cosim.fmi.PlantMapping`; absent = the default mapping of our FMU.
     ``mapping_file``: where the inline ``mapping`` was read from (provenance, written
@@ -39,12 +41,14 @@ Sections and keys (defaults in brackets)
     initialisation. A variable the mapping's ``[parameters]`` sets too is refused,
     naming both.
     ``[plant.initial_state]``: ``d``, ``theta``, ``d_dot``, ``theta_dot`` (SI), each
-    optional; each sets the start value of the FMU variable the mapping's output of
-    that state names (``outputs.theta`` = ``{variable, scale, offset}``), converted
-    with it: fmu = (SI - offset) / scale. The FMU's state outputs must take start
-    values (``initial="exact"``, as our FMU's and the Reference FMUs' do). There is no
-    other way: a file with the former ``[plant.initial_state_parameters]`` is
-    refused with a message saying so.
+    optional. Where the mapping has an ``[initial_state]`` table naming that state
+    (an FMU that takes its initial state from parameters such as ``phi_start``), each
+    sets that parameter; otherwise the start value of the FMU variable the mapping's
+    output of that state names (``outputs.theta`` = ``{variable, scale, offset}``),
+    which must take one (``initial="exact"``, as our FMU's and the Reference FMUs'
+    do). Either way converted with that entry: fmu = (SI - offset) / scale. A file
+    with the former ``[plant.initial_state_parameters]`` is refused with a message
+    saying where the initial-state parameters go now.
 ``[design]``
     ``source`` ("parameters" | "matrices" | "linearize") ["parameters"].
     ``[design.parameters]`` Mc, Mp, lg, Ir, eta_c, eta_p, g [plant.md's defaults].
@@ -94,13 +98,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from controller import METHODS, ControllerConfigError, ControllerOptionError, resolve_options
+from controller import METHODS, ControllerConfigError, ControllerOptionError, method_options, resolve_options
 from controller.design import nominal_mass_matrix
 from cosim.errors import CosimError, ScenarioError
 from cosim.fmi.mapping import PlantMapping
 from cosim.loop.blocks import Sinusoid
+from cosim.loop.coupling import COUPLINGS
 from cosim.loop.sizing import check_steps_fit
 from cosim.metrics import MetricOptions
+from cosim.package_data import did_you_mean, resolve_scenario_argument
 
 # the loader's own names for the checks, so its table builders read as before the split
 from cosim.scenario.checks import Checker as _Checker
@@ -123,7 +129,7 @@ from cosim.scenario.model import (
     ScenarioInfo,
     SimulationSettings,
 )
-from cosim.scenario.overrides import apply_overrides
+from cosim.scenario.overrides import apply_overrides, override_texts
 from cosim.scenario.overrides import format_value as _fmt
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
@@ -179,7 +185,7 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
 
 
 def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
-    sim = ck.table(("simulation",), top.get("simulation", {}), ("start", "stop", "step"))
+    sim = ck.table(("simulation",), top.get("simulation", {}), ("start", "stop", "step", "coupling"))
     for key in ("stop", "step"):
         if key not in sim:
             ck.fail(("simulation", key), "missing; expected a number" + (" > 0" if key == "step" else " > start"))
@@ -207,7 +213,10 @@ def _simulation(ck: _Checker, top: Mapping[str, Any]) -> SimulationSettings:
         + f"[simulation] (stop - start) / step = {n_steps:,} steps"
         + (" (from --set)" if overridden else ""),
     )
-    return SimulationSettings(start=start, stop=stop, step=step)
+    coupling = ck.string(
+        ("simulation", "coupling"), sim.get("coupling", SimulationSettings.coupling), choices=COUPLINGS
+    )
+    return SimulationSettings(start=start, stop=stop, step=step, coupling=coupling)
 
 
 def _mapping(ck: _Checker, value: Any, base_dir: Path) -> tuple[Any, str | None]:
@@ -232,9 +241,12 @@ def _plant(ck: _Checker, top: Mapping[str, Any], base_dir: Path) -> PlantSetting
     if isinstance(raw, Mapping) and "initial_state_parameters" in raw:
         raise ScenarioError(
             f"{ck.source or 'scenario'}: [plant.initial_state_parameters]: is no longer used: the initial state "
-            "now goes through the output mapping. Each [plant.initial_state] value (SI) sets the start value of "
-            "the FMU variable that the mapping's [outputs] names for that state (fmu = (SI - offset) / scale); "
-            "remove this table" + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
+            "now goes through the mapping. For an FMU that takes its initial state from parameters, name them in "
+            "the mapping file's [initial_state] table, in the form of its [outputs] (e.g. theta = { variable = "
+            '"phi_start", scale = -0.017453292519943295 }); each [plant.initial_state] value (SI) then sets that '
+            "parameter, converted (fmu = (SI - offset) / scale), and otherwise the start value of the FMU "
+            "variable that the mapping's [outputs] names for that state; remove this table"
+            + (" (from --set)" if ck.is_overridden(("plant", "initial_state_parameters")) else "")
         )
     pl = ck.table(
         ("plant",),
@@ -588,30 +600,77 @@ def read_scenario_tables(path: str | os.PathLike) -> dict[str, Any]:
         with open(text_path, "rb") as handle:
             return tomllib.load(handle)
     except FileNotFoundError:
-        raise ScenarioError(f"{text_path}: no such scenario file") from None
+        raise ScenarioError(f"{text_path}: no such scenario file{did_you_mean(text_path)}") from None
     except IsADirectoryError:
         raise ScenarioError(f"{text_path}: is a folder, expected a scenario TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
 
 
-def load_scenario(path: str | os.PathLike, overrides: Iterable[str] = (), *, unset: Iterable[str] = ()) -> Scenario:
-    """Read a scenario TOML file, apply ``--unset`` then ``--set`` overrides, validate; return the :class:`Scenario`.
+def _options_of_the_old_method(
+    raw: Mapping[str, Any], overrides: Mapping[str, Any], unset: tuple[str, ...]
+) -> tuple[str, ...]:
+    """The ``controller.KEY`` paths to unset when a mapping of overrides switches the
+    method: the file's options that the new method does not take, unless the mapping
+    sets them or they are unset already (an unknown method is left to the checks)."""
+    method = overrides.get("controller.method")
+    table = raw.get("controller")
+    if not isinstance(method, str) or method not in METHODS or not isinstance(table, Mapping):
+        return ()
+    if table.get("method") == method or "controller" in unset:
+        return ()
+    takes = set(method_options(method))
+    return tuple(
+        f"controller.{key}"
+        for key in table
+        if key != "method"
+        and key not in takes
+        and f"controller.{key}" not in overrides
+        and f"controller.{key}" not in unset
+    )
+
+
+def load_scenario(
+    path: str | os.PathLike,
+    overrides: Mapping[str, Any] | Iterable[str] = (),
+    *,
+    unset: Iterable[str] = (),
+) -> Scenario:
+    """Read a scenario, apply ``unset`` then ``overrides``, validate; return the :class:`Scenario`.
 
     Parameters
     ----------
     path : path-like
-        The scenario file.
-    overrides : iterable of str
-        ``key.path=value`` texts (``--set``).
+        A scenario TOML file, or the name of a shipped scenario (``"paper-s1"``, as
+        ``cosim scenarios`` lists them) when no file of that name exists; a misspelt
+        name is refused with the closest names ("did you mean ...?").
+    overrides : mapping or iterable of str
+        Either a mapping of dotted key paths to Python values,
+        ``{"simulation.stop": 10.0, "controller.method": "lqr"}`` (a dict value
+        replaces a whole table, as a TOML inline table does), or ``key.path=value``
+        texts with TOML values, as ``--set`` takes them. Both are recorded as
+        ``--set`` texts in :attr:`ScenarioInfo.overrides` (and metadata.json). A
+        mapping that sets ``controller.method`` to another method drops the file's
+        ``[controller]`` options that method does not take (and the mapping does not
+        set): they are recorded as ``unset``, so the recorded overrides still
+        reproduce the scenario on the command line.
     unset : iterable of str
         ``key.path`` texts (``--unset``), applied first.
+
+    Raises
+    ------
+    cosim.errors.ScenarioError
+        No such file or shipped scenario, a value of a type TOML has no form for,
+        or any key or value the scenario's specification refuses (naming the file,
+        the key path, the value and what was expected).
     """
-    text_path = os.fspath(path)
+    text_path = os.fspath(resolve_scenario_argument(path))
     raw = read_scenario_tables(text_path)
-    overrides, unset = tuple(overrides), tuple(unset)
-    data, paths = apply_overrides(raw, overrides, unset=unset, source=text_path)
+    texts, unset = override_texts(overrides, source=text_path), tuple(unset)
+    if isinstance(overrides, Mapping):
+        unset += _options_of_the_old_method(raw, overrides, unset)
+    data, paths = apply_overrides(raw, texts, unset=unset, source=text_path)
     scenario = validate_scenario(data, source=text_path, overridden=paths)
-    if not (overrides or unset):
+    if not (texts or unset):
         return scenario
-    return replace(scenario, info=replace(scenario.info, overrides=overrides, unset=unset))
+    return replace(scenario, info=replace(scenario.info, overrides=texts, unset=unset))

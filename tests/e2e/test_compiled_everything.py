@@ -73,3 +73,25 @@ def test_every_method_on_every_scenario_takes_the_compiled_loop_and_gives_the_py
     if not base.hardware.is_identity:  # the hardware's columns are there, and at work
         assert {"u_delayed", "u_demand", "theta_meas"} <= set(got.dtype.names)
         assert np.any(got["u_delayed"] != got["u"]) and np.any(got["theta_meas"] != got["theta"])
+
+
+@pytest.mark.parametrize(
+    ("stem", "method"),
+    [("hardware-s1", None), ("hardware-s1", "lqr"), ("step-response", None)],
+    ids=["hardware-s1", "hardware-s1-lqr", "step-response"],
+)
+def test_jacobi_with_the_hardware_chain_and_the_open_loop_input_compiled_gives_the_python_rows(stem, method):
+    """jacobi holds the controller's (or the open-loop input's) u one exchange, then the
+    hardware chain acts on the held value: both loops in that order, to 1e-12."""
+    overrides = [f"simulation.stop={STOP}", 'simulation.coupling="jacobi"']
+    if method is not None:
+        overrides.append(f'controller={{method = "{method}"}}')
+    scenario = load_scenario(ROOT / "scenarios" / f"{stem}.toml", overrides)
+    python, expected = _rows(scenario, "python")
+    compiled, got = _rows(scenario, "auto")
+    assert (python.loop_used, compiled.loop_used) == ("python", "compiled"), compiled.loop_fallback
+    assert compiled.coupling == "jacobi"
+    for column in expected.dtype.names:
+        np.testing.assert_allclose(got[column], expected[column], rtol=0, atol=1e-12, err_msg=column)
+    # the held u: row k carries what the controller gave at t_(k-1)
+    assert np.ptp(got["u_tilde"]) > 1e-3

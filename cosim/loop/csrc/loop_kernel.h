@@ -77,6 +77,9 @@ typedef struct cosim_controller {
     const int32_t *column_signals; /* per controller column: its index in sig, or -1 for NaN */
     int32_t n_columns;             /* controller columns of a row */
     const double *u_values;        /* the open-loop input u(t_k), or NULL for a closed-loop step */
+    int32_t hold;                  /* 1: jacobi coupling, the loop goes on with u and sig of t_(k-1) */
+    int32_t n_signals;             /* entries of sig */
+    double *held;                  /* hold: 2 (1 + n_signals): the last step's u, sig; then the row's */
 } cosim_controller;
 
 /* The hardware chain between controller and plant (cosim.loop.hardware.HardwareChain):
