@@ -8,6 +8,10 @@ directly: both run the same machine code. A compiled loop calls ``cosim_me_advan
 by its address (:func:`me_advance_address`) with a :class:`MeStepRecord` of the plant's
 FMU functions and the integrator's buffers (:class:`cosim.fmi.native.NativeStepInterface`
 fills it).
+
+``csrc/controller_step.c`` (``cosim_fmu_controller_step``) steps a controller FMU by
+address with the controller core's step signature, on a :class:`FmuControllerRecord`
+(:meth:`cosim.fmi.fmu_controller.FmuController.native_step` builds it).
 """
 
 from __future__ import annotations
@@ -19,7 +23,15 @@ from typing import Any
 
 from cosim.fmi.c_library import c_library
 
-__all__ = ["HAND_BACK_TYPE", "Dopri5", "MeStepRecord", "dopri5_library", "me_advance_address"]
+__all__ = [
+    "HAND_BACK_TYPE",
+    "Dopri5",
+    "FmuControllerRecord",
+    "MeStepRecord",
+    "dopri5_library",
+    "fmu_controller_step_address",
+    "me_advance_address",
+]
 
 SOURCE_DIR = Path(__file__).resolve().with_name("csrc")
 SOURCES = tuple(sorted(SOURCE_DIR.glob("*.[ch]")))
@@ -50,6 +62,30 @@ class MeStepRecord(ctypes.Structure):
     ]
 
 
+class FmuControllerRecord(ctypes.Structure):
+    """The ctypes mirror of ``cosim_fmu_controller`` (``csrc/controller_step.h``), field for field."""
+
+    _fields_ = [
+        ("instance", ctypes.c_void_p),
+        ("set_real", ctypes.c_void_p),
+        ("get_real", ctypes.c_void_p),
+        ("do_step", ctypes.c_void_p),
+        ("input_vrs", ctypes.c_void_p),
+        ("output_vrs", ctypes.c_void_p),
+        ("input_scale", ctypes.c_void_p),
+        ("input_offset", ctypes.c_void_p),
+        ("output_scale", ctypes.c_void_p),
+        ("output_offset", ctypes.c_void_p),
+        ("inputs", ctypes.c_void_p),
+        ("outputs", ctypes.c_void_p),
+        ("z_ref", ctypes.c_void_p),
+        ("t0", ctypes.c_double),
+        ("h", ctypes.c_double),
+        ("n_outputs", ctypes.c_int32),
+        ("u_index", ctypes.c_int32),
+    ]
+
+
 @cache
 def dopri5_library() -> ctypes.CDLL:
     """The library of ``csrc`` (built on first use), its functions' prototypes set."""
@@ -65,11 +101,20 @@ def dopri5_library() -> ctypes.CDLL:
         "cosim_dp_step_collapsed": (i64, [f64, f64]),
         "cosim_me_advance": (i64, [ctypes.POINTER(MeStepRecord), f64, f64]),
         "cosim_me_step_layout": (i64, [i64]),
+        "cosim_fmu_controller_step": (f64, [ptr, ptr, ptr, f64, ptr]),
+        "cosim_fmu_controller_layout": (i64, [i64]),
     }
     for name, (restype, argtypes) in prototypes.items():
         function = getattr(library, name)
         function.restype, function.argtypes = restype, argtypes
     return library
+
+
+def fmu_controller_step_address() -> int:
+    """The address of ``cosim_fmu_controller_step``, which a compiled loop calls as a controller's step."""
+    value = ctypes.cast(dopri5_library().cosim_fmu_controller_step, ctypes.c_void_p).value
+    assert value is not None
+    return value
 
 
 def me_advance_address() -> int:

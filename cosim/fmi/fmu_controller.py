@@ -24,10 +24,15 @@ the plant outputs y_k (it carries its own reference, as an exported one does), s
 :class:`FmuController` adds back the z_r(t_k) of the master's own reference model.
 Per step: set y_k, read u_k and the signals (the FMU's direct feedthrough), then
 ``fmi2DoStep(t_k, h)``. :func:`cosim.run.assemble.fmu_controller` makes one from a scenario.
+
+The compiled loop calls the FMU's fmi2SetReal, fmi2GetReal and fmi2DoStep by address
+(:meth:`FmuController.native_step`: ``csrc/controller_step.c``, the same arithmetic in
+the same order), so a controller FMU in the loop gives the Python loop's rows to 1e-12.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import weakref
 from collections.abc import Mapping
@@ -38,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import MappingError, ScenarioError, SimulationError
+from cosim.fmi.compiled_step import FmuControllerRecord, fmu_controller_step_address
 from cosim.fmi.mapping import SignalMap, resolve_mapping
 
 CONTROLLER_INPUT_SIGNALS = ("d", "theta", "d_dot", "theta_dot")
@@ -113,11 +119,6 @@ class FmuController:
         Where the settings came from, for messages.
     """
 
-    #: Why the compiled loop cannot call this controller (metadata.json's master_loop_fallback).
-    compiled_form_missing = (
-        "a controller FMU is stepped through fmpy here; the compiled loop does not call its C functions by address yet"
-    )
-
     def __init__(
         self,
         fmu: str | os.PathLike[str],
@@ -149,6 +150,8 @@ class FmuController:
         self.signal_names = tuple(k for k in self.mapping.outputs if k != "u")
         self._u_index = list(self.mapping.outputs).index("u")
         self._z_ref = z_ref.tolist()
+        self._z_ref_array = np.ascontiguousarray(z_ref, dtype=np.float64)  # what the compiled step reads
+        self._native: tuple[Any, ...] | None = None
         self.t0, self.h = float(t0), float(h)
         self._slave: Any = None
         self._signals: list[float] = [0.0] * len(self.signal_names)
@@ -200,6 +203,60 @@ class FmuController:
     def signals(self) -> list[float]:
         return list(self._signals)
 
+    def native_step(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The step a compiled loop calls: ``(address, par, state, sig)`` as
+        :class:`controller.native.NativeStep` has them (call after :meth:`reset`).
+
+        ``par`` holds the ``cosim_fmu_controller`` record (the instance, the addresses of
+        fmi2SetReal, fmi2GetReal and fmi2DoStep, the value references, the conversions,
+        the reference trajectory), ``state`` is ``[k, status, call]``: the next row, and
+        the status and call of a failed FMU call (0: none; :meth:`native_failure`).
+        """
+        slave = self._slave
+        if slave is None:
+            raise RuntimeError(f"{self.name}: native_step() before reset(): no FMU instance")
+        functions = slave._functions  # fmpy's ctypes functions of the FMU's binary
+        arrays: dict[str, np.ndarray] = {
+            "input_vrs": np.array(self._in_vrs, dtype=np.uint32),
+            "output_vrs": np.array(self._out_vrs, dtype=np.uint32),
+            "input_scale": np.array(self._in_scale, dtype=np.float64),
+            "input_offset": np.array(self._in_offset, dtype=np.float64),
+            "output_scale": np.array(self._out_scale, dtype=np.float64),
+            "output_offset": np.array(self._out_offset, dtype=np.float64),
+            "inputs": np.zeros(4),
+            "outputs": np.zeros(len(self._out_vrs)),
+        }
+        # the record lives inside a float64 array: the loop hands it over as the step's par
+        par = np.zeros(-(-ctypes.sizeof(FmuControllerRecord) // 8))
+        record = FmuControllerRecord.from_address(par.ctypes.data)
+        record.instance = _address(slave.component)
+        record.set_real = _address(functions["fmi2SetReal"])
+        record.get_real = _address(functions["fmi2GetReal"])
+        record.do_step = _address(functions["fmi2DoStep"])
+        for name, array in arrays.items():
+            setattr(record, name, array.ctypes.data)
+        record.z_ref = self._z_ref_array.ctypes.data
+        record.t0, record.h = self.t0, self.h
+        record.n_outputs, record.u_index = len(self._out_vrs), self._u_index
+        state = np.zeros(3)
+        sig = np.zeros(max(1, len(self.signal_names)))
+        self._native = (arrays, par, state, sig)  # kept alive: the loop's C reads them by address
+        return fmu_controller_step_address(), par, state, sig
+
+    def native_failure(self) -> SimulationError | None:
+        """The error of an FMU call that failed inside the compiled loop, or None."""
+        if self._native is None:
+            return None
+        state = self._native[2]
+        status, call = int(state[1]), int(state[2])
+        if status == 0:
+            return None
+        t = self.t0 + int(state[0]) * self.h
+        function = {1: "fmi2SetReal", 2: "fmi2GetReal", 3: "fmi2DoStep"}.get(call, "an FMI call")
+        return SimulationError(
+            f"controller FMU {self.fmu.name} failed at t = {t!r} s: {function} returned status {status}"
+        )
+
     def report(self) -> dict:
         return {
             "fmu": str(self.fmu),
@@ -211,6 +268,10 @@ class FmuController:
 
     def _free(self) -> None:
         _free_slave(self.__dict__)
+
+
+def _address(obj: Any) -> int:
+    return ctypes.cast(obj, ctypes.c_void_p).value or 0
 
 
 def _free_slave(state: dict) -> None:

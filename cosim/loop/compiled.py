@@ -11,11 +11,12 @@ naming the first part without one and why otherwise; metadata.json records it):
   mapping; see :mod:`cosim.fmi.native`);
 - the controller offers ``native_step()``: the address of its step in the controller's
   C core (``controller/csrc``) and its parameter, state and signal arrays (the proposed
-  controller, both variants, and the baselines with a closed form), or
-  ``input_values(times)``: an open-loop input, u(t_k) on the whole grid before the run
+  controller, both variants, and the baselines with a closed form; a controller FMU,
+  :class:`cosim.fmi.fmu_controller.FmuController`, whose step in ``cosim/fmi/csrc``
+  calls the FMU's functions by address), or ``input_values(times)``: an open-loop
+  input, u(t_k) on the whole grid before the run
   (:class:`controller.open_loop.OpenLoopController`), which the kernel reads in place of
-  a step. A controller FMU (:class:`cosim.fmi.fmu_controller.FmuController`) has neither
-  yet and says why in ``compiled_form_missing``;
+  a step. A controller without either may say why in ``compiled_form_missing``;
 - every observer offers ``on_rows(k0, block)`` (:class:`cosim.loop.observers.Recorder`,
   :class:`cosim.loop.observers.ProgressBar`, :class:`cosim.results.streaming.CsvStreamWriter`,
   the isolated runner's progress observer, :class:`cosim.loop.pacing.RealtimePacer`);
@@ -95,6 +96,7 @@ import numpy as np
 
 from controller import native_build
 from controller.native import load as controller_core
+from cosim.errors import ControllerError
 from cosim.fmi.compiled_step import dopri5_library
 from cosim.loop.checks import raise_non_finite
 from cosim.loop.events import Observer, RowsObserver
@@ -407,6 +409,14 @@ class CompiledLoop:
         finally:
             native.end()
 
+    def _raise_controller_failure(self, k: int, t: float) -> None:
+        """A controller whose C step failed inside the kernel (a controller FMU's call that
+        returned an error: its u is NaN) raises what its Python step would have raised."""
+        native_failure = getattr(self.master.controller, "native_failure", None)
+        failure = native_failure() if callable(native_failure) else None
+        if failure is not None:
+            raise ControllerError.raised(self.master.controller, "step", k, t, failure) from failure
+
     def _hardware_record(self, chain: HardwareChain, y_meas: np.ndarray) -> HardwareRecord:
         state = chain.kernel_state()
         delay_line = np.ascontiguousarray(state.delay_line, dtype=float)
@@ -533,6 +543,7 @@ class CompiledLoop:
                 self.t = t0 + k * h
                 if code == STOP_NON_FINITE:
                     t, u, xi, u_tilde, f_dist, tau_dist = stop_values.tolist()
+                    self._raise_controller_failure(k, t)
                     raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
                 applied = stop_values[1:4].tolist()
                 native.inputs_status(status, [applied[i] for i in self._in_order])

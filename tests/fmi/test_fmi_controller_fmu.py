@@ -93,3 +93,73 @@ def test_cli_exit_2_on_a_missing_controller_fmu(tmp_path, capsys):
     )
     assert code == 2
     assert "nope.fmu" in capsys.readouterr().err
+
+
+class _Blocks:
+    """An observer asking the compiled loop for blocks of 300 rows (more than one kernel call)."""
+
+    block_rows = 300
+
+    def on_start(self, info):
+        pass
+
+    def on_step(self, k, row):
+        pass
+
+    def on_rows(self, k0, block):
+        pass
+
+    def on_finish(self, outcome):
+        pass
+
+
+def _loop_rows(scenario, loop: str):
+    from cosim.loop.observers import Recorder
+    from cosim.run.assemble import RunParts, assemble
+
+    parts = assemble(scenario, RunParts(), plausibility={"checked": "not here"})
+    parts.master.loop = loop
+    recorder = Recorder()
+    try:
+        parts.master.run([recorder, _Blocks()])
+    finally:
+        parts.plant.close()
+    return parts.master, recorder.result()
+
+
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+def test_the_compiled_loop_calls_the_controller_fmu_by_address_and_gives_the_python_rows(controller_fmu, coupling):
+    """The controller FMU's fmi2SetReal / fmi2GetReal / fmi2DoStep called from C give
+    fmpy's rows in the Python loop (the reference) to 1e-12 in every column."""
+    table = f'controller = {{ method = "fmu", fmu = "{controller_fmu}" }}'
+    scenario = load_scenario(S1, [*SHORT, table, f'simulation.coupling="{coupling}"'])
+    python, expected = _loop_rows(scenario, "python")
+    compiled, got = _loop_rows(scenario, "auto")
+    assert (python.loop_used, compiled.loop_used) == ("python", "compiled"), compiled.loop_fallback
+    assert got.dtype.names == expected.dtype.names and len(got) == len(expected) == 1001
+    for name in expected.dtype.names:
+        assert np.array_equal(np.isnan(got[name]), np.isnan(expected[name])), name
+        np.testing.assert_allclose(got[name], expected[name], rtol=0, atol=1e-12, equal_nan=True, err_msg=name)
+    assert np.ptp(got["u"]) > 1.0 and not np.all(np.isnan(got["s"]))
+
+
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+def test_a_failing_controller_fmu_call_is_the_same_error_in_both_loops(controller_fmu, loop):
+    """Exported for h = 1 ms, the FMU refuses a 2 ms doStep at t = 0: both loops raise
+    the ControllerError naming the FMU and t = 0, and record no row."""
+    from cosim.errors import ControllerError
+    from cosim.loop.observers import Recorder
+    from cosim.run.assemble import RunParts, assemble
+
+    table = f'controller = {{ method = "fmu", fmu = "{controller_fmu}" }}'
+    scenario = load_scenario(S1, [*SHORT, table, "simulation.step=0.002"])
+    parts = assemble(scenario, RunParts(), plausibility={"checked": "not here"})
+    parts.master.loop = loop
+    recorder = Recorder()
+    try:
+        with pytest.raises(ControllerError, match=r"Controller.fmu failed at t = 0.0 s: .*fmi2DoStep"):
+            parts.master.run([recorder])
+    finally:
+        parts.plant.close()
+    assert parts.master.loop_used == loop
+    assert len(recorder.result()) == 0

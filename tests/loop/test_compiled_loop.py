@@ -241,7 +241,7 @@ def test_the_kernels_progress_slots_are_the_runners_cell_layout():
 def test_the_kernel_records_mirror_the_c_structs_field_for_field(monkeypatch):
     import ctypes
 
-    from cosim.fmi.compiled_step import MeStepRecord, dopri5_library
+    from cosim.fmi.compiled_step import FmuControllerRecord, MeStepRecord, dopri5_library
     from cosim.loop import kernel
 
     assert kernel.layout_differences() == []
@@ -251,6 +251,13 @@ def test_the_kernel_records_mirror_the_c_structs_field_for_field(monkeypatch):
         getattr(MeStepRecord, name).offset for name, *_ in MeStepRecord._fields_
     ]
     assert layout(len(MeStepRecord._fields_)) == -1
+    # the controller FMU's step record (cosim/fmi/csrc/controller_step.h)
+    layout = dopri5_library().cosim_fmu_controller_layout
+    assert layout(-1) == ctypes.sizeof(FmuControllerRecord)
+    assert [layout(i) for i in range(len(FmuControllerRecord._fields_))] == [
+        getattr(FmuControllerRecord, name).offset for name, *_ in FmuControllerRecord._fields_
+    ]
+    assert layout(len(FmuControllerRecord._fields_)) == -1
 
     # and the comparison can fail: a mirror of the block record without its last field
     class Short(ctypes.Structure):
