@@ -117,7 +117,7 @@ class Master:
         exactly when every part has a compiled form: a plant whose
         ``native_step_interface()`` returns an interface (an FMU plant, Co-Simulation
         or Model Exchange: its Dormand-Prince steps then run compiled too), a
-        controller with ``native_step()`` (every method with a closed form) or
+        controller with ``native_step()`` (every method with a closed form, a controller FMU) or
         ``input_values(times)`` (an open-loop input), observers with ``on_rows`` (the
         recorder, the progress bar, the streamed CSV, the real-time pacer); the
         hardware chain always has one. ``"python"`` forces the Python loop;
