@@ -188,6 +188,16 @@ def test_the_part_without_a_compiled_form_is_named_in_metadata_and_on_stderr(tmp
     assert "cosim run: warning: the Python loop ran this scenario" in err and "plant LinearMockPlant" in err
 
 
+def test_the_in_memory_run_names_the_part_without_a_compiled_form_too(capsys):
+    from cosim.run.scenario_run import run
+
+    record = run(validate_scenario(RAW), **_factories())
+    assert record.metadata["master_loop"] == "python"
+    assert record.metadata["master_loop_fallback"]["part"] == "plant LinearMockPlant"
+    err = capsys.readouterr().err
+    assert "cosim run: warning: the Python loop ran this scenario" in err and "plant LinearMockPlant" in err
+
+
 def test_a_compiled_run_names_no_fallback(tmp_path, fmu2_path, capsys):
     result = run_scenario(validate_scenario(RAW), tmp_path, progress=False)
     assert (result.metadata["master_loop"], result.metadata["master_loop_fallback"]) == ("compiled", None)
