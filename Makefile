@@ -37,6 +37,10 @@ run: kernels
 
 # The comparison study (issue 5): every method on every scenario, README results block;
 # the hardware scenarios (issue 13) put every method on the same 30 N actuator and sensors.
+# Timed (its cosim compare, 65 runs of 60 s, --jobs 2, one run each on this shared 2-core
+# machine, loaded by other work): 1618 s when the hardware scenarios' 26 runs took the
+# Python loop (load 10-20 during it); 432 s with every run on the compiled loop (load
+# 5-7). The loads differ: the ratio, 3.7, is indicative only.
 results: kernels
 	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
 		scenarios/hardware-s1.toml scenarios/hardware-s2.toml \
