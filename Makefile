@@ -26,15 +26,21 @@ bytecode: $(INSTALLED)
 
 # The C libraries built with the system C compiler into the user cache (a few seconds
 # once; a no-op when up to date): the controller's core (controller/csrc), the compiled
-# loop's kernel (cosim/loop/csrc) and the Model Exchange step (cosim/fmi/csrc).
+# loop's kernel (cosim/loop/csrc), the Model Exchange step (cosim/fmi/csrc) and the CSV
+# rows' C pass (cosim/results/csrc).
 kernels: bytecode
 	$(BIN)/python -m cosim.loop.compiled
+	$(BIN)/python -m cosim.results.csv_format
 
 run: kernels
 	$(BIN)/cosim run scenarios/paper-s1.toml -o results
 
 # The comparison study: every method on every scenario, the results block of docs/comparison.md;
 # the hardware scenarios put every method on the same 30 N actuator and sensors.
+# Timed (its cosim compare, 65 runs of 60 s, --jobs 2, on a shared 2-core machine loaded
+# by other work): 1618 s when the hardware scenarios' 26 runs took the Python loop (load
+# 10-20 during it); 432 s with every run on the compiled loop (load 5-7). The loads
+# differ: the ratio, 3.7, is indicative only.
 results: kernels
 	$(BIN)/cosim compare scenarios/paper-s1.toml scenarios/paper-s2.toml scenarios/bias-only.toml \
 		scenarios/hardware-s1.toml scenarios/hardware-s2.toml \

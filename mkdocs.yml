@@ -40,14 +40,14 @@ nav:
       - Open-loop input and step response: open-loop.md
       - The command line: command-line.md
       - The Python API: python-api.md
-      # - Output: output.md
+      - Output: output.md
       - Fault cases: fault-cases.md
       - Physical limits: physical-limit.md
   - Your own plant:
       - Vendor FMUs: vendor-fmus.md
   - Campaigns:
       - cosim sweep: campaigns.md
-      # - The sweep folder: sweep-folder.md
+      - The sweep folder: sweep-folder.md
       - Falsification: falsification.md
       - Requirements: requirements.md
   - Handing over:
@@ -60,6 +60,6 @@ nav:
       - Comparison of the methods: comparison.md
   - Inside:
       - Speed: speed.md
-      # - The compiled loop: compiled-loop.md
+      - The compiled loop: compiled-loop.md
       - Layout of the code: layout.md
       - Mutation testing: mutation.md

@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 import cosim.errors as _errors
 from cosim.errors import OutputError, SimulationError
 from cosim.loop.compiled import ensure_kernels_built
+from cosim.results.csv_format import csv_library
 from cosim.results.folder import STAGING_PREFIX, ResultFolder, find_staging, hold_result_folder, report_left_behind
 from cosim.results.streaming import repair_torn_csv
 from cosim.runner import JobFailure, JobResult, Runner
@@ -57,6 +58,14 @@ _STATUS_OF_KIND = {
 }
 #: The stages of a run before its first plant step: a failure there publishes nothing.
 BEFORE_STEPPING = ("idle", "job", "setup", "initialisation")
+
+
+def ensure_libraries_built() -> None:
+    """Build the C libraries a run loads, where they are missing: the compiled loop's
+    (:func:`cosim.loop.compiled.ensure_kernels_built`) and the CSV rows' C pass; the
+    parent of isolated runs calls it before a child gets its first job."""
+    ensure_kernels_built()
+    csv_library()
 
 
 class IsolatedRunError(SimulationError):
@@ -500,7 +509,7 @@ def _run_held(
     scenario_tables = _as_dict(scenario)
     build_our_fmu(scenario_tables)
     own = runner is None
-    runner = runner or Runner(prepare=ensure_kernels_built)
+    runner = runner or Runner(prepare=ensure_libraries_built)
     try:
         payload = {"scenario": scenario_tables, "out_dir": str(out_dir), "realtime": dict(realtime or {}) or None}
         result = runner.run(handler, payload, timeout=timeout, stall_timeout=stall_timeout, on_progress=on_progress)

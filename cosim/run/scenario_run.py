@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -39,9 +40,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.errors import CosimError, OutputError, ResultWriteError
+from cosim.errors import CosimError, OutputError, ResultWriteError, ScenarioError
 from cosim.loop.compiled import ensure_kernels_built
 from cosim.loop.observers import ProgressBar, Recorder
+from cosim.loop.pacing import RealtimePacer
 from cosim.metrics import METRIC_COLUMNS, METRIC_NAMES, missing_metric_word
 from cosim.results.folder import LeftBehind, ResultFolder, hold_result_folder, report_left_behind
 from cosim.results.streaming import CsvStreamWriter
@@ -312,22 +314,30 @@ def _run_into(
     folder = ResultFolder.begin(out)
     folder.created_target = not existed  # a folder this run created goes again if nothing is stepped
     _write_running_metadata(folder.staging, scenario, started, timeseries=options.timeseries)
+    output = scenario.output
+    # a paced run's loop never waits on the disk: its blocks are written by a thread of their own
+    paced = any(isinstance(obs, RealtimePacer) for obs in observers)
+    # the CSV is streamed while the run goes; Parquet and MAT are written when it ends
     stream = (
-        CsvStreamWriter(folder.staging / "timeseries.csv", block_seconds=options.stream_block_seconds)
-        if options.timeseries
+        CsvStreamWriter(
+            folder.staging / "timeseries.csv",
+            block_seconds=options.stream_block_seconds,
+            background=paced,
+            variables=output.variables,
+            interval=output.interval,
+        )
+        if options.timeseries and output.format == "csv"
         else None
     )
     parts = RunParts()
-    # a run that writes neither rows nor figures needs only the metrics' and requirements' columns in memory
-    lean = not options.timeseries and not scenario.output.figures and not scenario.output.report
-    judged = tuple(name for r in scenario.requirements for name in r.signals if name not in METRIC_COLUMNS)
-    recorder = Recorder(columns=METRIC_COLUMNS + tuple(dict.fromkeys(judged)) if lean else None)
+    recorder = Recorder(columns=_recorded_columns(scenario, timeseries=options.timeseries))
     streams = [stream] if stream is not None else []
     failure = _assemble_and_run(
         scenario, parts, controller, options, [recorder, *streams, *observers, ProgressBar(enabled=progress)]
     )
     if stream is not None:
         stream.close()
+    _say_why_python(parts)
     finished = FinishedRun(
         scenario=scenario,
         parts=parts,
@@ -337,6 +347,7 @@ def _run_into(
         started_utc=started,
         wall_start=wall_start,
         observers=tuple(observers),
+        timeseries=options.timeseries,
         streamed_rows=stream.rows_written if stream is not None else None,
     )
     try:
@@ -346,6 +357,44 @@ def _run_into(
             if options.before_free is not None:
                 options.before_free()
             parts.plant.close()
+
+
+def _recorded_columns(scenario: Scenario, *, timeseries: bool) -> tuple[str, ...] | None:
+    """The columns the recorder holds (None: every one): every row of them, for the metrics
+    and for what is written. Figures and report.html read many columns: all are kept for
+    them; otherwise the metrics' columns, the signals the requirements judge and the time
+    series' ``[output] variables``."""
+    output = scenario.output
+    if output.figures or output.report or (timeseries and output.variables is None):
+        return None
+    written = output.variables if timeseries and output.variables is not None else ()
+    judged = (name for requirement in scenario.requirements for name in requirement.signals)
+    return tuple(dict.fromkeys((*METRIC_COLUMNS, *judged, *written)))
+
+
+def check_output_variables(scenario: Scenario, columns: Sequence[str]) -> None:
+    """Refuse ``[output].variables`` naming a column the run does not have (bad input, before it runs)."""
+    variables = scenario.output.variables
+    unknown = [name for name in variables or () if name not in columns]
+    if unknown:
+        source = scenario.info.file or "scenario"
+        raise ScenarioError(
+            f"{source}: [output].variables = {list(variables or ())}: this run has no column "
+            f"{', '.join(repr(n) for n in unknown)}; expected some of: {', '.join(columns)}"
+        )
+
+
+def _say_why_python(parts: RunParts) -> None:
+    """On stderr: the part that sent the run to the Python loop, and why (metadata.json has it too)."""
+    master = parts.master
+    fallback = getattr(master, "loop_fallback", None) if master is not None else None
+    if master is None or master.loop_used != "python" or fallback is None or master.loop == "python":
+        return
+    print(
+        f"cosim run: warning: the Python loop ran this scenario, about 20 times slower than the compiled "
+        f"loop: {fallback.part} has no compiled form ({fallback.reason})",
+        file=sys.stderr,
+    )
 
 
 def run(
@@ -422,6 +471,7 @@ def run(
         failure = _assemble_and_run(
             scenario, parts, controller, options, [recorder, *observers, ProgressBar(enabled=progress)]
         )
+        _say_why_python(parts)
         finished = FinishedRun(
             scenario=scenario,
             parts=parts,
@@ -483,6 +533,7 @@ def _assemble_and_run(
         )
         try:
             assert parts.master is not None
+            check_output_variables(scenario, parts.master.columns)
             parts.master.run(observers)
         finally:
             # terminated now, freed after the folder is published (a crash in FreeInstance loses nothing)

@@ -91,6 +91,9 @@ from cosim.scenario.requirements import validate_requirements
 from cosim.scenario.spec import keys_of
 
 _NONNEGATIVE_PARAMETERS = ("eta_c", "eta_p")
+#: ``[output].format``: the time series formats cosim.results.formats writes (its FORMATS;
+#: the scenario and the result files are sibling layers, neither imports the other)
+TIMESERIES_FORMATS = ("csv", "parquet", "mat")
 
 
 def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
@@ -481,6 +484,11 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         dpi=ck.number(("output", "dpi"), ou.get("dpi", OutputSettings.dpi), gt=0),
         width=ck.number(("output", "width"), ou.get("width", OutputSettings.width), gt=0),
         report=ck.boolean(("output", "report"), ou.get("report", OutputSettings.report)),
+        format=ck.string(("output", "format"), ou.get("format", OutputSettings.format), choices=TIMESERIES_FORMATS),
+        interval=int(
+            ck.number(("output", "interval"), ou.get("interval", OutputSettings.interval), integer=True, ge=1)
+        ),
+        variables=_output_variables(ck, ou.get("variables")),
     )
     return Scenario(
         info=info,
@@ -496,6 +504,18 @@ def _validate(data: Mapping[str, Any], ck: _Checker, base_dir: Path, default_nam
         output=output,
         requirements=validate_requirements(ck, top, simulation, hardware),
     )
+
+
+def _output_variables(ck: _Checker, value: Any) -> tuple[str, ...] | None:
+    """``[output].variables``: distinct column names (checked against the run's columns when it
+    starts: they depend on the controller and the hardware); None (absent) for every column."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        ck.fail(("output", "variables"), 'expected a non-empty array of column names, e.g. ["theta", "u"]', value=value)
+    if len(set(value)) != len(value):
+        ck.fail(("output", "variables"), "expected distinct column names (one is given twice)", value=value)
+    return tuple(value)
 
 
 def n_steps(scenario: Scenario) -> int:

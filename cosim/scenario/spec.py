@@ -12,7 +12,7 @@ Adding a key
 1. Add one :class:`Key` line to :data:`KEYS`, in its table's block (the order within a
    table is the order the "expected one of" message lists the keys in)::
 
-       Key("output", "interval", "number", "every step", "s", "> 0", "time between two rows"),
+       Key("output", "interval", "integer", "1", "", ">= 1", "every n-th communication point is written"),
 
    A new table is a :class:`Key` of type ``"table"`` in its parent table (``""`` for a
    top-level section) plus the lines of its own keys.
@@ -198,6 +198,17 @@ KEYS: tuple[Key, ...] = (
     Key("output", "dpi", "number", "110", "1/inch", "> 0", "resolution of raster figures"),
     Key("output", "width", "number", "8.0", "inch", "> 0", "figure width"),
     Key("output", "report", "boolean", "true", "", "", "write report.html"),
+    Key("output", "format", "string", '"csv"', "", '"csv", "parquet", "mat"', "file format of the time series"),
+    Key("output", "interval", "integer", "1", "", ">= 1", "every n-th communication point is written"),
+    Key(
+        "output",
+        "variables",
+        "array of strings",
+        "every column",
+        "",
+        "column names",
+        "the columns written (time always first)",
+    ),
     # -- [sweep] (read by cosim sweep)
     Key("sweep", "samples", "integer", "64", "", ">= 1", "number of samples (Sobol: base points)"),
     Key("sweep", "design", "string", '"random"', "", '"random", "lhs", "sobol", "grid"', "how samples are drawn"),

@@ -163,6 +163,7 @@ def sample_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any
     return {
         "status": result.status,
         "summary": result.summary,
+        "fmu": result.metadata.get("fmu"),  # the campaign's provenance.json (written once)
         "timing": {"stepping_s": clock.seconds, "child_s": time.perf_counter() - begin},
     }
 
@@ -173,12 +174,12 @@ def warm_up_job(payload: Any, context: JobContext) -> None:
     the sample, not them."""
     import importlib
 
-    from cosim.loop.compiled import ensure_kernels_built
     from cosim.run.files import package_versions
+    from cosim.run.isolated import ensure_libraries_built
 
     for name in SAMPLE_IMPORTS:
         importlib.import_module(name)
-    ensure_kernels_built()
+    ensure_libraries_built()
     package_versions()
     _echo_fmu_log()
 
@@ -200,8 +201,14 @@ def _echo_fmu_log() -> None:
 # --------------------------------------------------------------------------- on a worker
 
 
+def _metric_names() -> tuple[str, ...]:
+    from cosim.metrics import METRIC_NAMES
+
+    return METRIC_NAMES
+
+
 def _runner() -> Runner:
-    from cosim.loop.compiled import ensure_kernels_built
+    from cosim.run.isolated import ensure_libraries_built
     from cosim.runner import Runner
 
     ident = threading.get_ident()
@@ -210,7 +217,7 @@ def _runner() -> Runner:
         if runner is None:
             if not _RUNNERS:  # this worker's first sample: what a killed worker left here goes
                 remove_stale_folders(Path(tempfile.gettempdir()), SAMPLE_DIR_PREFIX)
-            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_kernels_built)
+            runner = _RUNNERS[ident] = Runner(environment=SAMPLE_ENVIRONMENT, prepare=ensure_libraries_built)
         return runner
 
 
@@ -389,6 +396,9 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             record["status"] = "completed" if status == "completed" else "failed"
             record["failure"] = None
             record["timing"] = dict(result.value["timing"]) if result.ok else {}
+            summary = result.value["summary"] if result.ok else (after_free or {}).get("summary", {})
+            record["summary"] = {name: summary.get(name) for name in (*_metric_names(), "status", "requirements")}
+            record["fmu"] = result.value.get("fmu") if result.ok else None
         else:
             assert failure is not None  # a job that did not return has its failure record
             if failure.kind != "error":
@@ -399,8 +409,11 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
         if result.stray_processes:  # what the sample's FMU left running is on its record
             record_stray_processes(out_dir, result.stray_processes)
         record["timing"].update(warm_up_s=warm_up_s, run_s=result.wall_time_s, task_s=time.perf_counter() - begin)
-        wanted = ["metadata.json", "summary.json"]
-        if task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed"):
+        # a completed lean sample keeps no files: its record (metrics included) is all of it,
+        # so a campaign's folder grows by rows, not by a folder per sample (cosim.sweep.store)
+        keeps_rows = task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed")
+        wanted = ["metadata.json", "summary.json"] if keeps_rows or record["status"] != "completed" else []
+        if keeps_rows:
             wanted.append("timeseries.csv")
         record["files"] = {name: (out_dir / name).read_bytes() for name in wanted if (out_dir / name).is_file()}
         return record

@@ -5,18 +5,14 @@ Robustness table (``robustness.md``, ``robustness.json``)
     errors inside their tolerance band from ``t_c`` on), ``t_c`` at the 50th, 90th and
     99th percentiles over the converged samples (numpy's linear interpolation), and
     the worst case: the sample with the largest ``t_c`` (a sample that never
-<<<<<<< HEAD
-    converged is worse than any that did), with its parameters.
-    For each requirement of the scenario (:func:`requirements_table`): the share of
-    all samples that met it (a failed sample was not judged, so it did not), the
-    smallest robustness over the judged samples and the sample that has it, with its
-    parameters.
-=======
     converged is worse than any that did), with its parameters. Beside them the
     physical limit: ``t_floor`` over the samples that have one (least and largest: one
     value when the design model and the initial error are not swept) and ``t_c /
     t_floor`` at the same three percentiles over the converged samples that have it.
->>>>>>> physical-limit
+    For each requirement of the scenario (:func:`requirements_table`): the share of
+    all samples that met it (a failed sample was not judged, so it did not), the
+    smallest robustness over the judged samples and the sample that has it, with its
+    parameters.
 Figures (``figures/``)
     ``ecdf.png``: the ECDFs of ``t_c`` and the steady RMSEs; ``metric_vs_<key>.png``:
     each metric against each numeric swept parameter; ``failures.png``: the samples in

@@ -84,7 +84,7 @@ def test_every_table_of_the_spec_is_a_key_of_its_parent_or_free():
 @pytest.mark.parametrize(
     ("path", "typo", "closest"),
     [
-        (("output",), "fromats", "formats"),
+        (("output",), "figurs", "figures"),
         (("simulation",), "coupeling", "coupling"),
         (("hardware", "actuator"), "umax", "u_max"),
         (("design", "parameters"), "Mcc", "Mc"),
@@ -103,10 +103,10 @@ def test_an_unknown_key_is_refused_naming_it_and_the_closest_match(path, typo, c
 
 def test_a_key_is_accepted_only_once_it_is_in_the_spec(monkeypatch):
     """The loader's allowed keys are the spec's: a key added there is no longer refused as unknown."""
-    data = _with(("output", "interval"), 0.5)
-    with pytest.raises(ScenarioError, match=r"\[output\]\.interval: unknown key"):
+    data = _with(("output", "compression"), "zstd")  # a key no loader reads (yet)
+    with pytest.raises(ScenarioError, match=r"\[output\]\.compression: unknown key"):
         validate_scenario(data)
-    extra = Key("output", "interval", "number", "every step", "s", "> 0", "time between two rows")
+    extra = Key("output", "compression", "string", '"none"', "", '"none", "zstd"', "compression of the time series")
     monkeypatch.setattr(scenario_spec, "KEYS", KEYS + (extra,))
     validate_scenario(data)  # accepted (a branch that adds a key reads it in the loader too)
 
