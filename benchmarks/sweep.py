@@ -121,7 +121,7 @@ def main() -> None:
         together = _plain_processes(2, args.ceiling_runs, args.stop, Path(tmp))
     stepping = [line["timing"]["stepping_s"] for line in lines]
     outside = [line["timing"]["task_s"] - line["timing"]["warm_up_s"] - line["timing"]["stepping_s"] for line in lines]
-    ratio = [o / s for o, s in zip(outside, stepping)]
+    ratio = [o / s for o, s in zip(outside, stepping, strict=True)]
     print(f"campaign: {args.samples} samples of {args.stop:g} s (robustness-s1), lean samples")
     print(
         f"per sample: stepping {statistics.median(stepping):.3f} s, outside the stepping "

@@ -97,7 +97,7 @@ def _sinusoids(spec: Mapping[str, Any]) -> InputSignal:
     def evaluate(t: float) -> float:
         return offset + sum(a * funcs[f](w * t + p) for a, w, p, f in parsed)
 
-    description = {"offset": offset, "terms": [dict(zip(_SINUSOID_KEYS, term)) for term in parsed]}
+    description = {"offset": offset, "terms": [dict(zip(_SINUSOID_KEYS, term, strict=True)) for term in parsed]}
     return InputSignal("sinusoids", description, evaluate)
 
 

@@ -254,7 +254,7 @@ def _register_validate(subparsers: _Subparsers) -> None:
 def _start_value_pairs(values: list[str]) -> list[tuple[str, str]]:
     if len(values) % 2:
         raise UsageError(f"--start-values takes NAME VALUE pairs; got {len(values)} words: {' '.join(values)}")
-    return list(zip(values[::2], values[1::2]))
+    return list(zip(values[::2], values[1::2], strict=True))
 
 
 def _register_simulate(subparsers: _Subparsers) -> None:

@@ -74,11 +74,11 @@ def plot(args: argparse.Namespace) -> int:
         if args.columns
         else default_columns(first.columns, first.data)
     )
-    for run, folder in zip(runs[1:], folders[1:]):
+    for run, folder in zip(runs[1:], folders[1:], strict=True):
         resolve_columns(columns, run.columns, source=str(folder / "timeseries.csv"))
     labels = labels_of(folders)
     fig = plot_columns(
-        list(zip(labels, [r.data for r in runs])),
+        list(zip(labels, [r.data for r in runs], strict=True)),
         columns,
         units=first.units,
         descriptions=first.descriptions,
@@ -105,17 +105,17 @@ def diff(args: argparse.Namespace) -> int:
     if len(runs) < 2:
         raise CosimError(f"cosim diff: {len(runs)} run found in {', '.join(map(str, paths))}; expected two or more")
     if columns:
-        for run, folder in zip(runs, folders):
+        for run, folder in zip(runs, folders, strict=True):
             resolve_columns(columns, run.columns, source=str(folder / "timeseries.csv"))
     else:
         columns = [c for c in runs[0].columns if c != "time" and all(c in r.columns for r in runs[1:])]
     labels = labels_of(folders)
-    for label, run in zip(labels[1:], runs[1:]):
+    for label, run in zip(labels[1:], runs[1:], strict=True):
         print(format_differences(labels[0], label, diff_runs(runs[0], run, columns)))
     if args.output:
         drawn = columns if len(columns) <= 6 else [c for c in ("e_d", "e_theta", "u") if c in columns] or columns[:6]
         fig = plot_columns(
-            list(zip(labels, [r.data for r in runs])),
+            list(zip(labels, [r.data for r in runs], strict=True)),
             drawn,
             units=runs[0].units,
             title=args.title,

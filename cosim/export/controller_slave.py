@@ -190,7 +190,7 @@ class CartPendulumController(Fmi2Slave):
 
     def _store(self, u: float, signals: Sequence[float]) -> None:
         self._outputs["u"] = u
-        for name, value in zip(self.signal_names, signals):
+        for name, value in zip(self.signal_names, signals, strict=True):
             self._outputs[name] = value
 
     def _output(self, name: str) -> float:

@@ -509,9 +509,9 @@ class OpenLoopRun:
                     raise self._fail(
                         f"reading the recorded variables at t = {t:.12g} s returned {status_label(status)}"
                     )
-                for slot, value in zip(real_slots, buffer):
+                for slot, value in zip(real_slots, buffer, strict=True):
                     row[slot] = value
-            for slot, (variable, getter) in zip(other_slots, getters):
+            for slot, (variable, getter) in zip(other_slots, getters, strict=True):
                 try:
                     row[slot] = float(getter([variable.valueReference])[0])
                 except FMICallException as exc:

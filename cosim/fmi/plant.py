@@ -310,7 +310,7 @@ class FmuPlant:
             self._log.warn("setting inputs", f"setting inputs at t = {t:.12g} s returned Warning")
         else:
             self._fail(
-                f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist()))} "
+                f"setting inputs {dict(zip(self.input_names, np.asarray(values).tolist(), strict=True))} "
                 f"at t = {t:.12g} s returned {status_label(status)}",
                 status=status,
             )
@@ -387,7 +387,9 @@ class FmuPlant:
         if not math.isfinite(y.dot(y)):
             bad = [
                 (name, var, float(raw))
-                for name, var, raw, value in zip(MASTER_OUTPUTS, self._resolved.output_variables, b.outputs_fmu, y)
+                for name, var, raw, value in zip(
+                    MASTER_OUTPUTS, self._resolved.output_variables, b.outputs_fmu, y, strict=True
+                )
                 if not math.isfinite(value)
             ]
             if not bad:  # y.y overflowed; every output is finite
@@ -453,7 +455,7 @@ class FmuPlant:
         values = self._call(
             "reading variables " + ", ".join(names), fmi.get_reals, [variables[n].valueReference for n in names]
         )
-        return dict(zip(names, (float(v) for v in values)))
+        return dict(zip(names, (float(v) for v in values), strict=True))
 
     def state_derivatives(self, x_fmu: np.ndarray) -> np.ndarray:
         """The FMU's state derivatives at continuous state ``x_fmu`` (FMU units, FMU state

@@ -238,7 +238,7 @@ def format_variable_table(summary: FmuSummary) -> str:
     widths = [max(len(row[i]) for row in rows) for i in range(len(_COLUMNS) - 1)]
     lines = [header, ""]
     for row in rows:
-        cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths)]
+        cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths, strict=True)]
         lines.append("  ".join(cells + [row[-1]]).rstrip())
     return "\n".join(lines)
 

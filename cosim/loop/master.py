@@ -301,7 +301,7 @@ class Master:
         if not np.all(np.isfinite(y)):
             raise PlantSetupError(
                 f"plant outputs at t = {t0!r} s, before any step, are not finite: "
-                f"{dict(zip(MASTER_OUTPUTS, y.tolist()))}"
+                f"{dict(zip(MASTER_OUTPUTS, y.tolist(), strict=True))}"
             )
         return y, isinstance(first, np.ndarray)
 

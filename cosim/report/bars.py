@@ -135,12 +135,15 @@ def metrics_bar_figure(name: str, rows: Sequence[BarRow]) -> Figure:
         for ax in axes[len(shown) :]:
             ax.remove()  # no empty panels
         positions = list(range(len(records)))
-        for ax, metric in zip(axes, shown):
+        # the grid's last row may have more panels than metrics (removed above)
+        for ax, metric in zip(axes, shown, strict=False):
             values = [record.summary.get(metric) for record in records]
             words = [missing_metric_word(metric, value) for value in values]
-            heights = [0.0 if word or value is None else float(value) for value, word in zip(values, words)]
+            heights = [
+                0.0 if word or value is None else float(value) for value, word in zip(values, words, strict=True)
+            ]
             ax.barh(positions, heights, color=[colors[r.label] for r in records])
-            positive = [height for height, word in zip(heights, words) if not word and height > 0]
+            positive = [height for height, word in zip(heights, words, strict=True) if not word and height > 0]
             if positive and max(positive) / min(positive) > 100:
                 ax.set_xscale("log")
             else:
@@ -148,7 +151,7 @@ def metrics_bar_figure(name: str, rows: Sequence[BarRow]) -> Figure:
                 # 0.001-spaced axis (rmse_ss_e_theta) run into each other otherwise
                 ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
                 ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 4), useMathText=True)
-            for pos, word in zip(positions, words):
+            for pos, word in zip(positions, words, strict=True):
                 if word:
                     ax.text(
                         0.02,

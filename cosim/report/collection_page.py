@@ -24,7 +24,7 @@ __all__ = ["collection_report_html", "write_collection_report"]
 
 def _group_figures(group: str, runs: Sequence[RunFolder], labels: Sequence[str], ident: str) -> list[str]:
     out = []
-    drawable = [(label, r.data) for label, r in zip(labels, runs) if len(r.data.get("time", ())) >= 2]
+    drawable = [(label, r.data) for label, r in zip(labels, runs, strict=True) if len(r.data.get("time", ())) >= 2]
     columns = [c for c in ("e_d", "e_theta", "u") if all(c in data for _, data in drawable)]
     if columns and drawable:
         fig = plot_columns(drawable, columns, units=runs[0].units, title=f"Every run of {group}", width=9.0)
@@ -39,7 +39,7 @@ def _group_figures(group: str, runs: Sequence[RunFolder], labels: Sequence[str],
             r.summary,
             (r.metadata.get("failure") or {}).get("reason"),
         )
-        for label, r in zip(labels, runs)
+        for label, r in zip(labels, runs, strict=True)
     ]
     fig = metrics_bar_figure(group, rows)
     out.append(
@@ -70,7 +70,7 @@ def collection_report_html(root: Path, folders: Sequence[Path | RunFolder], *, f
 
     header = "".join(_head(n) for n in METRIC_NAMES)
     rows = [f'<div class="wide"><table><tr><th>run</th><th>status</th>{header}</tr>']
-    for run, path, name, given in zip(runs, paths, rel, [isinstance(p, RunFolder) for p in folders]):
+    for run, path, name, given in zip(runs, paths, rel, [isinstance(p, RunFolder) for p in folders], strict=True):
         own_report = not given and (path / REPORT_NAME).is_file()
         link = f'<a href="{escape(name)}/{REPORT_NAME}">{escape(name)}</a>' if own_report else escape(name)
         failure = run.metadata.get("failure") or {}
@@ -88,7 +88,7 @@ def collection_report_html(root: Path, folders: Sequence[Path | RunFolder], *, f
     rows.append("</table></div>")
     body += rows
     by_note: dict[str, list[str]] = {}
-    for run, name in zip(runs, rel):
+    for run, name in zip(runs, rel, strict=True):
         for metric, note in (run.summary.get("metric_notes") or {}).items():
             by_note.setdefault(f"{metric_title(metric)}: {note}", []).append(name)
     notes = [

@@ -239,7 +239,7 @@ def plot_columns(
     units = units or {}
     fig, axes = new_figure(len(columns), title=title, width=width, height=1.2 + 2.2 * len(columns))
     n_bins = pixel_columns(fig, dpi=dpi)
-    for ax, column in zip(axes[:, 0], columns):
+    for ax, column in zip(axes[:, 0], columns, strict=True):
         for label, data in runs:
             if column in data:
                 plot_line(ax, data["time"], data[column], n_bins=n_bins, label=label)
@@ -261,4 +261,4 @@ def labels_of(paths: Iterable[Path]) -> list[str]:
     common = 0
     while all(len(x) > common for x in parts) and len({x[common] for x in parts}) == 1:
         common += 1
-    return ["/".join(x[common:]) or p.name for x, p in zip(parts, paths)]
+    return ["/".join(x[common:]) or p.name for x, p in zip(parts, paths, strict=True)]

@@ -84,7 +84,7 @@ def _stacked_figure(
 
     fig, axes = _new_figure(len(panels), title, height, width=width, dpi=dpi)
     n_bins = pixel_columns(fig, dpi=dpi)
-    for ax, (ylabel, curves, bands) in zip(axes, panels):
+    for ax, (ylabel, curves, bands) in zip(axes, panels, strict=True):
         for values, label, options in curves:
             plot_line(ax, t, values, n_bins=n_bins, label=label, **options)
         for tol, label in bands:

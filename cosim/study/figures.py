@@ -68,7 +68,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
         frame = data[record.method_id]
         if frame is None:
             continue
-        for ax, column in zip(axes, ("e_d", "e_theta")):
+        for ax, column in zip(axes, ("e_d", "e_theta"), strict=True):
             plot_line(
                 ax,
                 frame["time"],
@@ -79,7 +79,7 @@ def overlay_figures(scenario_name: str, records: Sequence[RunRecord], out_dir: P
                 color=colors[record.method_id],
                 label=label(record),
             )
-    for ax, ylabel in zip(axes, ("e_d (m)", "e_θ (rad)")):
+    for ax, ylabel in zip(axes, ("e_d (m)", "e_θ (rad)"), strict=True):
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)

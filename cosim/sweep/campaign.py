@@ -51,7 +51,7 @@ class PreparedSweep:
     plausibility_covers: list[bool] = field(default_factory=list)
 
     def sample_rows(self) -> list[dict[str, Any]]:
-        return [{"index": s.index, "key": k, **s.values} for s, k in zip(self.samples, self.keys)]
+        return [{"index": s.index, "key": k, **s.values} for s, k in zip(self.samples, self.keys, strict=True)]
 
 
 def _flat_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
@@ -307,7 +307,7 @@ def run_sweep(
     done = store.journal()
     tasks, queued = [], set()
     covers = prepared.plausibility_covers or [False] * len(prepared.samples)
-    for sample, key, scenario, covered in zip(prepared.samples, prepared.keys, prepared.scenarios, covers):
+    for sample, key, scenario, covered in zip(prepared.samples, prepared.keys, prepared.scenarios, covers, strict=True):
         record = done.get(key)
         if key in queued or (record is not None and (record["status"] == "completed" or not retry_failed)):
             continue  # done, or the same resolved scenario as an earlier sample (the same run: one folder)

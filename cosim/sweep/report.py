@@ -237,7 +237,7 @@ def failure_kinds(frame: DataFrame) -> Series:
         else np.full(len(frame), "", dtype=object)
     )
     out = []
-    for is_failed, kind, status in zip(failed, kinds, run_status):
+    for is_failed, kind, status in zip(failed, kinds, run_status, strict=True):
         if not is_failed:
             out.append("")
         elif kind:
@@ -270,7 +270,7 @@ def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | Non
         height=3.4,
         title=f"ECDF over {len(frame)} samples (not converged / failed: missing mass)",
     )
-    for ax, metric in zip(axes, ecdf_metrics):
+    for ax, metric in zip(axes, ecdf_metrics, strict=True):
         values = np.sort(_finite(completed[metric])) if metric in completed else np.array([])
         if len(values):
             ax.step(values, np.arange(1, len(values) + 1) / len(frame), where="post", rasterized=dense)
@@ -291,7 +291,7 @@ def sweep_figures(frame: DataFrame, spec: SweepSpec, *, indices: DataFrame | Non
     metrics = [m for m in PLOTTED_METRICS if has_values(m)]
     for key in numeric_keys if metrics else ():
         fig, axes = _panels(len(metrics), width=3.2 * len(metrics), height=3.0)
-        for ax, metric in zip(axes, metrics):
+        for ax, metric in zip(axes, metrics, strict=True):
             ax.plot(completed[key], completed[metric].astype(float), ".", ms=4, rasterized=dense)
             ax.set_xlabel(key.split(".")[-1])
             ax.set_ylabel(_metric_label(metric))
@@ -336,7 +336,7 @@ def numeric_parameters(frame: DataFrame, spec: SweepSpec) -> list[str]:
 def _sobol_figure(indices: DataFrame) -> Figure:
     metrics = list(dict.fromkeys(indices["metric"]))
     fig, axes = _panels(len(metrics), width=4 * len(metrics), height=3.4)
-    for ax, metric in zip(axes, metrics):
+    for ax, metric in zip(axes, metrics, strict=True):
         part = indices[indices["metric"] == metric]
         x = np.arange(len(part))
         ax.bar(x - 0.2, part["S1"], 0.4, yerr=part["S1_conf"], label="first order S1")

@@ -95,7 +95,10 @@ def design_points(spec: SweepSpec) -> np.ndarray:
         sizes = [len(dist.args) for key, dist in spec.parameters if dist.is_design_dimension]
         # the middle of each cell maps back to exactly that choice
         return np.array(
-            [[(j + 0.5) / n for j, n in zip(idx, sizes)] for idx in itertools.product(*(range(n) for n in sizes))]
+            [
+                [(j + 0.5) / n for j, n in zip(idx, sizes, strict=True)]
+                for idx in itertools.product(*(range(n) for n in sizes))
+            ]
         ).reshape(-1, d)
     raise AssertionError(spec.design)
 

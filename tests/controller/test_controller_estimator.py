@@ -317,7 +317,7 @@ def test_three_steps_of_the_law_against_hand_computed_values(core):
     ctrl.reset(np.zeros(4))
     assert ctrl.step(0.0, np.zeros(4)) == 0.0
     u1 = ctrl.step(H_STEP, v)
-    sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+    sig = dict(zip(ctrl.signal_names, ctrl.signals(), strict=True))
     assert (sig["s"], sig["u_n"], sig["u_d"]) == pytest.approx((0.1, -0.1, 0.0), abs=1e-15)
     assert sig["u_s"] == pytest.approx(u_s(0.1), rel=1e-13)
     assert u1 == pytest.approx(-0.1 + u_s(0.1), rel=1e-13)
@@ -332,7 +332,7 @@ def test_three_steps_of_the_law_against_hand_computed_values(core):
     np.testing.assert_allclose(state["Q"], (1 - kr) / 1.2 * (1 - kf) * math.exp(-5 / 9) * 100.0, rtol=1e-12)
 
     u2 = ctrl.step(2 * H_STEP, v)
-    sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+    sig = dict(zip(ctrl.signal_names, ctrl.signals(), strict=True))
     u_d = -1.2e-4 * (2 * math.exp(-2) + 2 * math.exp(-10 / 9))
     assert sig["s"] == pytest.approx(0.1003, rel=1e-13)
     assert sig["u_d"] == pytest.approx(u_d, rel=1e-13) and sig["xi_hat"] == pytest.approx(-u_d, rel=1e-13)
@@ -378,7 +378,7 @@ def test_kernel_matches_reference_transcription(plant, sign, fixed_time_terms, e
     for k in range(400):
         u_ref, sig_ref, st = _reference_step(p, st, e)
         u = ctrl.step(k * H_STEP, e)
-        sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+        sig = dict(zip(ctrl.signal_names, ctrl.signals(), strict=True))
         assert u == pytest.approx(u_ref, rel=1e-11, abs=1e-12)
         for name, value in sig_ref.items():
             assert sig[name] == pytest.approx(value, rel=1e-9, abs=1e-12), (k, name)
@@ -484,7 +484,7 @@ def test_adaptive_bound_variant_matches_reference_transcription(plant, sign, eps
         adapting.append(adapt)
         s_values.append(sig_ref["s"])
         u = ctrl.step(k * H_STEP, e)
-        sig = dict(zip(ctrl.signal_names, ctrl.signals()))
+        sig = dict(zip(ctrl.signal_names, ctrl.signals(), strict=True))
         assert u == pytest.approx(u_ref, rel=1e-11, abs=1e-12), k
         for name, value in sig_ref.items():
             assert sig[name] == pytest.approx(value, rel=1e-9, abs=1e-12), (k, name)

@@ -128,7 +128,7 @@ def _reference(times, pieces, p):
     out = np.empty((times.size, 4))
     out[0] = x
     bounds = [start for start, _ in pieces] + [times[-1]]
-    for (start, u), stop in zip(pieces, bounds[1:]):
+    for (start, u), stop in zip(pieces, bounds[1:], strict=True):
         inside = (times > start + 1e-12) & (times <= stop + 1e-12)
         sol = solve_ivp(
             lambda t, y, u=u: _eq1(y, u, p),

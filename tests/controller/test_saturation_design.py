@@ -145,7 +145,7 @@ def test_anti_windup_integrates_the_applied_force(u_max):
     rows = []
     for k in range(300):  # an Euler plant: any error sequence serves the identity
         u = c.step(k * h, x.copy(), 0.0)
-        sig = dict(zip(names, c.signals()))
+        sig = dict(zip(names, c.signals(), strict=True))
         rows.append((x.copy(), u, sig["s"], sig["u_n"] + sig["u_d"] + sig["u_s"]))
         x = x + h * (A_PAPER @ x + B_PAPER * u)
     saturated = 0

@@ -405,7 +405,7 @@ def test_compare_with_one_crashing_cell(faulty_fmu, tmp_path, jobs):
         timeout=300,
     )
     table = pd.read_csv(tmp_path / "study" / "comparison.csv")
-    statuses = dict(zip(table["scenario"], table["status"]))
+    statuses = dict(zip(table["scenario"], table["status"], strict=True))
     assert statuses == {"faulty-plant": "completed", "crashing": "failed"}, (proc.stderr, table.to_string())
     failure = table.loc[table["scenario"] == "crashing", "failure"].iloc[0]
     assert "the FMU crashed (SIGSEGV) during doStep at t = 0.99 s" in failure

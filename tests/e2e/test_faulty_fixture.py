@@ -321,8 +321,8 @@ def test_slow_sleeps_in_each_step_from_fault_time(runs, version):
     times, values = healthy_rows(run)
     assert_healthy(times, values)
     steps, rows = run.of("step"), run.of("row")
-    durations = [row["wall"] - step["wall"] for step, row in zip(steps, rows)]
-    slow = [d for d, s in zip(durations, steps) if s["t"] + STEP >= FAULT_TIME - 1e-9]
+    durations = [row["wall"] - step["wall"] for step, row in zip(steps, rows, strict=True)]
+    slow = [d for d, s in zip(durations, steps, strict=True) if s["t"] + STEP >= FAULT_TIME - 1e-9]
     assert len(slow) == 3 and min(slow) >= SLOW_MS / 1000
 
 

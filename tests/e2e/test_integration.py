@@ -58,7 +58,7 @@ class ReplayController:
 
 def _open_loop(fmu: Path, interface: str, u: np.ndarray, *, h: float, z0) -> np.ndarray:
     A, B = analytic_linearisation()
-    parameters = dict(zip(STATES, z0))  # the states' start values
+    parameters = dict(zip(STATES, z0, strict=True))  # the states' start values
     mapping = dataclasses.replace(PlantMapping.default(), parameters=parameters)
     recorder = Recorder()
     with FmuPlant(fmu, mapping, interface=interface) as plant:

@@ -155,7 +155,7 @@ def test_jobs_1_and_jobs_2_and_a_second_run_give_the_identical_table(scenario, t
         "-q",
     ]
     outs = [tmp_path / "one", tmp_path / "two"]
-    for out, jobs in zip(outs, ("1", "2")):
+    for out, jobs in zip(outs, ("1", "2"), strict=True):
         result = cosim("sweep", str(scenario), "-o", str(out), "--jobs", jobs, *common)
         assert result.returncode == 0, result.stderr
     tables = [(out / "summary.csv").read_bytes() for out in outs]

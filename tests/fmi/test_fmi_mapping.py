@@ -266,7 +266,7 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
     from vendor_plant.reference import simulate_piecewise
 
     default = PlantMapping.default()
-    start = dict(zip(MASTER_OUTPUTS, Z0_INPUT))  # the states' start values
+    start = dict(zip(MASTER_OUTPUTS, Z0_INPUT, strict=True))  # the states' start values
     mapping = PlantMapping(INPUT_MAPS, default.outputs, parameters=start)
     n = 600
     si_inputs = np.zeros((n, 3))

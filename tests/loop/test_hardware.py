@@ -32,7 +32,7 @@ def _raw(hardware: dict, *, controller: dict | None = None, fault: dict | None =
     return {
         "scenario": {"name": "hardware-test"},
         "simulation": {"start": 0.0, "stop": N_STEPS * H_STEP, "step": H_STEP},
-        "plant": {"fmi": 2, "initial_state": dict(zip(STATES, Z0))},
+        "plant": {"fmi": 2, "initial_state": dict(zip(STATES, Z0, strict=True))},
         "disturbance": {"type": "paper-random", "seed": 7},
         "actuator_fault": fault if fault is not None else {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
         "controller": controller or {"method": "lqr"},

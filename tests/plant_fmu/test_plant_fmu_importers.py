@@ -187,7 +187,7 @@ def test_declared_dependencies_are_those_the_fmu_shows(fmu_path, version, tmp_pa
         base = model.get(unknowns)
         for known in (*STATES, *INPUTS):
             model.set({**point, known: point[known] + 0.01})
-            moved = {name for name, a, b in zip(unknowns, base, model.get(unknowns)) if a != b}
+            moved = {name for name, a, b in zip(unknowns, base, model.get(unknowns), strict=True) if a != b}
             expected = {name for name in unknowns if known in declared[name]}
             assert moved == expected, known
     finally:

@@ -162,7 +162,7 @@ def run_cosimulation(fmu_path, version, tmp_path, *, params, x0, inputs_at, step
     """Step the FMU from 0 with inputs_at(t_k) held over [t_k, t_k + step); return (t, X)."""
     fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
     start = dict(params)
-    start.update(dict(zip(INITIAL_NAMES, x0)))
+    start.update(dict(zip(INITIAL_NAMES, x0, strict=True)))
     n_steps = int(math.floor(t_end / step + 1e-9))
     times, states = [0.0], []
     try:
@@ -195,7 +195,7 @@ def reference_trajectory(case: Case, times: np.ndarray) -> np.ndarray:
     x = np.array(case.x0, dtype=float)
     result = np.empty((len(times), 4))
     result[0] = x
-    for (start, values), stop in zip(case.schedule, breakpoints[1:]):
+    for (start, values), stop in zip(case.schedule, breakpoints[1:], strict=True):
         if stop <= start:
             continue
         w = np.array(values)
@@ -275,7 +275,7 @@ def test_model_exchange_derivatives_match_eq1(version, fmu_path, tmp_path):
                 x = np.concatenate([rng.uniform(-3, 3, 1), rng.uniform(-math.pi, math.pi, 1), rng.uniform(-5, 5, 2)])
                 w = rng.uniform(-50, 50, 3)
                 _set_states(fmu, x)
-                _set_real(fmu, version, vrs, dict(zip(INPUT_NAMES, w.tolist())))
+                _set_real(fmu, version, vrs, dict(zip(INPUT_NAMES, w.tolist(), strict=True)))
                 derivatives = _derivatives(fmu, version)
                 expected = reference_rhs(params, x, w)
                 np.testing.assert_allclose(derivatives, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
@@ -345,7 +345,7 @@ def test_restored_fmu_state_continues_on_the_reference_trajectory(version, fmu_p
         else (lambda names: fmu.getFloat64([vrs[n] for n in names]))
     )
     try:
-        _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, case.x0)))
+        _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, case.x0, strict=True)))
         _set_real(fmu, version, vrs, {"u": 1.0})
         for k in range(20):
             fmu.doStep(currentCommunicationPoint=k * 0.05, communicationStepSize=0.05)
@@ -379,7 +379,7 @@ def test_do_step_reports_the_step_end_as_last_successful_time(version, fmu_path,
 
     fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
     try:
-        _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, (0.1, 0.4, 0.0, -0.2))))
+        _initialise(fmu, version, vrs, dict(zip(INITIAL_NAMES, (0.1, 0.4, 0.0, -0.2), strict=True)))
         _set_real(fmu, version, vrs, {"u": 2.0})
         t = 0.0
         for step in (0.1, 1e-3, 0.0173, 2.5, 1e-6):

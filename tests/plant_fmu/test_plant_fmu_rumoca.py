@@ -7,6 +7,7 @@ as the FMU's start values of its state outputs) and binds the three inputs to co
 
 from __future__ import annotations
 
+import itertools
 import shutil
 
 import numpy as np
@@ -75,7 +76,7 @@ def fmu_trajectory(fmu_path, version, tmp_path, params, start, linearized, input
             fmu.enterInitializationMode(startTime=0.0)
         fmu.exitInitializationMode()
         rows = [get_real([vr[n] for n in STATES])]
-        for t0, t1 in zip(times[:-1], times[1:]):
+        for t0, t1 in itertools.pairwise(times):
             fmu.doStep(currentCommunicationPoint=t0, communicationStepSize=t1 - t0)
             rows.append(get_real([vr[n] for n in STATES]))
         fmu.terminate()

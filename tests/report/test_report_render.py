@@ -84,7 +84,7 @@ def test_the_run_figures_drawn_on_two_cores_have_the_bytes_of_a_drawing_in_one_p
     assert [stem for stem, _, _ in parallel] == list(FIGURE_STEMS)
     assert any(figure.helper for _, _, figure in parallel) and not all(figure.helper for _, _, figure in parallel)
     drawn = run_figures(result, **options)  # matplotlib Figures in this process, rendered the plain way
-    for (stem, _, rendered), (_, _, fig) in zip(parallel, drawn):
+    for (stem, _, rendered), (_, _, fig) in zip(parallel, drawn, strict=True):
         for fmt, dpi in renders:
             assert rendered.data(fmt, dpi) == figure_bytes(fig, fmt, dpi=dpi), (stem, fmt)
     with pytest.raises(CosimError, match="not rendered as pdf at 40 dpi"):
@@ -205,5 +205,5 @@ def test_a_rendered_figure_is_written_and_inlined_as_its_bytes(tmp_path):
     paths = write_figures(result, tmp_path, formats=("png",), dpi=30.0, figures=rendered)
     figures = [figure for _, _, figure in rendered if not isinstance(figure, str)]
     assert [p.name for p in paths] == [f"{stem}.png" for stem in FIGURE_STEMS if not stem.startswith("fig3")]
-    for path, figure in zip(paths, figures):
+    for path, figure in zip(paths, figures, strict=True):
         assert isinstance(figure, RenderedFigure) and path.read_bytes() == figure.data("png", 30)

@@ -2,6 +2,7 @@
 
 import contextlib
 import datetime as dt
+import itertools
 import json
 import os
 import signal
@@ -110,7 +111,7 @@ def test_the_compiled_loop_writes_each_step_to_the_progress_cell(tmp_path, fmu2_
     assert [float(line[3]) for line in lines] == times == [k * 0.001 for k in range(2500)]
     assert {line[4] for line in lines} == {"simulation"}
     beats = [int(line[1]) for line in lines]
-    assert all(b > a for a, b in zip(beats, beats[1:]))
+    assert all(b > a for a, b in itertools.pairwise(beats))
 
 
 @pytest.mark.slow

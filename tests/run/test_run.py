@@ -172,7 +172,7 @@ def test_runs_in_separate_processes_match_in_process(tmp_path):
     jobs = [(sc, tmp_path / f"p{i}") for i, sc in enumerate(scenarios)]
     with multiprocessing.get_context("fork").Pool(2) as pool:
         child = pool.map(_run_in_child, jobs)
-    for (sc, _), (rmse, forces) in zip(jobs, child):
+    for (sc, _), (rmse, forces) in zip(jobs, child, strict=True):
         here = run_scenario(sc, tmp_path / "here", progress=False, **_factories())
         assert here.summary["rmse_e_d"] == rmse and here.result["F_dist"].tolist() == forces
     assert child[0][1] != child[1][1]  # different seeds, different disturbances

@@ -152,7 +152,10 @@ def test_pool_one_crash_costs_only_its_own_job():
     results = dict(run_jobs(jobs, workers=2))
     assert sorted(results) == list(range(6))
     assert results[3].failure.kind == "crash" and results[3].failure.signal == "SIGSEGV"
-    assert all(results[i].ok and results[i].value["payload"] == p for i, p in zip((0, 1, 2, 4, 5), (0, 1, 2, 3, 4)))
+    assert all(
+        results[i].ok and results[i].value["payload"] == p
+        for i, p in zip((0, 1, 2, 4, 5), (0, 1, 2, 3, 4), strict=True)
+    )
 
 
 _PARENT_SCRIPT = textwrap.dedent("""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 import re
@@ -181,7 +182,7 @@ def _markdown_rows(markdown: str, scenario: str) -> dict[str, dict[str, str]]:
     for line in lines[2:]:
         cells = _split_row(line)
         assert len(cells) == len(header), line
-        rows[cells[0].strip("`")] = dict(zip(header, cells))
+        rows[cells[0].strip("`")] = dict(zip(header, cells, strict=True))
     return rows
 
 
@@ -451,7 +452,7 @@ def test_jobs_do_not_change_the_numbers(tmp_path):
     for row in one + two:
         summary = tmp_path / ("one" if row in one else "two") / row["run_dir"] / "summary.json"
         assert json.loads(summary.read_text())["status"] == "completed"
-    for a, b in zip(one, two):
+    for a, b in zip(one, two, strict=True):
         assert {k: v for k, v in a.items() if k != "wall_time_s"} == {k: v for k, v in b.items() if k != "wall_time_s"}
 
 
@@ -553,12 +554,14 @@ def test_metrics_bar_chart_tick_labels_do_not_overlap():
         canvas = FigureCanvasAgg(fig)
         canvas.draw()
         renderer = canvas.get_renderer()
-        for ax, name in zip(fig.axes, BAR_METRICS):
+        for ax, name in zip(fig.axes, BAR_METRICS, strict=True):
             lo, hi = sorted(ax.get_xlim())
-            shown = [t for t, x in zip(ax.get_xticklabels(), ax.get_xticks()) if lo <= x <= hi and t.get_text()]
+            shown = [
+                t for t, x in zip(ax.get_xticklabels(), ax.get_xticks(), strict=True) if lo <= x <= hi and t.get_text()
+            ]
             assert len(shown) >= 2, (dpi, name)
             boxes = sorted((t.get_window_extent(renderer) for t in shown), key=lambda b: b.x0)
-            for left, right in zip(boxes, boxes[1:]):
+            for left, right in itertools.pairwise(boxes):
                 # apart by at least about a character's width, not just not touching
                 assert right.x0 - left.x1 > 0.5 * left.height, (dpi, name, [t.get_text() for t in shown])
 

@@ -58,7 +58,7 @@ def test_cosim_sweep_writes_report_html_with_the_robustness_of_summary_csv(sweep
     samples, n_completed, n_failed, n_converged, share, p50, p90, p99 = _numbers(cells)
     assert (samples, n_completed, n_failed, n_converged) == (8, completed.sum(), (table["status"] == "failed").sum(), 3)
     assert share == pytest.approx(100 * 3 / 8, abs=0.05)
-    for shown, p in zip((p50, p90, p99), (50, 90, 99)):
+    for shown, p in zip((p50, p90, p99), (50, 90, 99), strict=True):
         assert shown == pytest.approx(np.percentile(t_c, p), rel=1e-5)
     # the worst case: a completed sample that never converged (tolerance 0.05) beats any t_c
     never = table[completed & ~np.isfinite(table["t_c"])]
@@ -93,7 +93,7 @@ def test_the_failed_samples_are_listed_with_stage_message_and_last_time(sweep_di
     assert set(failed["failure_stage"]) == {"simulation"} and set(failed["failure_last_time"]) == {0.49}
     section = _section(page, "Failed samples")
     rows = re.findall(r"<tr><td class=\"num\">(\d+)</td><td><code>([0-9a-f]+)</code></td>(.*?)</tr>", section)
-    assert [(int(i), k) for i, k, _ in rows] == list(zip(failed["index"], failed["key"]))
+    assert [(int(i), k) for i, k, _ in rows] == list(zip(failed["index"], failed["key"], strict=True))
     for _, key, rest in rows:
         assert "returned Error" in html.unescape(rest)  # the FMU's error status, from summary.csv's message
         # the first doStep whose end reaches fault_time = 0.5 s fails: the one from 0.49 s (h = 0.01 s)
@@ -244,7 +244,7 @@ def test_a_sobol_campaigns_page_holds_the_indices_of_its_runs(tmp_path):
         text,
     )
     assert [name for name, _, _ in table] == ["p.x", "p.y"]
-    for (_, s1, st), expected in zip(table, (0.2, 0.8)):
+    for (_, s1, st), expected in zip(table, (0.2, 0.8), strict=True):
         assert float(s1) == pytest.approx(expected, abs=0.05) and float(st) == pytest.approx(expected, abs=0.05)
     first = (tmp_path / "report.html").read_bytes()
     assert main(["report", str(tmp_path)]) == 0 and (tmp_path / "report.html").read_bytes() == first
