@@ -57,7 +57,7 @@ def _slave(fmu: Path, start_values: dict):
 
 
 def time_raw_do_step(fmu: Path, start_values: dict, steps: int, h: float) -> float:
-    slave, _, unzipped = _slave(fmu, start_values)
+    slave, _, _unzipped = _slave(fmu, start_values)
     do_step, component = slave._functions["fmi2DoStep"], slave.component
     start = time.perf_counter()
     for k in range(steps):
@@ -92,12 +92,12 @@ def time_libcosim(fmu: Path, start_values: dict, stop: float, h: float) -> float
 
     md = fmpy.read_model_description(str(fmu))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
-    execution = CosimExecution.from_step_size(step_size=int(round(h * 1e9)))
+    execution = CosimExecution.from_step_size(step_size=round(h * 1e9))
     index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu), instance_name="plant"))
     for name, value in start_values.items():
         execution.real_initial_value(index, vrs[name], float(value))
     start = time.perf_counter()
-    execution.simulate_until(target_time=int(round(stop * 1e9)))
+    execution.simulate_until(target_time=round(stop * 1e9))
     return time.perf_counter() - start
 
 

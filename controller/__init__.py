@@ -34,17 +34,17 @@ from controller.proposed import ProposedController
 from controller.saturation_design import SaturationLmiDesign, lmi_saturation_design, max_decay_rate_under_saturation
 
 __all__ = [
-    "Controller",
-    "ControllerConfigError",
-    "ControllerOptionError",
-    "DesignError",
     "E_PAPER",
-    "EstimatorParams",
     "H_PAPER",
     "METHODS",
     "OPTIONS",
     "PAPER_PARAMETERS",
     "PLANT_PARAMETERS",
+    "Controller",
+    "ControllerConfigError",
+    "ControllerOptionError",
+    "DesignError",
+    "EstimatorParams",
     "ProposedController",
     "ProposedParams",
     "RBFNetwork",

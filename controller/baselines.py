@@ -11,7 +11,7 @@ readable numpy reference (``core="python"``: :mod:`controller.core_python`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -55,7 +55,7 @@ class StateFeedbackController:
 
     signal_names: tuple[str, ...] = ("u_n",)
     #: Unit and description of each signal (see :mod:`controller.base`).
-    signal_info: dict[str, tuple[str, str]] = {"u_n": ("N", "the whole control force u_k = H e_k")}
+    signal_info: ClassVar[dict[str, tuple[str, str]]] = {"u_n": ("N", "the whole control force u_k = H e_k")}
 
     def __init__(
         self,
@@ -199,7 +199,7 @@ class SlidingModeController:
     signal_names: tuple[str, ...] = ("sigma", "u_eq", "u_sw")
     #: Unit and description of each signal (see :mod:`controller.base`). sigma' = E A e + E B u
     #: with E B taken dimensionless makes sigma a force times time, like s of the proposed law.
-    signal_info: dict[str, tuple[str, str]] = {
+    signal_info: ClassVar[dict[str, tuple[str, str]]] = {
         "sigma": (
             "N.s",
             "linear sliding variable sigma_k = E e_k (no integral term: sigma_0 = E e_0, the reaching phase)",
@@ -275,4 +275,4 @@ class SlidingModeController:
         }
 
 
-__all__ = ["StateFeedbackController", "SlidingModeParams", "SlidingModeController"]
+__all__ = ["SlidingModeController", "SlidingModeParams", "StateFeedbackController"]

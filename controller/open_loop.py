@@ -27,7 +27,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -221,7 +221,7 @@ class OpenLoopController:
 
     name = "open-loop"
     signal_names: tuple[str, ...] = ()
-    signal_info: dict[str, tuple[str, str]] = {}
+    signal_info: ClassVar[dict[str, tuple[str, str]]] = {}
 
     def __init__(self, signal: InputSignal, *, h: float) -> None:
         self.input = signal

@@ -75,11 +75,11 @@ __all__ = [
     "Finding",
     "FmuInfo",
     "FmuValidation",
-    "validate_fmu",
-    "inspect_fmu",
-    "describe_fmu",
-    "sha256_of_file",
     "binary_platform_dir",
+    "describe_fmu",
+    "inspect_fmu",
+    "sha256_of_file",
+    "validate_fmu",
 ]
 
 _SHARED_LIBRARY_EXTENSION = fmpy.sharedLibraryExtension

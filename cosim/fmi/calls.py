@@ -34,12 +34,12 @@ from cosim.fmi.extraction import ExtractedFmu
 from cosim.fmi.fmpy_loading import fmpy_class
 
 __all__ = [
+    "Fmi2Calls",
+    "Fmi3Calls",
+    "FmiCalls",
     "FmuLog",
     "FmuWarning",
     "ModelExchangeCalls",
-    "FmiCalls",
-    "Fmi2Calls",
-    "Fmi3Calls",
     "open_calls",
     "status_label",
     "value_reference_array",

@@ -24,7 +24,7 @@ import numpy as np
 from cosim.errors import MappingError
 from cosim.plant import MASTER_INPUTS, MASTER_OUTPUTS
 
-__all__ = ["SignalMap", "PlantMapping", "ResolvedMapping", "resolve_mapping"]
+__all__ = ["PlantMapping", "ResolvedMapping", "SignalMap", "resolve_mapping"]
 
 _REAL_TYPES = ("Real", "Float64")
 #: The tables of a mapping file.

@@ -480,7 +480,7 @@ class OpenLoopRun:
             if variable.type == "Boolean":
                 value = bool(value)
             elif not continuous and variable.type not in _REAL_TYPES + ("Float32",):
-                value = int(round(value))
+                value = round(value)
             self._set(variable, value, f"setting input {variable.name} = {value!r} at t = {t:.12g} s")
 
     def _row_reader(self) -> Callable[[float], list[float]]:

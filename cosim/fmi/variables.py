@@ -23,7 +23,7 @@ from typing import Any
 
 from cosim.fmi.archive import describe_fmu
 
-__all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table", "summary_to_dict"]
+__all__ = ["FmuSummary", "FmuVariable", "format_variable_table", "read_fmu_variables", "summary_to_dict"]
 
 #: The table's columns: (header, FmuVariable attribute).
 _COLUMNS = (

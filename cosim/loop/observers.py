@@ -205,7 +205,7 @@ class ProgressBar:
 
     def _draw(self, done: int, now: float, *, final: bool = False) -> None:
         fraction = done / self._n_rows
-        filled = int(round(self.width * fraction))
+        filled = round(self.width * fraction)
         elapsed = now - self._start
         info = self._info
         assert info is not None, "drawn after on_start only"

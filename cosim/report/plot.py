@@ -92,7 +92,7 @@ def decimate_minmax(t: np.ndarray, y: np.ndarray, n_bins: int) -> tuple[np.ndarr
 def pixel_columns(fig: Figure, *, dpi: float | None = None) -> int:
     """The number of pixel columns across the figure (an upper bound of any axis' width)."""
     width_in = fig.get_size_inches()[0]
-    return max(int(round(width_in * max(dpi or fig.get_dpi(), 72.0))), 100)
+    return max(round(width_in * max(dpi or fig.get_dpi(), 72.0)), 100)
 
 
 def new_figure(

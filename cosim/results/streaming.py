@@ -63,7 +63,7 @@ class CsvStreamWriter:
     def on_start(self, info: RunInfo) -> None:
         if list(info.columns[:1]) != ["time"]:
             raise ValueError(f"result columns must start with 'time', got {info.columns}")
-        self.block_rows = max(1, min(self.max_block_rows, int(round(self.block_seconds / info.h))))
+        self.block_rows = max(1, min(self.max_block_rows, round(self.block_seconds / info.h)))
         self._handle = open(self.path, "wb", buffering=0)
         self._write((",".join(info.columns) + "\n").encode("ascii"))
         self._block = []

@@ -161,7 +161,7 @@ def run_status(failure: BaseException | None) -> str:
 def _summary(run: FinishedRun, report: dict | None) -> dict[str, Any]:
     scenario, result, status = run.scenario, run.result, run_status(run.failure)
     metric_options = scenario.metrics
-    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
+    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": len(result)}
     rows: Any = result
     if len(result):
         # each column gathered out of the rows once, for both functions below (a strided
@@ -312,7 +312,7 @@ def _metadata(
     return {
         "status": summary["status"],
         "failure": _failure_info(run),
-        "rows": int(len(run.result)),
+        "rows": len(run.result),
         "column_order": list(recorder.run_columns),
         "columns": column_metadata(recorder.run_columns, signal_info=getattr(controller, "signal_info", None)),
         "notes": {

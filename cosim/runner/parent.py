@@ -429,7 +429,7 @@ class Runner:
     def _last_progress(self) -> dict[str, Any]:
         if self._cell is None:
             return {}
-        beat, k, t, stage = self._cell.read()
+        _beat, k, t, _stage = self._cell.read()
         if k < 0:
             return {"last_step": None, "last_time": None}
         return {"last_step": k, "last_time": t}

@@ -272,7 +272,7 @@ def test_inspect_lists_an_fmu_that_strays_from_the_schema(tmp_path, capsys):
     path = tmp_path / "Loose.fmu"
     with zipfile.ZipFile(path, "w") as archive:
         archive.writestr("modelDescription.xml", xml)
-    with pytest.raises(FmuError, match="modelDescription.xml is invalid"):
+    with pytest.raises(FmuError, match=r"modelDescription\.xml is invalid"):
         inspect_fmu(path, require_binary=False)
     assert main(["inspect", str(path)]) == 0
     rows = _rows(capsys.readouterr().out)

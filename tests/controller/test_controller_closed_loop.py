@@ -36,7 +36,7 @@ def simulate(ctrl, A, B, *, T, bias=0.0, e0=E0, h=H_STEP, plant="exact"):
     e_(k+1) = Ad e_k + Bd (u_k + bias), [Ad Bd] from ``expm([[A, B], [0, 0]] h)``;
     ``plant="solve_ivp"``: each step is integrated by DOP853 (rtol 1e-10), ~100x slower.
     """
-    n = int(round(T / h))
+    n = round(T / h)
     e = np.array(e0, dtype=float)
     ctrl.reset(e, 0.0)
     es, us, sig = np.empty((n, 4)), np.empty(n), np.empty((n, len(ctrl.signal_names)))
@@ -68,7 +68,7 @@ def test_proposed_rejects_constant_matched_bias_and_learns_it(plant):
     A, B = plant
     H = lmi_gain(A, B, alpha_d=1.0)
     ctrl = make_controller("proposed", A=A, B=B, h=H_STEP, options={"H": H.tolist()})
-    t, e, u, sig = simulate(ctrl, A, B, T=40.0, bias=0.4)
+    t, e, _u, sig = simulate(ctrl, A, B, T=40.0, bias=0.4)
     names = list(ctrl.signal_names)
     assert sig[0, names.index("s")] == 0.0
     norm = np.linalg.norm(e, axis=1)
@@ -153,7 +153,7 @@ def test_conventional_smc_has_a_reaching_phase(plant):
     A, B = plant
     k_r, k_s, bias = 2.0, 2.0, 0.4
     ctrl = make_controller("smc", A=A, B=B, h=H_STEP, options={"reaching_rate": k_r, "switching_gain": k_s})
-    t, e, u, sig = simulate(ctrl, A, B, T=12.0, bias=bias)
+    t, e, _u, sig = simulate(ctrl, A, B, T=12.0, bias=bias)
     sigma = sig[:, 0]
     E = ackermann_surface(A, B, poles=[-1.0, -2.0, -3.0])
     assert sigma[0] == pytest.approx(E @ E0, rel=1e-12)
@@ -173,7 +173,7 @@ def test_adaptive_bound_variant_converges_and_bounds_eps_r_hat(plant):
     A, B = plant
     H = lmi_gain(A, B, alpha_d=1.0)
     ctrl = make_controller("proposed-adaptive-bound", A=A, B=B, h=H_STEP, options={"H": H.tolist()})
-    t, e, u, sig = simulate(ctrl, A, B, T=12.0, bias=0.4)
+    t, e, _u, sig = simulate(ctrl, A, B, T=12.0, bias=0.4)
     names = list(ctrl.signal_names)
     eps_r = sig[:, names.index("eps_r_hat")]
     assert eps_r[0] == 0.0 and np.all(np.diff(eps_r) >= 0)  # eq. (47) only ever increases it

@@ -377,7 +377,7 @@ def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
         if core == "python":
             assert ctrl.native_step() is None and compiled_form(master, []) is None
         else:
-            _, par, state, sig = ctrl.native_step()  # type: ignore[misc]
+            _, par, state, _sig = ctrl.native_step()  # type: ignore[misc]
             assert par.shape == (CL.PROPOSED_PAR_SIZE,) and state.shape == (CL.PROPOSED_STATE_SIZE,)
             with pytest.raises(RuntimeError, match="reached the plant"):
                 compiled_form(master, [])

@@ -50,7 +50,7 @@ def test_A_B_match_plant_md_printed_numbers(paper_plant):
 
 def _nonlinear_rhs(z, u, p):
     """Eq. (1) of plant.md solved for the accelerations (written here from the spec)."""
-    d, th, dd, thd = z
+    _d, th, dd, thd = z
     Mc, Mp, lg, Ir, eta_c, eta_p, g = (p[k] for k in ("Mc", "Mp", "lg", "Ir", "eta_c", "eta_p", "g"))
     M = np.array([[Mc + Mp, Mp * lg * math.cos(th)], [Mp * lg * math.cos(th), Ir + Mp * lg**2]])
     rhs = np.array([u - eta_c * dd + Mp * lg * thd**2 * math.sin(th), -eta_p * thd - Mp * g * lg * math.sin(th)])
@@ -92,12 +92,12 @@ def test_linearisation_terms_and_mass_matrix():
 
 @pytest.mark.parametrize("bad", [{"Mc": 0.0}, {"lg": -0.2}, {"eta_c": -1.0}, {"g": float("nan")}])
 def test_linear_model_rejects_unphysical_parameters(bad):
-    with pytest.raises(DesignError, match=list(bad)[0]):
+    with pytest.raises(DesignError, match=next(iter(bad))):
         linear_model(**{**PAPER_PARAMETERS, **bad})
 
 
 def test_E_paper_B_and_default_E(paper_plant):
-    A, B = paper_plant
+    _A, B = paper_plant
     assert E_PAPER @ B == pytest.approx(1.0048, abs=5e-5)
     assert default_E(B) @ B == pytest.approx(1.0, rel=1e-15)
 

@@ -151,7 +151,7 @@ def test_controller_phi_f_matches_analytic_sine_response(plant):
 
 
 def test_memory_decay_and_P_against_integral(plant):
-    A, B = plant
+    _A, B = plant
     ctrl = _controller(plant, a1=0.0, a2=0.0, a3=0.0, a4=0.0)
     e_c = np.array([0.05, 0.02, -0.01, 0.0])
     ctrl.reset(e_c)

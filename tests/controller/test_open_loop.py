@@ -106,7 +106,7 @@ def test_bad_input_in_a_scenario_file_is_exit_2_naming_the_file_and_key(tmp_path
 
 def _eq1(x, u, p):
     """plant.md eq. (1) with F_dist = tau_dist = 0, written here from the spec."""
-    d, theta, d_dot, theta_dot = x
+    _d, theta, d_dot, theta_dot = x
     mass = np.array(
         [
             [p["Mc"] + p["Mp"], p["Mp"] * p["lg"] * math.cos(theta)],

@@ -199,7 +199,7 @@ def test_non_finite_input_is_refused_with_error_and_a_log_line(exported):
         log: list[str] = []
         _, slave, vr = _slave(fmu, version, log)
         put = slave.setReal if version == 2 else slave.setFloat64
-        with pytest.raises(Exception, match="failed with status 3|Error"):
+        with pytest.raises(Exception, match=r"failed with status 3|Error"):
             put([vr["theta"]], [float("nan")])
         assert any("input theta = nan" in m and "not finite" in m for m in log), log
         slave.freeInstance()
@@ -291,7 +291,7 @@ def test_a_controller_that_exists_only_in_python_is_pointed_to_the_python_form()
     class OnlyPython:
         signal_names = ("u_n",)
 
-    with pytest.raises(CFmuError, match="has no C form here.*use --form python"):
+    with pytest.raises(CFmuError, match=r"has no C form here.*use --form python"):
         c_form(OnlyPython(), reference=None, t0=0.0, h=0.001, t_stop=1.0, method="custom", scenario="x")
 
 

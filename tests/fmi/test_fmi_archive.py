@@ -198,7 +198,7 @@ def _garbage_binary(fmu2_path: Path, tmp_path: Path) -> Path:
 def test_failed_load_restores_the_working_directory(fmu2_path, tmp_path, monkeypatch):
     garbage = _garbage_binary(fmu2_path, tmp_path)
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(FmuError, match="invalid ELF header|file too short|not a dynamic"):
+    with pytest.raises(FmuError, match=r"invalid ELF header|file too short|not a dynamic"):
         FmuPlant(garbage)
     assert Path(os.getcwd()) == tmp_path
 

@@ -102,7 +102,7 @@ def test_dopri5_with_time_event_matches_matrix_exponential(h):
     fmu = ScriptedModelExchange(x0)
     stepper = DormandPrinceIntegrator(fmu, n_states=2, rtol=1e-10)
     stepper.start(0.0)
-    n = int(round(0.2 / h))
+    n = round(0.2 / h)
     worst = 0.0
     for k in range(n):
         stepper.advance(k * h, h)

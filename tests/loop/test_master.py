@@ -214,7 +214,7 @@ def test_non_finite_controller_output_raises_naming_signal_and_time():
 def test_non_finite_fault_names_the_fault():
     plant = LinearMockPlant(Z0, h=1e-3)
     fault = ActuatorFault(bias=1e308, sinusoids=(Sinusoid(1e308, 0.0, math.pi / 2),))  # inf at t = 0
-    with pytest.raises(SimulationError, match="actuator fault xi_a is not finite at t = 0.0 s"):
+    with pytest.raises(SimulationError, match=r"actuator fault xi_a is not finite at t = 0\.0 s"):
         make_master(plant, FeedbackController(), n_steps=5, fault=fault).run([Recorder()])
 
 
@@ -255,7 +255,7 @@ def test_plant_without_disturbance_inputs():
 
 
 def test_master_rejects_bad_step():
-    with pytest.raises(ValueError, match="h = -0.001"):
+    with pytest.raises(ValueError, match=r"h = -0\.001"):
         make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)
     with pytest.raises(ValueError, match="n_steps"):
         make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=0)

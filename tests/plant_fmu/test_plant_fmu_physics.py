@@ -32,7 +32,7 @@ INPUT_NAMES = ("u", "F_dist", "tau_dist")
 
 def reference_rhs(p: dict, x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Eq. (1) of plant.md: M(theta) q'' = forces, solved with numpy."""
-    d, theta, d_dot, theta_dot = x
+    _d, theta, d_dot, theta_dot = x
     u, f_dist, tau_dist = w
     mass = np.array(
         [
@@ -163,7 +163,7 @@ def run_cosimulation(fmu_path, version, tmp_path, *, params, x0, inputs_at, step
     fmu, vrs = _open(fmu_path, version, _slave_class(version), tmp_path)
     start = dict(params)
     start.update(dict(zip(INITIAL_NAMES, x0, strict=True)))
-    n_steps = int(math.floor(t_end / step + 1e-9))
+    n_steps = math.floor(t_end / step + 1e-9)
     times, states = [0.0], []
     try:
         _initialise(fmu, version, vrs, start, booleans)
@@ -217,7 +217,7 @@ def reference_trajectory(case: Case, times: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("case", CASES, ids=[c.label for c in CASES])
 def test_cosimulation_matches_solve_ivp(case, version, fmu_path, tmp_path):
-    sample_every = max(1, int(round(0.01 / case.step)))
+    sample_every = max(1, round(0.01 / case.step))
     times, states = run_cosimulation(
         fmu_path,
         version,

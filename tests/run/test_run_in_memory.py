@@ -44,7 +44,7 @@ def test_switching_the_method_with_a_mapping_drops_the_old_methods_options_and_r
     # an option the mapping sets is kept; the texts' form still refuses the switch (the CLI's rule)
     kept = load_scenario("paper-s1", {"controller.method": "lqr", "controller.R": 0.5})
     assert kept.controller.to_dict() == {"method": "lqr", "R": 0.5}
-    with pytest.raises(ScenarioError, match="--unset controller.H"):
+    with pytest.raises(ScenarioError, match=r"--unset controller\.H"):
         load_scenario("paper-s1", ["controller.method=lqr"])
 
 

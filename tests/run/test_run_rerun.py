@@ -2,6 +2,7 @@
 
 import json
 from pathlib import Path
+from typing import ClassVar
 
 from mock_loop import FeedbackController, LinearMockPlant
 
@@ -85,7 +86,12 @@ def test_switching_a_method_needs_unset_or_a_table(tmp_path, capsys, fmu2_path):
 
 
 class _PlantWithProvenance(LinearMockPlant):
-    provenance = {"model_name": "Mock", "fmi_version": None, "sha256": "0" * 64, "interface_used": "python"}
+    provenance: ClassVar[dict[str, object]] = {
+        "model_name": "Mock",
+        "fmi_version": None,
+        "sha256": "0" * 64,
+        "interface_used": "python",
+    }
 
 
 def test_provenance_comes_from_the_plant_object(tmp_path):

@@ -223,7 +223,7 @@ def test_overrides_parsed_and_validated(tmp_path):
     assert str(info.value) == f"{path}: [simulation].step = -1 (from --set): expected a number > 0"
     with pytest.raises(ScenarioError, match="unknown key"):
         load_scenario(path, ["simulation.stpo=1"])
-    with pytest.raises(ScenarioError, match="expected key.path=value"):
+    with pytest.raises(ScenarioError, match=r"expected key\.path=value"):
         parse_override("simulation.stop")
     with pytest.raises(ScenarioError, match="empty part"):
         parse_override("simulation..stop=1")

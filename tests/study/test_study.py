@@ -110,7 +110,7 @@ def test_readme_block_replaced_strictly_between_the_markers():
     assert replace_readme_block(new, "new block") == new
     with pytest.raises(CosimError, match="found 0 and 1"):
         replace_readme_block("no begin\n" + README_END + "\n", "x", source="R.md")
-    with pytest.raises(CosimError, match="R.md"):
+    with pytest.raises(CosimError, match=r"R\.md"):
         replace_readme_block("<!-- results:end -->\n<!-- results:begin -->\n", "x", source="R.md")
 
 
