@@ -70,10 +70,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         one_process = {"COSIM_FIGURE_PROCESSES": "1"}
         commands = {
-            "cosim run": (cosim + ["-o", str(Path(tmp) / "full")], None),
-            "cosim run, figures in one process": (cosim + ["-o", str(Path(tmp) / "one")], one_process),
+            "cosim run": ([*cosim, "-o", str(Path(tmp) / "full")], None),
+            "cosim run, figures in one process": ([*cosim, "-o", str(Path(tmp) / "one")], one_process),
             "cosim run, figures = false": (
-                cosim + ["-o", str(Path(tmp) / "nofig"), "--set", "output.figures=false"],
+                [*cosim, "-o", str(Path(tmp) / "nofig"), "--set", "output.figures=false"],
                 None,
             ),
             "fmpy simulate_fmu": ([sys.executable, "-c", fmpy_code], None),

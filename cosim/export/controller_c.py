@@ -384,7 +384,7 @@ def _units(variables: Sequence[CVariable], indent: str = "  ") -> list[str]:
     for unit in used:
         exponents = "".join(f' {key}="{value}"' for key, value in _UNITS[unit].items())
         lines.append(f"{indent}  <Unit name={quoteattr(unit)}><BaseUnit{exponents}/></Unit>")
-    return lines + [f"{indent}</UnitDefinitions>"]
+    return [*lines, f"{indent}</UnitDefinitions>"]
 
 
 def _header(form: CForm) -> str:

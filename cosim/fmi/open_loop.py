@@ -417,7 +417,7 @@ class OpenLoopRun:
                         f"{settings.inputs.source}: column {column!r}: input of type {variable.type}, "
                         "which cosim simulate does not set (expected a scalar number or Boolean)"
                     )
-                continuous = variable.type in _REAL_TYPES + ("Float32",) and variable.variability not in (
+                continuous = variable.type in (*_REAL_TYPES, "Float32") and variable.variability not in (
                     "discrete",
                     "tunable",
                 )
@@ -479,7 +479,7 @@ class OpenLoopRun:
             value: Any = table.value_at(variable.name, t, continuous=continuous)
             if variable.type == "Boolean":
                 value = bool(value)
-            elif not continuous and variable.type not in _REAL_TYPES + ("Float32",):
+            elif not continuous and variable.type not in (*_REAL_TYPES, "Float32"):
                 value = round(value)
             self._set(variable, value, f"setting input {variable.name} = {value!r} at t = {t:.12g} s")
 

@@ -239,7 +239,7 @@ def format_variable_table(summary: FmuSummary) -> str:
     lines = [header, ""]
     for row in rows:
         cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths, strict=True)]
-        lines.append("  ".join(cells + [row[-1]]).rstrip())
+        lines.append("  ".join([*cells, row[-1]]).rstrip())
     return "\n".join(lines)
 
 

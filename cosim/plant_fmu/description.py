@@ -313,7 +313,7 @@ _LOG_CATEGORIES = (
 
 def source_files(fmi_version: int) -> tuple[str, ...]:
     """The C compilation units of the FMI ``fmi_version`` FMU."""
-    return COMMON_C_SOURCES + (f"fmi{fmi_version}Functions.c",)
+    return (*COMMON_C_SOURCES, f"fmi{fmi_version}Functions.c")
 
 
 def _header_attributes(table: VariableTable) -> str:

@@ -343,6 +343,6 @@ def _metadata(
         "wall_time_s": time.perf_counter() - run.wall_start,
         # which loop stepped the run: "compiled" (cosim.loop.compiled) or "python" (the reference)
         "master_loop": getattr(parts.master, "loop_used", None),
-        "files": sorted(p.name for p in files) + ["metadata.json"],
+        "files": [*sorted(p.name for p in files), "metadata.json"],
         "write_errors": write_errors,
     }

@@ -88,7 +88,7 @@ class Checker:
             for key in value:
                 if key not in allowed:
                     self.fail(
-                        path + (key,), "unknown key; expected one of: " + ", ".join(allowed) + closest(key, allowed)
+                        (*path, key), "unknown key; expected one of: " + ", ".join(allowed) + closest(key, allowed)
                     )
         return dict(value)
 
@@ -145,7 +145,7 @@ class Checker:
     def vector(self, path: tuple, value: Any, length: int) -> list[float]:
         if not isinstance(value, (list, tuple)) or len(value) != length:
             self.fail(path, f"expected an array of {length} numbers", value=value)
-        return [self.number(path + (i,), v) for i, v in enumerate(value)]
+        return [self.number((*path, i), v) for i, v in enumerate(value)]
 
     def matrix(self, path: tuple, value: Any, rows: int, cols: int) -> list[list[float]]:
         if not isinstance(value, (list, tuple)) or len(value) != rows:
@@ -154,9 +154,9 @@ class Checker:
         for i, row in enumerate(value):
             if not isinstance(row, (list, tuple)) or len(row) != cols:
                 self.fail(
-                    path + (i,), f"expected an array of {cols} numbers (row {i} of a {rows}x{cols} matrix)", value=row
+                    (*path, i), f"expected an array of {cols} numbers (row {i} of a {rows}x{cols} matrix)", value=row
                 )
-            out.append([self.number(path + (i, j), v) for j, v in enumerate(row)])
+            out.append([self.number((*path, i, j), v) for j, v in enumerate(row)])
         return out
 
 

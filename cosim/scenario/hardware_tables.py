@@ -49,7 +49,7 @@ def validate_hardware(ck: Checker, top: Mapping[str, Any]) -> Hardware:
         path = ("hardware", "sensors", key)
         table = ck.table(path, se.get(key, {}), MASTER_OUTPUTS)
         return FrozenMap(
-            {n: float(ck.number(path + (n,), table[n], ge=ge, gt=gt)) for n in MASTER_OUTPUTS if n in table}
+            {n: float(ck.number((*path, n), table[n], ge=ge, gt=gt)) for n in MASTER_OUTPUTS if n in table}
         )
 
     sensors = SensorHardware(

@@ -155,7 +155,7 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
         )
     out = []
     for i, item in enumerate(value):
-        p = path + (i,)
+        p = (*path, i)
         if isinstance(item, Sinusoid):  # from a Scenario's to_dict, already checked
             item = {
                 "amplitude": item.amplitude,
@@ -166,13 +166,13 @@ def _sinusoids(ck: _Checker, path: tuple, value: Any) -> tuple[Sinusoid, ...]:
         item = ck.table(p, item, ("amplitude", "angular_frequency", "phase", "function"))
         for key in ("amplitude", "angular_frequency"):
             if key not in item:
-                ck.fail(p + (key,), "missing; expected a number")
+                ck.fail((*p, key), "missing; expected a number")
         out.append(
             Sinusoid(
-                amplitude=ck.number(p + ("amplitude",), item["amplitude"]),
-                angular_frequency=ck.number(p + ("angular_frequency",), item["angular_frequency"], ge=0),
-                phase=ck.number(p + ("phase",), item.get("phase", 0.0)),
-                function=ck.string(p + ("function",), item.get("function", "sin"), choices=("sin", "cos")),
+                amplitude=ck.number((*p, "amplitude"), item["amplitude"]),
+                angular_frequency=ck.number((*p, "angular_frequency"), item["angular_frequency"], ge=0),
+                phase=ck.number((*p, "phase"), item.get("phase", 0.0)),
+                function=ck.string((*p, "function"), item.get("function", "sin"), choices=("sin", "cos")),
             )
         )
     return tuple(out)

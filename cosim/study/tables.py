@@ -64,9 +64,19 @@ GAIN_KEYS: tuple[str, ...] = (
 
 #: Columns of comparison.csv, in order.
 CSV_COLUMNS: tuple[str, ...] = (
-    ("scenario", "method", "controller_method", "group", "status", "failure")
-    + METRIC_NAMES
-    + ("wall_time_s", "run_dir", "H", "E", "gains", "description")
+    "scenario",
+    "method",
+    "controller_method",
+    "group",
+    "status",
+    "failure",
+    *METRIC_NAMES,
+    "wall_time_s",
+    "run_dir",
+    "H",
+    "E",
+    "gains",
+    "description",
 )
 
 

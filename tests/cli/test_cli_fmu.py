@@ -61,7 +61,7 @@ def _table(output: str) -> dict[str, dict[str, str]]:
     starts = [header.index(column) for column in COLUMNS]
     rows = {}
     for line in lines[header_index + 1 :]:
-        cells = [line[a:b].strip() for a, b in zip(starts, starts[1:] + [None], strict=True)]
+        cells = [line[a:b].strip() for a, b in zip(starts, [*starts[1:], None], strict=True)]
         rows[cells[0]] = dict(zip(COLUMNS, cells, strict=True))
     return rows
 

@@ -30,7 +30,7 @@ def controller_fmu(tmp_path_factory):
 
 def _fmu_scenario(fmu: Path, mapping: str = "") -> dict:
     table = f'controller = {{ method = "fmu", fmu = "{fmu}"{", mapping = " + mapping if mapping else ""} }}'
-    return load_scenario(S1, SHORT + [table])
+    return load_scenario(S1, [*SHORT, table])
 
 
 @pytest.mark.slow

@@ -293,5 +293,5 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
     reference = simulate_piecewise(Z0_INPUT, H_INPUT, fmu_inputs)
     assert np.abs(np.array(y) - reference).max() < 1e-6
     # the test can fail: the offset added instead of subtracted moves the cart visibly
-    wrong_sign = (si_inputs + [3.0, -1.5, 0.25]) / [2.0, -4.0, 0.5]
+    wrong_sign = (si_inputs + np.array([3.0, -1.5, 0.25])) / [2.0, -4.0, 0.5]
     assert np.abs(simulate_piecewise(Z0_INPUT, H_INPUT, wrong_sign) - reference).max() > 1e-3

@@ -65,7 +65,7 @@ def test_ideal_hardware_adds_nothing(tmp_path, _fmu):
     scenario = validate_scenario(_raw({}))
     assert scenario.hardware.is_identity
     df, meta = _run(tmp_path, {})
-    assert not set(MEASURED + ["u_delayed", "u_demand"]) & set(df.columns)
+    assert not set([*MEASURED, "u_delayed", "u_demand"]) & set(df.columns)
     assert np.array_equal(df["u_tilde"], df["u"] + df["xi_a"])
     assert meta["scenario"]["hardware"]["actuator"]["u_max"] is None
 

@@ -156,7 +156,7 @@ class NumberedSignalsController(FeedbackController):
 @pytest.mark.parametrize(
     "signal_names",
     [
-        STANDARD_CONTROLLER_COLUMNS + ("u_n", "u_s"),  # already in column order (the proposed one)
+        (*STANDARD_CONTROLLER_COLUMNS, "u_n", "u_s"),  # already in column order (the proposed one)
         ("u_n", "w_hat_2", "s"),  # partly standard, out of order
     ],
 )
@@ -287,7 +287,7 @@ def test_a_plant_with_a_subset_of_the_inputs_gets_those_values_in_its_order():
         input_names = ("u", "tau_dist")
 
         def set_inputs(self, values):
-            self.received = getattr(self, "received", []) + [list(values)]
+            self.received = [*getattr(self, "received", []), list(values)]
             super().set_inputs([values[0], 0.0, values[1]])
 
     plant = ForceAndTorquePlant(Z0, h=1e-3)

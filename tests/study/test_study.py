@@ -445,8 +445,8 @@ def test_jobs_do_not_change_the_numbers(tmp_path):
     # no figures (the runs' and the study's): they are checked by test_readme_block_regenerated...
     args = ["compare", BIAS, "--methods", "proposed-lmi-H", "smc", "--set", "simulation.stop=0.3"]
     args += ["--set", "output.figures=false", "--no-figures"]
-    assert main(args + ["-o", str(tmp_path / "one"), "--jobs", "1"]) == 0
-    assert main(args + ["-o", str(tmp_path / "two"), "--jobs", "2"]) == 0
+    assert main([*args, "-o", str(tmp_path / "one"), "--jobs", "1"]) == 0
+    assert main([*args, "-o", str(tmp_path / "two"), "--jobs", "2"]) == 0
     one, two = (_read_csv(tmp_path / d / "comparison.csv") for d in ("one", "two"))
     assert [(r["method"], r["status"]) for r in one] == [("proposed-lmi-H", "completed"), ("smc", "completed")]
     for row in one + two:
