@@ -219,7 +219,16 @@ def lmi_saturation_design(
     )
 
 
-def _problem(A_arr, B_arr, u_max, errors, alpha_d, margin, *, least_peak: float | None):
+def _problem(
+    A_arr: np.ndarray,
+    B_arr: np.ndarray,
+    u_max: float,
+    errors: np.ndarray,
+    alpha_d: float,
+    margin: float,
+    *,
+    least_peak: float | None,
+) -> tuple[Any, Any, Any]:
     """The LMIs of the module docstring; ``least_peak`` (the trace weight): minimise
     mu^2 + least_peak trace(Q); None: feasibility only."""
     import cvxpy as cp
