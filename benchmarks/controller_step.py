@@ -6,7 +6,8 @@ in the numpy reference. (The compiled loop calls the same C step by its address,
 ctypes: its cost is in benchmarks/closed_loop.py.)
 The target (issue 3) is <= 5 us per step so the controller does not dominate a 1 kHz
 co-simulation whose FMU step costs about 3 us. The error fed in follows a decaying
-oscillation so every branch of the law is exercised; the library is loaded before timing. The last line printed is the median in us/step.
+oscillation so every branch of the law is exercised; the library is loaded before timing. The last line printed is the
+median in us/step.
 """
 
 from __future__ import annotations

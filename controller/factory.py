@@ -398,7 +398,8 @@ def resolve_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
 
 def _fail(method: str, key: str, value: Any, exc: Exception) -> ControllerConfigError:
     return ControllerConfigError(
-        f"controller option {key} = {value!r} for method {method!r} is unusable: {exc}; valid keys: {', '.join(OPTIONS[method])}"
+        f"controller option {key} = {value!r} for method {method!r} is unusable: {exc}; valid keys: "
+        f"{', '.join(OPTIONS[method])}"
     )
 
 

@@ -79,7 +79,8 @@ def _sinusoids(spec: Mapping[str, Any]) -> InputSignal:
             or set(term) - set(_SINUSOID_KEYS)
         ):
             raise ControllerConfigError(
-                f'{where} = {term!r}: expected a table {{amplitude, angular_frequency, phase = 0, function = "sin" | "cos"}}'
+                f"{where} = {term!r}: expected a table "
+                '{amplitude, angular_frequency, phase = 0, function = "sin" | "cos"}'
             )
         function = term.get("function", "sin")
         if function not in ("sin", "cos"):
@@ -204,7 +205,8 @@ def parse_input(value: Any) -> InputSignal:
             lambda t: after if t >= t_step - 1e-9 * max(1.0, abs(t_step)) else before,
         )
     raise ControllerConfigError(
-        f"controller option u = {dict(value)!r}: expected {{step_time, before, after}}, {{terms = [...]}} or {{csv, interpolation}}"
+        f"controller option u = {dict(value)!r}: expected {{step_time, before, after}}, {{terms = [...]}} or "
+        "{csv, interpolation}"
     )
 
 

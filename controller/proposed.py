@@ -133,7 +133,8 @@ PROPOSED_SIGNAL_INFO: dict[str, tuple[str, str]] = {
     "s": ("N.s", "integral sliding variable s_k = E e_k - E e_0 - h sum_(j<k) E (A + B H) e_j (eq. 33); s_0 = 0"),
     "xi_hat": (
         "N",
-        "RBF estimate phi(e_k)^T w_hat_k of the lumped matched uncertainty (eq. 36); u_d = -xi_hat when the estimator is on",
+        "RBF estimate phi(e_k)^T w_hat_k of the lumped matched uncertainty (eq. 36); u_d = -xi_hat when the "
+        "estimator is on",
     ),
     "w_hat_1": ("N", "RBF weight estimate w_hat_1 of the centre c_1 (eq. 31 or 47), in N since phi is dimensionless"),
     "w_hat_2": ("N", "RBF weight estimate w_hat_2 of the centre c_2 (eq. 31 or 47)"),
@@ -145,7 +146,8 @@ PROPOSED_SIGNAL_INFO: dict[str, tuple[str, str]] = {
     "gamma_norm": ("|B|^2.N.s", "Euclidean norm of Gamma = P w_hat - Q (eq. 30) at t_k; 0 with the estimator off"),
     "lambda_min_P": (
         "|B|^2.s",
-        "smallest eigenvalue of the memory matrix P (eq. 25) at t_k, the excitation that T_max uses; 0 with the estimator off",
+        "smallest eigenvalue of the memory matrix P (eq. 25) at t_k, the excitation that T_max uses; 0 with the "
+        "estimator off",
     ),
     "eps_r_hat": (
         "N",

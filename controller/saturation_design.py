@@ -18,8 +18,8 @@ is exactly ``sqrt(H Q H^T)``. The set of feasible (Q, Y) is convex; among them
 ``minimise mu^2`` with ``[[mu^2, Y], [Y^T, Q]] >= 0`` (the peak ``|H e|`` on Omega),
 ``mu^2 <= u_max^2``, plus ``weight_q trace(Q)`` (default 1e-3) so that directions
 the input need not act on (a mode that decays faster than alpha by itself) do not
-stretch the ellipsoid without bound and ruin the conditioning. This leaves the most headroom below u_max for the sliding-mode
-terms and the fault, and it is bounded (the other classic objective, the largest
+stretch the ellipsoid without bound and ruin the conditioning. This leaves the most headroom below u_max for the
+sliding-mode terms and the fault, and it is bounded (the other classic objective, the largest
 ellipsoid ``max log det Q``, is unbounded here whenever a mode of A decays faster
 than alpha on its own, as the cart-pendulum's -2.06 1/s mode does).
 :func:`max_decay_rate_under_saturation` finds by bisection the largest alpha for
@@ -114,7 +114,8 @@ def _initial_errors(value: Any, n: int) -> np.ndarray:
         errors = errors.reshape(1, -1)
     if errors.ndim != 2 or errors.shape[1] != n or errors.shape[0] < 1 or not np.all(np.isfinite(errors)):
         raise DesignError(
-            f"lmi_saturation_design: initial_errors must be one or more finite {n}-vectors, got {np.asarray(value).tolist()}"
+            f"lmi_saturation_design: initial_errors must be one or more finite {n}-vectors, got "
+            f"{np.asarray(value).tolist()}"
         )
     return errors
 

@@ -9,8 +9,8 @@ The public API (imported lazily, so ``import cosim`` stays fast)::
     result = cosim.run_scenario(scenario, "results/mine", controller=my_controller)  # a result folder
 
 :func:`load_scenario`, :class:`Scenario` (:mod:`cosim.scenario`); :func:`run`,
-:class:`RunRecord`, :func:`run_scenario`, :class:`RunResult` (:mod:`cosim.run.scenario_run`); :class:`FmuPlant`, :class:`PlantMapping`,
-:class:`SignalMap` (the FMI layer); :class:`Master` (the loop), :class:`Recorder`
+:class:`RunRecord`, :func:`run_scenario`, :class:`RunResult` (:mod:`cosim.run.scenario_run`); :class:`FmuPlant`,
+:class:`PlantMapping`, :class:`SignalMap` (the FMI layer); :class:`Master` (the loop), :class:`Recorder`
 (an observer); the errors of :mod:`cosim.errors`.
 """
 

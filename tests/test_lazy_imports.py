@@ -59,7 +59,11 @@ def test_an_lmi_run_loads_cvxpy_only_until_cached_and_figures_load_matplotlib(tm
 def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):
     # every cosim command builds the whole parser first: `cosim --help` or `cosim inspect`
     # must not pay for the numerical stack's imports
-    probe = "import sys, json, cosim.cli.parser\ncosim.cli.build_parser()\nprint(json.dumps([m for m in ('numba', 'controller', 'scipy', 'cosim.report.diff', 'cosim.report.pages', 'cosim.report.html', 'pyarrow', 'numpy', 'cosim.plant_fmu.build') if m in sys.modules]))\n"
+    probe = (
+        "import sys, json, cosim.cli.parser\ncosim.cli.build_parser()\n"
+        "print(json.dumps([m for m in ('numba', 'controller', 'scipy', 'cosim.report.diff', 'cosim.report.pages', "
+        "'cosim.report.html', 'pyarrow', 'numpy', 'cosim.plant_fmu.build') if m in sys.modules]))\n"
+    )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr

@@ -96,7 +96,8 @@ def add_output_arguments(parser: argparse.ArgumentParser, *, top: bool) -> None:
         choices=LOG_LEVELS,
         default=default,
         metavar="LEVEL",
-        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a terminal)",
+        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a "
+        "terminal)",
     )
 
 
@@ -433,7 +434,8 @@ def _register_compare(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "compare",
         help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
-        description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant FMU and metrics.",
+        description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant "
+        "FMU and metrics.",
     )
     parser.add_argument(
         "scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml"
@@ -455,7 +457,8 @@ def _register_compare(subparsers: _Subparsers) -> None:
     parser.add_argument(
         "--readme-figure",
         metavar="PNG",
-        help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the README)",
+        help="where the README's overlay figure goes (default: docs/comparison-<first scenario>.png next to the "
+        "README)",
     )
     parser.add_argument("--no-figures", action="store_true", help="no overlay figures (and no --readme)")
     parser.add_argument("--list-methods", action="store_true", help="list the methods and exit")

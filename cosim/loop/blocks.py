@@ -454,7 +454,8 @@ class ActuatorFault:
     sinusoids: tuple[Sinusoid, ...] = field(default_factory=tuple)
 
     def evaluator(self, times: np.ndarray | None = None) -> ActuatorFaultEvaluator:
-        """Return the fast per-step form; ``times`` (s) precomputes the time terms for :meth:`~ActuatorFaultEvaluator.at`."""
+        """Return the fast per-step form; ``times`` (s) precomputes the time terms for
+        :meth:`~ActuatorFaultEvaluator.at`."""
         return ActuatorFaultEvaluator(self, times)
 
 

@@ -116,8 +116,8 @@ class Master:
         computes the same rows about 20 times faster; ``"auto"`` (default) takes it
         exactly when every part has a compiled form: a plant whose
         ``native_step_interface()`` returns an interface (an FMU plant, Co-Simulation
-        or Model Exchange: its Dormand-Prince steps then run compiled too), a controller with ``native_step()`` (the proposed
-        controller), observers with ``on_rows`` (the recorder, the progress bar).
+        or Model Exchange: its Dormand-Prince steps then run compiled too), a controller with ``native_step()`` (the
+        proposed controller), observers with ``on_rows`` (the recorder, the progress bar).
         ``"python"`` forces the Python loop; ``"compiled"`` demands the compiled one
         (ValueError at run start if some part has no compiled form).
         ``loop_used`` tells which one the last run took.

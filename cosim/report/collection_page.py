@@ -79,7 +79,8 @@ def collection_report_html(root: Path, folders: Sequence[Path | RunFolder], *, f
         )
         notes = run.summary.get("metric_notes") or {}
         cells = "".join(
-            f'<td class="num" title="{escape(notes.get(n, ""))}">{escape(missing_metric_word(n, run.summary.get(n)) or format_value(run.summary.get(n)))}</td>'
+            f'<td class="num" title="{escape(notes.get(n, ""))}">'
+            f"{escape(missing_metric_word(n, run.summary.get(n)) or format_value(run.summary.get(n)))}</td>"
             if run.summary
             else "<td></td>"  # no metrics at all: not a run that did not converge
             for n in METRIC_NAMES

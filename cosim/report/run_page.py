@@ -111,7 +111,8 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
         word = missing_metric_word(name, value)
         rows.append(
             f"<tr><td>{escape(metric_title(name))}</td><td><code>{escape(name)}</code></td>"
-            f'<td class="num">{escape(word or format_value(value))}</td><td>{escape(typeset_unit(units.get(name, "")))}</td>'
+            f'<td class="num">{escape(word or format_value(value))}</td>'
+            f"<td>{escape(typeset_unit(units.get(name, '')))}</td>"
             f"<td>{escape(notes.get(name, ''))}</td></tr>"
         )
     rows.append("</table>")
@@ -119,7 +120,8 @@ def _metrics_table(summary: Mapping[str, Any]) -> str:
     if options:
         rows.append(
             '<p class="note">t_c: earliest time after which |e_d| ≤ '
-            f"{escape(format_value(options.get('tolerance_e_d')))} m and |e_θ| ≤ {escape(format_value(options.get('tolerance_e_theta')))} rad "
+            f"{escape(format_value(options.get('tolerance_e_d')))} m and "
+            f"|e_θ| ≤ {escape(format_value(options.get('tolerance_e_theta')))} rad "
             f"to the end; steady window: t ≥ {escape(format_value(options.get('steady_start')))} s.</p>"
         )
     return "\n".join(rows)
@@ -210,7 +212,8 @@ def run_report_html(
                 left_out.append(f"<li>{escape(title)}: {escape(figure)}</li>")
                 continue
             body.append(
-                f"<figure>{svg_img(figure, ident=stem, alt=title)}<figcaption>{escape(stem)}: {escape(title)}</figcaption></figure>"
+                f"<figure>{svg_img(figure, ident=stem, alt=title)}<figcaption>{escape(stem)}: "
+                f"{escape(title)}</figcaption></figure>"
             )
         if left_out:
             body.append("<p>Figures left out:</p><ul>" + "".join(left_out) + "</ul>")

@@ -14,8 +14,8 @@ in a layout that differs from Python's only for: integral values below 1e9 (no
 :func:`format_shortest` keeps Arrow's text where the layouts agree and rewrites the
 first two bands with regular expressions applied to those elements only, and
 formats the third (|x| in [1e9, 1e17): rare in a result) with ``repr`` itself (the
-bands are chosen from the values, with a margin around each edge), so every cell is byte-identical to ``repr`` (tested on
-random bit patterns over every exponent, signed zeros, integers, subnormals and
+bands are chosen from the values, with a margin around each edge), so every cell is byte-identical to ``repr`` (tested
+on random bit patterns over every exponent, signed zeros, integers, subnormals and
 non-finite values).
 """
 

@@ -120,7 +120,8 @@ class CsvStreamWriter:
         self.close()
 
     def close(self) -> None:
-        """Write the last block, fsync (unless inside :func:`cosim.results.writes.scratch_writes`) and close (idempotent)."""
+        """Write the last block, fsync (unless inside :func:`cosim.results.writes.scratch_writes`) and close
+        (idempotent)."""
         if self._handle is None:
             return
         from cosim.results.writes import durable_writes

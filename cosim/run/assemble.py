@@ -218,7 +218,8 @@ def assemble(
     controller: Any = None,
     plausibility: Mapping[str, Any] | None = None,
 ) -> RunParts:
-    """Step 1 of a run: build the parts from the scenario into ``parts`` (see :func:`cosim.run.scenario_run.run_scenario`;
+    """Step 1 of a run: build the parts from the scenario into ``parts`` (see
+    :func:`cosim.run.scenario_run.run_scenario`;
     ``plausibility``: a record made already, used instead of checking the mapping again)."""
     if plant_factory is None:
         parts.fmu_path = fmu_path(scenario)

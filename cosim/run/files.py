@@ -316,7 +316,8 @@ def _metadata(
         "column_order": list(recorder.run_columns),
         "columns": column_metadata(recorder.run_columns, signal_info=getattr(controller, "signal_info", None)),
         "notes": {
-            "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
+            "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) "
+            "(zero-order hold)",
             "final_row": FINAL_ROW_NOTE,
             **({} if run.timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
         },

@@ -64,7 +64,8 @@ class IsolatedRunError(SimulationError):
 
 
 def run_scenario_job(payload: Mapping[str, Any], context: JobContext) -> dict[str, Any]:
-    """The child's handler: ``payload = {"scenario": Scenario.to_dict(), "out_dir": path, "realtime": None | {...}}``."""
+    """The child's handler:
+    ``payload = {"scenario": Scenario.to_dict(), "out_dir": path, "realtime": None | {...}}``."""
     context.stage("setup")
     log_fmu_to_stderr()
     status_to_parent(context)
@@ -189,7 +190,8 @@ def describe_failure(failure: JobFailure) -> str:
         "initialisation": " during initialisation",
         "simulation": f" during doStep at t = {t!r} s" if t is not None else " during the simulation",
         "closing": f" after the last step (t = {t!r} s), while closing the FMU",
-        "freeing": " while its instance was freed (fmi2FreeInstance / fmi3FreeInstance), after the results were written",
+        "freeing": " while its instance was freed (fmi2FreeInstance / fmi3FreeInstance), "
+        "after the results were written",
         "writing": " while writing the results",
     }.get(failure.stage or "", "")
     if failure.kind == "crash":

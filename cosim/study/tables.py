@@ -206,7 +206,8 @@ def markdown_tables(
         if options is not None:
             lines.append(
                 f"t_c: earliest time after which abs(e_d) <= {options['tolerance_e_d']:g} m and "
-                f"abs(e_θ) <= {options['tolerance_e_theta']:g} rad to the end; steady: t >= {options['steady_start']:g} s. "
+                f"abs(e_θ) <= {options['tolerance_e_theta']:g} rad to the end; "
+                f"steady: t >= {options['steady_start']:g} s. "
                 "Each method's controller table replaces the scenario file's."
             )
         lines.append("")

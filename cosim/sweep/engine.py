@@ -480,8 +480,8 @@ def run_tasks(
     ``distributed.scheduler.events-cleanup-delay``, an hour by default), so a scheduler
     that serves many sweeps does not keep them all. Samples that
     ship a timeseries.csv, which can weigh megabytes and costs a sample far more than
-    its Dask task, go one per task, as results only. A batch that is rerun after its worker died runs its finished samples
-    again, and their second records are dropped here (one journal line per sample).
+    its Dask task, go one per task, as results only. A batch that is rerun after its worker died runs its finished
+    samples again, and their second records are dropped here (one journal line per sample).
     A batch whose workers all died (``KilledWorker``) has its unfinished samples run
     again one per task, so that only a sample that kills workers itself ends as a
     ``worker-lost`` row.

@@ -299,7 +299,8 @@ def _robustness(sweep: SweepFolder) -> str:
         stats = [format_value(float(f(values))) for f in (np.min, np.median, np.max)] if len(values) else ["", "", ""]
         rows.append(
             f"<tr><td>{escape(metric_title(name))}</td><td><code>{escape(name)}</code></td>"
-            f'<td>{escape(typeset_unit(METRIC_UNITS.get(name, "")))}</td><td class="num">{len(values)} of {len(completed)}</td>'
+            f"<td>{escape(typeset_unit(METRIC_UNITS.get(name, '')))}</td>"
+            f'<td class="num">{len(values)} of {len(completed)}</td>'
             + "".join(f'<td class="num">{escape(s)}</td>' for s in stats)
             + "</tr>"
         )
@@ -319,7 +320,8 @@ def _sobol_table(indices: DataFrame | None) -> str:
     for row in indices.itertuples():
         rows.append(
             f"<tr><td>{escape(metric_title(row.metric))}</td><td><code>{escape(row.parameter)}</code></td>"
-            f'<td class="num">{row.S1:.3f} ± {row.S1_conf:.3f}</td><td class="num">{row.ST:.3f} ± {row.ST_conf:.3f}</td>'
+            f'<td class="num">{row.S1:.3f} ± {row.S1_conf:.3f}</td>'
+            f'<td class="num">{row.ST:.3f} ± {row.ST_conf:.3f}</td>'
             f'<td class="num">{row.groups}</td></tr>'
         )
     rows.append("</table>")

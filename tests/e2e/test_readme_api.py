@@ -39,7 +39,10 @@ def test_import_cosim_is_light():
     import subprocess
     import sys
 
-    code = "import sys, cosim; print(sorted(m for m in ('numpy', 'fmpy', 'scipy', 'cosim.run.scenario_run') if m in sys.modules))"
+    code = (
+        "import sys, cosim; "
+        "print(sorted(m for m in ('numpy', 'fmpy', 'scipy', 'cosim.run.scenario_run') if m in sys.modules))"
+    )
     out = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,

@@ -196,7 +196,8 @@ def test_wrong_causality_parameter(vendor_fmu_path, vendor_mapping_path):
     mapping = _vendor_with(vendor_mapping_path, **{"parameters__der(x_mm)": 5.0})
     with pytest.raises(
         MappingError,
-        match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'.*cannot be set before initialisation",
+        match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'"
+        r".*cannot be set before initialisation",
     ):
         FmuPlant(vendor_fmu_path, mapping)
 

@@ -233,7 +233,8 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 
-fmu, stop, step, initial, read = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), json.loads(sys.argv[4]), json.loads(sys.argv[5])
+fmu, stop, step = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+initial, read = json.loads(sys.argv[4]), json.loads(sys.argv[5])
 log_output_level(CosimLogLevel.INFO)  # libcosim logs to stdout: info, warning, error, fatal
 execution = CosimExecution.from_step_size(step_size=round(step * 1e9))  # nanoseconds
 index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=fmu, instance_name="plant"))

@@ -192,7 +192,8 @@ def test_paths_relative_to_scenario_file(tmp_path):
     sub = tmp_path / "cases"
     sub.mkdir()
     (sub / "map.toml").write_text(
-        '[inputs]\nu = "F"\n[outputs]\nd = {variable = "x_mm", scale = 0.001}\ntheta = "th"\nd_dot = "v"\ntheta_dot = "w"\n'
+        '[inputs]\nu = "F"\n[outputs]\nd = {variable = "x_mm", scale = 0.001}\n'
+        'theta = "th"\nd_dot = "v"\ntheta_dot = "w"\n'
     )
     s = load_scenario(_write(sub, MINIMAL + '[plant]\nfmu = "../plants/vendor.fmu"\nmapping = "map.toml"\n'))
     assert s.plant.fmu == str((tmp_path / "plants" / "vendor.fmu").resolve())

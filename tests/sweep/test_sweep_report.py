@@ -2,7 +2,8 @@
 by ``cosim report DIR``; its numbers recomputed here from summary.csv with numpy.
 
 One small campaign (the session fixture ``small_sweep`` of tests/fixtures/sweep_campaign.py)
-on the faulty test FMU (tests/fixtures/faults), 8 samples of 1 s at h = 0.01 s on one Dask worker: ``metrics.tolerance_e_d`` in [0.05, 0.085, 0.09, 0.095] (0.05 never
+on the faulty test FMU (tests/fixtures/faults), 8 samples of 1 s at h = 0.01 s on one Dask worker:
+``metrics.tolerance_e_d`` in [0.05, 0.085, 0.09, 0.095] (0.05 never
 converges within 1 s, the others at different times) times ``fault_mode`` in [0, 7]
 (7: the FMU returns an error status from t = 0.5 s on, so half the samples fail).
 """
