@@ -318,14 +318,17 @@ def _checked_system(plant_fmu: Path, plant_vars: dict[str, Any], ctrl_fmu: Path,
     return system
 
 
-_SSD_NAMESPACES = " ".join(
+#: The root element's namespaces and SSP version (its name and generating tool follow).
+_SSD_ROOT_ATTRIBUTES = " ".join(
     (
         'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"',
         'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"',
         'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"',
         'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"',
+        'version="1.0"',
     )
 )
+#: The coupling annotation's description.
 _COUPLING_NOTE = (
     "every FMU steps over [t_k, t_k + h) with the inputs it holds, then outputs are exchanged; "
     f"cosim run reproduces it with --set simulation.coupling={PACKAGE_COUPLING}"
@@ -339,7 +342,7 @@ def _ssd_text(
     plant_res, ctrl_res = resources
     t0, t_stop, h = timing
     return f'''<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription {_SSD_NAMESPACES} version="1.0" name={quoteattr(name)} generationTool="cartpendulum-cosim">
+<ssd:SystemStructureDescription {_SSD_ROOT_ATTRIBUTES} name={quoteattr(name)} generationTool="cartpendulum-cosim">
   <ssd:System name={quoteattr(name)} description={quoteattr(description)}>
     <ssd:Elements>
       <ssd:Component name="{PLANT}" source="{plant_res}" type="application/x-fmu-sharedlibrary">
