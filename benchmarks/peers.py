@@ -58,7 +58,8 @@ def _slave(fmu: Path, start_values: dict):
 
 def time_raw_do_step(fmu: Path, start_values: dict, steps: int, h: float) -> float:
     slave, _, _unzipped = _slave(fmu, start_values)
-    do_step, component = slave._functions["fmi2DoStep"], slave.component
+    # fmpy keeps its table of FMI functions private; the raw call is what is timed
+    do_step, component = slave._functions["fmi2DoStep"], slave.component  # noqa: SLF001
     start = time.perf_counter()
     for k in range(steps):
         do_step(component, k * h, h, 1)

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from typing import TypeAlias
 
     #: What ``ArgumentParser.add_subparsers`` returns: each command is registered on it.
-    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
+    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]  # noqa: SLF001 - argparse's only name for it
 
 #: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
 BROKEN_PIPE_EXIT = 141

@@ -186,7 +186,7 @@ def c_form(controller: Any, *, reference: Any, t0: float, h: float, t_stop: floa
         raise CFmuError(f"{kind}: the signals {misplaced} are not where the C core writes them")
     par = np.asarray(step.par, dtype=float)
     _, state_size, sig_size = native.KINDS[kind]
-    Phi, Gamma = reference._augmented_step(h)
+    Phi, Gamma = reference.augmented_step(h)
     terms = reference.signal.terms
     if len(terms) > CL.REFERENCE_MAX_TERMS:
         raise CFmuError(

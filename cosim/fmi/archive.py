@@ -582,7 +582,7 @@ def _described(
         signature = key[1]
         # a file changed within one tick of the file system's coarse clock keeps its
         # times: one read soon after a change is trusted only as far as its SHA-256
-        if read_ns - max(signature[3], signature[4]) > _RACY_NS:
+        if read_ns - max(signature[3], signature[4]) > RACY_NS:
             return described
         verified_ns = time.time_ns()
         if sha256_of_file(path) == described[0].sha256:
@@ -600,7 +600,7 @@ def _described(
 
 #: A file read less than this long (ns) after its last change is verified by its
 #: SHA-256 at each later use, not by its stat signature alone ("racy git" entries).
-_RACY_NS = 2_000_000_000
+RACY_NS = 2_000_000_000
 #: ``(FmuInfo, ModelDescription)`` and the time (ns) they were read or last verified.
 _DESCRIPTIONS = FileCache()
 

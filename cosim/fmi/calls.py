@@ -345,7 +345,7 @@ class Fmi2Calls(_FmpyCalls):
         self._callbacks = callbacks  # kept alive for the FMU's lifetime
         self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
         self.component = self.fmu.component
-        f = self.fmu._functions
+        f = self.fmu._functions  # noqa: SLF001 - fmpy keeps its table of FMI functions private; raw calls need it
         self._raw_set_real = f["fmi2SetReal"]
         self._raw_get_real = f["fmi2GetReal"]
         if kind == "cs":
@@ -463,7 +463,7 @@ class Fmi3Calls(_FmpyCalls):
 
         self.fmu.instantiate(loggingOn=False, logMessage=on_log)
         self.component = self.fmu.component
-        f = self.fmu._functions
+        f = self.fmu._functions  # noqa: SLF001 - fmpy keeps its table of FMI functions private; raw calls need it
         self._raw_set_real = f["fmi3SetFloat64"]
         self._raw_get_real = f["fmi3GetFloat64"]
         self._flag_a = ctypes.c_bool(False)

@@ -162,7 +162,7 @@ class ReferenceModel:
         self.n = A.shape[0]
         self.z0 = np.zeros(self.n) if z0 is None else np.asarray(z0, dtype=float).reshape(self.n)
 
-    def _augmented_step(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def augmented_step(self, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``Phi`` (n x n) and ``Gamma`` (n x 2m) of the exact step over h."""
         n = self.n
         terms = self.signal.terms
@@ -235,7 +235,7 @@ class ReferenceModel:
 
     def _compute_trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
         """The trajectory from the controller's C core where it takes this model (4 states,
-        at most its number of sinusoids), else :meth:`_blocked_trajectory`.
+        at most its number of sinusoids), else :meth:`blocked_trajectory`.
 
         The C core steps ``z_(k+1) = Phi z_k + Gamma w(t_k)`` once per point, exactly as
         the exported controller FMU does on the target; a loop that takes z_r from here
@@ -244,7 +244,7 @@ class ReferenceModel:
         integral amplify to 1e-12 in u within seconds).
         """
         if self.n == 4 and len(self.signal.terms) <= core_layout.REFERENCE_MAX_TERMS:
-            Phi, Gamma = self._augmented_step(h)
+            Phi, Gamma = self.augmented_step(h)
             omegas = [term.angular_frequency for term in self.signal.terms]
             try:
                 native = NativeReferenceModel(Phi, Gamma, omegas)
@@ -252,11 +252,11 @@ class ReferenceModel:
                 pass  # no C core here (no compiler): the numpy form, equal to rounding
             else:
                 return native.trajectory(self.z0, t0=t0, h=h, n_steps=n_steps)
-        return self._blocked_trajectory(t0=t0, h=h, n_steps=n_steps)
+        return self.blocked_trajectory(t0=t0, h=h, n_steps=n_steps)
 
-    def _blocked_trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
+    def blocked_trajectory(self, *, t0: float, h: float, n_steps: int) -> np.ndarray:
         """The trajectory in numpy, a block of 64 steps per matrix product (no C needed)."""
-        Phi, Gamma = self._augmented_step(h)
+        Phi, Gamma = self.augmented_step(h)
         n = self.n
         times = step_times(t0, h, n_steps)
         forcing = self._exo_states(times[:-1]) @ Gamma.T  # Gamma w(t_k), all k at once

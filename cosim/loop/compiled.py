@@ -395,7 +395,8 @@ def main() -> int:
     """``python -m cosim.loop.compiled`` (``make kernels``): build the C libraries a
     compiled run loads, if missing, and print where they are."""
     ensure_kernels_built()
-    for path in (controller_core().path, kernel_library()._name, dopri5_library()._name):
+    # a CDLL's path is its documented attribute _name
+    for path in (controller_core().path, kernel_library()._name, dopri5_library()._name):  # noqa: SLF001
         print(path)
     return 0
 

@@ -116,7 +116,8 @@ class BlockRecord(ctypes.Structure):
     ]
 
 
-_RECORDS = (PlantRecord, ControllerRecord, SignalsRecord, BlockRecord)
+#: The records ``cosim_run_block`` takes, in its order (:func:`layout_differences` checks each).
+RECORDS = (PlantRecord, ControllerRecord, SignalsRecord, BlockRecord)
 
 
 @cache
@@ -130,7 +131,7 @@ def kernel_library() -> ctypes.CDLL:
     )
     run_block = library.cosim_run_block
     run_block.restype = _i32
-    run_block.argtypes = [ctypes.POINTER(record) for record in _RECORDS]
+    run_block.argtypes = [ctypes.POINTER(record) for record in RECORDS]
     library.cosim_loop_layout.restype = _i64
     library.cosim_loop_layout.argtypes = [_i64, _i64]
     return library
@@ -140,7 +141,7 @@ def layout_differences() -> list[str]:
     """Where a ctypes record and its C struct disagree (size or a field's offset); empty when they agree."""
     layout = kernel_library().cosim_loop_layout
     problems = []
-    for index, record in enumerate(_RECORDS):
+    for index, record in enumerate(RECORDS):
         if layout(index, -1) != ctypes.sizeof(record):
             problems.append(f"{record.__name__}: size {ctypes.sizeof(record)}, the C struct's {layout(index, -1)}")
         for i, (name, *_) in enumerate(record._fields_):

@@ -154,11 +154,11 @@ def log_fmu_to_stderr() -> None:
     line-buffered, so a line written before the crash is not lost with the process.
     """
     logger = logging.getLogger("cosim.fmi")
-    if any(getattr(h, "_cosim_child", False) for h in logger.handlers):
+    if any(h.get_name() == "cosim.child" for h in logger.handlers):
         return
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("FMU log: %(message)s"))
-    handler._cosim_child = True  # type: ignore[attr-defined]
+    handler.set_name("cosim.child")
     logger.addHandler(handler)
     logger.setLevel(logging.DEBUG)
 

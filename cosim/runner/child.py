@@ -113,6 +113,11 @@ class JobContext:
         ints, floats = self._cell.views()
         return ints, floats, STAGES.index("simulation")
 
+    @property
+    def cell(self) -> ProgressCell | None:
+        """The shared progress cell (None without one), for a compiled loop to write."""
+        return self._cell
+
     def adopt_cell_beat(self) -> None:
         """Continue the beat count from the cell (after a compiled loop wrote it)."""
         if self._cell is not None:

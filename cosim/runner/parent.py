@@ -146,7 +146,7 @@ class Runner:
         """Start the child now if none is running (:meth:`run` starts one when needed)."""
         if self._proc is None or self._proc.poll() is not None:
             if self._proc is not None:
-                self._kill()
+                self.kill()
             self._start()
 
     def _start(self) -> None:
@@ -154,7 +154,7 @@ class Runner:
         reply_r, reply_w = os.pipe()
         cell = ProgressCell.create()
         # The child's own temporary folder (TMPDIR): an FMU extracted by a child that
-        # crashes or is killed is removed with it, by the parent, in _kill.
+        # crashes or is killed is removed with it, by the parent, in kill.
         self._tmpdir = tempfile.mkdtemp(prefix=CHILD_TMPDIR_PREFIX)
         env = _child_env()
         for name, value in self.environment.items():
@@ -196,7 +196,7 @@ class Runner:
             try:
                 self.prepare()
             except BaseException:
-                self._kill()
+                self.kill()
                 raise
 
     def _pump_log(self, stream: IO[bytes]) -> None:
@@ -214,7 +214,7 @@ class Runner:
                     pass
         stream.close()
 
-    def _kill(self) -> int | None:
+    def kill(self) -> int | None:
         """Kill the child's process group; wait for it; release the channels. Its return code."""
         proc, self._proc = self._proc, None
         returncode = None
@@ -263,7 +263,7 @@ class Runner:
             self._proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
             pass
-        self._kill()
+        self.kill()
 
     def __enter__(self) -> Runner:
         return self
@@ -274,7 +274,7 @@ class Runner:
     def __del__(self) -> None:
         try:
             if self._proc is not None:
-                self._kill()
+                self.kill()
         except Exception:
             pass
 
@@ -450,7 +450,7 @@ class Runner:
             self._proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             pass
-        returncode = self._kill()
+        returncode = self.kill()
         self.jobs_run += 1
         number = -returncode if returncode is not None and returncode < 0 else None
         where = _where(stage, progress.get("last_time"))
@@ -480,7 +480,7 @@ class Runner:
     ) -> JobFailure:
         """Kill the child (SIGKILL) and say where its job was: ``message(where)`` is the line for a user."""
         progress, stage = self._last_progress(), self._stage_now()
-        returncode = self._kill()
+        returncode = self.kill()
         return JobFailure(
             kind=kind,
             message=message(_where(stage, progress.get("last_time"))),
@@ -514,7 +514,7 @@ def shutdown_all() -> None:
     """Kill the child of every live :class:`Runner` (atexit and signal handlers call it)."""
     for runner in list(_LIVE):
         try:
-            runner._kill()
+            runner.kill()
         except Exception:
             pass
 
@@ -597,6 +597,6 @@ def run_jobs(
     finally:
         stop.set()
         for runner in runners:
-            runner._kill()
+            runner.kill()
         for thread in threads:
             thread.join(timeout=5)

@@ -185,10 +185,10 @@ def _echo_fmu_log() -> None:
     import sys
 
     logger = logging.getLogger("cosim.fmi")
-    if not any(getattr(h, "_cosim_sweep", False) for h in logger.handlers):
+    if not any(h.get_name() == "cosim.sweep" for h in logger.handlers):
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("FMU %(levelname)s: %(message)s"))
-        handler._cosim_sweep = True  # type: ignore[attr-defined]
+        handler.set_name("cosim.sweep")
         logger.addHandler(handler)
         logger.setLevel(logging.INFO)
 

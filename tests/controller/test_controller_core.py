@@ -298,8 +298,8 @@ def test_reference_model_step_follows_the_python_trajectory(plant):
     )
     z0 = np.array([0.01, -0.02, 0.03, 0.04])
     model = ReferenceModel(A, B, signal, z0=z0)
-    expected = model._blocked_trajectory(t0=T0, h=H_STEP, n_steps=N_LONG)  # numpy, no C
-    Phi, Gamma = model._augmented_step(H_STEP)  # the discretisation the Python model uses
+    expected = model.blocked_trajectory(t0=T0, h=H_STEP, n_steps=N_LONG)  # numpy, no C
+    Phi, Gamma = model.augmented_step(H_STEP)  # the discretisation the Python model uses
     stepper = native.NativeReferenceModel(Phi, Gamma, [term.angular_frequency for term in signal.terms])
     got = stepper.trajectory(z0, t0=T0, h=H_STEP, n_steps=N_LONG)
     assert_agree(got, expected, "z_r")

@@ -173,7 +173,7 @@ def test_a_racy_answer_verified_after_the_window_is_trusted_again(fmu2_path, tmp
     real = archive.sha256_of_file
     monkeypatch.setattr(archive, "sha256_of_file", lambda p: hashed.append(p) or real(p))
     now = archive.time.time_ns()
-    monkeypatch.setattr(archive.time, "time_ns", lambda: now + 3 * archive._RACY_NS)  # later
+    monkeypatch.setattr(archive.time, "time_ns", lambda: now + 3 * archive.RACY_NS)  # later
     describe_fmu(path)
     assert len(hashed) == 1  # verified once, past the window
     describe_fmu(path)

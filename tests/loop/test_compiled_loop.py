@@ -256,6 +256,6 @@ def test_the_kernel_records_mirror_the_c_structs_field_for_field(monkeypatch):
     class Short(ctypes.Structure):
         _fields_ = kernel.BlockRecord._fields_[:-1]
 
-    records = (*kernel._RECORDS[:3], Short)
-    monkeypatch.setattr(kernel, "_RECORDS", records)
+    records = (*kernel.RECORDS[:3], Short)
+    monkeypatch.setattr(kernel, "RECORDS", records)
     assert kernel.layout_differences() != []

@@ -94,7 +94,9 @@ def test_scenario_tables_are_made_once_and_handed_out_as_copies():
     first["plant"]["parameters"]["Mc"] = -1.0
     first["reference"]["terms"].clear()
     second = scenario.to_dict()
-    assert second == scenario._tables_of() and second["plant"]["parameters"]["Mc"] > 0
+    # equal to a fresh load's: the first copy's changes did not reach the scenario's own tables
+    assert second == load_scenario(ROOT / "scenarios" / "paper-s1.toml").to_dict()
+    assert second["plant"]["parameters"]["Mc"] > 0
     assert second["reference"]["terms"]
 
 
