@@ -141,10 +141,35 @@ def lmi_design(
     Paper eq. (43)-(45) and the text after them; shared/spec/controller.md,
     "Gain H by LMI".
     """
-    import cvxpy as cp
-
     A_arr, B_arr = as_system(A, B)
-    n = A_arr.shape[0]
+    _check_options(alpha_d=alpha_d, q_min=q_min, margin=margin, weight_q=weight_q, cond_max=cond_max, h_max=h_max)
+    Q_val, K_val, status = _solve(
+        A_arr, B_arr, alpha_d=alpha_d, q_min=q_min, margin=margin, h_max=h_max, weight_q=weight_q, solver=solver
+    )
+    condition = _checked_condition(Q_val, cond_max)
+    H = np.linalg.solve(Q_val, K_val)  # Q symmetric: H = K Q^-1  <=>  Q H^T = K^T
+    poles = _checked_poles(A_arr, B_arr, H, alpha_d)
+    return LmiDesign(
+        H=H,
+        Q=Q_val,
+        K=K_val,
+        P=np.linalg.inv(Q_val),
+        poles=poles,
+        alpha_d=float(alpha_d),
+        q_min=float(q_min),
+        margin=float(margin),
+        weight_q=float(weight_q),
+        h_max=None if h_max is None else float(h_max),
+        condition_Q=condition,
+        solver=solver,
+        status=status,
+    )
+
+
+def _check_options(
+    *, alpha_d: float, q_min: float, margin: float, weight_q: float, cond_max: float, h_max: float | None
+) -> None:
+    """Refuse a bad option of :func:`lmi_design` by name, before anything is solved."""
     for name, value, lower, strict in (
         ("alpha_d", alpha_d, 0.0, False),
         ("q_min", q_min, 0.0, True),
@@ -160,6 +185,22 @@ def lmi_design(
     if h_max is not None and not (isinstance(h_max, (int, float)) and math.isfinite(h_max) and h_max > 0):
         raise DesignError(f"lmi_design: h_max must be None or a finite number > 0, got {h_max!r}")
 
+
+def _solve(
+    A_arr: np.ndarray,
+    B_arr: np.ndarray,
+    *,
+    alpha_d: float,
+    q_min: float,
+    margin: float,
+    h_max: float | None,
+    weight_q: float,
+    solver: str,
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """Solve the well-posed problem of :func:`lmi_design`: ``(Q, K, status)``, Q symmetrised."""
+    import cvxpy as cp
+
+    n = A_arr.shape[0]
     Q = cp.Variable((n, n), symmetric=True)
     K = cp.Variable((1, n))
     Bc = B_arr.reshape(n, 1)
@@ -186,15 +227,22 @@ def lmi_design(
         )
     if status != cp.OPTIMAL or Q.value is None or K.value is None:
         raise DesignError(f"lmi_design: solver {solver!r} ended with status {status!r}, not 'optimal'")
-    Q_val = 0.5 * (Q.value + Q.value.T)
-    K_val = np.asarray(K.value).reshape(n)
+    return 0.5 * (Q.value + Q.value.T), np.asarray(K.value).reshape(n), status
+
+
+def _checked_condition(Q_val: np.ndarray, cond_max: float) -> float:
+    """The 2-norm condition number of ``Q``; refused above ``cond_max``."""
     condition = float(np.linalg.cond(Q_val))
     if not condition <= cond_max:
         raise DesignError(
             f"lmi_design: badly conditioned: cond(Q) = {condition:.3g} > cond_max = {cond_max:.3g}; "
             "H = K Q^-1 would be dominated by round-off (lower alpha_d or rescale the states)"
         )
-    H = np.linalg.solve(Q_val, K_val)  # Q symmetric: H = K Q^-1  <=>  Q H^T = K^T
+    return condition
+
+
+def _checked_poles(A_arr: np.ndarray, B_arr: np.ndarray, H: np.ndarray, alpha_d: float) -> np.ndarray:
+    """The poles of ``A + B H`` (1/s); refused when one misses the decay rate ``alpha_d``."""
     poles = closed_loop_poles(A_arr, B_arr, H)
     # The solver's tolerance is ~1e-8; allow for it relative to the pole scale.
     tolerance = 1e-6 * max(1.0, float(np.max(np.abs(poles))))
@@ -203,21 +251,7 @@ def lmi_design(
             f"lmi_design: the returned H = {H.tolist()} misses the decay rate: "
             f"max Re(pole) = {float(np.max(poles.real)):.6g} >= -alpha_d = {-alpha_d}"
         )
-    return LmiDesign(
-        H=H,
-        Q=Q_val,
-        K=K_val,
-        P=np.linalg.inv(Q_val),
-        poles=poles,
-        alpha_d=float(alpha_d),
-        q_min=float(q_min),
-        margin=float(margin),
-        weight_q=float(weight_q),
-        h_max=None if h_max is None else float(h_max),
-        condition_Q=condition,
-        solver=solver,
-        status=status,
-    )
+    return poles
 
 
 def lmi_gain(A: Any, B: Any, **options: Any) -> np.ndarray:

@@ -479,6 +479,23 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         an infeasible LMI).
     """
     opts = resolve_options(method, options)
+    A_arr, B_arr = _design_model(method, A, B, h)
+    if method in ("proposed", "proposed-adaptive-bound"):
+        return _proposed(method, opts, A_arr, B_arr, float(h), options)
+    if method == "state-feedback":
+        return _state_feedback(method, opts, A_arr, B_arr, float(h), options)
+    if method == "lqr":
+        return _lqr(method, opts, A_arr, B_arr, float(h), options)
+    if method == "open-loop":
+        from controller.open_loop import OpenLoopController
+
+        return OpenLoopController(opts["u"], h=float(h))
+    # method == "smc"
+    return _smc(method, opts, A_arr, B_arr, float(h), options)
+
+
+def _design_model(method: str, A: Any, B: Any, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The design model ``(A, B)`` as arrays, refused unless 4 states; ``h`` refused unless a step (s, > 0)."""
     try:
         A_arr, B_arr = as_system(A, B)
     except DesignError as exc:
@@ -487,81 +504,91 @@ def make_controller(method: str, *, A: Any, B: Any, h: float, options: Mapping[s
         raise ControllerConfigError(f"make_controller({method!r}): A must be 4x4, got shape {A_arr.shape}")
     if isinstance(h, bool) or not isinstance(h, (int, float)) or not (math.isfinite(h) and h > 0):
         raise ControllerConfigError(f"make_controller({method!r}): h must be a finite number > 0 (s), got {h!r}")
+    return A_arr, B_arr
 
-    if method in ("proposed", "proposed-adaptive-bound"):
-        H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
-        E_choice = opts["E"]
-        E = (
-            E_PAPER.copy()
-            if isinstance(E_choice, str) and E_choice == "paper"
-            else (default_E(B_arr) if isinstance(E_choice, str) else E_choice)
-        )
-        # The two options checked against the design model, each named by its own check.
-        try:
-            validate_hurwitz("ProposedParams", A_arr, B_arr, np.asarray(H, dtype=float).reshape(4))
-        except ControllerConfigError as exc:
-            raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
-        try:
-            validate_surface("ProposedParams", np.asarray(E, dtype=float).reshape(4), B_arr)
-        except ControllerConfigError as exc:
-            raise _fail(method, "E", options.get("E", opts["E"]), exc) from exc
-        variant = method == "proposed-adaptive-bound"
-        # Each method passes the options it has; ProposedParams' own defaults stand for the rest.
-        own = {
-            name: opts[name]
-            for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0")
-            if name in opts
-        }
-        proposed_params = ProposedParams(
-            A=A_arr,
-            B=B_arr,
-            H=H,
-            E=E,
-            h=float(h),
-            a1=opts["a1"],
-            a3=opts["a3"],
-            a4=opts["a4"],
-            eps=opts["eps"],
-            sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
-            rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
-            estimator=EstimatorParams(
-                tau=opts["tau"],
-                rho=opts["rho"],
-                Lambda=opts["Lambda"],
-                # eq. (46)-(48): the adaptive-bound variant has no mu, mu0 terms in the estimator
-                mu=0.0 if variant else opts["mu"],
-                mu0=0.0 if variant else opts["mu0"],
-                enabled=opts["estimator"],
-            ),
-            fixed_time_terms=opts["fixed_time_terms"],
-            adaptive_bound=variant,
-            theta_L=opts["theta_L"],
-            u_max=opts["u_max"],
-            **own,
-        )
-        return ProposedController(proposed_params, design_facts=H_facts)
 
-    if method == "state-feedback":
-        H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
-        try:
-            return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="state-feedback", design=H_facts)
-        except ControllerConfigError as exc:
-            raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
+def _proposed(
+    method: str, opts: dict[str, Any], A_arr: np.ndarray, B_arr: np.ndarray, h: float, options: Mapping[str, Any]
+) -> ProposedController:
+    """The proposed controller (or its adaptive-bound variant) of the resolved options ``opts``."""
+    H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
+    E_choice = opts["E"]
+    E = (
+        E_PAPER.copy()
+        if isinstance(E_choice, str) and E_choice == "paper"
+        else (default_E(B_arr) if isinstance(E_choice, str) else E_choice)
+    )
+    # The two options checked against the design model, each named by its own check.
+    try:
+        validate_hurwitz("ProposedParams", A_arr, B_arr, np.asarray(H, dtype=float).reshape(4))
+    except ControllerConfigError as exc:
+        raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
+    try:
+        validate_surface("ProposedParams", np.asarray(E, dtype=float).reshape(4), B_arr)
+    except ControllerConfigError as exc:
+        raise _fail(method, "E", options.get("E", opts["E"]), exc) from exc
+    variant = method == "proposed-adaptive-bound"
+    # Each method passes the options it has; ProposedParams' own defaults stand for the rest.
+    own = {
+        name: opts[name] for name in ("a2", "estimator_fixed_time_terms", "zeta", "eta", "eps_r_hat0") if name in opts
+    }
+    proposed_params = ProposedParams(
+        A=A_arr,
+        B=B_arr,
+        H=H,
+        E=E,
+        h=float(h),
+        a1=opts["a1"],
+        a3=opts["a3"],
+        a4=opts["a4"],
+        eps=opts["eps"],
+        sign=SignFunction(kind=opts["sign"], b=opts["b"], eps=opts["sign_eps"]),
+        rbf=RBFNetwork(centres=opts["centres"], widths=opts["sigma"]),
+        estimator=EstimatorParams(
+            tau=opts["tau"],
+            rho=opts["rho"],
+            Lambda=opts["Lambda"],
+            # eq. (46)-(48): the adaptive-bound variant has no mu, mu0 terms in the estimator
+            mu=0.0 if variant else opts["mu"],
+            mu0=0.0 if variant else opts["mu0"],
+            enabled=opts["estimator"],
+        ),
+        fixed_time_terms=opts["fixed_time_terms"],
+        adaptive_bound=variant,
+        theta_L=opts["theta_L"],
+        u_max=opts["u_max"],
+        **own,
+    )
+    return ProposedController(proposed_params, design_facts=H_facts)
 
-    if method == "lqr":
-        try:
-            H = lqr_gain(A_arr, B_arr, Q=opts["Q"], R=opts["R"])
-        except DesignError as exc:
-            raise _fail(method, "Q", options.get("Q", opts["Q"].tolist()), exc) from exc
-        facts = {"lqr_Q": opts["Q"].tolist(), "lqr_R": opts["R"]}
-        return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="lqr", design=facts)
 
-    if method == "open-loop":
-        from controller.open_loop import OpenLoopController
+def _state_feedback(
+    method: str, opts: dict[str, Any], A_arr: np.ndarray, B_arr: np.ndarray, h: float, options: Mapping[str, Any]
+) -> StateFeedbackController:
+    """``u = H e`` with the H of the option ``H``."""
+    H, H_facts = _resolve_H(method, opts, A_arr, B_arr, options)
+    try:
+        return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="state-feedback", design=H_facts)
+    except ControllerConfigError as exc:
+        raise _fail(method, "H", options.get("H", opts["H"]), exc) from exc
 
-        return OpenLoopController(opts["u"], h=float(h))
 
-    # method == "smc"
+def _lqr(
+    method: str, opts: dict[str, Any], A_arr: np.ndarray, B_arr: np.ndarray, h: float, options: Mapping[str, Any]
+) -> StateFeedbackController:
+    """``u = H e`` with the LQR gain of the options ``Q`` and ``R``."""
+    try:
+        H = lqr_gain(A_arr, B_arr, Q=opts["Q"], R=opts["R"])
+    except DesignError as exc:
+        raise _fail(method, "Q", options.get("Q", opts["Q"].tolist()), exc) from exc
+    facts = {"lqr_Q": opts["Q"].tolist(), "lqr_R": opts["R"]}
+    return StateFeedbackController(A=A_arr, B=B_arr, H=H, h=float(h), name="lqr", design=facts)
+
+
+def _smc(
+    method: str, opts: dict[str, Any], A_arr: np.ndarray, B_arr: np.ndarray, h: float, options: Mapping[str, Any]
+) -> SlidingModeController:
+    """The classical sliding-mode controller on the surface of the option ``E``."""
     E_choice = opts["E"]
     try:
         if isinstance(E_choice, str) and E_choice == "ackermann":

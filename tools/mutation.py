@@ -75,7 +75,7 @@ SCOPE: dict[str, tuple[str, ...]] = {
     "cosim.run.isolated": ("describe_failure", "_metrics_of_rows", "finish_abandoned_run", "error_of"),
     # the design checks: what a gain must satisfy before a run uses it
     "controller.design": ("finite_array", "as_system", "_check_physical", "closed_loop_poles", "is_hurwitz"),
-    "controller.design_lmi": ("lmi_design",),
+    "controller.design_lmi": ("lmi_design", "_check_options", "_solve", "_checked_condition", "_checked_poles"),
     "controller.design_classical": ("lqr_gain",),
     "controller.design_fixed_time": ("fixed_time_bound",),
     "controller.saturation_design": ("lmi_saturation_design", "_problem", "_check", "_initial_errors"),

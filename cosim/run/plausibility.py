@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from cosim.errors import FmuError, MappingError, SimulationError
-from cosim.fmi import describe_fmu, linearize_fmu, probe_fmu
+from cosim.fmi import FmuInfo, describe_fmu, linearize_fmu, probe_fmu
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -446,7 +446,6 @@ def check_plausibility(
     info, model_description = describe_fmu(fmu_path)
     findings = unit_findings(model_description, mapping)
     record["checked"].append("units")
-    name = Path(fmu_path).name
     if design_is_fmu:
         record["note"] = (
             "The design model is the FMU's own linearisation through the mapping: signs and scales agree by "
@@ -454,48 +453,98 @@ def check_plausibility(
         )
         record["signs_checked"] = True
     else:
-        why: list[str] = []
-        if info.has_me and info.me_binary:
-            try:
-                A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
-            except (MappingError, FmuError, SimulationError) as exc:
-                why.append(f"the FMU could not be linearised through the mapping ({_one_line(exc)})")
-            else:
-                findings += model_findings(A_design, B_design, A_fmu, B_fmu)
-                record["checked"].append("linearisation")
-                record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
-                record["signs_checked"] = True
-        else:
-            why.append("the FMU has no Model Exchange interface" + (" binary for this platform" if info.has_me else ""))
+        why: list[str] = []  # why the signs and scales were not compared the first way
+        findings += _linearisation_findings(record, why, info, fmu_path, mapping, A_design, B_design, operating_point)
         if not record["signs_checked"]:
-            try:
-                n_steps, force, _ = probe_plan(A_design, B_design, step)
-                runs = probe_fmu(
-                    fmu_path,
-                    mapping,
-                    force=force,
-                    step=step,
-                    n_steps=n_steps,
-                    start_time=start_time,
-                    interface=interface,
-                )
-                probed, record["probe"] = probe_findings(A_design, B_design, runs, force=force, step=step)
-            except (MappingError, FmuError, SimulationError, ValueError) as exc:
-                why.append(f"the probe (a force pulse from the initial state) failed: {_one_line(exc)}")
-                record["note"] = (
-                    "the signs and scales of the mapping were not checked against the design model: "
-                    + "; ".join(why)
-                    + "; only the units were compared"
-                )
-            else:
-                findings += probed
-                record["checked"].append("probe")
-                record["signs_checked"] = True
-                record["note"] = (
-                    f"Not linearised ({'; '.join(why)}): the mapped FMU's response to a force pulse was compared "
-                    "with the design model's instead."
-                )
+            findings += _probed_findings(
+                record,
+                why,
+                fmu_path,
+                mapping,
+                A_design,
+                B_design,
+                step=step,
+                start_time=start_time,
+                interface=interface,
+            )
     record["findings"] = findings
+    _refuse_or_warn(record, mode=mode, source=source, name=Path(fmu_path).name)
+    return record
+
+
+def _linearisation_findings(
+    record: dict[str, Any],
+    why: list[str],
+    info: FmuInfo,
+    fmu_path: str | Path,
+    mapping: Any,
+    A_design: npt.ArrayLike,
+    B_design: npt.ArrayLike,
+    operating_point: Sequence[float] | None,
+) -> list[str]:
+    """Compare the design model with the FMU linearised through the mapping (its Model
+    Exchange interface); into ``record`` what was compared, into ``why`` why not."""
+    if not (info.has_me and info.me_binary):
+        why.append("the FMU has no Model Exchange interface" + (" binary for this platform" if info.has_me else ""))
+        return []
+    try:
+        A_fmu, B_fmu = linearize_fmu(fmu_path, mapping, operating_point=operating_point)
+    except (MappingError, FmuError, SimulationError) as exc:
+        why.append(f"the FMU could not be linearised through the mapping ({_one_line(exc)})")
+        return []
+    record["checked"].append("linearisation")
+    record["fmu_linearisation"] = {"A": A_fmu.tolist(), "B": B_fmu.tolist()}
+    record["signs_checked"] = True
+    return model_findings(A_design, B_design, A_fmu, B_fmu)
+
+
+def _probed_findings(
+    record: dict[str, Any],
+    why: list[str],
+    fmu_path: str | Path,
+    mapping: Any,
+    A_design: npt.ArrayLike,
+    B_design: npt.ArrayLike,
+    *,
+    step: float,
+    start_time: float,
+    interface: Literal["auto", "cs", "me"],
+) -> list[str]:
+    """Compare the mapped FMU's response to a force pulse with the design model's; into
+    ``record`` what was compared and the note (with ``why`` it was not linearised)."""
+    try:
+        n_steps, force, _ = probe_plan(A_design, B_design, step)
+        runs = probe_fmu(
+            fmu_path,
+            mapping,
+            force=force,
+            step=step,
+            n_steps=n_steps,
+            start_time=start_time,
+            interface=interface,
+        )
+        probed, record["probe"] = probe_findings(A_design, B_design, runs, force=force, step=step)
+    except (MappingError, FmuError, SimulationError, ValueError) as exc:
+        why.append(f"the probe (a force pulse from the initial state) failed: {_one_line(exc)}")
+        record["note"] = (
+            "the signs and scales of the mapping were not checked against the design model: "
+            + "; ".join(why)
+            + "; only the units were compared"
+        )
+        return []
+    record["checked"].append("probe")
+    record["signs_checked"] = True
+    record["note"] = (
+        f"Not linearised ({'; '.join(why)}): the mapped FMU's response to a force pulse was compared "
+        "with the design model's instead."
+    )
+    return probed
+
+
+def _refuse_or_warn(record: dict[str, Any], *, mode: str, source: str, name: str) -> None:
+    """In mode ``"refuse"``, raise :class:`MappingError` on any finding or when the signs
+    were not checked; in mode ``"warn"``, say so on stderr."""
+    findings = record["findings"]
     accept = '[plant] plausibility = "warn" (or "off")'
     if mode == "refuse" and findings:
         raise MappingError(
@@ -518,7 +567,6 @@ def check_plausibility(
             f'warning: the mapping of {name} was not checked ([plant] plausibility = "warn"): {record["note"]}',
             file=sys.stderr,
         )
-    return record
 
 
 def initial_operating_point(initial_state: Mapping[str, float]) -> list[float]:
