@@ -301,7 +301,8 @@ class Master:
         if not np.all(np.isfinite(y)):
             raise PlantSetupError(
                 f"plant outputs at t = {t0!r} s, before any step, are not finite: "
-                f"{dict(zip(MASTER_OUTPUTS, y.tolist(), strict=True))}"
+                # strict=False: the message must not fail on a plant giving a wrong number of outputs
+                f"{dict(zip(MASTER_OUTPUTS, y.tolist(), strict=False))}"
             )
         return y, isinstance(first, np.ndarray)
 
