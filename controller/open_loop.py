@@ -27,7 +27,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -79,7 +79,8 @@ def _sinusoids(spec: Mapping[str, Any]) -> InputSignal:
             or set(term) - set(_SINUSOID_KEYS)
         ):
             raise ControllerConfigError(
-                f'{where} = {term!r}: expected a table {{amplitude, angular_frequency, phase = 0, function = "sin" | "cos"}}'
+                f"{where} = {term!r}: expected a table "
+                '{amplitude, angular_frequency, phase = 0, function = "sin" | "cos"}'
             )
         function = term.get("function", "sin")
         if function not in ("sin", "cos"):
@@ -97,7 +98,7 @@ def _sinusoids(spec: Mapping[str, Any]) -> InputSignal:
     def evaluate(t: float) -> float:
         return offset + sum(a * funcs[f](w * t + p) for a, w, p, f in parsed)
 
-    description = {"offset": offset, "terms": [dict(zip(_SINUSOID_KEYS, term)) for term in parsed]}
+    description = {"offset": offset, "terms": [dict(zip(_SINUSOID_KEYS, term, strict=True)) for term in parsed]}
     return InputSignal("sinusoids", description, evaluate)
 
 
@@ -204,7 +205,8 @@ def parse_input(value: Any) -> InputSignal:
             lambda t: after if t >= t_step - 1e-9 * max(1.0, abs(t_step)) else before,
         )
     raise ControllerConfigError(
-        f"controller option u = {dict(value)!r}: expected {{step_time, before, after}}, {{terms = [...]}} or {{csv, interpolation}}"
+        f"controller option u = {dict(value)!r}: expected {{step_time, before, after}}, {{terms = [...]}} or "
+        "{csv, interpolation}"
     )
 
 
@@ -221,7 +223,7 @@ class OpenLoopController:
 
     name = "open-loop"
     signal_names: tuple[str, ...] = ()
-    signal_info: dict[str, tuple[str, str]] = {}
+    signal_info: ClassVar[dict[str, tuple[str, str]]] = {}
 
     def __init__(self, signal: InputSignal, *, h: float) -> None:
         self.input = signal

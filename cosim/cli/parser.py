@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from typing import TypeAlias
 
     #: What ``ArgumentParser.add_subparsers`` returns: each command is registered on it.
-    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
+    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]  # noqa: SLF001 - argparse's only name for it
 
 #: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
 BROKEN_PIPE_EXIT = 141
@@ -96,7 +96,8 @@ def add_output_arguments(parser: argparse.ArgumentParser, *, top: bool) -> None:
         choices=LOG_LEVELS,
         default=default,
         metavar="LEVEL",
-        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a terminal)",
+        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a "
+        "terminal)",
     )
 
 
@@ -254,7 +255,7 @@ def _register_validate(subparsers: _Subparsers) -> None:
 def _start_value_pairs(values: list[str]) -> list[tuple[str, str]]:
     if len(values) % 2:
         raise UsageError(f"--start-values takes NAME VALUE pairs; got {len(values)} words: {' '.join(values)}")
-    return list(zip(values[::2], values[1::2]))
+    return list(zip(values[::2], values[1::2], strict=True))
 
 
 def _register_simulate(subparsers: _Subparsers) -> None:
@@ -433,7 +434,8 @@ def _register_compare(subparsers: _Subparsers) -> None:
     parser = subparsers.add_parser(
         "compare",
         help="run every method on every scenario; write comparison.csv/.md, overlay figures and run folders",
-        description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant FMU and metrics.",
+        description="The comparison study: each method of cosim/study/methods.py on each scenario, same plant "
+        "FMU and metrics.",
     )
     parser.add_argument(
         "scenarios", nargs="*", metavar="SCENARIO.toml", help="scenario files, e.g. scenarios/paper-s1.toml"

@@ -186,7 +186,7 @@ def c_form(controller: Any, *, reference: Any, t0: float, h: float, t_stop: floa
         raise CFmuError(f"{kind}: the signals {misplaced} are not where the C core writes them")
     par = np.asarray(step.par, dtype=float)
     _, state_size, sig_size = native.KINDS[kind]
-    Phi, Gamma = reference._augmented_step(h)
+    Phi, Gamma = reference.augmented_step(h)
     terms = reference.signal.terms
     if len(terms) > CL.REFERENCE_MAX_TERMS:
         raise CFmuError(
@@ -384,7 +384,7 @@ def _units(variables: Sequence[CVariable], indent: str = "  ") -> list[str]:
     for unit in used:
         exponents = "".join(f' {key}="{value}"' for key, value in _UNITS[unit].items())
         lines.append(f"{indent}  <Unit name={quoteattr(unit)}><BaseUnit{exponents}/></Unit>")
-    return lines + [f"{indent}</UnitDefinitions>"]
+    return [*lines, f"{indent}</UnitDefinitions>"]
 
 
 def _header(form: CForm) -> str:

@@ -442,7 +442,7 @@ class OpenLoopRun:
                         f"{settings.inputs.source}: column {column!r}: input of type {variable.type}, "
                         "which cosim simulate does not set (expected a scalar number or Boolean)"
                     )
-                continuous = variable.type in _REAL_TYPES + ("Float32",) and variable.variability not in (
+                continuous = variable.type in (*_REAL_TYPES, "Float32") and variable.variability not in (
                     "discrete",
                     "tunable",
                 )
@@ -504,8 +504,8 @@ class OpenLoopRun:
             value: Any = table.value_at(variable.name, t, continuous=continuous)
             if variable.type == "Boolean":
                 value = bool(value)
-            elif not continuous and variable.type not in _REAL_TYPES + ("Float32",):
-                value = int(round(value))
+            elif not continuous and variable.type not in (*_REAL_TYPES, "Float32"):
+                value = round(value)
             self._set(variable, value, f"setting input {variable.name} = {value!r} at t = {t:.12g} s")
 
     def _row_reader(self) -> Callable[[float], list[float]]:
@@ -534,9 +534,9 @@ class OpenLoopRun:
                     raise self._fail(
                         f"reading the recorded variables at t = {t:.12g} s returned {status_label(status)}"
                     )
-                for slot, value in zip(real_slots, buffer):
+                for slot, value in zip(real_slots, buffer, strict=True):
                     row[slot] = value
-            for slot, (variable, getter) in zip(other_slots, getters):
+            for slot, (variable, getter) in zip(other_slots, getters, strict=True):
                 try:
                     row[slot] = float(getter([variable.valueReference])[0])
                 except FMICallException as exc:

@@ -23,7 +23,7 @@ from typing import Any
 
 from cosim.fmi.archive import describe_fmu
 
-__all__ = ["FmuVariable", "FmuSummary", "read_fmu_variables", "format_variable_table", "summary_to_dict"]
+__all__ = ["FmuSummary", "FmuVariable", "format_variable_table", "read_fmu_variables", "summary_to_dict"]
 
 #: The table's columns: (header, FmuVariable attribute).
 _COLUMNS = (
@@ -238,8 +238,8 @@ def format_variable_table(summary: FmuSummary) -> str:
     widths = [max(len(row[i]) for row in rows) for i in range(len(_COLUMNS) - 1)]
     lines = [header, ""]
     for row in rows:
-        cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths)]
-        lines.append("  ".join(cells + [row[-1]]).rstrip())
+        cells = [cell.ljust(width) for cell, width in zip(row[:-1], widths, strict=True)]
+        lines.append("  ".join([*cells, row[-1]]).rstrip())
     return "\n".join(lines)
 
 

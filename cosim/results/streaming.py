@@ -96,7 +96,7 @@ class CsvStreamWriter:
     def on_start(self, info: RunInfo) -> None:
         if list(info.columns[:1]) != ["time"]:
             raise ValueError(f"result columns must start with 'time', got {info.columns}")
-        self.block_rows = max(1, min(self.max_block_rows, int(round(self.block_seconds / info.h))))
+        self.block_rows = max(1, min(self.max_block_rows, round(self.block_seconds / info.h)))
         names = written_columns(info.columns, self.variables)
         missing = [n for n in names if n not in info.columns]
         if missing:
@@ -195,7 +195,8 @@ class CsvStreamWriter:
         self.close()
 
     def close(self) -> None:
-        """Write the last block, fsync (unless inside :func:`cosim.results.writes.scratch_writes`) and close (idempotent)."""
+        """Write the last block, fsync (unless inside :func:`cosim.results.writes.scratch_writes`) and close
+        (idempotent)."""
         if self._handle is None:
             return
         from cosim.results.writes import durable_writes

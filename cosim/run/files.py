@@ -171,7 +171,7 @@ def run_status(failure: BaseException | None) -> str:
 def _summary(run: FinishedRun, report: dict | None) -> dict[str, Any]:
     scenario, result, status = run.scenario, run.result, run_status(run.failure)
     metric_options = scenario.metrics
-    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": int(len(result))}
+    summary: dict[str, Any] = {"scenario": scenario.name, "status": status, "rows": len(result)}
     rows: Any = result
     floor = _physical_limit(run)
     if len(result):
@@ -412,11 +412,12 @@ def _metadata(
     return {
         "status": summary["status"],
         "failure": _failure_info(run),
-        "rows": int(len(run.result)),
+        "rows": len(run.result),
         "column_order": list(recorder.run_columns),
         "columns": column_metadata(recorder.run_columns, signal_info=getattr(controller, "signal_info", None)),
         "notes": {
-            "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) (zero-order hold)",
+            "timing": "row k holds the outputs read at t_k and the inputs applied over [t_k, t_k + h) "
+            "(zero-order hold)",
             "final_row": FINAL_ROW_NOTE,
             **({} if run.timeseries else {"timeseries": NO_TIMESERIES_NOTE}),
         },
@@ -446,6 +447,6 @@ def _metadata(
         "master_loop": getattr(parts.master, "loop_used", None),
         # the part that had no compiled form and why, when the Python loop ran
         "master_loop_fallback": _fallback(parts),
-        "files": sorted(p.name for p in files) + ["metadata.json"],
+        "files": [*sorted(p.name for p in files), "metadata.json"],
         "write_errors": write_errors,
     }

@@ -162,7 +162,7 @@ class Runner:
         self._log_lock = threading.Lock()
         self._job_output_ended = threading.Event()
         self._tag: str | None = None  # the current child's TAG_VARIABLE value
-        #: processes the last child left behind, ended when it was (see _kill)
+        #: processes the last child left behind, ended when it was (see kill)
         self._strays: list[dict[str, Any]] = []
         self.jobs_run = 0
         _LIVE.add(self)
@@ -178,7 +178,7 @@ class Runner:
         """Start the child now if none is running (:meth:`run` starts one when needed)."""
         if self._proc is None or self._proc.poll() is not None:
             if self._proc is not None:
-                self._kill()
+                self.kill()
             self._start()
 
     def _start(self) -> None:
@@ -187,7 +187,7 @@ class Runner:
         cell = ProgressCell.create()
         assert cell.fd is not None  # the parent's cell keeps its descriptor, for the child to map
         # The child's own temporary folder (TMPDIR): an FMU extracted by a child that
-        # crashes or is killed is removed with it, by the parent, in _kill.
+        # crashes or is killed is removed with it, by the parent, in kill.
         self._tmpdir = tempfile.mkdtemp(prefix=CHILD_TMPDIR_PREFIX)
         env = _child_env()
         for name, value in self.environment.items():
@@ -230,7 +230,7 @@ class Runner:
             try:
                 self.prepare()
             except BaseException:
-                self._kill()
+                self.kill()
                 raise
 
     def _pump_log(self, stream: IO[bytes]) -> None:
@@ -248,7 +248,7 @@ class Runner:
                     pass
         stream.close()
 
-    def _kill(self) -> int | None:
+    def kill(self) -> int | None:
         """Kill the child's process group and every process it left (:func:`end_tagged_processes`,
         kept in ``_strays``); wait for it; release the channels. Its return code."""
         proc, self._proc = self._proc, None
@@ -303,7 +303,7 @@ class Runner:
             self._proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
             pass
-        self._kill()
+        self.kill()
 
     def __enter__(self) -> Runner:
         return self
@@ -314,7 +314,7 @@ class Runner:
     def __del__(self) -> None:
         try:
             if self._proc is not None:
-                self._kill()
+                self.kill()
         except Exception:
             pass
 
@@ -480,7 +480,7 @@ class Runner:
     def _last_progress(self) -> dict[str, Any]:
         if self._cell is None:
             return {}
-        beat, k, t, stage = self._cell.read()
+        _beat, k, t, _stage = self._cell.read()
         if k < 0:
             return {"last_step": None, "last_time": None}
         return {"last_step": k, "last_time": t}
@@ -501,7 +501,7 @@ class Runner:
             self._proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             pass
-        returncode = self._kill()
+        returncode = self.kill()
         self.jobs_run += 1
         number = -returncode if returncode is not None and returncode < 0 else None
         where = _where(stage, progress.get("last_time"))
@@ -538,7 +538,7 @@ class Runner:
     ) -> JobFailure:
         """Kill the child (SIGKILL) and say where its job was: ``message(where)`` is the line for a user."""
         progress, stage = self._last_progress(), self._stage_now()
-        returncode = self._kill()
+        returncode = self.kill()
         return JobFailure(
             kind=kind,
             message=message(_where(stage, progress.get("last_time"))),
@@ -585,7 +585,7 @@ def shutdown_all() -> None:
     """Kill the child of every live :class:`Runner` (atexit and signal handlers call it)."""
     for runner in list(_LIVE):
         try:
-            runner._kill()
+            runner.kill()
         except Exception:
             pass
 
@@ -668,6 +668,6 @@ def run_jobs(
     finally:
         stop.set()
         for runner in runners:
-            runner._kill()
+            runner.kill()
         for thread in threads:
             thread.join(timeout=5)

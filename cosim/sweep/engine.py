@@ -190,10 +190,10 @@ def _echo_fmu_log() -> None:
     import sys
 
     logger = logging.getLogger("cosim.fmi")
-    if not any(getattr(h, "_cosim_sweep", False) for h in logger.handlers):
+    if not any(h.get_name() == "cosim.sweep" for h in logger.handlers):
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("FMU %(levelname)s: %(message)s"))
-        handler._cosim_sweep = True  # type: ignore[attr-defined]
+        handler.set_name("cosim.sweep")
         logger.addHandler(handler)
         logger.setLevel(logging.INFO)
 
@@ -659,8 +659,8 @@ def run_tasks(
     ``distributed.scheduler.events-cleanup-delay``, an hour by default), so a scheduler
     that serves many sweeps does not keep them all. Samples that
     ship a timeseries.csv, which can weigh megabytes and costs a sample far more than
-    its Dask task, go one per task, as results only. A batch that is rerun after its worker died runs its finished samples
-    again, and their second records are dropped here (one journal line per sample).
+    its Dask task, go one per task, as results only. A batch that is rerun after its worker died runs its finished
+    samples again, and their second records are dropped here (one journal line per sample).
     A batch whose workers all died (``KilledWorker``) has its unfinished samples run
     again one per task, so that only a sample that kills workers itself ends as a
     ``worker-lost`` row.

@@ -427,7 +427,7 @@ def failure_kinds(frame: DataFrame) -> Series:
         else np.full(len(frame), "", dtype=object)
     )
     out = []
-    for is_failed, kind, status in zip(failed, kinds, run_status):
+    for is_failed, kind, status in zip(failed, kinds, run_status, strict=True):
         if not is_failed:
             out.append("")
         elif kind:
@@ -476,7 +476,7 @@ def sweep_figures(
         height=3.4,
         title=f"ECDF over {len(frame)} samples (not converged / failed: missing mass)",
     )
-    for ax, metric in zip(axes, ecdf_metrics):
+    for ax, metric in zip(axes, ecdf_metrics, strict=True):
         values = np.sort(_finite(completed[metric])) if metric in completed else np.array([])
         if len(values):
             ax.step(values, np.arange(1, len(values) + 1) / len(frame), where="post", rasterized=dense)

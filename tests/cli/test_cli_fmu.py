@@ -61,8 +61,8 @@ def _table(output: str) -> dict[str, dict[str, str]]:
     starts = [header.index(column) for column in COLUMNS]
     rows = {}
     for line in lines[header_index + 1 :]:
-        cells = [line[a:b].strip() for a, b in zip(starts, starts[1:] + [None])]
-        rows[cells[0]] = dict(zip(COLUMNS, cells))
+        cells = [line[a:b].strip() for a, b in zip(starts, [*starts[1:], None], strict=True)]
+        rows[cells[0]] = dict(zip(COLUMNS, cells, strict=True))
     return rows
 
 
@@ -272,7 +272,7 @@ def test_inspect_lists_an_fmu_that_strays_from_the_schema(tmp_path, capsys):
     path = tmp_path / "Loose.fmu"
     with zipfile.ZipFile(path, "w") as archive:
         archive.writestr("modelDescription.xml", xml)
-    with pytest.raises(FmuError, match="modelDescription.xml is invalid"):
+    with pytest.raises(FmuError, match=r"modelDescription\.xml is invalid"):
         inspect_fmu(path, require_binary=False)
     assert main(["inspect", str(path)]) == 0
     rows = _rows(capsys.readouterr().out)

@@ -319,8 +319,8 @@ def test_reference_model_step_follows_the_python_trajectory(plant):
     )
     z0 = np.array([0.01, -0.02, 0.03, 0.04])
     model = ReferenceModel(A, B, signal, z0=z0)
-    expected = model._blocked_trajectory(t0=T0, h=H_STEP, n_steps=N_LONG)  # numpy, no C
-    Phi, Gamma = model._augmented_step(H_STEP)  # the discretisation the Python model uses
+    expected = model.blocked_trajectory(t0=T0, h=H_STEP, n_steps=N_LONG)  # numpy, no C
+    Phi, Gamma = model.augmented_step(H_STEP)  # the discretisation the Python model uses
     stepper = native.NativeReferenceModel(Phi, Gamma, [term.angular_frequency for term in signal.terms])
     got = stepper.trajectory(z0, t0=T0, h=H_STEP, n_steps=N_LONG)
     assert_agree(got, expected, "z_r")
@@ -401,7 +401,7 @@ def test_core_is_checked_and_the_python_core_has_no_compiled_form(plant):
         if core == "python":
             assert ctrl.native_step() is None and isinstance(compiled_form(master, [], np.zeros(1)), Fallback)
         else:
-            _, par, state, sig = ctrl.native_step()  # type: ignore[misc]
+            _, par, state, _sig = ctrl.native_step()  # type: ignore[misc]
             assert par.shape == (CL.PROPOSED_PAR_SIZE,) and state.shape == (CL.PROPOSED_STATE_SIZE,)
             with pytest.raises(RuntimeError, match="reached the plant"):
                 compiled_form(master, [], np.zeros(1))

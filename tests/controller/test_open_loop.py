@@ -106,7 +106,7 @@ def test_bad_input_in_a_scenario_file_is_exit_2_naming_the_file_and_key(tmp_path
 
 def _eq1(x, u, p):
     """plant.md eq. (1) with F_dist = tau_dist = 0, written here from the spec."""
-    d, theta, d_dot, theta_dot = x
+    _d, theta, d_dot, theta_dot = x
     mass = np.array(
         [
             [p["Mc"] + p["Mp"], p["Mp"] * p["lg"] * math.cos(theta)],
@@ -128,7 +128,7 @@ def _reference(times, pieces, p):
     out = np.empty((times.size, 4))
     out[0] = x
     bounds = [start for start, _ in pieces] + [times[-1]]
-    for (start, u), stop in zip(pieces, bounds[1:]):
+    for (start, u), stop in zip(pieces, bounds[1:], strict=True):
         inside = (times > start + 1e-12) & (times <= stop + 1e-12)
         sol = solve_ivp(
             lambda t, y, u=u: _eq1(y, u, p),

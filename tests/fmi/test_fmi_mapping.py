@@ -196,7 +196,8 @@ def test_wrong_causality_parameter(vendor_fmu_path, vendor_mapping_path):
     mapping = _vendor_with(vendor_mapping_path, **{"parameters__der(x_mm)": 5.0})
     with pytest.raises(
         MappingError,
-        match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'.*cannot be set before initialisation",
+        match=r"parameters\.der\(x_mm\): FMU variable 'der\(x_mm\)' \(causality 'local'"
+        r".*cannot be set before initialisation",
     ):
         FmuPlant(vendor_fmu_path, mapping)
 
@@ -266,7 +267,7 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
     from vendor_plant.reference import simulate_piecewise
 
     default = PlantMapping.default()
-    start = dict(zip(MASTER_OUTPUTS, Z0_INPUT))  # the states' start values
+    start = dict(zip(MASTER_OUTPUTS, Z0_INPUT, strict=True))  # the states' start values
     mapping = PlantMapping(INPUT_MAPS, default.outputs, parameters=start)
     n = 600
     si_inputs = np.zeros((n, 3))
@@ -293,5 +294,5 @@ def test_input_scale_and_offset_reach_the_fmu_and_its_dynamics(our_fmu, interfac
     reference = simulate_piecewise(Z0_INPUT, H_INPUT, fmu_inputs)
     assert np.abs(np.array(y) - reference).max() < 1e-6
     # the test can fail: the offset added instead of subtracted moves the cart visibly
-    wrong_sign = (si_inputs + [3.0, -1.5, 0.25]) / [2.0, -4.0, 0.5]
+    wrong_sign = (si_inputs + np.array([3.0, -1.5, 0.25])) / [2.0, -4.0, 0.5]
     assert np.abs(simulate_piecewise(Z0_INPUT, H_INPUT, wrong_sign) - reference).max() > 1e-3

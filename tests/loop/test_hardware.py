@@ -32,7 +32,7 @@ def _raw(hardware: dict, *, controller: dict | None = None, fault: dict | None =
     return {
         "scenario": {"name": "hardware-test"},
         "simulation": {"start": 0.0, "stop": N_STEPS * H_STEP, "step": H_STEP},
-        "plant": {"fmi": 2, "initial_state": dict(zip(STATES, Z0))},
+        "plant": {"fmi": 2, "initial_state": dict(zip(STATES, Z0, strict=True))},
         "disturbance": {"type": "paper-random", "seed": 7},
         "actuator_fault": fault if fault is not None else {"bias": 0.4, "error_gains": [0.2, 0.0, 0.0, 0.0]},
         "controller": controller or {"method": "lqr"},
@@ -65,7 +65,7 @@ def test_ideal_hardware_adds_nothing(tmp_path, _fmu):
     scenario = validate_scenario(_raw({}))
     assert scenario.hardware.is_identity
     df, meta = _run(tmp_path, {})
-    assert not set(MEASURED + ["u_delayed", "u_demand"]) & set(df.columns)
+    assert not set([*MEASURED, "u_delayed", "u_demand"]) & set(df.columns)
     assert np.array_equal(df["u_tilde"], df["u"] + df["xi_a"])
     assert meta["scenario"]["hardware"]["actuator"]["u_max"] is None
 

@@ -156,7 +156,7 @@ class NumberedSignalsController(FeedbackController):
 @pytest.mark.parametrize(
     "signal_names",
     [
-        STANDARD_CONTROLLER_COLUMNS + ("u_n", "u_s"),  # already in column order (the proposed one)
+        (*STANDARD_CONTROLLER_COLUMNS, "u_n", "u_s"),  # already in column order (the proposed one)
         ("u_n", "w_hat_2", "s"),  # partly standard, out of order
     ],
 )
@@ -214,7 +214,7 @@ def test_non_finite_controller_output_raises_naming_signal_and_time():
 def test_non_finite_fault_names_the_fault():
     plant = LinearMockPlant(Z0, h=1e-3)
     fault = ActuatorFault(bias=1e308, sinusoids=(Sinusoid(1e308, 0.0, math.pi / 2),))  # inf at t = 0
-    with pytest.raises(SimulationError, match="actuator fault xi_a is not finite at t = 0.0 s"):
+    with pytest.raises(SimulationError, match=r"actuator fault xi_a is not finite at t = 0\.0 s"):
         make_master(plant, FeedbackController(), n_steps=5, fault=fault).run([Recorder()])
 
 
@@ -271,7 +271,7 @@ def test_cart_friction_acts_on_the_velocity_of_each_row():
 
 
 def test_master_rejects_bad_step():
-    with pytest.raises(ValueError, match="h = -0.001"):
+    with pytest.raises(ValueError, match=r"h = -0\.001"):
         make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), h=-1e-3)
     with pytest.raises(ValueError, match="n_steps"):
         make_master(LinearMockPlant(Z0, h=1e-3), FeedbackController(), n_steps=0)
@@ -303,7 +303,7 @@ def test_a_plant_with_a_subset_of_the_inputs_gets_those_values_in_its_order():
         input_names = ("u", "tau_dist")
 
         def set_inputs(self, values):
-            self.received = getattr(self, "received", []) + [list(values)]
+            self.received = [*getattr(self, "received", []), list(values)]
             super().set_inputs([values[0], 0.0, values[1]])
 
     plant = ForceAndTorquePlant(Z0, h=1e-3)

@@ -192,7 +192,8 @@ def test_paths_relative_to_scenario_file(tmp_path):
     sub = tmp_path / "cases"
     sub.mkdir()
     (sub / "map.toml").write_text(
-        '[inputs]\nu = "F"\n[outputs]\nd = {variable = "x_mm", scale = 0.001}\ntheta = "th"\nd_dot = "v"\ntheta_dot = "w"\n'
+        '[inputs]\nu = "F"\n[outputs]\nd = {variable = "x_mm", scale = 0.001}\n'
+        'theta = "th"\nd_dot = "v"\ntheta_dot = "w"\n'
     )
     s = load_scenario(_write(sub, MINIMAL + '[plant]\nfmu = "../plants/vendor.fmu"\nmapping = "map.toml"\n'))
     assert s.plant.fmu == str((tmp_path / "plants" / "vendor.fmu").resolve())
@@ -223,7 +224,7 @@ def test_overrides_parsed_and_validated(tmp_path):
     assert str(info.value) == f"{path}: [simulation].step = -1 (from --set): expected a number > 0"
     with pytest.raises(ScenarioError, match="unknown key"):
         load_scenario(path, ["simulation.stpo=1"])
-    with pytest.raises(ScenarioError, match="expected key.path=value"):
+    with pytest.raises(ScenarioError, match=r"expected key\.path=value"):
         parse_override("simulation.stop")
     with pytest.raises(ScenarioError, match="empty part"):
         parse_override("simulation..stop=1")
