@@ -58,7 +58,8 @@ lint: $(INSTALLED)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 	$(BIN)/lint-imports --no-cache
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
+	# not --quiet: it hides the warnings from --strict too, so a broken link would pass
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 # Two pytest workers (pytest-xdist): most slow tests wait on child processes, timeouts
 # and the browser, so two workers on two cores nearly halve the suite's wall time.

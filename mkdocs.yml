@@ -62,4 +62,5 @@ nav:
       - Speed: speed.md
       - The compiled loop: compiled-loop.md
       - Layout of the code: layout.md
+      - House rules: house-rules.md
       - Mutation testing: mutation.md

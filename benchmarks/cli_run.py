@@ -95,11 +95,11 @@ def main() -> None:
         (base / "script").mkdir()
         cases = {
             "with figures": (
-                cosim + ["-o", str(base / "full")],
+                [*cosim, "-o", str(base / "full")],
                 [sys.executable, "-c", by_hand_script(fmu, scenario, base / "script", figure=True)],
             ),
             "without figures": (
-                cosim + ["-o", str(base / "nofig"), "--set", "output.figures=false"],
+                [*cosim, "-o", str(base / "nofig"), "--set", "output.figures=false"],
                 [sys.executable, "-c", by_hand_script(fmu, scenario, base / "script", figure=False)],
             ),
         }
@@ -120,7 +120,8 @@ def main() -> None:
         theirs = [p[1] for p in pairs]
         print(
             f"{name}: cosim run median {statistics.median(ours):.2f} s (min {min(ours):.2f}, max {max(ours):.2f}); "
-            f"by-hand fmpy script median {statistics.median(theirs):.2f} s (min {min(theirs):.2f}, max {max(theirs):.2f})"
+            f"by-hand fmpy script median {statistics.median(theirs):.2f} s "
+            f"(min {min(theirs):.2f}, max {max(theirs):.2f})"
         )
     for name in ("without figures", "with figures"):
         ratios = [a / b for a, b in times[name]]

@@ -215,7 +215,8 @@ def bookkeeping(args: argparse.Namespace) -> None:
     print(f"bookkeeping of a {n}-sample campaign, fed with the records of {len(lines)} real samples:")
     print(f"journal and records parts: {journal_s:.1f} s ({1e6 * journal_s / n:.0f} us per sample)")
     print(
-        f"summary rebuilt (summary.csv, summary.parquet, {done} rows): {summary_s:.1f} s ({1e6 * summary_s / n:.0f} us per sample)"
+        f"summary rebuilt (summary.csv, summary.parquet, {done} rows): {summary_s:.1f} s "
+        f"({1e6 * summary_s / n:.0f} us per sample)"
     )
     print(f"cosim report on the folder: {report_s:.1f} s ({1e6 * report_s / n:.0f} us per sample)")
     print(f"disk: {disk / 2**20:.1f} MiB in {files} files ({disk / n:.0f} bytes per sample)")

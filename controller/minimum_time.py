@@ -363,7 +363,8 @@ def minimum_time(
     tol = np.asarray(tolerances, dtype=float).reshape(-1)
     if tol.shape != (n,) or np.any(np.isnan(tol)) or np.any(tol <= 0):
         raise DesignError(
-            f"minimum_time: tolerances must be {n} numbers > 0 (inf for a free state), got {np.asarray(tolerances).tolist()}"
+            f"minimum_time: tolerances must be {n} numbers > 0 (inf for a free state), "
+            f"got {np.asarray(tolerances).tolist()}"
         )
     if not np.any(np.isfinite(tol)):
         raise DesignError("minimum_time: tolerances bound no state (all inf): the box is the whole space")

@@ -406,14 +406,15 @@ def falsify(args: argparse.Namespace) -> int:
     for trial in outcome.trials:
         least = trial.least
         found = "falsified" if trial.falsified else "not falsified"
+        where = ""
+        if least is not None:
+            values = ", ".join(
+                f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in least.values.items()
+            )
+            where = f"; least robustness {least.robustness:.6g} {unit}".rstrip() + f" ({values})"
         print(
             f"trial {trial.trial} (seed {trial.seed}): {name} {found} after {trial.simulations} simulations"
-            + (
-                ""
-                if least is None
-                else f"; least robustness {least.robustness:.6g} {unit}".rstrip()
-                + f" ({', '.join(f'{k} = {v:.6g}' if isinstance(v, float) else f'{k} = {v}' for k, v in least.values.items())})"
-            )
+            + where
             + (f"; scenario: {Path(args.output) / trial.scenario_file}" if trial.scenario_file else "")
         )
     if arch["trials"] > 1:

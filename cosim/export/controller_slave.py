@@ -223,7 +223,7 @@ class CartPendulumController(Fmi2Slave):
     def _refuse_non_finite(self, u: float, signals: Sequence[float]) -> None:
         """A non-finite output (finite but huge inputs, 1e308, overflow the law) is never
         returned with fmi2OK: fmi2GetReal logs why and fails, and so does the next doStep."""
-        bad = [(n, v) for n, v in zip(("u", *self.signal_names), (u, *signals)) if not math.isfinite(v)]
+        bad = [(n, v) for n, v in zip(("u", *self.signal_names), (u, *signals), strict=True) if not math.isfinite(v)]
         if bad:
             t = self.t0 + self._k * self.h
             names = ", ".join(f"{n} = {v!r}" for n, v in bad[:4])

@@ -88,7 +88,7 @@ class PreparedFalsification:
         from cosim.run.assemble import plant_mapping
         from cosim.scenario import validate_scenario
 
-        values = {key: dist.value(float(u)) for (key, dist), u in zip(self.spec.parameters, point)}
+        values = {key: dist.value(float(u)) for (key, dist), u in zip(self.spec.parameters, point, strict=True)}
         tables = copy.deepcopy(self.tables)
         for key, value in values.items():
             set_path(tables, key, value)

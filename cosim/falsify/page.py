@@ -228,7 +228,8 @@ def _page(
         body.append(
             "<table><tr><th>trial</th><th>evaluation</th><th>key</th><th>message</th></tr>"
             + "".join(
-                f'<tr><td class="num">{e.trial}</td><td class="num">{e.evaluation}</td><td><code>{escape(e.key)}</code></td>'
+                f'<tr><td class="num">{e.trial}</td><td class="num">{e.evaluation}</td>'
+                f"<td><code>{escape(e.key)}</code></td>"
                 f"<td>{escape((e.failure or '')[:400])}</td></tr>"
                 for e in failures[:100]
             )

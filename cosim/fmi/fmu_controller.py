@@ -215,7 +215,8 @@ class FmuController:
         slave = self._slave
         if slave is None:
             raise RuntimeError(f"{self.name}: native_step() before reset(): no FMU instance")
-        functions = slave._functions  # fmpy's ctypes functions of the FMU's binary
+        # fmpy's ctypes functions of the FMU's binary: fmpy has no public name for them
+        functions = slave._functions  # noqa: SLF001
         arrays: dict[str, np.ndarray] = {
             "input_vrs": np.array(self._in_vrs, dtype=np.uint32),
             "output_vrs": np.array(self._out_vrs, dtype=np.uint32),

@@ -292,6 +292,11 @@ class ReferenceModel:
 _TRAJECTORIES: dict[tuple, np.ndarray] = {}
 
 
+def forget_trajectories() -> None:
+    """Drop the reference trajectory kept for the next run of the same grid (a memory measurement starts clean)."""
+    _TRAJECTORIES.clear()
+
+
 # --------------------------------------------------------------------------- disturbance
 
 

@@ -73,7 +73,8 @@ BASE_COLUMN_INFO: dict[str, tuple[str, str]] = {
     "e_theta_dot": ("rad/s", "tracking error theta_dot - theta_dot_ref"),
     "r": (
         "N",
-        "reference input r(t_k) of the reference model z_r' = A z_r + B r (enters like a force; continuous sum of sinusoids)",
+        "reference input r(t_k) of the reference model z_r' = A z_r + B r "
+        "(enters like a force; continuous sum of sinusoids)",
     ),
     "u": (
         "N",

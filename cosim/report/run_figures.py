@@ -156,7 +156,7 @@ def _stacked_figure(
         fig.suptitle(title)
     n_bins = pixel_columns(fig, dpi=dpi)
     early = t <= transient if transient is not None else None
-    for row, (ylabel, curves, bands) in zip(grid, panels):
+    for row, (ylabel, curves, bands) in zip(grid, panels, strict=True):
         for column, ax in enumerate(row):
             keep = early if column == 1 else None
             for values, label, options in curves:

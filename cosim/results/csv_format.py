@@ -222,4 +222,4 @@ def csv_library() -> ctypes.CDLL:
 
 
 if __name__ == "__main__":  # make kernels: build the library if missing, print where it is
-    print(csv_library()._name)
+    print(csv_library()._name)  # noqa: SLF001 (ctypes keeps the library's path there only)

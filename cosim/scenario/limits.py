@@ -42,7 +42,7 @@ def _key_text(path: list[str | int]) -> str:
     """A raw key path for a message: ``reference.terms[3].amplitude``, the middle of a long one elided."""
     parts = [f"[{p}]" if isinstance(p, int) else (("." if i else "") + str(p)) for i, p in enumerate(path)]
     if len(parts) > 12:
-        parts = parts[:6] + [f"... ({len(parts) - 10} levels) ..."] + parts[-4:]
+        parts = [*parts[:6], f"... ({len(parts) - 10} levels) ...", *parts[-4:]]
     return "".join(parts) or "(top level)"
 
 

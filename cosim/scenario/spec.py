@@ -224,7 +224,7 @@ FREE_TABLES: dict[str, str] = {
     "hardware.sensors.noise_sd": "d, theta, d_dot, theta_dot",
     "hardware.sensors.resolution": "d, theta, d_dot, theta_dot",
     "sweep.parameters": 'scenario key paths as in --set, each = "DIST"',
-    "requirements": 'a name per requirement, each = "STL formula" over the recorded signals (see the requirements page)',
+    "requirements": 'a name per requirement, each = "STL formula" over the recorded signals',
 }
 
 #: The tables, in the order of :data:`KEYS`.

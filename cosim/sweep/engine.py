@@ -410,9 +410,12 @@ def run_sample_task(task: Mapping[str, Any], fmu_bytes: bytes) -> dict[str, Any]
             record_stray_processes(out_dir, result.stray_processes)
         record["timing"].update(warm_up_s=warm_up_s, run_s=result.wall_time_s, task_s=time.perf_counter() - begin)
         # a completed lean sample keeps no files: its record (metrics included) is all of it,
-        # so a campaign's folder grows by rows, not by a folder per sample (cosim.sweep.store)
+        # so a campaign's folder grows by rows, not by a folder per sample (cosim.sweep.store);
+        # one whose FMU crashed while freed or left processes keeps its metadata, which says so
         keeps_rows = task["timeseries"] == "all" or (task["timeseries"] == "failed" and record["status"] != "completed")
-        wanted = ["metadata.json", "summary.json"] if keeps_rows or record["status"] != "completed" else []
+        noteworthy = after_free is not None or bool(result.stray_processes)
+        keeps_notes = keeps_rows or noteworthy or record["status"] != "completed"
+        wanted = ["metadata.json", "summary.json"] if keeps_notes else []
         if keeps_rows:
             wanted.append("timeseries.csv")
         record["files"] = {name: (out_dir / name).read_bytes() for name in wanted if (out_dir / name).is_file()}
@@ -532,6 +535,14 @@ def local_workers_tmpdir() -> Path:
     base = Path(tempfile.gettempdir())
     remove_stale_folders(base, WORKERS_TMPDIR_PREFIX)
     return Path(tempfile.mkdtemp(prefix=f"{WORKERS_TMPDIR_PREFIX}{os.getpid()}-", dir=base))
+
+
+def close_runners() -> None:
+    """End the sample runners of this process (their child processes) and forget them."""
+    with _RUNNERS_LOCK:
+        for runner in list(_RUNNERS.values()):
+            runner.close()
+        _RUNNERS.clear()
 
 
 def close_client(client: Client) -> None:

@@ -347,7 +347,8 @@ def _requirements_html(judged: Sequence[Mapping[str, Any]]) -> str:
             where = f"sample {least['index']} (runs/{least['key']}/, {least['verdict']}): {params}"
         share = entry["share_met"]
         rows.append(
-            f"<tr><td><code>{escape(entry['name'])}</code></td><td><code>{escape(entry.get('formula') or '')}</code></td>"
+            f"<tr><td><code>{escape(entry['name'])}</code></td>"
+            f"<td><code>{escape(entry.get('formula') or '')}</code></td>"
             f'<td class="num">{entry["met"]} of {entry["samples"]}</td>'
             f'<td class="num">{"n/a" if share is None else f"{100 * share:.1f} %"}</td>'
             f'<td class="num">{escape("n/a" if least is None else format_value(least["robustness"]))}</td>'

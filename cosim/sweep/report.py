@@ -507,7 +507,7 @@ def sweep_figures(
         axes = list(grid.ravel())
         for ax in axes[len(metrics) :]:
             ax.remove()  # no empty panels
-        for index, (ax, metric) in enumerate(zip(axes, metrics)):
+        for index, (ax, metric) in enumerate(zip(axes[: len(metrics)], metrics, strict=True)):
             ax.plot(completed[key], completed[metric].astype(float), ".", ms=4, rasterized=dense)
             if index + ncols >= len(metrics):  # the lowest panel of its column
                 ax.set_xlabel(parameter_label(key, units))
@@ -565,7 +565,7 @@ def _sobol_figure(indices: DataFrame, units: Mapping[str, str] | None = None) ->
     axes = list(grid.ravel())
     for ax in axes[len(metrics) :]:
         ax.remove()
-    for ax, metric in zip(axes, metrics):
+    for ax, metric in zip(axes[: len(metrics)], metrics, strict=True):
         part = indices[indices["metric"] == metric]
         x = np.arange(len(part))
         ax.bar(x - 0.2, part["S1"], 0.4, yerr=part["S1_conf"], label="first order S1")

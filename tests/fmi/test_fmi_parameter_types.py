@@ -75,9 +75,11 @@ def test_an_int32_value_past_its_range_never_reaches_the_fmu(status_fmu):
 def test_cosim_run_refuses_the_value_with_exit_2_naming_key_value_and_range(status_fmu, tmp_path):
     scenario = write_faulty_scenario(status_fmu, tmp_path / "s.toml", stop=0.1, step=0.01)
     done = subprocess.run(
-        [sys.executable, "-m", "cosim", "run", str(scenario), "-o", str(tmp_path / "out"), "-q"]
-        + ["--set", "plant.parameters.mode=4294967300", "--set", "plant.plausibility='off'"]
-        + ["--unset", "plant.initial_state"],  # the status FMU takes no start values
+        [
+            *(sys.executable, "-m", "cosim", "run", str(scenario), "-o", str(tmp_path / "out"), "-q"),
+            *("--set", "plant.parameters.mode=4294967300", "--set", "plant.plausibility='off'"),
+            *("--unset", "plant.initial_state"),  # the status FMU takes no start values
+        ],
         capture_output=True,
         text=True,
         cwd=tmp_path,

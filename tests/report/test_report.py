@@ -404,7 +404,7 @@ def test_fig5_shows_the_bias_in_its_own_panel_and_figures_without_signals_are_le
     figures = {stem: figure for stem, _, figure in run_figures(result)}
     assert "no sliding variable" in figures["fig3_sliding_variable"]
     assert "no RBF weight estimates" in figures["fig4_weight_estimates"]
-    force, difference, bias = figures["fig5_control_input"].axes
+    force, _difference, bias = figures["fig5_control_input"].axes
     assert force.get_ylim()[1] - force.get_ylim()[0] > 100.0
     low, high = bias.get_ylim()
     assert low <= 0.35 and high >= 0.45 and high - low < 1.0  # 0.4 N and its ±0.05 N swing readable

@@ -79,7 +79,7 @@ def test_units_of_a_formula_are_its_predicates_and_a_mix_is_refused():
     assert formula_unit(parse_formula("always (d - d_ref <= 0.1)"), units) == "m"
     with pytest.raises(FormulaError, match="between a quantity in m and one in rad"):
         formula_unit(parse_formula("e_d <= e_theta"), units)
-    with pytest.raises(FormulaError, match="'[+]' between a quantity in m and one in N"):
+    with pytest.raises(FormulaError, match=r"'[+]' between a quantity in m and one in N"):
         formula_unit(parse_formula("e_d + u_tilde <= 1"), units)
 
 

@@ -164,8 +164,8 @@ def test_the_block_estimate_covers_what_the_reference_model_allocates():
     signal = SinusoidSum(terms=tuple(Sinusoid(0.001, 1.0 + 0.01 * i, 0.0, "sin") for i in range(100)))
     model = ReferenceModel(A, B, signal)
     n_steps = 10_000
-    model._augmented_step(1e-3)  # the matrix exponential (cached), a fixed cost, before measuring
-    blocks._TRAJECTORIES.clear()
+    model.augmented_step(1e-3)  # the matrix exponential (cached), a fixed cost, before measuring
+    blocks.forget_trajectories()
     tracemalloc.start()
     try:
         model.trajectory(t0=0.0, h=1e-3, n_steps=n_steps)

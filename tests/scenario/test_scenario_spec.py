@@ -93,7 +93,7 @@ def test_every_table_of_the_spec_is_a_key_of_its_parent_or_free():
 )
 def test_an_unknown_key_is_refused_naming_it_and_the_closest_match(path, typo, closest):
     with pytest.raises(ScenarioError) as info:
-        validate_scenario(_with(path + (typo,), 1.0), source="x.toml")
+        validate_scenario(_with((*path, typo), 1.0), source="x.toml")
     message = str(info.value)
     table = ".".join(path)
     where = f"[{table}].{typo}" if table else f"[{typo}]"
@@ -107,7 +107,7 @@ def test_a_key_is_accepted_only_once_it_is_in_the_spec(monkeypatch):
     with pytest.raises(ScenarioError, match=r"\[output\]\.compression: unknown key"):
         validate_scenario(data)
     extra = Key("output", "compression", "string", '"none"', "", '"none", "zstd"', "compression of the time series")
-    monkeypatch.setattr(scenario_spec, "KEYS", KEYS + (extra,))
+    monkeypatch.setattr(scenario_spec, "KEYS", (*KEYS, extra))
     validate_scenario(data)  # accepted (a branch that adds a key reads it in the loader too)
 
 

@@ -142,7 +142,7 @@ def test_results_page_block_and_figure_next_to_the_page(tmp_path):
     update_readme(readme, result, command="cosim compare")
     assert "![tracking errors of every method](docs/comparison-paper-s1.png)" in readme.read_text(encoding="utf-8")
     assert (tmp_path / "docs" / "comparison-paper-s1.png").is_file()
-    with pytest.raises(CosimError, match="--results-page '.*missing.md': cannot read it"):
+    with pytest.raises(CosimError, match=r"--results-page '.*missing\.md': cannot read it"):
         update_results_page(tmp_path / "missing.md", result, command="c")
 
 

@@ -42,7 +42,7 @@ def test_one_panel_pair_per_method_on_the_same_axes_with_the_reference_in_grey()
     # the slowest method (rate 1/s) stays within 5 % of its start from ln 20 = 3.0 s: 1.2 ln 20 shown
     assert xlim[0] == 0.0 and abs(xlim[1] - 1.2 * math.log(20.0)) < 0.002
     reference = data[REFERENCE_METHOD]
-    for ax, record in zip(e_d, records):
+    for ax, record in zip(e_d, records, strict=True):
         grey = [line for line in ax.get_lines() if line.get_gid() == "reference"]
         if record.method_id == REFERENCE_METHOD:
             assert grey == []

@@ -480,7 +480,7 @@ def test_sweep_table_keys_are_the_scenario_specs(monkeypatch):
     )
     # a key added to the specification is taken (and named in the message)
     extra = Key("sweep", "budget", "number", "none", "s", "> 0", "stop the campaign after this long")
-    monkeypatch.setattr(scenario_spec, "KEYS", scenario_spec.KEYS + (extra,))
+    monkeypatch.setattr(scenario_spec, "KEYS", (*scenario_spec.KEYS, extra))
     build_spec({**table, "budget": 60.0}, params=[], samples=None, design=None, seed=None, source="c.toml")
-    with pytest.raises(ScenarioError, match="expected samples, design, seed, parameters, budget$"):
+    with pytest.raises(ScenarioError, match=r"expected samples, design, seed, parameters, budget$"):
         build_spec({**table, "sample": 3}, params=[], samples=None, design=None, seed=None, source="c.toml")

@@ -124,7 +124,6 @@ def test_bytes_that_do_not_match_their_sha256_are_refused(tmpdir_here):
 def test_a_sample_runs_the_genuine_fmu_not_the_planted_one(tmpdir_here, faulty_fmu, faulty_scenario, tmp_path):
     """The whole sample on a worker (its isolated child included): completed, and its
     metadata.json's FMU SHA-256 is the campaign's (the planted FMU fails at t = 0.05 s)."""
-    import json
 
     from cosim.scenario import load_scenario
 
@@ -137,11 +136,9 @@ def test_a_sample_runs_the_genuine_fmu_not_the_planted_one(tmpdir_here, faulty_f
     try:
         record = engine.run_sample_task(task, genuine)
     finally:
-        for runner in list(engine._RUNNERS.values()):
-            runner.close()
-        engine._RUNNERS.clear()
+        engine.close_runners()
     assert record["status"] == "completed", record["failure"]
-    assert json.loads(record["files"]["metadata.json"])["fmu"]["sha256"] == sha
+    assert record["fmu"]["sha256"] == sha  # what the sample's run said of the FMU it loaded
 
 
 def test_a_sample_on_a_worker_whose_cache_is_not_private_fails_saying_why(tmpdir_here):

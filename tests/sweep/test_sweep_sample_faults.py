@@ -36,9 +36,7 @@ def sample(faulty_fmu, faulty_scenario):
         return engine.run_sample_task(task, data)
 
     yield run
-    for runner in list(engine._RUNNERS.values()):
-        runner.close()
-    engine._RUNNERS.clear()
+    engine.close_runners()
 
 
 def test_a_crash_while_freeing_after_a_complete_sample_is_completed_as_in_cosim_run(sample):
