@@ -43,8 +43,12 @@ if TYPE_CHECKING:
     from cosim.runner.child import JobContext
 
 SIMULATE_HANDLER = "cosim.run.open_loop:simulate_job"
-#: Rows per block appended to the staging file (a crash loses at most the block being filled).
+#: The most rows per block appended to the staging file; a block also ends at each second
+#: of simulated time, as ``cosim run``'s streamed CSV does (a crash loses at most the block
+#: being filled: none of the rows before a step that fails on a whole second).
 BLOCK_ROWS = 1000
+#: Simulated time per block (s).
+BLOCK_SECONDS = 1.0
 _STAGING_MARK = ".cosim-simulate-"
 
 
@@ -68,9 +72,10 @@ def header_line(columns: tuple[str, ...] | list[str]) -> str:
 class _RowWriter:
     """Rows appended to the staging file a block at a time (whole lines on each write)."""
 
-    def __init__(self, path: Path, columns: tuple[str, ...]) -> None:
+    def __init__(self, path: Path, columns: tuple[str, ...], *, step: float) -> None:
         self.path = path
         self.rows = 0
+        self.block_rows = max(1, min(BLOCK_ROWS, round(BLOCK_SECONDS / step)))
         self._block: list[list[float]] = []
         self._handle = open(path, "wb", buffering=0)
         self._write(header_line(columns).encode("utf-8"))
@@ -83,7 +88,7 @@ class _RowWriter:
 
     def add(self, row: list[float]) -> None:
         self._block.append(row)
-        if len(self._block) >= BLOCK_ROWS:
+        if len(self._block) >= self.block_rows:
             self.flush()
 
     def flush(self) -> None:
@@ -169,7 +174,7 @@ def simulate_job(payload: Mapping[str, Any], context: JobContext | _InProcess) -
     settings = _settings_of(payload["settings"])
     staging = Path(payload["staging"])
     with OpenLoopRun(payload["fmu"], settings) as run:
-        writer = _RowWriter(staging, run.columns)
+        writer = _RowWriter(staging, run.columns, step=run.step)
         kind = "Co-Simulation" if run.interface_used == "cs" else "Model Exchange (cosim's integrator)"
         context.status(
             f"simulating {run.info.path.name} ({kind}): {len(run.times) - 1} steps of {run.step:g} s "

@@ -605,3 +605,19 @@ def test_sigterm_of_compare_leaves_the_hung_cell_interrupted_and_no_staging(faul
     assert list((tmp_path / "tmpdir").iterdir()) == []
     _no_staging(cell)
     _check_ended_at_the_fault(cell, "interrupted")
+
+
+def test_an_open_loop_simulation_that_crashes_keeps_the_rows_up_to_the_crash(faulty_fmu, tmp_path):
+    """Mode crash at t = 1 s with cosim simulate: the doStep from t = 0.99 s crashes, and the
+    rows t = 0, 0.01, ..., 0.99 (100, written before that step, as cosim run's CSV has them)
+    are in rows.partial.csv, as the message says. Before: held in memory and lost."""
+    fmu = faulty_fmu("crash", fault_time=FAULT_TIME)
+    proc = cosim(
+        tmp_path, "simulate", str(fmu), "--stop-time", str(STOP), "--step", str(STEP), "--output-file", "rows.csv"
+    )
+    assert proc.returncode == 3, proc.stderr
+    kept = tmp_path / "rows.partial.csv"
+    assert f"the 100 rows up to then are in {kept}" in proc.stderr
+    frame = pd.read_csv(kept)
+    assert len(frame) == 100 and frame["time"].iloc[-1] == pytest.approx(0.99, abs=1e-12)
+    assert not (tmp_path / "rows.csv").exists()
