@@ -43,6 +43,18 @@ from cosim.plant_fmu.build import build_fmu
 os.environ.setdefault(native_build.BUILD_DIR_VARIABLE, str(native_build.build_dir()))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _multiprocessing_temp_dir_fixed():
+    """multiprocessing makes its own temporary folder (``pymp-*``, where the forkserver's
+    socket goes) once per process, under tempfile's folder of that moment. A test that
+    points tempfile at its own long tmp_path would otherwise leave it there for every later
+    test of the process: a socket path over the 107 bytes AF_UNIX allows (Dask's nannies
+    fail to start), and a folder removed with the test's."""
+    import multiprocessing.util
+
+    multiprocessing.util.get_temp_dir()
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _sys_path_restored():
     """sys.path as each module found it, after the module: an exported controller FMU run in

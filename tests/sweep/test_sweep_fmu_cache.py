@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import stat
 import tempfile
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -23,14 +25,17 @@ from cosim.sweep.engine import FmuCacheError, fmu_cache_folder, local_fmu
 
 
 @pytest.fixture
-def tmpdir_here(tmp_path, monkeypatch) -> Path:
-    """This test's TMPDIR (tempfile's, which the cache follows), and this process's checks forgotten."""
-    folder = tmp_path / "tmp"
-    folder.mkdir()
+def tmpdir_here(monkeypatch) -> Iterator[Path]:
+    """This test's TMPDIR (tempfile's, which the cache follows), and this process's checks forgotten.
+
+    A short folder of the system's: the workers' multiprocessing puts its sockets below it,
+    and an AF_UNIX path holds at most 107 bytes (pytest's tmp_path under xdist is too deep)."""
+    folder = Path(tempfile.mkdtemp(prefix="cst-", dir="/tmp"))
     monkeypatch.setattr(tempfile, "tempdir", str(folder))
     monkeypatch.setattr(engine, "_VERIFIED", {})
     monkeypatch.setattr(engine, "_BYTES_CHECKED", {})
-    return folder
+    yield folder
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def _cache(tmpdir: Path) -> Path:
