@@ -65,7 +65,7 @@ vertical-align:top}th{background:#f4f4f4}td.num{text-align:right;font-variant-nu
 figure{margin:1em 0}figure img{max-width:100%;height:auto;display:block}figcaption{color:#555;font-size:.9em}
 .note{color:#555}pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:.85em}
 .wide{overflow-x:auto;width:calc(100vw - 2em);margin-left:calc(50% - 50vw + 1em);font-size:.85em}
-.wide table{margin:.6em auto}
+.wide table{margin:.6em auto}.wide td,.wide th{padding:.2em .4em}
 """
 
 

@@ -53,7 +53,7 @@ def test_a_misspelt_shipped_name_gets_did_you_mean_in_every_command(capsys, tmp_
         == "cosim run: error: papr-s1: no such scenario file; did you mean paper-s1 or paper-s2?\n"
     )
     assert main(["export-ssp", "hardware-s3", "-o", "x.ssp"]) == 2
-    assert "did you mean hardware-s2 or hardware-s1?" in capsys.readouterr().err
+    assert "did you mean hardware-s2 or hardware-s1 or robustness-hardware-s1?" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("isolation", [[], ["--no-isolation"]], ids=["isolated", "in-process"])

@@ -92,18 +92,21 @@ def test_the_parsers_fmi_versions_are_the_builders():
 
 
 def _documented_commands() -> list[tuple[str, str]]:
-    """Every ``cosim ...`` command line in a code block of README.md and docs/*.md, as (page, line)."""
+    """Every ``cosim ...`` command line in a code block of README.md and docs/*.md, as (page, line).
+
+    A block fenced as ``text`` shows output (``cosim run: warning: ...``), not commands."""
     import shlex
 
     commands = []
     for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
-        in_block, pending = False, ""
+        in_block, output, pending = False, False, ""
         for line in page.read_text(encoding="utf-8").splitlines():
             text = line.strip()
             if text.startswith("```"):
                 in_block, pending = not in_block, ""
+                output = in_block and text[3:].strip() == "text"
                 continue
-            if not in_block:
+            if not in_block or output:
                 continue
             if pending:
                 text = pending + " " + text

@@ -64,6 +64,10 @@ def test_every_method_on_every_scenario_takes_the_compiled_loop_and_gives_the_py
     for name, scenario in cases:
         python, expected = _rows(scenario, "python")
         compiled, got = _rows(scenario, "auto")
+        if scenario.disturbance.friction:  # the one part without a compiled form: named, and why
+            assert compiled.loop_used == "python", name
+            assert compiled.loop_fallback.part == "disturbance (friction)", compiled.loop_fallback
+            continue
         assert compiled.loop_used == "compiled", (name, compiled.loop_fallback)
         assert python.loop_used == "python"
         assert got.dtype.names == expected.dtype.names and len(got) == len(expected) == round(STOP * 1000) + 1

@@ -100,7 +100,8 @@ def test_a_sweep_over_the_initial_angle(vendor_start_fmu_path, vendor_start_mapp
     scenario.write_text(scenario.read_text().replace("[plant.initial_state]\ntheta = 0.1\n", ""))
     out = tmp_path / "sweep"
     thetas = (0.1, 0.4)
-    args = ["sweep", str(scenario), "-o", str(out), "--design", "grid", "--jobs", "1", "-q"]
+    # --timeseries all: each sample keeps its folder, whose metadata.json holds its plausibility record
+    args = ["sweep", str(scenario), "-o", str(out), "--design", "grid", "--jobs", "1", "-q", "--timeseries", "all"]
     assert main([*args, "--param", f"plant.initial_state.theta=[{thetas[0]}, {thetas[1]}]"]) == 0, (
         capsys.readouterr().err
     )

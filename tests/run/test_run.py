@@ -170,8 +170,16 @@ def test_runs_in_separate_processes_match_in_process(tmp_path):
 
     scenarios = [validate_scenario({**RAW, "disturbance": {"type": "paper-random", "seed": s}}) for s in (1, 2)]
     jobs = [(sc, tmp_path / f"p{i}") for i, sc in enumerate(scenarios)]
-    with multiprocessing.get_context("fork").Pool(2) as pool:
+    # spawned, not forked: the workers start from the pickled scenario alone (nothing of this
+    # process's state, such as signal handlers an earlier in-process CLI test installed), and
+    # they are closed and joined, never terminated: a worker that holds the task queue's lock
+    # when it is killed would leave its sibling waiting for that lock for ever
+    pool = multiprocessing.get_context("spawn").Pool(2)
+    try:
         child = pool.map(_run_in_child, jobs)
+    finally:
+        pool.close()
+        pool.join()
     for (sc, _), (rmse, forces) in zip(jobs, child, strict=True):
         here = run_scenario(sc, tmp_path / "here", progress=False, **_factories())
         assert here.summary["rmse_e_d"] == rmse and here.result["F_dist"].tolist() == forces
