@@ -187,11 +187,25 @@ def _page(
         "the least so far (step line), zero (below it: violated)</figcaption></figure>",
         "<h2>Trials</h2>",
     ]
+    body.append(_trials_table(table["trials"]))
+    body.append("<h2>Counterexamples</h2>")
+    body += _counterexamples(table["trials"], unit)
+    body += _failed_evaluations(outcome)
+    body.append(
+        '<p class="note">Every evaluation (parameters, status, metrics, robustness): <code>summary.csv</code>; '
+        "its files: <code>runs/&lt;key&gt;/</code>.</p>"
+    )
+    body.append(json_details("base scenario (resolved; each evaluation sets the searched keys)", prepared.base))
+    return html_page(f"cosim report: falsification {requirement['name']}", "\n".join(body))
+
+
+def _trials_table(trials: list[dict[str, Any]]) -> str:
+    """The table of the trials: one row each."""
     rows = [
         "<table><tr><th>trial</th><th>seed</th><th>falsified</th><th>simulations</th><th>failed</th>"
         "<th>least robustness</th><th>at evaluation</th><th>scenario file</th></tr>"
     ]
-    for trial in table["trials"]:
+    for trial in trials:
         least = trial["least"] or {}
         rows.append(
             f'<tr><td class="num">{trial["trial"]}</td><td class="num">{trial["seed"]}</td>'
@@ -202,10 +216,14 @@ def _page(
             f"<td><code>{escape(trial['scenario_file'] or '')}</code></td></tr>"
         )
     rows.append("</table>")
-    body.append("".join(rows))
-    body.append("<h2>Counterexamples</h2>")
+    return "".join(rows)
+
+
+def _counterexamples(trials: list[dict[str, Any]], unit: str) -> list[str]:
+    """Each trial's least robust evaluation (its counterexample when falsified) and its replay."""
+    body = []
     shown = False
-    for trial in table["trials"]:
+    for trial in trials:
         least = trial["least"]
         if not least:
             continue
@@ -222,25 +240,25 @@ def _page(
             )
     if not shown:
         body.append('<p class="note">No evaluation was judged (every one failed).</p>')
+    return body
+
+
+def _failed_evaluations(outcome: FalsificationOutcome) -> list[str]:
+    """The section of the evaluations that did not complete (the first 100), none when all did."""
     failures = [e for t in outcome.trials for e in t.evaluations if e.status != "completed"]
-    if failures:
-        body.append("<h2>Failed evaluations</h2>")
-        body.append(
-            "<table><tr><th>trial</th><th>evaluation</th><th>key</th><th>message</th></tr>"
-            + "".join(
-                f'<tr><td class="num">{e.trial}</td><td class="num">{e.evaluation}</td>'
-                f"<td><code>{escape(e.key)}</code></td>"
-                f"<td>{escape((e.failure or '')[:400])}</td></tr>"
-                for e in failures[:100]
-            )
-            + "</table>"
+    if not failures:
+        return []
+    return [
+        "<h2>Failed evaluations</h2>",
+        "<table><tr><th>trial</th><th>evaluation</th><th>key</th><th>message</th></tr>"
+        + "".join(
+            f'<tr><td class="num">{e.trial}</td><td class="num">{e.evaluation}</td>'
+            f"<td><code>{escape(e.key)}</code></td>"
+            f"<td>{escape((e.failure or '')[:400])}</td></tr>"
+            for e in failures[:100]
         )
-    body.append(
-        '<p class="note">Every evaluation (parameters, status, metrics, robustness): <code>summary.csv</code>; '
-        "its files: <code>runs/&lt;key&gt;/</code>.</p>"
-    )
-    body.append(json_details("base scenario (resolved; each evaluation sets the searched keys)", prepared.base))
-    return html_page(f"cosim report: falsification {requirement['name']}", "\n".join(body))
+        + "</table>",
+    ]
 
 
 def write_falsification_report(
