@@ -192,27 +192,7 @@ def run_falsification(
                 points = points[: prepared.budget - trial.simulations]
                 candidates = [prepared.candidate(point) for point in points]
                 before = set(done)
-                tasks: list[dict[str, Any]] = []
-                queued: set[str] = set()
-                for candidate in candidates:
-                    if candidate.key in done or candidate.key in queued:
-                        continue
-                    queued.add(candidate.key)
-                    if candidate.scenario is None:
-                        keep(_refused_record(candidate))
-                        continue
-                    tasks.append(
-                        {
-                            "index": f"{t}-{trial.simulations + len(tasks) + 1}",
-                            "key": candidate.key,
-                            "scenario": candidate.scenario,
-                            "fmu_sha256": prepared.fmu_sha256,
-                            "timeout": timeout,
-                            "stall_timeout": stall_timeout,
-                            "timeseries": "none",
-                            "plausibility": prepared.plausibility if candidate.covered else None,
-                        }
-                    )
+                tasks = _tasks(prepared, candidates, done, keep, trial, timeout, stall_timeout)
                 if tasks:
                     if client is None:
                         client = open_client(jobs=jobs, scheduler=None)
@@ -222,28 +202,7 @@ def run_falsification(
                         # one generation to the next instead of dropping it and receiving it again
                         held = client.scatter(prepared.fmu_bytes, broadcast=True, hash=True)
                     run_tasks(client, tasks, prepared.fmu_bytes, keep)
-                values: list[float | None] = []
-                for candidate in candidates:
-                    status, rho, verdict, failure = _judgement(done.get(candidate.key), name)
-                    evaluation = Evaluation(
-                        trial=t,
-                        evaluation=trial.simulations + 1,
-                        generation=generation,
-                        key=candidate.key,
-                        values=candidate.values,
-                        status=status,
-                        robustness=rho,
-                        verdict=verdict,
-                        failure=failure or candidate.refusal,
-                        scenario=candidate.scenario,
-                    )
-                    values.append(rho)
-                    if not trial.falsified:  # evaluations after the first violation ran, but are not counted
-                        trial.evaluations.append(evaluation)
-                        rows.append(evaluation.row(len(rows)))
-                        if on_evaluation is not None:
-                            on_evaluation(evaluation, candidate.key not in before)
-                        trial.falsified = verdict == "violated"
+                values = _judge(candidates, done, name, trial, generation, rows, on_evaluation, before)
                 if not trial.falsified and len(points) == asked:
                     optimiser.tell(points, values)
                 generation += 1
@@ -255,6 +214,78 @@ def run_falsification(
                 held.release()
             close_client(client)
     return FalsificationOutcome(trials=trials, frame=frame, ran=ran, document=document)
+
+
+def _tasks(
+    prepared: PreparedFalsification,
+    candidates: list[Candidate],
+    done: dict[str, Any],
+    keep: Callable[[dict[str, Any]], None],
+    trial: Trial,
+    timeout: float | None,
+    stall_timeout: float | None,
+) -> list[dict[str, Any]]:
+    """The sweep tasks of a generation's candidates not yet done (each key once); the values
+    the scenario or the FMU refused are recorded through ``keep`` as failed, not run."""
+    tasks: list[dict[str, Any]] = []
+    queued: set[str] = set()
+    for candidate in candidates:
+        if candidate.key in done or candidate.key in queued:
+            continue
+        queued.add(candidate.key)
+        if candidate.scenario is None:
+            keep(_refused_record(candidate))
+            continue
+        tasks.append(
+            {
+                "index": f"{trial.trial}-{trial.simulations + len(tasks) + 1}",
+                "key": candidate.key,
+                "scenario": candidate.scenario,
+                "fmu_sha256": prepared.fmu_sha256,
+                "timeout": timeout,
+                "stall_timeout": stall_timeout,
+                "timeseries": "none",
+                "plausibility": prepared.plausibility if candidate.covered else None,
+            }
+        )
+    return tasks
+
+
+def _judge(
+    candidates: list[Candidate],
+    done: dict[str, Any],
+    name: str,
+    trial: Trial,
+    generation: int,
+    rows: list[dict[str, Any]],
+    on_evaluation: Callable[[Evaluation, bool], None] | None,
+    before: set[str],
+) -> list[float | None]:
+    """Judge a generation's candidates against requirement ``name``: each one's robustness (for
+    the optimiser), counted into ``trial`` and ``rows`` up to the first violation."""
+    values: list[float | None] = []
+    for candidate in candidates:
+        status, rho, verdict, failure = _judgement(done.get(candidate.key), name)
+        evaluation = Evaluation(
+            trial=trial.trial,
+            evaluation=trial.simulations + 1,
+            generation=generation,
+            key=candidate.key,
+            values=candidate.values,
+            status=status,
+            robustness=rho,
+            verdict=verdict,
+            failure=failure or candidate.refusal,
+            scenario=candidate.scenario,
+        )
+        values.append(rho)
+        if not trial.falsified:  # evaluations after the first violation ran, but are not counted
+            trial.evaluations.append(evaluation)
+            rows.append(evaluation.row(len(rows)))
+            if on_evaluation is not None:
+                on_evaluation(evaluation, candidate.key not in before)
+            trial.falsified = verdict == "violated"
+    return values
 
 
 def _refused_record(candidate: Candidate) -> dict[str, Any]:
