@@ -476,26 +476,12 @@ class CompiledLoop:
     ) -> None:
         master = self.master
         t0, h, n_steps = master.t0, master.h, master.n_steps
-        native = self.native
         pacer, pacing = paced
         on_rows = [obs.on_rows for obs in observers]
         block_rows = kernel_block_rows(observers)
-        progress_ints, progress_times, progress_stage = kernel_progress(observers)
-        n_cols = len(master.columns)
-        rows = np.empty((min(block_rows, n_steps + 1), n_cols))
-        lateness = np.zeros(len(rows))
         y = np.array(y, dtype=float)
-        stop_values = np.zeros(6)
-        block = BlockRecord(
-            n_columns=n_cols,
-            y=_address(y, "the plant outputs"),
-            rows=_address(rows, "the block"),
-            stop_values=_address(stop_values, "the stop values"),
-            progress_ints=_address(progress_ints, "the progress cell's integers", np.int64),
-            progress_times=_address(progress_times, "the progress cell's times"),
-            progress_stage=progress_stage,
-            lateness=_address(lateness, "the lateness of the rows"),
-        )
+        # the block's arrays, kept alive here: the kernel writes them by address
+        block, rows, lateness, stop_values, _progress = self._block_record(y, block_rows, observers)
         plant_ref, controller_ref, signals_ref = (
             ctypes.byref(self.plant_record),
             ctypes.byref(self.controller_record),
@@ -541,33 +527,76 @@ class CompiledLoop:
             if code == STOP_NONE:
                 self.t = t0 + (k - 1) * h
                 continue
-            if code == STOP_OVERRUN:  # the pacer raises as it does in the Python loop, at the row's time
-                self.t = t0 + (k - 1) * h
-                self.rows_done = k - 1  # the Python loop counts the row once the pacer has let it pass
-                pacer.raise_overrun(k - 1, self.t, float(lateness[m - 1]))
-            if code in (STOP_NON_FINITE, STOP_SET_INPUTS):
-                self.t = t0 + k * h
-                if code == STOP_NON_FINITE:
-                    t, u, xi, u_tilde, f_dist, tau_dist = stop_values.tolist()
-                    self._raise_controller_failure(k, t)
-                    raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
-                applied = stop_values[1:4].tolist()
-                native.inputs_status(status, [applied[i] for i in self._in_order])
-                # a warning: the row stands; recorded, then the step from it
-                for deliver in on_rows:
-                    deliver(k, rows[m : m + 1])
-                k += 1
-                self.rows_done = k
-                self.stage = "simulation"
-                step_first = True
-                continue
-            # the step from row k - 1 (recorded) returned something else than OK
+            k, step_first = self._stopped(code, k, (m, status), (rows, lateness, stop_values, y), on_rows, pacer)
+
+    def _block_record(
+        self, y: np.ndarray, block_rows: int, observers: Sequence[RowsObserver]
+    ) -> tuple[BlockRecord, np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """The kernel's block record over the outputs ``y``, with the arrays it addresses (the
+        rows of a block, their lateness, the stop values, the progress cell's): the caller
+        keeps them alive while the kernel runs."""
+        n_steps = self.master.n_steps
+        progress_ints, progress_times, progress_stage = kernel_progress(observers)
+        n_cols = len(self.master.columns)
+        rows = np.empty((min(block_rows, n_steps + 1), n_cols))
+        lateness = np.zeros(len(rows))
+        stop_values = np.zeros(6)
+        block = BlockRecord(
+            n_columns=n_cols,
+            y=_address(y, "the plant outputs"),
+            rows=_address(rows, "the block"),
+            stop_values=_address(stop_values, "the stop values"),
+            progress_ints=_address(progress_ints, "the progress cell's integers", np.int64),
+            progress_times=_address(progress_times, "the progress cell's times"),
+            progress_stage=progress_stage,
+            lateness=_address(lateness, "the lateness of the rows"),
+        )
+        return block, rows, lateness, stop_values, (progress_ints, progress_times)
+
+    def _stopped(
+        self,
+        code: int,
+        k: int,
+        done: tuple[int, int],
+        arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        on_rows: list[Any],
+        pacer: Any,
+    ) -> tuple[int, bool]:
+        """After a block the kernel stopped early with ``code`` (``done``: its rows done and the
+        call's status; ``arrays``: the block's rows, lateness, stop values and the outputs y),
+        raise what the Python loop would raise or take the status the plant's call returned;
+        the next row to compute and whether the step from the row before it is still to do."""
+        m, status = done
+        rows, lateness, stop_values, y = arrays
+        native = self.native
+        t0, h = self.master.t0, self.master.h
+        if code == STOP_OVERRUN:  # the pacer raises as it does in the Python loop, at the row's time
             self.t = t0 + (k - 1) * h
+            self.rows_done = k - 1  # the Python loop counts the row once the pacer has let it pass
+            pacer.raise_overrun(k - 1, self.t, float(lateness[m - 1]))
+        if code in (STOP_NON_FINITE, STOP_SET_INPUTS):
+            self.t = t0 + k * h
+            if code == STOP_NON_FINITE:
+                t, u, xi, u_tilde, f_dist, tau_dist = stop_values.tolist()
+                self._raise_controller_failure(k, t)
+                raise_non_finite(t, u=u, xi_a=xi, u_tilde=u_tilde, F_dist=f_dist, tau_dist=tau_dist)
+            applied = stop_values[1:4].tolist()
+            native.inputs_status(status, [applied[i] for i in self._in_order])
+            # a warning: the row stands; recorded, then the step from it
+            for deliver in on_rows:
+                deliver(k, rows[m : m + 1])
+            k += 1
+            self.rows_done = k
             self.stage = "simulation"
-            if code == STOP_DO_STEP:
-                y[:] = native.step_status(self.t, h, status)
-            else:
-                y[:] = native.outputs_status(status)
+            return k, True
+        # the step from row k - 1 (recorded) returned something else than OK
+        self.t = t0 + (k - 1) * h
+        self.stage = "simulation"
+        if code == STOP_DO_STEP:
+            y[:] = native.step_status(self.t, h, status)
+        else:
+            y[:] = native.outputs_status(status)
+        return k, False
 
 
 def main() -> int:
