@@ -470,30 +470,9 @@ def metric_notes(
                 f"(last row at {t_end:g} s)"
             )
         elif name == "t_c":
-            e_d, e_theta = abs(float(_column(result, "e_d")[-1])), abs(float(_column(result, "e_theta")[-1]))
-            worst = []
-            if not e_d <= options.tolerance_e_d:
-                worst.append(f"|e_d| = {e_d:.3g} m > {options.tolerance_e_d:g} m")
-            if not e_theta <= options.tolerance_e_theta:
-                worst.append(f"|e_θ| = {e_theta:.3g} rad > {options.tolerance_e_theta:g} rad")
-            notes[name] = f"not converged: at the last row (t = {t_end:g} s) " + " and ".join(
-                worst or ["an error is NaN"]
-            )
+            notes[name] = _not_converged_note(result, options, t_end)
         elif name == "T_max":
-            bound = (report or {}).get("fixed_time_bound")
-            if not report:
-                notes[name] = "the controller gave no report"
-            elif isinstance(bound, Mapping) and not bound.get("applicable", True):
-                reason = bound.get("reason") or bound.get("note")
-                notes[name] = "the fixed-time bound does not apply to this controller" + (
-                    f": {reason}" if reason else ""
-                )
-            elif bound is None and "T_max" not in report:
-                notes[name] = (
-                    "this controller has no fixed-time bound (Lemma 2 applies to the proposed controller only)"
-                )
-            else:
-                notes[name] = "the controller's fixed-time bound is infinite or undefined (lambda_min(P) <= 0)"
+            notes[name] = _bound_note(report)
         elif name == "ratio_T_max_t_c":
             t_c = metrics.get("t_c")
             why = (
@@ -521,3 +500,27 @@ def metric_notes(
         else:
             notes[name] = "no row to compute it from"
     return notes
+
+
+def _not_converged_note(result: RecordedResult, options: MetricOptions, t_end: float) -> str:
+    """Why ``t_c`` is missing: the errors of the last row (at ``t_end``) outside their tolerances."""
+    e_d, e_theta = abs(float(_column(result, "e_d")[-1])), abs(float(_column(result, "e_theta")[-1]))
+    worst = []
+    if not e_d <= options.tolerance_e_d:
+        worst.append(f"|e_d| = {e_d:.3g} m > {options.tolerance_e_d:g} m")
+    if not e_theta <= options.tolerance_e_theta:
+        worst.append(f"|e_θ| = {e_theta:.3g} rad > {options.tolerance_e_theta:g} rad")
+    return f"not converged: at the last row (t = {t_end:g} s) " + " and ".join(worst or ["an error is NaN"])
+
+
+def _bound_note(report: Mapping[str, Any] | None) -> str:
+    """Why ``T_max`` is missing, from the controller's report."""
+    bound = (report or {}).get("fixed_time_bound")
+    if not report:
+        return "the controller gave no report"
+    if isinstance(bound, Mapping) and not bound.get("applicable", True):
+        reason = bound.get("reason") or bound.get("note")
+        return "the fixed-time bound does not apply to this controller" + (f": {reason}" if reason else "")
+    if bound is None and "T_max" not in report:
+        return "this controller has no fixed-time bound (Lemma 2 applies to the proposed controller only)"
+    return "the controller's fixed-time bound is infinite or undefined (lambda_min(P) <= 0)"
