@@ -223,36 +223,10 @@ def run_figure_jobs(
         )
 
     title = f"Tracking errors{suffix}"
-    panels: list[_Panel] = []
-    for name, sym, unit in (
-        ("e_d", "e_d", "m"),
-        ("e_theta", "e_θ", "rad"),
-        # mathtext: a combining dot over a letter is lost by some fonts (the label then reads e_d)
-        ("e_d_dot", r"$\dot{e}_d$", "m/s"),
-        ("e_theta_dot", r"$\dot{e}_\theta$", "rad/s"),
-    ):
-        bands: list[tuple[float, str]] = []
-        if tolerances is not None and name in ("e_d", "e_theta"):
-            tol = tolerances[0] if name == "e_d" else tolerances[1]
-            bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
-        panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
-    out.append((FIGURE_STEMS[0], title, stacked(title, panels, 8.0, transient)))
+    out.append((FIGURE_STEMS[0], title, stacked(title, _error_panels(result, tolerances), 8.0, transient)))
 
     title = f"Trajectory versus reference{suffix}"
-    panels = [
-        (
-            f"{sym} ({unit})",
-            [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{ref} (reference)", {"ls": "--"})],
-            [],
-        )
-        for name, sym, ref, unit in (
-            ("d", "d", "d_r", "m"),
-            ("theta", "θ", "θ_r", "rad"),
-            ("d_dot", r"$\dot{d}$", r"$\dot{d}_r$", "m/s"),
-            ("theta_dot", r"$\dot{\theta}$", r"$\dot{\theta}_r$", "rad/s"),
-        )
-    ]
-    out.append((FIGURE_STEMS[1], title, stacked(title, panels, 8.0, transient)))
+    out.append((FIGURE_STEMS[1], title, stacked(title, _trajectory_panels(result), 8.0, transient)))
 
     title = f"Integral sliding variable{suffix}"
     if _has_signal(result["s"]):
@@ -274,10 +248,51 @@ def run_figure_jobs(
         )
 
     title = f"Control input{suffix}"
+    out.append((FIGURE_STEMS[4], title, stacked(title, _control_panels(result), 7.0)))
+    return out
+
+
+def _error_panels(result: RecordedResult, tolerances: tuple[float, float] | None) -> list[_Panel]:
+    """Fig. 1's panels: the tracking errors and their rates, the t_c tolerances as bands."""
+    panels: list[_Panel] = []
+    for name, sym, unit in (
+        ("e_d", "e_d", "m"),
+        ("e_theta", "e_θ", "rad"),
+        # mathtext: a combining dot over a letter is lost by some fonts (the label then reads e_d)
+        ("e_d_dot", r"$\dot{e}_d$", "m/s"),
+        ("e_theta_dot", r"$\dot{e}_\theta$", "rad/s"),
+    ):
+        bands: list[tuple[float, str]] = []
+        if tolerances is not None and name in ("e_d", "e_theta"):
+            tol = tolerances[0] if name == "e_d" else tolerances[1]
+            bands.append((tol, f"±{tol:g} {unit} (t_c tolerance)"))
+        panels.append((f"{sym} ({unit})", [(result[name], sym, {})], bands))
+    return panels
+
+
+def _trajectory_panels(result: RecordedResult) -> list[_Panel]:
+    """Fig. 2's panels: each state of the plant over its reference."""
+    return [
+        (
+            f"{sym} ({unit})",
+            [(result[name], f"{sym} (plant)", {}), (result[name + "_ref"], f"{ref} (reference)", {"ls": "--"})],
+            [],
+        )
+        for name, sym, ref, unit in (
+            ("d", "d", "d_r", "m"),
+            ("theta", "θ", "θ_r", "rad"),
+            ("d_dot", r"$\dot{d}$", r"$\dot{d}_r$", "m/s"),
+            ("theta_dot", r"$\dot{\theta}$", r"$\dot{\theta}_r$", "rad/s"),
+        )
+    ]
+
+
+def _control_panels(result: RecordedResult) -> list[_Panel]:
+    """Fig. 5's panels: u, the force the plant got minus u, and the actuator fault."""
     # u and u_tilde differ by the fault (about 0.4 N on a +-50 N axis): drawn together they
     # are one line, so the force the plant got is shown as its difference from u
     difference = np.asarray(result["u_tilde"], dtype=float) - np.asarray(result["u"], dtype=float)
-    panels = [
+    return [
         ("u (N)", [(result["u"], "u (controller)", {})], []),
         (
             r"$\tilde{u} - u$ (N)",
@@ -286,8 +301,6 @@ def run_figure_jobs(
         ),
         (r"$\xi_a$ (N)", [(result["xi_a"], r"$\xi_a$ (actuator fault, eq. 10-11)", {"color": "tab:red"})], []),
     ]
-    out.append((FIGURE_STEMS[4], title, stacked(title, panels, 7.0)))
-    return out
 
 
 def run_figures(
