@@ -431,30 +431,7 @@ class Runner:
                     )
                 elif kind == "error":
                     self.jobs_run += 1
-                    failure = JobFailure(
-                        kind="error",
-                        message=f"{message.get('error_type')}: {message.get('message')}",
-                        stage=message.get("stage"),
-                        error_type=message.get("error_type"),
-                        error_module=message.get("error_module"),
-                        exit_code=message.get("exit_code"),
-                        traceback=message.get("traceback"),
-                        **self._last_progress(),
-                        log_tail=self._tail(),
-                        notes=notes,
-                        wall_time_s=time.monotonic() - start,
-                        pid=pid,
-                        stray_processes=_strays_of(message),
-                    )
-                    return JobResult(
-                        ok=False,
-                        failure=failure,
-                        notes=notes,
-                        log_tail=failure.log_tail,
-                        wall_time_s=failure.wall_time_s,
-                        pid=pid,
-                        stray_processes=failure.stray_processes,
-                    )
+                    return self._error_result(message, start, pid, notes)
             if self._lines.corrupted is not None:
                 # not the child's message: whatever else it sends cannot be trusted; end it
                 why = f"found {self._lines.corrupted} on the runner's channel"
@@ -476,6 +453,33 @@ class Runner:
                 return self._killed("timeout", f"ran past the timeout of {timeout:g} s", start, pid, notes)
             if now - last_activity >= stall:
                 return self._killed("hang", f"made no progress for {stall:g} s (stall timeout)", start, pid, notes)
+
+    def _error_result(self, message: dict, start: float, pid: int, notes: dict) -> JobResult:
+        """The failed result of a job whose child sent its ``error`` message."""
+        failure = JobFailure(
+            kind="error",
+            message=f"{message.get('error_type')}: {message.get('message')}",
+            stage=message.get("stage"),
+            error_type=message.get("error_type"),
+            error_module=message.get("error_module"),
+            exit_code=message.get("exit_code"),
+            traceback=message.get("traceback"),
+            **self._last_progress(),
+            log_tail=self._tail(),
+            notes=notes,
+            wall_time_s=time.monotonic() - start,
+            pid=pid,
+            stray_processes=_strays_of(message),
+        )
+        return JobResult(
+            ok=False,
+            failure=failure,
+            notes=notes,
+            log_tail=failure.log_tail,
+            wall_time_s=failure.wall_time_s,
+            pid=pid,
+            stray_processes=failure.stray_processes,
+        )
 
     def _last_progress(self) -> dict[str, Any]:
         if self._cell is None:
