@@ -522,32 +522,39 @@ def sweep_figures(
         )
         figures.append(SweepFigure(stem, caption, fig, 100))
     if len(numeric_keys) >= 1 and (frame["status"] == "failed").any():  # no failure map without failures
-        x = numeric_keys[0]
-        y = numeric_keys[1] if len(numeric_keys) > 1 else None
-        fig, (ax,) = _panels(1, width=5.5, height=4)
-        kinds = failure_kinds(frame)
-        groups = [("completed", frame["status"] == "completed", "o")]
-        groups += [(f"failed: {k}", kinds == k, "x") for k in sorted(set(kinds) - {""})]
-        missing = frame["status"] == "missing"
-        if missing.any():  # an interrupted sweep
-            groups.append(("missing (not run yet)", missing, "."))
-        for label, mask, marker in groups:
-            ys = frame.loc[mask, y] if y else np.zeros(int(mask.sum()))
-            ax.plot(frame.loc[mask, x], ys, marker, ms=4, label=label, rasterized=dense)
-        ax.set_xlabel(parameter_label(x, units))
-        ax.set_ylabel(parameter_label(y, units) if y else "(one parameter swept: no second axis)")
-        if not y:
-            ax.set_yticks([])
-        ax.set_title("where the failures lie")
-        ax.legend(fontsize="small")
-        _readable_ticks(ax.xaxis)
-        where = f"{x} and {y}" if y else x
-        figures.append(SweepFigure("failures", f"every sample over {where}, failed ones by kind", fig, 100))
+        figures.append(_failure_map(frame, numeric_keys, units, dense))
     if indices is not None and len(indices):
         figures.append(
             SweepFigure("sobol", "first-order (S1) and total (ST) Sobol indices", _sobol_figure(indices, units), 100)
         )
     return figures
+
+
+def _failure_map(
+    frame: DataFrame, numeric_keys: list[str], units: Mapping[str, str] | None, dense: bool
+) -> SweepFigure:
+    """Every sample over the first one or two numeric swept keys, the failed ones by kind."""
+    x = numeric_keys[0]
+    y = numeric_keys[1] if len(numeric_keys) > 1 else None
+    fig, (ax,) = _panels(1, width=5.5, height=4)
+    kinds = failure_kinds(frame)
+    groups = [("completed", frame["status"] == "completed", "o")]
+    groups += [(f"failed: {k}", kinds == k, "x") for k in sorted(set(kinds) - {""})]
+    missing = frame["status"] == "missing"
+    if missing.any():  # an interrupted sweep
+        groups.append(("missing (not run yet)", missing, "."))
+    for label, mask, marker in groups:
+        ys = frame.loc[mask, y] if y else np.zeros(int(mask.sum()))
+        ax.plot(frame.loc[mask, x], ys, marker, ms=4, label=label, rasterized=dense)
+    ax.set_xlabel(parameter_label(x, units))
+    ax.set_ylabel(parameter_label(y, units) if y else "(one parameter swept: no second axis)")
+    if not y:
+        ax.set_yticks([])
+    ax.set_title("where the failures lie")
+    ax.legend(fontsize="small")
+    _readable_ticks(ax.xaxis)
+    where = f"{x} and {y}" if y else x
+    return SweepFigure("failures", f"every sample over {where}, failed ones by kind", fig, 100)
 
 
 def numeric_parameters(frame: DataFrame, spec: SweepSpec) -> list[str]:
