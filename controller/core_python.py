@@ -166,11 +166,8 @@ class ProposedPython:
         e = np.where(self.k_e == 0.0, e, x.e_in + (1.0 - self.k_e) * (e - x.e_in))
         x.e_in = e
         est = p.estimator
-        A, B, H, E = p.A, p.B, p.H, p.E  # design model (1/s), input column, gain, surface row
+        H, E = p.H, p.E  # gain, surface row
         Phi = self.Phi
-        h = p.h
-        sg: SignFunction = p.sign  # Remark 5
-        a3, a4 = (p.a3, p.a4) if p.fixed_time_terms else (0.0, 0.0)
 
         # ---- u_k and the signals, from e_k and the states at t_k ----------------------
         # RBF regressor phi_i(e) = exp(-||e - c_i||^2 / (2 sigma_i^2)), eq. (17), (52)
@@ -183,26 +180,12 @@ class ProposedPython:
         xi_hat = _scalar(phi @ x.w_hat)
         u_n = _scalar(H @ e)
         u_d = -xi_hat if est.enabled else 0.0
-
-        # robust term; the a2 term's smoothed unit vector Phi s |Phi s| / ((Phi s)^2 + eps)
-        unit = Phi * s * abs(Phi * s) / ((Phi * s) ** 2 + p.eps)
-        if p.adaptive_bound:
-            # eq. (46): a2 replaced by eps_r_hat zeta, the last term -a4 Phi sg(s)
-            u_s = -p.a1 * Phi * s - x.eps_r_hat * p.zeta * unit - a3 * Phi * s * abs(s) - a4 * Phi * _scalar(sg(s))
-        else:
-            # eq. (37)
-            u_s = -p.a1 * Phi * s - p.a2 * unit - a3 * Phi * s * abs(s) - a4 * Phi * _scalar(sg(Phi * s))
+        u_s = self._robust_term(s)  # eq. (37), or (46) with the adaptive bound
         u_c = u_n + u_d + u_s  # the command of eq. (32)
         # actuator limit (option u_max): u = sat(u_c); NaN stays NaN
         u = u_c if p.u_max is None else min(max(u_c, -p.u_max), p.u_max)
 
-        Gamma = np.zeros(4)
-        lambda_min_P = 0.0
-        if est.enabled:
-            # estimation error Gamma = P w_hat - Q, eq. (30)
-            Gamma = x.P @ x.w_hat - x.Q
-            # the excitation of Remark 4 (for T_max)
-            lambda_min_P = float(np.linalg.eigvalsh(x.P)[0])
+        Gamma, lambda_min_P = self._estimation_error()  # eq. (30), Remark 4
         gamma_norm = float(np.linalg.norm(Gamma))
 
         signals = {
@@ -222,42 +205,102 @@ class ProposedPython:
         # the variant adapts only outside the dead zone |Phi s| <= eps / (zeta - 1), eq. (47)-(48)
         adapting = abs(Phi * s) > self.dead_zone
         if est.enabled:
-            x.lambda_min_P_max = max(x.lambda_min_P_max, lambda_min_P)
+            self._advance_estimator(e, phi, s, u, (Gamma, gamma_norm, lambda_min_P), adapting)
+        self._advance_surface(e, s, u - u_c, adapting)
+        return u
 
-            # regression target y_f = (e - e_f)/tau - A e_f - B u_f, eq. (22)-(24) (factor tau kept)
-            y_f = (e - x.e_f) / est.tau - A @ x.e_f - B * x.u_f
+    def _robust_term(self, s: float) -> float:
+        """The control stage's robust term u_s of the sliding variable ``s``, eq. (37) or (46)."""
+        p = self.params
+        Phi = self.Phi
+        sg: SignFunction = p.sign  # Remark 5
+        a3, a4 = (p.a3, p.a4) if p.fixed_time_terms else (0.0, 0.0)
+        # robust term; the a2 term's smoothed unit vector Phi s |Phi s| / ((Phi s)^2 + eps)
+        unit = Phi * s * abs(Phi * s) / ((Phi * s) ** 2 + p.eps)
+        if p.adaptive_bound:
+            # eq. (46): a2 replaced by eps_r_hat zeta, the last term -a4 Phi sg(s)
+            return (
+                -p.a1 * Phi * s
+                - self.state.eps_r_hat * p.zeta * unit
+                - a3 * Phi * s * abs(s)
+                - a4 * Phi * _scalar(sg(s))
+            )
+        # eq. (37)
+        return -p.a1 * Phi * s - p.a2 * unit - a3 * Phi * s * abs(s) - a4 * Phi * _scalar(sg(Phi * s))
 
-            if p.adaptive_bound:
-                # eq. (48): w_hat' = Lambda Phi phi s outside the dead zone, else 0
-                w_dot = est.Lambda * Phi * phi * s if adapting else np.zeros(4)
-            else:
-                # eq. (31): w_hat' = Lambda (Phi phi s - mu Gamma - mu ||Gamma|| Gamma - mu0 sg(Gamma));
-                # without the estimator's fixed-time terms only -mu Gamma remains of the three
-                mu_cubic, mu0 = (est.mu, est.mu0) if p.estimator_fixed_time_terms else (0.0, 0.0)
-                w_dot = est.Lambda * (Phi * phi * s - est.mu * Gamma - mu_cubic * gamma_norm * Gamma - mu0 * sg(Gamma))
+    def _estimation_error(self) -> tuple[FloatArray, float]:
+        """The estimator's error Gamma = P w_hat - Q, eq. (30), and lambda_min(P), the
+        excitation of Remark 4 (for T_max); zeros with the estimator off."""
+        x = self.state
+        Gamma = np.zeros(4)
+        lambda_min_P = 0.0
+        if self.params.estimator.enabled:
+            # estimation error Gamma = P w_hat - Q, eq. (30)
+            Gamma = x.P @ x.w_hat - x.Q
+            # the excitation of Remark 4 (for T_max)
+            lambda_min_P = float(np.linalg.eigvalsh(x.P)[0])
+        return Gamma, lambda_min_P
 
-            # memory, eq. (25)-(26), with Omega_f = B phi_f^T: Omega_f^T Omega_f = ||B||^2 phi_f phi_f^T
-            # and Omega_f^T y_f = phi_f (B^T y_f); the -rho decay exact, the integrand held at t_k
-            P_next = self.k_r * x.P + self.g_r * self.norm_B2 * np.outer(x.phi_f, x.phi_f)
-            Q_next = self.k_r * x.Q + self.g_r * x.phi_f * _scalar(B @ y_f)
+    def _advance_estimator(
+        self,
+        e: FloatArray,
+        phi: FloatArray,
+        s: float,
+        u: float,
+        error: tuple[FloatArray, float, float],
+        adapting: bool,
+    ) -> None:
+        """The estimator stage to t_(k+1): its filters, memory and weights, eq. (19)-(31), (48)
+        (``error``: Gamma, ||Gamma|| and lambda_min(P) at t_k)."""
+        p = self.params
+        x = self.state
+        est = p.estimator
+        A, B = p.A, p.B  # design model (1/s), input column
+        Phi = self.Phi
+        sg: SignFunction = p.sign  # Remark 5
+        Gamma, gamma_norm, lambda_min_P = error
+        x.lambda_min_P_max = max(x.lambda_min_P_max, lambda_min_P)
 
-            # filters, eq. (19)-(21): exact for inputs held over the step; u_f takes the applied u
-            k_f = self.k_f
-            x.e_f = k_f * x.e_f + (1.0 - k_f) * e
-            x.phi_f = k_f * x.phi_f + (1.0 - k_f) * phi
-            x.u_f = k_f * x.u_f + (1.0 - k_f) * u
+        # regression target y_f = (e - e_f)/tau - A e_f - B u_f, eq. (22)-(24) (factor tau kept)
+        y_f = (e - x.e_f) / est.tau - A @ x.e_f - B * x.u_f
 
-            x.P, x.Q = P_next, Q_next
-            x.w_hat = x.w_hat + h * w_dot  # forward Euler
+        if p.adaptive_bound:
+            # eq. (48): w_hat' = Lambda Phi phi s outside the dead zone, else 0
+            w_dot = est.Lambda * Phi * phi * s if adapting else np.zeros(4)
+        else:
+            # eq. (31): w_hat' = Lambda (Phi phi s - mu Gamma - mu ||Gamma|| Gamma - mu0 sg(Gamma));
+            # without the estimator's fixed-time terms only -mu Gamma remains of the three
+            mu_cubic, mu0 = (est.mu, est.mu0) if p.estimator_fixed_time_terms else (0.0, 0.0)
+            w_dot = est.Lambda * (Phi * phi * s - est.mu * Gamma - mu_cubic * gamma_norm * Gamma - mu0 * sg(Gamma))
 
+        # memory, eq. (25)-(26), with Omega_f = B phi_f^T: Omega_f^T Omega_f = ||B||^2 phi_f phi_f^T
+        # and Omega_f^T y_f = phi_f (B^T y_f); the -rho decay exact, the integrand held at t_k
+        P_next = self.k_r * x.P + self.g_r * self.norm_B2 * np.outer(x.phi_f, x.phi_f)
+        Q_next = self.k_r * x.Q + self.g_r * x.phi_f * _scalar(B @ y_f)
+
+        # filters, eq. (19)-(21): exact for inputs held over the step; u_f takes the applied u
+        k_f = self.k_f
+        x.e_f = k_f * x.e_f + (1.0 - k_f) * e
+        x.phi_f = k_f * x.phi_f + (1.0 - k_f) * phi
+        x.u_f = k_f * x.u_f + (1.0 - k_f) * u
+
+        x.P, x.Q = P_next, Q_next
+        x.w_hat = x.w_hat + p.h * w_dot  # forward Euler
+
+    def _advance_surface(self, e: FloatArray, s: float, saturated: float, adapting: bool) -> None:
+        """The surface stage to t_(k+1): the bound estimate, eq. (47), and the integral of
+        eq. (33) (``saturated``: u - u_c, what the actuator limit took off the command)."""
+        p = self.params
+        x = self.state
+        Phi = self.Phi
+        h = p.h
         # bound estimate, eq. (47): eps_r_hat' = eta |Phi s| outside the dead zone (forward Euler)
         if p.adaptive_bound and adapting:
             x.eps_r_hat = x.eps_r_hat + h * p.eta * abs(Phi * s)
 
         # integral of eq. (33), left rectangle, plus Phi (u - u_c): then s' = Phi (u_d + u_s) + E B d
         # whether the actuator saturates or not (anti-windup; the term is 0 without saturation)
-        x.integral = x.integral + h * (_scalar(self.integrand_row @ e) + Phi * (u - u_c))
-        return u
+        x.integral = x.integral + h * (_scalar(self.integrand_row @ e) + Phi * saturated)
 
     def estimator_state(self) -> dict[str, Any]:
         """Copies of the states at the current time (after the last step), as
