@@ -352,6 +352,48 @@ def minimum_time(
     """
     A_arr, B_arr = as_system(A, B)
     n = A_arr.shape[0]
+    x0_arr, u_max, step, hold_time, horizon_max, rate, tol = _checked_arguments(
+        n, x0, u_max, tolerances, step, rate_max, u_initial, hold_time, horizon_max
+    )
+    Ad, Bd = zoh_model(A_arr, B_arr, step)
+    hold = max(1, math.ceil(hold_time / step - 1e-9))
+    limit = math.ceil(horizon_max / step)
+    search = _Search(Ad, Bd, x0_arr, tol, u_max=u_max, rate=rate * step, u_initial=u_initial, on_solve=on_solve)
+    # a feasible entry N_hi, by doubling from 1 s (the horizon then holds the box hold_time after it)
+    lp, high = search.feasible_entry(max(1, math.ceil(1.0 / step)), hold, limit, feasibility_tolerance, horizon_max)
+    high, slack_low = search.bisection(lp, high, feasibility_tolerance)
+    held, chosen = search.solution(lp, high, feasibility_tolerance)
+    v = chosen[: lp.nu]
+    x = np.vstack([x0_arr, chosen[lp.nu : lp.nu + lp.nx].reshape(lp.K, n)])
+    return MinimumTime(
+        t_floor=high * step,
+        steps=high,
+        step=step,
+        horizon=lp.K * step,
+        held=held,
+        u=v * u_max,
+        x=x,
+        slack_before=slack_low if high > 0 else None,
+        u_max=u_max,
+        rate_max=rate,
+        tolerances=tol,
+        solves=search.solves,
+    )
+
+
+def _checked_arguments(
+    n: int,
+    x0: Any,
+    u_max: float,
+    tolerances: Any,
+    step: float,
+    rate_max: float | None,
+    u_initial: float,
+    hold_time: float,
+    horizon_max: float,
+) -> tuple[np.ndarray, float, float, float, float, float, np.ndarray]:
+    """:func:`minimum_time`'s arguments checked, for a system of ``n`` states: ``(x0, u_max,
+    step, hold_time, horizon_max, rate bound (inf for none), tolerances)`` as floats and arrays."""
     x0_arr = np.asarray(x0, dtype=float).reshape(-1)
     if x0_arr.shape != (n,) or not np.all(np.isfinite(x0_arr)):
         raise DesignError(f"minimum_time: x0 must be {n} finite numbers, got {np.asarray(x0).tolist()}")
@@ -370,74 +412,99 @@ def minimum_time(
         raise DesignError("minimum_time: tolerances bound no state (all inf): the box is the whole space")
     if isinstance(u_initial, bool) or not isinstance(u_initial, (int, float)) or not abs(u_initial) <= u_max:
         raise DesignError(f"minimum_time: u_initial must be a number within +-u_max = {u_max} N, got {u_initial!r}")
+    return x0_arr, u_max, step, hold_time, horizon_max, rate, tol
 
-    Ad, Bd = zoh_model(A_arr, B_arr, step)
-    hold = max(1, math.ceil(hold_time / step - 1e-9))
-    limit = math.ceil(horizon_max / step)
-    solves = 0
 
-    def programme(K: int) -> _Programme:
-        return _Programme(Ad, Bd, x0_arr, K, u_max=u_max, rate=rate * step, v_initial=u_initial / u_max, tolerances=tol)
+class _Search:
+    """:func:`minimum_time`'s search over the entry step: the programmes of the sampled model
+    ``(Ad, Bd)`` from ``x0`` into the box ``tol``, and the count of the programmes solved."""
 
-    def slack(lp: _Programme, N: int) -> float:
-        nonlocal solves
-        solves += 1
-        if on_solve is not None:
-            on_solve(N)
+    def __init__(
+        self,
+        Ad: np.ndarray,
+        Bd: np.ndarray,
+        x0: np.ndarray,
+        tol: np.ndarray,
+        *,
+        u_max: float,
+        rate: float,
+        u_initial: float,
+        on_solve: Callable[[int], None] | None,
+    ) -> None:
+        self.Ad, self.Bd, self.x0, self.tol = Ad, Bd, x0, tol
+        self.u_max, self.rate, self.u_initial = u_max, rate, u_initial
+        self.on_solve = on_solve
+        self.solves = 0
+
+    def programme(self, K: int) -> _Programme:
+        """The programme over the horizon of ``K`` steps (``rate``: the bound per step)."""
+        return _Programme(
+            self.Ad,
+            self.Bd,
+            self.x0,
+            K,
+            u_max=self.u_max,
+            rate=self.rate,
+            v_initial=self.u_initial / self.u_max,
+            tolerances=self.tol,
+        )
+
+    def slack(self, lp: _Programme, N: int) -> float:
+        """The least box violation ``sigma*`` with the box entered at step ``N``."""
+        self.solves += 1
+        if self.on_solve is not None:
+            self.on_solve(N)
         value, _ = lp.solve(N)
         if N == 0:  # x_0 is not a variable: its own box violation
-            boxed = np.isfinite(tol)
-            value = max(value, float(np.max(np.abs(x0_arr[boxed]) / tol[boxed])) - 1.0)
+            boxed = np.isfinite(self.tol)
+            value = max(value, float(np.max(np.abs(self.x0[boxed]) / self.tol[boxed])) - 1.0)
         return value
 
-    # a feasible entry N_hi, by doubling from 1 s (the horizon then holds the box hold_time after it)
-    high = max(1, math.ceil(1.0 / step))
-    while True:
-        lp = programme(high + hold)
-        if slack(lp, high) <= feasibility_tolerance:
-            break
-        if high >= limit:
-            raise DesignError(
-                f"minimum_time: no input within |u| <= {u_max} N brings x0 = {x0_arr.tolist()} inside the box "
-                f"{tol.tolist()} and keeps it there, by horizon_max = {horizon_max} s"
-            )
-        high = min(2 * high, limit)
-    low = -1  # every entry step <= low is infeasible (-1: before the start, by definition)
-    slack_low: float | None = None
-    while high - low > 1:
-        mid = (low + high) // 2
-        value = slack(lp, mid)
-        if value <= feasibility_tolerance:
-            high = mid
-        else:
-            low, slack_low = mid, value
-    if on_solve is not None:
-        on_solve(high)
-    _, solution = lp.solve(high)
-    solves += 1
-    if on_solve is not None:
-        on_solve(high)
-    held_value, held_solution = lp.solve(high, held=True)
-    solves += 1
-    held = held_value <= feasibility_tolerance
-    chosen = held_solution if held and held_solution is not None else solution
-    assert chosen is not None
-    v = chosen[: lp.nu]
-    x = np.vstack([x0_arr, chosen[lp.nu : lp.nu + lp.nx].reshape(lp.K, n)])
-    return MinimumTime(
-        t_floor=high * step,
-        steps=high,
-        step=step,
-        horizon=lp.K * step,
-        held=held,
-        u=v * u_max,
-        x=x,
-        slack_before=slack_low if high > 0 else None,
-        u_max=u_max,
-        rate_max=rate,
-        tolerances=tol,
-        solves=solves,
-    )
+    def feasible_entry(
+        self, high: int, hold: int, limit: int, feasibility_tolerance: float, horizon_max: float
+    ) -> tuple[_Programme, int]:
+        """A feasible entry step, doubling from ``high`` up to ``limit``, and its programme
+        (over ``hold`` steps more); none by ``horizon_max``: :class:`DesignError`."""
+        while True:
+            lp = self.programme(high + hold)
+            if self.slack(lp, high) <= feasibility_tolerance:
+                return lp, high
+            if high >= limit:
+                raise DesignError(
+                    f"minimum_time: no input within |u| <= {self.u_max} N brings x0 = {self.x0.tolist()} inside "
+                    f"the box {self.tol.tolist()} and keeps it there, by horizon_max = {horizon_max} s"
+                )
+            high = min(2 * high, limit)
+
+    def bisection(self, lp: _Programme, high: int, feasibility_tolerance: float) -> tuple[int, float | None]:
+        """The first feasible entry step at most ``high``, and the slack of the step before it
+        (None when no step before it was solved)."""
+        low = -1  # every entry step <= low is infeasible (-1: before the start, by definition)
+        slack_low: float | None = None
+        while high - low > 1:
+            mid = (low + high) // 2
+            value = self.slack(lp, mid)
+            if value <= feasibility_tolerance:
+                high = mid
+            else:
+                low, slack_low = mid, value
+        return high, slack_low
+
+    def solution(self, lp: _Programme, high: int, feasibility_tolerance: float) -> tuple[bool, np.ndarray]:
+        """Whether an equilibrium holds the box from step ``high`` on, and the solution
+        (the held one if so, else the entry's)."""
+        if self.on_solve is not None:
+            self.on_solve(high)
+        _, solution = lp.solve(high)
+        self.solves += 1
+        if self.on_solve is not None:
+            self.on_solve(high)
+        held_value, held_solution = lp.solve(high, held=True)
+        self.solves += 1
+        held = held_value <= feasibility_tolerance
+        chosen = held_solution if held and held_solution is not None else solution
+        assert chosen is not None
+        return held, chosen
 
 
 # --------------------------------------------------------------------------- the cache
