@@ -1,7 +1,7 @@
 """The controller FMU's Python model (pythonfmu 0.7 ``Fmi2Slave``), copied into the FMU.
 
 This file runs on the *target* machine, inside whatever FMI 2.0 importer loads the
-FMU; it imports only the standard library, numpy/scipy/numba (through the staged
+FMU; it imports only the standard library, numpy/scipy (through the staged
 ``controller`` package and ``cosim/loop/blocks.py`` in the FMU's resources) and the copy
 of pythonfmu that the builder embeds. It never designs anything: the gains come
 designed from ``resources/controller_form.json`` (written by

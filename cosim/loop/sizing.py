@@ -1,4 +1,4 @@
-"""How much memory a run needs, checked before anything runs (issue 14, item 9).
+"""How much memory a run needs, checked before anything runs.
 
 The master's recorder (:class:`cosim.loop.observers.Recorder`) holds the whole result
 table: one float64 per row and column, allocated at the start, and

@@ -97,7 +97,7 @@ COMPARISON_METHODS: tuple[ComparisonMethod, ...] = (
         "proposed",
         {"H": "lqr", "lqr_Q": [10.0, 1.0, 1.0, 1.0], "u_max": 30.0},
         "proposed with the LQR H (Q = diag(10, 1, 1, 1), R = 1e-3), output saturated at 30 N with "
-        "anti-windup (issue 13's hardware setting)",
+        "anti-windup (the hardware scenarios' actuator)",
         "proposed",
     ),
     ComparisonMethod(
