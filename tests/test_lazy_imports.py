@@ -62,7 +62,7 @@ def test_building_the_parser_loads_no_controller_and_no_numba(tmp_path):
     probe = (
         "import sys, json, cosim.cli.parser\ncosim.cli.build_parser()\n"
         "print(json.dumps([m for m in ('numba', 'controller', 'scipy', 'cosim.report.diff', 'cosim.report.pages', "
-        "'cosim.report.html', 'pyarrow', 'numpy', 'cosim.plant_fmu.build') if m in sys.modules]))\n"
+        "'cosim.report.page_kit', 'pyarrow', 'numpy', 'cosim.plant_fmu.build') if m in sys.modules]))\n"
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)

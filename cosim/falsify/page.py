@@ -11,7 +11,7 @@
     trial, a cross for a failed evaluation, drawn at the top), the least robustness so
     far as a step line, and the zero line: below it, violated.
 ``report.html``
-    One self-contained page (the report kit of :mod:`cosim.report.html`): the search's
+    One self-contained page (the report kit of :mod:`cosim.report.page_kit`): the search's
     set-up, ARCH-COMP's figures, the trials, the figure, and the parameters of each
     counterexample (or least robust evaluation) with its scenario file.
 """
@@ -25,7 +25,8 @@ from typing import TYPE_CHECKING, Any
 
 from cosim.falsify.campaign import PreparedFalsification
 from cosim.falsify.trials import FalsificationOutcome, Trial, write_scenario_files
-from cosim.report.html import (
+from cosim.report.labels import typeset_unit
+from cosim.report.page_kit import (
     REPORT_NAME,
     escape,
     format_value,
@@ -35,7 +36,6 @@ from cosim.report.html import (
     status_badge,
     svg_img,
 )
-from cosim.report.labels import typeset_unit
 from cosim.report.plot import save_figure_as
 from cosim.results.writes import atomic_open, write_json, write_text
 

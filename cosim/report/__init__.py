@@ -10,7 +10,7 @@
 * :func:`diff_runs` (:mod:`cosim.report.diff`): the largest difference per column.
 * :func:`write_report` (:mod:`cosim.report.pages`): ``report.html`` of a run
   (:mod:`cosim.report.run_page`) or a folder of runs (:mod:`cosim.report.collection_page`),
-  made of the page kit :mod:`cosim.report.html`; the metrics bar chart is
+  made of the page kit :mod:`cosim.report.page_kit`; the metrics bar chart is
   :mod:`cosim.report.bars`. A sweep's page is :mod:`cosim.sweep.page`.
 """
 

@@ -14,8 +14,8 @@ from pathlib import Path
 from cosim.metrics import METRIC_NAMES, missing_metric_word
 from cosim.report.bars import BarRow, metrics_bar_figure
 from cosim.report.folders import RunFolder, find_run_folders, load_run_folder
-from cosim.report.html import REPORT_NAME, escape, format_value, html_page, svg_img
 from cosim.report.labels import METRIC_CAVEATS, metric_title, typeset_unit
+from cosim.report.page_kit import REPORT_NAME, escape, format_value, html_page, svg_img
 from cosim.report.plot import labels_of, plot_columns
 from cosim.results.writes import atomic_open
 

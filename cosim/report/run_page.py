@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 from cosim.metrics import METRIC_NAMES, missing_metric_word
 from cosim.report.folders import RunFolder, is_run_folder, load_run_folder
-from cosim.report.html import (
+from cosim.report.labels import metric_caveat, metric_title, typeset_unit
+from cosim.report.page_kit import (
     REPORT_FIGURE_RENDER,
     REPORT_NAME,
     escape,
@@ -32,7 +33,6 @@ from cosim.report.html import (
     status_badge,
     svg_img,
 )
-from cosim.report.labels import metric_caveat, metric_title, typeset_unit
 from cosim.report.run_figures import FIGURE_COLUMNS, render_run_figures
 from cosim.results.writes import atomic_open
 
@@ -298,7 +298,7 @@ def write_run_report(
         The run's figures as the caller drew them (for the run's own figure files)
         from the same rows and the scenario's options, so they are not drawn twice:
         :func:`cosim.report.run_figures.render_run_figures`' renderings, among them
-        :data:`cosim.report.html.REPORT_FIGURE_RENDER`.
+        :data:`cosim.report.page_kit.REPORT_FIGURE_RENDER`.
     """
     root = Path(path)
     if is_run_folder(root):

@@ -35,7 +35,7 @@ from cosim.metrics import (
     metric_notes,
     physical_limit,
 )
-from cosim.report.html import REPORT_FIGURE_RENDER
+from cosim.report.page_kit import REPORT_FIGURE_RENDER
 from cosim.report.run_figures import render_run_figures, write_figures
 from cosim.report.run_page import write_run_report
 from cosim.results.columns import FINAL_ROW_NOTE, column_metadata

@@ -36,7 +36,7 @@ Choices
 * The page's size does not grow with the sample count beyond the bounded tables: no
   per-sample figure or row (only the failed ones, capped), and the figures rasterize
   their points above :data:`cosim.sweep.report.DENSE_SAMPLES` samples.
-* Deterministic and offline as every report (:mod:`cosim.report.html`): no date, no
+* Deterministic and offline as every report (:mod:`cosim.report.page_kit`): no date, no
   absolute path (sweep.json's ``created_utc`` and paths are left out), no external URL.
 * Units are those of the metrics (``cosim.metrics.METRIC_UNITS``) and of the swept
   keys (:func:`cosim.sweep.report.parameter_units`: a plant parameter's as the FMU
@@ -57,7 +57,8 @@ import numpy as np
 from cosim.errors import CosimError
 from cosim.metrics import METRIC_NAMES, METRIC_UNITS
 from cosim.report.folders import SWEEP_FILE
-from cosim.report.html import (
+from cosim.report.labels import metric_title, typeset_unit
+from cosim.report.page_kit import (
     REPORT_NAME,
     escape,
     format_value,
@@ -67,7 +68,6 @@ from cosim.report.html import (
     status_badge,
     svg_img,
 )
-from cosim.report.labels import metric_title, typeset_unit
 from cosim.report.plot import save_figure_as
 from cosim.results.writes import atomic_open, write_json, write_text
 from cosim.sweep.report import (

@@ -194,7 +194,7 @@ def test_the_environment_variable_and_the_calling_thread_choose_the_processes(mo
 
 
 def test_a_rendered_figure_is_written_and_inlined_as_its_bytes(tmp_path):
-    from cosim.report.html import REPORT_FIGURE_RENDER
+    from cosim.report.page_kit import REPORT_FIGURE_RENDER
     from cosim.report.run_figures import write_figures
 
     result = _result(300)
