@@ -1,4 +1,6 @@
-"""The `cosim` command line: every subcommand's arguments are parsed here, and only here.
+"""The `cosim` command line: every subcommand's arguments are parsed here, and only here
+(the argument types and the shared options in :mod:`cosim.cli.arguments`, the exports' and
+plot, diff and report's parsers in :mod:`cosim.cli.report_parsers`).
 
 Each subcommand's parser names its handler as ``"module:function"``
 (:mod:`cosim.cli.commands`, :mod:`cosim.cli.report_commands`), imported only when that
@@ -16,14 +18,25 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from cosim.cli.output import LOG_LEVELS, command_line_logging
+from cosim.cli.arguments import (
+    _add_isolation_arguments,
+    _add_override_arguments,
+    _add_realtime_arguments,
+    _add_timeout_arguments,
+    _jobs,
+    _nonnegative_int,
+    _positive,
+    add_json_argument,
+    add_output_arguments,
+)
+from cosim.cli.output import command_line_logging
+from cosim.cli.report_parsers import _register_exports, _register_report_commands
 from cosim.errors import CosimError, UsageError
 from cosim.version import __version__
 
@@ -35,147 +48,6 @@ if TYPE_CHECKING:
 
 #: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
 BROKEN_PIPE_EXIT = 141
-
-# --------------------------------------------------------------------------- argument types and shared options
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a number > 0")
-    return value
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds > 0")
-    return value
-
-
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
-    return value
-
-
-def add_output_arguments(parser: argparse.ArgumentParser, *, top: bool) -> None:
-    """``-v`` and ``--log-level`` on ``parser``: the main parser (``top``) holds the
-    defaults, each command's parser takes them too without resetting them."""
-    default: Any = None if top else argparse.SUPPRESS
-    parser.add_argument(
-        "-v",
-        "--verbose",
-        action="count",
-        default=0 if top else argparse.SUPPRESS,
-        help="log more on stderr: -v the status lines and INFO, -vv DEBUG (the FMU's log)",
-    )
-    parser.add_argument(
-        "--log-level",
-        type=str.lower,
-        choices=LOG_LEVELS,
-        default=default,
-        metavar="LEVEL",
-        help=f"Python logging level on stderr: {', '.join(LOG_LEVELS)} (default: none, only status lines on a "
-        "terminal)",
-    )
-
-
-def add_json_argument(parser: argparse.ArgumentParser, what: str) -> None:
-    """``--json``: print ``what`` as one JSON document on stdout."""
-    parser.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout (for scripts)")
-
-
-_SET_HELP = (
-    "override a scenario key (dotted path, TOML value), e.g. --set simulation.stop=10; "
-    "a TOML inline table replaces a whole table, e.g. --set 'controller={method = \"lqr\"}'; repeatable"
-)
-_UNSET_HELP = "remove a scenario key or table (applied before every --set), e.g. --unset controller.H; repeatable"
-
-
-def _add_override_arguments(parser: argparse.ArgumentParser, *, what: str = "a scenario key") -> None:
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help=_SET_HELP.replace("a scenario key", what),
-    )
-    parser.add_argument("--unset", dest="unset", action="append", default=[], metavar="KEY", help=_UNSET_HELP)
-
-
-def _add_timeout_arguments(parser: argparse.ArgumentParser, *, what: str) -> None:
-    """``--timeout`` and ``--stall-timeout`` of one isolated ``what`` ("run", "sample")."""
-    from cosim.runner import STALL_TIMEOUT
-
-    parser.add_argument(
-        "--timeout",
-        type=_seconds,
-        metavar="SECONDS",
-        default=None,
-        help=f"kill a {what} that takes longer than this (wall time); default none",
-    )
-    parser.add_argument(
-        "--stall-timeout",
-        type=_seconds,
-        metavar="SECONDS",
-        default=STALL_TIMEOUT,
-        help=f"kill a {what} that makes no step progress for this long (default {STALL_TIMEOUT:g} s: "
-        "more than the FMU set-up and the controller design take)",
-    )
-
-
-def _add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--no-isolation``, ``--timeout`` and ``--stall-timeout`` (shared by run and compare)."""
-    parser.add_argument(
-        "--no-isolation",
-        action="store_true",
-        help="run the FMU in this process (default: in a child process, so a crash or hang "
-        "of the FMU is recorded instead of taking the tool down)",
-    )
-    _add_timeout_arguments(parser, what="run")
-
-
-def _add_realtime_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--realtime [FACTOR]`` and ``--overrun warn|fail`` (cosim run)."""
-    from cosim.loop.pacing import OVERRUN_POLICIES
-
-    parser.add_argument(
-        "--realtime",
-        nargs="?",
-        const=1.0,
-        type=float,
-        metavar="FACTOR",
-        help="pace the steps to wall-clock time, FACTOR times real time (default 1)",
-    )
-    parser.add_argument(
-        "--overrun",
-        choices=OVERRUN_POLICIES,
-        default="warn",
-        help="with --realtime: on a step that misses its deadline, warn (default) or fail",
-    )
-
 
 # --------------------------------------------------------------------------- FMU and scenario files
 
@@ -318,96 +190,6 @@ def _interface_type(text: str) -> str:
     if value is None:
         raise argparse.ArgumentTypeError(f"{text!r}: expected CoSimulation (cs), ModelExchange (me) or auto")
     return value
-
-
-# --------------------------------------------------------------------------- exports (issue 11)
-
-
-def _register_exports(subparsers: _Subparsers) -> None:
-    controller = subparsers.add_parser(
-        "export-controller",
-        help="write the scenario's controller (designed now) and reference model as a Co-Simulation FMU",
-        description="Export the scenario's controller, with its reference model, as a Co-Simulation FMU. "
-        "By default compiled C (FMI 2.0, or 3.0 with --fmi 3) built from the controller core the loop runs: "
-        "the target needs nothing but the FMU. --form python makes the pythonfmu FMU (FMI 2.0; the target "
-        "needs CPython with numpy and scipy) for a controller that exists only in Python.",
-    )
-    controller.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
-    controller.add_argument(
-        "-o", "--output", required=True, metavar="FMU", help="the FMU to write, e.g. Controller.fmu"
-    )
-    controller.add_argument(
-        "--form", choices=("c", "python"), default="c", help="c (default): compiled C; python: pythonfmu"
-    )
-    controller.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of the C form (default 2)")
-    _add_override_arguments(controller)
-    controller.set_defaults(handler="cosim.cli.commands:export_controller")
-
-    ssp = subparsers.add_parser(
-        "export-ssp",
-        help="write the scenario's plant FMU, controller FMU, connections and parameters as an SSP 1.0 package",
-        description="Export the closed loop as an SSP 1.0 package (libcosim and other SSP masters run it). "
-        "The disturbance and the actuator fault are master-side blocks and are not exported.",
-    )
-    ssp.add_argument("scenario", help="scenario TOML file (or the name of a shipped one)")
-    ssp.add_argument("-o", "--output", required=True, metavar="SSP", help="the .ssp file to write")
-    ssp.add_argument(
-        "--controller-fmu", metavar="FMU", help="use this exported controller FMU instead of exporting one now"
-    )
-    _add_override_arguments(ssp)
-    ssp.set_defaults(handler="cosim.cli.commands:export_ssp")
-
-
-# --------------------------------------------------------------------------- plot, diff, report (issue 12)
-
-
-def _add_figure_options(parser: argparse.ArgumentParser, *, default_output: str) -> None:
-    from cosim.report.defaults import DEFAULT_DPI, DEFAULT_WIDTH_IN
-
-    parser.add_argument("-o", "--output", metavar="FILE", help=f"figure file, .png, .pdf or .svg ({default_output})")
-    parser.add_argument("--dpi", type=_positive, default=DEFAULT_DPI, help=f"resolution (default {DEFAULT_DPI})")
-    parser.add_argument(
-        "--width",
-        type=_positive,
-        default=DEFAULT_WIDTH_IN,
-        metavar="INCHES",
-        help=f"figure width (default {DEFAULT_WIDTH_IN:g} in)",
-    )
-    parser.add_argument("--title", metavar="TEXT", help="figure title")
-
-
-def _register_report_commands(subparsers: _Subparsers) -> None:
-    plot = subparsers.add_parser(
-        "plot",
-        help="re-plot the columns of a result folder (units from its metadata)",
-        description="Re-plot a result folder written by run, compare or a sweep.",
-    )
-    plot.add_argument("folder", metavar="DIR", help="a run folder or a folder of runs")
-    plot.add_argument("columns", nargs="*", metavar="COLUMN", help="columns to draw (default: e_d e_theta u u_tilde)")
-    _add_figure_options(plot, default_output="default DIR/plot.png")
-    plot.set_defaults(handler="cosim.cli.report_commands:plot")
-
-    diff = subparsers.add_parser(
-        "diff",
-        help="overlay runs and print the largest difference per column",
-        description="Compare runs column by column (the first is the reference).",
-    )
-    diff.add_argument("items", nargs="+", metavar="DIR_OR_COLUMN", help="DIR_A DIR_B [DIR_C ...] [COLUMN ...]")
-    _add_figure_options(diff, default_output="default: no figure")
-    diff.set_defaults(handler="cosim.cli.report_commands:diff")
-
-    report = subparsers.add_parser(
-        "report",
-        help="write DIR/report.html (one file: figures, metrics, provenance)",
-        description="Write a one-file HTML report of a result folder.",
-    )
-    report.add_argument("folder", metavar="DIR", help="a run folder, a sweep folder (sweep.json) or a folder of runs")
-    group = report.add_mutually_exclusive_group()
-    group.add_argument("--no-figures", action="store_true", help="leave the figures out")
-    group.add_argument(
-        "--auto-figures", action="store_true", help="draw figures as the scenario's [output].figures says"
-    )
-    report.set_defaults(handler="cosim.cli.report_commands:report")
 
 
 # --------------------------------------------------------------------------- run, compare, sweep

@@ -1,4 +1,5 @@
-"""The parser of every subcommand is in cosim/cli/parser.py, and each names a handler that exists."""
+"""The parser of every subcommand is in cosim/cli/parser.py (and its siblings arguments.py and
+report_parsers.py), and each names a handler that exists."""
 
 from __future__ import annotations
 
@@ -50,7 +51,7 @@ def test_every_subcommand_names_a_handler_that_takes_the_parsed_arguments():
 def test_no_module_but_cli_builds_an_argument_parser():
     offenders = []
     for path in sorted((ROOT / "cosim").rglob("*.py")) + sorted((ROOT / "controller").rglob("*.py")):
-        if path == ROOT / "cosim" / "cli" / "parser.py":
+        if path.parent == ROOT / "cosim" / "cli" and path.name in ("parser.py", "arguments.py", "report_parsers.py"):
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Attribute) and node.attr in ("add_argument", "add_parser", "ArgumentParser"):
