@@ -7,6 +7,9 @@ Modules, by role
     size / entry-count / compression-ratio caps, ``modelDescription.xml``, FMI
     version, a binary for this platform) and describe it (:class:`FmuInfo`, SHA-256),
     once per process and file.
+:mod:`~cosim.fmi.zip_checks`
+    The zip archive's checks of the above (:func:`~cosim.fmi.zip_checks.open_fmu_archive`,
+    safe entry names, repeated entries, CRCs, the caps of :class:`ArchiveLimits`).
 :mod:`~cosim.fmi.extraction`
     Unpack it into a private temporary folder, or the one folder a process shares
     for that file (a run's linearisation and plant, a sweep child's samples).
@@ -71,7 +74,6 @@ and the FMU's last log lines, and the plant stays safe to ``close()``.
 """
 
 from cosim.fmi.archive import (
-    ArchiveLimits,
     FmuInfo,
     binary_platform_dir,
     describe_fmu,
@@ -86,6 +88,7 @@ from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 from cosim.fmi.plant import FmuPlant
 from cosim.fmi.probe import probe_fmu
 from cosim.fmi.variables import FmuSummary, FmuVariable, format_variable_table, read_fmu_variables
+from cosim.fmi.zip_checks import ArchiveLimits
 
 __all__ = [
     "ArchiveLimits",

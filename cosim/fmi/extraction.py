@@ -27,8 +27,9 @@ from typing import Any
 from fmpy.model_description import ModelDescription
 
 from cosim.errors import FmuError
-from cosim.fmi.archive import ArchiveLimits, FmuInfo, describe_fmu, open_fmu_archive, sha256_of_file
+from cosim.fmi.archive import FmuInfo, describe_fmu, sha256_of_file
 from cosim.fmi.file_cache import FileCache
+from cosim.fmi.zip_checks import ArchiveLimits, open_fmu_archive
 
 __all__ = ["ExtractedFmu", "extract_fmu", "forget_shared_extraction"]
 

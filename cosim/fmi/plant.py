@@ -37,7 +37,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import FmuError, PlantSetupError, PlantTerminated, SimulationError
-from cosim.fmi.archive import ArchiveLimits, FmuInfo, choose_interface
+from cosim.fmi.archive import FmuInfo, choose_interface
 from cosim.fmi.buffers import SignalBuffers
 from cosim.fmi.calls import FmiCalls, FmuLog, FmuWarning, open_calls, status_label
 from cosim.fmi.cs_step import CoSimulationStep, StepFailed
@@ -45,6 +45,7 @@ from cosim.fmi.extraction import ExtractedFmu, extract_fmu, forget_shared_extrac
 from cosim.fmi.mapping import PlantMapping, resolve_mapping
 from cosim.fmi.me_integrator import DormandPrinceIntegrator, IntegratorError
 from cosim.fmi.native import NativeStepInterface
+from cosim.fmi.zip_checks import ArchiveLimits
 from cosim.plant import MASTER_OUTPUTS
 
 __all__ = ["FmuPlant"]
