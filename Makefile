@@ -67,8 +67,9 @@ lint: $(INSTALLED)
 TEST_WORKERS ?= 2
 
 # COSIM_REQUIRE_BROWSER: the browser tests fail, not skip, without the Chromium installed above.
+# --durations=20: the slowest tests are listed at the end, where a suite that grows past its budget shows why.
 test: kernels chromium lint
-	COSIM_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m "not other_pythons"
+	COSIM_REQUIRE_BROWSER=1 $(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile --durations=20 -m "not other_pythons"
 
 # The wheel under Python 3.12 and 3.13 (pyenv's), each in a fresh venv with every
 # dependency from the registry: minutes per Python, so apart from `make test`.
