@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cosim.cli.output import LOG_LEVELS
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    #: What ``ArgumentParser.add_subparsers`` returns: each command is registered on it.
+    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]  # noqa: SLF001 - argparse's only name for it
 
 
 def _positive(text: str) -> float:

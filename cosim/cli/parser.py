@@ -41,10 +41,7 @@ from cosim.errors import CosimError, UsageError
 from cosim.version import __version__
 
 if TYPE_CHECKING:
-    from typing import TypeAlias
-
-    #: What ``ArgumentParser.add_subparsers`` returns: each command is registered on it.
-    _Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]  # noqa: SLF001 - argparse's only name for it
+    from cosim.cli.arguments import _Subparsers
 
 #: Exit code when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports it).
 BROKEN_PIPE_EXIT = 141

@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING
 from cosim.cli.arguments import _add_override_arguments, _positive
 
 if TYPE_CHECKING:
-    from cosim.cli.parser import _Subparsers
+    from cosim.cli.arguments import _Subparsers
 
 
-# --------------------------------------------------------------------------- exports (issue 11)
+# --------------------------------------------------------------------------- exports
 
 
 def _register_exports(subparsers: _Subparsers) -> None:
@@ -51,7 +51,7 @@ def _register_exports(subparsers: _Subparsers) -> None:
     ssp.set_defaults(handler="cosim.cli.commands:export_ssp")
 
 
-# --------------------------------------------------------------------------- plot, diff, report (issue 12)
+# --------------------------------------------------------------------------- plot, diff, report
 
 
 def _add_figure_options(parser: argparse.ArgumentParser, *, default_output: str) -> None:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from cosim.loop.columns import BASE_COLUMN_INFO, BASE_COLUMNS, STANDARD_CONTROLLER_COLUMNS
 from cosim.loop.hardware import HARDWARE_COLUMN_INFO, Hardware
@@ -36,7 +36,20 @@ from cosim.scenario.checks import Checker, closest
 
 if TYPE_CHECKING:
     from cosim.requirements import Formula
-    from cosim.scenario.model import SimulationSettings
+
+
+class _TimeSpan(Protocol):
+    """What the checks read of ``[simulation]`` (:class:`cosim.scenario.model.SimulationSettings`)."""
+
+    @property
+    def start(self) -> float: ...
+
+    @property
+    def stop(self) -> float: ...
+
+    @property
+    def step(self) -> float: ...
+
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -66,7 +79,7 @@ def recorded_signals(hardware: Hardware) -> dict[str, str]:
 
 
 def validate_requirements(
-    ck: Checker, top: Mapping[str, Any], simulation: SimulationSettings, hardware: Hardware
+    ck: Checker, top: Mapping[str, Any], simulation: _TimeSpan, hardware: Hardware
 ) -> tuple[Requirement, ...]:
     """The ``[requirements]`` table as :class:`Requirement` records (see the module docstring)."""
     table = ck.table(("requirements",), top.get("requirements", {}))
