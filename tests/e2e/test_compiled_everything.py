@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from loop_comparison import scenario_rows
 
-from cosim.loop.observers import Recorder
-from cosim.run.assemble import RunParts, assemble
 from cosim.scenario import load_scenario
 from cosim.study.methods import COMPARISON_METHODS, method_scenario
 
@@ -26,34 +25,8 @@ SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
 STOP = 1.2
 
 
-class _Blocks:
-    """An observer that asks the compiled loop for blocks of 1000 rows (as the streamed CSV does)."""
-
-    block_rows = 1000
-
-    def on_start(self, info):
-        pass
-
-    def on_step(self, k, row):
-        pass
-
-    def on_rows(self, k0, block):
-        pass
-
-    def on_finish(self, outcome):
-        pass
-
-
 def _rows(scenario, loop: str):
-    parts = assemble(scenario, RunParts(), plausibility={"checked": "not here"})
-    assert parts.master is not None
-    parts.master.loop = loop
-    recorder = Recorder()
-    try:
-        parts.master.run([recorder, _Blocks()])
-    finally:
-        parts.plant.close()
-    return parts.master, recorder.result()
+    return scenario_rows(scenario, loop, block_rows=1000)  # blocks of 1000 rows, as the streamed CSV
 
 
 @pytest.mark.slow

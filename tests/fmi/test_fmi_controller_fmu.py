@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from loop_comparison import scenario_rows
 
 from cosim.cli.parser import main
 from cosim.errors import MappingError
@@ -109,36 +110,8 @@ def test_a_mapped_parameter_the_fmu_lacks_is_named_where_it_was_written(controll
         run_scenario(_fmu_scenario(controller_fmu, mapping), tmp_path, progress=False)
 
 
-class _Blocks:
-    """An observer asking the compiled loop for blocks of 300 rows (more than one kernel call)."""
-
-    block_rows = 300
-
-    def on_start(self, info):
-        pass
-
-    def on_step(self, k, row):
-        pass
-
-    def on_rows(self, k0, block):
-        pass
-
-    def on_finish(self, outcome):
-        pass
-
-
 def _loop_rows(scenario, loop: str):
-    from cosim.loop.observers import Recorder
-    from cosim.run.assemble import RunParts, assemble
-
-    parts = assemble(scenario, RunParts(), plausibility={"checked": "not here"})
-    parts.master.loop = loop
-    recorder = Recorder()
-    try:
-        parts.master.run([recorder, _Blocks()])
-    finally:
-        parts.plant.close()
-    return parts.master, recorder.result()
+    return scenario_rows(scenario, loop, block_rows=300)  # more than one kernel call in 1001 rows
 
 
 @pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
